@@ -677,42 +677,57 @@ def plot_heatmap(args):
 
 
 def plot_line(args):
-    """Metric(s) against one swept parameter, one line per group value."""
-    frame, path, swept = load_summary(args.sweep)
+    """Metric(s) against one swept parameter, one line per group value and
+    per sweep (several sweeps over the same parameter share the axes)."""
     metrics = args.metric or ["ah"]
-    _sweep_columns(frame, path, swept, [args.x] + ([args.group]
-                                                   if args.group else []))
-    frame = frame.copy()
-    frame[args.x] = numeric(frame[args.x], args.x, path)
-    for metric in metrics:
-        _column(frame, metric, path)
-        frame[metric] = numeric(frame[metric], metric, path)
-    if args.logx and (frame[args.x] <= 0).any():
-        raise PlotError(path, f"--logx needs positive '{args.x}' values")
-
-    if args.group:
-        groups = sorted(frame[args.group].dropna().unique(), key=_sort_key)
-        parts = [(g, frame[frame[args.group] == g]) for g in groups]
+    sweeps = args.sweep if isinstance(args.sweep, list) else [args.sweep]
+    if args.label and len(args.label) != len(sweeps):
+        raise PlotError("--label", f"{len(args.label)} labels for "
+                                   f"{len(sweeps)} sweeps")
+    if len(sweeps) > 1:
+        labels = args.label or [os.path.basename(os.path.normpath(s))
+                                for s in sweeps]
     else:
-        parts = [(None, frame)]
+        labels = args.label or [None]
+    frames = []
+    for sweep in sweeps:
+        frame, path, swept = load_summary(sweep)
+        _sweep_columns(frame, path, swept, [args.x] + ([args.group]
+                                                       if args.group else []))
+        frame = frame.copy()
+        frame[args.x] = numeric(frame[args.x], args.x, path)
+        for metric in metrics:
+            _column(frame, metric, path)
+            frame[metric] = numeric(frame[metric], metric, path)
+        if args.logx and (frame[args.x] <= 0).any():
+            raise PlotError(path, f"--logx needs positive '{args.x}' values")
+        frames.append(frame)
 
     fig, dpi = _figure(args)
     axis = fig.subplots()
     markers = "osD^vP*X"
     index = 0
-    for metric in metrics:
-        for group, part in parts:
-            xs, values = aggregate_line(part, args.x, metric, args.agg)
-            label = metric if len(metrics) > 1 or group is None else ""
-            if group is not None:
-                label += ((", " if label else "")
-                          + f"{args.group}={_fmt(group)}")
-            axis.plot(xs, values, marker=markers[index % len(markers)],
-                      linewidth=1.5, label=label)
-            index += 1
+    for sweep_label, frame in zip(labels, frames):
+        if args.group:
+            groups = sorted(frame[args.group].dropna().unique(),
+                            key=_sort_key)
+            parts = [(g, frame[frame[args.group] == g]) for g in groups]
+        else:
+            parts = [(None, frame)]
+        for metric in metrics:
+            for group, part in parts:
+                xs, values = aggregate_line(part, args.x, metric, args.agg)
+                names = [sweep_label] if sweep_label else []
+                if len(metrics) > 1 or (group is None and not sweep_label):
+                    names.append(metric)
+                if group is not None:
+                    names.append(f"{args.group}={_fmt(group)}")
+                axis.plot(xs, values, marker=markers[index % len(markers)],
+                          linewidth=1.5, label=", ".join(names))
+                index += 1
     if args.logx:
         axis.set_xscale("log")
-    ticks = sorted(frame[args.x].dropna().unique())
+    ticks = sorted(pd.concat([f[args.x] for f in frames]).dropna().unique())
     if len(ticks) <= 12:
         axis.set_xticks(ticks, [_fmt(v) for v in ticks])
         axis.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
@@ -831,12 +846,14 @@ def build_parser():
     common(heat)
 
     line = kinds.add_parser("line", help="metric vs one parameter")
-    line.add_argument("sweep", metavar="SWEEP_DIR")
+    line.add_argument("sweep", nargs="+", metavar="SWEEP_DIR")
     line.add_argument("--x", required=True)
     line.add_argument("--metric", action="append", default=[])
     line.add_argument("--group")
     line.add_argument("--agg", choices=AGGREGATORS, default="mean")
     line.add_argument("--logx", action="store_true")
+    line.add_argument("--label", action="append", default=[],
+                      help="legend name of each sweep, in order")
     common(line)
     return parser
 

@@ -209,6 +209,14 @@ class PlotTest(unittest.TestCase):
         self.assertEqual(code, 0, err)
         self.assert_png(path, 500, 400)
 
+    def test_line_two_sweeps(self):
+        path = self.out("line_two.png")
+        code, err = self.run_main([
+            "line", self.sweep, self.sweep, "--x", "controller.xi2",
+            "--label", "PID", "--label", "MPC", "--out", path])
+        self.assertEqual(code, 0, err)
+        self.assert_png(path, 1200, 800)
+
     def test_wrapper_script(self):
         path = self.out("wrapped.png")
         proc = subprocess.run(
@@ -447,6 +455,16 @@ class PlotTest(unittest.TestCase):
     def test_label_count(self):
         self.assert_bad(["force", self.run_a, self.run_b, "--label", "A",
                          "--out", self.out("x.png")], "1 labels for 2 runs")
+
+    def test_line_label_count(self):
+        self.assert_bad(["line", self.sweep, self.sweep, "--x",
+                         "controller.xi2", "--label", "A",
+                         "--out", self.out("x.png")], "1 labels for 2 sweeps")
+
+    def test_line_second_sweep_checked(self):
+        self.assert_bad(["line", self.sweep, self.run_a, "--x",
+                         "controller.xi2", "--out", self.out("x.png")],
+                        "summary.csv: no such file")
 
     def test_missing_summary(self):
         self.assert_bad(["heatmap", self.run_a, "--x", "a", "--y", "b",

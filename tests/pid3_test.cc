@@ -124,6 +124,30 @@ TEST(Pid3Test, StepSettlesWithZeroSteadyErrorByIntegralAction) {
   EXPECT_NEAR(plant.data()->qvel[0], 0.0, 1e-9);
 }
 
+TEST(Pid3Test, RampLagsByTheUnfedVelocityOverThePositionGain) {
+  // On a ramp q_d = v t the velocity PI drives qd to the velocity command
+  // ff v + kp_pos e, so in steady state e = (1 - ff) v / kp_pos: the classic
+  // cascade (ff = 0) lags by v / kp_pos, full feed-forward removes the lag.
+  for (const double ff : {0.0, 0.5, 1.0}) {
+    ModelPtr model = LoadModelFromString(Pendulum(50, /*gravity=*/false));
+    Plant plant(model.get());
+    auto c =
+        Make(OneJoint({{"velocity_feedforward", ff}, {"kp_pos_1ps", 20.0}}));
+    c->Reset(plant);
+    const double v_radps = 0.2;
+    double error_rad = 0.0;
+    RunLoop(
+        *c, plant, 4000,
+        [&](double t) {
+          return std::vector<double>{v_radps * t, v_radps};
+        },
+        [&](const mjData* d) { error_rad = v_radps * d->time - d->qpos[0]; });
+    // On the steady ramp the offset is the same at every sample.
+    const double expected_rad = (1.0 - ff) * v_radps / 20.0;
+    EXPECT_NEAR(error_rad, expected_rad, 1e-9) << "ff " << ff;
+  }
+}
+
 TEST(Pid3Test, WithoutIntegratorsGravityLeavesTheClosedFormError) {
   ModelPtr model = LoadModelFromString(Pendulum(50));
   Plant plant(model.get());

@@ -85,6 +85,8 @@ void Pid3Config::Read(JsonReader& r) {
   K_t_NmpA = ReadPerJoint(r, "K_t_NmpA", K_t_NmpA, m, Range::Positive());
   current_kp = r.Number("current_kp", current_kp, Range::Positive());
   T_m_s = r.Number("T_m_s", T_m_s, Range::Positive());
+  velocity_feedforward = r.Number("velocity_feedforward", velocity_feedforward,
+                                  Range::Closed(0.0, 1.0));
   gravity_compensation = r.Bool("gravity_compensation", gravity_compensation);
   anti_windup = r.Bool("anti_windup", anti_windup);
 }
@@ -98,6 +100,7 @@ Json Pid3Config::ToJson() const {
   j["K_t_NmpA"] = PerJointToJson(K_t_NmpA);
   j["current_kp"] = current_kp;
   j["T_m_s"] = T_m_s;
+  j["velocity_feedforward"] = velocity_feedforward;
   j["gravity_compensation"] = gravity_compensation;
   j["anti_windup"] = anti_windup;
   return j;
@@ -179,13 +182,14 @@ void Pid3Controller::Compute(const Observation& obs,
     double lo_Nm, hi_Nm;
     tracker_.TorqueRange(i, obs.model, &lo_Nm, &hi_Nm);
 
-    // Position loop (P or PI) with the velocity reference fed forward.
+    // Position loop (P or PI), the velocity reference (a fraction) fed
+    // forward.
     error_rad_(i) = reference[i] - q(i);
     const double pos_step = config_.ki_pos_1ps2[i] * error_rad_(i) * dt_s;
     // Velocity loop (PI).
     auto torque = [&](double pos_integral, double vel_integral, double* v_cmd) {
-      *v_cmd = reference[m + i] + config_.kp_pos_1ps[i] * error_rad_(i) +
-               pos_integral;
+      *v_cmd = config_.velocity_feedforward * reference[m + i] +
+               config_.kp_pos_1ps[i] * error_rad_(i) + pos_integral;
       return config_.kp_vel_Nmsprad[i] * (*v_cmd - qd(i)) + vel_integral +
              ff_Nm;
     };

@@ -48,6 +48,11 @@ struct Pid3Config {
   std::vector<double> K_t_NmpA = {1.0};  // torque constant (incl. gear ratio)
   double current_kp = 1.0;               // current loop gain (dimensionless)
   double T_m_s = 0.002;                  // motor electrical time constant L/R
+  // Fraction of the reference velocity fed forward into the velocity loop.
+  // 0 is the classic cascade (the position loop alone makes the velocity
+  // command, so the joint lags a moving reference by about v / kp_pos), 1
+  // cancels that lag.
+  double velocity_feedforward = 0.0;
   // Adds the model's bias force (gravity, Coriolis) of the moved dofs to the
   // torque command, as drives with a dynamic model do.
   bool gravity_compensation = true;
