@@ -514,5 +514,60 @@ TEST(RiccatiIpmTest, ClosedLoopSequenceAllSolved) {
   }
 }
 
+// The fixed-size kernels (2- and 7-joint MPC shapes) against the
+// dynamic-size ones on the same QPs: the same algorithm with products
+// summed in another order, so the answers agree to rounding, and each path
+// is deterministic (the same QP twice gives bit-identical output).
+TEST(RiccatiIpmTest, FixedKernelsMatchDynamicKernels) {
+  for (int m : {2, 7}) {
+    for (uint64_t seed : {51u, 52u}) {
+      const OcpQp qp = MakeMpcShapedQp(m, 50, seed);
+      RiccatiIpmSolver fixed, dynamic;
+      dynamic.set_fixed_kernels(false);
+      const OcpQpSolution a = fixed.Solve(qp);
+      const OcpQpSolution b = dynamic.Solve(qp);
+      EXPECT_EQ(fixed.last_structure().fixed_kernel_nx, 3 * m);
+      EXPECT_EQ(dynamic.last_structure().fixed_kernel_nx, 0);
+      ASSERT_EQ(a.status, QpStatus::kSolved);
+      ASSERT_EQ(b.status, QpStatus::kSolved);
+      EXPECT_EQ(a.iterations, b.iterations) << "m=" << m << " seed=" << seed;
+      const double xs = std::max(1.0, MaxAbs(b.x));
+      const double us = std::max(1.0, MaxAbs(b.u));
+      const double ps = std::max(1.0, MaxAbs(b.pi));
+      EXPECT_LE(MaxDiff(a.x, b.x), 1e-9 * xs) << "m=" << m;
+      EXPECT_LE(MaxDiff(a.u, b.u), 1e-9 * us) << "m=" << m;
+      EXPECT_LE(MaxDiff(a.pi, b.pi), 1e-7 * ps) << "m=" << m;
+      EXPECT_LE(std::abs(a.objective - b.objective),
+                1e-12 * std::max(1.0, std::abs(b.objective)));
+      RiccatiIpmSolver again;
+      const OcpQpSolution c = again.Solve(qp);
+      for (int k = 0; k <= qp.N; ++k) {
+        EXPECT_TRUE(c.x[k] == a.x[k]) << "not deterministic, k=" << k;
+      }
+      EXPECT_EQ(c.objective, a.objective);
+    }
+  }
+}
+
+// Stage-invariant A, B and costs share one reduced copy; a QP where one
+// stage differs must not reuse the others' copy.
+TEST(RiccatiIpmTest, StageThatDiffersIsNotShared) {
+  for (int m : {2, 7}) {
+    OcpQp qp = MakeMpcShapedQp(m, 20, 61u);
+    qp.A[7].topLeftCorner(2 * m, 2 * m) *= 1.01;
+    qp.B[12].topRows(2 * m) *= 0.99;
+    qp.Q[3].diagonal().head(m) *= 2.0;
+    RiccatiIpmSolver solver;
+    const OcpQpSolution sol = solver.Solve(qp);
+    ASSERT_EQ(sol.status, QpStatus::kSolved) << "m=" << m;
+    ExpectKktSmall(qp, sol);
+    RiccatiIpmSolver dynamic;
+    dynamic.set_fixed_kernels(false);
+    const OcpQpSolution ref = dynamic.Solve(qp);
+    ASSERT_EQ(ref.status, QpStatus::kSolved);
+    EXPECT_LE(MaxDiff(sol.u, ref.u), 1e-9 * std::max(1.0, MaxAbs(ref.u)));
+  }
+}
+
 }  // namespace
 }  // namespace ortholab

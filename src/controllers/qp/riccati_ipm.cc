@@ -35,6 +35,10 @@ constexpr double kLargeMultiplier = 1e7;
 
 enum RowKind { kBoxX = 0, kBoxU = 1, kGeneral = 2 };
 
+// Newton-system kernels: dynamic sizes, or fixed sizes for the MPC shapes
+// (nx, kept inputs, rows and columns of A's block) of 2 and 7 joints.
+enum Kernel { kKernelDynamic = 0, kKernel2 = 1, kKernel7 = 2 };
+
 struct Row {
   int stage = 0;
   int kind = kBoxX;
@@ -89,6 +93,95 @@ bool CholeskyLower(Block&& m) {
   return true;
 }
 
+// A compressed-column copy of one stage matrix: the residuals, the
+// stationarity check and the objective touch only its non-zeros (the MPC's
+// 21 x 21 blocks hold 7 .. 300 of 441).
+struct SparseMatrix {
+  int rows = 0, cols = 0;
+  // Compressed columns (for M' x) and compressed rows (for M x): both
+  // accumulate in a register, never through a stored y.
+  std::vector<int> col_ptr, row_idx, row_ptr, col_idx;
+  std::vector<double> cval, rval;
+
+  // False when an entry is not finite.
+  bool Assign(const Eigen::MatrixXd& m) {
+    rows = static_cast<int>(m.rows());
+    cols = static_cast<int>(m.cols());
+    col_ptr.assign(1, 0);
+    row_idx.clear();
+    cval.clear();
+    bool finite = true;
+    for (int j = 0; j < cols; ++j) {
+      const double* c = m.data() + static_cast<size_t>(j) * rows;
+      for (int i = 0; i < rows; ++i) {
+        const double v = c[i];
+        finite = finite && std::isfinite(v);
+        if (v != 0.0) {
+          row_idx.push_back(i);
+          cval.push_back(v);
+        }
+      }
+      col_ptr.push_back(static_cast<int>(row_idx.size()));
+    }
+    // Rows from the columns (counting sort; column order kept per row).
+    row_ptr.assign(rows + 1, 0);
+    for (int i : row_idx) ++row_ptr[i + 1];
+    for (int i = 0; i < rows; ++i) row_ptr[i + 1] += row_ptr[i];
+    col_idx.resize(row_idx.size());
+    rval.resize(row_idx.size());
+    std::vector<int>& next = scratch;
+    next.assign(row_ptr.begin(), row_ptr.end() - 1);
+    for (int j = 0; j < cols; ++j) {
+      for (int e = col_ptr[j]; e < col_ptr[j + 1]; ++e) {
+        const int slot = next[row_idx[e]]++;
+        col_idx[slot] = j;
+        rval[slot] = cval[e];
+      }
+    }
+    return finite;
+  }
+  // y += M x.
+  void MulAdd(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
+    for (int i = 0; i < rows; ++i) {
+      double s = 0.0;
+      for (int e = row_ptr[i]; e < row_ptr[i + 1]; ++e) {
+        s += rval[e] * x(col_idx[e]);
+      }
+      (*y)(i) += s;
+    }
+  }
+  // y += M' x.
+  void MulTAdd(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
+    for (int j = 0; j < cols; ++j) {
+      double s = 0.0;
+      for (int e = col_ptr[j]; e < col_ptr[j + 1]; ++e) {
+        s += cval[e] * x(row_idx[e]);
+      }
+      (*y)(j) += s;
+    }
+  }
+  // y' M x.
+  double Bilinear(const Eigen::VectorXd& y, const Eigen::VectorXd& x) const {
+    double f = 0.0;
+    for (int j = 0; j < cols; ++j) {
+      double s = 0.0;
+      for (int e = col_ptr[j]; e < col_ptr[j + 1]; ++e) {
+        s += cval[e] * y(row_idx[e]);
+      }
+      f += s * x(j);
+    }
+    return f;
+  }
+
+ private:
+  std::vector<int> scratch;
+};
+
+bool SameMatrix(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  return a.rows() == b.rows() && a.cols() == b.cols() &&
+         std::equal(a.data(), a.data() + a.size(), b.data());
+}
+
 }  // namespace
 
 class RiccatiIpmSolver::Impl {
@@ -98,9 +191,15 @@ class RiccatiIpmSolver::Impl {
   OcpQpSolution Solve(const OcpQp& qp);
   void Reset() { have_prev_ = false; }
   const Structure& structure() const { return structure_; }
+  void set_fixed_kernels(bool enabled) { fixed_kernels_ = enabled; }
 
  private:
   bool InputFinite(const OcpQp& qp) const;
+  // Compressed copies of A, B, Q, R, S (a stage equal to the previous one
+  // shares its copy); false when an entry is not finite.
+  bool BuildSparse(const OcpQp& qp);
+  int AddSparse(const std::vector<Eigen::MatrixXd>& m, int k, bool* finite);
+  double Objective() const;
   void DetectStructure(const OcpQp& qp);
   void Allocate();
   // False when a row is infeasible on its own (lo > up, constant rows).
@@ -112,12 +211,17 @@ class RiccatiIpmSolver::Impl {
   double RowValue(const Row& row) const;
   void ComputeResiduals(const OcpQp& qp);
   void ComputeWeights();
+  void AssembleStage(int k, double* hd);
   bool FactorAll();
-  template <int NX, int NU, int NA>
-  bool SweepFixed();
+  template <int NX, int NU, int NR, int NC>
+  bool Sweep();
   void ComputeGradient(const std::vector<double>& rc_l,
                        const std::vector<double>& rc_u);
   void SolveVector();
+  template <int NX, int NU, int NR, int NC>
+  void SolveVectorT();
+  template <int NX, int NU, int NR, int NC>
+  void ForwardT();
   void ForwardAndRowSteps(const std::vector<double>& rc_l,
                           const std::vector<double>& rc_u);
   double MaxStep() const;
@@ -126,6 +230,8 @@ class RiccatiIpmSolver::Impl {
 
   QpSolverOptions opt_;
   Structure structure_;
+  bool fixed_kernels_ = true;
+  Kernel kernel_ = kKernelDynamic;
 
   int N_ = 0, nx_ = 0, nu_ = 0, ng_ = 0, nur_ = 0, nel_ = 0, nw_ = 0;
   double sigma_ = 1.0;  // objective scale
@@ -136,9 +242,14 @@ class RiccatiIpmSolver::Impl {
   int alloc_N_ = -1, alloc_nx_ = -1, alloc_nu_ = -1, alloc_nur_ = -1,
       alloc_nel_ = -1, alloc_nr_ = -1, alloc_nc_ = -1;
 
-  std::vector<Eigen::MatrixXd> At_, Br_;  // N
-  std::vector<Eigen::MatrixXd> H0_;       // N+1, nw x nw, scaled base
-  std::vector<Eigen::VectorXd> hv0_;      // N, eliminated R diagonal
+  // Per distinct (A, B) pair; ab_[k] indexes stage k's.
+  std::vector<Eigen::MatrixXd> At_, Br_;
+  std::vector<int> ab_;
+  // Scaled base Hessians, nw x nw, per distinct stage cost; h0_[k]
+  // indexes stage k's (N+1 entries).
+  std::vector<Eigen::MatrixXd> H0_;
+  std::vector<int> h0_;
+  std::vector<Eigen::VectorXd> hv0_;  // N, eliminated R diagonal
   // Eliminated inputs' S rows (scaled), sparse: per stage, slot s owns
   // entries sv_ptr_[k][s] .. sv_ptr_[k][s+1].
   std::vector<std::vector<int>> sv_ptr_, sv_idx_;
@@ -159,15 +270,21 @@ class RiccatiIpmSolver::Impl {
   int n_sides_ = 0;
   // Newton system.
   std::vector<Eigen::VectorXd> gx_, gu_, gw_, hv_;
-  std::vector<Eigen::MatrixXd> Hr_, P_;
-  std::vector<Eigen::VectorXd> p_, rht_;
+  std::vector<Eigen::MatrixXd> Lk_, P_;  // Lk_: nw x nur, [S'; L] per stage
+  Eigen::MatrixXd hk_;                   // the stage Hessian being factored
+  std::vector<Eigen::VectorXd> p_, rht_, prd_;  // prd_: P_{k+1} rdyn_k
   // Step.
   std::vector<Eigen::VectorXd> dx_, du_, da_, pin_;
   std::vector<double> dtl_, dtu_, dll_, dlu_;
   std::vector<double> rcl_, rcu_;
   // Work.
-  Eigen::MatrixXd btp_, pa_;
-  Eigen::VectorXd pb_, tmpx_, tmpu_;
+  Eigen::VectorXd tmpx_, tmpu_;
+
+  std::vector<SparseMatrix> pool_;
+  int pool_used_ = 0;
+  // Per stage: index into pool_ of A, B, Q, R, S (R, S, A, B: k < N).
+  std::vector<int> sa_, sb_, sq_, sr_, ss_;
+  const OcpQp* qp_ = nullptr;
 
   bool have_prev_ = false;
   OcpQpSolution prev_;
@@ -176,20 +293,57 @@ class RiccatiIpmSolver::Impl {
 bool RiccatiIpmSolver::Impl::InputFinite(const OcpQp& qp) const {
   if (!qp.x0.allFinite()) return false;
   for (int k = 0; k <= qp.N; ++k) {
-    if (!qp.Q[k].allFinite() || !qp.q[k].allFinite() || !qp.C[k].allFinite() ||
+    if (!qp.q[k].allFinite() || !qp.C[k].allFinite() ||
         !FiniteOrInf(qp.lg[k]) || !FiniteOrInf(qp.ug[k]) ||
         !FiniteOrInf(qp.lbx[k]) || !FiniteOrInf(qp.ubx[k])) {
       return false;
     }
     if (k < qp.N &&
-        (!qp.A[k].allFinite() || !qp.B[k].allFinite() || !qp.b[k].allFinite() ||
-         !qp.R[k].allFinite() || !qp.S[k].allFinite() || !qp.r[k].allFinite() ||
-         !qp.D[k].allFinite() || !FiniteOrInf(qp.lbu[k]) ||
-         !FiniteOrInf(qp.ubu[k]))) {
+        (!qp.b[k].allFinite() || !qp.r[k].allFinite() || !qp.D[k].allFinite() ||
+         !FiniteOrInf(qp.lbu[k]) || !FiniteOrInf(qp.ubu[k]))) {
       return false;
     }
   }
   return true;
+}
+
+int RiccatiIpmSolver::Impl::AddSparse(const std::vector<Eigen::MatrixXd>& m,
+                                      int k, bool* finite) {
+  if (k > 0 && SameMatrix(m[k], m[k - 1])) return pool_used_ - 1;
+  if (pool_used_ == static_cast<int>(pool_.size())) pool_.emplace_back();
+  *finite = pool_[pool_used_].Assign(m[k]) && *finite;
+  return pool_used_++;
+}
+
+bool RiccatiIpmSolver::Impl::BuildSparse(const OcpQp& qp) {
+  // Matrices in the order that lets a repeated one share the copy made
+  // just before it.
+  pool_used_ = 0;
+  bool finite = true;
+  sa_.assign(N_, 0);
+  sb_.assign(N_, 0);
+  sq_.assign(N_ + 1, 0);
+  sr_.assign(N_, 0);
+  ss_.assign(N_, 0);
+  for (int k = 0; k < N_; ++k) sa_[k] = AddSparse(qp.A, k, &finite);
+  for (int k = 0; k < N_; ++k) sb_[k] = AddSparse(qp.B, k, &finite);
+  for (int k = 0; k <= N_; ++k) sq_[k] = AddSparse(qp.Q, k, &finite);
+  for (int k = 0; k < N_; ++k) sr_[k] = AddSparse(qp.R, k, &finite);
+  for (int k = 0; k < N_; ++k) ss_[k] = AddSparse(qp.S, k, &finite);
+  return finite;
+}
+
+double RiccatiIpmSolver::Impl::Objective() const {
+  const OcpQp& qp = *qp_;
+  double f = 0.0;
+  for (int k = 0; k <= N_; ++k) {
+    f += 0.5 * pool_[sq_[k]].Bilinear(x_[k], x_[k]) + qp.q[k].dot(x_[k]);
+    if (k < N_) {
+      f += pool_[ss_[k]].Bilinear(u_[k], x_[k]) +
+           0.5 * pool_[sr_[k]].Bilinear(u_[k], u_[k]) + qp.r[k].dot(u_[k]);
+    }
+  }
+  return f;
 }
 
 void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
@@ -239,17 +393,30 @@ void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
   nel_ = static_cast<int>(elim_.size());
   nw_ = nx + nur_;
 
-  At_.resize(N);
-  Br_.resize(N);
+  // One reduced copy per distinct (A, B): the MPC's are the same at every
+  // stage, which keeps the sweep's working set in cache.
+  ab_.assign(N, 0);
+  int n_ab = 0;
   int rmin = nx, rmax = -1, cmin = nx, cmax = -1;
   for (int k = 0; k < N; ++k) {
-    At_[k] = qp.A[k];
-    for (const auto& [i, j] : subs_) At_[k].col(j).setZero();
-    Br_[k].resize(nx, nur_);
-    for (int r = 0; r < nur_; ++r) Br_[k].col(r) = qp.B[k].col(kept_[r]);
+    if (k > 0 && sa_[k] == sa_[k - 1] && sb_[k] == sb_[k - 1]) {
+      ab_[k] = ab_[k - 1];
+      continue;
+    }
+    ab_[k] = n_ab++;
+    if (static_cast<int>(At_.size()) < n_ab) {
+      At_.resize(n_ab);
+      Br_.resize(n_ab);
+    }
+    Eigen::MatrixXd& at = At_[ab_[k]];
+    Eigen::MatrixXd& br = Br_[ab_[k]];
+    at = qp.A[k];
+    for (const auto& [i, j] : subs_) at.col(j).setZero();
+    br.resize(nx, nur_);
+    for (int r = 0; r < nur_; ++r) br.col(r) = qp.B[k].col(kept_[r]);
     for (int c = 0; c < nx; ++c) {
       for (int r = 0; r < nx; ++r) {
-        if (At_[k](r, c) != 0.0) {
+        if (at(r, c) != 0.0) {
           rmin = std::min(rmin, r);
           rmax = std::max(rmax, r);
           cmin = std::min(cmin, c);
@@ -271,6 +438,12 @@ void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
   structure_.substituted_states = static_cast<int>(subs_.size());
   structure_.a_rows = nr_;
   structure_.a_cols = nc_;
+  kernel_ = kKernelDynamic;
+  if (fixed_kernels_) {
+    if (nx == 6 && nur_ == 2 && nr_ == 4 && nc_ == 4) kernel_ = kKernel2;
+    if (nx == 21 && nur_ == 7 && nr_ == 14 && nc_ == 14) kernel_ = kKernel7;
+  }
+  structure_.fixed_kernel_nx = kernel_ == kKernelDynamic ? 0 : nx;
 }
 
 void RiccatiIpmSolver::Impl::Allocate() {
@@ -288,7 +461,8 @@ void RiccatiIpmSolver::Impl::Allocate() {
     v->assign(count, Eigen::MatrixXd::Zero(rows, cols));
   };
   mats(&H0_, n1, nw_, nw_);
-  mats(&Hr_, n1, nw_, nw_);
+  mats(&Lk_, n1, nw_, nur_);
+  hk_ = Eigen::MatrixXd::Zero(nw_, nw_);
   mats(&P_, n1, nx_, nx_);
   vecs(&hv0_, N_, nel_);
   vecs(&hv_, N_, nel_);
@@ -302,6 +476,7 @@ void RiccatiIpmSolver::Impl::Allocate() {
   vecs(&gu_, N_, nu_);
   vecs(&gw_, n1, nw_);
   vecs(&p_, n1, nx_);
+  vecs(&prd_, N_, nx_);
   vecs(&rht_, N_, nur_);
   vecs(&dx_, n1, nx_);
   vecs(&du_, N_, nu_);
@@ -310,9 +485,6 @@ void RiccatiIpmSolver::Impl::Allocate() {
   sv_ptr_.assign(N_, {});
   sv_idx_.assign(N_, {});
   sv_val_.assign(N_, {});
-  btp_.resize(nur_, nx_);
-  pa_.resize(nr_, nc_);
-  pb_.resize(nx_);
   tmpx_.resize(nx_);
   tmpu_.resize(nu_);
   alloc_N_ = N_;
@@ -448,8 +620,21 @@ bool RiccatiIpmSolver::Impl::BuildRows(const OcpQp& qp) {
 
 void RiccatiIpmSolver::Impl::BuildBaseHessians(const OcpQp& qp) {
   Eigen::MatrixXd qt(nx_, nx_), st(nu_, nx_);
+  h0_.assign(N_ + 1, 0);
+  int n_h0 = 0;
   for (int k = 0; k <= N_; ++k) {
-    Eigen::MatrixXd& h = H0_[k];
+    if (k > 0 && k < N_ && sq_[k] == sq_[k - 1] && sr_[k] == sr_[k - 1] &&
+        ss_[k] == ss_[k - 1]) {
+      // The same Q, R, S as the stage before (the MPC's): share.
+      h0_[k] = h0_[k - 1];
+      hv0_[k] = hv0_[k - 1];
+      sv_ptr_[k] = sv_ptr_[k - 1];
+      sv_idx_[k] = sv_idx_[k - 1];
+      sv_val_[k] = sv_val_[k - 1];
+      continue;
+    }
+    h0_[k] = n_h0++;
+    Eigen::MatrixXd& h = H0_[h0_[k]];
     h.setZero();
     if (k == N_) {
       h.topLeftCorner(nx_, nx_) = sigma_ * qp.Q[k];
@@ -584,21 +769,21 @@ void RiccatiIpmSolver::Impl::ComputeResiduals(const OcpQp& qp) {
     const Eigen::VectorXd& x = x_[k];
     if (k < N_) {
       Eigen::VectorXd& d = rdyn_[k];
-      d.noalias() = qp.A[k] * x;
-      d.noalias() += qp.B[k] * u_[k];
-      d += qp.b[k] - x_[k + 1];
+      d = qp.b[k] - x_[k + 1];
+      pool_[sa_[k]].MulAdd(x, &d);
+      pool_[sb_[k]].MulAdd(u_[k], &d);
       res_eq_ = std::max(res_eq_, d.cwiseAbs().maxCoeff());
       Eigen::VectorXd& ru = ru_[k];
-      ru.noalias() = qp.R[k] * u_[k];
-      ru.noalias() += qp.S[k] * x;
-      ru += qp.r[k];
+      ru = qp.r[k];
+      pool_[sr_[k]].MulAdd(u_[k], &ru);
+      pool_[ss_[k]].MulAdd(x, &ru);
       ru *= sigma_;
     }
     if (k >= 1) {
       Eigen::VectorXd& rx = rx_[k];
-      rx.noalias() = qp.Q[k] * x;
-      if (k < N_) rx.noalias() += qp.S[k].transpose() * u_[k];
-      rx += qp.q[k];
+      rx = qp.q[k];
+      pool_[sq_[k]].MulAdd(x, &rx);
+      if (k < N_) pool_[ss_[k]].MulTAdd(u_[k], &rx);
       rx *= sigma_;
     }
   }
@@ -637,12 +822,12 @@ void RiccatiIpmSolver::Impl::ComputeResiduals(const OcpQp& qp) {
   for (int k = 0; k <= N_; ++k) {
     if (k < N_ && nu_ > 0) {
       tmpu_ = ru_[k];
-      tmpu_.noalias() += qp.B[k].transpose() * pi_[k];
+      pool_[sb_[k]].MulTAdd(pi_[k], &tmpu_);
       res_stat_ = std::max(res_stat_, tmpu_.cwiseAbs().maxCoeff());
     }
     if (k >= 1) {
       tmpx_ = rx_[k] - pi_[k - 1];
-      if (k < N_) tmpx_.noalias() += qp.A[k].transpose() * pi_[k];
+      if (k < N_) pool_[sa_[k]].MulTAdd(pi_[k], &tmpx_);
       res_stat_ = std::max(res_stat_, tmpx_.cwiseAbs().maxCoeff());
     }
   }
@@ -657,109 +842,143 @@ void RiccatiIpmSolver::Impl::ComputeWeights() {
   }
 }
 
-bool RiccatiIpmSolver::Impl::FactorAll() {
-  // Per-stage Hessians in (x, a_kept): base + barrier + Schur complement of
-  // the eliminated inputs.
-  for (int k = 0; k <= N_; ++k) {
-    Eigen::MatrixXd& h = Hr_[k];
-    h = H0_[k];
-    if (k < N_) hv_[k] = hv0_[k];
-    for (int e = row_begin_[k]; e < row_begin_[k + 1]; ++e) {
-      const Row& row = rows_[e];
-      const double w = w_[e];
-      if (row.elim_slot >= 0) {
-        hv_[k](row.elim_slot) += w;
-        continue;
+void RiccatiIpmSolver::Impl::AssembleStage(int k, double* hd) {
+  // Stage Hessian in (x, a_kept): base + barrier + Schur complement of the
+  // eliminated inputs, into the nw x nw column-major buffer hd.
+  const int nw = nw_;
+  Eigen::Map<Eigen::MatrixXd> h(hd, nw, nw);
+  h = H0_[h0_[k]];
+  if (k < N_) hv_[k] = hv0_[k];
+  for (int e = row_begin_[k]; e < row_begin_[k + 1]; ++e) {
+    const Row& row = rows_[e];
+    const double w = w_[e];
+    if (row.elim_slot >= 0) {
+      hv_[k](row.elim_slot) += w;
+      continue;
+    }
+    for (int a = row.rz_begin; a < row.rz_end; ++a) {
+      const double wa = w * rz_val_[a];
+      for (int b = row.rz_begin; b < row.rz_end; ++b) {
+        hd[rz_idx_[a] + rz_idx_[b] * nw] += wa * rz_val_[b];
       }
-      for (int a = row.rz_begin; a < row.rz_end; ++a) {
-        const double wa = w * rz_val_[a];
-        for (int b = row.rz_begin; b < row.rz_end; ++b) {
-          h(rz_idx_[a], rz_idx_[b]) += wa * rz_val_[b];
+    }
+  }
+  if (k < N_) {
+    for (int s = 0; s < nel_; ++s) {
+      const double inv = 1.0 / hv_[k](s);
+      for (int a = sv_ptr_[k][s]; a < sv_ptr_[k][s + 1]; ++a) {
+        const double va = inv * sv_val_[k][a];
+        for (int b = sv_ptr_[k][s]; b < sv_ptr_[k][s + 1]; ++b) {
+          hd[sv_idx_[k][a] + sv_idx_[k][b] * nw] -= va * sv_val_[k][b];
         }
       }
     }
-    if (k < N_) {
-      for (int s = 0; s < nel_; ++s) {
-        const double inv = 1.0 / hv_[k](s);
-        for (int a = sv_ptr_[k][s]; a < sv_ptr_[k][s + 1]; ++a) {
-          const double va = inv * sv_val_[k][a];
-          for (int b = sv_ptr_[k][s]; b < sv_ptr_[k][s + 1]; ++b) {
-            h(sv_idx_[k][a], sv_idx_[k][b]) -= va * sv_val_[k][b];
-          }
-        }
-      }
-    }
   }
-  // Backward Riccati sweep; a fixed-size kernel for the 2-joint MPC shape
-  // (measured: ~14% faster at m = 2; none at m = 7, where it is not used).
-  P_[N_] = Hr_[N_].topLeftCorner(nx_, nx_);
-  if (nx_ == 6 && nur_ == 2 && nr_ == 4 && nc_ == 4) {
-    return SweepFixed<6, 2, 4>();
-  }
-  for (int k = N_ - 1; k >= 0; --k) {
-    Eigen::MatrixXd& h = Hr_[k];
-    const Eigen::MatrixXd& p = P_[k + 1];
-    auto rb = h.bottomRightCorner(nur_, nur_);
-    auto sb = h.bottomLeftCorner(nur_, nx_);
-    btp_.noalias() = Br_[k].transpose() * p;
-    rb.noalias() += btp_ * Br_[k];
-    if (nr_ > 0) {
-      const auto ac = At_[k].block(r0_, c0_, nr_, nc_);
-      sb.middleCols(c0_, nc_).noalias() += btp_.middleCols(r0_, nr_) * ac;
-      if (k > 0) {
-        pa_.noalias() = p.block(r0_, r0_, nr_, nr_) * ac;
-        h.block(c0_, c0_, nc_, nc_).noalias() += ac.transpose() * pa_;
-      }
-    }
-    if (!CholeskyLower(rb)) return false;
-    rb.triangularView<Eigen::Lower>().solveInPlace(sb);
-    if (k > 0) {
-      Eigen::MatrixXd& pk = P_[k];
-      pk = h.topLeftCorner(nx_, nx_);
-      pk.selfadjointView<Eigen::Lower>().rankUpdate(sb.transpose(), -1.0);
-      pk.triangularView<Eigen::StrictlyUpper>() = pk.transpose();
-    }
-  }
-  return true;
 }
 
-template <int NX, int NU, int NA>
-bool RiccatiIpmSolver::Impl::SweepFixed() {
+bool RiccatiIpmSolver::Impl::FactorAll() {
+  // Backward Riccati sweep, each stage's Hessian assembled just before its
+  // step (only its factor columns are kept): fixed-size kernels for the MPC
+  // shapes (2 and 7 joints), the dynamic-size one otherwise.
+  AssembleStage(N_, hk_.data());
+  P_[N_] = hk_.topLeftCorner(nx_, nx_);
+  switch (kernel_) {
+    case kKernel2:
+      return Sweep<6, 2, 4, 4>();
+    case kKernel7:
+      return Sweep<21, 7, 14, 14>();
+    default:
+      return Sweep<Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic,
+                   Eigen::Dynamic>();
+  }
+}
+
+// One template for the fixed-size kernels and the dynamic one (Eigen's
+// Dynamic sizes): fixed sizes use coefficient-based (lazy) products, which
+// beat the blocked GEMM at these sizes; dynamic sizes keep the GEMM.
+// S' = L^{-1} (S + B' P A) is kept transposed in the top-right block of Hr
+// (x rows, contiguous columns) for the vector passes.
+template <int NX, int NU, int NR, int NC>
+bool RiccatiIpmSolver::Impl::Sweep() {
+  constexpr bool kFixed = NX != Eigen::Dynamic;
   using MatXX = Eigen::Matrix<double, NX, NX>;
   using MatUX = Eigen::Matrix<double, NU, NX>;
-  using MatAA = Eigen::Matrix<double, NA, NA>;
+  using MatXU = Eigen::Matrix<double, NX, NU>;
+  using MatUU = Eigen::Matrix<double, NU, NU>;
+  using MatRC = Eigen::Matrix<double, NR, NC>;
+  using MatCR = Eigen::Matrix<double, NC, NR>;
+  using MatCC = Eigen::Matrix<double, NC, NC>;
+  using VecX = Eigen::Matrix<double, NX, 1>;
   using Stride = Eigen::OuterStride<>;
-  const int nw = nw_;
-  MatUX btp;
-  MatAA ac, pa;
-  MatXX p;
+  const int nx = nx_, nu = nur_, nr = nr_, nc = nc_, nw = nw_;
+  MatUX btp(nu, nx);
+  MatXU pb(nx, nu), stc(nx, nu);
+  MatRC ac(nr, nc), pa(nr, nc);
+  MatCR act(nc, nr);
+  double* hd = hk_.data();
   for (int k = N_ - 1; k >= 0; --k) {
-    Eigen::MatrixXd& h = Hr_[k];
-    p = P_[k + 1];
-    const Eigen::Map<const Eigen::Matrix<double, NX, NU>> br(Br_[k].data());
-    Eigen::Map<Eigen::Matrix<double, NU, NU>, 0, Stride> rb(
-        h.data() + NX * nw + NX, Stride(nw));
-    Eigen::Map<MatUX, 0, Stride> sb(h.data() + NX, Stride(nw));
-    btp.noalias() = br.transpose() * p;
-    rb.noalias() += btp * br;
-    ac = At_[k].block(r0_, c0_, NA, NA);
-    sb.template middleCols<NA>(c0_).noalias() +=
-        btp.template middleCols<NA>(r0_) * ac;
-    if (k > 0) {
-      pa.noalias() = p.template block<NA, NA>(r0_, r0_) * ac;
-      Eigen::Map<MatAA, 0, Stride> hc(h.data() + c0_ * nw + c0_, Stride(nw));
-      hc.noalias() += ac.transpose() * pa;
+    AssembleStage(k, hd);
+    const Eigen::Map<const MatXX> p(P_[k + 1].data(), nx, nx);
+    const Eigen::Map<const MatXU> br(Br_[ab_[k]].data(), nx, nu);
+    Eigen::Map<MatUU, 0, Stride> rb(hd + nx * nw + nx, nu, nu, Stride(nw));
+    Eigen::Map<MatXU, 0, Stride> st(hd + nx * nw, nx, nu, Stride(nw));
+    // P_{k+1} rdyn_k: the same in the predictor and the corrector pass.
+    Eigen::Map<VecX>(prd_[k].data(), nx).noalias() =
+        p * Eigen::Map<const VecX>(rdyn_[k].data(), nx);
+    if (nr > 0) {
+      ac = At_[ab_[k]].template block<NR, NC>(r0_, c0_, nr, nc);
+      act = ac.transpose();
+    }
+    if constexpr (kFixed) {
+      // Products in the orientations that vectorise best at these sizes
+      // (measured): B'P as dot products, then its transpose P B.
+      btp.noalias() = br.transpose().lazyProduct(p);
+      pb = btp.transpose();
+      rb.noalias() += br.transpose().lazyProduct(pb);
+      if (nr > 0) {
+        Eigen::Map<MatCC, 0, Stride> hc(hd + c0_ * nw + c0_, nc, nc,
+                                        Stride(nw));
+        st.template middleRows<NC>(c0_, nc).noalias() +=
+            act.lazyProduct(pb.template middleRows<NR>(r0_, nr));
+        if (k > 0) {
+          pa.noalias() =
+              p.template block<NR, NR>(r0_, r0_, nr, nr).lazyProduct(ac);
+          hc.noalias() += act.lazyProduct(pa);
+        }
+      }
+    } else {
+      pb.noalias() = p * br;
+      rb.noalias() += br.transpose() * pb;
+      if (nr > 0) {
+        Eigen::Map<MatCC, 0, Stride> hc(hd + c0_ * nw + c0_, nc, nc,
+                                        Stride(nw));
+        st.middleRows(c0_, nc).noalias() += act * pb.middleRows(r0_, nr);
+        if (k > 0) {
+          pa.noalias() = p.block(r0_, r0_, nr, nr) * ac;
+          hc.noalias() += act * pa;
+        }
+      }
     }
     if (!CholeskyLower(rb)) return false;
-    rb.template triangularView<Eigen::Lower>().solveInPlace(sb);
-    if (k > 0) {
-      Eigen::MatrixXd& pk = P_[k];
-      p = h.topLeftCorner(NX, NX);
-      p.noalias() -= sb.transpose() * sb;
-      // Exactly symmetric like the generic sweep (lower triangle mirrored).
-      p.template triangularView<Eigen::StrictlyUpper>() = p.transpose();
-      pk = p;
+    // st <- st L^{-T}, column by column (contiguous).
+    for (int i = 0; i < nu; ++i) {
+      for (int l = 0; l < i; ++l) st.col(i) -= rb(i, l) * st.col(l);
+      st.col(i) *= 1.0 / rb(i, i);
     }
+    if (k > 0) {
+      Eigen::Map<MatXX> pk(P_[k].data(), nx, nx);
+      pk = Eigen::Map<const MatXX, 0, Stride>(hd, nx, nx, Stride(nw));
+      if constexpr (kFixed) {
+        stc = st;  // contiguous: the product vectorises
+        pk.noalias() -= stc.lazyProduct(stc.transpose());
+      } else {
+        pk.template selfadjointView<Eigen::Lower>().rankUpdate(st, -1.0);
+      }
+      // Exactly symmetric: the lower triangle mirrored.
+      pk.template triangularView<Eigen::StrictlyUpper>() = pk.transpose();
+    }
+    // Keep [S'; L] (the last nur columns) for the vector passes.
+    Lk_[k] = hk_.rightCols(nu);
   }
   return true;
 }
@@ -806,63 +1025,69 @@ void RiccatiIpmSolver::Impl::ComputeGradient(const std::vector<double>& rc_l,
 }
 
 void RiccatiIpmSolver::Impl::SolveVector() {
+  switch (kernel_) {
+    case kKernel2:
+      return SolveVectorT<6, 2, 4, 4>();
+    case kKernel7:
+      return SolveVectorT<21, 7, 14, 14>();
+    default:
+      return SolveVectorT<Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic,
+                          Eigen::Dynamic>();
+  }
+}
+
+template <int NX, int NU, int NR, int NC>
+void RiccatiIpmSolver::Impl::SolveVectorT() {
+  using MatXU = Eigen::Matrix<double, NX, NU>;
+  using MatUU = Eigen::Matrix<double, NU, NU>;
+  using VecX = Eigen::Matrix<double, NX, 1>;
+  using VecU = Eigen::Matrix<double, NU, 1>;
+  using Stride = Eigen::OuterStride<>;
+  const int nx = nx_, nu = nur_, nr = nr_, nc = nc_, nw = nw_;
   p_[N_] = gw_[N_].head(nx_);
+  VecX pb(nx);
   for (int k = N_ - 1; k >= 0; --k) {
-    const Eigen::MatrixXd& h = Hr_[k];
-    pb_ = p_[k + 1];
-    pb_.noalias() += P_[k + 1] * rdyn_[k];
-    Eigen::VectorXd& rh = rht_[k];
-    rh = gw_[k].tail(nur_);
-    rh.noalias() += Br_[k].transpose() * pb_;
-    h.bottomRightCorner(nur_, nur_)
-        .triangularView<Eigen::Lower>()
-        .solveInPlace(rh);
+    const double* hd = Lk_[k].data();
+    const Eigen::Map<const MatUU, 0, Stride> rb(hd + nx, nu, nu, Stride(nw));
+    const Eigen::Map<const MatXU, 0, Stride> st(hd, nx, nu, Stride(nw));
+    const Eigen::Map<const MatXU> br(Br_[ab_[k]].data(), nx, nu);
+    const double* g = gw_[k].data();
+    pb = Eigen::Map<const VecX>(p_[k + 1].data(), nx) +
+         Eigen::Map<const VecX>(prd_[k].data(), nx);
+    Eigen::Map<VecU> rh(rht_[k].data(), nu);
+    rh = Eigen::Map<const VecU>(g + nx, nu);
+    rh.noalias() += br.transpose() * pb;
+    // rh <- L^{-1} rh.
+    for (int i = 0; i < nu; ++i) {
+      double v = rh(i);
+      for (int l = 0; l < i; ++l) v -= rb(i, l) * rh(l);
+      rh(i) = v / rb(i, i);
+    }
     if (k > 0) {
-      Eigen::VectorXd& pk = p_[k];
-      pk = gw_[k].head(nx_);
-      if (nr_ > 0) {
-        pk.segment(c0_, nc_).noalias() +=
-            At_[k].block(r0_, c0_, nr_, nc_).transpose() *
-            pb_.segment(r0_, nr_);
+      Eigen::Map<VecX> pk(p_[k].data(), nx);
+      pk = Eigen::Map<const VecX>(g, nx);
+      if (nr > 0) {
+        pk.template segment<NC>(c0_, nc).noalias() +=
+            At_[ab_[k]].template block<NR, NC>(r0_, c0_, nr, nc).transpose() *
+            pb.template segment<NR>(r0_, nr);
       }
-      pk.noalias() -= h.bottomLeftCorner(nur_, nx_).transpose() * rh;
+      pk.noalias() -= st * rh;
     }
   }
 }
 
 void RiccatiIpmSolver::Impl::ForwardAndRowSteps(
     const std::vector<double>& rc_l, const std::vector<double>& rc_u) {
-  dx_[0].setZero();
-  for (int k = 0; k < N_; ++k) {
-    const Eigen::MatrixXd& h = Hr_[k];
-    Eigen::VectorXd& a = da_[k];
-    a = rht_[k];
-    a.noalias() += h.bottomLeftCorner(nur_, nx_) * dx_[k];
-    h.bottomRightCorner(nur_, nur_)
-        .triangularView<Eigen::Lower>()
-        .transpose()
-        .solveInPlace(a);
-    a = -a;
-    Eigen::VectorXd& dn = dx_[k + 1];
-    dn = rdyn_[k];
-    dn.noalias() += Br_[k] * a;
-    if (nr_ > 0) {
-      dn.segment(r0_, nr_).noalias() +=
-          At_[k].block(r0_, c0_, nr_, nc_) * dx_[k].segment(c0_, nc_);
-    }
-    pin_[k] = p_[k + 1];
-    pin_[k].noalias() += P_[k + 1] * dn;
-    // Back to the original inputs.
-    Eigen::VectorXd& du = du_[k];
-    for (int r = 0; r < nur_; ++r) du(kept_[r]) = a(r);
-    for (int s = 0; s < nel_; ++s) {
-      double v = gu_[k](elim_[s]);
-      for (int e = sv_ptr_[k][s]; e < sv_ptr_[k][s + 1]; ++e) {
-        v += sv_val_[k][e] * dx_[k](sv_idx_[k][e]);
-      }
-      du(elim_[s]) = -v / hv_[k](s);
-    }
-    for (const auto& [i, j] : subs_) du(i) -= dx_[k](j);
+  switch (kernel_) {
+    case kKernel2:
+      ForwardT<6, 2, 4, 4>();
+      break;
+    case kKernel7:
+      ForwardT<21, 7, 14, 14>();
+      break;
+    default:
+      ForwardT<Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic,
+               Eigen::Dynamic>();
   }
   for (size_t e = 0; e < rows_.size(); ++e) {
     const Row& row = rows_[e];
@@ -880,6 +1105,57 @@ void RiccatiIpmSolver::Impl::ForwardAndRowSteps(
       dtu_[e] = -dy + rpu_[e];
       dlu_[e] = -(rc_u[e] + lu_[e] * dtu_[e]) / tu_[e];
     }
+  }
+}
+
+template <int NX, int NU, int NR, int NC>
+void RiccatiIpmSolver::Impl::ForwardT() {
+  using MatXX = Eigen::Matrix<double, NX, NX>;
+  using MatXU = Eigen::Matrix<double, NX, NU>;
+  using MatUU = Eigen::Matrix<double, NU, NU>;
+  using VecX = Eigen::Matrix<double, NX, 1>;
+  using VecU = Eigen::Matrix<double, NU, 1>;
+  using Stride = Eigen::OuterStride<>;
+  const int nx = nx_, nu = nur_, nr = nr_, nc = nc_, nw = nw_;
+  dx_[0].setZero();
+  for (int k = 0; k < N_; ++k) {
+    const double* hd = Lk_[k].data();
+    const Eigen::Map<const MatUU, 0, Stride> rb(hd + nx, nu, nu, Stride(nw));
+    const Eigen::Map<const MatXU, 0, Stride> st(hd, nx, nu, Stride(nw));
+    const Eigen::Map<const MatXU> br(Br_[ab_[k]].data(), nx, nu);
+    const Eigen::Map<const VecX> dxk(dx_[k].data(), nx);
+    Eigen::Map<VecU> a(da_[k].data(), nu);
+    a = Eigen::Map<const VecU>(rht_[k].data(), nu);
+    a.noalias() += st.transpose() * dxk;
+    // a <- -L^{-T} a.
+    for (int i = nu - 1; i >= 0; --i) {
+      double v = a(i);
+      for (int l = i + 1; l < nu; ++l) v -= rb(l, i) * a(l);
+      a(i) = v / rb(i, i);
+    }
+    a = -a;
+    Eigen::Map<VecX> dn(dx_[k + 1].data(), nx);
+    dn = Eigen::Map<const VecX>(rdyn_[k].data(), nx);
+    dn.noalias() += br * a;
+    if (nr > 0) {
+      dn.template segment<NR>(r0_, nr).noalias() +=
+          At_[ab_[k]].template block<NR, NC>(r0_, c0_, nr, nc) *
+          dxk.template segment<NC>(c0_, nc);
+    }
+    Eigen::Map<VecX> pin(pin_[k].data(), nx);
+    pin = Eigen::Map<const VecX>(p_[k + 1].data(), nx);
+    pin.noalias() += Eigen::Map<const MatXX>(P_[k + 1].data(), nx, nx) * dn;
+    // Back to the original inputs.
+    Eigen::VectorXd& du = du_[k];
+    for (int r = 0; r < nur_; ++r) du(kept_[r]) = a(r);
+    for (int s = 0; s < nel_; ++s) {
+      double v = gu_[k](elim_[s]);
+      for (int e = sv_ptr_[k][s]; e < sv_ptr_[k][s + 1]; ++e) {
+        v += sv_val_[k][e] * dx_[k](sv_idx_[k][e]);
+      }
+      du(elim_[s]) = -v / hv_[k](s);
+    }
+    for (const auto& [i, j] : subs_) du(i) -= dx_[k](j);
   }
 }
 
@@ -980,7 +1256,7 @@ void RiccatiIpmSolver::Impl::FillSolution(const OcpQp& qp,
     if (row.has_lo) (*lo)[row.stage](row.index) = f * ll_[e];
     if (row.has_up) (*up)[row.stage](row.index) = f * lu_[e];
   }
-  sol->objective = OcpQpObjective(qp, sol->x, sol->u);
+  sol->objective = Objective();
 }
 
 OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
@@ -990,7 +1266,8 @@ OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
   nu_ = qp.nu;
   ng_ = qp.ng;
   structure_.warm_started = false;
-  if (!InputFinite(qp)) {
+  qp_ = &qp;
+  if (!InputFinite(qp) || !BuildSparse(qp)) {
     sol.status = QpStatus::kNumericalError;
     have_prev_ = false;
     return sol;
@@ -1142,6 +1419,10 @@ OcpQpSolution RiccatiIpmSolver::Solve(const OcpQp& qp) {
 }
 
 void RiccatiIpmSolver::Reset() { impl_->Reset(); }
+
+void RiccatiIpmSolver::set_fixed_kernels(bool enabled) {
+  impl_->set_fixed_kernels(enabled);
+}
 
 const RiccatiIpmSolver::Structure& RiccatiIpmSolver::last_structure() const {
   return impl_->structure();

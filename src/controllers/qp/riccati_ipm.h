@@ -31,6 +31,9 @@ class RiccatiIpmSolver : public QpSolver {
     int a_rows = 0;  // rows / columns of the non-zero block of A after
     int a_cols = 0;  // substitution
     bool warm_started = false;
+    // nx of the fixed-size Newton kernels used (6: 2 joints, 21: 7
+    // joints), 0 for the dynamic-size ones.
+    int fixed_kernel_nx = 0;
   };
 
   // Throws std::invalid_argument for max_iterations < 1 or a tolerance
@@ -45,6 +48,9 @@ class RiccatiIpmSolver : public QpSolver {
   void Reset() override;
 
   const Structure& last_structure() const;
+  // Fixed-size kernels for the MPC shapes (default on); off forces the
+  // dynamic-size kernels (tests compare the two on the same QP).
+  void set_fixed_kernels(bool enabled);
 
  private:
   class Impl;
