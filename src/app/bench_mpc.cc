@@ -151,6 +151,25 @@ Json BenchProblem(const std::string& label, const std::string& file,
       {"speedup_median", Median(alglib_us) / std::max(1e-9, Median(best_us))}};
 }
 
+// The closed loop as `ortholab run` runs it (logging, health checks).
+Json ClosedLoop(const std::string& file, const BenchMpcOptions& o) {
+  ExperimentSpec spec = LoadExperiment(file);
+  if (o.closed_loop_duration_s > 0) spec.duration_s = o.closed_loop_duration_s;
+  ModelPtr model = LoadExperimentModel(spec);
+  RunOutput out = RunExperiment(spec, model.get());
+  if (out.status != RunStatus::kOk) {
+    throw InputError(spec.file, "",
+                     std::string("closed-loop run ended ") +
+                         RunStatusName(out.status) + ": " + out.message);
+  }
+  return {
+      {"experiment", spec.name},
+      {"steps", out.steps},
+      {"sim_time_s", out.steps * model->opt.timestep},
+      {"wall_time_s", out.wall_time_s},
+      {"realtime_factor", out.steps * model->opt.timestep / out.wall_time_s}};
+}
+
 }  // namespace
 
 int CommandBenchMpc(const BenchMpcOptions& o) {
@@ -161,28 +180,12 @@ int CommandBenchMpc(const BenchMpcOptions& o) {
     throw InputError("", "--alglib-samples", "expected an integer >= 0");
   Json problems = Json::array();
   problems.push_back(BenchProblem("paper (2 joints)", o.experiment, o));
-  if (!o.experiment_all.empty())
+  problems.back()["closed_loop"] = ClosedLoop(o.experiment, o);
+  if (!o.experiment_all.empty()) {
     problems.push_back(BenchProblem("all 7 joints", o.experiment_all, o));
-
-  // The closed loop as `ortholab run` runs it (logging, health checks).
-  ExperimentSpec spec = LoadExperiment(o.experiment);
-  if (o.closed_loop_duration_s > 0) spec.duration_s = o.closed_loop_duration_s;
-  ModelPtr model = LoadExperimentModel(spec);
-  RunOutput out = RunExperiment(spec, model.get());
-  if (out.status != RunStatus::kOk) {
-    throw InputError(spec.file, "",
-                     std::string("closed-loop run ended ") +
-                         RunStatusName(out.status) + ": " + out.message);
+    problems.back()["closed_loop"] = ClosedLoop(o.experiment_all, o);
   }
-  Json j = {{"problems", problems},
-            {"closed_loop",
-             {{"experiment", spec.name},
-              {"steps", out.steps},
-              {"sim_time_s", out.steps * model->opt.timestep},
-              {"wall_time_s", out.wall_time_s},
-              {"realtime_factor",
-               out.steps * model->opt.timestep / out.wall_time_s}}},
-            {"versions", VersionsJson()}};
+  Json j = {{"problems", problems}, {"versions", VersionsJson()}};
   std::printf("%s", DumpJson(j).c_str());
   return kExitOk;
 }
