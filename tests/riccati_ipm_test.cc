@@ -528,6 +528,9 @@ TEST(RiccatiIpmTest, FixedKernelsMatchDynamicKernels) {
       const OcpQpSolution b = dynamic.Solve(qp);
       EXPECT_EQ(fixed.last_structure().fixed_kernel_nx, 3 * m);
       EXPECT_EQ(dynamic.last_structure().fixed_kernel_nx, 0);
+      // The 7-joint kernel skips B's identity rows (tau_prev' = a).
+      EXPECT_EQ(fixed.last_structure().identity_b_rows, m == 7 ? 7 : 0);
+      EXPECT_EQ(dynamic.last_structure().identity_b_rows, 0);
       ASSERT_EQ(a.status, QpStatus::kSolved);
       ASSERT_EQ(b.status, QpStatus::kSolved);
       EXPECT_EQ(a.iterations, b.iterations) << "m=" << m << " seed=" << seed;
@@ -545,6 +548,66 @@ TEST(RiccatiIpmTest, FixedKernelsMatchDynamicKernels) {
         EXPECT_TRUE(c.x[k] == a.x[k]) << "not deterministic, k=" << k;
       }
       EXPECT_EQ(c.objective, a.objective);
+    }
+  }
+}
+
+// B's torque-history rows no longer the identity (an extra coupling of
+// tau_prev_1 into tau_prev_0, the same in A's substituted column so the
+// substitution still holds): the 7-joint fixed kernel must fall back to the
+// full B'P and still agree with the dynamic kernels.
+TEST(RiccatiIpmTest, FixedKernelWithoutIdentityRowsMatchesDynamic) {
+  const int m = 7;
+  OcpQp qp = MakeMpcShapedQp(m, 50, 71u);
+  for (int k = 0; k < qp.N; ++k) {
+    qp.B[k](2 * m, 1) = 0.5;          // row tau_prev_0, column dtau_1
+    qp.A[k](2 * m, 2 * m + 1) = 0.5;  // row tau_prev_0, column tau_prev_1
+  }
+  qp.Validate();
+  RiccatiIpmSolver fixed, dynamic;
+  dynamic.set_fixed_kernels(false);
+  const OcpQpSolution a = fixed.Solve(qp);
+  const OcpQpSolution b = dynamic.Solve(qp);
+  EXPECT_EQ(fixed.last_structure().fixed_kernel_nx, 3 * m);
+  EXPECT_EQ(fixed.last_structure().substituted_states, m);
+  EXPECT_EQ(fixed.last_structure().identity_b_rows, 0);
+  ASSERT_EQ(a.status, QpStatus::kSolved) << QpStatusName(a.status);
+  ASSERT_EQ(b.status, QpStatus::kSolved) << QpStatusName(b.status);
+  ExpectKktSmall(qp, a);
+  EXPECT_LE(MaxDiff(a.x, b.x), 1e-9 * std::max(1.0, MaxAbs(b.x)));
+  EXPECT_LE(MaxDiff(a.u, b.u), 1e-9 * std::max(1.0, MaxAbs(b.u)));
+  EXPECT_LE(std::abs(a.objective - b.objective),
+            1e-12 * std::max(1.0, std::abs(b.objective)));
+}
+
+// Residuals scaled by (1 - alpha) after each step against residuals
+// recomputed from the iterate every iteration: the same iterates up to
+// rounding, so the same iteration counts and answers, cold and warm. The
+// rounding differs more than between the kernels (the scaled residuals are
+// the Newton systems' right-hand sides) and these QPs leave u ill-determined
+// at the 1e-8 tolerance (both paths are ~1 away from a 1e-11 solution, by
+// the same amount to six digits), hence u to 1e-7 relative here.
+TEST(RiccatiIpmTest, ScaledResidualsMatchRecomputedResiduals) {
+  for (int m : {2, 7}) {
+    for (uint64_t seed : {81u, 82u}) {
+      const OcpQp qp = MakeMpcShapedQp(m, 50, seed);
+      RiccatiIpmSolver scaled, exact;
+      exact.set_exact_residuals(true);
+      for (int pass = 0; pass < 2; ++pass) {  // cold, then warm-started
+        const OcpQpSolution a = scaled.Solve(qp);
+        const OcpQpSolution b = exact.Solve(qp);
+        ASSERT_EQ(a.status, QpStatus::kSolved) << "m=" << m;
+        ASSERT_EQ(b.status, QpStatus::kSolved) << "m=" << m;
+        EXPECT_EQ(scaled.last_structure().warm_started, pass == 1);
+        EXPECT_EQ(a.iterations, b.iterations)
+            << "m=" << m << " seed=" << seed << " pass=" << pass;
+        ExpectKktSmall(qp, a);
+        ExpectKktSmall(qp, b);
+        EXPECT_LE(MaxDiff(a.x, b.x), 1e-8 * std::max(1.0, MaxAbs(b.x)));
+        EXPECT_LE(MaxDiff(a.u, b.u), 1e-7 * std::max(1.0, MaxAbs(b.u)));
+        EXPECT_LE(std::abs(a.objective - b.objective),
+                  1e-12 * std::max(1.0, std::abs(b.objective)));
+      }
     }
   }
 }

@@ -6,8 +6,14 @@
 //   lower: a'z - lo - t_l = 0,   upper: up - a'z - t_u = 0.
 // Eliminating the slack and multiplier steps from the Newton system leaves
 // an equality-constrained LQ problem whose Hessian is H + sum w a a' with
-// w = lam_l / t_l + lam_u / t_u; the Riccati sweep solves it. Its dynamics
-// multiplier is the new pi directly.
+// w = lam_l / t_l + lam_u / t_u; the Riccati sweep solves it. Its gradient
+// is the full stationarity residual, so its dynamics multiplier is the step
+// of pi.
+//
+// Residuals are recomputed only at the start and to confirm convergence:
+// after a step of length alpha along the exact Newton direction, the
+// linear ones (dynamics, stationarity, the slacks' rows) are (1 - alpha)
+// times the old ones; only complementarity is recomputed.
 //
 // Newton-system coordinates: with F the substitution (u_i = a_i - x_j), the
 // LQ problem is written in (x, a) where a = u - F x; eliminated inputs are
@@ -16,6 +22,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <utility>
@@ -177,9 +184,11 @@ struct SparseMatrix {
   std::vector<int> scratch;
 };
 
+// Bitwise (memcmp vectorises; -0.0 against 0.0 only loses a sharing).
 bool SameMatrix(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
   return a.rows() == b.rows() && a.cols() == b.cols() &&
-         std::equal(a.data(), a.data() + a.size(), b.data());
+         (a.size() == 0 ||
+          std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0);
 }
 
 }  // namespace
@@ -192,6 +201,7 @@ class RiccatiIpmSolver::Impl {
   void Reset() { have_prev_ = false; }
   const Structure& structure() const { return structure_; }
   void set_fixed_kernels(bool enabled) { fixed_kernels_ = enabled; }
+  void set_exact_residuals(bool enabled) { exact_residuals_ = enabled; }
 
  private:
   bool InputFinite(const OcpQp& qp) const;
@@ -209,7 +219,11 @@ class RiccatiIpmSolver::Impl {
   void WarmStart(const OcpQp& qp);
   void InitSlacks(double floor_t, double floor_lam, bool keep_lam);
   double RowValue(const Row& row) const;
+  // Residuals at the iterate; res_stat_ and rx_, ru_ are the full
+  // stationarity (with the pi terms).
   void ComputeResiduals(const OcpQp& qp);
+  // The residuals after a step of length alpha, from the current ones.
+  void ScaleResiduals(double alpha);
   void ComputeWeights();
   void AssembleStage(int k, double* hd);
   bool FactorAll();
@@ -231,13 +245,17 @@ class RiccatiIpmSolver::Impl {
   QpSolverOptions opt_;
   Structure structure_;
   bool fixed_kernels_ = true;
+  bool exact_residuals_ = false;
   Kernel kernel_ = kKernelDynamic;
 
   int N_ = 0, nx_ = 0, nu_ = 0, ng_ = 0, nur_ = 0, nel_ = 0, nw_ = 0;
   double sigma_ = 1.0;  // objective scale
   std::vector<int> kept_, elim_, kept_pos_, elim_slot_, subs_state_;
   std::vector<std::pair<int, int>> subs_;  // (input i, state j)
+  std::vector<int> input_of_state_;        // j -> i, or -1
   int r0_ = 0, nr_ = 0, c0_ = 0, nc_ = 0;  // non-zero block of At
+  // First of B's nur identity rows (-1: none or unused), see above.
+  int id0_ = -1;
   // Allocated shape, to skip reallocation.
   int alloc_N_ = -1, alloc_nx_ = -1, alloc_nu_ = -1, alloc_nur_ = -1,
       alloc_nel_ = -1, alloc_nr_ = -1, alloc_nc_ = -1;
@@ -268,13 +286,14 @@ class RiccatiIpmSolver::Impl {
   std::vector<double> rpl_, rpu_, w_, rho_;
   double res_stat_ = 0, res_eq_ = 0, res_ineq_ = 0, mu_ = 0, comp_max_ = 0;
   int n_sides_ = 0;
+  bool res_scaled_ = false;  // residuals scaled by ScaleResiduals, not exact
   // Newton system.
   std::vector<Eigen::VectorXd> gx_, gu_, gw_, hv_;
   std::vector<Eigen::MatrixXd> Lk_, P_;  // Lk_: nw x nur, [S'; L] per stage
   Eigen::MatrixXd hk_;                   // the stage Hessian being factored
   std::vector<Eigen::VectorXd> p_, rht_, prd_;  // prd_: P_{k+1} rdyn_k
   // Step.
-  std::vector<Eigen::VectorXd> dx_, du_, da_, pin_;
+  std::vector<Eigen::VectorXd> dx_, du_, da_, pin_;  // pin_: step of pi
   std::vector<double> dtl_, dtu_, dll_, dlu_;
   std::vector<double> rcl_, rcu_;
   // Work.
@@ -389,6 +408,8 @@ void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
       }
     }
   }
+  input_of_state_.assign(nx, -1);
+  for (const auto& [i, j] : subs_) input_of_state_[j] = i;
   nur_ = static_cast<int>(kept_.size());
   nel_ = static_cast<int>(elim_.size());
   nw_ = nx + nur_;
@@ -434,6 +455,22 @@ void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
     c0_ = cmin;
     nc_ = cmax - cmin + 1;
   }
+  // Identity rows of B: with nx = nr + nur, the rows outside A's row box
+  // (A is zero there) are one contiguous block; when that block of every
+  // reduced B is the identity (x_tau' = a), B' P needs only B's other rows.
+  id0_ = -1;
+  if (nr_ > 0 && nur_ > 0 && nr_ + nur_ == nx) {
+    const int i0 = r0_ == 0 ? nr_ : (r0_ == nur_ ? 0 : -1);
+    bool ok = i0 >= 0;
+    for (int a = 0; a < n_ab && ok; ++a) {
+      for (int c = 0; c < nur_ && ok; ++c) {
+        for (int r = 0; r < nur_ && ok; ++r) {
+          ok = Br_[a](i0 + r, c) == (r == c ? 1.0 : 0.0);
+        }
+      }
+    }
+    if (ok) id0_ = i0;
+  }
   structure_.eliminated_inputs = nel_;
   structure_.substituted_states = static_cast<int>(subs_.size());
   structure_.a_rows = nr_;
@@ -444,6 +481,9 @@ void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
     if (nx == 21 && nur_ == 7 && nr_ == 14 && nc_ == 14) kernel_ = kKernel7;
   }
   structure_.fixed_kernel_nx = kernel_ == kKernelDynamic ? 0 : nx;
+  // The identity rows only pay at 7 joints (measured: no gain at 2).
+  if (kernel_ != kKernel7) id0_ = -1;
+  structure_.identity_b_rows = id0_ >= 0 ? nur_ : 0;
 }
 
 void RiccatiIpmSolver::Impl::Allocate() {
@@ -543,17 +583,16 @@ bool RiccatiIpmSolver::Impl::BuildRows(const OcpQp& qp) {
         }
       }
     } else {
-      const auto c = qp.C[k].row(index);
+      const Eigen::MatrixXd& cm = qp.C[k];
       for (int j = 0; j < nx_; ++j) {
-        double cj = c(j);
-        if (k < N_) {
-          for (const auto& [i, js] : subs_) {
-            if (js == j) cj -= qp.D[k](index, i);
-          }
+        const double c = cm(index, j);
+        double cj = c;
+        if (k < N_ && input_of_state_[j] >= 0) {
+          cj -= qp.D[k](index, input_of_state_[j]);
         }
-        if (c(j) != 0.0) {
+        if (c != 0.0) {
           oz_idx_.push_back(j);
-          oz_val_.push_back(scale * c(j));
+          oz_val_.push_back(scale * c);
         }
         if (cj != 0.0) {
           rz_idx_.push_back(j);
@@ -818,19 +857,49 @@ void RiccatiIpmSolver::Impl::ComputeResiduals(const OcpQp& qp) {
     }
   }
   mu_ = n_sides_ > 0 ? comp / n_sides_ : 0.0;
-  // Full stationarity (with the pi terms) for the convergence test.
+  // Full stationarity (with the pi terms): the Newton step's dynamics
+  // multiplier is then the step of pi.
   for (int k = 0; k <= N_; ++k) {
     if (k < N_ && nu_ > 0) {
-      tmpu_ = ru_[k];
-      pool_[sb_[k]].MulTAdd(pi_[k], &tmpu_);
-      res_stat_ = std::max(res_stat_, tmpu_.cwiseAbs().maxCoeff());
+      pool_[sb_[k]].MulTAdd(pi_[k], &ru_[k]);
+      res_stat_ = std::max(res_stat_, ru_[k].cwiseAbs().maxCoeff());
     }
     if (k >= 1) {
-      tmpx_ = rx_[k] - pi_[k - 1];
-      if (k < N_) pool_[sa_[k]].MulTAdd(pi_[k], &tmpx_);
-      res_stat_ = std::max(res_stat_, tmpx_.cwiseAbs().maxCoeff());
+      rx_[k] -= pi_[k - 1];
+      if (k < N_) pool_[sa_[k]].MulTAdd(pi_[k], &rx_[k]);
+      res_stat_ = std::max(res_stat_, rx_[k].cwiseAbs().maxCoeff());
     }
   }
+  res_scaled_ = false;
+}
+
+void RiccatiIpmSolver::Impl::ScaleResiduals(double alpha) {
+  // A step of length alpha along an exact Newton direction leaves (1 -
+  // alpha) of every linear residual (dynamics, stationarity, the slacks'
+  // rows); the maxima scale with them (rounding is monotone).
+  const double f = 1.0 - alpha;
+  for (int k = 0; k <= N_; ++k) {
+    if (k < N_) {
+      rdyn_[k] *= f;
+      ru_[k] *= f;
+    }
+    if (k >= 1) rx_[k] *= f;
+  }
+  for (double& v : rpl_) v *= f;
+  for (double& v : rpu_) v *= f;
+  res_stat_ *= f;
+  res_eq_ *= f;
+  res_ineq_ *= f;
+  // Complementarity is not linear: recomputed.
+  double comp = 0.0;
+  comp_max_ = 0.0;
+  for (size_t e = 0; e < rows_.size(); ++e) {
+    const double cl = ll_[e] * tl_[e], cu = lu_[e] * tu_[e];
+    comp += cl + cu;  // zero for a missing side
+    comp_max_ = std::max({comp_max_, cl, cu});
+  }
+  mu_ = n_sides_ > 0 ? comp / n_sides_ : 0.0;
+  res_scaled_ = true;
 }
 
 void RiccatiIpmSolver::Impl::ComputeWeights() {
@@ -932,9 +1001,22 @@ bool RiccatiIpmSolver::Impl::Sweep() {
     if constexpr (kFixed) {
       // Products in the orientations that vectorise best at these sizes
       // (measured): B'P as dot products, then its transpose P B.
-      btp.noalias() = br.transpose().lazyProduct(p);
-      pb = btp.transpose();
-      rb.noalias() += br.transpose().lazyProduct(pb);
+      if (id0_ >= 0) {
+        // B = [B1; I] (rows of A's block; identity rows, A zero there):
+        // B'P = B1' P[box rows] + P[identity rows], P symmetric.
+        const auto b1 = br.template middleRows<NR>(r0_, nr);
+        btp.noalias() =
+            b1.transpose().lazyProduct(p.template middleRows<NR>(r0_, nr));
+        btp += p.template middleRows<NU>(id0_, nu);
+        pb = btp.transpose();
+        rb.noalias() +=
+            b1.transpose().lazyProduct(pb.template middleRows<NR>(r0_, nr));
+        rb += pb.template middleRows<NU>(id0_, nu);
+      } else {
+        btp.noalias() = br.transpose().lazyProduct(p);
+        pb = btp.transpose();
+        rb.noalias() += br.transpose().lazyProduct(pb);
+      }
       if (nr > 0) {
         Eigen::Map<MatCC, 0, Stride> hc(hd + c0_ * nw + c0_, nc, nc,
                                         Stride(nw));
@@ -943,7 +1025,8 @@ bool RiccatiIpmSolver::Impl::Sweep() {
         if (k > 0) {
           pa.noalias() =
               p.template block<NR, NR>(r0_, r0_, nr, nr).lazyProduct(ac);
-          hc.noalias() += act.lazyProduct(pa);
+          // Only the lower triangle: P_k is mirrored from it below.
+          hc.template triangularView<Eigen::Lower>() += act.lazyProduct(pa);
         }
       }
     } else {
@@ -970,7 +1053,8 @@ bool RiccatiIpmSolver::Impl::Sweep() {
       pk = Eigen::Map<const MatXX, 0, Stride>(hd, nx, nx, Stride(nw));
       if constexpr (kFixed) {
         stc = st;  // contiguous: the product vectorises
-        pk.noalias() -= stc.lazyProduct(stc.transpose());
+        pk.template triangularView<Eigen::Lower>() -=
+            stc.lazyProduct(stc.transpose());
       } else {
         pk.template selfadjointView<Eigen::Lower>().rankUpdate(st, -1.0);
       }
@@ -1302,18 +1386,24 @@ OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
   QpStatus status = QpStatus::kMaxIterations;
   int iter = 0;
   if (!rows_ok) status = QpStatus::kInfeasible;
+  const double tol = opt_.tolerance;
+  // The largest, not the mean, complementarity: one loose bound with a weak
+  // cost (dtau: R = 0.02 against Q = 1e8) would otherwise keep a barrier
+  // force that moves u_0 visibly.
+  auto converged = [&] {
+    return res_stat_ <= tol && res_eq_ <= tol && res_ineq_ <= tol &&
+           comp_max_ <= tol;
+  };
+  if (rows_ok) ComputeResiduals(qp);
   while (rows_ok) {
-    ComputeResiduals(qp);
+    // Scaled residuals that pass are confirmed by exact ones (which the
+    // iteration continues from when they do not pass).
+    if (res_scaled_ && converged()) ComputeResiduals(qp);
     if (!std::isfinite(res_stat_ + res_eq_ + res_ineq_ + mu_)) {
       status = QpStatus::kNumericalError;
       break;
     }
-    const double tol = opt_.tolerance;
-    // The largest, not the mean, complementarity: one loose bound with
-    // a weak cost (dtau: R = 0.02 against Q = 1e8) would otherwise keep a
-    // barrier force that moves u_0 visibly.
-    if (res_stat_ <= tol && res_eq_ <= tol && res_ineq_ <= tol &&
-        comp_max_ <= tol) {
+    if (converged()) {
       status = QpStatus::kSolved;
       break;
     }
@@ -1372,7 +1462,7 @@ OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
     for (int k = 0; k < N_; ++k) {
       x_[k + 1] += alpha * dx_[k + 1];
       u_[k] += alpha * du_[k];
-      pi_[k] += alpha * (pin_[k] - pi_[k]);
+      pi_[k] += alpha * pin_[k];
     }
     for (size_t e = 0; e < rows_.size(); ++e) {
       if (rows_[e].has_lo) {
@@ -1385,6 +1475,11 @@ OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
       }
     }
     ++iter;
+    if (exact_residuals_) {
+      ComputeResiduals(qp);
+    } else {
+      ScaleResiduals(alpha);
+    }
   }
   FillSolution(qp, &sol);
   sol.status = status;
@@ -1422,6 +1517,10 @@ void RiccatiIpmSolver::Reset() { impl_->Reset(); }
 
 void RiccatiIpmSolver::set_fixed_kernels(bool enabled) {
   impl_->set_fixed_kernels(enabled);
+}
+
+void RiccatiIpmSolver::set_exact_residuals(bool enabled) {
+  impl_->set_exact_residuals(enabled);
 }
 
 const RiccatiIpmSolver::Structure& RiccatiIpmSolver::last_structure() const {

@@ -10,7 +10,9 @@
 //  - "substituted" states: a column j of every A equal to a column i of B
 //    (an input integrator such as tau_prev' = tau_prev + dtau). With
 //    u_i = a_i - x_j the column of A vanishes, which shrinks A' P A.
-//  - the bounding box of the non-zero part of the resulting A.
+//  - the bounding box of the non-zero part of the resulting A, and the
+//    rows of the reduced B outside it when they are the identity (the
+//    torque history tau' = a): B' P then skips them.
 // Objective and general rows are scaled internally; everything returned is
 // in the problem's own units.
 #pragma once
@@ -30,6 +32,9 @@ class RiccatiIpmSolver : public QpSolver {
     int substituted_states = 0;
     int a_rows = 0;  // rows / columns of the non-zero block of A after
     int a_cols = 0;  // substitution
+    // Rows of the reduced B that are the identity (A zero there) and that
+    // the sweep skips (7-joint kernel only); 0 when none or unused.
+    int identity_b_rows = 0;
     bool warm_started = false;
     // nx of the fixed-size Newton kernels used (6: 2 joints, 21: 7
     // joints), 0 for the dynamic-size ones.
@@ -51,6 +56,10 @@ class RiccatiIpmSolver : public QpSolver {
   // Fixed-size kernels for the MPC shapes (default on); off forces the
   // dynamic-size kernels (tests compare the two on the same QP).
   void set_fixed_kernels(bool enabled);
+  // Residuals recomputed from the iterate every iteration (default off:
+  // after a step they are scaled by (1 - alpha), recomputed only at the
+  // start and to confirm convergence); tests compare the two.
+  void set_exact_residuals(bool enabled);
 
  private:
   class Impl;
