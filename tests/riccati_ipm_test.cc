@@ -7,14 +7,33 @@
 #include <time.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <iostream>
 #include <limits>
+#include <new>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "controllers/qp/mpc_shaped_qp.h"
+
+// Counts the heap allocations of this test binary (operator new and
+// Eigen both end in malloc) for the allocation test below; every other test
+// only pays an atomic increment. glibc lets the executable interpose malloc.
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+#ifdef __GLIBC__
+#define ORTHOLAB_COUNTS_MALLOC 1
+extern "C" void* __libc_malloc(std::size_t size);
+extern "C" void* malloc(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_malloc(size);
+}
+#endif
 
 namespace ortholab {
 namespace {
@@ -629,6 +648,119 @@ TEST(RiccatiIpmTest, StageThatDiffersIsNotShared) {
     const OcpQpSolution ref = dynamic.Solve(qp);
     ASSERT_EQ(ref.status, QpStatus::kSolved);
     EXPECT_LE(MaxDiff(sol.u, ref.u), 1e-9 * std::max(1.0, MaxAbs(ref.u)));
+  }
+}
+
+void ExpectBitIdentical(const OcpQpSolution& a, const OcpQpSolution& b,
+                        const std::string& what) {
+  ASSERT_EQ(a.status, b.status) << what;
+  EXPECT_EQ(a.iterations, b.iterations) << what;
+  EXPECT_EQ(a.objective, b.objective) << what;
+  auto same = [&](const std::vector<Eigen::VectorXd>& u,
+                  const std::vector<Eigen::VectorXd>& v, const char* name) {
+    ASSERT_EQ(u.size(), v.size()) << what << " " << name;
+    for (size_t k = 0; k < u.size(); ++k) {
+      EXPECT_TRUE(u[k] == v[k]) << what << " " << name << "[" << k << "]";
+    }
+  };
+  same(a.x, b.x, "x");
+  same(a.u, b.u, "u");
+  same(a.pi, b.pi, "pi");
+  same(a.lam_lbx, b.lam_lbx, "lam_lbx");
+  same(a.lam_ubx, b.lam_ubx, "lam_ubx");
+  same(a.lam_lbu, b.lam_lbu, "lam_lbu");
+  same(a.lam_ubu, b.lam_ubu, "lam_ubu");
+  same(a.lam_lg, b.lam_lg, "lam_lg");
+  same(a.lam_ug, b.lam_ug, "lam_ug");
+}
+
+// Work buffers and detected structure kept from the previous solve (same
+// row count, stages shared with the one before) must give exactly what a
+// fresh solver gives, both when the structure is unchanged and when it
+// changes between solves (rows dropped, an eliminated input coupled into
+// the dynamics at one stage, a stage that no longer equals its neighbour).
+TEST(RiccatiIpmTest, ReusedStateMatchesFreshSolverAcrossStructureChanges) {
+  QpSolverOptions cold;
+  cold.warm_start = false;
+  for (int m : {2, 7}) {
+    const OcpQp base = MakeMpcShapedQp(m, 50, 91u);
+    std::vector<OcpQp> qps;
+    qps.push_back(base);
+    OcpQp fewer_rows = base;  // fewer rows: the row count changes
+    for (int k = 5; k < 15; ++k) {
+      fewer_rows.lbx[k].setConstant(-kInf);
+      fewer_rows.ubx[k].setConstant(kInf);
+    }
+    qps.push_back(fewer_rows);
+    OcpQp one_side = base;  // same row count, one side of some rows gone
+    for (int k = 20; k < 30; ++k) one_side.ubu[k].setConstant(kInf);
+    qps.push_back(one_side);
+    // An input with a zero B column (eliminated) entering one stage's B.
+    OcpQp coupled = base;
+    int zero_col = -1;
+    for (int i = 0; i < base.nu && zero_col < 0; ++i) {
+      if (base.B[0].col(i).isZero(0.0)) zero_col = i;
+    }
+    ASSERT_GE(zero_col, 0) << "m=" << m;  // the MPC shape has one
+    coupled.B[17](0, zero_col) = 1e-3;
+    qps.push_back(coupled);
+    OcpQp stage_differs = base;
+    stage_differs.A[33].topLeftCorner(2 * m, 2 * m) *= 1.01;
+    qps.push_back(stage_differs);
+    qps.push_back(base);  // back to the first structure
+
+    RiccatiIpmSolver reused(cold);
+    std::vector<int> eliminated;
+    for (size_t q = 0; q < qps.size(); ++q) {
+      for (int pass = 0; pass < 2; ++pass) {  // changed, then unchanged
+        const OcpQpSolution a = reused.Solve(qps[q]);
+        eliminated.push_back(reused.last_structure().eliminated_inputs);
+        RiccatiIpmSolver fresh(cold);
+        const OcpQpSolution b = fresh.Solve(qps[q]);
+        ASSERT_EQ(a.status, QpStatus::kSolved) << "m=" << m << " qp=" << q;
+        EXPECT_EQ(reused.last_structure().eliminated_inputs,
+                  fresh.last_structure().eliminated_inputs);
+        EXPECT_EQ(reused.last_structure().substituted_states,
+                  fresh.last_structure().substituted_states);
+        EXPECT_EQ(reused.last_structure().fixed_kernel_nx,
+                  fresh.last_structure().fixed_kernel_nx);
+        ExpectBitIdentical(a, b,
+                           "m=" + std::to_string(m) +
+                               " qp=" + std::to_string(q) +
+                               " pass=" + std::to_string(pass));
+        ExpectKktSmall(qps[q], a);
+      }
+    }
+    // The coupled input is no longer eliminated: the change was detected.
+    EXPECT_LT(eliminated[6], eliminated[0]) << "m=" << m;
+    EXPECT_EQ(eliminated.back(), eliminated[0]);
+  }
+}
+
+// A warm solve of a QP with the structure of the previous one allocates
+// only the returned solution: no more than copying that solution does.
+TEST(RiccatiIpmTest, WarmSolveAllocatesOnlyTheSolution) {
+#ifndef ORTHOLAB_COUNTS_MALLOC
+  GTEST_SKIP() << "malloc is counted on glibc only";
+#endif
+  for (int m : {2, 7}) {
+    const OcpQp qp = MakeMpcShapedQp(m, 50, 101u);
+    RiccatiIpmSolver solver;
+    ASSERT_EQ(solver.Solve(qp).status, QpStatus::kSolved);
+    ASSERT_EQ(solver.Solve(qp).status, QpStatus::kSolved);
+    const long before = g_allocations.load();
+    const OcpQpSolution sol = solver.Solve(qp);
+    const long solve_allocations = g_allocations.load() - before;
+    ASSERT_EQ(sol.status, QpStatus::kSolved);
+    EXPECT_TRUE(solver.last_structure().warm_started);
+    const long before_copy = g_allocations.load();
+    const OcpQpSolution copy = sol;
+    const long copy_allocations = g_allocations.load() - before_copy;
+    std::cout << "m=" << m << ": solve " << solve_allocations
+              << " allocations, copy of the solution " << copy_allocations
+              << "\n";
+    EXPECT_LE(solve_allocations, copy_allocations) << "m=" << m;
+    EXPECT_EQ(copy.iterations, sol.iterations);
   }
 }
 

@@ -55,6 +55,7 @@ struct Row {
   double scale = 1.0;            // row normalisation: scaled row = scale * row
   int elim_slot = -1;            // box on an eliminated input: its slot
   int oz_begin = 0, oz_end = 0;  // coefficients over z = [x; u]
+  int oz_mid = 0;                // general rows: the first over u
   int rz_begin = 0, rz_end = 0;  // coefficients over w = [x; a_kept]
 };
 
@@ -218,12 +219,52 @@ class RiccatiIpmSolver::Impl {
   void ColdStart(const OcpQp& qp);
   void WarmStart(const OcpQp& qp);
   void InitSlacks(double floor_t, double floor_lam, bool keep_lam);
-  double RowValue(const Row& row) const;
+  double RowValue(const Row& row) const {
+    return RowDot(row, x_[row.stage], row.stage < N_ ? u_[row.stage] : tmpu_);
+  }
+  // a'(x, u) of a row; box rows (one unit coefficient) without the loop.
+  double RowDot(const Row& row, const Eigen::VectorXd& x,
+                const Eigen::VectorXd& u) const {
+    if (row.kind == kBoxX) return x(row.index);
+    if (row.kind == kBoxU) return u(row.index);
+    // The x coefficients, then the u ones (no branch per coefficient).
+    double y = 0.0;
+    for (int e = row.oz_begin; e < row.oz_mid; ++e) {
+      y += oz_val_[e] * x(oz_idx_[e]);
+    }
+    for (int e = row.oz_mid; e < row.oz_end; ++e) {
+      y += oz_val_[e] * u(oz_idx_[e] - nx_);
+    }
+    return y;
+  }
+  // (gx_k, gu_k) += v a (the x part only for k >= 1).
+  void RowScatter(const Row& row, double v, Eigen::VectorXd* gx,
+                  Eigen::VectorXd* gu) const {
+    const int k = row.stage;
+    if (row.kind == kBoxX) {
+      (*gx)(row.index) += v;  // k >= 1 for state boxes
+      return;
+    }
+    if (row.kind == kBoxU) {
+      (*gu)(row.index) += v;
+      return;
+    }
+    if (k >= 1) {
+      for (int j = row.oz_begin; j < row.oz_mid; ++j) {
+        (*gx)(oz_idx_[j]) += v * oz_val_[j];
+      }
+    }
+    for (int j = row.oz_mid; j < row.oz_end; ++j) {
+      (*gu)(oz_idx_[j] - nx_) += v * oz_val_[j];
+    }
+  }
   // Residuals at the iterate; res_stat_ and rx_, ru_ are the full
   // stationarity (with the pi terms).
   void ComputeResiduals(const OcpQp& qp);
-  // The residuals after a step of length alpha, from the current ones.
-  void ScaleResiduals(double alpha);
+  // The step of length alpha; with scale, the residuals after it from the
+  // current ones, in the same passes.
+  void TakeStep(double alpha, bool scale);
+  // Barrier weights and the predictor's complementarity targets.
   void ComputeWeights();
   void AssembleStage(int k, double* hd);
   bool FactorAll();
@@ -236,9 +277,10 @@ class RiccatiIpmSolver::Impl {
   void SolveVectorT();
   template <int NX, int NU, int NR, int NC>
   void ForwardT();
-  void ForwardAndRowSteps(const std::vector<double>& rc_l,
-                          const std::vector<double>& rc_u);
-  double MaxStep() const;
+  // The forward pass, then the slack and multiplier steps of each row and,
+  // in the same pass, the longest step to the boundary (uncapped).
+  double ForwardAndRowSteps(const std::vector<double>& rc_l,
+                            const std::vector<double>& rc_u);
   bool CertifiedInfeasible(const OcpQp& qp);
   void FillSolution(const OcpQp& qp, OcpQpSolution* sol) const;
 
@@ -285,8 +327,9 @@ class RiccatiIpmSolver::Impl {
   std::vector<Eigen::VectorXd> rx_, ru_, rdyn_;
   std::vector<double> rpl_, rpu_, w_, rho_;
   double res_stat_ = 0, res_eq_ = 0, res_ineq_ = 0, mu_ = 0, comp_max_ = 0;
+  double lam_max_ = 0;  // the largest multiplier, with the residuals
   int n_sides_ = 0;
-  bool res_scaled_ = false;  // residuals scaled by ScaleResiduals, not exact
+  bool res_scaled_ = false;  // residuals scaled by TakeStep, not exact
   // Newton system.
   std::vector<Eigen::VectorXd> gx_, gu_, gw_, hv_;
   std::vector<Eigen::MatrixXd> Lk_, P_;  // Lk_: nw x nur, [S'; L] per stage
@@ -298,11 +341,13 @@ class RiccatiIpmSolver::Impl {
   std::vector<double> rcl_, rcu_;
   // Work.
   Eigen::VectorXd tmpx_, tmpu_;
+  Eigen::MatrixXd qt_, st_;  // BuildBaseHessians' work
 
   std::vector<SparseMatrix> pool_;
   int pool_used_ = 0;
   // Per stage: index into pool_ of A, B, Q, R, S (R, S, A, B: k < N).
   std::vector<int> sa_, sb_, sq_, sr_, ss_;
+  std::vector<char> skip_bd_, skip_ab_;  // DetectStructure's work
   const OcpQp* qp_ = nullptr;
 
   bool have_prev_ = false;
@@ -373,9 +418,27 @@ void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
   kept_.clear();
   kept_pos_.assign(nu, -1);
   elim_slot_.assign(nu, -1);
+  // A stage whose B, R (and D) are bitwise those of the stage before (the
+  // shared compressed copies say so for B and R) gives the same answer.
+  auto same_bd = [&](int k) {
+    return k > 0 && sb_[k] == sb_[k - 1] && sr_[k] == sr_[k - 1] &&
+           (qp.ng == 0 || SameMatrix(qp.D[k], qp.D[k - 1]));
+  };
+  auto same_ab = [&](int k) {
+    return k > 0 && sa_[k] == sa_[k - 1] && sb_[k] == sb_[k - 1];
+  };
+  std::vector<char>& skip_bd = skip_bd_;
+  std::vector<char>& skip_ab = skip_ab_;
+  skip_bd.resize(N);
+  skip_ab.resize(N);
+  for (int k = 0; k < N; ++k) {
+    skip_bd[k] = same_bd(k);
+    skip_ab[k] = same_ab(k);
+  }
   for (int i = 0; i < nu; ++i) {
     bool ok = true;
     for (int k = 0; k < N && ok; ++k) {
+      if (skip_bd[k]) continue;
       ok = IsZeroColumn(qp.B[k], i) && qp.R[k](i, i) > 0.0 &&
            (qp.ng == 0 || IsZeroColumn(qp.D[k], i));
       for (int j = 0; j < nu && ok; ++j) {
@@ -398,6 +461,7 @@ void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
       if (subs_state_[i] >= 0) continue;
       bool ok = true, nonzero = false;
       for (int k = 0; k < N && ok; ++k) {
+        if (skip_ab[k]) continue;
         ok = ColumnsEqual(qp.A[k], j, qp.B[k], i);
         nonzero = nonzero || !IsZeroColumn(qp.A[k], j);
       }
@@ -599,6 +663,7 @@ bool RiccatiIpmSolver::Impl::BuildRows(const OcpQp& qp) {
           rz_val_.push_back(scale * cj);
         }
       }
+      row.oz_mid = static_cast<int>(oz_idx_.size());
       if (k < N_) {
         for (int i = 0; i < nu_; ++i) {
           const double d = qp.D[k](index, i);
@@ -648,9 +713,11 @@ bool RiccatiIpmSolver::Impl::BuildRows(const OcpQp& qp) {
   }
   row_begin_[N_ + 1] = static_cast<int>(rows_.size());
   const size_t n = rows_.size();
+  // Zeroed only when the row count changes: the entries of a missing side
+  // are never read, every other one is written before it is read.
   for (auto* v : {&tl_, &tu_, &ll_, &lu_, &rpl_, &rpu_, &w_, &rho_, &dtl_,
                   &dtu_, &dll_, &dlu_, &rcl_, &rcu_}) {
-    v->assign(n, 0.0);
+    if (v->size() != n) v->assign(n, 0.0);
   }
   n_sides_ = 0;
   for (const Row& row : rows_) n_sides_ += row.has_lo + row.has_up;
@@ -658,7 +725,10 @@ bool RiccatiIpmSolver::Impl::BuildRows(const OcpQp& qp) {
 }
 
 void RiccatiIpmSolver::Impl::BuildBaseHessians(const OcpQp& qp) {
-  Eigen::MatrixXd qt(nx_, nx_), st(nu_, nx_);
+  Eigen::MatrixXd& qt = qt_;
+  Eigen::MatrixXd& st = st_;
+  qt.resize(nx_, nx_);
+  st.resize(nu_, nx_);
   h0_.assign(N_ + 1, 0);
   int n_h0 = 0;
   for (int k = 0; k <= N_; ++k) {
@@ -708,16 +778,6 @@ void RiccatiIpmSolver::Impl::BuildBaseHessians(const OcpQp& qp) {
       sv_ptr_[k].push_back(static_cast<int>(sv_idx_[k].size()));
     }
   }
-}
-
-double RiccatiIpmSolver::Impl::RowValue(const Row& row) const {
-  const Eigen::VectorXd& x = x_[row.stage];
-  double y = 0.0;
-  for (int e = row.oz_begin; e < row.oz_end; ++e) {
-    const int i = oz_idx_[e];
-    y += oz_val_[e] * (i < nx_ ? x(i) : u_[row.stage](i - nx_));
-  }
-  return y;
 }
 
 void RiccatiIpmSolver::Impl::InitSlacks(double floor_t, double floor_lam,
@@ -826,12 +886,13 @@ void RiccatiIpmSolver::Impl::ComputeResiduals(const OcpQp& qp) {
       rx *= sigma_;
     }
   }
-  double comp = 0.0;
+  double comp = 0.0, lam_max = 0.0;
   comp_max_ = 0.0;
   for (size_t e = 0; e < rows_.size(); ++e) {
     const Row& row = rows_[e];
     const double y = RowValue(row);
     double net = 0.0;
+    lam_max = std::max({lam_max, ll_[e], lu_[e]});
     if (row.has_lo) {
       rpl_[e] = y - row.lo - tl_[e];
       res_ineq_ = std::max(res_ineq_, std::abs(rpl_[e]));
@@ -847,15 +908,9 @@ void RiccatiIpmSolver::Impl::ComputeResiduals(const OcpQp& qp) {
       net += lu_[e];
     }
     const int k = row.stage;
-    for (int j = row.oz_begin; j < row.oz_end; ++j) {
-      const int i = oz_idx_[j];
-      if (i < nx_) {
-        if (k >= 1) rx_[k](i) += net * oz_val_[j];
-      } else {
-        ru_[k](i - nx_) += net * oz_val_[j];
-      }
-    }
+    RowScatter(row, net, &rx_[k], k < N_ ? &ru_[k] : &tmpu_);
   }
+  lam_max_ = lam_max;
   mu_ = n_sides_ > 0 ? comp / n_sides_ : 0.0;
   // Full stationarity (with the pi terms): the Newton step's dynamics
   // multiplier is then the step of pi.
@@ -873,31 +928,57 @@ void RiccatiIpmSolver::Impl::ComputeResiduals(const OcpQp& qp) {
   res_scaled_ = false;
 }
 
-void RiccatiIpmSolver::Impl::ScaleResiduals(double alpha) {
-  // A step of length alpha along an exact Newton direction leaves (1 -
-  // alpha) of every linear residual (dynamics, stationarity, the slacks'
-  // rows); the maxima scale with them (rounding is monotone).
+void RiccatiIpmSolver::Impl::TakeStep(double alpha, bool scale) {
+  // With scale: a step of length alpha along an exact Newton direction
+  // leaves (1 - alpha) of every linear residual (dynamics, stationarity, the
+  // slacks' rows); the maxima scale with them (rounding is monotone).
   const double f = 1.0 - alpha;
-  for (int k = 0; k <= N_; ++k) {
-    if (k < N_) {
+  for (int k = 0; k < N_; ++k) {
+    x_[k + 1] += alpha * dx_[k + 1];
+    u_[k] += alpha * du_[k];
+    pi_[k] += alpha * pin_[k];
+    if (scale) {
       rdyn_[k] *= f;
       ru_[k] *= f;
+      rx_[k + 1] *= f;
     }
-    if (k >= 1) rx_[k] *= f;
   }
-  for (double& v : rpl_) v *= f;
-  for (double& v : rpu_) v *= f;
+  if (!scale) {
+    for (size_t e = 0; e < rows_.size(); ++e) {
+      if (rows_[e].has_lo) {
+        tl_[e] += alpha * dtl_[e];
+        ll_[e] += alpha * dll_[e];
+      }
+      if (rows_[e].has_up) {
+        tu_[e] += alpha * dtu_[e];
+        lu_[e] += alpha * dlu_[e];
+      }
+    }
+    return;
+  }
   res_stat_ *= f;
   res_eq_ *= f;
   res_ineq_ *= f;
   // Complementarity is not linear: recomputed.
-  double comp = 0.0;
+  double comp = 0.0, lam_max = 0.0;
   comp_max_ = 0.0;
   for (size_t e = 0; e < rows_.size(); ++e) {
+    if (rows_[e].has_lo) {
+      tl_[e] += alpha * dtl_[e];
+      ll_[e] += alpha * dll_[e];
+    }
+    if (rows_[e].has_up) {
+      tu_[e] += alpha * dtu_[e];
+      lu_[e] += alpha * dlu_[e];
+    }
+    rpl_[e] *= f;
+    rpu_[e] *= f;
     const double cl = ll_[e] * tl_[e], cu = lu_[e] * tu_[e];
     comp += cl + cu;  // zero for a missing side
     comp_max_ = std::max({comp_max_, cl, cu});
+    lam_max = std::max({lam_max, ll_[e], lu_[e]});
   }
+  lam_max_ = lam_max;
   mu_ = n_sides_ > 0 ? comp / n_sides_ : 0.0;
   res_scaled_ = true;
 }
@@ -908,15 +989,31 @@ void RiccatiIpmSolver::Impl::ComputeWeights() {
     if (rows_[e].has_lo) w += ll_[e] / tl_[e];
     if (rows_[e].has_up) w += lu_[e] / tu_[e];
     w_[e] = w;
+    rcl_[e] = ll_[e] * tl_[e];
+    rcu_[e] = lu_[e] * tu_[e];
   }
 }
 
 void RiccatiIpmSolver::Impl::AssembleStage(int k, double* hd) {
   // Stage Hessian in (x, a_kept): base + barrier + Schur complement of the
   // eliminated inputs, into the nw x nw column-major buffer hd.
-  const int nw = nw_;
-  Eigen::Map<Eigen::MatrixXd> h(hd, nw, nw);
-  h = H0_[h0_[k]];
+  const int nw = nw_, nx = nx_;
+  const double* h0 = H0_[h0_[k]].data();
+  if (k == N_) {
+    Eigen::Map<Eigen::MatrixXd>(hd, nw, nw) = H0_[h0_[k]];
+  } else {
+    // Only what the sweep reads: the lower triangles of the x and the a
+    // blocks and the x rows of the a columns (the S~ rows below the x block
+    // and the upper triangles are never read, and the terms added to them
+    // below are harmless).
+    for (int j = 0; j < nx; ++j) {
+      std::memcpy(hd + j * nw + j, h0 + j * nw + j, sizeof(double) * (nx - j));
+    }
+    for (int j = nx; j < nw; ++j) {
+      std::memcpy(hd + j * nw, h0 + j * nw, sizeof(double) * nx);
+      std::memcpy(hd + j * nw + j, h0 + j * nw + j, sizeof(double) * (nw - j));
+    }
+  }
   if (k < N_) hv_[k] = hv0_[k];
   for (int e = row_begin_[k]; e < row_begin_[k + 1]; ++e) {
     const Row& row = rows_[e];
@@ -1080,14 +1177,7 @@ void RiccatiIpmSolver::Impl::ComputeGradient(const std::vector<double>& rc_l,
     if (row.has_up) rho -= (rc_u[e] + lu_[e] * rpu_[e]) / tu_[e];
     rho_[e] = rho;
     const int k = row.stage;
-    for (int j = row.oz_begin; j < row.oz_end; ++j) {
-      const int i = oz_idx_[j];
-      if (i < nx_) {
-        if (k >= 1) gx_[k](i) += rho * oz_val_[j];
-      } else {
-        gu_[k](i - nx_) += rho * oz_val_[j];
-      }
-    }
+    RowScatter(row, rho, &gx_[k], k < N_ ? &gu_[k] : &tmpu_);
   }
   for (int k = 0; k <= N_; ++k) {
     Eigen::VectorXd& g = gw_[k];
@@ -1160,7 +1250,7 @@ void RiccatiIpmSolver::Impl::SolveVectorT() {
   }
 }
 
-void RiccatiIpmSolver::Impl::ForwardAndRowSteps(
+double RiccatiIpmSolver::Impl::ForwardAndRowSteps(
     const std::vector<double>& rc_l, const std::vector<double>& rc_u) {
   switch (kernel_) {
     case kKernel2:
@@ -1173,23 +1263,32 @@ void RiccatiIpmSolver::Impl::ForwardAndRowSteps(
       ForwardT<Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic,
                Eigen::Dynamic>();
   }
+  double alpha = kInf;  // uncapped, so that tau * alpha may still reach 1
+  auto limit = [&alpha](double v, double dv) {
+    if (dv < 0.0) alpha = std::min(alpha, -v / dv);
+  };
   for (size_t e = 0; e < rows_.size(); ++e) {
     const Row& row = rows_[e];
     const int k = row.stage;
-    double dy = 0.0;
-    for (int j = row.oz_begin; j < row.oz_end; ++j) {
-      const int i = oz_idx_[j];
-      dy += oz_val_[j] * (i < nx_ ? dx_[k](i) : du_[k](i - nx_));
-    }
+    const double dy = RowDot(row, dx_[k], k < N_ ? du_[k] : tmpu_);
     if (row.has_lo) {
-      dtl_[e] = dy + rpl_[e];
-      dll_[e] = -(rc_l[e] + ll_[e] * dtl_[e]) / tl_[e];
+      const double dt = dy + rpl_[e];
+      const double dl = -(rc_l[e] + ll_[e] * dt) / tl_[e];
+      dtl_[e] = dt;
+      dll_[e] = dl;
+      limit(tl_[e], dt);
+      limit(ll_[e], dl);
     }
     if (row.has_up) {
-      dtu_[e] = -dy + rpu_[e];
-      dlu_[e] = -(rc_u[e] + lu_[e] * dtu_[e]) / tu_[e];
+      const double dt = -dy + rpu_[e];
+      const double dl = -(rc_u[e] + lu_[e] * dt) / tu_[e];
+      dtu_[e] = dt;
+      dlu_[e] = dl;
+      limit(tu_[e], dt);
+      limit(lu_[e], dl);
     }
   }
+  return alpha;
 }
 
 template <int NX, int NU, int NR, int NC>
@@ -1241,24 +1340,6 @@ void RiccatiIpmSolver::Impl::ForwardT() {
     }
     for (const auto& [i, j] : subs_) du(i) -= dx_[k](j);
   }
-}
-
-double RiccatiIpmSolver::Impl::MaxStep() const {
-  double alpha = kInf;  // uncapped, so that tau * alpha may still reach 1
-  auto limit = [&alpha](double v, double dv) {
-    if (dv < 0.0) alpha = std::min(alpha, -v / dv);
-  };
-  for (size_t e = 0; e < rows_.size(); ++e) {
-    if (rows_[e].has_lo) {
-      limit(tl_[e], dtl_[e]);
-      limit(ll_[e], dll_[e]);
-    }
-    if (rows_[e].has_up) {
-      limit(tu_[e], dtu_[e]);
-      limit(lu_[e], dlu_[e]);
-    }
-  }
-  return alpha;
 }
 
 // A Farkas certificate from the (normalised) multipliers: G'pi + J'(lu - ll)
@@ -1407,12 +1488,8 @@ OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
       status = QpStatus::kSolved;
       break;
     }
-    double lam_max = 0.0;
-    for (size_t e = 0; e < rows_.size(); ++e) {
-      lam_max = std::max({lam_max, ll_[e], lu_[e]});
-    }
     if (iter >= opt_.max_iterations ||
-        (lam_max > kLargeMultiplier && res_ineq_ > tol)) {
+        (lam_max_ > kLargeMultiplier && res_ineq_ > tol)) {
       if (CertifiedInfeasible(qp)) {
         status = QpStatus::kInfeasible;
         break;
@@ -1425,14 +1502,10 @@ OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
       status = QpStatus::kNumericalError;
       break;
     }
-    for (size_t e = 0; e < rows_.size(); ++e) {
-      rcl_[e] = ll_[e] * tl_[e];
-      rcu_[e] = lu_[e] * tu_[e];
-    }
     ComputeGradient(rcl_, rcu_);
     SolveVector();
-    ForwardAndRowSteps(rcl_, rcu_);
-    const double alpha_aff = std::min(1.0, MaxStep());
+    double max_step = ForwardAndRowSteps(rcl_, rcu_);
+    const double alpha_aff = std::min(1.0, max_step);
     // Centering from the predicted complementarity, then the corrector
     // with the second-order term dlam_aff * dt_aff.
     double mu_aff = 0.0;
@@ -1456,30 +1529,12 @@ OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
       }
       ComputeGradient(rcl_, rcu_);
       SolveVector();
-      ForwardAndRowSteps(rcl_, rcu_);
+      max_step = ForwardAndRowSteps(rcl_, rcu_);
     }
-    const double alpha = std::min(1.0, kStepToBoundary * MaxStep());
-    for (int k = 0; k < N_; ++k) {
-      x_[k + 1] += alpha * dx_[k + 1];
-      u_[k] += alpha * du_[k];
-      pi_[k] += alpha * pin_[k];
-    }
-    for (size_t e = 0; e < rows_.size(); ++e) {
-      if (rows_[e].has_lo) {
-        tl_[e] += alpha * dtl_[e];
-        ll_[e] += alpha * dll_[e];
-      }
-      if (rows_[e].has_up) {
-        tu_[e] += alpha * dtu_[e];
-        lu_[e] += alpha * dlu_[e];
-      }
-    }
+    const double alpha = std::min(1.0, kStepToBoundary * max_step);
+    TakeStep(alpha, !exact_residuals_);
     ++iter;
-    if (exact_residuals_) {
-      ComputeResiduals(qp);
-    } else {
-      ScaleResiduals(alpha);
-    }
+    if (exact_residuals_) ComputeResiduals(qp);
   }
   FillSolution(qp, &sol);
   sol.status = status;
