@@ -766,3 +766,63 @@ TEST(RiccatiIpmTest, WarmSolveAllocatesOnlyTheSolution) {
 
 }  // namespace
 }  // namespace ortholab
+
+namespace ortholab {
+namespace {
+
+// A soft constraint's slack carries a penalty far above the tracking
+// weights (the MPC's L2 weight is 1e12 against 1e8); an unused slack of
+// that weight must not change how well the rest of the QP is solved.
+TEST(RiccatiIpmTest, HeavySlackPenaltyKeepsTheTrackingAccuracy) {
+  for (int m : {2, 7}) {
+    const OcpQp qp = MakeMpcShapedQp(m, 50, 11u);
+    OcpQp soft = qp;
+    soft.nu = qp.nu + 1;
+    for (int k = 0; k <= qp.N; ++k) {
+      soft.R[k] = Eigen::MatrixXd::Zero(soft.nu, soft.nu);
+      soft.R[k].topLeftCorner(qp.nu, qp.nu) = qp.R[k];
+      soft.R[k](qp.nu, qp.nu) = 1e12;
+      soft.S[k] = Eigen::MatrixXd::Zero(soft.nu, qp.nx);
+      soft.S[k].topRows(qp.nu) = qp.S[k];
+      soft.r[k] = Eigen::VectorXd::Zero(soft.nu);
+      soft.r[k].head(qp.nu) = qp.r[k];
+      soft.r[k](qp.nu) = 1e9;  // exact L1 penalty on a slack >= 0
+      soft.lbu[k] = Eigen::VectorXd::Zero(soft.nu);
+      soft.ubu[k] = Eigen::VectorXd::Constant(
+          soft.nu, std::numeric_limits<double>::infinity());
+      soft.lbu[k].head(qp.nu) = qp.lbu[k];
+      soft.ubu[k].head(qp.nu) = qp.ubu[k];
+      if (qp.ng > 0) {
+        soft.D[k] = Eigen::MatrixXd::Zero(qp.ng, soft.nu);
+        soft.D[k].leftCols(qp.nu) = qp.D[k];
+      }
+      if (k < qp.N) {
+        soft.B[k] = Eigen::MatrixXd::Zero(qp.nx, soft.nu);
+        soft.B[k].leftCols(qp.nu) = qp.B[k];
+      }
+    }
+    soft.Validate();
+    RiccatiIpmSolver plain_solver, soft_solver;
+    const OcpQpSolution plain = plain_solver.Solve(qp);
+    const OcpQpSolution with_slack = soft_solver.Solve(soft);
+    ASSERT_EQ(plain.status, QpStatus::kSolved);
+    ASSERT_EQ(with_slack.status, QpStatus::kSolved);
+    double slack = 0.0;
+    for (int k = 0; k < qp.N; ++k) {
+      slack = std::max(slack, with_slack.u[k](qp.nu));
+    }
+    // The slack stays at zero and the optimum is the same. (x and u are
+    // compared through the objective: with torque weights 0.02 against state
+    // weights 1e8 the cost is nearly flat along some directions, so two
+    // correct solves differ there.) Measured: 1.4e-9 and 9.8e-9 relative;
+    // with the objective scaled by the slack's weight instead, 5.6e-4 and
+    // 1.2e-4 with slacks of order 1e-3.
+    EXPECT_LT(slack, 1e-6) << "m=" << m;
+    EXPECT_LT(std::fabs(with_slack.objective - plain.objective),
+              1e-7 * std::max(1.0, std::fabs(plain.objective)))
+        << "m=" << m;
+  }
+}
+
+}  // namespace
+}  // namespace ortholab

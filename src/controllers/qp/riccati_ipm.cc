@@ -1437,15 +1437,20 @@ OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
     have_prev_ = false;
     return sol;
   }
-  // Objective scale: the largest Hessian diagonal becomes 1.
-  double hmax = 0.0;
+  // Objective scale: the largest state weight becomes 1 (the largest input
+  // weight when no state is weighted). Not the largest input weight: a
+  // soft constraint's slack penalty (1e12 in the MPC) would then shrink the
+  // tracking terms so far that the tolerance no longer resolves them (the
+  // closed loop chattered against an active output bound).
+  double qmax = 0.0, rmax = 0.0;
   for (int k = 0; k <= N_; ++k) {
     if (nx_ > 0)
-      hmax = std::max(hmax, qp.Q[k].diagonal().cwiseAbs().maxCoeff());
+      qmax = std::max(qmax, qp.Q[k].diagonal().cwiseAbs().maxCoeff());
     if (k < N_ && nu_ > 0) {
-      hmax = std::max(hmax, qp.R[k].diagonal().cwiseAbs().maxCoeff());
+      rmax = std::max(rmax, qp.R[k].diagonal().cwiseAbs().maxCoeff());
     }
   }
+  const double hmax = qmax > 0.0 ? qmax : rmax;
   sigma_ = hmax > 0.0 ? 1.0 / hmax : 1.0;
 
   DetectStructure(qp);
