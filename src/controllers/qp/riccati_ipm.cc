@@ -46,6 +46,31 @@ enum RowKind { kBoxX = 0, kBoxU = 1, kGeneral = 2 };
 // (nx, kept inputs, rows and columns of A's block) of 2 and 7 joints.
 enum Kernel { kKernelDynamic = 0, kKernel2 = 1, kKernel7 = 2 };
 
+template <int NX, int NU, int NR, int NC>
+struct KernelShape {
+  static constexpr int kNx = NX, kNu = NU, kNr = NR, kNc = NC;
+  static bool Matches(int nx, int nu, int nr, int nc) {
+    return nx == NX && nu == NU && nr == NR && nc == NC;
+  }
+};
+using Shape2 = KernelShape<6, 2, 4, 4>;
+using Shape7 = KernelShape<21, 7, 14, 14>;
+using ShapeDynamic =
+    KernelShape<Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic>;
+
+// Calls f(shape) with the sizes of kernel k: one switch for every kernel.
+template <class F>
+decltype(auto) WithKernel(Kernel k, F&& f) {
+  switch (k) {
+    case kKernel2:
+      return f(Shape2{});
+    case kKernel7:
+      return f(Shape7{});
+    default:
+      return f(ShapeDynamic{});
+  }
+}
+
 struct Row {
   int stage = 0;
   int kind = kBoxX;
@@ -541,8 +566,8 @@ void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
   structure_.a_cols = nc_;
   kernel_ = kKernelDynamic;
   if (fixed_kernels_) {
-    if (nx == 6 && nur_ == 2 && nr_ == 4 && nc_ == 4) kernel_ = kKernel2;
-    if (nx == 21 && nur_ == 7 && nr_ == 14 && nc_ == 14) kernel_ = kKernel7;
+    if (Shape2::Matches(nx, nur_, nr_, nc_)) kernel_ = kKernel2;
+    if (Shape7::Matches(nx, nur_, nr_, nc_)) kernel_ = kKernel7;
   }
   structure_.fixed_kernel_nx = kernel_ == kKernelDynamic ? 0 : nx;
   // The identity rows only pay at 7 joints (measured: no gain at 2).
@@ -1048,15 +1073,10 @@ bool RiccatiIpmSolver::Impl::FactorAll() {
   // shapes (2 and 7 joints), the dynamic-size one otherwise.
   AssembleStage(N_, hk_.data());
   P_[N_] = hk_.topLeftCorner(nx_, nx_);
-  switch (kernel_) {
-    case kKernel2:
-      return Sweep<6, 2, 4, 4>();
-    case kKernel7:
-      return Sweep<21, 7, 14, 14>();
-    default:
-      return Sweep<Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic,
-                   Eigen::Dynamic>();
-  }
+  return WithKernel(kernel_, [this](auto s) {
+    using S = decltype(s);
+    return this->template Sweep<S::kNx, S::kNu, S::kNr, S::kNc>();
+  });
 }
 
 // One template for the fixed-size kernels and the dynamic one (Eigen's
@@ -1199,15 +1219,10 @@ void RiccatiIpmSolver::Impl::ComputeGradient(const std::vector<double>& rc_l,
 }
 
 void RiccatiIpmSolver::Impl::SolveVector() {
-  switch (kernel_) {
-    case kKernel2:
-      return SolveVectorT<6, 2, 4, 4>();
-    case kKernel7:
-      return SolveVectorT<21, 7, 14, 14>();
-    default:
-      return SolveVectorT<Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic,
-                          Eigen::Dynamic>();
-  }
+  WithKernel(kernel_, [this](auto s) {
+    using S = decltype(s);
+    this->template SolveVectorT<S::kNx, S::kNu, S::kNr, S::kNc>();
+  });
 }
 
 template <int NX, int NU, int NR, int NC>
@@ -1252,17 +1267,10 @@ void RiccatiIpmSolver::Impl::SolveVectorT() {
 
 double RiccatiIpmSolver::Impl::ForwardAndRowSteps(
     const std::vector<double>& rc_l, const std::vector<double>& rc_u) {
-  switch (kernel_) {
-    case kKernel2:
-      ForwardT<6, 2, 4, 4>();
-      break;
-    case kKernel7:
-      ForwardT<21, 7, 14, 14>();
-      break;
-    default:
-      ForwardT<Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic,
-               Eigen::Dynamic>();
-  }
+  WithKernel(kernel_, [this](auto s) {
+    using S = decltype(s);
+    this->template ForwardT<S::kNx, S::kNu, S::kNr, S::kNc>();
+  });
   double alpha = kInf;  // uncapped, so that tau * alpha may still reach 1
   auto limit = [&alpha](double v, double dv) {
     if (dv < 0.0) alpha = std::min(alpha, -v / dv);
