@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 
 #include "controllers/registry.h"
 #include "core/error.h"
@@ -92,6 +93,30 @@ TEST_F(MpcLoopTest, TracksWithinItsTorqueAndRateLimits) {
   // Every QP converged (a failure would have ended the run).
   const std::vector<double>& it = Column(out, "mpc.qp_iterations");
   EXPECT_GT(*std::min_element(it.begin(), it.end()), 0.0);
+}
+
+// Along a smooth reference the last answer, shifted, is nearly optimal:
+// the close warm start keeps its small multipliers and needs fewer
+// iterations than the conservative floors, for the same tracking.
+TEST_F(MpcLoopTest, CloseWarmStartNeedsFewerIterations) {
+  Json close = Controller(), cons = Controller();
+  cons["qp_close_warm_start"] = false;
+  RunOutput a = Run(close, 3.0), b = Run(cons, 3.0);
+  ASSERT_EQ(a.status, RunStatus::kOk) << a.message;
+  ASSERT_EQ(b.status, RunStatus::kOk) << b.message;
+  auto mean = [&](const RunOutput& r) {
+    const std::vector<double>& it = Column(r, "mpc.qp_iterations");
+    double s = 0;
+    for (double v : it) s += v;
+    return s / it.size();
+  };
+  const double ma = mean(a), mb = mean(b);
+  std::cout << "mean QP iterations: close " << ma << ", conservative " << mb
+            << "\n";
+  EXPECT_LT(ma, 0.75 * mb);
+  EXPECT_LT(a.metrics["max_error_rad"].get<double>(), 2e-3);
+  EXPECT_NEAR(a.metrics["max_error_rad"].get<double>(),
+              b.metrics["max_error_rad"].get<double>(), 2e-4);
 }
 
 TEST_F(MpcLoopTest, SoftOutputBoundHoldsTheEndEffector) {

@@ -451,10 +451,12 @@ struct LoopStats {
 // stage, repeat. Cold and warm solvers run side by side on the same states.
 LoopStats RunClosedLoop(int m, int steps, uint64_t seed, bool warm,
                         double* max_x_diff_vs_cold = nullptr,
-                        double* max_obj_rel_diff = nullptr) {
+                        double* max_obj_rel_diff = nullptr,
+                        bool close_warm_start = true) {
   MpcShapedQpGenerator gen(m, 50, seed);
   QpSolverOptions o;
   o.warm_start = warm;
+  o.close_warm_start = close_warm_start;
   RiccatiIpmSolver solver(o), cold([&] {
     QpSolverOptions c = o;
     c.warm_start = false;
@@ -520,6 +522,45 @@ TEST(RiccatiIpmTest, WarmStartOnShiftedProblemConverges) {
                    std::to_string(sw / 40));
     RecordProperty("cold_mean_iterations_m" + std::to_string(m),
                    std::to_string(sc / 40));
+  }
+}
+
+// The close warm start (small multipliers kept, slack floors capped by
+// complementarity, fallback to conservative floors when it stalls) against
+// conservative floors only, on the generator's closed loop, whose QPs move
+// more per step than the MPC's (the close start pays off on the MPC's own
+// loops: mpc_test). Here it must reach the same optimum and its fallback
+// must bound what a stalled close start costs: measured 1339 against 1215
+// iterations at m = 7 (fewer at m = 2); without the fallback the warm
+// solves took ~1.5x the conservative ones. Iteration counts are
+// deterministic.
+TEST(RiccatiIpmTest, CloseWarmStartFallbackBoundsItsCost) {
+  for (int m : {2, 7}) {
+    double du_close = 0, dobj_close = 0, du_cons = 0, dobj_cons = 0;
+    const LoopStats close =
+        RunClosedLoop(m, 100, 41, true, &du_close, &dobj_close, true);
+    const LoopStats cons =
+        RunClosedLoop(m, 100, 41, true, &du_cons, &dobj_cons, false);
+    Print("close", m, close);
+    Print("conservative", m, cons);
+    std::cout << "vs cold: close |du_0| " << du_close << " obj " << dobj_close
+              << ", conservative |du_0| " << du_cons << " obj " << dobj_cons
+              << "\n";
+    EXPECT_EQ(close.solved, 100);
+    EXPECT_EQ(cons.solved, 100);
+    // Against cold solves of the same QPs, as in the test above (the
+    // objective's relative difference is dominated by one QP whose cold
+    // solve differs by 1.4e-4 at m = 2, for both warm starts alike).
+    EXPECT_LE(du_close, 0.05);
+    EXPECT_LE(dobj_close, dobj_cons * (1 + 1e-6) + 1e-12);
+    double s_close = 0, s_cons = 0;
+    for (double v : close.iterations) s_close += v;
+    for (double v : cons.iterations) s_cons += v;
+    EXPECT_LE(s_close, 1.2 * s_cons) << "m=" << m;
+    RecordProperty("close_mean_iterations_m" + std::to_string(m),
+                   std::to_string(s_close / 100));
+    RecordProperty("conservative_mean_iterations_m" + std::to_string(m),
+                   std::to_string(s_cons / 100));
   }
 }
 

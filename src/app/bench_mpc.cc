@@ -105,6 +105,27 @@ Json BenchProblem(const std::string& label, const std::string& file,
       }
     }
   }
+  // Accuracy of what the MPC applies: the first torque increment against
+  // a cold solve to a 1000x tighter tolerance. The cost is flat along some
+  // input directions (torque weight 0.02 against state weights 1e8), so a
+  // solve that passes its tolerance can still apply a different torque.
+  QpSolverOptions ref_opts = opts;
+  ref_opts.tolerance = 1e-3 * opts.tolerance;
+  ref_opts.max_iterations = 200;
+  ref_opts.warm_start = false;
+  std::unique_ptr<QpSolver> ref_solver = MakeQpSolver("riccati", ref_opts);
+  const int joints = shape.nx / 3;
+  double max_dtau_err = 0, sum_dtau_err = 0;
+  int ref_solved = 0;
+  for (size_t i = 0; i < qps.size(); ++i) {
+    OcpQpSolution s = ref_solver->Solve(qps[i]);
+    if (s.status != QpStatus::kSolved || ours[i].u.empty()) continue;
+    ++ref_solved;
+    const double e = (s.u[0].head(joints) - ours[i].u[0].head(joints))
+                         .lpNorm<Eigen::Infinity>();
+    max_dtau_err = std::max(max_dtau_err, e);
+    sum_dtau_err += e;
+  }
   // ALGLIB on an evenly spaced subset of the same QPs.
   const int n_ref = std::min<int>(o.alglib_samples, qps.size());
   std::vector<double> alglib_us;
@@ -138,7 +159,12 @@ Json BenchProblem(const std::string& label, const std::string& file,
         {"max_us", *std::max_element(best_us.begin(), best_us.end())},
         {"solved", solved},
         {"mean_iterations", iters_sum / qps.size()},
-        {"max_iterations", iters_max}}},
+        {"max_iterations", iters_max},
+        {"first_dtau_vs_tight_solve",
+         {{"tolerance", ref_opts.tolerance},
+          {"solved", ref_solved},
+          {"mean_abs_error_Nm", sum_dtau_err / std::max(1, ref_solved)},
+          {"max_abs_error_Nm", max_dtau_err}}}}},
       {"alglib",
        {{"samples", n_ref},
         {"solved", alglib_solved},

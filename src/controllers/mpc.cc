@@ -170,6 +170,8 @@ ControllerEntry MpcController::Entry() {
         r.Int("qp_max_iterations", c.qp_max_iterations, Range::Closed(1, 1000));
     c.qp_tolerance =
         r.Number("qp_tolerance", c.qp_tolerance, Range::Positive());
+    c.qp_close_warm_start =
+        r.Bool("qp_close_warm_start", c.qp_close_warm_start);
     r.Finish();
     return std::make_unique<MpcController>(c);
   };
@@ -203,6 +205,7 @@ MpcController::MpcController(const MpcConfig& config)
   QpSolverOptions options;
   options.max_iterations = config_.qp_max_iterations;
   options.tolerance = config_.qp_tolerance;
+  options.close_warm_start = config_.qp_close_warm_start;
   solver_ = MakeQpSolver(config_.qp_solver, options);
 }
 
@@ -519,6 +522,7 @@ Json MpcController::Config() const {
   j["qp_solver"] = config_.qp_solver;
   j["qp_max_iterations"] = config_.qp_max_iterations;
   j["qp_tolerance"] = config_.qp_tolerance;
+  j["qp_close_warm_start"] = config_.qp_close_warm_start;
   return j;
 }
 

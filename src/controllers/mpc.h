@@ -55,6 +55,8 @@ struct MpcConfig {
   std::string qp_solver = "riccati";  // riccati | alglib
   int qp_max_iterations = 50;
   double qp_tolerance = 1e-8;
+  // Warm start close to the last answer, with a fallback (riccati only).
+  bool qp_close_warm_start = true;
 };
 
 class MpcController : public Controller {

@@ -100,6 +100,10 @@ struct QpSolverOptions {
   int max_iterations = 50;
   double tolerance = 1e-8;  // on the scaled KKT residuals
   bool warm_start = true;   // use the previous solution when shapes match
+  // Warm starts begin close to the previous solution and fall back to
+  // conservative floors when that stalls (riccati_ipm; see Solve); false:
+  // conservative floors only.
+  bool close_warm_start = true;
 };
 
 // A solver of OcpQp. One instance per controller (it keeps workspace and the

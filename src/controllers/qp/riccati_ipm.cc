@@ -39,6 +39,19 @@ constexpr double kStepToBoundary = 0.995;
 // Scaled multipliers beyond this trigger the infeasibility certificate
 // check; a feasible, scaled problem keeps them orders of magnitude lower.
 constexpr double kLargeMultiplier = 1e7;
+// Warm starts (see Solve): the close start's floors, and when it gives up.
+constexpr double kCloseSlackFloor = 1e-2;
+constexpr double kCloseMultiplierFloor = 1e-10;
+constexpr double kCloseComplementarity = 1e-10;
+constexpr double kCloseMinStep = 0.1;
+constexpr int kCloseMaxIterations = 10;
+// The conservative start's floors.
+constexpr double kSlackFloor = 1e-1;
+constexpr double kMultiplierFloor = 1e-3;
+// After the close start gave up for lack of iterations, complementarity
+// is driven this much below the tolerance, so the next close start begins
+// from a deeper point.
+constexpr double kDeepComplementarity = 1e-2;
 
 enum RowKind { kBoxX = 0, kBoxU = 1, kGeneral = 2 };
 
@@ -242,8 +255,16 @@ class RiccatiIpmSolver::Impl {
   bool BuildRows(const OcpQp& qp);
   void BuildBaseHessians(const OcpQp& qp);
   void ColdStart(const OcpQp& qp);
-  void WarmStart(const OcpQp& qp);
-  void InitSlacks(double floor_t, double floor_lam, bool keep_lam);
+  // The previous answer shifted by one stage. Close: slacks raised to
+  // min(kCloseSlackFloor, kCloseComplementarity / lam) and multipliers to
+  // kCloseMultiplierFloor; otherwise to kSlackFloor, kMultiplierFloor.
+  void WarmStart(const OcpQp& qp, bool close);
+  // Slacks from the row values, raised to floor_t; multipliers raised to
+  // floor_lam (keep_lam) or set to it. With cap_comp > 0 a slack's floor
+  // is lowered to cap_comp / lam, so that no pair starts with a larger
+  // product.
+  void InitSlacks(double floor_t, double floor_lam, bool keep_lam,
+                  double cap_comp = 0.0);
   double RowValue(const Row& row) const {
     return RowDot(row, x_[row.stage], row.stage < N_ ? u_[row.stage] : tmpu_);
   }
@@ -806,19 +827,22 @@ void RiccatiIpmSolver::Impl::BuildBaseHessians(const OcpQp& qp) {
 }
 
 void RiccatiIpmSolver::Impl::InitSlacks(double floor_t, double floor_lam,
-                                        bool keep_lam) {
+                                        bool keep_lam, double cap_comp) {
+  auto slack_floor = [&](double lam) {
+    return cap_comp > 0.0 ? std::min(floor_t, cap_comp / lam) : floor_t;
+  };
   for (size_t e = 0; e < rows_.size(); ++e) {
     const Row& row = rows_[e];
     const double y = RowValue(row);
     if (row.has_lo) {
-      tl_[e] = std::max(y - row.lo, floor_t);
       ll_[e] = keep_lam ? std::max(ll_[e], floor_lam) : floor_lam;
+      tl_[e] = std::max(y - row.lo, slack_floor(ll_[e]));
     } else {
       tl_[e] = ll_[e] = 0.0;
     }
     if (row.has_up) {
-      tu_[e] = std::max(row.up - y, floor_t);
       lu_[e] = keep_lam ? std::max(lu_[e], floor_lam) : floor_lam;
+      tu_[e] = std::max(row.up - y, slack_floor(lu_[e]));
     } else {
       tu_[e] = lu_[e] = 0.0;
     }
@@ -855,7 +879,7 @@ void RiccatiIpmSolver::Impl::ColdStart(const OcpQp& qp) {
   InitSlacks(1.0, lam0, false);
 }
 
-void RiccatiIpmSolver::Impl::WarmStart(const OcpQp& qp) {
+void RiccatiIpmSolver::Impl::WarmStart(const OcpQp& qp, bool close) {
   // The previous problem moved by one stage: shift and repeat the last.
   const OcpQpSolution& p = prev_;
   x_[0] = qp.x0;
@@ -881,10 +905,15 @@ void RiccatiIpmSolver::Impl::WarmStart(const OcpQp& qp) {
     ll_[e] = f * (*lo)[ks](row.index);
     lu_[e] = f * (*up)[ks](row.index);
   }
-  // Measured on shifted MPC problems (m = 2, 7): slack floor 0.1 and
-  // multiplier floor 1e-3 save 1-2 of 12-13 iterations over a cold start;
-  // equal floors of 1e-2 .. 1e-4 save 0-1.
-  InitSlacks(1e-1, 1e-3, true);
+  if (close) {
+    InitSlacks(kCloseSlackFloor, kCloseMultiplierFloor, true,
+               kCloseComplementarity);
+  } else {
+    // Measured on shifted MPC problems (m = 2, 7): slack floor 0.1 and
+    // multiplier floor 1e-3 save 1-2 of 12-13 iterations over a cold
+    // start; equal floors of 1e-2 .. 1e-4 save 0-1.
+    InitSlacks(kSlackFloor, kMultiplierFloor, true);
+  }
 }
 
 void RiccatiIpmSolver::Impl::ComputeResiduals(const OcpQp& qp) {
@@ -1470,8 +1499,20 @@ OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
                     prev_.x.size() == static_cast<size_t>(N_ + 1) &&
                     prev_.x[0].size() == nx_ && prev_.u[0].size() == nu_ &&
                     prev_.lam_lg[0].size() == ng_;
+  // Warm starts begin close to the previous answer: its inactive rows keep
+  // their small multipliers (~1e-10 scaled in the MPC) instead of being
+  // raised to 1e-3, which restarted the barrier far from the answer. Mean
+  // iterations over paper B's MPC runs, conservative -> close: tracking
+  // 4.7 -> 1.6 (2 joints) and 4.7 -> 2.3 (7 joints), drag 4.0 -> 3.5,
+  // constraint 7.3 -> 7.4 (docs/PERFORMANCE.md). A problem that moved
+  // further (a newly active bound) can stall from there: after a step
+  // shorter than kCloseMinStep, or kCloseMaxIterations iterations, the
+  // solve restarts from the same shifted point with the conservative
+  // floors.
+  bool close_warm = false, deep = false;
   if (warm) {
-    WarmStart(qp);
+    close_warm = opt_.close_warm_start;
+    WarmStart(qp, close_warm);
   } else {
     ColdStart(qp);
   }
@@ -1486,7 +1527,13 @@ OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
   // force that moves u_0 visibly.
   auto converged = [&] {
     return res_stat_ <= tol && res_eq_ <= tol && res_ineq_ <= tol &&
-           comp_max_ <= tol;
+           comp_max_ <= (deep ? kDeepComplementarity * tol : tol);
+  };
+  auto restart_conservative = [&](bool go_deep) {
+    WarmStart(qp, false);
+    ComputeResiduals(qp);
+    close_warm = false;
+    deep = go_deep;
   };
   if (rows_ok) ComputeResiduals(qp);
   while (rows_ok) {
@@ -1500,6 +1547,10 @@ OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
     if (converged()) {
       status = QpStatus::kSolved;
       break;
+    }
+    if (close_warm && iter >= kCloseMaxIterations) {
+      restart_conservative(true);
+      continue;
     }
     if (iter >= opt_.max_iterations ||
         (lam_max_ > kLargeMultiplier && res_ineq_ > tol)) {
@@ -1545,6 +1596,12 @@ OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
       max_step = ForwardAndRowSteps(rcl_, rcu_);
     }
     const double alpha = std::min(1.0, kStepToBoundary * max_step);
+    if (close_warm && alpha < kCloseMinStep) {
+      // The iteration counts (its factorisation was paid for).
+      ++iter;
+      restart_conservative(false);
+      continue;
+    }
     TakeStep(alpha, !exact_residuals_);
     ++iter;
     if (exact_residuals_) ComputeResiduals(qp);
