@@ -880,14 +880,24 @@ void RiccatiIpmSolver::Impl::ColdStart(const OcpQp& qp) {
 }
 
 void RiccatiIpmSolver::Impl::WarmStart(const OcpQp& qp, bool close) {
-  // The previous problem moved by one stage: shift and repeat the last.
+  // The previous problem moved by one stage: shift, repeat the last input
+  // and propagate the last state through the last stage's dynamics.
+  // Repeating the last state instead left a dynamics residual at the tail
+  // (in the MPC a whole torque increment, 1 N m, in the torque history),
+  // which the close start then spent iterations on: mean iterations over
+  // paper B's MPC runs fell by 0.1-1.2 with the propagation (drag 3.5 ->
+  // 2.3).
   const OcpQpSolution& p = prev_;
   x_[0] = qp.x0;
-  for (int k = 1; k <= N_; ++k) x_[k] = p.x[std::min(k + 1, N_)];
+  for (int k = 1; k < N_; ++k) x_[k] = p.x[k + 1];
   for (int k = 0; k < N_; ++k) {
     u_[k] = p.u[std::min(k + 1, N_ - 1)];
     pi_[k] = sigma_ * p.pi[std::min(k + 1, N_ - 1)];
   }
+  Eigen::VectorXd& tail = x_[N_];
+  tail = qp.b[N_ - 1];
+  pool_[sa_[N_ - 1]].MulAdd(x_[N_ - 1], &tail);
+  pool_[sb_[N_ - 1]].MulAdd(u_[N_ - 1], &tail);
   for (size_t e = 0; e < rows_.size(); ++e) {
     const Row& row = rows_[e];
     const double f = sigma_ / row.scale;
@@ -1503,8 +1513,8 @@ OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
   // their small multipliers (~1e-10 scaled in the MPC) instead of being
   // raised to 1e-3, which restarted the barrier far from the answer. Mean
   // iterations over paper B's MPC runs, conservative -> close: tracking
-  // 4.7 -> 1.6 (2 joints) and 4.7 -> 2.3 (7 joints), drag 4.0 -> 3.5,
-  // constraint 7.3 -> 7.4 (docs/PERFORMANCE.md). A problem that moved
+  // 4.0 -> 1.5 (2 joints) and 4.0 -> 1.8 (7 joints), drag 4.0 -> 2.3,
+  // constraint 7.3 -> 7.0 (docs/PERFORMANCE.md). A problem that moved
   // further (a newly active bound) can stall from there: after a step
   // shorter than kCloseMinStep, or kCloseMaxIterations iterations, the
   // solve restarts from the same shifted point with the conservative
