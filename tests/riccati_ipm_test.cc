@@ -778,7 +778,8 @@ TEST(RiccatiIpmTest, ReusedStateMatchesFreshSolverAcrossStructureChanges) {
 }
 
 // A warm solve of a QP with the structure of the previous one allocates
-// only the returned solution: no more than copying that solution does.
+// only the returned solution: no more than copying that solution does;
+// into an existing solution, nothing.
 TEST(RiccatiIpmTest, WarmSolveAllocatesOnlyTheSolution) {
 #ifndef ORTHOLAB_COUNTS_MALLOC
   GTEST_SKIP() << "malloc is counted on glibc only";
@@ -801,6 +802,19 @@ TEST(RiccatiIpmTest, WarmSolveAllocatesOnlyTheSolution) {
               << "\n";
     EXPECT_LE(solve_allocations, copy_allocations) << "m=" << m;
     EXPECT_EQ(copy.iterations, sol.iterations);
+    // Into a solution of the same shape (as the MPC solves): nothing, and
+    // the same answer as Solve from the same history (a twin solver).
+    RiccatiIpmSolver twin;
+    for (int i = 0; i < 3; ++i) twin.Solve(qp);
+    OcpQpSolution into = sol;
+    const long before_into = g_allocations.load();
+    solver.SolveInto(qp, &into);
+    const long into_allocations = g_allocations.load() - before_into;
+    ASSERT_EQ(into.status, QpStatus::kSolved);
+    EXPECT_EQ(into_allocations, 0) << "m=" << m;
+    const OcpQpSolution ref = twin.Solve(qp);
+    EXPECT_EQ(into.objective, ref.objective) << "m=" << m;
+    EXPECT_EQ(MaxDiff(into.u, ref.u), 0.0) << "m=" << m;
   }
 }
 

@@ -90,18 +90,20 @@ Json BenchProblem(const std::string& label, const std::string& file,
   int solved = 0;
   double iters_sum = 0;
   int iters_max = 0;
+  OcpQpSolution s;
   for (int r = 0; r < o.repeats; ++r) {
     std::unique_ptr<QpSolver> solver = MakeQpSolver("riccati", opts);
     for (size_t i = 0; i < qps.size(); ++i) {
+      // Into one solution, as the controller solves.
       auto t0 = Clock::now();
-      OcpQpSolution s = solver->Solve(qps[i]);
+      solver->SolveInto(qps[i], &s);
       auto t1 = Clock::now();
       best_us[i] = std::min(best_us[i], 1e6 * Seconds(t0, t1));
       if (r == 0) {
         solved += s.status == QpStatus::kSolved;
         iters_sum += s.iterations;
         iters_max = std::max(iters_max, s.iterations);
-        ours[i] = std::move(s);
+        ours[i] = s;
       }
     }
   }

@@ -462,7 +462,7 @@ void MpcController::Compute(const Observation& obs,
   }
   const LinearModel& lin = linearizer_->Linearize(md, tau_prev_);
   UpdateQp(lin, linearizer_->nominal_next(), xi_d, step_s);
-  solution_ = solver_->Solve(qp_);
+  solver_->SolveInto(qp_, &solution_);
   iterations_ = solution_.iterations;
   if (solution_.status != QpStatus::kSolved) {
     throw std::runtime_error(std::string("mpc: QP ") +

@@ -115,6 +115,12 @@ class QpSolver {
   // Solves `qp` (validated by the caller). Never throws for a numerical
   // failure: it is reported in OcpQpSolution::status.
   virtual OcpQpSolution Solve(const OcpQp& qp) = 0;
+  // The same into *out, reusing its storage where the solver can (the
+  // Riccati solver then allocates nothing in a warm solve of a QP shaped
+  // like the last one).
+  virtual void SolveInto(const OcpQp& qp, OcpQpSolution* out) {
+    *out = Solve(qp);
+  }
   // Forgets the warm start.
   virtual void Reset() = 0;
 };

@@ -236,7 +236,7 @@ class RiccatiIpmSolver::Impl {
  public:
   explicit Impl(const QpSolverOptions& options) : opt_(options) {}
 
-  OcpQpSolution Solve(const OcpQp& qp);
+  void Solve(const OcpQp& qp, OcpQpSolution* out);
   void Reset() { have_prev_ = false; }
   const Structure& structure() const { return structure_; }
   void set_fixed_kernels(bool enabled) { fixed_kernels_ = enabled; }
@@ -1447,12 +1447,17 @@ void RiccatiIpmSolver::Impl::FillSolution(const OcpQp& qp,
   sol->u = u_;
   sol->pi.resize(N);
   for (int k = 0; k < N; ++k) sol->pi[k] = pi_[k] / sigma_;
-  sol->lam_lbx.assign(N + 1, Eigen::VectorXd::Zero(nx_));
-  sol->lam_ubx.assign(N + 1, Eigen::VectorXd::Zero(nx_));
-  sol->lam_lbu.assign(N + 1, Eigen::VectorXd::Zero(nu_));
-  sol->lam_ubu.assign(N + 1, Eigen::VectorXd::Zero(nu_));
-  sol->lam_lg.assign(N + 1, Eigen::VectorXd::Zero(ng_));
-  sol->lam_ug.assign(N + 1, Eigen::VectorXd::Zero(ng_));
+  // Zeroed in place: no allocation when *sol already has these shapes.
+  auto zeros = [N](std::vector<Eigen::VectorXd>* v, int n) {
+    v->resize(N + 1);
+    for (Eigen::VectorXd& e : *v) e.setZero(n);
+  };
+  zeros(&sol->lam_lbx, nx_);
+  zeros(&sol->lam_ubx, nx_);
+  zeros(&sol->lam_lbu, nu_);
+  zeros(&sol->lam_ubu, nu_);
+  zeros(&sol->lam_lg, ng_);
+  zeros(&sol->lam_ug, ng_);
   for (size_t e = 0; e < rows_.size(); ++e) {
     const Row& row = rows_[e];
     const double f = row.scale / sigma_;
@@ -1471,8 +1476,8 @@ void RiccatiIpmSolver::Impl::FillSolution(const OcpQp& qp,
   sol->objective = Objective();
 }
 
-OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
-  OcpQpSolution sol;
+void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
+  OcpQpSolution& sol = *out;
   N_ = qp.N;
   nx_ = qp.nx;
   nu_ = qp.nu;
@@ -1480,9 +1485,10 @@ OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
   structure_.warm_started = false;
   qp_ = &qp;
   if (!InputFinite(qp) || !BuildSparse(qp)) {
+    sol = OcpQpSolution();
     sol.status = QpStatus::kNumericalError;
     have_prev_ = false;
-    return sol;
+    return;
   }
   // Objective scale: the largest state weight becomes 1 (the largest input
   // weight when no state is weighted). Not the largest input weight: a
@@ -1625,7 +1631,6 @@ OcpQpSolution RiccatiIpmSolver::Impl::Solve(const OcpQp& qp) {
   } else {
     have_prev_ = false;
   }
-  return sol;
 }
 
 RiccatiIpmSolver::RiccatiIpmSolver(const QpSolverOptions& options) {
@@ -1645,7 +1650,13 @@ RiccatiIpmSolver::RiccatiIpmSolver(const QpSolverOptions& options) {
 RiccatiIpmSolver::~RiccatiIpmSolver() = default;
 
 OcpQpSolution RiccatiIpmSolver::Solve(const OcpQp& qp) {
-  return impl_->Solve(qp);
+  OcpQpSolution sol;
+  impl_->Solve(qp, &sol);
+  return sol;
+}
+
+void RiccatiIpmSolver::SolveInto(const OcpQp& qp, OcpQpSolution* out) {
+  impl_->Solve(qp, out);
 }
 
 void RiccatiIpmSolver::Reset() { impl_->Reset(); }

@@ -50,6 +50,7 @@ class RiccatiIpmSolver : public QpSolver {
 
   std::string name() const override { return "riccati_ipm"; }
   OcpQpSolution Solve(const OcpQp& qp) override;
+  void SolveInto(const OcpQp& qp, OcpQpSolution* out) override;
   void Reset() override;
 
   const Structure& last_structure() const;
