@@ -132,6 +132,17 @@ double MaxDiff(const std::vector<Eigen::VectorXd>& a,
   return m;
 }
 
+// Two answers to the same QP agree: x and u to the given tolerances
+// relative to b's largest entry (at least 1), the objective to 1e-12.
+void ExpectSameAnswer(const OcpQpSolution& a, const OcpQpSolution& b,
+                      double x_rel, double u_rel, const std::string& what) {
+  EXPECT_LE(MaxDiff(a.x, b.x), x_rel * std::max(1.0, MaxAbs(b.x))) << what;
+  EXPECT_LE(MaxDiff(a.u, b.u), u_rel * std::max(1.0, MaxAbs(b.u))) << what;
+  EXPECT_LE(std::abs(a.objective - b.objective),
+            1e-12 * std::max(1.0, std::abs(b.objective)))
+      << what;
+}
+
 Eigen::MatrixXd RandomSpd(int n, std::mt19937_64* rng, double shift) {
   std::normal_distribution<double> g(0.0, 1.0);
   Eigen::MatrixXd m(n, n);
@@ -593,14 +604,9 @@ TEST(RiccatiIpmTest, FixedKernelsMatchDynamicKernels) {
       ASSERT_EQ(a.status, QpStatus::kSolved);
       ASSERT_EQ(b.status, QpStatus::kSolved);
       EXPECT_EQ(a.iterations, b.iterations) << "m=" << m << " seed=" << seed;
-      const double xs = std::max(1.0, MaxAbs(b.x));
-      const double us = std::max(1.0, MaxAbs(b.u));
       const double ps = std::max(1.0, MaxAbs(b.pi));
-      EXPECT_LE(MaxDiff(a.x, b.x), 1e-9 * xs) << "m=" << m;
-      EXPECT_LE(MaxDiff(a.u, b.u), 1e-9 * us) << "m=" << m;
+      ExpectSameAnswer(a, b, 1e-9, 1e-9, "m=" + std::to_string(m));
       EXPECT_LE(MaxDiff(a.pi, b.pi), 1e-7 * ps) << "m=" << m;
-      EXPECT_LE(std::abs(a.objective - b.objective),
-                1e-12 * std::max(1.0, std::abs(b.objective)));
       RiccatiIpmSolver again;
       const OcpQpSolution c = again.Solve(qp);
       for (int k = 0; k <= qp.N; ++k) {
@@ -633,10 +639,7 @@ TEST(RiccatiIpmTest, FixedKernelWithoutIdentityRowsMatchesDynamic) {
   ASSERT_EQ(a.status, QpStatus::kSolved) << QpStatusName(a.status);
   ASSERT_EQ(b.status, QpStatus::kSolved) << QpStatusName(b.status);
   ExpectKktSmall(qp, a);
-  EXPECT_LE(MaxDiff(a.x, b.x), 1e-9 * std::max(1.0, MaxAbs(b.x)));
-  EXPECT_LE(MaxDiff(a.u, b.u), 1e-9 * std::max(1.0, MaxAbs(b.u)));
-  EXPECT_LE(std::abs(a.objective - b.objective),
-            1e-12 * std::max(1.0, std::abs(b.objective)));
+  ExpectSameAnswer(a, b, 1e-9, 1e-9, "m=" + std::to_string(m));
 }
 
 // Residuals scaled by (1 - alpha) after each step against residuals
@@ -662,10 +665,7 @@ TEST(RiccatiIpmTest, ScaledResidualsMatchRecomputedResiduals) {
             << "m=" << m << " seed=" << seed << " pass=" << pass;
         ExpectKktSmall(qp, a);
         ExpectKktSmall(qp, b);
-        EXPECT_LE(MaxDiff(a.x, b.x), 1e-8 * std::max(1.0, MaxAbs(b.x)));
-        EXPECT_LE(MaxDiff(a.u, b.u), 1e-7 * std::max(1.0, MaxAbs(b.u)));
-        EXPECT_LE(std::abs(a.objective - b.objective),
-                  1e-12 * std::max(1.0, std::abs(b.objective)));
+        ExpectSameAnswer(a, b, 1e-8, 1e-7, "m=" + std::to_string(m));
       }
     }
   }

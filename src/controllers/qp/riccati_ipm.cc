@@ -1007,25 +1007,8 @@ void RiccatiIpmSolver::Impl::TakeStep(double alpha, bool scale) {
       rx_[k + 1] *= f;
     }
   }
-  if (!scale) {
-    for (size_t e = 0; e < rows_.size(); ++e) {
-      if (rows_[e].has_lo) {
-        tl_[e] += alpha * dtl_[e];
-        ll_[e] += alpha * dll_[e];
-      }
-      if (rows_[e].has_up) {
-        tu_[e] += alpha * dtu_[e];
-        lu_[e] += alpha * dlu_[e];
-      }
-    }
-    return;
-  }
-  res_stat_ *= f;
-  res_eq_ *= f;
-  res_ineq_ *= f;
-  // Complementarity is not linear: recomputed.
-  double comp = 0.0, lam_max = 0.0;
-  comp_max_ = 0.0;
+  // Complementarity is not linear: recomputed (with scale).
+  double comp = 0.0, comp_max = 0.0, lam_max = 0.0;
   for (size_t e = 0; e < rows_.size(); ++e) {
     if (rows_[e].has_lo) {
       tl_[e] += alpha * dtl_[e];
@@ -1035,13 +1018,19 @@ void RiccatiIpmSolver::Impl::TakeStep(double alpha, bool scale) {
       tu_[e] += alpha * dtu_[e];
       lu_[e] += alpha * dlu_[e];
     }
+    if (!scale) continue;
     rpl_[e] *= f;
     rpu_[e] *= f;
     const double cl = ll_[e] * tl_[e], cu = lu_[e] * tu_[e];
     comp += cl + cu;  // zero for a missing side
-    comp_max_ = std::max({comp_max_, cl, cu});
+    comp_max = std::max({comp_max, cl, cu});
     lam_max = std::max({lam_max, ll_[e], lu_[e]});
   }
+  if (!scale) return;
+  res_stat_ *= f;
+  res_eq_ *= f;
+  res_ineq_ *= f;
+  comp_max_ = comp_max;
   lam_max_ = lam_max;
   mu_ = n_sides_ > 0 ? comp / n_sides_ : 0.0;
   res_scaled_ = true;
