@@ -1,5 +1,9 @@
 cmake_minimum_required(VERSION 3.16)
-project(ortholab VERSION 0.1.0 LANGUAGES CXX)
+project(ortholab VERSION 0.2.0 LANGUAGES CXX)
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -50,8 +54,10 @@ file(GLOB ORTHOLAB_CORE_SOURCES CONFIGURE_DEPENDS
   src/metrics/*.cc src/report/*.cc src/sweep/*.cc src/render/*.cc)
 add_library(ortholab_core STATIC ${ORTHOLAB_CORE_SOURCES})
 add_dependencies(ortholab_core ortholab_version_header)
-target_include_directories(ortholab_core PUBLIC ${CMAKE_SOURCE_DIR}/src
+target_include_directories(ortholab_core PUBLIC ${CMAKE_SOURCE_DIR}/include
+                                               ${CMAKE_SOURCE_DIR}/src
                                                ${ORTHOLAB_GEN_DIR})
+target_link_libraries(ortholab_core PUBLIC ${CMAKE_DL_LIBS})
 target_link_libraries(ortholab_core PUBLIC mujoco::mujoco Eigen3::Eigen
                                            nlohmann_json::nlohmann_json
                                            Threads::Threads

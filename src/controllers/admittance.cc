@@ -238,7 +238,7 @@ void AdmittanceController::Compute(const Observation& obs,
                                    const std::vector<double>& /*reference*/,
                                    double dt_s, double* ctrl) {
   const mjModel* m = obs.model;
-  const mjData* d = obs.data;
+  const mjData* d = obs.GroundTruth();
   const int n = ik_.size();
   if (!started_) {
     // The admittance starts at rest where the arm is.

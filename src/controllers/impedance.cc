@@ -52,56 +52,20 @@ void SecondOrderFilter::Step(double u, double dt_s) {
   state_ = phi_ * state_ + gamma_ * u;
 }
 
-namespace {}  // namespace
-
-void ImpedanceBaseConfig::Read(JsonReader& r, Range kd_range) {
-  md = r.Number("md", md, Range::Positive());
-  bd = r.Number("bd", bd, Range::NonNegative());
-  kd = r.Number("kd", kd, kd_range);
-  max_speed_mps =
-      r.Number("max_speed_mps", max_speed_mps, Range::NonNegative());
-  force_signal = r.String("force_signal", force_signal);
-  position_signal = r.String("position_signal", position_signal);
-  actuators = r.StringArray("actuators", actuators);
-  if (actuators.empty()) r.Fail("actuators", "expected at least one actuator");
-}
-
-Json ImpedanceBaseConfig::ToJson() const {
-  return {{"md", md},
-          {"bd", bd},
-          {"kd", kd},
-          {"max_speed_mps", max_speed_mps},
-          {"force_signal", force_signal},
-          {"position_signal", position_signal},
-          {"actuators", actuators}};
-}
-
 // ---------------------------------------------------------------- impedance
 
 ImpedanceController::ImpedanceController(const ImpedanceConfig& config)
-    : config_(config),
+    : ConfiguredController(config),
       filter_(config.md, config.bd, config.kd),
       limiter_(config.max_speed_mps) {}
 
 ControllerEntry ImpedanceController::Entry() {
-  ControllerEntry e;
-  e.type = "impedance";
-  e.summary =
+  return MakeControllerEntry<ImpedanceController, ImpedanceConfig>(
+      "impedance",
       "fixed position-based impedance driven by the force error (paper A eq. "
-      "4)";
-  e.make = [](JsonReader& r) {
-    ImpedanceConfig c;
-    c.Read(r, Range::NonNegative());
-    c.x_d_m = r.Number("x_d_m", c.x_d_m);
-    c.nominal_ke_Npm =
-        r.Number("nominal_ke_Npm", c.nominal_ke_Npm, Range::NonNegative());
-    r.Finish();
-    return std::make_unique<ImpedanceController>(c);
-  };
-  e.example_mjcf = kSpringExampleMjcf;
-  e.example_config = {
-      {"type", "impedance"}, {"md", 1.0}, {"bd", 100.0}, {"kd", 800.0}};
-  return e;
+      "4)",
+      kSpringExampleMjcf,
+      {{"type", "impedance"}, {"md", 1.0}, {"bd", 100.0}, {"kd", 800.0}});
 }
 
 void ImpedanceController::Reset(const Plant& plant) {
@@ -147,43 +111,22 @@ void ImpedanceController::Signals(double* out) const {
   out[3] = x_c_m_;
 }
 
-Json ImpedanceController::Config() const {
-  Json j = config_.ToJson();
-  j["x_d_m"] = config_.x_d_m;
-  j["nominal_ke_Npm"] = config_.nominal_ke_Npm;
-  return j;
-}
-
 // ------------------------------------------------------- adaptive impedance
 
 AdaptiveImpedanceController::AdaptiveImpedanceController(
     const AdaptiveImpedanceConfig& config)
-    : config_(config),
+    : ConfiguredController(config),
       filter_(config.md, config.bd, config.kd),
       limiter_(config.max_speed_mps) {}
 
 ControllerEntry AdaptiveImpedanceController::Entry() {
-  ControllerEntry e;
-  e.type = "adaptive_impedance";
-  e.summary =
+  return MakeControllerEntry<AdaptiveImpedanceController,
+                             AdaptiveImpedanceConfig>(
+      "adaptive_impedance",
       "indirect adaptive impedance with online bone stiffness and position "
-      "estimates "
-      "(paper A section 3)";
-  e.make = [](JsonReader& r) {
-    AdaptiveImpedanceConfig c;
-    c.Read(r, Range::Positive());
-    c.xi1 = r.Number("xi1", c.xi1, Range::NonNegative());
-    c.xi2 = r.Number("xi2", c.xi2, Range::NonNegative());
-    c.ke0_Npm = r.Number("ke0_Npm", c.ke0_Npm, Range::NonNegative());
-    c.xe0_m = r.Number("xe0_m", c.xe0_m);
-    c.ke_min_Npm = r.Number("ke_min_Npm", c.ke_min_Npm, Range::Positive());
-    r.Finish();
-    return std::make_unique<AdaptiveImpedanceController>(c);
-  };
-  e.example_mjcf = kSpringExampleMjcf;
-  e.example_config = {
-      {"type", "adaptive_impedance"}, {"xi1", 50.0}, {"xi2", 80.0}};
-  return e;
+      "estimates (paper A section 3)",
+      kSpringExampleMjcf,
+      {{"type", "adaptive_impedance"}, {"xi1", 50.0}, {"xi2", 80.0}});
 }
 
 void AdaptiveImpedanceController::Reset(const Plant& plant) {
@@ -247,16 +190,6 @@ void AdaptiveImpedanceController::Signals(double* out) const {
   out[2] = f_hat_N_;
   out[3] = x_d_m_;
   out[4] = x_c_m_;
-}
-
-Json AdaptiveImpedanceController::Config() const {
-  Json j = config_.ToJson();
-  j["xi1"] = config_.xi1;
-  j["xi2"] = config_.xi2;
-  j["ke0_Npm"] = config_.ke0_Npm;
-  j["xe0_m"] = config_.xe0_m;
-  j["ke_min_Npm"] = config_.ke_min_Npm;
-  return j;
 }
 
 }  // namespace ortholab

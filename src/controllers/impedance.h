@@ -7,6 +7,8 @@
 #include <Eigen/Dense>
 #include <algorithm>
 
+#include <ortholab/config.h>
+
 #include "controllers/registry.h"
 
 namespace ortholab {
@@ -53,7 +55,9 @@ class RateLimiter {
 // carriage against a tendon spring, with a load cell and a position sensor.
 extern const char kSpringExampleMjcf[];
 
-// Fields both paper-A controllers share (same names in their JSON).
+// Fields both paper-A controllers share (same names in their JSON). kd's
+// range differs: the fixed impedance allows a pure damper (kd = 0), the
+// adaptive law divides by k_d + k~_e and needs kd > 0.
 struct ImpedanceBaseConfig {
   double md = 1.0;    // kg, target inertia
   double bd = 100.0;  // N s/m, target damping
@@ -64,9 +68,27 @@ struct ImpedanceBaseConfig {
   std::string position_signal = "position";        // channel read as x
   std::vector<std::string> actuators = {"drive"};  // commanded x_c
 
-  // Reads the shared fields; kd must lie in `kd_range`.
-  void Read(JsonReader& r, Range kd_range);
-  Json ToJson() const;
+  template <class Archive>
+  void SerializeBase(Archive* a, Range kd_range) {
+    a->Visit(ORTHOLAB_NVP(md), {"kg", "target inertia m_d", Range::Positive()});
+    a->Visit(ORTHOLAB_NVP(bd),
+             {"N s/m", "target damping b_d", Range::NonNegative()});
+    a->Visit(ORTHOLAB_NVP(kd), {"N/m", "target stiffness k_d", kd_range});
+    a->Visit(ORTHOLAB_NVP(max_speed_mps),
+             {"m/s", "the push rods' speed limit on the command (0 = none)",
+              Range::NonNegative()});
+    a->Visit(ORTHOLAB_NVP(force_signal),
+             {"", "measured channel read as the contact force f (N)"});
+    a->Visit(ORTHOLAB_NVP(position_signal),
+             {"", "measured channel read as the position x (m)"});
+    a->Visit(ORTHOLAB_NVP(actuators),
+             {"", "position actuators commanded with x_c (m)"});
+  }
+  void ValidateBase(JsonReader& r) const {
+    if (actuators.empty()) {
+      r.Fail("actuators", "expected at least one actuator");
+    }
+  }
 };
 
 struct ImpedanceConfig : ImpedanceBaseConfig {
@@ -75,9 +97,20 @@ struct ImpedanceConfig : ImpedanceBaseConfig {
   // x_d = x_d_m + f_r / nominal_ke_Npm (zero steady error if the bone is the
   // nominal one and x_d_m its rest position).
   double nominal_ke_Npm = 0.0;
+
+  template <class Archive>
+  void Serialize(Archive* a) {
+    SerializeBase(a, Range::NonNegative());
+    a->Visit(ORTHOLAB_NVP(x_d_m), {"m", "rest point x_d of the impedance"});
+    a->Visit(ORTHOLAB_NVP(nominal_ke_Npm),
+             {"N/m",
+              "when > 0, x_d = x_d_m + f_r / nominal_ke_Npm (a known bone)",
+              Range::NonNegative()});
+  }
+  void Validate(JsonReader& r) const { ValidateBase(r); }
 };
 
-class ImpedanceController : public Controller {
+class ImpedanceController : public ConfiguredController<ImpedanceConfig> {
  public:
   explicit ImpedanceController(const ImpedanceConfig& config);
   static ControllerEntry Entry();
@@ -87,10 +120,8 @@ class ImpedanceController : public Controller {
                double dt_s, double* ctrl) override;
   std::vector<std::string> signal_names() const override;
   void Signals(double* out) const override;
-  Json Config() const override;
 
  private:
-  ImpedanceConfig config_;
   SecondOrderFilter filter_;
   RateLimiter limiter_;
   int force_adr_ = -1, position_adr_ = -1;
@@ -110,9 +141,27 @@ struct AdaptiveImpedanceConfig : ImpedanceBaseConfig {
   // x_d = f_r / k~_eq + x~_e is finite from the first step even at
   // k~_e(0) = 0. A priori knowledge: no bone is softer than this.
   double ke_min_Npm = 100.0;
+
+  template <class Archive>
+  void Serialize(Archive* a) {
+    SerializeBase(a, Range::Positive());
+    a->Visit(ORTHOLAB_NVP(xi1),
+             {"1/(m^2 s)", "stiffness adaptation gain (SI units)",
+              Range::NonNegative()});
+    a->Visit(ORTHOLAB_NVP(xi2),
+             {"1/s", "position adaptation gain", Range::NonNegative()});
+    a->Visit(ORTHOLAB_NVP(ke0_Npm), {"N/m", "initial stiffness estimate",
+                                     Range::NonNegative()});
+    a->Visit(ORTHOLAB_NVP(xe0_m), {"m", "initial bone position estimate"});
+    a->Visit(ORTHOLAB_NVP(ke_min_Npm),
+             {"N/m", "lower bound of the stiffness estimate (projection)",
+              Range::Positive()});
+  }
+  void Validate(JsonReader& r) const { ValidateBase(r); }
 };
 
-class AdaptiveImpedanceController : public Controller {
+class AdaptiveImpedanceController
+    : public ConfiguredController<AdaptiveImpedanceConfig> {
  public:
   explicit AdaptiveImpedanceController(const AdaptiveImpedanceConfig& config);
   static ControllerEntry Entry();
@@ -122,13 +171,11 @@ class AdaptiveImpedanceController : public Controller {
                double dt_s, double* ctrl) override;
   std::vector<std::string> signal_names() const override;
   void Signals(double* out) const override;
-  Json Config() const override;
 
   double ke_hat_Npm() const;
   double xe_hat_m() const;
 
  private:
-  AdaptiveImpedanceConfig config_;
   SecondOrderFilter filter_;
   RateLimiter limiter_;
   int force_adr_ = -1, position_adr_ = -1;

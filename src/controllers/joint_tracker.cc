@@ -182,7 +182,7 @@ void JointTracker::Measure(const Observation& obs, Eigen::VectorXd* q,
 }
 
 void JointTracker::WriteHolds(const Observation& obs, double* ctrl) {
-  const mjData* d = obs.data;
+  const mjData* d = obs.GroundTruth();
   if (!holds_latched_) {
     for (size_t h = 0; h < hold_actuators_.size(); ++h)
       hold_q_rad_[h] = d->qpos[hold_qpos_adr_[h]];

@@ -434,7 +434,7 @@ void MpcController::Compute(const Observation& obs,
     // Start from the torque that holds the arm (gravity, Coriolis), so the
     // rate limit does not let it sag for the first milliseconds.
     for (int i = 0; i < m_; ++i) {
-      double bias = obs.data->qfrc_bias[tracker_.dof_ids()[i]];
+      double bias = obs.GroundTruth()->qfrc_bias[tracker_.dof_ids()[i]];
       tau_prev_(i) = std::clamp(bias, tau_min_(i), tau_max_(i));
     }
     started_ = true;
@@ -445,7 +445,7 @@ void MpcController::Compute(const Observation& obs,
   // predicts for now. This is paper B's fixed first input tau(k|k) = tau(k)
   // (eq. 26, d_3), with the delay in the sensor instead of the drive.
   mjData* md = measured_.get();
-  const mjData* d = obs.data;
+  const mjData* d = obs.GroundTruth();
   mju_copy(md->qpos, d->qpos, m->nq);
   mju_copy(md->qvel, d->qvel, m->nv);
   mju_copy(md->act, d->act, m->na);

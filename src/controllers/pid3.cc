@@ -166,7 +166,7 @@ void Pid3Controller::Compute(const Observation& obs,
   const std::vector<int>& dofs = tracker_.dof_ids();
   for (int i = 0; i < m; ++i) {
     const double ff_Nm =
-        config_.gravity_compensation ? obs.data->qfrc_bias[dofs[i]] : 0.0;
+        config_.gravity_compensation ? obs.GroundTruth()->qfrc_bias[dofs[i]] : 0.0;
     if (!started_) {
       // The drive was holding the arm before the run: its current already
       // carries the feed-forward torque.

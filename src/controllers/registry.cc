@@ -1,19 +1,155 @@
 #include "controllers/registry.h"
 
+#include <deque>
+#include <dlfcn.h>
+#include <filesystem>
+#include <mutex>
+#include <ortholab/plugin.h>
+
 #include "controllers/admittance.h"
 #include "controllers/impedance.h"
 #include "controllers/mpc.h"
 #include "controllers/pid3.h"
+#include "controllers/plugins.h"
 #include "core/error.h"
 
 namespace ortholab {
 namespace {
 
-const ControllerEntry* Find(const std::string& type) {
-  for (const auto& e : ControllerRegistry()) {
-    if (e.type == type) return &e;
+// The process's registry: built-in entries, then plugins' in load order.
+// Append-only under a mutex; entries live in a deque so a reference stays
+// valid while another plugin is added.
+class Registry {
+ public:
+  static Registry& Get() {
+    static Registry registry;
+    return registry;
   }
-  return nullptr;
+
+  std::vector<ControllerEntry> Snapshot() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return {entries_.begin(), entries_.end()};
+  }
+
+  std::optional<ControllerEntry> Find(const std::string& type) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& e : entries_) {
+      if (e.type == type) return e;
+    }
+    return std::nullopt;
+  }
+
+  std::vector<std::string> Plugins() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return plugins_;
+  }
+
+  void Load(const std::string& path);
+
+ private:
+  Registry() {
+    for (ControllerEntry e :
+         {ImpedanceController::Entry(), AdaptiveImpedanceController::Entry(),
+          Pid3Controller::Entry(), AdmittanceController::Entry(),
+          MpcController::Entry()}) {
+      e.source = "built-in";
+      entries_.push_back(std::move(e));
+    }
+  }
+
+  std::mutex mutex_;
+  std::deque<ControllerEntry> entries_;
+  std::vector<std::string> plugins_;
+};
+
+// Collects a plugin's entries; they are added only if all are valid.
+class CollectingRegistrar : public ControllerRegistrar {
+ public:
+  void Add(ControllerEntry entry) override {
+    entries.push_back(std::move(entry));
+  }
+  std::vector<ControllerEntry> entries;
+};
+
+void Registry::Load(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) {
+    throw InputError(path, "", "no such plugin file");
+  }
+  const std::string canonical = fs::canonical(path, ec).string();
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const auto& p : plugins_) {
+    if (p == canonical) return;
+  }
+  // RTLD_LOCAL: a plugin's own symbols do not leak into the next one's.
+  // The handle is never closed: the registry holds its functions.
+  void* handle = dlopen(canonical.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (handle == nullptr) {
+    const char* why = dlerror();
+    throw InputError(path, "",
+                     std::string("cannot load the plugin: ") +
+                         (why ? why : "unknown dlopen error"));
+  }
+  auto abi = reinterpret_cast<int (*)()>(
+      dlsym(handle, "ortholab_plugin_abi_version"));
+  auto reg = reinterpret_cast<void (*)(ControllerRegistrar*)>(
+      dlsym(handle, "ortholab_plugin_register"));
+  if (abi == nullptr || reg == nullptr) {
+    throw InputError(path, "",
+                     "not an ortholab plugin (no ortholab_plugin_abi_version "
+                     "or ortholab_plugin_register: define them with "
+                     "ORTHOLAB_PLUGIN from <ortholab/plugin.h>)");
+  }
+  const int version = abi();
+  if (version != ORTHOLAB_PLUGIN_ABI_VERSION) {
+    throw InputError(path, "",
+                     "plugin ABI version " + std::to_string(version) +
+                         ", this ortholab (" ORTHOLAB_VERSION ") expects " +
+                         std::to_string(ORTHOLAB_PLUGIN_ABI_VERSION) +
+                         ": rebuild the plugin against this ortholab");
+  }
+  CollectingRegistrar collected;
+  try {
+    reg(&collected);
+  } catch (const std::exception& e) {
+    throw InputError(path, "",
+                     std::string("the plugin failed to register: ") + e.what());
+  } catch (...) {
+    throw InputError(path, "",
+                     "the plugin failed to register (a non-standard "
+                     "exception)");
+  }
+  if (collected.entries.empty()) {
+    throw InputError(path, "", "the plugin registers no controller");
+  }
+  for (size_t i = 0; i < collected.entries.size(); ++i) {
+    const ControllerEntry& e = collected.entries[i];
+    if (e.type.empty() || !e.make) {
+      throw InputError(path, "",
+                       "controller " + std::to_string(i) +
+                           " has no type or no factory");
+    }
+    for (const auto& known : entries_) {
+      if (known.type == e.type) {
+        throw InputError(path, "",
+                         "controller type '" + e.type +
+                             "' is already registered by " + known.source);
+      }
+    }
+    for (size_t j = 0; j < i; ++j) {
+      if (collected.entries[j].type == e.type) {
+        throw InputError(path, "",
+                         "controller type '" + e.type +
+                             "' is registered twice by this plugin");
+      }
+    }
+  }
+  for (auto& e : collected.entries) {
+    e.source = canonical;
+    entries_.push_back(std::move(e));
+  }
+  plugins_.push_back(canonical);
 }
 
 std::unique_ptr<Controller> Build(const ControllerEntry& entry,
@@ -28,29 +164,28 @@ std::unique_ptr<Controller> Build(const ControllerEntry& entry,
 
 }  // namespace
 
-const std::vector<ControllerEntry>& ControllerRegistry() {
-  static const std::vector<ControllerEntry> kEntries = {
-      ImpedanceController::Entry(), AdaptiveImpedanceController::Entry(),
-      Pid3Controller::Entry(),      AdmittanceController::Entry(),
-      MpcController::Entry(),
-  };
-  return kEntries;
+std::vector<ControllerEntry> ControllerRegistry() {
+  return Registry::Get().Snapshot();
 }
+
+std::optional<ControllerEntry> FindController(const std::string& type) {
+  return Registry::Get().Find(type);
+}
+
+void LoadPlugin(const std::string& path) { Registry::Get().Load(path); }
+
+std::vector<std::string> LoadedPlugins() { return Registry::Get().Plugins(); }
 
 ControllerSpec ParseControllerSpec(const Json& value, const std::string& file,
                                    const std::string& path) {
   JsonReader r(value, file, path);
-  std::string known;
-  for (const auto& e : ControllerRegistry())
-    known += (known.empty() ? "" : ", ") + e.type;
+  std::vector<std::string> types;
+  for (const auto& e : ControllerRegistry()) types.push_back(e.type);
   ControllerSpec spec;
-  spec.type = r.Choice("type", "", [] {
-    std::vector<std::string> types;
-    for (const auto& e : ControllerRegistry()) types.push_back(e.type);
-    return types;
-  }());
+  spec.type = r.Choice("type", "", types);
   spec.period_s = r.OptionalNumber("period_s", Range::Positive());
-  std::unique_ptr<Controller> c = Build(*Find(spec.type), value, file, path);
+  std::unique_ptr<Controller> c =
+      Build(*FindController(spec.type), value, file, path);
   spec.config = c->Config();
   return spec;
 }
@@ -65,8 +200,8 @@ Json ControllerSpecToJson(const ControllerSpec& spec) {
 std::unique_ptr<Controller> MakeController(const ControllerSpec& spec,
                                            const std::string& file,
                                            const std::string& path) {
-  const ControllerEntry* entry = Find(spec.type);
-  if (entry == nullptr) {
+  std::optional<ControllerEntry> entry = FindController(spec.type);
+  if (!entry) {
     throw InputError(file, JoinPath(path, "type"),
                      "unknown controller type " + spec.type);
   }

@@ -116,6 +116,7 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
                         const StepHook& on_step) {
   const std::string& file = spec.file;
   Plant plant(base);
+  plant.set_mjcf_path(spec.model_path);
   mjModel* m = plant.model();
   mjData* d = plant.data();
   if (spec.timestep_s) m->opt.timestep = *spec.timestep_s;

@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
-#include "experiment/paths.h"
+#include "core/paths.h"
 #include "metrics/trace_csv.h"
 
 namespace ortholab {

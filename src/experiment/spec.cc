@@ -3,7 +3,8 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/json_path.h"
-#include "experiment/paths.h"
+#include "controllers/plugins.h"
+#include "core/paths.h"
 
 namespace ortholab {
 namespace {
@@ -225,6 +226,23 @@ ExperimentSpec ParseExperiment(const Json& doc, const std::string& file) {
                "' (looked beside the spec, in the folders above it, and in the "
                "current folder)");
   }
+  // Plugins first: the controller's type may be one of theirs.
+  s.plugins = r.StringArray("plugins", {});
+  for (size_t i = 0; i < s.plugins.size(); ++i) {
+    const std::string path = r.PathOf("plugins." + std::to_string(i));
+    std::string resolved = ResolveSpecPath(s.plugins[i], dir);
+    if (resolved.empty()) {
+      throw InputError(file, path,
+                       "no such plugin file '" + s.plugins[i] +
+                           "' (looked beside the spec, in the folders above "
+                           "it, and in the current folder)");
+    }
+    try {
+      LoadPlugin(resolved);
+    } catch (const InputError& e) {
+      throw InputError(file, path, e.what());
+    }
+  }
   s.duration_s = r.RequiredNumber("duration", Range::Positive());
   if (const Json* ts = r.Optional("timestep");
       ts != nullptr && !ts->is_null()) {
@@ -286,6 +304,8 @@ Json ExperimentToJson(const ExperimentSpec& s) {
   Json j;
   j["name"] = s.name;
   j["model"] = s.model;
+  // Absent when empty, so specs without plugins keep their hash.
+  if (!s.plugins.empty()) j["plugins"] = s.plugins;
   j["duration"] = s.duration_s;
   j["timestep"] = OptionalToJson(s.timestep_s);
   j["controller"] = ControllerSpecToJson(s.controller);

@@ -63,6 +63,8 @@ struct LoggingSpec {
 struct ExperimentSpec {
   std::string name;
   std::string model;  // as written in the spec
+  // Controller plugins to load (as written; relative to the spec file).
+  std::vector<std::string> plugins;
   double duration_s = 0.0;
   std::optional<double> timestep_s;  // unset: the model's own
   ControllerSpec controller;

@@ -14,7 +14,7 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/json_path.h"
-#include "experiment/paths.h"
+#include "core/paths.h"
 #include "experiment/runner.h"
 #include "report/result.h"
 

@@ -1,4 +1,4 @@
-#include "experiment/paths.h"
+#include "core/paths.h"
 
 #include <filesystem>
 

@@ -1,0 +1,44 @@
+// Name lookups a controller does in Reset, with errors that name the
+// controller's spec field, and the prediction model of a model-based
+// controller.
+#pragma once
+
+#include <ortholab/plant.h>
+#include <string>
+#include <vector>
+
+namespace ortholab {
+
+// Index of a measured channel; InputError at controller.<field> if missing.
+int BindChannel(const Plant& plant, const std::string& name,
+                const std::string& field);
+
+// Actuator ids; InputError at controller.<field>.<i> for a missing one, or at
+// controller.<field> for an empty list.
+std::vector<int> BindActuators(const Plant& plant,
+                               const std::vector<std::string>& names,
+                               const std::string& field);
+
+// Joint id; InputError at controller.<field> if the model has no such joint.
+int BindJoint(const Plant& plant, const std::string& name,
+              const std::string& field);
+
+// The model a model-based controller predicts with, its own and never the
+// plant's. With `mjcf_path` empty: a copy of the plant's model as the run
+// starts (the spec's timestep and environment.initial applied, later
+// environment events not seen). Otherwise the MJCF file `mjcf_path` (already
+// resolved; see ResolveControllerModelPath) with the plant's timestep, so a
+// model mismatch is one field (`controller.model`). InputError at
+// controller.<field> when the file cannot be loaded.
+ModelPtr LoadControllerModel(const Plant& plant, const std::string& mjcf_path,
+                             const std::string& field);
+
+// `path` as written in a spec read from `spec_file`, resolved the way the
+// spec's own `model` is (beside the spec, in a folder above it, the current
+// folder, then the installed data folder); "" stays "". InputError at
+// <field_path> when no such file exists.
+std::string ResolveControllerModelPath(const std::string& path,
+                                       const std::string& spec_file,
+                                       const std::string& field_path);
+
+}  // namespace ortholab

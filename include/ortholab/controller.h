@@ -1,0 +1,75 @@
+// The controller contract, in the shape of mujoco_mpc's Policy: Reset binds
+// to a plant and clears state; Compute turns an observation and a reference
+// into a control. The run loop calls it (never mjcb_control), so runs on
+// different threads share nothing. Writing one: docs/extending.md.
+#pragma once
+
+#include <mujoco/mujoco.h>
+
+#include <ortholab/json_reader.h>
+#include <ortholab/plant.h>
+#include <string>
+#include <vector>
+
+namespace ortholab {
+
+// What a controller sees at one control step.
+class Observation {
+ public:
+  Observation(double time_s, const double* channels, const mjModel* model,
+              const mjData* ground_truth)
+      : time_s(time_s),
+        channels(channels),
+        model(model),
+        ground_truth_(ground_truth) {}
+
+  // Simulation time of this control step.
+  double time_s = 0.0;
+  // The measured channels (sensordata with noise, then derived channels,
+  // one timestep old); index them with Plant::FindChannel in Reset.
+  const double* channels = nullptr;
+  // The plant's model as a read-only description (names, ranges, gears).
+  // Model-based controllers predict with a model of their own
+  // (LoadControllerModel in ortholab/binding.h), not with this one.
+  const mjModel* model = nullptr;
+
+  // The simulated plant's exact current state, which no real controller can
+  // read. Use it only knowingly and say so in the controller's docs; grep for
+  // GroundTruth to find every use.
+  const mjData* GroundTruth() const { return ground_truth_; }
+
+ private:
+  const mjData* ground_truth_ = nullptr;
+};
+
+class Controller {
+ public:
+  virtual ~Controller() = default;
+
+  // Resolves sensor and actuator names against `plant` and clears all state.
+  // Throws InputError naming the spec field when a name is missing. Called
+  // before every run; a Reset controller behaves like a fresh one.
+  virtual void Reset(const Plant& plant) = 0;
+
+  // Writes model->nu controls into `ctrl`, which holds the previous control
+  // on entry (a controller may leave actuators it does not drive). `reference`
+  // has reference_size() entries. dt_s is the time since the last call (the
+  // control period; 0 on the first call after Reset). A controller that
+  // throws ends the run with status `error`.
+  virtual void Compute(const Observation& obs,
+                       const std::vector<double>& reference, double dt_s,
+                       double* ctrl) = 0;
+
+  // Number of reference channels expected (the spec's `reference` list).
+  virtual int reference_size() const { return 1; }
+
+  // Internal signals worth logging (estimates, filter states), by name;
+  // Signals writes signal_names().size() values.
+  virtual std::vector<std::string> signal_names() const { return {}; }
+  virtual void Signals(double* /*out*/) const {}
+
+  // The configuration with every default filled in, without "type".
+  virtual Json Config() const = 0;
+};
+
+}  // namespace ortholab

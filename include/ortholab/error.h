@@ -1,0 +1,36 @@
+// Errors a controller (or any user of the library) reports: bad user input
+// is an InputError naming the file and the JSON path, and leads to exit code
+// kExitBadInput. A numerical failure inside a run is that run's status; a
+// broken internal invariant aborts.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace ortholab {
+
+// Process exit codes, documented in README.md.
+enum ExitCode : int {
+  kExitOk = 0,
+  kExitCheckFailed = 1,  // `check`: a threshold failed or a result is missing
+  kExitBadInput = 2,     // bad spec, bad CLI usage, unreadable file, plugin
+  kExitRunNotOk = 3,     // a run ended with status diverged/safety_limit/error
+  kExitInternal = 4,     // could not write results, or an internal failure
+};
+
+// Bad user input. what() is one line: "FILE: PATH: MESSAGE", with empty parts
+// left out. A controller's Reset may throw it with an empty file and a path
+// such as "controller.joints"; the run loop adds the spec file.
+class InputError : public std::runtime_error {
+ public:
+  InputError(const std::string& file, const std::string& path,
+             const std::string& message);
+  const std::string& file() const { return file_; }
+  const std::string& path() const { return path_; }
+  const std::string& message() const { return message_; }
+
+ private:
+  std::string file_, path_, message_;
+};
+
+}  // namespace ortholab

@@ -1,0 +1,94 @@
+// A Plant owns one MuJoCo model/data pair for one run. The model is this
+// run's own copy (environment events change it), loaded once per file and
+// copied per run, so parallel runs never share mutable MuJoCo state.
+// Controllers see a const Plant in Reset: names to bind (channels,
+// actuators), the model as a read-only description, and the MJCF file a
+// model-based controller loads its own prediction model from.
+#pragma once
+
+#include <mujoco/mujoco.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace ortholab {
+
+struct ModelDeleter {
+  void operator()(mjModel* m) const { mj_deleteModel(m); }
+};
+struct DataDeleter {
+  void operator()(mjData* d) const { mj_deleteData(d); }
+};
+using ModelPtr = std::unique_ptr<mjModel, ModelDeleter>;
+using DataPtr = std::unique_ptr<mjData, DataDeleter>;
+
+// Loads an MJCF file. Throws InputError(file, "", MuJoCo's message) on failure.
+ModelPtr LoadModel(const std::string& mjcf_path);
+
+// Loads an MJCF model from a string (tests use small inline models).
+ModelPtr LoadModelFromString(const std::string& xml);
+
+// One scalar of sensordata, named like a trace column: a 1-D sensor by its
+// name, a 3-D sensor as NAME_x/_y/_z, others as NAME_0.._{dim-1}.
+struct SensorChannel {
+  std::string name;
+  int sensor_id = -1;  // -1 for a derived channel
+  int adr = -1;        // index into the observation vector
+};
+
+class Plant {
+ public:
+  // Copies `base` (which may then be shared read-only by other runs).
+  explicit Plant(const mjModel* base);
+  Plant(const Plant&) = delete;
+  Plant& operator=(const Plant&) = delete;
+
+  mjModel* model() { return model_.get(); }
+  // The plant's model: a read-only description (names, ranges, gears).
+  const mjModel* model() const { return model_.get(); }
+  // The simulation's state, for the run loop.
+  mjData* data() { return data_.get(); }
+  // The simulated plant's exact state, which no real controller can read.
+  // Controllers use it only knowingly (a ground-truth baseline, a feed-forward
+  // documented as using the true state); grep for GroundTruth to find them.
+  const mjData* GroundTruth() const { return data_.get(); }
+
+  // The MJCF file the model was loaded from ("" for an inline model).
+  const std::string& mjcf_path() const { return mjcf_path_; }
+  void set_mjcf_path(std::string path) { mjcf_path_ = std::move(path); }
+
+  // Index of a channel in the observation vector (sensordata first, then
+  // derived channels); -1 when there is none.
+  int FindChannel(const std::string& name) const;
+  // Registers a channel computed outside MuJoCo (a sum of load cells, a
+  // spring's force); returns its index. Throws InputError on a name clash.
+  int AddDerivedChannel(const std::string& name);
+  // Sensor scalars plus derived channels.
+  int channel_count() const { return static_cast<int>(channels_.size()); }
+  const std::vector<SensorChannel>& channels() const { return channels_; }
+  // Actuator id by name; -1 when there is none.
+  int FindActuator(const std::string& name) const;
+  std::vector<std::string> ActuatorNames() const;
+
+  // mj_resetData then mj_forward, so sensors hold valid values at t = 0.
+  void Reset();
+
+ private:
+  ModelPtr model_;
+  DataPtr data_;
+  std::vector<SensorChannel> channels_;
+  std::string mjcf_path_;
+};
+
+// MuJoCo's default warning handler prints to stdout (corrupting JSON output)
+// and appends to MUJOCO_LOG.TXT in the current folder. The run loop reads the
+// same warnings from mjData::warning and reports them as the run's status,
+// so programs (the CLI, the tests) install this stateless no-op handler once
+// at start-up; parallel runs are unaffected by it.
+void SilenceMujocoWarnings();
+
+// Name of an object, or "<type><id>" when it has none.
+std::string ObjectName(const mjModel* m, mjtObj type, int id);
+
+}  // namespace ortholab
