@@ -1,4 +1,5 @@
-cmake_minimum_required(VERSION 3.16)
+# 3.24: $<LINK_LIBRARY:WHOLE_ARCHIVE,...> for the link probes.
+cmake_minimum_required(VERSION 3.24)
 project(ortholab VERSION 0.2.0 LANGUAGES CXX)
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -15,6 +16,10 @@ endif()
 option(ORTHOLAB_BUILD_TESTS "Build the gtest suite" ON)
 option(ORTHOLAB_BUILD_BENCH "Build the Google Benchmark binaries" ON)
 
+include(GNUInstallDirs)
+include(cmake/check_version.cmake)
+ortholab_check_version(${CMAKE_SOURCE_DIR}/include/ortholab/version.h)
+
 find_package(mujoco REQUIRED)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
@@ -24,8 +29,8 @@ find_package(NLopt REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 find_package(ZLIB REQUIRED)
-# ALGLIB (libalglib-dev, reference QP backend): Debian ships no CMake or
-# pkg-config file, only the library and headers in libalglib/.
+# ALGLIB (libalglib-dev, reference QP backend): found by hand, its headers
+# sit in libalglib/ and are included without that prefix.
 find_library(ALGLIB_LIBRARY NAMES alglib)
 find_path(ALGLIB_INCLUDE_DIR NAMES optimization.h PATH_SUFFIXES libalglib)
 if(NOT ALGLIB_LIBRARY OR NOT ALGLIB_INCLUDE_DIR)
@@ -40,6 +45,7 @@ endif()
 
 # The git commit goes into every result.json; it is read at configure time
 # and refreshed by a custom target so rebuilding after a commit picks it up.
+# Only src/report and src/app include it, so a commit relinks no library.
 set(ORTHOLAB_GEN_DIR ${CMAKE_BINARY_DIR}/generated)
 add_custom_target(ortholab_version_header
   COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR}
@@ -48,34 +54,150 @@ add_custom_target(ortholab_version_header
           -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake
   BYPRODUCTS ${ORTHOLAB_GEN_DIR}/ortholab_version.h)
 
-file(GLOB ORTHOLAB_CORE_SOURCES CONFIGURE_DEPENDS
-  src/core/*.cc src/plant/*.cc src/controllers/*.cc src/controllers/qp/*.cc
-  src/experiment/*.cc
-  src/metrics/*.cc src/report/*.cc src/sweep/*.cc src/render/*.cc)
-add_library(ortholab_core STATIC ${ORTHOLAB_CORE_SOURCES})
-add_dependencies(ortholab_core ortholab_version_header)
-target_include_directories(ortholab_core PUBLIC ${CMAKE_SOURCE_DIR}/include
-                                               ${CMAKE_SOURCE_DIR}/src
-                                               ${ORTHOLAB_GEN_DIR})
-target_link_libraries(ortholab_core PUBLIC ${CMAKE_DL_LIBS})
-target_link_libraries(ortholab_core PUBLIC mujoco::mujoco Eigen3::Eigen
-                                           nlohmann_json::nlohmann_json
-                                           Threads::Threads
-                                           ${ORTHOLAB_NLOPT_TARGET})
-# Headless rendering (src/render): MuJoCo's renderer loads GL through OSMesa.
-target_link_libraries(ortholab_core PUBLIC PkgConfig::OSMESA)
-# --frames DIR writes PNG frames (zlib: compress2, crc32).
-target_link_libraries(ortholab_core PUBLIC ZLIB::ZLIB)
-target_include_directories(ortholab_core SYSTEM PUBLIC ${ALGLIB_INCLUDE_DIR})
-target_link_libraries(ortholab_core PUBLIC ${ALGLIB_LIBRARY})
-target_compile_definitions(ortholab_core PUBLIC
-  ORTHOLAB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-target_compile_options(ortholab_core PRIVATE -Wall -Wextra)
+# Build-tree marker: DataDir() (src/core/paths.h) reads the source root from
+# this file next to a build-tree binary, so no source path is compiled in.
+function(ortholab_write_build_tree_marker dir)
+  file(WRITE ${dir}/ortholab-build-tree "${CMAKE_SOURCE_DIR}\n")
+endfunction()
+ortholab_write_build_tree_marker(${CMAKE_BINARY_DIR})
 
+# Warnings, and __FILE__ (ORTHOLAB_CHECK messages) relative to the source
+# root so the binaries hold no source path.
+function(ortholab_compile_options target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra
+    -fmacro-prefix-map=${CMAKE_SOURCE_DIR}/=)
+endfunction()
+
+# One target per source folder; the allowed include graph is checked by
+# tests/check_layering.py and the link graph by the probes below.
+#
+# Include roots: src/ for internal headers ("core/x.h"), include/ for the
+# public ones (<ortholab/x.h>).
+add_library(ortholab_src INTERFACE)
+target_include_directories(ortholab_src INTERFACE ${CMAKE_SOURCE_DIR}/src
+                                                  ${CMAKE_SOURCE_DIR}/include)
+
+# --- Layers of the shared library libortholab (ortholab::core) -------------
+# OBJECT libraries, position independent, combined into ortholab_core.
+function(ortholab_object_layer target)
+  file(GLOB sources CONFIGURE_DEPENDS ${ARGN})
+  add_library(${target} OBJECT ${sources})
+  set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_link_libraries(${target} PUBLIC ortholab_src)
+  ortholab_compile_options(${target})
+endfunction()
+
+# src/core: errors, JSON reading, paths, files.
+ortholab_object_layer(ortholab_base src/core/*.cc)
+target_link_libraries(ortholab_base PUBLIC nlohmann_json::nlohmann_json)
+
+# src/plant: one run's MuJoCo model/data pair.
+ortholab_object_layer(ortholab_plant src/plant/*.cc)
+target_link_libraries(ortholab_plant PUBLIC ortholab_base mujoco::mujoco)
+
+# src/controllers/qp without the ALGLIB backend: Eigen and core only.
+ortholab_object_layer(ortholab_qp src/controllers/qp/ocp_qp.cc
+                                  src/controllers/qp/riccati_ipm.cc
+                                  src/controllers/qp/mpc_shaped_qp.cc)
+target_link_libraries(ortholab_qp PUBLIC ortholab_base Eigen3::Eigen)
+
+# The ALGLIB backend and the factory that picks a backend by name
+# (qp_solver.cc names AlglibQpSolver): the only code that sees ALGLIB.
+ortholab_object_layer(ortholab_qp_alglib src/controllers/qp/alglib_qp.cc
+                                         src/controllers/qp/qp_solver.cc)
+target_link_libraries(ortholab_qp_alglib PUBLIC ortholab_qp
+                                         PRIVATE ${ALGLIB_LIBRARY})
+target_include_directories(ortholab_qp_alglib SYSTEM PRIVATE
+                           ${ALGLIB_INCLUDE_DIR})
+
+# src/controllers: interface, registry with plugin loading (dlopen),
+# built-in controllers.
+ortholab_object_layer(ortholab_controllers src/controllers/*.cc)
+target_link_libraries(ortholab_controllers
+  PUBLIC ortholab_plant ortholab_qp ortholab_qp_alglib Eigen3::Eigen
+  PRIVATE ${CMAKE_DL_LIBS} Threads::Threads)
+
+# libortholab.so: what controller plugins link, and the one registry of a
+# process (the executable and the tests link it too). Its interface is the
+# public headers: MuJoCo and nlohmann_json PUBLIC, the rest PRIVATE.
+add_library(ortholab_core SHARED)
+add_library(ortholab::core ALIAS ortholab_core)
+target_link_libraries(ortholab_core
+  PRIVATE ortholab_base ortholab_plant ortholab_qp ortholab_qp_alglib
+          ortholab_controllers
+  PUBLIC mujoco::mujoco nlohmann_json::nlohmann_json Threads::Threads)
+target_include_directories(ortholab_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# Pre-1.0: a minor release may break the ABI, so the soname carries it.
+set_target_properties(ortholab_core PROPERTIES
+  OUTPUT_NAME ortholab EXPORT_NAME core
+  VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+# Every symbol the objects use must come from a declared dependency.
+target_link_options(ortholab_core PRIVATE -Wl,--no-undefined)
+
+# What in-tree code above the shared library uses: its internal headers
+# (src/, Eigen in controllers/*.h) besides the public interface. Never
+# installed: plugins see only ortholab::core.
+add_library(ortholab_core_internal INTERFACE)
+target_link_libraries(ortholab_core_internal INTERFACE ortholab_core
+                                                       ortholab_src
+                                                       Eigen3::Eigen)
+
+# --- Static layers linked into the executable and the tests --------------
+function(ortholab_static_layer target)
+  file(GLOB sources CONFIGURE_DEPENDS ${ARGN})
+  add_library(${target} STATIC ${sources})
+  target_link_libraries(${target} PUBLIC ortholab_src)
+  ortholab_compile_options(${target})
+endfunction()
+
+# src/metrics: pure functions over traces; nothing of ortholab below it.
+ortholab_static_layer(ortholab_metrics src/metrics/*.cc)
+target_link_libraries(ortholab_metrics PUBLIC nlohmann_json::nlohmann_json)
+
+# src/experiment: spec, signals, environment, the run loop.
+ortholab_static_layer(ortholab_experiment src/experiment/*.cc)
+target_link_libraries(ortholab_experiment PUBLIC ortholab_core_internal
+                                                 ortholab_metrics)
+
+# src/report: result files, tables, checks, the report page.
+ortholab_static_layer(ortholab_report src/report/*.cc)
+target_link_libraries(ortholab_report PUBLIC ortholab_experiment)
+target_include_directories(ortholab_report PRIVATE ${ORTHOLAB_GEN_DIR})
+add_dependencies(ortholab_report ortholab_version_header)
+
+# src/sweep: sweeps, Slurm, tune (the only user of NLopt).
+ortholab_static_layer(ortholab_sweep src/sweep/*.cc)
+target_link_libraries(ortholab_sweep
+  PUBLIC ortholab_report
+  PRIVATE ${ORTHOLAB_NLOPT_TARGET} Threads::Threads)
+
+# src/render: headless rendering, the only user of OSMesa (linked), EGL
+# (dlopen'ed, headers only) and zlib (PNG frames).
+ortholab_static_layer(ortholab_render src/render/*.cc)
+target_link_libraries(ortholab_render
+  PUBLIC ortholab_experiment
+  PRIVATE PkgConfig::OSMESA ZLIB::ZLIB ${CMAKE_DL_LIBS})
+
+# The command line, the only user of CLI11.
 file(GLOB ORTHOLAB_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cc)
 add_executable(ortholab ${ORTHOLAB_APP_SOURCES})
-target_link_libraries(ortholab PRIVATE ortholab_core CLI11::CLI11)
-target_compile_options(ortholab PRIVATE -Wall -Wextra)
+target_link_libraries(ortholab PRIVATE ortholab_render ortholab_sweep
+                                       CLI11::CLI11)
+target_include_directories(ortholab PRIVATE ${ORTHOLAB_GEN_DIR})
+add_dependencies(ortholab ortholab_version_header)
+ortholab_compile_options(ortholab)
+# Installed, the binary finds libortholab beside it in ../lib (relative, so
+# the prefix can move); the build tree keeps CMake's build RPATH.
+file(RELATIVE_PATH ORTHOLAB_BIN_TO_LIB
+     ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_LIBDIR})
+set_target_properties(ortholab PROPERTIES
+  INSTALL_RPATH "$ORIGIN/${ORTHOLAB_BIN_TO_LIB}")
+
+include(cmake/link_probes.cmake)
+include(cmake/install.cmake)
 
 if(ORTHOLAB_BUILD_TESTS)
   enable_testing()

@@ -2,12 +2,24 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # One test file per source file, linked into one binary to keep link time low.
+# It links the same libortholab as the executable (one registry per process)
+# and every static layer.
 file(GLOB ORTHOLAB_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
 add_executable(ortholab_tests ${ORTHOLAB_TEST_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
-target_link_libraries(ortholab_tests PRIVATE ortholab_core GTest::gtest)
+target_link_libraries(ortholab_tests PRIVATE ortholab_render ortholab_sweep
+                                             ZLIB::ZLIB GTest::gtest)
+# The source root for tests that read shipped files by absolute path: a
+# test-only definition, the library and the executable have none.
 target_compile_definitions(ortholab_tests PRIVATE
-  ORTHOLAB_BINARY="$<TARGET_FILE:ortholab>")
+  ORTHOLAB_BINARY="$<TARGET_FILE:ortholab>"
+  ORTHOLAB_TEST_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(ortholab_tests ortholab)
+# DataDir() of the test binary finds the source root through this marker.
+ortholab_write_build_tree_marker(${CMAKE_CURRENT_BINARY_DIR})
+# Test controller plugins (tests/plugins): libraries the registry tests load.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/plugins/CMakeLists.txt)
+  add_subdirectory(plugins)
+endif()
 gtest_discover_tests(ortholab_tests
   WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
   DISCOVERY_TIMEOUT 60
@@ -23,3 +35,18 @@ set_tests_properties(slurm_local_cluster PROPERTIES
 # Plotting (analysis/ortholab_plot.py) on hand-made fixtures; Debian's Python.
 add_test(NAME analysis_plots COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/analysis/test_ortholab_plot.py)
 set_tests_properties(analysis_plots PROPERTIES TIMEOUT 120)
+
+# Layering: no file under src/X includes a folder (or a third-party header)
+# that X may not depend on; public headers include only public ones.
+add_test(NAME layering
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.py
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(layering PROPERTIES TIMEOUT 60)
+
+# Install, move the prefix, run from outside the source tree and compare
+# with the build tree (scripts/test-install). RUN_SERIAL: it runs every
+# shipped experiment twice on both cores.
+add_test(NAME install_relocated COMMAND ${CMAKE_SOURCE_DIR}/scripts/test-install)
+set_tests_properties(install_relocated PROPERTIES
+  TIMEOUT 900 RUN_SERIAL TRUE
+  ENVIRONMENT "ORTHOLAB_BUILD_DIR=${CMAKE_BINARY_DIR}")

@@ -10,6 +10,7 @@
 #include "controllers/impedance.h"
 #include "core/error.h"
 #include "plant/plant.h"
+#include "test_util.h"
 
 namespace ortholab {
 namespace {
@@ -127,9 +128,10 @@ const ControllerEntry& Example() {
   return e;
 }
 
-std::unique_ptr<Controller> Make(const Json& config) {
-  ControllerSpec spec = ParseControllerSpec(config, "t.json", "controller");
-  return MakeController(spec, "t.json", "controller");
+std::unique_ptr<Controller> Make(const Json& config,
+                                 const std::string& file = "t.json") {
+  ControllerSpec spec = ParseControllerSpec(config, file, "controller");
+  return MakeController(spec, file, "controller");
 }
 
 struct DragResult {
@@ -250,6 +252,43 @@ TEST(AdmittanceTest, ErrorsNameTheField) {
   Plant plant(model.get());
   EXPECT_EQ(PathOfError([&] { c->Reset(plant); }),
             "controller.inner.actuators.2");
+}
+
+TEST(AdmittanceTest, ItsModelWeighsTheTool) {
+  // The plant's tool weighs 0.2 kg; a model that says 0.5 kg subtracts too
+  // much weight from the reading: F = (m_plant - m_model) g at rest.
+  testing::TempDir dir;
+  std::string heavy_tool = Example().example_mjcf;
+  const std::string from = "size=\"0.02\" mass=\"0.2\"";
+  heavy_tool.replace(heavy_tool.find(from), from.size(),
+                     "size=\"0.02\" mass=\"0.5\"");
+  dir.Write("heavy_tool.xml", heavy_tool);
+  Json j = Config(0.0);
+  EXPECT_FALSE(Make(j)->Config().contains("model"));
+  DragResult right = Drag(*Make(j), Eigen::Vector3d::Zero(), 0.2);
+  EXPECT_NEAR(right.last_signals["F_N_z"].get<double>(), 0.0, 1e-6);
+  j["model"] = "heavy_tool.xml";
+  auto c = Make(j, dir.File("spec.json"));
+  EXPECT_EQ(c->Config()["model"], "heavy_tool.xml");
+  DragResult wrong = Drag(*c, Eigen::Vector3d::Zero(), 0.2);
+  EXPECT_NEAR(wrong.last_signals["F_N_z"].get<double>(), 0.3 * 9.81, 1e-3);
+  // Gravity is along z, which this example does not admit: no motion.
+  EXPECT_LT((wrong.ee_end - wrong.ee_start).norm(), 1e-6);
+}
+
+TEST(AdmittanceTest, ModelErrorsNameTheirOwnField) {
+  Json bad = Config(0.0);
+  bad["model"] = "nope.xml";
+  EXPECT_EQ(PathOfError([&] { Make(bad); }), "controller.model");
+  bad = Config(0.0);
+  bad["inner"]["model"] = "nope.xml";
+  EXPECT_EQ(PathOfError([&] { Make(bad); }), "controller.inner.model");
+  // The run's timestep is not the inner's field.
+  ModelPtr model = LoadModelFromString(Example().example_mjcf);
+  model->opt.timestep = 0.002;  // the inner pid3's current loop rings
+  Plant plant(model.get());
+  auto c = Make(Config(0.0));
+  EXPECT_EQ(PathOfError([&] { c->Reset(plant); }), "timestep");
 }
 
 TEST(AdmittanceTest, SignalsIncludeTheInnersPrefixed) {

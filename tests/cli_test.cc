@@ -87,6 +87,40 @@ TEST(CliTest, SetOverridesAnyField) {
   EXPECT_EQ(result["spec"]["environment"]["initial"][0]["value"], 1500.0);
 }
 
+TEST(CliTest, PrintSpecShowsTheResolvedSpecWithoutRunning) {
+  TempDir dir;
+  Cli r = RunCli(dir, std::string("run ") + kExperiment +
+                          " --print-spec --set controller.kd=900 --out " +
+                          dir.File("out"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto spec = nlohmann::json::parse(r.out);
+  EXPECT_EQ(spec["controller"]["kd"], 900.0);
+  EXPECT_EQ(spec["timestep"], nullptr);  // every default present
+  EXPECT_TRUE(spec["sensors"].contains("seed"));
+  EXPECT_FALSE(fs::exists(dir.File("out")));
+  // Bad overrides are still bad input.
+  EXPECT_EQ(RunCli(dir, std::string("run ") + kExperiment +
+                            " --print-spec --set controller.nope=1")
+                .code,
+            2);
+}
+
+TEST(CliTest, PluginOptionErrorsAreOneLineExitTwo) {
+  TempDir dir;
+  const std::string out = " --out " + dir.File("out");
+  for (const std::string& command : {"run" + out, "sweep" + out, "render" + out,
+                                     "tune --param controller.kd=1:2" + out,
+                                     std::string("linearize --t 0")}) {
+    Cli r = RunCli(dir, command + " " + kExperiment + " --plugin " +
+                            dir.File("missing.so"));
+    EXPECT_EQ(r.code, 2) << command << ": " << r.err;
+    EXPECT_EQ(r.err,
+              "error: " + dir.File("missing.so") + ": no such plugin file\n")
+        << command;
+  }
+  EXPECT_FALSE(fs::exists(dir.File("out")));
+}
+
 TEST(CliTest, MetricsCommandScoresTheTraceLikeTheRun) {
   TempDir dir;
   ASSERT_EQ(RunCli(dir, std::string("run ") + kExperiment + " --trace --out " +

@@ -1,105 +1,49 @@
 // One contract, every registered controller (Crocoddyl-style): each runs on
-// the example model its registry entry ships.
+// the example model its registry entry ships, through the same
+// RunControllerContract that `ortholab controllers TYPE --check` runs. Then
+// the contract itself, on controllers that break it on purpose.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
+#include <set>
 
+#include "controllers/binding.h"
+#include "controllers/impedance.h"
 #include "controllers/registry.h"
 #include "core/error.h"
+#include "experiment/contract.h"
 #include "plant/plant.h"
 
 namespace ortholab {
 namespace {
 
-constexpr double kGuard = 12345.678;
-
 class ControllerContract : public ::testing::TestWithParam<ControllerEntry> {};
 
-// Steps the plant for `steps` with the controller in the loop and returns
-// every control it produced, flattened.
-std::vector<double> Rollout(Controller& c, Plant& plant, int steps,
-                            const std::vector<double>& reference) {
-  const mjModel* m = plant.model();
-  mjData* d = plant.data();
-  std::vector<double> all;
-  std::vector<double> ctrl(m->nu + 1, 0.0);
-  std::vector<double> signals(c.signal_names().size() + 1, 0.0);
-  for (int k = 0; k < steps; ++k) {
-    mj_step1(plant.model(), d);
-    ctrl[m->nu] = kGuard;
-    Observation obs{k * m->opt.timestep, d->sensordata, m, d};
-    c.Compute(obs, reference, k == 0 ? 0.0 : m->opt.timestep, ctrl.data());
-    EXPECT_EQ(ctrl[m->nu], kGuard) << "wrote past model->nu controls";
-    for (int i = 0; i < m->nu; ++i) {
-      EXPECT_TRUE(std::isfinite(ctrl[i]))
-          << "control " << i << " at step " << k;
-      d->ctrl[i] = ctrl[i];
-      all.push_back(ctrl[i]);
-    }
-    signals.back() = kGuard;
-    c.Signals(signals.data());
-    EXPECT_EQ(signals.back(), kGuard) << "wrote past signal_names().size()";
-    mj_step2(plant.model(), d);
+TEST_P(ControllerContract, PassesEveryCheck) {
+  const ControllerEntry& e = GetParam();
+  std::vector<ContractResult> results = RunControllerContract(e);
+  ASSERT_EQ(results.size(), 10u);
+  for (const auto& r : results) {
+    EXPECT_TRUE(r.ok) << r.check << ": " << r.detail;
   }
-  return all;
+  // Built-in controllers all bind names, so a model without them must be
+  // an InputError rather than a Reset that quietly succeeds.
+  if (e.source == "built-in") {
+    EXPECT_EQ(results.back().check, "missing names are InputErrors");
+    EXPECT_EQ(results.back().detail, "");
+  }
 }
 
-TEST_P(ControllerContract, BuildsFromItsExampleAndRoundTripsConfig) {
+TEST_P(ControllerContract, ParsesThroughTheRegistryLikeTheContract) {
+  // The registry's own path (what a spec uses) agrees with the entry's.
   const ControllerEntry& e = GetParam();
   ControllerSpec spec =
       ParseControllerSpec(e.example_config, "example", "controller");
   EXPECT_EQ(spec.type, e.type);
-  // The resolved config parses back to itself.
   ControllerSpec again =
       ParseControllerSpec(ControllerSpecToJson(spec), "example", "controller");
   EXPECT_EQ(again.config, spec.config);
-}
-
-TEST_P(ControllerContract, RejectsUnknownKeys) {
-  const ControllerEntry& e = GetParam();
-  Json bad = e.example_config;
-  bad["no_such_parameter"] = 1.0;
-  EXPECT_THROW(ParseControllerSpec(bad, "example", "controller"), InputError);
-}
-
-TEST_P(ControllerContract, FiniteOutputAndResetIsFresh) {
-  const ControllerEntry& e = GetParam();
-  ModelPtr model = LoadModelFromString(e.example_mjcf);
-  ControllerSpec spec =
-      ParseControllerSpec(e.example_config, "example", "controller");
-  std::unique_ptr<Controller> c = MakeController(spec, "example", "controller");
-  std::vector<double> reference(c->reference_size(), 1.0);
-
-  Plant plant(model.get());
-  c->Reset(plant);
-  std::vector<double> first = Rollout(*c, plant, 50, reference);
-  ASSERT_EQ(first.size(), 50u * model->nu);
-
-  // Reset, same plant start, same inputs: the same controls.
-  plant.Reset();
-  c->Reset(plant);
-  std::vector<double> second = Rollout(*c, plant, 50, reference);
-  EXPECT_EQ(first, second);
-
-  // A fresh controller agrees with a reset one.
-  plant.Reset();
-  std::unique_ptr<Controller> fresh =
-      MakeController(spec, "example", "controller");
-  fresh->Reset(plant);
-  EXPECT_EQ(Rollout(*fresh, plant, 50, reference), first);
-}
-
-TEST_P(ControllerContract, MissingNamesAreInputErrors) {
-  const ControllerEntry& e = GetParam();
-  // A model with no sensors and no actuators: nothing can bind.
-  ModelPtr empty = LoadModelFromString(
-      "<mujoco><worldbody><body><joint type='slide'/><geom size='.1'/></body>"
-      "</worldbody></mujoco>");
-  Plant plant(empty.get());
-  ControllerSpec spec =
-      ParseControllerSpec(e.example_config, "example", "controller");
-  std::unique_ptr<Controller> c = MakeController(spec, "example", "controller");
-  EXPECT_THROW(c->Reset(plant), InputError);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -128,6 +72,110 @@ TEST(ControllerRegistryTest, UnknownTypeNamesThePathAndTheChoices) {
     EXPECT_NE(std::string(e.what()).find("impedance"), std::string::npos)
         << e.what();
   }
+}
+
+// A controller that breaks one rule of the contract, chosen by `mode`.
+struct BrokenConfig {
+  std::string mode = "none";
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Visit(ORTHOLAB_NVP(mode), {"", "which rule to break"});
+  }
+};
+
+class Broken : public ConfiguredController<BrokenConfig> {
+ public:
+  using ConfiguredController::ConfiguredController;
+  void Reset(const Plant& plant) override {
+    if (config_.mode == "bad_reset") throw std::runtime_error("boom");
+    actuator_ = BindActuators(plant, {"drive"}, "actuator")[0];
+    nu_ = plant.model()->nu;
+    if (config_.mode != "stateful") calls_ = 0;  // stateful: forgets to
+  }
+  void Compute(const Observation&, const std::vector<double>&, double,
+               double* ctrl) override {
+    ++calls_;
+    const std::string& m = config_.mode;
+    if (m == "nan" && calls_ == 3)
+      ctrl[actuator_] = std::nan("");
+    else if (m == "past_nu")
+      ctrl[nu_] = 1.0;
+    else if (m == "throws" && calls_ == 2)
+      throw std::runtime_error("solver");
+    else
+      ctrl[actuator_] = 0.01 * calls_;
+  }
+  std::vector<std::string> signal_names() const override { return {"calls"}; }
+  void Signals(double* out) const override {
+    out[0] = calls_;
+    if (config_.mode == "past_signals") out[1] = 0.0;
+  }
+
+ private:
+  int actuator_ = -1, nu_ = 0, calls_ = 0;
+};
+
+ControllerEntry BrokenEntry(const std::string& mode) {
+  return MakeControllerEntry<Broken, BrokenConfig>(
+      "broken", "breaks the contract", kSpringExampleMjcf,
+      {{"type", "broken"}, {"mode", mode}});
+}
+
+// The checks of `mode` that fail, by name.
+std::set<std::string> Failing(const std::string& mode) {
+  std::set<std::string> out;
+  for (const auto& r : RunControllerContract(BrokenEntry(mode))) {
+    if (!r.ok) out.insert(r.check);
+  }
+  return out;
+}
+
+TEST(RunControllerContractTest, AWellBehavedControllerPasses) {
+  EXPECT_EQ(Failing("none"), std::set<std::string>());
+}
+
+TEST(RunControllerContractTest, EachBrokenRuleIsNamed) {
+  EXPECT_EQ(Failing("nan"), std::set<std::string>{"finite output"});
+  EXPECT_EQ(Failing("past_nu"),
+            std::set<std::string>{"no writes past the actuator count"});
+  EXPECT_EQ(Failing("past_signals"),
+            std::set<std::string>{
+                "output size (Signals writes signal_names().size() values)"});
+  // Calls are counted across Reset; a fresh one starts again.
+  EXPECT_EQ(Failing("stateful"),
+            (std::set<std::string>{"Reset gives the same output again"}));
+}
+
+TEST(RunControllerContractTest, FailuresStopDependentChecksWithAReason) {
+  std::vector<ContractResult> r =
+      RunControllerContract(BrokenEntry("bad_reset"));
+  ASSERT_EQ(r.size(), 10u);
+  EXPECT_TRUE(r[0].ok);  // builds
+  EXPECT_FALSE(r[3].ok);
+  EXPECT_EQ(r[3].detail, "boom");
+  for (size_t i = 4; i < r.size(); ++i) {
+    EXPECT_FALSE(r[i].ok);
+    EXPECT_EQ(r[i].detail.rfind("not run: Reset failed", 0), 0u) << r[i].check;
+  }
+  r = RunControllerContract(BrokenEntry("throws"));
+  EXPECT_FALSE(r[5].ok);
+  EXPECT_NE(r[5].detail.find("Compute threw at step 1: solver"),
+            std::string::npos)
+      << r[5].detail;
+
+  // An unknown key and a config the factory rejects.
+  ControllerEntry e = BrokenEntry("none");
+  e.example_config["mode"] = 3;
+  r = RunControllerContract(e);
+  EXPECT_FALSE(r[0].ok);
+  EXPECT_NE(r[0].detail.find("controller.mode"), std::string::npos)
+      << r[0].detail;
+  // The example model must load.
+  e = BrokenEntry("none");
+  e.example_mjcf = "<mujoco><bad";
+  r = RunControllerContract(e);
+  EXPECT_FALSE(r[3].ok);
+  EXPECT_NE(r[3].detail.find("does not load"), std::string::npos);
 }
 
 }  // namespace

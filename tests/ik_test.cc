@@ -55,8 +55,7 @@ const char kSpatial[] = R"(
 
 IkConfig Config(const Json& j) {
   JsonReader r(j, "t.json", "controller.ik");
-  IkConfig c;
-  c.Read(r);
+  IkConfig c = ReadConfig<IkConfig>(r);
   r.Finish();
   return c;
 }

@@ -45,8 +45,7 @@ const char kArm[] = R"(
 
 JointTrackerConfig Config(const Json& j) {
   JsonReader r(j, "t.json", "controller");
-  JointTrackerConfig c;
-  c.Read(r);
+  JointTrackerConfig c = ReadConfig<JointTrackerConfig>(r);
   r.Finish();
   return c;
 }
@@ -71,10 +70,14 @@ TEST(JointTrackerTest, ReadsListsAndRoundTrips) {
   JointTrackerConfig c = Config(MoveJ1());
   EXPECT_EQ(c.joints, std::vector<std::string>{"j1"});
   EXPECT_EQ(c.hold_kp_Nmprad, 2000.0);
-  EXPECT_EQ(Config(c.ToJson()).ToJson(), c.ToJson());
+  EXPECT_EQ(WriteConfig(Config(WriteConfig(c))), WriteConfig(c));
 }
 
 TEST(JointTrackerTest, ListLengthsMustMatch) {
+  EXPECT_EQ(ErrorOf([&] {
+              Config({{"joints", Json::array()}});
+            }),
+            "controller.joints: expected at least one joint");
   Json j = MoveJ1();
   j["velocity_signals"] = {"qd1", "qd2"};
   EXPECT_EQ(ErrorOf([&] { Config(j); }),
@@ -174,23 +177,6 @@ TEST(JointTrackerTest, HoldsLatchTheStartAndCancelTheBias) {
   t.Reset(plant);
   t.WriteHolds(obs, ctrl.data());
   EXPECT_NEAR(ctrl[1] * 2.0, -50.0 * 0.02 + d->qfrc_bias[1], 1e-9);
-}
-
-TEST(JointTrackerTest, PerJointNumbersAcceptANumberOrAnArray) {
-  Json j = {{"a", 2.0}, {"b", {1.0, 2.0, 3.0}}, {"c", {1.0}}, {"d", "x"}};
-  JsonReader r(j, "t.json", "controller");
-  EXPECT_EQ(ReadPerJoint(r, "a", {0.0}, 3), std::vector<double>(3, 2.0));
-  EXPECT_EQ(ReadPerJoint(r, "b", {0.0}, 3),
-            (std::vector<double>{1.0, 2.0, 3.0}));
-  EXPECT_EQ(ReadPerJoint(r, "none", {5.0}, 2), std::vector<double>(2, 5.0));
-  EXPECT_EQ(ErrorOf([&] { ReadPerJoint(r, "c", {0.0}, 3); }),
-            "controller.c: expected 3 numbers, got 1");
-  EXPECT_NE(ErrorOf([&] {
-              ReadPerJoint(r, "d", {0.0}, 3);
-            }).find("expected a number or an array of 3 numbers"),
-            std::string::npos);
-  EXPECT_EQ(PerJointToJson({1.0, 1.0}), Json(1.0));
-  EXPECT_EQ(PerJointToJson({1.0, 2.0}), Json({1.0, 2.0}));
 }
 
 }  // namespace

@@ -548,7 +548,7 @@ constexpr char kChain7[] = R"(
 
 TEST(StirlingLinearizerTiming, SevenDofArm) {
   const std::string shipped =
-      std::string(ORTHOLAB_SOURCE_DIR) + "/mjcf/xmate_er3pro.xml";
+      std::string(ORTHOLAB_TEST_SOURCE_DIR) + "/mjcf/xmate_er3pro.xml";
   ModelPtr model;
   std::string which = "inline 7-link chain";
   if (std::filesystem::exists(shipped)) {

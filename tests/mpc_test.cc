@@ -5,6 +5,7 @@
 #include <cmath>
 #include <iostream>
 
+#include "controllers/linearize.h"
 #include "controllers/registry.h"
 #include "core/error.h"
 #include "experiment/runner.h"
@@ -194,6 +195,106 @@ TEST_F(MpcLoopTest, ControlPeriodMustBeTheTimestep) {
   RunOutput out = Run(c, 0.01);
   EXPECT_EQ(out.status, RunStatus::kError);
   EXPECT_NE(out.message.find("period_s"), std::string::npos) << out.message;
+}
+
+// The example arm (links of 2 and 1 kg) with its link masses scaled: a
+// model mismatch of one field.
+std::string HeavyArm(double factor) {
+  std::string s = MpcController::Entry().example_mjcf;
+  for (double kg : {2.0, 1.0}) {
+    const std::string from = "mass=\"" + std::to_string(int(kg)) + "\"";
+    s.replace(s.find(from), from.size(),
+              "mass=\"" + std::to_string(kg * factor) + "\"");
+  }
+  return s;
+}
+
+TEST_F(MpcLoopTest, DefaultModelEqualsThePlantsOwn) {
+  // The default prediction model is a copy of the plant's: the QP's
+  // dynamics are the plant model's own Stirling linearisation at the state
+  // the MPC starts from (measured joints = true ones at t = 0), with the
+  // plant's bias as the first torque.
+  ModelPtr model = LoadModelFromString(MpcController::Entry().example_mjcf);
+  Plant plant(model.get());
+  mjData* d = plant.data();
+  d->qpos[0] = 0.2;
+  d->qpos[1] = -0.4;
+  mj_forward(model.get(), d);
+  const Json config = Controller();
+  JsonReader r(config, "spec.json", "controller");
+  MpcController mpc(ReadConfig<MpcConfig>(r));
+  mpc.Reset(plant);
+  mj_step1(model.get(), d);
+  Observation obs{0.0, d->sensordata, model.get(), d};
+  std::vector<double> ctrl(model->nu, 0.0);
+  mpc.Compute(obs, {0.2, -0.4, 0.0, 0.0}, 0.0, ctrl.data());
+  StirlingLinearizer lin(model.get(), {0, 1}, {0, 1}, -1, {},
+                         StirlingConfig{1e-6});
+  const LinearModel& expected =
+      lin.Linearize(d, Eigen::Vector2d(d->qfrc_bias[0], d->qfrc_bias[1]));
+  const OcpQp& qp = mpc.last_qp();
+  EXPECT_EQ(Eigen::MatrixXd(qp.A[0].topLeftCorner(4, 4)), expected.A);
+  EXPECT_EQ(Eigen::MatrixXd(qp.B[0].topLeftCorner(4, 2)), expected.B);
+  EXPECT_EQ(Eigen::VectorXd(qp.b[0].head(4)), expected.w);
+
+  // A model file with the plant's own XML runs the same loop.
+  Json c = Controller();
+  RunOutput by_copy = Run(c, 0.3);
+  c["model"] = "arm.xml";
+  RunOutput by_file = Run(c, 0.3);
+  ASSERT_EQ(by_copy.status, RunStatus::kOk) << by_copy.message;
+  EXPECT_EQ(Column(by_copy, "u.motor1"), Column(by_file, "u.motor1"));
+  EXPECT_EQ(Column(by_copy, "u.motor2"), Column(by_file, "u.motor2"));
+  // And the resolved spec has no model field unless one is set.
+  EXPECT_FALSE(ParseControllerSpec(Controller(), "spec.json", "controller")
+                   .config.contains("model"));
+}
+
+TEST_F(MpcLoopTest, MismatchedModelPredictsWithItsOwnDynamics) {
+  dir_.Write("heavy.xml", HeavyArm(2.0));
+  dir_.Write("heavier.xml", HeavyArm(1.2));
+  ModelPtr model = LoadModelFromString(MpcController::Entry().example_mjcf);
+  auto first_qp = [&](const std::string& model_file) {
+    Plant plant(model.get());
+    mj_forward(model.get(), plant.data());
+    Json c = Controller();
+    if (!model_file.empty()) c["model"] = model_file;
+    JsonReader r(c, dir_.File("spec.json"), "controller");
+    MpcController mpc(ReadConfig<MpcConfig>(r));
+    mpc.Reset(plant);
+    mjData* d = plant.data();
+    mj_step1(model.get(), d);
+    Observation obs{0.0, d->sensordata, model.get(), d};
+    std::vector<double> ctrl(model->nu, 0.0);
+    mpc.Compute(obs, {0.0, 0.0, 0.0, 0.0}, 0.0, ctrl.data());
+    std::vector<double> signals(mpc.signal_names().size());
+    mpc.Signals(signals.data());
+    return std::make_pair(Eigen::MatrixXd(mpc.last_qp().B[0]), signals[2]);
+  };
+  auto [B_true, tau_true] = first_qp("");
+  auto [B_heavy, tau_heavy] = first_qp("heavy.xml");
+  // Twice the link mass, the same armature: the predicted acceleration per
+  // N m (dT M^-1, B's velocity rows) drops by about half.
+  EXPECT_LT(B_heavy(2, 0), 0.75 * B_true(2, 0));
+  EXPECT_GT(B_heavy(2, 0), 0.4 * B_true(2, 0));
+  // The first torque starts from the heavier arm's gravity (within the 1 N m
+  // increment of the first step).
+  EXPECT_GT(std::abs(tau_heavy - tau_true), 1.0);
+
+  // Closed loop: a 20 % heavier model changes what the MPC does, and the
+  // tracking still holds (the loop is relinearised at the measured state
+  // every step).
+  Json c = Controller();
+  c["model"] = "heavier.xml";
+  RunOutput heavy = Run(c, 3.0);
+  RunOutput right = Run(Controller(), 3.0);
+  ASSERT_EQ(heavy.status, RunStatus::kOk) << heavy.message;
+  EXPECT_NE(Column(heavy, "u.motor1"), Column(right, "u.motor1"));
+  // The wrong model costs accuracy (1.3 against 0.35 mrad here) but tracks.
+  const double e_heavy = heavy.metrics["max_error_rad"].get<double>();
+  const double e_right = right.metrics["max_error_rad"].get<double>();
+  EXPECT_GT(e_heavy, 2.0 * e_right);
+  EXPECT_LT(e_heavy, 2e-3);
 }
 
 TEST(MpcConfigTest, BadConfigsNameTheField) {

@@ -153,6 +153,57 @@ TEST(ObservationTest, BadNamesAreInputErrorsWithPaths) {
                InputError);
 }
 
+TEST(ObservationTest, JointChannelsHoldTheSampledStateNoiseFree) {
+  ModelPtr model = LoadModelFromString(kXml);
+  Plant plant(model.get());
+  SensorsSpec spec = Parse(Json::parse(R"({"derived": [
+      {"name": "twice", "type": "sum", "inputs": ["qpos.x"], "gains": [2]}]})"));
+  Observer obs(spec, plant, "spec.json");
+  // qpos.x was added on demand by the derived channel, before it.
+  EXPECT_EQ(plant.FindChannel("qpos.x"), 3);
+  EXPECT_EQ(plant.FindChannel("twice"), 4);
+  // A controller binding qvel.x later: the observation grows.
+  EXPECT_EQ(plant.FindChannel("qvel.x"), 5);
+  ASSERT_EQ(obs.size(), 6);
+  mjData* d = plant.data();
+  d->qpos[0] = 0.03;
+  d->qvel[0] = -0.4;
+  mj_forward(plant.model(), d);
+  obs.SampleJoints(d);
+  d->qpos[0] = 9.0;  // after the sample: not seen until the next one
+  std::vector<double> v(obs.size());
+  obs.Observe(plant.model(), d, v.data());
+  EXPECT_EQ(v[3], 0.03);
+  EXPECT_EQ(v[3], v[plant.FindChannel("pos")]);  // the jointpos sensor
+  EXPECT_EQ(v[4], 0.06);
+  EXPECT_EQ(v[5], -0.4);
+}
+
+TEST(ObservationTest, NoiseMayNameAJointChannelButNotADerivedOne) {
+  ModelPtr model = LoadModelFromString(kXml);
+  Plant plant(model.get());
+  SensorsSpec spec =
+      Parse({{"noise", {{{"channel", "qvel.x"}, {"std", 0.1}}}}});
+  Observer obs(spec, plant, "spec.json");
+  ASSERT_EQ(obs.size(), 4);
+  obs.SampleJoints(plant.data());
+  std::vector<double> v(obs.size());
+  obs.Observe(plant.model(), plant.data(), v.data());
+  EXPECT_NE(v[3], 0.0);
+  EXPECT_EQ(v[2], 0.0);  // the position sensor stays exact
+
+  Plant other(model.get());
+  try {
+    Observer bad(Parse({{"noise", {{{"channel", "qpos.nope"}, {"std", 1}}}}}),
+                 other, "spec.json");
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.path(), "sensors.noise.0.channel");
+    EXPECT_NE(e.message().find("no joint 'nope'"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(ObservationTest, ResolvedSpecRoundTrips) {
   SensorsSpec s =
       Parse(Json::parse(R"({"seed": 3, "noise": [{"channel": "f1", "std": 0.2}],

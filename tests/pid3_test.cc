@@ -8,7 +8,10 @@
 #include <functional>
 
 #include "core/error.h"
+#include "experiment/runner.h"
+#include "experiment/spec.h"
 #include "plant/plant.h"
+#include "test_util.h"
 
 namespace ortholab {
 namespace {
@@ -71,6 +74,13 @@ const char kTwoLink[] = R"(
   </sensor>
 </mujoco>)";
 
+// The pendulum with twice the link mass: a model mismatch of one field.
+std::string HeavyPendulum(double limit_Nm) {
+  std::string s = Pendulum(limit_Nm);
+  s.replace(s.find("mass=\"1\""), 8, "mass=\"2\"");
+  return s;
+}
+
 Json OneJoint(Json extra = Json::object()) {
   Json j = {{"joints", {"j"}},
             {"actuators", {"m"}},
@@ -80,10 +90,10 @@ Json OneJoint(Json extra = Json::object()) {
   return j;
 }
 
-std::unique_ptr<Pid3Controller> Make(const Json& config) {
-  JsonReader r(config, "test.json", "controller");
-  Pid3Config c;
-  c.Read(r);
+std::unique_ptr<Pid3Controller> Make(const Json& config,
+                                     const std::string& file = "test.json") {
+  JsonReader r(config, file, "controller");
+  Pid3Config c = ReadConfig<Pid3Config>(r);
   r.Finish();
   return std::make_unique<Pid3Controller>(c);
 }
@@ -322,6 +332,209 @@ TEST(Pid3Test, ResetRejectsAnActuatorOnAnotherJoint) {
     FAIL() << "no error";
   } catch (const InputError& e) {
     EXPECT_EQ(e.path(), "controller.actuators.0");
+  }
+}
+
+// The controls of `steps` periods of a sine on j1 of the two-link arm (j2
+// held), from a fresh plant.
+std::vector<double> TwoLinkControls(Controller& c, int steps) {
+  ModelPtr model = LoadModelFromString(kTwoLink);
+  Plant plant(model.get());
+  plant.data()->qpos[1] = 0.3;  // a pose with gravity and coupling on both
+  c.Reset(plant);
+  std::vector<double> controls;
+  RunLoop(
+      c, plant, steps,
+      [](double t) {
+        return std::vector<double>{0.5 * std::sin(3.0 * t),
+                                   1.5 * std::cos(3.0 * t)};
+      },
+      [&](const mjData* d) {
+        for (int i = 0; i < model->nu; ++i) controls.push_back(d->ctrl[i]);
+      });
+  return controls;
+}
+
+TEST(Pid3Test, DefaultModelFeedsForwardThePlantsOwnBias) {
+  ModelPtr model = LoadModelFromString(Pendulum(50));
+  Plant plant(model.get());
+  mjData* d = plant.data();
+  d->qpos[0] = 0.3;
+  d->qvel[0] = 0.7;
+  auto c = Make(OneJoint());
+  c->Reset(plant);
+  mj_step1(model.get(), d);
+  Observation obs{0.0, d->sensordata, model.get(), d};
+  std::vector<double> ctrl(model->nu, 0.0);
+  c->Compute(obs, {0.3, 0.0}, 0.0, ctrl.data());
+  // The drive starts carrying the feed-forward: with K_t = 1 the first
+  // torque is the bias force, computed on the controller's copy of the
+  // model at the true state, bit for bit the plant's own qfrc_bias.
+  std::vector<double> signals(c->signal_names().size());
+  c->Signals(signals.data());
+  EXPECT_EQ(signals[3], d->qfrc_bias[0]);
+  EXPECT_GT(std::abs(signals[3]), 1.0);
+
+  // A model file with the plant's own XML gives the same controls as the
+  // default copy, with Coriolis coupling and a held joint.
+  testing::TempDir dir;
+  dir.Write("two_link.xml", kTwoLink);
+  Json j = {{"joints", {"j1"}},
+            {"actuators", {"m1"}},
+            {"position_signals", {"q1"}},
+            {"velocity_signals", {"qd1"}}};
+  auto by_copy = Make(j);
+  j["model"] = "two_link.xml";
+  auto by_file = Make(j, dir.File("spec.json"));
+  EXPECT_EQ(TwoLinkControls(*by_copy, 500), TwoLinkControls(*by_file, 500));
+}
+
+TEST(Pid3Test, MismatchedModelFeedsForwardItsOwnGravity) {
+  testing::TempDir dir;
+  dir.Write("heavy.xml", HeavyPendulum(50));
+  Json gains = {{"gravity_compensation", true},
+                {"ki_vel_Nmprad", 0.0},
+                {"kp_pos_1ps", 20.0},
+                {"kp_vel_Nmsprad", 50.0},
+                {"model", "heavy.xml"}};
+  ModelPtr model = LoadModelFromString(Pendulum(50));
+  Plant plant(model.get());
+  auto c = Make(OneJoint(gains), dir.File("spec.json"));
+  c->Reset(plant);
+  RunLoop(*c, plant, 4000, [](double) {
+    return std::vector<double>{0.5, 0.0};
+  });
+  // At rest kp_pos kp_vel e + bias_model(q) = bias_plant(q): without
+  // integrators the feed-forward's error is left as a position error.
+  const double q = plant.data()->qpos[0];
+  ModelPtr heavy = LoadModelFromString(HeavyPendulum(50));
+  Plant heavy_plant(heavy.get());
+  heavy_plant.data()->qpos[0] = q;
+  mj_forward(heavy.get(), heavy_plant.data());
+  const double bias_plant = plant.data()->qfrc_bias[0];
+  const double bias_model = heavy_plant.data()->qfrc_bias[0];
+  EXPECT_NEAR(0.5 - q, (bias_plant - bias_model) / (20.0 * 50.0), 1e-9);
+  EXPECT_GT(std::abs(0.5 - q), 3e-3);  // twice the weight: a visible error
+  // The same gains with the true model leave no error
+  // (WithoutIntegratorsGravityLeavesTheClosedFormError).
+}
+
+TEST(Pid3Test, ModelIsResolvedWhenReadAndWrittenBackOnlyWhenSet) {
+  EXPECT_FALSE(Make(OneJoint())->Config().contains("model"));
+  testing::TempDir dir;
+  const std::string heavy = dir.Write("mjcf/heavy.xml", HeavyPendulum(50));
+  auto c = Make(OneJoint({{"model", "mjcf/heavy.xml"}}), dir.File("spec.json"));
+  EXPECT_EQ(c->Config()["model"], "mjcf/heavy.xml");  // as written
+  EXPECT_EQ(std::filesystem::canonical(c->config().model_path),
+            std::filesystem::canonical(heavy));
+  // The resolved config reads back to itself.
+  EXPECT_EQ(Make(c->Config(), dir.File("spec.json"))->Config(), c->Config());
+  // A missing file is an input error at read time.
+  EXPECT_EQ(PathOfError(OneJoint({{"model", "nope.xml"}})).substr(0, 41),
+            "controller.model: no such MJCF file 'nope");
+  // A model of another arm is an input error at Reset.
+  dir.Write("two_link.xml", kTwoLink);
+  ModelPtr model = LoadModelFromString(Pendulum(50));
+  Plant plant(model.get());
+  auto other = Make(OneJoint({{"model", "two_link.xml"}}), dir.File("s.json"));
+  try {
+    other->Reset(plant);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.path(), "controller.model");
+    EXPECT_NE(e.message().find("expected a model of the plant"),
+              std::string::npos)
+        << e.message();
+  }
+  // Without the feed-forward the model is not loaded.
+  auto unused = Make(
+      OneJoint({{"model", "two_link.xml"}, {"gravity_compensation", false}}),
+      dir.File("s.json"));
+  EXPECT_NO_THROW(unused->Reset(plant));
+}
+
+std::string ResetError(double timestep_s) {
+  ModelPtr model = LoadModelFromString(Pendulum(50));
+  model->opt.timestep = timestep_s;
+  Plant plant(model.get());
+  auto c = Make(OneJoint());
+  try {
+    c->Reset(plant);
+  } catch (const InputError& e) {
+    return e.path() + ": " + e.message();
+  }
+  return "no error";
+}
+
+TEST(Pid3Test, ARingingCurrentLoopIsRejectedBeforeTheRun) {
+  // current_kp 1, T_m 2 ms: 0 < p < 1 for dT < T_m ln 2 = 1.386 ms.
+  EXPECT_EQ(ResetError(0.001), "no error");
+  EXPECT_EQ(ResetError(0.00138), "no error");
+  const std::string e = ResetError(0.0014);
+  EXPECT_EQ(e.substr(0, 10), "timestep: ") << e;
+  EXPECT_NE(e.find("expected timestep < 0.00138629 s"), std::string::npos) << e;
+  EXPECT_EQ(e.find("period_s"), std::string::npos) << e;
+
+  // Controlled every few steps the period is controller.period_s.
+  Pid3Config config;
+  try {
+    CheckCurrentLoopPeriod(config, 0.002, 0.001);
+    FAIL() << "no error";
+  } catch (const InputError& err) {
+    EXPECT_EQ(err.path(), "controller.period_s");
+    EXPECT_NE(err.message().find("controller.period_s = 0.002 s (timestep "
+                                 "0.001 s"),
+              std::string::npos)
+        << err.message();
+    EXPECT_NE(err.message().find("expected controller.period_s"),
+              std::string::npos)
+        << err.message();
+  }
+  EXPECT_NO_THROW(CheckCurrentLoopPeriod(config, 0.001, 0.0005));
+  // A larger T_m_s or a lower current_kp widens the stable range.
+  config.current_kp = 0.5;  // T_m ln 3 = 2.197 ms
+  EXPECT_NO_THROW(CheckCurrentLoopPeriod(config, 0.002, 0.002));
+}
+
+TEST(Pid3Test, ARunWithARingingCurrentLoopFailsAsBadInput) {
+  testing::TempDir dir;
+  dir.Write("pendulum.xml", Pendulum(50));
+  Json ctrl = OneJoint();
+  ctrl["type"] = "pid3";
+  Json doc = {
+      {"name", "ringing"},
+      {"model", "pendulum.xml"},
+      {"duration", 0.1},
+      {"timestep", 0.002},
+      {"controller", ctrl},
+      {"reference",
+       {{{"type", "constant"}, {"value", 0.0}},
+        {{"type", "constant"}, {"value", 0.0}}}},
+      {"metrics", {{"signal", "q"}, {"reference", "ref_0"}, {"scale", 1.0}}}};
+  const std::string file = dir.File("spec.json");
+  ExperimentSpec spec = ParseExperiment(doc, file);
+  ModelPtr model = LoadExperimentModel(spec);
+  try {
+    RunExperiment(spec, model.get());
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), file);
+    EXPECT_EQ(e.path(), "timestep");
+  }
+  // At a period of two 1 ms steps the loop rings too: refused before the
+  // run, naming the period.
+  doc["timestep"] = 0.001;
+  doc["controller"]["period_s"] = 0.002;
+  spec = ParseExperiment(doc, file);
+  try {
+    RunExperiment(spec, model.get());
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), file);
+    EXPECT_EQ(e.path(), "controller.period_s");
+    EXPECT_NE(e.message().find("controller.period_s = 0.002 s"),
+              std::string::npos)
+        << e.message();
   }
 }
 

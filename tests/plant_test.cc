@@ -208,6 +208,72 @@ TEST(PlantTest, DerivedChannelsFollowTheSensorScalars) {
   EXPECT_EQ(plant.channel_count(), n + 2);
 }
 
+constexpr char kJointModel[] = R"(
+<mujoco>
+  <worldbody>
+    <body name="arm">
+      <joint name="hinge" type="hinge" axis="0 1 0" limited="true" range="-1 1"/>
+      <joint name="slide" type="slide" axis="1 0 0"/>
+      <geom type="sphere" size=".05" mass="1"/>
+    </body>
+    <body name="wrist" pos="1 0 0">
+      <joint name="ball" type="ball"/>
+      <geom type="sphere" size=".05" mass="1"/>
+    </body>
+  </worldbody>
+  <sensor>
+    <jointpos name="angle" joint="hinge"/>
+  </sensor>
+</mujoco>)";
+
+TEST(PlantTest, JointChannelsExistOnDemandAtTheEnd) {
+  ModelPtr base = LoadModelFromString(kJointModel);
+  Plant plant(base.get());
+  EXPECT_EQ(plant.channel_count(), 1);
+  EXPECT_TRUE(plant.joint_channels().empty());
+  const int sum = plant.AddDerivedChannel("sum");
+  EXPECT_EQ(sum, 1);
+  // First lookup appends; the second finds the same one.
+  EXPECT_EQ(plant.FindChannel("qvel.slide"), 2);
+  EXPECT_EQ(plant.FindChannel("qpos.hinge"), 3);
+  EXPECT_EQ(plant.FindChannel("qvel.slide"), 2);
+  EXPECT_EQ(plant.channel_count(), 4);
+  EXPECT_EQ(plant.channels()[2].name, "qvel.slide");
+  EXPECT_EQ(plant.channels()[2].sensor_id, -1);
+  ASSERT_EQ(plant.joint_channels().size(), 2u);
+  const JointChannel& v = plant.joint_channels()[0];
+  EXPECT_EQ(v.adr, 2);
+  EXPECT_TRUE(v.velocity);
+  EXPECT_EQ(v.joint_id, 1);
+  EXPECT_EQ(v.state_adr, base->jnt_dofadr[1]);
+  const JointChannel& q = plant.joint_channels()[1];
+  EXPECT_FALSE(q.velocity);
+  EXPECT_EQ(q.state_adr, base->jnt_qposadr[0]);
+  // A derived channel can no longer take a joint channel's name.
+  EXPECT_THROW(plant.AddDerivedChannel("qpos.hinge"), InputError);
+}
+
+TEST(PlantTest, JointChannelsRefuseBallJointsAndUnknownNames) {
+  ModelPtr base = LoadModelFromString(kJointModel);
+  Plant plant(base.get());
+  for (const char* name : {"qpos.ball", "qvel.ball", "qpos.nope", "qpos.",
+                           "qacc.hinge", "hinge"}) {
+    EXPECT_EQ(plant.FindChannel(name), -1) << name;
+  }
+  EXPECT_EQ(plant.channel_count(), 1);  // nothing was added
+  const std::string ball = plant.MissingChannelMessage("qpos.ball");
+  EXPECT_NE(ball.find("ball joint"), std::string::npos) << ball;
+  EXPECT_NE(ball.find("hinge and slide"), std::string::npos) << ball;
+  const std::string nope = plant.MissingChannelMessage("qvel.nope");
+  EXPECT_NE(nope.find("no joint 'nope'"), std::string::npos) << nope;
+  EXPECT_NE(nope.find("hinge, slide, ball"), std::string::npos) << nope;
+  const std::string other = plant.MissingChannelMessage("force");
+  EXPECT_NE(other.find("no sensor channel 'force' (channels: angle;"),
+            std::string::npos)
+      << other;
+  EXPECT_NE(other.find("qpos.J and qvel.J"), std::string::npos) << other;
+}
+
 TEST(PlantTest, ResetLeavesValidSensorsAtTimeZero) {
   ModelPtr base = LoadModelFromString(kSensorModel);
   Plant plant(base.get());

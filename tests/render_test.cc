@@ -233,7 +233,7 @@ TEST(RenderTest, BadSizeIsAnInputError) {
 TEST(RenderTest, ExperimentWritesPngFrames) {
   testing::TempDir tmp;
   ExperimentSpec spec =
-      LoadExperiment(std::string(ORTHOLAB_SOURCE_DIR) +
+      LoadExperiment(std::string(ORTHOLAB_TEST_SOURCE_DIR) +
                          "/experiments/spring_1dof_impedance.json",
                      {"duration=0.2"});
   ModelPtr model = LoadExperimentModel(spec);
@@ -382,7 +382,7 @@ RenderCli RunRender(const testing::TempDir& dir, const std::string& env,
                     const std::string& args) {
   const std::string err = dir.File("stderr.txt");
   const std::string cmd = "env " + env + " " + ORTHOLAB_BINARY + " render " +
-                          ORTHOLAB_SOURCE_DIR +
+                          ORTHOLAB_TEST_SOURCE_DIR +
                           "/experiments/spring_1dof_impedance.json " + args +
                           " >" + dir.File("stdout.txt") + " 2>" + err;
   const int status = std::system(cmd.c_str());

@@ -195,6 +195,89 @@ TEST_F(RunnerTest, WindowsAreScoredSeparately) {
             out.metrics["max_error"].get<double>());
 }
 
+TEST_F(RunnerTest, JointChannelsAreTraceColumnsOnlyWhenAsked) {
+  Json doc = BaseSpec();
+  doc["metrics"]["stats"] = {
+      {{"name", "mean_x"}, {"stat", "mean"}, {"signal", "qpos.x"}}};
+  doc["safety"] = {{"limits", {{{"signal", "qvel.x"}, {"max_abs", 100.0}}}}};
+  RunOutput out = Run(doc);
+  ASSERT_EQ(out.status, RunStatus::kOk) << out.message;
+  const std::vector<std::string> expected = {"t",
+                                             "ref",
+                                             "force",
+                                             "position",
+                                             "qpos.x",
+                                             "qvel.x",
+                                             "u.drive",
+                                             "impedance.error_N",
+                                             "impedance.dx_m",
+                                             "impedance.x_d_m",
+                                             "impedance.x_c_m"};
+  EXPECT_EQ(out.trace.columns, expected);
+  // The same row's state as the jointpos sensor, exactly.
+  EXPECT_EQ(out.trace.values[out.trace.Column("qpos.x")],
+            out.trace.values[out.trace.Column("position")]);
+  // Asking for them changes nothing else.
+  RunOutput plain = Run(BaseSpec());
+  EXPECT_EQ(out.trace.values[out.trace.Column("force")],
+            plain.trace.values[plain.trace.Column("force")]);
+  Json metrics = out.metrics;
+  metrics.erase("mean_x");
+  EXPECT_EQ(metrics, plain.metrics);
+}
+
+TEST_F(RunnerTest, ControllerMayBindAJointChannel) {
+  Json doc = BaseSpec();
+  doc["controller"]["position_signal"] = "qpos.x";
+  RunOutput out = Run(doc);
+  ASSERT_EQ(out.status, RunStatus::kOk) << out.message;
+  EXPECT_GE(out.trace.Column("qpos.x"), 0);
+  // The channel equals the position sensor, so the run is the same.
+  EXPECT_EQ(out.metrics, Run(BaseSpec()).metrics);
+  doc["controller"]["position_signal"] = "qpos.y";
+  try {
+    Run(doc);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.path(), "controller.position_signal");
+    EXPECT_NE(e.message().find("no joint 'y' (joints: x)"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST_F(RunnerTest, StartPoseOutsideAJointRangeIsAnInputError) {
+  std::string xml = kSpringXml;
+  const std::string joint = R"(<joint name="x" type="slide" axis="0 0 1")";
+  ASSERT_NE(xml.find(joint), std::string::npos);
+  xml.replace(xml.find(joint), joint.size(),
+              joint + R"( limited="true" range="-0.05 0.05")");
+  dir_.Write("spring.xml", xml);
+  Json doc = BaseSpec();
+  doc["duration"] = 0.01;
+  doc["environment"] = {{"initial",
+                         {{{"element", "tendon"},
+                           {"name", "bone"},
+                           {"field", "stiffness"},
+                           {"value", 900}},
+                          {{"element", "joint"},
+                           {"name", "x"},
+                           {"field", "qpos"},
+                           {"value", 0.07}}}}};
+  try {
+    Run(doc);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.path(), "environment.initial.1.value");
+    EXPECT_EQ(e.file(), dir_.File("spec.json"));
+    EXPECT_NE(e.message().find("0.07 m, outside its range [-0.05, 0.05]"),
+              std::string::npos)
+        << e.what();
+  }
+  // On the bound is inside.
+  doc["environment"]["initial"][1]["value"] = 0.05;
+  EXPECT_EQ(Run(doc).status, RunStatus::kOk);
+}
+
 TEST_F(RunnerTest, ResultJsonIsByteIdenticalBetweenRuns) {
   ExperimentSpec spec = Spec(BaseSpec());
   ModelPtr model = LoadExperimentModel(spec);

@@ -103,6 +103,21 @@ TEST(SlurmScripts, ShellQuoteRoundTripsThroughSh) {
   EXPECT_EQ(ShellQuote("controller.kd=1:2:3"), "controller.kd=1:2:3");
 }
 
+TEST(SlurmScripts, PassesPluginsToEveryTask) {
+  SlurmScriptOptions o = Options();
+  o.plugins = {"/home/u/build/libpi force.so", "/home/u/b/libx.so"};
+  // Whitespace cannot be carried safely by every Slurm layer: refused.
+  EXPECT_THROW(SlurmArrayScript(o), InputError);
+  o.plugins = {"/home/u/build/libpi_force.so", "/home/u/b/libx.so"};
+  std::string s = SlurmArrayScript(o);
+  EXPECT_TRUE(Contains(s,
+                       " --plugin /home/u/build/libpi_force.so"
+                       " --plugin /home/u/b/libx.so"))
+      << s;
+  o.plugins = {"relative/libx.so"};
+  EXPECT_THROW(SlurmArrayScript(o), InputError);
+}
+
 TEST(SlurmScripts, MergeScript) {
   SlurmScriptOptions o = Options();
   o.partition = "short";

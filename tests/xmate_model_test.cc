@@ -19,7 +19,7 @@
 namespace ortholab {
 namespace {
 
-constexpr char kModelPath[] = ORTHOLAB_SOURCE_DIR "/mjcf/xmate_er3pro.xml";
+constexpr char kModelPath[] = ORTHOLAB_TEST_SOURCE_DIR "/mjcf/xmate_er3pro.xml";
 constexpr int kJoints = 7;
 using Vec7 = Eigen::Matrix<double, kJoints, 1>;
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <ortholab/plant.h>
+
 #include <string>
 #include <vector>
 
@@ -29,7 +30,8 @@ int BindJoint(const Plant& plant, const std::string& name,
 // environment events not seen). Otherwise the MJCF file `mjcf_path` (already
 // resolved; see ResolveControllerModelPath) with the plant's timestep, so a
 // model mismatch is one field (`controller.model`). InputError at
-// controller.<field> when the file cannot be loaded.
+// controller.<field> when the file cannot be loaded, or when its joints,
+// actuators or bodies differ from the plant's in names, types or order.
 ModelPtr LoadControllerModel(const Plant& plant, const std::string& mjcf_path,
                              const std::string& field);
 

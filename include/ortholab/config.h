@@ -16,12 +16,17 @@
 //   };
 //
 // Cross-field checks go in an optional `void Validate(JsonReader& r) const`
-// (called after reading; fail with r.Fail(key, message)).
+// (called after reading; fail with r.Fail(key, message)), or in
+// a->OnRead(f) between two Visits: the reader calls f(JsonReader&) there,
+// once the fields above it are read (a check in declaration order, a
+// default that follows an earlier field); the writer and the documenter
+// skip it.
 #pragma once
+
+#include <ortholab/json_reader.h>
 
 #include <cstddef>
 #include <optional>
-#include <ortholab/json_reader.h>
 #include <string>
 #include <type_traits>
 #include <utility>
@@ -32,10 +37,10 @@ namespace ortholab {
 // How a list of numbers is read.
 struct ListShape {
   enum Kind {
-    kAny,        // an array of any length
-    kExactly,    // an array of `size` numbers
-    kPerJoint,   // one number for all `size` entries or an array of `size`;
-                 // written back as one number when all entries are equal
+    kAny,       // an array of any length
+    kExactly,   // an array of `size` numbers
+    kPerJoint,  // one number for all `size` entries or an array of `size`;
+                // written back as one number when all entries are equal
     kEmptyOrExactly,  // [] (the documented default) or `size` numbers
   };
   Kind kind = kAny;
@@ -53,8 +58,11 @@ struct FieldMeta {
   std::string doc;
   Range range = {};
   ListShape shape = {};
-  std::vector<std::string> choices;  // strings: the allowed values
-  bool nonempty = false;             // lists: at least one entry
+  std::vector<std::string> choices = {};  // strings: the allowed values
+  bool nonempty = false;                  // lists: at least one entry
+  // Strings and lists: left out of the written config while empty (an
+  // optional field that leaves resolved specs without it as they were).
+  bool omit_when_empty = false;
 };
 
 // One documented field: what `ortholab controllers TYPE` prints.
@@ -114,6 +122,11 @@ class ConfigReader {
   void Inline(T* v) {
     v->Serialize(this);
   }
+  // Runs f(reader()) now: the fields visited so far are read.
+  template <class F>
+  void OnRead(F&& f) {
+    f(r_);
+  }
 
  private:
   JsonReader& r_;
@@ -133,8 +146,9 @@ class ConfigWriter {
   void Visit(const char* name, const bool* v, const FieldMeta& = {}) {
     json_[name] = *v;
   }
-  void Visit(const char* name, const std::string* v, const FieldMeta& = {}) {
-    json_[name] = *v;
+  void Visit(const char* name, const std::string* v,
+             const FieldMeta& meta = {}) {
+    if (!(meta.omit_when_empty && v->empty())) json_[name] = *v;
   }
   void Visit(const char* name, const std::optional<double>* v,
              const FieldMeta& = {}) {
@@ -143,8 +157,8 @@ class ConfigWriter {
   void Visit(const char* name, const std::vector<double>* v,
              const FieldMeta& meta = {});
   void Visit(const char* name, const std::vector<std::string>* v,
-             const FieldMeta& = {}) {
-    json_[name] = *v;
+             const FieldMeta& meta = {}) {
+    if (!(meta.omit_when_empty && v->empty())) json_[name] = *v;
   }
   void Visit(const char* name, const std::vector<std::optional<double>>* v,
              const FieldMeta& = {});
@@ -162,6 +176,8 @@ class ConfigWriter {
   void Inline(const T* v) {
     const_cast<T*>(v)->Serialize(this);
   }
+  template <class F>
+  void OnRead(F&&) {}
 
  private:
   Json json_ = Json::object();
@@ -201,6 +217,8 @@ class ConfigDocumenter {
   void Inline(const T* v) {
     const_cast<T*>(v)->Serialize(this);
   }
+  template <class F>
+  void OnRead(F&&) {}
 
  private:
   void Add(const char* name, const char* type, const FieldMeta& meta,

@@ -33,8 +33,18 @@ ModelPtr LoadModelFromString(const std::string& xml);
 // name, a 3-D sensor as NAME_x/_y/_z, others as NAME_0.._{dim-1}.
 struct SensorChannel {
   std::string name;
-  int sensor_id = -1;  // -1 for a derived channel
+  int sensor_id = -1;  // -1 for a derived or joint channel
   int adr = -1;        // index into the observation vector
+};
+
+// A hinge or slide joint's position or velocity read without a sensor:
+// channel "qpos.JOINT" or "qvel.JOINT". Noise-free unless the spec's
+// sensors.noise names it.
+struct JointChannel {
+  int adr = -1;  // index into the observation vector
+  int joint_id = -1;
+  bool velocity = false;  // qvel.JOINT (else qpos.JOINT)
+  int state_adr = -1;     // into mjData::qvel (velocity) or mjData::qpos
 };
 
 class Plant {
@@ -58,13 +68,34 @@ class Plant {
   const std::string& mjcf_path() const { return mjcf_path_; }
   void set_mjcf_path(std::string path) { mjcf_path_ = std::move(path); }
 
+  // The controller's period: the timestep unless controller.period_s is set
+  // (the run loop sets it before Reset), so Reset can check gains whose
+  // stability depends on it.
+  double control_period_s() const {
+    return control_period_s_ > 0 ? control_period_s_ : model_->opt.timestep;
+  }
+  void set_control_period_s(double period_s) { control_period_s_ = period_s; }
+
   // Index of a channel in the observation vector (sensordata first, then
-  // derived channels); -1 when there is none.
+  // derived and joint channels in the order they were added); -1 when there
+  // is none. "qpos.J" and "qvel.J" of a hinge or slide joint J exist on
+  // demand: the first lookup appends the joint channel to the list (so runs
+  // that never ask for one keep their channels), which is why the list is
+  // mutable behind this const method. A Plant belongs to one run on one
+  // thread.
   int FindChannel(const std::string& name) const;
+  // Why FindChannel(name) is -1, in one line listing what there is (the
+  // channels, or the joints for a qpos./qvel. name, or that the joint is a
+  // ball or free joint).
+  std::string MissingChannelMessage(const std::string& name) const;
+  // The on-demand joint channels added so far; the run loop fills them.
+  const std::vector<JointChannel>& joint_channels() const {
+    return joint_channels_;
+  }
   // Registers a channel computed outside MuJoCo (a sum of load cells, a
   // spring's force); returns its index. Throws InputError on a name clash.
   int AddDerivedChannel(const std::string& name);
-  // Sensor scalars plus derived channels.
+  // Sensor scalars plus derived and joint channels.
   int channel_count() const { return static_cast<int>(channels_.size()); }
   const std::vector<SensorChannel>& channels() const { return channels_; }
   // Actuator id by name; -1 when there is none.
@@ -75,10 +106,15 @@ class Plant {
   void Reset();
 
  private:
+  int FindExisting(const std::string& name) const;
+
   ModelPtr model_;
   DataPtr data_;
-  std::vector<SensorChannel> channels_;
+  // Mutable: FindChannel appends joint channels on demand.
+  mutable std::vector<SensorChannel> channels_;
+  mutable std::vector<JointChannel> joint_channels_;
   std::string mjcf_path_;
+  double control_period_s_ = 0.0;  // 0: the timestep
 };
 
 // MuJoCo's default warning handler prints to stdout (corrupting JSON output)

@@ -11,6 +11,7 @@
 #include "controllers/qp/qp_solver.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "experiment/observation.h"
 #include "experiment/runner.h"
 #include "report/result.h"
 
@@ -53,15 +54,19 @@ std::vector<OcpQp> CaptureQps(const ExperimentSpec& spec, const mjModel* base,
       MakeController(spec.controller, spec.file, "controller");
   auto* mpc = dynamic_cast<MpcController*>(c.get());
   ORTHOLAB_CHECK(mpc != nullptr, "mpc controller expected");
+  // Sensors without noise, plus any joint channel (qpos.J) the MPC binds.
+  Observer observer(SensorsSpec{}, plant, spec.file);
   c->Reset(plant);
   std::vector<double> ref(spec.reference.size()), ctrl(m->nu, 0.0),
-      obs(m->nsensordata);
+      obs(observer.size());
   std::vector<OcpQp> qps;
   qps.reserve(steps);
+  observer.SampleJoints(d);
   for (int k = 0; k < steps; ++k) {
     const double t_s = k * m->opt.timestep;
-    for (int i = 0; i < m->nsensordata; ++i) obs[i] = d->sensordata[i];
+    observer.Observe(m, d, obs.data());
     mj_step1(m, d);
+    observer.SampleJoints(d);
     for (size_t i = 0; i < ref.size(); ++i)
       ref[i] = EvaluateSignal(spec.reference[i], t_s);
     Observation o{t_s, obs.data(), m, d};

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "controllers/plugins.h"
 #include "controllers/registry.h"
 #include "core/error.h"
 #include "core/files.h"
@@ -62,6 +63,8 @@ int CommandSweepSlurm(const SweepCommandOptions& o) {
   SlurmScriptOptions so;
   std::error_code ec;
   so.binary = fs::read_symlink("/proc/self/exe", ec).string();
+  // Every plugin this process loaded (--plugin and the spec's "plugins").
+  so.plugins = LoadedPlugins();
   if (ec) throw std::runtime_error("cannot find the ortholab binary");
   so.experiment = AbsolutePath(o.experiment);
   so.out_dir = AbsolutePath(o.out_dir);
@@ -110,8 +113,16 @@ int CommandSweepSlurm(const SweepCommandOptions& o) {
 
 }  // namespace
 
+void LoadPlugins(const std::vector<std::string>& paths) {
+  for (const auto& p : paths) LoadPlugin(p);
+}
+
 int CommandRun(const RunOptions& o) {
   ExperimentSpec spec = LoadExperiment(o.experiment, o.sets);
+  if (o.print_spec) {
+    std::printf("%s", DumpJson(ExperimentToJson(spec)).c_str());
+    return kExitOk;
+  }
   ModelPtr model = LoadExperimentModel(spec);
   RunOutput out = RunExperiment(spec, model.get());
   std::string dir = WriteRunFiles(o.out_dir, spec, out, o.trace);
@@ -295,13 +306,6 @@ int CommandMerge(const MergeOptions& o) {
   MergeSweeps(o.inputs, o.out_dir);
   std::printf("merged %zu folder(s) -> %s/summary.csv\n", o.inputs.size(),
               o.out_dir.c_str());
-  return kExitOk;
-}
-
-int CommandListControllers() {
-  for (const auto& e : ControllerRegistry()) {
-    std::printf("%-20s %s\n", e.type.c_str(), e.summary.c_str());
-  }
   return kExitOk;
 }
 

@@ -9,12 +9,17 @@
 
 namespace ortholab {
 
+// Loads each controller plugin (--plugin PATH, relative to the current
+// folder) before a command runs; InputError for a bad one.
+void LoadPlugins(const std::vector<std::string>& paths);
+
 struct RunOptions {
   std::string experiment;
   std::string out_dir = "results";
   std::vector<std::string> sets;
   bool trace = false;
   bool quiet = false;
+  bool print_spec = false;  // print the resolved spec as JSON, do not run
 };
 int CommandRun(const RunOptions& o);
 
@@ -105,7 +110,24 @@ struct BenchMpcOptions {
 };
 int CommandBenchMpc(const BenchMpcOptions& o);
 
-int CommandListControllers();
+struct ControllersOptions {
+  std::string type;  // empty: every registered type
+  bool json = false;
+  bool check = false;  // run the controller contract (exit 1 on a failure)
+};
+// Lists the controllers, documents one type's fields, or runs the contract
+// test on its example (docs/extending.md).
+int CommandControllers(const ControllersOptions& o);
+
+struct InspectOptions {
+  std::string model;       // MJCF file
+  std::string controller;  // type to check the model against ("" none)
+  std::string config;      // controller spec: a JSON file or JSON text
+  bool json = false;
+};
+// Describes a model and, with a controller, what it lacks for it; exit 1
+// when the controller does not fit (docs/inspect.md).
+int CommandInspect(const InspectOptions& o);
 
 struct RenderCommandOptions {
   std::string experiment;

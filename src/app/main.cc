@@ -33,6 +33,9 @@ int main(int argc, char** argv) {
           false);  // one value per --set; the spec stays positional
   run_cmd->add_flag("--trace", run.trace, "also write trace.csv");
   run_cmd->add_flag("--quiet", run.quiet, "print nothing on success");
+  run_cmd->add_flag("--print-spec", run.print_spec,
+                    "print the resolved spec (--set applied) as JSON; do not "
+                    "run");
 
   MetricsOptions met;
   auto* met_cmd =
@@ -268,8 +271,31 @@ int main(int argc, char** argv) {
   report_cmd->add_flag("--no-plots", report.no_plots,
                        "no force-tracking figures");
 
-  auto* list_cmd =
-      app.add_subcommand("controllers", "list the registered controllers");
+  ControllersOptions ctl;
+  auto* list_cmd = app.add_subcommand(
+      "controllers",
+      "list the registered controllers, document one type's fields, or run "
+      "the controller contract on its example");
+  list_cmd->add_option("type", ctl.type,
+                       "a controller type: print its fields (default, unit, "
+                       "range, doc)");
+  list_cmd->add_flag("--json", ctl.json, "print JSON instead of text");
+  list_cmd->add_flag("--check", ctl.check,
+                     "run the contract test on the type's example model "
+                     "(every type without TYPE); exit 1 when a check fails");
+
+  InspectOptions insp;
+  auto* inspect_cmd = app.add_subcommand(
+      "inspect",
+      "describe a model (joints, actuators, sensors) and what a controller "
+      "needs from it that is missing (docs/inspect.md)");
+  inspect_cmd->add_option("model", insp.model, "MJCF file")->required();
+  inspect_cmd->add_option("--controller", insp.controller,
+                          "controller type to check the model against");
+  inspect_cmd->add_option("--config", insp.config,
+                          "the controller spec: a JSON file or JSON text "
+                          "(default: the type's defaults)");
+  inspect_cmd->add_flag("--json", insp.json, "print JSON instead of text");
 
   LinearizeOptions lin;
   auto* lin_cmd = app.add_subcommand(
@@ -298,6 +324,16 @@ int main(int argc, char** argv) {
                    "override a spec field: PATH=VALUE (repeatable)")
       ->allow_extra_args(false);
 
+  // Controller plugins, loaded before the command runs.
+  std::vector<std::string> plugins;
+  for (CLI::App* cmd : {run_cmd, sweep_cmd, tune_cmd, render_cmd, table_cmd,
+                        report_cmd, list_cmd, inspect_cmd, lin_cmd}) {
+    cmd->add_option("--plugin", plugins,
+                    "load a controller plugin (a shared library; "
+                    "repeatable; relative to the current folder)")
+        ->allow_extra_args(false);
+  }
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -312,12 +348,14 @@ int main(int argc, char** argv) {
   }
 
   try {
+    LoadPlugins(plugins);
     if (run_cmd->parsed()) return CommandRun(run);
     if (met_cmd->parsed()) return CommandMetrics(met);
     if (bench_loop->parsed()) return CommandBenchLoop(bench);
     if (bench_sweep_cmd->parsed()) return CommandBenchSweep(bench_sweep);
     if (bench_mpc_cmd->parsed()) return CommandBenchMpc(bench_mpc);
-    if (list_cmd->parsed()) return CommandListControllers();
+    if (list_cmd->parsed()) return CommandControllers(ctl);
+    if (inspect_cmd->parsed()) return CommandInspect(insp);
     if (table_cmd->parsed()) return CommandTable(table);
     if (check_cmd->parsed()) return CommandCheck(check);
     if (sweep_cmd->parsed()) return CommandSweep(sweep);

@@ -83,85 +83,41 @@ double AdmittanceFilter::Step(double F_N, double dt_s) {
 
 // ---------------------------------------------------------------- config
 
-void AdmittanceConfig::Read(JsonReader& r) {
-  force_signals = r.StringArray("force_signals", force_signals);
-  if (force_signals.size() != 3) {
-    r.Fail("force_signals", "expected 3 channels (x, y, z), got " +
-                                std::to_string(force_signals.size()));
-  }
-  force_site = r.String("force_site", force_site);
-  force_sign = r.Number("force_sign", force_sign, Range::Closed(-1, 1));
-  if (force_sign != 1.0 && force_sign != -1.0)
-    r.Fail("force_sign", "expected 1 or -1");
-  compensate_tool_gravity =
-      r.Bool("compensate_tool_gravity", compensate_tool_gravity);
-  dead_band_N = r.Number("dead_band_N", dead_band_N, Range::NonNegative());
-  max_lead_m = r.Number("max_lead_m", max_lead_m, Range::NonNegative());
-  axes = r.StringArray("axes", axes);
-  if (axes.empty()) r.Fail("axes", "expected at least one of x, y, z");
-  for (size_t i = 0; i < axes.size(); ++i) {
-    if ((axes[i] != "x" && axes[i] != "y" && axes[i] != "z") ||
-        std::count(axes.begin(), axes.end(), axes[i]) > 1) {
-      throw InputError(
-          r.file(), JoinPath(r.PathOf("axes"), std::to_string(i)),
-          "expected distinct axes among x, y, z, got \"" + axes[i] + "\"");
-    }
-  }
-  M_d_kg = r.Number("M_d_kg", M_d_kg, Range::Positive());
-  D_d_Nspm = r.Number("D_d_Nspm", D_d_Nspm, Range::NonNegative());
-  K_d_Npm = r.Number("K_d_Npm", K_d_Npm, Range::NonNegative());
-
-  const Json& inner_json = r.Required("inner");
-  const std::string inner_path = r.PathOf("inner");
-  if (inner_json.is_object() && inner_json.contains("period_s") &&
-      !inner_json["period_s"].is_null()) {
+void AdmittanceConfig::ReadInner(JsonReader& r) {
+  if (!r.Has("inner")) r.Fail("inner", "missing required field");
+  spec_file = r.file();
+  inner_path = r.PathOf("inner");
+  if (inner.is_object() && inner.contains("period_s") &&
+      !inner["period_s"].is_null()) {
     throw InputError(r.file(), JoinPath(inner_path, "period_s"),
                      "the inner tracker runs at the admittance's period");
   }
-  inner = ParseControllerSpec(inner_json, r.file(), inner_path);
+  inner_spec = ParseControllerSpec(inner, r.file(), inner_path);
+  inner = inner_spec.config;
+  inner["type"] = inner_spec.type;
   // The IK works on the admitted axes and moves the inner tracker's joints
   // unless told otherwise.
   ik.axes = axes;
-  if (inner.config.contains("joints") && inner.config["joints"].is_array())
-    ik.joints = inner.config["joints"].get<std::vector<std::string>>();
-  ik.Read(r);
-}
-
-Json AdmittanceConfig::ToJson() const {
-  Json inner_json = inner.config;
-  inner_json["type"] = inner.type;
-  Json j = ik.ToJson();
-  j["force_signals"] = force_signals;
-  j["force_site"] = force_site;
-  j["force_sign"] = force_sign;
-  j["compensate_tool_gravity"] = compensate_tool_gravity;
-  j["dead_band_N"] = dead_band_N;
-  j["max_lead_m"] = max_lead_m;
-  j["axes"] = axes;
-  j["M_d_kg"] = M_d_kg;
-  j["D_d_Nspm"] = D_d_Nspm;
-  j["K_d_Npm"] = K_d_Npm;
-  j["inner"] = inner_json;
-  return j;
+  if (inner.contains("joints") && inner["joints"].is_array())
+    ik.joints = inner["joints"].get<std::vector<std::string>>();
 }
 
 // ------------------------------------------------------------ controller
 
-AdmittanceController::AdmittanceController(const AdmittanceConfig& config,
-                                           const std::string& file,
-                                           const std::string& path)
-    : config_(config), ik_(config.ik) {
-  const std::string inner_path = JoinPath(path, "inner");
-  inner_ = MakeController(config.inner, file, inner_path);
+AdmittanceController::AdmittanceController(const AdmittanceConfig& config)
+    : ConfiguredController(config), ik_(config.ik) {
+  const std::string& file = config.spec_file;
+  const std::string& inner_path = config.inner_path;
+  inner_ = MakeController(config.inner_spec, file, inner_path);
   const int m = static_cast<int>(config.ik.joints.size());
-  if (!config.inner.config.contains("joints") ||
-      config.inner.config["joints"] != Json(config.ik.joints)) {
-    throw InputError(file, JoinPath(inner_path, "joints"),
-                     "expected the IK's joints " +
-                         Json(config.ik.joints).dump() + ", got " +
-                         (config.inner.config.contains("joints")
-                              ? config.inner.config["joints"].dump()
-                              : std::string("none")));
+  const Json& inner_config = config.inner_spec.config;
+  if (!inner_config.contains("joints") ||
+      inner_config["joints"] != Json(config.ik.joints)) {
+    throw InputError(
+        file, JoinPath(inner_path, "joints"),
+        "expected the IK's joints " + Json(config.ik.joints).dump() + ", got " +
+            (inner_config.contains("joints") ? inner_config["joints"].dump()
+                                             : std::string("none")));
   }
   if (inner_->reference_size() != 2 * m) {
     throw InputError(file, JoinPath(inner_path, "type"),
@@ -178,39 +134,34 @@ AdmittanceController::AdmittanceController(const AdmittanceConfig& config,
 }
 
 ControllerEntry AdmittanceController::Entry() {
-  ControllerEntry e;
-  e.type = "admittance";
-  e.summary =
+  return MakeControllerEntry<AdmittanceController, AdmittanceConfig>(
+      "admittance",
       "hand-force admittance (paper B eq. 9-11) with damped least squares IK "
-      "over an inner joint tracker";
-  e.make = [](JsonReader& r) {
-    AdmittanceConfig c;
-    c.Read(r);
-    r.Finish();
-    return std::make_unique<AdmittanceController>(c, r.file(), r.path());
-  };
-  e.example_mjcf = kAdmittanceExampleMjcf;
-  e.example_config = {{"type", "admittance"},
-                      {"axes", {"x", "y"}},
-                      {"site", "ee"},
-                      {"inner",
-                       {{"type", "pid3"},
-                        {"joints", {"j1", "j2", "j3"}},
-                        {"actuators", {"motor1", "motor2", "motor3"}},
-                        {"position_signals", {"q1", "q2", "q3"}},
-                        {"velocity_signals", {"qd1", "qd2", "qd3"}}}}};
-  return e;
+      "over an inner joint tracker",
+      kAdmittanceExampleMjcf,
+      {{"type", "admittance"},
+       {"axes", {"x", "y"}},
+       {"site", "ee"},
+       {"inner",
+        {{"type", "pid3"},
+         {"joints", {"j1", "j2", "j3"}},
+         {"actuators", {"motor1", "motor2", "motor3"}},
+         {"position_signals", {"q1", "q2", "q3"}},
+         {"velocity_signals", {"qd1", "qd2", "qd3"}}}}});
 }
 
 void AdmittanceController::Reset(const Plant& plant) {
   try {
     inner_->Reset(plant);
   } catch (const InputError& e) {
-    // The inner's errors name its own fields: put them under inner.
+    // The inner's errors name its own fields: put them under inner. The
+    // timestep and controller.period_s are the run's, not the inner's.
     std::string p = e.path();
-    const std::string root = "controller";
-    if (p.compare(0, root.size(), root) == 0) p = p.substr(root.size());
-    throw InputError(e.file(), "controller.inner" + p, e.message());
+    const std::string root = "controller.";
+    if (p.compare(0, root.size(), root) != 0 || p == "controller.period_s")
+      throw;
+    throw InputError(e.file(), "controller.inner." + p.substr(root.size()),
+                     e.message());
   }
   force_adr_.clear();
   for (size_t i = 0; i < 3; ++i) {
@@ -223,7 +174,8 @@ void AdmittanceController::Reset(const Plant& plant) {
     throw InputError("", "controller.force_site",
                      "the model has no site '" + config_.force_site + "'");
   }
-  ik_.Reset(plant.model(), "controller");
+  model_ = LoadControllerModel(plant, config_.model_path, "model");
+  ik_.Reset(model_.get(), "controller");
   ik_site_ = mj_name2id(plant.model(), mjOBJ_SITE, config_.ik.site.c_str());
   started_ = false;
   P_d_m_.setZero();
@@ -238,10 +190,12 @@ void AdmittanceController::Compute(const Observation& obs,
                                    const std::vector<double>& /*reference*/,
                                    double dt_s, double* ctrl) {
   const mjModel* m = obs.model;
+  const mjModel* own = model_.get();
   const mjData* d = obs.GroundTruth();
   const int n = ik_.size();
   if (!started_) {
-    // The admittance starts at rest where the arm is.
+    // The admittance starts at rest where the arm is. Ground truth: the
+    // IK's joints at their true positions.
     for (int i = 0; i < n; ++i)
       q_cmd_rad_(i) = d->qpos[m->jnt_qposadr[ik_.joint_ids()[i]]];
     P_d_m_ = ik_.SitePosition(d, q_cmd_rad_);
@@ -249,7 +203,9 @@ void AdmittanceController::Compute(const Observation& obs,
     started_ = true;
   }
   // The hand force in world axes: the reading rotated out of the sensor
-  // site's frame (site_xmat is row-major: world = R local).
+  // site's frame (site_xmat is row-major: world = R local). Ground truth:
+  // the sensor's true orientation, which a real controller gets from the
+  // forward kinematics of its encoders.
   Eigen::Vector3d f_site(obs.channels[force_adr_[0]],
                          obs.channels[force_adr_[1]],
                          obs.channels[force_adr_[2]]);
@@ -257,10 +213,11 @@ void AdmittanceController::Compute(const Observation& obs,
       d->site_xmat + 9 * force_site_);
   F_world_N_ = config_.force_sign * (R * f_site);
   if (config_.compensate_tool_gravity) {
-    // The reading carries the weight of the sensor body's subtree.
+    // The reading carries the weight of the sensor body's subtree, as the
+    // controller's model has it.
     const int body = m->site_bodyid[force_site_];
-    F_world_N_ -= m->body_subtreemass[body] *
-                  Eigen::Map<const Eigen::Vector3d>(m->opt.gravity);
+    F_world_N_ -= own->body_subtreemass[body] *
+                  Eigen::Map<const Eigen::Vector3d>(own->opt.gravity);
   }
   const double norm = F_world_N_.norm();
   if (config_.dead_band_N > 0) {
@@ -272,8 +229,8 @@ void AdmittanceController::Compute(const Observation& obs,
     Pd_d_mps_(a) = filters_[a].Step(F_world_N_(a), dt_s);
     P_d_m_(a) = filters_[a].position_m();
     if (config_.max_lead_m > 0) {
-      // The measured end effector: forward kinematics of the measured
-      // joints (the plant's site position at the sample).
+      // The measured end effector. Ground truth: the plant's site position
+      // at the sample, the forward kinematics of exact joint readings.
       const double p_m = d->site_xpos[3 * ik_site_ + a];
       const double lead = P_d_m_(a) - p_m;
       if (std::fabs(lead) > config_.max_lead_m) {
@@ -283,6 +240,8 @@ void AdmittanceController::Compute(const Observation& obs,
       }
     }
   }
+  // Ground truth: joints outside the IK's subset sit at their true
+  // positions in the IK's model.
   IkSolution s = ik_.Solve(d, q_cmd_rad_, P_d_m_, Pd_d_mps_, dt_s);
   q_cmd_rad_ = s.q_rad;
   ik_error_m_ = s.error_m;
@@ -311,7 +270,5 @@ void AdmittanceController::Signals(double* out) const {
   *out++ = ik_error_m_;
   inner_->Signals(out);
 }
-
-Json AdmittanceController::Config() const { return config_.ToJson(); }
 
 }  // namespace ortholab

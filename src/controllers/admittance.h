@@ -9,7 +9,9 @@
 #include <string>
 #include <vector>
 
+#include "controllers/binding.h"
 #include "controllers/ik.h"
+#include "controllers/joint_tracker.h"
 #include "controllers/registry.h"
 
 namespace ortholab {
@@ -59,22 +61,89 @@ struct AdmittanceConfig {
   double M_d_kg = 3.0;
   double D_d_Nspm = 40.0;
   double K_d_Npm = 0.0;
+  // The inner tracker's spec as the resolved spec holds it: its resolved
+  // config plus "type" (no period_s: it runs at the admittance's period).
+  Json inner;
   // The IK's keys sit at this level (site, joints, ik_axes, damping_m, ...);
   // ik_axes defaults to `axes`, joints to the inner tracker's.
   IkConfig ik;
-  ControllerSpec inner;
+  // The model of the IK's kinematics and of the tool's weight as written
+  // ("" = a copy of the plant's); the inner tracker has its own
+  // inner.model.
+  std::string model;
+  // Not fields: filled while reading.
+  std::string model_path;     // `model` resolved against the spec file
+  ControllerSpec inner_spec;  // `inner` parsed
+  std::string spec_file;      // the spec `inner` was read from
+  std::string inner_path;     // its JSON path (controller.inner)
 
-  // Reads everything including the inner spec (path <r>.inner).
-  void Read(JsonReader& r);
-  Json ToJson() const;
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Visit(ORTHOLAB_NVP(force_signals),
+             {"",
+              "wrist force channels x, y, z (N) in the frame of "
+              "force_site"});
+    a->OnRead([this](JsonReader& r) {
+      if (force_signals.size() != 3) {
+        r.Fail("force_signals", "expected 3 channels (x, y, z), got " +
+                                    std::to_string(force_signals.size()));
+      }
+    });
+    a->Visit(ORTHOLAB_NVP(force_site),
+             {"", "site of the force sensor (its frame is the reading's)"});
+    a->Visit(ORTHOLAB_NVP(force_sign),
+             {"", "1 or -1: the hand force is force_sign x the reading",
+              Range::Closed(-1, 1)});
+    a->OnRead([this](JsonReader& r) {
+      if (force_sign != 1.0 && force_sign != -1.0)
+        r.Fail("force_sign", "expected 1 or -1");
+    });
+    a->Visit(ORTHOLAB_NVP(compensate_tool_gravity),
+             {"",
+              "subtract the weight of the sensor body's subtree (in "
+              "`model`) from the force"});
+    a->Visit(ORTHOLAB_NVP(dead_band_N),
+             {"N", "dead band subtracted from |F|", Range::NonNegative()});
+    a->Visit(ORTHOLAB_NVP(max_lead_m),
+             {"m",
+              "how far P_d may lead the end effector per axis (0 = no "
+              "limit)",
+              Range::NonNegative()});
+    a->Visit(ORTHOLAB_NVP(axes),
+             {"", "admitted world axes: distinct among x, y, z"});
+    a->OnRead([this](JsonReader& r) { CheckAxes(r, "axes", axes); });
+    a->Visit(ORTHOLAB_NVP(M_d_kg),
+             {"kg", "admittance inertia M_d", Range::Positive()});
+    a->Visit(ORTHOLAB_NVP(D_d_Nspm),
+             {"N s/m", "admittance damping D_d", Range::NonNegative()});
+    a->Visit(ORTHOLAB_NVP(K_d_Npm),
+             {"N/m", "admittance stiffness K_d", Range::NonNegative()});
+    a->Visit(ORTHOLAB_NVP(inner),
+             {"",
+              "the inner joint tracker's spec, {\"type\": \"pid3\" or "
+              "\"mpc\", ...} (required; no period_s of its own)"});
+    a->OnRead([this](JsonReader& r) { ReadInner(r); });
+    a->Inline(&ik);
+    a->Visit(ORTHOLAB_NVP(model),
+             ControllerModelMeta(
+                 "the IK's kinematics and the tool's weight are computed "
+                 "on"));
+    a->OnRead([this](JsonReader& r) {
+      model_path =
+          ResolveControllerModelPath(model, r.file(), r.PathOf("model"));
+    });
+  }
+
+  // Parses `inner` (InputError under <r>.inner), writes it back resolved
+  // and makes its joints and the admitted axes the IK's defaults.
+  void ReadInner(JsonReader& r);
 };
 
-class AdmittanceController : public Controller {
+class AdmittanceController : public ConfiguredController<AdmittanceConfig> {
  public:
   // Throws InputError at <path>.inner.joints when the inner tracker's joints
   // are not the IK's.
-  AdmittanceController(const AdmittanceConfig& config, const std::string& file,
-                       const std::string& path);
+  explicit AdmittanceController(const AdmittanceConfig& config);
   static ControllerEntry Entry();
 
   void Reset(const Plant& plant) override;
@@ -83,11 +152,11 @@ class AdmittanceController : public Controller {
   int reference_size() const override { return 0; }
   std::vector<std::string> signal_names() const override;
   void Signals(double* out) const override;
-  Json Config() const override;
 
  private:
-  AdmittanceConfig config_;
   std::unique_ptr<Controller> inner_;
+  // The IK's and the tool weight's own model (controller.model).
+  ModelPtr model_;
   DampedLeastSquaresIk ik_;
   std::vector<AdmittanceFilter> filters_;  // per world axis x, y, z
   std::vector<bool> admitted_;             // per world axis

@@ -9,12 +9,8 @@ int BindChannel(const Plant& plant, const std::string& name,
                 const std::string& field) {
   int adr = plant.FindChannel(name);
   if (adr < 0) {
-    std::string known;
-    for (const auto& c : plant.channels())
-      known += (known.empty() ? "" : ", ") + c.name;
     throw InputError("", "controller." + field,
-                     "the model has no sensor channel '" + name +
-                         "' (channels: " + known + ")");
+                     plant.MissingChannelMessage(name));
   }
   return adr;
 }
@@ -50,12 +46,65 @@ int BindJoint(const Plant& plant, const std::string& name,
     std::string known;
     for (int j = 0; j < m->njnt; ++j)
       known += (known.empty() ? "" : ", ") + ObjectName(m, mjOBJ_JOINT, j);
-    throw InputError("", "controller." + field,
-                     "the model has no joint '" + name + "' (joints: " +
-                         known + ")");
+    throw InputError(
+        "", "controller." + field,
+        "the model has no joint '" + name + "' (joints: " + known + ")");
   }
   return id;
 }
+
+namespace {
+
+// Why `own` cannot stand in for `plant` ("" when it can). Controllers copy
+// the plant's state and controls into an mjData of their own model and use
+// the plant's joint, actuator and body ids there, so joints (names and
+// types), actuators and bodies (names) must match in number and order; masses,
+// inertias, lengths, damping and the like may differ.
+std::string LayoutMismatch(const mjModel* plant, const mjModel* own) {
+  auto count = [](const char* what, int own_n, int plant_n) {
+    return "it has " + std::to_string(own_n) + " " + what + ", the plant " +
+           std::to_string(plant_n);
+  };
+  if (own->njnt != plant->njnt) return count("joints", own->njnt, plant->njnt);
+  for (int j = 0; j < own->njnt; ++j) {
+    const std::string a = ObjectName(own, mjOBJ_JOINT, j);
+    const std::string b = ObjectName(plant, mjOBJ_JOINT, j);
+    if (a != b || own->jnt_type[j] != plant->jnt_type[j]) {
+      return "its joint " + std::to_string(j) + " is '" + a +
+             "', the plant's '" + b + "'" +
+             (a == b ? " (another joint type)" : "");
+    }
+  }
+  if (own->nu != plant->nu) return count("actuators", own->nu, plant->nu);
+  for (int u = 0; u < own->nu; ++u) {
+    const std::string a = ObjectName(own, mjOBJ_ACTUATOR, u);
+    const std::string b = ObjectName(plant, mjOBJ_ACTUATOR, u);
+    if (a != b) {
+      return "its actuator " + std::to_string(u) + " is '" + a +
+             "', the plant's '" + b + "'";
+    }
+  }
+  if (own->na != plant->na) {
+    return count("activation states", own->na, plant->na);
+  }
+  if (own->nbody != plant->nbody) {
+    return count("bodies", own->nbody, plant->nbody);
+  }
+  for (int b = 0; b < own->nbody; ++b) {
+    const std::string a = ObjectName(own, mjOBJ_BODY, b);
+    const std::string p = ObjectName(plant, mjOBJ_BODY, b);
+    if (a != p) {
+      return "its body " + std::to_string(b) + " is '" + a +
+             "', the plant's '" + p + "'";
+    }
+  }
+  if (own->nmocap != plant->nmocap) {
+    return count("mocap bodies", own->nmocap, plant->nmocap);
+  }
+  return "";
+}
+
+}  // namespace
 
 ModelPtr LoadControllerModel(const Plant& plant, const std::string& mjcf_path,
                              const std::string& field) {
@@ -66,6 +115,15 @@ ModelPtr LoadControllerModel(const Plant& plant, const std::string& mjcf_path,
     m = LoadModel(mjcf_path);
   } catch (const InputError& e) {
     throw InputError("", "controller." + field, e.what());
+  }
+  const std::string why = LayoutMismatch(plant_model, m.get());
+  if (!why.empty()) {
+    throw InputError("", "controller." + field,
+                     mjcf_path +
+                         ": expected a model of the plant (its joints, "
+                         "actuators and bodies in the same order; only "
+                         "parameters may differ), but " +
+                         why);
   }
   m->opt.timestep = plant_model->opt.timestep;
   return m;

@@ -6,46 +6,17 @@
 
 namespace ortholab {
 
-void IkConfig::Read(JsonReader& r) {
-  site = r.String("site", site);
-  joints = r.StringArray("joints", joints);
-  if (joints.empty()) r.Fail("joints", "expected at least one joint");
-  axes = r.StringArray("ik_axes", axes);
-  if (axes.empty()) r.Fail("ik_axes", "expected at least one of x, y, z");
+void CheckAxes(JsonReader& r, const std::string& key,
+               const std::vector<std::string>& axes) {
+  if (axes.empty()) r.Fail(key, "expected at least one of x, y, z");
   for (size_t i = 0; i < axes.size(); ++i) {
     const std::string& a = axes[i];
     if ((a != "x" && a != "y" && a != "z") ||
         std::count(axes.begin(), axes.end(), a) > 1) {
-      throw InputError(
-          r.file(), JoinPath(r.PathOf("ik_axes"), std::to_string(i)),
-          "expected distinct axes among x, y, z, got \"" + a + "\"");
+      r.Fail(key + "." + std::to_string(i),
+             "expected distinct axes among x, y, z, got \"" + a + "\"");
     }
   }
-  damping_m = r.Number("damping_m", damping_m, Range::Positive());
-  posture_gain_1ps =
-      r.Number("posture_gain_1ps", posture_gain_1ps, Range::NonNegative());
-  posture_rad = r.NumberArray("posture_rad", posture_rad);
-  if (!posture_rad.empty() && posture_rad.size() != joints.size()) {
-    r.Fail("posture_rad", "expected " + std::to_string(joints.size()) +
-                              " numbers (one per joint), got " +
-                              std::to_string(posture_rad.size()));
-  }
-  max_iterations =
-      r.Int("ik_max_iterations", max_iterations, Range::Closed(1, 1000));
-  tolerance_m = r.Number("ik_tolerance_m", tolerance_m, Range::Positive());
-  max_step_rad = r.Number("ik_max_step_rad", max_step_rad, Range::Positive());
-}
-
-Json IkConfig::ToJson() const {
-  return {{"site", site},
-          {"joints", joints},
-          {"ik_axes", axes},
-          {"damping_m", damping_m},
-          {"posture_gain_1ps", posture_gain_1ps},
-          {"posture_rad", posture_rad},
-          {"ik_max_iterations", max_iterations},
-          {"ik_tolerance_m", tolerance_m},
-          {"ik_max_step_rad", max_step_rad}};
 }
 
 DampedLeastSquaresIk::DampedLeastSquaresIk(const IkConfig& config)

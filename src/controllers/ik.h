@@ -4,6 +4,7 @@
 #pragma once
 
 #include <mujoco/mujoco.h>
+#include <ortholab/config.h>
 
 #include <Eigen/Dense>
 #include <string>
@@ -13,6 +14,11 @@
 #include "plant/plant.h"
 
 namespace ortholab {
+
+// Fails at <key> when `axes` is empty and at <key>.<i> for an entry that is
+// not x, y or z or appears twice.
+void CheckAxes(JsonReader& r, const std::string& key,
+               const std::vector<std::string>& axes);
 
 // JSON keys: site, joints, ik_axes, damping_m, posture_gain_1ps,
 // posture_rad, ik_max_iterations, ik_tolerance_m, ik_max_step_rad (prefixed
@@ -39,8 +45,43 @@ struct IkConfig {
   // iteration a descent on |e| when the target is far or unreachable.
   double max_step_rad = 0.2;
 
-  void Read(JsonReader& r);
-  Json ToJson() const;
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Visit(ORTHOLAB_NVP(site),
+             {"", "site whose world position the IK places"});
+    a->Visit(ORTHOLAB_NVP(joints),
+             {"", "joints the IK moves (hinge or slide), m >= 1"});
+    a->OnRead([this](JsonReader& r) {
+      if (joints.empty()) r.Fail("joints", "expected at least one joint");
+    });
+    a->Visit("ik_axes", &axes,
+             {"", "world position axes the IK places: distinct among x, y, z"});
+    a->OnRead([this](JsonReader& r) { CheckAxes(r, "ik_axes", axes); });
+    a->Visit(
+        ORTHOLAB_NVP(damping_m),
+        {"m", "damping lambda of the least squares step", Range::Positive()});
+    a->Visit(ORTHOLAB_NVP(posture_gain_1ps),
+             {"1/s", "null-space gain toward the posture (0 = none)",
+              Range::NonNegative()});
+    a->Visit(ORTHOLAB_NVP(posture_rad),
+             {"rad",
+              "posture the null space pulls to, one per joint ([] = the "
+              "joints' positions at the first solve)"});
+    a->OnRead([this](JsonReader& r) {
+      if (!posture_rad.empty() && posture_rad.size() != joints.size()) {
+        r.Fail("posture_rad", "expected " + std::to_string(joints.size()) +
+                                  " numbers (one per joint), got " +
+                                  std::to_string(posture_rad.size()));
+      }
+    });
+    a->Visit("ik_max_iterations", &max_iterations,
+             {"", "Newton (DLS) iterations per solve at most",
+              Range::Closed(1, 1000)});
+    a->Visit("ik_tolerance_m", &tolerance_m,
+             {"m", "position error at which a solve stops", Range::Positive()});
+    a->Visit("ik_max_step_rad", &max_step_rad,
+             {"rad", "largest joint change per iteration", Range::Positive()});
+  }
 };
 
 struct IkSolution {

@@ -32,64 +32,30 @@ void WriteTorque(const mjModel* m, int a, double tau_Nm, double* ctrl) {
 
 }  // namespace
 
-std::vector<double> ReadPerJoint(JsonReader& r, const std::string& key,
-                                 const std::vector<double>& fallback, size_t m,
-                                 Range range) {
-  const Json* v = r.Has(key) ? r.Optional(key) : nullptr;
-  if (v == nullptr) {
-    ORTHOLAB_CHECK(
-        fallback.size() == 1 || fallback.size() == m,
-        "per-joint fallback of size " + std::to_string(fallback.size()));
-    return fallback.size() == m ? fallback
-                                : std::vector<double>(m, fallback[0]);
-  }
-  if (v->is_number()) {
-    double x = JsonReader::AsNumber(*v, r.file(), r.PathOf(key));
-    JsonReader::CheckRange(x, range, r.file(), r.PathOf(key));
-    return std::vector<double>(m, x);
-  }
-  if (!v->is_array()) {
-    r.Fail(key, "expected a number or an array of " + std::to_string(m) +
-                    " numbers, got " + DescribeJson(*v));
-  }
-  return r.NumberArray(key, {}, m, range);
+FieldMeta ControllerModelMeta(const std::string& use) {
+  FieldMeta meta;
+  meta.doc = "MJCF file " + use +
+             " (found like the spec's own model; it must describe the "
+             "plant's joints, actuators and bodies in the same order); \"\" "
+             "= a copy of the plant's model as the run starts";
+  meta.omit_when_empty = true;
+  return meta;
 }
 
-Json PerJointToJson(const std::vector<double>& values) {
-  ORTHOLAB_CHECK(!values.empty(), "no per-joint values");
-  for (double v : values) {
-    if (v != values[0]) return values;
-  }
-  return values[0];
+void ComputeBiasForce(const mjModel* m, mjData* d) {
+  mj_kinematics(m, d);
+  mj_comPos(m, d);
+  mj_comVel(m, d);
+  mj_rne(m, d, 0, d->qfrc_bias);
 }
 
-void JointTrackerConfig::Read(JsonReader& r) {
-  joints = r.StringArray("joints", joints);
-  if (joints.empty()) r.Fail("joints", "expected at least one joint");
-  const size_t m = joints.size();
-  auto same_length = [&](const char* key, std::vector<std::string>* list) {
-    *list = r.StringArray(key, *list);
-    if (list->size() != m) {
-      r.Fail(key, "expected " + std::to_string(m) + " entries (one per joint)" +
-                      ", got " + std::to_string(list->size()));
-    }
-  };
-  same_length("actuators", &actuators);
-  same_length("position_signals", &position_signals);
-  same_length("velocity_signals", &velocity_signals);
-  hold_kp_Nmprad =
-      r.Number("hold_kp_Nmprad", hold_kp_Nmprad, Range::NonNegative());
-  hold_kd_Nmsprad =
-      r.Number("hold_kd_Nmsprad", hold_kd_Nmsprad, Range::NonNegative());
-}
-
-Json JointTrackerConfig::ToJson() const {
-  return {{"joints", joints},
-          {"actuators", actuators},
-          {"position_signals", position_signals},
-          {"velocity_signals", velocity_signals},
-          {"hold_kp_Nmprad", hold_kp_Nmprad},
-          {"hold_kd_Nmsprad", hold_kd_Nmsprad}};
+void CopyState(const mjModel* m, const mjData* from, mjData* to) {
+  mju_copy(to->qpos, from->qpos, m->nq);
+  mju_copy(to->qvel, from->qvel, m->nv);
+  mju_copy(to->act, from->act, m->na);
+  mju_copy(to->mocap_pos, from->mocap_pos, 3 * m->nmocap);
+  mju_copy(to->mocap_quat, from->mocap_quat, 4 * m->nmocap);
+  to->time = from->time;
 }
 
 JointTracker::JointTracker(const JointTrackerConfig& config) : config_(config) {
@@ -182,6 +148,7 @@ void JointTracker::Measure(const Observation& obs, Eigen::VectorXd* q,
 }
 
 void JointTracker::WriteHolds(const Observation& obs, double* ctrl) {
+  // Ground truth: held joints have no sensors; an ideal drive holds each.
   const mjData* d = obs.GroundTruth();
   if (!holds_latched_) {
     for (size_t h = 0; h < hold_actuators_.size(); ++h)

@@ -4,6 +4,8 @@
 // xi_d = [q_d(joints); qd_d(joints)], 2 m channels for m moved joints.
 #pragma once
 
+#include <ortholab/config.h>
+
 #include <Eigen/Dense>
 #include <string>
 #include <vector>
@@ -27,20 +29,54 @@ struct JointTrackerConfig {
   double hold_kp_Nmprad = 2000.0;
   double hold_kd_Nmsprad = 50.0;
 
-  // Reads the fields above from `r` (lists must have equal lengths: the
-  // error names the field and says "expected m entries, got k").
-  void Read(JsonReader& r);
-  Json ToJson() const;
+  // Shared by pid3 and mpc: their configs Inline it, so these keys sit at
+  // the top level of the controller's JSON.
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Visit(ORTHOLAB_NVP(joints),
+             {"", "moved joints (hinge or slide), m >= 1"});
+    a->OnRead([this](JsonReader& r) {
+      if (joints.empty()) r.Fail("joints", "expected at least one joint");
+    });
+    const ListShape per_joint = ListShape::Exactly(joints.size());
+    a->Visit(ORTHOLAB_NVP(actuators),
+             {"",
+              "torque motors of the moved joints, one per joint",
+              {},
+              per_joint});
+    a->Visit(ORTHOLAB_NVP(position_signals),
+             {"",
+              "measured joint position channels (rad), one per joint",
+              {},
+              per_joint});
+    a->Visit(ORTHOLAB_NVP(velocity_signals),
+             {"",
+              "measured joint velocity channels (rad/s), one per joint",
+              {},
+              per_joint});
+    a->Visit(ORTHOLAB_NVP(hold_kp_Nmprad),
+             {"N m/rad",
+              "stiffness of the PD that holds every other torque-driven "
+              "joint at its start position",
+              Range::NonNegative()});
+    a->Visit(ORTHOLAB_NVP(hold_kd_Nmsprad),
+             {"N m s/rad", "damping of the hold PD", Range::NonNegative()});
+  }
 };
 
-// A per-joint gain: either one number for all m joints or an array of m
-// numbers (the error names the key and says "expected m numbers, got k").
-// An absent key gives `fallback` (one number, or m).
-std::vector<double> ReadPerJoint(JsonReader& r, const std::string& key,
-                                 const std::vector<double>& fallback, size_t m,
-                                 Range range = {});
-// One number when all entries are equal, else the array (reads back equal).
-Json PerJointToJson(const std::vector<double>& values);
+// The meta of a model-based controller's `model` field: an MJCF file, ""
+// for a copy of the plant's model; left out of the resolved spec while "".
+// `use` says what the controller predicts with it.
+FieldMeta ControllerModelMeta(const std::string& use);
+
+// The model's bias force qfrc_bias (gravity, Coriolis, centrifugal) at d's
+// qpos and qvel: the stages of mj_forward it depends on (kinematics, com
+// positions and velocities, then RNE without acceleration), nothing else.
+void ComputeBiasForce(const mjModel* m, mjData* d);
+
+// Copies the state a step or a bias force starts from (qpos, qvel, act,
+// mocap poses) between two mjData of models with the same layout.
+void CopyState(const mjModel* m, const mjData* from, mjData* to);
 
 // Resolved ids plus the hold PD; one per controller instance.
 class JointTracker {
@@ -55,7 +91,11 @@ class JointTracker {
   void Measure(const Observation& obs, Eigen::VectorXd* q,
                Eigen::VectorXd* qd) const;
   // Writes the hold torques into ctrl for every held actuator (latches the
-  // hold positions on the first call after Reset).
+  // hold positions on the first call after Reset). Ground truth: reads the
+  // held joints' true state and the plant's own bias force through
+  // obs.GroundTruth(), as an ideal drive on each held joint would (held
+  // joints have no sensors in the config, and they are not what a
+  // comparison of trackers or models measures).
   void WriteHolds(const Observation& obs, double* ctrl);
   // Writes tau (m) into the moved actuators, clamped to their ctrlrange when
   // the actuator is ctrllimited.

@@ -48,150 +48,43 @@ int AxisIndex(const std::string& a) {
   return -1;
 }
 
-// A per-joint list: `fallback` when absent, m entries otherwise.
-std::vector<double> PerJoint(JsonReader& r, const std::string& key,
-                             const std::vector<double>& fallback, size_t m,
-                             Range range) {
-  // The defaults are paper B's, for its 2 joints; other joint counts must
-  // say their weights.
-  if (fallback.size() != m && !r.Has(key)) {
-    r.Fail(key, "expected " + std::to_string(m) +
-                    " weights, one per joint (the default has " +
-                    std::to_string(fallback.size()) +
-                    ", for paper B's joints 2 "
-                    "and 5)");
-  }
-  return r.NumberArray(key, fallback, m, range);
-}
-
-// Empty (the model's or the built-in default) or one entry per joint.
-std::vector<double> OptionalPerJoint(JsonReader& r, const std::string& key,
-                                     size_t m, Range range = {}) {
-  std::vector<double> v = r.NumberArray(key, {}, std::nullopt, range);
-  if (!v.empty() && v.size() != m) {
-    r.Fail(key, "expected " + std::to_string(m) +
-                    " entries (one per joint) or [] for the default, got " +
-                    std::to_string(v.size()));
-  }
-  return v;
-}
-
-Json OptionalList(const std::vector<std::optional<double>>& v) {
-  Json j = Json::array();
-  for (const auto& x : v) j.push_back(x ? Json(*x) : Json(nullptr));
-  return j;
-}
-
-std::vector<std::optional<double>> ReadOptionalList(JsonReader& r,
-                                                    const std::string& key,
-                                                    size_t n) {
-  std::vector<std::optional<double>> out(n);
-  const Json* v = r.Optional(key);
-  if (v == nullptr) return out;
-  if (!v->is_array() || v->size() != n) {
-    r.Fail(key, "expected " + std::to_string(n) +
-                    " entries (one per output axis; null = no bound), got " +
-                    DescribeJson(*v));
-  }
-  for (size_t i = 0; i < n; ++i) {
-    if ((*v)[i].is_null()) continue;
-    out[i] = JsonReader::AsNumber((*v)[i], r.file(),
-                                  JoinPath(r.PathOf(key), std::to_string(i)));
-  }
-  return out;
-}
-
 }  // namespace
 
-ControllerEntry MpcController::Entry() {
-  ControllerEntry e;
-  e.type = "mpc";
-  e.summary =
-      "constrained MPC on a Stirling-linearised arm model with a virtual "
-      "state (paper B section 2.3)";
-  e.make = [](JsonReader& r) {
-    MpcConfig c;
-    c.tracker.Read(r);
-    const size_t m = c.tracker.joints.size();
-    c.horizon = r.Int("horizon", c.horizon, Range::Closed(1, 1000));
-    c.w_q = PerJoint(r, "w_q", c.w_q, m, Range::NonNegative());
-    c.w_qd = PerJoint(r, "w_qd", c.w_qd, m, Range::NonNegative());
-    c.w_vq = PerJoint(r, "w_vq", c.w_vq, m, Range::NonNegative());
-    c.w_vqd = PerJoint(r, "w_vqd", c.w_vqd, m, Range::NonNegative());
-    c.w_tau = PerJoint(r, "w_tau", c.w_tau, m, Range::Positive());
-    c.terminal_factor =
-        r.Number("terminal_factor", c.terminal_factor, Range::NonNegative());
-    c.q_min_rad = OptionalPerJoint(r, "q_min_rad", m);
-    c.q_max_rad = OptionalPerJoint(r, "q_max_rad", m);
-    c.qd_max_radps = OptionalPerJoint(r, "qd_max_radps", m, Range::Positive());
-    c.tau_min_Nm = OptionalPerJoint(r, "tau_min_Nm", m);
-    c.tau_max_Nm = OptionalPerJoint(r, "tau_max_Nm", m);
-    c.dtau_max_Nm = OptionalPerJoint(r, "dtau_max_Nm", m, Range::Positive());
-    auto check_order = [&](const std::vector<double>& lo,
+std::vector<std::string> MpcAxisNames() { return {"x", "y", "z"}; }
+
+void MpcConfig::CheckOrder(JsonReader& r, const std::vector<double>& lo,
                            const std::vector<double>& hi,
                            const std::string& key) {
-      for (size_t i = 0; i < std::min(lo.size(), hi.size()); ++i) {
-        if (lo[i] >= hi[i]) {
-          r.Fail(key + "." + std::to_string(i),
-                 "expected a lower bound below the upper bound " +
-                     std::to_string(hi[i]) + ", got " + std::to_string(lo[i]));
-        }
-      }
-    };
-    check_order(c.q_min_rad, c.q_max_rad, "q_min_rad");
-    check_order(c.tau_min_Nm, c.tau_max_Nm, "tau_min_Nm");
-    c.output_site = r.String("output_site", c.output_site);
-    c.output_axes = r.StringArray("output_axes", c.output_axes);
-    for (size_t i = 0; i < c.output_axes.size(); ++i) {
-      if (AxisIndex(c.output_axes[i]) < 0) {
-        r.Fail("output_axes." + std::to_string(i),
-               "expected x, y or z, got \"" + c.output_axes[i] + "\"");
-      }
+  for (size_t i = 0; i < std::min(lo.size(), hi.size()); ++i) {
+    if (lo[i] >= hi[i]) {
+      r.Fail(key + "." + std::to_string(i),
+             "expected a lower bound below the upper bound " +
+                 std::to_string(hi[i]) + ", got " + std::to_string(lo[i]));
     }
-    const size_t p = c.output_axes.size();
-    c.output_min_m = ReadOptionalList(r, "output_min_m", p);
-    c.output_max_m = ReadOptionalList(r, "output_max_m", p);
-    for (size_t i = 0; i < p; ++i) {
-      if (c.output_min_m[i] && c.output_max_m[i] &&
-          *c.output_min_m[i] >= *c.output_max_m[i]) {
-        r.Fail(
-            "output_min_m." + std::to_string(i),
-            "expected a lower bound below output_max_m." + std::to_string(i));
-      }
-    }
-    c.output_soft = r.Bool("output_soft", c.output_soft);
-    c.output_penalty_l1 =
-        r.Number("output_penalty_l1", c.output_penalty_l1, Range::Positive());
-    c.output_penalty_l2 =
-        r.Number("output_penalty_l2", c.output_penalty_l2, Range::Positive());
-    c.k_s = r.Number("k_s", c.k_s, Range{0.0, 1.0, true});
-    c.qp_solver = r.Choice("qp_solver", c.qp_solver, QpSolverNames());
-    c.qp_max_iterations =
-        r.Int("qp_max_iterations", c.qp_max_iterations, Range::Closed(1, 1000));
-    c.qp_tolerance =
-        r.Number("qp_tolerance", c.qp_tolerance, Range::Positive());
-    c.qp_close_warm_start =
-        r.Bool("qp_close_warm_start", c.qp_close_warm_start);
-    r.Finish();
-    return std::make_unique<MpcController>(c);
-  };
-  e.example_mjcf = kArmExampleMjcf;
-  e.example_config = {{"type", "mpc"},
-                      {"joints", {"j1", "j2"}},
-                      {"actuators", {"motor1", "motor2"}},
-                      {"position_signals", {"q1", "q2"}},
-                      {"velocity_signals", {"qd1", "qd2"}},
-                      {"horizon", 20},
-                      {"w_q", {1e6, 1e6}},
-                      {"w_qd", {1e3, 1e3}},
-                      {"w_vq", {1e6, 1e6}},
-                      {"w_vqd", {1e3, 1e3}},
-                      {"w_tau", {0.02, 0.02}}};
-  return e;
+  }
+}
+
+ControllerEntry MpcController::Entry() {
+  return MakeControllerEntry<MpcController, MpcConfig>(
+      "mpc",
+      "constrained MPC on a Stirling-linearised arm model with a virtual "
+      "state (paper B section 2.3)",
+      kArmExampleMjcf,
+      {{"type", "mpc"},
+       {"joints", {"j1", "j2"}},
+       {"actuators", {"motor1", "motor2"}},
+       {"position_signals", {"q1", "q2"}},
+       {"velocity_signals", {"qd1", "qd2"}},
+       {"horizon", 20},
+       {"w_q", {1e6, 1e6}},
+       {"w_qd", {1e3, 1e3}},
+       {"w_vq", {1e6, 1e6}},
+       {"w_vqd", {1e3, 1e3}},
+       {"w_tau", {0.02, 0.02}}});
 }
 
 MpcController::MpcController(const MpcConfig& config)
-    : config_(config),
+    : ConfiguredController(config),
       m_(static_cast<int>(config.tracker.joints.size())),
       p_(static_cast<int>(config.output_axes.size())),
       tracker_(config.tracker) {
@@ -213,10 +106,16 @@ MpcController::~MpcController() = default;
 
 void MpcController::Reset(const Plant& plant) {
   tracker_.Reset(plant);
+  // The plant's model describes the hardware (joint ranges, torque limits);
+  // the prediction runs on the controller's own model, whose joints and
+  // actuators have the plant's ids (LoadControllerModel checks the layout).
   const mjModel* m = plant.model();
+  linearizer_.reset();
+  model_ = LoadControllerModel(plant, config_.model_path, "model");
+  const mjModel* own = model_.get();
   int site = -1;
   if (p_ > 0) {
-    site = mj_name2id(m, mjOBJ_SITE, config_.output_site.c_str());
+    site = mj_name2id(own, mjOBJ_SITE, config_.output_site.c_str());
     if (site < 0) {
       throw InputError("", "controller.output_site",
                        "the model has no site '" + config_.output_site + "'");
@@ -224,12 +123,12 @@ void MpcController::Reset(const Plant& plant) {
   }
   try {
     linearizer_ = std::make_unique<StirlingLinearizer>(
-        m, tracker_.joint_ids(), tracker_.actuator_ids(), site, axes_,
+        own, tracker_.joint_ids(), tracker_.actuator_ids(), site, axes_,
         StirlingConfig{config_.k_s});
   } catch (const std::invalid_argument& e) {
     throw InputError("", "controller.joints", e.what());
   }
-  measured_.reset(mj_makeData(m));
+  measured_.reset(mj_makeData(own));
   // Bounds: the spec's, else the model's.
   xi_min_.resize(2 * m_);
   xi_max_.resize(2 * m_);
@@ -430,34 +329,35 @@ void MpcController::Compute(const Observation& obs,
   Eigen::VectorXd xi(2 * m_), xi_d(2 * m_);
   xi << q, qd;
   for (int i = 0; i < 2 * m_; ++i) xi_d(i) = reference[i];
-  if (!started_) {
-    // Start from the torque that holds the arm (gravity, Coriolis), so the
-    // rate limit does not let it sag for the first milliseconds.
-    for (int i = 0; i < m_; ++i) {
-      double bias = obs.GroundTruth()->qfrc_bias[tracker_.dof_ids()[i]];
-      tau_prev_(i) = std::clamp(bias, tau_min_(i), tau_max_(i));
-    }
-    started_ = true;
-  }
   // The measurement is one step old (sampled after the last step), and the
   // torque applied over that step is tau_prev: linearise about the
   // measured state with it, and start the horizon from the state it
   // predicts for now. This is paper B's fixed first input tau(k|k) = tau(k)
   // (eq. 26, d_3), with the delay in the sensor instead of the drive.
+  const mjModel* own = model_.get();
   mjData* md = measured_.get();
+  // Ground truth: the joints the MPC does not move, the plant's controls,
+  // solver warm start, mocap bodies and applied forces (the hand's) are
+  // taken as they truly are; only the moved joints are measured.
   const mjData* d = obs.GroundTruth();
-  mju_copy(md->qpos, d->qpos, m->nq);
-  mju_copy(md->qvel, d->qvel, m->nv);
-  mju_copy(md->act, d->act, m->na);
-  mju_copy(md->ctrl, d->ctrl, m->nu);
-  mju_copy(md->qacc_warmstart, d->qacc_warmstart, m->nv);
-  mju_copy(md->mocap_pos, d->mocap_pos, 3 * m->nmocap);
-  mju_copy(md->mocap_quat, d->mocap_quat, 4 * m->nmocap);
-  mju_copy(md->xfrc_applied, d->xfrc_applied, 6 * m->nbody);
-  mju_copy(md->qfrc_applied, d->qfrc_applied, m->nv);
-  md->time = d->time;
+  CopyState(own, d, md);
+  mju_copy(md->ctrl, d->ctrl, own->nu);
+  mju_copy(md->qacc_warmstart, d->qacc_warmstart, own->nv);
+  mju_copy(md->xfrc_applied, d->xfrc_applied, 6 * own->nbody);
+  mju_copy(md->qfrc_applied, d->qfrc_applied, own->nv);
+  if (!started_) {
+    // Start from the torque that holds the arm (gravity, Coriolis) in the
+    // prediction model at the true state, so the rate limit does not let it
+    // sag for the first milliseconds.
+    ComputeBiasForce(own, md);
+    for (int i = 0; i < m_; ++i) {
+      double bias = md->qfrc_bias[tracker_.dof_ids()[i]];
+      tau_prev_(i) = std::clamp(bias, tau_min_(i), tau_max_(i));
+    }
+    started_ = true;
+  }
   for (int i = 0; i < m_; ++i) {
-    md->qpos[m->jnt_qposadr[tracker_.joint_ids()[i]]] = q(i);
+    md->qpos[own->jnt_qposadr[tracker_.joint_ids()[i]]] = q(i);
     md->qvel[tracker_.dof_ids()[i]] = qd(i);
   }
   const LinearModel& lin = linearizer_->Linearize(md, tau_prev_);
@@ -494,36 +394,6 @@ void MpcController::Signals(double* out) const {
   for (int i = 0; i < m_; ++i) *out++ = tau_prev_(i);
   for (int i = 0; i < m_; ++i) *out++ = v0_(i);
   for (int a = 0; a < p_; ++a) *out++ = p_pred_(a);
-}
-
-Json MpcController::Config() const {
-  Json j = config_.tracker.ToJson();
-  j["horizon"] = config_.horizon;
-  j["w_q"] = config_.w_q;
-  j["w_qd"] = config_.w_qd;
-  j["w_vq"] = config_.w_vq;
-  j["w_vqd"] = config_.w_vqd;
-  j["w_tau"] = config_.w_tau;
-  j["terminal_factor"] = config_.terminal_factor;
-  j["q_min_rad"] = config_.q_min_rad;
-  j["q_max_rad"] = config_.q_max_rad;
-  j["qd_max_radps"] = config_.qd_max_radps;
-  j["tau_min_Nm"] = config_.tau_min_Nm;
-  j["tau_max_Nm"] = config_.tau_max_Nm;
-  j["dtau_max_Nm"] = config_.dtau_max_Nm;
-  j["output_site"] = config_.output_site;
-  j["output_axes"] = config_.output_axes;
-  j["output_min_m"] = OptionalList(config_.output_min_m);
-  j["output_max_m"] = OptionalList(config_.output_max_m);
-  j["output_soft"] = config_.output_soft;
-  j["output_penalty_l1"] = config_.output_penalty_l1;
-  j["output_penalty_l2"] = config_.output_penalty_l2;
-  j["k_s"] = config_.k_s;
-  j["qp_solver"] = config_.qp_solver;
-  j["qp_max_iterations"] = config_.qp_max_iterations;
-  j["qp_tolerance"] = config_.qp_tolerance;
-  j["qp_close_warm_start"] = config_.qp_close_warm_start;
-  return j;
 }
 
 }  // namespace ortholab

@@ -1,10 +1,14 @@
 // Paper B's model predictive tracker (section 2.3): every control step the
 // arm's one-step dynamics of the moved joints are linearised by Stirling
-// interpolation about the measured state, and one QP over an N-step horizon
-// is solved for the torque. The state tracks a virtual state xi_v, which
-// tracks xi_d and is bounded by the state limits, so the QP stays feasible
-// when xi_d leaves them; torque, torque-increment and end-effector-position
-// bounds are constraints. Formulation and choices: docs/paper_b.md.
+// interpolation about the measured state, on the controller's own model
+// (`model`: a copy of the plant's, or another MJCF file of the same arm),
+// and one QP over an N-step horizon is solved for the torque. The joints it
+// does not move, the controls and the applied forces are read as they truly
+// are (obs.GroundTruth(); docs/spec.md lists every such use). The state tracks
+// a virtual state xi_v, which tracks xi_d and is bounded by the state limits,
+// so the QP stays feasible when xi_d leaves them; torque, torque-increment and
+// end-effector-position bounds are constraints. Formulation and choices:
+// docs/paper_b.md.
 #pragma once
 
 #include <Eigen/Dense>
@@ -13,12 +17,17 @@
 #include <string>
 #include <vector>
 
+#include "controllers/binding.h"
 #include "controllers/joint_tracker.h"
 #include "controllers/linearize.h"
 #include "controllers/qp/ocp_qp.h"
+#include "controllers/qp/qp_solver.h"
 #include "controllers/registry.h"
 
 namespace ortholab {
+
+// The output axes a site's position may be bounded on.
+std::vector<std::string> MpcAxisNames();
 
 struct MpcConfig {
   JointTrackerConfig tracker;
@@ -57,9 +66,137 @@ struct MpcConfig {
   double qp_tolerance = 1e-8;
   // Warm start close to the last answer, with a fallback (riccati only).
   bool qp_close_warm_start = true;
+  // The prediction model as written in the spec ("" = a copy of the
+  // plant's), and resolved against the spec file while reading.
+  std::string model;
+  std::string model_path;  // not a field: filled from `model`
+
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Inline(&tracker);
+    const size_t m = tracker.joints.size();
+    a->Visit(ORTHOLAB_NVP(horizon),
+             {"steps", "prediction horizon N in control steps (= timesteps)",
+              Range::Closed(1, 1000)});
+    // The default weights are paper B's, for its 2 joints: other joint
+    // counts must give theirs.
+    auto weights = [&](const char* name, std::vector<double>* w,
+                       const char* unit, const char* doc, Range range) {
+      a->OnRead([=](JsonReader& r) {
+        if (w->size() != m && !r.Has(name)) {
+          r.Fail(name, "expected " + std::to_string(m) +
+                           " weights, one per joint (the default has " +
+                           std::to_string(w->size()) +
+                           ", for paper B's joints 2 and 5)");
+        }
+      });
+      a->Visit(name, w, {unit, doc, range, ListShape::Exactly(m)});
+    };
+    weights("w_q", &w_q, "1/rad^2",
+            "W_x on the positions of xi - v (default: paper B's)",
+            Range::NonNegative());
+    weights("w_qd", &w_qd, "s^2/rad^2",
+            "W_x on the velocities of xi - v (default: paper B's)",
+            Range::NonNegative());
+    weights("w_vq", &w_vq, "1/rad^2",
+            "W_v on the positions of v - xi_d (default: paper B's)",
+            Range::NonNegative());
+    weights("w_vqd", &w_vqd, "s^2/rad^2",
+            "W_v on the velocities of v - xi_d (default: paper B's)",
+            Range::NonNegative());
+    weights("w_tau", &w_tau, "1/(N m)^2", "W_tau on the torque",
+            Range::Positive());
+    a->Visit(ORTHOLAB_NVP(terminal_factor),
+             {"", "terminal weights = factor x stage weights",
+              Range::NonNegative()});
+    const ListShape per_joint = ListShape::EmptyOr(m);
+    a->Visit(
+        ORTHOLAB_NVP(q_min_rad),
+        {"rad", "lower bound of v_q ([] = the joints' ranges)", {}, per_joint});
+    a->Visit(
+        ORTHOLAB_NVP(q_max_rad),
+        {"rad", "upper bound of v_q ([] = the joints' ranges)", {}, per_joint});
+    a->Visit(ORTHOLAB_NVP(qd_max_radps),
+             {"rad/s", "bound of |v_qd| ([] = 3 rad/s each)", Range::Positive(),
+              per_joint});
+    a->Visit(ORTHOLAB_NVP(tau_min_Nm),
+             {"N m",
+              "lower torque bound ([] = the actuators' ctrlrange)",
+              {},
+              per_joint});
+    a->Visit(ORTHOLAB_NVP(tau_max_Nm),
+             {"N m",
+              "upper torque bound ([] = the actuators' ctrlrange)",
+              {},
+              per_joint});
+    a->Visit(ORTHOLAB_NVP(dtau_max_Nm),
+             {"N m", "bound of the torque increment per step ([] = 1 N m each)",
+              Range::Positive(), per_joint});
+    a->OnRead([this](JsonReader& r) {
+      CheckOrder(r, q_min_rad, q_max_rad, "q_min_rad");
+      CheckOrder(r, tau_min_Nm, tau_max_Nm, "tau_min_Nm");
+    });
+    a->Visit(ORTHOLAB_NVP(output_site),
+             {"", "site whose world position is the bounded output P"});
+    a->Visit(ORTHOLAB_NVP(output_axes),
+             {"",
+              "world axes of P that are bounded ([] = none)",
+              {},
+              {},
+              MpcAxisNames()});
+    const ListShape per_axis = ListShape::Exactly(output_axes.size());
+    a->Visit(
+        ORTHOLAB_NVP(output_min_m),
+        {"m", "lower bound of P per output axis (null = none)", {}, per_axis});
+    a->Visit(
+        ORTHOLAB_NVP(output_max_m),
+        {"m", "upper bound of P per output axis (null = none)", {}, per_axis});
+    a->OnRead([this](JsonReader& r) {
+      for (size_t i = 0; i < output_min_m.size(); ++i) {
+        if (output_min_m[i] && output_max_m[i] &&
+            *output_min_m[i] >= *output_max_m[i]) {
+          r.Fail(
+              "output_min_m." + std::to_string(i),
+              "expected a lower bound below output_max_m." + std::to_string(i));
+        }
+      }
+    });
+    a->Visit(ORTHOLAB_NVP(output_soft),
+             {"", "soft output bounds (a penalised slack) instead of hard"});
+    a->Visit(
+        ORTHOLAB_NVP(output_penalty_l1),
+        {"1/m", "exact L1 penalty on the output slack", Range::Positive()});
+    a->Visit(
+        ORTHOLAB_NVP(output_penalty_l2),
+        {"1/m^2", "quadratic penalty on the output slack", Range::Positive()});
+    a->Visit(ORTHOLAB_NVP(k_s),
+             {"rad, rad/s, N m",
+              "Stirling central-difference step, in each coordinate's unit",
+              Range{0.0, 1.0, true}});
+    a->Visit(ORTHOLAB_NVP(qp_solver),
+             {"", "QP solver", {}, {}, QpSolverNames()});
+    a->Visit(ORTHOLAB_NVP(qp_max_iterations),
+             {"", "QP iteration limit", Range::Closed(1, 1000)});
+    a->Visit(ORTHOLAB_NVP(qp_tolerance),
+             {"", "QP convergence tolerance", Range::Positive()});
+    a->Visit(ORTHOLAB_NVP(qp_close_warm_start),
+             {"",
+              "warm start close to the last answer, with a fallback "
+              "(riccati only)"});
+    a->Visit(ORTHOLAB_NVP(model),
+             ControllerModelMeta("the MPC linearises and predicts with"));
+    a->OnRead([this](JsonReader& r) {
+      model_path =
+          ResolveControllerModelPath(model, r.file(), r.PathOf("model"));
+    });
+  }
+
+  // Fails at <key>.<i> unless lo[i] < hi[i] wherever both are given.
+  static void CheckOrder(JsonReader& r, const std::vector<double>& lo,
+                         const std::vector<double>& hi, const std::string& key);
 };
 
-class MpcController : public Controller {
+class MpcController : public ConfiguredController<MpcConfig> {
  public:
   explicit MpcController(const MpcConfig& config);
   ~MpcController() override;
@@ -71,7 +208,6 @@ class MpcController : public Controller {
   int reference_size() const override { return 2 * m_; }
   std::vector<std::string> signal_names() const override;
   void Signals(double* out) const override;
-  Json Config() const override;
 
   // The QP of the last Compute (for benchmarks and tests).
   const OcpQp& last_qp() const { return qp_; }
@@ -84,13 +220,14 @@ class MpcController : public Controller {
   void UpdateQp(const LinearModel& lin, const Eigen::VectorXd& xi,
                 const Eigen::VectorXd& xi_d, double dt_s);
 
-  MpcConfig config_;
   int m_ = 0;  // moved joints
   int p_ = 0;  // output axes
   JointTracker tracker_;
+  // The prediction model (controller.model): its own, never the plant's.
+  ModelPtr model_;
   std::unique_ptr<StirlingLinearizer> linearizer_;
-  // The state the model is linearised about: the plant's, with the moved
-  // joints at their measured values (what the controller knows).
+  // The state the model is linearised about, in the prediction model: the
+  // plant's true state with the moved joints at their measured values.
   DataPtr measured_;
   std::unique_ptr<QpSolver> solver_;
   std::vector<int> axes_;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "core/error.h"
 
@@ -70,46 +71,41 @@ double MotorCurrentLoop::Step(double i_cmd_A, double dt_s) {
   return mean_A;
 }
 
-// ------------------------------------------------------------------ config
-
-void Pid3Config::Read(JsonReader& r) {
-  tracker.Read(r);
-  const size_t m = tracker.joints.size();
-  kp_pos_1ps = ReadPerJoint(r, "kp_pos_1ps", kp_pos_1ps, m, Range::Positive());
-  ki_pos_1ps2 =
-      ReadPerJoint(r, "ki_pos_1ps2", ki_pos_1ps2, m, Range::NonNegative());
-  kp_vel_Nmsprad =
-      ReadPerJoint(r, "kp_vel_Nmsprad", kp_vel_Nmsprad, m, Range::Positive());
-  ki_vel_Nmprad =
-      ReadPerJoint(r, "ki_vel_Nmprad", ki_vel_Nmprad, m, Range::NonNegative());
-  K_t_NmpA = ReadPerJoint(r, "K_t_NmpA", K_t_NmpA, m, Range::Positive());
-  current_kp = r.Number("current_kp", current_kp, Range::Positive());
-  T_m_s = r.Number("T_m_s", T_m_s, Range::Positive());
-  velocity_feedforward = r.Number("velocity_feedforward", velocity_feedforward,
-                                  Range::Closed(0.0, 1.0));
-  gravity_compensation = r.Bool("gravity_compensation", gravity_compensation);
-  anti_windup = r.Bool("anti_windup", anti_windup);
-}
-
-Json Pid3Config::ToJson() const {
-  Json j = tracker.ToJson();
-  j["kp_pos_1ps"] = PerJointToJson(kp_pos_1ps);
-  j["ki_pos_1ps2"] = PerJointToJson(ki_pos_1ps2);
-  j["kp_vel_Nmsprad"] = PerJointToJson(kp_vel_Nmsprad);
-  j["ki_vel_Nmprad"] = PerJointToJson(ki_vel_Nmprad);
-  j["K_t_NmpA"] = PerJointToJson(K_t_NmpA);
-  j["current_kp"] = current_kp;
-  j["T_m_s"] = T_m_s;
-  j["velocity_feedforward"] = velocity_feedforward;
-  j["gravity_compensation"] = gravity_compensation;
-  j["anti_windup"] = anti_windup;
-  return j;
+void CheckCurrentLoopPeriod(const Pid3Config& config, double period_s,
+                            double timestep_s) {
+  const MotorCurrentLoop loop(config.T_m_s, config.current_kp);
+  const double p = loop.Pole(period_s);
+  if (p > 0.0 && p < 1.0) return;
+  // p > 0 <=> kp (1 - a) / a < 1 <=> exp(dT / T_m) < 1 + 1 / kp.
+  const double max_s = config.T_m_s * std::log1p(1.0 / config.current_kp);
+  char buf[512];
+  const bool every_step = std::fabs(period_s - timestep_s) <= 1e-9 * timestep_s;
+  if (every_step) {
+    std::snprintf(buf, sizeof(buf),
+                  "pid3's current loop (current_kp %g, T_m_s %g s) rings at "
+                  "the control period timestep = %g s (pole %g; stable and "
+                  "monotone for 0 < pole < 1): expected timestep < %g s "
+                  "(T_m_s ln(1 + 1/current_kp)), or a lower current_kp or a "
+                  "larger T_m_s",
+                  config.current_kp, config.T_m_s, period_s, p, max_s);
+  } else {
+    std::snprintf(buf, sizeof(buf),
+                  "pid3's current loop (current_kp %g, T_m_s %g s) rings at "
+                  "the control period controller.period_s = %g s (timestep "
+                  "%g s; pole %g; stable and monotone for 0 < pole < 1): "
+                  "expected controller.period_s (a whole multiple of the "
+                  "timestep) < %g s (T_m_s ln(1 + 1/current_kp)), or a lower "
+                  "current_kp or a larger T_m_s",
+                  config.current_kp, config.T_m_s, period_s, timestep_s, p,
+                  max_s);
+  }
+  throw InputError("", every_step ? "timestep" : "controller.period_s", buf);
 }
 
 // -------------------------------------------------------------- controller
 
 Pid3Controller::Pid3Controller(const Pid3Config& config)
-    : config_(config), tracker_(config.tracker) {
+    : ConfiguredController(config), tracker_(config.tracker) {
   const size_t m = config.tracker.joints.size();
   for (const auto* v :
        {&config.kp_pos_1ps, &config.ki_pos_1ps2, &config.kp_vel_Nmsprad,
@@ -118,34 +114,36 @@ Pid3Controller::Pid3Controller(const Pid3Config& config)
                                        " gains, got " +
                                        std::to_string(v->size()));
   }
-  // Whether the current loop rings depends on the control period too: that
-  // is checked in Compute.
   current_loops_.assign(m, MotorCurrentLoop(config.T_m_s, config.current_kp));
 }
 
 ControllerEntry Pid3Controller::Entry() {
-  ControllerEntry e;
-  e.type = "pid3";
-  e.summary =
+  return MakeControllerEntry<Pid3Controller, Pid3Config>(
+      "pid3",
       "three-loop PID joint tracker (position, velocity, current over a "
-      "motor lag; paper B's baseline)";
-  e.make = [](JsonReader& r) {
-    Pid3Config c;
-    c.Read(r);
-    r.Finish();
-    return std::make_unique<Pid3Controller>(c);
-  };
-  e.example_mjcf = kPid3ExampleMjcf;
-  e.example_config = {{"type", "pid3"},
-                      {"joints", {"j1"}},
-                      {"actuators", {"motor1"}},
-                      {"position_signals", {"q1"}},
-                      {"velocity_signals", {"qd1"}}};
-  return e;
+      "motor lag; paper B's baseline)",
+      kPid3ExampleMjcf,
+      {{"type", "pid3"},
+       {"joints", {"j1"}},
+       {"actuators", {"motor1"}},
+       {"position_signals", {"q1"}},
+       {"velocity_signals", {"qd1"}}});
 }
 
 void Pid3Controller::Reset(const Plant& plant) {
   tracker_.Reset(plant);
+  // The control period the run loop will call with (the timestep or
+  // controller.period_s); Compute re-checks any other period it sees.
+  const double period_s = plant.control_period_s();
+  CheckCurrentLoopPeriod(config_, period_s, plant.model()->opt.timestep);
+  checked_period_s_ = period_s;
+  if (config_.gravity_compensation) {
+    model_ = LoadControllerModel(plant, config_.model_path, "model");
+    data_.reset(mj_makeData(model_.get()));
+  } else {
+    model_.reset();
+    data_.reset();
+  }
   const int m = tracker_.size();
   pos_integral_radps_ = Eigen::VectorXd::Zero(m);
   vel_integral_Nm_ = Eigen::VectorXd::Zero(m);
@@ -161,23 +159,28 @@ void Pid3Controller::Compute(const Observation& obs,
   ORTHOLAB_CHECK(static_cast<int>(reference.size()) == 2 * m,
                  "expected " + std::to_string(2 * m) + " references, got " +
                      std::to_string(reference.size()));
+  if (dt_s > 0 && dt_s != checked_period_s_) {
+    // A caller that runs it at another period than Reset saw.
+    CheckCurrentLoopPeriod(config_, dt_s, obs.model->opt.timestep);
+    checked_period_s_ = dt_s;
+  }
   Eigen::VectorXd q, qd;
   tracker_.Measure(obs, &q, &qd);
+  if (config_.gravity_compensation) {
+    // Ground truth: the feed-forward is evaluated at the plant's true state
+    // of every joint (documented in pid3.h and docs/spec.md), on the
+    // controller's own model.
+    CopyState(model_.get(), obs.GroundTruth(), data_.get());
+    ComputeBiasForce(model_.get(), data_.get());
+  }
   const std::vector<int>& dofs = tracker_.dof_ids();
   for (int i = 0; i < m; ++i) {
     const double ff_Nm =
-        config_.gravity_compensation ? obs.GroundTruth()->qfrc_bias[dofs[i]] : 0.0;
+        config_.gravity_compensation ? data_->qfrc_bias[dofs[i]] : 0.0;
     if (!started_) {
       // The drive was holding the arm before the run: its current already
       // carries the feed-forward torque.
       current_loops_[i].Reset(ff_Nm / config_.K_t_NmpA[i]);
-    }
-    if (dt_s > 0 && current_loops_[i].Pole(dt_s) < 0.0) {
-      throw InputError("", "controller.current_kp",
-                       "the current loop rings at this control period "
-                       "(pole " +
-                           std::to_string(current_loops_[i].Pole(dt_s)) +
-                           " < 0): lower current_kp or raise T_m_s");
     }
     double lo_Nm, hi_Nm;
     tracker_.TorqueRange(i, obs.model, &lo_Nm, &hi_Nm);
@@ -237,7 +240,5 @@ void Pid3Controller::Signals(double* out) const {
     *out++ = tau_Nm_(i);
   }
 }
-
-Json Pid3Controller::Config() const { return config_.ToJson(); }
 
 }  // namespace ortholab

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "controllers/binding.h"
 #include "controllers/joint_tracker.h"
 #include "controllers/registry.h"
 
@@ -53,22 +54,76 @@ struct Pid3Config {
   // command, so the joint lags a moving reference by about v / kp_pos), 1
   // cancels that lag.
   double velocity_feedforward = 0.0;
-  // Adds the model's bias force (gravity, Coriolis) of the moved dofs to the
-  // torque command, as drives with a dynamic model do.
+  // Adds the bias force (gravity, Coriolis) of the moved dofs to the torque
+  // command, as drives with a dynamic model do: computed on the
+  // controller's own model (`model`) at the plant's true state of every
+  // joint (ground truth, read through obs.GroundTruth()).
   bool gravity_compensation = true;
   // Conditional integration: integrators stop while the torque command is
   // saturated at the actuator's limit and the error pushes further into it.
   bool anti_windup = true;
+  // The feed-forward's model as written in the spec ("" = a copy of the
+  // plant's), and resolved against the spec file while reading.
+  std::string model;
+  std::string model_path;  // not a field: filled from `model`
 
-  void Read(JsonReader& r);
-  Json ToJson() const;
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Inline(&tracker);
+    const ListShape per_joint = ListShape::PerJoint(tracker.joints.size());
+    a->Visit(ORTHOLAB_NVP(kp_pos_1ps),
+             {"1/s", "position loop gain", Range::Positive(), per_joint});
+    a->Visit(ORTHOLAB_NVP(ki_pos_1ps2), {"1/s^2", "position loop integral gain",
+                                         Range::NonNegative(), per_joint});
+    a->Visit(ORTHOLAB_NVP(kp_vel_Nmsprad),
+             {"N m s/rad", "velocity loop gain", Range::Positive(), per_joint});
+    a->Visit(ORTHOLAB_NVP(ki_vel_Nmprad),
+             {"N m/rad", "velocity loop integral gain", Range::NonNegative(),
+              per_joint});
+    a->Visit(ORTHOLAB_NVP(K_t_NmpA),
+             {"N m/A", "torque constant, gear ratio included",
+              Range::Positive(), per_joint});
+    a->Visit(ORTHOLAB_NVP(current_kp),
+             {"", "current loop gain (its integral cancels the motor pole)",
+              Range::Positive()});
+    a->Visit(ORTHOLAB_NVP(T_m_s),
+             {"s", "motor electrical time constant L/R", Range::Positive()});
+    a->Visit(ORTHOLAB_NVP(velocity_feedforward),
+             {"",
+              "fraction of the reference velocity fed into the velocity "
+              "loop (0 = the classic cascade)",
+              Range::Closed(0.0, 1.0)});
+    a->Visit(ORTHOLAB_NVP(gravity_compensation),
+             {"",
+              "add the bias force (gravity, Coriolis) of `model` at the "
+              "plant's true state to the torque command"});
+    a->Visit(ORTHOLAB_NVP(anti_windup),
+             {"",
+              "hold the integrators while the torque is saturated and "
+              "the error pushes further into the limit"});
+    a->Visit(ORTHOLAB_NVP(model),
+             ControllerModelMeta("the gravity feed-forward is computed on"));
+    a->OnRead([this](JsonReader& r) {
+      model_path =
+          ResolveControllerModelPath(model, r.file(), r.PathOf("model"));
+    });
+  }
 };
 
-class Pid3Controller : public Controller {
+// Throws InputError unless the current loop is stable and monotone
+// (0 < p < 1) at the control period period_s: naming `timestep` when the
+// controller runs every timestep_s, and controller.period_s when it runs
+// less often. Stable for period_s < T_m_s ln(1 + 1 / current_kp).
+void CheckCurrentLoopPeriod(const Pid3Config& config, double period_s,
+                            double timestep_s);
+
+class Pid3Controller : public ConfiguredController<Pid3Config> {
  public:
   explicit Pid3Controller(const Pid3Config& config);
   static ControllerEntry Entry();
 
+  // Also rejects a control period at which the current loop rings
+  // (CheckCurrentLoopPeriod), before the run starts.
   void Reset(const Plant& plant) override;
   void Compute(const Observation& obs, const std::vector<double>& reference,
                double dt_s, double* ctrl) override;
@@ -77,12 +132,14 @@ class Pid3Controller : public Controller {
   }
   std::vector<std::string> signal_names() const override;
   void Signals(double* out) const override;
-  Json Config() const override;
 
  private:
-  Pid3Config config_;
   JointTracker tracker_;
   std::vector<MotorCurrentLoop> current_loops_;
+  // The gravity feed-forward's own model and data (controller.model).
+  ModelPtr model_;
+  DataPtr data_;
+  double checked_period_s_ = 0.0;  // last period Compute checked
   bool started_ = false;
   // Integral terms in their loop's output units (rad/s and N m), so a
   // saturation clamp or a gain change never makes them jump.

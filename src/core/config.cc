@@ -1,6 +1,7 @@
-#include <cmath>
 #include <ortholab/config.h>
 #include <ortholab/error.h>
+
+#include <cmath>
 #include <sstream>
 
 namespace ortholab {
@@ -98,6 +99,10 @@ void ConfigReader::Visit(const char* name, std::vector<double>* v,
       *v = r_.NumberArray(name, *v, std::nullopt, meta.range);
       break;
     case ListShape::kExactly:
+      if (!r_.Has(name) && v->size() != shape.size) {
+        r_.Fail(name, "expected " + m + " numbers (the default has " +
+                          std::to_string(v->size()) + ")");
+      }
       *v = r_.NumberArray(name, *v, shape.size, meta.range);
       break;
     case ListShape::kPerJoint: {
@@ -173,7 +178,8 @@ void ConfigReader::Visit(const char* name,
     if (meta.shape.kind != ListShape::kAny) v->resize(n);
     return;
   }
-  if (!j->is_array() || (meta.shape.kind != ListShape::kAny && j->size() != n)) {
+  if (!j->is_array() ||
+      (meta.shape.kind != ListShape::kAny && j->size() != n)) {
     r_.Fail(name, "expected " + std::to_string(n) +
                       " entries (null = none), got " + DescribeJson(*j));
   }
@@ -195,6 +201,7 @@ void ConfigReader::Visit(const char* name, Json* v, const FieldMeta&) {
 
 void ConfigWriter::Visit(const char* name, const std::vector<double>* v,
                          const FieldMeta& meta) {
+  if (meta.omit_when_empty && v->empty()) return;
   json_[name] = NumbersToJson(*v, meta.shape);
 }
 

@@ -1,6 +1,8 @@
 #include "core/paths.h"
 
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 
 namespace ortholab {
 
@@ -22,10 +24,29 @@ std::string ResolveSpecPath(const std::string& path,
     if (d == d.parent_path() || d.empty()) break;
   }
   if (fs::exists(p, ec)) return p.string();
-#ifdef ORTHOLAB_SOURCE_DIR
-  fs::path src = fs::path(ORTHOLAB_SOURCE_DIR) / p;
-  if (fs::exists(src, ec)) return src.string();
-#endif
+  const std::string data = DataDir();
+  if (!data.empty() && fs::exists(fs::path(data) / p, ec)) {
+    return (fs::path(data) / p).string();
+  }
+  return "";
+}
+
+std::string DataDir() {
+  const char* env = std::getenv("ORTHOLAB_DATA_DIR");
+  if (env != nullptr && *env != '\0') return env;
+  std::error_code ec;
+  const fs::path exe_dir = fs::read_symlink("/proc/self/exe", ec).parent_path();
+  if (ec || exe_dir.empty()) return "";
+  const fs::path installed =
+      (exe_dir / ".." / "share" / "ortholab").lexically_normal();
+  if (fs::is_directory(installed, ec)) return installed.string();
+  // A build tree: the marker's first line is the source root.
+  std::ifstream marker(exe_dir / "ortholab-build-tree");
+  std::string source_root;
+  if (std::getline(marker, source_root) && !source_root.empty() &&
+      fs::is_directory(source_root, ec)) {
+    return source_root;
+  }
   return "";
 }
 

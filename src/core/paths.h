@@ -1,6 +1,6 @@
 // Where relative paths in a spec point: first the spec file's folder, then
 // each folder above it (so "mjcf/x.xml" works from experiments/paper_a/),
-// then the current folder, then the source tree ortholab was built from.
+// then the current folder, then the data folder (DataDir()).
 #pragma once
 
 #include <string>
@@ -13,5 +13,14 @@ std::string ResolveSpecPath(const std::string& path,
 
 // Folder part of a file path ("." when there is none).
 std::string DirName(const std::string& path);
+
+// The folder holding the shipped models, experiments, analysis and scripts
+// (mjcf/, experiments/, analysis/, scripts/plot), looked up in this order:
+// $ORTHOLAB_DATA_DIR when set and not empty; <folder of the running
+// executable>/../share/ortholab when it exists (an installed prefix, where
+// ever it was moved); the source root named by the file ortholab-build-tree
+// that CMake writes next to the build tree's binaries; else "". Nothing is
+// compiled in, and nothing is cached (the environment is read on each call).
+std::string DataDir();
 
 }  // namespace ortholab

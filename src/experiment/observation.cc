@@ -90,14 +90,22 @@ Json SensorsToJson(const SensorsSpec& s) {
 
 Observer::Observer(const SensorsSpec& spec, Plant& plant,
                    const std::string& file)
-    : nsensordata_(plant.model()->nsensordata), rng_(spec.seed) {
+    : plant_(&plant),
+      nsensordata_(plant.model()->nsensordata),
+      rng_(spec.seed) {
   for (size_t i = 0; i < spec.noise.size(); ++i) {
     std::string path = "sensors.noise." + std::to_string(i) + ".channel";
-    int adr = plant.FindChannel(spec.noise[i].channel);
-    if (adr < 0 || adr >= nsensordata_) {
-      throw InputError(
-          file, path,
-          "the model has no sensor channel '" + spec.noise[i].channel + "'");
+    const std::string& name = spec.noise[i].channel;
+    int adr = plant.FindChannel(name);
+    if (adr < 0)
+      throw InputError(file, path, plant.MissingChannelMessage(name));
+    bool joint = false;
+    for (const JointChannel& c : plant.joint_channels()) joint |= c.adr == adr;
+    if (adr >= nsensordata_ && !joint) {
+      throw InputError(file, path,
+                       "'" + name +
+                           "' is a derived channel; noise goes on the sensor "
+                           "or joint channels it is computed from");
     }
     if (spec.noise[i].std > 0) noise_.push_back({adr, spec.noise[i].std});
   }
@@ -112,8 +120,9 @@ Observer::Observer(const SensorsSpec& spec, Plant& plant,
         if (adr < 0) {
           throw InputError(file, path + ".inputs." + std::to_string(k),
                            "no channel '" + ds.inputs[k] +
-                               "' (derived channels may only "
-                               "use sensors and earlier derived channels)");
+                               "' (derived channels may only use sensors, "
+                               "joint channels qpos.J/qvel.J and earlier "
+                               "derived channels)");
         }
         d.inputs.push_back(adr);
       }
@@ -132,11 +141,25 @@ Observer::Observer(const SensorsSpec& spec, Plant& plant,
     }
     derived_.push_back(d);
   }
-  size_ = plant.channel_count();
+}
+
+void Observer::SampleJoints(const mjData* d) {
+  const std::vector<JointChannel>& joints = plant_->joint_channels();
+  joint_values_.resize(joints.size());
+  for (size_t i = 0; i < joints.size(); ++i) {
+    joint_values_[i] = joints[i].velocity ? d->qvel[joints[i].state_adr]
+                                          : d->qpos[joints[i].state_adr];
+  }
 }
 
 void Observer::Observe(const mjModel* m, const mjData* d, double* obs) {
   for (int i = 0; i < nsensordata_; ++i) obs[i] = d->sensordata[i];
+  const std::vector<JointChannel>& joints = plant_->joint_channels();
+  ORTHOLAB_CHECK(joint_values_.size() == joints.size(),
+                 "Observer::Observe before SampleJoints saw every joint "
+                 "channel");
+  for (size_t i = 0; i < joints.size(); ++i)
+    obs[joints[i].adr] = joint_values_[i];
   for (const Noise& n : noise_) obs[n.adr] += n.std * rng_.Next();
   for (const Derived& c : derived_) {
     double v = 0.0;

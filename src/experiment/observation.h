@@ -1,7 +1,7 @@
 // What the controller sees and the trace logs: MuJoCo's sensordata with the
 // spec's sensor noise added, then derived channels (sums of channels such as
 // the three push-rod load cells, and tendon spring forces MuJoCo has no
-// sensor for).
+// sensor for) and the on-demand joint channels qpos.J/qvel.J (Plant).
 #pragma once
 
 #include <cstdint>
@@ -54,10 +54,18 @@ class NormalRng {
 class Observer {
  public:
   // Binds names (InputError naming sensors.* paths) and registers the
-  // derived channels with `plant`.
+  // derived channels with `plant`, which must outlive the observer. Noise
+  // may name a sensor channel or a joint channel (qpos.J, qvel.J).
   Observer(const SensorsSpec& spec, Plant& plant, const std::string& file);
-  int size() const { return size_; }
-  // Fills `obs` (size() values) from the plant's current data.
+  // The plant's channel count: it grows when joint channels are added on
+  // demand (a controller's Reset, a metric), so size the observation after.
+  int size() const { return plant_->channel_count(); }
+  // Records the joint channels' values from `d`. Call it when d holds the
+  // state its sensors were computed from (after mj_forward or mj_step1), so
+  // qpos.J equals a jointpos sensor of J in the same row.
+  void SampleJoints(const mjData* d);
+  // Fills `obs` (size() values): sensordata, the joint values of the last
+  // SampleJoints, noise, then derived channels.
   void Observe(const mjModel* m, const mjData* d, double* obs);
 
  private:
@@ -72,8 +80,9 @@ class Observer {
     int tendon = -1;
     bool norm = false;
   };
+  const Plant* plant_ = nullptr;
   int nsensordata_ = 0;
-  int size_ = 0;
+  std::vector<double> joint_values_;  // one per plant joint channel
   std::vector<Noise> noise_;
   std::vector<Derived> derived_;
   NormalRng rng_;

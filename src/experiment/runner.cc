@@ -30,6 +30,32 @@ std::string ColumnList(const Trace& t) {
   return s;
 }
 
+// A start pose outside a limited joint's range: MuJoCo would push the
+// joint back through its limit at the first step.
+void CheckStartPose(const ModelSetting& s, const mjModel* m,
+                    const std::string& file, const std::string& path) {
+  if (s.element != "joint" || s.field != "qpos") return;
+  const int j = mj_name2id(m, mjOBJ_JOINT, s.name.c_str());
+  if (j < 0 || !m->jnt_limited[j]) return;
+  const double lo = m->jnt_range[2 * j], hi = m->jnt_range[2 * j + 1];
+  if (s.value >= lo && s.value <= hi) return;
+  char buf[256];
+  std::snprintf(buf, sizeof(buf),
+                "joint '%s' would start at %.6g %s, outside its range [%.6g, "
+                "%.6g]: choose a start inside it (or widen the joint's "
+                "range in the model)",
+                s.name.c_str(), s.value,
+                m->jnt_type[j] == mjJNT_SLIDE ? "m" : "rad", lo, hi);
+  throw InputError(file, JoinPath(path, "value"), buf);
+}
+
+// The primary window and the named ones.
+std::vector<const MetricsWindow*> MetricsWindows(const MetricsSpec& m) {
+  std::vector<const MetricsWindow*> out = {&m.primary};
+  for (const auto& w : m.windows) out.push_back(&w);
+  return out;
+}
+
 std::string Where(double t_s) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), " at t = %.6g s", t_s);
@@ -127,6 +153,7 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
                                  ? StepsPer(*spec.controller.period_s, dt_s,
                                             file, "controller.period_s")
                                  : 1;
+  plant.set_control_period_s(control_every * dt_s);
   const long log_every =
       spec.logging.period_s
           ? StepsPer(*spec.logging.period_s, dt_s, file, "logging.period_s")
@@ -135,9 +162,9 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   // Environment: initial values now, events bound for later.
   mj_resetData(m, d);
   for (size_t i = 0; i < spec.environment.initial.size(); ++i) {
-    BoundSetting(spec.environment.initial[i], m, d, file,
-                 "environment.initial." + std::to_string(i))
-        .Apply();
+    const std::string path = "environment.initial." + std::to_string(i);
+    BoundSetting(spec.environment.initial[i], m, d, file, path).Apply();
+    CheckStartPose(spec.environment.initial[i], m, file, path);
   }
   std::vector<std::pair<long, BoundSetting>> events;
   for (size_t i = 0; i < spec.environment.events.size(); ++i) {
@@ -159,8 +186,6 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
     mj_forward(m, d);
   }
   Observer observer(spec.sensors, plant, file);
-  std::vector<double> obs(observer.size(), 0.0);
-  observer.Observe(m, d, obs.data());
 
   std::unique_ptr<Controller> controller =
       MakeController(spec.controller, file, "controller");
@@ -176,6 +201,21 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
                          " reference signal(s), got " +
                          std::to_string(spec.reference.size()));
   }
+
+  // Joint channels the metrics and limits name exist once asked for; then
+  // the channel list is complete and the first observation can be taken.
+  for (const MetricsWindow* w : MetricsWindows(spec.metrics)) {
+    plant.FindChannel(w->signal);
+    if (!w->reference_value) plant.FindChannel(w->reference);
+  }
+  for (const StatSpec& st : spec.metrics.stats) {
+    plant.FindChannel(st.signal);
+    if (!st.reference.empty()) plant.FindChannel(st.reference);
+  }
+  for (const SignalLimit& l : spec.safety.limits) plant.FindChannel(l.signal);
+  std::vector<double> obs(observer.size(), 0.0);
+  observer.SampleJoints(d);
+  observer.Observe(m, d, obs.data());
 
   // Trace layout: t, reference, sensors, controls, controller signals.
   RunOutput out;
@@ -198,9 +238,12 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   // Every name the metrics and limits use must be a column.
   auto need_column = [&](const std::string& name, const std::string& path) {
     if (trace.Column(name) < 0) {
+      std::string why;
+      if (name.rfind("qpos.", 0) == 0 || name.rfind("qvel.", 0) == 0)
+        why = ": " + plant.MissingChannelMessage(name);
       throw InputError(file, path,
                        "no trace column '" + name +
-                           "' (columns: " + ColumnList(trace) + ")");
+                           "' (columns: " + ColumnList(trace) + ")" + why);
     }
   };
   auto check_window = [&](const MetricsWindow& w, const std::string& path) {
@@ -249,6 +292,7 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
     }
     if (hand) hand->MoveIntention(d, t_s);
     mj_step1(m, d);
+    observer.SampleJoints(d);  // the state this row's sensors come from
     if (hand) hand->ApplyForce(m, d, t_s);
     for (size_t i = 0; i < n_ref; ++i)
       ref[i] = EvaluateSignal(spec.reference[i], t_s);

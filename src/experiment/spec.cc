@@ -1,9 +1,12 @@
 #include "experiment/spec.h"
 
+#include <algorithm>
+#include <cstdio>
+
+#include "controllers/plugins.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "core/json_path.h"
-#include "controllers/plugins.h"
 #include "core/paths.h"
 
 namespace ortholab {
@@ -204,6 +207,61 @@ SafetySpec ParseSafety(JsonReader& r) {
   return s;
 }
 
+// Whether r(t) == value for every t in [t0, t1]. Each signal is piecewise
+// linear (or a sine) between its breakpoints, so the ends and breakpoints
+// inside decide.
+bool StaysAt(const SignalSpec& sig, double value, double t0, double t1) {
+  std::vector<double> times = {t0, t1};
+  if (sig.kind == SignalKind::kSine) {
+    const bool moves = sig.amplitude != 0.0 && sig.frequency_hz > 0.0;
+    if (moves && t1 > sig.start_s) return false;
+  }
+  times.push_back(sig.start_s);
+  if (sig.end_s) times.push_back(*sig.end_s);
+  for (double t : sig.times_s) times.push_back(t);
+  for (double t : times) {
+    if (t >= t0 && t <= t1 && EvaluateSignal(sig, t) != value) return false;
+  }
+  return true;
+}
+
+// A scored window whose reference never leaves the baseline has scale
+// R = 0 (docs/metrics.md): overshoot, band and settling are undefined and
+// the run would end with status error. Found here, it is bad input naming
+// the window's reference. A set `scale` defines R, so it is fine.
+void CheckReferenceMoves(const ExperimentSpec& s, const MetricsWindow& w,
+                         const std::string& path) {
+  if (w.config.scale) return;
+  const double t0 = w.config.t0_s;
+  const double t1 =
+      std::min(w.config.t1_s.value_or(s.duration_s), s.duration_s);
+  if (t1 < t0) return;  // an empty window is reported by the run
+  bool stays = false;
+  std::string what;
+  if (w.reference_value) {
+    stays = *w.reference_value == w.config.baseline;
+    what = "the constant reference";
+  } else {
+    const size_t n = s.reference.size();
+    for (size_t i = 0; i < n && !stays; ++i) {
+      const std::string column = n == 1 ? "ref" : "ref_" + std::to_string(i);
+      if (w.reference != column) continue;
+      stays = StaysAt(s.reference[i], w.config.baseline, t0, t1);
+      what = "the reference '" + column + "'";
+    }
+  }
+  if (!stays) return;
+  char buf[512];
+  std::snprintf(buf, sizeof(buf),
+                "%s stays at the baseline %.6g from t = %.6g to %.6g s, so the "
+                "scale, overshoot and settling time are undefined: give a "
+                "reference that moves, set %sbaseline to the signal's rest "
+                "value, or set %sscale",
+                what.c_str(), w.config.baseline, t0, t1, path.c_str(),
+                path.c_str());
+  throw InputError(s.file, path + "reference", buf);
+}
+
 }  // namespace
 
 ExperimentSpec ParseExperiment(const Json& doc, const std::string& file) {
@@ -281,6 +339,11 @@ ExperimentSpec ParseExperiment(const Json& doc, const std::string& file) {
   {
     JsonReader mr(r.Required("metrics"), file, "metrics");
     s.metrics = ParseMetrics(mr);
+    CheckReferenceMoves(s, s.metrics.primary, "metrics.");
+    for (size_t i = 0; i < s.metrics.windows.size(); ++i) {
+      CheckReferenceMoves(s, s.metrics.windows[i],
+                          "metrics.windows." + std::to_string(i) + ".");
+    }
   }
   if (const Json* safety = r.Optional("safety"); safety != nullptr) {
     JsonReader sr(*safety, file, "safety");
@@ -338,12 +401,46 @@ Json ExperimentToJson(const ExperimentSpec& s) {
   return j;
 }
 
+void AddOmittedControllerField(Json& doc, const std::string& path,
+                               const std::string& origin) {
+  std::vector<std::string> parts = SplitPath(path, origin);
+  Json* parent = &doc;
+  for (size_t i = 0; i + 1 < parts.size() && parent != nullptr; ++i) {
+    const std::string& k = parts[i];
+    if (parent->is_object() && parent->contains(k)) {
+      parent = &(*parent)[k];
+    } else if (parent->is_array() && !k.empty() &&
+               k.find_first_not_of("0123456789") == std::string::npos &&
+               std::stoul(k) < parent->size()) {
+      parent = &(*parent)[std::stoul(k)];
+    } else {
+      parent = nullptr;
+    }
+  }
+  const std::string& key = parts.back();
+  if (parent != nullptr && parent->is_object() && !parent->contains(key) &&
+      parent->contains("type") && (*parent)["type"].is_string()) {
+    if (auto entry = FindController((*parent)["type"].get<std::string>())) {
+      for (const auto& f : entry->fields) {
+        if (f.name == key) (*parent)[key] = f.default_value;
+      }
+    }
+  }
+}
+
+void SetSpecAtPath(Json& doc, const std::string& path, const Json& value,
+                   const std::string& origin) {
+  AddOmittedControllerField(doc, path, origin);
+  SetAtPath(doc, path, value, origin);
+}
+
 ExperimentSpec ApplyOverrides(
     const ExperimentSpec& spec,
     const std::vector<std::pair<std::string, Json>>& sets) {
   if (sets.empty()) return spec;
   Json doc = ExperimentToJson(spec);
-  for (const auto& [path, value] : sets) SetAtPath(doc, path, value, "--set");
+  for (const auto& [path, value] : sets)
+    SetSpecAtPath(doc, path, value, "--set");
   return ParseExperiment(doc, spec.file);
 }
 

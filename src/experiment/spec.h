@@ -90,6 +90,17 @@ ExperimentSpec ParseExperiment(const Json& doc, const std::string& file);
 // --set or swept).
 Json ExperimentToJson(const ExperimentSpec& spec);
 
+// SetAtPath on a resolved spec document that may also reach a controller
+// field the resolved spec leaves out while it has its default (a field with
+// FieldMeta::omit_when_empty, such as `controller.model`): the field is
+// added with its default first, so --set, sweeps and tune reach it.
+void SetSpecAtPath(Json& doc, const std::string& path, const Json& value,
+                   const std::string& origin);
+// The first half of SetSpecAtPath: adds the omitted field `path` names, if
+// it is one, with its default.
+void AddOmittedControllerField(Json& doc, const std::string& path,
+                               const std::string& origin);
+
 // Reads `file`, applies `overrides` ("PATH=VALUE" on the resolved spec; the
 // path must exist) and parses the result.
 ExperimentSpec LoadExperiment(const std::string& file,

@@ -88,15 +88,80 @@ Plant::Plant(const mjModel* base)
   Reset();
 }
 
-int Plant::FindChannel(const std::string& name) const {
+namespace {
+
+constexpr char kQpos[] = "qpos.";
+constexpr char kQvel[] = "qvel.";
+
+bool StartsWith(const std::string& s, const char* prefix) {
+  return s.rfind(prefix, 0) == 0;
+}
+
+const char* JointTypeName(int type) {
+  switch (type) {
+    case mjJNT_FREE:
+      return "free";
+    case mjJNT_BALL:
+      return "ball";
+    case mjJNT_SLIDE:
+      return "slide";
+    default:
+      return "hinge";
+  }
+}
+
+}  // namespace
+
+int Plant::FindExisting(const std::string& name) const {
   for (const auto& c : channels_) {
     if (c.name == name) return c.adr;
   }
   return -1;
 }
 
+int Plant::FindChannel(const std::string& name) const {
+  int adr = FindExisting(name);
+  if (adr >= 0) return adr;
+  const bool velocity = StartsWith(name, kQvel);
+  if (!velocity && !StartsWith(name, kQpos)) return -1;
+  const mjModel* m = model_.get();
+  const int j = mj_name2id(m, mjOBJ_JOINT, name.c_str() + 5);
+  if (j < 0 || (m->jnt_type[j] != mjJNT_HINGE && m->jnt_type[j] != mjJNT_SLIDE))
+    return -1;
+  adr = static_cast<int>(channels_.size());
+  channels_.push_back({name, -1, adr});
+  joint_channels_.push_back(
+      {adr, j, velocity, velocity ? m->jnt_dofadr[j] : m->jnt_qposadr[j]});
+  return adr;
+}
+
+std::string Plant::MissingChannelMessage(const std::string& name) const {
+  const mjModel* m = model_.get();
+  if (StartsWith(name, kQpos) || StartsWith(name, kQvel)) {
+    const std::string joint = name.substr(5);
+    const int j = mj_name2id(m, mjOBJ_JOINT, joint.c_str());
+    if (j >= 0) {
+      return "channel '" + name + "': joint '" + joint + "' is a " +
+             JointTypeName(m->jnt_type[j]) +
+             " joint; qpos./qvel. channels exist for hinge and slide joints "
+             "only (add a sensor for it, e.g. <ballquat> or <framequat>)";
+    }
+    std::string joints;
+    for (int i = 0; i < m->njnt; ++i) {
+      joints += (joints.empty() ? "" : ", ") + ObjectName(m, mjOBJ_JOINT, i);
+    }
+    return "channel '" + name + "': the model has no joint '" + joint +
+           "' (joints: " + (joints.empty() ? "none" : joints) + ")";
+  }
+  std::string known;
+  for (const auto& c : channels_) known += (known.empty() ? "" : ", ") + c.name;
+  return "the model has no sensor channel '" + name +
+         "' (channels: " + (known.empty() ? "none" : known) +
+         "; any hinge or slide joint J also has qpos.J and qvel.J)";
+}
+
 int Plant::AddDerivedChannel(const std::string& name) {
-  if (FindChannel(name) >= 0) {
+  if (FindExisting(name) >= 0) {
     throw InputError("", "", "channel '" + name + "' already exists");
   }
   int adr = static_cast<int>(channels_.size());

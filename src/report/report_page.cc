@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "core/paths.h"
 #include "core/text.h"
 #include "ortholab_version.h"
 #include "report/paper_table.h"
@@ -297,9 +298,11 @@ std::string BuildReportPage(const ReportOptions& o) {
     }
   }
 
-  const std::string script =
-      o.plot_script.empty() ? std::string(ORTHOLAB_SOURCE_DIR) + "/scripts/plot"
-                            : o.plot_script;
+  std::string script = o.plot_script;
+  if (script.empty()) {
+    const std::string data = DataDir();
+    if (!data.empty()) script = data + "/scripts/plot";
+  }
   const std::string python =
       o.python.empty() ? std::string("/usr/bin/python3") : o.python;
   const bool can_plot = o.plots && ::access(python.c_str(), X_OK) == 0 &&

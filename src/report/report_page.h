@@ -26,8 +26,8 @@ struct ReportOptions {
   // table row per tuning, start and best objective and the best parameters.
   std::vector<std::string> tune_dirs;
   bool plots = true;
-  // The plotting script and interpreter; empty: ORTHOLAB_SOURCE_DIR's
-  // scripts/plot and /usr/bin/python3.
+  // The plotting script and interpreter; empty: scripts/plot under
+  // DataDir() (core/paths.h) and /usr/bin/python3.
   std::string plot_script;
   std::string python;
 };

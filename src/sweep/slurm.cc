@@ -89,6 +89,7 @@ void ValidateSlurmOptions(const SlurmScriptOptions& o) {
   CheckPath(o.binary, "--slurm", "the ortholab binary");
   CheckPath(o.experiment, "experiment", "the experiment");
   CheckPath(o.out_dir, "--out", "the output folder");
+  for (const auto& p : o.plugins) CheckPath(p, "--plugin", "a plugin");
 }
 
 int SlurmShardCount(const SlurmScriptOptions& o) {
@@ -113,6 +114,7 @@ std::string SlurmArrayScript(const SlurmScriptOptions& o) {
   if (o.jobs) s << "#SBATCH --cpus-per-task=" << *o.jobs << "\n";
   s << "#SBATCH --output=" << o.out_dir << "/slurm/array_%A_%a.out\n\n";
   s << "exec " << ShellQuote(o.binary) << " sweep " << ShellQuote(o.experiment);
+  for (const auto& p : o.plugins) s << " --plugin " << ShellQuote(p);
   for (const auto& g : o.grid) s << " --grid " << ShellQuote(g);
   for (const auto& z : o.zip) s << " --zip " << ShellQuote(z);
   for (const auto& v : o.sets) s << " --set " << ShellQuote(v);

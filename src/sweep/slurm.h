@@ -21,7 +21,10 @@ struct SlurmScriptOptions {
   std::string experiment;  // absolute path of the experiment (or sweep file)
   std::string out_dir;     // absolute output folder (shared by every task)
   std::vector<std::string> grid, zip, sets;  // passed through, shell-quoted
-  int64_t variants = 0;                      // variants in the plan
+  // Controller plugins the sweep loaded (absolute paths), passed on to every
+  // task as --plugin so a plugin's controllers run on the cluster too.
+  std::vector<std::string> plugins;
+  int64_t variants = 0;             // variants in the plan
   std::optional<int> shards;        // --shards (default min(variants, 64))
   std::optional<int> max_parallel;  // --max-parallel: %K on the array
   std::optional<int> jobs;          // --jobs: --cpus-per-task

@@ -271,7 +271,7 @@ Json VariantDocument(const SweepPlan& plan, int64_t index) {
   std::vector<std::string> paths = plan.sweep.paths();
   std::vector<Json> values = VariantValues(plan.sweep, index);
   for (size_t k = 0; k < paths.size(); ++k)
-    SetAtPath(doc, paths[k], values[k], "sweep");
+    SetSpecAtPath(doc, paths[k], values[k], "sweep");
   return doc;
 }
 

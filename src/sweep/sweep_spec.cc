@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/json_path.h"
 #include "core/text.h"
+#include "experiment/spec.h"
 
 namespace ortholab {
 namespace {
@@ -569,7 +570,9 @@ void AddShellAxis(const std::string& text, const std::string& origin, bool zip,
 void ValidateSweepPaths(const SweepSpec& spec, const Json& resolved_base,
                         const std::string& origin) {
   auto check = [&](const SweepAxis& axis) {
-    const Json& base = GetAtPath(resolved_base, axis.path, origin);
+    Json probe = resolved_base;
+    AddOmittedControllerField(probe, axis.path, origin);
+    const Json& base = GetAtPath(probe, axis.path, origin);
     for (const auto& v : axis.values) CheckKind(base, v, axis.path, origin);
   };
   for (const auto& a : spec.grid) check(a);

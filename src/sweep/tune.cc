@@ -213,7 +213,7 @@ ScenarioEval Tuner::EvaluateScenario(size_t s,
   for (size_t i = 0; i < params_.size(); ++i) {
     Json v = sc.integer[i] ? Json(static_cast<int64_t>(std::llround(values[i])))
                            : Json(values[i]);
-    SetAtPath(doc, params_[i].path, v, "--param");
+    SetSpecAtPath(doc, params_[i].path, v, "--param");
   }
   ScenarioEval ev;
   ExperimentSpec spec;

@@ -1,0 +1,218 @@
+// `ortholab inspect MODEL.xml [--controller TYPE] [--config JSON] [--json]`:
+// what a model offers a controller and what a controller lacks in it.
+#include <algorithm>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "app/commands.h"
+#include "controllers/registry.h"
+#include "core/error.h"
+#include "core/files.h"
+#include "core/text.h"
+#include "experiment/inspect.h"
+#include "plant/plant.h"
+
+namespace ortholab {
+namespace {
+
+using OrderedJson = nlohmann::ordered_json;
+
+std::string Num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.6g", v);
+  return buf;
+}
+
+std::string RangeText(const std::optional<std::vector<double>>& r) {
+  if (!r) return "unlimited";
+  return "[" + Num((*r)[0]) + ", " + Num((*r)[1]) + "]";
+}
+
+std::string GearText(const std::vector<double>& gear) {
+  std::string s;
+  for (double g : gear) s += (s.empty() ? "" : " ") + Num(g);
+  return s;
+}
+
+// Same layout as `controllers TYPE`: columns two spaces apart, indented.
+void PrintColumns(const std::vector<std::vector<std::string>>& rows) {
+  std::vector<size_t> width;
+  for (const auto& r : rows) {
+    width.resize(std::max(width.size(), r.size()), 0);
+    for (size_t c = 0; c < r.size(); ++c)
+      width[c] = std::max(width[c], r[c].size());
+  }
+  for (const auto& r : rows) {
+    std::string line = "  ";
+    for (size_t c = 0; c < r.size(); ++c) {
+      line += r[c];
+      if (c + 1 < r.size())
+        line += std::string(width[c] - r[c].size() + 2, ' ');
+    }
+    while (!line.empty() && line.back() == ' ') line.pop_back();
+    std::printf("%s\n", line.c_str());
+  }
+}
+
+void PrintModel(const std::string& path, const ModelInfo& info) {
+  std::printf("model: %s\ntimestep: %s s, integrator: %s\n", path.c_str(),
+              Num(info.timestep_s).c_str(), info.integrator.c_str());
+  std::printf("\njoints (%zu)\n", info.joints.size());
+  std::vector<std::vector<std::string>> rows = {{"name", "type", "range"}};
+  std::string scalar;
+  for (const auto& j : info.joints) {
+    std::string unit = j.type == "slide" ? " m" : j.range ? " rad" : "";
+    rows.push_back(
+        {j.name, j.type, RangeText(j.range) + (j.range ? unit : "")});
+    if (j.type == "hinge" || j.type == "slide")
+      scalar += (scalar.empty() ? "" : ", ") + j.name;
+  }
+  if (!info.joints.empty()) PrintColumns(rows);
+  std::printf("\nactuators (%zu)\n", info.actuators.size());
+  rows = {{"name", "kind", "target", "gear", "ctrlrange", "forcerange"}};
+  for (const auto& a : info.actuators) {
+    rows.push_back({a.name, a.kind, a.target_type + " " + a.target,
+                    GearText(a.gear), RangeText(a.ctrlrange),
+                    RangeText(a.forcerange)});
+  }
+  if (!info.actuators.empty()) PrintColumns(rows);
+  std::printf("\nsensors (%zu)\n", info.sensors.size());
+  rows = {{"name", "type", "object", "dim"}};
+  for (const auto& s : info.sensors) {
+    rows.push_back(
+        {s.name, s.type,
+         s.object_type.empty() ? "-" : s.object_type + " " + s.object,
+         std::to_string(s.dim)});
+  }
+  if (!info.sensors.empty()) PrintColumns(rows);
+  if (!scalar.empty()) {
+    std::printf(
+        "\nchannels without a sensor: qpos.J and qvel.J for the joints %s\n",
+        scalar.c_str());
+  }
+}
+
+// The controller spec: --config (a file or JSON text) and/or --controller;
+// without --config, the type's defaults or else a config guessed from the
+// model (its choices go into `notes`).
+ControllerSpec ControllerFrom(const InspectOptions& o, const mjModel* model,
+                              std::vector<std::string>* notes) {
+  Json doc = Json::object();
+  std::string label = "--config";
+  if (!o.config.empty()) {
+    const std::string text = Trim(o.config);
+    if (!text.empty() && text[0] == '{') {
+      try {
+        doc = Json::parse(text);
+      } catch (const Json::parse_error& e) {
+        throw InputError("", "--config",
+                         std::string("not valid JSON: ") + e.what());
+      }
+    } else {
+      doc = ReadJsonFile(o.config);
+      label = o.config;
+    }
+    if (!doc.is_object())
+      throw InputError(label, "", "expected a controller spec object");
+  }
+  if (!o.controller.empty()) {
+    if (doc.contains("type") && doc["type"] != Json(o.controller)) {
+      throw InputError(label, "controller.type",
+                       "is " + doc["type"].dump() + ", --controller says '" +
+                           o.controller + "'");
+    }
+    doc["type"] = o.controller;
+  } else if (!doc.contains("type")) {
+    throw InputError(label, "", "needs --controller TYPE or a \"type\" key");
+  }
+  try {
+    return ParseControllerSpec(doc, label, "controller");
+  } catch (const InputError& e) {
+    if (!o.config.empty()) throw;
+    // The defaults alone do not make a spec (a tracker has no default
+    // joints): guess one from the model, else say how to give one.
+    std::vector<std::string> guessed;
+    std::optional<Json> guess =
+        GuessControllerConfig(o.controller, model, &guessed);
+    if (guess) {
+      try {
+        ControllerSpec spec = ParseControllerSpec(*guess, "", "controller");
+        *notes = guessed;
+        return spec;
+      } catch (const InputError&) {
+        // Fall through to the defaults' error.
+      }
+    }
+    throw InputError("", e.path(),
+                     e.message() + " (the defaults of '" + o.controller +
+                         "' are not enough: give --config '{\"" +
+                         e.path().substr(e.path().find('.') + 1) +
+                         "\": ...}' or a file)");
+  }
+}
+
+}  // namespace
+
+int CommandInspect(const InspectOptions& o) {
+  ModelPtr model = LoadModel(o.model);
+  const ModelInfo info = DescribeModel(model.get());
+  const bool with_controller = !o.controller.empty() || !o.config.empty();
+  ControllerSpec spec;
+  std::vector<ModelProblem> problems;
+  std::vector<std::string> notes;
+  if (with_controller) {
+    spec = ControllerFrom(o, model.get(), &notes);
+    problems = CheckControllerFit(spec, model.get(), o.model);
+  }
+  if (o.json) {
+    OrderedJson doc = {{"model", o.model}};
+    const OrderedJson model_json = ModelInfoToJson(info);
+    for (const auto& [key, value] : model_json.items()) doc[key] = value;
+    if (with_controller) {
+      OrderedJson list = OrderedJson::array();
+      for (const auto& p : problems) {
+        list.push_back(
+            {{"field", p.field}, {"problem", p.problem}, {"fix", p.fix}});
+      }
+      doc["controller"] = {{"type", spec.type},
+                           {"config", ControllerSpecToJson(spec)},
+                           {"notes", notes},
+                           {"fits", problems.empty()},
+                           {"problems", list}};
+    }
+    std::printf("%s\n", doc.dump(2).c_str());
+  } else {
+    PrintModel(o.model, info);
+    if (with_controller) {
+      std::printf("\ncontroller %s", spec.type.c_str());
+      const std::vector<std::string> needs = ControllerNeeds(spec.type);
+      if (!notes.empty()) {
+        // The full config is in --json; here what was chosen.
+        std::printf(" (config guessed from the model; --config sets one)\n");
+        for (const auto& n : notes) std::printf("  note: %s\n", n.c_str());
+        std::printf("controller %s", spec.type.c_str());
+      }
+      if (problems.empty()) {
+        std::printf(": fits (every name binds)\n");
+      } else {
+        std::printf(": %zu problem%s\n", problems.size(),
+                    problems.size() == 1 ? "" : "s");
+        for (const auto& p : problems) {
+          std::printf("  %s: %s\n    fix: %s\n", p.field.c_str(),
+                      p.problem.c_str(), p.fix.c_str());
+        }
+      }
+      if (!needs.empty()) {
+        std::printf("  (%s needs:", spec.type.c_str());
+        for (size_t i = 0; i < needs.size(); ++i)
+          std::printf("%s %s", i == 0 ? "" : ";", needs[i].c_str());
+        std::printf(")\n");
+      }
+    }
+  }
+  return problems.empty() ? kExitOk : kExitCheckFailed;
+}
+
+}  // namespace ortholab

@@ -1,0 +1,92 @@
+// Bring your own robot: what an MJCF model offers a controller (joints,
+// actuators by kind, sensors) and what a controller needs from it that is
+// missing, each with the fix (`ortholab inspect`, docs/inspect.md).
+#pragma once
+
+#include <mujoco/mujoco.h>
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "controllers/registry.h"
+
+namespace ortholab {
+
+struct JointInfo {
+  std::string name;
+  std::string type;                          // hinge, slide, ball, free
+  std::optional<std::vector<double>> range;  // [lo, hi]; unset: unlimited
+};
+
+struct ActuatorInfo {
+  std::string name;
+  std::string kind;          // ActuatorKind
+  std::string target_type;   // joint, tendon, site, slidercrank, body
+  std::string target;        // the target's name
+  std::vector<double> gear;  // gear[0], or all 6 when the others are set
+  std::optional<std::vector<double>> ctrlrange, forcerange;  // unset: none
+};
+
+struct SensorInfo {
+  std::string name;
+  std::string type;         // the MJCF element: jointpos, force, ...
+  std::string object_type;  // joint, site, body, actuator, ... ("" none)
+  std::string object;
+  int dim = 1;
+};
+
+struct ModelInfo {
+  double timestep_s = 0.0;
+  std::string integrator;  // Euler, RK4, implicit
+  std::vector<JointInfo> joints;
+  std::vector<ActuatorInfo> actuators;
+  std::vector<SensorInfo> sensors;
+};
+
+// What an actuator is, from its gain and bias (as MJCF's shortcuts make
+// them, without activation dynamics): "motor" (fixed gain, no bias),
+// "position" (fixed gain kp, affine bias with biasprm[1] = -kp), "velocity"
+// (fixed gain kv, affine bias with biasprm[1] = 0 and biasprm[2] = -kv),
+// else "general".
+std::string ActuatorKind(const mjModel* m, int actuator);
+
+ModelInfo DescribeModel(const mjModel* m);
+// Keys in a fixed order (ordered_json): timestep_s, integrator, joints,
+// actuators, sensors.
+nlohmann::ordered_json ModelInfoToJson(const ModelInfo& info);
+
+// One thing a controller needs that the model lacks.
+struct ModelProblem {
+  std::string field;    // the controller spec field, "controller.actuators.1"
+  std::string problem;  // "actuator2 is a position servo; pid3 needs ..."
+  std::string fix;      // "replace `<position>` by `<motor>`"
+};
+
+// What `spec` needs from `m` that is missing: the rules of the built-in
+// types (one table in inspect.cc) and, for any type, binding it: the
+// controller is built and Reset on a Plant of `m`, and an InputError becomes
+// a problem at its field. Empty when the controller binds. `mjcf_path` is
+// the model's file (a model-based controller may load it).
+std::vector<ModelProblem> CheckControllerFit(const ControllerSpec& spec,
+                                             const mjModel* m,
+                                             const std::string& mjcf_path);
+
+// A config to inspect `type` with when its defaults bind to no model (the
+// joint trackers name no joints by default): every hinge or slide joint
+// that an actuator drives moves, with a motor on it if there is one (else
+// the first actuator on it), its jointpos/jointvel sensor or else the
+// channels qpos.J/qvel.J, and per-joint number lists repeating their
+// default's first value. An admittance gets such a pid3 as its inner
+// controller. `notes` says what was chosen; nullopt for the other types or a
+// model without such a joint.
+std::optional<Json> GuessControllerConfig(const std::string& type,
+                                          const mjModel* m,
+                                          std::vector<std::string>* notes);
+
+// The built-in rules of `type` in one line each ("" when it has none), for
+// the text report: what the type needs from a model.
+std::vector<std::string> ControllerNeeds(const std::string& type);
+
+}  // namespace ortholab

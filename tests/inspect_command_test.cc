@@ -1,0 +1,183 @@
+// `ortholab inspect MODEL.xml [--controller TYPE] [--config JSON] [--json]`
+// through the binary: the model report, the problems with their fixes, and
+// the exit codes (0 fits, 1 a problem, 2 bad input).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "test_util.h"
+
+namespace ortholab {
+namespace {
+
+using nlohmann::json;
+using testing::ReadAll;
+using testing::TempDir;
+
+struct Cli {
+  int code;
+  std::string out, err;
+};
+
+Cli RunCli(const TempDir& dir, const std::string& args) {
+  std::string out = dir.File("stdout.txt"), err = dir.File("stderr.txt");
+  std::string cmd =
+      std::string(ORTHOLAB_BINARY) + " " + args + " >" + out + " 2>" + err;
+  int status = std::system(cmd.c_str());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadAll(out),
+          ReadAll(err)};
+}
+
+constexpr char kArm[] = R"(
+<mujoco>
+  <compiler angle="radian"/>
+  <option timestep="0.001"/>
+  <worldbody>
+    <body name="l1">
+      <joint name="joint1" type="hinge" axis="0 1 0" limited="true" range="-1 1"/>
+      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1"/>
+      <body name="l2" pos="0.3 0 0">
+        <joint name="joint2" type="hinge" axis="0 1 0"/>
+        <geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.02" mass="0.5"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <motor name="actuator1" joint="joint1" ctrllimited="true" ctrlrange="-10 10"/>
+    <position name="actuator2" joint="joint2" kp="50"/>
+  </actuator>
+  <sensor>
+    <jointpos name="q1" joint="joint1"/>
+    <jointpos name="q2" joint="joint2"/>
+    <jointvel name="qd1" joint="joint1"/>
+  </sensor>
+</mujoco>)";
+
+constexpr char kPid3[] =
+    R"({"joints": ["joint1", "joint2"], "actuators": ["actuator1", "actuator2"],
+        "position_signals": ["q1", "q2"], "velocity_signals": ["qd1", "qd2"]})";
+
+TEST(InspectCommandTest, DescribesTheModel) {
+  TempDir dir;
+  const std::string model = dir.Write("arm.xml", kArm);
+  Cli r = RunCli(dir, "inspect " + model);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("timestep: 0.001 s, integrator: Euler"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("joint1  hinge  [-1, 1] rad"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("joint2  hinge  unlimited"), std::string::npos);
+  EXPECT_NE(r.out.find("actuator2  position  joint joint2  1     unlimited"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("qd1   jointvel  joint joint1  1"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("qpos.J and qvel.J for the joints joint1, joint2"),
+            std::string::npos);
+
+  r = RunCli(dir, "inspect " + model + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  json doc = json::parse(r.out);
+  EXPECT_EQ(doc["model"], model);
+  EXPECT_EQ(doc["joints"][0]["range"], json({-1.0, 1.0}));
+  EXPECT_EQ(doc["actuators"][0]["kind"], "motor");
+  EXPECT_EQ(doc["actuators"][0]["ctrlrange"], json({-10.0, 10.0}));
+  EXPECT_EQ(doc["sensors"][2]["type"], "jointvel");
+  EXPECT_FALSE(doc.contains("controller"));
+}
+
+TEST(InspectCommandTest, SaysWhatTheControllerLacksWithTheFix) {
+  TempDir dir;
+  const std::string model = dir.Write("arm.xml", kArm);
+  Cli r = RunCli(
+      dir, "inspect " + model + " --controller pid3 --config '" + kPid3 + "'");
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_NE(r.out.find("controller pid3: 2 problems\n"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("  controller.actuators.1: actuator2 is a position "
+                       "servo; pid3 needs torque motors on the moved joints\n"
+                       "    fix: replace `<position>` by `<motor>`\n"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("no jointvel sensor 'qd2' for joint joint2"),
+            std::string::npos);
+
+  // The same as JSON, the config from a file.
+  const std::string config = dir.Write("pid3.json", kPid3);
+  r = RunCli(dir, "inspect " + model + " --controller pid3 --config " + config +
+                      " --json");
+  EXPECT_EQ(r.code, 1) << r.err;
+  json doc = json::parse(r.out);
+  EXPECT_EQ(doc["controller"]["type"], "pid3");
+  EXPECT_EQ(doc["controller"]["fits"], false);
+  ASSERT_EQ(doc["controller"]["problems"].size(), 2u);
+  EXPECT_EQ(doc["controller"]["problems"][1]["field"],
+            "controller.velocity_signals.1");
+
+  // Fixed with the joint channels and a single joint: it fits.
+  r = RunCli(dir, "inspect " + model +
+                      " --config '{\"type\": \"pid3\", \"joints\": "
+                      "[\"joint1\"], \"actuators\": [\"actuator1\"], "
+                      "\"position_signals\": [\"qpos.joint1\"], "
+                      "\"velocity_signals\": [\"qvel.joint1\"]}'");
+  EXPECT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("controller pid3: fits"), std::string::npos) << r.out;
+}
+
+TEST(InspectCommandTest, WithoutAConfigATrackerMovesEveryDrivenJoint) {
+  TempDir dir;
+  const std::string model = dir.Write("arm.xml", kArm);
+  Cli r = RunCli(dir, "inspect " + model + " --controller pid3");
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_NE(r.out.find("controller pid3 (config guessed from the model"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("note: joint2 has no jointvel sensor: using the "
+                       "derived channel qvel.joint2 (or add `<jointvel "
+                       "joint=\"joint2\"/>`)"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("controller.actuators.1: actuator2 is a position servo"),
+            std::string::npos)
+      << r.out;
+  r = RunCli(dir, "inspect " + model + " --controller pid3 --json");
+  json doc = json::parse(r.out);
+  EXPECT_EQ(doc["controller"]["config"]["velocity_signals"],
+            json({"qd1", "qvel.joint2"}));
+  EXPECT_EQ(doc["controller"]["notes"].size(), 2u);
+}
+
+TEST(InspectCommandTest, BadInputExitsTwo) {
+  TempDir dir;
+  const std::string model = dir.Write("arm.xml", kArm);
+  // pid3's defaults name no joint and this model drives none: the error
+  // says to give --config.
+  const std::string bare =
+      dir.Write("bare.xml",
+                "<mujoco><worldbody><body><joint name='j' type='hinge'/>"
+                "<geom size='.1'/></body></worldbody></mujoco>");
+  Cli r = RunCli(dir, "inspect " + bare + " --controller pid3");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("controller.joints"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--config"), std::string::npos) << r.err;
+  r = RunCli(dir, "inspect " + model +
+                      " --controller pid3 --config '{\"type\": \"mpc\"}'");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("controller.type"), std::string::npos) << r.err;
+  r = RunCli(dir, "inspect " + model + " --config '{\"kd\": 1}'");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--controller TYPE"), std::string::npos) << r.err;
+  r = RunCli(dir, "inspect " + dir.File("none.xml"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
+  r = RunCli(dir, "inspect " + model + " --controller nope");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("impedance"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace ortholab

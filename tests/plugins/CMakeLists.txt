@@ -1,0 +1,22 @@
+# Controller plugins for the plugin tests (tests/registry_test.cc), built
+# against the build tree's shared library as an installed package's user
+# would build against ortholab::core.
+if(TARGET ortholab::core)
+  set(ORTHOLAB_TEST_PLUGIN_LINK ortholab::core)
+else()
+  set(ORTHOLAB_TEST_PLUGIN_LINK ortholab_core)
+endif()
+set(ORTHOLAB_TEST_PLUGINS good_plugin abi_mismatch_plugin not_a_plugin
+                          clash_plugin throwing_plugin)
+foreach(p ${ORTHOLAB_TEST_PLUGINS})
+  add_library(ortholab_test_${p} MODULE ${p}.cc)
+  target_link_libraries(ortholab_test_${p} PRIVATE ${ORTHOLAB_TEST_PLUGIN_LINK})
+  set_target_properties(ortholab_test_${p} PROPERTIES
+    LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  add_dependencies(ortholab_tests ortholab_test_${p})
+endforeach()
+# A file named like a library that is not one.
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/libortholab_test_text.so
+     "not an ELF file\n")
+target_compile_definitions(ortholab_tests PRIVATE
+  ORTHOLAB_TEST_PLUGIN_DIR="${CMAKE_CURRENT_BINARY_DIR}")

@@ -1,0 +1,242 @@
+// The registry and controller plugins: the test plugins in tests/plugins/
+// are loaded into this process (loading is once per process and cannot be
+// undone, so each test only loads what it needs and asserts what loading
+// adds), and end to end through the binary.
+#include "controllers/registry.h"
+
+#include <gtest/gtest.h>
+#include <ortholab/version.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "controllers/plugins.h"
+#include "core/error.h"
+#include "experiment/runner.h"
+#include "experiment/spec.h"
+#include "test_util.h"
+
+namespace ortholab {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::ReadAll;
+using testing::TempDir;
+
+std::string PluginPath(const std::string& name) {
+  return std::string(ORTHOLAB_TEST_PLUGIN_DIR) + "/libortholab_test_" + name +
+         ".so";
+}
+
+// The message of the InputError LoadPlugin throws, or "" when none.
+std::string LoadError(const std::string& path) {
+  try {
+    LoadPlugin(path);
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), path);
+    return e.message();
+  }
+  return "";
+}
+
+bool HasType(const std::string& type) {
+  return FindController(type).has_value();
+}
+
+TEST(RegistryTest, BuiltinsComeFirstAndSayTheirSource) {
+  std::vector<ControllerEntry> entries = ControllerRegistry();
+  ASSERT_GE(entries.size(), 5u);
+  std::vector<std::string> first;
+  for (size_t i = 0; i < 5; ++i) {
+    first.push_back(entries[i].type);
+    EXPECT_EQ(entries[i].source, "built-in");
+    EXPECT_FALSE(entries[i].fields.empty()) << entries[i].type;
+  }
+  EXPECT_EQ(first, (std::vector<std::string>{"impedance", "adaptive_impedance",
+                                             "pid3", "admittance", "mpc"}));
+}
+
+TEST(RegistryTest, FieldDocsComeFromTheFieldList) {
+  std::optional<ControllerEntry> e = FindController("impedance");
+  ASSERT_TRUE(e);
+  const FieldDoc* kd = nullptr;
+  for (const auto& f : e->fields) {
+    if (f.name == "kd") kd = &f;
+  }
+  ASSERT_NE(kd, nullptr);
+  EXPECT_EQ(kd->unit, "N/m");
+  EXPECT_EQ(kd->type, "number");
+  EXPECT_EQ(kd->range, ">= 0");
+  EXPECT_EQ(kd->default_value, Json(800.0));
+  EXPECT_FALSE(kd->doc.empty());
+}
+
+TEST(PluginTest, LoadsEveryTypeOfAPluginOnce) {
+  const std::string path = PluginPath("good_plugin");
+  ASSERT_TRUE(fs::exists(path)) << path;
+  const size_t before = ControllerRegistry().size();
+  LoadPlugin(path);
+  const size_t after = ControllerRegistry().size();
+  // A second load (even through another spelling of the path) adds nothing.
+  LoadPlugin(fs::path(ORTHOLAB_TEST_PLUGIN_DIR) / "." /
+             "libortholab_test_good_plugin.so");
+  EXPECT_EQ(ControllerRegistry().size(), after);
+  if (before < after) EXPECT_EQ(after - before, 2u);
+  std::optional<ControllerEntry> gain = FindController("test_gain");
+  ASSERT_TRUE(gain);
+  EXPECT_EQ(gain->source, fs::canonical(path).string());
+  ASSERT_TRUE(HasType("test_hold"));
+  const auto& loaded = LoadedPlugins();
+  EXPECT_EQ(std::count(loaded.begin(), loaded.end(), fs::canonical(path)), 1);
+
+  // Parsed like a built-in: defaults filled in, unknown keys refused, ranges
+  // checked with the field's path.
+  ControllerSpec spec = ParseControllerSpec(
+      Json{{"type", "test_gain"}, {"gain_mpNs", 5e-3}}, "x.json", "controller");
+  EXPECT_EQ(spec.config, (Json{{"gain_mpNs", 5e-3},
+                               {"force_signal", "force"},
+                               {"actuator", "drive"}}));
+  try {
+    ParseControllerSpec(Json{{"type", "test_gain"}, {"gain_mpNs", -1}},
+                        "x.json", "controller");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.path(), "controller.gain_mpNs");
+  }
+  EXPECT_THROW(ParseControllerSpec(Json{{"type", "test_gain"}, {"gian", 1}},
+                                   "x.json", "controller"),
+               InputError);
+}
+
+TEST(PluginTest, MissingFileIsAnInputError) {
+  EXPECT_EQ(LoadError(PluginPath("no_such_plugin")), "no such plugin file");
+}
+
+TEST(PluginTest, AFileThatIsNoLibraryIsAnInputError) {
+  std::string msg = LoadError(PluginPath("text"));
+  EXPECT_EQ(msg.rfind("cannot load the plugin: ", 0), 0u) << msg;
+}
+
+TEST(PluginTest, ALibraryWithoutThePluginSymbolsIsRefused) {
+  std::string msg = LoadError(PluginPath("not_a_plugin"));
+  EXPECT_EQ(msg.rfind("not an ortholab plugin", 0), 0u) << msg;
+}
+
+TEST(PluginTest, AnAbiMismatchIsRefused) {
+  std::string msg = LoadError(PluginPath("abi_mismatch_plugin"));
+  EXPECT_NE(msg.find("plugin ABI version " +
+                     std::to_string(ORTHOLAB_PLUGIN_ABI_VERSION + 1000)),
+            std::string::npos)
+      << msg;
+  EXPECT_NE(msg.find("rebuild the plugin"), std::string::npos) << msg;
+}
+
+TEST(PluginTest, ATypeClashAddsNoneOfThePluginsTypes) {
+  std::string msg = LoadError(PluginPath("clash_plugin"));
+  EXPECT_EQ(msg,
+            "controller type 'impedance' is already registered by built-in");
+  EXPECT_FALSE(HasType("clash_fresh_type"));
+  EXPECT_EQ(FindController("impedance")->source, "built-in");
+}
+
+TEST(PluginTest, APluginThatThrowsInRegistrationAddsNothing) {
+  std::string msg = LoadError(PluginPath("throwing_plugin"));
+  EXPECT_EQ(msg, "the plugin failed to register: calibration table missing");
+  EXPECT_FALSE(HasType("throwing_first"));
+}
+
+// The spec's "plugins" field, relative to the spec file, end to end.
+const char kPluginSpec[] = R"({
+  "name": "plugin_run",
+  "model": "model.xml",
+  "plugins": ["PLUGIN"],
+  "duration": 3.0,
+  "controller": {"type": "test_gain", "gain_mpNs": 2e-3},
+  "reference": {"type": "step", "initial": 0.0, "final": 10.0, "start_s": 0.0},
+  "metrics": {"signal": "force", "reference": "ref"}
+})";
+
+const char kSpringMjcf[] = R"(
+<mujoco>
+  <option timestep="0.001" gravity="0 0 0"/>
+  <worldbody>
+    <body name="carriage">
+      <joint name="x" type="slide" axis="0 0 1"/>
+      <geom type="box" size=".02 .02 .01" mass="1"/>
+    </body>
+  </worldbody>
+  <tendon>
+    <fixed name="bone" stiffness="800" springlength="0"><joint joint="x" coef="1"/></fixed>
+  </tendon>
+  <actuator>
+    <general name="drive" joint="x" gainprm="40000" biastype="affine" biasprm="0 -40000 -400"/>
+  </actuator>
+  <sensor><actuatorfrc name="force" actuator="drive"/></sensor>
+</mujoco>)";
+
+std::string WriteSpec(const TempDir& dir, const std::string& plugin) {
+  dir.Write("exp/model.xml", kSpringMjcf);
+  std::string spec = kPluginSpec;
+  spec.replace(spec.find("PLUGIN"), 6, plugin);
+  return dir.Write("exp/spec.json", spec);
+}
+
+struct Cli {
+  int code;
+  std::string out, err;
+};
+
+Cli RunCli(const TempDir& dir, const std::string& args) {
+  std::string out = dir.File("stdout.txt"), err = dir.File("stderr.txt");
+  std::string cmd =
+      std::string(ORTHOLAB_BINARY) + " " + args + " >" + out + " 2>" + err;
+  int status = std::system(cmd.c_str());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadAll(out),
+          ReadAll(err)};
+}
+
+TEST(PluginTest, SpecPluginsAreRelativeToTheSpecFile) {
+  TempDir dir;
+  fs::create_directories(dir.File("exp/lib"));
+  fs::copy_file(PluginPath("good_plugin"), dir.File("exp/lib/libgain.so"));
+  std::string spec = WriteSpec(dir, "lib/libgain.so");
+  Cli r = RunCli(dir, "run " + spec + " --trace --out " + dir.File("out"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto result =
+      nlohmann::json::parse(ReadAll(dir.File("out/plugin_run/result.json")));
+  EXPECT_EQ(result["status"], "ok");
+  EXPECT_EQ(result["spec"]["plugins"], Json::array({"lib/libgain.so"}));
+  EXPECT_EQ(result["spec"]["controller"]["type"], "test_gain");
+  // The integral controller brings the force to the 10 N step (time
+  // constant 1 / (800 N/m * 2e-3 m/(N s)) = 0.6 s: 99.3 % after 3 s).
+  std::string trace = ReadAll(dir.File("out/plugin_run/trace.csv"));
+  std::string header = trace.substr(0, trace.find('\n'));
+  EXPECT_NE(header.find(",test_gain.x_c"), std::string::npos) << header;
+  EXPECT_EQ(header.rfind("t,ref,force,", 0), 0u) << header;
+  std::string last = trace.substr(trace.rfind('\n', trace.size() - 2) + 1);
+  double force_N =
+      std::stod(last.substr(last.find(',', last.find(',') + 1) + 1));
+  EXPECT_NEAR(force_N, 10.0, 0.3) << last;
+}
+
+TEST(PluginTest, EachPluginFailureIsOneLineAndExitTwo) {
+  TempDir dir;
+  for (const std::string name :
+       {"no_such_plugin", "text", "not_a_plugin", "abi_mismatch_plugin",
+        "clash_plugin", "throwing_plugin"}) {
+    std::string spec = WriteSpec(dir, PluginPath(name));
+    Cli r = RunCli(dir, "run " + spec + " --out " + dir.File("out"));
+    EXPECT_EQ(r.code, 2) << name << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1)
+        << name << ": " << r.err;
+    EXPECT_NE(r.err.find("spec.json: plugins.0: "), std::string::npos)
+        << name << ": " << r.err;
+    EXPECT_FALSE(fs::exists(dir.File("out/plugin_run"))) << name;
+  }
+}
+
+}  // namespace
+}  // namespace ortholab
