@@ -17,19 +17,8 @@ using nlohmann::json;
 using testing::ReadAll;
 using testing::TempDir;
 
-struct Cli {
-  int code;
-  std::string out, err;
-};
-
-Cli RunCli(const TempDir& dir, const std::string& args) {
-  std::string out = dir.File("stdout.txt"), err = dir.File("stderr.txt");
-  std::string cmd =
-      std::string(ORTHOLAB_BINARY) + " " + args + " >" + out + " 2>" + err;
-  int status = std::system(cmd.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadAll(out),
-          ReadAll(err)};
-}
+using testing::Cli;
+using testing::RunCli;
 
 constexpr char kArm[] = R"(
 <mujoco>

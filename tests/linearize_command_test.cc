@@ -21,19 +21,8 @@ using nlohmann::json;
 using testing::ReadAll;
 using testing::TempDir;
 
-struct Cli {
-  int code;
-  std::string out, err;
-};
-
-Cli RunCli(const TempDir& dir, const std::string& args) {
-  std::string out = dir.File("stdout.txt"), err = dir.File("stderr.txt");
-  std::string cmd =
-      std::string(ORTHOLAB_BINARY) + " " + args + " >" + out + " 2>" + err;
-  int status = std::system(cmd.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadAll(out),
-          ReadAll(err)};
-}
+using testing::Cli;
+using testing::RunCli;
 
 // Two motored hinges and a slide on a position servo (not a motor, so not
 // linearised by default), with the end-effector site `ee`. The slide is

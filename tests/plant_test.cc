@@ -347,7 +347,8 @@ TEST(ObjectNameTest, NamesOrFallbacks) {
   EXPECT_EQ(ObjectName(m.get(), mjOBJ_ACTUATOR, 1), "actuator1");
   EXPECT_EQ(ObjectName(m.get(), mjOBJ_BODY, 1), "arm");
   EXPECT_EQ(ObjectName(m.get(), mjOBJ_BODY, 0), "world");
-  EXPECT_EQ(ObjectName(m.get(), mjOBJ_GEOM, 0), "object0");
+  // Other kinds fall back to MuJoCo's type name.
+  EXPECT_EQ(ObjectName(m.get(), mjOBJ_GEOM, 0), "geom0");
 }
 
 }  // namespace

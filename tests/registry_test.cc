@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "controllers/impedance.h"
 #include "controllers/plugins.h"
 #include "core/error.h"
 #include "experiment/runner.h"
@@ -159,44 +160,15 @@ const char kPluginSpec[] = R"({
   "metrics": {"signal": "force", "reference": "ref"}
 })";
 
-const char kSpringMjcf[] = R"(
-<mujoco>
-  <option timestep="0.001" gravity="0 0 0"/>
-  <worldbody>
-    <body name="carriage">
-      <joint name="x" type="slide" axis="0 0 1"/>
-      <geom type="box" size=".02 .02 .01" mass="1"/>
-    </body>
-  </worldbody>
-  <tendon>
-    <fixed name="bone" stiffness="800" springlength="0"><joint joint="x" coef="1"/></fixed>
-  </tendon>
-  <actuator>
-    <general name="drive" joint="x" gainprm="40000" biastype="affine" biasprm="0 -40000 -400"/>
-  </actuator>
-  <sensor><actuatorfrc name="force" actuator="drive"/></sensor>
-</mujoco>)";
-
 std::string WriteSpec(const TempDir& dir, const std::string& plugin) {
-  dir.Write("exp/model.xml", kSpringMjcf);
+  dir.Write("exp/model.xml", kSpringExampleMjcf);
   std::string spec = kPluginSpec;
   spec.replace(spec.find("PLUGIN"), 6, plugin);
   return dir.Write("exp/spec.json", spec);
 }
 
-struct Cli {
-  int code;
-  std::string out, err;
-};
-
-Cli RunCli(const TempDir& dir, const std::string& args) {
-  std::string out = dir.File("stdout.txt"), err = dir.File("stderr.txt");
-  std::string cmd =
-      std::string(ORTHOLAB_BINARY) + " " + args + " >" + out + " 2>" + err;
-  int status = std::system(cmd.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadAll(out),
-          ReadAll(err)};
-}
+using testing::Cli;
+using testing::RunCli;
 
 TEST(PluginTest, SpecPluginsAreRelativeToTheSpecFile) {
   TempDir dir;

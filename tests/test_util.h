@@ -1,10 +1,12 @@
 // Helpers shared by tests: a temporary folder that cleans up after itself,
-// and file writing.
+// file writing, and running the ortholab binary.
 #pragma once
 
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -45,5 +47,23 @@ inline std::string ReadAll(const std::string& path) {
   return std::string((std::istreambuf_iterator<char>(in)),
                      std::istreambuf_iterator<char>());
 }
+
+#ifdef ORTHOLAB_BINARY
+// The exit code and output of `ortholab ARGS` (stdout and stderr kept in
+// `dir`); code -1 when it did not exit normally (a crash).
+struct Cli {
+  int code;
+  std::string out, err;
+};
+
+inline Cli RunCli(const TempDir& dir, const std::string& args) {
+  std::string out = dir.File("stdout.txt"), err = dir.File("stderr.txt");
+  std::string cmd =
+      std::string(ORTHOLAB_BINARY) + " " + args + " >" + out + " 2>" + err;
+  int status = std::system(cmd.c_str());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadAll(out),
+          ReadAll(err)};
+}
+#endif
 
 }  // namespace ortholab::testing

@@ -5,9 +5,9 @@
 #pragma once
 
 #include <mujoco/mujoco.h>
-
 #include <ortholab/json_reader.h>
 #include <ortholab/plant.h>
+
 #include <string>
 #include <vector>
 

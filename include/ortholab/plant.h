@@ -127,4 +127,7 @@ void SilenceMujocoWarnings();
 // Name of an object, or "<type><id>" when it has none.
 std::string ObjectName(const mjModel* m, mjtObj type, int id);
 
+// "free", "ball", "slide" or "hinge" for an mjtJoint.
+const char* JointTypeName(int type);
+
 }  // namespace ortholab

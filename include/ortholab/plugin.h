@@ -29,14 +29,14 @@ class ControllerRegistrar {
 }  // namespace ortholab
 
 // The two symbols the loader looks up (C linkage, so dlsym finds them).
-#define ORTHOLAB_PLUGIN(registrar)                                     \
+#define ORTHOLAB_PLUGIN(registrar)                                      \
   static void OrtholabPluginRegister(::ortholab::ControllerRegistrar&); \
-  extern "C" __attribute__((visibility("default"))) int                \
-  ortholab_plugin_abi_version() {                                      \
-    return ORTHOLAB_PLUGIN_ABI_VERSION;                                \
-  }                                                                    \
-  extern "C" __attribute__((visibility("default"))) void               \
-  ortholab_plugin_register(::ortholab::ControllerRegistrar* r) {       \
-    OrtholabPluginRegister(*r);                                        \
-  }                                                                    \
+  extern "C" __attribute__((visibility("default"))) int                 \
+  ortholab_plugin_abi_version() {                                       \
+    return ORTHOLAB_PLUGIN_ABI_VERSION;                                 \
+  }                                                                     \
+  extern "C" __attribute__((visibility("default"))) void                \
+  ortholab_plugin_register(::ortholab::ControllerRegistrar* r) {        \
+    OrtholabPluginRegister(*r);                                         \
+  }                                                                     \
   static void OrtholabPluginRegister(::ortholab::ControllerRegistrar& registrar)

@@ -4,11 +4,12 @@
 // run starts. Entries are never removed or changed once added.
 #pragma once
 
+#include <ortholab/config.h>
+#include <ortholab/controller.h>
+
 #include <functional>
 #include <memory>
 #include <optional>
-#include <ortholab/config.h>
-#include <ortholab/controller.h>
 #include <string>
 #include <utility>
 #include <vector>

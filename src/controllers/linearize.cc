@@ -20,19 +20,6 @@ std::string Str(double v) {
   throw std::invalid_argument("StirlingLinearizer: " + message);
 }
 
-const char* JointTypeName(int type) {
-  switch (type) {
-    case mjJNT_FREE:
-      return "free";
-    case mjJNT_BALL:
-      return "ball";
-    case mjJNT_SLIDE:
-      return "slide";
-    case mjJNT_HINGE:
-      return "hinge";
-  }
-  return "unknown";
-}
 
 }  // namespace
 

@@ -10,27 +10,6 @@
 namespace ortholab {
 namespace {
 
-// A name or, for an unnamed object, "<type><id>" (joint3, site0).
-std::string Named(const mjModel* m, mjtObj type, int id) {
-  const char* n = mj_id2name(m, type, id);
-  if (n != nullptr && n[0] != '\0') return n;
-  const char* t = mju_type2Str(type);
-  return std::string(t != nullptr ? t : "object") + std::to_string(id);
-}
-
-const char* JointType(int type) {
-  switch (type) {
-    case mjJNT_FREE:
-      return "free";
-    case mjJNT_BALL:
-      return "ball";
-    case mjJNT_SLIDE:
-      return "slide";
-    default:
-      return "hinge";
-  }
-}
-
 // MJCF element names, in mjtSensor order (MuJoCo 2.2.2).
 const char* const kSensorTypes[] = {"touch",
                                     "accelerometer",
@@ -172,7 +151,8 @@ std::string Element(const std::string& kind) {
 
 std::string List(const mjModel* m, mjtObj type, int n) {
   std::string s;
-  for (int i = 0; i < n; ++i) s += (s.empty() ? "" : ", ") + Named(m, type, i);
+  for (int i = 0; i < n; ++i)
+    s += (s.empty() ? "" : ", ") + ObjectName(m, type, i);
   return s.empty() ? "none" : s;
 }
 
@@ -240,7 +220,7 @@ class FitChecker {
       if (names.empty()) return "";
       int a = mj_name2id(m_, mjOBJ_ACTUATOR, names[0].c_str());
       int j = a < 0 ? -1 : ActuatorJoint(m_, a);
-      return j < 0 ? "" : Named(m_, mjOBJ_JOINT, j);
+      return j < 0 ? "" : ObjectName(m_, mjOBJ_JOINT, j);
     }
     return i < names.size() ? names[i] : "";
   }
@@ -292,7 +272,7 @@ class FitChecker {
           "set " + field + " to one of the model's joints");
     } else if (!IsScalarJoint(name)) {
       Add(field,
-          "joint '" + name + "' is a " + JointType(m_->jnt_type[j]) +
+          "joint '" + name + "' is a " + JointTypeName(m_->jnt_type[j]) +
               " joint; the trackers move hinge and slide joints only",
           "model it as hinge or slide joints, or leave it out of " + field);
     }
@@ -349,7 +329,7 @@ class FitChecker {
         Add(field,
             name + " drives " +
                 (driven < 0 ? std::string("no joint")
-                            : "joint " + Named(m_, mjOBJ_JOINT, driven)) +
+                            : "joint " + ObjectName(m_, mjOBJ_JOINT, driven)) +
                 ", not joint " + joint,
             "set joint=\"" + joint + "\" on actuator " + name +
                 ", or list the actuator that drives " + joint + " in " +
@@ -382,31 +362,25 @@ class FitChecker {
     switch (rule.need) {
       case Need::kJointPosChannel:
       case Need::kPositionChannel:
+      case Need::kJointVelChannel: {
+        const bool vel = rule.need == Need::kJointVelChannel;
+        const std::string sensor = vel ? "jointvel" : "jointpos";
+        const std::string channel = vel ? "qvel." : "qpos.";
         if (!joint.empty()) {
-          problem = "no jointpos sensor '" + name + "' for joint " + joint;
-          fix = "add `<jointpos name=\"" + name + "\" joint=\"" + joint +
+          problem =
+              "no " + sensor + " sensor '" + name + "' for joint " + joint;
+          fix = "add `<" + sensor + " name=\"" + name + "\" joint=\"" + joint +
                 "\"/>`" +
-                (scalar ? " or use the derived channel qpos." + joint +
-                              " (set " + field + " to \"qpos." + joint + "\")"
-                        : "");
+                (scalar
+                     ? " or use the derived channel " + channel + joint +
+                           " (set " + field + " to \"" + channel + joint + "\")"
+                     : "");
         } else {
-          fix = "add a `<jointpos>` sensor named " + name +
-                ", or name a qpos.JOINT channel in " + field;
+          fix = "add a `<" + sensor + ">` sensor named " + name +
+                ", or name a " + channel + "JOINT channel in " + field;
         }
         break;
-      case Need::kJointVelChannel:
-        if (!joint.empty()) {
-          problem = "no jointvel sensor '" + name + "' for joint " + joint;
-          fix = "add `<jointvel name=\"" + name + "\" joint=\"" + joint +
-                "\"/>`" +
-                (scalar ? " or use the derived channel qvel." + joint +
-                              " (set " + field + " to \"qvel." + joint + "\")"
-                        : "");
-        } else {
-          fix = "add a `<jointvel>` sensor named " + name +
-                ", or name a qvel.JOINT channel in " + field;
-        }
-        break;
+      }
       default: {  // force
         const size_t n = name.size();
         const bool axis =
@@ -461,35 +435,36 @@ ModelInfo DescribeModel(const mjModel* m) {
       info.integrator = "Euler";
   }
   for (int j = 0; j < m->njnt; ++j) {
-    info.joints.push_back({Named(m, mjOBJ_JOINT, j), JointType(m->jnt_type[j]),
+    info.joints.push_back({ObjectName(m, mjOBJ_JOINT, j),
+                           JointTypeName(m->jnt_type[j]),
                            Range2(m->jnt_limited[j], m->jnt_range + 2 * j)});
   }
   for (int a = 0; a < m->nu; ++a) {
     ActuatorInfo ai;
-    ai.name = Named(m, mjOBJ_ACTUATOR, a);
+    ai.name = ObjectName(m, mjOBJ_ACTUATOR, a);
     ai.kind = ActuatorKind(m, a);
     const int id = m->actuator_trnid[2 * a];
     switch (m->actuator_trntype[a]) {
       case mjTRN_JOINT:
       case mjTRN_JOINTINPARENT:
         ai.target_type = "joint";
-        ai.target = Named(m, mjOBJ_JOINT, id);
+        ai.target = ObjectName(m, mjOBJ_JOINT, id);
         break;
       case mjTRN_SLIDERCRANK:
         ai.target_type = "slidercrank";
-        ai.target = Named(m, mjOBJ_SITE, id);
+        ai.target = ObjectName(m, mjOBJ_SITE, id);
         break;
       case mjTRN_TENDON:
         ai.target_type = "tendon";
-        ai.target = Named(m, mjOBJ_TENDON, id);
+        ai.target = ObjectName(m, mjOBJ_TENDON, id);
         break;
       case mjTRN_SITE:
         ai.target_type = "site";
-        ai.target = Named(m, mjOBJ_SITE, id);
+        ai.target = ObjectName(m, mjOBJ_SITE, id);
         break;
       case mjTRN_BODY:
         ai.target_type = "body";
-        ai.target = Named(m, mjOBJ_BODY, id);
+        ai.target = ObjectName(m, mjOBJ_BODY, id);
         break;
       default:
         ai.target_type = "undefined";
@@ -506,14 +481,14 @@ ModelInfo DescribeModel(const mjModel* m) {
   }
   for (int s = 0; s < m->nsensor; ++s) {
     SensorInfo si;
-    si.name = Named(m, mjOBJ_SENSOR, s);
+    si.name = ObjectName(m, mjOBJ_SENSOR, s);
     si.type = SensorType(m->sensor_type[s]);
     int type = m->sensor_objtype[s];
     if (type == mjOBJ_XBODY) type = mjOBJ_BODY;
     if (type != mjOBJ_UNKNOWN && m->sensor_objid[s] >= 0) {
       const char* t = mju_type2Str(type);
       si.object_type = t != nullptr ? t : "object";
-      si.object = Named(m, static_cast<mjtObj>(type), m->sensor_objid[s]);
+      si.object = ObjectName(m, static_cast<mjtObj>(type), m->sensor_objid[s]);
     }
     si.dim = m->sensor_dim[s];
     info.sensors.push_back(std::move(si));
@@ -612,9 +587,9 @@ std::optional<Json> GuessControllerConfig(const std::string& type,
     for (int s = 0; s < m->nsensor; ++s) {
       if (m->sensor_type[s] == sensor_type && m->sensor_objid[s] == j &&
           m->sensor_dim[s] == 1)
-        return Named(m, mjOBJ_SENSOR, s);
+        return ObjectName(m, mjOBJ_SENSOR, s);
     }
-    const std::string joint = Named(m, mjOBJ_JOINT, j);
+    const std::string joint = ObjectName(m, mjOBJ_JOINT, j);
     notes->push_back(joint + " has no " + element +
                      " sensor: using the derived channel " + prefix + joint +
                      " (or add `<" + element + " joint=\"" + joint + "\"/>`)");
@@ -633,8 +608,8 @@ std::optional<Json> GuessControllerConfig(const std::string& type,
         chosen = a;
     }
     if (chosen < 0) continue;
-    joints.push_back(Named(m, mjOBJ_JOINT, j));
-    actuators.push_back(Named(m, mjOBJ_ACTUATOR, chosen));
+    joints.push_back(ObjectName(m, mjOBJ_JOINT, j));
+    actuators.push_back(ObjectName(m, mjOBJ_ACTUATOR, chosen));
     positions.push_back(channel(j, mjSENS_JOINTPOS, "qpos.", "jointpos"));
     velocities.push_back(channel(j, mjSENS_JOINTVEL, "qvel.", "jointvel"));
   }

@@ -61,11 +61,8 @@ void SilenceMujocoWarnings() { mju_user_warning = IgnoreWarning; }
 std::string ObjectName(const mjModel* m, mjtObj type, int id) {
   const char* n = mj_id2name(m, type, id);
   if (n != nullptr && n[0] != '\0') return n;
-  const char* prefix = type == mjOBJ_SENSOR     ? "sensor"
-                       : type == mjOBJ_ACTUATOR ? "actuator"
-                       : type == mjOBJ_JOINT    ? "joint"
-                                                : "object";
-  return prefix + std::to_string(id);
+  const char* prefix = mju_type2Str(type);
+  return (prefix != nullptr ? prefix : "object") + std::to_string(id);
 }
 
 Plant::Plant(const mjModel* base)
@@ -95,19 +92,6 @@ constexpr char kQvel[] = "qvel.";
 
 bool StartsWith(const std::string& s, const char* prefix) {
   return s.rfind(prefix, 0) == 0;
-}
-
-const char* JointTypeName(int type) {
-  switch (type) {
-    case mjJNT_FREE:
-      return "free";
-    case mjJNT_BALL:
-      return "ball";
-    case mjJNT_SLIDE:
-      return "slide";
-    default:
-      return "hinge";
-  }
 }
 
 }  // namespace
@@ -184,6 +168,19 @@ std::vector<std::string> Plant::ActuatorNames() const {
 void Plant::Reset() {
   mj_resetData(model_.get(), data_.get());
   mj_forward(model_.get(), data_.get());
+}
+
+const char* JointTypeName(int type) {
+  switch (type) {
+    case mjJNT_FREE:
+      return "free";
+    case mjJNT_BALL:
+      return "ball";
+    case mjJNT_SLIDE:
+      return "slide";
+    default:
+      return "hinge";
+  }
 }
 
 }  // namespace ortholab

@@ -1,24 +1,8 @@
-// Registers a type the built-ins already have.
-#include <ortholab/ortholab.h>
-
-namespace {
-struct NoConfig {
-  template <class Archive>
-  void Serialize(Archive*) {}
-};
-class Nothing : public ortholab::ConfiguredController<NoConfig> {
- public:
-  using ConfiguredController::ConfiguredController;
-  void Reset(const ortholab::Plant&) override {}
-  void Compute(const ortholab::Observation&, const std::vector<double>&, double,
-               double*) override {}
-};
-}  // namespace
+// Registers a type the built-ins already have, after a fresh one (which
+// must not appear either).
+#include "nothing_controller.h"
 
 ORTHOLAB_PLUGIN(registrar) {
-  registrar.Add(ortholab::MakeControllerEntry<Nothing, NoConfig>(
-      "clash_fresh_type", "would be fine alone", "",
-      {{"type", "clash_fresh_type"}}));
-  registrar.Add(ortholab::MakeControllerEntry<Nothing, NoConfig>(
-      "impedance", "clashes with the built-in", "", {{"type", "impedance"}}));
+  registrar.Add(ortholab_test::NothingEntry("clash_fresh_type"));
+  registrar.Add(ortholab_test::NothingEntry("impedance"));
 }

@@ -3,24 +3,15 @@
 
 namespace {
 
+// A carriage on a stiff position servo pressing a spring (joint stiffness).
 const char kMjcf[] = R"(
 <mujoco>
   <option timestep="0.001" gravity="0 0 0"/>
   <worldbody>
-    <body name="carriage">
-      <joint name="x" type="slide" axis="0 0 1"/>
-      <geom type="box" size=".02 .02 .01" mass="1"/>
-    </body>
+    <body><joint name="x" type="slide" stiffness="800"/><geom size=".01" mass="1"/></body>
   </worldbody>
-  <tendon>
-    <fixed name="bone" stiffness="800" springlength="0"><joint joint="x" coef="1"/></fixed>
-  </tendon>
-  <actuator>
-    <general name="drive" joint="x" gainprm="40000" biastype="affine" biasprm="0 -40000 -400"/>
-  </actuator>
-  <sensor>
-    <actuatorfrc name="force" actuator="drive"/>
-  </sensor>
+  <actuator><position name="drive" joint="x" kp="40000"/></actuator>
+  <sensor><actuatorfrc name="force" actuator="drive"/></sensor>
 </mujoco>)";
 
 // x_c = x_c + gain * (f_r - f) dt: an integral force controller.
