@@ -83,6 +83,9 @@ function(ortholab_object_layer target)
   file(GLOB sources CONFIGURE_DEPENDS ${ARGN})
   add_library(${target} OBJECT ${sources})
   set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  # Position independent without the cost of interposable calls: the
+  # library's functions may be inlined into each other as in a static build.
+  target_compile_options(${target} PRIVATE -fno-semantic-interposition)
   target_link_libraries(${target} PUBLIC ortholab_src)
   ortholab_compile_options(${target})
 endfunction()
@@ -136,6 +139,9 @@ set_target_properties(ortholab_core PROPERTIES
   SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 # Every symbol the objects use must come from a declared dependency.
 target_link_options(ortholab_core PRIVATE -Wl,--no-undefined)
+# Calls inside libortholab bind to its own functions (no PLT indirection on
+# the run loop's hot calls); a plugin cannot interpose them anyway.
+target_link_options(ortholab_core PRIVATE -Wl,-Bsymbolic-functions)
 
 # What in-tree code above the shared library uses: its internal headers
 # (src/, Eigen in controllers/*.h) besides the public interface. Never
