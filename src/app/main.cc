@@ -9,6 +9,7 @@
 
 #include "app/commands.h"
 #include "core/error.h"
+#include "core/paths.h"
 #include "ortholab_version.h"
 #include "plant/plant.h"
 
@@ -351,6 +352,17 @@ int main(int argc, char** argv) {
     LoadPlugins(plugins);
     if (run_cmd->parsed()) return CommandRun(run);
     if (met_cmd->parsed()) return CommandMetrics(met);
+    // The default experiments are shipped ones: found in the data folder
+    // when the current folder has no experiments/ of its own.
+    auto shipped = [](std::string* path) {
+      if (path->empty()) return;
+      std::string found = ResolveSpecPath(*path, ".");
+      if (!found.empty()) *path = found;
+    };
+    shipped(&bench.experiment);
+    shipped(&bench_sweep.experiment);
+    shipped(&bench_mpc.experiment);
+    shipped(&bench_mpc.experiment_all);
     if (bench_loop->parsed()) return CommandBenchLoop(bench);
     if (bench_sweep_cmd->parsed()) return CommandBenchSweep(bench_sweep);
     if (bench_mpc_cmd->parsed()) return CommandBenchMpc(bench_mpc);
