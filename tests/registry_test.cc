@@ -16,6 +16,7 @@
 #include "controllers/impedance.h"
 #include "controllers/plugins.h"
 #include "core/error.h"
+#include "experiment/contract.h"
 #include "experiment/runner.h"
 #include "experiment/spec.h"
 #include "test_util.h"
@@ -110,6 +111,22 @@ TEST(PluginTest, LoadsEveryTypeOfAPluginOnce) {
   EXPECT_THROW(ParseControllerSpec(Json{{"type", "test_gain"}, {"gian", 1}},
                                    "x.json", "controller"),
                InputError);
+}
+
+// The contract test the suite runs over the built-ins, over every type a
+// plugin registers.
+TEST(PluginTest, PluginControllersPassTheContract) {
+  const std::string path = PluginPath("good_plugin");
+  LoadPlugin(path);
+  int checked = 0;
+  for (const ControllerEntry& e : ControllerRegistry()) {
+    if (e.source != fs::canonical(path).string()) continue;
+    ++checked;
+    for (const ContractResult& r : RunControllerContract(e)) {
+      EXPECT_TRUE(r.ok) << e.type << ": " << r.check << ": " << r.detail;
+    }
+  }
+  EXPECT_EQ(checked, 2);
 }
 
 TEST(PluginTest, MissingFileIsAnInputError) {
