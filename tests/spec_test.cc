@@ -111,5 +111,21 @@ TEST_F(SpecTest, WindowsAreCheckedOverTheirOwnRange) {
   EXPECT_EQ(ErrorPath(doc), "");
 }
 
+// `model` is left out of the resolved spec while empty, yet --set (and so
+// sweeps and tune, which set paths the same way) reach it.
+TEST(SpecOverrideTest, SetReachesAControllerFieldTheResolvedSpecOmits) {
+  const std::string file = "experiments/paper_b/tracking_pid.json";
+  ExperimentSpec base = LoadExperiment(file);
+  EXPECT_FALSE(base.controller.config.contains("model"));
+  ExperimentSpec set =
+      LoadExperiment(file, {"controller.model=mjcf/xmate_er3pro.xml"});
+  EXPECT_EQ(set.controller.config["model"], "mjcf/xmate_er3pro.xml");
+  Json doc = ExperimentToJson(base);
+  SetSpecAtPath(doc, "controller.model", "x.xml", "sweep");
+  EXPECT_EQ(doc["controller"]["model"], "x.xml");
+  // A key that is no field of the controller stays an error.
+  EXPECT_THROW(LoadExperiment(file, {"controller.modle=x.xml"}), InputError);
+}
+
 }  // namespace
 }  // namespace ortholab
