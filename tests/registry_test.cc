@@ -45,7 +45,7 @@ std::string LoadError(const std::string& path) {
 }
 
 bool HasType(const std::string& type) {
-  return FindController(type).has_value();
+  return FindController(type) != nullptr;
 }
 
 TEST(RegistryTest, BuiltinsComeFirstAndSayTheirSource) {
@@ -62,7 +62,7 @@ TEST(RegistryTest, BuiltinsComeFirstAndSayTheirSource) {
 }
 
 TEST(RegistryTest, FieldDocsComeFromTheFieldList) {
-  std::optional<ControllerEntry> e = FindController("impedance");
+  const ControllerEntry* e = FindController("impedance");
   ASSERT_TRUE(e);
   const FieldDoc* kd = nullptr;
   for (const auto& f : e->fields) {
@@ -87,7 +87,7 @@ TEST(PluginTest, LoadsEveryTypeOfAPluginOnce) {
              "libortholab_test_good_plugin.so");
   EXPECT_EQ(ControllerRegistry().size(), after);
   if (before < after) EXPECT_EQ(after - before, 2u);
-  std::optional<ControllerEntry> gain = FindController("test_gain");
+  const ControllerEntry* gain = FindController("test_gain");
   ASSERT_TRUE(gain);
   EXPECT_EQ(gain->source, fs::canonical(path).string());
   ASSERT_TRUE(HasType("test_hold"));

@@ -70,8 +70,12 @@ class ConfiguredController : public Controller {
 // order). A snapshot: safe to use while another thread loads a plugin.
 std::vector<ControllerEntry> ControllerRegistry();
 
-// The entry of `type`, or nullopt.
-std::optional<ControllerEntry> FindController(const std::string& type);
+// The registered types, in registry order.
+std::vector<std::string> ControllerTypes();
+
+// The entry of `type`, or nullptr. Entries are never changed or removed, so
+// the pointer stays valid for the life of the process.
+const ControllerEntry* FindController(const std::string& type);
 
 struct ControllerSpec {
   std::string type;

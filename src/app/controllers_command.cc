@@ -9,6 +9,7 @@
 #include "app/commands.h"
 #include "controllers/registry.h"
 #include "core/error.h"
+#include "core/text.h"
 #include "experiment/contract.h"
 
 namespace ortholab {
@@ -34,12 +35,12 @@ std::vector<FieldDoc> Fields(const ControllerEntry& e) {
   return fields;
 }
 
-ControllerEntry FindOrFail(const std::string& type) {
-  std::optional<ControllerEntry> e = FindController(type);
+const ControllerEntry& FindOrFail(const std::string& type) {
+  const ControllerEntry* e = FindController(type);
   if (!e) {
     std::string known;
-    for (const auto& k : ControllerRegistry())
-      known += (known.empty() ? "" : ", ") + k.type;
+    for (const auto& k : ControllerTypes())
+      known += (known.empty() ? "" : ", ") + k;
     throw InputError("", "",
                      "unknown controller type '" + type + "' (known: " + known +
                          "; a plugin's types need --plugin PATH)");
@@ -47,25 +48,8 @@ ControllerEntry FindOrFail(const std::string& type) {
   return *e;
 }
 
-// Prints rows as left-aligned columns, two spaces apart, the last one
-// unpadded.
 void PrintColumns(const std::vector<std::vector<std::string>>& rows) {
-  std::vector<size_t> width;
-  for (const auto& r : rows) {
-    width.resize(std::max(width.size(), r.size()), 0);
-    for (size_t c = 0; c < r.size(); ++c)
-      width[c] = std::max(width[c], r[c].size());
-  }
-  for (const auto& r : rows) {
-    std::string line;
-    for (size_t c = 0; c < r.size(); ++c) {
-      line += r[c];
-      if (c + 1 < r.size())
-        line += std::string(width[c] - r[c].size() + 2, ' ');
-    }
-    while (!line.empty() && line.back() == ' ') line.pop_back();
-    std::printf("%s\n", line.c_str());
-  }
+  std::fputs(FormatColumns(rows).c_str(), stdout);
 }
 
 OrderedJson FieldJson(const FieldDoc& f) {

@@ -36,24 +36,8 @@ std::string GearText(const std::vector<double>& gear) {
   return s;
 }
 
-// Same layout as `controllers TYPE`: columns two spaces apart, indented.
 void PrintColumns(const std::vector<std::vector<std::string>>& rows) {
-  std::vector<size_t> width;
-  for (const auto& r : rows) {
-    width.resize(std::max(width.size(), r.size()), 0);
-    for (size_t c = 0; c < r.size(); ++c)
-      width[c] = std::max(width[c], r[c].size());
-  }
-  for (const auto& r : rows) {
-    std::string line = "  ";
-    for (size_t c = 0; c < r.size(); ++c) {
-      line += r[c];
-      if (c + 1 < r.size())
-        line += std::string(width[c] - r[c].size() + 2, ' ');
-    }
-    while (!line.empty() && line.back() == ' ') line.pop_back();
-    std::printf("%s\n", line.c_str());
-  }
+  std::fputs(FormatColumns(rows, "  ").c_str(), stdout);
 }
 
 void PrintModel(const std::string& path, const ModelInfo& info) {

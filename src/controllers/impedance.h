@@ -4,10 +4,10 @@
 // (section 3; update law derived in docs/paper_a.md).
 #pragma once
 
+#include <ortholab/config.h>
+
 #include <Eigen/Dense>
 #include <algorithm>
-
-#include <ortholab/config.h>
 
 #include "controllers/registry.h"
 
@@ -102,10 +102,10 @@ struct ImpedanceConfig : ImpedanceBaseConfig {
   void Serialize(Archive* a) {
     SerializeBase(a, Range::NonNegative());
     a->Visit(ORTHOLAB_NVP(x_d_m), {"m", "rest point x_d of the impedance"});
-    a->Visit(ORTHOLAB_NVP(nominal_ke_Npm),
-             {"N/m",
-              "when > 0, x_d = x_d_m + f_r / nominal_ke_Npm (a known bone)",
-              Range::NonNegative()});
+    a->Visit(
+        ORTHOLAB_NVP(nominal_ke_Npm),
+        {"N/m", "when > 0, x_d = x_d_m + f_r / nominal_ke_Npm (a known bone)",
+         Range::NonNegative()});
   }
   void Validate(JsonReader& r) const { ValidateBase(r); }
 };
@@ -150,8 +150,8 @@ struct AdaptiveImpedanceConfig : ImpedanceBaseConfig {
               Range::NonNegative()});
     a->Visit(ORTHOLAB_NVP(xi2),
              {"1/s", "position adaptation gain", Range::NonNegative()});
-    a->Visit(ORTHOLAB_NVP(ke0_Npm), {"N/m", "initial stiffness estimate",
-                                     Range::NonNegative()});
+    a->Visit(ORTHOLAB_NVP(ke0_Npm),
+             {"N/m", "initial stiffness estimate", Range::NonNegative()});
     a->Visit(ORTHOLAB_NVP(xe0_m), {"m", "initial bone position estimate"});
     a->Visit(ORTHOLAB_NVP(ke_min_Npm),
              {"N/m", "lower bound of the stiffness estimate (projection)",

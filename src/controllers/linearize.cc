@@ -20,7 +20,6 @@ std::string Str(double v) {
   throw std::invalid_argument("StirlingLinearizer: " + message);
 }
 
-
 }  // namespace
 
 bool IsJointMotor(const mjModel* m, int a) {

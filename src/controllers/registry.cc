@@ -1,10 +1,11 @@
 #include "controllers/registry.h"
 
-#include <deque>
 #include <dlfcn.h>
+#include <ortholab/plugin.h>
+
+#include <deque>
 #include <filesystem>
 #include <mutex>
-#include <ortholab/plugin.h>
 
 #include "controllers/admittance.h"
 #include "controllers/impedance.h"
@@ -31,12 +32,19 @@ class Registry {
     return {entries_.begin(), entries_.end()};
   }
 
-  std::optional<ControllerEntry> Find(const std::string& type) {
+  const ControllerEntry* Find(const std::string& type) {
     std::lock_guard<std::mutex> lock(mutex_);
     for (const auto& e : entries_) {
-      if (e.type == type) return e;
+      if (e.type == type) return &e;
     }
-    return std::nullopt;
+    return nullptr;
+  }
+
+  std::vector<std::string> Types() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::vector<std::string> types;
+    for (const auto& e : entries_) types.push_back(e.type);
+    return types;
   }
 
   std::vector<std::string> Plugins() {
@@ -91,8 +99,8 @@ void Registry::Load(const std::string& path) {
                      std::string("cannot load the plugin: ") +
                          (why ? why : "unknown dlopen error"));
   }
-  auto abi = reinterpret_cast<int (*)()>(
-      dlsym(handle, "ortholab_plugin_abi_version"));
+  auto abi =
+      reinterpret_cast<int (*)()>(dlsym(handle, "ortholab_plugin_abi_version"));
   auto reg = reinterpret_cast<void (*)(ControllerRegistrar*)>(
       dlsym(handle, "ortholab_plugin_register"));
   if (abi == nullptr || reg == nullptr) {
@@ -126,9 +134,9 @@ void Registry::Load(const std::string& path) {
   for (size_t i = 0; i < collected.entries.size(); ++i) {
     const ControllerEntry& e = collected.entries[i];
     if (e.type.empty() || !e.make) {
-      throw InputError(path, "",
-                       "controller " + std::to_string(i) +
-                           " has no type or no factory");
+      throw InputError(
+          path, "",
+          "controller " + std::to_string(i) + " has no type or no factory");
     }
     for (const auto& known : entries_) {
       if (known.type == e.type) {
@@ -168,7 +176,9 @@ std::vector<ControllerEntry> ControllerRegistry() {
   return Registry::Get().Snapshot();
 }
 
-std::optional<ControllerEntry> FindController(const std::string& type) {
+std::vector<std::string> ControllerTypes() { return Registry::Get().Types(); }
+
+const ControllerEntry* FindController(const std::string& type) {
   return Registry::Get().Find(type);
 }
 
@@ -179,10 +189,8 @@ std::vector<std::string> LoadedPlugins() { return Registry::Get().Plugins(); }
 ControllerSpec ParseControllerSpec(const Json& value, const std::string& file,
                                    const std::string& path) {
   JsonReader r(value, file, path);
-  std::vector<std::string> types;
-  for (const auto& e : ControllerRegistry()) types.push_back(e.type);
   ControllerSpec spec;
-  spec.type = r.Choice("type", "", types);
+  spec.type = r.Choice("type", "", ControllerTypes());
   spec.period_s = r.OptionalNumber("period_s", Range::Positive());
   std::unique_ptr<Controller> c =
       Build(*FindController(spec.type), value, file, path);
@@ -200,8 +208,8 @@ Json ControllerSpecToJson(const ControllerSpec& spec) {
 std::unique_ptr<Controller> MakeController(const ControllerSpec& spec,
                                            const std::string& file,
                                            const std::string& path) {
-  std::optional<ControllerEntry> entry = FindController(spec.type);
-  if (!entry) {
+  const ControllerEntry* entry = FindController(spec.type);
+  if (entry == nullptr) {
     throw InputError(file, JoinPath(path, "type"),
                      "unknown controller type " + spec.type);
   }

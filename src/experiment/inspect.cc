@@ -578,7 +578,7 @@ std::optional<Json> GuessControllerConfig(const std::string& type,
   for (const Rule& rule : kRules) {
     tracker |= type == rule.type && rule.need == Need::kJoint;
   }
-  std::optional<ControllerEntry> entry = FindController(type);
+  const ControllerEntry* entry = FindController(type);
   if (!tracker || !entry) return std::nullopt;
 
   // The sensor of `sensor_type` on joint j, or the joint channel.
