@@ -6,14 +6,9 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "core/input.h"
+
 namespace ortholab {
-
-// Reads and parses a JSON file; throws InputError naming the file and the
-// line/column of a syntax error.
-nlohmann::json ReadJsonFile(const std::string& path);
-
-// Reads a whole file; throws InputError if it cannot be opened.
-std::string ReadTextFile(const std::string& path);
 
 // Writes `content` to `path` atomically: PATH.tmp.<pid>.<n>, then rename,
 // so a reader (or a rerun after kill -9) sees the old file, no file, or the

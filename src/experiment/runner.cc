@@ -140,6 +140,14 @@ Json ScoreTrace(const ExperimentSpec& spec, const Trace& trace) {
 
 RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
                         const StepHook& on_step) {
+  RunLoopOptions options;
+  options.on_step = on_step;
+  return RunExperiment(spec, base, options);
+}
+
+RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
+                        const RunLoopOptions& options) {
+  const StepHook& on_step = options.on_step;
   const std::string& file = spec.file;
   Plant plant(base);
   plant.set_mjcf_path(spec.model_path);
@@ -275,6 +283,7 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   // step) and turned into columns once at the end.
   std::vector<double> rows;
   rows.reserve(static_cast<size_t>(n_steps / log_every + 2) * n_cols);
+  if (options.trace_sink) options.trace_sink->Begin(trace.columns);
 
   const int nu = m->nu, nobs = observer.size();
   std::vector<double> ref(n_ref, 0.0), ctrl(nu, 0.0), row(n_cols, 0.0);
@@ -375,6 +384,7 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
     }
     if (k % log_every == 0 || out.status != RunStatus::kOk) {
       rows.insert(rows.end(), row.begin(), row.end());
+      if (options.trace_sink) options.trace_sink->Row(row.data());
     }
     if (on_step)
       on_step(m, d, k, trace.columns, row.data(), out.status != RunStatus::kOk);

@@ -46,6 +46,27 @@ struct RunOutput {
 using StepHook = std::function<void(const mjModel* m, mjData* d, long step,
                                     const std::vector<std::string>& columns,
                                     const double* row, bool failed)>;
+
+// Receives the trace as the run makes it: Begin() once with the column names,
+// then Row() per logged sample (columns.size() values), the failing step's
+// row last. An exception from it ends the run and propagates.
+class TraceSink {
+ public:
+  virtual ~TraceSink() = default;
+  virtual void Begin(const std::vector<std::string>& columns) = 0;
+  virtual void Row(const double* row) = 0;
+};
+
+struct RunLoopOptions {
+  StepHook on_step;                 // see StepHook; may be empty
+  TraceSink* trace_sink = nullptr;  // not owned; may be null
+  // Whether RunOutput::trace holds the rows (tests, render, report). Off,
+  // it holds only the column names, and memory does not grow with duration.
+  bool keep_trace = true;
+};
+
+RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
+                        const RunLoopOptions& options);
 RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
                         const StepHook& on_step = nullptr);
 

@@ -154,7 +154,18 @@ void WriteTraceCsv(std::ostream& out, const std::vector<std::string>& columns,
                                   " rows, expected " + std::to_string(rows));
     }
   }
-  std::string text;
+  TraceCsvWriter writer(out, columns);
+  std::vector<double> row(columns.size());
+  for (std::size_t r = 0; r < rows; ++r) {
+    for (std::size_t c = 0; c < values_by_col.size(); ++c)
+      row[c] = values_by_col[c][r];
+    writer.Row(row.data());
+  }
+}
+
+TraceCsvWriter::TraceCsvWriter(std::ostream& out,
+                               const std::vector<std::string>& columns)
+    : out_(out), n_cols_(columns.size()) {
   for (std::size_t c = 0; c < columns.size(); ++c) {
     // No quoting on read, so a name that needs it would not read back.
     if (columns[c].empty() || Trim(columns[c]) != columns[c] ||
@@ -162,27 +173,30 @@ void WriteTraceCsv(std::ostream& out, const std::vector<std::string>& columns,
       throw std::invalid_argument("WriteTraceCsv: bad column name '" +
                                   columns[c] + "'");
     }
-    if (c > 0) text += ',';
-    text += columns[c];
+    if (c > 0) text_ += ',';
+    text_ += columns[c];
   }
-  text += '\n';
+  text_ += '\n';
+}
+
+TraceCsvWriter::~TraceCsvWriter() { Flush(); }
+
+void TraceCsvWriter::Row(const double* values) {
   char buf[64];
-  for (std::size_t r = 0; r < rows; ++r) {
-    for (std::size_t c = 0; c < values_by_col.size(); ++c) {
-      if (c > 0) text += ',';
-      // Shortest round-trip form: deterministic and exact on read-back.
-      const auto res =
-          std::to_chars(buf, buf + sizeof(buf), values_by_col[c][r]);
-      text.append(buf, res.ptr);
-    }
-    text += '\n';
-    // Flush in chunks so a long trace does not sit in one huge string.
-    if (text.size() > (1u << 16)) {
-      out << text;
-      text.clear();
-    }
+  for (std::size_t c = 0; c < n_cols_; ++c) {
+    if (c > 0) text_ += ',';
+    // Shortest round-trip form: deterministic and exact on read-back.
+    const auto res = std::to_chars(buf, buf + sizeof(buf), values[c]);
+    text_.append(buf, res.ptr);
   }
-  out << text;
+  text_ += '\n';
+  // Flush in chunks so a long trace does not sit in one huge string.
+  if (text_.size() > (1u << 16)) Flush();
+}
+
+void TraceCsvWriter::Flush() {
+  out_ << text_;
+  text_.clear();
 }
 
 }  // namespace ortholab

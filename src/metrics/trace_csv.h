@@ -35,4 +35,23 @@ TraceTable ParseTraceCsv(std::istream& in, const std::string& name);
 void WriteTraceCsv(std::ostream& out, const std::vector<std::string>& columns,
                    const std::vector<std::vector<double>>& values_by_col);
 
+// The same format written row by row, for traces too long to hold: the
+// header on construction (throws std::invalid_argument for a bad name), then
+// Row() per sample with columns.size() values. Buffers internally; Flush()
+// (also called by the destructor) writes what is buffered to `out`.
+class TraceCsvWriter {
+ public:
+  TraceCsvWriter(std::ostream& out, const std::vector<std::string>& columns);
+  ~TraceCsvWriter();
+  TraceCsvWriter(const TraceCsvWriter&) = delete;
+  TraceCsvWriter& operator=(const TraceCsvWriter&) = delete;
+  void Row(const double* values);
+  void Flush();
+
+ private:
+  std::ostream& out_;
+  std::size_t n_cols_;
+  std::string text_;
+};
+
 }  // namespace ortholab
