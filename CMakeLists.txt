@@ -16,6 +16,21 @@ endif()
 option(ORTHOLAB_BUILD_TESTS "Build the gtest suite" ON)
 option(ORTHOLAB_BUILD_BENCH "Build the Google Benchmark binaries" ON)
 
+# Checked builds (scripts/test-sanitizers): ORTHOLAB_SANITIZE is a
+# -fsanitize= list ("address,undefined" or "thread"); every finding is fatal.
+# ORTHOLAB_FUZZ (clang) adds libFuzzer coverage to all code and builds the
+# fuzz_<name> binaries of tests/fuzz.
+set(ORTHOLAB_SANITIZE "" CACHE STRING "-fsanitize= list for a checked build")
+option(ORTHOLAB_FUZZ "Build the libFuzzer targets (clang)" OFF)
+if(ORTHOLAB_SANITIZE)
+  add_compile_options(-fsanitize=${ORTHOLAB_SANITIZE} -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${ORTHOLAB_SANITIZE})
+endif()
+if(ORTHOLAB_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "ORTHOLAB_FUZZ needs clang (CXX=clang++)")
+endif()
+
 include(GNUInstallDirs)
 include(cmake/check_version.cmake)
 ortholab_check_version(${CMAKE_SOURCE_DIR}/include/ortholab/version.h)
@@ -63,9 +78,13 @@ ortholab_write_build_tree_marker(${CMAKE_BINARY_DIR})
 
 # Warnings, and __FILE__ (ORTHOLAB_CHECK messages) relative to the source
 # root so the binaries hold no source path.
+# In a fuzz build, the coverage the fuzzer steers by (ortholab's own code).
 function(ortholab_compile_options target)
   target_compile_options(${target} PRIVATE -Wall -Wextra
     -fmacro-prefix-map=${CMAKE_SOURCE_DIR}/=)
+  if(ORTHOLAB_FUZZ)
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link)
+  endif()
 endfunction()
 
 # One target per source folder; the allowed include graph is checked by
@@ -138,7 +157,10 @@ set_target_properties(ortholab_core PROPERTIES
   VERSION ${PROJECT_VERSION}
   SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 # Every symbol the objects use must come from a declared dependency.
-target_link_options(ortholab_core PRIVATE -Wl,--no-undefined)
+# (Not in a sanitized build: the sanitizer runtime lives in the executable.)
+if(NOT ORTHOLAB_SANITIZE AND NOT ORTHOLAB_FUZZ)
+  target_link_options(ortholab_core PRIVATE -Wl,--no-undefined)
+endif()
 # Calls inside libortholab bind to its own functions (no PLT indirection on
 # the run loop's hot calls); a plugin cannot interpose them anyway.
 target_link_options(ortholab_core PRIVATE -Wl,-Bsymbolic-functions)

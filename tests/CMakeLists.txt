@@ -14,6 +14,24 @@ target_compile_definitions(ortholab_tests PRIVATE
   ORTHOLAB_BINARY="$<TARGET_FILE:ortholab>"
   ORTHOLAB_TEST_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(ortholab_tests ortholab)
+# Checked builds: test code at -O0 (it compiles in half the time; the code
+# under test keeps the build's optimisation).
+if(ORTHOLAB_SANITIZE)
+  target_compile_options(ortholab_tests PRIVATE -O0)
+endif()
+
+# The tests that run variants on several threads, alone, for the
+# ThreadSanitizer build (scripts/test-sanitizers); not built by default.
+add_executable(ortholab_thread_tests EXCLUDE_FROM_ALL
+  ${CMAKE_CURRENT_SOURCE_DIR}/sweep_runner_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/tune_test.cc ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
+target_link_libraries(ortholab_thread_tests PRIVATE ortholab_sweep GTest::gtest)
+target_compile_definitions(ortholab_thread_tests PRIVATE
+  ORTHOLAB_BINARY="$<TARGET_FILE:ortholab>"
+  ORTHOLAB_TEST_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+if(ORTHOLAB_SANITIZE)
+  target_compile_options(ortholab_thread_tests PRIVATE -O0)
+endif()
 # DataDir() of the test binary finds the source root through this marker.
 ortholab_write_build_tree_marker(${CMAKE_CURRENT_BINARY_DIR})
 # Test controller plugins (tests/plugins): libraries the registry tests load.
@@ -50,3 +68,6 @@ add_test(NAME install_relocated COMMAND ${CMAKE_SOURCE_DIR}/scripts/test-install
 set_tests_properties(install_relocated PROPERTIES
   TIMEOUT 900 RUN_SERIAL TRUE
   ENVIRONMENT "ORTHOLAB_BUILD_DIR=${CMAKE_BINARY_DIR}")
+
+# Fuzz targets and their regression inputs (tests/fuzz).
+add_subdirectory(fuzz)

@@ -451,5 +451,49 @@ TEST_F(CheckTest, UnreadableThresholdFilesNameTheFile) {
   }
 }
 
+// Bug 5 in a thresholds file (exit 4, nlohmann's text, no file name), and
+// the other JSON limits every reader shares.
+TEST_F(CheckTest, JsonLimitsInThresholdsNameFilePathAndLine) {
+  InputError big = Error(
+      "{\"checks\": [\n {\"experiment\": \"x\", \"metric\": \"ah\", "
+      "\"max\": 1e999}]}");
+  EXPECT_EQ(big.file(), thresholds_);
+  EXPECT_EQ(big.path(), "checks.0.max");
+  EXPECT_TRUE(Contains(big.message(), "number out of range at line 2"))
+      << big.what();
+  InputError dup = Error(
+      R"({"checks": [{"experiment": "x", "max": 1, "metric": "ah",
+                      "max": 2}]})");
+  EXPECT_EQ(dup.path(), "checks.0.max");
+  EXPECT_TRUE(Contains(dup.message(), "duplicate key at line 2")) << dup.what();
+  InputError deep = Error("{\"checks\": " + std::string(100000, '[') + "}");
+  EXPECT_TRUE(Contains(deep.message(), "nested deeper than 100 levels"));
+  // A folder as the thresholds file says so.
+  const std::string folder = (root_ / "RESULTS").string();
+  try {
+    RunChecks(folder, results_);
+    FAIL() << "read a folder";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              folder + ": is a directory, expected a file");
+  }
+}
+
+// The text entry point (fuzzing) reads like the file one.
+TEST_F(CheckTest, RunChecksOnTextNamesItsInput) {
+  const auto out = RunChecksOnText(
+      R"({"checks": [{"experiment": "unstable", "status": "diverged"}]})",
+      "inline.json", results_);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_TRUE(out[0].passed);
+  try {
+    RunChecksOnText("{\"checks\": 1e999}", "inline.json", results_);
+    FAIL() << "accepted 1e999";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "inline.json");
+    EXPECT_EQ(e.path(), "checks");
+  }
+}
+
 }  // namespace
 }  // namespace ortholab

@@ -1,5 +1,6 @@
 // The ortholab binary end to end: exit codes, files written, one-line errors.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 
 #include <cstdlib>
@@ -319,6 +320,78 @@ TEST(CliSweepTest, KillNineThenRerunCompletesTheSweepExactly) {
   EXPECT_EQ(ReadAll(dir.File("killed/summary.csv")), clean);
   EXPECT_EQ(ReadAll(dir.File("killed/summary.json")),
             ReadAll(dir.File("clean/summary.json")));
+}
+
+TEST(CliSweepTest, JobsOutOfRangeIsExitTwo) {
+  TempDir dir;
+  for (const char* jobs : {"0", "-1", "100000", "1025"}) {
+    Cli r = RunCli(dir, std::string("sweep ") + kExperiment +
+                            " --grid controller.kd=100,200 --quiet --jobs " +
+                            jobs + " --out " + dir.File("o"));
+    EXPECT_EQ(r.code, 2) << jobs << ": " << r.err;
+    EXPECT_NE(r.err.find("--jobs"), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "not one line: " << r.err;
+  }
+  EXPECT_FALSE(fs::exists(dir.File("o")));
+  EXPECT_EQ(RunCli(dir, std::string("sweep ") + kExperiment +
+                            " --grid controller.kd=100,200 --set duration=0.1"
+                            " --quiet --jobs 1024 --out " +
+                            dir.File("o"))
+                .code,
+            0);
+}
+
+TEST(CliSweepTest, AnotherSweepIntoTheSameFolderIsRefusedUnlessForced) {
+  TempDir dir;
+  const std::string base = std::string("sweep ") + kExperiment +
+                           " --set duration=0.1 --quiet --out " +
+                           dir.File("o") + " ";
+  ASSERT_EQ(RunCli(dir, base + "--grid controller.kd=100,200").code, 0);
+  const std::string summary = ReadAll(dir.File("o/summary.csv"));
+  Cli r = RunCli(dir, base + "--grid controller.kd=300,400");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_EQ(r.err, "error: " + dir.File("o") +
+                       ": --out: holds a different sweep (its sweep.json is "
+                       "another plan than this one): use another --out, or "
+                       "--force to replace that plan and its summary\n");
+  EXPECT_EQ(ReadAll(dir.File("o/summary.csv")), summary);
+  // The same sweep again resumes; --force replaces the other plan.
+  EXPECT_EQ(RunCli(dir, base + "--grid controller.kd=100,200").code, 0);
+  EXPECT_EQ(RunCli(dir, base + "--grid controller.kd=300,400 --force").code, 0);
+  EXPECT_NE(ReadAll(dir.File("o/summary.csv")).find(",300,"),
+            std::string::npos);
+}
+
+TEST(CliTest, ARerunWithoutTraceLeavesNoStaleTrace) {
+  TempDir dir;
+  const std::string run = std::string("run ") + kExperiment + " --out " +
+                          dir.File("out") + " --quiet";
+  ASSERT_EQ(RunCli(dir, run + " --trace").code, 0);
+  const std::string folder = dir.File("out/spring_1dof_impedance");
+  ASSERT_TRUE(fs::exists(folder + "/trace.csv"));
+  ASSERT_EQ(RunCli(dir, run + " --set controller.kd=900").code, 0);
+  EXPECT_FALSE(fs::exists(folder + "/trace.csv"));
+  auto result = nlohmann::json::parse(ReadAll(folder + "/result.json"));
+  auto timing = nlohmann::json::parse(ReadAll(folder + "/timing.json"));
+  EXPECT_EQ(result["spec"]["controller"]["kd"], 900.0);
+  EXPECT_EQ(timing["result_content_fnv1a64"], result["content_fnv1a64"]);
+}
+
+TEST(CliTest, OutputFilesAreMode0644UnderATightUmask) {
+  TempDir dir;
+  const mode_t old = umask(077);
+  Cli r = RunCli(dir, std::string("run ") + kExperiment + " --trace --out " +
+                          dir.File("out"));
+  umask(old);
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* f : {"result.json", "timing.json", "trace.csv"}) {
+    struct stat st;
+    ASSERT_EQ(
+        stat(dir.File(std::string("out/spring_1dof_impedance/") + f).c_str(),
+             &st),
+        0);
+    EXPECT_EQ(st.st_mode & 07777, 0644u) << f;
+  }
 }
 
 TEST(CliSweepTest, BadSweepsAreOneLineErrorsExitTwo) {

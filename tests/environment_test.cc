@@ -4,6 +4,8 @@
 #include <mujoco/mujoco.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstring>
 #include <functional>
 #include <memory>
 #include <string>
@@ -208,7 +210,8 @@ constexpr char kModel[] = R"(
   </equality>
   <actuator>
     <motor name="motor" joint="hinge" gear="1"/>
-    <position name="drive" joint="slide" kp="400"/>
+    <position name="drive" joint="slide" kp="400" forcelimited="true"
+              forcerange="-100 100"/>
   </actuator>
 </mujoco>)";
 
@@ -385,6 +388,278 @@ TEST_F(BoundSettingTest, ScalarFieldsOnAFreeJointAreRejected) {
   const int free = Id(mjOBJ_JOINT, "free");
   Apply("joint", "free", "stiffness", 9);
   EXPECT_EQ(m_->jnt_stiffness[free], 9.0);
+}
+
+// Every settable field, tested by what it does to the motion (qacc from
+// mj_forward, with the constraint solver), not by the number it stores.
+// Two carts on slides along world x, no gravity:
+//   cart (2 kg) with a welded load (0.5 kg), pushed by a force-limited motor,
+//   spanned by the tendon `spring` and lockable by the equality `lock`;
+//   puck (1.5 kg) alone on its slide, pushed by `nudge`: a "simple" body,
+//   whose mass matrix MuJoCo 2.2.2 takes from dof_M0, computed at compile;
+//   sled (1 kg) carrying a rider (3 kg) on its own slide along z, driven by
+//   an affine servo `servo`; `plain` is a motor without a force range or a
+//   bias.
+constexpr char kDynamicsModel[] = R"(
+<mujoco>
+  <option timestep="0.001" gravity="0 0 0" integrator="Euler"/>
+  <worldbody>
+    <body name="base" pos="0 0 1">
+      <geom type="sphere" size=".05" mass="1"/>
+    </body>
+    <body name="cart">
+      <joint name="x" type="slide" axis="1 0 0"/>
+      <geom type="box" size=".1 .1 .1" mass="2"/>
+      <body name="load" pos="0 0 .2">
+        <geom type="sphere" size=".05" mass="0.5"/>
+      </body>
+    </body>
+    <body name="puck" pos="0 -1 0">
+      <joint name="w" type="slide" axis="1 0 0"/>
+      <geom type="sphere" size=".05" mass="1.5"/>
+    </body>
+    <body name="sled" pos="0 1 0">
+      <joint name="y" type="slide" axis="1 0 0"/>
+      <geom type="box" size=".1 .1 .1" mass="1"/>
+      <body name="rider" pos="0 0 .2">
+        <joint name="z" type="slide" axis="0 0 1"/>
+        <geom type="sphere" size=".05" mass="3"/>
+      </body>
+    </body>
+  </worldbody>
+  <tendon>
+    <fixed name="spring"><joint joint="x" coef="1"/></fixed>
+  </tendon>
+  <equality>
+    <joint name="lock" joint1="x" active="false"/>
+  </equality>
+  <actuator>
+    <motor name="push" joint="x" forcelimited="true" forcerange="-1000 1000"/>
+    <general name="servo" joint="y" gainprm="1" biastype="affine"
+             biasprm="0 0 0"/>
+    <motor name="plain" joint="z"/>
+    <motor name="nudge" joint="w"/>
+  </actuator>
+</mujoco>)";
+
+class SettingDynamicsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    base_ = LoadModelFromString(kDynamicsModel);
+    plant_ = std::make_unique<Plant>(base_.get());
+    m_ = plant_->model();
+    d_ = plant_->data();
+    mj_resetData(m_, d_);
+  }
+  void Set(const std::string& element, const std::string& name,
+           const std::string& field, double value) {
+    ModelSetting s{element, name, field, value};
+    BoundSetting(s, m_, d_, "spec.json", "environment.initial.0").Apply();
+  }
+  void Ctrl(const char* actuator, double u) {
+    d_->ctrl[mj_name2id(m_, mjOBJ_ACTUATOR, actuator)] = u;
+  }
+  // Acceleration of a joint's dof in the current state.
+  double Accel(const char* joint) {
+    mj_forward(m_, d_);
+    return d_->qacc[m_->jnt_dofadr[mj_name2id(m_, mjOBJ_JOINT, joint)]];
+  }
+  std::string Refused(const std::string& element, const std::string& name,
+                      const std::string& field, double value) {
+    return ErrorOf([&] { Set(element, name, field, value); });
+  }
+
+  ModelPtr base_;
+  std::unique_ptr<Plant> plant_;
+  mjModel* m_ = nullptr;
+  mjData* d_ = nullptr;
+};
+
+TEST_F(SettingDynamicsTest, BodyMassChangesTheAccelerationOfASimpleBody) {
+  Ctrl("nudge", 6);
+  EXPECT_NEAR(Accel("w"), 6 / 1.5, 1e-12);
+  Set("body", "puck", "mass", 3);
+  EXPECT_NEAR(Accel("w"), 6 / 3.0, 1e-12);
+}
+
+TEST_F(SettingDynamicsTest, BodyMassOfAWeldedChildMovesWithItsParent) {
+  Ctrl("push", 10);
+  EXPECT_NEAR(Accel("x"), 10 / 2.5, 1e-12);  // cart + welded load
+  Set("body", "cart", "mass", 7.5);
+  EXPECT_NEAR(Accel("x"), 10 / 8.0, 1e-12);
+  Set("body", "load", "mass", 2.5);
+  EXPECT_NEAR(Accel("x"), 10 / 10.0, 1e-12);
+}
+
+TEST_F(SettingDynamicsTest, BodyMassKeepsConstraintsAsSoft) {
+  // MuJoCo scales a constraint's softness by the inverse weights of the
+  // compiled masses: a stale weight would let a heavier cart slip through
+  // the lock three times as fast.
+  Ctrl("push", 10);
+  Set("equality", "lock", "active", 1);
+  const double slip = Accel("x") / (10 / 2.5);
+  EXPECT_NEAR(slip, 0.1, 0.01);
+  Set("body", "cart", "mass", 9.5);  // 4 times the total mass
+  EXPECT_NEAR(Accel("x") / (10 / 10.0), slip, 1e-9);
+}
+
+TEST_F(SettingDynamicsTest, BodyMassChangesTheAccelerationOfAChain) {
+  Ctrl("servo", 8);  // gain 1: 8 N on the sled, which carries the rider
+  EXPECT_NEAR(Accel("y"), 8 / 4.0, 1e-12);
+  Set("body", "rider", "mass", 7);
+  EXPECT_NEAR(Accel("y"), 8 / 8.0, 1e-12);
+  Set("body", "sled", "mass", 2);
+  EXPECT_NEAR(Accel("y"), 8 / 9.0, 1e-12);
+  Ctrl("plain", 9);  // the rider alone along z
+  EXPECT_NEAR(Accel("z"), 9 / 7.0, 1e-12);
+}
+
+TEST_F(SettingDynamicsTest, ArmatureAddsToTheInertia) {
+  Ctrl("nudge", 6);
+  Set("joint", "w", "armature", 1.5);  // a simple body
+  EXPECT_NEAR(Accel("w"), 6 / 3.0, 1e-12);
+  Ctrl("servo", 8);
+  Set("joint", "y", "armature", 4);
+  EXPECT_NEAR(Accel("y"), 8 / 8.0, 1e-12);
+}
+
+TEST_F(SettingDynamicsTest, JointSpring) {
+  Set("joint", "x", "stiffness", 100);
+  Set("joint", "x", "qpos", 0.1);
+  EXPECT_NEAR(Accel("x"), -100 * 0.1 / 2.5, 1e-12);
+  Set("joint", "x", "spring_ref", 0.3);
+  EXPECT_NEAR(Accel("x"), -100 * (0.1 - 0.3) / 2.5, 1e-12);
+}
+
+TEST_F(SettingDynamicsTest, JointDampingAndVelocity) {
+  Set("joint", "x", "damping", 50);
+  Set("joint", "x", "qvel", 2);
+  EXPECT_NEAR(Accel("x"), -50 * 2 / 2.5, 1e-12);
+}
+
+TEST_F(SettingDynamicsTest, FrictionLossHoldsAPushBelowIt) {
+  Ctrl("push", 10);
+  Set("joint", "x", "frictionloss", 20);
+  // MuJoCo's friction is soft: a few percent of the free acceleration.
+  EXPECT_LT(std::fabs(Accel("x")), 0.1 * 10 / 2.5);
+  Set("joint", "x", "frictionloss", 0);
+  Set("tendon", "spring", "frictionloss", 20);
+  EXPECT_LT(std::fabs(Accel("x")), 0.1 * 10 / 2.5);
+  Set("tendon", "spring", "frictionloss", 0);
+  EXPECT_NEAR(Accel("x"), 10 / 2.5, 1e-12);
+}
+
+TEST_F(SettingDynamicsTest, TendonSpringAndDamping) {
+  Set("tendon", "spring", "stiffness", 100);
+  Set("joint", "x", "qpos", 0.1);
+  EXPECT_NEAR(Accel("x"), -100 * 0.1 / 2.5, 1e-12);
+  Set("tendon", "spring", "spring_length", -0.2);  // a fixed tendon may be < 0
+  EXPECT_NEAR(Accel("x"), -100 * (0.1 + 0.2) / 2.5, 1e-12);
+  Set("tendon", "spring", "stiffness", 0);
+  Set("tendon", "spring", "damping", 50);
+  Set("joint", "x", "qvel", 2);
+  EXPECT_NEAR(Accel("x"), -50 * 2 / 2.5, 1e-12);
+}
+
+TEST_F(SettingDynamicsTest, ActuatorGainAndBias) {
+  Ctrl("servo", 8);
+  Set("actuator", "servo", "gain", 3);
+  EXPECT_NEAR(Accel("y"), 24 / 4.0, 1e-12);
+  Set("actuator", "servo", "bias0", 4);
+  EXPECT_NEAR(Accel("y"), 28 / 4.0, 1e-12);
+  Set("joint", "y", "qpos", 0.5);
+  Set("actuator", "servo", "bias1", -10);
+  EXPECT_NEAR(Accel("y"), (28 - 5) / 4.0, 1e-12);
+  Set("joint", "y", "qvel", 1);
+  Set("actuator", "servo", "bias2", -2);
+  EXPECT_NEAR(Accel("y"), (28 - 5 - 2) / 4.0, 1e-12);
+}
+
+TEST_F(SettingDynamicsTest, ActuatorForceRange) {
+  Ctrl("push", 10);
+  Set("actuator", "push", "force_max", 5);
+  EXPECT_NEAR(Accel("x"), 5 / 2.5, 1e-12);
+  Ctrl("push", -10);
+  Set("actuator", "push", "force_min", -2.5);
+  EXPECT_NEAR(Accel("x"), -2.5 / 2.5, 1e-12);
+}
+
+TEST_F(SettingDynamicsTest, EqualityActiveLocksAndFrees) {
+  Ctrl("push", 10);
+  EXPECT_NEAR(Accel("x"), 4.0, 1e-12);
+  Set("equality", "lock", "active", 1);
+  // Soft, like friction: at rest solimp's default 0.9 leaves 10 % of the
+  // free acceleration.
+  EXPECT_LT(std::fabs(Accel("x")), 0.15 * 4.0);
+  Set("equality", "lock", "active", 0);
+  EXPECT_NEAR(Accel("x"), 4.0, 1e-12);
+}
+
+TEST_F(SettingDynamicsTest, MidRunMassChangeKeepsTheState) {
+  Ctrl("nudge", 6);
+  Set("tendon", "spring", "spring_length", -0.2);
+  for (int k = 0; k < 100; ++k) mj_step(m_, d_);
+  const int w = m_->jnt_qposadr[mj_name2id(m_, mjOBJ_JOINT, "w")];
+  const double t = d_->time, q = d_->qpos[w], v = d_->qvel[w];
+  ASSERT_GT(v, 0);
+  Set("body", "puck", "mass", 3);
+  // Not reset to qpos0: no byte of the state moved.
+  EXPECT_EQ(d_->time, t);
+  EXPECT_EQ(d_->qpos[w], q);
+  EXPECT_EQ(d_->qvel[w], v);
+  EXPECT_EQ(m_->tendon_lengthspring[0], -0.2);  // not recomputed
+  mj_step(m_, d_);
+  // Euler: the velocity grows by dt F / m with the new mass.
+  EXPECT_NEAR(d_->qvel[w] - v, 0.001 * 6 / 3.0, 1e-12);
+}
+
+TEST_F(SettingDynamicsTest, RefusesSettingsThatWouldChangeNothing) {
+  EXPECT_EQ(Refused("body", "base", "mass", 2),
+            "spec.json: environment.initial.0.name: body 'base' is fixed to "
+            "the world (no joint between them), so its mass has no effect on "
+            "the motion");
+  EXPECT_EQ(Refused("body", "world", "mass", 2),
+            "spec.json: environment.initial.0.name: body 'world' is fixed to "
+            "the world (no joint between them), so its mass has no effect on "
+            "the motion");
+  EXPECT_EQ(Refused("actuator", "plain", "bias0", 1),
+            "spec.json: environment.initial.0.field: actuator 'plain' has no "
+            "bias (biastype none), so 'bias0' would change nothing; give it "
+            "biastype=\"affine\" in the model");
+  EXPECT_EQ(Refused("actuator", "plain", "force_max", 1),
+            "spec.json: environment.initial.0.field: actuator 'plain' is not "
+            "force-limited, so MuJoCo ignores its force range: give it "
+            "forcelimited=\"true\" and a forcerange in the model");
+  EXPECT_EQ(Refused("joint", "x", "armature", -1),
+            "spec.json: environment.initial.0.value: expected a armature >= "
+            "0, got -1.000000");
+  EXPECT_EQ(Refused("tendon", "spring", "frictionloss", -1),
+            "spec.json: environment.initial.0.value: expected a frictionloss "
+            ">= 0, got -1.000000");
+  EXPECT_EQ(Refused("body", "cart", "mass", -1),
+            "spec.json: environment.initial.0.value: expected a mass > 0, got "
+            "-1.000000");
+}
+
+TEST(RefreshDerivedConstantsTest, ChangesNoByteOfAnUnchangedModel) {
+  std::vector<ModelPtr> models;
+  models.push_back(LoadModelFromString(kDynamicsModel));
+  models.push_back(LoadModelFromString(kModel));
+  for (const char* f :
+       {"spring_1dof.xml", "fixator_rcm.xml", "xmate_er3pro.xml"}) {
+    models.push_back(
+        LoadModel(std::string(ORTHOLAB_TEST_SOURCE_DIR) + "/mjcf/" + f));
+  }
+  for (const ModelPtr& base : models) {
+    Plant plant(base.get());
+    mjModel* m = plant.model();
+    RefreshDerivedConstants(m);
+    ASSERT_EQ(m->nbuffer, base->nbuffer);
+    EXPECT_EQ(std::memcmp(m->buffer, base->buffer, m->nbuffer), 0)
+        << "nbody " << m->nbody;
+    EXPECT_EQ(std::memcmp(&m->stat, &base->stat, sizeof(mjStatistic)), 0);
+    EXPECT_EQ(std::memcmp(&m->opt, &base->opt, sizeof(mjOption)), 0);
+  }
 }
 
 }  // namespace

@@ -1,11 +1,15 @@
 #include "core/files.h"
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <stdlib.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -192,6 +196,202 @@ TEST_F(FilesTest, WriteFileAtomicIntoReadOnlyFolderThrows) {
                std::runtime_error);
   fs::permissions(PathOf("ro"), fs::perms::owner_all);
   EXPECT_TRUE(fs::is_empty(PathOf("ro")));
+}
+
+// The names temporaries had before they were random: PATH.tmp.<pid>.<n>
+// (WriteFileAtomic) and PATH.tmp.<pid>.s<n> (AtomicFileWriter).
+std::vector<std::string> PredictableNames(const std::string& path) {
+  std::vector<std::string> names;
+  const std::string prefix = path + ".tmp." + std::to_string(getpid()) + ".";
+  for (int n = 0; n < 2048; ++n) {
+    names.push_back(prefix + std::to_string(n));
+    names.push_back(prefix + "s" + std::to_string(n));
+  }
+  return names;
+}
+
+// The one temporary in `dir` (an AtomicFileWriter's, while it is open).
+std::string OnlyTemporary(const fs::path& dir) {
+  std::string found;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (name.find(".tmp.") != std::string::npos) {
+      EXPECT_TRUE(found.empty()) << found << " and " << name;
+      found = name;
+    }
+  }
+  return found;
+}
+
+TEST_F(FilesTest, TemporariesNeverFollowAPlantedSymlink) {
+  // Another user plants symlinks to a file they cannot write at every name
+  // they can predict, and at many names of the current form (this machine's
+  // token and our pid, random suffixes); the target must stay untouched.
+  Write("victim", "precious");
+  const std::string out = PathOf("result.json");
+  std::string prefix;
+  {
+    AtomicFileWriter probe(out);
+    const std::string name = OnlyTemporary(dir_);
+    prefix = PathOf(name.substr(0, name.size() - 6));
+  }
+  std::vector<std::string> planted = PredictableNames(out);
+  for (int i = 0; i < 4000; ++i) {
+    char suffix[8];
+    std::snprintf(suffix, sizeof suffix, "%06d", i);
+    planted.push_back(prefix + suffix);
+  }
+  for (const auto& p : planted) fs::create_symlink(PathOf("victim"), p);
+  for (int i = 0; i < 50; ++i) {
+    WriteFileAtomic(out, "result " + std::to_string(i));
+    AtomicFileWriter w(PathOf("summary.csv"));
+    w.stream() << "summary " << i;
+    w.Commit();
+  }
+  EXPECT_EQ(Read("victim"), "precious");
+  EXPECT_EQ(Read("result.json"), "result 49");
+  EXPECT_EQ(Read("summary.csv"), "summary 49");
+  for (const auto& p : planted) {
+    ASSERT_TRUE(fs::is_symlink(p)) << p;
+  }
+}
+
+TEST_F(FilesTest, RenameReplacesASymlinkAtTheTargetNotItsTarget) {
+  Write("victim", "precious");
+  fs::create_symlink(PathOf("victim"), PathOf("out.json"));
+  WriteFileAtomic(PathOf("out.json"), "new");
+  EXPECT_FALSE(fs::is_symlink(PathOf("out.json")));
+  EXPECT_EQ(Read("out.json"), "new");
+  EXPECT_EQ(Read("victim"), "precious");
+}
+
+TEST_F(FilesTest, FilesGetMode0644WhateverTheUmask) {
+  for (mode_t mask : {mode_t{077}, mode_t{0}, mode_t{022}}) {
+    const mode_t old = umask(mask);
+    WriteFileAtomic(PathOf("a.json"), "a");
+    {
+      AtomicFileWriter w(PathOf("b.csv"));
+      // The temporary has its final mode before anything is written to it.
+      struct stat st;
+      ASSERT_EQ(stat(PathOf(OnlyTemporary(dir_)).c_str(), &st), 0);
+      EXPECT_EQ(st.st_mode & 07777, 0644u) << "umask " << mask;
+      w.stream() << "b";
+      w.Commit();
+    }
+    umask(old);
+    for (const char* name : {"a.json", "b.csv"}) {
+      struct stat st;
+      ASSERT_EQ(stat(PathOf(name).c_str(), &st), 0);
+      EXPECT_EQ(st.st_mode & 07777, 0644u) << name << " umask " << mask;
+    }
+  }
+}
+
+TEST_F(FilesTest, TemporaryNamesAreRandomAndRecognisable) {
+  const std::regex form("out\\.csv\\.tmp\\.[0-9a-f]{8}\\." +
+                        std::to_string(getpid()) + "\\.[A-Za-z0-9]{6}");
+  std::set<std::string> names;
+  for (int i = 0; i < 20; ++i) {
+    AtomicFileWriter w(PathOf("out.csv"));
+    const std::string name = OnlyTemporary(dir_);
+    EXPECT_TRUE(std::regex_match(name, form)) << name;
+    EXPECT_TRUE(IsTemporaryName(name)) << name;
+    names.insert(name);
+  }
+  EXPECT_EQ(names.size(), 20u);  // a fresh name every time
+  // Two writers of one file at once get their own temporaries.
+  AtomicFileWriter a(PathOf("x")), b(PathOf("x"));
+  a.stream() << "a";
+  b.stream() << "b";
+  a.Commit();
+  EXPECT_EQ(Read("x"), "a");
+  b.Commit();
+  EXPECT_EQ(Read("x"), "b");
+  EXPECT_FALSE(IsTemporaryName("result.json"));
+  EXPECT_FALSE(IsTemporaryName("notes.tmp.txt"));
+  EXPECT_TRUE(IsTemporaryName("result.json.tmp.123.0"));  // older form
+  EXPECT_TRUE(IsTemporaryName("sweep.json.tmp.123.s4"));
+}
+
+TEST_F(FilesTest, AtomicFileWriterLeavesNoTemporaryOnFailure) {
+  {
+    AtomicFileWriter w(PathOf("abandoned.csv"));
+    w.stream() << "partial";
+  }  // destroyed without Commit
+  EXPECT_TRUE(Entries().empty());
+  fs::create_directory(PathOf("target"));
+  AtomicFileWriter w(PathOf("target"));
+  w.stream() << std::string(200000, 'x');
+  EXPECT_THROW(w.Commit(), std::runtime_error);
+  EXPECT_EQ(Entries(), std::set<std::string>{"target"});
+  EXPECT_THROW(AtomicFileWriter{PathOf("missing/x")}, std::runtime_error);
+  EXPECT_EQ(Entries(), std::set<std::string>{"target"});
+}
+
+TEST_F(FilesTest, AtomicFileWriterCountsAndHashesWhatItWrites) {
+  AtomicFileWriter w(PathOf("t.csv"));
+  const std::string big(300000, 'q');  // past the buffer: written through
+  w.stream() << "foo"
+             << "bar" << big;
+  w.Flush();
+  EXPECT_EQ(w.bytes(), 6 + big.size());
+  EXPECT_EQ(w.Fnv1a64Hex(), Fnv1a64Hex("foobar" + big));
+  w.Commit();
+  EXPECT_EQ(Read("t.csv"), "foobar" + big);
+}
+
+TEST(Fnv1a64Test, KnownVectors) {
+  EXPECT_EQ(Fnv1a64Hex(""), "cbf29ce484222325");
+  EXPECT_EQ(Fnv1a64Hex("a"), "af63dc4c8601ec8c");
+  EXPECT_EQ(Fnv1a64Hex("foobar"), "85944171f73967e8");
+}
+
+// Sets the modification time of `path` to `age_s` seconds ago.
+void Age(const std::string& path, long age_s) {
+  struct timespec times[2];
+  times[0].tv_sec = times[1].tv_sec = time(nullptr) - age_s;
+  times[0].tv_nsec = times[1].tv_nsec = 0;
+  ASSERT_EQ(utimensat(AT_FDCWD, path.c_str(), times, AT_SYMLINK_NOFOLLOW), 0);
+}
+
+TEST_F(FilesTest, RemovesOrphanedTemporariesButNoLiveOne) {
+  // A live writer of ours: its name gives this machine's token.
+  AtomicFileWriter live(PathOf("live.csv"));
+  const std::string live_name = OnlyTemporary(dir_);
+  const std::string token =
+      live_name.substr(std::string("live.csv.tmp.").size(), 8);
+  // A pid that has just died: a child that exited and was reaped.
+  pid_t child = fork();
+  if (child == 0) _exit(0);
+  ASSERT_GT(child, 0);
+  waitpid(child, nullptr, 0);
+  const std::string dead = std::to_string(child);
+  Write("result.json.tmp." + token + "." + dead + ".AbC123", "{");  // orphan
+  Write("trace.csv.tmp." + token + ".1.AbC123", "x");          // pid 1 lives
+  Write("timing.json.tmp.0badf00d." + dead + ".AbC123", "x");  // elsewhere
+  Write("old.json.tmp.0badf00d." + dead + ".XyZ789", "x");
+  Age(PathOf("old.json.tmp.0badf00d." + dead + ".XyZ789"),
+      kOrphanTempAgeS + 60);
+  Write("result.json.tmp.123.0", "x");   // older form, fresh: kept
+  Write("summary.csv.tmp.123.s1", "x");  // older form, a day old: removed
+  Age(PathOf("summary.csv.tmp.123.s1"), kOrphanTempAgeS + 60);
+  Write("notes.tmp.txt", "x");  // not a temporary's name: kept however old
+  Age(PathOf("notes.tmp.txt"), kOrphanTempAgeS + 60);
+  Write("result.json", "{}");
+  Age(PathOf("result.json"), kOrphanTempAgeS + 60);
+  fs::create_symlink("/nonexistent",
+                     PathOf("x.json.tmp." + token + "." + dead + ".Sym000"));
+
+  EXPECT_EQ(RemoveOrphanTemporaries(dir_.string()), 4);
+  EXPECT_EQ(Entries(),
+            (std::set<std::string>{
+                live_name, "trace.csv.tmp." + token + ".1.AbC123",
+                "timing.json.tmp.0badf00d." + dead + ".AbC123",
+                "result.json.tmp.123.0", "notes.tmp.txt", "result.json"}));
+  live.stream() << "still mine";
+  live.Commit();
+  EXPECT_EQ(Read("live.csv"), "still mine");
+  EXPECT_EQ(RemoveOrphanTemporaries(PathOf("missing")), 0);
 }
 
 TEST(DumpJsonTest, SortedTwoSpaceIndentAndFinalNewline) {

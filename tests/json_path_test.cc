@@ -203,5 +203,58 @@ TEST(ParseAssignmentTest, MissingEqualsOrPath) {
             "--set: expected PATH=VALUE, got '=5'");
 }
 
+// Bug 3 through --set: 65536 levels of nesting is an error naming the
+// option and the path, not a crash when the value is later described.
+TEST(ParseAssignmentTest, DeepValueIsAnInputErrorNamingTheOption) {
+  const std::string text = "duration=" + std::string(65536, '[');
+  try {
+    ParseAssignment(text, "--set");
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(),
+              "--set duration=" + std::string(71, '[') + "... (65545 bytes)");
+    EXPECT_EQ(e.path().rfind("duration.0.0.", 0), 0u) << e.path();
+    EXPECT_EQ(e.message(),
+              "nested deeper than 100 levels of arrays and objects at line "
+              "1, column 101");
+  }
+}
+
+// Bug 5 through --set: 1e999 is valid JSON syntax beyond a double, so it is
+// an error, not the string "1e999".
+TEST(ParseAssignmentTest, NumberOutOfRangeIsAnInputError) {
+  EXPECT_EQ(ErrorOf([] { ParseAssignment("duration=1e999", "--set"); }),
+            "--set duration=1e999: duration: number out of range at line 1, "
+            "column 1: '1e999' is beyond the largest double (about 1.8e308)");
+  EXPECT_EQ(
+      ErrorOf([] { ParseAssignment(R"(c={"a":1,"a":2})", "--set"); }),
+      "--set c={\"a\":1,\"a\":2}: c.a: duplicate key at line 1, column 8 (a "
+      "key may appear once in an object)");
+}
+
+// A bare string becomes a JSON string, so it must be UTF-8: otherwise the
+// resolved spec could not be written (exit 4).
+TEST(ParseAssignmentTest, StringThatIsNotUtf8IsAnInputError) {
+  EXPECT_EQ(ErrorOf([] { ParseAssignment("name=\xff\xfe", "--set"); }),
+            "--set name=\\xff\\xfe: name: the value is not valid UTF-8 text");
+  EXPECT_EQ(ParseAssignment("name=caf\xC3\xA9", "--set").second,
+            Json("caf\xC3\xA9"));
+  // null is JSON: the spec decides whether the field takes it.
+  EXPECT_TRUE(ParseAssignment("timestep=null", "--set").second.is_null());
+}
+
+// A long value or path is cut in the message.
+TEST(ParseAssignmentTest, LongTextIsCutInMessages) {
+  const std::string e =
+      ErrorOf([] { ParseAssignment(std::string(100000, 'p'), "--set"); });
+  EXPECT_EQ(e, "--set: expected PATH=VALUE, got '" + std::string(80, 'p') +
+                   "'... (100000 bytes)");
+  Json doc = Spec();
+  const std::string missing = ErrorOf([&] {
+    SetAtPath(doc, "controller." + std::string(100000, 'k'), 1, "--set");
+  });
+  EXPECT_LT(missing.size(), 1000u) << missing;
+}
+
 }  // namespace
 }  // namespace ortholab

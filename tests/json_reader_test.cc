@@ -30,12 +30,39 @@ TEST(DescribeJsonTest, NamesTypeAndValue) {
   EXPECT_EQ(DescribeJson(Json("abc")), "string \"abc\"");
   EXPECT_EQ(DescribeJson(Json(3)), "number 3");
   EXPECT_EQ(DescribeJson(Json::array({1, 2})), "array [1,2]");
-  EXPECT_EQ(DescribeJson(Json(nullptr)), "null null");
+  EXPECT_EQ(DescribeJson(Json(nullptr)), "null");
 }
 
 TEST(DescribeJsonTest, TruncatesLongValues) {
-  const std::string d = DescribeJson(Json(std::string(100, 'x')));
-  EXPECT_EQ(d, "string \"" + std::string(36, 'x') + "...");
+  // A string: its first 80 bytes, quoted, then its size.
+  EXPECT_EQ(DescribeJson(Json(std::string(100, 'x'))),
+            "string \"" + std::string(80, 'x') + "\"... (100 bytes)");
+  EXPECT_EQ(DescribeJson(Json(std::string(80, 'x'))),
+            "string \"" + std::string(80, 'x') + "\"");
+  // A 10 MB string costs a short message.
+  EXPECT_LT(DescribeJson(Json(std::string(10'000'000, 'x'))).size(), 120u);
+  // A long array: its start, then its size.
+  Json many = Json::array();
+  for (int i = 0; i < 1000; ++i) many.push_back(i);
+  const std::string d = DescribeJson(many);
+  EXPECT_EQ(d.rfind("array [0,1,2,", 0), 0u) << d;
+  EXPECT_NE(d.find("... (1000 entries)"), std::string::npos) << d;
+  EXPECT_LT(d.size(), 120u) << d;
+  // Control characters stay escaped, so a message stays one line.
+  EXPECT_EQ(DescribeJson(Json("a\nb")), "string \"a\\nb\"");
+}
+
+// Describing a value 100000 levels deep (built in code, past any parser
+// limit) neither recurses without bound nor builds a long string.
+TEST(DescribeJsonTest, DeepValueIsBoundedAndDoesNotRecurse) {
+  Json deep = 1;
+  for (int i = 0; i < 100000; ++i) {
+    Json outer = Json::array();
+    outer.push_back(std::move(deep));
+    deep = std::move(outer);
+  }
+  EXPECT_EQ(DescribeJson(deep), "array [[[[[...]]]]]");
+  EXPECT_EQ(JsonForMessage(deep), "[[[[[...]]]]]");
 }
 
 TEST(JoinPathTest, JoinsWithDotAndSkipsEmptyParent) {
@@ -79,14 +106,6 @@ TEST(JsonReaderTest, ReadsPresentValues) {
   EXPECT_EQ(r.Required("raw"), Json({{"x", 1}}));
   EXPECT_EQ(r.OptionalNumber("opt"), std::optional<double>(2.0));
   EXPECT_TRUE(r.Has("kd"));
-  r.Finish();
-}
-
-TEST(JsonReaderTest, NullNumberMeansDefault) {
-  const Json doc = Json::parse(R"({"end_s": null, "kd": null})");
-  JsonReader r(doc, "spec.json", "");
-  EXPECT_EQ(r.OptionalNumber("end_s"), std::nullopt);
-  EXPECT_EQ(r.Number("kd", 12.0), 12.0);
   r.Finish();
 }
 
@@ -317,7 +336,27 @@ TEST(JsonReaderTest, NonObjectInput) {
             "spec.json: controller: expected an object, got number 5");
   const Json null_value;
   EXPECT_EQ(ErrorOf([&] { JsonReader r(null_value, "", ""); }),
-            "(top level): expected an object, got null null");
+            "(top level): expected an object, got null");
+}
+
+// An explicit null is "unset" only for a nullable field (OptionalNumber);
+// for a field with a default it would silently mean the default.
+TEST(JsonReaderTest, NullIsRefusedWhereAFieldIsNotNullable) {
+  const Json doc = Json::parse(R"({"kd": null, "t1_s": null})");
+  JsonReader r(doc, "spec.json", "controller");
+  EXPECT_EQ(ErrorOf([&] { r.Number("kd", 800.0); }),
+            "spec.json: controller.kd: expected a number, got null (not a "
+            "nullable field: leave it out for the default)");
+  EXPECT_EQ(r.OptionalNumber("t1_s"), std::nullopt);
+}
+
+// A quoted string value is cut in the message, whatever its size.
+TEST(JsonReaderTest, ChoiceQuotesALongValueShort) {
+  const Json doc = {{"mode", std::string(1'000'000, 'q')}};
+  JsonReader r(doc, "spec.json", "");
+  const std::string e = ErrorOf([&] { r.Choice("mode", "a", {"a", "b"}); });
+  EXPECT_EQ(e, "spec.json: mode: expected one of a, b, got \"" +
+                   std::string(80, 'q') + "\"... (1000000 bytes)");
 }
 
 }  // namespace

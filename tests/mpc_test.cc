@@ -318,6 +318,41 @@ TEST(MpcConfigTest, BadConfigsNameTheField) {
             std::string::npos);
   EXPECT_NE(error({{"horizon", 0}}).find("controller.horizon"),
             std::string::npos);
+  // Weights past what the QP can solve in double precision are refused
+  // (1e300 used to end ok with the arm adrift), each naming its path.
+  EXPECT_EQ(error({{"w_q", {1e300, 1e8}}}),
+            "spec.json: controller.w_q.0: expected a number in [0, 1e+12], "
+            "got 1e+300");
+  for (const char* key : {"w_qd", "w_vq", "w_vqd"}) {
+    EXPECT_NE(error({{key, {1.0, 1e13}}})
+                  .find(std::string("controller.") + key +
+                        ".1: expected a number "
+                        "in [0, 1e+12]"),
+              std::string::npos)
+        << key;
+  }
+  EXPECT_NE(error({{"w_tau", {0.0, 1.0}}}).find("controller.w_tau.0"),
+            std::string::npos);
+  EXPECT_NE(error({{"w_tau", {1.0, 1e13}}}).find("controller.w_tau.1"),
+            std::string::npos);
+  EXPECT_NE(
+      error({{"terminal_factor", 1e5}}).find("controller.terminal_factor"),
+      std::string::npos);
+  EXPECT_NE(
+      error({{"output_penalty_l1", 1e13}}).find("controller.output_penalty_l1"),
+      std::string::npos);
+  EXPECT_NE(
+      error({{"output_penalty_l2", 1e16}}).find("controller.output_penalty_l2"),
+      std::string::npos);
+  EXPECT_EQ(error({{"qp_tolerance", 1.0}}),
+            "spec.json: controller.qp_tolerance: expected a number in (0, "
+            "0.0001], got 1");
+  // The ends of the ranges are accepted.
+  EXPECT_EQ(error({{"w_q", {1e12, 0.0}},
+                   {"w_tau", {1e-12, 1e12}},
+                   {"terminal_factor", 1e4},
+                   {"qp_tolerance", 1e-4}}),
+            "");
   // Three joints need their own weights (the defaults are paper B's two).
   Json three = {{"joints", {"a", "b", "c"}},
                 {"actuators", {"a", "b", "c"}},

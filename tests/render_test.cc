@@ -1,6 +1,7 @@
 #include "render/render.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <zlib.h>
 
@@ -331,6 +332,38 @@ TEST(RenderTest, PngSinkRoundTripsAndFfmpegReadsIt) {
   const std::vector<unsigned char> decoded((std::istreambuf_iterator<char>(f)),
                                            std::istreambuf_iterator<char>());
   EXPECT_EQ(decoded, image);
+}
+
+// Frames go through exclusive temporaries: symlinks planted at the names
+// frames' temporaries used to have (.frame_NNNNN.png.tmp<pid>) and at the
+// frames themselves never lead a write elsewhere; frames are mode 0644.
+TEST(RenderTest, PngSinkNeverFollowsAPlantedSymlink) {
+  testing::TempDir tmp;
+  const std::string victim = tmp.Write("victim", "precious");
+  std::filesystem::create_directories(tmp.File("frames"));
+  for (int i = 0; i < 4; ++i) {
+    char name[64];
+    std::snprintf(name, sizeof name, "frames/.frame_%05d.png.tmp%d", i,
+                  static_cast<int>(getpid()));
+    std::filesystem::create_symlink(victim, tmp.File(name));
+  }
+  std::filesystem::create_symlink(victim, tmp.File("frames/frame_00001.png"));
+  const mode_t old = umask(077);
+  std::unique_ptr<FrameSink> sink = MakePngSink(tmp.File("frames"), 1, 1);
+  for (int i = 0; i < 4; ++i) sink->Write({1, 2, 3});
+  sink->Close();
+  umask(old);
+  EXPECT_EQ(testing::ReadAll(victim), "precious");
+  for (int i = 0; i < 4; ++i) {
+    char name[64];
+    std::snprintf(name, sizeof name, "frames/frame_%05d.png", i);
+    EXPECT_FALSE(std::filesystem::is_symlink(tmp.File(name))) << name;
+    struct stat st;
+    ASSERT_EQ(stat(tmp.File(name).c_str(), &st), 0);
+    EXPECT_EQ(st.st_mode & 07777, 0644u) << name;
+    Png png;
+    EXPECT_EQ(DecodePng(tmp.File(name), &png), "") << name;
+  }
 }
 
 // ------------------------------------------------- GL backend selection

@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <functional>
+#include <optional>
 
 #include "controllers/impedance.h"
 #include "core/error.h"
@@ -286,6 +289,223 @@ TEST_F(RunnerTest, ResultJsonIsByteIdenticalBetweenRuns) {
   EXPECT_EQ(a, b);
   EXPECT_EQ(a.find("wall"), std::string::npos)
       << "timing leaked into result.json";
+}
+
+std::string InputErrorPath(const std::function<void()>& f, std::string* what) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    if (what) *what = e.message();
+    return e.path();
+  }
+  ADD_FAILURE() << "expected an InputError";
+  return "";
+}
+
+TEST_F(RunnerTest, StepCountBeyondTheLimitIsAnInputError) {
+  // 1e20 s used to wrap to one step and end "error"; near 1e18 steps the
+  // trace's reserve threw.
+  for (double duration : {1e20, 1e15, 1e7 + 1}) {
+    Json doc = BaseSpec();
+    doc["duration"] = duration;
+    std::string what;
+    EXPECT_EQ(InputErrorPath([&] { Run(doc); }, &what), "duration");
+    EXPECT_NE(what.find("at most 1e+10 steps are allowed"), std::string::npos)
+        << what;
+    EXPECT_NE(what.find("timestep 0.001 s"), std::string::npos) << what;
+  }
+  ExperimentSpec spec = Spec(BaseSpec());
+  ModelPtr model = LoadExperimentModel(spec);
+  std::string what;
+  for (double bad : {std::nan(""), HUGE_VAL, -1.0, 0.0}) {
+    ExperimentSpec s = spec;
+    s.duration_s = bad;
+    EXPECT_EQ(InputErrorPath([&] { RunExperiment(s, model.get()); }, &what),
+              "duration")
+        << bad;
+    s = spec;
+    s.timestep_s = bad;
+    EXPECT_EQ(InputErrorPath([&] { RunExperiment(s, model.get()); }, &what),
+              "timestep")
+        << bad;
+  }
+  // The model's own timestep is checked as well.
+  model->opt.timestep = 0;
+  EXPECT_EQ(InputErrorPath([&] { RunExperiment(spec, model.get()); }, &what),
+            "timestep");
+  EXPECT_EQ(what, "expected a timestep > 0 s, got 0 (the model's)");
+}
+
+TEST_F(RunnerTest, FarTimesInEventsAndPeriodsAreHandled) {
+  Json doc = BaseSpec();
+  doc["duration"] = 0.01;
+  doc["environment"] = {{"events",
+                         {{{"time_s", 1e300},
+                           {"element", "joint"},
+                           {"name", "x"},
+                           {"field", "qpos"},
+                           {"value", 0.05}}}}};
+  RunOutput out = Run(doc);
+  ASSERT_EQ(out.status, RunStatus::kOk) << out.message;
+  EXPECT_EQ(out.steps, 10);
+  EXPECT_EQ(out.trace.values[0].size(), 10u);
+  for (double x : out.trace.values[out.trace.Column("position")])
+    EXPECT_LT(std::fabs(x), 0.01);  // never applied
+  doc = BaseSpec();
+  doc["controller"]["period_s"] = 1e300;
+  std::string what;
+  EXPECT_EQ(InputErrorPath([&] { Run(doc); }, &what), "controller.period_s");
+  EXPECT_NE(what.find("expected at most 1e+10 timesteps"), std::string::npos)
+      << what;
+}
+
+Json MassSetting(double value, std::optional<double> time_s = std::nullopt) {
+  Json j = {{"element", "body"},
+            {"name", "carriage"},
+            {"field", "mass"},
+            {"value", value}};
+  if (time_s) j["time_s"] = *time_s;
+  return j;
+}
+
+TEST_F(RunnerTest, BodyMassChangesTheRun) {
+  // The carriage is a "simple" body: MuJoCo takes its mass matrix from
+  // dof_M0, which only mj_setConst recomputes.
+  dir_.Write("spring.xml", kSpringXml);
+  Json doc = BaseSpec();
+  doc["duration"] = 0.2;
+  RunOutput plain = Run(doc);
+  ASSERT_EQ(plain.status, RunStatus::kOk);
+  const int pos = plain.trace.Column("position");
+  doc["environment"] = {{"initial", {MassSetting(1.0)}}};  // as compiled
+  RunOutput same = Run(doc);
+  EXPECT_EQ(same.trace.values, plain.trace.values);
+  doc["environment"] = {{"initial", {MassSetting(50.0)}}};
+  RunOutput heavy = Run(doc);
+  ASSERT_EQ(heavy.status, RunStatus::kOk) << heavy.message;
+  // Under the same servo a heavier carriage moves off more slowly.
+  EXPECT_LT(std::fabs(heavy.trace.values[pos][20]),
+            0.5 * std::fabs(plain.trace.values[pos][20]));
+
+  // Mid-run: the rows up to the event are the plain run's, the state is not
+  // reset at it, and after it the motion differs.
+  doc["environment"] = {{"events", {MassSetting(50.0, 0.1)}}};
+  RunOutput late = Run(doc);
+  ASSERT_EQ(late.status, RunStatus::kOk) << late.message;
+  for (size_t c = 0; c < late.trace.columns.size(); ++c) {
+    for (size_t k = 0; k <= 100; ++k) {
+      ASSERT_EQ(late.trace.values[c][k], plain.trace.values[c][k])
+          << late.trace.columns[c] << " row " << k;
+    }
+  }
+  EXPECT_NE(late.trace.values[pos][105], plain.trace.values[pos][105]);
+}
+
+// Collects what a TraceSink receives.
+class CollectingSink : public TraceSink {
+ public:
+  void Begin(const std::vector<std::string>& columns) override {
+    columns_ = columns;
+  }
+  void Row(const double* row) override {
+    rows_.emplace_back(row, row + columns_.size());
+  }
+  std::vector<std::string> columns_;
+  std::vector<std::vector<double>> rows_;
+};
+
+TEST_F(RunnerTest, WithoutKeepTraceTheSinkGetsTheRowsAndMetricsAreTheSame) {
+  Json doc = BaseSpec();
+  doc["metrics"]["windows"] = {{{"name", "late"}, {"t0_s", 0.5}},
+                               {{"name", "never"}, {"t0_s", 0.9995}}};
+  doc["metrics"]["stats"] = {
+      {{"name", "mean_f"}, {"stat", "mean"}, {"signal", "force"}},
+      {{"name", "lag"},
+       {"stat", "reversal_lag"},
+       {"signal", "force"},
+       {"reference", "ref"}}};
+  ExperimentSpec spec = Spec(doc);
+  ModelPtr model = LoadExperimentModel(spec);
+  RunOutput kept = RunExperiment(spec, model.get());
+  ASSERT_EQ(kept.status, RunStatus::kOk) << kept.message;
+  // The metrics scored as the run goes are those of the whole trace.
+  EXPECT_EQ(kept.metrics.dump(), ScoreTrace(spec, kept.trace).dump());
+  EXPECT_TRUE(kept.metrics["windows"]["never"].contains("error"));
+  EXPECT_TRUE(kept.metrics["lag"].is_null());
+
+  CollectingSink sink;
+  RunLoopOptions options;
+  options.keep_trace = false;
+  options.trace_sink = &sink;
+  options.metrics_memory_bytes = 256;  // through the spill file
+  RunOutput lean = RunExperiment(spec, model.get(), options);
+  EXPECT_EQ(lean.status, RunStatus::kOk);
+  EXPECT_EQ(lean.metrics.dump(), kept.metrics.dump());
+  EXPECT_EQ(lean.trace.columns, kept.trace.columns);
+  EXPECT_TRUE(lean.trace.values.empty());
+  EXPECT_EQ(lean.trace.rows(), 0u);
+  EXPECT_EQ(sink.columns_, kept.trace.columns);
+  ASSERT_EQ(sink.rows_.size(), kept.trace.rows());
+  for (size_t r = 0; r < sink.rows_.size(); ++r) {
+    for (size_t c = 0; c < sink.columns_.size(); ++c) {
+      ASSERT_EQ(sink.rows_[r][c], kept.trace.values[c][r]);
+    }
+  }
+}
+
+TEST_F(RunnerTest, AFailedRunIsScoredTheSameWithoutTheTrace) {
+  Json doc = BaseSpec();
+  doc["safety"] = {{"limits", {{{"signal", "force"}, {"max_abs", 15.0}}}}};
+  doc["metrics"]["windows"] = {{{"name", "late"}, {"t0_s", 0.5}}};
+  ExperimentSpec spec = Spec(doc);
+  ModelPtr model = LoadExperimentModel(spec);
+  RunOutput kept = RunExperiment(spec, model.get());
+  ASSERT_EQ(kept.status, RunStatus::kSafetyLimit);
+  ASSERT_GT(kept.trace.rows(), 10u);
+  EXPECT_TRUE(kept.metrics["windows"]["late"].contains("error"));
+  RunLoopOptions options;
+  options.keep_trace = false;
+  options.metrics_memory_bytes = 64;
+  RunOutput lean = RunExperiment(spec, model.get(), options);
+  EXPECT_EQ(lean.status, kept.status);
+  EXPECT_EQ(lean.message, kept.message);
+  EXPECT_EQ(lean.metrics.dump(), kept.metrics.dump());
+  EXPECT_EQ(kept.metrics.dump(), ScoreTrace(spec, kept.trace).dump());
+}
+
+// Resident memory of this process now, from /proc/self/statm.
+long ResidentBytes() {
+  long pages_total = 0, pages_resident = 0;
+  FILE* f = std::fopen("/proc/self/statm", "r");
+  if (f == nullptr) return -1;
+  if (std::fscanf(f, "%ld %ld", &pages_total, &pages_resident) != 2)
+    pages_resident = -1;
+  std::fclose(f);
+  return pages_resident * sysconf(_SC_PAGESIZE);
+}
+
+TEST_F(RunnerTest, WithoutKeepTraceMemoryDoesNotGrowWithDuration) {
+  // 2e6 steps: keeping the 9 columns would take 144 MB; the metrics'
+  // second-pass values (16 bytes a row) go to the spill file past 4 MB.
+  Json doc = BaseSpec();
+  doc["duration"] = 2000.0;
+  ExperimentSpec spec = Spec(doc);
+  ModelPtr model = LoadExperimentModel(spec);
+  RunLoopOptions options;
+  options.keep_trace = false;
+  long early = 0, peak = 0;
+  options.on_step = [&](const mjModel*, mjData*, long k,
+                        const std::vector<std::string>&, const double*, bool) {
+    if (k % 100000 != 0) return;
+    const long rss = ResidentBytes();
+    if (k == 500000) early = rss;
+    peak = std::max(peak, rss);
+  };
+  RunOutput out = RunExperiment(spec, model.get(), options);
+  ASSERT_EQ(out.status, RunStatus::kOk) << out.message;
+  EXPECT_EQ(out.steps, 2000000);
+  ASSERT_GT(early, 0);
+  EXPECT_LT(peak - early, 4L << 20) << "early " << early << " peak " << peak;
 }
 
 }  // namespace

@@ -274,8 +274,40 @@ TEST_F(CsvSignalTest, NonIncreasingTimes) {
   Write("ref.csv", "t,f\n0,0\n2,1\n1,2\n");
   EXPECT_EQ(
       ParseError(R"({"type": "csv", "file": "ref.csv", "column": "f"})", dir()),
-      "spec.json: reference.file: expected strictly increasing times, got "
-      "2.000000 then 1.000000 at index 2");
+      "spec.json: reference.file: " + dir() +
+          "/ref.csv:4: expected strictly increasing times in column 't', got "
+          "2.000000 then 1.000000");
+}
+
+// Bug 6: a nan or inf in the columns a reference reads is bad input naming
+// the CSV file and line, not a run that ends diverged.
+TEST_F(CsvSignalTest, NanOrInfInAReferenceIsAnInputErrorWithFileAndLine) {
+  const std::string spec =
+      R"({"type": "csv", "file": "ref.csv", "column": "f"})";
+  Write("ref.csv", "t,f\n0,0\n1,10\n\n2,nan\n");
+  EXPECT_EQ(ParseError(spec, dir()),
+            "spec.json: reference.file: " + dir() +
+                "/ref.csv:5: column 'f' is nan, expected a finite number (a "
+                "reference must be finite)");
+  Write("ref.csv", "t,f\n0,0\n1,-inf\n");
+  EXPECT_NE(ParseError(spec, dir()).find("/ref.csv:3: column 'f' is -inf"),
+            std::string::npos);
+  Write("ref.csv", "t,f\n0,0\ninf,1\n");
+  EXPECT_NE(ParseError(spec, dir()).find("/ref.csv:3: column 't' is inf"),
+            std::string::npos);
+  // Columns the reference does not read may hold nan (a diverged trace).
+  Write("ref.csv", "t,f,other\n0,0,nan\n1,10,inf\n");
+  EXPECT_EQ(Parse(spec, dir()).values, (std::vector<double>{0, 10}));
+}
+
+// The CSV of a reference is refused before reading when it is a folder.
+TEST_F(CsvSignalTest, AFolderAsTheCsvFileIsNamed) {
+  fs::create_directories(dir_ / "ref.csv");
+  const std::string e =
+      ParseError(R"({"type": "csv", "file": "ref.csv", "column": "f"})", dir());
+  EXPECT_NE(e.find("ref.csv: is a directory, expected a CSV file"),
+            std::string::npos)
+      << e;
 }
 
 // Writes each spec back, re-reads it through JSON text, and checks that the

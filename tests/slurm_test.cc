@@ -8,6 +8,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/text.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -178,6 +179,45 @@ TEST(SlurmScripts, BadOptionsAreInputErrors) {
   }
 }
 
+TEST(SlurmScripts, ForceIsPassedToEveryTask) {
+  SlurmScriptOptions o = Options();
+  EXPECT_FALSE(Contains(SlurmArrayScript(o), "--force"));
+  o.force = true;
+  EXPECT_TRUE(Contains(SlurmArrayScript(o), " --force --quiet\n"))
+      << SlurmArrayScript(o);
+}
+
+// Runs `command` with a fake sbatch first on the PATH that logs its
+// arguments one per line and prints job id 42; returns the log.
+std::string RunWithFakeSbatch(const TempDir& dir, const std::string& command) {
+  dir.Write("bin/sbatch", "#!/bin/sh\nprintf '%s\\n' \"$@\" >>" +
+                              ShellQuote(dir.File("sbatch.log")) +
+                              "\necho 42\n");
+  std::filesystem::permissions(dir.File("bin/sbatch"),
+                               std::filesystem::perms::owner_all);
+  const std::string script = dir.Write("submit.sh", command + "\n");
+  const std::string cmd = "cd " + ShellQuote(dir.path()) +
+                          " && PATH=" + ShellQuote(dir.File("bin")) +
+                          ":$PATH sh " + ShellQuote(script) + " >/dev/null";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << command;
+  return ReadAll(dir.File("sbatch.log"));
+}
+
+// Shell metacharacters that survive the whitespace check of the folder.
+constexpr char kNastyName[] = "sw$(touch${IFS}INJECTED)'q`touch${IFS}BQ`";
+
+TEST(SlurmScripts, SubmitCommandIsShellQuoted) {
+  TempDir dir;
+  SlurmScriptOptions o = Options();
+  o.out_dir = dir.File(kNastyName);
+  const std::string log = RunWithFakeSbatch(dir, SlurmSubmitCommand(o));
+  EXPECT_EQ(log, "--parsable\n" + o.out_dir + "/slurm/array.sbatch\n" +
+                     "--dependency=afterok:42\n" + o.out_dir +
+                     "/slurm/merge.sbatch\n");
+  EXPECT_FALSE(std::filesystem::exists(dir.File("INJECTED")));
+  EXPECT_FALSE(std::filesystem::exists(dir.File("BQ")));
+}
+
 TEST(SlurmScripts, ParsesSbatchParsableOutput) {
   EXPECT_EQ(ParseSbatchJobId("1234\n"), "1234");
   EXPECT_EQ(ParseSbatchJobId("1234;cluster\n"), "1234");
@@ -252,6 +292,59 @@ TEST(SlurmCli, BadInputFailsBeforeWriting) {
                    &out, &err),
             2);
   EXPECT_TRUE(Contains(err, "--partition: only with --slurm")) << err;
+}
+
+TEST(SlurmCli, PrintedSubmitHintIsShellQuoted) {
+  TempDir dir;
+  std::string out, err;
+  const std::string sweep = dir.File(kNastyName);
+  ASSERT_EQ(RunCli(dir,
+                   "sweep experiments/spring_1dof_impedance.json --slurm "
+                   "--grid controller.kd=200:1600:8 --out " +
+                       ShellQuote(sweep),
+                   &out, &err),
+            0)
+      << err;
+  const std::string marker = "submit with --submit or: ";
+  const size_t at = err.find(marker);
+  ASSERT_NE(at, std::string::npos) << err;
+  std::string hint = err.substr(at + marker.size());
+  hint = hint.substr(0, hint.find('\n'));
+  const std::string log = RunWithFakeSbatch(dir, hint);
+  EXPECT_EQ(log, "--parsable\n" + sweep + "/slurm/array.sbatch\n" +
+                     "--dependency=afterok:42\n" + sweep +
+                     "/slurm/merge.sbatch\n");
+  EXPECT_FALSE(std::filesystem::exists(dir.File("INJECTED")));
+  EXPECT_FALSE(std::filesystem::exists(dir.File("BQ")));
+}
+
+TEST(SlurmCli, AnotherSweepsFolderIsRefusedBeforeWriting) {
+  TempDir dir;
+  std::string out, err;
+  const std::string sweep = dir.File("sweep");
+  ASSERT_EQ(RunCli(dir,
+                   "sweep experiments/spring_1dof_impedance.json --quiet "
+                   "--grid controller.kd=200,400 --set duration=0.1 --out " +
+                       sweep,
+                   &out, &err),
+            0)
+      << err;
+  EXPECT_EQ(RunCli(dir,
+                   "sweep experiments/spring_1dof_impedance.json --slurm "
+                   "--grid controller.kd=200:1600:8 --out " +
+                       sweep,
+                   &out, &err),
+            2);
+  EXPECT_TRUE(Contains(err, "--force")) << err;
+  EXPECT_FALSE(std::filesystem::exists(sweep + "/slurm"));
+  EXPECT_EQ(RunCli(dir,
+                   "sweep experiments/spring_1dof_impedance.json --slurm "
+                   "--force --grid controller.kd=200:1600:8 --out " +
+                       sweep,
+                   &out, &err),
+            0)
+      << err;
+  EXPECT_TRUE(Contains(ReadAll(sweep + "/slurm/array.sbatch"), " --force "));
 }
 
 TEST(SlurmCli, SubmitWithoutSbatchIsAClearError) {

@@ -127,5 +127,114 @@ TEST(SpecOverrideTest, SetReachesAControllerFieldTheResolvedSpecOmits) {
   EXPECT_THROW(LoadExperiment(file, {"controller.modle=x.xml"}), InputError);
 }
 
+// A too-long name exited 4 when its folder could not be made; names with
+// control characters made folders with newlines in them. Both are input.
+TEST_F(SpecTest, NameMustBeUsableAsAFolder) {
+  Json doc = Base();
+  doc["name"] = std::string(kMaxRunNameBytes, 'n');
+  EXPECT_EQ(ErrorPath(doc), "");
+  doc["name"] = std::string(kMaxRunNameBytes + 1, 'n');
+  std::string message;
+  EXPECT_EQ(ErrorPath(doc, &message), "name");
+  EXPECT_EQ(message,
+            "expected a name of at most 200 bytes (it names a "
+            "folder), got \"" +
+                std::string(80, 'n') + "\"... (201 bytes)");
+  for (const char* bad : {"a\nb", "tab\there", "bell\x07", "del\x7f"}) {
+    doc["name"] = bad;
+    EXPECT_EQ(ErrorPath(doc, &message), "name") << bad;
+    EXPECT_NE(message.find("without control characters"), std::string::npos)
+        << message;
+  }
+  doc["name"] = "a/b";
+  EXPECT_EQ(ErrorPath(doc), "name");
+  doc["name"] = "caf\xC3\xA9 run-1";  // UTF-8 and spaces are fine
+  EXPECT_EQ(ErrorPath(doc), "");
+}
+
+// --set type errors blamed the spec file: they name the flag, the path and
+// the spec the set was applied to.
+TEST_F(SpecTest, OverrideErrorNamesTheSet) {
+  const ExperimentSpec base = Parse(Base());
+  try {
+    ApplyOverrides(base, {{"controller.kd", 900}, {"duration", "abc"}});
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "--set duration=abc");
+    EXPECT_EQ(e.path(), "duration");
+    EXPECT_EQ(e.message(),
+              "expected a number, got string \"abc\" (--set "
+              "applied to " +
+                  dir_.File("spec.json") + ")");
+  }
+  // An error inside a set object names it too.
+  try {
+    ApplyOverrides(base, {{"controller", {{"type", "impedance"}, {"kd", -1}}}});
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "--set controller={\"kd\":-1,\"type\":\"impedance\"}");
+    EXPECT_EQ(e.path(), "controller.kd");
+  }
+  // An error no set's path explains names every set.
+  try {
+    ApplyOverrides(base, {{"controller.type", "admittance"}, {"duration", 3}});
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "--set controller.type=admittance --set duration=3");
+  }
+}
+
+// --set PATH=null silently meant the default: only nullable fields take it.
+TEST_F(SpecTest, NullOverrideOnlyForNullableFields) {
+  Json doc = Base();
+  doc["timestep"] = 0.001;
+  const ExperimentSpec base = Parse(doc);
+  EXPECT_FALSE(ApplyOverrides(base, {{"timestep", nullptr}}).timestep_s);
+  try {
+    ApplyOverrides(base, {{"controller.kd", nullptr}});
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "--set controller.kd=null");
+    EXPECT_EQ(e.path(), "controller.kd");
+    EXPECT_EQ(e.message().rfind("expected a number, got null", 0), 0u)
+        << e.message();
+  }
+  // The same null written in a spec file.
+  doc["controller"]["kd"] = nullptr;
+  EXPECT_EQ(ErrorPath(doc), "controller.kd");
+}
+
+// The text entry point (fuzzing): JSON limits are InputErrors naming the
+// file, overrides apply as in LoadExperiment.
+TEST_F(SpecTest, ParseExperimentTextAppliesLimitsAndOverrides) {
+  const std::string file = dir_.File("spec.json");
+  std::string text = Base().dump();
+  EXPECT_EQ(ParseExperimentText(text, file, {"duration=3"}).duration_s, 3.0);
+  std::string big = text;
+  big.replace(big.find("\"duration\":2.0"), 14, "\"duration\":1e999");
+  try {
+    ParseExperimentText(big, file);
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), file);
+    EXPECT_EQ(e.path(), "duration");
+  }
+  EXPECT_THROW(ParseExperimentText(text, file, {"duration=1e999"}), InputError);
+  EXPECT_THROW(ParseExperimentText("{\"name\": \"a\", \"name\": \"b\"}", file),
+               InputError);
+}
+
+// An array index past any integer was std::stoul's std::out_of_range (an
+// exception the fuzzers flag); it is an unknown path like any other.
+TEST_F(SpecTest, HugeArrayIndexInASetIsAnInputError) {
+  const ExperimentSpec base = Parse(Base());
+  EXPECT_THROW(
+      ApplyOverrides(base, {{"metrics.windows.99999999999999999999.name", 1}}),
+      InputError);
+  Json doc = ExperimentToJson(base);
+  EXPECT_NO_THROW(AddOmittedControllerField(
+      doc, "metrics.windows.99999999999999999999.a", "--set"));
+}
+
 }  // namespace
 }  // namespace ortholab

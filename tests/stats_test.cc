@@ -76,6 +76,28 @@ TEST(Stats, ReversalLagOfADelayedSine) {
               2e-4);
 }
 
+TEST(Stats, ReversalLagReadsNothingOutsideItsWindow) {
+  // A triangle whose first turning point (t = 15) is exactly `half` = 40/4
+  // samples after the window's start (t = 5): the central difference at the
+  // stretch's first sample needs the sample before the window, so that
+  // turning point is skipped and samples outside the window change nothing.
+  std::vector<double> t = Times(1, 130), r(130), y(130);
+  for (size_t i = 0; i < r.size(); ++i) {
+    const double s = std::fmod(i + 65.0, 80.0);  // turns at 15, 55, 95
+    r[i] = s < 40 ? s : 80 - s;
+    y[i] = r[i] + 0.1 * std::sin(0.7 * i);
+  }
+  std::vector<double> turns = TurningPoints(t, r, 5, {});
+  ASSERT_EQ(turns, (std::vector<double>{15, 55, 95}));
+  const double lag = ComputeStat(StatKind::kReversalLag, t, y, r, 5, {});
+  for (size_t i = 0; i < 5; ++i) r[i] = y[i] = 1e6 * (i + 1);
+  EXPECT_EQ(ComputeStat(StatKind::kReversalLag, t, y, r, 5, {}), lag);
+  // At the start of the trace the same stretch would read before it.
+  std::vector<double> t2(t.begin() + 5, t.end()), r2(r.begin() + 5, r.end()),
+      y2(y.begin() + 5, y.end());
+  EXPECT_EQ(ComputeStat(StatKind::kReversalLag, t2, y2, r2, 5, {}), lag);
+}
+
 TEST(Stats, FlatTopsCountOnceAtTheirMiddle) {
   std::vector<double> t = Times(1, 9), r = {0, 1, 2, 2, 2, 1, 0, 0, 1};
   std::vector<double> turns = TurningPoints(t, r, 0, {});

@@ -1,5 +1,6 @@
 #include "sweep/sweep_runner.h"
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -7,6 +8,8 @@
 
 #include "controllers/impedance.h"
 #include "core/error.h"
+#include "core/files.h"
+#include "report/result.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -94,6 +97,14 @@ TEST_F(SweepRunnerTest, SummariesAreByteIdenticalForAnyJobCount) {
   EXPECT_EQ(one, four);
   EXPECT_EQ(ReadAll(dir_.File("j1/summary.json")),
             ReadAll(dir_.File("j2/summary.json")));
+  // Every result.json too, checksums included.
+  const Json summary = Json::parse(ReadAll(dir_.File("j1/summary.json")));
+  for (const auto& v : summary["variants"]) {
+    const std::string id = v["id"];
+    const std::string r1 = ReadAll(dir_.File("j1/" + id + "/result.json"));
+    EXPECT_NE(r1.find("\"content_fnv1a64\""), std::string::npos);
+    EXPECT_EQ(ReadAll(dir_.File("j4/" + id + "/result.json")), r1) << id;
+  }
 }
 
 TEST_F(SweepRunnerTest, RerunSkipsCompleteResultsAndRedoesMissingOnes) {
@@ -153,6 +164,185 @@ TEST_F(SweepRunnerTest, FailedVariantsAreRowsAndTheSweepGoesOn) {
   EXPECT_NE(csv.find("controller.md: expected a number > 0, got -1"),
             std::string::npos)
       << csv;
+}
+
+// The ids of the plan in DIR, in plan order.
+std::vector<std::string> Ids(const std::string& summary_json) {
+  std::vector<std::string> ids;
+  const Json summary = Json::parse(ReadAll(summary_json));
+  for (const auto& v : summary["variants"]) ids.push_back(v["id"]);
+  return ids;
+}
+
+std::set<std::string> Names(const std::string& dir) {
+  std::set<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir))
+    out.insert(e.path().filename().string());
+  return out;
+}
+
+TEST_F(SweepRunnerTest, ResumeRerunsAResultThatWasEmptiedOrEdited) {
+  const std::string clean = Run("r", 2);
+  const std::vector<std::string> ids = Ids(dir_.File("r/summary.json"));
+  // One result's metrics emptied, another's metric edited, a third edited
+  // with its checksum recomputed but its spec changed: none is trusted.
+  auto edit = [&](const std::string& id, const std::function<void(Json&)>& f) {
+    const std::string path = dir_.File("r/" + id + "/result.json");
+    Json r = Json::parse(ReadAll(path));
+    f(r);
+    dir_.Write("r/" + id + "/result.json", DumpJson(r));
+  };
+  edit(ids[0], [](Json& r) { r["metrics"] = Json::object(); });
+  edit(ids[2], [](Json& r) { r["metrics"]["ah"] = 0.0; });
+  edit(ids[3], [](Json& r) {
+    r["spec"]["duration"] = 9.0;
+    r["content_fnv1a64"] = ResultContentChecksum(r);
+  });
+  SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
+  SweepOutcome again = RunSweep(plan, Options("r", 2));
+  EXPECT_EQ(again.ran, 3);
+  EXPECT_EQ(again.skipped, 3);
+  WriteSweepSummary(dir_.File("r"));
+  EXPECT_EQ(ReadAll(dir_.File("r/summary.csv")), clean);
+  EXPECT_EQ(RunSweep(plan, Options("r", 2)).ran, 0);
+}
+
+TEST_F(SweepRunnerTest, ADifferentPlanInTheSameFolderIsRefusedUnlessForced) {
+  const std::string first = Run("p", 1);
+  const std::string plan_text = ReadAll(dir_.File("p/sweep.json"));
+  SweepPlan other = LoadSweepPlan(spec_, {"controller.md=0.5,2"}, {}, {});
+  try {
+    RunSweep(other, Options("p", 1));
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), dir_.File("p"));
+    EXPECT_EQ(e.path(), "--out");
+    EXPECT_NE(e.message().find("different sweep"), std::string::npos)
+        << e.what();
+    EXPECT_NE(e.message().find("--force"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(CheckSweepFolder(other, dir_.File("p"), false), InputError);
+  EXPECT_EQ(ReadAll(dir_.File("p/sweep.json")), plan_text);
+  EXPECT_EQ(ReadAll(dir_.File("p/summary.csv")), first);
+  // The same sweep, its file named by another path, resumes.
+  const std::string relative = fs::relative(spec_, fs::current_path()).string();
+  SweepOutcome same =
+      RunSweep(LoadSweepPlan(relative, {}, {}, {}), Options("p", 1));
+  EXPECT_EQ(same.ran, 0);
+  EXPECT_EQ(ReadAll(dir_.File("p/sweep.json")), plan_text);
+  CheckSweepFolder(other, dir_.File("p"), true);
+  // --force replaces the plan and drops the old summary.
+  SweepOptions o = Options("p", 1);
+  o.force = true;
+  o.shard_count = 2;  // a shard: no summary is written after it
+  RunSweep(other, o);
+  EXPECT_NE(ReadAll(dir_.File("p/sweep.json")), plan_text);
+  EXPECT_FALSE(fs::exists(dir_.File("p/summary.csv")));
+  EXPECT_FALSE(fs::exists(dir_.File("p/summary.json")));
+}
+
+TEST_F(SweepRunnerTest, AHostilePlanInTheFolderIsRefusedNotACrash) {
+  SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
+  for (const std::string& text :
+       {"{\"head\": " + std::string(100000, '[') + ",\n",
+        std::string("{\"head\": {},\n\"variants\": [\n{\"id\": 5}\n]}\n"),
+        std::string("garbage")}) {
+    dir_.Write("h/sweep.json", text);
+    EXPECT_THROW(RunSweep(plan, Options("h", 1)), InputError);
+    EXPECT_THROW(MergeSweeps({dir_.File("h")}, dir_.File("hm")), InputError);
+    EXPECT_FALSE(fs::exists(dir_.File("hm")));
+  }
+}
+
+TEST_F(SweepRunnerTest, MergeCopiesTracesAndTimings) {
+  SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
+  std::vector<std::string> shards;
+  for (int k = 0; k < 2; ++k) {
+    SweepOptions o = Options("t" + std::to_string(k), 1);
+    o.shard_index = k;
+    o.shard_count = 2;
+    o.trace = true;
+    RunSweep(plan, o);
+    shards.push_back(o.out_dir);
+  }
+  MergeSweeps(shards, dir_.File("m"));
+  const std::vector<std::string> ids = Ids(dir_.File("m/summary.json"));
+  ASSERT_EQ(ids.size(), 6u);
+  for (size_t i = 0; i < ids.size(); ++i) {
+    const std::string from = shards[i % 2] + "/" + ids[i];
+    const std::string to = dir_.File("m/" + ids[i]);
+    EXPECT_EQ(Names(to), (std::set<std::string>{"result.json", "timing.json",
+                                                "trace.csv"}));
+    for (const char* f : {"result.json", "timing.json", "trace.csv"})
+      EXPECT_EQ(ReadAll(to + "/" + f), ReadAll(from + "/" + f)) << f;
+  }
+  // Merging in place again changes nothing.
+  const std::string summary = ReadAll(dir_.File("m/summary.csv"));
+  MergeSweeps({dir_.File("m")}, dir_.File("m"));
+  EXPECT_EQ(ReadAll(dir_.File("m/summary.csv")), summary);
+}
+
+TEST_F(SweepRunnerTest, AFailedMergeLeavesNothingBehind) {
+  SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
+  std::vector<std::string> shards;
+  for (int k = 0; k < 2; ++k) {  // shard 2 of 3 never ran
+    SweepOptions o = Options("s" + std::to_string(k), 1);
+    o.shard_index = k;
+    o.shard_count = 3;
+    RunSweep(plan, o);
+    shards.push_back(o.out_dir);
+  }
+  const std::set<std::string> before = Names(dir_.path());
+  try {
+    MergeSweeps(shards, dir_.File("merged"));
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(e.message().find("2 variant(s) have no result"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(Names(dir_.path()), before);  // no folder, no staging left
+  // Into an existing folder: nothing is written there either.
+  fs::create_directories(dir_.File("existing"));
+  EXPECT_THROW(MergeSweeps(shards, dir_.File("existing")), InputError);
+  EXPECT_TRUE(fs::is_empty(dir_.File("existing")));
+  // Into a folder of another sweep: refused before anything is copied.
+  Run("another", 1, {"controller.md=0.5,2"});
+  const std::set<std::string> another = Names(dir_.File("another"));
+  SweepOptions o = Options("s2", 1);
+  o.shard_index = 2;
+  o.shard_count = 3;
+  RunSweep(plan, o);
+  shards.push_back(o.out_dir);
+  EXPECT_THROW(MergeSweeps(shards, dir_.File("another")), InputError);
+  EXPECT_EQ(Names(dir_.File("another")), another);
+  // With every shard it succeeds, into a new folder.
+  MergeSweeps(shards, dir_.File("merged/"));
+  EXPECT_EQ(ReadAll(dir_.File("merged/summary.csv")), Run("whole", 2));
+}
+
+TEST_F(SweepRunnerTest, OrphanedTemporariesAreRemovedLiveOnesKept) {
+  Run("o", 1);
+  const std::vector<std::string> ids = Ids(dir_.File("o/summary.json"));
+  // A day-old orphan in the sweep folder and one in a variant that reruns.
+  fs::remove(dir_.File("o/" + ids[1] + "/result.json"));
+  for (const std::string& name : {std::string("summary.csv.tmp.999.s3"),
+                                  ids[1] + "/result.json.tmp.999.7"}) {
+    const std::string path = dir_.Write("o/" + name, "partial");
+    struct timespec t[2] = {{time(nullptr) - kOrphanTempAgeS - 60, 0},
+                            {time(nullptr) - kOrphanTempAgeS - 60, 0}};
+    ASSERT_EQ(utimensat(AT_FDCWD, path.c_str(), t, 0), 0);
+  }
+  // A live writer's temporary (this process): kept.
+  AtomicFileWriter live(dir_.File("o/notes.txt"));
+  SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
+  EXPECT_EQ(RunSweep(plan, Options("o", 1)).ran, 1);
+  int temporaries = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir_.File("o")))
+    temporaries += IsTemporaryName(e.path().filename().string());
+  EXPECT_EQ(temporaries, 1);
+  live.Commit();
+  EXPECT_TRUE(fs::exists(dir_.File("o/notes.txt")));
 }
 
 TEST_F(SweepRunnerTest, BadAxesAreInputErrorsNamingThePath) {

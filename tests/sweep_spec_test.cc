@@ -527,5 +527,74 @@ TEST(SweepValidateTest, StringAndBoolFieldsNeedTheirKind) {
             "sweep value '1' for controller.enabled: expected true or false");
 }
 
+// --- Hostile input -----------------------------------------------------
+
+// Bug 3 in a grid value: 65536 levels is an error naming --grid and the
+// path (the value was parsed whole and crashed when described).
+TEST(SweepSpecTest, DeepShellValueIsAnInputError) {
+  SweepSpec s;
+  const InputError e = ErrorOf([&] {
+    AddShellAxis("duration=" + std::string(65536, '[') + ",1", "--grid", false,
+                 &s);
+  });
+  EXPECT_EQ(e.file().rfind("--grid duration=[[[", 0), 0u) << e.file();
+  EXPECT_EQ(e.path().rfind("duration.0.0", 0), 0u) << e.path();
+  EXPECT_NE(e.message().find("nested deeper than 100 levels"),
+            std::string::npos);
+  EXPECT_TRUE(s.grid.empty());
+}
+
+// Bug 5 in a grid value.
+TEST(SweepSpecTest, OutOfRangeShellValueIsAnInputError) {
+  SweepSpec s;
+  const InputError e =
+      ErrorOf([&] { AddShellAxis("duration=2,1e999", "--grid", false, &s); });
+  EXPECT_EQ(std::string(e.what()),
+            "--grid duration=2,1e999: duration: number out of range at line "
+            "1, column 1: '1e999' is beyond the largest double (about "
+            "1.8e308)");
+  const InputError utf8 =
+      ErrorOf([&] { AddShellAxis("name=a,\xff", "--grid", false, &s); });
+  EXPECT_EQ(utf8.message(), "value 2 is not valid UTF-8 text");
+}
+
+// A value quoted in a message is cut short, whatever its size.
+TEST(SweepSpecTest, LongValuesAreCutInMessages) {
+  SweepSpec s;
+  s.grid.push_back({"duration", {Json(std::string(1'000'000, 'v'))}});
+  const InputError e = ErrorOf([&] {
+    ValidateSweepPaths(s, Json{{"duration", 1.0}}, "exp.json");
+  });
+  EXPECT_EQ(e.message(), "sweep value '" + std::string(80, 'v') +
+                             "'... (1000000 bytes) for duration: expected a "
+                             "number");
+  SweepSpec t;
+  const InputError range = ErrorOf([&] {
+    AddShellAxis("duration=1:" + std::string(100000, '9') + "x:3", "--grid",
+                 false, &t);
+  });
+  EXPECT_LT(std::string(range.what()).size(), 300u) << range.what();
+}
+
+// A swept name must be usable as a run's name, like the spec's own.
+TEST(SweepSpecTest, SweptNamesAreCheckedLikeTheSpecsName) {
+  SweepSpec s;
+  AddShellAxis("name=ok,a/b", "--grid", false, &s);
+  const Json base = {{"name", "spring"}};
+  const InputError e = ErrorOf([&] { ValidateSweepPaths(s, base, "--grid"); });
+  EXPECT_EQ(std::string(e.what()),
+            "--grid: name: expected a name usable as a folder (no '/'), got "
+            "\"a/b\"");
+  SweepSpec t;
+  t.grid.push_back({"name", {Json("line\nbreak")}});
+  EXPECT_NE(ErrorOf([&] { ValidateSweepPaths(t, base, "x.json"); })
+                .message()
+                .find("without control characters"),
+            std::string::npos);
+  SweepSpec fine;
+  AddShellAxis("name=a,b", "--grid", false, &fine);
+  EXPECT_NO_THROW(ValidateSweepPaths(fine, base, "--grid"));
+}
+
 }  // namespace
 }  // namespace ortholab

@@ -1,6 +1,7 @@
 #include "metrics/trace_csv.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -182,6 +183,87 @@ TEST_F(TraceCsvTest, EmptyColumnNameThrows) {
   const std::string msg = ReadError();
   EXPECT_NE(msg.find(path_ + ":1:"), std::string::npos) << msg;
   EXPECT_NE(msg.find("column 2"), std::string::npos) << msg;
+}
+
+// Each data row keeps its line in the file (blank lines skipped), so
+// readers such as the csv reference can name file:line.
+TEST_F(TraceCsvTest, RowLinesAreTheFilesLines) {
+  Write("t,y\n\n0,1\n1,2\n\n\n2,nan\n");
+  const TraceTable table = ReadTraceCsv(path_);
+  EXPECT_EQ(table.row_lines, (std::vector<int>{3, 4, 7}));
+  EXPECT_TRUE(std::isnan(table.values[1][2]));  // a trace may hold nan
+}
+
+// A folder, a FIFO or a device: said what it is, nothing read (a FIFO would
+// block the open, /dev/zero would be read for ever).
+TEST_F(TraceCsvTest, NonRegularFilesAreRefusedBeforeReading) {
+  const std::string dir = path_ + ".d";
+  ASSERT_EQ(::mkdir(dir.c_str(), 0700), 0);
+  try {
+    ReadTraceCsv(dir);
+    ADD_FAILURE() << "read a folder";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              dir + ": is a directory, expected a CSV file");
+  }
+  ::rmdir(dir.c_str());
+  const std::string fifo = path_ + ".fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  try {
+    ReadTraceCsv(fifo);
+    ADD_FAILURE() << "read a FIFO";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              fifo +
+                  ": is not a regular file (it is a FIFO), expected a CSV "
+                  "file");
+  }
+  std::remove(fifo.c_str());
+  try {
+    ReadTraceCsv("/dev/zero");
+    ADD_FAILURE() << "read /dev/zero";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("a character device"),
+              std::string::npos);
+  }
+}
+
+TEST_F(TraceCsvTest, SizeAndColumnsAreCapped) {
+  // A sparse file over 256 MiB: refused from its size, nothing read.
+  Write("");
+  ASSERT_EQ(::truncate(path_.c_str(), kMaxCsvBytes + 1), 0);
+  EXPECT_EQ(ReadError(), path_ + ": more than the input limit of 256 MiB");
+  // A stream is read up to the limit only.
+  std::string header;
+  for (std::size_t i = 0; i <= kMaxCsvColumns; ++i)
+    header += (i ? ",c" : "c") + std::to_string(i);
+  Write(header + "\n");
+  EXPECT_EQ(ReadError(), path_ +
+                             ":1: header has 100001 columns, more than "
+                             "the limit of 100000");
+}
+
+// A huge cell or column name is quoted short in the message.
+TEST_F(TraceCsvTest, LongCellsAreCutInMessages) {
+  Write("t,y\n0," + std::string(1'000'000, 'z') + "\n");
+  EXPECT_EQ(ReadError(), path_ + ":2: column 2 ('y'): '" +
+                             std::string(80, 'z') +
+                             "'... (1000000 bytes) is not a number");
+  Write("t,y\n0,\x1b[31m\n");
+  EXPECT_EQ(ReadError(),
+            path_ + ":2: column 2 ('y'): '\\x1b[31m' is not a number");
+}
+
+// The text entry point (fuzzing) parses like the file one.
+TEST_F(TraceCsvTest, ParseTraceCsvTextMatchesTheFileReader) {
+  const std::string text = "t,y\r\n0,1\r\n0.5,+2\r\n";
+  Write(text);
+  const TraceTable a = ParseTraceCsvText(text, "x.csv");
+  const TraceTable b = ReadTraceCsv(path_);
+  EXPECT_EQ(a.columns, b.columns);
+  EXPECT_EQ(a.values, b.values);
+  EXPECT_EQ(a.row_lines, b.row_lines);
+  EXPECT_THROW(ParseTraceCsvText("t\n", "x.csv"), std::runtime_error);
 }
 
 }  // namespace

@@ -152,6 +152,33 @@ TEST_F(TuneTest, RerunResumesWithoutSimulating) {
   }
 }
 
+TEST_F(TuneTest, ResumeRerunsAnEmptiedOrEditedResult) {
+  TuneOptions o = Options({"controller.kd=200:3000"}, "edited");
+  o.max_evals = 6;
+  TuneOutcome first = RunTune(o);
+  const std::string best = ReadAll(o.out_dir + "/best.json");
+  const std::string history = ReadAll(o.out_dir + "/history.csv");
+  // The start's run: its metrics emptied; the best run: a metric edited.
+  const Json h = History("edited");
+  const std::string start_id = h["evaluations"][0]["scenarios"][0]["id"];
+  const std::string best_id = first.best["runs"][0];
+  for (const auto& [id, empty] : std::vector<std::pair<std::string, bool>>{
+           {start_id, true}, {best_id, false}}) {
+    const std::string path = o.out_dir + "/runs/" + id + "/result.json";
+    Json r = Json::parse(ReadAll(path));
+    if (empty) {
+      r["metrics"] = Json::object();
+    } else {
+      r["metrics"]["ah"] = -1.0;
+    }
+    dir_.Write("edited/runs/" + id + "/result.json", r.dump(2) + "\n");
+  }
+  TuneOutcome second = RunTune(o);
+  EXPECT_EQ(second.runs_executed, start_id == best_id ? 1 : 2);
+  EXPECT_EQ(ReadAll(o.out_dir + "/best.json"), best);
+  EXPECT_EQ(ReadAll(o.out_dir + "/history.csv"), history);
+}
+
 TEST_F(TuneTest, FailedEvaluationsGetThePenalty) {
   // md must be > 0: the spec rejects part of this range.
   TuneOptions o = Options({"controller.md=-1:2"}, "fail");

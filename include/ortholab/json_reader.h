@@ -15,7 +15,10 @@ namespace ortholab {
 
 using Json = nlohmann::json;
 
-// Short description of a JSON value for error messages: `string "abc"`.
+// Short description of a JSON value for error messages: `string "abc"`,
+// `number 3`, `null`. Bounded whatever the value: a string is cut after 80
+// bytes (`string "xxx"... (N bytes)`), a container after about 80 bytes of
+// JSON, nesting past a few levels shown as [...].
 std::string DescribeJson(const Json& value);
 
 // Joins a parent path and a key or index: ("controller", "kd") ->

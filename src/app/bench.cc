@@ -1,5 +1,8 @@
 // `ortholab bench loop`: the run loop (controller, logging, health checks)
-// against a bare mj_step loop on the same model and number of steps.
+// against a bare mj_step loop on the same model and number of steps, run as
+// `run` runs it (no trace kept in memory), with the peak resident memory.
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -11,6 +14,16 @@
 #include "report/result.h"
 
 namespace ortholab {
+namespace {
+
+// Peak resident memory of this process so far, in KiB.
+long MaxRssKb() {
+  struct rusage usage {};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_maxrss;
+}
+
+}  // namespace
 
 int CommandBenchLoop(const BenchOptions& o) {
   if (o.repeats < 1)
@@ -24,8 +37,10 @@ int CommandBenchLoop(const BenchOptions& o) {
   const double dt_s = spec.timestep_s ? *spec.timestep_s : model->opt.timestep;
   double best_loop_s = 1e300, best_bare_s = 1e300;
   long steps = 0;
+  RunLoopOptions options;
+  options.keep_trace = false;
   for (int r = 0; r < o.repeats; ++r) {
-    RunOutput out = RunExperiment(spec, model.get());
+    RunOutput out = RunExperiment(spec, model.get(), options);
     if (out.status != RunStatus::kOk) {
       throw InputError(spec.file, "",
                        std::string("benchmark run ended ") +
@@ -52,6 +67,7 @@ int CommandBenchLoop(const BenchOptions& o) {
             {"loop_steps_per_s", steps / best_loop_s},
             {"ratio", best_bare_s / best_loop_s},
             {"loop_realtime_factor", steps * dt_s / best_loop_s},
+            {"max_rss_kb", MaxRssKb()},
             {"versions", VersionsJson()}};
   std::printf("%s", DumpJson(j).c_str());
   return kExitOk;

@@ -80,27 +80,30 @@ int CommandSweepSlurm(const SweepCommandOptions& o) {
   so.partition = o.partition;
   so.time = o.time;
   so.trace = o.trace;
+  so.force = o.force;
   const std::string array = SlurmArrayScript(so);  // validates
   const std::string merge = SlurmMergeScript(so);
   if (o.submit && !ProgramOnPath("sbatch"))
     throw InputError("", "--submit",
                      "sbatch not found: install slurm or submit the scripts by "
                      "hand");
+  // Another sweep's plan in DIR fails now, not in every array task.
+  CheckSweepFolder(plan, so.out_dir, o.force);
   const std::string dir = so.out_dir + "/slurm";
   fs::create_directories(dir, ec);
   if (ec)
     throw std::runtime_error("cannot create " + dir + ": " + ec.message());
+  RemoveOrphanTemporaries(dir);
   WriteFileAtomic(dir + "/array.sbatch", array);
   WriteFileAtomic(dir + "/merge.sbatch", merge);
   if (!o.submit) {
     std::printf("# %s/array.sbatch\n%s\n# %s/merge.sbatch\n%s", dir.c_str(),
                 array.c_str(), dir.c_str(), merge.c_str());
     std::fprintf(stderr,
-                 "slurm: wrote %s/array.sbatch (%d tasks) and merge.sbatch; "
-                 "submit with --submit or: jid=$(sbatch --parsable "
-                 "%s/array.sbatch) && sbatch --dependency=afterok:$jid "
-                 "%s/merge.sbatch\n",
-                 dir.c_str(), SlurmShardCount(so), dir.c_str(), dir.c_str());
+                 "slurm: wrote %s/array.sbatch (%d tasks) and "
+                 "merge.sbatch; submit with --submit or: %s\n",
+                 dir.c_str(), SlurmShardCount(so),
+                 SlurmSubmitCommand(so).c_str());
     return kExitOk;
   }
   const std::string array_id = Sbatch(ShellQuote(dir + "/array.sbatch"));
@@ -124,14 +127,18 @@ int CommandRun(const RunOptions& o) {
     return kExitOk;
   }
   ModelPtr model = LoadExperimentModel(spec);
-  RunOutput out = RunExperiment(spec, model.get());
-  std::string dir = WriteRunFiles(o.out_dir, spec, out, o.trace);
-  bool ok = out.status == RunStatus::kOk;
+  const std::string dir = (fs::path(o.out_dir) / spec.name).string();
+  RunFolderOptions fo;
+  fo.trace = o.trace;
+  const Json result = RunIntoFolder(
+      dir, spec, [&]() { return model.get(); }, fo);
+  const std::string status = result["status"].get<std::string>();
+  const std::string message = result["message"].get<std::string>();
+  bool ok = status == RunStatusName(RunStatus::kOk);
   if (!o.quiet || !ok) {
     std::fprintf(ok ? stdout : stderr, "%s: %s%s%s -> %s/result.json\n",
-                 spec.name.c_str(), RunStatusName(out.status),
-                 out.message.empty() ? "" : ": ", out.message.c_str(),
-                 dir.c_str());
+                 spec.name.c_str(), status.c_str(), message.empty() ? "" : ": ",
+                 message.c_str(), dir.c_str());
   }
   return ok ? kExitOk : kExitRunNotOk;
 }
@@ -255,6 +262,7 @@ int CommandSweep(const SweepCommandOptions& o) {
   so.out_dir = o.out_dir;
   so.jobs = o.jobs;
   so.trace = o.trace;
+  so.force = o.force;
   so.progress = !o.quiet;
   so.progress_tty = isatty(STDERR_FILENO) != 0;
   if (!o.shard.empty()) {

@@ -57,6 +57,7 @@ struct SweepCommandOptions {
   std::string shard;  // "K/N"
   bool trace = false;
   bool quiet = false;
+  bool force = false;  // replace another sweep's plan in out_dir
   // --slurm: write DIR/slurm/{array,merge}.sbatch instead of running.
   bool slurm = false;
   bool submit = false;  // also sbatch them (the merge after the array)

@@ -88,12 +88,7 @@ ControllerSpec ControllerFrom(const InspectOptions& o, const mjModel* model,
   if (!o.config.empty()) {
     const std::string text = Trim(o.config);
     if (!text.empty() && text[0] == '{') {
-      try {
-        doc = Json::parse(text);
-      } catch (const Json::parse_error& e) {
-        throw InputError("", "--config",
-                         std::string("not valid JSON: ") + e.what());
-      }
+      doc = ParseJsonText(text, "--config");
     } else {
       doc = ReadJsonFile(o.config);
       label = o.config;

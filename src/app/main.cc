@@ -111,7 +111,13 @@ int main(int argc, char** argv) {
       ->required();
   sweep_cmd->add_option("--out", sweep.out_dir,
                         "output folder (default results/sweep)");
-  sweep_cmd->add_option("--jobs", sweep.jobs, "threads (default: every core)");
+  // More threads than this is a typo, not a machine.
+  constexpr int kMaxJobs = 1024;
+  sweep_cmd
+      ->add_option(
+          "--jobs", sweep.jobs,
+          "threads, 1.." + std::to_string(kMaxJobs) + " (default: every core)")
+      ->check(CLI::Range(1, kMaxJobs));
   sweep_cmd
       ->add_option("--grid", sweep.grid,
                    "axis PATH=A:B:N, PATH=A:B:N:log or PATH=v1,v2 (repeatable)")
@@ -125,6 +131,9 @@ int main(int argc, char** argv) {
                         "run variants i with i % N == K (K/N)");
   sweep_cmd->add_flag("--trace", sweep.trace, "write each variant's trace.csv");
   sweep_cmd->add_flag("--quiet", sweep.quiet, "no progress on stderr");
+  sweep_cmd->add_flag("--force", sweep.force,
+                      "replace another sweep's plan and summary in --out "
+                      "(without it, a different sweep there is refused)");
   sweep_cmd->add_flag("--slurm", sweep.slurm,
                       "write DIR/slurm/{array,merge}.sbatch instead of running "
                       "(docs/cluster.md)");

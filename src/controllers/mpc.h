@@ -71,6 +71,12 @@ struct MpcConfig {
   std::string model;
   std::string model_path;  // not a field: filled from `model`
 
+  // The weights' ranges keep the QP within what double precision solves:
+  // paper B's state weights are at most 1e8; from about 1e14 the solve
+  // loses the torque (1e16 tracks 20 times worse, 1e20 lets the arm drift
+  // while the run still ends ok); `ortholab controllers mpc` prints them.
+  static constexpr Range kStateWeightRange = {0.0, 1e12, false};
+
   template <class Archive>
   void Serialize(Archive* a) {
     a->Inline(&tracker);
@@ -94,21 +100,21 @@ struct MpcConfig {
     };
     weights("w_q", &w_q, "1/rad^2",
             "W_x on the positions of xi - v (default: paper B's)",
-            Range::NonNegative());
+            kStateWeightRange);
     weights("w_qd", &w_qd, "s^2/rad^2",
             "W_x on the velocities of xi - v (default: paper B's)",
-            Range::NonNegative());
+            kStateWeightRange);
     weights("w_vq", &w_vq, "1/rad^2",
             "W_v on the positions of v - xi_d (default: paper B's)",
-            Range::NonNegative());
+            kStateWeightRange);
     weights("w_vqd", &w_vqd, "s^2/rad^2",
             "W_v on the velocities of v - xi_d (default: paper B's)",
-            Range::NonNegative());
+            kStateWeightRange);
     weights("w_tau", &w_tau, "1/(N m)^2", "W_tau on the torque",
-            Range::Positive());
+            Range::Closed(1e-12, 1e12));
     a->Visit(ORTHOLAB_NVP(terminal_factor),
              {"", "terminal weights = factor x stage weights",
-              Range::NonNegative()});
+              Range::Closed(0, 1e4)});
     const ListShape per_joint = ListShape::EmptyOr(m);
     a->Visit(
         ORTHOLAB_NVP(q_min_rad),
@@ -163,12 +169,12 @@ struct MpcConfig {
     });
     a->Visit(ORTHOLAB_NVP(output_soft),
              {"", "soft output bounds (a penalised slack) instead of hard"});
-    a->Visit(
-        ORTHOLAB_NVP(output_penalty_l1),
-        {"1/m", "exact L1 penalty on the output slack", Range::Positive()});
-    a->Visit(
-        ORTHOLAB_NVP(output_penalty_l2),
-        {"1/m^2", "quadratic penalty on the output slack", Range::Positive()});
+    a->Visit(ORTHOLAB_NVP(output_penalty_l1),
+             {"1/m", "exact L1 penalty on the output slack",
+              Range{0.0, 1e12, true}});
+    a->Visit(ORTHOLAB_NVP(output_penalty_l2),
+             {"1/m^2", "quadratic penalty on the output slack",
+              Range{0.0, 1e15, true}});
     a->Visit(ORTHOLAB_NVP(k_s),
              {"rad, rad/s, N m",
               "Stirling central-difference step, in each coordinate's unit",
@@ -178,7 +184,7 @@ struct MpcConfig {
     a->Visit(ORTHOLAB_NVP(qp_max_iterations),
              {"", "QP iteration limit", Range::Closed(1, 1000)});
     a->Visit(ORTHOLAB_NVP(qp_tolerance),
-             {"", "QP convergence tolerance", Range::Positive()});
+             {"", "QP convergence tolerance", Range{0.0, 1e-4, true}});
     a->Visit(ORTHOLAB_NVP(qp_close_warm_start),
              {"",
               "warm start close to the last answer, with a fallback "

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "core/text.h"
+
 namespace ortholab {
 namespace {
 
@@ -159,8 +161,8 @@ void ConfigReader::Visit(const char* name, std::vector<std::string>* v,
       for (const auto& c : meta.choices) ok = ok || c == (*v)[i];
       if (!ok) {
         r_.Fail(std::string(name) + "." + std::to_string(i),
-                "expected one of " + JoinChoices(meta.choices) + ", got \"" +
-                    (*v)[i] + "\"");
+                "expected one of " + JoinChoices(meta.choices) + ", got " +
+                    QuoteForMessage((*v)[i], '"'));
       }
     }
   }

@@ -3,6 +3,9 @@
 #include <charconv>
 
 #include "core/error.h"
+#include "core/input.h"
+#include "core/json_reader.h"
+#include "core/text.h"
 
 namespace ortholab {
 namespace {
@@ -43,10 +46,11 @@ JsonT& Walk(JsonT& doc, const std::vector<std::string>& parts,
                                  index < node->size()) {
       node = &(*node)[index];
     } else {
-      throw InputError(origin, path,
-                       "no such field '" + here + "' in the resolved spec (" +
-                           (walked.empty() ? "top level" : walked) + " has " +
-                           KnownKeys(*node) + ")");
+      throw InputError(
+          origin, path,
+          "no such field " + QuoteForMessage(here) + " in the resolved spec (" +
+              (walked.empty() ? "top level" : ShortForMessage(walked)) +
+              " has " + KnownKeys(*node) + ")");
     }
     walked = here;
   }
@@ -88,13 +92,32 @@ std::pair<std::string, nlohmann::json> ParseAssignment(
     const std::string& text, const std::string& origin) {
   size_t eq = text.find('=');
   if (eq == std::string::npos || eq == 0) {
-    throw InputError(origin, "", "expected PATH=VALUE, got '" + text + "'");
+    throw InputError(origin, "",
+                     "expected PATH=VALUE, got " + QuoteForMessage(text));
   }
   std::string path = text.substr(0, eq);
   std::string raw = text.substr(eq + 1);
-  nlohmann::json value = nlohmann::json::parse(raw, nullptr, false);
-  if (value.is_discarded()) value = raw;
-  return {path, value};
+  const std::string name = AssignmentName(origin, path, raw);
+  if (std::optional<nlohmann::json> value = ParseJsonValue(raw, name, path))
+    return {path, std::move(*value)};
+  // Not JSON: a string, which must be valid UTF-8 like every JSON string.
+  if (!IsValidUtf8(raw)) {
+    throw InputError(name, path, "the value is not valid UTF-8 text");
+  }
+  return {path, nlohmann::json(raw)};
+}
+
+std::string AssignmentName(const std::string& origin, const std::string& path,
+                           const std::string& value) {
+  return origin + " " + ShortForMessage(path + "=" + value);
+}
+
+std::string AssignmentName(const std::string& origin, const std::string& path,
+                           const nlohmann::json& value) {
+  return AssignmentName(origin, path,
+                        value.is_string()
+                            ? value.get_ref<const std::string&>()
+                            : JsonForMessage(value, kMessageValueBytes));
 }
 
 }  // namespace ortholab

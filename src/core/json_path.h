@@ -25,8 +25,17 @@ const nlohmann::json& GetAtPath(const nlohmann::json& doc,
                                 const std::string& origin);
 
 // "PATH=VALUE": VALUE is parsed as JSON when it parses (numbers, true, [1,2],
-// {"a":1}), otherwise taken as a string. Throws InputError without '='.
+// {"a":1}), otherwise taken as a string. Throws InputError without '=', for
+// JSON beyond the input limits (nesting, 1e999, a duplicate key: named as
+// AssignmentName, with line and column) and for a string that is not UTF-8.
 std::pair<std::string, nlohmann::json> ParseAssignment(
     const std::string& text, const std::string& origin);
+
+// How errors name one assignment: "--set controller.kd=abc", the text cut
+// to a short length (core/text.h ShortForMessage).
+std::string AssignmentName(const std::string& origin, const std::string& path,
+                           const std::string& value);
+std::string AssignmentName(const std::string& origin, const std::string& path,
+                           const nlohmann::json& value);
 
 }  // namespace ortholab

@@ -1,16 +1,79 @@
 #include "core/json_reader.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
 #include "core/error.h"
+#include "core/text.h"
 
 namespace ortholab {
 
+namespace {
+
+// Containers deeper than this are shown as [...] / {...} in messages.
+constexpr int kMessageDepth = 4;
+
+// Appends `v` to `out`, stopping once `out` is longer than `max_bytes`;
+// recursion is bounded by kMessageDepth, not by the value's nesting.
+void AppendJson(const Json& v, size_t max_bytes, int depth, std::string* out) {
+  if (out->size() > max_bytes) return;
+  if (v.is_string()) {
+    // Only as much of a long string as can show; dump escapes it and
+    // replaces a UTF-8 sequence cut in half.
+    const std::string& s = v.get_ref<const std::string&>();
+    const size_t room = max_bytes - out->size() + 1;
+    *out += Json(s.substr(0, std::min(s.size(), room)))
+                .dump(-1, ' ', false, Json::error_handler_t::replace);
+    return;
+  }
+  if (!v.is_array() && !v.is_object()) {
+    *out += v.dump(-1, ' ', false, Json::error_handler_t::replace);
+    return;
+  }
+  const bool array = v.is_array();
+  if (depth >= kMessageDepth && !v.empty()) {
+    *out += array ? "[...]" : "{...}";
+    return;
+  }
+  *out += array ? '[' : '{';
+  bool first = true;
+  for (auto it = v.begin(); it != v.end() && out->size() <= max_bytes; ++it) {
+    if (!first) *out += ',';
+    first = false;
+    if (!array) {
+      AppendJson(Json(it.key()), max_bytes, depth + 1, out);
+      *out += ':';
+    }
+    AppendJson(*it, max_bytes, depth + 1, out);
+  }
+  *out += array ? ']' : '}';
+}
+
+}  // namespace
+
+std::string JsonForMessage(const Json& value, size_t max_bytes) {
+  std::string text;
+  AppendJson(value, max_bytes, 0, &text);
+  if (text.size() <= max_bytes) return text;
+  size_t end = max_bytes;
+  while (end > 0 && (static_cast<unsigned char>(text[end]) & 0xC0) == 0x80)
+    --end;
+  return text.substr(0, end) + "...";
+}
+
 std::string DescribeJson(const Json& value) {
-  std::string text = value.dump();
-  if (text.size() > 40) text = text.substr(0, 37) + "...";
-  return std::string(value.type_name()) + " " + text;
+  if (value.is_null()) return "null";
+  std::string out = std::string(value.type_name()) + " ";
+  if (value.is_string()) {
+    return out + QuoteForMessage(value.get_ref<const std::string&>(), '"');
+  }
+  out += JsonForMessage(value, kMessageValueBytes);
+  if ((value.is_array() || value.is_object()) &&
+      out.compare(out.size() - 3, 3, "...") == 0) {
+    out += " (" + std::to_string(value.size()) + " entries)";
+  }
+  return out;
 }
 
 std::string JoinPath(const std::string& parent, const std::string& key) {
@@ -80,8 +143,18 @@ const Json* JsonReader::Optional(const std::string& key) {
 
 double JsonReader::Number(const std::string& key, double fallback,
                           Range range) {
-  auto v = OptionalNumber(key, range);
-  return v ? *v : fallback;
+  const Json* v = Optional(key);
+  if (v == nullptr) return fallback;
+  // null is "unset" only for nullable fields (OptionalNumber): here it
+  // would silently mean the default.
+  if (v->is_null()) {
+    Fail(key,
+         "expected a number, got null (not a nullable field: leave it out "
+         "for the default)");
+  }
+  double d = AsNumber(*v, file_, PathOf(key));
+  CheckRange(d, range, file_, PathOf(key));
+  return d;
 }
 
 double JsonReader::RequiredNumber(const std::string& key, Range range) {
@@ -154,7 +227,7 @@ std::string JsonReader::Choice(const std::string& key,
   for (const auto& c : choices) {
     if (c == s) return s;
   }
-  Fail(key, "expected one of " + list + ", got \"" + s + "\"");
+  Fail(key, "expected one of " + list + ", got " + QuoteForMessage(s, '"'));
 }
 
 std::vector<double> JsonReader::NumberArray(const std::string& key,

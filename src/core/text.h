@@ -1,10 +1,17 @@
-// Small string helpers shared by the parsers and the script writers.
+// Small string helpers shared by the parsers, the error messages and the
+// script writers.
 #pragma once
 
+#include <cstddef>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace ortholab {
+
+// The most bytes of a value an error message quotes (docs/spec.md, "Input
+// limits"); a longer value is cut and its size given instead.
+inline constexpr size_t kMessageValueBytes = 80;
 
 // `s` without leading and trailing spaces and tabs.
 std::string Trim(const std::string& s);
@@ -17,5 +24,24 @@ std::string ShellQuote(const std::string& s);
 // with `indent` and ending without trailing spaces, one per row.
 std::string FormatColumns(const std::vector<std::vector<std::string>>& rows,
                           const std::string& indent = "");
+
+// `s` for a one-line message: control characters escaped (\n, \t, \x1b),
+// and when longer than `max_bytes` cut at a UTF-8 character boundary and
+// followed by "... (N bytes)", N the size of `s`.
+std::string ShortForMessage(std::string_view s,
+                            size_t max_bytes = kMessageValueBytes);
+
+// ShortForMessage(s) between two `quote`s; the "... (N bytes)" of a cut
+// value comes after the closing quote: 'abc', "xxxx"... (10000000 bytes).
+std::string QuoteForMessage(std::string_view s, char quote = '\'');
+
+// Whether `s` is well-formed UTF-8 (no overlong forms, no surrogates, at
+// most U+10FFFF): what JSON strings must be.
+bool IsValidUtf8(std::string_view s);
+
+// 1-based line and column of the byte at `offset` in `text`, counting bytes
+// and '\n' as the line break.
+void LineColumn(std::string_view text, size_t offset, size_t* line,
+                size_t* column);
 
 }  // namespace ortholab

@@ -1,6 +1,8 @@
 #include "experiment/environment.h"
 
 #include <algorithm>
+#include <memory>
+#include <vector>
 
 #include "core/error.h"
 
@@ -100,7 +102,7 @@ Json EnvironmentToJson(const EnvironmentSpec& e) {
 
 BoundSetting::BoundSetting(const ModelSetting& s, mjModel* m, mjData* d,
                            const std::string& file, const std::string& path)
-    : value_(s.value), time_s_(s.time_s) {
+    : m_(m), value_(s.value), time_s_(s.time_s) {
   static const std::pair<const char*, mjtObj> kTypes[] = {
       {"joint", mjOBJ_JOINT},
       {"tendon", mjOBJ_TENDON},
@@ -118,34 +120,82 @@ BoundSetting::BoundSetting(const ModelSetting& s, mjModel* m, mjData* d,
         "the model has no " + s.element + " named '" + s.name + "'");
   }
   const std::string& f = s.field;
+  const std::string what = s.element + " '" + s.name + "'";
+  auto refuse = [&](const std::string& key, const std::string& why) {
+    throw InputError(file, JoinPath(path, key), why);
+  };
+  auto non_negative = [&]() {
+    // !(x >= 0) also refuses NaN.
+    if (!(s.value >= 0)) {
+      refuse("value",
+             "expected a " + f + " >= 0, got " + std::to_string(s.value));
+    }
+  };
   if (s.element == "joint") {
     int q = m->jnt_qposadr[id], v = m->jnt_dofadr[id];
     int type_j = m->jnt_type[id];
     bool scalar = type_j == mjJNT_SLIDE || type_j == mjJNT_HINGE;
     if (!scalar && f != "stiffness") {
-      throw InputError(file, JoinPath(path, "field"),
-                       "'" + f + "' needs a slide or hinge joint; '" + s.name +
-                           "' is a free or ball joint");
+      refuse("field", "'" + f + "' needs a slide or hinge joint; '" + s.name +
+                          "' is a free or ball joint");
     }
     if (f == "stiffness") target_ = &m->jnt_stiffness[id];
     if (f == "spring_ref") target_ = &m->qpos_spring[q];
     if (f == "damping") target_ = &m->dof_damping[v];
-    if (f == "frictionloss") target_ = &m->dof_frictionloss[v];
-    if (f == "armature") target_ = &m->dof_armature[v];
+    if (f == "frictionloss") {
+      non_negative();  // MuJoCo ignores a negative one
+      target_ = &m->dof_frictionloss[v];
+    }
+    if (f == "armature") {
+      non_negative();  // the mass matrix must stay positive definite
+      target_ = &m->dof_armature[v];
+      refresh_ = true;  // in dof_M0, the mass matrix of simple bodies
+    }
     if (f == "qpos") target_ = &d->qpos[q];
     if (f == "qvel") target_ = &d->qvel[v];
   } else if (s.element == "tendon") {
     if (f == "stiffness") target_ = &m->tendon_stiffness[id];
     if (f == "damping") target_ = &m->tendon_damping[id];
     if (f == "spring_length") target_ = &m->tendon_lengthspring[id];
-    if (f == "frictionloss") target_ = &m->tendon_frictionloss[id];
+    if (f == "frictionloss") {
+      non_negative();
+      target_ = &m->tendon_frictionloss[id];
+    }
   } else if (s.element == "body") {
-    if (s.value <= 0) {
-      throw InputError(file, JoinPath(path, "value"),
-                       "expected a mass > 0, got " + std::to_string(s.value));
+    if (!(s.value > 0)) {
+      refuse("value", "expected a mass > 0, got " + std::to_string(s.value));
+    }
+    if (m->body_weldid[id] == 0) {
+      refuse("name", what +
+                         " is fixed to the world (no joint between them), so "
+                         "its mass has no effect on the motion");
     }
     target_ = &m->body_mass[id];
+    refresh_ = true;
   } else if (s.element == "actuator") {
+    const bool gain_used = m->actuator_gaintype[id] == mjGAIN_FIXED ||
+                           m->actuator_gaintype[id] == mjGAIN_AFFINE;
+    const bool bias_used = m->actuator_biastype[id] == mjBIAS_AFFINE;
+    if (f == "gain" && !gain_used) {
+      refuse("field", what +
+                          " has a muscle or user gain; 'gain' sets the first "
+                          "parameter of a fixed or affine gain");
+    }
+    if (f.rfind("bias", 0) == 0 && !bias_used) {
+      refuse("field",
+             what + (m->actuator_biastype[id] == mjBIAS_NONE
+                         ? " has no bias (biastype none), so '" + f +
+                               "' would change nothing; give it "
+                               "biastype=\"affine\" in the model"
+                         : " has a muscle or user bias; '" + f +
+                               "' sets a parameter of an affine bias"));
+    }
+    if (f.rfind("force_", 0) == 0 && !m->actuator_forcelimited[id]) {
+      refuse("field", what +
+                          " is not force-limited, so MuJoCo ignores its force "
+                          "range: give it forcelimited=\"true\" and a "
+                          "forcerange in the model");
+    }
     if (f == "gain") target_ = &m->actuator_gainprm[id * mjNGAIN];
     if (f == "bias0") target_ = &m->actuator_biasprm[id * mjNBIAS];
     if (f == "bias1") target_ = &m->actuator_biasprm[id * mjNBIAS + 1];
@@ -165,6 +215,17 @@ void BoundSetting::Apply() const {
   } else {
     *target_ = value_;
   }
+  if (refresh_) RefreshDerivedConstants(m_);
+}
+
+void RefreshDerivedConstants(mjModel* m) {
+  std::vector<mjtNum> lengthspring(m->tendon_lengthspring,
+                                   m->tendon_lengthspring + m->ntendon);
+  std::unique_ptr<mjData, void (*)(mjData*)> scratch(mj_makeData(m),
+                                                     mj_deleteData);
+  ORTHOLAB_CHECK(scratch != nullptr, "mj_makeData failed");
+  mj_setConst(m, scratch.get());
+  std::copy(lengthspring.begin(), lengthspring.end(), m->tendon_lengthspring);
 }
 
 }  // namespace ortholab

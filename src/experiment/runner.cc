@@ -6,14 +6,53 @@
 #include "controllers/registry.h"
 #include "core/error.h"
 #include "experiment/observation.h"
+#include "metrics/trace_scorer.h"
 
 namespace ortholab {
 namespace {
+
+std::string Num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.6g", v);
+  return buf;
+}
+
+// The number of steps of a run: duration / timestep rounded up, refused
+// beyond kMaxRunSteps (the count must fit the loop's counters and a run
+// must end), and for a timestep or duration that is not a finite number > 0.
+long StepCount(const ExperimentSpec& spec, double dt_s) {
+  if (!(dt_s > 0) || !std::isfinite(dt_s)) {
+    throw InputError(spec.file, "timestep",
+                     "expected a timestep > 0 s, got " + Num(dt_s) +
+                         (spec.timestep_s ? "" : " (the model's)"));
+  }
+  if (!(spec.duration_s > 0) || !std::isfinite(spec.duration_s)) {
+    throw InputError(
+        spec.file, "duration",
+        "expected a finite number > 0, got " + Num(spec.duration_s));
+  }
+  const double ratio = spec.duration_s / dt_s;
+  if (!(ratio <= kMaxRunSteps)) {
+    throw InputError(
+        spec.file, "duration",
+        "duration " + Num(spec.duration_s) + " s at timestep " + Num(dt_s) +
+            " s is " + Num(std::ceil(ratio)) + " steps; at most " +
+            Num(kMaxRunSteps) +
+            " steps are allowed (shorten duration or raise timestep)");
+  }
+  return std::max(1L, std::lround(std::ceil(ratio - 1e-9)));
+}
 
 // Steps per period; the period must be a whole number of timesteps.
 long StepsPer(double period_s, double dt_s, const std::string& file,
               const std::string& path) {
   double ratio = period_s / dt_s;
+  if (!(ratio <= kMaxRunSteps)) {
+    throw InputError(file, path,
+                     "expected at most " + Num(kMaxRunSteps) +
+                         " timesteps of " + Num(dt_s) + " s, got " +
+                         Num(period_s) + " s");
+  }
   long n = std::lround(ratio);
   if (n < 1 || std::fabs(ratio - n) > 1e-6 * ratio) {
     throw InputError(file, path,
@@ -54,6 +93,53 @@ std::vector<const MetricsWindow*> MetricsWindows(const MetricsSpec& m) {
   std::vector<const MetricsWindow*> out = {&m.primary};
   for (const auto& w : m.windows) out.push_back(&w);
   return out;
+}
+
+// A window's metrics as result.json holds them.
+Json WindowJson(const MetricsWindow& w, const Metrics& m) {
+  Json j = MetricsToJson(m);
+  j["signal"] = w.signal;
+  j["reference"] =
+      w.reference_value ? Json(*w.reference_value) : Json(w.reference);
+  return j;
+}
+
+// The spec's metrics windows (the primary first) and statistics over the
+// trace's columns, which must all exist.
+TraceScorer MakeScorer(const ExperimentSpec& spec, const Trace& trace,
+                       size_t memory_bytes) {
+  auto column = [&](const std::string& name) {
+    const int c = trace.Column(name);
+    ORTHOLAB_CHECK(c >= 0, "no trace column " + name);
+    return static_cast<size_t>(c);
+  };
+  std::vector<ScoredWindow> windows;
+  for (const MetricsWindow* w : MetricsWindows(spec.metrics)) {
+    ScoredWindow sw;
+    sw.config = w->config;
+    sw.signal = column(w->signal);
+    if (w->reference_value) {
+      sw.reference.value = *w->reference_value;
+    } else {
+      sw.reference.column = column(w->reference);
+    }
+    windows.push_back(sw);
+  }
+  std::vector<ScoredStat> stats;
+  for (const StatSpec& st : spec.metrics.stats) {
+    ScoredStat ss;
+    ss.kind = st.kind;
+    ss.signal = column(st.signal);
+    if (st.reference_value) {
+      ss.reference.value = *st.reference_value;
+    } else if (!st.reference.empty()) {
+      ss.reference.column = column(st.reference);
+    }
+    ss.t0_s = st.t0_s;
+    ss.t1_s = st.t1_s;
+    stats.push_back(ss);
+  }
+  return TraceScorer(std::move(windows), std::move(stats), memory_bytes);
 }
 
 std::string Where(double t_s) {
@@ -103,11 +189,7 @@ Json ScoreTrace(const ExperimentSpec& spec, const Trace& trace) {
     } else {
       r = trace.values[trace.Column(w.reference)];
     }
-    Json j = MetricsToJson(ComputeMetrics(t, y, r, w.config));
-    j["signal"] = w.signal;
-    j["reference"] =
-        w.reference_value ? Json(*w.reference_value) : Json(w.reference);
-    return j;
+    return WindowJson(w, ComputeMetrics(t, y, r, w.config));
   };
   Json out = score(spec.metrics.primary);
   Json windows = Json::object();
@@ -155,8 +237,7 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   mjData* d = plant.data();
   if (spec.timestep_s) m->opt.timestep = *spec.timestep_s;
   const double dt_s = m->opt.timestep;
-  const long n_steps =
-      std::max(1L, std::lround(std::ceil(spec.duration_s / dt_s - 1e-9)));
+  const long n_steps = StepCount(spec, dt_s);
   const long control_every = spec.controller.period_s
                                  ? StepsPer(*spec.controller.period_s, dt_s,
                                             file, "controller.period_s")
@@ -177,8 +258,11 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   std::vector<std::pair<long, BoundSetting>> events;
   for (size_t i = 0; i < spec.environment.events.size(); ++i) {
     const ModelSetting& ev = spec.environment.events[i];
-    // Takes effect at the first step at or after its time.
-    long step = std::lround(std::ceil(ev.time_s / dt_s - 1e-9));
+    // Takes effect at the first step at or after its time; one after the
+    // run's end never does.
+    const double at = std::ceil(ev.time_s / dt_s - 1e-9);
+    const long step =
+        at < static_cast<double>(n_steps) ? std::lround(at) : n_steps;
     events.emplace_back(
         step, BoundSetting(ev, m, d, file,
                            "environment.events." + std::to_string(i)));
@@ -279,10 +363,16 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
     limit_cols.push_back(trace.Column(spec.safety.limits[i].signal));
   }
 
-  // Rows are logged into one row-major buffer (one contiguous append per
-  // step) and turned into columns once at the end.
-  std::vector<double> rows;
-  rows.reserve(static_cast<size_t>(n_steps / log_every + 2) * n_cols);
+  // Metrics are scored row by row as the run goes, in fixed memory; the
+  // rows themselves are kept only when asked for (keep_trace).
+  TraceScorer scorer = MakeScorer(spec, trace, options.metrics_memory_bytes);
+  if (options.keep_trace) {
+    trace.values.assign(n_cols, {});
+    // Reserve what a short run needs; a long one grows as it goes.
+    const size_t expected = static_cast<size_t>(
+        std::min<long>(n_steps / log_every + 2, kTraceReserveRows));
+    for (auto& column : trace.values) column.reserve(expected);
+  }
   if (options.trace_sink) options.trace_sink->Begin(trace.columns);
 
   const int nu = m->nu, nobs = observer.size();
@@ -383,18 +473,15 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
       }
     }
     if (k % log_every == 0 || out.status != RunStatus::kOk) {
-      rows.insert(rows.end(), row.begin(), row.end());
+      if (options.keep_trace) {
+        for (size_t c = 0; c < n_cols; ++c) trace.values[c].push_back(row[c]);
+      }
       if (options.trace_sink) options.trace_sink->Row(row.data());
+      scorer.Row(row.data());
     }
     if (on_step)
       on_step(m, d, k, trace.columns, row.data(), out.status != RunStatus::kOk);
     if (out.status != RunStatus::kOk) break;
-  }
-  const size_t n_logged = rows.size() / n_cols;
-  trace.values.assign(n_cols, std::vector<double>(n_logged));
-  for (size_t r = 0; r < n_logged; ++r) {
-    for (size_t c = 0; c < n_cols; ++c)
-      trace.values[c][r] = rows[r * n_cols + c];
   }
   out.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
@@ -402,14 +489,28 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
 
   // Metrics of a failed run are still computed where the trace allows, so a
   // sweep row shows how far it got; a window it never reached is null.
-  try {
-    out.metrics = ScoreTrace(spec, trace);
-  } catch (const std::invalid_argument& e) {
+  TraceScorer::Result scored = scorer.Finish();
+  if (!scored.windows[0]) {
+    const std::string& why = scored.window_errors[0];
     if (out.status == RunStatus::kOk) {
       out.status = RunStatus::kError;
-      out.message = std::string("metrics: ") + e.what();
+      out.message = "metrics: " + why;
     }
-    out.metrics = {{"error", e.what()}};
+    out.metrics = {{"error", why}};
+    return out;
+  }
+  out.metrics = WindowJson(spec.metrics.primary, *scored.windows[0]);
+  Json windows = Json::object();
+  for (size_t i = 0; i < spec.metrics.windows.size(); ++i) {
+    const auto& m = scored.windows[1 + i];
+    windows[spec.metrics.windows[i].name] =
+        m ? WindowJson(spec.metrics.windows[i], *m)
+          : Json{{"error", scored.window_errors[1 + i]}};
+  }
+  out.metrics["windows"] = windows;
+  for (size_t i = 0; i < spec.metrics.stats.size(); ++i) {
+    const auto& v = scored.stats[i];
+    out.metrics[spec.metrics.stats[i].name] = v ? Json(*v) : Json(nullptr);
   }
   return out;
 }

@@ -8,9 +8,16 @@
 #include <vector>
 
 #include "experiment/spec.h"
+#include "metrics/spill.h"
 #include "plant/plant.h"
 
 namespace ortholab {
+
+// The most steps one run may take (duration / timestep); more is an input
+// error naming `duration`. At a microsecond a step it is about three hours.
+inline constexpr double kMaxRunSteps = 1e10;
+// Rows of RunOutput::trace reserved up front (keep_trace); beyond, it grows.
+inline constexpr long kTraceReserveRows = 1L << 20;
 
 enum class RunStatus { kOk, kDiverged, kSafetyLimit, kError };
 const char* RunStatusName(RunStatus s);
@@ -34,8 +41,13 @@ struct RunOutput {
 
 // Runs `spec` on a copy of `base` (which must be the model spec.model_path
 // names). Throws InputError for problems found before the first step (a name
-// the model lacks, a control period that is not a multiple of the timestep);
-// failures during the run become the output's status.
+// the model lacks, a control period that is not a multiple of the timestep,
+// more than kMaxRunSteps steps); failures during the run become the output's
+// status. The metrics are scored as the rows are made (TraceScorer), in
+// memory that does not grow with the run's length unless keep_trace; a long
+// run keeps what their second pass needs in an unlinked file in $TMPDIR
+// (docs/metrics.md, "Long runs"), and std::runtime_error is thrown when that
+// file cannot be written.
 //
 // `on_step`, when given, is called after every step with the state (to read:
 // mjData is not const only because MuJoCo 2.2.2's mjv_updateScene takes it so),
@@ -61,8 +73,13 @@ struct RunLoopOptions {
   StepHook on_step;                 // see StepHook; may be empty
   TraceSink* trace_sink = nullptr;  // not owned; may be null
   // Whether RunOutput::trace holds the rows (tests, render, report). Off,
-  // it holds only the column names, and memory does not grow with duration.
+  // it holds only the column names (values is empty), and memory does not
+  // grow with duration. The metrics are the same bit for bit either way.
   bool keep_trace = true;
+  // Bytes of the metrics' second-pass values held in memory before they go
+  // to a temporary file (SpillStore); tests make it small to exercise the
+  // file.
+  size_t metrics_memory_bytes = SpillStore::kDefaultMemoryBytes;
 };
 
 RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,

@@ -5,6 +5,7 @@
 
 #include "core/error.h"
 #include "core/paths.h"
+#include "core/text.h"
 #include "metrics/trace_csv.h"
 
 namespace ortholab {
@@ -91,7 +92,8 @@ SignalSpec ParseSignal(JsonReader& r, const std::string& spec_dir) {
     s.time_column = r.String("time_column", "t");
     s.column = r.RequiredString("column");
     std::string resolved = ResolveSpecPath(s.file, spec_dir);
-    if (resolved.empty()) r.Fail("file", "no such file: " + s.file);
+    if (resolved.empty())
+      r.Fail("file", "no such file: " + ShortForMessage(s.file));
     TraceTable table;
     try {
       table = ReadTraceCsv(resolved);
@@ -99,12 +101,37 @@ SignalSpec ParseSignal(JsonReader& r, const std::string& spec_dir) {
       r.Fail("file", e.what());
     }
     int tc = table.Column(s.time_column), vc = table.Column(s.column);
-    if (tc < 0)
-      r.Fail("time_column", "no column '" + s.time_column + "' in " + s.file);
-    if (vc < 0) r.Fail("column", "no column '" + s.column + "' in " + s.file);
+    if (tc < 0) {
+      r.Fail("time_column", "no column " + QuoteForMessage(s.time_column) +
+                                " in " + ShortForMessage(s.file));
+    }
+    if (vc < 0) {
+      r.Fail("column", "no column " + QuoteForMessage(s.column) + " in " +
+                           ShortForMessage(s.file));
+    }
+    // A trace may hold nan/inf (a diverged run); a reference may not: the
+    // run would end diverged on bad input.
+    for (int c : {tc, vc}) {
+      for (size_t i = 0; i < table.values[c].size(); ++i) {
+        if (std::isfinite(table.values[c][i])) continue;
+        r.Fail("file", resolved + ":" + std::to_string(table.row_lines[i]) +
+                           ": column " + QuoteForMessage(table.columns[c]) +
+                           " is " + std::to_string(table.values[c][i]) +
+                           ", expected a finite number (a reference must be "
+                           "finite)");
+      }
+    }
     s.times_s = table.values[tc];
     s.values = table.values[vc];
-    CheckIncreasing(s.times_s, r.file(), r.PathOf("file"));
+    for (size_t i = 1; i < s.times_s.size(); ++i) {
+      if (!(s.times_s[i] > s.times_s[i - 1])) {
+        r.Fail("file", resolved + ":" + std::to_string(table.row_lines[i]) +
+                           ": expected strictly increasing times in column " +
+                           QuoteForMessage(s.time_column) + ", got " +
+                           std::to_string(s.times_s[i - 1]) + " then " +
+                           std::to_string(s.times_s[i]));
+      }
+    }
   }
   r.Finish();
   return s;

@@ -1,13 +1,16 @@
 #include "experiment/spec.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cstdio>
 
 #include "controllers/plugins.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "core/input.h"
 #include "core/json_path.h"
 #include "core/paths.h"
+#include "core/text.h"
 
 namespace ortholab {
 namespace {
@@ -262,7 +265,64 @@ void CheckReferenceMoves(const ExperimentSpec& s, const MetricsWindow& w,
   throw InputError(s.file, path + "reference", buf);
 }
 
+// Whether override `set_path` can be behind an error at `error_path`: one
+// is the other or lies inside it.
+bool Related(const std::string& set_path, const std::string& error_path) {
+  auto inside = [](const std::string& a, const std::string& b) {
+    return a.size() > b.size() && a.compare(0, b.size(), b) == 0 &&
+           a[b.size()] == '.';
+  };
+  return set_path == error_path || inside(error_path, set_path) ||
+         inside(set_path, error_path);
+}
+
+// An error of the spec with `sets` applied, named after the --set behind it
+// (the last one whose path is related to the error's, else all of them),
+// since the spec file alone parsed.
+InputError BlameOverrides(const InputError& e,
+                          const std::vector<std::pair<std::string, Json>>& sets,
+                          const std::string& file) {
+  std::string flags;
+  for (size_t i = sets.size(); i-- > 0;) {
+    if (Related(sets[i].first, e.path())) {
+      flags = AssignmentName("--set", sets[i].first, sets[i].second);
+      break;
+    }
+  }
+  if (flags.empty()) {
+    for (const auto& [path, value] : sets)
+      flags +=
+          (flags.empty() ? "" : " ") + AssignmentName("--set", path, value);
+  }
+  return InputError(flags, e.path(),
+                    e.message() + " (--set applied to " + file + ")");
+}
+
 }  // namespace
+
+void CheckRunName(const std::string& name, const std::string& file,
+                  const std::string& path) {
+  if (name.size() > kMaxRunNameBytes) {
+    throw InputError(
+        file, path,
+        "expected a name of at most " + std::to_string(kMaxRunNameBytes) +
+            " bytes (it names a folder), got " + QuoteForMessage(name, '"'));
+  }
+  for (unsigned char c : name) {
+    if (c < 0x20 || c == 0x7f) {
+      throw InputError(file, path,
+                       "expected a name without control characters (it names "
+                       "a folder), got " +
+                           QuoteForMessage(name, '"'));
+    }
+  }
+  if (name.find_first_of("/\\") != std::string::npos || name == "." ||
+      name == "..") {
+    throw InputError(file, path,
+                     "expected a name usable as a folder (no '/'), got " +
+                         QuoteForMessage(name, '"'));
+  }
+}
 
 ExperimentSpec ParseExperiment(const Json& doc, const std::string& file) {
   JsonReader r(doc, file, "");
@@ -271,17 +331,13 @@ ExperimentSpec ParseExperiment(const Json& doc, const std::string& file) {
   std::string dir = DirName(file);
   s.name = r.RequiredString("name");
   r.Optional("sweep");  // read by `ortholab sweep`; a run ignores it
-  if (s.name.find_first_of("/\\") != std::string::npos || s.name == "." ||
-      s.name == "..") {
-    r.Fail("name", "expected a name usable as a folder (no '/'), got \"" +
-                       s.name + "\"");
-  }
+  CheckRunName(s.name, file, "name");
   s.model = r.RequiredString("model");
   s.model_path = ResolveSpecPath(s.model, dir);
   if (s.model_path.empty()) {
     r.Fail("model",
-           "no such MJCF file '" + s.model +
-               "' (looked beside the spec, in the folders above it, and in the "
+           "no such MJCF file " + QuoteForMessage(s.model) +
+               " (looked beside the spec, in the folders above it, and in the "
                "current folder)");
   }
   // Plugins first: the controller's type may be one of theirs.
@@ -291,8 +347,8 @@ ExperimentSpec ParseExperiment(const Json& doc, const std::string& file) {
     std::string resolved = ResolveSpecPath(s.plugins[i], dir);
     if (resolved.empty()) {
       throw InputError(file, path,
-                       "no such plugin file '" + s.plugins[i] +
-                           "' (looked beside the spec, in the folders above "
+                       "no such plugin file " + QuoteForMessage(s.plugins[i]) +
+                           " (looked beside the spec, in the folders above "
                            "it, and in the current folder)");
     }
     try {
@@ -407,12 +463,16 @@ void AddOmittedControllerField(Json& doc, const std::string& path,
   Json* parent = &doc;
   for (size_t i = 0; i + 1 < parts.size() && parent != nullptr; ++i) {
     const std::string& k = parts[i];
+    size_t index = 0;
+    const char* end = k.data() + k.size();
+    // from_chars, not stoul: a 30-digit index is "no such entry", not a
+    // std::out_of_range.
+    auto [ptr, ec] = std::from_chars(k.data(), end, index);
     if (parent->is_object() && parent->contains(k)) {
       parent = &(*parent)[k];
-    } else if (parent->is_array() && !k.empty() &&
-               k.find_first_not_of("0123456789") == std::string::npos &&
-               std::stoul(k) < parent->size()) {
-      parent = &(*parent)[std::stoul(k)];
+    } else if (parent->is_array() && ec == std::errc() && ptr == end &&
+               index < parent->size()) {
+      parent = &(*parent)[index];
     } else {
       parent = nullptr;
     }
@@ -441,15 +501,26 @@ ExperimentSpec ApplyOverrides(
   Json doc = ExperimentToJson(spec);
   for (const auto& [path, value] : sets)
     SetSpecAtPath(doc, path, value, "--set");
-  return ParseExperiment(doc, spec.file);
+  try {
+    return ParseExperiment(doc, spec.file);
+  } catch (const InputError& e) {
+    throw BlameOverrides(e, sets, spec.file);
+  }
+}
+
+ExperimentSpec ParseExperimentText(const std::string& text,
+                                   const std::string& file,
+                                   const std::vector<std::string>& overrides) {
+  ExperimentSpec spec = ParseExperiment(ParseJsonText(text, file), file);
+  std::vector<std::pair<std::string, Json>> sets;
+  for (const auto& o : overrides) sets.push_back(ParseAssignment(o, "--set"));
+  return ApplyOverrides(spec, sets);
 }
 
 ExperimentSpec LoadExperiment(const std::string& file,
                               const std::vector<std::string>& overrides) {
-  ExperimentSpec spec = ParseExperiment(ReadJsonFile(file), file);
-  std::vector<std::pair<std::string, Json>> sets;
-  for (const auto& o : overrides) sets.push_back(ParseAssignment(o, "--set"));
-  return ApplyOverrides(spec, sets);
+  return ParseExperimentText(ReadTextFile(file, kMaxJsonBytes), file,
+                             overrides);
 }
 
 }  // namespace ortholab

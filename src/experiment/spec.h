@@ -82,6 +82,16 @@ struct ExperimentSpec {
   std::string model_path;
 };
 
+// The longest `name` (bytes): it names a folder (NAME_MAX is 255), with
+// room left for the suffixes of temporary files.
+inline constexpr size_t kMaxRunNameBytes = 200;
+
+// Throws InputError(file, path, ...) unless `name` can name a run folder:
+// at most kMaxRunNameBytes, no control characters, no '/' or '\', not "."
+// or "..".
+void CheckRunName(const std::string& name, const std::string& file,
+                  const std::string& path);
+
 // Parses a spec document. `file` names it in errors and anchors relative
 // paths. Checks that the model file exists (loading it is the Plant's job).
 ExperimentSpec ParseExperiment(const Json& doc, const std::string& file);
@@ -106,7 +116,16 @@ void AddOmittedControllerField(Json& doc, const std::string& path,
 ExperimentSpec LoadExperiment(const std::string& file,
                               const std::vector<std::string>& overrides = {});
 
-// Applies overrides to a resolved spec JSON and parses it again.
+// LoadExperiment with the file's content given as `text` (`file` still
+// names it and anchors relative paths). Throws only InputError for bad
+// input, whatever `text` and `overrides` hold.
+ExperimentSpec ParseExperimentText(
+    const std::string& text, const std::string& file,
+    const std::vector<std::string>& overrides = {});
+
+// Applies overrides to a resolved spec JSON and parses it again. An error
+// the overrides cause names the --set behind it ("--set duration=abc"), the
+// JSON path, and the spec file the set was applied to.
 ExperimentSpec ApplyOverrides(
     const ExperimentSpec& spec,
     const std::vector<std::pair<std::string, Json>>& sets);

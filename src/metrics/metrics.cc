@@ -9,6 +9,12 @@
 namespace ortholab {
 namespace {
 
+// A broken invariant of the accumulator's call order (a programming error).
+#define ORTHOLAB_METRICS_CHECK(cond)                                    \
+  do {                                                                  \
+    if (!(cond)) throw std::logic_error("metrics: call order: " #cond); \
+  } while (0)
+
 [[noreturn]] void Fail(const std::string& what) {
   throw std::invalid_argument("metrics: " + what);
 }
@@ -45,111 +51,149 @@ void CheckConfig(const MetricsConfig& c) {
 
 }  // namespace
 
+MetricsAccumulator::MetricsAccumulator(const MetricsConfig& config)
+    : config_(config) {
+  CheckConfig(config_);
+}
+
+void MetricsAccumulator::Add(double t_s, double y, double r) {
+  const size_t i = n_++;
+  if (!time_error_) {
+    if (!std::isfinite(t_s)) {
+      time_error_ = "time is not finite at sample " + std::to_string(i);
+    } else if (i > 0 && !(t_s > prev_t_s_)) {
+      time_error_ = "time is not strictly increasing at sample " +
+                    std::to_string(i) + " (t = " + Num(t_s) + " s after " +
+                    Num(prev_t_s_) + " s)";
+    }
+  }
+  prev_t_s_ = t_s;
+  // With strictly increasing times (else EndForward throws) the window is
+  // the samples with t0 <= t <= t1.
+  if (t_s < config_.t0_s || (config_.t1_s && t_s > *config_.t1_s)) return;
+  if (count_ == 0) {
+    first_ = i;
+    t_first_s_ = t_s;
+  }
+  ++count_;
+  last_ = i;
+  t_last_s_ = t_s;
+  r_last_ = r;
+  if (!finite_error_ && (!std::isfinite(y) || !std::isfinite(r))) {
+    finite_error_ =
+        "signal or reference is not finite at t = " + Num(t_s) + " s";
+  }
+  r_max_ = std::fmax(r_max_, std::fabs(r - config_.baseline));
+  const double e = y - r;
+  // The overshoot's direction is known at the end: keep both signs.
+  max_pos_ = std::fmax(max_pos_, 1.0 * e);
+  max_neg_ = std::fmax(max_neg_, -1.0 * e);
+  max_error_ = std::fmax(max_error_, std::fabs(e));
+  sum_sq_ += e * e;
+}
+
+void MetricsAccumulator::EndForward() {
+  if (time_error_) Fail(*time_error_);
+  if (count_ < 2) {
+    Fail("window [" + Num(config_.t0_s) + ", " +
+         (config_.t1_s ? Num(*config_.t1_s) : std::string("end")) +
+         "] s holds " + std::to_string(count_) +
+         " sample(s); at least 2 are needed");
+  }
+  if (finite_error_) Fail(*finite_error_);
+
+  Metrics& m = m_;
+  m.samples = static_cast<int>(count_);
+  m.t0_s = t_first_s_;
+  m.t1_s = t_last_s_;
+  if (config_.scale) {
+    m.scale = *config_.scale;
+  } else {
+    if (!(r_max_ > 0.0)) {
+      Fail("reference never leaves the baseline (" + Num(config_.baseline) +
+           ") in the window, so the scale is 0; set metrics.scale");
+    }
+    m.scale = r_max_;
+  }
+  m.band = config_.band_fraction * m.scale;
+
+  // Overshoot is error in the direction of the final reference move, so a
+  // downward step overshoots when y goes below r.
+  const bool down = r_last_ - config_.baseline < 0.0;
+  m.max_error = max_error_;
+  m.overshoot_pct = 100.0 * (down ? max_neg_ : max_pos_) / m.scale;
+  m.rms_error = std::sqrt(sum_sq_ / static_cast<double>(count_));
+
+  const double steady_s = config_.steady_window_s
+                              ? *config_.steady_window_s
+                              : 0.1 * (t_last_s_ - t_first_s_);
+  steady_start_s_ = t_last_s_ - steady_s;
+  back_i_ = last_;
+  ended_ = true;
+}
+
+bool MetricsAccumulator::AddBackward(double t_s, double e) {
+  if (!ended_ || (steady_done_ && settle_done_)) return false;
+  const size_t i = back_i_;
+  // Steady error: back from the end; the last sample is always included.
+  if (!steady_done_) {
+    if (i != last_ && t_s < steady_start_s_) {
+      steady_done_ = true;
+    } else {
+      steady_sum_ += std::fabs(e);
+      ++steady_n_;
+    }
+  }
+  // Settled from the first sample after the last one outside the band.
+  if (!settle_done_) {
+    if (std::fabs(e) > m_.band) {
+      if (i != last_) t_settle_s_ = back_prev_t_s_;
+      settle_done_ = true;
+    } else if (i == first_) {
+      t_settle_s_ = t_s;
+    }
+  }
+  back_prev_t_s_ = t_s;
+  if (i == first_) {
+    steady_done_ = settle_done_ = true;
+  } else {
+    --back_i_;
+  }
+  return !(steady_done_ && settle_done_);
+}
+
+Metrics MetricsAccumulator::Result() const {
+  ORTHOLAB_METRICS_CHECK(ended_ && steady_done_ && settle_done_);
+  Metrics m = m_;
+  m.steady_error = steady_sum_ / steady_n_;
+  if (t_settle_s_) m.settling_time_s = *t_settle_s_ - t_first_s_;
+  m.settled = m.settling_time_s.has_value();
+  // An unsettled response enters AH with the whole window as its settling
+  // time (censored): AH stays comparable, and is a lower bound for it.
+  const auto& w = config_.weights;
+  const double t_settle_s =
+      m.settled ? *m.settling_time_s : t_last_s_ - t_first_s_;
+  m.ah = w[0] * m.overshoot_pct + w[1] * m.steady_error + w[2] * t_settle_s;
+  return m;
+}
+
 Metrics ComputeMetrics(const std::vector<double>& t_s,
                        const std::vector<double>& signal,
                        const std::vector<double>& reference,
                        const MetricsConfig& config) {
-  CheckConfig(config);
+  MetricsAccumulator acc(config);
   const std::size_t n = t_s.size();
   if (signal.size() != n || reference.size() != n) {
     Fail("time, signal and reference lengths differ (" + std::to_string(n) +
          ", " + std::to_string(signal.size()) + ", " +
          std::to_string(reference.size()) + ")");
   }
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!std::isfinite(t_s[i])) {
-      Fail("time is not finite at sample " + std::to_string(i));
-    }
-    if (i > 0 && !(t_s[i] > t_s[i - 1])) {
-      Fail("time is not strictly increasing at sample " + std::to_string(i) +
-           " (t = " + Num(t_s[i]) + " s after " + Num(t_s[i - 1]) + " s)");
-    }
+  for (std::size_t i = 0; i < n; ++i) acc.Add(t_s[i], signal[i], reference[i]);
+  acc.EndForward();
+  for (std::size_t i = acc.last() + 1; i-- > acc.first();) {
+    if (!acc.AddBackward(t_s[i], signal[i] - reference[i])) break;
   }
-
-  // Window [first, last] by index; time is sorted so it is contiguous.
-  std::size_t first = 0;
-  while (first < n && t_s[first] < config.t0_s) ++first;
-  std::size_t end = first;  // one past the last sample in the window
-  while (end < n && (!config.t1_s || t_s[end] <= *config.t1_s)) ++end;
-  const std::size_t count = end - first;
-  if (count < 2) {
-    Fail("window [" + Num(config.t0_s) + ", " +
-         (config.t1_s ? Num(*config.t1_s) : std::string("end")) + "] s holds " +
-         std::to_string(count) + " sample(s); at least 2 are needed");
-  }
-  const std::size_t last = end - 1;
-
-  for (std::size_t i = first; i <= last; ++i) {
-    if (!std::isfinite(signal[i]) || !std::isfinite(reference[i])) {
-      Fail("signal or reference is not finite at t = " + Num(t_s[i]) + " s");
-    }
-  }
-
-  Metrics m;
-  m.samples = static_cast<int>(count);
-  m.t0_s = t_s[first];
-  m.t1_s = t_s[last];
-
-  if (config.scale) {
-    m.scale = *config.scale;
-  } else {
-    double r_max = 0.0;
-    for (std::size_t i = first; i <= last; ++i) {
-      r_max = std::fmax(r_max, std::fabs(reference[i] - config.baseline));
-    }
-    if (!(r_max > 0.0)) {
-      Fail("reference never leaves the baseline (" + Num(config.baseline) +
-           ") in the window, so the scale is 0; set metrics.scale");
-    }
-    m.scale = r_max;
-  }
-  m.band = config.band_fraction * m.scale;
-
-  // Overshoot is error in the direction of the final reference move, so a
-  // downward step overshoots when y goes below r.
-  const double s = reference[last] - config.baseline < 0.0 ? -1.0 : 1.0;
-  double max_signed_error = 0.0;
-  double sum_sq = 0.0;
-  for (std::size_t i = first; i <= last; ++i) {
-    const double e = signal[i] - reference[i];
-    max_signed_error = std::fmax(max_signed_error, s * e);
-    m.max_error = std::fmax(m.max_error, std::fabs(e));
-    sum_sq += e * e;
-  }
-  m.overshoot_pct = 100.0 * max_signed_error / m.scale;
-  m.rms_error = std::sqrt(sum_sq / static_cast<double>(count));
-
-  const double steady_s = config.steady_window_s
-                              ? *config.steady_window_s
-                              : 0.1 * (t_s[last] - t_s[first]);
-  const double steady_start_s = t_s[last] - steady_s;
-  double steady_sum = 0.0;
-  int steady_n = 0;
-  // Walk back from the end; the last sample is always included.
-  for (std::size_t i = last + 1; i-- > first;) {
-    if (i != last && t_s[i] < steady_start_s) break;
-    steady_sum += std::fabs(signal[i] - reference[i]);
-    ++steady_n;
-  }
-  m.steady_error = steady_sum / steady_n;
-
-  // Settled from the first sample after the last one outside the band.
-  std::size_t k = first;
-  for (std::size_t i = last + 1; i-- > first;) {
-    if (std::fabs(signal[i] - reference[i]) > m.band) {
-      k = i + 1;
-      break;
-    }
-  }
-  if (k <= last) m.settling_time_s = t_s[k] - t_s[first];
-  m.settled = m.settling_time_s.has_value();
-  // An unsettled response enters AH with the whole window as its settling
-  // time (censored): AH stays comparable, and is a lower bound for it.
-  const auto& w = config.weights;
-  const double t_settle_s =
-      m.settled ? *m.settling_time_s : t_s[last] - t_s[first];
-  m.ah = w[0] * m.overshoot_pct + w[1] * m.steady_error + w[2] * t_settle_s;
-  return m;
+  return acc.Result();
 }
 
 nlohmann::json MetricsToJson(const Metrics& m) {

@@ -1,8 +1,9 @@
-// Step-response and tracking metrics over a sampled trace. Pure functions:
-// no MuJoCo, no I/O. Definitions are in docs/metrics.md; keep them in sync.
+// Step-response and tracking metrics over a sampled trace. No MuJoCo, no
+// I/O. Definitions are in docs/metrics.md; keep them in sync.
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -41,6 +42,63 @@ struct Metrics {
   double scale = 0.0;
   double band = 0.0;  // absolute band = band_fraction * scale
   int samples = 0;
+};
+
+// ComputeMetrics one sample at a time, for traces too long to hold: the one
+// implementation of the metrics (ComputeMetrics feeds it from vectors).
+//
+//   MetricsAccumulator acc(config);          // throws for a bad config
+//   for each sample i: acc.Add(t[i], y[i], r[i]);
+//   acc.EndForward();                        // throws what ComputeMetrics does
+//   for i = acc.last() down to acc.first():  // the window, back from its end
+//     if (!acc.AddBackward(t[i], y[i] - r[i])) break;
+//   Metrics m = acc.Result();
+//
+// The forward pass keeps a fixed number of sums and extrema. The steady
+// error sums |e| back from the last sample and the settling time looks for
+// the last sample outside a band that depends on the whole window's scale,
+// so both need the window's samples a second time, from its end: the
+// caller keeps them (in vectors, or spilled to a file for a long run).
+// Sums run in the same order as the definitions: results are bit-identical
+// however the samples are stored.
+class MetricsAccumulator {
+ public:
+  explicit MetricsAccumulator(const MetricsConfig& config);
+
+  // Every sample of the trace, in order (those outside the window too: the
+  // times of all of them are checked).
+  void Add(double t_s, double y, double r);
+  // Ends the forward pass; throws std::invalid_argument as ComputeMetrics.
+  void EndForward();
+  // After EndForward: the window as indices into the Add sequence.
+  size_t first() const { return first_; }
+  size_t last() const { return last_; }
+  // The window's samples from last() back; e = y - r. Returns false once
+  // no earlier sample can change the result.
+  bool AddBackward(double t_s, double e);
+  // After the backward pass.
+  Metrics Result() const;
+
+ private:
+  MetricsConfig config_;
+  // Forward pass.
+  size_t n_ = 0;
+  double prev_t_s_ = 0.0;
+  std::optional<std::string> time_error_, finite_error_;
+  size_t count_ = 0, first_ = 0, last_ = 0;
+  double t_first_s_ = 0.0, t_last_s_ = 0.0, r_last_ = 0.0;
+  double r_max_ = 0.0, max_pos_ = 0.0, max_neg_ = 0.0, max_error_ = 0.0;
+  double sum_sq_ = 0.0;
+  bool ended_ = false;
+  // Backward pass.
+  Metrics m_;
+  double steady_start_s_ = 0.0;
+  size_t back_i_ = 0;  // index of the next sample AddBackward expects
+  double back_prev_t_s_ = 0.0;
+  bool steady_done_ = false, settle_done_ = false;
+  double steady_sum_ = 0.0;
+  int steady_n_ = 0;
+  std::optional<double> t_settle_s_;  // time of the first sample kept inside
 };
 
 // Throws std::invalid_argument with a one-line message for inputs that make

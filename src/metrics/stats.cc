@@ -34,26 +34,28 @@ std::pair<size_t, size_t> Window(const std::vector<double>& t, double t0,
   return {b, std::max(b, e)};
 }
 
-// Indices of strict local extrema of v in [b, e): a flat run counts once, at
-// its middle sample, so a sampled sine's peak is found where it is.
-std::vector<size_t> Extrema(const std::vector<double>& v, size_t b, size_t e) {
-  std::vector<size_t> out;
-  if (e - b < 3) return out;
-  int last_sign = 0;
-  size_t flat_start = b;
-  for (size_t i = b + 1; i < e; ++i) {
-    double dv = v[i] - v[i - 1];
-    int sign = dv > 0 ? 1 : (dv < 0 ? -1 : 0);
-    if (sign == 0) continue;
-    if (last_sign != 0 && sign != last_sign) {
-      // The turn happened over [flat_start, i - 1].
-      out.push_back((flat_start + i - 1) / 2);
+// Reads the vectors of ComputeStat from the window's first sample `b`.
+class VectorSamples : public StatSamples {
+ public:
+  VectorSamples(const std::vector<double>& t, const std::vector<double>& y,
+                const std::vector<double>& r, size_t b)
+      : t_(t), y_(y), r_(r), b_(b) {}
+  void Read(size_t begin, size_t count, double* t_s, double* e,
+            double* r) const override {
+    for (size_t k = 0; k < count; ++k) {
+      const size_t i = b_ + begin + k;
+      t_s[k] = t_[i];
+      e[k] = y_[i] - r_[i];
+      r[k] = r_[i];
     }
-    flat_start = i;  // a new level starts here
-    last_sign = sign;
   }
-  return out;
-}
+
+ private:
+  const std::vector<double>& t_;
+  const std::vector<double>& y_;
+  const std::vector<double>& r_;
+  size_t b_;
+};
 
 }  // namespace
 
@@ -86,12 +88,158 @@ bool StatNeedsReference(StatKind kind) {
   }
 }
 
+std::optional<size_t> TurningPointFinder::Add(double v) {
+  const size_t i = n_++;
+  const double prev = prev_;
+  prev_ = v;
+  if (i == 0) return std::nullopt;
+  const double dv = v - prev;
+  const int sign = dv > 0 ? 1 : (dv < 0 ? -1 : 0);
+  if (sign == 0) return std::nullopt;
+  std::optional<size_t> turn;
+  if (last_sign_ != 0 && sign != last_sign_) {
+    // The turn happened over [flat_start_, i - 1].
+    turn = (flat_start_ + i - 1) / 2;
+  }
+  flat_start_ = i;  // a new level starts here
+  last_sign_ = sign;
+  return turn;
+}
+
+StatAccumulator::StatAccumulator(StatKind kind, const StatSamples* samples)
+    : kind_(kind), samples_(samples) {}
+
+void StatAccumulator::Add(double t_s, double y, double r) {
+  (void)t_s;
+  const size_t i = n_++;
+  switch (kind_) {
+    case StatKind::kMean:
+      acc_ += y;
+      break;
+    case StatKind::kMin:  // as std::min_element: the first of equals
+      if (i == 0 || y < acc_) acc_ = y;
+      break;
+    case StatKind::kMax:  // as std::max_element
+      if (i == 0 || acc_ < y) acc_ = y;
+      break;
+    case StatKind::kMeanAbs:
+      acc_ += std::fabs(y);
+      break;
+    case StatKind::kMaxAbs:
+      acc_ = std::max(acc_, std::fabs(y));
+      break;
+    case StatKind::kRms:
+      acc_ += y * y;
+      break;
+    case StatKind::kMaxAbsError:
+      acc_ = std::max(acc_, std::fabs(y - r));
+      break;
+    case StatKind::kRmsError:
+      acc_ += (y - r) * (y - r);
+      break;
+    case StatKind::kExcursionBelow:
+      acc_ = std::max(acc_, r - y);
+      break;
+    case StatKind::kExcursionAbove:
+      acc_ = std::max(acc_, y - r);
+      break;
+    case StatKind::kReversalLag:
+      if (std::optional<size_t> turn = finder_.Add(r)) {
+        any_turn_ = true;
+        turns_[0] = turns_[1];
+        turns_[1] = turns_[2];
+        turns_[2] = static_cast<long>(*turn);
+        // The turning point before it now has both neighbours.
+        if (turns_[1] >= 0) ScoreTurn(n_);
+      }
+      break;
+  }
+}
+
+void StatAccumulator::ScoreTurn(size_t end) {
+  // Around each turning point of r, the delay tau that best explains
+  // y(t) = r(t - tau) in least squares, linearised: y - r = -tau r', so
+  // tau = -sum (y - r) r' / sum r'^2 over the samples within a quarter of
+  // the spacing to the neighbouring turning points (the extremum of y
+  // itself is too flat to time). A symmetric window makes an amplitude
+  // error (y = a r) orthogonal to r' and so not a lag.
+  const size_t i = static_cast<size_t>(turns_[1]);
+  size_t left = turns_[0] >= 0 ? i - static_cast<size_t>(turns_[0]) : 0;
+  size_t right = turns_[2] >= 0 ? static_cast<size_t>(turns_[2]) - i : 0;
+  size_t half = std::max(left, right) / 4;
+  if (left) half = std::min(half, left / 4);
+  if (right) half = std::min(half, right / 4);
+  // r' by central differences needs a neighbour on each side of the
+  // stretch inside the window.
+  if (half < 2 || i < half + 1 || i + half + 1 >= end) return;
+  // Samples i - half - 1 ... i + half + 1, read in chunks.
+  constexpr size_t kChunk = 1024;
+  double t[kChunk + 2], e[kChunk + 2], r[kChunk + 2];
+  double num = 0.0, den = 0.0;
+  for (size_t j0 = i - half; j0 <= i + half; j0 += kChunk) {
+    const size_t j1 = std::min(j0 + kChunk, i + half + 1);  // one past
+    samples_->Read(j0 - 1, j1 - j0 + 2, t, e, r);
+    for (size_t j = j0; j < j1; ++j) {
+      const size_t k = j - j0 + 1;
+      double rd = (r[k + 1] - r[k - 1]) / (t[k + 1] - t[k - 1]);
+      num += e[k] * rd;
+      den += rd * rd;
+    }
+  }
+  if (den <= 0) return;
+  lag_sum_ += -num / den;
+  ++used_;
+}
+
+double StatAccumulator::Result() {
+  if (n_ == 0) throw std::invalid_argument("no samples in the window");
+  const double n = static_cast<double>(n_);
+  switch (kind_) {
+    case StatKind::kMean:
+    case StatKind::kMeanAbs:
+      return acc_ / n;
+    case StatKind::kRms:
+    case StatKind::kRmsError:
+      return std::sqrt(acc_ / n);
+    case StatKind::kMin:
+    case StatKind::kMax:
+    case StatKind::kMaxAbs:
+    case StatKind::kMaxAbsError:
+    case StatKind::kExcursionBelow:
+    case StatKind::kExcursionAbove:
+      return acc_;
+    case StatKind::kReversalLag:
+      if (!any_turn_) {
+        throw std::invalid_argument(
+            "the reference has no turning point in the window");
+      }
+      // The last turning point has no right neighbour.
+      if (turns_[2] >= 0) {
+        turns_[0] = turns_[1];
+        turns_[1] = turns_[2];
+        turns_[2] = -1;
+        ScoreTurn(n_);
+      }
+      if (used_ == 0) {
+        throw std::invalid_argument(
+            "no turning point of the reference has room for its window");
+      }
+      return lag_sum_ / used_;
+  }
+  throw std::invalid_argument("unknown statistic");
+}
+
 std::vector<double> TurningPoints(const std::vector<double>& t_s,
                                   const std::vector<double>& r, double t0_s,
                                   std::optional<double> t1_s) {
   auto [b, e] = Window(t_s, t0_s, t1_s);
   std::vector<double> out;
-  for (size_t i : Extrema(r, b, e)) out.push_back(t_s[i]);
+  TurningPointFinder finder;
+  for (size_t i = b; i < e; ++i) {
+    if (std::optional<size_t> turn = finder.Add(r[i])) {
+      out.push_back(t_s[b + *turn]);
+    }
+  }
   return out;
 }
 
@@ -105,80 +253,12 @@ double ComputeStat(StatKind kind, const std::vector<double>& t_s,
   }
   auto [b, e] = Window(t_s, t0_s, t1_s);
   if (b >= e) throw std::invalid_argument("no samples in the window");
-  const double n = static_cast<double>(e - b);
-  double acc = 0.0;
-  switch (kind) {
-    case StatKind::kMean:
-      for (size_t i = b; i < e; ++i) acc += y[i];
-      return acc / n;
-    case StatKind::kMin:
-      return *std::min_element(y.begin() + b, y.begin() + e);
-    case StatKind::kMax:
-      return *std::max_element(y.begin() + b, y.begin() + e);
-    case StatKind::kMeanAbs:
-      for (size_t i = b; i < e; ++i) acc += std::fabs(y[i]);
-      return acc / n;
-    case StatKind::kMaxAbs:
-      for (size_t i = b; i < e; ++i) acc = std::max(acc, std::fabs(y[i]));
-      return acc;
-    case StatKind::kRms:
-      for (size_t i = b; i < e; ++i) acc += y[i] * y[i];
-      return std::sqrt(acc / n);
-    case StatKind::kMaxAbsError:
-      for (size_t i = b; i < e; ++i)
-        acc = std::max(acc, std::fabs(y[i] - reference[i]));
-      return acc;
-    case StatKind::kRmsError:
-      for (size_t i = b; i < e; ++i)
-        acc += (y[i] - reference[i]) * (y[i] - reference[i]);
-      return std::sqrt(acc / n);
-    case StatKind::kExcursionBelow:
-      for (size_t i = b; i < e; ++i) acc = std::max(acc, reference[i] - y[i]);
-      return acc;
-    case StatKind::kExcursionAbove:
-      for (size_t i = b; i < e; ++i) acc = std::max(acc, y[i] - reference[i]);
-      return acc;
-    case StatKind::kReversalLag: {
-      // Around each turning point of r, the delay tau that best explains
-      // y(t) = r(t - tau) in least squares, linearised: y - r = -tau r',
-      // so tau = -sum (y - r) r' / sum r'^2 over the samples within a
-      // quarter of the spacing to the neighbouring turning points (the
-      // extremum of y itself is too flat to time). A symmetric window makes
-      // an amplitude error (y = a r) orthogonal to r' and so not a lag.
-      std::vector<size_t> turns = Extrema(reference, b, e);
-      if (turns.empty()) {
-        throw std::invalid_argument(
-            "the reference has no turning point in the window");
-      }
-      double sum = 0.0;
-      int used = 0;
-      for (size_t k = 0; k < turns.size(); ++k) {
-        const size_t i = turns[k];
-        size_t left = k > 0 ? i - turns[k - 1] : 0;
-        size_t right = k + 1 < turns.size() ? turns[k + 1] - i : 0;
-        size_t half = std::max(left, right) / 4;
-        if (left) half = std::min(half, left / 4);
-        if (right) half = std::min(half, right / 4);
-        if (half < 2 || i < b + half || i + half >= e) continue;
-        double num = 0.0, den = 0.0;
-        for (size_t j = i - half; j <= i + half; ++j) {
-          double rd =
-              (reference[j + 1] - reference[j - 1]) / (t_s[j + 1] - t_s[j - 1]);
-          num += (y[j] - reference[j]) * rd;
-          den += rd * rd;
-        }
-        if (den <= 0) continue;
-        sum += -num / den;
-        ++used;
-      }
-      if (used == 0) {
-        throw std::invalid_argument(
-            "no turning point of the reference has room for its window");
-      }
-      return sum / used;
-    }
+  VectorSamples samples(t_s, y, reference, b);
+  StatAccumulator acc(kind, &samples);
+  for (size_t i = b; i < e; ++i) {
+    acc.Add(t_s[i], y[i], needs_ref ? reference[i] : 0.0);
   }
-  throw std::invalid_argument("unknown statistic");
+  return acc.Result();
 }
 
 }  // namespace ortholab

@@ -1,9 +1,10 @@
 // Named statistics of a trace column over a window, for results that are not
 // step responses: paper B's mean hand force, its tracking error and lag at
-// reversals, the excursion past an end-effector bound. Pure functions, no
-// MuJoCo; definitions in docs/metrics.md ("Statistics").
+// reversals, the excursion past an end-effector bound. No MuJoCo, no I/O;
+// definitions in docs/metrics.md ("Statistics").
 #pragma once
 
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <vector>
@@ -30,6 +31,65 @@ const std::vector<std::string>& StatNames();
 std::optional<StatKind> StatKindFromName(const std::string& name);
 // Whether the statistic needs a reference (column or constant).
 bool StatNeedsReference(StatKind kind);
+
+// A window's samples by index from its first: the reversal lag reads the
+// stretch around each turning point of the reference again once it knows
+// how wide that stretch is (a quarter of the spacing to the neighbouring
+// turning points, unknown until the next one).
+class StatSamples {
+ public:
+  virtual ~StatSamples() = default;
+  // Fills t_s, e (= y - r) and r of samples [begin, begin + count), all of
+  // them already fed to the accumulator.
+  virtual void Read(size_t begin, size_t count, double* t_s, double* e,
+                    double* r) const = 0;
+};
+
+// Finds the turning points of a sequence fed one value at a time: strict
+// local extrema after skipping flat runs; a flat run counts once, at its
+// middle sample, so a sampled sine's peak is found where it is.
+class TurningPointFinder {
+ public:
+  // Feeds sample `i` (0, 1, 2, ...); returns the index of a turning point
+  // that this sample completes.
+  std::optional<size_t> Add(double v);
+
+ private:
+  size_t n_ = 0;
+  double prev_ = 0.0;
+  int last_sign_ = 0;
+  size_t flat_start_ = 0;
+};
+
+// ComputeStat one sample at a time: the one implementation of the
+// statistics (ComputeStat feeds it from vectors). Feed the window's samples
+// in time order; `samples` (not owned, may be null unless kind is
+// kReversalLag) reads them again. Memory stays fixed however many samples
+// are fed; sums run in the order of the definitions.
+class StatAccumulator {
+ public:
+  StatAccumulator(StatKind kind, const StatSamples* samples);
+  void Add(double t_s, double y, double r);
+  // Throws std::invalid_argument as ComputeStat.
+  double Result();
+
+ private:
+  // Adds the lag at turning point turns_[1] (its neighbours turns_[0] and
+  // turns_[2], when there are), over samples [0, end).
+  void ScoreTurn(size_t end);
+
+  StatKind kind_;
+  const StatSamples* samples_;
+  size_t n_ = 0;
+  double acc_ = 0.0;
+  // Reversal lag: the last three turning points (-1: none), the sum of the
+  // lags and how many.
+  TurningPointFinder finder_;
+  long turns_[3] = {-1, -1, -1};
+  bool any_turn_ = false;
+  double lag_sum_ = 0.0;
+  int used_ = 0;
+};
 
 // Samples with t0_s <= t <= t1_s (t1 unset: to the end) are used; the mean
 // statistics weigh samples equally (the trace is uniformly sampled).

@@ -1,7 +1,15 @@
 #include "metrics/trace_csv.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cstddef>
+#include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <stdexcept>
 #include <string_view>
@@ -38,8 +46,34 @@ std::vector<std::string_view> Split(std::string_view line) {
   throw std::runtime_error(name + ":" + std::to_string(line) + ": " + what);
 }
 
+// `s` quoted for a message: control characters escaped, cut after 80 bytes
+// (at a UTF-8 boundary) with its size. The metrics layer has no core, so
+// this mirrors core/text.h QuoteForMessage.
+std::string Quote(std::string_view s) {
+  constexpr std::size_t kMax = 80;
+  std::size_t end = std::min(s.size(), kMax);
+  if (end < s.size()) {
+    while (end > 0 && (static_cast<unsigned char>(s[end]) & 0xC0) == 0x80)
+      --end;
+  }
+  std::string out = "'";
+  for (std::size_t i = 0; i < end; ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    if (c < 0x20 || c == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof(buf), "\\x%02x", c);
+      out += buf;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  out += "'";
+  if (end < s.size()) out += "... (" + std::to_string(s.size()) + " bytes)";
+  return out;
+}
+
 std::string ColumnLabel(int index, const std::string& column) {
-  return "column " + std::to_string(index + 1) + " ('" + column + "')";
+  return "column " + std::to_string(index + 1) + " (" + Quote(column) + ")";
 }
 
 // from_chars is locale-independent (strtod is not) and accepts nan/inf; it
@@ -55,6 +89,11 @@ bool ParseDouble(std::string_view cell, double* out) {
   return ec == std::errc() && ptr == end;
 }
 
+std::string TooLarge(const std::string& name) {
+  return name + ": more than the input limit of " +
+         std::to_string(kMaxCsvBytes >> 20) + " MiB";
+}
+
 }  // namespace
 
 int TraceTable::Column(const std::string& name) const {
@@ -68,19 +107,34 @@ int TraceTable::Rows() const {
   return values.empty() ? 0 : static_cast<int>(values.front().size());
 }
 
-TraceTable ParseTraceCsv(std::istream& in, const std::string& name) {
+TraceTable ParseTraceCsvText(std::string_view text, const std::string& name) {
+  if (text.size() > kMaxCsvBytes) throw std::runtime_error(TooLarge(name));
   TraceTable table;
-  std::string line;
   int line_no = 0;
   bool have_header = false;
-  while (std::getline(in, line)) {
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    std::size_t newline = text.find('\n', pos);
+    if (newline == std::string_view::npos) newline = text.size();
+    std::string_view view = text.substr(pos, newline - pos);
+    pos = newline + 1;
     ++line_no;
-    std::string_view view(line);
     // A UTF-8 byte-order mark from spreadsheet exports is not part of a name.
     if (line_no == 1 && view.substr(0, 3) == "\xEF\xBB\xBF") {
       view.remove_prefix(3);
     }
     if (Trim(view).empty()) continue;  // blank lines carry no samples
+    if (!have_header) {
+      // Bound the header before splitting it (each column costs a name).
+      const std::size_t commas =
+          static_cast<std::size_t>(std::count(view.begin(), view.end(), ','));
+      if (commas >= kMaxCsvColumns) {
+        Fail(name, line_no,
+             "header has " + std::to_string(commas + 1) +
+                 " columns, more than the limit of " +
+                 std::to_string(kMaxCsvColumns));
+      }
+    }
     const std::vector<std::string_view> cells = Split(view);
     if (!have_header) {
       std::unordered_map<std::string, int> seen;
@@ -104,6 +158,17 @@ TraceTable ParseTraceCsv(std::istream& in, const std::string& name) {
         table.columns.push_back(col);
       }
       table.values.resize(table.columns.size());
+      // Reserve what the rest can hold: each row of n cells takes at least
+      // 2n bytes, so this never exceeds the text's own size by much.
+      const std::size_t rest = text.size() - std::min(pos, text.size());
+      const std::size_t lines =
+          static_cast<std::size_t>(std::count(
+              text.begin() + std::min(pos, text.size()), text.end(), '\n')) +
+          1;
+      const std::size_t rows =
+          std::min(lines, rest / (2 * table.columns.size()) + 1);
+      for (auto& col : table.values) col.reserve(rows);
+      table.row_lines.reserve(rows);
       have_header = true;
       continue;
     }
@@ -116,13 +181,13 @@ TraceTable ParseTraceCsv(std::istream& in, const std::string& name) {
       double v = 0.0;
       if (!ParseDouble(cells[i], &v)) {
         Fail(name, line_no,
-             ColumnLabel(static_cast<int>(i), table.columns[i]) + ": '" +
-                 std::string(cells[i]) + "' is not a number");
+             ColumnLabel(static_cast<int>(i), table.columns[i]) + ": " +
+                 Quote(cells[i]) + " is not a number");
       }
       table.values[i].push_back(v);
     }
+    table.row_lines.push_back(line_no);
   }
-  if (in.bad()) Fail(name, line_no, "read error");
   if (!have_header) {
     throw std::runtime_error(name + ": empty file, expected a header row");
   }
@@ -132,10 +197,76 @@ TraceTable ParseTraceCsv(std::istream& in, const std::string& name) {
   return table;
 }
 
+TraceTable ParseTraceCsv(std::istream& in, const std::string& name) {
+  std::string text;
+  char buf[1 << 16];
+  while (in.read(buf, sizeof(buf)) || in.gcount() > 0) {
+    if (static_cast<std::size_t>(in.gcount()) > kMaxCsvBytes - text.size()) {
+      throw std::runtime_error(TooLarge(name));
+    }
+    text.append(buf, static_cast<std::size_t>(in.gcount()));
+  }
+  if (in.bad()) throw std::runtime_error(name + ": read error");
+  return ParseTraceCsvText(text, name);
+}
+
 TraceTable ReadTraceCsv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open trace file");
-  return ParseTraceCsv(in, path);
+  // Stat first: opening a FIFO would block, reading a device never ends.
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0) {
+    throw std::runtime_error(
+        path + ": cannot open trace file: " + std::strerror(errno));
+  }
+  auto check = [&](const struct stat& s) {
+    if (S_ISDIR(s.st_mode)) {
+      throw std::runtime_error(path + ": is a directory, expected a CSV file");
+    }
+    if (!S_ISREG(s.st_mode)) {
+      const char* kind = S_ISFIFO(s.st_mode)   ? "a FIFO"
+                         : S_ISCHR(s.st_mode)  ? "a character device"
+                         : S_ISBLK(s.st_mode)  ? "a block device"
+                         : S_ISSOCK(s.st_mode) ? "a socket"
+                                               : "a special file";
+      throw std::runtime_error(path + ": is not a regular file (it is " + kind +
+                               "), expected a CSV file");
+    }
+    if (static_cast<unsigned long long>(s.st_size) > kMaxCsvBytes) {
+      throw std::runtime_error(TooLarge(path));
+    }
+  };
+  check(st);
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) {
+    throw std::runtime_error(
+        path + ": cannot open trace file: " + std::strerror(errno));
+  }
+  std::string text;
+  try {
+    if (::fstat(fd, &st) != 0) {
+      throw std::runtime_error(path + ": read error: " + std::strerror(errno));
+    }
+    check(st);
+    text.reserve(static_cast<std::size_t>(st.st_size));
+    char buf[1 << 16];
+    while (true) {
+      const ssize_t n = ::read(fd, buf, sizeof(buf));
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0) {
+        throw std::runtime_error(path +
+                                 ": read error: " + std::strerror(errno));
+      }
+      if (n == 0) break;
+      if (static_cast<std::size_t>(n) > kMaxCsvBytes - text.size()) {
+        throw std::runtime_error(TooLarge(path));
+      }
+      text.append(buf, static_cast<std::size_t>(n));
+    }
+  } catch (...) {
+    ::close(fd);
+    throw;
+  }
+  ::close(fd);
+  return ParseTraceCsvText(text, path);
 }
 
 void WriteTraceCsv(std::ostream& out, const std::vector<std::string>& columns,

@@ -1,18 +1,27 @@
 // Reading and writing numeric CSV traces: one header row of column names,
 // then one row per sample. Cells are plain numbers; "nan" and "inf" are
-// accepted so a diverged run still loads.
+// accepted so a diverged run still loads (a reference signal refuses them:
+// experiment/signal.h).
 #pragma once
 
+#include <cstddef>
 #include <istream>
 #include <ostream>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace ortholab {
 
+// Input limits of the reader (docs/spec.md, "Input limits"): the largest
+// CSV read (256 MiB) and the most columns of its header.
+inline constexpr std::size_t kMaxCsvBytes = std::size_t{256} << 20;
+inline constexpr std::size_t kMaxCsvColumns = 100000;
+
 struct TraceTable {
   std::vector<std::string> columns;
   std::vector<std::vector<double>> values;  // values[col][row]
+  std::vector<int> row_lines;  // the file's line number of each data row
 
   // Index of the column called `name`, or -1 if there is none.
   int Column(const std::string& name) const;
@@ -22,11 +31,17 @@ struct TraceTable {
 
 // Throws std::runtime_error with a one-line "FILE:LINE: ..." message for a
 // missing or empty file, a header without data rows, an empty or duplicate
-// column name, a ragged row or a cell that is not a number.
+// column name, a ragged row or a cell that is not a number, and a
+// "FILE: ..." one for a directory, a file that is not a regular file (a
+// FIFO, a device: refused before reading), more than kMaxCsvBytes or more
+// than kMaxCsvColumns columns. Values quoted in messages are cut short.
 TraceTable ReadTraceCsv(const std::string& path);
 
-// Same as ReadTraceCsv for an already open stream; `name` is used in error
-// messages in place of the path.
+// Same as ReadTraceCsv for CSV text; `name` is used in error messages in
+// place of the path.
+TraceTable ParseTraceCsvText(std::string_view text, const std::string& name);
+
+// Same as ReadTraceCsv for an already open stream (read up to kMaxCsvBytes).
 TraceTable ParseTraceCsv(std::istream& in, const std::string& name);
 
 // Writes the header and the rows. Numbers use the shortest text that reads

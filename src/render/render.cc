@@ -193,6 +193,7 @@ class PngSink : public FrameSink {
       throw std::runtime_error("cannot create frames folder " + dir_ + ": " +
                                ec.message());
     }
+    RemoveOrphanTemporaries(dir_);
   }
   void Write(const std::vector<unsigned char>& rgb) override {
     char name[32];
@@ -205,32 +206,9 @@ class PngSink : public FrameSink {
           std::to_string(height_) + " RGB");
     }
     const std::vector<unsigned char> png = EncodePng(rgb, width_, height_);
-    // Written under a temporary name in the same folder, then renamed, so a
-    // killed render never leaves a partial frame_NNNNN.png.
-    const std::string tmp =
-        (fs::path(dir_) /
-         ("." + std::string(name) + ".tmp" + std::to_string(::getpid())))
-            .string();
-    FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f) {
-      throw std::runtime_error("cannot write " + path + ": " +
-                               std::strerror(errno));
-    }
-    bool ok = std::fwrite(png.data(), 1, png.size(), f) == png.size();
-    int err = ok ? 0 : errno;
-    if (std::fclose(f) != 0 && ok) {
-      ok = false;
-      err = errno;
-    }
-    if (ok && std::rename(tmp.c_str(), path.c_str()) != 0) {
-      ok = false;
-      err = errno;
-    }
-    if (!ok) {
-      std::remove(tmp.c_str());
-      throw std::runtime_error("cannot write " + path + ": " +
-                               std::strerror(err));
-    }
+    // Atomic (a killed render never leaves a partial frame_NNNNN.png) and
+    // through an exclusive temporary, as every file ortholab writes.
+    WriteFileAtomic(path, std::string(png.begin(), png.end()));
     ++count_;
   }
   void Close() override {}

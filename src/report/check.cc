@@ -3,7 +3,7 @@
 #include <cstdio>
 
 #include "core/error.h"
-#include "core/files.h"
+#include "core/input.h"
 #include "report/table.h"
 
 namespace ortholab {
@@ -79,8 +79,7 @@ Check ParseCheck(const Json& value, const std::string& file,
   return c;
 }
 
-std::vector<Check> ParseThresholds(const std::string& file) {
-  Json doc = ReadJsonFile(file);
+std::vector<Check> ParseThresholds(const Json& doc, const std::string& file) {
   JsonReader top(doc, file, "");
   const Json& checks = top.Required("checks");
   top.Finish();
@@ -254,8 +253,15 @@ CheckOutcome Evaluate(const Check& c,
 
 std::vector<CheckOutcome> RunChecks(const std::string& thresholds_file,
                                     const std::vector<ResultRecord>& results) {
+  return RunChecksOnText(ReadTextFile(thresholds_file, kMaxJsonBytes),
+                         thresholds_file, results);
+}
+
+std::vector<CheckOutcome> RunChecksOnText(
+    const std::string& text, const std::string& name,
+    const std::vector<ResultRecord>& results) {
   std::vector<CheckOutcome> out;
-  for (const Check& c : ParseThresholds(thresholds_file)) {
+  for (const Check& c : ParseThresholds(ParseJsonText(text, name), name)) {
     out.push_back(Evaluate(c, results));
   }
   return out;

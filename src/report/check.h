@@ -33,6 +33,11 @@ struct CheckOutcome {
 std::vector<CheckOutcome> RunChecks(const std::string& thresholds_file,
                                     const std::vector<ResultRecord>& results);
 
+// RunChecks on the content of a thresholds file; `name` names it in errors.
+std::vector<CheckOutcome> RunChecksOnText(
+    const std::string& text, const std::string& name,
+    const std::vector<ResultRecord>& results);
+
 // A Markdown table (result PASS/FAIL, experiment, metric, value, condition,
 // detail), a blank line, and "N passed, M failed" alone on the last line.
 std::string CheckTable(const std::vector<CheckOutcome>& outcomes);

@@ -403,8 +403,9 @@ std::string PivotTable(const std::string& summary, const PivotOptions& o,
   Json top;
   try {
     top = Json::parse(in, callback);
-  } catch (const Json::parse_error&) {
-    // ReadJsonFile words syntax errors with line and column: let it.
+  } catch (const Json::exception&) {
+    // ReadJsonFile words syntax errors, overflowing numbers and nesting with
+    // line and column: let it.
     ReadJsonFile(file);
     throw InputError(file, "", "invalid JSON");
   }

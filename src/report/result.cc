@@ -1,15 +1,184 @@
 #include "report/result.h"
 
+#include <errno.h>
 #include <mujoco/mujoco.h>
+#include <unistd.h>
 
+#include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <memory>
+#include <set>
 #include <sstream>
+#include <stdexcept>
 
+#include "core/error.h"
 #include "core/files.h"
 #include "metrics/trace_csv.h"
 #include "ortholab_version.h"
 
 namespace ortholab {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kContentKey = "content_fnv1a64";
+constexpr const char* kSpecKey = "spec_fnv1a64";
+constexpr const char* kTraceKey = "trace_csv";
+constexpr const char* kTimingResultKey = "result_content_fnv1a64";
+
+// A file we wrote, parsed with the input limits (core/input.h), so a
+// hostile one cannot exhaust the stack; discarded when it fails them.
+Json ParseOwnJson(const std::string& text, const std::string& name) {
+  try {
+    return ParseJsonText(text, name);
+  } catch (const InputError&) {
+    return Json(Json::value_t::discarded);
+  }
+}
+
+std::string InDir(const std::string& dir, const char* name) {
+  return (fs::path(dir) / name).string();
+}
+
+// Creates `dir` and clears its orphaned temporaries. A symlink there is
+// refused: run folders are made by ortholab, so one is planted, and would
+// send the writes (and the removal of stale files) elsewhere.
+void PrepareFolder(const std::string& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec)
+    throw std::runtime_error("cannot create " + dir + ": " + ec.message());
+  if (fs::is_symlink(fs::symlink_status(dir, ec)))
+    throw std::runtime_error("refusing to write into " + dir +
+                             ": it is a symbolic link, not a run folder");
+  RemoveOrphanTemporaries(dir);
+}
+
+void RemoveStale(const std::string& path) {
+  if (::unlink(path.c_str()) != 0 && errno != ENOENT)
+    throw std::runtime_error("cannot remove the stale " + path + ": " +
+                             std::strerror(errno));
+}
+
+// The commit of a run folder: stale result.json, then stale trace.csv and
+// timing.json removed; the trace's temporary renamed into place, timing.json,
+// result.json last. `trace` (may be null) is flushed already.
+void CommitRunFolder(const std::string& dir, AtomicFileWriter* trace,
+                     const std::string* timing_text,
+                     const std::string& result_text) {
+  RemoveStale(InDir(dir, kResultFileName));
+  RemoveStale(InDir(dir, kTraceFileName));
+  RemoveStale(InDir(dir, kTimingFileName));
+  if (trace != nullptr) trace->Commit();
+  if (timing_text != nullptr)
+    WriteFileAtomic(InDir(dir, kTimingFileName), *timing_text);
+  WriteFileAtomic(InDir(dir, kResultFileName), result_text);
+}
+
+// Streams a run's trace into DIR/trace.csv's temporary, then commits the
+// folder with the result.
+class RunFolderWriter final : public TraceSink {
+ public:
+  // The folder is made when the first file is: a run that fails before it
+  // starts leaves nothing.
+  RunFolderWriter(std::string dir, bool trace)
+      : dir_(std::move(dir)), trace_(trace) {}
+
+  void Begin(const std::vector<std::string>& columns) override {
+    if (!trace_) return;
+    Prepare();
+    csv_.reset();
+    file_ = std::make_unique<AtomicFileWriter>(InDir(dir_, kTraceFileName));
+    csv_ = std::make_unique<TraceCsvWriter>(file_->stream(), columns);
+  }
+  void Row(const double* row) override {
+    if (!csv_) return;
+    csv_->Row(row);
+    if (file_->stream().fail()) file_->Flush();  // throws, naming the file
+  }
+  // A run that failed before it ran leaves no trace.
+  void DropTrace() {
+    csv_.reset();
+    file_.reset();
+  }
+
+  // Adds the checksums to `result` and commits; returns the result.
+  Json Commit(Json result, const Json* timing) {
+    Prepare();
+    if (csv_) {
+      csv_.reset();  // flushes its rows into the file's stream
+      file_->Flush();
+      result[kTraceKey] = {{"bytes", file_->bytes()},
+                           {"fnv1a64", file_->Fnv1a64Hex()}};
+    }
+    result[kSpecKey] = SpecChecksum(result["spec"]);
+    result[kContentKey] = ResultContentChecksum(result);
+    std::string timing_text;
+    if (timing != nullptr) {
+      Json t = *timing;
+      t[kTimingResultKey] = result[kContentKey];
+      timing_text = DumpJson(t);
+    }
+    CommitRunFolder(dir_, file_.get(), timing ? &timing_text : nullptr,
+                    DumpJson(result));
+    file_.reset();
+    return result;
+  }
+
+ private:
+  void Prepare() {
+    if (!prepared_) PrepareFolder(dir_);
+    prepared_ = true;
+  }
+  std::string dir_;
+  bool trace_;
+  bool prepared_ = false;
+  std::unique_ptr<AtomicFileWriter> file_;
+  std::unique_ptr<TraceCsvWriter> csv_;  // writes into file_: destroyed first
+};
+
+// The verified result.json of `dir` (see ReadCompleteRun) and its text.
+bool ReadVerifiedResult(const std::string& dir, Json* result,
+                        std::string* text) {
+  const std::string path = InDir(dir, kResultFileName);
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) return false;
+  try {
+    *text = ReadTextFile(path, kMaxJsonBytes);
+  } catch (const InputError&) {
+    return false;
+  }
+  Json r = ParseOwnJson(*text, path);
+  static const std::set<std::string> kStatuses = {"ok", "diverged",
+                                                  "safety_limit", "error"};
+  if (r.is_discarded() || !r.is_object()) return false;
+  const auto status = r.find("status");
+  const auto metrics = r.find("metrics");
+  const auto spec = r.find("spec");
+  const auto content = r.find(kContentKey);
+  const auto spec_sum = r.find(kSpecKey);
+  if (status == r.end() || !status->is_string() ||
+      !kStatuses.count(status->get<std::string>()) || metrics == r.end() ||
+      !metrics->is_object() || spec == r.end() || content == r.end() ||
+      !content->is_string() || spec_sum == r.end() || !spec_sum->is_string())
+    return false;
+  if (*content != ResultContentChecksum(r) || *spec_sum != SpecChecksum(*spec))
+    return false;
+  if (const auto trace = r.find(kTraceKey); trace != r.end()) {
+    if (!trace->is_object() || !trace->contains("bytes") ||
+        !(*trace)["bytes"].is_number_unsigned())
+      return false;
+    const std::string trace_path = InDir(dir, kTraceFileName);
+    if (!fs::is_regular_file(trace_path, ec)) return false;
+    uintmax_t size = fs::file_size(trace_path, ec);
+    if (ec || size != (*trace)["bytes"].get<uint64_t>()) return false;
+  }
+  *result = std::move(r);
+  return true;
+}
+
+}  // namespace
 
 Json VersionsJson() {
   return {{"ortholab", ORTHOLAB_VERSION},
@@ -29,6 +198,21 @@ Json ResultJson(const ExperimentSpec& spec, const RunOutput& out) {
           {"versions", VersionsJson()}};
 }
 
+Json ErrorResultJson(const Json& doc, const std::string& message) {
+  std::string name;
+  if (doc.is_object() && doc.contains("name") && doc["name"].is_string())
+    name = doc["name"].get<std::string>();
+  return {{"schema_version", kResultSchemaVersion},
+          {"experiment", name},
+          {"spec", doc},
+          {"status", "error"},
+          {"message", message},
+          {"metrics", Json::object()},
+          {"steps", 0},
+          {"sim_time_s", 0.0},
+          {"versions", VersionsJson()}};
+}
+
 Json TimingJson(const RunOutput& out) {
   double rtf = out.wall_time_s > 0 ? out.sim_time_s / out.wall_time_s : 0.0;
   double rate = out.wall_time_s > 0 ? out.steps / out.wall_time_s : 0.0;
@@ -43,22 +227,125 @@ std::string TraceCsv(const Trace& trace) {
   return os.str();
 }
 
+std::string SpecChecksum(const Json& spec) { return Fnv1a64Hex(spec.dump()); }
+
+std::string ResultContentChecksum(const Json& result) {
+  if (!result.is_object() || !result.contains(kContentKey))
+    return Fnv1a64Hex(DumpJson(result));
+  Json copy = result;
+  copy.erase(kContentKey);
+  return Fnv1a64Hex(DumpJson(copy));
+}
+
+Json RunIntoFolder(const std::string& dir, const ExperimentSpec& spec,
+                   const std::function<const mjModel*()>& get_model,
+                   const RunFolderOptions& options) {
+  RunFolderWriter writer(dir, options.trace);
+  RunLoopOptions loop;
+  loop.trace_sink = &writer;
+  loop.keep_trace = false;  // the rows go to disk, not into memory
+  RunOutput out;
+  try {
+    out = RunExperiment(spec, get_model(), loop);
+  } catch (const InputError& e) {
+    if (!options.input_errors_are_results) throw;
+    writer.DropTrace();
+    out = RunOutput();
+    out.status = RunStatus::kError;
+    out.message = e.what();
+    out.metrics = Json::object();
+  }
+  const Json timing = TimingJson(out);
+  return writer.Commit(ResultJson(spec, out), &timing);
+}
+
+Json WriteRejectedRun(const std::string& dir, const Json& doc,
+                      const std::string& message) {
+  RunFolderWriter writer(dir, false);
+  return writer.Commit(ErrorResultJson(doc, message), nullptr);
+}
+
 std::string WriteRunFiles(const std::string& out_dir,
                           const ExperimentSpec& spec, const RunOutput& out,
                           bool write_trace) {
-  namespace fs = std::filesystem;
-  fs::path dir = fs::path(out_dir) / spec.name;
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec)
-    throw std::runtime_error("cannot create " + dir.string() + ": " +
-                             ec.message());
-  if (write_trace)
-    WriteFileAtomic((dir / "trace.csv").string(), TraceCsv(out.trace));
-  WriteFileAtomic((dir / "timing.json").string(), DumpJson(TimingJson(out)));
-  WriteFileAtomic((dir / "result.json").string(),
-                  DumpJson(ResultJson(spec, out)));
-  return dir.string();
+  const std::string dir = (fs::path(out_dir) / spec.name).string();
+  RunFolderWriter writer(dir, write_trace);
+  if (write_trace) {
+    const Trace& t = out.trace;
+    if (t.values.size() != t.columns.size())
+      throw std::invalid_argument("WriteRunFiles: trace columns disagree");
+    const size_t rows = t.rows();
+    for (const auto& column : t.values) {
+      if (column.size() != rows)
+        throw std::invalid_argument("WriteRunFiles: ragged trace");
+    }
+    writer.Begin(t.columns);
+    std::vector<double> row(t.columns.size());
+    for (size_t r = 0; r < rows; ++r) {
+      for (size_t c = 0; c < row.size(); ++c) row[c] = t.values[c][r];
+      writer.Row(row.data());
+    }
+  }
+  const Json timing = TimingJson(out);
+  writer.Commit(ResultJson(spec, out), &timing);
+  return dir;
+}
+
+Json ReadCompleteRun(const std::string& dir, const Json& spec) {
+  Json r;
+  std::string text;
+  if (!ReadVerifiedResult(dir, &r, &text)) return nullptr;
+  if (r[kSpecKey] != SpecChecksum(spec) || r["spec"] != spec) return nullptr;
+  return r;
+}
+
+Json ReadCompleteRunById(const std::string& dir, const std::string& spec_id) {
+  Json r;
+  std::string text;
+  if (!ReadVerifiedResult(dir, &r, &text) || r[kSpecKey] != spec_id)
+    return nullptr;
+  return r;
+}
+
+void CopyRunFolder(const std::string& from, const std::string& to) {
+  Json result;
+  std::string result_text;
+  if (!ReadVerifiedResult(from, &result, &result_text))
+    throw std::runtime_error("cannot copy " + from +
+                             ": not a complete run folder");
+  PrepareFolder(to);
+  std::unique_ptr<AtomicFileWriter> trace;
+  if (result.contains(kTraceKey)) {
+    const std::string src = InDir(from, kTraceFileName);
+    std::ifstream in(src, std::ios::binary);
+    if (!in) throw std::runtime_error("cannot read " + src);
+    trace = std::make_unique<AtomicFileWriter>(InDir(to, kTraceFileName));
+    std::vector<char> buf(1 << 16);
+    while (in) {
+      in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+      trace->stream().write(buf.data(), in.gcount());
+    }
+    if (in.bad()) throw std::runtime_error("cannot read " + src);
+    trace->Flush();
+    const Json& want = result[kTraceKey];
+    if (trace->bytes() != want["bytes"].get<uint64_t>() ||
+        trace->Fnv1a64Hex() != want.value("fnv1a64", ""))
+      throw std::runtime_error(src + " does not match its result.json (" +
+                               kTraceKey + " checksum)");
+  }
+  // timing.json only when it names this result: it is noise, never needed.
+  std::string timing_text;
+  bool timing = false;
+  try {
+    timing_text = ReadTextFile(InDir(from, kTimingFileName), kMaxJsonBytes);
+    Json t = ParseOwnJson(timing_text, kTimingFileName);
+    timing = t.is_object() &&
+             t.value(kTimingResultKey, Json()) == result[kContentKey];
+  } catch (const InputError&) {
+    timing = false;
+  }
+  CommitRunFolder(to, trace.get(), timing ? &timing_text : nullptr,
+                  result_text);
 }
 
 }  // namespace ortholab

@@ -1,8 +1,24 @@
-// result.json, timing.json and trace.csv of one run. result.json holds only
-// what the spec determines, so two runs of one spec give identical bytes;
-// wall time and other noise go to timing.json.
+// result.json, timing.json and trace.csv of one run, and the one writer of
+// a run's folder (used by `run`, `sweep`, `tune` and `merge`). result.json
+// holds only what the spec determines, so two runs of one spec give
+// identical bytes; wall time and other noise go to timing.json.
+//
+// A run folder never pairs files of different runs. The writer removes the
+// stale result.json first, then the stale trace.csv and timing.json, then
+// writes trace.csv (streamed during the run, renamed into place only now),
+// timing.json and result.json last, each atomically; so result.json present
+// means its folder is complete. Each file also names the run it belongs to
+// (checksums: FNV-1a 64 as 16 lowercase hex digits, core/files.h):
+//   result.json  "spec_fnv1a64"     of the compact dump of its "spec" (the
+//                                   sweep id of that spec)
+//                "trace_csv"        {"bytes": N, "fnv1a64": H} of trace.csv,
+//                                   present only when one was written
+//                "content_fnv1a64"  of DumpJson of the document without
+//                                   this key
+//   timing.json  "result_content_fnv1a64": the result's content_fnv1a64
 #pragma once
 
+#include <functional>
 #include <string>
 
 #include "experiment/runner.h"
@@ -12,16 +28,69 @@ namespace ortholab {
 
 inline constexpr int kResultSchemaVersion = 1;
 
+inline constexpr const char* kResultFileName = "result.json";
+inline constexpr const char* kTimingFileName = "timing.json";
+inline constexpr const char* kTraceFileName = "trace.csv";
+
 Json VersionsJson();
+// The result of a run, without the checksums (the folder writer adds them).
 Json ResultJson(const ExperimentSpec& spec, const RunOutput& out);
+// The `error` result of a spec document the parser rejected (a sweep
+// variant or tune point whose values are out of range): its message, no
+// metrics, no steps.
+Json ErrorResultJson(const Json& doc, const std::string& message);
 Json TimingJson(const RunOutput& out);
 std::string TraceCsv(const Trace& trace);
 
-// Writes DIR/<spec.name>/{result.json,timing.json[,trace.csv]}, each
-// atomically; result.json last, so its presence means the run is complete.
+// FNV-1a 64 of spec.dump(): equal to the sweep's VariantId of that spec.
+std::string SpecChecksum(const Json& spec);
+// FNV-1a 64 of DumpJson(result) without "content_fnv1a64".
+std::string ResultContentChecksum(const Json& result);
+
+struct RunFolderOptions {
+  bool trace = false;  // stream trace.csv
+  // An InputError from the run (a name the model lacks, a model that does
+  // not load) becomes an `error` result in the folder (sweep, tune); else it
+  // propagates and the folder is left as it was (run).
+  bool input_errors_are_results = false;
+};
+
+// Runs `spec` on the model `get_model` returns (called once, inside the
+// error handling) and writes the run folder `dir` (created if needed; its
+// orphaned temporaries removed). The trace goes to disk as the run makes
+// it, not into memory. Returns the result.json document written. Throws
+// std::runtime_error on I/O failure, and refuses a `dir` that is a symlink.
+Json RunIntoFolder(const std::string& dir, const ExperimentSpec& spec,
+                   const std::function<const mjModel*()>& get_model,
+                   const RunFolderOptions& options);
+
+// Writes the folder of a spec document the parser rejected: result.json of
+// ErrorResultJson (stale trace.csv and timing.json removed). Returns it.
+Json WriteRejectedRun(const std::string& dir, const Json& doc,
+                      const std::string& message);
+
+// Writes DIR/<spec.name>/ from a finished run held in memory (its trace
+// when `write_trace`), in the same order and with the same checksums.
 // Returns the run's folder. Throws std::runtime_error on I/O failure.
 std::string WriteRunFiles(const std::string& out_dir,
                           const ExperimentSpec& spec, const RunOutput& out,
                           bool write_trace);
+
+// The result.json of `dir` when the folder holds a complete run of exactly
+// `spec` (a resolved spec, or the document of a rejected one): it parses,
+// has a valid status and a metrics object, its content_fnv1a64 and
+// spec_fnv1a64 match its content, its spec is `spec`, and the trace.csv it
+// names is there with its size. Else null: a resume runs it again (also a
+// result of an older version, which has no checksums).
+Json ReadCompleteRun(const std::string& dir, const Json& spec);
+// The same, knowing only the spec's checksum (a sweep id), for merge.
+Json ReadCompleteRunById(const std::string& dir, const std::string& spec_id);
+
+// Copies the complete run folder `from` (ReadCompleteRunById holds) into
+// `to` with the writer's order: trace.csv when its result names one
+// (its checksum verified while copying), timing.json when it belongs to the
+// result, result.json byte for byte last. Throws std::runtime_error on I/O
+// failure or a trace that does not match its result.
+void CopyRunFolder(const std::string& from, const std::string& to);
 
 }  // namespace ortholab

@@ -24,9 +24,9 @@ struct ResultRecord {
 // Every result.json under each root, recursively, at any depth; a root may be
 // a run folder itself, a folder of run folders, or a result.json file. Only
 // regular files named exactly "result.json" count, so the temporaries of an
-// atomic write (result.json.tmp.<pid>.<n>) and other *.tmp.* files are
-// ignored. Sorted by id, then dir; a run folder reached through two roots
-// under the same id is listed once.
+// atomic write (result.json.tmp.<host>.<pid>.<random>, core/files.h) and
+// other *.tmp.* files are ignored. Sorted by id, then dir; a run folder reached
+// through two roots under the same id is listed once.
 //
 // Throws InputError naming the root if it does not exist or cannot be read,
 // and naming the file (and JSON path, e.g. "status") if a result.json is not

@@ -121,6 +121,7 @@ std::string SlurmArrayScript(const SlurmScriptOptions& o) {
   s << " --out " << ShellQuote(o.out_dir) << " --shard ${SLURM_ARRAY_TASK_ID}/"
     << n << " --jobs ${SLURM_CPUS_PER_TASK:-1}";
   if (o.trace) s << " --trace";
+  if (o.force) s << " --force";
   s << " --quiet\n";
   return s.str();
 }
@@ -137,6 +138,13 @@ std::string SlurmMergeScript(const SlurmScriptOptions& o) {
     << "exec " << ShellQuote(o.binary) << " merge " << ShellQuote(o.out_dir)
     << " --out " << ShellQuote(o.out_dir) << "\n";
   return s.str();
+}
+
+std::string SlurmSubmitCommand(const SlurmScriptOptions& o) {
+  const std::string dir = o.out_dir + "/slurm";
+  return "jid=$(sbatch --parsable " + ShellQuote(dir + "/array.sbatch") +
+         ") && sbatch --dependency=afterok:$jid " +
+         ShellQuote(dir + "/merge.sbatch");
 }
 
 std::string ParseSbatchJobId(const std::string& output) {

@@ -31,6 +31,7 @@ struct SlurmScriptOptions {
   std::string partition;            // --partition (empty: cluster default)
   std::string time;                 // --time (empty: partition default)
   bool trace = false;
+  bool force = false;  // --force: the tasks replace another plan in out_dir
 };
 
 // Checks the options (shards, max_parallel, jobs >= 1; shards at most the
@@ -45,6 +46,11 @@ int SlurmShardCount(const SlurmScriptOptions& o);
 // DIR/slurm/array.sbatch and DIR/slurm/merge.sbatch. Both validate first.
 std::string SlurmArrayScript(const SlurmScriptOptions& o);
 std::string SlurmMergeScript(const SlurmScriptOptions& o);
+
+// The shell command that submits both scripts by hand, every path
+// shell-quoted: jid=$(sbatch --parsable DIR/slurm/array.sbatch) && sbatch
+// --dependency=afterok:$jid DIR/slurm/merge.sbatch
+std::string SlurmSubmitCommand(const SlurmScriptOptions& o);
 
 // The job id in the output of `sbatch --parsable` ("123" or "123;cluster");
 // empty when there is none.

@@ -1,15 +1,23 @@
 #include "sweep/sweep_runner.h"
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "core/error.h"
 #include "core/files.h"
@@ -25,6 +33,16 @@ namespace fs = std::filesystem;
 
 constexpr int kPlanSchema = 1;
 
+// A line of a plan, parsed with the input limits (core/input.h), so a
+// hostile one cannot exhaust the stack; discarded when it fails them.
+Json ParsePlanLine(const std::string& text, const std::string& name) {
+  try {
+    return ParseJsonText(text, name);
+  } catch (const InputError&) {
+    return Json(Json::value_t::discarded);
+  }
+}
+
 std::string PlanPath(const std::string& dir) {
   return (fs::path(dir) / "sweep.json").string();
 }
@@ -39,16 +57,26 @@ std::string ResultPath(const std::string& dir, const std::string& id) {
 //   {"id": ..., "index": 0, "values": [...]},
 //   ...
 //   ]}
-void WritePlan(const SweepPlan& plan, const std::string& dir) {
-  AtomicFileWriter file(PlanPath(dir));
-  std::ostream& os = file.stream();
+// Writes the plan to *os (when given) and returns its identity: FNV-1a 64
+// of the text with the head's "source" left out, so the same sweep named
+// by another path (relative, absolute) is the same plan.
+std::string EmitPlan(const SweepPlan& plan, std::ostream* os) {
   Json head = {{"schema_version", kPlanSchema},
                {"experiment", plan.base.value("name", "")},
                {"source", plan.file},
                {"paths", plan.sweep.paths()},
                {"size", plan.sweep.size()},
                {"base", plan.base}};
-  os << "{\"head\": " << head.dump() << ",\n\"variants\": [\n";
+  Fnv1a64 identity;
+  Json anonymous = head;
+  anonymous.erase("source");
+  identity.Update(anonymous.dump() + "\n");
+  auto emit = [&](const std::string& text) {
+    if (os != nullptr) *os << text;
+    identity.Update(text);
+  };
+  if (os != nullptr) *os << "{\"head\": " << head.dump() << ",\n";
+  emit("\"variants\": [\n");
   const int64_t n = plan.sweep.size();
   for (int64_t i = 0; i < n; ++i) {
     Json doc = VariantDocument(plan, i);
@@ -62,9 +90,66 @@ void WritePlan(const SweepPlan& plan, const std::string& dir) {
     }
     Json row = {
         {"index", i}, {"id", id}, {"values", VariantValues(plan.sweep, i)}};
-    os << row.dump() << (i + 1 < n ? ",\n" : "\n");
+    emit(row.dump() + (i + 1 < n ? ",\n" : "\n"));
   }
-  os << "]}\n";
+  emit("]}\n");
+  return identity.Hex();
+}
+
+// The identity (as EmitPlan's) of DIR/sweep.json; nullopt when there is
+// none, "" when it is not a plan.
+std::optional<std::string> ExistingPlanIdentity(const std::string& dir) {
+  const std::string path = PlanPath(dir);
+  std::error_code ec;
+  if (!fs::exists(fs::symlink_status(path, ec))) return std::nullopt;
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  if (!in || !std::getline(in, line) || line.rfind("{\"head\": ", 0) != 0 ||
+      line.back() != ',')
+    return "";
+  Json head = ParsePlanLine(line.substr(9, line.size() - 10), path);
+  if (head.is_discarded() || !head.is_object()) return "";
+  head.erase("source");
+  Fnv1a64 identity;
+  identity.Update(head.dump() + "\n");
+  std::vector<char> buf(1 << 16);
+  for (;;) {
+    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+    if (in.gcount() > 0)
+      identity.Update(buf.data(), static_cast<size_t>(in.gcount()));
+    if (!in) break;
+  }
+  return identity.Hex();
+}
+
+[[noreturn]] void PlanClash(const std::string& dir, bool suggest_force) {
+  throw InputError(
+      dir, "--out",
+      "holds a different sweep (its sweep.json is another plan than this "
+      "one): use another --out" +
+          std::string(suggest_force
+                          ? ", or --force to replace that plan and its summary"
+                          : ""));
+}
+
+// Writes DIR/sweep.json unless it holds this plan already. Another plan
+// there is refused unless `force`, which replaces it and drops its summary.
+void WritePlan(const SweepPlan& plan, const std::string& dir, bool force) {
+  AtomicFileWriter file(PlanPath(dir));
+  const std::string mine = EmitPlan(plan, &file.stream());
+  const std::optional<std::string> existing = ExistingPlanIdentity(dir);
+  if (existing && *existing == mine) return;  // kept; the temporary goes
+  if (existing && !force) PlanClash(dir, true);
+  if (existing) {
+    for (const char* name : {"summary.json", "summary.csv"}) {
+      std::error_code ec;
+      fs::remove(fs::path(dir) / name, ec);
+      if (ec)
+        throw std::runtime_error("cannot remove " +
+                                 (fs::path(dir) / name).string() + ": " +
+                                 ec.message());
+    }
+  }
   file.Commit();
 }
 
@@ -84,9 +169,10 @@ class PlanReader {
         line.back() != ',') {
       Bad();
     }
-    head_ = Json::parse(line.substr(9, line.size() - 10), nullptr, false);
-    if (head_.is_discarded() || !std::getline(in_, line) ||
-        line != "\"variants\": [")
+    head_ = ParsePlanLine(line.substr(9, line.size() - 10), path_);
+    if (head_.is_discarded() || !head_.is_object() ||
+        !head_.contains("paths") || !head_["paths"].is_array() ||
+        !std::getline(in_, line) || line != "\"variants\": [")
       Bad();
   }
   const Json& head() const { return head_; }
@@ -95,8 +181,12 @@ class PlanReader {
     if (!std::getline(in_, line)) Bad();
     if (line == "]}") return false;
     if (!line.empty() && line.back() == ',') line.pop_back();
-    Json v = Json::parse(line, nullptr, false);
-    if (v.is_discarded() || !v.contains("id")) Bad();
+    Json v = ParsePlanLine(line, path_);
+    if (v.is_discarded() || !v.is_object() || !v.contains("id") ||
+        !v["id"].is_string() || !v.contains("index") ||
+        !v["index"].is_number_integer() || !v.contains("values") ||
+        !v["values"].is_array())
+      Bad();
     row->index = v["index"].get<int64_t>();
     row->id = v["id"].get<std::string>();
     row->values = v["values"];
@@ -113,13 +203,17 @@ class PlanReader {
   Json head_;
 };
 
-// A complete result of exactly this spec, or nothing.
-bool HasCompleteResult(const std::string& path, const Json& resolved_spec) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) return false;
-  Json r = Json::parse(ReadTextFile(path), nullptr, false);
-  return !r.is_discarded() && r.contains("status") &&
-         r.value("spec", Json()) == resolved_spec;
+// The error for variants that no folder holds a complete result of.
+[[noreturn]] void MissingVariants(const std::string& where,
+                                  const std::vector<std::string>& missing,
+                                  const std::string& advice) {
+  std::string list;
+  for (size_t i = 0; i < missing.size() && i < 5; ++i)
+    list += (i ? ", " : "") + missing[i];
+  throw InputError(where, "",
+                   std::to_string(missing.size()) +
+                       " variant(s) have no result yet (" + list +
+                       (missing.size() > 5 ? ", ..." : "") + "): " + advice);
 }
 
 class Progress {
@@ -275,6 +369,14 @@ Json VariantDocument(const SweepPlan& plan, int64_t index) {
   return doc;
 }
 
+void CheckSweepFolder(const SweepPlan& plan, const std::string& out_dir,
+                      bool force) {
+  if (force) return;
+  const std::optional<std::string> existing = ExistingPlanIdentity(out_dir);
+  if (existing && *existing != EmitPlan(plan, nullptr))
+    PlanClash(out_dir, true);
+}
+
 SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   if (o.shard_count < 1 || o.shard_index < 0 ||
       o.shard_index >= o.shard_count) {
@@ -285,7 +387,8 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   if (ec)
     throw std::runtime_error("cannot create " + o.out_dir + ": " +
                              ec.message());
-  WritePlan(plan, o.out_dir);
+  RemoveOrphanTemporaries(o.out_dir);
+  WritePlan(plan, o.out_dir, o.force);
 
   std::vector<int64_t> mine;
   for (int64_t i = o.shard_index; i < plan.sweep.size(); i += o.shard_count)
@@ -307,58 +410,38 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
     for (size_t k = next++; k < mine.size(); k = next++) {
       const int64_t index = mine[k];
       Json doc = VariantDocument(plan, index);
-      bool ok = false;
       try {
         ExperimentSpec spec;
-        std::string id;
+        Json resolved;
         std::optional<InputError> bad;
         try {
           spec = ParseExperiment(doc, plan.spec_file);
-          id = VariantId(ExperimentToJson(spec));
+          resolved = ExperimentToJson(spec);
         } catch (const InputError& e) {
           bad = e;
-          id = VariantId(doc);
         }
+        const std::string id = VariantId(bad ? doc : resolved);
         const std::string dir = (fs::path(o.out_dir) / id).string();
-        const std::string result_path = ResultPath(o.out_dir, id);
-        if (!bad && HasCompleteResult(result_path, ExperimentToJson(spec))) {
-          Json r = Json::parse(ReadTextFile(result_path));
-          ok = r["status"] == "ok";
+        Json r;
+        if (!bad) r = ReadCompleteRun(dir, resolved);
+        if (!r.is_null()) {
+          const bool ok = r["status"] == "ok";
           ++skipped;
           if (!ok) ++not_ok;
           progress.Done(ok);
           continue;
         }
-        fs::create_directories(dir);
         if (bad) {
           // A variant whose values the spec rejects is a row, not an abort.
-          Json r = {{"schema_version", kResultSchemaVersion},
-                    {"experiment", doc.value("name", "")},
-                    {"spec", doc},
-                    {"status", "error"},
-                    {"message", bad->what()},
-                    {"metrics", Json::object()},
-                    {"steps", 0},
-                    {"sim_time_s", 0.0},
-                    {"versions", VersionsJson()}};
-          WriteFileAtomic(result_path, DumpJson(r));
+          r = WriteRejectedRun(dir, doc, bad->what());
         } else {
-          RunOutput out;
-          try {
-            out = RunExperiment(spec, models.Get(spec));
-          } catch (const InputError& e) {
-            out.status = RunStatus::kError;
-            out.message = e.what();
-            out.metrics = Json::object();
-          }
-          if (o.trace)
-            WriteFileAtomic((fs::path(dir) / "trace.csv").string(),
-                            TraceCsv(out.trace));
-          WriteFileAtomic((fs::path(dir) / "timing.json").string(),
-                          DumpJson(TimingJson(out)));
-          WriteFileAtomic(result_path, DumpJson(ResultJson(spec, out)));
-          ok = out.status == RunStatus::kOk;
+          RunFolderOptions fo;
+          fo.trace = o.trace;
+          fo.input_errors_are_results = true;
+          r = RunIntoFolder(
+              dir, spec, [&]() { return models.Get(spec); }, fo);
         }
+        const bool ok = r["status"] == "ok";
         ++ran;
         if (!ok) ++not_ok;
         progress.Done(ok);
@@ -403,16 +486,9 @@ void WriteSweepSummary(const std::string& out_dir) {
       for (const auto& kv : flat) metric_keys.insert(kv.first);
     }
   }
-  if (!missing.empty()) {
-    std::string list;
-    for (size_t i = 0; i < missing.size() && i < 5; ++i)
-      list += (i ? ", " : "") + missing[i];
-    throw InputError(out_dir, "",
-                     std::to_string(missing.size()) +
-                         " variant(s) have no result yet (" + list +
-                         (missing.size() > 5 ? ", ..." : "") +
-                         "): run the missing shards or merge them first");
-  }
+  if (!missing.empty())
+    MissingVariants(out_dir, missing,
+                    "run the missing shards or merge them first");
   const std::vector<std::string> paths =
       plan_head["paths"].get<std::vector<std::string>>();
   const std::vector<std::string> keys(metric_keys.begin(), metric_keys.end());
@@ -468,37 +544,109 @@ void WriteSweepSummary(const std::string& out_dir) {
   json_file.Commit();
 }
 
+namespace {
+
+std::string WithoutTrailingSlashes(std::string path) {
+  while (path.size() > 1 && path.back() == '/') path.pop_back();
+  return path;
+}
+
+// Copies the variants `source` picks (input index per plan row, -1: none)
+// into `dest`, then the plan and the summary.
+void WriteMerged(const std::vector<std::string>& inputs,
+                 const std::vector<int>& source, const std::string& plan_text,
+                 bool plan_present, const std::string& dest) {
+  RemoveOrphanTemporaries(dest);
+  PlanReader plan(inputs[0]);
+  size_t k = 0;
+  for (PlanRow row; plan.Next(&row); ++k) {
+    if (source[k] < 0) continue;
+    CopyRunFolder((fs::path(inputs[source[k]]) / row.id).string(),
+                  (fs::path(dest) / row.id).string());
+  }
+  if (!plan_present) WriteFileAtomic(PlanPath(dest), plan_text);
+  WriteSweepSummary(dest);
+}
+
+}  // namespace
+
 void MergeSweeps(const std::vector<std::string>& inputs,
-                 const std::string& out_dir) {
+                 const std::string& out_dir_arg) {
   if (inputs.empty())
     throw InputError("", "merge", "expected at least one input folder");
+  const std::string out_dir = WithoutTrailingSlashes(out_dir_arg);
+  // Every check before anything is written: one plan, a complete result of
+  // every variant somewhere.
   const std::string plan_text = ReadTextFile(PlanPath(inputs[0]));
+  PlanReader(inputs[0]).head();  // throws when it is not a plan
+  const std::string identity = ExistingPlanIdentity(inputs[0]).value_or("");
   for (size_t i = 1; i < inputs.size(); ++i) {
-    if (ReadTextFile(PlanPath(inputs[i])) != plan_text) {
+    ReadTextFile(PlanPath(inputs[i]));  // a missing plan names its file
+    if (ExistingPlanIdentity(inputs[i]).value_or("") != identity) {
       throw InputError(PlanPath(inputs[i]), "",
                        "a different sweep than " + PlanPath(inputs[0]) +
                            " (the shards of one sweep share one plan)");
     }
   }
-  std::error_code ec;
-  fs::create_directories(out_dir, ec);
-  if (ec)
-    throw std::runtime_error("cannot create " + out_dir + ": " + ec.message());
-  PlanReader plan(inputs[0]);
-  for (PlanRow row; plan.Next(&row);) {
-    const std::string dest = ResultPath(out_dir, row.id);
-    if (fs::is_regular_file(dest, ec))
-      continue;  // already here (or merging in place)
-    for (const auto& in : inputs) {
-      const std::string src = ResultPath(in, row.id);
-      if (!fs::is_regular_file(src, ec)) continue;
-      fs::create_directories(fs::path(dest).parent_path());
-      WriteFileAtomic(dest, ReadTextFile(src));
-      break;
+  const std::optional<std::string> dest_plan = ExistingPlanIdentity(out_dir);
+  if (dest_plan && *dest_plan != identity) PlanClash(out_dir, false);
+  std::vector<int> source;
+  std::vector<std::string> missing;
+  {
+    PlanReader plan(inputs[0]);
+    for (PlanRow row; plan.Next(&row);) {
+      int from = -1;
+      bool present =
+          !ReadCompleteRunById((fs::path(out_dir) / row.id).string(), row.id)
+               .is_null();
+      for (size_t i = 0; i < inputs.size() && !present && from < 0; ++i) {
+        if (!ReadCompleteRunById((fs::path(inputs[i]) / row.id).string(),
+                                 row.id)
+                 .is_null())
+          from = static_cast<int>(i);
+      }
+      if (!present && from < 0) missing.push_back(row.id);
+      source.push_back(from);
     }
   }
-  WriteFileAtomic(PlanPath(out_dir), plan_text);
-  WriteSweepSummary(out_dir);
+  if (!missing.empty())
+    MissingVariants(out_dir, missing,
+                    "run the missing shards first; nothing was merged");
+
+  std::error_code ec;
+  if (fs::exists(fs::symlink_status(out_dir, ec))) {
+    // Into an existing folder (or in place): only complete run folders are
+    // added, each in the run-folder order, then the plan and the summary.
+    WriteMerged(inputs, source, plan_text, dest_plan.has_value(), out_dir);
+    return;
+  }
+  // Into a new folder: built beside it and renamed into place at the end,
+  // so a failed merge leaves nothing.
+  fs::path parent = fs::path(out_dir).parent_path();
+  if (parent.empty()) parent = ".";
+  fs::create_directories(parent, ec);
+  if (ec)
+    throw std::runtime_error("cannot create " + parent.string() + ": " +
+                             ec.message());
+  std::string staging =
+      (parent / ("." + fs::path(out_dir).filename().string() + ".merge.XXXXXX"))
+          .string();
+  if (::mkdtemp(staging.data()) == nullptr)
+    throw std::runtime_error("cannot create a folder in " + parent.string() +
+                             ": " + std::strerror(errno));
+  // mkdtemp makes it 0700; a merged folder gets the mode mkdir would give.
+  const mode_t mask = ::umask(0);
+  ::umask(mask);
+  ::chmod(staging.c_str(), 0777 & ~mask);
+  try {
+    WriteMerged(inputs, source, plan_text, false, staging);
+    if (std::rename(staging.c_str(), out_dir.c_str()) != 0)
+      throw std::runtime_error("cannot rename into " + out_dir + ": " +
+                               std::strerror(errno));
+  } catch (...) {
+    fs::remove_all(staging, ec);
+    throw;
+  }
 }
 
 }  // namespace ortholab

@@ -39,6 +39,7 @@ struct SweepOptions {
   int shard_index = 0,
       shard_count = 1;  // run indices i with i % count == index
   bool trace = false;
+  bool force = false;  // replace another sweep's plan in out_dir
   bool progress = true;
   bool progress_tty = false;  // redraw one line instead of printing lines
 };
@@ -50,9 +51,17 @@ struct SweepOutcome {
   int64_t not_ok = 0;   // status other than ok (ran or skipped)
 };
 
-// Writes DIR/sweep.json (the plan) and runs this shard's variants. Bad input
-// found before the first run throws InputError; a variant that fails (its
-// spec is out of range, the run diverges) is a result with that status.
+// Throws InputError(out_dir, "--out", ...) when out_dir/sweep.json holds
+// another plan and not `force`. The same plan (also named by another path
+// to the experiment) is fine: it resumes.
+void CheckSweepFolder(const SweepPlan& plan, const std::string& out_dir,
+                      bool force);
+
+// Writes DIR/sweep.json (the plan; CheckSweepFolder first) and runs this
+// shard's variants, skipping each whose folder holds a complete, verified
+// result of its spec (report/result.h ReadCompleteRun). Bad input found
+// before the first run throws InputError; a variant that fails (its spec is
+// out of range, the run diverges) is a result with that status.
 SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& options);
 
 // Writes DIR/summary.json and DIR/summary.csv from DIR/sweep.json and the
@@ -60,8 +69,13 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& options);
 // missing variants when some have no result (a shard not merged yet).
 void WriteSweepSummary(const std::string& out_dir);
 
-// Combines shard output folders into `out_dir` (results copied, plan checked
-// to be the same in every input), then writes the summary.
+// Combines shard output folders into `out_dir` (run folders copied with
+// their trace.csv and timing.json, plan checked to be the same in every
+// input and in out_dir), then writes the summary. Everything is checked
+// before anything is written (InputError: another plan, a variant with no
+// complete result anywhere); a new out_dir is built beside it and renamed
+// into place, so a failed merge leaves nothing. `merge DIR --out DIR`
+// merges in place.
 void MergeSweeps(const std::vector<std::string>& inputs,
                  const std::string& out_dir);
 

@@ -6,8 +6,10 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <optional>
 
 #include "core/error.h"
+#include "core/input.h"
 #include "core/json_path.h"
 #include "core/text.h"
 #include "experiment/spec.h"
@@ -400,29 +402,30 @@ std::vector<Json> ParseShellValues(const std::string& rhs,
     }
     if (parts.size() != 3 && parts.size() != 4) {
       throw InputError(origin, path,
-                       "expected " + forms + ", got '" + rhs + "'");
+                       "expected " + forms + ", got " + QuoteForMessage(rhs));
     }
     bool log = parts.size() == 4;
     if (log && parts[3] != "log") {
-      throw InputError(origin, path,
-                       "expected 'log' after A:B:N, got '" + parts[3] + "'");
+      throw InputError(
+          origin, path,
+          "expected 'log' after A:B:N, got " + QuoteForMessage(parts[3]));
     }
     double a = 0, b = 0;
     int64_t n = 0;
     if (!ParseDouble(parts[0], &a)) {
       throw InputError(
           origin, path,
-          "expected a number for A in A:B:N, got '" + parts[0] + "'");
+          "expected a number for A in A:B:N, got " + QuoteForMessage(parts[0]));
     }
     if (!ParseDouble(parts[1], &b)) {
       throw InputError(
           origin, path,
-          "expected a number for B in A:B:N, got '" + parts[1] + "'");
+          "expected a number for B in A:B:N, got " + QuoteForMessage(parts[1]));
     }
     if (!ParseCount(parts[2], &n) || n > kMaxSweepVariants) {
       throw InputError(origin, path,
-                       "expected a positive integer count N in A:B:N, got '" +
-                           parts[2] + "'");
+                       "expected a positive integer count N in A:B:N, got " +
+                           QuoteForMessage(parts[2]));
     }
     std::string problem = RangeProblem(a, b, n, log);
     if (!problem.empty()) throw InputError(origin, path, problem);
@@ -434,16 +437,25 @@ std::vector<Json> ParseShellValues(const std::string& rhs,
     if (item.empty()) {
       throw InputError(origin, path,
                        "empty value at position " + std::to_string(i + 1) +
-                           " of '" + rhs + "'");
+                           " of " + QuoteForMessage(rhs));
     }
-    Json v = Json::parse(item, nullptr, false);
-    values.push_back(v.is_discarded() ? Json(item) : v);
+    const std::string name = AssignmentName(origin, path, rhs);
+    if (std::optional<Json> v = ParseJsonValue(item, name, path)) {
+      values.push_back(std::move(*v));
+    } else if (!IsValidUtf8(item)) {
+      throw InputError(
+          name, path,
+          "value " + std::to_string(i + 1) + " is not valid UTF-8 text");
+    } else {
+      values.push_back(Json(item));
+    }
   }
   return values;
 }
 
 std::string QuoteValue(const Json& v) {
-  return "'" + (v.is_string() ? v.get<std::string>() : v.dump()) + "'";
+  return v.is_string() ? QuoteForMessage(v.get_ref<const std::string&>())
+                       : "'" + JsonForMessage(v) + "'";
 }
 
 // A swept value must have the kind of the base value it replaces (numbers,
@@ -538,8 +550,8 @@ void AddShellAxis(const std::string& text, const std::string& origin, bool zip,
   if (eq == std::string::npos || eq == 0) {
     throw InputError(origin, "",
                      "expected PATH=A:B:N, PATH=A:B:N:log or PATH=v1,v2,..., "
-                     "got '" +
-                         text + "'");
+                     "got " +
+                         QuoteForMessage(text));
   }
   std::string path = text.substr(0, eq);
   SplitPath(path, origin);
@@ -573,7 +585,12 @@ void ValidateSweepPaths(const SweepSpec& spec, const Json& resolved_base,
     Json probe = resolved_base;
     AddOmittedControllerField(probe, axis.path, origin);
     const Json& base = GetAtPath(probe, axis.path, origin);
-    for (const auto& v : axis.values) CheckKind(base, v, axis.path, origin);
+    for (const auto& v : axis.values) {
+      CheckKind(base, v, axis.path, origin);
+      // A swept name must be one a run can take, as the spec's own.
+      if (axis.path == "name" && v.is_string())
+        CheckRunName(v.get<std::string>(), origin, "name");
+    }
   };
   for (const auto& a : spec.grid) check(a);
   for (const auto& a : spec.zip) check(a);

@@ -82,8 +82,8 @@ void AddShellAxis(const std::string& text, const std::string& origin, bool zip,
                   SweepSpec* spec);
 
 // Checks every path against the resolved base spec (must exist; numeric
-// fields get numbers): InputError naming `origin` and the path, listing the
-// keys that exist there.
+// fields get numbers; swept names pass CheckRunName): InputError naming
+// `origin` and the path, listing the keys that exist there.
 void ValidateSweepPaths(const SweepSpec& spec, const Json& resolved_base,
                         const std::string& origin);
 

@@ -97,17 +97,6 @@ struct Evaluation {
   std::vector<ScenarioEval> scenarios;
 };
 
-// A complete result of exactly this spec, or null.
-Json ReadCompleteResult(const std::string& path, const Json& spec) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) return nullptr;
-  Json r = Json::parse(ReadTextFile(path), nullptr, false);
-  if (r.is_discarded() || !r.is_object() || !r.contains("status") ||
-      r.value("spec", Json()) != spec)
-    return nullptr;
-  return r;
-}
-
 class Tuner {
  public:
   Tuner(const TuneOptions& o) : o_(o) {}
@@ -227,40 +216,26 @@ ScenarioEval Tuner::EvaluateScenario(size_t s,
     resolved = doc;
   }
   ev.id = VariantId(resolved);
-  const fs::path dir = fs::path(o_.out_dir) / "runs" / ev.id;
-  const std::string result_path = (dir / "result.json").string();
-  Json result = ReadCompleteResult(result_path, resolved);
+  const std::string dir = (fs::path(o_.out_dir) / "runs" / ev.id).string();
+  Json result = ReadCompleteRun(dir, resolved);
   if (!result.is_null()) {
     ++outcome_.runs_reused;
   } else {
-    fs::create_directories(dir);
     if (!bad.empty()) {
       // Values the spec rejects: an `error` result, as a sweep writes it.
-      result = {{"schema_version", kResultSchemaVersion},
-                {"experiment", doc.value("name", "")},
-                {"spec", doc},
-                {"status", "error"},
-                {"message", bad},
-                {"metrics", Json::object()},
-                {"steps", 0},
-                {"sim_time_s", 0.0},
-                {"versions", VersionsJson()}};
+      result = WriteRejectedRun(dir, doc, bad);
     } else {
-      RunOutput out;
-      try {
-        ModelPtr& model = models_[spec.model_path];
-        if (!model) model = LoadExperimentModel(spec);
-        out = RunExperiment(spec, model.get());
-      } catch (const InputError& e) {
-        out.status = RunStatus::kError;
-        out.message = e.what();
-        out.metrics = Json::object();
-      }
-      WriteFileAtomic((dir / "timing.json").string(),
-                      DumpJson(TimingJson(out)));
-      result = ResultJson(spec, out);
+      RunFolderOptions fo;
+      fo.input_errors_are_results = true;
+      result = RunIntoFolder(
+          dir, spec,
+          [&]() {
+            ModelPtr& model = models_[spec.model_path];
+            if (!model) model = LoadExperimentModel(spec);
+            return model.get();
+          },
+          fo);
     }
-    WriteFileAtomic(result_path, DumpJson(result));
     ++outcome_.runs_executed;
   }
   ev.status = result.value("status", "error");
@@ -459,6 +434,7 @@ TuneOutcome Tuner::Run() {
   if (ec)
     throw std::runtime_error("cannot create " + o_.out_dir + ": " +
                              ec.message());
+  RemoveOrphanTemporaries(o_.out_dir);  // history and best.json go here
   // Evaluation 0 is always the start point, so the improvement is measured.
   Evaluate(start_values_);
   CheckObjectiveKeys(history_.front());

@@ -1,0 +1,92 @@
+#include "metrics/spill.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
+
+namespace ortholab {
+namespace {
+
+[[noreturn]] void Fail(const std::string& what) {
+  throw std::runtime_error("metrics spill file: " + what + ": " +
+                           std::strerror(errno));
+}
+
+}  // namespace
+
+SpillStore::SpillStore(size_t record_size, size_t memory_bytes)
+    : rec_(std::max<size_t>(record_size, 1)),
+      cap_records_(std::max<size_t>(memory_bytes / sizeof(double) / rec_, 1)) {}
+
+SpillStore::~SpillStore() {
+  if (fd_ >= 0) close(fd_);
+}
+
+void SpillStore::Append(const double* record) {
+  // All of it at once: growing by doubling would briefly hold 1.5 times
+  // the cap. Pages not yet written are not resident.
+  if (buffer_.capacity() == 0) buffer_.reserve(cap_records_ * rec_);
+  if (n_ - file_records_ == cap_records_) Flush();
+  buffer_.insert(buffer_.end(), record, record + rec_);
+  ++n_;
+}
+
+void SpillStore::Flush() {
+  if (fd_ < 0) {
+    const char* dir = std::getenv("TMPDIR");
+    std::string path =
+        std::string(dir && *dir ? dir : "/tmp") + "/ortholab-spill-XXXXXX";
+    fd_ = mkostemp(path.data(), O_CLOEXEC);
+    if (fd_ < 0) Fail("cannot create " + path);
+    unlink(path.c_str());  // only the descriptor keeps it
+  }
+  const char* p = reinterpret_cast<const char*>(buffer_.data());
+  size_t left = buffer_.size() * sizeof(double);
+  off_t at = static_cast<off_t>(file_records_ * rec_ * sizeof(double));
+  while (left > 0) {
+    ssize_t w = pwrite(fd_, p, left, at);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) Fail("cannot write");
+    p += w;
+    at += w;
+    left -= static_cast<size_t>(w);
+  }
+  file_records_ = n_;
+  buffer_.clear();
+}
+
+void SpillStore::Read(size_t begin, size_t count, double* out) const {
+  if (begin + count > n_) {
+    throw std::logic_error("metrics spill file: read past the end");
+  }
+  // The part already in the file.
+  if (begin < file_records_) {
+    const size_t from_file = std::min(count, file_records_ - begin);
+    char* p = reinterpret_cast<char*>(out);
+    size_t left = from_file * rec_ * sizeof(double);
+    off_t at = static_cast<off_t>(begin * rec_ * sizeof(double));
+    while (left > 0) {
+      ssize_t r = pread(fd_, p, left, at);
+      if (r < 0 && errno == EINTR) continue;
+      if (r <= 0) Fail("cannot read");
+      p += r;
+      at += r;
+      left -= static_cast<size_t>(r);
+    }
+    out += from_file * rec_;
+    begin += from_file;
+    count -= from_file;
+  }
+  // The rest from the buffer.
+  if (count > 0) {
+    const double* src = buffer_.data() + (begin - file_records_) * rec_;
+    std::copy(src, src + count * rec_, out);
+  }
+}
+
+}  // namespace ortholab

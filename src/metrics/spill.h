@@ -1,0 +1,48 @@
+// Fixed-size records of doubles kept for a second pass over a long trace:
+// in memory up to a fixed size, then in a temporary file that is unlinked
+// as soon as it is created (so nothing is left behind, even after kill -9).
+// Its pages live in the page cache, not in the process's resident memory.
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace ortholab {
+
+class SpillStore {
+ public:
+  // Bytes held in memory before the records go to a file, and the size of
+  // the write buffer after that.
+  static constexpr size_t kDefaultMemoryBytes = size_t{4} << 20;
+
+  // `record_size` doubles per record. The file is created in $TMPDIR, else
+  // /tmp, the first time the records outgrow `memory_bytes`.
+  explicit SpillStore(size_t record_size,
+                      size_t memory_bytes = kDefaultMemoryBytes);
+  ~SpillStore();
+  SpillStore(const SpillStore&) = delete;
+  SpillStore& operator=(const SpillStore&) = delete;
+
+  // Throws std::runtime_error when the file cannot be created or written
+  // (a full disk, say).
+  void Append(const double* record);
+  size_t size() const { return n_; }
+  size_t record_size() const { return rec_; }
+  bool on_disk() const { return fd_ >= 0; }
+  // Copies records [begin, begin + count) to `out` (count * record_size()
+  // doubles). Throws std::runtime_error on a read error.
+  void Read(size_t begin, size_t count, double* out) const;
+
+ private:
+  void Flush();
+
+  size_t rec_;
+  size_t cap_records_;
+  std::vector<double> buffer_;  // records [file_records_, n_)
+  int fd_ = -1;
+  size_t n_ = 0;
+  size_t file_records_ = 0;  // records already in the file
+};
+
+}  // namespace ortholab
