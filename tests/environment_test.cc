@@ -631,11 +631,11 @@ TEST_F(SettingDynamicsTest, RefusesSettingsThatWouldChangeNothing) {
             "force-limited, so MuJoCo ignores its force range: give it "
             "forcelimited=\"true\" and a forcerange in the model");
   EXPECT_EQ(Refused("joint", "x", "armature", -1),
-            "spec.json: environment.initial.0.value: expected a armature >= "
-            "0, got -1.000000");
+            "spec.json: environment.initial.0.value: expected armature >= 0, "
+            "got -1");
   EXPECT_EQ(Refused("tendon", "spring", "frictionloss", -1),
-            "spec.json: environment.initial.0.value: expected a frictionloss "
-            ">= 0, got -1.000000");
+            "spec.json: environment.initial.0.value: expected frictionloss >= "
+            "0, got -1");
   EXPECT_EQ(Refused("body", "cart", "mass", -1),
             "spec.json: environment.initial.0.value: expected a mass > 0, got "
             "-1.000000");

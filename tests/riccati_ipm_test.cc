@@ -26,7 +26,16 @@
 namespace {
 std::atomic<long> g_allocations{0};
 }  // namespace
-#ifdef __GLIBC__
+// Not under a sanitizer: its runtime owns malloc and calls it before this
+// binary's statics exist.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define ORTHOLAB_SANITIZED 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define ORTHOLAB_SANITIZED 1
+#endif
+#endif
+#if defined(__GLIBC__) && !defined(ORTHOLAB_SANITIZED)
 #define ORTHOLAB_COUNTS_MALLOC 1
 extern "C" void* __libc_malloc(std::size_t size);
 extern "C" void* malloc(std::size_t size) {
@@ -782,7 +791,7 @@ TEST(RiccatiIpmTest, ReusedStateMatchesFreshSolverAcrossStructureChanges) {
 // into an existing solution, nothing.
 TEST(RiccatiIpmTest, WarmSolveAllocatesOnlyTheSolution) {
 #ifndef ORTHOLAB_COUNTS_MALLOC
-  GTEST_SKIP() << "malloc is counted on glibc only";
+  GTEST_SKIP() << "malloc is counted on glibc only, without a sanitizer";
 #endif
   for (int m : {2, 7}) {
     const OcpQp qp = MakeMpcShapedQp(m, 50, 101u);

@@ -1,6 +1,7 @@
 #include "experiment/environment.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <memory>
 #include <vector>
 
@@ -127,8 +128,9 @@ BoundSetting::BoundSetting(const ModelSetting& s, mjModel* m, mjData* d,
   auto non_negative = [&]() {
     // !(x >= 0) also refuses NaN.
     if (!(s.value >= 0)) {
-      refuse("value",
-             "expected a " + f + " >= 0, got " + std::to_string(s.value));
+      char buf[64];
+      std::snprintf(buf, sizeof(buf), "%.6g", s.value);
+      refuse("value", "expected " + f + " >= 0, got " + std::string(buf));
     }
   };
   if (s.element == "joint") {
@@ -171,7 +173,7 @@ BoundSetting::BoundSetting(const ModelSetting& s, mjModel* m, mjData* d,
                          "its mass has no effect on the motion");
     }
     target_ = &m->body_mass[id];
-    refresh_ = true;
+    refresh_ = true;  // body_subtreemass, dof_M0, the inverse weights
   } else if (s.element == "actuator") {
     const bool gain_used = m->actuator_gaintype[id] == mjGAIN_FIXED ||
                            m->actuator_gaintype[id] == mjGAIN_AFFINE;
