@@ -129,7 +129,8 @@ TEST_F(FilesTest, ReadTextFileIsByteExact) {
 
 TEST_F(FilesTest, WriteFileAtomicWritesExactlyTheContent) {
   // Embedded NUL, CRLF, no final newline: all kept byte for byte.
-  const std::string content("a,b\r\n1,2\0\xff end", 16);
+  static const char kBytes[] = "a,b\r\n1,2\0\xff end";
+  const std::string content(kBytes, sizeof(kBytes) - 1);
   WriteFileAtomic(PathOf("out.csv"), content);
   EXPECT_EQ(Read("out.csv"), content);
   EXPECT_EQ(fs::file_size(PathOf("out.csv")), content.size());
