@@ -9,6 +9,7 @@
 #include <optional>
 
 #include "core/error.h"
+#include "core/files.h"
 #include "core/input.h"
 #include "core/json_path.h"
 #include "core/text.h"
@@ -599,14 +600,7 @@ void ValidateSweepPaths(const SweepSpec& spec, const Json& resolved_base,
 }
 
 std::string VariantId(const Json& resolved_spec) {
-  uint64_t h = 14695981039346656037ull;  // FNV-1a 64 offset basis
-  for (unsigned char c : resolved_spec.dump()) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  char buf[17];
-  std::snprintf(buf, sizeof(buf), "%016" PRIx64, h);
-  return buf;
+  return Fnv1a64Hex(resolved_spec.dump());
 }
 
 }  // namespace ortholab
