@@ -390,5 +390,73 @@ TEST(MetricsTest, ZeroScaleMessageNamesTheSetting) {
   }
 }
 
+// A disturbance at t = 1 s: e jumps to +35, falls linearly to -10 at 1.5 s
+// (the crossing), back to 0 at 2 s. Before it, a dip to -20 at 0.5 s that
+// the recovery must not count.
+Trace Disturbance(double dt_s) {
+  Trace tr;
+  const int n = static_cast<int>(std::lround(3.0 / dt_s)) + 1;
+  for (int i = 0; i < n; ++i) {
+    const double t = i * dt_s;
+    double e = 0.0;
+    if (t > 0.25 && t < 0.75) e = -20.0 * (1.0 - std::fabs(t - 0.5) / 0.25);
+    if (t >= 1.0 && t <= 1.5) e = 35.0 - 90.0 * (t - 1.0);
+    if (t > 1.5 && t < 2.0) e = -10.0 + 20.0 * (t - 1.5);
+    tr.t_s.push_back(t);
+    tr.y.push_back(40.0 + e);
+    tr.r.push_back(40.0);
+  }
+  return tr;
+}
+
+TEST(MetricsTest, FromPeakScoresTheRecoveryFromTheLargestError) {
+  const double dt_s = 0.001;
+  Trace tr = Disturbance(dt_s);
+  MetricsConfig c;
+  c.from_peak = true;
+  Metrics m = Compute(tr, c);
+  ASSERT_TRUE(m.peak_error && m.peak_time_s);
+  EXPECT_NEAR(*m.peak_error, 35.0, 1e-9);
+  EXPECT_NEAR(*m.peak_time_s, 1.0, 1e-12);
+  // The crossing after the peak, as a percentage of R = 40 N; the -20 dip
+  // before the peak is not part of the recovery.
+  EXPECT_NEAR(m.overshoot_pct, 100.0 * 10.0 / 40.0, 1e-9);
+  // Inside the 0.8 N band from e = -0.8 on the way back: t = 1.5 + 9.2 / 20.
+  ASSERT_TRUE(m.settling_time_s);
+  EXPECT_NEAR(*m.settling_time_s, 0.5 + 9.2 / 20.0, dt_s + 1e-9);
+  EXPECT_NEAR(
+      *m.ah,
+      0.3 * m.overshoot_pct + 0.5 * m.steady_error + 0.2 * *m.settling_time_s,
+      1e-12);
+  // The same window without from_peak: overshoot is the peak itself and
+  // settling counts from the window's start; no peak keys.
+  Metrics plain = Compute(tr);
+  EXPECT_NEAR(plain.overshoot_pct, 100.0 * 35.0 / 40.0, 1e-9);
+  EXPECT_NEAR(*plain.settling_time_s, 1.96, dt_s + 1e-9);
+  EXPECT_FALSE(plain.peak_error);
+  EXPECT_FALSE(MetricsToJson(plain).contains("peak_error"));
+  EXPECT_DOUBLE_EQ(MetricsToJson(m)["peak_time_s"].get<double>(), 1.0);
+}
+
+TEST(MetricsTest, FromPeakUnsettledCountsTheRestOfTheWindow) {
+  Trace tr = Disturbance(0.001);
+  MetricsConfig c;
+  c.from_peak = true;
+  c.t1_s = 1.7;  // ends before the error is back inside the band
+  Metrics m = Compute(tr, c);
+  EXPECT_FALSE(m.settled);
+  EXPECT_NEAR(
+      *m.ah,
+      0.3 * m.overshoot_pct + 0.5 * m.steady_error + 0.2 * (m.t1_s - 1.0),
+      1e-9);
+  // A downward disturbance: the peak is negative and the crossing positive.
+  for (double& y : tr.y) y = 80.0 - y;
+  MetricsConfig whole;
+  whole.from_peak = true;
+  Metrics down = Compute(tr, whole);
+  EXPECT_NEAR(*down.peak_error, -35.0, 1e-9);
+  EXPECT_NEAR(down.overshoot_pct, 25.0, 1e-9);
+}
+
 }  // namespace
 }  // namespace ortholab

@@ -302,6 +302,133 @@ std::string InputErrorPath(const std::function<void()>& f, std::string* what) {
   return "";
 }
 
+// test_gain (tests/plugins) integrates x_c += g (r - f_seen) dt, so the
+// force it saw at step k is r - (x_c[k] - x_c[k-1]) / (g dt).
+TEST_F(RunnerTest, DelayStepsShowTheControllerAnOlderRow) {
+  const std::string plugin = std::string(ORTHOLAB_TEST_PLUGIN_DIR) +
+                             "/libortholab_test_good_plugin.so";
+  for (int delay : {0, 1, 3}) {
+    Json doc = BaseSpec();
+    doc["plugins"] = {plugin};
+    doc["controller"] = {{"type", "test_gain"}, {"gain_mpNs", 5e-3}};
+    doc["duration"] = 0.05;
+    doc["sensors"] = {{"delay_steps", delay}};
+    RunOutput out = Run(doc);
+    ASSERT_EQ(out.status, RunStatus::kOk) << out.message;
+    const Trace& tr = out.trace;
+    const auto& xc = tr.values[tr.Column("test_gain.x_c")];
+    const auto& f = tr.values[tr.Column("force")];
+    const auto& r = tr.values[tr.Column("ref")];
+    const double dt_s = 0.001, g = 5e-3;
+    for (size_t k = 1; k < xc.size(); ++k) {
+      const double seen = r[k] - (xc[k] - xc[k - 1]) / (g * dt_s);
+      // Row k - 1 - delay, or the initial observation (the servo's force
+      // at rest) before there is one.
+      const long row = static_cast<long>(k) - 1 - delay;
+      const double expected = row >= 0 ? f[row] : 0.0;
+      ASSERT_NEAR(seen, expected, 1e-6 * (1.0 + std::fabs(expected)))
+          << "delay " << delay << ", step " << k;
+    }
+  }
+}
+
+TEST_F(RunnerTest, DelayStepsAreWrittenBackOnlyWhenSet) {
+  Json doc = BaseSpec();
+  EXPECT_FALSE(ExperimentToJson(Spec(doc))["sensors"].contains("delay_steps"));
+  ExperimentSpec delayed =
+      ApplyOverrides(Spec(doc), {{"sensors.delay_steps", 2}});
+  EXPECT_EQ(delayed.sensors.delay_steps, 2);
+  EXPECT_EQ(ExperimentToJson(delayed)["sensors"]["delay_steps"], 2);
+  std::string what;
+  EXPECT_EQ(InputErrorPath(
+                [&] {
+                  ApplyOverrides(Spec(doc), {{"sensors.delay_steps", -1}});
+                },
+                &what),
+            "sensors.delay_steps");
+}
+
+Json EventWindowsSpec() {
+  Json doc = BaseSpec();
+  doc["duration"] = 2.0;
+  doc["reference"] = {{"type", "constant"}, {"value", 40}};
+  doc["environment"] = {{"events",
+                         {{{"time_s", 1.0},
+                           {"element", "tendon"},
+                           {"name", "bone"},
+                           {"field", "stiffness"},
+                           {"value", 1500}}}}};
+  doc["metrics"]["windows"] = {
+      {{"name", "approach"}, {"t1_event", 0}},
+      {{"name", "recovery"}, {"t0_event", 0}, {"from_peak", true}},
+      {{"name", "late"}, {"t0_event", 0}, {"t0_s", 0.5}}};
+  return doc;
+}
+
+TEST_F(RunnerTest, WindowBoundsFollowTheirEvent) {
+  for (double event_s : {1.0, 0.6}) {
+    ExperimentSpec spec = ApplyOverrides(
+        Spec(EventWindowsSpec()), {{"environment.events.0.time_s", event_s}});
+    ModelPtr model = LoadExperimentModel(spec);
+    RunOutput out = RunExperiment(spec, model.get());
+    ASSERT_EQ(out.status, RunStatus::kOk) << out.message;
+    const Json& w = out.metrics["windows"];
+    EXPECT_NEAR(w["approach"]["t1_s"].get<double>(), event_s, 1e-9);
+    EXPECT_NEAR(w["recovery"]["t0_s"].get<double>(), event_s, 1e-9);
+    EXPECT_NEAR(w["late"]["t0_s"].get<double>(), event_s + 0.5, 1e-9);
+    // The recovery is scored from the largest |error| after the event.
+    const Trace& tr = out.trace;
+    const auto& t = tr.values[tr.Column("t")];
+    const auto& f = tr.values[tr.Column("force")];
+    const auto& r = tr.values[tr.Column("ref")];
+    double peak_e = 0.0, peak_t_s = -1.0;
+    for (size_t k = 0; k < t.size(); ++k) {
+      if (t[k] >= event_s - 1e-12 &&
+          std::fabs(f[k] - r[k]) > std::fabs(peak_e)) {
+        peak_e = f[k] - r[k];
+        peak_t_s = t[k];
+      }
+    }
+    EXPECT_DOUBLE_EQ(w["recovery"]["peak_error"].get<double>(), peak_e);
+    EXPECT_DOUBLE_EQ(w["recovery"]["peak_time_s"].get<double>(), peak_t_s);
+    EXPECT_FALSE(w["approach"].contains("peak_error"));
+  }
+}
+
+TEST_F(RunnerTest, EventWindowsRoundTripAndCheckTheirIndex) {
+  Json doc = EventWindowsSpec();
+  doc["metrics"]["from_peak"] = true;
+  doc["metrics"]["windows"][0]["from_peak"] = false;
+  ExperimentSpec spec = Spec(doc);
+  EXPECT_FALSE(spec.metrics.windows[0].config.from_peak);
+  EXPECT_TRUE(spec.metrics.windows[2].config.from_peak);  // inherited
+  Json resolved = ExperimentToJson(spec);
+  EXPECT_EQ(ExperimentToJson(ParseExperiment(resolved, spec.file)), resolved);
+
+  std::string what;
+  Json bad = EventWindowsSpec();
+  bad["metrics"]["windows"][1]["t0_event"] = 1;
+  EXPECT_EQ(InputErrorPath([&] { Spec(bad); }, &what),
+            "metrics.windows.1.t0_event");
+  EXPECT_NE(what.find("0 to 0"), std::string::npos) << what;
+
+  Json reversed = EventWindowsSpec();
+  reversed["metrics"]["windows"][0] = {
+      {"name", "before"}, {"t1_event", 0}, {"t0_s", 1.5}};
+  EXPECT_EQ(InputErrorPath([&] { Spec(reversed); }, &what),
+            "metrics.windows.0.t1_event");
+
+  Json unsorted = EventWindowsSpec();
+  unsorted["environment"]["events"].push_back({{"time_s", 0.2},
+                                               {"element", "tendon"},
+                                               {"name", "bone"},
+                                               {"field", "stiffness"},
+                                               {"value", 900}});
+  EXPECT_EQ(InputErrorPath([&] { Spec(unsorted); }, &what),
+            "metrics.windows.0.t1_event");
+  EXPECT_NE(what.find("time order"), std::string::npos) << what;
+}
+
 TEST_F(RunnerTest, StepCountBeyondTheLimitIsAnInputError) {
   // 1e20 s used to wrap to one step and end "error"; near 1e18 steps the
   // trace's reserve threw.

@@ -30,6 +30,8 @@ double NormalRng::Next() {
 SensorsSpec ParseSensors(JsonReader& r) {
   SensorsSpec s;
   s.seed = static_cast<uint64_t>(r.Int("seed", 1, Range::NonNegative()));
+  s.delay_steps = static_cast<int>(
+      r.Int("delay_steps", 0, Range::Closed(0, kMaxDelaySteps)));
   if (const Json* noise = r.Optional("noise"); noise != nullptr) {
     if (!noise->is_array())
       r.Fail("noise", "expected an array, got " + DescribeJson(*noise));
@@ -85,7 +87,10 @@ Json SensorsToJson(const SensorsSpec& s) {
     }
     derived.push_back(j);
   }
-  return {{"seed", s.seed}, {"noise", noise}, {"derived", derived}};
+  Json j = {{"seed", s.seed}, {"noise", noise}, {"derived", derived}};
+  // Written only when set, so specs without it keep their variant ids.
+  if (s.delay_steps != 0) j["delay_steps"] = s.delay_steps;
+  return j;
 }
 
 Observer::Observer(const SensorsSpec& spec, Plant& plant,

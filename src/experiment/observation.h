@@ -28,10 +28,16 @@ struct DerivedSpec {
   std::string tendon;               // tendon_force
 };
 
+// The most extra timesteps of measurement delay (sensors.delay_steps).
+inline constexpr int kMaxDelaySteps = 10000;
+
 struct SensorsSpec {
   std::vector<NoiseSpec> noise;
   std::vector<DerivedSpec> derived;
   uint64_t seed = 1;
+  // Extra whole timesteps of measurement delay beyond the loop's one: the
+  // controller at step k sees row k - 1 - delay_steps (row 0 before that).
+  int delay_steps = 0;
 };
 
 SensorsSpec ParseSensors(JsonReader& r);

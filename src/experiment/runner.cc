@@ -1,5 +1,6 @@
 #include "experiment/runner.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -377,6 +378,15 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
 
   const int nu = m->nu, nobs = observer.size();
   std::vector<double> ref(n_ref, 0.0), ctrl(nu, 0.0), row(n_cols, 0.0);
+  // sensors.delay_steps: the last D + 1 observations in a ring; until row
+  // 0 is D rows old the controller sees the initial observation.
+  const int delay_steps = spec.sensors.delay_steps;
+  std::vector<double> delayed;
+  if (delay_steps > 0) {
+    delayed.resize(static_cast<size_t>(delay_steps + 1) * nobs);
+    for (int slot = 0; slot <= delay_steps; ++slot)
+      std::copy(obs.begin(), obs.end(), delayed.begin() + slot * nobs);
+  }
   int warnings_before[mjNWARNING];
   for (int w = 0; w < mjNWARNING; ++w)
     warnings_before[w] = d->warning[w].number;
@@ -397,8 +407,11 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
       ref[i] = EvaluateSignal(spec.reference[i], t_s);
     if (k % control_every == 0) {
       // The latest measurement: sampled after the previous step (one
-      // timestep of sensor delay, as a digital loop's sample-and-hold).
-      Observation measured{t_s, obs.data(), m, d};
+      // timestep of sensor delay, as a digital loop's sample-and-hold),
+      // or delay_steps rows before it.
+      const double* channels = obs.data();
+      if (delay_steps > 0) channels = &delayed[(k % (delay_steps + 1)) * nobs];
+      Observation measured{t_s, channels, m, d};
       double since_s =
           last_control_step < 0 ? 0.0 : (k - last_control_step) * dt_s;
       try {
@@ -421,6 +434,12 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
     row[0] = t_s;
     for (size_t i = 0; i < n_ref; ++i) row[1 + i] = ref[i];
     for (int i = 0; i < nobs; ++i) row[sensor_col + i] = obs[i];
+    if (delay_steps > 0) {
+      // Row k goes to slot k mod (D + 1), which step k + 1 + D reads: the
+      // D rows written in between use the other slots.
+      std::copy(obs.begin(), obs.end(),
+                delayed.begin() + (k % (delay_steps + 1)) * nobs);
+    }
     for (int i = 0; i < nu; ++i) row[ctrl_col + i] = ctrl[i];
     if (!signal_names.empty()) controller->Signals(&row[signal_col]);
 

@@ -45,16 +45,29 @@ MetricsWindow ParseWindow(JsonReader& r, const MetricsWindow* defaults) {
     w.reference = "ref";
   }
   MetricsConfig& c = w.config;
-  c.t0_s = r.Number("t0_s", c.t0_s, Range::NonNegative());
+  w.t0_written_s = r.Number("t0_s", w.t0_written_s, Range::NonNegative());
   if (const Json* t1 = r.Optional("t1_s"); t1 != nullptr) {
-    c.t1_s = t1->is_null() ? std::nullopt
-                           : std::optional<double>(JsonReader::AsNumber(
-                                 *t1, r.file(), r.PathOf("t1_s")));
+    w.t1_written_s = t1->is_null() ? std::nullopt
+                                   : std::optional<double>(JsonReader::AsNumber(
+                                         *t1, r.file(), r.PathOf("t1_s")));
   }
-  if (c.t1_s && *c.t1_s <= c.t0_s) {
-    r.Fail("t1_s", "expected t1_s > t0_s (" + std::to_string(c.t0_s) +
-                       "), got " + std::to_string(*c.t1_s));
+  auto event_index = [&](const char* key, std::optional<size_t>& out) {
+    const Json* v = r.Optional(key);
+    if (v == nullptr) return;
+    if (v->is_null()) {
+      out.reset();
+      return;
+    }
+    out = static_cast<size_t>(r.Int(key, 0, Range::NonNegative()));
+  };
+  event_index("t0_event", w.t0_event);
+  event_index("t1_event", w.t1_event);
+  if (!w.t0_event && !w.t1_event && w.t1_written_s &&
+      *w.t1_written_s <= w.t0_written_s) {
+    r.Fail("t1_s", "expected t1_s > t0_s (" + std::to_string(w.t0_written_s) +
+                       "), got " + std::to_string(*w.t1_written_s));
   }
+  c.from_peak = r.Bool("from_peak", c.from_peak);
   c.band_fraction = r.Number("band", c.band_fraction, {0.0, 1.0, true});
   if (const Json* v = r.Optional("steady_window_s");
       v != nullptr && !v->is_null()) {
@@ -75,14 +88,27 @@ MetricsWindow ParseWindow(JsonReader& r, const MetricsWindow* defaults) {
   return w;
 }
 
-Json WindowToJson(const MetricsWindow& w) {
+// `primary` is null for the primary window; a named window inherits what
+// it leaves out from the primary, so it writes a field the primary sets.
+Json WindowToJson(const MetricsWindow& w, const MetricsWindow* primary) {
   Json j;
   if (!w.name.empty()) j["name"] = w.name;
   j["signal"] = w.signal;
   j["reference"] =
       w.reference_value ? Json(*w.reference_value) : Json(w.reference);
-  j["t0_s"] = w.config.t0_s;
-  j["t1_s"] = OptionalToJson(w.config.t1_s);
+  j["t0_s"] = w.t0_written_s;
+  j["t1_s"] = OptionalToJson(w.t1_written_s);
+  // Written only when set, so specs without them keep their variant ids
+  // (SetSpecAtPath adds them back with their defaults).
+  auto index_json = [](const std::optional<size_t>& v) {
+    return v ? Json(*v) : Json(nullptr);
+  };
+  if (w.t0_event || (primary && primary->t0_event))
+    j["t0_event"] = index_json(w.t0_event);
+  if (w.t1_event || (primary && primary->t1_event))
+    j["t1_event"] = index_json(w.t1_event);
+  if (w.config.from_peak || (primary && primary->config.from_peak))
+    j["from_peak"] = w.config.from_peak;
   j["band"] = w.config.band_fraction;
   j["steady_window_s"] = OptionalToJson(w.config.steady_window_s);
   j["baseline"] = w.config.baseline;
@@ -98,7 +124,8 @@ const char* const kMetricKeys[] = {
     "settled",       "ah",           "rms_error",
     "max_error",     "t0_s",         "t1_s",
     "scale",         "band",         "samples",
-    "signal",        "reference",    "windows"};
+    "signal",        "reference",    "windows",
+    "peak_error",    "peak_time_s"};
 
 StatSpec ParseStat(JsonReader& r, const MetricsSpec& m) {
   StatSpec s;
@@ -226,6 +253,54 @@ bool StaysAt(const SignalSpec& sig, double value, double t0, double t1) {
     if (t >= t0 && t <= t1 && EvaluateSignal(sig, t) != value) return false;
   }
   return true;
+}
+
+// Window bounds tied to events become absolute times. The index counts
+// environment.events in time order, which is the file's order (checked).
+void ResolveWindowBounds(const Json& doc, const ExperimentSpec& s,
+                         MetricsWindow& w, const std::string& path) {
+  const std::vector<ModelSetting>& events = s.environment.events;
+  auto event_time_s = [&](size_t k, const std::string& key) {
+    if (k >= events.size()) {
+      throw InputError(
+          s.file, path + key,
+          "expected an index into environment.events (" +
+              (events.empty() ? std::string("it is empty")
+                              : "0 to " + std::to_string(events.size() - 1)) +
+              "), got " + std::to_string(k));
+    }
+    const Json* raw = nullptr;
+    if (doc.contains("environment") && doc["environment"].is_object() &&
+        doc["environment"].contains("events"))
+      raw = &doc["environment"]["events"];
+    for (size_t i = 1; raw != nullptr && i < raw->size(); ++i) {
+      if ((*raw)[i]["time_s"].get<double>() <
+          (*raw)[i - 1]["time_s"].get<double>()) {
+        throw InputError(s.file, path + key,
+                         "a window names an event by its index, so list "
+                         "environment.events in time order (event " +
+                             std::to_string(i) + " comes before event " +
+                             std::to_string(i - 1) + ")");
+      }
+    }
+    return events[k].time_s;
+  };
+  MetricsConfig& c = w.config;
+  c.t0_s = w.t0_event ? event_time_s(*w.t0_event, "t0_event") + w.t0_written_s
+                      : w.t0_written_s;
+  if (w.t1_event) {
+    c.t1_s =
+        event_time_s(*w.t1_event, "t1_event") + w.t1_written_s.value_or(0.0);
+  } else {
+    c.t1_s = w.t1_written_s;
+  }
+  if (c.t1_s && *c.t1_s <= c.t0_s) {
+    char buf[160];
+    std::snprintf(buf, sizeof(buf),
+                  "the window ends at %.6g s, not after its start at %.6g s",
+                  *c.t1_s, c.t0_s);
+    throw InputError(s.file, path + (w.t1_event ? "t1_event" : "t1_s"), buf);
+  }
 }
 
 // A scored window whose reference never leaves the baseline has scale
@@ -395,6 +470,11 @@ ExperimentSpec ParseExperiment(const Json& doc, const std::string& file) {
   {
     JsonReader mr(r.Required("metrics"), file, "metrics");
     s.metrics = ParseMetrics(mr);
+    ResolveWindowBounds(doc, s, s.metrics.primary, "metrics.");
+    for (size_t i = 0; i < s.metrics.windows.size(); ++i) {
+      ResolveWindowBounds(doc, s, s.metrics.windows[i],
+                          "metrics.windows." + std::to_string(i) + ".");
+    }
     CheckReferenceMoves(s, s.metrics.primary, "metrics.");
     for (size_t i = 0; i < s.metrics.windows.size(); ++i) {
       CheckReferenceMoves(s, s.metrics.windows[i],
@@ -437,9 +517,10 @@ Json ExperimentToJson(const ExperimentSpec& s) {
   }
   j["environment"] = EnvironmentToJson(s.environment);
   j["sensors"] = SensorsToJson(s.sensors);
-  Json metrics = WindowToJson(s.metrics.primary);
+  Json metrics = WindowToJson(s.metrics.primary, nullptr);
   Json windows = Json::array();
-  for (const auto& w : s.metrics.windows) windows.push_back(WindowToJson(w));
+  for (const auto& w : s.metrics.windows)
+    windows.push_back(WindowToJson(w, &s.metrics.primary));
   metrics["windows"] = windows;
   Json stats = Json::array();
   for (const auto& st : s.metrics.stats) stats.push_back(StatToJson(st));
@@ -488,8 +569,49 @@ void AddOmittedControllerField(Json& doc, const std::string& path,
   }
 }
 
+namespace {
+
+// Spec fields ExperimentToJson leaves out while they have their default
+// (so older specs keep their variant ids): SetSpecAtPath adds them first.
+void AddOmittedSpecField(Json& doc, const std::string& path,
+                         const std::string& origin) {
+  std::vector<std::string> parts = SplitPath(path, origin);
+  const std::string& key = parts.back();
+  Json* parent = nullptr;
+  if (parts.size() == 2 && parts[0] == "sensors" && key == "delay_steps") {
+    if (doc.contains("sensors") && doc["sensors"].is_object())
+      parent = &doc["sensors"];
+  } else if (key == "t0_event" || key == "t1_event" || key == "from_peak") {
+    if (!doc.contains("metrics") || !doc["metrics"].is_object()) return;
+    Json& metrics = doc["metrics"];
+    if (parts.size() == 2 && parts[0] == "metrics") {
+      parent = &metrics;
+    } else if (parts.size() == 4 && parts[0] == "metrics" &&
+               parts[1] == "windows" && metrics.contains("windows") &&
+               metrics["windows"].is_array()) {
+      size_t index = 0;
+      const char* end = parts[2].data() + parts[2].size();
+      auto [ptr, ec] = std::from_chars(parts[2].data(), end, index);
+      if (ec == std::errc() && ptr == end && index < metrics["windows"].size())
+        parent = &metrics["windows"][index];
+    }
+  }
+  if (parent == nullptr || !parent->is_object() || parent->contains(key))
+    return;
+  if (key == "delay_steps") {
+    (*parent)[key] = 0;
+  } else if (key == "from_peak") {
+    (*parent)[key] = false;
+  } else {
+    (*parent)[key] = nullptr;
+  }
+}
+
+}  // namespace
+
 void SetSpecAtPath(Json& doc, const std::string& path, const Json& value,
                    const std::string& origin) {
+  AddOmittedSpecField(doc, path, origin);
   AddOmittedControllerField(doc, path, origin);
   SetAtPath(doc, path, value, origin);
 }

@@ -23,7 +23,17 @@ struct MetricsWindow {
   std::string signal;                     // trace column scored
   std::string reference;                  // trace column ("ref", "ref_0") ...
   std::optional<double> reference_value;  // ... or a constant
+  // The window as scored: t0_s/t1_s are absolute times here, resolved from
+  // the events below when those are set.
   MetricsConfig config;
+  // A window bound tied to an environment event: the bound is that event's
+  // time_s plus the written t0_s (t1_s; null = +0), so the window follows
+  // the event when it is moved (--set environment.events.0.time_s=4).
+  std::optional<size_t> t0_event;
+  std::optional<size_t> t1_event;
+  // The bounds as written (offsets from the events when those are set).
+  double t0_written_s = 0.0;
+  std::optional<double> t1_written_s;
 };
 
 // One named statistic (metrics.stats): a result key of its own, such as

@@ -88,6 +88,16 @@ void MetricsAccumulator::Add(double t_s, double y, double r) {
   // The overshoot's direction is known at the end: keep both signs.
   max_pos_ = std::fmax(max_pos_, 1.0 * e);
   max_neg_ = std::fmax(max_neg_, -1.0 * e);
+  if (config_.from_peak) {
+    if (count_ == 1 || std::fabs(e) > std::fabs(peak_e_)) {
+      peak_e_ = e;
+      peak_t_s_ = t_s;
+      after_peak_ = 0.0;
+    } else {
+      const double other_side = peak_e_ > 0.0 ? -e : (peak_e_ < 0.0 ? e : 0.0);
+      after_peak_ = std::fmax(after_peak_, other_side);
+    }
+  }
   max_error_ = std::fmax(max_error_, std::fabs(e));
   sum_sq_ += e * e;
 }
@@ -122,6 +132,12 @@ void MetricsAccumulator::EndForward() {
   const bool down = r_last_ - config_.baseline < 0.0;
   m.max_error = max_error_;
   m.overshoot_pct = 100.0 * (down ? max_neg_ : max_pos_) / m.scale;
+  if (config_.from_peak) {
+    // The recovery from the peak: its overshoot crosses the reference.
+    m.overshoot_pct = 100.0 * after_peak_ / m.scale;
+    m.peak_error = peak_e_;
+    m.peak_time_s = peak_t_s_;
+  }
   m.rms_error = std::sqrt(sum_sq_ / static_cast<double>(count_));
 
   const double steady_s = config_.steady_window_s
@@ -166,13 +182,16 @@ Metrics MetricsAccumulator::Result() const {
   ORTHOLAB_METRICS_CHECK(ended_ && steady_done_ && settle_done_);
   Metrics m = m_;
   m.steady_error = steady_sum_ / steady_n_;
-  if (t_settle_s_) m.settling_time_s = *t_settle_s_ - t_first_s_;
+  // Settling is counted from the window's start, or from the peak: the
+  // peak is outside the band unless every sample is inside (then 0).
+  const double t_from_s = config_.from_peak ? peak_t_s_ : t_first_s_;
+  if (t_settle_s_) m.settling_time_s = std::fmax(0.0, *t_settle_s_ - t_from_s);
   m.settled = m.settling_time_s.has_value();
-  // An unsettled response enters AH with the whole window as its settling
-  // time (censored): AH stays comparable, and is a lower bound for it.
+  // An unsettled response enters AH with the rest of the window as its
+  // settling time (censored): AH stays comparable, and is a lower bound.
   const auto& w = config_.weights;
   const double t_settle_s =
-      m.settled ? *m.settling_time_s : t_last_s_ - t_first_s_;
+      m.settled ? *m.settling_time_s : t_last_s_ - t_from_s;
   m.ah = w[0] * m.overshoot_pct + w[1] * m.steady_error + w[2] * t_settle_s;
   return m;
 }
@@ -200,7 +219,7 @@ nlohmann::json MetricsToJson(const Metrics& m) {
   auto opt = [](const std::optional<double>& v) -> nlohmann::json {
     return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
   };
-  return nlohmann::json{
+  nlohmann::json j{
       {"overshoot_pct", m.overshoot_pct},
       {"steady_error", m.steady_error},
       {"settling_time_s", opt(m.settling_time_s)},
@@ -214,6 +233,9 @@ nlohmann::json MetricsToJson(const Metrics& m) {
       {"band", m.band},
       {"samples", m.samples},
   };
+  if (m.peak_error) j["peak_error"] = *m.peak_error;
+  if (m.peak_time_s) j["peak_time_s"] = *m.peak_time_s;
+  return j;
 }
 
 }  // namespace ortholab

@@ -25,6 +25,10 @@ struct MetricsConfig {
   std::optional<double> scale;
   // AH weights on (overshoot_pct, steady_error, settling_time_s).
   std::array<double, 3> weights = {0.3, 0.5, 0.2};
+  // Score the recovery from the window's largest |error| (a disturbance such
+  // as a stiffness change): overshoot is the error's largest excursion to the
+  // other side after that peak, and settling is counted from the peak.
+  bool from_peak = false;
 };
 
 struct Metrics {
@@ -42,6 +46,9 @@ struct Metrics {
   double scale = 0.0;
   double band = 0.0;  // absolute band = band_fraction * scale
   int samples = 0;
+  // from_peak only: the error at the window's largest |error| and its time.
+  std::optional<double> peak_error;
+  std::optional<double> peak_time_s;
 };
 
 // ComputeMetrics one sample at a time, for traces too long to hold: the one
@@ -89,6 +96,9 @@ class MetricsAccumulator {
   double t_first_s_ = 0.0, t_last_s_ = 0.0, r_last_ = 0.0;
   double r_max_ = 0.0, max_pos_ = 0.0, max_neg_ = 0.0, max_error_ = 0.0;
   double sum_sq_ = 0.0;
+  // from_peak: the first sample of largest |e|, and the largest excursion
+  // to the other side after it.
+  double peak_e_ = 0.0, peak_t_s_ = 0.0, after_peak_ = 0.0;
   bool ended_ = false;
   // Backward pass.
   Metrics m_;
