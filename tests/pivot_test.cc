@@ -200,6 +200,26 @@ TEST(PivotTest, SeveralVariantsPerCellMinAndMax) {
   EXPECT_EQ(RowOf(t, "20"), (std::vector<std::string>{"20", "8", "7"}));
 }
 
+TEST(PivotTest, Ci95CellsAreTheMeanAndTheStudentTHalfWidth) {
+  TempDir dir;
+  std::string file = Seeds(dir);
+  PivotOptions o = Opts("controller.kd", "controller.xi1");
+  o.aggregate = Aggregate::kCi95;
+  std::string t = PivotTable(file, o, TableFormat::kMarkdown);
+  // Two variants a cell: h = t(0.975, 1) * sd / sqrt(2) = 12.706 |a - b| / 2.
+  auto cell = [](double mean, double spread) {
+    return FormatNumber(mean) + " ± " + FormatNumber(12.706 * spread / 2.0);
+  };
+  EXPECT_EQ(RowOf(t, "10"), (std::vector<std::string>{
+                                "10", "**" + cell(2, 2) + "**", cell(4, 4)}));
+  EXPECT_EQ(RowOf(t, "20"),
+            (std::vector<std::string>{"20", cell(6, 4), cell(7, 0)}));
+  EXPECT_NE(t.find("## ah (mean ± 95 % interval over ok variants;"),
+            std::string::npos)
+      << t;
+  EXPECT_EQ(ParseAggregate("ci95"), Aggregate::kCi95);
+}
+
 TEST(PivotTest, OneDAggregatesOverTheOtherPaths) {
   TempDir dir;
   std::string file = Seeds(dir);
@@ -421,7 +441,7 @@ TEST(PivotTest, ParseAggregate) {
   InputError e = CatchInputError([] { ParseAggregate("median"); });
   EXPECT_EQ(e.file(), "--agg");
   EXPECT_NE(e.message().find("\"median\""), std::string::npos);
-  EXPECT_NE(e.message().find("mean, min or max"), std::string::npos);
+  EXPECT_NE(e.message().find("mean, min, max or ci95"), std::string::npos);
 }
 
 TEST(PivotTest, ErrorUnknownRowsOrColsListsTheSweptPaths) {

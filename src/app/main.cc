@@ -197,7 +197,7 @@ int main(int argc, char** argv) {
                         "pivot: second swept path for the columns");
   table_cmd->add_option(
       "--agg", table.aggregate,
-      "pivot: mean, min or max of the variants in a cell (default mean)");
+      "pivot: mean, min, max or ci95 (mean ± 95 % t-interval) of the variants in a cell (default mean)");
   table_cmd->add_flag("--all", table.all_variants,
                       "pivot: aggregate every variant, not only status ok");
   table_cmd->add_flag("--higher-is-better", table.higher_is_better,

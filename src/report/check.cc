@@ -1,13 +1,19 @@
 #include "report/check.h"
 
 #include <cstdio>
+#include <filesystem>
 
 #include "core/error.h"
 #include "core/input.h"
+#include "core/paths.h"
+#include "core/text.h"
 #include "report/table.h"
+#include "report/verdict.h"
 
 namespace ortholab {
 namespace {
+
+namespace fs = std::filesystem;
 
 const std::vector<std::string> kStatuses = {"ok", "diverged", "safety_limit",
                                             "error"};
@@ -19,6 +25,9 @@ struct LessThan {
 };
 
 struct Check {
+  // {"claims": FILE}: every verdict of a claims file (relative to the
+  // thresholds file) must be the one its row expects.
+  std::string claims_file;
   std::string experiment;
   std::string metric;  // empty: none given
   std::optional<double> min, max;
@@ -39,6 +48,21 @@ Check ParseCheck(const Json& value, const std::string& file,
                  const std::string& path) {
   JsonReader r(value, file, path);
   Check c;
+  if (r.Has("claims")) {
+    const std::string claims = r.RequiredString("claims");
+    c.note = r.String("note", "");
+    r.Finish();
+    fs::path p(claims);
+    if (p.is_relative()) p = fs::path(DirName(file)) / p;
+    c.claims_file = p.lexically_normal().string();
+    if (!HasClaims(DirName(c.claims_file)) ||
+        fs::path(c.claims_file).filename() != "claims.json") {
+      throw InputError(file, r.PathOf("claims"),
+                       "no claims file " + QuoteForMessage(claims) +
+                           " (looked for " + c.claims_file + ")");
+    }
+    return c;
+  }
   c.experiment = r.RequiredString("experiment");
   c.metric = r.String("metric", "");
   if (r.Has("metric")) ValidateResultKey(c.metric, file, r.PathOf("metric"));
@@ -249,6 +273,33 @@ CheckOutcome Evaluate(const Check& c,
   return out;
 }
 
+// One outcome per claim and protocol: passed when the computed verdict is
+// the expected one (a verdict that gets better fails too: update expect).
+std::vector<CheckOutcome> EvaluateClaims(
+    const Check& c, const std::vector<ResultRecord>& results) {
+  ResultLookup lookup = [&](const std::string& name,
+                            std::string& why) -> const Json* {
+    const ResultRecord* r = Resolve(name, results, why);
+    return r == nullptr ? nullptr : &r->result;
+  };
+  std::vector<CheckOutcome> out;
+  for (const ClaimVerdict& v : ComputeVerdicts(c.claims_file, lookup)) {
+    CheckOutcome o;
+    o.experiment = v.experiment;
+    o.metric = v.id;
+    o.condition = "verdict " +
+                  (v.expect.empty() ? std::string("(no expect)") : v.expect) +
+                  " (" + v.protocol + ")";
+    o.passed = !v.expect.empty() && v.verdict == v.expect;
+    o.detail =
+        "verdict " + v.verdict + ": ours " + v.ours + ", paper " + v.paper;
+    if (v.expect.empty()) o.detail += "; the row has no expect";
+    if (!c.note.empty()) o.detail += "; " + c.note;
+    out.push_back(std::move(o));
+  }
+  return out;
+}
+
 }  // namespace
 
 std::vector<CheckOutcome> RunChecks(const std::string& thresholds_file,
@@ -262,7 +313,12 @@ std::vector<CheckOutcome> RunChecksOnText(
     const std::vector<ResultRecord>& results) {
   std::vector<CheckOutcome> out;
   for (const Check& c : ParseThresholds(ParseJsonText(text, name), name)) {
-    out.push_back(Evaluate(c, results));
+    if (c.claims_file.empty()) {
+      out.push_back(Evaluate(c, results));
+    } else {
+      for (CheckOutcome& o : EvaluateClaims(c, results))
+        out.push_back(std::move(o));
+    }
   }
   return out;
 }

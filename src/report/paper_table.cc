@@ -1,5 +1,6 @@
 #include "report/paper_table.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -10,6 +11,7 @@
 #include "experiment/runner.h"
 #include "report/result.h"
 #include "report/results_dir.h"
+#include "report/verdict.h"
 
 namespace ortholab {
 namespace {
@@ -106,36 +108,68 @@ Layout ReadLayout(const std::string& file) {
   return l;
 }
 
+// The spec file of experiment `name` under `dir`: DIR/<name>.json, else
+// the one spec below DIR whose "name" is `name` (the simulation protocol's
+// specs live in subfolders). Empty when there is none.
+std::string FindSpecFile(const std::string& dir, const std::string& name) {
+  const fs::path direct = fs::path(dir) / (name + ".json");
+  std::error_code ec;
+  if (fs::is_regular_file(direct, ec)) return direct.string();
+  std::vector<std::string> files;
+  for (auto it = fs::recursive_directory_iterator(dir, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    const fs::path& p = it->path();
+    const std::string base = p.filename().string();
+    if (!it->is_regular_file() || p.extension() != ".json" ||
+        base == "paper_tables.json" || base == "claims.json" ||
+        base.find("sweep") != std::string::npos ||
+        base.find("thresholds") != std::string::npos)
+      continue;
+    files.push_back(p.string());
+  }
+  std::sort(files.begin(), files.end());
+  for (const std::string& f : files) {
+    Json doc;
+    try {
+      doc = ReadJsonFile(f);
+    } catch (const InputError&) {
+      continue;
+    }
+    if (doc.is_object() && doc.value("name", Json()) == Json(name)) return f;
+  }
+  return "";
+}
+
 // Results by experiment name: from the folders, or by running the specs.
 std::map<std::string, Json> GatherResults(
-    const std::string& dir, const Layout& layout,
+    const std::string& dir, const std::vector<std::string>& names,
     const std::vector<std::string>& results_dirs) {
   std::map<std::string, Json> out;
   if (!results_dirs.empty()) {
     for (const auto& rec : CollectResults(results_dirs)) {
       out[rec.result["experiment"].get<std::string>()] = rec.result;
     }
-    for (const auto& t : layout.tables) {
-      for (const auto& row : t.rows) {
-        if (!out.count(row.experiment)) {
-          throw InputError("", "",
-                           "no result for experiment '" + row.experiment +
-                               "' in the results folders");
-        }
+    for (const auto& name : names) {
+      if (!out.count(name)) {
+        throw InputError(
+            "", "",
+            "no result for experiment '" + name + "' in the results folders");
       }
     }
     return out;
   }
   std::map<std::string, ModelPtr> models;  // one load per MJCF file
-  for (const auto& t : layout.tables) {
-    for (const auto& row : t.rows) {
-      if (out.count(row.experiment)) continue;
-      std::string file = (fs::path(dir) / (row.experiment + ".json")).string();
-      ExperimentSpec spec = LoadExperiment(file);
-      ModelPtr& model = models[spec.model_path];
-      if (!model) model = LoadExperimentModel(spec);
-      out[row.experiment] = ResultJson(spec, RunExperiment(spec, model.get()));
+  for (const auto& name : names) {
+    if (out.count(name)) continue;
+    std::string file = FindSpecFile(dir, name);
+    if (file.empty()) {
+      throw InputError((fs::path(dir) / (name + ".json")).string(), "",
+                       "no spec named '" + name + "' in " + dir);
     }
+    ExperimentSpec spec = LoadExperiment(file);
+    ModelPtr& model = models[spec.model_path];
+    if (!model) model = LoadExperimentModel(spec);
+    out[name] = ResultJson(spec, RunExperiment(spec, model.get()));
   }
   return out;
 }
@@ -162,8 +196,17 @@ std::string PaperTables(const std::string& dir,
                         TableFormat format) {
   const std::string file = (fs::path(dir) / "paper_tables.json").string();
   Layout layout = ReadLayout(file);
-  std::map<std::string, Json> results =
-      GatherResults(dir, layout, results_dirs);
+  const std::string claims_file = (fs::path(dir) / "claims.json").string();
+  const bool has_claims = HasClaims(dir);
+  std::vector<std::string> names;
+  for (const auto& t : layout.tables) {
+    for (const auto& row : t.rows) names.push_back(row.experiment);
+  }
+  if (has_claims) {
+    for (const auto& name : ClaimExperiments(claims_file))
+      names.push_back(name);
+  }
+  std::map<std::string, Json> results = GatherResults(dir, names, results_dirs);
 
   std::string out;
   auto heading = [&](const std::string& text) {
@@ -222,6 +265,17 @@ std::string PaperTables(const std::string& dir,
     if (!t.note.empty() && format == TableFormat::kMarkdown)
       out += "\n" + t.note + "\n";
     out += "\n";
+  }
+  if (has_claims) {
+    ResultLookup lookup = [&](const std::string& name,
+                              std::string& why) -> const Json* {
+      auto it = results.find(name);
+      if (it != results.end()) return &it->second;
+      why = "no result for experiment '" + name + "'";
+      return nullptr;
+    };
+    out += VerdictTable(ClaimsTitle(claims_file),
+                        ComputeVerdicts(claims_file, lookup), format);
   }
   return out;
 }

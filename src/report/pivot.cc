@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -29,8 +30,24 @@ std::string AggregateName(Aggregate a) {
       return "min";
     case Aggregate::kMax:
       return "max";
+    case Aggregate::kCi95:
+      return "mean ± 95 % interval";
   }
   return "?";
+}
+
+// The 0.975 quantile of Student's t with `df` degrees of freedom: exact to
+// four digits from a table up to 30, then the Cornish-Fisher expansion
+// about the normal quantile (error below 1e-4 there).
+double StudentT975(int64_t df) {
+  static const double kTable[] = {
+      12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
+      2.201,  2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
+      2.080,  2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042};
+  if (df >= 1 && df <= 30) return kTable[df - 1];
+  const double z = 1.959964, n = static_cast<double>(df);
+  return z + (z * z * z + z) / (4.0 * n) +
+         (5.0 * std::pow(z, 5) + 16.0 * z * z * z + 3.0 * z) / (96.0 * n * n);
 }
 
 std::string JoinList(const std::vector<std::string>& items) {
@@ -46,16 +63,29 @@ struct Accum {
   double max = -std::numeric_limits<double>::infinity();
   int64_t n = 0;
 
+  // Welford's running mean and sum of squared deviations (for kCi95).
+  double mean = 0.0, m2 = 0.0;
+
   void Add(double v) {
     sum += v;
     min = std::min(min, v);
     max = std::max(max, v);
     ++n;
+    const double delta = v - mean;
+    mean += delta / static_cast<double>(n);
+    m2 += delta * (v - mean);
+  }
+  // Half-width of the 95 % interval of the mean; unset below 2 values.
+  std::optional<double> HalfWidth95() const {
+    if (n < 2) return std::nullopt;
+    const double sd = std::sqrt(m2 / static_cast<double>(n - 1));
+    return StudentT975(n - 1) * sd / std::sqrt(static_cast<double>(n));
   }
   std::optional<double> Value(Aggregate a) const {
     if (n == 0) return std::nullopt;
     switch (a) {
       case Aggregate::kMean:
+      case Aggregate::kCi95:
         return sum / static_cast<double>(n);
       case Aggregate::kMin:
         return min;
@@ -222,6 +252,7 @@ class Pivot {
       // values[r][c] and the count range over non-empty cells.
       std::vector<std::vector<std::optional<double>>> values(
           rows_.size(), std::vector<std::optional<double>>(cols_.size()));
+      std::vector<std::vector<std::optional<double>>> half_widths = values;
       std::optional<double> best;
       int64_t n_min = 0, n_max = 0;
       for (const auto& [rc, cell] : cells_) {
@@ -229,6 +260,8 @@ class Pivot {
         auto v = a.Value(o_.aggregate);
         if (!v) continue;
         values[rc.first][rc.second] = v;
+        if (o_.aggregate == Aggregate::kCi95)
+          half_widths[rc.first][rc.second] = a.HalfWidth95();
         n_min = n_max == 0 ? a.n : std::min(n_min, a.n);
         n_max = std::max(n_max, a.n);
         if (!best || (o_.lower_is_better ? *v < *best : *v > *best)) best = v;
@@ -249,7 +282,10 @@ class Pivot {
         std::vector<bool> mask = {false};
         for (size_t c = 0; c < cols_.size(); ++c) {
           const auto& v = values[r][c];
-          row.push_back(v ? FormatNumber(*v) : empty);
+          const auto& h = half_widths[r][c];
+          row.push_back(!v  ? empty
+                        : h ? FormatNumber(*v) + " ± " + FormatNumber(*h)
+                            : FormatNumber(*v));
           // Ties as printed: cells the reader cannot tell apart are all best.
           const bool is_best = v && FormatNumber(*v) == FormatNumber(*best);
           mask.push_back(is_best);
@@ -337,9 +373,10 @@ Aggregate ParseAggregate(const std::string& name) {
   if (name == "mean") return Aggregate::kMean;
   if (name == "min") return Aggregate::kMin;
   if (name == "max") return Aggregate::kMax;
+  if (name == "ci95") return Aggregate::kCi95;
   throw InputError(
       "--agg", "",
-      "unknown aggregate \"" + name + "\" (expected mean, min or max)");
+      "unknown aggregate \"" + name + "\" (expected mean, min, max or ci95)");
 }
 
 std::string PivotTable(const std::string& summary, const PivotOptions& o,

@@ -10,9 +10,13 @@
 
 namespace ortholab {
 
-enum class Aggregate { kMean, kMin, kMax };
+// kCi95: the mean with the half-width of its 95 % Student-t interval,
+// printed "mean ± h" (just the mean for a cell of one variant); the best
+// cell is chosen by the mean.
+enum class Aggregate { kMean, kMin, kMax, kCi95 };
 
-// "mean", "min" or "max". Throws InputError("--agg", "", ...) otherwise.
+// "mean", "min", "max" or "ci95". Throws InputError("--agg", "", ...)
+// otherwise.
 Aggregate ParseAggregate(const std::string& name);
 
 struct PivotOptions {

@@ -1,0 +1,63 @@
+// Reproduction verdicts: every claim a paper makes, listed in claims.json
+// beside its experiments (format in docs/verdicts.md), the paper's value,
+// ours under each protocol, and a verdict computed from the results: never
+// typed by hand. `table DIR`, `report --paper DIR` and `check` (a
+// {"claims": FILE} entry) use it.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/json_reader.h"
+#include "report/table.h"
+
+namespace ortholab {
+
+// The three verdicts, in order of agreement.
+inline constexpr const char* kReproduced = "reproduced";
+inline constexpr const char* kDiffers = "differs";
+inline constexpr const char* kNotReproduced = "not reproduced";
+
+// One claim under one protocol.
+struct ClaimVerdict {
+  std::string id;          // the claim's id, e.g. "T2.adaptive.ah"
+  std::string claim;       // what the paper says, in words
+  std::string protocol;    // e.g. "simulation (sec. 4.1, 1-DoF plant)"
+  std::string experiment;  // the run our value comes from
+  std::string paper;       // the paper's value as shown ("0.36", "< 2 N")
+  std::string ours;        // ours as shown ("0.41", "never settles")
+  std::string verdict;     // kReproduced, kDiffers or kNotReproduced
+  // Why it is not reproduced: the claim's own one-line reason, then what the
+  // numbers say; empty when reproduced.
+  std::string reason;
+  std::string expect;  // the verdict `check` requires ("" = not guarded)
+};
+
+// Looks up a result by experiment name; nullptr with `why` set when there is
+// none (or more than one).
+using ResultLookup =
+    std::function<const Json*(const std::string& experiment, std::string& why)>;
+
+// True when `dir` holds a claims.json.
+bool HasClaims(const std::string& dir);
+
+// The experiment names claims_file refers to, in file order, each once.
+// Throws InputError (file, JSON path) for a malformed file.
+std::vector<std::string> ClaimExperiments(const std::string& claims_file);
+
+// Every claim and protocol of claims_file with its verdict. A result that is
+// missing is a "not reproduced" row saying so (check fails on it as well).
+std::vector<ClaimVerdict> ComputeVerdicts(const std::string& claims_file,
+                                          const ResultLookup& lookup);
+
+// The verdict table (claim, paper, protocol, ours, verdict, reason) and a
+// count line: "12 rows: 5 reproduced, 4 differ, 3 not reproduced".
+std::string VerdictTable(const std::string& title,
+                         const std::vector<ClaimVerdict>& verdicts,
+                         TableFormat format);
+
+// The title line of claims_file.
+std::string ClaimsTitle(const std::string& claims_file);
+
+}  // namespace ortholab
