@@ -13,6 +13,7 @@
 #include "experiment/runner.h"
 #include "experiment/spec.h"
 #include "report/result.h"
+#include "sweep/sweep_runner.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -161,6 +162,36 @@ TEST_F(ReportPageTest, MissingPlotterIsSaidInThePage) {
   const std::string page = ReadAll(o.out);
   EXPECT_EQ(page.find("<img"), std::string::npos);
   EXPECT_NE(page.find("Figures were left out"), std::string::npos);
+}
+
+TEST_F(ReportPageTest, SweepsHaveTheirPivotAndStatusCounts) {
+  dir_.Write("base.json", R"({
+    "name": "spring_sweep", "model": "spring.xml", "duration": 0.3,
+    "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800},
+    "reference": {"type": "step", "final": 40},
+    "metrics": {"signal": "force", "reference": "ref"}})");
+  const std::string file = dir_.Write("s.json", R"({"base": "base.json",
+    "sweep": {"grid": {"controller.kd": [200, 800], "controller.md": [1, -1]}},
+    "pivot": {"rows": "controller.kd", "metrics": ["steady_error"],
+              "title": "stiffness"}})");
+  SweepOptions so;
+  so.out_dir = results_ + "/sweep_kd";
+  so.jobs = 1;
+  so.progress = false;
+  RunSweep(LoadSweepPlan(file, {}, {}, {}), so);
+  WriteSweepSummary(so.out_dir);
+  ReportOptions o = Options("report.md", ReportFormat::kMarkdown);
+  o.plots = false;
+  WriteReport(o);
+  const std::string page = ReadAll(dir_.File("report.md"));
+  EXPECT_NE(page.find("Sweep: sweep_kd (stiffness)"), std::string::npos)
+      << page;
+  // md = -1 is refused by the impedance: those two variants are errors.
+  EXPECT_NE(page.find("4 variants: 2 error, 2 ok."), std::string::npos) << page;
+  EXPECT_NE(page.find("steady_error (mean over ok variants; rows "
+                      "controller.kd; best = lowest)"),
+            std::string::npos)
+      << page;
 }
 
 TEST_F(ReportPageTest, BadInputIsInputError) {

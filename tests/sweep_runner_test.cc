@@ -345,6 +345,49 @@ TEST_F(SweepRunnerTest, OrphanedTemporariesAreRemovedLiveOnesKept) {
   EXPECT_TRUE(fs::exists(dir_.File("o/notes.txt")));
 }
 
+// A sweep file's pivot travels to sweep.json and summary.json, where
+// `table` and the report find it; it is not part of the plan's identity.
+TEST_F(SweepRunnerTest, APivotHintIsKeptInTheSummaryAndChecked) {
+  dir_.Write("base.json", Json::parse(kSweepSpec).dump());
+  auto sweep_file = [&](const Json& pivot) {
+    Json doc = {
+        {"base", "base.json"},
+        {"sweep",
+         {{"grid",
+           {{"controller.kd", {200, 800}}, {"controller.bd", {50, 100}}}}}}};
+    if (!pivot.is_null()) doc["pivot"] = pivot;
+    return dir_.Write("pivot_sweep.json", doc.dump());
+  };
+  const Json pivot = {{"rows", "controller.bd"},
+                      {"cols", "controller.kd"},
+                      {"metrics", {"steady_error"}},
+                      {"title", "damping x stiffness"}};
+  SweepPlan plan = LoadSweepPlan(sweep_file(pivot), {}, {}, {});
+  EXPECT_EQ(plan.pivot, pivot);
+  RunSweep(plan, Options("with_pivot", 1));
+  WriteSweepSummary(dir_.File("with_pivot"));
+  Json head =
+      Json::parse(ReadAll(dir_.File("with_pivot/summary.json")))["head"];
+  EXPECT_EQ(head["pivot"], pivot);
+  // Another pivot over the same runs is the same plan: no --force needed.
+  Json other = pivot;
+  other["rows"] = "status";
+  RunSweep(LoadSweepPlan(sweep_file(other), {}, {}, {}),
+           Options("with_pivot", 1));
+
+  for (const auto& [bad, path] : std::vector<std::pair<Json, std::string>>{
+           {{{"rows", "controller.md"}}, "pivot.rows"},
+           {{{"rows", "status"}, {"agg", "median"}}, "pivot.agg"},
+           {{{"rows", "status"}, {"colour", "red"}}, "pivot.colour"}}) {
+    try {
+      LoadSweepPlan(sweep_file(bad), {}, {}, {});
+      ADD_FAILURE() << "expected an InputError for " << bad.dump();
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.path(), path) << e.what();
+    }
+  }
+}
+
 TEST_F(SweepRunnerTest, BadAxesAreInputErrorsNamingThePath) {
   auto error_of = [&](const std::vector<std::string>& grid) {
     try {

@@ -210,6 +210,19 @@ int CommandTable(const TableOptions& o) {
     return kExitOk;
   }
   if (!o.cols.empty()) throw InputError("", "--cols", "needs --rows");
+  // A sweep folder alone: its own pivot (the sweep file's `pivot`).
+  std::error_code ec;
+  if (o.dirs.size() == 1 && o.results.empty() &&
+      std::filesystem::is_regular_file(
+          std::filesystem::path(o.dirs[0]) / "summary.json", ec)) {
+    PivotHint hint = ReadPivotHint(o.dirs[0]);
+    if (hint.from_sweep_file) {
+      if (!o.metrics.empty()) hint.options.metrics = o.metrics;
+      hint.options.ok_only = !o.all_variants;
+      std::printf("%s", PivotTable(o.dirs[0], hint.options, format).c_str());
+      return kExitOk;
+    }
+  }
   if (o.dirs.size() == 1 && HasPaperTables(o.dirs[0])) {
     std::printf("%s", PaperTables(o.dirs[0], o.results, format).c_str());
     return kExitOk;

@@ -13,6 +13,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "core/input.h"
 #include "core/json_reader.h"
 
 namespace ortholab {
@@ -458,6 +459,49 @@ std::string PivotTable(const std::string& summary, const PivotOptions& o,
                      "expected an array, got " + DescribeJson(*variants));
   }
   return pivot.Render(format);
+}
+
+PivotHint ReadPivotHint(const std::string& summary) {
+  std::string file = summary;
+  std::error_code ec;
+  if (fs::is_directory(file, ec))
+    file = (fs::path(file) / "summary.json").string();
+  const Json doc = ReadJsonFile(file);
+  PivotHint hint;
+  const Json head = doc.is_object() ? doc.value("head", Json()) : Json();
+  if (!head.is_object()) throw InputError(file, "head", "missing");
+  const Json paths = head.value("paths", Json::array());
+  const Json metrics = head.value("metrics", Json::array());
+  PivotOptions& o = hint.options;
+  if (paths.is_array() && !paths.empty() && paths[0].is_string()) {
+    o.rows = paths[0].get<std::string>();
+    if (paths.size() > 1 && paths[1].is_string())
+      o.cols = paths[1].get<std::string>();
+  } else {
+    o.rows = kStatusAxis;
+  }
+  if (metrics.is_array() && !metrics.empty()) {
+    bool has_ah = false;
+    for (const Json& m : metrics) has_ah = has_ah || m == "ah";
+    if (has_ah) {
+      o.metrics = {"ah"};
+    } else if (metrics[0].is_string()) {
+      o.metrics = {metrics[0].get<std::string>()};
+    }
+  }
+  if (const auto it = head.find("pivot"); it != head.end()) {
+    JsonReader r(*it, file, "head.pivot");
+    o.rows = r.RequiredString("rows");
+    o.cols = r.String("cols", "");
+    o.metrics = r.StringArray("metrics", o.metrics);
+    o.aggregate =
+        ParseAggregate(r.Choice("agg", "mean", {"mean", "min", "max", "ci95"}));
+    o.lower_is_better = !r.Bool("higher_is_better", false);
+    hint.title = r.String("title", "");
+    r.Finish();
+    hint.from_sweep_file = true;
+  }
+  return hint;
 }
 
 }  // namespace ortholab

@@ -76,4 +76,17 @@ struct PivotOptions {
 std::string PivotTable(const std::string& summary, const PivotOptions& o,
                        TableFormat format);
 
+// A sweep's own pivot: the sweep file's `pivot` ({"rows", "cols",
+// "metrics", "agg", "higher_is_better", "title"}), which the sweep keeps in
+// summary.json's head. Without one, rows and columns are the first two
+// swept paths and the metric `ah` when the sweep has it (else its first).
+struct PivotHint {
+  PivotOptions options;
+  std::string title;  // "" when none
+  bool from_sweep_file = false;
+};
+// `summary` is a summary.json or a sweep folder. Throws InputError for an
+// unreadable summary or a malformed pivot.
+PivotHint ReadPivotHint(const std::string& summary);
+
 }  // namespace ortholab

@@ -5,14 +5,17 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <sstream>
 
 #include "core/error.h"
 #include "core/files.h"
+#include "core/input.h"
 #include "core/paths.h"
 #include "core/text.h"
 #include "ortholab_version.h"
 #include "report/paper_table.h"
+#include "report/pivot.h"
 #include "report/results_dir.h"
 #include "report/table.h"
 
@@ -393,6 +396,36 @@ std::string BuildReportPage(const ReportOptions& o) {
         MarkdownTable(
             {"tuning", "objective", "start", "best", "best parameters"}, rows),
         2);
+  }
+
+  // Each sweep under the results: its status counts and its pivot (the
+  // sweep file's own `pivot`, else the first two swept paths).
+  std::vector<fs::path> summaries;
+  for (auto it = fs::recursive_directory_iterator(o.results_dir);
+       it != fs::recursive_directory_iterator(); ++it) {
+    if (it->path().filename() == "summary.json" && it->is_regular_file() &&
+        fs::is_regular_file(it->path().parent_path() / "sweep.json"))
+      summaries.push_back(it->path());
+  }
+  std::sort(summaries.begin(), summaries.end());
+  if (!summaries.empty()) page.Heading(2, "Sweeps");
+  for (const fs::path& summary : summaries) {
+    const std::string rel =
+        fs::relative(summary.parent_path(), o.results_dir).generic_string();
+    PivotHint hint = ReadPivotHint(summary.string());
+    page.Heading(3, "Sweep: " + rel +
+                        (hint.title.empty() ? "" : " (" + hint.title + ")"));
+    std::map<std::string, int> statuses;
+    const Json doc = ReadJsonFile(summary.string());
+    for (const Json& v : doc.value("variants", Json::array()))
+      ++statuses[v.value("status", std::string("?"))];
+    std::string counts;
+    for (const auto& [status, n] : statuses)
+      counts += (counts.empty() ? "" : ", ") + std::to_string(n) + " " + status;
+    page.Paragraph(std::to_string(doc.value("variants", Json::array()).size()) +
+                   " variants: " + counts + ".");
+    page.Markdown(
+        PivotTable(summary.string(), hint.options, TableFormat::kMarkdown), 4);
   }
 
   page.Heading(2, "Runs");

@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -23,6 +24,7 @@
 #include "core/files.h"
 #include "core/json_path.h"
 #include "core/paths.h"
+#include "core/text.h"
 #include "experiment/runner.h"
 #include "report/result.h"
 
@@ -67,9 +69,11 @@ std::string EmitPlan(const SweepPlan& plan, std::ostream* os) {
                {"paths", plan.sweep.paths()},
                {"size", plan.sweep.size()},
                {"base", plan.base}};
+  if (!plan.pivot.is_null()) head["pivot"] = plan.pivot;
   Fnv1a64 identity;
   Json anonymous = head;
   anonymous.erase("source");
+  anonymous.erase("pivot");  // how it is shown, not what runs
   identity.Update(anonymous.dump() + "\n");
   auto emit = [&](const std::string& text) {
     if (os != nullptr) *os << text;
@@ -110,6 +114,7 @@ std::optional<std::string> ExistingPlanIdentity(const std::string& dir) {
   Json head = ParsePlanLine(line.substr(9, line.size() - 10), path);
   if (head.is_discarded() || !head.is_object()) return "";
   head.erase("source");
+  head.erase("pivot");
   Fnv1a64 identity;
   identity.Update(head.dump() + "\n");
   std::vector<char> buf(1 << 16);
@@ -302,6 +307,32 @@ std::string CsvCell(const Json& v) {
   return q + "\"";
 }
 
+// A sweep file's `pivot`: known fields of the right types, and axes that
+// are swept paths (or "status").
+void CheckPivotHint(const Json& pivot, const std::string& file,
+                    const SweepSpec& sweep) {
+  JsonReader r(pivot, file, "pivot");
+  const std::vector<std::string> paths = sweep.paths();
+  auto axis = [&](const std::string& key, bool required) {
+    if (!required && !r.Has(key)) return;
+    const std::string v = required ? r.RequiredString(key) : r.String(key, "");
+    if (v == "status" ||
+        std::find(paths.begin(), paths.end(), v) != paths.end())
+      return;
+    std::string known;
+    for (const auto& p : paths) known += (known.empty() ? "" : ", ") + p;
+    r.Fail(key, "expected a swept path (" + known + ") or status, got " +
+                    QuoteForMessage(v));
+  };
+  axis("rows", true);
+  axis("cols", false);
+  r.StringArray("metrics", {});
+  r.Choice("agg", "mean", {"mean", "min", "max", "ci95"});
+  r.Bool("higher_is_better", false);
+  r.String("title", "");
+  r.Finish();
+}
+
 }  // namespace
 
 SweepPlan LoadSweepPlan(const std::string& file,
@@ -319,6 +350,7 @@ SweepPlan LoadSweepPlan(const std::string& file,
     JsonReader r(doc, file, "");
     std::string base = r.RequiredString("base");
     if (const Json* s = r.Optional("sweep"); s != nullptr) sweep_json = *s;
+    if (const Json* p = r.Optional("pivot"); p != nullptr) plan.pivot = *p;
     r.Finish();
     plan.spec_file = ResolveSpecPath(base, DirName(file));
     if (plan.spec_file.empty())
@@ -357,6 +389,7 @@ SweepPlan LoadSweepPlan(const std::string& file,
     throw InputError(file, "sweep",
                      "no axis to sweep: add a `sweep` object or --grid/--zip");
   }
+  if (!plan.pivot.is_null()) CheckPivotHint(plan.pivot, file, plan.sweep);
   return plan;
 }
 
@@ -508,6 +541,7 @@ void WriteSweepSummary(const std::string& out_dir) {
                {"paths", paths},
                {"metrics", keys},
                {"size", rows}};
+  if (plan_head.contains("pivot")) head["pivot"] = plan_head["pivot"];
   js << "{\"head\": " << head.dump() << ",\n\"variants\": [\n";
   PlanReader plan(out_dir);
   int64_t i = 0;

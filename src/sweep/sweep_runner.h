@@ -19,6 +19,10 @@ struct SweepPlan {
   std::string spec_file;  // the base experiment's file (anchors its paths)
   Json base;              // resolved base spec (overrides applied)
   SweepSpec sweep;
+  // A sweep file's `pivot`: how the report and `table` show it ({"rows",
+  // "cols", "metrics", "agg", "higher_is_better", "title"}); null if none.
+  // Written to sweep.json and summary.json; not part of the plan's identity.
+  Json pivot;
 };
 
 // Reads an experiment with a `sweep` object, or a sweep file
