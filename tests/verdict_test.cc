@@ -45,7 +45,9 @@ const char* const kClaims = R"({
      "ours": [{"protocol": "sim", "experiment": "near", "metric": "ah",
                "than": {"experiment": "far"}},
               {"protocol": "rev", "experiment": "far", "metric": "ah",
-               "than": {"experiment": "near"}}]}
+               "than": {"experiment": "near"}},
+              {"protocol": "factor", "experiment": "far", "metric": "ah",
+               "than": {"experiment": "near", "factor": 20}}]}
   ]
 })";
 
@@ -79,7 +81,7 @@ std::vector<ClaimVerdict> Verdicts(const std::string& file) {
 TEST(VerdictTest, VerdictsComeFromTheNumbersAndTheTolerances) {
   TempDir dir;
   std::vector<ClaimVerdict> v = Verdicts(dir.Write("claims.json", kClaims));
-  ASSERT_EQ(v.size(), 11u);
+  ASSERT_EQ(v.size(), 12u);
   // 2.1 is within 10 % of 2.
   EXPECT_EQ(v[0].verdict, kReproduced);
   EXPECT_EQ(v[0].reason, "");
@@ -110,6 +112,9 @@ TEST(VerdictTest, VerdictsComeFromTheNumbersAndTheTolerances) {
   EXPECT_EQ(v[9].verdict, kReproduced);
   EXPECT_EQ(v[10].verdict, kNotReproduced);
   EXPECT_EQ(v[10].paper, "adaptive < fixed");
+  // 40 is below 20 x 2.1 = 42: the factor scales the other run.
+  EXPECT_EQ(v[11].verdict, kReproduced);
+  EXPECT_EQ(v[11].ours, "40 vs 20 x 2.1 (near)");
 }
 
 TEST(VerdictTest, TableCountsTheVerdicts) {
@@ -119,7 +124,7 @@ TEST(VerdictTest, TableCountsTheVerdicts) {
                    TableFormat::kMarkdown);
   EXPECT_EQ(t.rfind("## Paper X\n\n| claim ", 0), 0u) << t;
   EXPECT_NE(t.find("| verdict "), std::string::npos) << t;
-  EXPECT_NE(t.find("\n11 rows: 3 reproduced, 2 differ, 6 not reproduced\n"),
+  EXPECT_NE(t.find("\n12 rows: 4 reproduced, 2 differ, 6 not reproduced\n"),
             std::string::npos)
       << t;
 }
@@ -160,7 +165,7 @@ TEST(VerdictTest, CheckFailsWhenAVerdictChanges) {
   std::vector<CheckOutcome> out =
       RunChecksOnText(R"({"checks": [{"claims": "exp/claims.json"}]})",
                       dir.File("thresholds.json"), records);
-  ASSERT_EQ(out.size(), 11u);
+  ASSERT_EQ(out.size(), 12u);
   EXPECT_TRUE(out[0].passed) << out[0].detail;  // reproduced, as expected
   EXPECT_TRUE(out[1].passed) << out[1].detail;
   EXPECT_TRUE(out[2].passed) << out[2].detail;

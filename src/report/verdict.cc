@@ -17,6 +17,7 @@ enum class Compare { kEqual, kAtMost, kAtLeast, kLessThan, kGreaterThan };
 
 struct Than {
   std::string experiment, metric;
+  double factor = 1.0;  // x < factor * y (less_than), x > factor * y
 };
 
 struct Protocol {
@@ -93,7 +94,8 @@ Claims ReadClaims(const std::string& file) {
       if (relation) {
         JsonReader thr(pr.Required("than"), file, pr.PathOf("than"));
         Than than{thr.RequiredString("experiment"),
-                  thr.String("metric", p.metric)};
+                  thr.String("metric", p.metric),
+                  thr.Number("factor", 1.0, Range::Positive())};
         ValidateResultKey(than.metric, file, thr.PathOf("metric"));
         thr.Finish();
         p.than = than;
@@ -167,12 +169,15 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
       return;
     }
     const bool less = c.compare == Compare::kLessThan;
-    v.ours += std::string(less ? " vs " : " vs ") + FormatNumber(*y) + " (" +
-              p.than->experiment + ")";
-    const bool holds = less ? x < *y : x > *y;
+    const double bound = p.than->factor * *y;
+    const std::string times =
+        p.than->factor == 1.0 ? "" : FormatNumber(p.than->factor) + " x ";
+    v.ours +=
+        " vs " + times + FormatNumber(*y) + " (" + p.than->experiment + ")";
+    const bool holds = less ? x < bound : x > bound;
     v.verdict = holds ? kReproduced : kNotReproduced;
     facts = FormatNumber(x) + (less ? " is not below " : " is not above ") +
-            FormatNumber(*y);
+            times + FormatNumber(*y);
   } else {
     const double paper = *c.paper;
     const double tol = std::max(c.tol_abs, c.tol_rel * std::fabs(paper));
