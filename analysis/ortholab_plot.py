@@ -6,6 +6,7 @@ end-effector paths (paper B), sweep heatmaps and sweep lines.
 
 Usage (see analysis/README.md):
     ortholab_plot.py force RUN_DIR [RUN_DIR...] --out f.png
+    ortholab_plot.py estimates RUN_DIR [RUN_DIR...] [--tendon bone] --out e.png
     ortholab_plot.py joints RUN_DIR [RUN_DIR...] [--joint SIG=REF] --out j.png
     ortholab_plot.py interaction RUN_DIR [RUN_DIR...] --out i.png
     ortholab_plot.py path RUN_DIR [RUN_DIR...] [--xmin V] ... --out p.png
@@ -298,6 +299,96 @@ def plot_force(args):
     bottom.set_xlabel("t [s]")
     bottom.grid(True, alpha=0.3)
     bottom.set_xlim(min(r[2][0] for r in runs), max(r[2][-1] for r in runs))
+    _save(fig, dpi, args.out)
+
+
+# ------------------------------------------------- paper A bone estimates
+
+ESTIMATE_FIELDS = (("stiffness", "ke_hat_Npm"), ("spring_length", "xe_hat_m"))
+
+
+def true_bone(result, tendon):
+    """The true bone of a run's resolved spec, as step functions.
+
+    Returns {"stiffness": [(t, value), ...], "spring_length": [...]}: the
+    environment.initial setting of the tendon's field at t = 0 (when the
+    spec sets it), then every environment event on it in time order. A
+    field the spec never sets maps to [] (the model's own value is not in
+    the result).
+    """
+    env = _spec(result).get("environment")
+    env = env if isinstance(env, dict) else {}
+    steps = {field: [] for field, _ in ESTIMATE_FIELDS}
+
+    def matches(setting):
+        return (isinstance(setting, dict) and setting.get("element") == "tendon"
+                and setting.get("name") == tendon
+                and setting.get("field") in steps
+                and isinstance(setting.get("value"), (int, float)))
+
+    initial = env.get("initial")
+    for setting in initial if isinstance(initial, list) else []:
+        if matches(setting):
+            steps[setting["field"]] = [(0.0, float(setting["value"]))]
+    events = env.get("events")
+    timed = []
+    for order, event in enumerate(events if isinstance(events, list) else []):
+        if matches(event) and isinstance(event.get("time_s"), (int, float)):
+            timed.append((float(event["time_s"]), order, event))
+    for time_s, _, event in sorted(timed):
+        steps[event["field"]].append((time_s, float(event["value"])))
+    return steps
+
+
+def step_series(steps, t_end):
+    """(times, values) drawing a held step function up to t_end."""
+    times, values = [], []
+    for index, (time_s, value) in enumerate(steps):
+        stop = steps[index + 1][0] if index + 1 < len(steps) else t_end
+        times += [time_s, stop]
+        values += [value, value]
+    return np.array(times), np.array(values)
+
+
+def plot_estimates(args):
+    """Bone estimates k~_e, x~_e of each run against the true bone."""
+    labels = _labels(args)
+    runs = []
+    for index, run_dir in enumerate(args.runs):
+        trace, result = load_run(run_dir)
+        trace_path = os.path.join(run_dir, "trace.csv")
+        t = _trace_series(trace, "t", trace_path)
+        series = [_trace_series(trace, f"{args.prefix}.{column}", trace_path)
+                  for _, column in ESTIMATE_FIELDS]
+        label = labels[index] if labels else run_name(result, run_dir)
+        runs.append((label, t, series, true_bone(result, args.tendon)))
+
+    fig, dpi = _figure(args)
+    axes = fig.subplots(2, 1, sharex=True)
+    scales = (1.0, 1000.0)  # N/m as is; m shown in mm
+    units = ("k_e [N/m]", "x_e [mm]")
+    truths = {}
+    for label, t, series, truth in runs:
+        for row, (field, _) in enumerate(ESTIMATE_FIELDS):
+            line, = axes[row].plot(t, series[row] * scales[row],
+                                   linewidth=1.2, label=f"{label} estimate")
+            if truth[field]:
+                key = (row, tuple(truth[field]))
+                truths.setdefault(key, (t[-1], line.get_color()))
+    for (row, steps), (t_end, _) in sorted(truths.items()):
+        times, values = step_series(list(steps), t_end)
+        axes[row].plot(times, values * scales[row], color="black",
+                       linestyle="--", linewidth=1.5,
+                       label=f"true {args.tendon}")
+    for row, axis in enumerate(axes):
+        axis.set_ylabel(units[row])
+        axis.grid(True, alpha=0.3)
+        handles, names = axis.get_legend_handles_labels()
+        unique = dict(zip(names, handles))
+        axis.legend(unique.values(), unique.keys(), loc="best", fontsize=8)
+    axes[0].set_title(f"Bone estimates against the true {args.tendon}")
+    axes[1].set_xlabel("t [s]")
+    axes[1].set_xlim(min(r[1][0] for r in runs), max(r[1][-1] for r in runs))
     _save(fig, dpi, args.out)
 
 
@@ -791,6 +882,19 @@ def build_parser():
                        help="legend name, once per run")
     common(force)
 
+    est = kinds.add_parser("estimates",
+                           help="adaptive bone estimates vs the true bone")
+    est.add_argument("runs", nargs="+", metavar="RUN_DIR")
+    est.add_argument("--prefix", default="adaptive_impedance",
+                     help="controller prefix of the trace columns "
+                          "PREFIX.ke_hat_Npm, PREFIX.xe_hat_m")
+    est.add_argument("--tendon", default="bone",
+                     help="tendon whose stiffness and spring_length are "
+                          "the true bone (default bone)")
+    est.add_argument("--label", action="append", default=[],
+                     help="legend name, once per run")
+    common(est)
+
     joints = kinds.add_parser("joints", help="joint tracking of runs")
     joints.add_argument("runs", nargs="+", metavar="RUN_DIR")
     joints.add_argument("--joint", action="append", default=[],
@@ -858,7 +962,8 @@ def build_parser():
     return parser
 
 
-PLOTTERS = {"force": plot_force, "joints": plot_joints,
+PLOTTERS = {"force": plot_force, "estimates": plot_estimates,
+            "joints": plot_joints,
             "interaction": plot_interaction, "path": plot_path,
             "heatmap": plot_heatmap, "line": plot_line}
 

@@ -107,6 +107,38 @@ def write_b_run(folder, controller, lag, columns_out=()):
         json.dump(result, handle)
 
 
+def write_estimates_run(folder, name, ke_gain):
+    """An adaptive_impedance run folder: k~_e rises towards the bone's 800
+    N/m, which steps to 1500 N/m at 0.5 s; x~_e falls towards -10 mm."""
+    os.makedirs(folder)
+    lines = ["t,ref,force,adaptive_impedance.ke_hat_Npm,"
+             "adaptive_impedance.xe_hat_m"]
+    for i in range(50):
+        t = i * 0.02
+        ke = 800.0 * (1.0 - math.exp(-ke_gain * t)) + 100.0
+        lines.append(f"{t},40,39,{ke},{-0.01 * (1 - math.exp(-t))}")
+    with open(os.path.join(folder, "trace.csv"), "w") as handle:
+        handle.write("\n".join(lines) + "\n")
+    bone = {"element": "tendon", "name": "bone"}
+    spec = {"name": name, "metrics": {"signal": "force"},
+            "environment": {
+                "initial": [dict(bone, field="stiffness", value=800.0),
+                            dict(bone, field="spring_length", value=-0.01),
+                            {"element": "joint", "name": "x",
+                             "field": "qpos", "value": 0.0}],
+                "events": [dict(bone, field="stiffness", value=1500.0,
+                                time_s=0.5),
+                           dict(bone, field="stiffness", value=1200.0,
+                                time_s=0.25),
+                           {"element": "tendon", "name": "other",
+                            "field": "stiffness", "value": 1.0,
+                            "time_s": 0.1}]}}
+    result = {"experiment": name, "status": "ok", "spec": spec,
+              "metrics": {}}
+    with open(os.path.join(folder, "result.json"), "w") as handle:
+        json.dump(result, handle)
+
+
 class PlotTest(unittest.TestCase):
     """Each kind renders; bad input exits 2 with one line."""
 
@@ -122,6 +154,10 @@ class PlotTest(unittest.TestCase):
         cls.mpc = os.path.join(cls.dir, "b_mpc")
         write_b_run(cls.pid3, "pid3", 0.06)
         write_b_run(cls.mpc, "mpc", 0.01)
+        cls.est_si = os.path.join(cls.dir, "est_si")
+        cls.est_mm = os.path.join(cls.dir, "est_mm")
+        write_estimates_run(cls.est_si, "t1_si", 0.1)
+        write_estimates_run(cls.est_mm, "t1_mm", 5.0)
         cls.sweep = os.path.join(cls.dir, "sweep")
         os.makedirs(cls.sweep)
         with open(os.path.join(cls.sweep, "summary.csv"), "w") as handle:
@@ -171,6 +207,36 @@ class PlotTest(unittest.TestCase):
             "--height-px", "333", "--out", path])
         self.assertEqual(code, 0, err)
         self.assert_png(path, 640, 333)
+
+    def test_estimates(self):
+        path = self.out("estimates.png")
+        code, err = self.run_main(["estimates", self.est_si, self.est_mm,
+                                   "--label", "SI", "--label", "mm",
+                                   "--out", path])
+        self.assertEqual(code, 0, err)
+        self.assert_png(path, 1200, 800)
+
+    def test_true_bone_from_initial_and_events(self):
+        _, result = ortholab_plot.load_run(self.est_si)
+        bone = ortholab_plot.true_bone(result, "bone")
+        # Events in time order, other tendons and joints ignored.
+        self.assertEqual(bone["stiffness"],
+                         [(0.0, 800.0), (0.25, 1200.0), (0.5, 1500.0)])
+        self.assertEqual(bone["spring_length"], [(0.0, -0.01)])
+        self.assertEqual(ortholab_plot.true_bone(result, "nope"),
+                         {"stiffness": [], "spring_length": []})
+        times, values = ortholab_plot.step_series(bone["stiffness"], 1.0)
+        self.assertEqual(list(times), [0.0, 0.25, 0.25, 0.5, 0.5, 1.0])
+        self.assertEqual(list(values),
+                         [800.0, 800.0, 1200.0, 1200.0, 1500.0, 1500.0])
+
+    def test_estimates_missing_column(self):
+        self.assert_bad(["estimates", self.run_a, "--out", self.out("x.png")],
+                        "trace.csv: unknown column "
+                        "'adaptive_impedance.ke_hat_Npm'")
+        self.assert_bad(["estimates", self.est_si, "--prefix", "ctl",
+                         "--out", self.out("x.png")],
+                        "unknown column 'ctl.ke_hat_Npm'")
 
     def test_heatmap(self):
         for agg in ("mean", "min", "max"):
