@@ -161,7 +161,7 @@ TEST(VerdictTest, CheckFailsWhenAVerdictChanges) {
   dir.Write("exp/claims.json", kClaims);
   std::vector<ResultRecord> records;
   for (const auto& [name, result] : Results())
-    records.push_back({name, dir.File(name), result});
+    records.push_back({"paper/" + name, dir.File(name), result});
   std::vector<CheckOutcome> out =
       RunChecksOnText(R"({"checks": [{"claims": "exp/claims.json"}]})",
                       dir.File("thresholds.json"), records);
@@ -174,12 +174,25 @@ TEST(VerdictTest, CheckFailsWhenAVerdictChanges) {
 
   // The near run drifts out of the tolerance: its "reproduced" row fails.
   records[2].result["metrics"]["ah"] = 2.5;
-  ASSERT_EQ(records[2].id, "near");
+  ASSERT_EQ(records[2].id, "paper/near");
   out = RunChecksOnText(R"({"checks": [{"claims": "exp/claims.json"}]})",
                         dir.File("thresholds.json"), records);
   EXPECT_FALSE(out[0].passed);
   EXPECT_NE(out[0].detail.find("verdict differs"), std::string::npos)
       << out[0].detail;
+
+  records[2].result["metrics"]["ah"] = 2.1;
+
+  // A sweep variant elsewhere with the name of a run: ambiguous, unless the
+  // check looks only under the paper's results.
+  records.push_back({"sweep/v1", dir.File("v1"), Results()["near"]});
+  out = RunChecksOnText(R"({"checks": [{"claims": "exp/claims.json"}]})",
+                        dir.File("thresholds.json"), records);
+  EXPECT_FALSE(out[0].passed);
+  out = RunChecksOnText(
+      R"({"checks": [{"claims": "exp/claims.json", "results": "paper"}]})",
+      dir.File("thresholds.json"), records);
+  EXPECT_TRUE(out[0].passed) << out[0].detail;
 
   try {
     RunChecksOnText(R"({"checks": [{"claims": "nowhere/claims.json"}]})",

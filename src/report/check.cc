@@ -28,6 +28,10 @@ struct Check {
   // {"claims": FILE}: every verdict of a claims file (relative to the
   // thresholds file) must be the one its row expects.
   std::string claims_file;
+  // The claims' runs are looked up among the results under this sub-folder
+  // ("paper_a"), so sweeps elsewhere in the results cannot make a name
+  // ambiguous; "" = all results.
+  std::string claims_results;
   std::string experiment;
   std::string metric;  // empty: none given
   std::optional<double> min, max;
@@ -50,6 +54,7 @@ Check ParseCheck(const Json& value, const std::string& file,
   Check c;
   if (r.Has("claims")) {
     const std::string claims = r.RequiredString("claims");
+    c.claims_results = r.String("results", "");
     c.note = r.String("note", "");
     r.Finish();
     fs::path p(claims);
@@ -277,9 +282,15 @@ CheckOutcome Evaluate(const Check& c,
 // the expected one (a verdict that gets better fails too: update expect).
 std::vector<CheckOutcome> EvaluateClaims(
     const Check& c, const std::vector<ResultRecord>& results) {
+  std::vector<ResultRecord> scope;
+  const std::string& prefix = c.claims_results;
+  for (const ResultRecord& r : results) {
+    if (prefix.empty() || r.id == prefix || r.id.rfind(prefix + "/", 0) == 0)
+      scope.push_back(r);
+  }
   ResultLookup lookup = [&](const std::string& name,
                             std::string& why) -> const Json* {
-    const ResultRecord* r = Resolve(name, results, why);
+    const ResultRecord* r = Resolve(name, scope, why);
     return r == nullptr ? nullptr : &r->result;
   };
   std::vector<CheckOutcome> out;
