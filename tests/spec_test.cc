@@ -232,7 +232,7 @@ TEST_F(SpecTest, HugeArrayIndexInASetIsAnInputError) {
       ApplyOverrides(base, {{"metrics.windows.99999999999999999999.name", 1}}),
       InputError);
   Json doc = ExperimentToJson(base);
-  EXPECT_NO_THROW(AddOmittedControllerField(
+  EXPECT_NO_THROW(AddOmittedField(
       doc, "metrics.windows.99999999999999999999.a", "--set"));
 }
 

@@ -388,6 +388,19 @@ TEST_F(SweepRunnerTest, APivotHintIsKeptInTheSummaryAndChecked) {
   }
 }
 
+// Fields the resolved spec leaves out while they have their default are
+// swept like any other.
+TEST_F(SweepRunnerTest, OmittedFieldsCanBeSwept) {
+  SweepPlan plan = LoadSweepPlan(spec_, {"sensors.delay_steps=0,2"}, {}, {});
+  Json doc = VariantDocument(plan, plan.sweep.size() - 1);
+  EXPECT_EQ(doc["sensors"]["delay_steps"], 2);
+  plan =
+      LoadSweepPlan(spec_, {"metrics.windows.0.from_peak=false,true"}, {}, {});
+  EXPECT_EQ(VariantDocument(plan, plan.sweep.size() -
+                                      1)["metrics"]["windows"][0]["from_peak"],
+            true);
+}
+
 TEST_F(SweepRunnerTest, BadAxesAreInputErrorsNamingThePath) {
   auto error_of = [&](const std::vector<std::string>& grid) {
     try {

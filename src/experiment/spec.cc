@@ -538,6 +538,8 @@ Json ExperimentToJson(const ExperimentSpec& s) {
   return j;
 }
 
+namespace {
+
 void AddOmittedControllerField(Json& doc, const std::string& path,
                                const std::string& origin) {
   std::vector<std::string> parts = SplitPath(path, origin);
@@ -568,8 +570,6 @@ void AddOmittedControllerField(Json& doc, const std::string& path,
     }
   }
 }
-
-namespace {
 
 // Spec fields ExperimentToJson leaves out while they have their default
 // (so older specs keep their variant ids): SetSpecAtPath adds them first.
@@ -609,10 +609,15 @@ void AddOmittedSpecField(Json& doc, const std::string& path,
 
 }  // namespace
 
-void SetSpecAtPath(Json& doc, const std::string& path, const Json& value,
-                   const std::string& origin) {
+void AddOmittedField(Json& doc, const std::string& path,
+                     const std::string& origin) {
   AddOmittedSpecField(doc, path, origin);
   AddOmittedControllerField(doc, path, origin);
+}
+
+void SetSpecAtPath(Json& doc, const std::string& path, const Json& value,
+                   const std::string& origin) {
+  AddOmittedField(doc, path, origin);
   SetAtPath(doc, path, value, origin);
 }
 

@@ -117,9 +117,10 @@ Json ExperimentToJson(const ExperimentSpec& spec);
 void SetSpecAtPath(Json& doc, const std::string& path, const Json& value,
                    const std::string& origin);
 // The first half of SetSpecAtPath: adds the omitted field `path` names, if
-// it is one, with its default.
-void AddOmittedControllerField(Json& doc, const std::string& path,
-                               const std::string& origin);
+// it is one (a controller field, sensors.delay_steps, a window's t0_event,
+// t1_event or from_peak), with its default.
+void AddOmittedField(Json& doc, const std::string& path,
+                     const std::string& origin);
 
 // Reads `file`, applies `overrides` ("PATH=VALUE" on the resolved spec; the
 // path must exist) and parses the result.

@@ -584,7 +584,7 @@ void ValidateSweepPaths(const SweepSpec& spec, const Json& resolved_base,
                         const std::string& origin) {
   auto check = [&](const SweepAxis& axis) {
     Json probe = resolved_base;
-    AddOmittedControllerField(probe, axis.path, origin);
+    AddOmittedField(probe, axis.path, origin);
     const Json& base = GetAtPath(probe, axis.path, origin);
     for (const auto& v : axis.values) {
       CheckKind(base, v, axis.path, origin);
