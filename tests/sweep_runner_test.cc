@@ -374,6 +374,10 @@ TEST_F(SweepRunnerTest, APivotHintIsKeptInTheSummaryAndChecked) {
   other["rows"] = "status";
   RunSweep(LoadSweepPlan(sweep_file(other), {}, {}, {}),
            Options("with_pivot", 1));
+  const std::string plan_text = ReadAll(dir_.File("with_pivot/sweep.json"));
+  EXPECT_EQ(
+      Json::parse(plan_text.substr(9, plan_text.find('\n') - 10))["pivot"],
+      other);
 
   for (const auto& [bad, path] : std::vector<std::pair<Json, std::string>>{
            {{{"rows", "controller.md"}}, "pivot.rows"},

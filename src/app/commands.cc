@@ -218,7 +218,7 @@ int CommandTable(const TableOptions& o) {
     PivotHint hint = ReadPivotHint(o.dirs[0]);
     if (hint.from_sweep_file) {
       if (!o.metrics.empty()) hint.options.metrics = o.metrics;
-      hint.options.ok_only = !o.all_variants;
+      if (o.all_variants) hint.options.ok_only = false;
       std::printf("%s", PivotTable(o.dirs[0], hint.options, format).c_str());
       return kExitOk;
     }

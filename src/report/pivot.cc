@@ -497,6 +497,7 @@ PivotHint ReadPivotHint(const std::string& summary) {
     o.aggregate =
         ParseAggregate(r.Choice("agg", "mean", {"mean", "min", "max", "ci95"}));
     o.lower_is_better = !r.Bool("higher_is_better", false);
+    o.ok_only = !r.Bool("all", false);
     hint.title = r.String("title", "");
     r.Finish();
     hint.from_sweep_file = true;

@@ -77,9 +77,9 @@ std::string PivotTable(const std::string& summary, const PivotOptions& o,
                        TableFormat format);
 
 // A sweep's own pivot: the sweep file's `pivot` ({"rows", "cols",
-// "metrics", "agg", "higher_is_better", "title"}), which the sweep keeps in
-// summary.json's head. Without one, rows and columns are the first two
-// swept paths and the metric `ah` when the sweep has it (else its first).
+// "metrics", "agg", "higher_is_better", "all", "title"}), which the sweep keeps
+// in summary.json's head. Without one, rows and columns are the first two swept
+// paths and the metric `ah` when the sweep has it (else its first).
 struct PivotHint {
   PivotOptions options;
   std::string title;  // "" when none

@@ -102,7 +102,8 @@ std::string EmitPlan(const SweepPlan& plan, std::ostream* os) {
 
 // The identity (as EmitPlan's) of DIR/sweep.json; nullopt when there is
 // none, "" when it is not a plan.
-std::optional<std::string> ExistingPlanIdentity(const std::string& dir) {
+std::optional<std::string> ExistingPlanIdentity(const std::string& dir,
+                                                Json* pivot = nullptr) {
   const std::string path = PlanPath(dir);
   std::error_code ec;
   if (!fs::exists(fs::symlink_status(path, ec))) return std::nullopt;
@@ -114,6 +115,7 @@ std::optional<std::string> ExistingPlanIdentity(const std::string& dir) {
   Json head = ParsePlanLine(line.substr(9, line.size() - 10), path);
   if (head.is_discarded() || !head.is_object()) return "";
   head.erase("source");
+  if (pivot != nullptr) *pivot = head.value("pivot", Json());
   head.erase("pivot");
   Fnv1a64 identity;
   identity.Update(head.dump() + "\n");
@@ -142,8 +144,14 @@ std::optional<std::string> ExistingPlanIdentity(const std::string& dir) {
 void WritePlan(const SweepPlan& plan, const std::string& dir, bool force) {
   AtomicFileWriter file(PlanPath(dir));
   const std::string mine = EmitPlan(plan, &file.stream());
-  const std::optional<std::string> existing = ExistingPlanIdentity(dir);
-  if (existing && *existing == mine) return;  // kept; the temporary goes
+  Json existing_pivot;
+  const std::optional<std::string> existing =
+      ExistingPlanIdentity(dir, &existing_pivot);
+  if (existing && *existing == mine) {
+    // The same plan is kept as it is, unless only how it is shown changed.
+    if (existing_pivot != plan.pivot) file.Commit();
+    return;  // else the temporary goes
+  }
   if (existing && !force) PlanClash(dir, true);
   if (existing) {
     for (const char* name : {"summary.json", "summary.csv"}) {
@@ -329,6 +337,7 @@ void CheckPivotHint(const Json& pivot, const std::string& file,
   r.StringArray("metrics", {});
   r.Choice("agg", "mean", {"mean", "min", "max", "ci95"});
   r.Bool("higher_is_better", false);
+  r.Bool("all", false);
   r.String("title", "");
   r.Finish();
 }

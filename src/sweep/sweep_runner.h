@@ -20,8 +20,9 @@ struct SweepPlan {
   Json base;              // resolved base spec (overrides applied)
   SweepSpec sweep;
   // A sweep file's `pivot`: how the report and `table` show it ({"rows",
-  // "cols", "metrics", "agg", "higher_is_better", "title"}); null if none.
-  // Written to sweep.json and summary.json; not part of the plan's identity.
+  // "cols", "metrics", "agg", "higher_is_better", "all", "title"}); null if
+  // none. Written to sweep.json and summary.json; not part of the plan's
+  // identity.
   Json pivot;
 };
 
