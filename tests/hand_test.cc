@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 #include <mujoco/mujoco.h>
 
+#include <array>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "core/error.h"
 #include "plant/plant.h"
@@ -168,6 +170,48 @@ TEST(HandTest, DragsTheRobotAlongThePath) {
   const double t_end = 20000 * mm->opt.timestep;
   EXPECT_NEAR(d->site_xpos[3 * ee + 0], 0.1 * (t_end - mm->opt.timestep), 1e-4);
   EXPECT_NEAR(d->site_xpos[3 * ee + 1], 0.02, 1e-6);
+}
+
+// With a reaction time the hand pulls towards its intention from where it
+// saw the grip tau ago: K (p_i(t) - p(t - tau)) + D (v_i(t) - v(t - tau)).
+TEST(HandTest, ReactionTimeUsesTheGripAsSeenTauAgo) {
+  ModelPtr m = LoadModelFromString(kXml);
+  Plant plant(m.get());
+  mjModel* mm = plant.model();
+  mjData* d = plant.data();
+  plant.Reset();
+  Json json = Json::parse(kHand);
+  EXPECT_FALSE(HandToJson(Parse(json.dump())).contains("reaction_s"));
+  json["reaction_s"] = 0.05;  // 50 steps
+  HandSpec spec = Parse(json.dump());
+  EXPECT_EQ(HandToJson(spec)["reaction_s"], 0.05);
+  BoundHand hand(spec, mm, "spec.json", "environment.hand");
+  hand.Start(d);
+  const int ee = mj_name2id(mm, mjOBJ_SITE, "ee");
+  std::vector<std::array<double, 6>> grip;  // p, v after each mj_step1
+  for (int k = 0; k < 300; ++k) {
+    const double t = k * mm->opt.timestep;
+    hand.MoveIntention(d, t);
+    mj_step1(mm, d);
+    mjtNum vel6[6];
+    mj_objectVelocity(mm, d, mjOBJ_SITE, ee, vel6, 0);
+    const mjtNum* p = d->site_xpos + 3 * ee;
+    grip.push_back({p[0], p[1], p[2], vel6[3], vel6[4], vel6[5]});
+    hand.ApplyForce(mm, d, t);
+    const std::array<double, 6>& seen = grip[k < 50 ? 0 : k - 50];
+    // The intention, offset by the site's start (0, 0, 0.15): x ramps at
+    // 0.1 m/s, y is held 2 cm off, z stays.
+    const double p_i[3] = {0.1 * t, 0.02, 0.15};
+    const double v_i[3] = {0.1, 0.0, 0.0};
+    for (int i = 0; i < 3; ++i) {
+      const double expected =
+          200 * (p_i[i] - seen[i]) + 5 * (v_i[i] - seen[3 + i]);
+      ASSERT_NEAR(hand.force_N()[i], expected, 1e-9) << "step " << k;
+    }
+    mj_step2(mm, d);
+  }
+  json["reaction_s"] = 2.0;
+  EXPECT_THROW(Parse(json.dump()), InputError);
 }
 
 }  // namespace

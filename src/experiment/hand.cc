@@ -1,5 +1,8 @@
 #include "experiment/hand.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "core/error.h"
 
 namespace ortholab {
@@ -14,6 +17,8 @@ HandSpec ParseHand(JsonReader& r, const std::string& spec_dir) {
   h.damping_Nspm =
       r.Number("damping_Nspm", h.damping_Nspm, Range::NonNegative());
   h.relative = r.Bool("relative", h.relative);
+  h.reaction_s = r.Number("reaction_s", h.reaction_s,
+                          Range::Closed(0.0, kMaxHandReactionS));
   std::vector<std::string> axes = r.StringArray("axes", {"x", "y", "z"});
   if (axes.empty()) r.Fail("axes", "expected at least one of x, y, z");
   h.axes = {false, false, false};
@@ -46,14 +51,17 @@ Json HandToJson(const HandSpec& h) {
   for (int i = 0; i < 3; ++i) {
     if (h.axes[i]) axes.push_back(std::string(1, static_cast<char>('x' + i)));
   }
-  return {{"body", h.body},
-          {"site", h.site},
-          {"mocap", h.mocap},
-          {"stiffness_Npm", h.stiffness_Npm},
-          {"damping_Nspm", h.damping_Nspm},
-          {"relative", h.relative},
-          {"axes", axes},
-          {"path", path}};
+  Json j = {{"body", h.body},
+            {"site", h.site},
+            {"mocap", h.mocap},
+            {"stiffness_Npm", h.stiffness_Npm},
+            {"damping_Nspm", h.damping_Nspm},
+            {"relative", h.relative},
+            {"axes", axes},
+            {"path", path}};
+  // Written only when set, so specs without it keep their variant ids.
+  if (h.reaction_s != 0.0) j["reaction_s"] = h.reaction_s;
+  return j;
 }
 
 BoundHand::BoundHand(const HandSpec& spec, const mjModel* m,
@@ -78,12 +86,16 @@ BoundHand::BoundHand(const HandSpec& spec, const mjModel* m,
     }
     mocap_ = m->body_mocapid[b];
   }
+  delay_steps_ =
+      static_cast<int>(std::lround(spec.reaction_s / m->opt.timestep));
+  seen_.assign(6 * static_cast<size_t>(delay_steps_ + 1), 0.0);
 }
 
 void BoundHand::Start(const mjData* d) {
   for (int i = 0; i < 3; ++i) origin_m_[i] = d->site_xpos[3 * site_ + i];
   target_m_ = Target(0.0);
   force_N_ = {0, 0, 0};
+  steps_ = 0;
 }
 
 std::array<double, 3> BoundHand::Target(double t_s) const {
@@ -113,12 +125,29 @@ void BoundHand::ApplyForce(const mjModel* m, mjData* d, double t_s) {
   mj_objectVelocity(m, d, mjOBJ_SITE, site_, vel6, 0);  // world frame
   mjtNum* xfrc = d->xfrc_applied + 6 * body_;
   const mjtNum* p = d->site_xpos + 3 * site_;
+  // What the hand sees: the grip now, or delay_steps_ steps ago (its
+  // first position before then). Slot k mod (n + 1) holds step k.
+  const double* seen = nullptr;
+  double now[6] = {p[0], p[1], p[2], vel6[3], vel6[4], vel6[5]};
+  if (delay_steps_ == 0) {
+    seen = now;
+  } else {
+    const size_t slots = static_cast<size_t>(delay_steps_ + 1);
+    if (steps_ == 0) {
+      for (size_t s = 0; s < slots; ++s)
+        std::copy(now, now + 6, seen_.begin() + 6 * s);
+    }
+    std::copy(now, now + 6, seen_.begin() + 6 * (steps_ % slots));
+    const long then = steps_ < delay_steps_ ? 0 : steps_ - delay_steps_;
+    seen = &seen_[6 * (then % slots)];
+  }
+  ++steps_;
   for (int i = 0; i < 3; ++i) {
     double v_target = (ahead[i] - behind[i]) / span;
     force_N_[i] = !spec_.axes[i]
                       ? 0.0
-                      : spec_.stiffness_Npm * (target_m_[i] - p[i]) +
-                            spec_.damping_Nspm * (v_target - vel6[3 + i]);
+                      : spec_.stiffness_Npm * (target_m_[i] - seen[i]) +
+                            spec_.damping_Nspm * (v_target - seen[3 + i]);
     xfrc[i] = force_N_[i];
   }
   // xfrc_applied acts at the body's centre of mass: add the moment of the

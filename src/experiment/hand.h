@@ -9,6 +9,7 @@
 #include <array>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "core/json_reader.h"
 #include "experiment/signal.h"
@@ -28,7 +29,15 @@ struct HandSpec {
   // World axes the hand holds the grip on; along the others it exerts no
   // force (a hand that only guides in the x-y plane).
   std::array<bool, 3> axes = {true, true, true};
+  // The hand's reaction time: it sees where the robot is (position and
+  // velocity of the grip) reaction_s late, so its force is
+  // K (p_i(t) - p(t - tau)) + D (v_i(t) - v(t - tau)); rounded to whole
+  // timesteps. 0: it feels the grip at once (a pure spring-damper).
+  double reaction_s = 0.0;
 };
+
+// The longest reaction time (s): a second holds any human's.
+inline constexpr double kMaxHandReactionS = 1.0;
 
 HandSpec ParseHand(JsonReader& r, const std::string& spec_dir);
 Json HandToJson(const HandSpec& h);
@@ -56,6 +65,11 @@ class BoundHand {
 
   HandSpec spec_;
   int body_ = -1, site_ = -1, mocap_ = -1;
+  // reaction_s: the grip's last delay_steps_ + 1 positions and velocities
+  // (6 numbers each) in a ring, and the step count.
+  int delay_steps_ = 0;
+  std::vector<double> seen_;
+  long steps_ = 0;
   std::array<double, 3> origin_m_ = {0, 0, 0};
   std::array<double, 3> target_m_ = {0, 0, 0};
   std::array<double, 3> force_N_ = {0, 0, 0};

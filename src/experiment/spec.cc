@@ -581,6 +581,12 @@ void AddOmittedSpecField(Json& doc, const std::string& path,
   if (parts.size() == 2 && parts[0] == "sensors" && key == "delay_steps") {
     if (doc.contains("sensors") && doc["sensors"].is_object())
       parent = &doc["sensors"];
+  } else if (parts.size() == 3 && parts[0] == "environment" &&
+             parts[1] == "hand" && key == "reaction_s") {
+    if (doc.contains("environment") && doc["environment"].is_object() &&
+        doc["environment"].contains("hand") &&
+        doc["environment"]["hand"].is_object())
+      parent = &doc["environment"]["hand"];
   } else if (key == "t0_event" || key == "t1_event" || key == "from_peak") {
     if (!doc.contains("metrics") || !doc["metrics"].is_object()) return;
     Json& metrics = doc["metrics"];
@@ -600,6 +606,8 @@ void AddOmittedSpecField(Json& doc, const std::string& path,
     return;
   if (key == "delay_steps") {
     (*parent)[key] = 0;
+  } else if (key == "reaction_s") {
+    (*parent)[key] = 0.0;
   } else if (key == "from_peak") {
     (*parent)[key] = false;
   } else {
