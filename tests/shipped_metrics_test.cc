@@ -21,9 +21,9 @@ std::vector<std::string> ShippedExperiments() {
   const fs::path root = fs::path(ORTHOLAB_TEST_SOURCE_DIR) / "experiments";
   for (const auto& e : fs::recursive_directory_iterator(root)) {
     const std::string name = e.path().filename().string();
-    if (e.path().extension() != ".json" ||
-        name.rfind("thresholds", 0) == 0 || name == "paper_tables.json" ||
-        name == "claims.json" || name.find("sweep") != std::string::npos)
+    if (e.path().extension() != ".json" || name.rfind("thresholds", 0) == 0 ||
+        name == "paper_tables.json" || name == "claims.json" ||
+        name.find("sweep") != std::string::npos)
       continue;
     out.push_back(e.path().string());
   }

@@ -232,8 +232,8 @@ TEST_F(SpecTest, HugeArrayIndexInASetIsAnInputError) {
       ApplyOverrides(base, {{"metrics.windows.99999999999999999999.name", 1}}),
       InputError);
   Json doc = ExperimentToJson(base);
-  EXPECT_NO_THROW(AddOmittedField(
-      doc, "metrics.windows.99999999999999999999.a", "--set"));
+  EXPECT_NO_THROW(
+      AddOmittedField(doc, "metrics.windows.99999999999999999999.a", "--set"));
 }
 
 }  // namespace

@@ -195,9 +195,9 @@ int main(int argc, char** argv) {
                         "pivot a sweep: swept path (or status) for the rows");
   table_cmd->add_option("--cols", table.cols,
                         "pivot: second swept path for the columns");
-  table_cmd->add_option(
-      "--agg", table.aggregate,
-      "pivot: mean, min, max or ci95 (mean ± 95 % t-interval) of the variants in a cell (default mean)");
+  table_cmd->add_option("--agg", table.aggregate,
+                        "pivot: mean, min, max or ci95 (mean ± 95 % "
+                        "t-interval) of the variants in a cell (default mean)");
   table_cmd->add_flag("--all", table.all_variants,
                       "pivot: aggregate every variant, not only status ok");
   table_cmd->add_flag("--higher-is-better", table.higher_is_better,
