@@ -32,6 +32,7 @@
 #include "controllers/registry.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "core/text.h"
 #include "experiment/observation.h"
 #include "experiment/signal.h"
 
@@ -59,12 +60,6 @@ std::string CameraList(const mjModel* m) {
     s += (s.empty() ? "" : ", ") + ObjectName(m, mjOBJ_CAMERA, i);
   }
   return s.empty() ? "the model has none" : "cameras: " + s;
-}
-
-std::string ShellQuote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
 }
 
 class VideoSink : public FrameSink {
