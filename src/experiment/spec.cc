@@ -257,7 +257,9 @@ bool StaysAt(const SignalSpec& sig, double value, double t0, double t1) {
 
 // Window bounds tied to events become absolute times. The index counts
 // environment.events in time order, which is the file's order (checked).
-void ResolveWindowBounds(const Json& doc, const ExperimentSpec& s,
+// `unsorted_at`: 0 when the file lists its events in time order, else the
+// index of the first event that comes before its predecessor.
+void ResolveWindowBounds(size_t unsorted_at, const ExperimentSpec& s,
                          MetricsWindow& w, const std::string& path) {
   const std::vector<ModelSetting>& events = s.environment.events;
   auto event_time_s = [&](size_t k, const std::string& key) {
@@ -269,19 +271,13 @@ void ResolveWindowBounds(const Json& doc, const ExperimentSpec& s,
                               : "0 to " + std::to_string(events.size() - 1)) +
               "), got " + std::to_string(k));
     }
-    const Json* raw = nullptr;
-    if (doc.contains("environment") && doc["environment"].is_object() &&
-        doc["environment"].contains("events"))
-      raw = &doc["environment"]["events"];
-    for (size_t i = 1; raw != nullptr && i < raw->size(); ++i) {
-      if ((*raw)[i]["time_s"].get<double>() <
-          (*raw)[i - 1]["time_s"].get<double>()) {
-        throw InputError(s.file, path + key,
-                         "a window names an event by its index, so list "
-                         "environment.events in time order (event " +
-                             std::to_string(i) + " comes before event " +
-                             std::to_string(i - 1) + ")");
-      }
+    if (unsorted_at > 0) {
+      throw InputError(s.file, path + key,
+                       "a window names an event by its index, so list "
+                       "environment.events in time order (event " +
+                           std::to_string(unsorted_at) +
+                           " comes before event " +
+                           std::to_string(unsorted_at - 1) + ")");
     }
     return events[k].time_s;
   };
@@ -470,9 +466,20 @@ ExperimentSpec ParseExperiment(const Json& doc, const std::string& file) {
   {
     JsonReader mr(r.Required("metrics"), file, "metrics");
     s.metrics = ParseMetrics(mr);
-    ResolveWindowBounds(doc, s, s.metrics.primary, "metrics.");
+    // Events are sorted by time on reading; the file's own order decides
+    // what an index in a window means.
+    size_t unsorted_at = 0;
+    if (const Json* env = r.Optional("environment");
+        env != nullptr && env->is_object() && env->contains("events")) {
+      const Json& raw = (*env)["events"];
+      for (size_t i = 1; unsorted_at == 0 && i < raw.size(); ++i) {
+        if (raw[i]["time_s"].get<double>() < raw[i - 1]["time_s"].get<double>())
+          unsorted_at = i;
+      }
+    }
+    ResolveWindowBounds(unsorted_at, s, s.metrics.primary, "metrics.");
     for (size_t i = 0; i < s.metrics.windows.size(); ++i) {
-      ResolveWindowBounds(doc, s, s.metrics.windows[i],
+      ResolveWindowBounds(unsorted_at, s, s.metrics.windows[i],
                           "metrics.windows." + std::to_string(i) + ".");
     }
     CheckReferenceMoves(s, s.metrics.primary, "metrics.");

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <optional>
 
 #include "core/error.h"
 #include "core/files.h"
@@ -108,14 +109,12 @@ Layout ReadLayout(const std::string& file) {
   return l;
 }
 
-// The spec file of experiment `name` under `dir`: DIR/<name>.json, else
-// the one spec below DIR whose "name" is `name` (the simulation protocol's
-// specs live in subfolders). Empty when there is none.
-std::string FindSpecFile(const std::string& dir, const std::string& name) {
-  const fs::path direct = fs::path(dir) / (name + ".json");
-  std::error_code ec;
-  if (fs::is_regular_file(direct, ec)) return direct.string();
+// The specs below `dir` by their "name" (the simulation protocol's specs
+// live in subfolders, named sim_t1_adaptive etc.), read once; the first in
+// path order wins. Layouts, claims, sweeps and thresholds are left out.
+std::map<std::string, std::string> SpecFilesByName(const std::string& dir) {
   std::vector<std::string> files;
+  std::error_code ec;
   for (auto it = fs::recursive_directory_iterator(dir, ec);
        !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
     const fs::path& p = it->path();
@@ -128,6 +127,7 @@ std::string FindSpecFile(const std::string& dir, const std::string& name) {
     files.push_back(p.string());
   }
   std::sort(files.begin(), files.end());
+  std::map<std::string, std::string> out;
   for (const std::string& f : files) {
     Json doc;
     try {
@@ -135,9 +135,10 @@ std::string FindSpecFile(const std::string& dir, const std::string& name) {
     } catch (const InputError&) {
       continue;
     }
-    if (doc.is_object() && doc.value("name", Json()) == Json(name)) return f;
+    if (doc.is_object() && doc.contains("name") && doc["name"].is_string())
+      out.emplace(doc["name"].get<std::string>(), f);
   }
-  return "";
+  return out;
 }
 
 // Results by experiment name: from the folders, or by running the specs.
@@ -159,9 +160,17 @@ std::map<std::string, Json> GatherResults(
     return out;
   }
   std::map<std::string, ModelPtr> models;  // one load per MJCF file
+  std::optional<std::map<std::string, std::string>> by_name;
   for (const auto& name : names) {
     if (out.count(name)) continue;
-    std::string file = FindSpecFile(dir, name);
+    // DIR/<name>.json, else the spec below DIR that has that name.
+    std::string file = (fs::path(dir) / (name + ".json")).string();
+    std::error_code ec;
+    if (!fs::is_regular_file(file, ec)) {
+      if (!by_name) by_name = SpecFilesByName(dir);
+      auto it = by_name->find(name);
+      file = it == by_name->end() ? "" : it->second;
+    }
     if (file.empty()) {
       throw InputError((fs::path(dir) / (name + ".json")).string(), "",
                        "no spec named '" + name + "' in " + dir);

@@ -466,7 +466,10 @@ PivotHint ReadPivotHint(const std::string& summary) {
   std::error_code ec;
   if (fs::is_directory(file, ec))
     file = (fs::path(file) / "summary.json").string();
-  const Json doc = ReadJsonFile(file);
+  return PivotHintOf(ReadJsonFile(file), file);
+}
+
+PivotHint PivotHintOf(const Json& doc, const std::string& file) {
   PivotHint hint;
   const Json head = doc.is_object() ? doc.value("head", Json()) : Json();
   if (!head.is_object()) throw InputError(file, "head", "missing");

@@ -88,5 +88,7 @@ struct PivotHint {
 // `summary` is a summary.json or a sweep folder. Throws InputError for an
 // unreadable summary or a malformed pivot.
 PivotHint ReadPivotHint(const std::string& summary);
+// The same from a summary already parsed (`file` names it in errors).
+PivotHint PivotHintOf(const Json& summary, const std::string& file);
 
 }  // namespace ortholab

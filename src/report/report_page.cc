@@ -412,11 +412,11 @@ std::string BuildReportPage(const ReportOptions& o) {
   for (const fs::path& summary : summaries) {
     const std::string rel =
         fs::relative(summary.parent_path(), o.results_dir).generic_string();
-    PivotHint hint = ReadPivotHint(summary.string());
+    const Json doc = ReadJsonFile(summary.string());
+    PivotHint hint = PivotHintOf(doc, summary.string());
     page.Heading(3, "Sweep: " + rel +
                         (hint.title.empty() ? "" : " (" + hint.title + ")"));
     std::map<std::string, int> statuses;
-    const Json doc = ReadJsonFile(summary.string());
     for (const Json& v : doc.value("variants", Json::array()))
       ++statuses[v.value("status", std::string("?"))];
     std::string counts;
