@@ -117,16 +117,15 @@ target_link_libraries(ortholab_base PUBLIC nlohmann_json::nlohmann_json)
 ortholab_object_layer(ortholab_plant src/plant/*.cc)
 target_link_libraries(ortholab_plant PUBLIC ortholab_base mujoco::mujoco)
 
-# src/controllers/qp without the ALGLIB backend: Eigen and core only.
-ortholab_object_layer(ortholab_qp src/controllers/qp/ocp_qp.cc
-                                  src/controllers/qp/riccati_ipm.cc
-                                  src/controllers/qp/mpc_shaped_qp.cc)
+# src/qp without the ALGLIB backend: Eigen and core only.
+ortholab_object_layer(ortholab_qp src/qp/ocp_qp.cc src/qp/ipm_*.cc
+                                  src/qp/riccati*.cc)
 target_link_libraries(ortholab_qp PUBLIC ortholab_base Eigen3::Eigen)
 
 # The ALGLIB backend and the factory that picks a backend by name
 # (qp_solver.cc names AlglibQpSolver): the only code that sees ALGLIB.
-ortholab_object_layer(ortholab_qp_alglib src/controllers/qp/alglib_qp.cc
-                                         src/controllers/qp/qp_solver.cc)
+ortholab_object_layer(ortholab_qp_alglib src/qp/alglib_qp.cc
+                                         src/qp/qp_solver.cc)
 target_link_libraries(ortholab_qp_alglib PUBLIC ortholab_qp
                                          PRIVATE ${ALGLIB_LIBRARY})
 target_include_directories(ortholab_qp_alglib SYSTEM PRIVATE

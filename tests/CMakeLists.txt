@@ -5,7 +5,9 @@ include(GoogleTest)
 # It links the same libortholab as the executable (one registry per process)
 # and every static layer.
 file(GLOB ORTHOLAB_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
-add_executable(ortholab_tests ${ORTHOLAB_TEST_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
+add_executable(ortholab_tests ${ORTHOLAB_TEST_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/main.cc
+                              ${CMAKE_CURRENT_SOURCE_DIR}/mpc_shaped_qp.cc
+                              ${CMAKE_CURRENT_SOURCE_DIR}/riccati_test_util.cc)
 target_link_libraries(ortholab_tests PRIVATE ortholab_render ortholab_sweep
                                              ZLIB::ZLIB GTest::gtest)
 # The source root for tests that read shipped files by absolute path: a

@@ -3,7 +3,7 @@
 // weights spread over ten decades against scalar Riccati recursions, an
 // infeasible problem, and the KKT residuals of its answers (which checks the
 // multiplier mapping from ALGLIB's convention).
-#include "controllers/qp/alglib_qp.h"
+#include "qp/alglib_qp.h"
 
 #include <gtest/gtest.h>
 
@@ -13,7 +13,7 @@
 #include <random>
 #include <stdexcept>
 
-#include "controllers/qp/mpc_shaped_qp.h"
+#include "mpc_shaped_qp.h"
 
 namespace ortholab {
 namespace {

@@ -21,8 +21,8 @@ import sys
 DEPENDS = {
     "core": [],
     "plant": ["core"],
-    "controllers/qp": ["core"],
-    "controllers": ["core", "plant", "controllers/qp"],
+    "qp": ["core"],
+    "controllers": ["core", "plant", "qp"],
     "metrics": [],
     "experiment": ["core", "plant", "controllers", "metrics"],
     "report": ["experiment"],
@@ -52,8 +52,8 @@ EXCLUSIVE = [
 # Headers exposed by a layer's own headers: allowed from that layer up.
 INTERFACE = [
     ("mujoco/", "plant"),
-    ("Eigen/", "controllers/qp"),
-    ("unsupported/Eigen/", "controllers/qp"),
+    ("Eigen/", "qp"),
+    ("unsupported/Eigen/", "qp"),
 ]
 GENERATED = {"ortholab_version.h": {"report", "app"}}
 
@@ -75,7 +75,7 @@ def closure(folder):
 
 
 def folder_of(rel):
-    """The layer a path under src/ belongs to ("controllers/qp/x.cc")."""
+    """The layer a path under src/ belongs to ("controllers/x.cc")."""
     parts = rel.split("/")
     if len(parts) >= 3 and "/".join(parts[:2]) in DEPENDS:
         return "/".join(parts[:2])
@@ -121,8 +121,8 @@ def check_include(rel, folder, allowed, kind, header):
     if header.startswith("ortholab/"):
         return None if "core" in allowed else f"{folder} may not depend on core"
     if header in ALGLIB_HEADERS:
-        if rel != "controllers/qp/alglib_qp.cc":
-            return "ALGLIB is seen only by controllers/qp/alglib_qp.cc"
+        if rel != "qp/alglib_qp.cc":
+            return "ALGLIB is seen only by qp/alglib_qp.cc"
         return None
     for prefix, ok in EXCLUSIVE:
         if header.startswith(prefix) and folder not in ok:

@@ -1,6 +1,6 @@
 // The MPC-shaped QP generator: valid, deterministic, the documented
 // structure, and a plant step consistent with the QP's dynamics.
-#include "controllers/qp/mpc_shaped_qp.h"
+#include "mpc_shaped_qp.h"
 
 #include <gtest/gtest.h>
 

@@ -1,6 +1,6 @@
 // OcpQp: shape validation, objective and the KKT residuals (and with them
 // the multiplier sign convention documented in ocp_qp.cc).
-#include "controllers/qp/ocp_qp.h"
+#include "qp/ocp_qp.h"
 
 #include <gtest/gtest.h>
 

@@ -1,17 +1,19 @@
 // The QP solver factory, and the two backends cross-checked on random
 // MPC-shaped QPs: Riccati IPM and ALGLIB's sparse IPM are independent
 // implementations, so agreement checks both.
-#include "controllers/qp/qp_solver.h"
+#include "qp/qp_solver.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
-#include "controllers/qp/mpc_shaped_qp.h"
+#include "mpc_shaped_qp.h"
+#include "riccati_test_util.h"
 
 namespace ortholab {
 namespace {
@@ -39,15 +41,6 @@ TEST(QpSolverTest, BadOptionsAreRejectedByTheSolver) {
   for (const std::string& name : QpSolverNames()) {
     EXPECT_THROW(MakeQpSolver(name, bad), std::invalid_argument) << name;
   }
-}
-
-double MaxDiff(const std::vector<Eigen::VectorXd>& a,
-               const std::vector<Eigen::VectorXd>& b) {
-  double m = 0.0;
-  for (size_t k = 0; k < a.size(); ++k) {
-    if (a[k].size() > 0) m = std::max(m, (a[k] - b[k]).cwiseAbs().maxCoeff());
-  }
-  return m;
 }
 
 class QpSolverAgreementTest
@@ -101,6 +94,42 @@ INSTANTIATE_TEST_SUITE_P(
       return "m" + std::to_string(std::get<0>(info.param)) + "_seed" +
              std::to_string(std::get<1>(info.param));
     });
+
+// Soft constraints (OcpQp::soft) reach both backends: the Riccati solver
+// natively, ALGLIB through PackSoftConstraints, each answer in the soft
+// layout (inputs, then slacks and their multipliers apart). With the
+// end-effector bounds tightened past the reachable set the slacks open and
+// the Riccati answer stays feasible. (ALGLIB's own residuals on this QP,
+// whose slack weight is 1e12, are not compared: its IPM stops with the
+// dynamics violated by ~1e-5.)
+TEST(QpSolverTest, SoftConstraintsReachBothBackends) {
+  for (int m : {2}) {  // at 7 joints this seed never reaches the bounds
+    OcpQp qp = MakeMpcShapedQp(m, 50, 4u);
+    // Tightened where the slacks act; the terminal stage (no slack) free.
+    for (int k = 0; k < qp.N; ++k) qp.ug[k].tail(2).array() -= 0.1;
+    qp.ug[qp.N].tail(2).setConstant(std::numeric_limits<double>::infinity());
+    for (int row : {m, m + 1}) qp.soft.push_back({{}, {row}, 1e12, 1e9});
+    qp.Validate();
+    const OcpQpSolution ric = MakeQpSolver("riccati", {})->Solve(qp);
+    const OcpQpSolution alg = MakeQpSolver("alglib", {})->Solve(qp);
+    ASSERT_EQ(ric.status, QpStatus::kSolved) << "m=" << m;
+    ASSERT_EQ(alg.status, QpStatus::kSolved) << "m=" << m;
+    for (const OcpQpSolution* sol : {&ric, &alg}) {
+      ASSERT_EQ(sol->s.size(), static_cast<size_t>(qp.N)) << "m=" << m;
+      ASSERT_GE(sol->lam_s.size(), static_cast<size_t>(qp.N)) << "m=" << m;
+      EXPECT_EQ(sol->u[0].size(), qp.nu) << "m=" << m;
+      EXPECT_EQ(sol->s[0].size(), 2) << "m=" << m;
+      EXPECT_EQ(sol->lam_lbu[0].size(), qp.nu) << "m=" << m;
+    }
+    double s_max = 0.0;
+    for (int k = 0; k < qp.N; ++k) s_max = std::max(s_max, ric.s[k].maxCoeff());
+    EXPECT_GT(s_max, 1e-3) << "m=" << m;
+    const KktResiduals r = ComputeKktResiduals(qp, ric);
+    EXPECT_LT(r.equality, 1e-9) << "m=" << m;
+    EXPECT_LT(r.inequality, 1e-9) << "m=" << m;
+    EXPECT_LE(r.dual_sign, 0.0) << "m=" << m;
+  }
+}
 
 }  // namespace
 }  // namespace ortholab

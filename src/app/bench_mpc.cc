@@ -8,11 +8,11 @@
 
 #include "app/commands.h"
 #include "controllers/mpc.h"
-#include "controllers/qp/qp_solver.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "experiment/observation.h"
 #include "experiment/runner.h"
+#include "qp/qp_solver.h"
 #include "report/result.h"
 
 namespace ortholab {

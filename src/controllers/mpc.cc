@@ -6,8 +6,8 @@
 #include <stdexcept>
 
 #include "controllers/binding.h"
-#include "controllers/qp/qp_solver.h"
 #include "core/error.h"
+#include "qp/qp_solver.h"
 
 namespace ortholab {
 namespace {
@@ -170,8 +170,7 @@ void MpcController::Reset(const Plant& plant) {
   }
   const int N = config_.horizon;
   const int nx = 3 * m_;
-  const int ns = config_.output_soft ? p_ : 0;
-  const int nu = 3 * m_ + ns;
+  const int nu = 3 * m_;
   const int ng = m_ + (config_.output_soft ? 2 * p_ : p_);
   qp_.Resize(N, nx, nu, ng);
   SetConstantQp();
@@ -183,14 +182,15 @@ void MpcController::Reset(const Plant& plant) {
   iterations_ = objective_ = 0.0;
 }
 
-// Layout: x = [q, qd, tau_prev] (3m); u = [dtau (m), v (2m), slack (ns)].
-// General rows: m torque rows, then per output axis one row (hard) or a
-// lower and an upper row sharing the axis' slack (soft).
+// Layout: x = [q, qd, tau_prev] (3m); u = [dtau (m), v (2m)]. General
+// rows: m torque rows, then per output axis one row (hard) or a lower and
+// an upper row relaxed by the axis' slack (soft, one OcpQp soft constraint
+// per axis).
 void MpcController::SetConstantQp() {
   const int m = m_, N = config_.horizon, p = p_;
   const int ns = config_.output_soft ? p : 0;
-  const int X = 0, TP = 2 * m;          // offsets in x
-  const int DT = 0, V = m, SL = 3 * m;  // offsets in u
+  const int X = 0, TP = 2 * m;  // offsets in x
+  const int DT = 0, V = m;      // offsets in u
   Eigen::VectorXd wx(2 * m), wv(2 * m), wt(m);
   for (int i = 0; i < m; ++i) {
     wx(i) = config_.w_q[i];
@@ -218,19 +218,11 @@ void MpcController::SetConstantQp() {
     for (int i = 0; i < 2 * m; ++i) qp_.S[k](V + i, X + i) = -wx(i);
     qp_.q[k].setZero();
     qp_.r[k].setZero();
-    for (int i = 0; i < ns; ++i) {
-      qp_.R[k](SL + i, SL + i) = config_.output_penalty_l2;
-      qp_.r[k](SL + i) = config_.output_penalty_l1;
-    }
 
     qp_.lbu[k].segment(DT, m) = -dtau_max_;
     qp_.ubu[k].segment(DT, m) = dtau_max_;
     qp_.lbu[k].segment(V, 2 * m) = xi_min_;
     qp_.ubu[k].segment(V, 2 * m) = xi_max_;
-    for (int i = 0; i < ns; ++i) {
-      qp_.lbu[k](SL + i) = 0.0;
-      qp_.ubu[k](SL + i) = kInf;
-    }
 
     // Rows 0..m-1: the applied torque tau_prev + dtau within its box.
     qp_.C[k].setZero();
@@ -246,13 +238,17 @@ void MpcController::SetConstantQp() {
     for (int a = 0; a < p; ++a) {
       const int lo_row = m + (ns ? 2 * a : a);
       const int hi_row = ns ? lo_row + 1 : lo_row;
-      if (ns) {
-        qp_.D[k](lo_row, SL + a) = 1.0;   // P + s >= P_min
-        qp_.D[k](hi_row, SL + a) = -1.0;  // P - s <= P_max
-      }
       qp_.lg[k](lo_row) = qp_.lg[k](hi_row) = -kInf;
       qp_.ug[k](lo_row) = qp_.ug[k](hi_row) = kInf;
     }
+  }
+  // P + s >= P_min and P - s <= P_max.
+  qp_.soft.assign(ns, {});
+  for (int a = 0; a < ns; ++a) {
+    qp_.soft[a].lower_rows = {m + 2 * a};
+    qp_.soft[a].upper_rows = {m + 2 * a + 1};
+    qp_.soft[a].Z = config_.output_penalty_l2;
+    qp_.soft[a].z = config_.output_penalty_l1;
   }
   // Terminal: v_N has no stage of its own; minimising the two terminal
   // terms over an unbounded v_N leaves (xi - xi_d)' H (xi - xi_d) with

@@ -20,9 +20,9 @@
 #include "controllers/binding.h"
 #include "controllers/joint_tracker.h"
 #include "controllers/linearize.h"
-#include "controllers/qp/ocp_qp.h"
-#include "controllers/qp/qp_solver.h"
 #include "controllers/registry.h"
+#include "qp/ocp_qp.h"
+#include "qp/qp_solver.h"
 
 namespace ortholab {
 

@@ -28,7 +28,7 @@
 //
 // Q_k and R_k must be symmetric (Validate checks it): solvers may read only
 // one triangle.
-#include "controllers/qp/ocp_qp.h"
+#include "qp/ocp_qp.h"
 
 #include <algorithm>
 #include <cmath>
@@ -204,6 +204,7 @@ void OcpQp::Resize(int N_in, int nx_in, int nu_in, int ng_in) {
   D.assign(n1, Eigen::MatrixXd::Zero(ng, nu));
   lg.assign(n1, Eigen::VectorXd::Constant(ng, -kInf));
   ug.assign(n1, Eigen::VectorXd::Constant(ng, kInf));
+  soft.clear();
 }
 
 void OcpQp::Validate() const {
@@ -254,6 +255,24 @@ void OcpQp::Validate() const {
       CheckBounds(lbu, ubu, k, nu, "lbu", "ubu");
     }
   }
+  for (int j = 0; j < ns(); ++j) {
+    const OcpQpSoftConstraint& c = soft[j];
+    const std::string where = "OcpQp.soft[" + std::to_string(j) + "]";
+    for (const std::vector<int>* rows : {&c.lower_rows, &c.upper_rows}) {
+      for (int row : *rows) {
+        if (row < 0 || row >= ng) {
+          Fail(where, "row " + std::to_string(row) + " outside 0.." +
+                          std::to_string(ng - 1));
+        }
+      }
+    }
+    if (!(c.Z >= 0.0) || !std::isfinite(c.Z)) {
+      Fail(where + ".Z", "expected a finite weight >= 0, got " + Fmt(c.Z));
+    }
+    if (!std::isfinite(c.z)) {
+      Fail(where + ".z", "expected a finite weight, got " + Fmt(c.z));
+    }
+  }
 }
 
 const char* QpStatusName(QpStatus s) {
@@ -292,7 +311,88 @@ double OcpQpObjective(const OcpQp& qp, const std::vector<Eigen::VectorXd>& x,
   return f;
 }
 
+OcpQp PackSoftConstraints(const OcpQp& qp) {
+  const int N = qp.N, nx = qp.nx, nu = qp.nu, ns = qp.ns(), n = nu + ns;
+  OcpQp p = qp;
+  p.soft.clear();
+  p.nu = n;
+  for (int k = 0; k <= N; ++k) {
+    const bool stage = k < N;  // the slacks' entries; zeros / no bound at N
+    Eigen::MatrixXd r = Eigen::MatrixXd::Zero(n, n);
+    r.topLeftCorner(nu, nu) = qp.R[k];
+    Eigen::MatrixXd s = Eigen::MatrixXd::Zero(n, nx);
+    s.topRows(nu) = qp.S[k];
+    Eigen::VectorXd r1 = Eigen::VectorXd::Zero(n);
+    r1.head(nu) = qp.r[k];
+    Eigen::VectorXd lb = Eigen::VectorXd::Constant(n, -kInf);
+    Eigen::VectorXd ub = Eigen::VectorXd::Constant(n, kInf);
+    lb.head(nu) = qp.lbu[k];
+    ub.head(nu) = qp.ubu[k];
+    Eigen::MatrixXd d = Eigen::MatrixXd::Zero(qp.ng, n);
+    d.leftCols(nu) = qp.D[k];
+    for (int j = 0; j < ns && stage; ++j) {
+      const OcpQpSoftConstraint& c = qp.soft[j];
+      r(nu + j, nu + j) = c.Z;
+      r1(nu + j) = c.z;
+      lb(nu + j) = 0.0;
+      for (int row : c.lower_rows) d(row, nu + j) = 1.0;
+      for (int row : c.upper_rows) d(row, nu + j) = -1.0;
+    }
+    p.R[k] = r;
+    p.S[k] = s;
+    p.r[k] = r1;
+    p.lbu[k] = lb;
+    p.ubu[k] = ub;
+    p.D[k] = d;
+    if (stage) {
+      p.B[k] = Eigen::MatrixXd::Zero(nx, n);
+      p.B[k].leftCols(nu) = qp.B[k];
+    }
+  }
+  return p;
+}
+
+OcpQpSolution PackSolution(const OcpQp& qp, const OcpQpSolution& sol) {
+  const int nu = qp.nu, ns = qp.ns();
+  OcpQpSolution p = sol;
+  if (ns == 0) return p;
+  auto append = [&](std::vector<Eigen::VectorXd>* v,
+                    const std::vector<Eigen::VectorXd>* tail) {
+    for (size_t k = 0; k < v->size(); ++k) {
+      Eigen::VectorXd e = Eigen::VectorXd::Zero(nu + ns);
+      e.head(nu) = (*v)[k];
+      if (tail != nullptr && k < tail->size()) e.tail(ns) = (*tail)[k];
+      (*v)[k] = e;
+    }
+  };
+  append(&p.u, &sol.s);
+  append(&p.lam_lbu, &sol.lam_s);
+  append(&p.lam_ubu, nullptr);
+  p.s.clear();
+  p.lam_s.clear();
+  return p;
+}
+
+void SplitPackedSolution(const OcpQp& qp, OcpQpSolution* sol) {
+  const int nu = qp.nu, ns = qp.ns();
+  if (ns == 0) return;
+  sol->s.resize(sol->u.size());
+  sol->lam_s.resize(sol->lam_lbu.size());
+  for (size_t k = 0; k < sol->u.size(); ++k) {
+    sol->s[k] = sol->u[k].tail(ns);
+    sol->u[k].conservativeResize(nu);
+  }
+  for (size_t k = 0; k < sol->lam_lbu.size(); ++k) {
+    sol->lam_s[k] = sol->lam_lbu[k].tail(ns);
+    sol->lam_lbu[k].conservativeResize(nu);
+  }
+  for (Eigen::VectorXd& e : sol->lam_ubu) e.conservativeResize(nu);
+}
+
 KktResiduals ComputeKktResiduals(const OcpQp& qp, const OcpQpSolution& sol) {
+  if (qp.ns() > 0) {
+    return ComputeKktResiduals(PackSoftConstraints(qp), PackSolution(qp, sol));
+  }
   const int N = qp.N, nx = qp.nx, nu = qp.nu, ng = qp.ng;
   for (int k = 0; k <= N; ++k) {
     CheckSolutionVector(sol.x, k, nx, "x");

@@ -1,4 +1,4 @@
-#include "controllers/qp/mpc_shaped_qp.h"
+#include "mpc_shaped_qp.h"
 
 #include <cmath>
 #include <limits>

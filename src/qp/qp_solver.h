@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "controllers/qp/ocp_qp.h"
+#include "qp/ocp_qp.h"
 
 namespace ortholab {
 

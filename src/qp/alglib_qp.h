@@ -6,7 +6,7 @@
 
 #include <string>
 
-#include "controllers/qp/ocp_qp.h"
+#include "qp/ocp_qp.h"
 
 namespace ortholab {
 

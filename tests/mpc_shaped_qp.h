@@ -1,5 +1,5 @@
-// Random but realistic QPs with the exact shape of paper B's MPC, for tests
-// and benchmarks of the QP solvers. For m moved joints and horizon N:
+// Random but realistic QPs with the exact shape of paper B's MPC, for the
+// QP solvers' tests. For m moved joints and horizon N:
 //   x = [q; qd; tau_prev] (3m), u = [dtau; v] (3m), v = a "virtual state"
 //   that only enters the cost: W1 ||[q; qd] - v||^2 + W2 ||v - xi_d||^2,
 //   with [q; qd]' = A_xi [q; qd] + B_xi (tau_prev + dtau) + w and
@@ -12,7 +12,7 @@
 #include <Eigen/Dense>
 #include <cstdint>
 
-#include "controllers/qp/ocp_qp.h"
+#include "qp/ocp_qp.h"
 
 namespace ortholab {
 

@@ -1,9 +1,9 @@
-#include "controllers/qp/qp_solver.h"
+#include "qp/qp_solver.h"
 
 #include <stdexcept>
 
-#include "controllers/qp/alglib_qp.h"
-#include "controllers/qp/riccati_ipm.h"
+#include "qp/alglib_qp.h"
+#include "qp/riccati_ipm.h"
 
 namespace ortholab {
 

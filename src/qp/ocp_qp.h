@@ -9,8 +9,16 @@
 //        x_{k+1} = A_k x_k + B_k u_k + b_k          k = 0..N-1
 //        lbu_k <= u_k <= ubu_k                      k = 0..N-1
 //        lbx_k <= x_k <= ubx_k                      k = 1..N
-//        lg_k <= C_k x_k + D_k u_k <= ug_k          k = 0..N-1
+//        lg_k <= C_k x_k + D_k u_k + E s_k <= ug_k  k = 0..N-1
 //        lg_N <= C_N x_N <= ug_N
+//        s_k >= 0                                   k = 0..N-1
+//
+// s_k are the slacks of the soft constraints (the role of hpipm's idxs,
+// Zl/Zu and zl/zu, with one slack relaxing the rows listed for it): slack
+// j adds + s_j to each of soft[j].lower_rows (the row's lower bound is
+// relaxed) and - s_j to each of soft[j].upper_rows, at the same rows in
+// every stage k < N, and costs 1/2 Z_j s_j^2 + z_j s_j per stage. E is
+// that +-1 pattern; the terminal stage has no slack.
 //
 // Every stage has the same nx, nu and number of general rows ng (the
 // terminal stage has no u, D_N is unused). Bounds may be +-infinity
@@ -24,6 +32,13 @@
 #include <vector>
 
 namespace ortholab {
+
+struct OcpQpSoftConstraint {
+  std::vector<int> lower_rows;  // general rows r with g_r + s >= lg_r
+  std::vector<int> upper_rows;  // general rows r with g_r - s <= ug_r
+  double Z = 0.0;               // quadratic weight, >= 0
+  double z = 0.0;               // linear weight, finite
+};
 
 struct OcpQp {
   int N = 0;   // horizon (number of stages with an input)
@@ -50,11 +65,17 @@ struct OcpQp {
   std::vector<Eigen::MatrixXd> C, D;  // ng x nx, ng x nu
   std::vector<Eigen::VectorXd> lg, ug;
 
+  // Soft constraints, one slack each (empty: every row is hard).
+  std::vector<OcpQpSoftConstraint> soft;
+  int ns() const { return static_cast<int>(soft.size()); }
+
   // Allocates every member for the given sizes: zero matrices, zero
-  // vectors, infinite bounds.
+  // vectors, infinite bounds, no soft constraint.
   void Resize(int N, int nx, int nu, int ng);
   // Throws std::invalid_argument ("OcpQp.B[3]: expected 6x2, got 6x3") when a
-  // member has the wrong shape or a lower bound exceeds its upper bound.
+  // member has the wrong shape, a lower bound exceeds its upper bound, or a
+  // soft constraint names a row outside 0..ng-1 or has a weight out of
+  // range.
   void Validate() const;
 };
 
@@ -74,6 +95,9 @@ struct OcpQpSolution {
   std::vector<Eigen::VectorXd> pi;
   std::vector<Eigen::VectorXd> lam_lbx, lam_ubx, lam_lbu, lam_ubu, lam_lg,
       lam_ug;
+  // Slacks of the soft constraints (N vectors of ns) and the multipliers
+  // of s >= 0; empty vectors when there is no soft constraint.
+  std::vector<Eigen::VectorXd> s, lam_s;
   QpStatus status = QpStatus::kNumericalError;
   int iterations = 0;
   double objective = 0.0;  // cost at (x, u), in the problem's own units
@@ -81,8 +105,8 @@ struct OcpQpSolution {
 
 // Infinity-norm KKT residuals of a candidate solution of `qp`, in the
 // problem's own (unscaled) units: stationarity of the Lagrangian, dynamics,
-// bound violation and complementarity. Used by tests and by callers that
-// want to check any solver's answer.
+// bound violation and complementarity (of the slacks too). Used by tests
+// and by callers that want to check any solver's answer.
 struct KktResiduals {
   double stationarity = 0.0;
   double equality = 0.0;
@@ -93,8 +117,18 @@ struct KktResiduals {
 KktResiduals ComputeKktResiduals(const OcpQp& qp, const OcpQpSolution& sol);
 
 // Objective value of (x, u) for `qp`.
+// Objective of (x, u) without the slacks' cost.
 double OcpQpObjective(const OcpQp& qp, const std::vector<Eigen::VectorXd>& x,
                       const std::vector<Eigen::VectorXd>& u);
+
+// The equivalent QP without soft constraints: the slacks appended to the
+// inputs (u = [u; s], their weights in R and r, s >= 0 as an input box,
+// E in D), and a solution of `qp` in that layout. Solvers without native
+// soft constraints solve the packed QP; SplitPackedSolution undoes it.
+OcpQp PackSoftConstraints(const OcpQp& qp);
+OcpQpSolution PackSolution(const OcpQp& qp, const OcpQpSolution& sol);
+// A solution of PackSoftConstraints(qp) back in the layout of `qp`.
+void SplitPackedSolution(const OcpQp& qp, OcpQpSolution* sol);
 
 struct QpSolverOptions {
   int max_iterations = 50;

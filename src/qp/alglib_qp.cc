@@ -1,4 +1,4 @@
-#include "controllers/qp/alglib_qp.h"
+#include "qp/alglib_qp.h"
 
 #include <optimization.h>
 
@@ -87,6 +87,11 @@ AlglibQpSolver::AlglibQpSolver(const QpSolverOptions& options,
 }
 
 OcpQpSolution AlglibQpSolver::Solve(const OcpQp& qp) {
+  if (qp.ns() > 0) {  // ALGLIB sees the slacks as inputs
+    OcpQpSolution sol = Solve(PackSoftConstraints(qp));
+    SplitPackedSolution(qp, &sol);
+    return sol;
+  }
   const int N = qp.N, nx = qp.nx, nu = qp.nu, ng = qp.ng;
   const Layout at{nx, nu};
   const int n = N * (nx + nu);

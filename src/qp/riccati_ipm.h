@@ -13,14 +13,18 @@
 //  - the bounding box of the non-zero part of the resulting A, and the
 //    rows of the reduced B outside it when they are the identity (the
 //    torque history tau' = a): B' P then skips them.
-// Objective and general rows are scaled internally; everything returned is
-// in the problem's own units.
+// Soft constraints (OcpQp::soft) are read as given: each slack is one more
+// input of the Newton system (its weights on R's diagonal, its +-1 row
+// coefficients), in the same arithmetic as a QP with the slacks packed into
+// its inputs (PackSoftConstraints). Objective and general rows are scaled
+// internally; everything returned is in the problem's own units.
 #pragma once
 
 #include <memory>
 #include <string>
 
-#include "controllers/qp/ocp_qp.h"
+#include "qp/ipm_options.h"
+#include "qp/ocp_qp.h"
 
 namespace ortholab {
 
@@ -33,17 +37,20 @@ class RiccatiIpmSolver : public QpSolver {
     int a_rows = 0;  // rows / columns of the non-zero block of A after
     int a_cols = 0;  // substitution
     // Rows of the reduced B that are the identity (A zero there) and that
-    // the sweep skips (7-joint kernel only); 0 when none or unused.
+    // the sweep skips (only kernels marked for it in riccati_kernels.h); 0
+    // when none or unused.
     int identity_b_rows = 0;
     bool warm_started = false;
-    // nx of the fixed-size Newton kernels used (6: 2 joints, 21: 7
-    // joints), 0 for the dynamic-size ones.
+    // nx of the fixed-size Newton kernel chosen for the problem's
+    // dimensions (riccati_kernels.h), 0 for the dynamic-size one.
     int fixed_kernel_nx = 0;
   };
 
-  // Throws std::invalid_argument for max_iterations < 1 or a tolerance
-  // that is not positive and finite.
-  explicit RiccatiIpmSolver(const QpSolverOptions& options = {});
+  // Throws std::invalid_argument for max_iterations < 1, a tolerance that
+  // is not positive and finite, or tuning that IpmOptions::Validate
+  // rejects.
+  explicit RiccatiIpmSolver(const QpSolverOptions& options = {},
+                            const IpmOptions& ipm = {});
   ~RiccatiIpmSolver() override;
   RiccatiIpmSolver(const RiccatiIpmSolver&) = delete;
   RiccatiIpmSolver& operator=(const RiccatiIpmSolver&) = delete;
@@ -54,8 +61,8 @@ class RiccatiIpmSolver : public QpSolver {
   void Reset() override;
 
   const Structure& last_structure() const;
-  // Fixed-size kernels for the MPC shapes (default on); off forces the
-  // dynamic-size kernels (tests compare the two on the same QP).
+  // Fixed-size kernels for the dimensions that have one (default on); off
+  // forces the dynamic-size kernel (tests compare the two on the same QP).
   void set_fixed_kernels(bool enabled);
   // Residuals recomputed from the iterate every iteration (default off:
   // after a step they are scaled by (1 - alpha), recomputed only at the
