@@ -10,6 +10,8 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "report/result.h"
+#include "sweep/evaluate.h"
+#include "sweep/sweep_spec.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -164,6 +166,37 @@ TEST_F(SweepRunnerTest, FailedVariantsAreRowsAndTheSweepGoesOn) {
   EXPECT_NE(csv.find("controller.md: expected a number > 0, got -1"),
             std::string::npos)
       << csv;
+}
+
+TEST_F(SweepRunnerTest, EvaluateVariantRunsOnceThenReusesItsFolder) {
+  Json doc = Json::parse(kSweepSpec);
+  doc.erase("sweep");
+  ModelCache models;
+  const std::string parent = dir_.File("eval");
+  const VariantEvaluation first =
+      EvaluateVariant(doc, spec_, parent, &models, /*trace=*/true);
+  EXPECT_FALSE(first.reused);
+  EXPECT_TRUE(first.ok());
+  EXPECT_EQ(first.id, VariantId(ExperimentToJson(ParseExperiment(doc, spec_))));
+  EXPECT_TRUE(fs::exists(parent + "/" + first.id + "/trace.csv"));
+  const VariantEvaluation again =
+      EvaluateVariant(doc, spec_, parent, &models, /*trace=*/true);
+  EXPECT_TRUE(again.reused);
+  EXPECT_EQ(again.result, first.result);
+
+  // A document the spec rejects is an error result named by the document,
+  // reused as well.
+  doc["controller"]["md"] = -1;
+  const VariantEvaluation bad =
+      EvaluateVariant(doc, spec_, parent, &models, /*trace=*/false);
+  EXPECT_FALSE(bad.reused);
+  EXPECT_FALSE(bad.ok());
+  EXPECT_EQ(bad.id, VariantId(doc));
+  EXPECT_EQ(bad.result["status"], "error");
+  EXPECT_NE(bad.result["message"].get<std::string>().find("controller.md"),
+            std::string::npos);
+  EXPECT_TRUE(
+      EvaluateVariant(doc, spec_, parent, &models, /*trace=*/false).reused);
 }
 
 // The ids of the plan in DIR, in plan order.

@@ -64,12 +64,6 @@ long StepsPer(double period_s, double dt_s, const std::string& file,
   return n;
 }
 
-std::string ColumnList(const Trace& t) {
-  std::string s;
-  for (const auto& c : t.columns) s += (s.empty() ? "" : ", ") + c;
-  return s;
-}
-
 // A start pose outside a limited joint's range: MuJoCo would push the
 // joint back through its limit at the first step.
 void CheckStartPose(const ModelSetting& s, const mjModel* m,
@@ -147,6 +141,105 @@ std::string Where(double t_s) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), " at t = %.6g s", t_s);
   return buf;
+}
+
+// The spec's controller, reset on `plant`; InputError when it expects
+// another number of reference signals than the spec gives.
+std::unique_ptr<Controller> StartController(const ExperimentSpec& spec,
+                                            const Plant& plant) {
+  std::unique_ptr<Controller> controller =
+      MakeController(spec.controller, spec.file, "controller");
+  try {
+    controller->Reset(plant);
+  } catch (const InputError& e) {
+    throw InputError(spec.file, e.path(), e.message());
+  }
+  if (controller->reference_size() != static_cast<int>(spec.reference.size())) {
+    throw InputError(spec.file, "reference",
+                     "controller '" + spec.controller.type + "' expects " +
+                         std::to_string(controller->reference_size()) +
+                         " reference signal(s), got " +
+                         std::to_string(spec.reference.size()));
+  }
+  return controller;
+}
+
+// Adds the joint channels the metrics and limits name (they exist once
+// asked for); then the channel list is complete.
+void RequestChannels(const ExperimentSpec& spec, Plant* plant) {
+  for (const MetricsWindow* w : MetricsWindows(spec.metrics)) {
+    plant->FindChannel(w->signal);
+    if (!w->reference_value) plant->FindChannel(w->reference);
+  }
+  for (const StatSpec& st : spec.metrics.stats) {
+    plant->FindChannel(st.signal);
+    if (!st.reference.empty()) plant->FindChannel(st.reference);
+  }
+  for (const SignalLimit& l : spec.safety.limits) plant->FindChannel(l.signal);
+}
+
+// Where the logged rows go: the scorer, which scores them as they come in
+// fixed memory; the trace's values when keep_trace; the sink when given.
+class RowLog {
+ public:
+  RowLog(const ExperimentSpec& spec, const RunSchedule& schedule,
+         const RunLoopOptions& options, Trace* trace)
+      : scorer_(MakeScorer(spec, *trace, options.metrics_memory_bytes)),
+        trace_(options.keep_trace ? trace : nullptr),
+        sink_(options.trace_sink) {
+    if (trace_) {
+      trace_->values.assign(trace_->columns.size(), {});
+      // Reserve what a short run needs; a long one grows as it goes.
+      const size_t expected = static_cast<size_t>(std::min<long>(
+          schedule.n_steps / schedule.log_every + 2, kTraceReserveRows));
+      for (auto& column : trace_->values) column.reserve(expected);
+    }
+    if (sink_) sink_->Begin(trace->columns);
+  }
+  void Row(const double* row) {
+    if (trace_) {
+      for (size_t c = 0; c < trace_->values.size(); ++c)
+        trace_->values[c].push_back(row[c]);
+    }
+    if (sink_) sink_->Row(row);
+    scorer_.Row(row);
+  }
+  TraceScorer::Result Finish() { return scorer_.Finish(); }
+
+ private:
+  TraceScorer scorer_;
+  Trace* trace_;     // null unless keep_trace
+  TraceSink* sink_;  // may be null
+};
+
+// The metrics of the rows logged. A failed run is scored where its trace
+// allows, so a sweep row shows how far it got; a window it never reached
+// is an error entry, a statistic null. A primary window that cannot be
+// scored makes an ok run an error.
+void ScoreRun(const ExperimentSpec& spec, const TraceScorer::Result& scored,
+              RunOutput* out) {
+  if (!scored.windows[0]) {
+    const std::string& why = scored.window_errors[0];
+    if (out->status == RunStatus::kOk) {
+      out->status = RunStatus::kError;
+      out->message = "metrics: " + why;
+    }
+    out->metrics = {{"error", why}};
+    return;
+  }
+  out->metrics = WindowJson(spec.metrics.primary, *scored.windows[0]);
+  Json windows = Json::object();
+  for (size_t i = 0; i < spec.metrics.windows.size(); ++i) {
+    const auto& m = scored.windows[1 + i];
+    windows[spec.metrics.windows[i].name] =
+        m ? WindowJson(spec.metrics.windows[i], *m)
+          : Json{{"error", scored.window_errors[1 + i]}};
+  }
+  out->metrics["windows"] = windows;
+  for (size_t i = 0; i < spec.metrics.stats.size(); ++i) {
+    const auto& v = scored.stats[i];
+    out->metrics[spec.metrics.stats[i].name] = v ? Json(*v) : Json(nullptr);
+  }
 }
 
 }  // namespace
@@ -228,122 +321,98 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   return RunExperiment(spec, base, options);
 }
 
-RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
-                        const RunLoopOptions& options) {
-  const StepHook& on_step = options.on_step;
-  const std::string& file = spec.file;
-  Plant plant(base);
-  plant.set_mjcf_path(spec.model_path);
-  mjModel* m = plant.model();
-  mjData* d = plant.data();
-  if (spec.timestep_s) m->opt.timestep = *spec.timestep_s;
-  const double dt_s = m->opt.timestep;
-  const long n_steps = StepCount(spec, dt_s);
-  const long control_every = spec.controller.period_s
-                                 ? StepsPer(*spec.controller.period_s, dt_s,
-                                            file, "controller.period_s")
-                                 : 1;
-  plant.set_control_period_s(control_every * dt_s);
-  const long log_every =
-      spec.logging.period_s
-          ? StepsPer(*spec.logging.period_s, dt_s, file, "logging.period_s")
-          : 1;
+RunSchedule ScheduleRun(const ExperimentSpec& spec, double dt_s) {
+  RunSchedule s;
+  s.dt_s = dt_s;
+  s.n_steps = StepCount(spec, dt_s);
+  if (spec.controller.period_s) {
+    s.control_every = StepsPer(*spec.controller.period_s, dt_s, spec.file,
+                               "controller.period_s");
+  }
+  if (spec.logging.period_s) {
+    s.log_every =
+        StepsPer(*spec.logging.period_s, dt_s, spec.file, "logging.period_s");
+  }
+  return s;
+}
 
-  // Environment: initial values now, events bound for later.
+RunEnvironment BindEnvironment(const ExperimentSpec& spec,
+                               const RunSchedule& schedule, mjModel* m,
+                               mjData* d) {
+  const std::string& file = spec.file;
   mj_resetData(m, d);
   for (size_t i = 0; i < spec.environment.initial.size(); ++i) {
     const std::string path = "environment.initial." + std::to_string(i);
     BoundSetting(spec.environment.initial[i], m, d, file, path).Apply();
     CheckStartPose(spec.environment.initial[i], m, file, path);
   }
-  std::vector<std::pair<long, BoundSetting>> events;
+  RunEnvironment env;
   for (size_t i = 0; i < spec.environment.events.size(); ++i) {
     const ModelSetting& ev = spec.environment.events[i];
     // Takes effect at the first step at or after its time; one after the
     // run's end never does.
-    const double at = std::ceil(ev.time_s / dt_s - 1e-9);
-    const long step =
-        at < static_cast<double>(n_steps) ? std::lround(at) : n_steps;
-    events.emplace_back(
+    const double at = std::ceil(ev.time_s / schedule.dt_s - 1e-9);
+    const long step = at < static_cast<double>(schedule.n_steps)
+                          ? std::lround(at)
+                          : schedule.n_steps;
+    env.events.emplace_back(
         step, BoundSetting(ev, m, d, file,
                            "environment.events." + std::to_string(i)));
   }
-  std::optional<BoundHand> hand;
   if (spec.environment.hand) {
-    hand.emplace(*spec.environment.hand, m, file, "environment.hand");
+    env.hand.emplace(*spec.environment.hand, m, file, "environment.hand");
   }
   mj_forward(m, d);
-  if (hand) {
-    hand->Start(d);
-    hand->MoveIntention(d, 0.0);
+  if (env.hand) {
+    env.hand->Start(d);
+    env.hand->MoveIntention(d, 0.0);
     mj_forward(m, d);
   }
-  Observer observer(spec.sensors, plant, file);
+  return env;
+}
 
-  std::unique_ptr<Controller> controller =
-      MakeController(spec.controller, file, "controller");
-  try {
-    controller->Reset(plant);
-  } catch (const InputError& e) {
-    throw InputError(file, e.path(), e.message());
+TraceLayout LayOutTrace(const ExperimentSpec& spec, const Plant& plant,
+                        const std::vector<std::string>& signal_names) {
+  TraceLayout l;
+  l.columns.push_back("t");
+  l.n_ref = spec.reference.size();
+  for (size_t i = 0; i < l.n_ref; ++i) {
+    l.columns.push_back(l.n_ref == 1 ? "ref" : "ref_" + std::to_string(i));
   }
-  if (controller->reference_size() != static_cast<int>(spec.reference.size())) {
-    throw InputError(file, "reference",
-                     "controller '" + spec.controller.type + "' expects " +
-                         std::to_string(controller->reference_size()) +
-                         " reference signal(s), got " +
-                         std::to_string(spec.reference.size()));
-  }
-
-  // Joint channels the metrics and limits name exist once asked for; then
-  // the channel list is complete and the first observation can be taken.
-  for (const MetricsWindow* w : MetricsWindows(spec.metrics)) {
-    plant.FindChannel(w->signal);
-    if (!w->reference_value) plant.FindChannel(w->reference);
-  }
-  for (const StatSpec& st : spec.metrics.stats) {
-    plant.FindChannel(st.signal);
-    if (!st.reference.empty()) plant.FindChannel(st.reference);
-  }
-  for (const SignalLimit& l : spec.safety.limits) plant.FindChannel(l.signal);
-  std::vector<double> obs(observer.size(), 0.0);
-  observer.SampleJoints(d);
-  observer.Observe(m, d, obs.data());
-
-  // Trace layout: t, reference, sensors, controls, controller signals.
-  RunOutput out;
-  Trace& trace = out.trace;
-  trace.columns.push_back("t");
-  const size_t n_ref = spec.reference.size();
-  for (size_t i = 0; i < n_ref; ++i) {
-    trace.columns.push_back(n_ref == 1 ? "ref" : "ref_" + std::to_string(i));
-  }
-  const size_t sensor_col = trace.columns.size();
-  for (const auto& c : plant.channels()) trace.columns.push_back(c.name);
-  const size_t ctrl_col = trace.columns.size();
-  for (const auto& a : plant.ActuatorNames()) trace.columns.push_back("u." + a);
-  const size_t signal_col = trace.columns.size();
-  std::vector<std::string> signal_names = controller->signal_names();
+  l.sensor_col = l.columns.size();
+  for (const auto& c : plant.channels()) l.columns.push_back(c.name);
+  l.ctrl_col = l.columns.size();
+  for (const auto& a : plant.ActuatorNames()) l.columns.push_back("u." + a);
+  l.signal_col = l.columns.size();
   for (const auto& s : signal_names)
-    trace.columns.push_back(spec.controller.type + "." + s);
-  const size_t n_cols = trace.columns.size();
+    l.columns.push_back(spec.controller.type + "." + s);
+  return l;
+}
 
-  // Every name the metrics and limits use must be a column.
+std::vector<int> ValidateColumns(const ExperimentSpec& spec,
+                                 const std::vector<std::string>& columns,
+                                 const Plant& plant) {
+  auto column = [&](const std::string& name) {
+    return static_cast<int>(std::find(columns.begin(), columns.end(), name) -
+                            columns.begin());
+  };
+  const int n_cols = static_cast<int>(columns.size());
   auto need_column = [&](const std::string& name, const std::string& path) {
-    if (trace.Column(name) < 0) {
-      std::string why;
-      if (name.rfind("qpos.", 0) == 0 || name.rfind("qvel.", 0) == 0)
-        why = ": " + plant.MissingChannelMessage(name);
-      throw InputError(file, path,
-                       "no trace column '" + name +
-                           "' (columns: " + ColumnList(trace) + ")" + why);
-    }
+    if (column(name) < n_cols) return;
+    std::string why;
+    if (name.rfind("qpos.", 0) == 0 || name.rfind("qvel.", 0) == 0)
+      why = ": " + plant.MissingChannelMessage(name);
+    std::string list;
+    for (const auto& c : columns) list += (list.empty() ? "" : ", ") + c;
+    throw InputError(
+        spec.file, path,
+        "no trace column '" + name + "' (columns: " + list + ")" + why);
   };
   auto check_window = [&](const MetricsWindow& w, const std::string& path) {
     need_column(w.signal, path + "signal");
     if (!w.reference_value) need_column(w.reference, path + "reference");
     if (w.config.t0_s >= spec.duration_s) {
-      throw InputError(file, path + "t0_s", "expected t0_s < duration");
+      throw InputError(spec.file, path + "t0_s", "expected t0_s < duration");
     }
   };
   check_window(spec.metrics.primary, "metrics.");
@@ -361,176 +430,183 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   for (size_t i = 0; i < spec.safety.limits.size(); ++i) {
     need_column(spec.safety.limits[i].signal,
                 "safety.limits." + std::to_string(i) + ".signal");
-    limit_cols.push_back(trace.Column(spec.safety.limits[i].signal));
+    limit_cols.push_back(column(spec.safety.limits[i].signal));
   }
+  return limit_cols;
+}
 
-  // Metrics are scored row by row as the run goes, in fixed memory; the
-  // rows themselves are kept only when asked for (keep_trace).
-  TraceScorer scorer = MakeScorer(spec, trace, options.metrics_memory_bytes);
-  if (options.keep_trace) {
-    trace.values.assign(n_cols, {});
-    // Reserve what a short run needs; a long one grows as it goes.
-    const size_t expected = static_cast<size_t>(
-        std::min<long>(n_steps / log_every + 2, kTraceReserveRows));
-    for (auto& column : trace.values) column.reserve(expected);
-  }
-  if (options.trace_sink) options.trace_sink->Begin(trace.columns);
+SensorDelay::SensorDelay(int delay_steps, const std::vector<double>& initial)
+    : slots_(delay_steps > 0 ? delay_steps + 1L : 1L), size_(initial.size()) {
+  if (slots_ == 1) return;
+  ring_.resize(static_cast<size_t>(slots_) * size_);
+  for (long slot = 0; slot < slots_; ++slot)
+    std::copy(initial.begin(), initial.end(), ring_.begin() + slot * size_);
+}
 
-  const int nu = m->nu, nobs = observer.size();
-  std::vector<double> ref(n_ref, 0.0), ctrl(nu, 0.0), row(n_cols, 0.0);
-  // sensors.delay_steps: the last D + 1 observations in a ring; until row
-  // 0 is D rows old the controller sees the initial observation.
-  const int delay_steps = spec.sensors.delay_steps;
-  std::vector<double> delayed;
-  if (delay_steps > 0) {
-    delayed.resize(static_cast<size_t>(delay_steps + 1) * nobs);
-    for (int slot = 0; slot <= delay_steps; ++slot)
-      std::copy(obs.begin(), obs.end(), delayed.begin() + slot * nobs);
+std::optional<StepFailure> ComputeControl(Controller& controller,
+                                          const Observation& measured,
+                                          const std::vector<double>& ref,
+                                          double since_s,
+                                          std::vector<double>* ctrl,
+                                          mjData* d) {
+  std::optional<StepFailure> failure;
+  try {
+    controller.Compute(measured, ref, since_s, ctrl->data());
+  } catch (const std::exception& e) {
+    failure = StepFailure{RunStatus::kError, std::string("controller failed") +
+                                                 Where(measured.time_s) + ": " +
+                                                 e.what()};
   }
-  int warnings_before[mjNWARNING];
+  std::copy(ctrl->begin(), ctrl->end(), d->ctrl);
+  return failure;
+}
+
+void RecordRow(const TraceLayout& layout, double t_s,
+               const std::vector<double>& ref, const double* obs,
+               const std::vector<double>& ctrl, const Controller& controller,
+               double* row) {
+  row[0] = t_s;
+  std::copy(ref.begin(), ref.end(), row + 1);
+  std::copy(obs, obs + (layout.ctrl_col - layout.sensor_col),
+            row + layout.sensor_col);
+  std::copy(ctrl.begin(), ctrl.end(), row + layout.ctrl_col);
+  if (layout.signal_col < layout.columns.size())
+    controller.Signals(row + layout.signal_col);
+}
+
+HealthCheck::HealthCheck(const mjData* d) {
   for (int w = 0; w < mjNWARNING; ++w)
-    warnings_before[w] = d->warning[w].number;
-  size_t next_event = 0;
-  long last_control_step = -1;
-  auto start = std::chrono::steady_clock::now();
+    warnings_before_[w] = d->warning[w].number;
+}
 
-  for (long k = 0; k < n_steps; ++k) {
-    const double t_s = k * dt_s;
-    while (next_event < events.size() && events[next_event].first <= k) {
-      events[next_event++].second.Apply();
+std::optional<StepFailure> HealthCheck::Check(
+    const mjModel* m, const mjData* d, const std::vector<std::string>& columns,
+    const double* row, double t_s) const {
+  for (int w :
+       {mjWARN_BADQPOS, mjWARN_BADQVEL, mjWARN_BADQACC, mjWARN_BADCTRL}) {
+    if (d->warning[w].number > warnings_before_[w]) {
+      static const char* kNames[] = {"",     "",     "",     "",
+                                     "qpos", "qvel", "qacc", "ctrl"};
+      return StepFailure{RunStatus::kDiverged,
+                         std::string("MuJoCo reported a bad ") + kNames[w] +
+                             " (dof " + std::to_string(d->warning[w].lastinfo) +
+                             ")" + Where(t_s)};
     }
-    if (hand) hand->MoveIntention(d, t_s);
+  }
+  for (size_t c = 0; c < columns.size(); ++c) {
+    if (!std::isfinite(row[c])) {
+      return StepFailure{RunStatus::kDiverged,
+                         "non-finite " + columns[c] + Where(t_s)};
+    }
+  }
+  for (int i = 0; i < m->nq; ++i) {
+    if (!std::isfinite(d->qpos[i])) {
+      return StepFailure{
+          RunStatus::kDiverged,
+          "non-finite qpos[" + std::to_string(i) + "]" + Where(t_s)};
+    }
+  }
+  return std::nullopt;
+}
+
+std::optional<StepFailure> CheckLimits(const std::vector<SignalLimit>& limits,
+                                       const std::vector<int>& limit_cols,
+                                       const double* row, double t_s) {
+  for (size_t i = 0; i < limit_cols.size(); ++i) {
+    const SignalLimit& l = limits[i];
+    const double v = row[limit_cols[i]];
+    const bool bad = (l.min && v < *l.min) || (l.max && v > *l.max) ||
+                     (l.max_abs && std::fabs(v) > *l.max_abs);
+    if (bad) {
+      char buf[256];
+      std::snprintf(buf, sizeof(buf), "%s = %.6g outside its limit",
+                    l.signal.c_str(), v);
+      return StepFailure{RunStatus::kSafetyLimit, buf + Where(t_s)};
+    }
+  }
+  return std::nullopt;
+}
+
+RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
+                        const RunLoopOptions& options) {
+  Plant plant(base);
+  plant.set_mjcf_path(spec.model_path);
+  mjModel* m = plant.model();
+  mjData* d = plant.data();
+  if (spec.timestep_s) m->opt.timestep = *spec.timestep_s;
+  const RunSchedule schedule = ScheduleRun(spec, m->opt.timestep);
+  const double dt_s = schedule.dt_s;
+  plant.set_control_period_s(schedule.control_every * dt_s);
+
+  RunEnvironment env = BindEnvironment(spec, schedule, m, d);
+  Observer observer(spec.sensors, plant, spec.file);
+  std::unique_ptr<Controller> controller = StartController(spec, plant);
+  RequestChannels(spec, &plant);
+  std::vector<double> obs(observer.size(), 0.0);
+  observer.SampleJoints(d);
+  observer.Observe(m, d, obs.data());
+
+  RunOutput out;
+  const TraceLayout layout =
+      LayOutTrace(spec, plant, controller->signal_names());
+  out.trace.columns = layout.columns;
+  const std::vector<int> limit_cols =
+      ValidateColumns(spec, layout.columns, plant);
+  RowLog log(spec, schedule, options, &out.trace);
+
+  std::vector<double> ref(layout.n_ref, 0.0), ctrl(m->nu, 0.0),
+      row(layout.columns.size(), 0.0);
+  SensorDelay delay(spec.sensors.delay_steps, obs);
+  const HealthCheck health(d);
+  long last_control_step = -1;
+  const auto start = std::chrono::steady_clock::now();
+
+  for (long k = 0; k < schedule.n_steps; ++k) {
+    const double t_s = k * dt_s;
+    std::optional<StepFailure> failure;
+    env.ApplyDue(k);
+    if (env.hand) env.hand->MoveIntention(d, t_s);
     mj_step1(m, d);
     observer.SampleJoints(d);  // the state this row's sensors come from
-    if (hand) hand->ApplyForce(m, d, t_s);
-    for (size_t i = 0; i < n_ref; ++i)
+    if (env.hand) env.hand->ApplyForce(m, d, t_s);
+    for (size_t i = 0; i < ref.size(); ++i)
       ref[i] = EvaluateSignal(spec.reference[i], t_s);
-    if (k % control_every == 0) {
+    if (k % schedule.control_every == 0) {
       // The latest measurement: sampled after the previous step (one
       // timestep of sensor delay, as a digital loop's sample-and-hold),
       // or delay_steps rows before it.
-      const double* channels = obs.data();
-      if (delay_steps > 0) channels = &delayed[(k % (delay_steps + 1)) * nobs];
-      Observation measured{t_s, channels, m, d};
-      double since_s =
+      const Observation measured{t_s, delay.Measured(k, obs.data()), m, d};
+      const double since_s =
           last_control_step < 0 ? 0.0 : (k - last_control_step) * dt_s;
-      try {
-        controller->Compute(measured, ref, since_s, ctrl.data());
-      } catch (const std::exception& e) {
-        out.status = RunStatus::kError;
-        out.message =
-            std::string("controller failed") + Where(t_s) + ": " + e.what();
-      }
+      failure = ComputeControl(*controller, measured, ref, since_s, &ctrl, d);
       last_control_step = k;
-      for (int i = 0; i < nu; ++i) d->ctrl[i] = ctrl[i];
     }
-    if (out.status == RunStatus::kOk) mj_step2(m, d);
+    if (!failure) mj_step2(m, d);
     out.steps = k + 1;
     out.sim_time_s = t_s;
 
     // Row at time t_s: MuJoCo computed the sensors from the state at t_s
     // and this step's control.
     observer.Observe(m, d, obs.data());
-    row[0] = t_s;
-    for (size_t i = 0; i < n_ref; ++i) row[1 + i] = ref[i];
-    for (int i = 0; i < nobs; ++i) row[sensor_col + i] = obs[i];
-    if (delay_steps > 0) {
-      // Row k goes to slot k mod (D + 1), which step k + 1 + D reads: the
-      // D rows written in between use the other slots.
-      std::copy(obs.begin(), obs.end(),
-                delayed.begin() + (k % (delay_steps + 1)) * nobs);
+    delay.Push(k, obs.data());
+    RecordRow(layout, t_s, ref, obs.data(), ctrl, *controller, row.data());
+    if (!failure) failure = health.Check(m, d, layout.columns, row.data(), t_s);
+    if (!failure)
+      failure = CheckLimits(spec.safety.limits, limit_cols, row.data(), t_s);
+    if (failure) {
+      out.status = failure->status;
+      out.message = std::move(failure->message);
     }
-    for (int i = 0; i < nu; ++i) row[ctrl_col + i] = ctrl[i];
-    if (!signal_names.empty()) controller->Signals(&row[signal_col]);
-
-    // Health: MuJoCo's own checks (it resets the state on bad qpos, qvel or
-    // qacc and counts a warning), then non-finite numbers anywhere.
-    if (out.status == RunStatus::kOk) {
-      for (int w :
-           {mjWARN_BADQPOS, mjWARN_BADQVEL, mjWARN_BADQACC, mjWARN_BADCTRL}) {
-        if (d->warning[w].number > warnings_before[w]) {
-          static const char* kNames[] = {"",     "",     "",     "",
-                                         "qpos", "qvel", "qacc", "ctrl"};
-          out.status = RunStatus::kDiverged;
-          out.message = std::string("MuJoCo reported a bad ") + kNames[w] +
-                        " (dof " + std::to_string(d->warning[w].lastinfo) +
-                        ")" + Where(t_s);
-          break;
-        }
-      }
-    }
-    if (out.status == RunStatus::kOk) {
-      for (size_t c = 0; c < n_cols; ++c) {
-        if (!std::isfinite(row[c])) {
-          out.status = RunStatus::kDiverged;
-          out.message = "non-finite " + trace.columns[c] + Where(t_s);
-          break;
-        }
-      }
-      for (int i = 0; i < m->nq && out.status == RunStatus::kOk; ++i) {
-        if (!std::isfinite(d->qpos[i])) {
-          out.status = RunStatus::kDiverged;
-          out.message =
-              "non-finite qpos[" + std::to_string(i) + "]" + Where(t_s);
-        }
-      }
-    }
-    if (out.status == RunStatus::kOk) {
-      for (size_t i = 0; i < limit_cols.size(); ++i) {
-        const SignalLimit& l = spec.safety.limits[i];
-        double v = row[limit_cols[i]];
-        bool bad = (l.min && v < *l.min) || (l.max && v > *l.max) ||
-                   (l.max_abs && std::fabs(v) > *l.max_abs);
-        if (bad) {
-          char buf[256];
-          std::snprintf(buf, sizeof(buf), "%s = %.6g outside its limit",
-                        l.signal.c_str(), v);
-          out.status = RunStatus::kSafetyLimit;
-          out.message = buf + Where(t_s);
-          break;
-        }
-      }
-    }
-    if (k % log_every == 0 || out.status != RunStatus::kOk) {
-      if (options.keep_trace) {
-        for (size_t c = 0; c < n_cols; ++c) trace.values[c].push_back(row[c]);
-      }
-      if (options.trace_sink) options.trace_sink->Row(row.data());
-      scorer.Row(row.data());
-    }
-    if (on_step)
-      on_step(m, d, k, trace.columns, row.data(), out.status != RunStatus::kOk);
-    if (out.status != RunStatus::kOk) break;
+    if (k % schedule.log_every == 0 || failure) log.Row(row.data());
+    if (options.on_step)
+      options.on_step(m, d, k, out.trace.columns, row.data(),
+                      failure.has_value());
+    if (failure) break;
   }
   out.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
           .count();
-
-  // Metrics of a failed run are still computed where the trace allows, so a
-  // sweep row shows how far it got; a window it never reached is null.
-  TraceScorer::Result scored = scorer.Finish();
-  if (!scored.windows[0]) {
-    const std::string& why = scored.window_errors[0];
-    if (out.status == RunStatus::kOk) {
-      out.status = RunStatus::kError;
-      out.message = "metrics: " + why;
-    }
-    out.metrics = {{"error", why}};
-    return out;
-  }
-  out.metrics = WindowJson(spec.metrics.primary, *scored.windows[0]);
-  Json windows = Json::object();
-  for (size_t i = 0; i < spec.metrics.windows.size(); ++i) {
-    const auto& m = scored.windows[1 + i];
-    windows[spec.metrics.windows[i].name] =
-        m ? WindowJson(spec.metrics.windows[i], *m)
-          : Json{{"error", scored.window_errors[1 + i]}};
-  }
-  out.metrics["windows"] = windows;
-  for (size_t i = 0; i < spec.metrics.stats.size(); ++i) {
-    const auto& v = scored.stats[i];
-    out.metrics[spec.metrics.stats[i].name] = v ? Json(*v) : Json(nullptr);
-  }
+  ScoreRun(spec, log.Finish(), &out);
   return out;
 }
 

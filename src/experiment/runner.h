@@ -3,10 +3,15 @@
 // bad run ends with a status instead of garbage.
 #pragma once
 
+#include <algorithm>
 #include <functional>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "experiment/environment.h"
+#include "experiment/hand.h"
 #include "experiment/spec.h"
 #include "metrics/spill.h"
 #include "plant/plant.h"
@@ -94,5 +99,127 @@ ModelPtr LoadExperimentModel(const ExperimentSpec& spec);
 // Scores `trace` as `spec.metrics` says. Throws std::invalid_argument when a
 // window cannot be scored.
 Json ScoreTrace(const ExperimentSpec& spec, const Trace& trace);
+
+// --- The stages of RunExperiment, in its order (declared for their tests).
+// Before the first step: ScheduleRun, BindEnvironment, the observer and the
+// controller, LayOutTrace, ValidateColumns. Each step k: the due events
+// (RunEnvironment::ApplyDue), mj_step1, the control at its rate
+// (ComputeControl), mj_step2, RecordRow, HealthCheck, CheckLimits, then the
+// row is logged. A failure ends the run after its row is logged.
+
+// The steps of a run and of its control and logging periods.
+struct RunSchedule {
+  double dt_s = 0.0;
+  long n_steps = 0;        // duration / dt_s rounded up, at least 1
+  long control_every = 1;  // steps per controller call
+  long log_every = 1;      // steps per logged row
+};
+// InputError for a timestep or duration that is not a finite number > 0,
+// more than kMaxRunSteps steps, or a controller or logging period that is
+// not a whole number of timesteps.
+RunSchedule ScheduleRun(const ExperimentSpec& spec, double dt_s);
+
+// The spec's environment bound to one model: its events by the step they
+// take effect at, and the hand.
+struct RunEnvironment {
+  // (step, setting) in the spec's order (by time); a step of n_steps is
+  // never reached.
+  std::vector<std::pair<long, BoundSetting>> events;
+  size_t next_event = 0;  // the first event not applied yet
+  std::optional<BoundHand> hand;
+  // Applies, in order, every event not applied yet whose step <= k.
+  void ApplyDue(long k) {
+    while (next_event < events.size() && events[next_event].first <= k)
+      events[next_event++].second.Apply();
+  }
+};
+// Resets `d`, applies the initial settings, binds the events (each to the
+// first step at or after its time) and the hand, then mj_forward (again
+// after the hand starts). InputError for a name the model lacks or a start
+// pose outside a limited joint's range.
+RunEnvironment BindEnvironment(const ExperimentSpec& spec,
+                               const RunSchedule& schedule, mjModel* m,
+                               mjData* d);
+
+// A trace row's parts: "t", the references ("ref", or "ref_0", "ref_1", ...
+// for several), the plant's channels, "u.<actuator>", then
+// "<controller type>.<signal>".
+struct TraceLayout {
+  std::vector<std::string> columns;
+  size_t n_ref = 0;  // references, from column 1
+  size_t sensor_col = 0, ctrl_col = 0, signal_col = 0;  // each part's first
+};
+TraceLayout LayOutTrace(const ExperimentSpec& spec, const Plant& plant,
+                        const std::vector<std::string>& signal_names);
+
+// InputError naming the spec path when a metrics window, statistic or
+// safety limit names a column not in `columns`, or a window starts at or
+// after the run's end. Returns the safety limits' columns, in spec order.
+std::vector<int> ValidateColumns(const ExperimentSpec& spec,
+                                 const std::vector<std::string>& columns,
+                                 const Plant& plant);
+
+// sensors.delay_steps D: the last D + 1 observations in a ring. Until row 0
+// is D rows old the controller sees the initial observation.
+class SensorDelay {
+ public:
+  SensorDelay(int delay_steps, const std::vector<double>& initial);
+  // What the controller measures at step k: `latest` (the observation of
+  // row k - 1) without delay, else row k - 1 - D's.
+  const double* Measured(long k, const double* latest) const {
+    return slots_ == 1 ? latest : &ring_[(k % slots_) * size_];
+  }
+  // Stores row k's observation in slot k mod (D + 1), which step k + 1 + D
+  // reads: the D rows written in between use the other slots.
+  void Push(long k, const double* obs) {
+    if (slots_ > 1) std::copy(obs, obs + size_, &ring_[(k % slots_) * size_]);
+  }
+
+ private:
+  long slots_;
+  size_t size_;
+  std::vector<double> ring_;
+};
+
+// Why a run ends early, at the step that found it.
+struct StepFailure {
+  RunStatus status = RunStatus::kError;
+  std::string message;  // ends with " at t = <t> s"
+};
+
+// Calls the controller (since_s after its previous call) and copies its
+// controls into d->ctrl. An exception from it is a kError failure; the
+// controls it left are copied still.
+std::optional<StepFailure> ComputeControl(Controller& controller,
+                                          const Observation& measured,
+                                          const std::vector<double>& ref,
+                                          double since_s,
+                                          std::vector<double>* ctrl, mjData* d);
+
+// Fills `row` (layout.columns.size() values) for time t_s.
+void RecordRow(const TraceLayout& layout, double t_s,
+               const std::vector<double>& ref, const double* obs,
+               const std::vector<double>& ctrl, const Controller& controller,
+               double* row);
+
+// A run's health at each step: MuJoCo's own checks (it resets the state on
+// a bad qpos, qvel, qacc or ctrl and counts a warning) since construction,
+// then a non-finite number in the row or in qpos (kDiverged).
+class HealthCheck {
+ public:
+  explicit HealthCheck(const mjData* d);
+  std::optional<StepFailure> Check(const mjModel* m, const mjData* d,
+                                   const std::vector<std::string>& columns,
+                                   const double* row, double t_s) const;
+
+ private:
+  int warnings_before_[mjNWARNING];
+};
+
+// The first of `limits` (whose columns are `limit_cols`) that row breaks,
+// as a kSafetyLimit failure.
+std::optional<StepFailure> CheckLimits(const std::vector<SignalLimit>& limits,
+                                       const std::vector<int>& limit_cols,
+                                       const double* row, double t_s);
 
 }  // namespace ortholab

@@ -16,6 +16,9 @@
 
 namespace ortholab {
 
+// The largest image width or height a renderer or a PNG sink takes.
+inline constexpr int kMaxImageSize = 8192;
+
 // No OpenGL context could be made (every backend tried was missing, failed
 // or crashed, or MuJoCo's renderer could not load GL through it). what()
 // starts "no GL backend: " and names each backend tried with its failure.

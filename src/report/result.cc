@@ -186,31 +186,36 @@ Json VersionsJson() {
           {"mujoco", mj_versionString()}};
 }
 
-Json ResultJson(const ExperimentSpec& spec, const RunOutput& out) {
+namespace {
+
+// result.json's keys, the same for a run and for a rejected document.
+Json ResultDocument(const std::string& experiment, const Json& spec,
+                    const char* status, const std::string& message,
+                    const Json& metrics, long steps, double sim_time_s) {
   return {{"schema_version", kResultSchemaVersion},
-          {"experiment", spec.name},
-          {"spec", ExperimentToJson(spec)},
-          {"status", RunStatusName(out.status)},
-          {"message", out.message},
-          {"metrics", out.metrics},
-          {"steps", out.steps},
-          {"sim_time_s", out.sim_time_s},
+          {"experiment", experiment},
+          {"spec", spec},
+          {"status", status},
+          {"message", message},
+          {"metrics", metrics},
+          {"steps", steps},
+          {"sim_time_s", sim_time_s},
           {"versions", VersionsJson()}};
+}
+
+}  // namespace
+
+Json ResultJson(const ExperimentSpec& spec, const RunOutput& out) {
+  return ResultDocument(spec.name, ExperimentToJson(spec),
+                        RunStatusName(out.status), out.message, out.metrics,
+                        out.steps, out.sim_time_s);
 }
 
 Json ErrorResultJson(const Json& doc, const std::string& message) {
   std::string name;
   if (doc.is_object() && doc.contains("name") && doc["name"].is_string())
     name = doc["name"].get<std::string>();
-  return {{"schema_version", kResultSchemaVersion},
-          {"experiment", name},
-          {"spec", doc},
-          {"status", "error"},
-          {"message", message},
-          {"metrics", Json::object()},
-          {"steps", 0},
-          {"sim_time_s", 0.0},
-          {"versions", VersionsJson()}};
+  return ResultDocument(name, doc, "error", message, Json::object(), 0, 0.0);
 }
 
 Json TimingJson(const RunOutput& out) {

@@ -27,6 +27,7 @@
 #include "core/text.h"
 #include "experiment/runner.h"
 #include "report/result.h"
+#include "sweep/evaluate.h"
 
 namespace ortholab {
 namespace {
@@ -276,21 +277,6 @@ class Progress {
   double last_print_s_ = -1e9;
 };
 
-// Models by file, loaded once and shared read-only by every run.
-class ModelCache {
- public:
-  const mjModel* Get(const ExperimentSpec& spec) {
-    std::lock_guard<std::mutex> lock(mu_);
-    ModelPtr& m = models_[spec.model_path];
-    if (!m) m = LoadExperimentModel(spec);
-    return m.get();
-  }
-
- private:
-  std::mutex mu_;
-  std::map<std::string, ModelPtr> models_;
-};
-
 // Flattens a result's metrics into "key" and "windows.<name>.<key>" scalars.
 void FlattenMetrics(const Json& metrics, const std::string& prefix,
                     std::map<std::string, Json>* out) {
@@ -451,42 +437,13 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   auto work = [&]() {
     for (size_t k = next++; k < mine.size(); k = next++) {
       const int64_t index = mine[k];
-      Json doc = VariantDocument(plan, index);
       try {
-        ExperimentSpec spec;
-        Json resolved;
-        std::optional<InputError> bad;
-        try {
-          spec = ParseExperiment(doc, plan.spec_file);
-          resolved = ExperimentToJson(spec);
-        } catch (const InputError& e) {
-          bad = e;
-        }
-        const std::string id = VariantId(bad ? doc : resolved);
-        const std::string dir = (fs::path(o.out_dir) / id).string();
-        Json r;
-        if (!bad) r = ReadCompleteRun(dir, resolved);
-        if (!r.is_null()) {
-          const bool ok = r["status"] == "ok";
-          ++skipped;
-          if (!ok) ++not_ok;
-          progress.Done(ok);
-          continue;
-        }
-        if (bad) {
-          // A variant whose values the spec rejects is a row, not an abort.
-          r = WriteRejectedRun(dir, doc, bad->what());
-        } else {
-          RunFolderOptions fo;
-          fo.trace = o.trace;
-          fo.input_errors_are_results = true;
-          r = RunIntoFolder(
-              dir, spec, [&]() { return models.Get(spec); }, fo);
-        }
-        const bool ok = r["status"] == "ok";
-        ++ran;
-        if (!ok) ++not_ok;
-        progress.Done(ok);
+        const VariantEvaluation ev =
+            EvaluateVariant(VariantDocument(plan, index), plan.spec_file,
+                            o.out_dir, &models, o.trace);
+        ++(ev.reused ? skipped : ran);
+        if (!ev.ok()) ++not_ok;
+        progress.Done(ev.ok());
       } catch (const std::exception& e) {
         // I/O failure: stop every worker, report once.
         std::lock_guard<std::mutex> lock(error_mu);

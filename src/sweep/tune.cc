@@ -20,6 +20,7 @@
 #include "experiment/spec.h"
 #include "report/result.h"
 #include "report/results_dir.h"
+#include "sweep/evaluate.h"
 #include "sweep/sweep_spec.h"
 
 namespace ortholab {
@@ -122,7 +123,7 @@ class Tuner {
   std::vector<Scenario> scenarios_;
   const Algorithm* algorithm_ = nullptr;
   std::vector<double> start_values_, start_internal_;
-  std::map<std::string, ModelPtr> models_;
+  ModelCache models_;
   std::vector<Evaluation> history_;
   size_t best_ = 0;
   TuneOutcome outcome_;
@@ -204,40 +205,13 @@ ScenarioEval Tuner::EvaluateScenario(size_t s,
                            : Json(values[i]);
     SetSpecAtPath(doc, params_[i].path, v, "--param");
   }
+  const VariantEvaluation run = EvaluateVariant(
+      doc, sc.file, (fs::path(o_.out_dir) / "runs").string(), &models_,
+      /*trace=*/false);
+  ++(run.reused ? outcome_.runs_reused : outcome_.runs_executed);
+  const Json& result = run.result;
   ScenarioEval ev;
-  ExperimentSpec spec;
-  Json resolved;
-  std::string bad;
-  try {
-    spec = ParseExperiment(doc, sc.file);
-    resolved = ExperimentToJson(spec);
-  } catch (const InputError& e) {
-    bad = e.what();
-    resolved = doc;
-  }
-  ev.id = VariantId(resolved);
-  const std::string dir = (fs::path(o_.out_dir) / "runs" / ev.id).string();
-  Json result = ReadCompleteRun(dir, resolved);
-  if (!result.is_null()) {
-    ++outcome_.runs_reused;
-  } else {
-    if (!bad.empty()) {
-      // Values the spec rejects: an `error` result, as a sweep writes it.
-      result = WriteRejectedRun(dir, doc, bad);
-    } else {
-      RunFolderOptions fo;
-      fo.input_errors_are_results = true;
-      result = RunIntoFolder(
-          dir, spec,
-          [&]() {
-            ModelPtr& model = models_[spec.model_path];
-            if (!model) model = LoadExperimentModel(spec);
-            return model.get();
-          },
-          fo);
-    }
-    ++outcome_.runs_executed;
-  }
+  ev.id = run.id;
   ev.status = result.value("status", "error");
   ev.message = result.value("message", "");
   if (ev.status != "ok") return ev;

@@ -1,0 +1,53 @@
+// The GL contexts a renderer draws into, inside the render folder only:
+// OSMesa (linked), EGL without a display (libEGL dlopen'ed) and the probe
+// that starts a backend once in a child process first.
+#pragma once
+
+#include <GL/osmesa.h>
+
+#include <string>
+#include <vector>
+
+#include "render/render.h"
+
+namespace ortholab {
+
+// "EGL" or "OSMesa", as messages name a backend.
+const char* DisplayName(GlBackend b);
+
+// Starts an OSMesa context, current on a width*height RGBA buffer `buf`;
+// "" or what failed. The context is returned through `out` (nullptr when
+// failing).
+std::string StartOsmesa(int width, int height, std::vector<unsigned char>* buf,
+                        OSMesaContext* out);
+
+// An EGL context and its surface (EGL_NO_SURFACE when surfaceless); null
+// handles when none.
+struct EglHandles {
+  void* display = nullptr;  // EGLDisplay
+  void* context = nullptr;  // EGLContext
+  void* surface = nullptr;  // EGLSurface
+};
+
+// Makes a desktop OpenGL context current without a window system: on the
+// first EGL device (EGL_EXT_platform_device, e.g. a headless GPU), else
+// Mesa's surfaceless platform, else the default display. "" or what failed
+// (also when ortholab was built without the EGL headers).
+std::string StartEgl(EglHandles* out);
+// Makes `h` current again.
+void MakeEglCurrent(const EglHandles& h);
+// Releases `h`'s context and surface (the display stays initialised: other
+// renderers may share it) and clears them.
+void ReleaseEgl(EglHandles* h);
+// Makes eglGetProcAddress global, so that MuJoCo's GL loader uses it.
+void PromoteEgl();
+
+// Starts `backend` once in a forked child and reports how that went: "" when
+// it worked, else what failed. A GL stack can crash while starting (Mesa's
+// OSMesa dereferences a null screen when GALLIUM_DRIVER names no driver);
+// probing in a child turns that into an error instead of killing ortholab.
+// The result is kept for the process. When no child can be made, "" (the
+// parent then tries directly).
+std::string Probe(GlBackend backend);
+
+}  // namespace ortholab

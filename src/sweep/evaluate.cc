@@ -1,0 +1,52 @@
+#include "sweep/evaluate.h"
+
+#include <filesystem>
+#include <optional>
+
+#include "core/error.h"
+#include "experiment/runner.h"
+#include "report/result.h"
+#include "sweep/sweep_spec.h"
+
+namespace ortholab {
+
+const mjModel* ModelCache::Get(const ExperimentSpec& spec) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ModelPtr& m = models_[spec.model_path];
+  if (!m) m = LoadExperimentModel(spec);
+  return m.get();
+}
+
+VariantEvaluation EvaluateVariant(const Json& doc, const std::string& spec_file,
+                                  const std::string& parent_dir,
+                                  ModelCache* models, bool trace) {
+  ExperimentSpec spec;
+  Json resolved;
+  std::optional<InputError> rejected;
+  try {
+    spec = ParseExperiment(doc, spec_file);
+    resolved = ExperimentToJson(spec);
+  } catch (const InputError& e) {
+    rejected = e;
+    resolved = doc;
+  }
+  VariantEvaluation ev;
+  ev.id = VariantId(resolved);
+  const std::string dir = (std::filesystem::path(parent_dir) / ev.id).string();
+  ev.result = ReadCompleteRun(dir, resolved);
+  if (!ev.result.is_null()) {
+    ev.reused = true;
+  } else if (rejected) {
+    // A document whose values the spec rejects is a result, not an abort.
+    ev.result = WriteRejectedRun(dir, doc, rejected->what());
+  } else {
+    RunFolderOptions fo;
+    fo.trace = trace;
+    fo.input_errors_are_results = true;
+    ev.result = RunIntoFolder(
+        dir, spec, [&]() { return models->Get(spec); }, fo);
+  }
+  return ev;
+}
+
+}  // namespace ortholab
