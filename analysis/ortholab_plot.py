@@ -12,6 +12,7 @@ Usage (see analysis/README.md):
     ortholab_plot.py path RUN_DIR [RUN_DIR...] [--xmin V] ... --out p.png
     ortholab_plot.py heatmap SWEEP_DIR --x PATH --y PATH --out h.png
     ortholab_plot.py line SWEEP_DIR --x PATH [--group PATH] --out l.png
+    ortholab_plot.py history TUNE_DIR --out h.png
 
 Bad input ends with one line "plot: <file>: <what>" on stderr, exit code 2.
 """
@@ -26,6 +27,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.colors  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
@@ -146,6 +148,24 @@ def run_signal(result):
     return None
 
 
+def run_reference(trace, path, given, result):
+    """The reference samples: --reference (a column or a number), else the
+    spec's metrics.reference, else the column 'ref'."""
+    ref = given
+    if ref is None:
+        metrics = _spec(result).get("metrics")
+        ref = metrics.get("reference") if isinstance(metrics, dict) else None
+    if ref is None:
+        ref = "ref"
+    if isinstance(ref, (int, float)) and not isinstance(ref, bool):
+        return np.full(len(trace), float(ref))
+    try:
+        return np.full(len(trace), float(ref))
+    except (TypeError, ValueError):
+        name = str(ref)
+        return numeric(_column(trace, name, path), name, path).to_numpy()
+
+
 def run_events(result):
     """Environment events as (time_s, note) pairs, sorted by time."""
     env = _spec(result).get("environment")
@@ -165,8 +185,9 @@ def run_events(result):
     return sorted(found)
 
 
-def load_summary(sweep_dir):
-    """Load DIR/summary.csv; returns (ok rows, path, swept column names)."""
+def load_summary(sweep_dir, with_failed=False):
+    """Load DIR/summary.csv; returns (ok rows, path, swept column names),
+    and with with_failed also the rows whose status is not ok."""
     _require_dir(sweep_dir)
     path = os.path.join(sweep_dir, "summary.csv")
     frame = _read_csv(path)
@@ -174,10 +195,15 @@ def load_summary(sweep_dir):
     swept = []
     if "id" in cols and "status" in cols:
         swept = cols[cols.index("id") + 1:cols.index("status")]
+    failed = frame.iloc[0:0]
     if "status" in frame.columns:
-        frame = frame[frame["status"].astype(str) == "ok"]
-        if frame.empty:
+        ok = frame["status"].astype(str) == "ok"
+        failed = frame[~ok]
+        frame = frame[ok]
+        if frame.empty and not with_failed:
             raise PlotError(path, "no rows with status ok")
+    if with_failed:
+        return frame, path, swept, failed
     return frame, path, swept
 
 
@@ -258,12 +284,12 @@ def plot_force(args):
             raise PlotError(os.path.join(run_dir, "result.json"),
                             "no spec.metrics.signal; pass --signal")
         t = numeric(_column(trace, "t", trace_path), "t", trace_path)
-        ref = numeric(_column(trace, "ref", trace_path), "ref", trace_path)
+        ref = run_reference(trace, trace_path, args.reference, result)
         force = numeric(_column(trace, signal, trace_path), signal,
                         trace_path)
         label = args.label[index] if args.label else run_name(result,
                                                               run_dir)
-        runs.append((label, signal, t.to_numpy(), ref.to_numpy(),
+        runs.append((label, signal, t.to_numpy(), ref,
                      force.to_numpy(), run_events(result)))
 
     fig, dpi = _figure(args)
@@ -720,15 +746,59 @@ def _sweep_columns(frame, path, swept, names):
         _column(frame, name, path, known=swept or None)
 
 
+def failed_cells(failed, x, y, xs, ys):
+    """{(row, col): 'status' or 'error, diverged'} of the (x, y) cells that
+    have variants that did not end ok."""
+    cells = {}
+    for _, row in failed.iterrows():
+        xv, yv = row[x], row[y]
+        if xv in xs and yv in ys:
+            key = (ys.index(yv), xs.index(xv))
+            cells.setdefault(key, set()).add(str(row["status"]))
+    return {k: ", ".join(sorted(v)) for k, v in cells.items()}
+
+
+def use_log_scale(values, forced):
+    """Log colours when asked, or when the finite values are positive and
+    span more than two decades."""
+    finite = np.asarray(values, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    if forced:
+        return True
+    return bool(finite.size and finite.min() > 0
+                and finite.max() / finite.min() > 100.0)
+
+
+def best_cells(grid, best):
+    """Every (row, col) holding the best value, ties included."""
+    finite = grid[np.isfinite(grid)]
+    if not finite.size:
+        return []
+    target = finite.min() if best == "min" else finite.max()
+    return [tuple(int(i) for i in rc) for rc in np.argwhere(grid == target)]
+
+
 def plot_heatmap(args):
     """Metric over two swept parameters, one annotated cell per pair."""
-    frame, path, swept = load_summary(args.sweep)
+    frame, path, swept, failed = load_summary(args.sweep, with_failed=True)
     _sweep_columns(frame, path, swept, [args.x, args.y])
     _column(frame, args.metric, path)
     frame = frame.copy()
     frame[args.metric] = numeric(frame[args.metric], args.metric, path)
-    xs, ys, grid = aggregate_grid(frame, args.x, args.y, args.metric,
-                                  args.agg)
+    all_rows = pd.concat([frame, failed])
+    xs = sorted(all_rows[args.x].dropna().unique(), key=_sort_key)
+    ys = sorted(all_rows[args.y].dropna().unique(), key=_sort_key)
+    grid = np.full((len(ys), len(xs)), np.nan)
+    if not frame.empty:
+        gx, gy, g = aggregate_grid(frame, args.x, args.y, args.metric,
+                                   args.agg)
+        for r, yv in enumerate(gy):
+            for c, xv in enumerate(gx):
+                grid[ys.index(yv), xs.index(xv)] = g[r, c]
+    log = use_log_scale(grid, args.log)
+    if log and (grid[np.isfinite(grid)] <= 0).any():
+        raise PlotError(path, f"--log needs positive '{args.metric}' values")
+    failures = failed_cells(failed, args.x, args.y, xs, ys)
 
     fig, dpi = _figure(args)
     axis = fig.subplots()
@@ -736,26 +806,34 @@ def plot_heatmap(args):
     cmap = cmap.copy()
     cmap.set_bad("lightgrey")
     masked = np.ma.masked_invalid(grid)
-    image = axis.imshow(masked, cmap=cmap, aspect="auto", origin="lower")
-    colorbar = fig.colorbar(image, ax=axis)
-    colorbar.set_label(f"{args.metric} ({args.agg})")
-
     finite = grid[np.isfinite(grid)]
-    mid = (finite.min() + finite.max()) / 2 if finite.size else 0.0
+    norm = None
+    if log and finite.size:
+        norm = matplotlib.colors.LogNorm(vmin=finite.min(), vmax=finite.max())
+    image = axis.imshow(masked, cmap=cmap, aspect="auto", origin="lower",
+                        norm=norm)
+    colorbar = fig.colorbar(image, ax=axis)
+    colorbar.set_label(f"{args.metric} ({args.agg})"
+                       + (", log scale" if log else ""))
+
+    if finite.size:
+        lo, hi = finite.min(), finite.max()
+        mid = math.sqrt(lo * hi) if log else (lo + hi) / 2
+    else:
+        mid = 0.0
     for row in range(len(ys)):
         for col in range(len(xs)):
             value = grid[row, col]
+            status = failures.get((row, col))
             if np.isnan(value):
-                text, color = "n/a", "black"
+                text, color = (status or "no value"), "black"
             else:
-                text = _fmt(value)
+                text = _fmt(value) + (f"\n(+{status})" if status else "")
                 dark = value > mid if args.best == "min" else value < mid
                 color = "white" if dark else "black"
             axis.text(col, row, text, ha="center", va="center",
-                      fontsize=10, color=color)
-    if finite.size:
-        pick = np.nanargmin if args.best == "min" else np.nanargmax
-        row, col = np.unravel_index(pick(grid), grid.shape)
+                      fontsize=9, color=color)
+    for row, col in best_cells(grid, args.best):
         axis.add_patch(Rectangle((col - 0.5, row - 0.5), 1, 1, fill=False,
                                  edgecolor="red", linewidth=3))
     axis.set_xticks(range(len(xs)), [_fmt(v) for v in xs])
@@ -763,7 +841,7 @@ def plot_heatmap(args):
     axis.set_xlabel(args.x)
     axis.set_ylabel(args.y)
     axis.set_title(f"{args.metric} ({args.agg}); best ({args.best}) "
-                   f"outlined")
+                   f"outlined; grey: no ok variant (its status)")
     _save(fig, dpi, args.out)
 
 
@@ -780,9 +858,9 @@ def plot_line(args):
                                 for s in sweeps]
     else:
         labels = args.label or [None]
-    frames = []
+    frames, failures = [], []
     for sweep in sweeps:
-        frame, path, swept = load_summary(sweep)
+        frame, path, swept, failed = load_summary(sweep, with_failed=True)
         _sweep_columns(frame, path, swept, [args.x] + ([args.group]
                                                        if args.group else []))
         frame = frame.copy()
@@ -790,9 +868,13 @@ def plot_line(args):
         for metric in metrics:
             _column(frame, metric, path)
             frame[metric] = numeric(frame[metric], metric, path)
-        if args.logx and (frame[args.x] <= 0).any():
+        failed = failed.copy()
+        failed[args.x] = numeric(failed[args.x], args.x, path)
+        if args.logx and (pd.concat([frame[args.x], failed[args.x]])
+                          <= 0).any():
             raise PlotError(path, f"--logx needs positive '{args.x}' values")
         frames.append(frame)
+        failures.append(failed)
 
     fig, dpi = _figure(args)
     axis = fig.subplots()
@@ -816,9 +898,21 @@ def plot_line(args):
                 axis.plot(xs, values, marker=markers[index % len(markers)],
                           linewidth=1.5, label=", ".join(names))
                 index += 1
+    # Variants that did not end ok: a cross on the x axis, with the status.
+    drawn = False
+    for sweep_label, failed in zip(labels, failures):
+        for status, part in failed.groupby(failed["status"].astype(str)):
+            xs = part[args.x].dropna().to_numpy(dtype=float)
+            name = f"{sweep_label}: {status}" if sweep_label else status
+            axis.plot(xs, np.zeros_like(xs), linestyle="none", marker="x",
+                      markersize=9, color="red", clip_on=False,
+                      transform=axis.get_xaxis_transform(),
+                      label=f"{name} ({len(xs)} variant(s), no value)")
+            drawn = True
     if args.logx:
         axis.set_xscale("log")
-    ticks = sorted(pd.concat([f[args.x] for f in frames]).dropna().unique())
+    ticks = sorted(pd.concat([f[args.x] for f in frames + failures])
+                   .dropna().unique())
     if len(ticks) <= 12:
         axis.set_xticks(ticks, [_fmt(v) for v in ticks])
         axis.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
@@ -828,8 +922,34 @@ def plot_line(args):
                    + (f" ({args.agg} of duplicates)" if args.agg != "mean"
                       else ""))
     axis.grid(True, which="both", alpha=0.3)
-    if index > 1 or args.group:
+    if index > 1 or args.group or drawn:
         axis.legend(fontsize=9)
+    _save(fig, dpi, args.out)
+
+
+def plot_history(args):
+    """A tuning's objective per evaluation and the best so far."""
+    _require_dir(args.tune)
+    path = os.path.join(args.tune, "history.csv")
+    frame = _read_csv(path)
+    evals = numeric(_column(frame, "eval", path), "eval", path).to_numpy()
+    objective = numeric(_column(frame, "objective", path), "objective",
+                        path).to_numpy()
+    best = np.fmin.accumulate(np.where(np.isfinite(objective), objective,
+                                       np.inf))
+    fig, dpi = _figure(args)
+    axis = fig.subplots()
+    axis.plot(evals, objective, linestyle="none", marker="o", markersize=4,
+              label="objective")
+    axis.step(evals, np.where(np.isfinite(best), best, np.nan), where="post",
+              color="black", linewidth=1.5, label="best so far")
+    if use_log_scale(objective, False):
+        axis.set_yscale("log")
+    axis.set_xlabel("evaluation")
+    axis.set_ylabel("objective")
+    axis.set_title(f"Tuning history ({len(evals)} evaluations)")
+    axis.grid(True, which="both", alpha=0.3)
+    axis.legend(fontsize=9)
     _save(fig, dpi, args.out)
 
 
@@ -878,6 +998,9 @@ def build_parser():
     force.add_argument("runs", nargs="+", metavar="RUN_DIR")
     force.add_argument("--signal", help="trace column (default: the "
                                         "spec's metrics.signal)")
+    force.add_argument("--reference", metavar="COL|VALUE",
+                       help="reference column or constant (default: the "
+                            "spec's metrics.reference, else 'ref')")
     force.add_argument("--label", action="append", default=[],
                        help="legend name, once per run")
     common(force)
@@ -947,6 +1070,9 @@ def build_parser():
     heat.add_argument("--agg", choices=AGGREGATORS, default="mean")
     heat.add_argument("--best", choices=("min", "max"), default="min",
                       help="which extreme is outlined (default min)")
+    heat.add_argument("--log", action="store_true",
+                      help="log colour scale (automatic when the values "
+                           "span more than two decades)")
     common(heat)
 
     line = kinds.add_parser("line", help="metric vs one parameter")
@@ -959,13 +1085,18 @@ def build_parser():
     line.add_argument("--label", action="append", default=[],
                       help="legend name of each sweep, in order")
     common(line)
+
+    hist = kinds.add_parser("history", help="a tuning's objective history")
+    hist.add_argument("tune", metavar="TUNE_DIR")
+    common(hist)
     return parser
 
 
 PLOTTERS = {"force": plot_force, "estimates": plot_estimates,
             "joints": plot_joints,
             "interaction": plot_interaction, "path": plot_path,
-            "heatmap": plot_heatmap, "line": plot_line}
+            "heatmap": plot_heatmap, "line": plot_line,
+            "history": plot_history}
 
 
 def main(argv=None):

@@ -15,6 +15,7 @@ import unittest
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
+import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import ortholab_plot  # noqa: E402
@@ -491,6 +492,68 @@ class PlotTest(unittest.TestCase):
                                                   "ah", "max")
         self.assertEqual(xs.tolist(), [20.0, 80.0])
         self.assertEqual(values.tolist(), [7.0, 9.0])
+
+    def test_failed_cells_name_their_status(self):
+        frame = pd.read_csv(io.StringIO(SUMMARY))
+        failed = frame[frame["status"] != "ok"]
+        x, y = "controller.xi2", "controller.max_speed_mps"
+        cells = ortholab_plot.failed_cells(failed, x, y, [20, 80],
+                                           [0.01, 0.02, 0.04])
+        self.assertEqual(cells, {(1, 1): "error"})
+
+    def test_every_tied_best_cell(self):
+        grid = np.array([[1.0, 3.0], [np.nan, 1.0]])
+        self.assertEqual(ortholab_plot.best_cells(grid, "min"),
+                         [(0, 0), (1, 1)])
+        self.assertEqual(ortholab_plot.best_cells(grid, "max"), [(0, 1)])
+        self.assertEqual(ortholab_plot.best_cells(np.full((1, 1), np.nan),
+                                                  "min"), [])
+
+    def test_log_scale_when_values_span_two_decades(self):
+        self.assertTrue(ortholab_plot.use_log_scale([3e-5, 1e-3, 4.5e-2],
+                                                    False))
+        self.assertFalse(ortholab_plot.use_log_scale([1.0, 99.0], False))
+        self.assertFalse(ortholab_plot.use_log_scale([0.0, 1e3], False))
+        self.assertFalse(ortholab_plot.use_log_scale([np.nan], False))
+        self.assertTrue(ortholab_plot.use_log_scale([1.0, 2.0], True))
+
+    def test_heatmap_log_and_line_with_failed_variants(self):
+        path = self.out("heat_log.png")
+        code, err = self.run_main([
+            "heatmap", self.sweep, "--x", "controller.xi2",
+            "--y", "controller.max_speed_mps", "--log", "--out", path])
+        self.assertEqual(code, 0, err)
+        self.assert_png(path, 1200, 800)
+        # All variants failed: the heatmap and line still draw their cells.
+        failed = self.out("all_failed")
+        os.makedirs(failed, exist_ok=True)
+        with open(os.path.join(failed, "summary.csv"), "w") as handle:
+            handle.write("index,id,controller.xi2,status,message,ah\n"
+                         "0,a,1,error,boom,\n1,b,2,diverged,nan,\n")
+        code, err = self.run_main(["line", failed, "--x", "controller.xi2",
+                                   "--out", self.out("line_failed.png")])
+        self.assertEqual(code, 0, err)
+
+    def test_history(self):
+        tune = self.out("tune")
+        os.makedirs(tune, exist_ok=True)
+        with open(os.path.join(tune, "history.csv"), "w") as handle:
+            handle.write("eval,controller.kd,objective\n0,800,10.9\n"
+                         "1,700,12\n2,600,9.5\n3,500,1000000\n")
+        path = self.out("history.png")
+        code, err = self.run_main(["history", tune, "--out", path])
+        self.assertEqual(code, 0, err)
+        self.assert_png(path, 1200, 800)
+        self.assert_bad(["history", self.out("nope"), "--out", path],
+                        "no such folder")
+
+    def test_force_reference_column_or_value(self):
+        path = self.out("force_ref.png")
+        code, err = self.run_main(["force", self.run_a, "--reference", "0",
+                                   "--out", path])
+        self.assertEqual(code, 0, err)
+        self.assert_bad(["force", self.run_a, "--reference", "nope",
+                         "--out", path], "unknown column 'nope'")
 
     # -------------------------------------------------------------- errors
 
