@@ -71,3 +71,11 @@ set_tests_properties(install_relocated PROPERTIES
 
 # Fuzz targets and their regression inputs (tests/fuzz).
 add_subdirectory(fuzz)
+
+# The report in headless Chromium (tests/report_browser_test.py): no broken
+# image, no script error, table-of-contents links resolve, sorting works.
+# Exit 77 when Chromium cannot start: a skip, never a pass.
+add_test(NAME report_browser
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report_browser_test.py
+                 ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+set_tests_properties(report_browser PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)

@@ -133,7 +133,7 @@ TEST(CliTest, MetricsCommandScoresTheTraceLikeTheRun) {
                           "--band 0.05 --weights 1,1,1");
   ASSERT_EQ(c.code, 0) << c.err;
   auto j = nlohmann::json::parse(c.out);
-  EXPECT_DOUBLE_EQ(j["band"].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(j["band_abs"].get<double>(), 2.0);
   EXPECT_DOUBLE_EQ(j["t0_s"].get<double>(), 1.0);
   Cli bad = RunCli(
       dir, "metrics " + run + "/trace.csv --signal nope --reference ref");

@@ -76,7 +76,7 @@ TEST_P(SecondOrderTest, OvershootAndSettlingMatchClosedForm) {
   const Metrics m = Compute(tr);
   EXPECT_EQ(m.samples, n);
   EXPECT_DOUBLE_EQ(m.scale, 1.0);
-  EXPECT_DOUBLE_EQ(m.band, 0.02);
+  EXPECT_DOUBLE_EQ(m.band_abs, 0.02);
 
   // The nearest sample is within dt of the peak and y' = 0 there, so the
   // sampled peak is low by at most |y''|max dt^2 / 2 with
@@ -118,7 +118,7 @@ TEST(MetricsTest, BandFractionChangesSettlingTime) {
   MetricsConfig c;
   c.band_fraction = 0.05;
   const Metrics m = Compute(tr, c);
-  EXPECT_DOUBLE_EQ(m.band, 0.05);
+  EXPECT_DOUBLE_EQ(m.band_abs, 0.05);
   ASSERT_TRUE(m.settling_time_s.has_value());
   EXPECT_NEAR(*m.settling_time_s, -tau_s * std::log(0.05), dt_s);
 }
@@ -280,7 +280,7 @@ TEST(MetricsTest, ScaleIsMeasuredFromBaseline) {
   c.baseline = 1.0;
   const Metrics m = Compute(tr, c);
   EXPECT_DOUBLE_EQ(m.scale, 2.0);
-  EXPECT_DOUBLE_EQ(m.band, 0.04);
+  EXPECT_DOUBLE_EQ(m.band_abs, 0.04);
   EXPECT_NEAR(m.overshoot_pct, 20.0, 1e-9);
 
   c.scale = 4.0;  // explicit scale wins
@@ -321,7 +321,7 @@ TEST(MetricsTest, JsonHasEveryFieldWithValues) {
   EXPECT_DOUBLE_EQ(j.at("t0_s").get<double>(), 0.0);
   EXPECT_DOUBLE_EQ(j.at("t1_s").get<double>(), 10.0);
   EXPECT_DOUBLE_EQ(j.at("scale").get<double>(), 1.0);
-  EXPECT_DOUBLE_EQ(j.at("band").get<double>(), 0.02);
+  EXPECT_DOUBLE_EQ(j.at("band_abs").get<double>(), 0.02);
   EXPECT_EQ(j.at("samples").get<int>(), 11);
 }
 
@@ -456,6 +456,47 @@ TEST(MetricsTest, FromPeakUnsettledCountsTheRestOfTheWindow) {
   Metrics down = Compute(tr, whole);
   EXPECT_NEAR(*down.peak_error, -35.0, 1e-9);
   EXPECT_NEAR(down.overshoot_pct, 25.0, 1e-9);
+}
+
+// Step-response metrics fit a reference that leaves the baseline to one
+// side; they are null, with the reason, for one at rest or one that crosses.
+TEST(MetricsTest, StepMetricsOnlyForAReferenceThatMovesToOneSide) {
+  const std::vector<double> t{0, 1, 2, 3, 4};
+  MetricsConfig c;
+  c.scale = 1.0;
+  // At rest: a regulation to 0 (paper B's hand force).
+  Metrics rest = ComputeMetrics(t, {0.5, 2, 1, 0.2, 0.1}, {0, 0, 0, 0, 0}, c);
+  EXPECT_NE(rest.step_na_reason.find("stays at the baseline"),
+            std::string::npos);
+  nlohmann::json j = MetricsToJson(rest);
+  for (const char* k : {"overshoot_pct", "settling_time_s", "settled", "ah"})
+    EXPECT_TRUE(j.at(k).is_null()) << k;
+  EXPECT_EQ(j.at("step_metrics_na"), rest.step_na_reason);
+  EXPECT_DOUBLE_EQ(j.at("max_error").get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(j.at("rms_error").get<double>(), rest.rms_error);
+
+  // Crossing: a two-sided sine.
+  Metrics cross = ComputeMetrics(t, {0, 0.9, 0, -0.9, 0}, {0, 1, 0, -1, 0}, c);
+  EXPECT_NE(cross.step_na_reason.find("crosses the baseline"),
+            std::string::npos);
+  EXPECT_TRUE(MetricsToJson(cross).at("ah").is_null());
+
+  // One-sided moves keep them: a step, and a ramp or sine from rest (paper
+  // A's T2 and T3, whose AH the paper defines).
+  for (const std::vector<double>& r :
+       {std::vector<double>{1, 1, 1, 1, 1}, std::vector<double>{0, 1, 2, 2, 2},
+        std::vector<double>{0, 1, 2, 1, 0}}) {
+    Metrics m = ComputeMetrics(t, {0, 1, 1, 1, 1}, r, c);
+    EXPECT_TRUE(m.step_na_reason.empty());
+    j = MetricsToJson(m);
+    EXPECT_TRUE(j.at("ah").is_number());
+    EXPECT_FALSE(j.contains("step_metrics_na"));
+  }
+
+  // A recovery from a peak is scored on the error, whatever the reference.
+  c.from_peak = true;
+  EXPECT_TRUE(ComputeMetrics(t, {0.5, 2, 1, 0.2, 0.1}, {0, 0, 0, 0, 0}, c)
+                  .step_na_reason.empty());
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <regex>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -70,22 +71,26 @@ void ExpectPage(const std::string& page_path, size_t expected_figures) {
   EXPECT_NE(page.find("Status: ok"), std::string::npos);
   EXPECT_EQ(page.find("could not be drawn"), std::string::npos) << page;
   std::regex re(R"re((?:href|src)="([^"]*)"|\]\(([^)]*)\))re");
-  size_t figures = 0;
+  std::set<std::string> figures;
   for (auto it = std::sregex_iterator(page.begin(), page.end(), re);
        it != std::sregex_iterator(); ++it) {
     std::string link = (*it)[1].matched ? (*it)[1].str() : (*it)[2].str();
     ASSERT_FALSE(link.empty());
     EXPECT_EQ(link.find("://"), std::string::npos) << link;
+    if (link[0] == '#') {  // an anchor of the page itself
+      EXPECT_NE(page.find("id=\"" + link.substr(1) + "\""), std::string::npos)
+          << link;
+      continue;
+    }
     const fs::path target = page_dir / link;
     ASSERT_TRUE(fs::is_regular_file(target)) << link;
-    if (target.extension() == ".png") {
-      ++figures;
+    if (target.extension() == ".png" && figures.insert(link).second) {
       std::string png = ReadAll(target.string());
       ASSERT_GT(png.size(), 8u);
       EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
     }
   }
-  EXPECT_EQ(figures, expected_figures);
+  EXPECT_EQ(figures.size(), expected_figures);
 }
 
 TEST_F(ReportPageTest, HtmlPageWithFiguresIsCompleteAndStable) {
@@ -94,8 +99,13 @@ TEST_F(ReportPageTest, HtmlPageWithFiguresIsCompleteAndStable) {
   WriteReport(o);
   ExpectPage(o.out, 2);
   const std::string page = ReadAll(o.out);
-  EXPECT_NE(page.find("<table>"), std::string::npos);
-  EXPECT_NE(page.find("<details>"), std::string::npos);
+  EXPECT_NE(page.find("<table class=\"sortable\">"), std::string::npos);
+  EXPECT_NE(page.find("<details><summary>Resolved spec"), std::string::npos);
+  EXPECT_NE(page.find("<nav id=\"toc\">"), std::string::npos);
+  // Inline script and style only: nothing to fetch.
+  EXPECT_NE(page.find("<script>"), std::string::npos);
+  EXPECT_EQ(page.find("<script src"), std::string::npos);
+  EXPECT_EQ(page.find("<link"), std::string::npos);
   EXPECT_NE(page.find("<img src=\"figures/soft.png\""), std::string::npos);
   EXPECT_TRUE(fs::is_regular_file(dir_.File("page/figures/stiff.png")));
   WriteReport(o);
@@ -190,6 +200,49 @@ TEST_F(ReportPageTest, SweepsHaveTheirPivotAndStatusCounts) {
   EXPECT_NE(page.find("4 variants: 2 error, 2 ok."), std::string::npos) << page;
   EXPECT_NE(page.find("steady_error (mean over ok variants; rows "
                       "controller.kd; best = lowest)"),
+            std::string::npos)
+      << page;
+  // The variants with their swept values as columns, the best one linked,
+  // and no section per variant.
+  EXPECT_NE(page.find("| variant  | controller.kd | controller.md | status |"),
+            std::string::npos)
+      << page;
+  EXPECT_NE(page.find("Best variant (lowest steady_error = "),
+            std::string::npos)
+      << page;
+  EXPECT_EQ(page.find("**sweep_kd/"), std::string::npos) << page;
+  EXPECT_NE(page.find("](results/sweep_kd/"), std::string::npos) << page;
+}
+
+// A run of another signal and unit gets its own comparison table: no "best"
+// across units, and a group of one has none.
+TEST_F(ReportPageTest, ComparisonsGroupLikeWithLike) {
+  dir_.Write("results/joint/result.json", R"json({
+    "experiment": "joint", "status": "ok",
+    "spec": {"model": "arm.xml", "metrics": {"signal": "q2", "stats": [
+      {"name": "max_error_j2_rad", "stat": "max_abs_error", "signal": "q2"}]}},
+    "metrics": {"signal": "q2", "reference": "ref_0", "ah": null,
+      "overshoot_pct": null, "settling_time_s": null, "settled": null,
+      "step_metrics_na": "the reference crosses the baseline (0)",
+      "rms_error": 0.0001, "max_error": 0.0002, "max_error_j2_rad": 0.0002}})json");
+  ReportOptions o = Options("report.md", ReportFormat::kMarkdown);
+  o.plots = false;
+  const std::string page = BuildReportPage(o);
+  const size_t force = page.find("### force [N] (2 run(s))");
+  const size_t q2 = page.find("### q2 [rad] (1 run(s))");
+  ASSERT_NE(force, std::string::npos) << page;
+  ASSERT_NE(q2, std::string::npos) << page;
+  // The statistic is a column, with its direction; a step metric that does
+  // not apply is "n/a", and a lone run is nobody's best.
+  const std::string q2_rows = page.substr(q2, page.find("<a id", q2) - q2);
+  EXPECT_NE(q2_rows.find("max_error_j2_rad \xE2\x86\x93"), std::string::npos)
+      << q2_rows;
+  EXPECT_EQ(q2_rows.find("**"), std::string::npos) << q2_rows;
+  EXPECT_NE(page.find("| n/a "), std::string::npos) << page;
+  // The two force runs: the lower error is bold in its own table.
+  const std::string force_rows = page.substr(force, q2 - force);
+  EXPECT_NE(force_rows.find("**"), std::string::npos) << force_rows;
+  EXPECT_NE(page.find("## Runs: spring.xml \xC2\xB7 force [N]"),
             std::string::npos)
       << page;
 }

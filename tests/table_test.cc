@@ -103,6 +103,28 @@ TEST_F(TableTest, MarkdownExact) {
             "| beta  | ok     | **5**         | -       |\n");
 }
 
+// A best compares runs of one primary signal: a joint angle in rad is not
+// "better" than a force in N.
+TEST_F(TableTest, BestOnlyAmongRowsOfTheSamePrimarySignal) {
+  Json q = Metrics(nullptr, nullptr, nullptr, nullptr, 0.01, 0.02);
+  q["signal"] = "q2";
+  Json f = Metrics(nullptr, nullptr, nullptr, nullptr, 2.0, 5.0);
+  f["signal"] = "hand_force";
+  Json g = f;
+  g["rms_error"] = 3.0;
+  Write("arm", "ok", q);
+  Write("drag_a", "ok", f);
+  Write("drag_b", "ok", g);
+  const auto lines = Lines(Table({"rms_error"}, TableFormat::kMarkdown));
+  ASSERT_EQ(lines.size(), 5u);
+  EXPECT_EQ(MarkdownCells(lines[2]),
+            (std::vector<std::string>{"arm", "ok", "**0.01**"}));
+  EXPECT_EQ(MarkdownCells(lines[3]),
+            (std::vector<std::string>{"drag_a", "ok", "**2**"}));
+  EXPECT_EQ(MarkdownCells(lines[4]),
+            (std::vector<std::string>{"drag_b", "ok", "3"}));
+}
+
 TEST_F(TableTest, DefaultColumnsAndBestAmongOkRowsOnly) {
   WriteThree();
   const auto lines = Lines(Table({}, TableFormat::kMarkdown));

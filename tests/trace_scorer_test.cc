@@ -35,7 +35,7 @@ void ExpectSameMetrics(const Metrics& a, const Metrics& b) {
   EXPECT_TRUE(Same(a.t0_s, b.t0_s));
   EXPECT_TRUE(Same(a.t1_s, b.t1_s));
   EXPECT_TRUE(Same(a.scale, b.scale));
-  EXPECT_TRUE(Same(a.band, b.band));
+  EXPECT_TRUE(Same(a.band_abs, b.band_abs));
   EXPECT_EQ(a.samples, b.samples);
 }
 

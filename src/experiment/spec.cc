@@ -123,9 +123,9 @@ const char* const kMetricKeys[] = {
     "overshoot_pct", "steady_error", "settling_time_s",
     "settled",       "ah",           "rms_error",
     "max_error",     "t0_s",         "t1_s",
-    "scale",         "band",         "samples",
+    "scale",         "band_abs",     "samples",
     "signal",        "reference",    "windows",
-    "peak_error",    "peak_time_s"};
+    "peak_error",    "peak_time_s",  "step_metrics_na"};
 
 StatSpec ParseStat(JsonReader& r, const MetricsSpec& m) {
   StatSpec s;

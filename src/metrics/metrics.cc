@@ -84,6 +84,8 @@ void MetricsAccumulator::Add(double t_s, double y, double r) {
         "signal or reference is not finite at t = " + Num(t_s) + " s";
   }
   r_max_ = std::fmax(r_max_, std::fabs(r - config_.baseline));
+  r_lo_ = std::fmin(r_lo_, r - config_.baseline);
+  r_hi_ = std::fmax(r_hi_, r - config_.baseline);
   const double e = y - r;
   // The overshoot's direction is known at the end: keep both signs.
   max_pos_ = std::fmax(max_pos_, 1.0 * e);
@@ -125,7 +127,19 @@ void MetricsAccumulator::EndForward() {
     }
     m.scale = r_max_;
   }
-  m.band = config_.band_fraction * m.scale;
+  m.band_abs = config_.band_fraction * m.scale;
+  // Overshoot and settling describe a move of the reference away from rest
+  // in one direction; a recovery from a peak is scored on the error instead.
+  if (!config_.from_peak && r_lo_ == 0.0 && r_hi_ == 0.0) {
+    m.step_na_reason = "the reference stays at the baseline (" +
+                       Num(config_.baseline) +
+                       "): no move to overshoot or settle after";
+  } else if (!config_.from_peak && r_lo_ < 0.0 && r_hi_ > 0.0) {
+    m.step_na_reason = "the reference crosses the baseline (" +
+                       Num(config_.baseline) +
+                       "): no single direction to overshoot in, no final "
+                       "value to settle at";
+  }
 
   // Overshoot is error in the direction of the final reference move, so a
   // downward step overshoots when y goes below r.
@@ -162,7 +176,7 @@ bool MetricsAccumulator::AddBackward(double t_s, double e) {
   }
   // Settled from the first sample after the last one outside the band.
   if (!settle_done_) {
-    if (std::fabs(e) > m_.band) {
+    if (std::fabs(e) > m_.band_abs) {
       if (i != last_) t_settle_s_ = back_prev_t_s_;
       settle_done_ = true;
     } else if (i == first_) {
@@ -219,20 +233,23 @@ nlohmann::json MetricsToJson(const Metrics& m) {
   auto opt = [](const std::optional<double>& v) -> nlohmann::json {
     return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
   };
+  const bool step = m.step_na_reason.empty();
+  const nlohmann::json na(nullptr);
   nlohmann::json j{
-      {"overshoot_pct", m.overshoot_pct},
+      {"overshoot_pct", step ? nlohmann::json(m.overshoot_pct) : na},
       {"steady_error", m.steady_error},
-      {"settling_time_s", opt(m.settling_time_s)},
-      {"settled", m.settled},
-      {"ah", opt(m.ah)},
+      {"settling_time_s", step ? opt(m.settling_time_s) : na},
+      {"settled", step ? nlohmann::json(m.settled) : na},
+      {"ah", step ? opt(m.ah) : na},
       {"rms_error", m.rms_error},
       {"max_error", m.max_error},
       {"t0_s", m.t0_s},
       {"t1_s", m.t1_s},
       {"scale", m.scale},
-      {"band", m.band},
+      {"band_abs", m.band_abs},
       {"samples", m.samples},
   };
+  if (!step) j["step_metrics_na"] = m.step_na_reason;
   if (m.peak_error) j["peak_error"] = *m.peak_error;
   if (m.peak_time_s) j["peak_time_s"] = *m.peak_time_s;
   return j;

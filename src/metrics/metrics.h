@@ -44,7 +44,11 @@ struct Metrics {
   double t0_s = 0.0;
   double t1_s = 0.0;
   double scale = 0.0;
-  double band = 0.0;  // absolute band = band_fraction * scale
+  double band_abs = 0.0;  // absolute band = band_fraction * scale
+  // Empty when the step-response metrics (overshoot_pct, settling_time_s,
+  // settled, ah) fit the reference; else why not (a reference at rest, or
+  // one that crosses the baseline), and MetricsToJson writes them as null.
+  std::string step_na_reason;
   int samples = 0;
   // from_peak only: the error at the window's largest |error| and its time.
   std::optional<double> peak_error;
@@ -94,6 +98,9 @@ class MetricsAccumulator {
   std::optional<std::string> time_error_, finite_error_;
   size_t count_ = 0, first_ = 0, last_ = 0;
   double t_first_s_ = 0.0, t_last_s_ = 0.0, r_last_ = 0.0;
+  // Signed extremes of r - baseline: whether the reference moves, and to
+  // one side only.
+  double r_lo_ = 0.0, r_hi_ = 0.0;
   double r_max_ = 0.0, max_pos_ = 0.0, max_neg_ = 0.0, max_error_ = 0.0;
   double sum_sq_ = 0.0;
   // from_peak: the first sample of largest |e|, and the largest excursion
@@ -119,7 +126,9 @@ Metrics ComputeMetrics(const std::vector<double>& t_s,
                        const std::vector<double>& reference,
                        const MetricsConfig& config);
 
-// JSON object with the keys above; unset optionals are null.
+// JSON object with the keys above; unset optionals are null, and so are the
+// step-response metrics when step_na_reason is set (then under the key
+// "step_metrics_na").
 nlohmann::json MetricsToJson(const Metrics& m);
 
 }  // namespace ortholab

@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cstdio>
 #include <limits>
+#include <map>
 #include <optional>
+#include <utility>
 
 #include "core/error.h"
 
@@ -100,6 +102,17 @@ std::string Join(const std::vector<std::string>& cells,
   return out;
 }
 
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// Rows are compared only with rows of the same primary signal (and so unit).
+std::string GroupOf(const ResultRecord& r) {
+  const Json* s = FindResultValue(r.result, "signal");
+  return s && s->is_string() ? s->get<std::string>() : "";
+}
+
 std::string StatusOf(const ResultRecord& r) {
   auto it = r.result.find("status");
   return it != r.result.end() && it->is_string() ? it->get<std::string>() : "";
@@ -114,6 +127,25 @@ TableFormat ParseTableFormat(const std::string& name) {
   throw InputError("--format", "",
                    "unknown table format \"" + name +
                        "\" (expected markdown, csv or latex)");
+}
+
+std::string SignalUnit(const std::string& s) {
+  static const std::vector<std::pair<std::string, std::string>> kSuffixes = {
+      {"_radps", "rad/s"}, {"_Npm", "N/m"}, {"_Nm", "N m"}, {"_rad", "rad"},
+      {"_mps", "m/s"},     {"_N", "N"},     {"_m", "m"},    {"_s", "s"}};
+  for (const auto& [suffix, unit] : kSuffixes) {
+    if (EndsWith(s, suffix)) return unit;
+  }
+  if (s.find("force") != std::string::npos) return "N";
+  auto digits_after = [&](const std::string& prefix) {
+    return s.size() > prefix.size() && s.rfind(prefix, 0) == 0 &&
+           s.find_first_not_of("0123456789", prefix.size()) ==
+               std::string::npos;
+  };
+  if (digits_after("qd")) return "rad/s";
+  if (digits_after("q")) return "rad";
+  if (s.rfind("ee_pos_", 0) == 0) return "m";
+  return "";
 }
 
 const std::vector<std::string>& DefaultTableMetrics() {
@@ -176,17 +208,20 @@ std::string ResultsTable(const std::vector<ResultRecord>& records,
       cells[r].push_back(MakeCell(FindResultValue(records[r].result, key)));
     }
   }
-  // Best (smallest) number per column among the ok rows.
+  // Best (smallest) number per column and primary signal among the ok rows.
+  std::vector<std::string> group(records.size());
+  for (size_t r = 0; r < records.size(); ++r) group[r] = GroupOf(records[r]);
   for (size_t c = 0; c < keys.size(); ++c) {
-    std::optional<double> best;
+    std::map<std::string, double> best;
     for (size_t r = 0; r < records.size(); ++r) {
       const auto& n = cells[r][c].number;
-      if (StatusOf(records[r]) == "ok" && n && (!best || *n < *best)) best = n;
+      if (StatusOf(records[r]) != "ok" || !n) continue;
+      auto it = best.find(group[r]);
+      if (it == best.end() || *n < it->second) best[group[r]] = *n;
     }
-    if (!best) continue;
     for (size_t r = 0; r < records.size(); ++r) {
       const auto& n = cells[r][c].number;
-      if (StatusOf(records[r]) == "ok" && n && *n == *best) {
+      if (StatusOf(records[r]) == "ok" && n && *n == best.at(group[r])) {
         cells[r][c].bold = true;
       }
     }

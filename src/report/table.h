@@ -26,7 +26,9 @@ const std::vector<std::string>& DefaultTableMetrics();
 // Cells: floating-point numbers with 4 significant digits (%.4g), integers
 // exactly, strings as they are, other JSON compactly; a null or missing value
 // is "-" (Markdown, LaTeX) or empty (CSV). In every metric column the
-// smallest number among the rows whose status is "ok" is bold (**x** in
+// smallest number among the rows whose status is "ok" and whose primary
+// signal (metrics.signal) is the same is bold, so a best never compares
+// newtons with radians (**x** in
 // Markdown, \textbf{x} in LaTeX; all cells equal to it if tied); CSV has no
 // marking. Markdown escapes '|' in cells and pads columns; CSV quotes cells
 // as RFC 4180 says; LaTeX escapes \ { } $ & # _ % ~ ^ and gives a tabular.
@@ -49,6 +51,11 @@ std::string TextTable(const std::vector<std::string>& header,
                       const std::vector<std::vector<std::string>>& rows,
                       TableFormat format,
                       const std::vector<std::vector<bool>>& bold);
+
+// The unit of a signal, from the project's naming (suffixes _N, _m, _rad,
+// _s, _radps, _mps, _Npm, _Nm; "force" in the name: N; q<i>: rad; qd<i>:
+// rad/s; ee_pos_*: m); "" when the name does not say.
+std::string SignalUnit(const std::string& signal);
 
 // A number as the tables print it: %.4g.
 std::string FormatNumber(double v);

@@ -1,0 +1,60 @@
+// The report's tables: a run's metrics, comparisons of like with like
+// (grouped by primary signal and unit, best per metric direction), a
+// sweep's overview, figures and variants, and a tuning's row.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/json_reader.h"
+#include "report/pivot.h"
+#include "report/report_figures.h"
+#include "report/report_html.h"
+#include "report/results_dir.h"
+
+namespace ortholab {
+
+// A JSON value as a cell: numbers %.4g, strings as they are, null "-".
+std::string CellText(const Json& v);
+
+// "model · signal [unit]": the group of a run outside papers and sweeps.
+std::string RunGroupKey(const Json& result);
+
+// A run's one-line summary: the primary signal and its headline metric.
+std::string RunHeadline(const Json& result);
+
+// The run's windows (primary and named) as one table and its statistics as
+// another; a step-response metric that does not apply is "n/a" with the
+// reason as hover text.
+void RunMetricsTables(ReportPage* page, const Json& result);
+
+// One table per (primary signal, unit) over `runs`, headings at `level`:
+// run (linked to its block), status, the window metrics any run of the
+// group has, then its statistics; the best cell per column among the ok
+// runs, by the column's direction.
+void ComparisonTables(ReportPage* page,
+                      const std::vector<const ResultRecord*>& runs, int level);
+
+// A sweep's status counts and best variant (linked to its result.json).
+void SweepOverview(ReportPage* page, const Json& summary, const PivotHint& hint,
+                   const std::filesystem::path& dir,
+                   const std::filesystem::path& page_dir);
+
+// The heatmap (two swept axes) or line plot (one) of the pivot's first
+// metric.
+std::vector<FigurePlan> SweepFigures(const Json& summary, const PivotHint& hint,
+                                     const std::string& dir,
+                                     const std::string& rel);
+
+// Every variant, folded: id (linked), the swept values as columns, status,
+// the pivot's metrics and the others that have numbers.
+void SweepVariantsTable(ReportPage* page, const Json& summary,
+                        const PivotHint& hint, const std::filesystem::path& dir,
+                        const std::filesystem::path& page_dir);
+
+// A tuning's row: where, objective (aggregate over scenarios), start, best,
+// best parameters.
+std::vector<std::string> TuningRow(const Json& best, const std::string& where);
+
+}  // namespace ortholab
