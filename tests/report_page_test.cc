@@ -13,6 +13,7 @@
 #include "core/json_reader.h"
 #include "experiment/runner.h"
 #include "experiment/spec.h"
+#include "report/report_figures.h"
 #include "report/result.h"
 #include "sweep/sweep_runner.h"
 #include "test_util.h"
@@ -245,6 +246,46 @@ TEST_F(ReportPageTest, ComparisonsGroupLikeWithLike) {
   EXPECT_NE(page.find("## Runs: spring.xml \xC2\xB7 force [N]"),
             std::string::npos)
       << page;
+}
+
+// The figure that fits the run: hand force and path for an admittance drag,
+// joints with the band for a joint tracker, force tracking otherwise.
+TEST(ReportFiguresTest, EachRunGetsTheFigureThatFitsIt) {
+  auto kinds = [](const std::vector<FigurePlan>& plans) {
+    std::vector<std::string> k;
+    for (const FigurePlan& p : plans) k.push_back(p.kind);
+    return k;
+  };
+  const Json drag = Json::parse(R"({"spec": {
+      "controller": {"type": "admittance", "inner": {"position_signals": ["q1"]}},
+      "environment": {"hand": {"site": "ee", "path": []}},
+      "metrics": {"signal": "hand_force", "reference": 0.0}}})");
+  auto plans = RunFigures("paper_b/drag_pid", "d", drag,
+                          {"t", "hand_force", "ee_pos_x", "ee_pos_y"});
+  EXPECT_EQ(kinds(plans), (std::vector<std::string>{"interaction", "path"}));
+  EXPECT_EQ(plans[0].file, "paper_b_drag_pid.png");
+  EXPECT_EQ(plans[1].file, "paper_b_drag_pid_path.png");
+  // No end-effector columns: no path.
+  EXPECT_EQ(kinds(RunFigures("x", "d", drag, {"t", "hand_force"})),
+            (std::vector<std::string>{"interaction"}));
+
+  const Json joints = Json::parse(R"({"metrics": {"band_abs": 0.02},
+      "spec": {"controller": {"type": "pid3", "position_signals": ["q2", "q5"]},
+               "metrics": {"signal": "q2", "reference": "ref_0"}}})");
+  plans = RunFigures("t", "d", joints, {"t", "q2", "q5", "ref_0", "ref_1"});
+  ASSERT_EQ(kinds(plans), (std::vector<std::string>{"joints"}));
+  EXPECT_EQ(plans[0].args, (std::vector<std::string>{"d", "--band", "0.02"}));
+
+  const Json force = Json::parse(R"({"spec": {
+      "controller": {"type": "impedance"},
+      "metrics": {"signal": "traction_force", "reference": "ref"}}})");
+  plans = RunFigures("t1", "d", force, {"t", "traction_force", "ref"});
+  ASSERT_EQ(kinds(plans), (std::vector<std::string>{"force"}));
+  EXPECT_EQ(plans[0].args,
+            (std::vector<std::string>{"d", "--signal", "traction_force",
+                                      "--reference", "ref"}));
+  // A reference column the trace lacks: no figure rather than a broken one.
+  EXPECT_TRUE(RunFigures("t1", "d", force, {"t", "traction_force"}).empty());
 }
 
 TEST_F(ReportPageTest, BadInputIsInputError) {

@@ -128,6 +128,30 @@ void RunsOfStudy(Context* cx, ReportPage* page,
   for (const ResultRecord* r : runs) RunBlock(cx, page, *r);
 }
 
+// A paper's tables, with its verdict table (the "## ... verdicts" heading
+// on) folded under a summary that keeps its counts in view.
+void PaperSection(ReportPage* page, const std::string& md) {
+  size_t at = md.find("\n## ");
+  for (; at != std::string::npos; at = md.find("\n## ", at + 1)) {
+    const size_t end = md.find('\n', at + 1);
+    if (md.substr(at, end - at).find("verdicts") != std::string::npos) break;
+  }
+  if (at == std::string::npos) {
+    page->Markdown(md, 2);
+    return;
+  }
+  page->Markdown(md.substr(0, at + 1), 2);
+  std::string rest = md.substr(at + 1);
+  const size_t heading_end = rest.find('\n');
+  const std::string heading = rest.substr(3, heading_end - 3);
+  std::string tail = rest;
+  while (!tail.empty() && tail.back() == '\n') tail.pop_back();
+  const std::string counts = tail.substr(tail.find_last_of('\n') + 1);
+  page->BeginDetails(heading + ": " + counts + " (click to unfold)");
+  page->Markdown(rest.substr(heading_end + 1), 2);
+  page->EndDetails();
+}
+
 struct SweepInfo {
   fs::path dir;
   std::string rel;
@@ -293,7 +317,7 @@ std::string BuildReportPage(const ReportOptions& o) {
     const std::string results =
         fs::is_directory(sub) ? sub.string() : o.results_dir;
     page.Heading(2, "Paper: " + name, AnchorId("paper", name));
-    page.Markdown(PaperTables(dir, {results}, TableFormat::kMarkdown), 2);
+    PaperSection(&page, PaperTables(dir, {results}, TableFormat::kMarkdown));
     BeginFigures(&page);
     cx.LooseFigures(&page, name);
     EndFigures(&page);
