@@ -1,6 +1,7 @@
 // `ortholab report`: one self-contained page (HTML or Markdown) over a
-// results folder: the comparison table, a paper's tables, and a section per
-// run with its metrics, resolved spec and a force-tracking figure. The page
+// results folder: a table of contents, comparisons of like with like, and a
+// section per study (paper, group of runs, sweep, tuning), each run folded
+// with the figure that fits it, its metrics and resolved spec. The page
 // holds no timestamps, so the same inputs give the same bytes (docs/report.md).
 #pragma once
 
