@@ -181,9 +181,11 @@ function(ortholab_static_layer target)
   ortholab_compile_options(${target})
 endfunction()
 
-# src/metrics: pure functions over traces; nothing of ortholab below it.
+# src/metrics: pure functions over traces; of ortholab only core's text
+# helpers (messages, numbers) below it.
 ortholab_static_layer(ortholab_metrics src/metrics/*.cc)
-target_link_libraries(ortholab_metrics PUBLIC nlohmann_json::nlohmann_json)
+target_link_libraries(ortholab_metrics PUBLIC ortholab_core
+                                              nlohmann_json::nlohmann_json)
 
 # src/experiment: spec, signals, environment, the run loop.
 ortholab_static_layer(ortholab_experiment src/experiment/*.cc)
@@ -230,4 +232,20 @@ include(cmake/install.cmake)
 if(ORTHOLAB_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+# Google Benchmark micro-benchmarks (tests/bench); `ortholab bench` holds the
+# whole-run benchmarks whose figures docs/PERFORMANCE.md records.
+if(ORTHOLAB_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_executable(ortholab_microbench tests/bench/micro_bench.cc)
+  target_link_libraries(ortholab_microbench PRIVATE ortholab_experiment
+                                                    benchmark::benchmark)
+  ortholab_compile_options(ortholab_microbench)
+  if(ORTHOLAB_BUILD_TESTS)
+    # A smoke run: every benchmark runs once and finishes.
+    add_test(NAME microbench_smoke
+             COMMAND ortholab_microbench --benchmark_min_time=0.001
+             WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  endif()
 endif()

@@ -1,24 +1,92 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One test file per source file, linked into one binary to keep link time low.
-# It links the same libortholab as the executable (one registry per process)
-# and every static layer.
-file(GLOB ORTHOLAB_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
-add_executable(ortholab_tests ${ORTHOLAB_TEST_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
-target_link_libraries(ortholab_tests PRIVATE ortholab_render ortholab_sweep
-                                             ZLIB::ZLIB GTest::gtest)
-# The source root for tests that read shipped files by absolute path: a
-# test-only definition, the library and the executable have none.
-target_compile_definitions(ortholab_tests PRIVATE
-  ORTHOLAB_BINARY="$<TARGET_FILE:ortholab>"
-  ORTHOLAB_TEST_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-add_dependencies(ortholab_tests ortholab)
-# Checked builds: test code at -O0 (it compiles in half the time; the code
-# under test keeps the build's optimisation).
-if(ORTHOLAB_SANITIZE)
-  target_compile_options(ortholab_tests PRIVATE -O0)
+# One test file per source file, linked into one test binary per area (the
+# layer under test), so a newcomer runs the area they touch
+# (build/tests/ortholab_controllers_tests) and a test binary that replaces
+# malloc (alloc) does so for its own tests only. Every binary links the same
+# libortholab as the executable (one registry per process) and the layers.
+# Every *_test.cc must belong to exactly one area: a new file is added here.
+set(ORTHOLAB_TEST_AREAS core qp metrics controllers experiment report sweep
+                        app papers alloc)
+set(ORTHOLAB_TESTS_core config files input json_path json_reader paths text
+                        plant)
+set(ORTHOLAB_TESTS_qp alglib_qp mpc_shaped_qp ocp_qp qp_solver riccati_ipm)
+set(ORTHOLAB_TESTS_metrics metrics stats trace_csv trace_scorer)
+set(ORTHOLAB_TESTS_controllers admittance controller_contract ik impedance
+                               impedance_filter joint_tracker linearize mpc
+                               pid3 registry)
+set(ORTHOLAB_TESTS_experiment environment fixator_model hand inspect
+                              observation runner signal spec xmate_model)
+set(ORTHOLAB_TESTS_report check paper_table pivot report_page result
+                          results_dir shipped_metrics table verdict)
+set(ORTHOLAB_TESTS_sweep slurm sweep_runner sweep_spec tune)
+set(ORTHOLAB_TESTS_app cli controllers_command hostile_input inspect_command
+                       linearize_command render)
+set(ORTHOLAB_TESTS_papers paper_a paper_a_sim paper_b_robustness)
+set(ORTHOLAB_TESTS_alloc)
+
+file(GLOB ORTHOLAB_TEST_FILES CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}
+     ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
+set(ORTHOLAB_TEST_ASSIGNED)
+foreach(area ${ORTHOLAB_TEST_AREAS})
+  foreach(t ${ORTHOLAB_TESTS_${area}})
+    if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}_test.cc)
+      message(FATAL_ERROR "tests/CMakeLists.txt: area ${area} names ${t}_test.cc, which does not exist")
+    endif()
+    list(APPEND ORTHOLAB_TEST_ASSIGNED ${t}_test.cc)
+  endforeach()
+endforeach()
+set(unique ${ORTHOLAB_TEST_ASSIGNED})
+list(REMOVE_DUPLICATES unique)
+list(LENGTH unique n_unique)
+list(LENGTH ORTHOLAB_TEST_ASSIGNED n_assigned)
+if(NOT n_unique EQUAL n_assigned)
+  message(FATAL_ERROR "tests/CMakeLists.txt: a test file is in two areas")
 endif()
+foreach(f ${ORTHOLAB_TEST_FILES})
+  list(FIND ORTHOLAB_TEST_ASSIGNED ${f} at)
+  if(at EQUAL -1)
+    message(FATAL_ERROR "tests/CMakeLists.txt: ${f} belongs to no test area (ORTHOLAB_TESTS_<area>)")
+  endif()
+endforeach()
+
+set(ORTHOLAB_TEST_BINARIES)
+foreach(area ${ORTHOLAB_TEST_AREAS})
+  if(NOT ORTHOLAB_TESTS_${area})
+    continue()
+  endif()
+  set(target ortholab_${area}_tests)
+  set(sources ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
+  foreach(t ${ORTHOLAB_TESTS_${area}})
+    list(APPEND sources ${CMAKE_CURRENT_SOURCE_DIR}/${t}_test.cc)
+  endforeach()
+  list(APPEND sources ${ORTHOLAB_TEST_EXTRA_${area}})
+  add_executable(${target} ${sources})
+  target_link_libraries(${target} PRIVATE ortholab_render ortholab_sweep
+                                          ZLIB::ZLIB GTest::gtest)
+  # The source root for tests that read shipped files by absolute path: a
+  # test-only definition, the library and the executable have none.
+  target_compile_definitions(${target} PRIVATE
+    ORTHOLAB_BINARY="$<TARGET_FILE:ortholab>"
+    ORTHOLAB_TEST_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  add_dependencies(${target} ortholab)
+  # Checked builds: test code at -O0 (it compiles in half the time; the code
+  # under test keeps the build's optimisation).
+  if(ORTHOLAB_SANITIZE)
+    target_compile_options(${target} PRIVATE -O0)
+  endif()
+  gtest_discover_tests(${target}
+    WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+    DISCOVERY_TIMEOUT 60
+    PROPERTIES TIMEOUT 300)
+  list(APPEND ORTHOLAB_TEST_BINARIES ${target})
+endforeach()
+# The names of the test binaries, for scripts/test-sanitizers.
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/test_binaries.txt "")
+foreach(target ${ORTHOLAB_TEST_BINARIES})
+  file(APPEND ${CMAKE_CURRENT_BINARY_DIR}/test_binaries.txt "${target}\n")
+endforeach()
 
 # The tests that run variants on several threads, alone, for the
 # ThreadSanitizer build (scripts/test-sanitizers); not built by default.
@@ -38,10 +106,6 @@ ortholab_write_build_tree_marker(${CMAKE_CURRENT_BINARY_DIR})
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/plugins/CMakeLists.txt)
   add_subdirectory(plugins)
 endif()
-gtest_discover_tests(ortholab_tests
-  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-  DISCOVERY_TIMEOUT 60
-  PROPERTIES TIMEOUT 300)
 
 # The Slurm end-to-end test (scripts/test-slurm): a real one-node cluster on
 # localhost. Exit 77 when the daemons cannot start: a ctest skip, never a pass.

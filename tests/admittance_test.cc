@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "controllers/impedance.h"
+#include "controllers/registry.h"
 #include "core/error.h"
 #include "plant/plant.h"
 #include "test_util.h"
@@ -250,7 +251,7 @@ TEST(AdmittanceTest, ErrorsNameTheField) {
   auto c = Make(bad);
   ModelPtr model = LoadModelFromString(Example().example_mjcf);
   Plant plant(model.get());
-  EXPECT_EQ(PathOfError([&] { c->Reset(plant); }),
+  EXPECT_EQ(PathOfError([&] { ResetController(*c, plant, ""); }),
             "controller.inner.actuators.2");
 }
 
@@ -288,7 +289,7 @@ TEST(AdmittanceTest, ModelErrorsNameTheirOwnField) {
   model->opt.timestep = 0.002;  // the inner pid3's current loop rings
   Plant plant(model.get());
   auto c = Make(Config(0.0));
-  EXPECT_EQ(PathOfError([&] { c->Reset(plant); }), "timestep");
+  EXPECT_EQ(PathOfError([&] { ResetController(*c, plant, ""); }), "timestep");
 }
 
 TEST(AdmittanceTest, SignalsIncludeTheInnersPrefixed) {

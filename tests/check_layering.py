@@ -23,7 +23,7 @@ DEPENDS = {
     "plant": ["core"],
     "controllers/qp": ["core"],
     "controllers": ["core", "plant", "controllers/qp"],
-    "metrics": [],
+    "metrics": ["core"],
     "experiment": ["core", "plant", "controllers", "metrics"],
     "report": ["experiment"],
     "sweep": ["report"],

@@ -11,39 +11,16 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "test_util.h"
 
 namespace ortholab {
 namespace {
 
+using testing::Contains;
+using testing::Lines;
+using testing::MarkdownCells;
+
 namespace fs = std::filesystem;
-
-bool Contains(const std::string& text, const std::string& part) {
-  return text.find(part) != std::string::npos;
-}
-
-std::vector<std::string> Lines(const std::string& text) {
-  std::vector<std::string> out;
-  std::istringstream in(text);
-  for (std::string line; std::getline(in, line);) out.push_back(line);
-  return out;
-}
-
-// The trimmed cells of one Markdown row.
-std::vector<std::string> MarkdownCells(const std::string& line) {
-  std::vector<std::string> cells;
-  std::string cell;
-  for (size_t i = 1; i < line.size(); ++i) {
-    if (line[i] == '|' && line[i - 1] != '\\') {
-      size_t a = cell.find_first_not_of(' ');
-      size_t b = cell.find_last_not_of(' ');
-      cells.push_back(a == std::string::npos ? "" : cell.substr(a, b - a + 1));
-      cell.clear();
-    } else {
-      cell += line[i];
-    }
-  }
-  return cells;
-}
 
 // Result folders and a thresholds file in a scratch directory.
 class CheckTest : public ::testing::Test {

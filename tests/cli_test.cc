@@ -1,5 +1,6 @@
 // The ortholab binary end to end: exit codes, files written, one-line errors.
 #include <gtest/gtest.h>
+#include <mujoco/mujoco.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 
@@ -38,7 +39,8 @@ TEST(CliTest, RunWritesResultAndTrace) {
   }
   EXPECT_EQ(result["status"], "ok");
   EXPECT_EQ(result["spec"]["timestep"], nullptr);
-  EXPECT_EQ(result["versions"]["mujoco"], "2.2.2");
+  // The MuJoCo the binary runs, whatever its version.
+  EXPECT_EQ(result["versions"]["mujoco"], mj_versionString());
   EXPECT_TRUE(fs::exists(run + "/timing.json"));
   std::string trace = ReadAll(run + "/trace.csv");
   EXPECT_EQ(trace.rfind("t,ref,force,", 0), 0u) << trace.substr(0, 80);

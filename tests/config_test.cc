@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "test_util.h"
 
 namespace ortholab {
 namespace {
@@ -94,12 +95,7 @@ Everything Read(const Json& j) {
 }
 
 std::string ErrorOf(const Json& j) {
-  try {
-    Read(j);
-  } catch (const InputError& e) {
-    return e.path() + ": " + e.message();
-  }
-  return "no error";
+  return testing::PathAndMessage([&] { Read(j); });
 }
 
 Json With(const Json& patch) {

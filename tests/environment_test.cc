@@ -13,19 +13,12 @@
 
 #include "core/error.h"
 #include "plant/plant.h"
+#include "test_util.h"
 
 namespace ortholab {
 namespace {
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected an InputError";
-  return "";
-}
+using testing::WhatOf;
 
 EnvironmentSpec Parse(const std::string& json) {
   const Json doc = Json::parse(json);
@@ -34,7 +27,7 @@ EnvironmentSpec Parse(const std::string& json) {
 }
 
 std::string ParseError(const std::string& json) {
-  return ErrorOf([&] { Parse(json); });
+  return WhatOf([&] { Parse(json); });
 }
 
 TEST(ParseEnvironmentTest, EmptyIsValid) {
@@ -305,7 +298,7 @@ TEST_F(BoundSettingTest, BodyMass) {
   Apply("body", "slider", "mass", 4.5);
   EXPECT_EQ(m_->body_mass[slider], 4.5);
   EXPECT_EQ(m_->body_mass[arm], base_->body_mass[arm]);
-  EXPECT_EQ(ErrorOf([&] { Apply("body", "slider", "mass", 0); }),
+  EXPECT_EQ(WhatOf([&] { Apply("body", "slider", "mass", 0); }),
             "spec.json: environment.initial.0.value: expected a mass > 0, got "
             "0.000000");
 }
@@ -377,12 +370,12 @@ TEST_F(BoundSettingTest, UnknownElementNameNamesThePath) {
   // A name that exists, but as another kind of element.
   s.element = "joint";
   s.name = "bone";
-  EXPECT_EQ(ErrorOf([&] { BoundSetting(s, m_, d_, "spec.json", "x"); }),
+  EXPECT_EQ(WhatOf([&] { BoundSetting(s, m_, d_, "spec.json", "x"); }),
             "spec.json: x.name: the model has no joint named 'bone'");
 }
 
 TEST_F(BoundSettingTest, ScalarFieldsOnAFreeJointAreRejected) {
-  EXPECT_EQ(ErrorOf([&] { Apply("joint", "free", "qpos", 1); }),
+  EXPECT_EQ(WhatOf([&] { Apply("joint", "free", "qpos", 1); }),
             "spec.json: environment.initial.0.field: 'qpos' needs a slide or "
             "hinge joint; 'free' is a free or ball joint");
   const int free = Id(mjOBJ_JOINT, "free");
@@ -466,7 +459,7 @@ class SettingDynamicsTest : public ::testing::Test {
   }
   std::string Refused(const std::string& element, const std::string& name,
                       const std::string& field, double value) {
-    return ErrorOf([&] { Set(element, name, field, value); });
+    return WhatOf([&] { Set(element, name, field, value); });
   }
 
   ModelPtr base_;

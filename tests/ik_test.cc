@@ -8,9 +8,12 @@
 
 #include "core/error.h"
 #include "plant/plant.h"
+#include "test_util.h"
 
 namespace ortholab {
 namespace {
+
+using testing::PathAndMessage;
 
 // Planar 3-link arm in the xy plane (joint axes z): redundant for x, y.
 const char kPlanar[] = R"(
@@ -203,34 +206,28 @@ TEST(IkTest, ClampsAtJointLimits) {
   ASSERT_TRUE(s.q_rad.allFinite());
 }
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.path() + ": " + e.message();
-  }
-  return "no error";
-}
-
 TEST(IkTest, ErrorsNameTheField) {
   EXPECT_EQ(
-      ErrorOf([] {
+      PathAndMessage([] {
         Config({{"joints", {"j1"}}, {"ik_axes", {"x", "w"}}});
       }),
       "controller.ik.ik_axes.1: expected distinct axes among x, y, z, got "
       "\"w\"");
-  EXPECT_EQ(ErrorOf([] {
+  EXPECT_EQ(PathAndMessage([] {
               Config({{"joints", {"j1", "j2"}}, {"posture_rad", {0.0}}});
             }),
             "controller.ik.posture_rad: expected 2 numbers (one per joint), "
             "got 1");
   ModelPtr model = LoadModelFromString(kPlanar);
   DampedLeastSquaresIk bad_site(Config({{"joints", {"j1"}}, {"site", "tip"}}));
-  EXPECT_EQ(ErrorOf([&] { bad_site.Reset(model.get(), "controller.ik"); }),
-            "controller.ik.site: the model has no site 'tip'");
+  EXPECT_EQ(
+      PathAndMessage([&] { bad_site.Reset(model.get(), "controller.ik"); }),
+      "controller.ik.site: the model has no site 'tip'");
   DampedLeastSquaresIk bad_joint(Config({{"joints", {"j1", "j9"}}}));
-  EXPECT_EQ(ErrorOf([&] { bad_joint.Reset(model.get(), "controller.ik"); }),
-            "controller.ik.joints.1: the model has no joint 'j9'");
+  EXPECT_EQ(
+      PathAndMessage([&] { bad_joint.Reset(model.get(), "controller.ik"); }),
+      "controller.ik.joints.1: the model has no joint 'j9' (joints: j1, j2, "
+      "j3)");
 }
 
 }  // namespace

@@ -17,20 +17,11 @@
 namespace ortholab {
 namespace {
 
+using testing::ErrorOf;
+
 using testing::TempDir;
 using Json = nlohmann::json;
 namespace fs = std::filesystem;
-
-// The InputError `f` throws (a failure when it throws none).
-InputError ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e;
-  }
-  ADD_FAILURE() << "expected an InputError";
-  return InputError("", "", "");
-}
 
 std::string Nested(int levels) {
   return std::string(levels, '[') + std::string(levels, ']');

@@ -8,9 +8,12 @@
 
 #include "core/error.h"
 #include "plant/plant.h"
+#include "test_util.h"
 
 namespace ortholab {
 namespace {
+
+using testing::PathAndMessage;
 
 // Three joints: j1 and j2 have torque motors (m2 with gear 2 and a limit),
 // j3 a position servo (not a torque motor: never held, never written).
@@ -57,15 +60,6 @@ Json MoveJ1() {
           {"velocity_signals", {"qd1"}}};
 }
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.path() + ": " + e.message();
-  }
-  return "no error";
-}
-
 TEST(JointTrackerTest, ReadsListsAndRoundTrips) {
   JointTrackerConfig c = Config(MoveJ1());
   EXPECT_EQ(c.joints, std::vector<std::string>{"j1"});
@@ -74,18 +68,18 @@ TEST(JointTrackerTest, ReadsListsAndRoundTrips) {
 }
 
 TEST(JointTrackerTest, ListLengthsMustMatch) {
-  EXPECT_EQ(ErrorOf([&] {
+  EXPECT_EQ(PathAndMessage([&] {
               Config({{"joints", Json::array()}});
             }),
             "controller.joints: expected at least one joint");
   Json j = MoveJ1();
   j["velocity_signals"] = {"qd1", "qd2"};
-  EXPECT_EQ(ErrorOf([&] { Config(j); }),
+  EXPECT_EQ(PathAndMessage([&] { Config(j); }),
             "controller.velocity_signals: expected 1 entries (one per joint), "
             "got 2");
   j = MoveJ1();
   j.erase("actuators");
-  EXPECT_EQ(ErrorOf([&] { Config(j); }),
+  EXPECT_EQ(PathAndMessage([&] { Config(j); }),
             "controller.actuators: expected 1 entries (one per joint), got 0");
 }
 
@@ -93,14 +87,15 @@ TEST(JointTrackerTest, ResetNamesTheMissingOrWrongEntry) {
   ModelPtr model = LoadModelFromString(kArm);
   Plant plant(model.get());
   auto reset = [&](const Json& j) {
-    return ErrorOf([&] { JointTracker(Config(j)).Reset(plant); });
+    return PathAndMessage([&] { JointTracker(Config(j)).Reset(plant); });
   };
   Json j = MoveJ1();
   j["joints"] = {"nope"};
-  EXPECT_EQ(reset(j).substr(0, 19), "controller.joints.0");
+  // Paths relative to the controller's spec (the run adds "controller.").
+  EXPECT_EQ(reset(j).substr(0, 10), "joints.0: ");
   j = MoveJ1();
   j["position_signals"] = {"nope"};
-  EXPECT_EQ(reset(j).substr(0, 29), "controller.position_signals.0");
+  EXPECT_EQ(reset(j).substr(0, 20), "position_signals.0: ");
   j = MoveJ1();
   j["actuators"] = {"m2"};  // drives j2
   EXPECT_NE(reset(j).find("does not drive joint 'j1'"), std::string::npos);

@@ -7,21 +7,14 @@
 #include <vector>
 
 #include "core/error.h"
+#include "test_util.h"
 
 namespace ortholab {
 namespace {
 
-using Json = nlohmann::json;
+using testing::WhatOf;
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected an InputError";
-  return "";
-}
+using Json = nlohmann::json;
 
 Json Spec() {
   return Json::parse(R"({
@@ -87,14 +80,14 @@ TEST(SetAtPathTest, ReplacesWholeSubtreesAndTopLevelKeys) {
 
 TEST(SetAtPathTest, MissingKeyListsExistingKeys) {
   Json doc = Spec();
-  EXPECT_EQ(ErrorOf([&] { SetAtPath(doc, "controller.kp", 1, "--set"); }),
+  EXPECT_EQ(WhatOf([&] { SetAtPath(doc, "controller.kp", 1, "--set"); }),
             "--set: controller.kp: no such field 'controller.kp' in the "
             "resolved spec (controller has keys: bd, kd, type)");
-  EXPECT_EQ(ErrorOf([&] { SetAtPath(doc, "contoller.kd", 1, "--set"); }),
+  EXPECT_EQ(WhatOf([&] { SetAtPath(doc, "contoller.kd", 1, "--set"); }),
             "--set: contoller.kd: no such field 'contoller' in the resolved "
             "spec (top level has keys: controller, duration_s, environment, "
             "extra)");
-  EXPECT_EQ(ErrorOf([&] { SetAtPath(doc, "extra.x", 1, "sweep"); }),
+  EXPECT_EQ(WhatOf([&] { SetAtPath(doc, "extra.x", 1, "sweep"); }),
             "sweep: extra.x: no such field 'extra.x' in the resolved spec "
             "(extra has no keys)");
   // A failed assignment must not create the key.
@@ -104,21 +97,20 @@ TEST(SetAtPathTest, MissingKeyListsExistingKeys) {
 TEST(SetAtPathTest, IndexOutOfRange) {
   Json doc = Spec();
   EXPECT_EQ(
-      ErrorOf(
-          [&] { SetAtPath(doc, "environment.events.2.value", 1, "--set"); }),
+      WhatOf([&] { SetAtPath(doc, "environment.events.2.value", 1, "--set"); }),
       "--set: environment.events.2.value: no such field "
       "'environment.events.2' in the resolved spec (environment.events has "
       "indices 0..1)");
   EXPECT_EQ(
-      ErrorOf([&] { SetAtPath(doc, "environment.events.x", 1, "--set"); }),
+      WhatOf([&] { SetAtPath(doc, "environment.events.x", 1, "--set"); }),
       "--set: environment.events.x: no such field 'environment.events.x' in "
       "the resolved spec (environment.events has indices 0..1)");
   EXPECT_EQ(
-      ErrorOf([&] { SetAtPath(doc, "environment.events.-1", 1, "--set"); }),
+      WhatOf([&] { SetAtPath(doc, "environment.events.-1", 1, "--set"); }),
       "--set: environment.events.-1: no such field 'environment.events.-1' "
       "in the resolved spec (environment.events has indices 0..1)");
   EXPECT_EQ(
-      ErrorOf([&] { SetAtPath(doc, "environment.initial.0", 1, "--set"); }),
+      WhatOf([&] { SetAtPath(doc, "environment.initial.0", 1, "--set"); }),
       "--set: environment.initial.0: no such field 'environment.initial.0' "
       "in the resolved spec (environment.initial has an empty array)");
   EXPECT_EQ(doc, Spec());
@@ -126,7 +118,7 @@ TEST(SetAtPathTest, IndexOutOfRange) {
 
 TEST(SetAtPathTest, HugeIndexIsAnInputError) {
   Json doc = Spec();
-  EXPECT_NE(ErrorOf([&] {
+  EXPECT_NE(WhatOf([&] {
               SetAtPath(doc, "environment.events.18446744073709551617", 1,
                         "--set");
             }),
@@ -135,11 +127,11 @@ TEST(SetAtPathTest, HugeIndexIsAnInputError) {
 
 TEST(SetAtPathTest, IndexingIntoANumber) {
   Json doc = Spec();
-  EXPECT_EQ(ErrorOf([&] { SetAtPath(doc, "duration_s.x", 1, "--set"); }),
+  EXPECT_EQ(WhatOf([&] { SetAtPath(doc, "duration_s.x", 1, "--set"); }),
             "--set: duration_s.x: no such field 'duration_s.x' in the "
             "resolved spec (duration_s has a number, which has no fields)");
   EXPECT_EQ(
-      ErrorOf([&] { SetAtPath(doc, "controller.type.0", 1, "--set"); }),
+      WhatOf([&] { SetAtPath(doc, "controller.type.0", 1, "--set"); }),
       "--set: controller.type.0: no such field 'controller.type.0' in the "
       "resolved spec (controller.type has a string, which has no fields)");
   EXPECT_EQ(doc, Spec());
@@ -147,7 +139,7 @@ TEST(SetAtPathTest, IndexingIntoANumber) {
 
 TEST(SetAtPathTest, BadPathSyntax) {
   Json doc = Spec();
-  EXPECT_EQ(ErrorOf([&] { SetAtPath(doc, "controller..kd", 1, "--set"); }),
+  EXPECT_EQ(WhatOf([&] { SetAtPath(doc, "controller..kd", 1, "--set"); }),
             "--set: controller..kd: expected a dotted path like controller.kd");
 }
 
@@ -155,7 +147,7 @@ TEST(GetAtPathTest, ReadsValuesAndFailsLikeSet) {
   const Json doc = Spec();
   EXPECT_EQ(GetAtPath(doc, "environment.events.1.time_s", "sweep"), 8);
   EXPECT_EQ(GetAtPath(doc, "controller", "sweep"), doc["controller"]);
-  EXPECT_EQ(ErrorOf([&] { GetAtPath(doc, "controller.kp", "sweep"); }),
+  EXPECT_EQ(WhatOf([&] { GetAtPath(doc, "controller.kp", "sweep"); }),
             "sweep: controller.kp: no such field 'controller.kp' in the "
             "resolved spec (controller has keys: bd, kd, type)");
 }
@@ -197,9 +189,9 @@ TEST(ParseAssignmentTest, SplitsAtTheFirstEquals) {
 }
 
 TEST(ParseAssignmentTest, MissingEqualsOrPath) {
-  EXPECT_EQ(ErrorOf([] { ParseAssignment("controller.kd", "--set"); }),
+  EXPECT_EQ(WhatOf([] { ParseAssignment("controller.kd", "--set"); }),
             "--set: expected PATH=VALUE, got 'controller.kd'");
-  EXPECT_EQ(ErrorOf([] { ParseAssignment("=5", "--set"); }),
+  EXPECT_EQ(WhatOf([] { ParseAssignment("=5", "--set"); }),
             "--set: expected PATH=VALUE, got '=5'");
 }
 
@@ -223,11 +215,11 @@ TEST(ParseAssignmentTest, DeepValueIsAnInputErrorNamingTheOption) {
 // Bug 5 through --set: 1e999 is valid JSON syntax beyond a double, so it is
 // an error, not the string "1e999".
 TEST(ParseAssignmentTest, NumberOutOfRangeIsAnInputError) {
-  EXPECT_EQ(ErrorOf([] { ParseAssignment("duration=1e999", "--set"); }),
+  EXPECT_EQ(WhatOf([] { ParseAssignment("duration=1e999", "--set"); }),
             "--set duration=1e999: duration: number out of range at line 1, "
             "column 1: '1e999' is beyond the largest double (about 1.8e308)");
   EXPECT_EQ(
-      ErrorOf([] { ParseAssignment(R"(c={"a":1,"a":2})", "--set"); }),
+      WhatOf([] { ParseAssignment(R"(c={"a":1,"a":2})", "--set"); }),
       "--set c={\"a\":1,\"a\":2}: c.a: duplicate key at line 1, column 8 (a "
       "key may appear once in an object)");
 }
@@ -235,7 +227,7 @@ TEST(ParseAssignmentTest, NumberOutOfRangeIsAnInputError) {
 // A bare string becomes a JSON string, so it must be UTF-8: otherwise the
 // resolved spec could not be written (exit 4).
 TEST(ParseAssignmentTest, StringThatIsNotUtf8IsAnInputError) {
-  EXPECT_EQ(ErrorOf([] { ParseAssignment("name=\xff\xfe", "--set"); }),
+  EXPECT_EQ(WhatOf([] { ParseAssignment("name=\xff\xfe", "--set"); }),
             "--set name=\\xff\\xfe: name: the value is not valid UTF-8 text");
   EXPECT_EQ(ParseAssignment("name=caf\xC3\xA9", "--set").second,
             Json("caf\xC3\xA9"));
@@ -246,11 +238,11 @@ TEST(ParseAssignmentTest, StringThatIsNotUtf8IsAnInputError) {
 // A long value or path is cut in the message.
 TEST(ParseAssignmentTest, LongTextIsCutInMessages) {
   const std::string e =
-      ErrorOf([] { ParseAssignment(std::string(100000, 'p'), "--set"); });
+      WhatOf([] { ParseAssignment(std::string(100000, 'p'), "--set"); });
   EXPECT_EQ(e, "--set: expected PATH=VALUE, got '" + std::string(80, 'p') +
                    "'... (100000 bytes)");
   Json doc = Spec();
-  const std::string missing = ErrorOf([&] {
+  const std::string missing = WhatOf([&] {
     SetAtPath(doc, "controller." + std::string(100000, 'k'), 1, "--set");
   });
   EXPECT_LT(missing.size(), 1000u) << missing;

@@ -10,21 +10,12 @@
 #include <vector>
 
 #include "core/error.h"
+#include "test_util.h"
 
 namespace ortholab {
 namespace {
 
-// The what() of the InputError `f` throws; fails the test (and returns "")
-// when it throws nothing. Any other exception type escapes and fails too.
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected an InputError";
-  return "";
-}
+using testing::WhatOf;
 
 TEST(DescribeJsonTest, NamesTypeAndValue) {
   EXPECT_EQ(DescribeJson(Json("abc")), "string \"abc\"");
@@ -112,15 +103,15 @@ TEST(JsonReaderTest, ReadsPresentValues) {
 TEST(JsonReaderTest, RequiredFieldsMissing) {
   const Json doc = Json::object();
   JsonReader r(doc, "spec.json", "controller");
-  EXPECT_EQ(ErrorOf([&] { r.RequiredNumber("kd"); }),
+  EXPECT_EQ(WhatOf([&] { r.RequiredNumber("kd"); }),
             "spec.json: controller.kd: missing required field");
-  EXPECT_EQ(ErrorOf([&] { r.RequiredString("name"); }),
+  EXPECT_EQ(WhatOf([&] { r.RequiredString("name"); }),
             "spec.json: controller.name: missing required field");
-  EXPECT_EQ(ErrorOf([&] { r.Required("raw"); }),
+  EXPECT_EQ(WhatOf([&] { r.Required("raw"); }),
             "spec.json: controller.raw: missing required field");
-  EXPECT_EQ(ErrorOf([&] { r.Object("inner"); }),
+  EXPECT_EQ(WhatOf([&] { r.Object("inner"); }),
             "spec.json: controller.inner: missing required field");
-  EXPECT_EQ(ErrorOf([&] {
+  EXPECT_EQ(WhatOf([&] {
               r.Choice("type", "", {"pid", "impedance"});
             }),
             "spec.json: controller.type: missing required field (one of pid, "
@@ -146,37 +137,37 @@ TEST(JsonReaderTest, WrongTypes) {
     "strs": ["a", 2], "empty": "", "bool": true
   })");
   JsonReader r(doc, "f.json", "c");
-  EXPECT_EQ(ErrorOf([&] { r.Number("str", 0); }),
+  EXPECT_EQ(WhatOf([&] { r.Number("str", 0); }),
             "f.json: c.str: expected a number, got string \"abc\"");
-  EXPECT_EQ(ErrorOf([&] { r.RequiredNumber("bool"); }),
+  EXPECT_EQ(WhatOf([&] { r.RequiredNumber("bool"); }),
             "f.json: c.bool: expected a number, got boolean true");
-  EXPECT_EQ(ErrorOf([&] { r.OptionalNumber("obj"); }),
+  EXPECT_EQ(WhatOf([&] { r.OptionalNumber("obj"); }),
             "f.json: c.obj: expected a number, got object {\"a\":1}");
-  EXPECT_EQ(ErrorOf([&] { r.Int("frac", 0); }),
+  EXPECT_EQ(WhatOf([&] { r.Int("frac", 0); }),
             "f.json: c.frac: expected an integer, got number 1.5");
-  EXPECT_EQ(ErrorOf([&] { r.Int("str", 0); }),
+  EXPECT_EQ(WhatOf([&] { r.Int("str", 0); }),
             "f.json: c.str: expected an integer, got string \"abc\"");
-  EXPECT_EQ(ErrorOf([&] { r.Bool("num", false); }),
+  EXPECT_EQ(WhatOf([&] { r.Bool("num", false); }),
             "f.json: c.num: expected true or false, got number 3");
-  EXPECT_EQ(ErrorOf([&] { r.String("num", ""); }),
+  EXPECT_EQ(WhatOf([&] { r.String("num", ""); }),
             "f.json: c.num: expected a string, got number 3");
-  EXPECT_EQ(ErrorOf([&] { r.RequiredString("arr"); }),
+  EXPECT_EQ(WhatOf([&] { r.RequiredString("arr"); }),
             "f.json: c.arr: expected a string, got array [1,\"x\"]");
-  EXPECT_EQ(ErrorOf([&] { r.RequiredString("empty"); }),
+  EXPECT_EQ(WhatOf([&] { r.RequiredString("empty"); }),
             "f.json: c.empty: expected a non-empty string");
-  EXPECT_EQ(ErrorOf([&] {
+  EXPECT_EQ(WhatOf([&] {
               r.Choice("num", "a", {"a", "b"});
             }),
             "f.json: c.num: expected a string, got number 3");
-  EXPECT_EQ(ErrorOf([&] { r.NumberArray("num", {}); }),
+  EXPECT_EQ(WhatOf([&] { r.NumberArray("num", {}); }),
             "f.json: c.num: expected an array of numbers, got number 3");
-  EXPECT_EQ(ErrorOf([&] { r.NumberArray("arr", {}); }),
+  EXPECT_EQ(WhatOf([&] { r.NumberArray("arr", {}); }),
             "f.json: c.arr.1: expected a number, got string \"x\"");
-  EXPECT_EQ(ErrorOf([&] { r.StringArray("str", {}); }),
+  EXPECT_EQ(WhatOf([&] { r.StringArray("str", {}); }),
             "f.json: c.str: expected an array of strings, got string \"abc\"");
-  EXPECT_EQ(ErrorOf([&] { r.StringArray("strs", {}); }),
+  EXPECT_EQ(WhatOf([&] { r.StringArray("strs", {}); }),
             "f.json: c.strs.1: expected a string, got number 2");
-  EXPECT_EQ(ErrorOf([&] { r.Object("arr"); }),
+  EXPECT_EQ(WhatOf([&] { r.Object("arr"); }),
             "f.json: c.arr: expected an object, got array [1,\"x\"]");
 }
 
@@ -184,16 +175,16 @@ TEST(JsonReaderTest, NonFiniteNumberIsRejected) {
   Json doc = Json::object();
   doc["x"] = std::numeric_limits<double>::infinity();
   JsonReader r(doc, "f.json", "");
-  EXPECT_EQ(ErrorOf([&] { r.Number("x", 0); }),
+  EXPECT_EQ(WhatOf([&] { r.Number("x", 0); }),
             "f.json: x: expected a finite number");
 }
 
 TEST(JsonReaderTest, PositiveRange) {
   const Json doc = Json::parse(R"({"neg": -3, "zero": 0, "tiny": 1e-12})");
   JsonReader r(doc, "spec.json", "controller");
-  EXPECT_EQ(ErrorOf([&] { r.Number("neg", 1, Range::Positive()); }),
+  EXPECT_EQ(WhatOf([&] { r.Number("neg", 1, Range::Positive()); }),
             "spec.json: controller.neg: expected a number > 0, got -3");
-  EXPECT_EQ(ErrorOf([&] { r.RequiredNumber("zero", Range::Positive()); }),
+  EXPECT_EQ(WhatOf([&] { r.RequiredNumber("zero", Range::Positive()); }),
             "spec.json: controller.zero: expected a number > 0, got 0");
   EXPECT_EQ(r.Number("tiny", 1, Range::Positive()), 1e-12);
 }
@@ -201,7 +192,7 @@ TEST(JsonReaderTest, PositiveRange) {
 TEST(JsonReaderTest, NonNegativeRange) {
   const Json doc = Json::parse(R"({"neg": -0.5, "zero": 0})");
   JsonReader r(doc, "spec.json", "c");
-  EXPECT_EQ(ErrorOf([&] { r.Number("neg", 1, Range::NonNegative()); }),
+  EXPECT_EQ(WhatOf([&] { r.Number("neg", 1, Range::NonNegative()); }),
             "spec.json: c.neg: expected a number >= 0, got -0.5");
   EXPECT_EQ(r.Number("zero", 1, Range::NonNegative()), 0.0);
 }
@@ -212,16 +203,16 @@ TEST(JsonReaderTest, ClosedRangeIncludesBothEnds) {
   JsonReader r(doc, "spec.json", "c");
   EXPECT_EQ(r.Number("lo", 9, Range::Closed(0, 1)), 0.0);
   EXPECT_EQ(r.Number("hi", 9, Range::Closed(0, 1)), 1.0);
-  EXPECT_EQ(ErrorOf([&] { r.Number("above", 0, Range::Closed(0, 1)); }),
+  EXPECT_EQ(WhatOf([&] { r.Number("above", 0, Range::Closed(0, 1)); }),
             "spec.json: c.above: expected a number in [0, 1], got 1.5");
-  EXPECT_EQ(ErrorOf([&] { r.OptionalNumber("below", Range::Closed(0, 1)); }),
+  EXPECT_EQ(WhatOf([&] { r.OptionalNumber("below", Range::Closed(0, 1)); }),
             "spec.json: c.below: expected a number in [0, 1], got -0.25");
 }
 
 TEST(JsonReaderTest, UpperBoundOnlyRange) {
   Range r;
   r.max = 2.0;
-  EXPECT_EQ(ErrorOf([&] { JsonReader::CheckRange(3, r, "f", "p"); }),
+  EXPECT_EQ(WhatOf([&] { JsonReader::CheckRange(3, r, "f", "p"); }),
             "f: p: expected a number <= 2, got 3");
   JsonReader::CheckRange(2, r, "f", "p");  // inclusive: does not throw
 }
@@ -229,22 +220,22 @@ TEST(JsonReaderTest, UpperBoundOnlyRange) {
 TEST(JsonReaderTest, RangeAppliesToIntAndArrayElements) {
   const Json doc = Json::parse(R"({"n": -1, "v": [1, -2, 3]})");
   JsonReader r(doc, "spec.json", "c");
-  EXPECT_EQ(ErrorOf([&] { r.Int("n", 0, Range::NonNegative()); }),
+  EXPECT_EQ(WhatOf([&] { r.Int("n", 0, Range::NonNegative()); }),
             "spec.json: c.n: expected a number >= 0, got -1");
-  EXPECT_EQ(ErrorOf([&] { r.NumberArray("v", {}, 3, Range::Positive()); }),
+  EXPECT_EQ(WhatOf([&] { r.NumberArray("v", {}, 3, Range::Positive()); }),
             "spec.json: c.v.1: expected a number > 0, got -2");
 }
 
 TEST(JsonReaderTest, IntOutsideIntRangeIsRejected) {
   const Json doc = Json::parse(R"({"n": 3000000000})");
   JsonReader r(doc, "spec.json", "c");
-  EXPECT_NE(ErrorOf([&] { r.Int("n", 0); }), "");
+  EXPECT_NE(WhatOf([&] { r.Int("n", 0); }), "");
 }
 
 TEST(JsonReaderTest, ChoiceListsTheChoices) {
   const Json doc = Json::parse(R"({"type": "square"})");
   JsonReader r(doc, "spec.json", "reference");
-  EXPECT_EQ(ErrorOf([&] {
+  EXPECT_EQ(WhatOf([&] {
               r.Choice("type", "", {"step", "ramp", "sine"});
             }),
             "spec.json: reference.type: expected one of step, ramp, sine, got "
@@ -254,7 +245,7 @@ TEST(JsonReaderTest, ChoiceListsTheChoices) {
 TEST(JsonReaderTest, ChoiceRejectsAnInvalidFallbackOnlyWhenUsed) {
   const Json doc = Json::object();
   JsonReader r(doc, "spec.json", "");
-  EXPECT_EQ(ErrorOf([&] {
+  EXPECT_EQ(WhatOf([&] {
               r.Choice("mode", "c", {"a", "b"});
             }),
             "spec.json: mode: expected one of a, b, got \"c\"");
@@ -263,9 +254,9 @@ TEST(JsonReaderTest, ChoiceRejectsAnInvalidFallbackOnlyWhenUsed) {
 TEST(JsonReaderTest, NumberArraySizeMismatch) {
   const Json doc = Json::parse(R"({"v": [1, 2]})");
   JsonReader r(doc, "spec.json", "plant");
-  EXPECT_EQ(ErrorOf([&] { r.NumberArray("v", {}, 3); }),
+  EXPECT_EQ(WhatOf([&] { r.NumberArray("v", {}, 3); }),
             "spec.json: plant.v: expected 3 numbers, got 2");
-  EXPECT_EQ(ErrorOf([&] { r.NumberArray("v", {}, 1); }),
+  EXPECT_EQ(WhatOf([&] { r.NumberArray("v", {}, 1); }),
             "spec.json: plant.v: expected 1 numbers, got 2");
   EXPECT_EQ(r.NumberArray("v", {}, 2), (std::vector<double>{1.0, 2.0}));
 }
@@ -278,11 +269,11 @@ TEST(JsonReaderTest, FinishRejectsUnknownKeysWithFullPath) {
   c.Number("kd", 0);
   c.Number("md", 0);
   c.Number("bd", 0);  // asked for but absent: still a known key
-  EXPECT_EQ(ErrorOf([&] { c.Finish(); }),
+  EXPECT_EQ(WhatOf([&] { c.Finish(); }),
             "spec.json: controller.kp: unknown key (expected one of: bd, kd, "
             "md)");
   // The top level has read "controller" only.
-  EXPECT_EQ(ErrorOf([&] { top.Finish(); }),
+  EXPECT_EQ(WhatOf([&] { top.Finish(); }),
             "spec.json: seed: unknown key (expected one of: controller)");
   top.Int("seed", 0);
   top.Finish();
@@ -321,21 +312,21 @@ TEST(JsonReaderTest, NestedObjectPaths) {
   EXPECT_EQ(plant.path(), "environment.plant");
   EXPECT_EQ(plant.PathOf("stiffness"), "environment.plant.stiffness");
   EXPECT_EQ(
-      ErrorOf([&] { plant.Number("stiffness", 0, Range::Positive()); }),
+      WhatOf([&] { plant.Number("stiffness", 0, Range::Positive()); }),
       "spec.json: environment.plant.stiffness: expected a number > 0, got -3");
-  EXPECT_EQ(ErrorOf([&] { plant.Fail("x", "custom"); }),
+  EXPECT_EQ(WhatOf([&] { plant.Fail("x", "custom"); }),
             "spec.json: environment.plant.x: custom");
 }
 
 TEST(JsonReaderTest, NonObjectInput) {
   const Json arr = Json::array({1, 2});
-  EXPECT_EQ(ErrorOf([&] { JsonReader r(arr, "spec.json", ""); }),
+  EXPECT_EQ(WhatOf([&] { JsonReader r(arr, "spec.json", ""); }),
             "spec.json: (top level): expected an object, got array [1,2]");
   const Json num = 5;
-  EXPECT_EQ(ErrorOf([&] { JsonReader r(num, "spec.json", "controller"); }),
+  EXPECT_EQ(WhatOf([&] { JsonReader r(num, "spec.json", "controller"); }),
             "spec.json: controller: expected an object, got number 5");
   const Json null_value;
-  EXPECT_EQ(ErrorOf([&] { JsonReader r(null_value, "", ""); }),
+  EXPECT_EQ(WhatOf([&] { JsonReader r(null_value, "", ""); }),
             "(top level): expected an object, got null");
 }
 
@@ -344,7 +335,7 @@ TEST(JsonReaderTest, NonObjectInput) {
 TEST(JsonReaderTest, NullIsRefusedWhereAFieldIsNotNullable) {
   const Json doc = Json::parse(R"({"kd": null, "t1_s": null})");
   JsonReader r(doc, "spec.json", "controller");
-  EXPECT_EQ(ErrorOf([&] { r.Number("kd", 800.0); }),
+  EXPECT_EQ(WhatOf([&] { r.Number("kd", 800.0); }),
             "spec.json: controller.kd: expected a number, got null (not a "
             "nullable field: leave it out for the default)");
   EXPECT_EQ(r.OptionalNumber("t1_s"), std::nullopt);
@@ -354,7 +345,7 @@ TEST(JsonReaderTest, NullIsRefusedWhereAFieldIsNotNullable) {
 TEST(JsonReaderTest, ChoiceQuotesALongValueShort) {
   const Json doc = {{"mode", std::string(1'000'000, 'q')}};
   JsonReader r(doc, "spec.json", "");
-  const std::string e = ErrorOf([&] { r.Choice("mode", "a", {"a", "b"}); });
+  const std::string e = WhatOf([&] { r.Choice("mode", "a", {"a", "b"}); });
   EXPECT_EQ(e, "spec.json: mode: expected one of a, b, got \"" +
                    std::string(80, 'q') + "\"... (1000000 bytes)");
 }

@@ -436,11 +436,12 @@ TEST(StirlingLinearizerTest, FrictionlossDoesNotBreakIt) {
               (lm.A - A).cwiseAbs().maxCoeff());
 }
 
+// "ARGUMENT: what()" of the LinearizerArgumentError `f` throws.
 std::string InvalidMessage(const std::function<void()>& f) {
   try {
     f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
+  } catch (const LinearizerArgumentError& e) {
+    return e.argument() + ": " + e.what();
   }
   return "(no exception)";
 }
@@ -476,8 +477,11 @@ TEST(StirlingLinearizerTest, RejectsBadInput) {
   </actuator>
 </mujoco>)");
   const mjModel* mm = m.get();
-  auto expect = [&](const std::function<void()>& f, const std::string& text) {
+  // `text` in the message, which starts with the argument at fault.
+  auto expect = [&](const std::function<void()>& f, const std::string& text,
+                    const std::string& argument) {
     const std::string msg = InvalidMessage(f);
+    EXPECT_EQ(msg.rfind(argument + ": ", 0), 0u) << msg;
     EXPECT_NE(msg.find("expected"), std::string::npos) << msg;
     EXPECT_NE(msg.find(text), std::string::npos) << msg;
   };
@@ -487,29 +491,47 @@ TEST(StirlingLinearizerTest, RejectsBadInput) {
       [&] {
         StirlingLinearizer(mm, {0, 2}, {0}, -1, {});
       },
-      "expected 2 actuator ids, got 1");
+      "expected 2 actuator ids, got 1", "actuator_ids");
   expect([&] { StirlingLinearizer(mm, {}, {}, -1, {}); },
-         "expected at least 1 joint, got 0");
-  expect([&] { StirlingLinearizer(mm, {1}, {4}, -1, {}); }, "got ball");
-  expect([&] { StirlingLinearizer(mm, {3}, {0}, -1, {}); }, "got free");
-  expect([&] { StirlingLinearizer(mm, {9}, {0}, -1, {}); }, "got 9");
-  expect([&] { StirlingLinearizer(mm, {0}, {2}, -1, {}); }, "'servo'");
-  expect([&] { StirlingLinearizer(mm, {2}, {3}, -1, {}); }, "'geared'");
+         "expected at least 1 joint, got 0", "joint_ids");
+  expect([&] { StirlingLinearizer(mm, {1}, {4}, -1, {}); }, "got ball",
+         "joint_ids");
+  expect([&] { StirlingLinearizer(mm, {3}, {0}, -1, {}); }, "got free",
+         "joint_ids");
+  expect([&] { StirlingLinearizer(mm, {9}, {0}, -1, {}); }, "got 9",
+         "joint_ids");
+  expect([&] { StirlingLinearizer(mm, {0}, {2}, -1, {}); }, "'servo'",
+         "actuator_ids");
+  expect([&] { StirlingLinearizer(mm, {2}, {3}, -1, {}); }, "'geared'",
+         "actuator_ids");
   expect([&] { StirlingLinearizer(mm, {0}, {1}, -1, {}); },
-         "expected the motor of joint 'hinge', got the motor of 'slide'");
-  expect([&] { StirlingLinearizer(mm, {0}, {7}, -1, {}); }, "got 7");
-  expect([&] { StirlingLinearizer(mm, {0, 0}, {0, 0}, -1, {}); }, "distinct");
-  expect([&] { StirlingLinearizer(mm, {0}, {0}, -1, {0}); }, "got -1");
-  expect([&] { StirlingLinearizer(mm, {0}, {0}, 0, {3}); }, "got 3");
-  expect([&] { StirlingLinearizer(mm, {0}, {0}, 0, {1, 1}); }, "distinct");
+         "expected the motor of joint 'hinge', got the motor of 'slide'",
+         "actuator_ids");
+  expect([&] { StirlingLinearizer(mm, {0}, {7}, -1, {}); }, "got 7",
+         "actuator_ids");
+  expect(
+      [&] {
+        StirlingLinearizer(mm, {0, 0}, {0, 0}, -1, {});
+      },
+      "distinct", "joint_ids");
+  expect([&] { StirlingLinearizer(mm, {0}, {0}, -1, {0}); }, "got -1",
+         "site_id");
+  expect([&] { StirlingLinearizer(mm, {0}, {0}, 0, {3}); }, "got 3", "axes");
+  expect(
+      [&] {
+        StirlingLinearizer(mm, {0}, {0}, 0, {1, 1});
+      },
+      "distinct", "axes");
   expect([&] { StirlingLinearizer(mm, {0}, {0}, -1, {}, {0.0}); },
-         "k_s: expected a number in (0, 1), got 0");
-  expect([&] { StirlingLinearizer(mm, {0}, {0}, -1, {}, {1.5}); }, "got 1.5");
-  expect([&] { StirlingLinearizer(nullptr, {0}, {0}, -1, {}); }, "null");
+         "k_s: expected a number in (0, 1), got 0", "k_s");
+  expect([&] { StirlingLinearizer(mm, {0}, {0}, -1, {}, {1.5}); }, "got 1.5",
+         "k_s");
+  expect([&] { StirlingLinearizer(nullptr, {0}, {0}, -1, {}); }, "null",
+         "model");
   StirlingLinearizer lin(mm, {0, 2}, {0, 1}, -1, {});
   DataPtr d(mj_makeData(mm));
   expect([&] { lin.Linearize(d.get(), Eigen::VectorXd::Zero(3)); },
-         "expected 2 torques, got 3");
+         "expected 2 torques, got 3", "tau");
 }
 
 // --------------------------------------------------------------- timing

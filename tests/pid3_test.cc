@@ -7,6 +7,7 @@
 #include <cmath>
 #include <functional>
 
+#include "controllers/registry.h"
 #include "core/error.h"
 #include "experiment/runner.h"
 #include "experiment/spec.h"
@@ -327,12 +328,8 @@ TEST(Pid3Test, ResetRejectsAnActuatorOnAnotherJoint) {
                  {"actuators", {"m2"}},
                  {"position_signals", {"q1"}},
                  {"velocity_signals", {"qd1"}}});
-  try {
-    c->Reset(plant);
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.path(), "controller.actuators.0");
-  }
+  EXPECT_INPUT_ERROR([&] { ResetController(*c, plant, ""); },
+                     "controller.actuators.0", "");
 }
 
 // The controls of `steps` periods of a sine on j1 of the two-link arm (j2
@@ -437,15 +434,8 @@ TEST(Pid3Test, ModelIsResolvedWhenReadAndWrittenBackOnlyWhenSet) {
   ModelPtr model = LoadModelFromString(Pendulum(50));
   Plant plant(model.get());
   auto other = Make(OneJoint({{"model", "two_link.xml"}}), dir.File("s.json"));
-  try {
-    other->Reset(plant);
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.path(), "controller.model");
-    EXPECT_NE(e.message().find("expected a model of the plant"),
-              std::string::npos)
-        << e.message();
-  }
+  EXPECT_INPUT_ERROR([&] { ResetController(*other, plant, ""); },
+                     "controller.model", "expected a model of the plant");
   // Without the feed-forward the model is not loaded.
   auto unused = Make(
       OneJoint({{"model", "two_link.xml"}, {"gravity_compensation", false}}),
@@ -458,12 +448,7 @@ std::string ResetError(double timestep_s) {
   model->opt.timestep = timestep_s;
   Plant plant(model.get());
   auto c = Make(OneJoint());
-  try {
-    c->Reset(plant);
-  } catch (const InputError& e) {
-    return e.path() + ": " + e.message();
-  }
-  return "no error";
+  return testing::PathAndMessage([&] { ResetController(*c, plant, ""); });
 }
 
 TEST(Pid3Test, ARingingCurrentLoopIsRejectedBeforeTheRun) {
@@ -481,7 +466,7 @@ TEST(Pid3Test, ARingingCurrentLoopIsRejectedBeforeTheRun) {
     CheckCurrentLoopPeriod(config, 0.002, 0.001);
     FAIL() << "no error";
   } catch (const InputError& err) {
-    EXPECT_EQ(err.path(), "controller.period_s");
+    EXPECT_EQ(err.path(), "/controller.period_s");  // from the spec's root
     EXPECT_NE(err.message().find("controller.period_s = 0.002 s (timestep "
                                  "0.001 s"),
               std::string::npos)

@@ -12,6 +12,8 @@
 namespace ortholab {
 namespace {
 
+using testing::MarkdownCells;
+
 using ::ortholab::testing::TempDir;
 
 const std::vector<std::string> kPaths = {"controller.kd", "controller.xi1"};
@@ -66,22 +68,6 @@ std::vector<Json> Grid() {
           Variant(1, KdXi(10, 1.0), 4.0, 2.0),
           Variant(2, KdXi(20, 0.5), 2.5, nullptr),
           Variant(3, KdXi(20, 1.0), 5.0, 0.5)};
-}
-
-// Splits "| a | b |" into trimmed cells.
-std::vector<std::string> MarkdownCells(const std::string& line) {
-  std::vector<std::string> out;
-  size_t start = line.find('|');
-  while (start != std::string::npos) {
-    size_t end = line.find('|', start + 1);
-    if (end == std::string::npos) break;
-    std::string cell = line.substr(start + 1, end - start - 1);
-    cell.erase(0, cell.find_first_not_of(' '));
-    cell.erase(cell.find_last_not_of(' ') + 1);
-    out.push_back(cell);
-    start = end;
-  }
-  return out;
 }
 
 // The Markdown row whose first cell is `label`.

@@ -61,6 +61,49 @@ TEST(RegistryTest, BuiltinsComeFirstAndSayTheirSource) {
                                              "pid3", "admittance", "mpc"}));
 }
 
+TEST(RegistryTest, NestErrorPathPrefixesRelativePathsOnly) {
+  EXPECT_EQ(NestErrorPath("inner", "joints.1"), "inner.joints.1");
+  EXPECT_EQ(NestErrorPath("inner", ""), "inner");
+  EXPECT_EQ(NestErrorPath("inner", "/timestep"), "/timestep");
+}
+
+// A controller whose Reset throws an InputError at a given path.
+class ThrowingReset : public Controller {
+ public:
+  explicit ThrowingReset(std::string path) : path_(std::move(path)) {}
+  void Reset(const Plant&) override {
+    throw InputError("", path_, "cannot bind");
+  }
+  void Compute(const Observation&, const std::vector<double>&, double,
+               double*) override {}
+  int reference_size() const override { return 0; }
+  Json Config() const override { return Json::object(); }
+
+ private:
+  std::string path_;
+};
+
+TEST(RegistryTest, ResetControllerPutsTheControllersPathsUnderItsSpec) {
+  ModelPtr model = LoadModelFromString("<mujoco/>");
+  Plant plant(model.get());
+  auto error_of = [&](const std::string& thrown) {
+    ThrowingReset c(thrown);
+    return testing::ErrorOf([&] { ResetController(c, plant, "spec.json"); });
+  };
+  InputError e = error_of("joints.1");
+  EXPECT_EQ(e.file(), "spec.json");
+  EXPECT_EQ(e.path(), "controller.joints.1");
+  EXPECT_EQ(e.message(), "cannot bind");
+  EXPECT_EQ(error_of("").path(), "controller");
+  // From the spec's root, and a path a 0.2.0 plugin wrote in full.
+  EXPECT_EQ(error_of("/timestep").path(), "timestep");
+  EXPECT_EQ(error_of("controller.gain").path(), "controller.gain");
+  // The spec file is kept when none is given.
+  ThrowingReset c("x");
+  EXPECT_EQ(testing::ErrorOf([&] { ResetController(c, plant, ""); }).path(),
+            "controller.x");
+}
+
 TEST(RegistryTest, FieldDocsComeFromTheFieldList) {
   const ControllerEntry* e = FindController("impedance");
   ASSERT_TRUE(e);

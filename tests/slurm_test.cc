@@ -14,6 +14,8 @@
 namespace ortholab {
 namespace {
 
+using testing::Contains;
+
 using testing::ReadAll;
 using testing::TempDir;
 
@@ -24,10 +26,6 @@ SlurmScriptOptions Options() {
   o.out_dir = "/shared/sweeps/kd";
   o.variants = 100;
   return o;
-}
-
-bool Contains(const std::string& text, const std::string& part) {
-  return text.find(part) != std::string::npos;
 }
 
 TEST(SlurmScripts, DefaultArrayIsMinOfVariantsAnd64) {
@@ -228,13 +226,10 @@ TEST(SlurmScripts, ParsesSbatchParsableOutput) {
 // without sbatch is a clear error.
 int RunCli(const TempDir& dir, const std::string& args, std::string* out,
            std::string* err, const std::string& env = "") {
-  const std::string o = dir.File("stdout.txt"), e = dir.File("stderr.txt");
-  const std::string cmd = env + " " + std::string(ORTHOLAB_BINARY) + " " +
-                          args + " >" + o + " 2>" + e;
-  int status = std::system(cmd.c_str());
-  *out = ReadAll(o);
-  *err = ReadAll(e);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  const testing::Cli r = testing::RunCli(dir, args, env);
+  *out = r.out;
+  *err = r.err;
+  return r.code;
 }
 
 TEST(SlurmCli, WritesScriptsAndPrintsThem) {

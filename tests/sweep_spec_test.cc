@@ -8,20 +8,12 @@
 #include <vector>
 
 #include "core/error.h"
+#include "test_util.h"
 
 namespace ortholab {
 namespace {
 
-// The InputError `f` throws (a failure when it throws none).
-InputError ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e;
-  }
-  ADD_FAILURE() << "expected an InputError";
-  return InputError("", "", "");
-}
+using testing::ErrorOf;
 
 SweepSpec Parse(const std::string& text) {
   return ParseSweep(Json::parse(text), "exp.json", "sweep");

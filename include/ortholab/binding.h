@@ -1,6 +1,8 @@
 // Name lookups a controller does in Reset, with errors that name the
 // controller's spec field, and the prediction model of a model-based
-// controller.
+// controller. A `field` is a path relative to the controller's spec object
+// ("joints", "force_signals.0"): the caller of Reset puts it under
+// "controller." (see Controller::Reset).
 #pragma once
 
 #include <ortholab/plant.h>
@@ -10,17 +12,17 @@
 
 namespace ortholab {
 
-// Index of a measured channel; InputError at controller.<field> if missing.
+// Index of a measured channel; InputError at <field> if missing.
 int BindChannel(const Plant& plant, const std::string& name,
                 const std::string& field);
 
-// Actuator ids; InputError at controller.<field>.<i> for a missing one, or at
-// controller.<field> for an empty list.
+// Actuator ids; InputError at <field>.<i> for a missing one, or at <field>
+// for an empty list.
 std::vector<int> BindActuators(const Plant& plant,
                                const std::vector<std::string>& names,
                                const std::string& field);
 
-// Joint id; InputError at controller.<field> if the model has no such joint.
+// Joint id; InputError at <field> if the model has no such joint.
 int BindJoint(const Plant& plant, const std::string& name,
               const std::string& field);
 
@@ -29,8 +31,8 @@ int BindJoint(const Plant& plant, const std::string& name,
 // starts (the spec's timestep and environment.initial applied, later
 // environment events not seen). Otherwise the MJCF file `mjcf_path` (already
 // resolved; see ResolveControllerModelPath) with the plant's timestep, so a
-// model mismatch is one field (`controller.model`). InputError at
-// controller.<field> when the file cannot be loaded, or when its joints,
+// model mismatch is one field (`controller.model`). InputError at <field>
+// when the file cannot be loaded, or when its joints,
 // actuators or bodies differ from the plant's in names, types or order.
 ModelPtr LoadControllerModel(const Plant& plant, const std::string& mjcf_path,
                              const std::string& field);

@@ -47,8 +47,12 @@ class Controller {
   virtual ~Controller() = default;
 
   // Resolves sensor and actuator names against `plant` and clears all state.
-  // Throws InputError naming the spec field when a name is missing. Called
-  // before every run; a Reset controller behaves like a fresh one.
+  // Throws InputError naming the spec field when a name is missing, with a
+  // path relative to the controller's spec object ("joints.1"), which the
+  // run puts under "controller."; a path starting with '/' names a field
+  // from the spec's root ("/timestep"). A path that already starts with
+  // "controller." is kept as it is. Called before every run; a Reset
+  // controller behaves like a fresh one.
   virtual void Reset(const Plant& plant) = 0;
 
   // Writes model->nu controls into `ctrl`, which holds the previous control

@@ -19,11 +19,13 @@ enum ExitCode : int {
 };
 
 // Bad user input. what() is one line: "FILE: PATH: MESSAGE", with empty parts
-// left out. A controller's Reset may throw it with an empty file and a path
-// such as "controller.joints"; the run loop adds the spec file. Each part is
-// kept short (file 1024, path 512, message 2048 bytes; a longer one is cut
-// and ends "... (N bytes)") with control characters escaped, so what() stays
-// one line whatever the input held.
+// left out. FILE names where the input came from: a file, or a command-line
+// flag ("--axes", "--set"); PATH is a JSON path inside it
+// ("controller.joints.1"), empty when the whole input is meant. A controller's
+// Reset may throw it with an empty file and a path such as "controller.joints";
+// the run loop adds the spec file. Each part is kept short (file 1024, path
+// 512, message 2048 bytes; a longer one is cut and ends "... (N bytes)") with
+// control characters escaped, so what() stays one line whatever the input held.
 class InputError : public std::runtime_error {
  public:
   InputError(const std::string& file, const std::string& path,

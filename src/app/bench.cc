@@ -27,9 +27,9 @@ long MaxRssKb() {
 
 int CommandBenchLoop(const BenchOptions& o) {
   if (o.repeats < 1)
-    throw InputError("", "--repeats", "expected an integer >= 1");
+    throw InputError("--repeats", "", "expected an integer >= 1");
   if (!(o.duration_s > 0))
-    throw InputError("", "--duration", "expected a number > 0");
+    throw InputError("--duration", "", "expected a number > 0");
   ExperimentSpec spec = LoadExperiment(o.experiment);
   spec.duration_s = o.duration_s;
   ModelPtr model = LoadExperimentModel(spec);
@@ -124,7 +124,7 @@ ChildRun RunChild(const std::vector<std::string>& args) {
 
 int CommandBenchSweep(const BenchSweepOptions& o) {
   if (o.variants < 2)
-    throw InputError("", "--variants", "expected an integer >= 2");
+    throw InputError("--variants", "", "expected an integer >= 2");
   namespace fs = std::filesystem;
   LoadExperiment(o.experiment);  // bad input fails here, not in a child
   fs::path tmp = fs::temp_directory_path() /

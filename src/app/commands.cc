@@ -56,7 +56,7 @@ std::string Sbatch(const std::string& args) {
 
 int CommandSweepSlurm(const SweepCommandOptions& o) {
   if (!o.shard.empty())
-    throw InputError("", "--shard",
+    throw InputError("--shard", "",
                      "not with --slurm (the array tasks take one shard each; "
                      "use --shards N)");
   SweepPlan plan = LoadSweepPlan(o.experiment, o.grid, o.zip, o.sets);
@@ -84,7 +84,7 @@ int CommandSweepSlurm(const SweepCommandOptions& o) {
   const std::string array = SlurmArrayScript(so);  // validates
   const std::string merge = SlurmMergeScript(so);
   if (o.submit && !ProgramOnPath("sbatch"))
-    throw InputError("", "--submit",
+    throw InputError("--submit", "",
                      "sbatch not found: install slurm or submit the scripts by "
                      "hand");
   // Another sweep's plan in DIR fails now, not in every array task.
@@ -152,10 +152,12 @@ int CommandMetrics(const MetricsOptions& o) {
   }
   int tc = table.Column(o.time_column);
   if (tc < 0)
-    throw InputError(o.trace, "--time", "no column '" + o.time_column + "'");
+    throw InputError("--time", "",
+                     "no column '" + o.time_column + "' in " + o.trace);
   int sc = table.Column(o.signal);
   if (sc < 0)
-    throw InputError(o.trace, "--signal", "no column '" + o.signal + "'");
+    throw InputError("--signal", "",
+                     "no column '" + o.signal + "' in " + o.trace);
   std::vector<double> ref;
   int rc = table.Column(o.reference);
   if (rc >= 0) {
@@ -164,9 +166,9 @@ int CommandMetrics(const MetricsOptions& o) {
     char* end = nullptr;
     double v = std::strtod(o.reference.c_str(), &end);
     if (end == o.reference.c_str() || *end != '\0') {
-      throw InputError(
-          o.trace, "--reference",
-          "expected a column name or a number, got '" + o.reference + "'");
+      throw InputError("--reference", "",
+                       "expected a column of " + o.trace +
+                           " or a number, got '" + o.reference + "'");
     }
     ref.assign(table.values[tc].size(), v);
   }
@@ -179,7 +181,7 @@ int CommandMetrics(const MetricsOptions& o) {
   c.scale = o.scale;
   if (!o.weights.empty()) {
     if (o.weights.size() != 3)
-      throw InputError("", "--weights", "expected three numbers a,b,c");
+      throw InputError("--weights", "", "expected three numbers a,b,c");
     for (int i = 0; i < 3; ++i) c.weights[i] = o.weights[i];
   }
   try {
@@ -196,7 +198,7 @@ int CommandTable(const TableOptions& o) {
   TableFormat format = ParseTableFormat(o.format);
   if (!o.rows.empty()) {
     if (o.dirs.size() != 1) {
-      throw InputError("", "--rows",
+      throw InputError("--rows", "",
                        "a pivot takes one sweep folder or summary.json");
     }
     PivotOptions p;
@@ -209,7 +211,7 @@ int CommandTable(const TableOptions& o) {
     std::printf("%s", PivotTable(o.dirs[0], p, format).c_str());
     return kExitOk;
   }
-  if (!o.cols.empty()) throw InputError("", "--cols", "needs --rows");
+  if (!o.cols.empty()) throw InputError("--cols", "", "needs --rows");
   // A sweep folder alone: its own pivot (the sweep file's `pivot`).
   std::error_code ec;
   if (o.dirs.size() == 1 && o.results.empty() &&
@@ -228,7 +230,7 @@ int CommandTable(const TableOptions& o) {
     return kExitOk;
   }
   if (!o.results.empty()) {
-    throw InputError("", "--results",
+    throw InputError("--results", "",
                      "only for a folder holding paper_tables.json");
   }
   std::vector<ResultRecord> records = CollectResults(o.dirs);
@@ -269,7 +271,7 @@ int CommandSweep(const SweepCommandOptions& o) {
                            : o.shards             ? "--shards"
                            : o.max_parallel       ? "--max-parallel"
                                                   : nullptr;
-  if (slurm_only) throw InputError("", slurm_only, "only with --slurm");
+  if (slurm_only) throw InputError(slurm_only, "", "only with --slurm");
   SweepPlan plan = LoadSweepPlan(o.experiment, o.grid, o.zip, o.sets);
   SweepOptions so;
   so.out_dir = o.out_dir;
@@ -283,7 +285,7 @@ int CommandSweep(const SweepCommandOptions& o) {
     char extra = 0;
     if (std::sscanf(o.shard.c_str(), "%d/%d%c", &k, &n, &extra) != 2 || n < 1 ||
         k < 0 || k >= n) {
-      throw InputError("", "--shard",
+      throw InputError("--shard", "",
                        "expected K/N with 0 <= K < N, got '" + o.shard + "'");
     }
     so.shard_index = k;
@@ -332,7 +334,7 @@ int CommandMerge(const MergeOptions& o) {
 
 int CommandRender(const RenderCommandOptions& o) {
   if (o.out.empty() && o.frames_dir.empty()) {
-    throw InputError("", "--out", "expected --out VIDEO or --frames DIR");
+    throw InputError("--out", "", "expected --out VIDEO or --frames DIR");
   }
   ExperimentSpec spec = LoadExperiment(o.experiment, o.sets);
   ModelPtr model = LoadExperimentModel(spec);

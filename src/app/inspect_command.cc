@@ -19,20 +19,16 @@ namespace {
 
 using OrderedJson = nlohmann::ordered_json;
 
-std::string Num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.6g", v);
-  return buf;
-}
-
 std::string RangeText(const std::optional<std::vector<double>>& r) {
   if (!r) return "unlimited";
-  return "[" + Num((*r)[0]) + ", " + Num((*r)[1]) + "]";
+  return "[" + FormatNumber((*r)[0], kMessageDigits) + ", " +
+         FormatNumber((*r)[1], kMessageDigits) + "]";
 }
 
 std::string GearText(const std::vector<double>& gear) {
   std::string s;
-  for (double g : gear) s += (s.empty() ? "" : " ") + Num(g);
+  for (double g : gear)
+    s += (s.empty() ? "" : " ") + FormatNumber(g, kMessageDigits);
   return s;
 }
 
@@ -42,7 +38,8 @@ void PrintColumns(const std::vector<std::vector<std::string>>& rows) {
 
 void PrintModel(const std::string& path, const ModelInfo& info) {
   std::printf("model: %s\ntimestep: %s s, integrator: %s\n", path.c_str(),
-              Num(info.timestep_s).c_str(), info.integrator.c_str());
+              FormatNumber(info.timestep_s, kMessageDigits).c_str(),
+              info.integrator.c_str());
   std::printf("\njoints (%zu)\n", info.joints.size());
   std::vector<std::vector<std::string>> rows = {{"name", "type", "range"}};
   std::string scalar;
@@ -86,7 +83,7 @@ ControllerSpec ControllerFrom(const InspectOptions& o, const mjModel* model,
   Json doc = Json::object();
   std::string label = "--config";
   if (!o.config.empty()) {
-    const std::string text = Trim(o.config);
+    const std::string text(Trim(o.config));
     if (!text.empty() && text[0] == '{') {
       doc = ParseJsonText(text, "--config");
     } else {

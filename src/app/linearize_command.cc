@@ -11,6 +11,7 @@
 #include "controllers/linearize.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "core/text.h"
 #include "experiment/runner.h"
 
 namespace ortholab {
@@ -49,12 +50,6 @@ Json VectorJson(const Eigen::VectorXd& v) {
   return out;
 }
 
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.6g", v);
-  return buf;
-}
-
 }  // namespace
 
 int RunLinearize(const LinearizeOptions& o) {
@@ -64,19 +59,22 @@ int RunLinearize(const LinearizeOptions& o) {
   const double dt_s = spec.timestep_s ? *spec.timestep_s : m->opt.timestep;
 
   if (!(std::isfinite(o.t_s) && o.t_s >= 0 && o.t_s <= spec.duration_s)) {
-    throw InputError("", "--t",
-                     "expected a time in [0, " + Num(spec.duration_s) +
-                         "] s (the experiment's duration), got " + Num(o.t_s));
+    throw InputError("--t", "",
+                     "expected a time in [0, " +
+                         FormatNumber(spec.duration_s, kMessageDigits) +
+                         "] s (the experiment's duration), got " +
+                         FormatNumber(o.t_s, kMessageDigits));
   }
   if (!(std::isfinite(o.k_s) && o.k_s > 0 && o.k_s < 1)) {
-    throw InputError("", "--k-s",
-                     "expected a number in (0, 1), got " + Num(o.k_s));
+    throw InputError("--k-s", "",
+                     "expected a number in (0, 1), got " +
+                         FormatNumber(o.k_s, kMessageDigits));
   }
 
   // Joints: the option, else the controller's own `joints`, else every
   // hinge/slide joint that has a motor. Errors name where the list came from.
   std::vector<std::string> joint_names = o.joints;
-  std::string joints_file, joints_path = "--joints";
+  std::string joints_file = "--joints", joints_path;
   const Json& config = spec.controller.config;
   if (joint_names.empty() && config.is_object() && config.contains("joints")) {
     joints_file = spec.file;
@@ -137,7 +135,7 @@ int RunLinearize(const LinearizeOptions& o) {
   if (!site_name.empty()) {
     site_id = mj_name2id(m, mjOBJ_SITE, site_name.c_str());
     if (site_id < 0) {
-      throw InputError("", "--site",
+      throw InputError("--site", "",
                        "no site '" + site_name + "' in the model (sites: " +
                            Names(m, mjOBJ_SITE, m->nsite) + ")");
     }
@@ -147,14 +145,14 @@ int RunLinearize(const LinearizeOptions& o) {
   std::vector<std::string> axis_names = o.axes;
   if (axis_names.empty() && site_id >= 0) axis_names = {"x", "y"};
   if (!axis_names.empty() && site_id < 0) {
-    throw InputError("", "--axes",
+    throw InputError("--axes", "",
                      "expected a site for the output axes (the model has no "
                      "site 'ee'; give --site)");
   }
   std::vector<int> axes;
   for (const std::string& a : axis_names) {
     if (a != "x" && a != "y" && a != "z") {
-      throw InputError("", "--axes", "expected x, y or z, got '" + a + "'");
+      throw InputError("--axes", "", "expected x, y or z, got '" + a + "'");
     }
     axes.push_back(a[0] - 'x');
   }
@@ -162,11 +160,14 @@ int RunLinearize(const LinearizeOptions& o) {
   try {
     StirlingLinearizer check(m, joint_ids, actuator_ids, site_id, axes,
                              stirling);
-  } catch (const std::invalid_argument& e) {
-    const std::string what = e.what();
-    throw InputError(
-        what.find("axes") != std::string::npos ? "" : joints_file,
-        what.find("axes") != std::string::npos ? "--axes" : joints_path, what);
+  } catch (const LinearizerArgumentError& e) {
+    // The output's arguments come from --site/--axes; the joints' from
+    // where the joint list came from.
+    if (e.argument() == "axes" || e.argument() == "site_id") {
+      throw InputError(e.argument() == "axes" ? "--axes" : "--site", "",
+                       e.what());
+    }
+    throw InputError(joints_file, joints_path, e.what());
   }
 
   // Run to the first step whose state is at or after t; linearise there on
@@ -213,7 +214,7 @@ int RunLinearize(const LinearizeOptions& o) {
                  "%s: %s%s%s before reaching --t %s s; nothing linearised\n",
                  spec.name.c_str(), RunStatusName(out.status),
                  out.message.empty() ? "" : ": ", out.message.c_str(),
-                 Num(o.t_s).c_str());
+                 FormatNumber(o.t_s, kMessageDigits).c_str());
     return kExitRunNotOk;
   }
   std::printf("%s", DumpJson(result).c_str());

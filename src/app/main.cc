@@ -1,9 +1,13 @@
 // ortholab: batch experiments on compliant force control in MuJoCo.
-// The only place that includes CLI11; every command is a function of
-// commands.h so it can be tested without a shell.
+// The only place that includes CLI11. Each subcommand is one Add* function
+// that registers its options into its own options struct and names the
+// command of commands.h that runs it, so every command can be tested
+// without a shell.
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -13,378 +17,415 @@
 #include "ortholab_version.h"
 #include "plant/plant.h"
 
+namespace ortholab {
+namespace {
+
+// More threads than this is a typo, not a machine.
+constexpr int kMaxJobs = 1024;
+
+// The parsed command line: the subcommands and what runs each.
+class Cli {
+ public:
+  Cli()
+      : app_(
+            "ortholab: batch experiments on compliant force control in "
+            "MuJoCo") {
+    app_.set_version_flag("--version", std::string(ORTHOLAB_VERSION) + " (" +
+                                           ORTHOLAB_GIT_COMMIT + ")");
+    app_.require_subcommand(1);
+  }
+
+  CLI::App& app() { return app_; }
+  const std::vector<std::string>& plugins() const { return plugins_; }
+
+  // Adds subcommand `name` under `parent` (default: the top level); `run`
+  // is called when it was parsed. With `plugins`, it takes --plugin PATH.
+  CLI::App* Add(const std::string& name, const std::string& description,
+                std::function<int()> run, bool plugins = false,
+                CLI::App* parent = nullptr) {
+    CLI::App* cmd =
+        (parent ? parent : &app_)->add_subcommand(name, description);
+    if (plugins) {
+      cmd->add_option("--plugin", plugins_,
+                      "load a controller plugin (a shared library; "
+                      "repeatable; relative to the current folder)")
+          ->allow_extra_args(false);
+    }
+    if (run) runs_.push_back({cmd, std::move(run)});
+    return cmd;
+  }
+
+  // Runs the parsed subcommand; kExitInternal if none (CLI11 requires one).
+  int Run() const {
+    for (const auto& [cmd, run] : runs_) {
+      if (cmd->parsed()) return run();
+    }
+    return kExitInternal;
+  }
+
+ private:
+  CLI::App app_;
+  std::vector<std::string> plugins_;
+  std::vector<std::pair<CLI::App*, std::function<int()>>> runs_;
+};
+
+// A repeatable PATH=VALUE option, one value per flag (the positional stays
+// positional).
+void AddSets(CLI::App* cmd, std::vector<std::string>* sets,
+             const std::string& description) {
+  cmd->add_option("--set", *sets, description)->allow_extra_args(false);
+}
+
+// The default experiments are shipped ones: found in the data folder when
+// the current folder has no experiments/ of its own.
+std::string Shipped(const std::string& path) {
+  if (path.empty()) return path;
+  std::string found = ResolveSpecPath(path, ".");
+  return found.empty() ? path : found;
+}
+
+void AddRun(Cli& cli) {
+  auto o = std::make_shared<RunOptions>();
+  CLI::App* cmd = cli.Add(
+      "run", "run one experiment", [o] { return CommandRun(*o); }, true);
+  cmd->add_option("experiment", o->experiment, "experiment JSON")->required();
+  cmd->add_option("--out", o->out_dir, "output folder (default: results)");
+  AddSets(cmd, &o->sets, "override a spec field: PATH=VALUE (repeatable)");
+  cmd->add_flag("--trace", o->trace, "also write trace.csv");
+  cmd->add_flag("--quiet", o->quiet, "print nothing on success");
+  cmd->add_flag("--print-spec", o->print_spec,
+                "print the resolved spec (--set applied) as JSON; do not run");
+}
+
+void AddMetrics(Cli& cli) {
+  auto o = std::make_shared<MetricsOptions>();
+  CLI::App* cmd = cli.Add("metrics", "score a column of any trace CSV",
+                          [o] { return CommandMetrics(*o); });
+  cmd->add_option("trace", o->trace, "trace CSV (header row, numeric cells)")
+      ->required();
+  cmd->add_option("--signal", o->signal, "column scored")->required();
+  cmd->add_option("--reference", o->reference, "reference column or constant")
+      ->required();
+  cmd->add_option("--time", o->time_column, "time column (default t)");
+  cmd->add_option("--t0", o->t0_s, "window start, s");
+  cmd->add_option("--t1", o->t1_s, "window end, s");
+  cmd->add_option("--band", o->band,
+                  "settling band, fraction of the scale (default 0.02)");
+  cmd->add_option("--weights", o->weights,
+                  "AH weights a,b,c (default 0.3,0.5,0.2)")
+      ->delimiter(',')
+      ->expected(3);
+  cmd->add_option("--steady-window", o->steady_window_s,
+                  "steady-error window, s");
+  cmd->add_option("--baseline", o->baseline,
+                  "rest value of the signal (default 0)");
+  cmd->add_option("--scale", o->scale, "size of the reference move");
+}
+
+void AddTable(Cli& cli) {
+  auto o = std::make_shared<TableOptions>();
+  CLI::App* cmd = cli.Add(
+      "table",
+      "comparison table of the results in folders, or a paper's tables "
+      "(a folder of experiments with a paper_tables.json)",
+      [o] { return CommandTable(*o); }, true);
+  cmd->add_option("dirs", o->dirs,
+                  "results folders (searched recursively), or one experiments "
+                  "folder holding paper_tables.json")
+      ->required();
+  cmd->add_option("--results", o->results,
+                  "paper mode: take results from these folders instead of "
+                  "running")
+      ->allow_extra_args(false);
+  cmd->add_option("--format", o->format, "md, csv or latex (default md)");
+  cmd->add_option("--metric", o->metrics,
+                  "metric key, repeatable (default: the six standard metrics)")
+      ->allow_extra_args(false);
+  cmd->add_option("--rows", o->rows,
+                  "pivot a sweep: swept path (or status) for the rows");
+  cmd->add_option("--cols", o->cols,
+                  "pivot: second swept path for the columns");
+  cmd->add_option("--agg", o->aggregate,
+                  "pivot: mean, min, max or ci95 (mean ± 95 % t-interval) of "
+                  "the variants in a cell (default mean)");
+  cmd->add_flag("--all", o->all_variants,
+                "pivot: aggregate every variant, not only status ok");
+  cmd->add_flag("--higher-is-better", o->higher_is_better,
+                "pivot: mark the largest cell instead of the smallest");
+}
+
+void AddCheck(Cli& cli) {
+  auto o = std::make_shared<CheckOptions>();
+  CLI::App* cmd =
+      cli.Add("check", "check results against thresholds; exit 1 if any fails",
+              [o] { return CommandCheck(*o); });
+  cmd->add_option("thresholds", o->thresholds, "thresholds JSON")->required();
+  cmd->add_option("dirs", o->dirs, "results folders")->required();
+}
+
+void AddSweep(Cli& cli) {
+  auto o = std::make_shared<SweepCommandOptions>();
+  CLI::App* cmd = cli.Add(
+      "sweep",
+      "run every variant of a sweep (parallel, resumable, deterministic)",
+      [o] { return CommandSweep(*o); }, true);
+  cmd->add_option("experiment", o->experiment,
+                  "experiment with a `sweep` object, or a sweep file")
+      ->required();
+  cmd->add_option("--out", o->out_dir, "output folder (default results/sweep)");
+  cmd->add_option(
+         "--jobs", o->jobs,
+         "threads, 1.." + std::to_string(kMaxJobs) + " (default: every core)")
+      ->check(CLI::Range(1, kMaxJobs));
+  cmd->add_option("--grid", o->grid,
+                  "axis PATH=A:B:N, PATH=A:B:N:log or PATH=v1,v2 (repeatable)")
+      ->allow_extra_args(false);
+  cmd->add_option("--zip", o->zip, "paired axis, same forms (repeatable)")
+      ->allow_extra_args(false);
+  AddSets(cmd, &o->sets, "fix PATH=VALUE for every variant");
+  cmd->add_option("--shard", o->shard, "run variants i with i % N == K (K/N)");
+  cmd->add_flag("--trace", o->trace, "write each variant's trace.csv");
+  cmd->add_flag("--quiet", o->quiet, "no progress on stderr");
+  cmd->add_flag("--force", o->force,
+                "replace another sweep's plan and summary in --out (without "
+                "it, a different sweep there is refused)");
+  cmd->add_flag("--slurm", o->slurm,
+                "write DIR/slurm/{array,merge}.sbatch instead of running "
+                "(docs/cluster.md)");
+  cmd->add_option("--partition", o->partition, "with --slurm: Slurm partition");
+  cmd->add_option("--time", o->time,
+                  "with --slurm: time limit per task (e.g. 1:00:00)");
+  cmd->add_option("--shards", o->shards,
+                  "with --slurm: array tasks (default min(variants, 64))");
+  cmd->add_option("--max-parallel", o->max_parallel,
+                  "with --slurm: at most K array tasks at once (%K)");
+  cmd->add_flag("--submit", o->submit,
+                "with --slurm: sbatch the array, then the merge after it");
+}
+
+void AddTune(Cli& cli) {
+  auto o = std::make_shared<TuneCommandOptions>();
+  CLI::App* cmd = cli.Add(
+      "tune", "optimise numeric spec fields against a metric (NLopt)",
+      [o] { return CommandTune(*o); }, true);
+  cmd->add_option("experiment", o->experiment, "experiment JSON")->required();
+  cmd->add_option("--param", o->params,
+                  "tuned field PATH=LO:HI or PATH=LO:HI:log (repeatable)")
+      ->allow_extra_args(false)
+      ->required();
+  cmd->add_option("--objective", o->objective,
+                  "metric key or weighted sum, e.g. 0.5*ah+2*rms_error "
+                  "(default ah)");
+  cmd->add_option("--scenario", o->scenarios,
+                  "another experiment the objective is measured on "
+                  "(repeatable)")
+      ->allow_extra_args(false);
+  cmd->add_option("--aggregate", o->aggregate,
+                  "mean or max over the scenarios (default mean)");
+  cmd->add_option("--algorithm", o->algorithm,
+                  "bobyqa, neldermead, cobyla, sbplx, direct, crs2 or isres "
+                  "(default bobyqa)");
+  cmd->add_option("--max-evals", o->max_evals,
+                  "evaluations in all, the start included (default 50)");
+  cmd->add_option("--seed", o->seed, "random seed (default 1)");
+  AddSets(cmd, &o->sets, "fix PATH=VALUE in every scenario (repeatable)");
+  cmd->add_option("--out", o->out_dir, "output folder (default results/tune)");
+  cmd->add_flag("--quiet", o->quiet, "no progress on stderr");
+}
+
+void AddMerge(Cli& cli) {
+  auto o = std::make_shared<MergeOptions>();
+  CLI::App* cmd = cli.Add("merge", "combine shard folders into one summary",
+                          [o] { return CommandMerge(*o); });
+  cmd->add_option("inputs", o->inputs, "shard output folders")->required();
+  cmd->add_option("--out", o->out_dir, "merged folder")->required();
+}
+
+void AddBench(Cli& cli) {
+  CLI::App* bench =
+      cli.Add("bench", "performance measurements (JSON on stdout)", nullptr);
+  bench->require_subcommand(1);
+
+  auto loop = std::make_shared<BenchOptions>();
+  CLI::App* loop_cmd = cli.Add(
+      "loop", "run loop vs a bare mj_step loop",
+      [loop] {
+        loop->experiment = Shipped(loop->experiment);
+        return CommandBenchLoop(*loop);
+      },
+      false, bench);
+  loop_cmd->add_option(
+      "--experiment", loop->experiment,
+      "experiment JSON (default experiments/spring_1dof_impedance.json)");
+  loop_cmd->add_option("--repeats", loop->repeats,
+                       "repetitions; the best of each is kept");
+  loop_cmd->add_option("--duration", loop->duration_s,
+                       "simulated seconds per repetition (default 20)");
+
+  auto sweep = std::make_shared<BenchSweepOptions>();
+  CLI::App* sweep_cmd = cli.Add(
+      "sweep", "sweep with --jobs 1 vs 2, and memory vs variants",
+      [sweep] {
+        sweep->experiment = Shipped(sweep->experiment);
+        return CommandBenchSweep(*sweep);
+      },
+      false, bench);
+  sweep_cmd->add_option(
+      "--experiment", sweep->experiment,
+      "experiment (default experiments/spring_1dof_t1_adaptive.json)");
+  sweep_cmd->add_option("--variants", sweep->variants,
+                        "variants (default 1000)");
+  sweep_cmd->add_option(
+      "--memory-factor", sweep->memory_factor,
+      "also run variants x factor for peak memory (default 10; 1 skips)");
+
+  auto mpc = std::make_shared<BenchMpcOptions>();
+  CLI::App* mpc_cmd = cli.Add(
+      "mpc", "MPC QP solves (ours vs ALGLIB) and closed-loop real-time factor",
+      [mpc] {
+        mpc->experiment = Shipped(mpc->experiment);
+        mpc->experiment_all = Shipped(mpc->experiment_all);
+        return CommandBenchMpc(*mpc);
+      },
+      false, bench);
+  mpc_cmd->add_option("--experiment", mpc->experiment,
+                      "2-joint MPC experiment (default "
+                      "experiments/paper_b/tracking_mpc.json)");
+  mpc_cmd->add_option("--experiment-all", mpc->experiment_all,
+                      "7-joint MPC experiment (\"\" skips)");
+  mpc_cmd->add_option("--steps", mpc->steps,
+                      "closed-loop steps whose QPs are timed (500)");
+  mpc_cmd->add_option("--repeats", mpc->repeats,
+                      "passes over the QPs, best time counts (3)");
+  mpc_cmd->add_option("--alglib-samples", mpc->alglib_samples,
+                      "QPs also solved by ALGLIB (20)");
+  mpc_cmd->add_option("--closed-loop-duration", mpc->closed_loop_duration_s,
+                      "simulated s of the closed-loop run (default: the "
+                      "experiment's)");
+}
+
+void AddRender(Cli& cli) {
+  auto o = std::make_shared<RenderCommandOptions>();
+  CLI::App* cmd = cli.Add(
+      "render", "run an experiment and render it headless (OSMesa) to a video",
+      [o] { return CommandRender(*o); }, true);
+  cmd->add_option("experiment", o->experiment, "experiment JSON")->required();
+  cmd->add_option("--out", o->out, "video file (ffmpeg, H.264)");
+  cmd->add_option("--frames", o->frames_dir,
+                  "write PNG frames DIR/frame_00000.png ... instead");
+  cmd->add_option("--fps", o->fps, "frames per second (default 30)");
+  cmd->add_option("--width", o->width, "pixels (default 640)");
+  cmd->add_option("--height", o->height, "pixels (default 480)");
+  cmd->add_option("--camera", o->camera,
+                  "named camera of the model (default: free camera)");
+  AddSets(cmd, &o->sets, "override a spec field: PATH=VALUE (repeatable)");
+}
+
+void AddReport(Cli& cli) {
+  auto o = std::make_shared<ReportCommandOptions>();
+  CLI::App* cmd = cli.Add(
+      "report",
+      "one HTML or Markdown page over a results folder: tables, specs, "
+      "figures",
+      [o] { return CommandReport(*o); }, true);
+  cmd->add_option("results_dir", o->results_dir, "results folder")->required();
+  cmd->add_option("--out", o->out, "page file, e.g. report.html")->required();
+  cmd->add_option("--format", o->format,
+                  "html or md (default: from --out, else html)");
+  cmd->add_option("--paper", o->papers,
+                  "experiments folder with paper_tables.json (repeatable)")
+      ->allow_extra_args(false);
+  cmd->add_option("--tune", o->tunes,
+                  "folder of `ortholab tune` outputs (best.json) to tabulate")
+      ->allow_extra_args(false);
+  cmd->add_flag("--no-plots", o->no_plots, "no force-tracking figures");
+}
+
+void AddControllers(Cli& cli) {
+  auto o = std::make_shared<ControllersOptions>();
+  CLI::App* cmd = cli.Add(
+      "controllers",
+      "list the registered controllers, document one type's fields, or run "
+      "the controller contract on its example",
+      [o] { return CommandControllers(*o); }, true);
+  cmd->add_option("type", o->type,
+                  "a controller type: print its fields (default, unit, range, "
+                  "doc)");
+  cmd->add_flag("--json", o->json, "print JSON instead of text");
+  cmd->add_flag("--check", o->check,
+                "run the contract test on the type's example model (every "
+                "type without TYPE); exit 1 when a check fails");
+}
+
+void AddInspect(Cli& cli) {
+  auto o = std::make_shared<InspectOptions>();
+  CLI::App* cmd = cli.Add(
+      "inspect",
+      "describe a model (joints, actuators, sensors) and what a controller "
+      "needs from it that is missing (docs/inspect.md)",
+      [o] { return CommandInspect(*o); }, true);
+  cmd->add_option("model", o->model, "MJCF file")->required();
+  cmd->add_option("--controller", o->controller,
+                  "controller type to check the model against");
+  cmd->add_option("--config", o->config,
+                  "the controller spec: a JSON file or JSON text (default: "
+                  "the type's defaults)");
+  cmd->add_flag("--json", o->json, "print JSON instead of text");
+}
+
+void AddLinearize(Cli& cli) {
+  auto o = std::make_shared<LinearizeOptions>();
+  CLI::App* cmd = cli.Add(
+      "linearize",
+      "run an experiment to time t and print the Stirling linear model "
+      "xi+ = A xi + B tau + w, P = C xi + w_o there (JSON, docs/linearize.md)",
+      [o] { return RunLinearize(*o); }, true);
+  cmd->add_option("experiment", o->experiment, "experiment JSON")->required();
+  cmd->add_option("--t", o->t_s, "time, s (first step at or after it)")
+      ->required();
+  cmd->add_option("--joints", o->joints,
+                  "joints j2,j5 (default: the controller's `joints`, else "
+                  "every hinge/slide joint with a motor)")
+      ->delimiter(',')
+      ->allow_extra_args(false);
+  cmd->add_option("--site", o->site, "output site (default ee)");
+  cmd->add_option("--axes", o->axes, "output axes of the site (default x,y)")
+      ->delimiter(',')
+      ->allow_extra_args(false);
+  cmd->add_option("--k-s", o->k_s,
+                  "central-difference step k_s (default 1e-4)");
+  AddSets(cmd, &o->sets, "override a spec field: PATH=VALUE (repeatable)");
+}
+
+}  // namespace
+}  // namespace ortholab
+
 int main(int argc, char** argv) {
   using namespace ortholab;
   SilenceMujocoWarnings();
-  CLI::App app{
-      "ortholab: batch experiments on compliant force control in MuJoCo"};
-  app.set_version_flag("--version", std::string(ORTHOLAB_VERSION) + " (" +
-                                        ORTHOLAB_GIT_COMMIT + ")");
-  app.require_subcommand(1);
-
-  RunOptions run;
-  auto* run_cmd = app.add_subcommand("run", "run one experiment");
-  run_cmd->add_option("experiment", run.experiment, "experiment JSON")
-      ->required();
-  run_cmd->add_option("--out", run.out_dir, "output folder (default: results)");
-  run_cmd
-      ->add_option("--set", run.sets,
-                   "override a spec field: PATH=VALUE (repeatable)")
-      ->allow_extra_args(
-          false);  // one value per --set; the spec stays positional
-  run_cmd->add_flag("--trace", run.trace, "also write trace.csv");
-  run_cmd->add_flag("--quiet", run.quiet, "print nothing on success");
-  run_cmd->add_flag("--print-spec", run.print_spec,
-                    "print the resolved spec (--set applied) as JSON; do not "
-                    "run");
-
-  MetricsOptions met;
-  auto* met_cmd =
-      app.add_subcommand("metrics", "score a column of any trace CSV");
-  met_cmd
-      ->add_option("trace", met.trace, "trace CSV (header row, numeric cells)")
-      ->required();
-  met_cmd->add_option("--signal", met.signal, "column scored")->required();
-  met_cmd
-      ->add_option("--reference", met.reference, "reference column or constant")
-      ->required();
-  met_cmd->add_option("--time", met.time_column, "time column (default t)");
-  met_cmd->add_option("--t0", met.t0_s, "window start, s");
-  met_cmd->add_option("--t1", met.t1_s, "window end, s");
-  met_cmd->add_option("--band", met.band,
-                      "settling band, fraction of the scale (default 0.02)");
-  met_cmd
-      ->add_option("--weights", met.weights,
-                   "AH weights a,b,c (default 0.3,0.5,0.2)")
-      ->delimiter(',')
-      ->expected(3);
-  met_cmd->add_option("--steady-window", met.steady_window_s,
-                      "steady-error window, s");
-  met_cmd->add_option("--baseline", met.baseline,
-                      "rest value of the signal (default 0)");
-  met_cmd->add_option("--scale", met.scale, "size of the reference move");
-
-  BenchOptions bench;
-  auto* bench_cmd =
-      app.add_subcommand("bench", "performance measurements (JSON on stdout)");
-  auto* bench_loop =
-      bench_cmd->add_subcommand("loop", "run loop vs a bare mj_step loop");
-  bench_cmd->require_subcommand(1);
-  bench_loop->add_option(
-      "--experiment", bench.experiment,
-      "experiment JSON (default experiments/spring_1dof_impedance.json)");
-  bench_loop->add_option("--repeats", bench.repeats,
-                         "repetitions; the best of each is kept");
-  bench_loop->add_option("--duration", bench.duration_s,
-                         "simulated seconds per repetition (default 20)");
-
-  TableOptions table;
-  auto* table_cmd = app.add_subcommand(
-      "table",
-      "comparison table of the results in folders, or a paper's tables "
-      "(a folder of experiments with a paper_tables.json)");
-  table_cmd
-      ->add_option(
-          "dirs", table.dirs,
-          "results folders (searched recursively), or one experiments folder "
-          "holding paper_tables.json")
-      ->required();
-  table_cmd
-      ->add_option(
-          "--results", table.results,
-          "paper mode: take results from these folders instead of running")
-      ->allow_extra_args(false);
-  table_cmd->add_option("--format", table.format,
-                        "md, csv or latex (default md)");
-  table_cmd
-      ->add_option("--metric", table.metrics,
-                   "metric key, repeatable (default: the six standard metrics)")
-      ->allow_extra_args(false);
-
-  SweepCommandOptions sweep;
-  auto* sweep_cmd = app.add_subcommand(
-      "sweep",
-      "run every variant of a sweep (parallel, resumable, deterministic)");
-  sweep_cmd
-      ->add_option("experiment", sweep.experiment,
-                   "experiment with a `sweep` object, or a sweep file")
-      ->required();
-  sweep_cmd->add_option("--out", sweep.out_dir,
-                        "output folder (default results/sweep)");
-  // More threads than this is a typo, not a machine.
-  constexpr int kMaxJobs = 1024;
-  sweep_cmd
-      ->add_option(
-          "--jobs", sweep.jobs,
-          "threads, 1.." + std::to_string(kMaxJobs) + " (default: every core)")
-      ->check(CLI::Range(1, kMaxJobs));
-  sweep_cmd
-      ->add_option("--grid", sweep.grid,
-                   "axis PATH=A:B:N, PATH=A:B:N:log or PATH=v1,v2 (repeatable)")
-      ->allow_extra_args(false);
-  sweep_cmd
-      ->add_option("--zip", sweep.zip, "paired axis, same forms (repeatable)")
-      ->allow_extra_args(false);
-  sweep_cmd->add_option("--set", sweep.sets, "fix PATH=VALUE for every variant")
-      ->allow_extra_args(false);
-  sweep_cmd->add_option("--shard", sweep.shard,
-                        "run variants i with i % N == K (K/N)");
-  sweep_cmd->add_flag("--trace", sweep.trace, "write each variant's trace.csv");
-  sweep_cmd->add_flag("--quiet", sweep.quiet, "no progress on stderr");
-  sweep_cmd->add_flag("--force", sweep.force,
-                      "replace another sweep's plan and summary in --out "
-                      "(without it, a different sweep there is refused)");
-  sweep_cmd->add_flag("--slurm", sweep.slurm,
-                      "write DIR/slurm/{array,merge}.sbatch instead of running "
-                      "(docs/cluster.md)");
-  sweep_cmd->add_option("--partition", sweep.partition,
-                        "with --slurm: Slurm partition");
-  sweep_cmd->add_option("--time", sweep.time,
-                        "with --slurm: time limit per task (e.g. 1:00:00)");
-  sweep_cmd->add_option(
-      "--shards", sweep.shards,
-      "with --slurm: array tasks (default min(variants, 64))");
-  sweep_cmd->add_option("--max-parallel", sweep.max_parallel,
-                        "with --slurm: at most K array tasks at once (%K)");
-  sweep_cmd->add_flag(
-      "--submit", sweep.submit,
-      "with --slurm: sbatch the array, then the merge after it");
-
-  TuneCommandOptions tune;
-  auto* tune_cmd = app.add_subcommand(
-      "tune", "optimise numeric spec fields against a metric (NLopt)");
-  tune_cmd->add_option("experiment", tune.experiment, "experiment JSON")
-      ->required();
-  tune_cmd
-      ->add_option("--param", tune.params,
-                   "tuned field PATH=LO:HI or PATH=LO:HI:log (repeatable)")
-      ->allow_extra_args(false)
-      ->required();
-  tune_cmd->add_option("--objective", tune.objective,
-                       "metric key or weighted sum, e.g. 0.5*ah+2*rms_error "
-                       "(default ah)");
-  tune_cmd
-      ->add_option("--scenario", tune.scenarios,
-                   "another experiment the objective is measured on "
-                   "(repeatable)")
-      ->allow_extra_args(false);
-  tune_cmd->add_option("--aggregate", tune.aggregate,
-                       "mean or max over the scenarios (default mean)");
-  tune_cmd->add_option("--algorithm", tune.algorithm,
-                       "bobyqa, neldermead, cobyla, sbplx, direct, crs2 or "
-                       "isres (default bobyqa)");
-  tune_cmd->add_option("--max-evals", tune.max_evals,
-                       "evaluations in all, the start included (default 50)");
-  tune_cmd->add_option("--seed", tune.seed, "random seed (default 1)");
-  tune_cmd
-      ->add_option("--set", tune.sets,
-                   "fix PATH=VALUE in every scenario (repeatable)")
-      ->allow_extra_args(false);
-  tune_cmd->add_option("--out", tune.out_dir,
-                       "output folder (default results/tune)");
-  tune_cmd->add_flag("--quiet", tune.quiet, "no progress on stderr");
-
-  MergeOptions merge;
-  auto* merge_cmd =
-      app.add_subcommand("merge", "combine shard folders into one summary");
-  merge_cmd->add_option("inputs", merge.inputs, "shard output folders")
-      ->required();
-  merge_cmd->add_option("--out", merge.out_dir, "merged folder")->required();
-
-  table_cmd->add_option("--rows", table.rows,
-                        "pivot a sweep: swept path (or status) for the rows");
-  table_cmd->add_option("--cols", table.cols,
-                        "pivot: second swept path for the columns");
-  table_cmd->add_option("--agg", table.aggregate,
-                        "pivot: mean, min, max or ci95 (mean ± 95 % "
-                        "t-interval) of the variants in a cell (default mean)");
-  table_cmd->add_flag("--all", table.all_variants,
-                      "pivot: aggregate every variant, not only status ok");
-  table_cmd->add_flag("--higher-is-better", table.higher_is_better,
-                      "pivot: mark the largest cell instead of the smallest");
-
-  CheckOptions check;
-  auto* check_cmd = app.add_subcommand(
-      "check", "check results against thresholds; exit 1 if any fails");
-  check_cmd->add_option("thresholds", check.thresholds, "thresholds JSON")
-      ->required();
-  check_cmd->add_option("dirs", check.dirs, "results folders")->required();
-
-  BenchSweepOptions bench_sweep;
-  auto* bench_sweep_cmd = bench_cmd->add_subcommand(
-      "sweep", "sweep with --jobs 1 vs 2, and memory vs variants");
-  bench_sweep_cmd->add_option(
-      "--experiment", bench_sweep.experiment,
-      "experiment (default experiments/spring_1dof_t1_adaptive.json)");
-  bench_sweep_cmd->add_option("--variants", bench_sweep.variants,
-                              "variants (default 1000)");
-  bench_sweep_cmd->add_option(
-      "--memory-factor", bench_sweep.memory_factor,
-      "also run variants x factor for peak memory (default 10; 1 skips)");
-
-  BenchMpcOptions bench_mpc;
-  auto* bench_mpc_cmd = bench_cmd->add_subcommand(
-      "mpc", "MPC QP solves (ours vs ALGLIB) and closed-loop real-time factor");
-  bench_mpc_cmd->add_option("--experiment", bench_mpc.experiment,
-                            "2-joint MPC experiment (default "
-                            "experiments/paper_b/tracking_mpc.json)");
-  bench_mpc_cmd->add_option("--experiment-all", bench_mpc.experiment_all,
-                            "7-joint MPC experiment (\"\" skips)");
-  bench_mpc_cmd->add_option("--steps", bench_mpc.steps,
-                            "closed-loop steps whose QPs are timed (500)");
-  bench_mpc_cmd->add_option("--repeats", bench_mpc.repeats,
-                            "passes over the QPs, best time counts (3)");
-  bench_mpc_cmd->add_option("--alglib-samples", bench_mpc.alglib_samples,
-                            "QPs also solved by ALGLIB (20)");
-  bench_mpc_cmd->add_option("--closed-loop-duration",
-                            bench_mpc.closed_loop_duration_s,
-                            "simulated s of the closed-loop run (default: "
-                            "the experiment's)");
-
-  RenderCommandOptions render;
-  auto* render_cmd = app.add_subcommand(
-      "render", "run an experiment and render it headless (OSMesa) to a video");
-  render_cmd->add_option("experiment", render.experiment, "experiment JSON")
-      ->required();
-  render_cmd->add_option("--out", render.out, "video file (ffmpeg, H.264)");
-  render_cmd->add_option("--frames", render.frames_dir,
-                         "write PNG frames DIR/frame_00000.png ... instead");
-  render_cmd->add_option("--fps", render.fps, "frames per second (default 30)");
-  render_cmd->add_option("--width", render.width, "pixels (default 640)");
-  render_cmd->add_option("--height", render.height, "pixels (default 480)");
-  render_cmd->add_option("--camera", render.camera,
-                         "named camera of the model (default: free camera)");
-  render_cmd
-      ->add_option("--set", render.sets,
-                   "override a spec field: PATH=VALUE (repeatable)")
-      ->allow_extra_args(false);
-
-  ReportCommandOptions report;
-  auto* report_cmd = app.add_subcommand(
-      "report",
-      "one HTML or Markdown page over a results folder: tables, specs, "
-      "figures");
-  report_cmd->add_option("results_dir", report.results_dir, "results folder")
-      ->required();
-  report_cmd->add_option("--out", report.out, "page file, e.g. report.html")
-      ->required();
-  report_cmd->add_option("--format", report.format,
-                         "html or md (default: from --out, else html)");
-  report_cmd
-      ->add_option("--paper", report.papers,
-                   "experiments folder with paper_tables.json (repeatable)")
-      ->allow_extra_args(false);
-  report_cmd
-      ->add_option("--tune", report.tunes,
-                   "folder of `ortholab tune` outputs (best.json) to tabulate")
-      ->allow_extra_args(false);
-  report_cmd->add_flag("--no-plots", report.no_plots,
-                       "no force-tracking figures");
-
-  ControllersOptions ctl;
-  auto* list_cmd = app.add_subcommand(
-      "controllers",
-      "list the registered controllers, document one type's fields, or run "
-      "the controller contract on its example");
-  list_cmd->add_option("type", ctl.type,
-                       "a controller type: print its fields (default, unit, "
-                       "range, doc)");
-  list_cmd->add_flag("--json", ctl.json, "print JSON instead of text");
-  list_cmd->add_flag("--check", ctl.check,
-                     "run the contract test on the type's example model "
-                     "(every type without TYPE); exit 1 when a check fails");
-
-  InspectOptions insp;
-  auto* inspect_cmd = app.add_subcommand(
-      "inspect",
-      "describe a model (joints, actuators, sensors) and what a controller "
-      "needs from it that is missing (docs/inspect.md)");
-  inspect_cmd->add_option("model", insp.model, "MJCF file")->required();
-  inspect_cmd->add_option("--controller", insp.controller,
-                          "controller type to check the model against");
-  inspect_cmd->add_option("--config", insp.config,
-                          "the controller spec: a JSON file or JSON text "
-                          "(default: the type's defaults)");
-  inspect_cmd->add_flag("--json", insp.json, "print JSON instead of text");
-
-  LinearizeOptions lin;
-  auto* lin_cmd = app.add_subcommand(
-      "linearize",
-      "run an experiment to time t and print the Stirling linear model "
-      "xi+ = A xi + B tau + w, P = C xi + w_o there (JSON, docs/linearize.md)");
-  lin_cmd->add_option("experiment", lin.experiment, "experiment JSON")
-      ->required();
-  lin_cmd->add_option("--t", lin.t_s, "time, s (first step at or after it)")
-      ->required();
-  lin_cmd
-      ->add_option("--joints", lin.joints,
-                   "joints j2,j5 (default: the controller's `joints`, else "
-                   "every hinge/slide joint with a motor)")
-      ->delimiter(',')
-      ->allow_extra_args(false);
-  lin_cmd->add_option("--site", lin.site, "output site (default ee)");
-  lin_cmd
-      ->add_option("--axes", lin.axes, "output axes of the site (default x,y)")
-      ->delimiter(',')
-      ->allow_extra_args(false);
-  lin_cmd->add_option("--k-s", lin.k_s,
-                      "central-difference step k_s (default 1e-4)");
-  lin_cmd
-      ->add_option("--set", lin.sets,
-                   "override a spec field: PATH=VALUE (repeatable)")
-      ->allow_extra_args(false);
-
-  // Controller plugins, loaded before the command runs.
-  std::vector<std::string> plugins;
-  for (CLI::App* cmd : {run_cmd, sweep_cmd, tune_cmd, render_cmd, table_cmd,
-                        report_cmd, list_cmd, inspect_cmd, lin_cmd}) {
-    cmd->add_option("--plugin", plugins,
-                    "load a controller plugin (a shared library; "
-                    "repeatable; relative to the current folder)")
-        ->allow_extra_args(false);
+  Cli cli;
+  for (auto add : {AddRun, AddMetrics, AddBench, AddTable, AddSweep, AddTune,
+                   AddMerge, AddCheck, AddRender, AddReport, AddControllers,
+                   AddInspect, AddLinearize}) {
+    add(cli);
   }
 
   try {
-    app.parse(argc, argv);
+    cli.app().parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
+    return cli.app().exit(e);
   } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
+    return cli.app().exit(e);
   } catch (const CLI::CallForVersion& e) {
-    return app.exit(e);
+    return cli.app().exit(e);
   } catch (const CLI::ParseError& e) {
     std::fprintf(stderr, "ortholab: %s (see --help)\n", e.what());
     return kExitBadInput;
   }
 
   try {
-    LoadPlugins(plugins);
-    if (run_cmd->parsed()) return CommandRun(run);
-    if (met_cmd->parsed()) return CommandMetrics(met);
-    // The default experiments are shipped ones: found in the data folder
-    // when the current folder has no experiments/ of its own.
-    auto shipped = [](std::string* path) {
-      if (path->empty()) return;
-      std::string found = ResolveSpecPath(*path, ".");
-      if (!found.empty()) *path = found;
-    };
-    shipped(&bench.experiment);
-    shipped(&bench_sweep.experiment);
-    shipped(&bench_mpc.experiment);
-    shipped(&bench_mpc.experiment_all);
-    if (bench_loop->parsed()) return CommandBenchLoop(bench);
-    if (bench_sweep_cmd->parsed()) return CommandBenchSweep(bench_sweep);
-    if (bench_mpc_cmd->parsed()) return CommandBenchMpc(bench_mpc);
-    if (list_cmd->parsed()) return CommandControllers(ctl);
-    if (inspect_cmd->parsed()) return CommandInspect(insp);
-    if (table_cmd->parsed()) return CommandTable(table);
-    if (check_cmd->parsed()) return CommandCheck(check);
-    if (sweep_cmd->parsed()) return CommandSweep(sweep);
-    if (merge_cmd->parsed()) return CommandMerge(merge);
-    if (tune_cmd->parsed()) return CommandTune(tune);
-    if (render_cmd->parsed()) return CommandRender(render);
-    if (report_cmd->parsed()) return CommandReport(report);
-    if (lin_cmd->parsed()) return RunLinearize(lin);
+    LoadPlugins(cli.plugins());
+    return cli.Run();
   } catch (const InputError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return kExitBadInput;
@@ -392,5 +433,4 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "ortholab: %s\n", e.what());
     return kExitInternal;
   }
-  return kExitInternal;
 }

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "controllers/binding.h"
+#include "controllers/registry.h"
 #include "core/error.h"
 
 namespace ortholab {
@@ -154,14 +155,9 @@ void AdmittanceController::Reset(const Plant& plant) {
   try {
     inner_->Reset(plant);
   } catch (const InputError& e) {
-    // The inner's errors name its own fields: put them under inner. The
-    // timestep and controller.period_s are the run's, not the inner's.
-    std::string p = e.path();
-    const std::string root = "controller.";
-    if (p.compare(0, root.size(), root) != 0 || p == "controller.period_s")
-      throw;
-    throw InputError(e.file(), "controller.inner." + p.substr(root.size()),
-                     e.message());
+    // The inner's fields sit under inner; its "/..." paths (the run's
+    // timestep and period) stay the run's.
+    throw InputError(e.file(), NestErrorPath("inner", e.path()), e.message());
   }
   force_adr_.clear();
   for (size_t i = 0; i < 3; ++i) {
@@ -171,11 +167,11 @@ void AdmittanceController::Reset(const Plant& plant) {
   force_site_ =
       mj_name2id(plant.model(), mjOBJ_SITE, config_.force_site.c_str());
   if (force_site_ < 0) {
-    throw InputError("", "controller.force_site",
+    throw InputError("", "force_site",
                      "the model has no site '" + config_.force_site + "'");
   }
   model_ = LoadControllerModel(plant, config_.model_path, "model");
-  ik_.Reset(model_.get(), "controller");
+  ik_.Reset(model_.get(), "");
   ik_site_ = mj_name2id(plant.model(), mjOBJ_SITE, config_.ik.site.c_str());
   started_ = false;
   P_d_m_.setZero();

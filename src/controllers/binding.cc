@@ -1,6 +1,7 @@
 #include "controllers/binding.h"
 
 #include "core/error.h"
+#include "core/json_reader.h"
 #include "core/paths.h"
 
 namespace ortholab {
@@ -9,8 +10,7 @@ int BindChannel(const Plant& plant, const std::string& name,
                 const std::string& field) {
   int adr = plant.FindChannel(name);
   if (adr < 0) {
-    throw InputError("", "controller." + field,
-                     plant.MissingChannelMessage(name));
+    throw InputError("", field, plant.MissingChannelMessage(name));
   }
   return adr;
 }
@@ -19,8 +19,7 @@ std::vector<int> BindActuators(const Plant& plant,
                                const std::vector<std::string>& names,
                                const std::string& field) {
   if (names.empty()) {
-    throw InputError("", "controller." + field,
-                     "expected at least one actuator");
+    throw InputError("", field, "expected at least one actuator");
   }
   std::vector<int> ids;
   for (size_t i = 0; i < names.size(); ++i) {
@@ -29,7 +28,7 @@ std::vector<int> BindActuators(const Plant& plant,
       std::string known;
       for (const auto& a : plant.ActuatorNames())
         known += (known.empty() ? "" : ", ") + a;
-      throw InputError("", "controller." + field + "." + std::to_string(i),
+      throw InputError("", JoinPath(field, std::to_string(i)),
                        "the model has no actuator '" + names[i] +
                            "' (actuators: " + known + ")");
     }
@@ -38,17 +37,35 @@ std::vector<int> BindActuators(const Plant& plant,
   return ids;
 }
 
-int BindJoint(const Plant& plant, const std::string& name,
-              const std::string& field) {
-  const mjModel* m = plant.model();
-  int id = mj_name2id(m, mjOBJ_JOINT, name.c_str());
+namespace {
+
+int JointOrThrow(const mjModel* m, const std::string& name,
+                 const std::string& field) {
+  const int id = mj_name2id(m, mjOBJ_JOINT, name.c_str());
   if (id < 0) {
     std::string known;
     for (int j = 0; j < m->njnt; ++j)
       known += (known.empty() ? "" : ", ") + ObjectName(m, mjOBJ_JOINT, j);
     throw InputError(
-        "", "controller." + field,
+        "", field,
         "the model has no joint '" + name + "' (joints: " + known + ")");
+  }
+  return id;
+}
+
+}  // namespace
+
+int BindJoint(const Plant& plant, const std::string& name,
+              const std::string& field) {
+  return JointOrThrow(plant.model(), name, field);
+}
+
+int BindScalarJoint(const mjModel* m, const std::string& name,
+                    const std::string& field) {
+  const int id = JointOrThrow(m, name, field);
+  if (m->jnt_type[id] != mjJNT_HINGE && m->jnt_type[id] != mjJNT_SLIDE) {
+    throw InputError("", field,
+                     "joint '" + name + "' is not a hinge or slide joint");
   }
   return id;
 }
@@ -114,11 +131,11 @@ ModelPtr LoadControllerModel(const Plant& plant, const std::string& mjcf_path,
   try {
     m = LoadModel(mjcf_path);
   } catch (const InputError& e) {
-    throw InputError("", "controller." + field, e.what());
+    throw InputError("", field, e.what());
   }
   const std::string why = LayoutMismatch(plant_model, m.get());
   if (!why.empty()) {
-    throw InputError("", "controller." + field,
+    throw InputError("", field,
                      mjcf_path +
                          ": expected a model of the plant (its joints, "
                          "actuators and bodies in the same order; only "

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "controllers/binding.h"
 #include "core/error.h"
 
 namespace ortholab {
@@ -34,24 +35,15 @@ void DampedLeastSquaresIk::Reset(const mjModel* m, const std::string& prefix) {
   model_ = m;
   site_ = mj_name2id(m, mjOBJ_SITE, config_.site.c_str());
   if (site_ < 0) {
-    throw InputError("", prefix + ".site",
+    throw InputError("", JoinPath(prefix, "site"),
                      "the model has no site '" + config_.site + "'");
   }
   joints_.clear();
   qpos_adr_.clear();
   dofs_.clear();
   for (size_t i = 0; i < config_.joints.size(); ++i) {
-    const std::string field = prefix + ".joints." + std::to_string(i);
-    int j = mj_name2id(m, mjOBJ_JOINT, config_.joints[i].c_str());
-    if (j < 0) {
-      throw InputError("", field,
-                       "the model has no joint '" + config_.joints[i] + "'");
-    }
-    if (m->jnt_type[j] != mjJNT_HINGE && m->jnt_type[j] != mjJNT_SLIDE) {
-      throw InputError(
-          "", field,
-          "joint '" + config_.joints[i] + "' is not a hinge or slide joint");
-    }
+    const int j = BindScalarJoint(
+        m, config_.joints[i], JoinPath(prefix, "joints." + std::to_string(i)));
     joints_.push_back(j);
     qpos_adr_.push_back(m->jnt_qposadr[j]);
     dofs_.push_back(m->jnt_dofadr[j]);

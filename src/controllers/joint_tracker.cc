@@ -75,24 +75,15 @@ void JointTracker::Reset(const Plant& plant) {
   position_adr_.clear();
   velocity_adr_.clear();
   for (int i = 0; i < n; ++i) {
-    const std::string field = "controller.joints." + std::to_string(i);
-    int j = mj_name2id(m, mjOBJ_JOINT, config_.joints[i].c_str());
-    if (j < 0) {
-      throw InputError("", field,
-                       "the model has no joint '" + config_.joints[i] + "'");
-    }
-    if (m->jnt_type[j] != mjJNT_HINGE && m->jnt_type[j] != mjJNT_SLIDE) {
-      throw InputError(
-          "", field,
-          "joint '" + config_.joints[i] + "' is not a hinge or slide joint");
-    }
+    const int j =
+        BindScalarJoint(m, config_.joints[i], "joints." + std::to_string(i));
     joint_ids_.push_back(j);
     dof_ids_.push_back(m->jnt_dofadr[j]);
   }
   actuator_ids_ = BindActuators(plant, config_.actuators, "actuators");
   for (int i = 0; i < n; ++i) {
     const int a = actuator_ids_[i];
-    const std::string field = "controller.actuators." + std::to_string(i);
+    const std::string field = "actuators." + std::to_string(i);
     if (m->actuator_trntype[a] != mjTRN_JOINT ||
         m->actuator_trnid[2 * a] != joint_ids_[i]) {
       throw InputError("", field,

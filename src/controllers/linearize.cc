@@ -6,21 +6,20 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/text.h"
 
 namespace ortholab {
 namespace {
 
-std::string Str(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.6g", v);
-  return buf;
-}
-
-[[noreturn]] void Invalid(const std::string& message) {
-  throw std::invalid_argument("StirlingLinearizer: " + message);
+[[noreturn]] void Invalid(const char* argument, const std::string& message) {
+  throw LinearizerArgumentError(argument, "StirlingLinearizer: " + message);
 }
 
 }  // namespace
+
+LinearizerArgumentError::LinearizerArgumentError(std::string argument,
+                                                 const std::string& message)
+    : std::invalid_argument(message), argument_(std::move(argument)) {}
 
 bool IsJointMotor(const mjModel* m, int a) {
   // tau = ctrl only for a direct joint motor with unit gain and gear.
@@ -51,77 +50,86 @@ StirlingLinearizer::StirlingLinearizer(const mjModel* m,
       site_id_(site_id),
       config_(config),
       m_sel_(static_cast<int>(joint_ids_.size())) {
-  if (!m_) Invalid("expected a model, got null");
-  if (m_sel_ < 1) Invalid("expected at least 1 joint, got 0");
+  if (!m_) Invalid("model", "expected a model, got null");
+  if (m_sel_ < 1) Invalid("joint_ids", "expected at least 1 joint, got 0");
   if (actuator_ids_.size() != joint_ids_.size()) {
-    Invalid("expected one actuator per joint: expected " +
-            std::to_string(m_sel_) + " actuator ids, got " +
-            std::to_string(actuator_ids_.size()));
+    Invalid("actuator_ids", "expected one actuator per joint: expected " +
+                                std::to_string(m_sel_) + " actuator ids, got " +
+                                std::to_string(actuator_ids_.size()));
   }
   if (!(std::isfinite(config_.k_s) && config_.k_s > 0 && config_.k_s < 1)) {
-    Invalid("k_s: expected a number in (0, 1), got " + Str(config_.k_s));
+    Invalid("k_s", "k_s: expected a number in (0, 1), got " +
+                       FormatNumber(config_.k_s, kMessageDigits));
   }
   for (int i = 0; i < m_sel_; ++i) {
     const int j = joint_ids_[i];
     const std::string where = "joint_ids[" + std::to_string(i) + "]";
     if (j < 0 || j >= m_->njnt) {
-      Invalid(where + ": expected a joint id in [0, " +
-              std::to_string(m_->njnt) + "), got " + std::to_string(j));
+      Invalid("joint_ids", where + ": expected a joint id in [0, " +
+                               std::to_string(m_->njnt) + "), got " +
+                               std::to_string(j));
     }
     const std::string name = ObjectName(m_, mjOBJ_JOINT, j);
     const int type = m_->jnt_type[j];
     if (type != mjJNT_HINGE && type != mjJNT_SLIDE) {
-      Invalid(where + " '" + name +
-              "': expected a hinge or slide joint (1 dof), got " +
-              JointTypeName(type));
+      Invalid("joint_ids",
+              where + " '" + name +
+                  "': expected a hinge or slide joint (1 dof), got " +
+                  JointTypeName(type));
     }
     for (int k = 0; k < i; ++k) {
       if (joint_ids_[k] == j) {
-        Invalid(where + " '" + name + "': expected distinct joints, got it " +
-                "twice");
+        Invalid("joint_ids", where + " '" + name +
+                                 "': expected distinct joints, got it " +
+                                 "twice");
       }
     }
     const int a = actuator_ids_[i];
     const std::string awhere = "actuator_ids[" + std::to_string(i) + "]";
     if (a < 0 || a >= m_->nu) {
-      Invalid(awhere + ": expected an actuator id in [0, " +
-              std::to_string(m_->nu) + "), got " + std::to_string(a));
+      Invalid("actuator_ids", awhere + ": expected an actuator id in [0, " +
+                                  std::to_string(m_->nu) + "), got " +
+                                  std::to_string(a));
     }
     const std::string aname = ObjectName(m_, mjOBJ_ACTUATOR, a);
     const bool motor = IsJointMotor(m_, a);
     if (!motor) {
-      Invalid(awhere + " '" + aname +
-              "': expected a joint motor with gear 1 (tau = ctrl), got "
-              "another actuator type");
+      Invalid("actuator_ids",
+              awhere + " '" + aname +
+                  "': expected a joint motor with gear 1 (tau = ctrl), got "
+                  "another actuator type");
     }
     if (m_->actuator_trnid[2 * a] != j) {
-      Invalid(awhere + " '" + aname + "': expected the motor of joint '" +
-              name + "', got the motor of '" +
-              ObjectName(m_, mjOBJ_JOINT, m_->actuator_trnid[2 * a]) + "'");
+      Invalid("actuator_ids",
+              awhere + " '" + aname + "': expected the motor of joint '" +
+                  name + "', got the motor of '" +
+                  ObjectName(m_, mjOBJ_JOINT, m_->actuator_trnid[2 * a]) + "'");
     }
     qpos_adr_.push_back(m_->jnt_qposadr[j]);
     dof_adr_.push_back(m_->jnt_dofadr[j]);
   }
   if (axes_.size() > 3) {
-    Invalid("axes: expected at most 3 axes, got " +
-            std::to_string(axes_.size()));
+    Invalid("axes", "axes: expected at most 3 axes, got " +
+                        std::to_string(axes_.size()));
   }
   for (size_t i = 0; i < axes_.size(); ++i) {
     if (axes_[i] < 0 || axes_[i] > 2) {
-      Invalid("axes[" + std::to_string(i) + "]: expected 0, 1 or 2, got " +
-              std::to_string(axes_[i]));
+      Invalid("axes", "axes[" + std::to_string(i) +
+                          "]: expected 0, 1 or 2, got " +
+                          std::to_string(axes_[i]));
     }
     for (size_t k = 0; k < i; ++k) {
       if (axes_[k] == axes_[i]) {
-        Invalid("axes: expected distinct axes, got " +
-                std::to_string(axes_[i]) + " twice");
+        Invalid("axes", "axes: expected distinct axes, got " +
+                            std::to_string(axes_[i]) + " twice");
       }
     }
   }
   if (!axes_.empty() && (site_id_ < 0 || site_id_ >= m_->nsite)) {
-    Invalid("site_id: expected a site id in [0, " + std::to_string(m_->nsite) +
-            ") for " + std::to_string(axes_.size()) + " output axes, got " +
-            std::to_string(site_id_));
+    Invalid("site_id", "site_id: expected a site id in [0, " +
+                           std::to_string(m_->nsite) + ") for " +
+                           std::to_string(axes_.size()) + " output axes, got " +
+                           std::to_string(site_id_));
   }
   euler_ = m_->opt.integrator == mjINT_EULER;
 
@@ -199,10 +207,10 @@ void StirlingLinearizer::ReadState(Eigen::VectorXd* xi) const {
 
 const LinearModel& StirlingLinearizer::Linearize(const mjData* d,
                                                  const Eigen::VectorXd& tau) {
-  if (!d) Invalid("Linearize: expected data, got null");
+  if (!d) Invalid("data", "Linearize: expected data, got null");
   if (tau.size() != m_sel_) {
-    Invalid("Linearize: tau: expected " + std::to_string(m_sel_) +
-            " torques, got " + std::to_string(tau.size()));
+    Invalid("tau", "Linearize: tau: expected " + std::to_string(m_sel_) +
+                       " torques, got " + std::to_string(tau.size()));
   }
   const mjModel* m = m_;
   mjData* s = scratch_.get();

@@ -8,6 +8,8 @@
 #include <mujoco/mujoco.h>
 
 #include <Eigen/Dense>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "plant/plant.h"
@@ -36,6 +38,18 @@ bool IsJointMotor(const mjModel* m, int a);
 // The first such motor on joint `joint_id`; -1 when there is none.
 int FindJointMotor(const mjModel* m, int joint_id);
 
+// A StirlingLinearizer argument that does not fit the model. argument()
+// names it: "model", "joint_ids", "actuator_ids", "k_s", "axes", "site_id"
+// (constructor), "data" or "tau" (Linearize).
+class LinearizerArgumentError : public std::invalid_argument {
+ public:
+  LinearizerArgumentError(std::string argument, const std::string& message);
+  const std::string& argument() const { return argument_; }
+
+ private:
+  std::string argument_;
+};
+
 class StirlingLinearizer {
  public:
   // joint_ids: m hinge/slide joints (1 dof each) the model describes;
@@ -43,7 +57,7 @@ class StirlingLinearizer {
   // motor: tau = ctrl); site_id / axes: the output P = the site's world
   // position restricted to `axes` (subset of {0,1,2}, may be empty -> p = 0;
   // site_id may then be -1). Checks sizes/types and throws
-  // std::invalid_argument "expected m, got k". `m` must outlive this object.
+  // LinearizerArgumentError "expected m, got k". `m` must outlive this object.
   StirlingLinearizer(const mjModel* m, std::vector<int> joint_ids,
                      std::vector<int> actuator_ids, int site_id,
                      std::vector<int> axes, StirlingConfig config = {});

@@ -99,7 +99,9 @@ void CheckCurrentLoopPeriod(const Pid3Config& config, double period_s,
                   config.current_kp, config.T_m_s, period_s, timestep_s, p,
                   max_s);
   }
-  throw InputError("", every_step ? "timestep" : "controller.period_s", buf);
+  // The period is the run's even for an inner loop: paths from the spec's
+  // root.
+  throw InputError("", every_step ? "/timestep" : "/controller.period_s", buf);
 }
 
 // -------------------------------------------------------------- controller

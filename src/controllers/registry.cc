@@ -216,4 +216,28 @@ std::unique_ptr<Controller> MakeController(const ControllerSpec& spec,
   return Build(*entry, spec.config, file, path);
 }
 
+std::string NestErrorPath(const std::string& base, const std::string& path) {
+  if (path.empty()) return base;
+  if (path[0] == '/') return path;
+  return JoinPath(base, path);
+}
+
+void ResetController(Controller& c, const Plant& plant, const std::string& file,
+                     const std::string& base) {
+  try {
+    c.Reset(plant);
+  } catch (const InputError& e) {
+    const std::string& p = e.path();
+    std::string path;
+    if (!p.empty() && p[0] == '/') {
+      path = p.substr(1);
+    } else if (p == base || p.rfind(base + ".", 0) == 0) {
+      path = p;  // written against the full spec (plugins of 0.2.0)
+    } else {
+      path = NestErrorPath(base, p);
+    }
+    throw InputError(file.empty() ? e.file() : file, path, e.message());
+  }
+}
+
 }  // namespace ortholab

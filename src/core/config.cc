@@ -48,15 +48,13 @@ std::string ShapeText(const ListShape& shape) {
 
 std::string RangeText(const Range& r) {
   bool has_min = std::isfinite(r.min), has_max = std::isfinite(r.max);
-  std::ostringstream s;
+  const auto num = [](double v) { return FormatNumber(v, kMessageDigits); };
   if (has_min && has_max) {
-    s << (r.min_exclusive ? "(" : "[") << r.min << ", " << r.max << "]";
-  } else if (has_min) {
-    s << (r.min_exclusive ? "> " : ">= ") << r.min;
-  } else if (has_max) {
-    s << "<= " << r.max;
+    return (r.min_exclusive ? "(" : "[") + num(r.min) + ", " + num(r.max) + "]";
   }
-  return s.str();
+  if (has_min) return (r.min_exclusive ? "> " : ">= ") + num(r.min);
+  if (has_max) return "<= " + num(r.max);
+  return "";
 }
 
 // ------------------------------------------------------------------ reader

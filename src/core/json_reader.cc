@@ -1,5 +1,7 @@
 #include "core/json_reader.h"
 
+#include <ortholab/config.h>
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -113,19 +115,11 @@ void JsonReader::CheckRange(double v, const Range& r, const std::string& file,
                             const std::string& path) {
   bool low_ok = r.min_exclusive ? v > r.min : v >= r.min;
   if (low_ok && v <= r.max) return;
-  std::ostringstream msg;
-  msg << "expected a number ";
-  bool has_min = std::isfinite(r.min), has_max = std::isfinite(r.max);
-  if (has_min && has_max) {
-    msg << "in " << (r.min_exclusive ? "(" : "[") << r.min << ", " << r.max
-        << "]";
-  } else if (has_min) {
-    msg << (r.min_exclusive ? "> " : ">= ") << r.min;
-  } else {
-    msg << "<= " << r.max;
-  }
-  msg << ", got " << v;
-  throw InputError(file, path, msg.str());
+  const bool both = std::isfinite(r.min) && std::isfinite(r.max);
+  throw InputError(file, path,
+                   std::string("expected a number ") + (both ? "in " : "") +
+                       RangeText(r) + ", got " +
+                       FormatNumber(v, kMessageDigits));
 }
 
 const Json& JsonReader::Required(const std::string& key) {

@@ -2,14 +2,26 @@
 
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <cstdio>
 
 namespace ortholab {
 
-std::string Trim(const std::string& s) {
-  size_t b = s.find_first_not_of(" \t");
-  if (b == std::string::npos) return "";
-  size_t e = s.find_last_not_of(" \t");
+std::string FormatNumber(double v, int digits) {
+  char buf[64];
+  if (digits == kShortestDigits) {
+    const auto r = std::to_chars(buf, buf + sizeof(buf), v);
+    return std::string(buf, r.ptr);
+  }
+  std::snprintf(buf, sizeof(buf), "%.*g", digits, v);
+  return buf;
+}
+
+std::string_view Trim(std::string_view s) {
+  const char* space = " \t\r\n";
+  const size_t b = s.find_first_not_of(space);
+  if (b == std::string_view::npos) return {};
+  const size_t e = s.find_last_not_of(space);
   return s.substr(b, e - b + 1);
 }
 

@@ -13,8 +13,18 @@ namespace ortholab {
 // limits"); a longer value is cut and its size given instead.
 inline constexpr size_t kMessageValueBytes = 80;
 
-// `s` without leading and trailing spaces and tabs.
-std::string Trim(const std::string& s);
+// Significant digits for FormatNumber.
+inline constexpr int kShortestDigits = 0;  // the shortest text that reads back
+inline constexpr int kMessageDigits = 6;   // error messages, terminal text
+inline constexpr int kTableDigits = 4;     // tables and figure labels
+
+// `v` as printf's %.<digits>g, or with kShortestDigits the shortest text
+// that reads back as the same double ("0.3", "1e-05", "inf", "nan").
+std::string FormatNumber(double v, int digits);
+
+// `s` without leading and trailing spaces, tabs, CRs and newlines (a view
+// into `s`).
+std::string_view Trim(std::string_view s);
 
 // `s` as one POSIX shell word: unchanged when it holds only safe characters,
 // else in single quotes ('\'' for a quote).

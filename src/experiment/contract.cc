@@ -6,6 +6,7 @@
 #include <memory>
 #include <optional>
 
+#include "controllers/registry.h"
 #include "core/error.h"
 #include "experiment/observation.h"
 #include "plant/plant.h"
@@ -212,7 +213,7 @@ std::vector<ContractResult> RunControllerContract(
   }
   Plant plant(model.get());
   Observer observer(SensorsSpec{}, plant, "example");
-  set(kBinds, attempt([&] { c->Reset(plant); }));
+  set(kBinds, attempt([&] { ResetController(*c, plant, ""); }));
   if (!results[kBinds].ok) return not_run(kOutputSize, "Reset failed");
   const int n_ref = c->reference_size();
   if (n_ref < 0) {
@@ -232,7 +233,7 @@ std::vector<ContractResult> RunControllerContract(
 
   // Reset, same start, same inputs: the same controls; a fresh one agrees.
   plant.Reset();
-  why = attempt([&] { c->Reset(plant); });
+  why = attempt([&] { ResetController(*c, plant, ""); });
   Rollout second;
   if (why.empty()) second = Roll(*c, plant, observer, reference);
   if (why.empty()) why = second.error;
@@ -254,7 +255,7 @@ std::vector<ContractResult> RunControllerContract(
   Rollout fresh;
   why = attempt([&] {
     std::unique_ptr<Controller> f = Build(entry, entry.example_config);
-    f->Reset(plant);
+    ResetController(*f, plant, "");
     fresh = Roll(*f, plant, observer, reference);
   });
   if (why.empty()) why = fresh.error;
@@ -268,7 +269,7 @@ std::vector<ContractResult> RunControllerContract(
     try {
       ModelPtr empty = LoadModelFromString(kEmptyMjcf);
       Plant bare(empty.get());
-      Build(entry, entry.example_config)->Reset(bare);
+      ResetController(*Build(entry, entry.example_config), bare, "");
       note =
           "Reset binds no names (it succeeded on a model without sensors "
           "and actuators)";

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/text.h"
 
 namespace ortholab {
 namespace {
@@ -128,9 +129,8 @@ BoundSetting::BoundSetting(const ModelSetting& s, mjModel* m, mjData* d,
   auto non_negative = [&]() {
     // !(x >= 0) also refuses NaN.
     if (!(s.value >= 0)) {
-      char buf[64];
-      std::snprintf(buf, sizeof(buf), "%.6g", s.value);
-      refuse("value", "expected " + f + " >= 0, got " + std::string(buf));
+      refuse("value", "expected " + f + " >= 0, got " +
+                          FormatNumber(s.value, kMessageDigits));
     }
   };
   if (s.element == "joint") {

@@ -4,6 +4,7 @@
 #include <exception>
 #include <memory>
 
+#include "controllers/registry.h"
 #include "core/error.h"
 #include "plant/plant.h"
 
@@ -406,6 +407,29 @@ class FitChecker {
   const Plant& plant_;
 };
 
+// What an actuator's transmission acts on: a type name and its object.
+struct Transmission {
+  const char* type;
+  mjtObj object;
+};
+
+Transmission TransmissionOf(int trntype) {
+  switch (trntype) {
+    case mjTRN_JOINT:
+    case mjTRN_JOINTINPARENT:
+      return {"joint", mjOBJ_JOINT};
+    case mjTRN_SLIDERCRANK:
+      return {"slidercrank", mjOBJ_SITE};
+    case mjTRN_TENDON:
+      return {"tendon", mjOBJ_TENDON};
+    case mjTRN_SITE:
+      return {"site", mjOBJ_SITE};
+    case mjTRN_BODY:
+      return {"body", mjOBJ_BODY};
+  }
+  return {"undefined", mjOBJ_UNKNOWN};
+}
+
 }  // namespace
 
 std::string ActuatorKind(const mjModel* m, int a) {
@@ -444,31 +468,9 @@ ModelInfo DescribeModel(const mjModel* m) {
     ai.name = ObjectName(m, mjOBJ_ACTUATOR, a);
     ai.kind = ActuatorKind(m, a);
     const int id = m->actuator_trnid[2 * a];
-    switch (m->actuator_trntype[a]) {
-      case mjTRN_JOINT:
-      case mjTRN_JOINTINPARENT:
-        ai.target_type = "joint";
-        ai.target = ObjectName(m, mjOBJ_JOINT, id);
-        break;
-      case mjTRN_SLIDERCRANK:
-        ai.target_type = "slidercrank";
-        ai.target = ObjectName(m, mjOBJ_SITE, id);
-        break;
-      case mjTRN_TENDON:
-        ai.target_type = "tendon";
-        ai.target = ObjectName(m, mjOBJ_TENDON, id);
-        break;
-      case mjTRN_SITE:
-        ai.target_type = "site";
-        ai.target = ObjectName(m, mjOBJ_SITE, id);
-        break;
-      case mjTRN_BODY:
-        ai.target_type = "body";
-        ai.target = ObjectName(m, mjOBJ_BODY, id);
-        break;
-      default:
-        ai.target_type = "undefined";
-    }
+    const Transmission t = TransmissionOf(m->actuator_trntype[a]);
+    ai.target_type = t.type;
+    if (t.object != mjOBJ_UNKNOWN) ai.target = ObjectName(m, t.object, id);
     const mjtNum* gear = m->actuator_gear + 6 * a;
     bool all = false;
     for (int k = 1; k < 6; ++k) all |= gear[k] != 0;
@@ -542,9 +544,9 @@ std::vector<ModelProblem> CheckControllerFit(const ControllerSpec& spec,
   if (!problems.empty()) return problems;
   std::string field, message;
   try {
-    MakeController(spec, "", "controller")->Reset(plant);
+    ResetController(*MakeController(spec, "", "controller"), plant, "");
   } catch (const InputError& e) {
-    field = e.path().empty() ? "controller" : e.path();
+    field = e.path();
     message = e.message();
   } catch (const std::exception& e) {
     field = "controller";

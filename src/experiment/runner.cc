@@ -282,11 +282,7 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
 
   std::unique_ptr<Controller> controller =
       MakeController(spec.controller, file, "controller");
-  try {
-    controller->Reset(plant);
-  } catch (const InputError& e) {
-    throw InputError(file, e.path(), e.message());
-  }
+  ResetController(*controller, plant, file);
   if (controller->reference_size() != static_cast<int>(spec.reference.size())) {
     throw InputError(file, "reference",
                      "controller '" + spec.controller.type + "' expects " +

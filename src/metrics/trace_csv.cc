@@ -16,16 +16,10 @@
 #include <system_error>
 #include <unordered_map>
 
+#include "core/text.h"
+
 namespace ortholab {
 namespace {
-
-std::string_view Trim(std::string_view s) {
-  const char* ws = " \t\r";
-  const std::size_t b = s.find_first_not_of(ws);
-  if (b == std::string_view::npos) return {};
-  const std::size_t e = s.find_last_not_of(ws);
-  return s.substr(b, e - b + 1);
-}
 
 std::vector<std::string_view> Split(std::string_view line) {
   std::vector<std::string_view> cells;
@@ -46,34 +40,9 @@ std::vector<std::string_view> Split(std::string_view line) {
   throw std::runtime_error(name + ":" + std::to_string(line) + ": " + what);
 }
 
-// `s` quoted for a message: control characters escaped, cut after 80 bytes
-// (at a UTF-8 boundary) with its size. The metrics layer has no core, so
-// this mirrors core/text.h QuoteForMessage.
-std::string Quote(std::string_view s) {
-  constexpr std::size_t kMax = 80;
-  std::size_t end = std::min(s.size(), kMax);
-  if (end < s.size()) {
-    while (end > 0 && (static_cast<unsigned char>(s[end]) & 0xC0) == 0x80)
-      --end;
-  }
-  std::string out = "'";
-  for (std::size_t i = 0; i < end; ++i) {
-    const unsigned char c = static_cast<unsigned char>(s[i]);
-    if (c < 0x20 || c == 0x7f) {
-      char buf[8];
-      std::snprintf(buf, sizeof(buf), "\\x%02x", c);
-      out += buf;
-    } else {
-      out += static_cast<char>(c);
-    }
-  }
-  out += "'";
-  if (end < s.size()) out += "... (" + std::to_string(s.size()) + " bytes)";
-  return out;
-}
-
 std::string ColumnLabel(int index, const std::string& column) {
-  return "column " + std::to_string(index + 1) + " (" + Quote(column) + ")";
+  return "column " + std::to_string(index + 1) + " (" +
+         QuoteForMessage(column) + ")";
 }
 
 // from_chars is locale-independent (strtod is not) and accepts nan/inf; it
@@ -182,7 +151,7 @@ TraceTable ParseTraceCsvText(std::string_view text, const std::string& name) {
       if (!ParseDouble(cells[i], &v)) {
         Fail(name, line_no,
              ColumnLabel(static_cast<int>(i), table.columns[i]) + ": " +
-                 Quote(cells[i]) + " is not a number");
+                 QuoteForMessage(cells[i]) + " is not a number");
       }
       table.values[i].push_back(v);
     }

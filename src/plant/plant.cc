@@ -1,18 +1,19 @@
 #include "plant/plant.h"
 
+#include <algorithm>
 #include <cstring>
 #include <memory>
 
 #include "core/error.h"
+#include "core/text.h"
 
 namespace ortholab {
 namespace {
 
-std::string Trim(std::string s) {
-  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
-  for (auto& c : s) {
-    if (c == '\n') c = ' ';
-  }
+// MuJoCo's message on one line: trimmed, inner newlines as spaces.
+std::string OneLine(const char* message) {
+  std::string s(Trim(message));
+  std::replace(s.begin(), s.end(), '\n', ' ');
   return s;
 }
 
@@ -23,7 +24,7 @@ ModelPtr LoadModel(const std::string& mjcf_path) {
   mjModel* m = mj_loadXML(mjcf_path.c_str(), nullptr, error, sizeof(error));
   if (m == nullptr) {
     throw InputError(mjcf_path, "",
-                     "MuJoCo could not load the model: " + Trim(error));
+                     "MuJoCo could not load the model: " + OneLine(error));
   }
   return ModelPtr(m);
 }
@@ -47,7 +48,7 @@ ModelPtr LoadModelFromString(const std::string& xml) {
   mj_deleteVFS(&vfs);
   if (m == nullptr) {
     throw InputError("(inline model)", "",
-                     "MuJoCo could not load the model: " + Trim(error));
+                     "MuJoCo could not load the model: " + OneLine(error));
   }
   return ModelPtr(m);
 }

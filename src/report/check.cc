@@ -40,14 +40,6 @@ struct Check {
   std::string note;
 };
 
-// Thresholds and values in check output: 6 significant digits, so values
-// close to a threshold are told apart.
-std::string Num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.6g", v);
-  return buf;
-}
-
 Check ParseCheck(const Json& value, const std::string& file,
                  const std::string& path) {
   JsonReader r(value, file, path);
@@ -102,8 +94,10 @@ Check ParseCheck(const Json& value, const std::string& file,
   }
   if (c.min && c.max && *c.min > *c.max) {
     throw InputError(file, r.PathOf("min"),
-                     "min " + Num(*c.min) + " is greater than max " +
-                         Num(*c.max) + ", so the check can never pass");
+                     "min " + FormatNumber(*c.min, kMessageDigits) +
+                         " is greater than max " +
+                         FormatNumber(*c.max, kMessageDigits) +
+                         ", so the check can never pass");
   }
   return c;
 }
@@ -204,8 +198,8 @@ CheckOutcome Evaluate(const Check& c,
   out.metric = c.metric;
 
   std::vector<std::string> conditions, failures;
-  if (c.min) conditions.push_back(">= " + Num(*c.min));
-  if (c.max) conditions.push_back("<= " + Num(*c.max));
+  if (c.min) conditions.push_back(">= " + FormatNumber(*c.min, kMessageDigits));
+  if (c.max) conditions.push_back("<= " + FormatNumber(*c.max, kMessageDigits));
 
   // The reference of less_than, resolved first so the condition shows its
   // value. It must be a number in a result whose status is ok.
@@ -226,9 +220,11 @@ CheckOutcome Evaluate(const Check& c,
         other_usable = has_other;
       }
     }
-    conditions.push_back(
-        "< " + Num(l.factor) + " x " + l.experiment + " " + l.metric + " (" +
-        (has_other ? Num(other) : std::string("missing")) + ")");
+    conditions.push_back("< " + FormatNumber(l.factor, kMessageDigits) + " x " +
+                         l.experiment + " " + l.metric + " (" +
+                         (has_other ? FormatNumber(other, kMessageDigits)
+                                    : std::string("missing")) +
+                         ")");
   }
   if (c.status) conditions.push_back("status " + *c.status);
   for (const auto& s : conditions) {
@@ -252,10 +248,12 @@ CheckOutcome Evaluate(const Check& c,
     if (out.value) {
       double v = *out.value;
       if (c.min && !(*c.min <= v)) {
-        failures.push_back(Num(v) + " < min " + Num(*c.min));
+        failures.push_back(FormatNumber(v, kMessageDigits) + " < min " +
+                           FormatNumber(*c.min, kMessageDigits));
       }
       if (c.max && !(v <= *c.max)) {
-        failures.push_back(Num(v) + " > max " + Num(*c.max));
+        failures.push_back(FormatNumber(v, kMessageDigits) + " > max " +
+                           FormatNumber(*c.max, kMessageDigits));
       }
     }
     if (c.less_than) {
@@ -264,7 +262,9 @@ CheckOutcome Evaluate(const Check& c,
       } else if (out.value) {
         double bound = c.less_than->factor * other;
         if (!(*out.value < bound)) {
-          failures.push_back(Num(*out.value) + " is not < " + Num(bound));
+          failures.push_back(FormatNumber(*out.value, kMessageDigits) +
+                             " is not < " +
+                             FormatNumber(bound, kMessageDigits));
         }
       }
     }
@@ -341,8 +341,8 @@ std::string CheckTable(const std::vector<CheckOutcome>& outcomes) {
     (o.passed ? passed : failed)++;
     rows.push_back({o.passed ? "PASS" : "FAIL", o.experiment,
                     o.metric.empty() ? "-" : o.metric,
-                    o.value ? Num(*o.value) : "-", o.condition,
-                    o.detail.empty() ? "-" : o.detail});
+                    o.value ? FormatNumber(*o.value, kMessageDigits) : "-",
+                    o.condition, o.detail.empty() ? "-" : o.detail});
   }
   return MarkdownTable(
              {"result", "experiment", "metric", "value", "condition", "detail"},

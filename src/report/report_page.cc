@@ -78,7 +78,7 @@ std::string InlineHtml(const std::string& md) {
 // Cells of one pipe-table row "| a | b \| c |".
 std::vector<std::string> PipeCells(const std::string& line) {
   std::vector<std::string> cells;
-  std::string t = Trim(line);
+  std::string t(Trim(line));
   if (!t.empty() && t.front() == '|') t.erase(0, 1);
   if (!t.empty() && t.back() == '|' &&
       !(t.size() > 1 && t[t.size() - 2] == '\\'))
@@ -89,13 +89,13 @@ std::vector<std::string> PipeCells(const std::string& line) {
       cell += "\\|";
       ++i;
     } else if (t[i] == '|') {
-      cells.push_back(Trim(cell));
+      cells.emplace_back(Trim(cell));
       cell.clear();
     } else {
       cell += t[i];
     }
   }
-  cells.push_back(Trim(cell));
+  cells.emplace_back(Trim(cell));
   return cells;
 }
 
@@ -113,7 +113,7 @@ std::string MarkdownToHtml(const std::string& md, int shift) {
   std::string out;
   std::vector<std::string> lines = Lines(md);
   for (size_t i = 0; i < lines.size();) {
-    const std::string line = Trim(lines[i]);
+    const std::string line(Trim(lines[i]));
     if (line.empty()) {
       ++i;
     } else if (line.front() == '|') {
@@ -143,8 +143,8 @@ std::string MarkdownToHtml(const std::string& md, int shift) {
       if (level == std::string::npos) level = line.size();
       int h = std::min(6, static_cast<int>(level) + shift);
       out += "<h" + std::to_string(h) + ">" +
-             InlineHtml(Trim(line.substr(level))) + "</h" + std::to_string(h) +
-             ">\n";
+             InlineHtml(std::string(Trim(line.substr(level)))) + "</h" +
+             std::to_string(h) + ">\n";
       ++i;
     } else {
       std::string text;

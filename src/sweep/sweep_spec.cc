@@ -27,13 +27,6 @@ uint64_t SplitMix64(uint64_t* state) {
   return z ^ (z >> 31);
 }
 
-// Shortest text that reads back as `v` (for messages).
-std::string FormatNumber(double v) {
-  char buf[64];
-  auto r = std::to_chars(buf, buf + sizeof(buf), v);
-  return std::string(buf, r.ptr);
-}
-
 // Rounds to 15 significant digits, so interior points read as the user would
 // write them (0.3, not 0.30000000000000004; 10, not 9.999999999999998).
 double Clean(double v) {
@@ -57,20 +50,20 @@ Json NumberJson(double v) {
 // Why [a, b, n] is not a range, or "" when it is one.
 std::string RangeProblem(double a, double b, int64_t n, bool log) {
   if (log && a <= 0) {
-    return "log range needs a > 0, got a = " + FormatNumber(a);
+    return "log range needs a > 0, got a = " + FormatNumber(a, kShortestDigits);
   }
   if (a > b) {
-    return "reversed range: a = " + FormatNumber(a) +
-           " > b = " + FormatNumber(b) +
+    return "reversed range: a = " + FormatNumber(a, kShortestDigits) +
+           " > b = " + FormatNumber(b, kShortestDigits) +
            " (list the values to sweep downwards)";
   }
   if (a == b && n > 1) {
-    return "empty range: a = b = " + FormatNumber(a) +
+    return "empty range: a = b = " + FormatNumber(a, kShortestDigits) +
            " with n = " + std::to_string(n) + " (use n = 1 for a single value)";
   }
   if (n == 1 && a != b) {
-    return "n = 1 needs a == b, got a = " + FormatNumber(a) +
-           ", b = " + FormatNumber(b);
+    return "n = 1 needs a == b, got a = " + FormatNumber(a, kShortestDigits) +
+           ", b = " + FormatNumber(b, kShortestDigits);
   }
   return "";
 }
@@ -299,19 +292,21 @@ RandomSpec ParseRandom(const Json& v, const std::string& file,
     p.min = JsonReader::AsNumber(bounds[0], file, JoinPath(bounds_path, "0"));
     p.max = JsonReader::AsNumber(bounds[1], file, JoinPath(bounds_path, "1"));
     if (p.log && p.min <= 0) {
-      throw InputError(
-          file, bounds_path,
-          "loguniform needs min > 0, got min = " + FormatNumber(p.min));
+      throw InputError(file, bounds_path,
+                       "loguniform needs min > 0, got min = " +
+                           FormatNumber(p.min, kShortestDigits));
     }
     if (p.min > p.max) {
-      throw InputError(file, bounds_path,
-                       "reversed range: min = " + FormatNumber(p.min) +
-                           " > max = " + FormatNumber(p.max));
+      throw InputError(
+          file, bounds_path,
+          "reversed range: min = " + FormatNumber(p.min, kShortestDigits) +
+              " > max = " + FormatNumber(p.max, kShortestDigits));
     }
     if (p.min == p.max) {
-      throw InputError(file, bounds_path,
-                       "empty range: min = max = " + FormatNumber(p.min) +
-                           " (fix the value instead of drawing it)");
+      throw InputError(
+          file, bounds_path,
+          "empty range: min = max = " + FormatNumber(p.min, kShortestDigits) +
+              " (fix the value instead of drawing it)");
     }
     spec.params.push_back(p);
   }
@@ -397,7 +392,7 @@ std::vector<Json> ParseShellValues(const std::string& rhs,
     size_t start = 0;
     while (true) {
       size_t colon = rhs.find(':', start);
-      parts.push_back(Trim(rhs.substr(start, colon - start)));
+      parts.emplace_back(Trim(rhs.substr(start, colon - start)));
       if (colon == std::string::npos) break;
       start = colon + 1;
     }
@@ -434,7 +429,7 @@ std::vector<Json> ParseShellValues(const std::string& rhs,
   }
   std::vector<Json> values;
   for (size_t i = 0; i < items.size(); ++i) {
-    std::string item = Trim(items[i]);
+    std::string item(Trim(items[i]));
     if (item.empty()) {
       throw InputError(origin, path,
                        "empty value at position " + std::to_string(i + 1) +

@@ -13,10 +13,14 @@ foreach(p ${ORTHOLAB_TEST_PLUGINS})
   target_link_libraries(ortholab_test_${p} PRIVATE ${ORTHOLAB_TEST_PLUGIN_LINK})
   set_target_properties(ortholab_test_${p} PROPERTIES
     LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  add_dependencies(ortholab_tests ortholab_test_${p})
+  foreach(target ${ORTHOLAB_TEST_BINARIES})
+    add_dependencies(${target} ortholab_test_${p})
+  endforeach()
 endforeach()
 # A file named like a library that is not one.
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/libortholab_test_text.so
      "not an ELF file\n")
-target_compile_definitions(ortholab_tests PRIVATE
-  ORTHOLAB_TEST_PLUGIN_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+foreach(target ${ORTHOLAB_TEST_BINARIES})
+  target_compile_definitions(${target} PRIVATE
+    ORTHOLAB_TEST_PLUGIN_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+endforeach()
