@@ -23,7 +23,7 @@ DEPENDS = {
     "plant": ["core"],
     "qp": ["core"],
     "controllers": ["core", "plant", "qp"],
-    "metrics": [],
+    "metrics": ["core"],
     "experiment": ["core", "plant", "controllers", "metrics"],
     "report": ["experiment"],
     "sweep": ["report"],

@@ -149,11 +149,7 @@ std::unique_ptr<Controller> StartController(const ExperimentSpec& spec,
                                             const Plant& plant) {
   std::unique_ptr<Controller> controller =
       MakeController(spec.controller, spec.file, "controller");
-  try {
-    controller->Reset(plant);
-  } catch (const InputError& e) {
-    throw InputError(spec.file, e.path(), e.message());
-  }
+  ResetController(*controller, plant, spec.file);
   if (controller->reference_size() != static_cast<int>(spec.reference.size())) {
     throw InputError(spec.file, "reference",
                      "controller '" + spec.controller.type + "' expects " +

@@ -46,13 +46,13 @@ std::vector<std::string> TraceColumns(const std::string& dir) {
   std::string cell;
   for (char c : header) {
     if (c == ',') {
-      columns.push_back(Trim(cell));
+      columns.emplace_back(Trim(cell));
       cell.clear();
     } else {
       cell += c;
     }
   }
-  columns.push_back(Trim(cell));
+  columns.emplace_back(Trim(cell));
   return columns;
 }
 

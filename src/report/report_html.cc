@@ -41,7 +41,7 @@ std::string InlineHtml(const std::string& md) {
 // Cells of one pipe-table row "| a | b \| c |".
 std::vector<std::string> PipeCells(const std::string& line) {
   std::vector<std::string> cells;
-  std::string t = Trim(line);
+  std::string t(Trim(line));
   if (!t.empty() && t.front() == '|') t.erase(0, 1);
   if (!t.empty() && t.back() == '|' &&
       !(t.size() > 1 && t[t.size() - 2] == '\\'))
@@ -52,13 +52,13 @@ std::vector<std::string> PipeCells(const std::string& line) {
       cell += "\\|";
       ++i;
     } else if (t[i] == '|') {
-      cells.push_back(Trim(cell));
+      cells.emplace_back(Trim(cell));
       cell.clear();
     } else {
       cell += t[i];
     }
   }
-  cells.push_back(Trim(cell));
+  cells.emplace_back(Trim(cell));
   return cells;
 }
 
@@ -81,7 +81,7 @@ std::string ShiftHeadings(const std::string& md, int shift) {
 }
 
 bool IsTableLine(const std::string& line) {
-  const std::string t = Trim(line);
+  const std::string t(Trim(line));
   return !t.empty() && t.front() == '|';
 }
 
@@ -289,7 +289,7 @@ std::string MarkdownToHtml(const std::string& md, int shift) {
   std::string out;
   std::vector<std::string> lines = Lines(md);
   for (size_t i = 0; i < lines.size();) {
-    const std::string line = Trim(lines[i]);
+    const std::string line(Trim(lines[i]));
     if (line.empty()) {
       ++i;
     } else if (line.front() == '|') {
@@ -317,7 +317,7 @@ std::string MarkdownToHtml(const std::string& md, int shift) {
       if (level == std::string::npos) level = line.size();
       const std::string h =
           std::to_string(std::min(6, static_cast<int>(level) + shift));
-      out += "<h" + h + ">" + InlineHtml(Trim(line.substr(level))) + "</h" + h +
+      out += "<h" + h + ">" + InlineHtml(std::string(Trim(line.substr(level)))) + "</h" + h +
              ">\n";
       ++i;
     } else {

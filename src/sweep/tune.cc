@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/text.h"
 #include "core/files.h"
 #include "core/json_path.h"
 #include "experiment/runner.h"
@@ -30,16 +31,9 @@ namespace fs = std::filesystem;
 
 constexpr int kTuneSchema = 1;
 
-std::string Trim(const std::string& s) {
-  size_t b = s.find_first_not_of(" \t");
-  if (b == std::string::npos) return "";
-  size_t e = s.find_last_not_of(" \t");
-  return s.substr(b, e - b + 1);
-}
-
 // Strict: the whole text must be a finite number.
 bool ParseNumber(const std::string& text, double* out) {
-  std::string t = Trim(text);
+  std::string t(Trim(text));
   if (t.empty()) return false;
   const char* end = t.data() + t.size();
   auto r = std::from_chars(t.data(), end, *out);
@@ -469,7 +463,7 @@ TuneParam ParseTuneParam(const std::string& text) {
     throw InputError("--param", text, "expected PATH=LO:HI or PATH=LO:HI:log");
   }
   TuneParam p;
-  p.path = Trim(text.substr(0, eq));
+  p.path = std::string(Trim(text.substr(0, eq)));
   SplitPath(p.path, "--param");
   std::vector<std::string> parts;
   std::string rest = text.substr(eq + 1);
@@ -514,7 +508,7 @@ std::vector<ObjectiveTerm> ParseObjective(const std::string& text) {
     start = c + 1;
   }
   for (const auto& raw : parts) {
-    std::string part = Trim(raw);
+    std::string part(Trim(raw));
     ObjectiveTerm t;
     size_t star = part.find('*');
     if (star != std::string::npos) {
@@ -522,7 +516,7 @@ std::vector<ObjectiveTerm> ParseObjective(const std::string& text) {
         throw InputError("--objective", text,
                          "expected a number before '*' in '" + part + "'");
       }
-      t.key = Trim(part.substr(star + 1));
+      t.key = std::string(Trim(part.substr(star + 1)));
     } else {
       t.key = part;
     }
