@@ -280,9 +280,9 @@ void RiccatiIpmSolver::Impl::SolveVectorT() {
 }
 
 void RiccatiIpmSolver::Impl::Forward() {
-  riccati::WithKernel(kernel_, [this](auto s) {
-    using S = decltype(s);
-    this->template ForwardT<S::kNx, S::kNu, S::kNr, S::kNc>();
+  riccati::WithKernel(kernel_, [this](auto shape) {
+    ForwardT<decltype(shape)::kNx, decltype(shape)::kNu, decltype(shape)::kNr,
+             decltype(shape)::kNc>();
   });
 }
 
