@@ -166,6 +166,9 @@ void SweepSection(Context* cx, ReportPage* page, const SweepInfo& s) {
       "Sweep: " + s.rel + (hint.title.empty() ? "" : " (" + hint.title + ")"),
       AnchorId("sweep", s.rel));
   SweepOverview(page, doc, hint, s.dir, cx->page_dir);
+  // The figure, pivots and variants folded: fifty sweeps stay one screen
+  // each.
+  page->BeginDetails("Figure and pivot tables (click to unfold)");
   if (cx->can_plot) {
     BeginFigures(page);
     for (const FigurePlan& plan :
@@ -180,6 +183,7 @@ void SweepSection(Context* cx, ReportPage* page, const SweepInfo& s) {
   page->Markdown(
       PivotTable(summary.string(), hint.options, TableFormat::kMarkdown), 3);
   SweepVariantsTable(page, doc, hint, s.dir, cx->page_dir);
+  page->EndDetails();
 }
 
 void TuningSection(Context* cx, ReportPage* page) {
