@@ -22,7 +22,7 @@ using testing::RunCli;
 
 const char* kExperiment = "experiments/spring_1dof_impedance.json";
 
-nlohmann::json SpringSpec() {
+nlohmann::json ShippedSpringSpec() {
   return nlohmann::json::parse(ReadAll(kExperiment));
 }
 
@@ -182,7 +182,7 @@ class BadInputTest : public ::testing::TestWithParam<BadCase> {};
 TEST_P(BadInputTest, OneLineErrorNamingFileAndPathExitTwo) {
   const BadCase& c = GetParam();
   TempDir dir;
-  nlohmann::json spec = SpringSpec();
+  nlohmann::json spec = ShippedSpringSpec();
   spec["model"] = fs::absolute("mjcf/spring_1dof.xml").string();
   if (c.edit) c.edit(spec);
   std::string file = dir.Write("exp.json", spec.dump(2));
@@ -352,8 +352,8 @@ TEST(CliSweepTest, AnotherSweepIntoTheSameFolderIsRefusedUnlessForced) {
   const std::string summary = ReadAll(dir.File("o/summary.csv"));
   Cli r = RunCli(dir, base + "--grid controller.kd=300,400");
   EXPECT_EQ(r.code, 2) << r.err;
-  EXPECT_EQ(r.err, "error: " + dir.File("o") +
-                       ": --out: holds a different sweep (its sweep.json is "
+  EXPECT_EQ(r.err, "error: --out: " + dir.File("o") +
+                       " holds a different sweep (its sweep.json is "
                        "another plan than this one): use another --out, or "
                        "--force to replace that plan and its summary\n");
   EXPECT_EQ(ReadAll(dir.File("o/summary.csv")), summary);

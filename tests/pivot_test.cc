@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "core/json_reader.h"
+#include "core/text.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -194,7 +195,8 @@ TEST(PivotTest, Ci95CellsAreTheMeanAndTheStudentTHalfWidth) {
   std::string t = PivotTable(file, o, TableFormat::kMarkdown);
   // Two variants a cell: h = t(0.975, 1) * sd / sqrt(2) = 12.706 |a - b| / 2.
   auto cell = [](double mean, double spread) {
-    return FormatNumber(mean) + " ± " + FormatNumber(12.706 * spread / 2.0);
+    return FormatNumber(mean, kTableDigits) + " ± " +
+           FormatNumber(12.706 * spread / 2.0, kTableDigits);
   };
   EXPECT_EQ(RowOf(t, "10"), (std::vector<std::string>{
                                 "10", "**" + cell(2, 2) + "**", cell(4, 4)}));

@@ -220,7 +220,7 @@ TEST(RenderTest, BadCameraNameIsAnInputErrorListingCameras) {
     OffscreenRenderer r(m.get(), 64, 48, "nope");
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
-    EXPECT_EQ(e.path(), "--camera");
+    EXPECT_EQ(e.file(), "--camera");
     EXPECT_NE(e.message().find("side"), std::string::npos) << e.what();
   }
 }

@@ -15,18 +15,9 @@
 namespace ortholab {
 namespace {
 
-using testing::TempDir;
+using testing::SpringSpec;
 
-Json SpringSpec() {
-  return Json::parse(R"({
-    "name": "spring",
-    "model": "spring.xml",
-    "duration": 1.0,
-    "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800},
-    "reference": {"type": "step", "final": 40},
-    "metrics": {"signal": "force", "reference": "ref"}
-  })");
-}
+using testing::TempDir;
 
 Json JointQpos(double time_s, double value) {
   return {{"time_s", time_s},

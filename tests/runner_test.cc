@@ -16,21 +16,12 @@
 namespace ortholab {
 namespace {
 
+using testing::SpringSpec;
+
 using testing::TempDir;
 
 // spring_1dof in miniature: the registry's example plant.
 const char* const kSpringXml = kSpringExampleMjcf;
-
-Json BaseSpec() {
-  return Json::parse(R"({
-    "name": "spring",
-    "model": "spring.xml",
-    "duration": 1.0,
-    "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800},
-    "reference": {"type": "step", "final": 40},
-    "metrics": {"signal": "force", "reference": "ref"}
-  })");
-}
 
 class RunnerTest : public ::testing::Test {
  protected:
@@ -51,7 +42,7 @@ TEST_F(RunnerTest, FixedImpedanceSteadyErrorMatchesClosedForm) {
   // where the servo (kp) and bone (k_e) act in series, so
   // e_ss = k_d (f_r - k_s (x_d - x_e)) / (k_d + k_s), k_s = kp k_e/(kp + k_e).
   for (double x_d : {0.0, 0.02}) {
-    Json doc = BaseSpec();
+    Json doc = SpringSpec();
     doc["duration"] = 3.0;
     doc["controller"]["x_d_m"] = x_d;
     RunOutput out = Run(doc);
@@ -66,7 +57,7 @@ TEST_F(RunnerTest, FixedImpedanceSteadyErrorMatchesClosedForm) {
 }
 
 TEST_F(RunnerTest, TraceHasOneRowPerStepAndNamedColumns) {
-  RunOutput out = Run(BaseSpec());
+  RunOutput out = Run(SpringSpec());
   ASSERT_EQ(out.status, RunStatus::kOk);
   EXPECT_EQ(out.steps, 1000);
   EXPECT_EQ(out.trace.rows(), 1000u);
@@ -84,7 +75,7 @@ TEST_F(RunnerTest, TraceHasOneRowPerStepAndNamedColumns) {
 }
 
 TEST_F(RunnerTest, EventTakesEffectAtFirstStepAtOrAfterItsTime) {
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   doc["duration"] = 0.05;
   // 0.0105 s falls between steps 10 and 11: step 11 (t = 0.011) is the
   // first at or after it. 0.02 s is step 20 exactly. The stiffness event
@@ -120,7 +111,7 @@ TEST_F(RunnerTest, EventTakesEffectAtFirstStepAtOrAfterItsTime) {
 }
 
 TEST_F(RunnerTest, UnstableStepEndsDiverged) {
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   doc["timestep"] = 0.05;  // omega dt = 10 for the 4e4 N/m servo: unstable
   doc["duration"] = 20.0;
   RunOutput out = Run(doc);
@@ -132,7 +123,7 @@ TEST_F(RunnerTest, UnstableStepEndsDiverged) {
 }
 
 TEST_F(RunnerTest, SafetyLimitEndsTheRun) {
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   doc["safety"] = {{"limits", {{{"signal", "force"}, {"max_abs", 10.0}}}}};
   RunOutput out = Run(doc);
   EXPECT_EQ(out.status, RunStatus::kSafetyLimit);
@@ -143,7 +134,7 @@ TEST_F(RunnerTest, SafetyLimitEndsTheRun) {
 }
 
 TEST_F(RunnerTest, ControllerRunsAtItsOwnPeriod) {
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   doc["duration"] = 0.02;
   doc["controller"]["period_s"] = 0.004;
   RunOutput out = Run(doc);
@@ -156,7 +147,7 @@ TEST_F(RunnerTest, ControllerRunsAtItsOwnPeriod) {
 }
 
 TEST_F(RunnerTest, PeriodThatIsNotAMultipleIsAnInputError) {
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   doc["controller"]["period_s"] = 0.0015;
   try {
     Run(doc);
@@ -167,7 +158,7 @@ TEST_F(RunnerTest, PeriodThatIsNotAMultipleIsAnInputError) {
 }
 
 TEST_F(RunnerTest, UnknownColumnsAreInputErrors) {
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   doc["metrics"]["signal"] = "forse";
   try {
     Run(doc);
@@ -176,7 +167,7 @@ TEST_F(RunnerTest, UnknownColumnsAreInputErrors) {
     EXPECT_EQ(e.path(), "metrics.signal");
     EXPECT_NE(std::string(e.what()).find("force"), std::string::npos);
   }
-  doc = BaseSpec();
+  doc = SpringSpec();
   doc["controller"]["force_signal"] = "nothing";
   try {
     Run(doc);
@@ -188,7 +179,7 @@ TEST_F(RunnerTest, UnknownColumnsAreInputErrors) {
 }
 
 TEST_F(RunnerTest, WindowsAreScoredSeparately) {
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   doc["metrics"]["windows"] = {{{"name", "late"}, {"t0_s", 0.5}}};
   RunOutput out = Run(doc);
   ASSERT_EQ(out.status, RunStatus::kOk);
@@ -199,7 +190,7 @@ TEST_F(RunnerTest, WindowsAreScoredSeparately) {
 }
 
 TEST_F(RunnerTest, JointChannelsAreTraceColumnsOnlyWhenAsked) {
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   doc["metrics"]["stats"] = {
       {{"name", "mean_x"}, {"stat", "mean"}, {"signal", "qpos.x"}}};
   doc["safety"] = {{"limits", {{{"signal", "qvel.x"}, {"max_abs", 100.0}}}}};
@@ -221,7 +212,7 @@ TEST_F(RunnerTest, JointChannelsAreTraceColumnsOnlyWhenAsked) {
   EXPECT_EQ(out.trace.values[out.trace.Column("qpos.x")],
             out.trace.values[out.trace.Column("position")]);
   // Asking for them changes nothing else.
-  RunOutput plain = Run(BaseSpec());
+  RunOutput plain = Run(SpringSpec());
   EXPECT_EQ(out.trace.values[out.trace.Column("force")],
             plain.trace.values[plain.trace.Column("force")]);
   Json metrics = out.metrics;
@@ -230,13 +221,13 @@ TEST_F(RunnerTest, JointChannelsAreTraceColumnsOnlyWhenAsked) {
 }
 
 TEST_F(RunnerTest, ControllerMayBindAJointChannel) {
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   doc["controller"]["position_signal"] = "qpos.x";
   RunOutput out = Run(doc);
   ASSERT_EQ(out.status, RunStatus::kOk) << out.message;
   EXPECT_GE(out.trace.Column("qpos.x"), 0);
   // The channel equals the position sensor, so the run is the same.
-  EXPECT_EQ(out.metrics, Run(BaseSpec()).metrics);
+  EXPECT_EQ(out.metrics, Run(SpringSpec()).metrics);
   doc["controller"]["position_signal"] = "qpos.y";
   try {
     Run(doc);
@@ -255,7 +246,7 @@ TEST_F(RunnerTest, StartPoseOutsideAJointRangeIsAnInputError) {
   xml.replace(xml.find(joint), joint.size(),
               joint + R"( limited="true" range="-0.05 0.05")");
   dir_.Write("spring.xml", xml);
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   doc["duration"] = 0.01;
   doc["environment"] = {{"initial",
                          {{{"element", "tendon"},
@@ -282,7 +273,7 @@ TEST_F(RunnerTest, StartPoseOutsideAJointRangeIsAnInputError) {
 }
 
 TEST_F(RunnerTest, ResultJsonIsByteIdenticalBetweenRuns) {
-  ExperimentSpec spec = Spec(BaseSpec());
+  ExperimentSpec spec = Spec(SpringSpec());
   ModelPtr model = LoadExperimentModel(spec);
   std::string a = DumpJson(ResultJson(spec, RunExperiment(spec, model.get())));
   std::string b = DumpJson(ResultJson(spec, RunExperiment(spec, model.get())));
@@ -308,7 +299,7 @@ TEST_F(RunnerTest, DelayStepsShowTheControllerAnOlderRow) {
   const std::string plugin = std::string(ORTHOLAB_TEST_PLUGIN_DIR) +
                              "/libortholab_test_good_plugin.so";
   for (int delay : {0, 1, 3}) {
-    Json doc = BaseSpec();
+    Json doc = SpringSpec();
     doc["plugins"] = {plugin};
     doc["controller"] = {{"type", "test_gain"}, {"gain_mpNs", 5e-3}};
     doc["duration"] = 0.05;
@@ -333,7 +324,7 @@ TEST_F(RunnerTest, DelayStepsShowTheControllerAnOlderRow) {
 }
 
 TEST_F(RunnerTest, DelayStepsAreWrittenBackOnlyWhenSet) {
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   EXPECT_FALSE(ExperimentToJson(Spec(doc))["sensors"].contains("delay_steps"));
   ExperimentSpec delayed =
       ApplyOverrides(Spec(doc), {{"sensors.delay_steps", 2}});
@@ -349,7 +340,7 @@ TEST_F(RunnerTest, DelayStepsAreWrittenBackOnlyWhenSet) {
 }
 
 Json EventWindowsSpec() {
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   doc["duration"] = 2.0;
   doc["reference"] = {{"type", "constant"}, {"value", 40}};
   doc["environment"] = {{"events",
@@ -433,7 +424,7 @@ TEST_F(RunnerTest, StepCountBeyondTheLimitIsAnInputError) {
   // 1e20 s used to wrap to one step and end "error"; near 1e18 steps the
   // trace's reserve threw.
   for (double duration : {1e20, 1e15, 1e7 + 1}) {
-    Json doc = BaseSpec();
+    Json doc = SpringSpec();
     doc["duration"] = duration;
     std::string what;
     EXPECT_EQ(InputErrorPath([&] { Run(doc); }, &what), "duration");
@@ -441,7 +432,7 @@ TEST_F(RunnerTest, StepCountBeyondTheLimitIsAnInputError) {
         << what;
     EXPECT_NE(what.find("timestep 0.001 s"), std::string::npos) << what;
   }
-  ExperimentSpec spec = Spec(BaseSpec());
+  ExperimentSpec spec = Spec(SpringSpec());
   ModelPtr model = LoadExperimentModel(spec);
   std::string what;
   for (double bad : {std::nan(""), HUGE_VAL, -1.0, 0.0}) {
@@ -464,7 +455,7 @@ TEST_F(RunnerTest, StepCountBeyondTheLimitIsAnInputError) {
 }
 
 TEST_F(RunnerTest, FarTimesInEventsAndPeriodsAreHandled) {
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   doc["duration"] = 0.01;
   doc["environment"] = {{"events",
                          {{{"time_s", 1e300},
@@ -478,7 +469,7 @@ TEST_F(RunnerTest, FarTimesInEventsAndPeriodsAreHandled) {
   EXPECT_EQ(out.trace.values[0].size(), 10u);
   for (double x : out.trace.values[out.trace.Column("position")])
     EXPECT_LT(std::fabs(x), 0.01);  // never applied
-  doc = BaseSpec();
+  doc = SpringSpec();
   doc["controller"]["period_s"] = 1e300;
   std::string what;
   EXPECT_EQ(InputErrorPath([&] { Run(doc); }, &what), "controller.period_s");
@@ -499,7 +490,7 @@ TEST_F(RunnerTest, BodyMassChangesTheRun) {
   // The carriage is a "simple" body: MuJoCo takes its mass matrix from
   // dof_M0, which only mj_setConst recomputes.
   dir_.Write("spring.xml", kSpringXml);
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   doc["duration"] = 0.2;
   RunOutput plain = Run(doc);
   ASSERT_EQ(plain.status, RunStatus::kOk);
@@ -542,7 +533,7 @@ class CollectingSink : public TraceSink {
 };
 
 TEST_F(RunnerTest, WithoutKeepTraceTheSinkGetsTheRowsAndMetricsAreTheSame) {
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   doc["metrics"]["windows"] = {{{"name", "late"}, {"t0_s", 0.5}},
                                {{"name", "never"}, {"t0_s", 0.9995}}};
   doc["metrics"]["stats"] = {
@@ -581,7 +572,7 @@ TEST_F(RunnerTest, WithoutKeepTraceTheSinkGetsTheRowsAndMetricsAreTheSame) {
 }
 
 TEST_F(RunnerTest, AFailedRunIsScoredTheSameWithoutTheTrace) {
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   doc["safety"] = {{"limits", {{{"signal", "force"}, {"max_abs", 15.0}}}}};
   doc["metrics"]["windows"] = {{{"name", "late"}, {"t0_s", 0.5}}};
   ExperimentSpec spec = Spec(doc);
@@ -614,7 +605,7 @@ long ResidentBytes() {
 TEST_F(RunnerTest, WithoutKeepTraceMemoryDoesNotGrowWithDuration) {
   // 2e6 steps: keeping the 9 columns would take 144 MB; the metrics'
   // second-pass values (16 bytes a row) go to the spill file past 4 MB.
-  Json doc = BaseSpec();
+  Json doc = SpringSpec();
   doc["duration"] = 2000.0;
   ExperimentSpec spec = Spec(doc);
   ModelPtr model = LoadExperimentModel(spec);

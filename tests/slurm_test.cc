@@ -135,41 +135,38 @@ TEST(SlurmScripts, MergeScript) {
   EXPECT_FALSE(Contains(s, "--array")) << s;
 }
 
-void ExpectInputError(SlurmScriptOptions o, const std::string& option) {
-  try {
-    SlurmArrayScript(o);
-    ADD_FAILURE() << "no error for " << option;
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.path(), option) << e.what();
-    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos);
-  }
+// The option (the error's source) of the one-line InputError o gives.
+void ExpectOptionError(SlurmScriptOptions o, const std::string& option) {
+  const InputError e = testing::ErrorOf([&] { SlurmArrayScript(o); });
+  EXPECT_EQ(e.file(), option) << e.what();
+  EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos);
 }
 
 TEST(SlurmScripts, BadOptionsAreInputErrors) {
   SlurmScriptOptions o = Options();
   o.max_parallel = 0;
-  ExpectInputError(o, "--max-parallel");
+  ExpectOptionError(o, "--max-parallel");
   o = Options();
   o.shards = 0;
-  ExpectInputError(o, "--shards");
+  ExpectOptionError(o, "--shards");
   o.shards = 101;  // more shards than variants
-  ExpectInputError(o, "--shards");
+  ExpectOptionError(o, "--shards");
   o = Options();
   o.jobs = -1;
-  ExpectInputError(o, "--jobs");
+  ExpectOptionError(o, "--jobs");
   o = Options();
   o.time = "two hours";
-  ExpectInputError(o, "--time");
+  ExpectOptionError(o, "--time");
   o.time = "1:2:3:4";
-  ExpectInputError(o, "--time");
+  ExpectOptionError(o, "--time");
   o = Options();
   o.partition = "a b";
-  ExpectInputError(o, "--partition");
+  ExpectOptionError(o, "--partition");
   o = Options();
   o.out_dir = "relative/dir";
-  ExpectInputError(o, "--out");
+  ExpectOptionError(o, "--out");
   o.out_dir = "/shared/my dir";
-  ExpectInputError(o, "--out");
+  ExpectOptionError(o, "--out");
   for (const char* t : {"30", "1:00:00", "2-0", "2-12:30", "UNLIMITED"}) {
     o = Options();
     o.time = t;

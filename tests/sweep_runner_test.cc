@@ -248,8 +248,8 @@ TEST_F(SweepRunnerTest, ADifferentPlanInTheSameFolderIsRefusedUnlessForced) {
     RunSweep(other, Options("p", 1));
     FAIL() << "expected an InputError";
   } catch (const InputError& e) {
-    EXPECT_EQ(e.file(), dir_.File("p"));
-    EXPECT_EQ(e.path(), "--out");
+    EXPECT_EQ(e.file(), "--out");
+    EXPECT_EQ(e.message().rfind(dir_.File("p") + " holds", 0), 0u) << e.what();
     EXPECT_NE(e.message().find("different sweep"), std::string::npos)
         << e.what();
     EXPECT_NE(e.message().find("--force"), std::string::npos) << e.what();

@@ -11,9 +11,14 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "core/text.h"
+#include "test_util.h"
 
 namespace ortholab {
 namespace {
+
+using testing::Lines;
+using testing::MarkdownCells;
 
 namespace fs = std::filesystem;
 
@@ -68,30 +73,6 @@ class TableTest : public ::testing::Test {
 
   fs::path root_;
 };
-
-std::vector<std::string> Lines(const std::string& text) {
-  std::vector<std::string> out;
-  std::istringstream in(text);
-  for (std::string line; std::getline(in, line);) out.push_back(line);
-  return out;
-}
-
-// The trimmed cells of one Markdown row; "\|" stays inside a cell.
-std::vector<std::string> MarkdownCells(const std::string& line) {
-  std::vector<std::string> cells;
-  std::string cell;
-  for (size_t i = 1; i < line.size(); ++i) {
-    if (line[i] == '|' && line[i - 1] != '\\') {
-      size_t a = cell.find_first_not_of(' ');
-      size_t b = cell.find_last_not_of(' ');
-      cells.push_back(a == std::string::npos ? "" : cell.substr(a, b - a + 1));
-      cell.clear();
-    } else {
-      cell += line[i];
-    }
-  }
-  return cells;
-}
 
 TEST_F(TableTest, MarkdownExact) {
   Write("alpha", "ok", Metrics(12.3456, 0.5, 0.25, 3.9, 1.0, 2.0));
@@ -189,8 +170,8 @@ TEST_F(TableTest, FourSignificantDigits) {
             (std::vector<std::string>{"a", "ok", "**1.235e+05**",
                                       "**0.0001235**", "**0.3333**",
                                       "**2.5e-07**", "**1e+06**", "**-0.5**"}));
-  EXPECT_EQ(FormatNumber(20.2), "20.2");
-  EXPECT_EQ(FormatNumber(19.999999999999996), "20");
+  EXPECT_EQ(FormatNumber(20.2, kTableDigits), "20.2");
+  EXPECT_EQ(FormatNumber(19.999999999999996, kTableDigits), "20");
 }
 
 TEST_F(TableTest, CsvLeavesNullEmptyAndDoesNotMark) {

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -82,6 +83,19 @@ inline std::vector<std::string> MarkdownCells(const std::string& line) {
     }
   }
   return cells;
+}
+
+// An impedance run of 1 s on "spring.xml" (controllers/impedance.h
+// kSpringExampleMjcf written beside the spec), scored on force.
+inline nlohmann::json SpringSpec() {
+  return nlohmann::json::parse(R"({
+    "name": "spring",
+    "model": "spring.xml",
+    "duration": 1.0,
+    "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800},
+    "reference": {"type": "step", "final": 40},
+    "metrics": {"signal": "force", "reference": "ref"}
+  })");
 }
 
 // The InputError `f` throws; a test failure (and an empty error) when it

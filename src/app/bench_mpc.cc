@@ -8,6 +8,7 @@
 
 #include "app/commands.h"
 #include "controllers/mpc.h"
+#include "controllers/registry.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "experiment/observation.h"
@@ -56,7 +57,7 @@ std::vector<OcpQp> CaptureQps(const ExperimentSpec& spec, const mjModel* base,
   ORTHOLAB_CHECK(mpc != nullptr, "mpc controller expected");
   // Sensors without noise, plus any joint channel (qpos.J) the MPC binds.
   Observer observer(SensorsSpec{}, plant, spec.file);
-  c->Reset(plant);
+  ResetController(*c, plant, spec.file);
   std::vector<double> ref(spec.reference.size()), ctrl(m->nu, 0.0),
       obs(observer.size());
   std::vector<OcpQp> qps;
@@ -206,11 +207,11 @@ Json ClosedLoop(const std::string& file, const BenchMpcOptions& o) {
 }  // namespace
 
 int CommandBenchMpc(const BenchMpcOptions& o) {
-  if (o.steps < 1) throw InputError("", "--steps", "expected an integer >= 1");
+  if (o.steps < 1) throw InputError("--steps", "", "expected an integer >= 1");
   if (o.repeats < 1)
-    throw InputError("", "--repeats", "expected an integer >= 1");
+    throw InputError("--repeats", "", "expected an integer >= 1");
   if (o.alglib_samples < 0)
-    throw InputError("", "--alglib-samples", "expected an integer >= 0");
+    throw InputError("--alglib-samples", "", "expected an integer >= 0");
   Json problems = Json::array();
   problems.push_back(BenchProblem("paper (2 joints)", o.experiment, o));
   problems.back()["closed_loop"] = ClosedLoop(o.experiment, o);

@@ -117,7 +117,7 @@ void MpcController::Reset(const Plant& plant) {
   if (p_ > 0) {
     site = mj_name2id(own, mjOBJ_SITE, config_.output_site.c_str());
     if (site < 0) {
-      throw InputError("", "controller.output_site",
+      throw InputError("", "output_site",
                        "the model has no site '" + config_.output_site + "'");
     }
   }
@@ -125,8 +125,10 @@ void MpcController::Reset(const Plant& plant) {
     linearizer_ = std::make_unique<StirlingLinearizer>(
         own, tracker_.joint_ids(), tracker_.actuator_ids(), site, axes_,
         StirlingConfig{config_.k_s});
-  } catch (const std::invalid_argument& e) {
-    throw InputError("", "controller.joints", e.what());
+  } catch (const LinearizerArgumentError& e) {
+    // The output's arguments come from output_site, the rest from joints.
+    throw InputError("", e.argument() == "site_id" ? "output_site" : "joints",
+                     e.what());
   }
   measured_.reset(mj_makeData(own));
   // Bounds: the spec's, else the model's.
@@ -156,7 +158,7 @@ void MpcController::Reset(const Plant& plant) {
     tau_min_(i) = config_.tau_min_Nm.empty() ? tlo : config_.tau_min_Nm[i];
     tau_max_(i) = config_.tau_max_Nm.empty() ? thi : config_.tau_max_Nm[i];
     if (!(tau_min_(i) < tau_max_(i))) {
-      throw InputError("", "controller.tau_min_Nm",
+      throw InputError("", "tau_min_Nm",
                        "expected a torque range with min < max for joint " +
                            config_.tracker.joints[i]);
     }

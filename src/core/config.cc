@@ -31,17 +31,9 @@ Json OptionalsToJson(const std::vector<std::optional<double>>& v) {
 }
 
 std::string ShapeText(const ListShape& shape) {
-  switch (shape.kind) {
-    case ListShape::kAny:
-      return "";
-    case ListShape::kExactly:
-      return "one per entry";
-    case ListShape::kPerJoint:
-      return "per joint: one number for all or one each";
-    case ListShape::kEmptyOrExactly:
-      return "[] for the default, or one per joint";
-  }
-  return "";
+  return EnumName(shape.kind, {"", "one per entry",
+                               "per joint: one number for all or one each",
+                               "[] for the default, or one per joint"});
 }
 
 }  // namespace

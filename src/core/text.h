@@ -22,6 +22,15 @@ inline constexpr int kTableDigits = 4;     // tables and figure labels
 // that reads back as the same double ("0.3", "1e-05", "inf", "nan").
 std::string FormatNumber(double v, int digits);
 
+// The name of `value` among `names`, given in the enum's declaration order
+// (enumerators numbered from 0); `unknown` for a value past the list.
+template <class Enum, size_t N>
+const char* EnumName(Enum value, const char* const (&names)[N],
+                     const char* unknown = "?") {
+  const auto i = static_cast<size_t>(value);
+  return i < N ? names[i] : unknown;
+}
+
 // `s` without leading and trailing spaces, tabs, CRs and newlines (a view
 // into `s`).
 std::string_view Trim(std::string_view s);

@@ -83,7 +83,7 @@ enum class Need {
 };
 
 struct Rule {
-  const char* type;
+  const char* types;  // the controller types it applies to, space-separated
   const char* field;
   Need need;
   // The list naming each entry's joint ("joints"), or for kPositionChannel
@@ -95,33 +95,23 @@ struct Rule {
 };
 
 const Rule kRules[] = {
-    {"pid3", "joints", Need::kJoint, "", "", "hinge or slide joints to move"},
+    {"pid3 mpc", "joints", Need::kJoint, "", "",
+     "hinge or slide joints to move"},
     {"pid3", "actuators", Need::kTorqueMotor, "joints", "",
      "torque motors on the moved joints"},
-    {"pid3", "position_signals", Need::kJointPosChannel, "joints", "",
-     "a position channel of each moved joint"},
-    {"pid3", "velocity_signals", Need::kJointVelChannel, "joints", "",
-     "a velocity channel of each moved joint"},
-    {"mpc", "joints", Need::kJoint, "", "", "hinge or slide joints to move"},
     {"mpc", "actuators", Need::kUnitTorqueMotor, "joints", "",
      "torque motors with gear 1 on the moved joints (tau = ctrl)"},
-    {"mpc", "position_signals", Need::kJointPosChannel, "joints", "",
+    {"pid3 mpc", "position_signals", Need::kJointPosChannel, "joints", "",
      "a position channel of each moved joint"},
-    {"mpc", "velocity_signals", Need::kJointVelChannel, "joints", "",
+    {"pid3 mpc", "velocity_signals", Need::kJointVelChannel, "joints", "",
      "a velocity channel of each moved joint"},
     {"mpc", "output_site", Need::kSite, "", "output_axes",
      "an output site when output_axes bounds the end effector"},
-    {"impedance", "actuators", Need::kPositionServo, "", "",
+    {"impedance adaptive_impedance", "actuators", Need::kPositionServo, "", "",
      "position actuators (servos) to command x_c to"},
-    {"impedance", "force_signal", Need::kForceChannel, "", "",
-     "a contact force channel"},
-    {"impedance", "position_signal", Need::kPositionChannel, "actuators", "",
-     "a position channel of the driven joint"},
-    {"adaptive_impedance", "actuators", Need::kPositionServo, "", "",
-     "position actuators (servos) to command x_c to"},
-    {"adaptive_impedance", "force_signal", Need::kForceChannel, "", "",
-     "a contact force channel"},
-    {"adaptive_impedance", "position_signal", Need::kPositionChannel,
+    {"impedance adaptive_impedance", "force_signal", Need::kForceChannel, "",
+     "", "a contact force channel"},
+    {"impedance adaptive_impedance", "position_signal", Need::kPositionChannel,
      "actuators", "", "a position channel of the driven joint"},
     {"admittance", "force_signals", Need::kForceChannel, "", "",
      "the wrist force channels"},
@@ -130,6 +120,13 @@ const Rule kRules[] = {
     {"admittance", "site", Need::kSite, "", "",
      "the end-effector site the IK moves"},
 };
+
+// Whether `rule` is one of controller `type`'s (its types are
+// space-separated).
+bool AppliesTo(const Rule& rule, const std::string& type) {
+  const std::string types = std::string(" ") + rule.types + " ";
+  return types.find(" " + type + " ") != std::string::npos;
+}
 
 // Names under `key`: a string is one, a list of strings each.
 std::vector<std::string> Names(const Json& config, const char* key) {
@@ -184,7 +181,7 @@ class FitChecker {
   void Apply(const std::string& type, const Json& config,
              const std::string& prefix) {
     for (const Rule& rule : kRules) {
-      if (type != rule.type) continue;
+      if (!AppliesTo(rule, type)) continue;
       if (rule.only_if[0] != '\0' &&
           !(config.contains(rule.only_if) && config[rule.only_if].is_array() &&
             !config[rule.only_if].empty()))
@@ -578,7 +575,7 @@ std::optional<Json> GuessControllerConfig(const std::string& type,
   }
   bool tracker = false;
   for (const Rule& rule : kRules) {
-    tracker |= type == rule.type && rule.need == Need::kJoint;
+    tracker |= AppliesTo(rule, type) && rule.need == Need::kJoint;
   }
   const ControllerEntry* entry = FindController(type);
   if (!tracker || !entry) return std::nullopt;
@@ -646,7 +643,7 @@ std::optional<Json> GuessControllerConfig(const std::string& type,
 std::vector<std::string> ControllerNeeds(const std::string& type) {
   std::vector<std::string> out;
   for (const Rule& rule : kRules) {
-    if (type == rule.type)
+    if (AppliesTo(rule, type))
       out.push_back(std::string(rule.field) + ": " + rule.needs);
   }
   return out;

@@ -6,17 +6,12 @@
 
 #include "controllers/registry.h"
 #include "core/error.h"
+#include "core/text.h"
 #include "experiment/observation.h"
 #include "metrics/trace_scorer.h"
 
 namespace ortholab {
 namespace {
-
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.6g", v);
-  return buf;
-}
 
 // The number of steps of a run: duration / timestep rounded up, refused
 // beyond kMaxRunSteps (the count must fit the loop's counters and a run
@@ -24,21 +19,23 @@ std::string Num(double v) {
 long StepCount(const ExperimentSpec& spec, double dt_s) {
   if (!(dt_s > 0) || !std::isfinite(dt_s)) {
     throw InputError(spec.file, "timestep",
-                     "expected a timestep > 0 s, got " + Num(dt_s) +
+                     "expected a timestep > 0 s, got " +
+                         FormatNumber(dt_s, kMessageDigits) +
                          (spec.timestep_s ? "" : " (the model's)"));
   }
   if (!(spec.duration_s > 0) || !std::isfinite(spec.duration_s)) {
-    throw InputError(
-        spec.file, "duration",
-        "expected a finite number > 0, got " + Num(spec.duration_s));
+    throw InputError(spec.file, "duration",
+                     "expected a finite number > 0, got " +
+                         FormatNumber(spec.duration_s, kMessageDigits));
   }
   const double ratio = spec.duration_s / dt_s;
   if (!(ratio <= kMaxRunSteps)) {
     throw InputError(
         spec.file, "duration",
-        "duration " + Num(spec.duration_s) + " s at timestep " + Num(dt_s) +
-            " s is " + Num(std::ceil(ratio)) + " steps; at most " +
-            Num(kMaxRunSteps) +
+        "duration " + FormatNumber(spec.duration_s, kMessageDigits) +
+            " s at timestep " + FormatNumber(dt_s, kMessageDigits) + " s is " +
+            FormatNumber(std::ceil(ratio), kMessageDigits) +
+            " steps; at most " + FormatNumber(kMaxRunSteps, kMessageDigits) +
             " steps are allowed (shorten duration or raise timestep)");
   }
   return std::max(1L, std::lround(std::ceil(ratio - 1e-9)));
@@ -49,10 +46,11 @@ long StepsPer(double period_s, double dt_s, const std::string& file,
               const std::string& path) {
   double ratio = period_s / dt_s;
   if (!(ratio <= kMaxRunSteps)) {
-    throw InputError(file, path,
-                     "expected at most " + Num(kMaxRunSteps) +
-                         " timesteps of " + Num(dt_s) + " s, got " +
-                         Num(period_s) + " s");
+    throw InputError(
+        file, path,
+        "expected at most " + FormatNumber(kMaxRunSteps, kMessageDigits) +
+            " timesteps of " + FormatNumber(dt_s, kMessageDigits) + " s, got " +
+            FormatNumber(period_s, kMessageDigits) + " s");
   }
   long n = std::lround(ratio);
   if (n < 1 || std::fabs(ratio - n) > 1e-6 * ratio) {
@@ -138,9 +136,7 @@ TraceScorer MakeScorer(const ExperimentSpec& spec, const Trace& trace,
 }
 
 std::string Where(double t_s) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), " at t = %.6g s", t_s);
-  return buf;
+  return " at t = " + FormatNumber(t_s, kMessageDigits) + " s";
 }
 
 // The spec's controller, reset on `plant`; InputError when it expects
@@ -241,17 +237,7 @@ void ScoreRun(const ExperimentSpec& spec, const TraceScorer::Result& scored,
 }  // namespace
 
 const char* RunStatusName(RunStatus s) {
-  switch (s) {
-    case RunStatus::kOk:
-      return "ok";
-    case RunStatus::kDiverged:
-      return "diverged";
-    case RunStatus::kSafetyLimit:
-      return "safety_limit";
-    case RunStatus::kError:
-      return "error";
-  }
-  return "error";
+  return EnumName(s, {"ok", "diverged", "safety_limit", "error"}, "error");
 }
 
 int Trace::Column(const std::string& name) const {
@@ -514,10 +500,9 @@ std::optional<StepFailure> CheckLimits(const std::vector<SignalLimit>& limits,
     const bool bad = (l.min && v < *l.min) || (l.max && v > *l.max) ||
                      (l.max_abs && std::fabs(v) > *l.max_abs);
     if (bad) {
-      char buf[256];
-      std::snprintf(buf, sizeof(buf), "%s = %.6g outside its limit",
-                    l.signal.c_str(), v);
-      return StepFailure{RunStatus::kSafetyLimit, buf + Where(t_s)};
+      return StepFailure{RunStatus::kSafetyLimit,
+                         l.signal + " = " + FormatNumber(v, kMessageDigits) +
+                             " outside its limit" + Where(t_s)};
     }
   }
   return std::nullopt;

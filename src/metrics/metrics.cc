@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/text.h"
+
 namespace ortholab {
 namespace {
 
@@ -19,30 +21,25 @@ namespace {
   throw std::invalid_argument("metrics: " + what);
 }
 
-std::string Num(double v) {
-  std::ostringstream os;
-  os.precision(17);
-  os << v;
-  return os.str();
-}
-
 void CheckConfig(const MetricsConfig& c) {
   if (!std::isfinite(c.t0_s)) Fail("t0 must be finite");
   if (c.t1_s && !std::isfinite(*c.t1_s)) Fail("t1 must be finite");
   if (c.t1_s && *c.t1_s < c.t0_s) {
-    Fail("t1 (" + Num(*c.t1_s) + " s) is before t0 (" + Num(c.t0_s) + " s)");
+    Fail("t1 (" + FormatNumber(*c.t1_s, 17) + " s) is before t0 (" +
+         FormatNumber(c.t0_s, 17) + " s)");
   }
   // !(x > 0) also rejects NaN.
   if (!(c.band_fraction > 0.0) || !std::isfinite(c.band_fraction)) {
-    Fail("band_fraction must be > 0, got " + Num(c.band_fraction));
+    Fail("band_fraction must be > 0, got " + FormatNumber(c.band_fraction, 17));
   }
   if (c.steady_window_s &&
       (!(*c.steady_window_s >= 0.0) || !std::isfinite(*c.steady_window_s))) {
-    Fail("steady_window_s must be >= 0, got " + Num(*c.steady_window_s));
+    Fail("steady_window_s must be >= 0, got " +
+         FormatNumber(*c.steady_window_s, 17));
   }
   if (!std::isfinite(c.baseline)) Fail("baseline must be finite");
   if (c.scale && (!(*c.scale > 0.0) || !std::isfinite(*c.scale))) {
-    Fail("metrics.scale must be > 0, got " + Num(*c.scale));
+    Fail("metrics.scale must be > 0, got " + FormatNumber(*c.scale, 17));
   }
   for (double w : c.weights) {
     if (!std::isfinite(w)) Fail("AH weights must be finite");
@@ -63,8 +60,8 @@ void MetricsAccumulator::Add(double t_s, double y, double r) {
       time_error_ = "time is not finite at sample " + std::to_string(i);
     } else if (i > 0 && !(t_s > prev_t_s_)) {
       time_error_ = "time is not strictly increasing at sample " +
-                    std::to_string(i) + " (t = " + Num(t_s) + " s after " +
-                    Num(prev_t_s_) + " s)";
+                    std::to_string(i) + " (t = " + FormatNumber(t_s, 17) +
+                    " s after " + FormatNumber(prev_t_s_, 17) + " s)";
     }
   }
   prev_t_s_ = t_s;
@@ -81,7 +78,8 @@ void MetricsAccumulator::Add(double t_s, double y, double r) {
   r_last_ = r;
   if (!finite_error_ && (!std::isfinite(y) || !std::isfinite(r))) {
     finite_error_ =
-        "signal or reference is not finite at t = " + Num(t_s) + " s";
+        "signal or reference is not finite at t = " + FormatNumber(t_s, 17) +
+        " s";
   }
   r_max_ = std::fmax(r_max_, std::fabs(r - config_.baseline));
   r_lo_ = std::fmin(r_lo_, r - config_.baseline);
@@ -107,8 +105,8 @@ void MetricsAccumulator::Add(double t_s, double y, double r) {
 void MetricsAccumulator::EndForward() {
   if (time_error_) Fail(*time_error_);
   if (count_ < 2) {
-    Fail("window [" + Num(config_.t0_s) + ", " +
-         (config_.t1_s ? Num(*config_.t1_s) : std::string("end")) +
+    Fail("window [" + FormatNumber(config_.t0_s, 17) + ", " +
+         (config_.t1_s ? FormatNumber(*config_.t1_s, 17) : std::string("end")) +
          "] s holds " + std::to_string(count_) +
          " sample(s); at least 2 are needed");
   }
@@ -122,7 +120,8 @@ void MetricsAccumulator::EndForward() {
     m.scale = *config_.scale;
   } else {
     if (!(r_max_ > 0.0)) {
-      Fail("reference never leaves the baseline (" + Num(config_.baseline) +
+      Fail("reference never leaves the baseline (" +
+           FormatNumber(config_.baseline, 17) +
            ") in the window, so the scale is 0; set metrics.scale");
     }
     m.scale = r_max_;
@@ -132,11 +131,11 @@ void MetricsAccumulator::EndForward() {
   // in one direction; a recovery from a peak is scored on the error instead.
   if (!config_.from_peak && r_lo_ == 0.0 && r_hi_ == 0.0) {
     m.step_na_reason = "the reference stays at the baseline (" +
-                       Num(config_.baseline) +
+                       FormatNumber(config_.baseline, 17) +
                        "): no move to overshoot or settle after";
   } else if (!config_.from_peak && r_lo_ < 0.0 && r_hi_ > 0.0) {
     m.step_na_reason = "the reference crosses the baseline (" +
-                       Num(config_.baseline) +
+                       FormatNumber(config_.baseline, 17) +
                        "): no single direction to overshoot in, no final "
                        "value to settle at";
   }

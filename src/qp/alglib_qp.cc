@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/text.h"
 
 namespace ortholab {
 namespace {
@@ -67,13 +68,7 @@ bool AcceptableAtStall(const OcpQp& qp, const OcpQpSolution& sol,
 }  // namespace
 
 const char* AlglibQpAlgorithmName(AlglibQpAlgorithm a) {
-  switch (a) {
-    case AlglibQpAlgorithm::kSparseIpm:
-      return "sparse_ipm";
-    case AlglibQpAlgorithm::kDenseIpm:
-      return "dense_ipm";
-  }
-  return "unknown";
+  return EnumName(a, {"sparse_ipm", "dense_ipm"}, "unknown");
 }
 
 AlglibQpSolver::AlglibQpSolver(const QpSolverOptions& options,

@@ -37,6 +37,7 @@
 #include <stdexcept>
 
 #include "core/error.h"
+#include "core/text.h"
 
 namespace ortholab {
 namespace {
@@ -95,12 +96,6 @@ void CheckSymmetric(const std::vector<Eigen::MatrixXd>& v, int k,
   }
 }
 
-std::string Fmt(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
-
 void CheckBounds(const std::vector<Eigen::VectorXd>& lb,
                  const std::vector<Eigen::VectorXd>& ub, int k, int size,
                  const char* lb_name, const char* ub_name) {
@@ -121,7 +116,8 @@ void CheckBounds(const std::vector<Eigen::VectorXd>& lb,
     if (l == kInf) Fail(where, "lower bound is +inf");
     if (u == -kInf) Fail(where_ub, "upper bound is -inf");
     if (l > u) {
-      Fail(where, "lower bound " + Fmt(l) + " > upper bound " + Fmt(u));
+      Fail(where, "lower bound " + FormatNumber(l, kMessageDigits) +
+                      " > upper bound " + FormatNumber(u, kMessageDigits));
     }
   }
 }
@@ -267,26 +263,20 @@ void OcpQp::Validate() const {
       }
     }
     if (!(c.Z >= 0.0) || !std::isfinite(c.Z)) {
-      Fail(where + ".Z", "expected a finite weight >= 0, got " + Fmt(c.Z));
+      Fail(where + ".Z", "expected a finite weight >= 0, got " +
+                             FormatNumber(c.Z, kMessageDigits));
     }
     if (!std::isfinite(c.z)) {
-      Fail(where + ".z", "expected a finite weight, got " + Fmt(c.z));
+      Fail(where + ".z", "expected a finite weight, got " +
+                             FormatNumber(c.z, kMessageDigits));
     }
   }
 }
 
 const char* QpStatusName(QpStatus s) {
-  switch (s) {
-    case QpStatus::kSolved:
-      return "solved";
-    case QpStatus::kMaxIterations:
-      return "max_iterations";
-    case QpStatus::kInfeasible:
-      return "infeasible";
-    case QpStatus::kNumericalError:
-      return "numerical_error";
-  }
-  return "unknown";
+  return EnumName(s,
+                  {"solved", "max_iterations", "infeasible", "numerical_error"},
+                  "unknown");
 }
 
 double OcpQpObjective(const OcpQp& qp, const std::vector<Eigen::VectorXd>& x,

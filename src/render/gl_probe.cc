@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/text.h"
 #include "render/gl_context.h"
 
 namespace ortholab {
@@ -118,17 +119,7 @@ GlBackend GlBackendFromEnvironment() {
 }
 
 std::string GlBackendName(GlBackend backend) {
-  switch (backend) {
-    case GlBackend::kFromEnvironment:
-      return "from-environment";
-    case GlBackend::kAuto:
-      return "auto";
-    case GlBackend::kOsmesa:
-      return "osmesa";
-    case GlBackend::kEgl:
-      return "egl";
-  }
-  return "?";
+  return EnumName(backend, {"from-environment", "auto", "osmesa", "egl"});
 }
 
 NoGlBackendError::NoGlBackendError(const std::string& detail)

@@ -44,7 +44,7 @@ int FindCamera(const mjModel* m, const std::string& name) {
   if (name.empty()) return -1;
   int id = mj_name2id(m, mjOBJ_CAMERA, name.c_str());
   if (id < 0) {
-    throw InputError("", "--camera",
+    throw InputError("--camera", "",
                      "no camera '" + name + "' (" + CameraList(m) + ")");
   }
   return id;

@@ -7,27 +7,20 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/text.h"
 
 namespace ortholab {
-namespace {
-
-std::string FormatValue(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.4g", v);
-  return buf;
-}
-
-}  // namespace
+namespace {}  // namespace
 
 RenderResult RenderExperiment(const ExperimentSpec& spec, const mjModel* base,
                               const RenderOptions& o) {
   if (!(o.fps > 0.0) || !std::isfinite(o.fps)) {
     throw InputError(
-        "", "--fps",
+        "--fps", "",
         "expected a positive frame rate, got " + std::to_string(o.fps));
   }
   if (o.out.empty() && o.frames_dir.empty()) {
-    throw InputError("", "--out", "expected an output video or --frames DIR");
+    throw InputError("--out", "", "expected an output video or --frames DIR");
   }
   const double dt_s = spec.timestep_s ? *spec.timestep_s : base->opt.timestep;
   const long frame_every = std::max(1L, std::lround(1.0 / (o.fps * dt_s)));
@@ -74,9 +67,9 @@ RenderResult RenderExperiment(const ExperimentSpec& spec, const mjModel* base,
     }
     const double reference = primary.reference_value ? *primary.reference_value
                                                      : row[reference_index];
-    const std::string values = FormatValue(row[0]) + "\n" +
-                               FormatValue(row[signal_index]) + "\n" +
-                               FormatValue(reference);
+    const std::string values = FormatNumber(row[0], kTableDigits) + "\n" +
+                               FormatNumber(row[signal_index], kTableDigits) +
+                               "\n" + FormatNumber(reference, kTableDigits);
     sink->Write(renderer.Render(d, labels, values));
     ++result.frames;
   };

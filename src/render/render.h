@@ -42,7 +42,8 @@ GlBackend GlBackendFromEnvironment();
 std::string GlBackendName(GlBackend backend);
 
 // Id of the camera called `name`, or -1 for "" (the free camera). Throws
-// InputError(path "--camera") listing the model's cameras for any other name.
+// InputError("--camera", "", ...) listing the model's cameras for any other
+// name.
 int FindCamera(const mjModel* m, const std::string& name);
 
 // Renders a model's state into an RGB image. Owns a GL context (OSMesa or

@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/json_reader.h"
+#include "core/text.h"
 #include "experiment/runner.h"
 #include "report/result.h"
 #include "report/results_dir.h"
@@ -184,7 +185,7 @@ std::map<std::string, Json> GatherResults(
 }
 
 std::string Cell(const std::optional<double>& v) {
-  return v ? FormatNumber(*v) : "-";
+  return v ? FormatNumber(*v, kTableDigits) : "-";
 }
 
 std::optional<double> Ours(const Json& result, const std::string& key) {
@@ -262,7 +263,8 @@ std::string PaperTables(const std::string& dir,
         if (!recomputed || !row.paper_ah) {
           cells.push_back("-");
         } else if (std::fabs(*recomputed - *row.paper_ah) > 0.005) {
-          cells.push_back("printed " + FormatNumber(*row.paper_ah) +
+          cells.push_back("printed " +
+                          FormatNumber(*row.paper_ah, kTableDigits) +
                           " disagrees");
         } else {
           cells.push_back("agrees");

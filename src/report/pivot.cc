@@ -15,6 +15,7 @@
 #include "core/files.h"
 #include "core/input.h"
 #include "core/json_reader.h"
+#include "core/text.h"
 
 namespace ortholab {
 namespace {
@@ -24,17 +25,7 @@ namespace fs = std::filesystem;
 constexpr char kStatusAxis[] = "status";
 
 std::string AggregateName(Aggregate a) {
-  switch (a) {
-    case Aggregate::kMean:
-      return "mean";
-    case Aggregate::kMin:
-      return "min";
-    case Aggregate::kMax:
-      return "max";
-    case Aggregate::kCi95:
-      return "mean ± 95 % interval";
-  }
-  return "?";
+  return EnumName(a, {"mean", "min", "max", "mean ± 95 % interval"});
 }
 
 // The 0.975 quantile of Student's t with `df` degrees of freedom: exact to
@@ -125,7 +116,7 @@ class Axis {
  private:
   static std::string Label(const Json& v) {
     if (v.is_number_integer()) return v.dump();
-    if (v.is_number()) return FormatNumber(v.get<double>());
+    if (v.is_number()) return FormatNumber(v.get<double>(), kTableDigits);
     if (v.is_string()) return v.get<std::string>();
     return v.dump();
   }
@@ -285,10 +276,12 @@ class Pivot {
           const auto& v = values[r][c];
           const auto& h = half_widths[r][c];
           row.push_back(!v  ? empty
-                        : h ? FormatNumber(*v) + " ± " + FormatNumber(*h)
-                            : FormatNumber(*v));
+                        : h ? FormatNumber(*v, kTableDigits) + " ± " +
+                                  FormatNumber(*h, kTableDigits)
+                            : FormatNumber(*v, kTableDigits));
           // Ties as printed: cells the reader cannot tell apart are all best.
-          const bool is_best = v && FormatNumber(*v) == FormatNumber(*best);
+          const bool is_best = v && FormatNumber(*v, kTableDigits) ==
+                                        FormatNumber(*best, kTableDigits);
           mask.push_back(is_best);
           if (is_best) {
             best_at.push_back(
@@ -325,7 +318,8 @@ class Pivot {
         for (size_t i = 0; i < best_at.size(); ++i) {
           at += (i ? "; " : "") + best_at[i];
         }
-        out += "# best: " + FormatNumber(*best) + " at " + at + "\n";
+        out +=
+            "# best: " + FormatNumber(*best, kTableDigits) + " at " + at + "\n";
       }
     }
     return out;

@@ -105,7 +105,7 @@ std::vector<FigurePlan> RunFigures(const std::string& id,
       band = &metrics["band_abs"];
     }
     if (band && band->is_number() && band->get<double>() > 0) {
-      args = {"--band", FormatNumber(band->get<double>())};
+      args = {"--band", FormatNumber(band->get<double>(), kTableDigits)};
     }
     add("joints", args, "joint tracking");
     return plans;

@@ -317,7 +317,8 @@ std::string MarkdownToHtml(const std::string& md, int shift) {
       if (level == std::string::npos) level = line.size();
       const std::string h =
           std::to_string(std::min(6, static_cast<int>(level) + shift));
-      out += "<h" + h + ">" + InlineHtml(std::string(Trim(line.substr(level)))) + "</h" + h +
+      out += "<h" + h + ">" +
+             InlineHtml(std::string(Trim(line.substr(level)))) + "</h" + h +
              ">\n";
       ++i;
     } else {
@@ -398,7 +399,8 @@ void ReportPage::Table(const std::vector<std::string>& header,
     out_ += "<tr>";
     for (const TableCell& c : row) {
       out_ += "<td";
-      if (c.number) out_ += " data-n=\"" + FormatNumber(*c.number) + "\"";
+      if (c.number)
+        out_ += " data-n=\"" + FormatNumber(*c.number, kTableDigits) + "\"";
       if (c.best) out_ += " class=\"best\"";
       if (!c.title.empty()) out_ += " title=\"" + HtmlEscape(c.title) + "\"";
       out_ += ">";

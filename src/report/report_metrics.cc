@@ -5,6 +5,7 @@
 #include <optional>
 #include <set>
 
+#include "core/text.h"
 #include "report/table.h"
 
 namespace ortholab {
@@ -100,7 +101,7 @@ TableCell WindowCell(const Json& window, const std::string& key) {
 
 std::string CellText(const Json& v) {
   if (v.is_null()) return "-";
-  if (v.is_number_float()) return FormatNumber(v.get<double>());
+  if (v.is_number_float()) return FormatNumber(v.get<double>(), kTableDigits);
   if (v.is_number()) return v.dump();
   if (v.is_string()) return v.get<std::string>();
   return v.dump();

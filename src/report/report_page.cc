@@ -191,7 +191,7 @@ void TuningSection(Context* cx, ReportPage* page) {
   std::vector<fs::path> tunings;
   for (const std::string& dir : cx->o.tune_dirs) {
     if (!fs::is_directory(dir))
-      throw InputError(dir, "--tune", "folder not found");
+      throw InputError("--tune", "", dir + ": folder not found");
     std::vector<std::string> files;
     for (const auto& e : fs::recursive_directory_iterator(dir)) {
       if (e.path().filename() == "best.json")
@@ -199,7 +199,7 @@ void TuningSection(Context* cx, ReportPage* page) {
     }
     std::sort(files.begin(), files.end());
     if (files.empty())
-      throw InputError(dir, "--tune", "no best.json in the folder");
+      throw InputError("--tune", "", dir + ": no best.json in the folder");
     for (const std::string& f : files) {
       rows.push_back(TuningRow(
           ReadJsonFile(f),
@@ -253,7 +253,8 @@ std::string BuildReportPage(const ReportOptions& o) {
   }
   for (const std::string& dir : o.paper_dirs) {
     if (!HasPaperTables(dir)) {
-      throw InputError(dir, "--paper", "no paper_tables.json in the folder");
+      throw InputError("--paper", "",
+                       dir + ": no paper_tables.json in the folder");
     }
   }
 

@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "core/error.h"
+#include "core/text.h"
 
 namespace ortholab {
 namespace {
@@ -28,7 +29,7 @@ Cell MakeCell(const Json* v) {
     c.number = v->get<double>();
   } else if (v->is_number()) {
     c.number = v->get<double>();
-    c.text = FormatNumber(*c.number);
+    c.text = FormatNumber(*c.number, kTableDigits);
   } else if (v->is_string()) {
     c.text = v->get<std::string>();
   } else {
@@ -153,12 +154,6 @@ const std::vector<std::string>& DefaultTableMetrics() {
       "overshoot_pct", "steady_error", "settling_time_s", "ah",
       "rms_error",     "max_error"};
   return kDefault;
-}
-
-std::string FormatNumber(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.4g", v);
-  return buf;
 }
 
 std::string MarkdownTable(const std::vector<std::string>& header,

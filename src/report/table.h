@@ -57,9 +57,6 @@ std::string TextTable(const std::vector<std::string>& header,
 // rad/s; ee_pos_*: m); "" when the name does not say.
 std::string SignalUnit(const std::string& signal);
 
-// A number as the tables print it: %.4g.
-std::string FormatNumber(double v);
-
 // A Markdown table with padded columns; '|' in cells is escaped and line
 // breaks become spaces. Every row must have header.size() cells.
 std::string MarkdownTable(const std::vector<std::string>& header,

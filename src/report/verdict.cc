@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/input.h"
+#include "core/text.h"
 #include "report/results_dir.h"
 
 namespace ortholab {
@@ -155,7 +156,7 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
     v.reason = why;
     return;
   }
-  v.ours = WithUnit(FormatNumber(*ours), c.unit);
+  v.ours = WithUnit(FormatNumber(*ours, kTableDigits), c.unit);
   const double x = *ours;
   std::string facts;
   if (c.compare == Compare::kLessThan || c.compare == Compare::kGreaterThan) {
@@ -171,13 +172,16 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
     const bool less = c.compare == Compare::kLessThan;
     const double bound = p.than->factor * *y;
     const std::string times =
-        p.than->factor == 1.0 ? "" : FormatNumber(p.than->factor) + " x ";
-    v.ours +=
-        " vs " + times + FormatNumber(*y) + " (" + p.than->experiment + ")";
+        p.than->factor == 1.0
+            ? ""
+            : FormatNumber(p.than->factor, kTableDigits) + " x ";
+    v.ours += " vs " + times + FormatNumber(*y, kTableDigits) + " (" +
+              p.than->experiment + ")";
     const bool holds = less ? x < bound : x > bound;
     v.verdict = holds ? kReproduced : kNotReproduced;
-    facts = FormatNumber(x) + (less ? " is not below " : " is not above ") +
-            times + FormatNumber(*y);
+    facts = FormatNumber(x, kTableDigits) +
+            (less ? " is not below " : " is not above ") + times +
+            FormatNumber(*y, kTableDigits);
   } else {
     const double paper = *c.paper;
     const double tol = std::max(c.tol_abs, c.tol_rel * std::fabs(paper));
@@ -188,18 +192,21 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
       within = d <= tol;
       const double ratio = paper != 0.0 ? x / paper : 0.0;
       near = d <= 3.0 * tol || (paper != 0.0 && ratio >= 1.0 / f && ratio <= f);
-      facts = "ours " + FormatNumber(x) + " against " + FormatNumber(paper) +
-              " +- " + FormatNumber(tol);
+      facts = "ours " + FormatNumber(x, kTableDigits) + " against " +
+              FormatNumber(paper, kTableDigits) + " +- " +
+              FormatNumber(tol, kTableDigits);
     } else if (c.compare == Compare::kAtMost) {
       within = x <= paper + tol;
       near = x <= paper + 3.0 * tol || (paper > 0.0 && x <= f * paper);
-      facts = "ours " + FormatNumber(x) + " above the bound " +
-              FormatNumber(paper) + " + " + FormatNumber(tol);
+      facts = "ours " + FormatNumber(x, kTableDigits) + " above the bound " +
+              FormatNumber(paper, kTableDigits) + " + " +
+              FormatNumber(tol, kTableDigits);
     } else {
       within = x >= paper - tol;
       near = x >= paper - 3.0 * tol || (paper > 0.0 && x >= paper / f);
-      facts = "ours " + FormatNumber(x) + " below the bound " +
-              FormatNumber(paper) + " - " + FormatNumber(tol);
+      facts = "ours " + FormatNumber(x, kTableDigits) + " below the bound " +
+              FormatNumber(paper, kTableDigits) + " - " +
+              FormatNumber(tol, kTableDigits);
     }
     v.verdict = within ? kReproduced : near ? kDiffers : kNotReproduced;
   }
@@ -216,8 +223,8 @@ std::string PaperCell(const Claim& c) {
   std::string prefix = c.compare == Compare::kAtMost    ? "<= "
                        : c.compare == Compare::kAtLeast ? ">= "
                                                         : "";
-  return prefix + WithUnit(FormatNumber(*c.paper), c.unit) + " (+- " +
-         FormatNumber(tol) + ")";
+  return prefix + WithUnit(FormatNumber(*c.paper, kTableDigits), c.unit) +
+         " (+- " + FormatNumber(tol, kTableDigits) + ")";
 }
 
 }  // namespace

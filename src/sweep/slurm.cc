@@ -42,9 +42,9 @@ bool IsSlurmTime(const std::string& t) {
 void CheckPath(const std::string& path, const std::string& option,
                const std::string& what) {
   if (path.empty() || path[0] != '/')
-    throw InputError("", option, what + " must be an absolute path");
+    throw InputError(option, "", what + " must be an absolute path");
   if (HasSpace(path))
-    throw InputError("", option,
+    throw InputError(option, "",
                      what + " '" + path +
                          "' contains whitespace, which #SBATCH lines and "
                          "Slurm's --output cannot carry");
@@ -60,29 +60,29 @@ void CommonHeader(const SlurmScriptOptions& o, std::ostringstream* s) {
 
 void ValidateSlurmOptions(const SlurmScriptOptions& o) {
   if (o.shards && *o.shards < 1)
-    throw InputError("", "--shards",
+    throw InputError("--shards", "",
                      "expected at least 1, got " + std::to_string(*o.shards));
   if (o.shards && *o.shards > o.variants)
-    throw InputError("", "--shards",
+    throw InputError("--shards", "",
                      std::to_string(*o.shards) + " shards for " +
                          std::to_string(o.variants) +
                          " variants (at most one shard per variant)");
   if (o.max_parallel && *o.max_parallel < 1)
     throw InputError(
-        "", "--max-parallel",
+        "--max-parallel", "",
         "expected at least 1, got " + std::to_string(*o.max_parallel));
   if (o.jobs && *o.jobs < 1)
-    throw InputError("", "--jobs",
+    throw InputError("--jobs", "",
                      "with --slurm, expected at least 1 (CPUs per task), got " +
                          std::to_string(*o.jobs));
   if (o.variants < 1)
-    throw InputError("", "--slurm", "the sweep has no variants");
+    throw InputError("--slurm", "", "the sweep has no variants");
   if (!o.partition.empty() && HasSpace(o.partition))
     throw InputError(
-        "", "--partition",
+        "--partition", "",
         "expected one partition name (or a,b list), got '" + o.partition + "'");
   if (!o.time.empty() && !IsSlurmTime(o.time))
-    throw InputError("", "--time",
+    throw InputError("--time", "",
                      "expected a Slurm time limit (MINUTES, H:MM:SS, "
                      "D-HH:MM:SS or UNLIMITED), got '" +
                          o.time + "'");

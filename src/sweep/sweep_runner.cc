@@ -132,9 +132,10 @@ std::optional<std::string> ExistingPlanIdentity(const std::string& dir,
 
 [[noreturn]] void PlanClash(const std::string& dir, bool suggest_force) {
   throw InputError(
-      dir, "--out",
-      "holds a different sweep (its sweep.json is another plan than this "
-      "one): use another --out" +
+      "--out", "",
+      dir +
+          " holds a different sweep (its sweep.json is another plan than this "
+          "one): use another --out" +
           std::string(suggest_force
                           ? ", or --force to replace that plan and its summary"
                           : ""));
@@ -408,7 +409,7 @@ void CheckSweepFolder(const SweepPlan& plan, const std::string& out_dir,
 SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   if (o.shard_count < 1 || o.shard_index < 0 ||
       o.shard_index >= o.shard_count) {
-    throw InputError("", "--shard", "expected K/N with 0 <= K < N");
+    throw InputError("--shard", "", "expected K/N with 0 <= K < N");
   }
   std::error_code ec;
   fs::create_directories(o.out_dir, ec);

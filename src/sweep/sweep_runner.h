@@ -56,7 +56,7 @@ struct SweepOutcome {
   int64_t not_ok = 0;   // status other than ok (ran or skipped)
 };
 
-// Throws InputError(out_dir, "--out", ...) when out_dir/sweep.json holds
+// Throws InputError("--out", "", ...) when out_dir/sweep.json holds
 // another plan and not `force`. The same plan (also named by another path
 // to the experiment) is fine: it resumes.
 void CheckSweepFolder(const SweepPlan& plan, const std::string& out_dir,

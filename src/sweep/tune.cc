@@ -14,9 +14,9 @@
 #include <sstream>
 
 #include "core/error.h"
-#include "core/text.h"
 #include "core/files.h"
 #include "core/json_path.h"
+#include "core/text.h"
 #include "experiment/runner.h"
 #include "experiment/spec.h"
 #include "report/result.h"
@@ -38,12 +38,6 @@ bool ParseNumber(const std::string& text, double* out) {
   const char* end = t.data() + t.size();
   auto r = std::from_chars(t.data(), end, *out);
   return r.ec == std::errc() && r.ptr == end && std::isfinite(*out);
-}
-
-std::string FormatNumber(double v) {
-  char buf[64];
-  auto r = std::to_chars(buf, buf + sizeof(buf), v);
-  return std::string(buf, r.ptr);
 }
 
 struct Algorithm {
@@ -302,8 +296,8 @@ void Tuner::WriteOutputs(const std::string& nlopt_result) {
     const Evaluation& e = history_[k];
     Json per = Json::array();
     csv << k;
-    for (double v : e.values) csv << "," << FormatNumber(v);
-    csv << "," << FormatNumber(e.objective);
+    for (double v : e.values) csv << "," << FormatNumber(v, kShortestDigits);
+    csv << "," << FormatNumber(e.objective, kShortestDigits);
     for (size_t s = 0; s < e.scenarios.size(); ++s) {
       const ScenarioEval& se = e.scenarios[s];
       per.push_back({{"scenario", scenarios_[s].name},
@@ -311,8 +305,8 @@ void Tuner::WriteOutputs(const std::string& nlopt_result) {
                      {"objective", se.objective},
                      {"status", se.status},
                      {"message", se.message}});
-      csv << "," << FormatNumber(se.objective) << "," << CsvCell(se.status)
-          << "," << se.id;
+      csv << "," << FormatNumber(se.objective, kShortestDigits) << ","
+          << CsvCell(se.status) << "," << se.id;
     }
     csv << "\n";
     rows.push_back({{"eval", k},
@@ -357,13 +351,6 @@ void Tuner::WriteOutputs(const std::string& nlopt_result) {
       {"scenarios", scenarios}};
   WriteFileAtomic((dir / "best.json").string(), DumpJson(doc));
   outcome_.best = doc;
-}
-
-// Six significant digits for the printed summary (the files keep all).
-std::string Short(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.6g", v);
-  return buf;
 }
 
 const char* NloptResultName(nlopt::result r) {
@@ -488,12 +475,14 @@ TuneParam ParseTuneParam(const std::string& text) {
   }
   if (p.lo >= p.hi) {
     throw InputError("--param", p.path,
-                     "expected LO < HI, got " + FormatNumber(p.lo) +
-                         " >= " + FormatNumber(p.hi));
+                     "expected LO < HI, got " +
+                         FormatNumber(p.lo, kShortestDigits) +
+                         " >= " + FormatNumber(p.hi, kShortestDigits));
   }
   if (p.log && p.lo <= 0) {
-    throw InputError("--param", p.path,
-                     "a log range needs LO > 0, got " + FormatNumber(p.lo));
+    throw InputError(
+        "--param", p.path,
+        "a log range needs LO > 0, got " + FormatNumber(p.lo, kShortestDigits));
   }
   return p;
 }
@@ -547,7 +536,8 @@ std::string TuneSummary(const TuneOutcome& outcome,
   auto params = [](const Json& p) {
     std::string s;
     for (auto it = p.begin(); it != p.end(); ++it)
-      s += "  " + it.key() + "=" + Short(it->get<double>());
+      s += "  " + it.key() + "=" +
+           FormatNumber(it->get<double>(), kMessageDigits);
     return s;
   };
   char line[512];
@@ -559,15 +549,19 @@ std::string TuneSummary(const TuneOutcome& outcome,
                 b["algorithm"].get<std::string>().c_str(),
                 static_cast<unsigned long long>(b["seed"].get<uint64_t>()));
   out += line;
-  out += "start: objective " + Short(b["start"]["objective"]) +
+  out += "start: objective " +
+         FormatNumber(b["start"]["objective"], kMessageDigits) +
          params(b["start"]["params"]) + "\n";
-  out += "best:  objective " + Short(b["objective"]) + " (eval " +
-         std::to_string(b["best_eval"].get<int>()) + ")" + params(b["params"]) +
-         "\n";
+  out += "best:  objective " + FormatNumber(b["objective"], kMessageDigits) +
+         " (eval " + std::to_string(b["best_eval"].get<int>()) + ")" +
+         params(b["params"]) + "\n";
   const Json& rel = b["improvement"]["relative"];
-  out += "improvement: " + Short(b["improvement"]["absolute"]) +
-         (rel.is_null() ? std::string()
-                        : " (" + Short(100.0 * rel.get<double>()) + " %)") +
+  out += "improvement: " +
+         FormatNumber(b["improvement"]["absolute"], kMessageDigits) +
+         (rel.is_null()
+              ? std::string()
+              : " (" + FormatNumber(100.0 * rel.get<double>(), kMessageDigits) +
+                    " %)") +
          "\n";
   out += "-> " + (fs::path(out_dir) / "best.json").string() + "\n";
   return out;
