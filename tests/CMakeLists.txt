@@ -13,8 +13,7 @@ set(ORTHOLAB_TESTS_core config files input json_path json_reader paths text
                         plant)
 set(ORTHOLAB_TESTS_qp alglib_qp mpc_shaped_qp ocp_qp qp_solver riccati_factor
                       riccati_ipm riccati_ipm_core riccati_structure)
-set(ORTHOLAB_TEST_EXTRA_qp ${CMAKE_CURRENT_SOURCE_DIR}/mpc_shaped_qp.cc
-                           ${CMAKE_CURRENT_SOURCE_DIR}/riccati_test_util.cc)
+
 set(ORTHOLAB_TESTS_metrics metrics stats trace_csv trace_scorer)
 set(ORTHOLAB_TESTS_controllers admittance controller_contract ik impedance
                                impedance_filter joint_tracker linearize mpc
@@ -29,7 +28,6 @@ set(ORTHOLAB_TESTS_app cli controllers_command hostile_input inspect_command
                        linearize_command render)
 set(ORTHOLAB_TESTS_papers paper_a paper_a_sim paper_b_robustness)
 set(ORTHOLAB_TESTS_alloc alloc)
-set(ORTHOLAB_TEST_EXTRA_alloc ${ORTHOLAB_TEST_EXTRA_qp})
 
 file(GLOB ORTHOLAB_TEST_FILES CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}
      ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
@@ -56,6 +54,17 @@ foreach(f ${ORTHOLAB_TEST_FILES})
   endif()
 endforeach()
 
+# QP test problems and checks shared by the qp and alloc binaries, built
+# once.
+add_library(ortholab_test_qp_problems STATIC
+            ${CMAKE_CURRENT_SOURCE_DIR}/mpc_shaped_qp.cc
+            ${CMAKE_CURRENT_SOURCE_DIR}/riccati_test_util.cc)
+target_link_libraries(ortholab_test_qp_problems PUBLIC ortholab_core_internal
+                                                       GTest::gtest)
+if(ORTHOLAB_SANITIZE)
+  target_compile_options(ortholab_test_qp_problems PRIVATE -O0)
+endif()
+
 set(ORTHOLAB_TEST_BINARIES)
 foreach(area ${ORTHOLAB_TEST_AREAS})
   if(NOT ORTHOLAB_TESTS_${area})
@@ -66,10 +75,12 @@ foreach(area ${ORTHOLAB_TEST_AREAS})
   foreach(t ${ORTHOLAB_TESTS_${area}})
     list(APPEND sources ${CMAKE_CURRENT_SOURCE_DIR}/${t}_test.cc)
   endforeach()
-  list(APPEND sources ${ORTHOLAB_TEST_EXTRA_${area}})
   add_executable(${target} ${sources})
   target_link_libraries(${target} PRIVATE ortholab_render ortholab_sweep
                                           ZLIB::ZLIB GTest::gtest)
+  if(area STREQUAL "qp" OR area STREQUAL "alloc")
+    target_link_libraries(${target} PRIVATE ortholab_test_qp_problems)
+  endif()
   # The source root for tests that read shipped files by absolute path: a
   # test-only definition, the library and the executable have none.
   target_compile_definitions(${target} PRIVATE

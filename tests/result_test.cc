@@ -28,14 +28,8 @@ class ResultTest : public ::testing::Test {
 
   // The spring spec with `changes` merged in.
   ExperimentSpec Spec(const Json& changes = Json::object()) {
-    Json doc = Json::parse(R"({
-      "name": "spring",
-      "model": "spring.xml",
-      "duration": 0.3,
-      "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800},
-      "reference": {"type": "step", "final": 40},
-      "metrics": {"signal": "force", "reference": "ref"}
-    })");
+    Json doc = testing::SpringSpec();
+    doc["duration"] = 0.3;
     doc.merge_patch(changes);
     return ParseExperiment(doc, dir_.File("spring.json"));
   }
