@@ -126,19 +126,22 @@ int CommandBenchSweep(const BenchSweepOptions& o) {
   if (o.variants < 2)
     throw InputError("--variants", "", "expected an integer >= 2");
   namespace fs = std::filesystem;
+  if (o.axis.find('=') == std::string::npos)
+    throw InputError("--axis", "", "expected PATH=LO:HI, got '" + o.axis + "'");
   LoadExperiment(o.experiment);  // bad input fails here, not in a child
   fs::path tmp = fs::temp_directory_path() /
                  ("ortholab_bench_sweep_" + std::to_string(getpid()));
   fs::remove_all(tmp);
   auto sweep = [&](int jobs, int variants, const std::string& name) {
     return RunChild({"sweep", o.experiment, "--grid",
-                     "controller.kd=400:1600:" + std::to_string(variants),
-                     "--jobs", std::to_string(jobs), "--quiet", "--out",
+                     o.axis + ":" + std::to_string(variants), "--jobs",
+                     std::to_string(jobs), "--quiet", "--out",
                      (tmp / name).string()});
   };
   ChildRun one = sweep(1, o.variants, "j1");
   ChildRun two = sweep(2, o.variants, "j2");
   Json j = {{"experiment", o.experiment},
+            {"axis", o.axis},
             {"variants", o.variants},
             {"jobs1_wall_s", one.wall_s},
             {"jobs2_wall_s", two.wall_s},

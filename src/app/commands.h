@@ -95,6 +95,8 @@ int CommandBenchLoop(const BenchOptions& o);
 struct BenchSweepOptions {
   std::string experiment = "experiments/spring_1dof_t1_adaptive.json";
   int variants = 1000;
+  // Swept axis as PATH=LO:HI; the variant count is appended as its steps.
+  std::string axis = "controller.kd=400:1600";
   int memory_factor =
       10;  // also run variants * factor for the memory figure; 1 = skip
 };

@@ -275,6 +275,9 @@ void AddBench(Cli& cli) {
       "experiment (default experiments/spring_1dof_t1_adaptive.json)");
   sweep_cmd->add_option("--variants", sweep->variants,
                         "variants (default 1000)");
+  sweep_cmd->add_option("--axis", sweep->axis,
+                        "swept axis PATH=LO:HI, --variants steps (default "
+                        "controller.kd=400:1600)");
   sweep_cmd->add_option(
       "--memory-factor", sweep->memory_factor,
       "also run variants x factor for peak memory (default 10; 1 skips)");
