@@ -436,6 +436,166 @@ TEST(StirlingLinearizerTest, FrictionlossDoesNotBreakIt) {
               (lm.A - A).cwiseAbs().maxCoeff());
 }
 
+// The one-sided scheme's state columns against a central eps = 1e-6
+// reference: their truncation error is k_s/2 |psi''|, with psi'' ~ dt times
+// qacc's second derivative (~1e2-1e3 rad/s^2 per rad^2 here), so ~5e-5 *
+// 1e-3 * 1e3 = 5e-5 at k_s = 1e-4, plus roundoff ~1e-16 / 1e-4. B is the
+// exact derivative (no truncation): against the central difference of the
+// plain step it differs by the difference's own error, ~1e-10 (the
+// default-step test's figure).
+TEST_P(StirlingSelectionTest, ForwardSchemeMatchesTheDerivative) {
+  const Selection& sel = std::get<0>(GetParam());
+  const std::string integrator = std::get<1>(GetParam());
+  Arm arm = MakeArm(ArmXml(integrator));
+  const mjModel* m = arm.model.get();
+  StirlingConfig forward;
+  forward.scheme = DifferenceScheme::kForward;
+  StirlingLinearizer lin(m, sel.joints, sel.actuators, 0, {0, 2}, forward);
+  const Eigen::VectorXd tau = Ctrl(arm.data.get(), sel.actuators);
+  const LinearModel lm = lin.Linearize(arm.data.get(), tau);
+  Eigen::MatrixXd A, B;
+  PlainJacobians(m, arm.data.get(), 1e-6, sel.joints, sel.actuators, &A, &B);
+  const double diff_A = (lm.A - A).cwiseAbs().maxCoeff();
+  const double diff_B = (lm.B - B).cwiseAbs().maxCoeff();
+  std::printf(
+      "[ %s %s ] forward vs central eps 1e-6: max |dA| %.3g |dB| %.3g\n",
+      sel.label, integrator.c_str(), diff_A, diff_B);
+  EXPECT_LT(diff_A, 1e-4);
+  // Under RK4 and implicit, B is the one-sided difference: psi is linear in
+  // tau up to ~1e-10 there (the constraint-free arm), so 1e-8.
+  EXPECT_LT(diff_B, integrator == "Euler" ? 1e-9 : 1e-8);
+  // Still exact at the operating point, and the same nominal step.
+  EXPECT_LT(
+      (lm.A * lin.operating_point() + lm.B * tau + lm.w - lin.nominal_next())
+          .cwiseAbs()
+          .maxCoeff(),
+      1e-12);
+  StirlingLinearizer central(m, sel.joints, sel.actuators, 0, {0, 2});
+  central.Linearize(arm.data.get(), tau);
+  EXPECT_EQ(lin.nominal_next(), central.nominal_next());
+  EXPECT_EQ(lin.nominal_output(), central.nominal_output());
+}
+
+// The xmate arm at paper B's start pose, at rest: every joint's
+// frictionloss is in its quadratic (stiction) piece, where the torque
+// enters through the constraint Hessian, not M^-1 alone. The analytic B
+// equals the central difference of the step to its roundoff (the step is
+// linear in the torque within the piece), though M^-1 alone would be off by
+// far more.
+TEST(StirlingLinearizerTest, ForwardSchemeBAtStiction) {
+  const std::string file =
+      std::string(ORTHOLAB_TEST_SOURCE_DIR) + "/mjcf/xmate_er3pro.xml";
+  ModelPtr model = LoadModel(file);
+  const mjModel* m = model.get();
+  DataPtr data(mj_makeData(m));
+  mjData* d = data.get();
+  const double q0[] = {0, -1, -1, M_PI / 2, 1, 1, 0};
+  std::vector<int> joints, actuators;
+  for (int i = 1; i <= 7; ++i) {
+    joints.push_back(
+        mj_name2id(m, mjOBJ_JOINT, ("j" + std::to_string(i)).c_str()));
+    actuators.push_back(
+        mj_name2id(m, mjOBJ_ACTUATOR, ("motor" + std::to_string(i)).c_str()));
+    ASSERT_GE(joints.back(), 0);
+    ASSERT_GE(actuators.back(), 0);
+    d->qpos[m->jnt_qposadr[joints.back()]] = q0[i - 1];
+  }
+  mj_forward(m, d);
+  int quadratic = 0;
+  for (int r = 0; r < d->nefc; ++r)
+    quadratic += d->efc_state[r] == mjCNSTRSTATE_QUADRATIC;
+  ASSERT_GT(quadratic, 0) << "no joint in stiction: the test proves nothing";
+  // Hold roughly against gravity so the solve is a generic one.
+  Eigen::VectorXd tau(7);
+  for (int i = 0; i < 7; ++i) tau(i) = d->qfrc_bias[m->jnt_dofadr[joints[i]]];
+  for (int i = 0; i < 7; ++i) d->ctrl[actuators[i]] = tau(i);
+  StirlingConfig forward;
+  forward.scheme = DifferenceScheme::kForward;
+  StirlingLinearizer lin(m, joints, actuators, -1, {}, forward);
+  const LinearModel lm = lin.Linearize(d, tau);
+  Eigen::MatrixXd A, B;
+  PlainJacobians(m, d, 1e-4, joints, actuators, &A, &B);
+  // M^-1 alone (no constraint): what a smooth-dynamics B would be.
+  std::vector<mjtNum> dense(49);
+  DataPtr s(mj_makeData(m));
+  mj_copyData(s.get(), m, d);
+  mj_forward(m, s.get());
+  mj_fullM(m, dense.data(), s->qM);
+  Eigen::MatrixXd M =
+      Eigen::Map<Eigen::Matrix<double, 7, 7, Eigen::RowMajor>>(dense.data());
+  const double dt = m->opt.timestep;
+  Eigen::MatrixXd smooth = dt * M.inverse();
+  const double diff = (lm.B - B).cwiseAbs().maxCoeff();
+  const double smooth_diff =
+      (lm.B.bottomRows(7) - smooth).cwiseAbs().maxCoeff();
+  std::printf(
+      "xmate at stiction (%d quadratic rows): analytic B vs central "
+      "difference %.3g; M^-1 alone is off by %.3g\n",
+      quadratic, diff, smooth_diff);
+  EXPECT_LT(diff, 1e-8 * B.cwiseAbs().maxCoeff());
+  EXPECT_GT(smooth_diff, 1e3 * diff);
+}
+
+// A motor at its ctrl limit is not linear in the torque over [tau0, tau0 +
+// k_s] (MuJoCo clamps inside the step): that column falls back to the
+// one-sided difference, which sees the clamp (a zero column).
+TEST(StirlingLinearizerTest, ForwardSchemeDifferencesAClampedMotor) {
+  std::string xml = ArmXml();
+  const std::string motor = R"(<motor name="m1" joint="j1"/>)";
+  xml.replace(
+      xml.find(motor), motor.size(),
+      R"(<motor name="m1" joint="j1" ctrllimited="true" ctrlrange="-1 1"/>)");
+  Arm arm = MakeArm(xml);
+  const mjModel* m = arm.model.get();
+  StirlingConfig forward;
+  forward.scheme = DifferenceScheme::kForward;
+  StirlingLinearizer lin(m, {0, 1, 2}, {0, 1, 2}, -1, {}, forward);
+  Eigen::VectorXd tau = Ctrl(arm.data.get(), {0, 1, 2});
+  tau(0) = 1.0;  // at the upper limit
+  const LinearModel lm = lin.Linearize(arm.data.get(), tau);
+  EXPECT_EQ(lm.B.col(0).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_GT(lm.B.col(1).cwiseAbs().maxCoeff(), 1e-4);
+  tau(0) = 0.5;  // inside: the analytic column
+  const LinearModel inside = lin.Linearize(arm.data.get(), tau);
+  EXPECT_GT(inside.B.col(0).cwiseAbs().maxCoeff(), 1e-4);
+}
+
+// With contacts enabled but no geom pair able to collide, the steps run on
+// a contact-free copy of the model: still the plain mj_step to the bit.
+TEST(StirlingLinearizerTest, CollisionFreeModelStepsAreThePlainOnes) {
+  std::string xml = ArmXml();
+  const std::string flag = R"(<flag contact="disable"/>)";
+  xml.replace(xml.find(flag), flag.size(), "");
+  const std::string dflt = "<default>";
+  xml.replace(xml.find(dflt), dflt.size(),
+              R"(<default><geom contype="2" conaffinity="1"/>)");
+  Arm arm = MakeArm(xml);
+  const mjModel* m = arm.model.get();
+  ASSERT_FALSE(m->opt.disableflags & mjDSBL_CONTACT);
+  StirlingLinearizer lin(m, {0, 1, 2}, {0, 1, 2}, -1, {});
+  const Eigen::VectorXd tau = Ctrl(arm.data.get(), {0, 1, 2});
+  const LinearModel& lm = lin.Linearize(arm.data.get(), tau);
+  Eigen::MatrixXd A, B;
+  PlainJacobians(m, arm.data.get(), lin.config().k_s, {0, 1, 2}, {0, 1, 2}, &A,
+                 &B);
+  EXPECT_EQ(lm.A, A);
+  EXPECT_EQ(lm.B, B);
+  Eigen::VectorXd real = StepSelected(m, arm.data.get(), {0, 1, 2}, {0, 1, 2},
+                                      lin.operating_point(), tau);
+  EXPECT_EQ(lin.nominal_next(), real);
+}
+
+TEST(DifferenceSchemeTest, NamesRoundTrip) {
+  for (const std::string& name : DifferenceSchemeNames()) {
+    DifferenceScheme s = DifferenceScheme::kCentral;
+    ASSERT_TRUE(ParseDifferenceScheme(name, &s)) << name;
+    EXPECT_EQ(name, DifferenceSchemeName(s));
+  }
+  DifferenceScheme s = DifferenceScheme::kForward;
+  EXPECT_FALSE(ParseDifferenceScheme("backward", &s));
+  EXPECT_EQ(s, DifferenceScheme::kForward);
+}
+
 // "ARGUMENT: what()" of the LinearizerArgumentError `f` throws.
 std::string InvalidMessage(const std::function<void()>& f) {
   try {
@@ -619,10 +779,16 @@ TEST(StirlingLinearizerTiming, SevenDofArm) {
            {"m=2 (j2,j5)", {all_j[1], all_j[4]}, {all_a[1], all_a[4]}},
            {"m=7", all_j, all_a}}) {
     StirlingLinearizer lin(m, joints, actuators, site, {0, 1});
+    StirlingConfig forward;
+    forward.scheme = DifferenceScheme::kForward;
+    StirlingLinearizer fwd(m, joints, actuators, site, {0, 1}, forward);
     Eigen::VectorXd tau = Eigen::VectorXd::Zero(joints.size());
     const double us = time_us([&] { lin.Linearize(d, tau); }, 500);
-    std::printf("[ %s, %s ] Linearize %.1f us (one mj_step %.2f us)\n",
-                which.c_str(), label.c_str(), us, step_us);
+    const double fwd_us = time_us([&] { fwd.Linearize(d, tau); }, 500);
+    std::printf(
+        "[ %s, %s ] Linearize %.1f us, forward scheme %.1f us (one mj_step "
+        "%.2f us)\n",
+        which.c_str(), label.c_str(), us, fwd_us, step_us);
   }
   const int nx = 2 * m->nv + m->na;
   std::vector<mjtNum> a(nx * nx), b(nx * m->nu);

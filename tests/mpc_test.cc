@@ -189,6 +189,22 @@ TEST_F(MpcLoopTest, AlglibBackendGivesTheSameControl) {
   for (size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], b[i], 1e-2) << i;
 }
 
+// The one-sided linearisation (B analytic) changes the model by O(k_s)
+// in the state columns only: the closed loop tracks as the paper's central
+// scheme does, to a small fraction of its error.
+TEST_F(MpcLoopTest, ForwardLinearizationTracksAsCentralDoes) {
+  Json forward = Controller();
+  forward["linearization"] = "forward";
+  RunOutput a = Run(Controller(), 3.0), b = Run(forward, 3.0);
+  ASSERT_EQ(a.status, RunStatus::kOk) << a.message;
+  ASSERT_EQ(b.status, RunStatus::kOk) << b.message;
+  const double ea = a.metrics["max_error_rad"].get<double>();
+  const double eb = b.metrics["max_error_rad"].get<double>();
+  std::cout << "max error: central " << ea << ", forward " << eb << "\n";
+  EXPECT_LT(eb, 2e-3);
+  EXPECT_NEAR(ea, eb, 0.05 * ea);
+}
+
 TEST_F(MpcLoopTest, ControlPeriodMustBeTheTimestep) {
   Json c = Controller();
   c["period_s"] = 0.002;
@@ -318,6 +334,10 @@ TEST(MpcConfigTest, BadConfigsNameTheField) {
             std::string::npos);
   EXPECT_NE(error({{"horizon", 0}}).find("controller.horizon"),
             std::string::npos);
+  EXPECT_NE(
+      error({{"linearization", "backward"}}).find("controller.linearization"),
+      std::string::npos);
+  EXPECT_EQ(error({{"linearization", "forward"}}), "");
   // Weights past what the QP can solve in double precision are refused
   // (1e300 used to end ok with the arm adrift), each naming its path.
   EXPECT_EQ(error({{"w_q", {1e300, 1e8}}}),

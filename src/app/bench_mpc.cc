@@ -1,12 +1,15 @@
 // `ortholab bench mpc`: the MPC's QP solves on QPs captured from its closed
 // loop (ours and ALGLIB's on the same QPs), for paper B's problem (2 joints)
 // and for all 7 joints, and the closed loop's real-time factor.
+// `ortholab bench lin`: the Stirling linearisation's time per call, central
+// (paper) and forward scheme side by side, on states of the same loops.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 
 #include "app/commands.h"
+#include "controllers/linearize.h"
 #include "controllers/mpc.h"
 #include "controllers/registry.h"
 #include "core/error.h"
@@ -219,6 +222,133 @@ int CommandBenchMpc(const BenchMpcOptions& o) {
     problems.push_back(BenchProblem("all 7 joints", o.experiment_all, o));
     problems.back()["closed_loop"] = ClosedLoop(o.experiment_all, o);
   }
+  Json j = {{"problems", problems}, {"versions", VersionsJson()}};
+  std::printf("%s", DumpJson(j).c_str());
+  return kExitOk;
+}
+
+namespace {
+
+// Copies of the run's data every `stride` steps of the experiment's closed
+// loop (as `run` runs it, over `duration_s` simulated seconds).
+std::vector<DataPtr> CaptureStates(const ExperimentSpec& spec,
+                                   const mjModel* base, double duration_s,
+                                   int samples, ModelPtr* run_model) {
+  ExperimentSpec s = spec;
+  s.duration_s = duration_s;
+  const long steps = std::lround(duration_s / base->opt.timestep);
+  const long stride = std::max<long>(1, steps / samples);
+  std::vector<DataPtr> states;
+  RunLoopOptions options;
+  options.keep_trace = false;
+  options.on_step = [&](const mjModel* m, mjData* d, long step, const auto&,
+                        const double*, bool failed) {
+    if (failed || step % stride != 0 ||
+        static_cast<int>(states.size()) >= samples)
+      return;
+    if (!*run_model) run_model->reset(mj_copyModel(nullptr, m));
+    states.emplace_back(mj_makeData(m));
+    mj_copyData(states.back().get(), m, d);
+  };
+  RunOutput out = RunExperiment(s, base, options);
+  if (out.status != RunStatus::kOk) {
+    throw InputError(spec.file, "",
+                     std::string("capture run ended ") +
+                         RunStatusName(out.status) + ": " + out.message);
+  }
+  return states;
+}
+
+Json BenchLinearization(const std::string& file, const BenchLinOptions& o) {
+  ExperimentSpec spec = LoadExperiment(file);
+  if (spec.controller.type != "mpc") {
+    throw InputError(
+        spec.file, "controller.type",
+        "bench lin needs an mpc controller, got " + spec.controller.type);
+  }
+  ModelPtr model = LoadExperimentModel(spec);
+  ModelPtr run_model;
+  std::vector<DataPtr> states =
+      CaptureStates(spec, model.get(), o.duration_s, o.samples, &run_model);
+  ORTHOLAB_CHECK(!states.empty() && run_model, "no state captured");
+  const mjModel* m = run_model.get();
+  std::vector<int> joints, actuators;
+  const Json& c = spec.controller.config;
+  for (const auto& name : c.at("joints")) {
+    joints.push_back(
+        mj_name2id(m, mjOBJ_JOINT, name.get<std::string>().c_str()));
+  }
+  for (const auto& name : c.at("actuators")) {
+    actuators.push_back(
+        mj_name2id(m, mjOBJ_ACTUATOR, name.get<std::string>().c_str()));
+  }
+  const int site = mj_name2id(m, mjOBJ_SITE, "ee");
+  const std::vector<int> axes =
+      site >= 0 ? std::vector<int>{0, 1} : std::vector<int>{};
+  const double k_s = c.value("k_s", 1e-6);
+  Json schemes = Json::object();
+  std::vector<LinearModel> central;
+  double central_median_us = 0;
+  for (const std::string& name : DifferenceSchemeNames()) {
+    StirlingConfig config{k_s};
+    ORTHOLAB_CHECK(ParseDifferenceScheme(name, &config.scheme), "scheme");
+    StirlingLinearizer lin(m, joints, actuators, site, axes, config);
+    std::vector<double> best_us(states.size(), 1e300);
+    double max_dA = 0, max_dB = 0, max_A = 0, max_B = 0;
+    for (size_t i = 0; i < states.size(); ++i) {
+      Eigen::VectorXd tau(actuators.size());
+      for (size_t k = 0; k < actuators.size(); ++k)
+        tau(k) = states[i]->ctrl[actuators[k]];
+      for (int r = 0; r < o.repeats; ++r) {
+        auto t0 = Clock::now();
+        lin.Linearize(states[i].get(), tau);
+        best_us[i] = std::min(best_us[i], 1e6 * Seconds(t0, Clock::now()));
+      }
+      const LinearModel& lm = lin.Linearize(states[i].get(), tau);
+      if (name == "central") {
+        central.push_back(lm);
+        continue;
+      }
+      max_dA = std::max(max_dA, (lm.A - central[i].A).cwiseAbs().maxCoeff());
+      max_dB = std::max(max_dB, (lm.B - central[i].B).cwiseAbs().maxCoeff());
+      max_A = std::max(max_A, central[i].A.cwiseAbs().maxCoeff());
+      max_B = std::max(max_B, central[i].B.cwiseAbs().maxCoeff());
+    }
+    const double median_us = Median(best_us);
+    Json j = {{"median_us", median_us},
+              {"max_us", *std::max_element(best_us.begin(), best_us.end())}};
+    if (name == "central") {
+      central_median_us = median_us;
+    } else {
+      j["speedup_vs_central"] = central_median_us / std::max(1e-9, median_us);
+      j["max_abs_diff_A_vs_central"] = max_dA;
+      j["max_abs_diff_B_vs_central"] = max_dB;
+      j["max_abs_A"] = max_A;
+      j["max_abs_B"] = max_B;
+    }
+    schemes[name] = j;
+  }
+  return {{"experiment", file},
+          {"joints", joints.size()},
+          {"states", states.size()},
+          {"repeats", o.repeats},
+          {"k_s", k_s},
+          {"schemes", schemes}};
+}
+
+}  // namespace
+
+int CommandBenchLin(const BenchLinOptions& o) {
+  if (o.samples < 1)
+    throw InputError("--samples", "", "expected an integer >= 1");
+  if (o.repeats < 1)
+    throw InputError("--repeats", "", "expected an integer >= 1");
+  if (!(o.duration_s > 0))
+    throw InputError("--duration", "", "expected a number > 0");
+  Json problems = Json::array();
+  problems.push_back(BenchLinearization(o.experiment, o));
+  if (!o.experiment_all.empty())
+    problems.push_back(BenchLinearization(o.experiment_all, o));
   Json j = {{"problems", problems}, {"versions", VersionsJson()}};
   std::printf("%s", DumpJson(j).c_str());
   return kExitOk;

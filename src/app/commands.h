@@ -111,6 +111,16 @@ struct BenchMpcOptions {
 };
 int CommandBenchMpc(const BenchMpcOptions& o);
 
+struct BenchLinOptions {
+  // Paper B's MPC (2 joints) and the 7-joint one ("" skips).
+  std::string experiment = "experiments/paper_b/tracking_mpc.json";
+  std::string experiment_all = "experiments/paper_b/tracking_mpc_7dof.json";
+  double duration_s = 1.0;  // simulated seconds of the loop states come from
+  int samples = 50;         // states, evenly spaced over the run
+  int repeats = 20;         // calls per state (the best counts)
+};
+int CommandBenchLin(const BenchLinOptions& o);
+
 struct ControllersOptions {
   std::string type;  // empty: every registered type
   bool json = false;

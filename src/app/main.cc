@@ -279,6 +279,26 @@ void AddBench(Cli& cli) {
       "--memory-factor", sweep->memory_factor,
       "also run variants x factor for peak memory (default 10; 1 skips)");
 
+  auto lin = std::make_shared<BenchLinOptions>();
+  CLI::App* lin_cmd = cli.Add(
+      "lin", "Stirling linearisation per call, central vs forward scheme",
+      [lin] {
+        lin->experiment = Shipped(lin->experiment);
+        lin->experiment_all = Shipped(lin->experiment_all);
+        return CommandBenchLin(*lin);
+      },
+      false, bench);
+  lin_cmd->add_option("--experiment", lin->experiment,
+                      "2-joint MPC experiment (default "
+                      "experiments/paper_b/tracking_mpc.json)");
+  lin_cmd->add_option("--experiment-all", lin->experiment_all,
+                      "7-joint MPC experiment (\"\" skips)");
+  lin_cmd->add_option("--duration", lin->duration_s,
+                      "simulated seconds the states come from (1)");
+  lin_cmd->add_option("--samples", lin->samples, "states (50)");
+  lin_cmd->add_option("--repeats", lin->repeats,
+                      "calls per state, the best counts (20)");
+
   auto mpc = std::make_shared<BenchMpcOptions>();
   CLI::App* mpc_cmd = cli.Add(
       "mpc", "MPC QP solves (ours vs ALGLIB) and closed-loop real-time factor",

@@ -15,7 +15,44 @@ namespace {
   throw LinearizerArgumentError(argument, "StirlingLinearizer: " + message);
 }
 
+// False when no two geoms of `m` can ever touch: no explicit pair, and no
+// two geoms of different bodies whose contype and conaffinity match (parent
+// filtering and excludes can only remove more pairs).
+bool CanCollide(const mjModel* m) {
+  if (m->opt.disableflags & (mjDSBL_CONSTRAINT | mjDSBL_CONTACT)) return false;
+  if (m->npair > 0) return true;
+  for (int i = 0; i < m->ngeom; ++i) {
+    for (int j = i + 1; j < m->ngeom; ++j) {
+      if (m->geom_bodyid[i] == m->geom_bodyid[j]) continue;
+      if ((m->geom_contype[i] & m->geom_conaffinity[j]) ||
+          (m->geom_contype[j] & m->geom_conaffinity[i])) {
+        return true;
+      }
+    }
+  }
+  return false;
+}
+
 }  // namespace
+
+const char* DifferenceSchemeName(DifferenceScheme scheme) {
+  return scheme == DifferenceScheme::kForward ? "forward" : "central";
+}
+
+bool ParseDifferenceScheme(const std::string& name, DifferenceScheme* scheme) {
+  if (name == "central") {
+    *scheme = DifferenceScheme::kCentral;
+  } else if (name == "forward") {
+    *scheme = DifferenceScheme::kForward;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+std::vector<std::string> DifferenceSchemeNames() {
+  return {"central", "forward"};
+}
 
 LinearizerArgumentError::LinearizerArgumentError(std::string argument,
                                                  const std::string& message)
@@ -132,8 +169,16 @@ StirlingLinearizer::StirlingLinearizer(const mjModel* m,
                            std::to_string(site_id_));
   }
   euler_ = m_->opt.integrator == mjINT_EULER;
+  b_analytic_ok_ = euler_ && m_->opt.solver == mjSOL_NEWTON;
+  step_model_ = m_;
+  if (!CanCollide(m_) && !(m_->opt.disableflags & mjDSBL_CONTACT)) {
+    contact_free_.reset(mj_copyModel(nullptr, m_));
+    ORTHOLAB_CHECK(contact_free_ != nullptr, "mj_copyModel failed");
+    contact_free_->opt.disableflags |= mjDSBL_CONTACT;
+    step_model_ = contact_free_.get();
+  }
 
-  scratch_.reset(mj_makeData(m_));
+  scratch_.reset(mj_makeData(step_model_));
   ORTHOLAB_CHECK(scratch_ != nullptr, "mj_makeData failed");
   const int n = 2 * m_sel_, p = output_size();
   model_.A.setZero(n, n);
@@ -149,10 +194,21 @@ StirlingLinearizer::StirlingLinearizer(const mjModel* m,
   nominal_output_.setZero(p);
   out_plus_.setZero(p);
   out_minus_.setZero(p);
+  if (config_.scheme == DifferenceScheme::kForward) {
+    const int nv = m_->nv;
+    m_buf_.assign(static_cast<size_t>(nv) * nv, 0.0);
+    m_full_.setZero(nv, nv);
+    hessian_.setZero(nv, nv);
+    rhs_.setZero(nv, m_sel_);
+    sol_.setZero(nv, m_sel_);
+    h_llt_ = Eigen::LLT<Eigen::MatrixXd>(nv);
+    md_llt_ = Eigen::LLT<Eigen::MatrixXd>(nv);
+  }
+  b_fd_.assign(m_sel_, true);
 }
 
 void StirlingLinearizer::Restore() {
-  const mjModel* m = m_;
+  const mjModel* m = step_model_;
   mjData* s = scratch_.get();
   // Exactly what one step changes; the other inputs (mocap, applied forces,
   // userdata) were copied once per Linearize.
@@ -166,7 +222,7 @@ void StirlingLinearizer::Restore() {
 }
 
 void StirlingLinearizer::Step(Skip skip, Eigen::VectorXd* output) {
-  const mjModel* m = m_;
+  const mjModel* m = step_model_;
   mjData* s = scratch_.get();
   auto read_output = [&] {
     if (!output) return;
@@ -194,6 +250,8 @@ void StirlingLinearizer::Step(Skip skip, Eigen::VectorXd* output) {
   mj_forwardSkip(m, s, stage, 1);
   mj_checkAcc(m, s);
   if (skip == Skip::kNone) read_output();
+  // mj_Euler factors M + dt D in place: the analytic B needs M itself.
+  if (capture_m_) mj_fullM(m, m_buf_.data(), s->qM);
   mj_Euler(m, s);
 }
 
@@ -205,28 +263,8 @@ void StirlingLinearizer::ReadState(Eigen::VectorXd* xi) const {
   }
 }
 
-const LinearModel& StirlingLinearizer::Linearize(const mjData* d,
-                                                 const Eigen::VectorXd& tau) {
-  if (!d) Invalid("data", "Linearize: expected data, got null");
-  if (tau.size() != m_sel_) {
-    Invalid("tau", "Linearize: tau: expected " + std::to_string(m_sel_) +
-                       " torques, got " + std::to_string(tau.size()));
-  }
-  const mjModel* m = m_;
+void StirlingLinearizer::LinearizeCentral() {
   mjData* s = scratch_.get();
-  src_ = d;
-  tau0_ = tau;
-  // Inputs that no step changes: copied once here.
-  mju_copy(s->mocap_pos, d->mocap_pos, 3 * m->nmocap);
-  mju_copy(s->mocap_quat, d->mocap_quat, 4 * m->nmocap);
-  mju_copy(s->xfrc_applied, d->xfrc_applied, 6 * m->nbody);
-  mju_copy(s->qfrc_applied, d->qfrc_applied, m->nv);
-  mju_copy(s->userdata, d->userdata, m->nuserdata);
-  for (int i = 0; i < m_sel_; ++i) {
-    xi0_(i) = d->qpos[qpos_adr_[i]];
-    xi0_(m_sel_ + i) = d->qvel[dof_adr_[i]];
-  }
-
   // Paper eq. 6 with h = k_s: mu_i delta_i psi = (psi(x + h e_i) -
   // psi(x - h e_i)) / 2, so column i = mu_i delta_i psi / h is the central
   // difference (psi(+) - psi(-)) / (2 h) (derivation in docs/linearize.md).
@@ -278,6 +316,162 @@ const LinearModel& StirlingLinearizer::Linearize(const mjData* d,
     Step(velocity_skip, nullptr);
     ReadState(&next_minus_);
     model_.A.col(m_sel_ + i) = (next_plus_ - next_minus_) * inv_2h;
+  }
+}
+
+void StirlingLinearizer::LinearizeForward() {
+  mjData* s = scratch_.get();
+  const double h = config_.k_s;
+  const double inv_h = 1.0 / h;
+  const bool has_output = !axes_.empty();
+  // psi(x + h e_i) into the columns first; the nominal step after them
+  // leaves the position and velocity stages at x0 for the skipping steps.
+  for (int i = 0; i < m_sel_; ++i) {
+    Restore();
+    s->qpos[qpos_adr_[i]] += h;
+    Step(Skip::kNone, has_output ? &out_plus_ : nullptr);
+    ReadState(&next_plus_);
+    model_.A.col(i) = next_plus_;
+    if (has_output) model_.C.col(i) = out_plus_;
+  }
+  Restore();
+  capture_m_ = b_analytic_ok_;
+  Step(Skip::kNone, has_output ? &nominal_output_ : nullptr);
+  capture_m_ = false;
+  ReadState(&nominal_next_);
+  for (int i = 0; i < m_sel_; ++i) {
+    model_.A.col(i) = (model_.A.col(i) - nominal_next_) * inv_h;
+    if (has_output) {
+      model_.C.col(i) = (model_.C.col(i) - nominal_output_) * inv_h;
+    }
+  }
+  AnalyticB();
+  const Skip torque_skip = euler_ ? Skip::kVelocity : Skip::kNone;
+  for (int i = 0; i < m_sel_; ++i) {
+    if (!b_fd_[i]) continue;
+    Restore();
+    s->ctrl[actuator_ids_[i]] += h;
+    Step(torque_skip, nullptr);
+    ReadState(&next_plus_);
+    model_.B.col(i) = (next_plus_ - nominal_next_) * inv_h;
+  }
+  const Skip velocity_skip = euler_ ? Skip::kPosition : Skip::kNone;
+  for (int i = 0; i < m_sel_; ++i) {
+    Restore();
+    s->qvel[dof_adr_[i]] += h;
+    Step(velocity_skip, nullptr);
+    ReadState(&next_plus_);
+    model_.A.col(m_sel_ + i) = (next_plus_ - nominal_next_) * inv_h;
+  }
+}
+
+void StirlingLinearizer::AnalyticB() {
+  const mjModel* m = step_model_;
+  const mjData* s = scratch_.get();
+  const int nv = m->nv;
+  const double h = config_.k_s;
+  for (int i = 0; i < m_sel_; ++i) {
+    const int a = actuator_ids_[i];
+    // MuJoCo clamps ctrl inside the step: near a limit the step is not
+    // linear in the torque over [tau0, tau0 + k_s].
+    const bool clamped = m->actuator_ctrllimited[a] &&
+                         !(m->opt.disableflags & mjDSBL_CLAMPCTRL) &&
+                         (tau0_(i) < m->actuator_ctrlrange[2 * a] ||
+                          tau0_(i) + h > m->actuator_ctrlrange[2 * a + 1]);
+    b_fd_[i] = !b_analytic_ok_ || clamped;
+  }
+  if (!b_analytic_ok_) return;
+  // The Newton solver's qacc minimises 1/2 (a - a0)' M (a - a0) plus, per
+  // constraint row, a cost that is quadratic (1/2 D (J a - aref)^2), linear
+  // (friction beyond its limit, a constant force) or zero. In that piece
+  // qacc is affine in M a0 = qfrc_smooth, which the torque enters with unit
+  // gain: dqacc/dtau = H^-1 e with H = M + sum_quadratic D J'J. An elliptic
+  // cone is not piecewise quadratic: differences then.
+  for (int r = 0; r < s->nefc; ++r) {
+    if (s->efc_state[r] == mjCNSTRSTATE_CONE) {
+      std::fill(b_fd_.begin(), b_fd_.end(), true);
+      return;
+    }
+  }
+  for (int r = 0; r < nv; ++r) {
+    for (int c = 0; c < nv; ++c) m_full_(r, c) = m_buf_[r * nv + c];
+  }
+  hessian_ = m_full_;
+  const bool sparse = mj_isSparse(m);
+  for (int r = 0; r < s->nefc; ++r) {
+    if (s->efc_state[r] != mjCNSTRSTATE_QUADRATIC) continue;
+    const double D = s->efc_D[r];
+    if (sparse) {
+      const int adr = s->efc_J_rowadr[r], nnz = s->efc_J_rownnz[r];
+      for (int p = 0; p < nnz; ++p) {
+        for (int q = 0; q < nnz; ++q) {
+          hessian_(s->efc_J_colind[adr + p], s->efc_J_colind[adr + q]) +=
+              D * s->efc_J[adr + p] * s->efc_J[adr + q];
+        }
+      }
+    } else {
+      const mjtNum* J = s->efc_J + static_cast<size_t>(r) * nv;
+      for (int p = 0; p < nv; ++p) {
+        if (J[p] == 0) continue;
+        for (int q = 0; q < nv; ++q) hessian_(p, q) += D * J[p] * J[q];
+      }
+    }
+  }
+  rhs_.setZero();
+  for (int i = 0; i < m_sel_; ++i) rhs_(dof_adr_[i], i) = 1.0;
+  h_llt_.compute(hessian_);
+  sol_ = rhs_;
+  h_llt_.solveInPlace(sol_);
+  // mj_Euler integrates joint damping implicitly: qvel+ = qvel + dt (M +
+  // dt D)^-1 M qacc; without damping qvel+ = qvel + dt qacc.
+  const double dt = m->opt.timestep;
+  bool damped = false;
+  for (int v = 0; v < nv; ++v) damped = damped || m->dof_damping[v] > 0;
+  if (damped) {
+    rhs_.noalias() = m_full_ * sol_;
+    hessian_ = m_full_;
+    for (int v = 0; v < nv; ++v) hessian_(v, v) += dt * m->dof_damping[v];
+    md_llt_.compute(hessian_);
+    sol_ = rhs_;
+    md_llt_.solveInPlace(sol_);
+  }
+  // qpos+ = qpos + dt qvel+ for hinge and slide joints.
+  for (int i = 0; i < m_sel_; ++i) {
+    if (b_fd_[i]) continue;
+    for (int r = 0; r < m_sel_; ++r) {
+      const double dv = dt * sol_(dof_adr_[r], i);
+      model_.B(m_sel_ + r, i) = dv;
+      model_.B(r, i) = dt * dv;
+    }
+  }
+}
+
+const LinearModel& StirlingLinearizer::Linearize(const mjData* d,
+                                                 const Eigen::VectorXd& tau) {
+  if (!d) Invalid("data", "Linearize: expected data, got null");
+  if (tau.size() != m_sel_) {
+    Invalid("tau", "Linearize: tau: expected " + std::to_string(m_sel_) +
+                       " torques, got " + std::to_string(tau.size()));
+  }
+  const mjModel* m = m_;
+  mjData* s = scratch_.get();
+  src_ = d;
+  tau0_ = tau;
+  // Inputs that no step changes: copied once here.
+  mju_copy(s->mocap_pos, d->mocap_pos, 3 * m->nmocap);
+  mju_copy(s->mocap_quat, d->mocap_quat, 4 * m->nmocap);
+  mju_copy(s->xfrc_applied, d->xfrc_applied, 6 * m->nbody);
+  mju_copy(s->qfrc_applied, d->qfrc_applied, m->nv);
+  mju_copy(s->userdata, d->userdata, m->nuserdata);
+  for (int i = 0; i < m_sel_; ++i) {
+    xi0_(i) = d->qpos[qpos_adr_[i]];
+    xi0_(m_sel_ + i) = d->qvel[dof_adr_[i]];
+  }
+
+  if (config_.scheme == DifferenceScheme::kForward) {
+    LinearizeForward();
+  } else {
+    LinearizeCentral();
   }
   // P depends on positions only: C's velocity columns stay zero.
 

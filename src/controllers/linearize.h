@@ -16,10 +16,31 @@
 
 namespace ortholab {
 
+// How the columns of A, B and C are formed (docs/linearize.md).
+enum class DifferenceScheme {
+  // Paper eq. 6: central differences of every column, 6m + 1 steps.
+  kCentral,
+  // One-sided differences (psi(x + k_s e_i) - psi(x)) / k_s of the state
+  // columns, and B as the exact derivative of the step in the torques (the
+  // limit of either difference, from the nominal step's mass matrix and
+  // constraint Hessian): 2m + 1 steps. B falls back to the one-sided
+  // difference where the step is not linear in the torque there (a ctrl
+  // limit within k_s, a non-Euler integrator, a solver other than Newton,
+  // an elliptic-cone constraint).
+  kForward,
+};
+
+// The scheme's spec name ("central", "forward") and back; false when `name`
+// is none of them.
+const char* DifferenceSchemeName(DifferenceScheme scheme);
+bool ParseDifferenceScheme(const std::string& name, DifferenceScheme* scheme);
+std::vector<std::string> DifferenceSchemeNames();
+
 struct StirlingConfig {
   // Central-difference step k_s of paper eq. 6 (the paper: k_s in (0, 1),
   // adjustable), applied to every coordinate in its own unit (rad, rad/s, N m).
   double k_s = 1e-4;
+  DifferenceScheme scheme = DifferenceScheme::kCentral;
 };
 
 // xi(k+1) = A xi(k) + B tau(k) + w,  P(k) = C xi(k) + w_o,  xi = [q_s; qd_s]
@@ -90,6 +111,13 @@ class StirlingLinearizer {
   // the pre-step qpos into `output` (when not null).
   void Step(Skip skip, Eigen::VectorXd* output);
   void ReadState(Eigen::VectorXd* xi) const;
+  void LinearizeCentral();
+  void LinearizeForward();
+  // B from the step's derivative in the torques, for the scratch data as the
+  // nominal step left it (mass matrix copied into m_full_ before mj_Euler);
+  // false for the columns it cannot give exactly (see kForward), which are
+  // then marked in b_fd_.
+  void AnalyticB();
 
   const mjModel* m_;
   std::vector<int> joint_ids_, actuator_ids_, axes_;
@@ -100,12 +128,28 @@ class StirlingLinearizer {
   // Euler steps may skip the position/velocity stages the perturbation does
   // not touch; RK4 and implicit recompute every stage themselves.
   bool euler_;
+  // The model the steps run on: m_ itself, or a copy with contacts disabled
+  // when no geom pair of m_ can collide (collision detection would find
+  // nothing, so the steps are the same to the bit, without its cost).
+  const mjModel* step_model_;
+  ModelPtr contact_free_;
+  // Whether the step is linear in the torques for the analytic B (Euler,
+  // Newton solver).
+  bool b_analytic_ok_;
 
   DataPtr scratch_;
   const mjData* src_ = nullptr;
   LinearModel model_;
   Eigen::VectorXd xi0_, tau0_, nominal_next_, nominal_output_;
   Eigen::VectorXd next_plus_, next_minus_, out_plus_, out_minus_;
+  // kForward scratch: the mass matrix at x0 (nv x nv, copied in the nominal
+  // step), the constraint Hessian, and per torque whether its B column
+  // needs a difference.
+  Eigen::MatrixXd m_full_, hessian_, rhs_, sol_;
+  std::vector<mjtNum> m_buf_;
+  Eigen::LLT<Eigen::MatrixXd> h_llt_, md_llt_;
+  std::vector<bool> b_fd_;
+  bool capture_m_ = false;
 };
 
 }  // namespace ortholab

@@ -121,10 +121,13 @@ void MpcController::Reset(const Plant& plant) {
                        "the model has no site '" + config_.output_site + "'");
     }
   }
+  StirlingConfig stirling{config_.k_s};
+  ORTHOLAB_CHECK(ParseDifferenceScheme(config_.linearization, &stirling.scheme),
+                 "mpc linearization: unchecked name");
   try {
     linearizer_ = std::make_unique<StirlingLinearizer>(
         own, tracker_.joint_ids(), tracker_.actuator_ids(), site, axes_,
-        StirlingConfig{config_.k_s});
+        stirling);
   } catch (const LinearizerArgumentError& e) {
     // The output's arguments come from output_site, the rest from joints.
     throw InputError("", e.argument() == "site_id" ? "output_site" : "joints",

@@ -58,9 +58,12 @@ struct MpcConfig {
   // plus a quadratic one): a measured state already past a bound cannot be
   // undone within one step, and a hard bound would make the QP infeasible.
   bool output_soft = true;
-  double output_penalty_l1 = 1e9;     // per m of slack
-  double output_penalty_l2 = 1e12;    // per m^2
-  double k_s = 1e-6;                  // Stirling step (rad, rad/s, N m)
+  double output_penalty_l1 = 1e9;   // per m of slack
+  double output_penalty_l2 = 1e12;  // per m^2
+  double k_s = 1e-6;                // Stirling step (rad, rad/s, N m)
+  // central (paper eq. 6) | forward (one-sided, analytic B): see
+  // DifferenceScheme.
+  std::string linearization = "central";
   std::string qp_solver = "riccati";  // riccati | alglib
   int qp_max_iterations = 50;
   double qp_tolerance = 1e-8;
@@ -179,6 +182,13 @@ struct MpcConfig {
              {"rad, rad/s, N m",
               "Stirling central-difference step, in each coordinate's unit",
               Range{0.0, 1.0, true}});
+    a->Visit(ORTHOLAB_NVP(linearization),
+             {"",
+              "difference scheme of the linearisation: central (paper eq. "
+              "6, 6m+1 steps) or forward (one-sided, B analytic, 2m+1 steps)",
+              {},
+              {},
+              DifferenceSchemeNames()});
     a->Visit(ORTHOLAB_NVP(qp_solver),
              {"", "QP solver", {}, {}, QpSolverNames()});
     a->Visit(ORTHOLAB_NVP(qp_max_iterations),
