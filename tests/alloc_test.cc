@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <iostream>
 
+#include "controllers/linearize.h"
 #include "mpc_shaped_qp.h"
 #include "qp/riccati_ipm.h"
 #include "riccati_test_util.h"
@@ -77,6 +78,41 @@ TEST(RiccatiIpmTest, WarmSolveAllocatesOnlyTheSolution) {
     const OcpQpSolution ref = twin.Solve(qp);
     EXPECT_EQ(into.objective, ref.objective) << "m=" << m;
     EXPECT_EQ(MaxDiff(into.u, ref.u), 0.0) << "m=" << m;
+  }
+}
+
+// The MPC relinearises every step: after its first call, Linearize
+// allocates nothing with either scheme (the forward one's mass matrix,
+// Hessian and Cholesky factors are sized in the constructor).
+TEST(StirlingLinearizerTest, LinearizeAllocatesNothing) {
+#ifndef ORTHOLAB_COUNTS_MALLOC
+  GTEST_SKIP() << "malloc is counted on glibc only, without a sanitizer";
+#endif
+  ModelPtr model = LoadModel(std::string(ORTHOLAB_TEST_SOURCE_DIR) +
+                             "/mjcf/xmate_er3pro.xml");
+  const mjModel* m = model.get();
+  DataPtr data(mj_makeData(m));
+  const double q0[] = {0, -1, -1, 1.5707963267948966, 1, 1, 0};
+  std::vector<int> joints, actuators;
+  for (int i = 1; i <= 7; ++i) {
+    joints.push_back(
+        mj_name2id(m, mjOBJ_JOINT, ("j" + std::to_string(i)).c_str()));
+    actuators.push_back(
+        mj_name2id(m, mjOBJ_ACTUATOR, ("motor" + std::to_string(i)).c_str()));
+    data->qpos[m->jnt_qposadr[joints.back()]] = q0[i - 1];
+  }
+  mj_forward(m, data.get());
+  const int site = mj_name2id(m, mjOBJ_SITE, "ee");
+  const Eigen::VectorXd tau = Eigen::VectorXd::Constant(7, 0.5);
+  for (DifferenceScheme scheme :
+       {DifferenceScheme::kCentral, DifferenceScheme::kForward}) {
+    StirlingConfig config;
+    config.scheme = scheme;
+    StirlingLinearizer lin(m, joints, actuators, site, {0, 1}, config);
+    lin.Linearize(data.get(), tau);
+    const long before = g_allocations.load();
+    for (int i = 0; i < 20; ++i) lin.Linearize(data.get(), tau);
+    EXPECT_EQ(g_allocations.load() - before, 0) << DifferenceSchemeName(scheme);
   }
 }
 
