@@ -37,7 +37,7 @@ bool ParseDifferenceScheme(const std::string& name, DifferenceScheme* scheme);
 std::vector<std::string> DifferenceSchemeNames();
 
 struct StirlingConfig {
-  // Central-difference step k_s of paper eq. 6 (the paper: k_s in (0, 1),
+  // Difference step k_s of paper eq. 6 (the paper: k_s in (0, 1),
   // adjustable), applied to every coordinate in its own unit (rad, rad/s, N m).
   double k_s = 1e-4;
   DifferenceScheme scheme = DifferenceScheme::kCentral;

@@ -180,7 +180,7 @@ struct MpcConfig {
               Range{0.0, 1e15, true}});
     a->Visit(ORTHOLAB_NVP(k_s),
              {"rad, rad/s, N m",
-              "Stirling central-difference step, in each coordinate's unit",
+              "Stirling difference step, in each coordinate's unit",
               Range{0.0, 1.0, true}});
     a->Visit(ORTHOLAB_NVP(linearization),
              {"",
