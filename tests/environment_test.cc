@@ -208,26 +208,21 @@ constexpr char kModel[] = R"(
   </actuator>
 </mujoco>)";
 
-class BoundSettingTest : public ::testing::Test {
+// A plant on an inline model and settings applied to it: the fixtures'
+// common part.
+class SettingFixture : public ::testing::Test {
  protected:
-  void SetUp() override {
-    base_ = LoadModelFromString(kModel);
+  void Load(const char* xml) {
+    base_ = LoadModelFromString(xml);
     plant_ = std::make_unique<Plant>(base_.get());
     m_ = plant_->model();
     d_ = plant_->data();
   }
-  int Id(mjtObj type, const char* name) {
-    int id = mj_name2id(m_, type, name);
-    EXPECT_GE(id, 0) << name;
-    return id;
-  }
-  void Apply(const std::string& element, const std::string& name,
-             const std::string& field, double value) {
-    ModelSetting s;
-    s.element = element;
-    s.name = name;
-    s.field = field;
-    s.value = value;
+  // Binds one setting (as the first initial setting of spec.json) and
+  // applies it.
+  void Set(const std::string& element, const std::string& name,
+           const std::string& field, double value) {
+    ModelSetting s{element, name, field, value};
     BoundSetting(s, m_, d_, "spec.json", "environment.initial.0").Apply();
   }
 
@@ -237,15 +232,25 @@ class BoundSettingTest : public ::testing::Test {
   mjData* d_ = nullptr;
 };
 
+class BoundSettingTest : public SettingFixture {
+ protected:
+  void SetUp() override { Load(kModel); }
+  int Id(mjtObj type, const char* name) {
+    int id = mj_name2id(m_, type, name);
+    EXPECT_GE(id, 0) << name;
+    return id;
+  }
+};
+
 TEST_F(BoundSettingTest, JointStiffnessAndSpringRef) {
   const int slide = Id(mjOBJ_JOINT, "slide");
   const int hinge = Id(mjOBJ_JOINT, "hinge");
-  Apply("joint", "slide", "stiffness", 1234);
+  Set("joint", "slide", "stiffness", 1234);
   EXPECT_EQ(m_->jnt_stiffness[slide], 1234.0);
   EXPECT_EQ(m_->jnt_stiffness[hinge], 3.0);
   const int q = m_->jnt_qposadr[slide];
   ASSERT_EQ(q, 8);  // after the free joint's 7 and the hinge's 1
-  Apply("joint", "slide", "spring_ref", 0.25);
+  Set("joint", "slide", "spring_ref", 0.25);
   for (int i = 0; i < m_->nq; ++i) {
     EXPECT_EQ(m_->qpos_spring[i], i == q ? 0.25 : base_->qpos_spring[i]) << i;
   }
@@ -254,9 +259,9 @@ TEST_F(BoundSettingTest, JointStiffnessAndSpringRef) {
 TEST_F(BoundSettingTest, JointDofFieldsUseTheDofAddress) {
   const int v = m_->jnt_dofadr[Id(mjOBJ_JOINT, "slide")];
   ASSERT_EQ(v, 7);  // free joint has 6 dofs, hinge 1
-  Apply("joint", "slide", "damping", 11);
-  Apply("joint", "slide", "frictionloss", 12);
-  Apply("joint", "slide", "armature", 13);
+  Set("joint", "slide", "damping", 11);
+  Set("joint", "slide", "frictionloss", 12);
+  Set("joint", "slide", "armature", 13);
   EXPECT_EQ(m_->dof_damping[v], 11.0);
   EXPECT_EQ(m_->dof_frictionloss[v], 12.0);
   EXPECT_EQ(m_->dof_armature[v], 13.0);
@@ -265,8 +270,8 @@ TEST_F(BoundSettingTest, JointDofFieldsUseTheDofAddress) {
 
 TEST_F(BoundSettingTest, JointQposAndQvelWriteTheData) {
   const int hinge = Id(mjOBJ_JOINT, "hinge");
-  Apply("joint", "hinge", "qpos", 0.3);
-  Apply("joint", "hinge", "qvel", -2);
+  Set("joint", "hinge", "qpos", 0.3);
+  Set("joint", "hinge", "qvel", -2);
   const int q = m_->jnt_qposadr[hinge], v = m_->jnt_dofadr[hinge];
   ASSERT_EQ(q, 7);
   for (int i = 0; i < m_->nq; ++i) {
@@ -281,10 +286,10 @@ TEST_F(BoundSettingTest, JointQposAndQvelWriteTheData) {
 TEST_F(BoundSettingTest, TendonStiffnessAndSpringLength) {
   const int bone = Id(mjOBJ_TENDON, "bone");
   const int t0 = Id(mjOBJ_TENDON, "t0");
-  Apply("tendon", "bone", "stiffness", 1500);
-  Apply("tendon", "bone", "spring_length", 0.02);
-  Apply("tendon", "bone", "damping", 7);
-  Apply("tendon", "bone", "frictionloss", 0.5);
+  Set("tendon", "bone", "stiffness", 1500);
+  Set("tendon", "bone", "spring_length", 0.02);
+  Set("tendon", "bone", "damping", 7);
+  Set("tendon", "bone", "frictionloss", 0.5);
   EXPECT_EQ(m_->tendon_stiffness[bone], 1500.0);
   EXPECT_EQ(m_->tendon_lengthspring[bone], 0.02);
   EXPECT_EQ(m_->tendon_damping[bone], 7.0);
@@ -295,10 +300,10 @@ TEST_F(BoundSettingTest, TendonStiffnessAndSpringLength) {
 TEST_F(BoundSettingTest, BodyMass) {
   const int slider = Id(mjOBJ_BODY, "slider");
   const int arm = Id(mjOBJ_BODY, "arm");
-  Apply("body", "slider", "mass", 4.5);
+  Set("body", "slider", "mass", 4.5);
   EXPECT_EQ(m_->body_mass[slider], 4.5);
   EXPECT_EQ(m_->body_mass[arm], base_->body_mass[arm]);
-  EXPECT_EQ(WhatOf([&] { Apply("body", "slider", "mass", 0); }),
+  EXPECT_EQ(WhatOf([&] { Set("body", "slider", "mass", 0); }),
             "spec.json: environment.initial.0.value: expected a mass > 0, got "
             "0.000000");
 }
@@ -306,12 +311,12 @@ TEST_F(BoundSettingTest, BodyMass) {
 TEST_F(BoundSettingTest, ActuatorParameters) {
   const int drive = Id(mjOBJ_ACTUATOR, "drive");
   ASSERT_EQ(drive, 1);
-  Apply("actuator", "drive", "gain", 900);
-  Apply("actuator", "drive", "bias0", 1);
-  Apply("actuator", "drive", "bias1", -900);
-  Apply("actuator", "drive", "bias2", -30);
-  Apply("actuator", "drive", "force_min", -50);
-  Apply("actuator", "drive", "force_max", 60);
+  Set("actuator", "drive", "gain", 900);
+  Set("actuator", "drive", "bias0", 1);
+  Set("actuator", "drive", "bias1", -900);
+  Set("actuator", "drive", "bias2", -30);
+  Set("actuator", "drive", "force_min", -50);
+  Set("actuator", "drive", "force_max", 60);
   EXPECT_EQ(m_->actuator_gainprm[drive * mjNGAIN], 900.0);
   EXPECT_EQ(m_->actuator_biasprm[drive * mjNBIAS + 0], 1.0);
   EXPECT_EQ(m_->actuator_biasprm[drive * mjNBIAS + 1], -900.0);
@@ -325,12 +330,12 @@ TEST_F(BoundSettingTest, EqualityActive) {
   const int lock = Id(mjOBJ_EQUALITY, "lock");
   const int eq0 = Id(mjOBJ_EQUALITY, "eq0");
   ASSERT_EQ(m_->eq_active[lock], 1);
-  Apply("equality", "lock", "active", 0);
+  Set("equality", "lock", "active", 0);
   EXPECT_EQ(m_->eq_active[lock], 0);
   EXPECT_EQ(m_->eq_active[eq0], 1);
-  Apply("equality", "lock", "active", 1);
+  Set("equality", "lock", "active", 1);
   EXPECT_EQ(m_->eq_active[lock], 1);
-  Apply("equality", "eq0", "active", 0.5);  // any non-zero means active
+  Set("equality", "eq0", "active", 0.5);  // any non-zero means active
   EXPECT_EQ(m_->eq_active[eq0], 1);
 }
 
@@ -375,11 +380,11 @@ TEST_F(BoundSettingTest, UnknownElementNameNamesThePath) {
 }
 
 TEST_F(BoundSettingTest, ScalarFieldsOnAFreeJointAreRejected) {
-  EXPECT_EQ(WhatOf([&] { Apply("joint", "free", "qpos", 1); }),
+  EXPECT_EQ(WhatOf([&] { Set("joint", "free", "qpos", 1); }),
             "spec.json: environment.initial.0.field: 'qpos' needs a slide or "
             "hinge joint; 'free' is a free or ball joint");
   const int free = Id(mjOBJ_JOINT, "free");
-  Apply("joint", "free", "stiffness", 9);
+  Set("joint", "free", "stiffness", 9);
   EXPECT_EQ(m_->jnt_stiffness[free], 9.0);
 }
 
@@ -435,19 +440,11 @@ constexpr char kDynamicsModel[] = R"(
   </actuator>
 </mujoco>)";
 
-class SettingDynamicsTest : public ::testing::Test {
+class SettingDynamicsTest : public SettingFixture {
  protected:
   void SetUp() override {
-    base_ = LoadModelFromString(kDynamicsModel);
-    plant_ = std::make_unique<Plant>(base_.get());
-    m_ = plant_->model();
-    d_ = plant_->data();
+    Load(kDynamicsModel);
     mj_resetData(m_, d_);
-  }
-  void Set(const std::string& element, const std::string& name,
-           const std::string& field, double value) {
-    ModelSetting s{element, name, field, value};
-    BoundSetting(s, m_, d_, "spec.json", "environment.initial.0").Apply();
   }
   void Ctrl(const char* actuator, double u) {
     d_->ctrl[mj_name2id(m_, mjOBJ_ACTUATOR, actuator)] = u;
@@ -461,11 +458,6 @@ class SettingDynamicsTest : public ::testing::Test {
                       const std::string& field, double value) {
     return WhatOf([&] { Set(element, name, field, value); });
   }
-
-  ModelPtr base_;
-  std::unique_ptr<Plant> plant_;
-  mjModel* m_ = nullptr;
-  mjData* d_ = nullptr;
 };
 
 TEST_F(SettingDynamicsTest, BodyMassChangesTheAccelerationOfASimpleBody) {

@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "plant/plant.h"
+#include "test_models.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -16,25 +17,15 @@ namespace {
 using testing::PathAndMessage;
 
 // Planar 3-link arm in the xy plane (joint axes z): redundant for x, y.
-const char kPlanar[] = R"(
-<mujoco>
-  <default><joint type="hinge" axis="0 0 1"/></default>
-  <worldbody>
-    <body name="l1">
-      <joint name="j1"/>
-      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" mass="1"/>
-      <body name="l2" pos="0.3 0 0">
-        <joint name="j2"/>
-        <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" mass="1"/>
-        <body name="l3" pos="0.3 0 0">
-          <joint name="j3" limited="true" range="-0.5 0.5"/>
-          <geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.02" mass="1"/>
-          <site name="ee" pos="0.2 0 0"/>
-        </body>
-      </body>
-    </body>
-  </worldbody>
-</mujoco>)";
+std::string Planar() {
+  return testing::ArmMjcf(
+      R"(<default><joint type="hinge" axis="0 0 1"/></default>)",
+      {{R"(name="j1")", 0.3, 1, 0.02},
+       {R"(name="j2")", 0.3, 1, 0.02},
+       {R"(name="j3" limited="true" range="-0.5 0.5")", 0.2, 1, 0.02,
+        R"(<site name="ee" pos="0.2 0 0"/>)"}},
+      "");
+}
 
 // Yaw-pitch-pitch arm: 3 joints for the 3-D position of its tip.
 const char kSpatial[] = R"(
@@ -112,7 +103,7 @@ TEST(IkTest, VelocityIsThePseudoInverseOfTheSiteVelocity) {
 }
 
 TEST(IkTest, StaysBoundedAtTheStraightArmSingularity) {
-  ModelPtr model = LoadModelFromString(kPlanar);
+  ModelPtr model = LoadModelFromString(Planar());
   Plant plant(model.get());
   const double lambda = 0.02;
   // One undamped-size step: no step clamp, one iteration.
@@ -137,7 +128,7 @@ TEST(IkTest, StaysBoundedAtTheStraightArmSingularity) {
 }
 
 TEST(IkTest, AnUnreachableTargetEndsPointingAtIt) {
-  ModelPtr model = LoadModelFromString(kPlanar);
+  ModelPtr model = LoadModelFromString(Planar());
   Plant plant(model.get());
   DampedLeastSquaresIk ik(
       Config({{"joints", {"j1", "j2", "j3"}}, {"ik_axes", {"x", "y"}}}));
@@ -162,7 +153,7 @@ TEST(IkTest, AnUnreachableTargetEndsPointingAtIt) {
 }
 
 TEST(IkTest, PostureMovesTheNullSpaceWithoutMovingTheSite) {
-  ModelPtr model = LoadModelFromString(kPlanar);
+  ModelPtr model = LoadModelFromString(Planar());
   Plant plant(model.get());
   DampedLeastSquaresIk ik(Config({{"joints", {"j1", "j2", "j3"}},
                                   {"ik_axes", {"x", "y"}},
@@ -193,7 +184,7 @@ TEST(IkTest, PostureMovesTheNullSpaceWithoutMovingTheSite) {
 }
 
 TEST(IkTest, ClampsAtJointLimits) {
-  ModelPtr model = LoadModelFromString(kPlanar);
+  ModelPtr model = LoadModelFromString(Planar());
   Plant plant(model.get());
   DampedLeastSquaresIk ik(
       Config({{"joints", {"j1", "j2", "j3"}}, {"ik_axes", {"x", "y"}}}));
@@ -218,7 +209,7 @@ TEST(IkTest, ErrorsNameTheField) {
             }),
             "controller.ik.posture_rad: expected 2 numbers (one per joint), "
             "got 1");
-  ModelPtr model = LoadModelFromString(kPlanar);
+  ModelPtr model = LoadModelFromString(Planar());
   DampedLeastSquaresIk bad_site(Config({{"joints", {"j1"}}, {"site", "tip"}}));
   EXPECT_EQ(
       PathAndMessage([&] { bad_site.Reset(model.get(), "controller.ik"); }),

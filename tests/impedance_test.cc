@@ -15,6 +15,16 @@ constexpr double kKp = 40000;  // servo stiffness of kSpringExampleMjcf
 constexpr double kKe = 800;    // bone stiffness
 constexpr double kXe = -0.01;  // bone rest position
 
+// Sets the bone's rest position: MJCF cannot hold a negative springlength
+// (MuJoCo 2.2.2 reads it as "the length at qpos_spring").
+Json BoneRestEnvironment() {
+  return {{"initial",
+           {{{"element", "tendon"},
+             {"name", "bone"},
+             {"field", "spring_length"},
+             {"value", kXe}}}}};
+}
+
 class ImpedanceLoopTest : public ::testing::Test {
  protected:
   void SetUp() override { dir_.Write("spring.xml", kSpringExampleMjcf); }
@@ -24,14 +34,7 @@ class ImpedanceLoopTest : public ::testing::Test {
                 {"duration", duration_s},
                 {"controller", controller},
                 {"reference", {{"type", "constant"}, {"value", 40.0}}},
-                // MJCF cannot hold a negative springlength (MuJoCo 2.2.2
-                // reads it as "the length at qpos_spring"): set it here.
-                {"environment",
-                 {{"initial",
-                   {{{"element", "tendon"},
-                     {"name", "bone"},
-                     {"field", "spring_length"},
-                     {"value", kXe}}}}}},
+                {"environment", BoneRestEnvironment()},
                 {"metrics", {{"signal", "force"}, {"reference", "ref"}}}};
     ExperimentSpec spec = ParseExperiment(doc, dir_.File("spec.json"));
     ModelPtr model = LoadExperimentModel(spec);
@@ -125,12 +128,7 @@ RunOutput RunEstimation(const std::string& force_signal, double duration_s) {
                 {"offset", 20.0},
                 {"amplitude", 10.0},
                 {"frequency_hz", 0.5}}},
-              {"environment",
-               {{"initial",
-                 {{{"element", "tendon"},
-                   {"name", "bone"},
-                   {"field", "spring_length"},
-                   {"value", kXe}}}}}},
+              {"environment", BoneRestEnvironment()},
               {"sensors",
                {{"derived",
                  {{{"name", "bone_force"},

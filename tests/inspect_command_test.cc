@@ -8,42 +8,39 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "test_models.h"
 #include "test_util.h"
 
 namespace ortholab {
 namespace {
 
 using nlohmann::json;
-using testing::ReadAll;
 using testing::TempDir;
 
 using testing::Cli;
 using testing::RunCli;
 
-constexpr char kArm[] = R"(
-<mujoco>
-  <compiler angle="radian"/>
-  <option timestep="0.001"/>
-  <worldbody>
-    <body name="l1">
-      <joint name="joint1" type="hinge" axis="0 1 0" limited="true" range="-1 1"/>
-      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1"/>
-      <body name="l2" pos="0.3 0 0">
-        <joint name="joint2" type="hinge" axis="0 1 0"/>
-        <geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.02" mass="0.5"/>
-      </body>
-    </body>
-  </worldbody>
-  <actuator>
-    <motor name="actuator1" joint="joint1" ctrllimited="true" ctrlrange="-10 10"/>
-    <position name="actuator2" joint="joint2" kp="50"/>
-  </actuator>
-  <sensor>
-    <jointpos name="q1" joint="joint1"/>
-    <jointpos name="q2" joint="joint2"/>
-    <jointvel name="qd1" joint="joint1"/>
-  </sensor>
-</mujoco>)";
+// Two hinges, the first limited; a torque motor and a position servo.
+std::string Arm() {
+  return testing::ArmMjcf(
+      R"(<compiler angle="radian"/><option timestep="0.001"/>)",
+      {{R"(name="joint1" type="hinge" axis="0 1 0" limited="true" )"
+        R"(range="-1 1")",
+        0.3, 1},
+       {R"(name="joint2" type="hinge" axis="0 1 0")", 0.2, 0.5, 0.02}},
+      testing::Section(
+          "actuator",
+          testing::JointElements(
+              "motor", {{"actuator1", "joint1",
+                         R"(ctrllimited="true" ctrlrange="-10 10")"}}) +
+              testing::JointElements("position",
+                                     {{"actuator2", "joint2", R"(kp="50")"}})) +
+          testing::Section(
+              "sensor",
+              testing::JointElements("jointpos",
+                                     {{"q1", "joint1"}, {"q2", "joint2"}}) +
+                  testing::JointElements("jointvel", {{"qd1", "joint1"}})));
+}
 
 constexpr char kPid3[] =
     R"({"joints": ["joint1", "joint2"], "actuators": ["actuator1", "actuator2"],
@@ -51,7 +48,7 @@ constexpr char kPid3[] =
 
 TEST(InspectCommandTest, DescribesTheModel) {
   TempDir dir;
-  const std::string model = dir.Write("arm.xml", kArm);
+  const std::string model = dir.Write("arm.xml", Arm());
   Cli r = RunCli(dir, "inspect " + model);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("timestep: 0.001 s, integrator: Euler"),
@@ -81,7 +78,7 @@ TEST(InspectCommandTest, DescribesTheModel) {
 
 TEST(InspectCommandTest, SaysWhatTheControllerLacksWithTheFix) {
   TempDir dir;
-  const std::string model = dir.Write("arm.xml", kArm);
+  const std::string model = dir.Write("arm.xml", Arm());
   Cli r = RunCli(
       dir, "inspect " + model + " --controller pid3 --config '" + kPid3 + "'");
   EXPECT_EQ(r.code, 1) << r.err;
@@ -119,7 +116,7 @@ TEST(InspectCommandTest, SaysWhatTheControllerLacksWithTheFix) {
 
 TEST(InspectCommandTest, WithoutAConfigATrackerMovesEveryDrivenJoint) {
   TempDir dir;
-  const std::string model = dir.Write("arm.xml", kArm);
+  const std::string model = dir.Write("arm.xml", Arm());
   Cli r = RunCli(dir, "inspect " + model + " --controller pid3");
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_NE(r.out.find("controller pid3 (config guessed from the model"),
@@ -142,7 +139,7 @@ TEST(InspectCommandTest, WithoutAConfigATrackerMovesEveryDrivenJoint) {
 
 TEST(InspectCommandTest, BadInputExitsTwo) {
   TempDir dir;
-  const std::string model = dir.Write("arm.xml", kArm);
+  const std::string model = dir.Write("arm.xml", Arm());
   // pid3's defaults name no joint and this model drives none: the error
   // says to give --config.
   const std::string bare =

@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "plant/plant.h"
+#include "test_models.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -17,34 +18,25 @@ using testing::PathAndMessage;
 
 // Three joints: j1 and j2 have torque motors (m2 with gear 2 and a limit),
 // j3 a position servo (not a torque motor: never held, never written).
-const char kArm[] = R"(
-<mujoco>
-  <option timestep="0.001"/>
-  <default><joint type="hinge" axis="0 1 0" armature="0.2"/></default>
-  <worldbody>
-    <body name="l1">
-      <joint name="j1"/>
-      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1"/>
-      <body name="l2" pos="0.3 0 0">
-        <joint name="j2"/>
-        <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1"/>
-        <body name="l3" pos="0.3 0 0">
-          <joint name="j3"/>
-          <geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.03" mass="0.5"/>
-        </body>
-      </body>
-    </body>
-  </worldbody>
-  <actuator>
-    <motor name="m1" joint="j1"/>
-    <motor name="m2" joint="j2" gear="2" ctrllimited="true" ctrlrange="-5 10"/>
-    <position name="servo3" joint="j3" kp="100"/>
-  </actuator>
-  <sensor>
-    <jointpos name="q1" joint="j1"/>
-    <jointvel name="qd1" joint="j1"/>
-  </sensor>
-</mujoco>)";
+std::string Arm() {
+  using testing::JointElements;
+  return testing::ArmMjcf(
+      R"(<option timestep="0.001"/>
+         <default><joint type="hinge" axis="0 1 0" armature="0.2"/></default>)",
+      {{R"(name="j1")", 0.3, 1},
+       {R"(name="j2")", 0.3, 1},
+       {R"(name="j3")", 0.2, 0.5}},
+      testing::Section(
+          "actuator",
+          JointElements("motor", {{"m1", "j1"},
+                                  {"m2", "j2",
+                                   R"(gear="2" ctrllimited="true" )"
+                                   R"(ctrlrange="-5 10")"}}) +
+              JointElements("position", {{"servo3", "j3", R"(kp="100")"}})) +
+          testing::Section("sensor",
+                           JointElements("jointpos", {{"q1", "j1"}}) +
+                               JointElements("jointvel", {{"qd1", "j1"}})));
+}
 
 JointTrackerConfig Config(const Json& j) {
   JsonReader r(j, "t.json", "controller");
@@ -84,7 +76,7 @@ TEST(JointTrackerTest, ListLengthsMustMatch) {
 }
 
 TEST(JointTrackerTest, ResetNamesTheMissingOrWrongEntry) {
-  ModelPtr model = LoadModelFromString(kArm);
+  ModelPtr model = LoadModelFromString(Arm());
   Plant plant(model.get());
   auto reset = [&](const Json& j) {
     return PathAndMessage([&] { JointTracker(Config(j)).Reset(plant); });
@@ -108,7 +100,7 @@ TEST(JointTrackerTest, ResetNamesTheMissingOrWrongEntry) {
 }
 
 TEST(JointTrackerTest, MeasuresAndWritesTorquesThroughGearAndLimits) {
-  ModelPtr model = LoadModelFromString(kArm);
+  ModelPtr model = LoadModelFromString(Arm());
   Plant plant(model.get());
   Json j = {{"joints", {"j1", "j2"}},
             {"actuators", {"m1", "m2"}},
@@ -146,7 +138,7 @@ TEST(JointTrackerTest, MeasuresAndWritesTorquesThroughGearAndLimits) {
 }
 
 TEST(JointTrackerTest, HoldsLatchTheStartAndCancelTheBias) {
-  ModelPtr model = LoadModelFromString(kArm);
+  ModelPtr model = LoadModelFromString(Arm());
   Plant plant(model.get());
   JointTracker t(Config(MoveJ1()));
   t.Reset(plant);

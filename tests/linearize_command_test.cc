@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "test_models.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -27,39 +28,33 @@ using testing::RunCli;
 // Two motored hinges and a slide on a position servo (not a motor, so not
 // linearised by default), with the end-effector site `ee`. The slide is
 // normal to the arm's plane: nothing pushes it, it stays at 0.
-constexpr char kArm[] = R"(
-<mujoco>
-  <option timestep="0.001" gravity="0 0 -9.81"><flag contact="disable"/></option>
-  <worldbody>
-    <body name="l1">
-      <joint name="j1" type="hinge" axis="0 1 0" damping="2"/>
-      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1"/>
-      <body name="l2" pos="0.3 0 0">
-        <joint name="j2" type="hinge" axis="0 1 0" damping="1"/>
-        <geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.02" mass="0.5"/>
-        <body name="tool" pos="0.2 0 0">
-          <joint name="j3" type="slide" axis="0 1 0" damping="5"/>
-          <geom type="sphere" size="0.02" mass="0.1"/>
-          <site name="ee"/>
-        </body>
-      </body>
-    </body>
-  </worldbody>
-  <actuator>
-    <motor name="motor1" joint="j1"/>
-    <motor name="motor2" joint="j2"/>
-    <position name="slide_servo" joint="j3" kp="100"/>
-  </actuator>
-  <sensor>
-    <actuatorfrc name="force" actuator="motor1"/>
-    <jointpos name="position" joint="j1"/>
-  </sensor>
-</mujoco>)";
+std::string Arm() {
+  return testing::ArmMjcf(
+      R"(<option timestep="0.001" gravity="0 0 -9.81">)"
+      R"(<flag contact="disable"/></option>)",
+      {{R"(name="j1" type="hinge" axis="0 1 0" damping="2")", 0.3, 1},
+       {R"(name="j2" type="hinge" axis="0 1 0" damping="1")", 0.2, 0.5, 0.02,
+        R"(<body name="tool" pos="0.2 0 0">
+             <joint name="j3" type="slide" axis="0 1 0" damping="5"/>
+             <geom type="sphere" size="0.02" mass="0.1"/>
+             <site name="ee"/>
+           </body>)"}},
+      testing::Section(
+          "actuator",
+          testing::JointElements("motor",
+                                 {{"motor1", "j1"}, {"motor2", "j2"}}) +
+              testing::JointElements("position",
+                                     {{"slide_servo", "j3", R"(kp="100")"}})) +
+          R"(<sensor>
+               <actuatorfrc name="force" actuator="motor1"/>
+               <jointpos name="position" joint="j1"/>
+             </sensor>)");
+}
 
 // An experiment whose controller drives motor1 with a nonzero, varying
 // torque (the impedance output), so tau at the capture step is informative.
 std::string WriteExperiment(const TempDir& dir) {
-  const std::string model = dir.Write("arm.xml", kArm);
+  const std::string model = dir.Write("arm.xml", Arm());
   json spec = {
       {"name", "arm_lin"},
       {"model", model},

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "plant/plant.h"
+#include "test_models.h"
 
 namespace ortholab {
 namespace {
@@ -22,36 +23,25 @@ namespace {
 // Contacts are off: the step is smooth in every coordinate.
 std::string ArmXml(const std::string& integrator = "Euler",
                    const std::string& joint_extra = "") {
-  return R"(
-<mujoco>
-  <option timestep="0.001" gravity="0 0 -9.81" integrator=")" +
-         integrator + R"(">
-    <flag contact="disable"/>
-  </option>
-  <default><joint damping="0.3" )" +
-         joint_extra + R"(/></default>
-  <worldbody>
-    <body name="l1">
-      <joint name="j1" type="hinge" axis="0 0 1"/>
-      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="2"/>
-      <body name="l2" pos="0.3 0 0">
-        <joint name="j2" type="hinge" axis="0 1 0"/>
-        <geom type="capsule" fromto="0 0 0 0.25 0 0" size="0.025" mass="1.5"/>
-        <body name="l3" pos="0.25 0 0">
-          <joint name="j3" type="hinge" axis="0 1 0" damping="0.1"/>
-          <geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.02" mass="1"/>
-          <site name="ee" pos="0.2 0 0"/>
-        </body>
-      </body>
-    </body>
-  </worldbody>
-  <actuator>
-    <motor name="m1" joint="j1"/>
-    <motor name="m2" joint="j2"/>
-    <motor name="m3" joint="j3"/>
-    <general name="aux" joint="j3" dyntype="filter" dynprm="0.05" gainprm="0.5"/>
-  </actuator>
-</mujoco>)";
+  using testing::JointElements;
+  const std::string hinge = R"(type="hinge" axis="0 1 0")";
+  return testing::ArmMjcf(
+      R"(<option timestep="0.001" gravity="0 0 -9.81" integrator=")" +
+          integrator + R"(">
+           <flag contact="disable"/>
+         </option>
+         <default><joint damping="0.3" )" +
+          joint_extra + "/></default>",
+      {{R"(name="j1" type="hinge" axis="0 0 1")", 0.3, 2},
+       {R"(name="j2" )" + hinge, 0.25, 1.5, 0.025},
+       {R"(name="j3" damping="0.1" )" + hinge, 0.2, 1, 0.02,
+        R"(<site name="ee" pos="0.2 0 0"/>)"}},
+      testing::Section(
+          "actuator",
+          JointElements("motor", {{"m1", "j1"}, {"m2", "j2"}, {"m3", "j3"}}) +
+              JointElements("general", {{"aux", "j3",
+                                         R"(dyntype="filter" dynprm="0.05" )"
+                                         R"(gainprm="0.5")"}})));
 }
 
 struct Arm {

@@ -12,6 +12,7 @@
 #include "experiment/runner.h"
 #include "experiment/spec.h"
 #include "plant/plant.h"
+#include "test_models.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -49,31 +50,21 @@ std::string Pendulum(double limit_Nm, bool gravity = true) {
 }
 
 // Two links in a vertical plane: j1 moves, j2 is held.
-const char kTwoLink[] = R"(
-<mujoco>
-  <option timestep="0.001"/>
-  <default><joint type="hinge" axis="0 1 0" armature="0.5"/></default>
-  <worldbody>
-    <body name="l1">
-      <joint name="j1"/>
-      <geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.03" mass="3"/>
-      <body name="l2" pos="0.4 0 0">
-        <joint name="j2"/>
-        <geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.03" mass="2"/>
-      </body>
-    </body>
-  </worldbody>
-  <actuator>
-    <motor name="m1" joint="j1" ctrllimited="true" ctrlrange="-200 200"/>
-    <motor name="m2" joint="j2" ctrllimited="true" ctrlrange="-200 200"/>
-  </actuator>
-  <sensor>
-    <jointpos name="q1" joint="j1"/>
-    <jointpos name="q2" joint="j2"/>
-    <jointvel name="qd1" joint="j1"/>
-    <jointvel name="qd2" joint="j2"/>
-  </sensor>
-</mujoco>)";
+std::string TwoLink() {
+  using testing::JointElements;
+  const std::string limit = R"(ctrllimited="true" ctrlrange="-200 200")";
+  return testing::ArmMjcf(
+      R"(<option timestep="0.001"/>
+         <default><joint type="hinge" axis="0 1 0" armature="0.5"/></default>)",
+      {{R"(name="j1")", 0.4, 3}, {R"(name="j2")", 0.4, 2}},
+      testing::Section(
+          "actuator",
+          JointElements("motor", {{"m1", "j1", limit}, {"m2", "j2", limit}})) +
+          testing::Section(
+              "sensor",
+              JointElements("jointpos", {{"q1", "j1"}, {"q2", "j2"}}) +
+                  JointElements("jointvel", {{"qd1", "j1"}, {"qd2", "j2"}})));
+}
 
 // The pendulum with twice the link mass: a model mismatch of one field.
 std::string HeavyPendulum(double limit_Nm) {
@@ -252,7 +243,7 @@ TEST(Pid3Test, AntiWindupBoundsTheOvershootAfterSaturation) {
 }
 
 TEST(Pid3Test, HeldJointStaysPutWhileTheOtherMoves) {
-  ModelPtr model = LoadModelFromString(kTwoLink);
+  ModelPtr model = LoadModelFromString(TwoLink());
   Plant plant(model.get());
   auto c = Make({{"joints", {"j1"}},
                  {"actuators", {"m1"}},
@@ -322,7 +313,7 @@ TEST(Pid3Test, PerJointGainsAreANumberOrAnArray) {
 }
 
 TEST(Pid3Test, ResetRejectsAnActuatorOnAnotherJoint) {
-  ModelPtr model = LoadModelFromString(kTwoLink);
+  ModelPtr model = LoadModelFromString(TwoLink());
   Plant plant(model.get());
   auto c = Make({{"joints", {"j1"}},
                  {"actuators", {"m2"}},
@@ -335,7 +326,7 @@ TEST(Pid3Test, ResetRejectsAnActuatorOnAnotherJoint) {
 // The controls of `steps` periods of a sine on j1 of the two-link arm (j2
 // held), from a fresh plant.
 std::vector<double> TwoLinkControls(Controller& c, int steps) {
-  ModelPtr model = LoadModelFromString(kTwoLink);
+  ModelPtr model = LoadModelFromString(TwoLink());
   Plant plant(model.get());
   plant.data()->qpos[1] = 0.3;  // a pose with gravity and coupling on both
   c.Reset(plant);
@@ -375,7 +366,7 @@ TEST(Pid3Test, DefaultModelFeedsForwardThePlantsOwnBias) {
   // A model file with the plant's own XML gives the same controls as the
   // default copy, with Coriolis coupling and a held joint.
   testing::TempDir dir;
-  dir.Write("two_link.xml", kTwoLink);
+  dir.Write("two_link.xml", TwoLink());
   Json j = {{"joints", {"j1"}},
             {"actuators", {"m1"}},
             {"position_signals", {"q1"}},
@@ -430,7 +421,7 @@ TEST(Pid3Test, ModelIsResolvedWhenReadAndWrittenBackOnlyWhenSet) {
   EXPECT_EQ(PathOfError(OneJoint({{"model", "nope.xml"}})).substr(0, 41),
             "controller.model: no such MJCF file 'nope");
   // A model of another arm is an input error at Reset.
-  dir.Write("two_link.xml", kTwoLink);
+  dir.Write("two_link.xml", TwoLink());
   ModelPtr model = LoadModelFromString(Pendulum(50));
   Plant plant(model.get());
   auto other = Make(OneJoint({{"model", "two_link.xml"}}), dir.File("s.json"));

@@ -16,6 +16,7 @@
 namespace ortholab {
 namespace {
 
+using testing::ErrorOf;
 using testing::SpringSpec;
 
 using testing::TempDir;
@@ -36,6 +37,29 @@ class RunnerTest : public ::testing::Test {
   }
   TempDir dir_;
 };
+
+// The trace columns of a SpringSpec run: time, reference, the sensors, the
+// `joint` channels asked for, the control and the impedance's signals.
+std::vector<std::string> SpringColumns(
+    const std::vector<std::string>& joint = {}) {
+  std::vector<std::string> columns = {"t", "ref", "force", "position"};
+  columns.insert(columns.end(), joint.begin(), joint.end());
+  for (const char* c : {"u.drive", "impedance.error_N", "impedance.dx_m",
+                        "impedance.x_d_m", "impedance.x_c_m"}) {
+    columns.push_back(c);
+  }
+  return columns;
+}
+
+// One environment setting (an event when `time_s` is given).
+Json Setting(const std::string& element, const std::string& name,
+             const std::string& field, double value,
+             std::optional<double> time_s = std::nullopt) {
+  Json j = {
+      {"element", element}, {"name", name}, {"field", field}, {"value", value}};
+  if (time_s) j["time_s"] = *time_s;
+  return j;
+}
 
 TEST_F(RunnerTest, FixedImpedanceSteadyErrorMatchesClosedForm) {
   // Force-error-driven impedance: at rest k_d dx = e and e = f_r - k f(x_c)
@@ -61,16 +85,7 @@ TEST_F(RunnerTest, TraceHasOneRowPerStepAndNamedColumns) {
   ASSERT_EQ(out.status, RunStatus::kOk);
   EXPECT_EQ(out.steps, 1000);
   EXPECT_EQ(out.trace.rows(), 1000u);
-  std::vector<std::string> expected = {"t",
-                                       "ref",
-                                       "force",
-                                       "position",
-                                       "u.drive",
-                                       "impedance.error_N",
-                                       "impedance.dx_m",
-                                       "impedance.x_d_m",
-                                       "impedance.x_c_m"};
-  EXPECT_EQ(out.trace.columns, expected);
+  EXPECT_EQ(out.trace.columns, SpringColumns());
   EXPECT_DOUBLE_EQ(out.trace.values[0][999], 0.999);
 }
 
@@ -80,22 +95,11 @@ TEST_F(RunnerTest, EventTakesEffectAtFirstStepAtOrAfterItsTime) {
   // 0.0105 s falls between steps 10 and 11: step 11 (t = 0.011) is the
   // first at or after it. 0.02 s is step 20 exactly. The stiffness event
   // rides along to check that the base model is left alone.
-  doc["environment"] = {{"events",
-                         {{{"time_s", 0.02},
-                           {"element", "joint"},
-                           {"name", "x"},
-                           {"field", "qpos"},
-                           {"value", 0.07}},
-                          {{"time_s", 0.0105},
-                           {"element", "joint"},
-                           {"name", "x"},
-                           {"field", "qpos"},
-                           {"value", 0.05}},
-                          {{"time_s", 0.0105},
-                           {"element", "tendon"},
-                           {"name", "bone"},
-                           {"field", "stiffness"},
-                           {"value", 1500}}}}};
+  doc["environment"] = {
+      {"events",
+       {Setting("joint", "x", "qpos", 0.07, 0.02),
+        Setting("joint", "x", "qpos", 0.05, 0.0105),
+        Setting("tendon", "bone", "stiffness", 1500, 0.0105)}}};
   ExperimentSpec spec = Spec(doc);
   ModelPtr model = LoadExperimentModel(spec);
   RunOutput out = RunExperiment(spec, model.get());
@@ -149,33 +153,21 @@ TEST_F(RunnerTest, ControllerRunsAtItsOwnPeriod) {
 TEST_F(RunnerTest, PeriodThatIsNotAMultipleIsAnInputError) {
   Json doc = SpringSpec();
   doc["controller"]["period_s"] = 0.0015;
-  try {
-    Run(doc);
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.path(), "controller.period_s");
-  }
+  const InputError e = ErrorOf([&] { Run(doc); });
+  EXPECT_EQ(e.path(), "controller.period_s");
 }
 
 TEST_F(RunnerTest, UnknownColumnsAreInputErrors) {
   Json doc = SpringSpec();
   doc["metrics"]["signal"] = "forse";
-  try {
-    Run(doc);
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.path(), "metrics.signal");
-    EXPECT_NE(std::string(e.what()).find("force"), std::string::npos);
-  }
+  const InputError signal_error = ErrorOf([&] { Run(doc); });
+  EXPECT_EQ(signal_error.path(), "metrics.signal");
+  EXPECT_NE(std::string(signal_error.what()).find("force"), std::string::npos);
   doc = SpringSpec();
   doc["controller"]["force_signal"] = "nothing";
-  try {
-    Run(doc);
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.path(), "controller.force_signal");
-    EXPECT_EQ(e.file(), dir_.File("spec.json"));
-  }
+  const InputError force_error = ErrorOf([&] { Run(doc); });
+  EXPECT_EQ(force_error.path(), "controller.force_signal");
+  EXPECT_EQ(force_error.file(), dir_.File("spec.json"));
 }
 
 TEST_F(RunnerTest, WindowsAreScoredSeparately) {
@@ -196,18 +188,7 @@ TEST_F(RunnerTest, JointChannelsAreTraceColumnsOnlyWhenAsked) {
   doc["safety"] = {{"limits", {{{"signal", "qvel.x"}, {"max_abs", 100.0}}}}};
   RunOutput out = Run(doc);
   ASSERT_EQ(out.status, RunStatus::kOk) << out.message;
-  const std::vector<std::string> expected = {"t",
-                                             "ref",
-                                             "force",
-                                             "position",
-                                             "qpos.x",
-                                             "qvel.x",
-                                             "u.drive",
-                                             "impedance.error_N",
-                                             "impedance.dx_m",
-                                             "impedance.x_d_m",
-                                             "impedance.x_c_m"};
-  EXPECT_EQ(out.trace.columns, expected);
+  EXPECT_EQ(out.trace.columns, SpringColumns({"qpos.x", "qvel.x"}));
   // The same row's state as the jointpos sensor, exactly.
   EXPECT_EQ(out.trace.values[out.trace.Column("qpos.x")],
             out.trace.values[out.trace.Column("position")]);
@@ -229,14 +210,10 @@ TEST_F(RunnerTest, ControllerMayBindAJointChannel) {
   // The channel equals the position sensor, so the run is the same.
   EXPECT_EQ(out.metrics, Run(SpringSpec()).metrics);
   doc["controller"]["position_signal"] = "qpos.y";
-  try {
-    Run(doc);
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.path(), "controller.position_signal");
-    EXPECT_NE(e.message().find("no joint 'y' (joints: x)"), std::string::npos)
-        << e.what();
-  }
+  const InputError e = ErrorOf([&] { Run(doc); });
+  EXPECT_EQ(e.path(), "controller.position_signal");
+  EXPECT_NE(e.message().find("no joint 'y' (joints: x)"), std::string::npos)
+      << e.what();
 }
 
 TEST_F(RunnerTest, StartPoseOutsideAJointRangeIsAnInputError) {
@@ -249,24 +226,14 @@ TEST_F(RunnerTest, StartPoseOutsideAJointRangeIsAnInputError) {
   Json doc = SpringSpec();
   doc["duration"] = 0.01;
   doc["environment"] = {{"initial",
-                         {{{"element", "tendon"},
-                           {"name", "bone"},
-                           {"field", "stiffness"},
-                           {"value", 900}},
-                          {{"element", "joint"},
-                           {"name", "x"},
-                           {"field", "qpos"},
-                           {"value", 0.07}}}}};
-  try {
-    Run(doc);
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.path(), "environment.initial.1.value");
-    EXPECT_EQ(e.file(), dir_.File("spec.json"));
-    EXPECT_NE(e.message().find("0.07 m, outside its range [-0.05, 0.05]"),
-              std::string::npos)
-        << e.what();
-  }
+                         {Setting("tendon", "bone", "stiffness", 900),
+                          Setting("joint", "x", "qpos", 0.07)}}};
+  const InputError e = ErrorOf([&] { Run(doc); });
+  EXPECT_EQ(e.path(), "environment.initial.1.value");
+  EXPECT_EQ(e.file(), dir_.File("spec.json"));
+  EXPECT_NE(e.message().find("0.07 m, outside its range [-0.05, 0.05]"),
+            std::string::npos)
+      << e.what();
   // On the bound is inside.
   doc["environment"]["initial"][1]["value"] = 0.05;
   EXPECT_EQ(Run(doc).status, RunStatus::kOk);
@@ -343,12 +310,8 @@ Json EventWindowsSpec() {
   Json doc = SpringSpec();
   doc["duration"] = 2.0;
   doc["reference"] = {{"type", "constant"}, {"value", 40}};
-  doc["environment"] = {{"events",
-                         {{{"time_s", 1.0},
-                           {"element", "tendon"},
-                           {"name", "bone"},
-                           {"field", "stiffness"},
-                           {"value", 1500}}}}};
+  doc["environment"] = {
+      {"events", {Setting("tendon", "bone", "stiffness", 1500, 1.0)}}};
   doc["metrics"]["windows"] = {
       {{"name", "approach"}, {"t1_event", 0}},
       {{"name", "recovery"}, {"t0_event", 0}, {"from_peak", true}},
@@ -410,11 +373,8 @@ TEST_F(RunnerTest, EventWindowsRoundTripAndCheckTheirIndex) {
             "metrics.windows.0.t1_event");
 
   Json unsorted = EventWindowsSpec();
-  unsorted["environment"]["events"].push_back({{"time_s", 0.2},
-                                               {"element", "tendon"},
-                                               {"name", "bone"},
-                                               {"field", "stiffness"},
-                                               {"value", 900}});
+  unsorted["environment"]["events"].push_back(
+      Setting("tendon", "bone", "stiffness", 900, 0.2));
   EXPECT_EQ(InputErrorPath([&] { Spec(unsorted); }, &what),
             "metrics.windows.0.t1_event");
   EXPECT_NE(what.find("time order"), std::string::npos) << what;
@@ -457,12 +417,8 @@ TEST_F(RunnerTest, StepCountBeyondTheLimitIsAnInputError) {
 TEST_F(RunnerTest, FarTimesInEventsAndPeriodsAreHandled) {
   Json doc = SpringSpec();
   doc["duration"] = 0.01;
-  doc["environment"] = {{"events",
-                         {{{"time_s", 1e300},
-                           {"element", "joint"},
-                           {"name", "x"},
-                           {"field", "qpos"},
-                           {"value", 0.05}}}}};
+  doc["environment"] = {
+      {"events", {Setting("joint", "x", "qpos", 0.05, 1e300)}}};
   RunOutput out = Run(doc);
   ASSERT_EQ(out.status, RunStatus::kOk) << out.message;
   EXPECT_EQ(out.steps, 10);
@@ -477,15 +433,6 @@ TEST_F(RunnerTest, FarTimesInEventsAndPeriodsAreHandled) {
       << what;
 }
 
-Json MassSetting(double value, std::optional<double> time_s = std::nullopt) {
-  Json j = {{"element", "body"},
-            {"name", "carriage"},
-            {"field", "mass"},
-            {"value", value}};
-  if (time_s) j["time_s"] = *time_s;
-  return j;
-}
-
 TEST_F(RunnerTest, BodyMassChangesTheRun) {
   // The carriage is a "simple" body: MuJoCo takes its mass matrix from
   // dof_M0, which only mj_setConst recomputes.
@@ -495,10 +442,12 @@ TEST_F(RunnerTest, BodyMassChangesTheRun) {
   RunOutput plain = Run(doc);
   ASSERT_EQ(plain.status, RunStatus::kOk);
   const int pos = plain.trace.Column("position");
-  doc["environment"] = {{"initial", {MassSetting(1.0)}}};  // as compiled
+  doc["environment"] = {
+      {"initial", {Setting("body", "carriage", "mass", 1.0)}}};  // as compiled
   RunOutput same = Run(doc);
   EXPECT_EQ(same.trace.values, plain.trace.values);
-  doc["environment"] = {{"initial", {MassSetting(50.0)}}};
+  doc["environment"] = {
+      {"initial", {Setting("body", "carriage", "mass", 50.0)}}};
   RunOutput heavy = Run(doc);
   ASSERT_EQ(heavy.status, RunStatus::kOk) << heavy.message;
   // Under the same servo a heavier carriage moves off more slowly.
@@ -507,7 +456,8 @@ TEST_F(RunnerTest, BodyMassChangesTheRun) {
 
   // Mid-run: the rows up to the event are the plain run's, the state is not
   // reset at it, and after it the motion differs.
-  doc["environment"] = {{"events", {MassSetting(50.0, 0.1)}}};
+  doc["environment"] = {
+      {"events", {Setting("body", "carriage", "mass", 50.0, 0.1)}}};
   RunOutput late = Run(doc);
   ASSERT_EQ(late.status, RunStatus::kOk) << late.message;
   for (size_t c = 0; c < late.trace.columns.size(); ++c) {

@@ -37,6 +37,15 @@ std::string ParseError(const std::string& json,
   return "";
 }
 
+// Expects EvaluateSignal(s, t_s[i]) == values[i] (as doubles) for each i.
+void ExpectValues(const SignalSpec& s, const std::vector<double>& t_s,
+                  const std::vector<double>& values) {
+  ASSERT_EQ(t_s.size(), values.size());
+  for (size_t i = 0; i < t_s.size(); ++i) {
+    EXPECT_DOUBLE_EQ(EvaluateSignal(s, t_s[i]), values[i]) << "t = " << t_s[i];
+  }
+}
+
 TEST(SignalTest, Constant) {
   const SignalSpec s = Parse(R"({"type": "constant", "value": 4.5})");
   EXPECT_EQ(s.type, "constant");
@@ -63,21 +72,15 @@ TEST(SignalTest, StepDefaults) {
 TEST(SignalTest, RampStartsAndHoldsFromEnd) {
   const SignalSpec s = Parse(R"({"type": "ramp", "initial": 1, "start_s": 1,
                                  "slope_per_s": 2, "end_s": 3})");
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 0.0), 1.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 1.0), 1.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 1.25), 1.5);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 2.0), 3.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 3.0), 5.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 3.5), 5.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 1e3), 5.0);
+  ExpectValues(s, {0.0, 1.0, 1.25, 2.0, 3.0, 3.5, 1e3},
+               {1.0, 1.0, 1.5, 3.0, 5.0, 5.0, 5.0});
 }
 
 TEST(SignalTest, RampWithoutEndKeepsRising) {
   const SignalSpec s =
       Parse(R"({"type": "ramp", "slope_per_s": -0.5, "start_s": 2})");
   EXPECT_FALSE(s.end_s.has_value());
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 1.0), 0.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 12.0), -5.0);
+  ExpectValues(s, {1.0, 12.0}, {0.0, -5.0});
 }
 
 TEST(SignalTest, RampEndBeforeStartIsRejected) {
@@ -120,15 +123,8 @@ TEST(SignalTest, SineDefaults) {
 TEST(SignalTest, PiecewiseLinearInterpolatesAndHoldsEnds) {
   const SignalSpec s = Parse(R"({"type": "piecewise_linear",
                                  "points": [[1, 2], [2, 10], [4, 0]]})");
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, -5.0), 2.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 1.0), 2.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 1.5), 6.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 1.75), 8.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 2.0), 10.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 3.0), 5.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 3.5), 2.5);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 4.0), 0.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 40.0), 0.0);
+  ExpectValues(s, {-5.0, 1.0, 1.5, 1.75, 2.0, 3.0, 3.5, 4.0, 40.0},
+               {2.0, 2.0, 6.0, 8.0, 10.0, 5.0, 2.5, 0.0, 0.0});
 }
 
 TEST(SignalTest, PiecewiseLinearSinglePointIsConstant) {
@@ -227,12 +223,8 @@ TEST_F(CsvSignalTest, ReadsAndInterpolatesAColumn) {
   EXPECT_EQ(s.time_column, "t");
   EXPECT_EQ(s.times_s, (std::vector<double>{0, 1, 3}));
   EXPECT_EQ(s.values, (std::vector<double>{0, 10, 30}));
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, -1.0), 0.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 0.5), 5.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 1.0), 10.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 2.5), 25.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 3.0), 30.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 99.0), 30.0);
+  ExpectValues(s, {-1.0, 0.5, 1.0, 2.5, 3.0, 99.0},
+               {0.0, 5.0, 10.0, 25.0, 30.0, 30.0});
 }
 
 TEST_F(CsvSignalTest, CustomTimeColumnAndAbsolutePath) {
@@ -240,9 +232,7 @@ TEST_F(CsvSignalTest, CustomTimeColumnAndAbsolutePath) {
   const std::string abs = (dir_ / "ref.csv").string();
   const SignalSpec s = Parse(R"({"type": "csv", "file": ")" + abs +
                              R"(", "time_column": "time", "column": "f_N"})");
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 0.0), 4.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 1.0), 6.0);
-  EXPECT_DOUBLE_EQ(EvaluateSignal(s, 2.0), 8.0);
+  ExpectValues(s, {0.0, 1.0, 2.0}, {4.0, 6.0, 8.0});
 }
 
 TEST_F(CsvSignalTest, MissingColumns) {

@@ -38,22 +38,17 @@ struct JointTrackerConfig {
     a->OnRead([this](JsonReader& r) {
       if (joints.empty()) r.Fail("joints", "expected at least one joint");
     });
-    const ListShape per_joint = ListShape::Exactly(joints.size());
+    // A list of names, one per moved joint.
+    const auto per_joint = [this](const std::string& what) {
+      return FieldMeta{
+          "", what + ", one per joint", {}, ListShape::Exactly(joints.size())};
+    };
     a->Visit(ORTHOLAB_NVP(actuators),
-             {"",
-              "torque motors of the moved joints, one per joint",
-              {},
-              per_joint});
+             per_joint("torque motors of the moved joints"));
     a->Visit(ORTHOLAB_NVP(position_signals),
-             {"",
-              "measured joint position channels (rad), one per joint",
-              {},
-              per_joint});
+             per_joint("measured joint position channels (rad)"));
     a->Visit(ORTHOLAB_NVP(velocity_signals),
-             {"",
-              "measured joint velocity channels (rad/s), one per joint",
-              {},
-              per_joint});
+             per_joint("measured joint velocity channels (rad/s)"));
     a->Visit(ORTHOLAB_NVP(hold_kp_Nmprad),
              {"N m/rad",
               "stiffness of the PD that holds every other torque-driven "
