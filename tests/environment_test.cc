@@ -340,12 +340,7 @@ TEST_F(BoundSettingTest, EqualityActive) {
 }
 
 TEST_F(BoundSettingTest, BindingDoesNotApplyAndApplyRepeats) {
-  ModelSetting s;
-  s.element = "tendon";
-  s.name = "bone";
-  s.field = "stiffness";
-  s.value = 1500;
-  s.time_s = 6;
+  const ModelSetting s{"tendon", "bone", "stiffness", 1500, 6};
   const int bone = Id(mjOBJ_TENDON, "bone");
   BoundSetting b(s, m_, d_, "spec.json", "environment.events.0");
   EXPECT_EQ(b.time_s(), 6.0);
@@ -360,10 +355,7 @@ TEST_F(BoundSettingTest, BindingDoesNotApplyAndApplyRepeats) {
 }
 
 TEST_F(BoundSettingTest, UnknownElementNameNamesThePath) {
-  ModelSetting s;
-  s.element = "tendon";
-  s.name = "femur";
-  s.field = "stiffness";
+  ModelSetting s{"tendon", "femur", "stiffness", 0.0};
   try {
     BoundSetting(s, m_, d_, "spec.json", "environment.events.2");
     FAIL() << "expected an InputError";
