@@ -120,6 +120,27 @@ TEST_F(MpcLoopTest, CloseWarmStartNeedsFewerIterations) {
               b.metrics["max_error_rad"].get<double>(), 2e-4);
 }
 
+// w_dtau weights the torque increment: the applied torque changes less
+// from step to step (summed over the run) while the arm still tracks.
+TEST_F(MpcLoopTest, IncrementWeightSmoothsTheTorque) {
+  Json plain = Controller(), weighted = Controller();
+  weighted["w_dtau"] = {0.5, 0.5};
+  RunOutput a = Run(plain, 2.0), b = Run(weighted, 2.0);
+  ASSERT_EQ(a.status, RunStatus::kOk) << a.message;
+  ASSERT_EQ(b.status, RunStatus::kOk) << b.message;
+  auto variation = [&](const RunOutput& r) {
+    const std::vector<double>& u = Column(r, "u.motor1");
+    double v = 0;
+    for (size_t i = 1; i < u.size(); ++i) v += std::fabs(u[i] - u[i - 1]);
+    return v;
+  };
+  const double va = variation(a), vb = variation(b);
+  std::cout << "torque variation (N m): plain " << va << ", w_dtau 0.5 " << vb
+            << "\n";
+  EXPECT_LT(vb, va);
+  EXPECT_LT(b.metrics["max_error_rad"].get<double>(), 2e-3);
+}
+
 TEST_F(MpcLoopTest, SoftOutputBoundHoldsTheEndEffector) {
   // Joint 1 rotating positively swings the tip down (-z): at 0.3 rad it
   // would reach z = -0.55 sin(0.3) = -0.16 m. Bound it at z >= -0.1 m.
@@ -335,6 +356,12 @@ TEST(MpcConfigTest, BadConfigsNameTheField) {
             std::string::npos);
   EXPECT_NE(error({{"w_tau", {1.0, 1e13}}}).find("controller.w_tau.1"),
             std::string::npos);
+  // w_dtau: empty or one per joint, each in [0, 1e12].
+  EXPECT_NE(error({{"w_dtau", {0.5}}}).find("controller.w_dtau"),
+            std::string::npos);
+  EXPECT_NE(error({{"w_dtau", {0.5, -1.0}}}).find("controller.w_dtau.1"),
+            std::string::npos);
+  EXPECT_EQ(error({{"w_dtau", {0.0, 1e12}}}), "");
   EXPECT_NE(
       error({{"terminal_factor", 1e5}}).find("controller.terminal_factor"),
       std::string::npos);

@@ -248,6 +248,48 @@ TEST(RiccatiIpmTest, CloseWarmStartFallbackBoundsItsCost) {
   }
 }
 
+// The polishing step (QpSolverOptions::polish) against the same solver
+// without it on the same closed-loop QPs (the plant follows the plain
+// solver): the iterations are the same step by step (the next warm start
+// is the unpolished iterate), every polished answer keeps its KKT
+// residuals and lowers the largest complementarity, and its first input
+// is, summed over the loop, no further from a 1000x tighter cold solve.
+TEST(RiccatiIpmTest, PolishLowersComplementarityWithTheSameWarmStarts) {
+  for (int m : {2, 7}) {
+    MpcShapedQpGenerator gen(m, 50, 43);
+    QpSolverOptions o, t;
+    o.polish = true;
+    t.tolerance = 1e-11;
+    t.max_iterations = 200;
+    t.warm_start = false;
+    RiccatiIpmSolver plain, polished(o), tight(t);
+    Eigen::VectorXd x = gen.initial_state();
+    double err_plain = 0.0, err_polished = 0.0;
+    for (int s = 0; s < 40; ++s) {
+      const OcpQp qp = gen.Make(s, x);
+      const OcpQpSolution a = plain.Solve(qp);
+      const OcpQpSolution b = polished.Solve(qp);
+      const OcpQpSolution ref = tight.Solve(qp);
+      ASSERT_EQ(a.status, QpStatus::kSolved) << "step " << s;
+      ASSERT_EQ(b.status, QpStatus::kSolved) << "step " << s;
+      ASSERT_EQ(ref.status, QpStatus::kSolved) << "step " << s;
+      EXPECT_EQ(a.iterations, b.iterations) << "m=" << m << " step " << s;
+      const KktResiduals ka = ComputeKktResiduals(qp, a);
+      const KktResiduals kb = ComputeKktResiduals(qp, b);
+      EXPECT_LE(kb.complementarity, ka.complementarity)
+          << "m=" << m << " step " << s;
+      EXPECT_LE(kb.equality, std::max(ka.equality, 1e-9));
+      EXPECT_LE(kb.inequality, std::max(ka.inequality, 1e-9));
+      err_plain += (a.u[0].head(m) - ref.u[0].head(m)).cwiseAbs().maxCoeff();
+      err_polished += (b.u[0].head(m) - ref.u[0].head(m)).cwiseAbs().maxCoeff();
+      x = gen.Step(x, a.u[0]);
+    }
+    std::cout << "m=" << m << " sum |dtau_0 - tight| (N m): plain " << err_plain
+              << ", polished " << err_polished << "\n";
+    EXPECT_LE(err_polished, err_plain) << "m=" << m;
+  }
+}
+
 TEST(RiccatiIpmTest, ClosedLoopSequenceAllSolved) {
   for (int m : {2, 7}) {
     const LoopStats st = RunClosedLoop(m, 200, 41, true, nullptr);

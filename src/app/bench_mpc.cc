@@ -14,6 +14,7 @@
 #include "experiment/observation.h"
 #include "experiment/runner.h"
 #include "qp/qp_solver.h"
+#include "qp/riccati_ipm.h"
 #include "report/result.h"
 
 namespace ortholab {
@@ -79,6 +80,32 @@ std::vector<OcpQp> CaptureQps(const ExperimentSpec& spec, const mjModel* base,
   return qps;
 }
 
+// Flops of one interior-point iteration of the Riccati solver (one
+// factorisation, two vector passes) for the reduced dimensions it found:
+// nx states, nu kept inputs, an nr x nc block of A, B's identity rows
+// skipped or not. Counted from the kernels of riccati_factor.cc, 2 per
+// multiply-add, triangles as such; row-wise work (barrier weights,
+// gradient, row steps) is O(rows) and left out.
+double RiccatiIterationFlops(int N, int nx, int nu, int nr, int nc,
+                             bool identity_rows) {
+  const double btp =
+      identity_rows ? 2.0 * nu * nr * nx + nu * nx : 2.0 * nu * nx * nx;
+  const double rb =
+      identity_rows ? 2.0 * nu * nu * nr + nu * nu : 2.0 * nu * nu * nx;
+  const double sweep = 2.0 * nx * nx            // P rdyn
+                       + btp + rb               // B'P, B'PB
+                       + 2.0 * nc * nr * nu     // A'PB
+                       + 2.0 * nr * nr * nc     // P A
+                       + nc * (nc + 1.0) * nr   // A'PA, lower
+                       + nu * nu * nu / 3.0     // Cholesky
+                       + nx * nu * nu           // S' L^-T
+                       + nx * (nx + 1.0) * nu;  // P update, lower
+  const double backward = 4.0 * nx * nu + nu * nu + 2.0 * nr * nc;
+  const double forward =
+      4.0 * nx * nu + nu * nu + 2.0 * nr * nc + 2.0 * nx * nx;
+  return N * (sweep + 2.0 * (backward + forward));
+}
+
 Json BenchProblem(const std::string& label, const std::string& file,
                   const BenchMpcOptions& o) {
   ExperimentSpec spec = LoadExperiment(file);
@@ -91,12 +118,15 @@ Json BenchProblem(const std::string& label, const std::string& file,
   QpSolverOptions opts;
   opts.max_iterations = spec.controller.config.value("qp_max_iterations", 50);
   opts.tolerance = spec.controller.config.value("qp_tolerance", 1e-8);
+  opts.polish = spec.controller.config.value("qp_polish", false);
   std::vector<double> best_us(qps.size(), 1e300);
   std::vector<OcpQpSolution> ours(qps.size());
   int solved = 0;
   double iters_sum = 0;
   int iters_max = 0;
   OcpQpSolution s;
+  std::vector<int> iterations(qps.size(), 0);
+  double flops = 0.0;
   for (int r = 0; r < o.repeats; ++r) {
     std::unique_ptr<QpSolver> solver = MakeQpSolver("riccati", opts);
     for (size_t i = 0; i < qps.size(); ++i) {
@@ -109,16 +139,41 @@ Json BenchProblem(const std::string& label, const std::string& file,
         solved += s.status == QpStatus::kSolved;
         iters_sum += s.iterations;
         iters_max = std::max(iters_max, s.iterations);
+        iterations[i] = s.iterations;
         ours[i] = s;
+        if (i == 0) {
+          const auto* ric = dynamic_cast<const RiccatiIpmSolver*>(solver.get());
+          if (ric != nullptr) {
+            const RiccatiIpmSolver::Structure& st = ric->last_structure();
+            const int nu = qps[i].nu + qps[i].ns() - st.eliminated_inputs;
+            flops = RiccatiIterationFlops(qps[i].N, qps[i].nx, nu, st.a_rows,
+                                          st.a_cols, st.identity_b_rows > 0);
+          }
+        }
       }
     }
   }
+  // Solve time = setup + iterations x per-iteration cost, least squares
+  // over the QPs (their best times).
+  double si = 0, st = 0, sii = 0, sit = 0;
+  const double n_qps = static_cast<double>(qps.size());
+  for (size_t i = 0; i < qps.size(); ++i) {
+    si += iterations[i];
+    st += best_us[i];
+    sii += static_cast<double>(iterations[i]) * iterations[i];
+    sit += iterations[i] * best_us[i];
+  }
+  const double var = sii - si * si / n_qps;
+  const double per_iteration_us = var > 0 ? (sit - si * st / n_qps) / var : 0.0;
+  const double setup_us = (st - per_iteration_us * si) / n_qps;
   // Accuracy of what the MPC applies: the first torque increment against
   // a cold solve to a 1000x tighter tolerance. The cost is flat along some
   // input directions (torque weight 0.02 against state weights 1e8), so a
   // solve that passes its tolerance can still apply a different torque.
   QpSolverOptions ref_opts = opts;
-  ref_opts.tolerance = 1e-3 * opts.tolerance;
+  ref_opts.tolerance =
+      1e-3 * spec.controller.config.value("qp_tolerance", 1e-8);
+  ref_opts.polish = false;
   ref_opts.max_iterations = 200;
   ref_opts.warm_start = false;
   std::unique_ptr<QpSolver> ref_solver = MakeQpSolver("riccati", ref_opts);
@@ -168,6 +223,12 @@ Json BenchProblem(const std::string& label, const std::string& file,
         {"solved", solved},
         {"mean_iterations", iters_sum / qps.size()},
         {"max_iterations", iters_max},
+        {"time_fit",
+         {{"setup_us", setup_us},
+          {"per_iteration_us", per_iteration_us},
+          {"flops_per_iteration", flops},
+          {"gflops_per_s",
+           per_iteration_us > 0 ? 1e-3 * flops / per_iteration_us : 0.0}}},
         {"first_dtau_vs_tight_solve",
          {{"tolerance", ref_opts.tolerance},
           {"solved", ref_solved},

@@ -94,11 +94,15 @@ MpcController::MpcController(const MpcConfig& config)
     ORTHOLAB_CHECK(static_cast<int>(w->size()) == m_,
                    "mpc weights: one per joint");
   }
+  ORTHOLAB_CHECK(
+      config_.w_dtau.empty() || static_cast<int>(config_.w_dtau.size()) == m_,
+      "mpc w_dtau: empty or one per joint");
   for (const auto& a : config_.output_axes) axes_.push_back(AxisIndex(a));
   QpSolverOptions options;
   options.max_iterations = config_.qp_max_iterations;
   options.tolerance = config_.qp_tolerance;
   options.close_warm_start = config_.qp_close_warm_start;
+  options.polish = config_.qp_polish;
   solver_ = MakeQpSolver(config_.qp_solver, options);
 }
 
@@ -214,6 +218,10 @@ void MpcController::SetConstantQp() {
     qp_.Q[k].diagonal().segment(TP, m) = wt;
     qp_.R[k].setZero();
     qp_.R[k].diagonal().segment(DT, m) = wt;
+    // The torque increment's own weight (w_dtau, 0 when not given).
+    for (int i = 0; i < m && !config_.w_dtau.empty(); ++i) {
+      qp_.R[k](DT + i, DT + i) += config_.w_dtau[i];
+    }
     qp_.R[k].diagonal().segment(V, 2 * m) = wx + wv;
     qp_.S[k].setZero();
     for (int i = 0; i < m; ++i) qp_.S[k](DT + i, TP + i) = wt(i);

@@ -43,6 +43,12 @@ struct MpcConfig {
   std::vector<double> w_vq = {8e7, 4e7};     // v - xi_d, positions
   std::vector<double> w_vqd = {8e4, 3e4};    // v - xi_d, velocities
   std::vector<double> w_tau = {0.02, 0.02};  // 1/(N m)^2
+  // 1/2 sum_k dtau' W_dtau dtau, on the torque increment (empty = 0 each).
+  // The cost is nearly flat along fast torque changes (a 1 ms torque pulse
+  // moves the arm by ~1e-6 rad), so a solve that passes its tolerance can
+  // apply a torque tenths of a N m from the QP's exact optimum; a small
+  // weight (0.5, docs/PERFORMANCE.md "QP II") pins it to within 0.01 N m.
+  std::vector<double> w_dtau;
   double terminal_factor = 1.0;  // terminal weights = factor * stage weights
   // State box on xi_v; empty = the joints' ranges. qd_max_radps: |qd| bound.
   std::vector<double> q_min_rad, q_max_rad;
@@ -66,6 +72,10 @@ struct MpcConfig {
   double qp_tolerance = 1e-8;
   // Warm start close to the last answer, with a fallback (riccati only).
   bool qp_close_warm_start = true;
+  // After convergence one more Newton step towards zero complementarity,
+  // kept when it passes the tolerance (riccati only): it pins the applied
+  // torque to the QP's optimum along the cost's flat directions.
+  bool qp_polish = false;
   // The prediction model as written in the spec ("" = a copy of the
   // plant's), and resolved against the spec file while reading.
   std::string model;
@@ -112,6 +122,10 @@ struct MpcConfig {
             kStateWeightRange);
     weights("w_tau", &w_tau, "1/(N m)^2", "W_tau on the torque",
             Range::Closed(1e-12, 1e12));
+    a->Visit(
+        ORTHOLAB_NVP(w_dtau),
+        {"1/(N m)^2", "W_dtau on the torque increment per step ([] = 0 each)",
+         Range::Closed(0, 1e12), ListShape::EmptyOr(m)});
     a->Visit(ORTHOLAB_NVP(terminal_factor),
              {"", "terminal weights = factor x stage weights",
               Range::Closed(0, 1e4)});
@@ -189,6 +203,10 @@ struct MpcConfig {
              {"",
               "warm start close to the last answer, with a fallback "
               "(riccati only)"});
+    a->Visit(ORTHOLAB_NVP(qp_polish),
+             {"",
+              "one more Newton step towards zero complementarity after "
+              "convergence, kept when it passes qp_tolerance (riccati only)"});
     a->Visit(ORTHOLAB_NVP(model),
              ControllerModelMeta("the MPC linearises and predicts with"));
     a->OnRead([this](JsonReader& r) {

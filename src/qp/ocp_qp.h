@@ -138,6 +138,12 @@ struct QpSolverOptions {
   // conservative floors when that stalls (riccati_ipm; see Solve); false:
   // conservative floors only.
   bool close_warm_start = true;
+  // After convergence, one more Newton step towards zero complementarity
+  // (an affine-scaling step from the converged point; riccati_ipm), kept
+  // only when the result still passes the tolerance. It pins the inputs
+  // along the cost's flat directions, which the barrier's last push
+  // otherwise moves: one factorisation and one vector pass.
+  bool polish = false;
 };
 
 // A solver of OcpQp. One instance per controller (it keeps workspace and the

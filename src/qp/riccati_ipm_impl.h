@@ -238,6 +238,9 @@ class RiccatiIpmSolver::Impl {
   // in the same pass, the longest step to the boundary (uncapped).
   double ForwardAndRowSteps(const std::vector<double>& rc_l,
                             const std::vector<double>& rc_u);
+  // The polishing step (QpSolverOptions::polish) from a converged
+  // iterate; the iterate is restored when the step does not pass `tol`.
+  void Polish(double tol);
   bool CertifiedInfeasible(const OcpQp& qp);
   void FillSolution(const OcpQp& qp, OcpQpSolution* sol) const;
 
@@ -314,6 +317,10 @@ class RiccatiIpmSolver::Impl {
   std::vector<int> sa_, sb_, sq_, sr_, ss_;
   std::vector<char> skip_bd_, skip_ab_;  // DetectStructure's work
   const OcpQp* qp_ = nullptr;
+
+  // The iterate before the polishing step.
+  std::vector<Eigen::VectorXd> keep_x_, keep_u_, keep_pi_;
+  std::vector<double> keep_tl_, keep_tu_, keep_ll_, keep_lu_;
 
   bool have_prev_ = false;
   OcpQpSolution prev_;

@@ -1,10 +1,14 @@
 // Google Benchmark micro-benchmarks of the pieces a whole run is made of:
 // a bare mj_step, the run loop on the same model, scoring a trace, reading a
-// spec. The ratio of BM_RunLoop to BM_BareStep (same model, same steps) is
-// the run loop's overhead; `ortholab bench loop` reports the same ratio for
-// a whole experiment. Run from the repository root (shipped experiments).
+// spec, and the small fixed-size matrix products of the Riccati solver's
+// kernels (their GFLOP/s is the attainable peak docs/PERFORMANCE.md compares
+// the solver with). The ratio of BM_RunLoop to BM_BareStep (same model, same
+// steps) is the run loop's overhead; `ortholab bench loop` reports the same
+// ratio for a whole experiment. Run from the repository root (shipped
+// experiments).
 #include <benchmark/benchmark.h>
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -83,6 +87,41 @@ void BM_LoadExperiment(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_LoadExperiment)->Unit(benchmark::kMicrosecond);
+
+// C += A B with compile-time sizes (M x K times K x N), as the Riccati
+// kernels multiply (coefficient-based lazy products). 64 independent
+// products per iteration keep the data in L1 while hiding the latency of
+// one chain; the FLOPS counter is 2 M K N per product.
+template <int M, int K, int N>
+void BM_FixedGemm(benchmark::State& state) {
+  constexpr int kBatch = 64;
+  std::vector<Eigen::Matrix<double, M, K>> a(kBatch);
+  std::vector<Eigen::Matrix<double, K, N>> b(kBatch);
+  std::vector<Eigen::Matrix<double, M, N>> c(kBatch);
+  for (int i = 0; i < kBatch; ++i) {
+    a[i].setRandom();
+    b[i].setRandom();
+    c[i].setZero();
+  }
+  for (auto _ : state) {
+    for (int i = 0; i < kBatch; ++i) c[i].noalias() += a[i].lazyProduct(b[i]);
+    benchmark::DoNotOptimize(c.data());
+    benchmark::ClobberMemory();
+  }
+  state.counters["FLOPS"] = benchmark::Counter(
+      2.0 * M * K * N * kBatch * static_cast<double>(state.iterations()),
+      benchmark::Counter::kIsRate);
+}
+// The 7-joint kernel's shapes (nx = 21, kept inputs 7, A block 14) and the
+// 2-joint one's (6, 2, 4).
+BENCHMARK_TEMPLATE(BM_FixedGemm, 7, 21, 21);
+BENCHMARK_TEMPLATE(BM_FixedGemm, 14, 14, 14);
+BENCHMARK_TEMPLATE(BM_FixedGemm, 21, 7, 21);
+BENCHMARK_TEMPLATE(BM_FixedGemm, 2, 6, 6);
+BENCHMARK_TEMPLATE(BM_FixedGemm, 4, 4, 4);
+BENCHMARK_TEMPLATE(BM_FixedGemm, 6, 2, 6);
+// A larger square product: the best this build reaches on small matrices.
+BENCHMARK_TEMPLATE(BM_FixedGemm, 32, 32, 32);
 
 }  // namespace
 }  // namespace ortholab
