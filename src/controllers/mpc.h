@@ -47,7 +47,8 @@ struct MpcConfig {
   // The cost is nearly flat along fast torque changes (a 1 ms torque pulse
   // moves the arm by ~1e-6 rad), so a solve that passes its tolerance can
   // apply a torque tenths of a N m from the QP's exact optimum; a small
-  // weight (0.5, docs/PERFORMANCE.md "QP II") pins it to within 0.01 N m.
+  // weight (0.5, docs/PERFORMANCE.md "QP II") pins it to within 0.01 N m,
+  // at the price of a slower torque (tracking_mpc's rms error +79 %).
   std::vector<double> w_dtau;
   double terminal_factor = 1.0;  // terminal weights = factor * stage weights
   // State box on xi_v; empty = the joints' ranges. qd_max_radps: |qd| bound.
