@@ -42,7 +42,8 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(NLopt REQUIRED)
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+# OSMesa: its headers only; libOSMesa is loaded with dlopen when rendering.
+pkg_check_modules(OSMESA REQUIRED osmesa)
 find_package(ZLIB REQUIRED)
 # ALGLIB (libalglib-dev, reference QP backend): found by hand, its headers
 # sit in libalglib/ and are included without that prefix.
@@ -203,12 +204,15 @@ target_link_libraries(ortholab_sweep
   PUBLIC ortholab_report
   PRIVATE ${ORTHOLAB_NLOPT_TARGET} Threads::Threads)
 
-# src/render: headless rendering, the only user of OSMesa (linked), EGL
-# (dlopen'ed, headers only) and zlib (PNG frames).
+# src/render: headless rendering, the only user of OSMesa and EGL (both
+# dlopen'ed, headers only: a run that does not render never maps them, nor
+# the LLVM OSMesa pulls in) and zlib (PNG frames).
 ortholab_static_layer(ortholab_render src/render/*.cc)
+target_include_directories(ortholab_render SYSTEM PRIVATE
+                           ${OSMESA_INCLUDE_DIRS})
 target_link_libraries(ortholab_render
   PUBLIC ortholab_experiment
-  PRIVATE PkgConfig::OSMESA ZLIB::ZLIB ${CMAKE_DL_LIBS})
+  PRIVATE ZLIB::ZLIB ${CMAKE_DL_LIBS})
 
 # The command line, the only user of CLI11.
 file(GLOB ORTHOLAB_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cc)

@@ -455,5 +455,47 @@ TEST(CliCheckTest, ExitCodesPassFailMissingAndBadInput) {
   EXPECT_NE(bad.err.find("checks.0.maxx"), std::string::npos) << bad.err;
 }
 
+// bench run's report (its fields and their consistency, not its speed): a
+// short run, with the 10x longer one for memory.
+TEST(CliBenchTest, BenchRunReportsBothRunsAgainstTheEngine) {
+  TempDir dir;
+  Cli r = RunCli(dir, "bench run --duration 0.5 --repeats 1 --memory-factor 2");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["experiment"], "spring_1dof_impedance");
+  EXPECT_EQ(j["steps"], 500);  // 0.5 s at the MJCF's 1 ms
+  EXPECT_EQ(j["large_duration_s"], 1.0);
+  const std::string baseline = j["baseline"];
+  EXPECT_TRUE(baseline.rfind("mujoco-testspeed", 0) == 0 ||
+              baseline.rfind("bare mj_step loop", 0) == 0)
+      << baseline;
+  for (const char* run : {"run", "trace"}) {
+    const std::string p = run;
+    const double wall = j[p + "_wall_s"], rate = j[p + "_steps_per_s"];
+    EXPECT_GT(wall, 0.0) << p;
+    EXPECT_DOUBLE_EQ(rate, 500 / wall) << p;
+    EXPECT_DOUBLE_EQ(j[p + "_ratio"].get<double>(),
+                     rate / j["baseline_steps_per_s"].get<double>())
+        << p;
+    EXPECT_GT(j[p + "_max_rss_kb"].get<long>(), 0) << p;
+  }
+  EXPECT_GT(j["baseline_steps_per_s"].get<double>(), 0.0);
+  EXPECT_GT(j["baseline_max_rss_kb"].get<long>(), 0);
+  EXPECT_GT(j["large_run_max_rss_kb"].get<long>(), 0);
+  EXPECT_TRUE(j.contains("versions"));
+}
+
+// A run that does not render maps neither OSMesa nor the LLVM it pulls in:
+// the binary does not link them (they are dlopen'ed when rendering).
+TEST(CliTest, TheBinaryDoesNotLinkTheRenderingLibraries) {
+  TempDir dir;
+  // The dynamic loader lists what it maps at start, without running main.
+  Cli r = RunCli(dir, "", "LD_TRACE_LOADED_OBJECTS=1");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("libmujoco"), std::string::npos) << r.out;
+  for (const char* lib : {"libOSMesa", "libLLVM", "libEGL", "libGL"})
+    EXPECT_EQ(r.out.find(lib), std::string::npos) << lib << "\n" << r.out;
+}
+
 }  // namespace
 }  // namespace ortholab

@@ -82,7 +82,13 @@ int CommandBenchLoop(const BenchOptions& o) {
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <sstream>
+
+#include "core/text.h"
 
 namespace ortholab {
 namespace {
@@ -90,33 +96,69 @@ namespace {
 struct ChildRun {
   double wall_s = 0.0;
   long max_rss_kb = 0;
+  std::string out;  // its stdout, when captured
 };
 
-ChildRun RunChild(const std::vector<std::string>& args) {
-  std::vector<char*> argv;
-  std::string self = "/proc/self/exe";
-  argv.push_back(self.data());
-  std::vector<std::string> copy = args;
-  for (auto& a : copy) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  auto t0 = std::chrono::steady_clock::now();
-  pid_t pid = fork();
-  if (pid < 0) throw std::runtime_error("fork failed");
-  if (pid == 0) {
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
+// Waits for child `pid`, started at t0: its wall time and peak resident
+// memory (wait4). Throws std::runtime_error naming `what` unless it exited 0.
+ChildRun Reap(pid_t pid, std::chrono::steady_clock::time_point t0,
+              const std::string& what) {
   int status = 0;
   struct rusage usage {};
-  if (wait4(pid, &status, 0, &usage) != pid || !WIFEXITED(status) ||
-      WEXITSTATUS(status) != 0) {
-    throw std::runtime_error("benchmark sweep child failed");
+  pid_t got;
+  while ((got = wait4(pid, &status, 0, &usage)) < 0 && errno == EINTR) {
+  }
+  if (got != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    throw std::runtime_error(
+        "benchmark child failed: " + what +
+        (WIFEXITED(status) ? " exited " + std::to_string(WEXITSTATUS(status))
+                           : std::string(" was killed")));
   }
   ChildRun r;
   r.wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
           .count();
   r.max_rss_kb = usage.ru_maxrss;
+  return r;
+}
+
+// Runs `program` (a path, or a name looked up on PATH) with `args` to its
+// end; wall time from fork to reaping, peak resident memory from wait4.
+// Throws std::runtime_error when it cannot start or does not exit 0.
+ChildRun RunChild(const std::string& program,
+                  const std::vector<std::string>& args, bool capture = false) {
+  std::vector<std::string> copy = args;
+  copy.insert(copy.begin(), program);
+  std::vector<char*> argv;
+  for (auto& a : copy) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  int fds[2] = {-1, -1};
+  if (capture && pipe(fds) != 0) throw std::runtime_error("pipe failed");
+  std::fflush(nullptr);
+  auto t0 = std::chrono::steady_clock::now();
+  pid_t pid = fork();
+  if (pid < 0) throw std::runtime_error("fork failed");
+  if (pid == 0) {
+    if (capture) {
+      dup2(fds[1], STDOUT_FILENO);
+      close(fds[0]);
+      close(fds[1]);
+    }
+    execvp(argv[0], argv.data());
+    _exit(127);
+  }
+  std::string out;
+  if (capture) {
+    close(fds[1]);
+    char buf[4096];
+    for (ssize_t n; (n = read(fds[0], buf, sizeof(buf))) != 0;) {
+      if (n > 0) out.append(buf, static_cast<size_t>(n));
+      if (n < 0 && errno != EINTR) break;
+    }
+    close(fds[0]);
+  }
+  ChildRun r = Reap(pid, t0, ShellQuote(program));
+  r.out = std::move(out);
   return r;
 }
 
@@ -131,10 +173,11 @@ int CommandBenchSweep(const BenchSweepOptions& o) {
                  ("ortholab_bench_sweep_" + std::to_string(getpid()));
   fs::remove_all(tmp);
   auto sweep = [&](int jobs, int variants, const std::string& name) {
-    return RunChild({"sweep", o.experiment, "--grid",
-                     "controller.kd=400:1600:" + std::to_string(variants),
-                     "--jobs", std::to_string(jobs), "--quiet", "--out",
-                     (tmp / name).string()});
+    return RunChild(
+        "/proc/self/exe",
+        {"sweep", o.experiment, "--grid",
+         "controller.kd=400:1600:" + std::to_string(variants), "--jobs",
+         std::to_string(jobs), "--quiet", "--out", (tmp / name).string()});
   };
   ChildRun one = sweep(1, o.variants, "j1");
   ChildRun two = sweep(2, o.variants, "j2");
@@ -154,6 +197,159 @@ int CommandBenchSweep(const BenchSweepOptions& o) {
     j["large_jobs2_max_rss_kb"] = large.max_rss_kb;
     j["rss_large_vs_small"] = static_cast<double>(large.max_rss_kb) /
                               static_cast<double>(two.max_rss_kb);
+  }
+  fs::remove_all(tmp);
+  std::printf("%s", DumpJson(j).c_str());
+  return kExitOk;
+}
+
+}  // namespace ortholab
+
+// `ortholab bench run`: whole processes on the same MJCF and step count:
+// mujoco-testspeed (the engine alone; its own steps/s, which leaves out its
+// model load) and `ortholab run` without and with --trace (wall clock of
+// the whole process), with peak resident memory from wait4.
+namespace ortholab {
+namespace {
+
+// The figure mujoco-testspeed prints as "Steps per second : N"; 0 if none.
+double TestspeedStepsPerS(const std::string& out) {
+  const std::string key = "Steps per second";
+  const size_t at = out.find(key);
+  if (at == std::string::npos) return 0.0;
+  const size_t colon = out.find(':', at);
+  if (colon == std::string::npos) return 0.0;
+  return std::strtod(out.c_str() + colon + 1, nullptr);
+}
+
+// A bare mj_step loop of `steps` on `mjcf` in a forked child: its steps/s
+// (timed around the loop only, as testspeed's), wall time and peak memory.
+ChildRun BareLoopChild(const std::string& mjcf, long steps,
+                       double* steps_per_s) {
+  int fds[2];
+  if (pipe(fds) != 0) throw std::runtime_error("pipe failed");
+  std::fflush(nullptr);
+  auto t0 = std::chrono::steady_clock::now();
+  pid_t pid = fork();
+  if (pid < 0) throw std::runtime_error("fork failed");
+  if (pid == 0) {
+    close(fds[0]);
+    double rate = 0.0;
+    char err[1000] = "";
+    mjModel* m = mj_loadXML(mjcf.c_str(), nullptr, err, sizeof(err));
+    if (m != nullptr) {
+      mjData* d = mj_makeData(m);
+      auto s0 = std::chrono::steady_clock::now();
+      for (long k = 0; k < steps; ++k) mj_step(m, d);
+      rate = steps / std::chrono::duration<double>(
+                         std::chrono::steady_clock::now() - s0)
+                         .count();
+    }
+    ssize_t ignored = write(fds[1], &rate, sizeof(rate));
+    (void)ignored;
+    _exit(m != nullptr ? 0 : 1);
+  }
+  close(fds[1]);
+  double rate = 0.0;
+  const ssize_t n = read(fds[0], &rate, sizeof(rate));
+  close(fds[0]);
+  ChildRun r = Reap(pid, t0, "the bare mj_step loop on " + mjcf);
+  if (n != sizeof(rate)) throw std::runtime_error("no rate from " + mjcf);
+  *steps_per_s = rate;
+  return r;
+}
+
+}  // namespace
+
+int CommandBenchRun(const BenchRunOptions& o) {
+  if (o.repeats < 1)
+    throw InputError("--repeats", "", "expected an integer >= 1");
+  if (!(o.duration_s > 0))
+    throw InputError("--duration", "", "expected a number > 0");
+  if (o.memory_factor < 1)
+    throw InputError("--memory-factor", "", "expected an integer >= 1");
+  namespace fs = std::filesystem;
+  // Bad input fails here, not in a child.
+  ExperimentSpec spec = LoadExperiment(o.experiment);
+  spec.duration_s = o.duration_s;
+  ModelPtr model = LoadExperimentModel(spec);
+  const double dt_s = spec.timestep_s ? *spec.timestep_s : model->opt.timestep;
+  if (spec.timestep_s && *spec.timestep_s != model->opt.timestep) {
+    throw InputError(spec.file, "timestep",
+                     "bench run compares with the MJCF's own timestep; this "
+                     "spec overrides it");
+  }
+  const long steps = ScheduleRun(spec, dt_s).n_steps;
+
+  const bool testspeed = ProgramOnPath("mujoco-testspeed");
+  fs::path tmp = fs::temp_directory_path() /
+                 ("ortholab_bench_run_" + std::to_string(getpid()));
+  fs::remove_all(tmp);
+  auto run = [&](bool trace, double duration_s, const std::string& name) {
+    std::ostringstream d;
+    d.precision(17);
+    d << duration_s;
+    std::vector<std::string> args = {
+        "run",   o.experiment,          "--set",  "duration=" + d.str(),
+        "--out", (tmp / name).string(), "--quiet"};
+    if (trace) args.push_back("--trace");
+    return RunChild("/proc/self/exe", args);
+  };
+  // Best of the repeats for each, taken in turn so load hits them alike.
+  ChildRun base, plain, traced;
+  double base_rate = 0.0;
+  base.wall_s = plain.wall_s = traced.wall_s = 1e300;
+  for (int r = 0; r < o.repeats; ++r) {
+    double rate = 0.0;
+    ChildRun b;
+    if (testspeed) {
+      b = RunChild("mujoco-testspeed",
+                   {spec.model_path, std::to_string(steps), "1"}, true);
+      rate = TestspeedStepsPerS(b.out);
+      if (!(rate > 0))
+        throw std::runtime_error(
+            "no \"Steps per second\" in "
+            "mujoco-testspeed's output");
+    } else {
+      b = BareLoopChild(spec.model_path, steps, &rate);
+    }
+    base_rate = std::max(base_rate, rate);
+    if (b.wall_s < base.wall_s) base = b;
+    ChildRun p = run(false, o.duration_s, "plain");
+    if (p.wall_s < plain.wall_s) plain = p;
+    ChildRun t = run(true, o.duration_s, "trace");
+    if (t.wall_s < traced.wall_s) traced = t;
+  }
+  const double plain_rate = steps / plain.wall_s;
+  const double trace_rate = steps / traced.wall_s;
+  Json j = {{"experiment", spec.name},
+            {"mjcf", spec.model_path},
+            {"steps", steps},
+            {"duration_s", o.duration_s},
+            {"repeats", o.repeats},
+            {"baseline", testspeed ? "mujoco-testspeed MJCF STEPS 1 (its own "
+                                     "steps/s, model load excluded)"
+                                   : "bare mj_step loop in a child process "
+                                     "(mujoco-testspeed is not on PATH)"},
+            {"baseline_steps_per_s", base_rate},
+            {"baseline_wall_s", base.wall_s},
+            {"baseline_max_rss_kb", base.max_rss_kb},
+            {"run_wall_s", plain.wall_s},
+            {"run_steps_per_s", plain_rate},
+            {"run_ratio", plain_rate / base_rate},
+            {"run_max_rss_kb", plain.max_rss_kb},
+            {"trace_wall_s", traced.wall_s},
+            {"trace_steps_per_s", trace_rate},
+            {"trace_ratio", trace_rate / base_rate},
+            {"trace_max_rss_kb", traced.max_rss_kb},
+            {"versions", VersionsJson()}};
+  if (o.memory_factor > 1) {
+    // Peak memory of a run memory_factor times longer (no trace).
+    ChildRun large = run(false, o.duration_s * o.memory_factor, "large");
+    j["large_duration_s"] = o.duration_s * o.memory_factor;
+    j["large_run_max_rss_kb"] = large.max_rss_kb;
+    j["rss_large_vs_run"] = static_cast<double>(large.max_rss_kb) /
+                            static_cast<double>(plain.max_rss_kb);
   }
   fs::remove_all(tmp);
   std::printf("%s", DumpJson(j).c_str());

@@ -92,6 +92,14 @@ struct BenchOptions {
 };
 int CommandBenchLoop(const BenchOptions& o);
 
+struct BenchRunOptions {
+  std::string experiment = "experiments/spring_1dof_impedance.json";
+  double duration_s = 200.0;  // simulated seconds of each run
+  int repeats = 3;            // each child this often; the best counts
+  int memory_factor = 10;     // also a run factor x longer; 1 = skip
+};
+int CommandBenchRun(const BenchRunOptions& o);
+
 struct BenchSweepOptions {
   std::string experiment = "experiments/spring_1dof_t1_adaptive.json";
   int variants = 1000;

@@ -4,8 +4,12 @@
 // command of commands.h that runs it, so every command can be tested
 // without a shell.
 
+#include <sys/mman.h>
+
 #include <CLI/CLI.hpp>
+#include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <functional>
 #include <memory>
 #include <string>
@@ -22,6 +26,31 @@ namespace {
 
 // More threads than this is a typo, not a machine.
 constexpr int kMaxJobs = 1024;
+
+// MuJoCo's allocations, as its own allocator makes them (64-byte aligned,
+// freed with free), with those of at least kHugeBytes marked for
+// transparent huge pages: mj_makeData and mj_resetData clear the whole
+// stack (10 MB at the default size) and, in 4 KiB pages, each make of an
+// mjData costs 2500 page faults, a large part of a short run.
+constexpr size_t kHugeBytes = size_t{4} << 20;
+constexpr uintptr_t kHugePage = uintptr_t{2} << 20;
+
+void* MujocoMalloc(size_t size) {
+  const size_t rounded = (size + 63) & ~size_t{63};
+  void* p = std::aligned_alloc(64, rounded);
+  if (p != nullptr && rounded >= kHugeBytes) {
+    const uintptr_t begin =
+        (reinterpret_cast<uintptr_t>(p) + kHugePage - 1) & ~(kHugePage - 1);
+    const uintptr_t end =
+        (reinterpret_cast<uintptr_t>(p) + rounded) & ~(kHugePage - 1);
+    // Advice only: where THP is off it fails and nothing changes.
+    if (end > begin)
+      madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+  }
+  return p;
+}
+
+void MujocoFree(void* p) { std::free(p); }
 
 // The parsed command line: the subcommands and what runs each.
 class Cli {
@@ -262,6 +291,27 @@ void AddBench(Cli& cli) {
   loop_cmd->add_option("--duration", loop->duration_s,
                        "simulated seconds per repetition (default 20)");
 
+  auto run = std::make_shared<BenchRunOptions>();
+  CLI::App* run_cmd = cli.Add(
+      "run",
+      "whole `ortholab run` processes (with and without --trace) vs "
+      "mujoco-testspeed on the same MJCF and steps",
+      [run] {
+        run->experiment = Shipped(run->experiment);
+        return CommandBenchRun(*run);
+      },
+      false, bench);
+  run_cmd->add_option(
+      "--experiment", run->experiment,
+      "experiment JSON (default experiments/spring_1dof_impedance.json)");
+  run_cmd->add_option("--duration", run->duration_s,
+                      "simulated seconds of each run (default 200)");
+  run_cmd->add_option("--repeats", run->repeats,
+                      "runs of each child, in turn; the best counts (3)");
+  run_cmd->add_option(
+      "--memory-factor", run->memory_factor,
+      "also a run factor x longer for peak memory (default 10; 1 skips)");
+
   auto sweep = std::make_shared<BenchSweepOptions>();
   CLI::App* sweep_cmd = cli.Add(
       "sweep", "sweep with --jobs 1 vs 2, and memory vs variants",
@@ -403,6 +453,8 @@ void AddLinearize(Cli& cli) {
 int main(int argc, char** argv) {
   using namespace ortholab;
   SilenceMujocoWarnings();
+  mju_user_malloc = MujocoMalloc;
+  mju_user_free = MujocoFree;
   Cli cli;
   for (auto add : {AddRun, AddMetrics, AddBench, AddTable, AddSweep, AddTune,
                    AddMerge, AddCheck, AddRender, AddReport, AddControllers,

@@ -8,14 +8,17 @@
 
 #include <cctype>
 #include <cerrno>
+#include <condition_variable>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <mutex>
 #include <random>
 #include <stdexcept>
 #include <streambuf>
+#include <thread>
 #include <vector>
 
 #include "core/error.h"
@@ -222,6 +225,71 @@ void WriteFileAtomic(const std::string& path, const std::string& content) {
   }
 }
 
+// FNV-1a 64 of a stream of chunks. The first is hashed at once; later ones
+// (a long file such as a trace) on a second thread, since FNV-1a takes a
+// serial multiply per byte, about as long as making the text. Bounded: Add
+// waits while kMaxPending bytes are queued.
+class ChunkHash {
+ public:
+  ChunkHash() = default;
+  ChunkHash(const ChunkHash&) = delete;
+  ChunkHash& operator=(const ChunkHash&) = delete;
+  ~ChunkHash() {
+    if (!worker_.joinable()) return;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    worker_.join();
+  }
+  void Add(const char* data, size_t size) {
+    if (!started_) {
+      started_ = true;  // the first chunk: most files have only one
+      hash_.Update(data, size);
+      return;
+    }
+    std::unique_lock<std::mutex> lock(mu_);
+    if (!worker_.joinable()) worker_ = std::thread([this] { Work(); });
+    cv_.wait(lock, [&] { return pending_.size() < kMaxPending; });
+    pending_.insert(pending_.end(), data, data + size);
+    cv_.notify_all();
+  }
+  // The hash of every chunk added so far.
+  Fnv1a64 Result() const {
+    std::unique_lock<std::mutex> lock(mu_);
+    cv_.wait(lock, [&] { return pending_.empty() && !busy_; });
+    return hash_;
+  }
+
+ private:
+  static constexpr size_t kMaxPending = size_t{1} << 20;
+  void Work() {
+    std::vector<char> chunk;
+    std::unique_lock<std::mutex> lock(mu_);
+    for (;;) {
+      cv_.wait(lock, [&] { return stop_ || !pending_.empty(); });
+      if (pending_.empty()) return;  // stopping, nothing left
+      chunk.swap(pending_);
+      pending_.clear();
+      busy_ = true;
+      lock.unlock();
+      cv_.notify_all();  // room for the writer
+      hash_.Update(chunk.data(), chunk.size());
+      lock.lock();
+      busy_ = false;
+      cv_.notify_all();
+    }
+  }
+  bool started_ = false;  // writer's thread only
+  mutable std::mutex mu_;
+  mutable std::condition_variable cv_;
+  std::vector<char> pending_;  // bytes for the worker, in order
+  bool busy_ = false, stop_ = false;
+  Fnv1a64 hash_;  // the worker's while busy_
+  std::thread worker_;
+};
+
 // An output stream buffer over a descriptor that hashes what it writes.
 class FdStreamBuf : public std::streambuf {
  public:
@@ -230,7 +298,7 @@ class FdStreamBuf : public std::streambuf {
   }
   int error() const { return error_; }
   uint64_t bytes() const { return bytes_; }
-  const Fnv1a64& hash() const { return hash_; }
+  Fnv1a64 hash() const { return hash_.Result(); }
   // Writes the buffered bytes; false once any write failed.
   bool Drain() {
     const size_t n = static_cast<size_t>(pptr() - pbase());
@@ -272,7 +340,7 @@ class FdStreamBuf : public std::streambuf {
     if (error_ != 0) return;
     error_ = WriteAll(fd_, data, size);
     if (error_ == 0) {
-      hash_.Update(data, size);
+      hash_.Add(data, size);
       bytes_ += size;
     }
   }
@@ -280,7 +348,7 @@ class FdStreamBuf : public std::streambuf {
   std::vector<char> buffer_;
   int error_ = 0;
   uint64_t bytes_ = 0;
-  Fnv1a64 hash_;
+  ChunkHash hash_;
 };
 
 AtomicFileWriter::AtomicFileWriter(const std::string& path) : path_(path) {

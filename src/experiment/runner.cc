@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 #include "controllers/registry.h"
 #include "core/error.h"
@@ -133,6 +135,19 @@ TraceScorer MakeScorer(const ExperimentSpec& spec, const Trace& trace,
     stats.push_back(ss);
   }
   return TraceScorer(std::move(windows), std::move(stats), memory_bytes);
+}
+
+// Whether v[0..n) are all finite: no exponent of all ones, tested on the
+// bits without a branch per value (the health check's common case).
+bool AllFinite(const double* v, size_t n) {
+  constexpr uint64_t kExponent = 0x7ff0000000000000ull;
+  uint64_t bad = 0;
+  for (size_t i = 0; i < n; ++i) {
+    uint64_t bits;
+    std::memcpy(&bits, &v[i], sizeof(bits));
+    bad |= static_cast<uint64_t>((bits & kExponent) == kExponent);
+  }
+  return bad == 0;
 }
 
 std::string Where(double t_s) {
@@ -475,6 +490,8 @@ std::optional<StepFailure> HealthCheck::Check(
                              ")" + Where(t_s)};
     }
   }
+  if (AllFinite(row, columns.size()) && AllFinite(d->qpos, m->nq))
+    return std::nullopt;
   for (size_t c = 0; c < columns.size(); ++c) {
     if (!std::isfinite(row[c])) {
       return StepFailure{RunStatus::kDiverged,
@@ -540,6 +557,9 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   SensorDelay delay(spec.sensors.delay_steps, obs);
   const HealthCheck health(d);
   long last_control_step = -1;
+  // The next controller call and logged row, by step (k % period == 0
+  // without a division per step).
+  long next_control = 0, next_log = 0;
   const auto start = std::chrono::steady_clock::now();
 
   for (long k = 0; k < schedule.n_steps; ++k) {
@@ -552,7 +572,8 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
     if (env.hand) env.hand->ApplyForce(m, d, t_s);
     for (size_t i = 0; i < ref.size(); ++i)
       ref[i] = EvaluateSignal(spec.reference[i], t_s);
-    if (k % schedule.control_every == 0) {
+    if (k == next_control) {
+      next_control += schedule.control_every;
       // The latest measurement: sampled after the previous step (one
       // timestep of sensor delay, as a digital loop's sample-and-hold),
       // or delay_steps rows before it.
@@ -578,7 +599,9 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
       out.status = failure->status;
       out.message = std::move(failure->message);
     }
-    if (k % schedule.log_every == 0 || failure) log.Row(row.data());
+    const bool log_now = k == next_log;
+    if (log_now) next_log += schedule.log_every;
+    if (log_now || failure) log.Row(row.data());
     if (options.on_step)
       options.on_step(m, d, k, out.trace.columns, row.data(),
                       failure.has_value());

@@ -17,6 +17,19 @@ namespace {
     if (!(cond)) throw std::logic_error("metrics: call order: " #cond); \
   } while (0)
 
+// std::fmax and std::fmin inline: the libm calls are a large part of Add.
+// For numbers the result is x86's maxsd/minsd (the second argument when
+// they compare equal, so the sign of a zero is as libm's on x86-64); NaN
+// goes to libm.
+inline double Max(double x, double y) {
+  if (std::isnan(x) || std::isnan(y)) return std::fmax(x, y);
+  return x > y ? x : y;
+}
+inline double Min(double x, double y) {
+  if (std::isnan(x) || std::isnan(y)) return std::fmin(x, y);
+  return x < y ? x : y;
+}
+
 [[noreturn]] void Fail(const std::string& what) {
   throw std::invalid_argument("metrics: " + what);
 }
@@ -81,13 +94,13 @@ void MetricsAccumulator::Add(double t_s, double y, double r) {
         "signal or reference is not finite at t = " + FormatNumber(t_s, 17) +
         " s";
   }
-  r_max_ = std::fmax(r_max_, std::fabs(r - config_.baseline));
-  r_lo_ = std::fmin(r_lo_, r - config_.baseline);
-  r_hi_ = std::fmax(r_hi_, r - config_.baseline);
+  r_max_ = Max(r_max_, std::fabs(r - config_.baseline));
+  r_lo_ = Min(r_lo_, r - config_.baseline);
+  r_hi_ = Max(r_hi_, r - config_.baseline);
   const double e = y - r;
   // The overshoot's direction is known at the end: keep both signs.
-  max_pos_ = std::fmax(max_pos_, 1.0 * e);
-  max_neg_ = std::fmax(max_neg_, -1.0 * e);
+  max_pos_ = Max(max_pos_, 1.0 * e);
+  max_neg_ = Max(max_neg_, -1.0 * e);
   if (config_.from_peak) {
     if (count_ == 1 || std::fabs(e) > std::fabs(peak_e_)) {
       peak_e_ = e;
@@ -95,10 +108,10 @@ void MetricsAccumulator::Add(double t_s, double y, double r) {
       after_peak_ = 0.0;
     } else {
       const double other_side = peak_e_ > 0.0 ? -e : (peak_e_ < 0.0 ? e : 0.0);
-      after_peak_ = std::fmax(after_peak_, other_side);
+      after_peak_ = Max(after_peak_, other_side);
     }
   }
-  max_error_ = std::fmax(max_error_, std::fabs(e));
+  max_error_ = Max(max_error_, std::fabs(e));
   sum_sq_ += e * e;
 }
 

@@ -265,7 +265,7 @@ void WriteTraceCsv(std::ostream& out, const std::vector<std::string>& columns,
 
 TraceCsvWriter::TraceCsvWriter(std::ostream& out,
                                const std::vector<std::string>& columns)
-    : out_(out), n_cols_(columns.size()) {
+    : out_(out), n_cols_(columns.size()), last_(columns.size()) {
   for (std::size_t c = 0; c < columns.size(); ++c) {
     // No quoting on read, so a name that needs it would not read back.
     if (columns[c].empty() || Trim(columns[c]) != columns[c] ||
@@ -282,12 +282,21 @@ TraceCsvWriter::TraceCsvWriter(std::ostream& out,
 TraceCsvWriter::~TraceCsvWriter() { Flush(); }
 
 void TraceCsvWriter::Row(const double* values) {
-  char buf[64];
   for (std::size_t c = 0; c < n_cols_; ++c) {
     if (c > 0) text_ += ',';
-    // Shortest round-trip form: deterministic and exact on read-back.
-    const auto res = std::to_chars(buf, buf + sizeof(buf), values[c]);
-    text_.append(buf, res.ptr);
+    // Shortest round-trip form: deterministic and exact on read-back. A
+    // value with the bits of the column's previous one has its text (a
+    // settled signal, a constant reference), so it is not formatted again.
+    std::uint64_t bits;
+    std::memcpy(&bits, &values[c], sizeof(bits));
+    Cell& cell = last_[c];
+    if (cell.size == 0 || bits != cell.bits) {
+      const auto res =
+          std::to_chars(cell.text, cell.text + sizeof(cell.text), values[c]);
+      cell.size = static_cast<unsigned char>(res.ptr - cell.text);
+      cell.bits = bits;
+    }
+    text_.append(cell.text, cell.size);
   }
   text_ += '\n';
   // Flush in chunks so a long trace does not sit in one huge string.

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <istream>
 #include <ostream>
 #include <string>
@@ -64,8 +65,16 @@ class TraceCsvWriter {
   void Flush();
 
  private:
+  // A column's last value and its text (the longest shortest form of a
+  // double is 24 characters); size 0 until the first row.
+  struct Cell {
+    std::uint64_t bits = 0;
+    unsigned char size = 0;
+    char text[32];
+  };
   std::ostream& out_;
   std::size_t n_cols_;
+  std::vector<Cell> last_;
   std::string text_;
 };
 

@@ -83,7 +83,9 @@ Plant::Plant(const mjModel* base)
       channels_.push_back({name, i, m->sensor_adr[i] + k});
     }
   }
-  Reset();
+  // mj_makeData has reset the state; a second mj_resetData would clear the
+  // whole stack again (10 MB at MuJoCo's default size).
+  mj_forward(model_.get(), data_.get());
 }
 
 namespace {

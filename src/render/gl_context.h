@@ -1,6 +1,7 @@
 // The GL contexts a renderer draws into, inside the render folder only:
-// OSMesa (linked), EGL without a display (libEGL dlopen'ed) and the probe
-// that starts a backend once in a child process first.
+// OSMesa and EGL without a display (both dlopen'ed when first used, so a
+// process that does not render maps neither) and the probe that starts a
+// backend once in a child process first.
 #pragma once
 
 #include <GL/osmesa.h>
@@ -16,10 +17,18 @@ namespace ortholab {
 const char* DisplayName(GlBackend b);
 
 // Starts an OSMesa context, current on a width*height RGBA buffer `buf`;
-// "" or what failed. The context is returned through `out` (nullptr when
-// failing).
+// "" or what failed (also when libOSMesa cannot be loaded). The context is
+// returned through `out` (nullptr when failing).
 std::string StartOsmesa(int width, int height, std::vector<unsigned char>* buf,
                         OSMesaContext* out);
+// Makes `ctx` current again on `buf` (width*height RGBA).
+void MakeOsmesaCurrent(OSMesaContext ctx, std::vector<unsigned char>* buf,
+                       int width, int height);
+// Releases and destroys `ctx`.
+void ReleaseOsmesa(OSMesaContext ctx);
+// Makes libOSMesa global, so that MuJoCo's GL loader finds
+// OSMesaGetProcAddress.
+void PromoteOsmesa();
 
 // An EGL context and its surface (EGL_NO_SURFACE when surfaceless); null
 // handles when none.

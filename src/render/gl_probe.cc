@@ -1,5 +1,5 @@
-// Which GL backend, and whether it starts: the ORTHOLAB_GL choice, OSMesa
-// contexts and the probe that starts a backend in a child process first.
+// Which GL backend, and whether it starts: the ORTHOLAB_GL choice and the
+// probe that starts a backend in a child process first.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -18,20 +18,6 @@ namespace ortholab {
 
 const char* DisplayName(GlBackend b) {
   return b == GlBackend::kEgl ? "EGL" : "OSMesa";
-}
-
-std::string StartOsmesa(int width, int height, std::vector<unsigned char>* buf,
-                        OSMesaContext* out) {
-  *out = nullptr;
-  OSMesaContext ctx = OSMesaCreateContextExt(OSMESA_RGBA, 24, 8, 0, nullptr);
-  if (!ctx) return "OSMesaCreateContextExt failed";
-  buf->assign(static_cast<size_t>(width) * height * 4, 0);
-  if (!OSMesaMakeCurrent(ctx, buf->data(), GL_UNSIGNED_BYTE, width, height)) {
-    OSMesaDestroyContext(ctx);
-    return "OSMesaMakeCurrent failed";
-  }
-  *out = ctx;
-  return "";
 }
 
 std::string Probe(GlBackend backend) {

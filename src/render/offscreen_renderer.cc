@@ -34,7 +34,8 @@ std::string CameraList(const mjModel* m) {
 
 // MuJoCo's GL loader (mjGladLoadGL) runs once per process with the context
 // current at the first mjr_makeContext, and binds to eglGetProcAddress when
-// that symbol is global, else to OSMesaGetProcAddress. The backend of the
+// that symbol is global, else to OSMesaGetProcAddress (both libraries are
+// loaded local; the backend's is made global first). The backend of the
 // first renderer is recorded here; later renderers must use the same one.
 GlBackend g_bound_backend = GlBackend::kAuto;  // kAuto: none yet
 
@@ -135,7 +136,11 @@ OffscreenRenderer::OffscreenRenderer(const mjModel* m, int width, int height,
 
   // MuJoCo's GL loader binds to this backend on the first mjr_makeContext.
   if (g_bound_backend == GlBackend::kAuto) {
-    if (backend_ == GlBackend::kEgl) PromoteEgl();
+    if (backend_ == GlBackend::kEgl) {
+      PromoteEgl();
+    } else {
+      PromoteOsmesa();
+    }
     g_bound_backend = backend_;
   }
   std::jmp_buf jump;
@@ -172,8 +177,8 @@ OffscreenRenderer::OffscreenRenderer(const mjModel* m, int width, int height,
 
 void OffscreenRenderer::MakeCurrent() {
   if (osmesa_) {
-    OSMesaMakeCurrent(static_cast<OSMesaContext>(osmesa_), gl_buffer_.data(),
-                      GL_UNSIGNED_BYTE, width_, height_);
+    MakeOsmesaCurrent(static_cast<OSMesaContext>(osmesa_), &gl_buffer_, width_,
+                      height_);
   } else if (egl_context_) {
     MakeEglCurrent({egl_display_, egl_context_, egl_surface_});
   }
@@ -181,8 +186,7 @@ void OffscreenRenderer::MakeCurrent() {
 
 void OffscreenRenderer::ReleaseGl() {
   if (osmesa_) {
-    OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0);
-    OSMesaDestroyContext(static_cast<OSMesaContext>(osmesa_));
+    ReleaseOsmesa(static_cast<OSMesaContext>(osmesa_));
     osmesa_ = nullptr;
   }
   if (egl_context_) {
