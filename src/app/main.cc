@@ -27,30 +27,47 @@ namespace {
 // More threads than this is a typo, not a machine.
 constexpr int kMaxJobs = 1024;
 
-// MuJoCo's allocations, as its own allocator makes them (64-byte aligned,
-// freed with free), with those of at least kHugeBytes marked for
-// transparent huge pages: mj_makeData and mj_resetData clear the whole
-// stack (10 MB at the default size) and, in 4 KiB pages, each make of an
-// mjData costs 2500 page faults, a large part of a short run.
-constexpr size_t kHugeBytes = size_t{4} << 20;
-constexpr uintptr_t kHugePage = uintptr_t{2} << 20;
+// MuJoCo's allocations, 64-byte aligned as its own allocator makes them.
+// Those of at least kHugeBytes (spring_1dof's mjData: a 3 MB buffer that
+// mj_resetData clears and a 10 MB stack) are mappings of their own marked
+// for transparent huge pages: in 4 KiB pages, clearing them costs
+// thousands of page faults, a large part of a short run. Each block starts with a header of
+// kHeaderBytes recording how it was made.
+constexpr size_t kHeaderBytes = 64;
+constexpr size_t kHugeBytes = size_t{2} << 20;
+constexpr size_t kHugePage = size_t{2} << 20;
+struct BlockHeader {
+  size_t mapped_bytes;  // 0: from aligned_alloc
+};
 
 void* MujocoMalloc(size_t size) {
-  const size_t rounded = (size + 63) & ~size_t{63};
-  void* p = std::aligned_alloc(64, rounded);
-  if (p != nullptr && rounded >= kHugeBytes) {
-    const uintptr_t begin =
-        (reinterpret_cast<uintptr_t>(p) + kHugePage - 1) & ~(kHugePage - 1);
-    const uintptr_t end =
-        (reinterpret_cast<uintptr_t>(p) + rounded) & ~(kHugePage - 1);
-    // Advice only: where THP is off it fails and nothing changes.
-    if (end > begin)
-      madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+  const size_t total = kHeaderBytes + ((size + 63) & ~size_t{63});
+  void* base = nullptr;
+  size_t mapped = 0;
+  if (total >= kHugeBytes) {
+    mapped = (total + kHugePage - 1) & ~(kHugePage - 1);
+    base = mmap(nullptr, mapped, PROT_READ | PROT_WRITE,
+                MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (base == MAP_FAILED) return nullptr;
+    madvise(base, mapped, MADV_HUGEPAGE);  // advice: without THP, no-op
+  } else {
+    base = std::aligned_alloc(64, total);
+    if (base == nullptr) return nullptr;
   }
-  return p;
+  static_cast<BlockHeader*>(base)->mapped_bytes = mapped;
+  return static_cast<char*>(base) + kHeaderBytes;
 }
 
-void MujocoFree(void* p) { std::free(p); }
+void MujocoFree(void* p) {
+  if (p == nullptr) return;
+  void* base = static_cast<char*>(p) - kHeaderBytes;
+  const size_t mapped = static_cast<BlockHeader*>(base)->mapped_bytes;
+  if (mapped > 0) {
+    munmap(base, mapped);
+  } else {
+    std::free(base);
+  }
+}
 
 // The parsed command line: the subcommands and what runs each.
 class Cli {
