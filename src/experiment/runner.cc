@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdint>
-#include <cstring>
 
 #include "controllers/registry.h"
 #include "core/error.h"
@@ -135,19 +133,6 @@ TraceScorer MakeScorer(const ExperimentSpec& spec, const Trace& trace,
     stats.push_back(ss);
   }
   return TraceScorer(std::move(windows), std::move(stats), memory_bytes);
-}
-
-// Whether v[0..n) are all finite: no exponent of all ones, tested on the
-// bits without a branch per value (the health check's common case).
-bool AllFinite(const double* v, size_t n) {
-  constexpr uint64_t kExponent = 0x7ff0000000000000ull;
-  uint64_t bad = 0;
-  for (size_t i = 0; i < n; ++i) {
-    uint64_t bits;
-    std::memcpy(&bits, &v[i], sizeof(bits));
-    bad |= static_cast<uint64_t>((bits & kExponent) == kExponent);
-  }
-  return bad == 0;
 }
 
 std::string Where(double t_s) {
@@ -490,8 +475,6 @@ std::optional<StepFailure> HealthCheck::Check(
                              ")" + Where(t_s)};
     }
   }
-  if (AllFinite(row, columns.size()) && AllFinite(d->qpos, m->nq))
-    return std::nullopt;
   for (size_t c = 0; c < columns.size(); ++c) {
     if (!std::isfinite(row[c])) {
       return StepFailure{RunStatus::kDiverged,

@@ -83,8 +83,8 @@ Plant::Plant(const mjModel* base)
       channels_.push_back({name, i, m->sensor_adr[i] + k});
     }
   }
-  // mj_makeData has reset the state; a second mj_resetData would clear the
-  // whole stack again (10 MB at MuJoCo's default size).
+  // mj_makeData has reset the state; a second mj_resetData would clear all
+  // of the data's buffer again (3 MB for spring_1dof).
   mj_forward(model_.get(), data_.get());
 }
 
