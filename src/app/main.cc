@@ -4,8 +4,12 @@
 // command of commands.h that runs it, so every command can be tested
 // without a shell.
 
+#include <sys/mman.h>
+
 #include <CLI/CLI.hpp>
+#include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <functional>
 #include <memory>
 #include <string>
@@ -22,6 +26,48 @@ namespace {
 
 // More threads than this is a typo, not a machine.
 constexpr int kMaxJobs = 1024;
+
+// MuJoCo's allocations, 64-byte aligned as its own allocator makes them.
+// Those of at least kHugeBytes (spring_1dof's mjData: a 3 MB buffer that
+// mj_resetData clears and a 10 MB stack) are mappings of their own marked
+// for transparent huge pages: in 4 KiB pages, clearing them costs
+// thousands of page faults, a large part of a short run. Each block starts with a header of
+// kHeaderBytes recording how it was made.
+constexpr size_t kHeaderBytes = 64;
+constexpr size_t kHugeBytes = size_t{2} << 20;
+constexpr size_t kHugePage = size_t{2} << 20;
+struct BlockHeader {
+  size_t mapped_bytes;  // 0: from aligned_alloc
+};
+
+void* MujocoMalloc(size_t size) {
+  const size_t total = kHeaderBytes + ((size + 63) & ~size_t{63});
+  void* base = nullptr;
+  size_t mapped = 0;
+  if (total >= kHugeBytes) {
+    mapped = (total + kHugePage - 1) & ~(kHugePage - 1);
+    base = mmap(nullptr, mapped, PROT_READ | PROT_WRITE,
+                MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (base == MAP_FAILED) return nullptr;
+    madvise(base, mapped, MADV_HUGEPAGE);  // advice: without THP, no-op
+  } else {
+    base = std::aligned_alloc(64, total);
+    if (base == nullptr) return nullptr;
+  }
+  static_cast<BlockHeader*>(base)->mapped_bytes = mapped;
+  return static_cast<char*>(base) + kHeaderBytes;
+}
+
+void MujocoFree(void* p) {
+  if (p == nullptr) return;
+  void* base = static_cast<char*>(p) - kHeaderBytes;
+  const size_t mapped = static_cast<BlockHeader*>(base)->mapped_bytes;
+  if (mapped > 0) {
+    munmap(base, mapped);
+  } else {
+    std::free(base);
+  }
+}
 
 // The parsed command line: the subcommands and what runs each.
 class Cli {
@@ -262,6 +308,27 @@ void AddBench(Cli& cli) {
   loop_cmd->add_option("--duration", loop->duration_s,
                        "simulated seconds per repetition (default 20)");
 
+  auto run = std::make_shared<BenchRunOptions>();
+  CLI::App* run_cmd = cli.Add(
+      "run",
+      "whole `ortholab run` processes (with and without --trace) vs "
+      "mujoco-testspeed on the same MJCF and steps",
+      [run] {
+        run->experiment = Shipped(run->experiment);
+        return CommandBenchRun(*run);
+      },
+      false, bench);
+  run_cmd->add_option(
+      "--experiment", run->experiment,
+      "experiment JSON (default experiments/spring_1dof_impedance.json)");
+  run_cmd->add_option("--duration", run->duration_s,
+                      "simulated seconds of each run (default 200)");
+  run_cmd->add_option("--repeats", run->repeats,
+                      "runs of each child, in turn; the best counts (3)");
+  run_cmd->add_option(
+      "--memory-factor", run->memory_factor,
+      "also a run factor x longer for peak memory (default 10; 1 skips)");
+
   auto sweep = std::make_shared<BenchSweepOptions>();
   CLI::App* sweep_cmd = cli.Add(
       "sweep", "sweep with --jobs 1 vs 2, and memory vs variants",
@@ -426,6 +493,8 @@ void AddLinearize(Cli& cli) {
 int main(int argc, char** argv) {
   using namespace ortholab;
   SilenceMujocoWarnings();
+  mju_user_malloc = MujocoMalloc;
+  mju_user_free = MujocoFree;
   Cli cli;
   for (auto add : {AddRun, AddMetrics, AddBench, AddTable, AddSweep, AddTune,
                    AddMerge, AddCheck, AddRender, AddReport, AddControllers,

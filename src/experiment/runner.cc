@@ -540,6 +540,9 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   SensorDelay delay(spec.sensors.delay_steps, obs);
   const HealthCheck health(d);
   long last_control_step = -1;
+  // The next controller call and logged row, by step (k % period == 0
+  // without a division per step).
+  long next_control = 0, next_log = 0;
   const auto start = std::chrono::steady_clock::now();
 
   for (long k = 0; k < schedule.n_steps; ++k) {
@@ -552,7 +555,8 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
     if (env.hand) env.hand->ApplyForce(m, d, t_s);
     for (size_t i = 0; i < ref.size(); ++i)
       ref[i] = EvaluateSignal(spec.reference[i], t_s);
-    if (k % schedule.control_every == 0) {
+    if (k == next_control) {
+      next_control += schedule.control_every;
       // The latest measurement: sampled after the previous step (one
       // timestep of sensor delay, as a digital loop's sample-and-hold),
       // or delay_steps rows before it.
@@ -578,7 +582,9 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
       out.status = failure->status;
       out.message = std::move(failure->message);
     }
-    if (k % schedule.log_every == 0 || failure) log.Row(row.data());
+    const bool log_now = k == next_log;
+    if (log_now) next_log += schedule.log_every;
+    if (log_now || failure) log.Row(row.data());
     if (options.on_step)
       options.on_step(m, d, k, out.trace.columns, row.data(),
                       failure.has_value());
