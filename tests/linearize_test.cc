@@ -531,10 +531,10 @@ TEST(StirlingLinearizerTest, ForwardSchemeBAtStiction) {
 // one-sided difference, which sees the clamp (a zero column).
 TEST(StirlingLinearizerTest, ForwardSchemeDifferencesAClampedMotor) {
   std::string xml = ArmXml();
-  const std::string motor = R"(<motor name="m1" joint="j1"/>)";
-  xml.replace(
-      xml.find(motor), motor.size(),
-      R"(<motor name="m1" joint="j1" ctrllimited="true" ctrlrange="-1 1"/>)");
+  const std::string motor = R"(<motor name="m1" joint="j1" )";
+  ASSERT_NE(xml.find(motor), std::string::npos);
+  xml.replace(xml.find(motor), motor.size(),
+              motor + R"(ctrllimited="true" ctrlrange="-1 1" )");
   Arm arm = MakeArm(xml);
   const mjModel* m = arm.model.get();
   StirlingConfig forward;

@@ -27,13 +27,12 @@ SpillStore::~SpillStore() {
   if (fd_ >= 0) close(fd_);
 }
 
-void SpillStore::Append(const double* record) {
-  // All of it at once: growing by doubling would briefly hold 1.5 times
-  // the cap. Pages not yet written are not resident.
-  if (buffer_.capacity() == 0) buffer_.reserve(cap_records_ * rec_);
-  if (n_ - file_records_ == cap_records_) Flush();
-  buffer_.insert(buffer_.end(), record, record + rec_);
-  ++n_;
+void SpillStore::Grow() {
+  if (!buffer_) {
+    buffer_.reset(new double[cap_records_ * rec_]);
+  } else {
+    Flush();
+  }
 }
 
 void SpillStore::Flush() {
@@ -45,8 +44,8 @@ void SpillStore::Flush() {
     if (fd_ < 0) Fail("cannot create " + path);
     unlink(path.c_str());  // only the descriptor keeps it
   }
-  const char* p = reinterpret_cast<const char*>(buffer_.data());
-  size_t left = buffer_.size() * sizeof(double);
+  const char* p = reinterpret_cast<const char*>(buffer_.get());
+  size_t left = (n_ - file_records_) * rec_ * sizeof(double);
   off_t at = static_cast<off_t>(file_records_ * rec_ * sizeof(double));
   while (left > 0) {
     ssize_t w = pwrite(fd_, p, left, at);
@@ -57,7 +56,6 @@ void SpillStore::Flush() {
     left -= static_cast<size_t>(w);
   }
   file_records_ = n_;
-  buffer_.clear();
 }
 
 void SpillStore::Read(size_t begin, size_t count, double* out) const {
@@ -84,7 +82,7 @@ void SpillStore::Read(size_t begin, size_t count, double* out) const {
   }
   // The rest from the buffer.
   if (count > 0) {
-    const double* src = buffer_.data() + (begin - file_records_) * rec_;
+    const double* src = buffer_.get() + (begin - file_records_) * rec_;
     std::copy(src, src + count * rec_, out);
   }
 }

@@ -5,8 +5,8 @@
 #pragma once
 
 #include <cstddef>
+#include <memory>
 #include <string>
-#include <vector>
 
 namespace ortholab {
 
@@ -26,7 +26,12 @@ class SpillStore {
 
   // Throws std::runtime_error when the file cannot be created or written
   // (a full disk, say).
-  void Append(const double* record);
+  void Append(const double* record) {
+    if (n_ - file_records_ == cap_records_ || !buffer_) Grow();
+    double* to = buffer_.get() + (n_ - file_records_) * rec_;
+    for (size_t i = 0; i < rec_; ++i) to[i] = record[i];
+    ++n_;
+  }
   size_t size() const { return n_; }
   size_t record_size() const { return rec_; }
   bool on_disk() const { return fd_ >= 0; }
@@ -35,11 +40,15 @@ class SpillStore {
   void Read(size_t begin, size_t count, double* out) const;
 
  private:
+  // Allocates the buffer on first use, or flushes a full one to the file.
+  void Grow();
   void Flush();
 
   size_t rec_;
   size_t cap_records_;
-  std::vector<double> buffer_;  // records [file_records_, n_)
+  // Records [file_records_, n_); allocated whole but not value-initialised,
+  // so pages not yet written are not resident.
+  std::unique_ptr<double[]> buffer_;
   int fd_ = -1;
   size_t n_ = 0;
   size_t file_records_ = 0;  // records already in the file
