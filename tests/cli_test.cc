@@ -485,6 +485,29 @@ TEST(CliBenchTest, BenchRunReportsBothRunsAgainstTheEngine) {
   EXPECT_TRUE(j.contains("versions"));
 }
 
+// bench sweep runs the axis it is given (a short experiment, 2 variants),
+// and refuses an axis without a range.
+TEST(CliBenchTest, BenchSweepTimesTheGivenAxis) {
+  TempDir dir;
+  Cli r =
+      RunCli(dir,
+             "bench sweep --experiment experiments/spring_1dof_impedance.json"
+             " --axis controller.bd=80:120 --variants 2 --memory-factor 1");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["axis"], "controller.bd=80:120");
+  EXPECT_EQ(j["variants"], 2);
+  const double one = j["jobs1_wall_s"], two = j["jobs2_wall_s"];
+  EXPECT_GT(one, 0.0);
+  EXPECT_DOUBLE_EQ(j["speedup_2_vs_1"].get<double>(), one / two);
+  EXPECT_FALSE(j.contains("large_variants"));
+
+  Cli bad = RunCli(dir, "bench sweep --axis controller.bd");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--axis"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("PATH=LO:HI"), std::string::npos) << bad.err;
+}
+
 // A run that does not render maps neither OSMesa nor the LLVM it pulls in:
 // the binary does not link them (they are dlopen'ed when rendering).
 TEST(CliTest, TheBinaryDoesNotLinkTheRenderingLibraries) {
