@@ -44,6 +44,10 @@ install(FILES ${CMAKE_SOURCE_DIR}/analysis/README.md
   DESTINATION ${ORTHOLAB_INSTALL_DATADIR}/analysis)
 install(PROGRAMS ${CMAKE_SOURCE_DIR}/analysis/ortholab_plot.py
   DESTINATION ${ORTHOLAB_INSTALL_DATADIR}/analysis)
+install(FILES ${CMAKE_SOURCE_DIR}/analysis/plot_data.py
+              ${CMAKE_SOURCE_DIR}/analysis/plot_runs.py
+              ${CMAKE_SOURCE_DIR}/analysis/plot_sweeps.py
+  DESTINATION ${ORTHOLAB_INSTALL_DATADIR}/analysis)
 # scripts/plot finds ../analysis beside itself; run-experiments finds
 # ../../../bin/ortholab when installed.
 install(PROGRAMS ${CMAKE_SOURCE_DIR}/scripts/plot
