@@ -288,6 +288,36 @@ TEST_F(FilesTest, FilesGetMode0644WhateverTheUmask) {
   }
 }
 
+// A long file is hashed in chunks, the later ones on a second thread:
+// writes of every size (small ones buffered, blocks larger than the buffer
+// passed straight through), a hash read midway, then more writes; the
+// hash always equals FNV-1a 64 of the bytes so far.
+TEST_F(FilesTest, AtomicFileWriterHashesALongFileInChunks) {
+  std::string all;
+  AtomicFileWriter w(PathOf("long.csv"));
+  uint32_t seed = 12345;
+  auto piece = [&](size_t size) {
+    std::string p(size, ' ');
+    for (char& c : p) {
+      seed = seed * 1664525u + 1013904223u;
+      c = static_cast<char>('a' + (seed >> 24) % 26);
+    }
+    w.stream() << p;
+    all += p;
+  };
+  for (size_t size : {size_t{10}, size_t{70000}, size_t{3}, size_t{200000}}) {
+    piece(size);
+  }
+  w.Flush();
+  EXPECT_EQ(w.bytes(), all.size());
+  EXPECT_EQ(w.Fnv1a64Hex(), Fnv1a64Hex(all));
+  for (int i = 0; i < 300; ++i) piece(1 + (i * 7919) % 20000);
+  w.Commit();
+  EXPECT_EQ(w.bytes(), all.size());
+  EXPECT_EQ(w.Fnv1a64Hex(), Fnv1a64Hex(all));
+  EXPECT_EQ(Read("long.csv"), all);
+}
+
 TEST_F(FilesTest, TemporaryNamesAreRandomAndRecognisable) {
   const std::regex form("out\\.csv\\.tmp\\.[0-9a-f]{8}\\." +
                         std::to_string(getpid()) + "\\.[A-Za-z0-9]{6}");
