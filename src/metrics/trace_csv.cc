@@ -266,6 +266,7 @@ void WriteTraceCsv(std::ostream& out, const std::vector<std::string>& columns,
 TraceCsvWriter::TraceCsvWriter(std::ostream& out,
                                const std::vector<std::string>& columns)
     : out_(out), n_cols_(columns.size()), last_(columns.size()) {
+  std::string header;
   for (std::size_t c = 0; c < columns.size(); ++c) {
     // No quoting on read, so a name that needs it would not read back.
     if (columns[c].empty() || Trim(columns[c]) != columns[c] ||
@@ -273,17 +274,22 @@ TraceCsvWriter::TraceCsvWriter(std::ostream& out,
       throw std::invalid_argument("WriteTraceCsv: bad column name '" +
                                   columns[c] + "'");
     }
-    if (c > 0) text_ += ',';
-    text_ += columns[c];
+    if (c > 0) header += ',';
+    header += columns[c];
   }
-  text_ += '\n';
+  header += '\n';
+  buffer_.resize(std::max(kFlushBytes, header.size()) +
+                 n_cols_ * (sizeof(Cell::text) + 1) + 1);
+  std::memcpy(buffer_.data(), header.data(), header.size());
+  used_ = header.size();
 }
 
 TraceCsvWriter::~TraceCsvWriter() { Flush(); }
 
 void TraceCsvWriter::Row(const double* values) {
+  char* out = buffer_.data() + used_;
   for (std::size_t c = 0; c < n_cols_; ++c) {
-    if (c > 0) text_ += ',';
+    if (c > 0) *out++ = ',';
     // Shortest round-trip form: deterministic and exact on read-back. A
     // value with the bits of the column's previous one has its text (a
     // settled signal, a constant reference), so it is not formatted again.
@@ -296,16 +302,18 @@ void TraceCsvWriter::Row(const double* values) {
       cell.size = static_cast<unsigned char>(res.ptr - cell.text);
       cell.bits = bits;
     }
-    text_.append(cell.text, cell.size);
+    std::memcpy(out, cell.text, sizeof(cell.text));  // fixed size: inlined
+    out += cell.size;
   }
-  text_ += '\n';
-  // Flush in chunks so a long trace does not sit in one huge string.
-  if (text_.size() > (1u << 16)) Flush();
+  *out++ = '\n';
+  used_ = static_cast<std::size_t>(out - buffer_.data());
+  // Flush in chunks so a long trace does not sit in one huge buffer.
+  if (used_ > kFlushBytes) Flush();
 }
 
 void TraceCsvWriter::Flush() {
-  out_ << text_;
-  text_.clear();
+  out_.write(buffer_.data(), static_cast<std::streamsize>(used_));
+  used_ = 0;
 }
 
 }  // namespace ortholab

@@ -72,10 +72,14 @@ class TraceCsvWriter {
     unsigned char size = 0;
     char text[32];
   };
+  static constexpr std::size_t kFlushBytes = std::size_t{1} << 16;
   std::ostream& out_;
   std::size_t n_cols_;
   std::vector<Cell> last_;
-  std::string text_;
+  // Text not yet written: used_ bytes of buffer_, which has room for one
+  // more row of the longest cells past the flush threshold.
+  std::vector<char> buffer_;
+  std::size_t used_ = 0;
 };
 
 }  // namespace ortholab
