@@ -104,11 +104,12 @@ foreach(target ${ORTHOLAB_TEST_BINARIES})
   file(APPEND ${CMAKE_CURRENT_BINARY_DIR}/test_binaries.txt "${target}\n")
 endforeach()
 
-# The tests that run variants on several threads, alone, for the
+# The tests that run variants (and the trace hash) on several threads, for the
 # ThreadSanitizer build (scripts/test-sanitizers); not built by default.
 add_executable(ortholab_thread_tests EXCLUDE_FROM_ALL
   ${CMAKE_CURRENT_SOURCE_DIR}/sweep_runner_test.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/tune_test.cc ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
+  ${CMAKE_CURRENT_SOURCE_DIR}/tune_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/files_test.cc ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
 target_link_libraries(ortholab_thread_tests PRIVATE ortholab_sweep GTest::gtest)
 target_compile_definitions(ortholab_thread_tests PRIVATE
   ORTHOLAB_BINARY="$<TARGET_FILE:ortholab>"
