@@ -31,8 +31,8 @@ constexpr int kMaxJobs = 1024;
 // Those of at least kHugeBytes (spring_1dof's mjData: a 3 MB buffer that
 // mj_resetData clears and a 10 MB stack) are mappings of their own marked
 // for transparent huge pages: in 4 KiB pages, clearing them costs
-// thousands of page faults, a large part of a short run. Each block starts with a header of
-// kHeaderBytes recording how it was made.
+// thousands of page faults, a large part of a short run. Each block starts with
+// a header of kHeaderBytes recording how it was made.
 constexpr size_t kHeaderBytes = 64;
 constexpr size_t kHugeBytes = size_t{2} << 20;
 constexpr size_t kHugePage = size_t{2} << 20;

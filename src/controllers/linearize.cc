@@ -263,6 +263,15 @@ void StirlingLinearizer::ReadState(Eigen::VectorXd* xi) const {
   }
 }
 
+void StirlingLinearizer::PerturbedStep(double* coord, double delta, Skip skip,
+                                       Eigen::VectorXd* output,
+                                       Eigen::VectorXd* next) {
+  Restore();
+  *coord += delta;
+  Step(skip, output);
+  ReadState(next);
+}
+
 void StirlingLinearizer::LinearizeCentral() {
   mjData* s = scratch_.get();
   // Paper eq. 6 with h = k_s: mu_i delta_i psi = (psi(x + h e_i) -
@@ -275,14 +284,11 @@ void StirlingLinearizer::LinearizeCentral() {
   // Positions first: they redo every stage, and the nominal step after them
   // leaves the position and velocity stages at x0 for the skipping steps.
   for (int i = 0; i < m_sel_; ++i) {
-    Restore();
-    s->qpos[qpos_adr_[i]] += h;
-    Step(Skip::kNone, has_output ? &out_plus_ : nullptr);
-    ReadState(&next_plus_);
-    Restore();
-    s->qpos[qpos_adr_[i]] -= h;
-    Step(Skip::kNone, has_output ? &out_minus_ : nullptr);
-    ReadState(&next_minus_);
+    double* q = &s->qpos[qpos_adr_[i]];
+    PerturbedStep(q, h, Skip::kNone, has_output ? &out_plus_ : nullptr,
+                  &next_plus_);
+    PerturbedStep(q, -h, Skip::kNone, has_output ? &out_minus_ : nullptr,
+                  &next_minus_);
     model_.A.col(i) = (next_plus_ - next_minus_) * inv_2h;
     if (has_output) model_.C.col(i) = (out_plus_ - out_minus_) * inv_2h;
   }
@@ -293,28 +299,17 @@ void StirlingLinearizer::LinearizeCentral() {
   // Torques change only actuation onward.
   const Skip torque_skip = euler_ ? Skip::kVelocity : Skip::kNone;
   for (int i = 0; i < m_sel_; ++i) {
-    const int a = actuator_ids_[i];
-    Restore();
-    s->ctrl[a] += h;
-    Step(torque_skip, nullptr);
-    ReadState(&next_plus_);
-    Restore();
-    s->ctrl[a] -= h;
-    Step(torque_skip, nullptr);
-    ReadState(&next_minus_);
+    double* tau = &s->ctrl[actuator_ids_[i]];
+    PerturbedStep(tau, h, torque_skip, nullptr, &next_plus_);
+    PerturbedStep(tau, -h, torque_skip, nullptr, &next_minus_);
     model_.B.col(i) = (next_plus_ - next_minus_) * inv_2h;
   }
   // Velocities keep the position stage (last computed at x0 above).
   const Skip velocity_skip = euler_ ? Skip::kPosition : Skip::kNone;
   for (int i = 0; i < m_sel_; ++i) {
-    Restore();
-    s->qvel[dof_adr_[i]] += h;
-    Step(velocity_skip, nullptr);
-    ReadState(&next_plus_);
-    Restore();
-    s->qvel[dof_adr_[i]] -= h;
-    Step(velocity_skip, nullptr);
-    ReadState(&next_minus_);
+    double* qd = &s->qvel[dof_adr_[i]];
+    PerturbedStep(qd, h, velocity_skip, nullptr, &next_plus_);
+    PerturbedStep(qd, -h, velocity_skip, nullptr, &next_minus_);
     model_.A.col(m_sel_ + i) = (next_plus_ - next_minus_) * inv_2h;
   }
 }
@@ -327,10 +322,8 @@ void StirlingLinearizer::LinearizeForward() {
   // psi(x + h e_i) into the columns first; the nominal step after them
   // leaves the position and velocity stages at x0 for the skipping steps.
   for (int i = 0; i < m_sel_; ++i) {
-    Restore();
-    s->qpos[qpos_adr_[i]] += h;
-    Step(Skip::kNone, has_output ? &out_plus_ : nullptr);
-    ReadState(&next_plus_);
+    PerturbedStep(&s->qpos[qpos_adr_[i]], h, Skip::kNone,
+                  has_output ? &out_plus_ : nullptr, &next_plus_);
     model_.A.col(i) = next_plus_;
     if (has_output) model_.C.col(i) = out_plus_;
   }
@@ -349,18 +342,14 @@ void StirlingLinearizer::LinearizeForward() {
   const Skip torque_skip = euler_ ? Skip::kVelocity : Skip::kNone;
   for (int i = 0; i < m_sel_; ++i) {
     if (!b_fd_[i]) continue;
-    Restore();
-    s->ctrl[actuator_ids_[i]] += h;
-    Step(torque_skip, nullptr);
-    ReadState(&next_plus_);
+    PerturbedStep(&s->ctrl[actuator_ids_[i]], h, torque_skip, nullptr,
+                  &next_plus_);
     model_.B.col(i) = (next_plus_ - nominal_next_) * inv_h;
   }
   const Skip velocity_skip = euler_ ? Skip::kPosition : Skip::kNone;
   for (int i = 0; i < m_sel_; ++i) {
-    Restore();
-    s->qvel[dof_adr_[i]] += h;
-    Step(velocity_skip, nullptr);
-    ReadState(&next_plus_);
+    PerturbedStep(&s->qvel[dof_adr_[i]], h, velocity_skip, nullptr,
+                  &next_plus_);
     model_.A.col(m_sel_ + i) = (next_plus_ - nominal_next_) * inv_h;
   }
 }

@@ -111,6 +111,10 @@ class StirlingLinearizer {
   // the pre-step qpos into `output` (when not null).
   void Step(Skip skip, Eigen::VectorXd* output);
   void ReadState(Eigen::VectorXd* xi) const;
+  // From the operating point with `coord` (a scratch qpos/qvel/ctrl entry)
+  // moved by `delta`: one step, its output and its next state.
+  void PerturbedStep(double* coord, double delta, Skip skip,
+                     Eigen::VectorXd* output, Eigen::VectorXd* next);
   void LinearizeCentral();
   void LinearizeForward();
   // B from the step's derivative in the torques, for the scratch data as the
