@@ -363,5 +363,50 @@ TEST(RiccatiIpmTest, ReusedStateMatchesFreshSolverAcrossStructureChanges) {
   }
 }
 
+// A sequence solved with OcpQp::changed declaring the Hessian and the
+// constraints unchanged gives bit for bit what full solves give, and a
+// solver reuses what it derived: a bound changed behind a declaration of
+// "unchanged" is not read, and is read as soon as it is declared.
+TEST(RiccatiIpmTest, DeclaredChangesReuseTheRestBitForBit) {
+  for (int m : {2, 7}) {
+    MpcShapedQpGenerator gen(m, 50, 47);
+    RiccatiIpmSolver full, hinted;
+    Eigen::VectorXd x = gen.initial_state();
+    for (int s = 0; s < 30; ++s) {
+      const OcpQp qp = gen.Make(s, x);
+      OcpQp declared = qp;
+      if (s > 0) declared.changed = {false, false};
+      const OcpQpSolution a = full.Solve(qp);
+      const OcpQpSolution b = hinted.Solve(declared);
+      ASSERT_EQ(a.status, QpStatus::kSolved) << "m=" << m << " step " << s;
+      ExpectBitIdentical(
+          a, b, "m=" + std::to_string(m) + " step " + std::to_string(s));
+      x = gen.Step(x, a.u[0]);
+    }
+    // The first input's box tightened to 0.1 N m behind a declaration of
+    // "unchanged": the hinted solver answers the old bounds' QP, bit for
+    // bit; declared, it answers the new one.
+    const OcpQp plain = gen.Make(30, x);
+    OcpQp tight = plain;
+    for (int k = 0; k < tight.N; ++k) {
+      tight.lbu[k].head(m).setConstant(-0.1);
+      tight.ubu[k].head(m).setConstant(0.1);
+    }
+    const OcpQpSolution old_bounds = full.Solve(plain);
+    tight.changed = {false, false};
+    const OcpQpSolution stale = hinted.Solve(tight);
+    ExpectBitIdentical(old_bounds, stale, "stale m=" + std::to_string(m));
+    tight.changed = OcpQpChanges();
+    const OcpQpSolution new_bounds = full.Solve(tight);
+    tight.changed = {false, true};
+    const OcpQpSolution read = hinted.Solve(tight);
+    ExpectBitIdentical(new_bounds, read, "read m=" + std::to_string(m));
+    ASSERT_EQ(read.status, QpStatus::kSolved);
+    EXPECT_LE(read.u[0].head(m).cwiseAbs().maxCoeff(), 0.1 + 1e-9);
+    EXPECT_GT(stale.u[0].head(m).cwiseAbs().maxCoeff(), 0.1 + 1e-3)
+        << "m=" << m << ": the tightened box should bind";
+  }
+}
+
 }  // namespace
 }  // namespace ortholab

@@ -183,6 +183,7 @@ void MpcController::Reset(const Plant& plant) {
   const int ng = m_ + (config_.output_soft ? 2 * p_ : p_);
   qp_.Resize(N, nx, nu, ng);
   SetConstantQp();
+  qp_.changed = OcpQpChanges();
   solver_->Reset();
   tau_prev_ = Eigen::VectorXd::Zero(m_);
   v0_ = Eigen::VectorXd::Zero(2 * m_);
@@ -372,6 +373,10 @@ void MpcController::Compute(const Observation& obs,
   const LinearModel& lin = linearizer_->Linearize(md, tau_prev_);
   UpdateQp(lin, linearizer_->nominal_next(), xi_d, step_s);
   solver_->SolveInto(qp_, &solution_);
+  // From now on only the linearisation's parts change (UpdateQp): the
+  // weights and bounds stay, the output rows follow the linearisation.
+  qp_.changed.hessian = false;
+  qp_.changed.constraints = p_ > 0;
   iterations_ = solution_.iterations;
   if (solution_.status != QpStatus::kSolved) {
     throw std::runtime_error(std::string("mpc: QP ") +

@@ -40,6 +40,18 @@ struct OcpQpSoftConstraint {
   double z = 0.0;               // linear weight, finite
 };
 
+// What changed since the previous Solve by the same solver: a caller that
+// solves a sequence of QPs of one shape (the MPC re-linearises A, B and
+// moves b, q, r and x0 every step) declares the rest unchanged, and a
+// solver may keep what it derived from it (the Riccati solver: the
+// compressed Hessians and base Hessians, the inequality rows). Declaring a
+// changed part unchanged gives a wrong answer; the default is "all changed",
+// and the dynamics and the vectors x0, b, q, r are always read.
+struct OcpQpChanges {
+  bool hessian = true;      // Q, R, S and the soft constraints' Z
+  bool constraints = true;  // C, D, the bounds, the soft constraints' rows
+};
+
 struct OcpQp {
   int N = 0;   // horizon (number of stages with an input)
   int nx = 0;  // state size
@@ -68,6 +80,8 @@ struct OcpQp {
   // Soft constraints, one slack each (empty: every row is hard).
   std::vector<OcpQpSoftConstraint> soft;
   int ns() const { return static_cast<int>(soft.size()); }
+
+  OcpQpChanges changed;  // a hint to the solver, see OcpQpChanges
 
   // Allocates every member for the given sizes: zero matrices, zero
   // vectors, infinite bounds, no soft constraint.

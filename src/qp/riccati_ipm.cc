@@ -188,18 +188,26 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
   structure_.warm_started = false;
   qp_ = &qp;
   packed_valid_ = false;
+  InvalidateCaches(qp);
   BuildSoft(qp);
-  if (!InputFinite(qp) || !BuildSparse(qp)) {
+  if (!hessian_cached_) sigma_ = ObjectiveScale(qp);
+  if (!InputFinite(qp, !rows_cached_) || !BuildSparse(qp)) {
     sol = OcpQpSolution();
     sol.status = QpStatus::kNumericalError;
     have_prev_ = false;
     return;
   }
-  sigma_ = ObjectiveScale(qp);
   DetectStructure(qp);
-  Allocate();
-  const bool rows_ok = BuildRows(qp);
-  BuildBaseHessians(qp);
+  if (Allocate()) base_cached_ = false;
+  if (!rows_cached_) {
+    rows_feasible_ = BuildRows(qp);
+    rows_cached_ = true;
+  }
+  const bool rows_ok = rows_feasible_;
+  if (!base_cached_) {
+    BuildBaseHessians(qp);
+    base_cached_ = true;
+  }
 
   const bool warm = opt_.warm_start && have_prev_ &&
                     prev_.x.size() == static_cast<size_t>(N_ + 1) &&

@@ -66,8 +66,18 @@ struct SparseMatrix {
   // of the added block. False when an entry is not finite.
   bool Assign(const Eigen::MatrixXd& m, int extra_rows = 0, int extra_cols = 0,
               const double* tail = nullptr);
+  // The bounding box of the non-zeros (rows br0.., columns bc0..), kept
+  // dense (column- and row-major) when it is at most twice the non-zeros:
+  // the products then run over it with no index, in the same order per
+  // sum as the compressed loops (a zero adds +-0 to a sum that is never
+  // -0), so they give the same bits for finite x.
+  int br0 = 0, bnr = 0, bc0 = 0, bnc = 0;
+  std::vector<double> dcol, drow;
+  bool dense() const { return !dcol.empty(); }
+
   // y += M x.
   void MulAdd(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
+    if (dense()) return DenseMulAdd(x.data(), y->data());
     for (int i = 0; i < rows; ++i) {
       double s = 0.0;
       for (int e = row_ptr[i]; e < row_ptr[i + 1]; ++e) {
@@ -78,6 +88,7 @@ struct SparseMatrix {
   }
   // y += M' x.
   void MulTAdd(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
+    if (dense()) return DenseMulTAdd(x.data(), y->data());
     for (int j = 0; j < cols; ++j) {
       double s = 0.0;
       for (int e = col_ptr[j]; e < col_ptr[j + 1]; ++e) {
@@ -100,7 +111,10 @@ struct SparseMatrix {
   }
 
  private:
+  void DenseMulAdd(const double* x, double* y) const;
+  void DenseMulTAdd(const double* x, double* y) const;
   std::vector<int> scratch;
+  mutable std::vector<double> acc;
 };
 
 }  // namespace riccati
@@ -118,16 +132,25 @@ class RiccatiIpmSolver::Impl {
       : opt_(options), ipm_(ipm) {}
 
   void Solve(const OcpQp& qp, OcpQpSolution* out);
-  void Reset() { have_prev_ = false; }
+  void Reset() {
+    have_prev_ = false;
+    hessian_cached_ = rows_cached_ = base_cached_ = false;
+  }
   const Structure& structure() const { return structure_; }
   void set_fixed_kernels(bool enabled) { fixed_kernels_ = enabled; }
   void set_exact_residuals(bool enabled) { exact_residuals_ = enabled; }
 
  private:
-  bool InputFinite(const OcpQp& qp) const;
-  // Compressed copies of A, B, Q, R, S (a stage equal to the previous one
-  // shares its copy); false when an entry is not finite.
+  // With constraints false, only what is read every solve (x0, b, q, r,
+  // the slacks' z) is checked: the rest was checked when it was cached.
+  bool InputFinite(const OcpQp& qp, bool constraints) const;
+  // Compressed copies of Q, R, S (unless hessian_cached_), then A, B (a
+  // stage equal to the previous one shares its copy); false when an entry
+  // is not finite.
   bool BuildSparse(const OcpQp& qp);
+  // Drops what the solver derived from parts of qp that qp.changed, its
+  // shape or its structure say are out of date.
+  void InvalidateCaches(const OcpQp& qp);
   int AddSparse(const std::vector<Eigen::MatrixXd>& m, int k, bool* finite,
                 int extra_rows = 0, int extra_cols = 0,
                 const double* tail = nullptr);
@@ -152,7 +175,8 @@ class RiccatiIpmSolver::Impl {
   const OcpQp& Packed(const OcpQp& qp);
   double Objective() const;
   void DetectStructure(const OcpQp& qp);
-  void Allocate();
+  // True when it (re)allocated, which clears the base Hessians.
+  bool Allocate();
   // False when a row is infeasible on its own (lo > up, constant rows).
   bool BuildRows(const OcpQp& qp);
   void BuildBaseHessians(const OcpQp& qp);
@@ -324,6 +348,18 @@ class RiccatiIpmSolver::Impl {
 
   bool have_prev_ = false;
   OcpQpSolution prev_;
+
+  // What is kept from one solve to the next while qp.changed allows it
+  // (OcpQpChanges): the compressed Q, R, S (the first hess_pool_ entries of
+  // pool_) and sigma_; the rows and whether they were feasible; the base
+  // Hessians. Each is valid for the shape and structure saved with it.
+  bool hessian_cached_ = false, rows_cached_ = false, base_cached_ = false;
+  bool rows_feasible_ = false;
+  int hess_pool_ = 0;
+  int cache_N_ = -1, cache_nx_ = -1, cache_nu_ = -1, cache_ns_ = -1,
+      cache_ng_ = -1;
+  std::vector<int> cache_elim_, cache_kept_;
+  std::vector<std::pair<int, int>> cache_subs_;
 };
 
 }  // namespace ortholab

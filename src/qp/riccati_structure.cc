@@ -60,7 +60,72 @@ bool SparseMatrix::Assign(const Eigen::MatrixXd& m, int extra_rows,
       rval[slot] = cval[e];
     }
   }
+  // The dense box, when it pays (see the header).
+  int r_lo = rows, r_hi = -1, c_lo = cols, c_hi = -1;
+  for (int j = 0; j < cols; ++j) {
+    if (col_ptr[j] == col_ptr[j + 1]) continue;
+    c_lo = std::min(c_lo, j);
+    c_hi = j;
+    r_lo = std::min(r_lo, row_idx[col_ptr[j]]);
+    r_hi = std::max(r_hi, row_idx[col_ptr[j + 1] - 1]);
+  }
+  const size_t nnz = row_idx.size();
+  dcol.clear();
+  drow.clear();
+  if (c_hi >= 0 && nnz >= 8) {
+    const int nr = r_hi - r_lo + 1, nc = c_hi - c_lo + 1;
+    if (static_cast<size_t>(nr) * nc <= 2 * nnz) {
+      br0 = r_lo;
+      bnr = nr;
+      bc0 = c_lo;
+      bnc = nc;
+      dcol.assign(static_cast<size_t>(nr) * nc, 0.0);
+      drow.assign(static_cast<size_t>(nr) * nc, 0.0);
+      for (int j = c_lo; j <= c_hi; ++j) {
+        for (int e = col_ptr[j]; e < col_ptr[j + 1]; ++e) {
+          const int i = row_idx[e] - r_lo, c = j - c_lo;
+          dcol[static_cast<size_t>(c) * nr + i] = cval[e];
+          drow[static_cast<size_t>(i) * nc + c] = cval[e];
+        }
+      }
+      acc.assign(std::max(nr, nc), 0.0);
+    }
+  }
   return finite;
+}
+
+void SparseMatrix::DenseMulAdd(const double* x, double* y) const {
+  // Each row's sum over the box's columns in ascending order, as the
+  // compressed loop; vectorised across rows.
+  double* __restrict s = acc.data();
+  const double* __restrict d = dcol.data();
+  const int nr = bnr;
+  for (int i = 0; i < nr; ++i) s[i] = 0.0;
+  for (int c = 0; c < bnc; ++c) {
+    const double xc = x[bc0 + c];
+    const double* __restrict col = d + static_cast<size_t>(c) * nr;
+    for (int i = 0; i < nr; ++i) s[i] += col[i] * xc;
+  }
+  // Rows outside the box add the compressed loop's +0.
+  for (int i = 0; i < br0; ++i) y[i] += 0.0;
+  for (int i = 0; i < nr; ++i) y[br0 + i] += s[i];
+  for (int i = br0 + nr; i < rows; ++i) y[i] += 0.0;
+}
+
+void SparseMatrix::DenseMulTAdd(const double* x, double* y) const {
+  // Each column's sum over the box's rows in ascending order.
+  double* __restrict s = acc.data();
+  const double* __restrict d = drow.data();
+  const int nc = bnc;
+  for (int c = 0; c < nc; ++c) s[c] = 0.0;
+  for (int i = 0; i < bnr; ++i) {
+    const double xi = x[br0 + i];
+    const double* __restrict row = d + static_cast<size_t>(i) * nc;
+    for (int c = 0; c < nc; ++c) s[c] += row[c] * xi;
+  }
+  for (int c = 0; c < bc0; ++c) y[c] += 0.0;
+  for (int c = 0; c < nc; ++c) y[bc0 + c] += s[c];
+  for (int c = bc0 + nc; c < cols; ++c) y[c] += 0.0;
 }
 
 }  // namespace riccati
@@ -98,17 +163,22 @@ bool SameMatrix(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
 
 }  // namespace
 
-bool RiccatiIpmSolver::Impl::InputFinite(const OcpQp& qp) const {
+bool RiccatiIpmSolver::Impl::InputFinite(const OcpQp& qp,
+                                         bool constraints) const {
   if (!qp.x0.allFinite()) return false;
   for (int k = 0; k <= qp.N; ++k) {
-    if (!qp.q[k].allFinite() || !qp.C[k].allFinite() ||
-        !FiniteOrInf(qp.lg[k]) || !FiniteOrInf(qp.ug[k]) ||
-        !FiniteOrInf(qp.lbx[k]) || !FiniteOrInf(qp.ubx[k])) {
+    if (!qp.q[k].allFinite()) return false;
+    if (k < qp.N && (!qp.b[k].allFinite() || !qp.r[k].allFinite())) {
       return false;
     }
-    if (k < qp.N &&
-        (!qp.b[k].allFinite() || !qp.r[k].allFinite() || !qp.D[k].allFinite() ||
-         !FiniteOrInf(qp.lbu[k]) || !FiniteOrInf(qp.ubu[k]))) {
+    if (!constraints) continue;
+    if (!qp.C[k].allFinite() || !FiniteOrInf(qp.lg[k]) ||
+        !FiniteOrInf(qp.ug[k]) || !FiniteOrInf(qp.lbx[k]) ||
+        !FiniteOrInf(qp.ubx[k])) {
+      return false;
+    }
+    if (k < qp.N && (!qp.D[k].allFinite() || !FiniteOrInf(qp.lbu[k]) ||
+                     !FiniteOrInf(qp.ubu[k]))) {
       return false;
     }
   }
@@ -147,26 +217,47 @@ int RiccatiIpmSolver::Impl::AddSparse(const std::vector<Eigen::MatrixXd>& m,
   return pool_used_++;
 }
 
+void RiccatiIpmSolver::Impl::InvalidateCaches(const OcpQp& qp) {
+  if (cache_N_ != N_ || cache_nx_ != nx_ || cache_nu_ != nu_in_ ||
+      cache_ns_ != ns_ || cache_ng_ != ng_) {
+    hessian_cached_ = rows_cached_ = base_cached_ = false;
+    cache_N_ = N_;
+    cache_nx_ = nx_;
+    cache_nu_ = nu_in_;
+    cache_ns_ = ns_;
+    cache_ng_ = ng_;
+  }
+  if (qp.changed.hessian) hessian_cached_ = base_cached_ = false;
+  if (qp.changed.constraints) rows_cached_ = false;
+}
+
 bool RiccatiIpmSolver::Impl::BuildSparse(const OcpQp& qp) {
   // Matrices in the order that lets a repeated one share the copy made
-  // just before it. B, R and S over the inputs and slacks: the slacks
+  // just before it; the Hessian's first, so that they can stay while A
+  // and B are replaced. B, R and S over the inputs and slacks: the slacks
   // enter only R's diagonal.
-  pool_used_ = 0;
   const int ns = ns_;
-  const double* z2 = soft_Z_.data();
   bool finite = true;
+  if (!hessian_cached_) {
+    pool_used_ = 0;
+    const double* z2 = soft_Z_.data();
+    sq_.assign(N_ + 1, 0);
+    sr_.assign(N_, 0);
+    ss_.assign(N_, 0);
+    for (int k = 0; k <= N_; ++k) sq_[k] = AddSparse(qp.Q, k, &finite);
+    for (int k = 0; k < N_; ++k) {
+      sr_[k] = AddSparse(qp.R, k, &finite, ns, ns, z2);
+    }
+    for (int k = 0; k < N_; ++k) ss_[k] = AddSparse(qp.S, k, &finite, ns, 0);
+    if (!finite) return false;
+    hess_pool_ = pool_used_;
+    hessian_cached_ = true;
+  }
+  pool_used_ = hess_pool_;
   sa_.assign(N_, 0);
   sb_.assign(N_, 0);
-  sq_.assign(N_ + 1, 0);
-  sr_.assign(N_, 0);
-  ss_.assign(N_, 0);
   for (int k = 0; k < N_; ++k) sa_[k] = AddSparse(qp.A, k, &finite);
   for (int k = 0; k < N_; ++k) sb_[k] = AddSparse(qp.B, k, &finite, 0, ns);
-  for (int k = 0; k <= N_; ++k) sq_[k] = AddSparse(qp.Q, k, &finite);
-  for (int k = 0; k < N_; ++k) {
-    sr_[k] = AddSparse(qp.R, k, &finite, ns, ns, z2);
-  }
-  for (int k = 0; k < N_; ++k) ss_[k] = AddSparse(qp.S, k, &finite, ns, 0);
   return finite;
 }
 
@@ -316,13 +407,20 @@ void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
   structure_.fixed_kernel_nx = kernel_ == 0 ? 0 : nx;
   if (!riccati::KernelSkipsIdentityRows(kernel_)) id0_ = -1;
   structure_.identity_b_rows = id0_ >= 0 ? nur_ : 0;
+  // The rows and the base Hessians are written for one structure.
+  if (elim_ != cache_elim_ || kept_ != cache_kept_ || subs_ != cache_subs_) {
+    rows_cached_ = base_cached_ = false;
+    cache_elim_ = elim_;
+    cache_kept_ = kept_;
+    cache_subs_ = subs_;
+  }
 }
 
-void RiccatiIpmSolver::Impl::Allocate() {
+bool RiccatiIpmSolver::Impl::Allocate() {
   if (alloc_N_ == N_ && alloc_nx_ == nx_ && alloc_nu_ == nu_ &&
       alloc_nur_ == nur_ && alloc_nel_ == nel_ && alloc_nr_ == nr_ &&
       alloc_nc_ == nc_) {
-    return;
+    return false;
   }
   const int n1 = N_ + 1;
   auto vecs = [](std::vector<Eigen::VectorXd>* v, int count, int size) {
@@ -366,6 +464,7 @@ void RiccatiIpmSolver::Impl::Allocate() {
   alloc_nel_ = nel_;
   alloc_nr_ = nr_;
   alloc_nc_ = nc_;
+  return true;
 }
 
 bool RiccatiIpmSolver::Impl::BuildRows(const OcpQp& qp) {
