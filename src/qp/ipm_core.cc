@@ -33,69 +33,92 @@ void RiccatiIpmSolver::Impl::InitSlacks(double floor_t, double floor_lam,
   }
 }
 
+namespace {
+
+// max(m, |p_0|, .., |p_n-1|).
+double MaxAbs(const double* p, int n, double m) {
+  for (int i = 0; i < n; ++i) m = std::max(m, std::abs(p[i]));
+  return m;
+}
+
+}  // namespace
+
 void RiccatiIpmSolver::Impl::ComputeResiduals(const OcpQp& qp) {
-  res_stat_ = res_eq_ = res_ineq_ = 0.0;
+  // The maxima and sums run in locals: as members, every row's update
+  // would go through memory (the vectors' stores may alias them).
+  double stat = 0.0, eq = 0.0, ineq = 0.0;
+  const int nx = nx_, nu = nu_;
+  const double sigma = sigma_;
   for (int k = 0; k <= N_; ++k) {
     const Eigen::VectorXd& x = x_[k];
     if (k < N_) {
-      Eigen::VectorXd& d = rdyn_[k];
-      d = qp.b[k] - x_[k + 1];
-      pool_[sa_[k]].MulAdd(x, &d);
-      pool_[sb_[k]].MulAdd(u_[k], &d);
-      res_eq_ = std::max(res_eq_, d.cwiseAbs().maxCoeff());
-      Eigen::VectorXd& ru = ru_[k];
-      ru = R1(qp, k);
-      pool_[sr_[k]].MulAdd(u_[k], &ru);
-      pool_[ss_[k]].MulAdd(x, &ru);
-      ru *= sigma_;
+      double* d = rdyn_[k].data();
+      const double* b = qp.b[k].data();
+      const double* x1 = x_[k + 1].data();
+      for (int i = 0; i < nx; ++i) d[i] = b[i] - x1[i];
+      pool_[sa_[k]].MulAdd(x, &rdyn_[k]);
+      pool_[sb_[k]].MulAdd(u_[k], &rdyn_[k]);
+      eq = MaxAbs(d, nx, eq);
+      double* ru = ru_[k].data();
+      const double* r1 = R1(qp, k).data();
+      for (int i = 0; i < nu; ++i) ru[i] = r1[i];
+      pool_[sr_[k]].MulAdd(u_[k], &ru_[k]);
+      pool_[ss_[k]].MulAdd(x, &ru_[k]);
+      for (int i = 0; i < nu; ++i) ru[i] *= sigma;
     }
     if (k >= 1) {
-      Eigen::VectorXd& rx = rx_[k];
-      rx = qp.q[k];
-      pool_[sq_[k]].MulAdd(x, &rx);
-      if (k < N_) pool_[ss_[k]].MulTAdd(u_[k], &rx);
-      rx *= sigma_;
+      double* rx = rx_[k].data();
+      const double* q = qp.q[k].data();
+      for (int i = 0; i < nx; ++i) rx[i] = q[i];
+      pool_[sq_[k]].MulAdd(x, &rx_[k]);
+      if (k < N_) pool_[ss_[k]].MulTAdd(u_[k], &rx_[k]);
+      for (int i = 0; i < nx; ++i) rx[i] *= sigma;
     }
   }
-  double comp = 0.0, lam_max = 0.0;
-  comp_max_ = 0.0;
+  double comp = 0.0, lam_max = 0.0, comp_max = 0.0;
   for (size_t e = 0; e < rows_.size(); ++e) {
     const Row& row = rows_[e];
     const double y = RowValue(row);
     double net = 0.0;
-    lam_max = std::max({lam_max, ll_[e], lu_[e]});
+    lam_max = std::max(lam_max, std::max(ll_[e], lu_[e]));
     if (row.has_lo) {
       rpl_[e] = y - row.lo - tl_[e];
-      res_ineq_ = std::max(res_ineq_, std::abs(rpl_[e]));
+      ineq = std::max(ineq, std::abs(rpl_[e]));
       comp += ll_[e] * tl_[e];
-      comp_max_ = std::max(comp_max_, ll_[e] * tl_[e]);
+      comp_max = std::max(comp_max, ll_[e] * tl_[e]);
       net -= ll_[e];
     }
     if (row.has_up) {
       rpu_[e] = row.up - y - tu_[e];
-      res_ineq_ = std::max(res_ineq_, std::abs(rpu_[e]));
+      ineq = std::max(ineq, std::abs(rpu_[e]));
       comp += lu_[e] * tu_[e];
-      comp_max_ = std::max(comp_max_, lu_[e] * tu_[e]);
+      comp_max = std::max(comp_max, lu_[e] * tu_[e]);
       net += lu_[e];
     }
     const int k = row.stage;
     RowScatter(row, net, &rx_[k], k < N_ ? &ru_[k] : &tmpu_);
   }
-  lam_max_ = lam_max;
-  mu_ = n_sides_ > 0 ? comp / n_sides_ : 0.0;
   // Full stationarity (with the pi terms): the Newton step's dynamics
   // multiplier is then the step of pi.
   for (int k = 0; k <= N_; ++k) {
-    if (k < N_ && nu_ > 0) {
+    if (k < N_ && nu > 0) {
       pool_[sb_[k]].MulTAdd(pi_[k], &ru_[k]);
-      res_stat_ = std::max(res_stat_, ru_[k].cwiseAbs().maxCoeff());
+      stat = MaxAbs(ru_[k].data(), nu, stat);
     }
     if (k >= 1) {
-      rx_[k] -= pi_[k - 1];
+      double* rx = rx_[k].data();
+      const double* pim = pi_[k - 1].data();
+      for (int i = 0; i < nx; ++i) rx[i] -= pim[i];
       if (k < N_) pool_[sa_[k]].MulTAdd(pi_[k], &rx_[k]);
-      res_stat_ = std::max(res_stat_, rx_[k].cwiseAbs().maxCoeff());
+      stat = MaxAbs(rx, nx, stat);
     }
   }
+  res_stat_ = stat;
+  res_eq_ = eq;
+  res_ineq_ = ineq;
+  comp_max_ = comp_max;
+  lam_max_ = lam_max;
+  mu_ = n_sides_ > 0 ? comp / n_sides_ : 0.0;
   res_scaled_ = false;
 }
 
