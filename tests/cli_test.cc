@@ -508,6 +508,34 @@ TEST(CliBenchTest, BenchSweepTimesTheGivenAxis) {
   EXPECT_NE(bad.err.find("PATH=LO:HI"), std::string::npos) << bad.err;
 }
 
+// bench mpc's report on a few captured QPs of the 2-joint experiment (its
+// fields and their consistency, not its speed): both timings of the same
+// solves, the tight-solve accuracy, ALGLIB on one sample.
+TEST(CliBenchTest, BenchMpcReportsTheSolvesBothWays) {
+  TempDir dir;
+  Cli r = RunCli(dir,
+                 "bench mpc --steps 20 --repeats 1 --alglib-samples 1"
+                 " --closed-loop-duration 0.01 --experiment-all \"\"");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["problems"].size(), 1u);
+  const auto& p = j["problems"][0];
+  EXPECT_EQ(p["joints"], 2);
+  EXPECT_EQ(p["qps"], 20);
+  const auto& ric = p["riccati_ipm"];
+  EXPECT_EQ(ric["solved"], 20);
+  for (const auto* t : {&ric, &ric["in_place"]}) {
+    const double median = (*t)["median_us"], max = (*t)["max_us"];
+    EXPECT_GT(median, 0.0);
+    EXPECT_GE(max, median);
+  }
+  EXPECT_GE(ric["mean_iterations"].get<double>(), 1.0);
+  EXPECT_EQ(ric["first_dtau_vs_tight_solve"]["solved"], 20);
+  EXPECT_EQ(p["alglib"]["solved"], 1);
+  EXPECT_LT(p["alglib"]["max_objective_rel_diff"].get<double>(), 1e-6);
+  EXPECT_EQ(p["closed_loop"]["steps"], 10);
+}
+
 // A run that does not render maps neither OSMesa nor the LLVM it pulls in:
 // the binary does not link them (they are dlopen'ed when rendering).
 TEST(CliTest, TheBinaryDoesNotLinkTheRenderingLibraries) {

@@ -156,6 +156,22 @@ Json BenchProblem(const std::string& label, const std::string& file,
       }
     }
   }
+  // The same sequence solved as the controller solves it: each QP copied
+  // into one working OcpQp just before its (timed) solve, so that its data
+  // is as warm as the controller's, which writes its QP in place every
+  // step. The copies above come from memory each (500 QPs of up to 1 MB).
+  std::vector<double> in_place_us(qps.size(), 1e300);
+  OcpQp work = qps.front();
+  for (int r = 0; r < o.repeats; ++r) {
+    std::unique_ptr<QpSolver> solver = MakeQpSolver("riccati", opts);
+    for (size_t i = 0; i < qps.size(); ++i) {
+      work = qps[i];
+      auto t0 = Clock::now();
+      solver->SolveInto(work, &s);
+      auto t1 = Clock::now();
+      in_place_us[i] = std::min(in_place_us[i], 1e6 * Seconds(t0, t1));
+    }
+  }
   // Solve time = setup + iterations x per-iteration cost, least squares
   // over the QPs (their best times).
   double si = 0, st = 0, sii = 0, sit = 0;
@@ -224,6 +240,10 @@ Json BenchProblem(const std::string& label, const std::string& file,
        {{"median_us", Median(best_us)},
         {"max_us", *std::max_element(best_us.begin(), best_us.end())},
         {"solved", solved},
+        {"in_place",
+         {{"median_us", Median(in_place_us)},
+          {"max_us",
+           *std::max_element(in_place_us.begin(), in_place_us.end())}}},
         {"mean_iterations", iters_sum / qps.size()},
         {"max_iterations", iters_max},
         {"time_fit",
