@@ -181,6 +181,30 @@ TEST(LinearizeCommandTest, OptionsSelectJointsSiteAxesAndStep) {
   EXPECT_NEAR(C.col(0).norm(), 0.2, 1e-9);
 }
 
+// --scheme forward: the MPC's one-sided scheme, which agrees with the
+// central one to the differences' error (k_s = 1e-4 on the arm's smooth
+// step: ~1e-6 relative in A; B is the same derivative, exact in forward),
+// and keeps the affine terms exact at xi.
+TEST(LinearizeCommandTest, ForwardSchemeAgreesWithTheCentralOne) {
+  TempDir dir;
+  const std::string exp = WriteExperiment(dir);
+  Cli c = RunCli(dir, "linearize " + exp + " --t 0.25");
+  Cli f = RunCli(dir, "linearize " + exp + " --t 0.25 --scheme forward");
+  ASSERT_EQ(c.code, 0) << c.err;
+  ASSERT_EQ(f.code, 0) << f.err;
+  json jc = json::parse(c.out), jf = json::parse(f.out);
+  EXPECT_EQ(jc["scheme"], "central");
+  EXPECT_EQ(jf["scheme"], "forward");
+  Eigen::MatrixXd Ac = Matrix(jc["A"], 4, 4), Af = Matrix(jf["A"], 4, 4);
+  Eigen::MatrixXd Bc = Matrix(jc["B"], 4, 2), Bf = Matrix(jf["B"], 4, 2);
+  EXPECT_NE(Ac, Af);  // another scheme, not the same numbers
+  EXPECT_LT((Ac - Af).cwiseAbs().maxCoeff(), 1e-4 * Ac.cwiseAbs().maxCoeff());
+  EXPECT_LT((Bc - Bf).cwiseAbs().maxCoeff(), 1e-4 * Bc.cwiseAbs().maxCoeff());
+  Eigen::VectorXd w = Vector(jf["w"], 4), tau = Vector(jf["tau"], 2),
+                  xi = Vector(jf["xi"], 4), next = Vector(jf["xi_next"], 4);
+  EXPECT_LT((Af * xi + Bf * tau + w - next).cwiseAbs().maxCoeff(), 1e-12);
+}
+
 // Paper B's specs name their joints in the controller: they are the default.
 TEST(LinearizeCommandTest, JointsDefaultToTheControllersOwn) {
   const std::string exp = "experiments/paper_b/tracking_pid.json";
@@ -244,6 +268,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"repeated_axis", "--t 0.1 --axes x,x", 2, "--axes", "distinct"},
         BadCase{"bad_step", "--t 0.1 --k-s 2", 2, "--k-s",
                 "expected a number in (0, 1), got 2"},
+        BadCase{"bad_scheme", "--t 0.1 --scheme backward", 2, "--scheme",
+                "expected central or forward, got 'backward'"},
         BadCase{"missing_t", "", 2, "--t", "required"},
         // The run stops at its first step (safety limit) before t: exit 3.
         BadCase{"run_fails_first",

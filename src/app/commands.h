@@ -181,6 +181,7 @@ struct LinearizeOptions {
   std::string site;               // empty: "ee" when the model has it
   std::vector<std::string> axes;  // x, y, z; empty: x,y when there is a site
   double k_s = 1e-4;
+  std::string scheme = "central";  // central | forward (DifferenceScheme)
   std::vector<std::string> sets;
 };
 // Runs the experiment to t and prints the Stirling linear model of the step

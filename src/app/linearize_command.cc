@@ -71,6 +71,12 @@ int RunLinearize(const LinearizeOptions& o) {
                          FormatNumber(o.k_s, kMessageDigits));
   }
 
+  StirlingConfig stirling{o.k_s};
+  if (!ParseDifferenceScheme(o.scheme, &stirling.scheme)) {
+    throw InputError("--scheme", "",
+                     "expected central or forward, got '" + o.scheme + "'");
+  }
+
   // Joints: the option, else the controller's own `joints`, else every
   // hinge/slide joint that has a motor. Errors name where the list came from.
   std::vector<std::string> joint_names = o.joints;
@@ -156,7 +162,6 @@ int RunLinearize(const LinearizeOptions& o) {
     }
     axes.push_back(a[0] - 'x');
   }
-  const StirlingConfig stirling{o.k_s};
   try {
     StirlingLinearizer check(m, joint_ids, actuator_ids, site_id, axes,
                              stirling);
@@ -191,6 +196,7 @@ int RunLinearize(const LinearizeOptions& o) {
               {"site", site_id >= 0 ? Json(site_name) : Json(nullptr)},
               {"axes", axis_names},
               {"k_s", o.k_s},
+              {"scheme", DifferenceSchemeName(stirling.scheme)},
               {"dt_s", run_m->opt.timestep},
               {"A", MatrixJson(lm.A)},
               {"B", MatrixJson(lm.B)},

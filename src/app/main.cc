@@ -482,8 +482,10 @@ void AddLinearize(Cli& cli) {
   cmd->add_option("--axes", o->axes, "output axes of the site (default x,y)")
       ->delimiter(',')
       ->allow_extra_args(false);
-  cmd->add_option("--k-s", o->k_s,
-                  "central-difference step k_s (default 1e-4)");
+  cmd->add_option("--k-s", o->k_s, "difference step k_s (default 1e-4)");
+  cmd->add_option("--scheme", o->scheme,
+                  "central (paper eq. 6, default) or forward (one-sided "
+                  "differences, analytic B: the MPC's `linearization`)");
   AddSets(cmd, &o->sets, "override a spec field: PATH=VALUE (repeatable)");
 }
 
