@@ -66,18 +66,8 @@ struct SparseMatrix {
   // of the added block. False when an entry is not finite.
   bool Assign(const Eigen::MatrixXd& m, int extra_rows = 0, int extra_cols = 0,
               const double* tail = nullptr);
-  // The bounding box of the non-zeros (rows br0.., columns bc0..), kept
-  // dense (column- and row-major) when it is at most twice the non-zeros:
-  // the products then run over it with no index, in the same order per
-  // sum as the compressed loops (a zero adds +-0 to a sum that is never
-  // -0), so they give the same bits for finite x.
-  int br0 = 0, bnr = 0, bc0 = 0, bnc = 0;
-  std::vector<double> dcol, drow;
-  bool dense() const { return !dcol.empty(); }
-
   // y += M x.
   void MulAdd(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
-    if (dense()) return DenseMulAdd(x.data(), y->data());
     for (int i = 0; i < rows; ++i) {
       double s = 0.0;
       for (int e = row_ptr[i]; e < row_ptr[i + 1]; ++e) {
@@ -88,7 +78,6 @@ struct SparseMatrix {
   }
   // y += M' x.
   void MulTAdd(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
-    if (dense()) return DenseMulTAdd(x.data(), y->data());
     for (int j = 0; j < cols; ++j) {
       double s = 0.0;
       for (int e = col_ptr[j]; e < col_ptr[j + 1]; ++e) {
@@ -111,10 +100,7 @@ struct SparseMatrix {
   }
 
  private:
-  void DenseMulAdd(const double* x, double* y) const;
-  void DenseMulTAdd(const double* x, double* y) const;
   std::vector<int> scratch;
-  mutable std::vector<double> acc;
 };
 
 }  // namespace riccati

@@ -60,72 +60,7 @@ bool SparseMatrix::Assign(const Eigen::MatrixXd& m, int extra_rows,
       rval[slot] = cval[e];
     }
   }
-  // The dense box, when it pays (see the header).
-  int r_lo = rows, r_hi = -1, c_lo = cols, c_hi = -1;
-  for (int j = 0; j < cols; ++j) {
-    if (col_ptr[j] == col_ptr[j + 1]) continue;
-    c_lo = std::min(c_lo, j);
-    c_hi = j;
-    r_lo = std::min(r_lo, row_idx[col_ptr[j]]);
-    r_hi = std::max(r_hi, row_idx[col_ptr[j + 1] - 1]);
-  }
-  const size_t nnz = row_idx.size();
-  dcol.clear();
-  drow.clear();
-  if (c_hi >= 0 && nnz >= 8) {
-    const int nr = r_hi - r_lo + 1, nc = c_hi - c_lo + 1;
-    if (static_cast<size_t>(nr) * nc <= 2 * nnz) {
-      br0 = r_lo;
-      bnr = nr;
-      bc0 = c_lo;
-      bnc = nc;
-      dcol.assign(static_cast<size_t>(nr) * nc, 0.0);
-      drow.assign(static_cast<size_t>(nr) * nc, 0.0);
-      for (int j = c_lo; j <= c_hi; ++j) {
-        for (int e = col_ptr[j]; e < col_ptr[j + 1]; ++e) {
-          const int i = row_idx[e] - r_lo, c = j - c_lo;
-          dcol[static_cast<size_t>(c) * nr + i] = cval[e];
-          drow[static_cast<size_t>(i) * nc + c] = cval[e];
-        }
-      }
-      acc.assign(std::max(nr, nc), 0.0);
-    }
-  }
   return finite;
-}
-
-void SparseMatrix::DenseMulAdd(const double* x, double* y) const {
-  // Each row's sum over the box's columns in ascending order, as the
-  // compressed loop; vectorised across rows.
-  double* __restrict s = acc.data();
-  const double* __restrict d = dcol.data();
-  const int nr = bnr;
-  for (int i = 0; i < nr; ++i) s[i] = 0.0;
-  for (int c = 0; c < bnc; ++c) {
-    const double xc = x[bc0 + c];
-    const double* __restrict col = d + static_cast<size_t>(c) * nr;
-    for (int i = 0; i < nr; ++i) s[i] += col[i] * xc;
-  }
-  // Rows outside the box add the compressed loop's +0.
-  for (int i = 0; i < br0; ++i) y[i] += 0.0;
-  for (int i = 0; i < nr; ++i) y[br0 + i] += s[i];
-  for (int i = br0 + nr; i < rows; ++i) y[i] += 0.0;
-}
-
-void SparseMatrix::DenseMulTAdd(const double* x, double* y) const {
-  // Each column's sum over the box's rows in ascending order.
-  double* __restrict s = acc.data();
-  const double* __restrict d = drow.data();
-  const int nc = bnc;
-  for (int c = 0; c < nc; ++c) s[c] = 0.0;
-  for (int i = 0; i < bnr; ++i) {
-    const double xi = x[br0 + i];
-    const double* __restrict row = d + static_cast<size_t>(i) * nc;
-    for (int c = 0; c < nc; ++c) s[c] += row[c] * xi;
-  }
-  for (int c = 0; c < bc0; ++c) y[c] += 0.0;
-  for (int c = 0; c < nc; ++c) y[bc0 + c] += s[c];
-  for (int c = bc0 + nc; c < cols; ++c) y[c] += 0.0;
 }
 
 }  // namespace riccati
