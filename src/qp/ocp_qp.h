@@ -175,7 +175,8 @@ class QpSolver {
   virtual void SolveInto(const OcpQp& qp, OcpQpSolution* out) {
     *out = Solve(qp);
   }
-  // Forgets the warm start.
+  // Forgets the warm start and what it kept from earlier QPs (see
+  // OcpQpChanges).
   virtual void Reset() = 0;
 };
 
