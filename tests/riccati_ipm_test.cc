@@ -405,6 +405,18 @@ TEST(RiccatiIpmTest, DeclaredChangesReuseTheRestBitForBit) {
     EXPECT_LE(read.u[0].head(m).cwiseAbs().maxCoeff(), 0.1 + 1e-9);
     EXPECT_GT(stale.u[0].head(m).cwiseAbs().maxCoeff(), 0.1 + 1e-3)
         << "m=" << m << ": the tightened box should bind";
+    // Reset drops what was kept: the declaration then has nothing to
+    // reuse, and the answer is a fresh solver's.
+    OcpQp looser = tight;
+    for (int k = 0; k < looser.N; ++k) {
+      looser.lbu[k].head(m).setConstant(-0.2);
+      looser.ubu[k].head(m).setConstant(0.2);
+    }
+    looser.changed = {false, false};
+    hinted.Reset();
+    RiccatiIpmSolver fresh;
+    ExpectBitIdentical(fresh.Solve(looser), hinted.Solve(looser),
+                       "after Reset m=" + std::to_string(m));
   }
 }
 
