@@ -248,13 +248,16 @@ TEST(RiccatiIpmTest, CloseWarmStartFallbackBoundsItsCost) {
   }
 }
 
-// The polishing step (QpSolverOptions::polish) against the same solver
-// without it on the same closed-loop QPs (the plant follows the plain
-// solver): the iterations are the same step by step (the next warm start
-// is the unpolished iterate), every polished answer keeps its KKT
-// residuals and lowers the largest complementarity, and its first input
-// is, summed over the loop, no further from a 1000x tighter cold solve.
-TEST(RiccatiIpmTest, PolishLowersComplementarityWithTheSameWarmStarts) {
+// The polish (QpSolverOptions::polish, riccati_polish_test.cc) against the
+// same solver without it on the same closed-loop QPs (the plant follows
+// the plain solver): the iterations are the same step by step (the next
+// warm start is the unpolished iterate); each polished answer is either
+// the plain one bit for bit (a set the polish could not confirm: the
+// generator's QPs are degenerate, most are rejected) or feasible with
+// non-negative multipliers; summed over the loop its first input is no
+// further from a 1000x tighter cold solve.
+TEST(RiccatiIpmTest, PolishKeepsTheWarmStartsAndFallsBackOrStaysFeasible) {
+  int accepted = 0, rejected = 0;
   for (int m : {2, 7}) {
     MpcShapedQpGenerator gen(m, 50, 43);
     QpSolverOptions o, t;
@@ -274,12 +277,17 @@ TEST(RiccatiIpmTest, PolishLowersComplementarityWithTheSameWarmStarts) {
       ASSERT_EQ(b.status, QpStatus::kSolved) << "step " << s;
       ASSERT_EQ(ref.status, QpStatus::kSolved) << "step " << s;
       EXPECT_EQ(a.iterations, b.iterations) << "m=" << m << " step " << s;
-      const KktResiduals ka = ComputeKktResiduals(qp, a);
-      const KktResiduals kb = ComputeKktResiduals(qp, b);
-      EXPECT_LE(kb.complementarity, ka.complementarity)
-          << "m=" << m << " step " << s;
-      EXPECT_LE(kb.equality, std::max(ka.equality, 1e-9));
-      EXPECT_LE(kb.inequality, std::max(ka.inequality, 1e-9));
+      if (MaxDiff(a.u, b.u) == 0.0) {
+        ++rejected;
+        ExpectBitIdentical(a, b, "rejected polish");
+      } else {
+        ++accepted;
+        const KktResiduals ka = ComputeKktResiduals(qp, a);
+        const KktResiduals kb = ComputeKktResiduals(qp, b);
+        EXPECT_LE(kb.equality, std::max(ka.equality, 1e-9));
+        EXPECT_LE(kb.inequality, std::max(ka.inequality, 1e-9));
+        EXPECT_EQ(kb.dual_sign, 0.0);
+      }
       err_plain += (a.u[0].head(m) - ref.u[0].head(m)).cwiseAbs().maxCoeff();
       err_polished += (b.u[0].head(m) - ref.u[0].head(m)).cwiseAbs().maxCoeff();
       x = gen.Step(x, a.u[0]);
@@ -288,6 +296,10 @@ TEST(RiccatiIpmTest, PolishLowersComplementarityWithTheSameWarmStarts) {
               << ", polished " << err_polished << "\n";
     EXPECT_LE(err_polished, err_plain) << "m=" << m;
   }
+  std::cout << "polish accepted " << accepted << ", rejected " << rejected
+            << " of 80\n";
+  EXPECT_GT(accepted, 0);
+  EXPECT_GT(rejected, 0);
 }
 
 TEST(RiccatiIpmTest, ClosedLoopSequenceAllSolved) {

@@ -122,39 +122,70 @@ Json BenchProblem(const std::string& label, const std::string& file,
   opts.max_iterations = spec.controller.config.value("qp_max_iterations", 50);
   opts.tolerance = spec.controller.config.value("qp_tolerance", 1e-8);
   opts.polish = spec.controller.config.value("qp_polish", false);
-  std::vector<double> best_us(qps.size(), 1e300);
-  std::vector<OcpQpSolution> ours(qps.size());
-  int solved = 0;
-  double iters_sum = 0;
-  int iters_max = 0;
-  OcpQpSolution s;
-  std::vector<int> iterations(qps.size(), 0);
-  double flops = 0.0;
-  for (int r = 0; r < o.repeats; ++r) {
-    std::unique_ptr<QpSolver> solver = MakeQpSolver("riccati", opts);
-    for (size_t i = 0; i < qps.size(); ++i) {
-      // Into one solution, as the controller solves.
-      auto t0 = Clock::now();
-      solver->SolveInto(qps[i], &s);
-      auto t1 = Clock::now();
-      best_us[i] = std::min(best_us[i], 1e6 * Seconds(t0, t1));
-      if (r == 0) {
-        solved += s.status == QpStatus::kSolved;
-        iters_sum += s.iterations;
-        iters_max = std::max(iters_max, s.iterations);
-        iterations[i] = s.iterations;
-        ours[i] = s;
-        if (i == 0) {
-          const auto* ric = dynamic_cast<const RiccatiIpmSolver*>(solver.get());
-          if (ric != nullptr) {
-            const RiccatiIpmSolver::Structure& st = ric->last_structure();
-            const int nu = qps[i].nu + qps[i].ns() - st.eliminated_inputs;
-            flops = RiccatiIterationFlops(qps[i].N, qps[i].nx, nu, st.a_rows,
-                                          st.a_cols, st.identity_b_rows > 0);
-          }
+  // Best time per QP and the first repeat's answers and iterations.
+  struct Timed {
+    std::vector<double> best_us;
+    std::vector<OcpQpSolution> sol;
+    std::vector<int> iterations;
+  };
+  auto time_solves = [&](const QpSolverOptions& so) {
+    Timed t{std::vector<double>(qps.size(), 1e300),
+            std::vector<OcpQpSolution>(qps.size()),
+            std::vector<int>(qps.size(), 0)};
+    OcpQpSolution s;
+    for (int r = 0; r < o.repeats; ++r) {
+      std::unique_ptr<QpSolver> solver = MakeQpSolver("riccati", so);
+      for (size_t i = 0; i < qps.size(); ++i) {
+        // Into one solution, as the controller solves.
+        auto t0 = Clock::now();
+        solver->SolveInto(qps[i], &s);
+        auto t1 = Clock::now();
+        t.best_us[i] = std::min(t.best_us[i], 1e6 * Seconds(t0, t1));
+        if (r == 0) {
+          t.iterations[i] = s.iterations;
+          t.sol[i] = s;
         }
       }
     }
+    return t;
+  };
+  auto mean_iterations = [](const std::vector<int>& it) {
+    double sum = 0.0;
+    for (int v : it) sum += v;
+    return sum / std::max<size_t>(1, it.size());
+  };
+  Timed timed = time_solves(opts);
+  const std::vector<double>& best_us = timed.best_us;
+  const std::vector<OcpQpSolution>& ours = timed.sol;
+  const std::vector<int>& iterations = timed.iterations;
+  int solved = 0, iters_max = 0;
+  for (size_t i = 0; i < qps.size(); ++i) {
+    solved += ours[i].status == QpStatus::kSolved;
+    iters_max = std::max(iters_max, iterations[i]);
+  }
+  const double iters_mean = mean_iterations(iterations);
+  double flops = 0.0;
+  {
+    std::unique_ptr<QpSolver> solver = MakeQpSolver("riccati", opts);
+    OcpQpSolution s;
+    solver->SolveInto(qps.front(), &s);
+    const auto* ric = dynamic_cast<const RiccatiIpmSolver*>(solver.get());
+    if (ric != nullptr) {
+      const RiccatiIpmSolver::Structure& st = ric->last_structure();
+      const int nu = shape.nu + shape.ns() - st.eliminated_inputs;
+      flops = RiccatiIterationFlops(shape.N, shape.nx, nu, st.a_rows, st.a_cols,
+                                    st.identity_b_rows > 0);
+    }
+  }
+  // With the polish on: the same QPs without it (the warm starts are the
+  // same, so the difference is the polish's own cost).
+  Json unpolished = nullptr;
+  if (opts.polish) {
+    QpSolverOptions plain = opts;
+    plain.polish = false;
+    const Timed t = time_solves(plain);
+    unpolished = {{"median_us", Median(t.best_us)},
+                  {"mean_iterations", mean_iterations(t.iterations)}};
   }
   // Solve time = setup + iterations x per-iteration cost, least squares
   // over the QPs (their best times).
@@ -170,28 +201,36 @@ Json BenchProblem(const std::string& label, const std::string& file,
   const double per_iteration_us = var > 0 ? (sit - si * st / n_qps) / var : 0.0;
   const double setup_us = (st - per_iteration_us * si) / n_qps;
   // Accuracy of what the MPC applies: the first torque increment against
-  // a cold solve to a 1000x tighter tolerance. The cost is flat along some
-  // input directions (torque weight 0.02 against state weights 1e8), so a
-  // solve that passes its tolerance can still apply a different torque.
-  QpSolverOptions ref_opts = opts;
-  ref_opts.tolerance =
-      1e-3 * spec.controller.config.value("qp_tolerance", 1e-8);
-  ref_opts.polish = false;
-  ref_opts.max_iterations = 200;
-  ref_opts.warm_start = false;
-  std::unique_ptr<QpSolver> ref_solver = MakeQpSolver("riccati", ref_opts);
+  // cold solves to a 1000x and a 1e5x tighter tolerance. The cost is flat
+  // along some input directions (torque weight 0.02 against state weights
+  // 1e8), so a solve that passes its tolerance can still apply a different
+  // torque; the 1000x one is itself 0.02 N m from the optimum (the 1e5x
+  // one and the polished 1000x one agree).
   const int joints = shape.nx / 3;
-  double max_dtau_err = 0, sum_dtau_err = 0;
-  int ref_solved = 0;
-  for (size_t i = 0; i < qps.size(); ++i) {
-    OcpQpSolution s = ref_solver->Solve(qps[i]);
-    if (s.status != QpStatus::kSolved || ours[i].u.empty()) continue;
-    ++ref_solved;
-    const double e = (s.u[0].head(joints) - ours[i].u[0].head(joints))
-                         .lpNorm<Eigen::Infinity>();
-    max_dtau_err = std::max(max_dtau_err, e);
-    sum_dtau_err += e;
-  }
+  auto first_dtau_error = [&](double factor) {
+    QpSolverOptions ref_opts = opts;
+    ref_opts.tolerance =
+        factor * spec.controller.config.value("qp_tolerance", 1e-8);
+    ref_opts.polish = false;
+    ref_opts.max_iterations = 200;
+    ref_opts.warm_start = false;
+    std::unique_ptr<QpSolver> ref_solver = MakeQpSolver("riccati", ref_opts);
+    double max_err = 0, sum_err = 0;
+    int ref_solved = 0;
+    for (size_t i = 0; i < qps.size(); ++i) {
+      OcpQpSolution s = ref_solver->Solve(qps[i]);
+      if (s.status != QpStatus::kSolved || ours[i].u.empty()) continue;
+      ++ref_solved;
+      const double e = (s.u[0].head(joints) - ours[i].u[0].head(joints))
+                           .lpNorm<Eigen::Infinity>();
+      max_err = std::max(max_err, e);
+      sum_err += e;
+    }
+    return Json{{"tolerance", ref_opts.tolerance},
+                {"solved", ref_solved},
+                {"mean_abs_error_Nm", sum_err / std::max(1, ref_solved)},
+                {"max_abs_error_Nm", max_err}};
+  };
   // ALGLIB on an evenly spaced subset of the same QPs.
   const int n_ref = std::min<int>(o.alglib_samples, qps.size());
   std::vector<double> alglib_us;
@@ -224,7 +263,7 @@ Json BenchProblem(const std::string& label, const std::string& file,
        {{"median_us", Median(best_us)},
         {"max_us", *std::max_element(best_us.begin(), best_us.end())},
         {"solved", solved},
-        {"mean_iterations", iters_sum / qps.size()},
+        {"mean_iterations", iters_mean},
         {"max_iterations", iters_max},
         {"time_fit",
          {{"setup_us", setup_us},
@@ -232,11 +271,9 @@ Json BenchProblem(const std::string& label, const std::string& file,
           {"flops_per_iteration", flops},
           {"gflops_per_s",
            per_iteration_us > 0 ? 1e-3 * flops / per_iteration_us : 0.0}}},
-        {"first_dtau_vs_tight_solve",
-         {{"tolerance", ref_opts.tolerance},
-          {"solved", ref_solved},
-          {"mean_abs_error_Nm", sum_dtau_err / std::max(1, ref_solved)},
-          {"max_abs_error_Nm", max_dtau_err}}}}},
+        {"first_dtau_vs_tight_solve", first_dtau_error(1e-3)},
+        {"first_dtau_vs_tighter_solve", first_dtau_error(1e-5)},
+        {"without_polish", unpolished}}},
       {"alglib",
        {{"samples", n_ref},
         {"solved", alglib_solved},

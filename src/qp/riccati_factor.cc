@@ -200,18 +200,25 @@ bool RiccatiIpmSolver::Impl::Sweep() {
 
 void RiccatiIpmSolver::Impl::ComputeGradient(const std::vector<double>& rc_l,
                                              const std::vector<double>& rc_u) {
-  for (int k = 0; k <= N_; ++k) {
-    if (k >= 1) gx_[k] = rx_[k];
-    if (k < N_) gu_[k] = ru_[k];
-  }
   for (size_t e = 0; e < rows_.size(); ++e) {
     const Row& row = rows_[e];
     double rho = 0.0;
     if (row.has_lo) rho += (rc_l[e] + ll_[e] * rpl_[e]) / tl_[e];
     if (row.has_up) rho -= (rc_u[e] + lu_[e] * rpu_[e]) / tu_[e];
     rho_[e] = rho;
+  }
+  GradientFromRho();
+}
+
+void RiccatiIpmSolver::Impl::GradientFromRho() {
+  for (int k = 0; k <= N_; ++k) {
+    if (k >= 1) gx_[k] = rx_[k];
+    if (k < N_) gu_[k] = ru_[k];
+  }
+  for (size_t e = 0; e < rows_.size(); ++e) {
+    const Row& row = rows_[e];
     const int k = row.stage;
-    RowScatter(row, rho, &gx_[k], k < N_ ? &gu_[k] : &tmpu_);
+    RowScatter(row, rho_[e], &gx_[k], k < N_ ? &gu_[k] : &tmpu_);
   }
   for (int k = 0; k <= N_; ++k) {
     Eigen::VectorXd& g = gw_[k];

@@ -130,46 +130,6 @@ void RiccatiIpmSolver::Impl::WarmStart(const OcpQp& qp, bool close) {
   }
 }
 
-void RiccatiIpmSolver::Impl::Polish(double tol) {
-  // The residuals are exact here (convergence was confirmed on them).
-  keep_x_ = x_;
-  keep_u_ = u_;
-  keep_pi_ = pi_;
-  keep_tl_ = tl_;
-  keep_tu_ = tu_;
-  keep_ll_ = ll_;
-  keep_lu_ = lu_;
-  const double stat = res_stat_, eq = res_eq_, ineq = res_ineq_;
-  const double comp = comp_max_, mu = mu_, lam = lam_max_;
-  // Affine-scaling targets (complementarity to zero), the same step length
-  // rule as the iterations.
-  ComputeWeights();
-  bool ok = FactorAll();
-  if (ok) {
-    const double max_step = NewtonStep(rcl_, rcu_);
-    const double alpha = std::min(1.0, ipm_.step_to_boundary * max_step);
-    ok = alpha > 0.0 && std::isfinite(alpha);
-    if (ok) {
-      TakeStep(alpha, true);
-      ok = std::isfinite(comp_max_) && comp_max_ <= tol;
-    }
-  }
-  if (ok) return;
-  x_ = keep_x_;
-  u_ = keep_u_;
-  pi_ = keep_pi_;
-  tl_ = keep_tl_;
-  tu_ = keep_tu_;
-  ll_ = keep_ll_;
-  lu_ = keep_lu_;
-  res_stat_ = stat;
-  res_eq_ = eq;
-  res_ineq_ = ineq;
-  comp_max_ = comp;
-  mu_ = mu;
-  lam_max_ = lam;
-}
-
 double RiccatiIpmSolver::Impl::NewtonStep(const std::vector<double>& rc_l,
                                           const std::vector<double>& rc_u) {
   ComputeGradient(rc_l, rc_u);
@@ -283,9 +243,9 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
     ++iter;
     if (exact_residuals_) ComputeResiduals(qp);
   }
-  // The next solve warm starts from the iterate before the polishing step:
-  // the step leaves the active rows' slacks and the inactive rows'
-  // multipliers near zero, a point the close start stalls from.
+  // The next solve warm starts from the iterate before the polish: the
+  // polished point has zero slacks on its held sides and zero multipliers
+  // elsewhere, a point the close start stalls from.
   const bool polish = status == QpStatus::kSolved && opt_.polish;
   if (polish) {
     FillSolution(qp, &prev_);

@@ -238,9 +238,13 @@ class RiccatiIpmSolver::Impl {
   // in the same pass, the longest step to the boundary (uncapped).
   double ForwardAndRowSteps(const std::vector<double>& rc_l,
                             const std::vector<double>& rc_u);
-  // The polishing step (QpSolverOptions::polish) from a converged
-  // iterate; the iterate is restored when the step does not pass `tol`.
+  // The exact active-set polish (QpSolverOptions::polish,
+  // riccati_polish.cc) of a converged iterate with exact residuals; the
+  // iterate is kept when the polished point fails its checks at `tol`.
   void Polish(double tol);
+  // The gradient of the Newton system from rho_ (one value per row, as
+  // ComputeGradient computes it from complementarity targets).
+  void GradientFromRho();
   bool CertifiedInfeasible(const OcpQp& qp);
   void FillSolution(const OcpQp& qp, OcpQpSolution* sol) const;
 
@@ -318,9 +322,9 @@ class RiccatiIpmSolver::Impl {
   std::vector<char> skip_bd_, skip_ab_;  // DetectStructure's work
   const OcpQp* qp_ = nullptr;
 
-  // The iterate before the polishing step.
-  std::vector<Eigen::VectorXd> keep_x_, keep_u_, keep_pi_;
-  std::vector<double> keep_tl_, keep_tu_, keep_ll_, keep_lu_;
+  // Polish (riccati_polish.cc): per row the side held and its target.
+  std::vector<signed char> polish_side_;
+  std::vector<double> polish_target_;
 
   bool have_prev_ = false;
   OcpQpSolution prev_;

@@ -1,0 +1,137 @@
+// The exact active-set polish of the Riccati solver (QpSolverOptions::
+// polish, src/qp/riccati_polish.cc): on a QP whose cost is nearly flat
+// along the inputs it lands on the exact optimum (a dense solve with the
+// same active set) where the converged IPM is still held off by its
+// barrier; its active bounds stay active and exact; a set it cannot
+// confirm leaves the IPM's answer bit for bit; the warm starts do not
+// change.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <vector>
+
+#include "mpc_shaped_qp.h"
+#include "qp/riccati_ipm.h"
+#include "riccati_test_util.h"
+
+namespace ortholab {
+namespace {
+
+// A mass pushed towards a target by a force |u| <= 1 N over N = 40 steps
+// of 1 ms (x = [p, v, u_prev], p' = p + dt v, v' = v + dt u), a force
+// increment bound |u_k - u_{k-1}| <= du_max as a general row over x and u,
+// and an input weight of 1e-9 against the position weight 1: the force
+// moves the cost by about dt^2 per N, a flat direction as the MPC's fast
+// torque changes are.
+OcpQp FlatPushQp(double dt, double target, double du_max) {
+  const int N = 40;
+  OcpQp qp;
+  qp.Resize(N, 3, 1, 1);
+  for (int k = 0; k < N; ++k) {
+    qp.A[k] << 1, dt, 0, 0, 1, 0, 0, 0, 0;
+    qp.B[k] << 0, dt, 1;
+    qp.R[k](0, 0) = 1e-9;
+    qp.lbu[k](0) = -1.0;
+    qp.ubu[k](0) = 1.0;
+    qp.C[k](0, 2) = -1.0;
+    qp.D[k](0, 0) = 1.0;
+    qp.lg[k](0) = -du_max;
+    qp.ug[k](0) = du_max;
+  }
+  for (int k = 1; k <= N; ++k) {
+    qp.Q[k](0, 0) = 1.0;
+    qp.q[k](0) = -target;
+  }
+  qp.x0.setZero();
+  return qp;
+}
+
+OcpQpSolution Solve(const OcpQp& qp, bool polish, double tolerance) {
+  QpSolverOptions o;
+  o.polish = polish;
+  o.tolerance = tolerance;
+  o.max_iterations = 200;
+  o.warm_start = false;
+  RiccatiIpmSolver solver(o);
+  return solver.Solve(qp);
+}
+
+double MaxInputDiff(const OcpQpSolution& a, const OcpQpSolution& b) {
+  double d = 0.0;
+  for (size_t k = 0; k < a.u.size(); ++k) {
+    d = std::max(d, (a.u[k] - b.u[k]).cwiseAbs().maxCoeff());
+  }
+  return d;
+}
+
+// Both with the increment rows loose (only force bounds active) and with
+// them holding the first steps (general rows over x and u active).
+TEST(RiccatiPolishTest, FlatQpLandsOnTheTightOptimum) {
+  for (const auto& [target, du_max] : {std::pair{1e-3, 10.0}, {1.0, 0.3}}) {
+    const OcpQp qp = FlatPushQp(1e-3, target, du_max);
+    const OcpQpSolution plain = Solve(qp, false, 1e-8);
+    const OcpQpSolution polished = Solve(qp, true, 1e-8);
+    const OcpQpSolution tight = Solve(qp, false, 1e-13);
+    ASSERT_EQ(plain.status, QpStatus::kSolved);
+    ASSERT_EQ(polished.status, QpStatus::kSolved);
+    ASSERT_EQ(tight.status, QpStatus::kSolved);
+    EXPECT_EQ(polished.iterations, plain.iterations);
+    const double err_plain = MaxInputDiff(plain, tight);
+    const double err_polished = MaxInputDiff(polished, tight);
+    std::cout << "target " << target << " m, du_max " << du_max
+              << " N: max |u - u(1e-13 solve)| (N): plain " << err_plain
+              << ", polished " << err_polished << "\n";
+    // The barrier holds the plain answer off by tenths of the range.
+    EXPECT_GT(err_plain, 0.1);
+    EXPECT_LT(err_polished, 1e-4);
+  }
+}
+
+// The answer's active sides are on their bounds to 1e-3 of the tolerance,
+// its inactive multipliers are exactly zero and its KKT residuals pass.
+TEST(RiccatiPolishTest, ActiveBoundsStayActiveAndExact) {
+  const OcpQp qp = FlatPushQp(1e-3, 1.0, 0.3);
+  const OcpQpSolution polished = Solve(qp, true, 1e-8);
+  const OcpQpSolution tight = Solve(qp, false, 1e-13);
+  ASSERT_EQ(polished.status, QpStatus::kSolved);
+  int at_force = 0, at_rate = 0;
+  for (int k = 0; k < qp.N; ++k) {
+    const double u = polished.u[k](0);
+    const double rate = u - polished.x[k](2);
+    if (std::abs(tight.u[k](0) - 1.0) < 1e-6) {
+      ++at_force;
+      EXPECT_NEAR(u, 1.0, 1e-11) << "stage " << k;
+      EXPECT_GT(polished.lam_ubu[k](0), 0.0) << "stage " << k;
+    } else {
+      EXPECT_EQ(polished.lam_ubu[k](0), 0.0) << "stage " << k;
+    }
+    EXPECT_EQ(polished.lam_lbu[k](0), 0.0) << "stage " << k;
+    if (k > 0 && std::abs(tight.u[k](0) - tight.u[k - 1](0) - 0.3) < 1e-6) {
+      ++at_rate;
+      EXPECT_NEAR(rate, 0.3, 1e-11) << "stage " << k;
+      EXPECT_GT(polished.lam_ug[k](0), 0.0) << "stage " << k;
+    }
+  }
+  EXPECT_GE(at_force, 10);
+  EXPECT_GE(at_rate, 2);
+  const KktResiduals r = ComputeKktResiduals(qp, polished);
+  EXPECT_LE(r.equality, 1e-12);
+  EXPECT_LE(r.inequality, 1e-11);
+  EXPECT_EQ(r.dual_sign, 0.0);
+  EXPECT_LE(r.stationarity, 1e-10);
+}
+
+// Here the first set's answer violates rows and the rounds do not confirm
+// a set: the IPM's answer stands, bit for bit.
+TEST(RiccatiPolishTest, UnconfirmedSetLeavesTheIpmAnswer) {
+  const OcpQp qp = FlatPushQp(1e-2, 1.0, 0.3);
+  const OcpQpSolution plain = Solve(qp, false, 1e-8);
+  const OcpQpSolution polished = Solve(qp, true, 1e-8);
+  ASSERT_EQ(plain.status, QpStatus::kSolved);
+  ExpectBitIdentical(polished, plain, "rejected polish");
+}
+
+}  // namespace
+}  // namespace ortholab
