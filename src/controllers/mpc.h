@@ -76,9 +76,10 @@ struct MpcConfig {
   double qp_tolerance = 1e-8;
   // Warm start close to the last answer, with a fallback (riccati only).
   bool qp_close_warm_start = true;
-  // After convergence one more Newton step towards zero complementarity,
-  // kept when it passes the tolerance (riccati only): it pins the applied
-  // torque to the QP's optimum along the cost's flat directions.
+  // After convergence the exact solution for the suggested active set,
+  // kept when it is feasible with non-negative multipliers (riccati only):
+  // it pins the applied torque to the QP's optimum along the cost's flat
+  // directions.
   bool qp_polish = false;
   // The prediction model as written in the spec ("" = a copy of the
   // plant's), and resolved against the spec file while reading.
@@ -216,8 +217,9 @@ struct MpcConfig {
               "(riccati only)"});
     a->Visit(ORTHOLAB_NVP(qp_polish),
              {"",
-              "one more Newton step towards zero complementarity after "
-              "convergence, kept when it passes qp_tolerance (riccati only)"});
+              "after convergence, the exact solution for the suggested "
+              "active set, kept when it is feasible with non-negative "
+              "multipliers at qp_tolerance (riccati only)"});
     a->Visit(ORTHOLAB_NVP(model),
              ControllerModelMeta("the MPC linearises and predicts with"));
     a->OnRead([this](JsonReader& r) {

@@ -138,11 +138,12 @@ struct QpSolverOptions {
   // conservative floors when that stalls (riccati_ipm; see Solve); false:
   // conservative floors only.
   bool close_warm_start = true;
-  // After convergence, one more Newton step towards zero complementarity
-  // (an affine-scaling step from the converged point; riccati_ipm), kept
-  // only when the result still passes the tolerance. It pins the inputs
-  // along the cost's flat directions, which the barrier's last push
-  // otherwise moves: one factorisation and one vector pass.
+  // After convergence, the exact solution for the active set the iterate
+  // suggests (riccati_ipm: active sides held at their bounds, the other
+  // rows dropped, a few active-set rounds), kept only when it is feasible
+  // and its multipliers are non-negative to the tolerance. It pins the
+  // inputs along the cost's flat directions, which the barrier's last push
+  // otherwise moves: one to four factorisations and vector passes.
   bool polish = false;
 };
 
