@@ -33,54 +33,38 @@ void RiccatiIpmSolver::Impl::InitSlacks(double floor_t, double floor_lam,
   }
 }
 
-namespace {
-
-// max(m, |p_0|, .., |p_n-1|).
-double MaxAbs(const double* p, int n, double m) {
-  for (int i = 0; i < n; ++i) m = std::max(m, std::abs(p[i]));
-  return m;
-}
-
-}  // namespace
-
 void RiccatiIpmSolver::Impl::ComputeResiduals(const OcpQp& qp) {
   // The maxima and sums run in locals: as members, every row's update
   // would go through memory (the vectors' stores may alias them).
   double stat = 0.0, eq = 0.0, ineq = 0.0;
-  const int nx = nx_, nu = nu_;
-  const double sigma = sigma_;
   for (int k = 0; k <= N_; ++k) {
     const Eigen::VectorXd& x = x_[k];
     if (k < N_) {
-      double* d = rdyn_[k].data();
-      const double* b = qp.b[k].data();
-      const double* x1 = x_[k + 1].data();
-      for (int i = 0; i < nx; ++i) d[i] = b[i] - x1[i];
-      pool_[sa_[k]].MulAdd(x, &rdyn_[k]);
-      pool_[sb_[k]].MulAdd(u_[k], &rdyn_[k]);
-      eq = MaxAbs(d, nx, eq);
-      double* ru = ru_[k].data();
-      const double* r1 = R1(qp, k).data();
-      for (int i = 0; i < nu; ++i) ru[i] = r1[i];
-      pool_[sr_[k]].MulAdd(u_[k], &ru_[k]);
-      pool_[ss_[k]].MulAdd(x, &ru_[k]);
-      for (int i = 0; i < nu; ++i) ru[i] *= sigma;
+      Eigen::VectorXd& d = rdyn_[k];
+      d = qp.b[k] - x_[k + 1];
+      pool_[sa_[k]].MulAdd(x, &d);
+      pool_[sb_[k]].MulAdd(u_[k], &d);
+      eq = std::max(eq, d.cwiseAbs().maxCoeff());
+      Eigen::VectorXd& ru = ru_[k];
+      ru = R1(qp, k);
+      pool_[sr_[k]].MulAdd(u_[k], &ru);
+      pool_[ss_[k]].MulAdd(x, &ru);
+      ru *= sigma_;
     }
     if (k >= 1) {
-      double* rx = rx_[k].data();
-      const double* q = qp.q[k].data();
-      for (int i = 0; i < nx; ++i) rx[i] = q[i];
-      pool_[sq_[k]].MulAdd(x, &rx_[k]);
-      if (k < N_) pool_[ss_[k]].MulTAdd(u_[k], &rx_[k]);
-      for (int i = 0; i < nx; ++i) rx[i] *= sigma;
+      Eigen::VectorXd& rx = rx_[k];
+      rx = qp.q[k];
+      pool_[sq_[k]].MulAdd(x, &rx);
+      if (k < N_) pool_[ss_[k]].MulTAdd(u_[k], &rx);
+      rx *= sigma_;
     }
   }
-  double comp = 0.0, lam_max = 0.0, comp_max = 0.0;
+  double comp = 0.0, comp_max = 0.0, lam_max = 0.0;
   for (size_t e = 0; e < rows_.size(); ++e) {
     const Row& row = rows_[e];
     const double y = RowValue(row);
     double net = 0.0;
-    lam_max = std::max(lam_max, std::max(ll_[e], lu_[e]));
+    lam_max = std::max({lam_max, ll_[e], lu_[e]});
     if (row.has_lo) {
       rpl_[e] = y - row.lo - tl_[e];
       ineq = std::max(ineq, std::abs(rpl_[e]));
@@ -101,16 +85,14 @@ void RiccatiIpmSolver::Impl::ComputeResiduals(const OcpQp& qp) {
   // Full stationarity (with the pi terms): the Newton step's dynamics
   // multiplier is then the step of pi.
   for (int k = 0; k <= N_; ++k) {
-    if (k < N_ && nu > 0) {
+    if (k < N_ && nu_ > 0) {
       pool_[sb_[k]].MulTAdd(pi_[k], &ru_[k]);
-      stat = MaxAbs(ru_[k].data(), nu, stat);
+      stat = std::max(stat, ru_[k].cwiseAbs().maxCoeff());
     }
     if (k >= 1) {
-      double* rx = rx_[k].data();
-      const double* pim = pi_[k - 1].data();
-      for (int i = 0; i < nx; ++i) rx[i] -= pim[i];
+      rx_[k] -= pi_[k - 1];
       if (k < N_) pool_[sa_[k]].MulTAdd(pi_[k], &rx_[k]);
-      stat = MaxAbs(rx, nx, stat);
+      stat = std::max(stat, rx_[k].cwiseAbs().maxCoeff());
     }
   }
   res_stat_ = stat;
