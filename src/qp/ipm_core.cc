@@ -183,11 +183,17 @@ bool RiccatiIpmSolver::Impl::SetCorrectorTargets(double alpha_aff) {
 }
 
 double RiccatiIpmSolver::Impl::ForwardAndRowSteps(
-    const std::vector<double>& rc_l, const std::vector<double>& rc_u) {
-  Forward();
+    const std::vector<double>& rc_l, const std::vector<double>& rc_u,
+    bool with_pi) {
+  Forward(with_pi);
   double alpha = kInf;  // uncapped, so that tau * alpha may still reach 1
+  // The quotient only where it may be below alpha: v > alpha (-dv) (1 +
+  // 1e-12) puts -v / dv above alpha whatever the rounding, so the minimum
+  // is the same bits without most divisions.
   auto limit = [&alpha](double v, double dv) {
-    if (dv < 0.0) alpha = std::min(alpha, -v / dv);
+    if (dv < 0.0 && v <= alpha * (-dv) * (1.0 + 1e-12)) {
+      alpha = std::min(alpha, -v / dv);
+    }
   };
   for (size_t e = 0; e < rows_.size(); ++e) {
     const Row& row = rows_[e];

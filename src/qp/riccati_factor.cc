@@ -286,15 +286,15 @@ void RiccatiIpmSolver::Impl::SolveVectorT() {
   }
 }
 
-void RiccatiIpmSolver::Impl::Forward() {
-  riccati::WithKernel(kernel_, [this](auto shape) {
+void RiccatiIpmSolver::Impl::Forward(bool with_pi) {
+  riccati::WithKernel(kernel_, [this, with_pi](auto shape) {
     ForwardT<decltype(shape)::kNx, decltype(shape)::kNu, decltype(shape)::kNr,
-             decltype(shape)::kNc>();
+             decltype(shape)::kNc>(with_pi);
   });
 }
 
 template <int NX, int NU, int NR, int NC>
-void RiccatiIpmSolver::Impl::ForwardT() {
+void RiccatiIpmSolver::Impl::ForwardT(bool with_pi) {
   using MatXX = Eigen::Matrix<double, NX, NX>;
   using MatXU = Eigen::Matrix<double, NX, NU>;
   using MatUU = Eigen::Matrix<double, NU, NU>;
@@ -327,9 +327,11 @@ void RiccatiIpmSolver::Impl::ForwardT() {
           At_[ab_[k]].template block<NR, NC>(r0_, c0_, nr, nc) *
           dxk.template segment<NC>(c0_, nc);
     }
-    Eigen::Map<VecX> pin(pin_[k].data(), nx);
-    pin = Eigen::Map<const VecX>(p_[k + 1].data(), nx);
-    pin.noalias() += Eigen::Map<const MatXX>(P_[k + 1].data(), nx, nx) * dn;
+    if (with_pi) {
+      Eigen::Map<VecX> pin(pin_[k].data(), nx);
+      pin = Eigen::Map<const VecX>(p_[k + 1].data(), nx);
+      pin.noalias() += Eigen::Map<const MatXX>(P_[k + 1].data(), nx, nx) * dn;
+    }
     // Back to the original inputs.
     Eigen::VectorXd& du = du_[k];
     for (int r = 0; r < nur_; ++r) du(kept_[r]) = a(r);

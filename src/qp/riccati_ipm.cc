@@ -131,10 +131,11 @@ void RiccatiIpmSolver::Impl::WarmStart(const OcpQp& qp, bool close) {
 }
 
 double RiccatiIpmSolver::Impl::NewtonStep(const std::vector<double>& rc_l,
-                                          const std::vector<double>& rc_u) {
+                                          const std::vector<double>& rc_u,
+                                          bool with_pi) {
   ComputeGradient(rc_l, rc_u);
   SolveVector();
-  return ForwardAndRowSteps(rc_l, rc_u);
+  return ForwardAndRowSteps(rc_l, rc_u, with_pi);
 }
 
 void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
@@ -230,15 +231,17 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
       }
       if (iter >= opt_.max_iterations) break;
     }
-    // Predictor (affine scaling) step, then the corrector.
+    // Predictor (affine scaling) step, then the corrector. The predictor's
+    // pi step is needed only when it is the step taken (no inequality, no
+    // corrector).
     ComputeWeights();
     if (!FactorAll()) {
       status = QpStatus::kNumericalError;
       break;
     }
-    double max_step = NewtonStep(rcl_, rcu_);
+    double max_step = NewtonStep(rcl_, rcu_, n_sides_ == 0);
     if (SetCorrectorTargets(std::min(1.0, max_step))) {
-      max_step = NewtonStep(rcl_, rcu_);
+      max_step = NewtonStep(rcl_, rcu_, true);
     }
     const double alpha = std::min(1.0, ipm_.step_to_boundary * max_step);
     if (close_warm && alpha < ipm_.close_min_step) {

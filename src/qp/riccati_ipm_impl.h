@@ -229,8 +229,9 @@ class RiccatiIpmSolver::Impl {
   bool SetCorrectorTargets(double alpha_aff);
   // Gradient, backward and forward passes for the complementarity targets
   // (rc_l, rc_u), then the row steps: the longest step to the boundary.
+  // with_pi: also the step of pi (only a step that is taken needs it).
   double NewtonStep(const std::vector<double>& rc_l,
-                    const std::vector<double>& rc_u);
+                    const std::vector<double>& rc_u, bool with_pi);
   void AssembleStage(int k, double* hd);
   bool FactorAll();
   template <int NX, int NU, int NR, int NC>
@@ -241,13 +242,13 @@ class RiccatiIpmSolver::Impl {
   template <int NX, int NU, int NR, int NC>
   void SolveVectorT();
   template <int NX, int NU, int NR, int NC>
-  void ForwardT();
-  // The forward pass: dx_, du_ and the step of pi.
-  void Forward();
+  void ForwardT(bool with_pi);
+  // The forward pass: dx_, du_ and, with_pi, the step of pi.
+  void Forward(bool with_pi = true);
   // The forward pass, then the slack and multiplier steps of each row and,
   // in the same pass, the longest step to the boundary (uncapped).
   double ForwardAndRowSteps(const std::vector<double>& rc_l,
-                            const std::vector<double>& rc_u);
+                            const std::vector<double>& rc_u, bool with_pi);
   // The exact active-set polish (QpSolverOptions::polish,
   // riccati_polish.cc) of a converged iterate with exact residuals; the
   // iterate is kept when the polished point fails its checks at `tol`.
