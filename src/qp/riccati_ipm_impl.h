@@ -51,6 +51,14 @@ struct Row {
   int rz_begin = 0, rz_end = 0;  // coefficients over w = [x; a_kept]
 };
 
+// sum_{e in [b, end)} val[e] x[idx[e]], in order from 0.0.
+inline double SparseDot(const int* idx, const double* val, int b, int end,
+                        const double* x) {
+  double s = 0.0;
+  for (int e = b; e < end; ++e) s += val[e] * x[idx[e]];
+  return s;
+}
+
 // A compressed-column copy of one stage matrix: the residuals, the
 // stationarity check and the objective touch only its non-zeros (stage
 // matrices of an MPC are mostly zero).
@@ -66,34 +74,50 @@ struct SparseMatrix {
   // of the added block. False when an entry is not finite.
   bool Assign(const Eigen::MatrixXd& m, int extra_rows = 0, int extra_cols = 0,
               const double* tail = nullptr);
+  // At most one entry in every row (every column): the products take the
+  // entry straight from one_r* (one_c*; index -1: empty), in the same
+  // arithmetic as the general loops (a sum from 0.0, then added), so the
+  // bits are the same.
+  bool one_per_row = false, one_per_col = false;
+  std::vector<int> one_ridx, one_cidx;
+  std::vector<double> one_rval, one_cval;
+
   // y += M x.
   void MulAdd(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
-    for (int i = 0; i < rows; ++i) {
-      double s = 0.0;
-      for (int e = row_ptr[i]; e < row_ptr[i + 1]; ++e) {
-        s += rval[e] * x(col_idx[e]);
+    if (one_per_row) {
+      for (int i = 0; i < rows; ++i) {
+        double s = 0.0;
+        if (one_ridx[i] >= 0) s += one_rval[i] * x(one_ridx[i]);
+        (*y)(i) += s;
       }
-      (*y)(i) += s;
+      return;
+    }
+    for (int i = 0; i < rows; ++i) {
+      (*y)(i) += SparseDot(col_idx.data(), rval.data(), row_ptr[i],
+                           row_ptr[i + 1], x.data());
     }
   }
   // y += M' x.
   void MulTAdd(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
-    for (int j = 0; j < cols; ++j) {
-      double s = 0.0;
-      for (int e = col_ptr[j]; e < col_ptr[j + 1]; ++e) {
-        s += cval[e] * x(row_idx[e]);
+    if (one_per_col) {
+      for (int j = 0; j < cols; ++j) {
+        double s = 0.0;
+        if (one_cidx[j] >= 0) s += one_cval[j] * x(one_cidx[j]);
+        (*y)(j) += s;
       }
-      (*y)(j) += s;
+      return;
+    }
+    for (int j = 0; j < cols; ++j) {
+      (*y)(j) += SparseDot(row_idx.data(), cval.data(), col_ptr[j],
+                           col_ptr[j + 1], x.data());
     }
   }
   // y' M x.
   double Bilinear(const Eigen::VectorXd& y, const Eigen::VectorXd& x) const {
     double f = 0.0;
     for (int j = 0; j < cols; ++j) {
-      double s = 0.0;
-      for (int e = col_ptr[j]; e < col_ptr[j + 1]; ++e) {
-        s += cval[e] * y(row_idx[e]);
-      }
+      const double s = SparseDot(row_idx.data(), cval.data(), col_ptr[j],
+                                 col_ptr[j + 1], y.data());
       f += s * x(j);
     }
     return f;

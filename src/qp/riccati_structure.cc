@@ -60,6 +60,29 @@ bool SparseMatrix::Assign(const Eigen::MatrixXd& m, int extra_rows,
       rval[slot] = cval[e];
     }
   }
+  // The single-entry layouts (see one_per_row).
+  one_per_row = true;
+  one_ridx.assign(rows, -1);
+  one_rval.assign(rows, 0.0);
+  for (int i = 0; i < rows && one_per_row; ++i) {
+    const int n = row_ptr[i + 1] - row_ptr[i];
+    one_per_row = n <= 1;
+    if (n == 1) {
+      one_ridx[i] = col_idx[row_ptr[i]];
+      one_rval[i] = rval[row_ptr[i]];
+    }
+  }
+  one_per_col = true;
+  one_cidx.assign(cols, -1);
+  one_cval.assign(cols, 0.0);
+  for (int j = 0; j < cols && one_per_col; ++j) {
+    const int n = col_ptr[j + 1] - col_ptr[j];
+    one_per_col = n <= 1;
+    if (n == 1) {
+      one_cidx[j] = row_idx[col_ptr[j]];
+      one_cval[j] = cval[col_ptr[j]];
+    }
+  }
   return finite;
 }
 
