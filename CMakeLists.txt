@@ -120,7 +120,7 @@ target_link_libraries(ortholab_plant PUBLIC ortholab_base mujoco::mujoco)
 
 # src/qp without the ALGLIB backend: Eigen and core only.
 ortholab_object_layer(ortholab_qp src/qp/ocp_qp.cc src/qp/ipm_*.cc
-                                  src/qp/riccati*.cc)
+                                  src/qp/riccati*.cc src/qp/sparse_matrix.cc)
 target_link_libraries(ortholab_qp PUBLIC ortholab_base Eigen3::Eigen)
 
 # The ALGLIB backend and the factory that picks a backend by name

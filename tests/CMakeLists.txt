@@ -13,7 +13,7 @@ set(ORTHOLAB_TESTS_core config files input json_path json_reader paths text
                         plant)
 set(ORTHOLAB_TESTS_qp alglib_qp mpc_shaped_qp ocp_qp qp_solver riccati_factor
                       riccati_ipm riccati_ipm_core riccati_polish
-                      riccati_structure)
+                      riccati_structure sparse_matrix)
 
 set(ORTHOLAB_TESTS_metrics metrics stats trace_csv trace_scorer)
 set(ORTHOLAB_TESTS_controllers admittance controller_contract ik impedance

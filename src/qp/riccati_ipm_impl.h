@@ -2,6 +2,7 @@
 // parts, each in its own file (the seams of hpipm's OCP QP IPM):
 //   riccati_structure.cc  structure detection, compressed copies, rows,
 //                         base Hessians
+//   sparse_matrix.cc      the compressed stage matrices (sparse_matrix.h)
 //   riccati_factor.cc     the Riccati factorisation and its vector solves
 //   ipm_core.cc           barrier weights, residuals, predictor and
 //                         corrector targets, step length, variable update,
@@ -30,6 +31,7 @@
 #include "qp/ipm_options.h"
 #include "qp/ocp_qp.h"
 #include "qp/riccati_ipm.h"
+#include "qp/sparse_matrix.h"
 
 namespace ortholab {
 namespace riccati {
@@ -49,82 +51,6 @@ struct Row {
   int oz_begin = 0, oz_end = 0;  // coefficients over z = [x; u]
   int oz_mid = 0;                // general rows: the first over u
   int rz_begin = 0, rz_end = 0;  // coefficients over w = [x; a_kept]
-};
-
-// sum_{e in [b, end)} val[e] x[idx[e]], in order from 0.0.
-inline double SparseDot(const int* idx, const double* val, int b, int end,
-                        const double* x) {
-  double s = 0.0;
-  for (int e = b; e < end; ++e) s += val[e] * x[idx[e]];
-  return s;
-}
-
-// A compressed-column copy of one stage matrix: the residuals, the
-// stationarity check and the objective touch only its non-zeros (stage
-// matrices of an MPC are mostly zero).
-struct SparseMatrix {
-  int rows = 0, cols = 0;
-  // Compressed columns (for M' x) and compressed rows (for M x): both
-  // accumulate in a register, never through a stored y.
-  std::vector<int> col_ptr, row_idx, row_ptr, col_idx;
-  std::vector<double> cval, rval;
-
-  // M = [m 0; 0 diag(tail)] with extra_rows more rows and extra_cols more
-  // columns than m; tail (extra_cols entries, may be null) is the diagonal
-  // of the added block. False when an entry is not finite.
-  bool Assign(const Eigen::MatrixXd& m, int extra_rows = 0, int extra_cols = 0,
-              const double* tail = nullptr);
-  // At most one entry in every row (every column): the products take the
-  // entry straight from one_r* (one_c*; index -1: empty), in the same
-  // arithmetic as the general loops (a sum from 0.0, then added), so the
-  // bits are the same.
-  bool one_per_row = false, one_per_col = false;
-  std::vector<int> one_ridx, one_cidx;
-  std::vector<double> one_rval, one_cval;
-
-  // y += M x.
-  void MulAdd(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
-    if (one_per_row) {
-      for (int i = 0; i < rows; ++i) {
-        double s = 0.0;
-        if (one_ridx[i] >= 0) s += one_rval[i] * x(one_ridx[i]);
-        (*y)(i) += s;
-      }
-      return;
-    }
-    for (int i = 0; i < rows; ++i) {
-      (*y)(i) += SparseDot(col_idx.data(), rval.data(), row_ptr[i],
-                           row_ptr[i + 1], x.data());
-    }
-  }
-  // y += M' x.
-  void MulTAdd(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
-    if (one_per_col) {
-      for (int j = 0; j < cols; ++j) {
-        double s = 0.0;
-        if (one_cidx[j] >= 0) s += one_cval[j] * x(one_cidx[j]);
-        (*y)(j) += s;
-      }
-      return;
-    }
-    for (int j = 0; j < cols; ++j) {
-      (*y)(j) += SparseDot(row_idx.data(), cval.data(), col_ptr[j],
-                           col_ptr[j + 1], x.data());
-    }
-  }
-  // y' M x.
-  double Bilinear(const Eigen::VectorXd& y, const Eigen::VectorXd& x) const {
-    double f = 0.0;
-    for (int j = 0; j < cols; ++j) {
-      const double s = SparseDot(row_idx.data(), cval.data(), col_ptr[j],
-                                 col_ptr[j + 1], y.data());
-      f += s * x(j);
-    }
-    return f;
-  }
-
- private:
-  std::vector<int> scratch;
 };
 
 }  // namespace riccati

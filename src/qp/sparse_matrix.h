@@ -1,0 +1,99 @@
+// A compressed copy of one stage matrix for the Riccati solver's residuals,
+// stationarity checks and objective, which touch only its non-zeros (stage
+// matrices of an MPC are mostly zero). Every product sums each row or
+// column from 0.0 in index order, so its bits do not depend on the layout
+// taken.
+#pragma once
+
+#include <Eigen/Dense>
+#include <vector>
+
+namespace ortholab {
+namespace riccati {
+
+// sum_{e in [b, end)} val[e] x[idx[e]], in order from 0.0.
+inline double SparseDot(const int* idx, const double* val, int b, int end,
+                        const double* x) {
+  double s = 0.0;
+  for (int e = b; e < end; ++e) s += val[e] * x[idx[e]];
+  return s;
+}
+
+// A compressed-column copy of one stage matrix: the residuals, the
+// stationarity check and the objective touch only its non-zeros (stage
+// matrices of an MPC are mostly zero).
+struct SparseMatrix {
+  int rows = 0, cols = 0;
+  // Compressed columns (for M' x) and compressed rows (for M x): both
+  // accumulate in a register, never through a stored y.
+  std::vector<int> col_ptr, row_idx, row_ptr, col_idx;
+  std::vector<double> cval, rval;
+
+  // M = [m 0; 0 diag(tail)] with extra_rows more rows and extra_cols more
+  // columns than m; tail (extra_cols entries, may be null) is the diagonal
+  // of the added block. False when an entry is not finite.
+  bool Assign(const Eigen::MatrixXd& m, int extra_rows = 0, int extra_cols = 0,
+              const double* tail = nullptr);
+  // At most one entry in every row (every column): the products take the
+  // entry straight from one_r* (one_c*; index -1: empty), in the same
+  // arithmetic as the general loops (a sum from 0.0, then added), so the
+  // bits are the same.
+  bool one_per_row = false, one_per_col = false;
+  std::vector<int> one_ridx, one_cidx;
+  std::vector<double> one_rval, one_cval;
+
+  // y += M x.
+  void MulAdd(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
+    if (one_per_row) {
+      for (int i = 0; i < rows; ++i) {
+        double s = 0.0;
+        if (one_ridx[i] >= 0) s += one_rval[i] * x(one_ridx[i]);
+        (*y)(i) += s;
+      }
+      return;
+    }
+    for (int i = 0; i < rows; ++i) {
+      (*y)(i) += SparseDot(col_idx.data(), rval.data(), row_ptr[i],
+                           row_ptr[i + 1], x.data());
+    }
+  }
+  // y += M' x.
+  void MulTAdd(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
+    if (one_per_col) {
+      for (int j = 0; j < cols; ++j) {
+        double s = 0.0;
+        if (one_cidx[j] >= 0) s += one_cval[j] * x(one_cidx[j]);
+        (*y)(j) += s;
+      }
+      return;
+    }
+    for (int j = 0; j < cols; ++j) {
+      (*y)(j) += SparseDot(row_idx.data(), cval.data(), col_ptr[j],
+                           col_ptr[j + 1], x.data());
+    }
+  }
+  // y' M x.
+  double Bilinear(const Eigen::VectorXd& y, const Eigen::VectorXd& x) const {
+    double f = 0.0;
+    if (one_per_col) {
+      for (int j = 0; j < cols; ++j) {
+        double s = 0.0;
+        if (one_cidx[j] >= 0) s += one_cval[j] * y(one_cidx[j]);
+        f += s * x(j);
+      }
+      return f;
+    }
+    for (int j = 0; j < cols; ++j) {
+      const double s = SparseDot(row_idx.data(), cval.data(), col_ptr[j],
+                                 col_ptr[j + 1], y.data());
+      f += s * x(j);
+    }
+    return f;
+  }
+
+ private:
+  std::vector<int> scratch;
+};
+
+}  // namespace riccati
+}  // namespace ortholab
