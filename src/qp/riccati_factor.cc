@@ -211,22 +211,23 @@ void RiccatiIpmSolver::Impl::ComputeGradient(const std::vector<double>& rc_l,
 }
 
 void RiccatiIpmSolver::Impl::GradientFromRho() {
+  // The x part is gathered in gw_ itself (the rows' x indices are gw_'s);
+  // the rows of stage 0 touch only its inputs.
   for (int k = 0; k <= N_; ++k) {
-    if (k >= 1) gx_[k] = rx_[k];
+    if (k >= 1) {
+      gw_[k].head(nx_) = rx_[k];
+    } else {
+      gw_[k].head(nx_).setZero();  // x_0 is fixed
+    }
     if (k < N_) gu_[k] = ru_[k];
   }
   for (size_t e = 0; e < rows_.size(); ++e) {
     const Row& row = rows_[e];
     const int k = row.stage;
-    RowScatter(row, rho_[e], &gx_[k], k < N_ ? &gu_[k] : &tmpu_);
+    RowScatter(row, rho_[e], &gw_[k], k < N_ ? &gu_[k] : &tmpu_);
   }
   for (int k = 0; k <= N_; ++k) {
     Eigen::VectorXd& g = gw_[k];
-    if (k >= 1) {
-      g.head(nx_) = gx_[k];
-    } else {
-      g.head(nx_).setZero();  // x_0 is fixed
-    }
     if (k == N_) continue;
     for (const auto& [i, j] : subs_) g(j) -= gu_[k](i);
     for (int r = 0; r < nur_; ++r) g(nx_ + r) = gu_[k](kept_[r]);

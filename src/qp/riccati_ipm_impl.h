@@ -264,7 +264,7 @@ class RiccatiIpmSolver::Impl {
   int n_sides_ = 0;
   bool res_scaled_ = false;  // residuals scaled by TakeStep, not exact
   // Newton system.
-  std::vector<Eigen::VectorXd> gx_, gu_, gw_, hv_;
+  std::vector<Eigen::VectorXd> gu_, gw_, hv_;
   std::vector<Eigen::MatrixXd> Lk_, P_;  // Lk_: nw x nur, [S'; L] per stage
   Eigen::MatrixXd hk_;                   // the stage Hessian being factored
   std::vector<Eigen::VectorXd> p_, rht_, prd_;  // prd_: P_{k+1} rdyn_k

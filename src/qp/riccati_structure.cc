@@ -324,7 +324,6 @@ bool RiccatiIpmSolver::Impl::Allocate() {
   vecs(&rx_, n1, nx_);
   vecs(&ru_, N_, nu_);
   vecs(&rdyn_, N_, nx_);
-  vecs(&gx_, n1, nx_);
   vecs(&gu_, N_, nu_);
   vecs(&gw_, n1, nw_);
   vecs(&p_, n1, nx_);
