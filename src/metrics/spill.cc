@@ -1,12 +1,14 @@
 #include "metrics/spill.h"
 
 #include <fcntl.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
+#include <new>
 #include <stdexcept>
 
 namespace ortholab {
@@ -27,9 +29,20 @@ SpillStore::~SpillStore() {
   if (fd_ >= 0) close(fd_);
 }
 
+void SpillStore::Unmap::operator()(double* p) const {
+  if (p != nullptr) munmap(p, bytes);
+}
+
 void SpillStore::Grow() {
   if (!buffer_) {
-    buffer_.reset(new double[cap_records_ * rec_]);
+    const size_t bytes = cap_records_ * rec_ * sizeof(double);
+    void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE,
+                   MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (p == MAP_FAILED) throw std::bad_alloc();
+    constexpr size_t kHugePage = size_t{2} << 20;
+    if (bytes >= kHugePage) madvise(p, bytes, MADV_HUGEPAGE);  // advice only
+    buffer_ =
+        std::unique_ptr<double[], Unmap>(static_cast<double*>(p), Unmap{bytes});
   } else {
     Flush();
   }
