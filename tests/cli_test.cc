@@ -478,10 +478,13 @@ TEST(CliBenchTest, BenchRunReportsBothRunsAgainstTheEngine) {
                      rate / j["baseline_steps_per_s"].get<double>())
         << p;
     EXPECT_GT(j[p + "_max_rss_kb"].get<long>(), 0) << p;
+    EXPECT_GT(j[p + "_minor_faults"].get<long>(), 0) << p;
   }
   EXPECT_GT(j["baseline_steps_per_s"].get<double>(), 0.0);
   EXPECT_GT(j["baseline_max_rss_kb"].get<long>(), 0);
+  EXPECT_GT(j["baseline_minor_faults"].get<long>(), 0);
   EXPECT_GT(j["large_run_max_rss_kb"].get<long>(), 0);
+  EXPECT_GT(j["large_run_minor_faults"].get<long>(), 0);
   EXPECT_TRUE(j.contains("versions"));
 }
 

@@ -96,11 +96,13 @@ namespace {
 struct ChildRun {
   double wall_s = 0.0;
   long max_rss_kb = 0;
-  std::string out;  // its stdout, when captured
+  long minor_faults = 0;  // page faults served without I/O (wait4)
+  std::string out;        // its stdout, when captured
 };
 
-// Waits for child `pid`, started at t0: its wall time and peak resident
-// memory (wait4). Throws std::runtime_error naming `what` unless it exited 0.
+// Waits for child `pid`, started at t0: its wall time, peak resident
+// memory and minor page faults (wait4). Throws std::runtime_error naming `what`
+// unless it exited 0.
 ChildRun Reap(pid_t pid, std::chrono::steady_clock::time_point t0,
               const std::string& what) {
   int status = 0;
@@ -119,6 +121,7 @@ ChildRun Reap(pid_t pid, std::chrono::steady_clock::time_point t0,
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
           .count();
   r.max_rss_kb = usage.ru_maxrss;
+  r.minor_faults = usage.ru_minflt;
   return r;
 }
 
@@ -337,20 +340,24 @@ int CommandBenchRun(const BenchRunOptions& o) {
             {"baseline_steps_per_s", base_rate},
             {"baseline_wall_s", base.wall_s},
             {"baseline_max_rss_kb", base.max_rss_kb},
+            {"baseline_minor_faults", base.minor_faults},
             {"run_wall_s", plain.wall_s},
             {"run_steps_per_s", plain_rate},
             {"run_ratio", plain_rate / base_rate},
             {"run_max_rss_kb", plain.max_rss_kb},
+            {"run_minor_faults", plain.minor_faults},
             {"trace_wall_s", traced.wall_s},
             {"trace_steps_per_s", trace_rate},
             {"trace_ratio", trace_rate / base_rate},
             {"trace_max_rss_kb", traced.max_rss_kb},
+            {"trace_minor_faults", traced.minor_faults},
             {"versions", VersionsJson()}};
   if (o.memory_factor > 1) {
     // Peak memory of a run memory_factor times longer (no trace).
     ChildRun large = run(false, o.duration_s * o.memory_factor, "large");
     j["large_duration_s"] = o.duration_s * o.memory_factor;
     j["large_run_max_rss_kb"] = large.max_rss_kb;
+    j["large_run_minor_faults"] = large.minor_faults;
     j["rss_large_vs_run"] = static_cast<double>(large.max_rss_kb) /
                             static_cast<double>(plain.max_rss_kb);
   }
