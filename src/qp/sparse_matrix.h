@@ -19,9 +19,16 @@ inline double SparseDot(const int* idx, const double* val, int b, int end,
   return s;
 }
 
-// A compressed-column copy of one stage matrix: the residuals, the
-// stationarity check and the objective touch only its non-zeros (stage
-// matrices of an MPC are mostly zero).
+// The same for a row or column with at most one entry: idx[i] (-1: none).
+inline double SingleDot(const int* idx, const double* val, int i,
+                        const double* x) {
+  double s = 0.0;
+  if (idx[i] >= 0) s += val[i] * x[idx[i]];
+  return s;
+}
+
+// Compressed by columns and by rows, and by single entries where every row
+// (column) has at most one.
 struct SparseMatrix {
   int rows = 0, cols = 0;
   // Compressed columns (for M' x) and compressed rows (for M x): both
@@ -46,9 +53,7 @@ struct SparseMatrix {
   void MulAdd(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
     if (one_per_row) {
       for (int i = 0; i < rows; ++i) {
-        double s = 0.0;
-        if (one_ridx[i] >= 0) s += one_rval[i] * x(one_ridx[i]);
-        (*y)(i) += s;
+        (*y)(i) += SingleDot(one_ridx.data(), one_rval.data(), i, x.data());
       }
       return;
     }
@@ -61,9 +66,7 @@ struct SparseMatrix {
   void MulTAdd(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
     if (one_per_col) {
       for (int j = 0; j < cols; ++j) {
-        double s = 0.0;
-        if (one_cidx[j] >= 0) s += one_cval[j] * x(one_cidx[j]);
-        (*y)(j) += s;
+        (*y)(j) += SingleDot(one_cidx.data(), one_cval.data(), j, x.data());
       }
       return;
     }
@@ -77,9 +80,7 @@ struct SparseMatrix {
     double f = 0.0;
     if (one_per_col) {
       for (int j = 0; j < cols; ++j) {
-        double s = 0.0;
-        if (one_cidx[j] >= 0) s += one_cval[j] * y(one_cidx[j]);
-        f += s * x(j);
+        f += SingleDot(one_cidx.data(), one_cval.data(), j, y.data()) * x(j);
       }
       return f;
     }
