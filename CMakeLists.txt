@@ -41,6 +41,9 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(NLopt REQUIRED)
+# tinyxml2 (libtinyxml2-dev, the XML parser MuJoCo itself uses): reading an
+# MJCF's includes and asset files for a run's identity (src/report/identity.cc).
+find_package(tinyxml2 REQUIRED)
 find_package(PkgConfig REQUIRED)
 # OSMesa: its headers only; libOSMesa is loaded with dlopen when rendering.
 pkg_check_modules(OSMESA REQUIRED osmesa)
@@ -194,8 +197,16 @@ target_link_libraries(ortholab_experiment PUBLIC ortholab_core_internal
 
 # src/report: result files, tables, checks, the report page.
 ortholab_static_layer(ortholab_report src/report/*.cc)
-target_link_libraries(ortholab_report PUBLIC ortholab_experiment)
+target_link_libraries(ortholab_report PUBLIC ortholab_experiment
+                                      PRIVATE tinyxml2::tinyxml2)
 target_include_directories(ortholab_report PRIVATE ${ORTHOLAB_GEN_DIR})
+# The build type and sanitizers are part of a run's identity (identity.cc).
+set(ORTHOLAB_BUILD_KIND "${CMAKE_BUILD_TYPE}")
+if(ORTHOLAB_SANITIZE)
+  string(APPEND ORTHOLAB_BUILD_KIND "+sanitize=${ORTHOLAB_SANITIZE}")
+endif()
+set_source_files_properties(src/report/identity.cc PROPERTIES
+  COMPILE_DEFINITIONS "ORTHOLAB_BUILD_TYPE=\"${ORTHOLAB_BUILD_KIND}\"")
 add_dependencies(ortholab_report ortholab_version_header)
 
 # src/sweep: sweeps, Slurm, tune (the only user of NLopt).

@@ -22,7 +22,7 @@ set(ORTHOLAB_TESTS_controllers admittance controller_contract ik impedance
 set(ORTHOLAB_TESTS_experiment environment fixator_model hand inspect
                               observation runner runner_stages signal spec
                               xmate_model)
-set(ORTHOLAB_TESTS_report check paper_table pivot report_page result
+set(ORTHOLAB_TESTS_report check identity paper_table pivot report_page result
                           results_dir shipped_metrics table verdict)
 set(ORTHOLAB_TESTS_sweep slurm sweep_runner sweep_spec tune)
 set(ORTHOLAB_TESTS_app cli controllers_command hostile_input inspect_command

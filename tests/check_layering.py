@@ -48,6 +48,7 @@ EXCLUSIVE = [
     ("zlib.h", {"render"}),
     ("CLI/", {"app"}),
     ("dlfcn.h", {"controllers", "render"}),
+    ("tinyxml2.h", {"report"}),
 ]
 # Headers exposed by a layer's own headers: allowed from that layer up.
 INTERFACE = [

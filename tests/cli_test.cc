@@ -1,13 +1,16 @@
 // The ortholab binary end to end: exit codes, files written, one-line errors.
 #include <gtest/gtest.h>
 #include <mujoco/mujoco.h>
+#include <ortholab/version.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "controllers/impedance.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -549,6 +552,70 @@ TEST(CliTest, TheBinaryDoesNotLinkTheRenderingLibraries) {
   EXPECT_NE(r.out.find("libmujoco"), std::string::npos) << r.out;
   for (const char* lib : {"libOSMesa", "libLLVM", "libEGL", "libGL"})
     EXPECT_EQ(r.out.find(lib), std::string::npos) << lib << "\n" << r.out;
+}
+
+// A plugin rebuilt (its bytes changed) reruns the variants that ran with it,
+// says so on stderr, and gives what a fresh folder gives.
+TEST(CliTest, SweepResumeRerunsVariantsOfARebuiltPlugin) {
+  TempDir dir;
+  dir.Write("spring.xml", kSpringExampleMjcf);
+  fs::copy_file(std::string(ORTHOLAB_TEST_PLUGIN_DIR) +
+                    "/libortholab_test_good_plugin.so",
+                dir.File("plug.so"));
+  dir.Write("exp.json", R"({
+    "name": "p", "model": "spring.xml", "duration": 0.05,
+    "plugins": ["plug.so"], "controller": {"type": "test_gain"},
+    "reference": {"type": "constant", "value": 1},
+    "metrics": {"signal": "force", "reference": "ref"},
+    "sweep": {"grid": {"controller.gain_mpNs": [0.001, 0.002]}}})");
+  const std::string sweep =
+      "sweep " + dir.File("exp.json") + " --jobs 2 --out ";
+  Cli r = RunCli(dir, sweep + dir.File("out"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("rerun"), std::string::npos) << r.err;
+  std::ofstream(dir.File("plug.so"), std::ios::app | std::ios::binary)
+      << "rebuilt";
+  r = RunCli(dir, sweep + dir.File("out"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(testing::Contains(
+      r.err, "sweep: 2 variants rerun: plugin plug.so changed\n"))
+      << r.err;
+  ASSERT_EQ(RunCli(dir, sweep + dir.File("fresh")).code, 0);
+  int compared = 0;
+  for (const auto& e : fs::directory_iterator(dir.File("fresh"))) {
+    if (!e.is_directory()) continue;
+    const std::string id = e.path().filename().string();
+    const std::string mine = ReadAll(dir.File("out/" + id + "/result.json"));
+    EXPECT_EQ(mine, ReadAll(e.path().string() + "/result.json")) << id;
+    const auto plugin =
+        nlohmann::json::parse(mine)["identity"]["plugins"]["plug.so"];
+    EXPECT_EQ(plugin["controllers"],
+              nlohmann::json({"test_gain", "test_hold"}));
+    EXPECT_EQ(plugin["abi_version"], ORTHOLAB_PLUGIN_ABI_VERSION);
+    ++compared;
+  }
+  EXPECT_EQ(compared, 2);
+}
+
+// Shards run on different files: merge refuses, exit 2, naming the file.
+TEST(CliTest, MergeRefusesShardsOfDifferentInputsNamingTheInput) {
+  TempDir dir;
+  dir.Write("spring.xml", kSpringExampleMjcf);
+  dir.Write("exp.json", R"({
+    "name": "m", "model": "spring.xml", "duration": 0.05,
+    "controller": {"type": "impedance"},
+    "reference": {"type": "constant", "value": 1},
+    "metrics": {"signal": "force", "reference": "ref"},
+    "sweep": {"grid": {"controller.kd": [400, 800]}}})");
+  const std::string sweep = "sweep " + dir.File("exp.json") + " --out ";
+  ASSERT_EQ(RunCli(dir, sweep + dir.File("s0") + " --shard 0/2").code, 0);
+  dir.Write("spring.xml", std::string(kSpringExampleMjcf) + "<!-- -->");
+  ASSERT_EQ(RunCli(dir, sweep + dir.File("s1") + " --shard 1/2").code, 0);
+  Cli r = RunCli(dir, "merge " + dir.File("s0") + " " + dir.File("s1") +
+                          " --out " + dir.File("m"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_TRUE(testing::Contains(r.err, "spring.xml differs")) << r.err;
+  EXPECT_FALSE(fs::exists(dir.File("m")));
 }
 
 }  // namespace

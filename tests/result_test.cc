@@ -12,6 +12,7 @@
 #include "controllers/impedance.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "report/identity.h"
 #include "sweep/sweep_spec.h"
 #include "test_util.h"
 
@@ -134,7 +135,9 @@ TEST_F(ResultTest, AFailedRewriteNeverPairsANewTraceWithTheOldResult) {
                std::runtime_error);
   // No result.json is left to vouch for whatever else is there.
   EXPECT_FALSE(fs::exists(dir + "/result.json"));
-  EXPECT_TRUE(ReadCompleteRun(dir, ExperimentToJson(Spec())).is_null());
+  EXPECT_TRUE(
+      ReadCompleteRun(dir, ExperimentToJson(Spec()), RunIdentity(Spec()))
+          .is_null());
   for (const auto& name : Entries(dir))
     EXPECT_FALSE(IsTemporaryName(name)) << name;
 }
@@ -152,7 +155,8 @@ TEST_F(ResultTest, RejectedSpecIsAnErrorResultAndDropsStaleFiles) {
   EXPECT_EQ(r["experiment"], "spring");
   EXPECT_EQ(r["spec_fnv1a64"], VariantId(doc));
   EXPECT_EQ(Entries(dir), std::set<std::string>{"result.json"});
-  EXPECT_EQ(ReadCompleteRun(dir, doc), r);
+  EXPECT_EQ(ReadCompleteRun(dir, doc, BuildIdentity()), r);
+  EXPECT_EQ(r["identity"], BuildIdentity());
 }
 
 TEST_F(ResultTest, InputErrorsOfTheRunAreResultsOnlyWhenAsked) {
@@ -179,13 +183,16 @@ TEST_F(ResultTest, InputErrorsOfTheRunAreResultsOnlyWhenAsked) {
 TEST_F(ResultTest, ReadCompleteRunVerifiesContentSpecAndTrace) {
   const ExperimentSpec spec = Spec();
   const Json resolved = ExperimentToJson(spec);
+  const Json identity = RunIdentity(spec);
   const std::string dir = dir_.File("run");
   const Json r = Run(dir, spec, true);
-  EXPECT_EQ(ReadCompleteRun(dir, resolved), r);
+  EXPECT_EQ(ReadCompleteRun(dir, resolved, identity), r);
   EXPECT_EQ(ReadCompleteRunById(dir, VariantId(resolved)), r);
-  EXPECT_TRUE(ReadCompleteRun(dir, ExperimentToJson(
-                                       Spec(Json{{"controller", {{"kd", 1}}}})))
-                  .is_null());
+  EXPECT_TRUE(
+      ReadCompleteRun(dir,
+                      ExperimentToJson(Spec(Json{{"controller", {{"kd", 1}}}})),
+                      identity)
+          .is_null());
   EXPECT_TRUE(ReadCompleteRunById(dir, "0123456789abcdef").is_null());
 
   auto with = [&](const std::function<void(Json&)>& edit) {
@@ -194,7 +201,7 @@ TEST_F(ResultTest, ReadCompleteRunVerifiesContentSpecAndTrace) {
     fs::create_directories(dir_.File("edited"));
     dir_.Write("edited/result.json", DumpJson(e));
     dir_.Write("edited/trace.csv", ReadAll(dir + "/trace.csv"));
-    return ReadCompleteRun(dir_.File("edited"), resolved);
+    return ReadCompleteRun(dir_.File("edited"), resolved, identity);
   };
   EXPECT_EQ(with([](Json&) {}), r);  // an exact copy is complete
   EXPECT_TRUE(with([](Json& e) { e["metrics"] = Json::object(); }).is_null());
@@ -214,26 +221,56 @@ TEST_F(ResultTest, ReadCompleteRunVerifiesContentSpecAndTrace) {
               }).is_null());
   // The trace it names is missing or has another size.
   fs::remove(dir + "/trace.csv");
-  EXPECT_TRUE(ReadCompleteRun(dir, resolved).is_null());
+  EXPECT_TRUE(ReadCompleteRun(dir, resolved, identity).is_null());
   dir_.Write("run/trace.csv", "t\n0\n");
-  EXPECT_TRUE(ReadCompleteRun(dir, resolved).is_null());
+  EXPECT_TRUE(ReadCompleteRun(dir, resolved, identity).is_null());
   fs::remove(dir + "/result.json");
-  EXPECT_TRUE(ReadCompleteRun(dir, resolved).is_null());
+  EXPECT_TRUE(ReadCompleteRun(dir, resolved, identity).is_null());
+}
+
+// A result is reused only under the identity it was built with: the model
+// file edited since (same spec) is not that run's result, and says why.
+TEST_F(ResultTest, ACompleteResultOfOtherInputsIsNotReusedAndSaysWhy) {
+  const ExperimentSpec spec = Spec();
+  const Json resolved = ExperimentToJson(spec);
+  const std::string dir = dir_.File("run");
+  const Json r = Run(dir, spec, false);
+  EXPECT_EQ(r["identity"], RunIdentity(spec));
+  EXPECT_EQ(r["identity"]["files"].size(), 1u);
+  EXPECT_TRUE(r["identity"]["files"].contains("spring.xml"));
+  std::vector<std::string> why = {"stale"};
+  EXPECT_EQ(ReadCompleteRun(dir, resolved, RunIdentity(spec), &why), r);
+  EXPECT_TRUE(why.empty());
+  dir_.Write("spring.xml", std::string(kSpringExampleMjcf) + "<!-- k -->\n");
+  const Json now = RunIdentity(spec);
+  EXPECT_NE(now, r["identity"]);
+  EXPECT_TRUE(ReadCompleteRun(dir, resolved, now, &why).is_null());
+  EXPECT_EQ(why, std::vector<std::string>{"spring.xml changed"});
+  // A result without an identity (an older ortholab's) is not reused either.
+  Json old = r;
+  old.erase("identity");
+  old["content_fnv1a64"] = ResultContentChecksum(old);
+  dir_.Write("run/result.json", DumpJson(old));
+  EXPECT_TRUE(ReadCompleteRun(dir, resolved, now, &why).is_null());
+  EXPECT_EQ(why, std::vector<std::string>{"no identity (an older result)"});
 }
 
 TEST_F(ResultTest, HostileResultFilesAreIncompleteNotACrash) {
   const Json resolved = ExperimentToJson(Spec());
+  const Json identity = RunIdentity(Spec());
   for (const std::string& text :
        {std::string(100000, '[') + std::string(100000, ']'),
         std::string("{\"status\": \"ok\", \"metrics\": 1}"), std::string(""),
         std::string("{\"a\": 1, \"a\": 2}"), std::string("[1e999]")}) {
     dir_.Write("hostile/result.json", text);
-    EXPECT_TRUE(ReadCompleteRun(dir_.File("hostile"), resolved).is_null());
+    EXPECT_TRUE(
+        ReadCompleteRun(dir_.File("hostile"), resolved, identity).is_null());
     EXPECT_TRUE(ReadCompleteRunById(dir_.File("hostile"), "x").is_null());
   }
   fs::remove(dir_.File("hostile/result.json"));
   fs::create_directories(dir_.File("hostile/result.json"));  // a folder
-  EXPECT_TRUE(ReadCompleteRun(dir_.File("hostile"), resolved).is_null());
+  EXPECT_TRUE(
+      ReadCompleteRun(dir_.File("hostile"), resolved, identity).is_null());
 }
 
 TEST_F(ResultTest, CopyRunFolderCopiesEveryFileAndChecksTheTrace) {

@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "controllers/impedance.h"
+#include "controllers/registry.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "report/result.h"
@@ -238,6 +239,124 @@ TEST_F(SweepRunnerTest, ResumeRerunsAResultThatWasEmptiedOrEdited) {
   WriteSweepSummary(dir_.File("r"));
   EXPECT_EQ(ReadAll(dir_.File("r/summary.csv")), clean);
   EXPECT_EQ(RunSweep(plan, Options("r", 2)).ran, 0);
+}
+
+// Two models (one split over an include) times two CSV references.
+class SweepInputsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_.Write("a.xml", kSpringExampleMjcf);
+    dir_.Write("b.xml",
+               "<mujoco><include file=\"parts/b_body.xml\"/></mujoco>");
+    Stiffness("800");
+    dir_.Write("r1.csv", "t,f\n0,0\n0.1,40\n");
+    dir_.Write("r2.csv", "t,f\n0,0\n0.1,20\n");
+    spec_ = dir_.Write("sweep.json", R"({
+      "name": "inputs", "model": "a.xml", "duration": 0.3,
+      "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800},
+      "reference": {"type": "csv", "file": "r1.csv", "column": "f"},
+      "metrics": {"signal": "force", "reference": "ref"},
+      "sweep": {"grid": {"model": ["a.xml", "b.xml"],
+                         "reference.file": ["r1.csv", "r2.csv"]}}})");
+  }
+  // b's include: the spring model with the bone's stiffness `k`.
+  void Stiffness(const std::string& k) {
+    std::string body = kSpringExampleMjcf;
+    const size_t at = body.find("stiffness=\"800\"");
+    body.replace(at, 15, "stiffness=\"" + k + "\"");
+    dir_.Write("parts/b_body.xml", body);
+  }
+  SweepOutcome Run(const std::string& out, int shard = 0, int shards = 1) {
+    SweepOptions o;
+    o.out_dir = dir_.File(out);
+    o.jobs = 2;
+    o.progress = false;
+    o.shard_index = shard;
+    o.shard_count = shards;
+    return RunSweep(LoadSweepPlan(spec_, {}, {}, {}), o);
+  }
+  // Every variant's result.json of `out` equals the fresh folder's.
+  void ExpectSameAsFresh(const std::string& out, const std::string& fresh) {
+    EXPECT_EQ(Run(fresh).ran, 4);
+    for (const auto& e : fs::directory_iterator(dir_.File(fresh))) {
+      if (!e.is_directory()) continue;
+      const std::string id = e.path().filename().string();
+      EXPECT_EQ(ReadAll(dir_.File(out + "/" + id + "/result.json")),
+                ReadAll(e.path().string() + "/result.json"))
+          << id;
+    }
+  }
+  TempDir dir_;
+  std::string spec_;
+};
+
+TEST_F(SweepInputsTest, ResumeRerunsExactlyTheVariantsWhoseFilesChanged) {
+  EXPECT_EQ(Run("r").ran, 4);
+  EXPECT_EQ(Run("r").skipped, 4);
+  // The stiffness in b's included file: b's two variants, and why.
+  Stiffness("3000");
+  SweepOutcome again = Run("r");
+  EXPECT_EQ(again.ran, 2);
+  EXPECT_EQ(again.skipped, 2);
+  EXPECT_EQ(again.rerun, 2);
+  EXPECT_EQ(again.rerun_message, "2 variants rerun: parts/b_body.xml changed");
+  ExpectSameAsFresh("r", "fresh1");
+  // A CSV reference: the two variants that read r2.csv.
+  dir_.Write("r2.csv", "t,f\n0,0\n0.1,25\n");
+  again = Run("r");
+  EXPECT_EQ(again.ran, 2);
+  EXPECT_EQ(again.rerun_message, "2 variants rerun: r2.csv changed");
+  ExpectSameAsFresh("r", "fresh2");
+  EXPECT_EQ(Run("r").ran, 0);
+}
+
+TEST_F(SweepInputsTest, MergeRefusesShardsBuiltFromDifferentInputs) {
+  Run("s0", 0, 2);
+  Stiffness("3000");
+  Run("s1", 1, 2);
+  const InputError e = testing::ErrorOf([&] {
+    MergeSweeps({dir_.File("s0"), dir_.File("s1")}, dir_.File("m"));
+  });
+  EXPECT_NE(e.message().find("parts/b_body.xml differs"), std::string::npos)
+      << e.what();
+  EXPECT_FALSE(fs::exists(dir_.File("m")));
+  // Rerun on the same inputs, the shards merge.
+  Run("s0", 0, 2);
+  EXPECT_NO_THROW(
+      MergeSweeps({dir_.File("s0"), dir_.File("s1")}, dir_.File("m")));
+  // One variant's results with two identities are refused too.
+  Stiffness("800");
+  Run("s2", 0, 1);
+  EXPECT_THROW(MergeSweeps({dir_.File("s0"), dir_.File("s2")}, dir_.File("m2")),
+               InputError);
+}
+
+// pid3's `controller.model`: its own file, a declared file field.
+TEST(SweepControllerFileTest, AControllersModelFileReRunsItsVariants) {
+  TempDir dir;
+  const ControllerEntry* pid3 = FindController("pid3");
+  ASSERT_NE(pid3, nullptr);
+  dir.Write("arm.xml", pid3->example_mjcf);
+  dir.Write("m1.xml", pid3->example_mjcf);
+  dir.Write("m2.xml", pid3->example_mjcf);
+  Json doc = {
+      {"name", "arm"},
+      {"model", "arm.xml"},
+      {"duration", 0.02},
+      {"controller", pid3->example_config},
+      {"sweep", {{"grid", {{"controller.model", {"m1.xml", "m2.xml"}}}}}}};
+  doc["controller"]["type"] = "pid3";
+  const std::string spec = dir.Write("s.json", doc.dump());
+  SweepOptions o;
+  o.out_dir = dir.File("out");
+  o.jobs = 1;
+  o.progress = false;
+  EXPECT_EQ(RunSweep(LoadSweepPlan(spec, {}, {}, {}), o).ran, 2);
+  dir.Write("m2.xml", pid3->example_mjcf + std::string("<!-- edited -->\n"));
+  const SweepOutcome again = RunSweep(LoadSweepPlan(spec, {}, {}, {}), o);
+  EXPECT_EQ(again.ran, 1);
+  EXPECT_EQ(again.skipped, 1);
+  EXPECT_EQ(again.rerun_message, "1 variant rerun: m2.xml changed");
 }
 
 TEST_F(SweepRunnerTest, ADifferentPlanInTheSameFolderIsRefusedUnlessForced) {

@@ -179,6 +179,24 @@ TEST_F(TuneTest, ResumeRerunsAnEmptiedOrEditedResult) {
   EXPECT_EQ(ReadAll(o.out_dir + "/history.csv"), history);
 }
 
+// The cache holds only while the files hold: the model edited (the same
+// physics, other bytes) reruns every cached run, and says why.
+TEST_F(TuneTest, AnEditedModelFileRerunsTheCachedRuns) {
+  TuneOptions o = Options({"controller.kd=200:3000"}, "inputs");
+  o.max_evals = 5;
+  const TuneOutcome first = RunTune(o);
+  const std::string history = ReadAll(o.out_dir + "/history.csv");
+  EXPECT_EQ(RunTune(o).runs_executed, 0);
+  dir_.Write("spring.xml", std::string(kSpringExampleMjcf) + "<!-- -->\n");
+  const TuneOutcome second = RunTune(o);
+  EXPECT_EQ(second.runs_executed, first.runs_executed);
+  EXPECT_EQ(second.runs_rerun, first.runs_executed);
+  EXPECT_EQ(second.rerun_message, std::to_string(first.runs_executed) +
+                                      " variants rerun: spring.xml changed");
+  EXPECT_EQ(ReadAll(o.out_dir + "/history.csv"), history);
+  EXPECT_EQ(RunTune(o).runs_executed, 0);
+}
+
 TEST_F(TuneTest, FailedEvaluationsGetThePenalty) {
   // md must be > 0: the spec rejects part of this range.
   TuneOptions o = Options({"controller.md=-1:2"}, "fail");

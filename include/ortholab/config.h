@@ -63,6 +63,10 @@ struct FieldMeta {
   // Strings and lists: left out of the written config while empty (an
   // optional field that leaves resolved specs without it as they were).
   bool omit_when_empty = false;
+  // Strings: the path of a file the controller reads (resolved like the
+  // spec's `model`, ResolveControllerModelPath); its content is part of the
+  // run's identity, so a changed file reruns a resumed sweep.
+  bool file = false;
 };
 
 // One documented field: what `ortholab controllers TYPE` prints.
@@ -73,6 +77,7 @@ struct FieldDoc {
   std::string range;  // "> 0", "[1, 1000]", "one of riccati, alglib", ""
   std::string doc;
   Json default_value;
+  bool file = false;  // FieldMeta::file
 };
 
 // Text of a range as the field docs show it ("" for an unbounded one).

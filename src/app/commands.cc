@@ -292,6 +292,9 @@ int CommandSweep(const SweepCommandOptions& o) {
     so.shard_count = n;
   }
   SweepOutcome out = RunSweep(plan, so);
+  // Said even with --quiet: results of other inputs were replaced.
+  if (!out.rerun_message.empty())
+    std::fprintf(stderr, "sweep: %s\n", out.rerun_message.c_str());
   if (so.shard_count == 1) WriteSweepSummary(o.out_dir);
   if (!o.quiet) {
     std::fprintf(
@@ -321,6 +324,8 @@ int CommandTune(const TuneCommandOptions& o) {
   t.out_dir = o.out_dir;
   t.progress = !o.quiet;
   TuneOutcome out = RunTune(t);
+  if (!out.rerun_message.empty())
+    std::fprintf(stderr, "tune: %s\n", out.rerun_message.c_str());
   std::printf("%s", TuneSummary(out, o.out_dir).c_str());
   return kExitOk;
 }

@@ -39,6 +39,7 @@ FieldMeta ControllerModelMeta(const std::string& use) {
              "plant's joints, actuators and bodies in the same order); \"\" "
              "= a copy of the plant's model as the run starts";
   meta.omit_when_empty = true;
+  meta.file = true;
   return meta;
 }
 

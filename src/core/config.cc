@@ -218,6 +218,7 @@ void ConfigDocumenter::Add(const char* name, const char* type,
   if (meta.nonempty) f.range += f.range.empty() ? "non-empty" : "; non-empty";
   f.doc = meta.doc;
   f.default_value = std::move(default_value);
+  f.file = meta.file;
   fields_.push_back(std::move(f));
 }
 

@@ -16,6 +16,7 @@
 #include "core/files.h"
 #include "metrics/trace_csv.h"
 #include "ortholab_version.h"
+#include "report/identity.h"
 
 namespace ortholab {
 namespace {
@@ -191,9 +192,11 @@ namespace {
 // result.json's keys, the same for a run and for a rejected document.
 Json ResultDocument(const std::string& experiment, const Json& spec,
                     const char* status, const std::string& message,
-                    const Json& metrics, long steps, double sim_time_s) {
+                    const Json& metrics, long steps, double sim_time_s,
+                    const Json& identity) {
   return {{"schema_version", kResultSchemaVersion},
           {"experiment", experiment},
+          {"identity", identity},
           {"spec", spec},
           {"status", status},
           {"message", message},
@@ -205,17 +208,21 @@ Json ResultDocument(const std::string& experiment, const Json& spec,
 
 }  // namespace
 
-Json ResultJson(const ExperimentSpec& spec, const RunOutput& out) {
+Json ResultJson(const ExperimentSpec& spec, const RunOutput& out,
+                const Json& identity) {
   return ResultDocument(spec.name, ExperimentToJson(spec),
                         RunStatusName(out.status), out.message, out.metrics,
-                        out.steps, out.sim_time_s);
+                        out.steps, out.sim_time_s,
+                        identity.is_null() ? RunIdentity(spec) : identity);
 }
 
-Json ErrorResultJson(const Json& doc, const std::string& message) {
+Json ErrorResultJson(const Json& doc, const std::string& message,
+                     const Json& identity) {
   std::string name;
   if (doc.is_object() && doc.contains("name") && doc["name"].is_string())
     name = doc["name"].get<std::string>();
-  return ResultDocument(name, doc, "error", message, Json::object(), 0, 0.0);
+  return ResultDocument(name, doc, "error", message, Json::object(), 0, 0.0,
+                        identity.is_null() ? BuildIdentity() : identity);
 }
 
 Json TimingJson(const RunOutput& out) {
@@ -245,6 +252,9 @@ std::string ResultContentChecksum(const Json& result) {
 Json RunIntoFolder(const std::string& dir, const ExperimentSpec& spec,
                    const std::function<const mjModel*()>& get_model,
                    const RunFolderOptions& options) {
+  // Before the run: the identity of the files as the run reads them.
+  const Json identity =
+      options.identity.is_null() ? RunIdentity(spec) : options.identity;
   RunFolderWriter writer(dir, options.trace);
   RunLoopOptions loop;
   loop.trace_sink = &writer;
@@ -261,13 +271,13 @@ Json RunIntoFolder(const std::string& dir, const ExperimentSpec& spec,
     out.metrics = Json::object();
   }
   const Json timing = TimingJson(out);
-  return writer.Commit(ResultJson(spec, out), &timing);
+  return writer.Commit(ResultJson(spec, out, identity), &timing);
 }
 
 Json WriteRejectedRun(const std::string& dir, const Json& doc,
-                      const std::string& message) {
+                      const std::string& message, const Json& identity) {
   RunFolderWriter writer(dir, false);
-  return writer.Commit(ErrorResultJson(doc, message), nullptr);
+  return writer.Commit(ErrorResultJson(doc, message, identity), nullptr);
 }
 
 std::string WriteRunFiles(const std::string& out_dir,
@@ -296,11 +306,18 @@ std::string WriteRunFiles(const std::string& out_dir,
   return dir;
 }
 
-Json ReadCompleteRun(const std::string& dir, const Json& spec) {
+Json ReadCompleteRun(const std::string& dir, const Json& spec,
+                     const Json& identity, std::vector<std::string>* why) {
+  if (why != nullptr) why->clear();
   Json r;
   std::string text;
   if (!ReadVerifiedResult(dir, &r, &text)) return nullptr;
   if (r[kSpecKey] != SpecChecksum(spec) || r["spec"] != spec) return nullptr;
+  const Json stored = r.value("identity", Json());
+  if (stored != identity) {
+    if (why != nullptr) *why = IdentityDifferences(stored, identity);
+    return nullptr;
+  }
   return r;
 }
 

@@ -15,11 +15,14 @@
 //                                   present only when one was written
 //                "content_fnv1a64"  of DumpJson of the document without
 //                                   this key
+//                "identity"         what besides the spec determines the
+//                                   result (report/identity.h)
 //   timing.json  "result_content_fnv1a64": the result's content_fnv1a64
 #pragma once
 
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "experiment/runner.h"
 #include "experiment/spec.h"
@@ -34,11 +37,14 @@ inline constexpr const char* kTraceFileName = "trace.csv";
 
 Json VersionsJson();
 // The result of a run, without the checksums (the folder writer adds them).
-Json ResultJson(const ExperimentSpec& spec, const RunOutput& out);
+// `identity` is the spec's RunIdentity (computed when null).
+Json ResultJson(const ExperimentSpec& spec, const RunOutput& out,
+                const Json& identity = Json());
 // The `error` result of a spec document the parser rejected (a sweep
 // variant or tune point whose values are out of range): its message, no
-// metrics, no steps.
-Json ErrorResultJson(const Json& doc, const std::string& message);
+// metrics, no steps; its identity BuildIdentity() unless given.
+Json ErrorResultJson(const Json& doc, const std::string& message,
+                     const Json& identity = Json());
 Json TimingJson(const RunOutput& out);
 std::string TraceCsv(const Trace& trace);
 
@@ -53,6 +59,9 @@ struct RunFolderOptions {
   // not load) becomes an `error` result in the folder (sweep, tune); else it
   // propagates and the folder is left as it was (run).
   bool input_errors_are_results = false;
+  // The spec's RunIdentity when the caller has it (a sweep computed it to
+  // check for reuse); null: computed here.
+  Json identity;
 };
 
 // Runs `spec` on the model `get_model` returns (called once, inside the
@@ -67,7 +76,8 @@ Json RunIntoFolder(const std::string& dir, const ExperimentSpec& spec,
 // Writes the folder of a spec document the parser rejected: result.json of
 // ErrorResultJson (stale trace.csv and timing.json removed). Returns it.
 Json WriteRejectedRun(const std::string& dir, const Json& doc,
-                      const std::string& message);
+                      const std::string& message,
+                      const Json& identity = Json());
 
 // Writes DIR/<spec.name>/ from a finished run held in memory (its trace
 // when `write_trace`), in the same order and with the same checksums.
@@ -80,9 +90,14 @@ std::string WriteRunFiles(const std::string& out_dir,
 // `spec` (a resolved spec, or the document of a rejected one): it parses,
 // has a valid status and a metrics object, its content_fnv1a64 and
 // spec_fnv1a64 match its content, its spec is `spec`, and the trace.csv it
-// names is there with its size. Else null: a resume runs it again (also a
-// result of an older version, which has no checksums).
-Json ReadCompleteRun(const std::string& dir, const Json& spec);
+// names is there with its size, and its identity is `identity` (the one
+// computed now). Else null: a resume runs it again (also a result of an older
+// version, which has no checksums). When a complete result of `spec` is there
+// but its identity differs, *why (if given) gets the differences
+// (IdentityDifferences: "probe.xml changed"); else it is left empty.
+Json ReadCompleteRun(const std::string& dir, const Json& spec,
+                     const Json& identity,
+                     std::vector<std::string>* why = nullptr);
 // The same, knowing only the spec's checksum (a sweep id), for merge.
 Json ReadCompleteRunById(const std::string& dir, const std::string& spec_id);
 

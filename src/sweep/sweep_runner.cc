@@ -26,6 +26,7 @@
 #include "core/paths.h"
 #include "core/text.h"
 #include "experiment/runner.h"
+#include "report/identity.h"
 #include "report/result.h"
 #include "sweep/evaluate.h"
 
@@ -432,6 +433,7 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   ModelCache models;
   std::atomic<size_t> next{0};
   std::atomic<int64_t> ran{0}, skipped{0}, not_ok{0};
+  RerunReasons reruns;
   std::mutex error_mu;
   std::string fatal;
 
@@ -443,6 +445,7 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
             EvaluateVariant(VariantDocument(plan, index), plan.spec_file,
                             o.out_dir, &models, o.trace);
         ++(ev.reused ? skipped : ran);
+        if (!ev.rerun_why.empty()) reruns.Add(ev.rerun_why);
         if (!ev.ok()) ++not_ok;
         progress.Done(ev.ok());
       } catch (const std::exception& e) {
@@ -461,6 +464,8 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   outcome.ran = ran;
   outcome.skipped = skipped;
   outcome.not_ok = not_ok;
+  outcome.rerun = reruns.count();
+  outcome.rerun_message = reruns.Message();
   return outcome;
 }
 
@@ -547,6 +552,57 @@ void WriteSweepSummary(const std::string& out_dir) {
 
 namespace {
 
+// Refuses results of one merge built from different inputs: every input an
+// identity names (a file, a plugin, the build, MuJoCo) has one value across
+// all results, and the results of one variant have one identity.
+class SameInputs {
+ public:
+  void Add(const Json& result, const std::string& dir, const std::string& id) {
+    const Json identity = result.value("identity", Json());
+    if (auto it = variants_.find(id); it != variants_.end()) {
+      if (it->second.first != identity) {
+        const std::vector<std::string> why =
+            IdentityDifferences(it->second.first, identity);
+        Refuse(dir, it->second.second, "variant " + id + ": " + why.front());
+      }
+    } else {
+      variants_.emplace(id, std::make_pair(identity, dir));
+    }
+    if (!identity.is_object()) {
+      Input("the identity (a result of an older ortholab has none)", nullptr,
+            dir);
+      return;
+    }
+    for (const char* kind : {"files", "plugins"}) {
+      const Json& map = identity.value(kind, Json::object());
+      if (!map.is_object()) continue;
+      for (auto it = map.begin(); it != map.end(); ++it)
+        Input((kind[0] == 'p' ? "plugin " : "") + it.key(), *it, dir);
+    }
+    Input("the ortholab build", identity.value("ortholab", Json()), dir);
+    Input("the MuJoCo version", identity.value("mujoco", Json()), dir);
+  }
+
+ private:
+  void Input(const std::string& name, const Json& value,
+             const std::string& dir) {
+    auto [it, added] = inputs_.emplace(name, std::make_pair(value, dir));
+    if (!added && it->second.first != value)
+      Refuse(dir, it->second.second, name + " differs");
+  }
+  [[noreturn]] static void Refuse(const std::string& dir,
+                                  const std::string& other,
+                                  const std::string& what) {
+    throw InputError(dir, "",
+                     "built from different inputs than " + other + " (" + what +
+                         "): the shards of one sweep must run on the same "
+                         "files and build; rerun the stale one, nothing was "
+                         "merged");
+  }
+  std::map<std::string, std::pair<Json, std::string>> inputs_;    // name
+  std::map<std::string, std::pair<Json, std::string>> variants_;  // id
+};
+
 std::string WithoutTrailingSlashes(std::string path) {
   while (path.size() > 1 && path.back() == '/') path.pop_back();
   return path;
@@ -595,16 +651,19 @@ void MergeSweeps(const std::vector<std::string>& inputs,
   std::vector<std::string> missing;
   {
     PlanReader plan(inputs[0]);
+    SameInputs same;
     for (PlanRow row; plan.Next(&row);) {
       int from = -1;
-      bool present =
-          !ReadCompleteRunById((fs::path(out_dir) / row.id).string(), row.id)
-               .is_null();
-      for (size_t i = 0; i < inputs.size() && !present && from < 0; ++i) {
-        if (!ReadCompleteRunById((fs::path(inputs[i]) / row.id).string(),
-                                 row.id)
-                 .is_null())
-          from = static_cast<int>(i);
+      const std::string at_dest = (fs::path(out_dir) / row.id).string();
+      const Json kept = ReadCompleteRunById(at_dest, row.id);
+      const bool present = !kept.is_null();
+      if (present) same.Add(kept, at_dest, row.id);
+      for (size_t i = 0; i < inputs.size(); ++i) {
+        const std::string dir = (fs::path(inputs[i]) / row.id).string();
+        const Json r = ReadCompleteRunById(dir, row.id);
+        if (r.is_null()) continue;
+        same.Add(r, dir, row.id);
+        if (!present && from < 0) from = static_cast<int>(i);
       }
       if (!present && from < 0) missing.push_back(row.id);
       source.push_back(from);

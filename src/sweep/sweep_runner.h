@@ -54,6 +54,11 @@ struct SweepOutcome {
   int64_t ran = 0;      // run now
   int64_t skipped = 0;  // complete results found
   int64_t not_ok = 0;   // status other than ok (ran or skipped)
+  // Of `ran`: variants whose complete result was there but built from other
+  // inputs (report/identity.h), and why: "2 variants rerun: probe.xml
+  // changed" ("" when none).
+  int64_t rerun = 0;
+  std::string rerun_message;
 };
 
 // Throws InputError("--out", "", ...) when out_dir/sweep.json holds
@@ -64,9 +69,9 @@ void CheckSweepFolder(const SweepPlan& plan, const std::string& out_dir,
 
 // Writes DIR/sweep.json (the plan; CheckSweepFolder first) and runs this
 // shard's variants, skipping each whose folder holds a complete, verified
-// result of its spec (report/result.h ReadCompleteRun). Bad input found
-// before the first run throws InputError; a variant that fails (its spec is
-// out of range, the run diverges) is a result with that status.
+// result of its spec and identity (report/result.h ReadCompleteRun). Bad input
+// found before the first run throws InputError; a variant that fails (its spec
+// is out of range, the run diverges) is a result with that status.
 SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& options);
 
 // Writes DIR/summary.json and DIR/summary.csv from DIR/sweep.json and the
@@ -78,7 +83,12 @@ void WriteSweepSummary(const std::string& out_dir);
 // their trace.csv and timing.json, plan checked to be the same in every
 // input and in out_dir), then writes the summary. Everything is checked
 // before anything is written (InputError: another plan, a variant with no
-// complete result anywhere); a new out_dir is built beside it and renamed
+// complete result anywhere, results built from different inputs: two
+// results of one variant with different identities, or results whose
+// identities disagree on an input they share, a file, a plugin, the
+// ortholab build or MuJoCo; the message names it). The identities are
+// compared with each other, not with the files here: a merge may run where
+// the inputs are not; a new out_dir is built beside it and renamed
 // into place, so a failed merge leaves nothing. `merge DIR --out DIR`
 // merges in place.
 void MergeSweeps(const std::vector<std::string>& inputs,

@@ -112,6 +112,7 @@ class Tuner {
   const Algorithm* algorithm_ = nullptr;
   std::vector<double> start_values_, start_internal_;
   ModelCache models_;
+  RerunReasons reruns_;
   std::vector<Evaluation> history_;
   size_t best_ = 0;
   TuneOutcome outcome_;
@@ -197,6 +198,7 @@ ScenarioEval Tuner::EvaluateScenario(size_t s,
       doc, sc.file, (fs::path(o_.out_dir) / "runs").string(), &models_,
       /*trace=*/false);
   ++(run.reused ? outcome_.runs_reused : outcome_.runs_executed);
+  if (!run.rerun_why.empty()) reruns_.Add(run.rerun_why);
   const Json& result = run.result;
   ScenarioEval ev;
   ev.id = run.id;
@@ -438,6 +440,8 @@ TuneOutcome Tuner::Run() {
     if (error) std::rethrow_exception(error);
   }
   outcome_.evaluations = static_cast<int>(history_.size());
+  outcome_.runs_rerun = static_cast<int>(reruns_.count());
+  outcome_.rerun_message = reruns_.Message();
   WriteOutputs(result);
   return outcome_;
 }

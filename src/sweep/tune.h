@@ -1,7 +1,8 @@
 // Tuning: numerical optimisation (NLopt) of numeric spec fields against a
 // metric objective, over one or more scenarios. Every evaluation is a normal
 // run cached by the id of its resolved spec (as sweeps are), so a rerun of
-// the same tune resumes and retraces its path without simulating again.
+// the same tune resumes and retraces its path without simulating again; a
+// cached run is reused only while its identity (report/identity.h) holds.
 #pragma once
 
 #include <cstdint>
@@ -57,6 +58,10 @@ struct TuneOutcome {
   int evaluations = 0;  // objective evaluations
   int runs_executed = 0;
   int runs_reused = 0;  // complete results found on disk
+  // Of runs_executed: runs whose complete result was there but built from
+  // other inputs (report/identity.h), and why ("" when none).
+  int runs_rerun = 0;
+  std::string rerun_message;
 };
 
 // Validates everything (InputError), then optimises and writes
