@@ -49,7 +49,7 @@ std::string HeightField() {
 
 // The spring model split over an include (in a subfolder, itself including
 // another file: paths relative to the main model's folder, as in MuJoCo
-// 2.2.2) with a mesh under meshdir and a height field.
+// 2.2.2) with a mesh and a height field, both under meshdir.
 void WriteModel(const TempDir& d, const std::string& at,
                 const std::string& stiffness = "800") {
   d.Write(at + "/probe.xml", R"(<mujoco>
@@ -77,7 +77,7 @@ void WriteModel(const TempDir& d, const std::string& at,
   d.Write(at + "/parts/empty_site.xml",
           "<mujoco><site name=\"s\" pos=\"0 0 1\"/></mujoco>");
   d.Write(at + "/meshes/tip.stl", Tetrahedron());
-  d.Write(at + "/floor.bin", HeightField());
+  d.Write(at + "/meshes/floor.bin", HeightField());
 }
 
 std::vector<std::string> Names(const std::vector<ModelFile>& files) {
@@ -93,7 +93,7 @@ TEST(IdentityTest, ListsIncludesMeshesAndHeightFieldsAsMujocoFindsThem) {
   EXPECT_EQ(Names(files),
             (std::vector<std::string>{
                 "probe.xml", "parts/assets.xml", "parts/carriage.xml",
-                "parts/empty_site.xml", "meshes/tip.stl", "floor.bin"}));
+                "parts/empty_site.xml", "meshes/tip.stl", "meshes/floor.bin"}));
   for (const auto& f : files)
     EXPECT_TRUE(fs::is_regular_file(f.path)) << f.name << " at " << f.path;
   // MuJoCo loads the same model from the same files.
@@ -161,7 +161,7 @@ TEST_F(IdentitySpecTest, CoversEveryFileNamedAsTheSpecWroteIt) {
     names.push_back(it.key());
   EXPECT_EQ(names,
             (std::vector<std::string>{
-                "model/floor.bin", "model/meshes/tip.stl",
+                "model/meshes/floor.bin", "model/meshes/tip.stl",
                 "model/parts/assets.xml", "model/parts/carriage.xml",
                 "model/parts/empty_site.xml", "model/probe.xml", "ref.csv"}));
   EXPECT_EQ(id["mujoco"], mj_versionString());
@@ -208,7 +208,7 @@ TEST_F(IdentitySpecTest, ADeclaredControllerFileIsCoveredWithItsIncludes) {
   EXPECT_TRUE(declared);
   dir_.Write("p/arm.xml", pid3->example_mjcf);
   dir_.Write("p/ctrl/arm_model.xml",
-             "<mujoco><include file=\"ctrl/body.xml\"/></mujoco>");
+             "<mujoco><include file=\"body.xml\"/></mujoco>");
   // The include holds the whole model: the root's children.
   std::string body = pid3->example_mjcf;
   body = body.substr(body.find('>', body.find("<mujoco")) + 1);
@@ -217,7 +217,9 @@ TEST_F(IdentitySpecTest, ADeclaredControllerFileIsCoveredWithItsIncludes) {
   Json doc = {{"name", "arm"},
               {"model", "arm.xml"},
               {"duration", 0.01},
-              {"controller", pid3->example_config}};
+              {"controller", pid3->example_config},
+              {"reference", {{"type", "constant"}, {"value", 0.1}}},
+              {"metrics", {{"signal", "q1"}, {"reference", "ref"}}}};
   doc["controller"]["type"] = "pid3";
   doc["controller"]["model"] = "ctrl/arm_model.xml";
   const ExperimentSpec spec = ParseExperiment(doc, dir_.File("p/exp.json"));

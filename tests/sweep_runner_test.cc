@@ -344,6 +344,8 @@ TEST(SweepControllerFileTest, AControllersModelFileReRunsItsVariants) {
       {"model", "arm.xml"},
       {"duration", 0.02},
       {"controller", pid3->example_config},
+      {"reference", {{"type", "constant"}, {"value", 0.1}}},
+      {"metrics", {{"signal", "q1"}, {"reference", "ref"}}},
       {"sweep", {{"grid", {{"controller.model", {"m1.xml", "m2.xml"}}}}}}};
   doc["controller"]["type"] = "pid3";
   const std::string spec = dir.Write("s.json", doc.dump());
