@@ -230,6 +230,27 @@ TEST_F(IdentitySpecTest, ADeclaredControllerFileIsCoveredWithItsIncludes) {
   EXPECT_EQ(files.size(), 3u) << files.dump();
 }
 
+// An admittance's inner controller is a controller spec of its own: its
+// declared `model` is covered too.
+TEST_F(IdentitySpecTest, AnInnerControllersFileIsCovered) {
+  const ControllerEntry* adm = FindController("admittance");
+  ASSERT_NE(adm, nullptr);
+  ASSERT_TRUE(adm->example_config.contains("inner"));
+  dir_.Write("q/robot.xml", adm->example_mjcf);
+  dir_.Write("q/inner/robot.xml", adm->example_mjcf);
+  Json doc = {{"name", "adm"},
+              {"model", "robot.xml"},
+              {"duration", 0.01},
+              {"controller", adm->example_config},
+              {"metrics", {{"signal", "t"}}}};
+  doc["controller"]["type"] = "admittance";
+  doc["controller"]["inner"]["model"] = "inner/robot.xml";
+  const ExperimentSpec spec = ParseExperiment(doc, dir_.File("q/exp.json"));
+  const Json files = RunIdentity(spec)["files"];
+  EXPECT_EQ(files.size(), 2u) << files.dump();
+  EXPECT_TRUE(files.contains("inner/robot.xml")) << files.dump();
+}
+
 TEST(IdentityTest, DifferencesNameWhatChanged) {
   const Json a = {{"files", {{"probe.xml", "1"}, {"ref.csv", "2"}}},
                   {"plugins", {{"libp.so", {{"fnv1a64", "3"}}}}},
