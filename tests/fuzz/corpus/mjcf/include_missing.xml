@@ -1,0 +1,1 @@
+<mujoco><include file="missing.xml"/><include/></mujoco>

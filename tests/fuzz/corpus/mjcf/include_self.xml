@@ -1,0 +1,1 @@
+<mujoco><include file="model.xml"/></mujoco>

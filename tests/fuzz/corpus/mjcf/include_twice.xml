@@ -1,0 +1,1 @@
+<mujoco><worldbody><include file="part.xml"/><include file="part.xml"/></worldbody></mujoco>

@@ -1,0 +1,1 @@
+<robot><include file="missing.xml"/></robot>
