@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "sealed_result.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -63,7 +64,7 @@ class CheckTest : public ::testing::Test {
                    {"status", status},    {"message", ""},
                    {"metrics", metrics},  {"steps", 100},
                    {"sim_time_s", 1.0}};
-    std::ofstream(dir / "result.json") << DumpJson(result);
+    testing::WriteSealedResult(dir.string(), result);
   }
 
   void WriteThresholds(const std::string& text) {
@@ -279,6 +280,42 @@ TEST_F(CheckTest, MissingResultOrMetricFails) {
                          {"max", 9.0}});
   EXPECT_FALSE(not_number.passed);
   EXPECT_TRUE(Contains(not_number.detail, "not a number")) << not_number.detail;
+}
+
+// A claim row whose run is missing or failed fails whatever it expects:
+// "not reproduced" must come from a run's numbers.
+TEST_F(CheckTest, AClaimWithoutAnOkRunFailsWhateverItExpects) {
+  fs::create_directories(root_ / "claims");
+  std::ofstream(root_ / "claims/claims.json") << R"({
+    "title": "t",
+    "claims": [{"id": "c", "claim": "AH", "paper": 2.0,
+                "tolerance": {"rel": 0.1},
+                "ours": [
+      {"protocol": "gone", "experiment": "nowhere", "metric": "ah",
+       "expect": "not reproduced"},
+      {"protocol": "diverged", "experiment": "unstable", "metric": "ah",
+       "expect": "not reproduced"},
+      {"protocol": "near", "experiment": "t1_impedance", "metric": "ah",
+       "expect": "reproduced"}]}]})";
+  WriteThresholds(R"({"checks": [{"claims": "claims/claims.json"}]})");
+  const std::vector<CheckOutcome> out = RunChecks(thresholds_, results_);
+  ASSERT_EQ(out.size(), 3u);
+  EXPECT_FALSE(out[0].passed) << out[0].detail;
+  EXPECT_TRUE(Contains(out[0].detail, "no usable run")) << out[0].detail;
+  EXPECT_FALSE(out[1].passed) << out[1].detail;
+  EXPECT_TRUE(Contains(out[1].detail, "status diverged")) << out[1].detail;
+  EXPECT_TRUE(out[2].passed) << out[2].detail;  // an ok run's numbers
+}
+
+// A result edited by hand (checksum untouched) is refused with its file
+// named, so no check can pass on it.
+TEST_F(CheckTest, AHandEditedResultIsRefused) {
+  const fs::path file = root_ / "RESULTS/unstable/result.json";
+  Json r = Json::parse(testing::ReadAll(file.string()));
+  r["status"] = "ok";
+  std::ofstream(file) << DumpJson(r);
+  EXPECT_INPUT_ERROR([&] { CollectResults({(root_ / "RESULTS").string()}); },
+                     "", "not a verified result: content_fnv1a64");
 }
 
 TEST_F(CheckTest, MatchesByIdThenByUniqueExperimentName) {

@@ -1,12 +1,17 @@
 // The ortholab binary end to end: exit codes, files written, one-line errors.
 #include <gtest/gtest.h>
 #include <mujoco/mujoco.h>
+#include <signal.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "test_util.h"
 
@@ -111,6 +116,98 @@ TEST(CliTest, PluginOptionErrorsAreOneLineExitTwo) {
         << command;
   }
   EXPECT_FALSE(fs::exists(dir.File("out")));
+}
+
+// A run folder whose last run died shows no result: `check` on it fails.
+class CliDeadRunTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_.Write("ok.json", R"({"checks": [{"experiment": "spring_1dof_impedance",
+                                          "status": "ok"}]})");
+    Cli r = RunCli(dir_, std::string("run ") + kExperiment + " --trace --out " +
+                             dir_.File("D"));
+    ASSERT_EQ(r.code, 0) << r.err;
+    ASSERT_EQ(Check().code, 0);
+  }
+  Cli Check() {
+    return RunCli(dir_, "check " + dir_.File("ok.json") + " " + dir_.File("D"));
+  }
+  std::string Result() const {
+    return dir_.File("D/spring_1dof_impedance/result.json");
+  }
+  // `ortholab ARGS` in a child (after `setup` runs in it); its pid.
+  pid_t Start(const std::string& args, const std::function<void()>& setup) {
+    const std::string cmd = std::string("exec ") + ORTHOLAB_BINARY + " " +
+                            args + " >" + dir_.File("out.txt") + " 2>&1";
+    pid_t pid = fork();
+    if (pid == 0) {
+      setup();
+      execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    return pid;
+  }
+  TempDir dir_;
+};
+
+TEST_F(CliDeadRunTest, RunKilledBySigtermMidRunLeavesNoResult) {
+  pid_t pid = Start(std::string("run ") + kExperiment +
+                        " --set duration=3600 --trace --out " + dir_.File("D"),
+                    [] {});
+  // Killed once the run has started (the old result is gone then), whatever
+  // the machine's speed; an hour of simulated time cannot finish first.
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (fs::exists(Result()) && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  ASSERT_EQ(kill(pid, SIGTERM), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  EXPECT_FALSE(WIFEXITED(status) && WEXITSTATUS(status) == 0)
+      << ReadAll(dir_.File("out.txt"));
+  EXPECT_FALSE(fs::exists(Result()));
+  EXPECT_EQ(Check().code, 1);
+}
+
+TEST_F(CliDeadRunTest, RunThatHitsTheFileSizeLimitLeavesNoResult) {
+  // A full disk, portably: RLIMIT_FSIZE with SIGXFSZ ignored gives EFBIG.
+  pid_t pid =
+      Start(std::string("run ") + kExperiment +
+                " --set controller.kd=900 --trace --out " + dir_.File("D"),
+            [] {
+              signal(SIGXFSZ, SIG_IGN);
+              struct rlimit limit = {20000, 20000};
+              setrlimit(RLIMIT_FSIZE, &limit);
+            });
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 4) << ReadAll(dir_.File("out.txt"));
+  EXPECT_FALSE(fs::exists(Result()));
+  EXPECT_EQ(Check().code, 1);
+}
+
+TEST_F(CliDeadRunTest, ControllerThatThrowsInResetLeavesNoOldResult) {
+  const std::string spec =
+      dir_.Write("throws.json", R"({
+    "name": "spring_1dof_impedance",
+    "model": ")" + std::string(ORTHOLAB_TEST_SOURCE_DIR) +
+                                    R"(/mjcf/spring_1dof.xml",
+    "duration": 1.0,
+    "controller": {"type": "throws_in_reset"},
+    "reference": {"type": "step", "final": 40.0},
+    "metrics": {"signal": "force", "reference": "ref"}
+  })");
+  Cli r = RunCli(dir_, "run " + spec + " --plugin " + ORTHOLAB_TEST_PLUGIN_DIR +
+                           "/libortholab_test_reset_throwing_plugin.so --out " +
+                           dir_.File("D"));
+  EXPECT_NE(r.code, 0) << r.out;
+  // Either no result, or this run's failure: never the old ok one.
+  if (fs::exists(Result())) {
+    EXPECT_NE(nlohmann::json::parse(ReadAll(Result()))["status"], "ok");
+  }
+  EXPECT_NE(Check().code, 0);
 }
 
 TEST(CliTest, MetricsCommandScoresTheTraceLikeTheRun) {

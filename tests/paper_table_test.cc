@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "sealed_result.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -22,7 +23,7 @@ void WriteResult(const TempDir& dir, const std::string& name, double mp,
               {"settling_time_s", ts},
               {"ah", ah},
               {"windows", Json::object()}}}};
-  dir.Write("results/" + name + "/result.json", r.dump());
+  testing::WriteSealedResult(dir.File("results/" + name), r);
 }
 
 constexpr char kLayout[] = R"({

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/files.h"
 #include "core/json_reader.h"
 #include "core/text.h"
 #include "test_util.h"
@@ -36,6 +37,16 @@ std::string Summary(const std::vector<Json>& variants,
     s += variants[i].dump() + (i + 1 < variants.size() ? ",\n" : "\n");
   }
   return s + "]}\n";
+}
+
+// Writes `summary` as DIR/summary.json with the (empty) summary.csv it
+// names beside it, as WriteSweepSummary pairs them; returns the file.
+std::string WriteSummary(const TempDir& dir, std::string summary) {
+  dir.Write("summary.csv", "");
+  const size_t end = summary.rfind('}');
+  summary.insert(end, ",\n\"summary_csv\": {\"bytes\": 0, \"fnv1a64\": \"" +
+                          Fnv1a64Hex("") + "\"}");
+  return dir.Write("summary.json", summary);
 }
 
 // One variant; metrics not given are null, as in a real summary.
@@ -99,7 +110,7 @@ InputError CatchInputError(F f) {
 
 TEST(PivotTest, TwoDMarkdownKnownValuesBoldsTheLowest) {
   TempDir dir;
-  std::string file = dir.Write("summary.json", Summary(Grid()));
+  std::string file = WriteSummary(dir, Summary(Grid()));
   EXPECT_EQ(PivotTable(file, Opts("controller.kd", "controller.xi1"),
                        TableFormat::kMarkdown),
             "## ah (mean over ok variants; rows controller.kd, columns "
@@ -117,7 +128,7 @@ TEST(PivotTest, HigherIsBetterBoldsTheHighestAndTies) {
   TempDir dir;
   auto v = Grid();
   v[0] = Variant(0, KdXi(10, 0.5), 5.0, 1.0);  // ties with kd=20, xi1=1
-  std::string file = dir.Write("summary.json", Summary(v));
+  std::string file = WriteSummary(dir, Summary(v));
   PivotOptions o = Opts("controller.kd", "controller.xi1");
   o.lower_is_better = false;
   std::string t = PivotTable(file, o, TableFormat::kMarkdown);
@@ -141,9 +152,8 @@ std::string Seeds(const TempDir& dir) {
       v.push_back(Variant(index++, params, ah[c][seed]));
     }
   }
-  return dir.Write(
-      "summary.json",
-      Summary(v, {"controller.kd", "controller.xi1", "sensors.seed"}));
+  return WriteSummary(
+      dir, Summary(v, {"controller.kd", "controller.xi1", "sensors.seed"}));
 }
 
 TEST(PivotTest, CellsThatPrintAlikeAreAllBest) {
@@ -151,7 +161,7 @@ TEST(PivotTest, CellsThatPrintAlikeAreAllBest) {
   std::vector<Json> v = {Variant(0, KdXi(10, 0.5), 2.00002),
                          Variant(1, KdXi(20, 0.5), 2.00001),
                          Variant(2, KdXi(30, 0.5), 2.001)};
-  std::string file = dir.Write("summary.json", Summary(v));
+  std::string file = WriteSummary(dir, Summary(v));
   std::string t =
       PivotTable(file, Opts("controller.kd"), TableFormat::kMarkdown);
   EXPECT_EQ(RowOf(t, "10"), (std::vector<std::string>{"10", "**2**"}));
@@ -229,7 +239,7 @@ TEST(PivotTest, OkOnlyLeavesOutADivergedVariant) {
   // Smallest value of all, but diverged; kd=30 has only a diverged variant.
   v.push_back(Variant(4, KdXi(10, 0.5), 0.1, nullptr, "diverged"));
   v.push_back(Variant(5, KdXi(30, 0.5), 1.0, nullptr, "diverged"));
-  std::string file = dir.Write("summary.json", Summary(v));
+  std::string file = WriteSummary(dir, Summary(v));
   PivotOptions o = Opts("controller.kd", "controller.xi1");
   std::string t = PivotTable(file, o, TableFormat::kMarkdown);
   EXPECT_EQ(RowOf(t, "10"), (std::vector<std::string>{"10", "3", "4"}));
@@ -251,7 +261,7 @@ TEST(PivotTest, StatusAsRows) {
   TempDir dir;
   auto v = Grid();
   v.push_back(Variant(4, KdXi(10, 0.5), 9.0, nullptr, "diverged"));
-  std::string file = dir.Write("summary.json", Summary(v));
+  std::string file = WriteSummary(dir, Summary(v));
   PivotOptions o = Opts("status", "controller.xi1");
   o.ok_only = false;
   std::string t = PivotTable(file, o, TableFormat::kMarkdown);
@@ -266,7 +276,7 @@ TEST(PivotTest, NullMetricValuesAreIgnored) {
   // settling_time_s: (10, 0.5) has 1 and null, (20, 0.5) only null.
   auto v = Grid();
   v.push_back(Variant(4, KdXi(10, 0.5), 3.0, nullptr));
-  std::string file = dir.Write("summary.json", Summary(v));
+  std::string file = WriteSummary(dir, Summary(v));
   PivotOptions o = Opts("controller.kd", "controller.xi1");
   o.metrics = {"settling_time_s"};
   std::string t = PivotTable(file, o, TableFormat::kMarkdown);
@@ -284,7 +294,7 @@ TEST(PivotTest, NullMetricValuesAreIgnored) {
 
 TEST(PivotTest, OneTablePerMetricInTheGivenOrder) {
   TempDir dir;
-  std::string file = dir.Write("summary.json", Summary(Grid()));
+  std::string file = WriteSummary(dir, Summary(Grid()));
   PivotOptions o = Opts("controller.kd", "controller.xi1");
   o.metrics = {"settling_time_s", "ah"};
   std::string t = PivotTable(file, o, TableFormat::kMarkdown);
@@ -301,7 +311,7 @@ TEST(PivotTest, OneTablePerMetricInTheGivenOrder) {
 
 TEST(PivotTest, CsvShape) {
   TempDir dir;
-  std::string file = dir.Write("summary.json", Summary(Grid()));
+  std::string file = WriteSummary(dir, Summary(Grid()));
   PivotOptions o = Opts("controller.kd", "controller.xi1");
   o.metrics = {"settling_time_s", "ah"};
   EXPECT_EQ(PivotTable(file, o, TableFormat::kCsv),
@@ -327,7 +337,7 @@ TEST(PivotTest, CsvOneDNamesTiedBestCells) {
   std::vector<Json> v = {Variant(0, KdXi(10, 0.5), 2.0),
                          Variant(1, KdXi(20, 0.5), 3.0),
                          Variant(2, KdXi(30, 0.5), 2.0)};
-  std::string file = dir.Write("summary.json", Summary(v));
+  std::string file = WriteSummary(dir, Summary(v));
   EXPECT_EQ(PivotTable(file, Opts("controller.kd"), TableFormat::kCsv),
             "# ah (mean over ok variants; rows controller.kd; best = "
             "lowest)\n"
@@ -341,7 +351,7 @@ TEST(PivotTest, CsvOneDNamesTiedBestCells) {
 
 TEST(PivotTest, LatexShape) {
   TempDir dir;
-  std::string file = dir.Write("summary.json", Summary(Grid()));
+  std::string file = WriteSummary(dir, Summary(Grid()));
   PivotOptions o = Opts("controller.kd", "controller.xi1");
   o.metrics = {"settling_time_s"};
   EXPECT_EQ(PivotTable(file, o, TableFormat::kLatex),
@@ -360,7 +370,7 @@ TEST(PivotTest, LatexShape) {
 
 TEST(PivotTest, LatexOneDEscapesTheMetricName) {
   TempDir dir;
-  std::string file = dir.Write("summary.json", Summary(Grid()));
+  std::string file = WriteSummary(dir, Summary(Grid()));
   PivotOptions o = Opts("controller.xi1");
   o.metrics = {"settling_time_s"};
   std::string t = PivotTable(file, o, TableFormat::kLatex);
@@ -380,7 +390,7 @@ TEST(PivotTest, AxisValuesInFirstAppearanceOrderAndPrinted) {
       Variant(1, {{"controller.kd", 123456}, {"plant.name", "stiff"}}, 2.0),
       Variant(2, {{"controller.kd", 0.333333}, {"plant.name", "soft"}}, 3.0)};
   std::string file =
-      dir.Write("summary.json", Summary(v, {"controller.kd", "plant.name"}));
+      WriteSummary(dir, Summary(v, {"controller.kd", "plant.name"}));
   std::string t = PivotTable(file, Opts("controller.kd", "plant.name"),
                              TableFormat::kMarkdown);
   // Integers exactly, floats at %.4g, strings as they are; no re-sorting.
@@ -399,14 +409,14 @@ TEST(PivotTest, ValuesThatWouldPrintAlikeArePrintedInFull) {
   TempDir dir;
   std::vector<Json> v = {Variant(0, KdXi(0.12341, 1), 1.0),
                          Variant(1, KdXi(0.12342, 1), 2.0)};
-  std::string file = dir.Write("summary.json", Summary(v));
+  std::string file = WriteSummary(dir, Summary(v));
   std::string t = PivotTable(file, Opts("controller.kd"), TableFormat::kCsv);
   EXPECT_NE(t.find("\n0.12341,1\n0.12342,2\n"), std::string::npos) << t;
 }
 
 TEST(PivotTest, AcceptsASweepFolderAndPlainJsonWithHeadLast) {
   TempDir dir;
-  dir.Write("summary.json", Summary(Grid()));
+  WriteSummary(dir, Summary(Grid()));
   std::string from_folder = PivotTable(
       dir.path(), Opts("controller.kd", "controller.xi1"), TableFormat::kCsv);
   EXPECT_NE(from_folder.find("\n20,2.5,5\n"), std::string::npos) << from_folder;
@@ -434,7 +444,7 @@ TEST(PivotTest, ParseAggregate) {
 
 TEST(PivotTest, ErrorUnknownRowsOrColsListsTheSweptPaths) {
   TempDir dir;
-  std::string file = dir.Write("summary.json", Summary(Grid()));
+  std::string file = WriteSummary(dir, Summary(Grid()));
   InputError e = CatchInputError(
       [&] { PivotTable(file, Opts("controller.kp"), TableFormat::kMarkdown); });
   EXPECT_EQ(e.file(), "--rows");
@@ -458,7 +468,7 @@ TEST(PivotTest, ErrorUnknownRowsOrColsListsTheSweptPaths) {
 
 TEST(PivotTest, ErrorRowsEqualCols) {
   TempDir dir;
-  std::string file = dir.Write("summary.json", Summary(Grid()));
+  std::string file = WriteSummary(dir, Summary(Grid()));
   InputError e = CatchInputError([&] {
     PivotTable(file, Opts("controller.kd", "controller.kd"),
                TableFormat::kMarkdown);
@@ -469,7 +479,7 @@ TEST(PivotTest, ErrorRowsEqualCols) {
 
 TEST(PivotTest, ErrorUnknownMetricListsTheMetrics) {
   TempDir dir;
-  std::string file = dir.Write("summary.json", Summary(Grid()));
+  std::string file = WriteSummary(dir, Summary(Grid()));
   PivotOptions o = Opts("controller.kd");
   o.metrics = {"ah", "overshoot"};
   InputError e =
@@ -486,7 +496,7 @@ TEST(PivotTest, ErrorNonNumericMetric) {
   TempDir dir;
   auto v = Grid();
   v[1]["metrics"]["ah"] = "n/a";
-  std::string file = dir.Write("summary.json", Summary(v));
+  std::string file = WriteSummary(dir, Summary(v));
   InputError e = CatchInputError(
       [&] { PivotTable(file, Opts("controller.kd"), TableFormat::kMarkdown); });
   EXPECT_EQ(e.file(), "--metric");
@@ -516,7 +526,7 @@ TEST(PivotTest, ErrorInvalidJsonNamesFileAndLine) {
   std::string text = Summary(Grid());
   // The first variant, on line 3, loses the quotes around its status.
   text.replace(text.find("\"status\":\"ok\""), 13, "\"status\":ok");
-  std::string file = dir.Write("summary.json", text);
+  std::string file = WriteSummary(dir, text);
   InputError e = CatchInputError(
       [&] { PivotTable(file, Opts("controller.kd"), TableFormat::kMarkdown); });
   EXPECT_EQ(e.file(), file);

@@ -15,6 +15,7 @@
 #include "experiment/spec.h"
 #include "report/report_figures.h"
 #include "report/result.h"
+#include "sealed_result.h"
 #include "sweep/sweep_runner.h"
 #include "test_util.h"
 
@@ -125,6 +126,53 @@ TEST_F(ReportPageTest, MarkdownPageWithFiguresIsCompleteAndStable) {
   EXPECT_EQ(ReadAll(o.out), page);
 }
 
+// Runs whose ids map to one figure file ("a_b", "a/b") get one figure each;
+// a name with '#', '?' and '%' is linked URL-encoded; Markdown shows an
+// HTML-like name as text.
+TEST_F(ReportPageTest, FigureFilesAreDistinctAndLinksEncoded) {
+  auto run = [&](const std::string& out, const std::string& name) {
+    Json doc = testing::SpringSpec();
+    doc["duration"] = 0.2;
+    doc["name"] = name;
+    ExperimentSpec spec = ParseExperiment(doc, dir_.File("spring.json"));
+    ModelPtr model = LoadExperimentModel(spec);
+    WriteRunFiles(out, spec, RunExperiment(spec, model.get()), true);
+  };
+  fs::remove_all(results_);
+  run(results_, "a_b");
+  run(results_ + "/a", "b");
+  run(results_, "r#1?%<i>");
+  ReportOptions o = Options("page/report.md", ReportFormat::kMarkdown);
+  fs::create_directories(dir_.File("page"));
+  WriteReport(o);
+  const std::string page = ReadAll(o.out);
+  std::set<std::string> images;
+  const std::regex re(R"re(!\[[^\]]*\]\(([^)]*)\))re");
+  for (auto it = std::sregex_iterator(page.begin(), page.end(), re);
+       it != std::sregex_iterator(); ++it)
+    images.insert((*it)[1].str());
+  EXPECT_EQ(images.size(), 3u) << page;
+  for (const std::string& src : images) {
+    EXPECT_EQ(src.find_first_of("#?<"), std::string::npos) << src;
+    // The encoded path names the file drawn.
+    std::string file;
+    for (size_t i = 0; i < src.size(); ++i) {
+      if (src[i] == '%' && i + 2 < src.size()) {
+        file += static_cast<char>(std::stoi(src.substr(i + 1, 2), nullptr, 16));
+        i += 2;
+      } else {
+        file += src[i];
+      }
+    }
+    EXPECT_TRUE(fs::is_regular_file(dir_.File("page/" + file))) << src;
+  }
+  EXPECT_NE(page.find("figures/r%231%3F%25%3Ci%3E.png"), std::string::npos)
+      << page;
+  // As text (the resolved spec is a fenced code block, shown as it is).
+  EXPECT_NE(page.find("Experiment: r#1?%\\<i>."), std::string::npos) << page;
+  EXPECT_NE(page.find("**r#1?%\\<i> "), std::string::npos) << page;
+}
+
 TEST_F(ReportPageTest, NoPlotsGivesNoImages) {
   ReportOptions o = Options("report.html", ReportFormat::kHtml);
   o.plots = false;
@@ -218,14 +266,14 @@ TEST_F(ReportPageTest, SweepsHaveTheirPivotAndStatusCounts) {
 // A run of another signal and unit gets its own comparison table: no "best"
 // across units, and a group of one has none.
 TEST_F(ReportPageTest, ComparisonsGroupLikeWithLike) {
-  dir_.Write("results/joint/result.json", R"json({
+  testing::WriteSealedResult(dir_.File("results/joint"), Json::parse(R"json({
     "experiment": "joint", "status": "ok",
     "spec": {"model": "arm.xml", "metrics": {"signal": "q2", "stats": [
       {"name": "max_error_j2_rad", "stat": "max_abs_error", "signal": "q2"}]}},
     "metrics": {"signal": "q2", "reference": "ref_0", "ah": null,
       "overshoot_pct": null, "settling_time_s": null, "settled": null,
       "step_metrics_na": "the reference crosses the baseline (0)",
-      "rms_error": 0.0001, "max_error": 0.0002, "max_error_j2_rad": 0.0002}})json");
+      "rms_error": 0.0001, "max_error": 0.0002, "max_error_j2_rad": 0.0002}})json"));
   ReportOptions o = Options("report.md", ReportFormat::kMarkdown);
   o.plots = false;
   const std::string page = BuildReportPage(o);

@@ -221,6 +221,96 @@ TEST_F(ResultTest, ReadCompleteRunVerifiesContentSpecAndTrace) {
   EXPECT_TRUE(ReadCompleteRun(dir, resolved).is_null());
 }
 
+// A run that fails once it has started (the model, the controller or the
+// disk) leaves none of the earlier run's files, whatever the options.
+TEST_F(ResultTest, ARunThatDiesAfterItStartsLeavesNoEarlierResult) {
+  const std::string dir = dir_.File("run");
+  const ExperimentSpec spec = Spec();
+  for (bool input_errors_are_results : {false, true}) {
+    Run(dir, spec, true);
+    ASSERT_TRUE(fs::exists(dir + "/result.json"));
+    RunFolderOptions o;
+    o.trace = true;
+    o.input_errors_are_results = input_errors_are_results;
+    EXPECT_THROW(RunIntoFolder(
+                     dir, spec,
+                     []() -> const mjModel* {
+                       throw std::runtime_error("the controller threw");
+                     },
+                     o),
+                 std::runtime_error);
+    EXPECT_TRUE(Entries(dir).empty()) << input_errors_are_results;
+  }
+  // An InputError of the run (a signal the model lacks) that propagates
+  // (`run`) leaves nothing either.
+  Run(dir, spec, true);
+  ExperimentSpec bad = Spec(Json::parse(
+      R"({"safety": {"limits": [{"signal": "nope", "max_abs": 5}]}})"));
+  ModelPtr model = LoadExperimentModel(bad);
+  EXPECT_THROW(RunIntoFolder(
+                   dir, bad, [&]() { return model.get(); }, RunFolderOptions()),
+               InputError);
+  EXPECT_TRUE(Entries(dir).empty());
+}
+
+TEST_F(ResultTest, VerifyResultNamesWhatFails) {
+  const std::string dir = dir_.File("run");
+  Run(dir, Spec(), true);
+  Json r;
+  std::string why;
+  ASSERT_TRUE(VerifyResult(dir, &r, &why)) << why;
+  EXPECT_EQ(r["status"], "ok");
+  const std::string text = ReadAll(dir + "/result.json");
+  const Json good = Json::parse(text);
+  auto edited = [&](const std::function<void(Json&)>& edit) {
+    Json e = good;
+    edit(e);
+    dir_.Write("run/result.json", DumpJson(e));
+    std::string w;
+    Json out;
+    EXPECT_FALSE(VerifyResult(dir, &out, &w));
+    return w;
+  };
+  // Edited by hand, checksum untouched: a metric, the status.
+  EXPECT_NE(edited([](Json& e) {
+              e["metrics"]["steady_error"] = 0.0;
+            }).find("content_fnv1a64 does not match"),
+            std::string::npos);
+  EXPECT_NE(edited([](Json& e) { e["status"] = "bogus"; }).find("status"),
+            std::string::npos);
+  EXPECT_NE(edited([](Json& e) { e.erase("spec"); }).find("spec"),
+            std::string::npos);
+  dir_.Write("run/result.json", text);
+  // A one-byte change of the trace, same size: only the hash sees it, and
+  // resume (ReadCompleteRun) hashes it.
+  std::string trace = ReadAll(dir + "/trace.csv");
+  trace[trace.size() - 2] = trace[trace.size() - 2] == '1' ? '2' : '1';
+  dir_.Write("run/trace.csv", trace);
+  EXPECT_TRUE(VerifyResult(dir, &r, &why));
+  VerifyOptions hashed;
+  hashed.trace_checksum = true;
+  EXPECT_FALSE(VerifyResult(dir, &r, &why, hashed));
+  EXPECT_NE(why.find("trace.csv does not match"), std::string::npos) << why;
+  EXPECT_TRUE(ReadCompleteRun(dir, ExperimentToJson(Spec())).is_null());
+  fs::remove(dir + "/result.json");
+  EXPECT_FALSE(VerifyResult(dir, &r, &why));
+  EXPECT_EQ(why, "no result.json");
+}
+
+TEST_F(ResultTest, EveryStatusOfAFailedRunIsAValidResult) {
+  for (const std::string& status : ResultStatuses()) {
+    Json doc = ErrorResultJson(Json{{"name", "x"}}, "m");
+    doc["status"] = status;
+    doc["spec_fnv1a64"] = SpecChecksum(doc["spec"]);
+    doc["content_fnv1a64"] = ResultContentChecksum(doc);
+    dir_.Write("s/result.json", DumpJson(doc));
+    Json r;
+    std::string why;
+    EXPECT_TRUE(VerifyResult(dir_.File("s"), &r, &why)) << status << why;
+  }
+  EXPECT_EQ(ResultStatuses().size(), 7u);
+}
+
 TEST_F(ResultTest, HostileResultFilesAreIncompleteNotACrash) {
   const Json resolved = ExperimentToJson(Spec());
   for (const std::string& text :

@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "sealed_result.h"
 
 namespace ortholab {
 namespace {
@@ -48,7 +49,7 @@ class ResultsDirTest : public ::testing::Test {
   }
 
   void WriteResult(const std::string& rel_dir, const Json& result) {
-    WriteText(rel_dir + "/result.json", DumpJson(result));
+    testing::WriteSealedResult((root_ / rel_dir).string(), result);
   }
 
   // The InputError CollectResults throws for `roots`.
@@ -182,9 +183,55 @@ TEST_F(ResultsDirTest, ResultWithoutRequiredFieldsNamesFileAndField) {
             R"({"experiment": "x", "status": "ok", "metrics": [1]})");
   EXPECT_EQ(CollectError({root_.string()}).path(), "metrics");
 
+  // Every field there, but no checksums: not a verified result.
   WriteText("run/result.json",
             R"({"experiment": "x", "status": "ok", "metrics": {}})");
+  EXPECT_NE(CollectError({root_.string()})
+                .message()
+                .find("not a verified result: no \"spec\""),
+            std::string::npos);
+  WriteResult(
+      "run",
+      Json::parse(R"({"experiment": "x", "status": "ok", "metrics": {}})"));
   EXPECT_EQ(CollectResults({root_.string()}).size(), 1u);
+}
+
+// A result edited by hand (status set to ok, a metric changed) or whose
+// trace changed is refused, naming the file; every status of a failed
+// variant is a valid one.
+TEST_F(ResultsDirTest, ResultsThatFailVerificationAreRefused) {
+  WriteResult("run", Result("run", "diverged", 1.0));
+  const std::string file = (root_ / "run/result.json").string();
+  const std::string sealed = testing::ReadAll(file);
+  for (const auto& edit : std::vector<std::function<void(Json&)>>{
+           [](Json& r) { r["status"] = "ok"; },
+           [](Json& r) { r["metrics"]["ah"] = 0.5; }}) {
+    Json r = Json::parse(sealed);
+    edit(r);
+    WriteText("run/result.json", DumpJson(r));
+    InputError e = CollectError({root_.string()});
+    EXPECT_EQ(e.file(), file);
+    EXPECT_NE(e.message().find("content_fnv1a64 does not match"),
+              std::string::npos)
+        << e.what();
+  }
+  // A trace of the right size but another byte: refused when traces are
+  // verified (report), not otherwise.
+  Json r = Json::parse(sealed);
+  r["trace_csv"] = {{"bytes", 4}, {"fnv1a64", Fnv1a64Hex("t\n0\n")}};
+  WriteResult("run", r);
+  WriteText("run/trace.csv", "t\n1\n");
+  EXPECT_EQ(CollectResults({root_.string()}).size(), 1u);
+  CollectOptions traces;
+  traces.verify_traces = true;
+  EXPECT_THROW(CollectResults({root_.string()}, traces), InputError);
+  WriteText("run/trace.csv", "t\n0\n");
+  EXPECT_EQ(CollectResults({root_.string()}, traces).size(), 1u);
+  for (const std::string& status :
+       {"crashed", "timeout", "out_of_memory", "error", "safety_limit"}) {
+    WriteResult("run", Result("run", status, 1.0));
+    EXPECT_EQ(CollectResults({root_.string()}).at(0).result["status"], status);
+  }
 }
 
 TEST_F(ResultsDirTest, FindResultValueLooksInMetricsThenInTheResult) {

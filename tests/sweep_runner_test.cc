@@ -9,7 +9,9 @@
 #include "controllers/impedance.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "report/pivot.h"
 #include "report/result.h"
+#include "report/results_dir.h"
 #include "sweep/evaluate.h"
 #include "sweep/sweep_spec.h"
 #include "test_util.h"
@@ -313,6 +315,69 @@ TEST_F(SweepRunnerTest, MergeCopiesTracesAndTimings) {
   const std::string summary = ReadAll(dir_.File("m/summary.csv"));
   MergeSweeps({dir_.File("m")}, dir_.File("m"));
   EXPECT_EQ(ReadAll(dir_.File("m/summary.csv")), summary);
+}
+
+// An in-place merge hashes the traces it keeps: a one-byte change (same
+// size) is not a complete run, so the shard's copy replaces it.
+TEST_F(SweepRunnerTest, InPlaceMergeRefusesATraceChangedByOneByte) {
+  SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
+  SweepOptions o = Options("shard", 1);
+  o.trace = true;
+  RunSweep(plan, o);
+  MergeSweeps({o.out_dir}, dir_.File("m"));
+  const std::string id = Ids(dir_.File("m/summary.json"))[0];
+  const std::string trace = dir_.File("m/" + id + "/trace.csv");
+  std::string text = ReadAll(trace);
+  const std::string good = text;
+  text[text.size() - 2] = text[text.size() - 2] == '1' ? '2' : '1';
+  dir_.Write("m/" + id + "/trace.csv", text);
+  MergeSweeps({o.out_dir}, dir_.File("m"));
+  EXPECT_EQ(ReadAll(trace), good);
+}
+
+// A merge killed before its rename leaves only a hidden staging folder:
+// no reader lists its runs, and the next merge into that folder removes it.
+TEST_F(SweepRunnerTest, AKilledMergesStagingFolderIsHiddenAndRemoved) {
+  Run("all/shard", 1);
+  SweepOptions o = Options("all/shard", 1);
+  const std::string id = Ids(dir_.File("all/shard/summary.json"))[0];
+  const std::string staging = dir_.File("all/.merged.merge.AbC123");
+  fs::create_directories(staging);
+  fs::copy(dir_.File("all/shard/" + id), staging + "/" + id);
+  const std::vector<ResultRecord> rows = CollectResults({dir_.File("all")});
+  EXPECT_EQ(rows.size(), 6u);
+  for (const ResultRecord& r : rows)
+    EXPECT_EQ(r.id.find(".merged"), std::string::npos) << r.id;
+  MergeSweeps({o.out_dir}, dir_.File("all/merged"));
+  EXPECT_FALSE(fs::exists(staging));
+  EXPECT_TRUE(fs::exists(dir_.File("all/merged/summary.json")));
+}
+
+// summary.json names summary.csv's checksum; readers refuse a pair that
+// does not match (one replaced, or missing).
+TEST_F(SweepRunnerTest, SummaryJsonAndCsvAreReadAsAPair) {
+  SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
+  RunSweep(plan, Options("p", 1));
+  WriteSweepSummary(dir_.File("p"));
+  const Json summary = Json::parse(ReadAll(dir_.File("p/summary.json")));
+  const std::string csv = ReadAll(dir_.File("p/summary.csv"));
+  ASSERT_TRUE(summary.contains("summary_csv"));
+  EXPECT_EQ(summary["summary_csv"]["fnv1a64"], Fnv1a64Hex(csv));
+  EXPECT_EQ(summary["summary_csv"]["bytes"], csv.size());
+  EXPECT_NO_THROW(VerifySummaryPair(dir_.File("p/summary.json"), summary));
+  dir_.Write("p/summary.csv", csv + "7,x\n");
+  EXPECT_INPUT_ERROR(
+      [&] { VerifySummaryPair(dir_.File("p/summary.json"), summary); },
+      "summary_csv", "is not the one this summary names");
+  PivotOptions po;
+  po.rows = "controller.kd";
+  EXPECT_INPUT_ERROR(
+      [&] { PivotTable(dir_.File("p"), po, TableFormat::kMarkdown); },
+      "summary_csv", "is not the one");
+  fs::remove(dir_.File("p/summary.csv"));
+  EXPECT_INPUT_ERROR(
+      [&] { VerifySummaryPair(dir_.File("p/summary.json"), summary); },
+      "summary_csv", "is missing");
 }
 
 TEST_F(SweepRunnerTest, AFailedMergeLeavesNothingBehind) {

@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/text.h"
+#include "sealed_result.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -53,7 +54,7 @@ class TableTest : public ::testing::Test {
                    {"status", status},    {"message", message},
                    {"metrics", metrics},  {"steps", 10001},
                    {"sim_time_s", 10.0}};
-    std::ofstream(root_ / id / "result.json") << DumpJson(result);
+    testing::WriteSealedResult((root_ / id).string(), result);
   }
 
   // alpha and beta are ok, gamma diverged with the smallest numbers.
@@ -82,6 +83,21 @@ TEST_F(TableTest, MarkdownExact) {
             "| ----- | ------ | ------------- | ------- |\n"
             "| alpha | ok     | 12.35         | **3.9** |\n"
             "| beta  | ok     | **5**         | -       |\n");
+}
+
+// Names and values reach Markdown as text: '<' and '&' are escaped, so no
+// tag or entity is read from a run's name or a string metric.
+TEST_F(TableTest, MarkdownEscapesHtmlInNamesAndValues) {
+  Json m = Metrics(1.0, 0.5, 0.25, 3.9, 1.0, 2.0);
+  m["note"] = "<script>alert(1)</script> & co";
+  Write("a<img src=x>", "ok", m);
+  const std::string md = Table({"note", "ah"}, TableFormat::kMarkdown);
+  for (size_t i = md.find('<'); i != std::string::npos; i = md.find('<', i + 1))
+    EXPECT_TRUE(i > 0 && md[i - 1] == '\\')
+        << "a bare '<' at " << i << ": " << md;
+  EXPECT_NE(md.find("\\<script>"), std::string::npos) << md;
+  EXPECT_NE(md.find("\\&"), std::string::npos) << md;
+  EXPECT_NE(md.find("a\\<img src=x>"), std::string::npos) << md;
 }
 
 // A best compares runs of one primary signal: a joint angle in rad is not

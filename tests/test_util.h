@@ -68,11 +68,16 @@ inline std::vector<std::string> Lines(const std::string& text) {
 }
 
 // The trimmed cells of one Markdown row "| a | b \| c |"; "\|" stays
-// inside a cell.
+// inside a cell, and the other backslash escapes ("\<", "\\\\") are undone.
 inline std::vector<std::string> MarkdownCells(const std::string& line) {
   std::vector<std::string> cells;
   std::string cell;
   for (size_t i = 1; i < line.size(); ++i) {
+    if (line[i] == '\\' && i + 1 < line.size() &&
+        (line[i + 1] == '<' || line[i + 1] == '&' || line[i + 1] == '\\')) {
+      cell += line[++i];
+      continue;
+    }
     if (line[i] == '|' && line[i - 1] != '\\') {
       size_t a = cell.find_first_not_of(' ');
       size_t b = cell.find_last_not_of(' ');

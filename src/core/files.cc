@@ -198,6 +198,28 @@ std::string Fnv1a64Hex(const std::string& bytes) {
   return h.Hex();
 }
 
+std::string FileFnv1a64Hex(const std::string& path, uint64_t* bytes) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return "";
+  Fnv1a64 h;
+  uint64_t total = 0;
+  std::vector<char> buf(1 << 16);
+  for (;;) {
+    const ssize_t n = ::read(fd, buf.data(), buf.size());
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      ::close(fd);
+      return "";
+    }
+    if (n == 0) break;
+    h.Update(buf.data(), static_cast<size_t>(n));
+    total += static_cast<uint64_t>(n);
+  }
+  ::close(fd);
+  if (bytes != nullptr) *bytes = total;
+  return h.Hex();
+}
+
 void WriteFileAtomic(const std::string& path, const std::string& content) {
   std::string tmp;
   int fd = CreateTemporary(path, &tmp);

@@ -28,6 +28,9 @@ class Fnv1a64 {
   uint64_t hash_ = 14695981039346656037ull;
 };
 std::string Fnv1a64Hex(const std::string& bytes);
+// Fnv1a64Hex of the file at `path`, read in blocks, with its size in
+// *bytes; "" when it cannot be read.
+std::string FileFnv1a64Hex(const std::string& path, uint64_t* bytes = nullptr);
 
 // Temporaries are named PATH.tmp.<host>.<pid>.<random>: <host> is 8 hex
 // digits naming this machine's kernel boot and pid namespace (so <pid> can

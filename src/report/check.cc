@@ -7,6 +7,7 @@
 #include "core/input.h"
 #include "core/paths.h"
 #include "core/text.h"
+#include "report/result.h"
 #include "report/table.h"
 #include "report/verdict.h"
 
@@ -14,9 +15,6 @@ namespace ortholab {
 namespace {
 
 namespace fs = std::filesystem;
-
-const std::vector<std::string> kStatuses = {"ok", "diverged", "safety_limit",
-                                            "error"};
 
 struct LessThan {
   std::string experiment;
@@ -77,7 +75,7 @@ Check ParseCheck(const Json& value, const std::string& file,
     l.Finish();
     c.less_than = less;
   }
-  if (r.Optional("status")) c.status = r.Choice("status", "", kStatuses);
+  if (r.Optional("status")) c.status = r.Choice("status", "", ResultStatuses());
   c.note = r.String("note", "");
   r.Finish();
 
@@ -301,9 +299,12 @@ std::vector<CheckOutcome> EvaluateClaims(
     o.condition = "verdict " +
                   (v.expect.empty() ? std::string("(no expect)") : v.expect) +
                   " (" + v.protocol + ")";
-    o.passed = !v.expect.empty() && v.verdict == v.expect;
+    // A run that is missing or did not end ok fails whatever the row
+    // expects: "not reproduced" must come from numbers, not from no run.
+    o.passed = !v.expect.empty() && v.verdict == v.expect && v.run.empty();
     o.detail =
         "verdict " + v.verdict + ": ours " + v.ours + ", paper " + v.paper;
+    if (!v.run.empty()) o.detail += "; no usable run: " + v.run;
     if (v.expect.empty()) o.detail += "; the row has no expect";
     if (!c.note.empty()) o.detail += "; " + c.note;
     out.push_back(std::move(o));

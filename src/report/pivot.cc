@@ -16,6 +16,7 @@
 #include "core/input.h"
 #include "core/json_reader.h"
 #include "core/text.h"
+#include "report/results_dir.h"
 
 namespace ortholab {
 namespace {
@@ -445,6 +446,8 @@ std::string PivotTable(const std::string& summary, const PivotOptions& o,
     throw InputError(file, "(top level)",
                      "expected an object, got " + DescribeJson(top));
   }
+  // A sweep's summary.json is read with its summary.csv or not at all.
+  if (fs::path(file).filename() == "summary.json") VerifySummaryPair(file, top);
   pivot.Finish();
   auto variants = top.find("variants");
   if (variants == top.end()) throw InputError(file, "variants", "missing");

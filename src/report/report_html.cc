@@ -10,28 +10,23 @@
 namespace ortholab {
 namespace {
 
-// Inline Markdown to HTML: escapes, **bold** to <strong>, \| to |.
+// Inline Markdown to HTML: escapes, **bold** to <strong>, MarkdownEscape
+// undone.
 std::string InlineHtml(const std::string& md) {
-  std::string plain;
-  for (size_t i = 0; i < md.size(); ++i) {
-    if (md[i] == '\\' && i + 1 < md.size() && md[i + 1] == '|') {
-      plain += '|';
-      ++i;
-    } else {
-      plain += md[i];
-    }
-  }
   std::string out;
   bool open = false;
   size_t i = 0;
-  while (i < plain.size()) {
-    if (plain.compare(i, 2, "**") == 0 &&
-        (open || plain.find("**", i + 2) != std::string::npos)) {
+  while (i < md.size()) {
+    if (md[i] == '\\' && i + 1 < md.size() && IsMarkdownEscaped(md[i + 1])) {
+      out += HtmlEscape(std::string(1, md[i + 1]));  // MarkdownEscape's
+      i += 2;
+    } else if (md.compare(i, 2, "**") == 0 &&
+               (open || md.find("**", i + 2) != std::string::npos)) {
       out += open ? "</strong>" : "<strong>";
       open = !open;
       i += 2;
     } else {
-      out += HtmlEscape(std::string(1, plain[i]));
+      out += HtmlEscape(std::string(1, md[i]));
       ++i;
     }
   }
@@ -48,8 +43,8 @@ std::vector<std::string> PipeCells(const std::string& line) {
     t.pop_back();
   std::string cell;
   for (size_t i = 0; i < t.size(); ++i) {
-    if (t[i] == '\\' && i + 1 < t.size() && t[i + 1] == '|') {
-      cell += "\\|";
+    if (t[i] == '\\' && i + 1 < t.size() && IsMarkdownEscaped(t[i + 1])) {
+      cell += t.substr(i, 2);  // kept escaped for InlineHtml
       ++i;
     } else if (t[i] == '|') {
       cells.emplace_back(Trim(cell));
@@ -262,6 +257,23 @@ const char kScript[] = R"JS(
 
 }  // namespace
 
+std::string UrlPath(const std::string& path) {
+  static const char kHex[] = "0123456789ABCDEF";
+  std::string out;
+  for (char ch : path) {
+    const unsigned char c = static_cast<unsigned char>(ch);
+    if (std::isalnum(c) || c == '-' || c == '.' || c == '_' || c == '~' ||
+        c == '/') {
+      out += ch;
+    } else {
+      out += '%';
+      out += kHex[c >> 4];
+      out += kHex[c & 15];
+    }
+  }
+  return out;
+}
+
 std::string HtmlEscape(const std::string& s) {
   std::string out;
   for (char c : s) {
@@ -354,12 +366,13 @@ void ReportPage::Heading(int level, const std::string& text,
             ">" + HtmlEscape(text) + "</h" + h + ">\n";
   } else {
     if (!id.empty()) out_ += "<a id=\"" + id + "\"></a>\n\n";
-    out_ += std::string(level, '#') + " " + text + "\n\n";
+    out_ += std::string(level, '#') + " " + MarkdownEscape(text) + "\n\n";
   }
 }
 
 void ReportPage::Paragraph(const std::string& text) {
-  out_ += Html() ? "<p>" + HtmlEscape(text) + "</p>\n" : text + "\n\n";
+  out_ += Html() ? "<p>" + HtmlEscape(text) + "</p>\n"
+                 : MarkdownEscape(text) + "\n\n";
 }
 
 void ReportPage::Markdown(const std::string& md, int shift) {
@@ -424,7 +437,7 @@ void ReportPage::BeginDetails(const std::string& summary, const std::string& id,
             "</summary>\n";
   } else {
     if (!id.empty()) out_ += "<a id=\"" + id + "\"></a>\n\n";
-    out_ += "**" + summary + "**\n\n";
+    out_ += "**" + MarkdownEscape(summary) + "**\n\n";
   }
 }
 
@@ -438,9 +451,15 @@ void ReportPage::CollapsedJson(const std::string& summary,
     out_ += "<details><summary>" + HtmlEscape(summary) + "</summary><pre>" +
             HtmlEscape(json) + "</pre></details>\n";
   } else {
-    out_ += summary + ":\n\n```json\n" + json;
+    // A fence longer than any run of backticks in the JSON, so it cannot
+    // close early.
+    size_t run = 0, longest = 0;
+    for (char c : json)
+      longest = std::max(longest, run = c == '`' ? run + 1 : 0);
+    const std::string fence(std::max<size_t>(3, longest + 1), '`');
+    out_ += MarkdownEscape(summary) + ":\n\n" + fence + "json\n" + json;
     if (!json.empty() && json.back() != '\n') out_ += "\n";
-    out_ += "```\n\n";
+    out_ += fence + "\n\n";
   }
 }
 
@@ -452,7 +471,7 @@ void ReportPage::Image(const std::string& src, const std::string& alt,
             HtmlEscape(title.empty() ? alt : title) + "\"></a><figcaption>" +
             HtmlEscape(alt) + "</figcaption></figure>\n";
   } else {
-    out_ += "![" + alt + "](" + src + ")\n\n";
+    out_ += "![" + MarkdownEscape(alt) + "](" + src + ")\n\n";
   }
 }
 
@@ -490,10 +509,11 @@ std::string ReportPage::Assemble(const std::string& title,
     out += std::string("<script>") + kScript + "</script>\n</body>\n</html>\n";
     return out;
   }
-  out += "# " + title + "\n\n" + note + "\n\n## Contents\n\n";
+  out += "# " + MarkdownEscape(title) + "\n\n" + MarkdownEscape(note) +
+         "\n\n## Contents\n\n";
   for (const TocEntry& e : toc_) {
-    out += std::string(e.level > 2 ? 2 : 0, ' ') + "- [" + e.text + "](#" +
-           e.id + ")\n";
+    out += std::string(e.level > 2 ? 2 : 0, ' ') + "- [" +
+           MarkdownEscape(e.text) + "](#" + e.id + ")\n";
   }
   out += "\n" + out_;
   return out;

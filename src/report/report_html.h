@@ -16,6 +16,11 @@ namespace ortholab {
 
 std::string HtmlEscape(const std::string& s);
 
+// A relative path as a URL path: every byte but letters, digits, "-._~" and
+// '/' percent-encoded ("a#1/r%.json" -> "a%231/r%25.json"), so '#', '?' and
+// '%' in a run's name reach the browser as part of the file name.
+std::string UrlPath(const std::string& path);
+
 // Markdown of the kind the table functions print (headings, paragraphs, pipe
 // tables, **bold**) as HTML, headings moved down by `shift` levels; tables
 // are sortable.

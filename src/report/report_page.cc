@@ -50,15 +50,29 @@ struct Context {
   std::vector<fs::path> loose_figures;
   std::set<std::string> shown;
 
-  // A path relative to the page, '/'-separated.
+  // The figure files drawn so far, each with the figure it holds.
+  std::map<std::string, std::string> figure_owner;
+
+  // A path relative to the page, '/'-separated, URL-encoded.
   std::string Href(const fs::path& p) const {
-    return fs::path(p).lexically_relative(page_dir).generic_string();
+    return UrlPath(fs::path(p).lexically_relative(page_dir).generic_string());
   }
-  // Draws a figure; the image, or a line saying why it is missing.
-  void Figure(ReportPage* page, const FigurePlan& plan) {
+  // Draws a figure; the image, or a line saying why it is missing. Two
+  // figures whose names map to one file (runs "a_b" and "a/b") get distinct
+  // files: the later one's name gains its figure's checksum.
+  void Figure(ReportPage* page, FigurePlan plan) {
+    std::string owner = plan.kind;
+    for (const std::string& a : plan.args) owner += "\n" + a;
+    for (int n = 0;; ++n) {
+      auto [it, added] = figure_owner.emplace(plan.file, owner);
+      if (added || it->second == owner) break;
+      const std::string stem = fs::path(plan.file).stem().string();
+      plan.file = stem + "-" +
+                  Fnv1a64Hex(owner + std::to_string(n)).substr(0, 8) + ".png";
+    }
     const std::string why = drawer.Draw(plan);
     if (why.empty()) {
-      page->Image("figures/" + plan.file, plan.caption, plan.caption);
+      page->Image(UrlPath("figures/" + plan.file), plan.caption, plan.caption);
     } else {
       page->Paragraph("The " + plan.caption +
                       " figure could not be drawn: " + why);
@@ -106,7 +120,8 @@ void RunBlock(Context* cx, ReportPage* page, const ResultRecord& r) {
     }
     page->Paragraph("Versions: " + v + ".");
   }
-  if (cx->can_plot && fs::is_regular_file(fs::path(r.dir) / "trace.csv")) {
+  // Only the trace its result names (and VerifyResult hashed).
+  if (cx->can_plot && res.contains("trace_csv")) {
     BeginFigures(page);
     for (const FigurePlan& plan :
          RunFigures(r.id, r.dir, res, TraceColumns(r.dir))) {
@@ -160,6 +175,7 @@ struct SweepInfo {
 void SweepSection(Context* cx, ReportPage* page, const SweepInfo& s) {
   const fs::path summary = s.dir / "summary.json";
   const Json doc = ReadJsonFile(summary.string());
+  VerifySummaryPair(summary.string(), doc);
   const PivotHint hint = PivotHintOf(doc, summary.string());
   page->Heading(
       3,
@@ -247,7 +263,9 @@ std::string BuildReportPage(const ReportOptions& o) {
   if (!fs::is_directory(o.results_dir)) {
     throw InputError(o.results_dir, "", "results folder not found");
   }
-  std::vector<ResultRecord> records = CollectResults({o.results_dir});
+  CollectOptions collect;
+  collect.verify_traces = o.plots;  // the figures read them
+  std::vector<ResultRecord> records = CollectResults({o.results_dir}, collect);
   if (records.empty()) {
     throw InputError(o.results_dir, "", "no result.json found in the folder");
   }

@@ -95,8 +95,8 @@ void SweepOverview(ReportPage* page, const Json& summary, const PivotHint& hint,
   const Json& v = Variants(summary)[*best];
   const std::string key = FirstMetric(hint);
   const std::string id = v.value("id", "");
-  const std::string href =
-      (dir / id / "result.json").lexically_relative(page_dir).generic_string();
+  const std::string href = UrlPath(
+      (dir / id / "result.json").lexically_relative(page_dir).generic_string());
   const std::string text =
       "Best variant (" +
       std::string(hint.options.lower_is_better ? "lowest " : "highest ") + key +
@@ -182,9 +182,9 @@ void SweepVariantsTable(ReportPage* page, const Json& summary,
     const std::string id = v.value("id", "");
     TableCell idc{id.substr(0, 8)};
     idc.title = id;
-    idc.href = (dir / id / "result.json")
-                   .lexically_relative(page_dir)
-                   .generic_string();
+    idc.href = UrlPath((dir / id / "result.json")
+                           .lexically_relative(page_dir)
+                           .generic_string());
     std::vector<TableCell> row = {idc};
     const Json params = v.value("params", Json::object());
     for (const std::string& p : paths) {

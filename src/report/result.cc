@@ -4,6 +4,7 @@
 #include <mujoco/mujoco.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -26,6 +27,8 @@ constexpr const char* kContentKey = "content_fnv1a64";
 constexpr const char* kSpecKey = "spec_fnv1a64";
 constexpr const char* kTraceKey = "trace_csv";
 constexpr const char* kTimingResultKey = "result_content_fnv1a64";
+// Resume and merge reuse a run's trace: they hash it whole.
+constexpr VerifyOptions kWithTrace{true};
 
 // A file we wrote, parsed with the input limits (core/input.h), so a
 // hostile one cannot exhaust the stack; discarded when it fails them.
@@ -55,10 +58,32 @@ void PrepareFolder(const std::string& dir) {
   RemoveOrphanTemporaries(dir);
 }
 
+bool Fail(std::string* why, const std::string& what) {
+  if (why != nullptr) *why = what;
+  return false;
+}
+
 void RemoveStale(const std::string& path) {
   if (::unlink(path.c_str()) != 0 && errno != ENOENT)
     throw std::runtime_error("cannot remove the stale " + path + ": " +
                              std::strerror(errno));
+}
+
+// What an earlier run left in `dir`, result.json first: from then on the
+// folder shows no result until this run commits one.
+void RemoveStaleRun(const std::string& dir) {
+  RemoveStale(InDir(dir, kResultFileName));
+  RemoveStale(InDir(dir, kTraceFileName));
+  RemoveStale(InDir(dir, kTimingFileName));
+}
+
+// Before a run into `dir`: an existing folder loses the earlier run's
+// files; a missing one stays missing (made when the first file is).
+void ClearEarlierRun(const std::string& dir) {
+  std::error_code ec;
+  if (!fs::exists(fs::symlink_status(dir, ec))) return;
+  PrepareFolder(dir);  // refuses a symlink
+  RemoveStaleRun(dir);
 }
 
 // The commit of a run folder: stale result.json, then stale trace.csv and
@@ -67,9 +92,7 @@ void RemoveStale(const std::string& path) {
 void CommitRunFolder(const std::string& dir, AtomicFileWriter* trace,
                      const std::string* timing_text,
                      const std::string& result_text) {
-  RemoveStale(InDir(dir, kResultFileName));
-  RemoveStale(InDir(dir, kTraceFileName));
-  RemoveStale(InDir(dir, kTimingFileName));
+  RemoveStaleRun(dir);
   if (trace != nullptr) trace->Commit();
   if (timing_text != nullptr)
     WriteFileAtomic(InDir(dir, kTimingFileName), *timing_text);
@@ -138,47 +161,82 @@ class RunFolderWriter final : public TraceSink {
   std::unique_ptr<TraceCsvWriter> csv_;  // writes into file_: destroyed first
 };
 
-// The verified result.json of `dir` (see ReadCompleteRun) and its text.
-bool ReadVerifiedResult(const std::string& dir, Json* result,
-                        std::string* text) {
+// VerifyResult, also giving the result's text (CopyRunFolder copies it).
+bool ReadVerifiedResult(const std::string& dir, Json* result, std::string* text,
+                        std::string* why, const VerifyOptions& options) {
   const std::string path = InDir(dir, kResultFileName);
   std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) return false;
+  if (!fs::is_regular_file(path, ec)) return Fail(why, "no result.json");
   try {
     *text = ReadTextFile(path, kMaxJsonBytes);
-  } catch (const InputError&) {
-    return false;
+  } catch (const InputError& e) {
+    return Fail(why, e.message());
   }
   Json r = ParseOwnJson(*text, path);
-  static const std::set<std::string> kStatuses = {"ok", "diverged",
-                                                  "safety_limit", "error"};
-  if (r.is_discarded() || !r.is_object()) return false;
+  if (r.is_discarded() || !r.is_object())
+    return Fail(why, "not a JSON object within the input limits");
+  const auto experiment = r.find("experiment");
   const auto status = r.find("status");
   const auto metrics = r.find("metrics");
   const auto spec = r.find("spec");
   const auto content = r.find(kContentKey);
   const auto spec_sum = r.find(kSpecKey);
+  const std::vector<std::string>& statuses = ResultStatuses();
+  if (experiment == r.end() || !experiment->is_string())
+    return Fail(why, "no string \"experiment\"");
   if (status == r.end() || !status->is_string() ||
-      !kStatuses.count(status->get<std::string>()) || metrics == r.end() ||
-      !metrics->is_object() || spec == r.end() || content == r.end() ||
-      !content->is_string() || spec_sum == r.end() || !spec_sum->is_string())
-    return false;
-  if (*content != ResultContentChecksum(r) || *spec_sum != SpecChecksum(*spec))
-    return false;
+      std::find(statuses.begin(), statuses.end(), status->get<std::string>()) ==
+          statuses.end())
+    return Fail(why, "no valid \"status\"");
+  if (metrics == r.end() || !metrics->is_object())
+    return Fail(why, "no \"metrics\" object");
+  if (spec == r.end()) return Fail(why, "no \"spec\"");
+  if (content == r.end() || !content->is_string() || spec_sum == r.end() ||
+      !spec_sum->is_string())
+    return Fail(why,
+                "no content_fnv1a64 or spec_fnv1a64 (not written by this "
+                "version of ortholab)");
+  if (*content != ResultContentChecksum(r))
+    return Fail(why,
+                "content_fnv1a64 does not match its content (edited after "
+                "the run?)");
+  if (*spec_sum != SpecChecksum(*spec))
+    return Fail(why, "spec_fnv1a64 does not match its spec");
   if (const auto trace = r.find(kTraceKey); trace != r.end()) {
     if (!trace->is_object() || !trace->contains("bytes") ||
-        !(*trace)["bytes"].is_number_unsigned())
-      return false;
+        !(*trace)["bytes"].is_number_unsigned() ||
+        !trace->contains("fnv1a64") || !(*trace)["fnv1a64"].is_string())
+      return Fail(why, "a malformed \"trace_csv\"");
     const std::string trace_path = InDir(dir, kTraceFileName);
-    if (!fs::is_regular_file(trace_path, ec)) return false;
+    if (!fs::is_regular_file(trace_path, ec))
+      return Fail(why, "its trace.csv is missing");
+    const uint64_t want = (*trace)["bytes"].get<uint64_t>();
     uintmax_t size = fs::file_size(trace_path, ec);
-    if (ec || size != (*trace)["bytes"].get<uint64_t>()) return false;
+    if (ec || size != want)
+      return Fail(why, "its trace.csv has " + std::to_string(size) +
+                           " bytes, the result names " + std::to_string(want));
+    if (options.trace_checksum &&
+        FileFnv1a64Hex(trace_path) != (*trace)["fnv1a64"].get<std::string>())
+      return Fail(why, "its trace.csv does not match the result's fnv1a64");
   }
   *result = std::move(r);
   return true;
 }
 
 }  // namespace
+
+const std::vector<std::string>& ResultStatuses() {
+  static const std::vector<std::string> kStatuses = {
+      "ok",      "diverged", "safety_limit", "error",
+      "crashed", "timeout",  "out_of_memory"};
+  return kStatuses;
+}
+
+bool VerifyResult(const std::string& dir, Json* result, std::string* why,
+                  const VerifyOptions& options) {
+  std::string text;
+  return ReadVerifiedResult(dir, result, &text, why, options);
+}
 
 Json VersionsJson() {
   return {{"ortholab", ORTHOLAB_VERSION},
@@ -245,6 +303,7 @@ std::string ResultContentChecksum(const Json& result) {
 Json RunIntoFolder(const std::string& dir, const ExperimentSpec& spec,
                    const std::function<const mjModel*()>& get_model,
                    const RunFolderOptions& options) {
+  ClearEarlierRun(dir);
   RunFolderWriter writer(dir, options.trace);
   RunLoopOptions loop;
   loop.trace_sink = &writer;
@@ -298,26 +357,24 @@ std::string WriteRunFiles(const std::string& out_dir,
 
 Json ReadCompleteRun(const std::string& dir, const Json& spec) {
   Json r;
-  std::string text;
-  if (!ReadVerifiedResult(dir, &r, &text)) return nullptr;
+  if (!VerifyResult(dir, &r, nullptr, kWithTrace)) return nullptr;
   if (r[kSpecKey] != SpecChecksum(spec) || r["spec"] != spec) return nullptr;
   return r;
 }
 
 Json ReadCompleteRunById(const std::string& dir, const std::string& spec_id) {
   Json r;
-  std::string text;
-  if (!ReadVerifiedResult(dir, &r, &text) || r[kSpecKey] != spec_id)
+  if (!VerifyResult(dir, &r, nullptr, kWithTrace) || r[kSpecKey] != spec_id)
     return nullptr;
   return r;
 }
 
 void CopyRunFolder(const std::string& from, const std::string& to) {
   Json result;
-  std::string result_text;
-  if (!ReadVerifiedResult(from, &result, &result_text))
+  std::string result_text, why;
+  if (!ReadVerifiedResult(from, &result, &result_text, &why, {}))
     throw std::runtime_error("cannot copy " + from +
-                             ": not a complete run folder");
+                             ": not a verified run folder (" + why + ")");
   PrepareFolder(to);
   std::unique_ptr<AtomicFileWriter> trace;
   if (result.contains(kTraceKey)) {

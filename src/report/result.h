@@ -20,6 +20,7 @@
 
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "experiment/runner.h"
 #include "experiment/spec.h"
@@ -47,19 +48,45 @@ std::string SpecChecksum(const Json& spec);
 // FNV-1a 64 of DumpJson(result) without "content_fnv1a64".
 std::string ResultContentChecksum(const Json& result);
 
+// The statuses a result.json may hold: ok, diverged, safety_limit, error,
+// crashed, timeout, out_of_memory.
+const std::vector<std::string>& ResultStatuses();
+
+struct VerifyOptions {
+  // Hash the whole trace.csv against the fnv1a64 its result records (for a
+  // reader that uses the trace); else only its size is compared.
+  bool trace_checksum = false;
+};
+
+// The one check every reader (check, table, report, merge, resume, tune)
+// makes before it believes a run folder: DIR/result.json parses within the
+// input limits, is an object with a string "experiment", a status of
+// ResultStatuses(), a "metrics" object and a "spec"; its content_fnv1a64
+// and spec_fnv1a64 match its content; the trace.csv it names is there with
+// its size (and checksum when asked). True with `result` set; else false
+// with `why` saying what failed ("no result.json", "content_fnv1a64 does
+// not match its content (edited by hand?)", ...). A result of an older
+// version, which has no checksums, is not verified.
+bool VerifyResult(const std::string& dir, Json* result, std::string* why,
+                  const VerifyOptions& options = {});
+
 struct RunFolderOptions {
   bool trace = false;  // stream trace.csv
   // An InputError from the run (a name the model lacks, a model that does
   // not load) becomes an `error` result in the folder (sweep, tune); else it
-  // propagates and the folder is left as it was (run).
+  // propagates (run). Either way the earlier run's files are gone.
   bool input_errors_are_results = false;
 };
 
 // Runs `spec` on the model `get_model` returns (called once, inside the
 // error handling) and writes the run folder `dir` (created if needed; its
-// orphaned temporaries removed). The trace goes to disk as the run makes
-// it, not into memory. Returns the result.json document written. Throws
-// std::runtime_error on I/O failure, and refuses a `dir` that is a symlink.
+// orphaned temporaries removed). Before anything else, an existing `dir`
+// loses what an earlier run left (result.json first, then trace.csv and
+// timing.json), so a run that dies at any later point (signal, crash, a
+// throw from the model or controller, a full disk) leaves no result. The trace
+// goes to disk as the run makes it, not into memory. Returns the result.json
+// document written. Throws std::runtime_error on I/O failure, and refuses a
+// `dir` that is a symlink.
 Json RunIntoFolder(const std::string& dir, const ExperimentSpec& spec,
                    const std::function<const mjModel*()>& get_model,
                    const RunFolderOptions& options);
@@ -77,11 +104,10 @@ std::string WriteRunFiles(const std::string& out_dir,
                           bool write_trace);
 
 // The result.json of `dir` when the folder holds a complete run of exactly
-// `spec` (a resolved spec, or the document of a rejected one): it parses,
-// has a valid status and a metrics object, its content_fnv1a64 and
-// spec_fnv1a64 match its content, its spec is `spec`, and the trace.csv it
-// names is there with its size. Else null: a resume runs it again (also a
-// result of an older version, which has no checksums).
+// `spec` (a resolved spec, or the document of a rejected one): VerifyResult
+// holds with the trace's checksum, and its spec is `spec`. Else null: a
+// resume runs it again (also a result of an older version, which has no
+// checksums).
 Json ReadCompleteRun(const std::string& dir, const Json& spec);
 // The same, knowing only the spec's checksum (a sweep id), for merge.
 Json ReadCompleteRunById(const std::string& dir, const std::string& spec_id);

@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "report/result.h"
 
 namespace ortholab {
 namespace {
@@ -30,15 +31,18 @@ void ValidateResult(const Json& doc, const std::string& file) {
                                                    DescribeJson(*experiment));
   }
   auto status = doc.find("status");
-  static const std::set<std::string> kStatuses = {"ok", "diverged",
-                                                  "safety_limit", "error"};
+  const std::vector<std::string>& statuses = ResultStatuses();
   if (status == doc.end()) {
     throw InputError(file, "status", "missing required field");
   }
-  if (!status->is_string() || !kStatuses.count(status->get<std::string>())) {
-    throw InputError(file, "status",
-                     "expected one of ok, diverged, safety_limit, error, got " +
-                         DescribeJson(*status));
+  if (!status->is_string() ||
+      std::find(statuses.begin(), statuses.end(), status->get<std::string>()) ==
+          statuses.end()) {
+    std::string list;
+    for (const auto& s : statuses) list += (list.empty() ? "" : ", ") + s;
+    throw InputError(
+        file, "status",
+        "expected one of " + list + ", got " + DescribeJson(*status));
   }
   auto metrics = doc.find("metrics");
   if (metrics == doc.end()) {
@@ -54,16 +58,26 @@ bool IsResultFile(const fs::path& p, std::error_code& ec) {
   return p.filename() == kResultFile && fs::is_regular_file(p, ec);
 }
 
-// Adds the run folder `dir` (holding result.json) found under a root.
+// Adds the run folder `dir` (holding result.json) found under a root, once
+// VerifyResult holds: a result that fails is refused, naming the file.
 void AddRecord(const fs::path& dir, std::string id,
-               std::vector<ResultRecord>& out) {
+               const CollectOptions& options, std::vector<ResultRecord>& out) {
   std::string file = (dir / kResultFile).generic_string();
-  Json doc = ReadJsonFile(file);
-  ValidateResult(doc, file);
+  ValidateResult(ReadJsonFile(file), file);  // names the JSON path
+  Json doc;
+  std::string why;
+  VerifyOptions verify;
+  verify.trace_checksum = options.verify_traces;
+  if (!VerifyResult(dir.string(), &doc, &why, verify)) {
+    throw InputError(
+        file, "",
+        "not a verified result: " + why + "; rerun it, or remove the folder");
+  }
   out.push_back({std::move(id), dir.generic_string(), std::move(doc)});
 }
 
-void CollectRoot(const std::string& root, std::vector<ResultRecord>& out) {
+void CollectRoot(const std::string& root, const CollectOptions& options,
+                 std::vector<ResultRecord>& out) {
   const fs::path root_path(root);
   std::error_code ec;
   fs::file_status st = fs::status(root_path, ec);
@@ -79,7 +93,7 @@ void CollectRoot(const std::string& root, std::vector<ResultRecord>& out) {
     fs::path dir = root_path.parent_path();
     if (dir.empty()) dir = ".";
     AddRecord(dir, fs::weakly_canonical(fs::absolute(dir)).filename().string(),
-              out);
+              options, out);
     return;
   }
   if (!fs::is_directory(st)) {
@@ -88,28 +102,35 @@ void CollectRoot(const std::string& root, std::vector<ResultRecord>& out) {
   // The root itself is a run folder.
   if (IsResultFile(root_path / kResultFile, ec)) {
     fs::path name = fs::weakly_canonical(fs::absolute(root_path)).filename();
-    AddRecord(root_path, name.string(), out);
+    AddRecord(root_path, name.string(), options, out);
   }
   fs::recursive_directory_iterator it(root_path, ec), end;
   if (ec) throw InputError(root, "", "cannot read folder: " + ec.message());
   for (; it != end; it.increment(ec)) {
     if (ec) break;
     const fs::path& p = it->path();
+    // Hidden entries are not results: a merge's staging folder
+    // (.<name>.merge.XXXXXX) and the like.
+    if (p.filename().string().rfind('.', 0) == 0) {
+      it.disable_recursion_pending();
+      continue;
+    }
     if (it.depth() == 0 && p.filename() == kResultFile) continue;  // above
     std::error_code file_ec;
     if (!IsResultFile(p, file_ec)) continue;
     fs::path dir = p.parent_path();
-    AddRecord(dir, dir.lexically_relative(root_path).generic_string(), out);
+    AddRecord(dir, dir.lexically_relative(root_path).generic_string(), options,
+              out);
   }
   if (ec) throw InputError(root, "", "cannot read folder: " + ec.message());
 }
 
 }  // namespace
 
-std::vector<ResultRecord> CollectResults(
-    const std::vector<std::string>& roots) {
+std::vector<ResultRecord> CollectResults(const std::vector<std::string>& roots,
+                                         const CollectOptions& options) {
   std::vector<ResultRecord> out;
-  for (const auto& root : roots) CollectRoot(root, out);
+  for (const auto& root : roots) CollectRoot(root, options, out);
   // A folder reached through two roots under the same id is listed once.
   auto canonical = [](const ResultRecord& r) {
     std::error_code ec;
@@ -127,6 +148,31 @@ std::vector<ResultRecord> CollectResults(
               return a.id != b.id ? a.id < b.id : a.dir < b.dir;
             });
   return unique;
+}
+
+void VerifySummaryPair(const std::string& summary_json_file,
+                       const Json& summary) {
+  const Json* named = summary.is_object() && summary.contains(kSummaryCsvKey)
+                          ? &summary[kSummaryCsvKey]
+                          : nullptr;
+  if (named == nullptr || !named->is_object() ||
+      !named->value("bytes", Json()).is_number_unsigned() ||
+      !named->value("fnv1a64", Json()).is_string()) {
+    throw InputError(summary_json_file, kSummaryCsvKey,
+                     "missing: not a summary written by this version of "
+                     "ortholab (run `sweep` or `merge` again to rewrite it)");
+  }
+  const std::string csv =
+      (fs::path(summary_json_file).parent_path() / "summary.csv").string();
+  uint64_t bytes = 0;
+  const std::string hash = FileFnv1a64Hex(csv, &bytes);
+  if (hash != (*named)["fnv1a64"] || bytes != (*named)["bytes"]) {
+    throw InputError(summary_json_file, kSummaryCsvKey,
+                     hash.empty() ? csv + " is missing"
+                                  : csv +
+                                        " is not the one this summary "
+                                        "names (changed after the sweep)");
+  }
 }
 
 const Json* FindResultValue(const Json& result, const std::string& key) {

@@ -28,12 +28,31 @@ struct ResultRecord {
 // other *.tmp.* files are ignored. Sorted by id, then dir; a run folder reached
 // through two roots under the same id is listed once.
 //
+// Hidden folders and files (a name starting with '.') below a root are
+// skipped: a killed merge's staging folder holds no rows.
+//
 // Throws InputError naming the root if it does not exist or cannot be read,
 // and naming the file (and JSON path, e.g. "status") if a result.json is not
 // valid JSON or lacks the fields every result has: an object with a string
-// "experiment", a "status" of ok|diverged|safety_limit|error and a "metrics"
-// object.
-std::vector<ResultRecord> CollectResults(const std::vector<std::string>& roots);
+// "experiment", a "status" of ResultStatuses() (report/result.h) and a
+// "metrics" object; and naming the file and why when VerifyResult fails on
+// it (a checksum that does not match, a missing or changed trace): such a
+// result is never shown (exit 2).
+struct CollectOptions {
+  bool verify_traces = false;  // hash each trace.csv (readers that plot it)
+};
+std::vector<ResultRecord> CollectResults(const std::vector<std::string>& roots,
+                                         const CollectOptions& options = {});
+
+// A sweep's summary.json names the summary.csv beside it under this key:
+// {"bytes": N, "fnv1a64": H}, the last key of the file (docs/sweep.md).
+inline constexpr const char* kSummaryCsvKey = "summary_csv";
+
+// Throws InputError(summary_json_file, "summary_csv", ...) unless the
+// summary.csv beside it is the one `summary` (its parsed document) names:
+// the pair is read together or not at all.
+void VerifySummaryPair(const std::string& summary_json_file,
+                       const Json& summary);
 
 // The value at the dotted key `key` ("ah", "windows.after_step.ah"; array
 // elements by index) in the result's "metrics" object or, if it is not there,

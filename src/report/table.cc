@@ -1,6 +1,7 @@
 #include "report/table.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <limits>
 #include <map>
@@ -42,15 +43,6 @@ std::string OneLine(std::string s) {
   std::replace(s.begin(), s.end(), '\n', ' ');
   std::replace(s.begin(), s.end(), '\r', ' ');
   return s;
-}
-
-std::string MarkdownEscape(const std::string& s) {
-  std::string out;
-  for (char ch : OneLine(s)) {
-    if (ch == '|') out += '\\';
-    out += ch;
-  }
-  return out;
 }
 
 std::string CsvEscape(const std::string& s) {
@@ -154,6 +146,23 @@ const std::vector<std::string>& DefaultTableMetrics() {
       "overshoot_pct", "steady_error", "settling_time_s", "ah",
       "rms_error",     "max_error"};
   return kDefault;
+}
+
+std::string MarkdownEscape(const std::string& s) {
+  const std::string line = OneLine(s);
+  std::string out;
+  for (size_t i = 0; i < line.size(); ++i) {
+    const char ch = line[i];
+    // A backslash escapes only ASCII punctuation: before anything else it
+    // is itself (a lone one, as in "kd \ xi1", stays).
+    const bool escape =
+        ch == '\\' ? i + 1 < line.size() &&
+                         std::ispunct(static_cast<unsigned char>(line[i + 1]))
+                   : IsMarkdownEscaped(ch);
+    if (escape) out += '\\';
+    out += ch;
+  }
+  return out;
 }
 
 std::string MarkdownTable(const std::vector<std::string>& header,

@@ -57,8 +57,18 @@ std::string TextTable(const std::vector<std::string>& header,
 // rad/s; ee_pos_*: m); "" when the name does not say.
 std::string SignalUnit(const std::string& signal);
 
-// A Markdown table with padded columns; '|' in cells is escaped and line
-// breaks become spaces. Every row must have header.size() cells.
+// The characters MarkdownEscape puts a backslash before: '\\', '|' and the
+// ones that start HTML, '<' and '&', so a name, message or value is shown as
+// text, never read as a tag, an entity or a cell break.
+inline bool IsMarkdownEscaped(char ch) {
+  return ch == '\\' || ch == '|' || ch == '<' || ch == '&';
+}
+// `s` as one line of Markdown text: IsMarkdownEscaped characters escaped,
+// line breaks as spaces.
+std::string MarkdownEscape(const std::string& s);
+
+// A Markdown table with padded columns; cells are MarkdownEscape'd. Every row
+// must have header.size() cells.
 std::string MarkdownTable(const std::vector<std::string>& header,
                           const std::vector<std::vector<std::string>>& rows);
 

@@ -114,12 +114,13 @@ Claims ReadClaims(const std::string& file) {
 }
 
 // The number at `key` of the result, or nullopt with `why` saying what the
-// run gave instead.
+// run gave instead (and `failed_run` set when the run did not end ok).
 std::optional<double> Value(const Json& result, const std::string& key,
-                            std::string& why) {
+                            std::string& why, bool* failed_run) {
   const std::string status = result.value("status", std::string("?"));
   if (status != "ok") {
     why = "the run ended with status " + status;
+    *failed_run = true;
     return std::nullopt;
   }
   const Json* v = FindResultValue(result, key);
@@ -149,11 +150,13 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
   std::string why;
   const Json* result = lookup(p.experiment, why);
   std::optional<double> ours;
-  if (result != nullptr) ours = Value(*result, p.metric, why);
+  bool failed_run = result == nullptr;
+  if (result != nullptr) ours = Value(*result, p.metric, why, &failed_run);
   if (!ours) {
     v.ours = result == nullptr ? "no result" : why;
     v.verdict = kNotReproduced;
     v.reason = why;
+    if (failed_run) v.run = p.experiment + ": " + why;
     return;
   }
   v.ours = WithUnit(FormatNumber(*ours, kTableDigits), c.unit);
@@ -163,10 +166,13 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
     std::string other_why;
     const Json* other = lookup(p.than->experiment, other_why);
     std::optional<double> y;
-    if (other != nullptr) y = Value(*other, p.than->metric, other_why);
+    bool other_failed = other == nullptr;
+    if (other != nullptr)
+      y = Value(*other, p.than->metric, other_why, &other_failed);
     if (!y) {
       v.verdict = kNotReproduced;
       v.reason = p.than->experiment + ": " + other_why;
+      if (other_failed) v.run = v.reason;
       return;
     }
     const bool less = c.compare == Compare::kLessThan;

@@ -32,6 +32,10 @@ struct ClaimVerdict {
   // numbers say; empty when reproduced.
   std::string reason;
   std::string expect;  // the verdict `check` requires ("" = not guarded)
+  // Empty when every run the row reads is there and ended ok; else what is
+  // wrong ("no result ...", "t1_adaptive: the run ended with status
+  // diverged"): `check` fails such a row whatever it expects.
+  std::string run;
 };
 
 // Looks up a result by experiment name; nullptr with `why` set when there is
@@ -47,7 +51,8 @@ bool HasClaims(const std::string& dir);
 std::vector<std::string> ClaimExperiments(const std::string& claims_file);
 
 // Every claim and protocol of claims_file with its verdict. A result that is
-// missing is a "not reproduced" row saying so (check fails on it as well).
+// missing or not ok is a "not reproduced" row saying so, with `run` set
+// (check fails on it whatever it expects).
 std::vector<ClaimVerdict> ComputeVerdicts(const std::string& claims_file,
                                           const ResultLookup& lookup);
 

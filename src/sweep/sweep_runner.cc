@@ -27,6 +27,7 @@
 #include "core/text.h"
 #include "experiment/runner.h"
 #include "report/result.h"
+#include "report/results_dir.h"
 #include "sweep/evaluate.h"
 
 namespace ortholab {
@@ -464,6 +465,21 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   return outcome;
 }
 
+namespace {
+
+// The verified result.json of variant `id`; else an InputError naming it.
+Json VerifiedResult(const std::string& out_dir, const std::string& id) {
+  Json r;
+  std::string why;
+  if (!VerifyResult((fs::path(out_dir) / id).string(), &r, &why))
+    throw InputError(ResultPath(out_dir, id), "",
+                     "not a verified result: " + why +
+                         "; remove its folder and run the sweep again");
+  return r;
+}
+
+}  // namespace
+
 void WriteSweepSummary(const std::string& out_dir) {
   // Pass 1: which results exist, and the union of metric keys.
   std::set<std::string> metric_keys;
@@ -474,15 +490,15 @@ void WriteSweepSummary(const std::string& out_dir) {
     PlanReader plan(out_dir);
     plan_head = plan.head();
     for (PlanRow row; plan.Next(&row); ++rows) {
-      std::string path = ResultPath(out_dir, row.id);
       std::error_code ec;
-      if (!fs::is_regular_file(path, ec)) {
+      if (!fs::is_regular_file(ResultPath(out_dir, row.id), ec)) {
         missing.push_back(row.id);
         continue;
       }
       std::map<std::string, Json> flat;
-      FlattenMetrics(ReadJsonFile(path).value("metrics", Json::object()), "",
-                     &flat);
+      FlattenMetrics(
+          VerifiedResult(out_dir, row.id).value("metrics", Json::object()), "",
+          &flat);
       for (const auto& kv : flat) metric_keys.insert(kv.first);
     }
   }
@@ -494,8 +510,13 @@ void WriteSweepSummary(const std::string& out_dir) {
   const std::vector<std::string> keys(metric_keys.begin(), metric_keys.end());
 
   // Pass 2: one row per variant, in plan order, streamed to both files.
-  AtomicFileWriter csv_file((fs::path(out_dir) / "summary.csv").string());
-  AtomicFileWriter json_file((fs::path(out_dir) / "summary.json").string());
+  // The pair is committed summary.json out first, summary.csv in, then
+  // summary.json naming summary.csv's checksum: a summary.json present is
+  // the pair, and readers verify it (VerifySummaryPair).
+  const std::string csv_path = (fs::path(out_dir) / "summary.csv").string();
+  const std::string json_path = (fs::path(out_dir) / "summary.json").string();
+  AtomicFileWriter csv_file(csv_path);
+  AtomicFileWriter json_file(json_path);
   std::ostream& csv = csv_file.stream();
   std::ostream& js = json_file.stream();
   csv << "index,id";
@@ -513,7 +534,7 @@ void WriteSweepSummary(const std::string& out_dir) {
   PlanReader plan(out_dir);
   int64_t i = 0;
   for (PlanRow row; plan.Next(&row); ++i) {
-    Json r = ReadJsonFile(ResultPath(out_dir, row.id));
+    Json r = VerifiedResult(out_dir, row.id);
     std::map<std::string, Json> flat;
     FlattenMetrics(r.value("metrics", Json::object()), "", &flat);
     csv << row.index << "," << row.id;
@@ -540,7 +561,14 @@ void WriteSweepSummary(const std::string& out_dir) {
                  {"metrics", metrics}};
     js << line.dump() << (i + 1 < rows ? ",\n" : "\n");
   }
-  js << "]}\n";
+  csv_file.Flush();
+  js << "],\n\"" << kSummaryCsvKey << "\": "
+     << Json({{"bytes", csv_file.bytes()}, {"fnv1a64", csv_file.Fnv1a64Hex()}})
+            .dump()
+     << "}\n";
+  if (::unlink(json_path.c_str()) != 0 && errno != ENOENT)
+    throw std::runtime_error("cannot remove the stale " + json_path + ": " +
+                             std::strerror(errno));
   csv_file.Commit();
   json_file.Commit();
 }
@@ -567,6 +595,29 @@ void WriteMerged(const std::vector<std::string>& inputs,
   }
   if (!plan_present) WriteFileAtomic(PlanPath(dest), plan_text);
   WriteSweepSummary(dest);
+}
+
+}  // namespace
+
+namespace {
+
+// The staging folders (PREFIX + 6 characters of mkdtemp) of earlier merges
+// into the same folder that were killed before their rename: hidden, so no
+// reader lists them, and removed here so they do not pile up.
+void RemoveStaleStaging(const fs::path& parent, const std::string& prefix) {
+  std::error_code ec;
+  for (fs::directory_iterator it(parent, ec), end; !ec && it != end;
+       it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.size() != prefix.size() + 6 || name.rfind(prefix, 0) != 0 ||
+        !it->is_directory(ec) || it->is_symlink(ec))
+      continue;
+    std::error_code rm;
+    fs::remove_all(it->path(), rm);
+    if (rm)
+      throw std::runtime_error("cannot remove the stale " +
+                               it->path().string() + ": " + rm.message());
+  }
 }
 
 }  // namespace
@@ -629,9 +680,10 @@ void MergeSweeps(const std::vector<std::string>& inputs,
   if (ec)
     throw std::runtime_error("cannot create " + parent.string() + ": " +
                              ec.message());
-  std::string staging =
-      (parent / ("." + fs::path(out_dir).filename().string() + ".merge.XXXXXX"))
-          .string();
+  const std::string prefix =
+      "." + fs::path(out_dir).filename().string() + ".merge.";
+  RemoveStaleStaging(parent, prefix);
+  std::string staging = (parent / (prefix + "XXXXXX")).string();
   if (::mkdtemp(staging.data()) == nullptr)
     throw std::runtime_error("cannot create a folder in " + parent.string() +
                              ": " + std::strerror(errno));

@@ -243,9 +243,12 @@ double Tuner::Evaluate(const std::vector<double>& values) {
 void Tuner::CheckObjectiveKeys(const Evaluation& start) {
   for (const auto& sev : start.scenarios) {
     if (sev.status != "null_metric") continue;
-    const fs::path path =
-        fs::path(o_.out_dir) / "runs" / sev.id / "result.json";
-    Json r = ReadJsonFile(path.string());
+    const fs::path dir = fs::path(o_.out_dir) / "runs" / sev.id;
+    Json r;
+    std::string why;
+    if (!VerifyResult(dir.string(), &r, &why))
+      throw std::runtime_error((dir / kResultFileName).string() +
+                               ": not a verified result: " + why);
     for (const auto& t : terms_) {
       if (FindResultValue(r, t.key) != nullptr) continue;
       std::string have;
