@@ -16,6 +16,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "test_util.h"
 
 namespace ortholab {
 namespace {
@@ -375,6 +376,20 @@ TEST(Fnv1a64Test, KnownVectors) {
   EXPECT_EQ(Fnv1a64Hex(""), "cbf29ce484222325");
   EXPECT_EQ(Fnv1a64Hex("a"), "af63dc4c8601ec8c");
   EXPECT_EQ(Fnv1a64Hex("foobar"), "85944171f73967e8");
+}
+
+// The file's hash equals the hash of its bytes, past the 64 KiB block; a
+// file that cannot be read gives "".
+TEST(Fnv1a64Test, FileHashEqualsTheHashOfItsBytes) {
+  testing::TempDir dir;
+  std::string big(200000, 'x');
+  for (size_t i = 0; i < big.size(); i += 7) big[i] = static_cast<char>(i);
+  const std::string file = dir.Write("f.bin", big);
+  uint64_t bytes = 0;
+  EXPECT_EQ(FileFnv1a64Hex(file, &bytes), Fnv1a64Hex(big));
+  EXPECT_EQ(bytes, big.size());
+  EXPECT_EQ(FileFnv1a64Hex(dir.Write("empty", "")), "cbf29ce484222325");
+  EXPECT_EQ(FileFnv1a64Hex(dir.File("missing")), "");
 }
 
 // Sets the modification time of `path` to `age_s` seconds ago.
