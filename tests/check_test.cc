@@ -296,10 +296,20 @@ TEST_F(CheckTest, AClaimWithoutAnOkRunFailsWhateverItExpects) {
       {"protocol": "diverged", "experiment": "unstable", "metric": "ah",
        "expect": "not reproduced"},
       {"protocol": "near", "experiment": "t1_impedance", "metric": "ah",
-       "expect": "reproduced"}]}]})";
+       "expect": "reproduced"},
+      {"protocol": "named", "experiment": "unstable", "metric": "ah",
+       "status": "diverged", "expect": "not reproduced"},
+      {"protocol": "named, ran ok", "experiment": "t1_impedance",
+       "metric": "nope", "status": "diverged", "expect": "not reproduced"}]}]})";
   WriteThresholds(R"({"checks": [{"claims": "claims/claims.json"}]})");
   const std::vector<CheckOutcome> out = RunChecks(thresholds_, results_);
-  ASSERT_EQ(out.size(), 3u);
+  ASSERT_EQ(out.size(), 5u);
+  // A row that names the failed status it expects passes on that status
+  // only.
+  EXPECT_TRUE(out[3].passed) << out[3].detail;
+  EXPECT_FALSE(out[4].passed) << out[4].detail;
+  EXPECT_TRUE(Contains(out[4].detail, "the row expects diverged"))
+      << out[4].detail;
   EXPECT_FALSE(out[0].passed) << out[0].detail;
   EXPECT_TRUE(Contains(out[0].detail, "no usable run")) << out[0].detail;
   EXPECT_FALSE(out[1].passed) << out[1].detail;

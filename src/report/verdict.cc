@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "core/input.h"
 #include "core/text.h"
+#include "report/result.h"
 #include "report/results_dir.h"
 
 namespace ortholab {
@@ -22,7 +23,8 @@ struct Than {
 };
 
 struct Protocol {
-  std::string protocol, experiment, metric, why, expect;
+  // `status`: the run's status the row expects when it is not ok ("" = ok).
+  std::string protocol, experiment, metric, why, expect, status;
   std::optional<Than> than;
 };
 
@@ -103,6 +105,12 @@ Claims ReadClaims(const std::string& file) {
       }
       p.why = pr.String("why", "");
       if (pr.Has("expect")) p.expect = pr.Choice("expect", "", kVerdicts);
+      if (pr.Has("status")) {
+        std::vector<std::string> failed;
+        for (const std::string& s : ResultStatuses())
+          if (s != "ok") failed.push_back(s);
+        p.status = pr.Choice("status", "", failed);
+      }
       pr.Finish();
       c.ours.push_back(p);
     }
@@ -152,11 +160,19 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
   std::optional<double> ours;
   bool failed_run = result == nullptr;
   if (result != nullptr) ours = Value(*result, p.metric, why, &failed_run);
+  const std::string status =
+      result == nullptr ? "" : result->value("status", std::string("?"));
+  // A row that names the failed status it expects holds only on that one.
+  if (!p.status.empty() && result != nullptr && status != p.status) {
+    v.run = p.experiment + ": the run ended with status " + status +
+            ", the row expects " + p.status;
+  } else if (failed_run && (result == nullptr || p.status.empty())) {
+    v.run = p.experiment + ": " + why;
+  }
   if (!ours) {
     v.ours = result == nullptr ? "no result" : why;
     v.verdict = kNotReproduced;
     v.reason = why;
-    if (failed_run) v.run = p.experiment + ": " + why;
     return;
   }
   v.ours = WithUnit(FormatNumber(*ours, kTableDigits), c.unit);
