@@ -245,6 +245,12 @@ TEST_F(ReportPageTest, SweepsHaveTheirPivotAndStatusCounts) {
   const std::string page = ReadAll(dir_.File("report.md"));
   EXPECT_NE(page.find("Sweep: sweep_kd (stiffness)"), std::string::npos)
       << page;
+  // A killed merge's staging folder (hidden, complete but not renamed) is
+  // neither a sweep nor runs of the page.
+  fs::copy(so.out_dir, results_ + "/.merged.merge.AbC123",
+           fs::copy_options::recursive);
+  WriteReport(o);
+  EXPECT_EQ(ReadAll(dir_.File("report.md")), page);
   // md = -1 is refused by the impedance: those two variants are errors.
   EXPECT_NE(page.find("4 variants: 2 error, 2 ok."), std::string::npos) << page;
   EXPECT_NE(page.find("steady_error (mean over ok variants; rows "

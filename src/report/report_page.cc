@@ -301,6 +301,11 @@ std::string BuildReportPage(const ReportOptions& o) {
   std::vector<SweepInfo> sweeps;
   for (auto it = fs::recursive_directory_iterator(o.results_dir);
        it != fs::recursive_directory_iterator(); ++it) {
+    // A killed merge's hidden staging folder is no sweep (as CollectResults).
+    if (it->path().filename().string().rfind('.', 0) == 0) {
+      it.disable_recursion_pending();
+      continue;
+    }
     if (it->path().filename() == "summary.json" && it->is_regular_file() &&
         fs::is_regular_file(it->path().parent_path() / "sweep.json")) {
       const fs::path dir = it->path().parent_path();
