@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "core/input.h"
 #include "core/text.h"
+#include "report/result.h"
 #include "report/results_dir.h"
 
 namespace ortholab {
@@ -22,7 +23,8 @@ struct Than {
 };
 
 struct Protocol {
-  std::string protocol, experiment, metric, why, expect;
+  // `status`: the run's status the row expects when it is not ok ("" = ok).
+  std::string protocol, experiment, metric, why, expect, status;
   std::optional<Than> than;
 };
 
@@ -103,6 +105,12 @@ Claims ReadClaims(const std::string& file) {
       }
       p.why = pr.String("why", "");
       if (pr.Has("expect")) p.expect = pr.Choice("expect", "", kVerdicts);
+      if (pr.Has("status")) {
+        std::vector<std::string> failed;
+        for (const std::string& s : ResultStatuses())
+          if (s != "ok") failed.push_back(s);
+        p.status = pr.Choice("status", "", failed);
+      }
       pr.Finish();
       c.ours.push_back(p);
     }
@@ -114,12 +122,13 @@ Claims ReadClaims(const std::string& file) {
 }
 
 // The number at `key` of the result, or nullopt with `why` saying what the
-// run gave instead.
+// run gave instead (and `failed_run` set when the run did not end ok).
 std::optional<double> Value(const Json& result, const std::string& key,
-                            std::string& why) {
+                            std::string& why, bool* failed_run) {
   const std::string status = result.value("status", std::string("?"));
   if (status != "ok") {
     why = "the run ended with status " + status;
+    *failed_run = true;
     return std::nullopt;
   }
   const Json* v = FindResultValue(result, key);
@@ -149,7 +158,17 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
   std::string why;
   const Json* result = lookup(p.experiment, why);
   std::optional<double> ours;
-  if (result != nullptr) ours = Value(*result, p.metric, why);
+  bool failed_run = result == nullptr;
+  if (result != nullptr) ours = Value(*result, p.metric, why, &failed_run);
+  const std::string status =
+      result == nullptr ? "" : result->value("status", std::string("?"));
+  // A row that names the failed status it expects holds only on that one.
+  if (!p.status.empty() && result != nullptr && status != p.status) {
+    v.run = p.experiment + ": the run ended with status " + status +
+            ", the row expects " + p.status;
+  } else if (failed_run && (result == nullptr || p.status.empty())) {
+    v.run = p.experiment + ": " + why;
+  }
   if (!ours) {
     v.ours = result == nullptr ? "no result" : why;
     v.verdict = kNotReproduced;
@@ -163,10 +182,13 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
     std::string other_why;
     const Json* other = lookup(p.than->experiment, other_why);
     std::optional<double> y;
-    if (other != nullptr) y = Value(*other, p.than->metric, other_why);
+    bool other_failed = other == nullptr;
+    if (other != nullptr)
+      y = Value(*other, p.than->metric, other_why, &other_failed);
     if (!y) {
       v.verdict = kNotReproduced;
       v.reason = p.than->experiment + ": " + other_why;
+      if (other_failed) v.run = v.reason;
       return;
     }
     const bool less = c.compare == Compare::kLessThan;
