@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -186,6 +187,27 @@ TEST_F(CliDeadRunTest, RunThatHitsTheFileSizeLimitLeavesNoResult) {
   EXPECT_EQ(WEXITSTATUS(status), 4) << ReadAll(dir_.File("out.txt"));
   EXPECT_FALSE(fs::exists(Result()));
   EXPECT_EQ(Check().code, 1);
+}
+
+// A result edited by hand (a metric changed, checksum untouched) is named
+// and refused by check, table and report: exit 2, nothing shown.
+TEST_F(CliDeadRunTest, AHandEditedResultIsRefusedByEveryReader) {
+  nlohmann::json r = nlohmann::json::parse(ReadAll(Result()));
+  r["metrics"]["steady_error"] = 0.0;
+  std::ofstream(Result()) << r.dump(2) << "\n";
+  const std::string d = dir_.File("D");
+  for (const std::string& command :
+       {"check " + dir_.File("ok.json") + " " + d, "table " + d,
+        "report " + d + " --no-plots --out " + dir_.File("r.md")}) {
+    Cli c = RunCli(dir_, command);
+    EXPECT_EQ(c.code, 2) << command << "\n" << c.out << c.err;
+    EXPECT_NE(c.err.find(Result() + ": not a verified result: "
+                                    "content_fnv1a64 does not match"),
+              std::string::npos)
+        << c.err;
+    EXPECT_EQ(c.out.find("spring_1dof_impedance"), std::string::npos) << c.out;
+  }
+  EXPECT_FALSE(fs::exists(dir_.File("r.md")));
 }
 
 TEST_F(CliDeadRunTest, ControllerThatThrowsInResetLeavesNoOldResult) {
