@@ -43,10 +43,11 @@ std::string Summary(const std::vector<Json>& variants,
 // names beside it, as WriteSweepSummary pairs them; returns the file.
 std::string WriteSummary(const TempDir& dir, std::string summary) {
   dir.Write("summary.csv", "");
-  const size_t end = summary.rfind('}');
-  summary.insert(end, ",\n\"summary_csv\": {\"bytes\": 0, \"fnv1a64\": \"" +
-                          Fnv1a64Hex("") + "\"}");
-  return dir.Write("summary.json", summary);
+  summary = summary.substr(0, summary.rfind('}')) +
+            ",\n\"summary_csv\": {\"bytes\": 0, \"fnv1a64\": \"" +
+            Fnv1a64Hex("") + "\"},\n";
+  return dir.Write("summary.json", summary + "\"content_fnv1a64\": \"" +
+                                       Fnv1a64Hex(summary) + "\"}\n");
 }
 
 // One variant; metrics not given are null, as in a real summary.

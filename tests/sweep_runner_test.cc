@@ -365,6 +365,18 @@ TEST_F(SweepRunnerTest, SummaryJsonAndCsvAreReadAsAPair) {
   EXPECT_EQ(summary["summary_csv"]["fnv1a64"], Fnv1a64Hex(csv));
   EXPECT_EQ(summary["summary_csv"]["bytes"], csv.size());
   EXPECT_NO_THROW(VerifySummaryPair(dir_.File("p/summary.json"), summary));
+  // summary.json edited (a status, its checksum untouched): refused.
+  const std::string json_text = ReadAll(dir_.File("p/summary.json"));
+  std::string edited = json_text;
+  ASSERT_NE(edited.find("\"status\":\"ok\""), std::string::npos) << edited;
+  edited.replace(edited.find("\"status\":\"ok\""), 13, "\"status\":\"OK\"");
+  dir_.Write("p/summary.json", edited);
+  EXPECT_INPUT_ERROR(
+      [&] {
+        VerifySummaryPair(dir_.File("p/summary.json"), Json::parse(edited));
+      },
+      "content_fnv1a64", "does not match the file");
+  dir_.Write("p/summary.json", json_text);
   dir_.Write("p/summary.csv", csv + "7,x\n");
   EXPECT_INPUT_ERROR(
       [&] { VerifySummaryPair(dir_.File("p/summary.json"), summary); },

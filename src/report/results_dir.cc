@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "core/input.h"
 #include "report/result.h"
 
 namespace ortholab {
@@ -152,6 +153,22 @@ std::vector<ResultRecord> CollectResults(const std::vector<std::string>& roots,
 
 void VerifySummaryPair(const std::string& summary_json_file,
                        const Json& summary) {
+  const std::string text = ReadTextFile(summary_json_file, kMaxJsonBytes);
+  const std::string tail = std::string("\"") + kSummaryContentKey + "\": \"";
+  const size_t at = text.rfind("\n" + tail);
+  const Json* own = summary.is_object() && summary.contains(kSummaryContentKey)
+                        ? &summary[kSummaryContentKey]
+                        : nullptr;
+  if (at == std::string::npos || own == nullptr || !own->is_string() ||
+      *own != Fnv1a64Hex(text.substr(0, at + 1))) {
+    throw InputError(summary_json_file, kSummaryContentKey,
+                     at == std::string::npos || own == nullptr
+                         ? "missing: not a summary written by this version of "
+                           "ortholab (run `sweep` or `merge` again to rewrite "
+                           "it)"
+                         : "does not match the file (edited after the "
+                           "sweep?)");
+  }
   const Json* named = summary.is_object() && summary.contains(kSummaryCsvKey)
                           ? &summary[kSummaryCsvKey]
                           : nullptr;

@@ -45,10 +45,14 @@ std::vector<ResultRecord> CollectResults(const std::vector<std::string>& roots,
                                          const CollectOptions& options = {});
 
 // A sweep's summary.json names the summary.csv beside it under this key:
-// {"bytes": N, "fnv1a64": H}, the last key of the file (docs/sweep.md).
+// {"bytes": N, "fnv1a64": H}; then, on the last line, its own checksum:
+// "content_fnv1a64": FNV-1a 64 of every byte of the file before that line
+// (docs/sweep.md).
 inline constexpr const char* kSummaryCsvKey = "summary_csv";
+inline constexpr const char* kSummaryContentKey = "content_fnv1a64";
 
-// Throws InputError(summary_json_file, "summary_csv", ...) unless the
+// Throws InputError(summary_json_file, "content_fnv1a64" or "summary_csv",
+// ...) unless the file's bytes match its own checksum (not edited) and the
 // summary.csv beside it is the one `summary` (its parsed document) names:
 // the pair is read together or not at all.
 void VerifySummaryPair(const std::string& summary_json_file,

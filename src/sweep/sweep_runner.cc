@@ -565,7 +565,11 @@ void WriteSweepSummary(const std::string& out_dir) {
   js << "],\n\"" << kSummaryCsvKey << "\": "
      << Json({{"bytes", csv_file.bytes()}, {"fnv1a64", csv_file.Fnv1a64Hex()}})
             .dump()
-     << "}\n";
+     << ",\n";
+  // Last, the checksum of every byte before it (VerifySummaryPair).
+  json_file.Flush();
+  js << "\"" << kSummaryContentKey << "\": \"" << json_file.Fnv1a64Hex()
+     << "\"}\n";
   if (::unlink(json_path.c_str()) != 0 && errno != ENOENT)
     throw std::runtime_error("cannot remove the stale " + json_path + ": " +
                              std::strerror(errno));
