@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "experiment/runner.h"
 #include "plant/plant.h"
 #include "test_models.h"
 
@@ -571,6 +572,40 @@ TEST(StirlingLinearizerTest, CollisionFreeModelStepsAreThePlainOnes) {
   Eigen::VectorXd real = StepSelected(m, arm.data.get(), {0, 1, 2}, {0, 1, 2},
                                       lin.operating_point(), tau);
   EXPECT_EQ(lin.nominal_next(), real);
+}
+
+TEST(StirlingLinearizerTest, PredictsTheStepTheRunLoopTakes) {
+  // The MPC's one-step prediction psi(xi0, tau0) is the plant's next state
+  // as the run loop steps it (mj_step1, the torques, FinishStep), bit for
+  // bit, whatever the integrator; under RK4 an Euler step differs.
+  for (const char* integrator : {"Euler", "RK4", "implicit"}) {
+    SCOPED_TRACE(integrator);
+    Arm arm = MakeArm(ArmXml(integrator));
+    const mjModel* m = arm.model.get();
+    const std::vector<int> joints = {0, 1, 2};
+    StirlingLinearizer lin(m, joints, joints, -1, {});
+    Eigen::VectorXd tau(3);
+    tau << 1.5, -0.5, 0.25;
+    lin.Linearize(arm.data.get(), tau);
+    DataPtr plant(mj_makeData(m));
+    DataPtr euler(mj_makeData(m));
+    for (mjData* s : {plant.get(), euler.get()}) {
+      mj_copyData(s, m, arm.data.get());
+      mj_step1(m, s);
+      for (int i = 0; i < 3; ++i) s->ctrl[i] = tau(i);
+    }
+    FinishStep(m, plant.get());
+    mj_step2(m, euler.get());  // Euler (or implicit) whatever the model says
+    Eigen::VectorXd next(6), euler_next(6);
+    for (int i = 0; i < 3; ++i) {
+      next(i) = plant->qpos[i];
+      next(3 + i) = plant->qvel[i];
+      euler_next(i) = euler->qpos[i];
+      euler_next(3 + i) = euler->qvel[i];
+    }
+    EXPECT_EQ(lin.nominal_next(), next);
+    if (std::string(integrator) == "RK4") EXPECT_NE(next, euler_next);
+  }
 }
 
 TEST(DifferenceSchemeTest, NamesRoundTrip) {

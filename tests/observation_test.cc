@@ -55,6 +55,7 @@ TEST(ObservationTest, DerivedSumAndTendonForce) {
   d->ctrl[0] = 4.0;
   d->ctrl[1] = -1.5;
   mj_forward(plant.model(), d);
+  obs.SampleJoints(d);
   std::vector<double> v(obs.size());
   obs.Observe(plant.model(), d, v.data());
   EXPECT_DOUBLE_EQ(v[0], 4.0);
@@ -63,6 +64,16 @@ TEST(ObservationTest, DerivedSumAndTendonForce) {
   EXPECT_NEAR(v[4], 800 * 0.05 + 3 * 0.5, 1e-12);
   // MuJoCo applies minus that as the passive force on the joint.
   EXPECT_NEAR(d->qfrc_passive[0], -v[4], 1e-9);
+  // The tension is the sampled state's: what a step leaves in ten_length
+  // afterwards (RK4: its last inner stage's) does not change it.
+  const double sampled = v[4];
+  d->ten_length[0] += 0.01;
+  d->ten_velocity[0] += 1.0;
+  obs.Observe(plant.model(), d, v.data());
+  EXPECT_EQ(v[4], sampled);
+  obs.SampleJoints(d);
+  obs.Observe(plant.model(), d, v.data());
+  EXPECT_NEAR(v[4], sampled + 800 * 0.01 + 3 * 1.0, 1e-9);
 }
 
 TEST(ObservationTest, DerivedNormIsTheMagnitude) {

@@ -30,10 +30,11 @@ int BindJoint(const Plant& plant, const std::string& name,
 // plant's. With `mjcf_path` empty: a copy of the plant's model as the run
 // starts (the spec's timestep and environment.initial applied, later
 // environment events not seen). Otherwise the MJCF file `mjcf_path` (already
-// resolved; see ResolveControllerModelPath) with the plant's timestep, so a
-// model mismatch is one field (`controller.model`). InputError at <field>
-// when the file cannot be loaded, or when its joints,
-// actuators or bodies differ from the plant's in names, types or order.
+// resolved; see ResolveControllerModelPath) with the plant's timestep and
+// integrator (whatever the file says), so a model mismatch is one field
+// (`controller.model`) and the prediction steps as the plant does. InputError
+// at <field> when the file cannot be loaded, or when its joints, actuators or
+// bodies differ from the plant's in names, types or order.
 ModelPtr LoadControllerModel(const Plant& plant, const std::string& mjcf_path,
                              const std::string& field);
 

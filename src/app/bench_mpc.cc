@@ -78,7 +78,7 @@ std::vector<OcpQp> CaptureQps(const ExperimentSpec& spec, const mjModel* base,
     c->Compute(o, ref, k == 0 ? 0.0 : m->opt.timestep, ctrl.data());
     qps.push_back(mpc->last_qp());
     for (int i = 0; i < m->nu; ++i) d->ctrl[i] = ctrl[i];
-    mj_step2(m, d);
+    FinishStep(m, d);
   }
   return qps;
 }

@@ -142,7 +142,9 @@ ModelPtr LoadControllerModel(const Plant& plant, const std::string& mjcf_path,
                          "parameters may differ), but " +
                          why);
   }
+  // It predicts the plant's steps: the same timestep and integrator.
   m->opt.timestep = plant_model->opt.timestep;
+  m->opt.integrator = plant_model->opt.integrator;
   return m;
 }
 

@@ -13,6 +13,11 @@ namespace ortholab {
 // limits"); a longer value is cut and its size given instead.
 inline constexpr size_t kMessageValueBytes = 80;
 
+// The most bytes kept of a message from code ortholab does not control (a
+// controller's exception, possibly a plugin's) on its way to a result or
+// stderr: ShortForMessage(what, kForeignMessageBytes).
+inline constexpr size_t kForeignMessageBytes = 1000;
+
 // Significant digits for FormatNumber.
 inline constexpr int kShortestDigits = 0;  // the shortest text that reads back
 inline constexpr int kMessageDigits = 6;   // error messages, terminal text

@@ -9,6 +9,7 @@
 #include "controllers/registry.h"
 #include "core/error.h"
 #include "experiment/observation.h"
+#include "experiment/runner.h"
 #include "plant/plant.h"
 
 namespace ortholab {
@@ -106,7 +107,7 @@ Rollout Roll(Controller& c, Plant& plant, Observer& observer,
         out.non_finite = "signal " + c.signal_names()[i] + " is " +
                          std::to_string(signals[i]) + at;
     }
-    mj_step2(m, d);
+    FinishStep(m, d);
     observer.Observe(m, d, obs.data());
   }
   return out;

@@ -155,6 +155,11 @@ void Observer::SampleJoints(const mjData* d) {
     joint_values_[i] = joints[i].velocity ? d->qvel[joints[i].state_adr]
                                           : d->qpos[joints[i].state_adr];
   }
+  for (Derived& c : derived_) {
+    if (c.tendon < 0) continue;
+    c.length_m = d->ten_length[c.tendon];
+    c.velocity_mps = d->ten_velocity[c.tendon];
+  }
 }
 
 void Observer::Observe(const mjModel* m, const mjData* d, double* obs) {
@@ -172,8 +177,8 @@ void Observer::Observe(const mjModel* m, const mjData* d, double* obs) {
       // The spring force MuJoCo applies (passive stiffness and damping),
       // with the sign of a tension: positive when the tendon is stretched.
       v = m->tendon_stiffness[c.tendon] *
-              (d->ten_length[c.tendon] - m->tendon_lengthspring[c.tendon]) +
-          m->tendon_damping[c.tendon] * d->ten_velocity[c.tendon];
+              (c.length_m - m->tendon_lengthspring[c.tendon]) +
+          m->tendon_damping[c.tendon] * c.velocity_mps;
     } else if (c.norm) {
       for (size_t k = 0; k < c.inputs.size(); ++k) {
         double x = c.gains[k] * obs[c.inputs[k]];

@@ -66,12 +66,15 @@ class Observer {
   // The plant's channel count: it grows when joint channels are added on
   // demand (a controller's Reset, a metric), so size the observation after.
   int size() const { return plant_->channel_count(); }
-  // Records the joint channels' values from `d`. Call it when d holds the
-  // state its sensors were computed from (after mj_forward or mj_step1), so
-  // qpos.J equals a jointpos sensor of J in the same row.
+  // Records the joint channels' values and the tendon_force channels'
+  // lengths and velocities from `d`. Call it when d holds the state its
+  // sensors were computed from (after mj_forward or mj_step1), so qpos.J
+  // equals a jointpos sensor of J in the same row, and a tendon's force is
+  // that state's although an RK4 step leaves other tendon lengths behind.
   void SampleJoints(const mjData* d);
   // Fills `obs` (size() values): sensordata, the joint values of the last
-  // SampleJoints, noise, then derived channels.
+  // SampleJoints, noise, then derived channels (tendon forces from the last
+  // SampleJoints' lengths).
   void Observe(const mjModel* m, const mjData* d, double* obs);
 
  private:
@@ -85,6 +88,7 @@ class Observer {
     std::vector<double> gains;
     int tendon = -1;
     bool norm = false;
+    double length_m = 0.0, velocity_mps = 0.0;  // the tendon's, sampled
   };
   const Plant* plant_ = nullptr;
   int nsensordata_ = 0;

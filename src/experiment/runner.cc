@@ -435,12 +435,27 @@ std::optional<StepFailure> ComputeControl(Controller& controller,
   try {
     controller.Compute(measured, ref, since_s, ctrl->data());
   } catch (const std::exception& e) {
-    failure = StepFailure{RunStatus::kError, std::string("controller failed") +
-                                                 Where(measured.time_s) + ": " +
-                                                 e.what()};
+    // The controller's text (a plugin's, maybe), one line and bounded.
+    failure =
+        StepFailure{RunStatus::kError,
+                    std::string("controller failed") + Where(measured.time_s) +
+                        ": " + ShortForMessage(e.what(), kForeignMessageBytes)};
   }
   std::copy(ctrl->begin(), ctrl->end(), d->ctrl);
   return failure;
+}
+
+void FinishStep(const mjModel* m, mjData* d) {
+  if (m->opt.integrator != mjINT_RK4) {
+    mj_step2(m, d);
+    return;
+  }
+  // mj_step2's stages (mj_step1 did position and velocity), with the
+  // integrator mj_step would use.
+  mj_forwardSkip(m, d, mjSTAGE_VEL, 0);
+  mj_checkAcc(m, d);
+  if (m->opt.enableflags & mjENBL_FWDINV) mj_compareFwdInv(m, d);
+  mj_RungeKutta(m, d, 4);
 }
 
 void RecordRow(const TraceLayout& layout, double t_s,
@@ -566,7 +581,7 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
       failure = ComputeControl(*controller, measured, ref, since_s, &ctrl, d);
       last_control_step = k;
     }
-    if (!failure) mj_step2(m, d);
+    if (!failure) FinishStep(m, d);
     out.steps = k + 1;
     out.sim_time_s = t_s;
 

@@ -104,7 +104,7 @@ Json ScoreTrace(const ExperimentSpec& spec, const Trace& trace);
 // Before the first step: ScheduleRun, BindEnvironment, the observer and the
 // controller, LayOutTrace, ValidateColumns. Each step k: the due events
 // (RunEnvironment::ApplyDue), mj_step1, the control at its rate
-// (ComputeControl), mj_step2, RecordRow, HealthCheck, CheckLimits, then the
+// (ComputeControl), FinishStep, RecordRow, HealthCheck, CheckLimits, then the
 // row is logged. A failure ends the run after its row is logged.
 
 // The steps of a run and of its control and logging periods.
@@ -195,6 +195,15 @@ std::optional<StepFailure> ComputeControl(Controller& controller,
                                           const std::vector<double>& ref,
                                           double since_s,
                                           std::vector<double>* ctrl, mjData* d);
+
+// The rest of one mj_step after mj_step1 and the control: the step
+// mj_step takes for the model's integrator, bit for bit. mj_step2 is that
+// for Euler and implicit; under RK4 (which mj_step2 integrates as Euler)
+// the acceleration stage, mj_checkAcc, then mj_RungeKutta. The controls and
+// applied forces set between the phases hold for the whole step (all four
+// RK4 stages). Afterwards sensordata is the step's start's; under RK4 the
+// kinematics are those of its last inner stage, not the start's.
+void FinishStep(const mjModel* m, mjData* d);
 
 // Fills `row` (layout.columns.size() values) for time t_s.
 void RecordRow(const TraceLayout& layout, double t_s,
