@@ -59,6 +59,24 @@ class MpcLoopTest : public ::testing::Test {
     ModelPtr model = LoadExperimentModel(spec);
     return RunExperiment(spec, model.get());
   }
+  // The MPC (its `model` = model_file, "" = the plant's copy) after its
+  // first Compute on a plant of `model` at rest.
+  std::unique_ptr<MpcController> FirstStep(const mjModel* model,
+                                           const std::string& model_file) {
+    Plant plant(model);
+    mj_forward(model, plant.data());
+    Json c = Controller();
+    if (!model_file.empty()) c["model"] = model_file;
+    JsonReader r(c, dir_.File("spec.json"), "controller");
+    auto mpc = std::make_unique<MpcController>(ReadConfig<MpcConfig>(r));
+    mpc->Reset(plant);
+    mjData* d = plant.data();
+    mj_step1(model, d);
+    Observation obs{0.0, d->sensordata, model, d};
+    std::vector<double> ctrl(model->nu, 0.0);
+    mpc->Compute(obs, {0.0, 0.0, 0.0, 0.0}, 0.0, ctrl.data());
+    return mpc;
+  }
   const std::vector<double>& Column(const RunOutput& out,
                                     const std::string& name) {
     int c = out.trace.Column(name);
@@ -227,11 +245,29 @@ TEST_F(MpcLoopTest, ForwardLinearizationTracksAsCentralDoes) {
 }
 
 TEST_F(MpcLoopTest, ControlPeriodMustBeTheTimestep) {
+  // Refused as bad input before the run, naming the field.
   Json c = Controller();
   c["period_s"] = 0.002;
-  RunOutput out = Run(c, 0.01);
-  EXPECT_EQ(out.status, RunStatus::kError);
-  EXPECT_NE(out.message.find("period_s"), std::string::npos) << out.message;
+  const InputError e = testing::ErrorOf([&] { Run(c, 0.01); });
+  EXPECT_EQ(e.file(), dir_.File("spec.json"));
+  EXPECT_EQ(e.path(), "controller.period_s");
+  EXPECT_NE(e.message().find("expected controller.period_s equal to the "
+                             "timestep (0.001 s), got 0.002 s"),
+            std::string::npos)
+      << e.what();
+  // A caller that runs it at another period than Reset saw still fails.
+  ModelPtr model = LoadModelFromString(MpcController::Entry().example_mjcf);
+  Plant plant(model.get());
+  mj_forward(model.get(), plant.data());
+  const Json config = Controller();
+  JsonReader r(config, dir_.File("spec.json"), "controller");
+  MpcController mpc(ReadConfig<MpcConfig>(r));
+  mpc.Reset(plant);
+  mj_step1(model.get(), plant.data());
+  Observation obs{0.0, plant.data()->sensordata, model.get(), plant.data()};
+  std::vector<double> ctrl(model->nu, 0.0);
+  EXPECT_THROW(mpc.Compute(obs, {0.0, 0.0, 0.0, 0.0}, 0.002, ctrl.data()),
+               std::runtime_error);
 }
 
 // The example arm (links of 2 and 1 kg) with its link masses scaled: a
@@ -292,21 +328,10 @@ TEST_F(MpcLoopTest, MismatchedModelPredictsWithItsOwnDynamics) {
   dir_.Write("heavier.xml", HeavyArm(1.2));
   ModelPtr model = LoadModelFromString(MpcController::Entry().example_mjcf);
   auto first_qp = [&](const std::string& model_file) {
-    Plant plant(model.get());
-    mj_forward(model.get(), plant.data());
-    Json c = Controller();
-    if (!model_file.empty()) c["model"] = model_file;
-    JsonReader r(c, dir_.File("spec.json"), "controller");
-    MpcController mpc(ReadConfig<MpcConfig>(r));
-    mpc.Reset(plant);
-    mjData* d = plant.data();
-    mj_step1(model.get(), d);
-    Observation obs{0.0, d->sensordata, model.get(), d};
-    std::vector<double> ctrl(model->nu, 0.0);
-    mpc.Compute(obs, {0.0, 0.0, 0.0, 0.0}, 0.0, ctrl.data());
-    std::vector<double> signals(mpc.signal_names().size());
-    mpc.Signals(signals.data());
-    return std::make_pair(Eigen::MatrixXd(mpc.last_qp().B[0]), signals[2]);
+    std::unique_ptr<MpcController> mpc = FirstStep(model.get(), model_file);
+    std::vector<double> signals(mpc->signal_names().size());
+    mpc->Signals(signals.data());
+    return std::make_pair(Eigen::MatrixXd(mpc->last_qp().B[0]), signals[2]);
   };
   auto [B_true, tau_true] = first_qp("");
   auto [B_heavy, tau_heavy] = first_qp("heavy.xml");
@@ -332,6 +357,23 @@ TEST_F(MpcLoopTest, MismatchedModelPredictsWithItsOwnDynamics) {
   const double e_right = right.metrics["max_error_rad"].get<double>();
   EXPECT_GT(e_heavy, 2.0 * e_right);
   EXPECT_LT(e_heavy, 2e-3);
+}
+
+TEST_F(MpcLoopTest, AModelFileStepsWithThePlantsIntegrator) {
+  // The plant integrates with RK4; the model file, the same arm, says
+  // Euler. The MPC predicts the plant's steps: its linearisation is the
+  // plant copy's, bit for bit.
+  std::string rk4 = MpcController::Entry().example_mjcf;
+  const std::string euler = R"(integrator="Euler")";
+  ASSERT_NE(rk4.find(euler), std::string::npos);
+  dir_.Write("euler.xml", rk4);
+  rk4.replace(rk4.find(euler), euler.size(), R"(integrator="RK4")");
+  ModelPtr model = LoadModelFromString(rk4);
+  const OcpQp own = FirstStep(model.get(), "")->last_qp();
+  const OcpQp from_file = FirstStep(model.get(), "euler.xml")->last_qp();
+  EXPECT_EQ(Eigen::MatrixXd(from_file.A[0]), Eigen::MatrixXd(own.A[0]));
+  EXPECT_EQ(Eigen::MatrixXd(from_file.B[0]), Eigen::MatrixXd(own.B[0]));
+  EXPECT_EQ(Eigen::VectorXd(from_file.b[0]), Eigen::VectorXd(own.b[0]));
 }
 
 TEST(MpcConfigTest, BadConfigsNameTheField) {

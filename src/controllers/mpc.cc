@@ -7,6 +7,7 @@
 
 #include "controllers/binding.h"
 #include "core/error.h"
+#include "core/text.h"
 #include "qp/qp_solver.h"
 
 namespace ortholab {
@@ -109,6 +110,17 @@ MpcController::MpcController(const MpcConfig& config)
 MpcController::~MpcController() = default;
 
 void MpcController::Reset(const Plant& plant) {
+  // Its horizon steps in model timesteps, one per control step: refused
+  // before the run (from the spec's root, as pid3's period check).
+  const double step_s = plant.model()->opt.timestep;
+  const double period_s = plant.control_period_s();
+  if (std::fabs(period_s - step_s) > 1e-9 * step_s) {
+    throw InputError("", "/controller.period_s",
+                     "mpc predicts in model timesteps: expected "
+                     "controller.period_s equal to the timestep (" +
+                         FormatNumber(step_s, kMessageDigits) + " s), got " +
+                         FormatNumber(period_s, kMessageDigits) + " s");
+  }
   tracker_.Reset(plant);
   // The plant's model describes the hardware (joint ranges, torque limits);
   // the prediction runs on the controller's own model, whose joints and
