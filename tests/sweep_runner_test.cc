@@ -274,6 +274,66 @@ TEST_F(SweepRunnerTest, ADifferentPlanInTheSameFolderIsRefusedUnlessForced) {
   EXPECT_FALSE(fs::exists(dir_.File("p/summary.json")));
 }
 
+TEST_F(SweepRunnerTest, AnOutputFolderHoldingAnInputIsRefusedUntouched) {
+  // `refused(plan, out, file)`: RunSweep (with --force too) and the
+  // --slurm path's CheckSweepFolder refuse `out`, naming `file` and --out,
+  // and write nothing.
+  auto refused = [&](const SweepPlan& plan, const std::string& out,
+                     const std::string& file) {
+    SCOPED_TRACE(out + " holding " + file);
+    const std::string before = ReadAll(file);
+    std::set<std::string> listing;
+    for (const auto& e : fs::recursive_directory_iterator(dir_.File(out)))
+      listing.insert(e.path().string());
+    for (bool force : {false, true}) {
+      SweepOptions o = Options(out, 1);
+      o.force = force;
+      const InputError e = testing::ErrorOf([&] { RunSweep(plan, o); });
+      EXPECT_EQ(e.file(), "--out");
+      EXPECT_EQ(e.message().rfind(dir_.File(out) + " holds " +
+                                      fs::canonical(file).string() + " (",
+                                  0),
+                0u)
+          << e.what();
+      EXPECT_NE(e.message().find("not with --force either"), std::string::npos)
+          << e.what();
+      EXPECT_EQ(testing::ErrorOf([&] {
+                  CheckSweepFolder(plan, dir_.File(out), force);
+                }).file(),
+                "--out");
+    }
+    EXPECT_EQ(ReadAll(file), before);
+    std::set<std::string> after;
+    for (const auto& e : fs::recursive_directory_iterator(dir_.File(out)))
+      after.insert(e.path().string());
+    EXPECT_EQ(after, listing);
+  };
+  // The user's own sweep.json in --out: the plan would overwrite it.
+  refused(LoadSweepPlan(spec_, {}, {}, {}), ".", spec_);
+  // A sweep file's base experiment, the MJCF, a CSV reference, a model an
+  // axis names, each in the folder given as --out.
+  Json doc = Json::parse(kSweepSpec);
+  doc.erase("sweep");
+  doc["model"] = "in/spring.xml";
+  doc["reference"] = {
+      {"type", "csv"}, {"file", "refs/ref.csv"}, {"column", "f"}};
+  const std::string model = dir_.Write("in/spring.xml", kSpringExampleMjcf);
+  const std::string csv = dir_.Write("refs/ref.csv", "t,f\n0,40\n1,40\n");
+  const std::string base = dir_.Write("base/base.json", doc.dump());
+  dir_.Write("axis/other.xml", kSpringExampleMjcf);
+  const std::string file = dir_.Write(
+      "plan.json",
+      R"({"base": "base/base.json", "sweep": {"grid": {"controller.kd": [1, 2]}}})");
+  const SweepPlan plan = LoadSweepPlan(file, {}, {}, {});
+  refused(plan, "base", base);
+  refused(plan, "in", model);
+  refused(plan, "refs", csv);
+  refused(LoadSweepPlan(file, {"model=in/spring.xml,axis/other.xml"}, {}, {}),
+          "axis", dir_.File("axis/other.xml"));
+  // A folder holding none of them runs.
+  EXPECT_EQ(RunSweep(plan, Options("fresh", 1)).ran, 2);
+}
+
 TEST_F(SweepRunnerTest, AHostilePlanInTheFolderIsRefusedNotACrash) {
   SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
   for (const std::string& text :

@@ -20,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "controllers/plugins.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "core/json_path.h"
@@ -398,8 +399,64 @@ Json VariantDocument(const SweepPlan& plan, int64_t index) {
   return doc;
 }
 
+namespace {
+
+// Every string in `j`, recursively.
+void CollectStrings(const Json& j, std::vector<std::string>* out) {
+  if (j.is_string()) {
+    out->push_back(j.get<std::string>());
+  } else if (j.is_structured()) {
+    for (const Json& v : j) CollectStrings(v, out);
+  }
+}
+
+// Whether `file` is `dir` or lies under it (both canonical).
+bool Inside(const fs::path& file, const fs::path& dir) {
+  auto d = dir.begin(), f = file.begin();
+  for (; d != dir.end(); ++d, ++f) {
+    if (f == file.end() || *d != *f) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+void RefuseInputsInOutput(const SweepPlan& plan, const std::string& out_dir) {
+  std::error_code ec;
+  const fs::path out = fs::weakly_canonical(fs::absolute(out_dir), ec);
+  if (ec) return;  // creating it fails later, with the reason
+  // (what, file as named): the spec files, then what strings of the plan
+  // name as the loader resolves them, then the plugins.
+  std::vector<std::pair<std::string, std::string>> inputs = {
+      {"the sweep file", plan.file}, {"the base experiment", plan.spec_file}};
+  std::vector<std::string> strings;
+  CollectStrings(plan.base, &strings);
+  for (const auto* axes : {&plan.sweep.grid, &plan.sweep.zip}) {
+    for (const SweepAxis& a : *axes) {
+      for (const Json& v : a.values) CollectStrings(v, &strings);
+    }
+  }
+  for (const std::string& s : strings) {
+    if (s.empty() || s.size() > 4096) continue;
+    const std::string found = ResolveSpecPath(s, DirName(plan.spec_file));
+    if (!found.empty()) inputs.push_back({"a file the spec names", found});
+  }
+  for (const std::string& p : LoadedPlugins())
+    inputs.push_back({"a loaded plugin", p});
+  for (const auto& [what, file] : inputs) {
+    const fs::path canonical = fs::canonical(file, ec);  // as named in errors
+    if (ec || !Inside(canonical, out)) continue;
+    throw InputError("--out", "",
+                     out_dir + " holds " + canonical.string() + " (" + what +
+                         "): the sweep writes its plan, summary and variant "
+                         "folders there and never overwrites an input (not "
+                         "with --force either); use another --out");
+  }
+}
+
 void CheckSweepFolder(const SweepPlan& plan, const std::string& out_dir,
                       bool force) {
+  RefuseInputsInOutput(plan, out_dir);
   if (force) return;
   const std::optional<std::string> existing = ExistingPlanIdentity(out_dir);
   if (existing && *existing != EmitPlan(plan, nullptr))
@@ -411,6 +468,7 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
       o.shard_index >= o.shard_count) {
     throw InputError("--shard", "", "expected K/N with 0 <= K < N");
   }
+  RefuseInputsInOutput(plan, o.out_dir);
   std::error_code ec;
   fs::create_directories(o.out_dir, ec);
   if (ec)

@@ -56,8 +56,17 @@ struct SweepOutcome {
   int64_t not_ok = 0;   // status other than ok (ran or skipped)
 };
 
-// Throws InputError("--out", "", ...) when out_dir/sweep.json holds
-// another plan and not `force`. The same plan (also named by another path
+// Throws InputError("--out", "", ...) naming the file when out_dir holds
+// (at any depth) a file the sweep reads: the sweep or experiment file, the
+// base spec, any file a string of the base spec or of an axis names (the
+// MJCF, CSV references, a controller's model, plugins) and the loaded
+// plugins. The sweep writes its plan, summary and variant folders there;
+// --force never overrides this. Nothing is written before it.
+void RefuseInputsInOutput(const SweepPlan& plan, const std::string& out_dir);
+
+// Throws InputError("--out", "", ...) when out_dir holds an input
+// (RefuseInputsInOutput), or when out_dir/sweep.json holds another plan and
+// not `force`. The same plan (also named by another path
 // to the experiment) is fine: it resumes.
 void CheckSweepFolder(const SweepPlan& plan, const std::string& out_dir,
                       bool force);
