@@ -202,5 +202,101 @@ TEST(HostileInputTest, SetErrorsNameTheFlag) {
   EXPECT_EQ(r.code, 0) << r.err;
 }
 
+// --- Second pass (issue 28): what plugins and output folders could do.
+
+std::string TestPlugin(const std::string& name) {
+  return std::string(ORTHOLAB_TEST_PLUGIN_DIR) + "/libortholab_test_" + name +
+         ".so";
+}
+
+// The spring spec (0.05 s) driven by controller `type`.
+std::string SpringDrivenBy(const std::string& type) {
+  nlohmann::json spec = nlohmann::json::parse(SpringWith("0.05"));
+  spec["controller"] = {{"type", type}};
+  return spec.dump();
+}
+
+// A plugin that changes the working directory while it loads and in its
+// controller's Reset: the spec named relative to the working folder is still
+// read there, and the results go where --out said.
+TEST(HostileInputTest, APluginThatChangesTheWorkingFolderRedirectsNothing) {
+  TempDir dir;
+  dir.Write("work/spec.json", SpringDrivenBy("chdir_probe"));
+  fs::create_directories(dir.File("elsewhere"));
+  const std::string env = "cd " + dir.File("work") +
+                          " && ORTHOLAB_TEST_CHDIR=" + dir.File("elsewhere");
+  const std::string plugin = " --plugin " + TestPlugin("chdir_plugin");
+  Cli run = RunCli(dir, "run spec.json --out out" + plugin, env);
+  EXPECT_EQ(run.code, 0) << run.err;
+  EXPECT_TRUE(
+      fs::exists(dir.File("work/out/spring_1dof_impedance/result.json")));
+  Cli sweep = RunCli(
+      dir,
+      "sweep spec.json --grid controller.type=chdir_probe --out sw --quiet" +
+          plugin,
+      env);
+  EXPECT_EQ(sweep.code, 0) << sweep.err;
+  EXPECT_TRUE(fs::exists(dir.File("work/sw/summary.csv")));
+  EXPECT_TRUE(fs::is_empty(dir.File("elsewhere")));
+}
+
+// A plugin controller's exception text (terminal escapes, newlines, bytes
+// that are not UTF-8, 4 kB) from its config reader, Reset and Compute
+// reaches stderr and result.json as one bounded line.
+TEST(HostileInputTest, APluginsExceptionTextIsOneBoundedLine) {
+  TempDir dir;
+  const std::string plugin = " --plugin " + TestPlugin("hostile_text_plugin");
+  auto one_safe_line = [](const Cli& r, const std::string& part) {
+    ASSERT_FALSE(r.err.empty());
+    EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "not one line";
+    EXPECT_EQ(r.err.find_first_of("\x1b\x07\r"), std::string::npos);
+    EXPECT_LT(r.err.size(), 2500u);  // an InputError's message: 2048 bytes
+    EXPECT_NE(r.err.find(part), std::string::npos) << r.err.substr(0, 300);
+  };
+  for (const char* where : {"config", "reset"}) {
+    const std::string spec =
+        dir.Write(std::string(where) + ".json",
+                  SpringDrivenBy(std::string("hostile_") + where));
+    Cli r = RunCli(dir, "run " + spec + " --out " + dir.File("out") + plugin);
+    EXPECT_EQ(r.code, 2) << r.err.substr(0, 300);
+    one_safe_line(r, std::string(where) +
+                         " failed\\n\\x1b[2J\\x1b]0;owned\\x07\\r\\xffzzz");
+  }
+  const std::string spec =
+      dir.Write("compute.json", SpringDrivenBy("hostile_compute"));
+  Cli r = RunCli(dir, "run " + spec + " --out " + dir.File("out") + plugin);
+  EXPECT_EQ(r.code, 3) << r.err.substr(0, 300);
+  one_safe_line(r, "compute failed\\n\\x1b[2J");
+  EXPECT_LT(r.err.size(), 1300u);
+  const nlohmann::json result = nlohmann::json::parse(
+      ReadAll(dir.File("out/spring_1dof_impedance/result.json")));
+  const std::string message = result["message"];
+  EXPECT_NE(message.find("compute failed\\n\\x1b[2J"), std::string::npos)
+      << message.substr(0, 200);
+  EXPECT_LT(message.size(), 1100u);
+}
+
+// sweep --out DIR where DIR holds the user's own sweep.json: refused (exit
+// 2, naming the file and --out), with or without --force, the file kept.
+TEST(HostileInputTest, SweepIntoTheFolderOfItsOwnSweepFileIsRefused) {
+  TempDir dir;
+  nlohmann::json spec = nlohmann::json::parse(SpringWith("0.05"));
+  spec["sweep"] = {{"grid", {{"controller.kd", {700, 800}}}}};
+  const std::string file = dir.Write("mine/sweep.json", spec.dump());
+  for (const char* force : {"", " --force"}) {
+    Cli r = RunCli(dir, "sweep " + file + " --out " + dir.File("mine") + force);
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_EQ(r.err.rfind("error: --out: " + dir.File("mine") + " holds " +
+                              fs::canonical(file).string(),
+                          0),
+              0u)
+        << r.err;
+    EXPECT_EQ(ReadAll(file), spec.dump());
+    EXPECT_EQ(std::distance(fs::directory_iterator(dir.File("mine")),
+                            fs::directory_iterator()),
+              1);
+  }
+}
+
 }  // namespace
 }  // namespace ortholab

@@ -12,10 +12,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 
 #include "controllers/impedance.h"
 #include "controllers/plugins.h"
 #include "core/error.h"
+#include "core/text.h"
 #include "experiment/contract.h"
 #include "experiment/runner.h"
 #include "experiment/spec.h"
@@ -67,12 +69,18 @@ TEST(RegistryTest, NestErrorPathPrefixesRelativePathsOnly) {
   EXPECT_EQ(NestErrorPath("inner", "/timestep"), "/timestep");
 }
 
-// A controller whose Reset throws an InputError at a given path.
+// A controller whose Reset throws an InputError at a given path (or, with
+// `runtime`, a std::runtime_error) with `message`.
 class ThrowingReset : public Controller {
  public:
-  explicit ThrowingReset(std::string path) : path_(std::move(path)) {}
+  explicit ThrowingReset(std::string path, std::string message = "cannot bind",
+                         bool runtime = false)
+      : path_(std::move(path)),
+        message_(std::move(message)),
+        runtime_(runtime) {}
   void Reset(const Plant&) override {
-    throw InputError("", path_, "cannot bind");
+    if (runtime_) throw std::runtime_error(message_);
+    throw InputError("", path_, message_);
   }
   void Compute(const Observation&, const std::vector<double>&, double,
                double*) override {}
@@ -80,7 +88,8 @@ class ThrowingReset : public Controller {
   Json Config() const override { return Json::object(); }
 
  private:
-  std::string path_;
+  std::string path_, message_;
+  bool runtime_;
 };
 
 TEST(RegistryTest, ResetControllerPutsTheControllersPathsUnderItsSpec) {
@@ -102,6 +111,44 @@ TEST(RegistryTest, ResetControllerPutsTheControllersPathsUnderItsSpec) {
   ThrowingReset c("x");
   EXPECT_EQ(testing::ErrorOf([&] { ResetController(c, plant, ""); }).path(),
             "controller.x");
+}
+
+TEST(RegistryTest, ResetControllerBoundsTheControllersText) {
+  // Any exception text of a controller's (a plugin's) Reset reaches stderr
+  // and result.json as one bounded line: control characters and bytes that
+  // are not UTF-8 escaped (an InputError bounds its parts itself).
+  ModelPtr model = LoadModelFromString("<mujoco/>");
+  Plant plant(model.get());
+  const std::string hostile =
+      "bad\n\x1b]0;title\x07\xfe" + std::string(3000, 'y');
+  ThrowingReset runtime("", hostile, true);
+  try {
+    ResetController(runtime, plant, "spec.json");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError&) {
+    ADD_FAILURE() << "not bad input";
+  } catch (const std::runtime_error& r) {
+    const std::string what = r.what();
+    EXPECT_EQ(what.substr(0, 29), "bad\\n\\x1b]0;title\\x07\\xfeyyyy");
+    EXPECT_EQ(what.find_first_of("\n\x1b\x07"), std::string::npos);
+    // The first kForeignMessageBytes bytes escaped, then the size.
+    EXPECT_LE(what.size(), kForeignMessageBytes + 40);
+    EXPECT_NE(what.find("yyy... (3015 bytes)"), std::string::npos);
+  }
+  // A clean message is rethrown as it was, its type kept.
+  ThrowingReset clean("", "calibration missing", true);
+  try {
+    ResetController(clean, plant, "spec.json");
+    ADD_FAILURE() << "no error";
+  } catch (const std::runtime_error& r) {
+    EXPECT_STREQ(r.what(), "calibration missing");
+  }
+  const InputError e = testing::ErrorOf([&] {
+    ThrowingReset input("gain", hostile);
+    ResetController(input, plant, "spec.json");
+  });
+  EXPECT_EQ(std::string(e.what()).find_first_of("\n\x1b\x07"),
+            std::string::npos);
 }
 
 TEST(RegistryTest, FieldDocsComeFromTheFieldList) {

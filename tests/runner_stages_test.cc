@@ -9,6 +9,7 @@
 
 #include "controllers/impedance.h"
 #include "core/error.h"
+#include "core/text.h"
 #include "experiment/runner.h"
 #include "test_util.h"
 
@@ -180,12 +181,13 @@ TEST(SensorDelayTest, TheControllerSeesTheRowDStepsOlder) {
 // Writes `u` to its controls, then throws when asked to.
 class FixedController : public Controller {
  public:
-  FixedController(double u, bool fail) : u_(u), fail_(fail) {}
+  FixedController(double u, bool fail, std::string what = "boom")
+      : u_(u), fail_(fail), what_(std::move(what)) {}
   void Reset(const Plant&) override {}
   void Compute(const Observation&, const std::vector<double>&, double,
                double* ctrl) override {
     ctrl[0] = u_;
-    if (fail_) throw std::runtime_error("boom");
+    if (fail_) throw std::runtime_error(what_);
   }
   std::vector<std::string> signal_names() const override { return {"u2"}; }
   void Signals(double* out) const override { out[0] = 2 * u_; }
@@ -194,6 +196,7 @@ class FixedController : public Controller {
  private:
   double u_;
   bool fail_;
+  std::string what_;
 };
 
 TEST_F(RunStagesTest, ControlCopiesTheControlsAndReportsAThrowAsAnError) {
@@ -216,6 +219,22 @@ TEST_F(RunStagesTest, ControlCopiesTheControlsAndReportsAThrowAsAnError) {
   EXPECT_EQ(f->status, RunStatus::kError);
   EXPECT_EQ(f->message, "controller failed at t = 0.25 s: boom");
   EXPECT_EQ(d->ctrl[0], 5.0);  // what it wrote before it threw
+
+  // Its text reaches the result and stderr as one bounded line: control
+  // characters escaped, bytes that are not UTF-8 too, cut past
+  // kForeignMessageBytes.
+  FixedController hostile(1.0, true,
+                          "line\nnext\x1b[2J\r\xff" + std::string(5000, 'x'));
+  const std::optional<StepFailure> h =
+      ComputeControl(hostile, measured, {40.0}, 0.001, &ctrl, d);
+  ASSERT_TRUE(h);
+  const std::string prefix = "controller failed at t = 0.25 s: ";
+  EXPECT_EQ(h->message.substr(0, prefix.size() + 27),
+            prefix + "line\\nnext\\x1b[2J\\r\\xffxxxx");
+  EXPECT_EQ(h->message.find_first_of("\n\r\x1b"), std::string::npos);
+  EXPECT_LE(h->message.size(), prefix.size() + kForeignMessageBytes + 30);
+  EXPECT_NE(h->message.find("... (5015 bytes)"), std::string::npos)
+      << h->message;
 }
 
 TEST_F(RunStagesTest, RecordRowFillsEachPartInLayoutOrder) {

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <functional>
 #include <memory>
 #include <string>
@@ -101,6 +102,16 @@ class Cli {
     return cmd;
   }
 
+  // `path` (an option naming what a command writes) is made absolute
+  // before any plugin loads: a controller that changes the working
+  // directory, at load or during a run, cannot redirect the results.
+  void OutputPath(std::string* path) { output_paths_.push_back(path); }
+  void MakeOutputPathsAbsolute() const {
+    for (std::string* p : output_paths_) {
+      if (!p->empty()) *p = std::filesystem::absolute(*p).string();
+    }
+  }
+
   // Runs the parsed subcommand; kExitInternal if none (CLI11 requires one).
   int Run() const {
     for (const auto& [cmd, run] : runs_) {
@@ -112,6 +123,7 @@ class Cli {
  private:
   CLI::App app_;
   std::vector<std::string> plugins_;
+  std::vector<std::string*> output_paths_;
   std::vector<std::pair<CLI::App*, std::function<int()>>> runs_;
 };
 
@@ -136,6 +148,7 @@ void AddRun(Cli& cli) {
       "run", "run one experiment", [o] { return CommandRun(*o); }, true);
   cmd->add_option("experiment", o->experiment, "experiment JSON")->required();
   cmd->add_option("--out", o->out_dir, "output folder (default: results)");
+  cli.OutputPath(&o->out_dir);
   AddSets(cmd, &o->sets, "override a spec field: PATH=VALUE (repeatable)");
   cmd->add_flag("--trace", o->trace, "also write trace.csv");
   cmd->add_flag("--quiet", o->quiet, "print nothing on success");
@@ -219,6 +232,7 @@ void AddSweep(Cli& cli) {
                   "experiment with a `sweep` object, or a sweep file")
       ->required();
   cmd->add_option("--out", o->out_dir, "output folder (default results/sweep)");
+  cli.OutputPath(&o->out_dir);
   cmd->add_option(
          "--jobs", o->jobs,
          "threads, 1.." + std::to_string(kMaxJobs) + " (default: every core)")
@@ -276,6 +290,7 @@ void AddTune(Cli& cli) {
   cmd->add_option("--seed", o->seed, "random seed (default 1)");
   AddSets(cmd, &o->sets, "fix PATH=VALUE in every scenario (repeatable)");
   cmd->add_option("--out", o->out_dir, "output folder (default results/tune)");
+  cli.OutputPath(&o->out_dir);
   cmd->add_flag("--quiet", o->quiet, "no progress on stderr");
 }
 
@@ -403,6 +418,8 @@ void AddRender(Cli& cli) {
   cmd->add_option("--out", o->out, "video file (ffmpeg, H.264)");
   cmd->add_option("--frames", o->frames_dir,
                   "write PNG frames DIR/frame_00000.png ... instead");
+  cli.OutputPath(&o->out);
+  cli.OutputPath(&o->frames_dir);
   cmd->add_option("--fps", o->fps, "frames per second (default 30)");
   cmd->add_option("--width", o->width, "pixels (default 640)");
   cmd->add_option("--height", o->height, "pixels (default 480)");
@@ -518,6 +535,7 @@ int main(int argc, char** argv) {
   }
 
   try {
+    cli.MakeOutputPathsAbsolute();
     LoadPlugins(cli.plugins());
     return cli.Run();
   } catch (const InputError& e) {

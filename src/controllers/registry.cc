@@ -1,11 +1,14 @@
 #include "controllers/registry.h"
 
 #include <dlfcn.h>
+#include <fcntl.h>
 #include <ortholab/plugin.h>
+#include <unistd.h>
 
 #include <deque>
 #include <filesystem>
 #include <mutex>
+#include <stdexcept>
 
 #include "controllers/admittance.h"
 #include "controllers/impedance.h"
@@ -13,6 +16,7 @@
 #include "controllers/pid3.h"
 #include "controllers/plugins.h"
 #include "core/error.h"
+#include "core/text.h"
 
 namespace ortholab {
 namespace {
@@ -70,6 +74,26 @@ class Registry {
   std::vector<std::string> plugins_;
 };
 
+// Puts the working directory back when it goes out of scope: a plugin that
+// changes it while loading (a static initialiser, its registration) does
+// not move where the command's relative paths lead.
+class WorkingDirectoryGuard {
+ public:
+  WorkingDirectoryGuard()
+      : fd_(open(".", O_RDONLY | O_DIRECTORY | O_CLOEXEC)) {}
+  WorkingDirectoryGuard(const WorkingDirectoryGuard&) = delete;
+  WorkingDirectoryGuard& operator=(const WorkingDirectoryGuard&) = delete;
+  ~WorkingDirectoryGuard() {
+    if (fd_ < 0) return;
+    const int rc = fchdir(fd_);
+    (void)rc;  // nothing better to do: the folder is gone or unreadable
+    close(fd_);
+  }
+
+ private:
+  int fd_;
+};
+
 // Collects a plugin's entries; they are added only if all are valid.
 class CollectingRegistrar : public ControllerRegistrar {
  public:
@@ -90,6 +114,7 @@ void Registry::Load(const std::string& path) {
   for (const auto& p : plugins_) {
     if (p == canonical) return;
   }
+  const WorkingDirectoryGuard working_directory;
   // RTLD_LOCAL: a plugin's own symbols do not leak into the next one's.
   // The handle is never closed: the registry holds its functions.
   void* handle = dlopen(canonical.c_str(), RTLD_NOW | RTLD_LOCAL);
@@ -122,7 +147,8 @@ void Registry::Load(const std::string& path) {
     reg(&collected);
   } catch (const std::exception& e) {
     throw InputError(path, "",
-                     std::string("the plugin failed to register: ") + e.what());
+                     "the plugin failed to register: " +
+                         ShortForMessage(e.what(), kForeignMessageBytes));
   } catch (...) {
     throw InputError(path, "",
                      "the plugin failed to register (a non-standard "
@@ -237,6 +263,12 @@ void ResetController(Controller& c, const Plant& plant, const std::string& file,
       path = NestErrorPath(base, p);
     }
     throw InputError(file.empty() ? e.file() : file, path, e.message());
+  } catch (const std::exception& e) {
+    // Not bad input: rethrown as it is unless its text needs bounding to
+    // one line (an InputError's parts are bounded when it is made).
+    std::string what = ShortForMessage(e.what(), kForeignMessageBytes);
+    if (what == e.what()) throw;
+    throw std::runtime_error(std::move(what));
   }
 }
 
