@@ -366,6 +366,79 @@ TEST(RenderTest, PngSinkNeverFollowsAPlantedSymlink) {
   }
 }
 
+TEST(RenderTest, PngSinkRemovesThePreviousRendersFramesOnly) {
+  // A longer render left frames 0..3; this one writes one. Only names the
+  // sink writes go (a planted symlink as a link, its target kept).
+  testing::TempDir tmp;
+  const std::string victim = tmp.Write("victim", "precious");
+  for (const char* f : {"frame_00000.png", "frame_00001.png", "frame_00003.png",
+                        "frame_123456.png"}) {
+    tmp.Write(std::string("frames/") + f, "old frame");
+  }
+  std::filesystem::create_symlink(victim, tmp.File("frames/frame_00002.png"));
+  const std::vector<std::string> kept = {
+      "notes.txt",       "frame_1.png",     "frame_00004.png.bak",
+      "frame_0000x.png", "Frame_00005.png", "frame_00006.PNG"};
+  for (const std::string& f : kept) tmp.Write("frames/" + f, "mine");
+  std::filesystem::create_directories(tmp.File("frames/frame_00007.png"));
+  std::unique_ptr<FrameSink> sink = MakePngSink(tmp.File("frames"), 1, 1);
+  sink->Write({1, 2, 3});
+  sink->Close();
+  std::set<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(tmp.File("frames")))
+    names.insert(e.path().filename().string());
+  std::set<std::string> expected(kept.begin(), kept.end());
+  expected.insert({"frame_00000.png", "frame_00007.png"});
+  EXPECT_EQ(names, expected);
+  EXPECT_EQ(testing::ReadAll(victim), "precious");
+  Png png;
+  EXPECT_EQ(DecodePng(tmp.File("frames/frame_00000.png"), &png), "");
+  for (const std::string& f : kept)
+    EXPECT_EQ(testing::ReadAll(tmp.File("frames/" + f)), "mine") << f;
+}
+
+// The video goes to a temporary ffmpeg writes through a descriptor, renamed
+// into place: its folder is made, a name starting with '-' is a file, a
+// symlink at the name is replaced (its target kept), an unfinished video
+// leaves the previous file, no temporary stays behind.
+TEST(RenderTest, VideoSinkWritesAtomicallyIntoANewFolder) {
+  if (std::system("command -v ffmpeg >/dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "ffmpeg not on PATH";
+  }
+  testing::TempDir tmp;
+  const std::string video = tmp.File("new/folder/-v.mp4");
+  auto write = [&](bool close) {
+    std::unique_ptr<FrameSink> sink = MakeVideoSink(video, 4, 2, 10.0);
+    for (int i = 0; i < 3; ++i)
+      sink->Write(std::vector<unsigned char>(4 * 2 * 3, 40 * i));
+    if (close) sink->Close();
+  };
+  write(true);
+  ASSERT_TRUE(std::filesystem::is_regular_file(video));
+  EXPECT_EQ(
+      std::system(("ffmpeg -v error -i '" + video + "' -f null -").c_str()), 0);
+  const std::string first = testing::ReadAll(video);
+  write(false);  // destroyed before Close: a render that failed
+  EXPECT_EQ(testing::ReadAll(video), first);
+  const std::string victim = tmp.Write("victim", "precious");
+  std::filesystem::remove(video);
+  std::filesystem::create_symlink(victim, video);
+  write(true);
+  EXPECT_FALSE(std::filesystem::is_symlink(video));
+  EXPECT_EQ(testing::ReadAll(victim), "precious");
+  EXPECT_TRUE(std::filesystem::is_regular_file(video));
+  size_t files = 0;
+  for (const auto& e :
+       std::filesystem::directory_iterator(tmp.File("new/folder"))) {
+    EXPECT_EQ(e.path().filename(), "-v.mp4");
+    ++files;
+  }
+  EXPECT_EQ(files, 1u);
+  // A name that is no video container is bad input before anything runs.
+  EXPECT_THROW(MakeVideoSink(tmp.File("v.txt"), 4, 2, 10.0), InputError);
+  EXPECT_THROW(CheckVideoOutput("-y", 4, 2), InputError);
+}
+
 // ------------------------------------------------- GL backend selection
 
 TEST(RenderTest, GlBackendNames) {
@@ -523,6 +596,20 @@ TEST(RenderTest, EglRendersFramesThatFollowTheMotion) {
   EXPECT_GT(DistinctColors(a), 1u);
   EXPECT_GT(AbsDiff(a, b), 0);
   EXPECT_FALSE(std::filesystem::exists(dir.File("frames/frame_00004.png")));
+}
+
+TEST(RenderTest, RenderOutStartingWithADashIsAFileInTheWorkingFolder) {
+  if (std::system("command -v ffmpeg >/dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "ffmpeg not on PATH";
+  }
+  testing::TempDir dir;
+  RenderCli r = RunRender(dir, "-C " + dir.path(),
+                          "--set duration=0.05 --width 64 --height 48 "
+                          "--out=-x.mp4");
+  if (r.code == 4 && r.err.find("no GL backend") != std::string::npos)
+    GTEST_SKIP() << LastLine(r.err);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(std::filesystem::is_regular_file(dir.File("-x.mp4")));
 }
 
 }  // namespace

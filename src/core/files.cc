@@ -404,6 +404,10 @@ void AtomicFileWriter::Commit() {
   tmp_.clear();
 }
 
+int CreateTemporaryFile(const std::string& path, std::string* tmp) {
+  return CreateTemporary(path, tmp);
+}
+
 bool IsTemporaryName(const std::string& name) {
   TempNameParts parts;
   return ParseTempName(name, &parts);

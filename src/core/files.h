@@ -44,6 +44,12 @@ inline constexpr const char* kTempMarker = ".tmp.";
 // Throws std::runtime_error on failure (the temporary is removed).
 void WriteFileAtomic(const std::string& path, const std::string& content);
 
+// A fresh temporary for `path` as above, for a writer that is another
+// program (ffmpeg, through /dev/fd): its descriptor (close-on-exec) and
+// name (*tmp). The caller renames it into place or unlinks it. Throws
+// std::runtime_error.
+int CreateTemporaryFile(const std::string& path, std::string* tmp);
+
 class FdStreamBuf;
 
 // The same for content too large to build in memory: stream into stream(),

@@ -91,6 +91,7 @@ class PngSink : public FrameSink {
                                ec.message());
     }
     RemoveOrphanTemporaries(dir_);
+    RemovePreviousFrames();
   }
   void Write(const std::vector<unsigned char>& rgb) override {
     char name[32];
@@ -111,6 +112,36 @@ class PngSink : public FrameSink {
   void Close() override {}
 
  private:
+  // A previous render's frames (only names this sink writes,
+  // frame_<5 or more digits>.png, of files or symlinks: nothing else), so
+  // the folder holds this run's frames alone.
+  void RemovePreviousFrames() const {
+    std::error_code ec;
+    std::vector<fs::path> old;
+    for (const auto& e : fs::directory_iterator(dir_, ec)) {
+      const std::string name = e.path().filename().string();
+      const bool numbered =
+          name.size() >= 15 && name.rfind("frame_", 0) == 0 &&
+          name.compare(name.size() - 4, 4, ".png") == 0 &&
+          name.find_first_not_of("0123456789", 6) == name.size() - 4;
+      std::error_code type_ec;
+      const fs::file_status st = e.symlink_status(type_ec);
+      if (numbered && !type_ec &&
+          (fs::is_regular_file(st) || fs::is_symlink(st)))
+        old.push_back(e.path());
+    }
+    if (ec) {
+      throw std::runtime_error("cannot list frames folder " + dir_ + ": " +
+                               ec.message());
+    }
+    for (const fs::path& p : old) {
+      if (!fs::remove(p, ec) && ec) {
+        throw std::runtime_error("cannot remove the previous frame " +
+                                 p.string() + ": " + ec.message());
+      }
+    }
+  }
+
   std::string dir_;
   int width_, height_;
   long count_ = 0;

@@ -31,9 +31,7 @@ RenderResult RenderExperiment(const ExperimentSpec& spec, const mjModel* base,
   // after the run loop has checked the spec, so bad input leaves no file.
   // The run itself is the run loop's; frames come from its per-step hook.
   OffscreenRenderer renderer(base, o.width, o.height, o.camera, o.gl);
-  if (o.frames_dir.empty() && (o.width % 2 != 0 || o.height % 2 != 0)) {
-    MakeVideoSink("", o.width, o.height, 1.0);  // throws the size error
-  }
+  if (o.frames_dir.empty()) CheckVideoOutput(o.out, o.width, o.height);
   std::unique_ptr<FrameSink> sink;
   const std::string labels =
       "t (s)\n" + primary.signal + "\n" +

@@ -107,15 +107,23 @@ class FrameSink {
   virtual void Close() = 0;
 };
 
-// Pipes raw RGB to ffmpeg (libx264, yuv420p) writing `out_path`. Throws
-// std::runtime_error when ffmpeg is not on PATH or cannot be started, and
-// InputError for an odd width or height (yuv420p needs even ones).
+// InputError for an odd width or height (yuv420p needs even ones) or a
+// file name whose extension names no container MakeVideoSink writes.
+void CheckVideoOutput(const std::string& out_path, int width, int height);
+
+// Pipes raw RGB to ffmpeg (libx264, yuv420p) writing `out_path` (its folder
+// created): ffmpeg writes an exclusive temporary beside it, renamed into
+// place by a successful Close(), so a failed or killed render leaves the
+// previous file and a symlink at `out_path` is replaced, never followed.
+// Throws CheckVideoOutput's InputError, and std::runtime_error when ffmpeg
+// is not on PATH or cannot be started.
 std::unique_ptr<FrameSink> MakeVideoSink(const std::string& out_path, int width,
                                          int height, double fps);
 
 // Writes DIR/frame_00000.png, frame_00001.png, ... (8-bit RGB PNG, one
-// zlib-compressed IDAT, rows filtered with Sub), creating DIR. Each file is
-// written under a temporary name in DIR and renamed into place, so a killed
+// zlib-compressed IDAT, rows filtered with Sub), creating DIR and removing
+// the frames a previous render left there (frame_<digits>.png only). Each file
+// is written under a temporary name in DIR and renamed into place, so a killed
 // render leaves no partial frame. Throws InputError for a size outside
 // 1..8192, std::runtime_error naming the folder or file when DIR cannot be
 // made or a frame cannot be written (Write).
