@@ -590,7 +590,7 @@ std::string IntegratorModel(const std::string& integrator, bool contact) {
   if (!contact) {
     return "<mujoco>" + option + R"(
       <worldbody><body name="link">
-        <joint name="j" type="hinge" axis="0 1 0" damping="0.3"/>
+        <joint name="j" type="hinge" axis="0 1 0" damping="0.3" armature="1"/>
         <geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.02" mass="1"/>
       </body></worldbody>
       <actuator><motor name="m" joint="j"/></actuator>
@@ -601,7 +601,7 @@ std::string IntegratorModel(const std::string& integrator, bool contact) {
     <worldbody>
       <geom name="floor" type="plane" pos="0 0 -0.25" size="1 1 0.1"/>
       <body name="l1">
-        <joint name="j" type="hinge" axis="0 1 0" limited="true" range="-0.2 0.2" damping="0.1"/>
+        <joint name="j" type="hinge" axis="0 1 0" limited="true" range="-0.2 0.2" damping="0.1" armature="1"/>
         <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" mass="1"/>
         <body name="l2" pos="0.3 0 0">
           <joint name="j2" type="hinge" axis="0 1 0"/>
