@@ -24,7 +24,7 @@ set(ORTHOLAB_TESTS_experiment environment fixator_model hand inspect
                               xmate_model)
 set(ORTHOLAB_TESTS_report check paper_table pivot report_page result
                           results_dir shipped_metrics table verdict)
-set(ORTHOLAB_TESTS_sweep slurm sweep_runner sweep_spec tune)
+set(ORTHOLAB_TESTS_sweep slurm sweep_runner sweep_spec tune worker_pool)
 set(ORTHOLAB_TESTS_app cli controllers_command hostile_input inspect_command
                        linearize_command render)
 set(ORTHOLAB_TESTS_papers paper_a paper_a_sim paper_b_robustness)
@@ -105,8 +105,12 @@ foreach(target ${ORTHOLAB_TEST_BINARIES})
   file(APPEND ${CMAKE_CURRENT_BINARY_DIR}/test_binaries.txt "${target}\n")
 endforeach()
 
-# The tests that run variants (and the trace hash) on several threads, for the
-# ThreadSanitizer build (scripts/test-sanitizers); not built by default.
+# The tests of what runs on several threads (the trace hash thread of
+# core/files.cc, exercised by the files tests and by every run with a trace),
+# for the ThreadSanitizer build (scripts/test-sanitizers); not built by
+# default. The sweep and tune tests stay here: their variants run in forked
+# worker processes (sweep/worker_pool.h), forked while the test process runs
+# one thread, so TSan checks each worker's trace hash thread too.
 add_executable(ortholab_thread_tests EXCLUDE_FROM_ALL
   ${CMAKE_CURRENT_SOURCE_DIR}/sweep_runner_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/tune_test.cc

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "controllers/impedance.h"
+#include "core/error.h"
 
 namespace ortholab {
 namespace {
@@ -217,8 +218,17 @@ TEST(SecondOrderFilterTest, ResetSetsAndClearsState) {
   EXPECT_EQ(f.ydot(), 2.5);
 }
 
-TEST(SecondOrderFilterDeathTest, NonPositiveMassAborts) {
-  EXPECT_DEATH(SecondOrderFilter(0.0, 1.0, 1.0), "filter mass must be > 0");
+// A broken invariant throws (a run turns it into status `error`), naming
+// the check's file and line.
+TEST(SecondOrderFilterTest, NonPositiveMassIsAnInternalError) {
+  try {
+    SecondOrderFilter(0.0, 1.0, 1.0);
+    FAIL() << "no InternalError";
+  } catch (const InternalError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("filter mass must be > 0"), std::string::npos) << what;
+    EXPECT_NE(what.find("impedance.cc:"), std::string::npos) << what;
+  }
 }
 
 }  // namespace

@@ -177,27 +177,47 @@ int CommandBenchSweep(const BenchSweepOptions& o) {
   fs::path tmp = fs::temp_directory_path() /
                  ("ortholab_bench_sweep_" + std::to_string(getpid()));
   fs::remove_all(tmp);
-  auto sweep = [&](int jobs, int variants, const std::string& name) {
-    return RunChild(
-        "/proc/self/exe",
-        {"sweep", o.experiment, "--grid",
-         o.axis + ":" + std::to_string(variants), "--jobs",
-         std::to_string(jobs), "--quiet", "--out", (tmp / name).string()});
+  if (o.repeats < 1)
+    throw InputError("--repeats", "", "expected an integer >= 1");
+  auto sweep = [&](const std::string& binary, int jobs, int variants,
+                   const std::string& name) {
+    fs::remove_all(tmp / name);  // each repetition runs every variant
+    return RunChild(binary, {"sweep", o.experiment, "--grid",
+                             o.axis + ":" + std::to_string(variants), "--jobs",
+                             std::to_string(jobs), "--quiet", "--out",
+                             (tmp / name).string()});
   };
-  ChildRun one = sweep(1, o.variants, "j1");
-  ChildRun two = sweep(2, o.variants, "j2");
+  // Alternated, the best of each kept: a slow moment of the machine does
+  // not count against one of them alone.
+  ChildRun one, two, base;
+  for (int r = 0; r < o.repeats; ++r) {
+    auto best = [&](ChildRun* into, const ChildRun& run) {
+      if (r == 0 || run.wall_s < into->wall_s) *into = run;
+    };
+    best(&one, sweep("/proc/self/exe", 1, o.variants, "j1"));
+    best(&two, sweep("/proc/self/exe", 2, o.variants, "j2"));
+    if (!o.baseline.empty())
+      best(&base, sweep(o.baseline, 2, o.variants, "base"));
+  }
   Json j = {{"experiment", o.experiment},
             {"axis", o.axis},
             {"variants", o.variants},
+            {"repeats", o.repeats},
             {"jobs1_wall_s", one.wall_s},
             {"jobs2_wall_s", two.wall_s},
             {"speedup_2_vs_1", one.wall_s / two.wall_s},
             {"jobs1_max_rss_kb", one.max_rss_kb},
             {"jobs2_max_rss_kb", two.max_rss_kb},
             {"versions", VersionsJson()}};
+  if (!o.baseline.empty()) {
+    // Isolation's cost: --jobs 2 against the baseline binary's --jobs 2.
+    j["baseline"] = o.baseline;
+    j["baseline_jobs2_wall_s"] = base.wall_s;
+    j["jobs2_vs_baseline"] = two.wall_s / base.wall_s;
+  }
   if (o.memory_factor > 1) {
     const int big = o.variants * o.memory_factor;
-    ChildRun large = sweep(2, big, "big");
+    ChildRun large = sweep("/proc/self/exe", 2, big, "big");
     j["large_variants"] = big;
     j["large_jobs2_wall_s"] = large.wall_s;
     j["large_jobs2_max_rss_kb"] = large.max_rss_kb;

@@ -21,9 +21,11 @@
 #include "report/result.h"
 #include "report/results_dir.h"
 #include "report/table.h"
+#include "sweep/evaluate.h"
 #include "sweep/slurm.h"
 #include "sweep/sweep_runner.h"
 #include "sweep/tune.h"
+#include "sweep/worker_pool.h"
 
 namespace ortholab {
 namespace {
@@ -126,12 +128,17 @@ int CommandRun(const RunOptions& o) {
     std::printf("%s", DumpJson(ExperimentToJson(spec)).c_str());
     return kExitOk;
   }
-  ModelPtr model = LoadExperimentModel(spec);
+  // The model loads here (a bad one is exit 2 before anything runs); the
+  // run goes to one worker process, which inherits it.
+  ModelCache models;
+  models.Get(spec);
   const std::string dir = (fs::path(o.out_dir) / spec.name).string();
-  RunFolderOptions fo;
-  fo.trace = o.trace;
-  const Json result = RunIntoFolder(
-      dir, spec, [&]() { return model.get(); }, fo);
+  const Json resolved = ExperimentToJson(spec);
+  WorkerPool pool(1, VariantJob(&models), o.isolation.run_memory_MB);
+  const WorkerReply reply =
+      pool.Run(VariantTaskJson(resolved, spec.file, dir, o.trace, false),
+               RunTimeout_s(o.isolation.run_timeout_s, resolved));
+  const Json result = VariantResult(reply, dir, resolved, "", false);
   const std::string status = result["status"].get<std::string>();
   const std::string message = result["message"].get<std::string>();
   bool ok = status == RunStatusName(RunStatus::kOk);
@@ -280,6 +287,7 @@ int CommandSweep(const SweepCommandOptions& o) {
   so.force = o.force;
   so.progress = !o.quiet;
   so.progress_tty = isatty(STDERR_FILENO) != 0;
+  so.isolation = o.isolation;
   if (!o.shard.empty()) {
     int k = -1, n = -1;
     char extra = 0;
@@ -320,6 +328,7 @@ int CommandTune(const TuneCommandOptions& o) {
   t.sets = o.sets;
   t.out_dir = o.out_dir;
   t.progress = !o.quiet;
+  t.isolation = o.isolation;
   TuneOutcome out = RunTune(t);
   std::printf("%s", TuneSummary(out, o.out_dir).c_str());
   return kExitOk;

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "sweep/evaluate.h"
+
 namespace ortholab {
 
 // Loads each controller plugin (--plugin PATH, relative to the current
@@ -19,7 +21,8 @@ struct RunOptions {
   std::vector<std::string> sets;
   bool trace = false;
   bool quiet = false;
-  bool print_spec = false;  // print the resolved spec as JSON, do not run
+  bool print_spec = false;     // print the resolved spec as JSON, do not run
+  IsolationOptions isolation;  // --run-timeout, --run-memory, --retry-failed
 };
 int CommandRun(const RunOptions& o);
 
@@ -63,6 +66,7 @@ struct SweepCommandOptions {
   bool submit = false;  // also sbatch them (the merge after the array)
   std::string partition, time;
   std::optional<int> shards, max_parallel;
+  IsolationOptions isolation;  // --run-timeout, --run-memory, --retry-failed
 };
 int CommandSweep(const SweepCommandOptions& o);
 
@@ -76,6 +80,7 @@ struct TuneCommandOptions {
   uint64_t seed = 1;
   std::string out_dir = "results/tune";
   bool quiet = false;
+  IsolationOptions isolation;  // --run-timeout, --run-memory, --retry-failed
 };
 int CommandTune(const TuneCommandOptions& o);
 
@@ -107,6 +112,8 @@ struct BenchSweepOptions {
   std::string axis = "controller.kd=400:1600";
   int memory_factor =
       10;  // also run variants * factor for the memory figure; 1 = skip
+  int repeats = 1;       // each sweep this often, alternated; the best counts
+  std::string baseline;  // another ortholab binary whose --jobs 2 is timed too
 };
 int CommandBenchSweep(const BenchSweepOptions& o);
 

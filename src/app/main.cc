@@ -24,7 +24,7 @@
 namespace ortholab {
 namespace {
 
-// More threads than this is a typo, not a machine.
+// More workers than this is a typo, not a machine.
 constexpr int kMaxJobs = 1024;
 
 // MuJoCo's allocations, 64-byte aligned as its own allocator makes them.
@@ -122,6 +122,23 @@ void AddSets(CLI::App* cmd, std::vector<std::string>* sets,
   cmd->add_option("--set", *sets, description)->allow_extra_args(false);
 }
 
+// --run-timeout, --run-memory and --retry-failed: the limits of the worker
+// process each run goes to, and the resume rule (docs/sweep.md).
+void AddIsolation(CLI::App* cmd, IsolationOptions* o) {
+  cmd->add_option("--run-timeout", o->run_timeout_s,
+                  "wall-clock seconds a run may take before its worker is "
+                  "killed (status timeout; default 600 + 100 per simulated "
+                  "second)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--run-memory", o->run_memory_MB,
+                  "MB of resident memory a run may use before its worker is "
+                  "killed (status out_of_memory; default 0: no limit)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--retry-failed", o->retry_failed,
+                "rerun every result that is not ok (by default a crashed, "
+                "timed-out or failed result counts as done)");
+}
+
 // The default experiments are shipped ones: found in the data folder when
 // the current folder has no experiments/ of its own.
 std::string Shipped(const std::string& path) {
@@ -141,6 +158,7 @@ void AddRun(Cli& cli) {
   cmd->add_flag("--quiet", o->quiet, "print nothing on success");
   cmd->add_flag("--print-spec", o->print_spec,
                 "print the resolved spec (--set applied) as JSON; do not run");
+  AddIsolation(cmd, &o->isolation);
 }
 
 void AddMetrics(Cli& cli) {
@@ -219,9 +237,9 @@ void AddSweep(Cli& cli) {
                   "experiment with a `sweep` object, or a sweep file")
       ->required();
   cmd->add_option("--out", o->out_dir, "output folder (default results/sweep)");
-  cmd->add_option(
-         "--jobs", o->jobs,
-         "threads, 1.." + std::to_string(kMaxJobs) + " (default: every core)")
+  cmd->add_option("--jobs", o->jobs,
+                  "worker processes, 1.." + std::to_string(kMaxJobs) +
+                      " (default: every core)")
       ->check(CLI::Range(1, kMaxJobs));
   cmd->add_option("--grid", o->grid,
                   "axis PATH=A:B:N, PATH=A:B:N:log or PATH=v1,v2 (repeatable)")
@@ -247,6 +265,7 @@ void AddSweep(Cli& cli) {
                   "with --slurm: at most K array tasks at once (%K)");
   cmd->add_flag("--submit", o->submit,
                 "with --slurm: sbatch the array, then the merge after it");
+  AddIsolation(cmd, &o->isolation);
 }
 
 void AddTune(Cli& cli) {
@@ -277,6 +296,7 @@ void AddTune(Cli& cli) {
   AddSets(cmd, &o->sets, "fix PATH=VALUE in every scenario (repeatable)");
   cmd->add_option("--out", o->out_dir, "output folder (default results/tune)");
   cmd->add_flag("--quiet", o->quiet, "no progress on stderr");
+  AddIsolation(cmd, &o->isolation);
 }
 
 void AddMerge(Cli& cli) {
@@ -348,6 +368,12 @@ void AddBench(Cli& cli) {
   sweep_cmd->add_option(
       "--memory-factor", sweep->memory_factor,
       "also run variants x factor for peak memory (default 10; 1 skips)");
+  sweep_cmd->add_option("--repeats", sweep->repeats,
+                        "each sweep this often, alternated; the best counts "
+                        "(default 1)");
+  sweep_cmd->add_option("--baseline", sweep->baseline,
+                        "another ortholab binary: also time its --jobs 2 "
+                        "sweep (jobs2_vs_baseline)");
 
   auto lin = std::make_shared<BenchLinOptions>();
   CLI::App* lin_cmd = cli.Add(

@@ -1,8 +1,5 @@
 #include "core/error.h"
 
-#include <cstdio>
-#include <cstdlib>
-
 #include "core/text.h"
 
 namespace ortholab {
@@ -43,8 +40,7 @@ InputError::InputError(const std::string& file, const std::string& path,
       message_(Bounded(message, kMaxMessageBytes)) {}
 
 void Fatal(const std::string& message) {
-  std::fprintf(stderr, "ortholab: internal error: %s\n", message.c_str());
-  std::abort();
+  throw InternalError("internal error: " + message);
 }
 
 }  // namespace ortholab

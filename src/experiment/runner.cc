@@ -237,7 +237,28 @@ void ScoreRun(const ExperimentSpec& spec, const TraceScorer::Result& scored,
 }  // namespace
 
 const char* RunStatusName(RunStatus s) {
-  return EnumName(s, {"ok", "diverged", "safety_limit", "error"}, "error");
+  return EnumName(s,
+                  {"ok", "diverged", "safety_limit", "error", "crashed",
+                   "timeout", "out_of_memory"},
+                  "error");
+}
+
+const std::vector<std::string>& RunStatusNames() {
+  static const std::vector<std::string> kNames = [] {
+    std::vector<std::string> names;
+    for (RunStatus s :
+         {RunStatus::kOk, RunStatus::kDiverged, RunStatus::kSafetyLimit,
+          RunStatus::kError, RunStatus::kCrashed, RunStatus::kTimeout,
+          RunStatus::kOutOfMemory})
+      names.push_back(RunStatusName(s));
+    return names;
+  }();
+  return kNames;
+}
+
+bool IsRunStatusName(const std::string& name) {
+  const auto& names = RunStatusNames();
+  return std::find(names.begin(), names.end(), name) != names.end();
 }
 
 int Trace::Column(const std::string& name) const {

@@ -24,8 +24,23 @@ inline constexpr double kMaxRunSteps = 1e10;
 // Rows of RunOutput::trace reserved up front (keep_trace); beyond, it grows.
 inline constexpr long kTraceReserveRows = 1L << 20;
 
-enum class RunStatus { kOk, kDiverged, kSafetyLimit, kError };
+// How a run ended. The run loop ends with the first four; the last three are
+// given by the process that ran it (sweep/worker_pool.h): its worker died on
+// a signal or exited, ran over --run-timeout, or over --run-memory.
+enum class RunStatus {
+  kOk,
+  kDiverged,
+  kSafetyLimit,
+  kError,
+  kCrashed,
+  kTimeout,
+  kOutOfMemory
+};
 const char* RunStatusName(RunStatus s);
+// Every status's name, in the enum's order: ok, diverged, safety_limit,
+// error, crashed, timeout, out_of_memory.
+const std::vector<std::string>& RunStatusNames();
+bool IsRunStatusName(const std::string& name);
 
 struct Trace {
   std::vector<std::string> columns;         // "t" first

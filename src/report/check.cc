@@ -7,6 +7,7 @@
 #include "core/input.h"
 #include "core/paths.h"
 #include "core/text.h"
+#include "experiment/runner.h"
 #include "report/table.h"
 #include "report/verdict.h"
 
@@ -14,9 +15,6 @@ namespace ortholab {
 namespace {
 
 namespace fs = std::filesystem;
-
-const std::vector<std::string> kStatuses = {"ok", "diverged", "safety_limit",
-                                            "error"};
 
 struct LessThan {
   std::string experiment;
@@ -77,7 +75,7 @@ Check ParseCheck(const Json& value, const std::string& file,
     l.Finish();
     c.less_than = less;
   }
-  if (r.Optional("status")) c.status = r.Choice("status", "", kStatuses);
+  if (r.Optional("status")) c.status = r.Choice("status", "", RunStatusNames());
   c.note = r.String("note", "");
   r.Finish();
 

@@ -150,8 +150,6 @@ bool ReadVerifiedResult(const std::string& dir, Json* result,
     return false;
   }
   Json r = ParseOwnJson(*text, path);
-  static const std::set<std::string> kStatuses = {"ok", "diverged",
-                                                  "safety_limit", "error"};
   if (r.is_discarded() || !r.is_object()) return false;
   const auto status = r.find("status");
   const auto metrics = r.find("metrics");
@@ -159,7 +157,7 @@ bool ReadVerifiedResult(const std::string& dir, Json* result,
   const auto content = r.find(kContentKey);
   const auto spec_sum = r.find(kSpecKey);
   if (status == r.end() || !status->is_string() ||
-      !kStatuses.count(status->get<std::string>()) || metrics == r.end() ||
+      !IsRunStatusName(status->get<std::string>()) || metrics == r.end() ||
       !metrics->is_object() || spec == r.end() || content == r.end() ||
       !content->is_string() || spec_sum == r.end() || !spec_sum->is_string())
     return false;
@@ -212,10 +210,16 @@ Json ResultJson(const ExperimentSpec& spec, const RunOutput& out) {
 }
 
 Json ErrorResultJson(const Json& doc, const std::string& message) {
+  return FailedResultJson(doc, "error", message);
+}
+
+Json FailedResultJson(const Json& doc, const std::string& status,
+                      const std::string& message) {
   std::string name;
   if (doc.is_object() && doc.contains("name") && doc["name"].is_string())
     name = doc["name"].get<std::string>();
-  return ResultDocument(name, doc, "error", message, Json::object(), 0, 0.0);
+  return ResultDocument(name, doc, status.c_str(), message, Json::object(), 0,
+                        0.0);
 }
 
 Json TimingJson(const RunOutput& out) {
@@ -268,6 +272,12 @@ Json WriteRejectedRun(const std::string& dir, const Json& doc,
                       const std::string& message) {
   RunFolderWriter writer(dir, false);
   return writer.Commit(ErrorResultJson(doc, message), nullptr);
+}
+
+Json WriteFailedRun(const std::string& dir, const Json& doc,
+                    const std::string& status, const std::string& message) {
+  RunFolderWriter writer(dir, false);
+  return writer.Commit(FailedResultJson(doc, status, message), nullptr);
 }
 
 std::string WriteRunFiles(const std::string& out_dir,

@@ -39,6 +39,11 @@ Json ResultJson(const ExperimentSpec& spec, const RunOutput& out);
 // variant or tune point whose values are out of range): its message, no
 // metrics, no steps.
 Json ErrorResultJson(const Json& doc, const std::string& message);
+// The result of a run that did not end by itself (`status` crashed,
+// timeout, out_of_memory, or error from an exception its worker caught):
+// `doc` the resolved spec, the message, no metrics, no steps.
+Json FailedResultJson(const Json& doc, const std::string& status,
+                      const std::string& message);
 Json TimingJson(const RunOutput& out);
 std::string TraceCsv(const Trace& trace);
 
@@ -68,6 +73,12 @@ Json RunIntoFolder(const std::string& dir, const ExperimentSpec& spec,
 // ErrorResultJson (stale trace.csv and timing.json removed). Returns it.
 Json WriteRejectedRun(const std::string& dir, const Json& doc,
                       const std::string& message);
+
+// Writes the folder of a run whose worker failed (sweep/worker_pool.h):
+// result.json of FailedResultJson(doc, status, message), stale trace.csv and
+// timing.json removed, with the writer's checksums. Returns it.
+Json WriteFailedRun(const std::string& dir, const Json& doc,
+                    const std::string& status, const std::string& message);
 
 // Writes DIR/<spec.name>/ from a finished run held in memory (its trace
 // when `write_trace`), in the same order and with the same checksums.

@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "experiment/runner.h"
 
 namespace ortholab {
 namespace {
@@ -30,15 +31,16 @@ void ValidateResult(const Json& doc, const std::string& file) {
                                                    DescribeJson(*experiment));
   }
   auto status = doc.find("status");
-  static const std::set<std::string> kStatuses = {"ok", "diverged",
-                                                  "safety_limit", "error"};
   if (status == doc.end()) {
     throw InputError(file, "status", "missing required field");
   }
-  if (!status->is_string() || !kStatuses.count(status->get<std::string>())) {
-    throw InputError(file, "status",
-                     "expected one of ok, diverged, safety_limit, error, got " +
-                         DescribeJson(*status));
+  if (!status->is_string() || !IsRunStatusName(status->get<std::string>())) {
+    std::string names;
+    for (const auto& n : RunStatusNames())
+      names += (names.empty() ? "" : ", ") + n;
+    throw InputError(
+        file, "status",
+        "expected one of " + names + ", got " + DescribeJson(*status));
   }
   auto metrics = doc.find("metrics");
   if (metrics == doc.end()) {

@@ -1,7 +1,10 @@
 #include "sweep/evaluate.h"
 
+#include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <optional>
+#include <utility>
 
 #include "core/error.h"
 #include "experiment/runner.h"
@@ -17,36 +20,117 @@ const mjModel* ModelCache::Get(const ExperimentSpec& spec) {
   return m.get();
 }
 
+VariantCheck CheckVariant(const Json& doc, const std::string& spec_file,
+                          const std::string& parent_dir, bool retry_failed) {
+  VariantCheck c;
+  try {
+    c.resolved = ExperimentToJson(ParseExperiment(doc, spec_file));
+  } catch (const InputError& e) {
+    c.rejected = e.what();
+    c.resolved = doc;
+  }
+  c.id = VariantId(c.resolved);
+  c.dir = (std::filesystem::path(parent_dir) / c.id).string();
+  c.reusable = ReadCompleteRun(c.dir, c.resolved);
+  if (retry_failed && !c.reusable.is_null() &&
+      c.reusable.value("status", "") != "ok")
+    c.reusable = nullptr;
+  return c;
+}
+
+Json RunVariant(const Json& doc, const std::string& spec_file,
+                const std::string& dir, ModelCache* models, bool trace,
+                bool input_errors_are_results) {
+  const ExperimentSpec spec = ParseExperiment(doc, spec_file);
+  RunFolderOptions fo;
+  fo.trace = trace;
+  fo.input_errors_are_results = input_errors_are_results;
+  return RunIntoFolder(
+      dir, spec, [&]() { return models->Get(spec); }, fo);
+}
+
+namespace {
+
+// Both halves around `run`, the half that runs a variant which must.
+VariantEvaluation Evaluate(
+    const Json& doc, const std::string& spec_file,
+    const std::string& parent_dir, bool retry_failed,
+    const std::function<Json(const VariantCheck&)>& run) {
+  VariantCheck c = CheckVariant(doc, spec_file, parent_dir, retry_failed);
+  VariantEvaluation ev;
+  ev.id = c.id;
+  if (!c.reusable.is_null()) {
+    ev.reused = true;
+    ev.result = std::move(c.reusable);
+  } else if (c.rejected) {
+    // A document whose values the spec rejects is a result, not an abort.
+    ev.result = WriteRejectedRun(c.dir, doc, *c.rejected);
+  } else {
+    ev.result = run(c);
+  }
+  return ev;
+}
+
+}  // namespace
+
 VariantEvaluation EvaluateVariant(const Json& doc, const std::string& spec_file,
                                   const std::string& parent_dir,
                                   ModelCache* models, bool trace) {
-  ExperimentSpec spec;
-  Json resolved;
-  std::optional<InputError> rejected;
-  try {
-    spec = ParseExperiment(doc, spec_file);
-    resolved = ExperimentToJson(spec);
-  } catch (const InputError& e) {
-    rejected = e;
-    resolved = doc;
+  return Evaluate(
+      doc, spec_file, parent_dir, false, [&](const VariantCheck& c) {
+        return RunVariant(doc, spec_file, c.dir, models, trace, true);
+      });
+}
+
+WorkerJob VariantJob(ModelCache* models) {
+  return [models](const Json& task) {
+    return RunVariant(task["doc"], task["spec_file"].get<std::string>(),
+                      task["dir"].get<std::string>(), models,
+                      task["trace"].get<bool>(),
+                      task["input_errors_are_results"].get<bool>());
+  };
+}
+
+Json VariantTaskJson(const Json& doc, const std::string& spec_file,
+                     const std::string& dir, bool trace,
+                     bool input_errors_are_results) {
+  return {{"doc", doc},
+          {"spec_file", spec_file},
+          {"dir", dir},
+          {"trace", trace},
+          {"input_errors_are_results", input_errors_are_results}};
+}
+
+Json VariantResult(const WorkerReply& reply, const std::string& dir,
+                   const Json& resolved, const std::string& what,
+                   bool input_errors_are_results) {
+  if (!reply.failed()) return reply.result;
+  if (reply.input_error && !input_errors_are_results) {
+    const Json& e = *reply.input_error;
+    throw InputError(e.value("file", ""), e.value("path", ""),
+                     e.value("message", ""));
   }
-  VariantEvaluation ev;
-  ev.id = VariantId(resolved);
-  const std::string dir = (std::filesystem::path(parent_dir) / ev.id).string();
-  ev.result = ReadCompleteRun(dir, resolved);
-  if (!ev.result.is_null()) {
-    ev.reused = true;
-  } else if (rejected) {
-    // A document whose values the spec rejects is a result, not an abort.
-    ev.result = WriteRejectedRun(dir, doc, rejected->what());
-  } else {
-    RunFolderOptions fo;
-    fo.trace = trace;
-    fo.input_errors_are_results = true;
-    ev.result = RunIntoFolder(
-        dir, spec, [&]() { return models->Get(spec); }, fo);
+  if (!what.empty()) {
+    std::fprintf(stderr, "%s: %s: %s\n", what.c_str(), reply.status.c_str(),
+                 reply.message.c_str());
+    std::fflush(stderr);
   }
-  return ev;
+  return WriteFailedRun(dir, resolved, reply.status, reply.message);
+}
+
+VariantEvaluation EvaluateIsolated(const Json& doc,
+                                   const std::string& spec_file,
+                                   const std::string& parent_dir, bool trace,
+                                   const IsolationOptions& isolation,
+                                   WorkerPool* pool, const std::string& what) {
+  return Evaluate(doc, spec_file, parent_dir, isolation.retry_failed,
+                  [&](const VariantCheck& c) {
+                    const WorkerReply reply = pool->Run(
+                        VariantTaskJson(doc, spec_file, c.dir, trace, true),
+                        RunTimeout_s(isolation.run_timeout_s, c.resolved));
+                    return VariantResult(reply, c.dir, c.resolved,
+                                         what + " (id " + c.id + ")", true);
+                  });
 }
 
 }  // namespace ortholab

@@ -1,15 +1,18 @@
-// The one evaluation of a variant that `sweep` and `tune` share: a spec
-// document becomes a run folder named by its id, reused when the folder
-// already holds its complete result.
+// The one evaluation of a variant that `sweep`, `tune` and `run` share: a
+// spec document becomes a run folder named by its id, reused when the folder
+// already holds its complete result. Split in two halves, so the reuse check
+// stays in the parent and only the run goes to a worker process.
 #pragma once
 
 #include <map>
 #include <mutex>
+#include <optional>
 #include <string>
 
 #include "core/json_reader.h"
 #include "experiment/spec.h"
 #include "plant/plant.h"
+#include "sweep/worker_pool.h"
 
 namespace ortholab {
 
@@ -33,14 +36,76 @@ struct VariantEvaluation {
   bool ok() const { return result.value("status", "error") == "ok"; }
 };
 
-// Evaluates the spec document `doc` (its paths relative to `spec_file`) in
-// PARENT_DIR/<id>/: returns the folder's result when it is complete for
-// this spec (report/result.h ReadCompleteRun); else runs it with the model
-// from `models` (trace.csv when `trace`), or, when the parser rejects the
-// document, writes its `error` result. An InputError from the run is an
-// `error` result too. Throws std::runtime_error on I/O failure.
+// The first half of an evaluation, done where the plan is (the parent of
+// the workers): what the variant is and whether its folder already holds
+// its result.
+struct VariantCheck {
+  std::string id;   // VariantId of `resolved`
+  std::string dir;  // PARENT_DIR/<id>
+  Json resolved;    // the resolved spec; the document itself when rejected
+  std::optional<std::string> rejected;  // the parser's message
+  // The folder's complete result of this spec (ReadCompleteRun), null when
+  // it must run. With `retry_failed`, only an `ok` result counts.
+  Json reusable;
+};
+
+// Parses `doc` (its paths relative to `spec_file`) and looks for its
+// complete result in PARENT_DIR/<id>/.
+VariantCheck CheckVariant(const Json& doc, const std::string& spec_file,
+                          const std::string& parent_dir, bool retry_failed);
+
+// The second half: runs the document into `dir` with the model from
+// `models` (trace.csv when `trace`) and returns the result.json written. An
+// InputError from the run is an `error` result when
+// `input_errors_are_results`, else it propagates (the folder left as it
+// was). Throws std::runtime_error on I/O failure; a document the parser
+// rejects throws its InputError (CheckVariant found it first).
+Json RunVariant(const Json& doc, const std::string& spec_file,
+                const std::string& dir, ModelCache* models, bool trace,
+                bool input_errors_are_results);
+
+// Both halves in this process: returns the folder's result when it is
+// complete for this spec (report/result.h ReadCompleteRun); else runs it
+// (RunVariant, InputErrors as results), or, when the parser rejects the
+// document, writes its `error` result. Throws std::runtime_error on I/O
+// failure. Isolated evaluation: sweep/worker_pool.h.
 VariantEvaluation EvaluateVariant(const Json& doc, const std::string& spec_file,
                                   const std::string& parent_dir,
                                   ModelCache* models, bool trace);
+
+// The limits and resume rule of isolated runs (--run-timeout, --run-memory,
+// --retry-failed on `run`, `sweep` and `tune`; docs/sweep.md).
+struct IsolationOptions {
+  std::optional<double> run_timeout_s;  // none: RunTimeout_s's default
+  double run_memory_MB = 0;             // 0: no limit
+  bool retry_failed = false;            // rerun every result that is not ok
+};
+
+// A worker's job that runs variants: the task is VariantTaskJson's, the
+// reply RunVariant's result.json. `models` is the worker's own copy after
+// the fork, so each worker keeps its models across variants.
+WorkerJob VariantJob(ModelCache* models);
+Json VariantTaskJson(const Json& doc, const std::string& spec_file,
+                     const std::string& dir, bool trace,
+                     bool input_errors_are_results);
+
+// The result of a variant a worker ran into `dir`: its result.json; or,
+// when the worker failed, the failed result written here (WriteFailedRun of
+// `resolved`) after a line on stderr "WHAT: STATUS: MESSAGE" (none when
+// `what` is empty). An InputError
+// from the run is rethrown when not `input_errors_are_results` (the folder
+// left as it was).
+Json VariantResult(const WorkerReply& reply, const std::string& dir,
+                   const Json& resolved, const std::string& what,
+                   bool input_errors_are_results);
+
+// EvaluateVariant with the run in a worker of `pool` (nothing else in
+// flight there): a failed worker costs only this variant. `what` names the
+// variant on stderr when it fails.
+VariantEvaluation EvaluateIsolated(const Json& doc,
+                                   const std::string& spec_file,
+                                   const std::string& parent_dir, bool trace,
+                                   const IsolationOptions& isolation,
+                                   WorkerPool* pool, const std::string& what);
 
 }  // namespace ortholab

@@ -28,6 +28,7 @@
 #include "experiment/runner.h"
 #include "report/result.h"
 #include "sweep/evaluate.h"
+#include "sweep/worker_pool.h"
 
 namespace ortholab {
 namespace {
@@ -329,6 +330,17 @@ void CheckPivotHint(const Json& pivot, const std::string& file,
   r.Finish();
 }
 
+// A variant named on stderr: its index, id and swept values.
+std::string VariantWhat(const SweepPlan& plan, int64_t index,
+                        const std::string& id) {
+  std::string what = "sweep: variant " + std::to_string(index) + " (id " + id;
+  const std::vector<std::string> paths = plan.sweep.paths();
+  const std::vector<Json> values = VariantValues(plan.sweep, index);
+  for (size_t i = 0; i < paths.size() && i < values.size(); ++i)
+    what += ", " + paths[i] + "=" + ShortForMessage(values[i].dump());
+  return what + ")";
+}
+
 }  // namespace
 
 SweepPlan LoadSweepPlan(const std::string& file,
@@ -429,35 +441,57 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
                         : static_cast<int>(std::thread::hardware_concurrency());
   jobs = std::max(1, std::min<int>(jobs, std::max<int64_t>(1, outcome.total)));
   Progress progress(outcome.total, o.progress, o.progress_tty);
+  // The parent checks each variant and writes the rejected ones; only the
+  // runs go to the workers, forked on first use (none when all are reused).
   ModelCache models;
-  std::atomic<size_t> next{0};
-  std::atomic<int64_t> ran{0}, skipped{0}, not_ok{0};
-  std::mutex error_mu;
-  std::string fatal;
-
-  auto work = [&]() {
-    for (size_t k = next++; k < mine.size(); k = next++) {
-      const int64_t index = mine[k];
-      try {
-        const VariantEvaluation ev =
-            EvaluateVariant(VariantDocument(plan, index), plan.spec_file,
-                            o.out_dir, &models, o.trace);
-        ++(ev.reused ? skipped : ran);
-        if (!ev.ok()) ++not_ok;
-        progress.Done(ev.ok());
-      } catch (const std::exception& e) {
-        // I/O failure: stop every worker, report once.
-        std::lock_guard<std::mutex> lock(error_mu);
-        if (fatal.empty()) fatal = e.what();
-        next = mine.size();
+  WorkerPool pool(jobs, VariantJob(&models), o.isolation.run_memory_MB);
+  struct InFlight {
+    VariantCheck check;
+    int64_t index;
+  };
+  std::map<int64_t, InFlight> in_flight;  // by plan index
+  int64_t ran = 0, skipped = 0, not_ok = 0;
+  auto count = [&](const Json& result, bool reused) {
+    const bool ok = result.value("status", "error") == "ok";
+    ++(reused ? skipped : ran);
+    if (!ok) ++not_ok;
+    progress.Done(ok);
+  };
+  size_t k = 0;
+  // Hands the next variant that must run to an idle worker; false when
+  // there is none left.
+  auto submit_next = [&]() {
+    while (k < mine.size()) {
+      const int64_t index = mine[k++];
+      const Json doc = VariantDocument(plan, index);
+      VariantCheck c = CheckVariant(doc, plan.spec_file, o.out_dir,
+                                    o.isolation.retry_failed);
+      if (!c.reusable.is_null()) {
+        count(c.reusable, true);
+      } else if (c.rejected) {
+        // A document whose values the spec rejects is a result, not an abort.
+        count(WriteRejectedRun(c.dir, doc, *c.rejected), false);
+      } else {
+        pool.Submit(VariantTaskJson(doc, plan.spec_file, c.dir, o.trace, true),
+                    index, RunTimeout_s(o.isolation.run_timeout_s, c.resolved));
+        in_flight[index] = {std::move(c), index};
+        return true;
       }
     }
+    return false;
   };
-  std::vector<std::thread> threads;
-  for (int t = 1; t < jobs; ++t) threads.emplace_back(work);
-  work();
-  for (auto& t : threads) t.join();
-  if (!fatal.empty()) throw std::runtime_error(fatal);
+  for (;;) {
+    while (pool.HasIdle() && submit_next()) {
+    }
+    if (pool.busy() == 0) break;
+    const WorkerReply reply = pool.Wait();
+    auto it = in_flight.find(reply.tag);
+    const InFlight& f = it->second;
+    count(VariantResult(reply, f.check.dir, f.check.resolved,
+                        VariantWhat(plan, f.index, f.check.id), true),
+          false);
+    in_flight.erase(it);
+  }
   outcome.ran = ran;
   outcome.skipped = skipped;
   outcome.not_ok = not_ok;

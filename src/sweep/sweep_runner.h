@@ -1,4 +1,5 @@
-// Runs the variants of a sweep on N threads into DIR/<id>/result.json,
+// Runs the variants of a sweep in N worker processes (sweep/worker_pool.h)
+// into DIR/<id>/result.json,
 // resumably (complete results are skipped; every file is written atomically,
 // so a kill -9 at any moment loses at most the runs in flight), shardable,
 // and summarises them into summary.json / summary.csv that depend only on the
@@ -10,6 +11,7 @@
 #include <vector>
 
 #include "core/json_reader.h"
+#include "sweep/evaluate.h"
 #include "sweep/sweep_spec.h"
 
 namespace ortholab {
@@ -46,7 +48,8 @@ struct SweepOptions {
   bool trace = false;
   bool force = false;  // replace another sweep's plan in out_dir
   bool progress = true;
-  bool progress_tty = false;  // redraw one line instead of printing lines
+  bool progress_tty = false;   // redraw one line instead of printing lines
+  IsolationOptions isolation;  // --run-timeout, --run-memory, --retry-failed
 };
 
 struct SweepOutcome {
@@ -64,9 +67,11 @@ void CheckSweepFolder(const SweepPlan& plan, const std::string& out_dir,
 
 // Writes DIR/sweep.json (the plan; CheckSweepFolder first) and runs this
 // shard's variants, skipping each whose folder holds a complete, verified
-// result of its spec (report/result.h ReadCompleteRun). Bad input found
-// before the first run throws InputError; a variant that fails (its spec is
-// out of range, the run diverges) is a result with that status.
+// result of its spec (report/result.h ReadCompleteRun; with retry_failed
+// only an ok one). Each run goes to one of `jobs` worker processes. Bad
+// input found before the first run throws InputError; a variant that fails
+// (its spec is out of range, the run diverges, its worker crashes, times
+// out or runs out of memory) is a result with that status, named on stderr.
 SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& options);
 
 // Writes DIR/summary.json and DIR/summary.csv from DIR/sweep.json and the

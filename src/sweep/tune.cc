@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <memory>
 #include <nlopt.hpp>
 #include <set>
 #include <sstream>
@@ -23,6 +24,7 @@
 #include "report/results_dir.h"
 #include "sweep/evaluate.h"
 #include "sweep/sweep_spec.h"
+#include "sweep/worker_pool.h"
 
 namespace ortholab {
 namespace {
@@ -112,6 +114,8 @@ class Tuner {
   const Algorithm* algorithm_ = nullptr;
   std::vector<double> start_values_, start_internal_;
   ModelCache models_;
+  // One worker, forked after Validate loaded the plugins and specs.
+  std::unique_ptr<WorkerPool> pool_;
   std::vector<Evaluation> history_;
   size_t best_ = 0;
   TuneOutcome outcome_;
@@ -193,9 +197,14 @@ ScenarioEval Tuner::EvaluateScenario(size_t s,
                            : Json(values[i]);
     SetSpecAtPath(doc, params_[i].path, v, "--param");
   }
-  const VariantEvaluation run = EvaluateVariant(
-      doc, sc.file, (fs::path(o_.out_dir) / "runs").string(), &models_,
-      /*trace=*/false);
+  std::string what =
+      "tune: eval " + std::to_string(history_.size()) + " scenario " + sc.name;
+  for (size_t i = 0; i < params_.size(); ++i)
+    what +=
+        ", " + params_[i].path + "=" + FormatNumber(values[i], kShortestDigits);
+  const VariantEvaluation run =
+      EvaluateIsolated(doc, sc.file, (fs::path(o_.out_dir) / "runs").string(),
+                       /*trace=*/false, o_.isolation, pool_.get(), what);
   ++(run.reused ? outcome_.runs_reused : outcome_.runs_executed);
   const Json& result = run.result;
   ScenarioEval ev;
@@ -390,6 +399,8 @@ TuneOutcome Tuner::Run() {
     throw std::runtime_error("cannot create " + o_.out_dir + ": " +
                              ec.message());
   RemoveOrphanTemporaries(o_.out_dir);  // history and best.json go here
+  pool_ = std::make_unique<WorkerPool>(1, VariantJob(&models_),
+                                       o_.isolation.run_memory_MB);
   // Evaluation 0 is always the start point, so the improvement is measured.
   Evaluate(start_values_);
   CheckObjectiveKeys(history_.front());

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/json_reader.h"
+#include "sweep/evaluate.h"
 
 namespace ortholab {
 
@@ -49,7 +50,8 @@ struct TuneOptions {
   uint64_t seed = 1;
   std::vector<std::string> sets;  // PATH=VALUE, applied to every scenario
   std::string out_dir = "results/tune";
-  bool progress = false;  // one line per evaluation on stderr
+  bool progress = false;       // one line per evaluation on stderr
+  IsolationOptions isolation;  // each run in one worker process
 };
 
 struct TuneOutcome {

@@ -7,7 +7,7 @@ else()
   set(ORTHOLAB_TEST_PLUGIN_LINK ortholab_core)
 endif()
 set(ORTHOLAB_TEST_PLUGINS good_plugin abi_mismatch_plugin not_a_plugin
-                          clash_plugin throwing_plugin)
+                          clash_plugin throwing_plugin misbehaving_plugin)
 foreach(p ${ORTHOLAB_TEST_PLUGINS})
   add_library(ortholab_test_${p} MODULE ${p}.cc)
   target_link_libraries(ortholab_test_${p} PRIVATE ${ORTHOLAB_TEST_PLUGIN_LINK})
