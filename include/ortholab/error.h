@@ -1,7 +1,9 @@
 // Errors a controller (or any user of the library) reports: bad user input
 // is an InputError naming the file and the JSON path, and leads to exit code
 // kExitBadInput. A numerical failure inside a run is that run's status; a
-// broken internal invariant aborts.
+// broken internal invariant throws (the run's status `error`). Each run goes
+// to a worker process, so a controller that crashes or hangs costs only its
+// run (status crashed, timeout, out_of_memory).
 #pragma once
 
 #include <stdexcept>
@@ -14,7 +16,7 @@ enum ExitCode : int {
   kExitOk = 0,
   kExitCheckFailed = 1,  // `check`: a threshold failed or a result is missing
   kExitBadInput = 2,     // bad spec, bad CLI usage, unreadable file, plugin
-  kExitRunNotOk = 3,     // a run ended with status diverged/safety_limit/error
+  kExitRunNotOk = 3,     // `run`: its status is not ok
   kExitInternal = 4,     // could not write results, or an internal failure
 };
 
