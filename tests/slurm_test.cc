@@ -182,6 +182,18 @@ TEST(SlurmScripts, ForceIsPassedToEveryTask) {
       << SlurmArrayScript(o);
 }
 
+TEST(SlurmScripts, IsolationLimitsArePassedToEveryTask) {
+  SlurmScriptOptions o = Options();
+  EXPECT_FALSE(Contains(SlurmArrayScript(o), "--run-"));
+  o.isolation.run_timeout_s = 90.5;
+  o.isolation.run_memory_MB = 2048;
+  o.isolation.retry_failed = true;
+  EXPECT_TRUE(Contains(SlurmArrayScript(o),
+                       " --run-timeout 90.5 --run-memory 2048 --retry-failed "
+                       "--quiet\n"))
+      << SlurmArrayScript(o);
+}
+
 // Runs `command` with a fake sbatch first on the PATH that logs its
 // arguments one per line and prints job id 42; returns the log.
 std::string RunWithFakeSbatch(const TempDir& dir, const std::string& command) {

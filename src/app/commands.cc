@@ -83,6 +83,7 @@ int CommandSweepSlurm(const SweepCommandOptions& o) {
   so.time = o.time;
   so.trace = o.trace;
   so.force = o.force;
+  so.isolation = o.isolation;
   const std::string array = SlurmArrayScript(so);  // validates
   const std::string merge = SlurmMergeScript(so);
   if (o.submit && !ProgramOnPath("sbatch"))

@@ -122,6 +122,13 @@ std::string SlurmArrayScript(const SlurmScriptOptions& o) {
     << n << " --jobs ${SLURM_CPUS_PER_TASK:-1}";
   if (o.trace) s << " --trace";
   if (o.force) s << " --force";
+  if (o.isolation.run_timeout_s)
+    s << " --run-timeout "
+      << FormatNumber(*o.isolation.run_timeout_s, kShortestDigits);
+  if (o.isolation.run_memory_MB > 0)
+    s << " --run-memory "
+      << FormatNumber(o.isolation.run_memory_MB, kShortestDigits);
+  if (o.isolation.retry_failed) s << " --retry-failed";
   s << " --quiet\n";
   return s.str();
 }

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/text.h"
+#include "sweep/evaluate.h"
 
 namespace ortholab {
 
@@ -32,6 +33,8 @@ struct SlurmScriptOptions {
   std::string time;                 // --time (empty: partition default)
   bool trace = false;
   bool force = false;  // --force: the tasks replace another plan in out_dir
+  // --run-timeout, --run-memory, --retry-failed: passed on to every task.
+  IsolationOptions isolation;
 };
 
 // Checks the options (shards, max_parallel, jobs >= 1; shards at most the

@@ -202,8 +202,12 @@ std::string WorkerPool::Reap(Worker* w, bool kill) {
 }
 
 void WorkerPool::Submit(const Json& task, int64_t tag, double timeout_s) {
+  // A live idle worker first: a new one is forked only when none is.
   auto it = std::find_if(workers_.begin(), workers_.end(),
-                         [](const Worker& w) { return !w.busy; });
+                         [](const Worker& w) { return !w.busy && w.pid > 0; });
+  if (it == workers_.end())
+    it = std::find_if(workers_.begin(), workers_.end(),
+                      [](const Worker& w) { return !w.busy; });
   if (it == workers_.end())
     throw std::logic_error("WorkerPool::Submit: no idle worker");
   const std::string text = task.dump();
