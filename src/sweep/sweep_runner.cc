@@ -443,13 +443,25 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   Progress progress(outcome.total, o.progress, o.progress_tty);
   // The parent checks each variant and writes the rejected ones; only the
   // runs go to the workers, forked on first use (none when all are reused).
+  // The workers inherit the plan, so a task is the variant's index and a
+  // reply its status: little to encode and decode per variant.
   ModelCache models;
-  WorkerPool pool(jobs, VariantJob(&models), o.isolation.run_memory_MB);
-  struct InFlight {
+  WorkerPool pool(
+      jobs,
+      [&](const Json& task) -> Json {
+        const Json result = RunVariant(
+            VariantDocument(plan, task["index"].get<int64_t>()), plan.spec_file,
+            task["dir"].get<std::string>(), &models, o.trace, true);
+        return {{"status", result["status"]}};
+      },
+      o.isolation.run_memory_MB);
+  struct Pending {
     VariantCheck check;
-    int64_t index;
+    int64_t index = 0;
+    Json task;  // {"index", "dir"}
   };
-  std::map<int64_t, InFlight> in_flight;  // by plan index
+  std::map<int64_t, Pending> in_flight;  // by plan index
+  std::optional<Pending> next;  // checked already, waiting for a worker
   int64_t ran = 0, skipped = 0, not_ok = 0;
   auto count = [&](const Json& result, bool reused) {
     const bool ok = result.value("status", "error") == "ok";
@@ -458,10 +470,11 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
     progress.Done(ok);
   };
   size_t k = 0;
-  // Hands the next variant that must run to an idle worker; false when
-  // there is none left.
-  auto submit_next = [&]() {
-    while (k < mine.size()) {
+  // Checks variants until one must run (`next`); the reused and rejected
+  // ones on the way are done here. While the workers run, so a worker that
+  // finishes gets its next variant at once.
+  auto prepare = [&]() {
+    while (!next && k < mine.size()) {
       const int64_t index = mine[k++];
       const Json doc = VariantDocument(plan, index);
       VariantCheck c = CheckVariant(doc, plan.spec_file, o.out_dir,
@@ -472,24 +485,34 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
         // A document whose values the spec rejects is a result, not an abort.
         count(WriteRejectedRun(c.dir, doc, *c.rejected), false);
       } else {
-        pool.Submit(VariantTaskJson(doc, plan.spec_file, c.dir, o.trace, true),
-                    index, RunTimeout_s(o.isolation.run_timeout_s, c.resolved));
-        in_flight[index] = {std::move(c), index};
-        return true;
+        Json task = {{"index", index}, {"dir", c.dir}};
+        next = Pending{std::move(c), index, std::move(task)};
       }
     }
-    return false;
+  };
+  auto submit = [&]() {
+    pool.Submit(next->task, next->index,
+                RunTimeout_s(o.isolation.run_timeout_s, next->check.resolved));
+    const int64_t index = next->index;
+    in_flight[index] = std::move(*next);
+    next.reset();
   };
   for (;;) {
-    while (pool.HasIdle() && submit_next()) {
+    prepare();
+    while (next && pool.HasIdle()) {
+      submit();
+      prepare();
     }
     if (pool.busy() == 0) break;
     const WorkerReply reply = pool.Wait();
+    if (next) submit();  // the freed worker first, then the bookkeeping
     auto it = in_flight.find(reply.tag);
-    const InFlight& f = it->second;
-    count(VariantResult(reply, f.check.dir, f.check.resolved,
-                        VariantWhat(plan, f.index, f.check.id), true),
-          false);
+    const Pending& f = it->second;
+    count(
+        VariantResult(
+            reply, f.check.dir, f.check.resolved,
+            reply.failed() ? VariantWhat(plan, f.index, f.check.id) : "", true),
+        false);
     in_flight.erase(it);
   }
   outcome.ran = ran;
