@@ -505,6 +505,23 @@ TEST(CliBenchTest, BenchSweepTimesTheGivenAxis) {
   EXPECT_DOUBLE_EQ(j["speedup_2_vs_1"].get<double>(), one / two);
   EXPECT_FALSE(j.contains("large_variants"));
 
+  // Against a baseline binary (here the same one): both ratios at once.
+  Cli base = RunCli(
+      dir, std::string("bench sweep --experiment "
+                       "experiments/spring_1dof_impedance.json --axis "
+                       "controller.bd=80:120 --variants 2 --memory-factor 1 "
+                       "--repeats 2 --baseline ") +
+               ORTHOLAB_BINARY);
+  ASSERT_EQ(base.code, 0) << base.err;
+  const auto b = nlohmann::json::parse(base.out);
+  EXPECT_EQ(b["repeats"], 2);
+  EXPECT_EQ(b["baseline"], ORTHOLAB_BINARY);
+  EXPECT_GT(b["baseline_jobs2_wall_s"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(b["jobs2_vs_baseline"].get<double>(),
+                   b["jobs2_wall_s"].get<double>() /
+                       b["baseline_jobs2_wall_s"].get<double>());
+  EXPECT_GT(b["speedup_2_vs_1"].get<double>(), 0.0);
+
   Cli bad = RunCli(dir, "bench sweep --axis controller.bd");
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.err.find("--axis"), std::string::npos) << bad.err;
