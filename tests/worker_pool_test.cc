@@ -49,6 +49,7 @@ Json Job(const Json& task) {
   if (what == "input_error")
     throw InputError("spec.json", "controller.kp", "expected a number");
   if (what == "check") ORTHOLAB_CHECK(1 + 1 == 3, "arithmetic");
+  if (what == "sleep") ::usleep(300000);
   if (what == "loop") {
     for (volatile bool forever = true; forever;) {
     }
@@ -87,15 +88,22 @@ TEST(WorkerPoolTest, ReusesItsWorkersAcrossJobs) {
   EXPECT_EQ(pool.pids()[0], a.pid);
 }
 
-TEST(WorkerPoolTest, RunsJobsInParallelOnEachWorker) {
+TEST(WorkerPoolTest, RunsJobsOnSeveralWorkersAtOnce) {
   WorkerPool pool(2, Job, 0);
-  for (int i = 0; i < 6; ++i) {
-    if (!pool.HasIdle()) EXPECT_FALSE(pool.Wait().failed());
-    pool.Submit(Task("echo", i), i, 0);
-  }
-  std::vector<int64_t> tags;
-  while (pool.busy() > 0) tags.push_back(pool.Wait().tag);
-  EXPECT_EQ(tags.size(), 2u);
+  const auto start = std::chrono::steady_clock::now();
+  pool.Submit(Task("sleep", 1), 1, 0);
+  pool.Submit(Task("sleep", 2), 2, 0);
+  EXPECT_FALSE(pool.HasIdle());
+  const WorkerReply a = pool.Wait();
+  const WorkerReply b = pool.Wait();
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
+  EXPECT_EQ(a.tag + b.tag, 3);
+  EXPECT_NE(a.pid, b.pid);
+  // Two 0.3 s jobs side by side, not one after the other.
+  EXPECT_LT(wall_s, 0.55);
+  EXPECT_EQ(pool.busy(), 0);
   EXPECT_EQ(pool.pids().size(), 2u);
 }
 
