@@ -286,6 +286,23 @@ TEST(IsolationCliTest, RunRecordsEachFailureAndExitsThree) {
   EXPECT_FALSE(fs::exists(dir.File("out_bad/bad/result.json")));
 }
 
+TEST(IsolationCliTest, BadLimitsAreOneLineErrorsExitTwo) {
+  TempDir dir;
+  const std::string exp = WriteExperiment(dir, "");
+  for (const std::string command : {"run", "sweep", "tune"}) {
+    for (const std::string flag :
+         {"--run-timeout 0", "--run-timeout -3", "--run-timeout inf",
+          "--run-memory -1", "--run-memory x"}) {
+      const Cli r = RunCli(dir, command + " " + exp + " " + flag);
+      EXPECT_EQ(r.code, 2) << command << " " << flag << ": " << r.err;
+      EXPECT_NE(
+          r.err.find(flag.substr(0, flag.find(' ')) + ": expected a number"),
+          std::string::npos)
+          << r.err;
+    }
+  }
+}
+
 // Every file of a sweep folder but the timing noise, by name.
 std::map<std::string, std::string> SweepFiles(const std::string& out) {
   std::map<std::string, std::string> files;

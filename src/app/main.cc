@@ -7,6 +7,7 @@
 #include <sys/mman.h>
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -124,16 +125,31 @@ void AddSets(CLI::App* cmd, std::vector<std::string>* sets,
 
 // --run-timeout, --run-memory and --retry-failed: the limits of the worker
 // process each run goes to, and the resume rule (docs/sweep.md).
+// A finite number above (or, with `zero_ok`, at least) zero.
+CLI::Validator PositiveValue(bool zero_ok) {
+  return CLI::Validator(
+      [zero_ok](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        const bool ok = end != text.c_str() && *end == '\0' &&
+                        std::isfinite(v) && (zero_ok ? v >= 0 : v > 0);
+        return ok ? std::string()
+                  : std::string("expected a number ") +
+                        (zero_ok ? ">= 0" : "> 0") + ", got '" + text + "'";
+      },
+      zero_ok ? "NUMBER >= 0" : "NUMBER > 0");
+}
+
 void AddIsolation(CLI::App* cmd, IsolationOptions* o) {
   cmd->add_option("--run-timeout", o->run_timeout_s,
                   "wall-clock seconds a run may take before its worker is "
                   "killed (status timeout; default 600 + 100 per simulated "
                   "second)")
-      ->check(CLI::PositiveNumber);
+      ->check(PositiveValue(false));
   cmd->add_option("--run-memory", o->run_memory_MB,
                   "MB of resident memory a run may use before its worker is "
                   "killed (status out_of_memory; default 0: no limit)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(PositiveValue(true));
   cmd->add_flag("--retry-failed", o->retry_failed,
                 "rerun every result that is not ok (by default a crashed, "
                 "timed-out or failed result counts as done)");
