@@ -469,6 +469,8 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
     if (!ok) ++not_ok;
     progress.Done(ok);
   };
+  // A failed variant's line on stderr first clears a redrawn progress line.
+  const std::string named_line = o.progress && o.progress_tty ? "\r\x1b[K" : "";
   size_t k = 0;
   // Checks variants until one must run (`next`); the reused and rejected
   // ones on the way are done here. While the workers run, so a worker that
@@ -508,11 +510,12 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
     if (next) submit();  // the freed worker first, then the bookkeeping
     auto it = in_flight.find(reply.tag);
     const Pending& f = it->second;
-    count(
-        VariantResult(
-            reply, f.check.dir, f.check.resolved,
-            reply.failed() ? VariantWhat(plan, f.index, f.check.id) : "", true),
-        false);
+    count(VariantResult(reply, f.check.dir, f.check.resolved,
+                        reply.failed() ? named_line + VariantWhat(plan, f.index,
+                                                                  f.check.id)
+                                       : "",
+                        true),
+          false);
     in_flight.erase(it);
   }
   outcome.ran = ran;
