@@ -182,12 +182,10 @@ bool ReadVerifiedResult(const std::string& dir, Json* result, std::string* text,
   const auto spec = r.find("spec");
   const auto content = r.find(kContentKey);
   const auto spec_sum = r.find(kSpecKey);
-  const std::vector<std::string>& statuses = ResultStatuses();
   if (experiment == r.end() || !experiment->is_string())
     return Fail(why, "no string \"experiment\"");
   if (status == r.end() || !status->is_string() ||
-      std::find(statuses.begin(), statuses.end(), status->get<std::string>()) ==
-          statuses.end())
+      !IsRunStatusName(status->get<std::string>()))
     return Fail(why, "no valid \"status\"");
   if (metrics == r.end() || !metrics->is_object())
     return Fail(why, "no \"metrics\" object");
@@ -226,12 +224,7 @@ bool ReadVerifiedResult(const std::string& dir, Json* result, std::string* text,
 
 }  // namespace
 
-const std::vector<std::string>& ResultStatuses() {
-  static const std::vector<std::string> kStatuses = {
-      "ok",      "diverged", "safety_limit", "error",
-      "crashed", "timeout",  "out_of_memory"};
-  return kStatuses;
-}
+const std::vector<std::string>& ResultStatuses() { return RunStatusNames(); }
 
 bool VerifyResult(const std::string& dir, Json* result, std::string* why,
                   const VerifyOptions& options) {
@@ -276,11 +269,16 @@ Json ResultJson(const ExperimentSpec& spec, const RunOutput& out,
 
 Json ErrorResultJson(const Json& doc, const std::string& message,
                      const Json& identity) {
+  return FailedResultJson(doc, "error", message, identity);
+}
+
+Json FailedResultJson(const Json& doc, const std::string& status,
+                      const std::string& message, const Json& identity) {
   std::string name;
   if (doc.is_object() && doc.contains("name") && doc["name"].is_string())
     name = doc["name"].get<std::string>();
-  return ResultDocument(name, doc, "error", message, Json::object(), 0, 0.0,
-                        identity.is_null() ? BuildIdentity() : identity);
+  return ResultDocument(name, doc, status.c_str(), message, Json::object(), 0,
+                        0.0, identity.is_null() ? BuildIdentity() : identity);
 }
 
 Json TimingJson(const RunOutput& out) {
@@ -337,6 +335,14 @@ Json WriteRejectedRun(const std::string& dir, const Json& doc,
                       const std::string& message, const Json& identity) {
   RunFolderWriter writer(dir, false);
   return writer.Commit(ErrorResultJson(doc, message, identity), nullptr);
+}
+
+Json WriteFailedRun(const std::string& dir, const Json& doc,
+                    const std::string& status, const std::string& message,
+                    const Json& identity) {
+  RunFolderWriter writer(dir, false);
+  return writer.Commit(FailedResultJson(doc, status, message, identity),
+                       nullptr);
 }
 
 std::string WriteRunFiles(const std::string& out_dir,

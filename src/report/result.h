@@ -45,6 +45,14 @@ Json ResultJson(const ExperimentSpec& spec, const RunOutput& out,
 // metrics, no steps; its identity BuildIdentity() unless given.
 Json ErrorResultJson(const Json& doc, const std::string& message,
                      const Json& identity = Json());
+// The result of a run that did not end by itself (`status` crashed,
+// timeout, out_of_memory, or error from an exception its worker caught):
+// `doc` the resolved spec, the message, no metrics, no steps; its identity
+// (the spec's RunIdentity, computed by the caller) BuildIdentity() unless
+// given.
+Json FailedResultJson(const Json& doc, const std::string& status,
+                      const std::string& message,
+                      const Json& identity = Json());
 Json TimingJson(const RunOutput& out);
 std::string TraceCsv(const Trace& trace);
 
@@ -104,6 +112,13 @@ Json RunIntoFolder(const std::string& dir, const ExperimentSpec& spec,
 Json WriteRejectedRun(const std::string& dir, const Json& doc,
                       const std::string& message,
                       const Json& identity = Json());
+
+// Writes the folder of a run whose worker failed (sweep/worker_pool.h):
+// result.json of FailedResultJson(doc, status, message), stale trace.csv and
+// timing.json removed, with the writer's checksums. Returns it.
+Json WriteFailedRun(const std::string& dir, const Json& doc,
+                    const std::string& status, const std::string& message,
+                    const Json& identity = Json());
 
 // Writes DIR/<spec.name>/ from a finished run held in memory (its trace
 // when `write_trace`), in the same order and with the same checksums.

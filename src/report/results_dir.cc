@@ -10,6 +10,7 @@
 #include "core/files.h"
 #include "core/input.h"
 #include "report/result.h"
+#include "experiment/runner.h"
 
 namespace ortholab {
 namespace {
@@ -32,18 +33,16 @@ void ValidateResult(const Json& doc, const std::string& file) {
                                                    DescribeJson(*experiment));
   }
   auto status = doc.find("status");
-  const std::vector<std::string>& statuses = ResultStatuses();
   if (status == doc.end()) {
     throw InputError(file, "status", "missing required field");
   }
-  if (!status->is_string() ||
-      std::find(statuses.begin(), statuses.end(), status->get<std::string>()) ==
-          statuses.end()) {
-    std::string list;
-    for (const auto& s : statuses) list += (list.empty() ? "" : ", ") + s;
+  if (!status->is_string() || !IsRunStatusName(status->get<std::string>())) {
+    std::string names;
+    for (const auto& n : RunStatusNames())
+      names += (names.empty() ? "" : ", ") + n;
     throw InputError(
         file, "status",
-        "expected one of " + list + ", got " + DescribeJson(*status));
+        "expected one of " + names + ", got " + DescribeJson(*status));
   }
   auto metrics = doc.find("metrics");
   if (metrics == doc.end()) {

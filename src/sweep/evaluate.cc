@@ -1,10 +1,14 @@
 #include "sweep/evaluate.h"
 
+#include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <optional>
+#include <utility>
 
 #include "core/error.h"
 #include "experiment/runner.h"
+#include "report/identity.h"
 #include "report/result.h"
 #include "sweep/sweep_spec.h"
 
@@ -17,48 +21,129 @@ const mjModel* ModelCache::Get(const ExperimentSpec& spec) {
   return m.get();
 }
 
+VariantCheck CheckVariant(const Json& doc, const std::string& spec_file,
+                          const std::string& parent_dir, bool retry_failed,
+                          IdentityCache* identities) {
+  VariantCheck c;
+  try {
+    const ExperimentSpec spec = ParseExperiment(doc, spec_file);
+    c.resolved = ExperimentToJson(spec);
+    // A file that cannot be read (an include gone) makes the variant an
+    // `error` result, as a model that does not load.
+    c.identity = RunIdentity(spec, identities);
+  } catch (const InputError& e) {
+    c.rejected = e.what();
+    if (c.resolved.is_null()) c.resolved = doc;
+  }
+  if (c.identity.is_null()) c.identity = BuildIdentity();
+  c.id = VariantId(c.resolved);
+  c.dir = (std::filesystem::path(parent_dir) / c.id).string();
+  c.reusable = ReadCompleteRun(c.dir, c.resolved, c.identity, &c.rerun_why);
+  if (retry_failed && !c.reusable.is_null() &&
+      c.reusable.value("status", "") != "ok")
+    c.reusable = nullptr;
+  return c;
+}
+
+Json RunVariant(const Json& doc, const std::string& spec_file,
+                const std::string& dir, ModelCache* models, bool trace,
+                bool input_errors_are_results) {
+  const ExperimentSpec spec = ParseExperiment(doc, spec_file);
+  RunFolderOptions fo;
+  fo.trace = trace;
+  fo.input_errors_are_results = input_errors_are_results;
+  fo.identity = RunIdentity(spec, &models->identities());
+  return RunIntoFolder(
+      dir, spec, [&]() { return models->Get(spec); }, fo);
+}
+
+namespace {
+
+// Both halves around `run`, the half that runs a variant which must.
+VariantEvaluation Evaluate(
+    const Json& doc, const std::string& spec_file,
+    const std::string& parent_dir, bool retry_failed,
+    IdentityCache* identities,
+    const std::function<Json(const VariantCheck&)>& run) {
+  VariantCheck c =
+      CheckVariant(doc, spec_file, parent_dir, retry_failed, identities);
+  VariantEvaluation ev;
+  ev.id = c.id;
+  ev.rerun_why = c.rerun_why;
+  if (!c.reusable.is_null()) {
+    ev.reused = true;
+    ev.result = std::move(c.reusable);
+  } else if (c.rejected) {
+    // A document whose values the spec rejects is a result, not an abort.
+    ev.result = WriteRejectedRun(c.dir, c.resolved, *c.rejected, c.identity);
+  } else {
+    ev.result = run(c);
+  }
+  return ev;
+}
+
+}  // namespace
+
 VariantEvaluation EvaluateVariant(const Json& doc, const std::string& spec_file,
                                   const std::string& parent_dir,
                                   ModelCache* models, bool trace) {
-  ExperimentSpec spec;
-  Json resolved;
-  std::optional<InputError> rejected;
-  try {
-    spec = ParseExperiment(doc, spec_file);
-    resolved = ExperimentToJson(spec);
-  } catch (const InputError& e) {
-    rejected = e;
-    resolved = doc;
+  return Evaluate(
+      doc, spec_file, parent_dir, false, &models->identities(),
+      [&](const VariantCheck& c) {
+        return RunVariant(doc, spec_file, c.dir, models, trace, true);
+      });
+}
+
+WorkerJob VariantJob(ModelCache* models) {
+  return [models](const Json& task) {
+    return RunVariant(task["doc"], task["spec_file"].get<std::string>(),
+                      task["dir"].get<std::string>(), models,
+                      task["trace"].get<bool>(),
+                      task["input_errors_are_results"].get<bool>());
+  };
+}
+
+Json VariantTaskJson(const Json& doc, const std::string& spec_file,
+                     const std::string& dir, bool trace,
+                     bool input_errors_are_results) {
+  return {{"doc", doc},
+          {"spec_file", spec_file},
+          {"dir", dir},
+          {"trace", trace},
+          {"input_errors_are_results", input_errors_are_results}};
+}
+
+Json VariantResult(const WorkerReply& reply, const std::string& dir,
+                   const Json& resolved, const Json& identity,
+                   const std::string& what, bool input_errors_are_results) {
+  if (!reply.failed()) return reply.result;
+  if (reply.input_error && !input_errors_are_results) {
+    const Json& e = *reply.input_error;
+    throw InputError(e.value("file", ""), e.value("path", ""),
+                     e.value("message", ""));
   }
-  // The identity of the files now; a file that cannot be read (an include
-  // gone) makes the variant an `error` result, as a model that does not load.
-  Json identity;
-  if (!rejected) {
-    try {
-      identity = RunIdentity(spec, &models->identities());
-    } catch (const InputError& e) {
-      rejected = e;
-    }
+  if (!what.empty()) {
+    std::fprintf(stderr, "%s: %s: %s\n", what.c_str(), reply.status.c_str(),
+                 reply.message.c_str());
+    std::fflush(stderr);
   }
-  if (identity.is_null()) identity = BuildIdentity();
-  VariantEvaluation ev;
-  ev.id = VariantId(resolved);
-  const std::string dir = (std::filesystem::path(parent_dir) / ev.id).string();
-  ev.result = ReadCompleteRun(dir, resolved, identity, &ev.rerun_why);
-  if (!ev.result.is_null()) {
-    ev.reused = true;
-  } else if (rejected) {
-    // A document whose values the spec rejects is a result, not an abort.
-    ev.result = WriteRejectedRun(dir, resolved, rejected->what(), identity);
-  } else {
-    RunFolderOptions fo;
-    fo.trace = trace;
-    fo.input_errors_are_results = true;
-    fo.identity = identity;
-    ev.result = RunIntoFolder(
-        dir, spec, [&]() { return models->Get(spec); }, fo);
-  }
-  return ev;
+  return WriteFailedRun(dir, resolved, reply.status, reply.message, identity);
+}
+
+VariantEvaluation EvaluateIsolated(const Json& doc,
+                                   const std::string& spec_file,
+                                   const std::string& parent_dir, bool trace,
+                                   const IsolationOptions& isolation,
+                                   WorkerPool* pool, IdentityCache* identities,
+                                   const std::string& what) {
+  return Evaluate(doc, spec_file, parent_dir, isolation.retry_failed,
+                  identities, [&](const VariantCheck& c) {
+                    const WorkerReply reply = pool->Run(
+                        VariantTaskJson(doc, spec_file, c.dir, trace, true),
+                        RunTimeout_s(isolation.run_timeout_s, c.resolved));
+                    return VariantResult(reply, c.dir, c.resolved, c.identity,
+                                         what + " (id " + c.id + ")", true);
+                  });
 }
 
 }  // namespace ortholab

@@ -1,10 +1,12 @@
-// The one evaluation of a variant that `sweep` and `tune` share: a spec
-// document becomes a run folder named by its id, reused when the folder
-// already holds its complete result.
+// The one evaluation of a variant that `sweep`, `tune` and `run` share: a
+// spec document becomes a run folder named by its id, reused when the folder
+// already holds its complete result. Split in two halves, so the reuse check
+// stays in the parent and only the run goes to a worker process.
 #pragma once
 
 #include <map>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,6 +14,7 @@
 #include "experiment/spec.h"
 #include "plant/plant.h"
 #include "report/identity.h"
+#include "sweep/worker_pool.h"
 
 namespace ortholab {
 
@@ -42,16 +45,87 @@ struct VariantEvaluation {
   bool ok() const { return result.value("status", "error") == "ok"; }
 };
 
-// Evaluates the spec document `doc` (its paths relative to `spec_file`) in
-// PARENT_DIR/<id>/: returns the folder's result when it is complete for
-// this spec and its identity (RunIdentity of the current files,
-// report/result.h ReadCompleteRun); else runs it with the model
-// from `models` (trace.csv when `trace`), or, when the parser rejects the
-// document, writes its `error` result. An InputError from the run (or from
-// reading its files for the identity) is an `error` result too. Throws
-// std::runtime_error on I/O failure.
+// The first half of an evaluation, done where the plan is (the parent of
+// the workers): what the variant is and whether its folder already holds
+// its result.
+struct VariantCheck {
+  std::string id;   // VariantId of `resolved`
+  std::string dir;  // PARENT_DIR/<id>
+  Json resolved;    // the resolved spec; the document itself when rejected
+  // The parser's message, or that of a file the identity cannot read (an
+  // include gone), which makes the variant an `error` result as a model
+  // that does not load would.
+  std::optional<std::string> rejected;
+  // RunIdentity of the current files (BuildIdentity() when rejected).
+  Json identity;
+  // The folder's complete result of this spec and identity
+  // (ReadCompleteRun), null when it must run. With `retry_failed`, only an
+  // `ok` result counts.
+  Json reusable;
+  // A complete result of this spec with another identity: its differences.
+  std::vector<std::string> rerun_why;
+};
+
+// Parses `doc` (its paths relative to `spec_file`), computes its identity
+// (files hashed once per path in `identities`) and looks for its complete
+// result in PARENT_DIR/<id>/.
+VariantCheck CheckVariant(const Json& doc, const std::string& spec_file,
+                          const std::string& parent_dir, bool retry_failed,
+                          IdentityCache* identities);
+
+// The second half: runs the document into `dir` with the model from
+// `models` (trace.csv when `trace`; its identity from models->identities()) and returns the result.json written. An
+// InputError from the run is an `error` result when
+// `input_errors_are_results`, else it propagates (the folder left as it
+// was). Throws std::runtime_error on I/O failure; a document the parser
+// rejects throws its InputError (CheckVariant found it first).
+Json RunVariant(const Json& doc, const std::string& spec_file,
+                const std::string& dir, ModelCache* models, bool trace,
+                bool input_errors_are_results);
+
+// Both halves in this process: returns the folder's result when it is
+// complete for this spec (report/result.h ReadCompleteRun); else runs it
+// (RunVariant, InputErrors as results), or, when the parser rejects the
+// document, writes its `error` result. Throws std::runtime_error on I/O
+// failure. Isolated evaluation: sweep/worker_pool.h.
 VariantEvaluation EvaluateVariant(const Json& doc, const std::string& spec_file,
                                   const std::string& parent_dir,
                                   ModelCache* models, bool trace);
+
+// The limits and resume rule of isolated runs (--run-timeout, --run-memory,
+// --retry-failed on `run`, `sweep` and `tune`; docs/sweep.md).
+struct IsolationOptions {
+  std::optional<double> run_timeout_s;  // none: RunTimeout_s's default
+  double run_memory_MB = 0;             // 0: no limit
+  bool retry_failed = false;            // rerun every result that is not ok
+};
+
+// A worker's job that runs variants: the task is VariantTaskJson's, the
+// reply RunVariant's result.json. `models` is the worker's own copy after
+// the fork, so each worker keeps its models across variants.
+WorkerJob VariantJob(ModelCache* models);
+Json VariantTaskJson(const Json& doc, const std::string& spec_file,
+                     const std::string& dir, bool trace,
+                     bool input_errors_are_results);
+
+// The result of a variant a worker ran into `dir`: its result.json; or,
+// when the worker failed, the failed result written here (WriteFailedRun of
+// `resolved` with its `identity`) after a line on stderr "WHAT: STATUS:
+// MESSAGE" (none when `what` is empty). An InputError from the run is
+// rethrown when not `input_errors_are_results` (the folder left as it was).
+Json VariantResult(const WorkerReply& reply, const std::string& dir,
+                   const Json& resolved, const Json& identity,
+                   const std::string& what, bool input_errors_are_results);
+
+// EvaluateVariant with the run in a worker of `pool` (nothing else in
+// flight there): a failed worker costs only this variant. `what` names the
+// variant on stderr when it fails; `identities` is the parent's cache of
+// file hashes.
+VariantEvaluation EvaluateIsolated(const Json& doc,
+                                   const std::string& spec_file,
+                                   const std::string& parent_dir, bool trace,
+                                   const IsolationOptions& isolation,
+                                   WorkerPool* pool, IdentityCache* identities,
+                                   const std::string& what);
 
 }  // namespace ortholab

@@ -31,6 +31,7 @@
 #include "report/result.h"
 #include "report/results_dir.h"
 #include "sweep/evaluate.h"
+#include "sweep/worker_pool.h"
 
 namespace ortholab {
 namespace {
@@ -332,6 +333,17 @@ void CheckPivotHint(const Json& pivot, const std::string& file,
   r.Finish();
 }
 
+// A variant named on stderr: its index, id and swept values.
+std::string VariantWhat(const SweepPlan& plan, int64_t index,
+                        const std::string& id) {
+  std::string what = "sweep: variant " + std::to_string(index) + " (id " + id;
+  const std::vector<std::string> paths = plan.sweep.paths();
+  const std::vector<Json> values = VariantValues(plan.sweep, index);
+  for (size_t i = 0; i < paths.size() && i < values.size(); ++i)
+    what += ", " + paths[i] + "=" + ShortForMessage(values[i].dump());
+  return what + ")";
+}
+
 }  // namespace
 
 SweepPlan LoadSweepPlan(const std::string& file,
@@ -489,37 +501,87 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
                         : static_cast<int>(std::thread::hardware_concurrency());
   jobs = std::max(1, std::min<int>(jobs, std::max<int64_t>(1, outcome.total)));
   Progress progress(outcome.total, o.progress, o.progress_tty);
+  // The parent checks each variant and writes the rejected ones; only the
+  // runs go to the workers, forked on first use (none when all are reused).
+  // The workers inherit the plan, so a task is the variant's index and a
+  // reply its status: little to encode and decode per variant.
   ModelCache models;
-  std::atomic<size_t> next{0};
-  std::atomic<int64_t> ran{0}, skipped{0}, not_ok{0};
+  WorkerPool pool(
+      jobs,
+      [&](const Json& task) -> Json {
+        const Json result = RunVariant(
+            VariantDocument(plan, task["index"].get<int64_t>()), plan.spec_file,
+            task["dir"].get<std::string>(), &models, o.trace, true);
+        return {{"status", result["status"]}};
+      },
+      o.isolation.run_memory_MB);
+  struct Pending {
+    VariantCheck check;
+    int64_t index = 0;
+    Json task;  // {"index", "dir"}
+  };
+  std::map<int64_t, Pending> in_flight;  // by plan index
+  std::optional<Pending> next;  // checked already, waiting for a worker
+  int64_t ran = 0, skipped = 0, not_ok = 0;
   RerunReasons reruns;
-  std::mutex error_mu;
-  std::string fatal;
-
-  auto work = [&]() {
-    for (size_t k = next++; k < mine.size(); k = next++) {
-      const int64_t index = mine[k];
-      try {
-        const VariantEvaluation ev =
-            EvaluateVariant(VariantDocument(plan, index), plan.spec_file,
-                            o.out_dir, &models, o.trace);
-        ++(ev.reused ? skipped : ran);
-        if (!ev.rerun_why.empty()) reruns.Add(ev.rerun_why);
-        if (!ev.ok()) ++not_ok;
-        progress.Done(ev.ok());
-      } catch (const std::exception& e) {
-        // I/O failure: stop every worker, report once.
-        std::lock_guard<std::mutex> lock(error_mu);
-        if (fatal.empty()) fatal = e.what();
-        next = mine.size();
+  auto count = [&](const Json& result, bool reused) {
+    const bool ok = result.value("status", "error") == "ok";
+    ++(reused ? skipped : ran);
+    if (!ok) ++not_ok;
+    progress.Done(ok);
+  };
+  // A failed variant's line on stderr first clears a redrawn progress line.
+  const std::string named_line = o.progress && o.progress_tty ? "\r\x1b[K" : "";
+  size_t k = 0;
+  // Checks variants until one must run (`next`); the reused and rejected
+  // ones on the way are done here. While the workers run, so a worker that
+  // finishes gets its next variant at once.
+  auto prepare = [&]() {
+    while (!next && k < mine.size()) {
+      const int64_t index = mine[k++];
+      const Json doc = VariantDocument(plan, index);
+      VariantCheck c = CheckVariant(doc, plan.spec_file, o.out_dir,
+                                    o.isolation.retry_failed,
+                                    &models.identities());
+      if (!c.rerun_why.empty()) reruns.Add(c.rerun_why);
+      if (!c.reusable.is_null()) {
+        count(c.reusable, true);
+      } else if (c.rejected) {
+        // A document whose values the spec rejects is a result, not an abort.
+        count(WriteRejectedRun(c.dir, c.resolved, *c.rejected, c.identity),
+              false);
+      } else {
+        Json task = {{"index", index}, {"dir", c.dir}};
+        next = Pending{std::move(c), index, std::move(task)};
       }
     }
   };
-  std::vector<std::thread> threads;
-  for (int t = 1; t < jobs; ++t) threads.emplace_back(work);
-  work();
-  for (auto& t : threads) t.join();
-  if (!fatal.empty()) throw std::runtime_error(fatal);
+  auto submit = [&]() {
+    pool.Submit(next->task, next->index,
+                RunTimeout_s(o.isolation.run_timeout_s, next->check.resolved));
+    const int64_t index = next->index;
+    in_flight[index] = std::move(*next);
+    next.reset();
+  };
+  for (;;) {
+    prepare();
+    while (next && pool.HasIdle()) {
+      submit();
+      prepare();
+    }
+    if (pool.busy() == 0) break;
+    const WorkerReply reply = pool.Wait();
+    if (next) submit();  // the freed worker first, then the bookkeeping
+    auto it = in_flight.find(reply.tag);
+    const Pending& f = it->second;
+    count(VariantResult(reply, f.check.dir, f.check.resolved, f.check.identity,
+                        reply.failed() ? named_line + VariantWhat(plan, f.index,
+                                                                  f.check.id)
+                                       : "",
+                        true),
+          false);
+    in_flight.erase(it);
+  }
   outcome.ran = ran;
   outcome.skipped = skipped;
   outcome.not_ok = not_ok;
