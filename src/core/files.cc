@@ -110,8 +110,7 @@ int CreateTemporary(const std::string& path, std::string* tmp) {
                     O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
     if (fd < 0) {
       if (errno == EEXIST || errno == EINTR) continue;
-      throw std::runtime_error("cannot write " + path + ": " +
-                               std::strerror(errno));
+      throw WriteError("cannot write " + path + ": " + std::strerror(errno));
     }
     // 0644 whatever the umask: results are shared (a cluster's scratch
     // folder, a group's results), and every output file gets the same mode.
@@ -119,13 +118,12 @@ int CreateTemporary(const std::string& path, std::string* tmp) {
       int err = errno;
       ::close(fd);
       ::unlink(tmp->c_str());
-      throw std::runtime_error("cannot write " + path + ": " +
-                               std::strerror(err));
+      throw WriteError("cannot write " + path + ": " + std::strerror(err));
     }
     return fd;
   }
-  throw std::runtime_error("cannot write " + path +
-                           ": every temporary name tried was taken");
+  throw WriteError("cannot write " + path +
+                   ": every temporary name tried was taken");
 }
 
 bool AllDigits(const std::string& s, size_t max_len) {
@@ -226,8 +224,7 @@ void WriteFileAtomic(const std::string& path, const std::string& content) {
   if (int err = WriteAll(fd, content.data(), content.size()); err != 0) {
     ::close(fd);
     ::unlink(tmp.c_str());
-    throw std::runtime_error("cannot write " + path + ": " +
-                             std::strerror(err));
+    throw WriteError("cannot write " + path + ": " + std::strerror(err));
   }
   // No fsync: rename after a complete write is atomic against the death of
   // the process (kill -9), which is what resumable sweeps need; fsync would
@@ -236,14 +233,12 @@ void WriteFileAtomic(const std::string& path, const std::string& content) {
   if (::close(fd) != 0) {
     int err = errno;
     ::unlink(tmp.c_str());
-    throw std::runtime_error("cannot write " + path + ": " +
-                             std::strerror(err));
+    throw WriteError("cannot write " + path + ": " + std::strerror(err));
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     int err = errno;
     ::unlink(tmp.c_str());
-    throw std::runtime_error("cannot rename into " + path + ": " +
-                             std::strerror(err));
+    throw WriteError("cannot rename into " + path + ": " + std::strerror(err));
   }
 }
 
@@ -392,8 +387,7 @@ void AtomicFileWriter::Flush() {
   out_->flush();
   if (buf_->error() != 0 || out_->fail()) {
     int err = buf_->error() != 0 ? buf_->error() : EIO;
-    throw std::runtime_error("cannot write " + path_ + ": " +
-                             std::strerror(err));
+    throw WriteError("cannot write " + path_ + ": " + std::strerror(err));
   }
 }
 
@@ -402,7 +396,7 @@ uint64_t AtomicFileWriter::bytes() const { return buf_->bytes(); }
 std::string AtomicFileWriter::Fnv1a64Hex() const { return buf_->hash().Hex(); }
 
 void AtomicFileWriter::Commit() {
-  if (tmp_.empty()) throw std::runtime_error("cannot write " + path_);
+  if (tmp_.empty()) throw WriteError("cannot write " + path_);
   try {
     Flush();
   } catch (...) {
@@ -414,14 +408,12 @@ void AtomicFileWriter::Commit() {
   if (::close(fd) != 0) {
     int err = errno;
     Discard();
-    throw std::runtime_error("cannot write " + path_ + ": " +
-                             std::strerror(err));
+    throw WriteError("cannot write " + path_ + ": " + std::strerror(err));
   }
   if (std::rename(tmp_.c_str(), path_.c_str()) != 0) {
     int err = errno;
     Discard();
-    throw std::runtime_error("cannot rename into " + path_ + ": " +
-                             std::strerror(err));
+    throw WriteError("cannot rename into " + path_ + ": " + std::strerror(err));
   }
   tmp_.clear();
 }

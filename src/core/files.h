@@ -8,6 +8,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <ostream>
+#include <stdexcept>
 #include <string>
 
 #include "core/input.h"
@@ -39,6 +40,15 @@ std::string FileFnv1a64Hex(const std::string& path, uint64_t* bytes = nullptr);
 // name is never opened; another name is drawn) and get mode 0644 whatever
 // the umask, the mode every ortholab output file has.
 inline constexpr const char* kTempMarker = ".tmp.";
+
+// A file or folder that could not be written, created, renamed or removed
+// (a full disk, a file size limit, permissions): the tool's failure, never a
+// run's result (a worker that meets one reports it and the command stops,
+// exit 4).
+class WriteError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 // Writes `content` to `path` atomically: a fresh temporary in the same
 // folder, then rename(2), so a reader (or a rerun after kill -9) sees the

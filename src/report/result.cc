@@ -51,11 +51,10 @@ std::string InDir(const std::string& dir, const char* name) {
 void PrepareFolder(const std::string& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);
-  if (ec)
-    throw std::runtime_error("cannot create " + dir + ": " + ec.message());
+  if (ec) throw WriteError("cannot create " + dir + ": " + ec.message());
   if (fs::is_symlink(fs::symlink_status(dir, ec)))
-    throw std::runtime_error("refusing to write into " + dir +
-                             ": it is a symbolic link, not a run folder");
+    throw WriteError("refusing to write into " + dir +
+                     ": it is a symbolic link, not a run folder");
   RemoveOrphanTemporaries(dir);
 }
 
@@ -66,8 +65,8 @@ bool Fail(std::string* why, const std::string& what) {
 
 void RemoveStale(const std::string& path) {
   if (::unlink(path.c_str()) != 0 && errno != ENOENT)
-    throw std::runtime_error("cannot remove the stale " + path + ": " +
-                             std::strerror(errno));
+    throw WriteError("cannot remove the stale " + path + ": " +
+                     std::strerror(errno));
 }
 
 // What an earlier run left in `dir`, result.json first: from then on the

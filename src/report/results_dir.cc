@@ -9,8 +9,8 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/input.h"
-#include "report/result.h"
 #include "experiment/runner.h"
+#include "report/result.h"
 
 namespace ortholab {
 namespace {

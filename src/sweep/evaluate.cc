@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "core/error.h"
+#include "core/files.h"
 #include "experiment/runner.h"
 #include "report/identity.h"
 #include "report/result.h"
@@ -62,8 +63,7 @@ namespace {
 // Both halves around `run`, the half that runs a variant which must.
 VariantEvaluation Evaluate(
     const Json& doc, const std::string& spec_file,
-    const std::string& parent_dir, bool retry_failed,
-    IdentityCache* identities,
+    const std::string& parent_dir, bool retry_failed, IdentityCache* identities,
     const std::function<Json(const VariantCheck&)>& run) {
   VariantCheck c =
       CheckVariant(doc, spec_file, parent_dir, retry_failed, identities);
@@ -87,11 +87,11 @@ VariantEvaluation Evaluate(
 VariantEvaluation EvaluateVariant(const Json& doc, const std::string& spec_file,
                                   const std::string& parent_dir,
                                   ModelCache* models, bool trace) {
-  return Evaluate(
-      doc, spec_file, parent_dir, false, &models->identities(),
-      [&](const VariantCheck& c) {
-        return RunVariant(doc, spec_file, c.dir, models, trace, true);
-      });
+  return Evaluate(doc, spec_file, parent_dir, false, &models->identities(),
+                  [&](const VariantCheck& c) {
+                    return RunVariant(doc, spec_file, c.dir, models, trace,
+                                      true);
+                  });
 }
 
 WorkerJob VariantJob(ModelCache* models) {
@@ -117,6 +117,7 @@ Json VariantResult(const WorkerReply& reply, const std::string& dir,
                    const Json& resolved, const Json& identity,
                    const std::string& what, bool input_errors_are_results) {
   if (!reply.failed()) return reply.result;
+  if (reply.write_error) throw WriteError(reply.message);
   if (reply.input_error && !input_errors_are_results) {
     const Json& e = *reply.input_error;
     throw InputError(e.value("file", ""), e.value("path", ""),

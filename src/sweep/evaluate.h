@@ -74,11 +74,11 @@ VariantCheck CheckVariant(const Json& doc, const std::string& spec_file,
                           IdentityCache* identities);
 
 // The second half: runs the document into `dir` with the model from
-// `models` (trace.csv when `trace`; its identity from models->identities()) and returns the result.json written. An
-// InputError from the run is an `error` result when
-// `input_errors_are_results`, else it propagates (the folder left as it
-// was). Throws std::runtime_error on I/O failure; a document the parser
-// rejects throws its InputError (CheckVariant found it first).
+// `models` (trace.csv when `trace`; its identity from models->identities()) and
+// returns the result.json written. An InputError from the run is an `error`
+// result when `input_errors_are_results`, else it propagates (the folder left
+// as it was). Throws WriteError on I/O failure; a document the parser rejects
+// throws its InputError (CheckVariant found it first).
 Json RunVariant(const Json& doc, const std::string& spec_file,
                 const std::string& dir, ModelCache* models, bool trace,
                 bool input_errors_are_results);
@@ -86,7 +86,7 @@ Json RunVariant(const Json& doc, const std::string& spec_file,
 // Both halves in this process: returns the folder's result when it is
 // complete for this spec (report/result.h ReadCompleteRun); else runs it
 // (RunVariant, InputErrors as results), or, when the parser rejects the
-// document, writes its `error` result. Throws std::runtime_error on I/O
+// document, writes its `error` result. Throws WriteError on I/O
 // failure. Isolated evaluation: sweep/worker_pool.h.
 VariantEvaluation EvaluateVariant(const Json& doc, const std::string& spec_file,
                                   const std::string& parent_dir,
@@ -112,7 +112,8 @@ Json VariantTaskJson(const Json& doc, const std::string& spec_file,
 // when the worker failed, the failed result written here (WriteFailedRun of
 // `resolved` with its `identity`) after a line on stderr "WHAT: STATUS:
 // MESSAGE" (none when `what` is empty). An InputError from the run is
-// rethrown when not `input_errors_are_results` (the folder left as it was).
+// rethrown when not `input_errors_are_results` (the folder left as it was);
+// a WriteError the worker met is rethrown (no result: the command stops).
 Json VariantResult(const WorkerReply& reply, const std::string& dir,
                    const Json& resolved, const Json& identity,
                    const std::string& what, bool input_errors_are_results);

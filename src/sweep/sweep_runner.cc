@@ -540,9 +540,9 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
     while (!next && k < mine.size()) {
       const int64_t index = mine[k++];
       const Json doc = VariantDocument(plan, index);
-      VariantCheck c = CheckVariant(doc, plan.spec_file, o.out_dir,
-                                    o.isolation.retry_failed,
-                                    &models.identities());
+      VariantCheck c =
+          CheckVariant(doc, plan.spec_file, o.out_dir, o.isolation.retry_failed,
+                       &models.identities());
       if (!c.rerun_why.empty()) reruns.Add(c.rerun_why);
       if (!c.reusable.is_null()) {
         count(c.reusable, true);

@@ -203,10 +203,9 @@ ScenarioEval Tuner::EvaluateScenario(size_t s,
   for (size_t i = 0; i < params_.size(); ++i)
     what +=
         ", " + params_[i].path + "=" + FormatNumber(values[i], kShortestDigits);
-  const VariantEvaluation run =
-      EvaluateIsolated(doc, sc.file, (fs::path(o_.out_dir) / "runs").string(),
-                       /*trace=*/false, o_.isolation, pool_.get(),
-                       &models_.identities(), what);
+  const VariantEvaluation run = EvaluateIsolated(
+      doc, sc.file, (fs::path(o_.out_dir) / "runs").string(),
+      /*trace=*/false, o_.isolation, pool_.get(), &models_.identities(), what);
   ++(run.reused ? outcome_.runs_reused : outcome_.runs_executed);
   if (!run.rerun_why.empty()) reruns_.Add(run.rerun_why);
   const Json& result = run.result;

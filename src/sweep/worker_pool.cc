@@ -17,6 +17,7 @@
 #include <stdexcept>
 
 #include "core/error.h"
+#include "core/files.h"
 #include "core/text.h"
 
 namespace ortholab {
@@ -90,6 +91,11 @@ Json RunJob(const WorkerJob& job, const std::string& text) {
         {"message", OneLine(e.what())},
         {"input_error",
          {{"file", e.file()}, {"path", e.path()}, {"message", e.message()}}}};
+  } catch (const WriteError& e) {
+    // The tool's failure (a full disk), not the run's: the parent stops.
+    return {{"status", kWorkerError},
+            {"message", OneLine(e.what())},
+            {"write_error", true}};
   } catch (const std::exception& e) {
     return {{"status", kWorkerError}, {"message", OneLine(e.what())}};
   } catch (...) {
@@ -263,6 +269,7 @@ std::optional<WorkerReply> WorkerPool::ReadReply(Worker* w) {
     reply.message = doc.value("message", "");
     if (doc.contains("result")) reply.result = std::move(doc["result"]);
     if (doc.contains("input_error")) reply.input_error = doc["input_error"];
+    reply.write_error = doc.value("write_error", false);
     if (doc.contains("retire")) Reap(w, false);
   }
   return Finish(w, std::move(reply));

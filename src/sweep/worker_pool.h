@@ -47,6 +47,9 @@ struct WorkerReply {
   Json result;
   // The InputError the job threw: file, path and message (status "error").
   std::optional<Json> input_error;
+  // The job threw a WriteError (core/files.h): status "error", and the
+  // caller stops rather than record it as the run's result.
+  bool write_error = false;
   bool failed() const { return !status.empty(); }
 };
 
