@@ -334,7 +334,7 @@ TEST_F(ResultTest, VerifyResultNamesWhatFails) {
 }
 
 TEST_F(ResultTest, EveryStatusOfAFailedRunIsAValidResult) {
-  for (const std::string& status : ResultStatuses()) {
+  for (const std::string& status : RunStatusNames()) {
     Json doc = ErrorResultJson(Json{{"name", "x"}}, "m");
     doc["status"] = status;
     doc["spec_fnv1a64"] = SpecChecksum(doc["spec"]);
@@ -344,7 +344,7 @@ TEST_F(ResultTest, EveryStatusOfAFailedRunIsAValidResult) {
     std::string why;
     EXPECT_TRUE(VerifyResult(dir_.File("s"), &r, &why)) << status << why;
   }
-  EXPECT_EQ(ResultStatuses().size(), 7u);
+  EXPECT_EQ(RunStatusNames().size(), 7u);
 }
 
 TEST_F(ResultTest, HostileResultFilesAreIncompleteNotACrash) {

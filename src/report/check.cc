@@ -75,7 +75,7 @@ Check ParseCheck(const Json& value, const std::string& file,
     l.Finish();
     c.less_than = less;
   }
-  if (r.Optional("status")) c.status = r.Choice("status", "", ResultStatuses());
+  if (r.Optional("status")) c.status = r.Choice("status", "", RunStatusNames());
   c.note = r.String("note", "");
   r.Finish();
 

@@ -223,8 +223,6 @@ bool ReadVerifiedResult(const std::string& dir, Json* result, std::string* text,
 
 }  // namespace
 
-const std::vector<std::string>& ResultStatuses() { return RunStatusNames(); }
-
 bool VerifyResult(const std::string& dir, Json* result, std::string* why,
                   const VerifyOptions& options) {
   std::string text;

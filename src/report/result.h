@@ -61,10 +61,6 @@ std::string SpecChecksum(const Json& spec);
 // FNV-1a 64 of DumpJson(result) without "content_fnv1a64".
 std::string ResultContentChecksum(const Json& result);
 
-// The statuses a result.json may hold: ok, diverged, safety_limit, error,
-// crashed, timeout, out_of_memory.
-const std::vector<std::string>& ResultStatuses();
-
 struct VerifyOptions {
   // Hash the whole trace.csv against the fnv1a64 its result records (for a
   // reader that uses the trace); else only its size is compared.
@@ -74,7 +70,7 @@ struct VerifyOptions {
 // The one check every reader (check, table, report, merge, resume, tune)
 // makes before it believes a run folder: DIR/result.json parses within the
 // input limits, is an object with a string "experiment", a status of
-// ResultStatuses(), a "metrics" object and a "spec"; its content_fnv1a64
+// RunStatusNames(), a "metrics" object and a "spec"; its content_fnv1a64
 // and spec_fnv1a64 match its content; the trace.csv it names is there with
 // its size (and checksum when asked). True with `result` set; else false
 // with `why` saying what failed ("no result.json", "content_fnv1a64 does

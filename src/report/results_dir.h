@@ -34,7 +34,7 @@ struct ResultRecord {
 // Throws InputError naming the root if it does not exist or cannot be read,
 // and naming the file (and JSON path, e.g. "status") if a result.json is not
 // valid JSON or lacks the fields every result has: an object with a string
-// "experiment", a "status" of ResultStatuses() (report/result.h) and a
+// "experiment", a "status" of RunStatusNames() (experiment/runner.h) and a
 // "metrics" object; and naming the file and why when VerifyResult fails on
 // it (a checksum that does not match, a missing or changed trace): such a
 // result is never shown (exit 2).

@@ -107,7 +107,7 @@ Claims ReadClaims(const std::string& file) {
       if (pr.Has("expect")) p.expect = pr.Choice("expect", "", kVerdicts);
       if (pr.Has("status")) {
         std::vector<std::string> failed;
-        for (const std::string& s : ResultStatuses())
+        for (const std::string& s : RunStatusNames())
           if (s != "ok") failed.push_back(s);
         p.status = pr.Choice("status", "", failed);
       }
