@@ -15,20 +15,20 @@ void RiccatiIpmSolver::Impl::InitSlacks(double floor_t, double floor_lam,
   auto slack_floor = [&](double lam) {
     return cap_comp > 0.0 ? std::min(floor_t, cap_comp / lam) : floor_t;
   };
-  for (size_t e = 0; e < rows_.size(); ++e) {
-    const Row& row = rows_[e];
+  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
+    const Row& row = ineq_.rows[e];
     const double y = RowValue(row);
     if (row.has_lo) {
-      ll_[e] = keep_lam ? std::max(ll_[e], floor_lam) : floor_lam;
-      tl_[e] = std::max(y - row.lo, slack_floor(ll_[e]));
+      it_.lam_lo[e] = keep_lam ? std::max(it_.lam_lo[e], floor_lam) : floor_lam;
+      it_.t_lo[e] = std::max(y - row.lo, slack_floor(it_.lam_lo[e]));
     } else {
-      tl_[e] = ll_[e] = 0.0;
+      it_.t_lo[e] = it_.lam_lo[e] = 0.0;
     }
     if (row.has_up) {
-      lu_[e] = keep_lam ? std::max(lu_[e], floor_lam) : floor_lam;
-      tu_[e] = std::max(row.up - y, slack_floor(lu_[e]));
+      it_.lam_up[e] = keep_lam ? std::max(it_.lam_up[e], floor_lam) : floor_lam;
+      it_.t_up[e] = std::max(row.up - y, slack_floor(it_.lam_up[e]));
     } else {
-      tu_[e] = lu_[e] = 0.0;
+      it_.t_up[e] = it_.lam_up[e] = 0.0;
     }
   }
 }
@@ -37,71 +37,71 @@ void RiccatiIpmSolver::Impl::ComputeResiduals(const OcpQp& qp) {
   // The maxima and sums run in locals: as members, every row's update
   // would go through memory (the vectors' stores may alias them).
   double stat = 0.0, eq = 0.0, ineq = 0.0;
-  for (int k = 0; k <= N_; ++k) {
-    const Eigen::VectorXd& x = x_[k];
-    if (k < N_) {
-      Eigen::VectorXd& d = rdyn_[k];
-      d = qp.b[k] - x_[k + 1];
-      pool_[sa_[k]].MulAdd(x, &d);
-      pool_[sb_[k]].MulAdd(u_[k], &d);
+  for (int k = 0; k <= dim_.N; ++k) {
+    const Eigen::VectorXd& x = it_.x[k];
+    if (k < dim_.N) {
+      Eigen::VectorXd& d = res_.rdyn[k];
+      d = qp.b[k] - it_.x[k + 1];
+      mat_.A(k).MulAdd(x, &d);
+      mat_.B(k).MulAdd(it_.u[k], &d);
       eq = std::max(eq, d.cwiseAbs().maxCoeff());
-      Eigen::VectorXd& ru = ru_[k];
+      Eigen::VectorXd& ru = res_.ru[k];
       ru = R1(qp, k);
-      pool_[sr_[k]].MulAdd(u_[k], &ru);
-      pool_[ss_[k]].MulAdd(x, &ru);
-      ru *= sigma_;
+      mat_.R(k).MulAdd(it_.u[k], &ru);
+      mat_.S(k).MulAdd(x, &ru);
+      ru *= mat_.sigma;
     }
     if (k >= 1) {
-      Eigen::VectorXd& rx = rx_[k];
+      Eigen::VectorXd& rx = res_.rx[k];
       rx = qp.q[k];
-      pool_[sq_[k]].MulAdd(x, &rx);
-      if (k < N_) pool_[ss_[k]].MulTAdd(u_[k], &rx);
-      rx *= sigma_;
+      mat_.Q(k).MulAdd(x, &rx);
+      if (k < dim_.N) mat_.S(k).MulTAdd(it_.u[k], &rx);
+      rx *= mat_.sigma;
     }
   }
   double comp = 0.0, comp_max = 0.0, lam_max = 0.0;
-  for (size_t e = 0; e < rows_.size(); ++e) {
-    const Row& row = rows_[e];
+  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
+    const Row& row = ineq_.rows[e];
     const double y = RowValue(row);
     double net = 0.0;
-    lam_max = std::max({lam_max, ll_[e], lu_[e]});
+    lam_max = std::max({lam_max, it_.lam_lo[e], it_.lam_up[e]});
     if (row.has_lo) {
-      rpl_[e] = y - row.lo - tl_[e];
-      ineq = std::max(ineq, std::abs(rpl_[e]));
-      comp += ll_[e] * tl_[e];
-      comp_max = std::max(comp_max, ll_[e] * tl_[e]);
-      net -= ll_[e];
+      res_.r_lo[e] = y - row.lo - it_.t_lo[e];
+      ineq = std::max(ineq, std::abs(res_.r_lo[e]));
+      comp += it_.lam_lo[e] * it_.t_lo[e];
+      comp_max = std::max(comp_max, it_.lam_lo[e] * it_.t_lo[e]);
+      net -= it_.lam_lo[e];
     }
     if (row.has_up) {
-      rpu_[e] = row.up - y - tu_[e];
-      ineq = std::max(ineq, std::abs(rpu_[e]));
-      comp += lu_[e] * tu_[e];
-      comp_max = std::max(comp_max, lu_[e] * tu_[e]);
-      net += lu_[e];
+      res_.r_up[e] = row.up - y - it_.t_up[e];
+      ineq = std::max(ineq, std::abs(res_.r_up[e]));
+      comp += it_.lam_up[e] * it_.t_up[e];
+      comp_max = std::max(comp_max, it_.lam_up[e] * it_.t_up[e]);
+      net += it_.lam_up[e];
     }
     const int k = row.stage;
-    RowScatter(row, net, &rx_[k], k < N_ ? &ru_[k] : &tmpu_);
+    RowScatter(row, net, &res_.rx[k], k < dim_.N ? &res_.ru[k] : &tmp_.u);
   }
   // Full stationarity (with the pi terms): the Newton step's dynamics
   // multiplier is then the step of pi.
-  for (int k = 0; k <= N_; ++k) {
-    if (k < N_ && nu_ > 0) {
-      pool_[sb_[k]].MulTAdd(pi_[k], &ru_[k]);
-      stat = std::max(stat, ru_[k].cwiseAbs().maxCoeff());
+  for (int k = 0; k <= dim_.N; ++k) {
+    if (k < dim_.N && dim_.nu > 0) {
+      mat_.B(k).MulTAdd(it_.pi[k], &res_.ru[k]);
+      stat = std::max(stat, res_.ru[k].cwiseAbs().maxCoeff());
     }
     if (k >= 1) {
-      rx_[k] -= pi_[k - 1];
-      if (k < N_) pool_[sa_[k]].MulTAdd(pi_[k], &rx_[k]);
-      stat = std::max(stat, rx_[k].cwiseAbs().maxCoeff());
+      res_.rx[k] -= it_.pi[k - 1];
+      if (k < dim_.N) mat_.A(k).MulTAdd(it_.pi[k], &res_.rx[k]);
+      stat = std::max(stat, res_.rx[k].cwiseAbs().maxCoeff());
     }
   }
-  res_stat_ = stat;
-  res_eq_ = eq;
-  res_ineq_ = ineq;
-  comp_max_ = comp_max;
-  lam_max_ = lam_max;
-  mu_ = n_sides_ > 0 ? comp / n_sides_ : 0.0;
-  res_scaled_ = false;
+  res_.stat = stat;
+  res_.eq = eq;
+  res_.ineq = ineq;
+  res_.comp_max = comp_max;
+  res_.lam_max = lam_max;
+  res_.mu = ineq_.n_sides > 0 ? comp / ineq_.n_sides : 0.0;
+  res_.scaled = false;
 }
 
 void RiccatiIpmSolver::Impl::TakeStep(double alpha, bool scale) {
@@ -109,53 +109,54 @@ void RiccatiIpmSolver::Impl::TakeStep(double alpha, bool scale) {
   // leaves (1 - alpha) of every linear residual (dynamics, stationarity, the
   // slacks' rows); the maxima scale with them (rounding is monotone).
   const double f = 1.0 - alpha;
-  for (int k = 0; k < N_; ++k) {
-    x_[k + 1] += alpha * dx_[k + 1];
-    u_[k] += alpha * du_[k];
-    pi_[k] += alpha * pin_[k];
+  for (int k = 0; k < dim_.N; ++k) {
+    it_.x[k + 1] += alpha * step_.x[k + 1];
+    it_.u[k] += alpha * step_.u[k];
+    it_.pi[k] += alpha * step_.pi[k];
     if (scale) {
-      rdyn_[k] *= f;
-      ru_[k] *= f;
-      rx_[k + 1] *= f;
+      res_.rdyn[k] *= f;
+      res_.ru[k] *= f;
+      res_.rx[k + 1] *= f;
     }
   }
   // Complementarity is not linear: recomputed (with scale).
   double comp = 0.0, comp_max = 0.0, lam_max = 0.0;
-  for (size_t e = 0; e < rows_.size(); ++e) {
-    if (rows_[e].has_lo) {
-      tl_[e] += alpha * dtl_[e];
-      ll_[e] += alpha * dll_[e];
+  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
+    if (ineq_.rows[e].has_lo) {
+      it_.t_lo[e] += alpha * step_.t_lo[e];
+      it_.lam_lo[e] += alpha * step_.lam_lo[e];
     }
-    if (rows_[e].has_up) {
-      tu_[e] += alpha * dtu_[e];
-      lu_[e] += alpha * dlu_[e];
+    if (ineq_.rows[e].has_up) {
+      it_.t_up[e] += alpha * step_.t_up[e];
+      it_.lam_up[e] += alpha * step_.lam_up[e];
     }
     if (!scale) continue;
-    rpl_[e] *= f;
-    rpu_[e] *= f;
-    const double cl = ll_[e] * tl_[e], cu = lu_[e] * tu_[e];
+    res_.r_lo[e] *= f;
+    res_.r_up[e] *= f;
+    const double cl = it_.lam_lo[e] * it_.t_lo[e],
+                 cu = it_.lam_up[e] * it_.t_up[e];
     comp += cl + cu;  // zero for a missing side
     comp_max = std::max({comp_max, cl, cu});
-    lam_max = std::max({lam_max, ll_[e], lu_[e]});
+    lam_max = std::max({lam_max, it_.lam_lo[e], it_.lam_up[e]});
   }
   if (!scale) return;
-  res_stat_ *= f;
-  res_eq_ *= f;
-  res_ineq_ *= f;
-  comp_max_ = comp_max;
-  lam_max_ = lam_max;
-  mu_ = n_sides_ > 0 ? comp / n_sides_ : 0.0;
-  res_scaled_ = true;
+  res_.stat *= f;
+  res_.eq *= f;
+  res_.ineq *= f;
+  res_.comp_max = comp_max;
+  res_.lam_max = lam_max;
+  res_.mu = ineq_.n_sides > 0 ? comp / ineq_.n_sides : 0.0;
+  res_.scaled = true;
 }
 
 void RiccatiIpmSolver::Impl::ComputeWeights() {
-  for (size_t e = 0; e < rows_.size(); ++e) {
+  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
     double w = 0.0;
-    if (rows_[e].has_lo) w += ll_[e] / tl_[e];
-    if (rows_[e].has_up) w += lu_[e] / tu_[e];
-    w_[e] = w;
-    rcl_[e] = ll_[e] * tl_[e];
-    rcu_[e] = lu_[e] * tu_[e];
+    if (ineq_.rows[e].has_lo) w += it_.lam_lo[e] / it_.t_lo[e];
+    if (ineq_.rows[e].has_up) w += it_.lam_up[e] / it_.t_up[e];
+    fac_.w[e] = w;
+    vec_.rc_lo[e] = it_.lam_lo[e] * it_.t_lo[e];
+    vec_.rc_up[e] = it_.lam_up[e] * it_.t_up[e];
   }
 }
 
@@ -163,21 +164,25 @@ bool RiccatiIpmSolver::Impl::SetCorrectorTargets(double alpha_aff) {
   // Centering from the predicted complementarity, then the corrector's
   // targets with the second-order term dlam_aff * dt_aff.
   double mu_aff = 0.0;
-  for (size_t e = 0; e < rows_.size(); ++e) {
-    if (rows_[e].has_lo) {
-      mu_aff += (ll_[e] + alpha_aff * dll_[e]) * (tl_[e] + alpha_aff * dtl_[e]);
+  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
+    if (ineq_.rows[e].has_lo) {
+      mu_aff += (it_.lam_lo[e] + alpha_aff * step_.lam_lo[e]) *
+                (it_.t_lo[e] + alpha_aff * step_.t_lo[e]);
     }
-    if (rows_[e].has_up) {
-      mu_aff += (lu_[e] + alpha_aff * dlu_[e]) * (tu_[e] + alpha_aff * dtu_[e]);
+    if (ineq_.rows[e].has_up) {
+      mu_aff += (it_.lam_up[e] + alpha_aff * step_.lam_up[e]) *
+                (it_.t_up[e] + alpha_aff * step_.t_up[e]);
     }
   }
-  if (n_sides_ == 0) return false;
-  mu_aff /= n_sides_;
-  const double ratio = mu_ > 0.0 ? mu_aff / mu_ : 0.0;
+  if (ineq_.n_sides == 0) return false;
+  mu_aff /= ineq_.n_sides;
+  const double ratio = res_.mu > 0.0 ? mu_aff / res_.mu : 0.0;
   const double centering = std::min(1.0, ratio * ratio * ratio);
-  for (size_t e = 0; e < rows_.size(); ++e) {
-    rcl_[e] = ll_[e] * tl_[e] + dll_[e] * dtl_[e] - centering * mu_;
-    rcu_[e] = lu_[e] * tu_[e] + dlu_[e] * dtu_[e] - centering * mu_;
+  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
+    vec_.rc_lo[e] = it_.lam_lo[e] * it_.t_lo[e] +
+                    step_.lam_lo[e] * step_.t_lo[e] - centering * res_.mu;
+    vec_.rc_up[e] = it_.lam_up[e] * it_.t_up[e] +
+                    step_.lam_up[e] * step_.t_up[e] - centering * res_.mu;
   }
   return true;
 }
@@ -195,25 +200,25 @@ double RiccatiIpmSolver::Impl::ForwardAndRowSteps(
       alpha = std::min(alpha, -v / dv);
     }
   };
-  for (size_t e = 0; e < rows_.size(); ++e) {
-    const Row& row = rows_[e];
+  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
+    const Row& row = ineq_.rows[e];
     const int k = row.stage;
-    const double dy = RowDot(row, dx_[k], k < N_ ? du_[k] : tmpu_);
+    const double dy = RowDot(row, step_.x[k], k < dim_.N ? step_.u[k] : tmp_.u);
     if (row.has_lo) {
-      const double dt = dy + rpl_[e];
-      const double dl = -(rc_l[e] + ll_[e] * dt) / tl_[e];
-      dtl_[e] = dt;
-      dll_[e] = dl;
-      limit(tl_[e], dt);
-      limit(ll_[e], dl);
+      const double dt = dy + res_.r_lo[e];
+      const double dl = -(rc_l[e] + it_.lam_lo[e] * dt) / it_.t_lo[e];
+      step_.t_lo[e] = dt;
+      step_.lam_lo[e] = dl;
+      limit(it_.t_lo[e], dt);
+      limit(it_.lam_lo[e], dl);
     }
     if (row.has_up) {
-      const double dt = -dy + rpu_[e];
-      const double dl = -(rc_u[e] + lu_[e] * dt) / tu_[e];
-      dtu_[e] = dt;
-      dlu_[e] = dl;
-      limit(tu_[e], dt);
-      limit(lu_[e], dl);
+      const double dt = -dy + res_.r_up[e];
+      const double dl = -(rc_u[e] + it_.lam_up[e] * dt) / it_.t_up[e];
+      step_.t_up[e] = dt;
+      step_.lam_up[e] = dl;
+      limit(it_.t_up[e], dt);
+      limit(it_.lam_up[e], dl);
     }
   }
   return alpha;
@@ -225,48 +230,50 @@ double RiccatiIpmSolver::Impl::ForwardAndRowSteps(
 bool RiccatiIpmSolver::Impl::CertifiedInfeasible(const OcpQp& problem) {
   const OcpQp& qp = Packed(problem);
   double nu = 0.0;
-  for (size_t e = 0; e < rows_.size(); ++e) nu = std::max({nu, ll_[e], lu_[e]});
+  for (size_t e = 0; e < ineq_.rows.size(); ++e)
+    nu = std::max({nu, it_.lam_lo[e], it_.lam_up[e]});
   if (!(nu > 0.0)) return false;
   double gap = 0.0;
-  for (int k = 0; k < N_; ++k) {
-    tmpx_ = qp.b[k];
-    if (k == 0) tmpx_.noalias() += qp.A[0] * qp.x0;
-    gap -= pi_[k].dot(tmpx_);
+  for (int k = 0; k < dim_.N; ++k) {
+    tmp_.x = qp.b[k];
+    if (k == 0) tmp_.x.noalias() += qp.A[0] * qp.x0;
+    gap -= it_.pi[k].dot(tmp_.x);
   }
-  std::vector<Eigen::VectorXd> fx(N_ + 1, Eigen::VectorXd::Zero(nx_));
-  std::vector<Eigen::VectorXd> fu(N_, Eigen::VectorXd::Zero(nu_));
-  for (int k = 0; k <= N_; ++k) {
-    if (k < N_) fu[k].noalias() = qp.B[k].transpose() * pi_[k];
+  std::vector<Eigen::VectorXd> fx(dim_.N + 1, Eigen::VectorXd::Zero(dim_.nx));
+  std::vector<Eigen::VectorXd> fu(dim_.N, Eigen::VectorXd::Zero(dim_.nu));
+  for (int k = 0; k <= dim_.N; ++k) {
+    if (k < dim_.N) fu[k].noalias() = qp.B[k].transpose() * it_.pi[k];
     if (k >= 1) {
-      fx[k] = -pi_[k - 1];
-      if (k < N_) fx[k].noalias() += qp.A[k].transpose() * pi_[k];
+      fx[k] = -it_.pi[k - 1];
+      if (k < dim_.N) fx[k].noalias() += qp.A[k].transpose() * it_.pi[k];
     }
   }
-  for (size_t e = 0; e < rows_.size(); ++e) {
-    const Row& row = rows_[e];
+  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
+    const Row& row = ineq_.rows[e];
     const int k = row.stage;
     const double net =
-        (row.has_up ? lu_[e] : 0.0) - (row.has_lo ? ll_[e] : 0.0);
+        (row.has_up ? it_.lam_up[e] : 0.0) - (row.has_lo ? it_.lam_lo[e] : 0.0);
     double a0 = 0.0;
     for (int j = row.oz_begin; j < row.oz_end; ++j) {
-      const int i = oz_idx_[j];
-      if (i < nx_) {
+      const int i = ineq_.z_idx[j];
+      if (i < dim_.nx) {
         if (k == 0) {
-          a0 += oz_val_[j] * qp.x0(i);
+          a0 += ineq_.z_val[j] * qp.x0(i);
         } else {
-          fx[k](i) += net * oz_val_[j];
+          fx[k](i) += net * ineq_.z_val[j];
         }
       } else {
-        fu[k](i - nx_) += net * oz_val_[j];
+        fu[k](i - dim_.nx) += net * ineq_.z_val[j];
       }
     }
-    if (row.has_up) gap += lu_[e] * (row.up - a0);
-    if (row.has_lo) gap -= ll_[e] * (row.lo - a0);
+    if (row.has_up) gap += it_.lam_up[e] * (row.up - a0);
+    if (row.has_lo) gap -= it_.lam_lo[e] * (row.lo - a0);
   }
   double res = 0.0;
-  for (int k = 0; k <= N_; ++k) {
+  for (int k = 0; k <= dim_.N; ++k) {
     if (k >= 1) res = std::max(res, fx[k].cwiseAbs().maxCoeff());
-    if (k < N_ && nu_ > 0) res = std::max(res, fu[k].cwiseAbs().maxCoeff());
+    if (k < dim_.N && dim_.nu > 0)
+      res = std::max(res, fu[k].cwiseAbs().maxCoeff());
   }
   return res / nu < 1e-6 && gap / nu < -1e-6;
 }
@@ -274,9 +281,9 @@ bool RiccatiIpmSolver::Impl::CertifiedInfeasible(const OcpQp& problem) {
 void RiccatiIpmSolver::Impl::FillSolution(const OcpQp& qp,
                                           OcpQpSolution* sol) const {
   const int N = qp.N;
-  sol->x = x_;
-  if (ns_ == 0) {
-    sol->u = u_;
+  sol->x = it_.x;
+  if (dim_.ns == 0) {
+    sol->u = it_.u;
     sol->s.clear();
     sol->lam_s.clear();
   } else {
@@ -284,42 +291,42 @@ void RiccatiIpmSolver::Impl::FillSolution(const OcpQp& qp,
     sol->s.resize(N);
     sol->lam_s.resize(N);
     for (int k = 0; k < N; ++k) {
-      sol->u[k] = u_[k].head(nu_in_);
-      sol->s[k] = u_[k].tail(ns_);
-      sol->lam_s[k].setZero(ns_);
+      sol->u[k] = it_.u[k].head(dim_.nu_in);
+      sol->s[k] = it_.u[k].tail(dim_.ns);
+      sol->lam_s[k].setZero(dim_.ns);
     }
   }
   sol->pi.resize(N);
-  for (int k = 0; k < N; ++k) sol->pi[k] = pi_[k] / sigma_;
+  for (int k = 0; k < N; ++k) sol->pi[k] = it_.pi[k] / mat_.sigma;
   // Zeroed in place: no allocation when *sol already has these shapes.
   auto zeros = [N](std::vector<Eigen::VectorXd>* v, int n) {
     v->resize(N + 1);
     for (Eigen::VectorXd& e : *v) e.setZero(n);
   };
-  zeros(&sol->lam_lbx, nx_);
-  zeros(&sol->lam_ubx, nx_);
-  zeros(&sol->lam_lbu, nu_in_);
-  zeros(&sol->lam_ubu, nu_in_);
-  zeros(&sol->lam_lg, ng_);
-  zeros(&sol->lam_ug, ng_);
-  for (size_t e = 0; e < rows_.size(); ++e) {
-    const Row& row = rows_[e];
-    const double f = row.scale / sigma_;
+  zeros(&sol->lam_lbx, dim_.nx);
+  zeros(&sol->lam_ubx, dim_.nx);
+  zeros(&sol->lam_lbu, dim_.nu_in);
+  zeros(&sol->lam_ubu, dim_.nu_in);
+  zeros(&sol->lam_lg, dim_.ng);
+  zeros(&sol->lam_ug, dim_.ng);
+  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
+    const Row& row = ineq_.rows[e];
+    const double f = row.scale / mat_.sigma;
     std::vector<Eigen::VectorXd>* lo = &sol->lam_lg;
     std::vector<Eigen::VectorXd>* up = &sol->lam_ug;
     if (row.kind == kBoxX) {
       lo = &sol->lam_lbx;
       up = &sol->lam_ubx;
-    } else if (row.kind == kBoxU && row.index >= nu_in_) {
+    } else if (row.kind == kBoxU && row.index >= dim_.nu_in) {
       // A slack's s >= 0 (no upper side).
-      sol->lam_s[row.stage](row.index - nu_in_) = f * ll_[e];
+      sol->lam_s[row.stage](row.index - dim_.nu_in) = f * it_.lam_lo[e];
       continue;
     } else if (row.kind == kBoxU) {
       lo = &sol->lam_lbu;
       up = &sol->lam_ubu;
     }
-    if (row.has_lo) (*lo)[row.stage](row.index) = f * ll_[e];
-    if (row.has_up) (*up)[row.stage](row.index) = f * lu_[e];
+    if (row.has_lo) (*lo)[row.stage](row.index) = f * it_.lam_lo[e];
+    if (row.has_up) (*up)[row.stage](row.index) = f * it_.lam_up[e];
   }
   sol->objective = Objective();
 }
@@ -327,11 +334,12 @@ void RiccatiIpmSolver::Impl::FillSolution(const OcpQp& qp,
 double RiccatiIpmSolver::Impl::Objective() const {
   const OcpQp& qp = *qp_;
   double f = 0.0;
-  for (int k = 0; k <= N_; ++k) {
-    f += 0.5 * pool_[sq_[k]].Bilinear(x_[k], x_[k]) + qp.q[k].dot(x_[k]);
-    if (k < N_) {
-      f += pool_[ss_[k]].Bilinear(u_[k], x_[k]) +
-           0.5 * pool_[sr_[k]].Bilinear(u_[k], u_[k]) + R1(qp, k).dot(u_[k]);
+  for (int k = 0; k <= dim_.N; ++k) {
+    f += 0.5 * mat_.Q(k).Bilinear(it_.x[k], it_.x[k]) + qp.q[k].dot(it_.x[k]);
+    if (k < dim_.N) {
+      f += mat_.S(k).Bilinear(it_.u[k], it_.x[k]) +
+           0.5 * mat_.R(k).Bilinear(it_.u[k], it_.u[k]) +
+           R1(qp, k).dot(it_.u[k]);
     }
   }
   return f;

@@ -36,10 +36,10 @@ bool CholeskyLower(Block&& m) {
 void RiccatiIpmSolver::Impl::AssembleStage(int k, double* hd) {
   // Stage Hessian in (x, a_kept): base + barrier + Schur complement of the
   // eliminated inputs, into the nw x nw column-major buffer hd.
-  const int nw = nw_, nx = nx_;
-  const double* h0 = H0_[h0_[k]].data();
-  if (k == N_) {
-    Eigen::Map<Eigen::MatrixXd>(hd, nw, nw) = H0_[h0_[k]];
+  const int nw = dim_.nw, nx = dim_.nx;
+  const double* h0 = red_.H0[red_.h0[k]].data();
+  if (k == dim_.N) {
+    Eigen::Map<Eigen::MatrixXd>(hd, nw, nw) = red_.H0[red_.h0[k]];
   } else {
     // Only what the sweep reads: the lower triangles of the x and the a
     // blocks and the x rows of the a columns (the S~ rows below the x block
@@ -53,28 +53,29 @@ void RiccatiIpmSolver::Impl::AssembleStage(int k, double* hd) {
       std::memcpy(hd + j * nw + j, h0 + j * nw + j, sizeof(double) * (nw - j));
     }
   }
-  if (k < N_) hv_[k] = hv0_[k];
-  for (int e = row_begin_[k]; e < row_begin_[k + 1]; ++e) {
-    const Row& row = rows_[e];
-    const double w = w_[e];
+  if (k < dim_.N) fac_.hv[k] = red_.hv0[k];
+  for (int e = ineq_.stage_begin[k]; e < ineq_.stage_begin[k + 1]; ++e) {
+    const Row& row = ineq_.rows[e];
+    const double w = fac_.w[e];
     if (row.elim_slot >= 0) {
-      hv_[k](row.elim_slot) += w;
+      fac_.hv[k](row.elim_slot) += w;
       continue;
     }
     for (int a = row.rz_begin; a < row.rz_end; ++a) {
-      const double wa = w * rz_val_[a];
+      const double wa = w * ineq_.w_val[a];
       for (int b = row.rz_begin; b < row.rz_end; ++b) {
-        hd[rz_idx_[a] + rz_idx_[b] * nw] += wa * rz_val_[b];
+        hd[ineq_.w_idx[a] + ineq_.w_idx[b] * nw] += wa * ineq_.w_val[b];
       }
     }
   }
-  if (k < N_) {
-    for (int s = 0; s < nel_; ++s) {
-      const double inv = 1.0 / hv_[k](s);
-      for (int a = sv_ptr_[k][s]; a < sv_ptr_[k][s + 1]; ++a) {
-        const double va = inv * sv_val_[k][a];
-        for (int b = sv_ptr_[k][s]; b < sv_ptr_[k][s + 1]; ++b) {
-          hd[sv_idx_[k][a] + sv_idx_[k][b] * nw] -= va * sv_val_[k][b];
+  if (k < dim_.N) {
+    for (int s = 0; s < dim_.nu_elim; ++s) {
+      const double inv = 1.0 / fac_.hv[k](s);
+      for (int a = red_.sv_ptr[k][s]; a < red_.sv_ptr[k][s + 1]; ++a) {
+        const double va = inv * red_.sv_val[k][a];
+        for (int b = red_.sv_ptr[k][s]; b < red_.sv_ptr[k][s + 1]; ++b) {
+          hd[red_.sv_idx[k][a] + red_.sv_idx[k][b] * nw] -=
+              va * red_.sv_val[k][b];
         }
       }
     }
@@ -85,9 +86,9 @@ bool RiccatiIpmSolver::Impl::FactorAll() {
   // Backward Riccati sweep, each stage's Hessian assembled just before its
   // step (only its factor columns are kept), by the kernel chosen for the
   // problem's dimensions (riccati_kernels.h).
-  AssembleStage(N_, hk_.data());
-  P_[N_] = hk_.topLeftCorner(nx_, nx_);
-  return riccati::WithKernel(kernel_, [this](auto s) {
+  AssembleStage(dim_.N, fac_.hk.data());
+  fac_.P[dim_.N] = fac_.hk.topLeftCorner(dim_.nx, dim_.nx);
+  return riccati::WithKernel(red_.kernel, [this](auto s) {
     using S = decltype(s);
     return this->template Sweep<S::kNx, S::kNu, S::kNr, S::kNc>();
   });
@@ -110,52 +111,55 @@ bool RiccatiIpmSolver::Impl::Sweep() {
   using MatCC = Eigen::Matrix<double, NC, NC>;
   using VecX = Eigen::Matrix<double, NX, 1>;
   using Stride = Eigen::OuterStride<>;
-  const int nx = nx_, nu = nur_, nr = nr_, nc = nc_, nw = nw_;
+  const int nx = dim_.nx, nu = dim_.nu_kept, nr = dim_.a_rows, nc = dim_.a_cols,
+            nw = dim_.nw;
   MatUX btp(nu, nx);
   MatXU pb(nx, nu), stc(nx, nu);
   MatRC ac(nr, nc), pa(nr, nc);
   MatCR act(nc, nr);
-  double* hd = hk_.data();
-  for (int k = N_ - 1; k >= 0; --k) {
+  double* hd = fac_.hk.data();
+  for (int k = dim_.N - 1; k >= 0; --k) {
     AssembleStage(k, hd);
-    const Eigen::Map<const MatXX> p(P_[k + 1].data(), nx, nx);
-    const Eigen::Map<const MatXU> br(Br_[ab_[k]].data(), nx, nu);
+    const Eigen::Map<const MatXX> p(fac_.P[k + 1].data(), nx, nx);
+    const Eigen::Map<const MatXU> br(red_.Br[red_.ab[k]].data(), nx, nu);
     Eigen::Map<MatUU, 0, Stride> rb(hd + nx * nw + nx, nu, nu, Stride(nw));
     Eigen::Map<MatXU, 0, Stride> st(hd + nx * nw, nx, nu, Stride(nw));
     // P_{k+1} rdyn_k: the same in the predictor and the corrector pass.
-    Eigen::Map<VecX>(prd_[k].data(), nx).noalias() =
-        p * Eigen::Map<const VecX>(rdyn_[k].data(), nx);
+    Eigen::Map<VecX>(vec_.prd[k].data(), nx).noalias() =
+        p * Eigen::Map<const VecX>(res_.rdyn[k].data(), nx);
     if (nr > 0) {
-      ac = At_[ab_[k]].template block<NR, NC>(r0_, c0_, nr, nc);
+      ac = red_.At[red_.ab[k]].template block<NR, NC>(dim_.a_row0, dim_.a_col0,
+                                                      nr, nc);
       act = ac.transpose();
     }
     if constexpr (kFixed) {
       // Products in the orientations that vectorise best at these sizes
       // (measured): B'P as dot products, then its transpose P B.
-      if (id0_ >= 0) {
+      if (dim_.id_row0 >= 0) {
         // B = [B1; I] (rows of A's block; identity rows, A zero there):
         // B'P = B1' P[box rows] + P[identity rows], P symmetric.
-        const auto b1 = br.template middleRows<NR>(r0_, nr);
-        btp.noalias() =
-            b1.transpose().lazyProduct(p.template middleRows<NR>(r0_, nr));
-        btp += p.template middleRows<NU>(id0_, nu);
+        const auto b1 = br.template middleRows<NR>(dim_.a_row0, nr);
+        btp.noalias() = b1.transpose().lazyProduct(
+            p.template middleRows<NR>(dim_.a_row0, nr));
+        btp += p.template middleRows<NU>(dim_.id_row0, nu);
         pb = btp.transpose();
-        rb.noalias() +=
-            b1.transpose().lazyProduct(pb.template middleRows<NR>(r0_, nr));
-        rb += pb.template middleRows<NU>(id0_, nu);
+        rb.noalias() += b1.transpose().lazyProduct(
+            pb.template middleRows<NR>(dim_.a_row0, nr));
+        rb += pb.template middleRows<NU>(dim_.id_row0, nu);
       } else {
         btp.noalias() = br.transpose().lazyProduct(p);
         pb = btp.transpose();
         rb.noalias() += br.transpose().lazyProduct(pb);
       }
       if (nr > 0) {
-        Eigen::Map<MatCC, 0, Stride> hc(hd + c0_ * nw + c0_, nc, nc,
-                                        Stride(nw));
-        st.template middleRows<NC>(c0_, nc).noalias() +=
-            act.lazyProduct(pb.template middleRows<NR>(r0_, nr));
+        Eigen::Map<MatCC, 0, Stride> hc(hd + dim_.a_col0 * nw + dim_.a_col0, nc,
+                                        nc, Stride(nw));
+        st.template middleRows<NC>(dim_.a_col0, nc).noalias() +=
+            act.lazyProduct(pb.template middleRows<NR>(dim_.a_row0, nr));
         if (k > 0) {
           pa.noalias() =
-              p.template block<NR, NR>(r0_, r0_, nr, nr).lazyProduct(ac);
+              p.template block<NR, NR>(dim_.a_row0, dim_.a_row0, nr, nr)
+                  .lazyProduct(ac);
           // Only the lower triangle: P_k is mirrored from it below.
           hc.template triangularView<Eigen::Lower>() += act.lazyProduct(pa);
         }
@@ -164,11 +168,12 @@ bool RiccatiIpmSolver::Impl::Sweep() {
       pb.noalias() = p * br;
       rb.noalias() += br.transpose() * pb;
       if (nr > 0) {
-        Eigen::Map<MatCC, 0, Stride> hc(hd + c0_ * nw + c0_, nc, nc,
-                                        Stride(nw));
-        st.middleRows(c0_, nc).noalias() += act * pb.middleRows(r0_, nr);
+        Eigen::Map<MatCC, 0, Stride> hc(hd + dim_.a_col0 * nw + dim_.a_col0, nc,
+                                        nc, Stride(nw));
+        st.middleRows(dim_.a_col0, nc).noalias() +=
+            act * pb.middleRows(dim_.a_row0, nr);
         if (k > 0) {
-          pa.noalias() = p.block(r0_, r0_, nr, nr) * ac;
+          pa.noalias() = p.block(dim_.a_row0, dim_.a_row0, nr, nr) * ac;
           hc.noalias() += act * pa;
         }
       }
@@ -180,7 +185,7 @@ bool RiccatiIpmSolver::Impl::Sweep() {
       st.col(i) *= 1.0 / rb(i, i);
     }
     if (k > 0) {
-      Eigen::Map<MatXX> pk(P_[k].data(), nx, nx);
+      Eigen::Map<MatXX> pk(fac_.P[k].data(), nx, nx);
       pk = Eigen::Map<const MatXX, 0, Stride>(hd, nx, nx, Stride(nw));
       if constexpr (kFixed) {
         stc = st;  // contiguous: the product vectorises
@@ -193,55 +198,59 @@ bool RiccatiIpmSolver::Impl::Sweep() {
       pk.template triangularView<Eigen::StrictlyUpper>() = pk.transpose();
     }
     // Keep [S'; L] (the last nur columns) for the vector passes.
-    Lk_[k] = hk_.rightCols(nu);
+    fac_.SL[k] = fac_.hk.rightCols(nu);
   }
   return true;
 }
 
 void RiccatiIpmSolver::Impl::ComputeGradient(const std::vector<double>& rc_l,
                                              const std::vector<double>& rc_u) {
-  for (size_t e = 0; e < rows_.size(); ++e) {
-    const Row& row = rows_[e];
+  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
+    const Row& row = ineq_.rows[e];
     double rho = 0.0;
-    if (row.has_lo) rho += (rc_l[e] + ll_[e] * rpl_[e]) / tl_[e];
-    if (row.has_up) rho -= (rc_u[e] + lu_[e] * rpu_[e]) / tu_[e];
-    rho_[e] = rho;
+    if (row.has_lo)
+      rho += (rc_l[e] + it_.lam_lo[e] * res_.r_lo[e]) / it_.t_lo[e];
+    if (row.has_up)
+      rho -= (rc_u[e] + it_.lam_up[e] * res_.r_up[e]) / it_.t_up[e];
+    vec_.rho[e] = rho;
   }
   GradientFromRho();
 }
 
 void RiccatiIpmSolver::Impl::GradientFromRho() {
-  // The x part is gathered in gw_ itself (the rows' x indices are gw_'s);
-  // the rows of stage 0 touch only its inputs.
-  for (int k = 0; k <= N_; ++k) {
+  // The x part is gathered in vec_.gw itself (the rows' x indices are
+  // vec_.gw's); the rows of stage 0 touch only its inputs.
+  for (int k = 0; k <= dim_.N; ++k) {
     if (k >= 1) {
-      gw_[k].head(nx_) = rx_[k];
+      vec_.gw[k].head(dim_.nx) = res_.rx[k];
     } else {
-      gw_[k].head(nx_).setZero();  // x_0 is fixed
+      vec_.gw[k].head(dim_.nx).setZero();  // x_0 is fixed
     }
-    if (k < N_) gu_[k] = ru_[k];
+    if (k < dim_.N) vec_.gu[k] = res_.ru[k];
   }
-  for (size_t e = 0; e < rows_.size(); ++e) {
-    const Row& row = rows_[e];
+  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
+    const Row& row = ineq_.rows[e];
     const int k = row.stage;
-    RowScatter(row, rho_[e], &gw_[k], k < N_ ? &gu_[k] : &tmpu_);
+    RowScatter(row, vec_.rho[e], &vec_.gw[k],
+               k < dim_.N ? &vec_.gu[k] : &tmp_.u);
   }
-  for (int k = 0; k <= N_; ++k) {
-    Eigen::VectorXd& g = gw_[k];
-    if (k == N_) continue;
-    for (const auto& [i, j] : subs_) g(j) -= gu_[k](i);
-    for (int r = 0; r < nur_; ++r) g(nx_ + r) = gu_[k](kept_[r]);
-    for (int s = 0; s < nel_; ++s) {
-      const double c = gu_[k](elim_[s]) / hv_[k](s);
-      for (int a = sv_ptr_[k][s]; a < sv_ptr_[k][s + 1]; ++a) {
-        g(sv_idx_[k][a]) -= c * sv_val_[k][a];
+  for (int k = 0; k <= dim_.N; ++k) {
+    Eigen::VectorXd& g = vec_.gw[k];
+    if (k == dim_.N) continue;
+    for (const auto& [i, j] : red_.subs) g(j) -= vec_.gu[k](i);
+    for (int r = 0; r < dim_.nu_kept; ++r)
+      g(dim_.nx + r) = vec_.gu[k](red_.kept[r]);
+    for (int s = 0; s < dim_.nu_elim; ++s) {
+      const double c = vec_.gu[k](red_.elim[s]) / fac_.hv[k](s);
+      for (int a = red_.sv_ptr[k][s]; a < red_.sv_ptr[k][s + 1]; ++a) {
+        g(red_.sv_idx[k][a]) -= c * red_.sv_val[k][a];
       }
     }
   }
 }
 
 void RiccatiIpmSolver::Impl::SolveVector() {
-  riccati::WithKernel(kernel_, [this](auto s) {
+  riccati::WithKernel(red_.kernel, [this](auto s) {
     using S = decltype(s);
     this->template SolveVectorT<S::kNx, S::kNu, S::kNr, S::kNc>();
   });
@@ -254,18 +263,19 @@ void RiccatiIpmSolver::Impl::SolveVectorT() {
   using VecX = Eigen::Matrix<double, NX, 1>;
   using VecU = Eigen::Matrix<double, NU, 1>;
   using Stride = Eigen::OuterStride<>;
-  const int nx = nx_, nu = nur_, nr = nr_, nc = nc_, nw = nw_;
-  p_[N_] = gw_[N_].head(nx_);
+  const int nx = dim_.nx, nu = dim_.nu_kept, nr = dim_.a_rows, nc = dim_.a_cols,
+            nw = dim_.nw;
+  vec_.p[dim_.N] = vec_.gw[dim_.N].head(dim_.nx);
   VecX pb(nx);
-  for (int k = N_ - 1; k >= 0; --k) {
-    const double* hd = Lk_[k].data();
+  for (int k = dim_.N - 1; k >= 0; --k) {
+    const double* hd = fac_.SL[k].data();
     const Eigen::Map<const MatUU, 0, Stride> rb(hd + nx, nu, nu, Stride(nw));
     const Eigen::Map<const MatXU, 0, Stride> st(hd, nx, nu, Stride(nw));
-    const Eigen::Map<const MatXU> br(Br_[ab_[k]].data(), nx, nu);
-    const double* g = gw_[k].data();
-    pb = Eigen::Map<const VecX>(p_[k + 1].data(), nx) +
-         Eigen::Map<const VecX>(prd_[k].data(), nx);
-    Eigen::Map<VecU> rh(rht_[k].data(), nu);
+    const Eigen::Map<const MatXU> br(red_.Br[red_.ab[k]].data(), nx, nu);
+    const double* g = vec_.gw[k].data();
+    pb = Eigen::Map<const VecX>(vec_.p[k + 1].data(), nx) +
+         Eigen::Map<const VecX>(vec_.prd[k].data(), nx);
+    Eigen::Map<VecU> rh(vec_.rht[k].data(), nu);
     rh = Eigen::Map<const VecU>(g + nx, nu);
     rh.noalias() += br.transpose() * pb;
     // rh <- L^{-1} rh.
@@ -275,12 +285,14 @@ void RiccatiIpmSolver::Impl::SolveVectorT() {
       rh(i) = v / rb(i, i);
     }
     if (k > 0) {
-      Eigen::Map<VecX> pk(p_[k].data(), nx);
+      Eigen::Map<VecX> pk(vec_.p[k].data(), nx);
       pk = Eigen::Map<const VecX>(g, nx);
       if (nr > 0) {
-        pk.template segment<NC>(c0_, nc).noalias() +=
-            At_[ab_[k]].template block<NR, NC>(r0_, c0_, nr, nc).transpose() *
-            pb.template segment<NR>(r0_, nr);
+        pk.template segment<NC>(dim_.a_col0, nc).noalias() +=
+            red_.At[red_.ab[k]]
+                .template block<NR, NC>(dim_.a_row0, dim_.a_col0, nr, nc)
+                .transpose() *
+            pb.template segment<NR>(dim_.a_row0, nr);
       }
       pk.noalias() -= st * rh;
     }
@@ -288,7 +300,7 @@ void RiccatiIpmSolver::Impl::SolveVectorT() {
 }
 
 void RiccatiIpmSolver::Impl::Forward(bool with_pi) {
-  riccati::WithKernel(kernel_, [this, with_pi](auto shape) {
+  riccati::WithKernel(red_.kernel, [this, with_pi](auto shape) {
     ForwardT<decltype(shape)::kNx, decltype(shape)::kNu, decltype(shape)::kNr,
              decltype(shape)::kNc>(with_pi);
   });
@@ -302,16 +314,17 @@ void RiccatiIpmSolver::Impl::ForwardT(bool with_pi) {
   using VecX = Eigen::Matrix<double, NX, 1>;
   using VecU = Eigen::Matrix<double, NU, 1>;
   using Stride = Eigen::OuterStride<>;
-  const int nx = nx_, nu = nur_, nr = nr_, nc = nc_, nw = nw_;
-  dx_[0].setZero();
-  for (int k = 0; k < N_; ++k) {
-    const double* hd = Lk_[k].data();
+  const int nx = dim_.nx, nu = dim_.nu_kept, nr = dim_.a_rows, nc = dim_.a_cols,
+            nw = dim_.nw;
+  step_.x[0].setZero();
+  for (int k = 0; k < dim_.N; ++k) {
+    const double* hd = fac_.SL[k].data();
     const Eigen::Map<const MatUU, 0, Stride> rb(hd + nx, nu, nu, Stride(nw));
     const Eigen::Map<const MatXU, 0, Stride> st(hd, nx, nu, Stride(nw));
-    const Eigen::Map<const MatXU> br(Br_[ab_[k]].data(), nx, nu);
-    const Eigen::Map<const VecX> dxk(dx_[k].data(), nx);
-    Eigen::Map<VecU> a(da_[k].data(), nu);
-    a = Eigen::Map<const VecU>(rht_[k].data(), nu);
+    const Eigen::Map<const MatXU> br(red_.Br[red_.ab[k]].data(), nx, nu);
+    const Eigen::Map<const VecX> dxk(step_.x[k].data(), nx);
+    Eigen::Map<VecU> a(vec_.da[k].data(), nu);
+    a = Eigen::Map<const VecU>(vec_.rht[k].data(), nu);
     a.noalias() += st.transpose() * dxk;
     // a <- -L^{-T} a.
     for (int i = nu - 1; i >= 0; --i) {
@@ -320,30 +333,32 @@ void RiccatiIpmSolver::Impl::ForwardT(bool with_pi) {
       a(i) = v / rb(i, i);
     }
     a = -a;
-    Eigen::Map<VecX> dn(dx_[k + 1].data(), nx);
-    dn = Eigen::Map<const VecX>(rdyn_[k].data(), nx);
+    Eigen::Map<VecX> dn(step_.x[k + 1].data(), nx);
+    dn = Eigen::Map<const VecX>(res_.rdyn[k].data(), nx);
     dn.noalias() += br * a;
     if (nr > 0) {
-      dn.template segment<NR>(r0_, nr).noalias() +=
-          At_[ab_[k]].template block<NR, NC>(r0_, c0_, nr, nc) *
-          dxk.template segment<NC>(c0_, nc);
+      dn.template segment<NR>(dim_.a_row0, nr).noalias() +=
+          red_.At[red_.ab[k]].template block<NR, NC>(dim_.a_row0, dim_.a_col0,
+                                                     nr, nc) *
+          dxk.template segment<NC>(dim_.a_col0, nc);
     }
     if (with_pi) {
-      Eigen::Map<VecX> pin(pin_[k].data(), nx);
-      pin = Eigen::Map<const VecX>(p_[k + 1].data(), nx);
-      pin.noalias() += Eigen::Map<const MatXX>(P_[k + 1].data(), nx, nx) * dn;
+      Eigen::Map<VecX> pin(step_.pi[k].data(), nx);
+      pin = Eigen::Map<const VecX>(vec_.p[k + 1].data(), nx);
+      pin.noalias() +=
+          Eigen::Map<const MatXX>(fac_.P[k + 1].data(), nx, nx) * dn;
     }
     // Back to the original inputs.
-    Eigen::VectorXd& du = du_[k];
-    for (int r = 0; r < nur_; ++r) du(kept_[r]) = a(r);
-    for (int s = 0; s < nel_; ++s) {
-      double v = gu_[k](elim_[s]);
-      for (int e = sv_ptr_[k][s]; e < sv_ptr_[k][s + 1]; ++e) {
-        v += sv_val_[k][e] * dx_[k](sv_idx_[k][e]);
+    Eigen::VectorXd& du = step_.u[k];
+    for (int r = 0; r < dim_.nu_kept; ++r) du(red_.kept[r]) = a(r);
+    for (int s = 0; s < dim_.nu_elim; ++s) {
+      double v = vec_.gu[k](red_.elim[s]);
+      for (int e = red_.sv_ptr[k][s]; e < red_.sv_ptr[k][s + 1]; ++e) {
+        v += red_.sv_val[k][e] * step_.x[k](red_.sv_idx[k][e]);
       }
-      du(elim_[s]) = -v / hv_[k](s);
+      du(red_.elim[s]) = -v / fac_.hv[k](s);
     }
-    for (const auto& [i, j] : subs_) du(i) -= dx_[k](j);
+    for (const auto& [i, j] : red_.subs) du(i) -= step_.x[k](j);
   }
 }
 

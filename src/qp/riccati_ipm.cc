@@ -44,42 +44,43 @@ double ObjectiveScale(const OcpQp& qp) {
 }  // namespace
 
 const OcpQp& RiccatiIpmSolver::Impl::Packed(const OcpQp& qp) {
-  if (ns_ == 0) return qp;
-  if (!packed_valid_) {
-    packed_ = PackSoftConstraints(qp);
-    packed_valid_ = true;
+  if (dim_.ns == 0) return qp;
+  if (!soft_.packed_valid) {
+    soft_.packed = PackSoftConstraints(qp);
+    soft_.packed_valid = true;
   }
-  return packed_;
+  return soft_.packed;
 }
 
 void RiccatiIpmSolver::Impl::ColdStart(const OcpQp& problem) {
   const OcpQp& qp = Packed(problem);
   // A dynamically feasible trajectory from the input closest to zero.
-  x_[0] = qp.x0;
-  for (int k = 0; k < N_; ++k) {
-    for (int i = 0; i < nu_; ++i) {
-      u_[k](i) = std::min(std::max(0.0, qp.lbu[k](i)), qp.ubu[k](i));
+  it_.x[0] = qp.x0;
+  for (int k = 0; k < dim_.N; ++k) {
+    for (int i = 0; i < dim_.nu; ++i) {
+      it_.u[k](i) = std::min(std::max(0.0, qp.lbu[k](i)), qp.ubu[k](i));
     }
-    x_[k + 1].noalias() = qp.A[k] * x_[k];
-    x_[k + 1].noalias() += qp.B[k] * u_[k];
-    x_[k + 1] += qp.b[k];
-    pi_[k].setZero();
+    it_.x[k + 1].noalias() = qp.A[k] * it_.x[k];
+    it_.x[k + 1].noalias() += qp.B[k] * it_.u[k];
+    it_.x[k + 1] += qp.b[k];
+    it_.pi[k].setZero();
   }
   // Duals start near sqrt of the largest scaled gradient.
   double gmax = 0.0;
-  for (int k = 0; k <= N_; ++k) {
-    tmpx_.noalias() = qp.Q[k] * x_[k];
-    tmpx_ += qp.q[k];
-    if (k < N_) {
-      tmpx_.noalias() += qp.S[k].transpose() * u_[k];
-      tmpu_.noalias() = qp.R[k] * u_[k];
-      tmpu_.noalias() += qp.S[k] * x_[k];
-      tmpu_ += qp.r[k];
-      if (nu_ > 0) gmax = std::max(gmax, tmpu_.cwiseAbs().maxCoeff());
+  for (int k = 0; k <= dim_.N; ++k) {
+    tmp_.x.noalias() = qp.Q[k] * it_.x[k];
+    tmp_.x += qp.q[k];
+    if (k < dim_.N) {
+      tmp_.x.noalias() += qp.S[k].transpose() * it_.u[k];
+      tmp_.u.noalias() = qp.R[k] * it_.u[k];
+      tmp_.u.noalias() += qp.S[k] * it_.x[k];
+      tmp_.u += qp.r[k];
+      if (dim_.nu > 0) gmax = std::max(gmax, tmp_.u.cwiseAbs().maxCoeff());
     }
-    if (k >= 1) gmax = std::max(gmax, tmpx_.cwiseAbs().maxCoeff());
+    if (k >= 1) gmax = std::max(gmax, tmp_.x.cwiseAbs().maxCoeff());
   }
-  const double lam0 = std::min(1e4, std::max(1.0, std::sqrt(sigma_ * gmax)));
+  const double lam0 =
+      std::min(1e4, std::max(1.0, std::sqrt(mat_.sigma * gmax)));
   InitSlacks(1.0, lam0, false);
 }
 
@@ -88,45 +89,45 @@ void RiccatiIpmSolver::Impl::WarmStart(const OcpQp& qp, bool close) {
   // and propagate the last state through the last stage's dynamics (so the
   // tail starts without a dynamics residual).
   const OcpQpSolution& p = prev_;
-  x_[0] = qp.x0;
-  for (int k = 1; k < N_; ++k) x_[k] = p.x[k + 1];
-  for (int k = 0; k < N_; ++k) {
-    const int next = std::min(k + 1, N_ - 1);
-    u_[k].head(nu_in_) = p.u[next];
-    if (ns_ > 0) u_[k].tail(ns_) = p.s[next];
-    pi_[k] = sigma_ * p.pi[next];
+  it_.x[0] = qp.x0;
+  for (int k = 1; k < dim_.N; ++k) it_.x[k] = p.x[k + 1];
+  for (int k = 0; k < dim_.N; ++k) {
+    const int next = std::min(k + 1, dim_.N - 1);
+    it_.u[k].head(dim_.nu_in) = p.u[next];
+    if (dim_.ns > 0) it_.u[k].tail(dim_.ns) = p.s[next];
+    it_.pi[k] = mat_.sigma * p.pi[next];
   }
-  Eigen::VectorXd& tail = x_[N_];
-  tail = qp.b[N_ - 1];
-  pool_[sa_[N_ - 1]].MulAdd(x_[N_ - 1], &tail);
-  pool_[sb_[N_ - 1]].MulAdd(u_[N_ - 1], &tail);
-  for (size_t e = 0; e < rows_.size(); ++e) {
-    const Row& row = rows_[e];
-    const double f = sigma_ / row.scale;
-    int ks = std::min(row.stage + 1, N_);
+  Eigen::VectorXd& tail = it_.x[dim_.N];
+  tail = qp.b[dim_.N - 1];
+  mat_.A(dim_.N - 1).MulAdd(it_.x[dim_.N - 1], &tail);
+  mat_.B(dim_.N - 1).MulAdd(it_.u[dim_.N - 1], &tail);
+  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
+    const Row& row = ineq_.rows[e];
+    const double f = mat_.sigma / row.scale;
+    int ks = std::min(row.stage + 1, dim_.N);
     const std::vector<Eigen::VectorXd>* lo = &p.lam_lg;
     const std::vector<Eigen::VectorXd>* up = &p.lam_ug;
     if (row.kind == kBoxX) {
       lo = &p.lam_lbx;
       up = &p.lam_ubx;
     } else if (row.kind == kBoxU) {
-      ks = std::min(row.stage + 1, N_ - 1);
-      if (row.index >= nu_in_) {  // a slack's s >= 0
-        ll_[e] = f * p.lam_s[ks](row.index - nu_in_);
-        lu_[e] = 0.0;
+      ks = std::min(row.stage + 1, dim_.N - 1);
+      if (row.index >= dim_.nu_in) {  // a slack's s >= 0
+        it_.lam_lo[e] = f * p.lam_s[ks](row.index - dim_.nu_in);
+        it_.lam_up[e] = 0.0;
         continue;
       }
       lo = &p.lam_lbu;
       up = &p.lam_ubu;
     }
-    ll_[e] = f * (*lo)[ks](row.index);
-    lu_[e] = f * (*up)[ks](row.index);
+    it_.lam_lo[e] = f * (*lo)[ks](row.index);
+    it_.lam_up[e] = f * (*up)[ks](row.index);
   }
   if (close) {
-    InitSlacks(ipm_.close_slack_floor, ipm_.close_multiplier_floor, true,
-               ipm_.close_complementarity);
+    InitSlacks(opt_.ipm.close_slack_floor, opt_.ipm.close_multiplier_floor,
+               true, opt_.ipm.close_complementarity);
   } else {
-    InitSlacks(ipm_.slack_floor, ipm_.multiplier_floor, true);
+    InitSlacks(opt_.ipm.slack_floor, opt_.ipm.multiplier_floor, true);
   }
 }
 
@@ -140,50 +141,51 @@ double RiccatiIpmSolver::Impl::NewtonStep(const std::vector<double>& rc_l,
 
 void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
   OcpQpSolution& sol = *out;
-  N_ = qp.N;
-  nx_ = qp.nx;
-  nu_in_ = qp.nu;
-  ns_ = qp.ns();
-  nu_ = nu_in_ + ns_;
-  ng_ = qp.ng;
+  dim_.N = qp.N;
+  dim_.nx = qp.nx;
+  dim_.nu_in = qp.nu;
+  dim_.ns = qp.ns();
+  dim_.nu = dim_.nu_in + dim_.ns;
+  dim_.ng = qp.ng;
   structure_.warm_started = false;
   qp_ = &qp;
-  packed_valid_ = false;
+  soft_.packed_valid = false;
   InvalidateCaches(qp);
   BuildSoft(qp);
-  if (!hessian_cached_) sigma_ = ObjectiveScale(qp);
-  if (!InputFinite(qp, !rows_cached_) || !BuildSparse(qp)) {
+  if (!cache_.hessian) mat_.sigma = ObjectiveScale(qp);
+  if (!InputFinite(qp, !cache_.rows) || !BuildSparse(qp)) {
     sol = OcpQpSolution();
     sol.status = QpStatus::kNumericalError;
     have_prev_ = false;
     return;
   }
   DetectStructure(qp);
-  if (Allocate()) base_cached_ = false;
-  if (!rows_cached_) {
-    rows_feasible_ = BuildRows(qp);
-    rows_cached_ = true;
+  if (Allocate()) cache_.base = false;
+  if (!cache_.rows) {
+    cache_.rows_feasible = BuildRows(qp);
+    cache_.rows = true;
   }
-  const bool rows_ok = rows_feasible_;
-  if (!base_cached_) {
+  const bool rows_ok = cache_.rows_feasible;
+  if (!cache_.base) {
     BuildBaseHessians(qp);
-    base_cached_ = true;
+    cache_.base = true;
   }
 
-  const bool warm = opt_.warm_start && have_prev_ &&
-                    prev_.x.size() == static_cast<size_t>(N_ + 1) &&
-                    prev_.x[0].size() == nx_ && prev_.u[0].size() == nu_in_ &&
-                    prev_.lam_lg[0].size() == ng_ &&
-                    (ns_ == 0 ? prev_.s.empty()
-                              : !prev_.s.empty() && prev_.s[0].size() == ns_);
+  const bool warm =
+      opt_.qp.warm_start && have_prev_ &&
+      prev_.x.size() == static_cast<size_t>(dim_.N + 1) &&
+      prev_.x[0].size() == dim_.nx && prev_.u[0].size() == dim_.nu_in &&
+      prev_.lam_lg[0].size() == dim_.ng &&
+      (dim_.ns == 0 ? prev_.s.empty()
+                    : !prev_.s.empty() && prev_.s[0].size() == dim_.ns);
   // Warm starts begin close to the previous answer (its inactive rows keep
   // their small multipliers). A problem that moved further (a newly active
   // bound) can stall from there: after a step shorter than
-  // ipm_.close_min_step, or ipm_.close_max_iterations iterations, the solve
-  // restarts from the same shifted point with the conservative floors.
+  // opt_.ipm.close_min_step, or opt_.ipm.close_max_iterations iterations, the
+  // solve restarts from the same shifted point with the conservative floors.
   bool close_warm = false, deep = false;
   if (warm) {
-    close_warm = opt_.close_warm_start;
+    close_warm = opt_.qp.close_warm_start;
     WarmStart(qp, close_warm);
   } else {
     ColdStart(qp);
@@ -193,12 +195,12 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
   QpStatus status = QpStatus::kMaxIterations;
   int iter = 0;
   if (!rows_ok) status = QpStatus::kInfeasible;
-  const double tol = opt_.tolerance;
+  const double tol = opt_.qp.tolerance;
   // The largest, not the mean, complementarity: a single loose bound with a
   // weak cost would otherwise keep a barrier force on the answer.
   auto converged = [&] {
-    return res_stat_ <= tol && res_eq_ <= tol && res_ineq_ <= tol &&
-           comp_max_ <= (deep ? ipm_.deep_complementarity * tol : tol);
+    return res_.stat <= tol && res_.eq <= tol && res_.ineq <= tol &&
+           res_.comp_max <= (deep ? opt_.ipm.deep_complementarity * tol : tol);
   };
   auto restart_conservative = [&](bool go_deep) {
     WarmStart(qp, false);
@@ -210,8 +212,8 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
   while (rows_ok) {
     // Scaled residuals that pass are confirmed by exact ones (which the
     // iteration continues from when they do not pass).
-    if (res_scaled_ && converged()) ComputeResiduals(qp);
-    if (!std::isfinite(res_stat_ + res_eq_ + res_ineq_ + mu_)) {
+    if (res_.scaled && converged()) ComputeResiduals(qp);
+    if (!std::isfinite(res_.stat + res_.eq + res_.ineq + res_.mu)) {
       status = QpStatus::kNumericalError;
       break;
     }
@@ -219,17 +221,17 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
       status = QpStatus::kSolved;
       break;
     }
-    if (close_warm && iter >= ipm_.close_max_iterations) {
+    if (close_warm && iter >= opt_.ipm.close_max_iterations) {
       restart_conservative(true);
       continue;
     }
-    if (iter >= opt_.max_iterations ||
-        (lam_max_ > ipm_.large_multiplier && res_ineq_ > tol)) {
+    if (iter >= opt_.qp.max_iterations ||
+        (res_.lam_max > opt_.ipm.large_multiplier && res_.ineq > tol)) {
       if (CertifiedInfeasible(qp)) {
         status = QpStatus::kInfeasible;
         break;
       }
-      if (iter >= opt_.max_iterations) break;
+      if (iter >= opt_.qp.max_iterations) break;
     }
     // Predictor (affine scaling) step, then the corrector. The predictor's
     // pi step is needed only when it is the step taken (no inequality, no
@@ -239,25 +241,25 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
       status = QpStatus::kNumericalError;
       break;
     }
-    double max_step = NewtonStep(rcl_, rcu_, n_sides_ == 0);
+    double max_step = NewtonStep(vec_.rc_lo, vec_.rc_up, ineq_.n_sides == 0);
     if (SetCorrectorTargets(std::min(1.0, max_step))) {
-      max_step = NewtonStep(rcl_, rcu_, true);
+      max_step = NewtonStep(vec_.rc_lo, vec_.rc_up, true);
     }
-    const double alpha = std::min(1.0, ipm_.step_to_boundary * max_step);
-    if (close_warm && alpha < ipm_.close_min_step) {
+    const double alpha = std::min(1.0, opt_.ipm.step_to_boundary * max_step);
+    if (close_warm && alpha < opt_.ipm.close_min_step) {
       // The iteration counts (its factorisation was paid for).
       ++iter;
       restart_conservative(false);
       continue;
     }
-    TakeStep(alpha, !exact_residuals_);
+    TakeStep(alpha, !opt_.exact_residuals);
     ++iter;
-    if (exact_residuals_) ComputeResiduals(qp);
+    if (opt_.exact_residuals) ComputeResiduals(qp);
   }
   // The next solve warm starts from the iterate before the polish: the
   // polished point has zero slacks on its held sides and zero multipliers
   // elsewhere, a point the close start stalls from.
-  const bool polish = status == QpStatus::kSolved && opt_.polish;
+  const bool polish = status == QpStatus::kSolved && opt_.qp.polish;
   if (polish) {
     FillSolution(qp, &prev_);
     Polish(tol);

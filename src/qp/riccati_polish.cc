@@ -50,37 +50,38 @@ constexpr double kMissFraction = 1e-3;
 }  // namespace
 
 void RiccatiIpmSolver::Impl::Polish(double tol) {
-  const size_t n = rows_.size();
+  const size_t n = ineq_.rows.size();
   const double hold = kHoldWeight;
-  polish_side_.resize(n);
-  polish_target_.resize(n);
+  polish_.side.resize(n);
+  polish_.target.resize(n);
   for (size_t e = 0; e < n; ++e) {
-    const Row& row = rows_[e];
-    const bool lower = row.has_lo && ll_[e] > tol * tl_[e];
-    const bool upper = row.has_up && lu_[e] > tol * tu_[e];
+    const Row& row = ineq_.rows[e];
+    const bool lower = row.has_lo && it_.lam_lo[e] > tol * it_.t_lo[e];
+    const bool upper = row.has_up && it_.lam_up[e] > tol * it_.t_up[e];
     signed char side = kNoSide;
-    if (lower && (!upper || ll_[e] >= lu_[e])) {
+    if (lower && (!upper || it_.lam_lo[e] >= it_.lam_up[e])) {
       side = kLower;
     } else if (upper) {
       side = kUpper;
     }
-    polish_side_[e] = side;
+    polish_.side[e] = side;
   }
   // One Newton step from the iterate solves the LQ problem: the gradient
   // without the multipliers' terms plus each held side's W (a'z - target),
   // weight W on held sides and 0 on dropped rows. Then the checks (a held
   // side's miss only when `strict`) and the next round's set; the polished
-  // slacks and multipliers go to dtl_ .. dlu_ (a missing side's stay zero,
-  // as TakeStep's sums expect). NaN fails every check.
+  // slacks and multipliers go to step_.t_lo .. step_.lam_up (a missing side's
+  // stay zero, as TakeStep's sums expect). NaN fails every check.
   double miss = 0.0;  // the largest distance of a held side to its bound
   auto solve = [&](bool factor, bool strict) {
     for (size_t e = 0; e < n; ++e) {
-      const Row& row = rows_[e];
-      const signed char side = polish_side_[e];
-      double rho = (row.has_lo ? ll_[e] : 0.0) - (row.has_up ? lu_[e] : 0.0);
-      if (side != kNoSide) rho += hold * (RowValue(row) - polish_target_[e]);
-      w_[e] = side == kNoSide ? 0.0 : hold;
-      rho_[e] = rho;
+      const Row& row = ineq_.rows[e];
+      const signed char side = polish_.side[e];
+      double rho = (row.has_lo ? it_.lam_lo[e] : 0.0) -
+                   (row.has_up ? it_.lam_up[e] : 0.0);
+      if (side != kNoSide) rho += hold * (RowValue(row) - polish_.target[e]);
+      fac_.w[e] = side == kNoSide ? 0.0 : hold;
+      vec_.rho[e] = rho;
     }
     if (factor && !FactorAll()) return false;
     GradientFromRho();
@@ -89,54 +90,55 @@ void RiccatiIpmSolver::Impl::Polish(double tol) {
     bool ok = true;
     miss = 0.0;
     for (size_t e = 0; e < n; ++e) {
-      const Row& row = rows_[e];
+      const Row& row = ineq_.rows[e];
       const int k = row.stage;
-      const double y =
-          RowValue(row) + RowDot(row, dx_[k], k < N_ ? du_[k] : tmpu_);
-      const signed char side = polish_side_[e];
+      const double y = RowValue(row) + RowDot(row, step_.x[k],
+                                              k < dim_.N ? step_.u[k] : tmp_.u);
+      const signed char side = polish_.side[e];
       double lam_l = 0.0, lam_u = 0.0;
       if (side == kLower) {
-        lam_l = hold * (polish_target_[e] - y);
+        lam_l = hold * (polish_.target[e] - y);
         miss = std::max(miss, std::abs(y - row.lo));
       }
       if (side == kUpper) {
-        lam_u = hold * (y - polish_target_[e]);
+        lam_u = hold * (y - polish_.target[e]);
         miss = std::max(miss, std::abs(y - row.up));
       }
       if (!(std::min(lam_l, lam_u) >= -tol)) {
         ok = false;
-        polish_side_[e] = kNoSide;
+        polish_.side[e] = kNoSide;
       }
       const bool check = strict || side == kNoSide;
-      dtl_[e] = dll_[e] = dtu_[e] = dlu_[e] = 0.0;
+      step_.t_lo[e] = step_.lam_lo[e] = step_.t_up[e] = step_.lam_up[e] = 0.0;
       if (row.has_lo) {
         if (check && !(y >= row.lo - tol)) {
           ok = false;
-          polish_side_[e] = kLower;
+          polish_.side[e] = kLower;
         }
-        dtl_[e] = std::max(y - row.lo, 0.0);
-        dll_[e] = lam_l;
+        step_.t_lo[e] = std::max(y - row.lo, 0.0);
+        step_.lam_lo[e] = lam_l;
       }
       if (row.has_up) {
         if (check && !(y <= row.up + tol)) {
           ok = false;
-          polish_side_[e] = kUpper;
+          polish_.side[e] = kUpper;
         }
-        dtu_[e] = std::max(row.up - y, 0.0);
-        dlu_[e] = lam_u;
+        step_.t_up[e] = std::max(row.up - y, 0.0);
+        step_.lam_up[e] = lam_u;
       }
     }
-    for (int k = 0; k < N_ && ok; ++k) {
-      ok = dx_[k + 1].allFinite() && du_[k].allFinite() && pin_[k].allFinite();
+    for (int k = 0; k < dim_.N && ok; ++k) {
+      ok = step_.x[k + 1].allFinite() && step_.u[k].allFinite() &&
+           step_.pi[k].allFinite();
     }
     return ok;
   };
   bool ok = false;
   for (int round = 0; round < kPolishRounds && !ok; ++round) {
     for (size_t e = 0; e < n; ++e) {
-      const signed char side = polish_side_[e];
-      polish_target_[e] = side == kLower   ? rows_[e].lo
-                          : side == kUpper ? rows_[e].up
+      const signed char side = polish_.side[e];
+      polish_.target[e] = side == kLower   ? ineq_.rows[e].lo
+                          : side == kUpper ? ineq_.rows[e].up
                                            : 0.0;
     }
     if (!solve(true, false)) continue;
@@ -144,11 +146,11 @@ void RiccatiIpmSolver::Impl::Polish(double tol) {
       for (size_t e = 0; e < n; ++e) {
         // The target that puts the side on its bound with the multiplier
         // the last pass implied.
-        if (polish_side_[e] == kLower) {
-          polish_target_[e] = rows_[e].lo + dll_[e] / hold;
+        if (polish_.side[e] == kLower) {
+          polish_.target[e] = ineq_.rows[e].lo + step_.lam_lo[e] / hold;
         }
-        if (polish_side_[e] == kUpper) {
-          polish_target_[e] = rows_[e].up - dlu_[e] / hold;
+        if (polish_.side[e] == kUpper) {
+          polish_.target[e] = ineq_.rows[e].up - step_.lam_up[e] / hold;
         }
       }
       ok = solve(false, true);
@@ -156,19 +158,19 @@ void RiccatiIpmSolver::Impl::Polish(double tol) {
     }
   }
   if (!ok) return;
-  for (int k = 0; k < N_; ++k) {
-    x_[k + 1] += dx_[k + 1];
-    u_[k] += du_[k];
-    pi_[k] += pin_[k];
+  for (int k = 0; k < dim_.N; ++k) {
+    it_.x[k + 1] += step_.x[k + 1];
+    it_.u[k] += step_.u[k];
+    it_.pi[k] += step_.pi[k];
   }
   for (size_t e = 0; e < n; ++e) {
-    dll_[e] = std::max(dll_[e], 0.0);
-    dlu_[e] = std::max(dlu_[e], 0.0);
+    step_.lam_lo[e] = std::max(step_.lam_lo[e], 0.0);
+    step_.lam_up[e] = std::max(step_.lam_up[e], 0.0);
   }
-  tl_.swap(dtl_);
-  tu_.swap(dtu_);
-  ll_.swap(dll_);
-  lu_.swap(dlu_);
+  it_.t_lo.swap(step_.t_lo);
+  it_.t_up.swap(step_.t_up);
+  it_.lam_lo.swap(step_.lam_lo);
+  it_.lam_up.swap(step_.lam_up);
 }
 
 }  // namespace ortholab

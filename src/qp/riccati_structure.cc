@@ -43,7 +43,47 @@ bool SameMatrix(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
           std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0);
 }
 
+// Vectors of `count` zero vectors (matrices) of one size.
+void Zeros(std::vector<Eigen::VectorXd>* v, int count, int size) {
+  v->assign(count, Eigen::VectorXd::Zero(size));
+}
+void Zeros(std::vector<Eigen::MatrixXd>* v, int count, int rows, int cols) {
+  v->assign(count, Eigen::MatrixXd::Zero(rows, cols));
+}
+
 }  // namespace
+
+namespace riccati {
+
+void Iterate::Resize(const Dims& d) {
+  Zeros(&x, d.N + 1, d.nx);
+  Zeros(&u, d.N, d.nu);
+  Zeros(&pi, d.N, d.nx);
+}
+
+void Residuals::Resize(const Dims& d) {
+  Zeros(&rx, d.N + 1, d.nx);
+  Zeros(&ru, d.N, d.nu);
+  Zeros(&rdyn, d.N, d.nx);
+}
+
+void Factorisation::Resize(const Dims& d) {
+  Zeros(&hv, d.N, d.nu_elim);
+  Zeros(&P, d.N + 1, d.nx, d.nx);
+  Zeros(&SL, d.N + 1, d.nw, d.nu_kept);
+  hk = Eigen::MatrixXd::Zero(d.nw, d.nw);
+}
+
+void VectorPass::Resize(const Dims& d) {
+  Zeros(&gu, d.N, d.nu);
+  Zeros(&gw, d.N + 1, d.nw);
+  Zeros(&p, d.N + 1, d.nx);
+  Zeros(&rht, d.N, d.nu_kept);
+  Zeros(&prd, d.N, d.nx);
+  Zeros(&da, d.N, d.nu_kept);
+}
+
+}  // namespace riccati
 
 bool RiccatiIpmSolver::Impl::InputFinite(const OcpQp& qp,
                                          bool constraints) const {
@@ -71,20 +111,21 @@ bool RiccatiIpmSolver::Impl::InputFinite(const OcpQp& qp,
 }
 
 void RiccatiIpmSolver::Impl::BuildSoft(const OcpQp& qp) {
-  soft_Z_.resize(ns_);
-  if (ns_ == 0) return;
-  soft_coef_.setZero(ng_, ns_);
-  for (int j = 0; j < ns_; ++j) {
+  soft_.Z.resize(dim_.ns);
+  if (dim_.ns == 0) return;
+  soft_.coef.setZero(dim_.ng, dim_.ns);
+  for (int j = 0; j < dim_.ns; ++j) {
     const OcpQpSoftConstraint& c = qp.soft[j];
-    soft_Z_[j] = c.Z;
-    for (int row : c.lower_rows) soft_coef_(row, j) = 1.0;
-    for (int row : c.upper_rows) soft_coef_(row, j) = -1.0;
+    soft_.Z[j] = c.Z;
+    for (int row : c.lower_rows) soft_.coef(row, j) = 1.0;
+    for (int row : c.upper_rows) soft_.coef(row, j) = -1.0;
   }
-  r1_.resize(N_);
-  for (int k = 0; k < N_; ++k) {
-    r1_[k].resize(nu_);
-    r1_[k].head(nu_in_) = qp.r[k];
-    for (int j = 0; j < ns_; ++j) r1_[k](nu_in_ + j) = qp.soft[j].z;
+  soft_.r1.resize(dim_.N);
+  for (int k = 0; k < dim_.N; ++k) {
+    soft_.r1[k].resize(dim_.nu);
+    soft_.r1[k].head(dim_.nu_in) = qp.r[k];
+    for (int j = 0; j < dim_.ns; ++j)
+      soft_.r1[k](dim_.nu_in + j) = qp.soft[j].z;
   }
 }
 
@@ -92,25 +133,22 @@ int RiccatiIpmSolver::Impl::AddSparse(const std::vector<Eigen::MatrixXd>& m,
                                       int k, bool* finite, int extra_rows,
                                       int extra_cols, const double* tail) {
   // The slacks' part is the same at every stage: m decides the sharing.
-  if (k > 0 && SameMatrix(m[k], m[k - 1])) return pool_used_ - 1;
-  if (pool_used_ == static_cast<int>(pool_.size())) pool_.emplace_back();
-  *finite =
-      pool_[pool_used_].Assign(m[k], extra_rows, extra_cols, tail) && *finite;
-  return pool_used_++;
+  if (k > 0 && SameMatrix(m[k], m[k - 1])) return mat_.used - 1;
+  if (mat_.used == static_cast<int>(mat_.pool.size())) mat_.pool.emplace_back();
+  *finite = mat_.pool[mat_.used].Assign(m[k], extra_rows, extra_cols, tail) &&
+            *finite;
+  return mat_.used++;
 }
 
 void RiccatiIpmSolver::Impl::InvalidateCaches(const OcpQp& qp) {
-  if (cache_N_ != N_ || cache_nx_ != nx_ || cache_nu_ != nu_in_ ||
-      cache_ns_ != ns_ || cache_ng_ != ng_) {
-    hessian_cached_ = rows_cached_ = base_cached_ = false;
-    cache_N_ = N_;
-    cache_nx_ = nx_;
-    cache_nu_ = nu_in_;
-    cache_ns_ = ns_;
-    cache_ng_ = ng_;
+  if (cache_.dim.N != dim_.N || cache_.dim.nx != dim_.nx ||
+      cache_.dim.nu_in != dim_.nu_in || cache_.dim.ns != dim_.ns ||
+      cache_.dim.ng != dim_.ng) {
+    cache_.hessian = cache_.rows = cache_.base = false;
+    cache_.dim = dim_;
   }
-  if (qp.changed.hessian) hessian_cached_ = base_cached_ = false;
-  if (qp.changed.constraints) rows_cached_ = false;
+  if (qp.changed.hessian) cache_.hessian = cache_.base = false;
+  if (qp.changed.constraints) cache_.rows = false;
 }
 
 bool RiccatiIpmSolver::Impl::BuildSparse(const OcpQp& qp) {
@@ -118,50 +156,52 @@ bool RiccatiIpmSolver::Impl::BuildSparse(const OcpQp& qp) {
   // just before it; the Hessian's first, so that they can stay while A
   // and B are replaced. B, R and S over the inputs and slacks: the slacks
   // enter only R's diagonal.
-  const int ns = ns_;
+  const int ns = dim_.ns;
   bool finite = true;
-  if (!hessian_cached_) {
-    pool_used_ = 0;
-    const double* z2 = soft_Z_.data();
-    sq_.assign(N_ + 1, 0);
-    sr_.assign(N_, 0);
-    ss_.assign(N_, 0);
-    for (int k = 0; k <= N_; ++k) sq_[k] = AddSparse(qp.Q, k, &finite);
-    for (int k = 0; k < N_; ++k) {
-      sr_[k] = AddSparse(qp.R, k, &finite, ns, ns, z2);
+  if (!cache_.hessian) {
+    mat_.used = 0;
+    const double* z2 = soft_.Z.data();
+    mat_.q.assign(dim_.N + 1, 0);
+    mat_.r.assign(dim_.N, 0);
+    mat_.s.assign(dim_.N, 0);
+    for (int k = 0; k <= dim_.N; ++k) mat_.q[k] = AddSparse(qp.Q, k, &finite);
+    for (int k = 0; k < dim_.N; ++k) {
+      mat_.r[k] = AddSparse(qp.R, k, &finite, ns, ns, z2);
     }
-    for (int k = 0; k < N_; ++k) ss_[k] = AddSparse(qp.S, k, &finite, ns, 0);
+    for (int k = 0; k < dim_.N; ++k)
+      mat_.s[k] = AddSparse(qp.S, k, &finite, ns, 0);
     if (!finite) return false;
-    hess_pool_ = pool_used_;
-    hessian_cached_ = true;
+    mat_.hessian_count = mat_.used;
+    cache_.hessian = true;
   }
-  pool_used_ = hess_pool_;
-  sa_.assign(N_, 0);
-  sb_.assign(N_, 0);
-  for (int k = 0; k < N_; ++k) sa_[k] = AddSparse(qp.A, k, &finite);
-  for (int k = 0; k < N_; ++k) sb_[k] = AddSparse(qp.B, k, &finite, 0, ns);
+  mat_.used = mat_.hessian_count;
+  mat_.a.assign(dim_.N, 0);
+  mat_.b.assign(dim_.N, 0);
+  for (int k = 0; k < dim_.N; ++k) mat_.a[k] = AddSparse(qp.A, k, &finite);
+  for (int k = 0; k < dim_.N; ++k)
+    mat_.b[k] = AddSparse(qp.B, k, &finite, 0, ns);
   return finite;
 }
 
 void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
-  const int N = qp.N, nx = qp.nx, nu = nu_, nu_in = nu_in_;
+  const int N = qp.N, nx = qp.nx, nu = dim_.nu, nu_in = dim_.nu_in;
   // Inputs that only enter the cost: removable by a diagonal Schur
   // complement.
-  elim_.clear();
-  kept_.clear();
-  kept_pos_.assign(nu, -1);
-  elim_slot_.assign(nu, -1);
+  red_.elim.clear();
+  red_.kept.clear();
+  red_.kept_pos.assign(nu, -1);
+  red_.elim_slot.assign(nu, -1);
   // A stage whose B, R (and D) are bitwise those of the stage before (the
   // shared compressed copies say so for B and R) gives the same answer.
   auto same_bd = [&](int k) {
-    return k > 0 && sb_[k] == sb_[k - 1] && sr_[k] == sr_[k - 1] &&
+    return k > 0 && mat_.b[k] == mat_.b[k - 1] && mat_.r[k] == mat_.r[k - 1] &&
            (qp.ng == 0 || SameMatrix(qp.D[k], qp.D[k - 1]));
   };
   auto same_ab = [&](int k) {
-    return k > 0 && sa_[k] == sa_[k - 1] && sb_[k] == sb_[k - 1];
+    return k > 0 && mat_.a[k] == mat_.a[k - 1] && mat_.b[k] == mat_.b[k - 1];
   };
-  std::vector<char>& skip_bd = skip_bd_;
-  std::vector<char>& skip_ab = skip_ab_;
+  std::vector<char>& skip_bd = tmp_.skip_bd;
+  std::vector<char>& skip_ab = tmp_.skip_ab;
   skip_bd.resize(N);
   skip_ab.resize(N);
   for (int k = 0; k < N; ++k) {
@@ -173,7 +213,7 @@ void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
     if (i >= nu_in) {
       // A slack: eliminated when it relaxes no row (it is then zero).
       const OcpQpSoftConstraint& c = qp.soft[i - nu_in];
-      ok = soft_Z_[i - nu_in] > 0.0 && c.lower_rows.empty() &&
+      ok = soft_.Z[i - nu_in] > 0.0 && c.lower_rows.empty() &&
            c.upper_rows.empty();
     }
     for (int k = 0; k < N && ok && i < nu_in; ++k) {
@@ -185,20 +225,20 @@ void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
       }
     }
     if (ok) {
-      elim_slot_[i] = static_cast<int>(elim_.size());
-      elim_.push_back(i);
+      red_.elim_slot[i] = static_cast<int>(red_.elim.size());
+      red_.elim.push_back(i);
     } else {
-      kept_pos_[i] = static_cast<int>(kept_.size());
-      kept_.push_back(i);
+      red_.kept_pos[i] = static_cast<int>(red_.kept.size());
+      red_.kept.push_back(i);
     }
   }
   // State columns equal to a kept input's column in every stage (never a
   // slack's: its B column is zero).
-  subs_.clear();
-  subs_state_.assign(nu, -1);
+  red_.subs.clear();
+  red_.subs_state.assign(nu, -1);
   for (int j = 0; j < nx; ++j) {
-    for (int i : kept_) {
-      if (i >= nu_in || subs_state_[i] >= 0) continue;
+    for (int i : red_.kept) {
+      if (i >= nu_in || red_.subs_state[i] >= 0) continue;
       bool ok = true, nonzero = false;
       for (int k = 0; k < N && ok; ++k) {
         if (skip_ab[k]) continue;
@@ -206,41 +246,41 @@ void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
         nonzero = nonzero || !IsZeroColumn(qp.A[k], j);
       }
       if (ok && nonzero) {
-        subs_.emplace_back(i, j);
-        subs_state_[i] = j;
+        red_.subs.emplace_back(i, j);
+        red_.subs_state[i] = j;
         break;
       }
     }
   }
-  input_of_state_.assign(nx, -1);
-  for (const auto& [i, j] : subs_) input_of_state_[j] = i;
-  nur_ = static_cast<int>(kept_.size());
-  nel_ = static_cast<int>(elim_.size());
-  nw_ = nx + nur_;
+  red_.input_of_state.assign(nx, -1);
+  for (const auto& [i, j] : red_.subs) red_.input_of_state[j] = i;
+  dim_.nu_kept = static_cast<int>(red_.kept.size());
+  dim_.nu_elim = static_cast<int>(red_.elim.size());
+  dim_.nw = nx + dim_.nu_kept;
 
   // One reduced copy per distinct (A, B): the MPC's are the same at every
   // stage, which keeps the sweep's working set in cache.
-  ab_.assign(N, 0);
+  red_.ab.assign(N, 0);
   int n_ab = 0;
   int rmin = nx, rmax = -1, cmin = nx, cmax = -1;
   for (int k = 0; k < N; ++k) {
-    if (k > 0 && sa_[k] == sa_[k - 1] && sb_[k] == sb_[k - 1]) {
-      ab_[k] = ab_[k - 1];
+    if (k > 0 && mat_.a[k] == mat_.a[k - 1] && mat_.b[k] == mat_.b[k - 1]) {
+      red_.ab[k] = red_.ab[k - 1];
       continue;
     }
-    ab_[k] = n_ab++;
-    if (static_cast<int>(At_.size()) < n_ab) {
-      At_.resize(n_ab);
-      Br_.resize(n_ab);
+    red_.ab[k] = n_ab++;
+    if (static_cast<int>(red_.At.size()) < n_ab) {
+      red_.At.resize(n_ab);
+      red_.Br.resize(n_ab);
     }
-    Eigen::MatrixXd& at = At_[ab_[k]];
-    Eigen::MatrixXd& br = Br_[ab_[k]];
+    Eigen::MatrixXd& at = red_.At[red_.ab[k]];
+    Eigen::MatrixXd& br = red_.Br[red_.ab[k]];
     at = qp.A[k];
-    for (const auto& [i, j] : subs_) at.col(j).setZero();
-    br.resize(nx, nur_);
-    for (int r = 0; r < nur_; ++r) {
-      if (kept_[r] < nu_in) {
-        br.col(r) = qp.B[k].col(kept_[r]);
+    for (const auto& [i, j] : red_.subs) at.col(j).setZero();
+    br.resize(nx, dim_.nu_kept);
+    for (int r = 0; r < dim_.nu_kept; ++r) {
+      if (red_.kept[r] < nu_in) {
+        br.col(r) = qp.B[k].col(red_.kept[r]);
       } else {
         br.col(r).setZero();
       }
@@ -257,104 +297,82 @@ void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
     }
   }
   if (rmax < 0) {  // A == 0 everywhere
-    r0_ = c0_ = 0;
-    nr_ = nc_ = 0;
+    dim_.a_row0 = dim_.a_col0 = 0;
+    dim_.a_rows = dim_.a_cols = 0;
   } else {
-    r0_ = rmin;
-    nr_ = rmax - rmin + 1;
-    c0_ = cmin;
-    nc_ = cmax - cmin + 1;
+    dim_.a_row0 = rmin;
+    dim_.a_rows = rmax - rmin + 1;
+    dim_.a_col0 = cmin;
+    dim_.a_cols = cmax - cmin + 1;
   }
   // Identity rows of B: with nx = nr + nur, the rows outside A's row box
   // (A is zero there) are one contiguous block; when that block of every
   // reduced B is the identity (x_tau' = a), B' P needs only B's other rows.
-  id0_ = -1;
-  if (nr_ > 0 && nur_ > 0 && nr_ + nur_ == nx) {
-    const int i0 = r0_ == 0 ? nr_ : (r0_ == nur_ ? 0 : -1);
+  dim_.id_row0 = -1;
+  if (dim_.a_rows > 0 && dim_.nu_kept > 0 && dim_.a_rows + dim_.nu_kept == nx) {
+    const int i0 =
+        dim_.a_row0 == 0 ? dim_.a_rows : (dim_.a_row0 == dim_.nu_kept ? 0 : -1);
     bool ok = i0 >= 0;
     for (int a = 0; a < n_ab && ok; ++a) {
-      for (int c = 0; c < nur_ && ok; ++c) {
-        for (int r = 0; r < nur_ && ok; ++r) {
-          ok = Br_[a](i0 + r, c) == (r == c ? 1.0 : 0.0);
+      for (int c = 0; c < dim_.nu_kept && ok; ++c) {
+        for (int r = 0; r < dim_.nu_kept && ok; ++r) {
+          ok = red_.Br[a](i0 + r, c) == (r == c ? 1.0 : 0.0);
         }
       }
     }
-    if (ok) id0_ = i0;
+    if (ok) dim_.id_row0 = i0;
   }
-  structure_.eliminated_inputs = nel_;
-  structure_.substituted_states = static_cast<int>(subs_.size());
-  structure_.a_rows = nr_;
-  structure_.a_cols = nc_;
-  kernel_ = fixed_kernels_ ? riccati::FindKernel(nx, nur_, nr_, nc_) : 0;
-  structure_.fixed_kernel_nx = kernel_ == 0 ? 0 : nx;
-  if (!riccati::KernelSkipsIdentityRows(kernel_)) id0_ = -1;
-  structure_.identity_b_rows = id0_ >= 0 ? nur_ : 0;
+  structure_.eliminated_inputs = dim_.nu_elim;
+  structure_.substituted_states = static_cast<int>(red_.subs.size());
+  structure_.a_rows = dim_.a_rows;
+  structure_.a_cols = dim_.a_cols;
+  red_.kernel =
+      opt_.fixed_kernels
+          ? riccati::FindKernel(nx, dim_.nu_kept, dim_.a_rows, dim_.a_cols)
+          : 0;
+  structure_.fixed_kernel_nx = red_.kernel == 0 ? 0 : nx;
+  if (!riccati::KernelSkipsIdentityRows(red_.kernel)) dim_.id_row0 = -1;
+  structure_.identity_b_rows = dim_.id_row0 >= 0 ? dim_.nu_kept : 0;
   // The rows and the base Hessians are written for one structure.
-  if (elim_ != cache_elim_ || kept_ != cache_kept_ || subs_ != cache_subs_) {
-    rows_cached_ = base_cached_ = false;
-    cache_elim_ = elim_;
-    cache_kept_ = kept_;
-    cache_subs_ = subs_;
+  if (red_.elim != cache_.elim || red_.kept != cache_.kept ||
+      red_.subs != cache_.subs) {
+    cache_.rows = cache_.base = false;
+    cache_.elim = red_.elim;
+    cache_.kept = red_.kept;
+    cache_.subs = red_.subs;
   }
 }
 
 bool RiccatiIpmSolver::Impl::Allocate() {
-  if (alloc_N_ == N_ && alloc_nx_ == nx_ && alloc_nu_ == nu_ &&
-      alloc_nur_ == nur_ && alloc_nel_ == nel_ && alloc_nr_ == nr_ &&
-      alloc_nc_ == nc_) {
+  if (alloc_.N == dim_.N && alloc_.nx == dim_.nx && alloc_.nu == dim_.nu &&
+      alloc_.nu_kept == dim_.nu_kept && alloc_.nu_elim == dim_.nu_elim &&
+      alloc_.a_rows == dim_.a_rows && alloc_.a_cols == dim_.a_cols) {
     return false;
   }
-  const int n1 = N_ + 1;
-  auto vecs = [](std::vector<Eigen::VectorXd>* v, int count, int size) {
-    v->assign(count, Eigen::VectorXd::Zero(size));
-  };
-  auto mats = [](std::vector<Eigen::MatrixXd>* v, int count, int rows,
-                 int cols) {
-    v->assign(count, Eigen::MatrixXd::Zero(rows, cols));
-  };
-  mats(&H0_, n1, nw_, nw_);
-  mats(&Lk_, n1, nw_, nur_);
-  hk_ = Eigen::MatrixXd::Zero(nw_, nw_);
-  mats(&P_, n1, nx_, nx_);
-  vecs(&hv0_, N_, nel_);
-  vecs(&hv_, N_, nel_);
-  vecs(&x_, n1, nx_);
-  vecs(&u_, N_, nu_);
-  vecs(&pi_, N_, nx_);
-  vecs(&rx_, n1, nx_);
-  vecs(&ru_, N_, nu_);
-  vecs(&rdyn_, N_, nx_);
-  vecs(&gu_, N_, nu_);
-  vecs(&gw_, n1, nw_);
-  vecs(&p_, n1, nx_);
-  vecs(&prd_, N_, nx_);
-  vecs(&rht_, N_, nur_);
-  vecs(&dx_, n1, nx_);
-  vecs(&du_, N_, nu_);
-  vecs(&da_, N_, nur_);
-  vecs(&pin_, N_, nx_);
-  sv_ptr_.assign(N_, {});
-  sv_idx_.assign(N_, {});
-  sv_val_.assign(N_, {});
-  tmpx_.resize(nx_);
-  tmpu_.resize(nu_);
-  alloc_N_ = N_;
-  alloc_nx_ = nx_;
-  alloc_nu_ = nu_;
-  alloc_nur_ = nur_;
-  alloc_nel_ = nel_;
-  alloc_nr_ = nr_;
-  alloc_nc_ = nc_;
+  const riccati::Dims& d = dim_;
+  red_.H0.assign(d.N + 1, Eigen::MatrixXd::Zero(d.nw, d.nw));
+  red_.hv0.assign(d.N, Eigen::VectorXd::Zero(d.nu_elim));
+  red_.sv_ptr.assign(d.N, {});
+  red_.sv_idx.assign(d.N, {});
+  red_.sv_val.assign(d.N, {});
+  fac_.Resize(d);
+  it_.Resize(d);
+  res_.Resize(d);
+  vec_.Resize(d);
+  step_.Resize(d);
+  tmp_.x.resize(d.nx);
+  tmp_.u.resize(d.nu);
+  alloc_ = d;
   return true;
 }
 
 bool RiccatiIpmSolver::Impl::BuildRows(const OcpQp& qp) {
-  rows_.clear();
-  oz_idx_.clear();
-  oz_val_.clear();
-  rz_idx_.clear();
-  rz_val_.clear();
-  row_begin_.assign(N_ + 2, 0);
+  ineq_.rows.clear();
+  ineq_.z_idx.clear();
+  ineq_.z_val.clear();
+  ineq_.w_idx.clear();
+  ineq_.w_val.clear();
+  ineq_.stage_begin.assign(dim_.N + 2, 0);
   bool feasible = true;
   // Adds a row given its original coefficients (already scaled) and
   // constant part; returns false when a constant row is violated.
@@ -374,83 +392,85 @@ bool RiccatiIpmSolver::Impl::BuildRows(const OcpQp& qp) {
     row.has_up = !std::isinf(up);
     row.lo = row.has_lo ? scale * lo : 0.0;
     row.up = row.has_up ? scale * up : 0.0;
-    row.oz_begin = static_cast<int>(oz_idx_.size());
-    row.rz_begin = static_cast<int>(rz_idx_.size());
+    row.oz_begin = static_cast<int>(ineq_.z_idx.size());
+    row.rz_begin = static_cast<int>(ineq_.w_idx.size());
     if (kind == kBoxX) {
-      oz_idx_.push_back(index);
-      oz_val_.push_back(1.0);
-      rz_idx_.push_back(index);
-      rz_val_.push_back(1.0);
+      ineq_.z_idx.push_back(index);
+      ineq_.z_val.push_back(1.0);
+      ineq_.w_idx.push_back(index);
+      ineq_.w_val.push_back(1.0);
     } else if (kind == kBoxU) {
-      oz_idx_.push_back(nx_ + index);
-      oz_val_.push_back(1.0);
-      if (elim_slot_[index] >= 0) {
-        row.elim_slot = elim_slot_[index];
+      ineq_.z_idx.push_back(dim_.nx + index);
+      ineq_.z_val.push_back(1.0);
+      if (red_.elim_slot[index] >= 0) {
+        row.elim_slot = red_.elim_slot[index];
       } else {
-        rz_idx_.push_back(nx_ + kept_pos_[index]);
-        rz_val_.push_back(1.0);
-        if (subs_state_[index] >= 0) {
-          rz_idx_.push_back(subs_state_[index]);
-          rz_val_.push_back(-1.0);
+        ineq_.w_idx.push_back(dim_.nx + red_.kept_pos[index]);
+        ineq_.w_val.push_back(1.0);
+        if (red_.subs_state[index] >= 0) {
+          ineq_.w_idx.push_back(red_.subs_state[index]);
+          ineq_.w_val.push_back(-1.0);
         }
       }
     } else {
       const Eigen::MatrixXd& cm = qp.C[k];
-      for (int j = 0; j < nx_; ++j) {
+      for (int j = 0; j < dim_.nx; ++j) {
         const double c = cm(index, j);
         double cj = c;
-        if (k < N_ && input_of_state_[j] >= 0) {
-          cj -= qp.D[k](index, input_of_state_[j]);
+        if (k < dim_.N && red_.input_of_state[j] >= 0) {
+          cj -= qp.D[k](index, red_.input_of_state[j]);
         }
         if (c != 0.0) {
-          oz_idx_.push_back(j);
-          oz_val_.push_back(scale * c);
+          ineq_.z_idx.push_back(j);
+          ineq_.z_val.push_back(scale * c);
         }
         if (cj != 0.0) {
-          rz_idx_.push_back(j);
-          rz_val_.push_back(scale * cj);
+          ineq_.w_idx.push_back(j);
+          ineq_.w_val.push_back(scale * cj);
         }
       }
-      row.oz_mid = static_cast<int>(oz_idx_.size());
-      if (k < N_) {
-        for (int i = 0; i < nu_; ++i) {
+      row.oz_mid = static_cast<int>(ineq_.z_idx.size());
+      if (k < dim_.N) {
+        for (int i = 0; i < dim_.nu; ++i) {
           const double d = DAt(qp, k, index, i);
           if (d == 0.0) continue;
-          oz_idx_.push_back(nx_ + i);
-          oz_val_.push_back(scale * d);
-          ORTHOLAB_CHECK(kept_pos_[i] >= 0, "eliminated input in D");
-          rz_idx_.push_back(nx_ + kept_pos_[i]);
-          rz_val_.push_back(scale * d);
+          ineq_.z_idx.push_back(dim_.nx + i);
+          ineq_.z_val.push_back(scale * d);
+          ORTHOLAB_CHECK(red_.kept_pos[i] >= 0, "eliminated input in D");
+          ineq_.w_idx.push_back(dim_.nx + red_.kept_pos[i]);
+          ineq_.w_val.push_back(scale * d);
         }
       }
     }
-    row.oz_end = static_cast<int>(oz_idx_.size());
-    row.rz_end = static_cast<int>(rz_idx_.size());
-    rows_.push_back(row);
+    row.oz_end = static_cast<int>(ineq_.z_idx.size());
+    row.rz_end = static_cast<int>(ineq_.w_idx.size());
+    ineq_.rows.push_back(row);
   };
-  for (int k = 0; k <= N_; ++k) {
-    row_begin_[k] = static_cast<int>(rows_.size());
+  for (int k = 0; k <= dim_.N; ++k) {
+    ineq_.stage_begin[k] = static_cast<int>(ineq_.rows.size());
     if (k >= 1) {
-      for (int i = 0; i < nx_; ++i) {
+      for (int i = 0; i < dim_.nx; ++i) {
         add(k, kBoxX, i, qp.lbx[k](i), qp.ubx[k](i), 1.0);
       }
     }
-    if (k < N_) {
-      for (int i = 0; i < nu_in_; ++i) {
+    if (k < dim_.N) {
+      for (int i = 0; i < dim_.nu_in; ++i) {
         add(k, kBoxU, i, qp.lbu[k](i), qp.ubu[k](i), 1.0);
       }
-      for (int i = nu_in_; i < nu_; ++i) add(k, kBoxU, i, 0.0, kInf, 1.0);
+      for (int i = dim_.nu_in; i < dim_.nu; ++i)
+        add(k, kBoxU, i, 0.0, kInf, 1.0);
     }
-    for (int i = 0; i < ng_; ++i) {
+    for (int i = 0; i < dim_.ng; ++i) {
       const double lo = qp.lg[k](i), up = qp.ug[k](i);
       if (std::isinf(lo) && std::isinf(up)) continue;
       // Variable part: x (k >= 1) and u (k < N); x_0 is data.
       double norm = 0.0;
       if (k >= 1) norm = qp.C[k].row(i).cwiseAbs().maxCoeff();
-      if (k < N_ && nu_ > 0) {
+      if (k < dim_.N && dim_.nu > 0) {
         double d = 0.0;
-        if (nu_in_ > 0) d = qp.D[k].row(i).cwiseAbs().maxCoeff();
-        if (ns_ > 0) d = std::max(d, soft_coef_.row(i).cwiseAbs().maxCoeff());
+        if (dim_.nu_in > 0) d = qp.D[k].row(i).cwiseAbs().maxCoeff();
+        if (dim_.ns > 0)
+          d = std::max(d, soft_.coef.row(i).cwiseAbs().maxCoeff());
         norm = std::max(norm, d);
       }
       if (norm == 0.0) {
@@ -463,73 +483,77 @@ bool RiccatiIpmSolver::Impl::BuildRows(const OcpQp& qp) {
       add(k, kGeneral, i, lo, up, 1.0 / norm);
     }
   }
-  row_begin_[N_ + 1] = static_cast<int>(rows_.size());
-  const size_t n = rows_.size();
+  ineq_.stage_begin[dim_.N + 1] = static_cast<int>(ineq_.rows.size());
+  const size_t n = ineq_.rows.size();
   // Zeroed only when the row count changes: the entries of a missing side
   // are never read, every other one is written before it is read.
-  for (auto* v : {&tl_, &tu_, &ll_, &lu_, &rpl_, &rpu_, &w_, &rho_, &dtl_,
-                  &dtu_, &dll_, &dlu_, &rcl_, &rcu_}) {
+  for (auto* v : {&it_.t_lo, &it_.t_up, &it_.lam_lo, &it_.lam_up, &res_.r_lo,
+                  &res_.r_up, &fac_.w, &vec_.rho, &step_.t_lo, &step_.t_up,
+                  &step_.lam_lo, &step_.lam_up, &vec_.rc_lo, &vec_.rc_up}) {
     if (v->size() != n) v->assign(n, 0.0);
   }
-  n_sides_ = 0;
-  for (const Row& row : rows_) n_sides_ += row.has_lo + row.has_up;
+  ineq_.n_sides = 0;
+  for (const Row& row : ineq_.rows) ineq_.n_sides += row.has_lo + row.has_up;
   return feasible;
 }
 
 void RiccatiIpmSolver::Impl::BuildBaseHessians(const OcpQp& qp) {
-  Eigen::MatrixXd& qt = qt_;
-  Eigen::MatrixXd& st = st_;
-  qt.resize(nx_, nx_);
-  st.resize(nu_in_, nx_);
-  h0_.assign(N_ + 1, 0);
+  Eigen::MatrixXd& qt = tmp_.qt;
+  Eigen::MatrixXd& st = tmp_.st;
+  qt.resize(dim_.nx, dim_.nx);
+  st.resize(dim_.nu_in, dim_.nx);
+  red_.h0.assign(dim_.N + 1, 0);
   int n_h0 = 0;
-  for (int k = 0; k <= N_; ++k) {
-    if (k > 0 && k < N_ && sq_[k] == sq_[k - 1] && sr_[k] == sr_[k - 1] &&
-        ss_[k] == ss_[k - 1]) {
+  for (int k = 0; k <= dim_.N; ++k) {
+    if (k > 0 && k < dim_.N && mat_.q[k] == mat_.q[k - 1] &&
+        mat_.r[k] == mat_.r[k - 1] && mat_.s[k] == mat_.s[k - 1]) {
       // The same Q, R, S as the stage before (the MPC's): share.
-      h0_[k] = h0_[k - 1];
-      hv0_[k] = hv0_[k - 1];
-      sv_ptr_[k] = sv_ptr_[k - 1];
-      sv_idx_[k] = sv_idx_[k - 1];
-      sv_val_[k] = sv_val_[k - 1];
+      red_.h0[k] = red_.h0[k - 1];
+      red_.hv0[k] = red_.hv0[k - 1];
+      red_.sv_ptr[k] = red_.sv_ptr[k - 1];
+      red_.sv_idx[k] = red_.sv_idx[k - 1];
+      red_.sv_val[k] = red_.sv_val[k - 1];
       continue;
     }
-    h0_[k] = n_h0++;
-    Eigen::MatrixXd& h = H0_[h0_[k]];
+    red_.h0[k] = n_h0++;
+    Eigen::MatrixXd& h = red_.H0[red_.h0[k]];
     h.setZero();
-    if (k == N_) {
-      h.topLeftCorner(nx_, nx_) = sigma_ * qp.Q[k];
+    if (k == dim_.N) {
+      h.topLeftCorner(dim_.nx, dim_.nx) = mat_.sigma * qp.Q[k];
       continue;
     }
     // S~ = S + R F, Q~ = Q + S' F + F' S~ with F(i, j) = -1.
     st = qp.S[k];
-    for (const auto& [i, j] : subs_) st.col(j) -= qp.R[k].col(i);
+    for (const auto& [i, j] : red_.subs) st.col(j) -= qp.R[k].col(i);
     qt = qp.Q[k];
-    for (const auto& [i, j] : subs_) qt.col(j) -= qp.S[k].row(i).transpose();
-    for (const auto& [i, j] : subs_) qt.row(j) -= st.row(i);
-    h.topLeftCorner(nx_, nx_) = sigma_ * qt;
-    for (int r = 0; r < nur_; ++r) {
+    for (const auto& [i, j] : red_.subs)
+      qt.col(j) -= qp.S[k].row(i).transpose();
+    for (const auto& [i, j] : red_.subs) qt.row(j) -= st.row(i);
+    h.topLeftCorner(dim_.nx, dim_.nx) = mat_.sigma * qt;
+    for (int r = 0; r < dim_.nu_kept; ++r) {
       // A slack's S~ row is zero (h is zeroed above).
-      if (kept_[r] < nu_in_)
-        h.row(nx_ + r).head(nx_) = sigma_ * st.row(kept_[r]);
-      for (int c = 0; c < nur_; ++c) {
-        h(nx_ + r, nx_ + c) = sigma_ * RAt(qp, k, kept_[r], kept_[c]);
+      if (red_.kept[r] < dim_.nu_in)
+        h.row(dim_.nx + r).head(dim_.nx) = mat_.sigma * st.row(red_.kept[r]);
+      for (int c = 0; c < dim_.nu_kept; ++c) {
+        h(dim_.nx + r, dim_.nx + c) =
+            mat_.sigma * RAt(qp, k, red_.kept[r], red_.kept[c]);
       }
     }
-    h.topRightCorner(nx_, nur_) = h.bottomLeftCorner(nur_, nx_).transpose();
-    sv_ptr_[k].assign(1, 0);
-    sv_idx_[k].clear();
-    sv_val_[k].clear();
-    for (int s = 0; s < nel_; ++s) {
-      const int v = elim_[s];
-      hv0_[k](s) = sigma_ * RAt(qp, k, v, v);
-      for (int j = 0; j < nx_ && v < nu_in_; ++j) {
+    h.topRightCorner(dim_.nx, dim_.nu_kept) =
+        h.bottomLeftCorner(dim_.nu_kept, dim_.nx).transpose();
+    red_.sv_ptr[k].assign(1, 0);
+    red_.sv_idx[k].clear();
+    red_.sv_val[k].clear();
+    for (int s = 0; s < dim_.nu_elim; ++s) {
+      const int v = red_.elim[s];
+      red_.hv0[k](s) = mat_.sigma * RAt(qp, k, v, v);
+      for (int j = 0; j < dim_.nx && v < dim_.nu_in; ++j) {
         if (qp.S[k](v, j) != 0.0) {
-          sv_idx_[k].push_back(j);
-          sv_val_[k].push_back(sigma_ * qp.S[k](v, j));
+          red_.sv_idx[k].push_back(j);
+          red_.sv_val[k].push_back(mat_.sigma * qp.S[k](v, j));
         }
       }
-      sv_ptr_[k].push_back(static_cast<int>(sv_idx_[k].size()));
+      red_.sv_ptr[k].push_back(static_cast<int>(red_.sv_idx[k].size()));
     }
   }
 }
