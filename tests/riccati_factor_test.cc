@@ -6,8 +6,6 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
-#include <tuple>
-#include <utility>
 #include <vector>
 
 #include "mpc_shaped_qp.h"
@@ -67,8 +65,10 @@ TEST(RiccatiIpmTest, FixedKernelsMatchDynamicKernels) {
       const OcpQpSolution b = dynamic.Solve(qp);
       EXPECT_EQ(fixed.last_structure().fixed_kernel_nx, 3 * m);
       EXPECT_EQ(dynamic.last_structure().fixed_kernel_nx, 0);
-      // The 7-joint kernel skips B's identity rows (tau_prev' = a).
-      EXPECT_EQ(fixed.last_structure().identity_b_rows, m == 7 ? 7 : 0);
+      // From kIdentityRowsFromSize on, the kernel skips B's identity rows
+      // (tau_prev' = a).
+      EXPECT_EQ(fixed.last_structure().identity_b_rows,
+                m >= riccati::kIdentityRowsFromSize ? m : 0);
       EXPECT_EQ(dynamic.last_structure().identity_b_rows, 0);
       ASSERT_EQ(a.status, QpStatus::kSolved);
       ASSERT_EQ(b.status, QpStatus::kSolved);
@@ -83,6 +83,32 @@ TEST(RiccatiIpmTest, FixedKernelsMatchDynamicKernels) {
       }
       EXPECT_EQ(c.objective, a.objective);
     }
+  }
+}
+
+// Every size of the kernel table solves its QPs with its own fixed kernel:
+// the same iterations and objective as the dynamic kernel and a small KKT
+// residual. Not the inputs to 1e-9 as above: along the cost's flat input
+// directions the two kernels' rounding moves them by up to 1e-8 at some
+// sizes (m = 5, 6 here).
+TEST(RiccatiIpmTest, EveryFixedSizeSolves) {
+  for (int m = 1; m <= riccati::kMaxFixedSize; ++m) {
+    const OcpQp qp = MakeMpcShapedQp(m, 50, 51u);
+    RiccatiIpmSolver fixed, dynamic;
+    dynamic.set_fixed_kernels(false);
+    const OcpQpSolution a = fixed.Solve(qp);
+    const OcpQpSolution b = dynamic.Solve(qp);
+    EXPECT_EQ(fixed.last_structure().fixed_kernel_nx, 3 * m) << "m=" << m;
+    EXPECT_EQ(fixed.last_structure().identity_b_rows,
+              m >= riccati::kIdentityRowsFromSize ? m : 0)
+        << "m=" << m;
+    ASSERT_EQ(a.status, QpStatus::kSolved) << "m=" << m;
+    ASSERT_EQ(b.status, QpStatus::kSolved) << "m=" << m;
+    EXPECT_EQ(a.iterations, b.iterations) << "m=" << m;
+    EXPECT_LE(std::abs(a.objective - b.objective),
+              1e-12 * std::max(1.0, std::abs(b.objective)))
+        << "m=" << m;
+    ExpectKktSmall(qp, a);
   }
 }
 
@@ -111,37 +137,39 @@ TEST(RiccatiIpmTest, FixedKernelWithoutIdentityRowsMatchesDynamic) {
   ExpectSameAnswer(a, b, 1e-9, 1e-9, "m=" + std::to_string(m));
 }
 
-// Every row of the kernel table is found by its dimensions and dispatches
-// to its own sizes; any other dimensions get the dynamic kernel (id 0).
-template <size_t... I>
-void ExpectTableRowsFound(std::index_sequence<I...>) {
-  auto check = [](auto shape, int id) {
-    using S = decltype(shape);
-    EXPECT_EQ(riccati::FindKernel(S::kNx, S::kNu, S::kNr, S::kNc), id);
-    EXPECT_EQ(riccati::WithKernel(id, [](auto s) { return decltype(s)::kNx; }),
-              S::kNx);
-    EXPECT_EQ(riccati::KernelSkipsIdentityRows(id), S::kIdentityRows);
-  };
-  (check(std::tuple_element_t<I, riccati::FixedKernels>{},
-         static_cast<int>(I) + 1),
-   ...);
-}
-
-TEST(RiccatiKernelTest, DispatchPicksByDimensions) {
-  ExpectTableRowsFound(std::make_index_sequence<riccati::kFixedKernelCount>());
-  EXPECT_EQ(riccati::FindKernel(9, 3, 6, 6), 0);
+// Every size of the kernel table is found by its dimensions and dispatches
+// to its own sizes; any other dimensions get the dynamic kernel (id 0),
+// among them the constraint MPC's (its kept slacks make nu_kept 4 at nx 6).
+TEST(RiccatiKernelTest, DispatchPicksBySize) {
+  for (int n = 1; n <= riccati::kMaxFixedSize; ++n) {
+    EXPECT_EQ(riccati::FindKernel(3 * n, n, 2 * n, 2 * n), n) << "n=" << n;
+    const auto dims = riccati::WithKernel(n, [](auto s) {
+      using S = decltype(s);
+      return riccati::KernelDims{S::kNx, S::kNu, S::kNr, S::kNc};
+    });
+    EXPECT_TRUE(dims == riccati::FamilyDims(n)) << "n=" << n;
+    EXPECT_EQ(riccati::KernelSkipsIdentityRows(n),
+              n >= riccati::kIdentityRowsFromSize)
+        << "n=" << n;
+  }
+  const int beyond = riccati::kMaxFixedSize + 1;
+  EXPECT_EQ(riccati::FindKernel(3 * beyond, beyond, 2 * beyond, 2 * beyond), 0);
+  EXPECT_EQ(riccati::FindKernel(6, 4, 4, 4), 0);
   EXPECT_EQ(riccati::FindKernel(6, 2, 4, 3), 0);
+  EXPECT_EQ(riccati::FindKernel(9, 3, 6, 4), 0);
+  EXPECT_EQ(riccati::FindKernel(0, 0, 0, 0), 0);
   EXPECT_EQ(riccati::WithKernel(0, [](auto s) { return decltype(s)::kNx; }),
             Eigen::Dynamic);
   EXPECT_FALSE(riccati::KernelSkipsIdentityRows(0));
 }
 
-// The solver picks its kernel from the dimensions it is given: 2 and 7
-// moved joints have a fixed kernel, 3 has none (the dynamic one, so turning
-// fixed kernels off changes nothing, bit for bit); where a fixed kernel
-// runs, it agrees with the dynamic one to rounding.
+// The solver picks its kernel from the dimensions it is given: every size
+// up to kMaxFixedSize moved joints has a fixed kernel, a larger one has
+// none (the dynamic one, so turning fixed kernels off changes nothing, bit
+// for bit); where a fixed kernel runs, it agrees with the dynamic one to
+// rounding.
 TEST(RiccatiKernelTest, FixedOrDynamicFromTheDimensions) {
-  for (int m : {2, 3, 7}) {
+  for (int m : {1, 3, 5, riccati::kMaxFixedSize + 1}) {
     const OcpQp qp = MakeMpcShapedQp(m, 50, 57u);
     RiccatiIpmSolver fixed, dynamic;
     dynamic.set_fixed_kernels(false);
@@ -149,8 +177,7 @@ TEST(RiccatiKernelTest, FixedOrDynamicFromTheDimensions) {
     const OcpQpSolution b = dynamic.Solve(qp);
     ASSERT_EQ(a.status, QpStatus::kSolved) << "m=" << m;
     ASSERT_EQ(b.status, QpStatus::kSolved) << "m=" << m;
-    const bool has_fixed = riccati::FindKernel(3 * m, m, 2 * m, 2 * m) != 0;
-    EXPECT_EQ(has_fixed, m != 3);
+    const bool has_fixed = m <= riccati::kMaxFixedSize;
     EXPECT_EQ(fixed.last_structure().fixed_kernel_nx, has_fixed ? 3 * m : 0);
     EXPECT_EQ(dynamic.last_structure().fixed_kernel_nx, 0);
     if (has_fixed) {
