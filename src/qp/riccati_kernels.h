@@ -36,9 +36,9 @@ using DynamicKernel = KernelShape<Eigen::Dynamic, Eigen::Dynamic,
 
 // The largest size with a fixed kernel.
 constexpr int kMaxFixedSize = 8;
-// Skipping B's identity rows pays from this size on: below it the split
-// products cost more than the rows they save (measured at n = 2, 3 .. 7,
-// docs/PERFORMANCE.md "Solver structure").
+// Skipping B's identity rows costs at sizes 1 and 2 (the split products
+// cost more than the rows they save) and pays at 7; between, the
+// difference is within the noise of docs/PERFORMANCE.md "Solver structure".
 constexpr int kIdentityRowsFromSize = 4;
 
 struct KernelDims {
