@@ -150,8 +150,8 @@ struct Residuals {
   std::vector<Eigen::VectorXd> ru;    // k < N: nu, stationarity in u
   std::vector<Eigen::VectorXd> rdyn;  // k < N: nx, b + A x + B u - x_{k+1}
   std::vector<double> r_lo, r_up;  // per row: a'z - lo - t_lo, up - a'z - t_up
-  double stat = 0, eq = 0,
-         ineq = 0;      // maxima of |rx|,|ru|; |rdyn|; |r_lo|,|r_up|
+  // Maxima: of |rx| and |ru| (stat), |rdyn| (eq), |r_lo| and |r_up| (ineq).
+  double stat = 0, eq = 0, ineq = 0;
   double mu = 0;        // mean complementarity lam t
   double comp_max = 0;  // largest lam t
   double lam_max = 0;   // largest multiplier
