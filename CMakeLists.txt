@@ -135,11 +135,16 @@ target_link_libraries(ortholab_qp_alglib PUBLIC ortholab_qp
 target_include_directories(ortholab_qp_alglib SYSTEM PRIVATE
                            ${ALGLIB_INCLUDE_DIR})
 
+# src/model: utilities over a MuJoCo model that controllers share (joint
+# binding, differential IK, Stirling linearisation).
+ortholab_object_layer(ortholab_model src/model/*.cc)
+target_link_libraries(ortholab_model PUBLIC ortholab_plant Eigen3::Eigen)
+
 # src/controllers: interface, registry with plugin loading (dlopen),
 # built-in controllers.
 ortholab_object_layer(ortholab_controllers src/controllers/*.cc)
 target_link_libraries(ortholab_controllers
-  PUBLIC ortholab_plant ortholab_qp ortholab_qp_alglib Eigen3::Eigen
+  PUBLIC ortholab_model ortholab_qp ortholab_qp_alglib Eigen3::Eigen
   PRIVATE ${CMAKE_DL_LIBS} Threads::Threads)
 
 # libortholab.so: what controller plugins link, and the one registry of a
@@ -149,7 +154,7 @@ add_library(ortholab_core SHARED)
 add_library(ortholab::core ALIAS ortholab_core)
 target_link_libraries(ortholab_core
   PRIVATE ortholab_base ortholab_plant ortholab_qp ortholab_qp_alglib
-          ortholab_controllers
+          ortholab_model ortholab_controllers
   PUBLIC mujoco::mujoco nlohmann_json::nlohmann_json Threads::Threads)
 target_include_directories(ortholab_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
@@ -209,6 +214,11 @@ set_source_files_properties(src/report/identity.cc PROPERTIES
   COMPILE_DEFINITIONS "ORTHOLAB_BUILD_TYPE=\"${ORTHOLAB_BUILD_KIND}\"")
 add_dependencies(ortholab_report ortholab_version_header)
 
+# src/papers: the papers' own tables (paper_tables.json) and reproduction
+# verdicts (claims.json), over the generic report layer.
+ortholab_static_layer(ortholab_papers src/papers/*.cc)
+target_link_libraries(ortholab_papers PUBLIC ortholab_report)
+
 # src/sweep: sweeps, Slurm, tune (the only user of NLopt).
 ortholab_static_layer(ortholab_sweep src/sweep/*.cc)
 target_link_libraries(ortholab_sweep
@@ -229,7 +239,7 @@ target_link_libraries(ortholab_render
 file(GLOB ORTHOLAB_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cc)
 add_executable(ortholab ${ORTHOLAB_APP_SOURCES})
 target_link_libraries(ortholab PRIVATE ortholab_render ortholab_sweep
-                                       CLI11::CLI11)
+                                       ortholab_papers CLI11::CLI11)
 target_include_directories(ortholab PRIVATE ${ORTHOLAB_GEN_DIR})
 add_dependencies(ortholab ortholab_version_header)
 ortholab_compile_options(ortholab)

@@ -7,8 +7,8 @@ include(GoogleTest)
 # malloc (alloc) does so for its own tests only. Every binary links the same
 # libortholab as the executable (one registry per process) and the layers.
 # Every *_test.cc must belong to exactly one area: a new file is added here.
-set(ORTHOLAB_TEST_AREAS core qp metrics controllers experiment report sweep
-                        app papers alloc)
+set(ORTHOLAB_TEST_AREAS core qp metrics model controllers experiment report
+                        sweep app papers alloc)
 set(ORTHOLAB_TESTS_core config files input json_path json_reader paths text
                         plant)
 set(ORTHOLAB_TESTS_qp alglib_qp mpc_shaped_qp ocp_qp qp_solver riccati_factor
@@ -16,18 +16,19 @@ set(ORTHOLAB_TESTS_qp alglib_qp mpc_shaped_qp ocp_qp qp_solver riccati_factor
                       riccati_structure sparse_matrix)
 
 set(ORTHOLAB_TESTS_metrics metrics stats trace_csv trace_scorer)
-set(ORTHOLAB_TESTS_controllers admittance controller_contract ik impedance
-                               impedance_filter joint_tracker linearize linearize_timing mpc
-                               pid3 registry)
+set(ORTHOLAB_TESTS_model ik linearize linearize_timing)
+set(ORTHOLAB_TESTS_controllers admittance controller_contract impedance
+                               impedance_filter joint_tracker mpc pid3 registry)
 set(ORTHOLAB_TESTS_experiment environment fixator_model hand inspect
                               observation runner runner_stages signal spec
                               xmate_model)
-set(ORTHOLAB_TESTS_report check identity paper_table pivot report_page result
-                          results_dir shipped_metrics table verdict)
+set(ORTHOLAB_TESTS_report check identity pivot report_page result
+                          results_dir shipped_metrics table)
 set(ORTHOLAB_TESTS_sweep slurm sweep_runner sweep_spec tune worker_pool)
 set(ORTHOLAB_TESTS_app cli controllers_command hostile_input inspect_command
                        linearize_command render)
-set(ORTHOLAB_TESTS_papers paper_a paper_a_sim paper_b_robustness)
+set(ORTHOLAB_TESTS_papers paper_a paper_a_sim paper_b_robustness paper_table
+                          verdict)
 set(ORTHOLAB_TESTS_alloc alloc)
 
 file(GLOB ORTHOLAB_TEST_FILES CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}
@@ -78,7 +79,8 @@ foreach(area ${ORTHOLAB_TEST_AREAS})
   endforeach()
   add_executable(${target} ${sources})
   target_link_libraries(${target} PRIVATE ortholab_render ortholab_sweep
-                                          ZLIB::ZLIB GTest::gtest)
+                                          ortholab_papers ZLIB::ZLIB
+                                          GTest::gtest)
   if(area STREQUAL "qp" OR area STREQUAL "alloc")
     target_link_libraries(${target} PRIVATE ortholab_test_qp_problems)
   endif()

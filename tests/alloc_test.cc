@@ -7,7 +7,7 @@
 #include <cstdlib>
 #include <iostream>
 
-#include "controllers/linearize.h"
+#include "model/linearize.h"
 #include "mpc_shaped_qp.h"
 #include "qp/riccati_ipm.h"
 #include "riccati_test_util.h"

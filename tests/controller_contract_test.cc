@@ -8,11 +8,11 @@
 #include <limits>
 #include <set>
 
-#include "controllers/binding.h"
 #include "controllers/impedance.h"
 #include "controllers/registry.h"
 #include "core/error.h"
 #include "experiment/contract.h"
+#include "model/binding.h"
 #include "plant/plant.h"
 
 namespace ortholab {

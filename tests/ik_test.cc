@@ -1,6 +1,6 @@
 // Damped least squares IK on inline arms: reach, singular behaviour, the
 // null-space posture term, joint limits, config errors.
-#include "controllers/ik.h"
+#include "model/ik.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "controllers/linearize.h"
+#include "model/linearize.h"
 
 #include <gtest/gtest.h>
 #include <mujoco/mujoco.h>

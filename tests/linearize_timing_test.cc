@@ -14,7 +14,7 @@
 #include <tuple>
 #include <vector>
 
-#include "controllers/linearize.h"
+#include "model/linearize.h"
 #include "plant/plant.h"
 
 namespace ortholab {

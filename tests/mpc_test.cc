@@ -5,10 +5,10 @@
 #include <cmath>
 #include <iostream>
 
-#include "controllers/linearize.h"
 #include "controllers/registry.h"
 #include "core/error.h"
 #include "experiment/runner.h"
+#include "model/linearize.h"
 #include "test_util.h"
 
 namespace ortholab {

@@ -1,4 +1,4 @@
-#include "report/paper_table.h"
+#include "papers/paper_table.h"
 
 #include <gtest/gtest.h>
 

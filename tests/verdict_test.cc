@@ -1,4 +1,4 @@
-#include "report/verdict.h"
+#include "papers/verdict.h"
 
 #include <gtest/gtest.h>
 

@@ -9,13 +9,13 @@
 #include <cstdio>
 
 #include "app/commands.h"
-#include "controllers/linearize.h"
 #include "controllers/mpc.h"
 #include "controllers/registry.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "experiment/observation.h"
 #include "experiment/runner.h"
+#include "model/linearize.h"
 #include "qp/qp_solver.h"
 #include "qp/riccati_ipm.h"
 #include "report/result.h"

@@ -8,11 +8,11 @@
 #include <vector>
 
 #include "app/commands.h"
-#include "controllers/linearize.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "core/text.h"
 #include "experiment/runner.h"
+#include "model/linearize.h"
 
 namespace ortholab {
 namespace {

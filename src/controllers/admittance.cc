@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include "controllers/binding.h"
 #include "controllers/registry.h"
 #include "core/error.h"
+#include "model/binding.h"
 
 namespace ortholab {
 namespace {

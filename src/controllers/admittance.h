@@ -9,10 +9,10 @@
 #include <string>
 #include <vector>
 
-#include "controllers/binding.h"
-#include "controllers/ik.h"
 #include "controllers/joint_tracker.h"
 #include "controllers/registry.h"
+#include "model/binding.h"
+#include "model/ik.h"
 
 namespace ortholab {
 

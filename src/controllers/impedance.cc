@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <unsupported/Eigen/MatrixFunctions>
 
-#include "controllers/binding.h"
 #include "core/error.h"
+#include "model/binding.h"
 
 namespace ortholab {
 

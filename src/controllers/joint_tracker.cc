@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <limits>
 
-#include "controllers/binding.h"
 #include "core/error.h"
+#include "model/binding.h"
 
 namespace ortholab {
 namespace {

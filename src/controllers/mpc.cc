@@ -5,9 +5,9 @@
 #include <limits>
 #include <stdexcept>
 
-#include "controllers/binding.h"
 #include "core/error.h"
 #include "core/text.h"
+#include "model/binding.h"
 #include "qp/qp_solver.h"
 
 namespace ortholab {

@@ -17,10 +17,10 @@
 #include <string>
 #include <vector>
 
-#include "controllers/binding.h"
 #include "controllers/joint_tracker.h"
-#include "controllers/linearize.h"
 #include "controllers/registry.h"
+#include "model/binding.h"
+#include "model/linearize.h"
 #include "qp/ocp_qp.h"
 #include "qp/qp_solver.h"
 

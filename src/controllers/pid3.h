@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "controllers/binding.h"
 #include "controllers/joint_tracker.h"
 #include "controllers/registry.h"
+#include "model/binding.h"
 
 namespace ortholab {
 

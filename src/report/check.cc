@@ -7,9 +7,9 @@
 #include "core/input.h"
 #include "core/paths.h"
 #include "core/text.h"
+#include "papers/verdict.h"
 #include "report/result.h"
 #include "report/table.h"
-#include "report/verdict.h"
 
 namespace ortholab {
 namespace {

@@ -13,7 +13,7 @@
 #include "core/input.h"
 #include "core/paths.h"
 #include "ortholab_version.h"
-#include "report/paper_table.h"
+#include "papers/paper_table.h"
 #include "report/pivot.h"
 #include "report/report_figures.h"
 #include "report/report_html.h"

@@ -1,4 +1,4 @@
-#include "report/paper_table.h"
+#include "papers/paper_table.h"
 
 #include <algorithm>
 #include <cmath>
@@ -11,9 +11,9 @@
 #include "core/json_reader.h"
 #include "core/text.h"
 #include "experiment/runner.h"
+#include "papers/verdict.h"
 #include "report/result.h"
 #include "report/results_dir.h"
-#include "report/verdict.h"
 
 namespace ortholab {
 namespace {

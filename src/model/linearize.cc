@@ -1,4 +1,4 @@
-#include "controllers/linearize.h"
+#include "model/linearize.h"
 
 #include <cmath>
 #include <cstdio>

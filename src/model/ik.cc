@@ -1,9 +1,9 @@
-#include "controllers/ik.h"
+#include "model/ik.h"
 
 #include <algorithm>
 
-#include "controllers/binding.h"
 #include "core/error.h"
+#include "model/binding.h"
 
 namespace ortholab {
 

@@ -1,4 +1,4 @@
-#include "controllers/binding.h"
+#include "model/binding.h"
 
 #include "core/error.h"
 #include "core/json_reader.h"
