@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "papers/verdict.h"
 #include "sealed_result.h"
 #include "test_util.h"
 
@@ -302,7 +303,8 @@ TEST_F(CheckTest, AClaimWithoutAnOkRunFailsWhateverItExpects) {
       {"protocol": "named, ran ok", "experiment": "t1_impedance",
        "metric": "nope", "status": "diverged", "expect": "not reproduced"}]}]})";
   WriteThresholds(R"({"checks": [{"claims": "claims/claims.json"}]})");
-  const std::vector<CheckOutcome> out = RunChecks(thresholds_, results_);
+  const std::vector<CheckOutcome> out =
+      RunChecks(thresholds_, results_, CheckClaims);
   ASSERT_EQ(out.size(), 5u);
   // A row that names the failed status it expects passes on that status
   // only.

@@ -13,6 +13,7 @@
 #include "core/json_reader.h"
 #include "experiment/runner.h"
 #include "experiment/spec.h"
+#include "papers/paper_table.h"
 #include "report/report_figures.h"
 #include "report/result.h"
 #include "sealed_result.h"
@@ -35,13 +36,8 @@ class ReportPageTest : public ::testing::Test {
     results_ = dir_.File("results");
     for (const auto& [name, kd] : std::vector<std::pair<std::string, double>>{
              {"soft", 400}, {"stiff", 1600}}) {
-      Json doc = Json::parse(R"({
-        "model": "spring.xml",
-        "duration": 0.5,
-        "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800},
-        "reference": {"type": "step", "final": 40},
-        "metrics": {"signal": "force", "reference": "ref"}
-      })");
+      Json doc = testing::SpringSpec();
+      doc["duration"] = 0.5;
       doc["name"] = name;
       doc["controller"]["kd"] = kd;
       ExperimentSpec spec = ParseExperiment(doc, dir_.File(name + ".json"));
@@ -351,6 +347,7 @@ TEST_F(ReportPageTest, BadInputIsInputError) {
   EXPECT_THROW(BuildReportPage(o), InputError);
   o = Options("report.html", ReportFormat::kHtml);
   o.paper_dirs = {dir_.File("empty")};
+  SetPaperTables(&o);
   EXPECT_THROW(BuildReportPage(o), InputError);
   EXPECT_THROW(ParseReportFormat("pdf", "x.html"), InputError);
   EXPECT_EQ(ParseReportFormat("", "x.md"), ReportFormat::kMarkdown);

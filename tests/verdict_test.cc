@@ -164,7 +164,7 @@ TEST(VerdictTest, CheckFailsWhenAVerdictChanges) {
     records.push_back({"paper/" + name, dir.File(name), result});
   std::vector<CheckOutcome> out =
       RunChecksOnText(R"({"checks": [{"claims": "exp/claims.json"}]})",
-                      dir.File("thresholds.json"), records);
+                      dir.File("thresholds.json"), records, CheckClaims);
   ASSERT_EQ(out.size(), 12u);
   EXPECT_TRUE(out[0].passed) << out[0].detail;  // reproduced, as expected
   EXPECT_TRUE(out[1].passed) << out[1].detail;
@@ -176,7 +176,7 @@ TEST(VerdictTest, CheckFailsWhenAVerdictChanges) {
   records[2].result["metrics"]["ah"] = 2.5;
   ASSERT_EQ(records[2].id, "paper/near");
   out = RunChecksOnText(R"({"checks": [{"claims": "exp/claims.json"}]})",
-                        dir.File("thresholds.json"), records);
+                        dir.File("thresholds.json"), records, CheckClaims);
   EXPECT_FALSE(out[0].passed);
   EXPECT_NE(out[0].detail.find("verdict differs"), std::string::npos)
       << out[0].detail;
@@ -187,16 +187,16 @@ TEST(VerdictTest, CheckFailsWhenAVerdictChanges) {
   // check looks only under the paper's results.
   records.push_back({"sweep/v1", dir.File("v1"), Results()["near"]});
   out = RunChecksOnText(R"({"checks": [{"claims": "exp/claims.json"}]})",
-                        dir.File("thresholds.json"), records);
+                        dir.File("thresholds.json"), records, CheckClaims);
   EXPECT_FALSE(out[0].passed);
   out = RunChecksOnText(
       R"({"checks": [{"claims": "exp/claims.json", "results": "paper"}]})",
-      dir.File("thresholds.json"), records);
+      dir.File("thresholds.json"), records, CheckClaims);
   EXPECT_TRUE(out[0].passed) << out[0].detail;
 
   try {
     RunChecksOnText(R"({"checks": [{"claims": "nowhere/claims.json"}]})",
-                    dir.File("thresholds.json"), records);
+                    dir.File("thresholds.json"), records, CheckClaims);
     ADD_FAILURE() << "expected an InputError";
   } catch (const InputError& e) {
     EXPECT_EQ(e.path(), "checks.0.claims");

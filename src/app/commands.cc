@@ -14,6 +14,7 @@
 #include "metrics/metrics.h"
 #include "metrics/trace_csv.h"
 #include "papers/paper_table.h"
+#include "papers/verdict.h"
 #include "render/render.h"
 #include "report/check.h"
 #include "report/pivot.h"
@@ -258,6 +259,7 @@ int CommandReport(const ReportCommandOptions& o) {
   r.out = o.out;
   r.format = ParseReportFormat(o.format, o.out);
   r.paper_dirs = o.papers;
+  SetPaperTables(&r);
   r.tune_dirs = o.tunes;
   r.plots = !o.no_plots;
   WriteReport(r);
@@ -266,7 +268,8 @@ int CommandReport(const ReportCommandOptions& o) {
 
 int CommandCheck(const CheckOptions& o) {
   std::vector<ResultRecord> records = CollectResults(o.dirs);
-  std::vector<CheckOutcome> outcomes = RunChecks(o.thresholds, records);
+  std::vector<CheckOutcome> outcomes =
+      RunChecks(o.thresholds, records, CheckClaims);
   std::printf("%s", CheckTable(outcomes).c_str());
   for (const auto& c : outcomes) {
     if (!c.passed) return kExitCheckFailed;
@@ -323,23 +326,12 @@ int CommandSweep(const SweepCommandOptions& o) {
 }
 
 int CommandTune(const TuneCommandOptions& o) {
-  TuneOptions t;
-  t.experiment = o.experiment;
-  t.params = o.params;
-  t.objective = o.objective;
-  t.scenarios = o.scenarios;
-  t.aggregate = o.aggregate;
-  t.algorithm = o.algorithm;
-  t.max_evals = o.max_evals;
-  t.seed = o.seed;
-  t.sets = o.sets;
-  t.out_dir = o.out_dir;
+  TuneOptions t = o.tune;
   t.progress = !o.quiet;
-  t.isolation = o.isolation;
   TuneOutcome out = RunTune(t);
   if (!out.rerun_message.empty())
     std::fprintf(stderr, "tune: %s\n", out.rerun_message.c_str());
-  std::printf("%s", TuneSummary(out, o.out_dir).c_str());
+  std::printf("%s", TuneSummary(out, t.out_dir).c_str());
   return kExitOk;
 }
 
@@ -351,22 +343,16 @@ int CommandMerge(const MergeOptions& o) {
 }
 
 int CommandRender(const RenderCommandOptions& o) {
-  if (o.out.empty() && o.frames_dir.empty()) {
+  const RenderOptions& ro = o.render;
+  if (ro.out.empty() && ro.frames_dir.empty()) {
     throw InputError("--out", "", "expected --out VIDEO or --frames DIR");
   }
   ExperimentSpec spec = LoadExperiment(o.experiment, o.sets);
   ModelPtr model = LoadExperimentModel(spec);
-  RenderOptions ro;
-  ro.out = o.out;
-  ro.frames_dir = o.frames_dir;
-  ro.fps = o.fps;
-  ro.width = o.width;
-  ro.height = o.height;
-  ro.camera = o.camera;
   RenderResult r = RenderExperiment(spec, model.get(), ro);
   bool ok = r.status == RunStatus::kOk;
   const std::string where =
-      o.frames_dir.empty() ? o.out : o.frames_dir + "/frame_*.png";
+      ro.frames_dir.empty() ? ro.out : ro.frames_dir + "/frame_*.png";
   std::fprintf(ok ? stdout : stderr,
                "%s: %s%s%s -> %s (%ld frames, %.6g fps)\n", spec.name.c_str(),
                RunStatusName(r.status), r.message.empty() ? "" : ": ",

@@ -7,7 +7,9 @@
 #include <string>
 #include <vector>
 
+#include "render/render.h"
 #include "sweep/evaluate.h"
+#include "sweep/tune.h"
 
 namespace ortholab {
 
@@ -71,16 +73,8 @@ struct SweepCommandOptions {
 int CommandSweep(const SweepCommandOptions& o);
 
 struct TuneCommandOptions {
-  std::string experiment;
-  std::vector<std::string> params, scenarios, sets;
-  std::string objective = "ah";
-  std::string aggregate = "mean";
-  std::string algorithm = "bobyqa";
-  int max_evals = 50;
-  uint64_t seed = 1;
-  std::string out_dir = "results/tune";
+  TuneOptions tune;  // progress is !quiet
   bool quiet = false;
-  IsolationOptions isolation;  // --run-timeout, --run-memory, --retry-failed
 };
 int CommandTune(const TuneCommandOptions& o);
 
@@ -159,12 +153,8 @@ int CommandInspect(const InspectOptions& o);
 
 struct RenderCommandOptions {
   std::string experiment;
-  std::string out;         // video file
-  std::string frames_dir;  // PNG frames instead of a video
-  double fps = 30.0;
-  int width = 640, height = 480;
-  std::string camera;
   std::vector<std::string> sets;
+  RenderOptions render;  // --out or --frames, size, camera
 };
 // Runs the experiment and renders it headless (docs/render.md).
 int CommandRender(const RenderCommandOptions& o);

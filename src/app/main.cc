@@ -303,31 +303,33 @@ void AddTune(Cli& cli) {
   CLI::App* cmd = cli.Add(
       "tune", "optimise numeric spec fields against a metric (NLopt)",
       [o] { return CommandTune(*o); }, true);
-  cmd->add_option("experiment", o->experiment, "experiment JSON")->required();
-  cmd->add_option("--param", o->params,
+  cmd->add_option("experiment", o->tune.experiment, "experiment JSON")
+      ->required();
+  cmd->add_option("--param", o->tune.params,
                   "tuned field PATH=LO:HI or PATH=LO:HI:log (repeatable)")
       ->allow_extra_args(false)
       ->required();
-  cmd->add_option("--objective", o->objective,
+  cmd->add_option("--objective", o->tune.objective,
                   "metric key or weighted sum, e.g. 0.5*ah+2*rms_error "
                   "(default ah)");
-  cmd->add_option("--scenario", o->scenarios,
+  cmd->add_option("--scenario", o->tune.scenarios,
                   "another experiment the objective is measured on "
                   "(repeatable)")
       ->allow_extra_args(false);
-  cmd->add_option("--aggregate", o->aggregate,
+  cmd->add_option("--aggregate", o->tune.aggregate,
                   "mean or max over the scenarios (default mean)");
-  cmd->add_option("--algorithm", o->algorithm,
+  cmd->add_option("--algorithm", o->tune.algorithm,
                   "bobyqa, neldermead, cobyla, sbplx, direct, crs2 or isres "
                   "(default bobyqa)");
-  cmd->add_option("--max-evals", o->max_evals,
+  cmd->add_option("--max-evals", o->tune.max_evals,
                   "evaluations in all, the start included (default 50)");
-  cmd->add_option("--seed", o->seed, "random seed (default 1)");
-  AddSets(cmd, &o->sets, "fix PATH=VALUE in every scenario (repeatable)");
-  cmd->add_option("--out", o->out_dir, "output folder (default results/tune)");
-  cli.OutputPath(&o->out_dir);
+  cmd->add_option("--seed", o->tune.seed, "random seed (default 1)");
+  AddSets(cmd, &o->tune.sets, "fix PATH=VALUE in every scenario (repeatable)");
+  cmd->add_option("--out", o->tune.out_dir,
+                  "output folder (default results/tune)");
+  cli.OutputPath(&o->tune.out_dir);
   cmd->add_flag("--quiet", o->quiet, "no progress on stderr");
-  AddIsolation(cmd, &o->isolation);
+  AddIsolation(cmd, &o->tune.isolation);
 }
 
 void AddMerge(Cli& cli) {
@@ -457,15 +459,15 @@ void AddRender(Cli& cli) {
       "render", "run an experiment and render it headless (OSMesa) to a video",
       [o] { return CommandRender(*o); }, true);
   cmd->add_option("experiment", o->experiment, "experiment JSON")->required();
-  cmd->add_option("--out", o->out, "video file (ffmpeg, H.264)");
-  cmd->add_option("--frames", o->frames_dir,
+  cmd->add_option("--out", o->render.out, "video file (ffmpeg, H.264)");
+  cmd->add_option("--frames", o->render.frames_dir,
                   "write PNG frames DIR/frame_00000.png ... instead");
-  cli.OutputPath(&o->out);
-  cli.OutputPath(&o->frames_dir);
-  cmd->add_option("--fps", o->fps, "frames per second (default 30)");
-  cmd->add_option("--width", o->width, "pixels (default 640)");
-  cmd->add_option("--height", o->height, "pixels (default 480)");
-  cmd->add_option("--camera", o->camera,
+  cli.OutputPath(&o->render.out);
+  cli.OutputPath(&o->render.frames_dir);
+  cmd->add_option("--fps", o->render.fps, "frames per second (default 30)");
+  cmd->add_option("--width", o->render.width, "pixels (default 640)");
+  cmd->add_option("--height", o->render.height, "pixels (default 480)");
+  cmd->add_option("--camera", o->render.camera,
                   "named camera of the model (default: free camera)");
   AddSets(cmd, &o->sets, "override a spec field: PATH=VALUE (repeatable)");
 }

@@ -57,30 +57,18 @@ Layout ReadLayout(const std::string& file) {
   std::vector<double> w =
       r.NumberArray("weights", {0.3, 0.5, 0.2}, 3, Range::NonNegative());
   std::copy(w.begin(), w.end(), l.weights.begin());
-  const Json& tables = r.Required("tables");
-  if (!tables.is_array() || tables.empty())
-    r.Fail("tables", "expected a non-empty array");
-  for (size_t t = 0; t < tables.size(); ++t) {
-    JsonReader tr(tables[t], file, "tables." + std::to_string(t));
+  ForEachListed(r, "tables", [&](JsonReader& tr) {
     PaperTable pt;
     pt.title = tr.RequiredString("title");
     pt.note = tr.String("note", "");
     pt.ah = tr.Bool("ah", false);
-    const Json& cols = tr.Required("columns");
-    if (!cols.is_array() || cols.empty())
-      tr.Fail("columns", "expected a non-empty array");
-    for (size_t c = 0; c < cols.size(); ++c) {
-      JsonReader cr(cols[c], file, tr.PathOf("columns." + std::to_string(c)));
+    ForEachListed(tr, "columns", [&](JsonReader& cr) {
       Column col{cr.RequiredString("key"), cr.RequiredString("label")};
       ValidateResultKey(col.key, file, cr.PathOf("key"));
       cr.Finish();
       pt.columns.push_back(col);
-    }
-    const Json& rows = tr.Required("rows");
-    if (!rows.is_array() || rows.empty())
-      tr.Fail("rows", "expected a non-empty array");
-    for (size_t i = 0; i < rows.size(); ++i) {
-      JsonReader rr(rows[i], file, tr.PathOf("rows." + std::to_string(i)));
+    });
+    ForEachListed(tr, "rows", [&](JsonReader& rr) {
       Row row;
       row.controller = rr.RequiredString("controller");
       row.experiment = rr.RequiredString("experiment");
@@ -102,10 +90,10 @@ Layout ReadLayout(const std::string& file) {
       }
       rr.Finish();
       pt.rows.push_back(row);
-    }
+    });
     tr.Finish();
     l.tables.push_back(pt);
-  }
+  });
   r.Finish();
   return l;
 }
@@ -289,6 +277,13 @@ std::string PaperTables(const std::string& dir,
                         ComputeVerdicts(claims_file, lookup), format);
   }
   return out;
+}
+
+void SetPaperTables(ReportOptions* o) {
+  o->has_paper_tables = HasPaperTables;
+  o->paper_tables = [](const std::string& dir, const std::string& results) {
+    return PaperTables(dir, {results}, TableFormat::kMarkdown);
+  };
 }
 
 }  // namespace ortholab

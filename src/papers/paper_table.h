@@ -1,12 +1,14 @@
 // Tables in a paper's own layout, ours beside the paper's values. The layout
-// lives beside the experiments as paper_tables.json (format in
-// docs/paper_tables.md); results come from result folders or, when none are
-// given, from running the experiments in-process.
+// lives beside the experiments as paper_tables.json (read by ReadLayout in
+// papers/paper_table.cc; an example: experiments/paper_a/paper_tables.json);
+// results come from result folders or, when none are given, from running
+// the experiments in-process.
 #pragma once
 
 #include <string>
 #include <vector>
 
+#include "report/report_page.h"
 #include "report/table.h"
 
 namespace ortholab {
@@ -21,5 +23,9 @@ bool HasPaperTables(const std::string& dir);
 std::string PaperTables(const std::string& dir,
                         const std::vector<std::string>& results_dirs,
                         TableFormat format);
+
+// Lets the report page `o` show papers: its has_paper_tables and
+// paper_tables (Markdown) are HasPaperTables and PaperTables.
+void SetPaperTables(ReportOptions* o);
 
 }  // namespace ortholab

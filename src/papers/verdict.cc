@@ -44,16 +44,28 @@ struct Claims {
 const std::vector<std::string> kVerdicts = {kReproduced, kDiffers,
                                             kNotReproduced};
 
+}  // namespace
+
+void ForEachListed(JsonReader& r, const std::string& key,
+                   const std::function<void(JsonReader& element)>& each) {
+  const Json& list = r.Required(key);
+  if (!list.is_array() || list.empty())
+    r.Fail(key, "expected a non-empty array");
+  for (size_t i = 0; i < list.size(); ++i) {
+    JsonReader element(list[i], r.file(),
+                       r.PathOf(key + "." + std::to_string(i)));
+    each(element);
+  }
+}
+
+namespace {
+
 Claims ReadClaims(const std::string& file) {
   Json doc = ReadJsonFile(file);
   JsonReader r(doc, file, "");
   Claims out;
   out.title = r.RequiredString("title");
-  const Json& claims = r.Required("claims");
-  if (!claims.is_array() || claims.empty())
-    r.Fail("claims", "expected a non-empty array");
-  for (size_t i = 0; i < claims.size(); ++i) {
-    JsonReader cr(claims[i], file, "claims." + std::to_string(i));
+  ForEachListed(r, "claims", [&](JsonReader& cr) {
     Claim c;
     c.id = cr.RequiredString("id");
     for (const Claim& other : out.claims) {
@@ -84,11 +96,7 @@ Claims ReadClaims(const std::string& file) {
     c.paper_text = relation ? cr.RequiredString("paper_text")
                             : cr.String("paper_text", "");
     c.why = cr.String("why", "");
-    const Json& ours = cr.Required("ours");
-    if (!ours.is_array() || ours.empty())
-      cr.Fail("ours", "expected a non-empty array");
-    for (size_t k = 0; k < ours.size(); ++k) {
-      JsonReader pr(ours[k], file, cr.PathOf("ours." + std::to_string(k)));
+    ForEachListed(cr, "ours", [&](JsonReader& pr) {
       Protocol p;
       p.protocol = pr.RequiredString("protocol");
       p.experiment = pr.RequiredString("experiment");
@@ -113,10 +121,10 @@ Claims ReadClaims(const std::string& file) {
       }
       pr.Finish();
       c.ours.push_back(p);
-    }
+    });
     cr.Finish();
     out.claims.push_back(c);
-  }
+  });
   r.Finish();
   return out;
 }
@@ -254,6 +262,29 @@ std::string PaperCell(const Claim& c) {
 bool HasClaims(const std::string& dir) {
   std::error_code ec;
   return fs::is_regular_file(fs::path(dir) / "claims.json", ec);
+}
+
+std::vector<CheckOutcome> CheckClaims(const ClaimsCheck& c,
+                                      const ResultLookup& lookup) {
+  std::vector<CheckOutcome> out;
+  for (const ClaimVerdict& v : ComputeVerdicts(c.file, lookup)) {
+    CheckOutcome o;
+    o.experiment = v.experiment;
+    o.metric = v.id;
+    o.condition = "verdict " +
+                  (v.expect.empty() ? std::string("(no expect)") : v.expect) +
+                  " (" + v.protocol + ")";
+    // A run that is missing or did not end ok fails whatever the row
+    // expects: "not reproduced" must come from numbers, not from no run.
+    o.passed = !v.expect.empty() && v.verdict == v.expect && v.run.empty();
+    o.detail =
+        "verdict " + v.verdict + ": ours " + v.ours + ", paper " + v.paper;
+    if (!v.run.empty()) o.detail += "; no usable run: " + v.run;
+    if (v.expect.empty()) o.detail += "; the row has no expect";
+    if (!c.note.empty()) o.detail += "; " + c.note;
+    out.push_back(std::move(o));
+  }
+  return out;
 }
 
 std::string ClaimsTitle(const std::string& claims_file) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/json_reader.h"
+#include "report/check.h"
 #include "report/table.h"
 
 namespace ortholab {
@@ -38,10 +39,12 @@ struct ClaimVerdict {
   std::string run;
 };
 
-// Looks up a result by experiment name; nullptr with `why` set when there is
-// none (or more than one).
-using ResultLookup =
-    std::function<const Json*(const std::string& experiment, std::string& why)>;
+// Calls `each` with a reader over every element of the array `key` of `r`
+// (JSON path "key.I" under r's), in order: a paper file's lists of tables,
+// columns, rows, claims and protocols. InputError at `key` when it is
+// missing, not an array or empty.
+void ForEachListed(JsonReader& r, const std::string& key,
+                   const std::function<void(JsonReader& element)>& each);
 
 // True when `dir` holds a claims.json.
 bool HasClaims(const std::string& dir);
@@ -61,6 +64,12 @@ std::vector<ClaimVerdict> ComputeVerdicts(const std::string& claims_file,
 std::string VerdictTable(const std::string& title,
                          const std::vector<ClaimVerdict>& verdicts,
                          TableFormat format);
+
+// `check`'s claims entries (report/check.h ClaimsEvaluator): one outcome per
+// claim and protocol, passed when the computed verdict is the expected one
+// (a verdict that gets better fails too: update expect).
+std::vector<CheckOutcome> CheckClaims(const ClaimsCheck& c,
+                                      const ResultLookup& lookup);
 
 // The title line of claims_file.
 std::string ClaimsTitle(const std::string& claims_file);

@@ -7,7 +7,6 @@
 #include "core/input.h"
 #include "core/paths.h"
 #include "core/text.h"
-#include "papers/verdict.h"
 #include "report/result.h"
 #include "report/table.h"
 
@@ -50,7 +49,8 @@ Check ParseCheck(const Json& value, const std::string& file,
     fs::path p(claims);
     if (p.is_relative()) p = fs::path(DirName(file)) / p;
     c.claims_file = p.lexically_normal().string();
-    if (!HasClaims(DirName(c.claims_file)) ||
+    std::error_code ec;
+    if (!fs::is_regular_file(c.claims_file, ec) ||
         fs::path(c.claims_file).filename() != "claims.json") {
       throw InputError(file, r.PathOf("claims"),
                        "no claims file " + QuoteForMessage(claims) +
@@ -276,10 +276,13 @@ CheckOutcome Evaluate(const Check& c,
   return out;
 }
 
-// One outcome per claim and protocol: passed when the computed verdict is
-// the expected one (a verdict that gets better fails too: update expect).
+// The claims check's outcomes, its runs looked up among the results under
+// its sub-folder.
 std::vector<CheckOutcome> EvaluateClaims(
-    const Check& c, const std::vector<ResultRecord>& results) {
+    const Check& c, const std::vector<ResultRecord>& results,
+    const ClaimsEvaluator& claims) {
+  ORTHOLAB_CHECK(claims != nullptr,
+                 "a claims check needs the papers' ClaimsEvaluator");
   std::vector<ResultRecord> scope;
   const std::string& prefix = c.claims_results;
   for (const ResultRecord& r : results) {
@@ -291,44 +294,27 @@ std::vector<CheckOutcome> EvaluateClaims(
     const ResultRecord* r = Resolve(name, scope, why);
     return r == nullptr ? nullptr : &r->result;
   };
-  std::vector<CheckOutcome> out;
-  for (const ClaimVerdict& v : ComputeVerdicts(c.claims_file, lookup)) {
-    CheckOutcome o;
-    o.experiment = v.experiment;
-    o.metric = v.id;
-    o.condition = "verdict " +
-                  (v.expect.empty() ? std::string("(no expect)") : v.expect) +
-                  " (" + v.protocol + ")";
-    // A run that is missing or did not end ok fails whatever the row
-    // expects: "not reproduced" must come from numbers, not from no run.
-    o.passed = !v.expect.empty() && v.verdict == v.expect && v.run.empty();
-    o.detail =
-        "verdict " + v.verdict + ": ours " + v.ours + ", paper " + v.paper;
-    if (!v.run.empty()) o.detail += "; no usable run: " + v.run;
-    if (v.expect.empty()) o.detail += "; the row has no expect";
-    if (!c.note.empty()) o.detail += "; " + c.note;
-    out.push_back(std::move(o));
-  }
-  return out;
+  return claims({c.claims_file, c.note}, lookup);
 }
 
 }  // namespace
 
 std::vector<CheckOutcome> RunChecks(const std::string& thresholds_file,
-                                    const std::vector<ResultRecord>& results) {
+                                    const std::vector<ResultRecord>& results,
+                                    const ClaimsEvaluator& claims) {
   return RunChecksOnText(ReadTextFile(thresholds_file, kMaxJsonBytes),
-                         thresholds_file, results);
+                         thresholds_file, results, claims);
 }
 
 std::vector<CheckOutcome> RunChecksOnText(
     const std::string& text, const std::string& name,
-    const std::vector<ResultRecord>& results) {
+    const std::vector<ResultRecord>& results, const ClaimsEvaluator& claims) {
   std::vector<CheckOutcome> out;
   for (const Check& c : ParseThresholds(ParseJsonText(text, name), name)) {
     if (c.claims_file.empty()) {
       out.push_back(Evaluate(c, results));
     } else {
-      for (CheckOutcome& o : EvaluateClaims(c, results))
+      for (CheckOutcome& o : EvaluateClaims(c, results, claims))
         out.push_back(std::move(o));
     }
   }

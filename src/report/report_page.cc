@@ -13,7 +13,6 @@
 #include "core/input.h"
 #include "core/paths.h"
 #include "ortholab_version.h"
-#include "papers/paper_table.h"
 #include "report/pivot.h"
 #include "report/report_figures.h"
 #include "report/report_html.h"
@@ -269,8 +268,10 @@ std::string BuildReportPage(const ReportOptions& o) {
   if (records.empty()) {
     throw InputError(o.results_dir, "", "no result.json found in the folder");
   }
+  ORTHOLAB_CHECK(o.paper_dirs.empty() || (o.has_paper_tables && o.paper_tables),
+                 "a report with papers needs their tables' functions");
   for (const std::string& dir : o.paper_dirs) {
-    if (!HasPaperTables(dir)) {
+    if (!o.has_paper_tables(dir)) {
       throw InputError("--paper", "",
                        dir + ": no paper_tables.json in the folder");
     }
@@ -345,7 +346,7 @@ std::string BuildReportPage(const ReportOptions& o) {
     const std::string results =
         fs::is_directory(sub) ? sub.string() : o.results_dir;
     page.Heading(2, "Paper: " + name, AnchorId("paper", name));
-    PaperSection(&page, PaperTables(dir, {results}, TableFormat::kMarkdown));
+    PaperSection(&page, o.paper_tables(dir, results));
     BeginFigures(&page);
     cx.LooseFigures(&page, name);
     EndFigures(&page);

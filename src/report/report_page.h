@@ -5,6 +5,7 @@
 // holds no timestamps, so the same inputs give the same bytes (docs/report.md).
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -21,8 +22,16 @@ struct ReportOptions {
   std::string results_dir;
   std::string out;  // the page; figures go to <dir of out>/figures/
   ReportFormat format = ReportFormat::kHtml;
-  // Experiments folders holding paper_tables.json.
+  // Experiments folders holding paper_tables.json, each shown with the
+  // results under its name's sub-folder (else all). The papers' tables are
+  // src/papers', above this layer: SetPaperTables (papers/paper_table.h)
+  // sets the two functions, needed when paper_dirs is not empty.
   std::vector<std::string> paper_dirs;
+  std::function<bool(const std::string& paper_dir)> has_paper_tables;
+  // The paper's tables in Markdown from the results under results_dir.
+  std::function<std::string(const std::string& paper_dir,
+                            const std::string& results_dir)>
+      paper_tables;
   // Folders holding `ortholab tune` outputs (best.json, at any depth): one
   // table row per tuning, start and best objective and the best parameters.
   std::vector<std::string> tune_dirs;

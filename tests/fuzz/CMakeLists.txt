@@ -12,10 +12,12 @@ foreach(name ${ORTHOLAB_FUZZ_TARGETS})
   add_executable(fuzz_${name}_replay ${src}
                  ${CMAKE_CURRENT_SOURCE_DIR}/replay_main.cc)
   target_link_libraries(fuzz_${name}_replay PRIVATE ortholab_render
-                                                    ortholab_sweep)
+                                                    ortholab_sweep
+                                                    ortholab_papers)
   if(ORTHOLAB_FUZZ)
     add_executable(fuzz_${name} ${src})
-    target_link_libraries(fuzz_${name} PRIVATE ortholab_render ortholab_sweep)
+    target_link_libraries(fuzz_${name} PRIVATE ortholab_render ortholab_sweep
+                                               ortholab_papers)
     target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
   endif()
 endforeach()

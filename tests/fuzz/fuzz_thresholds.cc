@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "fuzz_util.h"
+#include "papers/verdict.h"
 #include "report/check.h"
 
 namespace {
@@ -37,7 +38,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static const std::vector<ResultRecord> results = Results();
   const std::string path = fuzz::WriteInput("thresholds.json", data, size);
   fuzz::ExpectOnlyInputErrors([&] {
-    std::vector<CheckOutcome> outcomes = RunChecks(path, results);
+    std::vector<CheckOutcome> outcomes = RunChecks(path, results, CheckClaims);
     CheckTable(outcomes);
   });
   return 0;
