@@ -48,8 +48,9 @@ find_package(PkgConfig REQUIRED)
 # OSMesa: its headers only; libOSMesa is loaded with dlopen when rendering.
 pkg_check_modules(OSMESA REQUIRED osmesa)
 find_package(ZLIB REQUIRED)
-# ALGLIB (libalglib-dev, reference QP backend): found by hand, its headers
-# sit in libalglib/ and are included without that prefix.
+# ALGLIB (libalglib-dev, reference QP backend, only in the module
+# libortholab_alglib.so): found by hand, its headers sit in libalglib/ and
+# are included without that prefix.
 find_library(ALGLIB_LIBRARY NAMES alglib)
 find_path(ALGLIB_INCLUDE_DIR NAMES optimization.h PATH_SUFFIXES libalglib)
 if(NOT ALGLIB_LIBRARY OR NOT ALGLIB_INCLUDE_DIR)
@@ -126,14 +127,24 @@ ortholab_object_layer(ortholab_qp src/qp/ocp_qp.cc src/qp/ipm_*.cc
                                   src/qp/riccati*.cc src/qp/sparse_matrix.cc)
 target_link_libraries(ortholab_qp PUBLIC ortholab_base Eigen3::Eigen)
 
-# The ALGLIB backend and the factory that picks a backend by name
-# (qp_solver.cc names AlglibQpSolver): the only code that sees ALGLIB.
+# The ALGLIB reference solver's front (it flattens the OcpQp and loads the
+# ALGLIB module with dlopen) and the factory that picks a backend by name.
 ortholab_object_layer(ortholab_qp_alglib src/qp/alglib_qp.cc
                                          src/qp/qp_solver.cc)
 target_link_libraries(ortholab_qp_alglib PUBLIC ortholab_qp
-                                         PRIVATE ${ALGLIB_LIBRARY})
-target_include_directories(ortholab_qp_alglib SYSTEM PRIVATE
+                                         PRIVATE ${CMAKE_DL_LIBS})
+
+# libortholab_alglib.so: ALGLIB behind the C interface of
+# src/qp/alglib_backend.h, the only binary that links ALGLIB. Loaded on
+# demand from beside libortholab (AlglibModulePath), so the shipped library
+# and the executable do not link it (ctest no_alglib_in_shipped).
+add_library(ortholab_alglib MODULE src/qp/alglib_backend.cc)
+target_include_directories(ortholab_alglib PRIVATE ${CMAKE_SOURCE_DIR}/src)
+target_include_directories(ortholab_alglib SYSTEM PRIVATE
                            ${ALGLIB_INCLUDE_DIR})
+target_link_libraries(ortholab_alglib PRIVATE ${ALGLIB_LIBRARY})
+set_target_properties(ortholab_alglib PROPERTIES CXX_VISIBILITY_PRESET hidden)
+ortholab_compile_options(ortholab_alglib)
 
 # src/model: utilities over a MuJoCo model that controllers share (joint
 # binding, differential IK, Stirling linearisation).
@@ -168,6 +179,11 @@ set_target_properties(ortholab_core PROPERTIES
 # (Not in a sanitized build: the sanitizer runtime lives in the executable.)
 if(NOT ORTHOLAB_SANITIZE AND NOT ORTHOLAB_FUZZ)
   target_link_options(ortholab_core PRIVATE -Wl,--no-undefined)
+endif()
+# Whatever builds libortholab builds the module it loads.
+add_dependencies(ortholab_core ortholab_alglib)
+if(NOT ORTHOLAB_SANITIZE AND NOT ORTHOLAB_FUZZ)
+  target_link_options(ortholab_alglib PRIVATE -Wl,--no-undefined)
 endif()
 # Calls inside libortholab bind to its own functions (no PLT indirection on
 # the run loop's hot calls); a plugin cannot interpose them anyway.

@@ -1,5 +1,6 @@
 # cmake --install BUILD --prefix P:
-#   P/bin/ortholab, P/lib/libortholab.so*, P/include/ortholab/*.h,
+#   P/bin/ortholab, P/lib/libortholab.so*, P/lib/libortholab_alglib.so (the
+#   ALGLIB module, loaded on demand), P/include/ortholab/*.h,
 #   P/lib/cmake/ortholab/ (find_package(ortholab CONFIG): ortholab::core,
 #   ortholab::ortholab), P/share/ortholab/ (models, experiments, analysis,
 #   scripts, docs: what DataDir() finds from ../share/ortholab).
@@ -11,6 +12,8 @@ set(ORTHOLAB_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/ortholab)
 install(TARGETS ortholab_core ortholab EXPORT ortholabTargets
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+# The ALGLIB module, beside libortholab where AlglibModulePath looks.
+install(TARGETS ortholab_alglib LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY ${CMAKE_SOURCE_DIR}/include/ortholab
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
   FILES_MATCHING PATTERN "*.h")

@@ -9,11 +9,14 @@
 
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <limits>
 #include <random>
 #include <stdexcept>
 
+#include "core/error.h"
 #include "mpc_shaped_qp.h"
+#include "qp_test_problems.h"
 
 namespace ortholab {
 namespace {
@@ -30,26 +33,6 @@ class AlglibQpTest : public ::testing::TestWithParam<AlglibQpAlgorithm> {
   }
 };
 
-// x1 = x0 + u0, f = 1/2 u0^2 + 1/2 x1^2, x0 = 1.
-OcpQp ScalarQp() {
-  OcpQp qp;
-  qp.Resize(1, 1, 1, 0);
-  qp.x0 << 1.0;
-  qp.A[0] << 1.0;
-  qp.B[0] << 1.0;
-  qp.R[0] << 1.0;
-  qp.Q[1] << 1.0;
-  return qp;
-}
-
-Eigen::MatrixXd RandomMatrix(std::mt19937* rng, int rows, int cols) {
-  std::normal_distribution<double> g;
-  Eigen::MatrixXd m(rows, cols);
-  for (int i = 0; i < rows; ++i)
-    for (int j = 0; j < cols; ++j) m(i, j) = g(*rng);
-  return m;
-}
-
 TEST(AlglibQpSolverTest, NameAndOptionChecks) {
   AlglibQpSolver solver(QpSolverOptions{});
   EXPECT_EQ(solver.name(), "alglib");
@@ -61,10 +44,39 @@ TEST(AlglibQpSolverTest, NameAndOptionChecks) {
   EXPECT_THROW(AlglibQpSolver{bad}, std::invalid_argument);
 }
 
+// ALGLIB is in a module beside libortholab (not linked into it): found
+// there, and a missing or foreign module is bad input naming the file.
+TEST(AlglibQpSolverTest, TheModuleIsLoadedFromBesideLibortholab) {
+  const std::string path = AlglibModulePath();
+  EXPECT_EQ(std::filesystem::path(path).filename(), "libortholab_alglib.so");
+  EXPECT_TRUE(std::filesystem::exists(path)) << path;
+  EXPECT_NE(LoadAlglibBackend(path), nullptr);
+}
+
+TEST(AlglibQpSolverTest, AMissingOrForeignModuleIsInputError) {
+  const std::string missing = "/nonexistent/libortholab_alglib.so";
+  try {
+    LoadAlglibBackend(missing);
+    ADD_FAILURE() << "loaded " << missing;
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.path(), "qp_solver");
+    EXPECT_NE(e.message().find(missing), std::string::npos) << e.message();
+    EXPECT_NE(e.message().find("\"riccati\""), std::string::npos)
+        << e.message();
+  }
+  try {
+    LoadAlglibBackend("libz.so.1");  // loads, but is not the module
+    ADD_FAILURE() << "accepted libz";
+  } catch (const InputError& e) {
+    EXPECT_NE(e.message().find("ortholab_alglib_solve_v1"), std::string::npos)
+        << e.message();
+  }
+}
+
 TEST_P(AlglibQpTest, ScalarLqWithAnActiveInputBound) {
   // Unconstrained optimum u0 = -1/2; with u0 >= -1/4: u0 = -1/4, x1 = 3/4,
   // pi0 = 3/4, lam_lbu = 1/2 (see OcpQpTest.KktResidualsAtAnActiveLower...).
-  OcpQp qp = ScalarQp();
+  OcpQp qp = ScalarTestQp();
   qp.lbu[0] << -0.25;
   qp.ubu[0] << 2.0;
   const OcpQpSolution s = Solve(qp);
@@ -83,19 +95,14 @@ TEST_P(AlglibQpTest, ScalarLqWithAnActiveInputBound) {
 TEST_P(AlglibQpTest, ActiveStateBoundAndGeneralRow) {
   // x1 >= 0.8 through a box (lam_lbx = 0.6, see OcpQpTest), then x1 <= 0.3
   // through a general row C_1 x1 <= 0.3 (lam_ug = 0.4).
-  OcpQp qp = ScalarQp();
+  OcpQp qp = ScalarTestQp();
   qp.lbx[1] << 0.8;
   OcpQpSolution s = Solve(qp);
   ASSERT_EQ(s.status, QpStatus::kSolved);
   EXPECT_NEAR(s.x[1](0), 0.8, 1e-7);
   EXPECT_NEAR(s.lam_lbx[1](0), 0.6, 1e-7);
 
-  qp.Resize(1, 1, 1, 1);
-  qp.x0 << 1.0;
-  qp.A[0] << 1.0;
-  qp.B[0] << 1.0;
-  qp.R[0] << 1.0;
-  qp.Q[1] << 1.0;
+  qp = ScalarTestQp(1);
   qp.C[1] << 1.0;
   qp.ug[1] << 0.3;
   s = Solve(qp);
@@ -107,56 +114,10 @@ TEST_P(AlglibQpTest, ActiveStateBoundAndGeneralRow) {
 }
 
 TEST_P(AlglibQpTest, EqualityOnlyLqrMatchesADenseKktSolve) {
-  const int N = 8, nx = 3, nu = 2;
+  const int N = 8;
   std::mt19937 rng(11);
-  OcpQp qp;
-  qp.Resize(N, nx, nu, 0);
-  qp.x0 = RandomMatrix(&rng, nx, 1);
-  for (int k = 0; k <= N; ++k) {
-    const Eigen::MatrixXd m = RandomMatrix(&rng, nx + nu, nx + nu);
-    const Eigen::MatrixXd h =
-        m * m.transpose() + Eigen::MatrixXd::Identity(nx + nu, nx + nu);
-    qp.Q[k] = h.topLeftCorner(nx, nx);
-    qp.R[k] = h.bottomRightCorner(nu, nu);
-    qp.S[k] = h.bottomLeftCorner(nu, nx);
-    qp.q[k] = RandomMatrix(&rng, nx, 1);
-    qp.r[k] = RandomMatrix(&rng, nu, 1);
-    if (k < N) {
-      qp.A[k] = 0.5 * RandomMatrix(&rng, nx, nx);
-      qp.B[k] = RandomMatrix(&rng, nx, nu);
-      qp.b[k] = RandomMatrix(&rng, nx, 1);
-    }
-  }
-
-  // Dense KKT over z = [u_0, x_1, ..., x_N] with Lagrangian f + pi'(E z - e).
-  const int nz = N * (nx + nu), ne = N * nx;
-  auto iu = [&](int k) { return k * (nx + nu); };
-  auto ix = [&](int k) { return k * (nx + nu) - nx; };
-  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(nz + ne, nz + ne);
-  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(nz + ne);
-  for (int k = 0; k <= N; ++k) {
-    if (k >= 1) {
-      K.block(ix(k), ix(k), nx, nx) = qp.Q[k];
-      rhs.segment(ix(k), nx) = -qp.q[k];
-    }
-    if (k == N) continue;
-    K.block(iu(k), iu(k), nu, nu) = qp.R[k];
-    rhs.segment(iu(k), nu) = -qp.r[k];
-    if (k >= 1) {
-      K.block(iu(k), ix(k), nu, nx) = qp.S[k];
-      K.block(ix(k), iu(k), nx, nu) = qp.S[k].transpose();
-      K.block(nz + k * nx, ix(k), nx, nx) = qp.A[k];
-    } else {
-      rhs.segment(iu(0), nu) -= qp.S[0] * qp.x0;
-    }
-    K.block(nz + k * nx, iu(k), nx, nu) = qp.B[k];
-    K.block(nz + k * nx, ix(k + 1), nx, nx) =
-        -Eigen::MatrixXd::Identity(nx, nx);
-    rhs.segment(nz + k * nx, nx) = -qp.b[k];
-    if (k == 0) rhs.segment(nz, nx) -= qp.A[0] * qp.x0;
-  }
-  K.topRightCorner(nz, ne) = K.bottomLeftCorner(ne, nz).transpose();
-  const Eigen::VectorXd ref = K.fullPivLu().solve(rhs);
+  const OcpQp qp = RandomCoupledLq(N, 3, 2, 0.5, &rng);
+  const OcpQpSolution ref = DenseKktSolution(qp);
 
   const OcpQpSolution s = Solve(qp);
   ASSERT_EQ(s.status, QpStatus::kSolved);
@@ -165,12 +126,9 @@ TEST_P(AlglibQpTest, EqualityOnlyLqrMatchesADenseKktSolve) {
   // (entries O(1..10) here): 1e-8 is a thousand times the observed error.
   double err = 0.0;
   for (int k = 0; k < N; ++k) {
-    err =
-        std::max(err, (s.u[k] - ref.segment(iu(k), nu)).cwiseAbs().maxCoeff());
-    err = std::max(
-        err, (s.x[k + 1] - ref.segment(ix(k + 1), nx)).cwiseAbs().maxCoeff());
-    err = std::max(
-        err, (s.pi[k] - ref.segment(nz + k * nx, nx)).cwiseAbs().maxCoeff());
+    err = std::max(err, (s.u[k] - ref.u[k]).cwiseAbs().maxCoeff());
+    err = std::max(err, (s.x[k + 1] - ref.x[k + 1]).cwiseAbs().maxCoeff());
+    err = std::max(err, (s.pi[k] - ref.pi[k]).cwiseAbs().maxCoeff());
   }
   EXPECT_LT(err, 1e-8);
 }
@@ -228,7 +186,7 @@ TEST_P(AlglibQpTest, WeightsSpreadOverTenDecadesAreSolvedAccurately) {
 
 TEST_P(AlglibQpTest, InfeasibleBoundsAreReported) {
   // x1 = x0 + u0 with x0 = 1, |u0| <= 1 cannot reach x1 >= 10.
-  OcpQp qp = ScalarQp();
+  OcpQp qp = ScalarTestQp();
   qp.lbu[0] << -1.0;
   qp.ubu[0] << 1.0;
   qp.lbx[1] << 10.0;
@@ -237,13 +195,7 @@ TEST_P(AlglibQpTest, InfeasibleBoundsAreReported) {
 
 TEST_P(AlglibQpTest, ConstantStageZeroRowOutsideItsBoundsIsInfeasible) {
   // C_0 x_0 = 1 > ug_0 = 0.5 and D_0 = 0: no z can fix it.
-  OcpQp qp;
-  qp.Resize(1, 1, 1, 1);
-  qp.x0 << 1.0;
-  qp.A[0] << 1.0;
-  qp.B[0] << 1.0;
-  qp.R[0] << 1.0;
-  qp.Q[1] << 1.0;
+  OcpQp qp = ScalarTestQp(1);
   qp.C[0] << 1.0;
   qp.ug[0] << 0.5;
   EXPECT_EQ(Solve(qp).status, QpStatus::kInfeasible);

@@ -1,14 +1,16 @@
 #include "qp/alglib_qp.h"
 
-#include <optimization.h>
+#include <dlfcn.h>
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <stdexcept>
 #include <vector>
 
 #include "core/error.h"
 #include "core/text.h"
+#include "qp/alglib_backend.h"
 
 namespace ortholab {
 namespace {
@@ -18,6 +20,20 @@ struct Layout {
   int nx, nu;
   int U(int k) const { return k * (nx + nu); }       // k = 0..N-1
   int X(int k) const { return k * (nx + nu) - nx; }  // k = 1..N
+};
+
+// A sparse matrix as (row, col, value) triplets, in insertion order.
+struct Triplets {
+  std::vector<int> row, col;
+  std::vector<double> val;
+  void Add(int r, int c, double v) {
+    row.push_back(r);
+    col.push_back(c);
+    val.push_back(v);
+  }
+  OrtholabAlglibSparse View() const {
+    return {static_cast<int>(val.size()), row.data(), col.data(), val.data()};
+  }
 };
 
 // One general row of the flattened problem: lo <= a' z <= hi, from row i of
@@ -67,6 +83,51 @@ bool AcceptableAtStall(const OcpQp& qp, const OcpQpSolution& sol,
 
 }  // namespace
 
+struct AlglibBackend {
+  void* lib = nullptr;
+  OrtholabAlglibSolve solve = nullptr;
+  ~AlglibBackend() {
+    if (lib) dlclose(lib);
+  }
+};
+
+std::string AlglibModulePath() {
+  // Beside the library holding this code (libortholab.so), wherever the
+  // build tree or the install prefix puts it.
+  Dl_info info{};
+  if (dladdr(reinterpret_cast<void*>(&AlglibModulePath), &info) == 0 ||
+      info.dli_fname == nullptr) {
+    return ORTHOLAB_ALGLIB_MODULE;
+  }
+  return (std::filesystem::path(info.dli_fname).parent_path() /
+          ORTHOLAB_ALGLIB_MODULE)
+      .string();
+}
+
+std::shared_ptr<const AlglibBackend> LoadAlglibBackend(
+    const std::string& path) {
+  auto b = std::make_shared<AlglibBackend>();
+  b->lib = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (b->lib == nullptr) {
+    const char* e = dlerror();
+    throw InputError("", "qp_solver",
+                     "the \"alglib\" QP solver is a reference backend loaded "
+                     "on demand, and " +
+                         path + " cannot be loaded (" +
+                         (e ? std::string(e) : "not found") +
+                         "): build ortholab with libalglib-dev installed "
+                         "(target ortholab_alglib), or use \"riccati\"");
+  }
+  b->solve = reinterpret_cast<OrtholabAlglibSolve>(
+      dlsym(b->lib, ORTHOLAB_ALGLIB_ENTRY));
+  if (b->solve == nullptr) {
+    throw InputError("", "qp_solver",
+                     path + " has no " ORTHOLAB_ALGLIB_ENTRY
+                            ": a module of another ortholab; rebuild it");
+  }
+  return b;
+}
+
 const char* AlglibQpAlgorithmName(AlglibQpAlgorithm a) {
   return EnumName(a, {"sparse_ipm", "dense_ipm"}, "unknown");
 }
@@ -79,6 +140,7 @@ AlglibQpSolver::AlglibQpSolver(const QpSolverOptions& options,
         "AlglibQpSolver: tolerance: expected a finite value > 0, got " +
         std::to_string(options.tolerance));
   }
+  backend_ = LoadAlglibBackend(AlglibModulePath());
 }
 
 OcpQpSolution AlglibQpSolver::Solve(const OcpQp& qp) {
@@ -124,174 +186,139 @@ OcpQpSolution AlglibQpSolver::Solve(const OcpQp& qp) {
   const int m_dyn = N * nx;
   const int m = m_dyn + static_cast<int>(rows.size());
 
-  try {
-    // Quadratic term, upper triangle only (isupper = true): x_k precedes
-    // u_k in z, so the cross term u_k' S_k x_k goes in as S_k' at
-    // (x_k, u_k).
-    alglib::sparsematrix H;
-    alglib::sparsecreate(n, n, N * (nx + nu) * (nx + nu), H);
-    auto set_upper = [&H](int row0, int col0, const Eigen::MatrixXd& blk,
-                          bool diagonal_block) {
-      for (int i = 0; i < blk.rows(); ++i) {
-        for (int j = diagonal_block ? i : 0; j < blk.cols(); ++j) {
-          if (blk(i, j) != 0.0)
-            alglib::sparseset(H, row0 + i, col0 + j, blk(i, j));
-        }
-      }
-    };
-    Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
-    for (int k = 0; k <= N; ++k) {
-      if (k < N) {
-        set_upper(at.U(k), at.U(k), qp.R[k], true);
-        c.segment(at.U(k), nu) = qp.r[k];
-        if (k == 0) {
-          c.segment(at.U(0), nu) += qp.S[0] * qp.x0;
-        } else {
-          set_upper(at.X(k), at.U(k), qp.S[k].transpose(), false);
-        }
-      }
-      if (k >= 1) {
-        set_upper(at.X(k), at.X(k), qp.Q[k], true);
-        c.segment(at.X(k), nx) = qp.q[k];
+  // Quadratic term, upper triangle only: x_k precedes u_k in z, so the
+  // cross term u_k' S_k x_k goes in as S_k' at (x_k, u_k).
+  Triplets H;
+  auto set_upper = [&H](int row0, int col0, const Eigen::MatrixXd& blk,
+                        bool diagonal_block) {
+    for (int i = 0; i < blk.rows(); ++i) {
+      for (int j = diagonal_block ? i : 0; j < blk.cols(); ++j) {
+        if (blk(i, j) != 0.0) H.Add(row0 + i, col0 + j, blk(i, j));
       }
     }
-    alglib::sparseconverttocrs(H);
-
-    // Box bounds.
-    alglib::real_1d_array bndl, bndu;
-    bndl.setlength(n);
-    bndu.setlength(n);
-    for (int k = 0; k < N; ++k) {
-      for (int i = 0; i < nu; ++i) {
-        bndl[at.U(k) + i] = qp.lbu[k](i);
-        bndu[at.U(k) + i] = qp.ubu[k](i);
-      }
-      for (int i = 0; i < nx; ++i) {
-        bndl[at.X(k + 1) + i] = qp.lbx[k + 1](i);
-        bndu[at.X(k + 1) + i] = qp.ubx[k + 1](i);
-      }
-    }
-
-    // Linear rows: dynamics A_k x_k + B_k u_k - x_{k+1} = -b_k (- A_0 x_0)
-    // as equalities, so ALGLIB's multiplier of row (k, i) is pi_k(i) in
-    // the convention of ocp_qp.cc; then the general rows.
-    alglib::sparsematrix Araw;
-    alglib::sparsecreate(std::max(m, 1), n, m * (2 * nx + nu), Araw);
-    alglib::real_1d_array al, au;
-    al.setlength(std::max(m, 1));
-    au.setlength(std::max(m, 1));
-    for (int k = 0; k < N; ++k) {
-      const Eigen::VectorXd rhs =
-          k == 0 ? Eigen::VectorXd(-qp.b[0] - qp.A[0] * qp.x0)
-                 : Eigen::VectorXd(-qp.b[k]);
-      for (int i = 0; i < nx; ++i) {
-        const int row = k * nx + i;
-        if (k >= 1) {
-          for (int j = 0; j < nx; ++j) {
-            if (qp.A[k](i, j) != 0.0)
-              alglib::sparseset(Araw, row, at.X(k) + j, qp.A[k](i, j));
-          }
-        }
-        for (int j = 0; j < nu; ++j) {
-          if (qp.B[k](i, j) != 0.0)
-            alglib::sparseset(Araw, row, at.U(k) + j, qp.B[k](i, j));
-        }
-        alglib::sparseset(Araw, row, at.X(k + 1) + i, -1.0);
-        al[row] = rhs(i);
-        au[row] = rhs(i);
-      }
-    }
-    for (size_t r = 0; r < rows.size(); ++r) {
-      const int k = rows[r].k, i = rows[r].i, row = m_dyn + static_cast<int>(r);
-      double shift = 0.0;  // constant part C_0 x_0 of a stage-0 row
+  };
+  Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
+  for (int k = 0; k <= N; ++k) {
+    if (k < N) {
+      set_upper(at.U(k), at.U(k), qp.R[k], true);
+      c.segment(at.U(k), nu) = qp.r[k];
       if (k == 0) {
-        shift = qp.C[0].row(i).dot(qp.x0);
+        c.segment(at.U(0), nu) += qp.S[0] * qp.x0;
       } else {
+        set_upper(at.X(k), at.U(k), qp.S[k].transpose(), false);
+      }
+    }
+    if (k >= 1) {
+      set_upper(at.X(k), at.X(k), qp.Q[k], true);
+      c.segment(at.X(k), nx) = qp.q[k];
+    }
+  }
+
+  // Box bounds.
+  std::vector<double> bndl(n), bndu(n);
+  for (int k = 0; k < N; ++k) {
+    for (int i = 0; i < nu; ++i) {
+      bndl[at.U(k) + i] = qp.lbu[k](i);
+      bndu[at.U(k) + i] = qp.ubu[k](i);
+    }
+    for (int i = 0; i < nx; ++i) {
+      bndl[at.X(k + 1) + i] = qp.lbx[k + 1](i);
+      bndu[at.X(k + 1) + i] = qp.ubx[k + 1](i);
+    }
+  }
+
+  // Linear rows: dynamics A_k x_k + B_k u_k - x_{k+1} = -b_k (- A_0 x_0)
+  // as equalities, so ALGLIB's multiplier of row (k, i) is pi_k(i) in the
+  // convention of ocp_qp.cc; then the general rows.
+  Triplets A;
+  std::vector<double> al(std::max(m, 1)), au(std::max(m, 1));
+  for (int k = 0; k < N; ++k) {
+    const Eigen::VectorXd rhs =
+        k == 0 ? Eigen::VectorXd(-qp.b[0] - qp.A[0] * qp.x0)
+               : Eigen::VectorXd(-qp.b[k]);
+    for (int i = 0; i < nx; ++i) {
+      const int row = k * nx + i;
+      if (k >= 1) {
         for (int j = 0; j < nx; ++j) {
-          if (qp.C[k](i, j) != 0.0)
-            alglib::sparseset(Araw, row, at.X(k) + j, qp.C[k](i, j));
+          if (qp.A[k](i, j) != 0.0) A.Add(row, at.X(k) + j, qp.A[k](i, j));
         }
       }
-      if (k < N) {
-        for (int j = 0; j < nu; ++j) {
-          if (qp.D[k](i, j) != 0.0)
-            alglib::sparseset(Araw, row, at.U(k) + j, qp.D[k](i, j));
-        }
+      for (int j = 0; j < nu; ++j) {
+        if (qp.B[k](i, j) != 0.0) A.Add(row, at.U(k) + j, qp.B[k](i, j));
       }
-      al[row] = qp.lg[k](i) - shift;  // -inf stays -inf
-      au[row] = qp.ug[k](i) - shift;
+      A.Add(row, at.X(k + 1) + i, -1.0);
+      al[row] = rhs(i);
+      au[row] = rhs(i);
     }
-    alglib::sparseconverttocrs(Araw);
-
-    // Natural scale of each variable: 1/sqrt(H_ii), the size of a step that
-    // changes the cost by O(1), so weights spread over decades do not skew
-    // the IPM's stopping test; 1 where the variable has no cost.
-    alglib::real_1d_array scale;
-    scale.setlength(n);
-    for (int j = 0; j < n; ++j) {
-      const double h = alglib::sparsegetdiagonal(H, j);
-      scale[j] = h > 0.0 ? 1.0 / std::sqrt(h) : 1.0;
-    }
-
-    alglib::minqpstate state;
-    alglib::minqpcreate(n, state);
-    alglib::minqpsetquadratictermsparse(state, H, /*isupper=*/true);
-    alglib::real_1d_array c_arr;
-    c_arr.setcontent(n, c.data());
-    alglib::minqpsetlinearterm(state, c_arr);
-    alglib::minqpsetbc(state, bndl, bndu);
-    if (m > 0) alglib::minqpsetlc2(state, Araw, al, au, m);
-    alglib::minqpsetscale(state, scale);
-    // No minqpsetstartingpoint: the IPMs ignore it, so warm start is moot.
-    if (algorithm_ == AlglibQpAlgorithm::kSparseIpm) {
-      alglib::minqpsetalgosparseipm(state, options_.tolerance);
+  }
+  for (size_t r = 0; r < rows.size(); ++r) {
+    const int k = rows[r].k, i = rows[r].i, row = m_dyn + static_cast<int>(r);
+    double shift = 0.0;  // constant part C_0 x_0 of a stage-0 row
+    if (k == 0) {
+      shift = qp.C[0].row(i).dot(qp.x0);
     } else {
-      alglib::minqpsetalgodenseipm(state, options_.tolerance);
-    }
-    alglib::minqpoptimize(state);
-    alglib::real_1d_array z;
-    alglib::minqpreport rep;
-    alglib::minqpresults(state, z, rep);
-
-    const int code = static_cast<int>(rep.terminationtype);
-    sol.status = MapTermination(code);
-    sol.iterations = static_cast<int>(rep.inneriterationscount);
-    ORTHOLAB_CHECK(z.length() == n, "ALGLIB returned a wrong-size x");
-    for (int k = 0; k < N; ++k) {
-      for (int i = 0; i < nu; ++i) sol.u[k](i) = z[at.U(k) + i];
-      for (int i = 0; i < nx; ++i) sol.x[k + 1](i) = z[at.X(k + 1) + i];
-    }
-
-    // ALGLIB: c + H z + lagbc + A' laglc = 0, lag > 0 at an upper bound and
-    // < 0 at a lower one; split into the >= 0 lower/upper pairs.
-    const bool have_lag = rep.lagbc.length() == n && rep.laglc.length() >= m;
-    if (have_lag) {
-      for (int k = 0; k < N; ++k) {
-        for (int i = 0; i < nu; ++i) {
-          const double l = rep.lagbc[at.U(k) + i];
-          sol.lam_ubu[k](i) = std::max(l, 0.0);
-          sol.lam_lbu[k](i) = std::max(-l, 0.0);
-        }
-        for (int i = 0; i < nx; ++i) {
-          const double l = rep.lagbc[at.X(k + 1) + i];
-          sol.lam_ubx[k + 1](i) = std::max(l, 0.0);
-          sol.lam_lbx[k + 1](i) = std::max(-l, 0.0);
-          sol.pi[k](i) = rep.laglc[k * nx + i];
-        }
-      }
-      for (size_t r = 0; r < rows.size(); ++r) {
-        const double l = rep.laglc[m_dyn + static_cast<int>(r)];
-        sol.lam_ug[rows[r].k](rows[r].i) = std::max(l, 0.0);
-        sol.lam_lg[rows[r].k](rows[r].i) = std::max(-l, 0.0);
+      for (int j = 0; j < nx; ++j) {
+        if (qp.C[k](i, j) != 0.0) A.Add(row, at.X(k) + j, qp.C[k](i, j));
       }
     }
-    if (code == 7 && AcceptableAtStall(qp, sol, options_.tolerance)) {
-      sol.status = QpStatus::kSolved;
+    if (k < N) {
+      for (int j = 0; j < nu; ++j) {
+        if (qp.D[k](i, j) != 0.0) A.Add(row, at.U(k) + j, qp.D[k](i, j));
+      }
     }
-  } catch (const alglib::ap_error&) {
+    al[row] = qp.lg[k](i) - shift;  // -inf stays -inf
+    au[row] = qp.ug[k](i) - shift;
+  }
+
+  const int dense = algorithm_ == AlglibQpAlgorithm::kDenseIpm ? 1 : 0;
+  const OrtholabAlglibProblem problem{
+      n,        m,         H.View(),  c.data(), bndl.data(),       bndu.data(),
+      A.View(), al.data(), au.data(), dense,    options_.tolerance};
+  std::vector<double> z(n), lagbc(n), laglc(std::max(m, 1));
+  OrtholabAlglibResult result{z.data(), lagbc.data(), laglc.data(), 0, 0, 0};
+  const int failed = backend_->solve(&problem, &result);
+  ORTHOLAB_CHECK(failed != 2,
+                 "the ALGLIB backend failed (wrong sizes or out "
+                 "of memory)");
+  if (failed == 1) {
     // Cholesky failure on a non-convex cost and similar: a solver status,
     // never an exception (QpSolver contract).
     sol.status = QpStatus::kNumericalError;
+    sol.objective = OcpQpObjective(qp, sol.x, sol.u);
+    return sol;
+  }
+  const int code = result.termination;
+  sol.status = MapTermination(code);
+  sol.iterations = result.iterations;
+  for (int k = 0; k < N; ++k) {
+    for (int i = 0; i < nu; ++i) sol.u[k](i) = z[at.U(k) + i];
+    for (int i = 0; i < nx; ++i) sol.x[k + 1](i) = z[at.X(k + 1) + i];
+  }
+
+  // ALGLIB: c + H z + lagbc + A' laglc = 0, lag > 0 at an upper bound and
+  // < 0 at a lower one; split into the >= 0 lower/upper pairs.
+  if (result.have_lag) {
+    for (int k = 0; k < N; ++k) {
+      for (int i = 0; i < nu; ++i) {
+        const double l = lagbc[at.U(k) + i];
+        sol.lam_ubu[k](i) = std::max(l, 0.0);
+        sol.lam_lbu[k](i) = std::max(-l, 0.0);
+      }
+      for (int i = 0; i < nx; ++i) {
+        const double l = lagbc[at.X(k + 1) + i];
+        sol.lam_ubx[k + 1](i) = std::max(l, 0.0);
+        sol.lam_lbx[k + 1](i) = std::max(-l, 0.0);
+        sol.pi[k](i) = laglc[k * nx + i];
+      }
+    }
+    for (size_t r = 0; r < rows.size(); ++r) {
+      const double l = laglc[m_dyn + static_cast<int>(r)];
+      sol.lam_ug[rows[r].k](rows[r].i) = std::max(l, 0.0);
+      sol.lam_lg[rows[r].k](rows[r].i) = std::max(-l, 0.0);
+    }
+  }
+  if (code == 7 && AcceptableAtStall(qp, sol, options_.tolerance)) {
+    sol.status = QpStatus::kSolved;
   }
   sol.objective = OcpQpObjective(qp, sol.x, sol.u);
   return sol;

@@ -1,9 +1,12 @@
 // Reference QP backend: the OcpQp flattened into one sparse QP over
 // z = [u_0, x_1, u_1, x_2, ..., u_{N-1}, x_N] and solved by ALGLIB's minqp
 // interior-point methods (libalglib-dev 3.19). Slower than the Riccati
-// solver, but an independent implementation to check it against.
+// solver, but an independent implementation to check it against. ALGLIB
+// itself is in the module libortholab_alglib.so (qp/alglib_backend.h),
+// loaded when a solver is made: libortholab does not link it.
 #pragma once
 
+#include <memory>
 #include <string>
 
 #include "qp/ocp_qp.h"
@@ -18,11 +21,23 @@ enum class AlglibQpAlgorithm {
 };
 const char* AlglibQpAlgorithmName(AlglibQpAlgorithm a);
 
+// The loaded ALGLIB module (dlclose'd with its last solver).
+struct AlglibBackend;
+
+// Where the module is looked for: beside the library holding this code.
+std::string AlglibModulePath();
+
+// Loads the module at `path`. Throws InputError(path "qp_solver", relative
+// to the controller's spec) naming the file and dlerror() when it cannot be
+// loaded or is not the module of this interface version.
+std::shared_ptr<const AlglibBackend> LoadAlglibBackend(const std::string& path);
+
 class AlglibQpSolver : public QpSolver {
  public:
   // options.tolerance is ALGLIB's IPM stopping tolerance (on its scaled
   // residuals). options.max_iterations and options.warm_start are not used:
-  // ALGLIB's IPMs take no iteration limit and no starting point.
+  // ALGLIB's IPMs take no iteration limit and no starting point. Loads the
+  // module (LoadAlglibBackend's InputError).
   explicit AlglibQpSolver(
       const QpSolverOptions& options,
       AlglibQpAlgorithm algorithm = AlglibQpAlgorithm::kSparseIpm);
@@ -36,6 +51,7 @@ class AlglibQpSolver : public QpSolver {
  private:
   QpSolverOptions options_;
   AlglibQpAlgorithm algorithm_;
+  std::shared_ptr<const AlglibBackend> backend_;
 };
 
 }  // namespace ortholab
