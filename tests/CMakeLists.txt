@@ -60,6 +60,7 @@ endforeach()
 # once.
 add_library(ortholab_test_qp_problems STATIC
             ${CMAKE_CURRENT_SOURCE_DIR}/mpc_shaped_qp.cc
+            ${CMAKE_CURRENT_SOURCE_DIR}/qp_test_problems.cc
             ${CMAKE_CURRENT_SOURCE_DIR}/riccati_test_util.cc)
 target_link_libraries(ortholab_test_qp_problems PUBLIC ortholab_core_internal
                                                        GTest::gtest)
@@ -142,12 +143,28 @@ set_tests_properties(slurm_local_cluster PROPERTIES
 add_test(NAME analysis_plots COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/analysis/test_ortholab_plot.py)
 set_tests_properties(analysis_plots PROPERTIES TIMEOUT 120)
 
+# A Python check (Debian's Python) as ctest NAME: tests/SCRIPT ARGS...
+function(ortholab_python_check name script)
+  add_test(NAME ${name} COMMAND /usr/bin/python3
+                                ${CMAKE_CURRENT_SOURCE_DIR}/${script} ${ARGN})
+  set_tests_properties(${name} PROPERTIES TIMEOUT 120)
+endfunction()
+
 # Layering: no file under src/X includes a folder (or a third-party header)
-# that X may not depend on; public headers include only public ones.
-add_test(NAME layering
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.py
-                 ${CMAKE_SOURCE_DIR})
-set_tests_properties(layering PROPERTIES TIMEOUT 60)
+# that X may not depend on, public headers counted as the layer that
+# implements them; public headers include only public ones.
+ortholab_python_check(layering check_layering.py ${CMAKE_SOURCE_DIR})
+# Comments of src/ and include/ cite only files that exist.
+ortholab_python_check(comment_paths check_comment_paths.py ${CMAKE_SOURCE_DIR})
+# The two checks above on made-up trees: each reports its violation.
+ortholab_python_check(check_scripts check_scripts_test.py
+                      ${CMAKE_CURRENT_SOURCE_DIR})
+# ALGLIB is a reference backend loaded on demand: libortholab.so and the
+# executable have no NEEDED libalglib, the module libortholab_alglib.so has.
+ortholab_python_check(no_alglib_in_shipped check_needed.py libalglib
+                      --absent $<TARGET_FILE:ortholab_core>
+                      $<TARGET_FILE:ortholab>
+                      --present $<TARGET_FILE:ortholab_alglib>)
 
 # Install, move the prefix, run from outside the source tree and compare
 # with the build tree (scripts/test-install). RUN_SERIAL: it runs every

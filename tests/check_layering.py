@@ -5,8 +5,11 @@ usage: check_layering.py SOURCE_ROOT
 
 A file under src/X may include headers of X and of the folders X depends
 on (directly or through them), and only the third-party headers its target
-links. Public headers (include/ortholab/) include only each other,
-<mujoco/mujoco.h>, <nlohmann/json.hpp> and standard headers. The link
+links. Each public header (include/ortholab/) belongs to the layer that
+implements it (PUBLIC_LAYER): a file may include it when it may depend on
+that layer, and a public header includes only public headers of its own
+layer's dependencies, <mujoco/mujoco.h>, <nlohmann/json.hpp> and standard
+headers. The link
 probes (cmake/link_probes.cmake) check the same graph at link time; this
 test keeps a new include from quietly adding an edge. Exits 1 and lists
 every offending line.
@@ -16,19 +19,34 @@ import os
 import re
 import sys
 
-# Direct dependencies of each folder of src/, as in CMakeLists.txt. Public
-# headers (<ortholab/...>) belong to core.
+# Direct dependencies of each folder of src/, as in CMakeLists.txt.
 DEPENDS = {
     "core": [],
     "plant": ["core"],
     "qp": ["core"],
-    "controllers": ["core", "plant", "qp"],
+    "model": ["core", "plant"],
+    "controllers": ["core", "model", "qp"],
     "metrics": ["core"],
     "experiment": ["core", "plant", "controllers", "metrics"],
     "report": ["experiment"],
+    "papers": ["report"],
     "sweep": ["report"],
     "render": ["experiment"],
-    "app": ["render", "sweep"],
+    "app": ["render", "sweep", "papers"],
+}
+
+# The layer that implements each public header (include/ortholab/X.h).
+PUBLIC_LAYER = {
+    "error.h": "core",
+    "json_reader.h": "core",
+    "config.h": "core",
+    "version.h": "core",
+    "plant.h": "plant",
+    "binding.h": "model",
+    "controller.h": "controllers",
+    "registry.h": "controllers",
+    "plugin.h": "controllers",
+    "ortholab.h": "controllers",  # all of the above
 }
 
 ALGLIB_HEADERS = {
@@ -47,14 +65,14 @@ EXCLUSIVE = [
     ("EGL/", {"render"}),
     ("zlib.h", {"render"}),
     ("CLI/", {"app"}),
-    ("dlfcn.h", {"controllers", "render"}),
+    ("dlfcn.h", {"controllers", "render", "qp"}),
     ("tinyxml2.h", {"report"}),
 ]
 # Headers exposed by a layer's own headers: allowed from that layer up.
 INTERFACE = [
-    ("mujoco/", "plant"),
-    ("Eigen/", "qp"),
-    ("unsupported/Eigen/", "qp"),
+    ("mujoco/", {"plant"}),
+    ("Eigen/", {"qp", "model"}),
+    ("unsupported/Eigen/", {"qp", "model"}),
 ]
 GENERATED = {"ortholab_version.h": {"report", "app"}}
 
@@ -120,17 +138,30 @@ def check_include(rel, folder, allowed, kind, header):
             return f"{folder} may not depend on {target}"
         return None
     if header.startswith("ortholab/"):
-        return None if "core" in allowed else f"{folder} may not depend on core"
+        return check_public_include(folder, allowed, header)
     if header in ALGLIB_HEADERS:
-        if rel != "qp/alglib_qp.cc":
-            return "ALGLIB is seen only by qp/alglib_qp.cc"
+        if rel != "qp/alglib_backend.cc":
+            return ("ALGLIB is seen only by qp/alglib_backend.cc (the module "
+                    "libortholab_alglib.so)")
         return None
     for prefix, ok in EXCLUSIVE:
         if header.startswith(prefix) and folder not in ok:
             return f"only {sorted(ok)} may include it"
     for prefix, lowest in INTERFACE:
-        if header.startswith(prefix) and lowest not in allowed:
-            return f"{folder} does not depend on {lowest}, which exposes it"
+        if header.startswith(prefix) and not lowest & allowed:
+            return (f"{folder} does not depend on {' or '.join(sorted(lowest))}"
+                    ", which exposes it")
+    return None
+
+
+def check_public_include(folder, allowed, header):
+    """Why `folder` (its closure `allowed`) may not include <header>."""
+    layer = PUBLIC_LAYER.get(header[len("ortholab/"):])
+    if layer is None:
+        return ("a public header with no layer in PUBLIC_LAYER "
+                "(tests/check_layering.py)")
+    if layer not in allowed:
+        return f"{folder} may not depend on {layer}, which implements it"
     return None
 
 
@@ -139,15 +170,27 @@ def check_public(root, errors):
     for name in sorted(os.listdir(inc)):
         if not name.endswith(".h"):
             continue
+        where = f"include/ortholab/{name}"
+        layer = PUBLIC_LAYER.get(name)
+        if layer is None:
+            errors.append(f"{where}: no layer in PUBLIC_LAYER "
+                          "(tests/check_layering.py)")
+            continue
         with open(os.path.join(inc, name), encoding="utf-8") as f:
             for n, line in enumerate(f, 1):
                 m = INCLUDE.match(line)
-                if m and (m.group(1) == '"' or
-                          not PUBLIC_ALLOWED.match(m.group(2))):
-                    errors.append(f"include/ortholab/{name}:{n}: "
+                if not m:
+                    continue
+                if m.group(1) == '"' or not PUBLIC_ALLOWED.match(m.group(2)):
+                    errors.append(f"{where}:{n}: "
                                   f"{line.strip()}: a public header includes "
                                   "only <ortholab/...>, <mujoco/mujoco.h>, "
                                   "<nlohmann/json.hpp> and standard headers")
+                elif m.group(2).startswith("ortholab/"):
+                    why = check_public_include(layer, closure(layer),
+                                               m.group(2))
+                    if why:
+                        errors.append(f"{where}:{n}: {line.strip()}: {why}")
 
 
 def main():

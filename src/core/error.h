@@ -1,7 +1,8 @@
-// The three tiers of failure (DESIGN.md): bad user input is an InputError
-// that names the file and JSON path; a numerical failure inside a run is a
-// run status (experiment/runner.h); a broken invariant is an InternalError,
-// which a run turns into its `error` status and a command into exit 4.
+// The three tiers of failure (docs/architecture.md, Errors): bad user input
+// is an InputError that names the file and JSON path; a numerical failure
+// inside a run is a run status (experiment/runner.h); a broken invariant is
+// an InternalError, which a run turns into its `error` status and a command
+// into exit 4.
 #pragma once
 
 #include <ortholab/error.h>
