@@ -11,6 +11,7 @@
 #include "mpc_shaped_qp.h"
 #include "qp/riccati_ipm.h"
 #include "riccati_test_util.h"
+#include "xmate_start.h"
 
 // Counts the heap allocations of this test binary (operator new and
 // Eigen both end in malloc): the binary holds only this file, so no other
@@ -88,20 +89,11 @@ TEST(StirlingLinearizerTest, LinearizeAllocatesNothing) {
 #ifndef ORTHOLAB_COUNTS_MALLOC
   GTEST_SKIP() << "malloc is counted on glibc only, without a sanitizer";
 #endif
-  ModelPtr model = LoadModel(std::string(ORTHOLAB_TEST_SOURCE_DIR) +
-                             "/mjcf/xmate_er3pro.xml");
-  const mjModel* m = model.get();
-  DataPtr data(mj_makeData(m));
-  const double q0[] = {0, -1, -1, 1.5707963267948966, 1, 1, 0};
-  std::vector<int> joints, actuators;
-  for (int i = 1; i <= 7; ++i) {
-    joints.push_back(
-        mj_name2id(m, mjOBJ_JOINT, ("j" + std::to_string(i)).c_str()));
-    actuators.push_back(
-        mj_name2id(m, mjOBJ_ACTUATOR, ("motor" + std::to_string(i)).c_str()));
-    data->qpos[m->jnt_qposadr[joints.back()]] = q0[i - 1];
-  }
-  mj_forward(m, data.get());
+  const testing::XmateAtStart arm = testing::LoadXmateAtStart();
+  const mjModel* m = arm.model.get();
+  const DataPtr& data = arm.data;
+  const std::vector<int>& joints = arm.joints;
+  const std::vector<int>& actuators = arm.actuators;
   const int site = mj_name2id(m, mjOBJ_SITE, "ee");
   const Eigen::VectorXd tau = Eigen::VectorXd::Constant(7, 0.5);
   for (DifferenceScheme scheme :

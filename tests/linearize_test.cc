@@ -13,6 +13,7 @@
 #include "experiment/runner.h"
 #include "plant/plant.h"
 #include "test_models.h"
+#include "xmate_start.h"
 
 namespace ortholab {
 namespace {
@@ -93,6 +94,18 @@ void MujocoJacobians(const mjModel* m, mjData* d, double eps,
   }
 }
 
+// xi = [q; qd] of the selected joints in `d`.
+Eigen::VectorXd SelectedState(const mjModel* m, const mjData* d,
+                              const std::vector<int>& joints) {
+  const int k = static_cast<int>(joints.size());
+  Eigen::VectorXd xi(2 * k);
+  for (int i = 0; i < k; ++i) {
+    xi(i) = d->qpos[m->jnt_qposadr[joints[i]]];
+    xi(k + i) = d->qvel[m->jnt_dofadr[joints[i]]];
+  }
+  return xi;
+}
+
 // The straightforward approach the skipping linearizer must reproduce: a
 // fresh copy of the data and a full mj_step per evaluation.
 void PlainJacobians(const mjModel* m, const mjData* d, double h,
@@ -110,12 +123,7 @@ void PlainJacobians(const mjModel* m, const mjData* d, double h,
     else
       s->ctrl[actuators[coord - 2 * k]] += delta;
     mj_step(m, s.get());
-    Eigen::VectorXd xi(2 * k);
-    for (int i = 0; i < k; ++i) {
-      xi(i) = s->qpos[m->jnt_qposadr[joints[i]]];
-      xi(k + i) = s->qvel[m->jnt_dofadr[joints[i]]];
-    }
-    return xi;
+    return SelectedState(m, s.get(), joints);
   };
   A->resize(2 * k, 2 * k);
   B->resize(2 * k, k);
@@ -142,12 +150,7 @@ Eigen::VectorXd StepSelected(const mjModel* m, const mjData* d,
     s->ctrl[actuators[i]] = tau(i);
   }
   mj_step(m, s.get());
-  Eigen::VectorXd out(2 * k);
-  for (int i = 0; i < k; ++i) {
-    out(i) = s->qpos[m->jnt_qposadr[joints[i]]];
-    out(k + i) = s->qvel[m->jnt_dofadr[joints[i]]];
-  }
-  return out;
+  return SelectedState(m, s.get(), joints);
 }
 
 struct Selection {
@@ -472,24 +475,12 @@ TEST_P(StirlingSelectionTest, ForwardSchemeMatchesTheDerivative) {
 // linear in the torque within the piece), though M^-1 alone would be off by
 // far more.
 TEST(StirlingLinearizerTest, ForwardSchemeBAtStiction) {
-  const std::string file =
-      std::string(ORTHOLAB_TEST_SOURCE_DIR) + "/mjcf/xmate_er3pro.xml";
-  ModelPtr model = LoadModel(file);
-  const mjModel* m = model.get();
-  DataPtr data(mj_makeData(m));
-  mjData* d = data.get();
-  const double q0[] = {0, -1, -1, M_PI / 2, 1, 1, 0};
-  std::vector<int> joints, actuators;
-  for (int i = 1; i <= 7; ++i) {
-    joints.push_back(
-        mj_name2id(m, mjOBJ_JOINT, ("j" + std::to_string(i)).c_str()));
-    actuators.push_back(
-        mj_name2id(m, mjOBJ_ACTUATOR, ("motor" + std::to_string(i)).c_str()));
-    ASSERT_GE(joints.back(), 0);
-    ASSERT_GE(actuators.back(), 0);
-    d->qpos[m->jnt_qposadr[joints.back()]] = q0[i - 1];
-  }
-  mj_forward(m, d);
+  const testing::XmateAtStart arm = testing::LoadXmateAtStart();
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  const mjModel* m = arm.model.get();
+  mjData* d = arm.data.get();
+  const std::vector<int>& joints = arm.joints;
+  const std::vector<int>& actuators = arm.actuators;
   int quadratic = 0;
   for (int r = 0; r < d->nefc; ++r)
     quadratic += d->efc_state[r] == mjCNSTRSTATE_QUADRATIC;

@@ -4,10 +4,13 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <limits>
 #include <random>
 #include <stdexcept>
 #include <string>
+
+#include "qp_test_problems.h"
 
 namespace ortholab {
 namespace {
@@ -23,35 +26,6 @@ std::string ValidateError(const OcpQp& qp) {
   return "";
 }
 
-// Scalar one-step problem: x1 = x0 + u0, f = 1/2 u0^2 + 1/2 x1^2, x0 = 1.
-// Unconstrained optimum u0 = -1/2, x1 = 1/2, pi0 = 1/2.
-OcpQp ScalarQp() {
-  OcpQp qp;
-  qp.Resize(1, 1, 1, 0);
-  qp.x0 << 1.0;
-  qp.A[0] << 1.0;
-  qp.B[0] << 1.0;
-  qp.R[0] << 1.0;
-  qp.Q[1] << 1.0;
-  return qp;
-}
-
-// A solution with every vector allocated (zeros) for `qp`'s shapes.
-OcpQpSolution ZeroSolution(const OcpQp& qp) {
-  OcpQpSolution s;
-  s.x.assign(qp.N + 1, Eigen::VectorXd::Zero(qp.nx));
-  s.x[0] = qp.x0;
-  s.u.assign(qp.N, Eigen::VectorXd::Zero(qp.nu));
-  s.pi.assign(qp.N, Eigen::VectorXd::Zero(qp.nx));
-  s.lam_lbx.assign(qp.N + 1, Eigen::VectorXd::Zero(qp.nx));
-  s.lam_ubx = s.lam_lbx;
-  s.lam_lbu.assign(qp.N, Eigen::VectorXd::Zero(qp.nu));
-  s.lam_ubu = s.lam_lbu;
-  s.lam_lg.assign(qp.N + 1, Eigen::VectorXd::Zero(qp.ng));
-  s.lam_ug = s.lam_lg;
-  return s;
-}
-
 OcpQpSolution ScalarSolution(const OcpQp& qp, double u0, double x1,
                              double pi0) {
   OcpQpSolution s = ZeroSolution(qp);
@@ -64,6 +38,15 @@ OcpQpSolution ScalarSolution(const OcpQp& qp, double u0, double x1,
 double MaxResidual(const KktResiduals& r) {
   return std::max({r.stationarity, r.equality, r.inequality, r.complementarity,
                    r.dual_sign});
+}
+
+// The largest KKT residual of ScalarSolution(qp, u0, x1, pi0) with the
+// multipliers `set_lam` writes.
+double MaxResidualAt(const OcpQp& qp, double u0, double x1, double pi0,
+                     const std::function<void(OcpQpSolution*)>& set_lam) {
+  OcpQpSolution s = ScalarSolution(qp, u0, x1, pi0);
+  set_lam(&s);
+  return MaxResidual(ComputeKktResiduals(qp, s));
 }
 
 TEST(OcpQpTest, ResizeGivesAValidProblemWithInfiniteBounds) {
@@ -165,7 +148,7 @@ TEST(OcpQpTest, ObjectiveMatchesAHandComputedValue) {
 }
 
 TEST(OcpQpTest, KktResidualsVanishAtTheUnconstrainedOptimum) {
-  const OcpQp qp = ScalarQp();
+  const OcpQp qp = ScalarTestQp();
   const KktResiduals r =
       ComputeKktResiduals(qp, ScalarSolution(qp, -0.5, 0.5, 0.5));
   EXPECT_EQ(MaxResidual(r), 0.0);  // exact in binary floating point
@@ -174,7 +157,7 @@ TEST(OcpQpTest, KktResidualsVanishAtTheUnconstrainedOptimum) {
 TEST(OcpQpTest, KktResidualsAtAnActiveLowerInputBound) {
   // u0 >= -1/4 is active: u0 = -1/4, x1 = 3/4, pi0 = Q x1 = 3/4 and
   // dL/du0 = u0 + pi0 - lam_lbu = 0 gives lam_lbu = 1/2 (>= 0).
-  OcpQp qp = ScalarQp();
+  OcpQp qp = ScalarTestQp();
   qp.lbu[0] << -0.25;
   OcpQpSolution s = ScalarSolution(qp, -0.25, 0.75, 0.75);
   s.lam_lbu[0] << 0.5;
@@ -199,32 +182,26 @@ TEST(OcpQpTest, KktResidualsAtAnActiveLowerInputBound) {
 TEST(OcpQpTest, KktResidualsAtAnActiveUpperGeneralRow) {
   // C_1 x1 <= 0.3 active: x1 = 0.3, u0 = -0.7, pi0 = -u0 = 0.7 and
   // dL/dx1 = x1 - pi0 + lam_ug = 0 gives lam_ug = 0.4.
-  OcpQp qp;
-  qp.Resize(1, 1, 1, 1);
-  qp.x0 << 1.0;
-  qp.A[0] << 1.0;
-  qp.B[0] << 1.0;
-  qp.R[0] << 1.0;
-  qp.Q[1] << 1.0;
+  OcpQp qp = ScalarTestQp(1);
   qp.C[1] << 1.0;
   qp.ug[1] << 0.3;
-  OcpQpSolution s = ScalarSolution(qp, -0.7, 0.3, 0.7);
-  s.lam_ug[1] << 0.4;
-  EXPECT_LT(MaxResidual(ComputeKktResiduals(qp, s)), 1e-15);
+  EXPECT_LT(MaxResidualAt(qp, -0.7, 0.3, 0.7,
+                          [](OcpQpSolution* s) { s->lam_ug[1] << 0.4; }),
+            1e-15);
 }
 
 TEST(OcpQpTest, KktResidualsAtAnActiveStateBound) {
   // x1 >= 0.8: u0 = -0.2, pi0 = 0.2, dL/dx1 = x1 - pi0 - lam_lbx = 0 gives
   // lam_lbx = 0.6.
-  OcpQp qp = ScalarQp();
+  OcpQp qp = ScalarTestQp();
   qp.lbx[1] << 0.8;
-  OcpQpSolution s = ScalarSolution(qp, -0.2, 0.8, 0.2);
-  s.lam_lbx[1] << 0.6;
-  EXPECT_LT(MaxResidual(ComputeKktResiduals(qp, s)), 1e-15);
+  EXPECT_LT(MaxResidualAt(qp, -0.2, 0.8, 0.2,
+                          [](OcpQpSolution* s) { s->lam_lbx[1] << 0.6; }),
+            1e-15);
 }
 
 TEST(OcpQpTest, KktResidualsMeasureEachKindOfError) {
-  OcpQp qp = ScalarQp();
+  OcpQp qp = ScalarTestQp();
   qp.ubu[0] << 0.0;  // inactive at the optimum
   // Perturbed input with the states kept on the dynamics: only
   // stationarity is off, by R du + B dpi = 0.1.
@@ -257,82 +234,9 @@ TEST(OcpQpTest, KktResidualsMeasureEachKindOfError) {
 // KKT system written independently of the stage form: the residuals must
 // vanish to rounding, which ties the sign of pi to the documented L.
 TEST(OcpQpTest, KktResidualsVanishAtADenseKktSolution) {
-  const int N = 4, nx = 3, nu = 2;
   std::mt19937 rng(7);
-  std::normal_distribution<double> g;
-  auto randm = [&](int r, int c) {
-    Eigen::MatrixXd m(r, c);
-    for (int i = 0; i < r; ++i)
-      for (int j = 0; j < c; ++j) m(i, j) = g(rng);
-    return m;
-  };
-  OcpQp qp;
-  qp.Resize(N, nx, nu, 0);
-  qp.x0 = randm(nx, 1);
-  for (int k = 0; k <= N; ++k) {
-    Eigen::MatrixXd m = randm(nx + nu, nx + nu);
-    Eigen::MatrixXd h =
-        m * m.transpose() + Eigen::MatrixXd::Identity(nx + nu, nx + nu);
-    qp.Q[k] = h.topLeftCorner(nx, nx);
-    qp.R[k] = h.bottomRightCorner(nu, nu);
-    qp.S[k] = h.bottomLeftCorner(nu, nx);
-    qp.q[k] = randm(nx, 1);
-    qp.r[k] = randm(nu, 1);
-    if (k < N) {
-      qp.A[k] = randm(nx, nx);
-      qp.B[k] = randm(nx, nu);
-      qp.b[k] = randm(nx, 1);
-    }
-  }
-  qp.Validate();
-
-  // z = [u_0, x_1, u_1, ..., x_N]; u_k at k (nx + nu), x_k at k (nx + nu) - nx.
-  const int nz = N * (nx + nu), ne = N * nx;
-  auto iu = [&](int k) { return k * (nx + nu); };
-  auto ix = [&](int k) { return k * (nx + nu) - nx; };
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(nz, nz);
-  Eigen::VectorXd h = Eigen::VectorXd::Zero(nz);
-  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(ne, nz);
-  Eigen::VectorXd e(ne);
-  for (int k = 0; k <= N; ++k) {
-    if (k >= 1) {
-      H.block(ix(k), ix(k), nx, nx) = qp.Q[k];
-      h.segment(ix(k), nx) = qp.q[k];
-    }
-    if (k < N) {
-      H.block(iu(k), iu(k), nu, nu) = qp.R[k];
-      h.segment(iu(k), nu) = qp.r[k];
-      if (k >= 1) {
-        H.block(iu(k), ix(k), nu, nx) = qp.S[k];
-        H.block(ix(k), iu(k), nx, nu) = qp.S[k].transpose();
-      } else {
-        h.segment(iu(0), nu) += qp.S[0] * qp.x0;
-      }
-      // A_k x_k + B_k u_k - x_{k+1} = -b_k.
-      E.block(k * nx, iu(k), nx, nu) = qp.B[k];
-      E.block(k * nx, ix(k + 1), nx, nx) = -Eigen::MatrixXd::Identity(nx, nx);
-      e.segment(k * nx, nx) = -qp.b[k];
-      if (k >= 1) {
-        E.block(k * nx, ix(k), nx, nx) = qp.A[k];
-      } else {
-        e.segment(0, nx) -= qp.A[0] * qp.x0;
-      }
-    }
-  }
-  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(nz + ne, nz + ne);
-  K.topLeftCorner(nz, nz) = H;
-  K.topRightCorner(nz, ne) = E.transpose();
-  K.bottomLeftCorner(ne, nz) = E;
-  Eigen::VectorXd rhs(nz + ne);
-  rhs << -h, e;
-  const Eigen::VectorXd sol = K.fullPivLu().solve(rhs);
-
-  OcpQpSolution s = ZeroSolution(qp);
-  for (int k = 0; k < N; ++k) {
-    s.u[k] = sol.segment(iu(k), nu);
-    s.x[k + 1] = sol.segment(ix(k + 1), nx);
-    s.pi[k] = sol.segment(nz + k * nx, nx);
-  }
+  const OcpQp qp = RandomCoupledLq(4, 3, 2, 1.0, &rng);
+  OcpQpSolution s = DenseKktSolution(qp);
   // Entries are O(1..10) and K is well conditioned for this seed: rounding
   // leaves residuals near 1e-13; 1e-9 leaves room without hiding a sign
   // error (which would give O(1) residuals).

@@ -16,6 +16,7 @@ namespace {
 
 using testing::MarkdownCells;
 
+using ::ortholab::testing::ErrorOf;
 using ::ortholab::testing::TempDir;
 
 const std::vector<std::string> kPaths = {"controller.kd", "controller.xi1"};
@@ -96,17 +97,6 @@ std::vector<std::string> RowOf(const std::string& text,
     pos = end + 1;
   }
   return {};
-}
-
-template <typename F>
-InputError CatchInputError(F f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e;
-  }
-  ADD_FAILURE() << "no InputError";
-  return InputError("", "", "");
 }
 
 TEST(PivotTest, TwoDMarkdownKnownValuesBoldsTheLowest) {
@@ -437,7 +427,7 @@ TEST(PivotTest, ParseAggregate) {
   EXPECT_EQ(ParseAggregate("mean"), Aggregate::kMean);
   EXPECT_EQ(ParseAggregate("min"), Aggregate::kMin);
   EXPECT_EQ(ParseAggregate("max"), Aggregate::kMax);
-  InputError e = CatchInputError([] { ParseAggregate("median"); });
+  InputError e = ErrorOf([] { ParseAggregate("median"); });
   EXPECT_EQ(e.file(), "--agg");
   EXPECT_NE(e.message().find("\"median\""), std::string::npos);
   EXPECT_NE(e.message().find("mean, min, max or ci95"), std::string::npos);
@@ -446,7 +436,7 @@ TEST(PivotTest, ParseAggregate) {
 TEST(PivotTest, ErrorUnknownRowsOrColsListsTheSweptPaths) {
   TempDir dir;
   std::string file = WriteSummary(dir, Summary(Grid()));
-  InputError e = CatchInputError(
+  InputError e = ErrorOf(
       [&] { PivotTable(file, Opts("controller.kp"), TableFormat::kMarkdown); });
   EXPECT_EQ(e.file(), "--rows");
   EXPECT_NE(e.message().find("\"controller.kp\""), std::string::npos);
@@ -454,7 +444,7 @@ TEST(PivotTest, ErrorUnknownRowsOrColsListsTheSweptPaths) {
             std::string::npos)
       << e.what();
 
-  e = CatchInputError([&] {
+  e = ErrorOf([&] {
     PivotTable(file, Opts("controller.kd", "plant.mass"),
                TableFormat::kMarkdown);
   });
@@ -462,15 +452,14 @@ TEST(PivotTest, ErrorUnknownRowsOrColsListsTheSweptPaths) {
   EXPECT_NE(e.message().find("\"plant.mass\""), std::string::npos);
   EXPECT_NE(e.message().find("controller.xi1"), std::string::npos);
 
-  e = CatchInputError(
-      [&] { PivotTable(file, Opts(""), TableFormat::kMarkdown); });
+  e = ErrorOf([&] { PivotTable(file, Opts(""), TableFormat::kMarkdown); });
   EXPECT_EQ(e.file(), "--rows");
 }
 
 TEST(PivotTest, ErrorRowsEqualCols) {
   TempDir dir;
   std::string file = WriteSummary(dir, Summary(Grid()));
-  InputError e = CatchInputError([&] {
+  InputError e = ErrorOf([&] {
     PivotTable(file, Opts("controller.kd", "controller.kd"),
                TableFormat::kMarkdown);
   });
@@ -483,8 +472,7 @@ TEST(PivotTest, ErrorUnknownMetricListsTheMetrics) {
   std::string file = WriteSummary(dir, Summary(Grid()));
   PivotOptions o = Opts("controller.kd");
   o.metrics = {"ah", "overshoot"};
-  InputError e =
-      CatchInputError([&] { PivotTable(file, o, TableFormat::kMarkdown); });
+  InputError e = ErrorOf([&] { PivotTable(file, o, TableFormat::kMarkdown); });
   EXPECT_EQ(e.file(), "--metric");
   EXPECT_NE(e.message().find("\"overshoot\""), std::string::npos);
   EXPECT_NE(
@@ -498,7 +486,7 @@ TEST(PivotTest, ErrorNonNumericMetric) {
   auto v = Grid();
   v[1]["metrics"]["ah"] = "n/a";
   std::string file = WriteSummary(dir, Summary(v));
-  InputError e = CatchInputError(
+  InputError e = ErrorOf(
       [&] { PivotTable(file, Opts("controller.kd"), TableFormat::kMarkdown); });
   EXPECT_EQ(e.file(), "--metric");
   EXPECT_NE(e.message().find("variants.1.metrics"), std::string::npos)
@@ -507,7 +495,7 @@ TEST(PivotTest, ErrorNonNumericMetric) {
 
 TEST(PivotTest, ErrorUnreadableSummary) {
   TempDir dir;
-  InputError e = CatchInputError([&] {
+  InputError e = ErrorOf([&] {
     PivotTable(dir.File("nope.json"), Opts("controller.kd"),
                TableFormat::kMarkdown);
   });
@@ -515,7 +503,7 @@ TEST(PivotTest, ErrorUnreadableSummary) {
   EXPECT_NE(e.message().find("cannot open"), std::string::npos);
 
   // A folder without a summary.
-  e = CatchInputError([&] {
+  e = ErrorOf([&] {
     PivotTable(dir.path(), Opts("controller.kd"), TableFormat::kMarkdown);
   });
   EXPECT_EQ(e.file(), dir.path());
@@ -528,7 +516,7 @@ TEST(PivotTest, ErrorInvalidJsonNamesFileAndLine) {
   // The first variant, on line 3, loses the quotes around its status.
   text.replace(text.find("\"status\":\"ok\""), 13, "\"status\":ok");
   std::string file = WriteSummary(dir, text);
-  InputError e = CatchInputError(
+  InputError e = ErrorOf(
       [&] { PivotTable(file, Opts("controller.kd"), TableFormat::kMarkdown); });
   EXPECT_EQ(e.file(), file);
   EXPECT_NE(e.message().find("invalid JSON at line 3"), std::string::npos)
@@ -540,7 +528,7 @@ TEST(PivotTest, ErrorMalformedSummaryNamesThePath) {
   auto v = Grid();
   v[1]["status"] = 3;
   std::string file = dir.Write("bad_status.json", Summary(v));
-  InputError e = CatchInputError(
+  InputError e = ErrorOf(
       [&] { PivotTable(file, Opts("controller.kd"), TableFormat::kMarkdown); });
   EXPECT_EQ(e.file(), file);
   EXPECT_EQ(e.path(), "variants.1.status");
@@ -548,33 +536,31 @@ TEST(PivotTest, ErrorMalformedSummaryNamesThePath) {
   v = Grid();
   v[2]["params"].erase("controller.xi1");
   file = dir.Write("no_param.json", Summary(v));
-  e = CatchInputError([&] {
+  e = ErrorOf([&] {
     PivotTable(file, Opts("controller.xi1"), TableFormat::kMarkdown);
   });
   EXPECT_EQ(e.path(), "variants.2.params");
   EXPECT_NE(e.message().find("controller.xi1"), std::string::npos);
 
   file = dir.Write("no_head.json", "{\"variants\": []}");
-  e = CatchInputError(
+  e = ErrorOf(
       [&] { PivotTable(file, Opts("controller.kd"), TableFormat::kMarkdown); });
   EXPECT_EQ(e.path(), "head");
 
   file = dir.Write("bad_paths.json",
                    "{\"head\": {\"paths\": \"kd\", \"metrics\": []}, "
                    "\"variants\": []}");
-  e = CatchInputError(
+  e = ErrorOf(
       [&] { PivotTable(file, Opts("controller.kd"), TableFormat::kMarkdown); });
   EXPECT_EQ(e.path(), "head.paths");
 
   file = dir.Write("no_variants.json",
                    "{\"head\": {\"paths\": [\"kd\"], \"metrics\": [\"ah\"]}}");
-  e = CatchInputError(
-      [&] { PivotTable(file, Opts("kd"), TableFormat::kMarkdown); });
+  e = ErrorOf([&] { PivotTable(file, Opts("kd"), TableFormat::kMarkdown); });
   EXPECT_EQ(e.path(), "variants");
 
   file = dir.Write("array.json", "[1, 2]");
-  e = CatchInputError(
-      [&] { PivotTable(file, Opts("kd"), TableFormat::kMarkdown); });
+  e = ErrorOf([&] { PivotTable(file, Opts("kd"), TableFormat::kMarkdown); });
   EXPECT_EQ(e.file(), file);
   EXPECT_EQ(e.path(), "(top level)");
 

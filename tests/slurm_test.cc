@@ -241,16 +241,24 @@ int RunCli(const TempDir& dir, const std::string& args, std::string* out,
   return r.code;
 }
 
+// `sweep` of the shipped spring experiment with `flags` into `out_dir`.
+int SpringSweep(const TempDir& dir, const std::string& flags,
+                const std::string& out_dir, std::string* out, std::string* err,
+                const std::string& env = "") {
+  return RunCli(dir,
+                "sweep experiments/spring_1dof_impedance.json " + flags +
+                    " --out " + out_dir,
+                out, err, env);
+}
+
 TEST(SlurmCli, WritesScriptsAndPrintsThem) {
   TempDir dir;
   std::string out, err;
   const std::string sweep = dir.File("sweep");
-  ASSERT_EQ(RunCli(dir,
-                   "sweep experiments/spring_1dof_impedance.json --slurm "
-                   "--grid controller.kd=200:1600:8 --set duration=1 "
-                   "--max-parallel 2 --time 10 --out " +
-                       sweep,
-                   &out, &err),
+  ASSERT_EQ(SpringSweep(dir,
+                        "--slurm --grid controller.kd=200:1600:8 --set "
+                        "duration=1 --max-parallel 2 --time 10",
+                        sweep, &out, &err),
             0)
       << err;
   const std::string array = ReadAll(sweep + "/slurm/array.sbatch");
@@ -275,25 +283,17 @@ TEST(SlurmCli, BadInputFailsBeforeWriting) {
   TempDir dir;
   std::string out, err;
   const std::string sweep = dir.File("sweep");
-  EXPECT_EQ(RunCli(dir,
-                   "sweep experiments/spring_1dof_impedance.json --slurm "
-                   "--grid controller.nope=1:2:3 --out " +
-                       sweep,
-                   &out, &err),
+  EXPECT_EQ(SpringSweep(dir, "--slurm --grid controller.nope=1:2:3", sweep,
+                        &out, &err),
             2);
   EXPECT_FALSE(std::filesystem::exists(sweep + "/slurm"));
-  EXPECT_EQ(RunCli(dir,
-                   "sweep experiments/spring_1dof_impedance.json --slurm "
-                   "--grid controller.kd=200:1600:8 --max-parallel 0 --out " +
-                       sweep,
-                   &out, &err),
+  EXPECT_EQ(SpringSweep(
+                dir, "--slurm --grid controller.kd=200:1600:8 --max-parallel 0",
+                sweep, &out, &err),
             2);
   EXPECT_TRUE(Contains(err, "--max-parallel")) << err;
-  EXPECT_EQ(RunCli(dir,
-                   "sweep experiments/spring_1dof_impedance.json "
-                   "--grid controller.kd=200:1600:8 --partition x --out " +
-                       sweep,
-                   &out, &err),
+  EXPECT_EQ(SpringSweep(dir, "--grid controller.kd=200:1600:8 --partition x",
+                        sweep, &out, &err),
             2);
   EXPECT_TRUE(Contains(err, "--partition: only with --slurm")) << err;
 }
@@ -302,11 +302,8 @@ TEST(SlurmCli, PrintedSubmitHintIsShellQuoted) {
   TempDir dir;
   std::string out, err;
   const std::string sweep = dir.File(kNastyName);
-  ASSERT_EQ(RunCli(dir,
-                   "sweep experiments/spring_1dof_impedance.json --slurm "
-                   "--grid controller.kd=200:1600:8 --out " +
-                       ShellQuote(sweep),
-                   &out, &err),
+  ASSERT_EQ(SpringSweep(dir, "--slurm --grid controller.kd=200:1600:8",
+                        ShellQuote(sweep), &out, &err),
             0)
       << err;
   const std::string marker = "submit with --submit or: ";
@@ -326,26 +323,18 @@ TEST(SlurmCli, AnotherSweepsFolderIsRefusedBeforeWriting) {
   TempDir dir;
   std::string out, err;
   const std::string sweep = dir.File("sweep");
-  ASSERT_EQ(RunCli(dir,
-                   "sweep experiments/spring_1dof_impedance.json --quiet "
-                   "--grid controller.kd=200,400 --set duration=0.1 --out " +
-                       sweep,
-                   &out, &err),
+  ASSERT_EQ(SpringSweep(
+                dir, "--quiet --grid controller.kd=200,400 --set duration=0.1",
+                sweep, &out, &err),
             0)
       << err;
-  EXPECT_EQ(RunCli(dir,
-                   "sweep experiments/spring_1dof_impedance.json --slurm "
-                   "--grid controller.kd=200:1600:8 --out " +
-                       sweep,
-                   &out, &err),
+  EXPECT_EQ(SpringSweep(dir, "--slurm --grid controller.kd=200:1600:8", sweep,
+                        &out, &err),
             2);
   EXPECT_TRUE(Contains(err, "--force")) << err;
   EXPECT_FALSE(std::filesystem::exists(sweep + "/slurm"));
-  EXPECT_EQ(RunCli(dir,
-                   "sweep experiments/spring_1dof_impedance.json --slurm "
-                   "--force --grid controller.kd=200:1600:8 --out " +
-                       sweep,
-                   &out, &err),
+  EXPECT_EQ(SpringSweep(dir, "--slurm --force --grid controller.kd=200:1600:8",
+                        sweep, &out, &err),
             0)
       << err;
   EXPECT_TRUE(Contains(ReadAll(sweep + "/slurm/array.sbatch"), " --force "));
@@ -354,11 +343,8 @@ TEST(SlurmCli, AnotherSweepsFolderIsRefusedBeforeWriting) {
 TEST(SlurmCli, SubmitWithoutSbatchIsAClearError) {
   TempDir dir;
   std::string out, err;
-  EXPECT_EQ(RunCli(dir,
-                   "sweep experiments/spring_1dof_impedance.json --slurm "
-                   "--submit --grid controller.kd=200:1600:8 --out " +
-                       dir.File("sweep"),
-                   &out, &err, "PATH=" + dir.path()),
+  EXPECT_EQ(SpringSweep(dir, "--slurm --submit --grid controller.kd=200:1600:8",
+                        dir.File("sweep"), &out, &err, "PATH=" + dir.path()),
             2);
   EXPECT_TRUE(Contains(
       err, "sbatch not found: install slurm or submit the scripts by hand"))

@@ -57,6 +57,18 @@ class SweepRunnerTest : public ::testing::Test {
     WriteSweepSummary(dir_.File(out));
     return ReadAll(dir_.File(out + "/summary.csv"));
   }
+  // Resumes the sweep into "r": `ran` variants run again and the other
+  // `skipped` are reused, the summary is `clean` again, and a third run has
+  // nothing to do.
+  void ExpectResumeRestores(int ran, int skipped, const std::string& clean) {
+    SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
+    SweepOutcome again = RunSweep(plan, Options("r", 2));
+    EXPECT_EQ(again.ran, ran);
+    EXPECT_EQ(again.skipped, skipped);
+    WriteSweepSummary(dir_.File("r"));
+    EXPECT_EQ(ReadAll(dir_.File("r/summary.csv")), clean);
+    EXPECT_EQ(RunSweep(plan, Options("r", 2)).ran, 0);
+  }
   TempDir dir_;
   std::string spec_;
 };
@@ -122,14 +134,7 @@ TEST_F(SweepRunnerTest, RerunSkipsCompleteResultsAndRedoesMissingOnes) {
   fs::remove(dir_.File("r/" + gone2 + "/result.json"));
   dir_.Write("r/" + gone2 + "/result.json.tmp.123.0", "{\"trunc");
   fs::remove(dir_.File("r/summary.csv"));
-  SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
-  SweepOutcome again = RunSweep(plan, Options("r", 2));
-  EXPECT_EQ(again.ran, 2);
-  EXPECT_EQ(again.skipped, 4);
-  WriteSweepSummary(dir_.File("r"));
-  EXPECT_EQ(ReadAll(dir_.File("r/summary.csv")), clean);
-  // A third run has nothing to do.
-  EXPECT_EQ(RunSweep(plan, Options("r", 2)).ran, 0);
+  ExpectResumeRestores(2, 4, clean);
 }
 
 TEST_F(SweepRunnerTest, ShardsMergeIntoTheUnshardedSummary) {
@@ -234,13 +239,7 @@ TEST_F(SweepRunnerTest, ResumeRerunsAResultThatWasEmptiedOrEdited) {
     r["spec"]["duration"] = 9.0;
     r["content_fnv1a64"] = ResultContentChecksum(r);
   });
-  SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
-  SweepOutcome again = RunSweep(plan, Options("r", 2));
-  EXPECT_EQ(again.ran, 3);
-  EXPECT_EQ(again.skipped, 3);
-  WriteSweepSummary(dir_.File("r"));
-  EXPECT_EQ(ReadAll(dir_.File("r/summary.csv")), clean);
-  EXPECT_EQ(RunSweep(plan, Options("r", 2)).ran, 0);
+  ExpectResumeRestores(3, 3, clean);
 }
 
 // Two models (one split over an include) times two CSV references.
