@@ -65,7 +65,6 @@ Layout ReadLayout(const std::string& file) {
     ForEachListed(tr, "columns", [&](JsonReader& cr) {
       Column col{cr.RequiredString("key"), cr.RequiredString("label")};
       ValidateResultKey(col.key, file, cr.PathOf("key"));
-      cr.Finish();
       pt.columns.push_back(col);
     });
     ForEachListed(tr, "rows", [&](JsonReader& rr) {
@@ -88,10 +87,8 @@ Layout ReadLayout(const std::string& file) {
         auto it = row.paper.find("ah");
         if (it != row.paper.end()) row.paper_ah = it->second;
       }
-      rr.Finish();
       pt.rows.push_back(row);
     });
-    tr.Finish();
     l.tables.push_back(pt);
   });
   r.Finish();

@@ -55,6 +55,7 @@ void ForEachListed(JsonReader& r, const std::string& key,
     JsonReader element(list[i], r.file(),
                        r.PathOf(key + "." + std::to_string(i)));
     each(element);
+    element.Finish();
   }
 }
 
@@ -119,10 +120,8 @@ Claims ReadClaims(const std::string& file) {
           if (s != "ok") failed.push_back(s);
         p.status = pr.Choice("status", "", failed);
       }
-      pr.Finish();
       c.ours.push_back(p);
     });
-    cr.Finish();
     out.claims.push_back(c);
   });
   r.Finish();

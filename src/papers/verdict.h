@@ -40,9 +40,10 @@ struct ClaimVerdict {
 };
 
 // Calls `each` with a reader over every element of the array `key` of `r`
-// (JSON path "key.I" under r's), in order: a paper file's lists of tables,
-// columns, rows, claims and protocols. InputError at `key` when it is
-// missing, not an array or empty.
+// (JSON path "key.I" under r's), in order, then Finish()es it (an unknown
+// key is refused): a paper file's lists of tables, columns, rows, claims
+// and protocols. InputError at `key` when it is missing, not an array or
+// empty.
 void ForEachListed(JsonReader& r, const std::string& key,
                    const std::function<void(JsonReader& element)>& each);
 
