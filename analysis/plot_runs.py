@@ -130,16 +130,11 @@ def step_series(steps, t_end):
 
 def plot_estimates(args):
     """Bone estimates k~_e, x~_e of each run against the true bone."""
-    labels = _labels(args)
     runs = []
-    for index, run_dir in enumerate(args.runs):
-        trace, result = load_run(run_dir)
-        trace_path = os.path.join(run_dir, "trace.csv")
-        t = _trace_series(trace, "t", trace_path)
-        series = [_trace_series(trace, f"{args.prefix}.{column}", trace_path)
-                  for _, column in ESTIMATE_FIELDS]
-        label = labels[index] if labels else run_name(result, run_dir)
-        runs.append((label, t, series, true_bone(result, args.tendon)))
+    for label, result, column in _labelled_runs(args):
+        series = [column(f"{args.prefix}.{c}") for _, c in ESTIMATE_FIELDS]
+        runs.append((label, column("t"), series,
+                     true_bone(result, args.tendon)))
 
     fig, dpi = _figure(args)
     axes = fig.subplots(2, 1, sharex=True)
@@ -178,6 +173,22 @@ def _labels(args):
         raise PlotError("--label", f"{len(args.label)} labels for "
                                    f"{len(args.runs)} runs")
     return args.label
+
+
+def _labelled_runs(args):
+    """(label, result, series) of each run folder in args.runs: its --label
+    or name, its result.json and series(column), a column of its trace.csv
+    (PlotError naming the file when it is missing)."""
+    labels = _labels(args)
+    for index, run_dir in enumerate(args.runs):
+        trace, result = load_run(run_dir)
+        trace_path = os.path.join(run_dir, "trace.csv")
+
+        def series(column, trace=trace, trace_path=trace_path):
+            return _trace_series(trace, column, trace_path)
+
+        yield (labels[index] if labels else run_name(result, run_dir),
+               result, series)
 
 
 def _controller(result):
@@ -360,15 +371,8 @@ def mean_label(label, mean, unit="N"):
 
 def plot_interaction(args):
     """Interaction force of each run against time, with its mean."""
-    labels = _labels(args)
-    runs = []
-    for index, run_dir in enumerate(args.runs):
-        trace, result = load_run(run_dir)
-        trace_path = os.path.join(run_dir, "trace.csv")
-        t = _trace_series(trace, "t", trace_path)
-        force = _trace_series(trace, args.signal, trace_path)
-        label = labels[index] if labels else run_name(result, run_dir)
-        runs.append((label, t, force))
+    runs = [(label, column("t"), column(args.signal))
+            for label, _, column in _labelled_runs(args)]
     fig, dpi = _figure(args)
     axis = fig.subplots()
     for label, t, force in runs:
