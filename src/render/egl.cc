@@ -6,7 +6,6 @@
 #include <cstdio>
 #include <cstring>
 #include <string>
-#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -49,33 +48,26 @@ struct EglApi {
 const EglApi& Egl() {
   static EglApi api = [] {
     EglApi a;
-    // Local first: MuJoCo must not see eglGetProcAddress unless EGL is the
-    // backend (offscreen_renderer.cc); PromoteEgl makes it global.
-    a.lib = dlopen("libEGL.so.1", RTLD_NOW | RTLD_LOCAL);
+    std::string why;
+    const char* name = nullptr;
+    a.lib = OpenLocal({"libEGL.so.1"}, &name, &why);
     if (!a.lib) {
-      const char* e = dlerror();
-      a.error = std::string("cannot load libEGL.so.1 (") +
-                (e ? e : "not found") + ")";
+      a.error = "cannot load libEGL.so.1 (" + why + ")";
       return a;
     }
-    bool ok = true;
-    auto get = [&](auto& fn, const char* name) {
-      fn = reinterpret_cast<std::remove_reference_t<decltype(fn)>>(
-          dlsym(a.lib, name));
-      if (!fn) ok = false;
-    };
-    get(a.GetProcAddress, "eglGetProcAddress");
-    get(a.QueryString, "eglQueryString");
-    get(a.GetError, "eglGetError");
-    get(a.GetDisplay, "eglGetDisplay");
-    get(a.Initialize, "eglInitialize");
-    get(a.BindAPI, "eglBindAPI");
-    get(a.ChooseConfig, "eglChooseConfig");
-    get(a.CreateContext, "eglCreateContext");
-    get(a.CreatePbufferSurface, "eglCreatePbufferSurface");
-    get(a.MakeCurrent, "eglMakeCurrent");
-    get(a.DestroyContext, "eglDestroyContext");
-    get(a.DestroySurface, "eglDestroySurface");
+    const bool ok =
+        Bind(a.lib, a.GetProcAddress, "eglGetProcAddress") &
+        Bind(a.lib, a.QueryString, "eglQueryString") &
+        Bind(a.lib, a.GetError, "eglGetError") &
+        Bind(a.lib, a.GetDisplay, "eglGetDisplay") &
+        Bind(a.lib, a.Initialize, "eglInitialize") &
+        Bind(a.lib, a.BindAPI, "eglBindAPI") &
+        Bind(a.lib, a.ChooseConfig, "eglChooseConfig") &
+        Bind(a.lib, a.CreateContext, "eglCreateContext") &
+        Bind(a.lib, a.CreatePbufferSurface, "eglCreatePbufferSurface") &
+        Bind(a.lib, a.MakeCurrent, "eglMakeCurrent") &
+        Bind(a.lib, a.DestroyContext, "eglDestroyContext") &
+        Bind(a.lib, a.DestroySurface, "eglDestroySurface");
     if (!ok) {
       a.error = "libEGL.so.1 lacks EGL 1.4 entry points";
       dlclose(a.lib);

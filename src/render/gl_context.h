@@ -5,13 +5,41 @@
 #pragma once
 
 #include <GL/osmesa.h>
+#include <dlfcn.h>
 
+#include <initializer_list>
 #include <string>
 #include <vector>
 
 #include "render/render.h"
 
 namespace ortholab {
+
+// dlopen(RTLD_NOW | RTLD_LOCAL) of the first of `names` that loads, its
+// name in *loaded; nullptr when none does, *why listing each failure. Local:
+// MuJoCo's GL loader must not see a backend's GetProcAddress unless it is
+// the backend (PromoteOsmesa, PromoteEgl make it global).
+inline void* OpenLocal(std::initializer_list<const char*> names,
+                       const char** loaded, std::string* why) {
+  for (const char* name : names) {
+    if (void* lib = dlopen(name, RTLD_NOW | RTLD_LOCAL)) {
+      *loaded = name;
+      return lib;
+    }
+    const char* e = dlerror();
+    *why += std::string(why->empty() ? "" : "; ") +
+            (e ? e : std::string(name) + ": not found");
+  }
+  return nullptr;
+}
+
+// Sets `fn` to the entry point `symbol` of `lib`, as fn's type; false when
+// the library has none.
+template <typename Fn>
+bool Bind(void* lib, Fn& fn, const char* symbol) {
+  fn = reinterpret_cast<Fn>(dlsym(lib, symbol));
+  return fn != nullptr;
+}
 
 // "EGL" or "OSMesa", as messages name a backend.
 const char* DisplayName(GlBackend b);

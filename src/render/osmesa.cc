@@ -3,17 +3,12 @@
 #include <dlfcn.h>
 
 #include <string>
-#include <type_traits>
 #include <vector>
 
 #include "render/gl_context.h"
 
 namespace ortholab {
 namespace {
-
-// Debian's libosmesa6 ships the versioned name; the plain one is the
-// development symlink.
-constexpr const char* kOsmesaNames[] = {"libOSMesa.so.8", "libOSMesa.so"};
 
 // libOSMesa's entry points, looked up once with dlopen/dlsym.
 struct OsmesaApi {
@@ -29,31 +24,16 @@ const OsmesaApi& Osmesa() {
   static OsmesaApi api = [] {
     OsmesaApi a;
     std::string failures;
-    // Local first: MuJoCo's GL loader must not bind to OSMesaGetProcAddress
-    // unless OSMesa is the backend (PromoteOsmesa makes it global).
-    for (const char* name : kOsmesaNames) {
-      a.lib = dlopen(name, RTLD_NOW | RTLD_LOCAL);
-      if (a.lib) {
-        a.name = name;
-        break;
-      }
-      const char* e = dlerror();
-      failures += std::string(failures.empty() ? "" : "; ") +
-                  (e ? e : std::string(name) + ": not found");
-    }
+    // Debian's libosmesa6 ships the versioned name; the plain one is the
+    // development symlink.
+    a.lib = OpenLocal({"libOSMesa.so.8", "libOSMesa.so"}, &a.name, &failures);
     if (!a.lib) {
       a.error = "cannot load libOSMesa (" + failures + "; install libosmesa6)";
       return a;
     }
-    bool ok = true;
-    auto get = [&](auto& fn, const char* symbol) {
-      fn = reinterpret_cast<std::remove_reference_t<decltype(fn)>>(
-          dlsym(a.lib, symbol));
-      if (!fn) ok = false;
-    };
-    get(a.CreateContextExt, "OSMesaCreateContextExt");
-    get(a.MakeCurrent, "OSMesaMakeCurrent");
-    get(a.DestroyContext, "OSMesaDestroyContext");
+    const bool ok = Bind(a.lib, a.CreateContextExt, "OSMesaCreateContextExt") &
+                    Bind(a.lib, a.MakeCurrent, "OSMesaMakeCurrent") &
+                    Bind(a.lib, a.DestroyContext, "OSMesaDestroyContext");
     if (!ok) {
       a.error = std::string(a.name) + " lacks the OSMesa entry points";
       dlclose(a.lib);
