@@ -47,30 +47,32 @@ TEST(AlglibQpSolverTest, NameAndOptionChecks) {
 // ALGLIB is in a module beside libortholab (not linked into it): found
 // there, and a missing or foreign module is bad input naming the file.
 TEST(AlglibQpSolverTest, TheModuleIsLoadedFromBesideLibortholab) {
-  const std::string path = AlglibModulePath();
-  EXPECT_EQ(std::filesystem::path(path).filename(), "libortholab_alglib.so");
-  EXPECT_TRUE(std::filesystem::exists(path)) << path;
-  EXPECT_NE(LoadAlglibBackend(path), nullptr);
+  const std::vector<std::string> paths = AlglibModulePaths();
+  ASSERT_EQ(paths.size(), 2u);
+  EXPECT_EQ(std::filesystem::path(paths[0]).filename(),
+            "libortholab_alglib.so");
+  EXPECT_TRUE(std::filesystem::exists(paths[0])) << paths[0];
+  EXPECT_EQ(paths[1], "libortholab_alglib.so");
+  EXPECT_NE(LoadAlglibBackend({paths[0]}), nullptr);
 }
 
 TEST(AlglibQpSolverTest, AMissingOrForeignModuleIsInputError) {
   const std::string missing = "/nonexistent/libortholab_alglib.so";
   try {
-    LoadAlglibBackend(missing);
-    ADD_FAILURE() << "loaded " << missing;
+    // libz loads, but is not the module.
+    LoadAlglibBackend({missing, "libz.so.1"});
+    ADD_FAILURE() << "loaded " << missing << " or libz";
   } catch (const InputError& e) {
     EXPECT_EQ(e.path(), "qp_solver");
     EXPECT_NE(e.message().find(missing), std::string::npos) << e.message();
+    EXPECT_NE(e.message().find("libz.so.1 has no ortholab_alglib_solve_v1"),
+              std::string::npos)
+        << e.message();
     EXPECT_NE(e.message().find("\"riccati\""), std::string::npos)
         << e.message();
   }
-  try {
-    LoadAlglibBackend("libz.so.1");  // loads, but is not the module
-    ADD_FAILURE() << "accepted libz";
-  } catch (const InputError& e) {
-    EXPECT_NE(e.message().find("ortholab_alglib_solve_v1"), std::string::npos)
-        << e.message();
-  }
+  // The first that loads wins.
+  EXPECT_NE(LoadAlglibBackend({missing, AlglibModulePaths()[0]}), nullptr);
 }
 
 TEST_P(AlglibQpTest, ScalarLqWithAnActiveInputBound) {

@@ -91,41 +91,45 @@ struct AlglibBackend {
   }
 };
 
-std::string AlglibModulePath() {
-  // Beside the library holding this code (libortholab.so), wherever the
-  // build tree or the install prefix puts it.
+std::vector<std::string> AlglibModulePaths() {
+  // Beside the binary holding this code, then the loader's search path.
+  std::vector<std::string> paths;
   Dl_info info{};
-  if (dladdr(reinterpret_cast<void*>(&AlglibModulePath), &info) == 0 ||
-      info.dli_fname == nullptr) {
-    return ORTHOLAB_ALGLIB_MODULE;
+  if (dladdr(reinterpret_cast<void*>(&AlglibModulePaths), &info) != 0 &&
+      info.dli_fname != nullptr) {
+    paths.push_back((std::filesystem::path(info.dli_fname).parent_path() /
+                     ORTHOLAB_ALGLIB_MODULE)
+                        .string());
   }
-  return (std::filesystem::path(info.dli_fname).parent_path() /
-          ORTHOLAB_ALGLIB_MODULE)
-      .string();
+  paths.push_back(ORTHOLAB_ALGLIB_MODULE);
+  return paths;
 }
 
 std::shared_ptr<const AlglibBackend> LoadAlglibBackend(
-    const std::string& path) {
-  auto b = std::make_shared<AlglibBackend>();
-  b->lib = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
-  if (b->lib == nullptr) {
-    const char* e = dlerror();
-    throw InputError("", "qp_solver",
-                     "the \"alglib\" QP solver is a reference backend loaded "
-                     "on demand, and " +
-                         path + " cannot be loaded (" +
-                         (e ? std::string(e) : "not found") +
-                         "): build ortholab with libalglib-dev installed "
-                         "(target ortholab_alglib), or use \"riccati\"");
+    const std::vector<std::string>& paths) {
+  std::string why;
+  for (const std::string& path : paths) {
+    auto b = std::make_shared<AlglibBackend>();
+    b->lib = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (b->lib == nullptr) {
+      const char* e = dlerror();
+      why += (why.empty() ? "" : "; ") +
+             (e ? std::string(e) : path + ": not found");
+      continue;
+    }
+    b->solve = reinterpret_cast<OrtholabAlglibSolve>(
+        dlsym(b->lib, ORTHOLAB_ALGLIB_ENTRY));
+    if (b->solve != nullptr) return b;
+    why += (why.empty() ? "" : "; ") + path +
+           " has no " ORTHOLAB_ALGLIB_ENTRY " (a module of another ortholab)";
   }
-  b->solve = reinterpret_cast<OrtholabAlglibSolve>(
-      dlsym(b->lib, ORTHOLAB_ALGLIB_ENTRY));
-  if (b->solve == nullptr) {
-    throw InputError("", "qp_solver",
-                     path + " has no " ORTHOLAB_ALGLIB_ENTRY
-                            ": a module of another ortholab; rebuild it");
-  }
-  return b;
+  throw InputError("", "qp_solver",
+                   "the \"alglib\" QP solver is a reference backend loaded "
+                   "on demand, and no " ORTHOLAB_ALGLIB_MODULE
+                   " could be loaded (" +
+                       why +
+                       "): build ortholab with libalglib-dev installed "
+                       "(target ortholab_alglib), or use \"riccati\"");
 }
 
 const char* AlglibQpAlgorithmName(AlglibQpAlgorithm a) {
@@ -140,7 +144,7 @@ AlglibQpSolver::AlglibQpSolver(const QpSolverOptions& options,
         "AlglibQpSolver: tolerance: expected a finite value > 0, got " +
         std::to_string(options.tolerance));
   }
-  backend_ = LoadAlglibBackend(AlglibModulePath());
+  backend_ = LoadAlglibBackend(AlglibModulePaths());
 }
 
 OcpQpSolution AlglibQpSolver::Solve(const OcpQp& qp) {

@@ -8,6 +8,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "qp/ocp_qp.h"
 
@@ -24,13 +25,17 @@ const char* AlglibQpAlgorithmName(AlglibQpAlgorithm a);
 // The loaded ALGLIB module (dlclose'd with its last solver).
 struct AlglibBackend;
 
-// Where the module is looked for: beside the library holding this code.
-std::string AlglibModulePath();
+// Where the module is looked for, in order: beside the binary holding this
+// code (libortholab.so, in the build tree or an install prefix's lib/), then
+// by name on the loader's search path for that binary (its RUNPATH,
+// LD_LIBRARY_PATH): the module is found wherever this code is linked.
+std::vector<std::string> AlglibModulePaths();
 
-// Loads the module at `path`. Throws InputError(path "qp_solver", relative
-// to the controller's spec) naming the file and dlerror() when it cannot be
-// loaded or is not the module of this interface version.
-std::shared_ptr<const AlglibBackend> LoadAlglibBackend(const std::string& path);
+// Loads the first of `paths` that is the module of this interface version.
+// Throws InputError (path "qp_solver", relative to the controller's spec)
+// naming each path and why it failed when none is.
+std::shared_ptr<const AlglibBackend> LoadAlglibBackend(
+    const std::vector<std::string>& paths);
 
 class AlglibQpSolver : public QpSolver {
  public:
