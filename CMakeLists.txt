@@ -48,8 +48,9 @@ find_package(PkgConfig REQUIRED)
 # OSMesa: its headers only; libOSMesa is loaded with dlopen when rendering.
 pkg_check_modules(OSMESA REQUIRED osmesa)
 find_package(ZLIB REQUIRED)
-# ALGLIB (libalglib-dev, reference QP backend): found by hand, its headers
-# sit in libalglib/ and are included without that prefix.
+# ALGLIB (libalglib-dev, reference QP backend, only in the module
+# libortholab_alglib.so): found by hand, its headers sit in libalglib/ and
+# are included without that prefix.
 find_library(ALGLIB_LIBRARY NAMES alglib)
 find_path(ALGLIB_INCLUDE_DIR NAMES optimization.h PATH_SUFFIXES libalglib)
 if(NOT ALGLIB_LIBRARY OR NOT ALGLIB_INCLUDE_DIR)
@@ -126,20 +127,35 @@ ortholab_object_layer(ortholab_qp src/qp/ocp_qp.cc src/qp/ipm_*.cc
                                   src/qp/riccati*.cc src/qp/sparse_matrix.cc)
 target_link_libraries(ortholab_qp PUBLIC ortholab_base Eigen3::Eigen)
 
-# The ALGLIB backend and the factory that picks a backend by name
-# (qp_solver.cc names AlglibQpSolver): the only code that sees ALGLIB.
+# The ALGLIB reference solver's front (it flattens the OcpQp and loads the
+# ALGLIB module with dlopen) and the factory that picks a backend by name.
 ortholab_object_layer(ortholab_qp_alglib src/qp/alglib_qp.cc
                                          src/qp/qp_solver.cc)
 target_link_libraries(ortholab_qp_alglib PUBLIC ortholab_qp
-                                         PRIVATE ${ALGLIB_LIBRARY})
-target_include_directories(ortholab_qp_alglib SYSTEM PRIVATE
+                                         PRIVATE ${CMAKE_DL_LIBS})
+
+# libortholab_alglib.so: ALGLIB behind the C interface of
+# src/qp/alglib_backend.h, the only binary that links ALGLIB. Loaded on
+# demand from beside libortholab (AlglibModulePath), so the shipped library
+# and the executable do not link it (ctest no_alglib_in_shipped).
+add_library(ortholab_alglib MODULE src/qp/alglib_backend.cc)
+target_include_directories(ortholab_alglib PRIVATE ${CMAKE_SOURCE_DIR}/src)
+target_include_directories(ortholab_alglib SYSTEM PRIVATE
                            ${ALGLIB_INCLUDE_DIR})
+target_link_libraries(ortholab_alglib PRIVATE ${ALGLIB_LIBRARY})
+set_target_properties(ortholab_alglib PROPERTIES CXX_VISIBILITY_PRESET hidden)
+ortholab_compile_options(ortholab_alglib)
+
+# src/model: utilities over a MuJoCo model that controllers share (joint
+# binding, differential IK, Stirling linearisation).
+ortholab_object_layer(ortholab_model src/model/*.cc)
+target_link_libraries(ortholab_model PUBLIC ortholab_plant Eigen3::Eigen)
 
 # src/controllers: interface, registry with plugin loading (dlopen),
 # built-in controllers.
 ortholab_object_layer(ortholab_controllers src/controllers/*.cc)
 target_link_libraries(ortholab_controllers
-  PUBLIC ortholab_plant ortholab_qp ortholab_qp_alglib Eigen3::Eigen
+  PUBLIC ortholab_model ortholab_qp ortholab_qp_alglib Eigen3::Eigen
   PRIVATE ${CMAKE_DL_LIBS} Threads::Threads)
 
 # libortholab.so: what controller plugins link, and the one registry of a
@@ -149,7 +165,7 @@ add_library(ortholab_core SHARED)
 add_library(ortholab::core ALIAS ortholab_core)
 target_link_libraries(ortholab_core
   PRIVATE ortholab_base ortholab_plant ortholab_qp ortholab_qp_alglib
-          ortholab_controllers
+          ortholab_model ortholab_controllers
   PUBLIC mujoco::mujoco nlohmann_json::nlohmann_json Threads::Threads)
 target_include_directories(ortholab_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
@@ -163,6 +179,11 @@ set_target_properties(ortholab_core PROPERTIES
 # (Not in a sanitized build: the sanitizer runtime lives in the executable.)
 if(NOT ORTHOLAB_SANITIZE AND NOT ORTHOLAB_FUZZ)
   target_link_options(ortholab_core PRIVATE -Wl,--no-undefined)
+endif()
+# Whatever builds libortholab builds the module it loads.
+add_dependencies(ortholab_core ortholab_alglib)
+if(NOT ORTHOLAB_SANITIZE AND NOT ORTHOLAB_FUZZ)
+  target_link_options(ortholab_alglib PRIVATE -Wl,--no-undefined)
 endif()
 # Calls inside libortholab bind to its own functions (no PLT indirection on
 # the run loop's hot calls); a plugin cannot interpose them anyway.
@@ -209,6 +230,11 @@ set_source_files_properties(src/report/identity.cc PROPERTIES
   COMPILE_DEFINITIONS "ORTHOLAB_BUILD_TYPE=\"${ORTHOLAB_BUILD_KIND}\"")
 add_dependencies(ortholab_report ortholab_version_header)
 
+# src/papers: the papers' own tables (paper_tables.json) and reproduction
+# verdicts (claims.json), over the generic report layer.
+ortholab_static_layer(ortholab_papers src/papers/*.cc)
+target_link_libraries(ortholab_papers PUBLIC ortholab_report)
+
 # src/sweep: sweeps, Slurm, tune (the only user of NLopt).
 ortholab_static_layer(ortholab_sweep src/sweep/*.cc)
 target_link_libraries(ortholab_sweep
@@ -229,7 +255,7 @@ target_link_libraries(ortholab_render
 file(GLOB ORTHOLAB_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cc)
 add_executable(ortholab ${ORTHOLAB_APP_SOURCES})
 target_link_libraries(ortholab PRIVATE ortholab_render ortholab_sweep
-                                       CLI11::CLI11)
+                                       ortholab_papers CLI11::CLI11)
 target_include_directories(ortholab PRIVATE ${ORTHOLAB_GEN_DIR})
 add_dependencies(ortholab ortholab_version_header)
 ortholab_compile_options(ortholab)

@@ -7,8 +7,8 @@ include(GoogleTest)
 # malloc (alloc) does so for its own tests only. Every binary links the same
 # libortholab as the executable (one registry per process) and the layers.
 # Every *_test.cc must belong to exactly one area: a new file is added here.
-set(ORTHOLAB_TEST_AREAS core qp metrics controllers experiment report sweep
-                        app papers alloc)
+set(ORTHOLAB_TEST_AREAS core qp metrics model controllers experiment report
+                        sweep app papers alloc)
 set(ORTHOLAB_TESTS_core config files input json_path json_reader paths text
                         plant)
 set(ORTHOLAB_TESTS_qp alglib_qp mpc_shaped_qp ocp_qp qp_solver riccati_factor
@@ -16,18 +16,19 @@ set(ORTHOLAB_TESTS_qp alglib_qp mpc_shaped_qp ocp_qp qp_solver riccati_factor
                       riccati_structure sparse_matrix)
 
 set(ORTHOLAB_TESTS_metrics metrics stats trace_csv trace_scorer)
-set(ORTHOLAB_TESTS_controllers admittance controller_contract ik impedance
-                               impedance_filter joint_tracker linearize linearize_timing mpc
-                               pid3 registry)
+set(ORTHOLAB_TESTS_model ik linearize linearize_timing)
+set(ORTHOLAB_TESTS_controllers admittance controller_contract impedance
+                               impedance_filter joint_tracker mpc pid3 registry)
 set(ORTHOLAB_TESTS_experiment environment fixator_model hand inspect
                               observation runner runner_stages signal spec
                               xmate_model)
-set(ORTHOLAB_TESTS_report check identity paper_table pivot report_page result
-                          results_dir shipped_metrics table verdict)
+set(ORTHOLAB_TESTS_report check identity pivot report_page result
+                          results_dir shipped_metrics table)
 set(ORTHOLAB_TESTS_sweep slurm sweep_runner sweep_spec tune worker_pool)
 set(ORTHOLAB_TESTS_app cli controllers_command hostile_input inspect_command
                        linearize_command render)
-set(ORTHOLAB_TESTS_papers paper_a paper_a_sim paper_b_robustness)
+set(ORTHOLAB_TESTS_papers paper_a paper_a_sim paper_b_robustness paper_table
+                          verdict)
 set(ORTHOLAB_TESTS_alloc alloc)
 
 file(GLOB ORTHOLAB_TEST_FILES CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}
@@ -59,6 +60,7 @@ endforeach()
 # once.
 add_library(ortholab_test_qp_problems STATIC
             ${CMAKE_CURRENT_SOURCE_DIR}/mpc_shaped_qp.cc
+            ${CMAKE_CURRENT_SOURCE_DIR}/qp_test_problems.cc
             ${CMAKE_CURRENT_SOURCE_DIR}/riccati_test_util.cc)
 target_link_libraries(ortholab_test_qp_problems PUBLIC ortholab_core_internal
                                                        GTest::gtest)
@@ -78,7 +80,8 @@ foreach(area ${ORTHOLAB_TEST_AREAS})
   endforeach()
   add_executable(${target} ${sources})
   target_link_libraries(${target} PRIVATE ortholab_render ortholab_sweep
-                                          ZLIB::ZLIB GTest::gtest)
+                                          ortholab_papers ZLIB::ZLIB
+                                          GTest::gtest)
   if(area STREQUAL "qp" OR area STREQUAL "alloc")
     target_link_libraries(${target} PRIVATE ortholab_test_qp_problems)
   endif()
@@ -140,12 +143,28 @@ set_tests_properties(slurm_local_cluster PROPERTIES
 add_test(NAME analysis_plots COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/analysis/test_ortholab_plot.py)
 set_tests_properties(analysis_plots PROPERTIES TIMEOUT 120)
 
+# A Python check (Debian's Python) as ctest NAME: tests/SCRIPT ARGS...
+function(ortholab_python_check name script)
+  add_test(NAME ${name} COMMAND /usr/bin/python3
+                                ${CMAKE_CURRENT_SOURCE_DIR}/${script} ${ARGN})
+  set_tests_properties(${name} PROPERTIES TIMEOUT 120)
+endfunction()
+
 # Layering: no file under src/X includes a folder (or a third-party header)
-# that X may not depend on; public headers include only public ones.
-add_test(NAME layering
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.py
-                 ${CMAKE_SOURCE_DIR})
-set_tests_properties(layering PROPERTIES TIMEOUT 60)
+# that X may not depend on, public headers counted as the layer that
+# implements them; public headers include only public ones.
+ortholab_python_check(layering check_layering.py ${CMAKE_SOURCE_DIR})
+# Comments of src/ and include/ cite only files that exist.
+ortholab_python_check(comment_paths check_comment_paths.py ${CMAKE_SOURCE_DIR})
+# The two checks above on made-up trees: each reports its violation.
+ortholab_python_check(check_scripts check_scripts_test.py
+                      ${CMAKE_CURRENT_SOURCE_DIR})
+# ALGLIB is a reference backend loaded on demand: libortholab.so and the
+# executable have no NEEDED libalglib, the module libortholab_alglib.so has.
+ortholab_python_check(no_alglib_in_shipped check_needed.py libalglib
+                      --absent $<TARGET_FILE:ortholab_core>
+                      $<TARGET_FILE:ortholab>
+                      --present $<TARGET_FILE:ortholab_alglib>)
 
 # Install, move the prefix, run from outside the source tree and compare
 # with the build tree (scripts/test-install). RUN_SERIAL: it runs every
