@@ -105,7 +105,10 @@ target_include_directories(ortholab_src INTERFACE ${CMAKE_SOURCE_DIR}/src
 function(ortholab_object_layer target)
   file(GLOB sources CONFIGURE_DEPENDS ${ARGN})
   add_library(${target} OBJECT ${sources})
-  set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  # Hidden by default: libortholab.so exports only what the public headers
+  # mark ORTHOLAB_API (include/ortholab/export.h).
+  set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON
+    CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
   # Position independent without the cost of interposable calls: the
   # library's functions may be inlined into each other as in a static build.
   target_compile_options(${target} PRIVATE -fno-semantic-interposition)
@@ -142,9 +145,10 @@ target_link_libraries(ortholab_controllers
   PUBLIC ortholab_plant ortholab_qp ortholab_qp_alglib Eigen3::Eigen
   PRIVATE ${CMAKE_DL_LIBS} Threads::Threads)
 
-# libortholab.so: what controller plugins link, and the one registry of a
-# process (the executable and the tests link it too). Its interface is the
-# public headers: MuJoCo and nlohmann_json PUBLIC, the rest PRIVATE.
+# libortholab.so: what controller plugins and the installed SDK link. It
+# exports the public API only (tests/check_exports.cmake counts it). Its
+# interface is the public headers: MuJoCo and nlohmann_json PUBLIC, the
+# rest PRIVATE.
 add_library(ortholab_core SHARED)
 add_library(ortholab::core ALIAS ortholab_core)
 target_link_libraries(ortholab_core
@@ -168,11 +172,21 @@ endif()
 # the run loop's hot calls); a plugin cannot interpose them anyway.
 target_link_options(ortholab_core PRIVATE -Wl,-Bsymbolic-functions)
 
+# The same objects as a static archive: what the executable and the tests
+# link, since they call internal (hidden) functions. A plugin they load
+# brings libortholab.so, whose exported functions keep no state (the
+# registry a plugin registers with is the loader's, through
+# ControllerRegistrar).
+add_library(ortholab_core_static STATIC)
+target_link_libraries(ortholab_core_static
+  PUBLIC ortholab_base ortholab_plant ortholab_qp ortholab_qp_alglib
+         ortholab_controllers)
+
 # What in-tree code above the shared library uses: its internal headers
 # (src/, Eigen in controllers/*.h) besides the public interface. Never
 # installed: plugins see only ortholab::core.
 add_library(ortholab_core_internal INTERFACE)
-target_link_libraries(ortholab_core_internal INTERFACE ortholab_core
+target_link_libraries(ortholab_core_internal INTERFACE ortholab_core_static
                                                        ortholab_src
                                                        Eigen3::Eigen)
 
@@ -187,7 +201,7 @@ endfunction()
 # src/metrics: pure functions over traces; of ortholab only core's text
 # helpers (messages, numbers) below it.
 ortholab_static_layer(ortholab_metrics src/metrics/*.cc)
-target_link_libraries(ortholab_metrics PUBLIC ortholab_core
+target_link_libraries(ortholab_metrics PUBLIC ortholab_core_static
                                               nlohmann_json::nlohmann_json)
 
 # src/experiment: spec, signals, environment, the run loop.

@@ -5,7 +5,8 @@ include(GoogleTest)
 # layer under test), so a newcomer runs the area they touch
 # (build/tests/ortholab_controllers_tests) and a test binary that replaces
 # malloc (alloc) does so for its own tests only. Every binary links the same
-# libortholab as the executable (one registry per process) and the layers.
+# static layers as the executable (ortholab_core_static: internal symbols
+# stay reachable); the test plugins link the shared libortholab.
 # Every *_test.cc must belong to exactly one area: a new file is added here.
 set(ORTHOLAB_TEST_AREAS core qp metrics controllers experiment report sweep
                         app papers alloc)
@@ -146,6 +147,13 @@ add_test(NAME layering
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.py
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(layering PROPERTIES TIMEOUT 60)
+
+# The plugin boundary: libortholab.so exports fewer than 150 ortholab::
+# symbols (the public API of include/ortholab/, nothing internal).
+add_test(NAME exported_symbols
+         COMMAND ${CMAKE_COMMAND} -DLIB=$<TARGET_FILE:ortholab_core> -DLIMIT=150
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_exports.cmake)
+set_tests_properties(exported_symbols PROPERTIES TIMEOUT 60)
 
 # Install, move the prefix, run from outside the source tree and compare
 # with the build tree (scripts/test-install). RUN_SERIAL: it runs every

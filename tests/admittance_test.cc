@@ -162,7 +162,7 @@ DragResult Drag(Controller& c, const Eigen::Vector3d& hand, double T) {
   for (int k = 0; k < steps; ++k) {
     for (int i = 0; i < 3; ++i) d->xfrc_applied[6 * tool + i] = hand(i);
     mj_step1(model.get(), d);
-    Observation obs{d->time, d->sensordata, model.get(), d};
+    Observation obs{d->time, d->sensordata, model->nsensordata, model.get(), d};
     c.Compute(obs, {}, k == 0 ? 0.0 : model->opt.timestep, ctrl.data());
     for (int i = 0; i < model->nu; ++i) d->ctrl[i] = ctrl[i];
     mj_step2(model.get(), d);

@@ -86,7 +86,7 @@ struct BrokenConfig {
 class Broken : public ConfiguredController<BrokenConfig> {
  public:
   using ConfiguredController::ConfiguredController;
-  void Reset(const Plant& plant) override {
+  void Reset(const PlantView& plant) override {
     if (config_.mode == "bad_reset") throw std::runtime_error("boom");
     actuator_ = BindActuators(plant, {"drive"}, "actuator")[0];
     nu_ = plant.model()->nu;

@@ -114,7 +114,7 @@ TEST(JointTrackerTest, MeasuresAndWritesTorquesThroughGearAndLimits) {
   d->qpos[0] = 0.3;
   d->qvel[0] = -0.2;
   mj_forward(model.get(), d);
-  Observation obs{0.0, d->sensordata, model.get(), d};
+  Observation obs{0.0, d->sensordata, model->nsensordata, model.get(), d};
   Eigen::VectorXd q, qd;
   t.Measure(obs, &q, &qd);
   EXPECT_DOUBLE_EQ(q(0), 0.3);
@@ -145,7 +145,7 @@ TEST(JointTrackerTest, HoldsLatchTheStartAndCancelTheBias) {
   mjData* d = plant.data();
   d->qpos[1] = 0.4;
   mj_forward(model.get(), d);
-  Observation obs{0.0, d->sensordata, model.get(), d};
+  Observation obs{0.0, d->sensordata, model->nsensordata, model.get(), d};
   std::vector<double> ctrl(model->nu, -7.0);
   t.WriteHolds(obs, ctrl.data());
   // At the latched position and at rest the hold is the bias force alone,

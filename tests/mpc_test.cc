@@ -72,7 +72,7 @@ class MpcLoopTest : public ::testing::Test {
     mpc->Reset(plant);
     mjData* d = plant.data();
     mj_step1(model, d);
-    Observation obs{0.0, d->sensordata, model, d};
+    Observation obs{0.0, d->sensordata, model->nsensordata, model, d};
     std::vector<double> ctrl(model->nu, 0.0);
     mpc->Compute(obs, {0.0, 0.0, 0.0, 0.0}, 0.0, ctrl.data());
     return mpc;
@@ -264,7 +264,8 @@ TEST_F(MpcLoopTest, ControlPeriodMustBeTheTimestep) {
   MpcController mpc(ReadConfig<MpcConfig>(r));
   mpc.Reset(plant);
   mj_step1(model.get(), plant.data());
-  Observation obs{0.0, plant.data()->sensordata, model.get(), plant.data()};
+  Observation obs{0.0, plant.data()->sensordata, model->nsensordata, model.get(),
+                  plant.data()};
   std::vector<double> ctrl(model->nu, 0.0);
   EXPECT_THROW(mpc.Compute(obs, {0.0, 0.0, 0.0, 0.0}, 0.002, ctrl.data()),
                std::runtime_error);
@@ -298,7 +299,7 @@ TEST_F(MpcLoopTest, DefaultModelEqualsThePlantsOwn) {
   MpcController mpc(ReadConfig<MpcConfig>(r));
   mpc.Reset(plant);
   mj_step1(model.get(), d);
-  Observation obs{0.0, d->sensordata, model.get(), d};
+  Observation obs{0.0, d->sensordata, model->nsensordata, model.get(), d};
   std::vector<double> ctrl(model->nu, 0.0);
   mpc.Compute(obs, {0.2, -0.4, 0.0, 0.0}, 0.0, ctrl.data());
   StirlingLinearizer lin(model.get(), {0, 1}, {0, 1}, -1, {},

@@ -101,7 +101,7 @@ void RunLoop(Controller& c, Plant& plant, int steps,
   for (int k = 0; k < steps; ++k) {
     mj_step1(m, d);
     const double t = d->time;
-    Observation obs{t, d->sensordata, m, d};
+    Observation obs{t, d->sensordata, m->nsensordata, m, d};
     c.Compute(obs, reference(t), k == 0 ? 0.0 : m->opt.timestep, ctrl.data());
     for (int i = 0; i < m->nu; ++i) d->ctrl[i] = ctrl[i];
     mj_step2(m, d);
@@ -352,7 +352,7 @@ TEST(Pid3Test, DefaultModelFeedsForwardThePlantsOwnBias) {
   auto c = Make(OneJoint());
   c->Reset(plant);
   mj_step1(model.get(), d);
-  Observation obs{0.0, d->sensordata, model.get(), d};
+  Observation obs{0.0, d->sensordata, model->nsensordata, model.get(), d};
   std::vector<double> ctrl(model->nu, 0.0);
   c->Compute(obs, {0.3, 0.0}, 0.0, ctrl.data());
   // The drive starts carrying the feed-forward: with K_t = 1 the first

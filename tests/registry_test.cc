@@ -78,7 +78,7 @@ class ThrowingReset : public Controller {
       : path_(std::move(path)),
         message_(std::move(message)),
         runtime_(runtime) {}
-  void Reset(const Plant&) override {
+  void Reset(const PlantView&) override {
     if (runtime_) throw std::runtime_error(message_);
     throw InputError("", path_, message_);
   }
@@ -242,6 +242,63 @@ TEST(PluginTest, AnAbiMismatchIsRefused) {
   EXPECT_NE(msg.find("rebuild the plugin"), std::string::npos) << msg;
 }
 
+// The handshake: each mismatched plugin is refused naming each difference,
+// and its registration never runs.
+TEST(PluginTest, AnotherNlohmannJsonIsRefusedNamingBothVersions) {
+  std::string msg = LoadError(PluginPath("handshake_json_plugin"));
+  const std::string ours = std::to_string(NLOHMANN_JSON_VERSION_MAJOR) + "." +
+                           std::to_string(NLOHMANN_JSON_VERSION_MINOR) + "." +
+                           std::to_string(NLOHMANN_JSON_VERSION_PATCH);
+  EXPECT_EQ(msg, "refused: plugin built with nlohmann-json 3.10.5, this "
+                 "ortholab " + ours +
+                 ": rebuild the plugin against this ortholab");
+  EXPECT_FALSE(HasType("handshake_json"));
+}
+
+TEST(PluginTest, AnotherLibstdcxxIsRefusedNamingEachDifference) {
+  std::string msg = LoadError(PluginPath("handshake_stdlib_plugin"));
+  EXPECT_NE(msg.find("plugin built with the libstdc++ ABI "
+                     "_GLIBCXX_USE_CXX11_ABI=0, this ortholab "
+                     "_GLIBCXX_USE_CXX11_ABI=" +
+                     std::to_string(_GLIBCXX_USE_CXX11_ABI)),
+            std::string::npos)
+      << msg;
+  EXPECT_NE(msg.find("; plugin built with libstdc++ __GLIBCXX__ 20200808, "
+                     "this ortholab __GLIBCXX__ " +
+                     std::to_string(__GLIBCXX__)),
+            std::string::npos)
+      << msg;
+  EXPECT_EQ(msg.find("nlohmann"), std::string::npos) << msg;
+  EXPECT_FALSE(HasType("handshake_stdlib"));
+}
+
+TEST(PluginTest, AnotherOrtholabIsRefusedNamingItsAbiAndVersion) {
+  std::string msg = LoadError(PluginPath("handshake_ortholab_plugin"));
+  const int abi = ORTHOLAB_PLUGIN_ABI_VERSION;
+  const std::string major = std::to_string(ORTHOLAB_VERSION_MAJOR) + ".";
+  EXPECT_EQ(msg, "refused: plugin built with ABI version " +
+                     std::to_string(abi + 1) + ", this ortholab " +
+                     std::to_string(abi) + "; plugin built with ortholab " +
+                     major + std::to_string(ORTHOLAB_VERSION_MINOR + 1) +
+                     ", this ortholab " + major +
+                     std::to_string(ORTHOLAB_VERSION_MINOR) +
+                     ": rebuild the plugin against this ortholab");
+  EXPECT_FALSE(HasType("handshake_ortholab"));
+}
+
+TEST(PluginTest, AShortHandshakeRecordIsRefusedWithoutReadingPastIt) {
+  std::string msg = LoadError(PluginPath("handshake_short_record_plugin"));
+  EXPECT_EQ(msg.find("ABI version"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("plugin built with ortholab (not in its handshake), "
+                     "this ortholab "),
+            std::string::npos)
+      << msg;
+  EXPECT_NE(msg.find("plugin built with nlohmann-json (not in its handshake)"),
+            std::string::npos)
+      << msg;
+  EXPECT_FALSE(HasType("handshake_short_record"));
+}
+
 TEST(PluginTest, ATypeClashAddsNoneOfThePluginsTypes) {
   std::string msg = LoadError(PluginPath("clash_plugin"));
   EXPECT_EQ(msg,
@@ -305,7 +362,8 @@ TEST(PluginTest, EachPluginFailureIsOneLineAndExitTwo) {
   TempDir dir;
   for (const std::string name :
        {"no_such_plugin", "text", "not_a_plugin", "abi_mismatch_plugin",
-        "clash_plugin", "throwing_plugin"}) {
+        "handshake_json_plugin", "handshake_stdlib_plugin",
+        "handshake_ortholab_plugin", "clash_plugin", "throwing_plugin"}) {
     std::string spec = WriteSpec(dir, PluginPath(name));
     Cli r = RunCli(dir, "run " + spec + " --out " + dir.File("out"));
     EXPECT_EQ(r.code, 2) << name << ": " << r.err;

@@ -183,7 +183,7 @@ class FixedController : public Controller {
  public:
   FixedController(double u, bool fail, std::string what = "boom")
       : u_(u), fail_(fail), what_(std::move(what)) {}
-  void Reset(const Plant&) override {}
+  void Reset(const PlantView&) override {}
   void Compute(const Observation&, const std::vector<double>&, double,
                double* ctrl) override {
     ctrl[0] = u_;
@@ -205,7 +205,7 @@ TEST_F(RunStagesTest, ControlCopiesTheControlsAndReportsAThrowAsAnError) {
   mjData* d = plant.data();
   std::vector<double> ctrl(1, 0.0);
   const double channels[2] = {0.0, 0.0};
-  const Observation measured{0.25, channels, plant.model(), d};
+  const Observation measured{0.25, channels, 2, plant.model(), d};
 
   FixedController ok(3.0, false);
   EXPECT_FALSE(ComputeControl(ok, measured, {40.0}, 0.001, &ctrl, d));

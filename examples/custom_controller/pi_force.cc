@@ -23,7 +23,7 @@ struct PiForceConfig {
 class PiForce : public ortholab::ConfiguredController<PiForceConfig> {
  public:
   using ConfiguredController::ConfiguredController;
-  void Reset(const ortholab::Plant& plant) override {
+  void Reset(const ortholab::PlantView& plant) override {
     force_ = ortholab::BindChannel(plant, config_.force_signal, "force_signal");
     actuator_ =
         ortholab::BindActuators(plant, {config_.actuator}, "actuator")[0];
@@ -32,7 +32,7 @@ class PiForce : public ortholab::ConfiguredController<PiForceConfig> {
   void Compute(const ortholab::Observation& obs,
                const std::vector<double>& reference, double dt_s,
                double* ctrl) override {
-    error_N_ = reference[0] - obs.channels[force_];
+    error_N_ = reference[0] - obs.channel(force_);
     integral_Ns_ += error_N_ * dt_s;
     ctrl[actuator_] =
         config_.kp_mpN * error_N_ + config_.ki_mpNs * integral_Ns_;

@@ -23,6 +23,7 @@
 // skip it.
 #pragma once
 
+#include <ortholab/export.h>
 #include <ortholab/json_reader.h>
 
 #include <cstddef>
@@ -81,14 +82,14 @@ struct FieldDoc {
 };
 
 // Text of a range as the field docs show it ("" for an unbounded one).
-std::string RangeText(const Range& range);
+ORTHOLAB_API std::string RangeText(const Range& range);
 
 // A field's name and address: a->Visit(ORTHOLAB_NVP(kd), meta).
 #define ORTHOLAB_NVP(field) #field, &(field)
 
 // Reads fields from a JSON object; every check the meta describes is made,
 // and errors name the file and the dotted path.
-class ConfigReader {
+class ORTHOLAB_API ConfigReader {
  public:
   explicit ConfigReader(JsonReader& reader) : r_(reader) {}
   JsonReader& reader() { return r_; }
@@ -138,7 +139,7 @@ class ConfigReader {
 };
 
 // Writes fields into a JSON object (the resolved spec).
-class ConfigWriter {
+class ORTHOLAB_API ConfigWriter {
  public:
   const Json& json() const { return json_; }
 
@@ -189,7 +190,7 @@ class ConfigWriter {
 };
 
 // Lists the fields with their defaults (the values of the struct visited).
-class ConfigDocumenter {
+class ORTHOLAB_API ConfigDocumenter {
  public:
   const std::vector<FieldDoc>& fields() const { return fields_; }
 

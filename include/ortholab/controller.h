@@ -13,47 +13,55 @@
 
 namespace ortholab {
 
-// What a controller sees at one control step.
+// What a controller sees at one control step; the run loop makes it.
 class Observation {
  public:
-  Observation(double time_s, const double* channels, const mjModel* model,
-              const mjData* ground_truth)
-      : time_s(time_s),
-        channels(channels),
-        model(model),
+  Observation(double time_s, const double* channels, int channel_count,
+              const mjModel* model, const mjData* ground_truth)
+      : time_s_(time_s),
+        channels_(channels),
+        channel_count_(channel_count),
+        model_(model),
         ground_truth_(ground_truth) {}
 
   // Simulation time of this control step.
-  double time_s = 0.0;
-  // The measured channels (sensordata with noise, then derived channels,
-  // one timestep old); index them with Plant::FindChannel in Reset.
-  const double* channels = nullptr;
+  double time_s() const { return time_s_; }
+  // The measured channels (sensordata with noise, then derived and joint
+  // channels, one timestep old): channel_count() values, indexed as
+  // PlantView::FindChannel found them in Reset.
+  const double* channels() const { return channels_; }
+  int channel_count() const { return channel_count_; }
+  double channel(int index) const { return channels_[index]; }
   // The plant's model as a read-only description (names, ranges, gears).
   // Model-based controllers predict with a model of their own
   // (LoadControllerModel in ortholab/binding.h), not with this one.
-  const mjModel* model = nullptr;
-
+  const mjModel* model() const { return model_; }
   // The simulated plant's exact current state, which no real controller can
   // read. Use it only knowingly and say so in the controller's docs; grep for
   // GroundTruth to find every use.
   const mjData* GroundTruth() const { return ground_truth_; }
 
  private:
-  const mjData* ground_truth_ = nullptr;
+  double time_s_;
+  const double* channels_;
+  int channel_count_;
+  const mjModel* model_;
+  const mjData* ground_truth_;
 };
 
 class Controller {
  public:
   virtual ~Controller() = default;
 
-  // Resolves sensor and actuator names against `plant` and clears all state.
+  // Resolves channel and actuator names against `plant` and clears all
+  // state.
   // Throws InputError naming the spec field when a name is missing, with a
   // path relative to the controller's spec object ("joints.1"), which the
   // run puts under "controller."; a path starting with '/' names a field
   // from the spec's root ("/timestep"). A path that already starts with
   // "controller." is kept as it is. Called before every run; a Reset
   // controller behaves like a fresh one.
-  virtual void Reset(const Plant& plant) = 0;
+  virtual void Reset(const PlantView& plant) = 0;
 
   // Writes model->nu controls into `ctrl`, which holds the previous control
   // on entry (a controller may leave actuators it does not drive). `reference`

@@ -6,6 +6,7 @@
 // run (status crashed, timeout, out_of_memory).
 #pragma once
 
+#include <ortholab/export.h>
 #include <stdexcept>
 #include <string>
 
@@ -28,7 +29,7 @@ enum ExitCode : int {
 // the run loop adds the spec file. Each part is kept short (file 1024, path
 // 512, message 2048 bytes; a longer one is cut and ends "... (N bytes)") with
 // control characters escaped, so what() stays one line whatever the input held.
-class InputError : public std::runtime_error {
+class ORTHOLAB_API InputError : public std::runtime_error {
  public:
   InputError(const std::string& file, const std::string& path,
              const std::string& message);

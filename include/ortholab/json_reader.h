@@ -4,6 +4,7 @@
 // -3").
 #pragma once
 
+#include <ortholab/export.h>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -19,11 +20,11 @@ using Json = nlohmann::json;
 // `number 3`, `null`. Bounded whatever the value: a string is cut after 80
 // bytes (`string "xxx"... (N bytes)`), a container after about 80 bytes of
 // JSON, nesting past a few levels shown as [...].
-std::string DescribeJson(const Json& value);
+ORTHOLAB_API std::string DescribeJson(const Json& value);
 
 // Joins a parent path and a key or index: ("controller", "kd") ->
 // "controller.kd"; ("", "name") -> "name".
-std::string JoinPath(const std::string& parent, const std::string& key);
+ORTHOLAB_API std::string JoinPath(const std::string& parent, const std::string& key);
 
 struct Range {
   double min = -std::numeric_limits<double>::infinity();
@@ -34,7 +35,7 @@ struct Range {
   static Range Closed(double lo, double hi) { return {lo, hi, false}; }
 };
 
-class JsonReader {
+class ORTHOLAB_API JsonReader {
  public:
   // `value` must outlive the reader. Throws InputError unless it is an object.
   JsonReader(const Json& value, std::string file, std::string path);

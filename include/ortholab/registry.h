@@ -4,6 +4,7 @@
 // run starts. Entries are never removed or changed once added.
 #pragma once
 
+#include <ortholab/export.h>
 #include <ortholab/config.h>
 #include <ortholab/controller.h>
 
@@ -68,14 +69,14 @@ class ConfiguredController : public Controller {
 
 // Every registered controller (built-in ones first, then plugins' in load
 // order). A snapshot: safe to use while another thread loads a plugin.
-std::vector<ControllerEntry> ControllerRegistry();
+ORTHOLAB_API std::vector<ControllerEntry> ControllerRegistry();
 
 // The registered types, in registry order.
-std::vector<std::string> ControllerTypes();
+ORTHOLAB_API std::vector<std::string> ControllerTypes();
 
 // The entry of `type`, or nullptr. Entries are never changed or removed, so
 // the pointer stays valid for the life of the process.
-const ControllerEntry* FindController(const std::string& type);
+ORTHOLAB_API const ControllerEntry* FindController(const std::string& type);
 
 struct ControllerSpec {
   std::string type;
@@ -84,12 +85,12 @@ struct ControllerSpec {
 };
 
 // Parses and validates `controller` (throws InputError naming file and path).
-ControllerSpec ParseControllerSpec(const Json& value, const std::string& file,
+ORTHOLAB_API ControllerSpec ParseControllerSpec(const Json& value, const std::string& file,
                                    const std::string& path);
-Json ControllerSpecToJson(const ControllerSpec& spec);
+ORTHOLAB_API Json ControllerSpecToJson(const ControllerSpec& spec);
 
 // A fresh controller from a resolved spec.
-std::unique_ptr<Controller> MakeController(const ControllerSpec& spec,
+ORTHOLAB_API std::unique_ptr<Controller> MakeController(const ControllerSpec& spec,
                                            const std::string& file,
                                            const std::string& path);
 

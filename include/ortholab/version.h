@@ -1,8 +1,10 @@
 // Versions of the installed library. ORTHOLAB_VERSION follows the project
-// (CMakeLists.txt); the plugin ABI version changes whenever a plugin built
-// against an older set of these headers could misbehave with this library
-// (a changed Controller, Observation, Plant, ControllerEntry or config
-// archive), and ortholab refuses plugins built for another one.
+// (CMakeLists.txt). ORTHOLAB_PLUGIN_ABI_VERSION goes up by one with every
+// change to a public type a plugin compiles against (Controller,
+// Observation, PlantView, ControllerEntry, ControllerRegistrar, the config
+// archives, an exported function's signature): ortholab refuses plugins
+// built for another one (the handshake, ortholab/plugin.h;
+// docs/extending.md).
 #pragma once
 
 #define ORTHOLAB_VERSION_MAJOR 0
@@ -10,4 +12,4 @@
 #define ORTHOLAB_VERSION_PATCH 0
 #define ORTHOLAB_VERSION "0.2.0"
 
-#define ORTHOLAB_PLUGIN_ABI_VERSION 2
+#define ORTHOLAB_PLUGIN_ABI_VERSION 3

@@ -61,6 +61,7 @@ std::vector<OcpQp> CaptureQps(const ExperimentSpec& spec, const mjModel* base,
   ORTHOLAB_CHECK(mpc != nullptr, "mpc controller expected");
   // Sensors without noise, plus any joint channel (qpos.J) the MPC binds.
   Observer observer(SensorsSpec{}, plant, spec.file);
+  BindControllerChannels(ControllerSpecToJson(spec.controller), &plant);
   ResetController(*c, plant, spec.file);
   std::vector<double> ref(spec.reference.size()), ctrl(m->nu, 0.0),
       obs(observer.size());
@@ -74,7 +75,7 @@ std::vector<OcpQp> CaptureQps(const ExperimentSpec& spec, const mjModel* base,
     observer.SampleJoints(d);
     for (size_t i = 0; i < ref.size(); ++i)
       ref[i] = EvaluateSignal(spec.reference[i], t_s);
-    Observation o{t_s, obs.data(), m, d};
+    Observation o{t_s, obs.data(), observer.size(), m, d};
     c->Compute(o, ref, k == 0 ? 0.0 : m->opt.timestep, ctrl.data());
     qps.push_back(mpc->last_qp());
     for (int i = 0; i < m->nu; ++i) d->ctrl[i] = ctrl[i];

@@ -151,7 +151,7 @@ ControllerEntry AdmittanceController::Entry() {
          {"velocity_signals", {"qd1", "qd2", "qd3"}}}}});
 }
 
-void AdmittanceController::Reset(const Plant& plant) {
+void AdmittanceController::Reset(const PlantView& plant) {
   try {
     inner_->Reset(plant);
   } catch (const InputError& e) {
@@ -185,7 +185,7 @@ void AdmittanceController::Reset(const Plant& plant) {
 void AdmittanceController::Compute(const Observation& obs,
                                    const std::vector<double>& /*reference*/,
                                    double dt_s, double* ctrl) {
-  const mjModel* m = obs.model;
+  const mjModel* m = obs.model();
   const mjModel* own = model_.get();
   const mjData* d = obs.GroundTruth();
   const int n = ik_.size();
@@ -202,9 +202,9 @@ void AdmittanceController::Compute(const Observation& obs,
   // site's frame (site_xmat is row-major: world = R local). Ground truth:
   // the sensor's true orientation, which a real controller gets from the
   // forward kinematics of its encoders.
-  Eigen::Vector3d f_site(obs.channels[force_adr_[0]],
-                         obs.channels[force_adr_[1]],
-                         obs.channels[force_adr_[2]]);
+  Eigen::Vector3d f_site(obs.channel(force_adr_[0]),
+                         obs.channel(force_adr_[1]),
+                         obs.channel(force_adr_[2]));
   Eigen::Map<const Eigen::Matrix<mjtNum, 3, 3, Eigen::RowMajor>> R(
       d->site_xmat + 9 * force_site_);
   F_world_N_ = config_.force_sign * (R * f_site);

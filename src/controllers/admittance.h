@@ -146,7 +146,7 @@ class AdmittanceController : public ConfiguredController<AdmittanceConfig> {
   explicit AdmittanceController(const AdmittanceConfig& config);
   static ControllerEntry Entry();
 
-  void Reset(const Plant& plant) override;
+  void Reset(const PlantView& plant) override;
   void Compute(const Observation& obs, const std::vector<double>& reference,
                double dt_s, double* ctrl) override;
   int reference_size() const override { return 0; }

@@ -6,7 +6,7 @@
 
 namespace ortholab {
 
-int BindChannel(const Plant& plant, const std::string& name,
+int BindChannel(const PlantView& plant, const std::string& name,
                 const std::string& field) {
   int adr = plant.FindChannel(name);
   if (adr < 0) {
@@ -15,7 +15,7 @@ int BindChannel(const Plant& plant, const std::string& name,
   return adr;
 }
 
-std::vector<int> BindActuators(const Plant& plant,
+std::vector<int> BindActuators(const PlantView& plant,
                                const std::vector<std::string>& names,
                                const std::string& field) {
   if (names.empty()) {
@@ -55,7 +55,7 @@ int JointOrThrow(const mjModel* m, const std::string& name,
 
 }  // namespace
 
-int BindJoint(const Plant& plant, const std::string& name,
+int BindJoint(const PlantView& plant, const std::string& name,
               const std::string& field) {
   return JointOrThrow(plant.model(), name, field);
 }
@@ -123,7 +123,7 @@ std::string LayoutMismatch(const mjModel* plant, const mjModel* own) {
 
 }  // namespace
 
-ModelPtr LoadControllerModel(const Plant& plant, const std::string& mjcf_path,
+ModelPtr LoadControllerModel(const PlantView& plant, const std::string& mjcf_path,
                              const std::string& field) {
   const mjModel* plant_model = plant.model();
   if (mjcf_path.empty()) return ModelPtr(mj_copyModel(nullptr, plant_model));

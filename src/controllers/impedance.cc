@@ -68,7 +68,7 @@ ControllerEntry ImpedanceController::Entry() {
       {{"type", "impedance"}, {"md", 1.0}, {"bd", 100.0}, {"kd", 800.0}});
 }
 
-void ImpedanceController::Reset(const Plant& plant) {
+void ImpedanceController::Reset(const PlantView& plant) {
   force_adr_ = BindChannel(plant, config_.force_signal, "force_signal");
   position_adr_ =
       BindChannel(plant, config_.position_signal, "position_signal");
@@ -85,11 +85,11 @@ void ImpedanceController::Compute(const Observation& obs,
   const double f_r = reference[0];
   if (!started_) {
     // The impedance starts where the robot is, at rest.
-    filter_.Reset(obs.channels[position_adr_], 0.0);
-    limiter_.Reset(obs.channels[position_adr_]);
+    filter_.Reset(obs.channel(position_adr_), 0.0);
+    limiter_.Reset(obs.channel(position_adr_));
     started_ = true;
   }
-  error_N_ = f_r - obs.channels[force_adr_];
+  error_N_ = f_r - obs.channel(force_adr_);
   x_d_m_ = config_.x_d_m +
            (config_.nominal_ke_Npm > 0 ? f_r / config_.nominal_ke_Npm : 0.0);
   // md xdd_c + bd xd_c + kd (x_c - x_d) = f_r - f (eq. 4 with x_d held over
@@ -129,7 +129,7 @@ ControllerEntry AdaptiveImpedanceController::Entry() {
       {{"type", "adaptive_impedance"}, {"xi1", 50.0}, {"xi2", 80.0}});
 }
 
-void AdaptiveImpedanceController::Reset(const Plant& plant) {
+void AdaptiveImpedanceController::Reset(const PlantView& plant) {
   force_adr_ = BindChannel(plant, config_.force_signal, "force_signal");
   position_adr_ =
       BindChannel(plant, config_.position_signal, "position_signal");
@@ -150,8 +150,8 @@ void AdaptiveImpedanceController::Compute(const Observation& obs,
                                           const std::vector<double>& reference,
                                           double dt_s, double* ctrl) {
   const double f_r = reference[0];
-  const double f = obs.channels[force_adr_];
-  const double x = obs.channels[position_adr_];
+  const double f = obs.channel(force_adr_);
+  const double x = obs.channel(position_adr_);
   if (!started_) {
     // The impedance starts where the robot is, at rest.
     filter_.Reset(x, 0.0);

@@ -115,7 +115,7 @@ class ImpedanceController : public ConfiguredController<ImpedanceConfig> {
   explicit ImpedanceController(const ImpedanceConfig& config);
   static ControllerEntry Entry();
 
-  void Reset(const Plant& plant) override;
+  void Reset(const PlantView& plant) override;
   void Compute(const Observation& obs, const std::vector<double>& reference,
                double dt_s, double* ctrl) override;
   std::vector<std::string> signal_names() const override;
@@ -166,7 +166,7 @@ class AdaptiveImpedanceController
   explicit AdaptiveImpedanceController(const AdaptiveImpedanceConfig& config);
   static ControllerEntry Entry();
 
-  void Reset(const Plant& plant) override;
+  void Reset(const PlantView& plant) override;
   void Compute(const Observation& obs, const std::vector<double>& reference,
                double dt_s, double* ctrl) override;
   std::vector<std::string> signal_names() const override;

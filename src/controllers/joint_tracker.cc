@@ -68,7 +68,7 @@ JointTracker::JointTracker(const JointTrackerConfig& config) : config_(config) {
                  "expected " + std::to_string(m) + " entries per list");
 }
 
-void JointTracker::Reset(const Plant& plant) {
+void JointTracker::Reset(const PlantView& plant) {
   const mjModel* m = plant.model();
   const int n = static_cast<int>(config_.joints.size());
   joint_ids_.clear();
@@ -134,8 +134,8 @@ void JointTracker::Measure(const Observation& obs, Eigen::VectorXd* q,
   q->resize(n);
   qd->resize(n);
   for (int i = 0; i < n; ++i) {
-    (*q)(i) = obs.channels[position_adr_[i]];
-    (*qd)(i) = obs.channels[velocity_adr_[i]];
+    (*q)(i) = obs.channel(position_adr_[i]);
+    (*qd)(i) = obs.channel(velocity_adr_[i]);
   }
 }
 
@@ -154,7 +154,7 @@ void JointTracker::WriteHolds(const Observation& obs, double* ctrl) {
     const double tau_Nm =
         config_.hold_kp_Nmprad * (hold_q_rad_[h] - d->qpos[hold_qpos_adr_[h]]) -
         config_.hold_kd_Nmsprad * d->qvel[dof] + d->qfrc_bias[dof];
-    WriteTorque(obs.model, hold_actuators_[h], tau_Nm, ctrl);
+    WriteTorque(obs.model(), hold_actuators_[h], tau_Nm, ctrl);
   }
 }
 

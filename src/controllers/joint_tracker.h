@@ -79,7 +79,7 @@ class JointTracker {
   explicit JointTracker(const JointTrackerConfig& config);
 
   // Binds names (InputError at controller.<field>.<i>); clears the holds.
-  void Reset(const Plant& plant);
+  void Reset(const PlantView& plant);
   int size() const { return static_cast<int>(joint_ids_.size()); }
 
   // Measured q and qd of the moved joints from the observation channels.

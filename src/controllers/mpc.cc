@@ -109,7 +109,7 @@ MpcController::MpcController(const MpcConfig& config)
 
 MpcController::~MpcController() = default;
 
-void MpcController::Reset(const Plant& plant) {
+void MpcController::Reset(const PlantView& plant) {
   // Its horizon steps in model timesteps, one per control step: refused
   // before the run (from the spec's root, as pid3's period check).
   const double step_s = plant.model()->opt.timestep;
@@ -337,7 +337,7 @@ void MpcController::UpdateQp(const LinearModel& lin, const Eigen::VectorXd& xi,
 void MpcController::Compute(const Observation& obs,
                             const std::vector<double>& reference, double dt_s,
                             double* ctrl) {
-  const mjModel* m = obs.model;
+  const mjModel* m = obs.model();
   const double step_s = m->opt.timestep;
   if (dt_s > 0 && std::fabs(dt_s - step_s) > 1e-9 * step_s) {
     throw std::runtime_error(

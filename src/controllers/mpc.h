@@ -239,7 +239,7 @@ class MpcController : public ConfiguredController<MpcConfig> {
   ~MpcController() override;
   static ControllerEntry Entry();
 
-  void Reset(const Plant& plant) override;
+  void Reset(const PlantView& plant) override;
   void Compute(const Observation& obs, const std::vector<double>& reference,
                double dt_s, double* ctrl) override;
   int reference_size() const override { return 2 * m_; }

@@ -132,7 +132,7 @@ ControllerEntry Pid3Controller::Entry() {
        {"velocity_signals", {"qd1"}}});
 }
 
-void Pid3Controller::Reset(const Plant& plant) {
+void Pid3Controller::Reset(const PlantView& plant) {
   tracker_.Reset(plant);
   // The control period the run loop will call with (the timestep or
   // controller.period_s); Compute re-checks any other period it sees.
@@ -163,7 +163,7 @@ void Pid3Controller::Compute(const Observation& obs,
                      std::to_string(reference.size()));
   if (dt_s > 0 && dt_s != checked_period_s_) {
     // A caller that runs it at another period than Reset saw.
-    CheckCurrentLoopPeriod(config_, dt_s, obs.model->opt.timestep);
+    CheckCurrentLoopPeriod(config_, dt_s, obs.model()->opt.timestep);
     checked_period_s_ = dt_s;
   }
   Eigen::VectorXd q, qd;
@@ -185,7 +185,7 @@ void Pid3Controller::Compute(const Observation& obs,
       current_loops_[i].Reset(ff_Nm / config_.K_t_NmpA[i]);
     }
     double lo_Nm, hi_Nm;
-    tracker_.TorqueRange(i, obs.model, &lo_Nm, &hi_Nm);
+    tracker_.TorqueRange(i, obs.model(), &lo_Nm, &hi_Nm);
 
     // Position loop (P or PI), the velocity reference (a fraction) fed
     // forward.
@@ -221,7 +221,7 @@ void Pid3Controller::Compute(const Observation& obs,
         config_.K_t_NmpA[i] * current_loops_[i].Step(i_cmd_A_(i), dt_s);
   }
   started_ = true;
-  tracker_.WriteTorques(tau_Nm_, obs.model, ctrl);
+  tracker_.WriteTorques(tau_Nm_, obs.model(), ctrl);
   tracker_.WriteHolds(obs, ctrl);
 }
 

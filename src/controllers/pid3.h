@@ -124,7 +124,7 @@ class Pid3Controller : public ConfiguredController<Pid3Config> {
 
   // Also rejects a control period at which the current loop rings
   // (CheckCurrentLoopPeriod), before the run starts.
-  void Reset(const Plant& plant) override;
+  void Reset(const PlantView& plant) override;
   void Compute(const Observation& obs, const std::vector<double>& reference,
                double dt_s, double* ctrl) override;
   int reference_size() const override {

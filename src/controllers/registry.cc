@@ -5,6 +5,7 @@
 #include <ortholab/plugin.h>
 #include <unistd.h>
 
+#include <cstddef>
 #include <deque>
 #include <filesystem>
 #include <mutex>
@@ -14,6 +15,7 @@
 #include "controllers/impedance.h"
 #include "controllers/mpc.h"
 #include "controllers/pid3.h"
+#include "controllers/plugin_handshake.h"
 #include "controllers/plugins.h"
 #include "core/error.h"
 #include "core/text.h"
@@ -103,6 +105,44 @@ class CollectingRegistrar : public ControllerRegistrar {
   std::vector<ControllerEntry> entries;
 };
 
+// Refuses a plugin whose handshake record (ortholab/plugin.h) differs from
+// this library's, naming every difference; its registration is never run.
+void CheckHandshake(const std::string& path, void* handle) {
+  using InfoFn = const OrtholabPluginInfo* (*)();
+  auto info_fn = reinterpret_cast<InfoFn>(dlsym(handle, "ortholab_plugin_info"));
+  const std::string rebuild = ": rebuild the plugin against this ortholab";
+  if (info_fn == nullptr) {
+    // Plugins of ortholab 0.2.0 and before: a bare ABI version.
+    auto abi = reinterpret_cast<int (*)()>(
+        dlsym(handle, "ortholab_plugin_abi_version"));
+    if (abi == nullptr) {
+      throw InputError(path, "",
+                       "not an ortholab plugin (no ortholab_plugin_info: "
+                       "define it with ORTHOLAB_PLUGIN from "
+                       "<ortholab/plugin.h>)");
+    }
+    throw InputError(path, "",
+                     "plugin ABI version " + std::to_string(abi()) +
+                         " without a handshake, this ortholab (" ORTHOLAB_VERSION
+                         ") expects " +
+                         std::to_string(ORTHOLAB_PLUGIN_ABI_VERSION) + rebuild);
+  }
+  const OrtholabPluginInfo* info = info_fn();
+  if (info == nullptr || info->magic != kOrtholabPluginMagic ||
+      info->info_size < offsetof(OrtholabPluginInfo, abi_version) +
+                            sizeof(info->abi_version)) {
+    throw InputError(path, "",
+                     "ortholab_plugin_info returned no handshake record" +
+                         rebuild);
+  }
+  const std::string differences =
+      PluginHandshakeDifferences(*info, ThisBuildPluginInfo());
+  if (!differences.empty()) {
+    throw InputError(path, "",
+                     "refused: " + differences + rebuild);
+  }
+}
+
 void Registry::Load(const std::string& path) {
   namespace fs = std::filesystem;
   std::error_code ec;
@@ -124,23 +164,13 @@ void Registry::Load(const std::string& path) {
                      std::string("cannot load the plugin: ") +
                          (why ? why : "unknown dlopen error"));
   }
-  auto abi =
-      reinterpret_cast<int (*)()>(dlsym(handle, "ortholab_plugin_abi_version"));
+  CheckHandshake(path, handle);
   auto reg = reinterpret_cast<void (*)(ControllerRegistrar*)>(
       dlsym(handle, "ortholab_plugin_register"));
-  if (abi == nullptr || reg == nullptr) {
+  if (reg == nullptr) {
     throw InputError(path, "",
-                     "not an ortholab plugin (no ortholab_plugin_abi_version "
-                     "or ortholab_plugin_register: define them with "
-                     "ORTHOLAB_PLUGIN from <ortholab/plugin.h>)");
-  }
-  const int version = abi();
-  if (version != ORTHOLAB_PLUGIN_ABI_VERSION) {
-    throw InputError(path, "",
-                     "plugin ABI version " + std::to_string(version) +
-                         ", this ortholab (" ORTHOLAB_VERSION ") expects " +
-                         std::to_string(ORTHOLAB_PLUGIN_ABI_VERSION) +
-                         ": rebuild the plugin against this ortholab");
+                     "not an ortholab plugin (no ortholab_plugin_register: "
+                     "define it with ORTHOLAB_PLUGIN from <ortholab/plugin.h>)");
   }
   CollectingRegistrar collected;
   try {
@@ -248,7 +278,7 @@ std::string NestErrorPath(const std::string& base, const std::string& path) {
   return JoinPath(base, path);
 }
 
-void ResetController(Controller& c, const Plant& plant, const std::string& file,
+void ResetController(Controller& c, const PlantView& plant, const std::string& file,
                      const std::string& base) {
   try {
     c.Reset(plant);

@@ -67,7 +67,7 @@ Rollout Roll(Controller& c, Plant& plant, Observer& observer,
     mj_step1(m, d);
     observer.SampleJoints(d);
     for (int i = nu; i < nu + kCanaries; ++i) ctrl[i] = kCanary;
-    Observation o{k * dt_s, obs.data(), m, d};
+    Observation o{k * dt_s, obs.data(), observer.size(), m, d};
     try {
       c.Compute(o, reference, k == 0 ? 0.0 : dt_s, ctrl.data());
     } catch (const std::exception& e) {
@@ -214,6 +214,7 @@ std::vector<ContractResult> RunControllerContract(
   }
   Plant plant(model.get());
   Observer observer(SensorsSpec{}, plant, "example");
+  BindControllerChannels(entry.example_config, &plant);
   set(kBinds, attempt([&] { ResetController(*c, plant, ""); }));
   if (!results[kBinds].ok) return not_run(kOutputSize, "Reset failed");
   const int n_ref = c->reference_size();

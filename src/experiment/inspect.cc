@@ -6,6 +6,7 @@
 
 #include "controllers/registry.h"
 #include "core/error.h"
+#include "experiment/observation.h"
 #include "plant/plant.h"
 
 namespace ortholab {
@@ -529,8 +530,8 @@ nlohmann::ordered_json ModelInfoToJson(const ModelInfo& info) {
 std::vector<ModelProblem> CheckControllerFit(const ControllerSpec& spec,
                                              const mjModel* m,
                                              const std::string& mjcf_path) {
-  Plant plant(m);
-  plant.set_mjcf_path(mjcf_path);
+  Plant plant(m, mjcf_path);
+  BindControllerChannels(spec.config, &plant);
   FitChecker rules(m, plant);
   rules.Apply(spec.type, spec.config, "");
   std::vector<ModelProblem> problems = rules.problems;

@@ -101,7 +101,7 @@ Observer::Observer(const SensorsSpec& spec, Plant& plant,
   for (size_t i = 0; i < spec.noise.size(); ++i) {
     std::string path = "sensors.noise." + std::to_string(i) + ".channel";
     const std::string& name = spec.noise[i].channel;
-    int adr = plant.FindChannel(name);
+    int adr = plant.FindOrBindChannel(name);
     if (adr < 0)
       throw InputError(file, path, plant.MissingChannelMessage(name));
     bool joint = false;
@@ -121,7 +121,7 @@ Observer::Observer(const SensorsSpec& spec, Plant& plant,
     d.norm = ds.type == "norm";
     if (ds.type == "sum" || ds.type == "norm") {
       for (size_t k = 0; k < ds.inputs.size(); ++k) {
-        int adr = plant.FindChannel(ds.inputs[k]);
+        int adr = plant.FindOrBindChannel(ds.inputs[k]);
         if (adr < 0) {
           throw InputError(file, path + ".inputs." + std::to_string(k),
                            "no channel '" + ds.inputs[k] +
@@ -191,6 +191,24 @@ void Observer::Observe(const mjModel* m, const mjData* d, double* obs) {
     }
     obs[c.adr] = v;
   }
+}
+
+namespace {
+
+void BindNamedJointChannels(const Json& value, Plant* plant) {
+  if (value.is_string()) {
+    const std::string& s = value.get_ref<const std::string&>();
+    if (s.rfind("qpos.", 0) == 0 || s.rfind("qvel.", 0) == 0)
+      plant->FindOrBindChannel(s);
+  } else if (value.is_structured()) {
+    for (const Json& v : value) BindNamedJointChannels(v, plant);
+  }
+}
+
+}  // namespace
+
+void BindControllerChannels(const Json& controller, Plant* plant) {
+  BindNamedJointChannels(controller, plant);
 }
 
 }  // namespace ortholab

@@ -1,7 +1,7 @@
 // What the controller sees and the trace logs: MuJoCo's sensordata with the
 // spec's sensor noise added, then derived channels (sums of channels such as
 // the three push-rod load cells, and tendon spring forces MuJoCo has no
-// sensor for) and the on-demand joint channels qpos.J/qvel.J (Plant).
+// sensor for) and the joint channels qpos.J/qvel.J the run binds (Plant).
 #pragma once
 
 #include <cstdint>
@@ -60,11 +60,12 @@ class NormalRng {
 class Observer {
  public:
   // Binds names (InputError naming sensors.* paths) and registers the
-  // derived channels with `plant`, which must outlive the observer. Noise
-  // may name a sensor channel or a joint channel (qpos.J, qvel.J).
+  // derived channels with `plant`, which must outlive the observer: the
+  // first part of the run's binding step. Noise may name a sensor channel
+  // or a joint channel (qpos.J, qvel.J), which it binds.
   Observer(const SensorsSpec& spec, Plant& plant, const std::string& file);
-  // The plant's channel count: it grows when joint channels are added on
-  // demand (a controller's Reset, a metric), so size the observation after.
+  // The plant's channel count; it grows while the run binds joint channels
+  // (BindControllerChannels, metrics), so size the observation after.
   int size() const { return plant_->channel_count(); }
   // Records the joint channels' values and the tendon_force channels'
   // lengths and velocities from `d`. Call it when d holds the state its
@@ -97,5 +98,12 @@ class Observer {
   std::vector<Derived> derived_;
   NormalRng rng_;
 };
+
+// Binds the joint channels (qpos.J, qvel.J) a controller's spec names, in
+// the order its JSON lists them: the string values anywhere in `controller`
+// that name a hinge or slide joint's channel. A controller reads only
+// channels bound before its Reset (PlantView::FindChannel is a pure
+// lookup), so its joint channels must be named in its config.
+void BindControllerChannels(const Json& controller, Plant* plant);
 
 }  // namespace ortholab

@@ -156,18 +156,21 @@ std::unique_ptr<Controller> StartController(const ExperimentSpec& spec,
   return controller;
 }
 
-// Adds the joint channels the metrics and limits name (they exist once
-// asked for); then the channel list is complete.
-void RequestChannels(const ExperimentSpec& spec, Plant* plant) {
+// Binds the joint channels the controller, the metrics and the limits name
+// (in that order, after the sensors' derived channels): then the channel
+// list is complete before the controller's Reset.
+void BindRunChannels(const ExperimentSpec& spec, Plant* plant) {
+  BindControllerChannels(ControllerSpecToJson(spec.controller), plant);
   for (const MetricsWindow* w : MetricsWindows(spec.metrics)) {
-    plant->FindChannel(w->signal);
-    if (!w->reference_value) plant->FindChannel(w->reference);
+    plant->FindOrBindChannel(w->signal);
+    if (!w->reference_value) plant->FindOrBindChannel(w->reference);
   }
   for (const StatSpec& st : spec.metrics.stats) {
-    plant->FindChannel(st.signal);
-    if (!st.reference.empty()) plant->FindChannel(st.reference);
+    plant->FindOrBindChannel(st.signal);
+    if (!st.reference.empty()) plant->FindOrBindChannel(st.reference);
   }
-  for (const SignalLimit& l : spec.safety.limits) plant->FindChannel(l.signal);
+  for (const SignalLimit& l : spec.safety.limits)
+    plant->FindOrBindChannel(l.signal);
 }
 
 // Where the logged rows go: the scorer, which scores them as they come in
@@ -383,7 +386,8 @@ TraceLayout LayOutTrace(const ExperimentSpec& spec, const Plant& plant,
     l.columns.push_back(l.n_ref == 1 ? "ref" : "ref_" + std::to_string(i));
   }
   l.sensor_col = l.columns.size();
-  for (const auto& c : plant.channels()) l.columns.push_back(c.name);
+  for (int i = 0; i < plant.channel_count(); ++i)
+    l.columns.push_back(plant.channel_name(i));
   l.ctrl_col = l.columns.size();
   for (const auto& a : plant.ActuatorNames()) l.columns.push_back("u." + a);
   l.signal_col = l.columns.size();
@@ -459,7 +463,7 @@ std::optional<StepFailure> ComputeControl(Controller& controller,
     // The controller's text (a plugin's, maybe), one line and bounded.
     failure =
         StepFailure{RunStatus::kError,
-                    std::string("controller failed") + Where(measured.time_s) +
+                    std::string("controller failed") + Where(measured.time_s()) +
                         ": " + ShortForMessage(e.what(), kForeignMessageBytes)};
   }
   std::copy(ctrl->begin(), ctrl->end(), d->ctrl);
@@ -546,19 +550,19 @@ std::optional<StepFailure> CheckLimits(const std::vector<SignalLimit>& limits,
 
 RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
                         const RunLoopOptions& options) {
-  Plant plant(base);
-  plant.set_mjcf_path(spec.model_path);
+  const RunSchedule schedule =
+      ScheduleRun(spec, spec.timestep_s.value_or(base->opt.timestep));
+  const double dt_s = schedule.dt_s;
+  Plant plant(base, spec.model_path, schedule.control_every * dt_s);
   mjModel* m = plant.model();
   mjData* d = plant.data();
   if (spec.timestep_s) m->opt.timestep = *spec.timestep_s;
-  const RunSchedule schedule = ScheduleRun(spec, m->opt.timestep);
-  const double dt_s = schedule.dt_s;
-  plant.set_control_period_s(schedule.control_every * dt_s);
 
   RunEnvironment env = BindEnvironment(spec, schedule, m, d);
+  // The one binding step: every channel, in a fixed order, before Reset.
   Observer observer(spec.sensors, plant, spec.file);
+  BindRunChannels(spec, &plant);
   std::unique_ptr<Controller> controller = StartController(spec, plant);
-  RequestChannels(spec, &plant);
   std::vector<double> obs(observer.size(), 0.0);
   observer.SampleJoints(d);
   observer.Observe(m, d, obs.data());
@@ -596,7 +600,8 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
       // The latest measurement: sampled after the previous step (one
       // timestep of sensor delay, as a digital loop's sample-and-hold),
       // or delay_steps rows before it.
-      const Observation measured{t_s, delay.Measured(k, obs.data()), m, d};
+      const Observation measured{t_s, delay.Measured(k, obs.data()),
+                                 observer.size(), m, d};
       const double since_s =
           last_control_step < 0 ? 0.0 : (k - last_control_step) * dt_s;
       failure = ComputeControl(*controller, measured, ref, since_s, &ctrl, d);

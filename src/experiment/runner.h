@@ -116,8 +116,10 @@ ModelPtr LoadExperimentModel(const ExperimentSpec& spec);
 Json ScoreTrace(const ExperimentSpec& spec, const Trace& trace);
 
 // --- The stages of RunExperiment, in its order (declared for their tests).
-// Before the first step: ScheduleRun, BindEnvironment, the observer and the
-// controller, LayOutTrace, ValidateColumns. Each step k: the due events
+// Before the first step: ScheduleRun, BindEnvironment, the binding step (the
+// observer's derived channels, then the joint channels the controller,
+// metrics and limits name), the controller's Reset, LayOutTrace,
+// ValidateColumns. Each step k: the due events
 // (RunEnvironment::ApplyDue), mj_step1, the control at its rate
 // (ComputeControl), FinishStep, RecordRow, HealthCheck, CheckLimits, then the
 // row is logged. A failure ends the run after its row is logged.

@@ -66,8 +66,12 @@ std::string ObjectName(const mjModel* m, mjtObj type, int id) {
   return (prefix != nullptr ? prefix : "object") + std::to_string(id);
 }
 
-Plant::Plant(const mjModel* base)
-    : model_(mj_copyModel(nullptr, base)), data_(mj_makeData(model_.get())) {
+PlantView::PlantView(const mjModel* base, std::string mjcf_path,
+                     double control_period_s)
+    : model_(mj_copyModel(nullptr, base)),
+      data_(mj_makeData(model_.get())),
+      mjcf_path_(std::move(mjcf_path)),
+      control_period_s_(control_period_s) {
   ORTHOLAB_CHECK(model_ && data_, "mj_copyModel/mj_makeData failed");
   const mjModel* m = model_.get();
   for (int i = 0; i < m->nsensor; ++i) {
@@ -80,12 +84,40 @@ Plant::Plant(const mjModel* base)
       } else if (dim > 1) {
         name += "_" + std::to_string(k);
       }
-      channels_.push_back({name, i, m->sensor_adr[i] + k});
+      channel_names_.push_back(std::move(name));
     }
   }
   // mj_makeData has reset the state; a second mj_resetData would clear all
   // of the data's buffer again (3 MB for spring_1dof).
   mj_forward(model_.get(), data_.get());
+}
+
+PlantView::~PlantView() = default;
+
+const mjModel* PlantView::model() const { return model_.get(); }
+const mjData* PlantView::GroundTruth() const { return data_.get(); }
+double PlantView::time_s() const { return data_->time; }
+const std::string& PlantView::mjcf_path() const { return mjcf_path_; }
+
+double PlantView::control_period_s() const {
+  return control_period_s_ > 0 ? control_period_s_ : model_->opt.timestep;
+}
+
+int PlantView::channel_count() const {
+  return static_cast<int>(channel_names_.size());
+}
+
+const std::string& PlantView::channel_name(int index) const {
+  ORTHOLAB_CHECK(index >= 0 && index < channel_count(),
+                 "channel index " + std::to_string(index) + " out of range");
+  return channel_names_[index];
+}
+
+int PlantView::FindChannel(const std::string& name) const {
+  for (size_t i = 0; i < channel_names_.size(); ++i) {
+    if (channel_names_[i] == name) return static_cast<int>(i);
+  }
+  return -1;
 }
 
 namespace {
@@ -99,15 +131,8 @@ bool StartsWith(const std::string& s, const char* prefix) {
 
 }  // namespace
 
-int Plant::FindExisting(const std::string& name) const {
-  for (const auto& c : channels_) {
-    if (c.name == name) return c.adr;
-  }
-  return -1;
-}
-
-int Plant::FindChannel(const std::string& name) const {
-  int adr = FindExisting(name);
+int Plant::FindOrBindChannel(const std::string& name) {
+  int adr = FindChannel(name);
   if (adr >= 0) return adr;
   const bool velocity = StartsWith(name, kQvel);
   if (!velocity && !StartsWith(name, kQpos)) return -1;
@@ -115,14 +140,14 @@ int Plant::FindChannel(const std::string& name) const {
   const int j = mj_name2id(m, mjOBJ_JOINT, name.c_str() + 5);
   if (j < 0 || (m->jnt_type[j] != mjJNT_HINGE && m->jnt_type[j] != mjJNT_SLIDE))
     return -1;
-  adr = static_cast<int>(channels_.size());
-  channels_.push_back({name, -1, adr});
+  adr = channel_count();
+  channel_names_.push_back(name);
   joint_channels_.push_back(
       {adr, j, velocity, velocity ? m->jnt_dofadr[j] : m->jnt_qposadr[j]});
   return adr;
 }
 
-std::string Plant::MissingChannelMessage(const std::string& name) const {
+std::string PlantView::MissingChannelMessage(const std::string& name) const {
   const mjModel* m = model_.get();
   if (StartsWith(name, kQpos) || StartsWith(name, kQvel)) {
     const std::string joint = name.substr(5);
@@ -141,26 +166,29 @@ std::string Plant::MissingChannelMessage(const std::string& name) const {
            "' (joints: " + (joints.empty() ? "none" : joints) + ")";
   }
   std::string known;
-  for (const auto& c : channels_) known += (known.empty() ? "" : ", ") + c.name;
+  for (const auto& c : channel_names_) known += (known.empty() ? "" : ", ") + c;
   return "the model has no sensor channel '" + name +
          "' (channels: " + (known.empty() ? "none" : known) +
          "; any hinge or slide joint J also has qpos.J and qvel.J)";
 }
 
+Plant::Plant(const mjModel* base, std::string mjcf_path,
+             double control_period_s)
+    : PlantView(base, std::move(mjcf_path), control_period_s) {}
+
 int Plant::AddDerivedChannel(const std::string& name) {
-  if (FindExisting(name) >= 0) {
+  if (FindChannel(name) >= 0) {
     throw InputError("", "", "channel '" + name + "' already exists");
   }
-  int adr = static_cast<int>(channels_.size());
-  channels_.push_back({name, -1, adr});
-  return adr;
+  channel_names_.push_back(name);
+  return channel_count() - 1;
 }
 
-int Plant::FindActuator(const std::string& name) const {
+int PlantView::FindActuator(const std::string& name) const {
   return mj_name2id(model_.get(), mjOBJ_ACTUATOR, name.c_str());
 }
 
-std::vector<std::string> Plant::ActuatorNames() const {
+std::vector<std::string> PlantView::ActuatorNames() const {
   std::vector<std::string> out;
   for (int i = 0; i < model_->nu; ++i) {
     out.push_back(ObjectName(model_.get(), mjOBJ_ACTUATOR, i));

@@ -18,6 +18,21 @@ foreach(p ${ORTHOLAB_TEST_PLUGINS})
     add_dependencies(${target} ortholab_test_${p})
   endforeach()
 endforeach()
+# Plugins whose handshake record differs from the library's in one part
+# each (handshake_mismatch_plugin.cc).
+foreach(kind json stdlib ortholab short_record)
+  set(p handshake_${kind}_plugin)
+  string(TOUPPER ${kind} upper)
+  add_library(ortholab_test_${p} MODULE handshake_mismatch_plugin.cc)
+  target_link_libraries(ortholab_test_${p} PRIVATE ${ORTHOLAB_TEST_PLUGIN_LINK})
+  target_compile_definitions(ortholab_test_${p} PRIVATE MISMATCH_${upper}
+                             MISMATCH_TYPE="handshake_${kind}")
+  set_target_properties(ortholab_test_${p} PROPERTIES
+    LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  foreach(target ${ORTHOLAB_TEST_BINARIES})
+    add_dependencies(${target} ortholab_test_${p})
+  endforeach()
+endforeach()
 # A file named like a library that is not one.
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/libortholab_test_text.so
      "not an ELF file\n")

@@ -1,4 +1,5 @@
-// Declares the plugin symbols by hand with a future ABI version.
+// The symbols of a plugin of ortholab 0.2.0 and before (a bare ABI
+// version, no handshake record), with a future ABI version.
 #include <ortholab/plugin.h>
 
 extern "C" __attribute__((visibility("default"))) int

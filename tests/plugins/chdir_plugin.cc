@@ -17,7 +17,7 @@ void Wander() {
 class Wanderer : public ortholab_test::Nothing {
  public:
   using Nothing::Nothing;
-  void Reset(const ortholab::Plant&) override { Wander(); }
+  void Reset(const ortholab::PlantView&) override { Wander(); }
 };
 
 }  // namespace

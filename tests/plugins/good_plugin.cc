@@ -31,7 +31,7 @@ struct TestGainConfig {
 class TestGain : public ortholab::ConfiguredController<TestGainConfig> {
  public:
   using ConfiguredController::ConfiguredController;
-  void Reset(const ortholab::Plant& plant) override {
+  void Reset(const ortholab::PlantView& plant) override {
     force_ = ortholab::BindChannel(plant, config_.force_signal, "force_signal");
     actuator_ =
         ortholab::BindActuators(plant, {config_.actuator}, "actuator")[0];
@@ -40,7 +40,7 @@ class TestGain : public ortholab::ConfiguredController<TestGainConfig> {
   void Compute(const ortholab::Observation& obs,
                const std::vector<double>& reference, double dt_s,
                double* ctrl) override {
-    x_c_m_ += config_.gain_mpNs * (reference[0] - obs.channels[force_]) * dt_s;
+    x_c_m_ += config_.gain_mpNs * (reference[0] - obs.channel(force_)) * dt_s;
     ctrl[actuator_] = x_c_m_;
   }
   std::vector<std::string> signal_names() const override { return {"x_c"}; }
@@ -63,7 +63,7 @@ struct TestHoldConfig {
 class TestHold : public ortholab::ConfiguredController<TestHoldConfig> {
  public:
   using ConfiguredController::ConfiguredController;
-  void Reset(const ortholab::Plant& plant) override { nu_ = plant.model()->nu; }
+  void Reset(const ortholab::PlantView& plant) override { nu_ = plant.model()->nu; }
   void Compute(const ortholab::Observation&, const std::vector<double>&, double,
                double* ctrl) override {
     for (int i = 0; i < nu_; ++i) ctrl[i] = config_.command_m;

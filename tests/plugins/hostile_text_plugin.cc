@@ -17,7 +17,7 @@ std::string Hostile(const std::string& where) {
 class HostileReset : public ortholab_test::Nothing {
  public:
   using Nothing::Nothing;
-  void Reset(const ortholab::Plant&) override {
+  void Reset(const ortholab::PlantView&) override {
     throw ortholab::InputError("", "gain\n", Hostile("reset"));
   }
 };

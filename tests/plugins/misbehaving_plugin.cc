@@ -30,7 +30,7 @@ struct MisbehaveConfig {
 class Misbehave : public ortholab::ConfiguredController<MisbehaveConfig> {
  public:
   using ConfiguredController::ConfiguredController;
-  void Reset(const ortholab::Plant& plant) override {
+  void Reset(const ortholab::PlantView& plant) override {
     nu_ = plant.model()->nu;
     if (config_.mode == "throw42") throw 42;
     if (config_.mode == "reset_error")

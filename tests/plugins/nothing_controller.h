@@ -14,7 +14,7 @@ struct NoConfig {
 class Nothing : public ortholab::ConfiguredController<NoConfig> {
  public:
   using ConfiguredController::ConfiguredController;
-  void Reset(const ortholab::Plant&) override {}
+  void Reset(const ortholab::PlantView&) override {}
   void Compute(const ortholab::Observation&, const std::vector<double>&, double,
                double*) override {}
 };

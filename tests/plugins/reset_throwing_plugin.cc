@@ -8,7 +8,7 @@ namespace {
 class ThrowsInReset : public ortholab_test::Nothing {
  public:
   using Nothing::Nothing;
-  void Reset(const ortholab::Plant&) override {
+  void Reset(const ortholab::PlantView&) override {
     throw std::runtime_error("calibration lost in Reset");
   }
 };

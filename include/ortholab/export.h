@@ -1,0 +1,7 @@
+// What libortholab.so exports. The library is built with hidden symbol
+// visibility (CMakeLists.txt); ORTHOLAB_API marks the public API, the only
+// symbols a plugin or an SDK user may link against. The executable and the
+// tests link the same objects statically and see everything.
+#pragma once
+
+#define ORTHOLAB_API __attribute__((visibility("default")))
