@@ -19,7 +19,7 @@ set(ORTHOLAB_TESTS_qp alglib_qp mpc_shaped_qp ocp_qp qp_solver riccati_factor
 set(ORTHOLAB_TESTS_metrics metrics stats trace_csv trace_scorer)
 set(ORTHOLAB_TESTS_controllers admittance controller_contract ik impedance
                                impedance_filter joint_tracker linearize linearize_timing mpc
-                               pid3 registry)
+                               pid3 plugin_handshake registry)
 set(ORTHOLAB_TESTS_experiment environment fixator_model hand inspect
                               observation runner runner_stages signal spec
                               xmate_model)

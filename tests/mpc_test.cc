@@ -264,8 +264,8 @@ TEST_F(MpcLoopTest, ControlPeriodMustBeTheTimestep) {
   MpcController mpc(ReadConfig<MpcConfig>(r));
   mpc.Reset(plant);
   mj_step1(model.get(), plant.data());
-  Observation obs{0.0, plant.data()->sensordata, model->nsensordata, model.get(),
-                  plant.data()};
+  Observation obs{0.0, plant.data()->sensordata, model->nsensordata,
+                  model.get(), plant.data()};
   std::vector<double> ctrl(model->nu, 0.0);
   EXPECT_THROW(mpc.Compute(obs, {0.0, 0.0, 0.0, 0.0}, 0.002, ctrl.data()),
                std::runtime_error);

@@ -170,10 +170,11 @@ TEST(ObservationTest, JointChannelsHoldTheSampledStateNoiseFree) {
   SensorsSpec spec = Parse(Json::parse(R"({"derived": [
       {"name": "twice", "type": "sum", "inputs": ["qpos.x"], "gains": [2]}]})"));
   Observer obs(spec, plant, "spec.json");
-  // qpos.x was added on demand by the derived channel, before it.
+  // qpos.x was bound by the derived channel, before it.
   EXPECT_EQ(plant.FindChannel("qpos.x"), 3);
   EXPECT_EQ(plant.FindChannel("twice"), 4);
-  // A controller binding qvel.x later: the observation grows.
+  // The controller's joint channels are bound next: the observation grows.
+  BindControllerChannels(Json{{"velocity_signals", {"qvel.x"}}}, &plant);
   EXPECT_EQ(plant.FindChannel("qvel.x"), 5);
   ASSERT_EQ(obs.size(), 6);
   mjData* d = plant.data();
@@ -213,6 +214,25 @@ TEST(ObservationTest, NoiseMayNameAJointChannelButNotADerivedOne) {
     EXPECT_NE(e.message().find("no joint 'nope'"), std::string::npos)
         << e.what();
   }
+}
+
+// The controller's part of the binding step: the joint channels its spec
+// names, anywhere in it, in the order of its JSON; other strings and
+// channels that exist already bind nothing.
+TEST(ObservationTest, BindControllerChannelsBindsTheJointChannelsItsSpecNames) {
+  ModelPtr model = LoadModelFromString(kXml);
+  Plant plant(model.get());
+  const int n = plant.channel_count();
+  BindControllerChannels(
+      Json::parse(R"({"type": "qpos.like_a_type", "a": ["pos", "qvel.x"],
+                      "b": {"nested": "qpos.x"}, "c": "qvel.x",
+                      "d": "qpos.nope"})"),
+      &plant);
+  ASSERT_EQ(plant.channel_count(), n + 2);
+  EXPECT_EQ(plant.channel_name(n), "qvel.x");
+  EXPECT_EQ(plant.channel_name(n + 1), "qpos.x");
+  ASSERT_EQ(plant.joint_channels().size(), 2u);
+  EXPECT_TRUE(plant.joint_channels()[0].velocity);
 }
 
 TEST(ObservationTest, ResolvedSpecRoundTrips) {

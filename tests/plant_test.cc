@@ -150,26 +150,27 @@ TEST(PlantTest, SensorChannelNames) {
   ModelPtr base = LoadModelFromString(kSensorModel);
   Plant plant(base.get());
   std::vector<std::string> names;
-  for (const auto& c : plant.channels()) names.push_back(c.name);
+  for (int i = 0; i < plant.channel_count(); ++i)
+    names.push_back(plant.channel_name(i));
   EXPECT_EQ(names, (std::vector<std::string>{
                        "angle", "f_x", "f_y", "f_z", "q_0", "q_1", "q_2", "q_3",
                        "sensor3", "sensor4_x", "sensor4_y", "sensor4_z"}));
 }
 
-TEST(PlantTest, SensorChannelIdsAndAddresses) {
+TEST(PlantTest, SensorChannelsAreTheSensordataInOrder) {
   ModelPtr base = LoadModelFromString(kSensorModel);
   Plant plant(base.get());
   const mjModel* m = plant.model();
-  const auto& channels = plant.channels();
-  ASSERT_EQ(static_cast<int>(channels.size()), m->nsensordata);
+  ASSERT_EQ(plant.channel_count(), m->nsensordata);
+  // Channel i is sensordata[i]: each sensor's scalars from its address.
   const std::vector<int> sensor_of = {0, 1, 1, 1, 2, 2, 2, 2, 3, 4, 4, 4};
-  for (size_t i = 0; i < channels.size(); ++i) {
-    SCOPED_TRACE(channels[i].name);
-    EXPECT_EQ(channels[i].sensor_id, sensor_of[i]);
-    EXPECT_EQ(channels[i].adr, static_cast<int>(i));  // sensordata order
-    EXPECT_GE(channels[i].adr, m->sensor_adr[channels[i].sensor_id]);
-    EXPECT_LT(channels[i].adr, m->sensor_adr[channels[i].sensor_id] +
-                                   m->sensor_dim[channels[i].sensor_id]);
+  for (int i = 0; i < plant.channel_count(); ++i) {
+    SCOPED_TRACE(plant.channel_name(i));
+    const int s = sensor_of[i];
+    EXPECT_GE(i, m->sensor_adr[s]);
+    EXPECT_LT(i, m->sensor_adr[s] + m->sensor_dim[s]);
+    EXPECT_EQ(plant.channel_name(i).rfind(ObjectName(m, mjOBJ_SENSOR, s), 0),
+              0u);
   }
 }
 
@@ -202,7 +203,7 @@ TEST(PlantTest, DerivedChannelsFollowTheSensorScalars) {
   EXPECT_EQ(plant.AddDerivedChannel("sum_N"), n + 1);
   EXPECT_EQ(plant.channel_count(), n + 2);
   EXPECT_EQ(plant.FindChannel("sum_N"), n + 1);
-  EXPECT_EQ(plant.channels().back().sensor_id, -1);
+  EXPECT_EQ(plant.channel_name(n + 1), "sum_N");
   EXPECT_THROW(plant.AddDerivedChannel("f_x"), InputError);
   EXPECT_THROW(plant.AddDerivedChannel("sum_N"), InputError);
   EXPECT_EQ(plant.channel_count(), n + 2);
@@ -226,20 +227,25 @@ constexpr char kJointModel[] = R"(
   </sensor>
 </mujoco>)";
 
-TEST(PlantTest, JointChannelsExistOnDemandAtTheEnd) {
+TEST(PlantTest, JointChannelsAreBoundAtTheEndInBindingOrder) {
   ModelPtr base = LoadModelFromString(kJointModel);
   Plant plant(base.get());
   EXPECT_EQ(plant.channel_count(), 1);
   EXPECT_TRUE(plant.joint_channels().empty());
   const int sum = plant.AddDerivedChannel("sum");
   EXPECT_EQ(sum, 1);
-  // First lookup appends; the second finds the same one.
-  EXPECT_EQ(plant.FindChannel("qvel.slide"), 2);
-  EXPECT_EQ(plant.FindChannel("qpos.hinge"), 3);
-  EXPECT_EQ(plant.FindChannel("qvel.slide"), 2);
+  // Until bound, a joint channel is not there: the view's lookup is pure.
+  const PlantView& view = plant;
+  EXPECT_EQ(view.FindChannel("qvel.slide"), -1);
+  EXPECT_EQ(plant.channel_count(), 2);
+  // Binding appends; binding again finds the same one.
+  EXPECT_EQ(plant.FindOrBindChannel("qvel.slide"), 2);
+  EXPECT_EQ(plant.FindOrBindChannel("qpos.hinge"), 3);
+  EXPECT_EQ(plant.FindOrBindChannel("qvel.slide"), 2);
+  EXPECT_EQ(plant.FindOrBindChannel("sum"), 1);
+  EXPECT_EQ(view.FindChannel("qvel.slide"), 2);
   EXPECT_EQ(plant.channel_count(), 4);
-  EXPECT_EQ(plant.channels()[2].name, "qvel.slide");
-  EXPECT_EQ(plant.channels()[2].sensor_id, -1);
+  EXPECT_EQ(plant.channel_name(2), "qvel.slide");
   ASSERT_EQ(plant.joint_channels().size(), 2u);
   const JointChannel& v = plant.joint_channels()[0];
   EXPECT_EQ(v.adr, 2);
@@ -253,12 +259,28 @@ TEST(PlantTest, JointChannelsExistOnDemandAtTheEnd) {
   EXPECT_THROW(plant.AddDerivedChannel("qpos.hinge"), InputError);
 }
 
+TEST(PlantTest, TheViewCarriesThePathPeriodAndTime) {
+  ModelPtr base = LoadModelFromString(kJointModel);
+  Plant inline_model(base.get());
+  EXPECT_EQ(inline_model.mjcf_path(), "");
+  EXPECT_EQ(inline_model.control_period_s(), base->opt.timestep);
+  Plant plant(base.get(), "robot.xml", 0.004);
+  const PlantView& view = plant;
+  EXPECT_EQ(view.mjcf_path(), "robot.xml");
+  EXPECT_EQ(view.control_period_s(), 0.004);
+  EXPECT_EQ(view.time_s(), 0.0);
+  mj_step(plant.model(), plant.data());
+  EXPECT_EQ(view.time_s(), base->opt.timestep);
+  EXPECT_EQ(view.GroundTruth(), plant.data());
+  EXPECT_EQ(view.model(), plant.model());
+}
+
 TEST(PlantTest, JointChannelsRefuseBallJointsAndUnknownNames) {
   ModelPtr base = LoadModelFromString(kJointModel);
   Plant plant(base.get());
   for (const char* name : {"qpos.ball", "qvel.ball", "qpos.nope", "qpos.",
                            "qacc.hinge", "hinge"}) {
-    EXPECT_EQ(plant.FindChannel(name), -1) << name;
+    EXPECT_EQ(plant.FindOrBindChannel(name), -1) << name;
   }
   EXPECT_EQ(plant.channel_count(), 1);  // nothing was added
   const std::string ball = plant.MissingChannelMessage("qpos.ball");

@@ -249,9 +249,10 @@ TEST(PluginTest, AnotherNlohmannJsonIsRefusedNamingBothVersions) {
   const std::string ours = std::to_string(NLOHMANN_JSON_VERSION_MAJOR) + "." +
                            std::to_string(NLOHMANN_JSON_VERSION_MINOR) + "." +
                            std::to_string(NLOHMANN_JSON_VERSION_PATCH);
-  EXPECT_EQ(msg, "refused: plugin built with nlohmann-json 3.10.5, this "
-                 "ortholab " + ours +
-                 ": rebuild the plugin against this ortholab");
+  EXPECT_EQ(msg,
+            "refused: plugin built with nlohmann-json 3.10.5, this "
+            "ortholab " +
+                ours + ": rebuild the plugin against this ortholab");
   EXPECT_FALSE(HasType("handshake_json"));
 }
 

@@ -15,17 +15,17 @@ namespace ortholab {
 
 // Index of a measured channel; InputError at <field> if missing.
 ORTHOLAB_API int BindChannel(const PlantView& plant, const std::string& name,
-                const std::string& field);
+                             const std::string& field);
 
 // Actuator ids; InputError at <field>.<i> for a missing one, or at <field>
 // for an empty list.
-ORTHOLAB_API std::vector<int> BindActuators(const PlantView& plant,
-                               const std::vector<std::string>& names,
-                               const std::string& field);
+ORTHOLAB_API std::vector<int> BindActuators(
+    const PlantView& plant, const std::vector<std::string>& names,
+    const std::string& field);
 
 // Joint id; InputError at <field> if the model has no such joint.
 ORTHOLAB_API int BindJoint(const PlantView& plant, const std::string& name,
-              const std::string& field);
+                           const std::string& field);
 
 // The model a model-based controller predicts with, its own and never the
 // plant's. With `mjcf_path` empty: a copy of the plant's model as the run
@@ -36,15 +36,16 @@ ORTHOLAB_API int BindJoint(const PlantView& plant, const std::string& name,
 // (`controller.model`) and the prediction steps as the plant does. InputError
 // at <field> when the file cannot be loaded, or when its joints, actuators or
 // bodies differ from the plant's in names, types or order.
-ORTHOLAB_API ModelPtr LoadControllerModel(const PlantView& plant, const std::string& mjcf_path,
-                             const std::string& field);
+ORTHOLAB_API ModelPtr LoadControllerModel(const PlantView& plant,
+                                          const std::string& mjcf_path,
+                                          const std::string& field);
 
 // `path` as written in a spec read from `spec_file`, resolved the way the
 // spec's own `model` is (beside the spec, in a folder above it, the current
 // folder, then the installed data folder); "" stays "". InputError at
 // <field_path> when no such file exists.
-ORTHOLAB_API std::string ResolveControllerModelPath(const std::string& path,
-                                       const std::string& spec_file,
-                                       const std::string& field_path);
+ORTHOLAB_API std::string ResolveControllerModelPath(
+    const std::string& path, const std::string& spec_file,
+    const std::string& field_path);
 
 }  // namespace ortholab

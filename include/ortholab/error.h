@@ -7,6 +7,7 @@
 #pragma once
 
 #include <ortholab/export.h>
+
 #include <stdexcept>
 #include <string>
 

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <ortholab/export.h>
+
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -24,7 +25,8 @@ ORTHOLAB_API std::string DescribeJson(const Json& value);
 
 // Joins a parent path and a key or index: ("controller", "kd") ->
 // "controller.kd"; ("", "name") -> "name".
-ORTHOLAB_API std::string JoinPath(const std::string& parent, const std::string& key);
+ORTHOLAB_API std::string JoinPath(const std::string& parent,
+                                  const std::string& key);
 
 struct Range {
   double min = -std::numeric_limits<double>::infinity();

@@ -33,15 +33,15 @@ extern "C" {
 // (info_size says how many a plugin knows), so any ortholab can read any
 // plugin's record. -1 marks a value the plugin's toolchain does not define.
 struct OrtholabPluginInfo {
-  uint32_t magic;        // kOrtholabPluginMagic
-  uint32_t info_size;    // sizeof(OrtholabPluginInfo) as the plugin saw it
-  int32_t abi_version;   // ORTHOLAB_PLUGIN_ABI_VERSION
+  uint32_t magic;       // kOrtholabPluginMagic
+  uint32_t info_size;   // sizeof(OrtholabPluginInfo) as the plugin saw it
+  int32_t abi_version;  // ORTHOLAB_PLUGIN_ABI_VERSION
   int32_t ortholab_major;
   int32_t ortholab_minor;
-  int32_t cxx11_abi;     // _GLIBCXX_USE_CXX11_ABI (std::string's layout)
-  int64_t glibcxx;       // __GLIBCXX__: the libstdc++ headers' date
-  int32_t glibcxx_debug; // _GLIBCXX_DEBUG: the debug containers' layout
-  int32_t json_major;    // NLOHMANN_JSON_VERSION_MAJOR/MINOR/PATCH
+  int32_t cxx11_abi;      // _GLIBCXX_USE_CXX11_ABI (std::string's layout)
+  int64_t glibcxx;        // __GLIBCXX__: the libstdc++ headers' date
+  int32_t glibcxx_debug;  // _GLIBCXX_DEBUG: the debug containers' layout
+  int32_t json_major;     // NLOHMANN_JSON_VERSION_MAJOR/MINOR/PATCH
   int32_t json_minor;
   int32_t json_patch;
   int32_t json_diagnostics;  // JSON_DIAGNOSTICS: Json's layout
@@ -111,17 +111,15 @@ class ControllerRegistrar {
 // The two symbols the loader looks up (C linkage, so dlsym finds them):
 // the handshake record, then the registration it calls only if the record
 // matches its own.
-#define ORTHOLAB_PLUGIN(registrar)                                      \
-  static void OrtholabPluginRegister(::ortholab::ControllerRegistrar&); \
-  extern "C" __attribute__((visibility("default"))) const               \
-      OrtholabPluginInfo*                                               \
-      ortholab_plugin_info() {                                          \
-    static const OrtholabPluginInfo info =                              \
-        ::ortholab::ThisBuildPluginInfo();                              \
-    return &info;                                                       \
-  }                                                                     \
-  extern "C" __attribute__((visibility("default"))) void                \
-  ortholab_plugin_register(::ortholab::ControllerRegistrar* r) {        \
-    OrtholabPluginRegister(*r);                                         \
-  }                                                                     \
+#define ORTHOLAB_PLUGIN(registrar)                                            \
+  static void OrtholabPluginRegister(::ortholab::ControllerRegistrar&);       \
+  extern "C" __attribute__((visibility("default"))) const OrtholabPluginInfo* \
+  ortholab_plugin_info() {                                                    \
+    static const OrtholabPluginInfo info = ::ortholab::ThisBuildPluginInfo(); \
+    return &info;                                                             \
+  }                                                                           \
+  extern "C" __attribute__((visibility("default"))) void                      \
+  ortholab_plugin_register(::ortholab::ControllerRegistrar* r) {              \
+    OrtholabPluginRegister(*r);                                               \
+  }                                                                           \
   static void OrtholabPluginRegister(::ortholab::ControllerRegistrar& registrar)

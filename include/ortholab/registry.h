@@ -4,9 +4,9 @@
 // run starts. Entries are never removed or changed once added.
 #pragma once
 
-#include <ortholab/export.h>
 #include <ortholab/config.h>
 #include <ortholab/controller.h>
+#include <ortholab/export.h>
 
 #include <functional>
 #include <memory>
@@ -85,13 +85,14 @@ struct ControllerSpec {
 };
 
 // Parses and validates `controller` (throws InputError naming file and path).
-ORTHOLAB_API ControllerSpec ParseControllerSpec(const Json& value, const std::string& file,
-                                   const std::string& path);
+ORTHOLAB_API ControllerSpec ParseControllerSpec(const Json& value,
+                                                const std::string& file,
+                                                const std::string& path);
 ORTHOLAB_API Json ControllerSpecToJson(const ControllerSpec& spec);
 
 // A fresh controller from a resolved spec.
-ORTHOLAB_API std::unique_ptr<Controller> MakeController(const ControllerSpec& spec,
-                                           const std::string& file,
-                                           const std::string& path);
+ORTHOLAB_API std::unique_ptr<Controller> MakeController(
+    const ControllerSpec& spec, const std::string& file,
+    const std::string& path);
 
 }  // namespace ortholab

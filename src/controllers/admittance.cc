@@ -202,8 +202,7 @@ void AdmittanceController::Compute(const Observation& obs,
   // site's frame (site_xmat is row-major: world = R local). Ground truth:
   // the sensor's true orientation, which a real controller gets from the
   // forward kinematics of its encoders.
-  Eigen::Vector3d f_site(obs.channel(force_adr_[0]),
-                         obs.channel(force_adr_[1]),
+  Eigen::Vector3d f_site(obs.channel(force_adr_[0]), obs.channel(force_adr_[1]),
                          obs.channel(force_adr_[2]));
   Eigen::Map<const Eigen::Matrix<mjtNum, 3, 3, Eigen::RowMajor>> R(
       d->site_xmat + 9 * force_site_);

@@ -123,7 +123,8 @@ std::string LayoutMismatch(const mjModel* plant, const mjModel* own) {
 
 }  // namespace
 
-ModelPtr LoadControllerModel(const PlantView& plant, const std::string& mjcf_path,
+ModelPtr LoadControllerModel(const PlantView& plant,
+                             const std::string& mjcf_path,
                              const std::string& field) {
   const mjModel* plant_model = plant.model();
   if (mjcf_path.empty()) return ModelPtr(mj_copyModel(nullptr, plant_model));

@@ -8,8 +8,8 @@ namespace {
 
 // One compared part of the record: how to print it, from which fields.
 struct Part {
-  const char* what;       // "nlohmann-json", "ortholab", ...
-  size_t end;             // offset past its last field
+  const char* what;  // "nlohmann-json", "ortholab", ...
+  size_t end;        // offset past its last field
   std::string (*text)(const OrtholabPluginInfo&);
 };
 
@@ -53,11 +53,10 @@ const std::vector<Part>& Parts() {
        [](const OrtholabPluginInfo& i) {
          return Flag(i.json_diagnostics, "JSON_DIAGNOSTICS");
        }},
-      {"type sizes", ORTHOLAB_END_OF(sizeof_json),
+      {"type sizes (string/function/vector/Json)", ORTHOLAB_END_OF(sizeof_json),
        [](const OrtholabPluginInfo& i) {
-         return "sizeof string " + Num(i.sizeof_string) + ", function " +
-                Num(i.sizeof_function) + ", vector " + Num(i.sizeof_vector) +
-                ", Json " + Num(i.sizeof_json);
+         return Num(i.sizeof_string) + "/" + Num(i.sizeof_function) + "/" +
+                Num(i.sizeof_vector) + "/" + Num(i.sizeof_json);
        }},
   };
   return parts;

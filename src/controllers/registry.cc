@@ -109,7 +109,8 @@ class CollectingRegistrar : public ControllerRegistrar {
 // this library's, naming every difference; its registration is never run.
 void CheckHandshake(const std::string& path, void* handle) {
   using InfoFn = const OrtholabPluginInfo* (*)();
-  auto info_fn = reinterpret_cast<InfoFn>(dlsym(handle, "ortholab_plugin_info"));
+  auto info_fn =
+      reinterpret_cast<InfoFn>(dlsym(handle, "ortholab_plugin_info"));
   const std::string rebuild = ": rebuild the plugin against this ortholab";
   if (info_fn == nullptr) {
     // Plugins of ortholab 0.2.0 and before: a bare ABI version.
@@ -121,25 +122,25 @@ void CheckHandshake(const std::string& path, void* handle) {
                        "define it with ORTHOLAB_PLUGIN from "
                        "<ortholab/plugin.h>)");
     }
-    throw InputError(path, "",
-                     "plugin ABI version " + std::to_string(abi()) +
-                         " without a handshake, this ortholab (" ORTHOLAB_VERSION
-                         ") expects " +
-                         std::to_string(ORTHOLAB_PLUGIN_ABI_VERSION) + rebuild);
+    throw InputError(
+        path, "",
+        "plugin ABI version " + std::to_string(abi()) +
+            " without a handshake, this ortholab (" ORTHOLAB_VERSION
+            ") expects " +
+            std::to_string(ORTHOLAB_PLUGIN_ABI_VERSION) + rebuild);
   }
   const OrtholabPluginInfo* info = info_fn();
   if (info == nullptr || info->magic != kOrtholabPluginMagic ||
       info->info_size < offsetof(OrtholabPluginInfo, abi_version) +
                             sizeof(info->abi_version)) {
-    throw InputError(path, "",
-                     "ortholab_plugin_info returned no handshake record" +
-                         rebuild);
+    throw InputError(
+        path, "",
+        "ortholab_plugin_info returned no handshake record" + rebuild);
   }
   const std::string differences =
       PluginHandshakeDifferences(*info, ThisBuildPluginInfo());
   if (!differences.empty()) {
-    throw InputError(path, "",
-                     "refused: " + differences + rebuild);
+    throw InputError(path, "", "refused: " + differences + rebuild);
   }
 }
 
@@ -168,9 +169,10 @@ void Registry::Load(const std::string& path) {
   auto reg = reinterpret_cast<void (*)(ControllerRegistrar*)>(
       dlsym(handle, "ortholab_plugin_register"));
   if (reg == nullptr) {
-    throw InputError(path, "",
-                     "not an ortholab plugin (no ortholab_plugin_register: "
-                     "define it with ORTHOLAB_PLUGIN from <ortholab/plugin.h>)");
+    throw InputError(
+        path, "",
+        "not an ortholab plugin (no ortholab_plugin_register: "
+        "define it with ORTHOLAB_PLUGIN from <ortholab/plugin.h>)");
   }
   CollectingRegistrar collected;
   try {
@@ -278,8 +280,8 @@ std::string NestErrorPath(const std::string& base, const std::string& path) {
   return JoinPath(base, path);
 }
 
-void ResetController(Controller& c, const PlantView& plant, const std::string& file,
-                     const std::string& base) {
+void ResetController(Controller& c, const PlantView& plant,
+                     const std::string& file, const std::string& base) {
   try {
     c.Reset(plant);
   } catch (const InputError& e) {

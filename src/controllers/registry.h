@@ -17,7 +17,8 @@ std::string NestErrorPath(const std::string& base, const std::string& path);
 // controller's spec path, "controller") and its file set to `file`: the
 // error then names the spec field as the user wrote it (see
 // Controller::Reset).
-void ResetController(Controller& c, const PlantView& plant, const std::string& file,
+void ResetController(Controller& c, const PlantView& plant,
+                     const std::string& file,
                      const std::string& base = "controller");
 
 }  // namespace ortholab

@@ -461,10 +461,10 @@ std::optional<StepFailure> ComputeControl(Controller& controller,
     controller.Compute(measured, ref, since_s, ctrl->data());
   } catch (const std::exception& e) {
     // The controller's text (a plugin's, maybe), one line and bounded.
-    failure =
-        StepFailure{RunStatus::kError,
-                    std::string("controller failed") + Where(measured.time_s()) +
-                        ": " + ShortForMessage(e.what(), kForeignMessageBytes)};
+    failure = StepFailure{RunStatus::kError,
+                          std::string("controller failed") +
+                              Where(measured.time_s()) + ": " +
+                              ShortForMessage(e.what(), kForeignMessageBytes)};
   }
   std::copy(ctrl->begin(), ctrl->end(), d->ctrl);
   return failure;

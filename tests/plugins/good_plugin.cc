@@ -63,7 +63,9 @@ struct TestHoldConfig {
 class TestHold : public ortholab::ConfiguredController<TestHoldConfig> {
  public:
   using ConfiguredController::ConfiguredController;
-  void Reset(const ortholab::PlantView& plant) override { nu_ = plant.model()->nu; }
+  void Reset(const ortholab::PlantView& plant) override {
+    nu_ = plant.model()->nu;
+  }
   void Compute(const ortholab::Observation&, const std::vector<double>&, double,
                double* ctrl) override {
     for (int i = 0; i < nu_; ++i) ctrl[i] = config_.command_m;
