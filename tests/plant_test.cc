@@ -237,6 +237,9 @@ TEST(PlantTest, JointChannelsAreBoundAtTheEndInBindingOrder) {
   // Until bound, a joint channel is not there: the view's lookup is pure.
   const PlantView& view = plant;
   EXPECT_EQ(view.FindChannel("qvel.slide"), -1);
+  const std::string unbound = view.MissingChannelMessage("qvel.slide");
+  EXPECT_NE(unbound.find("'qvel.slide' is not bound"), std::string::npos)
+      << unbound;
   EXPECT_EQ(plant.channel_count(), 2);
   // Binding appends; binding again finds the same one.
   EXPECT_EQ(plant.FindOrBindChannel("qvel.slide"), 2);

@@ -21,6 +21,7 @@
 #include "experiment/contract.h"
 #include "experiment/runner.h"
 #include "experiment/spec.h"
+#include "plant/plant.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -201,6 +202,28 @@ TEST(PluginTest, LoadsEveryTypeOfAPluginOnce) {
   EXPECT_THROW(ParseControllerSpec(Json{{"type", "test_gain"}, {"gian", 1}},
                                    "x.json", "controller"),
                InputError);
+}
+
+// The executable and the tests link ortholab statically; a plugin calls
+// the shared libortholab.so. An InputError that code throws for the
+// plugin (BindChannel in its Reset) is still caught as an InputError here,
+// with its path nested under the controller's spec.
+TEST(PluginTest, APluginsInputErrorIsCaughtAsOneAcrossTheBoundary) {
+  LoadPlugin(PluginPath("good_plugin"));
+  std::unique_ptr<Controller> c = MakeController(
+      ParseControllerSpec(Json{{"type", "test_gain"}}, "x.json", "controller"),
+      "x.json", "controller");
+  ModelPtr empty = LoadModelFromString("<mujoco><worldbody/></mujoco>");
+  Plant plant(empty.get());
+  try {
+    ResetController(*c, plant, "x.json");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "x.json");
+    EXPECT_EQ(e.path(), "controller.force_signal");
+    EXPECT_NE(e.message().find("no sensor channel 'force'"), std::string::npos)
+        << e.what();
+  }
 }
 
 // The contract test the suite runs over the built-ins, over every type a

@@ -214,7 +214,14 @@ std::vector<ContractResult> RunControllerContract(
   }
   Plant plant(model.get());
   Observer observer(SensorsSpec{}, plant, "example");
-  BindControllerChannels(entry.example_config, &plant);
+  // The binding step: the joint channels the resolved config names
+  // (defaults included; a Config() that throws is the round trip's failure).
+  Json named = entry.example_config;
+  try {
+    named = c->Config();
+  } catch (const std::exception&) {
+  }
+  BindControllerChannels(named, &plant);
   set(kBinds, attempt([&] { ResetController(*c, plant, ""); }));
   if (!results[kBinds].ok) return not_run(kOutputSize, "Reset failed");
   const int n_ref = c->reference_size();

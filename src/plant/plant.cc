@@ -152,6 +152,13 @@ std::string PlantView::MissingChannelMessage(const std::string& name) const {
   if (StartsWith(name, kQpos) || StartsWith(name, kQvel)) {
     const std::string joint = name.substr(5);
     const int j = mj_name2id(m, mjOBJ_JOINT, joint.c_str());
+    if (j >= 0 &&
+        (m->jnt_type[j] == mjJNT_HINGE || m->jnt_type[j] == mjJNT_SLIDE)) {
+      return "channel '" + name +
+             "' is not bound: the run binds the joint channels the "
+             "controller's config, the sensors, metrics and limits name, "
+             "before the controller's Reset";
+    }
     if (j >= 0) {
       return "channel '" + name + "': joint '" + joint + "' is a " +
              JointTypeName(m->jnt_type[j]) +
