@@ -5,7 +5,8 @@ include(GoogleTest)
 # layer under test), so a newcomer runs the area they touch
 # (build/tests/ortholab_controllers_tests) and a test binary that replaces
 # malloc (alloc) does so for its own tests only. Every binary links the same
-# libortholab as the executable (one registry per process) and the layers.
+# static layers as the executable (ortholab_core_static: internal symbols
+# stay reachable); the test plugins link the shared libortholab.
 # Every *_test.cc must belong to exactly one area: a new file is added here.
 set(ORTHOLAB_TEST_AREAS core qp metrics model controllers experiment report
                         sweep app papers alloc)
@@ -18,7 +19,8 @@ set(ORTHOLAB_TESTS_qp alglib_qp mpc_shaped_qp ocp_qp qp_solver riccati_factor
 set(ORTHOLAB_TESTS_metrics metrics stats trace_csv trace_scorer)
 set(ORTHOLAB_TESTS_model ik linearize linearize_timing)
 set(ORTHOLAB_TESTS_controllers admittance controller_contract impedance
-                               impedance_filter joint_tracker mpc pid3 registry)
+                               impedance_filter joint_tracker mpc pid3 plugin_handshake
+                               registry)
 set(ORTHOLAB_TESTS_experiment environment fixator_model hand inspect
                               observation runner runner_stages signal spec
                               xmate_model)
@@ -165,6 +167,13 @@ ortholab_python_check(no_alglib_in_shipped check_needed.py libalglib
                       --absent $<TARGET_FILE:ortholab_core>
                       $<TARGET_FILE:ortholab>
                       --present $<TARGET_FILE:ortholab_alglib>)
+
+# The plugin boundary: libortholab.so exports fewer than 150 ortholab::
+# symbols (the public API of include/ortholab/, nothing internal).
+add_test(NAME exported_symbols
+         COMMAND ${CMAKE_COMMAND} -DLIB=$<TARGET_FILE:ortholab_core> -DLIMIT=150
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_exports.cmake)
+set_tests_properties(exported_symbols PROPERTIES TIMEOUT 60)
 
 # Install, move the prefix, run from outside the source tree and compare
 # with the build tree (scripts/test-install). RUN_SERIAL: it runs every
