@@ -41,6 +41,7 @@ PUBLIC_LAYER = {
     "json_reader.h": "core",
     "config.h": "core",
     "version.h": "core",
+    "export.h": "core",
     "plant.h": "plant",
     "binding.h": "model",
     "controller.h": "controllers",
