@@ -5,3 +5,6 @@
 #pragma once
 
 #define ORTHOLAB_API __attribute__((visibility("default")))
+// A member of an exported class that is not public API (a constructor only
+// the library calls).
+#define ORTHOLAB_HIDDEN __attribute__((visibility("hidden")))

@@ -77,9 +77,9 @@ class ORTHOLAB_API PlantView {
 
  private:
   friend class Plant;  // the run loop's side (src/plant/plant.h)
-  PlantView(const mjModel* base, std::string mjcf_path,
-            double control_period_s);
-  ~PlantView();
+  ORTHOLAB_HIDDEN PlantView(const mjModel* base, std::string mjcf_path,
+                            double control_period_s);
+  ORTHOLAB_HIDDEN ~PlantView();
 
   ModelPtr model_;
   DataPtr data_;
