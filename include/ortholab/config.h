@@ -20,11 +20,24 @@
 // a->OnRead(f) between two Visits: the reader calls f(JsonReader&) there,
 // once the fields above it are read (a check in declaration order, a
 // default that follows an earlier field); the writer and the documenter
-// skip it.
+// skip it. Neither may touch anything outside the struct (files, plugins):
+// that is the resolve step's job, after reading.
+//
+// Field kinds beyond numbers, strings and lists of them: a nested config
+// (a struct with Serialize), a list of them (std::vector<T>, each entry
+// read from a copy of `prototype` when one is given), an optional one
+// (std::optional<T>: absent or null is none), an optional index
+// (std::optional<int>), a fixed array of numbers, a value that is a trace
+// column or a number (VisitStringOrNumber), one entry or a list of them
+// (VisitOneOrList), and a custom value (a type with
+// ReadJson(const Json&, file, path) and ToJson()).
 #pragma once
 
+#include <ortholab/error.h>
 #include <ortholab/json_reader.h>
 
+#include <algorithm>
+#include <array>
 #include <cstddef>
 #include <optional>
 #include <string>
@@ -60,13 +73,30 @@ struct FieldMeta {
   ListShape shape = {};
   std::vector<std::string> choices = {};  // strings: the allowed values
   bool nonempty = false;                  // lists: at least one entry
-  // Strings and lists: left out of the written config while empty (an
-  // optional field that leaves resolved specs without it as they were).
-  bool omit_when_empty = false;
+  // The key must be present (no default is written for it to fall back on).
+  bool required = false;
   // Strings: the path of a file the controller reads (resolved like the
   // spec's `model`, ResolveControllerModelPath); its content is part of the
   // run's identity, so a changed file reruns a resumed sweep.
   bool file = false;
+
+  // Copies with one more property, for field lists:
+  // {"s", "doc"}.Require(), {"", "doc"}.Choices({"a", "b"}).
+  FieldMeta Require() const {
+    FieldMeta m = *this;
+    m.required = true;
+    return m;
+  }
+  FieldMeta Choices(std::vector<std::string> c) const {
+    FieldMeta m = *this;
+    m.choices = std::move(c);
+    return m;
+  }
+  FieldMeta Shape(ListShape s) const {
+    FieldMeta m = *this;
+    m.shape = s;
+    return m;
+  }
 };
 
 // One documented field: what `ortholab controllers TYPE` prints.
@@ -106,21 +136,86 @@ class ConfigReader {
   // null entries are "none"; meta.shape.size entries when kExactly.
   void Visit(const char* name, std::vector<std::optional<double>>* v,
              const FieldMeta& meta = {});
-  // A raw JSON value kept as it is (a nested controller spec, say); absent
-  // keeps the default.
+  // A raw JSON value kept as it is; absent keeps the default.
   void Visit(const char* name, Json* v, const FieldMeta& meta = {});
+  // null or absent: none.
+  void Visit(const char* name, std::optional<int>* v,
+             const FieldMeta& meta = {});
+  template <size_t N>
+  void Visit(const char* name, std::array<double, N>* v,
+             const FieldMeta& meta = {}) {
+    std::vector<double> x(v->begin(), v->end());
+    x = r_.NumberArray(name, x, N, meta.range);
+    std::copy(x.begin(), x.end(), v->begin());
+  }
+  // A trace column (a string) or a constant (a number): one of the two is
+  // set.
+  void VisitStringOrNumber(const char* name, std::string* text,
+                           std::optional<double>* number,
+                           const FieldMeta& meta = {});
   // A nested config as a JSON object of its own.
   template <class T>
-  auto Visit(const char* name, T* v, const FieldMeta& = {})
+  auto Visit(const char* name, T* v, const FieldMeta& meta = {})
       -> decltype(v->Serialize(this), void()) {
     if (!r_.Has(name)) {
+      if (meta.required) r_.Required(name);
       r_.Optional(name);
       return;
     }
     JsonReader sub = r_.Object(name);
-    ConfigReader nested(sub);
-    v->Serialize(&nested);
-    sub.Finish();
+    ReadNested(sub, v);
+  }
+  template <class T>
+  auto Visit(const char* name, std::optional<T>* v, const FieldMeta& = {})
+      -> decltype(std::declval<T*>()->Serialize(this), void()) {
+    const Json* j = r_.Optional(name);
+    if (j == nullptr || j->is_null()) {
+      v->reset();
+      return;
+    }
+    JsonReader sub(*j, r_.file(), r_.PathOf(name));
+    T t;
+    ReadNested(sub, &t);
+    *v = std::move(t);
+  }
+  // A list of nested configs; each entry starts from `prototype` (or T()).
+  template <class T>
+  auto Visit(const char* name, std::vector<T>* v, const FieldMeta& meta = {},
+             const T* prototype = nullptr)
+      -> decltype(std::declval<T*>()->Serialize(this), void()) {
+    const Json* j = r_.Optional(name);
+    if (j == nullptr) {
+      if (meta.required) r_.Required(name);
+      return;
+    }
+    ReadList(*j, r_.PathOf(name), meta, v, prototype);
+  }
+  // One entry (an object) or a list of them; `is_list` records which.
+  template <class T>
+  void VisitOneOrList(const char* name, std::vector<T>* v, bool* is_list,
+                      const FieldMeta& meta = {}) {
+    const Json* j = r_.Optional(name);
+    if (j == nullptr) {
+      if (meta.required) r_.Required(name);
+      return;
+    }
+    *is_list = j->is_array();
+    if (*is_list) {
+      ReadList(*j, r_.PathOf(name), meta, v, static_cast<const T*>(nullptr));
+      return;
+    }
+    JsonReader sub(*j, r_.file(), r_.PathOf(name));
+    v->assign(1, T());
+    ReadNested(sub, &v->front());
+  }
+  // A custom value: T::ReadJson(json, file, path) reads it whole.
+  template <class T>
+  auto Visit(const char* name, T* v, const FieldMeta& meta = {})
+      -> decltype(v->ReadJson(std::declval<const Json&>(), std::string(),
+                              std::string()),
+                  void()) {
+    const Json* j = meta.required ? &r_.Required(name) : r_.Optional(name);
+    if (j != nullptr) v->ReadJson(*j, r_.file(), r_.PathOf(name));
   }
   // A config whose fields sit at this level (shared fields of a family).
   template <class T>
@@ -133,7 +228,34 @@ class ConfigReader {
     f(r_);
   }
 
+  // Reads T's fields from `sub`, runs its Validate, rejects unknown keys.
+  template <class T>
+  static void ReadNested(JsonReader& sub, T* v);
+
  private:
+  template <class T>
+  void ReadList(const Json& j, const std::string& path, const FieldMeta& meta,
+                std::vector<T>* v, const T* prototype) {
+    if (!j.is_array()) {
+      throw InputError(r_.file(), path,
+                       "expected an array, got " + DescribeJson(j));
+    }
+    if (meta.shape.kind == ListShape::kExactly && j.size() != meta.shape.size) {
+      throw InputError(r_.file(), path,
+                       "expected " + std::to_string(meta.shape.size) +
+                           " entries, got " + DescribeJson(j));
+    }
+    if (meta.nonempty && j.empty()) {
+      throw InputError(r_.file(), path, "expected at least one entry");
+    }
+    v->clear();
+    for (size_t i = 0; i < j.size(); ++i) {
+      JsonReader sub(j[i], r_.file(), JoinPath(path, std::to_string(i)));
+      v->push_back(prototype != nullptr ? *prototype : T());
+      ReadNested(sub, &v->back());
+    }
+  }
+
   JsonReader& r_;
 };
 
@@ -151,9 +273,8 @@ class ConfigWriter {
   void Visit(const char* name, const bool* v, const FieldMeta& = {}) {
     json_[name] = *v;
   }
-  void Visit(const char* name, const std::string* v,
-             const FieldMeta& meta = {}) {
-    if (!(meta.omit_when_empty && v->empty())) json_[name] = *v;
+  void Visit(const char* name, const std::string* v, const FieldMeta& = {}) {
+    json_[name] = *v;
   }
   void Visit(const char* name, const std::optional<double>* v,
              const FieldMeta& = {}) {
@@ -162,20 +283,56 @@ class ConfigWriter {
   void Visit(const char* name, const std::vector<double>* v,
              const FieldMeta& meta = {});
   void Visit(const char* name, const std::vector<std::string>* v,
-             const FieldMeta& meta = {}) {
-    if (!(meta.omit_when_empty && v->empty())) json_[name] = *v;
+             const FieldMeta& = {}) {
+    json_[name] = *v;
   }
   void Visit(const char* name, const std::vector<std::optional<double>>* v,
              const FieldMeta& = {});
   void Visit(const char* name, const Json* v, const FieldMeta& = {}) {
     json_[name] = *v;
   }
+  void Visit(const char* name, const std::optional<int>* v,
+             const FieldMeta& = {}) {
+    json_[name] = *v ? Json(**v) : Json(nullptr);
+  }
+  template <size_t N>
+  void Visit(const char* name, const std::array<double, N>* v,
+             const FieldMeta& = {}) {
+    json_[name] = *v;
+  }
+  void VisitStringOrNumber(const char* name, const std::string* text,
+                           const std::optional<double>* number,
+                           const FieldMeta& = {}) {
+    json_[name] = *number ? Json(**number) : Json(*text);
+  }
   template <class T>
   auto Visit(const char* name, const T* v, const FieldMeta& = {})
       -> decltype(const_cast<T*>(v)->Serialize(this), void()) {
-    ConfigWriter nested;
-    const_cast<T*>(v)->Serialize(&nested);
-    json_[name] = nested.json();
+    json_[name] = Write(*v);
+  }
+  template <class T>
+  auto Visit(const char* name, const std::optional<T>* v, const FieldMeta& = {})
+      -> decltype(std::declval<T*>()->Serialize(this), void()) {
+    json_[name] = *v ? Write(**v) : Json(nullptr);
+  }
+  template <class T>
+  auto Visit(const char* name, const std::vector<T>* v, const FieldMeta& = {},
+             const T* = nullptr)
+      -> decltype(std::declval<T*>()->Serialize(this), void()) {
+    json_[name] = WriteList(*v);
+  }
+  template <class T>
+  void VisitOneOrList(const char* name, const std::vector<T>* v,
+                      const bool* is_list, const FieldMeta& = {}) {
+    json_[name] = *is_list || v->empty() ? WriteList(*v) : Write(v->front());
+  }
+  template <class T>
+  auto Visit(const char* name, const T* v, const FieldMeta& = {})
+      -> decltype(v->ToJson(),
+                  std::declval<T&>().ReadJson(std::declval<const Json&>(),
+                                              std::string(), std::string()),
+                  void()) {
+    json_[name] = v->ToJson();
   }
   template <class T>
   void Inline(const T* v) {
@@ -185,6 +342,18 @@ class ConfigWriter {
   void OnRead(F&&) {}
 
  private:
+  template <class T>
+  static Json Write(const T& v) {
+    ConfigWriter nested;
+    const_cast<T&>(v).Serialize(&nested);
+    return nested.json();
+  }
+  template <class T>
+  static Json WriteList(const std::vector<T>& v) {
+    Json list = Json::array();
+    for (const T& t : v) list.push_back(Write(t));
+    return list;
+  }
   Json json_ = Json::object();
 };
 
@@ -207,16 +376,53 @@ class ConfigDocumenter {
   void Visit(const char* name, const std::vector<std::optional<double>>* v,
              const FieldMeta& meta = {});
   void Visit(const char* name, const Json* v, const FieldMeta& meta = {});
-  // A nested config is documented as "name.field".
+  void Visit(const char* name, const std::optional<int>* v,
+             const FieldMeta& meta = {});
+  template <size_t N>
+  void Visit(const char* name, const std::array<double, N>* v,
+             const FieldMeta& meta = {}) {
+    Add(name, "number list", meta, Json(*v));
+  }
+  void VisitStringOrNumber(const char* name, const std::string* text,
+                           const std::optional<double>* number,
+                           const FieldMeta& meta = {});
+  // A nested config is documented as "name.field", a list's entries as
+  // "name[].field".
   template <class T>
   auto Visit(const char* name, const T* v, const FieldMeta& = {})
       -> decltype(const_cast<T*>(v)->Serialize(this), void()) {
-    ConfigDocumenter nested;
-    const_cast<T*>(v)->Serialize(&nested);
-    for (FieldDoc f : nested.fields()) {
-      f.name = std::string(name) + "." + f.name;
-      fields_.push_back(std::move(f));
-    }
+    Nest(std::string(name), *v);
+  }
+  template <class T>
+  auto Visit(const char* name, const std::optional<T>* v,
+             const FieldMeta& meta = {})
+      -> decltype(std::declval<T*>()->Serialize(this), void()) {
+    Add(name, "object or null", meta, Json(nullptr));
+    Nest(std::string(name), v->value_or(T()));
+  }
+  template <class T>
+  auto Visit(const char* name, const std::vector<T>* v,
+             const FieldMeta& meta = {}, const T* prototype = nullptr)
+      -> decltype(std::declval<T*>()->Serialize(this), void()) {
+    Add(name, "list", meta, Json::array());
+    Nest(std::string(name) + "[]", prototype != nullptr ? *prototype : T());
+    (void)v;
+  }
+  template <class T>
+  void VisitOneOrList(const char* name, const std::vector<T>* v,
+                      const bool* is_list, const FieldMeta& meta = {}) {
+    Add(name, "object or list", meta, Json::array());
+    Nest(std::string(name) + "[]", T());
+    (void)v;
+    (void)is_list;
+  }
+  template <class T>
+  auto Visit(const char* name, const T* v, const FieldMeta& meta = {})
+      -> decltype(v->ToJson(),
+                  std::declval<T&>().ReadJson(std::declval<const Json&>(),
+                                              std::string(), std::string()),
+                  void()) {
+    Add(name, "object", meta, v->ToJson());
   }
   template <class T>
   void Inline(const T* v) {
@@ -226,6 +432,15 @@ class ConfigDocumenter {
   void OnRead(F&&) {}
 
  private:
+  template <class T>
+  void Nest(const std::string& prefix, const T& v) {
+    ConfigDocumenter nested;
+    const_cast<T&>(v).Serialize(&nested);
+    for (FieldDoc f : nested.fields()) {
+      f.name = prefix + "." + f.name;
+      fields_.push_back(std::move(f));
+    }
+  }
   void Add(const char* name, const char* type, const FieldMeta& meta,
            Json default_value);
   std::vector<FieldDoc> fields_;
@@ -239,6 +454,14 @@ struct HasValidate<T, decltype(std::declval<const T&>().Validate(
                                    std::declval<JsonReader&>()),
                                void())> : std::true_type {};
 }  // namespace internal
+
+template <class T>
+void ConfigReader::ReadNested(JsonReader& sub, T* v) {
+  ConfigReader nested(sub);
+  v->Serialize(&nested);
+  if constexpr (internal::HasValidate<T>::value) v->Validate(sub);
+  sub.Finish();
+}
 
 // Reads a config from `r` (its defaults where a key is absent), then runs
 // its Validate. Does not call r.Finish(): the caller may read more keys.

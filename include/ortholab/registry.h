@@ -81,6 +81,12 @@ struct ControllerSpec {
   std::string type;
   std::optional<double> period_s;  // unset: every simulation step
   Json config;                     // resolved parameters, without type/period
+
+  // A field of a spec (ortholab/config.h): read with ParseControllerSpec,
+  // written with ControllerSpecToJson.
+  void ReadJson(const Json& value, const std::string& file,
+                const std::string& path);
+  Json ToJson() const;
 };
 
 // Parses and validates `controller` (throws InputError naming file and path).

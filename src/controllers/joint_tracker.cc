@@ -38,7 +38,6 @@ FieldMeta ControllerModelMeta(const std::string& use) {
              " (found like the spec's own model; it must describe the "
              "plant's joints, actuators and bodies in the same order); \"\" "
              "= a copy of the plant's model as the run starts";
-  meta.omit_when_empty = true;
   meta.file = true;
   return meta;
 }

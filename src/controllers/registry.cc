@@ -224,6 +224,16 @@ ControllerSpec ParseControllerSpec(const Json& value, const std::string& file,
   return spec;
 }
 
+void ControllerSpec::ReadJson(const Json& value, const std::string& file,
+                              const std::string& path) {
+  *this = ParseControllerSpec(value, file, path);
+}
+
+Json ControllerSpec::ToJson() const { return ControllerSpecToJson(*this); }
+
+void ResolveControllerSpec(ControllerSpec&, const std::string&,
+                           const std::string&, std::optional<double>) {}
+
 Json ControllerSpecToJson(const ControllerSpec& spec) {
   Json j = spec.config;
   j["type"] = spec.type;

@@ -4,6 +4,7 @@
 
 #include <ortholab/registry.h>
 
+#include <optional>
 #include <string>
 
 namespace ortholab {
@@ -12,6 +13,13 @@ namespace ortholab {
 // path): relative paths are prefixed, "/..." paths (from the spec's root)
 // stay as they are for an outer caller, "" becomes `base`.
 std::string NestErrorPath(const std::string& base, const std::string& path);
+
+// The resolve step of a controller spec (experiment/spec.h
+// ResolveExperiment): checks what needs more than its own fields.
+// `timestep_s` is the spec's timestep (unset: the model's own).
+void ResolveControllerSpec(ControllerSpec& spec, const std::string& file,
+                           const std::string& path,
+                           std::optional<double> timestep_s);
 
 // c.Reset(plant), with an InputError's path put under `base` (the
 // controller's spec path, "controller") and its file set to `file`: the

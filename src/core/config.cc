@@ -51,11 +51,20 @@ std::string RangeText(const Range& r) {
 
 // ------------------------------------------------------------------ reader
 
+namespace {
+// A required key that is absent fails as JsonReader::Required does.
+void CheckRequired(JsonReader& r, const char* name, const FieldMeta& meta) {
+  if (meta.required && !r.Has(name)) r.Required(name);
+}
+}  // namespace
+
 void ConfigReader::Visit(const char* name, double* v, const FieldMeta& meta) {
+  CheckRequired(r_, name, meta);
   *v = r_.Number(name, *v, meta.range);
 }
 
 void ConfigReader::Visit(const char* name, int* v, const FieldMeta& meta) {
+  CheckRequired(r_, name, meta);
   *v = r_.Int(name, *v, meta.range);
 }
 
@@ -66,8 +75,9 @@ void ConfigReader::Visit(const char* name, bool* v, const FieldMeta&) {
 void ConfigReader::Visit(const char* name, std::string* v,
                          const FieldMeta& meta) {
   if (!meta.choices.empty()) {
-    *v = r_.Choice(name, *v, meta.choices);
+    *v = r_.Choice(name, meta.required ? std::string() : *v, meta.choices);
   } else {
+    CheckRequired(r_, name, meta);
     *v = r_.String(name, *v);
   }
   if (meta.nonempty && v->empty()) r_.Fail(name, "expected a non-empty string");
@@ -185,15 +195,44 @@ void ConfigReader::Visit(const char* name,
   }
 }
 
-void ConfigReader::Visit(const char* name, Json* v, const FieldMeta&) {
+void ConfigReader::Visit(const char* name, Json* v, const FieldMeta& meta) {
+  CheckRequired(r_, name, meta);
   if (const Json* j = r_.Optional(name)) *v = *j;
+}
+
+void ConfigReader::Visit(const char* name, std::optional<int>* v,
+                         const FieldMeta& meta) {
+  const Json* j = r_.Optional(name);
+  if (j == nullptr) return;
+  if (j->is_null()) {
+    v->reset();
+    return;
+  }
+  *v = r_.Int(name, 0, meta.range);
+}
+
+void ConfigReader::VisitStringOrNumber(const char* name, std::string* text,
+                                       std::optional<double>* number,
+                                       const FieldMeta& meta) {
+  CheckRequired(r_, name, meta);
+  const Json* j = r_.Optional(name);
+  if (j == nullptr) return;
+  if (j->is_string()) {
+    *text = j->get<std::string>();
+    number->reset();
+  } else if (j->is_number()) {
+    *number = JsonReader::AsNumber(*j, r_.file(), r_.PathOf(name));
+    text->clear();
+  } else {
+    r_.Fail(name, "expected a trace column name or a number, got " +
+                      DescribeJson(*j));
+  }
 }
 
 // ------------------------------------------------------------------ writer
 
 void ConfigWriter::Visit(const char* name, const std::vector<double>* v,
                          const FieldMeta& meta) {
-  if (meta.omit_when_empty && v->empty()) return;
   json_[name] = NumbersToJson(*v, meta.shape);
 }
 
@@ -216,6 +255,7 @@ void ConfigDocumenter::Add(const char* name, const char* type,
   std::string shape = ShapeText(meta.shape);
   if (!shape.empty()) f.range += (f.range.empty() ? "" : "; ") + shape;
   if (meta.nonempty) f.range += f.range.empty() ? "non-empty" : "; non-empty";
+  if (meta.required) f.range += f.range.empty() ? "required" : "; required";
   f.doc = meta.doc;
   f.default_value = std::move(default_value);
   f.file = meta.file;
@@ -262,6 +302,16 @@ void ConfigDocumenter::Visit(const char* name,
 void ConfigDocumenter::Visit(const char* name, const Json* v,
                              const FieldMeta& meta) {
   Add(name, "JSON value", meta, *v);
+}
+void ConfigDocumenter::Visit(const char* name, const std::optional<int>* v,
+                             const FieldMeta& meta) {
+  Add(name, "integer or null", meta, *v ? Json(**v) : Json(nullptr));
+}
+void ConfigDocumenter::VisitStringOrNumber(const char* name,
+                                           const std::string* text,
+                                           const std::optional<double>* number,
+                                           const FieldMeta& meta) {
+  Add(name, "string or number", meta, *number ? Json(**number) : Json(*text));
 }
 
 }  // namespace ortholab

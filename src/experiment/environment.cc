@@ -23,84 +23,47 @@ const std::vector<std::string>& Fields() {
   return kFields;
 }
 
-ModelSetting ParseSetting(JsonReader& r, bool timed) {
-  ModelSetting s;
-  if (timed) s.time_s = r.RequiredNumber("time_s", Range::NonNegative());
-  s.element = r.Choice("element", "",
-                       {"joint", "tendon", "body", "actuator", "equality"});
-  s.name = r.RequiredString("name");
-  s.field = r.RequiredString("field");
-  std::string key = s.element + "." + s.field;
-  if (std::find(Fields().begin(), Fields().end(), key) == Fields().end()) {
-    std::string list;
-    for (const auto& f : Fields()) {
-      if (f.rfind(s.element + ".", 0) == 0) {
-        list += (list.empty() ? "" : ", ") + f.substr(s.element.size() + 1);
-      }
-    }
-    r.Fail("field", "expected one of " + list + " for a " + s.element +
-                        ", got \"" + s.field + "\"");
-  }
-  s.value = r.RequiredNumber("value");
-  r.Finish();
-  return s;
-}
-
-std::vector<ModelSetting> ParseList(JsonReader& parent, const std::string& key,
-                                    bool timed) {
-  std::vector<ModelSetting> out;
-  const Json* list = parent.Optional(key);
-  if (list == nullptr) return out;
-  if (!list->is_array()) {
-    parent.Fail(key, "expected an array, got " + DescribeJson(*list));
-  }
-  for (size_t i = 0; i < list->size(); ++i) {
-    JsonReader r((*list)[i], parent.file(),
-                 JoinPath(parent.PathOf(key), std::to_string(i)));
-    out.push_back(ParseSetting(r, timed));
-  }
-  return out;
-}
-
-Json SettingToJson(const ModelSetting& s, bool timed) {
-  Json j = {{"element", s.element},
-            {"name", s.name},
-            {"field", s.field},
-            {"value", s.value}};
-  if (timed) j["time_s"] = s.time_s;
-  return j;
-}
-
 }  // namespace
 
 std::vector<std::string> SettableFields() { return Fields(); }
 
-EnvironmentSpec ParseEnvironment(JsonReader& r, const std::string& spec_dir) {
-  EnvironmentSpec e;
-  e.initial = ParseList(r, "initial", false);
-  e.events = ParseList(r, "events", true);
-  if (const Json* hand = r.Optional("hand");
-      hand != nullptr && !hand->is_null()) {
-    JsonReader hr(*hand, r.file(), r.PathOf("hand"));
-    e.hand = ParseHand(hr, spec_dir);
+void CheckSettableField(JsonReader& r, const std::string& element,
+                        const std::string& field) {
+  std::string key = element + "." + field;
+  if (std::find(Fields().begin(), Fields().end(), key) != Fields().end())
+    return;
+  std::string list;
+  for (const auto& f : Fields()) {
+    if (f.rfind(element + ".", 0) == 0) {
+      list += (list.empty() ? "" : ", ") + f.substr(element.size() + 1);
+    }
   }
-  // Keep the file's order among equal times: that is the order they apply.
+  r.Fail("field", "expected one of " + list + " for a " + element + ", got \"" +
+                      field + "\"");
+}
+
+void ResolveEnvironment(EnvironmentSpec& e, const std::string& spec_dir,
+                        const std::string& file, const std::string& path) {
   std::stable_sort(e.events.begin(), e.events.end(),
                    [](const ModelSetting& a, const ModelSetting& b) {
                      return a.time_s < b.time_s;
                    });
-  r.Finish();
+  if (!e.hand) return;
+  const std::string hand_path = JoinPath(JoinPath(path, "hand"), "path");
+  for (size_t i = 0; i < e.hand->path.size(); ++i) {
+    ResolveSignal(e.hand->path[i], spec_dir, file,
+                  JoinPath(hand_path, std::to_string(i)));
+  }
+}
+
+EnvironmentSpec ParseEnvironment(JsonReader& r, const std::string& spec_dir) {
+  EnvironmentSpec e;
+  ConfigReader::ReadNested(r, &e);
+  ResolveEnvironment(e, spec_dir, r.file(), r.path());
   return e;
 }
 
-Json EnvironmentToJson(const EnvironmentSpec& e) {
-  Json initial = Json::array(), events = Json::array();
-  for (const auto& s : e.initial) initial.push_back(SettingToJson(s, false));
-  for (const auto& s : e.events) events.push_back(SettingToJson(s, true));
-  return {{"initial", initial},
-          {"events", events},
-          {"hand", e.hand ? HandToJson(*e.hand) : Json(nullptr)}};
-}
+Json EnvironmentToJson(const EnvironmentSpec& e) { return WriteConfig(e); }
 
 BoundSetting::BoundSetting(const ModelSetting& s, mjModel* m, mjData* d,
                            const std::string& file, const std::string& path)

@@ -14,27 +14,65 @@
 
 namespace ortholab {
 
+// "element.field" pairs that can be set, for help texts and errors.
+std::vector<std::string> SettableFields();
+// Fails at `field` unless element.field is one of SettableFields().
+void CheckSettableField(JsonReader& r, const std::string& element,
+                        const std::string& field);
+
 struct ModelSetting {
   std::string element;  // joint | tendon | body | actuator | equality
   std::string name;
-  std::string field;  // see kSettableFields in environment.cc
+  std::string field;  // see SettableFields()
   double value = 0.0;
   double time_s = 0.0;  // events only
+  bool timed = false;   // not a field: an event (has time_s)
+
+  template <class Archive>
+  void Serialize(Archive* a) {
+    if (timed) {
+      a->Visit(
+          ORTHOLAB_NVP(time_s),
+          FieldMeta{"s", "when it applies", Range::NonNegative()}.Require());
+    }
+    a->Visit(ORTHOLAB_NVP(element),
+             FieldMeta{"", "what is set"}
+                 .Choices({"joint", "tendon", "body", "actuator", "equality"})
+                 .Require());
+    a->Visit(ORTHOLAB_NVP(name), FieldMeta{"", "its name"}.Require());
+    a->Visit(ORTHOLAB_NVP(field), FieldMeta{"", "the quantity"}.Require());
+    a->OnRead([this](JsonReader& r) { CheckSettableField(r, element, field); });
+    a->Visit(ORTHOLAB_NVP(value), FieldMeta{"", "the value"}.Require());
+  }
 };
 
 struct EnvironmentSpec {
   std::vector<ModelSetting> initial;
-  std::vector<ModelSetting> events;  // sorted by time_s (stable)
-  std::optional<HandSpec> hand;      // paper B's surgeon's hand
+  // In time order after ResolveEnvironment (stable: equal times keep the
+  // file's order, which is the order they apply).
+  std::vector<ModelSetting> events;
+  std::optional<HandSpec> hand;  // paper B's surgeon's hand
+
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Visit(ORTHOLAB_NVP(initial), {"", "settings before the run"});
+    ModelSetting event;
+    event.timed = true;
+    a->Visit(ORTHOLAB_NVP(events), {"", "settings at given times"}, &event);
+    a->Visit(ORTHOLAB_NVP(hand), {"", "the surgeon's hand (null: none)"});
+  }
 };
 
-// `spec_dir` resolves csv paths of the hand's path signals.
+// The resolve step of an environment: sorts the events by time and loads
+// the csv files of the hand's path (`spec_dir` resolves them). `path` is
+// the environment's ("environment").
+void ResolveEnvironment(EnvironmentSpec& e, const std::string& spec_dir,
+                        const std::string& file, const std::string& path);
+
+// Reads (the field list) and resolves, for callers outside a spec.
 EnvironmentSpec ParseEnvironment(JsonReader& r,
                                  const std::string& spec_dir = "");
 Json EnvironmentToJson(const EnvironmentSpec& e);
-
-// "element.field" pairs that can be set, for help texts and errors.
-std::vector<std::string> SettableFields();
 
 // A setting resolved against one run's model/data: where to write.
 // docs/environment.md lists every field, what it writes and why it takes

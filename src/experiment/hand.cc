@@ -9,60 +9,15 @@ namespace ortholab {
 
 HandSpec ParseHand(JsonReader& r, const std::string& spec_dir) {
   HandSpec h;
-  h.body = r.RequiredString("body");
-  h.site = r.RequiredString("site");
-  h.mocap = r.String("mocap", h.mocap);
-  h.stiffness_Npm =
-      r.Number("stiffness_Npm", h.stiffness_Npm, Range::Positive());
-  h.damping_Nspm =
-      r.Number("damping_Nspm", h.damping_Nspm, Range::NonNegative());
-  h.relative = r.Bool("relative", h.relative);
-  h.reaction_s = r.Number("reaction_s", h.reaction_s,
-                          Range::Closed(0.0, kMaxHandReactionS));
-  std::vector<std::string> axes = r.StringArray("axes", {"x", "y", "z"});
-  if (axes.empty()) r.Fail("axes", "expected at least one of x, y, z");
-  h.axes = {false, false, false};
-  for (size_t i = 0; i < axes.size(); ++i) {
-    int a = axes[i] == "x" ? 0 : axes[i] == "y" ? 1 : axes[i] == "z" ? 2 : -1;
-    if (a < 0 || h.axes[a]) {
-      r.Fail("axes." + std::to_string(i),
-             "expected x, y or z, each once, got \"" + axes[i] + "\"");
-    }
-    h.axes[a] = true;
-  }
-  const Json& path = r.Required("path");
-  if (!path.is_array() || path.size() != 3) {
-    r.Fail("path",
-           "expected 3 signals (x, y, z in m), got " + DescribeJson(path));
-  }
-  for (int i = 0; i < 3; ++i) {
-    JsonReader pr(path[i], r.file(),
+  ConfigReader::ReadNested(r, &h);
+  for (size_t i = 0; i < h.path.size(); ++i) {
+    ResolveSignal(h.path[i], spec_dir, r.file(),
                   JoinPath(r.PathOf("path"), std::to_string(i)));
-    h.path[i] = ParseSignal(pr, spec_dir);
   }
-  r.Finish();
   return h;
 }
 
-Json HandToJson(const HandSpec& h) {
-  Json path = Json::array();
-  for (const auto& s : h.path) path.push_back(SignalToJson(s));
-  Json axes = Json::array();
-  for (int i = 0; i < 3; ++i) {
-    if (h.axes[i]) axes.push_back(std::string(1, static_cast<char>('x' + i)));
-  }
-  Json j = {{"body", h.body},
-            {"site", h.site},
-            {"mocap", h.mocap},
-            {"stiffness_Npm", h.stiffness_Npm},
-            {"damping_Nspm", h.damping_Nspm},
-            {"relative", h.relative},
-            {"axes", axes},
-            {"path", path}};
-  // Written only when set, so specs without it keep their variant ids.
-  if (h.reaction_s != 0.0) j["reaction_s"] = h.reaction_s;
-  return j;
-}
+Json HandToJson(const HandSpec& h) { return WriteConfig(h); }
 
 BoundHand::BoundHand(const HandSpec& spec, const mjModel* m,
                      const std::string& file, const std::string& path)

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <mujoco/mujoco.h>
+#include <ortholab/config.h>
 
 #include <array>
 #include <optional>
@@ -24,21 +25,61 @@ struct HandSpec {
   double damping_Nspm = 10.0;
   // Intention point: x, y, z signals in m, offsets from the site's position
   // at t = 0 when `relative`, else world coordinates.
-  std::array<SignalSpec, 3> path;
+  std::vector<SignalSpec> path;
   bool relative = true;
-  // World axes the hand holds the grip on; along the others it exerts no
-  // force (a hand that only guides in the x-y plane).
-  std::array<bool, 3> axes = {true, true, true};
+  // World axes the hand holds the grip on ("x", "y", "z"); along the others
+  // it exerts no force (a hand that only guides in the x-y plane).
+  std::vector<std::string> axis_names = {"x", "y", "z"};
+  std::array<bool, 3> axes = {true, true, true};  // not a field: from names
   // The hand's reaction time: it sees where the robot is (position and
   // velocity of the grip) reaction_s late, so its force is
   // K (p_i(t) - p(t - tau)) + D (v_i(t) - v(t - tau)); rounded to whole
   // timesteps. 0: it feels the grip at once (a pure spring-damper).
   double reaction_s = 0.0;
+
+  template <class Archive>
+  void Serialize(Archive* a);
 };
 
 // The longest reaction time (s): a second holds any human's.
 inline constexpr double kMaxHandReactionS = 1.0;
 
+template <class Archive>
+void HandSpec::Serialize(Archive* a) {
+  a->Visit(ORTHOLAB_NVP(body),
+           FieldMeta{"", "the body the force acts on (the tool)"}.Require());
+  a->Visit(ORTHOLAB_NVP(site), FieldMeta{"", "the grip point on it"}.Require());
+  a->Visit(ORTHOLAB_NVP(mocap),
+           {"", "a mocap body shown at the intention point (\"\": none)"});
+  a->Visit(ORTHOLAB_NVP(stiffness_Npm),
+           {"N/m", "the hand's stiffness", Range::Positive()});
+  a->Visit(ORTHOLAB_NVP(damping_Nspm),
+           {"N s/m", "the hand's damping", Range::NonNegative()});
+  a->Visit(ORTHOLAB_NVP(relative),
+           {"", "the path is an offset from the grip at t = 0"});
+  a->Visit(ORTHOLAB_NVP(reaction_s), {"s", "how late the hand sees the grip",
+                                      Range::Closed(0.0, kMaxHandReactionS)});
+  a->Visit("axes", &axis_names, {"", "world axes the hand holds: x, y, z"});
+  a->OnRead([this](JsonReader& r) {
+    if (axis_names.empty()) r.Fail("axes", "expected at least one of x, y, z");
+    axes = {false, false, false};
+    for (size_t i = 0; i < axis_names.size(); ++i) {
+      const std::string& n = axis_names[i];
+      int k = n == "x" ? 0 : n == "y" ? 1 : n == "z" ? 2 : -1;
+      if (k < 0 || axes[k]) {
+        r.Fail("axes." + std::to_string(i),
+               "expected x, y or z, each once, got \"" + n + "\"");
+      }
+      axes[k] = true;
+    }
+  });
+  a->Visit(ORTHOLAB_NVP(path),
+           FieldMeta{"m", "3 signals: the intention point's x, y, z"}
+               .Shape(ListShape::Exactly(3))
+               .Require());
+}
+
+// Reads (the field list) and resolves a hand, for callers outside a spec.
 HandSpec ParseHand(JsonReader& r, const std::string& spec_dir);
 Json HandToJson(const HandSpec& h);
 

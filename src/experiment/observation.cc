@@ -29,75 +29,17 @@ double NormalRng::Next() {
 
 SensorsSpec ParseSensors(JsonReader& r) {
   SensorsSpec s;
-  s.seed = static_cast<uint64_t>(r.Int("seed", 1, Range::NonNegative()));
-  s.delay_steps = static_cast<int>(
-      r.Int("delay_steps", 0, Range::Closed(0, kMaxDelaySteps)));
-  if (const Json* noise = r.Optional("noise"); noise != nullptr) {
-    if (!noise->is_array())
-      r.Fail("noise", "expected an array, got " + DescribeJson(*noise));
-    for (size_t i = 0; i < noise->size(); ++i) {
-      JsonReader nr((*noise)[i], r.file(),
-                    JoinPath(r.PathOf("noise"), std::to_string(i)));
-      NoiseSpec n;
-      n.channel = nr.RequiredString("channel");
-      n.std = nr.RequiredNumber("std", Range::NonNegative());
-      nr.Finish();
-      s.noise.push_back(n);
-    }
-  }
-  if (const Json* derived = r.Optional("derived"); derived != nullptr) {
-    if (!derived->is_array()) {
-      r.Fail("derived", "expected an array, got " + DescribeJson(*derived));
-    }
-    for (size_t i = 0; i < derived->size(); ++i) {
-      JsonReader dr((*derived)[i], r.file(),
-                    JoinPath(r.PathOf("derived"), std::to_string(i)));
-      DerivedSpec d;
-      d.name = dr.RequiredString("name");
-      d.type = dr.Choice("type", "", {"sum", "norm", "tendon_force"});
-      if (d.type == "sum" || d.type == "norm") {
-        d.inputs = dr.StringArray("inputs", {});
-        if (d.inputs.empty())
-          dr.Fail("inputs", "expected at least one channel");
-        d.gains =
-            dr.NumberArray("gains", std::vector<double>(d.inputs.size(), 1.0),
-                           d.inputs.size());
-      } else {
-        d.tendon = dr.RequiredString("tendon");
-      }
-      dr.Finish();
-      s.derived.push_back(d);
-    }
-  }
-  r.Finish();
+  ConfigReader::ReadNested(r, &s);
   return s;
 }
 
-Json SensorsToJson(const SensorsSpec& s) {
-  Json noise = Json::array(), derived = Json::array();
-  for (const auto& n : s.noise)
-    noise.push_back({{"channel", n.channel}, {"std", n.std}});
-  for (const auto& d : s.derived) {
-    Json j = {{"name", d.name}, {"type", d.type}};
-    if (d.type == "sum" || d.type == "norm") {
-      j["inputs"] = d.inputs;
-      j["gains"] = d.gains;
-    } else {
-      j["tendon"] = d.tendon;
-    }
-    derived.push_back(j);
-  }
-  Json j = {{"seed", s.seed}, {"noise", noise}, {"derived", derived}};
-  // Written only when set, so specs without it keep their variant ids.
-  if (s.delay_steps != 0) j["delay_steps"] = s.delay_steps;
-  return j;
-}
+Json SensorsToJson(const SensorsSpec& s) { return WriteConfig(s); }
 
 Observer::Observer(const SensorsSpec& spec, Plant& plant,
                    const std::string& file)
     : plant_(&plant),
       nsensordata_(plant.model()->nsensordata),
-      rng_(spec.seed) {
+      rng_(static_cast<uint64_t>(spec.seed)) {
   for (size_t i = 0; i < spec.noise.size(); ++i) {
     std::string path = "sensors.noise." + std::to_string(i) + ".channel";
     const std::string& name = spec.noise[i].channel;

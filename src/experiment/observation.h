@@ -4,6 +4,8 @@
 // sensor for) and the on-demand joint channels qpos.J/qvel.J (Plant).
 #pragma once
 
+#include <ortholab/config.h>
+
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -16,6 +18,15 @@ namespace ortholab {
 struct NoiseSpec {
   std::string channel;
   double std = 0.0;  // standard deviation, in the channel's units
+
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Visit(ORTHOLAB_NVP(channel), FieldMeta{"", "the channel"}.Require());
+    a->Visit(ORTHOLAB_NVP(std),
+             FieldMeta{"", "standard deviation, in the channel's units",
+                       Range::NonNegative()}
+                 .Require());
+  }
 };
 
 struct DerivedSpec {
@@ -26,6 +37,26 @@ struct DerivedSpec {
   std::vector<std::string> inputs;  // sum, norm: channels
   std::vector<double> gains;        // sum, norm: one per input (default 1)
   std::string tendon;               // tendon_force
+
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Visit(ORTHOLAB_NVP(name), FieldMeta{"", "the new channel"}.Require());
+    a->Visit(ORTHOLAB_NVP(type), FieldMeta{"", "how it is computed"}
+                                     .Choices({"sum", "norm", "tendon_force"})
+                                     .Require());
+    if (type == "sum" || type == "norm") {
+      a->Visit(ORTHOLAB_NVP(inputs), {"", "the channels combined"});
+      a->OnRead([this](JsonReader& r) {
+        if (inputs.empty()) r.Fail("inputs", "expected at least one channel");
+        if (!r.Has("gains")) gains.assign(inputs.size(), 1.0);
+      });
+      a->Visit(ORTHOLAB_NVP(gains),
+               FieldMeta{"", "one per input (default 1)"}.Shape(
+                   ListShape::Exactly(inputs.size())));
+    } else {
+      a->Visit(ORTHOLAB_NVP(tendon), FieldMeta{"", "the spring"}.Require());
+    }
+  }
 };
 
 // The most extra timesteps of measurement delay (sensors.delay_steps).
@@ -34,12 +65,23 @@ inline constexpr int kMaxDelaySteps = 10000;
 struct SensorsSpec {
   std::vector<NoiseSpec> noise;
   std::vector<DerivedSpec> derived;
-  uint64_t seed = 1;
+  int seed = 1;
   // Extra whole timesteps of measurement delay beyond the loop's one: the
   // controller at step k sees row k - 1 - delay_steps (row 0 before that).
   int delay_steps = 0;
+
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Visit(ORTHOLAB_NVP(seed),
+             {"", "seed of the noise", Range::NonNegative()});
+    a->Visit(ORTHOLAB_NVP(delay_steps), {"steps", "extra measurement delay",
+                                         Range::Closed(0, kMaxDelaySteps)});
+    a->Visit(ORTHOLAB_NVP(noise), {"", "Gaussian noise per channel"});
+    a->Visit(ORTHOLAB_NVP(derived), {"", "channels computed from others"});
+  }
 };
 
+// Reads a sensors section (the field list), for callers outside a spec.
 SensorsSpec ParseSensors(JsonReader& r);
 Json SensorsToJson(const SensorsSpec& s);
 

@@ -36,140 +36,110 @@ double Interpolate(const std::vector<double>& t, const std::vector<double>& v,
 
 }  // namespace
 
-SignalSpec ParseSignal(JsonReader& r, const std::string& spec_dir) {
-  SignalSpec s;
-  s.type =
-      r.Choice("type", "",
-               {"constant", "step", "ramp", "sine", "piecewise_linear", "csv"});
-  s.kind = s.type == "constant" ? SignalKind::kConstant
-           : s.type == "step"   ? SignalKind::kStep
-           : s.type == "ramp"   ? SignalKind::kRamp
-           : s.type == "sine"   ? SignalKind::kSine
-                                : SignalKind::kTable;
-  if (s.type == "constant") {
-    s.value = r.RequiredNumber("value");
-  } else if (s.type == "step") {
-    s.initial = r.Number("initial", 0.0);
-    s.final = r.RequiredNumber("final");
-    s.start_s = r.Number("start_s", 0.0, Range::NonNegative());
-  } else if (s.type == "ramp") {
-    s.initial = r.Number("initial", 0.0);
-    s.start_s = r.Number("start_s", 0.0, Range::NonNegative());
-    s.slope_per_s = r.RequiredNumber("slope_per_s");
-    s.end_s = r.OptionalNumber("end_s", Range::NonNegative());
-    if (s.end_s && *s.end_s < s.start_s) {
-      r.Fail("end_s",
-             "expected end_s >= start_s (" + std::to_string(s.start_s) + ")");
-    }
-  } else if (s.type == "sine") {
-    s.amplitude = r.RequiredNumber("amplitude");
-    s.frequency_hz = r.RequiredNumber("frequency_hz", Range::NonNegative());
-    s.phase_rad = r.Number("phase_rad", 0.0);
-    s.offset = r.Number("offset", 0.0);
-    s.start_s = r.Number("start_s", 0.0, Range::NonNegative());
-  } else if (s.type == "piecewise_linear") {
-    const Json& pts = r.Required("points");
-    std::string path = r.PathOf("points");
-    if (!pts.is_array() || pts.empty()) {
+const std::vector<std::string>& SignalSpec::SignalTypes() {
+  static const std::vector<std::string> kTypes = {
+      "constant", "step", "ramp", "sine", "piecewise_linear", "csv"};
+  return kTypes;
+}
+
+SignalKind SignalSpec::KindOf(const std::string& type) {
+  return type == "constant" ? SignalKind::kConstant
+         : type == "step"   ? SignalKind::kStep
+         : type == "ramp"   ? SignalKind::kRamp
+         : type == "sine"   ? SignalKind::kSine
+                            : SignalKind::kTable;
+}
+
+void SignalPoints::ReadJson(const Json& pts, const std::string& file,
+                            const std::string& path) {
+  if (!pts.is_array() || pts.empty()) {
+    throw InputError(file, path,
+                     "expected a non-empty array of [t_s, value] pairs, got " +
+                         DescribeJson(pts));
+  }
+  times_s.clear();
+  values.clear();
+  for (size_t i = 0; i < pts.size(); ++i) {
+    std::string p = JoinPath(path, std::to_string(i));
+    if (!pts[i].is_array() || pts[i].size() != 2) {
       throw InputError(
-          r.file(), path,
-          "expected a non-empty array of [t_s, value] pairs, got " +
-              DescribeJson(pts));
+          file, p, "expected a [t_s, value] pair, got " + DescribeJson(pts[i]));
     }
-    for (size_t i = 0; i < pts.size(); ++i) {
-      std::string p = JoinPath(path, std::to_string(i));
-      if (!pts[i].is_array() || pts[i].size() != 2) {
-        throw InputError(
-            r.file(), p,
-            "expected a [t_s, value] pair, got " + DescribeJson(pts[i]));
-      }
-      s.times_s.push_back(JsonReader::AsNumber(pts[i][0], r.file(), p + ".0"));
-      s.values.push_back(JsonReader::AsNumber(pts[i][1], r.file(), p + ".1"));
-    }
-    CheckIncreasing(s.times_s, r.file(), path);
-  } else {  // csv
-    s.file = r.RequiredString("file");
-    s.time_column = r.String("time_column", "t");
-    s.column = r.RequiredString("column");
-    std::string resolved = ResolveSpecPath(s.file, spec_dir);
-    if (resolved.empty())
-      r.Fail("file", "no such file: " + ShortForMessage(s.file));
-    TraceTable table;
-    try {
-      table = ReadTraceCsv(resolved);
-    } catch (const std::exception& e) {
-      r.Fail("file", e.what());
-    }
-    int tc = table.Column(s.time_column), vc = table.Column(s.column);
-    if (tc < 0) {
-      r.Fail("time_column", "no column " + QuoteForMessage(s.time_column) +
-                                " in " + ShortForMessage(s.file));
-    }
-    if (vc < 0) {
-      r.Fail("column", "no column " + QuoteForMessage(s.column) + " in " +
-                           ShortForMessage(s.file));
-    }
-    // A trace may hold nan/inf (a diverged run); a reference may not: the
-    // run would end diverged on bad input.
-    for (int c : {tc, vc}) {
-      for (size_t i = 0; i < table.values[c].size(); ++i) {
-        if (std::isfinite(table.values[c][i])) continue;
-        r.Fail("file", resolved + ":" + std::to_string(table.row_lines[i]) +
-                           ": column " + QuoteForMessage(table.columns[c]) +
-                           " is " + std::to_string(table.values[c][i]) +
-                           ", expected a finite number (a reference must be "
-                           "finite)");
-      }
-    }
-    s.times_s = table.values[tc];
-    s.values = table.values[vc];
-    for (size_t i = 1; i < s.times_s.size(); ++i) {
-      if (!(s.times_s[i] > s.times_s[i - 1])) {
-        r.Fail("file", resolved + ":" + std::to_string(table.row_lines[i]) +
-                           ": expected strictly increasing times in column " +
-                           QuoteForMessage(s.time_column) + ", got " +
-                           std::to_string(s.times_s[i - 1]) + " then " +
-                           std::to_string(s.times_s[i]));
-      }
+    times_s.push_back(JsonReader::AsNumber(pts[i][0], file, p + ".0"));
+    values.push_back(JsonReader::AsNumber(pts[i][1], file, p + ".1"));
+  }
+  CheckIncreasing(times_s, file, path);
+}
+
+Json SignalPoints::ToJson() const {
+  Json pts = Json::array();
+  for (size_t i = 0; i < times_s.size(); ++i)
+    pts.push_back({times_s[i], values[i]});
+  return pts;
+}
+
+void ResolveSignal(SignalSpec& s, const std::string& spec_dir,
+                   const std::string& file, const std::string& path) {
+  if (s.type == "piecewise_linear") {
+    s.times_s = s.points.times_s;
+    s.values = s.points.values;
+    return;
+  }
+  if (s.type != "csv") return;
+  auto fail = [&](const char* key, const std::string& message) {
+    throw InputError(file, JoinPath(path, key), message);
+  };
+  std::string resolved = ResolveSpecPath(s.file, spec_dir);
+  if (resolved.empty())
+    fail("file", "no such file: " + ShortForMessage(s.file));
+  TraceTable table;
+  try {
+    table = ReadTraceCsv(resolved);
+  } catch (const std::exception& e) {
+    fail("file", e.what());
+  }
+  int tc = table.Column(s.time_column), vc = table.Column(s.column);
+  if (tc < 0) {
+    fail("time_column", "no column " + QuoteForMessage(s.time_column) + " in " +
+                            ShortForMessage(s.file));
+  }
+  if (vc < 0) {
+    fail("column", "no column " + QuoteForMessage(s.column) + " in " +
+                       ShortForMessage(s.file));
+  }
+  // A trace may hold nan/inf (a diverged run); a reference may not: the
+  // run would end diverged on bad input.
+  for (int c : {tc, vc}) {
+    for (size_t i = 0; i < table.values[c].size(); ++i) {
+      if (std::isfinite(table.values[c][i])) continue;
+      fail("file", resolved + ":" + std::to_string(table.row_lines[i]) +
+                       ": column " + QuoteForMessage(table.columns[c]) +
+                       " is " + std::to_string(table.values[c][i]) +
+                       ", expected a finite number (a reference must be "
+                       "finite)");
     }
   }
-  r.Finish();
+  s.times_s = table.values[tc];
+  s.values = table.values[vc];
+  for (size_t i = 1; i < s.times_s.size(); ++i) {
+    if (!(s.times_s[i] > s.times_s[i - 1])) {
+      fail("file", resolved + ":" + std::to_string(table.row_lines[i]) +
+                       ": expected strictly increasing times in column " +
+                       QuoteForMessage(s.time_column) + ", got " +
+                       std::to_string(s.times_s[i - 1]) + " then " +
+                       std::to_string(s.times_s[i]));
+    }
+  }
+}
+
+SignalSpec ParseSignal(JsonReader& r, const std::string& spec_dir) {
+  SignalSpec s;
+  ConfigReader::ReadNested(r, &s);
+  ResolveSignal(s, spec_dir, r.file(), r.path());
   return s;
 }
 
-Json SignalToJson(const SignalSpec& s) {
-  Json j;
-  j["type"] = s.type;
-  if (s.type == "constant") {
-    j["value"] = s.value;
-  } else if (s.type == "step") {
-    j["initial"] = s.initial;
-    j["final"] = s.final;
-    j["start_s"] = s.start_s;
-  } else if (s.type == "ramp") {
-    j["initial"] = s.initial;
-    j["start_s"] = s.start_s;
-    j["slope_per_s"] = s.slope_per_s;
-    j["end_s"] = s.end_s ? Json(*s.end_s) : Json(nullptr);
-  } else if (s.type == "sine") {
-    j["amplitude"] = s.amplitude;
-    j["frequency_hz"] = s.frequency_hz;
-    j["phase_rad"] = s.phase_rad;
-    j["offset"] = s.offset;
-    j["start_s"] = s.start_s;
-  } else if (s.type == "piecewise_linear") {
-    Json pts = Json::array();
-    for (size_t i = 0; i < s.times_s.size(); ++i) {
-      pts.push_back({s.times_s[i], s.values[i]});
-    }
-    j["points"] = pts;
-  } else {
-    j["file"] = s.file;
-    j["time_column"] = s.time_column;
-    j["column"] = s.column;
-  }
-  return j;
-}
+Json SignalToJson(const SignalSpec& s) { return WriteConfig(s); }
 
 double EvaluateSignal(const SignalSpec& s, double t) {
   switch (s.kind) {

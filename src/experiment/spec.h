@@ -17,42 +17,105 @@
 
 namespace ortholab {
 
+// The resolved spec's schema: written as "schema_version"; a file without
+// it is schema 1 (MigrateSpec).
+inline constexpr int kSpecSchemaVersion = 2;
+
 // One scored (signal, reference, window) triple.
 struct MetricsWindow {
   std::string name;                       // "" for the primary entry
   std::string signal;                     // trace column scored
-  std::string reference;                  // trace column ("ref", "ref_0") ...
+  std::string reference = "ref";          // trace column ("ref", "ref_0") ...
   std::optional<double> reference_value;  // ... or a constant
   // The window as scored: t0_s/t1_s are absolute times here, resolved from
-  // the events below when those are set.
+  // the events below by ResolveExperiment when those are set.
   MetricsConfig config;
   // A window bound tied to an environment event: the bound is that event's
   // time_s plus the written t0_s (t1_s; null = +0), so the window follows
   // the event when it is moved (--set environment.events.0.time_s=4).
-  std::optional<size_t> t0_event;
-  std::optional<size_t> t1_event;
+  std::optional<int> t0_event;
+  std::optional<int> t1_event;
   // The bounds as written (offsets from the events when those are set).
   double t0_written_s = 0.0;
   std::optional<double> t1_written_s;
+  // Not a field: a named window (metrics.windows), which has a `name` and
+  // inherits what it leaves out from the primary.
+  bool named = false;
+
+  template <class Archive>
+  void Serialize(Archive* a) {
+    if (named)
+      a->Visit(ORTHOLAB_NVP(name), FieldMeta{"", "its name"}.Require());
+    FieldMeta signal_meta{"", "the trace column scored"};
+    if (!named) signal_meta.required = true;
+    a->Visit(ORTHOLAB_NVP(signal), signal_meta);
+    a->VisitStringOrNumber("reference", &reference, &reference_value,
+                           {"", "a trace column or a constant"});
+    a->Visit(
+        "t0_s", &t0_written_s,
+        {"s", "window start (after t0_event when set)", Range::NonNegative()});
+    a->Visit("t1_s", &t1_written_s,
+             {"s", "window end (null: the end; after t1_event when set)"});
+    const FieldMeta event{"", "index into environment.events (null: none)",
+                          Range::NonNegative()};
+    a->Visit(ORTHOLAB_NVP(t0_event), event);
+    a->Visit(ORTHOLAB_NVP(t1_event), event);
+    a->OnRead([this](JsonReader& r) {
+      if (!t0_event && !t1_event && t1_written_s &&
+          *t1_written_s <= t0_written_s) {
+        r.Fail("t1_s", "expected t1_s > t0_s (" + std::to_string(t0_written_s) +
+                           "), got " + std::to_string(*t1_written_s));
+      }
+    });
+    a->Visit("from_peak", &config.from_peak,
+             {"", "score the recovery from the largest error"});
+    a->Visit("band", &config.band_fraction,
+             {"", "settling band, fraction of the scale", {0.0, 1.0, true}});
+    a->Visit("steady_window_s", &config.steady_window_s,
+             {"s", "steady-error window (null: last 10 %)", Range::Positive()});
+    a->Visit("baseline", &config.baseline, {"", "rest value of the signal"});
+    a->Visit(
+        "scale", &config.scale,
+        {"", "size of the reference move (null: measured)", Range::Positive()});
+    a->Visit("weights", &config.weights,
+             {"", "AH weights on overshoot, steady error, settling",
+              Range::NonNegative()});
+  }
 };
 
 // One named statistic (metrics.stats): a result key of its own, such as
 // mean_interaction_force_N = mean of hand_force over the drag.
 struct StatSpec {
   std::string name;
-  std::string stat;  // StatNames()
-  StatKind kind = StatKind::kMean;
+  std::string stat;                 // StatNames()
+  StatKind kind = StatKind::kMean;  // not a field: from stat
   std::string signal;
   std::string reference;                  // a trace column ...
   std::optional<double> reference_value;  // ... or a constant (a limit)
   double t0_s = 0.0;
   std::optional<double> t1_s;
+
+  template <class Archive>
+  void Serialize(Archive* a);
 };
 
 struct MetricsSpec {
   MetricsWindow primary;
   std::vector<MetricsWindow> windows;  // named, scored like the primary
   std::vector<StatSpec> stats;         // top-level result keys by name
+
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Inline(&primary);
+    MetricsWindow inherited = primary;
+    inherited.named = true;
+    inherited.name.clear();
+    a->Visit(ORTHOLAB_NVP(windows), {"", "named windows scored the same way"},
+             &inherited);
+    a->Visit(ORTHOLAB_NVP(stats), {"", "named statistics"});
+  }
+  // Window and statistic names are unique.
+  void Validate(JsonReader& r) const;
 };
 
 struct SignalLimit {
@@ -60,17 +123,42 @@ struct SignalLimit {
   std::optional<double> min;
   std::optional<double> max;
   std::optional<double> max_abs;
+
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Visit(ORTHOLAB_NVP(signal), FieldMeta{"", "trace column"}.Require());
+    a->Visit(ORTHOLAB_NVP(min), {"", "lowest allowed value (null: none)"});
+    a->Visit(ORTHOLAB_NVP(max), {"", "highest allowed value (null: none)"});
+    a->Visit(ORTHOLAB_NVP(max_abs),
+             {"", "largest allowed |value| (null: none)", Range::Positive()});
+  }
+  void Validate(JsonReader& r) const {
+    if (!min && !max && !max_abs)
+      r.Fail("max_abs", "expected at least one of min, max, max_abs");
+  }
 };
 
 struct SafetySpec {
   std::vector<SignalLimit> limits;
+
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Visit(ORTHOLAB_NVP(limits), {"", "limits that end the run"});
+  }
 };
 
 struct LoggingSpec {
   std::optional<double> period_s;  // unset: every step
+
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Visit(ORTHOLAB_NVP(period_s),
+             {"s", "trace row period (null: every step)", Range::Positive()});
+  }
 };
 
 struct ExperimentSpec {
+  int schema_version = kSpecSchemaVersion;
   std::string name;
   std::string model;  // as written in the spec
   // Controller plugins to load (as written; relative to the spec file).
@@ -79,17 +167,22 @@ struct ExperimentSpec {
   std::optional<double> timestep_s;  // unset: the model's own
   ControllerSpec controller;
   std::vector<SignalSpec> reference;
-  bool reference_is_list = false;  // written back in the shape it came
+  bool reference_is_list = true;  // written back in the shape it came
   EnvironmentSpec environment;
   SensorsSpec sensors;
   MetricsSpec metrics;
   SafetySpec safety;
   LoggingSpec logging;
 
-  // Not part of the JSON: where it came from and what the model path
-  // resolved to.
+  // Not fields: where it came from, the document it was read from (migrated,
+  // --set applied: what sweeps and tune set their values in), and what
+  // ResolveExperiment resolved the model path to.
   std::string file;
+  Json document;
   std::string model_path;
+
+  template <class Archive>
+  void Serialize(Archive* a);
 };
 
 // The longest `name` (bytes): it names a folder (NAME_MAX is 255), with
@@ -102,28 +195,45 @@ inline constexpr size_t kMaxRunNameBytes = 200;
 void CheckRunName(const std::string& name, const std::string& file,
                   const std::string& path);
 
-// Parses a spec document. `file` names it in errors and anchors relative
-// paths. Checks that the model file exists (loading it is the Plant's job).
+// The spec's schema_version (1 when absent), or InputError naming it when
+// it is not a version this ortholab reads.
+int SpecSchemaVersion(const Json& doc, const std::string& file);
+
+// `doc` in the current schema (kSpecSchemaVersion). Schema 1 is a file
+// without "schema_version": its fields are read as schema 2's (schema 2
+// changed only how the resolved spec is written: every default present),
+// so migrating adds the version. A newer or unknown version is InputError.
+Json MigrateSpec(Json doc, const std::string& file);
+
+// Loads the plugins `doc` lists (resolved beside the spec file), so their
+// controller types can be read. InputError names plugins.<i>.
+void LoadSpecPlugins(const Json& doc, const std::string& file);
+
+// The resolve step, after reading: finds the model file and the csv files
+// of the signals, sorts the events, turns window bounds tied to events into
+// times, checks that each scored reference moves, and resolves the
+// controller (its model files, its period against the timestep). The only
+// place a spec touches the file system.
+void ResolveExperiment(ExperimentSpec& spec);
+
+// Parses a spec document: MigrateSpec, LoadSpecPlugins, one read through
+// the field list (ExperimentSpec::Serialize), ResolveExperiment. `file`
+// names it in errors and anchors relative paths.
 ExperimentSpec ParseExperiment(const Json& doc, const std::string& file);
 
-// The resolved spec as JSON (every default present, so any field can be
-// --set or swept).
+// The resolved spec as JSON: every field present (defaults too) and
+// "schema_version", so any field can be --set or swept.
 Json ExperimentToJson(const ExperimentSpec& spec);
 
-// SetAtPath on a resolved spec document that may also reach a controller
-// field the resolved spec leaves out while it has its default (a field with
-// FieldMeta::omit_when_empty, such as `controller.model`): the field is
-// added with its default first, so --set, sweeps and tune reach it.
+// Sets `path` in a spec document: missing objects on the way are created
+// and a missing last key is added, so a field the file leaves at its
+// default can be set; the parse that follows rejects a path that names no
+// field, listing the allowed keys.
 void SetSpecAtPath(Json& doc, const std::string& path, const Json& value,
                    const std::string& origin);
-// The first half of SetSpecAtPath: adds the omitted field `path` names, if
-// it is one (a controller field, sensors.delay_steps, a window's t0_event,
-// t1_event or from_peak), with its default.
-void AddOmittedField(Json& doc, const std::string& path,
-                     const std::string& origin);
 
-// Reads `file`, applies `overrides` ("PATH=VALUE" on the resolved spec; the
-// path must exist) and parses the result.
+// Reads `file`, applies `overrides` ("PATH=VALUE") to its document and
+// parses the result once.
 ExperimentSpec LoadExperiment(const std::string& file,
                               const std::vector<std::string>& overrides = {});
 
@@ -134,11 +244,89 @@ ExperimentSpec ParseExperimentText(
     const std::string& text, const std::string& file,
     const std::vector<std::string>& overrides = {});
 
-// Applies overrides to a resolved spec JSON and parses it again. An error
-// the overrides cause names the --set behind it ("--set duration=abc"), the
-// JSON path, and the spec file the set was applied to.
+// Applies `sets` to the document `spec` was read from and parses it once.
+// An error the sets cause names the --set behind it ("--set duration=abc"),
+// the JSON path, and the spec file the set was applied to.
 ExperimentSpec ApplyOverrides(
     const ExperimentSpec& spec,
     const std::vector<std::pair<std::string, Json>>& sets);
+// The same on a document: `doc` with `sets` applied, parsed once.
+ExperimentSpec ParseWithOverrides(
+    Json doc, const std::string& file,
+    const std::vector<std::pair<std::string, Json>>& sets,
+    const std::string& origin = "--set");
+
+// Keys the primary window writes into result.metrics: a statistic may not
+// take one of these names.
+const std::vector<std::string>& PrimaryMetricKeys();
+
+template <class Archive>
+void StatSpec::Serialize(Archive* a) {
+  a->Visit(ORTHOLAB_NVP(name), FieldMeta{"", "its result key"}.Require());
+  a->OnRead([this](JsonReader& r) {
+    for (const auto& key : PrimaryMetricKeys()) {
+      if (name == key)
+        r.Fail("name", "'" + name + "' is a key of the primary metrics");
+    }
+  });
+  a->Visit(ORTHOLAB_NVP(stat),
+           FieldMeta{"", "the statistic"}.Choices(StatNames()).Require());
+  a->OnRead([this](JsonReader&) { kind = *StatKindFromName(stat); });
+  a->Visit(ORTHOLAB_NVP(signal), FieldMeta{"", "trace column"}.Require());
+  if (StatNeedsReference(kind)) {
+    a->OnRead([this](JsonReader& r) {
+      if (!r.Has("reference"))
+        r.Fail("reference", "'" + stat +
+                                "' needs a reference: a trace column or a "
+                                "number");
+    });
+    a->VisitStringOrNumber("reference", &reference, &reference_value,
+                           {"", "a trace column or a constant"});
+  } else {
+    a->OnRead([this](JsonReader& r) {
+      const Json* ref = r.Optional("reference");
+      if (ref != nullptr && !ref->is_null())
+        r.Fail("reference", "'" + stat + "' takes no reference");
+    });
+  }
+  a->Visit(ORTHOLAB_NVP(t0_s), {"s", "window start", Range::NonNegative()});
+  a->Visit(ORTHOLAB_NVP(t1_s), {"s", "window end (null: the end)"});
+  a->OnRead([this](JsonReader& r) {
+    if (t1_s && *t1_s <= t0_s) r.Fail("t1_s", "expected t1_s > t0_s");
+  });
+}
+
+template <class Archive>
+void ExperimentSpec::Serialize(Archive* a) {
+  a->Visit(ORTHOLAB_NVP(schema_version),
+           {"", "the spec's schema (absent: 1, migrated)",
+            Range::Closed(kSpecSchemaVersion, kSpecSchemaVersion)});
+  a->Visit(ORTHOLAB_NVP(name),
+           FieldMeta{"", "the run's name (its folder)"}.Require());
+  a->OnRead([this](JsonReader& r) { CheckRunName(name, r.file(), "name"); });
+  a->Visit(ORTHOLAB_NVP(model), FieldMeta{"", "the MJCF file"}.Require());
+  a->Visit(ORTHOLAB_NVP(plugins), {"", "controller plugins to load"});
+  a->Visit("duration", &duration_s,
+           FieldMeta{"s", "simulated time", Range::Positive()}.Require());
+  a->Visit("timestep", &timestep_s,
+           {"s", "simulation step (null: the model's)", Range::Positive()});
+  a->OnRead([this](JsonReader& r) {
+    if (timestep_s && *timestep_s > duration_s)
+      r.Fail("timestep", "expected timestep <= duration");
+  });
+  a->Visit(ORTHOLAB_NVP(controller),
+           FieldMeta{"", "{\"type\": ..., \"period_s\": ..., parameters}"}
+               .Require());
+  a->VisitOneOrList("reference", &reference, &reference_is_list,
+                    {"", "reference signal(s): one, or a list ([] none)"});
+  a->Visit(ORTHOLAB_NVP(environment), {"", "settings, events and the hand"});
+  a->Visit(ORTHOLAB_NVP(sensors), {"", "noise, delay and derived channels"});
+  a->Visit(ORTHOLAB_NVP(metrics),
+           FieldMeta{"", "the scored window(s) and statistics"}.Require());
+  a->Visit(ORTHOLAB_NVP(safety), {"", "limits that end the run"});
+  a->Visit(ORTHOLAB_NVP(logging), {"", "the trace's rows"});
+  // Read by `ortholab sweep`; a run ignores it.
+  a->OnRead([](JsonReader& r) { r.Optional("sweep"); });
+}
 
 }  // namespace ortholab

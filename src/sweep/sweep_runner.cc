@@ -389,8 +389,9 @@ SweepPlan LoadSweepPlan(const std::string& file,
   std::vector<std::pair<std::string, Json>> assignments;
   for (const auto& s : sets) assignments.push_back(ParseAssignment(s, "--set"));
   ExperimentSpec base =
-      ApplyOverrides(ParseExperiment(base_doc, plan.spec_file), assignments);
+      ParseWithOverrides(base_doc, plan.spec_file, assignments);
   plan.base = ExperimentToJson(base);
+  plan.document = base.document;
   if (!plan.sweep.paths().empty())
     ValidateSweepPaths(plan.sweep, plan.base, file);
   if (!shell.paths().empty()) ValidateSweepPaths(shell, plan.base, "--grid");
@@ -405,7 +406,7 @@ SweepPlan LoadSweepPlan(const std::string& file,
 }
 
 Json VariantDocument(const SweepPlan& plan, int64_t index) {
-  Json doc = plan.base;
+  Json doc = plan.document;
   std::vector<std::string> paths = plan.sweep.paths();
   std::vector<Json> values = VariantValues(plan.sweep, index);
   for (size_t k = 0; k < paths.size(); ++k)

@@ -20,6 +20,9 @@ struct SweepPlan {
   std::string file;       // the experiment (or sweep file) it came from
   std::string spec_file;  // the base experiment's file (anchors its paths)
   Json base;              // resolved base spec (overrides applied)
+  // The base's document (migrated, overrides applied): each variant sets
+  // its values here and is parsed once (VariantDocument).
+  Json document;
   SweepSpec sweep;
   // A sweep file's `pivot`: how the report and `table` show it ({"rows",
   // "cols", "metrics", "agg", "higher_is_better", "all", "title"}); null if

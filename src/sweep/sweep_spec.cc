@@ -578,9 +578,8 @@ void AddShellAxis(const std::string& text, const std::string& origin, bool zip,
 void ValidateSweepPaths(const SweepSpec& spec, const Json& resolved_base,
                         const std::string& origin) {
   auto check = [&](const SweepAxis& axis) {
-    Json probe = resolved_base;
-    AddOmittedField(probe, axis.path, origin);
-    const Json& base = GetAtPath(probe, axis.path, origin);
+    // Every field is in the resolved spec (its defaults too).
+    const Json& base = GetAtPath(resolved_base, axis.path, origin);
     for (const auto& v : axis.values) {
       CheckKind(base, v, axis.path, origin);
       // A swept name must be one a run can take, as the spec's own.

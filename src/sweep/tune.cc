@@ -72,6 +72,7 @@ struct Scenario {
   std::string file;
   std::string name;           // unique among the scenarios (history columns)
   Json resolved;              // resolved spec, --set applied
+  Json document;              // its document: --param values are set here
   std::vector<bool> integer;  // per param: the field holds an integer
 };
 
@@ -147,7 +148,9 @@ void Tuner::Validate() {
   for (const auto& file : files) {
     Scenario s;
     s.file = file;
-    s.resolved = ExperimentToJson(LoadExperiment(file, o_.sets));
+    const ExperimentSpec spec = LoadExperiment(file, o_.sets);
+    s.resolved = ExperimentToJson(spec);
+    s.document = spec.document;
     s.name = s.resolved.value("name", "scenario");
     if (++name_count[s.name] > 1)
       s.name += "#" + std::to_string(name_count[s.name]);
@@ -192,7 +195,7 @@ double Tuner::ToValue(size_t i, double x) const {
 ScenarioEval Tuner::EvaluateScenario(size_t s,
                                      const std::vector<double>& values) {
   const Scenario& sc = scenarios_[s];
-  Json doc = sc.resolved;
+  Json doc = sc.document;
   for (size_t i = 0; i < params_.size(); ++i) {
     Json v = sc.integer[i] ? Json(static_cast<int64_t>(std::llround(values[i])))
                            : Json(values[i]);
