@@ -71,9 +71,6 @@ class Controller {
   // Signals writes signal_names().size() values.
   virtual std::vector<std::string> signal_names() const { return {}; }
   virtual void Signals(double* /*out*/) const {}
-
-  // The configuration with every default filled in, without "type".
-  virtual Json Config() const = 0;
 };
 
 }  // namespace ortholab

@@ -11,17 +11,93 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
 namespace ortholab {
 
+// What a controller is made with besides its parameters.
+struct ControllerContext {
+  // The period Compute is called with (s): controller.period_s rounded to
+  // whole timesteps, or the timestep. Given at construction, so no setter
+  // on the plant carries it.
+  double period_s = 0.0;
+};
+
+// A controller's parameters as read: its Config struct behind a
+// type-erased handle, built by its registry entry. Immutable: a spec's
+// copies share it.
+class ControllerConfig {
+ public:
+  virtual ~ControllerConfig() = default;
+  // Every field (defaults too), without "type" and "period_s".
+  virtual Json ToJson() const = 0;
+  // A fresh controller with these parameters.
+  virtual std::unique_ptr<Controller> Make(
+      const ControllerContext& context) const = 0;
+  // Whether PeriodProblem has anything to check (then the resolve step
+  // finds the timestep, loading the model when the spec does not set it).
+  virtual bool ChecksPeriod() const { return false; }
+  // What is wrong with running at `period_s` on a model stepping
+  // `timestep_s` ("" if nothing). The resolve step names the field: the
+  // spec's controller.period_s, or timestep when that is unset.
+  virtual std::string PeriodProblem(double /*period_s*/,
+                                    double /*timestep_s*/) const {
+    return "";
+  }
+};
+
+namespace internal {
+template <class T, class = void>
+struct HasPeriodProblem : std::false_type {};
+template <class T>
+struct HasPeriodProblem<
+    T, decltype(std::declval<const T&>().PeriodProblem(0.0, 0.0), void())>
+    : std::true_type {};
+}  // namespace internal
+
+// The ControllerConfig of controller `C` made from `Config`: C is built
+// with (config, context) when it takes both, else with (config).
+template <class C, class Config>
+class TypedControllerConfig : public ControllerConfig {
+ public:
+  explicit TypedControllerConfig(Config value) : value_(std::move(value)) {}
+  const Config& value() const { return value_; }
+  Json ToJson() const override { return WriteConfig(value_); }
+  std::unique_ptr<Controller> Make(
+      const ControllerContext& context) const override {
+    if constexpr (std::is_constructible_v<C, const Config&,
+                                          const ControllerContext&>) {
+      return std::make_unique<C>(value_, context);
+    } else {
+      (void)context;
+      return std::make_unique<C>(value_);
+    }
+  }
+  bool ChecksPeriod() const override {
+    return internal::HasPeriodProblem<Config>::value;
+  }
+  std::string PeriodProblem(double period_s, double timestep_s) const override {
+    if constexpr (internal::HasPeriodProblem<Config>::value) {
+      return value_.PeriodProblem(period_s, timestep_s);
+    } else {
+      (void)period_s;
+      (void)timestep_s;
+      return "";
+    }
+  }
+
+ private:
+  Config value_;
+};
+
 struct ControllerEntry {
   std::string type;
   std::string summary;
-  // Reads the parameters (all but "type" and "period_s"); must call
-  // r.Finish() so unknown keys are errors.
-  std::function<std::unique_ptr<Controller>(JsonReader& r)> make;
+  // Reads the parameters (all but "type" and "period_s") into the typed
+  // config; must call r.Finish() so unknown keys are errors.
+  std::function<std::shared_ptr<const ControllerConfig>(JsonReader& r)> read;
   // Every field with its default, unit, range and doc.
   std::vector<FieldDoc> fields;
   // A small model and spec it runs on: the contract test (and
@@ -43,10 +119,10 @@ ControllerEntry MakeControllerEntry(std::string type, std::string summary,
   ControllerEntry e;
   e.type = std::move(type);
   e.summary = std::move(summary);
-  e.make = [](JsonReader& r) -> std::unique_ptr<Controller> {
+  e.read = [](JsonReader& r) -> std::shared_ptr<const ControllerConfig> {
     Config c = ReadConfig<Config>(r);
     r.Finish();
-    return std::make_unique<C>(c);
+    return std::make_shared<TypedControllerConfig<C, Config>>(std::move(c));
   };
   e.fields = DescribeConfig<Config>();
   e.example_mjcf = std::move(example_mjcf);
@@ -54,12 +130,11 @@ ControllerEntry MakeControllerEntry(std::string type, std::string summary,
   return e;
 }
 
-// A controller whose resolved config is its Config struct written back.
+// A controller that keeps its Config struct.
 template <class ConfigT>
 class ConfiguredController : public Controller {
  public:
   explicit ConfiguredController(const ConfigT& config) : config_(config) {}
-  Json Config() const override { return WriteConfig(config_); }
   const ConfigT& config() const { return config_; }
 
  protected:
@@ -80,8 +155,11 @@ const ControllerEntry* FindController(const std::string& type);
 struct ControllerSpec {
   std::string type;
   std::optional<double> period_s;  // unset: every simulation step
-  Json config;                     // resolved parameters, without type/period
+  // The typed parameters (without type/period_s), built by the entry.
+  std::shared_ptr<const ControllerConfig> config;
 
+  // The parameters as JSON (config->ToJson(); {} when unset).
+  Json ConfigJson() const;
   // A field of a spec (ortholab/config.h): read with ParseControllerSpec,
   // written with ControllerSpecToJson.
   void ReadJson(const Json& value, const std::string& file,
@@ -94,8 +172,10 @@ ControllerSpec ParseControllerSpec(const Json& value, const std::string& file,
                                    const std::string& path);
 Json ControllerSpecToJson(const ControllerSpec& spec);
 
-// A fresh controller from a resolved spec.
+// A fresh controller from a spec's typed config (no JSON is read).
+// InputError paths it throws are put under `path`.
 std::unique_ptr<Controller> MakeController(const ControllerSpec& spec,
+                                           const ControllerContext& context,
                                            const std::string& file,
                                            const std::string& path);
 

@@ -55,8 +55,10 @@ std::vector<OcpQp> CaptureQps(const ExperimentSpec& spec, const mjModel* base,
         .Apply();
   }
   mj_forward(m, d);
+  ControllerContext context;
+  context.period_s = m->opt.timestep;
   std::unique_ptr<Controller> c =
-      MakeController(spec.controller, spec.file, "controller");
+      MakeController(spec.controller, context, spec.file, "controller");
   auto* mpc = dynamic_cast<MpcController*>(c.get());
   ORTHOLAB_CHECK(mpc != nullptr, "mpc controller expected");
   // Sensors without noise, plus any joint channel (qpos.J) the MPC binds.
@@ -119,9 +121,10 @@ Json BenchProblem(const std::string& label, const std::string& file,
   // Ours: the sequence in closed-loop order (warm starts chain as they do
   // in the controller), repeated; each QP's best time counts.
   QpSolverOptions opts;
-  opts.max_iterations = spec.controller.config.value("qp_max_iterations", 50);
-  opts.tolerance = spec.controller.config.value("qp_tolerance", 1e-8);
-  opts.polish = spec.controller.config.value("qp_polish", false);
+  opts.max_iterations =
+      spec.controller.ConfigJson().value("qp_max_iterations", 50);
+  opts.tolerance = spec.controller.ConfigJson().value("qp_tolerance", 1e-8);
+  opts.polish = spec.controller.ConfigJson().value("qp_polish", false);
   // Best time per QP and the first repeat's answers and iterations.
   struct Timed {
     std::vector<double> best_us;
@@ -219,7 +222,7 @@ Json BenchProblem(const std::string& label, const std::string& file,
   auto first_dtau_error = [&](double factor) {
     QpSolverOptions ref_opts = opts;
     ref_opts.tolerance =
-        factor * spec.controller.config.value("qp_tolerance", 1e-8);
+        factor * spec.controller.ConfigJson().value("qp_tolerance", 1e-8);
     ref_opts.polish = false;
     ref_opts.max_iterations = 200;
     ref_opts.warm_start = false;
@@ -384,7 +387,7 @@ Json BenchLinearization(const std::string& file, const BenchLinOptions& o) {
   ORTHOLAB_CHECK(!states.empty() && run_model, "no state captured");
   const mjModel* m = run_model.get();
   std::vector<int> joints, actuators;
-  const Json& c = spec.controller.config;
+  const Json c = spec.controller.ConfigJson();
   for (const auto& name : c.at("joints")) {
     joints.push_back(
         mj_name2id(m, mjOBJ_JOINT, name.get<std::string>().c_str()));

@@ -81,7 +81,7 @@ int RunLinearize(const LinearizeOptions& o) {
   // hinge/slide joint that has a motor. Errors name where the list came from.
   std::vector<std::string> joint_names = o.joints;
   std::string joints_file = "--joints", joints_path;
-  const Json& config = spec.controller.config;
+  const Json config = spec.controller.ConfigJson();
   if (joint_names.empty() && config.is_object() && config.contains("joints")) {
     joints_file = spec.file;
     joints_path = "controller.joints";

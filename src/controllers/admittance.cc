@@ -94,7 +94,7 @@ void AdmittanceConfig::ReadInner(JsonReader& r) {
                      "the inner tracker runs at the admittance's period");
   }
   inner_spec = ParseControllerSpec(inner, r.file(), inner_path);
-  inner = inner_spec.config;
+  inner = inner_spec.ConfigJson();
   inner["type"] = inner_spec.type;
   // The IK works on the admitted axes and moves the inner tracker's joints
   // unless told otherwise.
@@ -105,13 +105,21 @@ void AdmittanceConfig::ReadInner(JsonReader& r) {
 
 // ------------------------------------------------------------ controller
 
-AdmittanceController::AdmittanceController(const AdmittanceConfig& config)
+std::string AdmittanceConfig::PeriodProblem(double period_s,
+                                            double timestep_s) const {
+  // The inner tracker runs at the admittance's period.
+  if (!inner_spec.config) return "";
+  return inner_spec.config->PeriodProblem(period_s, timestep_s);
+}
+
+AdmittanceController::AdmittanceController(const AdmittanceConfig& config,
+                                           const ControllerContext& context)
     : ConfiguredController(config), ik_(config.ik) {
   const std::string& file = config.spec_file;
   const std::string& inner_path = config.inner_path;
-  inner_ = MakeController(config.inner_spec, file, inner_path);
+  inner_ = MakeController(config.inner_spec, context, file, inner_path);
   const int m = static_cast<int>(config.ik.joints.size());
-  const Json& inner_config = config.inner_spec.config;
+  const Json inner_config = config.inner_spec.ConfigJson();
   if (!inner_config.contains("joints") ||
       inner_config["joints"] != Json(config.ik.joints)) {
     throw InputError(

@@ -134,6 +134,9 @@ struct AdmittanceConfig {
     });
   }
 
+  // The inner tracker's PeriodProblem (it runs at this period).
+  std::string PeriodProblem(double period_s, double timestep_s) const;
+
   // Parses `inner` (InputError under <r>.inner), writes it back resolved
   // and makes its joints and the admitted axes the IK's defaults.
   void ReadInner(JsonReader& r);
@@ -143,7 +146,8 @@ class AdmittanceController : public ConfiguredController<AdmittanceConfig> {
  public:
   // Throws InputError at <path>.inner.joints when the inner tracker's joints
   // are not the IK's.
-  explicit AdmittanceController(const AdmittanceConfig& config);
+  AdmittanceController(const AdmittanceConfig& config,
+                       const ControllerContext& context);
   static ControllerEntry Entry();
 
   void Reset(const Plant& plant) override;

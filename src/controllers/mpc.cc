@@ -84,8 +84,18 @@ ControllerEntry MpcController::Entry() {
        {"w_tau", {0.02, 0.02}}});
 }
 
-MpcController::MpcController(const MpcConfig& config)
+std::string MpcConfig::PeriodProblem(double period_s, double timestep_s) const {
+  if (std::fabs(period_s - timestep_s) <= 1e-9 * timestep_s) return "";
+  return "mpc predicts in model timesteps: expected controller.period_s "
+         "equal to the timestep (" +
+         FormatNumber(timestep_s, kMessageDigits) + " s), got " +
+         FormatNumber(period_s, kMessageDigits) + " s";
+}
+
+MpcController::MpcController(const MpcConfig& config,
+                             const ControllerContext& context)
     : ConfiguredController(config),
+      period_s_(context.period_s),
       m_(static_cast<int>(config.tracker.joints.size())),
       p_(static_cast<int>(config.output_axes.size())),
       tracker_(config.tracker) {
@@ -112,15 +122,10 @@ MpcController::~MpcController() = default;
 void MpcController::Reset(const Plant& plant) {
   // Its horizon steps in model timesteps, one per control step: refused
   // before the run (from the spec's root, as pid3's period check).
-  const double step_s = plant.model()->opt.timestep;
-  const double period_s = plant.control_period_s();
-  if (std::fabs(period_s - step_s) > 1e-9 * step_s) {
-    throw InputError("", "/controller.period_s",
-                     "mpc predicts in model timesteps: expected "
-                     "controller.period_s equal to the timestep (" +
-                         FormatNumber(step_s, kMessageDigits) + " s), got " +
-                         FormatNumber(period_s, kMessageDigits) + " s");
-  }
+  // (Checked at load time too: ResolveControllerSpec.)
+  const std::string problem =
+      config_.PeriodProblem(period_s_, plant.model()->opt.timestep);
+  if (!problem.empty()) throw InputError("", "period_s", problem);
   tracker_.Reset(plant);
   // The plant's model describes the hardware (joint ranges, torque limits);
   // the prediction runs on the controller's own model, whose joints and

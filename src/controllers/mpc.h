@@ -228,6 +228,9 @@ struct MpcConfig {
     });
   }
 
+  // The MPC predicts in model timesteps: "" when period_s is the timestep.
+  std::string PeriodProblem(double period_s, double timestep_s) const;
+
   // Fails at <key>.<i> unless lo[i] < hi[i] wherever both are given.
   static void CheckOrder(JsonReader& r, const std::vector<double>& lo,
                          const std::vector<double>& hi, const std::string& key);
@@ -235,7 +238,7 @@ struct MpcConfig {
 
 class MpcController : public ConfiguredController<MpcConfig> {
  public:
-  explicit MpcController(const MpcConfig& config);
+  MpcController(const MpcConfig& config, const ControllerContext& context);
   ~MpcController() override;
   static ControllerEntry Entry();
 
@@ -251,6 +254,7 @@ class MpcController : public ConfiguredController<MpcConfig> {
   const OcpQpSolution& last_solution() const { return solution_; }
 
  private:
+  double period_s_ = 0.0;  // the control period (its context)
   // The parts of the QP that depend only on the config and the bounds
   // (Reset), and those that follow the linearisation and xi_d (each step).
   void SetConstantQp();

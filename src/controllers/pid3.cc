@@ -71,11 +71,11 @@ double MotorCurrentLoop::Step(double i_cmd_A, double dt_s) {
   return mean_A;
 }
 
-void CheckCurrentLoopPeriod(const Pid3Config& config, double period_s,
-                            double timestep_s) {
+std::string CurrentLoopPeriodProblem(const Pid3Config& config, double period_s,
+                                     double timestep_s) {
   const MotorCurrentLoop loop(config.T_m_s, config.current_kp);
   const double p = loop.Pole(period_s);
-  if (p > 0.0 && p < 1.0) return;
+  if (p > 0.0 && p < 1.0) return "";
   // p > 0 <=> kp (1 - a) / a < 1 <=> exp(dT / T_m) < 1 + 1 / kp.
   const double max_s = config.T_m_s * std::log1p(1.0 / config.current_kp);
   char buf[512];
@@ -99,15 +99,27 @@ void CheckCurrentLoopPeriod(const Pid3Config& config, double period_s,
                   config.current_kp, config.T_m_s, period_s, timestep_s, p,
                   max_s);
   }
-  // The period is the run's even for an inner loop: paths from the spec's
-  // root.
-  throw InputError("", every_step ? "/timestep" : "/controller.period_s", buf);
+  return buf;
+}
+
+std::string Pid3Config::PeriodProblem(double period_s,
+                                      double timestep_s) const {
+  return CurrentLoopPeriodProblem(*this, period_s, timestep_s);
+}
+
+void CheckCurrentLoopPeriod(const Pid3Config& config, double period_s,
+                            double timestep_s) {
+  std::string problem = CurrentLoopPeriodProblem(config, period_s, timestep_s);
+  if (!problem.empty()) throw InputError("", "period_s", problem);
 }
 
 // -------------------------------------------------------------- controller
 
-Pid3Controller::Pid3Controller(const Pid3Config& config)
-    : ConfiguredController(config), tracker_(config.tracker) {
+Pid3Controller::Pid3Controller(const Pid3Config& config,
+                               const ControllerContext& context)
+    : ConfiguredController(config),
+      tracker_(config.tracker),
+      period_s_(context.period_s) {
   const size_t m = config.tracker.joints.size();
   for (const auto* v :
        {&config.kp_pos_1ps, &config.ki_pos_1ps2, &config.kp_vel_Nmsprad,
@@ -136,7 +148,7 @@ void Pid3Controller::Reset(const Plant& plant) {
   tracker_.Reset(plant);
   // The control period the run loop will call with (the timestep or
   // controller.period_s); Compute re-checks any other period it sees.
-  const double period_s = plant.control_period_s();
+  const double period_s = period_s_;
   CheckCurrentLoopPeriod(config_, period_s, plant.model()->opt.timestep);
   checked_period_s_ = period_s;
   if (config_.gravity_compensation) {

@@ -108,18 +108,25 @@ struct Pid3Config {
           ResolveControllerModelPath(model, r.file(), r.PathOf("model"));
     });
   }
+  // What is wrong with the current loop at this control period ("" when
+  // it is stable and monotone): CurrentLoopPeriodProblem.
+  std::string PeriodProblem(double period_s, double timestep_s) const;
 };
 
 // Throws InputError unless the current loop is stable and monotone
 // (0 < p < 1) at the control period period_s: naming `timestep` when the
 // controller runs every timestep_s, and controller.period_s when it runs
 // less often. Stable for period_s < T_m_s ln(1 + 1 / current_kp).
+std::string CurrentLoopPeriodProblem(const Pid3Config& config, double period_s,
+                                     double timestep_s);
+// Throws InputError("", "period_s", CurrentLoopPeriodProblem) unless it
+// is "".
 void CheckCurrentLoopPeriod(const Pid3Config& config, double period_s,
                             double timestep_s);
 
 class Pid3Controller : public ConfiguredController<Pid3Config> {
  public:
-  explicit Pid3Controller(const Pid3Config& config);
+  Pid3Controller(const Pid3Config& config, const ControllerContext& context);
   static ControllerEntry Entry();
 
   // Also rejects a control period at which the current loop rings
@@ -139,6 +146,7 @@ class Pid3Controller : public ConfiguredController<Pid3Config> {
   // The gravity feed-forward's own model and data (controller.model).
   ModelPtr model_;
   DataPtr data_;
+  double period_s_ = 0.0;          // the control period (its context)
   double checked_period_s_ = 0.0;  // last period Compute checked
   bool started_ = false;
   // Integral terms in their loop's output units (rad/s and N m), so a

@@ -159,7 +159,7 @@ void Registry::Load(const std::string& path) {
   }
   for (size_t i = 0; i < collected.entries.size(); ++i) {
     const ControllerEntry& e = collected.entries[i];
-    if (e.type.empty() || !e.make) {
+    if (e.type.empty() || !e.read) {
       throw InputError(
           path, "",
           "controller " + std::to_string(i) + " has no type or no factory");
@@ -186,14 +186,23 @@ void Registry::Load(const std::string& path) {
   plugins_.push_back(canonical);
 }
 
-std::unique_ptr<Controller> Build(const ControllerEntry& entry,
-                                  const Json& params, const std::string& file,
-                                  const std::string& path) {
+std::shared_ptr<const ControllerConfig> Read(const ControllerEntry& entry,
+                                             const Json& params,
+                                             const std::string& file,
+                                             const std::string& path) {
   JsonReader r(params, file, path);
   // The registry owns these two keys; mark them read for Finish().
   r.Optional("type");
   r.Optional("period_s");
-  return entry.make(r);
+  try {
+    return entry.read(r);
+  } catch (const InputError& e) {
+    // A plugin's reader may throw a path of its own config: put it under
+    // the spec's.
+    if (e.path() == path || e.path().rfind(path + ".", 0) == 0) throw;
+    throw InputError(e.file().empty() ? file : e.file(),
+                     NestErrorPath(path, e.path()), e.message());
+  }
 }
 
 }  // namespace
@@ -218,9 +227,7 @@ ControllerSpec ParseControllerSpec(const Json& value, const std::string& file,
   ControllerSpec spec;
   spec.type = r.Choice("type", "", ControllerTypes());
   spec.period_s = r.OptionalNumber("period_s", Range::Positive());
-  std::unique_ptr<Controller> c =
-      Build(*FindController(spec.type), value, file, path);
-  spec.config = c->Config();
+  spec.config = Read(*FindController(spec.type), value, file, path);
   return spec;
 }
 
@@ -231,30 +238,48 @@ void ControllerSpec::ReadJson(const Json& value, const std::string& file,
 
 Json ControllerSpec::ToJson() const { return ControllerSpecToJson(*this); }
 
-void ResolveControllerSpec(ControllerSpec&, const std::string&,
-                           const std::string&, std::optional<double>) {}
+Json ControllerSpec::ConfigJson() const {
+  return config ? config->ToJson() : Json::object();
+}
+
+void ResolveControllerSpec(const ControllerSpec& spec, const std::string& file,
+                           const std::string& path,
+                           const std::function<double()>& timestep_s) {
+  if (!spec.config || !spec.config->ChecksPeriod()) return;
+  const double step_s = timestep_s();
+  const std::string problem =
+      spec.config->PeriodProblem(spec.period_s.value_or(step_s), step_s);
+  if (problem.empty()) return;
+  throw InputError(
+      file, spec.period_s ? JoinPath(path, "period_s") : "timestep", problem);
+}
 
 Json ControllerSpecToJson(const ControllerSpec& spec) {
-  Json j = spec.config;
+  Json j = spec.ConfigJson();
   j["type"] = spec.type;
   j["period_s"] = spec.period_s ? Json(*spec.period_s) : Json(nullptr);
   return j;
 }
 
 std::unique_ptr<Controller> MakeController(const ControllerSpec& spec,
+                                           const ControllerContext& context,
                                            const std::string& file,
                                            const std::string& path) {
-  const ControllerEntry* entry = FindController(spec.type);
-  if (entry == nullptr) {
-    throw InputError(file, JoinPath(path, "type"),
-                     "unknown controller type " + spec.type);
+  if (!spec.config) {
+    throw InputError(
+        file, JoinPath(path, "type"),
+        "no controller was read (type " + QuoteForMessage(spec.type) + ")");
   }
-  return Build(*entry, spec.config, file, path);
+  try {
+    return spec.config->Make(context);
+  } catch (const InputError& e) {
+    throw InputError(e.file().empty() ? file : e.file(),
+                     NestErrorPath(path, e.path()), e.message());
+  }
 }
 
 std::string NestErrorPath(const std::string& base, const std::string& path) {
   if (path.empty()) return base;
-  if (path[0] == '/') return path;
   return JoinPath(base, path);
 }
 
@@ -263,16 +288,9 @@ void ResetController(Controller& c, const Plant& plant, const std::string& file,
   try {
     c.Reset(plant);
   } catch (const InputError& e) {
-    const std::string& p = e.path();
-    std::string path;
-    if (!p.empty() && p[0] == '/') {
-      path = p.substr(1);
-    } else if (p == base || p.rfind(base + ".", 0) == 0) {
-      path = p;  // written against the full spec (plugins of 0.2.0)
-    } else {
-      path = NestErrorPath(base, p);
-    }
-    throw InputError(file.empty() ? e.file() : file, path, e.message());
+    // Paths a controller throws are relative to its own config.
+    throw InputError(file.empty() ? e.file() : file,
+                     NestErrorPath(base, e.path()), e.message());
   } catch (const std::exception& e) {
     // Not bad input: rethrown as it is unless its text needs bounding to
     // one line (an InputError's parts are bounded when it is made).

@@ -4,6 +4,7 @@
 
 #include <ortholab/registry.h>
 
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -15,11 +16,13 @@ namespace ortholab {
 std::string NestErrorPath(const std::string& base, const std::string& path);
 
 // The resolve step of a controller spec (experiment/spec.h
-// ResolveExperiment): checks what needs more than its own fields.
-// `timestep_s` is the spec's timestep (unset: the model's own).
-void ResolveControllerSpec(ControllerSpec& spec, const std::string& file,
+// ResolveExperiment): checks its period against the timestep
+// (ControllerConfig::PeriodProblem); `timestep_s()` gives the run's
+// timestep, called only when the controller checks its period.
+// InputError at <path>.period_s, or at "timestep" when period_s is unset.
+void ResolveControllerSpec(const ControllerSpec& spec, const std::string& file,
                            const std::string& path,
-                           std::optional<double> timestep_s);
+                           const std::function<double()>& timestep_s);
 
 // c.Reset(plant), with an InputError's path put under `base` (the
 // controller's spec path, "controller") and its file set to `file`: the

@@ -28,12 +28,22 @@ constexpr char kEmptyMjcf[] =
 // Builds a controller from `params` with the entry's own factory, as
 // ParseControllerSpec does for a registered type (the registry owns "type"
 // and "period_s").
-std::unique_ptr<Controller> Build(const ControllerEntry& entry,
-                                  const Json& params) {
+std::shared_ptr<const ControllerConfig> Read(const ControllerEntry& entry,
+                                             const Json& params) {
   JsonReader r(params, "example", "controller");
   r.Optional("type");
   r.Optional("period_s");
-  return entry.make(r);
+  return entry.read(r);
+}
+
+// A controller built from `params` as a spec's would be, running every
+// timestep of the entry's example model.
+std::unique_ptr<Controller> Build(const ControllerEntry& entry,
+                                  const Json& params) {
+  ControllerContext context;
+  std::shared_ptr<const ControllerConfig> config = Read(entry, params);
+  context.period_s = LoadModelFromString(entry.example_mjcf)->opt.timestep;
+  return config->Make(context);
 }
 
 std::string Describe(const std::exception& e) { return e.what(); }
@@ -182,10 +192,10 @@ std::vector<ContractResult> RunControllerContract(
   set(kBuilds, why);
   if (!why.empty()) return not_run(kRoundTrip, "it does not build");
   set(kRoundTrip, attempt([&] {
-        Json config = c->Config();
+        Json config = Read(entry, entry.example_config)->ToJson();
         Json again = config;
         again["type"] = entry.type;
-        Json reread = Build(entry, again)->Config();
+        Json reread = Read(entry, again)->ToJson();
         if (reread != config) {
           throw std::runtime_error("wrote " + config.dump() + ", read back " +
                                    reread.dump());

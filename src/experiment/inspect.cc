@@ -532,7 +532,7 @@ std::vector<ModelProblem> CheckControllerFit(const ControllerSpec& spec,
   Plant plant(m);
   plant.set_mjcf_path(mjcf_path);
   FitChecker rules(m, plant);
-  rules.Apply(spec.type, spec.config, "");
+  rules.Apply(spec.type, spec.ConfigJson(), "");
   std::vector<ModelProblem> problems = rules.problems;
 
   // Any type: bind it. Reset stops at its first error, which after a rule's
@@ -541,7 +541,10 @@ std::vector<ModelProblem> CheckControllerFit(const ControllerSpec& spec,
   if (!problems.empty()) return problems;
   std::string field, message;
   try {
-    ResetController(*MakeController(spec, "", "controller"), plant, "");
+    ControllerContext context;
+    context.period_s = plant.model()->opt.timestep;
+    ResetController(*MakeController(spec, context, "", "controller"), plant,
+                    "");
   } catch (const InputError& e) {
     field = e.path();
     message = e.message();

@@ -142,9 +142,12 @@ std::string Where(double t_s) {
 // The spec's controller, reset on `plant`; InputError when it expects
 // another number of reference signals than the spec gives.
 std::unique_ptr<Controller> StartController(const ExperimentSpec& spec,
-                                            const Plant& plant) {
+                                            const Plant& plant,
+                                            double period_s) {
+  ControllerContext context;
+  context.period_s = period_s;
   std::unique_ptr<Controller> controller =
-      MakeController(spec.controller, spec.file, "controller");
+      MakeController(spec.controller, context, spec.file, "controller");
   ResetController(*controller, plant, spec.file);
   if (controller->reference_size() != static_cast<int>(spec.reference.size())) {
     throw InputError(spec.file, "reference",
@@ -557,7 +560,8 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
 
   RunEnvironment env = BindEnvironment(spec, schedule, m, d);
   Observer observer(spec.sensors, plant, spec.file);
-  std::unique_ptr<Controller> controller = StartController(spec, plant);
+  std::unique_ptr<Controller> controller =
+      StartController(spec, plant, schedule.control_every * dt_s);
   RequestChannels(spec, &plant);
   std::vector<double> obs(observer.size(), 0.0);
   observer.SampleJoints(d);

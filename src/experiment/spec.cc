@@ -11,6 +11,7 @@
 #include "core/json_path.h"
 #include "core/paths.h"
 #include "core/text.h"
+#include "plant/plant.h"
 
 namespace ortholab {
 namespace {
@@ -255,7 +256,16 @@ void ResolveExperiment(ExperimentSpec& s) {
             " (looked beside the spec, in the folders above it, and in the "
             "current folder)");
   }
-  ResolveControllerSpec(s.controller, file, "controller", s.timestep_s);
+  // The timestep a period is checked against: the spec's, else the
+  // model's own (loaded only for a controller that checks its period).
+  ResolveControllerSpec(s.controller, file, "controller", [&]() {
+    if (s.timestep_s) return *s.timestep_s;
+    try {
+      return LoadModel(s.model_path)->opt.timestep;
+    } catch (const InputError& e) {
+      throw InputError(file, "model", s.model + ": " + e.message());
+    }
+  });
   for (size_t i = 0; i < s.reference.size(); ++i) {
     ResolveSignal(s.reference[i], dir, file,
                   s.reference_is_list ? "reference." + std::to_string(i)
