@@ -132,7 +132,7 @@ const ControllerEntry& Example() {
 std::unique_ptr<Controller> Make(const Json& config,
                                  const std::string& file = "t.json") {
   ControllerSpec spec = ParseControllerSpec(config, file, "controller");
-  return MakeController(spec, file, "controller");
+  return MakeController(spec, ControllerContext{}, file, "controller");
 }
 
 struct DragResult {
@@ -265,12 +265,15 @@ TEST(AdmittanceTest, ItsModelWeighsTheTool) {
                      "size=\"0.02\" mass=\"0.5\"");
   dir.Write("heavy_tool.xml", heavy_tool);
   Json j = Config(0.0);
-  EXPECT_FALSE(Make(j)->Config().contains("model"));
+  EXPECT_EQ(
+      ParseControllerSpec(j, "t.json", "controller").ConfigJson()["model"], "");
   DragResult right = Drag(*Make(j), Eigen::Vector3d::Zero(), 0.2);
   EXPECT_NEAR(right.last_signals["F_N_z"].get<double>(), 0.0, 1e-6);
   j["model"] = "heavy_tool.xml";
   auto c = Make(j, dir.File("spec.json"));
-  EXPECT_EQ(c->Config()["model"], "heavy_tool.xml");
+  EXPECT_EQ(ParseControllerSpec(j, dir.File("spec.json"), "controller")
+                .ConfigJson()["model"],
+            "heavy_tool.xml");
   DragResult wrong = Drag(*c, Eigen::Vector3d::Zero(), 0.2);
   EXPECT_NEAR(wrong.last_signals["F_N_z"].get<double>(), 0.3 * 9.81, 1e-3);
   // Gravity is along z, which this example does not admit: no motion.

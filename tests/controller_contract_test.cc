@@ -43,7 +43,7 @@ TEST_P(ControllerContract, ParsesThroughTheRegistryLikeTheContract) {
   EXPECT_EQ(spec.type, e.type);
   ControllerSpec again =
       ParseControllerSpec(ControllerSpecToJson(spec), "example", "controller");
-  EXPECT_EQ(again.config, spec.config);
+  EXPECT_EQ(again.ConfigJson(), spec.ConfigJson());
 }
 
 INSTANTIATE_TEST_SUITE_P(

@@ -318,9 +318,10 @@ TEST_F(MpcLoopTest, DefaultModelEqualsThePlantsOwn) {
   ASSERT_EQ(by_copy.status, RunStatus::kOk) << by_copy.message;
   EXPECT_EQ(Column(by_copy, "u.motor1"), Column(by_file, "u.motor1"));
   EXPECT_EQ(Column(by_copy, "u.motor2"), Column(by_file, "u.motor2"));
-  // And the resolved spec has no model field unless one is set.
-  EXPECT_FALSE(ParseControllerSpec(Controller(), "spec.json", "controller")
-                   .config.contains("model"));
+  // And the resolved spec writes the default model "" (a copy).
+  EXPECT_EQ(ParseControllerSpec(Controller(), "spec.json", "controller")
+                .ConfigJson()["model"],
+            "");
 }
 
 TEST_F(MpcLoopTest, MismatchedModelPredictsWithItsOwnDynamics) {

@@ -306,7 +306,7 @@ TEST(Pid3Test, PerJointGainsAreANumberOrAnArray) {
       {"position_signals", {"q1", "q2"}}, {"velocity_signals", {"qd1", "qd2"}},
       {"kp_vel_Nmsprad", {300.0, 40.0}},  {"ki_vel_Nmprad", 100.0}};
   auto c = Make(two);
-  Json j = c->Config();
+  Json j = WriteConfig(c->config());
   EXPECT_EQ(j["kp_vel_Nmsprad"], Json({300.0, 40.0}));
   EXPECT_EQ(j["ki_vel_Nmprad"], Json(100.0));
   EXPECT_EQ(c->reference_size(), 4);
@@ -408,15 +408,18 @@ TEST(Pid3Test, MismatchedModelFeedsForwardItsOwnGravity) {
 }
 
 TEST(Pid3Test, ModelIsResolvedWhenReadAndWrittenBackOnlyWhenSet) {
-  EXPECT_FALSE(Make(OneJoint())->Config().contains("model"));
+  EXPECT_EQ(WriteConfig(Make(OneJoint())->config())["model"], "");
   testing::TempDir dir;
   const std::string heavy = dir.Write("mjcf/heavy.xml", HeavyPendulum(50));
   auto c = Make(OneJoint({{"model", "mjcf/heavy.xml"}}), dir.File("spec.json"));
-  EXPECT_EQ(c->Config()["model"], "mjcf/heavy.xml");  // as written
+  EXPECT_EQ(WriteConfig(c->config())["model"], "mjcf/heavy.xml");  // as written
   EXPECT_EQ(std::filesystem::canonical(c->config().model_path),
             std::filesystem::canonical(heavy));
   // The resolved config reads back to itself.
-  EXPECT_EQ(Make(c->Config(), dir.File("spec.json"))->Config(), c->Config());
+  EXPECT_EQ(
+      WriteConfig(
+          Make(WriteConfig(c->config()), dir.File("spec.json"))->config()),
+      WriteConfig(c->config()));
   // A missing file is an input error at read time.
   EXPECT_EQ(PathOfError(OneJoint({{"model", "nope.xml"}})).substr(0, 41),
             "controller.model: no such MJCF file 'nope");

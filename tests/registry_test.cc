@@ -85,7 +85,6 @@ class ThrowingReset : public Controller {
   void Compute(const Observation&, const std::vector<double>&, double,
                double*) override {}
   int reference_size() const override { return 0; }
-  Json Config() const override { return Json::object(); }
 
  private:
   std::string path_, message_;
@@ -188,9 +187,9 @@ TEST(PluginTest, LoadsEveryTypeOfAPluginOnce) {
   // checked with the field's path.
   ControllerSpec spec = ParseControllerSpec(
       Json{{"type", "test_gain"}, {"gain_mpNs", 5e-3}}, "x.json", "controller");
-  EXPECT_EQ(spec.config, (Json{{"gain_mpNs", 5e-3},
-                               {"force_signal", "force"},
-                               {"actuator", "drive"}}));
+  EXPECT_EQ(spec.ConfigJson(), (Json{{"gain_mpNs", 5e-3},
+                                     {"force_signal", "force"},
+                                     {"actuator", "drive"}}));
   try {
     ParseControllerSpec(Json{{"type", "test_gain"}, {"gain_mpNs", -1}},
                         "x.json", "controller");

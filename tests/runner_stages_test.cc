@@ -191,7 +191,6 @@ class FixedController : public Controller {
   }
   std::vector<std::string> signal_names() const override { return {"u2"}; }
   void Signals(double* out) const override { out[0] = 2 * u_; }
-  Json Config() const override { return Json::object(); }
 
  private:
   double u_;

@@ -40,7 +40,7 @@ TEST_P(ShippedMetricsTest, StreamingEqualsTheWholeTraceBitForBit) {
   bool late_window = false;
   for (const auto& w : spec.metrics.windows) late_window |= w.config.t0_s >= 2;
   const bool mpc = spec.controller.type == "mpc" ||
-                   spec.controller.config.dump().find("\"mpc\"") !=
+                   spec.controller.ConfigJson().dump().find("\"mpc\"") !=
                        std::string::npos;  // an inner loop
   if (mpc && !late_window) spec.duration_s = std::min(spec.duration_s, 2.0);
   ModelPtr model = LoadExperimentModel(spec);

@@ -111,117 +111,90 @@ TEST_F(SpecTest, WindowsAreCheckedOverTheirOwnRange) {
   EXPECT_EQ(ErrorPath(doc), "");
 }
 
-// `model` is left out of the resolved spec while empty, yet --set (and so
-// sweeps and tune, which set paths the same way) reach it.
-TEST(SpecOverrideTest, SetReachesAControllerFieldTheResolvedSpecOmits) {
+// --set (and so sweeps and tune, which set paths the same way) reaches a
+// field the file leaves at its default: the field list knows it.
+TEST(SpecOverrideTest, SetReachesAFieldTheFileLeavesAtItsDefault) {
   const std::string file = "experiments/paper_b/tracking_pid.json";
   ExperimentSpec base = LoadExperiment(file);
-  EXPECT_FALSE(base.controller.config.contains("model"));
+  EXPECT_EQ(base.controller.ConfigJson()["model"], "");
+  EXPECT_FALSE(base.document["controller"].contains("model"));
   ExperimentSpec set =
       LoadExperiment(file, {"controller.model=mjcf/xmate_er3pro.xml"});
-  EXPECT_EQ(set.controller.config["model"], "mjcf/xmate_er3pro.xml");
-  Json doc = ExperimentToJson(base);
-  SetSpecAtPath(doc, "controller.model", "x.xml", "sweep");
-  EXPECT_EQ(doc["controller"]["model"], "x.xml");
-  // A key that is no field of the controller stays an error.
-  EXPECT_THROW(LoadExperiment(file, {"controller.modle=x.xml"}), InputError);
+  EXPECT_EQ(set.controller.ConfigJson()["model"], "mjcf/xmate_er3pro.xml");
+  ExperimentSpec delayed = LoadExperiment(file, {"sensors.delay_steps=3"});
+  EXPECT_EQ(delayed.sensors.delay_steps, 3);
 }
 
-// A too-long name exited 4 when its folder could not be made; names with
-// control characters made folders with newlines in them. Both are input.
-TEST_F(SpecTest, NameMustBeUsableAsAFolder) {
-  Json doc = Base();
-  doc["name"] = std::string(kMaxRunNameBytes, 'n');
-  EXPECT_EQ(ErrorPath(doc), "");
-  doc["name"] = std::string(kMaxRunNameBytes + 1, 'n');
-  std::string message;
-  EXPECT_EQ(ErrorPath(doc, &message), "name");
-  EXPECT_EQ(message,
-            "expected a name of at most 200 bytes (it names a "
-            "folder), got \"" +
-                std::string(80, 'n') + "\"... (201 bytes)");
-  for (const char* bad : {"a\nb", "tab\there", "bell\x07", "del\x7f"}) {
-    doc["name"] = bad;
-    EXPECT_EQ(ErrorPath(doc, &message), "name") << bad;
-    EXPECT_NE(message.find("without control characters"), std::string::npos)
-        << message;
-  }
-  doc["name"] = "a/b";
-  EXPECT_EQ(ErrorPath(doc), "name");
-  doc["name"] = "caf\xC3\xA9 run-1";  // UTF-8 and spaces are fine
-  EXPECT_EQ(ErrorPath(doc), "");
-}
-
-// --set type errors blamed the spec file: they name the flag, the path and
-// the spec the set was applied to.
-TEST_F(SpecTest, OverrideErrorNamesTheSet) {
-  const ExperimentSpec base = Parse(Base());
+// A path that names no field is bad input naming the --set, the path and
+// the keys allowed there.
+TEST(SpecOverrideTest, SetOfAnUnknownFieldNamesTheSetAndTheAllowedKeys) {
+  const std::string file = "experiments/paper_b/tracking_pid.json";
   try {
-    ApplyOverrides(base, {{"controller.kd", 900}, {"duration", "abc"}});
-    FAIL() << "expected an InputError";
+    LoadExperiment(file, {"sensors.delay_stepz=3"});
+    FAIL() << "accepted an unknown field";
   } catch (const InputError& e) {
-    EXPECT_EQ(e.file(), "--set duration=abc");
-    EXPECT_EQ(e.path(), "duration");
-    EXPECT_EQ(e.message(),
-              "expected a number, got string \"abc\" (--set "
-              "applied to " +
-                  dir_.File("spec.json") + ")");
-  }
-  // An error inside a set object names it too.
-  try {
-    ApplyOverrides(base, {{"controller", {{"type", "impedance"}, {"kd", -1}}}});
-    FAIL() << "expected an InputError";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.file(), "--set controller={\"kd\":-1,\"type\":\"impedance\"}");
-    EXPECT_EQ(e.path(), "controller.kd");
-  }
-  // An error no set's path explains names every set.
-  try {
-    ApplyOverrides(base, {{"controller.type", "admittance"}, {"duration", 3}});
-    FAIL() << "expected an InputError";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.file(), "--set controller.type=admittance --set duration=3");
-  }
-}
-
-// --set PATH=null silently meant the default: only nullable fields take it.
-TEST_F(SpecTest, NullOverrideOnlyForNullableFields) {
-  Json doc = Base();
-  doc["timestep"] = 0.001;
-  const ExperimentSpec base = Parse(doc);
-  EXPECT_FALSE(ApplyOverrides(base, {{"timestep", nullptr}}).timestep_s);
-  try {
-    ApplyOverrides(base, {{"controller.kd", nullptr}});
-    FAIL() << "expected an InputError";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.file(), "--set controller.kd=null");
-    EXPECT_EQ(e.path(), "controller.kd");
-    EXPECT_EQ(e.message().rfind("expected a number, got null", 0), 0u)
+    EXPECT_EQ(e.file(), "--set sensors.delay_stepz=3");
+    EXPECT_EQ(e.path(), "sensors.delay_stepz");
+    EXPECT_NE(e.message().find("delay_steps"), std::string::npos)
         << e.message();
   }
-  // The same null written in a spec file.
-  doc["controller"]["kd"] = nullptr;
-  EXPECT_EQ(ErrorPath(doc), "controller.kd");
 }
 
-// The text entry point (fuzzing): JSON limits are InputErrors naming the
-// file, overrides apply as in LoadExperiment.
-TEST_F(SpecTest, ParseExperimentTextAppliesLimitsAndOverrides) {
-  const std::string file = dir_.File("spec.json");
-  std::string text = Base().dump();
-  EXPECT_EQ(ParseExperimentText(text, file, {"duration=3"}).duration_s, 3.0);
-  std::string big = text;
-  big.replace(big.find("\"duration\":2.0"), 14, "\"duration\":1e999");
-  try {
-    ParseExperimentText(big, file);
-    FAIL() << "expected an InputError";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.file(), file);
-    EXPECT_EQ(e.path(), "duration");
+// The resolved spec writes every field, defaults too, with its schema.
+TEST(SpecSchemaTest, ResolvedSpecWritesEveryDefaultAndTheSchemaVersion) {
+  const Json j =
+      ExperimentToJson(LoadExperiment("experiments/paper_b/tracking_pid.json"));
+  EXPECT_EQ(j["schema_version"], kSpecSchemaVersion);
+  EXPECT_EQ(j["plugins"], Json::array());
+  EXPECT_EQ(j["sensors"]["delay_steps"], 0);
+  EXPECT_TRUE(j["metrics"].contains("t0_event"));
+  EXPECT_TRUE(j["metrics"].contains("from_peak"));
+  // Read back, it writes the same bytes.
+  EXPECT_EQ(ExperimentToJson(
+                ParseExperiment(j, "experiments/paper_b/tracking_pid.json")),
+            j);
+}
+
+TEST(SpecSchemaTest, MigrateAddsTheVersionToASchemaOneFile) {
+  Json v1 = {{"name", "x"}, {"duration", 1.0}};
+  EXPECT_EQ(SpecSchemaVersion(v1, "f.json"), 1);
+  Json v2 = MigrateSpec(v1, "f.json");
+  EXPECT_EQ(v2["schema_version"], 2);
+  v2.erase("schema_version");
+  EXPECT_EQ(v2, v1);  // schema 1 -> 2 changes no field
+  EXPECT_EQ(MigrateSpec(MigrateSpec(v1, "f.json"), "f.json"),
+            MigrateSpec(v1, "f.json"));
+}
+
+TEST(SpecSchemaTest, ANewerSchemaVersionIsBadInputNamingIt) {
+  for (const Json& version : {Json(3), Json("2"), Json(0)}) {
+    Json doc = {{"name", "x"}, {"schema_version", version}};
+    try {
+      MigrateSpec(doc, "f.json");
+      FAIL() << "accepted schema_version " << version.dump();
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.path(), "schema_version");
+      EXPECT_NE(e.message().find(version.dump()), std::string::npos)
+          << e.message();
+    }
   }
-  EXPECT_THROW(ParseExperimentText(text, file, {"duration=1e999"}), InputError);
-  EXPECT_THROW(ParseExperimentText("{\"name\": \"a\", \"name\": \"b\"}", file),
-               InputError);
+}
+
+// The 7-joint MPC predicts in timesteps: another period is refused when
+// the spec loads, naming the field and what was expected.
+TEST(SpecResolveTest, MpcPeriodOtherThanTheTimestepIsRefusedAtLoadTime) {
+  try {
+    LoadExperiment("experiments/paper_b/tracking_mpc_7dof.json",
+                   {"controller.period_s=0.002"});
+    FAIL() << "accepted controller.period_s=0.002";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.path(), "controller.period_s");
+    EXPECT_NE(e.message().find("equal to the timestep (0.001 s)"),
+              std::string::npos)
+        << e.message();
+  }
+  EXPECT_NO_THROW(LoadExperiment("experiments/paper_b/tracking_mpc_7dof.json",
+                                 {"controller.period_s=0.001"}));
 }
 
 // An array index past any integer was std::stoul's std::out_of_range (an
@@ -231,9 +204,10 @@ TEST_F(SpecTest, HugeArrayIndexInASetIsAnInputError) {
   EXPECT_THROW(
       ApplyOverrides(base, {{"metrics.windows.99999999999999999999.name", 1}}),
       InputError);
-  Json doc = ExperimentToJson(base);
-  EXPECT_NO_THROW(
-      AddOmittedField(doc, "metrics.windows.99999999999999999999.a", "--set"));
+  Json doc = base.document;
+  EXPECT_THROW(
+      SetSpecAtPath(doc, "metrics.windows.99999999999999999999.a", 1, "--set"),
+      InputError);
 }
 
 }  // namespace

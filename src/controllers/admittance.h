@@ -146,8 +146,9 @@ class AdmittanceController : public ConfiguredController<AdmittanceConfig> {
  public:
   // Throws InputError at <path>.inner.joints when the inner tracker's joints
   // are not the IK's.
-  AdmittanceController(const AdmittanceConfig& config,
-                       const ControllerContext& context);
+  // context.period_s 0: every timestep.
+  explicit AdmittanceController(const AdmittanceConfig& config,
+                                const ControllerContext& context = {});
   static ControllerEntry Entry();
 
   void Reset(const Plant& plant) override;

@@ -123,8 +123,9 @@ void MpcController::Reset(const Plant& plant) {
   // Its horizon steps in model timesteps, one per control step: refused
   // before the run (from the spec's root, as pid3's period check).
   // (Checked at load time too: ResolveControllerSpec.)
+  const double step_s = plant.model()->opt.timestep;
   const std::string problem =
-      config_.PeriodProblem(period_s_, plant.model()->opt.timestep);
+      config_.PeriodProblem(period_s_ > 0 ? period_s_ : step_s, step_s);
   if (!problem.empty()) throw InputError("", "period_s", problem);
   tracker_.Reset(plant);
   // The plant's model describes the hardware (joint ranges, torque limits);

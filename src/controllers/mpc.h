@@ -238,7 +238,9 @@ struct MpcConfig {
 
 class MpcController : public ConfiguredController<MpcConfig> {
  public:
-  MpcController(const MpcConfig& config, const ControllerContext& context);
+  // context.period_s 0: every timestep.
+  explicit MpcController(const MpcConfig& config,
+                         const ControllerContext& context = {});
   ~MpcController() override;
   static ControllerEntry Entry();
 

@@ -148,7 +148,8 @@ void Pid3Controller::Reset(const Plant& plant) {
   tracker_.Reset(plant);
   // The control period the run loop will call with (the timestep or
   // controller.period_s); Compute re-checks any other period it sees.
-  const double period_s = period_s_;
+  const double period_s =
+      period_s_ > 0 ? period_s_ : plant.model()->opt.timestep;
   CheckCurrentLoopPeriod(config_, period_s, plant.model()->opt.timestep);
   checked_period_s_ = period_s;
   if (config_.gravity_compensation) {

@@ -126,7 +126,9 @@ void CheckCurrentLoopPeriod(const Pid3Config& config, double period_s,
 
 class Pid3Controller : public ConfiguredController<Pid3Config> {
  public:
-  Pid3Controller(const Pid3Config& config, const ControllerContext& context);
+  // context.period_s 0: every timestep.
+  explicit Pid3Controller(const Pid3Config& config,
+                          const ControllerContext& context = {});
   static ControllerEntry Entry();
 
   // Also rejects a control period at which the current loop rings

@@ -37,8 +37,8 @@ ORTHOLAB_PLUGIN(registrar) {
   using ortholab_test::NoConfig;
   ortholab::ControllerEntry config =
       ortholab_test::NothingEntry("hostile_config");
-  config.make =
-      [](ortholab::JsonReader&) -> std::unique_ptr<ortholab::Controller> {
+  config.read = [](ortholab::JsonReader&)
+      -> std::shared_ptr<const ortholab::ControllerConfig> {
     throw ortholab::InputError("", "gain\x1b[31m", Hostile("config"));
   };
   registrar.Add(config);
