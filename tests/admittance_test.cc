@@ -287,12 +287,14 @@ TEST(AdmittanceTest, ModelErrorsNameTheirOwnField) {
   bad = Config(0.0);
   bad["inner"]["model"] = "nope.xml";
   EXPECT_EQ(PathOfError([&] { Make(bad); }), "controller.inner.model");
-  // The run's timestep is not the inner's field.
+  // At Reset the inner's period problem is under the inner (the spec's
+  // load-time check names timestep).
   ModelPtr model = LoadModelFromString(Example().example_mjcf);
   model->opt.timestep = 0.002;  // the inner pid3's current loop rings
   Plant plant(model.get());
   auto c = Make(Config(0.0));
-  EXPECT_EQ(PathOfError([&] { ResetController(*c, plant, ""); }), "timestep");
+  EXPECT_EQ(PathOfError([&] { ResetController(*c, plant, ""); }),
+            "controller.inner.period_s");
 }
 
 TEST(AdmittanceTest, SignalsIncludeTheInnersPrefixed) {

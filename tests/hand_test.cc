@@ -178,8 +178,8 @@ TEST_F(HandPlantTest, DragsTheRobotAlongThePath) {
 // saw the grip tau ago: K (p_i(t) - p(t - tau)) + D (v_i(t) - v(t - tau)).
 TEST_F(HandPlantTest, ReactionTimeUsesTheGripAsSeenTauAgo) {
   Json json = Json::parse(kHand);
-  EXPECT_FALSE(HandToJson(Parse(json.dump())).contains("reaction_s"));
-  json["reaction_s"] = 0.05;  // 50 steps
+  EXPECT_EQ(HandToJson(Parse(json.dump()))["reaction_s"], 0.0);  // explicit
+  json["reaction_s"] = 0.05;                                     // 50 steps
   HandSpec spec = Parse(json.dump());
   EXPECT_EQ(HandToJson(spec)["reaction_s"], 0.05);
   BoundHand hand(spec, mm_, "spec.json", "environment.hand");

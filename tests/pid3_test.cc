@@ -450,9 +450,10 @@ TEST(Pid3Test, ARingingCurrentLoopIsRejectedBeforeTheRun) {
   EXPECT_EQ(ResetError(0.001), "no error");
   EXPECT_EQ(ResetError(0.00138), "no error");
   const std::string e = ResetError(0.0014);
-  EXPECT_EQ(e.substr(0, 10), "timestep: ") << e;
+  // At Reset the period it runs at is its `period_s` (relative, under the
+  // controller's path); at load time the spec names timestep.
+  EXPECT_EQ(e.substr(0, 21), "controller.period_s: ") << e;
   EXPECT_NE(e.find("expected timestep < 0.00138629 s"), std::string::npos) << e;
-  EXPECT_EQ(e.find("period_s"), std::string::npos) << e;
 
   // Controlled every few steps the period is controller.period_s.
   Pid3Config config;
@@ -460,7 +461,7 @@ TEST(Pid3Test, ARingingCurrentLoopIsRejectedBeforeTheRun) {
     CheckCurrentLoopPeriod(config, 0.002, 0.001);
     FAIL() << "no error";
   } catch (const InputError& err) {
-    EXPECT_EQ(err.path(), "/controller.period_s");  // from the spec's root
+    EXPECT_EQ(err.path(), "period_s");  // relative to the controller
     EXPECT_NE(err.message().find("controller.period_s = 0.002 s (timestep "
                                  "0.001 s"),
               std::string::npos)
@@ -475,7 +476,7 @@ TEST(Pid3Test, ARingingCurrentLoopIsRejectedBeforeTheRun) {
   EXPECT_NO_THROW(CheckCurrentLoopPeriod(config, 0.002, 0.002));
 }
 
-TEST(Pid3Test, ARunWithARingingCurrentLoopFailsAsBadInput) {
+TEST(Pid3Test, ASpecWithARingingCurrentLoopIsBadInputAtLoadTime) {
   testing::TempDir dir;
   dir.Write("pendulum.xml", Pendulum(50));
   Json ctrl = OneJoint();
@@ -491,30 +492,17 @@ TEST(Pid3Test, ARunWithARingingCurrentLoopFailsAsBadInput) {
         {{"type", "constant"}, {"value", 0.0}}}},
       {"metrics", {{"signal", "q"}, {"reference", "ref_0"}, {"scale", 1.0}}}};
   const std::string file = dir.File("spec.json");
-  ExperimentSpec spec = ParseExperiment(doc, file);
-  ModelPtr model = LoadExperimentModel(spec);
-  try {
-    RunExperiment(spec, model.get());
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.file(), file);
-    EXPECT_EQ(e.path(), "timestep");
-  }
-  // At a period of two 1 ms steps the loop rings too: refused before the
-  // run, naming the period.
+  // Every timestep: the timestep is what to change.
+  InputError e = testing::ErrorOf([&] { ParseExperiment(doc, file); });
+  EXPECT_EQ(e.file(), file);
+  EXPECT_EQ(e.path(), "timestep");
+  // At a period of two 1 ms steps the loop rings too, naming the period.
   doc["timestep"] = 0.001;
   doc["controller"]["period_s"] = 0.002;
-  spec = ParseExperiment(doc, file);
-  try {
-    RunExperiment(spec, model.get());
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.file(), file);
-    EXPECT_EQ(e.path(), "controller.period_s");
-    EXPECT_NE(e.message().find("controller.period_s = 0.002 s"),
-              std::string::npos)
-        << e.message();
-  }
+  e = testing::ErrorOf([&] { ParseExperiment(doc, file); });
+  EXPECT_EQ(e.path(), "controller.period_s");
+  doc["controller"]["period_s"] = 0.001;
+  EXPECT_NO_THROW(ParseExperiment(doc, file));
 }
 
 }  // namespace

@@ -293,9 +293,9 @@ TEST_F(RunnerTest, DelayStepsShowTheControllerAnOlderRow) {
   }
 }
 
-TEST_F(RunnerTest, DelayStepsAreWrittenBackOnlyWhenSet) {
+TEST_F(RunnerTest, DelayStepsAreWrittenBackWithTheirDefault) {
   Json doc = SpringSpec();
-  EXPECT_FALSE(ExperimentToJson(Spec(doc))["sensors"].contains("delay_steps"));
+  EXPECT_EQ(ExperimentToJson(Spec(doc))["sensors"]["delay_steps"], 0);
   ExperimentSpec delayed =
       ApplyOverrides(Spec(doc), {{"sensors.delay_steps", 2}});
   EXPECT_EQ(delayed.sensors.delay_steps, 2);

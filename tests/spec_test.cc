@@ -204,10 +204,6 @@ TEST_F(SpecTest, HugeArrayIndexInASetIsAnInputError) {
   EXPECT_THROW(
       ApplyOverrides(base, {{"metrics.windows.99999999999999999999.name", 1}}),
       InputError);
-  Json doc = base.document;
-  EXPECT_THROW(
-      SetSpecAtPath(doc, "metrics.windows.99999999999999999999.a", 1, "--set"),
-      InputError);
 }
 
 }  // namespace

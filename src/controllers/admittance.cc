@@ -116,7 +116,8 @@ AdmittanceController::AdmittanceController(const AdmittanceConfig& config,
                                            const ControllerContext& context)
     : ConfiguredController(config), ik_(config.ik) {
   const std::string& file = config.spec_file;
-  const std::string& inner_path = config.inner_path;
+  // Paths relative to this controller's config (MakeController prefixes).
+  const std::string inner_path = "inner";
   inner_ = MakeController(config.inner_spec, context, file, inner_path);
   const int m = static_cast<int>(config.ik.joints.size());
   const Json inner_config = config.inner_spec.ConfigJson();

@@ -5,6 +5,7 @@
 #include <ortholab/plugin.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <deque>
 #include <filesystem>
 #include <mutex>
@@ -250,8 +251,11 @@ void ResolveControllerSpec(const ControllerSpec& spec, const std::string& file,
   const std::string problem =
       spec.config->PeriodProblem(spec.period_s.value_or(step_s), step_s);
   if (problem.empty()) return;
-  throw InputError(
-      file, spec.period_s ? JoinPath(path, "period_s") : "timestep", problem);
+  // Running every timestep, the timestep is what to change.
+  const double period_s = spec.period_s.value_or(step_s);
+  const bool every_step = std::fabs(period_s - step_s) <= 1e-9 * step_s;
+  throw InputError(file, every_step ? "timestep" : JoinPath(path, "period_s"),
+                   problem);
 }
 
 Json ControllerSpecToJson(const ControllerSpec& spec) {

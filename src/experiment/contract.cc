@@ -37,13 +37,10 @@ std::shared_ptr<const ControllerConfig> Read(const ControllerEntry& entry,
 }
 
 // A controller built from `params` as a spec's would be, running every
-// timestep of the entry's example model.
+// timestep (period 0).
 std::unique_ptr<Controller> Build(const ControllerEntry& entry,
                                   const Json& params) {
-  ControllerContext context;
-  std::shared_ptr<const ControllerConfig> config = Read(entry, params);
-  context.period_s = LoadModelFromString(entry.example_mjcf)->opt.timestep;
-  return config->Make(context);
+  return Read(entry, params)->Make(ControllerContext{});
 }
 
 std::string Describe(const std::exception& e) { return e.what(); }
