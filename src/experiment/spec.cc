@@ -310,18 +310,22 @@ void SetSpecAtPath(Json& doc, const std::string& path, const Json& value,
                    const std::string& origin) {
   std::vector<std::string> parts = SplitPath(path, origin);
   Json* at = &doc;
-  std::string prefix;
   for (size_t i = 0; i + 1 < parts.size(); ++i) {
-    prefix = prefix.empty() ? parts[i] : prefix + "." + parts[i];
+    const std::string& k = parts[i];
+    if (at->is_array()) {
+      // An entry that exists; else SetAtPath names the bad index.
+      size_t index = 0;
+      const char* end = k.data() + k.size();
+      auto [ptr, ec] = std::from_chars(k.data(), end, index);
+      if (ec != std::errc() || ptr != end || index >= at->size()) break;
+      at = &(*at)[index];
+      continue;
+    }
+    if (!at->is_object()) break;
     // A missing object on the way: the field list knows whether it has
     // such a section (the parse that follows says so if not).
-    if (at->is_object() && !at->contains(parts[i]))
-      (*at)[parts[i]] = Json::object();
-    if (at->is_object()) {
-      at = &(*at)[parts[i]];
-    } else {
-      break;
-    }
+    if (!at->contains(k)) (*at)[k] = Json::object();
+    at = &(*at)[k];
   }
   const std::string& key = parts.back();
   if (at->is_object() && !at->contains(key)) {
