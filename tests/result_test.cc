@@ -180,6 +180,28 @@ TEST_F(ResultTest, InputErrorsOfTheRunAreResultsOnlyWhenAsked) {
             (std::set<std::string>{"result.json", "timing.json"}));
 }
 
+// A folder written before schema_version 2 (its spec without the version
+// and with defaults left out) is rerun, saying why.
+TEST_F(ResultTest, ASchemaOneResultIsRerunWithItsReason) {
+  const ExperimentSpec spec = Spec();
+  Json old_spec = ExperimentToJson(spec);
+  old_spec.erase("schema_version");
+  old_spec.erase("plugins");
+  old_spec["sensors"].erase("delay_steps");
+  const std::string dir = dir_.File("run");
+  WriteRejectedRun(dir, old_spec, "old");
+  std::vector<std::string> why;
+  EXPECT_TRUE(
+      ReadCompleteRun(dir, ExperimentToJson(spec), BuildIdentity(), &why)
+          .is_null());
+  EXPECT_EQ(why, std::vector<std::string>{"spec schema_version 1 (now 2)"});
+  // The same spec of the current schema is reused.
+  WriteRejectedRun(dir, ExperimentToJson(spec), "new");
+  EXPECT_FALSE(
+      ReadCompleteRun(dir, ExperimentToJson(spec), BuildIdentity(), &why)
+          .is_null());
+}
+
 TEST_F(ResultTest, ReadCompleteRunVerifiesContentSpecAndTrace) {
   const ExperimentSpec spec = Spec();
   const Json resolved = ExperimentToJson(spec);

@@ -373,7 +373,19 @@ Json ReadCompleteRun(const std::string& dir, const Json& spec,
   if (why != nullptr) why->clear();
   Json r;
   if (!VerifyResult(dir, &r, nullptr, kWithTrace)) return nullptr;
-  if (r[kSpecKey] != SpecChecksum(spec) || r["spec"] != spec) return nullptr;
+  if (r[kSpecKey] != SpecChecksum(spec) || r["spec"] != spec) {
+    // A folder an older ortholab wrote: its spec is of an older schema
+    // (defaults left out), so the run is redone in the current one.
+    const Json& stored = r["spec"];
+    const Json old_version =
+        stored.is_object() ? stored.value("schema_version", Json(1)) : Json();
+    const Json new_version = spec.value("schema_version", Json(1));
+    if (why != nullptr && old_version != new_version) {
+      *why = {"spec schema_version " + old_version.dump() + " (now " +
+              new_version.dump() + ")"};
+    }
+    return nullptr;
+  }
   const Json stored = r.value("identity", Json());
   if (stored != identity) {
     if (why != nullptr) *why = IdentityDifferences(stored, identity);
