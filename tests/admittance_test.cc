@@ -132,6 +132,7 @@ const ControllerEntry& Example() {
 std::unique_ptr<Controller> Make(const Json& config,
                                  const std::string& file = "t.json") {
   ControllerSpec spec = ParseControllerSpec(config, file, "controller");
+  ResolveControllerSpec(spec, file, "controller", nullptr);  // its files
   return MakeController(spec, ControllerContext{}, file, "controller");
 }
 

@@ -68,7 +68,9 @@ class MpcLoopTest : public ::testing::Test {
     Json c = Controller();
     if (!model_file.empty()) c["model"] = model_file;
     JsonReader r(c, dir_.File("spec.json"), "controller");
-    auto mpc = std::make_unique<MpcController>(ReadConfig<MpcConfig>(r));
+    MpcConfig config = ReadConfig<MpcConfig>(r);
+    config.Resolve(dir_.File("spec.json"), "controller");  // its `model`
+    auto mpc = std::make_unique<MpcController>(config);
     mpc->Reset(plant);
     mjData* d = plant.data();
     mj_step1(model, d);

@@ -87,6 +87,7 @@ std::unique_ptr<Pid3Controller> Make(const Json& config,
   JsonReader r(config, file, "controller");
   Pid3Config c = ReadConfig<Pid3Config>(r);
   r.Finish();
+  c.Resolve(file, "controller");  // the resolve step: its `model`
   return std::make_unique<Pid3Controller>(c);
 }
 
@@ -407,7 +408,7 @@ TEST(Pid3Test, MismatchedModelFeedsForwardItsOwnGravity) {
   // (WithoutIntegratorsGravityLeavesTheClosedFormError).
 }
 
-TEST(Pid3Test, ModelIsResolvedWhenReadAndWrittenBackOnlyWhenSet) {
+TEST(Pid3Test, ModelIsResolvedInTheResolveStepAndWrittenBackAsWritten) {
   EXPECT_EQ(WriteConfig(Make(OneJoint())->config())["model"], "");
   testing::TempDir dir;
   const std::string heavy = dir.Write("mjcf/heavy.xml", HeavyPendulum(50));
@@ -420,7 +421,7 @@ TEST(Pid3Test, ModelIsResolvedWhenReadAndWrittenBackOnlyWhenSet) {
       WriteConfig(
           Make(WriteConfig(c->config()), dir.File("spec.json"))->config()),
       WriteConfig(c->config()));
-  // A missing file is an input error at read time.
+  // A missing file is an input error of the resolve step.
   EXPECT_EQ(PathOfError(OneJoint({{"model", "nope.xml"}})).substr(0, 41),
             "controller.model: no such MJCF file 'nope");
   // A model of another arm is an input error at Reset.

@@ -36,6 +36,14 @@ class ControllerConfig {
   // A fresh controller with these parameters.
   virtual std::unique_ptr<Controller> Make(
       const ControllerContext& context) const = 0;
+  // The resolve step (after reading, before any run): the config with its
+  // files resolved against the spec `file` (a controller's own `model`),
+  // or itself when it has none. InputError under `path`, the controller's
+  // spec path.
+  virtual std::shared_ptr<const ControllerConfig> Resolve(
+      const std::string& /*file*/, const std::string& /*path*/) const {
+    return nullptr;
+  }
   // Whether PeriodProblem has anything to check (then the resolve step
   // finds the timestep, loading the model when the spec does not set it).
   virtual bool ChecksPeriod() const { return false; }
@@ -49,6 +57,12 @@ class ControllerConfig {
 };
 
 namespace internal {
+template <class T, class = void>
+struct HasResolve : std::false_type {};
+template <class T>
+struct HasResolve<T, decltype(std::declval<T&>().Resolve(std::string(),
+                                                         std::string()),
+                              void())> : std::true_type {};
 template <class T, class = void>
 struct HasPeriodProblem : std::false_type {};
 template <class T>
@@ -73,6 +87,18 @@ class TypedControllerConfig : public ControllerConfig {
     } else {
       (void)context;
       return std::make_unique<C>(value_);
+    }
+  }
+  std::shared_ptr<const ControllerConfig> Resolve(
+      const std::string& file, const std::string& path) const override {
+    if constexpr (internal::HasResolve<Config>::value) {
+      auto resolved = std::make_shared<TypedControllerConfig>(value_);
+      resolved->value_.Resolve(file, path);
+      return resolved;
+    } else {
+      (void)file;
+      (void)path;
+      return nullptr;
     }
   }
   bool ChecksPeriod() const override {

@@ -128,10 +128,13 @@ struct AdmittanceConfig {
              ControllerModelMeta(
                  "the IK's kinematics and the tool's weight are computed "
                  "on"));
-    a->OnRead([this](JsonReader& r) {
-      model_path =
-          ResolveControllerModelPath(model, r.file(), r.PathOf("model"));
-    });
+  }
+  // The resolve step: `model` found like the spec's own model.
+  void Resolve(const std::string& file, const std::string& path) {
+    model_path =
+        ResolveControllerModelPath(model, file, JoinPath(path, "model"));
+    // The inner tracker's own files (its `model`), under <path>.inner.
+    ResolveControllerSpec(inner_spec, file, JoinPath(path, "inner"), nullptr);
   }
 
   // The inner tracker's PeriodProblem (it runs at this period).

@@ -222,10 +222,11 @@ struct MpcConfig {
               "multipliers at qp_tolerance (riccati only)"});
     a->Visit(ORTHOLAB_NVP(model),
              ControllerModelMeta("the MPC linearises and predicts with"));
-    a->OnRead([this](JsonReader& r) {
-      model_path =
-          ResolveControllerModelPath(model, r.file(), r.PathOf("model"));
-    });
+  }
+  // The resolve step: `model` found like the spec's own model.
+  void Resolve(const std::string& file, const std::string& path) {
+    model_path =
+        ResolveControllerModelPath(model, file, JoinPath(path, "model"));
   }
 
   // The MPC predicts in model timesteps: "" when period_s is the timestep.

@@ -103,10 +103,11 @@ struct Pid3Config {
               "the error pushes further into the limit"});
     a->Visit(ORTHOLAB_NVP(model),
              ControllerModelMeta("the gravity feed-forward is computed on"));
-    a->OnRead([this](JsonReader& r) {
-      model_path =
-          ResolveControllerModelPath(model, r.file(), r.PathOf("model"));
-    });
+  }
+  // The resolve step: `model` found like the spec's own model.
+  void Resolve(const std::string& file, const std::string& path) {
+    model_path =
+        ResolveControllerModelPath(model, file, JoinPath(path, "model"));
   }
   // What is wrong with the current loop at this control period ("" when
   // it is stable and monotone): CurrentLoopPeriodProblem.

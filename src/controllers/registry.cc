@@ -243,10 +243,12 @@ Json ControllerSpec::ConfigJson() const {
   return config ? config->ToJson() : Json::object();
 }
 
-void ResolveControllerSpec(const ControllerSpec& spec, const std::string& file,
+void ResolveControllerSpec(ControllerSpec& spec, const std::string& file,
                            const std::string& path,
                            const std::function<double()>& timestep_s) {
-  if (!spec.config || !spec.config->ChecksPeriod()) return;
+  if (!spec.config) return;
+  if (auto resolved = spec.config->Resolve(file, path)) spec.config = resolved;
+  if (!timestep_s || !spec.config->ChecksPeriod()) return;
   const double step_s = timestep_s();
   const std::string problem =
       spec.config->PeriodProblem(spec.period_s.value_or(step_s), step_s);

@@ -16,11 +16,13 @@ namespace ortholab {
 std::string NestErrorPath(const std::string& base, const std::string& path);
 
 // The resolve step of a controller spec (experiment/spec.h
-// ResolveExperiment): checks its period against the timestep
+// ResolveExperiment): resolves its files (ControllerConfig::Resolve), then
+// checks its period against the timestep
 // (ControllerConfig::PeriodProblem); `timestep_s()` gives the run's
-// timestep, called only when the controller checks its period.
+// timestep, called only when the controller checks its period (empty: no
+// period check, for an inner controller).
 // InputError at <path>.period_s, or at "timestep" when period_s is unset.
-void ResolveControllerSpec(const ControllerSpec& spec, const std::string& file,
+void ResolveControllerSpec(ControllerSpec& spec, const std::string& file,
                            const std::string& path,
                            const std::function<double()>& timestep_s);
 
