@@ -556,7 +556,6 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   if (spec.timestep_s) m->opt.timestep = *spec.timestep_s;
   const RunSchedule schedule = ScheduleRun(spec, m->opt.timestep);
   const double dt_s = schedule.dt_s;
-  plant.set_control_period_s(schedule.control_every * dt_s);
 
   RunEnvironment env = BindEnvironment(spec, schedule, m, d);
   Observer observer(spec.sensors, plant, spec.file);
