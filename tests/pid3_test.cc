@@ -87,6 +87,7 @@ std::unique_ptr<Pid3Controller> Make(const Json& config,
   JsonReader r(config, file, "controller");
   Pid3Config c = ReadConfig<Pid3Config>(r);
   r.Finish();
+  c.Resolve(file, "controller");  // the resolve step: its `model`
   return std::make_unique<Pid3Controller>(c);
 }
 
@@ -306,7 +307,7 @@ TEST(Pid3Test, PerJointGainsAreANumberOrAnArray) {
       {"position_signals", {"q1", "q2"}}, {"velocity_signals", {"qd1", "qd2"}},
       {"kp_vel_Nmsprad", {300.0, 40.0}},  {"ki_vel_Nmprad", 100.0}};
   auto c = Make(two);
-  Json j = c->Config();
+  Json j = WriteConfig(c->config());
   EXPECT_EQ(j["kp_vel_Nmsprad"], Json({300.0, 40.0}));
   EXPECT_EQ(j["ki_vel_Nmprad"], Json(100.0));
   EXPECT_EQ(c->reference_size(), 4);
@@ -407,17 +408,20 @@ TEST(Pid3Test, MismatchedModelFeedsForwardItsOwnGravity) {
   // (WithoutIntegratorsGravityLeavesTheClosedFormError).
 }
 
-TEST(Pid3Test, ModelIsResolvedWhenReadAndWrittenBackOnlyWhenSet) {
-  EXPECT_FALSE(Make(OneJoint())->Config().contains("model"));
+TEST(Pid3Test, ModelIsResolvedInTheResolveStepAndWrittenBackAsWritten) {
+  EXPECT_EQ(WriteConfig(Make(OneJoint())->config())["model"], "");
   testing::TempDir dir;
   const std::string heavy = dir.Write("mjcf/heavy.xml", HeavyPendulum(50));
   auto c = Make(OneJoint({{"model", "mjcf/heavy.xml"}}), dir.File("spec.json"));
-  EXPECT_EQ(c->Config()["model"], "mjcf/heavy.xml");  // as written
+  EXPECT_EQ(WriteConfig(c->config())["model"], "mjcf/heavy.xml");  // as written
   EXPECT_EQ(std::filesystem::canonical(c->config().model_path),
             std::filesystem::canonical(heavy));
   // The resolved config reads back to itself.
-  EXPECT_EQ(Make(c->Config(), dir.File("spec.json"))->Config(), c->Config());
-  // A missing file is an input error at read time.
+  EXPECT_EQ(
+      WriteConfig(
+          Make(WriteConfig(c->config()), dir.File("spec.json"))->config()),
+      WriteConfig(c->config()));
+  // A missing file is an input error of the resolve step.
   EXPECT_EQ(PathOfError(OneJoint({{"model", "nope.xml"}})).substr(0, 41),
             "controller.model: no such MJCF file 'nope");
   // A model of another arm is an input error at Reset.
@@ -447,9 +451,10 @@ TEST(Pid3Test, ARingingCurrentLoopIsRejectedBeforeTheRun) {
   EXPECT_EQ(ResetError(0.001), "no error");
   EXPECT_EQ(ResetError(0.00138), "no error");
   const std::string e = ResetError(0.0014);
-  EXPECT_EQ(e.substr(0, 10), "timestep: ") << e;
+  // At Reset the period it runs at is its `period_s` (relative, under the
+  // controller's path); at load time the spec names timestep.
+  EXPECT_EQ(e.substr(0, 21), "controller.period_s: ") << e;
   EXPECT_NE(e.find("expected timestep < 0.00138629 s"), std::string::npos) << e;
-  EXPECT_EQ(e.find("period_s"), std::string::npos) << e;
 
   // Controlled every few steps the period is controller.period_s.
   Pid3Config config;
@@ -457,7 +462,7 @@ TEST(Pid3Test, ARingingCurrentLoopIsRejectedBeforeTheRun) {
     CheckCurrentLoopPeriod(config, 0.002, 0.001);
     FAIL() << "no error";
   } catch (const InputError& err) {
-    EXPECT_EQ(err.path(), "/controller.period_s");  // from the spec's root
+    EXPECT_EQ(err.path(), "period_s");  // relative to the controller
     EXPECT_NE(err.message().find("controller.period_s = 0.002 s (timestep "
                                  "0.001 s"),
               std::string::npos)
@@ -472,7 +477,7 @@ TEST(Pid3Test, ARingingCurrentLoopIsRejectedBeforeTheRun) {
   EXPECT_NO_THROW(CheckCurrentLoopPeriod(config, 0.002, 0.002));
 }
 
-TEST(Pid3Test, ARunWithARingingCurrentLoopFailsAsBadInput) {
+TEST(Pid3Test, ASpecWithARingingCurrentLoopIsBadInputAtLoadTime) {
   testing::TempDir dir;
   dir.Write("pendulum.xml", Pendulum(50));
   Json ctrl = OneJoint();
@@ -488,30 +493,17 @@ TEST(Pid3Test, ARunWithARingingCurrentLoopFailsAsBadInput) {
         {{"type", "constant"}, {"value", 0.0}}}},
       {"metrics", {{"signal", "q"}, {"reference", "ref_0"}, {"scale", 1.0}}}};
   const std::string file = dir.File("spec.json");
-  ExperimentSpec spec = ParseExperiment(doc, file);
-  ModelPtr model = LoadExperimentModel(spec);
-  try {
-    RunExperiment(spec, model.get());
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.file(), file);
-    EXPECT_EQ(e.path(), "timestep");
-  }
-  // At a period of two 1 ms steps the loop rings too: refused before the
-  // run, naming the period.
+  // Every timestep: the timestep is what to change.
+  InputError e = testing::ErrorOf([&] { ParseExperiment(doc, file); });
+  EXPECT_EQ(e.file(), file);
+  EXPECT_EQ(e.path(), "timestep");
+  // At a period of two 1 ms steps the loop rings too, naming the period.
   doc["timestep"] = 0.001;
   doc["controller"]["period_s"] = 0.002;
-  spec = ParseExperiment(doc, file);
-  try {
-    RunExperiment(spec, model.get());
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.file(), file);
-    EXPECT_EQ(e.path(), "controller.period_s");
-    EXPECT_NE(e.message().find("controller.period_s = 0.002 s"),
-              std::string::npos)
-        << e.message();
-  }
+  e = testing::ErrorOf([&] { ParseExperiment(doc, file); });
+  EXPECT_EQ(e.path(), "controller.period_s");
+  doc["controller"]["period_s"] = 0.001;
+  EXPECT_NO_THROW(ParseExperiment(doc, file));
 }
 
 }  // namespace

@@ -262,15 +262,13 @@ TEST(PlantTest, JointChannelsAreBoundAtTheEndInBindingOrder) {
   EXPECT_THROW(plant.AddDerivedChannel("qpos.hinge"), InputError);
 }
 
-TEST(PlantTest, TheViewCarriesThePathPeriodAndTime) {
+TEST(PlantTest, TheViewCarriesThePathAndTime) {
   ModelPtr base = LoadModelFromString(kJointModel);
   Plant inline_model(base.get());
   EXPECT_EQ(inline_model.mjcf_path(), "");
-  EXPECT_EQ(inline_model.control_period_s(), base->opt.timestep);
-  Plant plant(base.get(), "robot.xml", 0.004);
+  Plant plant(base.get(), "robot.xml");
   const PlantView& view = plant;
   EXPECT_EQ(view.mjcf_path(), "robot.xml");
-  EXPECT_EQ(view.control_period_s(), 0.004);
   EXPECT_EQ(view.time_s(), 0.0);
   mj_step(plant.model(), plant.data());
   EXPECT_EQ(view.time_s(), base->opt.timestep);

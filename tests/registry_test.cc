@@ -67,7 +67,8 @@ TEST(RegistryTest, BuiltinsComeFirstAndSayTheirSource) {
 TEST(RegistryTest, NestErrorPathPrefixesRelativePathsOnly) {
   EXPECT_EQ(NestErrorPath("inner", "joints.1"), "inner.joints.1");
   EXPECT_EQ(NestErrorPath("inner", ""), "inner");
-  EXPECT_EQ(NestErrorPath("inner", "/timestep"), "/timestep");
+  // One convention: every path is relative to the caller's config.
+  EXPECT_EQ(NestErrorPath("inner", "timestep"), "inner.timestep");
 }
 
 // A controller whose Reset throws an InputError at a given path (or, with
@@ -86,7 +87,6 @@ class ThrowingReset : public Controller {
   void Compute(const Observation&, const std::vector<double>&, double,
                double*) override {}
   int reference_size() const override { return 0; }
-  Json Config() const override { return Json::object(); }
 
  private:
   std::string path_, message_;
@@ -105,9 +105,8 @@ TEST(RegistryTest, ResetControllerPutsTheControllersPathsUnderItsSpec) {
   EXPECT_EQ(e.path(), "controller.joints.1");
   EXPECT_EQ(e.message(), "cannot bind");
   EXPECT_EQ(error_of("").path(), "controller");
-  // From the spec's root, and a path a 0.2.0 plugin wrote in full.
-  EXPECT_EQ(error_of("/timestep").path(), "timestep");
-  EXPECT_EQ(error_of("controller.gain").path(), "controller.gain");
+  // No other convention: a path is always the controller's own.
+  EXPECT_EQ(error_of("gain").path(), "controller.gain");
   // The spec file is kept when none is given.
   ThrowingReset c("x");
   EXPECT_EQ(testing::ErrorOf([&] { ResetController(c, plant, ""); }).path(),
@@ -189,9 +188,9 @@ TEST(PluginTest, LoadsEveryTypeOfAPluginOnce) {
   // checked with the field's path.
   ControllerSpec spec = ParseControllerSpec(
       Json{{"type", "test_gain"}, {"gain_mpNs", 5e-3}}, "x.json", "controller");
-  EXPECT_EQ(spec.config, (Json{{"gain_mpNs", 5e-3},
-                               {"force_signal", "force"},
-                               {"actuator", "drive"}}));
+  EXPECT_EQ(spec.ConfigJson(), (Json{{"gain_mpNs", 5e-3},
+                                     {"force_signal", "force"},
+                                     {"actuator", "drive"}}));
   try {
     ParseControllerSpec(Json{{"type", "test_gain"}, {"gain_mpNs", -1}},
                         "x.json", "controller");

@@ -30,7 +30,8 @@ ORTHOLAB_API ModelPtr LoadModelFromString(const std::string& xml);
 // What a controller may read of the plant it runs on (Reset receives it):
 // the measured channels by index, with their names and a count; the time;
 // the model as a read-only description; the MJCF file the model came from
-// (for LoadControllerModel); the control period. The run loop binds every
+// (for LoadControllerModel). The period comes in the controller's
+// ControllerContext (ortholab/registry.h). The run loop binds every
 // channel before the run in one fixed order, so lookups never change the
 // view. Its state is private and only the run loop's Plant makes one: a
 // plugin only calls these accessors, so the layout may change without
@@ -51,10 +52,6 @@ class ORTHOLAB_API PlantView {
 
   // The MJCF file the model was loaded from ("" for an inline model).
   const std::string& mjcf_path() const;
-  // The controller's period: the timestep unless controller.period_s is set,
-  // so Reset can check gains whose stability depends on it.
-  double control_period_s() const;
-
   // The measured channels: sensordata scalars (a 1-D sensor by its name, a
   // 3-D sensor as NAME_x/_y/_z, others as NAME_0.._{dim-1}), then the
   // derived and joint channels (qpos.J, qvel.J of a hinge or slide joint J)
@@ -77,15 +74,13 @@ class ORTHOLAB_API PlantView {
 
  private:
   friend class Plant;  // the run loop's side (src/plant/plant.h)
-  ORTHOLAB_HIDDEN PlantView(const mjModel* base, std::string mjcf_path,
-                            double control_period_s);
+  ORTHOLAB_HIDDEN PlantView(const mjModel* base, std::string mjcf_path);
   ORTHOLAB_HIDDEN ~PlantView();
 
   ModelPtr model_;
   DataPtr data_;
   std::vector<std::string> channel_names_;
   std::string mjcf_path_;
-  double control_period_s_ = 0.0;  // 0: the timestep
 };
 
 // MuJoCo's default warning handler prints to stdout (corrupting JSON output)

@@ -128,11 +128,17 @@ struct AdmittanceConfig {
              ControllerModelMeta(
                  "the IK's kinematics and the tool's weight are computed "
                  "on"));
-    a->OnRead([this](JsonReader& r) {
-      model_path =
-          ResolveControllerModelPath(model, r.file(), r.PathOf("model"));
-    });
   }
+  // The resolve step: `model` found like the spec's own model.
+  void Resolve(const std::string& file, const std::string& path) {
+    model_path =
+        ResolveControllerModelPath(model, file, JoinPath(path, "model"));
+    // The inner tracker's own files (its `model`), under <path>.inner.
+    ResolveControllerSpec(inner_spec, file, JoinPath(path, "inner"), nullptr);
+  }
+
+  // The inner tracker's PeriodProblem (it runs at this period).
+  std::string PeriodProblem(double period_s, double timestep_s) const;
 
   // Parses `inner` (InputError under <r>.inner), writes it back resolved
   // and makes its joints and the admitted axes the IK's defaults.
@@ -143,7 +149,9 @@ class AdmittanceController : public ConfiguredController<AdmittanceConfig> {
  public:
   // Throws InputError at <path>.inner.joints when the inner tracker's joints
   // are not the IK's.
-  explicit AdmittanceController(const AdmittanceConfig& config);
+  // context.period_s 0: every timestep.
+  explicit AdmittanceController(const AdmittanceConfig& config,
+                                const ControllerContext& context = {});
   static ControllerEntry Entry();
 
   void Reset(const PlantView& plant) override;

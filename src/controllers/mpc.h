@@ -222,11 +222,15 @@ struct MpcConfig {
               "multipliers at qp_tolerance (riccati only)"});
     a->Visit(ORTHOLAB_NVP(model),
              ControllerModelMeta("the MPC linearises and predicts with"));
-    a->OnRead([this](JsonReader& r) {
-      model_path =
-          ResolveControllerModelPath(model, r.file(), r.PathOf("model"));
-    });
   }
+  // The resolve step: `model` found like the spec's own model.
+  void Resolve(const std::string& file, const std::string& path) {
+    model_path =
+        ResolveControllerModelPath(model, file, JoinPath(path, "model"));
+  }
+
+  // The MPC predicts in model timesteps: "" when period_s is the timestep.
+  std::string PeriodProblem(double period_s, double timestep_s) const;
 
   // Fails at <key>.<i> unless lo[i] < hi[i] wherever both are given.
   static void CheckOrder(JsonReader& r, const std::vector<double>& lo,
@@ -235,7 +239,9 @@ struct MpcConfig {
 
 class MpcController : public ConfiguredController<MpcConfig> {
  public:
-  explicit MpcController(const MpcConfig& config);
+  // context.period_s 0: every timestep.
+  explicit MpcController(const MpcConfig& config,
+                         const ControllerContext& context = {});
   ~MpcController() override;
   static ControllerEntry Entry();
 
@@ -251,6 +257,7 @@ class MpcController : public ConfiguredController<MpcConfig> {
   const OcpQpSolution& last_solution() const { return solution_; }
 
  private:
+  double period_s_ = 0.0;  // the control period (its context)
   // The parts of the QP that depend only on the config and the bounds
   // (Reset), and those that follow the linearisation and xi_d (each step).
   void SetConstantQp();

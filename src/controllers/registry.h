@@ -4,6 +4,8 @@
 
 #include <ortholab/registry.h>
 
+#include <functional>
+#include <optional>
 #include <string>
 
 namespace ortholab {
@@ -12,6 +14,17 @@ namespace ortholab {
 // path): relative paths are prefixed, "/..." paths (from the spec's root)
 // stay as they are for an outer caller, "" becomes `base`.
 std::string NestErrorPath(const std::string& base, const std::string& path);
+
+// The resolve step of a controller spec (experiment/spec.h
+// ResolveExperiment): resolves its files (ControllerConfig::Resolve), then
+// checks its period against the timestep
+// (ControllerConfig::PeriodProblem); `timestep_s()` gives the run's
+// timestep, called only when the controller checks its period (empty: no
+// period check, for an inner controller).
+// InputError at <path>.period_s, or at "timestep" when period_s is unset.
+void ResolveControllerSpec(ControllerSpec& spec, const std::string& file,
+                           const std::string& path,
+                           const std::function<double()>& timestep_s);
 
 // c.Reset(plant), with an InputError's path put under `base` (the
 // controller's spec path, "controller") and its file set to `file`: the

@@ -142,9 +142,12 @@ std::string Where(double t_s) {
 // The spec's controller, reset on `plant`; InputError when it expects
 // another number of reference signals than the spec gives.
 std::unique_ptr<Controller> StartController(const ExperimentSpec& spec,
-                                            const Plant& plant) {
+                                            const Plant& plant,
+                                            double period_s) {
+  ControllerContext context;
+  context.period_s = period_s;
   std::unique_ptr<Controller> controller =
-      MakeController(spec.controller, spec.file, "controller");
+      MakeController(spec.controller, context, spec.file, "controller");
   ResetController(*controller, plant, spec.file);
   if (controller->reference_size() != static_cast<int>(spec.reference.size())) {
     throw InputError(spec.file, "reference",
@@ -553,7 +556,7 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   const RunSchedule schedule =
       ScheduleRun(spec, spec.timestep_s.value_or(base->opt.timestep));
   const double dt_s = schedule.dt_s;
-  Plant plant(base, spec.model_path, schedule.control_every * dt_s);
+  Plant plant(base, spec.model_path);
   mjModel* m = plant.model();
   mjData* d = plant.data();
   if (spec.timestep_s) m->opt.timestep = *spec.timestep_s;
@@ -562,7 +565,8 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   // The one binding step: every channel, in a fixed order, before Reset.
   Observer observer(spec.sensors, plant, spec.file);
   BindRunChannels(spec, &plant);
-  std::unique_ptr<Controller> controller = StartController(spec, plant);
+  std::unique_ptr<Controller> controller =
+      StartController(spec, plant, schedule.control_every * dt_s);
   std::vector<double> obs(observer.size(), 0.0);
   observer.SampleJoints(d);
   observer.Observe(m, d, obs.data());

@@ -66,12 +66,10 @@ std::string ObjectName(const mjModel* m, mjtObj type, int id) {
   return (prefix != nullptr ? prefix : "object") + std::to_string(id);
 }
 
-PlantView::PlantView(const mjModel* base, std::string mjcf_path,
-                     double control_period_s)
+PlantView::PlantView(const mjModel* base, std::string mjcf_path)
     : model_(mj_copyModel(nullptr, base)),
       data_(mj_makeData(model_.get())),
-      mjcf_path_(std::move(mjcf_path)),
-      control_period_s_(control_period_s) {
+      mjcf_path_(std::move(mjcf_path)) {
   ORTHOLAB_CHECK(model_ && data_, "mj_copyModel/mj_makeData failed");
   const mjModel* m = model_.get();
   for (int i = 0; i < m->nsensor; ++i) {
@@ -98,10 +96,6 @@ const mjModel* PlantView::model() const { return model_.get(); }
 const mjData* PlantView::GroundTruth() const { return data_.get(); }
 double PlantView::time_s() const { return data_->time; }
 const std::string& PlantView::mjcf_path() const { return mjcf_path_; }
-
-double PlantView::control_period_s() const {
-  return control_period_s_ > 0 ? control_period_s_ : model_->opt.timestep;
-}
 
 int PlantView::channel_count() const {
   return static_cast<int>(channel_names_.size());
@@ -179,9 +173,8 @@ std::string PlantView::MissingChannelMessage(const std::string& name) const {
          "; any hinge or slide joint J also has qpos.J and qvel.J)";
 }
 
-Plant::Plant(const mjModel* base, std::string mjcf_path,
-             double control_period_s)
-    : PlantView(base, std::move(mjcf_path), control_period_s) {}
+Plant::Plant(const mjModel* base, std::string mjcf_path)
+    : PlantView(base, std::move(mjcf_path)) {}
 
 int Plant::AddDerivedChannel(const std::string& name) {
   if (FindChannel(name) >= 0) {

@@ -26,10 +26,8 @@ struct JointChannel {
 class Plant : public PlantView {
  public:
   // Copies `base` (which may then be shared read-only by other runs).
-  // `mjcf_path`: the file it came from ("" for an inline model);
-  // `control_period_s`: the controller's period, 0 for the timestep.
-  explicit Plant(const mjModel* base, std::string mjcf_path = "",
-                 double control_period_s = 0.0);
+  // `mjcf_path`: the file it came from ("" for an inline model).
+  explicit Plant(const mjModel* base, std::string mjcf_path = "");
 
   using PlantView::model;
   mjModel* model() { return model_.get(); }
