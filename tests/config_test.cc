@@ -76,10 +76,7 @@ struct Everything {
              {"m", "bounds", Range::Closed(-1, 1), ListShape::Exactly(m)});
     a->Visit(ORTHOLAB_NVP(raw), {"", "kept as written"});
     a->Visit(ORTHOLAB_NVP(inner), {"", "nested"});
-    FieldMeta model_meta;
-    model_meta.doc = "a file";
-    model_meta.omit_when_empty = true;
-    a->Visit(ORTHOLAB_NVP(model), model_meta);
+    a->Visit(ORTHOLAB_NVP(model), {"", "a file"});
     a->OnRead([this](JsonReader&) { read_order.push_back("model " + model); });
   }
   void Validate(JsonReader& r) const {
@@ -281,12 +278,12 @@ TEST(ConfigTest, WriterHasEveryFieldExceptEmptyOmittedOnes) {
   for (const char* key :
        {"joints", "k_Npm", "steps", "on", "mode", "label", "limit_N", "any",
         "exactly", "per_joint", "empty_or", "names_per_joint", "axes", "bounds",
-        "raw", "inner"}) {
+        "raw", "inner", "model"}) {
     EXPECT_TRUE(w.contains(key)) << key;
   }
   EXPECT_EQ(w["limit_N"], Json(nullptr));
   EXPECT_EQ(w["inner"], Json({{"gain_1ps", 2.0}}));
-  EXPECT_FALSE(w.contains("model"));  // omit_when_empty and empty
+  EXPECT_EQ(w["model"], "");  // every default is written, empty ones too
   EXPECT_FALSE(w.contains("read_order"));
   Json set = WriteConfig(Read({{"model", "m.xml"}}));
   EXPECT_EQ(set["model"], "m.xml");

@@ -211,7 +211,7 @@ TEST(PluginTest, APluginsInputErrorIsCaughtAsOneAcrossTheBoundary) {
   LoadPlugin(PluginPath("good_plugin"));
   std::unique_ptr<Controller> c = MakeController(
       ParseControllerSpec(Json{{"type", "test_gain"}}, "x.json", "controller"),
-      "x.json", "controller");
+      ControllerContext{}, "x.json", "controller");
   ModelPtr empty = LoadModelFromString("<mujoco><worldbody/></mujoco>");
   Plant plant(empty.get());
   try {

@@ -531,7 +531,7 @@ std::vector<ModelProblem> CheckControllerFit(const ControllerSpec& spec,
                                              const mjModel* m,
                                              const std::string& mjcf_path) {
   Plant plant(m, mjcf_path);
-  BindControllerChannels(spec.config, &plant);
+  BindControllerChannels(spec.ConfigJson(), &plant);
   FitChecker rules(m, plant);
   rules.Apply(spec.type, spec.ConfigJson(), "");
   std::vector<ModelProblem> problems = rules.problems;
