@@ -136,10 +136,13 @@ ortholab_object_layer(ortholab_qp_alglib src/qp/alglib_qp.cc
                                          src/qp/qp_solver.cc)
 target_link_libraries(ortholab_qp_alglib PUBLIC ortholab_qp
                                          PRIVATE ${CMAKE_DL_LIBS})
+# Where an installed executable finds the module: P/bin/../LIBDIR.
+target_compile_definitions(ortholab_qp_alglib PRIVATE
+  ORTHOLAB_INSTALL_LIBDIR="${CMAKE_INSTALL_LIBDIR}")
 
 # libortholab_alglib.so: ALGLIB behind the C interface of
 # src/qp/alglib_backend.h, the only binary that links ALGLIB. Loaded on
-# demand from beside libortholab (AlglibModulePath), so the shipped library
+# demand (AlglibModulePaths, qp/alglib_qp.h), so the shipped library
 # and the executable do not link it (ctest no_alglib_in_shipped).
 add_library(ortholab_alglib MODULE src/qp/alglib_backend.cc)
 target_include_directories(ortholab_alglib PRIVATE ${CMAKE_SOURCE_DIR}/src)

@@ -48,12 +48,13 @@ TEST(AlglibQpSolverTest, NameAndOptionChecks) {
 // there, and a missing or foreign module is bad input naming the file.
 TEST(AlglibQpSolverTest, TheModuleIsLoadedFromBesideLibortholab) {
   const std::vector<std::string> paths = AlglibModulePaths();
-  ASSERT_EQ(paths.size(), 2u);
-  EXPECT_EQ(std::filesystem::path(paths[0]).filename(),
-            "libortholab_alglib.so");
-  EXPECT_TRUE(std::filesystem::exists(paths[0])) << paths[0];
-  EXPECT_EQ(paths[1], "libortholab_alglib.so");
-  EXPECT_NE(LoadAlglibBackend({paths[0]}), nullptr);
+  ASSERT_EQ(paths.size(), 4u);
+  for (const std::string& p : paths)
+    EXPECT_EQ(std::filesystem::path(p).filename(), "libortholab_alglib.so");
+  // This test binary sits in build/tests/, the module in build/.
+  EXPECT_TRUE(std::filesystem::exists(paths[1])) << paths[1];
+  EXPECT_EQ(paths[3], "libortholab_alglib.so");
+  EXPECT_NE(LoadAlglibBackend({paths[1]}), nullptr);
 }
 
 TEST(AlglibQpSolverTest, AMissingOrForeignModuleIsInputError) {
@@ -72,7 +73,7 @@ TEST(AlglibQpSolverTest, AMissingOrForeignModuleIsInputError) {
         << e.message();
   }
   // The first that loads wins.
-  EXPECT_NE(LoadAlglibBackend({missing, AlglibModulePaths()[0]}), nullptr);
+  EXPECT_NE(LoadAlglibBackend({missing, AlglibModulePaths()[1]}), nullptr);
 }
 
 TEST_P(AlglibQpTest, ScalarLqWithAnActiveInputBound) {

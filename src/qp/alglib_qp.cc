@@ -97,9 +97,11 @@ std::vector<std::string> AlglibModulePaths() {
   Dl_info info{};
   if (dladdr(reinterpret_cast<void*>(&AlglibModulePaths), &info) != 0 &&
       info.dli_fname != nullptr) {
-    paths.push_back((std::filesystem::path(info.dli_fname).parent_path() /
-                     ORTHOLAB_ALGLIB_MODULE)
-                        .string());
+    const std::filesystem::path dir =
+        std::filesystem::path(info.dli_fname).parent_path();
+    for (const std::filesystem::path& d :
+         {dir, dir / "..", dir / ".." / ORTHOLAB_INSTALL_LIBDIR})
+      paths.push_back((d / ORTHOLAB_ALGLIB_MODULE).lexically_normal().string());
   }
   paths.push_back(ORTHOLAB_ALGLIB_MODULE);
   return paths;

@@ -25,9 +25,12 @@ const char* AlglibQpAlgorithmName(AlglibQpAlgorithm a);
 // The loaded ALGLIB module (dlclose'd with its last solver).
 struct AlglibBackend;
 
-// Where the module is looked for, in order: beside the binary holding this
-// code (libortholab.so, in the build tree or an install prefix's lib/), then
-// by name on the loader's search path for that binary (its RUNPATH,
+// Where the module is looked for, in order, from the folder D of the binary
+// holding this code (libortholab.so, or the executable or a test binary,
+// which link this code statically): D itself (libortholab.so in a prefix's
+// lib/, the executable in the build tree), D/.. (a test binary in
+// build/tests/), D/../LIBDIR (the installed executable in P/bin/, the
+// module in P/lib/), then by name on the loader's search path (RUNPATH,
 // LD_LIBRARY_PATH): the module is found wherever this code is linked.
 std::vector<std::string> AlglibModulePaths();
 
