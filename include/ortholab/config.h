@@ -33,8 +33,8 @@
 // ReadJson(const Json&, file, path) and ToJson()).
 #pragma once
 
-#include <ortholab/export.h>
 #include <ortholab/error.h>
+#include <ortholab/export.h>
 #include <ortholab/json_reader.h>
 
 #include <algorithm>

@@ -5,8 +5,8 @@
 #include <ortholab/plugin.h>
 #include <unistd.h>
 
-#include <cstddef>
 #include <cmath>
+#include <cstddef>
 #include <deque>
 #include <filesystem>
 #include <mutex>
