@@ -17,17 +17,20 @@ set(ORTHOLAB_TESTS_qp alglib_qp mpc_shaped_qp ocp_qp qp_solver riccati_factor
                       riccati_structure sparse_matrix)
 
 set(ORTHOLAB_TESTS_metrics metrics stats trace_csv trace_scorer)
-set(ORTHOLAB_TESTS_model ik linearize linearize_timing)
+set(ORTHOLAB_TESTS_model ik linearize linearize_stirling linearize_timing)
 set(ORTHOLAB_TESTS_controllers admittance controller_contract impedance
                                impedance_filter joint_tracker mpc pid3 plugin_handshake
                                registry)
 set(ORTHOLAB_TESTS_experiment environment fixator_model hand inspect
-                              observation runner runner_stages signal spec
+                              observation runner runner_integrator runner_stages
+                              signal spec
                               xmate_model)
 set(ORTHOLAB_TESTS_report check identity pivot report_page result
                           results_dir shipped_metrics table)
-set(ORTHOLAB_TESTS_sweep slurm sweep_runner sweep_spec tune worker_pool)
-set(ORTHOLAB_TESTS_app cli controllers_command hostile_input inspect_command
+set(ORTHOLAB_TESTS_sweep slurm sweep_runner sweep_spec sweep_summary tune
+                        worker_pool)
+set(ORTHOLAB_TESTS_app cli cli_sweep controllers_command hostile_input
+                       inspect_command
                        linearize_command render)
 set(ORTHOLAB_TESTS_papers paper_a paper_a_sim paper_b_robustness paper_table
                           verdict)
@@ -118,6 +121,7 @@ endforeach()
 # one thread, so TSan checks each worker's trace hash thread too.
 add_executable(ortholab_thread_tests EXCLUDE_FROM_ALL
   ${CMAKE_CURRENT_SOURCE_DIR}/sweep_runner_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/sweep_summary_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/tune_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/files_test.cc ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
 target_link_libraries(ortholab_thread_tests PRIVATE ortholab_sweep GTest::gtest)

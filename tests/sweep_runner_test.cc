@@ -15,63 +15,19 @@
 #include "report/results_dir.h"
 #include "sweep/evaluate.h"
 #include "sweep/sweep_spec.h"
+#include "sweep_test_fixture.h"
 #include "test_util.h"
 
 namespace ortholab {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::Ids;
+using testing::kSweepSpec;
 using testing::ReadAll;
+using testing::SweepInputsTest;
+using testing::SweepRunnerTest;
 using testing::TempDir;
-
-// A short spring experiment with a 3 x 2 grid in the file.
-constexpr char kSweepSpec[] = R"({
-  "name": "spring_sweep",
-  "model": "spring.xml",
-  "duration": 0.3,
-  "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800},
-  "reference": {"type": "step", "final": 40},
-  "metrics": {"signal": "force", "reference": "ref",
-              "windows": [{"name": "late", "t0_s": 0.2}]},
-  "sweep": {"grid": {"controller.kd": [200, 800, 3200], "controller.bd": [50, 100]}}
-})";
-
-class SweepRunnerTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_.Write("spring.xml", kSpringExampleMjcf);
-    spec_ = dir_.Write("sweep.json", kSweepSpec);
-  }
-  SweepOptions Options(const std::string& out, int jobs) {
-    SweepOptions o;
-    o.out_dir = dir_.File(out);
-    o.jobs = jobs;
-    o.progress = false;
-    return o;
-  }
-  std::string Run(const std::string& out, int jobs,
-                  const std::vector<std::string>& grid = {},
-                  const std::vector<std::string>& sets = {}) {
-    SweepPlan plan = LoadSweepPlan(spec_, grid, {}, sets);
-    RunSweep(plan, Options(out, jobs));
-    WriteSweepSummary(dir_.File(out));
-    return ReadAll(dir_.File(out + "/summary.csv"));
-  }
-  // Resumes the sweep into "r": `ran` variants run again and the other
-  // `skipped` are reused, the summary is `clean` again, and a third run has
-  // nothing to do.
-  void ExpectResumeRestores(int ran, int skipped, const std::string& clean) {
-    SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
-    SweepOutcome again = RunSweep(plan, Options("r", 2));
-    EXPECT_EQ(again.ran, ran);
-    EXPECT_EQ(again.skipped, skipped);
-    WriteSweepSummary(dir_.File("r"));
-    EXPECT_EQ(ReadAll(dir_.File("r/summary.csv")), clean);
-    EXPECT_EQ(RunSweep(plan, Options("r", 2)).ran, 0);
-  }
-  TempDir dir_;
-  std::string spec_;
-};
 
 TEST_F(SweepRunnerTest, VariantsInGridOrderWithStableIds) {
   std::string csv = Run("a", 1);
@@ -137,31 +93,6 @@ TEST_F(SweepRunnerTest, RerunSkipsCompleteResultsAndRedoesMissingOnes) {
   ExpectResumeRestores(2, 4, clean);
 }
 
-TEST_F(SweepRunnerTest, ShardsMergeIntoTheUnshardedSummary) {
-  std::string whole = Run("whole", 2);
-  SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
-  for (int k = 0; k < 3; ++k) {
-    SweepOptions o = Options("shard" + std::to_string(k), 1);
-    o.shard_index = k;
-    o.shard_count = 3;
-    EXPECT_EQ(RunSweep(plan, o).total, 2);
-  }
-  // A shard alone cannot be summarised.
-  EXPECT_THROW(WriteSweepSummary(dir_.File("shard0")), InputError);
-  MergeSweeps({dir_.File("shard0"), dir_.File("shard1"), dir_.File("shard2")},
-              dir_.File("merged"));
-  EXPECT_EQ(ReadAll(dir_.File("merged/summary.csv")), whole);
-  EXPECT_EQ(ReadAll(dir_.File("merged/summary.json")),
-            ReadAll(dir_.File("whole/summary.json")));
-}
-
-TEST_F(SweepRunnerTest, MergeRefusesShardsOfDifferentSweeps) {
-  Run("x", 1);
-  Run("y", 1, {"controller.md=0.5,2"});
-  EXPECT_THROW(MergeSweeps({dir_.File("x"), dir_.File("y")}, dir_.File("m")),
-               InputError);
-}
-
 TEST_F(SweepRunnerTest, FailedVariantsAreRowsAndTheSweepGoesOn) {
   // md = -1 is rejected by the spec (error row); timestep 0.05 diverges.
   std::string csv = Run("f", 2, {"controller.md=-1,1", "timestep=0.05,0.001"});
@@ -207,21 +138,6 @@ TEST_F(SweepRunnerTest, EvaluateVariantRunsOnceThenReusesItsFolder) {
       EvaluateVariant(doc, spec_, parent, &models, /*trace=*/false).reused);
 }
 
-// The ids of the plan in DIR, in plan order.
-std::vector<std::string> Ids(const std::string& summary_json) {
-  std::vector<std::string> ids;
-  const Json summary = Json::parse(ReadAll(summary_json));
-  for (const auto& v : summary["variants"]) ids.push_back(v["id"]);
-  return ids;
-}
-
-std::set<std::string> Names(const std::string& dir) {
-  std::set<std::string> out;
-  for (const auto& e : fs::directory_iterator(dir))
-    out.insert(e.path().filename().string());
-  return out;
-}
-
 TEST_F(SweepRunnerTest, ResumeRerunsAResultThatWasEmptiedOrEdited) {
   const std::string clean = Run("r", 2);
   const std::vector<std::string> ids = Ids(dir_.File("r/summary.json"));
@@ -242,55 +158,6 @@ TEST_F(SweepRunnerTest, ResumeRerunsAResultThatWasEmptiedOrEdited) {
   ExpectResumeRestores(3, 3, clean);
 }
 
-// Two models (one split over an include) times two CSV references.
-class SweepInputsTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_.Write("a.xml", kSpringExampleMjcf);
-    dir_.Write("b.xml",
-               "<mujoco><include file=\"parts/b_body.xml\"/></mujoco>");
-    Stiffness("800");
-    dir_.Write("r1.csv", "t,f\n0,0\n0.1,40\n");
-    dir_.Write("r2.csv", "t,f\n0,0\n0.1,20\n");
-    spec_ = dir_.Write("sweep.json", R"({
-      "name": "inputs", "model": "a.xml", "duration": 0.3,
-      "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800},
-      "reference": {"type": "csv", "file": "r1.csv", "column": "f"},
-      "metrics": {"signal": "force", "reference": "ref"},
-      "sweep": {"grid": {"model": ["a.xml", "b.xml"],
-                         "reference.file": ["r1.csv", "r2.csv"]}}})");
-  }
-  // b's include: the spring model with the bone's stiffness `k`.
-  void Stiffness(const std::string& k) {
-    std::string body = kSpringExampleMjcf;
-    const size_t at = body.find("stiffness=\"800\"");
-    body.replace(at, 15, "stiffness=\"" + k + "\"");
-    dir_.Write("parts/b_body.xml", body);
-  }
-  SweepOutcome Run(const std::string& out, int shard = 0, int shards = 1) {
-    SweepOptions o;
-    o.out_dir = dir_.File(out);
-    o.jobs = 2;
-    o.progress = false;
-    o.shard_index = shard;
-    o.shard_count = shards;
-    return RunSweep(LoadSweepPlan(spec_, {}, {}, {}), o);
-  }
-  // Every variant's result.json of `out` equals the fresh folder's.
-  void ExpectSameAsFresh(const std::string& out, const std::string& fresh) {
-    EXPECT_EQ(Run(fresh).ran, 4);
-    for (const auto& e : fs::directory_iterator(dir_.File(fresh))) {
-      if (!e.is_directory()) continue;
-      const std::string id = e.path().filename().string();
-      EXPECT_EQ(ReadAll(dir_.File(out + "/" + id + "/result.json")),
-                ReadAll(e.path().string() + "/result.json"))
-          << id;
-    }
-  }
-  TempDir dir_;
-  std::string spec_;
-};
-
 TEST_F(SweepInputsTest, ResumeRerunsExactlyTheVariantsWhoseFilesChanged) {
   EXPECT_EQ(Run("r").ran, 4);
   EXPECT_EQ(Run("r").skipped, 4);
@@ -309,27 +176,6 @@ TEST_F(SweepInputsTest, ResumeRerunsExactlyTheVariantsWhoseFilesChanged) {
   EXPECT_EQ(again.rerun_message, "2 variants rerun: r2.csv changed");
   ExpectSameAsFresh("r", "fresh2");
   EXPECT_EQ(Run("r").ran, 0);
-}
-
-TEST_F(SweepInputsTest, MergeRefusesShardsBuiltFromDifferentInputs) {
-  Run("s0", 0, 2);
-  Stiffness("3000");
-  Run("s1", 1, 2);
-  const InputError e = testing::ErrorOf([&] {
-    MergeSweeps({dir_.File("s0"), dir_.File("s1")}, dir_.File("m"));
-  });
-  EXPECT_NE(e.message().find("parts/b_body.xml differs"), std::string::npos)
-      << e.what();
-  EXPECT_FALSE(fs::exists(dir_.File("m")));
-  // Rerun on the same inputs, the shards merge.
-  Run("s0", 0, 2);
-  EXPECT_NO_THROW(
-      MergeSweeps({dir_.File("s0"), dir_.File("s1")}, dir_.File("m")));
-  // One variant's results with two identities are refused too.
-  Stiffness("800");
-  Run("s2", 0, 1);
-  EXPECT_THROW(MergeSweeps({dir_.File("s0"), dir_.File("s2")}, dir_.File("m2")),
-               InputError);
 }
 
 // pid3's `controller.model`: its own file, a declared file field.
@@ -467,148 +313,6 @@ TEST_F(SweepRunnerTest, AHostilePlanInTheFolderIsRefusedNotACrash) {
     EXPECT_THROW(MergeSweeps({dir_.File("h")}, dir_.File("hm")), InputError);
     EXPECT_FALSE(fs::exists(dir_.File("hm")));
   }
-}
-
-TEST_F(SweepRunnerTest, MergeCopiesTracesAndTimings) {
-  SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
-  std::vector<std::string> shards;
-  for (int k = 0; k < 2; ++k) {
-    SweepOptions o = Options("t" + std::to_string(k), 1);
-    o.shard_index = k;
-    o.shard_count = 2;
-    o.trace = true;
-    RunSweep(plan, o);
-    shards.push_back(o.out_dir);
-  }
-  MergeSweeps(shards, dir_.File("m"));
-  const std::vector<std::string> ids = Ids(dir_.File("m/summary.json"));
-  ASSERT_EQ(ids.size(), 6u);
-  for (size_t i = 0; i < ids.size(); ++i) {
-    const std::string from = shards[i % 2] + "/" + ids[i];
-    const std::string to = dir_.File("m/" + ids[i]);
-    EXPECT_EQ(Names(to), (std::set<std::string>{"result.json", "timing.json",
-                                                "trace.csv"}));
-    for (const char* f : {"result.json", "timing.json", "trace.csv"})
-      EXPECT_EQ(ReadAll(to + "/" + f), ReadAll(from + "/" + f)) << f;
-  }
-  // Merging in place again changes nothing.
-  const std::string summary = ReadAll(dir_.File("m/summary.csv"));
-  MergeSweeps({dir_.File("m")}, dir_.File("m"));
-  EXPECT_EQ(ReadAll(dir_.File("m/summary.csv")), summary);
-}
-
-// An in-place merge hashes the traces it keeps: a one-byte change (same
-// size) is not a complete run, so the shard's copy replaces it.
-TEST_F(SweepRunnerTest, InPlaceMergeRefusesATraceChangedByOneByte) {
-  SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
-  SweepOptions o = Options("shard", 1);
-  o.trace = true;
-  RunSweep(plan, o);
-  MergeSweeps({o.out_dir}, dir_.File("m"));
-  const std::string id = Ids(dir_.File("m/summary.json"))[0];
-  const std::string trace = dir_.File("m/" + id + "/trace.csv");
-  std::string text = ReadAll(trace);
-  const std::string good = text;
-  text[text.size() - 2] = text[text.size() - 2] == '1' ? '2' : '1';
-  dir_.Write("m/" + id + "/trace.csv", text);
-  MergeSweeps({o.out_dir}, dir_.File("m"));
-  EXPECT_EQ(ReadAll(trace), good);
-}
-
-// A merge killed before its rename leaves only a hidden staging folder:
-// no reader lists its runs, and the next merge into that folder removes it.
-TEST_F(SweepRunnerTest, AKilledMergesStagingFolderIsHiddenAndRemoved) {
-  Run("all/shard", 1);
-  SweepOptions o = Options("all/shard", 1);
-  const std::string id = Ids(dir_.File("all/shard/summary.json"))[0];
-  const std::string staging = dir_.File("all/.merged.merge.AbC123");
-  fs::create_directories(staging);
-  fs::copy(dir_.File("all/shard/" + id), staging + "/" + id);
-  const std::vector<ResultRecord> rows = CollectResults({dir_.File("all")});
-  EXPECT_EQ(rows.size(), 6u);
-  for (const ResultRecord& r : rows)
-    EXPECT_EQ(r.id.find(".merged"), std::string::npos) << r.id;
-  MergeSweeps({o.out_dir}, dir_.File("all/merged"));
-  EXPECT_FALSE(fs::exists(staging));
-  EXPECT_TRUE(fs::exists(dir_.File("all/merged/summary.json")));
-}
-
-// summary.json names summary.csv's checksum; readers refuse a pair that
-// does not match (one replaced, or missing).
-TEST_F(SweepRunnerTest, SummaryJsonAndCsvAreReadAsAPair) {
-  SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
-  RunSweep(plan, Options("p", 1));
-  WriteSweepSummary(dir_.File("p"));
-  const Json summary = Json::parse(ReadAll(dir_.File("p/summary.json")));
-  const std::string csv = ReadAll(dir_.File("p/summary.csv"));
-  ASSERT_TRUE(summary.contains("summary_csv"));
-  EXPECT_EQ(summary["summary_csv"]["fnv1a64"], Fnv1a64Hex(csv));
-  EXPECT_EQ(summary["summary_csv"]["bytes"], csv.size());
-  EXPECT_NO_THROW(VerifySummaryPair(dir_.File("p/summary.json"), summary));
-  // summary.json edited (a status, its checksum untouched): refused.
-  const std::string json_text = ReadAll(dir_.File("p/summary.json"));
-  std::string edited = json_text;
-  ASSERT_NE(edited.find("\"status\":\"ok\""), std::string::npos) << edited;
-  edited.replace(edited.find("\"status\":\"ok\""), 13, "\"status\":\"OK\"");
-  dir_.Write("p/summary.json", edited);
-  EXPECT_INPUT_ERROR(
-      [&] {
-        VerifySummaryPair(dir_.File("p/summary.json"), Json::parse(edited));
-      },
-      "content_fnv1a64", "does not match the file");
-  dir_.Write("p/summary.json", json_text);
-  dir_.Write("p/summary.csv", csv + "7,x\n");
-  EXPECT_INPUT_ERROR(
-      [&] { VerifySummaryPair(dir_.File("p/summary.json"), summary); },
-      "summary_csv", "is not the one this summary names");
-  PivotOptions po;
-  po.rows = "controller.kd";
-  EXPECT_INPUT_ERROR(
-      [&] { PivotTable(dir_.File("p"), po, TableFormat::kMarkdown); },
-      "summary_csv", "is not the one");
-  fs::remove(dir_.File("p/summary.csv"));
-  EXPECT_INPUT_ERROR(
-      [&] { VerifySummaryPair(dir_.File("p/summary.json"), summary); },
-      "summary_csv", "is missing");
-}
-
-TEST_F(SweepRunnerTest, AFailedMergeLeavesNothingBehind) {
-  SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
-  std::vector<std::string> shards;
-  for (int k = 0; k < 2; ++k) {  // shard 2 of 3 never ran
-    SweepOptions o = Options("s" + std::to_string(k), 1);
-    o.shard_index = k;
-    o.shard_count = 3;
-    RunSweep(plan, o);
-    shards.push_back(o.out_dir);
-  }
-  const std::set<std::string> before = Names(dir_.path());
-  try {
-    MergeSweeps(shards, dir_.File("merged"));
-    FAIL() << "expected an InputError";
-  } catch (const InputError& e) {
-    EXPECT_NE(e.message().find("2 variant(s) have no result"),
-              std::string::npos)
-        << e.what();
-  }
-  EXPECT_EQ(Names(dir_.path()), before);  // no folder, no staging left
-  // Into an existing folder: nothing is written there either.
-  fs::create_directories(dir_.File("existing"));
-  EXPECT_THROW(MergeSweeps(shards, dir_.File("existing")), InputError);
-  EXPECT_TRUE(fs::is_empty(dir_.File("existing")));
-  // Into a folder of another sweep: refused before anything is copied.
-  Run("another", 1, {"controller.md=0.5,2"});
-  const std::set<std::string> another = Names(dir_.File("another"));
-  SweepOptions o = Options("s2", 1);
-  o.shard_index = 2;
-  o.shard_count = 3;
-  RunSweep(plan, o);
-  shards.push_back(o.out_dir);
-  EXPECT_THROW(MergeSweeps(shards, dir_.File("another")), InputError);
-  EXPECT_EQ(Names(dir_.File("another")), another);
-  // With every shard it succeeds, into a new folder.
-  MergeSweeps(shards, dir_.File("merged/"));
-  EXPECT_EQ(ReadAll(dir_.File("merged/summary.csv")), Run("whole", 2));
 }
 
 TEST_F(SweepRunnerTest, OrphanedTemporariesAreRemovedLiveOnesKept) {

@@ -1,0 +1,370 @@
+// The summary (WriteSweepSummary) and the merge (MergeSweeps) of
+// sweep/sweep_runner.h.
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/error.h"
+#include "core/files.h"
+#include "core/input.h"
+#include "report/identity.h"
+#include "report/result.h"
+#include "report/results_dir.h"
+#include "sweep/sweep_plan_io.h"
+#include "sweep/sweep_runner.h"
+
+namespace ortholab {
+
+using internal::ExistingPlanIdentity;
+using internal::kPlanSchema;
+using internal::PlanClash;
+using internal::PlanPath;
+using internal::PlanReader;
+using internal::PlanRow;
+using internal::ResultPath;
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// The error for variants that no folder holds a complete result of.
+[[noreturn]] void MissingVariants(const std::string& where,
+                                  const std::vector<std::string>& missing,
+                                  const std::string& advice) {
+  std::string list;
+  for (size_t i = 0; i < missing.size() && i < 5; ++i)
+    list += (i ? ", " : "") + missing[i];
+  throw InputError(where, "",
+                   std::to_string(missing.size()) +
+                       " variant(s) have no result yet (" + list +
+                       (missing.size() > 5 ? ", ..." : "") + "): " + advice);
+}
+
+// Flattens a result's metrics into "key" and "windows.<name>.<key>" scalars.
+void FlattenMetrics(const Json& metrics, const std::string& prefix,
+                    std::map<std::string, Json>* out) {
+  if (!metrics.is_object()) return;
+  for (auto it = metrics.begin(); it != metrics.end(); ++it) {
+    const std::string key = prefix + it.key();
+    if (it->is_object()) {
+      FlattenMetrics(*it, key + ".", out);
+    } else if (it->is_number() || it->is_boolean() || it->is_null() ||
+               it->is_string()) {
+      (*out)[key] = *it;
+    }
+  }
+}
+
+std::string CsvCell(const Json& v) {
+  if (v.is_null()) return "";
+  std::string s = v.is_string() ? v.get<std::string>() : v.dump();
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+// The verified result.json of variant `id`; else an InputError naming it.
+Json VerifiedResult(const std::string& out_dir, const std::string& id) {
+  Json r;
+  std::string why;
+  if (!VerifyResult((fs::path(out_dir) / id).string(), &r, &why))
+    throw InputError(ResultPath(out_dir, id), "",
+                     "not a verified result: " + why +
+                         "; remove its folder and run the sweep again");
+  return r;
+}
+
+}  // namespace
+
+void WriteSweepSummary(const std::string& out_dir) {
+  // Pass 1: which results exist, and the union of metric keys.
+  std::set<std::string> metric_keys;
+  std::vector<std::string> missing;
+  int64_t rows = 0;
+  Json plan_head;
+  {
+    PlanReader plan(out_dir);
+    plan_head = plan.head();
+    for (PlanRow row; plan.Next(&row); ++rows) {
+      std::error_code ec;
+      if (!fs::is_regular_file(ResultPath(out_dir, row.id), ec)) {
+        missing.push_back(row.id);
+        continue;
+      }
+      std::map<std::string, Json> flat;
+      FlattenMetrics(
+          VerifiedResult(out_dir, row.id).value("metrics", Json::object()), "",
+          &flat);
+      for (const auto& kv : flat) metric_keys.insert(kv.first);
+    }
+  }
+  if (!missing.empty())
+    MissingVariants(out_dir, missing,
+                    "run the missing shards or merge them first");
+  const std::vector<std::string> paths =
+      plan_head["paths"].get<std::vector<std::string>>();
+  const std::vector<std::string> keys(metric_keys.begin(), metric_keys.end());
+
+  // Pass 2: one row per variant, in plan order, streamed to both files.
+  // The pair is committed summary.json out first, summary.csv in, then
+  // summary.json naming summary.csv's checksum: a summary.json present is
+  // the pair, and readers verify it (VerifySummaryPair).
+  const std::string csv_path = (fs::path(out_dir) / "summary.csv").string();
+  const std::string json_path = (fs::path(out_dir) / "summary.json").string();
+  AtomicFileWriter csv_file(csv_path);
+  AtomicFileWriter json_file(json_path);
+  std::ostream& csv = csv_file.stream();
+  std::ostream& js = json_file.stream();
+  csv << "index,id";
+  for (const auto& p : paths) csv << "," << CsvCell(p);
+  csv << ",status,message";
+  for (const auto& k : keys) csv << "," << CsvCell(k);
+  csv << "\n";
+  Json head = {{"schema_version", kPlanSchema},
+               {"experiment", plan_head["experiment"]},
+               {"paths", paths},
+               {"metrics", keys},
+               {"size", rows}};
+  if (plan_head.contains("pivot")) head["pivot"] = plan_head["pivot"];
+  js << "{\"head\": " << head.dump() << ",\n\"variants\": [\n";
+  PlanReader plan(out_dir);
+  int64_t i = 0;
+  for (PlanRow row; plan.Next(&row); ++i) {
+    Json r = VerifiedResult(out_dir, row.id);
+    std::map<std::string, Json> flat;
+    FlattenMetrics(r.value("metrics", Json::object()), "", &flat);
+    csv << row.index << "," << row.id;
+    Json params = Json::object();
+    for (size_t k = 0; k < paths.size(); ++k) {
+      csv << "," << CsvCell(row.values[k]);
+      params[paths[k]] = row.values[k];
+    }
+    csv << "," << CsvCell(r["status"]) << ","
+        << CsvCell(r.value("message", ""));
+    Json metrics = Json::object();
+    for (const auto& k : keys) {
+      auto it = flat.find(k);
+      Json v = it == flat.end() ? Json(nullptr) : it->second;
+      csv << "," << CsvCell(v);
+      metrics[k] = v;
+    }
+    csv << "\n";
+    Json line = {{"index", row.index},
+                 {"id", row.id},
+                 {"params", params},
+                 {"status", r["status"]},
+                 {"message", r.value("message", "")},
+                 {"metrics", metrics}};
+    js << line.dump() << (i + 1 < rows ? ",\n" : "\n");
+  }
+  csv_file.Flush();
+  js << "],\n\"" << kSummaryCsvKey << "\": "
+     << Json({{"bytes", csv_file.bytes()}, {"fnv1a64", csv_file.Fnv1a64Hex()}})
+            .dump()
+     << ",\n";
+  // Last, the checksum of every byte before it (VerifySummaryPair).
+  json_file.Flush();
+  js << "\"" << kSummaryContentKey << "\": \"" << json_file.Fnv1a64Hex()
+     << "\"}\n";
+  if (::unlink(json_path.c_str()) != 0 && errno != ENOENT)
+    throw std::runtime_error("cannot remove the stale " + json_path + ": " +
+                             std::strerror(errno));
+  csv_file.Commit();
+  json_file.Commit();
+}
+
+namespace {
+
+// Refuses results of one merge built from different inputs: every input an
+// identity names (a file, a plugin, the build, MuJoCo) has one value across
+// all results, and the results of one variant have one identity.
+class SameInputs {
+ public:
+  void Add(const Json& result, const std::string& dir, const std::string& id) {
+    const Json identity = result.value("identity", Json());
+    if (auto it = variants_.find(id); it != variants_.end()) {
+      if (it->second.first != identity) {
+        const std::vector<std::string> why =
+            IdentityDifferences(it->second.first, identity);
+        Refuse(dir, it->second.second, "variant " + id + ": " + why.front());
+      }
+    } else {
+      variants_.emplace(id, std::make_pair(identity, dir));
+    }
+    if (!identity.is_object()) {
+      Input("the identity (a result of an older ortholab has none)", nullptr,
+            dir);
+      return;
+    }
+    for (const char* kind : {"files", "plugins"}) {
+      const Json& map = identity.value(kind, Json::object());
+      if (!map.is_object()) continue;
+      for (auto it = map.begin(); it != map.end(); ++it)
+        Input((kind[0] == 'p' ? "plugin " : "") + it.key(), *it, dir);
+    }
+    Input("the ortholab build", identity.value("ortholab", Json()), dir);
+    Input("the MuJoCo version", identity.value("mujoco", Json()), dir);
+  }
+
+ private:
+  void Input(const std::string& name, const Json& value,
+             const std::string& dir) {
+    auto [it, added] = inputs_.emplace(name, std::make_pair(value, dir));
+    if (!added && it->second.first != value)
+      Refuse(dir, it->second.second, name + " differs");
+  }
+  [[noreturn]] static void Refuse(const std::string& dir,
+                                  const std::string& other,
+                                  const std::string& what) {
+    throw InputError(dir, "",
+                     "built from different inputs than " + other + " (" + what +
+                         "): the shards of one sweep must run on the same "
+                         "files and build; rerun the stale one, nothing was "
+                         "merged");
+  }
+  std::map<std::string, std::pair<Json, std::string>> inputs_;    // name
+  std::map<std::string, std::pair<Json, std::string>> variants_;  // id
+};
+
+std::string WithoutTrailingSlashes(std::string path) {
+  while (path.size() > 1 && path.back() == '/') path.pop_back();
+  return path;
+}
+
+// Copies the variants `source` picks (input index per plan row, -1: none)
+// into `dest`, then the plan and the summary.
+void WriteMerged(const std::vector<std::string>& inputs,
+                 const std::vector<int>& source, const std::string& plan_text,
+                 bool plan_present, const std::string& dest) {
+  RemoveOrphanTemporaries(dest);
+  PlanReader plan(inputs[0]);
+  size_t k = 0;
+  for (PlanRow row; plan.Next(&row); ++k) {
+    if (source[k] < 0) continue;
+    CopyRunFolder((fs::path(inputs[source[k]]) / row.id).string(),
+                  (fs::path(dest) / row.id).string());
+  }
+  if (!plan_present) WriteFileAtomic(PlanPath(dest), plan_text);
+  WriteSweepSummary(dest);
+}
+
+}  // namespace
+
+namespace {
+
+// The staging folders (PREFIX + 6 characters of mkdtemp) of earlier merges
+// into the same folder that were killed before their rename: hidden, so no
+// reader lists them, and removed here so they do not pile up.
+void RemoveStaleStaging(const fs::path& parent, const std::string& prefix) {
+  std::error_code ec;
+  for (fs::directory_iterator it(parent, ec), end; !ec && it != end;
+       it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.size() != prefix.size() + 6 || name.rfind(prefix, 0) != 0 ||
+        !it->is_directory(ec) || it->is_symlink(ec))
+      continue;
+    std::error_code rm;
+    fs::remove_all(it->path(), rm);
+    if (rm)
+      throw std::runtime_error("cannot remove the stale " +
+                               it->path().string() + ": " + rm.message());
+  }
+}
+
+}  // namespace
+
+void MergeSweeps(const std::vector<std::string>& inputs,
+                 const std::string& out_dir_arg) {
+  if (inputs.empty())
+    throw InputError("", "merge", "expected at least one input folder");
+  const std::string out_dir = WithoutTrailingSlashes(out_dir_arg);
+  // Every check before anything is written: one plan, a complete result of
+  // every variant somewhere.
+  const std::string plan_text = ReadTextFile(PlanPath(inputs[0]));
+  PlanReader(inputs[0]).head();  // throws when it is not a plan
+  const std::string identity = ExistingPlanIdentity(inputs[0]).value_or("");
+  for (size_t i = 1; i < inputs.size(); ++i) {
+    ReadTextFile(PlanPath(inputs[i]));  // a missing plan names its file
+    if (ExistingPlanIdentity(inputs[i]).value_or("") != identity) {
+      throw InputError(PlanPath(inputs[i]), "",
+                       "a different sweep than " + PlanPath(inputs[0]) +
+                           " (the shards of one sweep share one plan)");
+    }
+  }
+  const std::optional<std::string> dest_plan = ExistingPlanIdentity(out_dir);
+  if (dest_plan && *dest_plan != identity) PlanClash(out_dir, false);
+  std::vector<int> source;
+  std::vector<std::string> missing;
+  {
+    PlanReader plan(inputs[0]);
+    SameInputs same;
+    for (PlanRow row; plan.Next(&row);) {
+      int from = -1;
+      const std::string at_dest = (fs::path(out_dir) / row.id).string();
+      const Json kept = ReadCompleteRunById(at_dest, row.id);
+      const bool present = !kept.is_null();
+      if (present) same.Add(kept, at_dest, row.id);
+      for (size_t i = 0; i < inputs.size(); ++i) {
+        const std::string dir = (fs::path(inputs[i]) / row.id).string();
+        const Json r = ReadCompleteRunById(dir, row.id);
+        if (r.is_null()) continue;
+        same.Add(r, dir, row.id);
+        if (!present && from < 0) from = static_cast<int>(i);
+      }
+      if (!present && from < 0) missing.push_back(row.id);
+      source.push_back(from);
+    }
+  }
+  if (!missing.empty())
+    MissingVariants(out_dir, missing,
+                    "run the missing shards first; nothing was merged");
+
+  std::error_code ec;
+  if (fs::exists(fs::symlink_status(out_dir, ec))) {
+    // Into an existing folder (or in place): only complete run folders are
+    // added, each in the run-folder order, then the plan and the summary.
+    WriteMerged(inputs, source, plan_text, dest_plan.has_value(), out_dir);
+    return;
+  }
+  // Into a new folder: built beside it and renamed into place at the end,
+  // so a failed merge leaves nothing.
+  fs::path parent = fs::path(out_dir).parent_path();
+  if (parent.empty()) parent = ".";
+  fs::create_directories(parent, ec);
+  if (ec)
+    throw std::runtime_error("cannot create " + parent.string() + ": " +
+                             ec.message());
+  const std::string prefix =
+      "." + fs::path(out_dir).filename().string() + ".merge.";
+  RemoveStaleStaging(parent, prefix);
+  std::string staging = (parent / (prefix + "XXXXXX")).string();
+  if (::mkdtemp(staging.data()) == nullptr)
+    throw std::runtime_error("cannot create a folder in " + parent.string() +
+                             ": " + std::strerror(errno));
+  // mkdtemp makes it 0700; a merged folder gets the mode mkdir would give.
+  const mode_t mask = ::umask(0);
+  ::umask(mask);
+  ::chmod(staging.c_str(), 0777 & ~mask);
+  try {
+    WriteMerged(inputs, source, plan_text, false, staging);
+    if (std::rename(staging.c_str(), out_dir.c_str()) != 0)
+      throw std::runtime_error("cannot rename into " + out_dir + ": " +
+                               std::strerror(errno));
+  } catch (...) {
+    fs::remove_all(staging, ec);
+    throw;
+  }
+}
+
+}  // namespace ortholab
