@@ -209,6 +209,19 @@ TEST(WorkerPoolTest, AJobOverTheMemoryLimitIsKilled) {
   EXPECT_TRUE(pool.pids().empty());
 }
 
+// A worker is forked from its parent; the pages it shares with the parent
+// are the parent's, so a parent holding more than the limit does not put an
+// idle job over it (an ASan build's test process holds hundreds of MB).
+TEST(WorkerPoolTest, MemoryTheParentHoldsIsNotChargedToTheJob) {
+  std::vector<char> held(300 << 20);
+  std::memset(held.data(), 1, held.size());
+  WorkerPool pool(1, Job, 200);
+  // 300 ms, so the parent samples its memory about 30 times.
+  const WorkerReply r = pool.Run(Task("sleep"), 0);
+  EXPECT_FALSE(r.failed()) << r.status << ": " << r.message;
+  EXPECT_EQ(held[held.size() / 2], 1);
+}
+
 TEST(WorkerPoolTest, DefaultTimeoutGrowsWithTheSimulatedDuration) {
   EXPECT_EQ(RunTimeout_s(std::nullopt, {{"duration", 3.0}}), 900.0);
   EXPECT_EQ(RunTimeout_s(std::nullopt, Json::object()), 600.0);

@@ -155,6 +155,7 @@ void WorkerPool::Spawn(Worker* w) {
                              std::strerror(errno));
   std::fflush(nullptr);  // buffered output is not written twice
   const pid_t parent = ::getpid();
+  const double inherited_MB = memory_MB_ > 0 ? ResidentMB(parent) : 0.0;
   const pid_t pid = ::fork();
   if (pid < 0) {
     const int e = errno;
@@ -176,6 +177,7 @@ void WorkerPool::Spawn(Worker* w) {
   w->pid = pid;
   w->fd = fds[0];
   w->inbox.clear();
+  w->inherited_MB = std::max(0.0, inherited_MB);
 }
 
 std::string WorkerPool::Reap(Worker* w, bool kill) {
@@ -317,7 +319,8 @@ WorkerReply WorkerPool::Wait() {
                         FormatNumber(w->timeout_s, kMessageDigits) +
                         " s (--run-timeout)";
       } else if (memory_MB_ > 0) {
-        const double mb = ResidentMB(w->pid);
+        // Only what the worker added since its fork counts.
+        const double mb = ResidentMB(w->pid) - w->inherited_MB;
         if (mb <= memory_MB_) continue;
         reply.status = kWorkerOutOfMemory;
         reply.message = "resident memory " + FormatNumber(mb, 4) +

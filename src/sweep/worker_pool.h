@@ -86,6 +86,9 @@ class WorkerPool {
     double timeout_s = 0;
     Clock::time_point deadline;  // timeout; Clock::time_point::max(): none
     std::string inbox;           // the reply read so far
+    // The parent's resident memory when this worker was forked: the pages
+    // it inherited, which are not its job's.
+    double inherited_MB = 0;
   };
   void Spawn(Worker* w);
   // Kills (when `kill`; else after 2 s) and reaps `w`; returns how it
