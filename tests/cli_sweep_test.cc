@@ -8,9 +8,11 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <tuple>
 
 #include "cli_test_util.h"
 #include "controllers/impedance.h"
+#include "controllers/registry.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -166,6 +168,64 @@ TEST(CliTest, SweepResumeRerunsVariantsOfARebuiltPlugin) {
     ++compared;
   }
   EXPECT_EQ(compared, 2);
+}
+
+// The ALGLIB module is code the run loads on demand: a rebuilt module
+// reruns the variants that solved with it, as a rebuilt plugin does. The
+// binary and its module are copied, so the copy's module can change.
+TEST(CliTest, SweepResumeRerunsVariantsOfARebuiltAlglibModule) {
+  TempDir dir;
+  const fs::path build = fs::path(ORTHOLAB_BINARY).parent_path();
+  fs::create_directories(dir.File("bin"));
+  fs::copy_file(ORTHOLAB_BINARY, dir.File("bin/ortholab"));
+  fs::copy_file(build / "libortholab_alglib.so",
+                dir.File("bin/libortholab_alglib.so"));
+  const ControllerEntry* mpc = FindController("mpc");
+  ASSERT_NE(mpc, nullptr);
+  dir.Write("arm.xml", mpc->example_mjcf);
+  nlohmann::json doc = {
+      {"name", "a"},
+      {"model", "arm.xml"},
+      {"duration", 0.01},
+      {"controller", mpc->example_config},
+      {"reference", {{"type", "constant"}, {"value", 0.01}}},
+      {"metrics", {{"signal", "q1"}, {"reference", "ref"}}},
+      {"sweep", {{"grid", {{"controller.qp_solver", {"riccati", "alglib"}}}}}}};
+  doc["controller"]["type"] = "mpc";
+  dir.Write("exp.json", doc.dump());
+  auto sweep = [&](const std::string& out) {
+    const std::string cmd = dir.File("bin/ortholab") + " sweep " +
+                            dir.File("exp.json") + " --jobs 2 --out " +
+                            dir.File(out) + " >/dev/null 2>" +
+                            dir.File("err.txt");
+    const int status = std::system(cmd.c_str());
+    return std::make_pair(WIFEXITED(status) ? WEXITSTATUS(status) : -1,
+                          ReadAll(dir.File("err.txt")));
+  };
+  auto [code, err] = sweep("out");
+  ASSERT_EQ(code, 0) << err;
+  // Only the alglib variant's identity names the module, with its bytes.
+  int with_module = 0;
+  for (const auto& e : fs::directory_iterator(dir.File("out"))) {
+    if (!e.is_directory()) continue;
+    const auto r =
+        nlohmann::json::parse(ReadAll(e.path().string() + "/result.json"));
+    const bool alglib = r["spec"]["controller"]["qp_solver"] == "alglib";
+    EXPECT_EQ(r["identity"].contains("modules"), alglib) << e.path();
+    if (!alglib) continue;
+    ++with_module;
+    EXPECT_EQ(r["identity"]["modules"].size(), 1u);
+    EXPECT_TRUE(r["identity"]["modules"].contains("libortholab_alglib.so"));
+  }
+  EXPECT_EQ(with_module, 1);
+  std::ofstream(dir.File("bin/libortholab_alglib.so"),
+                std::ios::app | std::ios::binary)
+      << "rebuilt";
+  std::tie(code, err) = sweep("out");
+  ASSERT_EQ(code, 0) << err;
+  EXPECT_TRUE(testing::Contains(
+      err, "sweep: 1 variant rerun: module libortholab_alglib.so changed\n"))
+      << err;
 }
 
 // Shards run on different files: merge refuses, exit 2, naming the file.

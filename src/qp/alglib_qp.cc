@@ -134,6 +134,18 @@ std::shared_ptr<const AlglibBackend> LoadAlglibBackend(
                        "(target ortholab_alglib), or use \"riccati\"");
 }
 
+std::string AlglibModuleFile() {
+  const std::shared_ptr<const AlglibBackend> b =
+      LoadAlglibBackend(AlglibModulePaths());
+  Dl_info info{};
+  if (dladdr(reinterpret_cast<void*>(b->solve), &info) == 0 ||
+      info.dli_fname == nullptr)
+    throw InputError("", "qp_solver",
+                     "the loaded " ORTHOLAB_ALGLIB_MODULE
+                     " does not say which file it is (dladdr)");
+  return info.dli_fname;
+}
+
 const char* AlglibQpAlgorithmName(AlglibQpAlgorithm a) {
   return EnumName(a, {"sparse_ipm", "dense_ipm"}, "unknown");
 }

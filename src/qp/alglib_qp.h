@@ -40,6 +40,11 @@ std::vector<std::string> AlglibModulePaths();
 std::shared_ptr<const AlglibBackend> LoadAlglibBackend(
     const std::vector<std::string>& paths);
 
+// The file of the module LoadAlglibBackend(AlglibModulePaths()) loads, as
+// the loader reports it (part of the identity of a run that solves with
+// "alglib"). Throws LoadAlglibBackend's InputError when none loads.
+std::string AlglibModuleFile();
+
 class AlglibQpSolver : public QpSolver {
  public:
   // options.tolerance is ALGLIB's IPM stopping tolerance (on its scaled

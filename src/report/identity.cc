@@ -18,6 +18,7 @@
 #include "core/json_path.h"
 #include "core/paths.h"
 #include "ortholab_version.h"
+#include "qp/alglib_qp.h"
 
 #ifndef ORTHOLAB_BUILD_TYPE
 #define ORTHOLAB_BUILD_TYPE "unknown"
@@ -183,6 +184,7 @@ class IdentityBuilder {
     Controllers(ControllerSpecToJson(spec_.controller), "controller");
     id["files"] = files_;
     id["plugins"] = plugins_;
+    if (!modules_.empty()) id["modules"] = modules_;
     return id;
   }
 
@@ -214,6 +216,14 @@ class IdentityBuilder {
                       {"abi_version", ORTHOLAB_PLUGIN_ABI_VERSION},
                       {"controllers", types}};
   }
+  // A module this build loads on demand, named by its file name.
+  void Module(const std::string& path) {
+    std::error_code ec;
+    const std::string canonical = fs::canonical(path, ec).string();
+    if (ec) throw InputError(path, "", "cannot read: " + ec.message());
+    modules_[fs::path(canonical).filename().string()] = {
+        {"fnv1a64", cache_->Hash(canonical)}};
+  }
   // Every controller spec in `j` (an admittance's inner one too): its
   // plugin, and the files its declared file fields name.
   void Controllers(const Json& j, const std::string& path) {
@@ -223,6 +233,10 @@ class IdentityBuilder {
       return;
     }
     if (!j.is_object()) return;
+    // The reference QP solver is code outside this binary, loaded on demand.
+    if (auto s = j.find("qp_solver");
+        s != j.end() && s->is_string() && *s == "alglib")
+      Module(AlglibModuleFile());
     const ControllerEntry* entry = nullptr;
     if (j.contains("type") && j["type"].is_string())
       entry = FindController(j["type"].get<std::string>());
@@ -263,6 +277,7 @@ class IdentityBuilder {
   const std::string dir_;
   Json files_ = Json::object();
   Json plugins_ = Json::object();
+  Json modules_ = Json::object();
   std::map<std::string, std::string> plugin_names_;  // canonical -> name
 };
 
@@ -391,6 +406,8 @@ std::vector<std::string> IdentityDifferences(const Json& stored,
               &out);
   CompareMaps(stored.value("plugins", Json()), current.value("plugins", Json()),
               "plugin ", &out);
+  CompareMaps(stored.value("modules", Json()), current.value("modules", Json()),
+              "module ", &out);
   if (stored.value("ortholab", Json()) != current.value("ortholab", Json()))
     out.push_back("ortholab build changed");
   if (stored.value("mujoco", Json()) != current.value("mujoco", Json()))

@@ -6,6 +6,7 @@
 //   {"files":   {NAME: FNV-1a 64 of the bytes, ...},
 //    "plugins": {NAME: {"fnv1a64": H, "abi_version": N,
 //                       "controllers": [types it registered]}, ...},
+//    "modules": {FILE NAME: {"fnv1a64": H}},  (only when one is used)
 //    "ortholab": {"version", "git_commit", "compiler", "build_type", "isa"},
 //    "mujoco": mj_versionString()}
 //
@@ -19,7 +20,9 @@
 // normalised; absolute paths stay absolute. So a folder moved elsewhere with
 // the same content keeps its identity. `plugins` holds each plugin the spec
 // lists (named as written) and each plugin a controller type of the spec
-// comes from (named by its file name when loaded with --plugin).
+// comes from (named by its file name when loaded with --plugin). `modules`
+// holds the code of this build that a run loads on demand: the ALGLIB
+// module (libortholab_alglib.so) of a controller with "qp_solver": "alglib".
 #pragma once
 
 #include <map>

@@ -287,7 +287,8 @@ std::string BuildReportPage(const ReportOptions& o) {
   const fs::path page_dir = fs::path(o.out).parent_path();
   Context cx{o,     page_dir,
              false, FigureDrawer(script, (page_dir / "figures").string()),
-             {},    {}};
+             {},    {},
+             {}};
   cx.can_plot = o.plots && ::access(python.c_str(), X_OK) == 0 &&
                 ::access(script.c_str(), X_OK) == 0;
   if (cx.can_plot) {
