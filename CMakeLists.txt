@@ -283,6 +283,7 @@ file(RELATIVE_PATH ORTHOLAB_BIN_TO_LIB
 set_target_properties(ortholab PROPERTIES
   INSTALL_RPATH "$ORIGIN/${ORTHOLAB_BIN_TO_LIB}")
 
+include(cmake/python.cmake)
 include(cmake/link_probes.cmake)
 include(cmake/install.cmake)
 

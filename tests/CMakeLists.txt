@@ -187,6 +187,17 @@ set_tests_properties(install_relocated PROPERTIES
   TIMEOUT 900 RUN_SERIAL TRUE
   ENVIRONMENT "ORTHOLAB_BUILD_DIR=${CMAKE_BINARY_DIR}")
 
+# The Python package (python/tests, docs/python.md) against the CLI: pytest
+# with Debian's Python, the package from the build tree.
+if(TARGET ortholab_python)
+  add_test(NAME python_package
+           COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider
+                   ${CMAKE_SOURCE_DIR}/python/tests
+           WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+  set_tests_properties(python_package PROPERTIES TIMEOUT 180
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;ORTHOLAB_BIN=$<TARGET_FILE:ortholab>")
+endif()
+
 # Fuzz targets and their regression inputs (tests/fuzz).
 add_subdirectory(fuzz)
 

@@ -33,6 +33,8 @@ DEPENDS = {
     "sweep": ["report"],
     "render": ["experiment"],
     "app": ["render", "sweep", "papers"],
+    # The Python package's compiled module: app-level, without CLI11.
+    "python": ["render", "sweep", "papers"],
 }
 
 # The layer that implements each public header (include/ortholab/X.h).
@@ -68,6 +70,7 @@ EXCLUSIVE = [
     ("CLI/", {"app"}),
     ("dlfcn.h", {"controllers", "render", "qp"}),
     ("tinyxml2.h", {"report"}),
+    ("pybind11/", {"python"}),
 ]
 # Headers exposed by a layer's own headers: allowed from that layer up.
 INTERFACE = [

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 
 #include <filesystem>
+#include <tuple>
 
 #include "controllers/impedance.h"
 #include "controllers/registry.h"
@@ -105,6 +106,26 @@ TEST_F(SweepRunnerTest, FailedVariantsAreRowsAndTheSweepGoesOn) {
   EXPECT_NE(csv.find("controller.md: expected a number > 0, got -1"),
             std::string::npos)
       << csv;
+}
+
+TEST_F(SweepRunnerTest, OnVariantIsCalledOncePerVariantRunOrReused) {
+  std::vector<std::tuple<int64_t, int64_t, bool>> calls;
+  SweepOptions o = Options("cb", 2);
+  o.on_variant = [&](int64_t done, int64_t total, bool ok) {
+    calls.emplace_back(done, total, ok);
+  };
+  const SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
+  RunSweep(plan, o);
+  ASSERT_EQ(calls.size(), 6u);
+  for (size_t i = 0; i < calls.size(); ++i) {
+    EXPECT_EQ(std::get<0>(calls[i]), static_cast<int64_t>(i) + 1);
+    EXPECT_EQ(std::get<1>(calls[i]), 6);
+    EXPECT_TRUE(std::get<2>(calls[i]));
+  }
+  // A rerun reuses every variant, and says so for each.
+  calls.clear();
+  RunSweep(plan, o);
+  EXPECT_EQ(calls.size(), 6u);
 }
 
 TEST_F(SweepRunnerTest, EvaluateVariantRunsOnceThenReusesItsFolder) {

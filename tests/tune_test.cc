@@ -90,6 +90,28 @@ TEST_F(TuneTest, FindsTheClosedFormRestPoint) {
   }
 }
 
+TEST_F(TuneTest, OnEvaluationIsCalledOncePerEvaluationWithTheBest) {
+  TuneOptions o = Options({"controller.kd=200:2000"}, "cb");
+  o.max_evals = 5;
+  std::vector<int> indices;
+  std::vector<double> objectives, bests;
+  o.on_evaluation = [&](int index, int max_evals, double objective,
+                        double best) {
+    EXPECT_EQ(max_evals, 5);
+    indices.push_back(index);
+    objectives.push_back(objective);
+    bests.push_back(best);
+  };
+  const TuneOutcome out = RunTune(o);
+  ASSERT_EQ(static_cast<int>(indices.size()), out.evaluations);
+  for (size_t i = 0; i < indices.size(); ++i) {
+    EXPECT_EQ(indices[i], static_cast<int>(i));
+    EXPECT_LE(bests[i], objectives[i]);
+    if (i > 0) EXPECT_LE(bests[i], bests[i - 1]);
+  }
+  EXPECT_EQ(bests.back(), out.best["objective"].get<double>());
+}
+
 TEST_F(TuneTest, EveryEvaluationIsInsideTheBounds) {
   struct Case {
     const char* algorithm;

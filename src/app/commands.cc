@@ -130,20 +130,11 @@ int CommandRun(const RunOptions& o) {
     std::printf("%s", DumpJson(ExperimentToJson(spec)).c_str());
     return kExitOk;
   }
-  // The model loads here (a bad one is exit 2 before anything runs); the
-  // run goes to one worker process, which inherits it.
-  ModelCache models;
-  models.Get(spec);
-  const std::string dir = (fs::path(o.out_dir) / spec.name).string();
-  const Json resolved = ExperimentToJson(spec);
-  // The files' identity here too (an unreadable include is exit 2), so the
-  // worker inherits their hashes and a failed run's result records them.
-  const Json identity = RunIdentity(spec, &models.identities());
-  WorkerPool pool(1, VariantJob(&models), o.isolation.run_memory_MB);
-  const WorkerReply reply =
-      pool.Run(VariantTaskJson(resolved, spec.file, dir, o.trace, false),
-               RunTimeout_s(o.isolation.run_timeout_s, resolved));
-  const Json result = VariantResult(reply, dir, resolved, identity, "", false);
+  // The model loads before anything runs (a bad one is exit 2); the run
+  // goes to one worker process, which inherits it.
+  std::string dir;
+  const Json result =
+      RunExperimentIsolated(spec, o.out_dir, o.trace, o.isolation, &dir);
   const std::string status = result["status"].get<std::string>();
   const std::string message = result["message"].get<std::string>();
   bool ok = status == RunStatusName(RunStatus::kOk);

@@ -11,29 +11,12 @@
 #include "core/error.h"
 #include "core/text.h"
 #include "experiment/contract.h"
+#include "experiment/inspect.h"
 
 namespace ortholab {
 namespace {
 
 using OrderedJson = nlohmann::ordered_json;
-
-// period_s is read by the registry for every type, so it is listed with
-// each type's own fields.
-FieldDoc PeriodField() {
-  return {"period_s",
-          "number or null",
-          "s",
-          "> 0",
-          "control period, a whole multiple of the timestep (null: every "
-          "step); every controller takes it",
-          nullptr};
-}
-
-std::vector<FieldDoc> Fields(const ControllerEntry& e) {
-  std::vector<FieldDoc> fields = e.fields;
-  fields.push_back(PeriodField());
-  return fields;
-}
 
 const ControllerEntry& FindOrFail(const std::string& type) {
   const ControllerEntry* e = FindController(type);
@@ -50,12 +33,6 @@ const ControllerEntry& FindOrFail(const std::string& type) {
 
 void PrintColumns(const std::vector<std::vector<std::string>>& rows) {
   std::fputs(FormatColumns(rows).c_str(), stdout);
-}
-
-OrderedJson FieldJson(const FieldDoc& f) {
-  return OrderedJson{
-      {"name", f.name}, {"type", f.type},   {"default", f.default_value},
-      {"unit", f.unit}, {"range", f.range}, {"doc", f.doc}};
 }
 
 int List(const ControllersOptions& o) {
@@ -76,15 +53,9 @@ int List(const ControllersOptions& o) {
 }
 
 int Describe(const ControllerEntry& e, bool json) {
-  const std::vector<FieldDoc> fields = Fields(e);
+  const std::vector<FieldDoc> fields = ControllerFields(e);
   if (json) {
-    OrderedJson list = OrderedJson::array();
-    for (const auto& f : fields) list.push_back(FieldJson(f));
-    OrderedJson doc = {{"type", e.type},
-                       {"summary", e.summary},
-                       {"source", e.source},
-                       {"fields", list}};
-    std::printf("%s\n", doc.dump(2).c_str());
+    std::printf("%s\n", ControllerDocJson(e).dump(2).c_str());
     return kExitOk;
   }
   std::printf("%s: %s\nsource: %s\n\n", e.type.c_str(), e.summary.c_str(),

@@ -75,60 +75,6 @@ void PrintModel(const std::string& path, const ModelInfo& info) {
   }
 }
 
-// The controller spec: --config (a file or JSON text) and/or --controller;
-// without --config, the type's defaults or else a config guessed from the
-// model (its choices go into `notes`).
-ControllerSpec ControllerFrom(const InspectOptions& o, const mjModel* model,
-                              std::vector<std::string>* notes) {
-  Json doc = Json::object();
-  std::string label = "--config";
-  if (!o.config.empty()) {
-    const std::string text(Trim(o.config));
-    if (!text.empty() && text[0] == '{') {
-      doc = ParseJsonText(text, "--config");
-    } else {
-      doc = ReadJsonFile(o.config);
-      label = o.config;
-    }
-    if (!doc.is_object())
-      throw InputError(label, "", "expected a controller spec object");
-  }
-  if (!o.controller.empty()) {
-    if (doc.contains("type") && doc["type"] != Json(o.controller)) {
-      throw InputError(label, "controller.type",
-                       "is " + doc["type"].dump() + ", --controller says '" +
-                           o.controller + "'");
-    }
-    doc["type"] = o.controller;
-  } else if (!doc.contains("type")) {
-    throw InputError(label, "", "needs --controller TYPE or a \"type\" key");
-  }
-  try {
-    return ParseControllerSpec(doc, label, "controller");
-  } catch (const InputError& e) {
-    if (!o.config.empty()) throw;
-    // The defaults alone do not make a spec (a tracker has no default
-    // joints): guess one from the model, else say how to give one.
-    std::vector<std::string> guessed;
-    std::optional<Json> guess =
-        GuessControllerConfig(o.controller, model, &guessed);
-    if (guess) {
-      try {
-        ControllerSpec spec = ParseControllerSpec(*guess, "", "controller");
-        *notes = guessed;
-        return spec;
-      } catch (const InputError&) {
-        // Fall through to the defaults' error.
-      }
-    }
-    throw InputError("", e.path(),
-                     e.message() + " (the defaults of '" + o.controller +
-                         "' are not enough: give --config '{\"" +
-                         e.path().substr(e.path().find('.') + 1) +
-                         "\": ...}' or a file)");
-  }
-}
-
 }  // namespace
 
 int CommandInspect(const InspectOptions& o) {
@@ -139,26 +85,15 @@ int CommandInspect(const InspectOptions& o) {
   std::vector<ModelProblem> problems;
   std::vector<std::string> notes;
   if (with_controller) {
-    spec = ControllerFrom(o, model.get(), &notes);
+    spec = InspectControllerSpec(o.controller, o.config, model.get(), &notes);
     problems = CheckControllerFit(spec, model.get(), o.model);
   }
   if (o.json) {
-    OrderedJson doc = {{"model", o.model}};
-    const OrderedJson model_json = ModelInfoToJson(info);
-    for (const auto& [key, value] : model_json.items()) doc[key] = value;
-    if (with_controller) {
-      OrderedJson list = OrderedJson::array();
-      for (const auto& p : problems) {
-        list.push_back(
-            {{"field", p.field}, {"problem", p.problem}, {"fix", p.fix}});
-      }
-      doc["controller"] = {{"type", spec.type},
-                           {"config", ControllerSpecToJson(spec)},
-                           {"notes", notes},
-                           {"fits", problems.empty()},
-                           {"problems", list}};
-    }
-    std::printf("%s\n", doc.dump(2).c_str());
+    std::printf("%s\n",
+                InspectJson(o.model, info, with_controller ? &spec : nullptr,
+                            notes, problems)
+                    .dump(2)
+                    .c_str());
   } else {
     PrintModel(o.model, info);
     if (with_controller) {

@@ -6,6 +6,8 @@
 
 #include "controllers/registry.h"
 #include "core/error.h"
+#include "core/input.h"
+#include "core/text.h"
 #include "experiment/observation.h"
 #include "plant/plant.h"
 
@@ -651,6 +653,120 @@ std::vector<std::string> ControllerNeeds(const std::string& type) {
       out.push_back(std::string(rule.field) + ": " + rule.needs);
   }
   return out;
+}
+
+ControllerSpec InspectControllerSpec(const std::string& controller,
+                                     const std::string& config,
+                                     const mjModel* model,
+                                     std::vector<std::string>* notes) {
+  Json doc = Json::object();
+  std::string label = "--config";
+  if (!config.empty()) {
+    const std::string text(Trim(config));
+    if (!text.empty() && text[0] == '{') {
+      doc = ParseJsonText(text, "--config");
+    } else {
+      doc = ReadJsonFile(config);
+      label = config;
+    }
+    if (!doc.is_object())
+      throw InputError(label, "", "expected a controller spec object");
+  }
+  if (!controller.empty()) {
+    if (doc.contains("type") && doc["type"] != Json(controller)) {
+      throw InputError(label, "controller.type",
+                       "is " + doc["type"].dump() + ", --controller says '" +
+                           controller + "'");
+    }
+    doc["type"] = controller;
+  } else if (!doc.contains("type")) {
+    throw InputError(label, "", "needs --controller TYPE or a \"type\" key");
+  }
+  try {
+    return ParseControllerSpec(doc, label, "controller");
+  } catch (const InputError& e) {
+    if (!config.empty()) throw;
+    // The defaults alone do not make a spec (a tracker has no default
+    // joints): guess one from the model, else say how to give one.
+    std::vector<std::string> guessed;
+    std::optional<Json> guess =
+        GuessControllerConfig(controller, model, &guessed);
+    if (guess) {
+      try {
+        ControllerSpec spec = ParseControllerSpec(*guess, "", "controller");
+        *notes = guessed;
+        return spec;
+      } catch (const InputError&) {
+        // Fall through to the defaults' error.
+      }
+    }
+    throw InputError("", e.path(),
+                     e.message() + " (the defaults of '" + controller +
+                         "' are not enough: give --config '{\"" +
+                         e.path().substr(e.path().find('.') + 1) +
+                         "\": ...}' or a file)");
+  }
+}
+
+nlohmann::ordered_json InspectJson(const std::string& model_path,
+                                   const ModelInfo& info,
+                                   const ControllerSpec* spec,
+                                   const std::vector<std::string>& notes,
+                                   const std::vector<ModelProblem>& problems) {
+  nlohmann::ordered_json doc = {{"model", model_path}};
+  const nlohmann::ordered_json model_json = ModelInfoToJson(info);
+  for (const auto& [key, value] : model_json.items()) doc[key] = value;
+  if (spec) {
+    nlohmann::ordered_json list = nlohmann::ordered_json::array();
+    for (const auto& p : problems) {
+      list.push_back(
+          {{"field", p.field}, {"problem", p.problem}, {"fix", p.fix}});
+    }
+    doc["controller"] = {{"type", spec->type},
+                         {"config", ControllerSpecToJson(*spec)},
+                         {"notes", notes},
+                         {"fits", problems.empty()},
+                         {"problems", list}};
+  }
+  return doc;
+}
+
+namespace {
+
+// period_s is read by the registry for every type, so it is listed with
+// each type's own fields.
+FieldDoc PeriodField() {
+  return {"period_s",
+          "number or null",
+          "s",
+          "> 0",
+          "control period, a whole multiple of the timestep (null: every "
+          "step); every controller takes it",
+          nullptr};
+}
+
+}  // namespace
+
+std::vector<FieldDoc> ControllerFields(const ControllerEntry& e) {
+  std::vector<FieldDoc> fields = e.fields;
+  fields.push_back(PeriodField());
+  return fields;
+}
+
+nlohmann::ordered_json ControllerDocJson(const ControllerEntry& e) {
+  nlohmann::ordered_json list = nlohmann::ordered_json::array();
+  for (const auto& f : ControllerFields(e)) {
+    list.push_back(nlohmann::ordered_json{{"name", f.name},
+                                          {"type", f.type},
+                                          {"default", f.default_value},
+                                          {"unit", f.unit},
+                                          {"range", f.range},
+                                          {"doc", f.doc}});
+  }
+  return {{"type", e.type},
+          {"summary", e.summary},
+          {"source", e.source},
+          {"fields", list}};
 }
 
 }  // namespace ortholab

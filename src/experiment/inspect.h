@@ -89,4 +89,31 @@ std::optional<Json> GuessControllerConfig(const std::string& type,
 // the text report: what the type needs from a model.
 std::vector<std::string> ControllerNeeds(const std::string& type);
 
+// The controller spec `inspect` checks: `config` (a file or JSON text,
+// may be empty) with `controller` as its type; without `config`, the type's
+// defaults or else a config guessed from the model (its choices go into
+// `notes`). InputError naming --config (or the file) and the field.
+ControllerSpec InspectControllerSpec(const std::string& controller,
+                                     const std::string& config,
+                                     const mjModel* model,
+                                     std::vector<std::string>* notes);
+
+// What `inspect --json` prints (and the Python package's inspect()
+// returns): {"model", the ModelInfoToJson keys, and with `spec`
+// "controller": {type, config, notes, fits, problems}}.
+nlohmann::ordered_json InspectJson(const std::string& model_path,
+                                   const ModelInfo& info,
+                                   const ControllerSpec* spec,
+                                   const std::vector<std::string>& notes,
+                                   const std::vector<ModelProblem>& problems);
+
+// A type's fields as `controllers TYPE` lists them: its own, then period_s
+// (which the registry reads for every type).
+std::vector<FieldDoc> ControllerFields(const ControllerEntry& e);
+
+// What `controllers TYPE --json` prints (and the Python package's
+// controllers() returns per type): {type, summary, source, fields: [{name,
+// type, default, unit, range, doc}]}.
+nlohmann::ordered_json ControllerDocJson(const ControllerEntry& e);
+
 }  // namespace ortholab

@@ -131,6 +131,24 @@ Json VariantResult(const WorkerReply& reply, const std::string& dir,
   return WriteFailedRun(dir, resolved, reply.status, reply.message, identity);
 }
 
+Json RunExperimentIsolated(const ExperimentSpec& spec,
+                           const std::string& out_dir, bool trace,
+                           const IsolationOptions& isolation,
+                           std::string* dir) {
+  // The worker inherits the loaded model and the files' hashes, so a failed
+  // run's result records them.
+  ModelCache models;
+  models.Get(spec);
+  *dir = (std::filesystem::path(out_dir) / spec.name).string();
+  const Json resolved = ExperimentToJson(spec);
+  const Json identity = RunIdentity(spec, &models.identities());
+  WorkerPool pool(1, VariantJob(&models), isolation.run_memory_MB);
+  const WorkerReply reply =
+      pool.Run(VariantTaskJson(resolved, spec.file, *dir, trace, false),
+               RunTimeout_s(isolation.run_timeout_s, resolved));
+  return VariantResult(reply, *dir, resolved, identity, "", false);
+}
+
 VariantEvaluation EvaluateIsolated(const Json& doc,
                                    const std::string& spec_file,
                                    const std::string& parent_dir, bool trace,

@@ -118,6 +118,15 @@ Json VariantResult(const WorkerReply& reply, const std::string& dir,
                    const Json& resolved, const Json& identity,
                    const std::string& what, bool input_errors_are_results);
 
+// `run`'s evaluation (the CLI's and the Python package's): `spec` into
+// OUT_DIR/<name>/ by one worker process, with no reuse. The model loads and
+// the identity is computed here first, so bad input throws InputError before
+// anything runs. Returns the result.json written (a failed worker's result
+// too) and sets `*dir` to the folder.
+Json RunExperimentIsolated(const ExperimentSpec& spec,
+                           const std::string& out_dir, bool trace,
+                           const IsolationOptions& isolation, std::string* dir);
+
 // EvaluateVariant with the run in a worker of `pool` (nothing else in
 // flight there): a failed worker costs only this variant. `what` names the
 // variant on stderr when it fails; `identities` is the parent's cache of

@@ -384,6 +384,7 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
     ++(reused ? skipped : ran);
     if (!ok) ++not_ok;
     progress.Done(ok);
+    if (o.on_variant) o.on_variant(ran + skipped, outcome.total, ok);
   };
   // A failed variant's line on stderr first clears a redrawn progress line.
   const std::string named_line = o.progress && o.progress_tty ? "\r\x1b[K" : "";

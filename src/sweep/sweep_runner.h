@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,10 @@ struct SweepOptions {
   bool progress = true;
   bool progress_tty = false;   // redraw one line instead of printing lines
   IsolationOptions isolation;  // --run-timeout, --run-memory, --retry-failed
+  // Called after each variant of this shard (run, reused or rejected) with
+  // the count done so far, the shard's total and whether it was ok; from the
+  // calling thread (the Python package's progress callback).
+  std::function<void(int64_t done, int64_t total, bool ok)> on_variant;
 };
 
 struct SweepOutcome {

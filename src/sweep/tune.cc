@@ -250,6 +250,9 @@ double Tuner::Evaluate(const std::vector<double>& values) {
                  history_.size() - 1, o_.max_evals, e.objective,
                  history_[best_].objective);
   }
+  if (o_.on_evaluation)
+    o_.on_evaluation(static_cast<int>(history_.size()) - 1, o_.max_evals,
+                     e.objective, history_[best_].objective);
   return e.objective;
 }
 

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,11 @@ struct TuneOptions {
   std::string out_dir = "results/tune";
   bool progress = false;       // one line per evaluation on stderr
   IsolationOptions isolation;  // each run in one worker process
+  // Called after each evaluation with its index (0: the start point), the
+  // evaluation budget, its objective and the best so far; from the calling
+  // thread (the Python package's progress callback).
+  std::function<void(int index, int max_evals, double objective, double best)>
+      on_evaluation;
 };
 
 struct TuneOutcome {
