@@ -311,3 +311,27 @@ def test_example_script_runs(tmp_path):
                        env=dict(os.environ))
     assert p.returncode == 0, p.stdout + p.stderr
     assert "ok: the DataFrames equal" in p.stdout
+
+
+def test_a_forked_worker_runs_python_while_other_threads_hold_the_gil():
+    # What a Python controller in a sweep's worker needs: the worker's
+    # interpreter usable although another thread of the caller was running
+    # Python (holding the GIL) when it was forked. Without the fork guard
+    # the worker waits for a GIL whose holder does not exist (timeout).
+    stop = threading.Event()
+
+    def spin():
+        while not stop.is_set():
+            sum(range(10000))
+
+    threads = [threading.Thread(target=spin) for _ in range(2)]
+    for t in threads:
+        t.start()
+    try:
+        values = [ortholab._ortholab._worker_python("6 * 7", 5.0)
+                  for _ in range(10)]
+    finally:
+        stop.set()
+        for t in threads:
+            t.join()
+    assert values == ["42"] * 10

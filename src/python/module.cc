@@ -3,6 +3,7 @@
 // code the CLI runs (src/app/commands.cc): documents cross as JSON text,
 // which the pure-Python half parses. The GIL is released while C++ runs;
 // worker processes are forked with it held (fork_guard.h).
+#include <pybind11/eval.h>
 #include <pybind11/functional.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -28,6 +29,7 @@
 #include "sweep/evaluate.h"
 #include "sweep/sweep_runner.h"
 #include "sweep/tune.h"
+#include "sweep/worker_pool.h"
 
 namespace py = pybind11;
 
@@ -202,6 +204,29 @@ std::string Inspect(const std::string& model_path,
       .dump();
 }
 
+// Evaluates the Python expression `expression` in a forked worker process
+// (a fresh one each call) and returns its str(), or the worker's failure
+// ("timeout: ...") : what a Python controller in a sweep's worker relies on,
+// tested with other Python threads running (python/tests).
+std::string WorkerPython(const std::string& expression, double timeout_s) {
+  WorkerReply reply;
+  {
+    ReleasedCall call;
+    WorkerPool pool(
+        1,
+        [](const Json& task) -> Json {
+          py::gil_scoped_acquire gil;
+          const py::object value =
+              py::eval(task["expression"].get<std::string>());
+          return {{"value", py::str(value).cast<std::string>()}};
+        },
+        0);
+    reply = pool.Run({{"expression", expression}}, timeout_s);
+  }
+  if (reply.failed()) return reply.status + ": " + reply.message;
+  return reply.result["value"].get<std::string>();
+}
+
 }  // namespace
 }  // namespace ortholab
 
@@ -215,7 +240,7 @@ PYBIND11_MODULE(_ortholab, m) {
   InstallForkGuard();
 
   // An InputError becomes ortholab.InputError(file, path, message), the
-  // exception class the pure-Python half defines (errors.py).
+  // exception class the pure-Python half defines (python/ortholab/errors.py).
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
@@ -299,6 +324,9 @@ PYBIND11_MODULE(_ortholab, m) {
       },
       py::arg("path"), "Loads a controller plugin (as --plugin).");
   m.def("loaded_plugins", &LoadedPlugins, "Every plugin loaded so far.");
+  m.def("_worker_python", &WorkerPython, py::arg("expression"),
+        py::arg("timeout_s"),
+        "Test hook: str(eval(expression)) in a forked worker process.");
   m.def("data_dir", &DataDir,
         "The data folder DataDir() finds (share/ortholab or the checkout).");
 }
