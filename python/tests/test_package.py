@@ -335,3 +335,19 @@ def test_a_forked_worker_runs_python_while_other_threads_hold_the_gil():
         for t in threads:
             t.join()
     assert values == ["42"] * 10
+
+
+def test_sweep_of_a_dict_spec_resumes(tmp_path):
+    doc = read_json(EXP)
+    doc["model"] = os.path.join(ROOT, doc["model"])
+    doc["duration"] = 0.5
+    grid = {"controller.kd": [400, 800]}
+    first = ortholab.sweep(doc, grid=grid, out=tmp_path / "s",
+                           base_dir=tmp_path)
+    again = ortholab.sweep(doc, grid=grid, out=tmp_path / "s",
+                           base_dir=tmp_path)
+    assert (first.ran, again.ran, again.skipped) == (2, 0, 2)
+    cli_run = ortholab.sweep(EXP, grid=grid, set=SHORT, out=tmp_path / "f")
+    # The same runs as the file's sweep (the model named another way).
+    assert list(first.summary["ah"]) == list(cli_run.summary["ah"])
+    assert os.path.isdir(tmp_path / ".ortholab")
