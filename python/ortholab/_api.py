@@ -130,8 +130,9 @@ def run(spec: Spec, set=None, trace: bool = True, out=None, *,
 
 
 def _progress(progress, total_hint: str):
-    """A callback(done, total, ok) from `progress`: a callable, True (tqdm
-    when importable) or None."""
+    """(callback, bar) from `progress`: a callable as it is; True a tqdm
+    bar when tqdm is importable, else True (the CLI's lines on stderr);
+    None or False nothing."""
     if progress is None or progress is False:
         return None, None
     if callable(progress):
@@ -139,7 +140,7 @@ def _progress(progress, total_hint: str):
     try:
         from tqdm import tqdm
     except ImportError:
-        return None, None
+        return True, None
     bar = tqdm(desc=total_hint)
 
     def update(done, total, *rest):
@@ -177,7 +178,8 @@ def sweep(spec: Spec, grid=None, zip=None, set=None, jobs: int = 2,
     ``grid`` / ``zip``: ``{PATH: [values]}``, ``{PATH: "A:B:N"}`` or the
     CLI's ``["PATH=SPEC"]``, after the spec's own ``sweep`` axes. ``shard``:
     ``"K/N"``. ``progress``: a callable ``(done, total, ok)`` called after
-    each variant, or True for a tqdm bar when tqdm is installed."""
+    each variant, or True for a tqdm bar (the CLI's progress lines on
+    stderr without tqdm)."""
     load_plugins(plugins)
     file = _spec_file(spec, base_dir)
     k, n = 0, 1
@@ -227,7 +229,8 @@ def tune(spec: Spec, params, objective: str = "ah", *, scenarios=(),
          retry_failed: bool = False) -> TuneOutcome:
     """``ortholab tune`` (docs/tune.md). ``params``: ``{PATH: (LO, HI)}``,
     ``{PATH: (LO, HI, "log")}`` or ``["PATH=LO:HI[:log]"]``. ``progress``: a
-    callable ``(index, max_evals, objective, best)`` or True for tqdm."""
+    callable ``(index, max_evals, objective, best)`` or True for tqdm (the
+    CLI's lines on stderr without tqdm)."""
     load_plugins(plugins)
     if isinstance(params, Mapping):
         params = [f"{k}=" + ":".join(str(x) for x in v)

@@ -351,3 +351,35 @@ def test_sweep_of_a_dict_spec_resumes(tmp_path):
     # The same runs as the file's sweep (the model named another way).
     assert list(first.summary["ah"]) == list(cli_run.summary["ah"])
     assert os.path.isdir(tmp_path / ".ortholab")
+
+
+def test_progress_true_without_tqdm_prints_the_clis_lines(tmp_path):
+    code = f"""
+import sys
+sys.modules["tqdm"] = None  # tqdm not importable
+import ortholab
+ortholab.sweep({EXP!r}, grid={{"controller.kd": [400, 800]}},
+               set={{"duration": 0.5}}, out={str(tmp_path)!r}, progress=True)
+"""
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True,
+                       text=True)
+    assert p.returncode == 0, p.stderr
+    assert "sweep: 2/2 done" in p.stderr
+
+
+def test_numpy_results_without_pandas(tmp_path):
+    code = f"""
+import sys
+sys.modules["pandas"] = None  # pandas not importable
+import numpy as np
+import ortholab
+r = ortholab.run({EXP!r}, set={{"duration": 0.5}}, out={str(tmp_path)!r})
+assert isinstance(r.trace, np.ndarray) and r.trace.dtype.names[0] == "t"
+table = ortholab.load({str(tmp_path)!r})
+assert isinstance(table, dict) and table["ah"][0] == r.metrics["ah"]
+print("numpy ok")
+"""
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True,
+                       text=True)
+    assert p.returncode == 0, p.stderr
+    assert "numpy ok" in p.stdout

@@ -7,6 +7,7 @@
 #include <pybind11/functional.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <memory>
@@ -76,9 +77,14 @@ std::tuple<std::string, std::string> Run(const std::string& text,
 
 // A Python callable called with the GIL held; what it raises propagates
 // out of the C++ call that called it.
+// A progress argument of True: the CLI's progress lines on stderr.
+bool StderrProgress(const py::object& progress) {
+  return py::isinstance<py::bool_>(progress) && progress.cast<bool>();
+}
+
 template <typename... Args>
 std::function<void(Args...)> WithGil(const py::object& callback) {
-  if (callback.is_none()) return nullptr;
+  if (callback.is_none() || py::isinstance<py::bool_>(callback)) return nullptr;
   // Shared, so copying the function without the GIL touches no refcount;
   // the last copy goes with the options, destroyed with the GIL held.
   auto held = std::make_shared<py::object>(callback);
@@ -102,7 +108,8 @@ py::dict Sweep(const std::string& file, const std::vector<std::string>& grid,
     so.jobs = jobs;
     so.trace = trace;
     so.force = force;
-    so.progress = false;
+    so.progress = StderrProgress(on_variant);
+    so.progress_tty = isatty(STDERR_FILENO) != 0;
     so.shard_index = shard_index;
     so.shard_count = shard_count;
     so.isolation = Isolation(run_timeout_s, run_memory_MB, retry_failed);
@@ -126,6 +133,7 @@ py::dict Tune(TuneOptions t, std::optional<double> run_timeout_s,
               double run_memory_MB, bool retry_failed,
               const py::object& on_evaluation) {
   t.isolation = Isolation(run_timeout_s, run_memory_MB, retry_failed);
+  t.progress = StderrProgress(on_evaluation);
   t.on_evaluation = WithGil<int, int, double, double>(on_evaluation);
   TuneOutcome out;
   std::string summary;
@@ -266,7 +274,8 @@ PYBIND11_MODULE(_ortholab, m) {
         py::arg("run_timeout_s"), py::arg("run_memory_MB"),
         py::arg("retry_failed"), py::arg("on_variant"),
         "`ortholab sweep`: the outcome's counts; summary written when "
-        "unsharded. on_variant(done, total, ok) after each variant.");
+        "unsharded. on_variant(done, total, ok) after each variant (True: "
+        "the CLI's progress lines on stderr).");
   m.def(
       "tune",
       [](const std::string& experiment, const std::vector<std::string>& params,
@@ -297,7 +306,8 @@ PYBIND11_MODULE(_ortholab, m) {
       py::arg("out_dir"), py::arg("run_timeout_s"), py::arg("run_memory_MB"),
       py::arg("retry_failed"), py::arg("on_evaluation"),
       "`ortholab tune`: counts, best.json text and the printed summary. "
-      "on_evaluation(index, max_evals, objective, best) after each one.");
+      "on_evaluation(index, max_evals, objective, best) after each one "
+      "(True: the CLI's lines on stderr).");
   m.def(
       "merge",
       [](const std::vector<std::string>& inputs, const std::string& out_dir) {
