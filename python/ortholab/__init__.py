@@ -47,7 +47,7 @@ if not _os.environ.get("ORTHOLAB_DATA_DIR"):
     if _data:
         _os.environ["ORTHOLAB_DATA_DIR"] = _data
 
-from . import _ortholab  # noqa: E402
+from . import _ortholab  # noqa: E402,F401 (the compiled module first)
 from ._api import (SCHEMA_KINDS, SweepOutcome, TuneOutcome, controllers,  # noqa: E402
                    data_dir, inspect, load_plugins, merge, resolve, run,
                    schema, sweep, tune)

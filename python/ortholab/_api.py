@@ -8,7 +8,7 @@ import hashlib
 import json
 import os
 from dataclasses import dataclass, field
-from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Union
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Union
 
 from . import _ortholab
 from .errors import InputError, RunError
@@ -236,6 +236,9 @@ def tune(spec: Spec, params, objective: str = "ah", *, scenarios=(),
         params = [f"{k}=" + ":".join(str(x) for x in v)
                   for k, v in params.items()]
     callback, bar = _progress(progress, "tune")
+    if bar is not None:  # the bar counts evaluations done, not indices
+        bar_update = callback
+        callback = lambda i, n, objective, best: bar_update(i + 1, n)  # noqa: E731
     out_dir = os.path.abspath(os.fspath(out))
     try:
         c = _ortholab.tune(_spec_file(spec, base_dir), list(params),

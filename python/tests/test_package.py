@@ -56,7 +56,14 @@ def test_run_equals_cli(tmp_path):
     assert r.path == str(tmp_path / "py" / "spring_1dof_impedance")
     assert r.metrics == on_disk["metrics"]
     assert r.spec == on_disk["spec"]
-    assert r.identity == on_disk["identity"]
+    # The same identity but for the commit each binary was last built at
+    # (the CLI is not relinked when only the module is rebuilt).
+    mine, theirs = dict(r.identity), dict(on_disk["identity"])
+    mine["ortholab"] = {k: v for k, v in mine["ortholab"].items()
+                        if k != "git_commit"}
+    theirs["ortholab"] = {k: v for k, v in theirs["ortholab"].items()
+                          if k != "git_commit"}
+    assert mine == theirs
     assert read_json(os.path.join(r.path, "result.json"))["metrics"] == \
         on_disk["metrics"]
     # The trace: byte-identical files, and the DataFrame holds the file's
