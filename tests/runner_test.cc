@@ -530,6 +530,69 @@ TEST_F(RunnerTest, AFailedRunIsScoredTheSameWithoutTheTrace) {
   EXPECT_EQ(kept.metrics.dump(), ScoreTrace(spec, kept.trace).dump());
 }
 
+TEST_F(RunnerTest, AggregatesAndEffortEqualTheirSignalsCombined) {
+  Json doc = SpringSpec();
+  doc["metrics"]["stats"] = Json::parse(R"([
+    {"name": "e_force", "stat": "max_abs_error", "signal": "force",
+     "reference": "ref"},
+    {"name": "e_pos", "stat": "max_abs_error", "signal": "position",
+     "reference": "ref"},
+    {"name": "e_max", "stat": "max_abs_error", "over": "max",
+     "signals": ["force", "position"], "references": ["ref", "ref"]},
+    {"name": "e_sum", "stat": "max_abs_error", "over": "sum",
+     "signals": ["force", "position"], "references": ["ref", "ref"]},
+    {"name": "e_mean", "stat": "max_abs_error", "over": "mean",
+     "signals": ["force", "position"], "references": ["ref", "ref"]},
+    {"name": "du_rms", "stat": "rms_increment", "signal": "u.drive"},
+    {"name": "u_rms", "stat": "rms", "signal": "u.drive"},
+    {"name": "energy", "stat": "energy", "signal": "force",
+     "velocity": "position"},
+    {"name": "late_max", "stat": "max", "over": "max", "t0_s": 0.9995,
+     "signals": ["force"]}
+  ])");
+  ExperimentSpec spec = Spec(doc);
+  ModelPtr model = LoadExperimentModel(spec);
+  RunOutput kept = RunExperiment(spec, model.get());
+  ASSERT_EQ(kept.status, RunStatus::kOk) << kept.message;
+  const Json& m = kept.metrics;
+  const double a = m["e_force"], b = m["e_pos"];
+  EXPECT_EQ(m["e_max"], std::max(a, b));
+  EXPECT_EQ(m["e_sum"], a + b);
+  EXPECT_EQ(m["e_mean"], (a + b) / 2);
+  // By hand from the trace: the increment of the control and the energy.
+  const auto& t = kept.trace.values[0];
+  const auto& u = kept.trace.values[kept.trace.Column("u.drive")];
+  const auto& f = kept.trace.values[kept.trace.Column("force")];
+  const auto& x = kept.trace.values[kept.trace.Column("position")];
+  double du2 = 0, work = 0;
+  for (size_t i = 1; i < t.size(); ++i) {
+    du2 += (u[i] - u[i - 1]) * (u[i] - u[i - 1]);
+    work += 0.5 * (std::fabs(f[i] * x[i]) + std::fabs(f[i - 1] * x[i - 1])) *
+            (t[i] - t[i - 1]);
+  }
+  EXPECT_NEAR(m["du_rms"].get<double>(), std::sqrt(du2 / (t.size() - 1)),
+              1e-12 * std::sqrt(du2));
+  EXPECT_GT(m["du_rms"].get<double>(), 0.0);
+  EXPECT_NEAR(m["energy"].get<double>(), work, 1e-12 * work);
+  EXPECT_GT(m["u_rms"].get<double>(), 0.0);
+  // An aggregate whose window the run never reached is null.
+  EXPECT_TRUE(m["late_max"].is_null());
+  // Scored as the run goes = the whole trace; through the spill file too.
+  EXPECT_EQ(m.dump(), ScoreTrace(spec, kept.trace).dump());
+  RunLoopOptions options;
+  options.keep_trace = false;
+  options.metrics_memory_bytes = 64;
+  EXPECT_EQ(RunExperiment(spec, model.get(), options).metrics.dump(), m.dump());
+}
+
+TEST_F(RunnerTest, AnAggregateOfAMissingColumnNamesItsEntry) {
+  Json doc = SpringSpec();
+  doc["metrics"]["stats"] = Json::parse(R"([
+    {"name": "e", "stat": "rms_error", "over": "max",
+     "signals": ["force", "nope"], "references": ["ref", "ref"]}])");
+  EXPECT_EQ(ErrorOf([&] { Run(doc); }).path(), "metrics.stats.0.signals.1");
+}
+
 // Resident memory of this process now, from /proc/self/statm.
 long ResidentBytes() {
   long pages_total = 0, pages_resident = 0;

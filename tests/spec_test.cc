@@ -206,5 +206,79 @@ TEST_F(SpecTest, HugeArrayIndexInASetIsAnInputError) {
       InputError);
 }
 
+TEST_F(SpecTest, AggregateStatisticReadsItsSignalsAndRoundTrips) {
+  Json doc = Base();
+  doc["metrics"]["stats"] = Json::parse(R"([
+    {"name": "rms_all", "stat": "rms_error", "over": "mean",
+     "signals": ["force", "position"], "references": ["ref", "ref"]},
+    {"name": "work", "stat": "energy", "over": "sum",
+     "signals": ["force"], "velocities": ["position"]},
+    {"name": "work1", "stat": "energy", "signal": "force",
+     "velocity": "position"}
+  ])");
+  ExperimentSpec spec = Parse(doc);
+  ASSERT_EQ(spec.metrics.stats.size(), 3u);
+  const StatSpec& agg = spec.metrics.stats[0];
+  EXPECT_TRUE(agg.aggregate);
+  EXPECT_EQ(agg.over_kind, AggregateKind::kMean);
+  using Pairs = std::vector<std::pair<std::string, std::string>>;
+  EXPECT_EQ(agg.Columns(), (Pairs{{"force", "ref"}, {"position", "ref"}}));
+  EXPECT_EQ(spec.metrics.stats[1].Columns(), (Pairs{{"force", "position"}}));
+  EXPECT_EQ(spec.metrics.stats[2].Columns(), (Pairs{{"force", "position"}}));
+  // Written back with the keys it was read with, and read again the same.
+  const Json back = ExperimentToJson(spec)["metrics"]["stats"];
+  EXPECT_EQ(back[0]["signals"], doc["metrics"]["stats"][0]["signals"]);
+  EXPECT_EQ(back[1]["velocities"], Json::array({"position"}));
+  EXPECT_EQ(back[2]["velocity"], "position");
+  EXPECT_FALSE(back[2].contains("reference"));
+  EXPECT_FALSE(back[0].contains("signal"));
+  Json again = Base();
+  again["metrics"]["stats"] = back;
+  EXPECT_EQ(ExperimentToJson(Parse(again))["metrics"]["stats"], back);
+}
+
+TEST_F(SpecTest, SingleStatisticsAreWrittenBackAsBefore) {
+  Json doc = Base();
+  doc["metrics"]["stats"] = Json::parse(
+      R"([{"name": "m", "stat": "max_abs_error", "signal": "force",
+           "reference": "ref"}])");
+  const Json back = ExperimentToJson(Parse(doc))["metrics"]["stats"][0];
+  std::vector<std::string> keys;
+  for (const auto& [k, v] : back.items()) keys.push_back(k);
+  EXPECT_EQ(keys, (std::vector<std::string>{"name", "reference", "signal",
+                                            "stat", "t0_s", "t1_s"}));
+}
+
+TEST_F(SpecTest, BadAggregatesAreInputErrorsNamingTheField) {
+  auto with = [&](const char* stat) {
+    Json doc = Base();
+    doc["metrics"]["stats"] = Json::array({Json::parse(stat)});
+    return ErrorPath(doc);
+  };
+  std::string message;
+  Json doc = Base();
+  doc["metrics"]["stats"] = Json::array({Json::parse(
+      R"({"name": "a", "stat": "max_abs_error", "over": "max",
+          "signals": ["force", "position"], "references": ["ref"]})")});
+  EXPECT_EQ(ErrorPath(doc, &message), "metrics.stats.0.references");
+  EXPECT_NE(message.find("expected 2 columns"), std::string::npos) << message;
+  EXPECT_EQ(with(R"({"name": "a", "stat": "rms", "over": "median",
+                     "signals": ["force"]})"),
+            "metrics.stats.0.over");
+  EXPECT_EQ(with(R"({"name": "a", "stat": "rms", "signals": ["force"]})"),
+            "metrics.stats.0.over");
+  EXPECT_EQ(with(R"({"name": "a", "stat": "rms", "over": "sum",
+                     "signals": []})"),
+            "metrics.stats.0.signals");
+  EXPECT_EQ(with(R"({"name": "a", "stat": "rms", "over": "sum",
+                     "signals": ["force"], "references": ["ref"]})"),
+            "metrics.stats.0.references");
+  EXPECT_EQ(with(R"({"name": "a", "stat": "energy", "signal": "force"})"),
+            "metrics.stats.0.velocity");
+  EXPECT_EQ(with(R"({"name": "a", "stat": "energy", "over": "sum",
+                     "signals": ["force"]})"),
+            "metrics.stats.0.velocities");
+}
+
 }  // namespace
 }  // namespace ortholab

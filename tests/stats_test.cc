@@ -119,5 +119,46 @@ TEST(Stats, BadInputThrows) {
   EXPECT_EQ(StatKindFromName("reversal_lag"), StatKind::kReversalLag);
 }
 
+TEST(Stats, RmsIncrementIsTheRmsOfTheChangeBetweenRows) {
+  // Increments 1, -2, 0.5 over the 4 samples of the window [1, 4].
+  std::vector<double> t = {0, 1, 2, 3, 4}, y = {9, 1, 2, 0, 0.5}, none;
+  EXPECT_DOUBLE_EQ(ComputeStat(StatKind::kRmsIncrement, t, y, none, 1, {}),
+                   std::sqrt((1.0 + 4.0 + 0.25) / 3));
+  // A constant torque does not change.
+  std::vector<double> flat(5, 3.0);
+  EXPECT_EQ(ComputeStat(StatKind::kRmsIncrement, t, flat, none, 0, {}), 0.0);
+  EXPECT_THROW(ComputeStat(StatKind::kRmsIncrement, t, y, none, 4, {}),
+               std::invalid_argument);
+}
+
+TEST(Stats, EnergyIntegratesTheAbsolutePower) {
+  // tau = 2 N m, qd = sin(2 pi t) over one period: the work is 0, the
+  // energy spent 2 * 2 / pi (integral of |sin| over a period is 2 / pi).
+  const int n = 2001;
+  std::vector<double> t = Times(1.0 / (n - 1), n), tau(n, 2.0), qd(n);
+  for (int i = 0; i < n; ++i) qd[i] = std::sin(2 * M_PI * t[i]);
+  // The trapezoids err by O(h^2) on |sin|'s kinks and curvature: ~1e-6.
+  EXPECT_NEAR(ComputeStat(StatKind::kEnergy, t, tau, qd, 0, {}), 4.0 / M_PI,
+              5e-6);
+  // Trapezoids on a coarse grid: |y r| = 0, 2, 6 at t = 0, 1, 3.
+  std::vector<double> tc = {0, 1, 3}, y = {1, -2, 3}, r = {0, 1, 2};
+  EXPECT_DOUBLE_EQ(ComputeStat(StatKind::kEnergy, tc, y, r, 0, {}),
+                   0.5 * (0 + 2) * 1 + 0.5 * (2 + 6) * 2);
+  EXPECT_TRUE(StatNeedsReference(StatKind::kEnergy));
+  EXPECT_EQ(StatKindFromName("energy"), StatKind::kEnergy);
+  EXPECT_EQ(StatKindFromName("rms_increment"), StatKind::kRmsIncrement);
+}
+
+TEST(Stats, AggregatesCombineInOrder) {
+  const std::vector<double> v = {0.5, 3.0, -1.0};
+  EXPECT_DOUBLE_EQ(CombineStats(AggregateKind::kMean, v), 2.5 / 3);
+  EXPECT_DOUBLE_EQ(CombineStats(AggregateKind::kMax, v), 3.0);
+  EXPECT_DOUBLE_EQ(CombineStats(AggregateKind::kSum, v), 2.5);
+  EXPECT_EQ(CombineStats(AggregateKind::kMax, {-2.0, -3.0}), -2.0);
+  EXPECT_EQ(AggregateKindFromName("sum"), AggregateKind::kSum);
+  EXPECT_FALSE(AggregateKindFromName("median"));
+  EXPECT_THROW(CombineStats(AggregateKind::kSum, {}), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace ortholab

@@ -97,6 +97,19 @@ Json WindowJson(const MetricsWindow& w, const Metrics& m) {
   return j;
 }
 
+// A statistic's result value: its one value, or its signals' values
+// combined; null when one of them is.
+Json StatJson(const StatSpec& st,
+              const std::vector<std::optional<double>>& values) {
+  std::vector<double> v;
+  for (const auto& x : values) {
+    if (!x) return nullptr;
+    v.push_back(*x);
+  }
+  if (!st.aggregate) return v[0];
+  return CombineStats(st.over_kind, v);
+}
+
 // The spec's metrics windows (the primary first) and statistics over the
 // trace's columns, which must all exist.
 TraceScorer MakeScorer(const ExperimentSpec& spec, const Trace& trace,
@@ -118,19 +131,22 @@ TraceScorer MakeScorer(const ExperimentSpec& spec, const Trace& trace,
     }
     windows.push_back(sw);
   }
+  // One scored statistic per column pair: an aggregate's come in a row.
   std::vector<ScoredStat> stats;
   for (const StatSpec& st : spec.metrics.stats) {
-    ScoredStat ss;
-    ss.kind = st.kind;
-    ss.signal = column(st.signal);
-    if (st.reference_value) {
-      ss.reference.value = *st.reference_value;
-    } else if (!st.reference.empty()) {
-      ss.reference.column = column(st.reference);
+    for (const auto& [signal, reference] : st.Columns()) {
+      ScoredStat ss;
+      ss.kind = st.kind;
+      ss.signal = column(signal);
+      if (st.reference_value) {
+        ss.reference.value = *st.reference_value;
+      } else if (!reference.empty()) {
+        ss.reference.column = column(reference);
+      }
+      ss.t0_s = st.t0_s;
+      ss.t1_s = st.t1_s;
+      stats.push_back(ss);
     }
-    ss.t0_s = st.t0_s;
-    ss.t1_s = st.t1_s;
-    stats.push_back(ss);
   }
   return TraceScorer(std::move(windows), std::move(stats), memory_bytes);
 }
@@ -169,8 +185,10 @@ void BindRunChannels(const ExperimentSpec& spec, Plant* plant) {
     if (!w->reference_value) plant->FindOrBindChannel(w->reference);
   }
   for (const StatSpec& st : spec.metrics.stats) {
-    plant->FindOrBindChannel(st.signal);
-    if (!st.reference.empty()) plant->FindOrBindChannel(st.reference);
+    for (const auto& [signal, reference] : st.Columns()) {
+      plant->FindOrBindChannel(signal);
+      if (!reference.empty()) plant->FindOrBindChannel(reference);
+    }
   }
   for (const SignalLimit& l : spec.safety.limits)
     plant->FindOrBindChannel(l.signal);
@@ -234,9 +252,12 @@ void ScoreRun(const ExperimentSpec& spec, const TraceScorer::Result& scored,
           : Json{{"error", scored.window_errors[1 + i]}};
   }
   out->metrics["windows"] = windows;
-  for (size_t i = 0; i < spec.metrics.stats.size(); ++i) {
-    const auto& v = scored.stats[i];
-    out->metrics[spec.metrics.stats[i].name] = v ? Json(*v) : Json(nullptr);
+  size_t next = 0;
+  for (const StatSpec& st : spec.metrics.stats) {
+    std::vector<std::optional<double>> values;
+    for (size_t k = 0; k < st.Columns().size(); ++k)
+      values.push_back(scored.stats[next++]);
+    out->metrics[st.name] = StatJson(st, values);
   }
 }
 
@@ -306,19 +327,23 @@ Json ScoreTrace(const ExperimentSpec& spec, const Trace& trace) {
   out["windows"] = windows;
   for (const auto& st : spec.metrics.stats) {
     const std::vector<double>& t = trace.values[0];
-    std::vector<double> r;
-    if (st.reference_value) {
-      r.assign(t.size(), *st.reference_value);
-    } else if (!st.reference.empty()) {
-      r = trace.values[trace.Column(st.reference)];
+    std::vector<std::optional<double>> values;
+    for (const auto& [signal, reference] : st.Columns()) {
+      std::vector<double> r;
+      if (st.reference_value) {
+        r.assign(t.size(), *st.reference_value);
+      } else if (!reference.empty()) {
+        r = trace.values[trace.Column(reference)];
+      }
+      try {
+        values.push_back(ComputeStat(st.kind, t,
+                                     trace.values[trace.Column(signal)], r,
+                                     st.t0_s, st.t1_s));
+      } catch (const std::invalid_argument&) {
+        values.push_back(std::nullopt);  // e.g. a window the run never reached
+      }
     }
-    try {
-      out[st.name] =
-          ComputeStat(st.kind, t, trace.values[trace.Column(st.signal)], r,
-                      st.t0_s, st.t1_s);
-    } catch (const std::invalid_argument&) {
-      out[st.name] = nullptr;  // e.g. a window the run never reached
-    }
+    out[st.name] = StatJson(st, values);
   }
   return out;
 }
@@ -433,8 +458,17 @@ std::vector<int> ValidateColumns(const ExperimentSpec& spec,
   for (size_t i = 0; i < spec.metrics.stats.size(); ++i) {
     const StatSpec& st = spec.metrics.stats[i];
     std::string path = "metrics.stats." + std::to_string(i) + ".";
-    need_column(st.signal, path + "signal");
-    if (!st.reference.empty()) need_column(st.reference, path + "reference");
+    const auto columns = st.Columns();
+    for (size_t k = 0; k < columns.size(); ++k) {
+      const std::string at = st.aggregate ? "." + std::to_string(k) : "";
+      const char* ref_key = st.kind == StatKind::kEnergy
+                                ? (st.aggregate ? "velocities" : "velocity")
+                                : (st.aggregate ? "references" : "reference");
+      need_column(columns[k].first,
+                  path + (st.aggregate ? "signals" : "signal") + at);
+      if (!columns[k].second.empty())
+        need_column(columns[k].second, path + ref_key + at);
+    }
   }
   std::vector<int> limit_cols;
   for (size_t i = 0; i < spec.safety.limits.size(); ++i) {

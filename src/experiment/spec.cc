@@ -185,6 +185,14 @@ const std::vector<std::string>& PrimaryMetricKeys() {
   return kKeys;
 }
 
+std::vector<std::pair<std::string, std::string>> StatSpec::Columns() const {
+  if (!aggregate) return {{signal, reference}};
+  std::vector<std::pair<std::string, std::string>> out;
+  for (size_t i = 0; i < signals.size(); ++i)
+    out.push_back({signals[i], i < references.size() ? references[i] : ""});
+  return out;
+}
+
 void MetricsSpec::Validate(JsonReader& r) const {
   for (size_t i = 0; i < windows.size(); ++i) {
     for (size_t j = 0; j < i; ++j) {

@@ -92,11 +92,25 @@ struct StatSpec {
   std::string signal;
   std::string reference;                  // a trace column ...
   std::optional<double> reference_value;  // ... or a constant (a limit)
+  // An aggregate (the entry has `signals`): the statistic of each signal
+  // (against references[i] when it needs one), combined by `over`.
+  bool aggregate = false;  // not a field: whether `signals` is given
+  std::vector<std::string> signals;
+  std::vector<std::string> references;
+  std::string over;                                // AggregateNames()
+  AggregateKind over_kind = AggregateKind::kMean;  // not a field: from over
   double t0_s = 0.0;
   std::optional<double> t1_s;
 
+  // (signal, reference column or "") of each statistic the entry scores.
+  std::vector<std::pair<std::string, std::string>> Columns() const;
+
   template <class Archive>
   void Serialize(Archive* a);
+
+ private:
+  template <class Archive>
+  void SerializeAggregate(Archive* a);
 };
 
 struct MetricsSpec {
@@ -272,8 +286,20 @@ void StatSpec::Serialize(Archive* a) {
   a->Visit(ORTHOLAB_NVP(stat),
            FieldMeta{"", "the statistic"}.Choices(StatNames()).Require());
   a->OnRead([this](JsonReader&) { kind = *StatKindFromName(stat); });
-  a->Visit(ORTHOLAB_NVP(signal), FieldMeta{"", "trace column"}.Require());
-  if (StatNeedsReference(kind)) {
+  a->OnRead([this](JsonReader& r) { aggregate = r.Has("signals"); });
+  if (aggregate) {
+    SerializeAggregate(a);
+  } else if (kind == StatKind::kEnergy) {
+    a->Visit(ORTHOLAB_NVP(signal), FieldMeta{"", "torque column"}.Require());
+    a->Visit(
+        "velocity", &reference,
+        FieldMeta{"", "the velocity column the torque works on"}.Require());
+  } else {
+    a->Visit(ORTHOLAB_NVP(signal), FieldMeta{"", "trace column"}.Require());
+  }
+  if (aggregate || kind == StatKind::kEnergy) {
+    // Read above.
+  } else if (StatNeedsReference(kind)) {
     a->OnRead([this](JsonReader& r) {
       if (!r.Has("reference"))
         r.Fail("reference", "'" + stat +
@@ -294,6 +320,36 @@ void StatSpec::Serialize(Archive* a) {
   a->OnRead([this](JsonReader& r) {
     if (t1_s && *t1_s <= t0_s) r.Fail("t1_s", "expected t1_s > t0_s");
   });
+}
+
+template <class Archive>
+void StatSpec::SerializeAggregate(Archive* a) {
+  FieldMeta signals_meta{"", "trace columns, one statistic each"};
+  signals_meta.nonempty = true;
+  a->Visit(ORTHOLAB_NVP(signals), signals_meta.Require());
+  a->Visit(ORTHOLAB_NVP(over), FieldMeta{"", "how the signals' values combine"}
+                                   .Choices(AggregateNames())
+                                   .Require());
+  a->OnRead([this](JsonReader&) { over_kind = *AggregateKindFromName(over); });
+  const char* key = kind == StatKind::kEnergy ? "velocities" : "references";
+  if (StatNeedsReference(kind)) {
+    a->Visit(key, &references,
+             FieldMeta{"", kind == StatKind::kEnergy
+                               ? "velocity column of each torque"
+                               : "reference column of each signal"}
+                 .Require());
+    a->OnRead([this, key](JsonReader& r) {
+      if (references.size() != signals.size())
+        r.Fail(key, "expected " + std::to_string(signals.size()) +
+                        " columns (one per signal), got " +
+                        std::to_string(references.size()));
+    });
+  } else {
+    a->OnRead([this](JsonReader& r) {
+      if (r.Has("references"))
+        r.Fail("references", "'" + stat + "' takes no reference");
+    });
+  }
 }
 
 template <class Archive>

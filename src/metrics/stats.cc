@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <stdexcept>
 
 namespace ortholab {
@@ -23,7 +24,11 @@ const Named kStats[] = {
     {"excursion_below", StatKind::kExcursionBelow},
     {"excursion_above", StatKind::kExcursionAbove},
     {"reversal_lag", StatKind::kReversalLag},
+    {"rms_increment", StatKind::kRmsIncrement},
+    {"energy", StatKind::kEnergy},
 };
+
+const char* const kAggregates[] = {"mean", "max", "sum"};
 
 // [begin, end) of the samples inside the window.
 std::pair<size_t, size_t> Window(const std::vector<double>& t, double t0,
@@ -82,10 +87,40 @@ bool StatNeedsReference(StatKind kind) {
     case StatKind::kExcursionBelow:
     case StatKind::kExcursionAbove:
     case StatKind::kReversalLag:
+    case StatKind::kEnergy:
       return true;
     default:
       return false;
   }
+}
+
+const std::vector<std::string>& AggregateNames() {
+  static const std::vector<std::string> kNames(std::begin(kAggregates),
+                                               std::end(kAggregates));
+  return kNames;
+}
+
+std::optional<AggregateKind> AggregateKindFromName(const std::string& name) {
+  const AggregateKind kinds[] = {AggregateKind::kMean, AggregateKind::kMax,
+                                 AggregateKind::kSum};
+  for (size_t i = 0; i < std::size(kAggregates); ++i) {
+    if (name == kAggregates[i]) return kinds[i];
+  }
+  return std::nullopt;
+}
+
+double CombineStats(AggregateKind kind, const std::vector<double>& values) {
+  if (values.empty()) throw std::invalid_argument("no values to aggregate");
+  double acc = kind == AggregateKind::kMax ? values[0] : 0.0;
+  for (double v : values) {
+    if (kind == AggregateKind::kMax) {
+      acc = std::max(acc, v);
+    } else {
+      acc += v;
+    }
+  }
+  return kind == AggregateKind::kMean ? acc / static_cast<double>(values.size())
+                                      : acc;
 }
 
 std::optional<size_t> TurningPointFinder::Add(double v) {
@@ -110,7 +145,6 @@ StatAccumulator::StatAccumulator(StatKind kind, const StatSamples* samples)
     : kind_(kind), samples_(samples) {}
 
 void StatAccumulator::Add(double t_s, double y, double r) {
-  (void)t_s;
   const size_t i = n_++;
   switch (kind_) {
     case StatKind::kMean:
@@ -153,6 +187,17 @@ void StatAccumulator::Add(double t_s, double y, double r) {
         if (turns_[1] >= 0) ScoreTurn(n_);
       }
       break;
+    case StatKind::kRmsIncrement:
+      if (i > 0) acc_ += (y - prev_y_) * (y - prev_y_);
+      prev_y_ = y;
+      break;
+    case StatKind::kEnergy: {
+      const double power = std::fabs(y * r);
+      if (i > 0) acc_ += 0.5 * (prev_power_ + power) * (t_s - prev_t_s_);
+      prev_power_ = power;
+      prev_t_s_ = t_s;
+      break;
+    }
   }
 }
 
@@ -207,7 +252,11 @@ double StatAccumulator::Result() {
     case StatKind::kMaxAbsError:
     case StatKind::kExcursionBelow:
     case StatKind::kExcursionAbove:
+    case StatKind::kEnergy:
       return acc_;
+    case StatKind::kRmsIncrement:
+      if (n_ < 2) throw std::invalid_argument("an increment needs 2 samples");
+      return std::sqrt(acc_ / (n - 1.0));
     case StatKind::kReversalLag:
       if (!any_turn_) {
         throw std::invalid_argument(

@@ -23,14 +23,27 @@ enum class StatKind {
   kExcursionBelow,  // max(0, max(r - y)): how far y went below r
   kExcursionAbove,  // max(0, max(y - r)): how far y went above r
   kReversalLag,     // mean delay of y behind r around r's turning points, s
+  kRmsIncrement,    // sqrt(mean (y_i - y_{i-1})^2): a torque's change a row
+  kEnergy,          // trapezoid integral of |y r| dt: y a torque, r a velocity
 };
+
+// How an aggregate combines one statistic over several signals.
+enum class AggregateKind { kMean, kMax, kSum };
 
 // Names as written in a spec ("mean", "max_abs_error", "reversal_lag"...).
 const std::vector<std::string>& StatNames();
 // kind of a name; std::nullopt when unknown.
 std::optional<StatKind> StatKindFromName(const std::string& name);
-// Whether the statistic needs a reference (column or constant).
+// Whether the statistic needs a reference (column or constant); for kEnergy
+// the "reference" is the velocity that multiplies the torque.
 bool StatNeedsReference(StatKind kind);
+
+// "mean", "max", "sum".
+const std::vector<std::string>& AggregateNames();
+std::optional<AggregateKind> AggregateKindFromName(const std::string& name);
+// The per-signal values combined in their order (a sum from the first);
+// `values` is non-empty.
+double CombineStats(AggregateKind kind, const std::vector<double>& values);
 
 // A window's samples by index from its first: the reversal lag reads the
 // stretch around each turning point of the reference again once it knows
@@ -89,13 +102,16 @@ class StatAccumulator {
   bool any_turn_ = false;
   double lag_sum_ = 0.0;
   int used_ = 0;
+  // Increment and energy: the previous sample's y, |y r| and time.
+  double prev_y_ = 0.0, prev_power_ = 0.0, prev_t_s_ = 0.0;
 };
 
 // Samples with t0_s <= t <= t1_s (t1 unset: to the end) are used; the mean
 // statistics weigh samples equally (the trace is uniformly sampled).
 // `reference` is ignored (may be empty) unless StatNeedsReference.
-// Throws std::invalid_argument for sizes that differ, an empty window, or a
-// reversal lag with no reversal of the reference in the window.
+// Throws std::invalid_argument for sizes that differ, an empty window, a
+// reversal lag with no reversal of the reference in the window, or an
+// increment with fewer than 2 samples.
 double ComputeStat(StatKind kind, const std::vector<double>& t_s,
                    const std::vector<double>& y,
                    const std::vector<double>& reference, double t0_s,
