@@ -8,6 +8,7 @@ Usage (see analysis/README.md):
     ortholab_plot.py force RUN_DIR [RUN_DIR...] --out f.png
     ortholab_plot.py estimates RUN_DIR [RUN_DIR...] [--tendon bone] --out e.png
     ortholab_plot.py joints RUN_DIR [RUN_DIR...] [--joint SIG=REF] --out j.png
+    ortholab_plot.py compare RUN_DIR [RUN_DIR...] --signal COL --out c.png
     ortholab_plot.py interaction RUN_DIR [RUN_DIR...] --out i.png
     ortholab_plot.py path RUN_DIR [RUN_DIR...] [--xmin V] ... --out p.png
     ortholab_plot.py heatmap SWEEP_DIR --x PATH --y PATH --out h.png
@@ -29,6 +30,7 @@ from plot_data import (  # noqa: F401
     PlotError,
     aggregate_grid,
     aggregate_line,
+    channel_unit,
     load_run,
     load_summary,
     numeric,
@@ -44,6 +46,7 @@ from plot_runs import (  # noqa: F401
     mean_value,
     parse_joint,
     path_limits,
+    plot_compare,
     plot_estimates,
     plot_force,
     plot_interaction,
@@ -158,6 +161,18 @@ def build_parser():
                         help="legend name, once per run")
     common(joints)
 
+    comp = kinds.add_parser("compare",
+                            help="one signal of several runs overlaid")
+    comp.add_argument("runs", nargs="+", metavar="RUN_DIR")
+    comp.add_argument("--signal", required=True, help="trace column")
+    comp.add_argument("--reference", metavar="COL|VALUE",
+                      help="reference column or constant (default: each "
+                           "run's metrics.reference when --signal is its "
+                           "metrics.signal, else none)")
+    comp.add_argument("--label", action="append", default=[],
+                      help="legend name, once per run")
+    common(comp)
+
     inter = kinds.add_parser("interaction",
                              help="interaction force of runs")
     inter.add_argument("runs", nargs="+", metavar="RUN_DIR")
@@ -213,7 +228,7 @@ def build_parser():
 
 
 PLOTTERS = {"force": plot_force, "estimates": plot_estimates,
-            "joints": plot_joints,
+            "joints": plot_joints, "compare": plot_compare,
             "interaction": plot_interaction, "path": plot_path,
             "heatmap": plot_heatmap, "line": plot_line,
             "history": plot_history}

@@ -229,6 +229,51 @@ def aggregate_line(frame, x, metric, agg="mean"):
 # ---------------------------------------------------------------- figures
 
 
+def channel_unit(name):
+    """The unit of a trace column from the project's naming, as the report's
+    tables give it (src/report/table.cc, SignalUnit); "" when the name does
+    not say."""
+    for suffix, unit in (("_radps", "rad/s"), ("_Npm", "N/m"), ("_Nm", "N m"),
+                         ("_rad", "rad"), ("_mps", "m/s"), ("_N", "N"),
+                         ("_m", "m"), ("_s", "s")):
+        if name.endswith(suffix):
+            return unit
+    if "force" in name:
+        return "N"
+    for prefix, unit in (("qd", "rad/s"), ("q", "rad")):
+        if len(name) > len(prefix) and name.startswith(prefix) and \
+                name[len(prefix):].isdigit():
+            return unit
+    if name.startswith("qpos."):
+        return "rad or m"
+    if name.startswith("qvel."):
+        return "rad/s or m/s"
+    if name.startswith("u."):
+        return "ctrl"
+    if "torque" in name or name.startswith("mpc.tau_") or \
+            (name.startswith("jt") and "_" in name):
+        return "N m"
+    if "_pos_" in name or name.startswith("ee_pos_"):
+        return "m"
+    return ""
+
+
+def with_unit(text, name):
+    """'text [unit]' with the unit of column `name`, or text alone."""
+    unit = channel_unit(name)
+    return f"{text} [{unit}]" if unit else text
+
+
+def quiet_ticks(axis, x_bins=6, y_bins=4, prune=None):
+    """At most a few ticks per axis, so labels of small panels never
+    collide; prune ('lower', 'upper', 'both') drops the y tick at that edge,
+    where a stacked panel's tick label would meet its neighbour's."""
+    from matplotlib.ticker import MaxNLocator
+    axis.xaxis.set_major_locator(MaxNLocator(nbins=x_bins))
+    axis.yaxis.set_major_locator(MaxNLocator(nbins=y_bins, prune=prune))
+    axis.tick_params(labelsize=8)
+
+
 def _figure(args, **kwargs):
     dpi = DEFAULT_DPI
     fig = plt.figure(figsize=(args.width_px / dpi, args.height_px / dpi),

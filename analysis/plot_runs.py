@@ -12,12 +12,15 @@ from plot_data import (
     _fmt,
     _save,
     _spec,
+    channel_unit,
     load_run,
     numeric,
+    quiet_ticks,
     run_events,
     run_name,
     run_reference,
     run_signal,
+    with_unit,
 )
 
 
@@ -279,11 +282,27 @@ def plot_joints(args):
                                      f"has {count}; pass --joint")
 
     fig, dpi = _figure(args)
-    axes = fig.subplots(2, count, sharex="col", squeeze=False,
-                        gridspec_kw={"height_ratios": [2, 1]})
+    # Small multiples: up to 3 joints side by side, more in rows of 4, each
+    # joint an angle panel over its error panel. Every panel shares t; the
+    # error panels share their scale, so joints compare at a glance.
+    ncols = count if count <= 3 else min(4, math.ceil(count / 2))
+    nrows = math.ceil(count / ncols)
+    axes = fig.subplots(2 * nrows, ncols, sharex=True, squeeze=False,
+                        gridspec_kw={"height_ratios": [2, 1] * nrows})
+    for j in range(count, nrows * ncols):
+        r, c = divmod(j, ncols)
+        axes[2 * r, c].set_visible(False)
+        axes[2 * r + 1, c].set_visible(False)
+    small = count > 3
     t0 = runs[0][1]
     for j in range(count):
-        top, bottom = axes[0, j], axes[1, j]
+        r, c = divmod(j, ncols)
+        top, bottom = axes[2 * r, c], axes[2 * r + 1, c]
+        if j > 0:
+            bottom.sharey(axes[1, 0])
+        # The lowest panel of a column carries its time labels.
+        lowest = j + ncols >= count
+        bottom.xaxis.set_tick_params(labelbottom=lowest)
         signal, ref_col, _, ref0, vel0 = runs[0][2][j]
         top.plot(t0, ref0, color="black", linestyle="--", linewidth=1.5,
                  label=f"reference ({ref_col})")
@@ -306,22 +325,93 @@ def plot_joints(args):
         for time_s in flips:
             bottom.axvline(time_s, color="grey", linestyle=":",
                            linewidth=0.9)
-        if flips and not args.no_zoom:
+        if flips and not args.no_zoom and not small:
             _zoom_inset(top, flips[0], args.zoom, runs, j, colors)
         names = sorted({run[2][j][0] for run in runs})
-        top.set_title(f"{', '.join(names)}")
-        top.set_ylabel("angle [rad]")
+        unit = channel_unit(names[0]) or "rad"
+        # Right-aligned: the offset text ("1e-5+1.57") sits at the left.
+        top.set_title(f"{', '.join(names)}", fontsize=9 if small else None,
+                      loc="right" if small else "center")
+        if c == 0:
+            top.set_ylabel(f"angle [{unit}]")
+            bottom.set_ylabel(f"error [{unit}]" if small
+                              else f"error (q − ref) [{unit}]")
         top.grid(True, alpha=0.3)
-        bottom.set_ylabel("error (q − ref) [rad]")
-        bottom.set_xlabel("t [s]")
+        if lowest:
+            bottom.set_xlabel("t [s]")
         bottom.grid(True, alpha=0.3)
+        # Every joint's angle over its error, and rows of joints over each
+        # other: the edge ticks where two panels meet are dropped.
+        stacked = nrows > 1
+        quiet_ticks(top, prune="both" if stacked else "lower")
+        quiet_ticks(bottom, y_bins=3, prune="both" if stacked else "upper")
         bottom.set_xlim(min(r[1][0] for r in runs),
                         max(r[1][-1] for r in runs))
         if j == 0:
-            top.legend(loc="upper left", fontsize=8)
+            top.legend(loc="upper left", fontsize=7 if small else 8)
             if args.band:
                 bottom.legend(loc="upper left", fontsize=8)
     fig.suptitle("Joint tracking")
+    _save(fig, dpi, args.out)
+
+
+def plot_compare(args):
+    """One signal of several runs (or controllers) overlaid: the signal and
+    its reference (top) and the error (bottom, when there is a reference),
+    on shared time axes."""
+    if args.label and len(args.label) != len(args.runs):
+        raise PlotError("--label", f"{len(args.label)} labels for "
+                                   f"{len(args.runs)} runs")
+    runs = []
+    for index, run_dir in enumerate(args.runs):
+        trace, result = load_run(run_dir)
+        trace_path = os.path.join(run_dir, "trace.csv")
+        t = _trace_series(trace, "t", trace_path)
+        y = _trace_series(trace, args.signal, trace_path)
+        ref = None
+        given = args.reference
+        if given is None and run_signal(result) == args.signal:
+            given = (_spec(result).get("metrics") or {}).get("reference")
+        if given is not None:
+            ref = run_reference(trace, trace_path, given, result)
+        label = args.label[index] if args.label else run_name(result,
+                                                              run_dir)
+        runs.append((label, t, y, ref))
+    with_ref = all(r[3] is not None for r in runs)
+    fig, dpi = _figure(args)
+    if with_ref:
+        top, bottom = fig.subplots(2, 1, sharex=True,
+                                   gridspec_kw={"height_ratios": [2, 1]})
+    else:
+        top, bottom = fig.subplots(), None
+    same_ref = with_ref and all(
+        len(r[3]) == len(runs[0][3]) and np.array_equal(r[3], runs[0][3])
+        for r in runs)
+    if same_ref:
+        top.plot(runs[0][1], runs[0][3], color="black", linestyle="--",
+                 linewidth=1.5, label="reference")
+    for label, t, y, ref in runs:
+        line, = top.plot(t, y, linewidth=1.2, label=label)
+        if with_ref and not same_ref:
+            top.plot(t, ref, color=line.get_color(), linestyle="--",
+                     linewidth=1.0)
+        if bottom is not None:
+            bottom.plot(t, y - ref, linewidth=1.0, color=line.get_color())
+    top.set_ylabel(with_unit(args.signal, args.signal))
+    top.set_title(f"{args.signal}: {len(runs)} runs"
+                  + ("" if same_ref or not with_ref
+                     else " (dashed: each run's reference)"))
+    top.legend(loc="best", fontsize=8, ncol=2 if len(runs) > 4 else 1)
+    top.grid(True, alpha=0.3)
+    quiet_ticks(top, prune="lower" if bottom is not None else None)
+    last = bottom if bottom is not None else top
+    if bottom is not None:
+        bottom.axhline(0.0, color="black", linewidth=0.8)
+        bottom.set_ylabel(with_unit("error", args.signal))
+        bottom.grid(True, alpha=0.3)
+        quiet_ticks(bottom, y_bins=3, prune="upper")
+    last.set_xlabel("t [s]")
+    last.set_xlim(min(r[1][0] for r in runs), max(r[1][-1] for r in runs))
     _save(fig, dpi, args.out)
 
 

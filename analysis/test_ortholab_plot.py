@@ -19,6 +19,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import ortholab_plot  # noqa: E402
+import plot_runs  # noqa: E402
 
 ROOT = os.path.dirname(HERE)
 
@@ -106,6 +107,61 @@ def write_b_run(folder, controller, lag, columns_out=()):
               "spec": spec, "metrics": {}}
     with open(os.path.join(folder, "result.json"), "w") as handle:
         json.dump(result, handle)
+
+
+def write_7dof_run(folder, name, offset):
+    """A 7-joint run: joint j tracks 0.3 j sin(t) (ref_0..ref_6, velocities
+    ref_7..ref_13) with an error of `offset` times a small ripple."""
+    os.makedirs(folder)
+    cols = (["t"] + [f"ref_{i}" for i in range(14)]
+            + [f"q{j}" for j in range(1, 8)] + [f"u.motor{j}" for j in
+                                                 range(1, 8)])
+    lines = [",".join(cols)]
+    for i in range(120):
+        t = i * 0.05
+        pos = [0.3 * (j + 1) * math.sin(t) + 1.57 * (j == 3)
+               for j in range(7)]
+        vel = [0.3 * (j + 1) * math.cos(t) for j in range(7)]
+        q = [p + offset * 1e-5 * math.sin(5 * t) for p in pos]
+        u = [10.0 * math.sin(t + j) for j in range(7)]
+        lines.append(",".join(str(v) for v in [t] + pos + vel + q + u))
+    with open(os.path.join(folder, "trace.csv"), "w") as handle:
+        handle.write("\n".join(lines) + "\n")
+    spec = {"name": name,
+            "controller": {"type": "mpc",
+                           "position_signals": [f"q{j}" for j in
+                                                range(1, 8)]},
+            "metrics": {"signal": "q2", "reference": "ref_1"}}
+    with open(os.path.join(folder, "result.json"), "w") as handle:
+        json.dump({"experiment": name, "status": "ok", "spec": spec,
+                   "metrics": {}}, handle)
+
+
+def text_overlaps(fig):
+    """Pairs of visible texts of `fig` (tick labels, axis labels, titles,
+    offsets, legend) whose boxes intersect."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    boxes = []
+    for axis in fig.axes:
+        if not axis.get_visible():
+            continue
+        texts = (axis.get_xticklabels() + axis.get_yticklabels()
+                 + [axis.xaxis.label, axis.yaxis.label, axis.title,
+                    axis._left_title, axis._right_title,
+                    axis.xaxis.get_offset_text(),
+                    axis.yaxis.get_offset_text()])
+        for text in texts:
+            if text.get_visible() and text.get_text().strip():
+                box = text.get_window_extent(renderer)
+                if box.width > 0 and box.height > 0:
+                    boxes.append((text.get_text(), box))
+    hits = []
+    for i, (a, box_a) in enumerate(boxes):
+        for b, box_b in boxes[i + 1:]:
+            if box_a.overlaps(box_b):
+                hits.append((a, b))
+    return hits
 
 
 def write_estimates_run(folder, name, ke_gain):
@@ -311,6 +367,93 @@ class PlotTest(unittest.TestCase):
             "--height-px", "700", "--out", path])
         self.assertEqual(code, 0, err)
         self.assert_png(path, 900, 700)
+
+    def test_seven_joints_are_small_multiples_whose_texts_never_collide(self):
+        a = os.path.join(self.dir, "seven_a")
+        b = os.path.join(self.dir, "seven_b")
+        write_7dof_run(a, "mpc7", 1.0)
+        write_7dof_run(b, "pid7", 30.0)
+        figures = []
+        original = plot_runs._save
+        plot_runs._save = lambda fig, dpi, out: figures.append(fig)
+        try:
+            for width, height in ((1200, 800), (900, 700)):
+                code, err = self.run_main([
+                    "joints", a, b, "--width-px", str(width),
+                    "--height-px", str(height), "--out", self.out("j7.png")])
+                self.assertEqual(code, 0, err)
+        finally:
+            plot_runs._save = original
+        for fig in figures:
+            shown = [ax for ax in fig.axes if ax.get_visible()]
+            # Seven angle panels over seven error panels, in 2 rows of 4.
+            self.assertEqual(len(shown), 14)
+            # Odd grid rows hold the error panels; they share one scale.
+            errors = [ax for ax in shown
+                      if ax.get_subplotspec().rowspan.start % 2 == 1]
+            self.assertEqual(len(errors), 7)
+            for ax in errors:
+                self.assertEqual(ax.get_ylim(), errors[0].get_ylim())
+            # Every panel shares the time axis.
+            for ax in shown:
+                self.assertEqual(ax.get_xlim(), shown[0].get_xlim())
+            self.assertEqual(text_overlaps(fig), [])
+
+    def test_compare_overlays_runs_on_one_figure(self):
+        a = os.path.join(self.dir, "cmp_a")
+        b = os.path.join(self.dir, "cmp_b")
+        write_7dof_run(a, "mpc7", 1.0)
+        write_7dof_run(b, "pid7", 30.0)
+        figures = []
+        original = plot_runs._save
+        plot_runs._save = lambda fig, dpi, out: figures.append(fig)
+        try:
+            code, err = self.run_main(["compare", a, b, "--signal", "q2",
+                                       "--label", "MPC", "--label", "PID",
+                                       "--out", self.out("c.png")])
+            self.assertEqual(code, 0, err)
+            # Another signal than the spec's: no reference, one panel.
+            code, err = self.run_main(["compare", a, b, "--signal",
+                                       "u.motor3", "--out", self.out("u.png")])
+            self.assertEqual(code, 0, err)
+        finally:
+            plot_runs._save = original
+        top, bottom = figures[0].axes
+        labels = [line.get_label() for line in top.get_lines()]
+        self.assertEqual(labels, ["reference", "MPC", "PID"])
+        self.assertEqual(top.get_ylabel(), "q2 [rad]")
+        self.assertEqual(bottom.get_ylabel(), "error [rad]")
+        self.assertEqual(len(bottom.get_lines()), 3)  # two errors and 0
+        self.assertEqual(text_overlaps(figures[0]), [])
+        (only,) = figures[1].axes
+        self.assertEqual(only.get_ylabel(), "u.motor3 [ctrl]")
+        self.assertEqual(len(only.get_lines()), 2)
+        path = self.out("c2.png")
+        code, err = self.run_main(["compare", a, b, "--signal", "q2",
+                                   "--width-px", "640", "--height-px", "480",
+                                   "--out", path])
+        self.assertEqual(code, 0, err)
+        self.assert_png(path, 640, 480)
+
+    def test_compare_bad_input(self):
+        a = os.path.join(self.dir, "bad_a")
+        write_7dof_run(a, "mpc7", 1.0)
+        self.assert_bad(["compare", a, "--signal", "q9", "--out",
+                         self.out("x.png")], "q9")
+        self.assert_bad(["compare", a, a, "--signal", "q2", "--label", "x",
+                         "--out", self.out("x.png")], "--label")
+
+    def test_channel_units(self):
+        unit = ortholab_plot.channel_unit
+        self.assertEqual(unit("qpos.j2"), "rad or m")
+        self.assertEqual(unit("qvel.j2"), "rad/s or m/s")
+        self.assertEqual(unit("q3"), "rad")
+        self.assertEqual(unit("qd3"), "rad/s")
+        self.assertEqual(unit("u.motor1"), "ctrl")
+        self.assertEqual(unit("wrist_torque_x"), "N m")
+        self.assertEqual(unit("hand_force"), "N")
+        self.assertEqual(unit("ee_pos_x"), "m")
+        self.assertEqual(unit("mpc.qp_iterations"), "")
 
     def test_joints_explicit_pairs_and_no_zoom(self):
         path = self.out("joints_one.png")

@@ -162,6 +162,10 @@ endfunction()
 ortholab_python_check(layering check_layering.py ${CMAKE_SOURCE_DIR})
 # Comments of src/ and include/ cite only files that exist.
 ortholab_python_check(comment_paths check_comment_paths.py ${CMAKE_SOURCE_DIR})
+# Papers are cited by title, never by a file path: shipped docs, the paper
+# tables and verdicts, and what `ortholab table` prints of them.
+ortholab_python_check(paper_citations check_paper_citations.py
+                      ${CMAKE_SOURCE_DIR} --ortholab $<TARGET_FILE:ortholab>)
 # The two checks above on made-up trees: each reports its violation.
 ortholab_python_check(check_scripts check_scripts_test.py
                       ${CMAKE_CURRENT_SOURCE_DIR})
