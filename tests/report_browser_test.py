@@ -6,7 +6,12 @@ folder; the report is written beside them and opened from file:// with
 ?selftest=1, which makes the page's own script check, after loading, that no
 image is broken, that every table-of-contents link names an id of the page
 and that sorting a column of numbers reorders its rows both ways; it writes
-the outcome into <pre id="selftest">, which --dump-dom prints. Script errors
+the outcome into <pre id="selftest">, which --dump-dom prints. At 1280 px
+wide it also checks that no two table-of-contents entries' boxes intersect
+(the sweeps sit under long folder paths), that each comparison group's
+overlay figure (scripts/plot compare) exists and loads, that the first
+figure of every section is visible without unfolding anything, and that
+wide tables scroll inside their box instead of running off the page. Script errors
 are caught by the page and by Chromium's log. A screenshot is kept as
 report_browser.png in the build folder.
 
@@ -27,8 +32,16 @@ SKIP = 77
 EXPERIMENTS = ("experiments/spring_1dof_impedance.json",
                "experiments/spring_1dof_t1_adaptive.json",
                "experiments/paper_b/tracking_pid.json",
+               "experiments/paper_b/tracking_pid_ff.json",
                "experiments/paper_b/drag_pid.json")
 SWEEP = "experiments/t1_spring_sweep.json"
+# Sweep folders with long paths: their table-of-contents entries wrap.
+SWEEP_OUTS = ("sweep_t1",
+              "studies/bone_stiffness_and_adaptation_gain/"
+              "sweep_over_the_adaptive_impedance_gains_xi1_and_xi2",
+              "studies/bone_stiffness_and_adaptation_gain/"
+              "sweep_over_the_adaptive_impedance_gains_xi1_and_xi2_again")
+WIDTH_PX = 1280
 
 
 def chromium_binary():
@@ -69,8 +82,9 @@ def build_report(source, build, work):
         rel = os.path.dirname(os.path.relpath(spec, "experiments"))
         run([bin_, "run", spec, "--trace", "--out",
              os.path.join(results, rel)], source)
-    run([bin_, "sweep", SWEEP, "--out", os.path.join(results, "sweep_t1"),
-         "--quiet"], source)
+    for out in SWEEP_OUTS:
+        run([bin_, "sweep", SWEEP, "--out", os.path.join(results, out),
+             "--quiet"], source)
     page = os.path.join(results, "report.html")
     run([bin_, "report", results, "--out", page], source)
     return page
@@ -102,6 +116,7 @@ def main():
         built_s = time.monotonic() - start
         url = "file://" + page + "?selftest=1"
         code, dom, err = chromium(binary, ["--virtual-time-budget=20000",
+                                           f"--window-size={WIDTH_PX},1000",
                                            "--dump-dom", url])
         match = re.search(r'<pre id="selftest">(.*?)</pre>', dom, re.S)
         if code != 0 or not match:
@@ -128,6 +143,42 @@ def main():
                     not st["sorted"]["moved"]:
                 failures.append(f"sorting did not reorder rows: "
                                 f"{st['sorted']}")
+            for key in ("viewport_px", "toc_overlaps", "overlays",
+                        "overlays_broken", "first_figures", "wide_tables",
+                        "tables_off_page"):
+                if key not in st:
+                    failures.append(f"the page's self-test has no '{key}'")
+                    st[key] = {"sections": 0, "folded": []} \
+                        if key == "first_figures" else (
+                            0 if key in ("overlays", "wide_tables",
+                                         "viewport_px") else [])
+            if st["viewport_px"] > WIDTH_PX:
+                failures.append(f"the page is {st['viewport_px']} px wide, "
+                                f"not {WIDTH_PX}")
+            if st["toc_overlaps"]:
+                failures.append(f"table-of-contents entries overlap at "
+                                f"{st['viewport_px']} px: "
+                                f"{st['toc_overlaps'][:5]}")
+            # Two groups of like runs (spring_1dof's force, the xMate's q2).
+            if st["overlays"] < 2:
+                failures.append(f"{st['overlays']} overlay figures, "
+                                f"expected one per comparison group (2)")
+            if st["overlays_broken"]:
+                failures.append(f"overlay figures that do not load: "
+                                f"{st['overlays_broken']}")
+            first = st["first_figures"]
+            if first["sections"] < 3:
+                failures.append(f"only {first['sections']} sections have "
+                                f"a figure")
+            if first["folded"]:
+                failures.append(f"sections whose first figure is folded "
+                                f"away: {first['folded']}")
+            if st["wide_tables"] == 0:
+                failures.append("no table wider than its box: the scroll "
+                                "check saw nothing to scroll")
+            if st["tables_off_page"]:
+                failures.append(f"tables outside a scrolling box or past "
+                                f"the page: {st['tables_off_page'][:5]}")
             print(f"page height: {st['height_px']} px folded, "
                   f"{st['height_open_px']} px with every block open")
         for line in err.splitlines():

@@ -95,9 +95,29 @@ TEST_F(ReportPageTest, HtmlPageWithFiguresIsCompleteAndStable) {
   ReportOptions o = Options("page/report.html", ReportFormat::kHtml);
   fs::create_directories(dir_.File("page"));
   WriteReport(o);
-  ExpectPage(o.out, 2);
+  // Each run's figure and the overlay of the two (one comparison group).
+  ExpectPage(o.out, 3);
   const std::string page = ReadAll(o.out);
-  EXPECT_NE(page.find("<table class=\"sortable\">"), std::string::npos);
+  EXPECT_NE(page.find("<div class=\"tablebox\"><table class=\"sortable\">"),
+            std::string::npos);
+  // Every table scrolls inside its box.
+  const std::string box = "<div class=\"tablebox\">";
+  size_t tables = 0, boxed = 0;
+  for (size_t at = page.find("<table"); at != std::string::npos;
+       at = page.find("<table", at + 1)) {
+    ++tables;
+    boxed +=
+        at >= box.size() && page.compare(at - box.size(), box.size(), box) == 0;
+  }
+  EXPECT_GT(tables, 0u);
+  EXPECT_EQ(boxed, tables);
+  // The overlay is drawn and in view: before the first folded run.
+  const size_t overlay = page.find("figures/compare_");
+  ASSERT_NE(overlay, std::string::npos);
+  EXPECT_LT(overlay, page.find("<details class=\"run\""));
+  EXPECT_TRUE(fs::is_regular_file(
+      dir_.File("page/figures/compare_spring_xml_force_N.png")))
+      << page.substr(overlay, 80);
   EXPECT_NE(page.find("<details><summary>Resolved spec"), std::string::npos);
   EXPECT_NE(page.find("<nav id=\"toc\">"), std::string::npos);
   // Inline script and style only: nothing to fetch.
@@ -113,7 +133,7 @@ TEST_F(ReportPageTest, HtmlPageWithFiguresIsCompleteAndStable) {
 TEST_F(ReportPageTest, MarkdownPageWithFiguresIsCompleteAndStable) {
   ReportOptions o = Options("report.md", ReportFormat::kMarkdown);
   WriteReport(o);
-  ExpectPage(o.out, 2);
+  ExpectPage(o.out, 3);
   const std::string page = ReadAll(o.out);
   EXPECT_NE(page.find("```json"), std::string::npos);
   EXPECT_NE(page.find("![force tracking of soft](figures/soft.png)"),

@@ -266,5 +266,20 @@ TEST(TableFormatTest, ParsesNamesAndRejectsOthers) {
   }
 }
 
+TEST(SignalUnitTest, EveryChannelKindOfATraceHasAUnit) {
+  EXPECT_EQ(SignalUnit("qpos.j2"), "rad or m");
+  EXPECT_EQ(SignalUnit("qvel.slider"), "rad/s or m/s");
+  EXPECT_EQ(SignalUnit("q2"), "rad");
+  EXPECT_EQ(SignalUnit("qd7"), "rad/s");
+  EXPECT_EQ(SignalUnit("u.motor3"), "ctrl");
+  EXPECT_EQ(SignalUnit("wrist_torque_z"), "N m");
+  EXPECT_EQ(SignalUnit("jt4_z"), "N m");
+  EXPECT_EQ(SignalUnit("mpc.tau_j1"), "N m");
+  EXPECT_EQ(SignalUnit("wrist_force_x"), "N");
+  EXPECT_EQ(SignalUnit("intention_pos_y"), "m");
+  EXPECT_EQ(SignalUnit("ee_pos_x"), "m");
+  EXPECT_EQ(SignalUnit("mpc.qp_iterations"), "");
+}
+
 }  // namespace
 }  // namespace ortholab

@@ -100,7 +100,12 @@ const char kStyle[] =
     "details>summary{cursor:pointer}\n"
     ".st-ok{color:#060}.st-bad{color:#a00;font-weight:bold}\n"
     "input.filter{margin:0.3em 0;width:20em}\n"
-    "nav ul{columns:2}\n";
+    // A wide table scrolls inside its box instead of running off the page.
+    ".tablebox{max-width:100%;overflow-x:auto}\n"
+    // One column of entries that wrap anywhere: a long sweep path breaks
+    // inside its own line instead of running into its neighbour.
+    "nav ul{padding-left:1.2em;margin:0.2em 0}\n"
+    "nav li{overflow-wrap:anywhere;word-break:break-word}\n";
 
 // Sorting by a header click (numbers by data-n, "-" last), a filter box per
 // table, opening the folded run a link points to, and with ?selftest=1 a
@@ -154,7 +159,7 @@ const char kScript[] = R"JS(
                                                                   'asc');
       });
     });
-    var box = table.previousElementSibling;
+    var box = table.parentElement.previousElementSibling;
     if (box && box.classList.contains('filter')) {
       box.addEventListener('input', function () {
         var q = box.value.toLowerCase();
@@ -172,9 +177,65 @@ const char kScript[] = R"JS(
       if (el.tagName === 'DETAILS') el.open = true;
     }
   }
+  // Pairs of table-of-contents entries whose boxes (one per line of a
+  // wrapped link) intersect.
+  function tocOverlaps() {
+    var boxes = [];
+    document.querySelectorAll('nav a').forEach(function (a, i) {
+      Array.prototype.forEach.call(a.getClientRects(), function (r) {
+        if (r.width > 0 && r.height > 0) boxes.push({i: i, r: r, a: a});
+      });
+    });
+    var hits = [];
+    for (var p = 0; p < boxes.length; ++p) {
+      for (var q = p + 1; q < boxes.length; ++q) {
+        var a = boxes[p], b = boxes[q];
+        if (a.i === b.i) continue;
+        if (a.r.left < b.r.right - 0.5 && b.r.left < a.r.right - 0.5 &&
+            a.r.top < b.r.bottom - 0.5 && b.r.top < a.r.bottom - 0.5)
+          hits.push([a.a.textContent, b.a.textContent]);
+      }
+    }
+    return hits;
+  }
+  // The sections (h2) whose first figure is inside a closed <details>.
+  function foldedFirstFigures() {
+    var seen = {}, folded = [], heading = null;
+    var all = document.body.querySelectorAll('h2, img');
+    Array.prototype.forEach.call(all, function (el) {
+      if (el.tagName === 'H2') {
+        heading = el.textContent;
+        return;
+      }
+      if (heading === null || seen[heading]) return;
+      seen[heading] = true;
+      if (el.closest('details:not([open])')) folded.push(heading);
+    });
+    return {sections: Object.keys(seen).length, folded: folded};
+  }
+  // Tables wider than their box, and tables that run past the page.
+  function wideTables(out) {
+    var page = document.documentElement.clientWidth;
+    document.querySelectorAll('table').forEach(function (t) {
+      var box = t.parentElement;
+      if (t.offsetWidth === 0) return;
+      var boxed = box.classList.contains('tablebox') &&
+          /auto|scroll/.test(getComputedStyle(box).overflowX);
+      if (boxed && t.scrollWidth > box.clientWidth + 1) ++out.wide_tables;
+      var right = (boxed ? box : t).getBoundingClientRect().right;
+      if (!boxed || right > page + 1) {
+        out.tables_off_page.push(
+            (t.tHead ? t.tHead.textContent : t.textContent).slice(0, 60));
+      }
+    });
+  }
   function selfTest() {
     var out = {errors: errors, images: 0, broken: [], toc: 0,
-               toc_missing: [], sorted: null,
+               toc_missing: [], sorted: null, overlays: 0,
+               overlays_broken: [], wide_tables: 0, tables_off_page: [],
+               viewport_px: document.documentElement.clientWidth,
+               toc_overlaps: tocOverlaps(),
+               first_figures: foldedFirstFigures(),
                height_px: document.documentElement.scrollHeight};
     document.querySelectorAll('details').forEach(function (d) {
       d.open = true;
@@ -196,10 +257,14 @@ const char kScript[] = R"JS(
   function finish(out, imgs) {
     imgs.forEach(function (img) {
       ++out.images;
-      if (!img.complete || img.naturalWidth === 0) {
-        out.broken.push(img.getAttribute('src'));
+      var bad = !img.complete || img.naturalWidth === 0;
+      if (bad) out.broken.push(img.getAttribute('src'));
+      if (/(^|\/)compare_[^\/]*$/.test(img.getAttribute('src'))) {
+        ++out.overlays;
+        if (bad) out.overlays_broken.push(img.getAttribute('src'));
       }
     });
+    wideTables(out);
     document.querySelectorAll('nav a[href^="#"]').forEach(function (a) {
       ++out.toc;
       var id = decodeURIComponent(a.getAttribute('href').slice(1));
@@ -305,7 +370,7 @@ std::string MarkdownToHtml(const std::string& md, int shift) {
     if (line.empty()) {
       ++i;
     } else if (line.front() == '|') {
-      out += "<table class=\"sortable\">\n";
+      out += "<div class=\"tablebox\"><table class=\"sortable\">\n";
       bool header = true;
       for (; i < lines.size() && IsTableLine(lines[i]); ++i) {
         std::vector<std::string> cells = PipeCells(lines[i]);
@@ -323,7 +388,7 @@ std::string MarkdownToHtml(const std::string& md, int shift) {
         out += header ? "</tr></thead>\n<tbody>\n" : "</tr>\n";
         header = false;
       }
-      out += header ? "</table>\n" : "</tbody></table>\n";
+      out += header ? "</table></div>\n" : "</tbody></table></div>\n";
     } else if (line.front() == '#') {
       size_t level = line.find_first_not_of('#');
       if (level == std::string::npos) level = line.size();
@@ -405,7 +470,7 @@ void ReportPage::Table(const std::vector<std::string>& header,
         "<input class=\"filter\" type=\"search\" placeholder=\"filter "
         "rows\">\n";
   }
-  out_ += "<table class=\"sortable\">\n<thead><tr>";
+  out_ += "<div class=\"tablebox\"><table class=\"sortable\">\n<thead><tr>";
   for (const std::string& h : header) out_ += "<th>" + HtmlEscape(h) + "</th>";
   out_ += "</tr></thead>\n<tbody>\n";
   for (const auto& row : rows) {
@@ -425,7 +490,7 @@ void ReportPage::Table(const std::vector<std::string>& header,
     }
     out_ += "</tr>\n";
   }
-  out_ += "</tbody></table>\n";
+  out_ += "</tbody></table></div>\n";
 }
 
 void ReportPage::BeginDetails(const std::string& summary, const std::string& id,

@@ -9,6 +9,15 @@
 #include "report/table.h"
 
 namespace ortholab {
+
+std::string PrimarySignal(const Json& result) {
+  const Json& s = Member(Member(result, "metrics"), "signal");
+  if (s.is_string()) return s.get<std::string>();
+  const Json& spec =
+      Member(Member(Member(result, "spec"), "metrics"), "signal");
+  return spec.is_string() ? spec.get<std::string>() : "";
+}
+
 namespace {
 
 // The keys a metrics window writes, in the order the tables show them.
@@ -37,14 +46,6 @@ bool IsWindowKey(const std::string& k) {
     if (w == k) return true;
   }
   return OtherWindowKeys().count(k) > 0;
-}
-
-std::string PrimarySignal(const Json& result) {
-  const Json& s = Member(Member(result, "metrics"), "signal");
-  if (s.is_string()) return s.get<std::string>();
-  const Json& spec =
-      Member(Member(Member(result, "spec"), "metrics"), "signal");
-  return spec.is_string() ? spec.get<std::string>() : "";
 }
 
 enum class Direction { kNone, kMin, kAbs };

@@ -21,6 +21,10 @@ std::string CellText(const Json& v);
 // "model · signal [unit]": the group of a run outside papers and sweeps.
 std::string RunGroupKey(const Json& result);
 
+// The run's primary signal: result.metrics.signal, else the spec's (""
+// when neither names one).
+std::string PrimarySignal(const Json& result);
+
 // A run's one-line summary: the primary signal and its headline metric.
 std::string RunHeadline(const Json& result);
 

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -134,10 +135,56 @@ void RunBlock(Context* cx, ReportPage* page, const ResultRecord& r) {
   page->EndDetails();
 }
 
-// A study's runs, one folded block each (their comparison is at the top).
+// One figure per comparison group (model and primary signal) of `runs`
+// that kept a trace: the group's primary signal overlaid (scripts/plot
+// compare), shown unfolded so the section opens on a figure.
+void OverlayFigures(Context* cx, ReportPage* page,
+                    const std::vector<const ResultRecord*>& runs) {
+  if (!cx->can_plot) return;
+  std::map<std::string, std::vector<const ResultRecord*>> groups;
+  for (const ResultRecord* r : runs) {
+    const std::string signal = PrimarySignal(r->result);
+    const std::vector<std::string> columns = TraceColumns(r->dir);
+    if (r->result.contains("trace_csv") && !signal.empty() &&
+        std::find(columns.begin(), columns.end(), signal) != columns.end())
+      groups[RunGroupKey(r->result)].push_back(r);
+  }
+  if (groups.empty()) return;
+  BeginFigures(page);
+  for (const auto& [key, members] : groups) {
+    FigurePlan plan;
+    plan.kind = "compare";
+    for (const ResultRecord* r : members) plan.args.push_back(r->dir);
+    const std::string signal = PrimarySignal(members.front()->result);
+    plan.args.insert(plan.args.end(), {"--signal", signal});
+    for (const ResultRecord* r : members)
+      plan.args.insert(plan.args.end(), {"--label", r->id});
+    // "spring.xml · force [N]" -> compare_spring_xml_force_N.png
+    std::string stem;
+    for (char c : key) {
+      const bool word = std::isalnum(static_cast<unsigned char>(c));
+      if (word) {
+        stem += c;
+      } else if (!stem.empty() && stem.back() != '_') {
+        stem += '_';
+      }
+    }
+    while (!stem.empty() && stem.back() == '_') stem.pop_back();
+    plan.file = "compare_" + stem + ".png";
+    plan.caption = signal + " of " + std::to_string(members.size()) +
+                   (members.size() == 1 ? " run" : " runs overlaid") + " (" +
+                   key + ")";
+    cx->Figure(page, plan);
+  }
+  EndFigures(page);
+}
+
+// A study's runs: their overlay, then one folded block each (their
+// comparison is at the top).
 void RunsOfStudy(Context* cx, ReportPage* page,
                  const std::vector<const ResultRecord*>& runs) {
   if (runs.empty()) return;
+  OverlayFigures(cx, page, runs);
   page->Paragraph("Runs (click to unfold; compared at the top):");
   for (const ResultRecord* r : runs) RunBlock(cx, page, *r);
 }
@@ -181,9 +228,8 @@ void SweepSection(Context* cx, ReportPage* page, const SweepInfo& s) {
       "Sweep: " + s.rel + (hint.title.empty() ? "" : " (" + hint.title + ")"),
       AnchorId("sweep", s.rel));
   SweepOverview(page, doc, hint, s.dir, cx->page_dir);
-  // The figure, pivots and variants folded: fifty sweeps stay one screen
-  // each.
-  page->BeginDetails("Figure and pivot tables (click to unfold)");
+  // The figure in view; the pivots and variants folded: fifty sweeps stay
+  // one screen each.
   if (cx->can_plot) {
     BeginFigures(page);
     for (const FigurePlan& plan :
@@ -195,6 +241,7 @@ void SweepSection(Context* cx, ReportPage* page, const SweepInfo& s) {
     cx->LooseFigures(page, key);
     EndFigures(page);
   }
+  page->BeginDetails("Pivot tables and variants (click to unfold)");
   page->Markdown(
       PivotTable(summary.string(), hint.options, TableFormat::kMarkdown), 3);
   SweepVariantsTable(page, doc, hint, s.dir, cx->page_dir);

@@ -135,9 +135,19 @@ std::string SignalUnit(const std::string& s) {
            s.find_first_not_of("0123456789", prefix.size()) ==
                std::string::npos;
   };
+  auto starts = [&](const char* prefix) { return s.rfind(prefix, 0) == 0; };
   if (digits_after("qd")) return "rad/s";
   if (digits_after("q")) return "rad";
-  if (s.rfind("ee_pos_", 0) == 0) return "m";
+  // Joint channels: a hinge's are rad, rad/s; a slide's m, m/s. The name
+  // does not say which joint it is.
+  if (starts("qpos.")) return "rad or m";
+  if (starts("qvel.")) return "rad/s or m/s";
+  // An actuator's control: its own unit (N m for a motor of gear 1).
+  if (starts("u.")) return "ctrl";
+  if (s.find("torque") != std::string::npos || starts("mpc.tau_") ||
+      (starts("jt") && s.find('_') != std::string::npos))
+    return "N m";
+  if (s.find("_pos_") != std::string::npos) return "m";
   return "";
 }
 

@@ -54,7 +54,9 @@ std::string TextTable(const std::vector<std::string>& header,
 
 // The unit of a signal, from the project's naming (suffixes _N, _m, _rad,
 // _s, _radps, _mps, _Npm, _Nm; "force" in the name: N; q<i>: rad; qd<i>:
-// rad/s; ee_pos_*: m); "" when the name does not say.
+// rad/s; qpos.J: "rad or m", qvel.J: "rad/s or m/s" (hinge or slide);
+// u.ACTUATOR: "ctrl"; "torque", mpc.tau_*, jt<i>_*: N m; *_pos_*: m); ""
+// when the name does not say.
 std::string SignalUnit(const std::string& signal);
 
 // The characters MarkdownEscape puts a backslash before: '\\', '|' and the
