@@ -9,6 +9,15 @@
 #include "report/table.h"
 
 namespace ortholab {
+
+std::string PrimarySignal(const Json& result) {
+  const Json& s = Member(Member(result, "metrics"), "signal");
+  if (s.is_string()) return s.get<std::string>();
+  const Json& spec =
+      Member(Member(Member(result, "spec"), "metrics"), "signal");
+  return spec.is_string() ? spec.get<std::string>() : "";
+}
+
 namespace {
 
 // The keys a metrics window writes, in the order the tables show them.
@@ -39,14 +48,6 @@ bool IsWindowKey(const std::string& k) {
   return OtherWindowKeys().count(k) > 0;
 }
 
-std::string PrimarySignal(const Json& result) {
-  const Json& s = Member(Member(result, "metrics"), "signal");
-  if (s.is_string()) return s.get<std::string>();
-  const Json& spec =
-      Member(Member(Member(result, "spec"), "metrics"), "signal");
-  return spec.is_string() ? spec.get<std::string>() : "";
-}
-
 enum class Direction { kNone, kMin, kAbs };
 
 // Which way a column is better: errors, overshoot, settling and AH lower;
@@ -61,7 +62,8 @@ Direction DirectionOf(const std::string& key, const Json& result) {
     if (Member(st, "name") != key) continue;
     const std::string kind = st.value("stat", "");
     if (kind == "max_abs_error" || kind == "rms_error" ||
-        kind == "excursion_below" || kind == "excursion_above")
+        kind == "excursion_below" || kind == "excursion_above" ||
+        kind == "rms_increment" || kind == "energy")
       return Direction::kMin;
     if (kind == "reversal_lag") return Direction::kAbs;
     const Json& signal = Member(st, "signal");
