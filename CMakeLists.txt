@@ -192,6 +192,32 @@ add_dependencies(ortholab_core ortholab_alglib)
 if(NOT ORTHOLAB_SANITIZE AND NOT ORTHOLAB_FUZZ)
   target_link_options(ortholab_alglib PRIVATE -Wl,--no-undefined)
 endif()
+# libortholab_python.so: Python controllers (src/pyplugin), the only binary
+# that links libpython (pybind11 embed). The plugin loader dlopens it for a
+# ".py" plugin (controllers/python_module.h), so neither libortholab nor the
+# executable links Python (ctest no_libpython_in_shipped). Built when
+# Debian's python3-dev and pybind11-dev are installed.
+set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Debian's Python")
+find_package(Python3 COMPONENTS Interpreter Development)
+find_package(pybind11 CONFIG)
+if(Python3_FOUND AND pybind11_FOUND)
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c
+    "import sysconfig; print(sysconfig.get_config_var('INSTSONAME'))"
+    OUTPUT_VARIABLE ORTHOLAB_PYTHON_SONAME OUTPUT_STRIP_TRAILING_WHITESPACE)
+  add_library(ortholab_python MODULE src/pyplugin/python_controller.cc)
+  target_include_directories(ortholab_python PRIVATE ${CMAKE_SOURCE_DIR}/src)
+  target_link_libraries(ortholab_python PRIVATE ortholab_core pybind11::embed
+                                                ${CMAKE_DL_LIBS})
+  target_compile_definitions(ortholab_python PRIVATE
+    ORTHOLAB_PYTHON_SONAME="${ORTHOLAB_PYTHON_SONAME}")
+  # PREFIX "lib": pybind11's targets would name it like an extension.
+  set_target_properties(ortholab_python PROPERTIES PREFIX "lib"
+    CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+  ortholab_compile_options(ortholab_python)
+else()
+  message(STATUS "Python controllers off: no python3-dev/pybind11-dev")
+endif()
+
 # Calls inside libortholab bind to its own functions (no PLT indirection on
 # the run loop's hot calls); a plugin cannot interpose them anyway.
 target_link_options(ortholab_core PRIVATE -Wl,-Bsymbolic-functions)
@@ -275,6 +301,10 @@ target_link_libraries(ortholab PRIVATE ortholab_render ortholab_sweep
                                        ortholab_papers CLI11::CLI11)
 target_include_directories(ortholab PRIVATE ${ORTHOLAB_GEN_DIR})
 add_dependencies(ortholab ortholab_version_header)
+# A build of the executable builds the Python module it may load.
+if(TARGET ortholab_python)
+  add_dependencies(ortholab ortholab_python)
+endif()
 ortholab_compile_options(ortholab)
 # Installed, the binary finds libortholab beside it in ../lib (relative, so
 # the prefix can move); the build tree keeps CMake's build RPATH.

@@ -14,6 +14,10 @@ install(TARGETS ortholab_core ortholab EXPORT ortholabTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 # The ALGLIB module, beside libortholab where AlglibModulePath looks.
 install(TARGETS ortholab_alglib LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+# The Python controller module, found the same way (controllers/plugins.h).
+if(TARGET ortholab_python)
+  install(TARGETS ortholab_python LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+endif()
 install(DIRECTORY ${CMAKE_SOURCE_DIR}/include/ortholab
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
   FILES_MATCHING PATTERN "*.h")

@@ -26,6 +26,8 @@ DEPENDS = {
     "qp": ["core"],
     "model": ["core", "plant"],
     "controllers": ["core", "model", "qp"],
+    # The Python controller module libortholab_python.so (dlopened).
+    "pyplugin": ["controllers"],
     "metrics": ["core"],
     "experiment": ["core", "plant", "controllers", "metrics"],
     "report": ["experiment"],
@@ -66,7 +68,9 @@ EXCLUSIVE = [
     ("EGL/", {"render"}),
     ("zlib.h", {"render"}),
     ("CLI/", {"app"}),
-    ("dlfcn.h", {"controllers", "render", "qp"}),
+    ("dlfcn.h", {"controllers", "render", "qp", "pyplugin"}),
+    ("pybind11/", {"pyplugin"}),
+    ("Python.h", {"pyplugin"}),
     ("tinyxml2.h", {"report"}),
 ]
 # Headers exposed by a layer's own headers: allowed from that layer up.

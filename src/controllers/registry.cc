@@ -18,8 +18,10 @@
 #include "controllers/pid3.h"
 #include "controllers/plugin_handshake.h"
 #include "controllers/plugins.h"
+#include "controllers/python_module.h"
 #include "core/error.h"
 #include "core/text.h"
+#include "qp/alglib_qp.h"
 
 namespace ortholab {
 namespace {
@@ -59,6 +61,13 @@ class Registry {
     return plugins_;
   }
 
+  std::optional<PythonPluginInfo> Python(const std::string& canonical) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& p : python_)
+      if (p.path == canonical) return p;
+    return std::nullopt;
+  }
+
   void Load(const std::string& path);
 
  private:
@@ -75,6 +84,7 @@ class Registry {
   std::mutex mutex_;
   std::deque<ControllerEntry> entries_;
   std::vector<std::string> plugins_;
+  std::vector<PythonPluginInfo> python_;
 };
 
 // Puts the working directory back when it goes out of scope: a plugin that
@@ -145,6 +155,38 @@ void CheckHandshake(const std::string& path, void* handle) {
   }
 }
 
+bool IsPythonPlugin(const std::string& path) {
+  return path.size() > 3 && path.compare(path.size() - 3, 3, ".py") == 0;
+}
+
+// The Python controller module (controllers/python_module.h), looked for as
+// the ALGLIB module is; `module_path` is the file the loader opened.
+void* LoadPythonModule(const std::string& plugin, std::string* module_path) {
+  std::string why;
+  for (const std::string& candidate :
+       ModulePathsBesideThisBinary(ORTHOLAB_PYTHON_MODULE)) {
+    void* handle = dlopen(candidate.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (handle == nullptr) {
+      const char* e = dlerror();
+      why += (why.empty() ? "" : "; ") +
+             (e ? std::string(e) : candidate + ": not found");
+      continue;
+    }
+    Dl_info info{};
+    void* sym = dlsym(handle, "ortholab_plugin_info");
+    *module_path = sym != nullptr && dladdr(sym, &info) != 0 && info.dli_fname
+                       ? info.dli_fname
+                       : candidate;
+    return handle;
+  }
+  throw InputError(plugin, "",
+                   "a Python controller needs " ORTHOLAB_PYTHON_MODULE
+                   ", and none could be loaded (" +
+                       ShortForMessage(why, kForeignMessageBytes) +
+                       "): build ortholab with python3-dev and pybind11-dev "
+                       "installed (target ortholab_python)");
+}
+
 void Registry::Load(const std::string& path) {
   namespace fs = std::filesystem;
   std::error_code ec;
@@ -157,23 +199,45 @@ void Registry::Load(const std::string& path) {
     if (p == canonical) return;
   }
   const WorkingDirectoryGuard working_directory;
+  const bool python = IsPythonPlugin(canonical);
   // RTLD_LOCAL: a plugin's own symbols do not leak into the next one's.
   // The handle is never closed: the registry holds its functions.
-  void* handle = dlopen(canonical.c_str(), RTLD_NOW | RTLD_LOCAL);
+  std::string module_path;
+  void* handle = python ? LoadPythonModule(path, &module_path)
+                        : dlopen(canonical.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (handle == nullptr) {
     const char* why = dlerror();
     throw InputError(path, "",
                      std::string("cannot load the plugin: ") +
                          (why ? why : "unknown dlopen error"));
   }
-  CheckHandshake(path, handle);
-  auto reg = reinterpret_cast<void (*)(ControllerRegistrar*)>(
-      dlsym(handle, "ortholab_plugin_register"));
-  if (reg == nullptr) {
-    throw InputError(
-        path, "",
-        "not an ortholab plugin (no ortholab_plugin_register: "
-        "define it with ORTHOLAB_PLUGIN from <ortholab/plugin.h>)");
+  CheckHandshake(python ? module_path : path, handle);
+  std::function<void(ControllerRegistrar*)> reg;
+  PythonPluginInfo python_info{canonical, {}, "", module_path};
+  if (python) {
+    auto entry = reinterpret_cast<OrtholabPythonRegister>(
+        dlsym(handle, ORTHOLAB_PYTHON_ENTRY));
+    if (entry == nullptr) {
+      throw InputError(path, "",
+                       module_path + " has no " ORTHOLAB_PYTHON_ENTRY
+                                     " (a module of another ortholab)");
+    }
+    reg = [&](ControllerRegistrar* r) {
+      OrtholabPythonLoad load;
+      entry(canonical.c_str(), r, &load);
+      python_info.sources = std::move(load.sources);
+      python_info.runtime = std::move(load.runtime);
+    };
+  } else {
+    auto native = reinterpret_cast<void (*)(ControllerRegistrar*)>(
+        dlsym(handle, "ortholab_plugin_register"));
+    if (native == nullptr) {
+      throw InputError(
+          path, "",
+          "not an ortholab plugin (no ortholab_plugin_register: "
+          "define it with ORTHOLAB_PLUGIN from <ortholab/plugin.h>)");
+    }
+    reg = native;
   }
   CollectingRegistrar collected;
   try {
@@ -217,6 +281,7 @@ void Registry::Load(const std::string& path) {
     entries_.push_back(std::move(e));
   }
   plugins_.push_back(canonical);
+  if (python) python_.push_back(std::move(python_info));
 }
 
 std::shared_ptr<const ControllerConfig> Read(const ControllerEntry& entry,
@@ -253,6 +318,10 @@ const ControllerEntry* FindController(const std::string& type) {
 void LoadPlugin(const std::string& path) { Registry::Get().Load(path); }
 
 std::vector<std::string> LoadedPlugins() { return Registry::Get().Plugins(); }
+
+std::optional<PythonPluginInfo> FindPythonPlugin(const std::string& canonical) {
+  return Registry::Get().Python(canonical);
+}
 
 ControllerSpec ParseControllerSpec(const Json& value, const std::string& file,
                                    const std::string& path) {

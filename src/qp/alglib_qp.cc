@@ -91,20 +91,26 @@ struct AlglibBackend {
   }
 };
 
-std::vector<std::string> AlglibModulePaths() {
+std::vector<std::string> ModulePathsBesideThisBinary(
+    const std::string& file_name) {
   // Beside the binary holding this code, then the loader's search path.
   std::vector<std::string> paths;
   Dl_info info{};
-  if (dladdr(reinterpret_cast<void*>(&AlglibModulePaths), &info) != 0 &&
+  if (dladdr(reinterpret_cast<void*>(&ModulePathsBesideThisBinary), &info) !=
+          0 &&
       info.dli_fname != nullptr) {
     const std::filesystem::path dir =
         std::filesystem::path(info.dli_fname).parent_path();
     for (const std::filesystem::path& d :
          {dir, dir / "..", dir / ".." / ORTHOLAB_INSTALL_LIBDIR})
-      paths.push_back((d / ORTHOLAB_ALGLIB_MODULE).lexically_normal().string());
+      paths.push_back((d / file_name).lexically_normal().string());
   }
-  paths.push_back(ORTHOLAB_ALGLIB_MODULE);
+  paths.push_back(file_name);
   return paths;
+}
+
+std::vector<std::string> AlglibModulePaths() {
+  return ModulePathsBesideThisBinary(ORTHOLAB_ALGLIB_MODULE);
 }
 
 std::shared_ptr<const AlglibBackend> LoadAlglibBackend(

@@ -34,6 +34,11 @@ struct AlglibBackend;
 // LD_LIBRARY_PATH): the module is found wherever this code is linked.
 std::vector<std::string> AlglibModulePaths();
 
+// The same search for any module `file_name` loaded on demand (the Python
+// controller module, controllers/python_module.h).
+std::vector<std::string> ModulePathsBesideThisBinary(
+    const std::string& file_name);
+
 // Loads the first of `paths` that is the module of this interface version.
 // Throws InputError (path "qp_solver", relative to the controller's spec)
 // naming each path and why it failed when none is.

@@ -12,6 +12,7 @@
 #include <fstream>
 #include <set>
 
+#include "controllers/plugins.h"
 #include "controllers/registry.h"
 #include "core/error.h"
 #include "core/files.h"
@@ -215,6 +216,19 @@ class IdentityBuilder {
     plugins_[name] = {{"fnv1a64", cache_->Hash(canonical)},
                       {"abi_version", ORTHOLAB_PLUGIN_ABI_VERSION},
                       {"controllers", types}};
+    if (auto py = FindPythonPlugin(canonical)) PythonPlugin(name, *py);
+  }
+  // A .py plugin's code is also what it imported from its folder, the
+  // interpreter that runs it and the module that embeds that.
+  void PythonPlugin(const std::string& name, const PythonPluginInfo& py) {
+    Json sources = Json::object();
+    const fs::path folder = fs::path(py.path).parent_path();
+    for (size_t i = 1; i < py.sources.size(); ++i)
+      sources[fs::path(py.sources[i]).lexically_relative(folder).string()] =
+          cache_->Hash(py.sources[i]);
+    plugins_[name]["python"] = py.runtime;
+    plugins_[name]["imports"] = sources;
+    if (!py.module.empty()) Module(py.module);
   }
   // A module this build loads on demand, named by its file name.
   void Module(const std::string& path) {

@@ -8,7 +8,8 @@ else()
 endif()
 set(ORTHOLAB_TEST_PLUGINS good_plugin abi_mismatch_plugin not_a_plugin
                           clash_plugin throwing_plugin reset_throwing_plugin
-                          chdir_plugin hostile_text_plugin misbehaving_plugin)
+                          chdir_plugin hostile_text_plugin misbehaving_plugin
+                          pd_plugin)
 foreach(p ${ORTHOLAB_TEST_PLUGINS})
   add_library(ortholab_test_${p} MODULE ${p}.cc)
   target_link_libraries(ortholab_test_${p} PRIVATE ${ORTHOLAB_TEST_PLUGIN_LINK})
