@@ -409,6 +409,9 @@ void Register(const char* path, ControllerRegistrar* registrar,
   Gil gil;
   try {
     py::module_ module = ControllerModule();
+    // numpy now, in the process the sweep workers are forked from, rather
+    // than once in every worker at its first step.
+    py::array_t<double> warm(1);
     py::tuple loaded = module.attr("load_plugin")(path);
     for (py::handle d : loaded[0])
       registrar->Add(MakeEntry(py::reinterpret_borrow<py::dict>(d), module));

@@ -99,8 +99,13 @@ std::vector<std::string> ModulePathsBesideThisBinary(
   if (dladdr(reinterpret_cast<void*>(&ModulePathsBesideThisBinary), &info) !=
           0 &&
       info.dli_fname != nullptr) {
-    const std::filesystem::path dir =
-        std::filesystem::path(info.dli_fname).parent_path();
+    // Canonical: an executable started as /proc/self/exe (bench's
+    // children) is named so by dladdr.
+    std::error_code ec;
+    std::filesystem::path file =
+        std::filesystem::canonical(info.dli_fname, ec);
+    if (ec) file = info.dli_fname;
+    const std::filesystem::path dir = file.parent_path();
     for (const std::filesystem::path& d :
          {dir, dir / "..", dir / ".." / ORTHOLAB_INSTALL_LIBDIR})
       paths.push_back((d / file_name).lexically_normal().string());
