@@ -171,6 +171,19 @@ ortholab_python_check(no_alglib_in_shipped check_needed.py libalglib
                       --absent $<TARGET_FILE:ortholab_core>
                       $<TARGET_FILE:ortholab>
                       --present $<TARGET_FILE:ortholab_alglib>)
+if(TARGET ortholab_python)
+  # libpython is in libortholab_python.so alone, loaded for a .py plugin.
+  ortholab_python_check(no_libpython_in_shipped check_needed.py libpython
+                        --absent $<TARGET_FILE:ortholab_core>
+                        $<TARGET_FILE:ortholab>
+                        --present $<TARGET_FILE:ortholab_python>)
+  # Python controllers through the executable (python/tests).
+  add_test(NAME python_controllers
+           COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider
+                   ${CMAKE_SOURCE_DIR}/python/tests/test_controllers.py)
+  set_tests_properties(python_controllers PROPERTIES TIMEOUT 120
+    ENVIRONMENT "ORTHOLAB_BUILD_DIR=${CMAKE_BINARY_DIR}")
+endif()
 
 # The plugin boundary: libortholab.so exports fewer than 150 ortholab::
 # symbols (the public API of include/ortholab/, nothing internal).

@@ -22,7 +22,17 @@ class PD(Controller):
     force_signal = Field("force", doc="measured force channel")
     actuator = Field("drive", doc="position actuator")
     signal_names = ("error",)
-    example_mjcf = "../../mjcf/spring_1dof.xml"
+    # The contract test's model (MJCF text, or a file beside this one).
+    example_mjcf = """
+<mujoco>
+  <option timestep="0.001" gravity="0 0 0"/>
+  <worldbody>
+    <body><joint name="x" type="slide" stiffness="800"/>
+      <geom size=".01" mass="1"/></body>
+  </worldbody>
+  <actuator><position name="drive" joint="x" kp="40000"/></actuator>
+  <sensor><actuatorfrc name="force" actuator="drive"/></sensor>
+</mujoco>"""
     example_config = {"kp": 5e-6}
 
     def reset(self, plant):

@@ -85,7 +85,8 @@ void EnsureInterpreter() {
   });
 }
 
-// Folders that may hold ortholab/controller.py, from this module's place:
+// Folders that may hold the package (python/ortholab/controller.py in the
+// source tree), from this module's place:
 // the build tree (the source root's python/, named by the marker CMake
 // writes beside the binaries) or an installed prefix (P/lib/python3...).
 std::vector<std::string> PackageDirs() {
