@@ -407,6 +407,14 @@ ControllerEntry MakeEntry(const py::dict& d, const py::module_& module) {
 void Register(const char* path, ControllerRegistrar* registrar,
               OrtholabPythonLoad* load) {
   EnsureInterpreter();
+  // A host interpreter of another minor version has another ABI.
+  const std::string built = std::to_string(PY_MAJOR_VERSION) + "." +
+                            std::to_string(PY_MINOR_VERSION) + ".";
+  const std::string running = Py_GetVersion();
+  if (running.rfind(built, 0) != 0)
+    throw std::runtime_error(
+        "this process runs Python " + running.substr(0, running.find(' ')) +
+        ", " + ORTHOLAB_PYTHON_SONAME " was built for " + built + "x");
   Gil gil;
   try {
     py::module_ module = ControllerModule();
