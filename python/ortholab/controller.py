@@ -27,6 +27,7 @@ import importlib.util
 import math
 import os
 import sys
+import zlib
 
 __all__ = ["Controller", "Field", "ConfigError", "Plant"]
 
@@ -233,7 +234,7 @@ def load_plugin(path):
         sys.path.insert(0, folder)
     before = set(sys.modules)
     stem = os.path.splitext(os.path.basename(path))[0]
-    name = f"ortholab_plugin_{stem}_{abs(hash(path)) & 0xffffffff:x}"
+    name = f"ortholab_plugin_{stem}_{zlib.crc32(path.encode()):08x}"
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
@@ -249,7 +250,7 @@ def load_plugin(path):
         if not f or not f.endswith(".py"):
             continue
         f = os.path.realpath(f)
-        if f != path and os.path.dirname(f).startswith(folder):
+        if f != path and f.startswith(folder + os.sep):
             sources.append(f)
     return entries, sources
 
