@@ -163,6 +163,21 @@ def test_a_python_exception_is_the_runs_error_and_the_sweep_goes_on(example):
 
 
 @needs_binary
+@pytest.mark.parametrize("method", ["reset", "signals"])
+def test_an_exception_in_reset_or_signals_is_the_runs_error(example, method):
+    src = (example / "pd_controller.py").read_text()
+    hook = {"reset": "        self.f = plant.channel",
+            "signals": "        out[0] = self.error"}[method]
+    src = src.replace(hook, "        raise KeyError('gone')\n" + hook, 1)
+    (example / "pd_controller.py").write_text(src)
+    run = ortholab("run", example / "pd_step.json", "--out", example / "r")
+    assert run.returncode == 3, run.stderr
+    r = result_of(example / "r")
+    assert r["status"] == "error"
+    assert f"KeyError: 'gone' (in {method})" in r["message"]
+
+
+@needs_binary
 def test_a_two_job_sweep_equals_a_one_job_sweep_and_tune_runs(example):
     for jobs in (1, 2):
         p = ortholab("sweep", example / "pd_sweep.json", "--out",
