@@ -102,8 +102,7 @@ std::vector<std::string> ModulePathsBesideThisBinary(
     // Canonical: an executable started as /proc/self/exe (bench's
     // children) is named so by dladdr.
     std::error_code ec;
-    std::filesystem::path file =
-        std::filesystem::canonical(info.dli_fname, ec);
+    std::filesystem::path file = std::filesystem::canonical(info.dli_fname, ec);
     if (ec) file = info.dli_fname;
     const std::filesystem::path dir = file.parent_path();
     for (const std::filesystem::path& d :
