@@ -226,3 +226,23 @@ def test_editing_the_py_or_a_file_it_imports_reruns_on_resume(example):
     assert "plugin pd_controller.py changed" in out
     (example / "pd_controller.py").write_text(src + "\n# edited\n")
     assert "(4 run, 0 already done)" in sweep()
+
+
+@needs_binary
+@pytest.mark.parametrize("source, expected", [
+    ("import nope_module\n",
+     "the plugin failed to register: ModuleNotFoundError: No module named "
+     "'nope_module'"),
+    ("x = (\n", "the plugin failed to register: SyntaxError: "),
+    ("from ortholab.controller import Controller\n"
+     "class A(Controller):\n    type = 'impedance'\n",
+     "controller type 'impedance' is already registered by built-in"),
+    ("x = 1\n", "the plugin registers no controller"),
+])
+def test_a_py_plugin_that_cannot_register_is_one_line_exit_2(
+        tmp_path, source, expected):
+    (tmp_path / "p.py").write_text(source)
+    p = ortholab("controllers", "--plugin", tmp_path / "p.py")
+    assert p.returncode == 2
+    assert p.stderr.count("\n") == 1
+    assert f"p.py: {expected}" in p.stderr
