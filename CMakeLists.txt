@@ -211,8 +211,10 @@ if(Python3_FOUND AND pybind11_FOUND)
   target_compile_definitions(ortholab_python PRIVATE
     ORTHOLAB_PYTHON_SONAME="${ORTHOLAB_PYTHON_SONAME}")
   # PREFIX "lib": pybind11's targets would name it like an extension.
+  # Installed beside libortholab.so, which it links: RUNPATH $ORIGIN.
   set_target_properties(ortholab_python PROPERTIES PREFIX "lib"
-    CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+    CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+    INSTALL_RPATH "$ORIGIN")
   ortholab_compile_options(ortholab_python)
 else()
   message(STATUS "Python controllers off: no python3-dev/pybind11-dev")

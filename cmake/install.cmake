@@ -15,8 +15,12 @@ install(TARGETS ortholab_core ortholab EXPORT ortholabTargets
 # The ALGLIB module, beside libortholab where AlglibModulePath looks.
 install(TARGETS ortholab_alglib LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 # The Python controller module, found the same way (controllers/plugins.h).
+# It finds the pure-Python ortholab.controller under LIBDIR/python3/
+# dist-packages beside it (PackageDirs, src/pyplugin/python_controller.cc).
 if(TARGET ortholab_python)
   install(TARGETS ortholab_python LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(FILES ${CMAKE_SOURCE_DIR}/python/ortholab/controller.py
+          DESTINATION ${CMAKE_INSTALL_LIBDIR}/python3/dist-packages/ortholab)
 endif()
 install(DIRECTORY ${CMAKE_SOURCE_DIR}/include/ortholab
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
