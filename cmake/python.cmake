@@ -30,18 +30,18 @@ if(ORTHOLAB_BUILD_PYTHON)
   set(ORTHOLAB_PYTHON_DIR ${CMAKE_BINARY_DIR}/python/ortholab)
   file(GLOB ORTHOLAB_PYTHON_SOURCES CONFIGURE_DEPENDS
        ${CMAKE_SOURCE_DIR}/src/python/*.cc)
-  pybind11_add_module(ortholab_python MODULE NO_EXTRAS
+  pybind11_add_module(ortholab_pymodule MODULE NO_EXTRAS
                       ${ORTHOLAB_PYTHON_SOURCES})
-  target_link_libraries(ortholab_python PRIVATE ortholab_sweep)
-  set_target_properties(ortholab_python PROPERTIES
+  target_link_libraries(ortholab_pymodule PRIVATE ortholab_sweep)
+  set_target_properties(ortholab_pymodule PROPERTIES
     OUTPUT_NAME _ortholab
     LIBRARY_OUTPUT_DIRECTORY ${ORTHOLAB_PYTHON_DIR})
-  ortholab_compile_options(ortholab_python)
+  ortholab_compile_options(ortholab_pymodule)
   # The pure-Python files beside it, and the ALGLIB module where
   # AlglibModulePaths (beside the binary holding the code) looks.
   file(GLOB ORTHOLAB_PYTHON_FILES CONFIGURE_DEPENDS
        ${CMAKE_SOURCE_DIR}/python/ortholab/*.py)
-  add_custom_command(TARGET ortholab_python POST_BUILD
+  add_custom_command(TARGET ortholab_pymodule POST_BUILD
     COMMAND ${CMAKE_COMMAND} -E copy_if_different ${ORTHOLAB_PYTHON_FILES}
             $<TARGET_FILE:ortholab_alglib> ${ORTHOLAB_PYTHON_DIR}
     VERBATIM)
@@ -49,8 +49,8 @@ if(ORTHOLAB_BUILD_PYTHON)
     COMMAND ${CMAKE_COMMAND} -E copy_if_different ${ORTHOLAB_PYTHON_FILES}
             ${ORTHOLAB_PYTHON_DIR}
     DEPENDS ${ORTHOLAB_PYTHON_FILES} VERBATIM)
-  add_dependencies(ortholab_python ortholab_python_files ortholab_alglib)
-  install(TARGETS ortholab_python
+  add_dependencies(ortholab_pymodule ortholab_python_files ortholab_alglib)
+  install(TARGETS ortholab_pymodule
           LIBRARY DESTINATION ${ORTHOLAB_INSTALL_PYTHONDIR}/ortholab)
   install(TARGETS ortholab_alglib
           LIBRARY DESTINATION ${ORTHOLAB_INSTALL_PYTHONDIR}/ortholab)

@@ -19,6 +19,7 @@ values equal the CLI's files exactly; bad input raises
 from __future__ import annotations
 
 import os as _os
+import sys as _sys
 
 
 def _find_data_dir():
@@ -40,30 +41,34 @@ def _find_data_dir():
     return None
 
 
-# Set before the first call into C++, which reads it on every call; an
-# ORTHOLAB_DATA_DIR the user set wins.
-if not _os.environ.get("ORTHOLAB_DATA_DIR"):
-    _data = _find_data_dir()
-    if _data:
-        _os.environ["ORTHOLAB_DATA_DIR"] = _data
+# The controller API is pure Python (python/ortholab/controller.py).
+from .controller import ConfigError, Controller, Field, Plant  # noqa: E402
 
-from . import _ortholab  # noqa: E402,F401 (the compiled module first)
-from ._api import (SCHEMA_KINDS, SweepOutcome, TuneOutcome, controllers,  # noqa: E402
-                   data_dir, inspect, load_plugins, merge, resolve, run,
-                   schema, sweep, tune)
-from .errors import InputError, RunError  # noqa: E402
-from .results import Result, flatten_metrics, load, load_result, load_trace  # noqa: E402
+_CONTROLLER_API = ["Controller", "Field", "ConfigError", "Plant"]
 
-# Python controllers (docs/python.md, "Python controllers"), when present.
-try:
-    from .controller import Controller, Field  # noqa: F401,E402
-except ModuleNotFoundError as _e:
-    if _e.name != __name__ + ".controller":
-        raise
+if getattr(_sys, "_ortholab_host", False):
+    # Imported by a .py controller plugin inside the ortholab executable
+    # (libortholab_python.so sets sys._ortholab_host): the executable is the
+    # host, so the extension module, a second copy of ortholab, stays out.
+    __all__ = _CONTROLLER_API
+else:
+    # Set before the first call into C++, which reads it on every call; an
+    # ORTHOLAB_DATA_DIR the user set wins.
+    if not _os.environ.get("ORTHOLAB_DATA_DIR"):
+        _data = _find_data_dir()
+        if _data:
+            _os.environ["ORTHOLAB_DATA_DIR"] = _data
 
-__all__ = ["run", "resolve", "sweep", "tune", "merge", "load", "load_result",
-           "load_trace", "controllers", "inspect", "schema", "data_dir",
-           "load_plugins", "flatten_metrics", "Result", "SweepOutcome",
-           "TuneOutcome", "InputError", "RunError", "SCHEMA_KINDS"]
-if "Controller" in globals():
-    __all__ += ["Controller", "Field"]
+    from . import _ortholab  # noqa: F401 (the compiled module first)
+    from ._api import (SCHEMA_KINDS, SweepOutcome, TuneOutcome,  # noqa: F401
+                       controllers, data_dir, inspect, load_plugins, merge,
+                       resolve, run, schema, sweep, tune)
+    from .errors import InputError, RunError  # noqa: F401
+    from .results import (Result, flatten_metrics, load,  # noqa: F401
+                          load_result, load_trace)
+
+    __all__ = ["run", "resolve", "sweep", "tune", "merge", "load",
+               "load_result", "load_trace", "controllers", "inspect",
+               "schema", "data_dir", "load_plugins", "flatten_metrics",
+               "Result", "SweepOutcome", "TuneOutcome", "InputError",
+               "RunError", "SCHEMA_KINDS"] + _CONTROLLER_API

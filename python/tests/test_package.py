@@ -390,3 +390,26 @@ print("numpy ok")
                        text=True)
     assert p.returncode == 0, p.stderr
     assert "numpy ok" in p.stdout
+
+
+PD = os.path.join(ROOT, "examples", "python", "pd_step.json")
+
+
+def test_a_python_controller_runs_in_this_interpreter_as_in_the_cli(tmp_path):
+    """A .py plugin loaded inside a Python process reuses its interpreter
+    (the CLI starts one of its own) and gives the CLI's values; a 2-job
+    sweep's workers, forked from this process, run it too."""
+    r = ortholab.run(PD, set={"duration": 0.5}, out=tmp_path / "py")
+    cli("run", PD, "--set", "duration=0.5", "--out", tmp_path / "cli",
+        "--quiet")
+    on_disk = read_json(tmp_path / "cli" / "py_pd_step" / "result.json")
+    assert r.status == "ok"
+    assert r.metrics == on_disk["metrics"]
+    assert r.identity["plugins"] == on_disk["identity"]["plugins"]
+    assert r.identity["plugins"]["pd_controller.py"]["controllers"] == \
+        ["py_pd"]
+    assert "Controller" in ortholab.__all__  # the whole package, not the
+    # controller API alone that the executable's interpreter imports
+    s = ortholab.sweep(PD, grid={"controller.kp": [4e-6, 5e-6]},
+                       set={"duration": 0.5}, jobs=2, out=tmp_path / "sw")
+    assert (s.total, s.not_ok) == (2, 0)

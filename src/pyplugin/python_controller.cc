@@ -81,6 +81,9 @@ void EnsureInterpreter() {
     setenv("OMP_NUM_THREADS", "1", 0);
     py::initialize_interpreter(/*init_signal_handlers=*/false, 0, nullptr,
                                /*add_program_dir_to_path=*/false);
+    // The package's __init__ then imports only the controller API: the
+    // host is this executable, not the package's extension module.
+    PySys_SetObject("_ortholab_host", Py_True);
     PyEval_SaveThread();
   });
 }

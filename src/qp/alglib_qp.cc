@@ -105,8 +105,11 @@ std::vector<std::string> ModulePathsBesideThisBinary(
     std::filesystem::path file = std::filesystem::canonical(info.dli_fname, ec);
     if (ec) file = info.dli_fname;
     const std::filesystem::path dir = file.parent_path();
+    // The Python package's extension: BUILD/python/ortholab in a build
+    // tree, P/LIBDIR/python3/dist-packages/ortholab installed.
     for (const std::filesystem::path& d :
-         {dir, dir / "..", dir / ".." / ORTHOLAB_INSTALL_LIBDIR})
+         {dir, dir / "..", dir / ".." / ORTHOLAB_INSTALL_LIBDIR,
+          dir / ".." / "..", dir / ".." / ".." / ".."})
       paths.push_back((d / file_name).lexically_normal().string());
   }
   paths.push_back(file_name);

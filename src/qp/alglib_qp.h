@@ -30,7 +30,9 @@ struct AlglibBackend;
 // which link this code statically): D itself (libortholab.so in a prefix's
 // lib/, the executable in the build tree), D/.. (a test binary in
 // build/tests/), D/../LIBDIR (the installed executable in P/bin/, the
-// module in P/lib/), then by name on the loader's search path (RUNPATH,
+// module in P/lib/), D/../.. and D/../../.. (the Python package's extension
+// in BUILD/python/ortholab, or installed in P/LIBDIR/python3/dist-packages/
+// ortholab), then by name on the loader's search path (RUNPATH,
 // LD_LIBRARY_PATH): the module is found wherever this code is linked.
 std::vector<std::string> AlglibModulePaths();
 
