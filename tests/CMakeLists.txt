@@ -23,7 +23,7 @@ set(ORTHOLAB_TESTS_controllers admittance controller_contract impedance
                                registry)
 set(ORTHOLAB_TESTS_experiment environment fixator_model hand inspect
                               observation runner runner_integrator runner_stages
-                              signal spec
+                              signal spec spline joint_reference
                               xmate_model)
 set(ORTHOLAB_TESTS_report check identity pivot report_page result
                           results_dir shipped_metrics table)

@@ -17,6 +17,7 @@ namespace ortholab {
 namespace {
 
 using testing::SpringSpec;
+using testing::WhatOf;
 
 using testing::TempDir;
 
@@ -109,6 +110,61 @@ TEST_F(RunStagesTest, EnvironmentAppliesInitialValuesAndEventsWhenDue) {
   env.ApplyDue(49);  // applied events are not applied again
   EXPECT_DOUBLE_EQ(d->qpos[0], 0.0);
   EXPECT_EQ(env.next_event, 2u);
+}
+
+// spring.xml with keyframes "home" (x = 0.02 m, moving at 0.1 m/s) and
+// "far".
+std::string SpringWithKeyframes() {
+  std::string xml = kSpringExampleMjcf;
+  xml.insert(xml.rfind("</mujoco>"),
+             "<keyframe><key name=\"home\" qpos=\"0.02\" qvel=\"0.1\"/>"
+             "<key name=\"far\" qpos=\"0.05\" time=\"3\"/></keyframe>\n");
+  return xml;
+}
+
+TEST_F(RunStagesTest, StartFromAKeyframeThenTheInitialSettings) {
+  dir_.Write("spring.xml", SpringWithKeyframes());
+  Json doc = SpringSpec();
+  doc["start"] = {{"keyframe", "home"}};
+  ExperimentSpec spec = Spec(doc);
+  ModelPtr base = LoadExperimentModel(spec);
+  Plant plant(base.get());
+  mjModel* m = plant.model();
+  mjData* d = plant.data();
+  const RunSchedule schedule = ScheduleRun(spec, m->opt.timestep);
+  BindEnvironment(spec, schedule, m, d);
+  EXPECT_EQ(d->qpos[0], 0.02);
+  EXPECT_EQ(d->qvel[0], 0.1);
+  // The keyframe's time is not the run's clock.
+  doc["start"]["keyframe"] = "far";
+  doc["environment"] = {{"initial",
+                         {{{"element", "joint"},
+                           {"name", "x"},
+                           {"field", "qvel"},
+                           {"value", -0.2}}}}};
+  spec = Spec(doc);
+  BindEnvironment(spec, schedule, m, d);
+  EXPECT_EQ(d->qpos[0], 0.05);
+  EXPECT_EQ(d->qvel[0], -0.2);
+  EXPECT_EQ(d->time, 0.0);
+
+  doc["start"]["keyframe"] = "hom";
+  spec = Spec(doc);
+  const InputError e =
+      testing::ErrorOf([&] { BindEnvironment(spec, schedule, m, d); });
+  EXPECT_EQ(e.path(), "start.keyframe");
+  EXPECT_NE(e.message().find("no keyframe 'hom'"), std::string::npos)
+      << e.what();
+  EXPECT_NE(e.message().find("'home', 'far'"), std::string::npos) << e.what();
+  // A model without keyframes says so.
+  dir_.Write("spring.xml", kSpringExampleMjcf);
+  ModelPtr plain = LoadExperimentModel(spec);
+  Plant plain_plant(plain.get());
+  EXPECT_NE(WhatOf([&] {
+              BindEnvironment(spec, schedule, plain_plant.model(),
+                              plain_plant.data());
+            }).find("it has none"),
+            std::string::npos);
 }
 
 TEST_F(RunStagesTest, TraceLayoutPutsEachPartAfterTheLast) {

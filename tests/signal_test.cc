@@ -162,10 +162,12 @@ TEST(SignalTest, PiecewiseLinearBadPoints) {
 TEST(SignalTest, UnknownOrMissingType) {
   EXPECT_EQ(ParseError(R"({"type": "square", "value": 1})"),
             "spec.json: reference.type: expected one of constant, step, ramp, "
-            "sine, piecewise_linear, csv, got \"square\"");
+            "sine, chirp, piecewise_linear, cubic_spline, quintic_spline, "
+            "min_jerk, csv, got \"square\"");
   EXPECT_EQ(ParseError(R"({"value": 1})"),
             "spec.json: reference.type: missing required field (one of "
-            "constant, step, ramp, sine, piecewise_linear, csv)");
+            "constant, step, ramp, sine, chirp, piecewise_linear, "
+            "cubic_spline, quintic_spline, min_jerk, csv)");
 }
 
 TEST(SignalTest, MissingRequiredField) {
@@ -316,6 +318,12 @@ TEST_F(CsvSignalTest, SignalToJsonRoundTrip) {
       R"({"type": "piecewise_linear",
           "points": [[0.1, 1], [0.35, -2.2], [1.7, 0.3]]})",
       R"({"type": "csv", "file": "ref.csv", "column": "f"})",
+      R"({"type": "step", "final": 3, "start_s": 0.3, "rise_s": 0.5})",
+      R"({"type": "chirp", "amplitude": 0.4, "f0_hz": 0.5, "f1_hz": 2,
+          "sweep_s": 1.5, "start_s": 0.2})",
+      R"({"type": "cubic_spline", "points": [[0, 0], [0.5, 1], [2, -1]]})",
+      R"({"type": "quintic_spline", "points": [[0, 0], [0.5, 1], [2, -1]]})",
+      R"({"type": "min_jerk", "points": [[0, 0], [0.5, 1], [2, -1]]})",
   };
   for (const std::string& text : specs) {
     SCOPED_TRACE(text);
@@ -335,10 +343,136 @@ TEST_F(CsvSignalTest, SignalToJsonRoundTrip) {
 TEST(SignalToJsonTest, WritesDefaults) {
   EXPECT_EQ(SignalToJson(Parse(R"({"type": "step", "final": 2})")),
             Json::parse(R"({"type": "step", "initial": 0.0, "final": 2.0,
-                            "start_s": 0.0})"));
+                            "start_s": 0.0, "rise_s": 0.0})"));
   EXPECT_EQ(SignalToJson(Parse(R"({"type": "ramp", "slope_per_s": 1})")),
             Json::parse(R"({"type": "ramp", "initial": 0.0, "start_s": 0.0,
                             "slope_per_s": 1.0, "end_s": null})"));
+}
+
+// Each shape's first and second derivatives (EvaluateSignalDerivative)
+// against central differences of its own r(t) and r'(t), away from kinks.
+TEST_F(CsvSignalTest, DerivativesMatchTheRateOfTheValue) {
+  Write("ref.csv", "t,f\n0,0\n0.5,1\n1,4\n1.5,9\n2,16\n");
+  const std::vector<std::string> specs = {
+      R"({"type": "step", "initial": -1, "final": 3, "start_s": 0.3,
+          "rise_s": 0.8})",
+      R"({"type": "ramp", "slope_per_s": 0.7, "start_s": 0.2, "end_s": 1.9})",
+      R"({"type": "sine", "amplitude": 1.3, "frequency_hz": 0.9,
+          "phase_rad": 0.1, "offset": -0.4, "start_s": 0.25})",
+      R"({"type": "chirp", "amplitude": 0.4, "f0_hz": 0.5, "f1_hz": 2,
+          "sweep_s": 1.05, "phase_rad": 0.3, "start_s": 0.15})",
+      R"({"type": "piecewise_linear", "points": [[0.1, 1], [1.05, -2]]})",
+      R"({"type": "cubic_spline",
+          "points": [[0.1, 0], [0.55, 1], [1.2, -1], [1.9, 0.5]]})",
+      R"({"type": "quintic_spline",
+          "points": [[0.1, 0], [0.55, 1], [1.2, -1], [1.9, 0.5]]})",
+      R"({"type": "min_jerk", "points": [[0.1, 0], [0.55, 1], [1.9, -1]]})",
+  };
+  const double h = 1e-5;
+  for (const std::string& text : specs) {
+    SCOPED_TRACE(text);
+    const SignalSpec s = Parse(text, dir());
+    for (int i = 0; i <= 100; ++i) {
+      const double t = 0.0123 + i * 0.0217;
+      const double d1 = EvaluateSignalDerivative(s, t, 1);
+      const double d2 = EvaluateSignalDerivative(s, t, 2);
+      EXPECT_EQ(EvaluateSignalDerivative(s, t, 0), EvaluateSignal(s, t));
+      EXPECT_NEAR(
+          d1, (EvaluateSignal(s, t + h) - EvaluateSignal(s, t - h)) / (2 * h),
+          1e-5 * (1 + std::fabs(d1)))
+          << "t = " << t;
+      EXPECT_NEAR(d2,
+                  (EvaluateSignalDerivative(s, t + h, 1) -
+                   EvaluateSignalDerivative(s, t - h, 1)) /
+                      (2 * h),
+                  1e-4 * (1 + std::fabs(d2)))
+          << "t = " << t;
+    }
+  }
+  // A jump has no finite rate: 0 (docs/spec.md "References").
+  const SignalSpec jump =
+      Parse(R"({"type": "step", "final": 3, "start_s": 1})");
+  EXPECT_EQ(EvaluateSignalDerivative(jump, 1.0, 1), 0.0);
+  // csv: central differences of the samples, interpolated linearly; 0
+  // outside the samples, where the value is held.
+  const SignalSpec csv =
+      Parse(R"({"type": "csv", "file": "ref.csv", "column": "f"})", dir());
+  EXPECT_EQ(csv.derivative, "central_difference");
+  EXPECT_DOUBLE_EQ(EvaluateSignalDerivative(csv, 0.5, 1), 4.0);
+  EXPECT_DOUBLE_EQ(EvaluateSignalDerivative(csv, 0.75, 1), 6.0);
+  EXPECT_DOUBLE_EQ(EvaluateSignalDerivative(csv, 0.0, 1), 2.0);
+  EXPECT_DOUBLE_EQ(EvaluateSignalDerivative(csv, 1.0, 2), 8.0);  // (12-4)/1
+  EXPECT_EQ(EvaluateSignalDerivative(csv, 2.5, 1), 0.0);
+  EXPECT_NE(ParseError(R"({"type": "csv", "file": "ref.csv", "column": "f",
+                          "derivative": "spline"})",
+                       dir())
+                .find("central_difference"),
+            std::string::npos);
+}
+
+// The rate of a sine is the sine one would write for it by hand, bit for
+// bit: amplitude A 2 pi f, phase + pi/2 (paper B's 7-joint references).
+TEST(SignalTest, SineRateIsTheHandWrittenVelocitySineExactly) {
+  const SignalSpec q = Parse(R"({"type": "sine", "amplitude": -1.0,
+      "frequency_hz": 0.2, "phase_rad": -1.5707963267948966})");
+  const SignalSpec qd = Parse(R"({"type": "sine",
+      "amplitude": -1.2566370614359172, "frequency_hz": 0.2})");
+  for (int i = 0; i <= 2000; ++i) {
+    const double t = i * 0.001;
+    ASSERT_EQ(EvaluateSignalDerivative(q, t, 1), EvaluateSignal(qd, t))
+        << "t = " << t;
+  }
+}
+
+TEST(SignalTest, SmoothedStepIsAMinimumJerkRise) {
+  const SignalSpec s = Parse(
+      R"({"type": "step", "initial": 1, "final": 3, "start_s": 1, "rise_s": 2})");
+  ExpectValues(s, {0.0, 1.0, 2.0, 3.0, 9.0}, {1.0, 1.0, 2.0, 3.0, 3.0});
+  EXPECT_DOUBLE_EQ(EvaluateSignalDerivative(s, 2.0, 1), 15.0 / 8.0);
+  EXPECT_EQ(EvaluateSignalDerivative(s, 0.5, 1), 0.0);
+  EXPECT_EQ(EvaluateSignalDerivative(s, 3.5, 2), 0.0);
+}
+
+TEST(SignalTest, ChirpSweepsItsFrequencyLinearlyThenHolds) {
+  const SignalSpec s = Parse(R"({"type": "chirp", "amplitude": 2,
+      "f0_hz": 1, "f1_hz": 3, "sweep_s": 2, "start_s": 0.5})");
+  EXPECT_EQ(EvaluateSignal(s, 0.0), 0.0);  // holds sin(phase) before start
+  // At the start the rate is A 2 pi f0; from the sweep's end, A 2 pi f1 at
+  // a crest of the cosine.
+  EXPECT_NEAR(EvaluateSignalDerivative(s, 0.5, 1), 2 * 2 * kPi * 1, 1e-12);
+  // theta(T) = 2 pi (f0 T + (f1 - f0) T / 2) = 2 pi * 4: a full turn.
+  EXPECT_NEAR(EvaluateSignal(s, 2.5), 0.0, 1e-12);
+  EXPECT_NEAR(EvaluateSignalDerivative(s, 2.5, 1), 2 * 2 * kPi * 3, 1e-9);
+  EXPECT_NEAR(EvaluateSignal(s, 2.5 + 1.0 / 12), 2.0, 1e-12);  // quarter turn
+}
+
+TEST(SignalTest, SplinesPassThroughTheirWaypointsAndStartAndEndAtRest) {
+  for (const char* type : {"cubic_spline", "quintic_spline", "min_jerk"}) {
+    SCOPED_TRACE(type);
+    const SignalSpec s = Parse(std::string(R"({"type": ")") + type +
+                               R"(", "points": [[0, 0], [1, 2], [3, -1]]})");
+    const std::vector<double> t = {-1.0, 0.0, 1.0, 3.0, 4.0};
+    const std::vector<double> r = {0.0, 0.0, 2.0, -1.0, -1.0};
+    for (size_t i = 0; i < t.size(); ++i)
+      EXPECT_NEAR(EvaluateSignal(s, t[i]), r[i], 1e-12) << "t = " << t[i];
+    EXPECT_NEAR(EvaluateSignalDerivative(s, 0.0, 1), 0.0, 1e-12);
+    EXPECT_NEAR(EvaluateSignalDerivative(s, std::nextafter(3.0, 0.0), 1), 0.0,
+                1e-9);
+  }
+  // min_jerk stops at every waypoint; the splines pass through moving.
+  const SignalSpec mj =
+      Parse(R"({"type": "min_jerk", "points": [[0, 0], [1, 2], [3, -1]]})");
+  EXPECT_NEAR(EvaluateSignalDerivative(mj, 1.0, 1), 0.0, 1e-12);
+  const SignalSpec cubic =
+      Parse(R"({"type": "cubic_spline", "points": [[0, 0], [1, 2], [3, 5]]})");
+  EXPECT_GT(EvaluateSignalDerivative(cubic, 1.0, 1), 1.0);
+  // The quintic's knot rates are the cubic's, its end accelerations zero.
+  const SignalSpec quintic = Parse(
+      R"({"type": "quintic_spline", "points": [[0, 0], [1, 2], [3, 5]]})");
+  EXPECT_NEAR(EvaluateSignalDerivative(quintic, 1.0, 1),
+              EvaluateSignalDerivative(cubic, 1.0, 1), 1e-12);
+  EXPECT_NEAR(EvaluateSignalDerivative(quintic, 0.0, 2), 0.0, 1e-12);
+  EXPECT_NE(EvaluateSignalDerivative(cubic, 0.0, 2), 0.0);
 }
 
 }  // namespace

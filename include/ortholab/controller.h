@@ -75,6 +75,13 @@ class Controller {
   // Number of reference channels expected (the spec's `reference` list).
   virtual int reference_size() const { return 1; }
 
+  // What each reference entry is, when they are joint references:
+  // "q.<joint>", "qd.<joint>" or "qdd.<joint>" (joints by the model's
+  // names), reference_size() names. The spec's joint_reference then fills
+  // them by name, deriving qd and qdd from q where the spec gives none.
+  // Empty: the entries are positional only (the spec's `reference`).
+  virtual std::vector<std::string> reference_names() const { return {}; }
+
   // Internal signals worth logging (estimates, filter states), by name;
   // Signals writes signal_names().size() values.
   virtual std::vector<std::string> signal_names() const { return {}; }

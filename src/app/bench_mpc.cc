@@ -65,7 +65,8 @@ std::vector<OcpQp> CaptureQps(const ExperimentSpec& spec, const mjModel* base,
   Observer observer(SensorsSpec{}, plant, spec.file);
   BindControllerChannels(ControllerSpecToJson(spec.controller), &plant);
   ResetController(*c, plant, spec.file);
-  std::vector<double> ref(spec.reference.size()), ctrl(m->nu, 0.0),
+  const std::vector<ReferenceChannel> refs = RunReferences(spec, *c, m);
+  std::vector<double> ref(c->reference_size()), ctrl(m->nu, 0.0),
       obs(observer.size());
   std::vector<OcpQp> qps;
   qps.reserve(steps);
@@ -75,8 +76,7 @@ std::vector<OcpQp> CaptureQps(const ExperimentSpec& spec, const mjModel* base,
     observer.Observe(m, d, obs.data());
     mj_step1(m, d);
     observer.SampleJoints(d);
-    for (size_t i = 0; i < ref.size(); ++i)
-      ref[i] = EvaluateSignal(spec.reference[i], t_s);
+    for (size_t i = 0; i < ref.size(); ++i) ref[i] = refs[i].At(t_s);
     Observation o{t_s, obs.data(), observer.size(), m, d};
     c->Compute(o, ref, k == 0 ? 0.0 : m->opt.timestep, ctrl.data());
     qps.push_back(mpc->last_qp());

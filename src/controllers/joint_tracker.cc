@@ -181,4 +181,12 @@ void JointTracker::TorqueRange(int i, const mjModel* m, double* lo_Nm,
   *hi_Nm = std::max(t0, t1);
 }
 
+std::vector<std::string> JointTracker::ReferenceNames() const {
+  std::vector<std::string> names;
+  for (const char* kind : {"q.", "qd."}) {
+    for (const std::string& j : config_.joints) names.push_back(kind + j);
+  }
+  return names;
+}
+
 }  // namespace ortholab

@@ -104,6 +104,9 @@ class JointTracker {
   const std::vector<int>& dof_ids() const { return dof_ids_; }
   const std::vector<int>& actuator_ids() const { return actuator_ids_; }
   const JointTrackerConfig& config() const { return config_; }
+  // The reference entries by name: q.<joint> for each moved joint, then
+  // qd.<joint> (Controller::reference_names).
+  std::vector<std::string> ReferenceNames() const;
 
  private:
   JointTrackerConfig config_;

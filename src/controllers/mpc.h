@@ -249,6 +249,9 @@ class MpcController : public ConfiguredController<MpcConfig> {
   void Compute(const Observation& obs, const std::vector<double>& reference,
                double dt_s, double* ctrl) override;
   int reference_size() const override { return 2 * m_; }
+  std::vector<std::string> reference_names() const override {
+    return tracker_.ReferenceNames();
+  }
   std::vector<std::string> signal_names() const override;
   void Signals(double* out) const override;
 

@@ -140,6 +140,9 @@ class Pid3Controller : public ConfiguredController<Pid3Config> {
   int reference_size() const override {
     return 2 * static_cast<int>(config_.tracker.joints.size());
   }
+  std::vector<std::string> reference_names() const override {
+    return tracker_.ReferenceNames();
+  }
   std::vector<std::string> signal_names() const override;
   void Signals(double* out) const override;
 

@@ -81,6 +81,29 @@ void CheckStartPose(const ModelSetting& s, const mjModel* m,
   throw InputError(file, JoinPath(path, "value"), buf);
 }
 
+// The model's keyframe `name` (not its time: the run's clock starts at 0);
+// InputError at start.keyframe naming the model's keyframes when it has no
+// such one.
+void StartAtKeyframe(const std::string& name, const mjModel* m, mjData* d,
+                     const std::string& file) {
+  const int key = mj_name2id(m, mjOBJ_KEY, name.c_str());
+  if (key < 0) {
+    std::string names;
+    for (int k = 0; k < m->nkey; ++k) {
+      const char* n = mj_id2name(m, mjOBJ_KEY, k);
+      names += (names.empty() ? "" : ", ") +
+               (n ? QuoteForMessage(n) : "#" + std::to_string(k));
+    }
+    throw InputError(file, "start.keyframe",
+                     "no keyframe " + QuoteForMessage(name) +
+                         " in the model: expected one of its keyframes (" +
+                         (names.empty() ? std::string("it has none") : names) +
+                         ")");
+  }
+  mj_resetDataKeyframe(m, d, key);
+  d->time = 0.0;
+}
+
 // The primary window and the named ones.
 std::vector<const MetricsWindow*> MetricsWindows(const MetricsSpec& m) {
   std::vector<const MetricsWindow*> out = {&m.primary};
@@ -139,8 +162,7 @@ std::string Where(double t_s) {
   return " at t = " + FormatNumber(t_s, kMessageDigits) + " s";
 }
 
-// The spec's controller, reset on `plant`; InputError when it expects
-// another number of reference signals than the spec gives.
+// The spec's controller, reset on `plant`.
 std::unique_ptr<Controller> StartController(const ExperimentSpec& spec,
                                             const Plant& plant,
                                             double period_s) {
@@ -149,13 +171,6 @@ std::unique_ptr<Controller> StartController(const ExperimentSpec& spec,
   std::unique_ptr<Controller> controller =
       MakeController(spec.controller, context, spec.file, "controller");
   ResetController(*controller, plant, spec.file);
-  if (controller->reference_size() != static_cast<int>(spec.reference.size())) {
-    throw InputError(spec.file, "reference",
-                     "controller '" + spec.controller.type + "' expects " +
-                         std::to_string(controller->reference_size()) +
-                         " reference signal(s), got " +
-                         std::to_string(spec.reference.size()));
-  }
   return controller;
 }
 
@@ -350,6 +365,7 @@ RunEnvironment BindEnvironment(const ExperimentSpec& spec,
                                mjData* d) {
   const std::string& file = spec.file;
   mj_resetData(m, d);
+  if (spec.start) StartAtKeyframe(spec.start->keyframe, m, d, file);
   for (size_t i = 0; i < spec.environment.initial.size(); ++i) {
     const std::string path = "environment.initial." + std::to_string(i);
     BoundSetting(spec.environment.initial[i], m, d, file, path).Apply();
@@ -380,14 +396,54 @@ RunEnvironment BindEnvironment(const ExperimentSpec& spec,
   return env;
 }
 
+std::vector<ReferenceChannel> PositionalChannels(const ExperimentSpec& spec) {
+  std::vector<ReferenceChannel> out;
+  const size_t n = spec.reference.size();
+  for (size_t i = 0; i < n; ++i) {
+    out.push_back(
+        {n == 1 ? "ref" : "ref_" + std::to_string(i), &spec.reference[i], 0});
+  }
+  return out;
+}
+
+std::vector<ReferenceChannel> RunReferences(const ExperimentSpec& spec,
+                                            const Controller& controller,
+                                            const mjModel* m) {
+  const int wanted = controller.reference_size();
+  if (!spec.joint_reference) {
+    if (wanted != static_cast<int>(spec.reference.size())) {
+      throw InputError(spec.file, "reference",
+                       "controller '" + spec.controller.type + "' expects " +
+                           std::to_string(wanted) +
+                           " reference signal(s), got " +
+                           std::to_string(spec.reference.size()));
+    }
+    return PositionalChannels(spec);
+  }
+  const std::vector<std::string> names = controller.reference_names();
+  if (wanted > 0 && static_cast<int>(names.size()) != wanted) {
+    throw InputError(spec.file, "joint_reference",
+                     "controller '" + spec.controller.type + "' takes " +
+                         std::to_string(wanted) +
+                         " positional reference signal(s), not references by "
+                         "joint: give them as `reference`");
+  }
+  return JointReferenceChannels(*spec.joint_reference, names, m, spec.file);
+}
+
 TraceLayout LayOutTrace(const ExperimentSpec& spec, const Plant& plant,
+                        const std::vector<std::string>& signal_names) {
+  return LayOutTrace(spec, PositionalChannels(spec), plant, signal_names);
+}
+
+TraceLayout LayOutTrace(const ExperimentSpec& spec,
+                        const std::vector<ReferenceChannel>& refs,
+                        const Plant& plant,
                         const std::vector<std::string>& signal_names) {
   TraceLayout l;
   l.columns.push_back("t");
-  l.n_ref = spec.reference.size();
-  for (size_t i = 0; i < l.n_ref; ++i) {
-    l.columns.push_back(l.n_ref == 1 ? "ref" : "ref_" + std::to_string(i));
-  }
+  l.n_ref = refs.size();
+  for (const ReferenceChannel& r : refs) l.columns.push_back(r.column);
   l.sensor_col = l.columns.size();
   for (int i = 0; i < plant.channel_count(); ++i)
     l.columns.push_back(plant.channel_name(i));
@@ -567,19 +623,24 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   BindRunChannels(spec, &plant);
   std::unique_ptr<Controller> controller =
       StartController(spec, plant, schedule.control_every * dt_s);
+  // The controller's entries first (reference_size() of them).
+  const std::vector<ReferenceChannel> refs =
+      RunReferences(spec, *controller, m);
   std::vector<double> obs(observer.size(), 0.0);
   observer.SampleJoints(d);
   observer.Observe(m, d, obs.data());
 
   RunOutput out;
   const TraceLayout layout =
-      LayOutTrace(spec, plant, controller->signal_names());
+      LayOutTrace(spec, refs, plant, controller->signal_names());
   out.trace.columns = layout.columns;
   const std::vector<int> limit_cols =
       ValidateColumns(spec, layout.columns, plant);
   RowLog log(spec, schedule, options, &out.trace);
 
-  std::vector<double> ref(layout.n_ref, 0.0), ctrl(m->nu, 0.0),
+  // all: every reference logged; ref: the controller's.
+  std::vector<double> all(layout.n_ref, 0.0),
+      ref(controller->reference_size(), 0.0), ctrl(m->nu, 0.0),
       row(layout.columns.size(), 0.0);
   SensorDelay delay(spec.sensors.delay_steps, obs);
   const HealthCheck health(d);
@@ -597,8 +658,8 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
     mj_step1(m, d);
     observer.SampleJoints(d);  // the state this row's sensors come from
     if (env.hand) env.hand->ApplyForce(m, d, t_s);
-    for (size_t i = 0; i < ref.size(); ++i)
-      ref[i] = EvaluateSignal(spec.reference[i], t_s);
+    for (size_t i = 0; i < all.size(); ++i) all[i] = refs[i].At(t_s);
+    std::copy(all.begin(), all.begin() + ref.size(), ref.begin());
     if (k == next_control) {
       next_control += schedule.control_every;
       // The latest measurement: sampled after the previous step (one
@@ -619,7 +680,7 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
     // and this step's control.
     observer.Observe(m, d, obs.data());
     delay.Push(k, obs.data());
-    RecordRow(layout, t_s, ref, obs.data(), ctrl, *controller, row.data());
+    RecordRow(layout, t_s, all, obs.data(), ctrl, *controller, row.data());
     if (!failure) failure = health.Check(m, d, layout.columns, row.data(), t_s);
     if (!failure)
       failure = CheckLimits(spec.safety.limits, limit_cols, row.data(), t_s);

@@ -159,15 +159,33 @@ RunEnvironment BindEnvironment(const ExperimentSpec& spec,
                                mjData* d);
 
 // A trace row's parts: "t", the references ("ref", or "ref_0", "ref_1", ...
-// for several), the plant's channels, "u.<actuator>", then
+// for several; "ref.q.<joint>", "ref.qd.<joint>" ... by joint), the plant's
+// channels, "u.<actuator>", then
 // "<controller type>.<signal>".
 struct TraceLayout {
   std::vector<std::string> columns;
   size_t n_ref = 0;  // references, from column 1
   size_t sensor_col = 0, ctrl_col = 0, signal_col = 0;  // each part's first
 };
+TraceLayout LayOutTrace(const ExperimentSpec& spec,
+                        const std::vector<ReferenceChannel>& refs,
+                        const Plant& plant,
+                        const std::vector<std::string>& signal_names);
+// The same with the spec's positional references.
 TraceLayout LayOutTrace(const ExperimentSpec& spec, const Plant& plant,
                         const std::vector<std::string>& signal_names);
+
+// The spec's positional references as channels (ref, or ref_0, ref_1, ...).
+std::vector<ReferenceChannel> PositionalChannels(const ExperimentSpec& spec);
+
+// The run's references: the controller's entries first (its
+// reference_size()), positional or filled by joint name (joint_reference,
+// Controller::reference_names), then the other joint references logged.
+// InputError when the spec gives another number of positional references,
+// or joint references a controller does not name, or misses one it needs.
+std::vector<ReferenceChannel> RunReferences(const ExperimentSpec& spec,
+                                            const Controller& controller,
+                                            const mjModel* m);
 
 // InputError naming the spec path when a metrics window, statistic or
 // safety limit names a column not in `columns`, or a window starts at or

@@ -6,6 +6,7 @@
 #include "core/error.h"
 #include "core/paths.h"
 #include "core/text.h"
+#include "experiment/spline.h"
 #include "metrics/trace_csv.h"
 
 namespace ortholab {
@@ -38,16 +39,22 @@ double Interpolate(const std::vector<double>& t, const std::vector<double>& v,
 
 const std::vector<std::string>& SignalSpec::SignalTypes() {
   static const std::vector<std::string> kTypes = {
-      "constant", "step", "ramp", "sine", "piecewise_linear", "csv"};
+      "constant",         "step",         "ramp",           "sine",     "chirp",
+      "piecewise_linear", "cubic_spline", "quintic_spline", "min_jerk", "csv"};
   return kTypes;
 }
 
 SignalKind SignalSpec::KindOf(const std::string& type) {
-  return type == "constant" ? SignalKind::kConstant
-         : type == "step"   ? SignalKind::kStep
-         : type == "ramp"   ? SignalKind::kRamp
-         : type == "sine"   ? SignalKind::kSine
-                            : SignalKind::kTable;
+  return type == "constant"         ? SignalKind::kConstant
+         : type == "step"           ? SignalKind::kStep
+         : type == "ramp"           ? SignalKind::kRamp
+         : type == "sine"           ? SignalKind::kSine
+         : type == "chirp"          ? SignalKind::kChirp
+         : type == "cubic_spline"   ? SignalKind::kCubicSpline
+         : type == "quintic_spline" ? SignalKind::kQuinticSpline
+         : type == "min_jerk"       ? SignalKind::kMinJerk
+         : type == "csv"            ? SignalKind::kCsv
+                                    : SignalKind::kTable;
 }
 
 void SignalPoints::ReadJson(const Json& pts, const std::string& file,
@@ -80,12 +87,29 @@ Json SignalPoints::ToJson() const {
 
 void ResolveSignal(SignalSpec& s, const std::string& spec_dir,
                    const std::string& file, const std::string& path) {
-  if (s.type == "piecewise_linear") {
+  if (s.kind == SignalKind::kTable || s.kind == SignalKind::kMinJerk ||
+      s.kind == SignalKind::kCubicSpline ||
+      s.kind == SignalKind::kQuinticSpline) {
     s.times_s = s.points.times_s;
     s.values = s.points.values;
+    if (s.kind == SignalKind::kCubicSpline ||
+        s.kind == SignalKind::kQuinticSpline) {
+      s.curvatures = ClampedCubicMoments(s.times_s, s.values);
+    }
+    if (s.kind == SignalKind::kQuinticSpline) {
+      // Knot velocities of the cubic spline; zero velocity and
+      // acceleration at both ends (rest to rest).
+      const size_t n = s.times_s.size();
+      s.rates.assign(n, 0.0);
+      for (size_t i = 1; i + 1 < n; ++i) {
+        s.rates[i] =
+            CubicAt(s.times_s, s.values, s.curvatures, i, s.times_s[i]).d1;
+      }
+      if (n > 0) s.curvatures.front() = s.curvatures.back() = 0.0;
+    }
     return;
   }
-  if (s.type != "csv") return;
+  if (s.kind != SignalKind::kCsv) return;
   auto fail = [&](const char* key, const std::string& message) {
     throw InputError(file, JoinPath(path, key), message);
   };
@@ -130,6 +154,8 @@ void ResolveSignal(SignalSpec& s, const std::string& spec_dir,
                        std::to_string(s.times_s[i]));
     }
   }
+  s.rates = CentralDifferences(s.times_s, s.values);
+  s.curvatures = CentralDifferences(s.times_s, s.rates);
 }
 
 SignalSpec ParseSignal(JsonReader& r, const std::string& spec_dir) {
@@ -146,6 +172,7 @@ double EvaluateSignal(const SignalSpec& s, double t) {
     case SignalKind::kConstant:
       return s.value;
     case SignalKind::kStep:
+      if (s.rise_s > 0.0) return EvaluateSignalDerivative(s, t, 0);
       return t >= s.start_s ? s.final : s.initial;
     case SignalKind::kRamp: {
       double tt = std::max(t, s.start_s);
@@ -159,9 +186,111 @@ double EvaluateSignal(const SignalSpec& s, double t) {
                  std::sin(2.0 * M_PI * s.frequency_hz * tt + s.phase_rad);
     }
     case SignalKind::kTable:
+    case SignalKind::kCsv:
       return Interpolate(s.times_s, s.values, t);
+    default:
+      return EvaluateSignalDerivative(s, t, 0);
   }
   return 0.0;
+}
+
+namespace {
+
+double Pick(const Derivatives& d, int order) {
+  return order == 0 ? d.d0 : order == 1 ? d.d1 : d.d2;
+}
+
+// The waypoint shapes between their knots (from the right at a knot);
+// outside, the end value held.
+double WaypointDerivative(const SignalSpec& s, double t, int order) {
+  const std::vector<double>& ts = s.times_s;
+  if (t < ts.front() || t >= ts.back())
+    return order == 0 ? (t < ts.front() ? s.values.front() : s.values.back())
+                      : 0.0;
+  const size_t i = SegmentOf(ts, t);
+  const double h = ts[i + 1] - ts[i], u = t - ts[i];
+  const std::vector<double>& y = s.values;
+  switch (s.kind) {
+    case SignalKind::kTable:
+      return order == 0   ? y[i] + u / h * (y[i + 1] - y[i])
+             : order == 1 ? (y[i + 1] - y[i]) / h
+                          : 0.0;
+    case SignalKind::kCsv: {
+      const std::vector<double>& d = order == 1 ? s.rates : s.curvatures;
+      return order == 0 ? Interpolate(ts, y, t) : Interpolate(ts, d, t);
+    }
+    case SignalKind::kCubicSpline:
+      return Pick(CubicAt(ts, y, s.curvatures, i, t), order);
+    case SignalKind::kQuinticSpline:
+      return Pick(QuinticHermite(y[i], s.rates[i], s.curvatures[i], y[i + 1],
+                                 s.rates[i + 1], s.curvatures[i + 1], h, u),
+                  order);
+    default:  // kMinJerk
+      return Pick(MinJerk(y[i], y[i + 1], h, u), order);
+  }
+}
+
+// offset + A sin(theta(tau)): theta = phase + 2 pi (f0 tau + k tau^2 / 2)
+// with k = (f1 - f0) / sweep_s during the sweep, then at f1.
+double ChirpDerivative(const SignalSpec& s, double t, int order) {
+  if (t < s.start_s)
+    return order == 0 ? s.offset + s.amplitude * std::sin(s.phase_rad) : 0.0;
+  const double tau = t - s.start_s, T = s.sweep_s;
+  const double k = (s.f1_hz - s.f0_hz) / T;
+  double theta, rate, accel;
+  if (tau <= T) {
+    theta = s.phase_rad + 2.0 * M_PI * (s.f0_hz * tau + 0.5 * k * tau * tau);
+    rate = 2.0 * M_PI * (s.f0_hz + k * tau);
+    accel = 2.0 * M_PI * k;
+  } else {
+    theta = s.phase_rad +
+            2.0 * M_PI * (s.f0_hz * T + 0.5 * k * T * T + s.f1_hz * (tau - T));
+    rate = 2.0 * M_PI * s.f1_hz;
+    accel = 0.0;
+  }
+  const double a = s.amplitude;
+  if (order == 0) return s.offset + a * std::sin(theta);
+  if (order == 1) return a * rate * std::cos(theta);
+  return a * (accel * std::cos(theta) - rate * rate * std::sin(theta));
+}
+
+}  // namespace
+
+double EvaluateSignalDerivative(const SignalSpec& s, double t, int order) {
+  if (order == 0 && s.kind != SignalKind::kStep &&
+      s.kind != SignalKind::kChirp && s.kind != SignalKind::kCubicSpline &&
+      s.kind != SignalKind::kQuinticSpline && s.kind != SignalKind::kMinJerk)
+    return EvaluateSignal(s, t);
+  switch (s.kind) {
+    case SignalKind::kConstant:
+      return 0.0;
+    case SignalKind::kStep:
+      if (s.rise_s <= 0.0)
+        return order == 0 ? EvaluateSignal(s, t) : 0.0;  // a jump: no rate
+      if (t <= s.start_s) return order == 0 ? s.initial : 0.0;
+      if (t >= s.start_s + s.rise_s) return order == 0 ? s.final : 0.0;
+      return Pick(MinJerk(s.initial, s.final, s.rise_s, t - s.start_s), order);
+    case SignalKind::kRamp: {
+      const bool moving = t >= s.start_s && (!s.end_s || t < *s.end_s);
+      return order == 1 && moving ? s.slope_per_s : 0.0;
+    }
+    case SignalKind::kSine: {
+      if (t < s.start_s) return 0.0;
+      // The same argument as r(t), so the rate of a sine is the sine a
+      // user would write for it (amplitude A 2 pi f, phase + pi/2).
+      const double w = 2.0 * M_PI * s.frequency_hz, tt = t - s.start_s;
+      if (order == 1)
+        return s.amplitude * w *
+               std::sin(2.0 * M_PI * s.frequency_hz * tt +
+                        (s.phase_rad + M_PI / 2));
+      return -s.amplitude * w * w *
+             std::sin(2.0 * M_PI * s.frequency_hz * tt + s.phase_rad);
+    }
+    case SignalKind::kChirp:
+      return ChirpDerivative(s, t, order);
+    default:
+      return WaypointDerivative(s, t, order);
+  }
 }
 
 }  // namespace ortholab

@@ -1,6 +1,9 @@
-// Reference signals r(t): constant, step, ramp, sine, piecewise-linear and a
-// column of a CSV file. One field list (SignalSpec::Serialize) reads and
-// writes them; ResolveSignal then loads a csv file.
+// Reference signals r(t): constant, step (instantaneous or a minimum-jerk
+// rise), ramp, sine, chirp, piecewise-linear, cubic and quintic splines and
+// minimum-jerk segments through waypoints, and a column of a CSV file, with
+// their first and second time derivatives (docs/spec.md, "References"). One
+// field list (SignalSpec::Serialize) reads and writes them; ResolveSignal
+// then loads a csv file and fits the splines.
 #pragma once
 
 #include <ortholab/config.h>
@@ -12,9 +15,21 @@
 
 namespace ortholab {
 
-enum class SignalKind { kConstant, kStep, kRamp, kSine, kTable };
+enum class SignalKind {
+  kConstant,
+  kStep,
+  kRamp,
+  kSine,
+  kChirp,
+  kTable,  // piecewise_linear
+  kCsv,
+  kCubicSpline,
+  kQuinticSpline,
+  kMinJerk,
+};
 
-// piecewise_linear's points: [[t_s, value], ...], times strictly increasing.
+// The waypoints of piecewise_linear, the splines and min_jerk: [[t_s, value],
+// ...], times strictly increasing.
 struct SignalPoints {
   std::vector<double> times_s;
   std::vector<double> values;
@@ -24,27 +39,36 @@ struct SignalPoints {
 };
 
 struct SignalSpec {
-  // constant|step|ramp|sine|piecewise_linear|csv
+  // SignalTypes()
   std::string type = "constant";
   SignalKind kind = SignalKind::kConstant;  // from type; evaluated per step
   double value = 0.0;                       // constant
   double initial = 0.0;                     // step, ramp: value before start_s
   double final = 0.0;                       // step: value from start_s on
-  double start_s = 0.0;                     // step, ramp, sine: when it starts
-  double slope_per_s = 0.0;                 // ramp
+  double rise_s = 0.0;            // step: minimum-jerk rise time (0: a jump)
+  double start_s = 0.0;           // step, ramp, sine, chirp: when it starts
+  double slope_per_s = 0.0;       // ramp
   std::optional<double> end_s;    // ramp: holds its value from end_s on
   double amplitude = 0.0;         // sine
   double frequency_hz = 0.0;      // sine
   double phase_rad = 0.0;         // sine
-  double offset = 0.0;            // sine
-  SignalPoints points;            // piecewise_linear
+  double offset = 0.0;            // sine, chirp
+  double f0_hz = 0.0;             // chirp: frequency at start_s
+  double f1_hz = 0.0;             // chirp: frequency from start_s + sweep_s
+  double sweep_s = 1.0;           // chirp: the linear sweep's duration
+  SignalPoints points;            // piecewise_linear, splines, min_jerk
   std::string file;               // csv: as written in the spec
   std::string time_column = "t";  // csv
   std::string column;             // csv
-  // Not fields: the table evaluated (piecewise_linear, csv), filled by
-  // ResolveSignal.
+  std::string derivative = "central_difference";  // csv: numeric method
+  // Not fields: the table evaluated (waypoints, csv samples), and what
+  // ResolveSignal derives from it: the cubic spline's knot second
+  // derivatives (cubic_spline, quintic_spline), the knot velocities
+  // (quintic_spline) or the csv's sampled first and second derivatives.
   std::vector<double> times_s;
   std::vector<double> values;
+  std::vector<double> rates;
+  std::vector<double> curvatures;
 
   // Which fields are read and written depends on `type` (read first).
   template <class Archive>
@@ -61,6 +85,11 @@ struct SignalSpec {
       a->Visit(ORTHOLAB_NVP(final),
                FieldMeta{"", "the value from start_s on"}.Require());
       a->Visit(ORTHOLAB_NVP(start_s), start);
+      a->Visit(ORTHOLAB_NVP(rise_s),
+               {"s",
+                "minimum-jerk rise from initial to final (0: a jump, "
+                "derivative 0)",
+                Range::NonNegative()});
     } else if (type == "ramp") {
       a->Visit(ORTHOLAB_NVP(initial), {"", "the value before start_s"});
       a->Visit(ORTHOLAB_NVP(start_s), start);
@@ -82,9 +111,26 @@ struct SignalSpec {
       a->Visit(ORTHOLAB_NVP(phase_rad), {"rad", "phase"});
       a->Visit(ORTHOLAB_NVP(offset), {"", "offset"});
       a->Visit(ORTHOLAB_NVP(start_s), start);
-    } else if (type == "piecewise_linear") {
-      a->Visit(ORTHOLAB_NVP(points),
-               FieldMeta{"", "[t_s, value] pairs, times increasing"}.Require());
+    } else if (type == "chirp") {
+      a->Visit(ORTHOLAB_NVP(amplitude), FieldMeta{"", "amplitude"}.Require());
+      a->Visit(ORTHOLAB_NVP(f0_hz),
+               FieldMeta{"Hz", "frequency at start_s", Range::NonNegative()}
+                   .Require());
+      a->Visit(ORTHOLAB_NVP(f1_hz),
+               FieldMeta{"Hz", "frequency from start_s + sweep_s on",
+                         Range::NonNegative()}
+                   .Require());
+      a->Visit(
+          ORTHOLAB_NVP(sweep_s),
+          {"s", "duration of the linear frequency sweep", Range::Positive()});
+      a->Visit(ORTHOLAB_NVP(phase_rad), {"rad", "phase"});
+      a->Visit(ORTHOLAB_NVP(offset), {"", "offset"});
+      a->Visit(ORTHOLAB_NVP(start_s), start);
+    } else if (type == "piecewise_linear" || type == "cubic_spline" ||
+               type == "quintic_spline" || type == "min_jerk") {
+      a->Visit(
+          ORTHOLAB_NVP(points),
+          FieldMeta{"", "[t_s, value] waypoints, times increasing"}.Require());
     } else {
       a->Visit(
           ORTHOLAB_NVP(file),
@@ -92,6 +138,9 @@ struct SignalSpec {
       a->Visit(ORTHOLAB_NVP(time_column), {"", "its time column"});
       a->Visit(ORTHOLAB_NVP(column),
                FieldMeta{"", "its value column"}.Require());
+      a->Visit(ORTHOLAB_NVP(derivative),
+               FieldMeta{"", "how its derivatives are computed"}.Choices(
+                   {"central_difference"}));
     }
   }
 
@@ -112,8 +161,15 @@ SignalSpec ParseSignal(JsonReader& r, const std::string& spec_dir);
 Json SignalToJson(const SignalSpec& s);
 
 // r(t). Piecewise-linear and csv interpolate linearly and hold their end
-// values outside their time range. Sine is zero-order before start_s (holds
-// offset + amplitude*sin(phase)).
+// values outside their time range, as the splines and min_jerk do. Sine and
+// chirp are zero-order before start_s (hold offset + amplitude*sin(phase)).
 double EvaluateSignal(const SignalSpec& s, double t_s);
+
+// d^order r / dt^order at t_s (order 0, 1 or 2), as docs/spec.md
+// "References" lists per shape: analytic, except csv (central differences
+// of the samples, interpolated linearly). Where r holds a value (before a
+// start, after the last waypoint) its derivatives are 0; at a kink the
+// derivative from the right is taken.
+double EvaluateSignalDerivative(const SignalSpec& s, double t_s, int order);
 
 }  // namespace ortholab

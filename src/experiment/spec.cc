@@ -21,11 +21,14 @@ namespace {
 // inside decide.
 bool StaysAt(const SignalSpec& sig, double value, double t0, double t1) {
   std::vector<double> times = {t0, t1};
-  if (sig.kind == SignalKind::kSine) {
-    const bool moves = sig.amplitude != 0.0 && sig.frequency_hz > 0.0;
+  if (sig.kind == SignalKind::kSine || sig.kind == SignalKind::kChirp) {
+    const bool moves =
+        sig.amplitude != 0.0 &&
+        (sig.frequency_hz > 0.0 || sig.f0_hz > 0.0 || sig.f1_hz > 0.0);
     if (moves && t1 > sig.start_s) return false;
   }
   times.push_back(sig.start_s);
+  times.push_back(sig.start_s + sig.rise_s);
   if (sig.end_s) times.push_back(*sig.end_s);
   for (double t : sig.times_s) times.push_back(t);
   for (double t : times) {
@@ -94,6 +97,13 @@ void CheckReferenceMoves(const ExperimentSpec& s, const MetricsWindow& w,
   if (w.reference_value) {
     stays = *w.reference_value == w.config.baseline;
     what = "the constant reference";
+  } else if (s.joint_reference && w.reference.rfind("ref.", 0) == 0) {
+    const std::optional<ReferenceChannel> c =
+        JointReferenceChannel(*s.joint_reference, w.reference.substr(4));
+    if (c && c->order == 0) {
+      stays = StaysAt(*c->signal, w.config.baseline, t0, t1);
+      what = "the reference '" + w.reference + "'";
+    }
   } else {
     const size_t n = s.reference.size();
     for (size_t i = 0; i < n && !stays; ++i) {
@@ -271,6 +281,8 @@ void ResolveExperiment(ExperimentSpec& s) {
                   s.reference_is_list ? "reference." + std::to_string(i)
                                       : std::string("reference"));
   }
+  if (s.joint_reference)
+    ResolveJointReference(*s.joint_reference, s.duration_s, dir, file);
   // The file's own order decides what an event index in a window means;
   // ResolveEnvironment then sorts the events by time.
   size_t unsorted_at = 0;

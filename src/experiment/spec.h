@@ -10,6 +10,7 @@
 #include "controllers/registry.h"
 #include "core/json_reader.h"
 #include "experiment/environment.h"
+#include "experiment/joint_reference.h"
 #include "experiment/observation.h"
 #include "experiment/signal.h"
 #include "metrics/metrics.h"
@@ -157,6 +158,18 @@ struct LoggingSpec {
   }
 };
 
+// Where the run starts: a keyframe of the model (its qpos, qvel, act, ctrl
+// and mocap poses; not its time), before environment.initial applies.
+struct StartSpec {
+  std::string keyframe;
+
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Visit(ORTHOLAB_NVP(keyframe),
+             FieldMeta{"", "the MJCF keyframe's name"}.Require());
+  }
+};
+
 struct ExperimentSpec {
   int schema_version = kSpecSchemaVersion;
   std::string name;
@@ -168,6 +181,9 @@ struct ExperimentSpec {
   ControllerSpec controller;
   std::vector<SignalSpec> reference;
   bool reference_is_list = true;  // written back in the shape it came
+  // References by joint name (instead of `reference`), derivatives derived.
+  std::optional<JointReferenceSpec> joint_reference;
+  std::optional<StartSpec> start;  // null: the model's qpos0
   EnvironmentSpec environment;
   SensorsSpec sensors;
   MetricsSpec metrics;
@@ -319,6 +335,18 @@ void ExperimentSpec::Serialize(Archive* a) {
                .Require());
   a->VisitOneOrList("reference", &reference, &reference_is_list,
                     {"", "reference signal(s): one, or a list ([] none)"});
+  a->Visit(ORTHOLAB_NVP(joint_reference),
+           {"", "references by joint, derivatives derived (null: none)"});
+  a->OnRead([this](JsonReader& r) {
+    if (joint_reference && !reference.empty())
+      r.Fail("joint_reference",
+             "expected either reference (positional) or joint_reference "
+             "(by joint), not both");
+  });
+  a->Visit(ORTHOLAB_NVP(start),
+           {"",
+            "{\"keyframe\": NAME}: start from a model keyframe (null: "
+            "qpos0)"});
   a->Visit(ORTHOLAB_NVP(environment), {"", "settings, events and the hand"});
   a->Visit(ORTHOLAB_NVP(sensors), {"", "noise, delay and derived channels"});
   a->Visit(ORTHOLAB_NVP(metrics),

@@ -173,6 +173,13 @@ class IdentityBuilder {
     Model(spec_.model, spec_.model_path);
     for (size_t i = 0; i < spec_.reference.size(); ++i)
       Signal(spec_.reference[i]);
+    if (spec_.joint_reference) {
+      for (const JointReference& j : spec_.joint_reference->joints) {
+        Signal(j.q);
+        if (j.qd) Signal(*j.qd);
+        if (j.qdd) Signal(*j.qdd);
+      }
+    }
     if (spec_.environment.hand)
       for (const SignalSpec& s : spec_.environment.hand->path) Signal(s);
     for (const auto& p : spec_.plugins) {
