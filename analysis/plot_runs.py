@@ -215,22 +215,34 @@ def default_joints(result, columns, result_path):
     """(signal, reference column) pairs of a joint tracking run.
 
     The signals are spec.controller.position_signals (or the inner
-    controller's), paired in order with ref_0..ref_{m-1}; a single joint
-    may use a plain 'ref' column.
+    controller's), paired in order with ref_0..ref_{m-1}, or with
+    ref.q.<joint> of the controller's joints when the spec gives its
+    references by joint (joint_reference); a single joint may use a plain
+    'ref' column.
     """
     ctl, inner = _controller(result)
     signals = ctl.get("position_signals") or inner.get("position_signals")
     if not isinstance(signals, list) or not signals:
         raise PlotError(result_path, "no spec.controller.position_signals; "
                                      "pass --joint SIGNAL=REFCOL")
+    joints = ctl.get("joints") or inner.get("joints")
+    if isinstance(joints, list) and len(joints) == len(signals):
+        named = [f"ref.q.{j}" for j in joints]
+        if all(c in columns for c in named):
+            return list(zip((str(s) for s in signals), named))
     if len(signals) == 1 and "ref" in columns and "ref_0" not in columns:
         return [(str(signals[0]), "ref")]
     return [(str(sig), f"ref_{i}") for i, sig in enumerate(signals)]
 
 
 def reference_velocity(t, ref, columns, trace, ref_col, m, path):
-    """The reference's velocity: its xi_d channel ref_{i+m} when present,
-    else the reference's numerical derivative."""
+    """The reference's velocity: its xi_d channel ref_{i+m} (ref.qd.<joint>
+    for ref.q.<joint>) when present, else the reference's numerical
+    derivative."""
+    if ref_col.startswith("ref.q."):
+        vel_col = "ref.qd." + ref_col[len("ref.q."):]
+        if vel_col in columns:
+            return _trace_series(trace, vel_col, path)
     if ref_col.startswith("ref_") and ref_col[4:].isdigit():
         vel_col = f"ref_{int(ref_col[4:]) + m}"
         if vel_col in columns:

@@ -327,6 +327,12 @@ class PlotTest(unittest.TestCase):
         one = {"spec": {"controller": {"position_signals": ["q1"]}}}
         self.assertEqual(ortholab_plot.default_joints(one, ["t", "ref"], "r"),
                          [("q1", "ref")])
+        named = {"spec": {"controller": {"position_signals": ["q2", "q5"],
+                                         "joints": ["j2", "j5"]}}}
+        self.assertEqual(
+            ortholab_plot.default_joints(
+                named, ["t", "ref.q.j2", "ref.q.j5", "ref.qd.j2"], "r"),
+            [("q2", "ref.q.j2"), ("q5", "ref.q.j5")])
         with self.assertRaises(ortholab_plot.PlotError) as caught:
             ortholab_plot.default_joints({"spec": {}}, ["t"], "r.json")
         self.assertIn("position_signals", caught.exception.what)
