@@ -172,6 +172,25 @@ TEST_F(IdentitySpecTest, CoversEveryFileNamedAsTheSpecWroteIt) {
   EXPECT_EQ(BuildIdentity()["ortholab"], id["ortholab"]);
 }
 
+TEST_F(IdentitySpecTest, CoversTheCsvFilesOfJointReferences) {
+  Write("a");
+  dir_.Write("a/qd.csv", "t,v\n0,0\n0.5,0\n");
+  dir_.Write("a/q.csv", "t,p\n0,0.01\n0.5,0.01\n");
+  Json doc = testing::SpringSpec();
+  doc["model"] = "model/probe.xml";
+  doc.erase("reference");
+  const Json csv = {{"type", "csv"}, {"file", "q.csv"}, {"column", "p"}};
+  doc["joint_reference"] = {
+      {"joints",
+       {{{"joint", "x"},
+         {"q", csv},
+         {"qd", {{"type", "csv"}, {"file", "qd.csv"}, {"column", "v"}}}}}}};
+  doc["metrics"] = {{"signal", "force"}, {"reference", 40.0}};
+  const Json id = RunIdentity(ParseExperiment(doc, dir_.File("a/exp.json")));
+  EXPECT_TRUE(id["files"].contains("q.csv")) << id.dump();
+  EXPECT_TRUE(id["files"].contains("qd.csv")) << id.dump();
+}
+
 TEST_F(IdentitySpecTest, TwoCopiesInOtherFoldersHaveOneIdentity) {
   Write("a");
   Write("elsewhere/b");

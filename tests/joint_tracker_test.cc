@@ -59,6 +59,16 @@ TEST(JointTrackerTest, ReadsListsAndRoundTrips) {
   EXPECT_EQ(WriteConfig(Config(WriteConfig(c))), WriteConfig(c));
 }
 
+// pid3 and mpc name their reference entries for joint_reference.
+TEST(JointTrackerTest, NamesItsReferencesPositionsThenVelocities) {
+  const Json two = {{"joints", {"j1", "j2"}},
+                    {"actuators", {"m1", "m2"}},
+                    {"position_signals", {"q1", "q1"}},
+                    {"velocity_signals", {"qd1", "qd1"}}};
+  EXPECT_EQ(JointTracker(Config(two)).ReferenceNames(),
+            (std::vector<std::string>{"q.j1", "q.j2", "qd.j1", "qd.j2"}));
+}
+
 TEST(JointTrackerTest, ListLengthsMustMatch) {
   EXPECT_EQ(PathAndMessage([&] {
               Config({{"joints", Json::array()}});
