@@ -17,6 +17,9 @@
 
 namespace ortholab {
 
+class Controller;
+struct ExperimentSpec;
+
 struct JointReference {
   std::string joint;              // the model's joint name
   SignalSpec q;                   // position
@@ -91,5 +94,17 @@ std::optional<ReferenceChannel> JointReferenceChannel(
 std::vector<ReferenceChannel> JointReferenceChannels(
     const JointReferenceSpec& spec, const std::vector<std::string>& wanted,
     const mjModel* m, const std::string& file);
+
+// The spec's positional references as channels (ref, or ref_0, ref_1, ...).
+std::vector<ReferenceChannel> PositionalChannels(const ExperimentSpec& spec);
+
+// The run's references: the controller's entries first (its
+// reference_size()), positional or filled by joint name (joint_reference,
+// Controller::reference_names), then the other joint references logged.
+// InputError when the spec gives another number of positional references,
+// or joint references a controller does not name, or misses one it needs.
+std::vector<ReferenceChannel> RunReferences(const ExperimentSpec& spec,
+                                            const Controller& controller,
+                                            const mjModel* m);
 
 }  // namespace ortholab

@@ -396,41 +396,6 @@ RunEnvironment BindEnvironment(const ExperimentSpec& spec,
   return env;
 }
 
-std::vector<ReferenceChannel> PositionalChannels(const ExperimentSpec& spec) {
-  std::vector<ReferenceChannel> out;
-  const size_t n = spec.reference.size();
-  for (size_t i = 0; i < n; ++i) {
-    out.push_back(
-        {n == 1 ? "ref" : "ref_" + std::to_string(i), &spec.reference[i], 0});
-  }
-  return out;
-}
-
-std::vector<ReferenceChannel> RunReferences(const ExperimentSpec& spec,
-                                            const Controller& controller,
-                                            const mjModel* m) {
-  const int wanted = controller.reference_size();
-  if (!spec.joint_reference) {
-    if (wanted != static_cast<int>(spec.reference.size())) {
-      throw InputError(spec.file, "reference",
-                       "controller '" + spec.controller.type + "' expects " +
-                           std::to_string(wanted) +
-                           " reference signal(s), got " +
-                           std::to_string(spec.reference.size()));
-    }
-    return PositionalChannels(spec);
-  }
-  const std::vector<std::string> names = controller.reference_names();
-  if (wanted > 0 && static_cast<int>(names.size()) != wanted) {
-    throw InputError(spec.file, "joint_reference",
-                     "controller '" + spec.controller.type + "' takes " +
-                         std::to_string(wanted) +
-                         " positional reference signal(s), not references by "
-                         "joint: give them as `reference`");
-  }
-  return JointReferenceChannels(*spec.joint_reference, names, m, spec.file);
-}
-
 TraceLayout LayOutTrace(const ExperimentSpec& spec, const Plant& plant,
                         const std::vector<std::string>& signal_names) {
   return LayOutTrace(spec, PositionalChannels(spec), plant, signal_names);

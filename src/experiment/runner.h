@@ -175,18 +175,6 @@ TraceLayout LayOutTrace(const ExperimentSpec& spec,
 TraceLayout LayOutTrace(const ExperimentSpec& spec, const Plant& plant,
                         const std::vector<std::string>& signal_names);
 
-// The spec's positional references as channels (ref, or ref_0, ref_1, ...).
-std::vector<ReferenceChannel> PositionalChannels(const ExperimentSpec& spec);
-
-// The run's references: the controller's entries first (its
-// reference_size()), positional or filled by joint name (joint_reference,
-// Controller::reference_names), then the other joint references logged.
-// InputError when the spec gives another number of positional references,
-// or joint references a controller does not name, or misses one it needs.
-std::vector<ReferenceChannel> RunReferences(const ExperimentSpec& spec,
-                                            const Controller& controller,
-                                            const mjModel* m);
-
 // InputError naming the spec path when a metrics window, statistic or
 // safety limit names a column not in `columns`, or a window starts at or
 // after the run's end. Returns the safety limits' columns, in spec order.
