@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -69,6 +70,9 @@ TEST(JointReferenceTest, PositionOnlySevenJointMpcMatchesExplicitVelocities) {
         std::string(i < 7 ? "ref.q." : "ref.qd.") + joints[i % 7];
     ASSERT_EQ(b.trace.columns[1 + i], column);
     EXPECT_EQ(a.trace.values[1 + i], b.trace.values[1 + i]) << column;
+    for (double v : b.trace.values[1 + i]) {
+      if (v == 0.0) ASSERT_FALSE(std::signbit(v)) << column;  // "-0" in csv
+    }
   }
 }
 

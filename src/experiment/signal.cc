@@ -256,7 +256,9 @@ double ChirpDerivative(const SignalSpec& s, double t, int order) {
 
 }  // namespace
 
-double EvaluateSignalDerivative(const SignalSpec& s, double t, int order) {
+namespace {
+
+double AnyDerivative(const SignalSpec& s, double t, int order) {
   if (order == 0 && s.kind != SignalKind::kStep &&
       s.kind != SignalKind::kChirp && s.kind != SignalKind::kCubicSpline &&
       s.kind != SignalKind::kQuinticSpline && s.kind != SignalKind::kMinJerk)
@@ -291,6 +293,15 @@ double EvaluateSignalDerivative(const SignalSpec& s, double t, int order) {
     default:
       return WaypointDerivative(s, t, order);
   }
+}
+
+}  // namespace
+
+double EvaluateSignalDerivative(const SignalSpec& s, double t, int order) {
+  // A rate of zero is +0, never -0 (-A w sin(0)): the same trace bytes as
+  // a rate written by hand, where r(t) adds its offset.
+  const double d = AnyDerivative(s, t, order);
+  return order == 0 ? d : d + 0.0;
 }
 
 }  // namespace ortholab
