@@ -59,10 +59,24 @@ struct ListShape {
   };
   Kind kind = kAny;
   size_t size = 0;
+  // kPerJoint: the joints' names, so an entry can be given by name as well
+  // as by index ({"*": 40, "joint3": 100, "1": 20}: see ConfigReader).
+  std::vector<std::string> names = {};
+  // kPerJoint: written back as one number when all entries are equal.
+  bool collapse = true;
   static ListShape Any() { return {kAny, 0}; }
   static ListShape Exactly(size_t n) { return {kExactly, n}; }
   static ListShape PerJoint(size_t m) { return {kPerJoint, m}; }
+  static ListShape PerJoint(const std::vector<std::string>& joints) {
+    return {kPerJoint, joints.size(), joints};
+  }
   static ListShape EmptyOr(size_t m) { return {kEmptyOrExactly, m}; }
+  // Always written back as a list (a resolved spec that stays as it was).
+  ListShape KeepList() const {
+    ListShape s = *this;
+    s.collapse = false;
+    return s;
+  }
 };
 
 // What a field is: its unit ("" when it has none), a one-line doc, the
@@ -446,6 +460,154 @@ class ORTHOLAB_API ConfigDocumenter {
            Json default_value);
   std::vector<FieldDoc> fields_;
 };
+
+namespace internal {
+template <class T, class = void>
+struct HasSchemaVariants : std::false_type {};
+template <class T>
+struct HasSchemaVariants<T, decltype(T::SchemaVariants(), void())>
+    : std::true_type {};
+template <class T, class = void>
+struct HasJsonSchema : std::false_type {};
+template <class T>
+struct HasJsonSchema<T, decltype(T::JsonSchema(), void())> : std::true_type {};
+}  // namespace internal
+
+// Writes a JSON Schema (draft 2020-12) of the fields: each key with its
+// type, range (minimum, exclusiveMinimum, maximum), choices (enum), doc
+// (description), unit ("x-unit") and default; required keys; no other key
+// (additionalProperties false). A struct whose fields depend on one of them
+// (a signal's `type`) gives its variants in
+// `static std::vector<T> SchemaVariants()`: the schema is their anyOf, the
+// first field with choices fixed to each variant's value. A custom value
+// gives its schema in `static Json JsonSchema()` (else any value). What a
+// schema cannot say (cross-field checks, OnRead, list lengths that follow
+// another field) stays the reader's.
+class ORTHOLAB_API ConfigSchema {
+ public:
+  // The object schema of the fields visited so far.
+  Json json() const;
+
+  void Visit(const char* name, const double* v, const FieldMeta& meta = {});
+  void Visit(const char* name, const int* v, const FieldMeta& meta = {});
+  void Visit(const char* name, const bool* v, const FieldMeta& meta = {});
+  void Visit(const char* name, const std::string* v,
+             const FieldMeta& meta = {});
+  void Visit(const char* name, const std::optional<double>* v,
+             const FieldMeta& meta = {});
+  void Visit(const char* name, const std::vector<double>* v,
+             const FieldMeta& meta = {});
+  void Visit(const char* name, const std::vector<std::string>* v,
+             const FieldMeta& meta = {});
+  void Visit(const char* name, const std::vector<std::optional<double>>* v,
+             const FieldMeta& meta = {});
+  void Visit(const char* name, const Json* v, const FieldMeta& meta = {});
+  void Visit(const char* name, const std::optional<int>* v,
+             const FieldMeta& meta = {});
+  template <size_t N>
+  void Visit(const char* name, const std::array<double, N>* v,
+             const FieldMeta& meta = {}) {
+    Json s = NumberListSchema(meta.range);
+    s["minItems"] = N;
+    s["maxItems"] = N;
+    Add(name, std::move(s), meta, Json(*v));
+  }
+  void VisitStringOrNumber(const char* name, const std::string* text,
+                           const std::optional<double>* number,
+                           const FieldMeta& meta = {});
+  template <class T>
+  auto Visit(const char* name, const T* v, const FieldMeta& meta = {})
+      -> decltype(const_cast<T*>(v)->Serialize(this), void()) {
+    Add(name, Of(*v), meta, nullptr);
+  }
+  template <class T>
+  auto Visit(const char* name, const std::optional<T>* v,
+             const FieldMeta& meta = {})
+      -> decltype(std::declval<T*>()->Serialize(this), void()) {
+    (void)v;
+    Add(name, Json{{"anyOf", {Of(T()), Json{{"type", "null"}}}}}, meta,
+        nullptr);
+  }
+  template <class T>
+  auto Visit(const char* name, const std::vector<T>* v,
+             const FieldMeta& meta = {}, const T* prototype = nullptr)
+      -> decltype(std::declval<T*>()->Serialize(this), void()) {
+    (void)v;
+    Json s = {{"type", "array"},
+              {"items", Of(prototype != nullptr ? *prototype : T())}};
+    if (meta.nonempty) s["minItems"] = 1;
+    Add(name, std::move(s), meta, nullptr);
+  }
+  template <class T>
+  void VisitOneOrList(const char* name, const std::vector<T>* v,
+                      const bool* is_list, const FieldMeta& meta = {}) {
+    (void)v;
+    (void)is_list;
+    const Json one = Of(T());
+    Add(name, Json{{"anyOf", {one, Json{{"type", "array"}, {"items", one}}}}},
+        meta, nullptr);
+  }
+  template <class T>
+  auto Visit(const char* name, const T* v, const FieldMeta& meta = {})
+      -> decltype(v->ToJson(),
+                  std::declval<T&>().ReadJson(std::declval<const Json&>(),
+                                              std::string(), std::string()),
+                  void()) {
+    (void)v;
+    if constexpr (internal::HasJsonSchema<T>::value) {
+      Add(name, T::JsonSchema(), meta, nullptr);
+    } else {
+      Add(name, Json::object(), meta, nullptr);
+    }
+  }
+  template <class T>
+  void Inline(const T* v) {
+    const_cast<T*>(v)->Serialize(this);
+  }
+  template <class F>
+  void OnRead(F&&) {}
+
+  // The object schema of T (its variants' anyOf when it has some).
+  template <class T>
+  static Json Of(const T& v) {
+    if constexpr (internal::HasSchemaVariants<T>::value) {
+      Json any = Json::array();
+      for (const T& variant : T::SchemaVariants()) {
+        ConfigSchema nested;
+        const_cast<T&>(variant).Serialize(&nested);
+        ConfigWriter values;
+        const_cast<T&>(variant).Serialize(&values);
+        any.push_back(nested.Discriminated(values.json()));
+      }
+      (void)v;
+      return Json{{"anyOf", any}};
+    } else {
+      ConfigSchema nested;
+      const_cast<T&>(v).Serialize(&nested);
+      return nested.json();
+    }
+  }
+  // {"type": "array", "items": a number in `range`}.
+  static Json NumberListSchema(const Range& range);
+  // A number in `range`.
+  static Json NumberSchema(const Range& range);
+
+ private:
+  void Add(const char* name, Json schema, const FieldMeta& meta,
+           Json default_value);
+  // json() with the first field that has an enum fixed to its value in
+  // `values`.
+  Json Discriminated(const Json& values) const;
+  Json properties_ = Json::object();
+  std::vector<std::string> required_;
+  std::string discriminator_;
+};
+
+// The JSON Schema of a config's fields (ConfigSchema).
+template <class Config>
+Json ConfigJsonSchema() {
+  return ConfigSchema::Of(Config());
+}
 
 namespace internal {
 template <class T, class = void>

@@ -127,6 +127,8 @@ struct ControllerEntry {
   std::function<std::shared_ptr<const ControllerConfig>(JsonReader& r)> read;
   // Every field with its default, unit, range and doc.
   std::vector<FieldDoc> fields;
+  // The JSON Schema of the parameters (ConfigJsonSchema; null: any).
+  Json schema;
   // A small model and spec it runs on: the contract test (and
   // `ortholab controllers TYPE --check`) runs every controller on its
   // example.
@@ -152,6 +154,7 @@ ControllerEntry MakeControllerEntry(std::string type, std::string summary,
     return std::make_shared<TypedControllerConfig<C, Config>>(std::move(c));
   };
   e.fields = DescribeConfig<Config>();
+  e.schema = ConfigJsonSchema<Config>();
   e.example_mjcf = std::move(example_mjcf);
   e.example_config = std::move(example_config);
   return e;
@@ -192,6 +195,10 @@ struct ControllerSpec {
   void ReadJson(const Json& value, const std::string& file,
                 const std::string& path);
   Json ToJson() const;
+  // Its schema: a reference to the spec schema's "$defs"/"controller"
+  // (ControllerJsonSchema in src/controllers/registry.h), since a
+  // controller may hold another.
+  static Json JsonSchema() { return Json{{"$ref", "#/$defs/controller"}}; }
 };
 
 // Parses and validates `controller` (throws InputError naming file and path).

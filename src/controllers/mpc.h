@@ -100,18 +100,22 @@ struct MpcConfig {
              {"steps", "prediction horizon N in control steps (= timesteps)",
               Range::Closed(1, 1000)});
     // The default weights are paper B's, for its 2 joints: other joint
-    // counts must give theirs.
+    // counts give theirs (one number applies to every joint). Written back
+    // as lists, as they always were.
     auto weights = [&](const char* name, std::vector<double>* w,
                        const char* unit, const char* doc, Range range) {
       a->OnRead([=](JsonReader& r) {
         if (w->size() != m && !r.Has(name)) {
           r.Fail(name, "expected " + std::to_string(m) +
-                           " weights, one per joint (the default has " +
+                           " weights, one per joint, or one for all (the "
+                           "default has " +
                            std::to_string(w->size()) +
                            ", for paper B's joints 2 and 5)");
         }
       });
-      a->Visit(name, w, {unit, doc, range, ListShape::Exactly(m)});
+      a->Visit(
+          name, w,
+          {unit, doc, range, ListShape::PerJoint(tracker.joints).KeepList()});
     };
     weights("w_q", &w_q, "1/rad^2",
             "W_x on the positions of xi - v (default: paper B's)",

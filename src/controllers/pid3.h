@@ -41,7 +41,8 @@ class MotorCurrentLoop {
 
 struct Pid3Config {
   JointTrackerConfig tracker;
-  // Per moved joint (JSON: a number for all or an array of m).
+  // Per moved joint (JSON: a number for all, an array of m, or an object
+  // by joint name or index: ListShape::PerJoint).
   std::vector<double> kp_pos_1ps = {40.0};       // position loop
   std::vector<double> ki_pos_1ps2 = {0.0};       // position loop integral
   std::vector<double> kp_vel_Nmsprad = {200.0};  // velocity loop
@@ -70,7 +71,7 @@ struct Pid3Config {
   template <class Archive>
   void Serialize(Archive* a) {
     a->Inline(&tracker);
-    const ListShape per_joint = ListShape::PerJoint(tracker.joints.size());
+    const ListShape per_joint = ListShape::PerJoint(tracker.joints);
     a->Visit(ORTHOLAB_NVP(kp_pos_1ps),
              {"1/s", "position loop gain", Range::Positive(), per_joint});
     a->Visit(ORTHOLAB_NVP(ki_pos_1ps2), {"1/s^2", "position loop integral gain",

@@ -292,6 +292,31 @@ void ResolveControllerSpec(ControllerSpec& spec, const std::string& file,
                    problem);
 }
 
+Json ControllerJsonSchema() {
+  Json types = Json::array(), cases = Json::array();
+  for (const ControllerEntry& e : ControllerRegistry()) {
+    types.push_back(e.type);
+    Json then = e.schema.is_object()
+                    ? e.schema
+                    : Json{{"type", "object"}, {"properties", Json::object()}};
+    then["properties"]["type"] = {{"const", e.type}};
+    then["properties"]["period_s"] = {
+        {"type", {"number", "null"}},
+        {"exclusiveMinimum", 0},
+        {"x-unit", "s"},
+        {"description", "control period (null: every simulation step)"}};
+    if (!e.summary.empty()) then["description"] = e.summary;
+    cases.push_back({{"if",
+                      {{"properties", {{"type", {{"const", e.type}}}}},
+                       {"required", {"type"}}}},
+                     {"then", then}});
+  }
+  return Json{{"type", "object"},
+              {"required", {"type"}},
+              {"properties", {{"type", {{"enum", types}}}}},
+              {"allOf", cases}};
+}
+
 Json ControllerSpecToJson(const ControllerSpec& spec) {
   Json j = spec.ConfigJson();
   j["type"] = spec.type;

@@ -26,6 +26,11 @@ void ResolveControllerSpec(ControllerSpec& spec, const std::string& file,
                            const std::string& path,
                            const std::function<double()>& timestep_s);
 
+// The JSON Schema of a controller spec: "type" one of the registered types
+// and, for each type (if/then), "period_s" and that type's parameters
+// (ControllerEntry::schema). The spec schema holds it as $defs/controller.
+Json ControllerJsonSchema();
+
 // c.Reset(plant), with an InputError's path put under `base` (the
 // controller's spec path, "controller") and its file set to `file`: the
 // error then names the spec field as the user wrote it (see

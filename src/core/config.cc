@@ -16,7 +16,7 @@ std::string JoinChoices(const std::vector<std::string>& choices) {
 }
 
 Json NumbersToJson(const std::vector<double>& v, const ListShape& shape) {
-  if (shape.kind == ListShape::kPerJoint && !v.empty()) {
+  if (shape.kind == ListShape::kPerJoint && shape.collapse && !v.empty()) {
     bool equal = true;
     for (double x : v) equal = equal && x == v[0];
     if (equal) return v[0];
@@ -52,6 +52,88 @@ std::string RangeText(const Range& r) {
 // ------------------------------------------------------------------ reader
 
 namespace {
+// The joint a key of a per-joint object names: its index ("3") or its name
+// ("joint3"); -1 when it names none.
+int PerJointIndex(const std::string& key, const ListShape& shape) {
+  for (size_t i = 0; i < shape.names.size(); ++i) {
+    if (shape.names[i] == key) return static_cast<int>(i);
+  }
+  if (key.empty() || key.size() > 6 ||
+      key.find_first_not_of("0123456789") != std::string::npos)
+    return -1;
+  const size_t i = std::stoul(key);
+  return i < shape.size ? static_cast<int>(i) : -1;
+}
+
+// A per-joint field written as an object: "*" for every joint (one number,
+// or a list of one each), then entries by index or joint name (what --set makes
+// of a number or a list when one joint is set). Starts from the default (one
+// number expands).
+std::vector<double> ReadPerJointObject(JsonReader& r, const char* name,
+                                       const Json& j,
+                                       const std::vector<double>& fallback,
+                                       const FieldMeta& meta) {
+  const ListShape& shape = meta.shape;
+  std::vector<std::optional<double>> out(shape.size);
+  if (fallback.size() == shape.size) {
+    for (size_t i = 0; i < shape.size; ++i) out[i] = fallback[i];
+  } else if (fallback.size() == 1) {
+    out.assign(shape.size, fallback[0]);
+  }
+  const std::string path = r.PathOf(name);
+  auto number = [&](const Json& x, const std::string& at) {
+    double d = JsonReader::AsNumber(x, r.file(), at);
+    JsonReader::CheckRange(d, meta.range, r.file(), at);
+    return d;
+  };
+  if (j.contains("*") && j["*"].is_array()) {
+    const Json& all = j["*"];
+    if (all.size() != shape.size) {
+      throw InputError(r.file(), JoinPath(path, "*"),
+                       "expected " + std::to_string(shape.size) +
+                           " numbers, one per joint, got " + DescribeJson(all));
+    }
+    for (size_t i = 0; i < shape.size; ++i)
+      out[i] = number(all[i], JoinPath(path, "*." + std::to_string(i)));
+  } else if (j.contains("*")) {
+    out.assign(shape.size, number(j["*"], JoinPath(path, "*")));
+  }
+  std::vector<std::string> given(shape.size);
+  for (const auto& [key, value] : j.items()) {
+    if (key == "*") continue;
+    const int i = PerJointIndex(key, shape);
+    if (i < 0) {
+      std::string joints;
+      for (const auto& n : shape.names) joints += ", " + n;
+      throw InputError(
+          r.file(), JoinPath(path, key),
+          "expected \"*\", a joint index (below " + std::to_string(shape.size) +
+              ") or a joint name" +
+              (joints.empty() ? "" : " (" + joints.substr(2) + ")") + ", got " +
+              QuoteForMessage(key, '"'));
+    }
+    if (!given[i].empty()) {
+      throw InputError(r.file(), JoinPath(path, key),
+                       "names the same joint as '" + given[i] + "'");
+    }
+    given[i] = key;
+    out[i] = number(value, JoinPath(path, key));
+  }
+  std::vector<double> v(shape.size);
+  for (size_t i = 0; i < shape.size; ++i) {
+    if (!out[i]) {
+      throw InputError(r.file(), path,
+                       "expected a value for joint " + std::to_string(i) +
+                           (i < shape.names.size() ? " (" + shape.names[i] + ")"
+                                                   : std::string()) +
+                           ": give \"*\" for every joint (the default has " +
+                           std::to_string(fallback.size()) + " entries)");
+    }
+    v[i] = *out[i];
+  }
+  return v;
+}
+
 // A required key that is absent fails as JsonReader::Required does.
 void CheckRequired(JsonReader& r, const char* name, const FieldMeta& meta) {
   if (meta.required && !r.Has(name)) r.Required(name);
@@ -125,9 +207,14 @@ void ConfigReader::Visit(const char* name, std::vector<double>* v,
         *v = std::vector<double>(shape.size, x);
         break;
       }
+      if (j->is_object()) {
+        *v = ReadPerJointObject(r_, name, *j, *v, meta);
+        break;
+      }
       if (!j->is_array()) {
-        r_.Fail(name, "expected a number or an array of " + m +
-                          " numbers, got " + DescribeJson(*j));
+        r_.Fail(name, "expected a number, an array of " + m +
+                          " numbers or an object by joint, got " +
+                          DescribeJson(*j));
       }
       *v = r_.NumberArray(name, {}, shape.size, meta.range);
       break;
@@ -312,6 +399,133 @@ void ConfigDocumenter::VisitStringOrNumber(const char* name,
                                            const std::optional<double>* number,
                                            const FieldMeta& meta) {
   Add(name, "string or number", meta, *number ? Json(**number) : Json(*text));
+}
+
+}  // namespace ortholab
+
+// ------------------------------------------------------------------ schema
+
+namespace ortholab {
+
+Json ConfigSchema::NumberSchema(const Range& r) {
+  Json s = {{"type", "number"}};
+  if (std::isfinite(r.min))
+    s[r.min_exclusive ? "exclusiveMinimum" : "minimum"] = r.min;
+  if (std::isfinite(r.max)) s["maximum"] = r.max;
+  return s;
+}
+
+Json ConfigSchema::NumberListSchema(const Range& range) {
+  return Json{{"type", "array"}, {"items", NumberSchema(range)}};
+}
+
+Json ConfigSchema::json() const {
+  Json s = {{"type", "object"},
+            {"properties", properties_},
+            {"additionalProperties", false}};
+  if (!required_.empty()) s["required"] = required_;
+  return s;
+}
+
+Json ConfigSchema::Discriminated(const Json& values) const {
+  Json s = json();
+  if (!discriminator_.empty() && values.contains(discriminator_)) {
+    Json& p = s["properties"][discriminator_];
+    p.erase("enum");
+    p["const"] = values[discriminator_];
+  }
+  return s;
+}
+
+void ConfigSchema::Add(const char* name, Json schema, const FieldMeta& meta,
+                       Json default_value) {
+  if (!meta.doc.empty()) schema["description"] = meta.doc;
+  if (!meta.unit.empty()) schema["x-unit"] = meta.unit;
+  if (!default_value.is_null() && !meta.required)
+    schema["default"] = std::move(default_value);
+  if (meta.required) required_.push_back(name);
+  if (discriminator_.empty() && schema.contains("enum") &&
+      schema["type"] == "string")
+    discriminator_ = name;
+  properties_[name] = std::move(schema);
+}
+
+void ConfigSchema::Visit(const char* name, const double* v,
+                         const FieldMeta& meta) {
+  Add(name, NumberSchema(meta.range), meta, *v);
+}
+void ConfigSchema::Visit(const char* name, const int* v,
+                         const FieldMeta& meta) {
+  Json s = NumberSchema(meta.range);
+  s["type"] = "integer";
+  Add(name, std::move(s), meta, *v);
+}
+void ConfigSchema::Visit(const char* name, const bool* v,
+                         const FieldMeta& meta) {
+  Add(name, Json{{"type", "boolean"}}, meta, *v);
+}
+void ConfigSchema::Visit(const char* name, const std::string* v,
+                         const FieldMeta& meta) {
+  Json s = {{"type", "string"}};
+  if (!meta.choices.empty()) s["enum"] = meta.choices;
+  if (meta.nonempty) s["minLength"] = 1;
+  Add(name, std::move(s), meta, *v);
+}
+void ConfigSchema::Visit(const char* name, const std::optional<double>* v,
+                         const FieldMeta& meta) {
+  Json s = NumberSchema(meta.range);
+  s["type"] = {"number", "null"};
+  Add(name, std::move(s), meta, *v ? Json(**v) : Json(nullptr));
+}
+void ConfigSchema::Visit(const char* name, const std::vector<double>* v,
+                         const FieldMeta& meta) {
+  Json list = NumberListSchema(meta.range);
+  if (meta.nonempty) list["minItems"] = 1;
+  if (meta.shape.kind != ListShape::kPerJoint) {
+    Add(name, std::move(list), meta, Json(*v));
+    return;
+  }
+  // One number for every joint, one each, or an object by joint.
+  const Json number = NumberSchema(meta.range);
+  const Json by_joint = {
+      {"type", "object"},
+      {"properties", {{"*", Json{{"anyOf", {number, list}}}}}},
+      {"additionalProperties", number}};
+  Add(name, Json{{"anyOf", {number, list, by_joint}}}, meta,
+      NumbersToJson(*v, meta.shape));
+}
+void ConfigSchema::Visit(const char* name, const std::vector<std::string>* v,
+                         const FieldMeta& meta) {
+  Json item = {{"type", "string"}};
+  if (!meta.choices.empty()) item["enum"] = meta.choices;
+  Json s = {{"type", "array"}, {"items", item}};
+  if (meta.nonempty) s["minItems"] = 1;
+  Add(name, std::move(s), meta, *v);
+}
+void ConfigSchema::Visit(const char* name,
+                         const std::vector<std::optional<double>>* v,
+                         const FieldMeta& meta) {
+  Json item = NumberSchema(meta.range);
+  item["type"] = {"number", "null"};
+  Add(name, Json{{"type", "array"}, {"items", item}}, meta,
+      OptionalsToJson(*v));
+}
+void ConfigSchema::Visit(const char* name, const Json* v,
+                         const FieldMeta& meta) {
+  Add(name, Json::object(), meta, *v);
+}
+void ConfigSchema::Visit(const char* name, const std::optional<int>* v,
+                         const FieldMeta& meta) {
+  Json s = NumberSchema(meta.range);
+  s["type"] = {"integer", "null"};
+  Add(name, std::move(s), meta, *v ? Json(**v) : Json(nullptr));
+}
+void ConfigSchema::VisitStringOrNumber(const char* name,
+                                       const std::string* text,
+                                       const std::optional<double>* number,
+                                       const FieldMeta& meta) {
+  Add(name, Json{{"type", {"string", "number"}}}, meta,
+      *number ? Json(**number) : Json(*text));
 }
 
 }  // namespace ortholab

@@ -625,10 +625,15 @@ std::optional<Json> GuessControllerConfig(const std::string& type,
   std::string repeated;
   for (const FieldDoc& f : entry->fields) {
     const Json& d = f.default_value;
-    if (f.range.find("one per entry") == std::string::npos || !d.is_array() ||
-        d.empty() || !d[0].is_number() || d.size() == joints.size())
+    const bool per_joint =
+        f.range.find("per joint: one number") != std::string::npos;
+    if ((!per_joint && f.range.find("one per entry") == std::string::npos) ||
+        !d.is_array() || d.empty() || !d[0].is_number() ||
+        d.size() == joints.size())
       continue;
-    config[f.name] = Json(std::vector<Json>(joints.size(), d[0]));
+    // One number applies to every joint where the field takes one.
+    config[f.name] =
+        per_joint ? d[0] : Json(std::vector<Json>(joints.size(), d[0]));
     repeated += (repeated.empty() ? "" : ", ") + f.name;
   }
   std::string moved;

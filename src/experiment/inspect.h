@@ -77,10 +77,11 @@ std::vector<ModelProblem> CheckControllerFit(const ControllerSpec& spec,
 // joint trackers name no joints by default): every hinge or slide joint
 // that an actuator drives moves, with a motor on it if there is one (else
 // the first actuator on it), its jointpos/jointvel sensor or else the
-// channels qpos.J/qvel.J, and per-joint number lists repeating their
-// default's first value. An admittance gets such a pid3 as its inner
-// controller. `notes` says what was chosen; nullopt for the other types or a
-// model without such a joint.
+// channels qpos.J/qvel.J, and per-joint fields whose default has another
+// length given their default's first value (one number for every joint
+// where the field takes one, else a list repeating it). An admittance gets such
+// a pid3 as its inner controller. `notes` says what was chosen; nullopt for the
+// other types or a model without such a joint.
 std::optional<Json> GuessControllerConfig(const std::string& type,
                                           const mjModel* m,
                                           std::vector<std::string>* notes);

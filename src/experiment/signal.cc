@@ -42,6 +42,17 @@ const std::vector<std::string>& SignalSpec::SignalTypes() {
   return kTypes;
 }
 
+std::vector<SignalSpec> SignalSpec::SchemaVariants() {
+  std::vector<SignalSpec> out;
+  for (const std::string& type : SignalTypes()) {
+    SignalSpec s;
+    s.type = type;
+    s.kind = KindOf(type);
+    out.push_back(s);
+  }
+  return out;
+}
+
 SignalKind SignalSpec::KindOf(const std::string& type) {
   return type == "constant" ? SignalKind::kConstant
          : type == "step"   ? SignalKind::kStep

@@ -96,6 +96,8 @@ struct SignalSpec {
   }
 
   static const std::vector<std::string>& SignalTypes();
+  // One signal of each type, for its JSON Schema (ConfigSchema).
+  static std::vector<SignalSpec> SchemaVariants();
   static SignalKind KindOf(const std::string& type);
 };
 

@@ -11,6 +11,7 @@
 #include "core/json_path.h"
 #include "core/paths.h"
 #include "core/text.h"
+#include "experiment/compose.h"
 #include "plant/plant.h"
 
 namespace ortholab {
@@ -115,6 +116,15 @@ void CheckReferenceMoves(const ExperimentSpec& s, const MetricsWindow& w,
   throw InputError(s.file, path + "reference", buf);
 }
 
+// The index an array path component names ("3"), or nullopt.
+std::optional<size_t> ArrayIndex(const std::string& k) {
+  size_t index = 0;
+  const char* end = k.data() + k.size();
+  auto [ptr, ec] = std::from_chars(k.data(), end, index);
+  if (k.empty() || ec != std::errc() || ptr != end) return std::nullopt;
+  return index;
+}
+
 // Whether override `set_path` can be behind an error at `error_path`: one
 // is the other or lies inside it.
 bool Related(const std::string& set_path, const std::string& error_path) {
@@ -183,6 +193,17 @@ const std::vector<std::string>& PrimaryMetricKeys() {
       "signal",        "reference",    "windows",
       "peak_error",    "peak_time_s",  "step_metrics_na"};
   return kKeys;
+}
+
+std::vector<StatSpec> StatSpec::SchemaVariants() {
+  std::vector<StatSpec> out;
+  for (const std::string& stat : StatNames()) {
+    StatSpec s;
+    s.stat = stat;
+    s.kind = *StatKindFromName(stat);
+    out.push_back(s);
+  }
+  return out;
 }
 
 void MetricsSpec::Validate(JsonReader& r) const {
@@ -292,7 +313,8 @@ void ResolveExperiment(ExperimentSpec& s) {
 }
 
 ExperimentSpec ParseExperiment(const Json& doc, const std::string& file) {
-  Json migrated = MigrateSpec(doc, file);
+  std::vector<std::string> extends_files;
+  Json migrated = MigrateSpec(ComposeSpec(doc, file, &extends_files), file);
   // Plugins first: the controller's type may be one of theirs.
   LoadSpecPlugins(migrated, file);
   JsonReader r(migrated, file, "");
@@ -300,25 +322,48 @@ ExperimentSpec ParseExperiment(const Json& doc, const std::string& file) {
   ConfigReader::ReadNested(r, &s);
   s.file = file;
   s.document = std::move(migrated);
+  s.extends_files = std::move(extends_files);
   ResolveExperiment(s);
   return s;
 }
 
 Json ExperimentToJson(const ExperimentSpec& s) { return WriteConfig(s); }
 
+Json ExperimentJsonSchema() {
+  Json s = ConfigJsonSchema<ExperimentSpec>();
+  Json& p = s["properties"];
+  // A file may say schema 1 (MigrateSpec reads it); absent is 1 too.
+  p["schema_version"]["minimum"] = 1;
+  p["schema_version"].erase("default");
+  p["sweep"] = {{"$ref", "#/$defs/sweep"}};
+  const Json file = {{"type", "string"}, {"minLength", 1}};
+  p["extends"] = {
+      {"description",
+       "spec file(s) this one extends: deep-merged in order, then this "
+       "file's keys (docs/spec.md \"Composing specs\")"},
+      {"anyOf", {file, Json{{"type", "array"}, {"items", file}}}}};
+  // The keys a file must give, unless another file it extends gives them.
+  const Json required = s["required"];
+  s.erase("required");
+  s["if"] = {{"required", {"extends"}}};
+  s["else"] = {{"required", required}};
+  s["$defs"] = {{"controller", ControllerJsonSchema()},
+                {"sweep", {{"type", "object"}}}};
+  return s;
+}
+
 void SetSpecAtPath(Json& doc, const std::string& path, const Json& value,
                    const std::string& origin) {
   std::vector<std::string> parts = SplitPath(path, origin);
   Json* at = &doc;
-  for (size_t i = 0; i + 1 < parts.size(); ++i) {
-    const std::string& k = parts[i];
+  size_t walked = 0;
+  for (; walked + 1 < parts.size(); ++walked) {
+    const std::string& k = parts[walked];
     if (at->is_array()) {
       // An entry that exists; else SetAtPath names the bad index.
-      size_t index = 0;
-      const char* end = k.data() + k.size();
-      auto [ptr, ec] = std::from_chars(k.data(), end, index);
-      if (ec != std::errc() || ptr != end || index >= at->size()) break;
-      at = &(*at)[index];
+      const std::optional<size_t> index = ArrayIndex(k);
+      if (!index || *index >= at->size()) break;
+      at = &(*at)[*index];
       continue;
     }
     if (!at->is_object()) break;
@@ -328,6 +373,21 @@ void SetSpecAtPath(Json& doc, const std::string& path, const Json& value,
     at = &(*at)[k];
   }
   const std::string& key = parts.back();
+  const bool reached = walked + 1 == parts.size();
+  // One joint of a per-joint field written as one number, or by name in a
+  // list: the field becomes its object form ({"*": 40, "joint3": 100},
+  // {"*": [40, 50], "joint1": 100}),
+  // which the field list reads once the joints are known (ListShape).
+  if (reached && at->is_number()) {
+    *at = Json{{"*", *at}, {key, value}};
+    return;
+  }
+  if (reached && at->is_array() && !ArrayIndex(key) && !at->empty() &&
+      std::all_of(at->begin(), at->end(),
+                  [](const Json& x) { return x.is_number(); })) {
+    *at = Json{{"*", *at}, {key, value}};
+    return;
+  }
   if (at->is_object() && !at->contains(key)) {
     (*at)[key] = value;
     return;
@@ -340,7 +400,8 @@ ExperimentSpec ParseWithOverrides(
     const std::vector<std::pair<std::string, Json>>& sets,
     const std::string& origin) {
   if (sets.empty()) return ParseExperiment(doc, file);
-  doc = MigrateSpec(std::move(doc), file);
+  // The sets apply to the composed document (a key only a base file has).
+  doc = MigrateSpec(ComposeSpec(doc, file), file);
   const Json original = doc;
   for (const auto& [path, value] : sets)
     SetSpecAtPath(doc, path, value, origin);

@@ -97,6 +97,8 @@ struct StatSpec {
 
   template <class Archive>
   void Serialize(Archive* a);
+  // One statistic of each kind, for its JSON Schema (ConfigSchema).
+  static std::vector<StatSpec> SchemaVariants();
 };
 
 struct MetricsSpec {
@@ -180,6 +182,8 @@ struct ExperimentSpec {
   std::string file;
   Json document;
   std::string model_path;
+  // The files "extends" merged in (ComposeSpec), for the run's identity.
+  std::vector<std::string> extends_files;
 
   template <class Archive>
   void Serialize(Archive* a);
@@ -216,8 +220,9 @@ void LoadSpecPlugins(const Json& doc, const std::string& file);
 // place a spec touches the file system.
 void ResolveExperiment(ExperimentSpec& spec);
 
-// Parses a spec document: MigrateSpec, LoadSpecPlugins, one read through
-// the field list (ExperimentSpec::Serialize), ResolveExperiment. `file`
+// Parses a spec document: ComposeSpec (the files "extends" names),
+// MigrateSpec, LoadSpecPlugins, one read through the field list
+// (ExperimentSpec::Serialize), ResolveExperiment. `file`
 // names it in errors and anchors relative paths.
 ExperimentSpec ParseExperiment(const Json& doc, const std::string& file);
 
@@ -255,6 +260,12 @@ ExperimentSpec ParseWithOverrides(
     Json doc, const std::string& file,
     const std::vector<std::pair<std::string, Json>>& sets,
     const std::string& origin = "--set");
+
+// The JSON Schema (draft 2020-12) of a spec file, from the field lists
+// (ConfigSchema): `controller` is $defs/controller (ControllerJsonSchema),
+// `sweep` is $defs/sweep, left open here (the sweep layer fills it in:
+// app/schemas.cc). A file with "extends" needs no key of its own.
+Json ExperimentJsonSchema();
 
 // Keys the primary window writes into result.metrics: a statistic may not
 // take one of these names.
@@ -327,6 +338,8 @@ void ExperimentSpec::Serialize(Archive* a) {
   a->Visit(ORTHOLAB_NVP(logging), {"", "the trace's rows"});
   // Read by `ortholab sweep`; a run ignores it.
   a->OnRead([](JsonReader& r) { r.Optional("sweep"); });
+  // Merged in before the read (ComposeSpec); kept in the document.
+  a->OnRead([](JsonReader& r) { r.Optional("extends"); });
 }
 
 }  // namespace ortholab

@@ -14,7 +14,8 @@
 // includes and every mesh, height field, texture and skin it loads (found as
 // MuJoCo 2.2.2 finds them), the CSV files of reference and hand signals, and
 // every file a controller field declares (FieldMeta::file, such as
-// `controller.model`, with its own includes and assets). A file is named by
+// `controller.model`, with its own includes and assets), and every spec
+// file "extends" merged in (experiment/compose.h). A file is named by
 // the path as the spec wrote it, and a file of a model by the model's name's
 // folder joined with the path MuJoCo composes (meshdir + file), lexically
 // normalised; absolute paths stay absolute. So a folder moved elsewhere with
