@@ -56,3 +56,7 @@ install(FILES ${CMAKE_SOURCE_DIR}/analysis/plot_data.py
 install(PROGRAMS ${CMAKE_SOURCE_DIR}/scripts/plot
                  ${CMAKE_SOURCE_DIR}/scripts/run-experiments
   DESTINATION ${ORTHOLAB_INSTALL_DATADIR}/scripts)
+
+# The JSON Schemas the build wrote (ortholab schema --out; CMakeLists.txt).
+install(DIRECTORY ${CMAKE_BINARY_DIR}/share/ortholab/schemas
+        DESTINATION ${ORTHOLAB_INSTALL_DATADIR})

@@ -21,7 +21,7 @@ set(ORTHOLAB_TESTS_model ik linearize linearize_stirling linearize_timing)
 set(ORTHOLAB_TESTS_controllers admittance controller_contract impedance
                                impedance_filter joint_tracker mpc pid3 plugin_handshake
                                registry)
-set(ORTHOLAB_TESTS_experiment environment fixator_model hand inspect
+set(ORTHOLAB_TESTS_experiment compose environment fixator_model hand inspect
                               observation runner runner_integrator runner_stages
                               signal spec
                               xmate_model)
@@ -197,3 +197,11 @@ add_test(NAME report_browser
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report_browser_test.py
                  ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
 set_tests_properties(report_browser PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)
+
+# Every shipped file (experiments/**: specs, sweeps, thresholds, claims) and
+# the result.json / summary.json of a real run and sweep validate against
+# the JSON Schemas the build wrote (python3-jsonschema); wrong files fail.
+add_test(NAME schemas COMMAND /usr/bin/python3
+         ${CMAKE_CURRENT_SOURCE_DIR}/check_schemas.py ${CMAKE_SOURCE_DIR}
+         $<TARGET_FILE:ortholab> ${CMAKE_BINARY_DIR}/share/ortholab/schemas)
+set_tests_properties(schemas PROPERTIES TIMEOUT 300)

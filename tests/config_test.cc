@@ -360,3 +360,140 @@ TEST(ConfigTest, DocumenterListsEveryFieldWithTypeUnitRangeAndDefault) {
 
 }  // namespace
 }  // namespace ortholab
+
+namespace ortholab {
+namespace {
+
+// Per-joint fields named by the joints they follow.
+struct ByJoint {
+  std::vector<std::string> joints = {"a"};
+  std::vector<double> kp = {40.0};
+  std::vector<double> w = {1.0, 2.0};  // written back as a list
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Visit(ORTHOLAB_NVP(joints));
+    a->Visit(ORTHOLAB_NVP(kp),
+             {"1/s", "gain", Range::Positive(), ListShape::PerJoint(joints)});
+    a->Visit(ORTHOLAB_NVP(w), {"", "weight", Range::NonNegative(),
+                               ListShape::PerJoint(joints).KeepList()});
+  }
+};
+
+ByJoint ReadByJoint(const Json& j) {
+  JsonReader r(j, "t.json", "controller");
+  ByJoint c = ReadConfig<ByJoint>(r);
+  r.Finish();
+  return c;
+}
+
+TEST(ConfigTest, PerJointObjectSetsJointsByNameOrIndexOverOneNumberOrAList) {
+  const Json joints = {"j1", "j2", "j3"};
+  auto kp = [&](const Json& value) {
+    return ReadByJoint({{"joints", joints}, {"kp", value}, {"w", 1.0}}).kp;
+  };
+  EXPECT_EQ(kp(5.0), std::vector<double>({5.0, 5.0, 5.0}));
+  EXPECT_EQ(kp({{"*", 5.0}, {"j3", 100.0}}),
+            std::vector<double>({5.0, 5.0, 100.0}));
+  EXPECT_EQ(kp({{"*", 5.0}, {"1", 100.0}}),
+            std::vector<double>({5.0, 100.0, 5.0}));
+  EXPECT_EQ(kp({{"*", {1.0, 2.0, 3.0}}, {"j1", 100.0}}),
+            std::vector<double>({100.0, 2.0, 3.0}));
+  // Without "*", the default (one number) fills the other joints.
+  EXPECT_EQ(kp({{"j2", 7.0}}), std::vector<double>({40.0, 7.0, 40.0}));
+  auto error = [&](const Json& value, const Json& w = 1.0) {
+    return testing::PathAndMessage([&] {
+      ReadByJoint({{"joints", joints}, {"kp", value}, {"w", w}});
+    });
+  };
+  EXPECT_EQ(error({{"j4", 1.0}}),
+            "controller.kp.j4: expected \"*\", a joint index (below 3) or a "
+            "joint name (j1, j2, j3), got \"j4\"");
+  EXPECT_EQ(error({{"j2", 1.0}, {"1", 2.0}}),
+            "controller.kp.j2: names the same joint as '1'");
+  EXPECT_EQ(error({{"j2", -1.0}}).rfind("controller.kp.j2: ", 0), 0u);
+  EXPECT_EQ(error({{"*", {1.0, 2.0}}})
+                .rfind("controller.kp.*: expected 3 numbers, one per joint, "
+                       "got array",
+                       0),
+            0u);
+  // A default of another length has no value for the joints not given.
+  EXPECT_EQ(error(1.0, {{"j1", 3.0}}),
+            "controller.w: expected a value for joint 1 (j2): give \"*\" for "
+            "every joint (the default has 2 entries)");
+}
+
+TEST(ConfigTest, PerJointKeepListIsReadAsOneNumberAndWrittenAsAList) {
+  ByJoint c = ReadByJoint({{"joints", {"j1", "j2", "j3"}}, {"w", 0.5}});
+  EXPECT_EQ(c.w, std::vector<double>({0.5, 0.5, 0.5}));
+  const Json w = WriteConfig(c);
+  EXPECT_EQ(w["w"], Json({0.5, 0.5, 0.5}));
+  EXPECT_EQ(w["kp"], Json(40.0));  // collapsed as before
+}
+
+TEST(ConfigTest, SchemaHasEachFieldsTypeRangeChoicesRequiredAndNoOtherKey) {
+  const Json s = ConfigJsonSchema<Everything>();
+  EXPECT_EQ(s["type"], "object");
+  EXPECT_EQ(s["additionalProperties"], false);
+  const Json& p = s["properties"];
+  EXPECT_EQ(p["k_Npm"], Json({{"type", "number"},
+                              {"exclusiveMinimum", 0.0},
+                              {"description", "stiffness"},
+                              {"x-unit", "N/m"},
+                              {"default", 800.0}}));
+  EXPECT_EQ(p["steps"]["type"], "integer");
+  EXPECT_EQ(p["steps"]["minimum"], 1.0);
+  EXPECT_EQ(p["steps"]["maximum"], 10.0);
+  EXPECT_EQ(p["mode"]["enum"], Json({"a", "b"}));
+  EXPECT_EQ(p["limit_N"]["type"], Json({"number", "null"}));
+  EXPECT_EQ(p["axes"]["items"]["enum"], Json({"x", "y", "z"}));
+  EXPECT_EQ(p["axes"]["minItems"], 1);
+  // A per-joint field: one number, a list, or the object by joint.
+  ASSERT_EQ(p["per_joint"]["anyOf"].size(), 3u);
+  EXPECT_EQ(p["per_joint"]["anyOf"][0]["type"], "number");
+  EXPECT_EQ(p["per_joint"]["anyOf"][1]["type"], "array");
+  EXPECT_EQ(p["per_joint"]["anyOf"][2]["type"], "object");
+  // Nested configs are objects of their own; the raw value is anything.
+  EXPECT_EQ(p["inner"]["properties"]["gain_1ps"]["x-unit"], "1/s");
+  EXPECT_EQ(p["inner"]["additionalProperties"], false);
+  EXPECT_FALSE(p["raw"].contains("type"));
+  EXPECT_FALSE(s.contains("required"));
+}
+
+// Fields that depend on `kind`: one schema per variant.
+struct Variant {
+  std::string kind = "a";
+  double x = 0.0;
+  std::string y;
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Visit(ORTHOLAB_NVP(kind),
+             FieldMeta{"", "which"}.Choices({"a", "b"}).Require());
+    if (kind == "a") {
+      a->Visit(ORTHOLAB_NVP(x), FieldMeta{"", "a's"}.Require());
+    } else {
+      a->Visit(ORTHOLAB_NVP(y), {"", "b's"});
+    }
+  }
+  static std::vector<Variant> SchemaVariants() {
+    std::vector<Variant> v(2);
+    v[1].kind = "b";
+    return v;
+  }
+};
+
+TEST(ConfigTest, SchemaOfAStructWithVariantsIsTheirAnyOfByItsChoice) {
+  const Json s = ConfigJsonSchema<Variant>();
+  ASSERT_EQ(s["anyOf"].size(), 2u);
+  const Json& a = s["anyOf"][0];
+  const Json& b = s["anyOf"][1];
+  EXPECT_EQ(a["properties"]["kind"]["const"], "a");
+  EXPECT_FALSE(a["properties"]["kind"].contains("enum"));
+  EXPECT_EQ(a["required"], Json({"kind", "x"}));
+  EXPECT_FALSE(a["properties"].contains("y"));
+  EXPECT_EQ(b["properties"]["kind"]["const"], "b");
+  EXPECT_TRUE(b["properties"].contains("y"));
+  EXPECT_FALSE(b["properties"].contains("x"));
+}
+
+}  // namespace
+}  // namespace ortholab

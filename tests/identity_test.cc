@@ -286,5 +286,32 @@ TEST(IdentityTest, RerunReasonsCountVariantsAndNameAFewReasons) {
             "changed, ...");
 }
 
+// The spec files "extends" merged in are part of the identity, named from
+// the spec's folder: editing one reruns the run even when the resolved spec
+// stays as it was.
+TEST(IdentityTest, NamesTheSpecFilesExtendsMergedIn) {
+  TempDir dir;
+  dir.Write("robots/spring.xml", kSpringExampleMjcf);
+  const std::string base_text = R"({
+      "model": "spring.xml", "duration": 2.0,
+      "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800},
+      "metrics": {"signal": "force", "reference": "ref"}})";
+  dir.Write("robots/spring.json", base_text);
+  dir.Write("robots/stiff.json",
+            R"({"extends": "spring.json", "controller": {"kd": 1600}})");
+  const std::string run = dir.Write("runs/run.json", R"({
+    "extends": ["../robots/stiff.json"], "name": "run",
+    "reference": {"type": "step", "final": 40}})");
+  const Json before = RunIdentity(LoadExperiment(run));
+  EXPECT_TRUE(before["files"].contains("../robots/stiff.json"))
+      << before["files"].dump();
+  EXPECT_TRUE(before["files"].contains("../robots/spring.json"));
+  // Spaces only: the same resolved spec, another file.
+  dir.Write("robots/spring.json", base_text + "  ");
+  const Json after = RunIdentity(LoadExperiment(run));
+  EXPECT_EQ(IdentityDifferences(before, after),
+            std::vector<std::string>({"../robots/spring.json changed"}));
+}
+
 }  // namespace
 }  // namespace ortholab

@@ -137,6 +137,59 @@ TEST(InspectCommandTest, WithoutAConfigATrackerMovesEveryDrivenJoint) {
   EXPECT_EQ(doc["controller"]["notes"].size(), 2u);
 }
 
+// Three hinges, each with a torque motor and no sensor (the joint channels
+// qpos.J/qvel.J stand in): more joints than the mpc's default weights.
+std::string ThreeMotorArm() {
+  std::vector<testing::ArmLink> links;
+  std::vector<testing::JointElement> motors;
+  for (int i = 1; i <= 3; ++i) {
+    const std::string j = "joint" + std::to_string(i);
+    links.push_back({"name=\"" + j +
+                         "\" type=\"hinge\" axis=\"0 1 0\" "
+                         "damping=\"0.5\"",
+                     0.2, 0.5});
+    motors.push_back({"motor" + std::to_string(i), j,
+                      R"(ctrllimited="true" ctrlrange="-50 50")"});
+  }
+  return testing::ArmMjcf(
+      R"(<option timestep="0.002"/>)", links,
+      testing::Section("actuator", testing::JointElements("motor", motors)));
+}
+
+// `--write-spec` writes a spec that runs (exit 0); for the mpc on three
+// joints, whose default weights are paper B's two, the guessed config gives
+// one weight for every joint, so inspect's "fits" and run agree.
+TEST(InspectCommandTest, WriteSpecWritesAStartingSpecThatRuns) {
+  TempDir dir;
+  const std::string model = dir.Write("robot/arm.xml", ThreeMotorArm());
+  Cli r = RunCli(dir, "inspect " + model + " --controller pid3 --write-spec " +
+                          dir.File("specs/pid3.json"));
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("starting spec written to"), std::string::npos) << r.out;
+  const json spec = json::parse(testing::ReadAll(dir.File("specs/pid3.json")));
+  EXPECT_EQ(spec["model"], "../robot/arm.xml");
+  EXPECT_EQ(spec["controller"]["joints"], json({"joint1", "joint2", "joint3"}));
+  EXPECT_EQ(spec["reference"].size(), 6u);
+  EXPECT_EQ(spec["metrics"]["signal"], "qpos.joint1");
+  r = RunCli(
+      dir, "run " + dir.File("specs/pid3.json") + " --out " + dir.File("out"));
+  EXPECT_EQ(r.code, 0) << r.out << r.err;
+
+  r = RunCli(dir, "inspect " + model + " --controller mpc --write-spec " +
+                      dir.File("specs/mpc.json"));
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  const json mpc = json::parse(testing::ReadAll(dir.File("specs/mpc.json")));
+  EXPECT_EQ(mpc["controller"]["w_q"], json({1e8, 1e8, 1e8}));
+  r = RunCli(dir, "run " + dir.File("specs/mpc.json") +
+                      " --set duration=0.3 --set controller.horizon=5 --out " +
+                      dir.File("out"));
+  EXPECT_EQ(r.code, 0) << r.out << r.err;
+
+  // No controller, no spec.
+  r = RunCli(dir, "inspect " + model + " --write-spec " + dir.File("x.json"));
+  EXPECT_EQ(r.code, 2) << r.out;
+}
+
 TEST(InspectCommandTest, BadInputExitsTwo) {
   TempDir dir;
   const std::string model = dir.Write("arm.xml", Arm());

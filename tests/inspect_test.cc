@@ -7,6 +7,7 @@
 #include "controllers/impedance.h"
 #include "controllers/plugins.h"
 #include "core/error.h"
+#include "experiment/spec.h"
 #include "plant/plant.h"
 
 namespace ortholab {
@@ -255,7 +256,8 @@ TEST(InspectTest, GuessedTrackerConfigMovesEveryDrivenJoint) {
   ModelPtr arm = LoadModel("mjcf/xmate_er3pro.xml");
   mpc = GuessControllerConfig("mpc", arm.get(), &notes);
   ASSERT_TRUE(mpc);
-  EXPECT_EQ(mpc->at("w_q").size(), 7u);
+  // One weight for every joint: what run reads the same way.
+  EXPECT_EQ(mpc->at("w_q"), Json(1e8));
   EXPECT_TRUE(CheckControllerFit(Spec(*mpc), arm.get(), "").empty());
   std::optional<Json> adm =
       GuessControllerConfig("admittance", m.get(), &notes);
@@ -266,6 +268,26 @@ TEST(InspectTest, GuessedTrackerConfigMovesEveryDrivenJoint) {
       "<mujoco><worldbody><body><joint type='hinge'/><geom size='.1'/>"
       "</body></worldbody></mujoco>");
   EXPECT_FALSE(GuessControllerConfig("pid3", bare.get(), &notes));
+}
+
+// The starting spec of a tracker: its first joint steps, the others hold,
+// and the spec parses as it is.
+TEST(InspectTest, StartingSpecStepsTheFirstJointAndParses) {
+  ModelPtr arm = LoadModel("mjcf/xmate_er3pro.xml");
+  std::vector<std::string> notes;
+  std::optional<Json> mpc = GuessControllerConfig("mpc", arm.get(), &notes);
+  ASSERT_TRUE(mpc);
+  const Json spec =
+      StartingSpec(Spec(*mpc), arm.get(), "mjcf/xmate_er3pro.xml", "start");
+  ASSERT_EQ(spec["reference"].size(), 14u);
+  EXPECT_EQ(spec["reference"][0]["type"], "step");
+  EXPECT_EQ(spec["reference"][1]["type"], "constant");
+  EXPECT_EQ(spec["reference"][7], Json({{"type", "constant"}, {"value", 0.0}}));
+  EXPECT_EQ(spec["metrics"]["reference"], "ref_0");
+  EXPECT_EQ(spec["controller"]["w_q"], Json(std::vector<double>(7, 1e8)));
+  const ExperimentSpec parsed = ParseExperiment(spec, "experiments/start.json");
+  EXPECT_EQ(parsed.metrics.primary.signal,
+            spec["controller"]["position_signals"][0]);
 }
 
 TEST(InspectTest, ANeedsLineForEveryRuleOfAType) {

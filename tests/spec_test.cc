@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "controllers/impedance.h"
 #include "core/error.h"
 #include "test_util.h"
@@ -204,6 +206,70 @@ TEST_F(SpecTest, HugeArrayIndexInASetIsAnInputError) {
   EXPECT_THROW(
       ApplyOverrides(base, {{"metrics.windows.99999999999999999999.name", 1}}),
       InputError);
+}
+
+// A per-joint field takes one number for every joint: the mpc's weights
+// too (w_q with paper B's 2 weights on 7 joints was refused at run time).
+TEST(SpecPerJointTest, OneNumberAppliesToEveryJoint) {
+  const std::string file = "experiments/paper_b/tracking_mpc_7dof.json";
+  ExperimentSpec spec = LoadExperiment(file, {"controller.w_q=1e6"});
+  EXPECT_EQ(spec.controller.ConfigJson()["w_q"],
+            Json(std::vector<double>(7, 1e6)));
+  // Two weights for seven joints still name the field and the count.
+  EXPECT_INPUT_ERROR(
+      [&] { LoadExperiment(file, {"controller.w_q=[1e8, 8e7]"}); },
+      "controller.w_q", "expected 7 numbers");
+}
+
+// One joint of a per-joint field by name or by index, whether the file wrote
+// one number (kp_pos_1ps: 125) or a list (kp_vel_Nmsprad: [800, 40]).
+TEST(SpecPerJointTest, SetOneJointByNameOrIndexWhateverFormTheFileUsed) {
+  const std::string file = "experiments/paper_b/tracking_pid.json";
+  auto field = [&](const std::string& set, const char* key) {
+    return LoadExperiment(file, {set}).controller.ConfigJson()[key];
+  };
+  EXPECT_EQ(field("controller.kp_pos_1ps.j5=100", "kp_pos_1ps"),
+            Json({125.0, 100.0}));
+  EXPECT_EQ(field("controller.kp_pos_1ps.1=100", "kp_pos_1ps"),
+            Json({125.0, 100.0}));
+  EXPECT_EQ(field("controller.kp_vel_Nmsprad.j2=100", "kp_vel_Nmsprad"),
+            Json({100.0, 40.0}));
+  EXPECT_EQ(field("controller.kp_vel_Nmsprad.1=100", "kp_vel_Nmsprad"),
+            Json({800.0, 100.0}));
+  // Both in one command, one on each joint.
+  ExperimentSpec both = LoadExperiment(
+      file, {"controller.kp_pos_1ps.j2=1", "controller.kp_pos_1ps.1=2"});
+  EXPECT_EQ(both.controller.ConfigJson()["kp_pos_1ps"], Json({1.0, 2.0}));
+  // A joint the controller does not move names the --set and the joints.
+  try {
+    LoadExperiment(file, {"controller.kp_pos_1ps.j3=100"});
+    FAIL() << "accepted j3";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "--set controller.kp_pos_1ps.j3=100");
+    EXPECT_EQ(e.path(), "controller.kp_pos_1ps.j3");
+    EXPECT_NE(e.message().find("(j2, j5)"), std::string::npos) << e.what();
+  }
+}
+
+TEST(SpecSchemaTest, TheSpecSchemaHasTheFieldListsAndEveryControllerType) {
+  const Json s = ExperimentJsonSchema();
+  const Json& spec = s["else"];  // a file without "extends"
+  EXPECT_EQ(spec["properties"]["duration"]["x-unit"], "s");
+  EXPECT_EQ(spec["properties"]["controller"]["$ref"], "#/$defs/controller");
+  EXPECT_EQ(spec["additionalProperties"], false);
+  EXPECT_EQ(spec["required"],
+            Json({"name", "model", "duration", "controller", "metrics"}));
+  std::vector<std::string> types;
+  for (const Json& c : s["$defs"]["controller"]["allOf"]) {
+    types.push_back(c["if"]["properties"]["type"]["const"]);
+    EXPECT_TRUE(c["then"]["properties"].contains("period_s"));
+  }
+  EXPECT_EQ(types, ControllerTypes());
+  const Json& pid3 =
+      s["$defs"]["controller"]["allOf"]
+       [std::find(types.begin(), types.end(), "pid3") - types.begin()];
+  EXPECT_EQ(pid3["then"]["properties"]["kp_pos_1ps"]["x-unit"], "1/s");
+  EXPECT_EQ(pid3["then"]["additionalProperties"], false);
 }
 
 }  // namespace

@@ -146,10 +146,21 @@ struct InspectOptions {
   std::string controller;  // type to check the model against ("" none)
   std::string config;      // controller spec: a JSON file or JSON text
   bool json = false;
+  // Writes a runnable starting spec there (StartingSpec) when the
+  // controller fits.
+  std::string write_spec;
 };
 // Describes a model and, with a controller, what it lacks for it; exit 1
 // when the controller does not fit (docs/inspect.md).
 int CommandInspect(const InspectOptions& o);
+
+struct SchemaOptions {
+  std::string kind;  // spec, sweep, thresholds, claims, result, summary
+  std::string out;   // a folder: write KIND.schema.json there (every kind)
+};
+// Prints the JSON Schema of `kind`, or writes them into `out`
+// (app/schemas.h; docs/spec.md "Schemas").
+int CommandSchema(const SchemaOptions& o);
 
 struct RenderCommandOptions {
   std::string experiment;

@@ -2,6 +2,7 @@
 // what a model offers a controller and what a controller lacks in it.
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -12,6 +13,7 @@
 #include "core/files.h"
 #include "core/text.h"
 #include "experiment/inspect.h"
+#include "experiment/spec.h"
 #include "plant/plant.h"
 
 namespace ortholab {
@@ -129,6 +131,22 @@ ControllerSpec ControllerFrom(const InspectOptions& o, const mjModel* model,
   }
 }
 
+// The starting spec of `spec` on the model, written to o.write_spec: the
+// model named from the spec's folder; checked by parsing it back.
+void WriteStartingSpec(const InspectOptions& o, const ControllerSpec& spec,
+                       const mjModel* model) {
+  namespace fs = std::filesystem;
+  const fs::path out = fs::absolute(o.write_spec);
+  const fs::path mjcf = fs::absolute(o.model).lexically_normal();
+  const fs::path rel = mjcf.lexically_relative(out.parent_path());
+  const std::string name = fs::path(o.model).stem().string() + "_" + spec.type;
+  const Json doc = StartingSpec(
+      spec, model, rel.empty() ? mjcf.string() : rel.string(), name);
+  const std::string text = doc.dump(2) + "\n";
+  ParseExperimentText(text, out.string());  // what is written runs
+  WriteFileAtomic(out.string(), text);
+}
+
 }  // namespace
 
 int CommandInspect(const InspectOptions& o) {
@@ -141,6 +159,11 @@ int CommandInspect(const InspectOptions& o) {
   if (with_controller) {
     spec = ControllerFrom(o, model.get(), &notes);
     problems = CheckControllerFit(spec, model.get(), o.model);
+  }
+  if (!o.write_spec.empty()) {
+    if (!with_controller)
+      throw InputError("--write-spec", "", "needs --controller TYPE");
+    if (problems.empty()) WriteStartingSpec(o, spec, model.get());
   }
   if (o.json) {
     OrderedJson doc = {{"model", o.model}};
@@ -186,6 +209,14 @@ int CommandInspect(const InspectOptions& o) {
           std::printf("%s %s", i == 0 ? "" : ";", needs[i].c_str());
         std::printf(")\n");
       }
+    }
+  }
+  if (!o.write_spec.empty() && !o.json) {
+    if (problems.empty()) {
+      std::printf("\nstarting spec written to %s (ortholab run %s)\n",
+                  o.write_spec.c_str(), o.write_spec.c_str());
+    } else {
+      std::printf("\nno starting spec written: fix the problems first\n");
     }
   }
   return problems.empty() ? kExitOk : kExitCheckFailed;

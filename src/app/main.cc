@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "app/commands.h"
+#include "app/schemas.h"
 #include "core/error.h"
 #include "core/paths.h"
 #include "ortholab_version.h"
@@ -522,6 +523,26 @@ void AddInspect(Cli& cli) {
                   "the controller spec: a JSON file or JSON text (default: "
                   "the type's defaults)");
   cmd->add_flag("--json", o->json, "print JSON instead of text");
+  cmd->add_option("--write-spec", o->write_spec,
+                  "write a runnable starting spec for the model and the "
+                  "controller (when it fits) to this file");
+  cli.OutputPath(&o->write_spec);
+}
+
+void AddSchema(Cli& cli) {
+  auto o = std::make_shared<SchemaOptions>();
+  CLI::App* cmd = cli.Add(
+      "schema",
+      "print the JSON Schema (draft 2020-12) of a file kind: spec, sweep, "
+      "thresholds, claims, result, summary (docs/spec.md)",
+      [o] { return CommandSchema(*o); }, true);
+  cmd->add_option("kind", o->kind,
+                  "spec, sweep, thresholds, claims, result or summary")
+      ->check(CLI::IsMember(SchemaKinds()));
+  cmd->add_option("--out", o->out,
+                  "write KIND.schema.json of every kind (or of KIND) into "
+                  "this folder");
+  cli.OutputPath(&o->out);
 }
 
 void AddLinearize(Cli& cli) {
@@ -561,7 +582,7 @@ int main(int argc, char** argv) {
   Cli cli;
   for (auto add : {AddRun, AddMetrics, AddBench, AddTable, AddSweep, AddTune,
                    AddMerge, AddCheck, AddRender, AddReport, AddControllers,
-                   AddInspect, AddLinearize}) {
+                   AddInspect, AddLinearize, AddSchema}) {
     add(cli);
   }
 

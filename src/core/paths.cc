@@ -37,16 +37,18 @@ std::string DataDir() {
   std::error_code ec;
   const fs::path exe_dir = fs::read_symlink("/proc/self/exe", ec).parent_path();
   if (ec || exe_dir.empty()) return "";
-  const fs::path installed =
-      (exe_dir / ".." / "share" / "ortholab").lexically_normal();
-  if (fs::is_directory(installed, ec)) return installed.string();
-  // A build tree: the marker's first line is the source root.
+  // A build tree: the marker's first line is the source root. Looked at
+  // first: a build tree has a share/ortholab of its own (the schemas), which
+  // is not the data folder.
   std::ifstream marker(exe_dir / "ortholab-build-tree");
   std::string source_root;
   if (std::getline(marker, source_root) && !source_root.empty() &&
       fs::is_directory(source_root, ec)) {
     return source_root;
   }
+  const fs::path installed =
+      (exe_dir / ".." / "share" / "ortholab").lexically_normal();
+  if (fs::is_directory(installed, ec)) return installed.string();
   return "";
 }
 

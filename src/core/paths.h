@@ -16,10 +16,10 @@ std::string DirName(const std::string& path);
 
 // The folder holding the shipped models, experiments, analysis and scripts
 // (mjcf/, experiments/, analysis/, scripts/plot), looked up in this order:
-// $ORTHOLAB_DATA_DIR when set and not empty; <folder of the running
-// executable>/../share/ortholab when it exists (an installed prefix, where
-// ever it was moved); the source root named by the file ortholab-build-tree
-// that CMake writes next to the build tree's binaries; else "". Nothing is
+// $ORTHOLAB_DATA_DIR when set and not empty; the source root named by the
+// file ortholab-build-tree that CMake writes next to the build tree's
+// binaries; <folder of the running executable>/../share/ortholab when it
+// exists (an installed prefix, where ever it was moved); else "". Nothing is
 // compiled in, and nothing is cached (the environment is read on each call).
 std::string DataDir();
 

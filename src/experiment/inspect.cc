@@ -7,6 +7,7 @@
 #include "controllers/registry.h"
 #include "core/error.h"
 #include "experiment/observation.h"
+#include "experiment/spec.h"
 #include "plant/plant.h"
 
 namespace ortholab {
@@ -647,6 +648,70 @@ std::optional<Json> GuessControllerConfig(const std::string& type,
                                             " repeat their default's first "
                                             "value per joint"));
   return config;
+}
+
+Json StartingSpec(const ControllerSpec& spec, const mjModel* m,
+                  const std::string& model, const std::string& name) {
+  const Json config = ControllerSpecToJson(spec);
+  ControllerContext context;
+  context.period_s = m->opt.timestep;
+  const int channels =
+      MakeController(spec, context, "", "controller")->reference_size();
+  auto constant = [](double v) {
+    return Json{{"type", "constant"}, {"value", v}};
+  };
+  auto step = [](double from, double to) {
+    return Json{
+        {"type", "step"}, {"initial", from}, {"final", to}, {"start_s", 0.2}};
+  };
+  Json reference = Json::array();
+  std::string signal;
+  const Json* joints = config.contains("joints") ? &config["joints"] : nullptr;
+  const bool tracker = joints != nullptr && joints->is_array() &&
+                       !joints->empty() &&
+                       channels == 2 * static_cast<int>(joints->size()) &&
+                       config.contains("position_signals");
+  if (tracker) {
+    for (size_t i = 0; i < joints->size(); ++i) {
+      const int j =
+          mj_name2id(m, mjOBJ_JOINT, (*joints)[i].get<std::string>().c_str());
+      const double q0 = j >= 0 ? m->qpos0[m->jnt_qposadr[j]] : 0.0;
+      if (i > 0) {
+        reference.push_back(constant(q0));
+        continue;
+      }
+      double to = q0 + 0.1;
+      if (j >= 0 && m->jnt_limited[j] && to > m->jnt_range[2 * j + 1])
+        to = q0 - 0.1;
+      reference.push_back(step(q0, to));
+    }
+    for (size_t i = 0; i < joints->size(); ++i)
+      reference.push_back(constant(0.0));
+    signal = config["position_signals"][0].get<std::string>();
+  } else {
+    for (int i = 0; i < channels; ++i)
+      reference.push_back(i == 0 ? step(0.0, 1.0) : constant(0.0));
+    for (auto it = config.begin(); it != config.end() && signal.empty(); ++it) {
+      const std::string& key = it.key();
+      if (key.size() > 7 && key.compare(key.size() - 7, 7, "_signal") == 0 &&
+          it->is_string() && !it->get<std::string>().empty())
+        signal = it->get<std::string>();
+    }
+    if (signal.empty() && m->nsensor > 0)
+      signal = ObjectName(m, mjOBJ_SENSOR, 0);
+  }
+  Json out = {{"schema_version", kSpecSchemaVersion},
+              {"name", name},
+              {"model", model},
+              {"duration", 1.0},
+              {"timestep", m->opt.timestep},
+              {"controller", config},
+              {"reference", reference}};
+  Json metrics = {{"t0_s", 0.2}};
+  if (!signal.empty()) metrics["signal"] = signal;
+  metrics["reference"] = channels == 1 ? "ref" : "ref_0";
+  out["metrics"] = metrics;
+  return out;
 }
 
 std::vector<std::string> ControllerNeeds(const std::string& type) {

@@ -86,6 +86,18 @@ std::optional<Json> GuessControllerConfig(const std::string& type,
                                           const mjModel* m,
                                           std::vector<std::string>* notes);
 
+// A runnable starting spec for `spec` on model `m` (`inspect --write-spec`):
+// `name`, `model` as given (the path from the spec file's folder), the
+// model's timestep, 1 s, the controller as read (every field), and one
+// reference channel per channel the controller takes. A joint tracker's
+// first joint steps by 0.1 rad (the other way when its range ends within
+// that) at 0.2 s, every other joint holds its qpos0, velocities are 0, and
+// the first joint's position is scored; any other controller's first
+// channel steps from 0 to 1 and the first *_signal its config names (else
+// the model's first sensor) is scored.
+Json StartingSpec(const ControllerSpec& spec, const mjModel* m,
+                  const std::string& model, const std::string& name);
+
 // The built-in rules of `type` in one line each ("" when it has none), for
 // the text report: what the type needs from a model.
 std::vector<std::string> ControllerNeeds(const std::string& type);

@@ -57,6 +57,14 @@ struct DerivedSpec {
       a->Visit(ORTHOLAB_NVP(tendon), FieldMeta{"", "the spring"}.Require());
     }
   }
+  // One of each type, for its JSON Schema (ConfigSchema).
+  static std::vector<DerivedSpec> SchemaVariants() {
+    std::vector<DerivedSpec> out(3);
+    out[0].type = "sum";
+    out[1].type = "norm";
+    out[2].type = "tendon_force";
+    return out;
+  }
 };
 
 // The most extra timesteps of measurement delay (sensors.delay_steps).

@@ -342,14 +342,17 @@ Json ExperimentJsonSchema() {
        "spec file(s) this one extends: deep-merged in order, then this "
        "file's keys (docs/spec.md \"Composing specs\")"},
       {"anyOf", {file, Json{{"type", "array"}, {"items", file}}}}};
-  // The keys a file must give, unless another file it extends gives them.
-  const Json required = s["required"];
-  s.erase("required");
-  s["if"] = {{"required", {"extends"}}};
-  s["else"] = {{"required", required}};
-  s["$defs"] = {{"controller", ControllerJsonSchema()},
-                {"sweep", {{"type", "object"}}}};
-  return s;
+  // A file that extends others is a part: its keys are known ones, the
+  // rest is checked once composed (the merge gives what it leaves out).
+  Json keys = Json::array();
+  for (auto it = p.begin(); it != p.end(); ++it) keys.push_back(it.key());
+  return Json{
+      {"if", {{"type", "object"}, {"required", {"extends"}}}},
+      {"then", {{"type", "object"}, {"propertyNames", {{"enum", keys}}}}},
+      {"else", s},
+      {"$defs",
+       {{"controller", ControllerJsonSchema()},
+        {"sweep", {{"type", "object"}}}}}};
 }
 
 void SetSpecAtPath(Json& doc, const std::string& path, const Json& value,

@@ -216,8 +216,9 @@ void LoadSpecPlugins(const Json& doc, const std::string& file);
 // The resolve step, after reading: finds the model file and the csv files
 // of the signals, sorts the events, turns window bounds tied to events into
 // times, checks that each scored reference moves, and resolves the
-// controller (its model files, its period against the timestep). The only
-// place a spec touches the file system.
+// controller (its model files, its period against the timestep). Besides
+// ComposeSpec (which reads the extended spec files before the read), the
+// only place a spec touches the file system.
 void ResolveExperiment(ExperimentSpec& spec);
 
 // Parses a spec document: ComposeSpec (the files "extends" names),
@@ -264,7 +265,8 @@ ExperimentSpec ParseWithOverrides(
 // The JSON Schema (draft 2020-12) of a spec file, from the field lists
 // (ConfigSchema): `controller` is $defs/controller (ControllerJsonSchema),
 // `sweep` is $defs/sweep, left open here (the sweep layer fills it in:
-// app/schemas.cc). A file with "extends" needs no key of its own.
+// app/schemas.cc). The field lists' schema is the `else` of an if/then:
+// a file with "extends" is a part, whose top-level keys are known ones.
 Json ExperimentJsonSchema();
 
 // Keys the primary window writes into result.metrics: a statistic may not
