@@ -197,8 +197,8 @@ TEST(ConfigTest, EveryListShapeHasItsError) {
   EXPECT_EQ(ErrorOf(j), "controller.per_joint: expected 2 numbers, got 3");
   j["per_joint"] = "x";
   EXPECT_EQ(ErrorOf(j),
-            "controller.per_joint: expected a number or an array of 2 "
-            "numbers, got string \"x\"");
+            "controller.per_joint: expected a number, an array of 2 "
+            "numbers or an object by joint, got string \"x\"");
   j["per_joint"] = -1.0;
   EXPECT_EQ(ErrorOf(j), "controller.per_joint: expected a number > 0, got -1");
   j["per_joint"] = {1.0, 0.0};

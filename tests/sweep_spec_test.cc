@@ -492,6 +492,30 @@ TEST(SweepValidateTest, UnknownPathListsTheExistingKeys) {
   EXPECT_EQ(e.path(), "environment.events.1.value");
 }
 
+// One joint of a per-joint field, by name or index, written as one number
+// or a list in the base (each variant's read checks the joint's name).
+TEST(SweepValidateTest, AcceptsOneJointOfAPerJointFieldWithNumbers) {
+  Json base = Base();
+  base["controller"]["kp"] = 40.0;
+  base["controller"]["kv"] = {1.0, 2.0};
+  for (const char* path :
+       {"controller.kp.j5", "controller.kp.1", "controller.kv.j2"}) {
+    SweepSpec s;
+    AddShellAxis(std::string(path) + "=1,2", "--grid", false, &s);
+    EXPECT_NO_THROW(ValidateSweepPaths(s, base, "--grid")) << path;
+    SweepSpec words;
+    AddShellAxis(std::string(path) + "=a,b", "--grid", false, &words);
+    EXPECT_THROW(ValidateSweepPaths(words, base, "--grid"), InputError) << path;
+  }
+  // A list index past its end is still an unknown path; outside the
+  // controller a number has no fields.
+  for (const char* path : {"controller.kv.5", "duration_s.x"}) {
+    SweepSpec s;
+    AddShellAxis(std::string(path) + "=1,2", "--grid", false, &s);
+    EXPECT_THROW(ValidateSweepPaths(s, base, "--grid"), InputError) << path;
+  }
+}
+
 TEST(SweepValidateTest, NumericFieldNeedsNumbers) {
   SweepSpec s;
   AddShellAxis("controller.kd=400,abc", "--grid", false, &s);

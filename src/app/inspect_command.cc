@@ -144,6 +144,8 @@ void WriteStartingSpec(const InspectOptions& o, const ControllerSpec& spec,
       spec, model, rel.empty() ? mjcf.string() : rel.string(), name);
   const std::string text = doc.dump(2) + "\n";
   ParseExperimentText(text, out.string());  // what is written runs
+  std::error_code ec;
+  fs::create_directories(out.parent_path(), ec);
   WriteFileAtomic(out.string(), text);
 }
 

@@ -1,5 +1,6 @@
 #include "sweep/sweep_spec.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cinttypes>
 #include <cmath>
@@ -578,6 +579,31 @@ void AddShellAxis(const std::string& text, const std::string& origin, bool zip,
 void ValidateSweepPaths(const SweepSpec& spec, const Json& resolved_base,
                         const std::string& origin) {
   auto check = [&](const SweepAxis& axis) {
+    // One joint of a controller's per-joint field (controller.kp.j5,
+    // controller.kp.1 when kp is one number): the field is a number or a
+    // list of them; each variant's read checks the joint (SetSpecAtPath,
+    // ListShape::PerJoint).
+    const size_t dot = axis.path.rfind('.');
+    if (dot != std::string::npos && axis.path.rfind("controller.", 0) == 0) {
+      const Json* parent = nullptr;
+      try {
+        parent = &GetAtPath(resolved_base, axis.path.substr(0, dot), origin);
+      } catch (const InputError&) {
+      }
+      const bool numbers =
+          parent != nullptr &&
+          (parent->is_number() ||
+           (parent->is_array() && !parent->empty() &&
+            std::all_of(parent->begin(), parent->end(),
+                        [](const Json& x) { return x.is_number(); })));
+      if (numbers && !(parent->is_array() &&
+                       axis.path.find_first_not_of("0123456789", dot + 1) ==
+                           std::string::npos)) {
+        for (const auto& v : axis.values)
+          CheckKind(Json(0.0), v, axis.path, origin);
+        return;
+      }
+    }
     // Every field is in the resolved spec (its defaults too).
     const Json& base = GetAtPath(resolved_base, axis.path, origin);
     for (const auto& v : axis.values) {
