@@ -56,7 +56,7 @@ TEST_F(ComposeFilesTest, ExtendsMergesTheBaseUnderTheFileWithItsPathsRebased) {
   EXPECT_EQ(spec.controller.ConfigJson()["bd"], 100.0);   // from spring.json
   // spring.xml, written in robots/spring.json, from runs/.
   EXPECT_EQ(spec.model, "../robots/spring.xml");
-  EXPECT_EQ(spec.model_path, dir_.File("runs/../robots/spring.xml"));
+  EXPECT_EQ(spec.model_path, dir_.File("robots/spring.xml"));
   EXPECT_EQ(spec.extends_files,
             std::vector<std::string>({dir_.File("robots/spring.json"),
                                       dir_.File("robots/stiff.json")}));

@@ -152,7 +152,7 @@ std::string ThreeMotorArm() {
                       R"(ctrllimited="true" ctrlrange="-50 50")"});
   }
   return testing::ArmMjcf(
-      R"(<option timestep="0.002"/>)", links,
+      R"(<option timestep="0.001"/>)", links,
       testing::Section("actuator", testing::JointElements("motor", motors)));
 }
 

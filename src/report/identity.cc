@@ -184,8 +184,7 @@ class IdentityBuilder {
     Controllers(ControllerSpecToJson(spec_.controller), "controller");
     // The spec files "extends" merged in, named from the spec's folder.
     for (const std::string& f : spec_.extends_files) {
-      const fs::path p(f);
-      const fs::path rel = p.is_absolute() ? p : p.lexically_relative(dir_);
+      const fs::path rel = fs::path(f).lexically_relative(dir_);
       File(rel.empty() ? f : rel.string(), f);
     }
     id["files"] = files_;
