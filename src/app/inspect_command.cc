@@ -143,9 +143,10 @@ void WriteStartingSpec(const InspectOptions& o, const ControllerSpec& spec,
   const Json doc = StartingSpec(
       spec, model, rel.empty() ? mjcf.string() : rel.string(), name);
   const std::string text = doc.dump(2) + "\n";
-  ParseExperimentText(text, out.string());  // what is written runs
+  // Its folder first: the model is found from there.
   std::error_code ec;
   fs::create_directories(out.parent_path(), ec);
+  ParseExperimentText(text, out.string());  // what is written runs
   WriteFileAtomic(out.string(), text);
 }
 
