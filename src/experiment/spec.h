@@ -108,6 +108,8 @@ struct StatSpec {
 
   template <class Archive>
   void Serialize(Archive* a);
+  // One statistic of each kind, for its JSON Schema (ConfigSchema).
+  static std::vector<StatSpec> SchemaVariants();
 
  private:
   template <class Archive>
@@ -210,6 +212,8 @@ struct ExperimentSpec {
   std::string file;
   Json document;
   std::string model_path;
+  // The files "extends" merged in (ComposeSpec), for the run's identity.
+  std::vector<std::string> extends_files;
 
   template <class Archive>
   void Serialize(Archive* a);
@@ -242,12 +246,14 @@ void LoadSpecPlugins(const Json& doc, const std::string& file);
 // The resolve step, after reading: finds the model file and the csv files
 // of the signals, sorts the events, turns window bounds tied to events into
 // times, checks that each scored reference moves, and resolves the
-// controller (its model files, its period against the timestep). The only
-// place a spec touches the file system.
+// controller (its model files, its period against the timestep). Besides
+// ComposeSpec (which reads the extended spec files before the read), the
+// only place a spec touches the file system.
 void ResolveExperiment(ExperimentSpec& spec);
 
-// Parses a spec document: MigrateSpec, LoadSpecPlugins, one read through
-// the field list (ExperimentSpec::Serialize), ResolveExperiment. `file`
+// Parses a spec document: ComposeSpec (the files "extends" names),
+// MigrateSpec, LoadSpecPlugins, one read through the field list
+// (ExperimentSpec::Serialize), ResolveExperiment. `file`
 // names it in errors and anchors relative paths.
 ExperimentSpec ParseExperiment(const Json& doc, const std::string& file);
 
@@ -285,6 +291,13 @@ ExperimentSpec ParseWithOverrides(
     Json doc, const std::string& file,
     const std::vector<std::pair<std::string, Json>>& sets,
     const std::string& origin = "--set");
+
+// The JSON Schema (draft 2020-12) of a spec file, from the field lists
+// (ConfigSchema): `controller` is $defs/controller (ControllerJsonSchema),
+// `sweep` is $defs/sweep, left open here (the sweep layer fills it in:
+// app/schemas.cc). The field lists' schema is the `else` of an if/then:
+// a file with "extends" is a part, whose top-level keys are known ones.
+Json ExperimentJsonSchema();
 
 // Keys the primary window writes into result.metrics: a statistic may not
 // take one of these names.
@@ -411,6 +424,8 @@ void ExperimentSpec::Serialize(Archive* a) {
   a->Visit(ORTHOLAB_NVP(logging), {"", "the trace's rows"});
   // Read by `ortholab sweep`; a run ignores it.
   a->OnRead([](JsonReader& r) { r.Optional("sweep"); });
+  // Merged in before the read (ComposeSpec); kept in the document.
+  a->OnRead([](JsonReader& r) { r.Optional("extends"); });
 }
 
 }  // namespace ortholab
