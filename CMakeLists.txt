@@ -196,11 +196,13 @@ endif()
 # that links libpython (pybind11 embed). The plugin loader dlopens it for a
 # ".py" plugin (controllers/python_module.h), so neither libortholab nor the
 # executable links Python (ctest no_libpython_in_shipped). Built when
-# Debian's python3-dev and pybind11-dev are installed.
+# Debian's python3-dev and pybind11-dev are installed, unless
+# ORTHOLAB_BUILD_PYTHON is OFF (the sanitizer trees; cmake/python.cmake).
 set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Debian's Python")
 find_package(Python3 COMPONENTS Interpreter Development)
 find_package(pybind11 CONFIG)
-if(Python3_FOUND AND pybind11_FOUND)
+if(Python3_FOUND AND pybind11_FOUND AND
+   (NOT DEFINED ORTHOLAB_BUILD_PYTHON OR ORTHOLAB_BUILD_PYTHON))
   execute_process(COMMAND ${Python3_EXECUTABLE} -c
     "import sysconfig; print(sysconfig.get_config_var('INSTSONAME'))"
     OUTPUT_VARIABLE ORTHOLAB_PYTHON_SONAME OUTPUT_STRIP_TRAILING_WHITESPACE)
