@@ -48,12 +48,21 @@ TEST(AlglibQpSolverTest, NameAndOptionChecks) {
 // there, and a missing or foreign module is bad input naming the file.
 TEST(AlglibQpSolverTest, TheModuleIsLoadedFromBesideLibortholab) {
   const std::vector<std::string> paths = AlglibModulePaths();
-  ASSERT_EQ(paths.size(), 4u);
+  ASSERT_EQ(paths.size(), 6u);
   for (const std::string& p : paths)
     EXPECT_EQ(std::filesystem::path(p).filename(), "libortholab_alglib.so");
   // This test binary sits in build/tests/, the module in build/.
   EXPECT_TRUE(std::filesystem::exists(paths[1])) << paths[1];
-  EXPECT_EQ(paths[3], "libortholab_alglib.so");
+  // Then where the Python package's extension finds it: BUILD/python/
+  // ortholab/../.. and P/LIBDIR/python3/dist-packages/ortholab/../../..
+  const std::filesystem::path dir =
+      std::filesystem::path(paths[0]).parent_path();
+  EXPECT_EQ(paths[3],
+            (dir / ".." / ".." / "libortholab_alglib.so").lexically_normal());
+  EXPECT_EQ(
+      paths[4],
+      (dir / ".." / ".." / ".." / "libortholab_alglib.so").lexically_normal());
+  EXPECT_EQ(paths[5], "libortholab_alglib.so");
   EXPECT_NE(LoadAlglibBackend({paths[1]}), nullptr);
 }
 

@@ -71,10 +71,9 @@ EXCLUSIVE = [
     ("zlib.h", {"render"}),
     ("CLI/", {"app"}),
     ("dlfcn.h", {"controllers", "render", "qp", "pyplugin"}),
-    ("pybind11/", {"pyplugin"}),
+    ("pybind11/", {"pyplugin", "python"}),
     ("Python.h", {"pyplugin"}),
     ("tinyxml2.h", {"report"}),
-    ("pybind11/", {"python"}),
 ]
 # Headers exposed by a layer's own headers: allowed from that layer up.
 INTERFACE = [

@@ -280,6 +280,7 @@ TEST_F(SpecTest, BadAggregatesAreInputErrorsNamingTheField) {
   EXPECT_EQ(with(R"({"name": "a", "stat": "energy", "over": "sum",
                      "signals": ["force"]})"),
             "metrics.stats.0.velocities");
+}
 
 // A per-joint field takes one number for every joint: the mpc's weights
 // too (w_q with paper B's 2 weights on 7 joints was refused at run time).

@@ -23,7 +23,7 @@ ORTHOLAB = BUILD / "ortholab"
 EXAMPLE = ROOT / "examples" / "python"
 CPP_PD = BUILD / "tests" / "plugins" / "libortholab_test_pd_plugin.so"
 
-sys.path.insert(0, str(ROOT / "python"))
+sys.path.insert(0, str(BUILD / "python"))  # the build tree's package
 from ortholab.controller import Controller, Field, load_plugin  # noqa: E402
 
 needs_binary = pytest.mark.skipif(
