@@ -197,6 +197,18 @@ def test_a_two_job_sweep_equals_a_one_job_sweep_and_tune_runs(example):
     assert t.returncode == 0, t.stderr
     best = json.loads((example / "t" / "best.json").read_text())
     assert "controller.kp" in json.dumps(best)
+    # A run of it appears in the report as a C++ controller's does: its
+    # row, its spec naming the type, and the figure of its trace.
+    p = ortholab("run", example / "pd_step.json", "--trace", "--out",
+                 example / "runs", "--quiet")
+    assert p.returncode == 0, p.stderr
+    r = ortholab("report", example / "runs", "--out", example / "r.html")
+    assert r.returncode == 0, r.stderr
+    page = (example / "r.html").read_text()
+    assert 'id="run-py_pd_step"' in page
+    assert "py_pd</" in page or "&quot;py_pd&quot;" in page or \
+        '"py_pd"' in page
+    assert list((example / "figures").glob("*py_pd_step*.png"))
 
 
 @needs_binary
