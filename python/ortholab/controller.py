@@ -169,7 +169,12 @@ class Controller:
     channels it reads), ``signal_names`` (internal signals ``signals``
     writes, logged in the trace), ``example_mjcf`` (MJCF text, or a file
     relative to the .py file) and ``example_config`` (a dict) for
-    ``ortholab controllers TYPE --check``. Config values are set as
+    ``ortholab controllers TYPE --check``. A joint tracker sets
+    ``reference_names`` (``"q.JOINT"``, ``"qd.JOINT"``, ``"qdd.JOINT"``; a
+    class attribute, or an instance attribute or property from its config):
+    a spec's ``joint_reference`` then fills its reference by name, deriving
+    velocities where the spec gives none, and ``reference_size`` is their
+    count (docs/spec.md, "References"). Config values are set as
     instance attributes (``self.kp``) before ``reset``; ``self.period_s``
     is the control period (s).
     """
@@ -177,6 +182,7 @@ class Controller:
     type = None
     summary = ""
     reference_size = 1
+    reference_names = ()
     signal_names = ()
     example_mjcf = None
     example_config = None

@@ -258,3 +258,58 @@ def test_a_py_plugin_that_cannot_register_is_one_line_exit_2(
     assert p.returncode == 2
     assert p.stderr.count("\n") == 1
     assert f"p.py: {expected}" in p.stderr
+
+
+TRACKER = '''
+from ortholab.controller import Controller, Field
+
+
+class Tracker(Controller):
+    """Position servo on joint x; logs the velocity reference it was given"""
+
+    type = "py_tracker"
+    joint = Field("x", doc="the joint it tracks")
+    signal_names = ("qd_seen",)
+
+    @property
+    def reference_names(self):
+        return ("q." + self.joint, "qd." + self.joint)
+
+    def reset(self, plant):
+        self.u = plant.actuator("drive", "joint")
+        self.qd = 0.0
+
+    def compute(self, obs, reference, dt, ctrl):
+        ctrl[self.u] = reference[0]
+        self.qd = reference[1]
+
+    def signals(self, out):
+        out[0] = self.qd
+'''
+
+
+@needs_binary
+def test_a_python_tracker_gets_joint_references_by_name(tmp_path):
+    """reference_names makes a Python controller a joint tracker: the spec
+    gives positions only and it reads the derived velocity."""
+    (tmp_path / "tracker.py").write_text(TRACKER)
+    shutil.copy(ROOT / "mjcf" / "spring_1dof.xml", tmp_path / "spring.xml")
+    spec = {
+        "name": "track", "model": "spring.xml", "duration": 0.05,
+        "plugins": ["tracker.py"], "controller": {"type": "py_tracker"},
+        "joint_reference": {"joints": [{"joint": "x", "q": {
+            "type": "ramp", "initial": 0.0, "slope_per_s": 0.02,
+            "start_s": 0.01}}]},
+        "metrics": {"signal": "position", "reference": "ref.q.x"}}
+    (tmp_path / "track.json").write_text(json.dumps(spec))
+    p = ortholab("run", tmp_path / "track.json", "--trace", "--out",
+                 tmp_path / "out", "--quiet")
+    assert p.returncode == 0, p.stderr
+    lines = (tmp_path / "out" / "track" / "trace.csv").read_text().split()
+    header = lines[0].split(",")
+    rows = [dict(zip(header, map(float, r.split(",")))) for r in lines[1:]]
+    assert "ref.qd.x" in header and "py_tracker.qd_seen" in header, header
+    late = [r for r in rows if r["t"] > 0.02]
+    assert late and all(r["ref.qd.x"] == 0.02 for r in late)
+    # The velocity it saw is the one the run derived, step by step.
+    assert all(r["py_tracker.qd_seen"] == r["ref.qd.x"] for r in rows[1:])

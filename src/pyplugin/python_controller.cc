@@ -223,6 +223,10 @@ class PyController : public Controller {
       compute_ = self_.attr("compute");
       signals_ = self_.attr("signals");
       reference_size_ = self_.attr("reference_size").cast<int>();
+      for (py::handle n : self_.attr("reference_names"))
+        reference_names_.push_back(py::str(n));
+      if (!reference_names_.empty())
+        reference_size_ = static_cast<int>(reference_names_.size());
       for (py::handle s : self_.attr("signal_names"))
         signal_names_.push_back(py::str(s));
     } catch (const py::error_already_set& e) {
@@ -289,6 +293,9 @@ class PyController : public Controller {
   }
 
   int reference_size() const override { return reference_size_; }
+  std::vector<std::string> reference_names() const override {
+    return reference_names_;
+  }
   std::vector<std::string> signal_names() const override {
     return signal_names_;
   }
@@ -331,6 +338,7 @@ class PyController : public Controller {
   double period_s_;
   py::object self_, compute_, signals_;
   int reference_size_ = 1;
+  std::vector<std::string> reference_names_;  // empty: positional
   int nu_ = 0;
   std::vector<std::string> signal_names_;
   mutable std::vector<View> views_;
