@@ -27,9 +27,7 @@ from plot_data import (
 
 def plot_force(args):
     """Reference and force of each run (top) and their errors (bottom)."""
-    if args.label and len(args.label) != len(args.runs):
-        raise PlotError("--label", f"{len(args.label)} labels for "
-                                   f"{len(args.runs)} runs")
+    _labels(args)  # --label, when given, names every run once
     runs = []
     for index, run_dir in enumerate(args.runs):
         trace, result = load_run(run_dir)
@@ -371,9 +369,7 @@ def plot_compare(args):
     """One signal of several runs (or controllers) overlaid: the signal and
     its reference (top) and the error (bottom, when there is a reference),
     on shared time axes."""
-    if args.label and len(args.label) != len(args.runs):
-        raise PlotError("--label", f"{len(args.label)} labels for "
-                                   f"{len(args.runs)} runs")
+    _labels(args)  # --label, when given, names every run once
     runs = []
     for index, run_dir in enumerate(args.runs):
         trace, result = load_run(run_dir)
