@@ -233,3 +233,17 @@ add_test(NAME schemas COMMAND /usr/bin/python3
          ${CMAKE_CURRENT_SOURCE_DIR}/check_schemas.py ${CMAKE_SOURCE_DIR}
          $<TARGET_FILE:ortholab> ${CMAKE_BINARY_DIR}/share/ortholab/schemas)
 set_tests_properties(schemas PROPERTIES TIMEOUT 300)
+
+# The longest tests first (their seconds on a 2-core CI machine), so that
+# `ctest -j` does not end on one of them while the other core idles. A
+# build folder's own Testing/Temporary/CTestCostData.txt takes over after
+# its first run.
+foreach(cost paper_citations=24 report_browser=22 python_package=15
+             slurm_local_cluster=14 python_controllers=9 analysis_plots=7)
+  string(REPLACE "=" ";" cost ${cost})
+  list(GET cost 0 name)
+  list(GET cost 1 seconds)
+  if(TEST ${name})
+    set_tests_properties(${name} PROPERTIES COST ${seconds})
+  endif()
+endforeach()
