@@ -23,13 +23,20 @@ const char* const kClaims = R"({
   "title": "Paper X: verdicts",
   "claims": [
     {"id": "ah", "claim": "AH of the adaptive controller", "paper": 2.0,
-     "tolerance": {"rel": 0.1}, "why": "our plant has no backlash",
+     "tolerance": {"rel": 0.1},
+     "why": {"text": "our plant has no backlash", "table": "ah",
+             "window": "whole run", "direction": "above"},
      "ours": [
        {"protocol": "sim", "experiment": "near", "metric": "ah", "expect": "reproduced"},
        {"protocol": "twice", "experiment": "twice", "metric": "ah", "expect": "differs"},
        {"protocol": "far", "experiment": "far", "metric": "ah",
-        "why": "the device protocol's speed limit", "expect": "not reproduced"},
-       {"protocol": "failed", "experiment": "failed", "metric": "ah", "expect": "not reproduced"},
+        "why": {"text": "the device protocol's speed limit", "table": "ah",
+                "window": "whole run", "direction": "above"},
+        "expect": "not reproduced"},
+       {"protocol": "failed", "experiment": "failed", "metric": "ah",
+        "why": {"text": "the safety limit stops it", "table": "ah",
+                "window": "whole run", "direction": "no value"},
+        "expect": "not reproduced"},
        {"protocol": "unsettled", "experiment": "near", "metric": "settling_time_s"}
      ]},
     {"id": "zero", "claim": "no overshoot", "paper": 0, "unit": "%",
@@ -97,7 +104,9 @@ TEST(VerdictTest, VerdictsComeFromTheNumbersAndTheTolerances) {
       << v[2].reason;
   // A run that did not finish gives no number, whatever its metrics hold.
   EXPECT_EQ(v[3].verdict, kNotReproduced);
-  EXPECT_EQ(v[3].reason, "the run ended with status safety_limit");
+  EXPECT_EQ(v[3].reason,
+            "the safety limit stops it (the run ended with status "
+            "safety_limit)");
   EXPECT_EQ(v[4].verdict, kNotReproduced);
   EXPECT_EQ(v[4].ours, "never settles inside the band");
   // Around a zero paper value: within 1, within 3 tolerances, far.
@@ -201,6 +210,114 @@ TEST(VerdictTest, CheckFailsWhenAVerdictChanges) {
   } catch (const InputError& e) {
     EXPECT_EQ(e.path(), "checks.0.claims");
   }
+}
+
+// One claim (paper 2, +- 0.2) and one relation, each row's why stating a
+// table, window and direction; `near` has ah 2.1, `twice` 3.5, `far` 40.
+const char* const kReasons = R"({
+  "title": "Paper X: reasons",
+  "claims": [
+    {"id": "T1.ah", "claim": "AH", "paper": 2.0, "tolerance": {"rel": 0.1},
+     "ours": [
+       {"protocol": "fits", "experiment": "twice", "metric": "ah",
+        "why": {"text": "t", "table": "T1", "window": "whole run", "direction": "above"},
+        "expect": "differs"},
+       {"protocol": "table", "experiment": "twice", "metric": "ah",
+        "why": {"text": "t", "table": "T2", "window": "whole run", "direction": "above"},
+        "expect": "differs"},
+       {"protocol": "window", "experiment": "twice", "metric": "ah",
+        "why": {"text": "t", "table": "T1", "window": "approach", "direction": "above"},
+        "expect": "differs"},
+       {"protocol": "direction", "experiment": "twice", "metric": "ah",
+        "why": {"text": "t", "table": "T1", "window": "whole run", "direction": "below"},
+        "expect": "differs"},
+       {"protocol": "null", "experiment": "near", "metric": "windows.approach.settling_time_s",
+        "why": {"text": "t", "table": "T1", "window": "approach", "direction": "below"},
+        "expect": "not reproduced"},
+       {"protocol": "none", "experiment": "twice", "metric": "ah", "expect": "differs"},
+       {"protocol": "reproduced", "experiment": "near", "metric": "ah",
+        "why": {"text": "t", "table": "T9", "window": "x", "direction": "below"},
+        "expect": "reproduced"}]},
+    {"id": "T1.order", "claim": "a < b", "compare": "less_than", "paper_text": "a < b",
+     "ours": [
+       {"protocol": "relation", "experiment": "far", "metric": "ah",
+        "than": {"experiment": "near", "factor": 10},
+        "why": {"text": "t", "table": "T1", "window": "whole run", "direction": "below"},
+        "expect": "not reproduced"}]}
+  ]
+})";
+
+TEST(VerdictTest, AReasonThatDoesNotFitItsRowFailsCheck) {
+  TempDir dir;
+  dir.Write("exp/claims.json", kReasons);
+  std::map<std::string, Json> results = Results();
+  results["near"]["metrics"]["windows"]["approach"]["settling_time_s"] =
+      nullptr;
+  std::vector<ClaimVerdict> v = ComputeVerdicts(
+      dir.File("exp/claims.json"),
+      [&](const std::string& name, std::string&) { return &results[name]; });
+  ASSERT_EQ(v.size(), 8u);
+  EXPECT_EQ(v[0].reason_check, "");  // 3.5 is above 2: T1, whole run, above
+  EXPECT_EQ(v[1].reason_check, "table T2 (the claim is T1)");
+  EXPECT_EQ(v[2].reason_check, "window approach (the row scores whole run)");
+  EXPECT_EQ(v[3].reason_check, "direction below (ours is above)");
+  // A null metric has no side: its reason must say "no value".
+  EXPECT_EQ(v[4].reason_check, "direction below (ours is no value)");
+  EXPECT_EQ(v[5].reason_check, "no why states the cause");
+  EXPECT_EQ(v[6].reason_check, "");  // a reproduced row shows no reason
+  EXPECT_EQ(v[6].reason, "");
+  // 40 against 10 x 2.1 = 21: the relation's side is ours - factor x than.
+  EXPECT_EQ(v[7].verdict, kNotReproduced);
+  EXPECT_EQ(v[7].reason_check, "direction below (ours is above)");
+  EXPECT_NE(VerdictTable("t", v, TableFormat::kMarkdown)
+                .find("[the reason does not fit: table T2 (the claim is T1)]"),
+            std::string::npos);
+
+  std::vector<ResultRecord> records;
+  for (const auto& [name, result] : results)
+    records.push_back({"paper/" + name, dir.File(name), result});
+  std::vector<CheckOutcome> out =
+      RunChecksOnText(R"({"checks": [{"claims": "exp/claims.json"}]})",
+                      dir.File("thresholds.json"), records, CheckClaims);
+  ASSERT_EQ(out.size(), 8u);
+  const std::vector<bool> passed = {true,  false, false, false,
+                                    false, false, true,  false};
+  for (size_t i = 0; i < out.size(); ++i) {
+    EXPECT_EQ(out[i].passed, passed[i]) << i << ": " << out[i].detail;
+    if (!passed[i])
+      EXPECT_NE(out[i].detail.find("the reason does not fit the row"),
+                std::string::npos)
+          << out[i].detail;
+  }
+}
+
+TEST(VerdictTest, AWhyIsAnObjectWithItsTableWindowAndDirection) {
+  TempDir dir;
+  auto path_of = [&](const std::string& why) {
+    try {
+      ClaimExperiments(dir.Write("claims.json", R"({"title": "t", "claims": [
+          {"id": "T1.a", "claim": "c", "paper": 1, "tolerance": {"abs": 1},
+           "ours": [{"protocol": "p", "experiment": "e", "metric": "ah",
+                     "why": )" + why + "}]}]}"));
+    } catch (const InputError& e) {
+      return e.path();
+    }
+    return std::string("(no error)");
+  };
+  EXPECT_EQ(path_of(R"("a bare sentence")"), "claims.0.ours.0.why");
+  EXPECT_EQ(
+      path_of(R"({"text": "t", "window": "whole run", "direction": "above"})"),
+      "claims.0.ours.0.why.table");
+  EXPECT_EQ(path_of(R"({"text": "t", "table": "T1", "direction": "above"})"),
+            "claims.0.ours.0.why.window");
+  EXPECT_EQ(path_of(R"({"text": "t", "table": "T1", "window": "whole run"})"),
+            "claims.0.ours.0.why.direction");
+  EXPECT_EQ(path_of(R"({"text": "t", "table": "T1", "window": "whole run",
+                        "direction": "higher"})"),
+            "claims.0.ours.0.why.direction");
+  EXPECT_EQ(path_of(R"({"text": "t", "table": "T1", "window": "whole run",
+                        "direction": "above"})"),
+            "(no error)");
 }
 
 }  // namespace

@@ -22,14 +22,28 @@ struct Than {
   double factor = 1.0;  // x < factor * y (less_than), x > factor * y
 };
 
+// A reason with what it explains, so that a reason put on the wrong row can
+// be caught: the claim group (`table`, the claim id up to its first dot),
+// the metric's window ("whole run" when the metric has none) and the side
+// ours falls on (docs/verdicts.md).
+struct Why {
+  std::string text, table, window, direction;
+};
+
+const std::vector<std::string> kDirections = {"above", "below", "equal",
+                                              "no value"};
+constexpr const char* kWholeRun = "whole run";
+
 struct Protocol {
   // `status`: the run's status the row expects when it is not ok ("" = ok).
-  std::string protocol, experiment, metric, why, expect, status;
+  std::string protocol, experiment, metric, expect, status;
+  std::optional<Why> why;
   std::optional<Than> than;
 };
 
 struct Claim {
-  std::string id, claim, unit, paper_text, why;
+  std::string id, claim, unit, paper_text;
+  std::optional<Why> why;
   Compare compare = Compare::kEqual;
   std::optional<double> paper;
   double tol_abs = 0.0, tol_rel = 0.0, differs_factor = 2.0;
@@ -60,6 +74,61 @@ void ForEachListed(JsonReader& r, const std::string& key,
 }
 
 namespace {
+
+// The `why` of a claim or a row: {"text", "table", "window", "direction"},
+// every field required (nullopt when there is none).
+std::optional<Why> ReadWhy(JsonReader& r) {
+  if (!r.Has("why")) return std::nullopt;
+  if (!r.Required("why").is_object()) {
+    r.Fail("why",
+           "expected {\"text\", \"table\", \"window\", \"direction\"}: the "
+           "reason and the table, window and direction it explains");
+  }
+  JsonReader wr = r.Object("why");
+  Why w;
+  w.text = wr.RequiredString("text");
+  w.table = wr.RequiredString("table");
+  w.window = wr.RequiredString("window");
+  if (!wr.Has("direction")) wr.Required("direction");
+  w.direction = wr.Choice("direction", "", kDirections);
+  wr.Finish();
+  return w;
+}
+
+// The window a result key is scored over: "windows.NAME.x" -> NAME.
+std::string WindowOf(const std::string& metric) {
+  const std::string prefix = "windows.";
+  if (metric.rfind(prefix, 0) != 0) return kWholeRun;
+  const size_t end = metric.find('.', prefix.size());
+  return metric.substr(prefix.size(), end - prefix.size());
+}
+
+// The side ours falls on: of ours - paper, or of ours - factor x than.
+std::string DirectionOf(double difference) {
+  return difference > 0.0 ? "above" : difference < 0.0 ? "below" : "equal";
+}
+
+// Empty when `w` fits the row (claim id, window of its metric, direction);
+// else what disagrees. No reason at all on a row that is not reproduced is
+// a disagreement too: every failed claim says why.
+std::string ReasonMismatch(const Claim& c, const Protocol& p,
+                           const std::optional<Why>& w,
+                           const std::string& direction) {
+  if (!w) return "no why states the cause";
+  std::vector<std::string> wrong;
+  const std::string table = c.id.substr(0, c.id.find('.'));
+  if (w->table != table)
+    wrong.push_back("table " + w->table + " (the claim is " + table + ")");
+  const std::string window = WindowOf(p.metric);
+  if (w->window != window)
+    wrong.push_back("window " + w->window + " (the row scores " + window + ")");
+  if (w->direction != direction)
+    wrong.push_back("direction " + w->direction + " (ours is " + direction +
+                    ")");
+  std::string out;
+  for (const std::string& s : wrong) out += (out.empty() ? "" : "; ") + s;
+  return out;
+}
 
 Claims ReadClaims(const std::string& file) {
   Json doc = ReadJsonFile(file);
@@ -96,7 +165,7 @@ Claims ReadClaims(const std::string& file) {
     }
     c.paper_text = relation ? cr.RequiredString("paper_text")
                             : cr.String("paper_text", "");
-    c.why = cr.String("why", "");
+    c.why = ReadWhy(cr);
     ForEachListed(cr, "ours", [&](JsonReader& pr) {
       Protocol p;
       p.protocol = pr.RequiredString("protocol");
@@ -112,7 +181,7 @@ Claims ReadClaims(const std::string& file) {
         thr.Finish();
         p.than = than;
       }
-      p.why = pr.String("why", "");
+      p.why = ReadWhy(pr);
       if (pr.Has("expect")) p.expect = pr.Choice("expect", "", kVerdicts);
       if (pr.Has("status")) {
         std::vector<std::string> failed;
@@ -160,6 +229,16 @@ std::string WithUnit(const std::string& number, const std::string& unit) {
   return unit.empty() ? number : number + " " + unit;
 }
 
+// The reason of a row that is not reproduced: its (or its claim's) why, then
+// the facts; and whether that why fits the row (`direction`: where ours
+// falls, "no value" when there is no number).
+void Explain(const Claim& c, const Protocol& p, const std::string& facts,
+             const std::string& direction, ClaimVerdict& v) {
+  const std::optional<Why>& given = p.why ? p.why : c.why;
+  v.reason = !given ? facts : given->text + " (" + facts + ")";
+  v.reason_check = ReasonMismatch(c, p, given, direction);
+}
+
 void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
            ClaimVerdict& v) {
   std::string why;
@@ -179,12 +258,13 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
   if (!ours) {
     v.ours = result == nullptr ? "no result" : why;
     v.verdict = kNotReproduced;
-    v.reason = why;
+    Explain(c, p, why, "no value", v);
     return;
   }
   v.ours = WithUnit(FormatNumber(*ours, kTableDigits), c.unit);
   const double x = *ours;
   std::string facts;
+  double difference = 0.0;  // ours - paper, or ours - factor x than
   if (c.compare == Compare::kLessThan || c.compare == Compare::kGreaterThan) {
     std::string other_why;
     const Json* other = lookup(p.than->experiment, other_why);
@@ -194,8 +274,9 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
       y = Value(*other, p.than->metric, other_why, &other_failed);
     if (!y) {
       v.verdict = kNotReproduced;
-      v.reason = p.than->experiment + ": " + other_why;
-      if (other_failed) v.run = v.reason;
+      const std::string fact = p.than->experiment + ": " + other_why;
+      if (other_failed) v.run = fact;
+      Explain(c, p, fact, "no value", v);
       return;
     }
     const bool less = c.compare == Compare::kLessThan;
@@ -207,6 +288,7 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
     v.ours += " vs " + times + FormatNumber(*y, kTableDigits) + " (" +
               p.than->experiment + ")";
     const bool holds = less ? x < bound : x > bound;
+    difference = x - bound;
     v.verdict = holds ? kReproduced : kNotReproduced;
     facts = FormatNumber(x, kTableDigits) +
             (less ? " is not below " : " is not above ") + times +
@@ -215,6 +297,7 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
     const double paper = *c.paper;
     const double tol = std::max(c.tol_abs, c.tol_rel * std::fabs(paper));
     const double f = c.differs_factor;
+    difference = x - paper;
     bool within = false, near = false;
     if (c.compare == Compare::kEqual) {
       const double d = std::fabs(x - paper);
@@ -239,10 +322,8 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
     }
     v.verdict = within ? kReproduced : near ? kDiffers : kNotReproduced;
   }
-  if (v.verdict != kReproduced) {
-    const std::string& given = p.why.empty() ? c.why : p.why;
-    v.reason = given.empty() ? facts : given + " (" + facts + ")";
-  }
+  if (v.verdict != kReproduced)
+    Explain(c, p, facts, DirectionOf(difference), v);
 }
 
 std::string PaperCell(const Claim& c) {
@@ -275,10 +356,14 @@ std::vector<CheckOutcome> CheckClaims(const ClaimsCheck& c,
                   " (" + v.protocol + ")";
     // A run that is missing or did not end ok fails whatever the row
     // expects: "not reproduced" must come from numbers, not from no run.
-    o.passed = !v.expect.empty() && v.verdict == v.expect && v.run.empty();
+    // A reason that does not fit its row fails too (docs/verdicts.md).
+    o.passed = !v.expect.empty() && v.verdict == v.expect && v.run.empty() &&
+               v.reason_check.empty();
     o.detail =
         "verdict " + v.verdict + ": ours " + v.ours + ", paper " + v.paper;
     if (!v.run.empty()) o.detail += "; no usable run: " + v.run;
+    if (!v.reason_check.empty())
+      o.detail += "; the reason does not fit the row: " + v.reason_check;
     if (v.expect.empty()) o.detail += "; the row has no expect";
     if (!c.note.empty()) o.detail += "; " + c.note;
     out.push_back(std::move(o));
@@ -335,8 +420,10 @@ std::string VerdictTable(const std::string& title,
     if (v.verdict == kReproduced) ++reproduced;
     if (v.verdict == kDiffers) ++differs;
     if (v.verdict == kNotReproduced) ++not_reproduced;
-    rows.push_back({v.claim, v.paper, v.protocol, v.ours, v.verdict,
-                    v.reason.empty() ? "-" : v.reason});
+    std::string reason = v.reason.empty() ? "-" : v.reason;
+    if (!v.reason_check.empty())
+      reason += " [the reason does not fit: " + v.reason_check + "]";
+    rows.push_back({v.claim, v.paper, v.protocol, v.ours, v.verdict, reason});
   }
   std::string out;
   const std::string count = std::to_string(verdicts.size()) +

@@ -33,6 +33,10 @@ struct ClaimVerdict {
   // numbers say; empty when reproduced.
   std::string reason;
   std::string expect;  // the verdict `check` requires ("" = not guarded)
+  // Empty when the row is reproduced or its why fits it (the table, window
+  // and direction it states are the row's); else what disagrees, or that
+  // no why is given: `check` fails such a row.
+  std::string reason_check;
   // Empty when every run the row reads is there and ended ok; else what is
   // wrong ("no result ...", "t1_adaptive: the run ended with status
   // diverged"): `check` fails such a row whatever it expects.
