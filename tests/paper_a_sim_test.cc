@@ -73,6 +73,45 @@ TEST(PaperASimTest, RunsOnTheOneDofPlantWithoutDeviceLimits) {
     double ke_Npm, xe_m;
     InitialBone(spec, &ke_Npm, &xe_m);
     EXPECT_EQ(xe_m, 0.0) << name << ": no pre-tension";
+    // The paper's plant: the controller and the tables see the bone's own
+    // force f_e = k_e (x - x_e), not the servo's load cell.
+    EXPECT_EQ(spec["controller"]["force_signal"], "bone_force") << name;
+    EXPECT_EQ(spec["metrics"]["signal"], "bone_force") << name;
+  }
+}
+
+TEST(PaperASimTest, DeviceRunsScoreTheContactForceBesideTheLoadCells) {
+  // Every load-cell window of a device run has a contact-force twin on the
+  // bone's own force; the controller still feeds back the load cells.
+  for (const std::string name :
+       {"t1_impedance", "t1_adaptive", "t2_impedance", "t2_adaptive",
+        "t3_impedance", "t3_adaptive", "proto_const_impedance",
+        "proto_const_adaptive", "proto_sine_impedance",
+        "proto_sine_adaptive"}) {
+    const Json spec = ExperimentToJson(Load(name));
+    EXPECT_EQ(spec["controller"]["force_signal"], "traction_force") << name;
+    EXPECT_EQ(spec["metrics"]["signal"], "traction_force") << name;
+    std::vector<std::string> load_cell, contact;
+    for (const Json& w : spec["metrics"]["windows"]) {
+      const std::string n = w["name"];
+      if (w["signal"] == "bone_force") {
+        contact.push_back(n);
+      } else {
+        EXPECT_EQ(w["signal"], "traction_force") << name << " " << n;
+        load_cell.push_back(n);
+      }
+    }
+    EXPECT_NE(std::find(contact.begin(), contact.end(), "contact"),
+              contact.end())
+        << name;
+    for (const std::string& n : load_cell) {
+      const std::string twin =
+          n == "after_change" || n == "recovery" || n == "step" || n == "steady"
+              ? "contact_" + n
+              : n;
+      EXPECT_NE(std::find(contact.begin(), contact.end(), twin), contact.end())
+          << name << ": no contact-force twin of " << n;
+    }
   }
 }
 
@@ -104,7 +143,9 @@ TEST(PaperASimTest, T1PhasesFollowTheStiffnessEventAndTheReference) {
                {"environment.events.0.time_s=" + std::to_string(c.event_s),
                 "reference.value=" + std::to_string(c.f_r_N)});
     ASSERT_EQ(out.status, RunStatus::kOk) << out.message;
-    EXPECT_DOUBLE_EQ(Metric(out, "approach", "t1_s"), c.event_s);
+    // The approach ends on the last sample before the event: the bone force
+    // jumps on the event's own sample.
+    EXPECT_NEAR(Metric(out, "approach", "t1_s"), c.event_s - 0.001, 1e-6);
     EXPECT_DOUBLE_EQ(Metric(out, "recovery", "t0_s"), c.event_s);
     // Before the change the baseline knows the bone: x_d = f_r / 800.
     EXPECT_NEAR(Metric(out, "approach", "steady_error"),
@@ -122,26 +163,37 @@ TEST(PaperASimTest, T1PhasesFollowTheStiffnessEventAndTheReference) {
   }
 }
 
-TEST(PaperASimTest, AdaptiveWinsTheRecoveryRampAndSineButNotTheApproach) {
+TEST(PaperASimTest, FedTheBoneForceTheAdaptiveLoopRingsAtItsStiffnessFloor) {
   RunOutput fixed1 = RunSim("sim/t1_impedance"),
             adaptive1 = RunSim("sim/t1_adaptive");
   ASSERT_EQ(adaptive1.status, RunStatus::kOk) << adaptive1.message;
-  EXPECT_LT(Metric(adaptive1, "recovery", "ah"),
-            Metric(fixed1, "recovery", "ah"));
-  EXPECT_LT(Metric(adaptive1, "recovery", "steady_error"), 0.8);  // 2 % band
-  // Not reproduced: without the rod-speed limit the adaptive law's first
-  // step from k~_e = ke_min (x_d = f_r / k~_eq = 0.45 m) overshoots by
-  // more than the reference, while the baseline that knows the bone does not.
-  EXPECT_GT(Metric(adaptive1, "approach", "overshoot_pct"), 100.0);
+  // The first step from k~_e = ke_min (x_d = f_r / k~_eq = 0.45 m) overshoots
+  // without a rod-speed limit; the baseline that knows the bone does not.
+  EXPECT_GT(Metric(adaptive1, "approach", "overshoot_pct"), 50.0);
   EXPECT_LT(Metric(fixed1, "approach", "overshoot_pct"), 1.0);
   EXPECT_LT(Metric(fixed1, "approach", "ah"),
             Metric(adaptive1, "approach", "ah"));
+  // After the jump the loop rings through the bone force (x~_e moves
+  // xi2 / k~_e = 0.8 m/(N s), too fast for the 195 rad/s servo): it swings
+  // past the reference by more than the reference, then settles.
+  EXPECT_GT(Metric(adaptive1, "recovery", "overshoot_pct"), 100.0);
+  EXPECT_LT(Metric(adaptive1, "recovery", "steady_error"), 0.8);  // 2 % band
+  EXPECT_LT(Metric(fixed1, "recovery", "ah"),
+            Metric(adaptive1, "recovery", "ah"));
   for (const std::string c : {"t2", "t3"}) {
     RunOutput fixed = RunSim("sim/" + c + "_impedance");
     RunOutput adaptive = RunSim("sim/" + c + "_adaptive");
     ASSERT_EQ(adaptive.status, RunStatus::kOk) << adaptive.message;
-    EXPECT_LT(Metric(adaptive, "", "ah"), Metric(fixed, "", "ah")) << c;
-    EXPECT_EQ(Metric(adaptive, "", "settling_time_s"), 0.0) << c;
+    EXPECT_GT(Metric(adaptive, "", "ah"), Metric(fixed, "", "ah")) << c;
+    EXPECT_GT(Metric(adaptive, "", "overshoot_pct"), 100.0) << c;
+    EXPECT_LT(Metric(adaptive, "", "steady_error"), 0.8) << c;
+    // Fed the servo's load cell instead, whose reading leads the bone's,
+    // the same law never leaves the band and beats the baseline.
+    RunOutput load_cell =
+        RunSim("sim/" + c + "_adaptive", {"controller.force_signal=force"});
+    ASSERT_EQ(load_cell.status, RunStatus::kOk) << load_cell.message;
+    EXPECT_LT(Metric(load_cell, "", "ah"), Metric(fixed, "", "ah")) << c;
+    EXPECT_EQ(Metric(load_cell, "", "settling_time_s"), 0.0) << c;
   }
 }
 
@@ -168,9 +220,9 @@ TEST(PaperASimTest, XiOneReadInMillimetresMovesTheStiffnessEstimate) {
   RunOutput si = RunSim("sim/t1_adaptive");
   RunOutput mm = RunSim("sim/t1_adaptive", {"controller.xi1=5e7"});
   ASSERT_EQ(mm.status, RunStatus::kOk) << mm.message;
-  const auto& si_col =
-      si.trace.values[si.trace.Column("adaptive_impedance.ke_hat_Npm")];
-  EXPECT_LT(*std::max_element(si_col.begin(), si_col.end()), 102.0);
+  // In SI k~_e stays at its 100 N/m floor through the approach (the
+  // ringing after the change excites it later).
+  EXPECT_LT(ke_hat(si, 5.99), 102.0);
   EXPECT_GT(ke_hat(mm, 5.99), 400.0);  // off its 100 N/m floor
   EXPECT_GT(ke_hat(mm, 11.99), 1.5 * ke_hat(mm, 5.99));  // and up with k_e
 }
