@@ -291,6 +291,8 @@ TEST_F(CheckTest, AClaimWithoutAnOkRunFailsWhateverItExpects) {
     "title": "t",
     "claims": [{"id": "c", "claim": "AH", "paper": 2.0,
                 "tolerance": {"rel": 0.1},
+                "why": {"text": "no number", "table": "c",
+                        "window": "whole run", "direction": "no value"},
                 "ours": [
       {"protocol": "gone", "experiment": "nowhere", "metric": "ah",
        "expect": "not reproduced"},

@@ -130,6 +130,14 @@ Json ClaimsSchema() {
   std::vector<std::string> failed;
   for (const std::string& st : RunStatusNames())
     if (st != "ok") failed.push_back(st);
+  // A reason with the table, window and direction it explains
+  // (docs/verdicts.md: check fails a row it does not fit).
+  const Json why =
+      Obj({{"text", Str()},
+           {"table", Str()},
+           {"window", Str()},
+           {"direction", Enum({"above", "below", "equal", "no value"})}},
+          {"text", "table", "window", "direction"});
   const Json ours = Obj(
       {{"protocol", Str()},
        {"experiment", Str()},
@@ -138,7 +146,7 @@ Json ClaimsSchema() {
                      {"metric", Str()},
                      {"factor", {{"type", "number"}, {"exclusiveMinimum", 0}}}},
                     {"experiment"})},
-       {"why", Str()},
+       {"why", why},
        {"expect", verdicts},
        {"status", Enum(failed)}},
       {"protocol", "experiment", "metric"});
@@ -154,7 +162,7 @@ Json ClaimsSchema() {
        {"differs_factor",
         {{"type", "number"}, {"minimum", 1}, {"maximum", 1e6}}},
        {"paper_text", Str()},
-       {"why", Str()},
+       {"why", why},
        {"ours", ArrayOf(ours, true)}},
       {"id", "claim", "ours"});
   Json s = Obj({{"title", Str()}, {"claims", ArrayOf(claim, true)}},
