@@ -109,8 +109,11 @@ TEST(VerdictTest, VerdictsComeFromTheNumbersAndTheTolerances) {
             "safety_limit)");
   EXPECT_EQ(v[4].verdict, kNotReproduced);
   EXPECT_EQ(v[4].ours, "never settles inside the band");
-  // Around a zero paper value: within 1, within 3 tolerances, far.
-  EXPECT_EQ(v[5].verdict, kDiffers);  // 2.5 % against 0 +- 1
+  // Around a zero paper value: a non-zero value outside the tolerance
+  // cannot "differ" (2.5 % against 0 +- 1 is within 3 tolerances).
+  EXPECT_EQ(v[5].verdict, kNotReproduced);
+  EXPECT_NE(v[5].reason.find("zero on one side only"), std::string::npos)
+      << v[5].reason;
   EXPECT_EQ(v[5].ours, "2.5 %");
   EXPECT_EQ(v[6].verdict, kNotReproduced);
   // A bound: 2.05 <= 2 + 0.1; 9 is more than twice the bound.
@@ -126,6 +129,33 @@ TEST(VerdictTest, VerdictsComeFromTheNumbersAndTheTolerances) {
   EXPECT_EQ(v[11].ours, "40 vs 20 x 2.1 (near)");
 }
 
+TEST(VerdictTest, ZeroOnOneSideOnlyCannotDiffer) {
+  // t_s 0 against the paper's 0.8 +- 0.3 is within 3 tolerances, yet "at
+  // once" is not "0.8 s": not reproduced. Non-zero on both sides still
+  // differs; zero on both is reproduced.
+  TempDir dir;
+  const std::string file = dir.Write("claims.json", R"({"title": "t",
+    "claims": [{"id": "T2.ts", "claim": "t_s", "paper": 0.8,
+                "tolerance": {"abs": 0.3},
+                "ours": [{"protocol": "zero", "experiment": "zero", "metric": "settling_time_s"},
+                         {"protocol": "small", "experiment": "small", "metric": "settling_time_s"}]},
+               {"id": "T2.mp", "claim": "M_p", "paper": 0, "tolerance": {"abs": 1},
+                "ours": [{"protocol": "zero", "experiment": "zero", "metric": "overshoot_pct"}]}]})");
+  std::map<std::string, Json> results = {
+      {"zero",
+       Result("zero", {{"settling_time_s", 0.0}, {"overshoot_pct", 0.0}})},
+      {"small", Result("small", {{"settling_time_s", 0.05}})}};
+  std::vector<ClaimVerdict> v = ComputeVerdicts(
+      file,
+      [&](const std::string& name, std::string&) { return &results[name]; });
+  ASSERT_EQ(v.size(), 3u);
+  EXPECT_EQ(v[0].verdict, kNotReproduced);
+  EXPECT_NE(v[0].reason.find("zero on one side only"), std::string::npos)
+      << v[0].reason;
+  EXPECT_EQ(v[1].verdict, kDiffers);  // 0.05 against 0.8: within 3 x 0.3
+  EXPECT_EQ(v[2].verdict, kReproduced);
+}
+
 TEST(VerdictTest, TableCountsTheVerdicts) {
   TempDir dir;
   std::string t =
@@ -133,7 +163,7 @@ TEST(VerdictTest, TableCountsTheVerdicts) {
                    TableFormat::kMarkdown);
   EXPECT_EQ(t.rfind("## Paper X\n\n| claim ", 0), 0u) << t;
   EXPECT_NE(t.find("| verdict "), std::string::npos) << t;
-  EXPECT_NE(t.find("\n12 rows: 4 reproduced, 2 differ, 6 not reproduced\n"),
+  EXPECT_NE(t.find("\n12 rows: 4 reproduced, 1 differs, 7 not reproduced\n"),
             std::string::npos)
       << t;
 }

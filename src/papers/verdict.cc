@@ -303,10 +303,17 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
       const double d = std::fabs(x - paper);
       within = d <= tol;
       const double ratio = paper != 0.0 ? x / paper : 0.0;
-      near = d <= 3.0 * tol || (paper != 0.0 && ratio >= 1.0 / f && ratio <= f);
+      // Zero on one side only (no overshoot against an overshoot, settled
+      // at once against a settling time) is a different behaviour, not a
+      // different number: it cannot "differ", only fail.
+      const bool one_side_zero = (paper == 0.0) != (x == 0.0);
+      near =
+          !one_side_zero &&
+          (d <= 3.0 * tol || (paper != 0.0 && ratio >= 1.0 / f && ratio <= f));
       facts = "ours " + FormatNumber(x, kTableDigits) + " against " +
               FormatNumber(paper, kTableDigits) + " +- " +
               FormatNumber(tol, kTableDigits);
+      if (one_side_zero && !within) facts += ", zero on one side only";
     } else if (c.compare == Compare::kAtMost) {
       within = x <= paper + tol;
       near = x <= paper + 3.0 * tol || (paper > 0.0 && x <= f * paper);
