@@ -17,6 +17,7 @@
 #include "report/report_figures.h"
 #include "report/result.h"
 #include "sealed_result.h"
+#include "sleepy_controller.h"
 #include "sweep/sweep_runner.h"
 #include "test_util.h"
 
@@ -140,6 +141,47 @@ TEST_F(ReportPageTest, MarkdownPageWithFiguresIsCompleteAndStable) {
             std::string::npos);
   WriteReport(o);
   EXPECT_EQ(ReadAll(o.out), page);
+}
+
+TEST_F(ReportPageTest, EachRunShowsItsComputeTimeAndFlagsCallsOverPeriod) {
+  // 10 calls of a 10 ms period; the fourth sleeps 20 ms.
+  Json doc = testing::SpringSpec();
+  doc["name"] = "sleepy";
+  doc["duration"] = 0.1;
+  doc["controller"]["period_s"] = 0.01;
+  ExperimentSpec spec = ParseExperiment(doc, dir_.File("sleepy.json"));
+  testing::UseSleepyController(&spec, {4}, 0.02);
+  ModelPtr model = LoadExperimentModel(spec);
+  WriteRunFiles(results_, spec, RunExperiment(spec, model.get()), false);
+  ReportOptions o = Options("report.md", ReportFormat::kMarkdown);
+  o.plots = false;
+  const std::string page = BuildReportPage(o);
+  const std::string flag =
+      "\xE2\x9A\xA0 1 of 10 controller calls over the 10000 us period";
+  // In the run's folded line and under its timing table.
+  const size_t block = page.find("**sleepy \xE2\x80\x94 ok");
+  ASSERT_NE(block, std::string::npos) << page;
+  const std::string line = page.substr(block, page.find('\n', block) - block);
+  EXPECT_NE(line.find(flag), std::string::npos) << line;
+  const std::string rest = page.substr(block);
+  const size_t table = rest.find("| calls | period_us | p50_us ");
+  ASSERT_NE(table, std::string::npos) << rest;
+  EXPECT_LT(table, rest.find("Resolved spec"));
+  EXPECT_NE(rest.find("| 10    | 10000     |"), std::string::npos) << rest;
+  EXPECT_NE(rest.find(flag + ": the controller did not keep its control "
+                             "period on this machine."),
+            std::string::npos)
+      << rest;
+  // Every run has its table; HTML marks the warning.
+  size_t tables = 0;
+  for (size_t at = page.find("Real-time feasibility (timing.json");
+       at != std::string::npos;
+       at = page.find("Real-time feasibility (timing.json", at + 1))
+    ++tables;
+  EXPECT_EQ(tables, 3u);
+  o.format = ReportFormat::kHtml;
+  EXPECT_NE(BuildReportPage(o).find("<p class=\"st-bad\">" + flag),
+            std::string::npos);
 }
 
 // Runs whose ids map to one figure file ("a_b", "a/b") get one figure each;
@@ -283,6 +325,16 @@ TEST_F(ReportPageTest, SweepsHaveTheirPivotAndStatusCounts) {
       << page;
   EXPECT_EQ(page.find("**sweep_kd/"), std::string::npos) << page;
   EXPECT_NE(page.find("](results/sweep_kd/"), std::string::npos) << page;
+  // The ok variants' compute times, from their timing.json (summary.json
+  // holds none).
+  for (const char* text :
+       {"Controller compute per call (each variant's timing.json): p99 at "
+        "most ",
+        " timed variants had calls over their control period",
+        "| compute_p99_us | compute_max_us | over_period |"})
+    EXPECT_NE(page.find(text), std::string::npos) << text << "\n" << page;
+  EXPECT_EQ(ReadAll(so.out_dir + "/summary.json").find("p99"),
+            std::string::npos);
 }
 
 // A run of another signal and unit gets its own comparison table: no "best"

@@ -8,11 +8,13 @@
 #include <sys/stat.h>
 
 #include <filesystem>
+#include <set>
 
 #include "controllers/impedance.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "report/identity.h"
+#include "sleepy_controller.h"
 #include "sweep/sweep_spec.h"
 #include "test_util.h"
 
@@ -108,6 +110,53 @@ TEST_F(ResultTest, EachFileRecordsTheRunItBelongsTo) {
   Run(dir_.File("again"), spec, true);
   EXPECT_EQ(ReadAll(dir_.File("again/result.json")), text);
   EXPECT_EQ(ReadAll(dir_.File("again/trace.csv")), trace);
+}
+
+TEST_F(ResultTest, TimingJsonHasTheControllerComputeTimeAndResultJsonNot) {
+  // 30 calls of a 10 ms period; calls 2, 5 and 9 sleep 20 ms.
+  ExperimentSpec spec = Spec(Json{{"controller", {{"period_s", 0.01}}}});
+  testing::UseSleepyController(&spec, {2, 5, 9}, 0.02);
+  const std::string dir = dir_.File("timed");
+  const Json r = Run(dir, spec, false);
+  const Json timing = ReadJson(dir + "/timing.json");
+  EXPECT_EQ(ReadRunTiming(dir, r), timing);
+  const Json& c = timing["controller_compute"];
+  std::set<std::string> keys;
+  for (auto it = c.begin(); it != c.end(); ++it) keys.insert(it.key());
+  EXPECT_EQ(keys, (std::set<std::string>{"calls", "clock", "max_us", "mean_us",
+                                         "over_period", "p50_us", "p99_us",
+                                         "period_us", "quantiles"}));
+  EXPECT_EQ(c["clock"], "steady_clock");
+  EXPECT_EQ(c["quantiles"], "exact");
+  EXPECT_EQ(c["calls"], 30);
+  EXPECT_NEAR(c["period_us"].get<double>(), 10000.0, 1e-9);
+  EXPECT_EQ(c["over_period"], 3);
+  const double p50 = c["p50_us"], p99 = c["p99_us"], max = c["max_us"];
+  EXPECT_GT(p50, 0.0);
+  EXPECT_LT(p50, 10000.0);
+  EXPECT_LE(p50, p99);
+  EXPECT_LE(p99, max);
+  EXPECT_GE(max, 20000.0);
+  EXPECT_GT(c["mean_us"].get<double>(), 3 * 20000.0 / 30);
+  // result.json holds none of it: the bytes are those of the same run
+  // written with no compute time measured.
+  const std::string text = ReadAll(dir + "/result.json");
+  EXPECT_EQ(text.find("controller_compute"), std::string::npos);
+  EXPECT_EQ(text.find("p99"), std::string::npos);
+  ModelPtr model = LoadExperimentModel(spec);
+  RunOutput untimed = RunExperiment(spec, model.get());
+  untimed.compute = ComputeTiming();
+  untimed.wall_time_s = 0.0;
+  const std::string other = WriteRunFiles(dir_.File("untimed"), spec, untimed,
+                                          /*write_trace=*/false);
+  EXPECT_EQ(ReadAll(other + "/result.json"), text);
+  // Without calls the quantiles are null; a result's timing is not
+  // another's.
+  const Json none = ReadJson(other + "/timing.json")["controller_compute"];
+  EXPECT_EQ(none["calls"], 0);
+  EXPECT_TRUE(none["p99_us"].is_null());
+  EXPECT_TRUE(ReadRunTiming(dir, Json{{"content_fnv1a64", "0"}}).is_null());
+  EXPECT_TRUE(ReadRunTiming(dir_.File("nowhere"), r).is_null());
 }
 
 TEST_F(ResultTest, ARerunWithoutTraceRemovesTheStaleTrace) {

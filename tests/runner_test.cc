@@ -15,6 +15,7 @@
 #include "core/files.h"
 #include "report/result.h"
 #include "runner_test_fixture.h"
+#include "sleepy_controller.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -137,6 +138,51 @@ TEST_F(RunnerTest, ControllerRunsAtItsOwnPeriod) {
     if (k % 4 != 0) EXPECT_EQ(u[k], u[k - 1]) << "k = " << k;
   }
   EXPECT_NE(u[4], u[3]);
+}
+
+TEST_F(RunnerTest, ComputeTimeIsMeasuredPerCallAgainstTheControlPeriod) {
+  // 20 calls of a 10 ms period; calls 3 and 11 sleep 25 ms.
+  Json doc = SpringSpec();
+  doc["duration"] = 0.2;
+  doc["controller"]["period_s"] = 0.01;
+  ExperimentSpec spec = Spec(doc);
+  testing::UseSleepyController(&spec, {3, 11}, 0.025);
+  ModelPtr model = LoadExperimentModel(spec);
+  RunOutput out = RunExperiment(spec, model.get());
+  ASSERT_EQ(out.status, RunStatus::kOk) << out.message;
+  const ComputeTiming& c = out.compute;
+  EXPECT_EQ(c.calls, 20);
+  EXPECT_DOUBLE_EQ(c.period_s, 0.01);
+  EXPECT_TRUE(c.exact);
+  EXPECT_EQ(c.over_period, 2);
+  EXPECT_GT(c.p50_us, 0.0);
+  EXPECT_LT(c.p50_us, 10000.0);
+  // The 2 sleeping calls are 10 % of the calls: p99 and max are theirs.
+  EXPECT_GE(c.p99_us, 25000.0);
+  EXPECT_GE(c.max_us, c.p99_us);
+  EXPECT_GT(c.mean_us, 2 * 25000.0 / 20);
+  // Every step's control: the period is the timestep, one call a step.
+  doc["duration"] = 0.05;
+  doc["controller"].erase("period_s");
+  spec = Spec(doc);
+  testing::UseSleepyController(&spec, {}, 0.0);
+  out = RunExperiment(spec, model.get());
+  EXPECT_EQ(out.compute.calls, 50);
+  EXPECT_DOUBLE_EQ(out.compute.period_s, 0.001);
+  EXPECT_LE(out.compute.p50_us, out.compute.p99_us);
+  EXPECT_LE(out.compute.p99_us, out.compute.max_us);
+}
+
+TEST_F(RunnerTest, ARunThatFailsCountsTheCallsItMade) {
+  // Diverges at some step: the calls up to it are timed, no more.
+  Json doc = SpringSpec();
+  doc["timestep"] = 0.05;  // unstable, as UnstableStepEndsDiverged
+  doc["duration"] = 20.0;
+  RunOutput out = Run(doc);
+  ASSERT_EQ(out.status, RunStatus::kDiverged);
+  ASSERT_LT(out.steps, 400);
+  EXPECT_EQ(out.compute.calls, out.steps);
+  EXPECT_GT(out.compute.max_us, 0.0);
 }
 
 TEST_F(RunnerTest, PeriodThatIsNotAMultipleIsAnInputError) {

@@ -85,6 +85,57 @@ TEST_F(TableTest, MarkdownExact) {
             "| beta  | ok     | **5**         | -       |\n");
 }
 
+TEST_F(TableTest, TimingColumnsComeFromTheTimingJsonOfEachResult) {
+  Write("alpha", "ok", Metrics(12.3456, 0.5, 0.25, 3.9, 1.0, 2.0));
+  Write("beta", "ok", Metrics(5.0, 0.75, nullptr, 2.5, 0.5, 3.0));
+  Write("gamma", "ok", Metrics(5.0, 0.75, nullptr, 2.0, 0.5, 3.0));
+  auto timing = [&](const std::string& id, const Json& belongs_to) {
+    Json t = {{"wall_time_s", 0.5},
+              {"realtime_factor", 20.5},
+              {"controller_compute",
+               {{"calls", 4000},
+                {"period_us", 1000.0},
+                {"p50_us", 3.25},
+                {"p99_us", 7.5},
+                {"max_us", 1250.25},
+                {"over_period", 2}}},
+              {"result_content_fnv1a64", belongs_to}};
+    std::ofstream(root_ / id / "timing.json") << t.dump();
+  };
+  auto content = [&](const std::string& id) {
+    return Json::parse(testing::ReadAll(
+        (root_ / id / "result.json").string()))["content_fnv1a64"];
+  };
+  timing("alpha", content("alpha"));
+  timing("beta", "0123456789abcdef");  // another run's: not shown
+  // gamma has none.
+  const auto records = CollectResults({root_.string()});
+  EXPECT_EQ(ResultsTable(records, {"ah"}, TableFormat::kMarkdown, true),
+            "| id    | status | ah    | compute_p50_us | compute_p99_us | "
+            "compute_max_us | period_us | over_period | realtime_factor |\n"
+            "| ----- | ------ | ----- | -------------- | -------------- | "
+            "-------------- | --------- | ----------- | --------------- |\n"
+            "| alpha | ok     | 3.9   | 3.25           | 7.5            | "
+            "1250.25        | 1000      | 2           | 20.5            |\n"
+            "| beta  | ok     | 2.5   | -              | -              | "
+            "-              | -         | -           | -               |\n"
+            "| gamma | ok     | **2** | -              | -              | "
+            "-              | -         | -           | -               |\n");
+  EXPECT_EQ(ResultsTable(records, {"ah"}, TableFormat::kCsv, true),
+            "id,status,ah,compute_p50_us,compute_p99_us,compute_max_us,"
+            "period_us,over_period,realtime_factor\n"
+            "alpha,ok,3.9,3.25,7.5,1250.25,1000,2,20.5\n"
+            "beta,ok,2.5,,,,,,\n"
+            "gamma,ok,2,,,,,,\n");
+  const std::string tex =
+      ResultsTable(records, {"ah"}, TableFormat::kLatex, true);
+  EXPECT_EQ(tex.rfind("\\begin{tabular}{ll" + std::string(7, 'r') + "}", 0), 0u)
+      << tex;
+  // Without --timing the table is as before.
+  EXPECT_EQ(ResultsTable(records, {"ah"}, TableFormat::kCsv),
+            "id,status,ah\nalpha,ok,3.9\nbeta,ok,2.5\ngamma,ok,2\n");
+}
+
 // Names and values reach Markdown as text: '<' and '&' are escaped, so no
 // tag or entity is read from a run's name or a string metric.
 TEST_F(TableTest, MarkdownEscapesHtmlInNamesAndValues) {

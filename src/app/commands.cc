@@ -199,6 +199,12 @@ int CommandMetrics(const MetricsOptions& o) {
 
 int CommandTable(const TableOptions& o) {
   TableFormat format = ParseTableFormat(o.format);
+  if (o.timing && !o.rows.empty()) {
+    throw InputError("--timing", "",
+                     "not with --rows: a pivot reads summary.json, which "
+                     "holds no timing (without --rows, every variant is a "
+                     "row with its timing.json)");
+  }
   if (!o.rows.empty()) {
     if (o.dirs.size() != 1) {
       throw InputError("--rows", "",
@@ -217,7 +223,7 @@ int CommandTable(const TableOptions& o) {
   if (!o.cols.empty()) throw InputError("--cols", "", "needs --rows");
   // A sweep folder alone: its own pivot (the sweep file's `pivot`).
   std::error_code ec;
-  if (o.dirs.size() == 1 && o.results.empty() &&
+  if (o.dirs.size() == 1 && o.results.empty() && !o.timing &&
       std::filesystem::is_regular_file(
           std::filesystem::path(o.dirs[0]) / "summary.json", ec)) {
     PivotHint hint = ReadPivotHint(o.dirs[0]);
@@ -229,6 +235,9 @@ int CommandTable(const TableOptions& o) {
     }
   }
   if (o.dirs.size() == 1 && HasPaperTables(o.dirs[0])) {
+    if (o.timing)
+      throw InputError("--timing", "",
+                       "not for a paper's tables: give the results folder");
     std::printf("%s", PaperTables(o.dirs[0], o.results, format).c_str());
     return kExitOk;
   }
@@ -240,7 +249,7 @@ int CommandTable(const TableOptions& o) {
   if (records.empty()) {
     throw InputError("", "", "no result.json found under the given folders");
   }
-  std::printf("%s", ResultsTable(records, o.metrics, format).c_str());
+  std::printf("%s", ResultsTable(records, o.metrics, format, o.timing).c_str());
   return kExitOk;
 }
 

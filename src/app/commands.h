@@ -45,6 +45,7 @@ struct TableOptions {
   std::vector<std::string> results;            // paper mode only
   std::string rows, cols, aggregate = "mean";  // pivot mode (a sweep's summary)
   bool all_variants = false, higher_is_better = false;
+  bool timing = false;  // add timing.json's columns (runs table only)
 };
 int CommandTable(const TableOptions& o);
 

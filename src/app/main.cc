@@ -246,6 +246,11 @@ void AddTable(Cli& cli) {
                 "pivot: aggregate every variant, not only status ok");
   cmd->add_flag("--higher-is-better", o->higher_is_better,
                 "pivot: mark the largest cell instead of the smallest");
+  cmd->add_flag("--timing", o->timing,
+                "add each run's timing.json: controller compute time per "
+                "call (p50, p99, max, us), control period, calls over it, "
+                "real-time factor (a row per run or variant; not with "
+                "--rows)");
 }
 
 void AddCheck(Cli& cli) {

@@ -512,12 +512,16 @@ std::optional<StepFailure> ComputeControl(Controller& controller,
                                           const Observation& measured,
                                           const std::vector<double>& ref,
                                           double since_s,
-                                          std::vector<double>* ctrl,
-                                          mjData* d) {
+                                          std::vector<double>* ctrl, mjData* d,
+                                          ComputeTimer* timer) {
+  using Clock = std::chrono::steady_clock;
   std::optional<StepFailure> failure;
+  const Clock::time_point start = timer ? Clock::now() : Clock::time_point();
   try {
     controller.Compute(measured, ref, since_s, ctrl->data());
+    if (timer) timer->Add(Clock::now() - start);
   } catch (const std::exception& e) {
+    if (timer) timer->Add(Clock::now() - start);
     // The controller's text (a plugin's, maybe), one line and bounded.
     failure = StepFailure{RunStatus::kError,
                           std::string("controller failed") +
@@ -647,6 +651,10 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   // The next controller call and logged row, by step (k % period == 0
   // without a division per step).
   long next_control = 0, next_log = 0;
+  const double period_s = schedule.control_every * dt_s;
+  ComputeTimer timer(
+      (schedule.n_steps + schedule.control_every - 1) / schedule.control_every,
+      period_s);
   const auto start = std::chrono::steady_clock::now();
 
   for (long k = 0; k < schedule.n_steps; ++k) {
@@ -668,7 +676,8 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
                                  observer.size(), m, d};
       const double since_s =
           last_control_step < 0 ? 0.0 : (k - last_control_step) * dt_s;
-      failure = ComputeControl(*controller, measured, ref, since_s, &ctrl, d);
+      failure =
+          ComputeControl(*controller, measured, ref, since_s, &ctrl, d, &timer);
       last_control_step = k;
     }
     if (!failure) FinishStep(m, d);
@@ -698,6 +707,7 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   out.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
           .count();
+  out.compute = timer.Summary();
   ScoreRun(spec, log.Finish(), &out);
   return out;
 }

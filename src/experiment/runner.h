@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "experiment/compute_timer.h"
 #include "experiment/environment.h"
 #include "experiment/hand.h"
 #include "experiment/spec.h"
@@ -56,7 +57,10 @@ struct RunOutput {
   Json metrics;  // primary metrics plus "windows"; see docs/metrics.md
   long steps = 0;
   double sim_time_s = 0.0;  // time reached
+  // Noise (timing.json, never result.json): the run's wall time and its
+  // controller's compute time per call (ComputeControl).
   double wall_time_s = 0.0;
+  ComputeTiming compute;
 };
 
 // Runs `spec` on a copy of `base` (which must be the model spec.model_path
@@ -212,12 +216,16 @@ struct StepFailure {
 
 // Calls the controller (since_s after its previous call) and copies its
 // controls into d->ctrl. An exception from it is a kError failure; the
-// controls it left are copied still.
+// controls it left are copied still. With a `timer`, the call's compute
+// time goes to it: steady_clock read just before Controller::Compute and
+// just after it returns (or its std::exception is caught), so the copy of
+// the controls and the failure's message are not timed.
 std::optional<StepFailure> ComputeControl(Controller& controller,
                                           const Observation& measured,
                                           const std::vector<double>& ref,
                                           double since_s,
-                                          std::vector<double>* ctrl, mjData* d);
+                                          std::vector<double>* ctrl, mjData* d,
+                                          ComputeTimer* timer = nullptr);
 
 // The rest of one mj_step after mj_step1 and the control: the step
 // mj_step takes for the model's integrator, bit for bit. mj_step2 is that

@@ -6,6 +6,7 @@
 #include <set>
 
 #include "core/text.h"
+#include "report/result.h"
 #include "report/table.h"
 
 namespace ortholab {
@@ -165,6 +166,50 @@ void RunMetricsTables(ReportPage* page, const Json& result) {
       stats.push_back({{it.key()}, NumberCell(&it.value())});
   }
   if (!stats.empty()) page->Table({"statistic", "value"}, stats, false);
+}
+
+std::string TimingText(const Json& v) {
+  return v.is_number_float() ? FormatNumber(v.get<double>(), kMessageDigits)
+                             : CellText(v);
+}
+
+std::string OverPeriodFlag(const Json& timing) {
+  const Json& c = Member(timing, kControllerComputeKey);
+  const Json& over = Member(c, "over_period");
+  if (!over.is_number_integer() || over.get<long>() <= 0) return "";
+  return "\xE2\x9A\xA0 " + CellText(over) + " of " +
+         CellText(Member(c, "calls")) + " controller calls over the " +
+         TimingText(Member(c, "period_us")) + " us period";
+}
+
+void RunTimingTable(ReportPage* page, const Json& timing) {
+  const Json& c = Member(timing, kControllerComputeKey);
+  if (!c.is_object()) return;
+  const std::vector<std::string> keys = {"calls",      "period_us", "p50_us",
+                                         "p99_us",     "max_us",    "mean_us",
+                                         "over_period"};
+  std::vector<TableCell> row;
+  for (const std::string& k : keys) {
+    row.push_back(NumberCell(&Member(c, k)));
+    if (row.back().number) row.back().text = TimingText(Member(c, k));
+  }
+  page->Paragraph(
+      "Real-time feasibility (timing.json: the controller's compute time per "
+      "call, steady_clock around Controller::Compute, on the machine that "
+      "ran it; quantiles " +
+      CellText(Member(c, "quantiles")) + "):");
+  page->Table(keys, {row}, false);
+  const std::string flag = OverPeriodFlag(timing);
+  if (flag.empty()) return;
+  const std::string text =
+      flag +
+      ": the controller did not keep its control period on this "
+      "machine.";
+  if (page->Html()) {
+    page->Raw("<p class=\"st-bad\">" + HtmlEscape(text) + "</p>\n");
+  } else {
+    page->Paragraph(text);
+  }
 }
 
 void ComparisonTables(ReportPage* page,

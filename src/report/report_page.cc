@@ -18,6 +18,7 @@
 #include "report/report_figures.h"
 #include "report/report_html.h"
 #include "report/report_metrics.h"
+#include "report/result.h"
 #include "report/results_dir.h"
 #include "report/table.h"
 
@@ -52,6 +53,25 @@ struct Context {
 
   // The figure files drawn so far, each with the figure it holds.
   std::map<std::string, std::string> figure_owner;
+  // Every verified result, by its folder (lexically normal).
+  std::map<std::string, const ResultRecord*> by_dir;
+
+  // A sweep's variants' timing.json (those that belong to their verified
+  // result), by variant id.
+  std::map<std::string, Json> SweepTimings(const Json& summary,
+                                           const fs::path& dir) const {
+    std::map<std::string, Json> out;
+    for (const Json& v : Member(summary, "variants")) {
+      const Json& id = Member(v, "id");
+      if (!id.is_string()) continue;
+      auto r = by_dir.find(
+          (dir / id.get<std::string>()).lexically_normal().string());
+      if (r == by_dir.end()) continue;
+      Json t = ReadRunTiming(r->second->dir, r->second->result);
+      if (!t.is_null()) out[id.get<std::string>()] = std::move(t);
+    }
+    return out;
+  }
 
   // A path relative to the page, '/'-separated, URL-encoded.
   std::string Href(const fs::path& p) const {
@@ -108,8 +128,12 @@ std::string StatusText(const Json& res) {
 // One run: status, versions, figures, metrics, the resolved spec folded.
 void RunBlock(Context* cx, ReportPage* page, const ResultRecord& r) {
   const Json& res = r.result;
+  const Json timing = ReadRunTiming(r.dir, res);
+  const std::string over = OverPeriodFlag(timing);
+  // The flag in the folded line, so a run that missed its period shows.
   page->BeginDetails(r.id + " \xE2\x80\x94 " + res.value("status", "") +
-                         " \xE2\x80\x94 " + RunHeadline(res),
+                         " \xE2\x80\x94 " + RunHeadline(res) +
+                         (over.empty() ? "" : " \xE2\x80\x94 " + over),
                      AnchorId("run", r.id));
   page->Paragraph("Experiment: " + res.value("experiment", "") +
                   ". Status: " + StatusText(res) + ".");
@@ -130,6 +154,7 @@ void RunBlock(Context* cx, ReportPage* page, const ResultRecord& r) {
     EndFigures(page);
   }
   RunMetricsTables(page, res);
+  RunTimingTable(page, timing);
   if (res.contains("spec"))
     page->CollapsedJson("Resolved spec", res["spec"].dump(2) + "\n");
   page->EndDetails();
@@ -228,6 +253,10 @@ void SweepSection(Context* cx, ReportPage* page, const SweepInfo& s) {
       "Sweep: " + s.rel + (hint.title.empty() ? "" : " (" + hint.title + ")"),
       AnchorId("sweep", s.rel));
   SweepOverview(page, doc, hint, s.dir, cx->page_dir);
+  // Timing from the variants' folders, never from summary.json.
+  const std::map<std::string, Json> timings = cx->SweepTimings(doc, s.dir);
+  const std::string timing_line = SweepTimingLine(timings);
+  if (!timing_line.empty()) page->Paragraph(timing_line);
   // The figure in view; the pivots and variants folded: fifty sweeps stay
   // one screen each.
   if (cx->can_plot) {
@@ -244,7 +273,7 @@ void SweepSection(Context* cx, ReportPage* page, const SweepInfo& s) {
   page->BeginDetails("Pivot tables and variants (click to unfold)");
   page->Markdown(
       PivotTable(summary.string(), hint.options, TableFormat::kMarkdown), 3);
-  SweepVariantsTable(page, doc, hint, s.dir, cx->page_dir);
+  SweepVariantsTable(page, doc, hint, s.dir, cx->page_dir, timings);
   page->EndDetails();
 }
 
@@ -335,7 +364,9 @@ std::string BuildReportPage(const ReportOptions& o) {
   Context cx{o,     page_dir,
              false, FigureDrawer(script, (page_dir / "figures").string()),
              {},    {},
-             {}};
+             {},    {}};
+  for (const ResultRecord& r : records)
+    cx.by_dir[fs::path(r.dir).lexically_normal().string()] = &r;
   cx.can_plot = o.plots && ::access(python.c_str(), X_OK) == 0 &&
                 ::access(script.c_str(), X_OK) == 0;
   if (cx.can_plot) {

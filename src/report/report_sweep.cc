@@ -4,6 +4,7 @@
 #include <optional>
 
 #include "report/report_metrics.h"
+#include "report/result.h"
 #include "report/table.h"
 
 namespace ortholab {
@@ -143,9 +144,30 @@ std::vector<FigurePlan> SweepFigures(const Json& summary, const PivotHint& hint,
   return {p};
 }
 
+std::string SweepTimingLine(const std::map<std::string, Json>& timings) {
+  long timed = 0, over = 0;
+  std::optional<double> worst_p99_us;
+  for (const auto& [id, t] : timings) {
+    const Json& c = Member(t, kControllerComputeKey);
+    const Json& p99 = Member(c, "p99_us");
+    if (!p99.is_number()) continue;
+    ++timed;
+    over += !OverPeriodFlag(t).empty();
+    worst_p99_us = std::max(worst_p99_us.value_or(0.0), p99.get<double>());
+  }
+  if (timed == 0) return "";
+  return "Controller compute per call (each variant's timing.json): p99 at "
+         "most " +
+         TimingText(Json(*worst_p99_us)) + " us; " + std::to_string(over) +
+         " of " + std::to_string(timed) +
+         " timed variants had calls over their control period" +
+         (over > 0 ? " \xE2\x9A\xA0." : ".");
+}
+
 void SweepVariantsTable(ReportPage* page, const Json& summary,
                         const PivotHint& hint, const fs::path& dir,
-                        const fs::path& page_dir) {
+                        const fs::path& page_dir,
+                        const std::map<std::string, Json>& timings) {
   const Json& vs = Variants(summary);
   const std::vector<std::string> paths = SweptPaths(summary);
   // Metric columns: the pivot's, then the default ones and the rest that
@@ -175,6 +197,15 @@ void SweepVariantsTable(ReportPage* page, const Json& summary,
   header.insert(header.end(), paths.begin(), paths.end());
   header.push_back("status");
   header.insert(header.end(), keys.begin(), keys.end());
+  // Timing columns (from the run folders) when some variant was timed.
+  const std::vector<std::pair<std::string, std::string>> timing_columns = {
+      {"compute_p99_us", "p99_us"},
+      {"compute_max_us", "max_us"},
+      {"over_period", "over_period"}};
+  const bool timed = !SweepTimingLine(timings).empty();
+  if (timed) {
+    for (const auto& col : timing_columns) header.push_back(col.first);
+  }
   const std::optional<size_t> best = BestVariant(summary, hint);
   std::vector<std::vector<TableCell>> rows;
   for (size_t i = 0; i < vs.size(); ++i) {
@@ -206,6 +237,20 @@ void SweepVariantsTable(ReportPage* page, const Json& summary,
         c.title = "best variant";
       }
       row.push_back(c);
+    }
+    if (timed) {
+      auto t = timings.find(id);
+      static const Json kUntimed;
+      const Json& compute = Member(t == timings.end() ? kUntimed : t->second,
+                                   kControllerComputeKey);
+      for (const auto& col : timing_columns) {
+        const Json& x = Member(compute, col.second);
+        TableCell c{TimingText(x)};
+        if (x.is_number()) c.number = x.get<double>();
+        if (t != timings.end() && col.second == "over_period")
+          c.title = OverPeriodFlag(t->second);
+        row.push_back(c);
+      }
     }
     rows.push_back(row);
   }

@@ -161,6 +161,20 @@ class RunFolderWriter final : public TraceSink {
   std::unique_ptr<TraceCsvWriter> csv_;  // writes into file_: destroyed first
 };
 
+// DIR/timing.json and its text when it names `result`; else null.
+Json ReadTiming(const std::string& dir, const Json& result, std::string* text) {
+  try {
+    *text = ReadTextFile(InDir(dir, kTimingFileName), kMaxJsonBytes);
+  } catch (const InputError&) {
+    return nullptr;  // missing or unreadable
+  }
+  Json t = ParseOwnJson(*text, kTimingFileName);
+  const bool ours = t.is_object() && result.is_object() &&
+                    result.contains(kContentKey) &&
+                    t.value(kTimingResultKey, Json()) == result[kContentKey];
+  return ours ? t : Json();
+}
+
 // VerifyResult, also giving the result's text (CopyRunFolder copies it).
 bool ReadVerifiedResult(const std::string& dir, Json* result, std::string* text,
                         std::string* why, const VerifyOptions& options) {
@@ -278,12 +292,32 @@ Json FailedResultJson(const Json& doc, const std::string& status,
                         0.0, identity.is_null() ? BuildIdentity() : identity);
 }
 
+Json ComputeTimingJson(const ComputeTiming& c) {
+  const bool any = c.calls > 0;
+  auto us = [&](double v) { return any ? Json(v) : Json(nullptr); };
+  return {{"clock", "steady_clock"},
+          {"calls", c.calls},
+          {"period_us", c.period_s * 1e6},
+          {"mean_us", us(c.mean_us)},
+          {"p50_us", us(c.p50_us)},
+          {"p99_us", us(c.p99_us)},
+          {"max_us", us(c.max_us)},
+          {"over_period", c.over_period},
+          {"quantiles", c.exact ? "exact" : "histogram"}};
+}
+
 Json TimingJson(const RunOutput& out) {
   double rtf = out.wall_time_s > 0 ? out.sim_time_s / out.wall_time_s : 0.0;
   double rate = out.wall_time_s > 0 ? out.steps / out.wall_time_s : 0.0;
   return {{"wall_time_s", out.wall_time_s},
           {"steps_per_s", rate},
-          {"realtime_factor", rtf}};
+          {"realtime_factor", rtf},
+          {kControllerComputeKey, ComputeTimingJson(out.compute)}};
+}
+
+Json ReadRunTiming(const std::string& dir, const Json& result) {
+  std::string text;
+  return ReadTiming(dir, result, &text);
 }
 
 std::string TraceCsv(const Trace& trace) {
@@ -429,15 +463,7 @@ void CopyRunFolder(const std::string& from, const std::string& to) {
   }
   // timing.json only when it names this result: it is noise, never needed.
   std::string timing_text;
-  bool timing = false;
-  try {
-    timing_text = ReadTextFile(InDir(from, kTimingFileName), kMaxJsonBytes);
-    Json t = ParseOwnJson(timing_text, kTimingFileName);
-    timing = t.is_object() &&
-             t.value(kTimingResultKey, Json()) == result[kContentKey];
-  } catch (const InputError&) {
-    timing = false;
-  }
+  const bool timing = !ReadTiming(from, result, &timing_text).is_null();
   CommitRunFolder(to, trace.get(), timing ? &timing_text : nullptr,
                   result_text);
 }

@@ -53,7 +53,19 @@ Json ErrorResultJson(const Json& doc, const std::string& message,
 Json FailedResultJson(const Json& doc, const std::string& status,
                       const std::string& message,
                       const Json& identity = Json());
+// timing.json without its result_content_fnv1a64 (the writer adds it):
+// wall_time_s, steps_per_s, realtime_factor and kControllerComputeKey,
+// ComputeTimingJson of the run's controller compute times.
 Json TimingJson(const RunOutput& out);
+inline constexpr const char* kControllerComputeKey = "controller_compute";
+// {"clock": "steady_clock", "calls", "period_us", "mean_us", "p50_us",
+// "p99_us", "max_us" (null without calls), "over_period" (calls over
+// period_us), "quantiles": "exact" or "histogram"} (docs/sweep.md).
+Json ComputeTimingJson(const ComputeTiming& timing);
+// DIR/timing.json when it belongs to `result` (its result_content_fnv1a64
+// is the result's content_fnv1a64) and parses; else null (missing, another
+// run's, or not JSON).
+Json ReadRunTiming(const std::string& dir, const Json& result);
 std::string TraceCsv(const Trace& trace);
 
 // FNV-1a 64 of spec.dump(): equal to the sweep's VariantId of that spec.

@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/text.h"
+#include "report/result.h"
 
 namespace ortholab {
 namespace {
@@ -21,7 +22,11 @@ struct Cell {
   bool bold = false;
 };
 
-Cell MakeCell(const Json* v) {
+// Timing cells keep whole microseconds up to 999999 (a period of 10000 us
+// is not "1e+04").
+constexpr int kTimingDigits = 6;
+
+Cell MakeCell(const Json* v, int digits = kTableDigits) {
   Cell c;
   if (v == nullptr || v->is_null()) return c;
   c.present = true;
@@ -30,7 +35,7 @@ Cell MakeCell(const Json* v) {
     c.number = v->get<double>();
   } else if (v->is_number()) {
     c.number = v->get<double>();
-    c.text = FormatNumber(*c.number, kTableDigits);
+    c.text = FormatNumber(*c.number, digits);
   } else if (v->is_string()) {
     c.text = v->get<std::string>();
   } else {
@@ -206,9 +211,20 @@ std::string MarkdownTable(const std::vector<std::string>& header,
   return out;
 }
 
+const std::vector<TimingColumn>& TimingTableColumns() {
+  static const std::vector<TimingColumn> kColumns = {
+      {"compute_p50_us", "controller_compute.p50_us"},
+      {"compute_p99_us", "controller_compute.p99_us"},
+      {"compute_max_us", "controller_compute.max_us"},
+      {"period_us", "controller_compute.period_us"},
+      {"over_period", "controller_compute.over_period"},
+      {"realtime_factor", "realtime_factor"}};
+  return kColumns;
+}
+
 std::string ResultsTable(const std::vector<ResultRecord>& records,
                          const std::vector<std::string>& metric_keys,
-                         TableFormat format) {
+                         TableFormat format, bool timing) {
   const std::vector<std::string>& keys =
       metric_keys.empty() ? DefaultTableMetrics() : metric_keys;
   for (size_t k = 0; k < keys.size(); ++k) {
@@ -225,7 +241,7 @@ std::string ResultsTable(const std::vector<ResultRecord>& records,
   // Best (smallest) number per column and primary signal among the ok rows.
   std::vector<std::string> group(records.size());
   for (size_t r = 0; r < records.size(); ++r) group[r] = GroupOf(records[r]);
-  for (size_t c = 0; c < keys.size(); ++c) {
+  for (size_t c = 0; c < keys.size(); ++c) {  // the metrics, not timing
     std::map<std::string, double> best;
     for (size_t r = 0; r < records.size(); ++r) {
       const auto& n = cells[r][c].number;
@@ -243,6 +259,16 @@ std::string ResultsTable(const std::vector<ResultRecord>& records,
 
   std::vector<std::string> header = {"id", "status"};
   header.insert(header.end(), keys.begin(), keys.end());
+  if (timing) {
+    for (size_t r = 0; r < records.size(); ++r) {
+      const Json t = ReadRunTiming(records[r].dir, records[r].result);
+      for (const TimingColumn& col : TimingTableColumns())
+        cells[r].push_back(
+            MakeCell(FindResultValue(t, col.key), kTimingDigits));
+    }
+    for (const TimingColumn& col : TimingTableColumns())
+      header.push_back(col.header);
+  }
 
   if (format == TableFormat::kCsv) {
     std::vector<std::string> h;
@@ -274,8 +300,8 @@ std::string ResultsTable(const std::vector<ResultRecord>& records,
   }
 
   // LaTeX.
-  std::string out =
-      "\\begin{tabular}{ll" + std::string(keys.size(), 'r') + "}\n\\hline\n";
+  std::string out = "\\begin{tabular}{ll" +
+                    std::string(header.size() - 2, 'r') + "}\n\\hline\n";
   std::vector<std::string> h;
   for (const auto& s : header) h.push_back(LatexEscape(s));
   out += Join(h, " & ") + " \\\\\n\\hline\n";

@@ -34,9 +34,22 @@ const std::vector<std::string>& DefaultTableMetrics();
 // as RFC 4180 says; LaTeX escapes \ { } $ & # _ % ~ ^ and gives a tabular.
 // Ends with a newline. Throws InputError("--metrics", ...) for a malformed
 // key such as "windows..ah".
+//
+// With `timing` (`table --timing`), TimingTableColumns() follow the metric
+// columns, read from each run folder's timing.json when it belongs to the
+// result (ReadRunTiming), else empty: wall-clock noise, never bold.
 std::string ResultsTable(const std::vector<ResultRecord>& records,
                          const std::vector<std::string>& metric_keys,
-                         TableFormat format);
+                         TableFormat format, bool timing = false);
+
+// The columns `table --timing` adds, each with its dotted key in
+// timing.json: compute_p50_us, compute_p99_us, compute_max_us (the
+// controller's compute time per call), period_us (the control period),
+// over_period (calls longer than it), realtime_factor.
+struct TimingColumn {
+  std::string header, key;
+};
+const std::vector<TimingColumn>& TimingTableColumns();
 
 // Any table of plain text cells in one of the formats (cells are escaped for
 // the format; no best-cell marking). Every row must have header.size() cells.

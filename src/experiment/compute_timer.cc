@@ -1,0 +1,81 @@
+#include "experiment/compute_timer.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace ortholab {
+namespace {
+
+// Buckets: values below 2 * kSub exactly, then kSub per power of two up to
+// 2^64 ns.
+constexpr uint64_t kSub = kComputeHistogramSubBuckets;
+constexpr int kSubBits = 7;
+static_assert(kSub == 1u << kSubBits, "sub-buckets are a power of two");
+constexpr size_t kBuckets = (64 - kSubBits + 1) * kSub;
+
+double Us(uint64_t ns) { return static_cast<double>(ns) * 1e-3; }
+
+}  // namespace
+
+ComputeTimer::ComputeTimer(long expected_calls, double period_s)
+    : period_s_(period_s),
+      period_ns_(static_cast<uint64_t>(std::llround(period_s * 1e9))) {
+  if (expected_calls <= kExactComputeCalls) {
+    samples_.reserve(static_cast<size_t>(std::max(1L, expected_calls)));
+  } else {
+    histogram_.assign(kBuckets, 0);
+  }
+}
+
+size_t ComputeTimer::Bucket(uint64_t ns) {
+  // shift = 0 below 2^(kSubBits + 1); then the top kSubBits + 1 bits of ns
+  // (128..255) after `shift` more are dropped.
+  const int top = ns == 0 ? 0 : 63 - __builtin_clzll(ns);
+  const int shift = top > kSubBits ? top - kSubBits : 0;
+  return static_cast<size_t>(shift) * kSub + static_cast<size_t>(ns >> shift);
+}
+
+uint64_t ComputeTimer::BucketTop(size_t bucket) {
+  if (bucket < 2 * kSub) return bucket;
+  const int shift = static_cast<int>(bucket / kSub) - 1;
+  const uint64_t low = static_cast<uint64_t>(bucket - shift * kSub) << shift;
+  return low + ((uint64_t{1} << shift) - 1);
+}
+
+void ComputeTimer::ToHistogram(uint64_t ns) {
+  histogram_.assign(kBuckets, 0);
+  for (uint64_t s : samples_) ++histogram_[Bucket(s)];
+  ++histogram_[Bucket(ns)];
+  samples_ = {};
+}
+
+uint64_t ComputeTimer::Quantile(long num, long den) {
+  const long rank = std::max(1L, (calls_ * num + den - 1) / den);  // 1-based
+  if (histogram_.empty()) {
+    auto nth = samples_.begin() + (rank - 1);
+    std::nth_element(samples_.begin(), nth, samples_.end());
+    return *nth;
+  }
+  long seen = 0;
+  for (size_t b = 0; b < histogram_.size(); ++b) {
+    seen += static_cast<long>(histogram_[b]);
+    if (seen >= rank) return std::min(BucketTop(b), max_ns_);
+  }
+  return max_ns_;
+}
+
+ComputeTiming ComputeTimer::Summary() {
+  ComputeTiming t;
+  t.calls = calls_;
+  t.period_s = period_s_;
+  t.over_period = over_period_;
+  t.exact = histogram_.empty();
+  if (calls_ == 0) return t;
+  t.mean_us = sum_ns_ / static_cast<double>(calls_) * 1e-3;
+  t.p50_us = Us(Quantile(1, 2));
+  t.p99_us = Us(Quantile(99, 100));
+  t.max_us = Us(max_ns_);
+  return t;
+}
+
+}  // namespace ortholab

@@ -1,0 +1,78 @@
+// The controller's compute time per call over one run, for its real-time
+// feasibility (timing.json, docs/sweep.md): nearest-rank p50 and p99, max,
+// mean, and the calls that took longer than the control period, in memory
+// bounded whatever the run's length.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <vector>
+
+namespace ortholab {
+
+// At most this many calls are kept one by one (exact quantiles; 512 KiB);
+// a run with more calls counts them in ComputeTimer's fixed histogram.
+inline constexpr long kExactComputeCalls = 1L << 16;
+// The histogram's sub-buckets per power of two of nanoseconds: a quantile
+// from it is at most 1/128 (0.8 %) above the exact one (times under 128 ns
+// are exact).
+inline constexpr int kComputeHistogramSubBuckets = 128;
+
+// What ComputeTimer measured.
+struct ComputeTiming {
+  long calls = 0;         // controller calls timed
+  double period_s = 0.0;  // the control period they are held against
+  double mean_us = 0.0, p50_us = 0.0, p99_us = 0.0, max_us = 0.0;
+  long over_period = 0;  // calls whose compute time exceeded period_s
+  bool exact = true;     // quantiles exact; else histogram upper bounds
+};
+
+class ComputeTimer {
+ public:
+  // `expected_calls`: the run's controller calls (sizes the buffer, or
+  // chooses the histogram beyond kExactComputeCalls); `period_s` the
+  // control period.
+  ComputeTimer(long expected_calls, double period_s);
+
+  // One call's compute time. Constant time, no allocation.
+  void Add(std::chrono::nanoseconds d) {
+    const uint64_t ns = d.count() > 0 ? static_cast<uint64_t>(d.count()) : 0;
+    ++calls_;
+    sum_ns_ += static_cast<double>(ns);
+    if (ns > max_ns_) max_ns_ = ns;
+    over_period_ += ns > period_ns_;
+    if (!histogram_.empty()) {
+      ++histogram_[Bucket(ns)];
+    } else if (samples_.size() < samples_.capacity()) {
+      samples_.push_back(ns);  // reserved: no allocation
+    } else {
+      ToHistogram(ns);  // more calls than expected
+    }
+  }
+
+  // The summary so far (orders the kept samples).
+  ComputeTiming Summary();
+
+  // The histogram bucket of `ns` and the largest value it holds (public
+  // for the tests).
+  static size_t Bucket(uint64_t ns);
+  static uint64_t BucketTop(size_t bucket);
+
+ private:
+  // The nearest-rank quantile num / den: the smallest value that at least
+  // ceil(calls * num / den) of the calls do not exceed.
+  uint64_t Quantile(long num, long den);
+  // Moves the kept samples into the histogram, then counts `ns` there.
+  void ToHistogram(uint64_t ns);
+
+  double period_s_;
+  uint64_t period_ns_;
+  long calls_ = 0;
+  double sum_ns_ = 0.0;
+  uint64_t max_ns_ = 0;
+  long over_period_ = 0;
+  std::vector<uint64_t> samples_;    // exact mode
+  std::vector<uint64_t> histogram_;  // histogram mode (non-empty)
+};
+
+}  // namespace ortholab
