@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <thread>
 
 #include "cli_test_util.h"
@@ -472,6 +473,49 @@ TEST(CliCheckTest, ExitCodesPassFailMissingAndBadInput) {
       check(R"({"checks": [{"experiment": "x", "metric": "ah", "maxx": 1}]})");
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.err.find("checks.0.maxx"), std::string::npos) << bad.err;
+}
+
+TEST(CliTest, TableTimingAddsEachVariantsComputeTime) {
+  TempDir dir;
+  const std::string file = dir.Write("s.json", std::string(R"({"base": ")") +
+                                                   ORTHOLAB_TEST_SOURCE_DIR +
+                                                   "/" + kExperiment + R"(",
+      "sweep": {"grid": {"controller.kd": [400, 800]}},
+      "pivot": {"rows": "controller.kd"}})");
+  const std::string out = dir.File("s");
+  Cli sweep =
+      RunCli(dir, "sweep " + file +
+                      " --set duration=0.2 --jobs 1 --quiet --out " + out);
+  ASSERT_EQ(sweep.code, 0) << sweep.err;
+  // Without --timing: the sweep's own pivot; with it, a row per variant.
+  Cli pivot = RunCli(dir, "table " + out);
+  ASSERT_EQ(pivot.code, 0) << pivot.err;
+  EXPECT_EQ(pivot.out.find("compute_p99_us"), std::string::npos) << pivot.out;
+  Cli t = RunCli(dir, "table " + out + " --timing --metric ah --format csv");
+  ASSERT_EQ(t.code, 0) << t.err;
+  const std::vector<std::string> lines = testing::Lines(t.out);
+  ASSERT_EQ(lines.size(), 3u) << t.out;
+  EXPECT_EQ(lines[0],
+            "id,status,ah,compute_p50_us,compute_p99_us,compute_max_us,"
+            "period_us,over_period,realtime_factor");
+  for (size_t r = 1; r < lines.size(); ++r) {
+    std::vector<std::string> cells;
+    std::stringstream row(lines[r]);
+    for (std::string c; std::getline(row, c, ',');) cells.push_back(c);
+    ASSERT_EQ(cells.size(), 9u) << lines[r];
+    EXPECT_EQ(cells[1], "ok");
+    const double p50 = std::stod(cells[3]), p99 = std::stod(cells[4]),
+                 max = std::stod(cells[5]);
+    EXPECT_GT(p50, 0.0) << lines[r];
+    EXPECT_LE(p50, p99) << lines[r];
+    EXPECT_LE(p99, max) << lines[r];
+    EXPECT_EQ(cells[6], "1000") << lines[r];  // the timestep: every step
+    EXPECT_GE(std::stol(cells[7]), 0) << lines[r];
+  }
+  // A pivot reads summary.json, which holds no timing.
+  Cli rows = RunCli(dir, "table " + out + " --timing --rows controller.kd");
+  EXPECT_EQ(rows.code, 2);
+  EXPECT_NE(rows.err.find("--timing"), std::string::npos) << rows.err;
 }
 
 // bench run's report (its fields and their consistency, not its speed): a

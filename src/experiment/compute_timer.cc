@@ -13,7 +13,7 @@ constexpr int kSubBits = 7;
 static_assert(kSub == 1u << kSubBits, "sub-buckets are a power of two");
 constexpr size_t kBuckets = (64 - kSubBits + 1) * kSub;
 
-double Us(uint64_t ns) { return static_cast<double>(ns) * 1e-3; }
+double Us(uint64_t ns) { return static_cast<double>(ns) / 1000.0; }
 
 }  // namespace
 
@@ -71,7 +71,7 @@ ComputeTiming ComputeTimer::Summary() {
   t.over_period = over_period_;
   t.exact = histogram_.empty();
   if (calls_ == 0) return t;
-  t.mean_us = sum_ns_ / static_cast<double>(calls_) * 1e-3;
+  t.mean_us = sum_ns_ / static_cast<double>(calls_) / 1000.0;
   t.p50_us = Us(Quantile(1, 2));
   t.p99_us = Us(Quantile(99, 100));
   t.max_us = Us(max_ns_);
