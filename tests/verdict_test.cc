@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <map>
 
 #include "core/error.h"
@@ -76,6 +77,46 @@ std::vector<ClaimVerdict> Verdicts(const std::string& file) {
         }
         return &it->second;
       });
+}
+
+// fit's residual is the verdicts' band: <= 1 exactly on the rows whose
+// verdict is "reproduced", for every compare that has a number.
+TEST(VerdictTest, ClaimResidualIsAtMostOneExactlyWhenReproduced) {
+  TempDir dir;
+  const std::string file = dir.Write("claims.json", kClaims);
+  const ClaimTargets targets = ReadClaimTargets(file);
+  EXPECT_EQ(targets.ids,
+            (std::vector<std::string>{"ah", "zero", "bound", "order"}));
+  EXPECT_EQ(targets.relations, std::vector<std::string>{"order"});
+  ASSERT_EQ(targets.targets.size(), 9u);
+  EXPECT_EQ(targets.targets[1].json_path, "claims.0.ours.1");
+  EXPECT_DOUBLE_EQ(targets.targets[0].band, 0.2);  // rel 0.1 of 2
+  const std::map<std::string, Json> results = Results();
+  const std::vector<ClaimVerdict> verdicts = Verdicts(file);
+  int compared = 0;
+  for (size_t i = 0; i < targets.targets.size(); ++i) {
+    const ClaimTarget& t = targets.targets[i];
+    const Json& r = results.at(t.experiment);
+    const Json* v =
+        r["metrics"].contains(t.metric) ? &r["metrics"][t.metric] : nullptr;
+    if (r["status"] != "ok" || v == nullptr || !v->is_number()) continue;
+    ++compared;
+    EXPECT_EQ(ClaimResidual(t, v->get<double>()) <= 1.0,
+              verdicts[i].verdict == kReproduced)
+        << t.id << " " << t.protocol;
+  }
+  EXPECT_EQ(compared, 7);
+  // ah 2.1 against 2 +- 0.2; at_most 2 (band 0.1): 2.05 is half a band
+  // over, 1.5 under the bound counts 0, 9 is 70 bands over; a zero band is
+  // 0 on the value, infinite off it.
+  EXPECT_DOUBLE_EQ(ClaimResidual(targets.targets[0], 2.1), 0.5);
+  EXPECT_NEAR(ClaimResidual(targets.targets[7], 2.05), 0.5, 1e-9);
+  EXPECT_EQ(ClaimResidual(targets.targets[7], 1.5), 0.0);
+  EXPECT_NEAR(ClaimResidual(targets.targets[8], 9.0), 70.0, 1e-9);
+  ClaimTarget exact = targets.targets[0];
+  exact.band = 0.0;
+  EXPECT_EQ(ClaimResidual(exact, 2.0), 0.0);
+  EXPECT_EQ(ClaimResidual(exact, 2.1), HUGE_VAL);
 }
 
 TEST(VerdictTest, VerdictsComeFromTheNumbersAndTheTolerances) {

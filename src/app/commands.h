@@ -9,6 +9,7 @@
 
 #include "render/render.h"
 #include "sweep/evaluate.h"
+#include "sweep/fit.h"
 #include "sweep/tune.h"
 
 namespace ortholab {
@@ -195,5 +196,21 @@ struct LinearizeOptions {
 // Runs the experiment to t and prints the Stirling linear model of the step
 // there as JSON (docs/linearize.md).
 int RunLinearize(const LinearizeOptions& o);
+
+// `ortholab fit CLAIMS.json` (docs/robust.md, "Fitting a set-up to a
+// table"; src/app/fit_command.cc).
+struct FitCommandOptions {
+  std::string claims_file;
+  std::vector<std::string> holdouts;  // claim ids reported, never fitted
+  FitOptions fit;                     // params, loss, algorithm, budget, out
+  bool quiet = false;
+};
+// The fit's targets from the claims file: every claim with a number, under
+// each protocol, its residual the verdicts' (papers/verdict.h ClaimResidual);
+// each experiment found by its spec name under the claims file's folder.
+// InputError (file, JSON path or flag) for an unknown --holdout id, a
+// missing or ambiguous experiment.
+FitOptions FitOptionsFromClaims(const FitCommandOptions& o);
+int CommandFit(const FitCommandOptions& o);
 
 }  // namespace ortholab

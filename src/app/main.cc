@@ -333,6 +333,36 @@ void AddTune(Cli& cli) {
   AddIsolation(cmd, &o->tune.isolation);
 }
 
+void AddFit(Cli& cli) {
+  auto o = std::make_shared<FitCommandOptions>();
+  o->fit.out_dir = "results/fit";
+  CLI::App* cmd = cli.Add(
+      "fit", "fit set-up fields to a paper's table of claims (NLopt)",
+      [o] { return CommandFit(*o); }, true);
+  cmd->add_option("claims", o->claims_file, "claims JSON (docs/verdicts.md)")
+      ->required();
+  cmd->add_option("--param", o->fit.params,
+                  "fitted field PATH=LO:HI or PATH=LO:HI:log (repeatable)")
+      ->allow_extra_args(false)
+      ->required();
+  cmd->add_option("--holdout", o->holdouts,
+                  "claim id reported but never fitted (repeatable)")
+      ->allow_extra_args(false);
+  cmd->add_option("--loss", o->fit.loss,
+                  "squares or sum of the residuals (default squares)");
+  cmd->add_option("--algorithm", o->fit.algorithm,
+                  "bobyqa, neldermead, sbplx or cobyla (default bobyqa)");
+  cmd->add_option("--max-evals", o->fit.max_evals,
+                  "evaluations in all, the start included (default 60)");
+  cmd->add_option("--seed", o->fit.seed, "random seed (default 1)");
+  AddSets(cmd, &o->fit.sets, "fix PATH=VALUE in every experiment (repeatable)");
+  cmd->add_option("--out", o->fit.out_dir,
+                  "output folder (default results/fit)");
+  cli.OutputPath(&o->fit.out_dir);
+  cmd->add_flag("--quiet", o->quiet, "no progress on stderr");
+  AddIsolation(cmd, &o->fit.isolation);
+}
+
 void AddMerge(Cli& cli) {
   auto o = std::make_shared<MergeOptions>();
   CLI::App* cmd = cli.Add("merge", "combine shard folders into one summary",
@@ -581,8 +611,8 @@ int main(int argc, char** argv) {
   mju_user_free = MujocoFree;
   Cli cli;
   for (auto add : {AddRun, AddMetrics, AddBench, AddTable, AddSweep, AddTune,
-                   AddMerge, AddCheck, AddRender, AddReport, AddControllers,
-                   AddInspect, AddLinearize, AddSchema}) {
+                   AddFit, AddMerge, AddCheck, AddRender, AddReport,
+                   AddControllers, AddInspect, AddLinearize, AddSchema}) {
     add(cli);
   }
 

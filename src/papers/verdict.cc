@@ -1,5 +1,6 @@
 #include "papers/verdict.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <optional>
@@ -26,6 +27,7 @@ struct Protocol {
   // `status`: the run's status the row expects when it is not ok ("" = ok).
   std::string protocol, experiment, metric, why, expect, status;
   std::optional<Than> than;
+  std::string path;  // JSON path of the entry ("claims.0.ours.1")
 };
 
 struct Claim {
@@ -43,6 +45,11 @@ struct Claims {
 
 const std::vector<std::string> kVerdicts = {kReproduced, kDiffers,
                                             kNotReproduced};
+
+// The tolerance band of a claim with a number: max(abs, rel |paper|).
+double Band(const Claim& c) {
+  return std::max(c.tol_abs, c.tol_rel * std::fabs(*c.paper));
+}
 
 }  // namespace
 
@@ -99,6 +106,7 @@ Claims ReadClaims(const std::string& file) {
     c.why = cr.String("why", "");
     ForEachListed(cr, "ours", [&](JsonReader& pr) {
       Protocol p;
+      p.path = pr.path();
       p.protocol = pr.RequiredString("protocol");
       p.experiment = pr.RequiredString("experiment");
       p.metric = pr.RequiredString("metric");
@@ -213,7 +221,7 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
             FormatNumber(*y, kTableDigits);
   } else {
     const double paper = *c.paper;
-    const double tol = std::max(c.tol_abs, c.tol_rel * std::fabs(paper));
+    const double tol = Band(c);
     const double f = c.differs_factor;
     bool within = false, near = false;
     if (c.compare == Compare::kEqual) {
@@ -248,7 +256,7 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
 std::string PaperCell(const Claim& c) {
   if (!c.paper_text.empty()) return c.paper_text;
   if (!c.paper) return "-";
-  const double tol = std::max(c.tol_abs, c.tol_rel * std::fabs(*c.paper));
+  const double tol = Band(c);
   std::string prefix = c.compare == Compare::kAtMost    ? "<= "
                        : c.compare == Compare::kAtLeast ? ">= "
                                                         : "";
@@ -284,6 +292,40 @@ std::vector<CheckOutcome> CheckClaims(const ClaimsCheck& c,
     out.push_back(std::move(o));
   }
   return out;
+}
+
+ClaimTargets ReadClaimTargets(const std::string& claims_file) {
+  ClaimTargets out;
+  for (const Claim& c : ReadClaims(claims_file).claims) {
+    out.ids.push_back(c.id);
+    if (!c.paper) {
+      out.relations.push_back(c.id);
+      continue;
+    }
+    for (const Protocol& p : c.ours) {
+      ClaimTarget t;
+      t.id = c.id;
+      t.protocol = p.protocol;
+      t.experiment = p.experiment;
+      t.metric = p.metric;
+      t.compare = c.compare == Compare::kAtMost    ? "at_most"
+                  : c.compare == Compare::kAtLeast ? "at_least"
+                                                   : "equal";
+      t.paper = *c.paper;
+      t.band = Band(c);
+      t.json_path = p.path;
+      out.targets.push_back(t);
+    }
+  }
+  return out;
+}
+
+double ClaimResidual(const ClaimTarget& t, double ours) {
+  const double d = t.compare == "at_most"    ? std::max(0.0, ours - t.paper)
+                   : t.compare == "at_least" ? std::max(0.0, t.paper - ours)
+                                             : std::fabs(ours - t.paper);
+  if (t.band > 0.0) return d / t.band;
+  return d == 0.0 ? 0.0 : HUGE_VAL;
 }
 
 std::string ClaimsTitle(const std::string& claims_file) {

@@ -72,6 +72,33 @@ std::string VerdictTable(const std::string& title,
 std::vector<CheckOutcome> CheckClaims(const ClaimsCheck& c,
                                       const ResultLookup& lookup);
 
+// A claim under one protocol as a number to fit (`ortholab fit`,
+// docs/robust.md "Fitting a set-up to a table").
+struct ClaimTarget {
+  std::string id, protocol, experiment, metric;
+  std::string compare;    // equal, at_most or at_least
+  double paper = 0.0;     // the paper's number
+  double band = 0.0;      // the verdicts' tolerance: max(abs, rel |paper|)
+  std::string json_path;  // of the protocol entry ("claims.0.ours.1")
+};
+
+struct ClaimTargets {
+  std::vector<ClaimTarget> targets;  // in file order
+  std::vector<std::string> ids;      // every claim id, in file order
+  // Ids of the less_than / greater_than claims: a relation to another run,
+  // no number to fit.
+  std::vector<std::string> relations;
+};
+
+// The numeric claims of claims_file (InputError for a malformed file).
+ClaimTargets ReadClaimTargets(const std::string& claims_file);
+
+// Our value's distance from the claim's band, in band units: |x - p| / band
+// for `equal`, (x - p) / band above the bound for `at_most` (0 below it),
+// (p - x) / band for `at_least`; it is <= 1 exactly when the verdict is
+// "reproduced" (a zero band: 0 on the value, infinity off it).
+double ClaimResidual(const ClaimTarget& t, double ours);
+
 // The title line of claims_file.
 std::string ClaimsTitle(const std::string& claims_file);
 

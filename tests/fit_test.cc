@@ -1,0 +1,126 @@
+// The fit driver (sweep/fit.h) with hand-made targets: a parameter is set
+// only in the experiments that have its field, held-out targets stay out of
+// the objective, the loss is the sum of squares or the sum, bad options are
+// refused.
+#include "sweep/fit.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+
+#include "controllers/impedance.h"
+#include "core/error.h"
+#include "test_util.h"
+
+namespace ortholab {
+namespace {
+
+using testing::TempDir;
+
+constexpr char kSpec[] = R"({
+  "name": "fit_spring",
+  "model": "spring.xml",
+  "duration": 0.3,
+  "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800,
+                 "x_d_m": 0.0},
+  "reference": {"type": "constant", "value": 40},
+  "metrics": {"signal": "force", "reference": "ref"}
+})";
+
+FitTarget Target(const std::string& id, const std::string& experiment,
+                 double paper, bool holdout) {
+  FitTarget t;
+  t.id = id;
+  t.protocol = "p";
+  t.experiment = experiment;
+  t.metric = "steady_error";
+  t.compare = "equal";
+  t.paper = paper;
+  t.tolerance = 1.0;
+  t.residual = [paper](double x) { return std::fabs(x - paper); };
+  t.holdout = holdout;
+  return t;
+}
+
+class FitTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_.Write("spring.xml", kSpringExampleMjcf);
+    Json adaptive = Json::parse(kSpec);
+    adaptive["name"] = "fit_adaptive";
+    adaptive["controller"] = {{"type", "adaptive_impedance"}};
+    o_.experiments = {
+        {"fit_spring", dir_.Write("spring.json", kSpec)},
+        {"fit_adaptive", dir_.Write("adaptive.json", adaptive.dump())}};
+    o_.targets = {Target("spring", "fit_spring", 5.0, false),
+                  Target("adaptive", "fit_adaptive", 0.0, true)};
+    o_.params = {"controller.x_d_m=0:0.1"};
+    o_.out_dir = dir_.File("fit");
+    o_.max_evals = 3;
+  }
+  TempDir dir_;
+  FitOptions o_;
+};
+
+TEST_F(FitTest, AParamIsSetOnlyWhereItsFieldIsAndHoldoutsStayOut) {
+  const FitOutcome out = RunFit(o_);
+  const Json& bounds = out.fit["param_bounds"][0];
+  EXPECT_EQ(bounds["experiments"], Json({"fit_spring"}));
+  EXPECT_EQ(bounds["unchanged_in"], Json({"fit_adaptive"}));
+  // The adaptive run never changes: simulated once, reused after.
+  const Json history =
+      Json::parse(testing::ReadAll(dir_.File("fit/history.json")));
+  const Json& evals = history["evaluations"];
+  ASSERT_EQ(evals.size(), 3u);
+  std::set<std::string> spring_runs;
+  for (const Json& e : evals) {
+    EXPECT_EQ(e["runs"]["fit_adaptive"], evals[0]["runs"]["fit_adaptive"]);
+    spring_runs.insert(e["runs"]["fit_spring"].get<std::string>());
+  }
+  EXPECT_GT(spring_runs.size(), 1u);
+  EXPECT_EQ(out.runs_executed, static_cast<int>(spring_runs.size()) + 1);
+  EXPECT_EQ(out.runs_executed + out.runs_reused, 6);
+  for (const Json& e : evals) {
+    // The objective is the fitted residual alone (squared); the held-out
+    // one is recorded beside it.
+    const double fitted = e["residuals"][0];
+    EXPECT_DOUBLE_EQ(e["objective"].get<double>(), fitted * fitted);
+    EXPECT_GT(e["residuals"][1].get<double>(), 0.0);
+  }
+  EXPECT_EQ(out.fit["holdout"][0]["id"], "adaptive");
+
+  EXPECT_EQ(out.fit["loss"], "squares");
+  const double r = out.fit["fitted"][0]["residual"];
+  EXPECT_DOUBLE_EQ(out.fit["objective"].get<double>(), r * r);
+
+  // The sum: the objective is the residual itself.
+  FitOptions sum = o_;
+  sum.loss = "sum";
+  sum.out_dir = dir_.File("fit_sum");
+  const Json& f = RunFit(sum).fit;
+  EXPECT_DOUBLE_EQ(f["objective"].get<double>(),
+                   f["fitted"][0]["residual"].get<double>());
+}
+
+TEST_F(FitTest, RefusesBadOptions) {
+  FitOptions o = o_;
+  o.loss = "median";
+  EXPECT_INPUT_ERROR([&] { RunFit(o); }, "median", "expected squares or sum");
+  o = o_;
+  o.algorithm = "direct";
+  EXPECT_INPUT_ERROR([&] { RunFit(o); }, "direct", "expected bobyqa");
+  o = o_;
+  o.targets[0].holdout = true;
+  EXPECT_INPUT_ERROR([&] { RunFit(o); }, "", "every claim is held out");
+  o = o_;
+  o.params = {"controller.type=0:1"};
+  EXPECT_INPUT_ERROR([&] { RunFit(o); }, "controller.type",
+                     "expected a numeric field");
+  o = o_;
+  o.params = {"controller.x_d_m=0:1", "controller.x_d_m=0:2"};
+  EXPECT_INPUT_ERROR([&] { RunFit(o); }, "controller.x_d_m", "given twice");
+}
+
+}  // namespace
+}  // namespace ortholab
