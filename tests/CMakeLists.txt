@@ -29,7 +29,7 @@ set(ORTHOLAB_TESTS_report check identity pivot report_page result
                           results_dir shipped_metrics table)
 set(ORTHOLAB_TESTS_sweep slurm sweep_runner sweep_spec sweep_summary tune
                         worker_pool)
-set(ORTHOLAB_TESTS_app cli cli_sweep controllers_command hostile_input
+set(ORTHOLAB_TESTS_app cli cli_sweep cli_tune controllers_command hostile_input
                        inspect_command
                        linearize_command render)
 set(ORTHOLAB_TESTS_papers paper_a paper_a_sim paper_b_robustness paper_table

@@ -6,9 +6,11 @@
 
 #include <cmath>
 #include <filesystem>
+#include <optional>
 
 #include "controllers/impedance.h"
 #include "core/error.h"
+#include "core/text.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -46,6 +48,17 @@ class TuneTest : public ::testing::Test {
     o.params = params;
     o.out_dir = dir_.File(out);
     return o;
+  }
+  // kSpec named `name` with bone stiffness `ke_Npm`: its file.
+  std::string Bone(const std::string& name, double ke_Npm) {
+    Json other = Json::parse(kSpec);
+    other["name"] = name;
+    other["environment"] = {{"initial",
+                             {{{"element", "tendon"},
+                               {"name", "bone"},
+                               {"field", "stiffness"},
+                               {"value", ke_Npm}}}}};
+    return dir_.Write(name + ".json", other.dump());
   }
   Json History(const std::string& out) {
     return Json::parse(ReadAll(dir_.File(out + "/history.json")));
@@ -269,14 +282,7 @@ TEST_F(TuneTest, RunsThatHitASafetyLimitGetThePenalty) {
 
 TEST_F(TuneTest, AggregatesOverScenarios) {
   // A second scenario with a stiffer bone: the mean and the max differ.
-  Json other = Json::parse(kSpec);
-  other["name"] = "stiff_bone";
-  other["environment"] = {{"initial",
-                           {{{"element", "tendon"},
-                             {"name", "bone"},
-                             {"field", "stiffness"},
-                             {"value", 1600.0}}}}};
-  std::string file = dir_.Write("stiff.json", other.dump());
+  const std::string file = Bone("stiff_bone", 1600);
   for (const char* agg : {"mean", "max"}) {
     TuneOptions o = Options({"controller.x_d_m=0:0.1"}, agg);
     o.scenarios = {file};
@@ -292,6 +298,290 @@ TEST_F(TuneTest, AggregatesOverScenarios) {
       EXPECT_DOUBLE_EQ(e["objective"].get<double>(), std::string(agg) == "mean"
                                                          ? (a + b) / 2
                                                          : std::max(a, b));
+    }
+  }
+}
+
+// Every aggregate over three bones: the evaluation's objective is that
+// aggregate of its cases' objectives, and best.json holds all of them.
+TEST_F(TuneTest, QuantileAndCvarAggregatesOverScenarios) {
+  std::vector<std::string> files;
+  for (double ke : {1200.0, 1600.0, 2400.0})
+    files.push_back(Bone("bone_" + std::to_string(static_cast<int>(ke)), ke));
+  for (const char* agg : {"p90", "p95", "cvar90", "success"}) {
+    TuneOptions o = Options({"controller.x_d_m=0:0.1"}, agg);
+    o.scenarios = files;
+    o.objective = "steady_error";
+    o.aggregate = agg;
+    o.max_evals = 4;
+    const TuneOutcome out = RunTune(o);
+    const Json h = History(agg);
+    for (const auto& e : h["evaluations"]) {
+      ASSERT_EQ(e["scenarios"].size(), 4u);
+      std::vector<double> v;
+      for (const auto& c : e["scenarios"]) v.push_back(c["objective"]);
+      const double expected =
+          std::string(agg) == "success" ? 0.0 : AggregateValues(agg, v);
+      EXPECT_DOUBLE_EQ(e["objective"].get<double>(), expected) << agg;
+    }
+    const Json& a = out.best["aggregates"];
+    std::vector<double> v;
+    for (const auto& c :
+         h["evaluations"][out.best["best_eval"].get<int>()]["scenarios"])
+      v.push_back(c["objective"]);
+    for (const char* name : {"mean", "max", "p90", "p95", "cvar90", "cvar95"})
+      EXPECT_DOUBLE_EQ(a[name].get<double>(), AggregateValues(name, v)) << name;
+    EXPECT_EQ(a["success"], 1.0);
+    // The best point's metrics, aggregated the same way.
+    EXPECT_GT(out.best["metrics"]["steady_error"].get<double>(), 0.0);
+  }
+}
+
+// A target distance: the rest point whose steady error is 5 N, in closed
+// form (FindsTheClosedFormRestPoint).
+TEST_F(TuneTest, TargetDistanceFindsTheTarget) {
+  const double ks = kKp * kKe / (kKp + kKe);
+  const double x_target = (kFr - 5.0 * (800 + ks) / 800) / ks;
+  TuneOptions o = Options({"controller.x_d_m=0:0.1"}, "target");
+  o.objective = "|steady_error - 5|/0.1";
+  o.max_evals = 40;
+  const TuneOutcome out = RunTune(o);
+  EXPECT_NEAR(out.best["params"]["controller.x_d_m"].get<double>(), x_target,
+              1e-5);
+  EXPECT_LT(out.best["objective"].get<double>(), 0.05);
+}
+
+// A tune file: its experiment and scenarios relative to it, flags over its
+// keys; errors name the file and the key.
+TEST_F(TuneTest, TuneFileRelativePathsAndFlagsOverride) {
+  fs::create_directories(dir_.File("study"));
+  const std::string file = dir_.Write("study/tune.json", R"({
+    "experiment": "../spec.json", "params": ["controller.kd=200:2000"],
+    "objective": "ah", "aggregate": "max", "scenarios": ["../spec.json"],
+    "algorithm": "sbplx", "max_evals": 3, "seed": 4, "set": ["duration=1"]})");
+  const std::optional<TuneOptions> f = ReadTuneFile(file);
+  ASSERT_TRUE(f);
+  EXPECT_EQ(fs::weakly_canonical(f->experiment), fs::weakly_canonical(spec_));
+  ASSERT_EQ(f->scenarios.size(), 1u);
+  EXPECT_EQ(fs::weakly_canonical(f->scenarios[0]), fs::weakly_canonical(spec_));
+  EXPECT_EQ(f->aggregate, "max");
+  EXPECT_EQ(f->algorithm, "sbplx");
+  EXPECT_EQ(f->max_evals, 3);
+  EXPECT_EQ(f->seed, 4u);
+  EXPECT_EQ(f->sets, std::vector<std::string>{"duration=1"});
+  TuneOptions flags = Options({"controller.bd=10:100"}, "file");
+  flags.max_evals = 2;
+  flags.objective = "rms_error";
+  const TuneOptions o = OverlayTuneFlags(*f, flags, {"--max-evals"});
+  EXPECT_EQ(o.max_evals, 2);            // the flag
+  EXPECT_EQ(o.objective, "ah");         // the file's
+  EXPECT_EQ(o.params, f->params);       // the file's
+  EXPECT_EQ(o.out_dir, flags.out_dir);  // flags only
+  EXPECT_EQ(OverlayTuneFlags(*f, flags, {"--param"}).params, flags.params);
+  const TuneOutcome out = RunTune(o);
+  EXPECT_EQ(out.evaluations, 2);
+  EXPECT_EQ(out.best["algorithm"], "sbplx");
+  EXPECT_EQ(out.best["aggregate"], "max");
+  // An experiment is no tune file.
+  EXPECT_FALSE(ReadTuneFile(spec_));
+  EXPECT_FALSE(ReadTuneFile(dir_.File("missing.json")));
+}
+
+TEST_F(TuneTest, TuneFileErrorsNameTheFileAndKey) {
+  struct Case {
+    const char* body;
+    const char* expected;  // prefix of the error after "FILE: "
+  };
+  const Case cases[] = {
+      {R"({"experiment": "spec.json", "paramz": []})", "paramz: unknown key"},
+      {R"({"experiment": 3})", "experiment: expected a non-empty string"},
+      {R"({"experiment": "spec.json", "params": ["controller.kd=1:2", 7]})",
+       "params.1: expected a non-empty string"},
+      {R"({"experiment": "spec.json", "params": ["controller.kd=5:1"]})",
+       "params.0: expected LO < HI"},
+      {R"({"experiment": "spec.json", "params": "controller.kd=1:2"})",
+       "params: expected an array of strings"},
+      {R"({"experiment": "spec.json", "objective": "ah+"})",
+       "objective: expected a metric key"},
+      {R"({"experiment": "spec.json", "aggregate": "median"})",
+       "aggregate: expected mean, max"},
+      {R"({"experiment": "spec.json", "algorithm": "newton"})",
+       "algorithm: unknown algorithm"},
+      {R"({"experiment": "spec.json", "max_evals": 0})",
+       "max_evals: expected an integer >= 1"},
+      {R"({"experiment": "spec.json", "seed": -1})",
+       "seed: expected an integer >= 0"},
+  };
+  int k = 0;
+  for (const Case& c : cases) {
+    const std::string file =
+        dir_.Write("bad" + std::to_string(k++) + ".json", c.body);
+    try {
+      ReadTuneFile(file);
+      ADD_FAILURE() << c.body << " was read";
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind(file + ": " + c.expected, 0), 0u)
+          << e.what();
+    }
+  }
+  // Found only once the experiment is read: still the file's key.
+  const std::string file =
+      dir_.Write("later.json", R"({"experiment": "spec.json", "max_evals": 2,
+        "params": ["controller.kd=100:900", "controller.nope=1:2"],
+        "objective": "ahh"})");
+  TuneOptions o =
+      OverlayTuneFlags(*ReadTuneFile(file), Options({}, "later"), {});
+  std::string message = InputErrorOf(o);
+  EXPECT_EQ(message.rfind(file + ": params.1: controller.nope: ", 0), 0u)
+      << message;
+  o.params.pop_back();
+  message = InputErrorOf(o);
+  EXPECT_EQ(message.rfind(file + ": objective: ahh: no such metric", 0), 0u)
+      << message;
+}
+
+// A constraint that moves the optimum: the steady error, minimised over
+// rest points up to its zero, must stay >= 5 N; the constrained optimum is
+// the closed-form rest point of a 5 N error, met at the best point with the
+// reported margin, by every algorithm path.
+TEST_F(TuneTest, AConstraintMovesTheOptimumAndIsMetAtTheBest) {
+  const double ks = kKp * kKe / (kKp + kKe);
+  const double x_opt = kFr / ks;
+  const double x5 = (kFr - 5.0 * (800 + ks) / 800) / ks;
+  struct Case {
+    const char* algorithm;
+    const char* local;
+    const char* method;
+    double tolerance;  // on the objective above 5
+  };
+  for (const Case& c : {Case{"cobyla", "bobyqa", "native", 0.05},
+                        Case{"auglag", "bobyqa", "native", 0.05},
+                        Case{"auglag", "cobyla", "native", 0.05},
+                        Case{"isres", "bobyqa", "native", 2.0},
+                        Case{"bobyqa", "bobyqa", "penalty", 0.05},
+                        Case{"sbplx", "bobyqa", "penalty", 0.05}}) {
+    const std::string name = std::string(c.algorithm) + "_" + c.local;
+    TuneOptions o =
+        Options({"controller.x_d_m=0:" + FormatNumber(x_opt, 17)}, name);
+    o.objective = "steady_error";
+    o.constraints = {"steady_error >= 5"};
+    o.algorithm = c.algorithm;
+    o.local = c.local;
+    o.max_evals = 40;
+    const TuneOutcome out = RunTune(o);
+    const Json& b = out.best;
+    EXPECT_EQ(b["constraint_method"], c.method) << name;
+    ASSERT_EQ(b["constraints"].size(), 1u);
+    const Json& k = b["constraints"][0];
+    EXPECT_EQ(k["expression"], "steady_error >= 5");
+    EXPECT_EQ(k["aggregate"], "max");
+    EXPECT_EQ(k["bound"], 5.0);
+    EXPECT_TRUE(k["met"].get<bool>()) << name;
+    EXPECT_TRUE(b["feasible"].get<bool>()) << name;
+    EXPECT_TRUE(out.feasible);
+    EXPECT_DOUBLE_EQ(k["margin"].get<double>(), k["value"].get<double>() - 5.0);
+    EXPECT_DOUBLE_EQ(k["value"].get<double>(), b["objective"].get<double>());
+    EXPECT_GE(b["objective"].get<double>(), 5.0) << name;
+    EXPECT_LT(b["objective"].get<double>(), 5.0 + c.tolerance) << name;
+    if (c.tolerance < 1)
+      EXPECT_NEAR(b["params"]["controller.x_d_m"].get<double>(), x5, 2e-4)
+          << name;
+    EXPECT_EQ(out.best_params.at("controller.x_d_m"),
+              b["params"]["controller.x_d_m"].get<double>());
+    EXPECT_EQ(out.best_objective, b["objective"].get<double>());
+    EXPECT_EQ(out.best_metrics["steady_error"], b["objective"]);
+    // The best is the best feasible evaluation: every lower objective in
+    // the history is infeasible.
+    const Json h = History(name);
+    for (const auto& e : h["evaluations"]) {
+      ASSERT_TRUE(e.contains("feasible"));
+      if (e["objective"].get<double>() < b["objective"].get<double>())
+        EXPECT_FALSE(e["feasible"].get<bool>()) << name;
+      if (std::string(c.method) == "penalty") {
+        const double excess =
+            std::max(0.0, 5.0 - e["constraints"][0].get<double>());
+        EXPECT_DOUBLE_EQ(e["merit"].get<double>(),
+                         e["objective"].get<double>() +
+                             kConstraintPenalty * excess * excess);
+      } else {
+        EXPECT_FALSE(e.contains("merit"));
+      }
+    }
+  }
+}
+
+// success: the fraction of cases ok with every constraint met in that case.
+TEST_F(TuneTest, SuccessCountsCasesThatMeetEveryConstraint) {
+  // At x_d = 0 the errors are kd f_r / (kd + k_s): 20.2 N and 13.7 N.
+  TuneOptions o = Options({"controller.x_d_m=0:0.1"}, "success");
+  o.scenarios = {Bone("stiff_bone", 1600)};
+  o.objective = "steady_error";
+  o.aggregate = "success";
+  o.constraints = {"steady_error <= 17", "mean(steady_error) <= 17",
+                   "success >= 0.9"};
+  o.max_evals = 1;
+  const TuneOutcome out = RunTune(o);
+  const Json& b = out.best;
+  EXPECT_EQ(b["objective"], 0.5);  // 1 - success
+  EXPECT_EQ(b["aggregates"]["success"], 0.5);
+  const Json& k = b["constraints"];
+  ASSERT_EQ(k.size(), 3u);
+  EXPECT_FALSE(k[0]["met"].get<bool>());  // the max, 20.2
+  EXPECT_GT(k[0]["value"].get<double>(), 20);
+  EXPECT_LT(k[0]["margin"].get<double>(), -3);
+  EXPECT_TRUE(k[1]["met"].get<bool>());  // the mean, 17.0 - 0.03
+  EXPECT_EQ(k[2]["value"], 0.5);
+  EXPECT_EQ(k[2]["aggregate"], "success");
+  EXPECT_FALSE(k[2]["met"].get<bool>());
+  EXPECT_DOUBLE_EQ(k[2]["margin"].get<double>(), 0.5 - 0.9);
+  EXPECT_FALSE(b["feasible"].get<bool>());
+  EXPECT_FALSE(out.feasible);
+}
+
+TEST_F(TuneTest, StartOverridesTheStartPoint) {
+  TuneOptions o =
+      Options({"controller.kd=200:3000", "controller.bd=20:400"}, "start");
+  o.start = {{"controller.kd", 1234.5}, {"controller.bd", 1e9}};
+  o.max_evals = 1;
+  const TuneOutcome out = RunTune(o);
+  EXPECT_EQ(out.best["start"]["params"]["controller.kd"], 1234.5);
+  EXPECT_EQ(out.best["start"]["params"]["controller.bd"], 400.0);  // clamped
+  o.start = {{"controller.md", 1.0}};
+  EXPECT_NE(InputErrorOf(o).find("start: controller.md: not a tuned --param"),
+            std::string::npos);
+}
+
+TEST(TuneParseTest, Constraints) {
+  TuneConstraint c = ParseTuneConstraint("windows.recovery.overshoot_pct <= 5");
+  EXPECT_EQ(c.aggregate, "max");
+  EXPECT_TRUE(c.upper);
+  EXPECT_EQ(c.bound, 5);
+  ASSERT_EQ(c.terms.size(), 1u);
+  EXPECT_EQ(c.terms[0].key, "windows.recovery.overshoot_pct");
+  EXPECT_DOUBLE_EQ(c.Margin(3), 2);
+  c = ParseTuneConstraint("p95(rms_error + 0.5*|ah - 2|) >= -1e-3");
+  EXPECT_EQ(c.aggregate, "p95");
+  EXPECT_FALSE(c.upper);
+  EXPECT_EQ(c.bound, -1e-3);
+  ASSERT_EQ(c.terms.size(), 2u);
+  EXPECT_EQ(c.terms[1].kind, ObjectiveTerm::Kind::kAbsDistance);
+  EXPECT_DOUBLE_EQ(c.Margin(1), 1 + 1e-3);
+  c = ParseTuneConstraint("(ah - 3)^2 <= 1");
+  EXPECT_EQ(c.aggregate, "max");
+  EXPECT_EQ(c.terms[0].kind, ObjectiveTerm::Kind::kSquaredDistance);
+  c = ParseTuneConstraint(" success >= 0.9 ");
+  EXPECT_EQ(c.aggregate, "success");
+  EXPECT_TRUE(c.terms.empty());
+  for (const char* bad : {"ah < 5", "ah <= x", "<= 5", "p97(ah) <= 1",
+                          "success(ah) >= 1", "ah+ <= 1", "ah"}) {
+    try {
+      ParseTuneConstraint(bad);
+      ADD_FAILURE() << bad << " parsed";
+    } catch (const InputError& e) {
+      EXPECT_EQ(
+          std::string(e.what()).rfind(std::string("--constraint: ") + bad, 0),
+          0u)
+          << e.what();
     }
   }
 }
@@ -358,6 +648,14 @@ TEST_F(TuneTest, BadInputNamesTheOptionAndPath) {
   TuneOptions o = Options({"controller.kd=100:900"}, "bad_agg");
   o.aggregate = "median";
   EXPECT_NE(InputErrorOf(o).find("--aggregate: median"), std::string::npos);
+  o = Options({"controller.kd=100:900"}, "bad_local");
+  o.local = "newton";
+  EXPECT_NE(InputErrorOf(o).find("--local: newton: expected bobyqa or cobyla"),
+            std::string::npos);
+  o = Options({"controller.kd=100:900"}, "bad_constraint_key");
+  o.constraints = {"p95(ahh) <= 1"};
+  EXPECT_NE(InputErrorOf(o).find("--constraint: ahh: no such metric"),
+            std::string::npos);
   o = Options({"controller.kd=100:900"}, "bad_evals");
   o.max_evals = 0;
   EXPECT_NE(InputErrorOf(o).find("--max-evals"), std::string::npos);
@@ -370,6 +668,70 @@ TEST_F(TuneTest, BadInputNamesTheOptionAndPath) {
   EXPECT_NE(message.find("--param: controller.x_d_m:"), std::string::npos)
       << message;
   EXPECT_NE(message.find("adaptive.json"), std::string::npos) << message;
+}
+
+// Each aggregate on values whose answer is known by hand.
+TEST(TuneAggregateTest, KnownValues) {
+  const std::vector<double> ten = {7, 1, 9, 3, 5, 2, 10, 4, 8, 6};
+  EXPECT_DOUBLE_EQ(AggregateValues("mean", ten), 5.5);
+  EXPECT_DOUBLE_EQ(AggregateValues("max", ten), 10);
+  // Linear interpolation: h = 9 q; p90 at h = 8.1, p95 at h = 8.55.
+  EXPECT_DOUBLE_EQ(AggregateValues("p90", ten), 9.1);
+  EXPECT_DOUBLE_EQ(AggregateValues("p95", ten), 9.55);
+  // Worst 10 % of 10 values: the worst one; 5 %: half a value, the worst.
+  EXPECT_DOUBLE_EQ(AggregateValues("cvar90", ten), 10);
+  EXPECT_DOUBLE_EQ(AggregateValues("cvar95", ten), 10);
+  std::vector<double> forty;
+  for (int i = 1; i <= 40; ++i) forty.push_back(i);
+  // 4 worst of 40: (37+38+39+40)/4; 5 %: the worst 2.
+  EXPECT_DOUBLE_EQ(AggregateValues("cvar90", forty), 38.5);
+  EXPECT_DOUBLE_EQ(AggregateValues("cvar95", forty), 39.5);
+  std::vector<double> thirty;
+  for (int i = 1; i <= 30; ++i) thirty.push_back(i);
+  // 3 worst of 30 for 10 %; 1.5 for 5 %: (30 + 0.5 * 29) / 1.5.
+  EXPECT_DOUBLE_EQ(AggregateValues("cvar90", thirty), 29);
+  EXPECT_DOUBLE_EQ(AggregateValues("cvar95", thirty), (30 + 0.5 * 29) / 1.5);
+  // p95 of 30: h = 27.55 -> 28 + 0.55.
+  EXPECT_DOUBLE_EQ(AggregateValues("p95", thirty), 28.55);
+  for (const char* a : {"mean", "max", "p90", "p95", "cvar90", "cvar95"})
+    EXPECT_EQ(AggregateValues(a, {3.5}), 3.5) << a;
+  EXPECT_TRUE(IsTuneAggregate("success"));
+  EXPECT_FALSE(IsTuneAggregate("median"));
+}
+
+TEST(TuneParseTest, TargetDistances) {
+  auto terms = ParseObjective(
+      "2*|ah - 8.58|/0.5 + (rms_error - -1)^2 + "
+      "|windows.step.ah+2| + 0.1*(ah - 3)^2/4");
+  ASSERT_EQ(terms.size(), 4u);
+  using Kind = ObjectiveTerm::Kind;
+  EXPECT_EQ(terms[0].kind, Kind::kAbsDistance);
+  EXPECT_EQ(terms[0].weight, 2);
+  EXPECT_EQ(terms[0].key, "ah");
+  EXPECT_EQ(terms[0].target, 8.58);
+  EXPECT_EQ(terms[0].scale, 0.5);
+  EXPECT_DOUBLE_EQ(TermValue(terms[0], 9.58), 4.0);
+  EXPECT_DOUBLE_EQ(TermValue(terms[0], 7.58), 4.0);
+  EXPECT_EQ(terms[1].kind, Kind::kSquaredDistance);
+  EXPECT_EQ(terms[1].target, -1);
+  EXPECT_DOUBLE_EQ(TermValue(terms[1], 2.0), 9.0);
+  EXPECT_EQ(terms[2].key, "windows.step.ah");
+  EXPECT_EQ(terms[2].target, -2);
+  EXPECT_DOUBLE_EQ(TermValue(terms[2], -5.0), 3.0);
+  EXPECT_DOUBLE_EQ(TermValue(terms[3], 7.0), 0.1 * 16 / 4);
+  for (const char* bad :
+       {"|ah - 1", "(ah - 1)", "(ah - 1)^3", "|ah|", "|ah - x|", "|ah - 1|/0",
+        "|ah - 1|/-2", "ah/2", "2*", "(ah 1)^2"}) {
+    try {
+      ParseObjective(bad);
+      ADD_FAILURE() << bad << " parsed";
+    } catch (const InputError& e) {
+      EXPECT_EQ(
+          std::string(e.what()).rfind(std::string("--objective: ") + bad, 0),
+          0u)
+          << e.what();
+    }
+  }
 }
 
 TEST(TuneParseTest, ParamsAndObjectives) {

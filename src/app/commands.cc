@@ -318,6 +318,8 @@ int CommandSweep(const SweepCommandOptions& o) {
 
 int CommandTune(const TuneCommandOptions& o) {
   TuneOptions t = o.tune;
+  if (auto file = ReadTuneFile(t.experiment))
+    t = OverlayTuneFlags(std::move(*file), t, o.given);
   t.progress = !o.quiet;
   TuneOutcome out = RunTune(t);
   if (!out.rerun_message.empty())

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -73,7 +74,10 @@ struct SweepCommandOptions {
 int CommandSweep(const SweepCommandOptions& o);
 
 struct TuneCommandOptions {
+  // `tune.experiment` may be a tune file (ReadTuneFile); the flags in
+  // `given` override its keys.
   TuneOptions tune;  // progress is !quiet
+  std::set<std::string> given;
   bool quiet = false;
 };
 int CommandTune(const TuneCommandOptions& o);

@@ -301,27 +301,42 @@ void AddSweep(Cli& cli) {
 
 void AddTune(Cli& cli) {
   auto o = std::make_shared<TuneCommandOptions>();
+  auto self = std::make_shared<CLI::App*>(nullptr);
   CLI::App* cmd = cli.Add(
       "tune", "optimise numeric spec fields against a metric (NLopt)",
-      [o] { return CommandTune(*o); }, true);
-  cmd->add_option("experiment", o->tune.experiment, "experiment JSON")
+      [o, self] {
+        // The flags given override a tune file's keys.
+        for (const CLI::Option* opt : (*self)->get_options())
+          if (opt->count() > 0) o->given.insert(opt->get_name());
+        return CommandTune(*o);
+      },
+      true);
+  *self = cmd;
+  cmd->add_option("experiment", o->tune.experiment,
+                  "experiment JSON, or a tune file (docs/tune.md)")
       ->required();
   cmd->add_option("--param", o->tune.params,
                   "tuned field PATH=LO:HI or PATH=LO:HI:log (repeatable)")
-      ->allow_extra_args(false)
-      ->required();
+      ->allow_extra_args(false);
   cmd->add_option("--objective", o->tune.objective,
-                  "metric key or weighted sum, e.g. 0.5*ah+2*rms_error "
-                  "(default ah)");
+                  "metric key, target distance |KEY - P|/TOL or (KEY - P)^2, "
+                  "or a weighted sum, e.g. 0.5*ah+2*rms_error (default ah)");
   cmd->add_option("--scenario", o->tune.scenarios,
                   "another experiment the objective is measured on "
                   "(repeatable)")
       ->allow_extra_args(false);
   cmd->add_option("--aggregate", o->tune.aggregate,
-                  "mean or max over the scenarios (default mean)");
+                  "over draws x scenarios: mean, max, p90, p95, cvar90, "
+                  "cvar95 or success (default mean)");
   cmd->add_option("--algorithm", o->tune.algorithm,
-                  "bobyqa, neldermead, cobyla, sbplx, direct, crs2 or isres "
-                  "(default bobyqa)");
+                  "bobyqa, neldermead, cobyla, sbplx, direct, crs2, isres or "
+                  "auglag (default bobyqa)");
+  cmd->add_option("--local", o->tune.local,
+                  "auglag's local method: bobyqa or cobyla (default bobyqa)");
+  cmd->add_option("--constraint", o->tune.constraints,
+                  "'EXPR <= B' or 'EXPR >= B' on an aggregate, e.g. "
+                  "'p95(rms_error) <= 1e-3', 'success >= 0.9' (repeatable)")
+      ->allow_extra_args(false);
   cmd->add_option("--max-evals", o->tune.max_evals,
                   "evaluations in all, the start included (default 50)");
   cmd->add_option("--seed", o->tune.seed, "random seed (default 1)");

@@ -16,6 +16,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "core/input.h"
 #include "core/json_path.h"
 #include "core/text.h"
 #include "experiment/runner.h"
@@ -46,15 +47,17 @@ struct Algorithm {
   const char* name;
   nlopt::algorithm id;
   bool global;
+  bool constraints;  // takes inequality constraints natively
 };
 constexpr Algorithm kAlgorithms[] = {
-    {"bobyqa", nlopt::LN_BOBYQA, false},
-    {"neldermead", nlopt::LN_NELDERMEAD, false},
-    {"cobyla", nlopt::LN_COBYLA, false},
-    {"sbplx", nlopt::LN_SBPLX, false},
-    {"direct", nlopt::GN_DIRECT, true},
-    {"crs2", nlopt::GN_CRS2_LM, true},
-    {"isres", nlopt::GN_ISRES, true},
+    {"bobyqa", nlopt::LN_BOBYQA, false, false},
+    {"neldermead", nlopt::LN_NELDERMEAD, false, false},
+    {"cobyla", nlopt::LN_COBYLA, false, true},
+    {"sbplx", nlopt::LN_SBPLX, false, false},
+    {"direct", nlopt::GN_DIRECT, true, false},
+    {"crs2", nlopt::GN_CRS2_LM, true, false},
+    {"isres", nlopt::GN_ISRES, true, true},
+    {"auglag", nlopt::AUGLAG, false, true},  // around --local
 };
 
 const Algorithm& FindAlgorithm(const std::string& name) {
@@ -76,18 +79,45 @@ struct Scenario {
   std::vector<bool> integer;  // per param: the field holds an integer
 };
 
-struct ScenarioEval {
+// One run of an evaluation: a scenario under one draw of the uncertainty.
+struct Case {
+  size_t scenario = 0;
+  int64_t draw = -1;  // -1: no uncertainty, the scenario as it is
+  Json document;      // the scenario's document with the draw's values
+  std::string name;   // "<scenario>" or "<scenario>.d<draw>" (history columns)
+};
+
+struct CaseEval {
   std::string id;
   std::string status;  // run status, or "null_metric"
   std::string message;
   double objective = kTunePenalty;
+  // Per constraint: its expression's value (the penalty when failed); for
+  // a constraint on success, unused.
+  std::vector<double> constraint_values;
+  bool success = false;  // ok, and every constraint met in this case
+  Json metrics;          // the result's metrics (ok runs)
 };
 
 struct Evaluation {
   std::vector<double> values;
   double objective = kTunePenalty;
-  std::vector<ScenarioEval> scenarios;
+  std::vector<double> constraints;  // aggregated, per constraint
+  double violation = 0.0;           // sum of the violations
+  bool feasible = true;
+  double merit = kTunePenalty;  // what the optimiser minimises
+  std::vector<CaseEval> cases;
 };
+
+// Ranks evaluations: a feasible one before an infeasible one, then the
+// lower objective among feasible ones, the lower violation (then
+// objective) among infeasible ones. Strict: ties keep the earlier.
+bool Better(const Evaluation& a, const Evaluation& b) {
+  if (a.feasible != b.feasible) return a.feasible;
+  if (a.feasible) return a.objective < b.objective;
+  if (a.violation != b.violation) return a.violation < b.violation;
+  return a.objective < b.objective;
+}
 
 class Tuner {
  public:
@@ -97,26 +127,36 @@ class Tuner {
 
  private:
   void Validate();
+  void BuildCases();
   // Internal (optimiser) coordinate <-> field value.
   double ToValue(size_t i, double x) const;
   double ToInternal(size_t i, double v) const {
     return params_[i].log ? std::log(v) : v;
   }
-  ScenarioEval EvaluateScenario(size_t s, const std::vector<double>& values);
+  // Every case of `values` (runs in the pool's workers), in case order.
+  std::vector<CaseEval> EvaluateCases(const std::vector<double>& values);
+  CaseEval Score(const std::string& id, const Json& result) const;
   double Evaluate(const std::vector<double>& values);
   void CheckObjectiveKeys(const Evaluation& start);
   void WriteOutputs(const std::string& nlopt_result);
   Json ParamsJson(const std::vector<double>& values) const;
+  Json Aggregates(const Evaluation& e) const;
+  Json AggregatedMetrics(const Evaluation& e) const;
+  Json ConstraintsJson(const Evaluation& e) const;
 
   const TuneOptions& o_;
   std::vector<TuneParam> params_;
   std::vector<ObjectiveTerm> terms_;
+  std::vector<TuneConstraint> constraints_;
+  bool penalty_ = false;  // constraints by the penalty, not NLopt
   std::vector<Scenario> scenarios_;
+  std::vector<Case> cases_;
+  bool has_draws_ = false;
   const Algorithm* algorithm_ = nullptr;
   std::vector<double> start_values_, start_internal_;
   ModelCache models_;
   RerunReasons reruns_;
-  // One worker, forked after Validate loaded the plugins and specs.
+  // The workers, forked after Validate loaded the plugins and specs.
   std::unique_ptr<WorkerPool> pool_;
   std::vector<Evaluation> history_;
   size_t best_ = 0;
@@ -136,8 +176,20 @@ void Tuner::Validate() {
   }
   terms_ = ParseObjective(o_.objective);
   algorithm_ = &FindAlgorithm(o_.algorithm);
-  if (o_.aggregate != "mean" && o_.aggregate != "max")
-    throw InputError("--aggregate", o_.aggregate, "expected mean or max");
+  if (o_.local != "bobyqa" && o_.local != "cobyla")
+    throw InputError("--local", o_.local, "expected bobyqa or cobyla");
+  for (const auto& text : o_.constraints)
+    constraints_.push_back(ParseTuneConstraint(text));
+  penalty_ = !constraints_.empty() && !algorithm_->constraints;
+  for (const auto& [path, value] : o_.start) {
+    if (seen.count(path) == 0)
+      throw InputError("start", path, "not a tuned --param");
+    if (!std::isfinite(value))
+      throw InputError("start", path, "expected a finite number");
+  }
+  if (!IsTuneAggregate(o_.aggregate))
+    throw InputError("--aggregate", o_.aggregate,
+                     "expected mean, max, p90, p95, cvar90, cvar95 or success");
   if (o_.max_evals < 1)
     throw InputError("--max-evals", std::to_string(o_.max_evals),
                      "expected at least 1 (the start point)");
@@ -177,9 +229,22 @@ void Tuner::Validate() {
   for (size_t i = 0; i < params_.size(); ++i) {
     double v = GetAtPath(scenarios_[0].resolved, params_[i].path, "--param")
                    .get<double>();
+    const auto given = o_.start.find(params_[i].path);
+    if (given != o_.start.end()) v = given->second;
     v = std::clamp(v, params_[i].lo, params_[i].hi);
     start_values_.push_back(v);
     start_internal_.push_back(ToInternal(i, v));
+  }
+  BuildCases();
+}
+
+void Tuner::BuildCases() {
+  for (size_t s = 0; s < scenarios_.size(); ++s) {
+    Case c;
+    c.scenario = s;
+    c.document = scenarios_[s].document;
+    c.name = scenarios_[s].name;
+    cases_.push_back(std::move(c));
   }
 }
 
@@ -192,30 +257,82 @@ double Tuner::ToValue(size_t i, double x) const {
   return std::clamp(v, params_[i].lo, params_[i].hi);
 }
 
-ScenarioEval Tuner::EvaluateScenario(size_t s,
-                                     const std::vector<double>& values) {
-  const Scenario& sc = scenarios_[s];
-  Json doc = sc.document;
-  for (size_t i = 0; i < params_.size(); ++i) {
-    Json v = sc.integer[i] ? Json(static_cast<int64_t>(std::llround(values[i])))
-                           : Json(values[i]);
-    SetSpecAtPath(doc, params_[i].path, v, "--param");
+std::vector<CaseEval> Tuner::EvaluateCases(const std::vector<double>& values) {
+  // The parent checks every case (id, reuse) in case order; the runs go to
+  // the workers, and each result lands in its case's slot, so the order in
+  // which workers finish changes nothing.
+  struct Pending {
+    VariantCheck check;
+    Json task;
+  };
+  std::vector<CaseEval> evals(cases_.size());
+  std::vector<std::optional<Pending>> pending(cases_.size());
+  const std::string runs_dir = (fs::path(o_.out_dir) / "runs").string();
+  for (size_t k = 0; k < cases_.size(); ++k) {
+    const Case& c = cases_[k];
+    const Scenario& sc = scenarios_[c.scenario];
+    Json doc = c.document;
+    for (size_t i = 0; i < params_.size(); ++i) {
+      Json v = sc.integer[i]
+                   ? Json(static_cast<int64_t>(std::llround(values[i])))
+                   : Json(values[i]);
+      SetSpecAtPath(doc, params_[i].path, v, "--param");
+    }
+    VariantCheck check =
+        CheckVariant(doc, sc.file, runs_dir, o_.isolation.retry_failed,
+                     &models_.identities());
+    if (!check.rerun_why.empty()) reruns_.Add(check.rerun_why);
+    if (!check.reusable.is_null()) {
+      ++outcome_.runs_reused;
+      evals[k] = Score(check.id, check.reusable);
+    } else if (check.rejected) {
+      // A document whose values the spec rejects is a result, not an abort.
+      ++outcome_.runs_executed;
+      evals[k] =
+          Score(check.id, WriteRejectedRun(check.dir, check.resolved,
+                                           *check.rejected, check.identity));
+    } else {
+      Json task = VariantTaskJson(doc, sc.file, check.dir, false, true);
+      pending[k] = Pending{std::move(check), std::move(task)};
+    }
   }
-  std::string what =
-      "tune: eval " + std::to_string(history_.size()) + " scenario " + sc.name;
-  for (size_t i = 0; i < params_.size(); ++i)
-    what +=
-        ", " + params_[i].path + "=" + FormatNumber(values[i], kShortestDigits);
-  const VariantEvaluation run = EvaluateIsolated(
-      doc, sc.file, (fs::path(o_.out_dir) / "runs").string(),
-      /*trace=*/false, o_.isolation, pool_.get(), &models_.identities(), what);
-  ++(run.reused ? outcome_.runs_reused : outcome_.runs_executed);
-  if (!run.rerun_why.empty()) reruns_.Add(run.rerun_why);
-  const Json& result = run.result;
-  ScenarioEval ev;
-  ev.id = run.id;
+  size_t next = 0;
+  auto submit = [&]() {
+    while (next < cases_.size() && !pending[next]) ++next;
+    if (next == cases_.size()) return false;
+    pool_->Submit(pending[next]->task, static_cast<int64_t>(next),
+                  RunTimeout_s(o_.isolation.run_timeout_s,
+                               pending[next]->check.resolved));
+    ++next;
+    return true;
+  };
+  while (pool_->HasIdle() && submit()) {
+  }
+  while (pool_->busy() > 0) {
+    const WorkerReply reply = pool_->Wait();
+    submit();  // the freed worker first, then the bookkeeping
+    const size_t k = static_cast<size_t>(reply.tag);
+    const VariantCheck& c = pending[k]->check;
+    std::string what = "tune: eval " + std::to_string(history_.size()) +
+                       " scenario " + cases_[k].name;
+    for (size_t i = 0; i < params_.size(); ++i)
+      what += ", " + params_[i].path + "=" +
+              FormatNumber(values[i], kShortestDigits);
+    ++outcome_.runs_executed;
+    evals[k] = Score(c.id, VariantResult(reply, c.dir, c.resolved, c.identity,
+                                         what + " (id " + c.id + ")", true));
+  }
+  return evals;
+}
+
+// The objective of one case's result; a failed run or a missing metric gets
+// the penalty.
+CaseEval Tuner::Score(const std::string& id, const Json& result) const {
+  CaseEval ev;
+  ev.id = id;
   ev.status = result.value("status", "error");
   ev.message = result.value("message", "");
+  ev.constraint_values.assign(constraints_.size(), kTunePenalty);
   if (ev.status != "ok") return ev;
   double total = 0.0;
   for (const auto& t : terms_) {
@@ -226,39 +343,82 @@ ScenarioEval Tuner::EvaluateScenario(size_t s,
           t.key + " is " + (v == nullptr ? "missing" : DescribeJson(*v));
       return ev;
     }
-    total += t.weight * v->get<double>();
+    total += TermValue(t, v->get<double>());
+  }
+  std::vector<double> values;
+  for (const auto& c : constraints_) {
+    double value = 0.0;
+    for (const auto& t : c.terms) {
+      const Json* v = FindResultValue(result, t.key);
+      if (v == nullptr || !v->is_number() || !std::isfinite(v->get<double>())) {
+        ev.status = "null_metric";
+        ev.message =
+            t.key + " is " + (v == nullptr ? "missing" : DescribeJson(*v));
+        ev.constraint_values.assign(constraints_.size(), kTunePenalty);
+        return ev;
+      }
+      value += TermValue(t, v->get<double>());
+    }
+    values.push_back(value);
   }
   ev.objective = total;
+  ev.constraint_values = std::move(values);
+  ev.success = true;
+  for (size_t j = 0; j < constraints_.size(); ++j)
+    if (!constraints_[j].terms.empty() &&
+        constraints_[j].Margin(ev.constraint_values[j]) < 0)
+      ev.success = false;
+  ev.metrics = result.value("metrics", Json::object());
   return ev;
 }
 
 double Tuner::Evaluate(const std::vector<double>& values) {
   Evaluation e;
   e.values = values;
-  double sum = 0.0, worst = -HUGE_VAL;
-  for (size_t s = 0; s < scenarios_.size(); ++s) {
-    e.scenarios.push_back(EvaluateScenario(s, values));
-    sum += e.scenarios.back().objective;
-    worst = std::max(worst, e.scenarios.back().objective);
+  e.cases = EvaluateCases(values);
+  const size_t n = e.cases.size();
+  std::vector<double> objectives;
+  size_t successes = 0;
+  for (const auto& c : e.cases) {
+    objectives.push_back(c.objective);
+    if (c.success) ++successes;
   }
-  e.objective = o_.aggregate == "max" ? worst : sum / scenarios_.size();
+  const double success = static_cast<double>(successes) / n;
+  e.objective = o_.aggregate == "success"
+                    ? 1.0 - success
+                    : AggregateValues(o_.aggregate, objectives);
+  double squares = 0.0;
+  for (size_t j = 0; j < constraints_.size(); ++j) {
+    const TuneConstraint& c = constraints_[j];
+    double value = success;
+    if (!c.terms.empty()) {
+      std::vector<double> v;
+      for (const auto& ce : e.cases) v.push_back(ce.constraint_values[j]);
+      value = AggregateValues(c.aggregate, v);
+    }
+    e.constraints.push_back(value);
+    const double excess = std::max(0.0, -c.Margin(value));
+    e.violation += excess;
+    squares += excess * excess;
+    if (excess > 0) e.feasible = false;
+  }
+  e.merit = penalty_ ? e.objective + kConstraintPenalty * squares : e.objective;
   history_.push_back(e);
-  // Strictly better only: ties keep the earliest evaluation.
-  if (e.objective < history_[best_].objective) best_ = history_.size() - 1;
+  if (Better(history_.back(), history_[best_])) best_ = history_.size() - 1;
   if (o_.progress) {
-    std::fprintf(stderr, "tune: eval %zu/%d objective %.6g (best %.6g)\n",
+    std::fprintf(stderr, "tune: eval %zu/%d objective %.6g%s (best %.6g)\n",
                  history_.size() - 1, o_.max_evals, e.objective,
-                 history_[best_].objective);
+                 e.feasible ? "" : " infeasible", history_[best_].objective);
   }
   if (o_.on_evaluation)
     o_.on_evaluation(static_cast<int>(history_.size()) - 1, o_.max_evals,
                      e.objective, history_[best_].objective);
-  return e.objective;
+  return e.merit;
 }
 
 // A key that no ok start result holds is a typo, not a failed run.
 void Tuner::CheckObjectiveKeys(const Evaluation& start) {
-  for (const auto& sev : start.scenarios) {
+  for (const auto& sev : start.cases) {
     if (sev.status != "null_metric") continue;
     const fs::path dir = fs::path(o_.out_dir) / "runs" / sev.id;
     Json r;
@@ -266,15 +426,20 @@ void Tuner::CheckObjectiveKeys(const Evaluation& start) {
     if (!VerifyResult(dir.string(), &r, &why))
       throw std::runtime_error((dir / kResultFileName).string() +
                                ": not a verified result: " + why);
-    for (const auto& t : terms_) {
-      if (FindResultValue(r, t.key) != nullptr) continue;
-      std::string have;
-      for (auto it = r["metrics"].begin(); it != r["metrics"].end(); ++it)
-        have += (have.empty() ? "" : ", ") + it.key();
-      throw InputError("--objective", t.key,
-                       "no such metric in the results (have: " + have +
-                           "; windows as windows.<name>.<key>)");
-    }
+    auto check = [&](const std::vector<ObjectiveTerm>& terms,
+                     const char* origin) {
+      for (const auto& t : terms) {
+        if (FindResultValue(r, t.key) != nullptr) continue;
+        std::string have;
+        for (auto it = r["metrics"].begin(); it != r["metrics"].end(); ++it)
+          have += (have.empty() ? "" : ", ") + it.key();
+        throw InputError(origin, t.key,
+                         "no such metric in the results (have: " + have +
+                             "; windows as windows.<name>.<key>)");
+      }
+    };
+    check(terms_, "--objective");
+    for (const auto& c : constraints_) check(c.terms, "--constraint");
   }
 }
 
@@ -289,6 +454,67 @@ std::string CsvCell(const std::string& s) {
   std::string q = "\"";
   for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
   return q + "\"";
+}
+
+// Numeric leaves of a metrics object by dotted key, in key order.
+void FlattenNumbers(const Json& j, const std::string& prefix,
+                    std::vector<std::pair<std::string, double>>* out) {
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string key = prefix + it.key();
+    if (it->is_object()) {
+      FlattenNumbers(*it, key + ".", out);
+    } else if (it->is_number() && std::isfinite(it->get<double>())) {
+      out->emplace_back(key, it->get<double>());
+    }
+  }
+}
+
+Json Tuner::Aggregates(const Evaluation& e) const {
+  std::vector<double> objectives;
+  size_t ok = 0;
+  for (const auto& c : e.cases) {
+    objectives.push_back(c.objective);
+    if (c.success) ++ok;
+  }
+  Json a = Json::object();
+  for (const char* name : kTuneAggregates) {
+    a[name] = std::string(name) == "success"
+                  ? static_cast<double>(ok) / e.cases.size()
+                  : AggregateValues(name, objectives);
+  }
+  return a;
+}
+
+Json Tuner::AggregatedMetrics(const Evaluation& e) const {
+  // Each metric over the ok cases that have it, by the objective's
+  // aggregate (the mean for success).
+  std::map<std::string, std::vector<double>> by_key;
+  for (const auto& c : e.cases) {
+    if (c.status != "ok") continue;
+    std::vector<std::pair<std::string, double>> flat;
+    FlattenNumbers(c.metrics, "", &flat);
+    for (const auto& [key, v] : flat) by_key[key].push_back(v);
+  }
+  const std::string how = o_.aggregate == "success" ? "mean" : o_.aggregate;
+  Json m = Json::object();
+  for (auto& [key, values] : by_key) m[key] = AggregateValues(how, values);
+  return m;
+}
+
+Json Tuner::ConstraintsJson(const Evaluation& e) const {
+  Json out = Json::array();
+  for (size_t j = 0; j < constraints_.size(); ++j) {
+    const TuneConstraint& c = constraints_[j];
+    const double margin = c.Margin(e.constraints[j]);
+    out.push_back({{"expression", c.text},
+                   {"aggregate", c.aggregate},
+                   {"value", e.constraints[j]},
+                   {"bound", c.bound},
+                   {"sense", c.upper ? "<=" : ">="},
+                   {"met", margin >= 0},
+                   {"margin", margin}});
+  }
+  return out;
 }
 
 void Tuner::WriteOutputs(const std::string& nlopt_result) {
@@ -307,9 +533,11 @@ void Tuner::WriteOutputs(const std::string& nlopt_result) {
   csv << "eval";
   for (const auto& p : params_) csv << "," << CsvCell(p.path);
   csv << ",objective";
-  for (const auto& s : scenarios_) {
-    csv << "," << CsvCell(s.name + ".objective") << ","
-        << CsvCell(s.name + ".status") << "," << CsvCell(s.name + ".id");
+  for (const auto& c : constraints_) csv << "," << CsvCell(c.text);
+  if (!constraints_.empty()) csv << ",feasible";
+  for (const auto& c : cases_) {
+    csv << "," << CsvCell(c.name + ".objective") << ","
+        << CsvCell(c.name + ".status") << "," << CsvCell(c.name + ".id");
   }
   csv << "\n";
   for (size_t k = 0; k < history_.size(); ++k) {
@@ -318,21 +546,32 @@ void Tuner::WriteOutputs(const std::string& nlopt_result) {
     csv << k;
     for (double v : e.values) csv << "," << FormatNumber(v, kShortestDigits);
     csv << "," << FormatNumber(e.objective, kShortestDigits);
-    for (size_t s = 0; s < e.scenarios.size(); ++s) {
-      const ScenarioEval& se = e.scenarios[s];
-      per.push_back({{"scenario", scenarios_[s].name},
-                     {"id", se.id},
-                     {"objective", se.objective},
-                     {"status", se.status},
-                     {"message", se.message}});
+    for (double v : e.constraints)
+      csv << "," << FormatNumber(v, kShortestDigits);
+    if (!constraints_.empty()) csv << "," << (e.feasible ? "true" : "false");
+    for (size_t s = 0; s < e.cases.size(); ++s) {
+      const CaseEval& se = e.cases[s];
+      Json row = {{"scenario", scenarios_[cases_[s].scenario].name}};
+      if (has_draws_) row["draw"] = cases_[s].draw;
+      row["id"] = se.id;
+      row["objective"] = se.objective;
+      row["status"] = se.status;
+      row["message"] = se.message;
+      per.push_back(std::move(row));
       csv << "," << FormatNumber(se.objective, kShortestDigits) << ","
           << CsvCell(se.status) << "," << se.id;
     }
     csv << "\n";
-    rows.push_back({{"eval", k},
-                    {"params", ParamsJson(e.values)},
-                    {"objective", e.objective},
-                    {"scenarios", per}});
+    Json row = {{"eval", k},
+                {"params", ParamsJson(e.values)},
+                {"objective", e.objective},
+                {"scenarios", per}};
+    if (!constraints_.empty()) {
+      row["constraints"] = e.constraints;
+      row["feasible"] = e.feasible;
+      if (penalty_) row["merit"] = e.merit;
+    }
+    rows.push_back(std::move(row));
   }
   Json history = {{"schema_version", kTuneSchema},
                   {"params", param_specs},
@@ -345,11 +584,13 @@ void Tuner::WriteOutputs(const std::string& nlopt_result) {
   const Evaluation& best = history_[best_];
   const double gain = start.objective - best.objective;
   Json best_runs = Json::array();
-  for (const auto& se : best.scenarios) best_runs.push_back(se.id);
+  for (const auto& se : best.cases) best_runs.push_back(se.id);
   Json doc = {
       {"schema_version", kTuneSchema},
       {"params", ParamsJson(best.values)},
       {"objective", best.objective},
+      {"aggregates", Aggregates(best)},
+      {"metrics", AggregatedMetrics(best)},
       {"best_eval", best_},
       {"runs", best_runs},
       {"start",
@@ -362,10 +603,17 @@ void Tuner::WriteOutputs(const std::string& nlopt_result) {
       {"evaluations", history_.size()},
       {"max_evals", o_.max_evals},
       {"algorithm", algorithm_->name},
+      {"local", algorithm_->id == nlopt::AUGLAG ? Json(o_.local) : Json()},
       {"nlopt_result", nlopt_result},
       {"seed", o_.seed},
       {"objective_spec", o_.objective},
       {"aggregate", o_.aggregate},
+      {"draws", has_draws_ ? cases_.size() / scenarios_.size() : 0},
+      {"feasible", best.feasible},
+      {"constraints", ConstraintsJson(best)},
+      {"constraint_method", constraints_.empty() ? "none"
+                            : penalty_           ? "penalty"
+                                                 : "native"},
       {"penalty", kTunePenalty},
       {"param_bounds", param_specs},
       {"scenarios", scenarios}};
@@ -393,13 +641,19 @@ const char* NloptResultName(nlopt::result r) {
 }
 
 struct ObjectiveData {
-  Tuner* tuner;
   std::function<double(const std::vector<double>&)> f;
+  // The constraints' values g_j <= 0 at x (evaluated by f first).
+  std::function<void(const double* x, double* g)> constraints;
 };
 
 double NloptObjective(const std::vector<double>& x, std::vector<double>&,
                       void* data) {
   return static_cast<ObjectiveData*>(data)->f(x);
+}
+
+void NloptConstraints(unsigned, double* result, unsigned, const double* x,
+                      double*, void* data) {
+  static_cast<ObjectiveData*>(data)->constraints(x, result);
 }
 
 TuneOutcome Tuner::Run() {
@@ -431,22 +685,47 @@ TuneOutcome Tuner::Run() {
     if (!algorithm_->global) opt.set_initial_step(step);
     opt.set_maxeval(o_.max_evals - 1);
     opt.set_xtol_rel(1e-8);
+    if (algorithm_->id == nlopt::AUGLAG) {
+      nlopt::opt local(
+          o_.local == "cobyla" ? nlopt::LN_COBYLA : nlopt::LN_BOBYQA,
+          static_cast<unsigned>(n));
+      local.set_xtol_rel(1e-8);
+      local.set_initial_step(step);
+      opt.set_local_optimizer(local);
+    }
     std::exception_ptr error;
-    ObjectiveData data{this, [&](const std::vector<double>& x) {
-                         if (error) return kTunePenalty;
-                         try {
-                           std::vector<double> v(n);
-                           for (size_t i = 0; i < n; ++i)
-                             v[i] = ToValue(i, x[i]);
-                           return Evaluate(v);
-                         } catch (...) {
-                           // I/O failure or bad input: stop, rethrow below.
-                           error = std::current_exception();
-                           opt.force_stop();
-                           return kTunePenalty;
-                         }
-                       }};
+    std::vector<double> last_x;  // where the last evaluation was
+    auto evaluate = [&](const std::vector<double>& x) {
+      if (error) return kTunePenalty;
+      try {
+        std::vector<double> v(n);
+        for (size_t i = 0; i < n; ++i) v[i] = ToValue(i, x[i]);
+        const double merit = Evaluate(v);
+        last_x = x;
+        return merit;
+      } catch (...) {
+        // I/O failure or bad input: stop, rethrow below.
+        error = std::current_exception();
+        opt.force_stop();
+        return kTunePenalty;
+      }
+    };
+    ObjectiveData data{
+        evaluate, [&](const double* x, double* g) {
+          // NLopt asks for the constraints where it has just
+          // evaluated the objective: that evaluation's.
+          const std::vector<double> at(x, x + n);
+          if (at != last_x) evaluate(at);
+          const Evaluation& e = history_.back();
+          for (size_t j = 0; j < constraints_.size(); ++j)
+            g[j] = error ? kTunePenalty
+                         : -constraints_[j].Margin(e.constraints[j]);
+        }};
     opt.set_min_objective(NloptObjective, &data);
+    if (!constraints_.empty() && !penalty_)
+      opt.add_inequality_mconstraint(
+          NloptConstraints, &data,
+          std::vector<double>(constraints_.size(), 0.0));
     nlopt::srand(static_cast<unsigned long>(o_.seed));
     std::vector<double> x = start_internal_;
     double f = 0.0;
@@ -463,6 +742,12 @@ TuneOutcome Tuner::Run() {
   outcome_.runs_rerun = static_cast<int>(reruns_.count());
   outcome_.rerun_message = reruns_.Message();
   WriteOutputs(result);
+  const Evaluation& best = history_[best_];
+  for (size_t i = 0; i < params_.size(); ++i)
+    outcome_.best_params[params_[i].path] = best.values[i];
+  outcome_.best_objective = best.objective;
+  outcome_.feasible = best.feasible;
+  outcome_.best_metrics = outcome_.best["metrics"];
   return outcome_;
 }
 
@@ -511,48 +796,431 @@ TuneParam ParseTuneParam(const std::string& text) {
   return p;
 }
 
-std::vector<ObjectiveTerm> ParseObjective(const std::string& text) {
-  std::vector<ObjectiveTerm> terms;
-  std::vector<std::string> parts;
-  for (size_t start = 0;;) {
-    size_t c = text.find('+', start);
-    parts.push_back(text.substr(start, c - start));
-    if (c == std::string::npos) break;
-    start = c + 1;
+namespace {
+
+// Reads an objective expression left to right (ParseObjective).
+class ObjectiveParser {
+ public:
+  ObjectiveParser(const std::string& text, const std::string& origin)
+      : text_(text), origin_(origin) {}
+
+  std::vector<ObjectiveTerm> Parse() {
+    std::vector<ObjectiveTerm> terms;
+    for (;;) {
+      terms.push_back(Term());
+      Space();
+      if (pos_ == text_.size()) break;
+      if (text_[pos_] != '+') Fail("expected '+' or the end");
+      ++pos_;
+    }
+    return terms;
   }
-  for (const auto& raw : parts) {
-    std::string part(Trim(raw));
+
+ private:
+  ObjectiveTerm Term() {
+    term_start_ = pos_;
     ObjectiveTerm t;
-    size_t star = part.find('*');
-    if (star != std::string::npos) {
-      if (!ParseNumber(part.substr(0, star), &t.weight)) {
-        throw InputError("--objective", text,
-                         "expected a number before '*' in '" + part + "'");
-      }
-      t.key = std::string(Trim(part.substr(star + 1)));
+    Space();
+    const size_t before = pos_;
+    double w = 0.0;
+    if (Number(&w)) {
+      Space();
+      if (!Eat('*')) Fail("expected a number before '*'");
+      t.weight = w;
     } else {
-      t.key = part;
+      pos_ = before;
+      if (pos_ < text_.size() && text_[pos_] != '|' && text_[pos_] != '(' &&
+          text_.find('*', pos_) != std::string::npos &&
+          text_.find('*', pos_) < TermEnd())
+        Fail("expected a number before '*'");
     }
-    bool ok = !t.key.empty();
-    for (char c : t.key) {
-      if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' ||
-            c == '.')) {
-        ok = false;
-      }
+    Space();
+    if (Eat('|')) {
+      t.kind = ObjectiveTerm::Kind::kAbsDistance;
+      Distance(&t);
+      if (!Eat('|')) Fail("expected '|' after |key - P");
+    } else if (Eat('(')) {
+      t.kind = ObjectiveTerm::Kind::kSquaredDistance;
+      Distance(&t);
+      if (!Eat(')')) Fail("expected ')' after (key - P");
+      Space();
+      if (!Eat('^') || (Space(), !Eat('2')))
+        Fail("expected ^2 after (key - P)");
+    } else {
+      t.key = Key();
     }
-    if (!ok) {
-      throw InputError("--objective", text,
-                       "expected w*key terms joined by + (key like ah or "
-                       "windows.after_step.ah), got '" +
-                           part + "'");
+    Space();
+    if (t.kind != ObjectiveTerm::Kind::kValue && Eat('/')) {
+      Space();
+      if (!Number(&t.scale) || t.scale <= 0)
+        Fail("expected a tolerance > 0 after '/'");
     }
-    ValidateResultKey(t.key, "--objective", text);
-    terms.push_back(t);
+    return t;
   }
-  return terms;
+
+  // "key - P" or "key + P" inside |...| or (...).
+  void Distance(ObjectiveTerm* t) {
+    Space();
+    t->key = Key();
+    Space();
+    const bool minus = Eat('-');
+    if (!minus && !Eat('+')) Fail("expected key - P");
+    Space();
+    if (!Number(&t->target)) Fail("expected a number P in key - P");
+    if (!minus) t->target = -t->target;
+    Space();
+  }
+
+  std::string Key() {
+    const size_t start = pos_;
+    while (pos_ < text_.size() &&
+           (std::isalnum(static_cast<unsigned char>(text_[pos_])) ||
+            text_[pos_] == '_' || text_[pos_] == '.'))
+      ++pos_;
+    std::string key = text_.substr(start, pos_ - start);
+    if (key.empty()) Fail("expected a metric key (like ah or windows.step.ah)");
+    ValidateResultKey(key, origin_, text_);
+    return key;
+  }
+
+  bool Number(double* out) {
+    const char* begin = text_.data() + pos_;
+    const char* end = text_.data() + text_.size();
+    if (begin < end && *begin == '+') ++begin;
+    auto r = std::from_chars(begin, end, *out);
+    if (r.ec != std::errc() || !std::isfinite(*out)) return false;
+    // A key that starts like a number ("inf_rate") is no number.
+    if (r.ptr < end &&
+        (std::isalpha(static_cast<unsigned char>(*r.ptr)) || *r.ptr == '_'))
+      return false;
+    pos_ = static_cast<size_t>(r.ptr - text_.data());
+    return true;
+  }
+
+  size_t TermEnd() const {
+    const size_t plus = text_.find('+', pos_);
+    return plus == std::string::npos ? text_.size() : plus;
+  }
+  void Space() {
+    while (pos_ < text_.size() &&
+           std::isspace(static_cast<unsigned char>(text_[pos_])))
+      ++pos_;
+  }
+  bool Eat(char c) {
+    if (pos_ < text_.size() && text_[pos_] == c) {
+      ++pos_;
+      return true;
+    }
+    return false;
+  }
+  [[noreturn]] void Fail(const std::string& what) const {
+    size_t end = text_.find('+', pos_);
+    if (end == std::string::npos) end = text_.size();
+    throw InputError(
+        origin_, text_,
+        what + " in '" +
+            std::string(Trim(text_.substr(term_start_, end - term_start_))) +
+            "' (terms w*key, w*|key - P|/TOL or w*(key - P)^2 joined by +)");
+  }
+
+  const std::string& text_;
+  const std::string& origin_;
+  size_t pos_ = 0;
+  size_t term_start_ = 0;
+};
+
+}  // namespace
+
+std::vector<ObjectiveTerm> ParseObjective(const std::string& text,
+                                          const std::string& origin) {
+  return ObjectiveParser(text, origin).Parse();
 }
 
-TuneOutcome RunTune(const TuneOptions& o) { return Tuner(o).Run(); }
+double TermValue(const ObjectiveTerm& t, double v) {
+  switch (t.kind) {
+    case ObjectiveTerm::Kind::kAbsDistance:
+      return t.weight * std::abs(v - t.target) / t.scale;
+    case ObjectiveTerm::Kind::kSquaredDistance:
+      return t.weight * (v - t.target) * (v - t.target) / t.scale;
+    case ObjectiveTerm::Kind::kValue:
+      break;
+  }
+  return t.weight * v;
+}
+
+TuneConstraint ParseTuneConstraint(const std::string& text) {
+  auto fail = [&](const std::string& what) {
+    throw InputError("--constraint", text,
+                     what +
+                         " (expected EXPR <= B or EXPR >= B, EXPR an "
+                         "objective expression, AGG(expression) or success)");
+  };
+  TuneConstraint c;
+  c.text = std::string(Trim(text));
+  const size_t le = c.text.rfind("<="), ge = c.text.rfind(">=");
+  const size_t op = le == std::string::npos   ? ge
+                    : ge == std::string::npos ? le
+                                              : std::max(le, ge);
+  if (op == std::string::npos) fail("no <= or >=");
+  c.upper = op == le;
+  if (!ParseNumber(c.text.substr(op + 2), &c.bound))
+    fail("expected a number after " + c.text.substr(op, 2));
+  std::string lhs(Trim(c.text.substr(0, op)));
+  if (lhs.empty()) fail("no expression before " + c.text.substr(op, 2));
+  if (lhs == "success") {
+    c.aggregate = "success";
+    return c;
+  }
+  const size_t paren = lhs.find('(');
+  if (paren != std::string::npos && paren > 0 && lhs.back() == ')') {
+    const std::string name(Trim(lhs.substr(0, paren)));
+    if (IsTuneAggregate(name)) {
+      if (name == "success") fail("success takes no expression");
+      c.aggregate = name;
+      lhs = lhs.substr(paren + 1, lhs.size() - paren - 2);
+    } else if (std::all_of(name.begin(), name.end(), [](char ch) {
+                 return std::isalnum(static_cast<unsigned char>(ch)) ||
+                        ch == '_';
+               })) {
+      fail("unknown aggregate '" + name +
+           "'; expected mean, max, p90, p95, cvar90 or cvar95");
+    }
+  }
+  try {
+    c.terms = ParseObjective(lhs, "--constraint");
+  } catch (const InputError& e) {
+    fail(e.message());
+  }
+  return c;
+}
+
+bool IsTuneAggregate(const std::string& name) {
+  for (const char* a : kTuneAggregates)
+    if (name == a) return true;
+  return false;
+}
+
+double AggregateValues(const std::string& name, std::vector<double> v) {
+  ORTHOLAB_CHECK(!v.empty(), "no values to aggregate");
+  const size_t n = v.size();
+  if (name == "mean") {
+    double sum = 0.0;
+    for (double x : v) sum += x;
+    return sum / static_cast<double>(n);
+  }
+  std::sort(v.begin(), v.end());
+  if (name == "max") return v.back();
+  if (name == "p90" || name == "p95") {
+    const int pct = name == "p90" ? 90 : 95;
+    const double h = static_cast<double>((n - 1) * pct) / 100.0;
+    const size_t lo = static_cast<size_t>(std::floor(h));
+    if (lo + 1 >= n) return v.back();
+    return v[lo] + (h - static_cast<double>(lo)) * (v[lo + 1] - v[lo]);
+  }
+  ORTHOLAB_CHECK(name == "cvar90" || name == "cvar95", name);
+  const int tail_pct = name == "cvar90" ? 10 : 5;
+  const double tail = static_cast<double>(n * tail_pct) / 100.0;
+  if (tail <= 1.0) return v.back();
+  double sum = 0.0, left = tail;
+  for (size_t i = n; i-- > 0 && left > 0.0;) {
+    const double w = std::min(1.0, left);
+    sum += w * v[i];
+    left -= w;
+  }
+  return sum / tail;
+}
+
+namespace {
+
+// A tune file's keys and the flags that override them.
+struct FileKey {
+  const char* key;
+  const char* flag;
+};
+constexpr FileKey kFileKeys[] = {
+    {"experiment", ""},
+    {"params", "--param"},
+    {"objective", "--objective"},
+    {"aggregate", "--aggregate"},
+    {"scenarios", "--scenario"},
+    {"algorithm", "--algorithm"},
+    {"max_evals", "--max-evals"},
+    {"seed", "--seed"},
+    {"set", "--set"},
+    {"constraints", "--constraint"},
+    {"local", "--local"},
+};
+
+const FileKey* FindFileKey(const std::string& key) {
+  for (const auto& k : kFileKeys)
+    if (key == k.key) return &k;
+  return nullptr;
+}
+
+// The same message at the tune file's JSON path.
+[[noreturn]] void Refile(const InputError& e, const std::string& file,
+                         const std::string& path) {
+  throw InputError(file, path, e.message());
+}
+
+}  // namespace
+
+std::optional<TuneOptions> ReadTuneFile(const std::string& file) {
+  Json doc;
+  try {
+    doc = ReadJsonFile(file);
+  } catch (const InputError&) {
+    return std::nullopt;
+  }
+  if (!doc.is_object() || !doc.contains("experiment")) return std::nullopt;
+  TuneOptions o;
+  o.tune_file = file;
+  const fs::path base = fs::path(file).parent_path();
+  auto relative = [&](const std::string& p) {
+    const fs::path q(p);
+    return q.is_absolute() || base.empty() ? p : (base / q).string();
+  };
+  for (auto it = doc.begin(); it != doc.end(); ++it) {
+    const std::string& key = it.key();
+    const Json& v = *it;
+    const FileKey* known = FindFileKey(key);
+    if (known == nullptr) {
+      std::string names;
+      for (const auto& k : kFileKeys)
+        names += (names.empty() ? "" : ", ") + std::string(k.key);
+      throw InputError(file, key, "unknown key; expected one of " + names);
+    }
+    if (*known->flag) o.from_file.insert(known->flag);
+    auto text = [&](const Json& j, const std::string& path) {
+      if (!j.is_string() || j.get<std::string>().empty())
+        throw InputError(file, path,
+                         "expected a non-empty string, got " + DescribeJson(j));
+      return j.get<std::string>();
+    };
+    auto texts = [&]() {
+      if (!v.is_array())
+        throw InputError(
+            file, key, "expected an array of strings, got " + DescribeJson(v));
+      std::vector<std::string> out;
+      for (size_t i = 0; i < v.size(); ++i)
+        out.push_back(text(v[i], key + "." + std::to_string(i)));
+      return out;
+    };
+    // The strings, each checked by `parse` (its error at KEY.I).
+    auto checked_texts = [&](auto parse) {
+      std::vector<std::string> out = texts();
+      for (size_t i = 0; i < out.size(); ++i) {
+        try {
+          parse(out[i]);
+        } catch (const InputError& e) {
+          Refile(e, file, key + "." + std::to_string(i));
+        }
+      }
+      return out;
+    };
+    auto integer = [&](int64_t min) {
+      if (!v.is_number_integer() || v.get<int64_t>() < min)
+        throw InputError(file, key,
+                         "expected an integer >= " + std::to_string(min) +
+                             ", got " + DescribeJson(v));
+      return v.get<int64_t>();
+    };
+    if (key == "experiment") {
+      o.experiment = relative(text(v, key));
+    } else if (key == "params") {
+      o.params = checked_texts([](const std::string& t) { ParseTuneParam(t); });
+    } else if (key == "objective") {
+      o.objective = text(v, key);
+      try {
+        ParseObjective(o.objective);
+      } catch (const InputError& e) {
+        Refile(e, file, key);
+      }
+    } else if (key == "aggregate") {
+      o.aggregate = text(v, key);
+      if (!IsTuneAggregate(o.aggregate))
+        throw InputError(
+            file, key,
+            "expected mean, max, p90, p95, cvar90, cvar95 or success, got '" +
+                o.aggregate + "'");
+    } else if (key == "scenarios") {
+      for (const auto& s : texts()) o.scenarios.push_back(relative(s));
+    } else if (key == "algorithm") {
+      o.algorithm = text(v, key);
+      try {
+        FindAlgorithm(o.algorithm);
+      } catch (const InputError& e) {
+        Refile(e, file, key);
+      }
+    } else if (key == "max_evals") {
+      o.max_evals = static_cast<int>(std::min<int64_t>(integer(1), 1 << 30));
+    } else if (key == "seed") {
+      o.seed = static_cast<uint64_t>(integer(0));
+    } else if (key == "set") {
+      o.sets = texts();
+    } else if (key == "constraints") {
+      o.constraints =
+          checked_texts([](const std::string& t) { ParseTuneConstraint(t); });
+    } else if (key == "local") {
+      o.local = text(v, key);
+      if (o.local != "bobyqa" && o.local != "cobyla")
+        throw InputError(file, key,
+                         "expected bobyqa or cobyla, got '" + o.local + "'");
+    }
+  }
+  return o;
+}
+
+TuneOptions OverlayTuneFlags(TuneOptions f, const TuneOptions& flags,
+                             const std::set<std::string>& given) {
+  TuneOptions o = flags;
+  o.experiment = f.experiment;
+  o.tune_file = f.tune_file;
+  o.from_file.clear();
+  auto take = [&](const char* flag, auto member) {
+    if (f.from_file.count(flag) == 0 || given.count(flag) > 0) return;
+    o.*member = std::move(f.*member);
+    o.from_file.insert(flag);
+  };
+  take("--param", &TuneOptions::params);
+  take("--objective", &TuneOptions::objective);
+  take("--aggregate", &TuneOptions::aggregate);
+  take("--scenario", &TuneOptions::scenarios);
+  take("--algorithm", &TuneOptions::algorithm);
+  take("--max-evals", &TuneOptions::max_evals);
+  take("--seed", &TuneOptions::seed);
+  take("--set", &TuneOptions::sets);
+  take("--constraint", &TuneOptions::constraints);
+  take("--local", &TuneOptions::local);
+  return o;
+}
+
+TuneOutcome RunTune(const TuneOptions& o) {
+  try {
+    return Tuner(o).Run();
+  } catch (const InputError& e) {
+    // An option the tune file gave: its error names the file's key.
+    if (o.tune_file.empty() || o.from_file.count(e.file()) == 0) throw;
+    std::string key;
+    for (const auto& k : kFileKeys)
+      if (e.file() == k.flag) key = k.key;
+    const std::vector<std::string>* list = e.file() == "--param" ? &o.params
+                                           : e.file() == "--set" ? &o.sets
+                                                                 : nullptr;
+    if (e.file() == "--constraint") list = &o.constraints;
+    if (list != nullptr) {
+      for (size_t i = 0; i < list->size(); ++i)
+        if (Trim((*list)[i].substr(0, (*list)[i].find('='))) == e.path() ||
+            (e.file() == "--constraint" && !e.path().empty() &&
+             (*list)[i].find(e.path()) != std::string::npos)) {
+          key += "." + std::to_string(i);
+          break;
+        }
+    }
+    throw InputError(o.tune_file, key,
+                     (e.path().empty() ? "" : e.path() + ": ") + e.message());
+  }
+}
 
 std::string TuneSummary(const TuneOutcome& outcome,
                         const std::string& out_dir) {
@@ -587,6 +1255,14 @@ std::string TuneSummary(const TuneOutcome& outcome,
               : " (" + FormatNumber(100.0 * rel.get<double>(), kMessageDigits) +
                     " %)") +
          "\n";
+  for (const auto& c : b["constraints"]) {
+    out += "constraint " + c["expression"].get<std::string>() + ": " +
+           FormatNumber(c["value"], kMessageDigits) +
+           (c["met"].get<bool>() ? " met, margin " : " NOT met, margin ") +
+           FormatNumber(c["margin"], kMessageDigits) + "\n";
+  }
+  if (!b["constraints"].empty() && !b["feasible"].get<bool>())
+    out += "no evaluation met every constraint: best is the least violating\n";
   out += "-> " + (fs::path(out_dir) / "best.json").string() + "\n";
   return out;
 }

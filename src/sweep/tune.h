@@ -7,6 +7,9 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
+#include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -31,29 +34,89 @@ struct TuneParam {
 // malformed text, LO >= HI or a log range with LO <= 0.
 TuneParam ParseTuneParam(const std::string& text);
 
-// One weighted term of the objective.
+// One weighted term of an objective: w * f(metric) with f the metric itself,
+// its distance to a target |v - P| / TOL or its squared distance
+// (v - P)^2 / TOL (TOL 1 when not given).
 struct ObjectiveTerm {
+  enum class Kind { kValue, kAbsDistance, kSquaredDistance };
   double weight = 1.0;
   std::string key;  // dotted metric key (report/results_dir.h)
+  Kind kind = Kind::kValue;
+  double target = 0.0;  // P
+  double scale = 1.0;   // TOL, > 0
 };
 
-// "ah", "0.5*ah+2*windows.after_change.steady_error": `w*key` or `key` terms
-// joined by '+'. InputError("--objective", text, ...) when malformed.
-std::vector<ObjectiveTerm> ParseObjective(const std::string& text);
+// "ah", "0.5*ah+2*windows.after_change.steady_error", "2*|ah - 8.58|/0.5",
+// "(rms_error - 0.1)^2": terms `[w*]key`, `[w*]|key - P|[/TOL]` or
+// `[w*](key - P)^2[/TOL]` joined by '+'. InputError(origin, text, ...) when
+// malformed.
+std::vector<ObjectiveTerm> ParseObjective(
+    const std::string& text, const std::string& origin = "--objective");
+
+// One term's value for its metric's value `v`.
+double TermValue(const ObjectiveTerm& term, double v);
+
+// The aggregates over an evaluation's draws x scenarios (docs/robust.md,
+// "Aggregates"); "success" is the fraction of cases that succeeded.
+inline constexpr const char* kTuneAggregates[] = {
+    "mean", "max", "p90", "p95", "cvar90", "cvar95", "success"};
+bool IsTuneAggregate(const std::string& name);
+
+// `name` (any of kTuneAggregates but success) of `values` (not empty):
+// pXX the linear-interpolation quantile (numpy's default): sorted x_0..x_n-1,
+// h = (n - 1) q, x_floor(h) + (h - floor(h)) (x_floor(h)+1 - x_floor(h));
+// cvarXX the mean of the worst (1 - q) n values, the last one counted in
+// part ((1 - q) n < 1: the worst value).
+double AggregateValues(const std::string& name, std::vector<double> values);
+
+// The weight of the quadratic penalty that algorithms without native
+// constraints minimise: objective + kConstraintPenalty * sum of squared
+// violations (docs/robust.md, "Constraints").
+inline constexpr double kConstraintPenalty = 1e4;
+
+// "EXPR <= B" or "EXPR >= B": EXPR an objective expression with an optional
+// aggregate, `p95(rms_error)`, `windows.recovery.overshoot_pct` (max), or
+// `success`.
+struct TuneConstraint {
+  std::string text;                  // as given
+  std::string aggregate = "max";     // of the cases (kTuneAggregates)
+  std::vector<ObjectiveTerm> terms;  // empty for success
+  bool upper = true;                 // EXPR <= bound; false: >=
+  double bound = 0.0;
+  // How far `value` is inside the bound (negative: violated).
+  double Margin(double value) const {
+    return upper ? bound - value : value - bound;
+  }
+};
+
+// InputError("--constraint", text, ...) when malformed.
+TuneConstraint ParseTuneConstraint(const std::string& text);
 
 struct TuneOptions {
   std::string experiment;
   std::vector<std::string> params;  // "PATH=LO:HI[:log]"
   std::string objective = "ah";
   std::vector<std::string> scenarios;  // more experiment files
-  std::string aggregate = "mean";      // mean | max over scenarios
+  // Of the objective over draws x scenarios: mean|max|p90|p95|cvar90|cvar95
+  // |success (the objective is then 1 - success).
+  std::string aggregate = "mean";
   std::string algorithm = "bobyqa";
+  std::string local = "bobyqa";  // auglag's local method: bobyqa | cobyla
+  // "EXPR <= B" / "EXPR >= B" (--constraint, repeatable).
+  std::vector<std::string> constraints;
+  // Start point by param path (warm starts), clamped into the bounds; the
+  // others start at the experiment's values.
+  std::map<std::string, double> start;
   int max_evals = 50;  // evaluations in all, the start point included
   uint64_t seed = 1;
   std::vector<std::string> sets;  // PATH=VALUE, applied to every scenario
   std::string out_dir = "results/tune";
   bool progress = false;       // one line per evaluation on stderr
   IsolationOptions isolation;  // each run in one worker process
+  // Set by ReadTuneFile: the tune file, and the flags whose values came
+  // from it (its errors then name the file and key).
+  std::string tune_file;
+  std::set<std::string> from_file;
   // Called after each evaluation with its index (0: the start point), the
   // evaluation budget, its objective and the best so far; from the calling
   // thread (the Python package's progress callback).
@@ -62,7 +125,15 @@ struct TuneOptions {
 };
 
 struct TuneOutcome {
-  Json best;            // the content of best.json
+  Json best;  // the content of best.json
+  // The best evaluation (the best feasible one when there is one): its
+  // values by param path, objective, whether it meets every constraint,
+  // and its metrics by dotted key, aggregated over its cases as the
+  // objective is (the mean for success).
+  std::map<std::string, double> best_params;
+  double best_objective = kTunePenalty;
+  bool feasible = true;
+  Json best_metrics;
   int evaluations = 0;  // objective evaluations
   int runs_executed = 0;
   int runs_reused = 0;  // complete results found on disk
@@ -71,6 +142,18 @@ struct TuneOutcome {
   int runs_rerun = 0;
   std::string rerun_message;
 };
+
+// A tune file (docs/tune.md, "Tune files"): a JSON object with an
+// "experiment" key, its paths relative to the file. nullopt when `file` is
+// no such object (an experiment, or unreadable: LoadExperiment says why);
+// InputError(file, JSON path, ...) for a bad key or value.
+std::optional<TuneOptions> ReadTuneFile(const std::string& file);
+
+// `file_options` with every option named in `given` (a flag's name:
+// "--objective", "--param", ...) taken from `flags`: flags override the
+// file, a repeatable flag its whole list.
+TuneOptions OverlayTuneFlags(TuneOptions file_options, const TuneOptions& flags,
+                             const std::set<std::string>& given);
 
 // Validates everything (InputError), then optimises and writes
 // DIR/runs/<id>/{result,timing}.json, DIR/history.{json,csv}, DIR/best.json.
