@@ -23,7 +23,7 @@ set(ORTHOLAB_TESTS_controllers admittance controller_contract impedance
                                registry)
 set(ORTHOLAB_TESTS_experiment compose environment fixator_model hand inspect
                               observation runner runner_integrator runner_stages
-                              signal spec spline joint_reference
+                              signal spec spline joint_reference uncertainty
                               xmate_model)
 set(ORTHOLAB_TESTS_report check identity pivot report_page result
                           results_dir shipped_metrics table)

@@ -3,15 +3,11 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/random.h"
 
 namespace ortholab {
 
-uint64_t NormalRng::NextU64() {
-  uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
+uint64_t NormalRng::NextU64() { return SplitMix64(&state_); }
 
 double NormalRng::Next() {
   if (has_spare_) {

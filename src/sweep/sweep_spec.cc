@@ -13,20 +13,12 @@
 #include "core/files.h"
 #include "core/input.h"
 #include "core/json_path.h"
+#include "core/random.h"
 #include "core/text.h"
 #include "experiment/spec.h"
 
 namespace ortholab {
 namespace {
-
-// The splitmix64 step NormalRng uses: portable, so draws are the same on
-// every machine and standard library.
-uint64_t SplitMix64(uint64_t* state) {
-  uint64_t z = (*state += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
 
 // Rounds to 15 significant digits, so interior points read as the user would
 // write them (0.3, not 0.30000000000000004; 10, not 9.999999999999998).
@@ -321,7 +313,7 @@ std::vector<Json> RandomValues(const RandomSpec& r, int64_t k) {
   uint64_t state = r.seed ^ SplitMix64(&key);
   std::vector<Json> out;
   for (const auto& p : r.params) {
-    double u = static_cast<double>(SplitMix64(&state) >> 11) * 0x1.0p-53;
+    double u = UnitInterval(SplitMix64(&state));
     double v = p.log ? std::exp(std::log(p.min) +
                                 u * (std::log(p.max) - std::log(p.min)))
                      : p.min + u * (p.max - p.min);
