@@ -23,13 +23,14 @@ set(ORTHOLAB_TESTS_controllers admittance controller_contract impedance
                                registry)
 set(ORTHOLAB_TESTS_experiment compose environment fixator_model hand inspect
                               observation runner runner_integrator runner_stages
-                              signal spec spline joint_reference
+                              signal spec spline joint_reference uncertainty
                               xmate_model)
 set(ORTHOLAB_TESTS_report check identity pivot report_page result
                           results_dir shipped_metrics table)
 set(ORTHOLAB_TESTS_sweep fit pareto slurm sweep_runner sweep_spec sweep_summary tune
                         worker_pool)
-set(ORTHOLAB_TESTS_app cli cli_sweep controllers_command fit_command hostile_input
+set(ORTHOLAB_TESTS_app cli cli_sweep cli_tune controllers_command fit_command
+                       hostile_input
                        inspect_command
                        linearize_command render)
 set(ORTHOLAB_TESTS_papers paper_a paper_a_sim paper_b_robustness paper_table
