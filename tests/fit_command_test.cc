@@ -10,6 +10,7 @@
 #include "core/files.h"
 #include "experiment/spec.h"
 #include "sweep/evaluate.h"
+#include "test_models.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -22,15 +23,7 @@ using testing::TempDir;
 
 // Fixed impedance on the spring plant; its x_d and bd are what is fitted.
 // The file's own values (x_d 0, bd 100) are the perturbed start.
-constexpr char kSpec[] = R"({
-  "name": "fit_spring",
-  "model": "spring.xml",
-  "duration": 0.6,
-  "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800,
-                 "x_d_m": 0.0},
-  "reference": {"type": "constant", "value": 40},
-  "metrics": {"signal": "force", "reference": "ref"}
-})";
+const std::string kSpec = testing::SpringImpedanceSpec("fit_spring", "0.6");
 
 constexpr double kKnownXd = 0.02;  // m
 constexpr double kKnownBd = 150;   // N s/m

@@ -11,6 +11,7 @@
 
 #include "controllers/impedance.h"
 #include "core/error.h"
+#include "test_models.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -18,15 +19,7 @@ namespace {
 
 using testing::TempDir;
 
-constexpr char kSpec[] = R"({
-  "name": "fit_spring",
-  "model": "spring.xml",
-  "duration": 0.3,
-  "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800,
-                 "x_d_m": 0.0},
-  "reference": {"type": "constant", "value": 40},
-  "metrics": {"signal": "force", "reference": "ref"}
-})";
+const std::string kSpec = testing::SpringImpedanceSpec("fit_spring", "0.3");
 
 FitTarget Target(const std::string& id, const std::string& experiment,
                  double paper, bool holdout) {

@@ -1,14 +1,23 @@
 // Trade-off fronts (sweep/pareto.h): the epsilon levels, the dominance
-// filter and the pareto.json / pareto.csv writers, on hand-made points.
+// filter and the pareto.json / pareto.csv writers on hand-made points, and
+// a front of two conflicting target distances on the spring plant.
 #include "sweep/pareto.h"
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
+#include "controllers/impedance.h"
 #include "core/error.h"
+#include "core/files.h"
+#include "test_models.h"
 #include "test_util.h"
 
 namespace ortholab {
 namespace {
+
+using testing::ReadAll;
+using testing::TempDir;
 
 ParetoPoint Point(const std::string& tune, double a, double b,
                   bool meets = true) {
@@ -90,6 +99,92 @@ TEST(ParetoTest, WritesJsonAndCsv) {
             "feasible,dominated\n"
             "min_obj1,1,5,,50,100,false,false\n"
             "level_1,2,3,3.5,30,200,true,false\n");
+}
+
+// Fixed impedance on the spring plant: its steady error falls as x_d grows.
+const std::string kSpec = testing::SpringImpedanceSpec("pareto_spring", "0.3");
+
+// OBJ1 = |e - 10|, OBJ2 = |e - 5| over the steady error e: between e = 10
+// and e = 5 their sum is 5, a straight front from (0, 5) to (5, 0).
+TEST(ParetoRunTest, TracesAStraightFrontAndSharesOneRunCache) {
+  TempDir dir;
+  dir.Write("spring.xml", kSpringExampleMjcf);
+  ParetoOptions o;
+  o.tune.experiment = dir.Write("spec.json", kSpec);
+  o.tune.params = {"controller.x_d_m=0:0.1"};
+  o.tune.algorithm = "cobyla";
+  o.tune.max_evals = 25;
+  o.tune.out_dir = dir.File("front");
+  o.pareto = "|steady_error - 10|,|steady_error - 5|";
+  o.points = 2;
+  const ParetoOutcome out = RunPareto(o);
+  ASSERT_EQ(out.points.size(), 4u);
+  const std::vector<std::string> order = {"min_obj1", "level_1", "level_2",
+                                          "min_obj2"};
+  const std::vector<double> obj2 = {5.0, 10.0 / 3, 5.0 / 3, 0.0};
+  for (size_t i = 0; i < 4; ++i) {
+    const ParetoPoint& p = out.points[i];
+    EXPECT_EQ(p.tune, order[i]);
+    EXPECT_NEAR(p.obj2, obj2[i], 0.05) << p.tune;
+    EXPECT_NEAR(p.obj1 + p.obj2, 5.0, 0.05) << p.tune;
+    EXPECT_TRUE(p.feasible) << p.tune;
+    EXPECT_FALSE(p.dominated) << p.tune;
+    EXPECT_TRUE(p.metrics.contains("steady_error")) << p.metrics.dump();
+  }
+  EXPECT_FALSE(out.points[0].epsilon.has_value());
+  EXPECT_NEAR(*out.points[1].epsilon, 10.0 / 3, 0.05);
+  // Level 1 starts where min_obj1 ended.
+  const Json h1 = Json::parse(ReadAll(dir.File("front/level_1/history.json")));
+  EXPECT_EQ(h1["evaluations"][0]["params"]["controller.x_d_m"].get<double>(),
+            out.points[0].params.at("controller.x_d_m"));
+  // One cache: each tune's start point was simulated by the tune before.
+  EXPECT_GE(out.runs_reused, 3);
+  EXPECT_TRUE(std::filesystem::is_symlink(dir.File("front/level_2/runs")));
+  const Json j = Json::parse(ReadAll(dir.File("front/pareto.json")));
+  EXPECT_EQ(j, out.pareto);
+  EXPECT_EQ(j["objectives"][1], "|steady_error - 5|");
+  EXPECT_NE(ReadAll(dir.File("front/pareto.csv")).find("level_2,"),
+            std::string::npos);
+  // A rerun simulates nothing and writes the same front.
+  const ParetoOutcome again = RunPareto(o);
+  EXPECT_EQ(again.runs_executed, 0);
+  EXPECT_EQ(ReadAll(dir.File("front/pareto.json")), DumpJson(out.pareto));
+
+  o.points = 0;
+  EXPECT_INPUT_ERROR([&] { RunPareto(o); }, "0", "at least 1");
+}
+
+// The CLI: --pareto and --points on `tune`, their errors exit 2.
+TEST(ParetoRunTest, TuneParetoOnTheCommandLine) {
+  TempDir dir;
+  dir.Write("spring.xml", kSpringExampleMjcf);
+  const std::string spec = dir.Write("spec.json", kSpec);
+  const std::string tune = "tune " + spec +
+                           " --param controller.x_d_m=0:0.1 --quiet --out " +
+                           dir.File("front");
+  testing::Cli r = testing::RunCli(
+      dir, tune +
+               " --algorithm cobyla --max-evals 6 --points 1 --pareto "
+               "'|steady_error - 10|,|steady_error - 5|'");
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("pareto: 3 tunes"), std::string::npos) << r.out;
+  const Json j = Json::parse(ReadAll(dir.File("front/pareto.json")));
+  EXPECT_EQ(j["points"].size(), 3u);
+  r = testing::RunCli(dir, tune + " --points 3");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--points: 3: needs --pareto OBJ1,OBJ2"),
+            std::string::npos)
+      << r.err;
+  r = testing::RunCli(dir, tune + " --pareto ah");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--pareto: ah: expected two objectives"),
+            std::string::npos)
+      << r.err;
+  r = testing::RunCli(dir, tune + " --pareto ah,rms_error --aggregate success");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--aggregate: success: --pareto needs"),
+            std::string::npos)
+      << r.err;
 }
 
 }  // namespace

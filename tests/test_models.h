@@ -77,4 +77,17 @@ inline std::string Section(const std::string& tag, const std::string& body) {
   return "<" + tag + ">\n" + body + "</" + tag + ">\n";
 }
 
+// An experiment of fixed impedance (md 1, bd 100, kd 800, x_d 0) on
+// kSpringExampleMjcf saved as spring.xml, holding 40 N, scored on the force:
+// the fit and front tests' plant.
+inline std::string SpringImpedanceSpec(const std::string& name,
+                                       const std::string& duration_s) {
+  return R"({"name": ")" + name + R"(", "model": "spring.xml", "duration": )" +
+         duration_s + R"(,
+  "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800,
+                 "x_d_m": 0.0},
+  "reference": {"type": "constant", "value": 40},
+  "metrics": {"signal": "force", "reference": "ref"}})";
+}
+
 }  // namespace ortholab::testing

@@ -83,6 +83,14 @@ struct TuneCommandOptions {
 };
 int CommandTune(const TuneCommandOptions& o);
 
+// `tune --pareto OBJ1,OBJ2 --points K` (docs/robust.md, "Trade-off fronts";
+// src/app/pareto_command.cc): the tune's options drive the front's tunes.
+struct ParetoFlags {
+  std::string pareto;  // empty: a plain tune
+  int points = 5;
+};
+int CommandPareto(const TuneCommandOptions& o, const ParetoFlags& front);
+
 struct MergeOptions {
   std::vector<std::string> inputs;
   std::string out_dir;

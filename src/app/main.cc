@@ -301,14 +301,19 @@ void AddSweep(Cli& cli) {
 
 void AddTune(Cli& cli) {
   auto o = std::make_shared<TuneCommandOptions>();
+  auto front = std::make_shared<ParetoFlags>();
   auto self = std::make_shared<CLI::App*>(nullptr);
   CLI::App* cmd = cli.Add(
       "tune", "optimise numeric spec fields against a metric (NLopt)",
-      [o, self] {
+      [o, front, self] {
         // The flags given override a tune file's keys.
         for (const CLI::Option* opt : (*self)->get_options())
           if (opt->count() > 0) o->given.insert(opt->get_name());
-        return CommandTune(*o);
+        if (front->pareto.empty() && o->given.count("--points"))
+          throw InputError("--points", std::to_string(front->points),
+                           "needs --pareto OBJ1,OBJ2");
+        return front->pareto.empty() ? CommandTune(*o)
+                                     : CommandPareto(*o, *front);
       },
       true);
   *self = cmd;
@@ -337,8 +342,14 @@ void AddTune(Cli& cli) {
                   "'EXPR <= B' or 'EXPR >= B' on an aggregate, e.g. "
                   "'p95(rms_error) <= 1e-3', 'success >= 0.9' (repeatable)")
       ->allow_extra_args(false);
+  cmd->add_option("--pareto", front->pareto,
+                  "OBJ1,OBJ2: trace their trade-off front by epsilon-"
+                  "constraint (docs/robust.md)");
+  cmd->add_option("--points", front->points,
+                  "with --pareto: levels of OBJ2 between its ends (default 5)");
   cmd->add_option("--max-evals", o->tune.max_evals,
-                  "evaluations in all, the start included (default 50)");
+                  "evaluations in all, the start included (default 50; "
+                  "with --pareto, per tune)");
   cmd->add_option("--seed", o->tune.seed, "random seed (default 1)");
   AddSets(cmd, &o->tune.sets, "fix PATH=VALUE in every scenario (repeatable)");
   cmd->add_option("--out", o->tune.out_dir,

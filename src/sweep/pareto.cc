@@ -1,8 +1,12 @@
 #include "sweep/pareto.h"
 
+#include <cstdio>
+#include <filesystem>
 #include <sstream>
+#include <stdexcept>
 
 #include "core/error.h"
+#include "core/files.h"
 #include "core/text.h"
 
 namespace ortholab {
@@ -102,6 +106,132 @@ std::string ParetoCsv(const std::vector<std::string>& objectives,
         << (p.dominated ? "true" : "false") << "\n";
   }
   return csv.str();
+}
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// An inert bound: far above any metric, so best.json reports the
+// expression's value at the best point without constraining it.
+constexpr double kNoBound = 1e300;
+
+// DIR/<name>/runs -> ../runs: the tunes share one run cache.
+void LinkRuns(const fs::path& dir, const std::string& name) {
+  std::error_code ec;
+  fs::create_directories(dir / "runs", ec);
+  if (!ec) fs::create_directories(dir / name, ec);
+  if (ec)
+    throw std::runtime_error("cannot create " + (dir / name).string() + ": " +
+                             ec.message());
+  const fs::path link = dir / name / "runs";
+  if (fs::is_symlink(fs::symlink_status(link, ec))) return;
+  fs::create_directory_symlink(fs::path("..") / "runs", link, ec);
+  if (ec)
+    throw std::runtime_error("cannot link " + link.string() + " to " +
+                             (dir / "runs").string() + ": " + ec.message());
+}
+
+// The entry of best.json's constraints whose expression is `expression`.
+const Json& ConstraintEntry(const Json& best, const std::string& expression) {
+  for (const Json& c : best.at("constraints"))
+    if (c.at("expression") == expression) return c;
+  Fatal("pareto: best.json has no constraint '" + expression + "'");
+}
+
+}  // namespace
+
+ParetoOutcome RunPareto(const ParetoOptions& o) {
+  const std::vector<std::string> objs = ParsePareto(o.pareto);
+  if (o.points < 1)
+    throw InputError("--points", std::to_string(o.points),
+                     "expected at least 1 epsilon level");
+  if (o.tune.aggregate == "success")
+    throw InputError("--aggregate", o.tune.aggregate,
+                     "--pareto needs an aggregate of the objectives' values: "
+                     "mean, max, p90, p95, cvar90 or cvar95");
+  const fs::path dir(o.tune.out_dir);
+  // Both objectives measured as the tune's objective is.
+  const std::string agg = o.tune.aggregate;
+  const std::string e1 = agg + "(" + objs[0] + ")";
+  const std::string e2 = agg + "(" + objs[1] + ")";
+  const size_t n_user = o.tune.constraints.size();
+  ParetoOutcome out;
+  auto tune = [&](const std::string& name, const std::string& objective,
+                  std::optional<double> eps,
+                  const std::map<std::string, double>& start) {
+    TuneOptions t = o.tune;
+    t.objective = objective;
+    t.out_dir = (dir / name).string();
+    t.constraints.push_back(e1 +
+                            " <= " + FormatNumber(kNoBound, kShortestDigits));
+    t.constraints.push_back(
+        e2 + " <= " + FormatNumber(eps ? *eps : kNoBound, kShortestDigits));
+    t.start = start;
+    LinkRuns(dir, name);
+    if (o.tune.progress)
+      std::fprintf(stderr, "pareto: tune %s\n", name.c_str());
+    const TuneOutcome r = RunTune(t);
+    ++out.tunes;
+    out.evaluations += r.evaluations;
+    out.runs_executed += r.runs_executed;
+    out.runs_reused += r.runs_reused;
+    ParetoPoint p;
+    p.tune = name;
+    p.params = r.best_params;
+    p.obj1 = ConstraintEntry(r.best, t.constraints[n_user]).at("value");
+    p.obj2 = ConstraintEntry(r.best, t.constraints[n_user + 1]).at("value");
+    p.epsilon = eps;
+    for (size_t i = 0; i < n_user; ++i)
+      p.meets_constraints =
+          p.meets_constraints && r.best["constraints"][i]["met"].get<bool>();
+    p.feasible = r.feasible;
+    p.metrics = r.best_metrics;
+    return p;
+  };
+  const ParetoPoint loose =
+      tune("min_obj1", objs[0], std::nullopt, o.tune.start);
+  const ParetoPoint tight =
+      tune("min_obj2", objs[1], std::nullopt, loose.params);
+  std::vector<ParetoPoint> points = {loose};
+  std::map<std::string, double> start = loose.params;
+  const std::vector<double> levels =
+      EpsilonLevels(tight.obj2, loose.obj2, o.points);
+  for (size_t k = 0; k < levels.size(); ++k) {
+    points.push_back(
+        tune("level_" + std::to_string(k + 1), objs[0], levels[k], start));
+    start = points.back().params;
+  }
+  points.push_back(tight);
+  MarkDominated(points);
+  out.pareto = ParetoJson(objs, points);
+  WriteFileAtomic((dir / "pareto.json").string(), DumpJson(out.pareto));
+  WriteFileAtomic((dir / "pareto.csv").string(), ParetoCsv(objs, points));
+  out.points = std::move(points);
+  return out;
+}
+
+std::string ParetoSummary(const ParetoOutcome& outcome,
+                          const std::string& out_dir) {
+  const Json& objs = outcome.pareto["objectives"];
+  std::string out = "pareto: " + std::to_string(outcome.tunes) + " tunes, " +
+                    std::to_string(outcome.evaluations) + " evaluations (" +
+                    std::to_string(outcome.runs_executed) +
+                    " runs simulated, " + std::to_string(outcome.runs_reused) +
+                    " reused)\n";
+  for (const ParetoPoint& p : outcome.points) {
+    out += "  " + p.tune + ": " + objs[0].get<std::string>() + " " +
+           FormatNumber(p.obj1, kMessageDigits) + ", " +
+           objs[1].get<std::string>() + " " +
+           FormatNumber(p.obj2, kMessageDigits);
+    if (p.epsilon)
+      out += " (bound " + FormatNumber(*p.epsilon, kMessageDigits) + ")";
+    if (!p.feasible) out += " infeasible";
+    if (p.dominated) out += " dominated";
+    out += "\n";
+  }
+  out += "-> " + (fs::path(out_dir) / "pareto.json").string() + "\n";
+  return out;
 }
 
 }  // namespace ortholab

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/json_reader.h"
+#include "sweep/tune.h"
 
 namespace ortholab {
 
@@ -57,5 +58,30 @@ Json ParetoJson(const std::vector<std::string>& objectives,
 // one row per point, params in the order of the first point's map.
 std::string ParetoCsv(const std::vector<std::string>& objectives,
                       const std::vector<ParetoPoint>& points);
+
+struct ParetoOptions {
+  // The tunes' common options: params, constraints, aggregate, scenarios,
+  // algorithm, max_evals (per tune), seed; out_dir is DIR.
+  TuneOptions tune;
+  std::string pareto;  // "OBJ1,OBJ2"
+  int points = 5;      // epsilon levels
+};
+
+struct ParetoOutcome {
+  Json pareto;  // the content of pareto.json
+  std::vector<ParetoPoint> points;
+  int tunes = 0;
+  int evaluations = 0, runs_executed = 0, runs_reused = 0;
+};
+
+// Runs the 2 + K tunes into DIR/<tune>/ (their runs in DIR/runs, each
+// DIR/<tune>/runs a link to it) and writes DIR/pareto.json and
+// DIR/pareto.csv. InputError for bad --pareto / --points or any tune's bad
+// input; std::runtime_error when files cannot be written.
+ParetoOutcome RunPareto(const ParetoOptions& o);
+
+// The printed summary: one line per point.
+std::string ParetoSummary(const ParetoOutcome& outcome,
+                          const std::string& out_dir);
 
 }  // namespace ortholab
