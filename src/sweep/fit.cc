@@ -8,7 +8,6 @@
 #include <memory>
 #include <nlopt.hpp>
 #include <optional>
-#include <set>
 
 #include "core/error.h"
 #include "core/files.h"
@@ -91,16 +90,7 @@ class Fitter {
 };
 
 void Fitter::Validate() {
-  if (o_.params.empty())
-    throw InputError("--param", "",
-                     "at least one --param PATH=LO:HI is needed");
-  std::set<std::string> seen;
-  for (const auto& text : o_.params) {
-    TuneParam p = ParseTuneParam(text);
-    if (!seen.insert(p.path).second)
-      throw InputError("--param", p.path, "given twice");
-    params_.push_back(p);
-  }
+  params_ = ParseTuneParams(o_.params);
   bool found = false;
   for (const auto& a : kFitAlgorithms) {
     if (o_.algorithm == a.name) {

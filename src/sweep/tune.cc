@@ -164,16 +164,9 @@ class Tuner {
 };
 
 void Tuner::Validate() {
-  if (o_.params.empty())
-    throw InputError("--param", "",
-                     "at least one --param PATH=LO:HI is needed");
+  params_ = ParseTuneParams(o_.params);
   std::set<std::string> seen;
-  for (const auto& text : o_.params) {
-    TuneParam p = ParseTuneParam(text);
-    if (!seen.insert(p.path).second)
-      throw InputError("--param", p.path, "given twice");
-    params_.push_back(p);
-  }
+  for (const auto& p : params_) seen.insert(p.path);
   terms_ = ParseObjective(o_.objective);
   algorithm_ = &FindAlgorithm(o_.algorithm);
   if (o_.local != "bobyqa" && o_.local != "cobyla")
@@ -930,6 +923,21 @@ class ObjectiveParser {
 };
 
 }  // namespace
+
+std::vector<TuneParam> ParseTuneParams(const std::vector<std::string>& texts) {
+  if (texts.empty())
+    throw InputError("--param", "",
+                     "at least one --param PATH=LO:HI is needed");
+  std::vector<TuneParam> params;
+  std::set<std::string> seen;
+  for (const auto& text : texts) {
+    TuneParam p = ParseTuneParam(text);
+    if (!seen.insert(p.path).second)
+      throw InputError("--param", p.path, "given twice");
+    params.push_back(p);
+  }
+  return params;
+}
 
 std::vector<ObjectiveTerm> ParseObjective(const std::string& text,
                                           const std::string& origin) {

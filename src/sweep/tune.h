@@ -34,6 +34,10 @@ struct TuneParam {
 // malformed text, LO >= HI or a log range with LO <= 0.
 TuneParam ParseTuneParam(const std::string& text);
 
+// Each of `texts` parsed; InputError at --param when there is none or a path
+// is given twice.
+std::vector<TuneParam> ParseTuneParams(const std::vector<std::string>& texts);
+
 // One weighted term of an objective: w * f(metric) with f the metric itself,
 // its distance to a target |v - P| / TOL or its squared distance
 // (v - P)^2 / TOL (TOL 1 when not given).
