@@ -7,10 +7,12 @@
 #include <cmath>
 #include <filesystem>
 #include <optional>
+#include <set>
 
 #include "controllers/impedance.h"
 #include "core/error.h"
 #include "core/text.h"
+#include "experiment/uncertainty.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -584,6 +586,150 @@ TEST(TuneParseTest, Constraints) {
           << e.what();
     }
   }
+}
+
+// The spring with an uncertainty block over its bone's stiffness.
+constexpr char kBlock[] = R"({"seed": 3, "draws": 4, "parameters": {
+    "environment.initial.0.value": {"uniform": [800, 2500]}}})";
+
+// Each scenario runs once per draw, with the draw's values in its spec; the
+// tune file's block and --draws override the experiment's.
+TEST_F(TuneTest, EachScenarioRunsOncePerDraw) {
+  Json doc = Json::parse(ReadAll(Bone("drawn", 800)));
+  doc["uncertainty"] = Json::parse(kBlock);
+  const std::string exp = dir_.Write("drawn.json", doc.dump());
+  TuneOptions o = Options({"controller.x_d_m=0:0.1"}, "draws");
+  o.experiment = exp;
+  o.scenarios = {Bone("stiff_bone", 1600)};
+  o.objective = "steady_error";
+  o.aggregate = "max";
+  o.max_evals = 3;
+  const TuneOutcome out = RunTune(o);
+  EXPECT_EQ(out.best["draws"], 4);
+  const Json h = History("draws");
+  const UncertaintyBlock block =
+      ParseUncertainty(Json::parse(kBlock), exp, "uncertainty");
+  std::set<double> stiffness;
+  for (const auto& e : h["evaluations"]) {
+    ASSERT_EQ(e["scenarios"].size(), 8u);
+    double worst = 0;
+    for (int k = 0; k < 8; ++k) {
+      const Json& c = e["scenarios"][k];
+      EXPECT_EQ(c["draw"], k % 4);
+      EXPECT_EQ(c["scenario"], k < 4 ? "drawn" : "stiff_bone");
+      const Json r = Json::parse(ReadAll(
+          o.out_dir + "/runs/" + c["id"].get<std::string>() + "/result.json"));
+      const Json& ke = r["spec"]["environment"]["initial"][0]["value"];
+      const auto draw = UncertaintyDraw(block, r["spec"], k % 4);
+      ASSERT_EQ(draw.size(), 1u);
+      EXPECT_EQ(ke, draw[0].second) << k;
+      stiffness.insert(ke.get<double>());
+      worst = std::max(worst, c["objective"].get<double>());
+    }
+    EXPECT_EQ(e["objective"].get<double>(), worst);
+  }
+  EXPECT_EQ(stiffness.size(), 4u);  // the same 4 draws on both scenarios
+  EXPECT_NE(ReadAll(o.out_dir + "/history.csv").find("drawn.d3.objective"),
+            std::string::npos);
+  // --draws and a tune file's block.
+  o = Options({"controller.x_d_m=0:0.1"}, "draws2");
+  o.experiment = exp;
+  o.draws = 2;
+  o.max_evals = 1;
+  EXPECT_EQ(RunTune(o).best["draws"], 2);
+  o.uncertainty = ParseUncertainty(
+      Json::parse(R"({"draws": 3, "parameters": {"controller.md":
+                      {"relative": [-0.1, 0.1]}}})"),
+      "tune.json", "uncertainty");
+  o.draws = -1;
+  o.out_dir = dir_.File("draws3");
+  RunTune(o);
+  const Json h3 = History("draws3");
+  ASSERT_EQ(h3["evaluations"][0]["scenarios"].size(), 3u);
+}
+
+TEST_F(TuneTest, UncertaintyErrors) {
+  TuneOptions o = Options({"controller.kd=100:900"}, "unc_bad");
+  o.draws = 3;
+  EXPECT_NE(InputErrorOf(o).find("--draws: 3: there is no uncertainty block"),
+            std::string::npos);
+  o.draws = -1;
+  o.uncertainty = ParseUncertainty(
+      Json::parse(R"({"draws": 2, "parameters": {"controller.kd":
+                      {"uniform": [1, 2]}}})"),
+      "tune.json", "uncertainty");
+  EXPECT_NE(InputErrorOf(o).find("--param: controller.kd: is drawn by the "
+                                 "uncertainty block too"),
+            std::string::npos)
+      << InputErrorOf(o);
+  o.uncertainty = ParseUncertainty(
+      Json::parse(R"({"parameters": {"controller.md": {"uniform": [1, 2]}}})"),
+      "tune.json", "uncertainty");
+  EXPECT_NE(InputErrorOf(o).find("tune.json: uncertainty.draws: expected"),
+            std::string::npos)
+      << InputErrorOf(o);
+  o.uncertainty.reset();
+  Json doc = Json::parse(kSpec);
+  doc["uncertainty"] = Json::parse(kBlock);
+  o.scenarios = {dir_.Write("with_block.json", doc.dump())};
+  EXPECT_NE(InputErrorOf(o).find("with_block.json: uncertainty: a scenario "
+                                 "has no uncertainty block"),
+            std::string::npos)
+      << InputErrorOf(o);
+  // A path the spec lacks: the block's check.
+  o.scenarios.clear();
+  o.uncertainty = ParseUncertainty(
+      Json::parse(R"({"draws": 2, "parameters": {"controller.nope":
+                      {"uniform": [1, 2]}}})"),
+      "tune.json", "uncertainty");
+  EXPECT_NE(InputErrorOf(o).find("tune.json"), std::string::npos)
+      << InputErrorOf(o);
+  o.uncertainty.reset();
+  o.jobs = 0;
+  EXPECT_NE(InputErrorOf(o).find("--jobs: 0"), std::string::npos);
+}
+
+// --jobs runs an evaluation's cases in parallel: every output file, run
+// folders included, is byte-identical to --jobs 1's, and a --jobs 2 rerun
+// of a --jobs 1 tune resumes without simulating.
+TEST_F(TuneTest, JobsGiveByteIdenticalOutputsAndResume) {
+  Json doc = Json::parse(ReadAll(Bone("drawn", 800)));
+  doc["uncertainty"] = Json::parse(kBlock);
+  const std::string exp = dir_.Write("drawn.json", doc.dump());
+  auto options = [&](const std::string& out, int jobs) {
+    TuneOptions o =
+        Options({"controller.x_d_m=0:0.1", "controller.kd=200:2000"}, out);
+    o.experiment = exp;
+    o.objective = "steady_error";
+    o.aggregate = "p95";
+    o.constraints = {"max(ah) <= 20"};
+    o.algorithm = "cobyla";
+    o.max_evals = 6;
+    o.jobs = jobs;
+    return o;
+  };
+  const TuneOutcome one = RunTune(options("jobs1", 1));
+  const TuneOutcome two = RunTune(options("jobs2", 2));
+  EXPECT_EQ(one.runs_executed, two.runs_executed);
+  EXPECT_GT(two.runs_executed, 6);
+  for (const char* f : {"best.json", "history.json", "history.csv"})
+    EXPECT_EQ(ReadAll(dir_.File(std::string("jobs1/") + f)),
+              ReadAll(dir_.File(std::string("jobs2/") + f)))
+        << f;
+  int folders = 0;
+  for (const auto& run : fs::directory_iterator(dir_.File("jobs1/runs"))) {
+    const std::string id = run.path().filename().string();
+    EXPECT_EQ(ReadAll(run.path().string() + "/result.json"),
+              ReadAll(dir_.File("jobs2/runs/" + id + "/result.json")))
+        << id;
+    ++folders;
+  }
+  EXPECT_EQ(folders, one.runs_executed);
+  const std::string best = ReadAll(dir_.File("jobs1/best.json"));
+  const TuneOutcome again = RunTune(options("jobs1", 2));
+  EXPECT_EQ(again.runs_executed, 0);
+  EXPECT_EQ(again.runs_reused, one.runs_executed + one.runs_reused);
+  EXPECT_EQ(ReadAll(dir_.File("jobs1/best.json")), best);
 }
 
 TEST_F(TuneTest, BadInputNamesTheOptionAndPath) {

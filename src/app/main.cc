@@ -339,6 +339,15 @@ void AddTune(Cli& cli) {
       ->allow_extra_args(false);
   cmd->add_option("--max-evals", o->tune.max_evals,
                   "evaluations in all, the start included (default 50)");
+  cmd->add_option("--draws", o->tune.draws,
+                  "draws of the uncertainty block per evaluation (default: "
+                  "the block's)")
+      ->check(CLI::Range(1, 1 << 20));
+  cmd->add_option("--jobs", o->tune.jobs,
+                  "worker processes for one evaluation's draws x scenarios, "
+                  "1.." +
+                      std::to_string(kMaxJobs) + " (default 1)")
+      ->check(CLI::Range(1, kMaxJobs));
   cmd->add_option("--seed", o->tune.seed, "random seed (default 1)");
   AddSets(cmd, &o->tune.sets, "fix PATH=VALUE in every scenario (repeatable)");
   cmd->add_option("--out", o->tune.out_dir,

@@ -152,6 +152,7 @@ class Tuner {
   std::vector<Scenario> scenarios_;
   std::vector<Case> cases_;
   bool has_draws_ = false;
+  std::optional<UncertaintyBlock> uncertainty_;  // the tune file's first
   const Algorithm* algorithm_ = nullptr;
   std::vector<double> start_values_, start_internal_;
   ModelCache models_;
@@ -164,6 +165,9 @@ class Tuner {
 };
 
 void Tuner::Validate() {
+  uncertainty_ = o_.uncertainty;
+  if (o_.jobs < 1)
+    throw InputError("--jobs", std::to_string(o_.jobs), "expected >= 1");
   if (o_.params.empty())
     throw InputError("--param", "",
                      "at least one --param PATH=LO:HI is needed");
@@ -197,10 +201,24 @@ void Tuner::Validate() {
   std::vector<std::string> files = {o_.experiment};
   files.insert(files.end(), o_.scenarios.begin(), o_.scenarios.end());
   std::map<std::string, int> name_count;
+  std::vector<std::pair<std::string, Json>> sets;
+  for (const auto& set : o_.sets) sets.push_back(ParseAssignment(set, "--set"));
   for (const auto& file : files) {
     Scenario s;
     s.file = file;
-    const ExperimentSpec spec = LoadExperiment(file, o_.sets);
+    // The experiment's uncertainty block is the tune's, not a spec field.
+    Json doc = ReadJsonFile(file);
+    if (doc.is_object() && doc.contains("uncertainty")) {
+      if (file != o_.experiment)
+        throw InputError(file, "uncertainty",
+                         "a scenario has no uncertainty block of its own; "
+                         "put it in the experiment or the tune file");
+      if (!uncertainty_)
+        uncertainty_ =
+            ParseUncertainty(doc["uncertainty"], file, "uncertainty");
+      doc.erase("uncertainty");
+    }
+    const ExperimentSpec spec = ParseWithOverrides(std::move(doc), file, sets);
     s.resolved = ExperimentToJson(spec);
     s.document = spec.document;
     s.name = s.resolved.value("name", "scenario");
@@ -239,12 +257,42 @@ void Tuner::Validate() {
 }
 
 void Tuner::BuildCases() {
+  int64_t draws = 0;
+  if (uncertainty_) {
+    draws = o_.draws >= 1 ? o_.draws : uncertainty_->draws;
+    if (draws < 1)
+      throw InputError(uncertainty_->file, "uncertainty.draws",
+                       "expected the number of draws per evaluation (or "
+                       "--draws N)");
+    for (const auto& f : uncertainty_->fields)
+      for (const auto& p : params_)
+        if (f.path == p.path || f.path.rfind(p.path + ".", 0) == 0 ||
+            p.path.rfind(f.path + ".", 0) == 0)
+          throw InputError(
+              "--param", p.path,
+              "is drawn by the uncertainty block too (" + f.json_path + ")");
+  } else if (o_.draws >= 0) {
+    throw InputError("--draws", std::to_string(o_.draws),
+                     "there is no uncertainty block to draw from");
+  }
+  has_draws_ = draws > 0;
   for (size_t s = 0; s < scenarios_.size(); ++s) {
-    Case c;
-    c.scenario = s;
-    c.document = scenarios_[s].document;
-    c.name = scenarios_[s].name;
-    cases_.push_back(std::move(c));
+    const Scenario& sc = scenarios_[s];
+    if (has_draws_) CheckUncertaintyPaths(*uncertainty_, sc.resolved);
+    for (int64_t d = has_draws_ ? 0 : -1; d < draws; ++d) {
+      Case c;
+      c.scenario = s;
+      c.draw = d;
+      c.document = sc.document;
+      c.name = sc.name;
+      if (d >= 0) {
+        c.name += ".d" + std::to_string(d);
+        for (const auto& [path, value] :
+             UncertaintyDraw(*uncertainty_, sc.resolved, d))
+          SetSpecAtPath(c.document, path, value, "uncertainty");
+      }
+      cases_.push_back(std::move(c));
+    }
   }
 }
 
@@ -664,7 +712,10 @@ TuneOutcome Tuner::Run() {
     throw std::runtime_error("cannot create " + o_.out_dir + ": " +
                              ec.message());
   RemoveOrphanTemporaries(o_.out_dir);  // history and best.json go here
-  pool_ = std::make_unique<WorkerPool>(1, VariantJob(&models_),
+  // Never more workers than one evaluation's runs.
+  const int workers =
+      static_cast<int>(std::min<size_t>(o_.jobs, cases_.size()));
+  pool_ = std::make_unique<WorkerPool>(workers, VariantJob(&models_),
                                        o_.isolation.run_memory_MB);
   // Evaluation 0 is always the start point, so the improvement is measured.
   Evaluate(start_values_);
@@ -1049,6 +1100,8 @@ constexpr FileKey kFileKeys[] = {
     {"set", "--set"},
     {"constraints", "--constraint"},
     {"local", "--local"},
+    {"draws", "--draws"},
+    {"uncertainty", ""},
 };
 
 const FileKey* FindFileKey(const std::string& key) {
@@ -1161,6 +1214,10 @@ std::optional<TuneOptions> ReadTuneFile(const std::string& file) {
     } else if (key == "constraints") {
       o.constraints =
           checked_texts([](const std::string& t) { ParseTuneConstraint(t); });
+    } else if (key == "draws") {
+      o.draws = static_cast<int>(std::min<int64_t>(integer(1), 1 << 20));
+    } else if (key == "uncertainty") {
+      o.uncertainty = ParseUncertainty(v, file, key);
     } else if (key == "local") {
       o.local = text(v, key);
       if (o.local != "bobyqa" && o.local != "cobyla")
@@ -1192,6 +1249,8 @@ TuneOptions OverlayTuneFlags(TuneOptions f, const TuneOptions& flags,
   take("--set", &TuneOptions::sets);
   take("--constraint", &TuneOptions::constraints);
   take("--local", &TuneOptions::local);
+  take("--draws", &TuneOptions::draws);
+  if (f.uncertainty) o.uncertainty = std::move(f.uncertainty);
   return o;
 }
 

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/json_reader.h"
+#include "experiment/uncertainty.h"
 #include "sweep/evaluate.h"
 
 namespace ortholab {
@@ -107,6 +108,15 @@ struct TuneOptions {
   // Start point by param path (warm starts), clamped into the bounds; the
   // others start at the experiment's values.
   std::map<std::string, double> start;
+  // The uncertainty block (experiment/uncertainty.h): the tune file's, else
+  // the experiment's "uncertainty" section; each scenario runs once per
+  // draw. `draws` >= 1 overrides the block's count (--draws); -1: the
+  // block's.
+  std::optional<UncertaintyBlock> uncertainty;
+  int draws = -1;
+  // Worker processes for the runs of one evaluation (--jobs): its draws x
+  // scenarios in parallel; results are the same for any count.
+  int jobs = 1;
   int max_evals = 50;  // evaluations in all, the start point included
   uint64_t seed = 1;
   std::vector<std::string> sets;  // PATH=VALUE, applied to every scenario
