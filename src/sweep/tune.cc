@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <exception>
 #include <filesystem>
 #include <functional>
@@ -306,17 +307,21 @@ double Tuner::ToValue(size_t i, double x) const {
 }
 
 std::vector<CaseEval> Tuner::EvaluateCases(const std::vector<double>& values) {
-  // The parent checks every case (id, reuse) in case order; the runs go to
-  // the workers, and each result lands in its case's slot, so the order in
-  // which workers finish changes nothing.
+  // The parent checks the cases (id, reuse) in case order, while the
+  // workers run the ones checked before; each result lands in its case's
+  // slot, so the order in which workers finish changes nothing.
   struct Pending {
     VariantCheck check;
     Json task;
   };
-  std::vector<CaseEval> evals(cases_.size());
-  std::vector<std::optional<Pending>> pending(cases_.size());
+  const size_t n = cases_.size();
+  std::vector<CaseEval> evals(n);
+  std::vector<std::optional<Pending>> pending(n);
   const std::string runs_dir = (fs::path(o_.out_dir) / "runs").string();
-  for (size_t k = 0; k < cases_.size(); ++k) {
+  size_t checked = 0;
+  std::deque<size_t> ready;  // checked, waiting for a worker
+  auto check_next = [&]() {
+    const size_t k = checked++;
     const Case& c = cases_[k];
     const Scenario& sc = scenarios_[c.scenario];
     Json doc = c.document;
@@ -342,23 +347,28 @@ std::vector<CaseEval> Tuner::EvaluateCases(const std::vector<double>& values) {
     } else {
       Json task = VariantTaskJson(doc, sc.file, check.dir, false, true);
       pending[k] = Pending{std::move(check), std::move(task)};
+      ready.push_back(k);
     }
-  }
-  size_t next = 0;
-  auto submit = [&]() {
-    while (next < cases_.size() && !pending[next]) ++next;
-    if (next == cases_.size()) return false;
-    pool_->Submit(pending[next]->task, static_cast<int64_t>(next),
-                  RunTimeout_s(o_.isolation.run_timeout_s,
-                               pending[next]->check.resolved));
-    ++next;
-    return true;
   };
-  while (pool_->HasIdle() && submit()) {
-  }
-  while (pool_->busy() > 0) {
+  for (;;) {
+    while (pool_->HasIdle() && (!ready.empty() || checked < n)) {
+      if (ready.empty()) {
+        check_next();
+        continue;
+      }
+      const size_t k = ready.front();
+      ready.pop_front();
+      pool_->Submit(
+          pending[k]->task, static_cast<int64_t>(k),
+          RunTimeout_s(o_.isolation.run_timeout_s, pending[k]->check.resolved));
+    }
+    // Every worker busy: check the next case meanwhile.
+    if (ready.empty() && checked < n) {
+      check_next();
+      continue;
+    }
+    if (pool_->busy() == 0) break;
     const WorkerReply reply = pool_->Wait();
-    submit();  // the freed worker first, then the bookkeeping
     const size_t k = static_cast<size_t>(reply.tag);
     const VariantCheck& c = pending[k]->check;
     std::string what = "tune: eval " + std::to_string(history_.size()) +
