@@ -226,11 +226,15 @@ def tune(spec: Spec, params, objective: str = "ah", *, scenarios=(),
          max_evals: int = 50, seed: int = 1, set=None, out="results/tune",
          progress=None, base_dir=None, plugins: Iterable = (),
          run_timeout_s: Optional[float] = None, run_memory_MB: float = 0.0,
-         retry_failed: bool = False) -> TuneOutcome:
+         retry_failed: bool = False, constraints: Iterable = (),
+         local: str = "bobyqa", draws: Optional[int] = None,
+         jobs: int = 1) -> TuneOutcome:
     """``ortholab tune`` (docs/tune.md). ``params``: ``{PATH: (LO, HI)}``,
     ``{PATH: (LO, HI, "log")}`` or ``["PATH=LO:HI[:log]"]``. ``progress``: a
     callable ``(index, max_evals, objective, best)`` or True for tqdm (the
-    CLI's lines on stderr without tqdm)."""
+    CLI's lines on stderr without tqdm). ``constraints``: ``["EXPR <= B"]``
+    (``--constraint``); ``local``, ``draws`` and ``jobs`` as ``--local``,
+    ``--draws`` (None: the uncertainty block's) and ``--jobs``."""
     load_plugins(plugins)
     if isinstance(params, Mapping):
         params = [f"{k}=" + ":".join(str(x) for x in v)
@@ -246,7 +250,9 @@ def tune(spec: Spec, params, objective: str = "ah", *, scenarios=(),
                                        for s in scenarios],
                            aggregate, algorithm, int(max_evals), int(seed),
                            _sets(set), out_dir, run_timeout_s,
-                           float(run_memory_MB), bool(retry_failed), callback)
+                           float(run_memory_MB), bool(retry_failed), callback,
+                           [str(c) for c in constraints], str(local),
+                           -1 if draws is None else int(draws), int(jobs))
     finally:
         if bar is not None:
             bar.close()

@@ -285,8 +285,14 @@ PYBIND11_MODULE(_ortholab, m) {
          int max_evals, uint64_t seed, const std::vector<std::string>& sets,
          const std::string& out_dir, std::optional<double> run_timeout_s,
          double run_memory_MB, bool retry_failed,
-         const py::object& on_evaluation) {
+         const py::object& on_evaluation,
+         const std::vector<std::string>& constraints, const std::string& local,
+         int draws, int jobs) {
         TuneOptions t;
+        t.constraints = constraints;
+        t.local = local;
+        t.draws = draws;
+        t.jobs = jobs;
         t.experiment = experiment;
         t.params = params;
         t.objective = objective;
@@ -305,6 +311,8 @@ PYBIND11_MODULE(_ortholab, m) {
       py::arg("max_evals"), py::arg("seed"), py::arg("sets"),
       py::arg("out_dir"), py::arg("run_timeout_s"), py::arg("run_memory_MB"),
       py::arg("retry_failed"), py::arg("on_evaluation"),
+      py::arg("constraints") = std::vector<std::string>{},
+      py::arg("local") = "bobyqa", py::arg("draws") = -1, py::arg("jobs") = 1,
       "`ortholab tune`: counts, best.json text and the printed summary. "
       "on_evaluation(index, max_evals, objective, best) after each one "
       "(True: the CLI's lines on stderr).");
