@@ -4,10 +4,14 @@
 
 #include <cmath>
 #include <functional>
+#include <set>
 #include <string>
 #include <vector>
 
+#include "controllers/impedance.h"
 #include "core/error.h"
+#include "experiment/spec.h"
+#include "sweep/sweep_runner.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -610,6 +614,195 @@ TEST(SweepSpecTest, SweptNamesAreCheckedLikeTheSpecsName) {
   SweepSpec fine;
   AddShellAxis("name=a,b", "--grid", false, &fine);
   EXPECT_NO_THROW(ValidateSweepPaths(fine, base, "--grid"));
+}
+
+// --- Uncertainty
+// ---------------------------------------------------------------
+
+const Json& UncertainBase() {
+  static const Json base = Json::parse(R"({
+    "name": "exp",
+    "controller": {"type": "mpc", "kd": 800.0, "w_q": [100.0, 200.0]},
+    "sensors": {"seed": 1, "noise": []}})");
+  return base;
+}
+
+SweepSpec WithUncertainty(const std::string& sweep, const std::string& block) {
+  SweepSpec s = sweep.empty() ? SweepSpec() : Parse(sweep);
+  AddUncertainty(Json::parse(block), "u.json", UncertainBase(), &s);
+  return s;
+}
+
+std::string WhatOfAdd(const std::string& sweep, const std::string& block) {
+  return testing::WhatOf([&] { WithUncertainty(sweep, block); });
+}
+
+TEST(SweepUncertaintyTest, DrawsAreTheInnermostAxisCrossedWithTheGrid) {
+  const std::string block = R"({"seed": 3, "draws": 4, "parameters": {
+      "controller.kd": {"relative": [-0.3, 0.3]},
+      "controller.w_q": {"uniform": [1, 2]}}})";
+  const SweepSpec s = WithUncertainty(
+      R"({"grid": {"controller.type": ["mpc", "pid"]}})", block);
+  ASSERT_EQ(s.size(), 8);
+  EXPECT_EQ(s.paths(),
+            (std::vector<std::string>{"controller.type", "controller.kd",
+                                      "controller.w_q"}));
+  const UncertaintyBlock u =
+      ParseUncertainty(Json::parse(block), "u.json", "uncertainty");
+  for (int64_t i = 0; i < s.size(); ++i) {
+    const std::vector<Json> v = VariantValues(s, i, UncertainBase());
+    ASSERT_EQ(v.size(), 3u);
+    EXPECT_EQ(v[0], i < 4 ? "mpc" : "pid") << i;
+    // Variant i is draw i % 4 of its grid point: every point the same draws.
+    const auto d = UncertaintyDraw(u, UncertainBase(), i % 4);
+    EXPECT_EQ(v[1], d[0].second) << i;
+    EXPECT_EQ(v[2], d[1].second) << i;
+    EXPECT_EQ(v[2].size(), 2u);  // one draw per joint
+  }
+  EXPECT_NE(VariantValues(s, 0, UncertainBase())[1],
+            VariantValues(s, 1, UncertainBase())[1]);
+}
+
+TEST(SweepUncertaintyTest, AVariantsDrawsDependOnlyOnItsIndex) {
+  // So every shard and every call order builds the same variants.
+  const SweepSpec s = WithUncertainty(
+      R"({"zip": {"controller.kd": [100, 200, 300]}})",
+      R"({"draws": 5, "parameters": {"sensors.seed": {"uniform": [1, 1e6],
+                                                      "integer": true}}})");
+  ASSERT_EQ(s.size(), 15);
+  std::vector<std::vector<Json>> forward;
+  for (int64_t i = 0; i < s.size(); ++i)
+    forward.push_back(VariantValues(s, i, UncertainBase()));
+  for (int64_t i = s.size() - 1; i >= 0; --i)
+    EXPECT_EQ(VariantValues(s, i, UncertainBase()), forward[i]) << i;
+}
+
+TEST(SweepUncertaintyTest, RelativeDrawsScaleTheGridPointsValue) {
+  // The grid sets a noise list; its entry's std is drawn around each point.
+  const SweepSpec s = WithUncertainty(
+      R"({"grid": {"sensors.noise": [[{"channel": "q1", "std": 1}],
+                                      [{"channel": "q1", "std": 10}]]}})",
+      R"({"draws": 3, "parameters": {
+          "sensors.noise.0.std": {"relative": [-0.5, 0.5]}}})");
+  for (int64_t k = 0; k < 3; ++k) {
+    const double low = VariantValues(s, k, UncertainBase())[1].get<double>();
+    const double high =
+        VariantValues(s, 3 + k, UncertainBase())[1].get<double>();
+    EXPECT_GE(low, 0.5);
+    EXPECT_LE(low, 1.5);
+    EXPECT_DOUBLE_EQ(high, 10 * low) << k;  // the same u, ten times the value
+  }
+}
+
+TEST(SweepUncertaintyTest, BadBlocksAreInputErrorsNamingTheFileAndPath) {
+  EXPECT_EQ(WhatOfAdd("", R"({"parameters": {"controller.kd":
+                                {"uniform": [1, 2]}}})"),
+            "u.json: uncertainty.draws: missing required field for a sweep "
+            "(the number of draws per point of the other axes, >= 1)");
+  EXPECT_EQ(
+      WhatOfAdd(R"({"grid": {"controller.kd": [1, 2]}})",
+                R"({"draws": 2, "parameters": {"controller.kd":
+                     {"uniform": [1, 2]}}})"),
+      "u.json: uncertainty.parameters.controller.kd: controller.kd is "
+      "already swept on another axis (a path is either an axis or drawn)");
+  EXPECT_NE(WhatOfAdd("", R"({"draws": 2, "parameters": {"controller.name":
+                                {"uniform": [1, 2]}}})")
+                .find("u.json: uncertainty.parameters.controller.name: "),
+            std::string::npos);
+  EXPECT_EQ(
+      WhatOfAdd(R"({"grid": {"controller.type": {"linspace": [1, 2, 5000]}}})",
+                R"({"draws": 10000, "parameters": {"controller.kd":
+                           {"uniform": [1, 2]}}})"),
+      "u.json: uncertainty: too many variants: 5000 x 10000 is more "
+      "than the limit of 10000000");
+  EXPECT_EQ(WhatOfAdd("", R"({"draws": 2, "parameters": {"controller.kd":
+                                {"uniform": [2, 1]}}})"),
+            "u.json: uncertainty.parameters.controller.kd.uniform: expected "
+            "LO < HI, got LO = 2, HI = 1");
+}
+
+// A sweep file with an uncertainty block over a spring experiment, run
+// whole and in two shards.
+class SweepUncertaintyFileTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_.Write("spring.xml", kSpringExampleMjcf);
+    Json spec = testing::SpringSpec();
+    spec["duration"] = 0.05;
+    dir_.Write("exp.json", spec.dump());
+    file_ = dir_.Write("u_sweep.json", R"({"base": "exp.json",
+        "sweep": {"grid": {"controller.md": [1, 2]}},
+        "uncertainty": {"seed": 5, "draws": 3, "parameters": {
+            "controller.kd": {"relative": [-0.3, 0.3]},
+            "controller.bd": {"normal": {"mean": 100, "sd": 10,
+                                         "bounds": [80, 120]}}}}})");
+  }
+  std::string Summary(const std::string& out, int shards) {
+    const SweepPlan plan = LoadSweepPlan(file_, {}, {}, {});
+    for (int k = 0; k < shards; ++k) {
+      SweepOptions o;
+      o.out_dir = dir_.File(out);
+      o.jobs = 2;
+      o.progress = false;
+      o.shard_index = k;
+      o.shard_count = shards;
+      RunSweep(plan, o);
+    }
+    WriteSweepSummary(dir_.File(out));
+    return testing::ReadAll(dir_.File(out + "/summary.csv"));
+  }
+  testing::TempDir dir_;
+  std::string file_;
+};
+
+TEST_F(SweepUncertaintyFileTest, EachVariantsSpecHoldsItsDraws) {
+  const SweepPlan plan = LoadSweepPlan(file_, {}, {}, {});
+  ASSERT_EQ(plan.sweep.size(), 6);
+  std::set<std::string> ids;
+  for (int64_t i = 0; i < plan.sweep.size(); ++i) {
+    const std::vector<Json> v = VariantValues(plan.sweep, i, plan.base);
+    const Json resolved = ExperimentToJson(
+        ParseExperiment(VariantDocument(plan, i), plan.spec_file));
+    EXPECT_EQ(resolved["controller"]["md"], v[0]);
+    // Paths in order: md (grid), then the block's bd, kd.
+    EXPECT_EQ(resolved["controller"]["bd"], v[1]);
+    EXPECT_EQ(resolved["controller"]["kd"], v[2]);
+    const double bd = v[1].get<double>(), kd = v[2].get<double>();
+    EXPECT_GE(kd, 800 * 0.7);
+    EXPECT_LE(kd, 800 * 1.3);
+    EXPECT_GE(bd, 80);
+    EXPECT_LE(bd, 120);
+    ids.insert(VariantId(resolved));
+  }
+  EXPECT_EQ(ids.size(), 6u);
+  // The draws of draw k are the same at both grid points.
+  EXPECT_EQ(VariantValues(plan.sweep, 1, plan.base)[2],
+            VariantValues(plan.sweep, 4, plan.base)[2]);
+}
+
+TEST_F(SweepUncertaintyFileTest, ShardsRunTheSameVariantsAsOneSweep) {
+  const std::string whole = Summary("whole", 1);
+  EXPECT_EQ(testing::Lines(whole).size(), 7u);  // header + 6 variants
+  EXPECT_NE(whole.find("controller.kd"), std::string::npos);
+  EXPECT_EQ(Summary("sharded", 2), whole);
+}
+
+TEST_F(SweepUncertaintyFileTest, AnExperimentsOwnBlockIsDrawnByItsSweep) {
+  Json spec = testing::SpringSpec();
+  spec["duration"] = 0.05;
+  spec["uncertainty"] = Json::parse(
+      R"({"draws": 4, "parameters": {"controller.kd": {"uniform": [1, 2]}}})");
+  const std::string file = dir_.Write("own.json", spec.dump());
+  const SweepPlan plan = LoadSweepPlan(file, {}, {}, {});
+  EXPECT_EQ(plan.sweep.size(), 4);
+  EXPECT_EQ(plan.sweep.paths(), std::vector<std::string>{"controller.kd"});
+  // A run reads the block (its errors are input errors) and ignores it.
+  EXPECT_NO_THROW(ParseExperiment(spec, file));
+  spec["uncertainty"]["parameters"]["controller.kd"] =
+      Json::parse(R"({"uniform": [2, 1]})");
+  EXPECT_INPUT_ERROR([&] { ParseExperiment(spec, file); },
+                     "uncertainty.parameters.controller.kd.uniform",
+                     "expected LO < HI");
 }
 
 }  // namespace

@@ -73,6 +73,38 @@ Json SweepObjectSchema() {
   return s;
 }
 
+// The `uncertainty` block (experiment/uncertainty.h ParseUncertainty).
+Json UncertaintySchema() {
+  const Json pair = {
+      {"type", "array"}, {"items", Num()}, {"minItems", 2}, {"maxItems", 2}};
+  const Json normal =
+      Obj({{"mean", Num()},
+           {"sd", {{"type", "number"}, {"exclusiveMinimum", 0}}},
+           {"bounds", pair}},
+          {"mean", "sd"});
+  const Json param = {
+      {"type", "object"},
+      {"properties",
+       {{"uniform", pair},
+        {"log_uniform", pair},
+        {"normal", normal},
+        {"choice", ArrayOf(Json::object(), true)},
+        {"relative", pair},
+        {"integer", {{"type", "boolean"}}}}},
+      {"additionalProperties", false},
+      {"oneOf",
+       {Json{{"required", {"uniform"}}}, Json{{"required", {"log_uniform"}}},
+        Json{{"required", {"normal"}}}, Json{{"required", {"choice"}}},
+        Json{{"required", {"relative"}}}}}};
+  return Obj({{"seed", {{"type", "integer"}, {"minimum", 0}}},
+              {"draws", {{"type", "integer"}, {"minimum", 1}}},
+              {"parameters",
+               {{"type", "object"},
+                {"minProperties", 1},
+                {"additionalProperties", param}}}},
+             {"parameters"});
+}
+
 // A sweep file's `pivot` (sweep_runner.cc CheckPivotHint).
 Json PivotSchema() {
   return Obj({{"rows", Described(Str(), "a swept path or status")},
@@ -88,6 +120,7 @@ Json PivotSchema() {
 Json SpecSchema() {
   Json s = ExperimentJsonSchema();
   s["$defs"]["sweep"] = SweepObjectSchema();
+  s["$defs"]["uncertainty"] = UncertaintySchema();
   s["title"] = "ortholab experiment spec";
   return s;
 }
@@ -97,6 +130,7 @@ Json SweepSchema() {
                                    "the experiment spec swept, "
                                    "relative to this file")},
                 {"sweep", SweepObjectSchema()},
+                {"uncertainty", UncertaintySchema()},
                 {"pivot", PivotSchema()}},
                {"base"});
   s["title"] = "ortholab sweep file";

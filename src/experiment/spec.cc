@@ -360,6 +360,7 @@ Json ExperimentJsonSchema() {
   p["schema_version"]["minimum"] = 1;
   p["schema_version"].erase("default");
   p["sweep"] = {{"$ref", "#/$defs/sweep"}};
+  p["uncertainty"] = {{"$ref", "#/$defs/uncertainty"}};
   const Json file = {{"type", "string"}, {"minLength", 1}};
   p["extends"] = {
       {"description",
@@ -376,7 +377,8 @@ Json ExperimentJsonSchema() {
       {"else", s},
       {"$defs",
        {{"controller", ControllerJsonSchema()},
-        {"sweep", {{"type", "object"}}}}}};
+        {"sweep", {{"type", "object"}}},
+        {"uncertainty", {{"type", "object"}}}}}};
 }
 
 void SetSpecAtPath(Json& doc, const std::string& path, const Json& value,

@@ -13,6 +13,7 @@
 #include "experiment/joint_reference.h"
 #include "experiment/observation.h"
 #include "experiment/signal.h"
+#include "experiment/uncertainty.h"
 #include "metrics/metrics.h"
 #include "metrics/stats.h"
 
@@ -294,9 +295,10 @@ ExperimentSpec ParseWithOverrides(
 
 // The JSON Schema (draft 2020-12) of a spec file, from the field lists
 // (ConfigSchema): `controller` is $defs/controller (ControllerJsonSchema),
-// `sweep` is $defs/sweep, left open here (the sweep layer fills it in:
-// app/schemas.cc). The field lists' schema is the `else` of an if/then:
-// a file with "extends" is a part, whose top-level keys are known ones.
+// `sweep` is $defs/sweep and `uncertainty` $defs/uncertainty, left open here
+// (the sweep layer fills it in: app/schemas.cc). The field lists' schema is the
+// `else` of an if/then: a file with "extends" is a part, whose top-level keys
+// are known ones.
 Json ExperimentJsonSchema();
 
 // Keys the primary window writes into result.metrics: a statistic may not
@@ -424,6 +426,11 @@ void ExperimentSpec::Serialize(Archive* a) {
   a->Visit(ORTHOLAB_NVP(logging), {"", "the trace's rows"});
   // Read by `ortholab sweep`; a run ignores it.
   a->OnRead([](JsonReader& r) { r.Optional("sweep"); });
+  // Drawn by `ortholab sweep` and `tune`; a run checks it and ignores it.
+  a->OnRead([](JsonReader& r) {
+    if (const Json* u = r.Optional("uncertainty"); u != nullptr)
+      ParseUncertainty(*u, r.file(), r.PathOf("uncertainty"));
+  });
   // Merged in before the read (ComposeSpec); kept in the document.
   a->OnRead([](JsonReader& r) { r.Optional("extends"); });
 }

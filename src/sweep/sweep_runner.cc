@@ -78,8 +78,9 @@ std::string EmitPlan(const SweepPlan& plan, std::ostream* os) {
     } catch (const InputError&) {
       id = VariantId(doc);
     }
-    Json row = {
-        {"index", i}, {"id", id}, {"values", VariantValues(plan.sweep, i)}};
+    Json row = {{"index", i},
+                {"id", id},
+                {"values", VariantValues(plan.sweep, i, plan.base)}};
     emit(row.dump() + (i + 1 < n ? ",\n" : "\n"));
   }
   emit("]}\n");
@@ -192,7 +193,7 @@ std::string VariantWhat(const SweepPlan& plan, int64_t index,
                         const std::string& id) {
   std::string what = "sweep: variant " + std::to_string(index) + " (id " + id;
   const std::vector<std::string> paths = plan.sweep.paths();
-  const std::vector<Json> values = VariantValues(plan.sweep, index);
+  const std::vector<Json> values = VariantValues(plan.sweep, index, plan.base);
   for (size_t i = 0; i < paths.size() && i < values.size(); ++i)
     what += ", " + paths[i] + "=" + ShortForMessage(values[i].dump());
   return what + ")";
@@ -209,6 +210,7 @@ SweepPlan LoadSweepPlan(const std::string& file,
   Json doc = ReadJsonFile(file);
   if (!doc.is_object()) throw InputError(file, "", "expected an object");
   Json sweep_json = Json::object();
+  Json uncertainty_json;  // the block of the file named, if any
   Json base_doc;
   if (doc.contains("base")) {
     // A sweep file: {"base": "EXP.json", "sweep": {...}}.
@@ -216,6 +218,8 @@ SweepPlan LoadSweepPlan(const std::string& file,
     std::string base = r.RequiredString("base");
     if (const Json* s = r.Optional("sweep"); s != nullptr) sweep_json = *s;
     if (const Json* p = r.Optional("pivot"); p != nullptr) plan.pivot = *p;
+    if (const Json* u = r.Optional("uncertainty"); u != nullptr)
+      uncertainty_json = *u;
     r.Finish();
     plan.spec_file = ResolveSpecPath(base, DirName(file));
     if (plan.spec_file.empty())
@@ -232,6 +236,11 @@ SweepPlan LoadSweepPlan(const std::string& file,
       sweep_json = base_doc["sweep"];
     }
     base_doc.erase("sweep");
+  }
+  if (base_doc.is_object() && base_doc.contains("uncertainty")) {
+    // As the axes: a sweep file's block is its own, the base's is not drawn.
+    if (!doc.contains("base")) uncertainty_json = base_doc["uncertainty"];
+    base_doc.erase("uncertainty");
   }
   if (sweep_json.is_object() && !sweep_json.empty()) {
     plan.sweep = ParseSweep(sweep_json, file, "sweep");
@@ -251,9 +260,12 @@ SweepPlan LoadSweepPlan(const std::string& file,
   if (!shell.paths().empty()) ValidateSweepPaths(shell, plan.base, "--grid");
   for (const auto& g : grid) AddShellAxis(g, "--grid", false, &plan.sweep);
   for (const auto& z : zip) AddShellAxis(z, "--zip", true, &plan.sweep);
+  if (!uncertainty_json.is_null())
+    AddUncertainty(uncertainty_json, file, plan.base, &plan.sweep);
   if (plan.sweep.paths().empty()) {
     throw InputError(file, "sweep",
-                     "no axis to sweep: add a `sweep` object or --grid/--zip");
+                     "no axis to sweep: add a `sweep` object, an "
+                     "`uncertainty` block or --grid/--zip");
   }
   if (!plan.pivot.is_null()) CheckPivotHint(plan.pivot, file, plan.sweep);
   return plan;
@@ -262,7 +274,7 @@ SweepPlan LoadSweepPlan(const std::string& file,
 Json VariantDocument(const SweepPlan& plan, int64_t index) {
   Json doc = plan.document;
   std::vector<std::string> paths = plan.sweep.paths();
-  std::vector<Json> values = VariantValues(plan.sweep, index);
+  std::vector<Json> values = VariantValues(plan.sweep, index, plan.base);
   for (size_t k = 0; k < paths.size(); ++k)
     SetSpecAtPath(doc, paths[k], values[k], "sweep");
   return doc;
@@ -304,6 +316,9 @@ void RefuseInputsInOutput(const SweepPlan& plan, const std::string& out_dir) {
     for (const SweepAxis& a : *axes) {
       for (const Json& v : a.values) CollectStrings(v, &strings);
     }
+  }
+  for (const UncertainField& f : plan.sweep.uncertainty.fields) {
+    for (const Json& v : f.choices) CollectStrings(v, &strings);
   }
   for (const std::string& s : strings) {
     if (s.empty() || s.size() > 4096) continue;

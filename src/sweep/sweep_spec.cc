@@ -89,6 +89,7 @@ int64_t SaturatingSize(const SweepSpec& s) {
   for (const auto& a : s.grid) factors.push_back(a.values.size());
   if (!s.zip.empty()) factors.push_back(s.zip.front().values.size());
   if (!s.random.params.empty()) factors.push_back(s.random.samples);
+  if (!s.uncertainty.fields.empty()) factors.push_back(s.uncertainty.draws);
   int64_t n = 1;
   for (int64_t f : factors) {
     if (f != 0 && n > std::numeric_limits<int64_t>::max() / f) {
@@ -108,6 +109,7 @@ std::string SizeProblem(const SweepSpec& s) {
   for (const auto& a : s.grid) add(a.values.size());
   if (!s.zip.empty()) add(s.zip.front().values.size());
   if (!s.random.params.empty()) add(s.random.samples);
+  if (!s.uncertainty.fields.empty()) add(s.uncertainty.draws);
   return "too many variants: " + factors + " is more than the limit of " +
          std::to_string(kMaxSweepVariants);
 }
@@ -471,15 +473,23 @@ std::vector<std::string> SweepSpec::paths() const {
   for (const auto& a : grid) out.push_back(a.path);
   for (const auto& a : zip) out.push_back(a.path);
   for (const auto& p : random.params) out.push_back(p.path);
+  for (const auto& f : uncertainty.fields) out.push_back(f.path);
   return out;
 }
 
-std::vector<Json> VariantValues(const SweepSpec& spec, int64_t index) {
+std::vector<Json> VariantValues(const SweepSpec& spec, int64_t index,
+                                const Json& resolved_base) {
   ORTHOLAB_CHECK(index >= 0 && index < spec.size(),
                  "variant index " + std::to_string(index) + " of " +
                      std::to_string(spec.size()));
   // Mixed radix, last axis fastest: index order is nested loops in axis order.
   int64_t rest = index;
+  int64_t draw = 0;
+  const bool uncertain = !spec.uncertainty.fields.empty();
+  if (uncertain) {
+    draw = rest % spec.uncertainty.draws;
+    rest /= spec.uncertainty.draws;
+  }
   int64_t sample = 0;
   if (!spec.random.params.empty()) {
     sample = rest % spec.random.samples;
@@ -504,6 +514,16 @@ std::vector<Json> VariantValues(const SweepSpec& spec, int64_t index) {
   for (const auto& a : spec.zip) out.push_back(a.values[zip_index]);
   if (!spec.random.params.empty()) {
     for (auto& v : RandomValues(spec.random, sample)) out.push_back(v);
+  }
+  if (uncertain) {
+    ORTHOLAB_CHECK(resolved_base.is_object(),
+                   "VariantValues of an uncertainty block needs the base");
+    Json nominal = resolved_base;
+    const std::vector<std::string> axis_paths = spec.paths();
+    for (size_t k = 0; k < out.size(); ++k)
+      SetSpecAtPath(nominal, axis_paths[k], out[k], spec.uncertainty.file);
+    for (auto& [path, v] : UncertaintyDraw(spec.uncertainty, nominal, draw))
+      out.push_back(std::move(v));
   }
   return out;
 }
@@ -566,6 +586,32 @@ void AddShellAxis(const std::string& text, const std::string& origin, bool zip,
     axes.pop_back();  // leave the spec as it was
     throw InputError(origin, path, problem);
   }
+}
+
+void AddUncertainty(const Json& block, const std::string& file,
+                    const Json& resolved_base, SweepSpec* spec) {
+  UncertaintyBlock u = ParseUncertainty(block, file, "uncertainty");
+  if (u.draws < 1) {
+    throw InputError(file, "uncertainty.draws",
+                     "missing required field for a sweep (the number of "
+                     "draws per point of the other axes, >= 1)");
+  }
+  const std::vector<std::string> swept = spec->paths();
+  for (const UncertainField& f : u.fields) {
+    if (std::find(swept.begin(), swept.end(), f.path) != swept.end()) {
+      throw InputError(file, f.json_path,
+                       f.path +
+                           " is already swept on another axis (a path is "
+                           "either an axis or drawn)");
+    }
+  }
+  spec->uncertainty = std::move(u);
+  std::string problem = SizeProblem(*spec);
+  if (!problem.empty()) {
+    spec->uncertainty = UncertaintyBlock();  // leave the spec as it was
+    throw InputError(file, "uncertainty", problem);
+  }
+  VariantValues(*spec, 0, resolved_base);  // the paths, at the first point
 }
 
 void ValidateSweepPaths(const SweepSpec& spec, const Json& resolved_base,

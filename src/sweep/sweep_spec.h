@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/json_reader.h"
+#include "experiment/uncertainty.h"
 
 namespace ortholab {
 
@@ -41,15 +42,27 @@ struct SweepSpec {
   std::vector<SweepAxis> zip;
   // One more grid axis of `samples` draws.
   RandomSpec random;
-  // Number of variants: product of grid sizes x zip length x samples (each
-  // factor 1 when absent). At least one axis must be present.
+  // The file's `uncertainty` block (no fields: none): the innermost axis,
+  // `draws` variants per point of the axes above, each holding draw k of
+  // every field (experiment/uncertainty.h), drawn around that point's spec.
+  UncertaintyBlock uncertainty;
+  // Number of variants: product of grid sizes x zip length x samples x
+  // draws (each factor 1 when absent). At least one axis must be present.
   int64_t size() const;
-  // Every swept path, in column order: grid axes, zip axes, random params.
+  // Every swept path, in column order: grid axes, zip axes, random params,
+  // uncertainty fields.
   std::vector<std::string> paths() const;
 };
 
-// One variant's swept values, in paths() order.
-std::vector<Json> VariantValues(const SweepSpec& spec, int64_t index);
+// One variant's swept values, in paths() order. Index order is nested
+// loops: grid axes (first slowest), zip, random samples, then the draws
+// (fastest), so variant i is draw i % draws of its grid point. With an
+// uncertainty block `resolved_base` is required: the draws' nominal values
+// are those of the base with the variant's axis values set (a relative
+// draw scales the grid point's value; an axis may set a list whose entries
+// are drawn). Throws the block's InputError for a path that point lacks.
+std::vector<Json> VariantValues(const SweepSpec& spec, int64_t index,
+                                const Json& resolved_base = Json());
 
 // Parses the `sweep` object of an experiment (or of a sweep file):
 //   {"grid": {"controller.kd": [400, 800] | {"linspace": [a, b, n]} |
@@ -80,6 +93,14 @@ SweepSpec ParseSweep(const Json& sweep, const std::string& file,
 // option in errors ("--grid"). Appends to `spec->grid` (or `spec->zip`).
 void AddShellAxis(const std::string& text, const std::string& origin, bool zip,
                   SweepSpec* spec);
+
+// Adds an `uncertainty` block (read from `file`, at JSON path "uncertainty")
+// to `spec` as its innermost axis (see VariantValues). InputError for the
+// block's own errors (ParseUncertainty), a block without `draws`, a path
+// already on another axis, more than kMaxSweepVariants variants, and a
+// path that is no numeric field of the first variant's spec.
+void AddUncertainty(const Json& block, const std::string& file,
+                    const Json& resolved_base, SweepSpec* spec);
 
 // Checks every path against the resolved base spec (must exist; numeric
 // fields get numbers; swept names pass CheckRunName): InputError naming
