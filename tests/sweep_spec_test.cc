@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "experiment/spec.h"
 #include "sweep/sweep_runner.h"
+#include "sweep_test_fixture.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -739,15 +740,8 @@ class SweepUncertaintyFileTest : public ::testing::Test {
   }
   std::string Summary(const std::string& out, int shards) {
     const SweepPlan plan = LoadSweepPlan(file_, {}, {}, {});
-    for (int k = 0; k < shards; ++k) {
-      SweepOptions o;
-      o.out_dir = dir_.File(out);
-      o.jobs = 2;
-      o.progress = false;
-      o.shard_index = k;
-      o.shard_count = shards;
-      RunSweep(plan, o);
-    }
+    for (int k = 0; k < shards; ++k)
+      RunSweep(plan, testing::ShardOptions(dir_.File(out), k, shards));
     WriteSweepSummary(dir_.File(out));
     return testing::ReadAll(dir_.File(out + "/summary.csv"));
   }

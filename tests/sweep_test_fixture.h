@@ -14,6 +14,18 @@
 
 namespace ortholab::testing {
 
+// Options of shard `shard` of `shards` into `out_dir`, 2 jobs, quiet.
+inline SweepOptions ShardOptions(const std::string& out_dir, int shard = 0,
+                                 int shards = 1) {
+  SweepOptions o;
+  o.out_dir = out_dir;
+  o.jobs = 2;
+  o.progress = false;
+  o.shard_index = shard;
+  o.shard_count = shards;
+  return o;
+}
+
 // A short spring experiment with a 3 x 2 grid in the file.
 inline constexpr char kSweepSpec[] = R"({
   "name": "spring_sweep",
@@ -97,13 +109,8 @@ class SweepInputsTest : public ::testing::Test {
     dir_.Write("parts/b_body.xml", body);
   }
   SweepOutcome Run(const std::string& out, int shard = 0, int shards = 1) {
-    SweepOptions o;
-    o.out_dir = dir_.File(out);
-    o.jobs = 2;
-    o.progress = false;
-    o.shard_index = shard;
-    o.shard_count = shards;
-    return RunSweep(LoadSweepPlan(spec_, {}, {}, {}), o);
+    return RunSweep(LoadSweepPlan(spec_, {}, {}, {}),
+                    ShardOptions(dir_.File(out), shard, shards));
   }
   // Every variant's result.json of `out` equals the fresh folder's.
   void ExpectSameAsFresh(const std::string& out, const std::string& fresh) {
