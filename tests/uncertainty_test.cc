@@ -316,6 +316,13 @@ TEST(UncertaintyTest, EveryBadBlockIsAnInputErrorNamingItsPath) {
                    "expected [LO, HI]");
   ExpectParseError(R"({"controller.kd": {"uniform": ["a", 2]}})",
                    p + ".uniform.0", "expected a number");
+  ExpectParseError(R"({"controller.kd": {"uniform": [-1e308, 1e308]}})",
+                   p + ".uniform",
+                   "expected a range whose width HI - LO is a "
+                   "finite number, got LO = -1e+308, HI = 1e+308");
+  ExpectParseError(R"({"controller.kd": {"normal": {"mean": 0, "sd": 1e307}}})",
+                   p + ".normal",
+                   "expected mean +- 40 sd to be finite numbers");
   ExpectParseError(R"({"controller.kd": {"log_uniform": [0, 2]}})",
                    p + ".log_uniform", "log_uniform needs LO > 0, got LO = 0");
   ExpectParseError(R"({"controller.kd": {"normal": {"mean": 1, "sd": 0}}})",
@@ -390,6 +397,15 @@ TEST(UncertaintyTest, APathThatIsNoNumericFieldOfTheSpecIsAnInputError) {
                         Spec(), 0);
       },
       p + "controller.kp", "");
+  // A draw that is no finite number.
+  const Json huge = Json::parse(R"({"controller": {"kd": 1e308}})");
+  EXPECT_INPUT_ERROR(
+      [&] {
+        UncertaintyDraw(Parse(R"({"controller.kd": {"relative": [1, 2]}})"),
+                        huge, 0);
+      },
+      p + "controller.kd",
+      "the draw of controller.kd is inf, not a finite number");
   EXPECT_NO_THROW(
       CheckUncertaintyPaths(Parse(R"({"controller.w_q": {"uniform": [1, 2]},
                 "controller.w_q.1": {"normal": {"mean": 1, "sd": 2}},

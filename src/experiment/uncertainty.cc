@@ -58,8 +58,17 @@ uint64_t StreamBits(uint64_t seed, const std::string& key, int64_t index) {
   return SplitMix64(&s3);
 }
 
-Json NumberValue(double v, bool integer) {
-  if (integer) return Json(static_cast<int64_t>(std::llround(v)));
+// A draw as JSON; InputError when it is no finite number (a relative
+// draw of a huge nominal value) or, rounded, no 64-bit integer.
+Json NumberValue(double v, const UncertaintyBlock& block,
+                 const UncertainField& f, const std::string& key) {
+  const bool fits = f.integer ? std::abs(v) < 9.2e18 : std::isfinite(v);
+  if (!fits) {
+    throw InputError(block.file, f.json_path,
+                     "the draw of " + key + " is " + Num(v) + ", not a " +
+                         (f.integer ? "64-bit integer" : "finite number"));
+  }
+  if (f.integer) return Json(static_cast<int64_t>(std::llround(v)));
   return Json(v);
 }
 
@@ -154,6 +163,12 @@ std::pair<double, double> ParsePair(const Json& v, const std::string& file,
         "expected LO < HI, got LO = " + Num(lo) + ", HI = " + Num(hi) +
             (lo == hi ? " (fix the value instead of drawing it)" : ""));
   }
+  if (!std::isfinite(hi - lo)) {
+    throw InputError(file, path,
+                     "expected a range whose width HI - LO is a finite "
+                     "number, got LO = " +
+                         Num(lo) + ", HI = " + Num(hi));
+  }
   return {lo, hi};
 }
 
@@ -218,6 +233,14 @@ UncertainField ParseField(const std::string& path, const Json& v,
     const Json* bounds = n.Optional("bounds");
     n.Finish();
     f.distribution = Distribution::kNormal;
+    // Draws reach about 8.3 sd (the smallest uniform, 2^-54); 40 sd leaves
+    // room, and keeps every draw a finite number.
+    if (!std::isfinite(std::abs(f.mean) + 40 * f.sd)) {
+      throw InputError(file, dpath,
+                       "expected mean +- 40 sd to be finite numbers, got "
+                       "mean = " +
+                           Num(f.mean) + ", sd = " + Num(f.sd));
+    }
     if (bounds != nullptr) {
       f.distribution = Distribution::kTruncatedNormal;
       std::tie(f.lo, f.hi) = ParsePair(*bounds, file, n.PathOf("bounds"));
@@ -338,17 +361,17 @@ std::vector<std::pair<std::string, Json>> UncertaintyDraw(
     } else if (base.is_array()) {
       Json values = Json::array();
       for (size_t i = 0; i < base.size(); ++i) {
+        const std::string key = f.path + "." + std::to_string(i);
         values.push_back(NumberValue(
-            DrawNumber(f, block.seed, f.path + "." + std::to_string(i), index,
-                       base[i].get<double>()),
-            f.integer));
+            DrawNumber(f, block.seed, key, index, base[i].get<double>()), block,
+            f, key));
       }
       out.emplace_back(f.path, std::move(values));
     } else {
       out.emplace_back(f.path,
                        NumberValue(DrawNumber(f, block.seed, f.path, index,
                                               base.get<double>()),
-                                   f.integer));
+                                   block, f, f.path));
     }
   }
   return out;

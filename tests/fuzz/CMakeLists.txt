@@ -4,7 +4,7 @@
 #    earlier and hand seeds) and the shipped files of its kind;
 #  * fuzz_<name> (ORTHOLAB_FUZZ=ON, clang): the libFuzzer binary that
 #    scripts/test-fuzz runs for a fixed number of inputs.
-set(ORTHOLAB_FUZZ_TARGETS spec sweep csv thresholds results mjcf)
+set(ORTHOLAB_FUZZ_TARGETS spec sweep csv thresholds results mjcf uncertainty)
 ortholab_write_build_tree_marker(${CMAKE_CURRENT_BINARY_DIR})
 
 foreach(name ${ORTHOLAB_FUZZ_TARGETS})
@@ -38,6 +38,8 @@ add_test(NAME fuzz_csv_regressions COMMAND fuzz_csv_replay ${C}/csv)
 add_test(NAME fuzz_thresholds_regressions
          COMMAND fuzz_thresholds_replay ${C}/thresholds
                  ${ORTHOLAB_SHIPPED_THRESHOLDS})
+add_test(NAME fuzz_uncertainty_regressions
+         COMMAND fuzz_uncertainty_replay ${C}/uncertainty)
 add_test(NAME fuzz_results_regressions
          COMMAND fuzz_results_replay ${C}/results)
 file(GLOB ORTHOLAB_SHIPPED_MJCF ${CMAKE_SOURCE_DIR}/mjcf/*.xml)
