@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <exception>
 #include <filesystem>
 #include <functional>
@@ -152,6 +153,7 @@ class Tuner {
   std::vector<Scenario> scenarios_;
   std::vector<Case> cases_;
   bool has_draws_ = false;
+  std::optional<UncertaintyBlock> uncertainty_;  // the tune file's first
   const Algorithm* algorithm_ = nullptr;
   std::vector<double> start_values_, start_internal_;
   ModelCache models_;
@@ -164,6 +166,9 @@ class Tuner {
 };
 
 void Tuner::Validate() {
+  uncertainty_ = o_.uncertainty;
+  if (o_.jobs < 1)
+    throw InputError("--jobs", std::to_string(o_.jobs), "expected >= 1");
   params_ = ParseTuneParams(o_.params);
   std::set<std::string> seen;
   for (const auto& p : params_) seen.insert(p.path);
@@ -190,10 +195,24 @@ void Tuner::Validate() {
   std::vector<std::string> files = {o_.experiment};
   files.insert(files.end(), o_.scenarios.begin(), o_.scenarios.end());
   std::map<std::string, int> name_count;
+  std::vector<std::pair<std::string, Json>> sets;
+  for (const auto& set : o_.sets) sets.push_back(ParseAssignment(set, "--set"));
   for (const auto& file : files) {
     Scenario s;
     s.file = file;
-    const ExperimentSpec spec = LoadExperiment(file, o_.sets);
+    // The experiment's uncertainty block is the tune's, not a spec field.
+    Json doc = ReadJsonFile(file);
+    if (doc.is_object() && doc.contains("uncertainty")) {
+      if (file != o_.experiment)
+        throw InputError(file, "uncertainty",
+                         "a scenario has no uncertainty block of its own; "
+                         "put it in the experiment or the tune file");
+      if (!uncertainty_)
+        uncertainty_ =
+            ParseUncertainty(doc["uncertainty"], file, "uncertainty");
+      doc.erase("uncertainty");
+    }
+    const ExperimentSpec spec = ParseWithOverrides(std::move(doc), file, sets);
     s.resolved = ExperimentToJson(spec);
     s.document = spec.document;
     s.name = s.resolved.value("name", "scenario");
@@ -232,12 +251,42 @@ void Tuner::Validate() {
 }
 
 void Tuner::BuildCases() {
+  int64_t draws = 0;
+  if (uncertainty_) {
+    draws = o_.draws >= 1 ? o_.draws : uncertainty_->draws;
+    if (draws < 1)
+      throw InputError(uncertainty_->file, "uncertainty.draws",
+                       "expected the number of draws per evaluation (or "
+                       "--draws N)");
+    for (const auto& f : uncertainty_->fields)
+      for (const auto& p : params_)
+        if (f.path == p.path || f.path.rfind(p.path + ".", 0) == 0 ||
+            p.path.rfind(f.path + ".", 0) == 0)
+          throw InputError(
+              "--param", p.path,
+              "is drawn by the uncertainty block too (" + f.json_path + ")");
+  } else if (o_.draws >= 0) {
+    throw InputError("--draws", std::to_string(o_.draws),
+                     "there is no uncertainty block to draw from");
+  }
+  has_draws_ = draws > 0;
   for (size_t s = 0; s < scenarios_.size(); ++s) {
-    Case c;
-    c.scenario = s;
-    c.document = scenarios_[s].document;
-    c.name = scenarios_[s].name;
-    cases_.push_back(std::move(c));
+    const Scenario& sc = scenarios_[s];
+    if (has_draws_) CheckUncertaintyPaths(*uncertainty_, sc.resolved);
+    for (int64_t d = has_draws_ ? 0 : -1; d < draws; ++d) {
+      Case c;
+      c.scenario = s;
+      c.draw = d;
+      c.document = sc.document;
+      c.name = sc.name;
+      if (d >= 0) {
+        c.name += ".d" + std::to_string(d);
+        for (const auto& [path, value] :
+             UncertaintyDraw(*uncertainty_, sc.resolved, d))
+          SetSpecAtPath(c.document, path, value, "uncertainty");
+      }
+      cases_.push_back(std::move(c));
+    }
   }
 }
 
@@ -251,17 +300,21 @@ double Tuner::ToValue(size_t i, double x) const {
 }
 
 std::vector<CaseEval> Tuner::EvaluateCases(const std::vector<double>& values) {
-  // The parent checks every case (id, reuse) in case order; the runs go to
-  // the workers, and each result lands in its case's slot, so the order in
-  // which workers finish changes nothing.
+  // The parent checks the cases (id, reuse) in case order, while the
+  // workers run the ones checked before; each result lands in its case's
+  // slot, so the order in which workers finish changes nothing.
   struct Pending {
     VariantCheck check;
     Json task;
   };
-  std::vector<CaseEval> evals(cases_.size());
-  std::vector<std::optional<Pending>> pending(cases_.size());
+  const size_t n = cases_.size();
+  std::vector<CaseEval> evals(n);
+  std::vector<std::optional<Pending>> pending(n);
   const std::string runs_dir = (fs::path(o_.out_dir) / "runs").string();
-  for (size_t k = 0; k < cases_.size(); ++k) {
+  size_t checked = 0;
+  std::deque<size_t> ready;  // checked, waiting for a worker
+  auto check_next = [&]() {
+    const size_t k = checked++;
     const Case& c = cases_[k];
     const Scenario& sc = scenarios_[c.scenario];
     Json doc = c.document;
@@ -287,23 +340,28 @@ std::vector<CaseEval> Tuner::EvaluateCases(const std::vector<double>& values) {
     } else {
       Json task = VariantTaskJson(doc, sc.file, check.dir, false, true);
       pending[k] = Pending{std::move(check), std::move(task)};
+      ready.push_back(k);
     }
-  }
-  size_t next = 0;
-  auto submit = [&]() {
-    while (next < cases_.size() && !pending[next]) ++next;
-    if (next == cases_.size()) return false;
-    pool_->Submit(pending[next]->task, static_cast<int64_t>(next),
-                  RunTimeout_s(o_.isolation.run_timeout_s,
-                               pending[next]->check.resolved));
-    ++next;
-    return true;
   };
-  while (pool_->HasIdle() && submit()) {
-  }
-  while (pool_->busy() > 0) {
+  for (;;) {
+    while (pool_->HasIdle() && (!ready.empty() || checked < n)) {
+      if (ready.empty()) {
+        check_next();
+        continue;
+      }
+      const size_t k = ready.front();
+      ready.pop_front();
+      pool_->Submit(
+          pending[k]->task, static_cast<int64_t>(k),
+          RunTimeout_s(o_.isolation.run_timeout_s, pending[k]->check.resolved));
+    }
+    // Every worker busy: check the next case meanwhile.
+    if (ready.empty() && checked < n) {
+      check_next();
+      continue;
+    }
+    if (pool_->busy() == 0) break;
     const WorkerReply reply = pool_->Wait();
-    submit();  // the freed worker first, then the bookkeeping
     const size_t k = static_cast<size_t>(reply.tag);
     const VariantCheck& c = pending[k]->check;
     std::string what = "tune: eval " + std::to_string(history_.size()) +
@@ -657,7 +715,10 @@ TuneOutcome Tuner::Run() {
     throw std::runtime_error("cannot create " + o_.out_dir + ": " +
                              ec.message());
   RemoveOrphanTemporaries(o_.out_dir);  // history and best.json go here
-  pool_ = std::make_unique<WorkerPool>(1, VariantJob(&models_),
+  // Never more workers than one evaluation's runs.
+  const int workers =
+      static_cast<int>(std::min<size_t>(o_.jobs, cases_.size()));
+  pool_ = std::make_unique<WorkerPool>(workers, VariantJob(&models_),
                                        o_.isolation.run_memory_MB);
   // Evaluation 0 is always the start point, so the improvement is measured.
   Evaluate(start_values_);
@@ -1057,6 +1118,8 @@ constexpr FileKey kFileKeys[] = {
     {"set", "--set"},
     {"constraints", "--constraint"},
     {"local", "--local"},
+    {"draws", "--draws"},
+    {"uncertainty", ""},
 };
 
 const FileKey* FindFileKey(const std::string& key) {
@@ -1169,6 +1232,10 @@ std::optional<TuneOptions> ReadTuneFile(const std::string& file) {
     } else if (key == "constraints") {
       o.constraints =
           checked_texts([](const std::string& t) { ParseTuneConstraint(t); });
+    } else if (key == "draws") {
+      o.draws = static_cast<int>(std::min<int64_t>(integer(1), 1 << 20));
+    } else if (key == "uncertainty") {
+      o.uncertainty = ParseUncertainty(v, file, key);
     } else if (key == "local") {
       o.local = text(v, key);
       if (o.local != "bobyqa" && o.local != "cobyla")
@@ -1200,6 +1267,8 @@ TuneOptions OverlayTuneFlags(TuneOptions f, const TuneOptions& flags,
   take("--set", &TuneOptions::sets);
   take("--constraint", &TuneOptions::constraints);
   take("--local", &TuneOptions::local);
+  take("--draws", &TuneOptions::draws);
+  if (f.uncertainty) o.uncertainty = std::move(f.uncertainty);
   return o;
 }
 
