@@ -4,11 +4,13 @@
 
 #include <cstdint>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "render/render.h"
 #include "sweep/evaluate.h"
+#include "sweep/fit.h"
 #include "sweep/tune.h"
 
 namespace ortholab {
@@ -74,10 +76,21 @@ struct SweepCommandOptions {
 int CommandSweep(const SweepCommandOptions& o);
 
 struct TuneCommandOptions {
+  // `tune.experiment` may be a tune file (ReadTuneFile); the flags in
+  // `given` override its keys.
   TuneOptions tune;  // progress is !quiet
+  std::set<std::string> given;
   bool quiet = false;
 };
 int CommandTune(const TuneCommandOptions& o);
+
+// `tune --pareto OBJ1,OBJ2 --points K` (docs/robust.md, "Trade-off fronts";
+// src/app/pareto_command.cc): the tune's options drive the front's tunes.
+struct ParetoFlags {
+  std::string pareto;  // empty: a plain tune
+  int points = 5;
+};
+int CommandPareto(const TuneCommandOptions& o, const ParetoFlags& front);
 
 struct MergeOptions {
   std::vector<std::string> inputs;
@@ -196,5 +209,21 @@ struct LinearizeOptions {
 // Runs the experiment to t and prints the Stirling linear model of the step
 // there as JSON (docs/linearize.md).
 int RunLinearize(const LinearizeOptions& o);
+
+// `ortholab fit CLAIMS.json` (docs/robust.md, "Fitting a set-up to a
+// table"; src/app/fit_command.cc).
+struct FitCommandOptions {
+  std::string claims_file;
+  std::vector<std::string> holdouts;  // claim ids reported, never fitted
+  FitOptions fit;                     // params, loss, algorithm, budget, out
+  bool quiet = false;
+};
+// The fit's targets from the claims file: every claim with a number, under
+// each protocol, its residual the verdicts' (papers/verdict.h ClaimResidual);
+// each experiment found by its spec name under the claims file's folder.
+// InputError (file, JSON path or flag) for an unknown --holdout id, a
+// missing or ambiguous experiment.
+FitOptions FitOptionsFromClaims(const FitCommandOptions& o);
+int CommandFit(const FitCommandOptions& o);
 
 }  // namespace ortholab

@@ -306,29 +306,64 @@ void AddSweep(Cli& cli) {
 
 void AddTune(Cli& cli) {
   auto o = std::make_shared<TuneCommandOptions>();
+  auto front = std::make_shared<ParetoFlags>();
+  auto self = std::make_shared<CLI::App*>(nullptr);
   CLI::App* cmd = cli.Add(
       "tune", "optimise numeric spec fields against a metric (NLopt)",
-      [o] { return CommandTune(*o); }, true);
-  cmd->add_option("experiment", o->tune.experiment, "experiment JSON")
+      [o, front, self] {
+        // The flags given override a tune file's keys.
+        for (const CLI::Option* opt : (*self)->get_options())
+          if (opt->count() > 0) o->given.insert(opt->get_name());
+        if (front->pareto.empty() && o->given.count("--points"))
+          throw InputError("--points", std::to_string(front->points),
+                           "needs --pareto OBJ1,OBJ2");
+        return front->pareto.empty() ? CommandTune(*o)
+                                     : CommandPareto(*o, *front);
+      },
+      true);
+  *self = cmd;
+  cmd->add_option("experiment", o->tune.experiment,
+                  "experiment JSON, or a tune file (docs/tune.md)")
       ->required();
   cmd->add_option("--param", o->tune.params,
                   "tuned field PATH=LO:HI or PATH=LO:HI:log (repeatable)")
-      ->allow_extra_args(false)
-      ->required();
+      ->allow_extra_args(false);
   cmd->add_option("--objective", o->tune.objective,
-                  "metric key or weighted sum, e.g. 0.5*ah+2*rms_error "
-                  "(default ah)");
+                  "metric key, target distance |KEY - P|/TOL or (KEY - P)^2, "
+                  "or a weighted sum, e.g. 0.5*ah+2*rms_error (default ah)");
   cmd->add_option("--scenario", o->tune.scenarios,
                   "another experiment the objective is measured on "
                   "(repeatable)")
       ->allow_extra_args(false);
   cmd->add_option("--aggregate", o->tune.aggregate,
-                  "mean or max over the scenarios (default mean)");
+                  "over draws x scenarios: mean, max, p90, p95, cvar90, "
+                  "cvar95 or success (default mean)");
   cmd->add_option("--algorithm", o->tune.algorithm,
-                  "bobyqa, neldermead, cobyla, sbplx, direct, crs2 or isres "
-                  "(default bobyqa)");
+                  "bobyqa, neldermead, cobyla, sbplx, direct, crs2, isres or "
+                  "auglag (default bobyqa)");
+  cmd->add_option("--local", o->tune.local,
+                  "auglag's local method: bobyqa or cobyla (default bobyqa)");
+  cmd->add_option("--constraint", o->tune.constraints,
+                  "'EXPR <= B' or 'EXPR >= B' on an aggregate, e.g. "
+                  "'p95(rms_error) <= 1e-3', 'success >= 0.9' (repeatable)")
+      ->allow_extra_args(false);
+  cmd->add_option("--pareto", front->pareto,
+                  "OBJ1,OBJ2: trace their trade-off front by epsilon-"
+                  "constraint (docs/robust.md)");
+  cmd->add_option("--points", front->points,
+                  "with --pareto: levels of OBJ2 between its ends (default 5)");
   cmd->add_option("--max-evals", o->tune.max_evals,
-                  "evaluations in all, the start included (default 50)");
+                  "evaluations in all, the start included (default 50; "
+                  "with --pareto, per tune)");
+  cmd->add_option("--draws", o->tune.draws,
+                  "draws of the uncertainty block per evaluation (default: "
+                  "the block's)")
+      ->check(CLI::Range(1, 1 << 20));
+  cmd->add_option("--jobs", o->tune.jobs,
+                  "worker processes for one evaluation's draws x scenarios, "
+                  "1.." +
+                      std::to_string(kMaxJobs) + " (default 1)")
+      ->check(CLI::Range(1, kMaxJobs));
   cmd->add_option("--seed", o->tune.seed, "random seed (default 1)");
   AddSets(cmd, &o->tune.sets, "fix PATH=VALUE in every scenario (repeatable)");
   cmd->add_option("--out", o->tune.out_dir,
@@ -336,6 +371,36 @@ void AddTune(Cli& cli) {
   cli.OutputPath(&o->tune.out_dir);
   cmd->add_flag("--quiet", o->quiet, "no progress on stderr");
   AddIsolation(cmd, &o->tune.isolation);
+}
+
+void AddFit(Cli& cli) {
+  auto o = std::make_shared<FitCommandOptions>();
+  o->fit.out_dir = "results/fit";
+  CLI::App* cmd = cli.Add(
+      "fit", "fit set-up fields to a paper's table of claims (NLopt)",
+      [o] { return CommandFit(*o); }, true);
+  cmd->add_option("claims", o->claims_file, "claims JSON (docs/verdicts.md)")
+      ->required();
+  cmd->add_option("--param", o->fit.params,
+                  "fitted field PATH=LO:HI or PATH=LO:HI:log (repeatable)")
+      ->allow_extra_args(false)
+      ->required();
+  cmd->add_option("--holdout", o->holdouts,
+                  "claim id reported but never fitted (repeatable)")
+      ->allow_extra_args(false);
+  cmd->add_option("--loss", o->fit.loss,
+                  "squares or sum of the residuals (default squares)");
+  cmd->add_option("--algorithm", o->fit.algorithm,
+                  "bobyqa, neldermead, sbplx or cobyla (default bobyqa)");
+  cmd->add_option("--max-evals", o->fit.max_evals,
+                  "evaluations in all, the start included (default 60)");
+  cmd->add_option("--seed", o->fit.seed, "random seed (default 1)");
+  AddSets(cmd, &o->fit.sets, "fix PATH=VALUE in every experiment (repeatable)");
+  cmd->add_option("--out", o->fit.out_dir,
+                  "output folder (default results/fit)");
+  cli.OutputPath(&o->fit.out_dir);
+  cmd->add_flag("--quiet", o->quiet, "no progress on stderr");
+  AddIsolation(cmd, &o->fit.isolation);
 }
 
 void AddMerge(Cli& cli) {
@@ -586,8 +651,8 @@ int main(int argc, char** argv) {
   mju_user_free = MujocoFree;
   Cli cli;
   for (auto add : {AddRun, AddMetrics, AddBench, AddTable, AddSweep, AddTune,
-                   AddMerge, AddCheck, AddRender, AddReport, AddControllers,
-                   AddInspect, AddLinearize, AddSchema}) {
+                   AddFit, AddMerge, AddCheck, AddRender, AddReport,
+                   AddControllers, AddInspect, AddLinearize, AddSchema}) {
     add(cli);
   }
 
