@@ -14,6 +14,7 @@ Usage (see analysis/README.md):
     ortholab_plot.py heatmap SWEEP_DIR --x PATH --y PATH --out h.png
     ortholab_plot.py line SWEEP_DIR --x PATH [--group PATH] --out l.png
     ortholab_plot.py history TUNE_DIR --out h.png
+    ortholab_plot.py pareto TUNE_DIR --out p.png
 
 Bad input ends with one line "plot: <file>: <what>" on stderr, exit code 2.
 """
@@ -61,9 +62,13 @@ from plot_runs import (  # noqa: F401
 from plot_sweeps import (  # noqa: F401
     best_cells,
     failed_cells,
+    load_pareto,
+    objective_unit,
+    pareto_classes,
     plot_heatmap,
     plot_history,
     plot_line,
+    plot_pareto,
     use_log_scale,
 )
 
@@ -224,6 +229,12 @@ def build_parser():
     hist = kinds.add_parser("history", help="a tuning's objective history")
     hist.add_argument("tune", metavar="TUNE_DIR")
     common(hist)
+
+    pareto = kinds.add_parser("pareto", help="a tuning's trade-off front")
+    pareto.add_argument("tune", metavar="DIR",
+                        help="folder holding pareto.json (ortholab tune "
+                             "--pareto)")
+    common(pareto)
     return parser
 
 
@@ -231,7 +242,7 @@ PLOTTERS = {"force": plot_force, "estimates": plot_estimates,
             "joints": plot_joints, "compare": plot_compare,
             "interaction": plot_interaction, "path": plot_path,
             "heatmap": plot_heatmap, "line": plot_line,
-            "history": plot_history}
+            "history": plot_history, "pareto": plot_pareto}
 
 
 def main(argv=None):

@@ -1,7 +1,8 @@
-"""Figures of sweeps and tunings: heatmap, line, history."""
+"""Figures of sweeps and tunings: heatmap, line, history, pareto."""
 
 import math
 import os
+import re
 
 import matplotlib
 
@@ -19,11 +20,13 @@ from plot_data import (  # noqa: E402
     _figure,
     _fmt,
     _read_csv,
+    _read_json,
     _require_dir,
     _save,
     _sort_key,
     aggregate_grid,
     aggregate_line,
+    channel_unit,
     load_summary,
     numeric,
 )
@@ -237,6 +240,128 @@ def plot_history(args):
     axis.set_xlabel("evaluation")
     axis.set_ylabel("objective")
     axis.set_title(f"Tuning history ({len(evals)} evaluations)")
+    axis.grid(True, which="both", alpha=0.3)
+    axis.legend(fontsize=9)
+    _save(fig, dpi, args.out)
+
+
+# ------------------------------------------------------------ pareto fronts
+
+AGGREGATE_CALL = re.compile(r"^\s*[A-Za-z][A-Za-z0-9_]*\((.*)\)\s*$")
+
+
+def objective_unit(name):
+    """The unit of a tune objective from its key's naming ("" when it has
+    none): `p95(rms_error_mean_rad)` is in rad, `..._Nm` in N m,
+    `windows.recovery.overshoot_pct` in %; a weighted sum has no unit."""
+    match = AGGREGATE_CALL.match(name)
+    key = (match.group(1) if match else name).strip()
+    if any(c in key for c in "+*/|^() "):
+        return ""
+    key = key.split(".")[-1]
+    if key.endswith("_pct"):
+        return "%"
+    return channel_unit(key)
+
+
+def _objective_label(name):
+    unit = objective_unit(name)
+    return f"{name} [{unit}]" if unit else name
+
+
+def load_pareto(tune_dir):
+    """DIR/pareto.json: (objective names, points), each point a dict with
+    'x', 'y' (floats, NaN when null), 'feasible' and 'dominated'."""
+    _require_dir(tune_dir)
+    path = os.path.join(tune_dir, "pareto.json")
+    data = _read_json(path)
+    names = data.get("objectives")
+    if not (isinstance(names, list) and len(names) == 2
+            and all(isinstance(n, str) and n for n in names)):
+        raise PlotError(path, "'objectives' must name two objectives")
+    raw = data.get("points")
+    if not isinstance(raw, list):
+        raise PlotError(path, "'points' must be a list")
+    points = []
+    for i, point in enumerate(raw):
+        where = f"points.{i}"
+        if not isinstance(point, dict):
+            raise PlotError(path, f"{where} is not an object")
+        values = point.get("objectives")
+        if not (isinstance(values, list) and len(values) == 2):
+            raise PlotError(path, f"{where}.objectives must hold two values")
+        xy = []
+        for v in values:
+            if v is None:
+                xy.append(math.nan)
+            elif isinstance(v, (int, float)) and not isinstance(v, bool):
+                xy.append(float(v))
+            else:
+                raise PlotError(path, f"{where}.objectives: not a number "
+                                      f"({v!r})")
+        flags = {}
+        for key, default in (("feasible", True), ("dominated", False)):
+            flag = point.get(key, default)
+            if not isinstance(flag, bool):
+                raise PlotError(path, f"{where}.{key} is not true or false")
+            flags[key] = flag
+        points.append({"x": xy[0], "y": xy[1], **flags})
+    return names, points
+
+
+def pareto_classes(points):
+    """The points by how they are drawn: 'front' (feasible, not dominated,
+    sorted by the first objective: the line), 'dominated' (feasible),
+    'infeasible'; and how many have no finite value (not drawn)."""
+    classes = {"front": [], "dominated": [], "infeasible": []}
+    missing = dict.fromkeys(classes, 0)
+    for p in points:
+        kind = ("infeasible" if not p["feasible"] else
+                "dominated" if p["dominated"] else "front")
+        if math.isfinite(p["x"]) and math.isfinite(p["y"]):
+            classes[kind].append((p["x"], p["y"]))
+        else:
+            missing[kind] += 1
+    classes["front"].sort()
+    return classes, missing
+
+
+def plot_pareto(args):
+    """A tuning's trade-off front: the non-dominated feasible points as a
+    line, dominated and infeasible points marked apart."""
+    names, points = load_pareto(args.tune)
+    classes, missing = pareto_classes(points)
+    fig, dpi = _figure(args)
+    axis = fig.subplots()
+    styles = {
+        "front": dict(color="tab:blue", marker="o", linestyle="-",
+                      linewidth=1.8, markersize=7),
+        "dominated": dict(color="grey", marker="o", linestyle="none",
+                          markerfacecolor="none", markersize=7),
+        "infeasible": dict(color="red", marker="x", linestyle="none",
+                           markersize=8),
+    }
+    titles = {"front": "front (feasible, non-dominated)",
+              "dominated": "dominated", "infeasible": "infeasible"}
+    for kind in ("front", "dominated", "infeasible"):
+        xy = classes[kind]
+        if not xy and not missing[kind]:
+            continue
+        label = f"{titles[kind]}: {len(xy)}"
+        if missing[kind]:
+            label += f" (+{missing[kind]} without a value)"
+        xs = [p[0] for p in xy]
+        ys = [p[1] for p in xy]
+        axis.plot(xs, ys, label=label, gid=f"pareto_{kind}", **styles[kind])
+    drawn = [p for kind in classes for p in classes[kind]]
+    if use_log_scale([p[0] for p in drawn], False):
+        axis.set_xscale("log")
+    if use_log_scale([p[1] for p in drawn], False):
+        axis.set_yscale("log")
+    axis.set_xlabel(_objective_label(names[0]))
+    axis.set_ylabel(_objective_label(names[1]))
+    axis.set_title(f"Trade-off front of {names[1]} against {names[0]} "
+                   f"({len(points)} points)")
     axis.grid(True, which="both", alpha=0.3)
     axis.legend(fontsize=9)
     _save(fig, dpi, args.out)

@@ -20,6 +20,7 @@ import pandas as pd  # noqa: E402
 
 import ortholab_plot  # noqa: E402
 import plot_runs  # noqa: E402
+import plot_sweeps  # noqa: E402
 
 ROOT = os.path.dirname(HERE)
 
@@ -695,6 +696,92 @@ class PlotTest(unittest.TestCase):
         self.assert_png(path, 1200, 800)
         self.assert_bad(["history", self.out("nope"), "--out", path],
                         "no such folder")
+
+    def test_pareto_marks_front_dominated_and_infeasible(self):
+        tune = self.out("front")
+        os.makedirs(tune, exist_ok=True)
+        point = {"params": {"controller.w_tau.0": 0.1}, "metrics": {}}
+        points = [  # listed out of order: the line runs by the first one
+            dict(point, objectives=[3e-3, 0.2], epsilon=0.2,
+                 feasible=True, dominated=False),
+            dict(point, objectives=[1e-3, 0.6], epsilon=0.6,
+                 feasible=True, dominated=False),
+            dict(point, objectives=[2e-3, 0.3], epsilon=0.3,
+                 feasible=True, dominated=False),
+            dict(point, objectives=[4e-3, 0.5], epsilon=0.5,
+                 feasible=True, dominated=True),
+            dict(point, objectives=[5e-3, 0.1], epsilon=0.1,
+                 feasible=False, dominated=False),
+            dict(point, objectives=[None, None], epsilon=0.05,
+                 feasible=False, dominated=False),
+        ]
+        with open(os.path.join(tune, "pareto.json"), "w") as handle:
+            json.dump({"objectives": ["p95(rms_error_mean_rad)",
+                                      "rms_torque_increment_max_Nm"],
+                       "points": points}, handle)
+        figures = []
+        original = plot_sweeps._save
+        plot_sweeps._save = lambda fig, dpi, out: figures.append(fig)
+        try:
+            code, err = self.run_main(["pareto", tune, "--out",
+                                       self.out("p.png")])
+        finally:
+            plot_sweeps._save = original
+        self.assertEqual(code, 0, err)
+        (axis,) = figures[0].axes
+        lines = {line.get_gid(): line for line in axis.get_lines()}
+        self.assertEqual(sorted(lines), ["pareto_dominated", "pareto_front",
+                                         "pareto_infeasible"])
+        front = lines["pareto_front"]
+        self.assertEqual(list(front.get_xdata()), [1e-3, 2e-3, 3e-3])
+        self.assertEqual(list(front.get_ydata()), [0.6, 0.3, 0.2])
+        self.assertEqual(front.get_linestyle(), "-")
+        self.assertEqual(list(lines["pareto_dominated"].get_xdata()), [4e-3])
+        self.assertEqual(lines["pareto_dominated"].get_linestyle(), "None")
+        self.assertEqual(list(lines["pareto_infeasible"].get_xdata()),
+                         [5e-3])
+        self.assertEqual(lines["pareto_infeasible"].get_marker(), "x")
+        legend = [t.get_text() for t in axis.get_legend().get_texts()]
+        self.assertEqual(legend, ["front (feasible, non-dominated): 3",
+                                  "dominated: 1",
+                                  "infeasible: 1 (+1 without a value)"])
+        self.assertEqual(axis.get_xlabel(), "p95(rms_error_mean_rad) [rad]")
+        self.assertEqual(axis.get_ylabel(), "rms_torque_increment_max_Nm "
+                                            "[N m]")
+        self.assertEqual(text_overlaps(figures[0]), [])
+        path = self.out("pareto.png")
+        code, err = self.run_main(["pareto", tune, "--width-px", "640",
+                                   "--height-px", "480", "--out", path])
+        self.assertEqual(code, 0, err)
+        self.assert_png(path, 640, 480)
+
+    def test_objective_units(self):
+        unit = ortholab_plot.objective_unit
+        self.assertEqual(unit("windows.recovery.overshoot_pct"), "%")
+        self.assertEqual(unit("max(windows.step.settling_time_s)"), "s")
+        self.assertEqual(unit("energy_J"), "")
+        self.assertEqual(unit("rms_error_mean_rad+0.1*energy_J"), "")
+        self.assertEqual(unit("|ah - 8.58|/0.5"), "")
+
+    def test_pareto_bad_input(self):
+        bad = self.out("bad_front")
+        os.makedirs(bad, exist_ok=True)
+        path = self.out("x.png")
+        self.assert_bad(["pareto", bad, "--out", path], "pareto.json",
+                        "no such file")
+        cases = [({"objectives": ["a"], "points": []}, "two objectives"),
+                 ({"objectives": ["a", "b"], "points": {}}, "'points'"),
+                 ({"objectives": ["a", "b"], "points": [
+                     {"objectives": [1]}]}, "points.0.objectives"),
+                 ({"objectives": ["a", "b"], "points": [
+                     {"objectives": [1, "x"]}]}, "not a number"),
+                 ({"objectives": ["a", "b"], "points": [
+                     {"objectives": [1, 2], "feasible": "yes"}]},
+                  "points.0.feasible")]
+        for doc, fragment in cases:
+            with open(os.path.join(bad, "pareto.json"), "w") as handle:
+                json.dump(doc, handle)
+            self.assert_bad(["pareto", bad, "--out", path], fragment)
 
     def test_force_reference_column_or_value(self):
         path = self.out("force_ref.png")
