@@ -25,7 +25,7 @@ set(ORTHOLAB_TESTS_experiment compose environment fixator_model hand inspect
                               observation runner runner_integrator runner_stages
                               signal spec spline joint_reference
                               xmate_model)
-set(ORTHOLAB_TESTS_report check identity pivot report_page result
+set(ORTHOLAB_TESTS_report check identity pivot report_page report_robust result
                           results_dir shipped_metrics table)
 set(ORTHOLAB_TESTS_sweep slurm sweep_runner sweep_spec sweep_summary tune
                         worker_pool)

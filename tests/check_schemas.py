@@ -22,6 +22,12 @@ def load_schemas(schema_dir):
         schema = json.loads((schema_dir / f"{kind}.schema.json").read_text())
         jsonschema.Draft202012Validator.check_schema(schema)
         out[kind] = jsonschema.Draft202012Validator(schema)
+    # Tune files (the robust studies, robust_*.json) have a schema when the
+    # build writes one.
+    tune = schema_dir / "tune.schema.json"
+    if tune.is_file():
+        out["tune"] = jsonschema.Draft202012Validator(
+            json.loads(tune.read_text()))
     return out
 
 
@@ -34,6 +40,8 @@ def kind_of(path, doc):
         return "claims"
     if path.name == "paper_tables.json":
         return None
+    if path.name.startswith("robust_"):
+        return "tune"
     return "sweep" if "base" in doc else "spec"
 
 
@@ -67,7 +75,7 @@ def main():
     for path in sorted((source / "experiments").rglob("*.json")):
         doc = json.loads(path.read_text())
         kind = kind_of(path, doc)
-        if kind is None:
+        if kind is None or kind not in schemas:
             continue
         checked += 1
         for e in errors(schemas[kind], doc):

@@ -230,6 +230,97 @@ TEST_F(ReportPageTest, TuningOutputsAreTabulated) {
   EXPECT_THROW(BuildReportPage(o), InputError);
 }
 
+TEST_F(ReportPageTest, RobustTunesAndFrontsHaveTheirSection) {
+  // A results folder of its own (no traces: two figures to draw): a run, a
+  // robust tune (best.json, its history, an evaluation run DIR/runs/<id>)
+  // and a front with a point's own tune.
+  const std::string results = dir_.File("robust_results");
+  Json doc = testing::SpringSpec();
+  doc["duration"] = 0.2;
+  for (const std::string& name : {"outside", "evaluation"}) {
+    doc["name"] = name;
+    ExperimentSpec spec = ParseExperiment(doc, dir_.File(name + ".json"));
+    ModelPtr model = LoadExperimentModel(spec);
+    WriteRunFiles(name == "outside" ? results : results + "/t1_adaptive/runs",
+                  spec, RunExperiment(spec, model.get()),
+                  /*write_trace=*/false);
+  }
+  dir_.Write("robust_results/t1_adaptive/best.json", R"({
+      "objective": 4.25, "objective_spec": "ah", "aggregate": "max",
+      "params": {"controller.xi1": 120.5},
+      "start": {"objective": 31.6},
+      "aggregates": {"mean": 3.1, "max": 4.25, "p95": 4.2, "success": 1},
+      "constraints": [{"expression": "windows.recovery.overshoot_pct <= 5",
+                       "value": 4.5, "bound": 5, "met": true,
+                       "margin": 0.5}]})");
+  dir_.Write("robust_results/t1_adaptive/history.csv",
+             "eval,controller.xi1,objective\n0,50,31.6\n1,120.5,4.25\n");
+  dir_.Write("robust_results/front/pareto.json", R"({
+      "objectives": ["rms_error_mean_rad", "rms_torque_increment_max_Nm"],
+      "points": [
+        {"params": {"controller.kd": 400}, "objectives": [0.001, 0.5],
+         "epsilon": 0.5, "feasible": true, "dominated": false},
+        {"params": {"controller.kd": 800}, "objectives": [0.002, 0.2],
+         "epsilon": 0.2, "feasible": true, "dominated": false},
+        {"params": {"controller.kd": 900}, "objectives": [0.003, 0.6],
+         "epsilon": 0.6, "feasible": false, "dominated": false}]})");
+  dir_.Write("robust_results/front/point_1/best.json",
+             R"({"objective": 0.002, "params": {"controller.kd": 800}})");
+
+  ReportOptions o = Options("page/report.html", ReportFormat::kHtml);
+  o.results_dir = results;
+  fs::create_directories(dir_.File("page"));
+  const std::string html = BuildReportPage(o);
+  for (const char* figure :
+       {"figures/robust_t1_adaptive_history.png", "figures/pareto_front.png"}) {
+    EXPECT_NE(html.find(std::string("src=\"") + figure + "\""),
+              std::string::npos)
+        << figure;
+    const std::string png = ReadAll(dir_.File(std::string("page/") + figure));
+    EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8)) << figure;
+  }
+  EXPECT_EQ(html.find("could not be drawn"), std::string::npos) << html;
+  EXPECT_NE(html.find("href=\"../robust_results/t1_adaptive/best.json\""),
+            std::string::npos);
+
+  ReportOptions md = Options("report.md", ReportFormat::kMarkdown);
+  md.results_dir = results;
+  md.plots = false;
+  const std::string page = BuildReportPage(md);
+  EXPECT_NE(page.find("## Robust design"), std::string::npos) << page;
+  EXPECT_NE(page.find("1 tuning(s) and 1 trade-off front(s)"),
+            std::string::npos)
+      << page;
+  EXPECT_NE(page.find("their 1 evaluation run(s) are not listed"),
+            std::string::npos);
+  // The tune's row: aggregates, success in %, constraints met.
+  EXPECT_NE(page.find("| ah (max) "), std::string::npos) << page;
+  EXPECT_NE(page.find("| 100 % "), std::string::npos) << page;
+  EXPECT_NE(page.find("| 1 of 1 met "), std::string::npos) << page;
+  EXPECT_NE(page.find("### Robust tune: t1_adaptive"), std::string::npos);
+  EXPECT_NE(page.find("| windows.recovery.overshoot_pct \\<= 5 "),
+            std::string::npos)
+      << page;
+  EXPECT_NE(page.find("### Trade-off front: front"), std::string::npos);
+  EXPECT_NE(page.find("rms_error_mean_rad against rms_torque_increment_max_Nm"
+                      ": 3 points: 2 on the front, 0 dominated, 1 "
+                      "infeasible."),
+            std::string::npos)
+      << page;
+  // The front's point is no tuning of its own; the evaluation is no run.
+  EXPECT_EQ(page.find("front/point_1"), std::string::npos) << page;
+  EXPECT_EQ(page.find("Experiment: evaluation"), std::string::npos) << page;
+  EXPECT_NE(page.find("Experiment: outside"), std::string::npos);
+
+  // A tuning inside a --tune folder is in the "Tuning" table instead.
+  md.tune_dirs = {results + "/t1_adaptive"};
+  const std::string tuned = BuildReportPage(md);
+  EXPECT_NE(tuned.find("## Tuning"), std::string::npos);
+  EXPECT_NE(tuned.find("0 tuning(s) and 1 trade-off front(s)"),
+            std::string::npos)
+      << tuned;
+}
+
 TEST_F(ReportPageTest, MissingPlotterIsSaidInThePage) {
   ReportOptions o = Options("report.html", ReportFormat::kHtml);
   o.plot_script = dir_.File("no_such_plot");

@@ -23,7 +23,8 @@ std::vector<std::string> ShippedExperiments() {
     const std::string name = e.path().filename().string();
     if (e.path().extension() != ".json" || name.rfind("thresholds", 0) == 0 ||
         name == "paper_tables.json" || name == "claims.json" ||
-        name.find("sweep") != std::string::npos)
+        name.find("sweep") != std::string::npos ||
+        name.rfind("robust_", 0) == 0)  // the robust studies' tune files
       continue;
     out.push_back(e.path().string());
   }

@@ -18,6 +18,7 @@
 #include "report/report_figures.h"
 #include "report/report_html.h"
 #include "report/report_metrics.h"
+#include "report/report_robust.h"
 #include "report/results_dir.h"
 #include "report/table.h"
 
@@ -37,6 +38,18 @@ bool Under(const std::string& path, const std::string& dir) {
   const std::string p = fs::path(path).lexically_normal().generic_string();
   return p.size() > d.size() && p.compare(0, d.size(), d) == 0 &&
          p[d.size()] == '/';
+}
+
+bool AtOrUnder(const std::string& path, const std::string& dir) {
+  return fs::path(path).lexically_normal() ==
+             fs::path(dir).lexically_normal() ||
+         Under(path, dir);
+}
+
+// "a/b" -> "a_b": a figure's file name from a folder's relative path.
+std::string FlatName(std::string rel) {
+  std::replace(rel.begin(), rel.end(), '/', '_');
+  return rel;
 }
 
 // What the page draws and where it links to.
@@ -290,6 +303,80 @@ void TuningSection(Context* cx, ReportPage* page) {
   EndFigures(page);
 }
 
+// A folder of `ortholab tune` outputs under the results folder: a tuning
+// (best.json) or a trade-off front (pareto.json).
+struct TuningInfo {
+  fs::path dir;
+  std::string rel;
+};
+
+// One figure in view, when figures are drawn.
+void OneFigure(Context* cx, ReportPage* page, const FigurePlan& plan) {
+  if (!cx->can_plot) return;
+  BeginFigures(page);
+  cx->Figure(page, plan);
+  EndFigures(page);
+}
+
+// The robust tunes' table (aggregates over the draws, constraints met), each
+// tuning's constraints and history, each front's figure and points.
+void RobustSection(Context* cx, ReportPage* page,
+                   const std::vector<TuningInfo>& tunings,
+                   const std::vector<TuningInfo>& fronts, size_t runs) {
+  page->Heading(2, "Robust design", "robust");
+  page->Paragraph(std::to_string(tunings.size()) + " tuning(s) and " +
+                  std::to_string(fronts.size()) +
+                  " trade-off front(s) under the results folder; their " +
+                  std::to_string(runs) +
+                  " evaluation run(s) are not listed as runs. The "
+                  "objective's mean, p95 and max are over the uncertainty "
+                  "draws and scenarios at the best point; success is the "
+                  "fraction of them that ended ok with every constraint met "
+                  "(docs/robust.md).");
+  if (cx->can_plot) {
+    BeginFigures(page);
+    cx->LooseFigures(page, "robust");
+    EndFigures(page);
+  }
+  if (!tunings.empty()) {
+    std::vector<std::vector<TableCell>> rows;
+    for (const TuningInfo& t : tunings) {
+      rows.push_back(
+          RobustTuneRow(ReadJsonFile((t.dir / "best.json").string()), t.rel));
+      rows.back().front().href = cx->Href(t.dir / "best.json");
+    }
+    page->Table(RobustTuneHeader(), rows, rows.size() > 6);
+  }
+  for (const TuningInfo& t : tunings) {
+    page->Heading(3, "Robust tune: " + t.rel, AnchorId("robust", t.rel));
+    const Json best = ReadJsonFile((t.dir / "best.json").string());
+    ConstraintsTable(page, best);
+    if (fs::is_regular_file(t.dir / "history.csv")) {
+      OneFigure(cx, page,
+                {"history",
+                 {t.dir.string()},
+                 "robust_" + FlatName(t.rel) + "_history.png",
+                 "tuning history of " + t.rel});
+    }
+  }
+  for (const TuningInfo& f : fronts) {
+    const Json pareto = ReadJsonFile((f.dir / "pareto.json").string());
+    page->Heading(3, "Trade-off front: " + f.rel, AnchorId("front", f.rel));
+    std::string objectives;
+    for (const Json& o : Member(pareto, "objectives"))
+      objectives += (objectives.empty() ? "" : " against ") + CellText(o);
+    page->Paragraph(objectives + ": " + ParetoSummary(pareto) + ".");
+    OneFigure(cx, page,
+              {"pareto",
+               {f.dir.string()},
+               "pareto_" + FlatName(f.rel) + ".png",
+               "trade-off front " + f.rel});
+    page->BeginDetails("Points of the front (click to unfold)");
+    ParetoPointsTable(page, pareto);
+    page->EndDetails();
+  }
+}
+
 }  // namespace
 
 ReportFormat ParseReportFormat(const std::string& name,
@@ -348,6 +435,7 @@ std::string BuildReportPage(const ReportOptions& o) {
 
   // Sweeps (a summary.json beside a sweep.json), and the runs outside them.
   std::vector<SweepInfo> sweeps;
+  std::vector<TuningInfo> tunings, fronts;
   for (auto it = fs::recursive_directory_iterator(o.results_dir);
        it != fs::recursive_directory_iterator(); ++it) {
     // A killed merge's hidden staging folder is no sweep (as CollectResults).
@@ -361,17 +449,55 @@ std::string BuildReportPage(const ReportOptions& o) {
       sweeps.push_back(
           {dir, fs::relative(dir, o.results_dir).generic_string()});
     }
+    const std::string file = it->path().filename().string();
+    if ((file == "best.json" || file == "pareto.json") &&
+        it->is_regular_file()) {
+      const fs::path dir = it->path().parent_path();
+      (file == "best.json" ? tunings : fronts)
+          .push_back({dir, fs::relative(dir, o.results_dir).generic_string()});
+    }
   }
+  // A best.json inside a front's folder is one of its points; a tuning
+  // inside a --tune folder has the "Tuning" section.
+  auto in_front_or_tune_dir = [&](const TuningInfo& t) {
+    for (const TuningInfo& f : fronts)
+      if (AtOrUnder(t.dir.string(), f.dir.string())) return true;
+    for (const std::string& d : o.tune_dirs)
+      if (AtOrUnder(t.dir.string(), d)) return true;
+    return false;
+  };
+  std::vector<TuningInfo> all_tunings = tunings;
+  all_tunings.insert(all_tunings.end(), fronts.begin(), fronts.end());
+  tunings.erase(
+      std::remove_if(tunings.begin(), tunings.end(), in_front_or_tune_dir),
+      tunings.end());
+  fronts.erase(std::remove_if(fronts.begin(), fronts.end(),
+                              [&](const TuningInfo& f) {
+                                for (const std::string& d : o.tune_dirs)
+                                  if (AtOrUnder(f.dir.string(), d)) return true;
+                                return false;
+                              }),
+               fronts.end());
+  auto by_rel = [](const TuningInfo& a, const TuningInfo& b) {
+    return a.rel < b.rel;
+  };
+  std::sort(tunings.begin(), tunings.end(), by_rel);
+  std::sort(fronts.begin(), fronts.end(), by_rel);
   std::sort(
       sweeps.begin(), sweeps.end(),
       [](const SweepInfo& a, const SweepInfo& b) { return a.rel < b.rel; });
   std::vector<const ResultRecord*> runs;
-  size_t variants = 0;
+  size_t variants = 0, tuning_runs = 0;
   for (const ResultRecord& r : records) {
-    bool in_sweep = false;
+    bool in_sweep = false, in_tuning = false;
     for (const SweepInfo& s : sweeps) in_sweep |= Under(r.dir, s.dir.string());
+    // The evaluations of a tune (DIR/runs/<id>) belong to it.
+    for (const TuningInfo& t : all_tunings)
+      in_tuning |= Under(r.dir, t.dir.string());
     if (in_sweep) {
       ++variants;
+    } else if (in_tuning) {
+      ++tuning_runs;
     } else {
       runs.push_back(&r);
     }
@@ -425,6 +551,8 @@ std::string BuildReportPage(const ReportOptions& o) {
   }
   for (const SweepInfo& s : sweeps) SweepSection(&cx, &page, s);
 
+  if (!tunings.empty() || !fronts.empty())
+    RobustSection(&cx, &page, tunings, fronts, tuning_runs);
   if (!o.tune_dirs.empty()) TuningSection(&cx, &page);
 
   if (cx.shown.size() < cx.loose_figures.size()) {
