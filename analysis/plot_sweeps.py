@@ -360,8 +360,7 @@ def plot_pareto(args):
         axis.set_yscale("log")
     axis.set_xlabel(_objective_label(names[0]))
     axis.set_ylabel(_objective_label(names[1]))
-    axis.set_title(f"Trade-off front of {names[1]} against {names[0]} "
-                   f"({len(points)} points)")
+    axis.set_title(f"Trade-off front ({len(points)} points)")
     axis.grid(True, which="both", alpha=0.3)
     axis.legend(fontsize=9)
     _save(fig, dpi, args.out)

@@ -9,7 +9,8 @@ and that sorting a column of numbers reorders its rows both ways; it writes
 the outcome into <pre id="selftest">, which --dump-dom prints. At 1280 px
 wide it also checks that no two table-of-contents entries' boxes intersect
 (the sweeps sit under long folder paths), that each comparison group's
-overlay figure (scripts/plot compare) exists and loads, that the first
+overlay figure (scripts/plot compare) exists and loads (a hand-made robust
+tune and front give the "Robust design" section), that the first
 figure of every section is visible without unfolding anything, and that
 wide tables scroll inside their box instead of running off the page. Script errors
 are caught by the page and by Chromium's log. A screenshot is kept as
@@ -85,9 +86,41 @@ def build_report(source, build, work):
     for out in SWEEP_OUTS:
         run([bin_, "sweep", SWEEP, "--out", os.path.join(results, out),
              "--quiet"], source)
+    write_robust(os.path.join(results, "robust"))
     page = os.path.join(results, "report.html")
     run([bin_, "report", results, "--out", page], source)
     return page
+
+
+def write_robust(folder):
+    """A robust tune and a front as `ortholab tune` writes them (the files
+    the report reads), for the "Robust design" section."""
+    tune = os.path.join(folder, "robust_t1_adaptive")
+    front = os.path.join(folder, "robust_tracking_mpc_front")
+    os.makedirs(tune)
+    os.makedirs(front)
+    best = {"objective": 4.25, "objective_spec": "ah", "aggregate": "max",
+            "params": {"controller.xi1": 120.5, "controller.xi2": 35.0},
+            "start": {"objective": 31.6},
+            "aggregates": {"mean": 3.1, "max": 4.25, "p95": 4.2,
+                           "success": 0.875},
+            "constraints": [{"expression":
+                             "windows.recovery.overshoot_pct <= 5",
+                             "value": 4.5, "bound": 5, "met": True,
+                             "margin": 0.5}]}
+    with open(os.path.join(tune, "best.json"), "w") as handle:
+        json.dump(best, handle)
+    with open(os.path.join(tune, "history.csv"), "w") as handle:
+        handle.write("eval,controller.xi1,objective\n0,50,31.6\n"
+                     "1,120.5,4.25\n")
+    points = [{"params": {"controller.w_dtau.0": 10.0 ** -k},
+               "objectives": [1e-4 * (k + 1), 0.9 / (k + 1)],
+               "epsilon": 0.9 / (k + 1), "feasible": k < 4,
+               "dominated": k == 2} for k in range(5)]
+    with open(os.path.join(front, "pareto.json"), "w") as handle:
+        json.dump({"objectives": ["rms_error_mean_rad",
+                                  "rms_torque_increment_max_Nm"],
+                   "points": points}, handle)
 
 
 def main():
