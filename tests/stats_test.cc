@@ -131,6 +131,28 @@ TEST(Stats, RmsIncrementIsTheRmsOfTheChangeBetweenRows) {
                std::invalid_argument);
 }
 
+TEST(Stats, MeanAbsSecondDifferenceMeasuresChatter) {
+  // Window [1, 5]: y = 1, 2, 4, 4, 3; second differences 1, -2, -1.
+  std::vector<double> t = {0, 1, 2, 3, 4, 5}, y = {9, 1, 2, 4, 4, 3}, none;
+  EXPECT_DOUBLE_EQ(
+      ComputeStat(StatKind::kMeanAbsSecondDifference, t, y, none, 1, {}),
+      (1.0 + 2.0 + 1.0) / 3);
+  // A torque that alternates by d every step has |second difference| 2 d;
+  // a ramp (a constant increment) has none.
+  std::vector<double> alt = {0, 0.5, 0, 0.5, 0, 0.5}, ramp = {0, 1, 2, 3, 4, 5};
+  EXPECT_DOUBLE_EQ(
+      ComputeStat(StatKind::kMeanAbsSecondDifference, t, alt, none, 0, {}),
+      1.0);
+  EXPECT_EQ(
+      ComputeStat(StatKind::kMeanAbsSecondDifference, t, ramp, none, 0, {}),
+      0.0);
+  EXPECT_THROW(
+      ComputeStat(StatKind::kMeanAbsSecondDifference, t, y, none, 4, {}),
+      std::invalid_argument);
+  EXPECT_EQ(StatKindFromName("mean_abs_second_difference"),
+            StatKind::kMeanAbsSecondDifference);
+}
+
 TEST(Stats, EnergyIntegratesTheAbsolutePower) {
   // tau = 2 N m, qd = sin(2 pi t) over one period: the work is 0, the
   // energy spent 2 * 2 / pi (integral of |sin| over a period is 2 / pi).

@@ -79,8 +79,10 @@ struct MpcConfig {
   // After convergence the exact solution for the suggested active set,
   // kept when it is feasible with non-negative multipliers (riccati only):
   // it pins the applied torque to the QP's optimum along the cost's flat
-  // directions.
-  bool qp_polish = false;
+  // directions (docs/PERFORMANCE.md, "Performance III"). On by default: the
+  // interior point's answer at qp_tolerance is free along those directions
+  // by tenths of a N m and makes the torque chatter.
+  bool qp_polish = true;
   // The prediction model as written in the spec ("" = a copy of the
   // plant's), and resolved against the spec file while reading.
   std::string model;

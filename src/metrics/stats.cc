@@ -25,6 +25,7 @@ const Named kStats[] = {
     {"excursion_above", StatKind::kExcursionAbove},
     {"reversal_lag", StatKind::kReversalLag},
     {"rms_increment", StatKind::kRmsIncrement},
+    {"mean_abs_second_difference", StatKind::kMeanAbsSecondDifference},
     {"energy", StatKind::kEnergy},
 };
 
@@ -191,6 +192,11 @@ void StatAccumulator::Add(double t_s, double y, double r) {
       if (i > 0) acc_ += (y - prev_y_) * (y - prev_y_);
       prev_y_ = y;
       break;
+    case StatKind::kMeanAbsSecondDifference:
+      if (i > 1) acc_ += std::fabs((y - prev_y_) - (prev_y_ - prev2_y_));
+      prev2_y_ = prev_y_;
+      prev_y_ = y;
+      break;
     case StatKind::kEnergy: {
       const double power = std::fabs(y * r);
       if (i > 0) acc_ += 0.5 * (prev_power_ + power) * (t_s - prev_t_s_);
@@ -257,6 +263,11 @@ double StatAccumulator::Result() {
     case StatKind::kRmsIncrement:
       if (n_ < 2) throw std::invalid_argument("an increment needs 2 samples");
       return std::sqrt(acc_ / (n - 1.0));
+    case StatKind::kMeanAbsSecondDifference:
+      if (n_ < 3) {
+        throw std::invalid_argument("a second difference needs 3 samples");
+      }
+      return acc_ / (n - 2.0);
     case StatKind::kReversalLag:
       if (!any_turn_) {
         throw std::invalid_argument(

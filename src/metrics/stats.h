@@ -24,7 +24,8 @@ enum class StatKind {
   kExcursionAbove,  // max(0, max(y - r)): how far y went above r
   kReversalLag,     // mean delay of y behind r around r's turning points, s
   kRmsIncrement,    // sqrt(mean (y_i - y_{i-1})^2): a torque's change a row
-  kEnergy,          // trapezoid integral of |y r| dt: y a torque, r a velocity
+  kMeanAbsSecondDifference,  // mean |y_i - 2 y_{i-1} + y_{i-2}|: chatter
+  kEnergy,  // trapezoid integral of |y r| dt: y a torque, r a velocity
 };
 
 // How an aggregate combines one statistic over several signals.
@@ -102,8 +103,9 @@ class StatAccumulator {
   bool any_turn_ = false;
   double lag_sum_ = 0.0;
   int used_ = 0;
-  // Increment and energy: the previous sample's y, |y r| and time.
-  double prev_y_ = 0.0, prev_power_ = 0.0, prev_t_s_ = 0.0;
+  // Increment and energy: the previous sample's y, |y r| and time; the
+  // second difference also the one before.
+  double prev_y_ = 0.0, prev_power_ = 0.0, prev_t_s_ = 0.0, prev2_y_ = 0.0;
 };
 
 // Samples with t0_s <= t <= t1_s (t1 unset: to the end) are used; the mean
