@@ -127,7 +127,8 @@ target_link_libraries(ortholab_plant PUBLIC ortholab_base mujoco::mujoco)
 
 # src/qp without the ALGLIB backend: Eigen and core only.
 ortholab_object_layer(ortholab_qp src/qp/ocp_qp.cc src/qp/ipm_*.cc
-                                  src/qp/riccati*.cc src/qp/sparse_matrix.cc)
+                                  src/qp/riccati*.cc src/qp/sparse_matrix.cc
+                                  src/qp/kernel_isa.cc src/qp/dense_kernels.cc)
 target_link_libraries(ortholab_qp PUBLIC ortholab_base Eigen3::Eigen)
 
 # The ALGLIB reference solver's front (it flattens the OcpQp and loads the

@@ -12,7 +12,8 @@ set(ORTHOLAB_TEST_AREAS core qp metrics model controllers experiment report
                         sweep app papers alloc)
 set(ORTHOLAB_TESTS_core config files input json_path json_reader paths text
                         plant)
-set(ORTHOLAB_TESTS_qp alglib_qp mpc_shaped_qp ocp_qp qp_solver riccati_factor
+set(ORTHOLAB_TESTS_qp alglib_qp dense_kernels kernel_isa mpc_shaped_qp ocp_qp
+                      qp_solver riccati_factor
                       riccati_ipm riccati_ipm_core riccati_polish
                       riccati_structure sparse_matrix)
 

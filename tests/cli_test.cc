@@ -58,6 +58,26 @@ TEST(CliTest, RunWritesResultAndTrace) {
   }
 }
 
+// ORTHOLAB_ISA=portable forces the QP kernels' portable path and the run's
+// identity says so; an unknown value is bad input naming the variable.
+TEST(CliTest, IsaSwitchForcesThePortablePath) {
+  TempDir dir;
+  ASSERT_EQ(
+      RunCli(dir, std::string("run ") + kExperiment + " --out " + dir.File("p"),
+             "ORTHOLAB_ISA=portable")
+          .code,
+      0);
+  const auto result = nlohmann::json::parse(
+      ReadAll(dir.File("p/spring_1dof_impedance/result.json")));
+  const std::string isa = result["identity"]["ortholab"]["isa"];
+  EXPECT_EQ(isa.rfind("portable ", 0), 0u) << isa;
+  const Cli bad =
+      RunCli(dir, std::string("run ") + kExperiment + " --out " + dir.File("b"),
+             "ORTHOLAB_ISA=sse9");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("ORTHOLAB_ISA"), std::string::npos) << bad.err;
+}
+
 TEST(CliTest, TwoRunsGiveByteIdenticalResults) {
   TempDir dir;
   ASSERT_EQ(

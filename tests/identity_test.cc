@@ -13,6 +13,7 @@
 #include "controllers/impedance.h"
 #include "controllers/registry.h"
 #include "core/error.h"
+#include "qp/kernel_isa.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -170,6 +171,11 @@ TEST_F(IdentitySpecTest, CoversEveryFileNamedAsTheSpecWroteIt) {
     EXPECT_TRUE(id["ortholab"].contains(key)) << key;
   EXPECT_EQ(id["plugins"], Json::object());
   EXPECT_EQ(BuildIdentity()["ortholab"], id["ortholab"]);
+  // The QP kernels' path this process takes comes first (qp/kernel_isa.h).
+  const std::string isa = id["ortholab"]["isa"];
+  EXPECT_EQ(isa.rfind(std::string(KernelIsaName(ActiveKernelIsa())) + " ", 0),
+            0u)
+      << isa;
 }
 
 TEST_F(IdentitySpecTest, CoversTheCsvFilesOfJointReferences) {

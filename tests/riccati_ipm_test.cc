@@ -250,14 +250,15 @@ TEST(RiccatiIpmTest, CloseWarmStartFallbackBoundsItsCost) {
 
 // The polish (QpSolverOptions::polish, riccati_polish_test.cc) against the
 // same solver without it on the same closed-loop QPs (the plant follows
-// the plain solver): the iterations are the same step by step (the next
-// warm start is the unpolished iterate); each polished answer is either
-// the plain one bit for bit (a set the polish could not confirm: the
-// generator's QPs are degenerate, most are rejected) or feasible with
-// non-negative multipliers; summed over the loop its first input is no
-// further from a 1000x tighter cold solve.
+// the plain solver): until a polish is accepted the two solve alike, bit
+// for bit (the next warm start is the unpolished iterate); then the
+// polished solver finishes from the last exact answer's active set when
+// it can. Each polished answer that differs from the plain one is feasible
+// with non-negative multipliers (the generator's QPs are degenerate: many
+// sets are not confirmed and the IPM's answer stands); summed over the loop
+// its first input is no further from a 1000x tighter cold solve.
 TEST(RiccatiIpmTest, PolishKeepsTheWarmStartsAndFallsBackOrStaysFeasible) {
-  int accepted = 0, rejected = 0;
+  int accepted = 0, same = 0, finishes = 0;
   for (int m : {2, 7}) {
     MpcShapedQpGenerator gen(m, 50, 43);
     QpSolverOptions o, t;
@@ -268,6 +269,8 @@ TEST(RiccatiIpmTest, PolishKeepsTheWarmStartsAndFallsBackOrStaysFeasible) {
     RiccatiIpmSolver plain, polished(o), tight(t);
     Eigen::VectorXd x = gen.initial_state();
     double err_plain = 0.0, err_polished = 0.0;
+    bool any_exact = false;
+    int iters_plain = 0, iters_polished = 0;
     for (int s = 0; s < 40; ++s) {
       const OcpQp qp = gen.Make(s, x);
       const OcpQpSolution a = plain.Solve(qp);
@@ -276,12 +279,16 @@ TEST(RiccatiIpmTest, PolishKeepsTheWarmStartsAndFallsBackOrStaysFeasible) {
       ASSERT_EQ(a.status, QpStatus::kSolved) << "step " << s;
       ASSERT_EQ(b.status, QpStatus::kSolved) << "step " << s;
       ASSERT_EQ(ref.status, QpStatus::kSolved) << "step " << s;
-      EXPECT_EQ(a.iterations, b.iterations) << "m=" << m << " step " << s;
+      iters_plain += a.iterations;
+      iters_polished += b.iterations;
+      finishes += polished.last_structure().active_set_finish;
+      if (!any_exact) EXPECT_EQ(a.iterations, b.iterations) << "step " << s;
       if (MaxDiff(a.u, b.u) == 0.0) {
-        ++rejected;
+        ++same;
         ExpectBitIdentical(a, b, "rejected polish");
       } else {
         ++accepted;
+        any_exact = true;
         const KktResiduals ka = ComputeKktResiduals(qp, a);
         const KktResiduals kb = ComputeKktResiduals(qp, b);
         EXPECT_LE(kb.equality, std::max(ka.equality, 1e-9));
@@ -293,13 +300,53 @@ TEST(RiccatiIpmTest, PolishKeepsTheWarmStartsAndFallsBackOrStaysFeasible) {
       x = gen.Step(x, a.u[0]);
     }
     std::cout << "m=" << m << " sum |dtau_0 - tight| (N m): plain " << err_plain
-              << ", polished " << err_polished << "\n";
+              << ", polished " << err_polished << "; iterations plain "
+              << iters_plain << ", polished " << iters_polished << "\n";
     EXPECT_LE(err_polished, err_plain) << "m=" << m;
   }
-  std::cout << "polish accepted " << accepted << ", rejected " << rejected
-            << " of 80\n";
+  std::cout << "polish accepted " << accepted << ", the plain answer " << same
+            << " of 80; active-set finishes " << finishes << "\n";
   EXPECT_GT(accepted, 0);
-  EXPECT_GT(rejected, 0);
+  EXPECT_GT(same, 0);
+  // Some answers come from the active-set finish (counted among the
+  // accepted ones above, so feasible with non-negative multipliers).
+  EXPECT_GT(finishes, 0);
+}
+
+// The two kernel paths (kernel_isa.h) on the same closed loop of
+// MPC-shaped QPs (the fixed-size kernels, m = 2 and 7; the plant follows
+// the portable solver): each path gives the same bits when run again, the
+// AVX2 path's rounding differs from the portable one's, and the answers
+// agree to well within the tolerance.
+TEST(RiccatiIpmTest, KernelPathsAgreeAndEachRepeatsItsBits) {
+  if (!CpuHasAvx2Fma()) GTEST_SKIP() << "no AVX2 with FMA";
+  for (int m : {2, 7}) {
+    MpcShapedQpGenerator gen(m, 50, 47);
+    RiccatiIpmSolver portable, portable2, avx2, avx2b;
+    portable.set_kernel_isa(KernelIsa::kPortable);
+    portable2.set_kernel_isa(KernelIsa::kPortable);
+    avx2.set_kernel_isa(KernelIsa::kAvx2Fma);
+    avx2b.set_kernel_isa(KernelIsa::kAvx2Fma);
+    Eigen::VectorXd x = gen.initial_state();
+    int differ = 0;
+    for (int s = 0; s < 20; ++s) {
+      const OcpQp qp = gen.Make(s, x);
+      const OcpQpSolution p = portable.Solve(qp), p2 = portable2.Solve(qp);
+      const OcpQpSolution a = avx2.Solve(qp), a2 = avx2b.Solve(qp);
+      ASSERT_EQ(p.status, QpStatus::kSolved) << "step " << s;
+      ASSERT_EQ(a.status, QpStatus::kSolved) << "step " << s;
+      ASSERT_GT(portable.last_structure().fixed_kernel_nx, 0);
+      ExpectBitIdentical(p, p2, "portable path again");
+      ExpectBitIdentical(a, a2, "avx2 path again");
+      differ += MaxDiff(p.u, a.u) > 0.0;
+      EXPECT_NEAR(a.objective, p.objective,
+                  1e-8 * std::max(1.0, std::abs(p.objective)))
+          << "m=" << m << " step " << s;
+      EXPECT_LE(MaxDiff(p.u, a.u), 1e-3) << "m=" << m << " step " << s;
+      x = gen.Step(x, p.u[0]);
+    }
+    EXPECT_GT(differ, 0) << "m=" << m << ": the AVX2 path was not taken";
+  }
 }
 
 TEST(RiccatiIpmTest, ClosedLoopSequenceAllSolved) {

@@ -16,6 +16,7 @@
 #include "experiment/observation.h"
 #include "experiment/runner.h"
 #include "model/linearize.h"
+#include "qp/kernel_isa.h"
 #include "qp/qp_solver.h"
 #include "qp/riccati_ipm.h"
 #include "report/result.h"
@@ -34,6 +35,29 @@ double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   size_t n = v.size();
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// The q-quantile (0 <= q <= 1) by the nearest rank: the smallest value with
+// at least q of the values at or below it.
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const size_t rank = static_cast<size_t>(std::ceil(q * v.size()));
+  return v[std::min(v.size() - 1, rank > 0 ? rank - 1 : 0)];
+}
+
+// Median, p99 and max of solve times, and how many exceed the control
+// period (a real controller's budget per step).
+Json TimeStats(const std::vector<double>& us, double period_s) {
+  const double period_us = 1e6 * period_s;
+  const long over = std::count_if(us.begin(), us.end(),
+                                  [&](double t) { return t > period_us; });
+  return {
+      {"median_us", Median(us)},
+      {"p99_us", Quantile(us, 0.99)},
+      {"max_us", us.empty() ? 0.0 : *std::max_element(us.begin(), us.end())},
+      {"period_us", period_us},
+      {"steps_over_period", over}};
 }
 
 // Runs the experiment's MPC in a plain loop (no logging) for `steps` steps
@@ -118,6 +142,7 @@ Json BenchProblem(const std::string& label, const std::string& file,
   ModelPtr model = LoadExperimentModel(spec);
   std::vector<OcpQp> qps = CaptureQps(spec, model.get(), o.steps);
   const OcpQp& shape = qps.front();
+  const double period_s = model->opt.timestep;  // the control period
 
   // Ours: the sequence in closed-loop order (warm starts chain as they do
   // in the controller), repeated; each QP's best time counts.
@@ -125,7 +150,8 @@ Json BenchProblem(const std::string& label, const std::string& file,
   opts.max_iterations =
       spec.controller.ConfigJson().value("qp_max_iterations", 50);
   opts.tolerance = spec.controller.ConfigJson().value("qp_tolerance", 1e-8);
-  opts.polish = spec.controller.ConfigJson().value("qp_polish", false);
+  opts.polish =
+      spec.controller.ConfigJson().value("qp_polish", MpcConfig{}.qp_polish);
   // Best time per QP and the first repeat's answers and iterations.
   struct Timed {
     std::vector<double> best_us;
@@ -136,7 +162,8 @@ Json BenchProblem(const std::string& label, const std::string& file,
   // (timed) solve, so that its data is as warm as the controller's, which
   // writes its QP in place every step; otherwise each of the separate
   // copies (up to 1 MB each) comes from memory.
-  auto time_solves = [&](const QpSolverOptions& so, bool in_place) {
+  auto time_solves = [&](const QpSolverOptions& so, bool in_place,
+                         KernelIsa isa = ActiveKernelIsa()) {
     Timed t{std::vector<double>(qps.size(), 1e300),
             std::vector<OcpQpSolution>(qps.size()),
             std::vector<int>(qps.size(), 0)};
@@ -144,6 +171,9 @@ Json BenchProblem(const std::string& label, const std::string& file,
     OcpQp work = qps.front();
     for (int r = 0; r < o.repeats; ++r) {
       std::unique_ptr<QpSolver> solver = MakeQpSolver("riccati", so);
+      if (auto* ric = dynamic_cast<RiccatiIpmSolver*>(solver.get())) {
+        ric->set_kernel_isa(isa);
+      }
       for (size_t i = 0; i < qps.size(); ++i) {
         if (in_place) work = qps[i];
         const OcpQp& qp = in_place ? work : qps[i];
@@ -199,20 +229,42 @@ Json BenchProblem(const std::string& label, const std::string& file,
                   {"mean_iterations", mean_iterations(t.iterations)}};
   }
   // The same sequence as the controller solves it (in place).
-  const std::vector<double> in_place_us = time_solves(opts, true).best_us;
+  const Timed in_place = time_solves(opts, true);
+  const std::vector<double>& in_place_us = in_place.best_us;
+  int finished = 0;
+  for (const int it : in_place.iterations) finished += it == 0;
   // Solve time = setup + iterations x per-iteration cost, least squares
-  // over the QPs (their best times).
-  double si = 0, st = 0, sii = 0, sit = 0;
-  const double n_qps = static_cast<double>(qps.size());
-  for (size_t i = 0; i < qps.size(); ++i) {
-    si += iterations[i];
-    st += best_us[i];
-    sii += static_cast<double>(iterations[i]) * iterations[i];
-    sit += iterations[i] * best_us[i];
+  // over the QPs (their best times). An active-set finish counts as one
+  // factorisation (the iteration's main cost).
+  auto time_fit = [&](const Timed& t) {
+    double si = 0, st = 0, sii = 0, sit = 0;
+    const double n_qps = static_cast<double>(qps.size());
+    for (size_t i = 0; i < qps.size(); ++i) {
+      const double it = std::max(1, t.iterations[i]);
+      si += it;
+      st += t.best_us[i];
+      sii += it * it;
+      sit += it * t.best_us[i];
+    }
+    const double var = sii - si * si / n_qps;
+    const double per_it_us = var > 0 ? (sit - si * st / n_qps) / var : 0.0;
+    return Json{
+        {"setup_us", (st - per_it_us * si) / n_qps},
+        {"per_iteration_us", per_it_us},
+        {"flops_per_iteration", flops},
+        {"gflops_per_s", per_it_us > 0 ? 1e-3 * flops / per_it_us : 0.0}};
+  };
+  // Each kernel path this CPU runs, in place (kernel_isa.h); the path the
+  // closed loop took is the one the figures above use.
+  Json paths = Json::object();
+  for (KernelIsa isa : {KernelIsa::kPortable, KernelIsa::kAvx2Fma}) {
+    if (isa == KernelIsa::kAvx2Fma && !CpuHasAvx2Fma()) continue;
+    const Timed t = time_solves(opts, true, isa);
+    Json j = TimeStats(t.best_us, period_s);
+    j["mean_iterations"] = mean_iterations(t.iterations);
+    j["time_fit"] = time_fit(t);
+    paths[KernelIsaName(isa)] = j;
   }
-  const double var = sii - si * si / n_qps;
-  const double per_iteration_us = var > 0 ? (sit - si * st / n_qps) / var : 0.0;
-  const double setup_us = (st - per_iteration_us * si) / n_qps;
   // Accuracy of what the MPC applies: the first torque increment against
   // cold solves to a 1000x and a 1e5x tighter tolerance. The cost is flat
   // along some input directions (torque weight 0.02 against state weights
@@ -274,20 +326,16 @@ Json BenchProblem(const std::string& label, const std::string& file,
       {"qps", qps.size()},
       {"riccati_ipm",
        {{"median_us", Median(best_us)},
+        {"p99_us", Quantile(best_us, 0.99)},
         {"max_us", *std::max_element(best_us.begin(), best_us.end())},
         {"solved", solved},
-        {"in_place",
-         {{"median_us", Median(in_place_us)},
-          {"max_us",
-           *std::max_element(in_place_us.begin(), in_place_us.end())}}},
+        {"in_place", TimeStats(in_place_us, period_s)},
         {"mean_iterations", iters_mean},
+        {"active_set_finishes", finished},
         {"max_iterations", iters_max},
-        {"time_fit",
-         {{"setup_us", setup_us},
-          {"per_iteration_us", per_iteration_us},
-          {"flops_per_iteration", flops},
-          {"gflops_per_s",
-           per_iteration_us > 0 ? 1e-3 * flops / per_iteration_us : 0.0}}},
+        {"kernel_isa", KernelIsaName(ActiveKernelIsa())},
+        {"time_fit", time_fit(timed)},
+        {"kernel_paths", paths},
         {"first_dtau_vs_tight_solve", first_dtau_error(1e-3)},
         {"first_dtau_vs_tighter_solve", first_dtau_error(1e-5)},
         {"without_polish", unpolished}}},

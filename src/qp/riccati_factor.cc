@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "qp/dense_kernels.h"
 #include "qp/riccati_ipm_impl.h"
 #include "qp/riccati_kernels.h"
 
@@ -118,6 +119,9 @@ bool RiccatiIpmSolver::Impl::Sweep() {
   MatRC ac(nr, nc), pa(nr, nc);
   MatCR act(nc, nr);
   double* hd = fac_.hk.data();
+  // The AVX2 + FMA kernels for the fixed sizes (the dynamic kernel keeps
+  // Eigen's on either path).
+  const bool avx2 = kFixed && opt_.isa == KernelIsa::kAvx2Fma;
   for (int k = dim_.N - 1; k >= 0; --k) {
     AssembleStage(k, hd);
     const Eigen::Map<const MatXX> p(fac_.P[k + 1].data(), nx, nx);
@@ -151,7 +155,21 @@ bool RiccatiIpmSolver::Impl::Sweep() {
         pb = btp.transpose();
         rb.noalias() += br.transpose().lazyProduct(pb);
       }
-      if (nr > 0) {
+      if (nr > 0 && avx2) {
+        // The same products by the AVX2 + FMA kernels (dense_kernels.h).
+        riccati::GemmAvx2({nc, nu, nr, act.data(), nc, pb.data() + dim_.a_row0,
+                           nx, false, hd + nx * nw + dim_.a_col0, nw, false,
+                           false});
+        if (k > 0) {
+          pa.setZero();
+          riccati::GemmAvx2({nr, nc, nr, p.data() + dim_.a_row0 * (nx + 1), nx,
+                             ac.data(), nr, false, pa.data(), nr, false,
+                             false});
+          riccati::GemmAvx2({nc, nc, nr, act.data(), nc, pa.data(), nr, false,
+                             hd + dim_.a_col0 * nw + dim_.a_col0, nw, false,
+                             true});
+        }
+      } else if (nr > 0) {
         Eigen::Map<MatCC, 0, Stride> hc(hd + dim_.a_col0 * nw + dim_.a_col0, nc,
                                         nc, Stride(nw));
         st.template middleRows<NC>(dim_.a_col0, nc).noalias() +=
@@ -189,8 +207,13 @@ bool RiccatiIpmSolver::Impl::Sweep() {
       pk = Eigen::Map<const MatXX, 0, Stride>(hd, nx, nx, Stride(nw));
       if constexpr (kFixed) {
         stc = st;  // contiguous: the product vectorises
-        pk.template triangularView<Eigen::Lower>() -=
-            stc.lazyProduct(stc.transpose());
+        if (avx2) {
+          riccati::GemmAvx2({nx, nx, nu, stc.data(), nx, stc.data(), nx, true,
+                             pk.data(), nx, true, true});
+        } else {
+          pk.template triangularView<Eigen::Lower>() -=
+              stc.lazyProduct(stc.transpose());
+        }
       } else {
         pk.template selfadjointView<Eigen::Lower>().rankUpdate(st, -1.0);
       }

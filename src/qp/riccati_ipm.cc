@@ -84,11 +84,12 @@ void RiccatiIpmSolver::Impl::ColdStart(const OcpQp& problem) {
   InitSlacks(1.0, lam0, false);
 }
 
-void RiccatiIpmSolver::Impl::WarmStart(const OcpQp& qp, bool close) {
+void RiccatiIpmSolver::Impl::WarmStart(const OcpQp& qp, bool close,
+                                       const OcpQpSolution& p,
+                                       bool seed_sides) {
   // The previous problem moved by one stage: shift, repeat the last input
   // and propagate the last state through the last stage's dynamics (so the
   // tail starts without a dynamics residual).
-  const OcpQpSolution& p = prev_;
   it_.x[0] = qp.x0;
   for (int k = 1; k < dim_.N; ++k) it_.x[k] = p.x[k + 1];
   for (int k = 0; k < dim_.N; ++k) {
@@ -123,6 +124,7 @@ void RiccatiIpmSolver::Impl::WarmStart(const OcpQp& qp, bool close) {
     it_.lam_lo[e] = f * (*lo)[ks](row.index);
     it_.lam_up[e] = f * (*up)[ks](row.index);
   }
+  if (seed_sides) SeedPolishSides();
   if (close) {
     InitSlacks(opt_.ipm.close_slack_floor, opt_.ipm.close_multiplier_floor,
                true, opt_.ipm.close_complementarity);
@@ -156,7 +158,7 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
   if (!InputFinite(qp, !cache_.rows) || !BuildSparse(qp)) {
     sol = OcpQpSolution();
     sol.status = QpStatus::kNumericalError;
-    have_prev_ = false;
+    have_prev_ = have_exact_ = prev_is_exact_ = false;
     return;
   }
   DetectStructure(qp);
@@ -183,19 +185,43 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
   // bound) can stall from there: after a step shorter than
   // opt_.ipm.close_min_step, or opt_.ipm.close_max_iterations iterations, the
   // solve restarts from the same shifted point with the conservative floors.
+  const double tol = opt_.qp.tolerance;
+  structure_.warm_started = warm;
+  structure_.active_set_finish = false;
+  // The active-set finish: with the polish on and the last answer exact,
+  // that answer's active sides shifted by a stage are held and the LQ
+  // problem solved from the shifted point; when it passes the polish's
+  // checks (feasible, multipliers >= 0 at tol) it is the new optimum and no
+  // interior-point iteration runs. The active set of a closed loop changes
+  // rarely from one step to the next.
+  const OcpQpSolution& exact = prev_is_exact_ ? prev_ : prev_exact_;
+  if (warm && rows_ok && opt_.qp.polish && have_exact_) {
+    WarmStart(qp, false, exact, true);
+    ComputeResiduals(qp);
+    if (Polish(tol, true)) {
+      structure_.active_set_finish = true;
+      FillSolution(qp, &sol);
+      sol.status = QpStatus::kSolved;
+      sol.iterations = 0;
+      prev_ = sol;
+      prev_is_exact_ = true;
+      return;
+    }
+  }
+  // Otherwise the interior point, from the last IPM iterate when it is the
+  // previous step's (an exact answer is a point the close start stalls
+  // from: its held sides have no slack, its other sides no multiplier).
   bool close_warm = false, deep = false;
   if (warm) {
-    close_warm = opt_.qp.close_warm_start;
-    WarmStart(qp, close_warm);
+    close_warm = opt_.qp.close_warm_start && !prev_is_exact_;
+    WarmStart(qp, close_warm, prev_);
   } else {
     ColdStart(qp);
   }
-  structure_.warm_started = warm;
 
   QpStatus status = QpStatus::kMaxIterations;
   int iter = 0;
   if (!rows_ok) status = QpStatus::kInfeasible;
-  const double tol = opt_.qp.tolerance;
   // The largest, not the mean, complementarity: a single loose bound with a
   // weak cost would otherwise keep a barrier force on the answer.
   auto converged = [&] {
@@ -203,7 +229,7 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
            res_.comp_max <= (deep ? opt_.ipm.deep_complementarity * tol : tol);
   };
   auto restart_conservative = [&](bool go_deep) {
-    WarmStart(qp, false);
+    WarmStart(qp, false, prev_);
     ComputeResiduals(qp);
     close_warm = false;
     deep = go_deep;
@@ -260,13 +286,17 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
   // polished point has zero slacks on its held sides and zero multipliers
   // elsewhere, a point the close start stalls from.
   const bool polish = status == QpStatus::kSolved && opt_.qp.polish;
+  bool polished = false;
   if (polish) {
     FillSolution(qp, &prev_);
-    Polish(tol);
+    polished = Polish(tol, false);
   }
   FillSolution(qp, &sol);
   sol.status = status;
   sol.iterations = iter;
+  prev_is_exact_ = false;
+  have_exact_ = polished;
+  if (polished) prev_exact_ = sol;
   if (status == QpStatus::kSolved) {
     if (!polish) prev_ = sol;
     have_prev_ = true;
@@ -312,6 +342,16 @@ void RiccatiIpmSolver::set_fixed_kernels(bool enabled) {
 void RiccatiIpmSolver::set_exact_residuals(bool enabled) {
   impl_->set_exact_residuals(enabled);
 }
+
+void RiccatiIpmSolver::set_kernel_isa(KernelIsa isa) {
+  if (isa == KernelIsa::kAvx2Fma && !CpuHasAvx2Fma()) {
+    throw std::invalid_argument(
+        "RiccatiIpmSolver: kernel_isa: this CPU has no AVX2 with FMA");
+  }
+  impl_->set_kernel_isa(isa);
+}
+
+KernelIsa RiccatiIpmSolver::kernel_isa() const { return impl_->kernel_isa(); }
 
 const RiccatiIpmSolver::Structure& RiccatiIpmSolver::last_structure() const {
   return impl_->structure();

@@ -24,6 +24,7 @@
 #include <string>
 
 #include "qp/ipm_options.h"
+#include "qp/kernel_isa.h"
 #include "qp/ocp_qp.h"
 
 namespace ortholab {
@@ -41,6 +42,10 @@ class RiccatiIpmSolver : public QpSolver {
     // when none or unused.
     int identity_b_rows = 0;
     bool warm_started = false;
+    // The answer came from the active-set finish of the last exact answer's
+    // active set (QpSolverOptions::polish), without interior-point
+    // iterations.
+    bool active_set_finish = false;
     // nx of the fixed-size Newton kernel chosen for the problem's
     // dimensions (riccati_kernels.h), 0 for the dynamic-size one.
     int fixed_kernel_nx = 0;
@@ -68,6 +73,11 @@ class RiccatiIpmSolver : public QpSolver {
   // after a step they are scaled by (1 - alpha), recomputed only at the
   // start and to confirm convergence); tests compare the two.
   void set_exact_residuals(bool enabled);
+  // The dense kernels' instruction-set path (kernel_isa.h; default
+  // ActiveKernelIsa()). Throws std::invalid_argument for kAvx2Fma on a CPU
+  // without AVX2 and FMA.
+  void set_kernel_isa(KernelIsa isa);
+  KernelIsa kernel_isa() const;
 
  private:
   class Impl;

@@ -39,16 +39,20 @@ using riccati::SparseMatrix;
 class RiccatiIpmSolver::Impl {
  public:
   Impl(const QpSolverOptions& options, const IpmOptions& ipm)
-      : opt_{options, ipm} {}
+      : opt_{options, ipm} {
+    opt_.isa = ActiveKernelIsa();
+  }
 
   void Solve(const OcpQp& qp, OcpQpSolution* out);
   void Reset() {
-    have_prev_ = false;
+    have_prev_ = have_exact_ = prev_is_exact_ = false;
     cache_.hessian = cache_.rows = cache_.base = false;
   }
   const Structure& structure() const { return structure_; }
   void set_fixed_kernels(bool enabled) { opt_.fixed_kernels = enabled; }
   void set_exact_residuals(bool enabled) { opt_.exact_residuals = enabled; }
+  void set_kernel_isa(KernelIsa isa) { opt_.isa = isa; }
+  KernelIsa kernel_isa() const { return opt_.isa; }
 
  private:
   // With constraints false, only what is read every solve (x0, b, q, r,
@@ -91,9 +95,15 @@ class RiccatiIpmSolver::Impl {
   bool BuildRows(const OcpQp& qp);
   void BuildBaseHessians(const OcpQp& qp);
   void ColdStart(const OcpQp& qp);
-  // The previous answer shifted by one stage, with the close or the
-  // conservative floors of opt_.ipm (see IpmOptions).
-  void WarmStart(const OcpQp& qp, bool close);
+  // The previous answer p shifted by one stage, with the close or the
+  // conservative floors of opt_.ipm (see IpmOptions); with seed_sides, the
+  // sides whose shifted multiplier is positive become the polish's held
+  // sides (polish_.side) before the floors apply.
+  void WarmStart(const OcpQp& qp, bool close, const OcpQpSolution& p,
+                 bool seed_sides = false);
+  // polish_.side from it_.lam_lo, it_.lam_up: a side with a positive
+  // multiplier is held (the lower one when both are).
+  void SeedPolishSides();
   // Slacks from the row values, raised to floor_t; multipliers raised to
   // floor_lam (keep_lam) or set to it. With cap_comp > 0 a slack's floor
   // is lowered to cap_comp / lam, so that no pair starts with a larger
@@ -175,9 +185,11 @@ class RiccatiIpmSolver::Impl {
   double ForwardAndRowSteps(const std::vector<double>& rc_l,
                             const std::vector<double>& rc_u, bool with_pi);
   // The exact active-set polish (QpSolverOptions::polish,
-  // riccati_polish.cc) of a converged iterate with exact residuals; the
+  // riccati_polish.cc) of an iterate with exact residuals, from the sides
+  // its barrier weights suggest or (seeded) from polish_.side as set; the
   // iterate is kept when the polished point fails its checks at `tol`.
-  void Polish(double tol);
+  // True when the polished point was taken.
+  bool Polish(double tol, bool seeded);
   // The gradient of the Newton system from vec_.rho (one value per row, as
   // ComputeGradient computes it from complementarity targets).
   void GradientFromRho();
@@ -202,9 +214,15 @@ class RiccatiIpmSolver::Impl {
   riccati::Caches cache_;
   const OcpQp* qp_ = nullptr;  // the QP being solved
 
-  // The warm start: the last solve's answer.
+  // The warm start: the last solve's answer (the IPM iterate before a
+  // polish, or the exact answer of an active-set finish: prev_is_exact_).
   bool have_prev_ = false;
+  bool prev_is_exact_ = false;
   OcpQpSolution prev_;
+  // The last accepted polish's answer (when not prev_ itself), whose
+  // active sides seed the next solve's active-set finish.
+  bool have_exact_ = false;
+  OcpQpSolution prev_exact_;
 };
 
 }  // namespace ortholab

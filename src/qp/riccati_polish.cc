@@ -49,12 +49,27 @@ constexpr double kMissFraction = 1e-3;
 
 }  // namespace
 
-void RiccatiIpmSolver::Impl::Polish(double tol) {
+void RiccatiIpmSolver::Impl::SeedPolishSides() {
+  const size_t n = ineq_.rows.size();
+  polish_.side.assign(n, kNoSide);
+  for (size_t e = 0; e < n; ++e) {
+    const Row& row = ineq_.rows[e];
+    const bool lower = row.has_lo && it_.lam_lo[e] > 0.0;
+    const bool upper = row.has_up && it_.lam_up[e] > 0.0;
+    if (lower && (!upper || it_.lam_lo[e] >= it_.lam_up[e])) {
+      polish_.side[e] = kLower;
+    } else if (upper) {
+      polish_.side[e] = kUpper;
+    }
+  }
+}
+
+bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   const size_t n = ineq_.rows.size();
   const double hold = kHoldWeight;
   polish_.side.resize(n);
   polish_.target.resize(n);
-  for (size_t e = 0; e < n; ++e) {
+  for (size_t e = 0; e < n && !seeded; ++e) {
     const Row& row = ineq_.rows[e];
     const bool lower = row.has_lo && it_.lam_lo[e] > tol * it_.t_lo[e];
     const bool upper = row.has_up && it_.lam_up[e] > tol * it_.t_up[e];
@@ -73,6 +88,10 @@ void RiccatiIpmSolver::Impl::Polish(double tol) {
   // slacks and multipliers go to step_.t_lo .. step_.lam_up (a missing side's
   // stay zero, as TakeStep's sums expect). NaN fails every check.
   double miss = 0.0;  // the largest distance of a held side to its bound
+  // A seeded set (the last answer's) is held to non-negative multipliers:
+  // along the cost's flat directions a stale set whose multipliers are
+  // -tol .. 0 is an answer tenths of a N m from the optimum.
+  const double dual_tol = seeded ? 0.0 : tol;
   auto solve = [&](bool factor, bool strict) {
     for (size_t e = 0; e < n; ++e) {
       const Row& row = ineq_.rows[e];
@@ -104,7 +123,7 @@ void RiccatiIpmSolver::Impl::Polish(double tol) {
         lam_u = hold * (y - polish_.target[e]);
         miss = std::max(miss, std::abs(y - row.up));
       }
-      if (!(std::min(lam_l, lam_u) >= -tol)) {
+      if (!(std::min(lam_l, lam_u) >= -dual_tol)) {
         ok = false;
         polish_.side[e] = kNoSide;
       }
@@ -157,7 +176,7 @@ void RiccatiIpmSolver::Impl::Polish(double tol) {
       if (!ok || miss <= kMissFraction * tol) break;
     }
   }
-  if (!ok) return;
+  if (!ok) return false;
   for (int k = 0; k < dim_.N; ++k) {
     it_.x[k + 1] += step_.x[k + 1];
     it_.u[k] += step_.u[k];
@@ -171,6 +190,7 @@ void RiccatiIpmSolver::Impl::Polish(double tol) {
   it_.t_up.swap(step_.t_up);
   it_.lam_lo.swap(step_.lam_lo);
   it_.lam_up.swap(step_.lam_up);
+  return true;
 }
 
 }  // namespace ortholab

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "qp/ipm_options.h"
+#include "qp/kernel_isa.h"
 #include "qp/ocp_qp.h"
 #include "qp/sparse_matrix.h"
 
@@ -215,6 +216,9 @@ struct Options {
   IpmOptions ipm;
   bool fixed_kernels = true;     // RiccatiIpmSolver::set_fixed_kernels
   bool exact_residuals = false;  // RiccatiIpmSolver::set_exact_residuals
+  // The dense kernels' instruction-set path (RiccatiIpmSolver::
+  // set_kernel_isa; ActiveKernelIsa() by default).
+  KernelIsa isa = KernelIsa::kPortable;
 };
 
 }  // namespace riccati

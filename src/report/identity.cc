@@ -20,6 +20,7 @@
 #include "core/paths.h"
 #include "ortholab_version.h"
 #include "qp/alglib_qp.h"
+#include "qp/kernel_isa.h"
 
 #ifndef ORTHOLAB_BUILD_TYPE
 #define ORTHOLAB_BUILD_TYPE "unknown"
@@ -120,10 +121,11 @@ std::string WithSlash(std::string dir) {
   return dir;
 }
 
-// The hardware path the numerical kernels take: one portable build today
-// (no runtime dispatch); the compile-time target follows.
-std::string KernelIsa() {
-  std::string isa = "portable";
+// The hardware path the numerical kernels take: the QP kernels' path chosen
+// at run time (qp/kernel_isa.h: "portable" or "avx2+fma"), then the
+// compile-time target.
+std::string IsaName() {
+  std::string isa = KernelIsaName(ActiveKernelIsa());
 #if defined(__x86_64__)
   isa += " x86_64";
 #elif defined(__aarch64__)
@@ -412,7 +414,7 @@ Json BuildIdentity() {
             {"git_commit", ORTHOLAB_GIT_COMMIT},
             {"compiler", Compiler()},
             {"build_type", ORTHOLAB_BUILD_TYPE},
-            {"isa", KernelIsa()}}},
+            {"isa", IsaName()}}},
           {"mujoco", mj_versionString()},
           {"files", Json::object()},
           {"plugins", Json::object()}};

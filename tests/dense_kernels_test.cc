@@ -1,0 +1,73 @@
+// The AVX2 + FMA products of the Riccati sweep (src/qp/dense_kernels.h)
+// against plain loops, at the sweep's sizes (rows not a multiple of 4,
+// column blocks of 1 .. 4), with B stored or transposed, adding or
+// subtracting, the full block or its lower part.
+#include "qp/dense_kernels.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "qp/kernel_isa.h"
+
+namespace ortholab {
+namespace {
+
+using riccati::GemmArgs;
+
+TEST(DenseKernelsTest, GemmMatchesPlainLoops) {
+  if (!CpuHasAvx2Fma()) GTEST_SKIP() << "no AVX2 with FMA";
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  struct Shape {
+    int m, n, k;
+  };
+  for (const Shape& s : {Shape{21, 21, 7},
+                         {14, 14, 14},
+                         {14, 7, 14},
+                         {6, 6, 2},
+                         {4, 2, 4},
+                         {1, 3, 5},
+                         {5, 1, 1}}) {
+    for (int variant = 0; variant < 8; ++variant) {
+      const bool bt = variant & 1, sub = variant & 2, lower = variant & 4;
+      if (lower && s.m != s.n) continue;
+      const int lda = s.m + 3, ldb = (bt ? s.n : s.k) + 1, ldc = s.m + 2;
+      std::vector<double> a(lda * s.k), b(ldb * (bt ? s.k : s.n)), c(ldc * s.n);
+      for (double& v : a) v = u(rng);
+      for (double& v : b) v = u(rng);
+      for (double& v : c) v = u(rng);
+      std::vector<double> ref = c;
+      for (int j = 0; j < s.n; ++j) {
+        for (int i = 0; i < s.m; ++i) {
+          double sum = 0.0;
+          for (int l = 0; l < s.k; ++l) {
+            sum += a[i + l * lda] * (bt ? b[j + l * ldb] : b[l + j * ldb]);
+          }
+          ref[i + j * ldc] += sub ? -sum : sum;
+        }
+      }
+      std::vector<double> out = c;
+      riccati::GemmAvx2({s.m, s.n, s.k, a.data(), lda, b.data(), ldb, bt,
+                         out.data(), ldc, sub, lower});
+      for (int j = 0; j < s.n; ++j) {
+        for (int i = 0; i < ldc; ++i) {
+          const double got = out[i + j * ldc];
+          if (i >= s.m) {
+            // Past the edge (padding): never written.
+            EXPECT_EQ(got, c[i + j * ldc]) << i << "," << j;
+          } else if (!lower || i >= j) {
+            EXPECT_NEAR(got, ref[i + j * ldc], 1e-13 * s.k)
+                << s.m << "x" << s.n << "x" << s.k << " variant " << variant
+                << " at " << i << "," << j;
+          }
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace ortholab
