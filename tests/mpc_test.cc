@@ -111,16 +111,23 @@ TEST_F(MpcLoopTest, TracksWithinItsTorqueAndRateLimits) {
   EXPECT_GT(max_step, 0.99);
   EXPECT_LE(max_u1, 40.0);
   EXPECT_LE(max_u2, 20.0);
-  // Every QP converged (a failure would have ended the run).
+  // Every QP converged (a failure would have ended the run): the first
+  // one cold by the interior point, most later ones by the exact default's
+  // active-set finish from the last answer's active set (0 iterations).
   const std::vector<double>& it = Column(out, "mpc.qp_iterations");
-  EXPECT_GT(*std::min_element(it.begin(), it.end()), 0.0);
+  EXPECT_GT(it.front(), 0.0);
+  EXPECT_GT(std::count(it.begin(), it.end(), 0.0),
+            static_cast<long>(it.size() / 2));
 }
 
 // Along a smooth reference the last answer, shifted, is nearly optimal:
 // the close warm start keeps its small multipliers and needs fewer
-// iterations than the conservative floors, for the same tracking.
+// iterations than the conservative floors, for the same tracking. (The
+// interior point alone: with the polish most steps take none.)
 TEST_F(MpcLoopTest, CloseWarmStartNeedsFewerIterations) {
   Json close = Controller(), cons = Controller();
+  close["qp_polish"] = false;
+  cons["qp_polish"] = false;
   cons["qp_close_warm_start"] = false;
   RunOutput a = Run(close, 3.0), b = Run(cons, 3.0);
   ASSERT_EQ(a.status, RunStatus::kOk) << a.message;
