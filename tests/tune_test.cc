@@ -259,6 +259,17 @@ TEST_F(TuneTest, FailedEvaluationsGetThePenalty) {
             std::string::npos);
 }
 
+// An expression that overflows a finite metric scores the penalty too.
+TEST_F(TuneTest, AnObjectiveThatOverflowsGetsThePenalty) {
+  TuneOptions o = Options({"controller.kd=200:2000"}, "overflow");
+  o.objective = "1e308*ah + 1e308*ah";
+  o.max_evals = 1;
+  const TuneOutcome out = RunTune(o);
+  EXPECT_EQ(out.best["objective"].get<double>(), kTunePenalty);
+  const Json h = History("overflow");
+  EXPECT_EQ(h["evaluations"][0]["scenarios"][0]["status"], "null_metric");
+}
+
 TEST_F(TuneTest, RunsThatHitASafetyLimitGetThePenalty) {
   // A rest point far past the optimum pushes the force over the limit.
   Json doc = Json::parse(kSpec);

@@ -419,6 +419,14 @@ CaseEval Tuner::Score(const std::string& id, const Json& result) const {
     }
     values.push_back(value);
   }
+  // A finite metric may still overflow an expression (a huge weight).
+  bool finite = std::isfinite(total);
+  for (double v : values) finite = finite && std::isfinite(v);
+  if (!finite) {
+    ev.status = "null_metric";
+    ev.message = "the objective or a constraint is not finite";
+    return ev;
+  }
   ev.objective = total;
   ev.constraint_values = std::move(values);
   ev.success = true;

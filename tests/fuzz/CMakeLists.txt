@@ -4,7 +4,8 @@
 #    earlier and hand seeds) and the shipped files of its kind;
 #  * fuzz_<name> (ORTHOLAB_FUZZ=ON, clang): the libFuzzer binary that
 #    scripts/test-fuzz runs for a fixed number of inputs.
-set(ORTHOLAB_FUZZ_TARGETS spec sweep csv thresholds results mjcf uncertainty)
+set(ORTHOLAB_FUZZ_TARGETS spec sweep csv thresholds results mjcf uncertainty
+                           tune)
 ortholab_write_build_tree_marker(${CMAKE_CURRENT_BINARY_DIR})
 
 foreach(name ${ORTHOLAB_FUZZ_TARGETS})
@@ -40,6 +41,7 @@ add_test(NAME fuzz_thresholds_regressions
                  ${ORTHOLAB_SHIPPED_THRESHOLDS})
 add_test(NAME fuzz_uncertainty_regressions
          COMMAND fuzz_uncertainty_replay ${C}/uncertainty)
+add_test(NAME fuzz_tune_regressions COMMAND fuzz_tune_replay ${C}/tune)
 add_test(NAME fuzz_results_regressions
          COMMAND fuzz_results_replay ${C}/results)
 file(GLOB ORTHOLAB_SHIPPED_MJCF ${CMAKE_SOURCE_DIR}/mjcf/*.xml)
