@@ -39,6 +39,45 @@ TEST(CliTuneTest, TuneFileWithFlagsOverridingIt) {
   EXPECT_NE(r.out.find("tune: 2 evaluations"), std::string::npos) << r.out;
 }
 
+// The flags of constraints, auglag's local method, draws and jobs.
+TEST(CliTuneTest, ConstraintLocalDrawsAndJobsFlags) {
+  TempDir dir;
+  const std::string file = dir.Write(
+      "tune.json",
+      nlohmann::json{
+          {"experiment", fs::absolute(kExperiment).string()},
+          {"params", {"controller.kd=200:2000"}},
+          {"set", {"duration=1"}},
+          {"uncertainty",
+           {{"draws", 4},
+            {"parameters", {{"controller.md", {{"relative", {-0.1, 0.1}}}}}}}}}
+          .dump());
+  for (const char* jobs : {"1", "2"}) {
+    Cli r =
+        RunCli(dir, "tune " + file +
+                        " --constraint 'max(ah) <= 1000' --algorithm "
+                        "auglag --local cobyla --draws 2 --max-evals 3 "
+                        "--quiet --jobs " +
+                        jobs + " --out " + dir.File(std::string("j") + jobs));
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.out.find("constraint max(ah) <= 1000: "), std::string::npos)
+        << r.out;
+  }
+  const std::string best = ReadAll(dir.File("j1/best.json"));
+  EXPECT_EQ(best, ReadAll(dir.File("j2/best.json")));
+  const auto b = nlohmann::json::parse(best);
+  EXPECT_EQ(b["draws"], 2);
+  EXPECT_EQ(b["local"], "cobyla");
+  EXPECT_EQ(b["constraint_method"], "native");
+  EXPECT_TRUE(b["constraints"][0]["met"].get<bool>());
+  // Bad values of the new flags: exit 2.
+  for (const char* bad : {" --jobs 0", " --draws 0", " --local newton",
+                          " --constraint 'ah < 1'"}) {
+    Cli r = RunCli(dir, "tune " + file + bad + " --out " + dir.File("bad"));
+    EXPECT_EQ(r.code, 2) << bad << ": " << r.err;
+  }
+}
+
 TEST(CliTuneTest, TuneFileErrorsAreOneLineExitTwo) {
   TempDir dir;
   const std::string experiment = fs::absolute(kExperiment).string();
