@@ -98,10 +98,14 @@ foreach(area ${ORTHOLAB_TEST_AREAS})
     ORTHOLAB_BINARY="$<TARGET_FILE:ortholab>"
     ORTHOLAB_TEST_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_dependencies(${target} ortholab)
-  # Checked builds: test code at -O0 (it compiles in half the time; the code
-  # under test keeps the build's optimisation).
+  # Test code at -O0 in checked builds and -O1 in optimised ones: it
+  # compiles in half and two thirds of the time (tune_test.cc: 8.8 s at -O1
+  # against 13.3 s at -O3); the code under test keeps the build's
+  # optimisation.
   if(ORTHOLAB_SANITIZE)
     target_compile_options(${target} PRIVATE -O0)
+  elseif(CMAKE_BUILD_TYPE MATCHES "^(Release|RelWithDebInfo)$")
+    target_compile_options(${target} PRIVATE -O1)
   endif()
   gtest_discover_tests(${target}
     WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
@@ -199,11 +203,12 @@ add_test(NAME exported_symbols
 set_tests_properties(exported_symbols PROPERTIES TIMEOUT 60)
 
 # Install, move the prefix, run from outside the source tree and compare
-# with the build tree (scripts/test-install). RUN_SERIAL: it runs every
-# shipped experiment twice on both cores.
+# with the build tree (scripts/test-install; scripts/test hands it the
+# build tree's results of its own phase, ORTHOLAB_REFERENCE_RESULTS, so it
+# runs the shipped experiments once, installed, beside the other tests).
 add_test(NAME install_relocated COMMAND ${CMAKE_SOURCE_DIR}/scripts/test-install)
 set_tests_properties(install_relocated PROPERTIES
-  TIMEOUT 900 RUN_SERIAL TRUE
+  TIMEOUT 900
   ENVIRONMENT "ORTHOLAB_BUILD_DIR=${CMAKE_BINARY_DIR}")
 
 # The Python package (python/tests, docs/python.md) against the CLI: pytest
@@ -240,7 +245,7 @@ set_tests_properties(schemas PROPERTIES TIMEOUT 300)
 # `ctest -j` does not end on one of them while the other core idles. A
 # build folder's own Testing/Temporary/CTestCostData.txt takes over after
 # its first run.
-foreach(cost paper_citations=24 report_browser=22 python_package=15
+foreach(cost install_relocated=45 paper_citations=24 report_browser=22 python_package=15
              slurm_local_cluster=14 python_controllers=9 analysis_plots=7)
   string(REPLACE "=" ";" cost ${cost})
   list(GET cost 0 name)
