@@ -73,6 +73,9 @@ target_link_libraries(ortholab_test_qp_problems PUBLIC ortholab_core_internal
                                                        GTest::gtest)
 if(ORTHOLAB_SANITIZE)
   target_compile_options(ortholab_test_qp_problems PRIVATE -O0)
+  if(ORTHOLAB_SANITIZE MATCHES "undefined")
+    target_compile_options(ortholab_test_qp_problems PRIVATE -fno-sanitize=undefined)
+  endif()
 endif()
 
 set(ORTHOLAB_TEST_BINARIES)
@@ -102,8 +105,15 @@ foreach(area ${ORTHOLAB_TEST_AREAS})
   # compiles in half and two thirds of the time (tune_test.cc: 8.8 s at -O1
   # against 13.3 s at -O3); the code under test keeps the build's
   # optimisation.
+  # Checked builds instrument the test code for ASan alone: UBSan's checks
+  # stay on every library object (the code under test), and leaving them out
+  # of the tests' own code compiles it in 30 % less time (tune_test.cc:
+  # 5.4 s against 7.8 s).
   if(ORTHOLAB_SANITIZE)
     target_compile_options(${target} PRIVATE -O0)
+    if(ORTHOLAB_SANITIZE MATCHES "undefined")
+      target_compile_options(${target} PRIVATE -fno-sanitize=undefined)
+    endif()
   elseif(CMAKE_BUILD_TYPE MATCHES "^(Release|RelWithDebInfo)$")
     target_compile_options(${target} PRIVATE -O1)
   endif()
