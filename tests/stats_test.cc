@@ -171,6 +171,45 @@ TEST(Stats, EnergyIntegratesTheAbsolutePower) {
   EXPECT_EQ(StatKindFromName("rms_increment"), StatKind::kRmsIncrement);
 }
 
+TEST(Stats, BandCrossingsCountPassesFromOneSideOfTheBandToTheOther) {
+  // r = 10: the band is 0.2. Errors -10, -5, 0.1 (inside), +0.5 (past: 1),
+  // -0.1 (inside), -0.3 (2), +0.3 (3), +0.1, 0.
+  std::vector<double> t = Times(1, 9), r(9, 10.0);
+  std::vector<double> y = {0, 5, 10.1, 10.5, 9.9, 9.7, 10.3, 10.1, 10};
+  EXPECT_EQ(ComputeStat(StatKind::kBandCrossings, t, y, r, 0, {}), 3.0);
+  // The window [4, 8] starts inside the band: its first side is -0.3's.
+  EXPECT_EQ(ComputeStat(StatKind::kBandCrossings, t, y, r, 4, {}), 1.0);
+  // Wandering inside the band is no crossing; an approach from below that
+  // never passes the band, none either.
+  std::vector<double> inside = {0, 9.9, 10.19, 9.81, 10.19, 9.81, 10, 10, 10};
+  EXPECT_EQ(ComputeStat(StatKind::kBandCrossings, t, inside, r, 0, {}), 0.0);
+  // The band is 2 % of max |r| so far: +0.05 at r = 1 is past its band
+  // (0.02), -0.1 at r = 10 inside (0.2), -0.3 past it.
+  std::vector<double> t4 = Times(1, 4), r4 = {1, 10, 10, 10};
+  std::vector<double> y4 = {1.05, 9.9, 9.7, 9.7};
+  EXPECT_EQ(ComputeStat(StatKind::kBandCrossings, t4, y4, r4, 0, {}), 1.0);
+  EXPECT_EQ(StatKindFromName("band_crossings"), StatKind::kBandCrossings);
+  EXPECT_TRUE(StatNeedsReference(StatKind::kBandCrossings));
+}
+
+TEST(Stats, BandCrossingsOfADampedStepResponse) {
+  // y = 1 - exp(-t) cos(2 pi t) on r = 1: the error's k-th extremum, at
+  // t_k = (k pi - atan(1 / 2 pi)) / 2 pi, is exp(-t_k) 2 pi / sqrt(1 +
+  // 4 pi^2) with the sign of (-1)^(k+1): 0.614, 0.373, ... 0.0306 (k = 7),
+  // 0.0186 (k = 8, inside the 0.02 band). Starting below the band (e = -1),
+  // the first 7 each pass to the other side.
+  const double dt = 1e-4;
+  const int n = 60001;
+  std::vector<double> t = Times(dt, n), y(n), r(n, 1.0);
+  for (int i = 0; i < n; ++i)
+    y[i] = 1.0 - std::exp(-t[i]) * std::cos(2.0 * M_PI * t[i]);
+  EXPECT_EQ(ComputeStat(StatKind::kBandCrossings, t, y, r, 0, {}), 7.0);
+  // Critically damped (y = 1 - (1 + 5 t) exp(-5 t)): no crossing.
+  for (int i = 0; i < n; ++i)
+    y[i] = 1.0 - (1.0 + 5.0 * t[i]) * std::exp(-5.0 * t[i]);
+  EXPECT_EQ(ComputeStat(StatKind::kBandCrossings, t, y, r, 0, {}), 0.0);
+}
+
 TEST(Stats, AggregatesCombineInOrder) {
   const std::vector<double> v = {0.5, 3.0, -1.0};
   EXPECT_DOUBLE_EQ(CombineStats(AggregateKind::kMean, v), 2.5 / 3);

@@ -27,6 +27,7 @@ const Named kStats[] = {
     {"rms_increment", StatKind::kRmsIncrement},
     {"mean_abs_second_difference", StatKind::kMeanAbsSecondDifference},
     {"energy", StatKind::kEnergy},
+    {"band_crossings", StatKind::kBandCrossings},
 };
 
 const char* const kAggregates[] = {"mean", "max", "sum"};
@@ -89,6 +90,7 @@ bool StatNeedsReference(StatKind kind) {
     case StatKind::kExcursionAbove:
     case StatKind::kReversalLag:
     case StatKind::kEnergy:
+    case StatKind::kBandCrossings:
       return true;
     default:
       return false;
@@ -204,6 +206,19 @@ void StatAccumulator::Add(double t_s, double y, double r) {
       prev_t_s_ = t_s;
       break;
     }
+    case StatKind::kBandCrossings: {
+      // The band is the settling band (2 % of max |r|) on the reference
+      // seen so far, so that the count needs one pass.
+      max_abs_r_ = std::max(max_abs_r_, std::fabs(r));
+      const double band = kCrossingBandFraction * max_abs_r_;
+      const double e = y - r;
+      const int side = e > band ? 1 : (e < -band ? -1 : 0);
+      if (side != 0) {
+        if (side_ != 0 && side != side_) acc_ += 1.0;
+        side_ = side;
+      }
+      break;
+    }
   }
 }
 
@@ -259,6 +274,7 @@ double StatAccumulator::Result() {
     case StatKind::kExcursionBelow:
     case StatKind::kExcursionAbove:
     case StatKind::kEnergy:
+    case StatKind::kBandCrossings:
       return acc_;
     case StatKind::kRmsIncrement:
       if (n_ < 2) throw std::invalid_argument("an increment needs 2 samples");

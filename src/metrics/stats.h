@@ -25,8 +25,14 @@ enum class StatKind {
   kReversalLag,     // mean delay of y behind r around r's turning points, s
   kRmsIncrement,    // sqrt(mean (y_i - y_{i-1})^2): a torque's change a row
   kMeanAbsSecondDifference,  // mean |y_i - 2 y_{i-1} + y_{i-2}|: chatter
-  kEnergy,  // trapezoid integral of |y r| dt: y a torque, r a velocity
+  kEnergy,         // trapezoid integral of |y r| dt: y a torque, r a velocity
+  kBandCrossings,  // passes of y - r from beyond one side of the band to
+                   // beyond the other: an oscillation about r
 };
+
+// The band of kBandCrossings as a fraction of max |r|: the default
+// settling band of the step metrics (MetricsConfig::band_fraction).
+inline constexpr double kCrossingBandFraction = 0.02;
 
 // How an aggregate combines one statistic over several signals.
 enum class AggregateKind { kMean, kMax, kSum };
@@ -106,6 +112,10 @@ class StatAccumulator {
   // Increment and energy: the previous sample's y, |y r| and time; the
   // second difference also the one before.
   double prev_y_ = 0.0, prev_power_ = 0.0, prev_t_s_ = 0.0, prev2_y_ = 0.0;
+  // Band crossings: max |r| so far and the side (-1, +1; 0: none yet) the
+  // error was last beyond the band on.
+  double max_abs_r_ = 0.0;
+  int side_ = 0;
 };
 
 // Samples with t0_s <= t <= t1_s (t1 unset: to the end) are used; the mean

@@ -65,7 +65,7 @@ Direction DirectionOf(const std::string& key, const Json& result) {
     if (kind == "max_abs_error" || kind == "rms_error" ||
         kind == "excursion_below" || kind == "excursion_above" ||
         kind == "rms_increment" || kind == "energy" ||
-        kind == "mean_abs_second_difference")
+        kind == "mean_abs_second_difference" || kind == "band_crossings")
       return Direction::kMin;
     if (kind == "reversal_lag") return Direction::kAbs;
     const Json& signal = Member(st, "signal");
