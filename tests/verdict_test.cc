@@ -86,6 +86,22 @@ std::vector<ClaimVerdict> Verdicts(const std::string& file) {
       });
 }
 
+// The results as the records of a results folder "paper".
+std::vector<ResultRecord> Records(TempDir& dir,
+                                  const std::map<std::string, Json>& results) {
+  std::vector<ResultRecord> records;
+  for (const auto& [name, result] : results)
+    records.push_back({"paper/" + name, dir.File(name), result});
+  return records;
+}
+
+// `check` of dir/exp/claims.json over `records`.
+std::vector<CheckOutcome> CheckExp(TempDir& dir,
+                                   const std::vector<ResultRecord>& records) {
+  return RunChecksOnText(R"({"checks": [{"claims": "exp/claims.json"}]})",
+                         dir.File("thresholds.json"), records, CheckClaims);
+}
+
 // fit's residual is the verdicts' band: <= 1 exactly on the rows whose
 // verdict is "reproduced", for every compare that has a number.
 TEST(VerdictTest, ClaimResidualIsAtMostOneExactlyWhenReproduced) {
@@ -204,7 +220,8 @@ TEST(VerdictTest, TableCountsTheVerdicts) {
                    TableFormat::kMarkdown);
   EXPECT_EQ(t.rfind("## Paper X\n\n| claim ", 0), 0u) << t;
   EXPECT_NE(t.find("| verdict "), std::string::npos) << t;
-  EXPECT_NE(t.find("\n12 rows: 4 reproduced, 1 differs, 7 not reproduced\n"),
+  EXPECT_NE(t.find("\n12 rows: 4 reproduced, 1 differs, 7 not reproduced, 0 "
+                   "calibrated\n"),
             std::string::npos)
       << t;
 }
@@ -239,12 +256,8 @@ TEST(VerdictTest, MalformedClaimsAreInputErrorsWithPaths) {
 TEST(VerdictTest, CheckFailsWhenAVerdictChanges) {
   TempDir dir;
   dir.Write("exp/claims.json", kClaims);
-  std::vector<ResultRecord> records;
-  for (const auto& [name, result] : Results())
-    records.push_back({"paper/" + name, dir.File(name), result});
-  std::vector<CheckOutcome> out =
-      RunChecksOnText(R"({"checks": [{"claims": "exp/claims.json"}]})",
-                      dir.File("thresholds.json"), records, CheckClaims);
+  std::vector<ResultRecord> records = Records(dir, Results());
+  std::vector<CheckOutcome> out = CheckExp(dir, records);
   ASSERT_EQ(out.size(), 12u);
   EXPECT_TRUE(out[0].passed) << out[0].detail;  // reproduced, as expected
   EXPECT_TRUE(out[1].passed) << out[1].detail;
@@ -360,6 +373,273 @@ TEST(VerdictTest, AReasonThatDoesNotFitItsRowFailsCheck) {
                 std::string::npos)
           << out[i].detail;
   }
+}
+
+// Verdicts of `text` (a claims file) over `results`, by experiment name.
+std::vector<ClaimVerdict> VerdictsOf(TempDir& dir, const std::string& text,
+                                     std::map<std::string, Json> results) {
+  return ComputeVerdicts(
+      dir.Write("claims.json", text),
+      [&](const std::string& name, std::string& why) -> const Json* {
+        auto it = results.find(name);
+        if (it == results.end()) {
+          why = "missing";
+          return nullptr;
+        }
+        return &it->second;
+      });
+}
+
+// The JSON path of the InputError `text` raises, or "(no error)".
+std::string ErrorPath(TempDir& dir, const std::string& text) {
+  try {
+    ClaimExperiments(dir.Write("claims.json", text));
+  } catch (const InputError& e) {
+    return e.path();
+  }
+  return "(no error)";
+}
+
+TEST(VerdictTest, ACalibratedRowIsCalibratedWhateverItsNumbersAndCountedApart) {
+  TempDir dir;
+  const std::string text = R"({"title": "t", "claims": [
+    {"id": "drag.force", "claim": "mean hand force", "paper": 2.0,
+     "tolerance": {"rel": 0.1},
+     "ours": [
+       {"protocol": "tuned", "experiment": "near", "metric": "ah",
+        "calibrated": "the drag's damping set to give the paper's force",
+        "expect": "calibrated"},
+       {"protocol": "tuned far", "experiment": "far", "metric": "ah",
+        "calibrated": "the same damping", "expect": "calibrated"},
+       {"protocol": "free", "experiment": "near", "metric": "ah",
+        "expect": "reproduced"}]}]})";
+  std::vector<ClaimVerdict> v = VerdictsOf(dir, text, Results());
+  ASSERT_EQ(v.size(), 3u);
+  // 2.1 against 2 +- 0.2 would be reproduced, 40 not reproduced: both are
+  // calibrated, and need no why.
+  EXPECT_EQ(v[0].verdict, kCalibrated);
+  EXPECT_EQ(v[0].reason,
+            "calibrated: the drag's damping set to give the paper's force (the "
+            "numbers alone: reproduced)");
+  EXPECT_EQ(v[1].verdict, kCalibrated);
+  EXPECT_NE(v[1].reason.find("the numbers alone: not reproduced"),
+            std::string::npos)
+      << v[1].reason;
+  EXPECT_EQ(v[1].reason_check, "");
+  EXPECT_EQ(v[2].verdict, kReproduced);
+  EXPECT_EQ(VerdictCounts(v, false),
+            "3 rows: 1 reproduced, 0 differ, 0 not reproduced, 2 calibrated");
+  EXPECT_EQ(VerdictCounts(v, true), "");
+
+  dir.Write("exp/claims.json", text);
+  std::vector<ResultRecord> records = Records(dir, Results());
+  std::vector<CheckOutcome> out = CheckExp(dir, records);
+  ASSERT_EQ(out.size(), 3u);
+  for (const CheckOutcome& o : out) EXPECT_TRUE(o.passed) << o.detail;
+
+  EXPECT_EQ(ErrorPath(dir, R"({"title": "t", "claims": [{"id": "a",
+      "claim": "c", "paper": 1, "tolerance": {"abs": 1},
+      "ours": [{"protocol": "p", "experiment": "e", "metric": "ah",
+                "calibrated": ""}]}]})"),
+            "claims.0.ours.0.calibrated");
+  EXPECT_EQ(ErrorPath(dir, R"({"title": "t", "claims": [{"id": "a",
+      "claim": "c", "paper": 1, "tolerance": {"abs": 1},
+      "ours": [{"protocol": "p", "experiment": "e", "metric": "ah"},
+               {"protocol": "p", "experiment": "e", "metric": "ah",
+                "calibrated": "x", "reading": "y"}]}]})"),
+            "claims.0.ours.1.reading");
+}
+
+TEST(VerdictTest, AReadingIsLabelledAndCountedBesideTheDefaultRow) {
+  TempDir dir;
+  std::vector<ClaimVerdict> v = VerdictsOf(dir, R"({"title": "t", "claims": [
+    {"id": "T1.ah", "claim": "AH", "paper": 2.0, "tolerance": {"rel": 0.1},
+     "why": {"text": "no actuator lag", "table": "T1", "window": "whole run",
+             "direction": "above"},
+     "ours": [
+       {"protocol": "sim", "experiment": "far", "metric": "ah"},
+       {"protocol": "sim", "experiment": "near", "metric": "ah",
+        "reading": "actuator lag tau_a = 1.5 s"},
+       {"protocol": "sim", "experiment": "twice", "metric": "ah",
+        "reading": "actuator lag tau_a = 3 s"}]}]})",
+                                           Results());
+  ASSERT_EQ(v.size(), 3u);
+  // The default row keeps its own verdict; the readings are scored as usual.
+  EXPECT_EQ(v[0].reading, "");
+  EXPECT_EQ(v[0].verdict, kNotReproduced);
+  EXPECT_EQ(v[1].reading, "actuator lag tau_a = 1.5 s");
+  EXPECT_EQ(v[1].verdict, kReproduced);
+  EXPECT_EQ(v[2].verdict, kDiffers);
+  EXPECT_EQ(v[2].reason_check, "");
+  EXPECT_EQ(VerdictCounts(v, false),
+            "1 row: 0 reproduced, 0 differ, 1 not reproduced, 0 calibrated");
+  EXPECT_EQ(VerdictCounts(v, true),
+            "readings (beside the default rows, not counted with them): 2 "
+            "rows: 1 reproduced, 1 differs, 0 not reproduced, 0 calibrated");
+  const std::string table = VerdictTable("t", v, TableFormat::kMarkdown);
+  EXPECT_NE(table.find("| sim; reading: actuator lag tau_a = 1.5 s "),
+            std::string::npos)
+      << table;
+  EXPECT_NE(table.find("\n1 row: 0 reproduced, 0 differ, 1 not reproduced, 0 "
+                       "calibrated; readings (beside"),
+            std::string::npos)
+      << table;
+  // A reading never stands alone: the default row must be there.
+  EXPECT_EQ(ErrorPath(dir, R"({"title": "t", "claims": [{"id": "a",
+      "claim": "c", "paper": 1, "tolerance": {"abs": 1},
+      "ours": [{"protocol": "p", "experiment": "e", "metric": "ah",
+                "reading": "lag"}]}]})"),
+            "claims.0.ours");
+}
+
+TEST(VerdictTest, FillsBandReproducesOnlyAnErrorThatFillsTheBand) {
+  TempDir dir;
+  // Paper: the error stays within +- 0.01 rad, and fills it: [0.5, 1] x
+  // 0.01 by default.
+  const std::string text = R"({"title": "t", "claims": [
+    {"id": "tracking.band", "claim": "error within +- 0.01 rad", "unit": "rad",
+     "compare": "fills_band", "paper": 0.01,
+     "ours": [
+       {"protocol": "inside", "experiment": "fill", "metric": "inside"},
+       {"protocol": "fills", "experiment": "fill", "metric": "fills",
+        "expect": "reproduced"},
+       {"protocol": "over", "experiment": "fill", "metric": "over",
+        "why": {"text": "t", "table": "tracking", "window": "whole run",
+                "direction": "above"}},
+       {"protocol": "under", "experiment": "fill", "metric": "under",
+        "why": {"text": "t", "table": "tracking", "window": "whole run",
+                "direction": "below"}},
+       {"protocol": "zero", "experiment": "fill", "metric": "zero"},
+       {"protocol": "far over", "experiment": "fill", "metric": "far_over"}]},
+    {"id": "tracking.wide", "claim": "c", "compare": "fills_band",
+     "paper": 0.01, "fill": [0.01, 1.5],
+     "ours": [{"protocol": "inside", "experiment": "fill", "metric": "inside"}]}
+  ]})";
+  std::map<std::string, Json> results = {
+      {"fill", Result("fill", {{"inside", 0.00019},
+                               {"fills", 0.007},
+                               {"over", 0.012},
+                               {"under", 0.003},
+                               {"zero", 0.0},
+                               {"far_over", 0.05}})}};
+  std::vector<ClaimVerdict> v = VerdictsOf(dir, text, results);
+  ASSERT_EQ(v.size(), 7u);
+  // 0.19 mrad against +- 10 mrad: 50 times tighter is not the paper's band.
+  EXPECT_EQ(v[0].verdict, kNotReproduced);
+  EXPECT_EQ(v[0].paper, "fills +- 0.01 rad (0.005 to 0.01)");
+  EXPECT_NE(v[0].reason.find("ours 0.00019 outside 0.005 to 0.01"),
+            std::string::npos)
+      << v[0].reason;
+  EXPECT_EQ(v[0].reason_check, "no why states the cause");
+  EXPECT_EQ(v[1].verdict, kReproduced);
+  // Within the differs factor (2) of the band's ends, on either side; the
+  // direction is the side of the band ours falls on.
+  EXPECT_EQ(v[2].verdict, kDiffers);
+  EXPECT_EQ(v[2].reason_check, "");
+  EXPECT_EQ(v[3].verdict, kDiffers);
+  EXPECT_EQ(v[3].reason_check, "");
+  EXPECT_EQ(v[4].verdict, kNotReproduced);  // zero is no band at all
+  EXPECT_EQ(v[5].verdict, kNotReproduced);
+  EXPECT_EQ(v[6].verdict, kReproduced);  // [0.0001, 0.015]
+
+  // fit's residual: <= 1 exactly when reproduced (centre 0.0075, half 0.0025).
+  const ClaimTargets targets = ReadClaimTargets(dir.File("claims.json"));
+  ASSERT_EQ(targets.targets.size(), 7u);
+  EXPECT_EQ(targets.targets[0].compare, "fills_band");
+  EXPECT_DOUBLE_EQ(targets.targets[0].paper, 0.0075);
+  EXPECT_DOUBLE_EQ(targets.targets[0].band, 0.0025);
+  for (size_t i = 0; i < targets.targets.size(); ++i) {
+    const ClaimTarget& t = targets.targets[i];
+    const double x = results["fill"]["metrics"][t.metric].get<double>();
+    EXPECT_EQ(ClaimResidual(t, x) <= 1.0, v[i].verdict == kReproduced) << i;
+  }
+
+  EXPECT_EQ(ErrorPath(dir, R"({"title": "t", "claims": [{"id": "a",
+      "claim": "c", "compare": "fills_band", "paper": 1, "fill": [1, 0.5],
+      "ours": [{"protocol": "p", "experiment": "e", "metric": "ah"}]}]})"),
+            "claims.0.fill");
+  EXPECT_EQ(ErrorPath(dir, R"({"title": "t", "claims": [{"id": "a",
+      "claim": "c", "compare": "fills_band", "paper": 0,
+      "ours": [{"protocol": "p", "experiment": "e", "metric": "ah"}]}]})"),
+            "claims.0.paper");
+  // The band is the fill: a tolerance would be a second, unused band.
+  EXPECT_EQ(ErrorPath(dir, R"({"title": "t", "claims": [{"id": "a",
+      "claim": "c", "compare": "fills_band", "paper": 1,
+      "tolerance": {"abs": 1},
+      "ours": [{"protocol": "p", "experiment": "e", "metric": "ah"}]}]})"),
+            "claims.0.tolerance");
+}
+
+TEST(VerdictTest, AnAhIsReproducedOnlyWhenItsDominantPartAgrees) {
+  TempDir dir;
+  // The paper's parts 0 %, 0.1 N, 0.8 s weigh 0 + 0.05 + 0.16: mostly t_s.
+  const std::string text = R"({"title": "t", "claims": [
+    {"id": "T2.ah", "claim": "AH", "paper": 0.18, "tolerance": {"rel": 0.25},
+     "parts": {"overshoot_pct": 0, "steady_error_N": 0.1,
+               "settling_time_s": 0.8},
+     "why": {"text": "ours overshoots", "table": "T2", "window": "whole run",
+             "direction": "equal"},
+     "ours": [
+       {"protocol": "same parts", "experiment": "ts", "metric": "ah",
+        "parts_metrics": {"overshoot_pct": "mp", "steady_error_N": "ess",
+                          "settling_time_s": "ts"}, "expect": "reproduced"},
+       {"protocol": "other parts", "experiment": "mp", "metric": "ah",
+        "parts_metrics": {"overshoot_pct": "mp", "steady_error_N": "ess",
+                          "settling_time_s": "ts"}, "expect": "differs"},
+       {"protocol": "no t_s", "experiment": "unsettled", "metric": "ah",
+        "parts_metrics": {"overshoot_pct": "mp", "steady_error_N": "ess",
+                          "settling_time_s": "ts"}}]}]})";
+  std::map<std::string, Json> results = {
+      {"ts",
+       Result("ts", {{"ah", 0.17}, {"mp", 0.0}, {"ess", 0.04}, {"ts", 0.75}})},
+      // 0.3 x 0.5 + 0.5 x 0.02 + 0.2 x 0.1 = 0.18: the paper's AH exactly,
+      // from overshoot.
+      {"mp",
+       Result("mp", {{"ah", 0.18}, {"mp", 0.5}, {"ess", 0.02}, {"ts", 0.1}})},
+      {"unsettled",
+       Result("unsettled",
+              {{"ah", 0.18}, {"mp", 0.5}, {"ess", 0.02}, {"ts", nullptr}})}};
+  std::vector<ClaimVerdict> v = VerdictsOf(dir, text, results);
+  ASSERT_EQ(v.size(), 3u);
+  EXPECT_EQ(v[0].verdict, kReproduced);
+  EXPECT_EQ(v[0].reason, "");
+  EXPECT_EQ(v[1].verdict, kDiffers);
+  EXPECT_NE(v[1].reason.find("the AH agrees but its dominant part does not"),
+            std::string::npos)
+      << v[1].reason;
+  EXPECT_NE(v[1].reason.find("ours 0.15 + 0.01 + 0.02 (mostly overshoot_pct), "
+                             "the paper's 0 + 0.05 + 0.16 (mostly "
+                             "settling_time_s)"),
+            std::string::npos)
+      << v[1].reason;
+  // The AH equals the paper's: its direction is "equal", and fits.
+  EXPECT_EQ(v[1].reason_check, "");
+  // A part with no value cannot confirm the AH.
+  EXPECT_EQ(v[2].verdict, kDiffers);
+  EXPECT_NE(v[2].reason.find("ours has no settling_time_s: ts is null"),
+            std::string::npos)
+      << v[2].reason;
+
+  // Every row of a claim with parts names its part metrics; only such a
+  // claim has them.
+  EXPECT_EQ(ErrorPath(dir, R"({"title": "t", "claims": [{"id": "a",
+      "claim": "c", "paper": 1, "tolerance": {"abs": 1},
+      "parts": {"overshoot_pct": 0, "steady_error_N": 0, "settling_time_s": 1},
+      "ours": [{"protocol": "p", "experiment": "e", "metric": "ah"}]}]})"),
+            "claims.0.ours.0.parts_metrics");
+  EXPECT_EQ(ErrorPath(dir, R"({"title": "t", "claims": [{"id": "a",
+      "claim": "c", "paper": 1, "tolerance": {"abs": 1},
+      "parts": {"overshoot_pct": 0, "settling_time_s": 1},
+      "ours": [{"protocol": "p", "experiment": "e", "metric": "ah",
+                "parts_metrics": {"overshoot_pct": "a", "steady_error_N": "b",
+                                  "settling_time_s": "c"}}]}]})"),
+            "claims.0.parts.steady_error_N");
+  EXPECT_EQ(ErrorPath(dir, R"({"title": "t", "claims": [{"id": "a",
+      "claim": "c", "paper": 1, "tolerance": {"abs": 1},
+      "ours": [{"protocol": "p", "experiment": "e", "metric": "ah",
+                "parts_metrics": {"overshoot_pct": "a", "steady_error_N": "b",
+                                  "settling_time_s": "c"}}]}]})"),
+            "claims.0.ours.0.parts_metrics");
 }
 
 TEST(VerdictTest, AWhyIsAnObjectWithItsTableWindowAndDirection) {

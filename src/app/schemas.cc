@@ -160,7 +160,8 @@ Json ThresholdsSchema() {
 }
 
 Json ClaimsSchema() {
-  const Json verdicts = Enum({kReproduced, kDiffers, kNotReproduced});
+  const Json verdicts =
+      Enum({kReproduced, kDiffers, kNotReproduced, kCalibrated});
   std::vector<std::string> failed;
   for (const std::string& st : RunStatusNames())
     if (st != "ok") failed.push_back(st);
@@ -182,15 +183,36 @@ Json ClaimsSchema() {
                     {"experiment"})},
        {"why", why},
        {"expect", verdicts},
-       {"status", Enum(failed)}},
+       {"status", Enum(failed)},
+       {"calibrated", Described(Str(), "what was calibrated to the paper")},
+       {"reading", Described(Str(), "the alternative set-up the row reads")},
+       {"parts_metrics",
+        Obj({{"overshoot_pct", Str()},
+             {"steady_error_N", Str()},
+             {"settling_time_s", Str()}},
+            {"overshoot_pct", "steady_error_N", "settling_time_s"})}},
       {"protocol", "experiment", "metric"});
   const Json nonneg = {{"type", "number"}, {"minimum", 0}};
   const Json claim = Obj(
       {{"id", Str()},
        {"claim", Str()},
        {"unit", Str()},
-       {"compare",
-        Enum({"equal", "at_most", "at_least", "less_than", "greater_than"})},
+       {"compare", Enum({"equal", "at_most", "at_least", "fills_band",
+                         "less_than", "greater_than"})},
+       {"fill",
+        {{"type", "array"},
+         {"items", nonneg},
+         {"minItems", 2},
+         {"maxItems", 2}}},
+       {"parts", Obj({{"overshoot_pct", nonneg},
+                      {"steady_error_N", nonneg},
+                      {"settling_time_s", nonneg}},
+                     {"overshoot_pct", "steady_error_N", "settling_time_s"})},
+       {"part_weights",
+        {{"type", "array"},
+         {"items", nonneg},
+         {"minItems", 3},
+         {"maxItems", 3}}},
        {"paper", Num()},
        {"tolerance", Obj({{"abs", nonneg}, {"rel", nonneg}})},
        {"differs_factor",

@@ -1,6 +1,7 @@
 #include "papers/verdict.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <optional>
@@ -16,7 +17,20 @@ namespace {
 
 namespace fs = std::filesystem;
 
-enum class Compare { kEqual, kAtMost, kAtLeast, kLessThan, kGreaterThan };
+enum class Compare {
+  kEqual,
+  kAtMost,
+  kAtLeast,
+  kFillsBand,
+  kLessThan,
+  kGreaterThan
+};
+
+// The parts of an AH value, in the order of their weights (`part_weights`,
+// the paper's 0.3 M_p + 0.5 e_ss + 0.2 t_s by default).
+const std::array<std::string, 3> kParts = {"overshoot_pct", "steady_error_N",
+                                           "settling_time_s"};
+using Parts = std::array<double, 3>;
 
 struct Than {
   std::string experiment, metric;
@@ -41,6 +55,11 @@ struct Protocol {
   std::optional<Why> why;
   std::optional<Than> than;
   std::string path;  // JSON path of the entry ("claims.0.ours.1")
+  // What was calibrated to the paper (the verdict is then kCalibrated), and
+  // the alternative set-up a reading row reads; "" = neither.
+  std::string calibrated, reading;
+  // The result keys of the AH's parts, in kParts order (claims with parts).
+  std::optional<std::array<std::string, 3>> parts_metrics;
 };
 
 struct Claim {
@@ -49,6 +68,11 @@ struct Claim {
   Compare compare = Compare::kEqual;
   std::optional<double> paper;
   double tol_abs = 0.0, tol_rel = 0.0, differs_factor = 2.0;
+  // fills_band: ours must lie in [fill_lo, fill_hi] x paper.
+  double fill_lo = 0.5, fill_hi = 1.0;
+  // The paper's AH parts (kParts order) and their weights in the AH.
+  std::optional<Parts> parts;
+  Parts part_weights = {0.3, 0.5, 0.2};
   std::vector<Protocol> ours;
 };
 
@@ -58,11 +82,23 @@ struct Claims {
 };
 
 const std::vector<std::string> kVerdicts = {kReproduced, kDiffers,
-                                            kNotReproduced};
+                                            kNotReproduced, kCalibrated};
 
-// The tolerance band of a claim with a number: max(abs, rel |paper|).
+// The tolerance band of a claim with a number: max(abs, rel |paper|); for
+// fills_band the half-width of [fill_lo, fill_hi] x paper.
 double Band(const Claim& c) {
+  if (c.compare == Compare::kFillsBand)
+    return 0.5 * (c.fill_hi - c.fill_lo) * *c.paper;
   return std::max(c.tol_abs, c.tol_rel * std::fabs(*c.paper));
+}
+
+// The index (kParts order) of the largest weighted share w_k x_k of an AH;
+// a tie goes to the first.
+size_t DominantPart(const Parts& weights, const Parts& parts) {
+  size_t best = 0;
+  for (size_t k = 1; k < parts.size(); ++k)
+    if (weights[k] * parts[k] > weights[best] * parts[best]) best = k;
+  return best;
 }
 
 }  // namespace
@@ -150,25 +186,53 @@ Claims ReadClaims(const std::string& file) {
     }
     c.claim = cr.RequiredString("claim");
     c.unit = cr.String("unit", "");
-    const std::string compare = cr.Choice(
-        "compare", "equal",
-        {"equal", "at_most", "at_least", "less_than", "greater_than"});
-    c.compare = compare == "equal"       ? Compare::kEqual
-                : compare == "at_most"   ? Compare::kAtMost
-                : compare == "at_least"  ? Compare::kAtLeast
-                : compare == "less_than" ? Compare::kLessThan
-                                         : Compare::kGreaterThan;
+    const std::string compare =
+        cr.Choice("compare", "equal",
+                  {"equal", "at_most", "at_least", "fills_band", "less_than",
+                   "greater_than"});
+    c.compare = compare == "equal"        ? Compare::kEqual
+                : compare == "at_most"    ? Compare::kAtMost
+                : compare == "at_least"   ? Compare::kAtLeast
+                : compare == "fills_band" ? Compare::kFillsBand
+                : compare == "less_than"  ? Compare::kLessThan
+                                          : Compare::kGreaterThan;
     const bool relation =
         c.compare == Compare::kLessThan || c.compare == Compare::kGreaterThan;
-    if (!relation) {
+    if (c.compare == Compare::kFillsBand) {
+      // The band's half-width; ours must fill [LO, HI] of it.
+      c.paper = cr.RequiredNumber("paper", Range::Positive());
+      const std::vector<double> fill =
+          cr.NumberArray("fill", {0.5, 1.0}, 2, Range::NonNegative());
+      if (fill[0] > fill[1]) cr.Fail("fill", "expected [LO, HI] with LO <= HI");
+      c.fill_lo = fill[0];
+      c.fill_hi = fill[1];
+    } else if (!relation) {
       c.paper = cr.RequiredNumber("paper");
       const Json& tol = cr.Required("tolerance");
       JsonReader tr(tol, file, cr.PathOf("tolerance"));
       c.tol_abs = tr.Number("abs", 0.0, Range::NonNegative());
       c.tol_rel = tr.Number("rel", 0.0, Range::NonNegative());
       tr.Finish();
+    }
+    if (!relation) {
       c.differs_factor =
           cr.Number("differs_factor", 2.0, Range::Closed(1.0, 1e6));
+    }
+    if (cr.Has("parts")) {
+      if (relation || c.compare == Compare::kFillsBand)
+        cr.Fail("parts",
+                "parts go with an AH value (equal, at_most or "
+                "at_least), not with " +
+                    compare);
+      JsonReader partr = cr.Object("parts");
+      Parts parts{};
+      for (size_t k = 0; k < kParts.size(); ++k)
+        parts[k] = partr.RequiredNumber(kParts[k], Range::NonNegative());
+      partr.Finish();
+      c.parts = parts;
+      const std::vector<double> w = cr.NumberArray(
+          "part_weights", {0.3, 0.5, 0.2}, 3, Range::NonNegative());
+      std::copy(w.begin(), w.end(), c.part_weights.begin());
     }
     c.paper_text = relation ? cr.RequiredString("paper_text")
                             : cr.String("paper_text", "");
@@ -190,6 +254,30 @@ Claims ReadClaims(const std::string& file) {
         p.than = than;
       }
       p.why = ReadWhy(pr);
+      p.calibrated = pr.String("calibrated", "");
+      p.reading = pr.String("reading", "");
+      if (pr.Has("calibrated") && p.calibrated.empty())
+        pr.Fail("calibrated", "expected what was calibrated to the paper");
+      if (pr.Has("reading") && p.reading.empty())
+        pr.Fail("reading", "expected the set-up the row reads");
+      if (!p.calibrated.empty() && !p.reading.empty())
+        pr.Fail("reading",
+                "a calibrated row is no reading of the set-up: give one of "
+                "calibrated and reading");
+      if (c.parts) {
+        if (!pr.Has("parts_metrics"))
+          pr.Required("parts_metrics");  // the claim compares its AH's parts
+        JsonReader mr = pr.Object("parts_metrics");
+        std::array<std::string, 3> keys;
+        for (size_t k = 0; k < kParts.size(); ++k) {
+          keys[k] = mr.RequiredString(kParts[k]);
+          ValidateResultKey(keys[k], file, mr.PathOf(kParts[k]));
+        }
+        mr.Finish();
+        p.parts_metrics = keys;
+      } else if (pr.Has("parts_metrics")) {
+        pr.Fail("parts_metrics", "only a claim with parts has part metrics");
+      }
       if (pr.Has("expect")) p.expect = pr.Choice("expect", "", kVerdicts);
       if (pr.Has("status")) {
         std::vector<std::string> failed;
@@ -199,6 +287,12 @@ Claims ReadClaims(const std::string& file) {
       }
       c.ours.push_back(p);
     });
+    // A reading is shown beside the default reading, never instead of it.
+    if (std::all_of(c.ours.begin(), c.ours.end(),
+                    [](const Protocol& p) { return !p.reading.empty(); }))
+      cr.Fail("ours",
+              "every row is a reading: a claim needs a default row "
+              "(without \"reading\") beside its readings");
     out.claims.push_back(c);
   });
   r.Finish();
@@ -245,6 +339,60 @@ void Explain(const Claim& c, const Protocol& p, const std::string& facts,
   const std::optional<Why>& given = p.why ? p.why : c.why;
   v.reason = !given ? facts : given->text + " (" + facts + ")";
   v.reason_check = ReasonMismatch(c, p, given, direction);
+}
+
+std::string PartShares(const Parts& weights, const Parts& parts) {
+  std::string out;
+  for (size_t k = 0; k < parts.size(); ++k) {
+    out += (k == 0 ? "" : " + ") +
+           FormatNumber(weights[k] * parts[k], kTableDigits);
+  }
+  return out;
+}
+
+// An AH agrees only when made of the same parts: the dominant part
+// (DominantPart) of ours must be the paper's, else a "reproduced" AH is
+// "differs". `facts` gains both sides' weighted parts.
+void JudgeParts(const Claim& c, const Protocol& p, const Json& result,
+                ClaimVerdict& v, std::string& facts) {
+  Parts ours{};
+  std::string missing;
+  for (size_t k = 0; k < kParts.size(); ++k) {
+    std::string why;
+    bool failed = false;
+    const std::optional<double> x =
+        Value(result, (*p.parts_metrics)[k], why, &failed);
+    if (!x) {
+      missing = kParts[k] + ": " + why;
+      break;
+    }
+    ours[k] = *x;
+  }
+  const size_t paper_part = DominantPart(c.part_weights, *c.parts);
+  const std::string paper_side = "the paper's " +
+                                 PartShares(c.part_weights, *c.parts) +
+                                 " (mostly " + kParts[paper_part] + ")";
+  std::string parts_fact;
+  if (!missing.empty()) {
+    parts_fact = "AH parts (M_p, e_ss, t_s weighted): ours has no " + missing +
+                 ", " + paper_side;
+  } else {
+    const size_t our_part = DominantPart(c.part_weights, ours);
+    if (our_part == paper_part && v.verdict == kReproduced) return;
+    parts_fact = "AH parts (M_p, e_ss, t_s weighted): ours " +
+                 PartShares(c.part_weights, ours) + " (mostly " +
+                 kParts[our_part] + "), " + paper_side;
+    if (our_part == paper_part) {
+      facts += "; " + parts_fact;
+      return;
+    }
+  }
+  if (v.verdict == kReproduced) {
+    v.verdict = kDiffers;
+    facts = "the AH agrees but its dominant part does not; " + parts_fact;
+  } else {
+    facts += "; " + parts_fact;
+  }
 }
 
 void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
@@ -322,6 +470,19 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
               FormatNumber(paper, kTableDigits) + " +- " +
               FormatNumber(tol, kTableDigits);
       if (one_side_zero && !within) facts += ", zero on one side only";
+    } else if (c.compare == Compare::kFillsBand) {
+      // The symmetric reading of "the error stays within +- paper": it
+      // fills the band, neither far inside it nor outside.
+      const double lo = c.fill_lo * paper, hi = c.fill_hi * paper;
+      within = x >= lo && x <= hi;
+      near = x != 0.0 && x >= lo / f && x <= f * hi;
+      difference = x < lo ? x - lo : x > hi ? x - hi : 0.0;
+      facts = "ours " + FormatNumber(x, kTableDigits) + " outside " +
+              FormatNumber(lo, kTableDigits) + " to " +
+              FormatNumber(hi, kTableDigits) + " (" +
+              FormatNumber(c.fill_lo, kTableDigits) + " to " +
+              FormatNumber(c.fill_hi, kTableDigits) + " of the band +- " +
+              FormatNumber(paper, kTableDigits) + ")";
     } else if (c.compare == Compare::kAtMost) {
       within = x <= paper + tol;
       near = x <= paper + 3.0 * tol || (paper > 0.0 && x <= f * paper);
@@ -336,6 +497,7 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
               FormatNumber(tol, kTableDigits);
     }
     v.verdict = within ? kReproduced : near ? kDiffers : kNotReproduced;
+    if (c.parts) JudgeParts(c, p, *result, v, facts);
   }
   if (v.verdict != kReproduced)
     Explain(c, p, facts, DirectionOf(difference), v);
@@ -345,6 +507,12 @@ std::string PaperCell(const Claim& c) {
   if (!c.paper_text.empty()) return c.paper_text;
   if (!c.paper) return "-";
   const double tol = Band(c);
+  if (c.compare == Compare::kFillsBand) {
+    return "fills +- " +
+           WithUnit(FormatNumber(*c.paper, kTableDigits), c.unit) + " (" +
+           FormatNumber(c.fill_lo * *c.paper, kTableDigits) + " to " +
+           FormatNumber(c.fill_hi * *c.paper, kTableDigits) + ")";
+  }
   std::string prefix = c.compare == Compare::kAtMost    ? "<= "
                        : c.compare == Compare::kAtLeast ? ">= "
                                                         : "";
@@ -400,10 +568,14 @@ ClaimTargets ReadClaimTargets(const std::string& claims_file) {
       t.protocol = p.protocol;
       t.experiment = p.experiment;
       t.metric = p.metric;
-      t.compare = c.compare == Compare::kAtMost    ? "at_most"
-                  : c.compare == Compare::kAtLeast ? "at_least"
-                                                   : "equal";
-      t.paper = *c.paper;
+      t.compare = c.compare == Compare::kAtMost      ? "at_most"
+                  : c.compare == Compare::kAtLeast   ? "at_least"
+                  : c.compare == Compare::kFillsBand ? "fills_band"
+                                                     : "equal";
+      // fills_band: the band's centre, and its half-width as the band.
+      t.paper = c.compare == Compare::kFillsBand
+                    ? 0.5 * (c.fill_lo + c.fill_hi) * *c.paper
+                    : *c.paper;
       t.band = Band(c);
       t.json_path = p.path;
       out.targets.push_back(t);
@@ -453,33 +625,71 @@ std::vector<ClaimVerdict> ComputeVerdicts(const std::string& claims_file,
       v.experiment = p.experiment;
       v.paper = PaperCell(c);
       v.expect = p.expect;
+      v.group = c.id.substr(0, c.id.find('.'));
+      v.reading = p.reading;
+      v.calibrated = p.calibrated;
       Judge(c, p, lookup, v);
+      if (!p.calibrated.empty()) {
+        // Calibrated to the paper: agreement there is no evidence; the
+        // numbers' own verdict is kept in the reason for the reader.
+        v.reason = "calibrated: " + p.calibrated +
+                   " (the numbers alone: " + v.verdict + ")";
+        v.verdict = kCalibrated;
+        v.reason_check.clear();
+      }
       out.push_back(v);
     }
   }
   return out;
 }
 
+std::string VerdictCounts(const std::vector<ClaimVerdict>& verdicts,
+                          bool readings) {
+  int rows = 0, reproduced = 0, differs = 0, not_reproduced = 0, calibrated = 0;
+  for (const ClaimVerdict& v : verdicts) {
+    if (v.reading.empty() == readings) continue;
+    ++rows;
+    if (v.verdict == kReproduced) ++reproduced;
+    if (v.verdict == kDiffers) ++differs;
+    if (v.verdict == kNotReproduced) ++not_reproduced;
+    if (v.verdict == kCalibrated) ++calibrated;
+  }
+  if (readings && rows == 0) return "";
+  return std::string(readings ? "readings (beside the default rows, not "
+                                "counted with them): "
+                              : "") +
+         std::to_string(rows) + (rows == 1 ? " row: " : " rows: ") +
+         std::to_string(reproduced) + " reproduced, " +
+         std::to_string(differs) + (differs == 1 ? " differs, " : " differ, ") +
+         std::to_string(not_reproduced) + " not reproduced, " +
+         std::to_string(calibrated) + " calibrated";
+}
+
+namespace {
+
+// The protocol cell: a reading row says which set-up it reads.
+std::string VerdictProtocol(const ClaimVerdict& v) {
+  return v.reading.empty() ? v.protocol
+                           : v.protocol + "; reading: " + v.reading;
+}
+
+}  // namespace
+
 std::string VerdictTable(const std::string& title,
                          const std::vector<ClaimVerdict>& verdicts,
                          TableFormat format) {
   std::vector<std::vector<std::string>> rows;
-  int reproduced = 0, differs = 0, not_reproduced = 0;
   for (const ClaimVerdict& v : verdicts) {
-    if (v.verdict == kReproduced) ++reproduced;
-    if (v.verdict == kDiffers) ++differs;
-    if (v.verdict == kNotReproduced) ++not_reproduced;
     std::string reason = v.reason.empty() ? "-" : v.reason;
     if (!v.reason_check.empty())
       reason += " [the reason does not fit: " + v.reason_check + "]";
-    rows.push_back({v.claim, v.paper, v.protocol, v.ours, v.verdict, reason});
+    rows.push_back(
+        {v.claim, v.paper, VerdictProtocol(v), v.ours, v.verdict, reason});
   }
   std::string out;
-  const std::string count = std::to_string(verdicts.size()) +
-                            " rows: " + std::to_string(reproduced) +
-                            " reproduced, " + std::to_string(differs) +
-                            (differs == 1 ? " differs, " : " differ, ") +
-                            std::to_string(not_reproduced) + " not reproduced";
+  std::string count = VerdictCounts(verdicts, false);
+  const std::string readings = VerdictCounts(verdicts, true);
+  if (!readings.empty()) count += "; " + readings;
   if (format == TableFormat::kMarkdown) {
     out += "## " + title + "\n\n";
   } else {

@@ -19,6 +19,9 @@ namespace ortholab {
 inline constexpr const char* kReproduced = "reproduced";
 inline constexpr const char* kDiffers = "differs";
 inline constexpr const char* kNotReproduced = "not reproduced";
+// A row whose value was calibrated to the paper (its `calibrated` key):
+// shown and counted apart, never as reproduced, whatever the numbers.
+inline constexpr const char* kCalibrated = "calibrated";
 
 // One claim under one protocol.
 struct ClaimVerdict {
@@ -28,7 +31,14 @@ struct ClaimVerdict {
   std::string experiment;  // the run our value comes from
   std::string paper;       // the paper's value as shown ("0.36", "< 2 N")
   std::string ours;        // ours as shown ("0.41", "never settles")
-  std::string verdict;     // kReproduced, kDiffers or kNotReproduced
+  std::string verdict;     // kReproduced, kDiffers, kNotReproduced, kCalibrated
+  // The claim group: the claim id up to its first dot ("T2").
+  std::string group;
+  // Non-empty on a reading row: the alternative set-up it reads ("actuator
+  // lag tau_a = 1.5 s"); counted apart from the default rows.
+  std::string reading;
+  // Non-empty on a calibrated row: what was calibrated to the paper.
+  std::string calibrated;
   // Why it is not reproduced: the claim's own one-line reason, then what the
   // numbers say; empty when reproduced.
   std::string reason;
@@ -64,8 +74,16 @@ std::vector<std::string> ClaimExperiments(const std::string& claims_file);
 std::vector<ClaimVerdict> ComputeVerdicts(const std::string& claims_file,
                                           const ResultLookup& lookup);
 
-// The verdict table (claim, paper, protocol, ours, verdict, reason) and a
-// count line: "12 rows: 5 reproduced, 4 differ, 3 not reproduced".
+// The count line of the default rows ("12 rows: 5 reproduced, 4 differ, 2
+// not reproduced, 1 calibrated"), or with `readings` of the reading rows
+// ("readings (beside the default rows, not counted with them): 3 rows:
+// ...", "" when there are none).
+std::string VerdictCounts(const std::vector<ClaimVerdict>& verdicts,
+                          bool readings);
+
+// The verdict table (claim, paper, protocol, ours, verdict, reason; a
+// reading row's protocol says "; reading: TEXT") and the count line, the
+// readings' count after "; " when there are any.
 std::string VerdictTable(const std::string& title,
                          const std::vector<ClaimVerdict>& verdicts,
                          TableFormat format);
@@ -80,7 +98,9 @@ std::vector<CheckOutcome> CheckClaims(const ClaimsCheck& c,
 // docs/robust.md "Fitting a set-up to a table").
 struct ClaimTarget {
   std::string id, protocol, experiment, metric;
-  std::string compare;    // equal, at_most or at_least
+  // equal, at_most, at_least or fills_band (then `paper` is the centre of
+  // the band ours must fill and `band` its half-width).
+  std::string compare;
   double paper = 0.0;     // the paper's number
   double band = 0.0;      // the verdicts' tolerance: max(abs, rel |paper|)
   std::string json_path;  // of the protocol entry ("claims.0.ours.1")
@@ -98,9 +118,10 @@ struct ClaimTargets {
 ClaimTargets ReadClaimTargets(const std::string& claims_file);
 
 // Our value's distance from the claim's band, in band units: |x - p| / band
-// for `equal`, (x - p) / band above the bound for `at_most` (0 below it),
-// (p - x) / band for `at_least`; it is <= 1 exactly when the verdict is
-// "reproduced" (a zero band: 0 on the value, infinity off it).
+// for `equal` and `fills_band`, (x - p) / band above the bound for `at_most` (0
+// below it), (p - x) / band for `at_least`; it is <= 1 exactly when the verdict
+// is "reproduced" before the AH parts rule (a zero band: 0 on the value,
+// infinity off it).
 double ClaimResidual(const ClaimTarget& t, double ours);
 
 // The title line of claims_file.
