@@ -35,6 +35,7 @@ set(ORTHOLAB_TESTS_app cli cli_sweep cli_tune controllers_command fit_command
                        inspect_command
                        linearize_command render)
 set(ORTHOLAB_TESTS_papers paper_a paper_a_sim paper_b_robustness paper_table
+                          shipped_claims
                           verdict)
 set(ORTHOLAB_TESTS_alloc alloc)
 

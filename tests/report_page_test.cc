@@ -501,6 +501,50 @@ TEST(ReportFiguresTest, EachRunGetsTheFigureThatFitsIt) {
   EXPECT_TRUE(RunFigures("t1", "d", force, {"t", "traction_force"}).empty());
 }
 
+// A paper's verdicts: the counts per claim group in view, the rows not
+// reproduced and the full table each folded under its own summary.
+TEST_F(ReportPageTest, APapersVerdictSummaryIsShownAndItsFullTableFolded) {
+  dir_.Write("paper_t/paper_tables.json", R"({"title": "Paper T",
+    "tables": [{"title": "Table 1",
+                "columns": [{"key": "ah", "label": "AH"}],
+                "rows": [{"controller": "soft", "experiment": "soft"},
+                         {"controller": "stiff", "experiment": "stiff"}]}]})");
+  dir_.Write("paper_t/claims.json", R"({"title": "Paper T: verdicts",
+    "claims": [
+      {"id": "T1.ah", "claim": "AH", "paper": 0, "tolerance": {"abs": 1e9},
+       "ours": [{"protocol": "sim", "experiment": "soft", "metric": "ah"}]},
+      {"id": "T1.big", "claim": "AH is huge", "paper": 1e9,
+       "tolerance": {"abs": 1},
+       "why": {"text": "ours is small", "table": "T1", "window": "whole run",
+               "direction": "below"},
+       "ours": [{"protocol": "sim", "experiment": "stiff", "metric": "ah"}]}]})");
+  ReportOptions o = Options("report.html", ReportFormat::kHtml);
+  o.paper_dirs = {dir_.File("paper_t")};
+  o.plots = false;
+  SetPaperTables(&o);
+  const std::string page = BuildReportPage(o);
+  const std::string counts =
+      "2 rows: 1 reproduced, 0 differ, 1 not reproduced, 0 calibrated";
+  const size_t shown = page.find(counts);
+  const size_t failed = page.find(
+      "<details class=\"run\"><summary>Rows not reproduced (1) (click to "
+      "unfold)</summary>");
+  const size_t full = page.find(
+      "<details class=\"run\"><summary>Paper T: verdicts: every row (click to "
+      "unfold)</summary>");
+  ASSERT_NE(shown, std::string::npos) << page;
+  ASSERT_NE(failed, std::string::npos) << page;
+  ASSERT_NE(full, std::string::npos) << page;
+  EXPECT_LT(shown, failed);
+  EXPECT_LT(failed, full);
+  // The failed row in the first fold, every row (with its verdict column)
+  // in the second.
+  const size_t reason = page.find("ours is small", failed);
+  EXPECT_LT(reason, full);
+  EXPECT_NE(page.find("<th>verdict</th>", full), std::string::npos) << page;
+  EXPECT_EQ(page.find("<th>verdict</th>"), page.find("<th>verdict</th>", full));
+}
+
 TEST_F(ReportPageTest, BadInputIsInputError) {
   ReportOptions o = Options("report.html", ReportFormat::kHtml);
   o.results_dir = dir_.File("missing");

@@ -224,6 +224,7 @@ int CommandTable(const TableOptions& o) {
   // A sweep folder alone: its own pivot (the sweep file's `pivot`).
   std::error_code ec;
   if (o.dirs.size() == 1 && o.results.empty() && !o.timing &&
+      o.verdicts.empty() &&
       std::filesystem::is_regular_file(
           std::filesystem::path(o.dirs[0]) / "summary.json", ec)) {
     PivotHint hint = ReadPivotHint(o.dirs[0]);
@@ -238,8 +239,14 @@ int CommandTable(const TableOptions& o) {
     if (o.timing)
       throw InputError("--timing", "",
                        "not for a paper's tables: give the results folder");
-    std::printf("%s", PaperTables(o.dirs[0], o.results, format).c_str());
+    const VerdictView view = o.verdicts.empty() ? VerdictView::kSummary
+                                                : ParseVerdictView(o.verdicts);
+    std::printf("%s", PaperTables(o.dirs[0], o.results, format, view).c_str());
     return kExitOk;
+  }
+  if (!o.verdicts.empty()) {
+    throw InputError("--verdicts", "",
+                     "only for a folder holding paper_tables.json");
   }
   if (!o.results.empty()) {
     throw InputError("--results", "",

@@ -48,6 +48,8 @@ struct TableOptions {
   std::string rows, cols, aggregate = "mean";  // pivot mode (a sweep's summary)
   bool all_variants = false, higher_is_better = false;
   bool timing = false;  // add timing.json's columns (runs table only)
+  // Paper mode: the verdicts' "summary" or every row ("full"); "" = summary.
+  std::string verdicts;
 };
 int CommandTable(const TableOptions& o);
 

@@ -251,6 +251,11 @@ void AddTable(Cli& cli) {
                 "call (p50, p99, max, us), control period, calls over it, "
                 "real-time factor (a row per run or variant; not with "
                 "--rows)");
+  cmd->add_option("--verdicts", o->verdicts,
+                  "paper mode: the verdicts' summary per claim group with the "
+                  "rows not reproduced (summary, the default) or every row "
+                  "(full)")
+      ->check(CLI::IsMember({"summary", "full"}));
 }
 
 void AddCheck(Cli& cli) {

@@ -188,7 +188,7 @@ bool HasPaperTables(const std::string& dir) {
 
 std::string PaperTables(const std::string& dir,
                         const std::vector<std::string>& results_dirs,
-                        TableFormat format) {
+                        TableFormat format, VerdictView verdicts) {
   const std::string file = (fs::path(dir) / "paper_tables.json").string();
   Layout layout = ReadLayout(file);
   const std::string claims_file = (fs::path(dir) / "claims.json").string();
@@ -270,8 +270,17 @@ std::string PaperTables(const std::string& dir,
       why = "no result for experiment '" + name + "'";
       return nullptr;
     };
-    out += VerdictTable(ClaimsTitle(claims_file),
-                        ComputeVerdicts(claims_file, lookup), format);
+    const std::string title = ClaimsTitle(claims_file);
+    const std::vector<ClaimVerdict> rows = ComputeVerdicts(claims_file, lookup);
+    if (verdicts == VerdictView::kFull) {
+      out += VerdictTable(title, rows, format);
+    } else {
+      out += VerdictSummary(title, rows, format);
+    }
+    if (verdicts == VerdictView::kSummaryAndFull) {
+      if (format == TableFormat::kMarkdown) out += "\n";
+      out += VerdictTable(title + kVerdictsEveryRow, rows, format);
+    }
   }
   return out;
 }
@@ -279,7 +288,8 @@ std::string PaperTables(const std::string& dir,
 void SetPaperTables(ReportOptions* o) {
   o->has_paper_tables = HasPaperTables;
   o->paper_tables = [](const std::string& dir, const std::string& results) {
-    return PaperTables(dir, {results}, TableFormat::kMarkdown);
+    return PaperTables(dir, {results}, TableFormat::kMarkdown,
+                       VerdictView::kSummaryAndFull);
   };
 }
 

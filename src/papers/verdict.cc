@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <optional>
 
 #include "core/error.h"
@@ -665,12 +666,40 @@ std::string VerdictCounts(const std::vector<ClaimVerdict>& verdicts,
          std::to_string(calibrated) + " calibrated";
 }
 
+VerdictView ParseVerdictView(const std::string& name) {
+  if (name == "summary") return VerdictView::kSummary;
+  if (name == "full") return VerdictView::kFull;
+  throw InputError("--verdicts", "",
+                   "expected summary or full, got '" + name + "'");
+}
+
 namespace {
+
+// A heading line in the table's format.
+std::string Heading(const std::string& text, TableFormat format,
+                    int level = 2) {
+  if (format == TableFormat::kMarkdown)
+    return std::string(level, '#') + " " + text + "\n\n";
+  return (format == TableFormat::kCsv ? "# " : "% ") + text + "\n";
+}
+
+// A line of text after a table, in the table's format.
+std::string Line(const std::string& text, TableFormat format) {
+  if (format == TableFormat::kMarkdown) return "\n" + text + "\n";
+  return (format == TableFormat::kCsv ? "# " : "% ") + text + "\n";
+}
 
 // The protocol cell: a reading row says which set-up it reads.
 std::string VerdictProtocol(const ClaimVerdict& v) {
   return v.reading.empty() ? v.protocol
                            : v.protocol + "; reading: " + v.reading;
+}
+
+// The count line of the default rows, the readings' after "; ".
+std::string AllCounts(const std::vector<ClaimVerdict>& verdicts) {
+  const std::string readings = VerdictCounts(verdicts, true);
+  return VerdictCounts(verdicts, false) +
+         (readings.empty() ? "" : "; " + readings);
 }
 
 }  // namespace
@@ -686,22 +715,66 @@ std::string VerdictTable(const std::string& title,
     rows.push_back(
         {v.claim, v.paper, VerdictProtocol(v), v.ours, v.verdict, reason});
   }
-  std::string out;
-  std::string count = VerdictCounts(verdicts, false);
-  const std::string readings = VerdictCounts(verdicts, true);
-  if (!readings.empty()) count += "; " + readings;
-  if (format == TableFormat::kMarkdown) {
-    out += "## " + title + "\n\n";
-  } else {
-    out += (format == TableFormat::kCsv ? "# " : "% ") + title + "\n";
+  return Heading(title, format) +
+         TextTable({"claim", "paper", "protocol", "ours", "verdict", "reason"},
+                   rows, format) +
+         Line(AllCounts(verdicts), format);
+}
+
+std::string VerdictSummary(const std::string& title,
+                           const std::vector<ClaimVerdict>& verdicts,
+                           TableFormat format) {
+  // Claim groups in file order, each with its default rows' counts and its
+  // readings apart.
+  std::vector<std::string> groups;
+  std::map<std::string, std::array<int, 7>> counts;
+  const std::vector<std::string> kinds = {kReproduced, kDiffers, kNotReproduced,
+                                          kCalibrated};
+  for (const ClaimVerdict& v : verdicts) {
+    if (!counts.count(v.group)) groups.push_back(v.group);
+    std::array<int, 7>& c = counts[v.group];
+    if (!v.reading.empty()) {
+      ++c[5];
+      if (v.verdict == kReproduced) ++c[6];
+      continue;
+    }
+    ++c[0];
+    for (size_t k = 0; k < kinds.size(); ++k)
+      if (v.verdict == kinds[k]) ++c[1 + k];
   }
-  out += TextTable({"claim", "paper", "protocol", "ours", "verdict", "reason"},
-                   rows, format);
-  if (format == TableFormat::kMarkdown) {
-    out += "\n" + count + "\n";
-  } else {
-    out += (format == TableFormat::kCsv ? "# " : "% ") + count + "\n";
+  std::vector<std::vector<std::string>> group_rows;
+  for (const std::string& g : groups) {
+    std::vector<std::string> row = {g};
+    for (int n : counts[g]) row.push_back(std::to_string(n));
+    group_rows.push_back(row);
   }
+  std::vector<std::vector<std::string>> failed;
+  for (const ClaimVerdict& v : verdicts) {
+    if (!v.reading.empty() || v.verdict != kNotReproduced) continue;
+    std::string reason = v.reason;
+    if (!v.reason_check.empty())
+      reason += " [the reason does not fit: " + v.reason_check + "]";
+    failed.push_back({v.id, v.protocol, v.ours, v.paper, reason});
+  }
+  std::string out = Heading(title, format);
+  out += format == TableFormat::kMarkdown ? AllCounts(verdicts) + "\n\n"
+                                          : Line(AllCounts(verdicts), format);
+  out += TextTable(
+      {"claim group", "rows", "reproduced", "differs", "not reproduced",
+       "calibrated", "readings", "readings reproduced"},
+      group_rows, format);
+  if (format == TableFormat::kMarkdown) out += "\n";
+  out += Heading(std::string(kVerdictsNotReproduced) + " (" +
+                     std::to_string(failed.size()) + ")",
+                 format, 3);
+  if (!failed.empty()) {
+    out += TextTable({"claim", "protocol", "ours", "paper", "reason"}, failed,
+                     format);
+  }
+  out += Line(
+      "Every row, with the reasons of the rows that differ and the readings: "
+      "`table --verdicts full`.",
+      format);
   return out;
 }
 

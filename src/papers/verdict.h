@@ -11,6 +11,7 @@
 
 #include "core/json_reader.h"
 #include "report/check.h"
+#include "report/report_page.h"
 #include "report/table.h"
 
 namespace ortholab {
@@ -87,6 +88,24 @@ std::string VerdictCounts(const std::vector<ClaimVerdict>& verdicts,
 std::string VerdictTable(const std::string& title,
                          const std::vector<ClaimVerdict>& verdicts,
                          TableFormat format);
+
+// The summary `table` prints by default: the count line, a table of the
+// counts per claim group (rows, reproduced, differs, not reproduced,
+// calibrated; readings and the readings reproduced apart), then under
+// kVerdictsNotReproduced ("Rows not reproduced (N)", report/report_page.h) one
+// line per default row that is not reproduced (claim id, protocol, ours, paper,
+// reason).
+std::string VerdictSummary(const std::string& title,
+                           const std::vector<ClaimVerdict>& verdicts,
+                           TableFormat format);
+
+// How the verdicts are shown: the summary (`table`'s default), every row
+// (`table --verdicts full`), or the summary and then every row under a
+// heading "TITLE" + kVerdictsEveryRow (the report, which folds it).
+enum class VerdictView { kSummary, kFull, kSummaryAndFull };
+
+// "summary" or "full"; InputError("--verdicts", "", ...) for anything else.
+VerdictView ParseVerdictView(const std::string& name);
 
 // `check`'s claims entries (report/check.h ClaimsEvaluator): one outcome per
 // claim and protocol, passed when the computed verdict is the expected one

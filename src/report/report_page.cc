@@ -227,27 +227,39 @@ void RunsOfStudy(Context* cx, ReportPage* page,
   for (const ResultRecord* r : runs) RunBlock(cx, page, *r);
 }
 
-// A paper's tables, with its verdict table (the "## ... verdicts" heading
-// on) folded under a summary that keeps its counts in view.
+// The text of the Markdown heading line starting at `at` ("## x" -> "x").
+std::string HeadingText(const std::string& md, size_t at) {
+  const size_t start = md.find(' ', at) + 1;
+  return md.substr(start, md.find('\n', at) - start);
+}
+
+// A paper's tables, then its verdict summary in view (the "## ... verdicts"
+// heading: counts per claim group); the rows not reproduced and the full
+// verdict table each folded (ReportOptions::paper_tables).
 void PaperSection(ReportPage* page, const std::string& md) {
   size_t at = md.find("\n## ");
   for (; at != std::string::npos; at = md.find("\n## ", at + 1)) {
-    const size_t end = md.find('\n', at + 1);
-    if (md.substr(at, end - at).find("verdicts") != std::string::npos) break;
+    if (HeadingText(md, at + 1).find("verdicts") != std::string::npos) break;
   }
-  if (at == std::string::npos) {
+  const size_t failed =
+      at == std::string::npos
+          ? at
+          : md.find(std::string("\n### ") + kVerdictsNotReproduced, at);
+  const size_t full =
+      failed == std::string::npos ? failed : md.find("\n## ", failed);
+  if (full == std::string::npos) {
     page->Markdown(md, 2);
     return;
   }
-  page->Markdown(md.substr(0, at + 1), 2);
-  std::string rest = md.substr(at + 1);
-  const size_t heading_end = rest.find('\n');
-  const std::string heading = rest.substr(3, heading_end - 3);
-  std::string tail = rest;
-  while (!tail.empty() && tail.back() == '\n') tail.pop_back();
-  const std::string counts = tail.substr(tail.find_last_of('\n') + 1);
-  page->BeginDetails(heading + ": " + counts + " (click to unfold)");
-  page->Markdown(rest.substr(heading_end + 1), 2);
+  page->Markdown(md.substr(0, failed + 1), 2);
+  page->BeginDetails(HeadingText(md, failed + 1) + " (click to unfold)");
+  const size_t failed_body = md.find('\n', failed + 1) + 1;
+  page->Markdown(md.substr(failed_body, full + 1 - failed_body), 2);
+  page->EndDetails();
+  // The full table ends with its count line: the summary repeats it.
+  const std::string title = HeadingText(md, full + 1);
+  page->BeginDetails(title + " (click to unfold)");
+  page->Markdown(md.substr(md.find('\n', full + 1) + 1), 2);
   page->EndDetails();
 }
 

@@ -18,6 +18,10 @@ enum class ReportFormat { kHtml, kMarkdown };
 // anything else.
 ReportFormat ParseReportFormat(const std::string& name, const std::string& out);
 
+// The headings of a paper's verdict sections (ReportOptions::paper_tables).
+inline constexpr const char* kVerdictsNotReproduced = "Rows not reproduced";
+inline constexpr const char* kVerdictsEveryRow = ": every row";
+
 struct ReportOptions {
   std::string results_dir;
   std::string out;  // the page; figures go to <dir of out>/figures/
@@ -28,7 +32,11 @@ struct ReportOptions {
   // sets the two functions, needed when paper_dirs is not empty.
   std::vector<std::string> paper_dirs;
   std::function<bool(const std::string& paper_dir)> has_paper_tables;
-  // The paper's tables in Markdown from the results under results_dir.
+  // The paper's tables in Markdown from the results under results_dir; then,
+  // when it has claims, its verdict summary (a "## " heading naming
+  // "verdicts", the count line first), its "### " kVerdictsNotReproduced
+  // list, and the full verdict table under a "## " heading ending in
+  // kVerdictsEveryRow. The page shows the summary and folds the two others.
   std::function<std::string(const std::string& paper_dir,
                             const std::string& results_dir)>
       paper_tables;
