@@ -61,6 +61,21 @@ TEST(CliTest, RunWritesResultAndTrace) {
 
 // ORTHOLAB_ISA=portable forces the QP kernels' portable path and the run's
 // identity says so; an unknown value is bad input naming the variable.
+// `table --verdicts` is the paper mode's: summary or full, exit 2 elsewhere.
+TEST(CliTest, TableVerdictsIsSummaryOrFullAndOnlyForAPaper) {
+  TempDir dir;
+  fs::create_directories(dir.File("runs"));
+  Cli c = RunCli(dir, "table " + dir.File("runs") + " --verdicts full");
+  EXPECT_EQ(c.code, 2) << c.err;
+  EXPECT_NE(
+      c.err.find("--verdicts: only for a folder holding paper_tables.json"),
+      std::string::npos)
+      << c.err;
+  c = RunCli(dir, "table " + dir.File("runs") + " --verdicts all");
+  EXPECT_EQ(c.code, 2) << c.err;
+  EXPECT_NE(c.err.find("--verdicts"), std::string::npos) << c.err;
+}
+
 TEST(CliTest, IsaSwitchForcesThePortablePath) {
   TempDir dir;
   ASSERT_EQ(

@@ -484,6 +484,10 @@ TEST(VerdictTest, AReadingIsLabelledAndCountedBesideTheDefaultRow) {
                        "calibrated; readings (beside"),
             std::string::npos)
       << table;
+  // fit targets the default row only: a reading is one set-up already.
+  const ClaimTargets targets = ReadClaimTargets(dir.File("claims.json"));
+  ASSERT_EQ(targets.targets.size(), 1u);
+  EXPECT_EQ(targets.targets[0].experiment, "far");
   // A reading never stands alone: the default row must be there.
   EXPECT_EQ(ErrorPath(dir, R"({"title": "t", "claims": [{"id": "a",
       "claim": "c", "paper": 1, "tolerance": {"abs": 1},

@@ -564,6 +564,8 @@ ClaimTargets ReadClaimTargets(const std::string& claims_file) {
       continue;
     }
     for (const Protocol& p : c.ours) {
+      // A reading fixes an alternative set-up: fit searches set-ups itself.
+      if (!p.reading.empty()) continue;
       ClaimTarget t;
       t.id = c.id;
       t.protocol = p.protocol;

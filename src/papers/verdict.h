@@ -133,7 +133,9 @@ struct ClaimTargets {
   std::vector<std::string> relations;
 };
 
-// The numeric claims of claims_file (InputError for a malformed file).
+// The numeric claims of claims_file, their reading rows left out (a
+// reading is one alternative set-up; fit searches set-ups itself).
+// InputError for a malformed file.
 ClaimTargets ReadClaimTargets(const std::string& claims_file);
 
 // Our value's distance from the claim's band, in band units: |x - p| / band
