@@ -213,6 +213,38 @@ TEST(VerdictTest, ZeroOnOneSideOnlyCannotDiffer) {
   EXPECT_EQ(v[2].verdict, kReproduced);
 }
 
+TEST(VerdictTest, ASettlingTimeThatNeverComesIsLaterThanAnyInARelation) {
+  // "adaptive settles faster" against a baseline that never settles holds;
+  // neither of two that never settle is faster; a null that is not a
+  // settling time still has no value.
+  TempDir dir;
+  const std::string file = dir.Write("claims.json", R"({"title": "t",
+    "claims": [{"id": "T1.faster", "claim": "a settles faster", "compare": "less_than", "unit": "s",
+                "paper_text": "a < b",
+                "ours": [{"protocol": "a vs never", "experiment": "a", "metric": "settling_time_s",
+                          "than": {"experiment": "never"}},
+                         {"protocol": "never vs a", "experiment": "never", "metric": "settling_time_s",
+                          "than": {"experiment": "a"}},
+                         {"protocol": "never vs never", "experiment": "never",
+                          "metric": "settling_time_s", "than": {"experiment": "never"}},
+                         {"protocol": "null", "experiment": "a", "metric": "gap",
+                          "than": {"experiment": "never", "metric": "gap"}}]}]})");
+  std::map<std::string, Json> results = {
+      {"a", Result("a", {{"settling_time_s", 1.5}, {"gap", 1.0}})},
+      {"never", Result("never", {{"settling_time_s", nullptr}, {"gap", nullptr}})}};
+  std::vector<ClaimVerdict> v = ComputeVerdicts(
+      file,
+      [&](const std::string& name, std::string&) { return &results[name]; });
+  ASSERT_EQ(v.size(), 4u);
+  EXPECT_EQ(v[0].verdict, kReproduced) << v[0].reason;
+  EXPECT_EQ(v[0].ours, "1.5 s vs never settles (never)") << v[0].ours;
+  EXPECT_EQ(v[1].verdict, kNotReproduced);
+  EXPECT_EQ(v[1].ours.rfind("never settles vs 1.5", 0), 0u) << v[1].ours;
+  EXPECT_EQ(v[2].verdict, kNotReproduced);
+  EXPECT_EQ(v[3].verdict, kNotReproduced);
+  EXPECT_NE(v[3].reason.find("is null"), std::string::npos) << v[3].reason;
+}
+
 TEST(VerdictTest, TableCountsTheVerdicts) {
   TempDir dir;
   std::string t =

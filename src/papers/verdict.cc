@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <optional>
 
@@ -302,6 +303,22 @@ Claims ReadClaims(const std::string& file) {
 
 // The number at `key` of the result, or nullopt with `why` saying what the
 // run gave instead (and `failed_run` set when the run did not end ok).
+constexpr const char* kNeverSettles = "never settles inside the band";
+
+// A settling time that never comes, as a relation compares it: later than
+// any that does.
+std::optional<double> Settles(std::optional<double> value,
+                              const std::string& why) {
+  if (!value && why == kNeverSettles)
+    return std::numeric_limits<double>::infinity();
+  return value;
+}
+
+std::string Shown(double x) {
+  return std::isinf(x) ? std::string("never settles")
+                       : FormatNumber(x, kTableDigits);
+}
+
 std::optional<double> Value(const Json& result, const std::string& key,
                             std::string& why, bool* failed_run) {
   const std::string status = result.value("status", std::string("?"));
@@ -317,7 +334,7 @@ std::optional<double> Value(const Json& result, const std::string& key,
   }
   if (v->is_null()) {
     const std::string last = key.substr(key.rfind('.') + 1);
-    why = last == "settling_time_s" ? "never settles inside the band"
+    why = last == "settling_time_s" ? kNeverSettles
                                     : key + " is null (does not apply)";
     return std::nullopt;
   }
@@ -403,6 +420,9 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
   std::optional<double> ours;
   bool failed_run = result == nullptr;
   if (result != nullptr) ours = Value(*result, p.metric, why, &failed_run);
+  const bool relation =
+      c.compare == Compare::kLessThan || c.compare == Compare::kGreaterThan;
+  if (relation) ours = Settles(ours, why);
   const std::string status =
       result == nullptr ? "" : result->value("status", std::string("?"));
   // A row that names the failed status it expects holds only on that one.
@@ -418,7 +438,7 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
     Explain(c, p, why, "no value", v);
     return;
   }
-  v.ours = WithUnit(FormatNumber(*ours, kTableDigits), c.unit);
+  v.ours = std::isinf(*ours) ? Shown(*ours) : WithUnit(Shown(*ours), c.unit);
   const double x = *ours;
   std::string facts;
   double difference = 0.0;  // ours - paper, or ours - factor x than
@@ -428,7 +448,8 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
     std::optional<double> y;
     bool other_failed = other == nullptr;
     if (other != nullptr)
-      y = Value(*other, p.than->metric, other_why, &other_failed);
+      y = Settles(Value(*other, p.than->metric, other_why, &other_failed),
+                  other_why);
     if (!y) {
       v.verdict = kNotReproduced;
       const std::string fact = p.than->experiment + ": " + other_why;
@@ -442,14 +463,13 @@ void Judge(const Claim& c, const Protocol& p, const ResultLookup& lookup,
         p.than->factor == 1.0
             ? ""
             : FormatNumber(p.than->factor, kTableDigits) + " x ";
-    v.ours += " vs " + times + FormatNumber(*y, kTableDigits) + " (" +
-              p.than->experiment + ")";
+    v.ours += " vs " + times + Shown(*y) + " (" + p.than->experiment + ")";
     const bool holds = less ? x < bound : x > bound;
-    difference = x - bound;
+    // Both never settling: neither is below the other.
+    difference = x == bound ? 0.0 : x - bound;
     v.verdict = holds ? kReproduced : kNotReproduced;
-    facts = FormatNumber(x, kTableDigits) +
-            (less ? " is not below " : " is not above ") + times +
-            FormatNumber(*y, kTableDigits);
+    facts = Shown(x) + (less ? " is not below " : " is not above ") + times +
+            Shown(*y);
   } else {
     const double paper = *c.paper;
     const double tol = Band(c);
