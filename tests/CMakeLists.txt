@@ -26,7 +26,7 @@ set(ORTHOLAB_TESTS_experiment compose compute_timer environment fixator_model ha
                               observation runner runner_integrator runner_stages
                               signal spec spline joint_reference uncertainty
                               xmate_model)
-set(ORTHOLAB_TESTS_report check identity pivot report_page report_robust result
+set(ORTHOLAB_TESTS_report check identity pivot report_identify report_page report_robust result
                           results_dir shipped_metrics table)
 set(ORTHOLAB_TESTS_sweep fit pareto slurm sweep_runner sweep_spec sweep_summary tune
                         worker_pool)

@@ -96,6 +96,40 @@ TEST_F(FitTest, AParamIsSetOnlyWhereItsFieldIsAndHoldoutsStayOut) {
                    f["fitted"][0]["residual"].get<double>());
 }
 
+// A discrete field (a unit reading) is tried at every value, each with its
+// own continuous fit; the best branch gives the result.
+TEST_F(FitTest, ADiscreteFieldIsFittedAtEveryValue) {
+  FitOptions o = o_;
+  o.params = {"controller.x_d_m=0:0.1", "controller.kd=400,800,1600"};
+  const FitOutcome out = RunFit(o);
+  const Json& choices = out.fit["choices"];
+  ASSERT_EQ(choices.size(), 3u);
+  const Json history =
+      Json::parse(testing::ReadAll(dir_.File("fit/history.json")));
+  const Json& evals = history["evaluations"];
+  ASSERT_EQ(evals.size(), 9u);  // --max-evals (3) per value
+  double best = 1e300;
+  for (size_t b = 0; b < 3; ++b) {
+    const double kd = std::vector<double>{400, 800, 1600}[b];
+    EXPECT_EQ(choices[b]["choice"]["controller.kd"], kd);
+    for (size_t k = 3 * b; k < 3 * b + 3; ++k)
+      EXPECT_EQ(evals[k]["params"]["controller.kd"], kd) << k;
+    const size_t at = choices[b]["best_eval"];
+    EXPECT_GE(at, 3 * b);
+    EXPECT_LT(at, 3 * b + 3);
+    EXPECT_EQ(choices[b]["objective"], evals[at]["objective"]);
+    best = std::min(best, choices[b]["objective"].get<double>());
+  }
+  EXPECT_EQ(out.fit["objective"].get<double>(), best);
+  const size_t at = out.fit["best_eval"];
+  EXPECT_EQ(out.fit["params"], evals[at]["params"]);
+  const Json& bounds = out.fit["param_bounds"][1];
+  EXPECT_EQ(bounds["path"], "controller.kd");
+  EXPECT_EQ(bounds["values"], Json({400.0, 800.0, 1600.0}));
+  // Without a discrete field fit.json has no "choices".
+  EXPECT_FALSE(RunFit(o_).fit.contains("choices"));
+}
+
 TEST_F(FitTest, RefusesBadOptions) {
   FitOptions o = o_;
   o.loss = "median";
@@ -113,6 +147,14 @@ TEST_F(FitTest, RefusesBadOptions) {
   o = o_;
   o.params = {"controller.x_d_m=0:1", "controller.x_d_m=0:2"};
   EXPECT_INPUT_ERROR([&] { RunFit(o); }, "controller.x_d_m", "given twice");
+  o = o_;
+  o.params = {"controller.kd=400,abc"};
+  EXPECT_INPUT_ERROR([&] { RunFit(o); }, "controller.kd",
+                     "expected PATH=V1,V2,... (numbers), got 'abc'");
+  o.params = {"controller.kd=400,400"};
+  EXPECT_INPUT_ERROR([&] { RunFit(o); }, "controller.kd", "listed twice");
+  o.params = {"controller.kd=0:1", "controller.kd=400,800"};
+  EXPECT_INPUT_ERROR([&] { RunFit(o); }, "controller.kd", "given twice");
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include "controllers/impedance.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "experiment/spec_fields.h"
 #include "report/result.h"
 #include "runner_test_fixture.h"
 #include "sleepy_controller.h"
@@ -339,6 +340,105 @@ TEST_F(RunnerTest, DelayStepsAreWrittenBackWithTheirDefault) {
                 },
                 &what),
             "sensors.delay_steps");
+}
+
+// Holds every actuator at `value_m` from the first call: a step command.
+struct HoldConfig {
+  double value_m = 0.0;
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Visit(ORTHOLAB_NVP(value_m), {"m", "the command held"});
+  }
+};
+
+class HoldController : public ConfiguredController<HoldConfig> {
+ public:
+  using ConfiguredController::ConfiguredController;
+  void Reset(const PlantView& plant) override { nu_ = plant.model()->nu; }
+  void Compute(const Observation&, const std::vector<double>&, double,
+               double* ctrl) override {
+    std::fill(ctrl, ctrl + nu_, config_.value_m);
+  }
+
+ private:
+  int nu_ = 0;
+};
+
+// The spring model driven by a step command of `value_m` through an
+// actuator lag of `tau_s` (0: none); on_step records what the actuator got.
+RunOutput RunHeldStep(const ExperimentSpec& parsed, double value_m,
+                      double tau_s, std::vector<double>* applied) {
+  ExperimentSpec spec = parsed;
+  spec.actuation.lag_tau_s = tau_s;
+  HoldConfig config;
+  config.value_m = value_m;
+  spec.controller.type = "test_hold";
+  spec.controller.config =
+      std::make_shared<TypedControllerConfig<HoldController, HoldConfig>>(
+          config);
+  ModelPtr model = LoadExperimentModel(spec);
+  RunLoopOptions options;
+  options.on_step = [applied](const mjModel*, mjData* d, long,
+                              const std::vector<std::string>&, const double*,
+                              bool) { applied->push_back(d->ctrl[0]); };
+  return RunExperiment(spec, model.get(), options);
+}
+
+// A step command through the lag: the actuator's input (what MuJoCo's
+// actuator gets, and the trace's u column) is 1 - exp(-t/tau) of the step
+// at the end of every timestep; without a lag it is the step at once.
+TEST_F(RunnerTest, ActuatorLagStepResponseIsOneMinusExpOfTime) {
+  Json doc = SpringSpec();
+  doc["duration"] = 0.3;
+  const ExperimentSpec parsed = Spec(doc);
+  const double value_m = 0.01, dt_s = 0.001;
+  for (double tau_s : {0.0, 0.002, 0.05}) {
+    std::vector<double> applied;
+    RunOutput out = RunHeldStep(parsed, value_m, tau_s, &applied);
+    ASSERT_EQ(out.status, RunStatus::kOk) << out.message;
+    const auto& u = out.trace.values[out.trace.Column("u.drive")];
+    ASSERT_EQ(u.size(), 300u);
+    ASSERT_EQ(applied.size(), u.size());
+    for (size_t k = 0; k < u.size(); ++k) {
+      const double t_end_s = (k + 1) * dt_s;
+      const double expected =
+          tau_s > 0 ? value_m * (1.0 - std::exp(-t_end_s / tau_s)) : value_m;
+      ASSERT_NEAR(u[k], expected, 1e-12) << "tau " << tau_s << ", step " << k;
+      ASSERT_EQ(applied[k], u[k]) << "tau " << tau_s << ", step " << k;
+    }
+  }
+  // The plant follows the slower input: the carriage lags the servo's
+  // target by more with the longer time constant.
+  std::vector<double> unused;
+  const auto position_at_20_ms = [&](double tau_s) {
+    const Trace tr = RunHeldStep(parsed, value_m, tau_s, &unused).trace;
+    return tr.values[tr.Column("position")][20];
+  };
+  const double x_fast = position_at_20_ms(0.002);
+  const double x_slow = position_at_20_ms(0.05);
+  EXPECT_GT(x_fast, 2 * x_slow);
+}
+
+TEST_F(RunnerTest, ActuationIsWrittenOnlyWhenALagIsSet) {
+  Json doc = SpringSpec();
+  EXPECT_FALSE(ExperimentToJson(Spec(doc)).contains("actuation"));
+  // A sweep axis or fitted field is checked against every field's value.
+  EXPECT_EQ(ExperimentFieldsJson(Spec(doc))["actuation"]["lag_tau_s"], 0.0);
+  EXPECT_EQ(Spec(doc).actuation.lag_tau_s, 0.0);
+  doc["actuation"] = {{"lag_tau_s", 0.0}};
+  EXPECT_EQ(ExperimentToJson(Spec(doc)), ExperimentToJson(Spec(SpringSpec())));
+  doc["actuation"]["lag_tau_s"] = 1.5;
+  const Json lagged = ExperimentToJson(Spec(doc));
+  EXPECT_EQ(lagged["actuation"]["lag_tau_s"], 1.5);
+  EXPECT_EQ(Spec(lagged).actuation.lag_tau_s, 1.5);
+  std::string what;
+  EXPECT_EQ(
+      InputErrorPath(
+          [&] {
+            ApplyOverrides(Spec(SpringSpec()), {{"actuation.lag_tau_s", -0.1}});
+          },
+          &what),
+      "actuation.lag_tau_s");
 }
 
 Json EventWindowsSpec() {

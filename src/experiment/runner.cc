@@ -508,6 +508,17 @@ SensorDelay::SensorDelay(int delay_steps, const std::vector<double>& initial)
     std::copy(initial.begin(), initial.end(), ring_.begin() + slot * size_);
 }
 
+ActuatorLag::ActuatorLag(double tau_s, double dt_s, const double* initial,
+                         int n)
+    : active_(tau_s > 0.0),
+      alpha_(tau_s > 0.0 ? -std::expm1(-dt_s / tau_s) : 1.0),
+      u_(initial, initial + n) {}
+
+const std::vector<double>& ActuatorLag::Step(const double* command) {
+  for (size_t i = 0; i < u_.size(); ++i) u_[i] += alpha_ * (command[i] - u_[i]);
+  return u_;
+}
+
 std::optional<StepFailure> ComputeControl(Controller& controller,
                                           const Observation& measured,
                                           const std::vector<double>& ref,
@@ -646,6 +657,7 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
       ref(controller->reference_size(), 0.0), ctrl(m->nu, 0.0),
       row(layout.columns.size(), 0.0);
   SensorDelay delay(spec.sensors.delay_steps, obs);
+  ActuatorLag lag(spec.actuation.lag_tau_s, dt_s, d->ctrl, m->nu);
   const HealthCheck health(d);
   long last_control_step = -1;
   // The next controller call and logged row, by step (k % period == 0
@@ -680,6 +692,11 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
           ComputeControl(*controller, measured, ref, since_s, &ctrl, d, &timer);
       last_control_step = k;
     }
+    // The lagged input reaches the actuators (and the trace's ctrl columns).
+    if (lag.active()) {
+      const std::vector<double>& u = lag.Step(ctrl.data());
+      std::copy(u.begin(), u.end(), d->ctrl);
+    }
     if (!failure) FinishStep(m, d);
     out.steps = k + 1;
     out.sim_time_s = t_s;
@@ -688,7 +705,8 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
     // and this step's control.
     observer.Observe(m, d, obs.data());
     delay.Push(k, obs.data());
-    RecordRow(layout, t_s, all, obs.data(), ctrl, *controller, row.data());
+    RecordRow(layout, t_s, all, obs.data(), lag.active() ? lag.value() : ctrl,
+              *controller, row.data());
     if (!failure) failure = health.Check(m, d, layout.columns, row.data(), t_s);
     if (!failure)
       failure = CheckLimits(spec.safety.limits, limit_cols, row.data(), t_s);

@@ -208,6 +208,25 @@ class SensorDelay {
   std::vector<double> ring_;
 };
 
+// actuation.lag_tau_s: each actuator's input u follows the controller's
+// command through a first-order lag, u' = (u_cmd - u) / tau, advanced once
+// per timestep by the exact solution for a command held over the step
+// (u += (1 - exp(-dt/tau)) (u_cmd - u)), so it is stable for any tau and
+// the step response is 1 - exp(-t/tau) at every step's end. tau 0: none.
+class ActuatorLag {
+ public:
+  ActuatorLag(double tau_s, double dt_s, const double* initial, int n);
+  bool active() const { return active_; }
+  // Moves u one timestep towards `command`; the actuators' input after it.
+  const std::vector<double>& Step(const double* command);
+  const std::vector<double>& value() const { return u_; }
+
+ private:
+  bool active_;
+  double alpha_;  // the fraction of the gap closed per timestep
+  std::vector<double> u_;
+};
+
 // Why a run ends early, at the step that found it.
 struct StepFailure {
   RunStatus status = RunStatus::kError;

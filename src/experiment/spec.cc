@@ -12,6 +12,7 @@
 #include "core/paths.h"
 #include "core/text.h"
 #include "experiment/compose.h"
+#include "experiment/spec_fields.h"
 #include "plant/plant.h"
 
 namespace ortholab {
@@ -351,7 +352,14 @@ ExperimentSpec ParseExperiment(const Json& doc, const std::string& file) {
   return s;
 }
 
-Json ExperimentToJson(const ExperimentSpec& s) { return WriteConfig(s); }
+Json ExperimentFieldsJson(const ExperimentSpec& s) { return WriteConfig(s); }
+
+Json ExperimentToJson(const ExperimentSpec& s) {
+  Json j = WriteConfig(s);
+  // The default (no lag) is not written: shipped specs keep their identity.
+  if (s.actuation.lag_tau_s == 0.0) j.erase("actuation");
+  return j;
+}
 
 Json ExperimentJsonSchema() {
   Json s = ConfigJsonSchema<ExperimentSpec>();

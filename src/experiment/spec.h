@@ -187,6 +187,21 @@ struct StartSpec {
   }
 };
 
+// How the controller's command reaches the actuators. lag_tau_s > 0: each
+// actuator's input follows the command through a first-order lag,
+// u' = (u_cmd - u) / tau, integrated exactly over each timestep
+// (u += (1 - exp(-dt/tau)) (u_cmd - u)); a slow push-rod drive. 0: none.
+struct ActuationSpec {
+  double lag_tau_s = 0.0;
+
+  template <class Archive>
+  void Serialize(Archive* a) {
+    a->Visit(ORTHOLAB_NVP(lag_tau_s),
+             {"s", "first-order actuator lag time constant (0: none)",
+              Range::NonNegative()});
+  }
+};
+
 struct ExperimentSpec {
   int schema_version = kSpecSchemaVersion;
   std::string name;
@@ -206,6 +221,9 @@ struct ExperimentSpec {
   MetricsSpec metrics;
   SafetySpec safety;
   LoggingSpec logging;
+  // Written only when set (lag_tau_s > 0), so specs without a lag keep their
+  // resolved form and identity.
+  ActuationSpec actuation;
 
   // Not fields: where it came from, the document it was read from (migrated,
   // --set applied: what sweeps and tune set their values in), and what
@@ -424,6 +442,8 @@ void ExperimentSpec::Serialize(Archive* a) {
            FieldMeta{"", "the scored window(s) and statistics"}.Require());
   a->Visit(ORTHOLAB_NVP(safety), {"", "limits that end the run"});
   a->Visit(ORTHOLAB_NVP(logging), {"", "the trace's rows"});
+  a->Visit(ORTHOLAB_NVP(actuation),
+           {"", "how the command reaches the actuators (a lag)"});
   // Read by `ortholab sweep`; a run ignores it.
   a->OnRead([](JsonReader& r) { r.Optional("sweep"); });
   // Drawn by `ortholab sweep` and `tune`; a run checks it and ignores it.

@@ -17,6 +17,7 @@
 #include "report/pivot.h"
 #include "report/report_figures.h"
 #include "report/report_html.h"
+#include "report/report_identify.h"
 #include "report/report_metrics.h"
 #include "report/report_robust.h"
 #include "report/result.h"
@@ -466,7 +467,7 @@ std::string BuildReportPage(const ReportOptions& o) {
 
   // Sweeps (a summary.json beside a sweep.json), and the runs outside them.
   std::vector<SweepInfo> sweeps;
-  std::vector<TuningInfo> tunings, fronts;
+  std::vector<TuningInfo> tunings, fronts, fit_dirs;
   for (auto it = fs::recursive_directory_iterator(o.results_dir);
        it != fs::recursive_directory_iterator(); ++it) {
     // A killed merge's hidden staging folder is no sweep (as CollectResults).
@@ -481,6 +482,13 @@ std::string BuildReportPage(const ReportOptions& o) {
           {dir, fs::relative(dir, o.results_dir).generic_string()});
     }
     const std::string file = it->path().filename().string();
+    // A fit (`ortholab fit`): fit.json beside its history.json.
+    if (file == "fit.json" && it->is_regular_file() &&
+        fs::is_regular_file(it->path().parent_path() / "history.json")) {
+      const fs::path dir = it->path().parent_path();
+      fit_dirs.push_back(
+          {dir, fs::relative(dir, o.results_dir).generic_string()});
+    }
     if ((file == "best.json" || file == "pareto.json") &&
         it->is_regular_file()) {
       const fs::path dir = it->path().parent_path();
@@ -499,6 +507,8 @@ std::string BuildReportPage(const ReportOptions& o) {
   };
   std::vector<TuningInfo> all_tunings = tunings;
   all_tunings.insert(all_tunings.end(), fronts.begin(), fronts.end());
+  // A fit's evaluations (DIR/runs/<id>) are its own, as a tune's.
+  all_tunings.insert(all_tunings.end(), fit_dirs.begin(), fit_dirs.end());
   tunings.erase(
       std::remove_if(tunings.begin(), tunings.end(), in_front_or_tune_dir),
       tunings.end());
@@ -585,6 +595,11 @@ std::string BuildReportPage(const ReportOptions& o) {
   if (!tunings.empty() || !fronts.empty())
     RobustSection(&cx, &page, tunings, fronts, tuning_runs);
   if (!o.tune_dirs.empty()) TuningSection(&cx, &page);
+  std::sort(fit_dirs.begin(), fit_dirs.end(), by_rel);
+  std::vector<FitReport> fits;
+  for (const TuningInfo& f : fit_dirs)
+    fits.push_back({f.rel, ReadJsonFile((f.dir / "fit.json").string())});
+  IdentifySection(&page, fits);
 
   if (cx.shown.size() < cx.loose_figures.size()) {
     page.Heading(2, "Other figures", "figures");

@@ -3,17 +3,20 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <filesystem>
 #include <memory>
 #include <nlopt.hpp>
 #include <optional>
+#include <set>
 
 #include "core/error.h"
 #include "core/files.h"
 #include "core/json_path.h"
 #include "core/text.h"
 #include "experiment/spec.h"
+#include "experiment/spec_fields.h"
 #include "report/result.h"
 #include "report/results_dir.h"
 #include "sweep/tune.h"
@@ -47,6 +50,47 @@ struct FitExperiment {
   std::vector<bool> integer;
 };
 
+// A discrete field (`--param PATH=V1,V2,...`): every value is tried, each
+// with its own continuous fit (a unit reading: xi1 = 50 or 5e7).
+struct ChoiceParam {
+  std::string path;
+  std::vector<double> values;
+};
+
+// "PATH=V1,V2[,...]": at least two distinct finite numbers.
+ChoiceParam ParseChoiceParam(const std::string& text) {
+  const size_t eq = text.find('=');
+  ChoiceParam c;
+  c.path = text.substr(0, eq);
+  const std::string list = text.substr(eq + 1);
+  size_t from = 0;
+  while (from <= list.size()) {
+    const size_t comma = std::min(list.find(',', from), list.size());
+    const std::string item = list.substr(from, comma - from);
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (item.empty() || end != item.c_str() + item.size() || !std::isfinite(v))
+      throw InputError("--param", c.path,
+                       "expected PATH=V1,V2,... (numbers), got '" + item + "'");
+    if (std::find(c.values.begin(), c.values.end(), v) != c.values.end())
+      throw InputError("--param", c.path,
+                       "the value " + item + " is listed twice");
+    c.values.push_back(v);
+    from = comma + 1;
+  }
+  if (c.values.size() < 2)
+    throw InputError("--param", c.path,
+                     "expected at least two values for a discrete field");
+  return c;
+}
+
+// A --param of the discrete form: a value list, no range.
+bool IsChoiceText(const std::string& text) {
+  const size_t eq = text.find('=');
+  return eq != std::string::npos && text.find(',', eq) != std::string::npos &&
+         text.find(':', eq) == std::string::npos;
+}
+
 struct TargetValue {
   double residual = kFitPenalty;
   Json ours;           // our value, null when there is none
@@ -60,6 +104,13 @@ struct FitEval {
   std::map<std::string, std::string> runs;  // experiment -> run id
 };
 
+// One combination of the discrete fields' values and its own fit.
+struct FitBranch {
+  std::vector<double> choice;  // a value per ChoiceParam
+  size_t best = 0;             // its best evaluation (index into history_)
+  std::string nlopt_result;
+};
+
 class Fitter {
  public:
   explicit Fitter(const FitOptions& o) : o_(o) {}
@@ -68,16 +119,24 @@ class Fitter {
  private:
   void Validate();
   double Evaluate(const std::vector<double>& values);
+  // The continuous fit from the start, the discrete fields at `choice`.
+  FitBranch RunBranch(const std::vector<double>& choice);
+  const std::string& PathOf(size_t i) const {
+    return i < params_.size() ? params_[i].path
+                              : choices_[i - params_.size()].path;
+  }
+  size_t ParamCount() const { return params_.size() + choices_.size(); }
   double ToValue(size_t i, double x) const;
   double ToInternal(size_t i, double v) const {
     return params_[i].log ? std::log(v) : v;
   }
   Json ParamsJson(const std::vector<double>& values) const;
   Json TargetJson(size_t t, const TargetValue& v) const;
-  void Write(const std::string& nlopt_result);
+  void Write(const std::vector<FitBranch>& branches);
 
   const FitOptions& o_;
   std::vector<TuneParam> params_;
+  std::vector<ChoiceParam> choices_;
   std::vector<FitExperiment> experiments_;
   nlopt::algorithm algorithm_ = nlopt::LN_BOBYQA;
   std::vector<double> start_values_, start_internal_;
@@ -90,7 +149,21 @@ class Fitter {
 };
 
 void Fitter::Validate() {
-  params_ = ParseTuneParams(o_.params);
+  std::vector<std::string> ranges;
+  std::set<std::string> seen;
+  for (const auto& text : o_.params) {
+    if (!IsChoiceText(text)) {
+      ranges.push_back(text);
+      continue;
+    }
+    choices_.push_back(ParseChoiceParam(text));
+    if (!seen.insert(choices_.back().path).second)
+      throw InputError("--param", choices_.back().path, "given twice");
+  }
+  if (!ranges.empty() || choices_.empty()) params_ = ParseTuneParams(ranges);
+  for (const auto& p : params_)
+    if (!seen.insert(p.path).second)
+      throw InputError("--param", p.path, "given twice");
   bool found = false;
   for (const auto& a : kFitAlgorithms) {
     if (o_.algorithm == a.name) {
@@ -113,23 +186,23 @@ void Fitter::Validate() {
                      "every claim is held out: nothing left to fit");
 
   // The experiments in name order (std::map), each loaded once.
-  std::vector<std::optional<double>> start(params_.size());
+  std::vector<std::optional<double>> start(ParamCount());
   for (const auto& [name, file] : o_.experiments) {
     FitExperiment e;
     e.name = name;
     e.file = file;
     const ExperimentSpec spec = LoadExperiment(file, o_.sets);
-    const Json resolved = ExperimentToJson(spec);
+    const Json resolved = ExperimentFieldsJson(spec);
     e.document = spec.document;
-    for (size_t i = 0; i < params_.size(); ++i) {
+    for (size_t i = 0; i < ParamCount(); ++i) {
       const Json* v = nullptr;
       try {
-        v = &GetAtPath(resolved, params_[i].path, "--param");
+        v = &GetAtPath(resolved, PathOf(i), "--param");
       } catch (const InputError&) {
         continue;  // this experiment runs with the field as it is
       }
       if (!v->is_number())
-        throw InputError("--param", params_[i].path,
+        throw InputError("--param", PathOf(i),
                          "expected a numeric field, got " + DescribeJson(*v) +
                              " in " + file);
       e.param.push_back(static_cast<int>(i));
@@ -138,16 +211,17 @@ void Fitter::Validate() {
     }
     experiments_.push_back(std::move(e));
   }
-  for (size_t i = 0; i < params_.size(); ++i) {
+  for (size_t i = 0; i < ParamCount(); ++i) {
     if (!start[i]) {
       std::string names;
       for (const auto& e : experiments_)
         names += (names.empty() ? "" : ", ") + e.name;
-      throw InputError("--param", params_[i].path,
+      throw InputError("--param", PathOf(i),
                        "no experiment the claims name has this field "
                        "(experiments: " +
                            names + ")");
     }
+    if (i >= params_.size()) continue;  // a discrete field: every value
     auto it = o_.start.find(params_[i].path);
     double v = it != o_.start.end() ? it->second : *start[i];
     v = std::clamp(v, params_[i].lo, params_[i].hi);
@@ -174,11 +248,11 @@ double Fitter::Evaluate(const std::vector<double>& values) {
     for (size_t k = 0; k < e.param.size(); ++k) {
       const double v = values[e.param[k]];
       SetSpecAtPath(
-          doc, params_[e.param[k]].path,
+          doc, PathOf(e.param[k]),
           e.integer[k] ? Json(static_cast<int64_t>(std::llround(v))) : Json(v),
           "--param");
-      what += ", " + params_[e.param[k]].path + "=" +
-              FormatNumber(v, kShortestDigits);
+      what +=
+          ", " + PathOf(e.param[k]) + "=" + FormatNumber(v, kShortestDigits);
     }
     const VariantEvaluation run =
         EvaluateIsolated(doc, e.file, (fs::path(o_.out_dir) / "runs").string(),
@@ -220,7 +294,7 @@ double Fitter::Evaluate(const std::vector<double>& values) {
 
 Json Fitter::ParamsJson(const std::vector<double>& values) const {
   Json p = Json::object();
-  for (size_t i = 0; i < params_.size(); ++i) p[params_[i].path] = values[i];
+  for (size_t i = 0; i < ParamCount(); ++i) p[PathOf(i)] = values[i];
   return p;
 }
 
@@ -240,15 +314,27 @@ Json Fitter::TargetJson(size_t t, const TargetValue& v) const {
           {"best_residual", best_residual_[t]}};
 }
 
-void Fitter::Write(const std::string& nlopt_result) {
+void Fitter::Write(const std::vector<FitBranch>& branches) {
   const fs::path dir(o_.out_dir);
   Json bounds = Json::array();
-  for (size_t i = 0; i < params_.size(); ++i) {
+  for (size_t i = 0; i < ParamCount(); ++i) {
     Json has = Json::array(), lacks = Json::array();
     for (const auto& e : experiments_) {
       const bool in = std::find(e.param.begin(), e.param.end(),
                                 static_cast<int>(i)) != e.param.end();
       (in ? has : lacks).push_back(e.name);
+    }
+    if (i >= params_.size()) {
+      const ChoiceParam& c = choices_[i - params_.size()];
+      bounds.push_back(
+          {{"path", c.path},
+           {"values", c.values},
+           {"lo", *std::min_element(c.values.begin(), c.values.end())},
+           {"hi", *std::max_element(c.values.begin(), c.values.end())},
+           {"log", false},
+           {"experiments", has},
+           {"unchanged_in", lacks}});
+      continue;
     }
     bounds.push_back({{"path", params_[i].path},
                       {"lo", params_[i].lo},
@@ -256,6 +342,20 @@ void Fitter::Write(const std::string& nlopt_result) {
                       {"log", params_[i].log},
                       {"experiments", has},
                       {"unchanged_in", lacks}});
+  }
+  // The branch holding the best evaluation gives the result's nlopt_result.
+  std::string nlopt_result = branches.front().nlopt_result;
+  Json choice_rows = Json::array();
+  for (const FitBranch& b : branches) {
+    if (b.best == best_) nlopt_result = b.nlopt_result;
+    Json values = Json::object();
+    for (size_t c = 0; c < choices_.size(); ++c)
+      values[choices_[c].path] = b.choice[c];
+    choice_rows.push_back({{"choice", values},
+                           {"objective", history_[b.best].objective},
+                           {"best_eval", b.best},
+                           {"params", ParamsJson(history_[b.best].values)},
+                           {"nlopt_result", b.nlopt_result}});
   }
   Json rows = Json::array();
   for (size_t k = 0; k < history_.size(); ++k) {
@@ -312,6 +412,9 @@ void Fitter::Write(const std::string& nlopt_result) {
               {"seed", o_.seed},
               {"penalty", kFitPenalty},
               {"param_bounds", bounds}};
+  // Each combination of the discrete fields with its own best (only when
+  // there are discrete fields).
+  if (!choices_.empty()) doc["choices"] = choice_rows;
   WriteFileAtomic((dir / "fit.json").string(), DumpJson(doc));
   outcome_.fit = doc;
 }
@@ -322,22 +425,16 @@ double NloptObjective(const std::vector<double>& x, std::vector<double>&,
       data))(x);
 }
 
-FitOutcome Fitter::Run() {
-  Validate();
-  std::error_code ec;
-  fs::create_directories(fs::path(o_.out_dir) / "runs", ec);
-  if (ec)
-    throw std::runtime_error("cannot create " + o_.out_dir + ": " +
-                             ec.message());
-  RemoveOrphanTemporaries(o_.out_dir);
-  pool_ = std::make_unique<WorkerPool>(1, VariantJob(&models_),
-                                       o_.isolation.run_memory_MB);
-  best_residual_.assign(o_.targets.size(), kFitPenalty);
-  Evaluate(start_values_);
-
-  std::string result = "maxeval_reached";
-  if (o_.max_evals > 1) {
-    const size_t n = params_.size();
+FitBranch Fitter::RunBranch(const std::vector<double>& choice) {
+  FitBranch branch;
+  branch.choice = choice;
+  const size_t first = history_.size();
+  std::vector<double> start = start_values_;
+  start.insert(start.end(), choice.begin(), choice.end());
+  Evaluate(start);
+  branch.nlopt_result = "maxeval_reached";
+  const size_t n = params_.size();
+  if (o_.max_evals > 1 && n > 0) {
     nlopt::opt opt(algorithm_, static_cast<unsigned>(n));
     std::vector<double> lo(n), hi(n), step(n);
     for (size_t i = 0; i < n; ++i) {
@@ -357,6 +454,7 @@ FitOutcome Fitter::Run() {
           try {
             std::vector<double> v(n);
             for (size_t i = 0; i < n; ++i) v[i] = ToValue(i, x[i]);
+            v.insert(v.end(), choice.begin(), choice.end());
             return Evaluate(v);
           } catch (...) {
             error = std::current_exception();
@@ -370,20 +468,53 @@ FitOutcome Fitter::Run() {
     double fx = 0.0;
     try {
       const nlopt::result r = opt.optimize(x, fx);
-      result = r == nlopt::MAXEVAL_REACHED   ? "maxeval_reached"
-               : r == nlopt::XTOL_REACHED    ? "xtol_reached"
-               : r == nlopt::FTOL_REACHED    ? "ftol_reached"
-               : r == nlopt::STOPVAL_REACHED ? "stopval_reached"
-                                             : "success";
+      branch.nlopt_result = r == nlopt::MAXEVAL_REACHED   ? "maxeval_reached"
+                            : r == nlopt::XTOL_REACHED    ? "xtol_reached"
+                            : r == nlopt::FTOL_REACHED    ? "ftol_reached"
+                            : r == nlopt::STOPVAL_REACHED ? "stopval_reached"
+                                                          : "success";
     } catch (const nlopt::roundoff_limited&) {
-      result = "roundoff_limited";
+      branch.nlopt_result = "roundoff_limited";
     } catch (const nlopt::forced_stop&) {
-      if (!error) result = "forced_stop";
+      if (!error) branch.nlopt_result = "forced_stop";
     }
     if (error) std::rethrow_exception(error);
   }
+  // Strictly better only: ties keep the branch's earliest evaluation.
+  branch.best = first;
+  for (size_t k = first; k < history_.size(); ++k)
+    if (history_[k].objective < history_[branch.best].objective)
+      branch.best = k;
+  return branch;
+}
+
+FitOutcome Fitter::Run() {
+  Validate();
+  std::error_code ec;
+  fs::create_directories(fs::path(o_.out_dir) / "runs", ec);
+  if (ec)
+    throw std::runtime_error("cannot create " + o_.out_dir + ": " +
+                             ec.message());
+  RemoveOrphanTemporaries(o_.out_dir);
+  pool_ = std::make_unique<WorkerPool>(1, VariantJob(&models_),
+                                       o_.isolation.run_memory_MB);
+  best_residual_.assign(o_.targets.size(), kFitPenalty);
+  // Every combination of the discrete fields' values, the first field's
+  // values outermost, each with its own fit (--max-evals each).
+  std::vector<FitBranch> branches;
+  std::vector<size_t> index(choices_.size(), 0);
+  while (true) {
+    std::vector<double> choice;
+    for (size_t c = 0; c < choices_.size(); ++c)
+      choice.push_back(choices_[c].values[index[c]]);
+    branches.push_back(RunBranch(choice));
+    size_t c = choices_.size();
+    while (c > 0 && ++index[c - 1] == choices_[c - 1].values.size())
+      index[--c] = 0;
+    if (c == 0) break;
+  }
   outcome_.evaluations = static_cast<int>(history_.size());
-  Write(result);
+  Write(branches);
   return outcome_;
 }
 

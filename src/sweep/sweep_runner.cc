@@ -21,6 +21,7 @@
 #include "core/paths.h"
 #include "core/text.h"
 #include "experiment/runner.h"
+#include "experiment/spec_fields.h"
 #include "report/identity.h"
 #include "report/result.h"
 #include "sweep/evaluate.h"
@@ -255,9 +256,10 @@ SweepPlan LoadSweepPlan(const std::string& file,
       ParseWithOverrides(base_doc, plan.spec_file, assignments);
   plan.base = ExperimentToJson(base);
   plan.document = base.document;
-  if (!plan.sweep.paths().empty())
-    ValidateSweepPaths(plan.sweep, plan.base, file);
-  if (!shell.paths().empty()) ValidateSweepPaths(shell, plan.base, "--grid");
+  // Axes may name a field the resolved form leaves out at its default.
+  const Json fields = ExperimentFieldsJson(base);
+  if (!plan.sweep.paths().empty()) ValidateSweepPaths(plan.sweep, fields, file);
+  if (!shell.paths().empty()) ValidateSweepPaths(shell, fields, "--grid");
   for (const auto& g : grid) AddShellAxis(g, "--grid", false, &plan.sweep);
   for (const auto& z : zip) AddShellAxis(z, "--zip", true, &plan.sweep);
   if (!uncertainty_json.is_null())

@@ -1,0 +1,114 @@
+#include "report/report_identify.h"
+
+#include "report/report_figures.h"
+#include "report/report_metrics.h"
+
+namespace ortholab {
+namespace {
+
+// A number's cell (its sort key), or "-" for anything else.
+TableCell ValueCell(const Json& v) {
+  TableCell c{CellText(v)};
+  if (v.is_number()) c.number = v.get<double>();
+  return c;
+}
+
+const Json& Or(const Json& j, const std::string& key) { return Member(j, key); }
+
+}  // namespace
+
+std::vector<std::string> FitParamHeader() {
+  return {"parameter", "best", "bounds", "start"};
+}
+
+std::vector<std::vector<TableCell>> FitParamRows(const Json& fit) {
+  std::vector<std::vector<TableCell>> rows;
+  const Json& params = Or(fit, "params");
+  const Json& start = Or(Or(fit, "start"), "params");
+  const Json& bounds = Or(fit, "param_bounds");
+  if (!bounds.is_array()) return rows;
+  for (const Json& b : bounds) {
+    const Json& path = Or(b, "path");
+    const std::string p = path.is_string() ? path.get<std::string>() : "";
+    const bool log = Or(b, "log").is_boolean() && Or(b, "log").get<bool>();
+    rows.push_back({TableCell(p), ValueCell(Or(params, p)),
+                    TableCell("[" + CellText(Or(b, "lo")) + ", " +
+                              CellText(Or(b, "hi")) + (log ? "], log" : "]")),
+                    ValueCell(Or(start, p))});
+  }
+  return rows;
+}
+
+std::vector<std::string> FitClaimHeader() {
+  return {"claim", "metric",   "paper",  "band (+-)",
+          "ours",  "residual", "within", "best residual"};
+}
+
+std::vector<std::vector<TableCell>> FitClaimRows(const Json& fit,
+                                                 const std::string& key) {
+  std::vector<std::vector<TableCell>> rows;
+  const Json& targets = Or(fit, key);
+  if (!targets.is_array()) return rows;
+  for (const Json& t : targets) {
+    const Json& within = Or(t, "within");
+    rows.push_back(
+        {TableCell(CellText(Or(t, "id"))), TableCell(CellText(Or(t, "metric"))),
+         ValueCell(Or(t, "paper")), ValueCell(Or(t, "tolerance")),
+         ValueCell(Or(t, "ours")), ValueCell(Or(t, "residual")),
+         TableCell(within.is_boolean() ? (within.get<bool>() ? "yes" : "no")
+                                       : "-"),
+         ValueCell(Or(t, "best_residual"))});
+  }
+  return rows;
+}
+
+std::string UnreachableText(const Json& fit) {
+  const Json& u = Or(fit, "unreachable");
+  size_t targets = 0;
+  for (const char* key : {"fitted", "holdout"})
+    if (Or(fit, key).is_array()) targets += Or(fit, key).size();
+  if (!u.is_array() || u.empty())
+    return "every one of the " + std::to_string(targets) +
+           " claims is within tolerance at some evaluated set-up";
+  std::string list;
+  for (const Json& c : u) {
+    const Json& held = Or(c, "holdout");
+    list += (list.empty() ? "" : ", ") + CellText(Or(c, "id")) + " (" +
+            (held.is_boolean() && held.get<bool>() ? "held out, " : "") +
+            "best " + CellText(Or(c, "best_residual")) + ")";
+  }
+  return std::to_string(u.size()) + " of " + std::to_string(targets) +
+         " claims no evaluated set-up brings within tolerance: " + list;
+}
+
+void IdentifySection(ReportPage* page, const std::vector<FitReport>& fits) {
+  if (fits.empty()) return;
+  page->Heading(2, "Identified set-up", "identify");
+  page->Paragraph(
+      "The set-up the paper leaves unstated, fitted to its tables with "
+      "`ortholab fit` within plausibility bounds (docs/paper_a.md, "
+      "\"Identified set-up and the actuator-lag reading\"): residuals are in "
+      "tolerance units (<= 1 is \"reproduced\"); held-out claims were not "
+      "fitted to. The actuator-lag readings are the verdict rows labelled "
+      "\"reading\" in the paper's verdict table and the sweeps named "
+      "*_sweep_lag.");
+  for (const FitReport& f : fits) {
+    page->Heading(3, "Fit: " + f.rel, AnchorId("fit", f.rel));
+    page->Paragraph("Objective " + CellText(Or(f.fit, "objective")) + " (" +
+                    CellText(Or(f.fit, "loss")) + ", start " +
+                    CellText(Or(Or(f.fit, "start"), "objective")) + ") after " +
+                    CellText(Or(f.fit, "evaluations")) + " evaluations of " +
+                    CellText(Or(f.fit, "claims_file")) + ".");
+    page->Table(FitParamHeader(), FitParamRows(f.fit), false);
+    page->Paragraph("Fitted claims:");
+    page->Table(FitClaimHeader(), FitClaimRows(f.fit, "fitted"), false);
+    const auto held = FitClaimRows(f.fit, "holdout");
+    if (!held.empty()) {
+      page->Paragraph("Held-out claims (predicted, not fitted):");
+      page->Table(FitClaimHeader(), held, false);
+    }
+    page->Paragraph("Unreachable: " + UnreachableText(f.fit) + ".");
+  }
+}
+
+}  // namespace ortholab
