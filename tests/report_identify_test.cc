@@ -36,7 +36,9 @@ Json FitJson() {
        "best_residual": 5.9}],
     "param_bounds": [
       {"path": "actuation.lag_tau_s", "lo": 0.05, "hi": 3, "log": false},
-      {"path": "controller.ke_min_Npm", "lo": 10, "hi": 2500, "log": true}]})");
+      {"path": "controller.ke_min_Npm", "lo": 10, "hi": 2500, "log": true},
+      {"path": "controller.xi1", "values": [50, 5e7], "lo": 50, "hi": 5e7,
+       "log": false}]})");
 }
 
 std::vector<std::string> Texts(const std::vector<TableCell>& row) {
@@ -47,7 +49,7 @@ std::vector<std::string> Texts(const std::vector<TableCell>& row) {
 
 TEST(ReportIdentifyTest, ParamRowsHoldTheBestValueBoundsAndStart) {
   const auto rows = FitParamRows(FitJson());
-  ASSERT_EQ(rows.size(), 2u);
+  ASSERT_EQ(rows.size(), 3u);
   ASSERT_EQ(rows[0].size(), FitParamHeader().size());
   EXPECT_EQ(Texts(rows[0]),
             (std::vector<std::string>{"actuation.lag_tau_s", "1.62",
@@ -56,6 +58,11 @@ TEST(ReportIdentifyTest, ParamRowsHoldTheBestValueBoundsAndStart) {
             (std::vector<std::string>{"controller.ke_min_Npm", "412.5",
                                       "[10, 2500], log", "100"}));
   EXPECT_EQ(rows[1][1].number, 412.5);
+  // A discrete field: the values, no range; its value and start are "-"
+  // where fit.json gives none.
+  EXPECT_EQ(Texts(rows[2]),
+            (std::vector<std::string>{"controller.xi1", "-", "one of 50, 5e+07",
+                                      "-"}));
 }
 
 TEST(ReportIdentifyTest, ClaimRowsShowResidualsAndWhetherWithin) {

@@ -31,9 +31,15 @@ std::vector<std::vector<TableCell>> FitParamRows(const Json& fit) {
     const Json& path = Or(b, "path");
     const std::string p = path.is_string() ? path.get<std::string>() : "";
     const bool log = Or(b, "log").is_boolean() && Or(b, "log").get<bool>();
-    rows.push_back({TableCell(p), ValueCell(Or(params, p)),
-                    TableCell("[" + CellText(Or(b, "lo")) + ", " +
-                              CellText(Or(b, "hi")) + (log ? "], log" : "]")),
+    std::string range = "[" + CellText(Or(b, "lo")) + ", " +
+                        CellText(Or(b, "hi")) + (log ? "], log" : "]");
+    // A discrete field: the values it was fitted at.
+    if (Or(b, "values").is_array()) {
+      range = "one of";
+      for (const Json& v : Or(b, "values"))
+        range += (range == "one of" ? " " : ", ") + CellText(v);
+    }
+    rows.push_back({TableCell(p), ValueCell(Or(params, p)), TableCell(range),
                     ValueCell(Or(start, p))});
   }
   return rows;

@@ -23,7 +23,8 @@ struct FitReport {
 // The columns of FitParamRows: parameter, best value, bounds, start.
 std::vector<std::string> FitParamHeader();
 // One row per fitted parameter (param_bounds order): its path, the best
-// value, "[lo, hi]" (", log" for a log axis), the start value.
+// value, "[lo, hi]" (", log" for a log axis; "one of V1, V2" for a
+// discrete field), the start value.
 std::vector<std::vector<TableCell>> FitParamRows(const Json& fit);
 
 // The columns of FitClaimRows.
