@@ -51,6 +51,44 @@ TEST(Stats, ExcursionsPastALimit) {
             0.0);
 }
 
+TEST(Stats, ExcursionTravelCountsEveryCrossingOfTheBound) {
+  // A lower bound at 0.45: one clean excursion to 2 mm, then a trajectory
+  // that fluctuates at the bound (1, 0.5, 1 mm deep, back inside between).
+  std::vector<double> limit(9, 0.45);
+  std::vector<double> t = Times(1.0, 9);
+  std::vector<double> once = {0.46, 0.448, 0.46, 0.46, 0.46,
+                              0.46, 0.46,  0.46, 0.46};
+  std::vector<double> fluctuating = {0.46,  0.449, 0.45, 0.4495, 0.451,
+                                     0.449, 0.46,  0.46, 0.46};
+  EXPECT_NEAR(
+      ComputeStat(StatKind::kExcursionTravelBelow, t, once, limit, 0, {}),
+      0.002, 1e-15);
+  // Three excursions, 1 + 0.5 + 1 mm, though none is deeper than 1 mm.
+  EXPECT_NEAR(ComputeStat(StatKind::kExcursionTravelBelow, t, fluctuating,
+                          limit, 0, {}),
+              0.0025, 1e-15);
+  EXPECT_NEAR(
+      ComputeStat(StatKind::kExcursionBelow, t, fluctuating, limit, 0, {}),
+      0.001, 1e-15);
+  // A window that starts past the bound counts that depth once.
+  EXPECT_NEAR(
+      ComputeStat(StatKind::kExcursionTravelBelow, t, once, limit, 1.0, 1.0),
+      0.002, 1e-15);
+  // Above an upper bound (the mirror image), and never past it: zero.
+  std::vector<double> mirror(9);
+  for (int i = 0; i < 9; ++i) mirror[i] = 0.9 - fluctuating[i];
+  EXPECT_NEAR(
+      ComputeStat(StatKind::kExcursionTravelAbove, t, mirror, limit, 0, {}),
+      0.0025, 1e-12);
+  std::vector<double> inside(9, 0.5);
+  EXPECT_EQ(
+      ComputeStat(StatKind::kExcursionTravelBelow, t, inside, limit, 0, {}),
+      0.0);
+  EXPECT_EQ(StatKindFromName("excursion_travel_below"),
+            StatKind::kExcursionTravelBelow);
+  EXPECT_TRUE(StatNeedsReference(StatKind::kExcursionTravelAbove));
+}
+
 TEST(Stats, ReversalLagOfADelayedSine) {
   // r = sin(2 pi t / 5), y = r delayed by 40 ms: every turning point of y is
   // 40 ms after r's, to the 1 ms sampling.

@@ -23,6 +23,8 @@ const Named kStats[] = {
     {"rms_error", StatKind::kRmsError},
     {"excursion_below", StatKind::kExcursionBelow},
     {"excursion_above", StatKind::kExcursionAbove},
+    {"excursion_travel_below", StatKind::kExcursionTravelBelow},
+    {"excursion_travel_above", StatKind::kExcursionTravelAbove},
     {"reversal_lag", StatKind::kReversalLag},
     {"rms_increment", StatKind::kRmsIncrement},
     {"mean_abs_second_difference", StatKind::kMeanAbsSecondDifference},
@@ -87,6 +89,8 @@ bool StatNeedsReference(StatKind kind) {
     case StatKind::kRmsError:
     case StatKind::kExcursionBelow:
     case StatKind::kExcursionAbove:
+    case StatKind::kExcursionTravelBelow:
+    case StatKind::kExcursionTravelAbove:
     case StatKind::kReversalLag:
     case StatKind::kEnergy:
       return true;
@@ -178,6 +182,14 @@ void StatAccumulator::Add(double t_s, double y, double r) {
     case StatKind::kExcursionAbove:
       acc_ = std::max(acc_, y - r);
       break;
+    case StatKind::kExcursionTravelBelow:
+    case StatKind::kExcursionTravelAbove: {
+      const double e = std::max(
+          0.0, kind_ == StatKind::kExcursionTravelBelow ? r - y : y - r);
+      acc_ += std::max(0.0, e - prev_y_);  // prev_y_: the last excursion
+      prev_y_ = e;
+      break;
+    }
     case StatKind::kReversalLag:
       if (std::optional<size_t> turn = finder_.Add(r)) {
         any_turn_ = true;
@@ -258,6 +270,8 @@ double StatAccumulator::Result() {
     case StatKind::kMaxAbsError:
     case StatKind::kExcursionBelow:
     case StatKind::kExcursionAbove:
+    case StatKind::kExcursionTravelBelow:
+    case StatKind::kExcursionTravelAbove:
     case StatKind::kEnergy:
       return acc_;
     case StatKind::kRmsIncrement:

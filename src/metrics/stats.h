@@ -22,8 +22,14 @@ enum class StatKind {
   kRmsError,        // sqrt(mean (y - r)^2)
   kExcursionBelow,  // max(0, max(r - y)): how far y went below r
   kExcursionAbove,  // max(0, max(y - r)): how far y went above r
-  kReversalLag,     // mean delay of y behind r around r's turning points, s
-  kRmsIncrement,    // sqrt(mean (y_i - y_{i-1})^2): a torque's change a row
+  // Sum of the increases of the excursion e = max(0, r - y) (from e = 0
+  // before the window): the depth y travels past a lower bound r, in and
+  // out, counted once. One excursion to depth d gives d; a trajectory that
+  // fluctuates at the bound, crossing it n times as deep, n d.
+  kExcursionTravelBelow,
+  kExcursionTravelAbove,  // the same past an upper bound, e = max(0, y - r)
+  kReversalLag,   // mean delay of y behind r around r's turning points, s
+  kRmsIncrement,  // sqrt(mean (y_i - y_{i-1})^2): a torque's change a row
   kMeanAbsSecondDifference,  // mean |y_i - 2 y_{i-1} + y_{i-2}|: chatter
   kEnergy,  // trapezoid integral of |y r| dt: y a torque, r a velocity
 };

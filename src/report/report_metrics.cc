@@ -64,6 +64,7 @@ Direction DirectionOf(const std::string& key, const Json& result) {
     const std::string kind = st.value("stat", "");
     if (kind == "max_abs_error" || kind == "rms_error" ||
         kind == "excursion_below" || kind == "excursion_above" ||
+        kind == "excursion_travel_below" || kind == "excursion_travel_above" ||
         kind == "rms_increment" || kind == "energy" ||
         kind == "mean_abs_second_difference")
       return Direction::kMin;
