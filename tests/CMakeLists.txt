@@ -22,7 +22,8 @@ set(ORTHOLAB_TESTS_model ik linearize linearize_stirling linearize_timing)
 set(ORTHOLAB_TESTS_controllers admittance controller_contract impedance
                                impedance_filter joint_tracker mpc pid3 plugin_handshake
                                registry)
-set(ORTHOLAB_TESTS_experiment compose compute_timer environment fixator_model hand inspect
+set(ORTHOLAB_TESTS_experiment compose compute_timer environment fixator_model hand
+                              hand_estimate inspect
                               observation runner runner_integrator runner_stages
                               signal spec spline joint_reference uncertainty
                               xmate_model)

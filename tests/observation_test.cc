@@ -94,6 +94,46 @@ TEST(ObservationTest, DerivedNormIsTheMagnitude) {
   EXPECT_EQ(SensorsToJson(Parse(SensorsToJson(spec))), SensorsToJson(spec));
 }
 
+TEST(ObservationTest, HandEstimateChannelIsTheEstimatorsNorm) {
+  // A 1 kg slider on z under gravity, at rest with its motor off: the joint
+  // torques read its weight as a 9.81 N push on the grip.
+  const char xml[] = R"(
+<mujoco>
+  <option gravity="0 0 -9.81"/>
+  <worldbody>
+    <body name="b"><joint name="z" type="slide" axis="0 0 1"/>
+      <geom size=".1" mass="1"/><site name="grip"/></body>
+  </worldbody>
+  <actuator><motor joint="z"/></actuator>
+</mujoco>)";
+  ModelPtr model = LoadModelFromString(xml);
+  Plant plant(model.get());
+  SensorsSpec spec = Parse(Json::parse(R"({"derived": [
+      {"name": "hand", "type": "hand_estimate", "site": "grip"},
+      {"name": "hand_z", "type": "hand_estimate", "site": "grip",
+       "component": "z"}]})"));
+  Observer obs(spec, plant, "spec.json");
+  mjData* d = plant.data();
+  mj_forward(plant.model(), d);
+  obs.SampleJoints(d);
+  std::vector<double> v(obs.size());
+  obs.Observe(plant.model(), d, v.data());
+  HandForceEstimator estimator(plant.model(), 0);
+  const Eigen::Vector3d f = estimator.Estimate(d);
+  EXPECT_EQ(v[plant.FindChannel("hand")], f.norm());
+  EXPECT_EQ(v[plant.FindChannel("hand_z")], f[2]);
+  EXPECT_NEAR(f[2], 9.81, 1e-6);
+  EXPECT_EQ(SensorsToJson(Parse(SensorsToJson(spec))), SensorsToJson(spec));
+  try {
+    Observer bad(Parse(Json::parse(R"({"derived": [
+        {"name": "h", "type": "hand_estimate", "site": "tip"}]})")),
+                 plant, "spec.json");
+    ADD_FAILURE() << "no error for a missing site";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.path(), "sensors.derived.0.site");
+  }
+}
+
 TEST(ObservationTest, NoiseIsSeededAndHasTheRequestedSpread) {
   ModelPtr model = LoadModelFromString(kXml);
   auto draw = [&](uint64_t seed) {

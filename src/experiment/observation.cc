@@ -70,6 +70,17 @@ Observer::Observer(const SensorsSpec& spec, Plant& plant,
         d.inputs.push_back(adr);
       }
       d.gains = ds.gains;
+    } else if (ds.type == "hand_estimate") {
+      const int site = mj_name2id(plant.model(), mjOBJ_SITE, ds.site.c_str());
+      if (site < 0) {
+        throw InputError(file, path + ".site",
+                         "the model has no site '" + ds.site + "'");
+      }
+      d.hand = std::make_shared<HandForceEstimator>(plant.model(), site);
+      d.component = ds.component == "x"   ? 0
+                    : ds.component == "y" ? 1
+                    : ds.component == "z" ? 2
+                                          : -1;
     } else {
       d.tendon = mj_name2id(plant.model(), mjOBJ_TENDON, ds.tendon.c_str());
       if (d.tendon < 0) {
@@ -101,6 +112,8 @@ void Observer::SampleJoints(const mjData* d) {
 }
 
 void Observer::Observe(const mjModel* m, const mjData* d, double* obs) {
+  // hand_estimate reads d itself: the state whose forces mj_step2 (or
+  // mj_forward) computed, as the row's sensors.
   for (int i = 0; i < nsensordata_; ++i) obs[i] = d->sensordata[i];
   const std::vector<JointChannel>& joints = plant_->joint_channels();
   ORTHOLAB_CHECK(joint_values_.size() == joints.size(),
@@ -111,7 +124,10 @@ void Observer::Observe(const mjModel* m, const mjData* d, double* obs) {
   for (const Noise& n : noise_) obs[n.adr] += n.std * rng_.Next();
   for (const Derived& c : derived_) {
     double v = 0.0;
-    if (c.tendon >= 0) {
+    if (c.hand) {
+      const Eigen::Vector3d f = c.hand->Estimate(d);
+      v = c.component < 0 ? f.norm() : f[c.component];
+    } else if (c.tendon >= 0) {
       // The spring force MuJoCo applies (passive stiffness and damping),
       // with the sign of a tension: positive when the tendon is stretched.
       v = m->tendon_stiffness[c.tendon] *

@@ -7,10 +7,12 @@
 #include <ortholab/config.h>
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "core/json_reader.h"
+#include "experiment/hand_estimate.h"
 #include "plant/plant.h"
 
 namespace ortholab {
@@ -32,18 +34,23 @@ struct NoiseSpec {
 struct DerivedSpec {
   std::string name;
   // "sum": sum of gains * inputs; "norm": sqrt(sum (gains * inputs)^2),
-  // e.g. the magnitude of a 3-D force; "tendon_force": a spring's tension.
+  // e.g. the magnitude of a 3-D force; "tendon_force": a spring's tension;
+  // "hand_estimate": the hand force paper B's arm measures from its joint
+  // torques (experiment/hand_estimate.h).
   std::string type;
   std::vector<std::string> inputs;  // sum, norm: channels
   std::vector<double> gains;        // sum, norm: one per input (default 1)
   std::string tendon;               // tendon_force
+  std::string site;                 // hand_estimate: the grip site
+  std::string component = "norm";   // hand_estimate: norm, x, y or z
 
   template <class Archive>
   void Serialize(Archive* a) {
     a->Visit(ORTHOLAB_NVP(name), FieldMeta{"", "the new channel"}.Require());
-    a->Visit(ORTHOLAB_NVP(type), FieldMeta{"", "how it is computed"}
-                                     .Choices({"sum", "norm", "tendon_force"})
-                                     .Require());
+    a->Visit(ORTHOLAB_NVP(type),
+             FieldMeta{"", "how it is computed"}
+                 .Choices({"sum", "norm", "tendon_force", "hand_estimate"})
+                 .Require());
     if (type == "sum" || type == "norm") {
       a->Visit(ORTHOLAB_NVP(inputs), {"", "the channels combined"});
       a->OnRead([this](JsonReader& r) {
@@ -53,16 +60,24 @@ struct DerivedSpec {
       a->Visit(ORTHOLAB_NVP(gains),
                FieldMeta{"", "one per input (default 1)"}.Shape(
                    ListShape::Exactly(inputs.size())));
+    } else if (type == "hand_estimate") {
+      a->Visit(
+          ORTHOLAB_NVP(site),
+          FieldMeta{"", "the grip site the force is referred to"}.Require());
+      a->Visit(ORTHOLAB_NVP(component),
+               FieldMeta{"N", "the force's magnitude or a world axis"}.Choices(
+                   {"norm", "x", "y", "z"}));
     } else {
       a->Visit(ORTHOLAB_NVP(tendon), FieldMeta{"", "the spring"}.Require());
     }
   }
   // One of each type, for its JSON Schema (ConfigSchema).
   static std::vector<DerivedSpec> SchemaVariants() {
-    std::vector<DerivedSpec> out(3);
+    std::vector<DerivedSpec> out(4);
     out[0].type = "sum";
     out[1].type = "norm";
     out[2].type = "tendon_force";
+    out[3].type = "hand_estimate";
     return out;
   }
 };
@@ -139,6 +154,9 @@ class Observer {
     std::vector<double> gains;
     int tendon = -1;
     bool norm = false;
+    // hand_estimate: the estimator and the component (-1: the norm).
+    std::shared_ptr<HandForceEstimator> hand;
+    int component = -1;
     double length_m = 0.0, velocity_mps = 0.0;  // the tendon's, sampled
   };
   const Plant* plant_ = nullptr;
