@@ -52,7 +52,7 @@ class HandEstimateTest : public ::testing::Test {
   // The hand's force, applied at the grip site.
   void PushAtGrip(const Eigen::Vector3d& force_N) {
     mju_zero(d_->xfrc_applied, 6 * m_->nbody);
-    mj_kinematics(m_, d_);
+    mj_forward(m_, d_);  // the Jacobian needs com and cdof
     const mjtNum f[3] = {force_N[0], force_N[1], force_N[2]};
     const mjtNum torque[3] = {0, 0, 0};
     mj_applyFT(m_, d_, f, torque, d_->site_xpos + 3 * site_, 2,
