@@ -48,6 +48,8 @@ find_package(PkgConfig REQUIRED)
 # OSMesa: its headers only; libOSMesa is loaded with dlopen when rendering.
 pkg_check_modules(OSMESA REQUIRED osmesa)
 find_package(ZLIB REQUIRED)
+# SQLite (libsqlite3-dev): a sweep's results store (src/report/results_store.cc).
+find_package(SQLite3 REQUIRED)
 # ALGLIB (libalglib-dev, reference QP backend, only in the module
 # libortholab_alglib.so): found by hand, its headers sit in libalglib/ and
 # are included without that prefix.
@@ -267,7 +269,8 @@ target_link_libraries(ortholab_experiment PUBLIC ortholab_core_internal
 # src/report: result files, tables, checks, the report page.
 ortholab_static_layer(ortholab_report src/report/*.cc)
 target_link_libraries(ortholab_report PUBLIC ortholab_experiment
-                                      PRIVATE tinyxml2::tinyxml2)
+                                      PRIVATE tinyxml2::tinyxml2
+                                              SQLite::SQLite3)
 target_include_directories(ortholab_report PRIVATE ${ORTHOLAB_GEN_DIR})
 # The build type and sanitizers are part of a run's identity (identity.cc).
 set(ORTHOLAB_BUILD_KIND "${CMAKE_BUILD_TYPE}")

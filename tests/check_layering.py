@@ -74,6 +74,7 @@ EXCLUSIVE = [
     ("pybind11/", {"pyplugin", "python"}),
     ("Python.h", {"pyplugin"}),
     ("tinyxml2.h", {"report"}),
+    ("sqlite3.h", {"report"}),
 ]
 # Headers exposed by a layer's own headers: allowed from that layer up.
 INTERFACE = [

@@ -105,8 +105,9 @@ class RunFolderWriter final : public TraceSink {
  public:
   // The folder is made when the first file is: a run that fails before it
   // starts leaves nothing.
-  RunFolderWriter(std::string dir, bool trace)
-      : dir_(std::move(dir)), trace_(trace) {}
+  // `write`: false writes nothing (no folder, no trace), only Commit's texts.
+  RunFolderWriter(std::string dir, bool trace, bool write = true)
+      : dir_(std::move(dir)), trace_(trace && write), write_(write) {}
 
   void Begin(const std::vector<std::string>& columns) override {
     if (!trace_) return;
@@ -126,25 +127,22 @@ class RunFolderWriter final : public TraceSink {
     file_.reset();
   }
 
-  // Adds the checksums to `result` and commits; returns the result.
-  Json Commit(Json result, const Json* timing) {
-    Prepare();
+  // Adds the checksums to `result` and commits; returns the result and
+  // sets *texts (if given) to the files' bytes.
+  Json Commit(Json result, const Json* timing, RunTexts* texts = nullptr) {
+    if (write_) Prepare();
     if (csv_) {
       csv_.reset();  // flushes its rows into the file's stream
       file_->Flush();
       result[kTraceKey] = {{"bytes", file_->bytes()},
                            {"fnv1a64", file_->Fnv1a64Hex()}};
     }
-    result[kSpecKey] = SpecChecksum(result["spec"]);
-    result[kContentKey] = ResultContentChecksum(result);
-    std::string timing_text;
-    if (timing != nullptr) {
-      Json t = *timing;
-      t[kTimingResultKey] = result[kContentKey];
-      timing_text = DumpJson(t);
-    }
-    CommitRunFolder(dir_, file_.get(), timing ? &timing_text : nullptr,
-                    DumpJson(result));
+    RunTexts own;
+    RunTexts& t = texts != nullptr ? *texts : own;
+    t = SealRunTexts(std::move(result), timing, &result);
+    if (write_)
+      CommitRunFolder(dir_, file_.get(), timing ? &t.timing : nullptr,
+                      t.result);
     file_.reset();
     return result;
   }
@@ -155,7 +153,7 @@ class RunFolderWriter final : public TraceSink {
     prepared_ = true;
   }
   std::string dir_;
-  bool trace_;
+  bool trace_, write_;
   bool prepared_ = false;
   std::unique_ptr<AtomicFileWriter> file_;
   std::unique_ptr<TraceCsvWriter> csv_;  // writes into file_: destroyed first
@@ -175,18 +173,12 @@ Json ReadTiming(const std::string& dir, const Json& result, std::string* text) {
   return ours ? t : Json();
 }
 
-// VerifyResult, also giving the result's text (CopyRunFolder copies it).
-bool ReadVerifiedResult(const std::string& dir, Json* result, std::string* text,
-                        std::string* why, const VerifyOptions& options) {
-  const std::string path = InDir(dir, kResultFileName);
+// VerifyResultText of result.json's text `text`, named `path`.
+bool VerifyText(const std::string& text, const std::string& path,
+                const std::string& dir, Json* result, std::string* why,
+                const VerifyOptions& options) {
   std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) return Fail(why, "no result.json");
-  try {
-    *text = ReadTextFile(path, kMaxJsonBytes);
-  } catch (const InputError& e) {
-    return Fail(why, e.message());
-  }
-  Json r = ParseOwnJson(*text, path);
+  Json r = ParseOwnJson(text, path);
   if (r.is_discarded() || !r.is_object())
     return Fail(why, "not a JSON object within the input limits");
   const auto experiment = r.find("experiment");
@@ -235,7 +227,62 @@ bool ReadVerifiedResult(const std::string& dir, Json* result, std::string* text,
   return true;
 }
 
+// VerifyResult, also giving the result's text (CopyRunFolder copies it).
+bool ReadVerifiedResult(const std::string& dir, Json* result, std::string* text,
+                        std::string* why, const VerifyOptions& options) {
+  const std::string path = InDir(dir, kResultFileName);
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) return Fail(why, "no result.json");
+  try {
+    *text = ReadTextFile(path, kMaxJsonBytes);
+  } catch (const InputError& e) {
+    return Fail(why, e.message());
+  }
+  return VerifyText(*text, path, dir, result, why, options);
+}
+
+// ReadCompleteRun's checks of a verified result `r` against `spec` and
+// `identity`.
+Json CompleteOf(Json r, const Json& spec, const Json& identity,
+                std::vector<std::string>* why) {
+  if (r[kSpecKey] != SpecChecksum(spec) || r["spec"] != spec) {
+    // A folder an older ortholab wrote: its spec is of an older schema
+    // (defaults left out), so the run is redone in the current one.
+    const Json& stored = r["spec"];
+    const Json old_version =
+        stored.is_object() ? stored.value("schema_version", Json(1)) : Json();
+    const Json new_version = spec.value("schema_version", Json(1));
+    if (why != nullptr && old_version != new_version) {
+      *why = {"spec schema_version " + old_version.dump() + " (now " +
+              new_version.dump() + ")"};
+    }
+    return nullptr;
+  }
+  const Json stored = r.value("identity", Json());
+  if (stored != identity) {
+    if (why != nullptr) *why = IdentityDifferences(stored, identity);
+    return nullptr;
+  }
+  return r;
+}
+
 }  // namespace
+
+bool VerifyResultText(const std::string& text, const std::string& dir,
+                      Json* result, std::string* why,
+                      const VerifyOptions& options) {
+  return VerifyText(text, InDir(dir, kResultFileName), dir, result, why,
+                    options);
+}
+
+Json ReadCompleteRunText(const std::string& text, const std::string& dir,
+                         const Json& spec, const Json& identity,
+                         std::vector<std::string>* why) {
+  if (why != nullptr) why->clear();
+  Json r;
+  if (!VerifyResultText(text, dir, &r, nullptr, kWithTrace)) return nullptr;
+  return CompleteOf(std::move(r), spec, identity, why);
+}
 
 bool VerifyResult(const std::string& dir, Json* result, std::string* why,
                   const VerifyOptions& options) {
@@ -320,6 +367,11 @@ Json ReadRunTiming(const std::string& dir, const Json& result) {
   return ReadTiming(dir, result, &text);
 }
 
+std::string ReadRunTimingText(const std::string& dir, const Json& result) {
+  std::string text;
+  return ReadTiming(dir, result, &text).is_null() ? std::string() : text;
+}
+
 std::string TraceCsv(const Trace& trace) {
   std::ostringstream os;
   WriteTraceCsv(os, trace.columns, trace.values);
@@ -336,14 +388,28 @@ std::string ResultContentChecksum(const Json& result) {
   return Fnv1a64Hex(DumpJson(copy));
 }
 
+RunTexts SealRunTexts(Json result, const Json* timing, Json* sealed) {
+  result[kSpecKey] = SpecChecksum(result["spec"]);
+  result[kContentKey] = ResultContentChecksum(result);
+  RunTexts texts;
+  texts.result = DumpJson(result);
+  if (timing != nullptr) {
+    Json t = *timing;
+    t[kTimingResultKey] = result[kContentKey];
+    texts.timing = DumpJson(t);
+  }
+  if (sealed != nullptr) *sealed = std::move(result);
+  return texts;
+}
+
 Json RunIntoFolder(const std::string& dir, const ExperimentSpec& spec,
                    const std::function<const mjModel*()>& get_model,
-                   const RunFolderOptions& options) {
-  ClearEarlierRun(dir);
+                   const RunFolderOptions& options, RunTexts* texts) {
+  if (options.write_folder) ClearEarlierRun(dir);
   // Before the run: the identity of the files as the run reads them.
   const Json identity =
       options.identity.is_null() ? RunIdentity(spec) : options.identity;
-  RunFolderWriter writer(dir, options.trace);
+  RunFolderWriter writer(dir, options.trace, options.write_folder);
   RunLoopOptions loop;
   loop.trace_sink = &writer;
   loop.keep_trace = false;  // the rows go to disk, not into memory
@@ -359,21 +425,22 @@ Json RunIntoFolder(const std::string& dir, const ExperimentSpec& spec,
     out.metrics = Json::object();
   }
   const Json timing = TimingJson(out);
-  return writer.Commit(ResultJson(spec, out, identity), &timing);
+  return writer.Commit(ResultJson(spec, out, identity), &timing, texts);
 }
 
 Json WriteRejectedRun(const std::string& dir, const Json& doc,
-                      const std::string& message, const Json& identity) {
-  RunFolderWriter writer(dir, false);
-  return writer.Commit(ErrorResultJson(doc, message, identity), nullptr);
+                      const std::string& message, const Json& identity,
+                      RunTexts* texts) {
+  RunFolderWriter writer(dir, false, texts == nullptr || !dir.empty());
+  return writer.Commit(ErrorResultJson(doc, message, identity), nullptr, texts);
 }
 
 Json WriteFailedRun(const std::string& dir, const Json& doc,
                     const std::string& status, const std::string& message,
-                    const Json& identity) {
-  RunFolderWriter writer(dir, false);
+                    const Json& identity, RunTexts* texts) {
+  RunFolderWriter writer(dir, false, texts == nullptr || !dir.empty());
   return writer.Commit(FailedResultJson(doc, status, message, identity),
-                       nullptr);
+                       nullptr, texts);
 }
 
 std::string WriteRunFiles(const std::string& out_dir,
@@ -407,25 +474,7 @@ Json ReadCompleteRun(const std::string& dir, const Json& spec,
   if (why != nullptr) why->clear();
   Json r;
   if (!VerifyResult(dir, &r, nullptr, kWithTrace)) return nullptr;
-  if (r[kSpecKey] != SpecChecksum(spec) || r["spec"] != spec) {
-    // A folder an older ortholab wrote: its spec is of an older schema
-    // (defaults left out), so the run is redone in the current one.
-    const Json& stored = r["spec"];
-    const Json old_version =
-        stored.is_object() ? stored.value("schema_version", Json(1)) : Json();
-    const Json new_version = spec.value("schema_version", Json(1));
-    if (why != nullptr && old_version != new_version) {
-      *why = {"spec schema_version " + old_version.dump() + " (now " +
-              new_version.dump() + ")"};
-    }
-    return nullptr;
-  }
-  const Json stored = r.value("identity", Json());
-  if (stored != identity) {
-    if (why != nullptr) *why = IdentityDifferences(stored, identity);
-    return nullptr;
-  }
-  return r;
+  return CompleteOf(std::move(r), spec, identity, why);
 }
 
 Json ReadCompleteRunById(const std::string& dir, const std::string& spec_id) {

@@ -66,6 +66,8 @@ Json ComputeTimingJson(const ComputeTiming& timing);
 // is the result's content_fnv1a64) and parses; else null (missing, another
 // run's, or not JSON).
 Json ReadRunTiming(const std::string& dir, const Json& result);
+// The same file's bytes ("" when it is not `result`'s).
+std::string ReadRunTimingText(const std::string& dir, const Json& result);
 std::string TraceCsv(const Trace& trace);
 
 // FNV-1a 64 of spec.dump(): equal to the sweep's VariantId of that spec.
@@ -91,8 +93,28 @@ struct VerifyOptions {
 bool VerifyResult(const std::string& dir, Json* result, std::string* why,
                   const VerifyOptions& options = {});
 
+// VerifyResult of result.json's text held elsewhere (a results store's
+// row, report/results_store.h): the same checks, the trace.csv it names
+// looked for in `dir`; `why` names DIR/result.json's checks as for a file.
+bool VerifyResultText(const std::string& text, const std::string& dir,
+                      Json* result, std::string* why,
+                      const VerifyOptions& options = {});
+
+// The bytes of a run's result.json and timing.json ("" none) as the folder
+// writer writes them; a sweep's results store keeps them instead of files.
+struct RunTexts {
+  std::string result, timing;
+};
+// `result` with the writer's checksums (spec_fnv1a64, content_fnv1a64; a
+// trace_csv it holds is kept) as *sealed, and the files' bytes: timing.json's
+// (naming the result) when `timing` is given.
+RunTexts SealRunTexts(Json result, const Json* timing, Json* sealed = nullptr);
+
 struct RunFolderOptions {
   bool trace = false;  // stream trace.csv
+  // false: nothing is written (no folder, no trace): the caller keeps the
+  // texts RunIntoFolder gives (a sweep's results store).
+  bool write_folder = true;
   // An InputError from the run (a name the model lacks, a model that does
   // not load) becomes an `error` result in the folder (sweep, tune); else it
   // propagates (run). Either way the earlier run's files are gone.
@@ -109,24 +131,27 @@ struct RunFolderOptions {
 // timing.json), so a run that dies at any later point (signal, crash, a
 // throw from the model or controller, a full disk) leaves no result. The trace
 // goes to disk as the run makes it, not into memory. Returns the result.json
-// document written. Throws std::runtime_error on I/O failure, and refuses a
-// `dir` that is a symlink.
+// document written (and *texts, if given, the files' bytes). Throws
+// std::runtime_error on I/O failure, and refuses a `dir` that is a symlink.
 Json RunIntoFolder(const std::string& dir, const ExperimentSpec& spec,
                    const std::function<const mjModel*()>& get_model,
-                   const RunFolderOptions& options);
+                   const RunFolderOptions& options, RunTexts* texts = nullptr);
 
 // Writes the folder of a spec document the parser rejected: result.json of
-// ErrorResultJson (stale trace.csv and timing.json removed). Returns it.
+// ErrorResultJson (stale trace.csv and timing.json removed). Returns it;
+// *texts (if given) gets its bytes, and an empty `dir` with `texts` writes
+// nothing.
 Json WriteRejectedRun(const std::string& dir, const Json& doc,
-                      const std::string& message,
-                      const Json& identity = Json());
+                      const std::string& message, const Json& identity = Json(),
+                      RunTexts* texts = nullptr);
 
 // Writes the folder of a run whose worker failed (sweep/worker_pool.h):
 // result.json of FailedResultJson(doc, status, message), stale trace.csv and
-// timing.json removed, with the writer's checksums. Returns it.
+// timing.json removed, with the writer's checksums. Returns it; `texts` and
+// an empty `dir` as WriteRejectedRun's.
 Json WriteFailedRun(const std::string& dir, const Json& doc,
                     const std::string& status, const std::string& message,
-                    const Json& identity = Json());
+                    const Json& identity = Json(), RunTexts* texts = nullptr);
 
 // Writes DIR/<spec.name>/ from a finished run held in memory (its trace
 // when `write_trace`), in the same order and with the same checksums.
@@ -146,6 +171,11 @@ std::string WriteRunFiles(const std::string& out_dir,
 Json ReadCompleteRun(const std::string& dir, const Json& spec,
                      const Json& identity,
                      std::vector<std::string>* why = nullptr);
+// ReadCompleteRun of result.json's text held elsewhere (a store's row),
+// its trace.csv, if it names one, in `dir`.
+Json ReadCompleteRunText(const std::string& text, const std::string& dir,
+                         const Json& spec, const Json& identity,
+                         std::vector<std::string>* why = nullptr);
 // The same, knowing only the spec's checksum (a sweep id), for merge.
 Json ReadCompleteRunById(const std::string& dir, const std::string& spec_id);
 
