@@ -2,7 +2,10 @@
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sqlite3.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <tuple>
@@ -14,6 +17,7 @@
 #include "report/pivot.h"
 #include "report/result.h"
 #include "report/results_dir.h"
+#include "report/results_store.h"
 #include "sweep/evaluate.h"
 #include "sweep/sweep_spec.h"
 #include "sweep_test_fixture.h"
@@ -435,6 +439,103 @@ TEST_F(SweepRunnerTest, BadAxesAreInputErrorsNamingThePath) {
             std::string::npos);
   EXPECT_NE(error_of({"controller.kd=1,2"}).find("another axis"),
             std::string::npos);
+}
+
+// The store layout (the default): the results in DIR/results.sqlite and no
+// folder per variant; the summary and every result's bytes as in today's
+// layout.
+TEST_F(SweepRunnerTest, TheStoreLayoutHoldsEveryResultWithoutAFolder) {
+  const std::string folders = Run("f", 2);
+  layout_folders_ = false;
+  EXPECT_EQ(Run("s", 2), folders);
+  EXPECT_EQ(ReadAll(dir_.File("s/summary.json")),
+            ReadAll(dir_.File("f/summary.json")));
+  for (const auto& e : fs::directory_iterator(dir_.File("s")))
+    EXPECT_FALSE(e.is_directory()) << e.path();
+  const ResultsStore store = ResultsStore::OpenReadOnly(dir_.File("s"));
+  EXPECT_EQ(store.Count(), 6);
+  // --layout folders fills the store too, with the files' exact bytes.
+  const ResultsStore mirror = ResultsStore::OpenReadOnly(dir_.File("f"));
+  store.ForEach([&](const StoredRun& r) {
+    EXPECT_EQ(r.result, ReadAll(dir_.File("f/" + r.id + "/result.json")));
+    EXPECT_EQ(r.timing.empty(), false);
+    EXPECT_EQ(mirror.FindByIndex(r.index)->result, r.result);
+    EXPECT_FALSE(r.folder);
+  });
+}
+
+// A stored result whose bytes no longer match its checksum is run again.
+TEST_F(SweepRunnerTest, AnEditedStoredResultIsRunAgain) {
+  layout_folders_ = false;
+  const std::string clean = Run("r", 2);
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(dir_.File("r/results.sqlite").c_str(), &db),
+              SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db,
+                           "UPDATE runs SET result = replace(result, "
+                           "'\"status\": \"ok\"', '\"status\": \"diverged\"') "
+                           "WHERE idx = 3",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    ASSERT_EQ(sqlite3_changes(db), 1);
+    sqlite3_close(db);
+  }
+  std::string why;
+  Json parsed;
+  EXPECT_FALSE(VerifyResultText(
+      ResultsStore::OpenReadOnly(dir_.File("r")).FindByIndex(3)->result,
+      dir_.File("r"), &parsed, &why));
+  ExpectResumeRestores(1, 5, clean);
+}
+
+// kill -9 of a sweep (its parent, and so its workers) at some moment, then
+// a resume: the summary is the one of a sweep never interrupted.
+TEST_F(SweepRunnerTest, AKilledSweepResumesToTheSameSummary) {
+  layout_folders_ = false;
+  const std::vector<std::string> grid = {"controller.md=0.5:2:40"};
+  const std::string clean = Run("clean", 2, grid);
+  const SweepPlan plan = LoadSweepPlan(spec_, grid, {}, {});
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    RunSweep(plan, Options("k", 2));
+    _exit(0);
+  }
+  // Killed once some rows are committed, well before the 240 are.
+  int64_t rows = 0;
+  for (int i = 0; i < 4000 && rows < 20; ++i) {
+    usleep(1000);
+    try {
+      rows = ResultsStore::OpenReadOnly(dir_.File("k")).Count();
+    } catch (const InputError&) {
+    }
+  }
+  ASSERT_EQ(::kill(child, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the sweep ended before it was killed";
+  const SweepOutcome resumed = RunSweep(plan, Options("k", 2));
+  EXPECT_GT(resumed.skipped, 0);
+  EXPECT_GT(resumed.ran, 0);
+  WriteSweepSummary(dir_.File("k"));
+  EXPECT_EQ(ReadAll(dir_.File("k/summary.csv")), clean);
+  EXPECT_EQ(ReadAll(dir_.File("k/summary.json")),
+            ReadAll(dir_.File("clean/summary.json")));
+}
+
+// One writer per store: a second sweep into the folder is refused.
+TEST_F(SweepRunnerTest, ASecondSweepIntoTheSameFolderIsRefused) {
+  layout_folders_ = false;
+  Run("w", 1);
+  const ResultsStore writer = ResultsStore::OpenForWriting(
+      dir_.File("w"), {{"plan_identity", ""}}, true);
+  const InputError e = testing::ErrorOf(
+      [&] { RunSweep(LoadSweepPlan(spec_, {}, {}, {}), Options("w", 1)); });
+  EXPECT_EQ(e.file(), "--out");
+  EXPECT_NE(e.message().find("being written by another sweep"),
+            std::string::npos)
+      << e.what();
 }
 
 }  // namespace

@@ -23,6 +23,7 @@ inline SweepOptions ShardOptions(const std::string& out_dir, int shard = 0,
   o.progress = false;
   o.shard_index = shard;
   o.shard_count = shards;
+  o.layout_folders = true;  // these tests edit the variants' folders
   return o;
 }
 
@@ -49,6 +50,7 @@ class SweepRunnerTest : public ::testing::Test {
     o.out_dir = dir_.File(out);
     o.jobs = jobs;
     o.progress = false;
+    o.layout_folders = layout_folders_;
     return o;
   }
   std::string Run(const std::string& out, int jobs,
@@ -73,6 +75,8 @@ class SweepRunnerTest : public ::testing::Test {
   }
   TempDir dir_;
   std::string spec_;
+  // Today's layout too (the tests that edit the variants' folders).
+  bool layout_folders_ = true;
 };
 
 // The ids of the plan in DIR, in plan order.

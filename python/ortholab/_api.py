@@ -169,11 +169,12 @@ def sweep(spec: Spec, grid=None, zip=None, set=None, jobs: int = 2,
           out="results/sweep", *, trace: bool = False, force: bool = False,
           shard: Optional[str] = None, progress=None, base_dir=None,
           plugins: Iterable = (), run_timeout_s: Optional[float] = None,
-          run_memory_MB: float = 0.0,
-          retry_failed: bool = False) -> SweepOutcome:
+          run_memory_MB: float = 0.0, retry_failed: bool = False,
+          layout: str = "store") -> SweepOutcome:
     """``ortholab sweep``: runs every variant in ``jobs`` worker processes
-    into OUT/<id>/ (resuming: complete results are reused) and writes
-    summary.json / summary.csv.
+    into OUT/results.sqlite (resuming: complete results are reused) and
+    writes summary.json / summary.csv. ``layout="folders"``: also a folder
+    OUT/<id>/ per variant (``--layout folders``).
 
     ``grid`` / ``zip``: ``{PATH: [values]}``, ``{PATH: "A:B:N"}`` or the
     CLI's ``["PATH=SPEC"]``, after the spec's own ``sweep`` axes. ``shard``:
@@ -195,7 +196,7 @@ def sweep(spec: Spec, grid=None, zip=None, set=None, jobs: int = 2,
         c = _ortholab.sweep(file, _axes(grid), _axes(zip), _sets(set), out_dir,
                             int(jobs), bool(trace), bool(force), k, n,
                             run_timeout_s, float(run_memory_MB),
-                            bool(retry_failed), callback)
+                            bool(retry_failed), callback, str(layout))
     finally:
         if bar is not None:
             bar.close()

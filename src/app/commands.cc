@@ -291,6 +291,7 @@ int CommandSweep(const SweepCommandOptions& o) {
   so.out_dir = o.out_dir;
   so.jobs = o.jobs;
   so.trace = o.trace;
+  so.layout_folders = o.layout == "folders";
   so.force = o.force;
   so.progress = !o.quiet;
   so.progress_tty = isatty(STDERR_FILENO) != 0;

@@ -64,6 +64,7 @@ struct SweepCommandOptions {
   std::vector<std::string> grid, zip, sets;
   std::string shard;  // "K/N"
   bool trace = false;
+  std::string layout = "store";  // or "folders" (SweepOptions::layout_folders)
   bool quiet = false;
   bool force = false;  // replace another sweep's plan in out_dir
   // --slurm: write DIR/slurm/{array,merge}.sbatch instead of running.

@@ -285,6 +285,10 @@ void AddSweep(Cli& cli) {
   AddSets(cmd, &o->sets, "fix PATH=VALUE for every variant");
   cmd->add_option("--shard", o->shard, "run variants i with i % N == K (K/N)");
   cmd->add_flag("--trace", o->trace, "write each variant's trace.csv");
+  cmd->add_option("--layout", o->layout,
+                  "store: results in DIR/results.sqlite (default); folders: "
+                  "also a folder per variant (result.json, timing.json)")
+      ->check(CLI::IsMember({"store", "folders"}));
   cmd->add_flag("--quiet", o->quiet, "no progress on stderr");
   cmd->add_flag("--force", o->force,
                 "replace another sweep's plan and summary in --out (without "

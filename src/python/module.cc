@@ -21,6 +21,7 @@
 #include "core/error.h"
 #include "core/input.h"
 #include "core/paths.h"
+#include "core/text.h"
 #include "experiment/inspect.h"
 #include "experiment/spec.h"
 #include "plant/plant.h"
@@ -100,13 +101,18 @@ py::dict Sweep(const std::string& file, const std::vector<std::string>& grid,
                int jobs, bool trace, bool force, int shard_index,
                int shard_count, std::optional<double> run_timeout_s,
                double run_memory_MB, bool retry_failed,
-               const py::object& on_variant) {
+               const py::object& on_variant, const std::string& layout) {
+  if (layout != "store" && layout != "folders")
+    throw InputError(
+        "layout", "",
+        "expected \"store\" or \"folders\", got " + QuoteForMessage(layout));
   SweepOutcome out;
   {
     SweepOptions so;
     so.out_dir = out_dir;
     so.jobs = jobs;
     so.trace = trace;
+    so.layout_folders = layout == "folders";
     so.force = force;
     so.progress = StderrProgress(on_variant);
     so.progress_tty = isatty(STDERR_FILENO) != 0;
@@ -273,6 +279,7 @@ PYBIND11_MODULE(_ortholab, m) {
         py::arg("force"), py::arg("shard_index"), py::arg("shard_count"),
         py::arg("run_timeout_s"), py::arg("run_memory_MB"),
         py::arg("retry_failed"), py::arg("on_variant"),
+        py::arg("layout") = "store",
         "`ortholab sweep`: the outcome's counts; summary written when "
         "unsharded. on_variant(done, total, ok) after each variant (True: "
         "the CLI's progress lines on stderr).");

@@ -22,16 +22,21 @@ const mjModel* ModelCache::Get(const ExperimentSpec& spec) {
   return m.get();
 }
 
-VariantCheck CheckVariant(const Json& doc, const std::string& spec_file,
-                          const std::string& parent_dir, bool retry_failed,
-                          IdentityCache* identities) {
+namespace {
+
+// CheckVariant without the lookup; *spec (if given) the parsed spec when
+// it parses.
+VariantCheck Resolve(const Json& doc, const std::string& spec_file,
+                     const std::string& parent_dir, IdentityCache* identities,
+                     std::optional<ExperimentSpec>* parsed) {
   VariantCheck c;
   try {
-    const ExperimentSpec spec = ParseExperiment(doc, spec_file);
+    ExperimentSpec spec = ParseExperiment(doc, spec_file);
     c.resolved = ExperimentToJson(spec);
     // A file that cannot be read (an include gone) makes the variant an
     // `error` result, as a model that does not load.
     c.identity = RunIdentity(spec, identities);
+    if (parsed != nullptr) *parsed = std::move(spec);
   } catch (const InputError& e) {
     c.rejected = e.what();
     if (c.resolved.is_null()) c.resolved = doc;
@@ -39,11 +44,55 @@ VariantCheck CheckVariant(const Json& doc, const std::string& spec_file,
   if (c.identity.is_null()) c.identity = BuildIdentity();
   c.id = VariantId(c.resolved);
   c.dir = (std::filesystem::path(parent_dir) / c.id).string();
-  c.reusable = ReadCompleteRun(c.dir, c.resolved, c.identity, &c.rerun_why);
-  if (retry_failed && !c.reusable.is_null() &&
-      c.reusable.value("status", "") != "ok")
-    c.reusable = nullptr;
   return c;
+}
+
+}  // namespace
+
+VariantCheck CheckVariant(const Json& doc, const std::string& spec_file,
+                          const std::string& parent_dir, bool retry_failed,
+                          IdentityCache* identities,
+                          const ResultsStore* store) {
+  VariantCheck c = Resolve(doc, spec_file, parent_dir, identities, nullptr);
+  if (store != nullptr) {
+    if (std::optional<StoredRun> row = store->FindById(c.id)) {
+      c.reusable = ReadCompleteRunText(row->result, c.dir, c.resolved,
+                                       c.identity, &c.rerun_why);
+      if (!c.reusable.is_null()) c.stored = std::move(row);
+    }
+  }
+  if (c.reusable.is_null() && c.rerun_why.empty())
+    c.reusable = ReadCompleteRun(c.dir, c.resolved, c.identity, &c.rerun_why);
+  if (retry_failed && !c.reusable.is_null() &&
+      c.reusable.value("status", "") != "ok") {
+    c.reusable = nullptr;
+    c.stored.reset();
+  }
+  return c;
+}
+
+VariantRun ResolveAndRun(const Json& doc, const std::string& spec_file,
+                         const std::string& parent_dir, ModelCache* models,
+                         bool trace, bool write_folder) {
+  VariantRun v;
+  std::optional<ExperimentSpec> spec;
+  v.check = Resolve(doc, spec_file, parent_dir, &models->identities(), &spec);
+  const VariantCheck& c = v.check;
+  v.folder = write_folder || trace;
+  if (c.rejected) {
+    v.folder = write_folder;
+    v.result = WriteRejectedRun(v.folder ? c.dir : "", c.resolved, *c.rejected,
+                                c.identity, &v.texts);
+    return v;
+  }
+  RunFolderOptions fo;
+  fo.trace = trace;
+  fo.write_folder = v.folder;
+  fo.input_errors_are_results = true;
+  fo.identity = c.identity;
+  v.result = RunIntoFolder(
+      c.dir, *spec, [&]() { return models->Get(*spec); }, fo, &v.texts);
+  return v;
 }
 
 Json RunVariant(const Json& doc, const std::string& spec_file,
@@ -115,7 +164,8 @@ Json VariantTaskJson(const Json& doc, const std::string& spec_file,
 
 Json VariantResult(const WorkerReply& reply, const std::string& dir,
                    const Json& resolved, const Json& identity,
-                   const std::string& what, bool input_errors_are_results) {
+                   const std::string& what, bool input_errors_are_results,
+                   RunTexts* texts) {
   if (!reply.failed()) return reply.result;
   if (reply.write_error) throw WriteError(reply.message);
   if (reply.input_error && !input_errors_are_results) {
@@ -128,7 +178,8 @@ Json VariantResult(const WorkerReply& reply, const std::string& dir,
                  reply.message.c_str());
     std::fflush(stderr);
   }
-  return WriteFailedRun(dir, resolved, reply.status, reply.message, identity);
+  return WriteFailedRun(dir, resolved, reply.status, reply.message, identity,
+                        texts);
 }
 
 Json RunExperimentIsolated(const ExperimentSpec& spec,

@@ -14,6 +14,8 @@
 #include "experiment/spec.h"
 #include "plant/plant.h"
 #include "report/identity.h"
+#include "report/result.h"
+#include "report/results_store.h"
 #include "sweep/worker_pool.h"
 
 namespace ortholab {
@@ -64,14 +66,34 @@ struct VariantCheck {
   Json reusable;
   // A complete result of this spec with another identity: its differences.
   std::vector<std::string> rerun_why;
+  // Where `reusable` came from: the store's row (its index and bytes), or
+  // the folder (`stored` empty).
+  std::optional<StoredRun> stored;
 };
 
 // Parses `doc` (its paths relative to `spec_file`), computes its identity
 // (files hashed once per path in `identities`) and looks for its complete
-// result in PARENT_DIR/<id>/.
+// result: in `store` (when given: its row of this id, verified like a file,
+// report/result.h ReadCompleteRunText), else in PARENT_DIR/<id>/.
 VariantCheck CheckVariant(const Json& doc, const std::string& spec_file,
                           const std::string& parent_dir, bool retry_failed,
-                          IdentityCache* identities);
+                          IdentityCache* identities,
+                          const ResultsStore* store = nullptr);
+
+// A variant resolved and run where the worker is (a sweep's worker parses
+// the variant itself, so the parent does not): `check` as CheckVariant's
+// without the reuse lookup; the result run (or the rejected one) with its
+// files' bytes in `texts`, written into check.dir only when `write_folder`
+// (always with `trace`).
+struct VariantRun {
+  VariantCheck check;
+  Json result;
+  RunTexts texts;
+  bool folder = false;  // check.dir holds its files
+};
+VariantRun ResolveAndRun(const Json& doc, const std::string& spec_file,
+                         const std::string& parent_dir, ModelCache* models,
+                         bool trace, bool write_folder);
 
 // The second half: runs the document into `dir` with the model from
 // `models` (trace.csv when `trace`; its identity from models->identities()) and
@@ -114,9 +136,12 @@ Json VariantTaskJson(const Json& doc, const std::string& spec_file,
 // MESSAGE" (none when `what` is empty). An InputError from the run is
 // rethrown when not `input_errors_are_results` (the folder left as it was);
 // a WriteError the worker met is rethrown (no result: the command stops).
+// With `texts`, they get the failed result's bytes, and an empty `dir`
+// writes no folder.
 Json VariantResult(const WorkerReply& reply, const std::string& dir,
                    const Json& resolved, const Json& identity,
-                   const std::string& what, bool input_errors_are_results);
+                   const std::string& what, bool input_errors_are_results,
+                   RunTexts* texts = nullptr);
 
 // `run`'s evaluation (the CLI's and the Python package's): `spec` into
 // OUT_DIR/<name>/ by one worker process, with no reuse. The model loads and

@@ -23,6 +23,7 @@
 #include "experiment/runner.h"
 #include "report/identity.h"
 #include "report/result.h"
+#include "report/results_store.h"
 #include "sweep/evaluate.h"
 #include "sweep/sweep_plan_io.h"
 #include "sweep/worker_pool.h"
@@ -199,6 +200,16 @@ std::string VariantWhat(const SweepPlan& plan, int64_t index,
   return what + ")";
 }
 
+// Whether `dir` holds a folder (a variant's, of today's layout).
+bool HasRunFolders(const std::string& dir) {
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end;
+       it.increment(ec)) {
+    if (it->is_directory(ec) && !it->is_symlink(ec)) return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 SweepPlan LoadSweepPlan(const std::string& file,
@@ -361,6 +372,27 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   RemoveOrphanTemporaries(o.out_dir);
   WritePlan(plan, o.out_dir, o.force);
 
+  // The store of this folder, one writer (this process): the plan it is of
+  // (as sweep.json says now) and the shard that writes it.
+  const std::string plan_identity =
+      ExistingPlanIdentity(o.out_dir).value_or("");
+  ResultsStore store = ResultsStore::OpenForWriting(
+      o.out_dir,
+      {{"plan_identity", plan_identity},
+       {"plan_size", std::to_string(plan.sweep.size())},
+       {"paths", Json(plan.sweep.paths()).dump()},
+       {"shard",
+        std::to_string(o.shard_index) + "/" + std::to_string(o.shard_count)}},
+      o.force);
+  // Which variants the store holds a row of: only those (and, in a folder of
+  // today's layout with no store yet, every one) are checked for reuse in
+  // the parent; the others go straight to a worker, which resolves them.
+  std::vector<bool> stored(static_cast<size_t>(plan.sweep.size()), false);
+  store.ForEachIndex([&](int64_t i) {
+    if (i >= 0 && i < plan.sweep.size()) stored[static_cast<size_t>(i)] = true;
+  });
+  const bool legacy_folders = store.Count() == 0 && HasRunFolders(o.out_dir);
+
   std::vector<int64_t> mine;
   for (int64_t i = o.shard_index; i < plan.sweep.size(); i += o.shard_count)
     mine.push_back(i);
@@ -371,87 +403,186 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
                         : static_cast<int>(std::thread::hardware_concurrency());
   jobs = std::max(1, std::min<int>(jobs, std::max<int64_t>(1, outcome.total)));
   Progress progress(outcome.total, o.progress, o.progress_tty);
-  // The parent checks each variant and writes the rejected ones; only the
-  // runs go to the workers, forked on first use (none when all are reused).
-  // The workers inherit the plan, so a task is the variant's index and a
-  // reply its status: little to encode and decode per variant.
+  const bool folders = o.layout_folders;
+  // The workers inherit the plan, so a task is the variant's index; each
+  // resolves its variant, runs it (into a folder only with a trace or
+  // --layout folders) and replies with its files' bytes, which the parent
+  // stores.
   ModelCache models;
   WorkerPool pool(
       jobs,
       [&](const Json& task) -> Json {
-        const Json result = RunVariant(
-            VariantDocument(plan, task["index"].get<int64_t>()), plan.spec_file,
-            task["dir"].get<std::string>(), &models, o.trace, true);
-        return {{"status", result["status"]}};
+        const int64_t index = task["index"].get<int64_t>();
+        VariantRun v =
+            ResolveAndRun(VariantDocument(plan, index), plan.spec_file,
+                          o.out_dir, &models, o.trace, folders);
+        Json reply = {{"id", v.check.id},
+                      {"result", std::move(v.texts.result)},
+                      {"timing", std::move(v.texts.timing)},
+                      {"folder", v.folder}};
+        if (auto m = v.result.find("metrics"); m != v.result.end())
+          reply["metrics"] = std::move(*m);
+        reply["status"] = v.result.value("status", "error");
+        reply["message"] = v.result.value("message", "");
+        reply["identity"] = v.result.value("identity", Json()).dump();
+        return reply;
       },
       o.isolation.run_memory_MB);
-  struct Pending {
-    VariantCheck check;
-    int64_t index = 0;
-    Json task;  // {"index", "dir"}
-  };
-  std::map<int64_t, Pending> in_flight;  // by plan index
-  std::optional<Pending> next;  // checked already, waiting for a worker
   int64_t ran = 0, skipped = 0, not_ok = 0;
   RerunReasons reruns;
-  auto count = [&](const Json& result, bool reused) {
-    const bool ok = result.value("status", "error") == "ok";
+  auto count = [&](const std::string& status, bool reused) {
+    const bool ok = status == "ok";
     ++(reused ? skipped : ran);
     if (!ok) ++not_ok;
     progress.Done(ok);
     if (o.on_variant) o.on_variant(ran + skipped, outcome.total, ok);
   };
+  // Rows are committed every kCommitRows rows or kCommitSeconds: a kill -9
+  // loses at most those (they run again on resume).
+  constexpr int64_t kCommitRows = 512;
+  constexpr double kCommitSeconds = 0.5;
+  auto last_commit = std::chrono::steady_clock::now();
+  auto put = [&](StoredRun row, const Json* parsed) {
+    row.params = Json(VariantValues(plan.sweep, row.index, plan.base)).dump();
+    store.Put(row, parsed);
+    const auto now = std::chrono::steady_clock::now();
+    if (store.pending() >= kCommitRows ||
+        std::chrono::duration<double>(now - last_commit).count() >=
+            kCommitSeconds) {
+      store.Commit();
+      last_commit = now;
+    }
+  };
+  auto put_result = [&](int64_t index, const VariantCheck& c, RunTexts texts,
+                        const Json& result, bool folder) {
+    StoredRun row;
+    row.index = index;
+    row.id = c.id;
+    row.status = result.value("status", "error");
+    row.message = result.value("message", "");
+    row.identity = result.value("identity", Json()).dump();
+    row.result = std::move(texts.result);
+    row.timing = std::move(texts.timing);
+    row.folder = folder;
+    put(std::move(row), &result);
+    count(result.value("status", "error"), false);
+  };
   // A failed variant's line on stderr first clears a redrawn progress line.
   const std::string named_line = o.progress && o.progress_tty ? "\r\x1b[K" : "";
+  // The limit of a variant's run: of its duration, swept or the base's.
+  const std::vector<std::string> paths = plan.sweep.paths();
+  const auto duration_at =
+      std::find(paths.begin(), paths.end(), std::string("duration"));
+  auto timeout_s = [&](int64_t index) {
+    Json d = {{"duration", plan.base.value("duration", Json())}};
+    if (duration_at != paths.end())
+      d["duration"] = VariantValues(
+          plan.sweep, index,
+          plan.base)[static_cast<size_t>(duration_at - paths.begin())];
+    return RunTimeout_s(o.isolation.run_timeout_s, d);
+  };
   size_t k = 0;
+  std::optional<int64_t> next;  // checked already, waiting for a worker
   // Checks variants until one must run (`next`); the reused and rejected
   // ones on the way are done here. While the workers run, so a worker that
   // finishes gets its next variant at once.
   auto prepare = [&]() {
     while (!next && k < mine.size()) {
       const int64_t index = mine[k++];
+      if (!folders && !stored[static_cast<size_t>(index)] && !legacy_folders) {
+        next = index;  // nothing to reuse: the worker resolves it
+        break;
+      }
       const Json doc = VariantDocument(plan, index);
+      // With --layout folders the folder is what resumes, as before the
+      // store, which then mirrors it.
       VariantCheck c =
           CheckVariant(doc, plan.spec_file, o.out_dir, o.isolation.retry_failed,
-                       &models.identities());
+                       &models.identities(), folders ? nullptr : &store);
       if (!c.rerun_why.empty()) reruns.Add(c.rerun_why);
       if (!c.reusable.is_null()) {
-        count(c.reusable, true);
+        if (folders || !c.stored || c.stored->index != index) {
+          // Found in a folder (today's layout), or stored for another index
+          // of the same spec: this index gets its row.
+          StoredRun row;
+          if (c.stored) {
+            row = *c.stored;
+          } else {
+            row.result = DumpJson(c.reusable);
+            row.timing = ReadRunTimingText(c.dir, c.reusable);
+            row.folder = true;
+          }
+          row.index = index;
+          row.id = c.id;
+          row.status = c.reusable.value("status", "error");
+          row.message = c.reusable.value("message", "");
+          row.identity = c.reusable.value("identity", Json()).dump();
+          put(std::move(row), &c.reusable);
+        }
+        count(c.reusable.value("status", "error"), true);
       } else if (c.rejected) {
         // A document whose values the spec rejects is a result, not an abort.
-        count(WriteRejectedRun(c.dir, c.resolved, *c.rejected, c.identity),
-              false);
+        RunTexts texts;
+        const Json result = WriteRejectedRun(folders ? c.dir : "", c.resolved,
+                                             *c.rejected, c.identity, &texts);
+        put_result(index, c, std::move(texts), result, folders);
       } else {
-        Json task = {{"index", index}, {"dir", c.dir}};
-        next = Pending{std::move(c), index, std::move(task)};
+        next = index;
       }
     }
   };
   auto submit = [&]() {
-    pool.Submit(next->task, next->index,
-                RunTimeout_s(o.isolation.run_timeout_s, next->check.resolved));
-    const int64_t index = next->index;
-    in_flight[index] = std::move(*next);
+    pool.Submit({{"index", *next}}, *next, timeout_s(*next));
     next.reset();
   };
-  for (;;) {
-    prepare();
-    while (next && pool.HasIdle()) {
-      submit();
-      prepare();
+  // The reply of a worker that ran its variant: its row.
+  auto store_reply = [&](const WorkerReply& reply) {
+    if (!reply.failed()) {
+      const Json& r = reply.result;
+      StoredRun row;
+      row.index = reply.tag;
+      row.id = r["id"].get<std::string>();
+      row.status = r["status"].get<std::string>();
+      row.message = r["message"].get<std::string>();
+      row.identity = r["identity"].get<std::string>();
+      row.result = r["result"].get<std::string>();
+      row.timing = r["timing"].get<std::string>();
+      row.folder = r["folder"].get<bool>();
+      put(std::move(row), &r);
+      count(r["status"].get<std::string>(), false);
+      return;
     }
-    if (pool.busy() == 0) break;
-    const WorkerReply reply = pool.Wait();
-    if (next) submit();  // the freed worker first, then the bookkeeping
-    auto it = in_flight.find(reply.tag);
-    const Pending& f = it->second;
-    count(VariantResult(reply, f.check.dir, f.check.resolved, f.check.identity,
-                        reply.failed() ? named_line + VariantWhat(plan, f.index,
-                                                                  f.check.id)
-                                       : "",
-                        true),
-          false);
-    in_flight.erase(it);
+    // The worker died (or threw): the variant is resolved here for its
+    // failed result.
+    const VariantCheck c =
+        CheckVariant(VariantDocument(plan, reply.tag), plan.spec_file,
+                     o.out_dir, false, &models.identities(), nullptr);
+    RunTexts texts;
+    const Json result = VariantResult(
+        reply, folders ? c.dir : "", c.resolved, c.identity,
+        named_line + VariantWhat(plan, reply.tag, c.id), true, &texts);
+    put_result(reply.tag, c, std::move(texts), result, folders);
+  };
+  try {
+    for (;;) {
+      prepare();
+      while (next && pool.HasIdle()) {
+        submit();
+        prepare();
+      }
+      if (pool.busy() == 0) break;
+      const WorkerReply reply = pool.Wait();
+      if (next) submit();  // the freed worker first, then the bookkeeping
+      store_reply(reply);
+    }
+    store.Commit();
+  } catch (...) {
+    // What finished is kept: a resume reuses it.
+    try {
+      store.Commit();
+    } catch (...) {
+    }
+    throw;
   }
   outcome.ran = ran;
   outcome.skipped = skipped;

@@ -51,6 +51,9 @@ struct SweepOptions {
       shard_count = 1;  // run indices i with i % count == index
   bool trace = false;
   bool force = false;  // replace another sweep's plan in out_dir
+  // --layout folders: every variant also gets DIR/<id>/ with result.json and
+  // timing.json (the layout before the store); else only a traced one does.
+  bool layout_folders = false;
   bool progress = true;
   bool progress_tty = false;   // redraw one line instead of printing lines
   IsolationOptions isolation;  // --run-timeout, --run-memory, --retry-failed

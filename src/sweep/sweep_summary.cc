@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <optional>
 #include <set>
@@ -20,6 +21,7 @@
 #include "report/identity.h"
 #include "report/result.h"
 #include "report/results_dir.h"
+#include "report/results_store.h"
 #include "sweep/sweep_plan_io.h"
 #include "sweep/sweep_runner.h"
 
@@ -87,36 +89,26 @@ Json VerifiedResult(const std::string& out_dir, const std::string& id) {
 
 }  // namespace
 
-void WriteSweepSummary(const std::string& out_dir) {
-  // Pass 1: which results exist, and the union of metric keys.
-  std::set<std::string> metric_keys;
-  std::vector<std::string> missing;
-  int64_t rows = 0;
-  Json plan_head;
-  {
-    PlanReader plan(out_dir);
-    plan_head = plan.head();
-    for (PlanRow row; plan.Next(&row); ++rows) {
-      std::error_code ec;
-      if (!fs::is_regular_file(ResultPath(out_dir, row.id), ec)) {
-        missing.push_back(row.id);
-        continue;
-      }
-      std::map<std::string, Json> flat;
-      FlattenMetrics(
-          VerifiedResult(out_dir, row.id).value("metrics", Json::object()), "",
-          &flat);
-      for (const auto& kv : flat) metric_keys.insert(kv.first);
-    }
-  }
-  if (!missing.empty())
-    MissingVariants(out_dir, missing,
-                    "run the missing shards or merge them first");
+namespace {
+
+// One summary row: the variant's index, id, swept values and verified
+// result.
+struct SummaryRow {
+  int64_t index = 0;
+  std::string id;
+  Json values;
+  Json result;
+};
+using SummaryRows =
+    std::function<void(const std::function<void(const SummaryRow&)>&)>;
+
+// Streams `rows` (in plan order, `count` of them) into summary.csv and
+// summary.json with the metric columns `keys`.
+void WriteSummaryFiles(const std::string& out_dir, const Json& plan_head,
+                       const std::vector<std::string>& keys, int64_t count,
+                       const SummaryRows& rows) {
   const std::vector<std::string> paths =
       plan_head["paths"].get<std::vector<std::string>>();
-  const std::vector<std::string> keys(metric_keys.begin(), metric_keys.end());
-
-  // Pass 2: one row per variant, in plan order, streamed to both files.
   // The pair is committed summary.json out first, summary.csv in, then
   // summary.json naming summary.csv's checksum: a summary.json present is
   // the pair, and readers verify it (VerifySummaryPair).
@@ -135,13 +127,12 @@ void WriteSweepSummary(const std::string& out_dir) {
                {"experiment", plan_head["experiment"]},
                {"paths", paths},
                {"metrics", keys},
-               {"size", rows}};
+               {"size", count}};
   if (plan_head.contains("pivot")) head["pivot"] = plan_head["pivot"];
   js << "{\"head\": " << head.dump() << ",\n\"variants\": [\n";
-  PlanReader plan(out_dir);
   int64_t i = 0;
-  for (PlanRow row; plan.Next(&row); ++i) {
-    Json r = VerifiedResult(out_dir, row.id);
+  rows([&](const SummaryRow& row) {
+    const Json& r = row.result;
     std::map<std::string, Json> flat;
     FlattenMetrics(r.value("metrics", Json::object()), "", &flat);
     csv << row.index << "," << row.id;
@@ -166,8 +157,8 @@ void WriteSweepSummary(const std::string& out_dir) {
                  {"status", r["status"]},
                  {"message", r.value("message", "")},
                  {"metrics", metrics}};
-    js << line.dump() << (i + 1 < rows ? ",\n" : "\n");
-  }
+    js << line.dump() << (++i < count ? ",\n" : "\n");
+  });
   csv_file.Flush();
   js << "],\n\"" << kSummaryCsvKey << "\": "
      << Json({{"bytes", csv_file.bytes()}, {"fnv1a64", csv_file.Fnv1a64Hex()}})
@@ -182,6 +173,95 @@ void WriteSweepSummary(const std::string& out_dir) {
                              std::strerror(errno));
   csv_file.Commit();
   json_file.Commit();
+}
+
+// The summary of a folder without a store (today's layout: a result.json
+// per variant, ids from the plan's rows).
+// TODO(plan): goes when sweep.json has no rows; a merge then writes a store.
+void WriteSummaryFromFolders(const std::string& out_dir) {
+  // Pass 1: which results exist, and the union of metric keys.
+  std::set<std::string> metric_keys;
+  std::vector<std::string> missing;
+  int64_t rows = 0;
+  Json plan_head;
+  {
+    PlanReader plan(out_dir);
+    plan_head = plan.head();
+    for (PlanRow row; plan.Next(&row); ++rows) {
+      std::error_code ec;
+      if (!fs::is_regular_file(ResultPath(out_dir, row.id), ec)) {
+        missing.push_back(row.id);
+        continue;
+      }
+      std::map<std::string, Json> flat;
+      FlattenMetrics(
+          VerifiedResult(out_dir, row.id).value("metrics", Json::object()), "",
+          &flat);
+      for (const auto& kv : flat) metric_keys.insert(kv.first);
+    }
+  }
+  if (!missing.empty())
+    MissingVariants(out_dir, missing,
+                    "run the missing shards or merge them first");
+  const std::vector<std::string> keys(metric_keys.begin(), metric_keys.end());
+  // Pass 2: one row per variant, in plan order, streamed to both files.
+  WriteSummaryFiles(out_dir, plan_head, keys, rows, [&](const auto& each) {
+    PlanReader plan(out_dir);
+    for (PlanRow row; plan.Next(&row);)
+      each(SummaryRow{row.index, row.id, row.values,
+                      VerifiedResult(out_dir, row.id)});
+  });
+}
+
+}  // namespace
+
+void WriteSweepSummary(const std::string& out_dir) {
+  if (!ResultsStore::Exists(out_dir)) return WriteSummaryFromFolders(out_dir);
+  // The plan's head (its size, paths, experiment, pivot), the rows from
+  // the store: the metric columns are the union of its metric keys.
+  const Json plan_head = PlanReader(out_dir).head();
+  const int64_t size = plan_head.value("size", int64_t{0});
+  const ResultsStore store = ResultsStore::OpenReadOnly(out_dir);
+  // Every index of the plan has its row (a shard's store alone has not).
+  std::vector<std::string> missing;
+  int64_t gaps = 0, at = 0;
+  auto gap = [&](int64_t from, int64_t to) {
+    gaps += to - from;
+    for (int64_t i = from; i < to && missing.size() < 5; ++i)
+      missing.push_back("index " + std::to_string(i));
+  };
+  store.ForEachIndex([&](int64_t i) {
+    if (i >= size) return;
+    gap(at, i);
+    at = i + 1;
+  });
+  gap(at, size);
+  if (gaps > 0) {
+    std::string list;
+    for (size_t i = 0; i < missing.size(); ++i)
+      list += (i ? ", " : "") + missing[i];
+    throw InputError(out_dir, "",
+                     std::to_string(gaps) + " variant(s) have no result yet (" +
+                         list + (gaps > 5 ? ", ..." : "") +
+                         "): run the missing shards or merge them first");
+  }
+  const std::vector<std::string> keys = store.MetricKeys();
+  WriteSummaryFiles(out_dir, plan_head, keys, size, [&](const auto& each) {
+    store.ForEach([&](const StoredRun& run) {
+      if (run.index >= size) return;
+      SummaryRow row;
+      row.index = run.index;
+      row.id = run.id;
+      row.values = Json::parse(run.params, nullptr, false);
+      std::string why;
+      if (!VerifyResultText(run.result, (fs::path(out_dir) / run.id).string(),
+                            &row.result, &why))
+        throw InputError(store.path(), "variant " + run.id,
+                         "not a verified result: " + why +
+                             "; run the sweep again (--force replaces it)");
+      each(row);
+    });
+  });
 }
 
 namespace {
