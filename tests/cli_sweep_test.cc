@@ -33,7 +33,7 @@ TEST(CliSweepTest, KillNineThenRerunCompletesTheSweepExactly) {
   const std::string args =
       std::string(" sweep ") + kExperiment +
       " --grid controller.kd=100:3000:200 --grid controller.bd=50,100"
-      " --set duration=6 --jobs 2 --quiet --out ";
+      " --set duration=6 --jobs 2 --quiet --layout folders --out ";
   ASSERT_EQ(RunCli(dir, args.substr(1) + dir.File("clean")).code, 0);
   const std::string clean = ReadAll(dir.File("clean/summary.csv"));
   ASSERT_FALSE(clean.empty());
@@ -142,7 +142,7 @@ TEST(CliTest, SweepResumeRerunsVariantsOfARebuiltPlugin) {
     "metrics": {"signal": "force", "reference": "ref"},
     "sweep": {"grid": {"controller.gain_mpNs": [0.001, 0.002]}}})");
   const std::string sweep =
-      "sweep " + dir.File("exp.json") + " --jobs 2 --out ";
+      "sweep " + dir.File("exp.json") + " --jobs 2 --layout folders --out ";
   Cli r = RunCli(dir, sweep + dir.File("out"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.err.find("rerun"), std::string::npos) << r.err;
@@ -194,10 +194,10 @@ TEST(CliTest, SweepResumeRerunsVariantsOfARebuiltAlglibModule) {
   doc["controller"]["type"] = "mpc";
   dir.Write("exp.json", doc.dump());
   auto sweep = [&](const std::string& out) {
-    const std::string cmd = dir.File("bin/ortholab") + " sweep " +
-                            dir.File("exp.json") + " --jobs 2 --out " +
-                            dir.File(out) + " >/dev/null 2>" +
-                            dir.File("err.txt");
+    const std::string cmd =
+        dir.File("bin/ortholab") + " sweep " + dir.File("exp.json") +
+        " --jobs 2 --layout folders --out " + dir.File(out) + " >/dev/null 2>" +
+        dir.File("err.txt");
     const int status = std::system(cmd.c_str());
     return std::make_pair(WIFEXITED(status) ? WEXITSTATUS(status) : -1,
                           ReadAll(dir.File("err.txt")));

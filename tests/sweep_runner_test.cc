@@ -493,18 +493,20 @@ TEST_F(SweepRunnerTest, AnEditedStoredResultIsRunAgain) {
 // a resume: the summary is the one of a sweep never interrupted.
 TEST_F(SweepRunnerTest, AKilledSweepResumesToTheSameSummary) {
   layout_folders_ = false;
-  const std::vector<std::string> grid = {"controller.md=0.5:2:40"};
+  const std::vector<std::string> grid = {"controller.md=0.5:2:10"};
   const std::string clean = Run("clean", 2, grid);
   const SweepPlan plan = LoadSweepPlan(spec_, grid, {}, {});
+  SweepOptions often = Options("k", 2);
+  often.commit_s = 0.01;  // rows on disk early, so the kill comes mid-way
   const pid_t child = fork();
   ASSERT_GE(child, 0);
   if (child == 0) {
-    RunSweep(plan, Options("k", 2));
+    RunSweep(plan, often);
     _exit(0);
   }
-  // Killed once some rows are committed, well before the 240 are.
+  // Killed once some rows are committed, well before the 60 are.
   int64_t rows = 0;
-  for (int i = 0; i < 4000 && rows < 20; ++i) {
+  for (int i = 0; i < 4000 && rows < 10; ++i) {
     usleep(1000);
     try {
       rows = ResultsStore::OpenReadOnly(dir_.File("k")).Count();

@@ -437,18 +437,16 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
     progress.Done(ok);
     if (o.on_variant) o.on_variant(ran + skipped, outcome.total, ok);
   };
-  // Rows are committed every kCommitRows rows or kCommitSeconds: a kill -9
-  // loses at most those (they run again on resume).
-  constexpr int64_t kCommitRows = 512;
-  constexpr double kCommitSeconds = 0.5;
+  // Rows are committed every commit_rows rows or commit_s: a kill -9 loses
+  // at most those (they run again on resume).
   auto last_commit = std::chrono::steady_clock::now();
   auto put = [&](StoredRun row, const Json* parsed) {
     row.params = Json(VariantValues(plan.sweep, row.index, plan.base)).dump();
     store.Put(row, parsed);
     const auto now = std::chrono::steady_clock::now();
-    if (store.pending() >= kCommitRows ||
+    if (store.pending() >= o.commit_rows ||
         std::chrono::duration<double>(now - last_commit).count() >=
-            kCommitSeconds) {
+            o.commit_s) {
       store.Commit();
       last_commit = now;
     }

@@ -54,6 +54,10 @@ struct SweepOptions {
   // --layout folders: every variant also gets DIR/<id>/ with result.json and
   // timing.json (the layout before the store); else only a traced one does.
   bool layout_folders = false;
+  // The store's rows are committed every commit_rows rows or commit_s
+  // seconds, whichever comes first: a kill -9 loses at most those.
+  int64_t commit_rows = 512;
+  double commit_s = 0.5;
   bool progress = true;
   bool progress_tty = false;   // redraw one line instead of printing lines
   IsolationOptions isolation;  // --run-timeout, --run-memory, --retry-failed
