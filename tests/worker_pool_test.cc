@@ -316,11 +316,14 @@ TEST(IsolationCliTest, BadLimitsAreOneLineErrorsExitTwo) {
   }
 }
 
-// Every file of a sweep folder but the timing noise, by name.
+// Every file of a sweep folder but the timing noise, by name (the store
+// holds timings too: its rows are compared through the summary).
 std::map<std::string, std::string> SweepFiles(const std::string& out) {
   std::map<std::string, std::string> files;
   for (const auto& e : fs::recursive_directory_iterator(out)) {
-    if (!e.is_regular_file() || e.path().filename() == "timing.json") continue;
+    if (!e.is_regular_file() || e.path().filename() == "timing.json" ||
+        e.path().filename().string().rfind("results.sqlite", 0) == 0)
+      continue;
     files[fs::relative(e.path(), out).string()] = ReadAll(e.path().string());
   }
   return files;
