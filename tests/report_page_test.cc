@@ -386,6 +386,9 @@ TEST_F(ReportPageTest, SweepsHaveTheirPivotAndStatusCounts) {
   so.out_dir = results_ + "/sweep_kd";
   so.jobs = 1;
   so.progress = false;
+  // The report reads each variant's folder (a store reader is issue 34's
+  // CollectResults).
+  so.layout_folders = true;
   RunSweep(LoadSweepPlan(file, {}, {}, {}), so);
   WriteSweepSummary(so.out_dir);
   ReportOptions o = Options("report.md", ReportFormat::kMarkdown);
