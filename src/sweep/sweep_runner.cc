@@ -30,7 +30,6 @@
 namespace ortholab {
 
 using internal::ExistingPlanIdentity;
-using internal::kPlanSchema;
 using internal::PlanClash;
 using internal::PlanPath;
 
@@ -38,53 +37,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The plan on disk: enough to list every variant without the sweep spec.
-// One compact line per variant, so 10,000 of them stream in and out:
-//   {"head": {...},
-//   "variants": [
-//   {"id": ..., "index": 0, "values": [...]},
-//   ...
-//   ]}
-// Writes the plan to *os (when given) and returns its identity: FNV-1a 64
-// of the text with the head's "source" left out, so the same sweep named
-// by another path (relative, absolute) is the same plan.
+// Writes the plan (sweep/sweep_plan_io.h: its head, no variant rows) to *os
+// when given and returns its identity. Costs nothing per variant: a variant's
+// id is computed when it is checked or run.
 std::string EmitPlan(const SweepPlan& plan, std::ostream* os) {
-  Json head = {{"schema_version", kPlanSchema},
-               {"experiment", plan.base.value("name", "")},
-               {"source", plan.file},
-               {"paths", plan.sweep.paths()},
-               {"size", plan.sweep.size()},
-               {"base", plan.base}};
-  if (!plan.pivot.is_null()) head["pivot"] = plan.pivot;
-  Fnv1a64 identity;
-  Json anonymous = head;
-  anonymous.erase("source");
-  anonymous.erase("pivot");  // how it is shown, not what runs
-  identity.Update(anonymous.dump() + "\n");
-  auto emit = [&](const std::string& text) {
-    if (os != nullptr) *os << text;
-    identity.Update(text);
-  };
-  if (os != nullptr) *os << "{\"head\": " << head.dump() << ",\n";
-  emit("\"variants\": [\n");
-  const int64_t n = plan.sweep.size();
-  for (int64_t i = 0; i < n; ++i) {
-    Json doc = VariantDocument(plan, i);
-    // The id is of the resolved spec when it parses, of the document if not
-    // (that variant will be an `error` result).
-    std::string id;
-    try {
-      id = VariantId(ExperimentToJson(ParseExperiment(doc, plan.spec_file)));
-    } catch (const InputError&) {
-      id = VariantId(doc);
-    }
-    Json row = {{"index", i},
-                {"id", id},
-                {"values", VariantValues(plan.sweep, i, plan.base)}};
-    emit(row.dump() + (i + 1 < n ? ",\n" : "\n"));
-  }
-  emit("]}\n");
-  return identity.Hex();
+  const Json head = internal::PlanHead(plan);
+  if (os != nullptr) *os << "{\"head\": " << head.dump() << "}\n";
+  return internal::PlanIdentity(head);
 }
 
 // Writes DIR/sweep.json unless it holds this plan already. Another plan
@@ -361,11 +320,13 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   RemoveOrphanTemporaries(o.out_dir);
   WritePlan(plan, o.out_dir, o.force);
 
-  std::vector<int64_t> mine;
-  for (int64_t i = o.shard_index; i < plan.sweep.size(); i += o.shard_count)
-    mine.push_back(i);
+  // This shard's indices, iterated and never collected: o.shard_index,
+  // + shard_count, ... below the plan's size.
+  const int64_t size = plan.sweep.size();
+  int64_t next_index = o.shard_index;
   SweepOutcome outcome;
-  outcome.total = static_cast<int64_t>(mine.size());
+  outcome.total =
+      next_index < size ? (size - next_index - 1) / o.shard_count + 1 : 0;
 
   int jobs = o.jobs > 0 ? o.jobs
                         : static_cast<int>(std::thread::hardware_concurrency());
@@ -403,13 +364,13 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   };
   // A failed variant's line on stderr first clears a redrawn progress line.
   const std::string named_line = o.progress && o.progress_tty ? "\r\x1b[K" : "";
-  size_t k = 0;
   // Checks variants until one must run (`next`); the reused and rejected
   // ones on the way are done here. While the workers run, so a worker that
   // finishes gets its next variant at once.
   auto prepare = [&]() {
-    while (!next && k < mine.size()) {
-      const int64_t index = mine[k++];
+    while (!next && next_index < size) {
+      const int64_t index = next_index;
+      next_index += o.shard_count;
       const Json doc = VariantDocument(plan, index);
       VariantCheck c =
           CheckVariant(doc, plan.spec_file, o.out_dir, o.isolation.retry_failed,

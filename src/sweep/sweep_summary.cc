@@ -26,7 +26,7 @@
 namespace ortholab {
 
 using internal::ExistingPlanIdentity;
-using internal::kPlanSchema;
+using internal::kSummarySchema;
 using internal::PlanClash;
 using internal::PlanPath;
 using internal::PlanReader;
@@ -131,7 +131,7 @@ void WriteSweepSummary(const std::string& out_dir) {
   csv << ",status,message";
   for (const auto& k : keys) csv << "," << CsvCell(k);
   csv << "\n";
-  Json head = {{"schema_version", kPlanSchema},
+  Json head = {{"schema_version", kSummarySchema},
                {"experiment", plan_head["experiment"]},
                {"paths", paths},
                {"metrics", keys},
