@@ -28,7 +28,7 @@ set(ORTHOLAB_TESTS_experiment compose compute_timer environment fixator_model ha
                               xmate_model)
 set(ORTHOLAB_TESTS_report check identity pivot report_page report_robust result
                           results_dir shipped_metrics table)
-set(ORTHOLAB_TESTS_sweep fit pareto slurm sweep_runner sweep_spec sweep_summary tune
+set(ORTHOLAB_TESTS_sweep fit pareto slurm sweep_plan_io sweep_runner sweep_spec sweep_summary tune
                         worker_pool)
 set(ORTHOLAB_TESTS_app cli cli_sweep cli_tune controllers_command fit_command
                        hostile_input

@@ -611,6 +611,40 @@ TEST(CliBenchTest, BenchSweepTimesTheGivenAxis) {
   EXPECT_NE(bad.err.find("PATH=LO:HI"), std::string::npos) << bad.err;
 }
 
+// bench sweep's scale figures: the --jobs 2 sweep's output on disk (a
+// folder per variant with result.json and timing.json, the plan and the
+// summary pair), its throughput and CPU beyond the simulation, the memory
+// of the parent and its workers, and one shard of a 10^6-variant plan.
+TEST(CliBenchTest, BenchSweepReportsTheScaleFigures) {
+  TempDir dir;
+  Cli r =
+      RunCli(dir,
+             "bench sweep --experiment experiments/spring_1dof_impedance.json"
+             " --axis controller.bd=80:120 --variants 4 --memory-factor 1"
+             " --duration 0.01 --shard-start");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["duration_s"], 0.01);
+  EXPECT_EQ(j["jobs2_fs_entries"], 3 * 4 + 4);
+  EXPECT_GT(j["jobs2_disk_bytes"].get<long>(), 4 * 1000);
+  EXPECT_DOUBLE_EQ(j["jobs2_variants_per_s"].get<double>(),
+                   4 / j["jobs2_wall_s"].get<double>());
+  EXPECT_GT(j["simulation_ms_per_variant"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(j["jobs2_overhead_ms_per_variant"].get<double>(),
+                   1e3 * (j["jobs2_cpu_s"].get<double>() / 4) -
+                       j["simulation_ms_per_variant"].get<double>());
+  EXPECT_GT(j["jobs2_parent_max_rss_kb"].get<long>(), 0);
+  EXPECT_GT(j["jobs2_workers_max_rss_kb"].get<long>(), 0);
+  EXPECT_EQ(j["shard_plan_variants"], 1000000);
+  EXPECT_EQ(j["shard_variants"], 10);
+  EXPECT_GT(j["shard_wall_s"].get<double>(), 0.0);
+  EXPECT_GT(j["shard_parent_max_rss_kb"].get<long>(), 0);
+
+  Cli bad = RunCli(dir, "bench sweep --shard-start --shard-axis controller.bd");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--shard-axis"), std::string::npos) << bad.err;
+}
+
 // bench mpc's report on a few captured QPs of the 2-joint experiment (its
 // fields and their consistency, not its speed): both timings of the same
 // solves, the tight-solve accuracy, ALGLIB on one sample.

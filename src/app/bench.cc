@@ -77,15 +77,22 @@ int CommandBenchLoop(const BenchOptions& o) {
 
 // `ortholab bench sweep`: a sweep of N variants run by child processes of
 // this binary with --jobs 1 and --jobs 2 (wall-time ratio), and with N and
-// 10 N variants (peak resident memory of each child, from wait4).
+// 10 N variants (peak resident memory of each child, from wait4); the
+// --jobs 2 sweep's scale figures (variants/s, CPU per variant beyond the
+// simulation, filesystem entries and bytes of its output, peak memory of
+// the parent and of its workers); with --shard-start, one 10-variant shard
+// of a 10^6-variant plan (its start is writing and checking the plan).
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include "core/text.h"
@@ -95,20 +102,47 @@ namespace {
 
 struct ChildRun {
   double wall_s = 0.0;
-  long max_rss_kb = 0;
+  long max_rss_kb = 0;    // the child's or a reaped descendant's (wait4)
   long minor_faults = 0;  // page faults served without I/O (wait4)
-  std::string out;        // its stdout, when captured
+  double cpu_s = 0.0;     // user + system, with its reaped descendants
+  // Peak resident memory (VmHWM, sampled every 20 ms while it runs) of the
+  // child itself and of its largest child process (a sweep's workers).
+  long parent_hwm_kb = 0, workers_hwm_kb = 0;
+  std::string out;  // its stdout, when captured
 };
 
+// VmHWM of process `pid` in kB (0 when it is gone).
+long HighWaterKb(const std::string& pid) {
+  std::ifstream in("/proc/" + pid + "/status");
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::atol(line.c_str() + 6);
+  }
+  return 0;
+}
+
+// Samples the peak memory of `pid` and of its children into *r.
+void SampleHighWater(pid_t pid, ChildRun* r) {
+  const std::string me = std::to_string(pid);
+  r->parent_hwm_kb = std::max(r->parent_hwm_kb, HighWaterKb(me));
+  std::ifstream children("/proc/" + me + "/task/" + me + "/children");
+  for (std::string child; children >> child;)
+    r->workers_hwm_kb = std::max(r->workers_hwm_kb, HighWaterKb(child));
+}
+
 // Waits for child `pid`, started at t0: its wall time, peak resident
-// memory and minor page faults (wait4). Throws std::runtime_error naming `what`
+// memory and minor page faults (wait4), sampling the peak memory of it and
+// its children while it runs. Throws std::runtime_error naming `what`
 // unless it exited 0.
 ChildRun Reap(pid_t pid, std::chrono::steady_clock::time_point t0,
               const std::string& what) {
   int status = 0;
   struct rusage usage {};
   pid_t got;
-  while ((got = wait4(pid, &status, 0, &usage)) < 0 && errno == EINTR) {
+  ChildRun sampled;
+  while ((got = wait4(pid, &status, WNOHANG, &usage)) == 0 ||
+         (got < 0 && errno == EINTR)) {
+    SampleHighWater(pid, &sampled);
+    usleep(20'000);
   }
   if (got != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
     throw std::runtime_error(
@@ -116,12 +150,14 @@ ChildRun Reap(pid_t pid, std::chrono::steady_clock::time_point t0,
         (WIFEXITED(status) ? " exited " + std::to_string(WEXITSTATUS(status))
                            : std::string(" was killed")));
   }
-  ChildRun r;
+  ChildRun r = sampled;
   r.wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
           .count();
   r.max_rss_kb = usage.ru_maxrss;
   r.minor_faults = usage.ru_minflt;
+  r.cpu_s = usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
+            1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
   return r;
 }
 
@@ -165,6 +201,70 @@ ChildRun RunChild(const std::string& program,
   return r;
 }
 
+// What `find DIR | wc -l` and `du -sb DIR` report: entries (DIR too) and
+// bytes (regular files and folders, by their apparent size).
+void DiskUsage(const std::filesystem::path& dir, long* entries, long* bytes) {
+  *entries = 0;
+  *bytes = 0;
+  auto add = [&](const std::filesystem::path& p) {
+    struct stat st {};
+    if (lstat(p.c_str(), &st) != 0) return;
+    ++*entries;
+    *bytes += static_cast<long>(st.st_size);
+  };
+  add(dir);
+  std::error_code ec;
+  for (std::filesystem::recursive_directory_iterator it(dir, ec), end;
+       !ec && it != end; it.increment(ec))
+    add(it->path());
+}
+
+// CPU seconds (user + system) of this process so far.
+double ProcessCpuSeconds() {
+  struct timespec t {};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
+// The simulation alone: CPU seconds per run of the experiment in this
+// process (model loaded once, no trace kept), the mean of runs filling
+// ~0.3 s of CPU; CPU, not wall, so a loaded machine does not inflate it.
+double SimulationSecondsPerRun(const std::string& experiment,
+                               double duration_s) {
+  ExperimentSpec spec = LoadExperiment(experiment);
+  if (duration_s > 0) spec.duration_s = duration_s;
+  ModelPtr model = LoadExperimentModel(spec);
+  RunLoopOptions options;
+  options.keep_trace = false;
+  RunExperiment(spec, model.get(), options);  // warm
+  const double t0_s = ProcessCpuSeconds();
+  double elapsed_s = 0.0;
+  int runs = 0;
+  while (runs < 3 || (elapsed_s < 0.3 && runs < 100'000)) {
+    RunExperiment(spec, model.get(), options);
+    ++runs;
+    elapsed_s = ProcessCpuSeconds() - t0_s;
+  }
+  return elapsed_s / runs;
+}
+
+// The scale figures of one --jobs 2 sweep of `variants` into `out`, keys
+// prefixed with `prefix`.
+void ScaleFigures(const ChildRun& run, int variants, double simulation_s,
+                  const std::filesystem::path& out, const std::string& prefix,
+                  Json* j) {
+  long entries = 0, bytes = 0;
+  DiskUsage(out, &entries, &bytes);
+  (*j)[prefix + "variants_per_s"] = variants / run.wall_s;
+  (*j)[prefix + "cpu_s"] = run.cpu_s;
+  (*j)[prefix + "overhead_ms_per_variant"] =
+      1e3 * (run.cpu_s / variants - simulation_s);
+  (*j)[prefix + "fs_entries"] = entries;
+  (*j)[prefix + "disk_bytes"] = bytes;
+  (*j)[prefix + "parent_max_rss_kb"] = run.parent_hwm_kb;
+  (*j)[prefix + "workers_max_rss_kb"] = run.workers_hwm_kb;
+}
+
 }  // namespace
 
 int CommandBenchSweep(const BenchSweepOptions& o) {
@@ -179,13 +279,34 @@ int CommandBenchSweep(const BenchSweepOptions& o) {
   fs::remove_all(tmp);
   if (o.repeats < 1)
     throw InputError("--repeats", "", "expected an integer >= 1");
+  if (o.duration_s < 0)
+    throw InputError("--duration", "", "expected a number >= 0");
+  if (o.shard_start && o.shard_axis.find('=') == std::string::npos)
+    throw InputError("--shard-axis", "",
+                     "expected PATH=LO:HI, got '" + o.shard_axis + "'");
+  const std::string duration =
+      o.duration_s > 0
+          ? "duration=" + FormatNumber(o.duration_s, kShortestDigits)
+          : "";
+  // A sweep of the experiment over `grids` into tmp/NAME, --jobs `jobs`,
+  // with `extra` options.
+  auto sweep_over = [&](const std::string& binary,
+                        const std::vector<std::string>& grids, int jobs,
+                        const std::vector<std::string>& extra,
+                        const std::string& name) {
+    fs::remove_all(tmp / name);  // each repetition runs every variant
+    std::vector<std::string> args = {"sweep", o.experiment};
+    for (const std::string& g : grids) args.insert(args.end(), {"--grid", g});
+    args.insert(args.end(), {"--jobs", std::to_string(jobs), "--quiet", "--out",
+                             (tmp / name).string()});
+    args.insert(args.end(), extra.begin(), extra.end());
+    if (!duration.empty()) args.insert(args.end(), {"--set", duration});
+    return RunChild(binary, args);
+  };
   auto sweep = [&](const std::string& binary, int jobs, int variants,
                    const std::string& name) {
-    fs::remove_all(tmp / name);  // each repetition runs every variant
-    return RunChild(binary, {"sweep", o.experiment, "--grid",
-                             o.axis + ":" + std::to_string(variants), "--jobs",
-                             std::to_string(jobs), "--quiet", "--out",
-                             (tmp / name).string()});
+    return sweep_over(binary, {o.axis + ":" + std::to_string(variants)}, jobs,
+                      {}, name);
   };
   // Alternated, the best of each kept: a slow moment of the machine does
   // not count against one of them alone.
@@ -209,11 +330,39 @@ int CommandBenchSweep(const BenchSweepOptions& o) {
             {"jobs1_max_rss_kb", one.max_rss_kb},
             {"jobs2_max_rss_kb", two.max_rss_kb},
             {"versions", VersionsJson()}};
+  if (!duration.empty()) j["duration_s"] = o.duration_s;
+  // Scale: throughput, the CPU per variant beyond its simulation, what the
+  // output costs on disk and the memory of the parent and its workers.
+  const double simulation_s =
+      SimulationSecondsPerRun(o.experiment, o.duration_s);
+  j["simulation_ms_per_variant"] = 1e3 * simulation_s;
+  ScaleFigures(two, o.variants, simulation_s, tmp / "j2", "jobs2_", &j);
   if (!o.baseline.empty()) {
     // Isolation's cost: --jobs 2 against the baseline binary's --jobs 2.
     j["baseline"] = o.baseline;
     j["baseline_jobs2_wall_s"] = base.wall_s;
     j["jobs2_vs_baseline"] = two.wall_s / base.wall_s;
+    ScaleFigures(base, o.variants, simulation_s, tmp / "base",
+                 "baseline_jobs2_", &j);
+  }
+  if (o.shard_start) {
+    // One 10-variant shard of a 10^6-variant plan: its start is the plan.
+    auto shard = [&](const std::string& binary, const std::string& name) {
+      return sweep_over(binary, {o.axis + ":1000", o.shard_axis + ":1000"}, 2,
+                        {"--shard", "0/100000"}, name);
+    };
+    const ChildRun mine = shard("/proc/self/exe", "shard");
+    j["shard_plan_variants"] = 1'000'000;
+    j["shard_variants"] = 10;
+    j["shard_wall_s"] = mine.wall_s;
+    j["shard_parent_max_rss_kb"] = mine.parent_hwm_kb;
+    j["shard_max_rss_kb"] = mine.max_rss_kb;
+    if (!o.baseline.empty()) {
+      const ChildRun theirs = shard(o.baseline, "shard_base");
+      j["baseline_shard_wall_s"] = theirs.wall_s;
+      j["baseline_shard_parent_max_rss_kb"] = theirs.parent_hwm_kb;
+      j["baseline_shard_max_rss_kb"] = theirs.max_rss_kb;
+    }
   }
   if (o.memory_factor > 1) {
     const int big = o.variants * o.memory_factor;

@@ -120,8 +120,13 @@ struct BenchSweepOptions {
   std::string axis = "controller.kd=400:1600";
   int memory_factor =
       10;  // also run variants * factor for the memory figure; 1 = skip
-  int repeats = 1;       // each sweep this often, alternated; the best counts
-  std::string baseline;  // another ortholab binary whose --jobs 2 is timed too
+  int repeats = 1;        // each sweep this often, alternated; the best counts
+  std::string baseline;   // another ortholab binary whose --jobs 2 is timed too
+  double duration_s = 0;  // each variant's duration (--set duration=); 0: own
+  // Also time a shard of a 10^6-variant plan: AXIS x SHARD_AXIS, 1000
+  // values each, --shard 0/100000 (10 variants).
+  bool shard_start = false;
+  std::string shard_axis = "controller.bd=50:150";
 };
 int CommandBenchSweep(const BenchSweepOptions& o);
 

@@ -478,6 +478,15 @@ void AddBench(Cli& cli) {
   sweep_cmd->add_option("--baseline", sweep->baseline,
                         "another ortholab binary: also time its --jobs 2 "
                         "sweep (jobs2_vs_baseline)");
+  sweep_cmd->add_option("--duration", sweep->duration_s,
+                        "each variant's duration in s (--set duration=; "
+                        "default the experiment's)");
+  sweep_cmd->add_flag("--shard-start", sweep->shard_start,
+                      "also time one 10-variant shard of a 10^6-variant "
+                      "plan (--axis x --shard-axis, 1000 values each)");
+  sweep_cmd->add_option("--shard-axis", sweep->shard_axis,
+                        "second axis PATH=LO:HI of the 10^6-variant plan "
+                        "(default controller.bd=50:150)");
 
   auto lin = std::make_shared<BenchLinOptions>();
   CLI::App* lin_cmd = cli.Add(
