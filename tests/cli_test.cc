@@ -620,8 +620,7 @@ TEST(CliBenchTest, BenchSweepReportsTheScaleFigures) {
   Cli r =
       RunCli(dir,
              "bench sweep --experiment experiments/spring_1dof_impedance.json"
-             " --axis controller.bd=80:120 --variants 4 --memory-factor 1"
-             " --duration 0.01 --shard-start");
+             " --variants 4 --memory-factor 1 --duration 0.01 --shard-start");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["duration_s"], 0.01);
@@ -640,9 +639,12 @@ TEST(CliBenchTest, BenchSweepReportsTheScaleFigures) {
   EXPECT_GT(j["shard_wall_s"].get<double>(), 0.0);
   EXPECT_GT(j["shard_parent_max_rss_kb"].get<long>(), 0);
 
-  Cli bad = RunCli(dir, "bench sweep --shard-start --shard-axis controller.bd");
-  EXPECT_EQ(bad.code, 2);
-  EXPECT_NE(bad.err.find("--shard-axis"), std::string::npos) << bad.err;
+  for (const char* axis : {"controller.bd", "controller.kd=1:2"}) {
+    Cli bad = RunCli(
+        dir, std::string("bench sweep --shard-start --shard-axis ") + axis);
+    EXPECT_EQ(bad.code, 2) << axis;
+    EXPECT_NE(bad.err.find("--shard-axis"), std::string::npos) << bad.err;
+  }
 }
 
 // bench mpc's report on a few captured QPs of the 2-joint experiment (its

@@ -284,6 +284,11 @@ int CommandBenchSweep(const BenchSweepOptions& o) {
   if (o.shard_start && o.shard_axis.find('=') == std::string::npos)
     throw InputError("--shard-axis", "",
                      "expected PATH=LO:HI, got '" + o.shard_axis + "'");
+  if (o.shard_start && o.shard_axis.substr(0, o.shard_axis.find('=')) ==
+                           o.axis.substr(0, o.axis.find('=')))
+    throw InputError(
+        "--shard-axis", "",
+        "expected another path than --axis's, got '" + o.shard_axis + "'");
   const std::string duration =
       o.duration_s > 0
           ? "duration=" + FormatNumber(o.duration_s, kShortestDigits)
