@@ -28,7 +28,7 @@
 namespace ortholab {
 
 using internal::ExistingPlanIdentity;
-using internal::kPlanSchema;
+using internal::kSummarySchema;
 using internal::PlanClash;
 using internal::PlanPath;
 using internal::PlanReader;
@@ -123,7 +123,7 @@ void WriteSummaryFiles(const std::string& out_dir, const Json& plan_head,
   csv << ",status,message";
   for (const auto& k : keys) csv << "," << CsvCell(k);
   csv << "\n";
-  Json head = {{"schema_version", kPlanSchema},
+  Json head = {{"schema_version", kSummarySchema},
                {"experiment", plan_head["experiment"]},
                {"paths", paths},
                {"metrics", keys},
