@@ -22,6 +22,12 @@ option(ORTHOLAB_BUILD_BENCH "Build the Google Benchmark binaries" ON)
 # fuzz_<name> binaries of tests/fuzz.
 set(ORTHOLAB_SANITIZE "" CACHE STRING "-fsanitize= list for a checked build")
 option(ORTHOLAB_FUZZ "Build the libFuzzer targets (clang)" OFF)
+# CI builds three trees on two cores. Precompiled common headers
+# (nlohmann/json; gtest for the tests) and test files compiled four to a
+# unit cut the CPU of the experiment layer by 11 % and of the sweep tests
+# by half (59.0 s -> 29.8 s, docs/PERFORMANCE.md "Build time").
+option(ORTHOLAB_PCH "Precompile the common headers" ON)
+option(ORTHOLAB_UNITY_TESTS "Compile the test files four to a unit" ON)
 if(ORTHOLAB_SANITIZE)
   add_compile_options(-fsanitize=${ORTHOLAB_SANITIZE} -fno-omit-frame-pointer
                       -fno-sanitize-recover=all)
@@ -92,6 +98,14 @@ function(ortholab_compile_options target)
   endif()
 endfunction()
 
+# nlohmann/json parsed once per layer, not once per source file.
+function(ortholab_precompile target)
+  if(ORTHOLAB_PCH)
+    target_precompile_headers(${target} PRIVATE <nlohmann/json.hpp> <string>
+                              <vector> <map>)
+  endif()
+endfunction()
+
 # One target per source folder; the allowed include graph is checked by
 # tests/check_layering.py and the link graph by the probes below.
 #
@@ -115,6 +129,7 @@ function(ortholab_object_layer target)
   target_compile_options(${target} PRIVATE -fno-semantic-interposition)
   target_link_libraries(${target} PUBLIC ortholab_src)
   ortholab_compile_options(${target})
+  ortholab_precompile(${target})
 endfunction()
 
 # src/core: errors, JSON reading, paths, files.
@@ -251,6 +266,7 @@ function(ortholab_static_layer target)
   add_library(${target} STATIC ${sources})
   target_link_libraries(${target} PUBLIC ortholab_src)
   ortholab_compile_options(${target})
+  ortholab_precompile(${target})
 endfunction()
 
 # src/metrics: pure functions over traces; of ortholab only core's text

@@ -79,6 +79,7 @@ if(ORTHOLAB_SANITIZE)
 endif()
 
 set(ORTHOLAB_TEST_BINARIES)
+set(ORTHOLAB_TEST_PCH "")
 foreach(area ${ORTHOLAB_TEST_AREAS})
   if(NOT ORTHOLAB_TESTS_${area})
     continue()
@@ -101,6 +102,21 @@ foreach(area ${ORTHOLAB_TEST_AREAS})
     ORTHOLAB_BINARY="$<TARGET_FILE:ortholab>"
     ORTHOLAB_TEST_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_dependencies(${target} ortholab)
+  # Four test files to a unit (a name at namespace scope must be unique in
+  # its binary), their common headers precompiled once per tree and shared
+  # by every test binary (CMakeLists.txt, ORTHOLAB_UNITY_TESTS).
+  if(ORTHOLAB_UNITY_TESTS)
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON
+                                               UNITY_BUILD_BATCH_SIZE 4)
+  endif()
+  if(NOT ORTHOLAB_PCH)
+  elseif(NOT ORTHOLAB_TEST_PCH)
+    target_precompile_headers(${target} PRIVATE <gtest/gtest.h>
+                              <nlohmann/json.hpp> <string> <vector> <map>)
+    set(ORTHOLAB_TEST_PCH ${target})
+  else()
+    target_precompile_headers(${target} REUSE_FROM ${ORTHOLAB_TEST_PCH})
+  endif()
   # Test code at -O0 in checked builds and -O1 in optimised ones: it
   # compiles in half and two thirds of the time (tune_test.cc: 8.8 s at -O1
   # against 13.3 s at -O3); the code under test keeps the build's

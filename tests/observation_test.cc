@@ -9,7 +9,7 @@
 namespace ortholab {
 namespace {
 
-constexpr char kXml[] = R"(
+constexpr char kObservationXml[] = R"(
 <mujoco>
   <option timestep="0.001" gravity="0 0 0"/>
   <worldbody>
@@ -37,7 +37,7 @@ SensorsSpec Parse(const Json& j) {
 }
 
 TEST(ObservationTest, DerivedSumAndTendonForce) {
-  ModelPtr model = LoadModelFromString(kXml);
+  ModelPtr model = LoadModelFromString(kObservationXml);
   Plant plant(model.get());
   SensorsSpec spec = Parse(Json::parse(R"({"derived": [
       {"name": "total", "type": "sum", "inputs": ["f1", "f2"], "gains": [1, 2]},
@@ -77,7 +77,7 @@ TEST(ObservationTest, DerivedSumAndTendonForce) {
 }
 
 TEST(ObservationTest, DerivedNormIsTheMagnitude) {
-  ModelPtr model = LoadModelFromString(kXml);
+  ModelPtr model = LoadModelFromString(kObservationXml);
   Plant plant(model.get());
   SensorsSpec spec = Parse(Json::parse(R"({"derived": [
       {"name": "size", "type": "norm", "inputs": ["f1", "f2"], "gains": [1, 2]}]})"));
@@ -95,7 +95,7 @@ TEST(ObservationTest, DerivedNormIsTheMagnitude) {
 }
 
 TEST(ObservationTest, NoiseIsSeededAndHasTheRequestedSpread) {
-  ModelPtr model = LoadModelFromString(kXml);
+  ModelPtr model = LoadModelFromString(kObservationXml);
   auto draw = [&](uint64_t seed) {
     Plant plant(model.get());
     SensorsSpec spec =
@@ -130,7 +130,7 @@ TEST(ObservationTest, NormalRngMatchesAKnownSequence) {
 }
 
 TEST(ObservationTest, BadNamesAreInputErrorsWithPaths) {
-  ModelPtr model = LoadModelFromString(kXml);
+  ModelPtr model = LoadModelFromString(kObservationXml);
   auto fails_at = [&](const Json& j, const std::string& path) {
     Plant plant(model.get());
     try {
@@ -165,7 +165,7 @@ TEST(ObservationTest, BadNamesAreInputErrorsWithPaths) {
 }
 
 TEST(ObservationTest, JointChannelsHoldTheSampledStateNoiseFree) {
-  ModelPtr model = LoadModelFromString(kXml);
+  ModelPtr model = LoadModelFromString(kObservationXml);
   Plant plant(model.get());
   SensorsSpec spec = Parse(Json::parse(R"({"derived": [
       {"name": "twice", "type": "sum", "inputs": ["qpos.x"], "gains": [2]}]})"));
@@ -192,7 +192,7 @@ TEST(ObservationTest, JointChannelsHoldTheSampledStateNoiseFree) {
 }
 
 TEST(ObservationTest, NoiseMayNameAJointChannelButNotADerivedOne) {
-  ModelPtr model = LoadModelFromString(kXml);
+  ModelPtr model = LoadModelFromString(kObservationXml);
   Plant plant(model.get());
   SensorsSpec spec =
       Parse({{"noise", {{{"channel", "qvel.x"}, {"std", 0.1}}}}});
@@ -220,7 +220,7 @@ TEST(ObservationTest, NoiseMayNameAJointChannelButNotADerivedOne) {
 // names, anywhere in it, in the order of its JSON; other strings and
 // channels that exist already bind nothing.
 TEST(ObservationTest, BindControllerChannelsBindsTheJointChannelsItsSpecNames) {
-  ModelPtr model = LoadModelFromString(kXml);
+  ModelPtr model = LoadModelFromString(kObservationXml);
   Plant plant(model.get());
   const int n = plant.channel_count();
   BindControllerChannels(

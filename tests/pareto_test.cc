@@ -102,7 +102,7 @@ TEST(ParetoTest, WritesJsonAndCsv) {
 }
 
 // Fixed impedance on the spring plant: its steady error falls as x_d grows.
-const std::string kSpec = testing::SpringImpedanceSpec("pareto_spring", "0.3");
+const std::string kParetoSpec = testing::SpringImpedanceSpec("pareto_spring", "0.3");
 
 // OBJ1 = |e - 10|, OBJ2 = |e - 5| over the steady error e: between e = 10
 // and e = 5 their sum is 5, a straight front from (0, 5) to (5, 0).
@@ -110,7 +110,7 @@ TEST(ParetoRunTest, TracesAStraightFrontAndSharesOneRunCache) {
   TempDir dir;
   dir.Write("spring.xml", kSpringExampleMjcf);
   ParetoOptions o;
-  o.tune.experiment = dir.Write("spec.json", kSpec);
+  o.tune.experiment = dir.Write("spec.json", kParetoSpec);
   o.tune.params = {"controller.x_d_m=0:0.1"};
   o.tune.algorithm = "cobyla";
   o.tune.max_evals = 25;
@@ -158,7 +158,7 @@ TEST(ParetoRunTest, TracesAStraightFrontAndSharesOneRunCache) {
 TEST(ParetoRunTest, TuneParetoOnTheCommandLine) {
   TempDir dir;
   dir.Write("spring.xml", kSpringExampleMjcf);
-  const std::string spec = dir.Write("spec.json", kSpec);
+  const std::string spec = dir.Write("spec.json", kParetoSpec);
   const std::string tune = "tune " + spec +
                            " --param controller.x_d_m=0:0.1 --quiet --out " +
                            dir.File("front");
