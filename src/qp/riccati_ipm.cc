@@ -193,7 +193,8 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
   // problem solved from the shifted point; when it passes the polish's
   // checks (feasible, multipliers >= 0 at tol) it is the new optimum and no
   // interior-point iteration runs. The active set of a closed loop changes
-  // rarely from one step to the next.
+  // by a few sides from one step to the next, which the polish's
+  // active-set rounds (up to 12 here) find.
   const OcpQpSolution& exact = prev_is_exact_ ? prev_ : prev_exact_;
   if (warm && rows_ok && opt_.qp.polish && have_exact_) {
     WarmStart(qp, false, exact, true);

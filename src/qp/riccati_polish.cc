@@ -12,9 +12,10 @@
 // The set: first the sides whose barrier weight lam / t exceeds the
 // tolerance (the multipliers of the MPC's active sides are themselves only
 // 1e-10 .. 1e-6, so OSQP's lam > t misses most of them), then up to three
-// primal-dual active-set rounds: a dropped row the answer violates is
-// held, a held side with a negative multiplier is dropped, and the LQ
-// problem is solved again from the same iterate.
+// primal-dual active-set rounds (eleven from a seeded set, the finish): a
+// dropped row the answer violates is held, a held side with a negative
+// multiplier is dropped, and the LQ problem is solved again from the same
+// iterate.
 //
 // Held sides are not eliminated but weighted (hold weight W, the target
 // their bound), so the Riccati factorisation, its vector passes and the
@@ -36,6 +37,14 @@ enum PolishSide : signed char { kNoSide = 0, kLower = 1, kUpper = 2 };
 
 // Factorisations per polish: the first set and the active-set rounds.
 constexpr int kPolishRounds = 4;
+// Factorisations per active-set finish (a seeded polish). In a closed
+// loop's start and reversals the seeded set is a few sides off (stale
+// shifted sides to drop, new ones at the first stages and the horizon's
+// end to hold) and the rounds converge in 2 .. 8 (bench mpc's start-up
+// QPs: with 4 rounds 22 % / 32 % of them finished, with 8 98.6 / 98.8 %,
+// with 12 98.6 / 99.6 %, 16 no more); each round costs one factorisation
+// and the interior point plus polish a failed finish leaves costs 3 .. 12.
+constexpr int kFinishRounds = 12;
 // The hold weight W (scaled units, where the largest state weight is 1).
 // On the MPC's QPs 1e2 .. 1e4 give the same answers; from 1e6 on the
 // sweep's rounding (eps W, where a held input box couples the torque state
@@ -153,7 +162,8 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
     return ok;
   };
   bool ok = false;
-  for (int round = 0; round < kPolishRounds && !ok; ++round) {
+  const int rounds = seeded ? kFinishRounds : kPolishRounds;
+  for (int round = 0; round < rounds && !ok; ++round) {
     for (size_t e = 0; e < n; ++e) {
       const signed char side = polish_.side[e];
       polish_.target[e] = side == kLower   ? ineq_.rows[e].lo
