@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -111,6 +112,31 @@ TEST(ComputeTimerTest, MoreCallsThanExpectedStillCountEveryCall) {
   EXPECT_DOUBLE_EQ(t.max_us, 10.0);
   EXPECT_GE(t.p50_us, 5.0);
   EXPECT_LE(t.p50_us, 5.0 * (1 + 1.0 / 128));
+}
+
+// Each clock times a 2 ms spin on steady_clock to within 2 % (the TSC's
+// rate is calibrated; a wrong rate or unit is off by a factor).
+TEST(ComputeTimerTest, BothClocksTimeAKnownSpan) {
+  for (bool tsc : {true, false}) {
+    ComputeTimer timer(1, 1e-3, tsc);
+    EXPECT_EQ(timer.uses_tsc(), tsc && CpuHasInvariantTsc());
+    double best_us = 1e300;
+    for (int rep = 0; rep < 5; ++rep) {
+      ComputeTimer one(1, 1e-3, tsc);
+      const auto t0 = std::chrono::steady_clock::now();
+      const uint64_t start = one.Now();
+      while (std::chrono::steady_clock::now() - t0 <
+             std::chrono::milliseconds(2)) {
+      }
+      one.Stop(start);
+      const ComputeTiming t = one.Summary();
+      EXPECT_EQ(t.calls, 1);
+      EXPECT_EQ(t.over_period, 1) << "2 ms is over the 1 ms period";
+      best_us = std::min(best_us, t.max_us);
+    }
+    EXPECT_GE(best_us, 2000.0 * 0.98) << "tsc " << tsc;
+    EXPECT_LE(best_us, 2000.0 * 1.02) << "tsc " << tsc;
+  }
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include "controllers/impedance.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "experiment/compute_timer.h"
 #include "report/identity.h"
 #include "sleepy_controller.h"
 #include "sweep/sweep_spec.h"
@@ -126,7 +127,7 @@ TEST_F(ResultTest, TimingJsonHasTheControllerComputeTimeAndResultJsonNot) {
   EXPECT_EQ(keys, (std::set<std::string>{"calls", "clock", "max_us", "mean_us",
                                          "over_period", "p50_us", "p99_us",
                                          "period_us", "quantiles"}));
-  EXPECT_EQ(c["clock"], "steady_clock");
+  EXPECT_EQ(c["clock"], CpuHasInvariantTsc() ? "tsc" : "steady_clock");
   EXPECT_EQ(c["quantiles"], "exact");
   EXPECT_EQ(c["calls"], 30);
   EXPECT_NEAR(c["period_us"].get<double>(), 10000.0, 1e-9);

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#if defined(__x86_64__)
+#include <cpuid.h>
+#endif
 
 namespace ortholab {
 namespace {
@@ -15,11 +18,67 @@ constexpr size_t kBuckets = (64 - kSubBits + 1) * kSub;
 
 double Us(uint64_t ns) { return static_cast<double>(ns) / 1000.0; }
 
+// Nanoseconds per time-stamp-counter tick: steady_clock's and the
+// counter's advance over a 1 ms spin. Each end is a clock reading between
+// two counter readings (their midpoint), the closest of 8 pairs so that a
+// preemption inside a pair does not move it: the rate is good to about
+// 1e-4.
+double MeasureNsPerTick() {
+#if defined(__x86_64__)
+  using Clock = std::chrono::steady_clock;
+  auto pair = [](double* tsc) {
+    Clock::time_point best_t;
+    uint64_t best_width = ~uint64_t{0};
+    for (int i = 0; i < 8; ++i) {
+      const uint64_t a = __builtin_ia32_rdtsc();
+      const Clock::time_point t = Clock::now();
+      const uint64_t b = __builtin_ia32_rdtsc();
+      if (b - a < best_width) {
+        best_width = b - a;
+        best_t = t;
+        *tsc = 0.5 * (static_cast<double>(a) + static_cast<double>(b));
+      }
+    }
+    return best_t;
+  };
+  double tsc0 = 0.0, tsc1 = 0.0;
+  const Clock::time_point t0 = pair(&tsc0);
+  while (Clock::now() - t0 < std::chrono::milliseconds(1)) {
+  }
+  const Clock::time_point t1 = pair(&tsc1);
+  const double ns = std::chrono::duration<double, std::nano>(t1 - t0).count();
+  return tsc1 > tsc0 ? ns / (tsc1 - tsc0) : 0.0;
+#else
+  return 0.0;
+#endif
+}
+
+// Calibrated once per process, on first use (the rate does not change).
+double ProcessNsPerTick() {
+  static const double ns_per_tick = MeasureNsPerTick();
+  return ns_per_tick;
+}
+
 }  // namespace
 
-ComputeTimer::ComputeTimer(long expected_calls, double period_s)
-    : period_s_(period_s),
+bool CpuHasInvariantTsc() {
+#if defined(__x86_64__)
+  unsigned eax = 0, ebx = 0, ecx = 0, edx = 0;
+  if (!__get_cpuid(0x80000000u, &eax, &ebx, &ecx, &edx) || eax < 0x80000007u)
+    return false;
+  __get_cpuid(0x80000007u, &eax, &ebx, &ecx, &edx);
+  return (edx >> 8) & 1u;
+#else
+  return false;
+#endif
+}
+
+ComputeTimer::ComputeTimer(long expected_calls, double period_s, bool use_tsc)
+    : use_tsc_(use_tsc && CpuHasInvariantTsc()),
+      ns_per_tick_(use_tsc_ ? ProcessNsPerTick() : 0.0),
+      period_s_(period_s),
       period_ns_(static_cast<uint64_t>(std::llround(period_s * 1e9))) {
+  if (!(ns_per_tick_ > 0.0)) use_tsc_ = false;
   if (expected_calls <= kExactComputeCalls) {
     samples_.reserve(static_cast<size_t>(std::max(1L, expected_calls)));
   } else {
@@ -70,6 +129,7 @@ ComputeTiming ComputeTimer::Summary() {
   t.period_s = period_s_;
   t.over_period = over_period_;
   t.exact = histogram_.empty();
+  t.tsc = use_tsc_;
   if (calls_ == 0) return t;
   t.mean_us = sum_ns_ / static_cast<double>(calls_) / 1000.0;
   t.p50_us = Us(Quantile(1, 2));

@@ -25,18 +25,47 @@ struct ComputeTiming {
   double mean_us = 0.0, p50_us = 0.0, p99_us = 0.0, max_us = 0.0;
   long over_period = 0;  // calls whose compute time exceeded period_s
   bool exact = true;     // quantiles exact; else histogram upper bounds
+  bool tsc = false;      // timed by the time-stamp counter; else steady_clock
 };
+
+// Whether this CPU's time-stamp counter is invariant (a constant rate that
+// runs in every power state: CPUID 0x80000007 EDX bit 8, Linux's
+// constant_tsc and nonstop_tsc), so that it can time the calls.
+bool CpuHasInvariantTsc();
 
 class ComputeTimer {
  public:
   // `expected_calls`: the run's controller calls (sizes the buffer, or
   // chooses the histogram beyond kExactComputeCalls); `period_s` the
-  // control period.
-  ComputeTimer(long expected_calls, double period_s);
+  // control period. `use_tsc`: Now() reads the time-stamp counter (10 ns
+  // against steady_clock's 25 ns on a KVM guest), converted with a rate
+  // calibrated once per process against steady_clock; ignored (steady_clock)
+  // when the CPU's counter is not invariant.
+  ComputeTimer(long expected_calls, double period_s, bool use_tsc = true);
+
+  // A reading of the timer's clock, in its ticks (for Stop).
+  uint64_t Now() const {
+#if defined(__x86_64__)
+    if (use_tsc_) return __builtin_ia32_rdtsc();
+#endif
+    return static_cast<uint64_t>(
+        std::chrono::steady_clock::now().time_since_epoch().count());
+  }
+  // Counts the call that began at `start` (a Now()) and ends now.
+  void Stop(uint64_t start) {
+    const uint64_t ticks = Now() - start;
+    AddNs(use_tsc_
+              ? static_cast<uint64_t>(static_cast<double>(ticks) * ns_per_tick_)
+              : ticks);
+  }
+  // Whether Now() reads the time-stamp counter.
+  bool uses_tsc() const { return use_tsc_; }
 
   // One call's compute time. Constant time, no allocation.
   void Add(std::chrono::nanoseconds d) {
-    const uint64_t ns = d.count() > 0 ? static_cast<uint64_t>(d.count()) : 0;
+    AddNs(d.count() > 0 ? static_cast<uint64_t>(d.count()) : 0);
+  }
+  void AddNs(uint64_t ns) {
     ++calls_;
     sum_ns_ += static_cast<double>(ns);
     if (ns > max_ns_) max_ns_ = ns;
@@ -65,6 +94,8 @@ class ComputeTimer {
   // Moves the kept samples into the histogram, then counts `ns` there.
   void ToHistogram(uint64_t ns);
 
+  bool use_tsc_;
+  double ns_per_tick_;  // the counter's calibrated period (use_tsc_)
   double period_s_;
   uint64_t period_ns_;
   long calls_ = 0;

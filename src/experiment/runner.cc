@@ -514,14 +514,13 @@ std::optional<StepFailure> ComputeControl(Controller& controller,
                                           double since_s,
                                           std::vector<double>* ctrl, mjData* d,
                                           ComputeTimer* timer) {
-  using Clock = std::chrono::steady_clock;
   std::optional<StepFailure> failure;
-  const Clock::time_point start = timer ? Clock::now() : Clock::time_point();
+  const uint64_t start = timer ? timer->Now() : 0;
   try {
     controller.Compute(measured, ref, since_s, ctrl->data());
-    if (timer) timer->Add(Clock::now() - start);
+    if (timer) timer->Stop(start);
   } catch (const std::exception& e) {
-    if (timer) timer->Add(Clock::now() - start);
+    if (timer) timer->Stop(start);
     // The controller's text (a plugin's, maybe), one line and bounded.
     failure = StepFailure{RunStatus::kError,
                           std::string("controller failed") +

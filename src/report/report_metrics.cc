@@ -196,8 +196,9 @@ void RunTimingTable(ReportPage* page, const Json& timing) {
   }
   page->Paragraph(
       "Real-time feasibility (timing.json: the controller's compute time per "
-      "call, steady_clock around Controller::Compute, on the machine that "
-      "ran it; quantiles " +
+      "call, " +
+      CellText(Member(c, "clock")) +
+      " around Controller::Compute, on the machine that ran it; quantiles " +
       CellText(Member(c, "quantiles")) + "):");
   page->Table(keys, {row}, false);
   const std::string flag = OverPeriodFlag(timing);

@@ -295,7 +295,7 @@ Json FailedResultJson(const Json& doc, const std::string& status,
 Json ComputeTimingJson(const ComputeTiming& c) {
   const bool any = c.calls > 0;
   auto us = [&](double v) { return any ? Json(v) : Json(nullptr); };
-  return {{"clock", "steady_clock"},
+  return {{"clock", c.tsc ? "tsc" : "steady_clock"},
           {"calls", c.calls},
           {"period_us", c.period_s * 1e6},
           {"mean_us", us(c.mean_us)},
