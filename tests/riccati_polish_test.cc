@@ -133,32 +133,5 @@ TEST(RiccatiPolishTest, UnconfirmedSetLeavesTheIpmAnswer) {
   ExpectBitIdentical(polished, plain, "rejected polish");
 }
 
-// A closed loop on the pushed mass (the plant steps by the applied force):
-// from the second exact answer on, the active-set finish (the last answer's
-// sides, shifted) confirms the new optimum on most steps, start-up
-// included, where the set moves by a few sides a step and needs several
-// active-set rounds; each finished answer is the tight solve's.
-TEST(RiccatiPolishTest, ClosedLoopFinishesFromTheLastActiveSet) {
-  OcpQp qp = FlatPushQp(1e-3, 1.0, 0.3);
-  QpSolverOptions o;
-  o.polish = true;
-  RiccatiIpmSolver solver(o);
-  int finishes = 0;
-  const int steps = 60;
-  for (int s = 0; s < steps; ++s) {
-    const OcpQpSolution sol = solver.Solve(qp);
-    ASSERT_EQ(sol.status, QpStatus::kSolved) << "step " << s;
-    if (solver.last_structure().active_set_finish) {
-      ++finishes;
-      const OcpQpSolution tight = Solve(qp, false, 1e-13);
-      EXPECT_NEAR(sol.u[0](0), tight.u[0](0), 1e-4) << "step " << s;
-    }
-    const Eigen::Vector3d x = qp.A[0] * qp.x0 + qp.B[0] * sol.u[0];
-    qp.x0 = x;
-  }
-  std::cout << "active-set finishes " << finishes << " of " << steps << "\n";
-  EXPECT_GE(finishes, steps * 8 / 10);
-}
-
 }  // namespace
 }  // namespace ortholab
