@@ -7,6 +7,7 @@
 #include <fstream>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "core/json_reader.h"
 
@@ -24,6 +25,12 @@ std::optional<std::string> ExistingPlanIdentity(const std::string& dir,
 
 // The InputError for an out_dir that holds another plan.
 [[noreturn]] void PlanClash(const std::string& dir, bool suggest_force);
+
+// The InputError for variants that no folder holds a complete result of:
+// names the first few and gives `advice` (sweep_summary.cc).
+[[noreturn]] void MissingVariants(const std::string& where,
+                                  const std::vector<std::string>& missing,
+                                  const std::string& advice);
 
 struct PlanRow {
   int64_t index;
