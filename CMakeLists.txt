@@ -48,7 +48,8 @@ find_package(PkgConfig REQUIRED)
 # OSMesa: its headers only; libOSMesa is loaded with dlopen when rendering.
 pkg_check_modules(OSMESA REQUIRED osmesa)
 find_package(ZLIB REQUIRED)
-# SQLite (libsqlite3-dev): a sweep's results store (src/report/results_store.cc).
+# SQLite (libsqlite3-dev): a sweep's results store (src/report/results_store.cc)
+# and `query` (src/report/store_query.cc).
 find_package(SQLite3 REQUIRED)
 # ALGLIB (libalglib-dev, reference QP backend, only in the module
 # libortholab_alglib.so): found by hand, its headers sit in libalglib/ and

@@ -27,10 +27,13 @@ set(ORTHOLAB_TESTS_experiment compose compute_timer environment fixator_model ha
                               signal spec spline joint_reference uncertainty
                               xmate_model)
 set(ORTHOLAB_TESTS_report check identity pivot report_page report_robust result
-                          results_dir results_store shipped_metrics table)
-set(ORTHOLAB_TESTS_sweep fit pareto slurm sweep_runner sweep_spec sweep_summary tune
+                          results_dir results_store shipped_metrics store_query
+                          table)
+set(ORTHOLAB_TESTS_sweep fit pareto slurm sweep_merge sweep_runner sweep_spec
+                        sweep_summary tune
                         worker_pool)
 set(ORTHOLAB_TESTS_app cli cli_sweep cli_tune controllers_command fit_command
+                       query_command
                        hostile_input
                        inspect_command
                        linearize_command render)

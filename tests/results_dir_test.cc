@@ -11,6 +11,8 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "sealed_result.h"
+#include "store_test_util.h"
+#include "sweep_test_fixture.h"
 
 namespace ortholab {
 namespace {
@@ -274,6 +276,74 @@ TEST_F(ResultsDirTest, ValidateResultKeyRejectsEmptyComponents) {
       EXPECT_EQ(e.path(), "checks.1.metric");
     }
   }
+}
+
+// A sweep folder with a results store: a record per row, verified.
+class StoreResultsTest : public testing::SweepRunnerTest {
+ protected:
+  void SetUp() override {
+    SweepRunnerTest::SetUp();
+    Run("s", 2);
+    ids_ = testing::Ids(dir_.File("s/summary.json"));
+  }
+  // `s` with a store only: its run folders and summary removed.
+  void StoreOnly() {
+    testing::StoreFromFolders(dir_.File("s"));
+    for (const auto& id : ids_) fs::remove_all(dir_.File("s/" + id));
+    fs::remove(dir_.File("s/summary.json"));
+    fs::remove(dir_.File("s/summary.csv"));
+  }
+  std::vector<std::string> ids_;
+};
+
+TEST_F(StoreResultsTest, AStoreOnlySweepYieldsARecordPerRow) {
+  const std::vector<ResultRecord> folders = CollectResults({dir_.File("s")});
+  std::vector<Json> timings;
+  for (const ResultRecord& r : folders) timings.push_back(RecordTiming(r));
+  StoreOnly();
+  const std::vector<ResultRecord> stored = CollectResults({dir_.File("s")});
+  ASSERT_EQ(stored.size(), ids_.size());
+  ASSERT_EQ(folders.size(), ids_.size());
+  for (size_t i = 0; i < stored.size(); ++i) {
+    EXPECT_EQ(stored[i].id,
+              "s/" + stored[i].dir.substr(stored[i].dir.rfind('/') + 1));
+    EXPECT_EQ(stored[i].dir, folders[i].dir);
+    EXPECT_EQ(stored[i].result, folders[i].result);
+    EXPECT_FALSE(stored[i].timing.is_null());
+    EXPECT_EQ(RecordTiming(stored[i]), timings[i]);
+  }
+  // Found below a root too, under its relative folder.
+  const std::vector<ResultRecord> below = CollectResults({dir_.path()});
+  ASSERT_EQ(below.size(), ids_.size());
+  EXPECT_EQ(below[0].id.rfind("s/", 0), 0u) << below[0].id;
+}
+
+TEST_F(StoreResultsTest, RunFoldersBesideAStoreAreNotCountedTwice) {
+  testing::StoreFromFolders(dir_.File("s"));  // --layout folders: both
+  EXPECT_EQ(CollectResults({dir_.File("s")}).size(), ids_.size());
+  EXPECT_EQ(CollectResults({dir_.path()}).size(), ids_.size());
+}
+
+TEST_F(StoreResultsTest, AnEditedRowIsRefusedNamingTheStoreAndVariant) {
+  std::vector<testing::TestStoreRun> runs =
+      testing::TestStoreRuns(dir_.File("s"));
+  const size_t at = runs[1].result.find("\"ah\": ");
+  ASSERT_NE(at, std::string::npos);
+  runs[1].result.insert(at + 6, "1");
+  testing::WriteTestStore(dir_.File("s"),
+                          testing::TestStoreMeta(dir_.File("s")), runs);
+  const std::string what =
+      testing::WhatOf([&] { CollectResults({dir_.File("s")}); });
+  EXPECT_TRUE(
+      testing::Contains(what, "results.sqlite (variant " + runs[1].id + ")"))
+      << what;
+  EXPECT_TRUE(testing::Contains(what, "content_fnv1a64")) << what;
+  // A row under another variant's id: its spec is not that variant.
+  runs = testing::TestStoreRuns(dir_.File("s"));
+  std::swap(runs[0].result, runs[1].result);
+  testing::WriteTestStore(dir_.File("s"),
+                          testing::TestStoreMeta(dir_.File("s")), runs);
+  EXPECT_THROW(CollectResults({dir_.File("s")}), InputError);
 }
 
 }  // namespace

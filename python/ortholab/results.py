@@ -91,12 +91,35 @@ def _load_summary(folder: str):
     return _frame(rows, ["index", "id"] + paths + ["status", "message"] + keys)
 
 
+def _load_store(folder: str):
+    paths_text, runs = _ortholab.stored_runs(folder)
+    paths = list(json.loads(paths_text))
+    rows, keys = [], []
+    for index, vid, params, text in runs:
+        r = json.loads(text)
+        flat = flatten_metrics(r.get("metrics", {}))
+        for k in flat:
+            if k not in keys:
+                keys.append(k)
+        row = {"index": index, "id": vid}
+        row.update(zip(paths, json.loads(params)))
+        row["status"] = r.get("status")
+        row["message"] = r.get("message", "")
+        row.update(flat)
+        rows.append(row)
+    return _frame(rows, ["index", "id"] + paths + ["status", "message"]
+                  + sorted(keys))
+
+
 def load(path) -> Any:
     """A DataFrame over a results folder, one row per run.
 
     * a sweep folder or merged shards (``summary.json`` + ``summary.csv``):
       the summary's rows: ``index``, ``id``, the swept paths, ``status``,
       ``message`` and the flattened metrics, as in summary.csv;
+    * a sweep or shard folder with a results store (``results.sqlite``) and
+      no summary yet: the same columns from the store's rows (index order,
+      metric keys sorted as summary.csv sorts them), each result verified;
     * anything else (a run folder, a folder of runs, a tune folder, a
       ``result.json``): ``id`` (the folder relative to ``path``), ``dir``,
       ``experiment``, ``status``, ``message`` and the flattened metrics.
@@ -106,6 +129,8 @@ def load(path) -> Any:
     path = os.fspath(path)
     if os.path.isfile(os.path.join(path, "summary.json")):
         return _load_summary(path)
+    if os.path.isfile(os.path.join(path, "results.sqlite")):
+        return _load_store(path)
     rows, keys = [], []
     for rid, rdir, text in _ortholab.collect_results([path], False):
         r = json.loads(text)

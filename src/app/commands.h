@@ -226,4 +226,12 @@ struct FitCommandOptions {
 FitOptions FitOptionsFromClaims(const FitCommandOptions& o);
 int CommandFit(const FitCommandOptions& o);
 
+// `ortholab query DIR [DIR...] "SQL"` (docs/sweep.md, "Querying a sweep";
+// src/app/query_command.cc): read-only SQL over the sweep's results stores.
+struct QueryOptions {
+  std::vector<std::string> args;  // the folders, then the SQL
+  std::string format = "md";      // md, csv, json
+};
+int CommandQuery(const QueryOptions& o);
+
 }  // namespace ortholab

@@ -411,6 +411,17 @@ void AddMerge(Cli& cli) {
   cmd->add_option("--out", o->out_dir, "merged folder")->required();
 }
 
+void AddQuery(Cli& cli) {
+  auto o = std::make_shared<QueryOptions>();
+  CLI::App* cmd = cli.Add("query", "read-only SQL over a sweep's results store",
+                          [o] { return CommandQuery(*o); });
+  cmd->add_option("args", o->args,
+                  "DIR [DIR...] \"SQL\": sweep (or shard) folders, then one "
+                  "SQL statement over the views variants, metrics, windows")
+      ->required();
+  cmd->add_option("--format", o->format, "md (default), csv or json");
+}
+
 void AddBench(Cli& cli) {
   CLI::App* bench =
       cli.Add("bench", "performance measurements (JSON on stdout)", nullptr);
@@ -651,7 +662,7 @@ int main(int argc, char** argv) {
   mju_user_free = MujocoFree;
   Cli cli;
   for (auto add : {AddRun, AddMetrics, AddBench, AddTable, AddSweep, AddTune,
-                   AddFit, AddMerge, AddCheck, AddRender, AddReport,
+                   AddFit, AddMerge, AddQuery, AddCheck, AddRender, AddReport,
                    AddControllers, AddInspect, AddLinearize, AddSchema}) {
     add(cli);
   }

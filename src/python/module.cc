@@ -10,10 +10,12 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include "controllers/plugins.h"
@@ -163,6 +165,23 @@ std::vector<std::tuple<std::string, std::string, std::string>> Collect(
   for (const ResultRecord& r : CollectResults(roots, o))
     out.emplace_back(r.id, r.dir, r.result.dump());
   return out;
+}
+
+// A sweep folder's results store: its swept paths (JSON text) and
+// (index, id, params JSON text, result.json text) of every row, each
+// verified as collect_results verifies a result.
+std::pair<
+    std::string,
+    std::vector<std::tuple<int64_t, std::string, std::string, std::string>>>
+StoredRuns(const std::string& dir) {
+  ReleasedCall call;
+  std::vector<std::tuple<int64_t, std::string, std::string, std::string>> rows;
+  const std::map<std::string, std::string> meta =
+      ForEachVerifiedStoreRun(dir, {}, [&](const StoredRun& row, Json&&) {
+        rows.emplace_back(row.index, row.id, row.params, row.result);
+      });
+  auto paths = meta.find("paths");
+  return {paths == meta.end() ? "[]" : paths->second, std::move(rows)};
 }
 
 // DIR/summary.json's text once it and the summary.csv beside it verify.
@@ -326,6 +345,9 @@ PYBIND11_MODULE(_ortholab, m) {
   m.def("collect_results", &Collect, py::arg("roots"), py::arg("verify_traces"),
         "(id, dir, result.json text) of every verified result under roots "
         "(what `table` and `check` read).");
+  m.def("stored_runs", &StoredRuns, py::arg("dir"),
+        "(paths JSON text, [(index, id, params JSON text, result.json "
+        "text)]) of DIR's results store, each result verified.");
   m.def("verified_summary", &VerifiedSummary, py::arg("summary_json"),
         "summary.json's text once it and its summary.csv verify.");
   m.def("verified_run", &VerifiedRun, py::arg("dir"),

@@ -80,7 +80,7 @@ struct Context {
       auto r = by_dir.find(
           (dir / id.get<std::string>()).lexically_normal().string());
       if (r == by_dir.end()) continue;
-      Json t = ReadRunTiming(r->second->dir, r->second->result);
+      Json t = RecordTiming(*r->second);
       if (!t.is_null()) out[id.get<std::string>()] = std::move(t);
     }
     return out;
@@ -141,7 +141,7 @@ std::string StatusText(const Json& res) {
 // One run: status, versions, figures, metrics, the resolved spec folded.
 void RunBlock(Context* cx, ReportPage* page, const ResultRecord& r) {
   const Json& res = r.result;
-  const Json timing = ReadRunTiming(r.dir, res);
+  const Json timing = RecordTiming(r);
   const std::string over = OverPeriodFlag(timing);
   // The flag in the folded line, so a run that missed its period shows.
   page->BeginDetails(r.id + " \xE2\x80\x94 " + res.value("status", "") +

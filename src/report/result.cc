@@ -484,13 +484,13 @@ Json ReadCompleteRunById(const std::string& dir, const std::string& spec_id) {
   return r;
 }
 
-void CopyRunFolder(const std::string& from, const std::string& to) {
-  Json result;
-  std::string result_text, why;
-  if (!ReadVerifiedResult(from, &result, &result_text, &why, {}))
-    throw std::runtime_error("cannot copy " + from +
-                             ": not a verified run folder (" + why + ")");
-  PrepareFolder(to);
+namespace {
+
+// FROM/trace.csv copied to TO/trace.csv (not committed yet) when `result`
+// names one, its size and checksum checked against the result's; else null.
+std::unique_ptr<AtomicFileWriter> CopyTraceOf(const Json& result,
+                                              const std::string& from,
+                                              const std::string& to) {
   std::unique_ptr<AtomicFileWriter> trace;
   if (result.contains(kTraceKey)) {
     const std::string src = InDir(from, kTraceFileName);
@@ -510,6 +510,26 @@ void CopyRunFolder(const std::string& from, const std::string& to) {
       throw std::runtime_error(src + " does not match its result.json (" +
                                kTraceKey + " checksum)");
   }
+  return trace;
+}
+
+}  // namespace
+
+void CopyRunTrace(const Json& result, const std::string& from,
+                  const std::string& to) {
+  if (!result.contains(kTraceKey)) return;
+  PrepareFolder(to);
+  CopyTraceOf(result, from, to)->Commit();
+}
+
+void CopyRunFolder(const std::string& from, const std::string& to) {
+  Json result;
+  std::string result_text, why;
+  if (!ReadVerifiedResult(from, &result, &result_text, &why, {}))
+    throw std::runtime_error("cannot copy " + from +
+                             ": not a verified run folder (" + why + ")");
+  PrepareFolder(to);
+  std::unique_ptr<AtomicFileWriter> trace = CopyTraceOf(result, from, to);
   // timing.json only when it names this result: it is noise, never needed.
   std::string timing_text;
   const bool timing = !ReadTiming(from, result, &timing_text).is_null();

@@ -186,4 +186,11 @@ Json ReadCompleteRunById(const std::string& dir, const std::string& spec_id);
 // failure or a trace that does not match its result.
 void CopyRunFolder(const std::string& from, const std::string& to);
 
+// Copies FROM/trace.csv to TO/trace.csv (TO created if needed) when
+// `result` names one, its size and checksum verified while copying (a
+// results store's variant folder: only its files are in the folder).
+// Throws std::runtime_error on I/O failure or a trace that does not match.
+void CopyRunTrace(const Json& result, const std::string& from,
+                  const std::string& to);
+
 }  // namespace ortholab

@@ -11,6 +11,7 @@
 #include "core/input.h"
 #include "experiment/runner.h"
 #include "report/result.h"
+#include "report/results_store.h"
 
 namespace ortholab {
 namespace {
@@ -76,6 +77,24 @@ void AddRecord(const fs::path& dir, std::string id,
   out.push_back({std::move(id), dir.generic_string(), std::move(doc)});
 }
 
+// Adds a record per row of the store in `dir` (a sweep folder): id
+// "<prefix>/<variant id>", dir DIR/<id> (where its files are, if any).
+void AddStoreRecords(const fs::path& dir, const std::string& prefix,
+                     const CollectOptions& options,
+                     std::vector<ResultRecord>& out) {
+  ForEachVerifiedStoreRun(
+      dir.string(), options, [&](const StoredRun& row, Json&& result) {
+        ResultRecord record{prefix + "/" + row.id,
+                            (dir / row.id).generic_string(), std::move(result)};
+        const Json timing = Json::parse(row.timing, nullptr, false);
+        if (timing.is_object() &&
+            timing.value("result_content_fnv1a64", Json()) ==
+                record.result.value("content_fnv1a64", Json()))
+          record.timing = timing;
+        out.push_back(std::move(record));
+      });
+}
+
 void CollectRoot(const std::string& root, const CollectOptions& options,
                  std::vector<ResultRecord>& out) {
   const fs::path root_path(root);
@@ -99,6 +118,15 @@ void CollectRoot(const std::string& root, const CollectOptions& options,
   if (!fs::is_directory(st)) {
     throw InputError(root, "", "expected a results folder");
   }
+  // The root itself is a sweep folder with a store: its rows (the run
+  // folders beside it are its own variants').
+  if (ResultsStore::Exists(root)) {
+    AddStoreRecords(
+        root_path,
+        fs::weakly_canonical(fs::absolute(root_path)).filename().string(),
+        options, out);
+    return;
+  }
   // The root itself is a run folder.
   if (IsResultFile(root_path / kResultFile, ec)) {
     fs::path name = fs::weakly_canonical(fs::absolute(root_path)).filename();
@@ -116,6 +144,13 @@ void CollectRoot(const std::string& root, const CollectOptions& options,
       continue;
     }
     if (it.depth() == 0 && p.filename() == kResultFile) continue;  // above
+    std::error_code dir_ec;
+    if (it->is_directory(dir_ec) && ResultsStore::Exists(p.string())) {
+      AddStoreRecords(p, p.lexically_relative(root_path).generic_string(),
+                      options, out);
+      it.disable_recursion_pending();
+      continue;
+    }
     std::error_code file_ec;
     if (!IsResultFile(p, file_ec)) continue;
     fs::path dir = p.parent_path();
@@ -126,6 +161,31 @@ void CollectRoot(const std::string& root, const CollectOptions& options,
 }
 
 }  // namespace
+
+std::map<std::string, std::string> ForEachVerifiedStoreRun(
+    const std::string& dir, const CollectOptions& options,
+    const std::function<void(const StoredRun&, Json&&)>& each) {
+  const std::string file = (fs::path(dir) / kStoreFileName).generic_string();
+  VerifyOptions verify;
+  verify.trace_checksum = options.verify_traces;
+  const ResultsStore store = ResultsStore::OpenReadOnly(dir);
+  store.ForEach([&](const StoredRun& row) {
+    const std::string where = file + " (variant " + row.id + ")";
+    Json doc = ParseJsonText(row.result, where);
+    ValidateResult(doc, where);  // names the JSON path
+    std::string why;
+    const std::string run = (fs::path(dir) / row.id).string();
+    if (!VerifyResultText(row.result, run, &doc, &why, verify) ||
+        doc.value("spec_fnv1a64", Json()) != row.id)
+      throw InputError(
+          where, "",
+          "not a verified result: " +
+              (why.empty() ? "its spec is not variant " + row.id : why) +
+              "; rerun the sweep (it replaces the row)");
+    each(row, std::move(doc));
+  });
+  return store.Meta();
+}
 
 std::vector<ResultRecord> CollectResults(const std::vector<std::string>& roots,
                                          const CollectOptions& options) {
@@ -148,6 +208,11 @@ std::vector<ResultRecord> CollectResults(const std::vector<std::string>& roots,
               return a.id != b.id ? a.id < b.id : a.dir < b.dir;
             });
   return unique;
+}
+
+Json RecordTiming(const ResultRecord& record) {
+  return record.timing.is_null() ? ReadRunTiming(record.dir, record.result)
+                                 : record.timing;
 }
 
 void VerifySummaryPair(const std::string& summary_json_file,

@@ -3,10 +3,13 @@
 // same records in the same order.
 #pragma once
 
+#include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
 #include "core/json_reader.h"
+#include "report/results_store.h"
 
 namespace ortholab {
 
@@ -19,6 +22,9 @@ struct ResultRecord {
   std::string dir;
   // The parsed result.json (schema in report/result.h).
   Json result;
+  // A store's timing.json document when it belongs to the result; null
+  // otherwise (a run folder's timing.json is read from `dir`: RecordTiming).
+  Json timing = Json();
 };
 
 // Every result.json under each root, recursively, at any depth; a root may be
@@ -38,11 +44,27 @@ struct ResultRecord {
 // "metrics" object; and naming the file and why when VerifyResult fails on
 // it (a checksum that does not match, a missing or changed trace): such a
 // result is never shown (exit 2).
+// A folder holding a results store (results.sqlite: a sweep or shard
+// folder) yields one record per row instead, in index order: id
+// "<relative dir>/<variant id>" (the root's own name when the root is the
+// sweep folder), dir the variant's folder DIR/<id> (its trace, if any), each
+// result verified as a result.json is (InputError naming the store and the
+// variant otherwise); the folders below it are not searched.
 struct CollectOptions {
   bool verify_traces = false;  // hash each trace.csv (readers that plot it)
 };
 std::vector<ResultRecord> CollectResults(const std::vector<std::string>& roots,
                                          const CollectOptions& options = {});
+
+// Calls `each` with every row of DIR's results store, in index order (one
+// row in memory at a time), and its result verified as CollectResults
+// verifies a result.json (the trace it names looked for in DIR/<id>/; its
+// spec is the row's variant id); returns the store's meta. Throws
+// InputError naming the store and the variant for a row that fails, and as
+// ResultsStore::OpenReadOnly for a file that is not a store.
+std::map<std::string, std::string> ForEachVerifiedStoreRun(
+    const std::string& dir, const CollectOptions& options,
+    const std::function<void(const StoredRun&, Json&&)>& each);
 
 // A sweep's summary.json names the summary.csv beside it under this key:
 // {"bytes": N, "fnv1a64": H}; then, on the last line, its own checksum:
@@ -55,6 +77,10 @@ inline constexpr const char* kSummaryContentKey = "content_fnv1a64";
 // ...) unless the file's bytes match its own checksum (not edited) and the
 // summary.csv beside it is the one `summary` (its parsed document) names:
 // the pair is read together or not at all.
+// The record's timing.json document: its store row's, else the run
+// folder's when it belongs to the result (ReadRunTiming); null if none.
+Json RecordTiming(const ResultRecord& record);
+
 void VerifySummaryPair(const std::string& summary_json_file,
                        const Json& summary);
 

@@ -261,7 +261,7 @@ std::string ResultsTable(const std::vector<ResultRecord>& records,
   header.insert(header.end(), keys.begin(), keys.end());
   if (timing) {
     for (size_t r = 0; r < records.size(); ++r) {
-      const Json t = ReadRunTiming(records[r].dir, records[r].result);
+      const Json t = RecordTiming(records[r]);
       for (const TimingColumn& col : TimingTableColumns())
         cells[r].push_back(
             MakeCell(FindResultValue(t, col.key), kTimingDigits));

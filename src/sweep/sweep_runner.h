@@ -113,7 +113,11 @@ void WriteSweepSummary(const std::string& out_dir);
 // compared with each other, not with the files here: a merge may run where
 // the inputs are not; a new out_dir is built beside it and renamed
 // into place, so a failed merge leaves nothing. `merge DIR --out DIR`
-// merges in place.
+// merges in place. Shards with a results store (report/results_store.h):
+// their rows (each verified) go into out_dir's store, with the variant
+// folders they have; every store must hold the plan of the first (meta
+// plan_identity, plan_size, paths; else InputError naming the store), and
+// the missing variants are named by plan index.
 void MergeSweeps(const std::vector<std::string>& inputs,
                  const std::string& out_dir);
 
