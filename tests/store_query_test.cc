@@ -91,10 +91,15 @@ TEST_F(StoreQueryTest, MetricsAndWindowsSplitTheFlattenedKeys) {
       Query({dir_->File("s")},
             "SELECT window, key, value FROM windows WHERE idx = 0 ORDER BY key",
             QueryFormat::kJson));
-  // Every number (or null) of the window, by key.
+  // Every scalar of the window, by key, as the store holds it (booleans
+  // 0/1, strings NULL).
   std::map<std::string, Json> late;
-  for (const auto& [key, v] : result["metrics"]["windows"]["late"].items())
-    if (v.is_number() || v.is_null()) late[key] = v;
+  for (const auto& [key, v] : result["metrics"]["windows"]["late"].items()) {
+    if (v.is_boolean())
+      late[key] = v.get<bool>() ? 1 : 0;
+    else if (!v.is_structured())
+      late[key] = v.is_number() ? v : Json();
+  }
   ASSERT_EQ(windows.size(), late.size());
   for (const auto& w : windows) {
     EXPECT_EQ(w["window"], "late");
