@@ -222,13 +222,24 @@ StoreSources CheckStores(const std::vector<std::string>& inputs,
     return StorePathOf(dir) + " (variant " + row.id + ")";
   };
   if (ResultsStore::Exists(out_dir)) {
-    const std::map<std::string, std::string> meta = ForEachVerifiedStoreRun(
-        out_dir, {}, [&](const StoredRun& row, Json&& result) {
-          kept[index_of(out_dir, row)] = true;
-          same.Add(result, where(out_dir, row), row.id);
-        });
-    if (MetaValue(meta, "plan_identity") != MetaValue(in.meta, "plan_identity"))
+    // A row kept in out_dir only when it verifies with its trace's checksum
+    // (as a kept run folder): else the inputs' copy replaces it.
+    const ResultsStore dest = ResultsStore::OpenReadOnly(out_dir);
+    if (MetaValue(dest.Meta(), "plan_identity") !=
+        MetaValue(in.meta, "plan_identity"))
       PlanClash(out_dir, false);
+    VerifyOptions full;
+    full.trace_checksum = true;
+    dest.ForEach([&](const StoredRun& row) {
+      Json result;
+      std::string why;
+      if (!VerifyResultText(row.result, (fs::path(out_dir) / row.id).string(),
+                            &result, &why, full) ||
+          result.value("spec_fnv1a64", Json()) != row.id)
+        return;
+      kept[index_of(out_dir, row)] = true;
+      same.Add(result, where(out_dir, row), row.id);
+    });
   }
   for (size_t i = 0; i < inputs.size(); ++i) {
     ForEachVerifiedStoreRun(inputs[i], {},
