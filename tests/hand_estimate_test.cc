@@ -13,7 +13,7 @@ namespace {
 // Six joints (three slides, three hinges) carrying a heavy tool whose grip
 // site is off its centre of mass: a full-rank 6 x 6 Jacobian, with gravity,
 // joint damping, frictionloss and armature.
-const char kXml[] = R"(
+const char kHandEstimateXml[] = R"(
 <mujoco>
   <option timestep="0.001" gravity="0 0 -9.81"/>
   <worldbody>
@@ -40,7 +40,7 @@ const char kXml[] = R"(
 class HandEstimateTest : public ::testing::Test {
  protected:
   HandEstimateTest()
-      : model_(LoadModelFromString(kXml)), data_(mj_makeData(model_.get())) {
+      : model_(LoadModelFromString(kHandEstimateXml)), data_(mj_makeData(model_.get())) {
     m_ = model_.get();
     d_ = data_;
     site_ = mj_name2id(m_, mjOBJ_SITE, "grip");

@@ -28,7 +28,7 @@ using testing::RunCli;
 // Two motored hinges and a slide on a position servo (not a motor, so not
 // linearised by default), with the end-effector site `ee`. The slide is
 // normal to the arm's plane: nothing pushes it, it stays at 0.
-std::string Arm() {
+std::string LinearizeArm() {
   return testing::ArmMjcf(
       R"(<option timestep="0.001" gravity="0 0 -9.81">)"
       R"(<flag contact="disable"/></option>)",
@@ -54,7 +54,7 @@ std::string Arm() {
 // An experiment whose controller drives motor1 with a nonzero, varying
 // torque (the impedance output), so tau at the capture step is informative.
 std::string WriteExperiment(const TempDir& dir) {
-  const std::string model = dir.Write("arm.xml", Arm());
+  const std::string model = dir.Write("arm.xml", LinearizeArm());
   json spec = {
       {"name", "arm_lin"},
       {"model", model},

@@ -20,7 +20,7 @@ Json Result(const std::string& name, Json metrics,
   return {{"experiment", name}, {"status", status}, {"metrics", metrics}};
 }
 
-const char* const kClaims = R"({
+const char* const kVerdictClaims = R"({
   "title": "Paper X: verdicts",
   "claims": [
     {"id": "ah", "claim": "AH of the adaptive controller", "paper": 2.0,
@@ -106,7 +106,7 @@ std::vector<CheckOutcome> CheckExp(TempDir& dir,
 // verdict is "reproduced", for every compare that has a number.
 TEST(VerdictTest, ClaimResidualIsAtMostOneExactlyWhenReproduced) {
   TempDir dir;
-  const std::string file = dir.Write("claims.json", kClaims);
+  const std::string file = dir.Write("claims.json", kVerdictClaims);
   const ClaimTargets targets = ReadClaimTargets(file);
   EXPECT_EQ(targets.ids,
             (std::vector<std::string>{"ah", "zero", "bound", "order"}));
@@ -144,7 +144,7 @@ TEST(VerdictTest, ClaimResidualIsAtMostOneExactlyWhenReproduced) {
 
 TEST(VerdictTest, VerdictsComeFromTheNumbersAndTheTolerances) {
   TempDir dir;
-  std::vector<ClaimVerdict> v = Verdicts(dir.Write("claims.json", kClaims));
+  std::vector<ClaimVerdict> v = Verdicts(dir.Write("claims.json", kVerdictClaims));
   ASSERT_EQ(v.size(), 12u);
   // 2.1 is within 10 % of 2.
   EXPECT_EQ(v[0].verdict, kReproduced);
@@ -248,7 +248,7 @@ TEST(VerdictTest, ASettlingTimeThatNeverComesIsLaterThanAnyInARelation) {
 TEST(VerdictTest, TableCountsTheVerdicts) {
   TempDir dir;
   std::string t =
-      VerdictTable("Paper X", Verdicts(dir.Write("claims.json", kClaims)),
+      VerdictTable("Paper X", Verdicts(dir.Write("claims.json", kVerdictClaims)),
                    TableFormat::kMarkdown);
   EXPECT_EQ(t.rfind("## Paper X\n\n| claim ", 0), 0u) << t;
   EXPECT_NE(t.find("| verdict "), std::string::npos) << t;
@@ -281,13 +281,13 @@ TEST(VerdictTest, MalformedClaimsAreInputErrorsWithPaths) {
       "ours": [{"protocol": "p", "experiment": "e", "metric": "ah",
                 "expect": "maybe"}]}]})"),
             "claims.0.ours.0.expect");
-  EXPECT_EQ(ClaimExperiments(dir.Write("claims.json", kClaims)),
+  EXPECT_EQ(ClaimExperiments(dir.Write("claims.json", kVerdictClaims)),
             (std::vector<std::string>{"near", "twice", "far", "failed"}));
 }
 
 TEST(VerdictTest, CheckFailsWhenAVerdictChanges) {
   TempDir dir;
-  dir.Write("exp/claims.json", kClaims);
+  dir.Write("exp/claims.json", kVerdictClaims);
   std::vector<ResultRecord> records = Records(dir, Results());
   std::vector<CheckOutcome> out = CheckExp(dir, records);
   ASSERT_EQ(out.size(), 12u);
