@@ -40,7 +40,8 @@ const char kHandEstimateXml[] = R"(
 class HandEstimateTest : public ::testing::Test {
  protected:
   HandEstimateTest()
-      : model_(LoadModelFromString(kHandEstimateXml)), data_(mj_makeData(model_.get())) {
+      : model_(LoadModelFromString(kHandEstimateXml)),
+        data_(mj_makeData(model_.get())) {
     m_ = model_.get();
     d_ = data_;
     site_ = mj_name2id(m_, mjOBJ_SITE, "grip");

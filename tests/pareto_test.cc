@@ -102,7 +102,8 @@ TEST(ParetoTest, WritesJsonAndCsv) {
 }
 
 // Fixed impedance on the spring plant: its steady error falls as x_d grows.
-const std::string kParetoSpec = testing::SpringImpedanceSpec("pareto_spring", "0.3");
+const std::string kParetoSpec =
+    testing::SpringImpedanceSpec("pareto_spring", "0.3");
 
 // OBJ1 = |e - 10|, OBJ2 = |e - 5| over the steady error e: between e = 10
 // and e = 5 their sum is 5, a straight front from (0, 5) to (5, 0).

@@ -144,7 +144,8 @@ TEST(VerdictTest, ClaimResidualIsAtMostOneExactlyWhenReproduced) {
 
 TEST(VerdictTest, VerdictsComeFromTheNumbersAndTheTolerances) {
   TempDir dir;
-  std::vector<ClaimVerdict> v = Verdicts(dir.Write("claims.json", kVerdictClaims));
+  std::vector<ClaimVerdict> v =
+      Verdicts(dir.Write("claims.json", kVerdictClaims));
   ASSERT_EQ(v.size(), 12u);
   // 2.1 is within 10 % of 2.
   EXPECT_EQ(v[0].verdict, kReproduced);
@@ -231,7 +232,8 @@ TEST(VerdictTest, ASettlingTimeThatNeverComesIsLaterThanAnyInARelation) {
                           "than": {"experiment": "never", "metric": "gap"}}]}]})");
   std::map<std::string, Json> results = {
       {"a", Result("a", {{"settling_time_s", 1.5}, {"gap", 1.0}})},
-      {"never", Result("never", {{"settling_time_s", nullptr}, {"gap", nullptr}})}};
+      {"never",
+       Result("never", {{"settling_time_s", nullptr}, {"gap", nullptr}})}};
   std::vector<ClaimVerdict> v = ComputeVerdicts(
       file,
       [&](const std::string& name, std::string&) { return &results[name]; });
@@ -247,9 +249,9 @@ TEST(VerdictTest, ASettlingTimeThatNeverComesIsLaterThanAnyInARelation) {
 
 TEST(VerdictTest, TableCountsTheVerdicts) {
   TempDir dir;
-  std::string t =
-      VerdictTable("Paper X", Verdicts(dir.Write("claims.json", kVerdictClaims)),
-                   TableFormat::kMarkdown);
+  std::string t = VerdictTable(
+      "Paper X", Verdicts(dir.Write("claims.json", kVerdictClaims)),
+      TableFormat::kMarkdown);
   EXPECT_EQ(t.rfind("## Paper X\n\n| claim ", 0), 0u) << t;
   EXPECT_NE(t.find("| verdict "), std::string::npos) << t;
   EXPECT_NE(t.find("\n12 rows: 4 reproduced, 1 differs, 7 not reproduced, 0 "
