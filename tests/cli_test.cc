@@ -626,10 +626,10 @@ TEST(CliBenchTest, BenchSweepTimesTheGivenAxis) {
   EXPECT_NE(bad.err.find("PATH=LO:HI"), std::string::npos) << bad.err;
 }
 
-// bench sweep's scale figures: the --jobs 2 sweep's output on disk (a
-// folder per variant with result.json and timing.json, the plan and the
-// summary pair), its throughput and CPU beyond the simulation, the memory
-// of the parent and its workers, and one shard of a 10^6-variant plan.
+// bench sweep's scale figures: the --jobs 2 sweep's output on disk (the
+// store, the plan and the summary pair), its throughput and CPU beyond the
+// simulation, the memory of the parent and its workers, and one shard of a
+// 10^6-variant plan.
 TEST(CliBenchTest, BenchSweepReportsTheScaleFigures) {
   TempDir dir;
   Cli r =
@@ -639,7 +639,9 @@ TEST(CliBenchTest, BenchSweepReportsTheScaleFigures) {
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["duration_s"], 0.01);
-  EXPECT_EQ(j["jobs2_fs_entries"], 3 * 4 + 4);
+  // The store layout: the folder, sweep.json, the summary pair and the
+  // store with its WAL and shared-memory files, whatever the variant count.
+  EXPECT_EQ(j["jobs2_fs_entries"], 7);
   EXPECT_GT(j["jobs2_disk_bytes"].get<long>(), 4 * 1000);
   EXPECT_DOUBLE_EQ(j["jobs2_variants_per_s"].get<double>(),
                    4 / j["jobs2_wall_s"].get<double>());
@@ -683,7 +685,11 @@ TEST(CliBenchTest, BenchMpcReportsTheSolvesBothWays) {
     EXPECT_GT(median, 0.0);
     EXPECT_GE(max, median);
   }
-  EXPECT_GE(ric["mean_iterations"].get<double>(), 1.0);
+  // The cold first solve iterates; most later ones finish from the last
+  // active set with no interior-point iteration.
+  EXPECT_GT(ric["mean_iterations"].get<double>(), 0.0);
+  EXPECT_GT(ric["active_set_finishes"].get<int>(), 10);
+  EXPECT_LT(ric["active_set_finishes"].get<int>(), 20);
   EXPECT_EQ(ric["first_dtau_vs_tight_solve"]["solved"], 20);
   EXPECT_EQ(p["alglib"]["solved"], 1);
   EXPECT_LT(p["alglib"]["max_objective_rel_diff"].get<double>(), 1e-6);

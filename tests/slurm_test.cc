@@ -41,7 +41,8 @@ TEST(SlurmScripts, DefaultArrayIsMinOfVariantsAnd64) {
       << s;
   EXPECT_TRUE(Contains(s,
                        "exec /opt/ortholab/bin/ortholab sweep "
-                       "/home/u/exp/spring.json --out /shared/sweeps/kd "
+                       "/home/u/exp/spring.json --out "
+                       "/shared/sweeps/kd/shards/${SLURM_ARRAY_TASK_ID} "
                        "--shard ${SLURM_ARRAY_TASK_ID}/64 "
                        "--jobs ${SLURM_CPUS_PER_TASK:-1} --quiet\n"))
       << s;
@@ -130,7 +131,7 @@ TEST(SlurmScripts, MergeScript) {
       << s;
   EXPECT_TRUE(Contains(s,
                        "exec /opt/ortholab/bin/ortholab merge "
-                       "/shared/sweeps/kd --out /shared/sweeps/kd\n"))
+                       "/shared/sweeps/kd/shards/* --out /shared/sweeps/kd\n"))
       << s;
   EXPECT_FALSE(Contains(s, "--array")) << s;
 }
@@ -272,7 +273,7 @@ TEST(SlurmCli, WritesScriptsAndPrintsThem) {
   EXPECT_TRUE(Contains(array, " sweep " + exp +
                                   " --grid controller.kd=200:1600:8 --set "
                                   "duration=1 --out " +
-                                  sweep + " --shard"))
+                                  sweep + "/shards/${SLURM_ARRAY_TASK_ID} --shard"))
       << array;
   EXPECT_TRUE(Contains(out, array)) << out;
   EXPECT_TRUE(Contains(out, merge)) << out;

@@ -222,7 +222,7 @@ def test_editing_the_py_or_a_file_it_imports_reruns_on_resume(example):
 
     def sweep():
         p = ortholab("sweep", example / "pd_sweep.json", "--out",
-                     example / "s", "--jobs", "2")
+                     example / "s", "--jobs", "2", "--layout", "folders")
         assert p.returncode == 0, p.stderr
         return p.stderr + p.stdout
 

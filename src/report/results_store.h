@@ -12,7 +12,7 @@
 //                         numbers, booleans 0/1, null and strings NULL
 // `result` holds result.json's exact bytes and is authoritative: a reader
 // verifies its content checksum (report/result.h VerifyResultText) before
-// believing it. Only this file's .cc includes sqlite3.h (and the query's).
+// believing it. Only this file's .cc includes SQLite's header (and the query's).
 #pragma once
 
 #include <cstdint>
@@ -83,6 +83,10 @@ class ResultsStore {
   std::vector<std::string> MetricKeys() const;
   std::map<std::string, std::string> Meta() const;
   std::string path() const { return path_; }
+  // The descriptor whose flock makes this the one writer (-1 when read
+  // only). A forked worker must close its copy: a copy keeps the lock after
+  // the writer dies, so a resume would wait for the writer's orphans.
+  int writer_lock_fd() const { return lock_fd_; }
   sqlite3* handle() const { return db_; }  // for read-only SQL (query)
 
  private:

@@ -118,8 +118,10 @@ std::string SlurmArrayScript(const SlurmScriptOptions& o) {
   for (const auto& g : o.grid) s << " --grid " << ShellQuote(g);
   for (const auto& z : o.zip) s << " --zip " << ShellQuote(z);
   for (const auto& v : o.sets) s << " --set " << ShellQuote(v);
-  s << " --out " << ShellQuote(o.out_dir) << " --shard ${SLURM_ARRAY_TASK_ID}/"
-    << n << " --jobs ${SLURM_CPUS_PER_TASK:-1}";
+  // Each task its own folder: a results store has one writer.
+  s << " --out " << ShellQuote(o.out_dir) << "/shards/${SLURM_ARRAY_TASK_ID}"
+    << " --shard ${SLURM_ARRAY_TASK_ID}/" << n
+    << " --jobs ${SLURM_CPUS_PER_TASK:-1}";
   if (o.trace) s << " --trace";
   if (o.force) s << " --force";
   if (o.isolation.run_timeout_s)
@@ -138,12 +140,12 @@ std::string SlurmMergeScript(const SlurmScriptOptions& o) {
   std::ostringstream s;
   s << "#!/bin/bash\n"
     << "# Merges the shards of " << o.out_dir
-    << " in place into summary.json/summary.csv.\n"
+    << " (shards/K) into its store and summary.json/summary.csv.\n"
     << "#SBATCH --job-name=ortholab-merge\n";
   CommonHeader(o, &s);
   s << "#SBATCH --output=" << o.out_dir << "/slurm/merge_%j.out\n\n"
     << "exec " << ShellQuote(o.binary) << " merge " << ShellQuote(o.out_dir)
-    << " --out " << ShellQuote(o.out_dir) << "\n";
+    << "/shards/* --out " << ShellQuote(o.out_dir) << "\n";
   return s.str();
 }
 

@@ -391,6 +391,7 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
         return reply;
       },
       o.isolation.run_memory_MB);
+  if (store.writer_lock_fd() >= 0) pool.CloseInWorkers(store.writer_lock_fd());
   int64_t ran = 0, skipped = 0, not_ok = 0;
   RerunReasons reruns;
   auto count = [&](const std::string& status, bool reused) {

@@ -171,6 +171,7 @@ void WorkerPool::Spawn(Worker* w) {
       if (other.fd >= 0) ::close(other.fd);
     }
     ::close(fds[0]);
+    for (int fd : close_in_workers_) ::close(fd);
     WorkerMain(fds[1], parent, job_);
   }
   ::close(fds[1]);

@@ -75,6 +75,9 @@ class WorkerPool {
   WorkerReply Run(const Json& task, double timeout_s);
   // The workers alive now.
   std::vector<pid_t> pids() const;
+  // Closes `fd` in every worker forked from now on (a lock only the parent
+  // may hold).
+  void CloseInWorkers(int fd) { close_in_workers_.push_back(fd); }
 
  private:
   using Clock = std::chrono::steady_clock;
@@ -100,6 +103,7 @@ class WorkerPool {
   WorkerJob job_;
   double memory_MB_;
   std::vector<Worker> workers_;
+  std::vector<int> close_in_workers_;
   int busy_ = 0;
 };
 
