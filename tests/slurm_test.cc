@@ -273,7 +273,8 @@ TEST(SlurmCli, WritesScriptsAndPrintsThem) {
   EXPECT_TRUE(Contains(array, " sweep " + exp +
                                   " --grid controller.kd=200:1600:8 --set "
                                   "duration=1 --out " +
-                                  sweep + "/shards/${SLURM_ARRAY_TASK_ID} --shard"))
+                                  sweep +
+                                  "/shards/${SLURM_ARRAY_TASK_ID} --shard"))
       << array;
   EXPECT_TRUE(Contains(out, array)) << out;
   EXPECT_TRUE(Contains(out, merge)) << out;

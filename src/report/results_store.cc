@@ -417,43 +417,40 @@ std::optional<StoredRun> ResultsStore::FindByIndex(int64_t index) const {
       path_);
 }
 
-void ResultsStore::ForEach(
-    const std::function<void(const StoredRun&)>& each) const {
+namespace {
+
+// Runs `sql` (no parameters) and calls `row` on each row it returns.
+void StepRows(sqlite3* db, const std::string& path, const std::string& sql,
+              const std::function<void(sqlite3_stmt*)>& row) {
   sqlite3_stmt* s = nullptr;
-  const std::string sql =
-      std::string("SELECT ") + kRunColumns + " FROM runs ORDER BY idx";
-  if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &s, nullptr) != SQLITE_OK) {
-    const std::string m = sqlite3_errmsg(db_);
+  if (sqlite3_prepare_v2(db, sql.c_str(), -1, &s, nullptr) != SQLITE_OK) {
+    const std::string m = sqlite3_errmsg(db);
     sqlite3_finalize(s);
-    throw InputError(path_, "", "cannot read the results store: " + m);
+    throw InputError(path, "", "cannot read the results store: " + m);
   }
   std::unique_ptr<sqlite3_stmt, int (*)(sqlite3_stmt*)> guard(s,
                                                               sqlite3_finalize);
   int rc;
-  while ((rc = sqlite3_step(s)) == SQLITE_ROW) each(RowOf(s));
+  while ((rc = sqlite3_step(s)) == SQLITE_ROW) row(s);
   if (rc != SQLITE_DONE)
     throw InputError(
-        path_, "",
-        std::string("cannot read the results store: ") + sqlite3_errmsg(db_));
+        path, "",
+        std::string("cannot read the results store: ") + sqlite3_errmsg(db));
+}
+
+}  // namespace
+
+void ResultsStore::ForEach(
+    const std::function<void(const StoredRun&)>& each) const {
+  StepRows(db_, path_,
+           std::string("SELECT ") + kRunColumns + " FROM runs ORDER BY idx",
+           [&](sqlite3_stmt* s) { each(RowOf(s)); });
 }
 
 void ResultsStore::ForEachIndex(
     const std::function<void(int64_t)>& each) const {
-  sqlite3_stmt* s = nullptr;
-  if (sqlite3_prepare_v2(db_, "SELECT idx FROM runs ORDER BY idx", -1, &s,
-                         nullptr) != SQLITE_OK) {
-    const std::string m = sqlite3_errmsg(db_);
-    sqlite3_finalize(s);
-    throw InputError(path_, "", "cannot read the results store: " + m);
-  }
-  std::unique_ptr<sqlite3_stmt, int (*)(sqlite3_stmt*)> guard(s,
-                                                              sqlite3_finalize);
-  int rc;
-  while ((rc = sqlite3_step(s)) == SQLITE_ROW) each(sqlite3_column_int64(s, 0));
-  if (rc != SQLITE_DONE)
-    throw InputError(
-        path_, "",
-        std::string("cannot read the results store: ") + sqlite3_errmsg(db_));
+  StepRows(db_, path_, "SELECT idx FROM runs ORDER BY idx",
+           [&](sqlite3_stmt* s) { each(sqlite3_column_int64(s, 0)); });
 }
 
 int64_t ResultsStore::Count() const {

@@ -12,7 +12,8 @@
 //                         numbers, booleans 0/1, null and strings NULL
 // `result` holds result.json's exact bytes and is authoritative: a reader
 // verifies its content checksum (report/result.h VerifyResultText) before
-// believing it. Only this file's .cc includes SQLite's header (and the query's).
+// believing it. Only this file's .cc includes SQLite's header (and the
+// query's).
 #pragma once
 
 #include <cstdint>
