@@ -60,6 +60,17 @@ class HandEstimateTest : public ::testing::Test {
                d_->qfrc_applied);
   }
 
+  // The arm moving under its motors (the hand pushing, if PushAtGrip).
+  void MoveArm() {
+    const double qd[] = {0.3, -0.4, 0.2, 1.1, -0.7, 0.9};
+    const double u[] = {1.0, -3.0, 20.0, 0.5, 2.0, -0.4};
+    for (int i = 0; i < 6; ++i) {
+      d_->qvel[i] = qd[i];
+      d_->ctrl[i] = u[i];
+    }
+    mj_forward(m_, d_);
+  }
+
   ModelPtr model_;
   mjData* data_;
   const mjModel* m_;
@@ -87,13 +98,7 @@ TEST_F(HandEstimateTest, ArmAtRestReadsTheHandsForce) {
 TEST_F(HandEstimateTest, MovingArmAddsItsInertialAndCoriolisTorques) {
   const Eigen::Vector3d hand(-1.0, 4.0, 2.0);
   PushAtGrip(hand);
-  const double qd[] = {0.3, -0.4, 0.2, 1.1, -0.7, 0.9};
-  const double u[] = {1.0, -3.0, 20.0, 0.5, 2.0, -0.4};
-  for (int i = 0; i < 6; ++i) {
-    d_->qvel[i] = qd[i];
-    d_->ctrl[i] = u[i];
-  }
-  mj_forward(m_, d_);
+  MoveArm();
   HandForceEstimator estimator(m_, site_);
   const Eigen::Vector3d f = estimator.Estimate(d_);
 
@@ -133,6 +138,42 @@ TEST_F(HandEstimateTest, MovingArmAddsItsInertialAndCoriolisTorques) {
   const Eigen::VectorXd w = jt.fullPivLu().solve(tau);
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(f[k], w[k], 1e-6) << k;
   EXPECT_GT((f - hand).norm(), 0.5);
+}
+
+TEST_F(HandEstimateTest, FullInertiaCompensationReadsTheHandOnAMovingArm) {
+  const Eigen::Vector3d hand(-1.0, 4.0, 2.0);
+  PushAtGrip(hand);
+  MoveArm();
+  HandForceEstimator paper(m_, site_);
+  HandForceEstimator full(m_, site_, {1.0, 1.0});
+  HandForceEstimator half(m_, site_, {1.0, 0.5});
+  const Eigen::Vector3d f0 = paper.Estimate(d_);
+  const Eigen::Vector3d f1 = full.Estimate(d_);
+  const Eigen::Vector3d fh = half.Estimate(d_);
+  EXPECT_GT((f0 - hand).norm(), 0.5);  // the paper's: the inertia reads in
+  // Every term compensated: the joints carry only the hand.
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(f1[k], hand[k], 1e-6) << k;
+  // The inertial torques enter linearly: half of them, half-way.
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(fh[k], 0.5 * (f0[k] + f1[k]), 1e-9);
+}
+
+TEST_F(HandEstimateTest, FrictionCompensationLeavesItsShareOfTheFrictionIn) {
+  PushAtGrip(Eigen::Vector3d(0.5, -1.0, 3.0));
+  MoveArm();
+  HandForceEstimator paper(m_, site_);
+  HandForceEstimator quarter(m_, site_, {0.25, 0.0});
+  paper.Estimate(d_);
+  quarter.Estimate(d_);
+  // With only frictionloss rows, qfrc_constraint is the dof friction.
+  const int nv = m_->nv;
+  Eigen::VectorXd friction(nv);
+  for (int i = 0; i < nv; ++i)
+    friction[i] = d_->qfrc_passive[i] + d_->qfrc_constraint[i];
+  EXPECT_GT(friction.norm(), 1.0);  // damping and frictionloss both act
+  const Eigen::VectorXd left_in =
+      quarter.joint_torques() - paper.joint_torques();
+  for (int i = 0; i < nv; ++i)
+    EXPECT_NEAR(left_in[i], 0.75 * friction[i], 1e-9) << i;
 }
 
 }  // namespace

@@ -94,19 +94,21 @@ TEST(ObservationTest, DerivedNormIsTheMagnitude) {
   EXPECT_EQ(SensorsToJson(Parse(SensorsToJson(spec))), SensorsToJson(spec));
 }
 
-TEST(ObservationTest, HandEstimateChannelIsTheEstimatorsNorm) {
-  // A 1 kg slider on z under gravity, at rest with its motor off: the joint
-  // torques read its weight as a 9.81 N push on the grip.
-  const char xml[] = R"(
+// A 1 kg slider on z under gravity with joint damping 3 N s/m.
+const char kObservationSliderXml[] = R"(
 <mujoco>
   <option gravity="0 0 -9.81"/>
   <worldbody>
-    <body name="b"><joint name="z" type="slide" axis="0 0 1"/>
+    <body name="b"><joint name="z" type="slide" axis="0 0 1" damping="3"/>
       <geom size=".1" mass="1"/><site name="grip"/></body>
   </worldbody>
   <actuator><motor joint="z"/></actuator>
 </mujoco>)";
-  ModelPtr model = LoadModelFromString(xml);
+
+TEST(ObservationTest, HandEstimateChannelIsTheEstimatorsNorm) {
+  // The slider at rest with its motor off: the joint torques read its
+  // weight as a 9.81 N push on the grip.
+  ModelPtr model = LoadModelFromString(kObservationSliderXml);
   Plant plant(model.get());
   SensorsSpec spec = Parse(Json::parse(R"({"derived": [
       {"name": "hand", "type": "hand_estimate", "site": "grip"},
@@ -132,6 +134,38 @@ TEST(ObservationTest, HandEstimateChannelIsTheEstimatorsNorm) {
   } catch (const InputError& e) {
     EXPECT_EQ(e.path(), "sensors.derived.0.site");
   }
+}
+
+TEST(ObservationTest,
+     HandEstimateCompensationReachesTheChannelAndIsWrittenOnlyWhenSet) {
+  // The slider moving against its damping: leaving half the model's
+  // friction in the estimate adds half of it to the push.
+  ModelPtr model = LoadModelFromString(kObservationSliderXml);
+  Plant plant(model.get());
+  const SensorsSpec spec = Parse(Json::parse(R"({"derived": [
+      {"name": "paper", "type": "hand_estimate", "site": "grip",
+       "component": "z"},
+      {"name": "half", "type": "hand_estimate", "site": "grip",
+       "component": "z", "friction_compensation": 0.5,
+       "inertia_compensation": 0}]})"));
+  Observer obs(spec, plant, "spec.json");
+  mjData* d = plant.data();
+  d->qvel[0] = 2.0;  // damping 3 N s/m: a 6 N passive force on the joint
+  mj_forward(plant.model(), d);
+  obs.SampleJoints(d);
+  std::vector<double> v(obs.size());
+  obs.Observe(plant.model(), d, v.data());
+  EXPECT_NEAR(v[plant.FindChannel("half")] - v[plant.FindChannel("paper")],
+              0.5 * d->qfrc_passive[0], 1e-7);
+  EXPECT_NEAR(d->qfrc_passive[0], -6.0, 1e-12);
+  // The paper's values are dropped, others kept.
+  Json j = SensorsToJson(spec);
+  EraseDefaultSensorFields(spec, &j);
+  EXPECT_FALSE(j["derived"][0].contains("friction_compensation"));
+  EXPECT_FALSE(j["derived"][0].contains("inertia_compensation"));
+  EXPECT_EQ(j["derived"][1]["friction_compensation"], 0.5);
+  EXPECT_FALSE(j["derived"][1].contains("inertia_compensation"));
+  EXPECT_EQ(SensorsToJson(Parse(j)), SensorsToJson(spec));
 }
 
 TEST(ObservationTest, NoiseIsSeededAndHasTheRequestedSpread) {

@@ -108,5 +108,83 @@ TEST(ReportIdentifyTest, SectionShowsEachFitAndNothingWithoutOne) {
             std::string::npos);
 }
 
+// Paper B's drag fit (the shape `ortholab fit` writes for
+// experiments/paper_b/identify/claims.json).
+Json ReportIdentifyDragFitJson() {
+  return Json::parse(R"({
+    "claims_file": "experiments/paper_b/identify/claims.json",
+    "params": {"controller.D_d_Nspm": 55.03,
+               "controller.inner.kp_vel_Nmsprad.0": 173.5},
+    "objective": 20.31, "loss": "squares", "evaluations": 24,
+    "start": {"params": {"controller.D_d_Nspm": 55,
+                         "controller.inner.kp_vel_Nmsprad.0": 175},
+              "objective": 20.32},
+    "fitted": [
+      {"id": "drag.pid.mean_force", "metric": "mean_hand_force_estimate_N",
+       "paper": 6.286, "tolerance": 0.6286, "ours": 3.464, "residual": 4.489,
+       "within": false, "best_residual": 3.241},
+      {"id": "drag.mpc.mean_force", "metric": "mean_hand_force_estimate_N",
+       "paper": 3.418, "tolerance": 0.06836, "ours": 3.445, "residual": 0.4014,
+       "within": true, "best_residual": 0.13}],
+    "holdout": [
+      {"id": "drag.pid.mean_force.wrist", "metric": "mean_interaction_force_N",
+       "paper": 6.286, "tolerance": 0.6286, "ours": 3.434, "residual": 4.537,
+       "within": false, "best_residual": 3.275},
+      {"id": "drag.mpc.mean_force.wrist", "metric": "mean_interaction_force_N",
+       "paper": 3.418, "tolerance": 0.06836, "ours": 3.423, "residual": 0.08,
+       "within": true, "best_residual": 0.0}],
+    "unreachable": [
+      {"id": "drag.pid.mean_force", "protocol": "estimate", "holdout": false,
+       "best_residual": 3.241},
+      {"id": "drag.pid.mean_force.wrist", "protocol": "wrist",
+       "holdout": true, "best_residual": 3.275}],
+    "param_bounds": [
+      {"path": "controller.D_d_Nspm", "lo": 20, "hi": 150, "log": false},
+      {"path": "controller.inner.kp_vel_Nmsprad.0", "lo": 40, "hi": 800,
+       "log": true}]})");
+}
+
+TEST(ReportIdentifyTest, FitPaperIsTheClaimsFilesPaperFolder) {
+  EXPECT_EQ(FitPaper(FitJson()), "paper_a");
+  EXPECT_EQ(FitPaper(ReportIdentifyDragFitJson()), "paper_b");
+  Json elsewhere = FitJson();
+  elsewhere["claims_file"] = "tables/paper_x.json";  // the file, not a folder
+  EXPECT_EQ(FitPaper(elsewhere), "");
+  elsewhere.erase("claims_file");
+  EXPECT_EQ(FitPaper(elsewhere), "");
+}
+
+TEST(ReportIdentifyTest, SectionShowsPaperBsDragFitBesidePaperAs) {
+  ReportPage page(ReportFormat::kMarkdown);
+  // Given paper B's first: paper A's is still shown first.
+  IdentifySection(&page, {{"identify/fit_drag", ReportIdentifyDragFitJson()},
+                          {"identify/fit_tables", FitJson()}});
+  const std::string& md = page.body();
+  const size_t a = md.find("Fit: identify/fit_tables");
+  const size_t b = md.find("Fit: identify/fit_drag");
+  ASSERT_NE(a, std::string::npos);
+  ASSERT_NE(b, std::string::npos);
+  EXPECT_LT(a, b);
+  const std::string drag = md.substr(b);
+  EXPECT_NE(drag.find("docs/paper_b.md, \"Identification of the drag\""),
+            std::string::npos);
+  EXPECT_EQ(drag.find("docs/paper_a.md"), std::string::npos);
+  EXPECT_NE(md.substr(a, b - a).find("docs/paper_a.md"), std::string::npos);
+  // Its claims with their residuals, fitted and held out.
+  EXPECT_NE(drag.find("| drag.pid.mean_force | mean_hand_force_estimate_N | "
+                      "6.286 | 0.6286 | 3.464 | 4.489 | no | 3.241 |"),
+            std::string::npos)
+      << drag;
+  EXPECT_NE(drag.find("| drag.mpc.mean_force.wrist | mean_interaction_force_N "
+                      "| 3.418 | 0.06836 | 3.423 | 0.08 | yes | 0 |"),
+            std::string::npos);
+  EXPECT_NE(drag.find("within tolerance at the best set-up: 1 of 2 fitted, 1 "
+                      "of 2 held-out claims"),
+            std::string::npos);
+  EXPECT_NE(drag.find("2 of 4 claims no evaluated set-up brings within "
+                      "tolerance: drag.pid.mean_force (best 3.241)"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace ortholab

@@ -31,6 +31,19 @@ SensorsSpec ParseSensors(JsonReader& r) {
 
 Json SensorsToJson(const SensorsSpec& s) { return WriteConfig(s); }
 
+void EraseDefaultSensorFields(const SensorsSpec& s, Json* sensors) {
+  const HandEstimateCompensation paper;
+  Json& derived = (*sensors)["derived"];
+  for (size_t i = 0; i < s.derived.size(); ++i) {
+    const DerivedSpec& ds = s.derived[i];
+    if (ds.type != "hand_estimate") continue;
+    if (ds.friction_compensation == paper.friction)
+      derived[i].erase("friction_compensation");
+    if (ds.inertia_compensation == paper.inertia)
+      derived[i].erase("inertia_compensation");
+  }
+}
+
 Observer::Observer(const SensorsSpec& spec, Plant& plant,
                    const std::string& file)
     : plant_(&plant),
@@ -76,7 +89,10 @@ Observer::Observer(const SensorsSpec& spec, Plant& plant,
         throw InputError(file, path + ".site",
                          "the model has no site '" + ds.site + "'");
       }
-      d.hand = std::make_shared<HandForceEstimator>(plant.model(), site);
+      d.hand = std::make_shared<HandForceEstimator>(
+          plant.model(), site,
+          HandEstimateCompensation{ds.friction_compensation,
+                                   ds.inertia_compensation});
       d.component = ds.component == "x"   ? 0
                     : ds.component == "y" ? 1
                     : ds.component == "z" ? 2

@@ -43,6 +43,11 @@ struct DerivedSpec {
   std::string tendon;               // tendon_force
   std::string site;                 // hand_estimate: the grip site
   std::string component = "norm";   // hand_estimate: norm, x, y or z
+  // hand_estimate: the shares of the joint friction and of the inertial
+  // torques the arm's dynamics model compensates (HandEstimateCompensation;
+  // written to the resolved spec only when not the paper's 1 and 0).
+  double friction_compensation = 1.0;
+  double inertia_compensation = 0.0;
 
   template <class Archive>
   void Serialize(Archive* a) {
@@ -67,6 +72,12 @@ struct DerivedSpec {
       a->Visit(ORTHOLAB_NVP(component),
                FieldMeta{"N", "the force's magnitude or a world axis"}.Choices(
                    {"norm", "x", "y", "z"}));
+      a->Visit(ORTHOLAB_NVP(friction_compensation),
+               {"", "share of the model's joint friction subtracted (1)",
+                Range::Closed(0.0, 2.0)});
+      a->Visit(ORTHOLAB_NVP(inertia_compensation),
+               {"", "share of the inertial and Coriolis torques subtracted (0)",
+                Range::Closed(0.0, 1.0)});
     } else {
       a->Visit(ORTHOLAB_NVP(tendon), FieldMeta{"", "the spring"}.Require());
     }
@@ -107,6 +118,10 @@ struct SensorsSpec {
 // Reads a sensors section (the field list), for callers outside a spec.
 SensorsSpec ParseSensors(JsonReader& r);
 Json SensorsToJson(const SensorsSpec& s);
+// Drops from `sensors` (SensorsToJson's form of `s`) the hand_estimate
+// compensation fields at their defaults, so specs that do not set them keep
+// their resolved form and identity.
+void EraseDefaultSensorFields(const SensorsSpec& s, Json* sensors);
 
 // A deterministic normal generator (splitmix64 + Box-Muller), so results are
 // byte-identical across machines and standard libraries.

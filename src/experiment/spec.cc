@@ -358,6 +358,7 @@ Json ExperimentToJson(const ExperimentSpec& s) {
   Json j = WriteConfig(s);
   // The default (no lag) is not written: shipped specs keep their identity.
   if (s.actuation.lag_tau_s == 0.0) j.erase("actuation");
+  EraseDefaultSensorFields(s.sensors, &j["sensors"]);
   return j;
 }
 

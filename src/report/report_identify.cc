@@ -1,5 +1,8 @@
 #include "report/report_identify.h"
 
+#include <algorithm>
+#include <filesystem>
+
 #include "report/report_figures.h"
 #include "report/report_metrics.h"
 
@@ -15,7 +18,61 @@ TableCell ValueCell(const Json& v) {
 
 const Json& Or(const Json& j, const std::string& key) { return Member(j, key); }
 
+// What each paper's identification fits, and where it is documented.
+struct FitPaperNote {
+  const char* paper;
+  const char* what;
+  const char* docs;
+};
+constexpr FitPaperNote kFitPaperNotes[] = {
+    {"paper_a",
+     "Paper A's unstated set-up (actuator lag, T3 sine frequency, T2 ramp "
+     "slope, ke_min, k~_e(0), xi1's unit) fitted to tables 1-3 "
+     "(simulation protocol). The actuator-lag readings are the verdict rows "
+     "labelled \"reading\" in the paper's verdict table and the sweeps named "
+     "*_sweep_lag",
+     "docs/paper_a.md, \"Identified set-up and the actuator-lag reading\""},
+    {"paper_b",
+     "Paper B's drag (the admittance's D_d, the hand's grip stiffness and "
+     "damping, the PID's velocity gains, the share of the joint friction the "
+     "estimate compensates) fitted to figure 6's mean hand forces as the "
+     "joint-torque estimate reads them, the wrist sensor's readings held "
+     "out. Whether a set-up is stable (the PID's velocity-loop rms error) "
+     "is in its runs, runs/<id>/result.json",
+     "docs/paper_b.md, \"Identification of the drag\""},
+};
+
+const FitPaperNote* NoteOf(const std::string& paper) {
+  for (const FitPaperNote& n : kFitPaperNotes)
+    if (paper == n.paper) return &n;
+  return nullptr;
+}
+
+// "k of n": the targets of `key` within tolerance at the best set-up.
+std::string WithinCount(const Json& fit, const std::string& key) {
+  const Json& targets = Or(fit, key);
+  size_t n = 0, within = 0;
+  if (targets.is_array()) {
+    for (const Json& t : targets) {
+      ++n;
+      const Json& w = Or(t, "within");
+      within += w.is_boolean() && w.get<bool>();
+    }
+  }
+  return std::to_string(within) + " of " + std::to_string(n);
+}
+
 }  // namespace
+
+std::string FitPaper(const Json& fit) {
+  const Json& file = Or(fit, "claims_file");
+  if (!file.is_string()) return "";
+  const std::filesystem::path path(file.get<std::string>());
+  std::string paper;
+  for (const auto& part : path.parent_path())
+    if (part.string().rfind("paper_", 0) == 0) paper = part.string();
+  return paper;
+}
 
 std::vector<std::string> FitParamHeader() {
   return {"parameter", "best", "bounds", "start"};
@@ -91,20 +148,32 @@ void IdentifySection(ReportPage* page, const std::vector<FitReport>& fits) {
   if (fits.empty()) return;
   page->Heading(2, "Identified set-up", "identify");
   page->Paragraph(
-      "The set-up the paper leaves unstated, fitted to its tables with "
-      "`ortholab fit` within plausibility bounds (docs/paper_a.md, "
-      "\"Identified set-up and the actuator-lag reading\"): residuals are in "
+      "The set-up a paper leaves unstated, fitted to its claims with "
+      "`ortholab fit` within plausibility bounds: residuals are in "
       "tolerance units (<= 1 is \"reproduced\"); held-out claims were not "
-      "fitted to. The actuator-lag readings are the verdict rows labelled "
-      "\"reading\" in the paper's verdict table and the sweeps named "
-      "*_sweep_lag.");
-  for (const FitReport& f : fits) {
+      "fitted to; \"best residual\" is a claim's best over every evaluated "
+      "set-up.");
+  // Paper A's fits before paper B's, each paper's by folder.
+  std::vector<const FitReport*> order;
+  for (const FitReport& f : fits) order.push_back(&f);
+  std::stable_sort(order.begin(), order.end(),
+                   [](const FitReport* a, const FitReport* b) {
+                     return FitPaper(a->fit) < FitPaper(b->fit);
+                   });
+  for (const FitReport* fp : order) {
+    const FitReport& f = *fp;
     page->Heading(3, "Fit: " + f.rel, AnchorId("fit", f.rel));
+    const FitPaperNote* note = NoteOf(FitPaper(f.fit));
+    if (note != nullptr)
+      page->Paragraph(std::string(note->what) + " (" + note->docs + ").");
     page->Paragraph("Objective " + CellText(Or(f.fit, "objective")) + " (" +
                     CellText(Or(f.fit, "loss")) + ", start " +
                     CellText(Or(Or(f.fit, "start"), "objective")) + ") after " +
                     CellText(Or(f.fit, "evaluations")) + " evaluations of " +
-                    CellText(Or(f.fit, "claims_file")) + ".");
+                    CellText(Or(f.fit, "claims_file")) + "; within tolerance " +
+                    "at the best set-up: " + WithinCount(f.fit, "fitted") +
+                    " fitted, " + WithinCount(f.fit, "holdout") +
+                    " held-out claims.");
     page->Table(FitParamHeader(), FitParamRows(f.fit), false);
     page->Paragraph("Fitted claims:");
     page->Table(FitClaimHeader(), FitClaimRows(f.fit, "fitted"), false);

@@ -2,8 +2,10 @@
 // writes (fit.json, docs/robust.md "Fitting a set-up to a table"): the best
 // set-up inside its bounds, each fitted and held-out claim's residual in
 // tolerance units, and the claims no evaluated set-up brought within
-// tolerance (docs/paper_a.md, "Identified set-up and the actuator-lag
-// reading").
+// tolerance. Each fit is shown with what its paper's identification is
+// (docs/paper_a.md, "Identified set-up and the actuator-lag reading";
+// docs/paper_b.md, "Identification of the drag"), paper A's before paper
+// B's.
 #pragma once
 
 #include <string>
@@ -39,8 +41,14 @@ std::vector<std::vector<TableCell>> FitClaimRows(const Json& fit,
 // : the claims no evaluated set-up brought within tolerance.
 std::string UnreachableText(const Json& fit);
 
-// The section: a heading, then per fit its set-up, fitted and held-out
-// claims and the unreachable ones. Nothing when `fits` is empty.
+// The paper folder a fit's claims file is in ("paper_b" for
+// experiments/paper_b/identify/claims.json): the last path component that
+// starts with "paper_" and is not the file; "" when there is none.
+std::string FitPaper(const Json& fit);
+
+// The section: a heading, then per fit (by paper, then folder) what its
+// paper's identification fits, its set-up, fitted and held-out claims and
+// the unreachable ones. Nothing when `fits` is empty.
 void IdentifySection(ReportPage* page, const std::vector<FitReport>& fits);
 
 }  // namespace ortholab
