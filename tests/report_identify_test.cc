@@ -144,6 +144,29 @@ Json ReportIdentifyDragFitJson() {
        "log": true}]})");
 }
 
+// The cells of the Markdown table row whose first cell is `id` (padding
+// trimmed); empty when there is none.
+std::vector<std::string> ReportIdentifyRow(const std::string& md,
+                                           const std::string& id) {
+  size_t at = 0;
+  while ((at = md.find("| " + id + " ", at)) != std::string::npos) {
+    if (at == 0 || md[at - 1] == '\n') break;
+    ++at;
+  }
+  if (at == std::string::npos) return {};
+  const std::string line = md.substr(at, md.find('\n', at) - at);
+  std::vector<std::string> cells;
+  size_t from = 1;
+  for (size_t bar; (bar = line.find('|', from)) != std::string::npos;
+       from = bar + 1) {
+    std::string cell = line.substr(from, bar - from);
+    cell.erase(0, cell.find_first_not_of(' '));
+    cell.erase(cell.find_last_not_of(' ') + 1);
+    cells.push_back(cell);
+  }
+  return cells;
+}
+
 TEST(ReportIdentifyTest, FitPaperIsTheClaimsFilesPaperFolder) {
   EXPECT_EQ(FitPaper(FitJson()), "paper_a");
   EXPECT_EQ(FitPaper(ReportIdentifyDragFitJson()), "paper_b");
@@ -171,13 +194,14 @@ TEST(ReportIdentifyTest, SectionShowsPaperBsDragFitBesidePaperAs) {
   EXPECT_EQ(drag.find("docs/paper_a.md"), std::string::npos);
   EXPECT_NE(md.substr(a, b - a).find("docs/paper_a.md"), std::string::npos);
   // Its claims with their residuals, fitted and held out.
-  EXPECT_NE(drag.find("| drag.pid.mean_force | mean_hand_force_estimate_N | "
-                      "6.286 | 0.6286 | 3.464 | 4.489 | no | 3.241 |"),
-            std::string::npos)
-      << drag;
-  EXPECT_NE(drag.find("| drag.mpc.mean_force.wrist | mean_interaction_force_N "
-                      "| 3.418 | 0.06836 | 3.423 | 0.08 | yes | 0 |"),
-            std::string::npos);
+  EXPECT_EQ(ReportIdentifyRow(drag, "drag.pid.mean_force"),
+            (std::vector<std::string>{
+                "drag.pid.mean_force", "mean_hand_force_estimate_N", "6.286",
+                "0.6286", "3.464", "4.489", "no", "3.241"}));
+  EXPECT_EQ(ReportIdentifyRow(drag, "drag.mpc.mean_force.wrist"),
+            (std::vector<std::string>{"drag.mpc.mean_force.wrist",
+                                      "mean_interaction_force_N", "3.418",
+                                      "0.06836", "3.423", "0.08", "yes", "0"}));
   EXPECT_NE(drag.find("within tolerance at the best set-up: 1 of 2 fitted, 1 "
                       "of 2 held-out claims"),
             std::string::npos);
