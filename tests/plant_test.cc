@@ -4,9 +4,13 @@
 #include <mujoco/mujoco.h>
 #include <stdlib.h>
 
+#include <cmath>
+#include <cstddef>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/error.h"
@@ -361,6 +365,101 @@ TEST(PlantTest, PlantOutlivesItsBaseModel) {
   for (int i = 0; i < 10; ++i) mj_step(plant.model(), plant.data());
   EXPECT_GT(plant.data()->qvel[0], 0.0);
   EXPECT_EQ(plant.FindActuator("drive"), 2);
+}
+
+// kSensorModel with other names and values but the same sizes.
+std::string PlantCacheTwinModel() {
+  std::string xml = kSensorModel;
+  for (auto [from, to] :
+       {std::pair<std::string, std::string>{"\"angle\"", "\"theta\""},
+        {"kp=\"10\"", "kp=\"25\""},
+        {"ref=\"0.3\"", "ref=\"0.1\""}}) {
+    xml.replace(xml.find(from), from.size(), to);
+  }
+  return xml;
+}
+
+TEST(PlantCacheTest, AReusedPlantIsTheBaseAgainWithTheSensorChannels) {
+  ModelPtr base = LoadModelFromString(kSensorModel);
+  PlantCache cache;
+  Plant& first = cache.Acquire(base.get(), "a.xml");
+  EXPECT_NE(first.model(), base.get());
+  const int sensors = first.channel_count();
+  first.model()->jnt_stiffness[0] = 50.0;
+  first.model()->opt.timestep = 0.01;
+  first.AddDerivedChannel("sum");
+  first.FindOrBindChannel("qvel.hinge");
+  ASSERT_EQ(first.joint_channels().size(), 1u);
+
+  Plant& again = cache.Acquire(base.get(), "b.xml");
+  EXPECT_EQ(&again, &first);  // the same pair, not a new one
+  EXPECT_EQ(cache.size(), 1u);
+  EXPECT_EQ(again.model()->jnt_stiffness[0], 0.0);
+  EXPECT_EQ(again.model()->opt.timestep, 0.002);
+  EXPECT_EQ(again.channel_count(), sensors);
+  EXPECT_EQ(again.FindChannel("sum"), -1);
+  EXPECT_TRUE(again.joint_channels().empty());
+  EXPECT_EQ(again.mjcf_path(), "b.xml");
+
+  // Another model of the same sizes reuses the pair with its own values
+  // and names: nothing of the first model is left.
+  ModelPtr twin = LoadModelFromString(PlantCacheTwinModel());
+  Plant& other = cache.Acquire(twin.get(), "");
+  EXPECT_EQ(&other, &first);
+  EXPECT_EQ(other.model()->actuator_gainprm[2 * mjNGAIN], 25.0);
+  EXPECT_EQ(other.model()->qpos0[0], 0.1);
+  EXPECT_EQ(other.FindChannel("angle"), -1);
+  EXPECT_EQ(other.FindChannel("theta"), 0);
+}
+
+TEST(PlantCacheTest, ReusedDataResetIsAFreshDataByteForByte) {
+  ModelPtr base = LoadModelFromString(kSensorModel);
+  PlantCache cache;
+  Plant& used = cache.Acquire(base.get(), "");
+  mjData* d = used.data();
+  d->qpos[0] = 1.0;
+  d->qvel[0] = 2.0;
+  d->ctrl[0] = 3.0;
+  d->qfrc_applied[0] = 4.0;
+  d->qvel[0] = std::nan("");  // MuJoCo warns and resets: counts a warning
+  for (int i = 0; i < 20; ++i) mj_step(used.model(), d);
+  ASSERT_GT(d->warning[mjWARN_BADQVEL].number, 0);
+  ASSERT_GT(d->time, 0.0);
+
+  Plant& reused = cache.Acquire(base.get(), "");
+  ASSERT_EQ(reused.data(), d);
+  mj_resetData(reused.model(), d);
+  Plant fresh(base.get());
+  mjData* f = fresh.data();
+  mj_resetData(fresh.model(), f);
+  ASSERT_EQ(d->nbuffer, f->nbuffer);
+  EXPECT_EQ(std::memcmp(d->buffer, f->buffer, f->nbuffer), 0);
+  // The header: every field before the pointers.
+  EXPECT_EQ(std::memcmp(&d->pstack, &f->pstack,
+                        offsetof(mjData, buffer) - offsetof(mjData, pstack)),
+            0);
+}
+
+TEST(PlantCacheTest, ModelsOfOtherSizesGetTheirOwnPlantsUpToTheSlots) {
+  ModelPtr a = LoadModelFromString(kSensorModel);
+  ModelPtr b = LoadModelFromString(R"(
+<mujoco><worldbody><body><joint name="j" type="slide"/>
+<geom type="sphere" size=".1"/></body></worldbody></mujoco>)");
+  ModelPtr c = LoadModelFromString(R"(
+<mujoco><worldbody><body><freejoint/>
+<geom type="sphere" size=".1"/></body></worldbody></mujoco>)");
+  PlantCache cache;
+  Plant* pa = &cache.Acquire(a.get(), "");
+  Plant* pb = &cache.Acquire(b.get(), "");
+  EXPECT_NE(pa, pb);
+  EXPECT_EQ(pb->model()->nq, 1);
+  EXPECT_EQ(&cache.Acquire(a.get(), ""), pa);
+  EXPECT_EQ(cache.size(), 2u);
+  // A third size evicts the least recently used (b).
+  EXPECT_EQ(cache.Acquire(c.get(), "").model()->nq, 7);
+  EXPECT_EQ(cache.size(), PlantCache::kSlots);
+  EXPECT_EQ(&cache.Acquire(a.get(), ""), pa);
+  EXPECT_EQ(cache.Acquire(b.get(), "").model()->nq, 1);
 }
 
 TEST(ObjectNameTest, NamesOrFallbacks) {

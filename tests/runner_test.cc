@@ -731,6 +731,55 @@ TEST_F(RunnerTest, AggregatesAndEffortEqualTheirSignalsCombined) {
   EXPECT_EQ(RunExperiment(spec, model.get(), options).metrics.dump(), m.dump());
 }
 
+TEST_F(RunnerTest, RunsOnReusedPlantsAreTheFreshRunsBitForBit) {
+  // One cache across runs that change their model (a mass, an event, a
+  // timestep), diverge, use another model of the same sizes, or are plain:
+  // each is its run on a new plant, so no run leaves anything (model or
+  // state) to the next.
+  std::string stiff = kSpringXml;
+  const std::string from = "stiffness=\"800\"";
+  stiff.replace(stiff.find(from), from.size(), "stiffness=\"3000\"");
+  dir_.Write("stiff.xml", stiff);
+  Json plain = SpringSpec();
+  plain["duration"] = 0.05;
+  Json changed = plain;
+  changed["environment"] = {
+      {"initial", {Setting("body", "carriage", "mass", 50.0)}},
+      {"events",
+       {Setting("tendon", "bone", "stiffness", 1500, 0.01),
+        Setting("joint", "x", "qpos", 0.05, 0.02)}}};
+  Json fine = plain;
+  fine["timestep"] = 0.0005;
+  Json unstable = SpringSpec();
+  unstable["timestep"] = 0.05;  // diverges (UnstableStepEndsDiverged)
+  Json other = plain;
+  other["model"] = "stiff.xml";
+  PlantCache plants;
+  RunLoopOptions reuse;
+  reuse.plants = &plants;
+  int k = 0;
+  for (const Json& doc :
+       {changed, plain, unstable, plain, fine, plain, other, plain, changed}) {
+    SCOPED_TRACE("run " + std::to_string(k++));
+    const ExperimentSpec spec = Spec(doc);
+    const ModelPtr model = LoadExperimentModel(spec);
+    const RunOutput fresh = RunExperiment(spec, model.get());
+    const RunOutput reused = RunExperiment(spec, model.get(), reuse);
+    EXPECT_EQ(reused.status, fresh.status);
+    EXPECT_EQ(reused.message, fresh.message);
+    EXPECT_EQ(reused.steps, fresh.steps);
+    EXPECT_EQ(reused.trace.columns, fresh.trace.columns);
+    EXPECT_EQ(reused.trace.values, fresh.trace.values);
+    EXPECT_EQ(DumpJson(ResultJson(spec, reused)),
+              DumpJson(ResultJson(spec, fresh)));
+  }
+  EXPECT_EQ(plants.size(), 1u);  // one pair for every run
+  // The runs differ from each other: the test would see a leak.
+  const ExperimentSpec a = Spec(plain), b = Spec(other);
+  EXPECT_NE(RunExperiment(a, LoadExperimentModel(a).get()).trace.values,
+            RunExperiment(b, LoadExperimentModel(b).get()).trace.values);
+}
+
 TEST_F(RunnerTest, AnAggregateOfAMissingColumnNamesItsEntry) {
   Json doc = SpringSpec();
   doc["metrics"]["stats"] = Json::parse(R"([

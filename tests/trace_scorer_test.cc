@@ -98,6 +98,36 @@ TEST(SpillStoreTest, ReadsBackAcrossMemoryAndFileAndLeavesNoFile) {
   EXPECT_THROW(s.Read(94, 2, out.data()), std::logic_error);
 }
 
+TEST(SpillStoreTest, AShortRunHoldsAFewKiBAndALongOneItsWholeBuffer) {
+  TempDir dir;
+  ScopedTmpdir tmp(dir.path());
+  constexpr size_t kMemory = 256 << 10;  // 16384 records of 2 in memory
+  SpillStore s(2, kMemory);
+  EXPECT_EQ(s.buffer_bytes(), 0u);
+  std::vector<double> rec(2);
+  const int n = 40000;  // the first buffer, the whole one, then the file
+  for (int i = 0; i < n; ++i) {
+    rec = {i * 1.0, i * -0.25};
+    s.Append(rec.data());
+    if (i == 9) {
+      // A 10-step run: not the default 4 MiB (nor this 256 KiB).
+      EXPECT_LE(s.buffer_bytes(), SpillStore::kFirstBytes);
+      EXPECT_GT(s.buffer_bytes(), 0u);
+    }
+    if (i == 16383) {
+      EXPECT_EQ(s.buffer_bytes(), kMemory);
+      EXPECT_FALSE(s.on_disk());
+    }
+  }
+  EXPECT_TRUE(s.on_disk());
+  std::vector<double> out(2 * n);
+  s.Read(0, n, out.data());
+  for (int i = 0; i < n; ++i) {
+    ASSERT_EQ(out[2 * i], i * 1.0) << i;
+    ASSERT_EQ(out[2 * i + 1], i * -0.25) << i;
+  }
+}
+
 TEST(SpillStoreTest, AnUnwritableFolderIsARuntimeError) {
   ScopedTmpdir tmp("/nonexistent/folder");
   SpillStore s(1, sizeof(double));

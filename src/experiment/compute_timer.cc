@@ -53,13 +53,15 @@ double MeasureNsPerTick() {
 #endif
 }
 
-// Calibrated once per process, on first use (the rate does not change).
+}  // namespace
+
 double ProcessNsPerTick() {
-  static const double ns_per_tick = MeasureNsPerTick();
+  // CPUID is a trap to the hypervisor on a virtual machine: once, with the
+  // calibration, per process.
+  static const double ns_per_tick =
+      CpuHasInvariantTsc() ? MeasureNsPerTick() : 0.0;
   return ns_per_tick;
 }
-
-}  // namespace
 
 bool CpuHasInvariantTsc() {
 #if defined(__x86_64__)
@@ -74,11 +76,10 @@ bool CpuHasInvariantTsc() {
 }
 
 ComputeTimer::ComputeTimer(long expected_calls, double period_s, bool use_tsc)
-    : use_tsc_(use_tsc && CpuHasInvariantTsc()),
+    : use_tsc_(use_tsc && ProcessNsPerTick() > 0.0),
       ns_per_tick_(use_tsc_ ? ProcessNsPerTick() : 0.0),
       period_s_(period_s),
       period_ns_(static_cast<uint64_t>(std::llround(period_s * 1e9))) {
-  if (!(ns_per_tick_ > 0.0)) use_tsc_ = false;
   if (expected_calls <= kExactComputeCalls) {
     samples_.reserve(static_cast<size_t>(std::max(1L, expected_calls)));
   } else {

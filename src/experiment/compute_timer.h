@@ -32,6 +32,10 @@ struct ComputeTiming {
 // runs in every power state: CPUID 0x80000007 EDX bit 8, Linux's
 // constant_tsc and nonstop_tsc), so that it can time the calls.
 bool CpuHasInvariantTsc();
+// The time-stamp counter's period in ns, calibrated against steady_clock;
+// 0 when the counter is not invariant. Both found once per process, on
+// first use (neither changes).
+double ProcessNsPerTick();
 
 class ComputeTimer {
  public:

@@ -625,7 +625,10 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   const RunSchedule schedule =
       ScheduleRun(spec, spec.timestep_s.value_or(base->opt.timestep));
   const double dt_s = schedule.dt_s;
-  Plant plant(base, spec.model_path);
+  std::optional<Plant> own;
+  Plant& plant = options.plants != nullptr
+                     ? options.plants->Acquire(base, spec.model_path)
+                     : own.emplace(base, spec.model_path);
   mjModel* m = plant.model();
   mjData* d = plant.data();
   if (spec.timestep_s) m->opt.timestep = *spec.timestep_s;

@@ -64,14 +64,14 @@ struct RunOutput {
 };
 
 // Runs `spec` on a copy of `base` (which must be the model spec.model_path
-// names). Throws InputError for problems found before the first step (a name
-// the model lacks, a control period that is not a multiple of the timestep,
-// more than kMaxRunSteps steps); failures during the run become the output's
-// status. The metrics are scored as the rows are made (TraceScorer), in
-// memory that does not grow with the run's length unless keep_trace; a long
-// run keeps what their second pass needs in an unlinked file in $TMPDIR
-// (docs/metrics.md, "Long runs"), and std::runtime_error is thrown when that
-// file cannot be written.
+// names; in options.plants when given). Throws InputError for problems found
+// before the first step (a name the model lacks, a control period that is not a
+// multiple of the timestep, more than kMaxRunSteps steps); failures during the
+// run become the output's status. The metrics are scored as the rows are made
+// (TraceScorer), in memory that does not grow with the run's length unless
+// keep_trace; a long run keeps what their second pass needs in an unlinked file
+// in $TMPDIR (docs/metrics.md, "Long runs"), and std::runtime_error is thrown
+// when that file cannot be written.
 //
 // `on_step`, when given, is called after every step with the state (to read:
 // mjData is not const only because MuJoCo 2.2.2's mjv_updateScene takes it so),
@@ -104,6 +104,10 @@ struct RunLoopOptions {
   // to a temporary file (SpillStore); tests make it small to exercise the
   // file.
   size_t metrics_memory_bytes = SpillStore::kDefaultMemoryBytes;
+  // Where the run's model/data pair comes from: reused from here (not
+  // owned; a sweep's worker keeps one), else made for this run. The result
+  // is the same bit for bit (plant/plant.h PlantCache).
+  PlantCache* plants = nullptr;
 };
 
 RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,

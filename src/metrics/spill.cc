@@ -10,6 +10,7 @@
 #include <cstring>
 #include <new>
 #include <stdexcept>
+#include <utility>
 
 namespace ortholab {
 namespace {
@@ -30,19 +31,36 @@ SpillStore::~SpillStore() {
 }
 
 void SpillStore::Unmap::operator()(double* p) const {
-  if (p != nullptr) munmap(p, bytes);
+  if (p == nullptr) return;
+  if (bytes > 0) {
+    munmap(p, bytes);
+  } else {
+    delete[] p;
+  }
 }
 
 void SpillStore::Grow() {
-  if (!buffer_) {
+  const size_t first_records =
+      std::max<size_t>(kFirstBytes / sizeof(double) / rec_, 1);
+  if (!buffer_ && first_records < cap_records_) {
+    buffer_ = std::unique_ptr<double[], Unmap>(new double[first_records * rec_],
+                                               Unmap{0});
+    buffer_records_ = first_records;
+  } else if (buffer_records_ < cap_records_) {
     const size_t bytes = cap_records_ * rec_ * sizeof(double);
     void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE,
                    MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
     if (p == MAP_FAILED) throw std::bad_alloc();
     constexpr size_t kHugePage = size_t{2} << 20;
     if (bytes >= kHugePage) madvise(p, bytes, MADV_HUGEPAGE);  // advice only
-    buffer_ =
-        std::unique_ptr<double[], Unmap>(static_cast<double*>(p), Unmap{bytes});
+    std::unique_ptr<double[], Unmap> whole(static_cast<double*>(p),
+                                           Unmap{bytes});
+    if (buffer_) {
+      std::copy(buffer_.get(), buffer_.get() + (n_ - file_records_) * rec_,
+                whole.get());
+    }
+    buffer_ = std::move(whole);
+    buffer_records_ = cap_records_;
   } else {
     Flush();
   }

@@ -1,6 +1,7 @@
 #include "plant/plant.h"
 
 #include <algorithm>
+#include <cstddef>
 #include <cstring>
 #include <memory>
 
@@ -66,12 +67,11 @@ std::string ObjectName(const mjModel* m, mjtObj type, int id) {
   return (prefix != nullptr ? prefix : "object") + std::to_string(id);
 }
 
-PlantView::PlantView(const mjModel* base, std::string mjcf_path)
-    : model_(mj_copyModel(nullptr, base)),
-      data_(mj_makeData(model_.get())),
-      mjcf_path_(std::move(mjcf_path)) {
-  ORTHOLAB_CHECK(model_ && data_, "mj_copyModel/mj_makeData failed");
-  const mjModel* m = model_.get();
+namespace {
+
+// The sensordata channels' names (PlantView::channel_name), in order.
+std::vector<std::string> SensorChannelNames(const mjModel* m) {
+  std::vector<std::string> names;
   for (int i = 0; i < m->nsensor; ++i) {
     std::string base_name = ObjectName(m, mjOBJ_SENSOR, i);
     int dim = m->sensor_dim[i];
@@ -82,9 +82,26 @@ PlantView::PlantView(const mjModel* base, std::string mjcf_path)
       } else if (dim > 1) {
         name += "_" + std::to_string(k);
       }
-      channel_names_.push_back(std::move(name));
+      names.push_back(std::move(name));
     }
   }
+  return names;
+}
+
+// Whether two models have the same sizes: the ints before mjModel::opt,
+// which fix the layout of the model's buffer and of an mjData's.
+bool SameSizes(const mjModel* a, const mjModel* b) {
+  return std::memcmp(a, b, offsetof(mjModel, opt)) == 0;
+}
+
+}  // namespace
+
+PlantView::PlantView(const mjModel* base, std::string mjcf_path)
+    : model_(mj_copyModel(nullptr, base)),
+      data_(mj_makeData(model_.get())),
+      mjcf_path_(std::move(mjcf_path)) {
+  ORTHOLAB_CHECK(model_ && data_, "mj_copyModel/mj_makeData failed");
+  channel_names_ = SensorChannelNames(model_.get());
   // mj_makeData has reset the state; a second mj_resetData would clear all
   // of the data's buffer again (3 MB for spring_1dof).
   mj_forward(model_.get(), data_.get());
@@ -175,6 +192,26 @@ std::string PlantView::MissingChannelMessage(const std::string& name) const {
 
 Plant::Plant(const mjModel* base, std::string mjcf_path)
     : PlantView(base, std::move(mjcf_path)) {}
+
+void Plant::Reuse(const mjModel* base, std::string mjcf_path) {
+  // Same sizes (PlantCache checked): mj_copyModel copies into the buffer.
+  mj_copyModel(model_.get(), base);
+  channel_names_ = SensorChannelNames(model_.get());
+  joint_channels_.clear();
+  mjcf_path_ = std::move(mjcf_path);
+}
+
+Plant& PlantCache::Acquire(const mjModel* base, const std::string& mjcf_path) {
+  for (size_t i = 0; i < plants_.size(); ++i) {
+    if (!SameSizes(plants_[i]->model(), base)) continue;
+    std::rotate(plants_.begin(), plants_.begin() + i, plants_.begin() + i + 1);
+    plants_.front()->Reuse(base, mjcf_path);
+    return *plants_.front();
+  }
+  if (plants_.size() >= kSlots) plants_.pop_back();
+  plants_.insert(plants_.begin(), std::make_unique<Plant>(base, mjcf_path));
+  return *plants_.front();
+}
 
 int Plant::AddDerivedChannel(const std::string& name) {
   if (FindChannel(name) >= 0) {

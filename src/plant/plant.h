@@ -5,6 +5,7 @@
 
 #include <ortholab/plant.h>
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -22,7 +23,8 @@ struct JointChannel {
 
 // One MuJoCo model/data pair for one run. The model is this run's own copy
 // (environment events change it), loaded once per file and copied per run,
-// so parallel runs never share mutable MuJoCo state.
+// so parallel runs never share mutable MuJoCo state. A PlantCache reuses
+// one pair for the next run instead.
 class Plant : public PlantView {
  public:
   // Copies `base` (which may then be shared read-only by other runs).
@@ -55,7 +57,38 @@ class Plant : public PlantView {
   void Reset();
 
  private:
+  friend class PlantCache;
+  // The plant Plant(base, mjcf_path) makes, but for the data, which keeps
+  // the last run's state: `base` (of this plant's model's sizes) copied
+  // into the model, the channels the sensors'.
+  void Reuse(const mjModel* base, std::string mjcf_path);
+
   std::vector<JointChannel> joint_channels_;
+};
+
+// Plants kept across the runs of one process or thread (a sweep's worker),
+// so that a run neither allocates nor faults in a model and a data (3 MB of
+// buffer and a 10 MB stack for spring_1dof) nor unmaps them after.
+// Acquire returns a plant whose model is a byte-for-byte copy of `base`
+// (copied again each time, so a run that changed its model, a timestep or
+// an event, leaves nothing to the next), and whose data is the previous
+// run's until the caller's mj_resetData (BindEnvironment's first step):
+// MuJoCo 2.2.2's mj_resetData sets every field and buffer byte a fresh
+// mj_makeData sets (the stack is scratch, written before it is read), so
+// the run is the same bit for bit as on a new plant. A plant is reused for
+// any base of the same sizes (the layout of both buffers), never while
+// another run uses it: one run at a time.
+class PlantCache {
+ public:
+  // The plants kept: the most recently used ones, of different sizes.
+  static constexpr size_t kSlots = 2;
+  // A plant for a run of `base` (`mjcf_path` its file); valid until the
+  // next Acquire or the cache's end. Reset its data before reading it.
+  Plant& Acquire(const mjModel* base, const std::string& mjcf_path);
+  size_t size() const { return plants_.size(); }
+
+ private:
+  std::vector<std::unique_ptr<Plant>> plants_;  // most recent first
 };
 
 }  // namespace ortholab

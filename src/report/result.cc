@@ -413,6 +413,7 @@ Json RunIntoFolder(const std::string& dir, const ExperimentSpec& spec,
   RunLoopOptions loop;
   loop.trace_sink = &writer;
   loop.keep_trace = false;  // the rows go to disk, not into memory
+  loop.plants = options.plants;
   RunOutput out;
   try {
     out = RunExperiment(spec, get_model(), loop);

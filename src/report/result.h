@@ -122,6 +122,8 @@ struct RunFolderOptions {
   // The spec's RunIdentity when the caller has it (a sweep computed it to
   // check for reuse); null: computed here.
   Json identity;
+  // The run's plant from here (RunLoopOptions::plants); null: its own.
+  PlantCache* plants = nullptr;
 };
 
 // Runs `spec` on the model `get_model` returns (called once, inside the

@@ -90,6 +90,7 @@ VariantRun ResolveAndRun(const Json& doc, const std::string& spec_file,
   fo.write_folder = v.folder;
   fo.input_errors_are_results = true;
   fo.identity = c.identity;
+  fo.plants = models->plants();
   v.result = RunIntoFolder(
       c.dir, *spec, [&]() { return models->Get(*spec); }, fo, &v.texts);
   return v;
@@ -103,6 +104,7 @@ Json RunVariant(const Json& doc, const std::string& spec_file,
   fo.trace = trace;
   fo.input_errors_are_results = input_errors_are_results;
   fo.identity = RunIdentity(spec, &models->identities());
+  fo.plants = models->plants();
   return RunIntoFolder(
       dir, spec, [&]() { return models->Get(spec); }, fo);
 }

@@ -21,7 +21,8 @@
 namespace ortholab {
 
 // Models by file, each loaded once and shared read-only by every run; safe
-// to use from several threads.
+// to use from several threads. Also the plants the runs of this process
+// reuse (plants(): one run at a time, as a worker runs them).
 class ModelCache {
  public:
   // spec.model_path's model; InputError naming the spec's `model` field
@@ -30,11 +31,15 @@ class ModelCache {
   // The files' hashes for the runs' identities, as loaded models are: once
   // per path while this cache lives.
   IdentityCache& identities() { return identities_; }
+  // The model/data pairs RunVariant and ResolveAndRun run on
+  // (plant/plant.h): a worker's own after the fork.
+  PlantCache* plants() { return &plants_; }
 
  private:
   IdentityCache identities_;
   std::mutex mu_;
   std::map<std::string, ModelPtr> models_;
+  PlantCache plants_;
 };
 
 struct VariantEvaluation {
