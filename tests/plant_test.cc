@@ -428,7 +428,7 @@ TEST(PlantCacheTest, ReusedDataResetIsAFreshDataByteForByte) {
 
   Plant& reused = cache.Acquire(base.get(), "");
   ASSERT_EQ(reused.data(), d);
-  mj_resetData(reused.model(), d);
+  ResetData(reused.model(), d);
   Plant fresh(base.get());
   mjData* f = fresh.data();
   mj_resetData(fresh.model(), f);
@@ -438,6 +438,53 @@ TEST(PlantCacheTest, ReusedDataResetIsAFreshDataByteForByte) {
   EXPECT_EQ(std::memcmp(&d->pstack, &f->pstack,
                         offsetof(mjData, buffer) - offsetof(mjData, pstack)),
             0);
+}
+
+// Contacts, a joint limit and the dual (PGS) solver, so that steps write
+// efc_AR; OPTIONS picks the Jacobian and the cone.
+std::string ResetDataModel(const std::string& options) {
+  return R"(<mujoco><option solver="PGS" )" + options + R"(/><worldbody>
+<geom type="plane" size="1 1 .1"/>
+<body pos="0 0 .06"><freejoint/><geom type="box" size=".05 .05 .05"/></body>
+<body pos=".3 0 .1"><joint name="h" type="hinge" limited="true"
+  range="-.1 .1"/><geom type="capsule" size=".02" fromto="0 0 0 .1 0 -.1"/>
+</body>
+<body mocap="true" pos=".5 .5 .5" quat="0 1 0 0"><geom type="sphere"
+  size=".01" contype="0" conaffinity="0"/></body>
+</worldbody></mujoco>)";
+}
+
+TEST(ResetDataTest, IsMjResetDataByteForByteAfterConstrainedSteps) {
+  for (const std::string options : {R"(jacobian="dense" cone="pyramidal")",
+                                    R"(jacobian="sparse" cone="elliptic")",
+                                    R"(jacobian="sparse" cone="pyramidal")"}) {
+    SCOPED_TRACE(options);
+    ModelPtr m = LoadModelFromString(ResetDataModel(options));
+    DataPtr d(mj_makeData(m.get()));
+    d->qvel[0] = 0.5;   // the box slides and tumbles
+    d->qvel[6] = 20.0;  // the hinge hits its limit
+    for (int i = 0; i < 200; ++i) mj_step(m.get(), d.get());
+    ASSERT_GT(d->maxuse_efc, 0);
+    ASSERT_LT(d->maxuse_efc, m->njmax);
+    bool written = false;  // efc_AR holds what the steps wrote
+    for (long k = 0; k < long{d->maxuse_efc} * d->maxuse_efc; ++k)
+      written = written || d->efc_AR[k] != 0;
+    ASSERT_TRUE(written);
+    for (int pass = 0; pass < 2; ++pass) {  // also after a ResetData
+      DataPtr ours(mj_copyData(nullptr, m.get(), d.get()));
+      DataPtr theirs(mj_copyData(nullptr, m.get(), d.get()));
+      ResetData(m.get(), ours.get());
+      mj_resetData(m.get(), theirs.get());
+      EXPECT_EQ(std::memcmp(ours->buffer, theirs->buffer, d->nbuffer), 0);
+      EXPECT_EQ(
+          std::memcmp(&ours->pstack, &theirs->pstack,
+                      offsetof(mjData, buffer) - offsetof(mjData, pstack)),
+          0);
+      EXPECT_EQ(ours->mocap_quat[1], 1.0);
+      ResetData(m.get(), d.get());
+      for (int i = 0; i < 100; ++i) mj_step(m.get(), d.get());
+    }
+  }
 }
 
 TEST(PlantCacheTest, ModelsOfOtherSizesGetTheirOwnPlantsUpToTheSlots) {

@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <tuple>
 
@@ -462,6 +463,52 @@ TEST_F(SweepRunnerTest, TheStoreLayoutHoldsEveryResultWithoutAFolder) {
     EXPECT_EQ(mirror.FindByIndex(r.index)->result, r.result);
     EXPECT_FALSE(r.folder);
   });
+}
+
+// One worker runs every variant on its kept model/data pair: variants that
+// change their model (a mass, a timestep) and one on another model of the
+// same sizes each give the bytes of the variant swept alone.
+TEST_F(SweepRunnerTest, AWorkersVariantsLeaveNothingToTheNext) {
+  std::string stiff = kSpringExampleMjcf;
+  stiff.replace(stiff.find("stiffness=\"800\""), 15, "stiffness=\"3000\"");
+  dir_.Write("stiff.xml", stiff);
+  // The plan of these axes' values.
+  auto plan = [&](const std::string& mass, const std::string& dt,
+                  const std::string& model) {
+    spec_ = dir_.Write("leak.json", R"({
+      "name": "leak", "model": "spring.xml", "duration": 0.1,
+      "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800},
+      "reference": {"type": "step", "final": 40},
+      "metrics": {"signal": "force", "reference": "ref"},
+      "environment": {"initial": [{"element": "body", "name": "carriage",
+                                   "field": "mass", "value": 1.0}]},
+      "sweep": {"grid": {"environment.initial.0.value": [)" +
+                                        mass + R"(], "timestep": [)" + dt +
+                                        R"(], "model": [)" + model + "]}}}");
+  };
+  plan("50.0, 1.0", "0.0005, 0.001", R"("spring.xml", "stiff.xml")");
+  Run("all", 1);
+  const std::vector<std::string> ids = Ids(dir_.File("all/summary.json"));
+  ASSERT_EQ(ids.size(), 8u);
+  int k = 0;
+  for (const char* mass : {"50.0", "1.0"}) {
+    for (const char* dt : {"0.0005", "0.001"}) {
+      for (const char* model : {R"("spring.xml")", R"("stiff.xml")"}) {
+        const std::string alone = "alone" + std::to_string(k);
+        plan(mass, dt, model);
+        Run(alone, 1);
+        const std::vector<std::string> one =
+            Ids(dir_.File(alone + "/summary.json"));
+        ASSERT_EQ(one.size(), 1u);
+        // The same spec, wherever the grid's order put it.
+        ASSERT_NE(std::find(ids.begin(), ids.end(), one[0]), ids.end());
+        EXPECT_EQ(ReadAll(dir_.File(alone + "/" + one[0] + "/result.json")),
+                  ReadAll(dir_.File("all/" + one[0] + "/result.json")))
+            << mass << " " << dt << " " << model;
+        ++k;
+      }
+    }
+  }
 }
 
 // A stored result whose bytes no longer match its checksum is run again.

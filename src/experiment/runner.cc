@@ -389,7 +389,7 @@ RunEnvironment BindEnvironment(const ExperimentSpec& spec,
                                const RunSchedule& schedule, mjModel* m,
                                mjData* d) {
   const std::string& file = spec.file;
-  mj_resetData(m, d);
+  ResetData(m, d);
   if (spec.start) StartAtKeyframe(spec.start->keyframe, m, d, file);
   for (size_t i = 0; i < spec.environment.initial.size(); ++i) {
     const std::string path = "environment.initial." + std::to_string(i);

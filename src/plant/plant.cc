@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <cstring>
 #include <memory>
+#include <utility>
 
 #include "core/error.h"
 #include "core/text.h"
@@ -231,6 +232,53 @@ std::vector<std::string> PlantView::ActuatorNames() const {
     out.push_back(ObjectName(model_.get(), mjOBJ_ACTUATOR, i));
   }
   return out;
+}
+
+void ResetData(const mjModel* m, mjData* d) {
+  const long njmax = m->njmax;
+  const long used = std::clamp<long>(d->maxuse_efc, 0, njmax);
+  if (mj_version() != 222 || used == njmax) {
+    mj_resetData(m, d);
+    return;
+  }
+  // The buffer but for the two arrays' tails [used^2, njmax^2), in address
+  // order (MuJoCo's xmacro order: efc_AR_colind, then efc_AR).
+  char* const buffer = static_cast<char*>(d->buffer);
+  std::pair<char*, char*> skip[2] = {
+      {reinterpret_cast<char*>(d->efc_AR_colind + used * used),
+       reinterpret_cast<char*>(d->efc_AR_colind + njmax * njmax)},
+      {reinterpret_cast<char*>(d->efc_AR + used * used),
+       reinterpret_cast<char*>(d->efc_AR + njmax * njmax)}};
+  if (skip[1].first < skip[0].first) std::swap(skip[0], skip[1]);
+  std::memset(buffer, 0, skip[0].first - buffer);
+  std::memset(skip[0].second, 0, skip[1].first - skip[0].second);
+  std::memset(skip[1].second, 0, buffer + d->nbuffer - skip[1].second);
+  // The rest of MuJoCo 2.2.2's _resetData: the header, then the defaults
+  // (the arrays it zeroes explicitly are zero already).
+  d->pstack = 0;
+  d->maxuse_stack = 0;
+  d->maxuse_con = 0;
+  d->maxuse_efc = 0;
+  std::memset(d->warning, 0, sizeof(d->warning));
+  std::memset(d->timer, 0, sizeof(d->timer));
+  std::memset(d->solver, 0, sizeof(d->solver));
+  d->solver_iter = 0;
+  d->solver_nnz = 0;
+  d->solver_fwdinv[0] = d->solver_fwdinv[1] = 0;
+  d->ne = d->nf = d->nefc = d->ncon = 0;
+  d->time = 0;
+  d->energy[0] = d->energy[1] = 0;
+  if (m->qpos0) std::memcpy(d->qpos, m->qpos0, m->nq * sizeof(mjtNum));
+  if (m->body_mocapid) {
+    for (int i = 0; i < m->nbody; ++i) {
+      const int id = m->body_mocapid[i];
+      if (id < 0) continue;
+      mju_copy3(d->mocap_pos + 3 * id, m->body_pos + 3 * i);
+      mju_copy4(d->mocap_quat + 4 * id, m->body_quat + 4 * i);
+    }
+  } else {
+    for (int i = 0; i < m->nmocap; ++i) d->mocap_quat[4 * i] = 1.0;
+  }
 }
 
 void Plant::Reset() {

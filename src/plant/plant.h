@@ -66,13 +66,23 @@ class Plant : public PlantView {
   std::vector<JointChannel> joint_channels_;
 };
 
+// mj_resetData(m, d), bit for bit, without clearing what no step since the
+// last reset can have written of efc_AR and efc_AR_colind, the two
+// njmax x njmax arrays that are most of an mjData's buffer (3 of
+// spring_1dof's 3 MB): MuJoCo 2.2.2 writes them only in
+// mj_projectConstraint, at entries below nefc^2, after mj_makeConstraint
+// raised maxuse_efc to nefc; a reset zeroes maxuse_efc with everything
+// else, so the entries from maxuse_efc^2 on still hold the last reset's
+// zeros. Under another MuJoCo version it is mj_resetData.
+void ResetData(const mjModel* m, mjData* d);
+
 // Plants kept across the runs of one process or thread (a sweep's worker),
 // so that a run neither allocates nor faults in a model and a data (3 MB of
 // buffer and a 10 MB stack for spring_1dof) nor unmaps them after.
 // Acquire returns a plant whose model is a byte-for-byte copy of `base`
 // (copied again each time, so a run that changed its model, a timestep or
 // an event, leaves nothing to the next), and whose data is the previous
-// run's until the caller's mj_resetData (BindEnvironment's first step):
+// run's until the caller's ResetData (BindEnvironment's first step):
 // MuJoCo 2.2.2's mj_resetData sets every field and buffer byte a fresh
 // mj_makeData sets (the stack is scratch, written before it is read), so
 // the run is the same bit for bit as on a new plant. A plant is reused for
