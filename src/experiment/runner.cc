@@ -389,7 +389,7 @@ RunEnvironment BindEnvironment(const ExperimentSpec& spec,
                                const RunSchedule& schedule, mjModel* m,
                                mjData* d) {
   const std::string& file = spec.file;
-  mj_resetData(m, d);
+  ResetData(m, d);
   if (spec.start) StartAtKeyframe(spec.start->keyframe, m, d, file);
   for (size_t i = 0; i < spec.environment.initial.size(); ++i) {
     const std::string path = "environment.initial." + std::to_string(i);
@@ -625,7 +625,10 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
   const RunSchedule schedule =
       ScheduleRun(spec, spec.timestep_s.value_or(base->opt.timestep));
   const double dt_s = schedule.dt_s;
-  Plant plant(base, spec.model_path);
+  std::optional<Plant> own;
+  Plant& plant = options.plants != nullptr
+                     ? options.plants->Acquire(base, spec.model_path)
+                     : own.emplace(base, spec.model_path);
   mjModel* m = plant.model();
   mjData* d = plant.data();
   if (spec.timestep_s) m->opt.timestep = *spec.timestep_s;

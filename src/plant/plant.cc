@@ -1,8 +1,10 @@
 #include "plant/plant.h"
 
 #include <algorithm>
+#include <cstddef>
 #include <cstring>
 #include <memory>
+#include <utility>
 
 #include "core/error.h"
 #include "core/text.h"
@@ -66,12 +68,11 @@ std::string ObjectName(const mjModel* m, mjtObj type, int id) {
   return (prefix != nullptr ? prefix : "object") + std::to_string(id);
 }
 
-PlantView::PlantView(const mjModel* base, std::string mjcf_path)
-    : model_(mj_copyModel(nullptr, base)),
-      data_(mj_makeData(model_.get())),
-      mjcf_path_(std::move(mjcf_path)) {
-  ORTHOLAB_CHECK(model_ && data_, "mj_copyModel/mj_makeData failed");
-  const mjModel* m = model_.get();
+namespace {
+
+// The sensordata channels' names (PlantView::channel_name), in order.
+std::vector<std::string> SensorChannelNames(const mjModel* m) {
+  std::vector<std::string> names;
   for (int i = 0; i < m->nsensor; ++i) {
     std::string base_name = ObjectName(m, mjOBJ_SENSOR, i);
     int dim = m->sensor_dim[i];
@@ -82,9 +83,26 @@ PlantView::PlantView(const mjModel* base, std::string mjcf_path)
       } else if (dim > 1) {
         name += "_" + std::to_string(k);
       }
-      channel_names_.push_back(std::move(name));
+      names.push_back(std::move(name));
     }
   }
+  return names;
+}
+
+// Whether two models have the same sizes: the ints before mjModel::opt,
+// which fix the layout of the model's buffer and of an mjData's.
+bool SameSizes(const mjModel* a, const mjModel* b) {
+  return std::memcmp(a, b, offsetof(mjModel, opt)) == 0;
+}
+
+}  // namespace
+
+PlantView::PlantView(const mjModel* base, std::string mjcf_path)
+    : model_(mj_copyModel(nullptr, base)),
+      data_(mj_makeData(model_.get())),
+      mjcf_path_(std::move(mjcf_path)) {
+  ORTHOLAB_CHECK(model_ && data_, "mj_copyModel/mj_makeData failed");
+  channel_names_ = SensorChannelNames(model_.get());
   // mj_makeData has reset the state; a second mj_resetData would clear all
   // of the data's buffer again (3 MB for spring_1dof).
   mj_forward(model_.get(), data_.get());
@@ -176,6 +194,26 @@ std::string PlantView::MissingChannelMessage(const std::string& name) const {
 Plant::Plant(const mjModel* base, std::string mjcf_path)
     : PlantView(base, std::move(mjcf_path)) {}
 
+void Plant::Reuse(const mjModel* base, std::string mjcf_path) {
+  // Same sizes (PlantCache checked): mj_copyModel copies into the buffer.
+  mj_copyModel(model_.get(), base);
+  channel_names_ = SensorChannelNames(model_.get());
+  joint_channels_.clear();
+  mjcf_path_ = std::move(mjcf_path);
+}
+
+Plant& PlantCache::Acquire(const mjModel* base, const std::string& mjcf_path) {
+  for (size_t i = 0; i < plants_.size(); ++i) {
+    if (!SameSizes(plants_[i]->model(), base)) continue;
+    std::rotate(plants_.begin(), plants_.begin() + i, plants_.begin() + i + 1);
+    plants_.front()->Reuse(base, mjcf_path);
+    return *plants_.front();
+  }
+  if (plants_.size() >= kSlots) plants_.pop_back();
+  plants_.insert(plants_.begin(), std::make_unique<Plant>(base, mjcf_path));
+  return *plants_.front();
+}
+
 int Plant::AddDerivedChannel(const std::string& name) {
   if (FindChannel(name) >= 0) {
     throw InputError("", "", "channel '" + name + "' already exists");
@@ -194,6 +232,53 @@ std::vector<std::string> PlantView::ActuatorNames() const {
     out.push_back(ObjectName(model_.get(), mjOBJ_ACTUATOR, i));
   }
   return out;
+}
+
+void ResetData(const mjModel* m, mjData* d) {
+  const long njmax = m->njmax;
+  const long used = std::clamp<long>(d->maxuse_efc, 0, njmax);
+  if (mj_version() != 222 || used == njmax) {
+    mj_resetData(m, d);
+    return;
+  }
+  // The buffer but for the two arrays' tails [used^2, njmax^2), in address
+  // order (MuJoCo's xmacro order: efc_AR_colind, then efc_AR).
+  char* const buffer = static_cast<char*>(d->buffer);
+  std::pair<char*, char*> skip[2] = {
+      {reinterpret_cast<char*>(d->efc_AR_colind + used * used),
+       reinterpret_cast<char*>(d->efc_AR_colind + njmax * njmax)},
+      {reinterpret_cast<char*>(d->efc_AR + used * used),
+       reinterpret_cast<char*>(d->efc_AR + njmax * njmax)}};
+  if (skip[1].first < skip[0].first) std::swap(skip[0], skip[1]);
+  std::memset(buffer, 0, skip[0].first - buffer);
+  std::memset(skip[0].second, 0, skip[1].first - skip[0].second);
+  std::memset(skip[1].second, 0, buffer + d->nbuffer - skip[1].second);
+  // The rest of MuJoCo 2.2.2's _resetData: the header, then the defaults
+  // (the arrays it zeroes explicitly are zero already).
+  d->pstack = 0;
+  d->maxuse_stack = 0;
+  d->maxuse_con = 0;
+  d->maxuse_efc = 0;
+  std::memset(d->warning, 0, sizeof(d->warning));
+  std::memset(d->timer, 0, sizeof(d->timer));
+  std::memset(d->solver, 0, sizeof(d->solver));
+  d->solver_iter = 0;
+  d->solver_nnz = 0;
+  d->solver_fwdinv[0] = d->solver_fwdinv[1] = 0;
+  d->ne = d->nf = d->nefc = d->ncon = 0;
+  d->time = 0;
+  d->energy[0] = d->energy[1] = 0;
+  if (m->qpos0) std::memcpy(d->qpos, m->qpos0, m->nq * sizeof(mjtNum));
+  if (m->body_mocapid) {
+    for (int i = 0; i < m->nbody; ++i) {
+      const int id = m->body_mocapid[i];
+      if (id < 0) continue;
+      mju_copy3(d->mocap_pos + 3 * id, m->body_pos + 3 * i);
+      mju_copy4(d->mocap_quat + 4 * id, m->body_quat + 4 * i);
+    }
+  } else {
+    for (int i = 0; i < m->nmocap; ++i) d->mocap_quat[4 * i] = 1.0;
+  }
 }
 
 void Plant::Reset() {
