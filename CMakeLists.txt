@@ -53,6 +53,8 @@ find_package(tinyxml2 REQUIRED)
 find_package(PkgConfig REQUIRED)
 # OSMesa: its headers only; libOSMesa is loaded with dlopen when rendering.
 pkg_check_modules(OSMESA REQUIRED osmesa)
+# zlib (zlib1g-dev): PNG frames (src/render) and the results store's
+# compressed rows (src/report/results_store.cc; Python's zlib reads them).
 find_package(ZLIB REQUIRED)
 # SQLite (libsqlite3-dev): a sweep's results store (src/report/results_store.cc)
 # and `query` (src/report/store_query.cc).
@@ -287,7 +289,7 @@ target_link_libraries(ortholab_experiment PUBLIC ortholab_core_internal
 ortholab_static_layer(ortholab_report src/report/*.cc)
 target_link_libraries(ortholab_report PUBLIC ortholab_experiment
                                       PRIVATE tinyxml2::tinyxml2
-                                              SQLite::SQLite3)
+                                              SQLite::SQLite3 ZLIB::ZLIB)
 target_include_directories(ortholab_report PRIVATE ${ORTHOLAB_GEN_DIR})
 # The build type and sanitizers are part of a run's identity (identity.cc).
 set(ORTHOLAB_BUILD_KIND "${CMAKE_BUILD_TYPE}")

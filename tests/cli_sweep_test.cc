@@ -249,5 +249,48 @@ TEST(CliTest, MergeRefusesShardsOfDifferentInputsNamingTheInput) {
   EXPECT_FALSE(fs::exists(dir.File("m")));
 }
 
+// The summary files are exports of the store: --summaries never writes
+// none (and removes stale ones), `ortholab summary` writes the bytes the
+// sweep would have, here or elsewhere; `table` reads the store's export when
+// they are absent.
+TEST(CliSweepTest, SummariesAreExportsOfTheStore) {
+  TempDir dir;
+  const std::string args = std::string("sweep ") + kExperiment +
+                           " --grid controller.kd=100:3000:4 --set "
+                           "duration=0.05 --jobs 2 --quiet --out ";
+  ASSERT_EQ(RunCli(dir, args + dir.File("auto")).code, 0);
+  ASSERT_TRUE(fs::exists(dir.File("auto/summary.json")));
+  Cli r = RunCli(dir, args + dir.File("never") + " --summaries never");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_FALSE(fs::exists(dir.File("never/summary.json")));
+  EXPECT_FALSE(fs::exists(dir.File("never/summary.csv")));
+  const Cli table_auto = RunCli(dir, "table " + dir.File("auto"));
+  const Cli table_never = RunCli(dir, "table " + dir.File("never"));
+  EXPECT_EQ(table_never.code, 0) << table_never.err;
+  EXPECT_EQ(table_never.out, table_auto.out);
+  r = RunCli(dir, "summary " + dir.File("never") + " --out " +
+                      dir.File("elsewhere"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_FALSE(fs::exists(dir.File("never/summary.json")));
+  r = RunCli(dir, "summary " + dir.File("never"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* name : {"summary.csv", "summary.json"}) {
+    EXPECT_EQ(ReadAll(dir.File(std::string("elsewhere/") + name)),
+              ReadAll(dir.File(std::string("auto/") + name)))
+        << name;
+    EXPECT_EQ(ReadAll(dir.File(std::string("never/") + name)),
+              ReadAll(dir.File(std::string("auto/") + name)))
+        << name;
+  }
+  // A resume with never removes the summary it would leave stale.
+  ASSERT_EQ(RunCli(dir, args + dir.File("never") + " --summaries never").code,
+            0);
+  EXPECT_FALSE(fs::exists(dir.File("never/summary.json")));
+  // An unknown policy is refused before any run.
+  r = RunCli(dir, args + dir.File("bad") + " --summaries sometimes");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--summaries"), std::string::npos) << r.err;
+}
+
 }  // namespace
 }  // namespace ortholab

@@ -45,5 +45,21 @@ TEST_F(QueryCommandTest, PrintsRowsAndNamesBadInput) {
   EXPECT_TRUE(Contains(r.err, "--format")) << r.err;
 }
 
+// A tampered row: exit 2 naming the store, the variant and the field.
+TEST_F(QueryCommandTest, ATamperedRowExitsTwoNamingItsVariantAndField) {
+  const std::string id =
+      ResultsStore::OpenReadOnly(dir_.File("s")).FindByIndex(1)->id;
+  testing::EditStoredField(dir_.File("s"), 1, "timing", [](std::string t) {
+    return t.replace(t.find("wall_time_s"), 11, "wall_time_x");
+  });
+  const testing::Cli r =
+      RunCli(dir_, "query " + dir_.File("s") + " 'SELECT 1 AS one'");
+  EXPECT_EQ(r.code, kExitBadInput);
+  EXPECT_TRUE(Contains(r.err, dir_.File("s") + "/results.sqlite (variant " +
+                                  id + "): timing"))
+      << r.err;
+  EXPECT_EQ(r.out, "");
+}
+
 }  // namespace
 }  // namespace ortholab

@@ -13,6 +13,7 @@
 #include "core/files.h"
 #include "report/result.h"
 #include "sealed_result.h"
+#include "store_test_util.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -56,8 +57,13 @@ std::vector<std::pair<std::string, std::string>> Metrics(
     const ResultsStore& store, int64_t index) {
   sqlite3_stmt* s = nullptr;
   EXPECT_EQ(sqlite3_prepare_v2(store.handle(),
-                               "SELECT key, quote(value) FROM metric_values "
-                               "WHERE idx = ? ORDER BY key",
+                               "SELECT n.name, quote(CASE WHEN d.idx IS NULL "
+                               "THEN n.usual ELSE d.value END) FROM runs r "
+                               "JOIN metric_sets s ON s.set_id = r.mset "
+                               "JOIN metric_names n USING (name_id) "
+                               "LEFT JOIN metric_deltas d ON d.idx = r.idx "
+                               "AND d.name_id = s.name_id WHERE r.idx = ? "
+                               "ORDER BY n.name",
                                -1, &s, nullptr),
             SQLITE_OK);
   sqlite3_bind_int64(s, 1, index);
@@ -236,7 +242,7 @@ TEST(ResultsStoreTest, ReadOnlyRefusesWhatIsNotAStoreOfThisSchema) {
   }
   const InputError old =
       testing::ErrorOf([&] { ResultsStore::OpenReadOnly(other.path()); });
-  EXPECT_TRUE(testing::Contains(old.message(), "store_schema 1, got 99"))
+  EXPECT_TRUE(testing::Contains(old.message(), "store_schema 2, got 99"))
       << old.what();
   // A writer refuses it as well, unless it replaces it.
   EXPECT_TRUE(testing::Contains(testing::WhatOf([&] {
@@ -244,6 +250,104 @@ TEST(ResultsStoreTest, ReadOnlyRefusesWhatIsNotAStoreOfThisSchema) {
                                                                Meta("p"));
                                 }),
                                 "store_schema 99"));
+}
+
+// Rows of store_schema 2: the fields compressed against the store's
+// dictionaries (each field's first value), the metrics as deltas from
+// each name's first value.
+TEST(ResultsStoreTest, RowsAreCompressedAgainstTheStoresDictionaries) {
+  TempDir dir;
+  {
+    ResultsStore store = ResultsStore::OpenForWriting(dir.path(), Meta("p"));
+    for (int64_t i = 0; i < 4; ++i) store.Put(Row(i, 1.0 + i));
+    store.Commit();
+  }
+  const ResultsStore store = ResultsStore::OpenReadOnly(dir.path());
+  auto one = [&](const std::string& sql) {
+    sqlite3_stmt* s = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(store.handle(), sql.c_str(), -1, &s, nullptr),
+              SQLITE_OK);
+    EXPECT_EQ(sqlite3_step(s), SQLITE_ROW) << sql;
+    const int64_t v = sqlite3_column_int64(s, 0);
+    sqlite3_finalize(s);
+    return v;
+  };
+  EXPECT_EQ(one("SELECT count(*) FROM dicts"), 3);
+  const int64_t text = static_cast<int64_t>(Row(2, 3.0).result.size());
+  EXPECT_LT(one("SELECT length(result) FROM runs WHERE idx = 2") * 3, text);
+  EXPECT_EQ(one("SELECT length(result) FROM runs WHERE idx = 0"), 0);
+  EXPECT_EQ(one("SELECT length(identity) FROM runs WHERE idx = 3"), 0);
+  // Only ah differs from its first value; the windows metric does not.
+  EXPECT_EQ(one("SELECT count(*) FROM metric_deltas"), 3);
+  EXPECT_EQ(one("SELECT count(*) FROM metric_names"), 4);
+  EXPECT_EQ(store.FindByIndex(3)->result, Row(3, 4.0).result);
+  EXPECT_EQ(store.FindByIndex(3)->identity, Row(3, 4.0).identity);
+  EXPECT_EQ(store.FindByIndex(3)->timing, Row(3, 4.0).timing);
+  EXPECT_EQ(Metrics(store, 3).front(),
+            (std::pair<std::string, std::string>{"ah", "4.0"}));
+  EXPECT_EQ(store.MetricKeys(),
+            (std::vector<std::string>{"ah", "label", "none",
+                                      "windows.approach.overshoot_pct"}));
+  EXPECT_EQ(store.VerifyRows(), 4);
+}
+
+// VerifyRows: an edited row names its store, variant and field.
+TEST(ResultsStoreTest, VerifyRowsNamesTheEditedVariantAndField) {
+  // The store's file and the error's path, once `edit` has edited it.
+  auto edited = [](const std::function<void(const std::string&)>& edit) {
+    TempDir dir;
+    {
+      ResultsStore store = ResultsStore::OpenForWriting(dir.path(), Meta("p"));
+      for (int64_t i = 0; i < 3; ++i) store.Put(Row(i, 1.0 + i));
+      store.Commit();
+    }
+    EXPECT_EQ(ResultsStore::OpenReadOnly(dir.path()).VerifyRows(), 3);
+    edit(dir.path());
+    const InputError e = testing::ErrorOf(
+        [&] { ResultsStore::OpenReadOnly(dir.path()).VerifyRows(); });
+    const std::string file = dir.File(kStoreFileName);
+    EXPECT_EQ(e.file().substr(0, file.size()), file) << e.what();
+    return e.file().substr(std::min(file.size(), e.file().size())) + " | " +
+           e.path();
+  };
+  auto sql = [](const std::string& statement) {
+    return [statement](const std::string& dir) {
+      sqlite3* db = nullptr;
+      ASSERT_EQ(sqlite3_open((dir + "/" + kStoreFileName).c_str(), &db),
+                SQLITE_OK);
+      ASSERT_EQ(sqlite3_exec(db, statement.c_str(), nullptr, nullptr, nullptr),
+                SQLITE_OK);
+      ASSERT_EQ(sqlite3_changes(db), 1);
+      sqlite3_close(db);
+    };
+  };
+  const std::string id1 = " (variant " + Row(1, 2.0).id + ")";
+  EXPECT_EQ(edited(sql("UPDATE metric_deltas SET value = 7 WHERE idx = 1")),
+            id1 + " | metric ah");
+  EXPECT_EQ(edited(sql("UPDATE runs SET status = 'diverged' WHERE idx = 1")),
+            id1 + " | status");
+  EXPECT_EQ(edited(sql("UPDATE runs SET params = '[9]' WHERE idx = 1")),
+            id1 + " | timing, params, id or folder");
+  EXPECT_EQ(edited([](const std::string& dir) {
+              testing::EditStoredField(dir, 1, "timing", [](std::string t) {
+                return t.replace(t.find("0.1"), 3, "0.2");
+              });
+            }),
+            id1 + " | timing, params, id or folder");
+  EXPECT_EQ(edited([](const std::string& dir) {
+              testing::EditStoredField(dir, 1, "identity", [](std::string t) {
+                return t.replace(t.find("files"), 5, "filez");
+              });
+            }),
+            id1 + " | identity");
+  const std::string result = edited([](const std::string& dir) {
+    testing::EditStoredField(dir, 1, "result", [](std::string t) {
+      return t.replace(t.find("2.0"), 3, "2.5");
+    });
+  });
+  EXPECT_EQ(result.substr(0, id1.size() + 11), id1 + " | result (") << result;
+  EXPECT_EQ(edited(sql("UPDATE metric_names SET usual = 5 WHERE name = 'ah'")),
+            " | meta.shared_fnv1a64");
 }
 
 TEST(ResultsStoreTest, AStoredResultIsVerifiedLikeAFile) {

@@ -156,6 +156,27 @@ TEST_F(StoreQueryTest, RefusesAStoreOfAnotherPlanTheSameStoreTwiceAndNone) {
                        "results.sqlite"));
 }
 
+// Every row of every store is verified before the query answers: an edited
+// one names its store, variant and field.
+TEST_F(StoreQueryTest, RefusesATamperedRowNamingTheStoreVariantAndField) {
+  const std::string t = dir_->File("tampered");
+  fs::create_directories(t);
+  WriteTestStore(t, TestStoreMeta(dir_->File("s")),
+                 TestStoreRuns(dir_->File("s")));
+  EXPECT_EQ(Query({t}, "SELECT count(*) AS n FROM variants"), "n\n6\n");
+  const std::string id = ResultsStore::OpenReadOnly(t).FindByIndex(2)->id;
+  testing::EditStoredField(t, 2, "result", [&](const std::string& text) {
+    std::string edited = text;
+    edited.replace(edited.find("\"status\": \"ok\""), 14,
+                   "\"status\": \"no\"");
+    return edited;
+  });
+  const InputError e = testing::ErrorOf(
+      [&] { Query({dir_->File("s"), t}, "SELECT count(*) FROM variants"); });
+  EXPECT_EQ(e.file(), t + "/results.sqlite (variant " + id + ")") << e.what();
+  EXPECT_EQ(e.path().substr(0, 8), "result (") << e.what();
+}
+
 TEST_F(StoreQueryTest, ErrorsNameTheQueryPosition) {
   const std::string s = dir_->File("s");
   std::string what =

@@ -6,8 +6,12 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include <sqlite3.h>
+#include <zlib.h>
 
 #include "core/json_reader.h"
 #include "report/results_store.h"
@@ -34,7 +38,7 @@ inline void WriteTestStore(const std::string& dir,
 inline std::map<std::string, std::string> TestStoreMeta(
     const std::string& dir, const std::string& shard = "0/1") {
   const Json summary = Json::parse(ReadAll(dir + "/summary.json"));
-  return {{"store_schema", "1"},
+  return {{"store_schema", "2"},
           {"result_schema", "1"},
           {"plan_identity", internal::ExistingPlanIdentity(dir).value_or("")},
           {"plan_size", summary["head"]["size"].dump()},
@@ -75,6 +79,63 @@ inline std::vector<TestStoreRun> TestStoreRuns(
 // A store beside today's layout in DIR: what a sweep with a store writes.
 inline void StoreFromFolders(const std::string& dir) {
   WriteTestStore(dir, TestStoreMeta(dir), TestStoreRuns(dir));
+}
+
+// Raw deflate of `text` against `dict`, as the store compresses a field.
+inline std::string DeflateForStore(const std::string& dict,
+                                   const std::string& text) {
+  z_stream z{};
+  deflateInit2(&z, 9, Z_DEFLATED, -15, 8, Z_DEFAULT_STRATEGY);
+  deflateSetDictionary(&z, reinterpret_cast<const Bytef*>(dict.data()),
+                       static_cast<uInt>(dict.size()));
+  std::string out(deflateBound(&z, text.size()), '\0');
+  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(text.data()));
+  z.avail_in = static_cast<uInt>(text.size());
+  z.next_out = reinterpret_cast<Bytef*>(out.data());
+  z.avail_out = static_cast<uInt>(out.size());
+  deflate(&z, Z_FINISH);
+  out.resize(out.size() - z.avail_out);
+  deflateEnd(&z);
+  return out;
+}
+
+// Edits the compressed field (identity, result, timing) of the row of plan
+// index `index` in DIR/results.sqlite by hand: `edit` gets its text and
+// returns the new one, stored compressed as the writer would (the row's
+// checksum then no longer matches).
+inline void EditStoredField(
+    const std::string& dir, int64_t index, const std::string& field,
+    const std::function<std::string(const std::string&)>& edit) {
+  std::string text, dict;
+  {
+    const ResultsStore store = ResultsStore::OpenReadOnly(dir);
+    const std::optional<StoredRun> row = store.FindByIndex(index);
+    ASSERT_TRUE(row.has_value());
+    text = field == "result" ? row->result
+           : field == "timing" ? row->timing
+                               : row->identity;
+  }
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open((dir + "/results.sqlite").c_str(), &db), SQLITE_OK);
+  sqlite3_stmt* s = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT data FROM dicts WHERE field = ?",
+                               -1, &s, nullptr),
+            SQLITE_OK);
+  sqlite3_bind_text(s, 1, field.c_str(), -1, SQLITE_TRANSIENT);
+  ASSERT_EQ(sqlite3_step(s), SQLITE_ROW);
+  dict.assign(static_cast<const char*>(sqlite3_column_blob(s, 0)),
+              static_cast<size_t>(sqlite3_column_bytes(s, 0)));
+  sqlite3_finalize(s);
+  const std::string bytes = DeflateForStore(dict, edit(text));
+  const std::string sql = "UPDATE runs SET " + field + " = ? WHERE idx = ?";
+  ASSERT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &s, nullptr), SQLITE_OK);
+  sqlite3_bind_blob(s, 1, bytes.data(), static_cast<int>(bytes.size()),
+                    SQLITE_TRANSIENT);
+  sqlite3_bind_int64(s, 2, index);
+  ASSERT_EQ(sqlite3_step(s), SQLITE_DONE);
+  ASSERT_EQ(sqlite3_changes(db), 1);
+  sqlite3_finalize(s);
+  sqlite3_close(db);
 }
 
 }  // namespace ortholab::testing

@@ -51,7 +51,7 @@ TEST_F(SweepPlanIoTest, SweepJsonIsTheHeadWithItsAxesAndSeedsAndNoRows) {
   const Json file = Json::parse(text);
   ASSERT_EQ(file.size(), 1u);
   const Json& head = file["head"];
-  EXPECT_EQ(head["schema_version"], 2);
+  EXPECT_EQ(head["schema_version"], 3);
   EXPECT_EQ(head["size"], 8);
   EXPECT_EQ(head["experiment"], "seeded");
   EXPECT_EQ(head["paths"],
@@ -150,7 +150,67 @@ TEST_F(SweepPlanIoTest, AnOlderPlanIsRefusedNamingItsFileUntilForced) {
   SweepOptions force = ShardOptions(dir_.File("o"));
   force.force = true;
   EXPECT_EQ(RunSweep(plan, force).ran, 8);
-  EXPECT_EQ(Json::parse(ReadAll(old))["head"]["schema_version"], 2);
+  EXPECT_EQ(Json::parse(ReadAll(old))["head"]["schema_version"], 3);
+}
+
+// A generated axis (A:B:N, A:B:N:log, linspace, logspace) is written as its
+// generator, not its values: the head of a 2000 x 300 grid is a few hundred
+// bytes, reads back to the same values, and a list of exactly those values
+// is the same plan.
+TEST_F(SweepPlanIoTest, AGeneratedAxisIsWrittenAsItsGenerator) {
+  const std::string plain = dir_.Write("plain.json", R"({
+    "name": "plain", "model": "spring.xml", "duration": 0.1,
+    "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800},
+    "reference": {"type": "step", "final": 40},
+    "metrics": {"signal": "force", "reference": "ref"}})");
+  const SweepPlan plan = LoadSweepPlan(
+      plain, {"controller.kd=100:3200:2000", "controller.bd=1:1000:300:log"},
+      {}, {});
+  const Json head = internal::PlanHead(plan);
+  const Json& grid = head["axes"]["grid"];
+  ASSERT_EQ(grid.size(), 2u);
+  EXPECT_EQ(grid[0], Json({{"path", "controller.kd"},
+                           {"linspace", Json::array({100, 3200, 2000})}}));
+  EXPECT_EQ(grid[1], Json({{"path", "controller.bd"},
+                           {"logspace", Json::array({1, 1000, 300})}}));
+  EXPECT_LT(head["axes"].dump().size(), 1000u);
+  const SweepSpec back =
+      internal::SweepAxesFromJson(head["axes"], "sweep.json");
+  ASSERT_EQ(back.grid.size(), 2u);
+  for (size_t k = 0; k < 2; ++k) {
+    ASSERT_EQ(back.grid[k].values.size(), plan.sweep.grid[k].values.size());
+    for (size_t i = 0; i < back.grid[k].values.size(); ++i)
+      ASSERT_EQ(back.grid[k].values[i].dump(),
+                plan.sweep.grid[k].values[i].dump())
+          << k << " " << i;
+  }
+  // The values of 0:1:5 listed: the same axis, so the same plan identity.
+  const SweepPlan ranged =
+      LoadSweepPlan(plain, {"controller.md=0.5:2.5:5"}, {}, {});
+  const SweepPlan listed =
+      LoadSweepPlan(plain, {"controller.md=0.5,1,1.5,2,2.5"}, {}, {});
+  EXPECT_EQ(internal::PlanIdentity(internal::PlanHead(ranged)),
+            internal::PlanIdentity(internal::PlanHead(listed)));
+  // Other lists keep their values.
+  const SweepPlan other =
+      LoadSweepPlan(plain, {"controller.md=0.5,1,1.6,2,2.5"}, {}, {});
+  EXPECT_EQ(internal::PlanHead(other)["axes"]["grid"][0]["values"].size(), 5u);
+}
+
+// A plan of schema 2 (axes as value lists) is an older plan too.
+TEST_F(SweepPlanIoTest, APlanOfSchemaTwoIsRefusedAsOlder) {
+  const SweepPlan plan = LoadSweepPlan(spec_, {}, {}, {});
+  Json head = internal::PlanHead(plan);
+  head["schema_version"] = 2;
+  dir_.Write("two/sweep.json", "{\"head\": " + head.dump() + "}\n");
+  try {
+    RunSweep(plan, ShardOptions(dir_.File("two")));
+    ADD_FAILURE() << "not refused";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("or 2, its axes as value lists"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

@@ -20,6 +20,7 @@
 #include "report/results_store.h"
 #include "sweep/evaluate.h"
 #include "sweep/sweep_spec.h"
+#include "store_test_util.h"
 #include "sweep_test_fixture.h"
 #include "test_util.h"
 
@@ -468,19 +469,16 @@ TEST_F(SweepRunnerTest, TheStoreLayoutHoldsEveryResultWithoutAFolder) {
 TEST_F(SweepRunnerTest, AnEditedStoredResultIsRunAgain) {
   layout_folders_ = false;
   const std::string clean = Run("r", 2);
-  {
-    sqlite3* db = nullptr;
-    ASSERT_EQ(sqlite3_open(dir_.File("r/results.sqlite").c_str(), &db),
-              SQLITE_OK);
-    ASSERT_EQ(sqlite3_exec(db,
-                           "UPDATE runs SET result = replace(result, "
-                           "'\"status\": \"ok\"', '\"status\": \"diverged\"') "
-                           "WHERE idx = 3",
-                           nullptr, nullptr, nullptr),
-              SQLITE_OK);
-    ASSERT_EQ(sqlite3_changes(db), 1);
-    sqlite3_close(db);
-  }
+  testing::EditStoredField(
+      dir_.File("r"), 3, "result", [](const std::string& text) {
+        const std::string from = "\"status\": \"ok\"";
+        std::string edited = text;
+        const size_t at = edited.find(from);
+        EXPECT_NE(at, std::string::npos);
+        if (at != std::string::npos)
+          edited.replace(at, from.size(), "\"status\": \"diverged\"");
+        return edited;
+      });
   std::string why;
   Json parsed;
   EXPECT_FALSE(VerifyResultText(

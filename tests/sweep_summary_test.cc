@@ -220,5 +220,31 @@ TEST_F(SweepRunnerTest, AFailedMergeLeavesNothingBehind) {
   EXPECT_EQ(ReadAll(dir_.File("merged/summary.csv")), Run("whole", 2));
 }
 
+// --summaries: auto writes the summary files for a plan of at most
+// kAutoSummaryMaxVariants (20000) variants; always and never whatever its
+// size.
+TEST(SweepSummaryPolicyTest, AutoWritesSummariesUpToTwentyThousandVariants) {
+  EXPECT_EQ(kAutoSummaryMaxVariants, 20000);
+  const SummaryPolicy automatic = ParseSummaryPolicy("auto");
+  EXPECT_TRUE(WritesSummaries(automatic, 1));
+  EXPECT_TRUE(WritesSummaries(automatic, 20000));
+  EXPECT_FALSE(WritesSummaries(automatic, 20001));
+  EXPECT_TRUE(WritesSummaries(ParseSummaryPolicy("always"), 1'000'000));
+  EXPECT_FALSE(WritesSummaries(ParseSummaryPolicy("never"), 1));
+  EXPECT_EQ(testing::ErrorOf([] { ParseSummaryPolicy("most"); }).file(),
+            "--summaries");
+}
+
+// The summary written elsewhere from a store is the bytes written beside it.
+TEST_F(SweepRunnerTest, TheStoresSummaryIsTheSameBytesWhereverItIsWritten) {
+  layout_folders_ = false;
+  Run("s", 2);
+  WriteSweepSummary(dir_.File("s"), dir_.File("copy"));
+  for (const char* name : {"summary.csv", "summary.json"})
+    EXPECT_EQ(ReadAll(dir_.File(std::string("copy/") + name)),
+              ReadAll(dir_.File(std::string("s/") + name)))
+        << name;
+}
+
 }  // namespace
 }  // namespace ortholab

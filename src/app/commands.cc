@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <optional>
 
 #include "controllers/plugins.h"
 #include "controllers/registry.h"
@@ -21,6 +22,7 @@
 #include "report/report_page.h"
 #include "report/result.h"
 #include "report/results_dir.h"
+#include "report/results_store.h"
 #include "report/table.h"
 #include "sweep/evaluate.h"
 #include "sweep/slurm.h"
@@ -197,6 +199,46 @@ int CommandMetrics(const MetricsOptions& o) {
   return kExitOk;
 }
 
+namespace {
+
+// A sweep folder whose summary files were not written (`--summaries`):
+// its store's export into a temporary folder, removed afterwards, for the
+// readers of summary.json (the pivot). Other folders: themselves.
+class SummaryFolder {
+ public:
+  explicit SummaryFolder(const std::string& dir) : path_(dir) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    if (fs::is_regular_file(fs::path(dir) / "summary.json", ec) ||
+        !ResultsStore::Exists(dir) ||
+        !fs::is_regular_file(fs::path(dir) / "sweep.json", ec))
+      return;
+    std::string tmp = (fs::temp_directory_path() / "ortholab-summary-XXXXXX")
+                          .string();
+    if (::mkdtemp(tmp.data()) == nullptr)
+      throw WriteError("cannot create a temporary folder for the summary");
+    temporary_ = tmp;
+    try {
+      WriteSweepSummary(dir, tmp);
+      path_ = tmp;
+    } catch (const InputError&) {
+      // A shard's store (variants missing): read as a folder of results.
+    }
+  }
+  ~SummaryFolder() {
+    std::error_code ec;
+    if (!temporary_.empty()) std::filesystem::remove_all(temporary_, ec);
+  }
+  SummaryFolder(const SummaryFolder&) = delete;
+  SummaryFolder& operator=(const SummaryFolder&) = delete;
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_, temporary_;
+};
+
+}  // namespace
+
 int CommandTable(const TableOptions& o) {
   TableFormat format = ParseTableFormat(o.format);
   if (o.timing && !o.rows.empty()) {
@@ -217,22 +259,26 @@ int CommandTable(const TableOptions& o) {
     p.aggregate = ParseAggregate(o.aggregate);
     p.ok_only = !o.all_variants;
     p.lower_is_better = !o.higher_is_better;
-    std::printf("%s", PivotTable(o.dirs[0], p, format).c_str());
+    const SummaryFolder summary(o.dirs[0]);
+    std::printf("%s", PivotTable(summary.path(), p, format).c_str());
     return kExitOk;
   }
   if (!o.cols.empty()) throw InputError("--cols", "", "needs --rows");
   // A sweep folder alone: its own pivot (the sweep file's `pivot`).
   std::error_code ec;
   if (o.dirs.size() == 1 && o.results.empty() && !o.timing &&
-      o.verdicts.empty() &&
-      std::filesystem::is_regular_file(
-          std::filesystem::path(o.dirs[0]) / "summary.json", ec)) {
-    PivotHint hint = ReadPivotHint(o.dirs[0]);
-    if (hint.from_sweep_file) {
-      if (!o.metrics.empty()) hint.options.metrics = o.metrics;
-      if (o.all_variants) hint.options.ok_only = false;
-      std::printf("%s", PivotTable(o.dirs[0], hint.options, format).c_str());
-      return kExitOk;
+      o.verdicts.empty()) {
+    const SummaryFolder summary(o.dirs[0]);
+    if (std::filesystem::is_regular_file(
+            std::filesystem::path(summary.path()) / "summary.json", ec)) {
+      PivotHint hint = ReadPivotHint(summary.path());
+      if (hint.from_sweep_file) {
+        if (!o.metrics.empty()) hint.options.metrics = o.metrics;
+        if (o.all_variants) hint.options.ok_only = false;
+        std::printf("%s",
+                    PivotTable(summary.path(), hint.options, format).c_str());
+        return kExitOk;
+      }
     }
   }
   if (o.dirs.size() == 1 && HasPaperTables(o.dirs[0])) {
@@ -293,6 +339,7 @@ int CommandSweep(const SweepCommandOptions& o) {
                            : o.max_parallel       ? "--max-parallel"
                                                   : nullptr;
   if (slurm_only) throw InputError(slurm_only, "", "only with --slurm");
+  const SummaryPolicy summaries = ParseSummaryPolicy(o.summaries);
   SweepPlan plan = LoadSweepPlan(o.experiment, o.grid, o.zip, o.sets);
   SweepOptions so;
   so.out_dir = o.out_dir;
@@ -318,7 +365,14 @@ int CommandSweep(const SweepCommandOptions& o) {
   // Said even with --quiet: results of other inputs were replaced.
   if (!out.rerun_message.empty())
     std::fprintf(stderr, "sweep: %s\n", out.rerun_message.c_str());
-  if (so.shard_count == 1) WriteSweepSummary(o.out_dir);
+  // The summary files are exports of the store: written for a plan of at
+  // most --summaries' size, by `ortholab summary DIR` on demand otherwise.
+  const bool summarised =
+      so.shard_count == 1 && WritesSummaries(summaries, plan.sweep.size());
+  if (summarised)
+    WriteSweepSummary(o.out_dir);
+  else if (so.shard_count == 1)
+    RemoveSummaries(o.out_dir);
   if (!o.quiet) {
     std::fprintf(
         stderr,
@@ -326,10 +380,20 @@ int CommandSweep(const SweepCommandOptions& o) {
         "%s\n",
         static_cast<long long>(out.total), static_cast<long long>(out.ran),
         static_cast<long long>(out.skipped), static_cast<long long>(out.not_ok),
-        so.shard_count == 1
-            ? (o.out_dir + "/summary.csv").c_str()
+        summarised ? (o.out_dir + "/summary.csv").c_str()
+        : so.shard_count == 1
+            ? (o.out_dir + "/results.sqlite (`ortholab summary " + o.out_dir +
+               "` writes summary.csv)")
+                  .c_str()
             : (o.out_dir + " (shard; merge for the summary)").c_str());
   }
+  return kExitOk;
+}
+
+int CommandSummary(const SummaryOptions& o) {
+  WriteSweepSummary(o.dir, o.out_dir);
+  const std::string dest = o.out_dir.empty() ? o.dir : o.out_dir;
+  std::printf("%s/summary.csv %s/summary.json\n", dest.c_str(), dest.c_str());
   return kExitOk;
 }
 

@@ -67,6 +67,7 @@ struct SweepCommandOptions {
   std::string shard;  // "K/N"
   bool trace = false;
   std::string layout = "store";  // or "folders" (SweepOptions::layout_folders)
+  std::string summaries = "auto";  // auto, always, never (SummaryPolicy)
   bool quiet = false;
   bool force = false;  // replace another sweep's plan in out_dir
   // --slurm: write DIR/slurm/{array,merge}.sbatch instead of running.
@@ -94,6 +95,13 @@ struct ParetoFlags {
   int points = 5;
 };
 int CommandPareto(const TuneCommandOptions& o, const ParetoFlags& front);
+
+// `ortholab summary DIR [--out DIR2]`: the sweep's summary.csv and
+// summary.json from its store (docs/sweep.md, "Summaries at scale").
+struct SummaryOptions {
+  std::string dir, out_dir;  // out_dir "": DIR
+};
+int CommandSummary(const SummaryOptions& o);
 
 struct MergeOptions {
   std::vector<std::string> inputs;

@@ -294,6 +294,10 @@ void AddSweep(Cli& cli) {
                   "store: results in DIR/results.sqlite (default); folders: "
                   "also a folder per variant (result.json, timing.json)")
       ->check(CLI::IsMember({"store", "folders"}));
+  cmd->add_option("--summaries", o->summaries,
+                  "when to write summary.csv/summary.json: auto (a plan of "
+                  "at most 20000 variants, the default), always, never "
+                  "(`ortholab summary DIR` writes them later)");
   cmd->add_flag("--quiet", o->quiet, "no progress on stderr");
   cmd->add_flag("--force", o->force,
                 "replace another sweep's plan and summary in --out (without "
@@ -418,6 +422,16 @@ void AddMerge(Cli& cli) {
                           [o] { return CommandMerge(*o); });
   cmd->add_option("inputs", o->inputs, "shard output folders")->required();
   cmd->add_option("--out", o->out_dir, "merged folder")->required();
+}
+
+void AddSummary(Cli& cli) {
+  auto o = std::make_shared<SummaryOptions>();
+  CLI::App* cmd =
+      cli.Add("summary", "write a sweep's summary.csv/summary.json from its store",
+              [o] { return CommandSummary(*o); });
+  cmd->add_option("dir", o->dir, "sweep (or merged) folder")->required();
+  cmd->add_option("--out", o->out_dir,
+                  "write them into this folder instead of DIR");
 }
 
 void AddQuery(Cli& cli) {
@@ -680,7 +694,7 @@ int main(int argc, char** argv) {
   mju_user_free = MujocoFree;
   Cli cli;
   for (auto add : {AddRun, AddMetrics, AddBench, AddTable, AddSweep, AddTune,
-                   AddFit, AddMerge, AddQuery, AddCheck, AddRender, AddReport,
+                   AddFit, AddMerge, AddSummary, AddQuery, AddCheck, AddRender, AddReport,
                    AddControllers, AddInspect, AddLinearize, AddSchema}) {
     add(cli);
   }

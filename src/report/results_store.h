@@ -5,15 +5,23 @@
 // resume). Readers open it read-only beside the writer. The schema
 // (docs/sweep.md "The results store"), version kStoreSchema:
 //   meta(key, value)      store_schema, result_schema, plan_identity,
-//                         plan_size, paths, shard, ortholab_version
-//   runs(idx, id, status, message, params, identity, result, timing, folder)
-//   metric_values(idx, key, value)  every scalar under result "metrics" by
-//                         dotted key ("windows.approach.overshoot_pct"):
-//                         numbers, booleans 0/1, null and strings NULL
-// `result` holds result.json's exact bytes and is authoritative: a reader
-// verifies its content checksum (report/result.h VerifyResultText) before
-// believing it. Only this file's .cc includes SQLite's header (and the
-// query's).
+//                         plan_size, paths, shard, ortholab_version,
+//                         shared_fnv1a64
+//   dicts(field, data)    each compressed field's dictionary: its first value
+//   runs(idx, id, status, message, params, identity, result, timing, folder,
+//        mset, sum)       identity, result, timing raw deflate against their
+//                         dictionary (NULL: "", an empty blob: the
+//                         dictionary itself); sum the row's checksum
+//   metric_names(name_id, name, usual)  every metric key once, with its
+//                         first value
+//   metric_sets(set_id, rank, name_id)  the keys a row has (runs.mset)
+//   metric_deltas(idx, name_id, value)  a row's values other than usual
+// Metrics are every scalar under result "metrics" by dotted key
+// ("windows.approach.overshoot_pct"): numbers, booleans 0/1, null and strings
+// NULL. `result` (decompressed: result.json's exact bytes) is authoritative:
+// a reader verifies its content checksum (report/result.h VerifyResultText)
+// before believing it. Only this file's .cc includes SQLite's and zlib's
+// headers (and the query's SQLite's).
 #pragma once
 
 #include <cstdint>
@@ -27,10 +35,11 @@
 #include "core/json_reader.h"
 
 struct sqlite3;
+struct sqlite3_stmt;
 
 namespace ortholab {
 
-inline constexpr int kStoreSchema = 1;
+inline constexpr int kStoreSchema = 2;
 inline constexpr const char* kStoreFileName = "results.sqlite";
 
 struct StoredRun {
@@ -42,6 +51,9 @@ struct StoredRun {
   std::string timing;    // timing.json bytes ("" none)
   bool folder = false;   // DIR/<id>/ holds files of this run
 };
+
+struct StoreRowBytes;  // a row's columns as stored (the .cc's)
+class StoreCodec;
 
 class ResultsStore {
  public:
@@ -83,6 +95,17 @@ class ResultsStore {
   // metric columns.
   std::vector<std::string> MetricKeys() const;
   std::map<std::string, std::string> Meta() const;
+  // Verifies every row against its checksum (runs.sum) and the
+  // dictionaries and metric names against meta shared_fnv1a64; returns the
+  // rows' count. An edited row: InputError("DIR/results.sqlite (variant
+  // ID)", FIELD, ...), FIELD the edited one as far as the row's copies of
+  // its verified result tell.
+  int64_t VerifyRows() const;
+  // The text a compressed field ("identity", "result", "timing") holds:
+  // `bytes` as runs has them (nullopt: NULL). InputError when they do not
+  // decompress.
+  std::string DecodeField(const std::string& field,
+                          const std::optional<std::string>& bytes) const;
   std::string path() const { return path_; }
   // The descriptor whose flock makes this the one writer (-1 when read
   // only). A forked worker must close its copy: a copy keeps the lock after
@@ -94,12 +117,24 @@ class ResultsStore {
   ResultsStore() = default;
   void Close();
   void Exec(const char* sql) const;
+  void LoadShared();
+  std::string SharedChecksum() const;
+  void PutMeta(const std::string& key, const std::string& value);
+  std::optional<std::string> EncodeField(int field, const std::string& text);
+  bool DecodeInto(int field, const std::optional<std::string>& bytes,
+                  std::string* text) const;
+  StoredRun RowOf(sqlite3_stmt* s) const;
+  std::optional<StoredRun> FindOne(
+      const std::string& where,
+      const std::function<void(sqlite3_stmt*)>& bind) const;
+  std::string EditedField(const StoreRowBytes& row) const;
   [[noreturn]] void Fail(const std::string& what) const;
   std::string path_;
   sqlite3* db_ = nullptr;
   int lock_fd_ = -1;  // the writer's flock
   bool in_transaction_ = false;
   int64_t pending_ = 0;
+  bool shared_changed_ = false;  // dictionaries, names or sets to checksum
   struct Statements;
   std::unique_ptr<Statements> st_;
 };

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <set>
 #include <string_view>
 #include <system_error>
@@ -117,7 +118,9 @@ StoreInfo ReadStoreInfo(sqlite3* db, const std::string& alias,
       db,
       "SELECT idx, id, status, message, params FROM " + alias + ".runs LIMIT 0",
       file);
-  Strings(db, "SELECT idx, key, value FROM " + alias + ".metric_values LIMIT 0",
+  Strings(db,
+          "SELECT idx, name_id, value FROM " + alias +
+              ".metric_deltas LIMIT 0",
           file);
   return info;
 }
@@ -149,38 +152,89 @@ std::string Union(size_t stores, const std::string& select) {
     std::string one = select;
     for (size_t at; (at = one.find("ALIAS")) != std::string::npos;)
       one.replace(at, 5, "s" + std::to_string(i));
+    for (size_t at; (at = one.find("(K,")) != std::string::npos;)
+      one.replace(at, 3, "(" + std::to_string(i) + ",");
     sql += (i ? " UNION ALL " : "") + one;
   }
   return sql;
 }
 
+// ortholab_text(K, FIELD, BYTES): the text a compressed field of store sK
+// holds (docs/sweep.md, "Querying a sweep"); deterministic.
+void DecodeFunction(sqlite3_context* context, int, sqlite3_value** argv) {
+  const auto* stores =
+      static_cast<const std::vector<ResultsStore>*>(sqlite3_user_data(context));
+  const int64_t k = sqlite3_value_int64(argv[0]);
+  const unsigned char* field = sqlite3_value_text(argv[1]);
+  if (k < 0 || k >= static_cast<int64_t>(stores->size()) || field == nullptr) {
+    sqlite3_result_error(context, "ortholab_text: no such store or field", -1);
+    return;
+  }
+  std::optional<std::string> bytes;
+  if (sqlite3_value_type(argv[2]) != SQLITE_NULL) {
+    const void* b = sqlite3_value_blob(argv[2]);
+    const int n = sqlite3_value_bytes(argv[2]);
+    bytes = b ? std::string(static_cast<const char*>(b), static_cast<size_t>(n))
+              : std::string();
+  }
+  try {
+    const std::string text = (*stores)[static_cast<size_t>(k)].DecodeField(
+        reinterpret_cast<const char*>(field), bytes);
+    sqlite3_result_text(context, text.data(), static_cast<int>(text.size()),
+                        SQLITE_TRANSIENT);
+  } catch (const std::exception& e) {
+    sqlite3_result_error(context, e.what(), -1);
+  }
+}
+
 void CreateViews(sqlite3* db, size_t stores,
                  const std::vector<std::string>& paths) {
-  Exec(db,
-       "CREATE TEMP VIEW runs AS " + Union(stores, "SELECT * FROM ALIAS.runs"));
+  // The stores' tables as schema 1 had them: the compressed fields as
+  // text, the metrics by key.
+  Exec(db, "CREATE TEMP VIEW runs AS " +
+               Union(stores,
+                     "SELECT idx, id, status, message, params, "
+                     "ortholab_text(K, 'identity', identity) AS identity, "
+                     "ortholab_text(K, 'result', result) AS result, "
+                     "ortholab_text(K, 'timing', timing) AS timing, folder "
+                     "FROM ALIAS.runs"));
+  // One view of each store's metrics (idx, id, key, value) in (idx, key)
+  // order: a row's set's names, with its value where it differs from the
+  // name's usual one.
+  for (size_t i = 0; i < stores; ++i) {
+    const std::string a = "s" + std::to_string(i);
+    Exec(db, "CREATE TEMP VIEW " + a + "_metrics AS SELECT r.idx AS idx, " +
+                 "r.id AS id, n.name AS key, CASE WHEN d.idx IS NULL THEN " +
+                 "n.usual ELSE d.value END AS value FROM " + a +
+                 ".runs AS r JOIN " + a + ".metric_sets AS s ON s.set_id = " +
+                 "r.mset JOIN " + a + ".metric_names AS n ON n.name_id = " +
+                 "s.name_id LEFT JOIN " + a + ".metric_deltas AS d ON " +
+                 "d.idx = r.idx AND d.name_id = s.name_id ORDER BY r.idx, " +
+                 "s.rank");
+  }
   Exec(db, "CREATE TEMP VIEW metric_values AS " +
-               Union(stores, "SELECT * FROM ALIAS.metric_values"));
+               Union(stores, "SELECT idx, key, value FROM ALIAS_metrics"));
   std::string columns;
   for (size_t k = 0; k < paths.size(); ++k)
     columns += ", json_extract(params, '$[" + std::to_string(k) + "]') AS " +
                Identifier(paths[k]);
-  Exec(db, "CREATE TEMP VIEW variants AS SELECT idx, id, status, message" +
-               columns + " FROM runs");
+  Exec(db, "CREATE TEMP VIEW variants AS " +
+               Union(stores, "SELECT idx, id, status, message" + columns +
+                                 " FROM ALIAS.runs"));
   // "windows.W.KEY": W up to the next dot, KEY the rest.
   const std::string rest = "substr(m.key, 9)";
   const std::string dot = "instr(" + rest + ", '.')";
   const std::string is_window = "substr(m.key, 1, 8) = 'windows.' AND " + dot +
                                 " > 1 AND " + dot + " < length(" + rest + ")";
-  const std::string from =
-      " FROM ALIAS.metric_values AS m JOIN ALIAS.runs AS r ON r.idx = m.idx";
+  const std::string from = " FROM ALIAS_metrics AS m";
   Exec(db, "CREATE TEMP VIEW metrics AS " +
                Union(stores,
-                     "SELECT m.idx AS idx, r.id AS id, m.key AS key, "
+                     "SELECT m.idx AS idx, m.id AS id, m.key AS key, "
                      "m.value AS value" +
                          from + " WHERE NOT (" + is_window + ")"));
   Exec(db,
        "CREATE TEMP VIEW windows AS " +
-           Union(stores, "SELECT m.idx AS idx, r.id AS id, substr(" + rest +
+           Union(stores, "SELECT m.idx AS idx, m.id AS id, substr(" + rest +
                              ", 1, " + dot + " - 1) AS window, substr(" + rest +
                              ", " + dot + " + 1) AS key, m.value AS value" +
                              from + " WHERE " + is_window));
@@ -347,6 +401,7 @@ void QueryStores(const std::vector<std::string>& dirs, const std::string& sql,
                      "a query reads at most " + std::to_string(most) +
                          " stores (SQLite's limit); merge the shards first");
   std::vector<StoreInfo> stores;
+  std::vector<ResultsStore> opened;  // the same stores, to verify and decode
   std::set<std::string> seen;
   for (size_t i = 0; i < dirs.size(); ++i) {
     const std::string file = (fs::path(dirs[i]) / kStoreFileName).string();
@@ -375,7 +430,15 @@ void QueryStores(const std::vector<std::string>& dirs, const std::string& sql,
       throw InputError(file, "meta.plan_identity",
                        "another sweep than " + stores.front().file +
                            " (the shards of one query share one plan)");
+    // Every row verified before any is answered (a tampered one names its
+    // variant and field).
+    opened.push_back(ResultsStore::OpenReadOnly(dirs[i]));
+    opened.back().VerifyRows();
   }
+  if (sqlite3_create_function_v2(
+          raw, "ortholab_text", 3, SQLITE_UTF8 | SQLITE_DETERMINISTIC, &opened,
+          DecodeFunction, nullptr, nullptr, nullptr) != SQLITE_OK)
+    throw std::runtime_error("query: cannot register ortholab_text");
   CreateViews(raw, stores.size(), SweptPaths(stores.front()));
   Exec(raw, "PRAGMA query_only = ON");
   sqlite3_set_authorizer(raw, Authorize, nullptr);

@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 #include <system_error>
+#include <stdexcept>
 #include <vector>
 
 #include "core/error.h"
@@ -46,6 +47,10 @@ std::optional<Json> ReadHead(const std::string& path, bool* old) {
   } catch (const InputError&) {
     return bad;
   }
+  // An older schema's head (2: axes as full value lists) is old too.
+  if (head.is_object() && head.value("schema_version", Json()).is_number() &&
+      head["schema_version"] != kPlanSchema)
+    *old = head["schema_version"].get<double>() < kPlanSchema;
   if (!head.is_object() ||
       head.value("schema_version", Json()) != kPlanSchema ||
       !head.contains("paths") || !head["paths"].is_array() ||
@@ -55,26 +60,72 @@ std::optional<Json> ReadHead(const std::string& path, bool* old) {
 }
 
 std::string OldSchemaMessage() {
-  return "a plan of an older ortholab (plan schema 1, one row per variant; "
-         "this ortholab writes schema " +
+  return "a plan of an older ortholab (plan schema 1, one row per variant, "
+         "or 2, its axes as value lists; this ortholab writes schema " +
          std::to_string(kPlanSchema) +
-         ", the head only): run the sweep with --force to rewrite it (the "
+         ", the head with generated axes as their generator): run the sweep with --force to rewrite it (the "
          "complete results of its variants are reused)";
 }
 
+// An axis is written as its generator when its values are exactly the ones
+// one makes: {"path", "linspace" (or "logspace"): [a, b, n]}; any other
+// axis as {"path", "values"}. A list of the same values as a grid is the
+// same axis, so the same plan.
 std::vector<SweepAxis> AxesFromJson(const Json& list) {
   std::vector<SweepAxis> axes;
   for (const Json& a : list) {
-    axes.push_back({a.at("path").get<std::string>(),
-                    a.at("values").get<std::vector<Json>>()});
+    const bool log = a.contains("logspace");
+    if (log || a.contains("linspace")) {
+      const Json& g = a.at(log ? "logspace" : "linspace");
+      axes.push_back({a.at("path").get<std::string>(),
+                      SpacedValues(g.at(0).get<double>(), g.at(1).get<double>(),
+                                   g.at(2).get<int64_t>(), log)});
+    } else {
+      axes.push_back({a.at("path").get<std::string>(),
+                      a.at("values").get<std::vector<Json>>()});
+    }
   }
   return axes;
 }
 
+bool SameJson(const Json& x, const Json& y) {
+  return x.type() == y.type() && x == y;
+}
+
+// The generator that makes exactly `values` (linspace, then logspace), or
+// null.
+Json GeneratorOf(const std::vector<Json>& values) {
+  if (values.size() < 3 || !values.front().is_number() ||
+      !values.back().is_number())
+    return Json();
+  const double a = values.front().get<double>();
+  const double b = values.back().get<double>();
+  const auto n = static_cast<int64_t>(values.size());
+  for (const bool log : {false, true}) {
+    std::vector<Json> made;
+    try {
+      made = SpacedValues(a, b, n, log);
+    } catch (const std::invalid_argument&) {
+      continue;
+    }
+    bool same = true;
+    for (size_t i = 0; i < values.size() && same; ++i)
+      same = SameJson(made[i], values[i]);
+    if (same)
+      return {{log ? "logspace" : "linspace",
+               Json::array({values.front(), values.back(), n})}};
+  }
+  return Json();
+}
+
 Json AxesToJson(const std::vector<SweepAxis>& axes) {
   Json list = Json::array();
-  for (const SweepAxis& a : axes)
-    list.push_back({{"path", a.path}, {"values", a.values}});
+  for (const SweepAxis& a : axes) {
+    Json axis = GeneratorOf(a.values);
+    if (axis.is_null()) axis = {{"values", a.values}};
+    axis["path"] = a.path;
+    list.push_back(std::move(axis));
+  }
   return list;
 }
 

@@ -2,14 +2,17 @@
 // and the summary and merge (sweep/sweep_summary.cc) both read it. Internal
 // to src/sweep: the API is sweep/sweep_runner.h.
 //
-// Schema 2: one line, the plan's head and no variant rows,
-//   {"head": {"schema_version": 2, "experiment", "source", "spec_file",
+// Schema 3: one line, the plan's head and no variant rows,
+//   {"head": {"schema_version": 3, "experiment", "source", "spec_file",
 //             "paths", "size", "base", "document", "axes", "pivot"?}}
-// "axes" holds the sweep as parsed (grid and zip axes with their values,
+// "axes" holds the sweep as parsed (grid and zip axes as their generator,
+// {"path", "linspace"|"logspace": [a, b, n]}, when their values are exactly
+// what one makes, else with their values,
 // the random block with its seed, the uncertainty block with its seed), so
 // variant i (its values, document and id) is computed from the head alone
 // when it is checked or run: writing or reading a plan never enumerates it.
-// A schema 1 plan (an older ortholab's, one row per variant) is refused
+// A schema 1 or 2 plan (an older ortholab's: one row per variant; axes as
+// value lists) is refused
 // naming its file; `sweep --force` rewrites it (complete results of the
 // same variants are reused: their ids are unchanged).
 #pragma once
@@ -25,7 +28,7 @@
 
 namespace ortholab::internal {
 
-inline constexpr int kPlanSchema = 2;
+inline constexpr int kPlanSchema = 3;
 // summary.json's schema_version: 1, as before plans dropped their rows.
 inline constexpr int kSummarySchema = 1;
 

@@ -104,10 +104,26 @@ void CheckSweepFolder(const SweepPlan& plan, const std::string& out_dir,
 // named on stderr.
 SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& options);
 
-// Writes DIR/summary.json and DIR/summary.csv from DIR/sweep.json and the
-// variants' result.json files, in variant order. Throws InputError naming the
-// missing variants when some have no result (a shard not merged yet).
-void WriteSweepSummary(const std::string& out_dir);
+// Writes summary.json and summary.csv into `dest_dir` (empty: DIR) from
+// DIR/sweep.json and DIR's results store (or, without one, the variants'
+// result.json files), in variant order: the same bytes wherever they are
+// written. Throws InputError naming the missing variants when some have no
+// result (a shard not merged yet).
+void WriteSweepSummary(const std::string& out_dir,
+                       const std::string& dest_dir = "");
+
+// When a sweep (and a merge) writes its summary files (`--summaries`,
+// docs/sweep.md "Summaries at scale"): always, never, or (auto) when the plan
+// has at most kAutoSummaryMaxVariants variants; `ortholab summary DIR`
+// writes them from the store on demand.
+enum class SummaryPolicy { kAuto, kAlways, kNever };
+inline constexpr int64_t kAutoSummaryMaxVariants = 20000;
+// "auto", "always", "never"; InputError("--summaries", ...) otherwise.
+SummaryPolicy ParseSummaryPolicy(const std::string& name);
+bool WritesSummaries(SummaryPolicy policy, int64_t plan_size);
+// Removes DIR/summary.json and DIR/summary.csv (stale once the store is
+// written again without them).
+void RemoveSummaries(const std::string& out_dir);
 
 // Combines shard output folders into `out_dir` (run folders copied with
 // their trace.csv and timing.json, plan checked to be the same in every

@@ -8,6 +8,7 @@
 #include <limits>
 #include <map>
 #include <optional>
+#include <stdexcept>
 
 #include "core/error.h"
 #include "core/files.h"
@@ -659,6 +660,12 @@ void ValidateSweepPaths(const SweepSpec& spec, const Json& resolved_base,
 
 std::string VariantId(const Json& resolved_spec) {
   return Fnv1a64Hex(resolved_spec.dump());
+}
+
+std::vector<Json> SpacedValues(double a, double b, int64_t n, bool log) {
+  if (n < 1 || n > kMaxSweepVariants || !RangeProblem(a, b, n, log).empty())
+    throw std::invalid_argument("not a range");
+  return Spaced(a, b, n, log);
 }
 
 }  // namespace ortholab

@@ -112,4 +112,9 @@ void ValidateSweepPaths(const SweepSpec& spec, const Json& resolved_base,
 // resolved spec (so the id names exactly what ran, on any machine).
 std::string VariantId(const Json& resolved_spec);
 
+// The n values of linspace [a, b, n] (log: logspace) exactly as an axis
+// holds them (integral values as integers). std::invalid_argument when
+// [a, b, n] is not a range.
+std::vector<Json> SpacedValues(double a, double b, int64_t n, bool log);
+
 }  // namespace ortholab

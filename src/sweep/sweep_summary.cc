@@ -182,7 +182,8 @@ void WriteSummaryFiles(const std::string& out_dir, const Json& plan_head,
 // The summary of a folder without a store (today's layout: a result.json
 // per variant, ids from the plan's rows).
 // TODO(plan): goes when sweep.json has no rows; a merge then writes a store.
-void WriteSummaryFromFolders(const std::string& out_dir) {
+void WriteSummaryFromFolders(const std::string& out_dir,
+                             const std::string& dest) {
   // Pass 1: which results exist, and the union of metric keys.
   std::set<std::string> metric_keys;
   std::vector<std::string> missing;
@@ -209,7 +210,7 @@ void WriteSummaryFromFolders(const std::string& out_dir) {
                     "run the missing shards or merge them first");
   const std::vector<std::string> keys(metric_keys.begin(), metric_keys.end());
   // Pass 2: one row per variant, in plan order, streamed to both files.
-  WriteSummaryFiles(out_dir, plan_head, keys, rows, [&](const auto& each) {
+  WriteSummaryFiles(dest, plan_head, keys, rows, [&](const auto& each) {
     PlanReader plan(out_dir);
     for (PlanRow row; plan.Next(&row);)
       each(SummaryRow{row.index, row.id, row.values,
@@ -219,8 +220,17 @@ void WriteSummaryFromFolders(const std::string& out_dir) {
 
 }  // namespace
 
-void WriteSweepSummary(const std::string& out_dir) {
-  if (!ResultsStore::Exists(out_dir)) return WriteSummaryFromFolders(out_dir);
+void WriteSweepSummary(const std::string& out_dir,
+                       const std::string& dest_dir) {
+  const std::string dest = dest_dir.empty() ? out_dir : dest_dir;
+  if (!dest_dir.empty()) {
+    std::error_code ec;
+    fs::create_directories(dest, ec);
+    if (ec)
+      throw WriteError("cannot create " + dest + ": " + ec.message());
+  }
+  if (!ResultsStore::Exists(out_dir))
+    return WriteSummaryFromFolders(out_dir, dest);
   // The plan's head (its size, paths, experiment, pivot), the rows from
   // the store: the metric columns are the union of its metric keys.
   const Json plan_head = PlanReader(out_dir).head();
@@ -250,7 +260,7 @@ void WriteSweepSummary(const std::string& out_dir) {
                          "): run the missing shards or merge them first");
   }
   const std::vector<std::string> keys = store.MetricKeys();
-  WriteSummaryFiles(out_dir, plan_head, keys, size, [&](const auto& each) {
+  WriteSummaryFiles(dest, plan_head, keys, size, [&](const auto& each) {
     store.ForEach([&](const StoredRun& run) {
       if (run.index >= size) return;
       SummaryRow row;
@@ -266,6 +276,29 @@ void WriteSweepSummary(const std::string& out_dir) {
       each(row);
     });
   });
+}
+
+SummaryPolicy ParseSummaryPolicy(const std::string& name) {
+  if (name == "auto") return SummaryPolicy::kAuto;
+  if (name == "always") return SummaryPolicy::kAlways;
+  if (name == "never") return SummaryPolicy::kNever;
+  throw InputError("--summaries", "",
+                   "expected auto, always or never, got '" + name + "'");
+}
+
+bool WritesSummaries(SummaryPolicy policy, int64_t plan_size) {
+  return policy == SummaryPolicy::kAlways ||
+         (policy == SummaryPolicy::kAuto &&
+          plan_size <= kAutoSummaryMaxVariants);
+}
+
+void RemoveSummaries(const std::string& out_dir) {
+  for (const char* name : {"summary.json", "summary.csv"}) {
+    const std::string file = (fs::path(out_dir) / name).string();
+    if (::unlink(file.c_str()) != 0 && errno != ENOENT)
+      throw std::runtime_error("cannot remove the stale " + file + ": " +
+                               std::strerror(errno));
+  }
 }
 
 }  // namespace ortholab
