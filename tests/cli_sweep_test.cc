@@ -268,8 +268,8 @@ TEST(CliSweepTest, SummariesAreExportsOfTheStore) {
   const Cli table_never = RunCli(dir, "table " + dir.File("never"));
   EXPECT_EQ(table_never.code, 0) << table_never.err;
   EXPECT_EQ(table_never.out, table_auto.out);
-  r = RunCli(dir, "summary " + dir.File("never") + " --out " +
-                      dir.File("elsewhere"));
+  r = RunCli(
+      dir, "summary " + dir.File("never") + " --out " + dir.File("elsewhere"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_FALSE(fs::exists(dir.File("never/summary.json")));
   r = RunCli(dir, "summary " + dir.File("never"));

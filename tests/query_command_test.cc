@@ -55,8 +55,8 @@ TEST_F(QueryCommandTest, ATamperedRowExitsTwoNamingItsVariantAndField) {
   const testing::Cli r =
       RunCli(dir_, "query " + dir_.File("s") + " 'SELECT 1 AS one'");
   EXPECT_EQ(r.code, kExitBadInput);
-  EXPECT_TRUE(Contains(r.err, dir_.File("s") + "/results.sqlite (variant " +
-                                  id + "): timing"))
+  EXPECT_TRUE(Contains(
+      r.err, dir_.File("s") + "/results.sqlite (variant " + id + "): timing"))
       << r.err;
   EXPECT_EQ(r.out, "");
 }

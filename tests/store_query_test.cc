@@ -167,12 +167,12 @@ TEST_F(StoreQueryTest, RefusesATamperedRowNamingTheStoreVariantAndField) {
   const std::string id = ResultsStore::OpenReadOnly(t).FindByIndex(2)->id;
   testing::EditStoredField(t, 2, "result", [&](const std::string& text) {
     std::string edited = text;
-    edited.replace(edited.find("\"status\": \"ok\""), 14,
-                   "\"status\": \"no\"");
+    edited.replace(edited.find("\"status\": \"ok\""), 14, "\"status\": \"no\"");
     return edited;
   });
-  const InputError e = testing::ErrorOf(
-      [&] { Query({dir_->File("s"), t}, "SELECT count(*) FROM variants"); });
+  const InputError e = testing::ErrorOf([&] {
+    Query({dir_->File("s"), t}, "SELECT count(*) FROM variants");
+  });
   EXPECT_EQ(e.file(), t + "/results.sqlite (variant " + id + ")") << e.what();
   EXPECT_EQ(e.path().substr(0, 8), "result (") << e.what();
 }

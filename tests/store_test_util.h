@@ -3,15 +3,15 @@
 // folders), or row by row.
 #pragma once
 
+#include <sqlite3.h>
+#include <zlib.h>
+
 #include <filesystem>
 #include <functional>
 #include <map>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <sqlite3.h>
-#include <zlib.h>
 
 #include "core/json_reader.h"
 #include "report/results_store.h"
@@ -111,15 +111,15 @@ inline void EditStoredField(
     const ResultsStore store = ResultsStore::OpenReadOnly(dir);
     const std::optional<StoredRun> row = store.FindByIndex(index);
     ASSERT_TRUE(row.has_value());
-    text = field == "result" ? row->result
+    text = field == "result"   ? row->result
            : field == "timing" ? row->timing
                                : row->identity;
   }
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open((dir + "/results.sqlite").c_str(), &db), SQLITE_OK);
   sqlite3_stmt* s = nullptr;
-  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT data FROM dicts WHERE field = ?",
-                               -1, &s, nullptr),
+  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT data FROM dicts WHERE field = ?", -1,
+                               &s, nullptr),
             SQLITE_OK);
   sqlite3_bind_text(s, 1, field.c_str(), -1, SQLITE_TRANSIENT);
   ASSERT_EQ(sqlite3_step(s), SQLITE_ROW);

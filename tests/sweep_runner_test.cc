@@ -18,9 +18,9 @@
 #include "report/result.h"
 #include "report/results_dir.h"
 #include "report/results_store.h"
+#include "store_test_util.h"
 #include "sweep/evaluate.h"
 #include "sweep/sweep_spec.h"
-#include "store_test_util.h"
 #include "sweep_test_fixture.h"
 #include "test_util.h"
 

@@ -213,8 +213,8 @@ class SummaryFolder {
         !ResultsStore::Exists(dir) ||
         !fs::is_regular_file(fs::path(dir) / "sweep.json", ec))
       return;
-    std::string tmp = (fs::temp_directory_path() / "ortholab-summary-XXXXXX")
-                          .string();
+    std::string tmp =
+        (fs::temp_directory_path() / "ortholab-summary-XXXXXX").string();
     if (::mkdtemp(tmp.data()) == nullptr)
       throw WriteError("cannot create a temporary folder for the summary");
     temporary_ = tmp;

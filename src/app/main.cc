@@ -426,9 +426,9 @@ void AddMerge(Cli& cli) {
 
 void AddSummary(Cli& cli) {
   auto o = std::make_shared<SummaryOptions>();
-  CLI::App* cmd =
-      cli.Add("summary", "write a sweep's summary.csv/summary.json from its store",
-              [o] { return CommandSummary(*o); });
+  CLI::App* cmd = cli.Add(
+      "summary", "write a sweep's summary.csv/summary.json from its store",
+      [o] { return CommandSummary(*o); });
   cmd->add_option("dir", o->dir, "sweep (or merged) folder")->required();
   cmd->add_option("--out", o->out_dir,
                   "write them into this folder instead of DIR");
@@ -693,9 +693,10 @@ int main(int argc, char** argv) {
   mju_user_malloc = MujocoMalloc;
   mju_user_free = MujocoFree;
   Cli cli;
-  for (auto add : {AddRun, AddMetrics, AddBench, AddTable, AddSweep, AddTune,
-                   AddFit, AddMerge, AddSummary, AddQuery, AddCheck, AddRender, AddReport,
-                   AddControllers, AddInspect, AddLinearize, AddSchema}) {
+  for (auto add :
+       {AddRun, AddMetrics, AddBench, AddTable, AddSweep, AddTune, AddFit,
+        AddMerge, AddSummary, AddQuery, AddCheck, AddRender, AddReport,
+        AddControllers, AddInspect, AddLinearize, AddSchema}) {
     add(cli);
   }
 

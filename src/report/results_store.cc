@@ -2,16 +2,16 @@
 
 #include <fcntl.h>
 #include <sqlite3.h>
-#include <zlib.h>
 #include <sys/file.h>
 #include <unistd.h>
+#include <zlib.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
 #include <set>
 #include <utility>
-#include <algorithm>
 
 #include "core/error.h"
 #include "core/files.h"
@@ -84,9 +84,9 @@ std::optional<std::string> Bytes(sqlite3_stmt* s, int column) {
   if (sqlite3_column_type(s, column) == SQLITE_NULL) return std::nullopt;
   const void* b = sqlite3_column_blob(s, column);
   const int n = sqlite3_column_bytes(s, column);
-  return b == nullptr ? std::string()
-                      : std::string(static_cast<const char*>(b),
-                                    static_cast<size_t>(n));
+  return b == nullptr
+             ? std::string()
+             : std::string(static_cast<const char*>(b), static_cast<size_t>(n));
 }
 
 // -0.0 reads back from SQLite as 0.0 (an integral REAL is stored as an
@@ -144,8 +144,7 @@ class StoreCodec {
     deflateSetDictionary(&def_, reinterpret_cast<const Bytef*>(dict.data()),
                          static_cast<uInt>(dict.size()));
     std::string out(deflateBound(&def_, text.size()), '\0');
-    def_.next_in =
-        reinterpret_cast<Bytef*>(const_cast<char*>(text.data()));
+    def_.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(text.data()));
     def_.avail_in = static_cast<uInt>(text.size());
     def_.next_out = reinterpret_cast<Bytef*>(out.data());
     def_.avail_out = static_cast<uInt>(out.size());
@@ -159,8 +158,7 @@ class StoreCodec {
   bool Inflate(const std::string& dict, const std::string& data,
                std::string* text) {
     inflateReset(&inf_);
-    if (inflateSetDictionary(&inf_,
-                             reinterpret_cast<const Bytef*>(dict.data()),
+    if (inflateSetDictionary(&inf_, reinterpret_cast<const Bytef*>(dict.data()),
                              static_cast<uInt>(dict.size())) != Z_OK)
       return false;
     inf_.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
@@ -214,8 +212,8 @@ struct ResultsStore::Statements {
   sqlite3_stmt* put_dict = nullptr;
   sqlite3_stmt* put_meta = nullptr;
   ~Statements() {
-    for (sqlite3_stmt* s : {put, clear_deltas, put_delta, put_name, put_set,
-                            put_dict, put_meta})
+    for (sqlite3_stmt* s :
+         {put, clear_deltas, put_delta, put_name, put_set, put_dict, put_meta})
       sqlite3_finalize(s);
   }
   StoreCodec codec;
@@ -754,25 +752,47 @@ void ResultsStore::Commit() {
   pending_ = 0;
 }
 
-StoredRun ResultsStore::RowOf(sqlite3_stmt* s) const {
-  StoredRun r;
+namespace {
+
+// A runs row's columns (kRunColumns) as stored; its deltas are read apart.
+StoreRowBytes BytesOf(sqlite3_stmt* s) {
+  StoreRowBytes r;
   r.index = sqlite3_column_int64(s, 0);
   r.id = Text(s, 1);
   r.status = Text(s, 2);
   r.message = Text(s, 3);
   r.params = Text(s, 4);
+  r.identity = Bytes(s, 5);
+  r.result = Bytes(s, 6);
+  r.timing = Bytes(s, 7);
+  r.folder = sqlite3_column_int64(s, 8);
+  if (sqlite3_column_type(s, 9) != SQLITE_NULL)
+    r.mset = sqlite3_column_int64(s, 9);
+  return r;
+}
+
+}  // namespace
+
+StoredRun ResultsStore::RowOf(sqlite3_stmt* s) const {
+  StoreRowBytes b = BytesOf(s);
+  StoredRun r;
+  r.index = b.index;
+  r.id = std::move(b.id);
+  r.status = std::move(b.status);
+  r.message = std::move(b.message);
+  r.params = std::move(b.params);
   const char* field = nullptr;
-  if (!DecodeInto(kIdentity, Bytes(s, 5), &r.identity))
+  if (!DecodeInto(kIdentity, b.identity, &r.identity))
     field = "identity";
-  else if (!DecodeInto(kResult, Bytes(s, 6), &r.result))
+  else if (!DecodeInto(kResult, b.result, &r.result))
     field = "result";
-  else if (!DecodeInto(kTiming, Bytes(s, 7), &r.timing))
+  else if (!DecodeInto(kTiming, b.timing, &r.timing))
     field = "timing";
   if (field != nullptr)
     throw InputError(path_ + " (variant " + r.id + ")", field,
                      "cannot decompress the stored field (edited or "
                      "damaged?): run the sweep again (--force replaces it)");
-  r.folder = sqlite3_column_int(s, 8) != 0;
+  r.folder = b.folder != 0;
   return r;
 }
 
@@ -870,7 +890,8 @@ std::string ResultsStore::EditedField(const StoreRowBytes& row) const {
   if (!DecodeInto(kResult, row.result, &result)) return "result";
   Json parsed;
   std::string why;
-  if (!VerifyResultText(result, (fs::path(path_).parent_path() / row.id).string(),
+  if (!VerifyResultText(result,
+                        (fs::path(path_).parent_path() / row.id).string(),
                         &parsed, &why))
     return "result (" + why + ")";
   if (!DecodeInto(kIdentity, row.identity, &identity) ||
@@ -906,8 +927,8 @@ std::string ResultsStore::EditedField(const StoreRowBytes& row) const {
 int64_t ResultsStore::VerifyRows() const {
   const std::map<std::string, std::string> meta = Meta();
   auto shared = meta.find("shared_fnv1a64");
-  const bool empty = st_->names.empty() && !st_->dicts[0] && !st_->dicts[1] &&
-                     !st_->dicts[2];
+  const bool empty =
+      st_->names.empty() && !st_->dicts[0] && !st_->dicts[1] && !st_->dicts[2];
   if (shared == meta.end() ? !empty : shared->second != SharedChecksum())
     throw InputError(path_, "meta.shared_fnv1a64",
                      "the dictionaries or metric names do not match their "
@@ -919,47 +940,38 @@ int64_t ResultsStore::VerifyRows() const {
                          "BY idx, name_id",
                          -1, &deltas, nullptr) != SQLITE_OK) {
     sqlite3_finalize(deltas);
-    throw InputError(path_, "", std::string("cannot read the results store: ") +
-                                    sqlite3_errmsg(db_));
+    throw InputError(
+        path_, "",
+        std::string("cannot read the results store: ") + sqlite3_errmsg(db_));
   }
   std::unique_ptr<sqlite3_stmt, int (*)(sqlite3_stmt*)> guard(deltas,
                                                               sqlite3_finalize);
   int delta_rc = sqlite3_step(deltas);
   int64_t rows = 0;
-  StepRows(
-      db_, path_, std::string("SELECT ") + kRunColumns + " FROM runs ORDER BY idx",
-      [&](sqlite3_stmt* s) {
-        StoreRowBytes r;
-        r.index = sqlite3_column_int64(s, 0);
-        r.id = Text(s, 1);
-        r.status = Text(s, 2);
-        r.message = Text(s, 3);
-        r.params = Text(s, 4);
-        r.identity = Bytes(s, 5);
-        r.result = Bytes(s, 6);
-        r.timing = Bytes(s, 7);
-        r.folder = sqlite3_column_int64(s, 8);
-        if (sqlite3_column_type(s, 9) != SQLITE_NULL)
-          r.mset = sqlite3_column_int64(s, 9);
-        // Deltas of indices without a row are edits too.
-        while (delta_rc == SQLITE_ROW &&
-               sqlite3_column_int64(deltas, 0) <= r.index) {
-          const int64_t at = sqlite3_column_int64(deltas, 0);
-          if (at < r.index)
-            throw InputError(path_, "metric_deltas",
-                             "a metric of index " + std::to_string(at) +
-                                 ", which has no row (edited?)");
-          r.deltas.emplace_back(sqlite3_column_int64(deltas, 1),
-                                Real(deltas, 2));
-          delta_rc = sqlite3_step(deltas);
-        }
-        if (static_cast<uint64_t>(sqlite3_column_int64(s, 10)) !=
-            RowChecksum(r))
-          throw InputError(path_ + " (variant " + r.id + ")", EditedField(r),
-                           "the row does not match its checksum (edited?): "
-                           "run the sweep again (--force replaces it)");
-        ++rows;
-      });
+  StepRows(db_, path_,
+           std::string("SELECT ") + kRunColumns + " FROM runs ORDER BY idx",
+           [&](sqlite3_stmt* s) {
+             StoreRowBytes r = BytesOf(s);
+             // Deltas of indices without a row are edits too.
+             while (delta_rc == SQLITE_ROW &&
+                    sqlite3_column_int64(deltas, 0) <= r.index) {
+               const int64_t at = sqlite3_column_int64(deltas, 0);
+               if (at < r.index)
+                 throw InputError(path_, "metric_deltas",
+                                  "a metric of index " + std::to_string(at) +
+                                      ", which has no row (edited?)");
+               r.deltas.emplace_back(sqlite3_column_int64(deltas, 1),
+                                     Real(deltas, 2));
+               delta_rc = sqlite3_step(deltas);
+             }
+             if (static_cast<uint64_t>(sqlite3_column_int64(s, 10)) !=
+                 RowChecksum(r))
+               throw InputError(
+                   path_ + " (variant " + r.id + ")", EditedField(r),
+                   "the row does not match its checksum (edited?): "
+                   "run the sweep again (--force replaces it)");
+             ++rows;
+           });
   if (delta_rc == SQLITE_ROW)
     throw InputError(path_, "metric_deltas",
                      "a metric of index " +

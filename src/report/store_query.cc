@@ -119,8 +119,7 @@ StoreInfo ReadStoreInfo(sqlite3* db, const std::string& alias,
       "SELECT idx, id, status, message, params FROM " + alias + ".runs LIMIT 0",
       file);
   Strings(db,
-          "SELECT idx, name_id, value FROM " + alias +
-              ".metric_deltas LIMIT 0",
+          "SELECT idx, name_id, value FROM " + alias + ".metric_deltas LIMIT 0",
           file);
   return info;
 }
@@ -206,9 +205,10 @@ void CreateViews(sqlite3* db, size_t stores,
     Exec(db, "CREATE TEMP VIEW " + a + "_metrics AS SELECT r.idx AS idx, " +
                  "r.id AS id, n.name AS key, CASE WHEN d.idx IS NULL THEN " +
                  "n.usual ELSE d.value END AS value FROM " + a +
-                 ".runs AS r JOIN " + a + ".metric_sets AS s ON s.set_id = " +
-                 "r.mset JOIN " + a + ".metric_names AS n ON n.name_id = " +
-                 "s.name_id LEFT JOIN " + a + ".metric_deltas AS d ON " +
+                 ".runs AS r JOIN " + a +
+                 ".metric_sets AS s ON s.set_id = " + "r.mset JOIN " + a +
+                 ".metric_names AS n ON n.name_id = " + "s.name_id LEFT JOIN " +
+                 a + ".metric_deltas AS d ON " +
                  "d.idx = r.idx AND d.name_id = s.name_id ORDER BY r.idx, " +
                  "s.rank");
   }

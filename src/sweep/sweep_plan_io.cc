@@ -2,8 +2,8 @@
 
 #include <filesystem>
 #include <fstream>
-#include <system_error>
 #include <stdexcept>
+#include <system_error>
 #include <vector>
 
 #include "core/error.h"
@@ -63,7 +63,8 @@ std::string OldSchemaMessage() {
   return "a plan of an older ortholab (plan schema 1, one row per variant, "
          "or 2, its axes as value lists; this ortholab writes schema " +
          std::to_string(kPlanSchema) +
-         ", the head with generated axes as their generator): run the sweep with --force to rewrite it (the "
+         ", the head with generated axes as their generator): run the sweep "
+         "with --force to rewrite it (the "
          "complete results of its variants are reused)";
 }
 

@@ -226,8 +226,7 @@ void WriteSweepSummary(const std::string& out_dir,
   if (!dest_dir.empty()) {
     std::error_code ec;
     fs::create_directories(dest, ec);
-    if (ec)
-      throw WriteError("cannot create " + dest + ": " + ec.message());
+    if (ec) throw WriteError("cannot create " + dest + ": " + ec.message());
   }
   if (!ResultsStore::Exists(out_dir))
     return WriteSummaryFromFolders(out_dir, dest);
