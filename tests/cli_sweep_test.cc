@@ -264,9 +264,13 @@ TEST(CliSweepTest, SummariesAreExportsOfTheStore) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_FALSE(fs::exists(dir.File("never/summary.json")));
   EXPECT_FALSE(fs::exists(dir.File("never/summary.csv")));
-  const Cli table_auto = RunCli(dir, "table " + dir.File("auto"));
-  const Cli table_never = RunCli(dir, "table " + dir.File("never"));
+  const std::string pivot = " --rows controller.kd --metric ah";
+  const Cli table_auto = RunCli(dir, "table " + dir.File("auto") + pivot);
+  const Cli table_never = RunCli(dir, "table " + dir.File("never") + pivot);
+  EXPECT_EQ(table_auto.code, 0) << table_auto.err;
   EXPECT_EQ(table_never.code, 0) << table_never.err;
+  EXPECT_NE(table_auto.out.find("controller.kd"), std::string::npos)
+      << table_auto.out;
   EXPECT_EQ(table_never.out, table_auto.out);
   r = RunCli(
       dir, "summary " + dir.File("never") + " --out " + dir.File("elsewhere"));

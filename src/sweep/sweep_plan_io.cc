@@ -89,8 +89,11 @@ std::vector<SweepAxis> AxesFromJson(const Json& list) {
   return axes;
 }
 
+// The same value of the same kind: a float is not the integer it equals
+// (1.0 and 1 make other specs), a signed integer is the unsigned one (both
+// dump as the same digits).
 bool SameJson(const Json& x, const Json& y) {
-  return x.type() == y.type() && x == y;
+  return x.is_number_float() == y.is_number_float() && x == y;
 }
 
 // The generator that makes exactly `values` (linspace, then logspace), or
