@@ -7,10 +7,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <set>
 
 #include "controllers/impedance.h"
 #include "core/error.h"
+#include "report/results_store.h"
+#include "store_edit_util.h"
 #include "test_models.h"
 #include "test_util.h"
 
@@ -155,6 +158,43 @@ TEST_F(FitTest, RefusesBadOptions) {
   EXPECT_INPUT_ERROR([&] { RunFit(o); }, "controller.kd", "listed twice");
   o.params = {"controller.kd=0:1", "controller.kd=400,800"};
   EXPECT_INPUT_ERROR([&] { RunFit(o); }, "controller.kd", "given twice");
+  o = o_;
+  o.jobs = 0;
+  EXPECT_INPUT_ERROR([&] { RunFit(o); }, "0", "expected >= 1");
+}
+
+// --jobs runs an evaluation's experiments in parallel: fit.json and
+// history.json are byte-identical to --jobs 1's, the runs are rows of the
+// store DIR/runs/results.sqlite (no folder), a rerun reuses them all, and
+// a row whose bytes were edited is rerun and replaced.
+TEST_F(FitTest, JobsGiveTheSameFitAndARerunResumesFromTheStore) {
+  FitOptions two = o_;
+  two.out_dir = dir_.File("fit_jobs2");
+  two.jobs = 2;
+  const FitOutcome a = RunFit(o_);
+  const FitOutcome b = RunFit(two);
+  for (const char* f : {"/fit.json", "/history.json"})
+    EXPECT_EQ(testing::ReadAll(o_.out_dir + f),
+              testing::ReadAll(two.out_dir + f))
+        << f;
+  EXPECT_EQ(a.runs_executed, b.runs_executed);
+  const std::string runs = o_.out_dir + "/runs";
+  EXPECT_EQ(ResultsStore::OpenReadOnly(runs).Count(), a.runs_executed);
+  for (const auto& e : std::filesystem::directory_iterator(runs))
+    EXPECT_FALSE(e.is_directory()) << e.path();
+
+  const std::string fit = testing::ReadAll(o_.out_dir + "/fit.json");
+  FitOptions rerun = o_;
+  rerun.jobs = 2;
+  const FitOutcome again = RunFit(rerun);
+  EXPECT_EQ(again.runs_executed, 0);
+  EXPECT_EQ(again.runs_reused, a.runs_executed + a.runs_reused);
+
+  const std::string id = a.fit["runs"]["fit_spring"];
+  testing::EditStoredMetric(runs, id, "steady_error");  // checksum kept
+  const FitOutcome third = RunFit(o_);
+  EXPECT_EQ(third.runs_executed, 1);
+  EXPECT_EQ(testing::ReadAll(o_.out_dir + "/fit.json"), fit);
 }
 
 }  // namespace

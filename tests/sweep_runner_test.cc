@@ -112,6 +112,58 @@ TEST_F(SweepRunnerTest, FailedVariantsAreRowsAndTheSweepGoesOn) {
       << csv;
 }
 
+// A variant a streamed plan cannot make (its draw at a grid point that
+// lacks the drawn field, or a draw that is no finite number) is that
+// variant's `error` result naming the field, found when it is reached; the
+// sweep goes on, in both layouts, and resumes to the same summary.
+TEST_F(SweepRunnerTest, AVariantTheBaseRejectsIsItsErrorAndTheSweepGoesOn) {
+  const std::string controller =
+      R"("type": "impedance", "md": 1, "bd": 100, "x_d_m": 0)";
+  const std::string file = dir_.Write("draws.json", R"({"base": "sweep.json",
+    "sweep": {"grid": {"controller": {"values": [
+      {)" + controller + R"(, "kd": 800},
+      {)" + controller + R"(},
+      {)" + controller + R"(, "kd": 1e308}]}}},
+    "uncertainty": {"seed": 3, "draws": 2, "parameters": {
+      "controller.kd": {"relative": [1, 2]}}}})");
+  for (const bool folders : {false, true}) {
+    layout_folders_ = folders;
+    const std::string out = folders ? "rejected_folders" : "rejected_store";
+    const SweepPlan plan = LoadSweepPlan(file, {}, {}, {});
+    ASSERT_EQ(plan.sweep.size(), 6);
+    const SweepOutcome first = RunSweep(plan, Options(out, 2));
+    EXPECT_EQ(first.ran, 6);
+    EXPECT_EQ(first.not_ok, 4);
+    WriteSweepSummary(dir_.File(out));
+    const std::string csv = ReadAll(dir_.File(out + "/summary.csv"));
+    const Json summary = Json::parse(ReadAll(dir_.File(out + "/summary.json")));
+    const auto& v = summary["variants"];
+    ASSERT_EQ(v.size(), 6u) << csv;
+    for (int i = 0; i < 6; ++i) {
+      EXPECT_EQ(v[i]["status"], i < 2 ? "ok" : "error") << i << csv;
+      if (i < 2) continue;
+      const std::string message = v[i]["message"];
+      EXPECT_NE(
+          message.find("draws.json: uncertainty.parameters.controller.kd: "),
+          std::string::npos)
+          << message;
+      EXPECT_NE(message.find(i < 4 ? "no such field 'controller.kd'"
+                                   : "not a finite number"),
+                std::string::npos)
+          << message;
+      EXPECT_TRUE(v[i]["params"]["controller.kd"].is_null()) << i;
+    }
+    // A resume keeps them (and runs none of the ok ones again).
+    const SweepOutcome again = RunSweep(plan, Options(out, 2));
+    EXPECT_EQ(again.ran + again.skipped, 6);
+    EXPECT_GE(again.skipped, 2);
+    WriteSweepSummary(dir_.File(out));
+    EXPECT_EQ(ReadAll(dir_.File(out + "/summary.csv")), csv);
+  }
+  EXPECT_EQ(ReadAll(dir_.File("rejected_folders/summary.csv")),
+            ReadAll(dir_.File("rejected_store/summary.csv")));
+}
+
 TEST_F(SweepRunnerTest, OnVariantIsCalledOncePerVariantRunOrReused) {
   std::vector<std::tuple<int64_t, int64_t, bool>> calls;
   SweepOptions o = Options("cb", 2);

@@ -13,6 +13,8 @@
 #include "core/error.h"
 #include "core/text.h"
 #include "experiment/uncertainty.h"
+#include "report/results_store.h"
+#include "store_edit_util.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -73,6 +75,13 @@ class TuneTest : public ::testing::Test {
       return e.what();
     }
     return "";
+  }
+  // The result.json bytes the run cache OUT/runs/ holds for run `id`.
+  static std::string StoredResult(const std::string& out,
+                                  const std::string& id) {
+    const auto row = ResultsStore::OpenReadOnly(out + "/runs").FindById(id);
+    EXPECT_TRUE(row.has_value()) << id;
+    return row ? row->result : "";
   }
   TempDir dir_;
   std::string spec_;
@@ -174,16 +183,18 @@ TEST_F(TuneTest, RerunResumesWithoutSimulating) {
     EXPECT_GT(first.runs_executed, 0);
     const std::string best = ReadAll(o.out_dir + "/best.json");
     const std::string history = ReadAll(o.out_dir + "/history.csv");
-    auto folders = [&] {
-      return std::distance(fs::directory_iterator(o.out_dir + "/runs"),
-                           fs::directory_iterator());
+    // The runs are rows of the cache's store, with no folder.
+    auto rows = [&] {
+      return ResultsStore::OpenReadOnly(o.out_dir + "/runs").Count();
     };
-    const auto n_runs = folders();
+    const int64_t n_runs = rows();
     EXPECT_EQ(n_runs, first.runs_executed);
+    for (const auto& e : fs::directory_iterator(o.out_dir + "/runs"))
+      EXPECT_FALSE(e.is_directory()) << e.path();
     TuneOutcome second = RunTune(o);
     EXPECT_EQ(second.runs_executed, 0) << algorithm;
     EXPECT_EQ(second.runs_reused, second.evaluations) << algorithm;
-    EXPECT_EQ(folders(), n_runs);
+    EXPECT_EQ(rows(), n_runs);
     EXPECT_EQ(ReadAll(o.out_dir + "/best.json"), best) << algorithm;
     EXPECT_EQ(ReadAll(o.out_dir + "/history.csv"), history) << algorithm;
   }
@@ -192,6 +203,7 @@ TEST_F(TuneTest, RerunResumesWithoutSimulating) {
 TEST_F(TuneTest, ResumeRerunsAnEmptiedOrEditedResult) {
   TuneOptions o = Options({"controller.kd=200:3000"}, "edited");
   o.max_evals = 6;
+  o.layout_folders = true;  // the folders resume, as before the store
   TuneOutcome first = RunTune(o);
   const std::string best = ReadAll(o.out_dir + "/best.json");
   const std::string history = ReadAll(o.out_dir + "/history.csv");
@@ -214,6 +226,55 @@ TEST_F(TuneTest, ResumeRerunsAnEmptiedOrEditedResult) {
   EXPECT_EQ(second.runs_executed, start_id == best_id ? 1 : 2);
   EXPECT_EQ(ReadAll(o.out_dir + "/best.json"), best);
   EXPECT_EQ(ReadAll(o.out_dir + "/history.csv"), history);
+}
+
+// A resume from the store reuses its verified rows and reruns a row whose
+// bytes were edited (its checksum no longer holds), which it replaces.
+TEST_F(TuneTest, ResumeFromTheStoreRerunsATamperedRow) {
+  TuneOptions o = Options({"controller.kd=200:3000"}, "tampered");
+  o.max_evals = 6;
+  const TuneOutcome first = RunTune(o);
+  const std::string best = ReadAll(o.out_dir + "/best.json");
+  const std::string history = ReadAll(o.out_dir + "/history.json");
+  EXPECT_EQ(RunTune(o).runs_executed, 0);
+  const std::string id = first.best["runs"][0];
+  const std::string runs = o.out_dir + "/runs";
+  const std::string original = StoredResult(o.out_dir, id);
+  testing::EditStoredMetric(runs, id, "ah");  // checksum kept
+  const TuneOutcome second = RunTune(o);
+  EXPECT_EQ(second.runs_executed, 1);
+  EXPECT_EQ(second.runs_reused, first.runs_executed + first.runs_reused - 1);
+  EXPECT_EQ(StoredResult(o.out_dir, id), original);
+  EXPECT_EQ(ReadAll(o.out_dir + "/best.json"), best);
+  EXPECT_EQ(ReadAll(o.out_dir + "/history.json"), history);
+  EXPECT_EQ(RunTune(o).runs_executed, 0);
+}
+
+// --layout folders: a folder per run (today's layout) beside the store,
+// holding the same bytes; the outputs are those of the store's layout.
+TEST_F(TuneTest, LayoutFoldersWritesAFolderPerRunBesideTheStore) {
+  TuneOptions store = Options({"controller.kd=200:3000"}, "as_store");
+  store.max_evals = 4;
+  TuneOptions folders = store;
+  folders.out_dir = dir_.File("as_folders");
+  folders.layout_folders = true;
+  const TuneOutcome a = RunTune(store);
+  const TuneOutcome b = RunTune(folders);
+  EXPECT_EQ(a.runs_executed, b.runs_executed);
+  for (const char* f : {"best.json", "history.json", "history.csv"})
+    EXPECT_EQ(ReadAll(store.out_dir + "/" + f),
+              ReadAll(folders.out_dir + "/" + f))
+        << f;
+  int n = 0;
+  ResultsStore::OpenReadOnly(folders.out_dir + "/runs")
+      .ForEach([&](const StoredRun& row) {
+        EXPECT_TRUE(row.folder);
+        EXPECT_EQ(ReadAll(folders.out_dir + "/runs/" + row.id + "/result.json"),
+                  row.result);
+        EXPECT_EQ(StoredResult(store.out_dir, row.id), row.result);
+        ++n;
+      });
+  EXPECT_EQ(n, b.runs_executed);
 }
 
 // The cache holds only while the files hold: the model edited (the same
@@ -628,8 +689,8 @@ TEST_F(TuneTest, EachScenarioRunsOncePerDraw) {
       const Json& c = e["scenarios"][k];
       EXPECT_EQ(c["draw"], k % 4);
       EXPECT_EQ(c["scenario"], k < 4 ? "drawn" : "stiff_bone");
-      const Json r = Json::parse(ReadAll(
-          o.out_dir + "/runs/" + c["id"].get<std::string>() + "/result.json"));
+      const Json r =
+          Json::parse(StoredResult(o.out_dir, c["id"].get<std::string>()));
       const Json& ke = r["spec"]["environment"]["initial"][0]["value"];
       const auto draw = UncertaintyDraw(block, r["spec"], k % 4);
       ASSERT_EQ(draw.size(), 1u);
@@ -727,15 +788,18 @@ TEST_F(TuneTest, JobsGiveByteIdenticalOutputsAndResume) {
     EXPECT_EQ(ReadAll(dir_.File(std::string("jobs1/") + f)),
               ReadAll(dir_.File(std::string("jobs2/") + f)))
         << f;
-  int folders = 0;
-  for (const auto& run : fs::directory_iterator(dir_.File("jobs1/runs"))) {
-    const std::string id = run.path().filename().string();
-    EXPECT_EQ(ReadAll(run.path().string() + "/result.json"),
-              ReadAll(dir_.File("jobs2/runs/" + id + "/result.json")))
-        << id;
-    ++folders;
-  }
-  EXPECT_EQ(folders, one.runs_executed);
+  // The stores hold the same rows, in the same order.
+  int rows = 0;
+  ResultsStore::OpenReadOnly(dir_.File("jobs1/runs"))
+      .ForEach([&](const StoredRun& row) {
+        const auto other = ResultsStore::OpenReadOnly(dir_.File("jobs2/runs"))
+                               .FindById(row.id);
+        ASSERT_TRUE(other.has_value()) << row.id;
+        EXPECT_EQ(other->index, row.index);
+        EXPECT_EQ(other->result, row.result) << row.id;
+        ++rows;
+      });
+  EXPECT_EQ(rows, one.runs_executed);
   const std::string best = ReadAll(dir_.File("jobs1/best.json"));
   const TuneOutcome again = RunTune(options("jobs1", 2));
   EXPECT_EQ(again.runs_executed, 0);

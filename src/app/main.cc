@@ -153,6 +153,17 @@ CLI::Validator PositiveValue(bool zero_ok) {
       zero_ok ? "NUMBER >= 0" : "NUMBER > 0");
 }
 
+// --layout of the commands that keep a run cache (tune, fit): its runs
+// are in DIR/runs/results.sqlite; folders also writes DIR/runs/<id>/.
+void AddRunLayout(CLI::App* cmd, bool* folders) {
+  cmd->add_option_function<std::string>(
+         "--layout",
+         [folders](const std::string& v) { *folders = v == "folders"; },
+         "store: runs in DIR/runs/results.sqlite (default); folders: also a "
+         "folder per run, DIR/runs/<id>/ (result.json, timing.json)")
+      ->check(CLI::IsMember({"store", "folders"}));
+}
+
 void AddIsolation(CLI::App* cmd, IsolationOptions* o) {
   cmd->add_option("--run-timeout", o->run_timeout_s,
                   "wall-clock seconds a run may take before its worker is "
@@ -380,6 +391,7 @@ void AddTune(Cli& cli) {
   cli.OutputPath(&o->tune.out_dir);
   cmd->add_flag("--quiet", o->quiet, "no progress on stderr");
   AddIsolation(cmd, &o->tune.isolation);
+  AddRunLayout(cmd, &o->tune.layout_folders);
 }
 
 void AddFit(Cli& cli) {
@@ -404,12 +416,17 @@ void AddFit(Cli& cli) {
   cmd->add_option("--max-evals", o->fit.max_evals,
                   "evaluations in all, the start included (default 60)");
   cmd->add_option("--seed", o->fit.seed, "random seed (default 1)");
+  cmd->add_option("--jobs", o->fit.jobs,
+                  "worker processes for one evaluation's experiments, 1.." +
+                      std::to_string(kMaxJobs) + " (default 1)")
+      ->check(CLI::Range(1, kMaxJobs));
   AddSets(cmd, &o->fit.sets, "fix PATH=VALUE in every experiment (repeatable)");
   cmd->add_option("--out", o->fit.out_dir,
                   "output folder (default results/fit)");
   cli.OutputPath(&o->fit.out_dir);
   cmd->add_flag("--quiet", o->quiet, "no progress on stderr");
   AddIsolation(cmd, &o->fit.isolation);
+  AddRunLayout(cmd, &o->fit.layout_folders);
 }
 
 void AddMerge(Cli& cli) {
@@ -507,6 +524,10 @@ void AddBench(Cli& cli) {
   sweep_cmd->add_option("--shard-axis", sweep->shard_axis,
                         "second axis PATH=LO:HI of the 10^6-variant plan "
                         "(default controller.bd=50:150)");
+  sweep_cmd->add_option("--kill", sweep->kill_s,
+                        "also kill -9 a --jobs 2 sweep after SECONDS (a "
+                        "random moment up to 1.5x), resume it and compare its "
+                        "summaries with the uninterrupted sweep's");
 
   auto lin = std::make_shared<BenchLinOptions>();
   CLI::App* lin_cmd = cli.Add(

@@ -19,6 +19,7 @@
 #include "experiment/spec_fields.h"
 #include "report/result.h"
 #include "report/results_dir.h"
+#include "sweep/pool_setup.h"
 #include "sweep/tune.h"
 #include "sweep/worker_pool.h"
 
@@ -141,7 +142,7 @@ class Fitter {
   nlopt::algorithm algorithm_ = nlopt::LN_BOBYQA;
   std::vector<double> start_values_, start_internal_;
   ModelCache models_;
-  std::unique_ptr<WorkerPool> pool_;
+  std::unique_ptr<RunCache> cache_;
   std::vector<FitEval> history_;
   std::vector<double> best_residual_;  // per target, over every evaluation
   size_t best_ = 0;
@@ -176,6 +177,8 @@ void Fitter::Validate() {
                      "expected bobyqa, neldermead, sbplx or cobyla");
   if (o_.loss != "sum" && o_.loss != "squares")
     throw InputError("--loss", o_.loss, "expected squares or sum");
+  if (o_.jobs < 1)
+    throw InputError("--jobs", std::to_string(o_.jobs), "expected >= 1");
   if (o_.max_evals < 1)
     throw InputError("--max-evals", std::to_string(o_.max_evals),
                      "expected at least 1 (the start point)");
@@ -240,27 +243,27 @@ double Fitter::ToValue(size_t i, double x) const {
 double Fitter::Evaluate(const std::vector<double>& values) {
   FitEval ev;
   ev.values = values;
-  std::map<std::string, Json> results;
+  std::vector<CacheCase> cases;
   for (const FitExperiment& e : experiments_) {
-    Json doc = e.document;
-    std::string what =
-        "fit: eval " + std::to_string(history_.size()) + " " + e.name;
+    CacheCase c{e.document, e.file,
+                "fit: eval " + std::to_string(history_.size()) + " " + e.name};
     for (size_t k = 0; k < e.param.size(); ++k) {
       const double v = values[e.param[k]];
       SetSpecAtPath(
-          doc, PathOf(e.param[k]),
+          c.doc, PathOf(e.param[k]),
           e.integer[k] ? Json(static_cast<int64_t>(std::llround(v))) : Json(v),
           "--param");
-      what +=
+      c.what +=
           ", " + PathOf(e.param[k]) + "=" + FormatNumber(v, kShortestDigits);
     }
-    const VariantEvaluation run =
-        EvaluateIsolated(doc, e.file, (fs::path(o_.out_dir) / "runs").string(),
-                         /*trace=*/false, o_.isolation, pool_.get(),
-                         &models_.identities(), what);
-    ++(run.reused ? outcome_.runs_reused : outcome_.runs_executed);
-    ev.runs[e.name] = run.id;
-    results[e.name] = run.result;
+    cases.push_back(std::move(c));
+  }
+  // The experiments of one evaluation run in parallel (--jobs).
+  const std::vector<CachedRun> runs = cache_->Evaluate(cases);
+  std::map<std::string, Json> results;
+  for (size_t k = 0; k < experiments_.size(); ++k) {
+    ev.runs[experiments_[k].name] = runs[k].id;
+    results[experiments_[k].name] = runs[k].result;
   }
   for (size_t t = 0; t < o_.targets.size(); ++t) {
     const FitTarget& target = o_.targets[t];
@@ -490,14 +493,9 @@ FitBranch Fitter::RunBranch(const std::vector<double>& choice) {
 
 FitOutcome Fitter::Run() {
   Validate();
-  std::error_code ec;
-  fs::create_directories(fs::path(o_.out_dir) / "runs", ec);
-  if (ec)
-    throw std::runtime_error("cannot create " + o_.out_dir + ": " +
-                             ec.message());
-  RemoveOrphanTemporaries(o_.out_dir);
-  pool_ = std::make_unique<WorkerPool>(1, VariantJob(&models_),
-                                       o_.isolation.run_memory_MB);
+  const RunCacheOptions co{o_.out_dir, o_.jobs, o_.isolation,
+                           o_.layout_folders};
+  cache_ = std::make_unique<RunCache>(co, experiments_.size(), &models_);
   best_residual_.assign(o_.targets.size(), kFitPenalty);
   // Every combination of the discrete fields' values, the first field's
   // values outermost, each with its own fit (--max-evals each).
@@ -514,6 +512,8 @@ FitOutcome Fitter::Run() {
     if (c == 0) break;
   }
   outcome_.evaluations = static_cast<int>(history_.size());
+  outcome_.runs_executed = static_cast<int>(cache_->executed());
+  outcome_.runs_reused = static_cast<int>(cache_->reused());
   Write(branches);
   return outcome_;
 }

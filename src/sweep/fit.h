@@ -46,6 +46,11 @@ struct FitOptions {
   std::string out_dir = "results/fit";
   bool progress = false;  // one line per evaluation on stderr
   IsolationOptions isolation;
+  // Worker processes for one evaluation's experiments (--jobs); fit.json is
+  // the same for any count.
+  int jobs = 1;
+  // --layout folders: also DIR/runs/<id>/ per run (tune's option).
+  bool layout_folders = false;
   std::map<std::string, double> start;  // start value by param path
   std::string claims_file;              // recorded in fit.json
   // Claims left out, each with why (relations to another run): fit.json.
@@ -62,7 +67,8 @@ struct FitOutcome {
 // The residual of a target whose run failed or whose metric is null.
 inline constexpr double kFitPenalty = 1e6;
 
-// Validates (InputError), fits and writes DIR/runs/<id>/, DIR/history.json
+// Validates (InputError), fits and writes DIR/runs/ (its store, and with
+// layout_folders a folder per run), DIR/history.json
 // and DIR/fit.json. Throws std::runtime_error when files cannot be written.
 FitOutcome RunFit(const FitOptions& o);
 

@@ -26,6 +26,7 @@
 #include "report/result.h"
 #include "report/results_store.h"
 #include "sweep/evaluate.h"
+#include "sweep/pool_setup.h"
 #include "sweep/sweep_plan_io.h"
 #include "sweep/worker_pool.h"
 
@@ -154,10 +155,28 @@ std::string VariantWhat(const SweepPlan& plan, int64_t index,
                         const std::string& id) {
   std::string what = "sweep: variant " + std::to_string(index) + " (id " + id;
   const std::vector<std::string> paths = plan.sweep.paths();
-  const std::vector<Json> values = VariantValues(plan.sweep, index, plan.base);
+  std::string rejected;
+  const std::vector<Json> values =
+      VariantValues(plan.sweep, index, plan.base, &rejected);
   for (size_t i = 0; i < paths.size() && i < values.size(); ++i)
     what += ", " + paths[i] + "=" + ShortForMessage(values[i].dump());
   return what + ")";
+}
+
+// A variant whose document cannot be made (VariantDocument's `rejected`):
+// its `error` result, as of a document the spec rejects.
+VariantRun RejectedVariant(const Json& doc, const std::string& why,
+                           const std::string& out_dir, bool folder) {
+  VariantRun v;
+  v.check.resolved = doc;
+  v.check.rejected = why;
+  v.check.identity = BuildIdentity();
+  v.check.id = VariantId(doc);
+  v.check.dir = (fs::path(out_dir) / v.check.id).string();
+  v.folder = folder;
+  v.result = WriteRejectedRun(folder ? v.check.dir : "", doc, why,
+                              v.check.identity, &v.texts);
+  return v;
 }
 
 // Whether `dir` holds a folder (a variant's, of today's layout).
@@ -243,12 +262,23 @@ SweepPlan LoadSweepPlan(const std::string& file,
   return plan;
 }
 
-Json VariantDocument(const SweepPlan& plan, int64_t index) {
+Json VariantDocument(const SweepPlan& plan, int64_t index,
+                     std::string* rejected) {
   Json doc = plan.document;
   std::vector<std::string> paths = plan.sweep.paths();
-  std::vector<Json> values = VariantValues(plan.sweep, index, plan.base);
-  for (size_t k = 0; k < paths.size(); ++k)
-    SetSpecAtPath(doc, paths[k], values[k], "sweep");
+  std::vector<Json> values =
+      VariantValues(plan.sweep, index, plan.base, rejected);
+  for (size_t k = 0; k < paths.size(); ++k) {
+    if (rejected != nullptr && !rejected->empty()) {
+      if (values[k].is_null()) continue;  // a draw that failed
+    }
+    try {
+      SetSpecAtPath(doc, paths[k], values[k], "sweep");
+    } catch (const InputError& e) {
+      if (rejected == nullptr) throw;
+      if (rejected->empty()) *rejected = e.what();
+    }
+  }
   return doc;
 }
 
@@ -376,19 +406,13 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
       jobs,
       [&](const Json& task) -> Json {
         const int64_t index = task["index"].get<int64_t>();
-        VariantRun v =
-            ResolveAndRun(VariantDocument(plan, index), plan.spec_file,
-                          o.out_dir, &models, o.trace, folders);
-        Json reply = {{"id", v.check.id},
-                      {"result", std::move(v.texts.result)},
-                      {"timing", std::move(v.texts.timing)},
-                      {"folder", v.folder}};
-        if (auto m = v.result.find("metrics"); m != v.result.end())
-          reply["metrics"] = std::move(*m);
-        reply["status"] = v.result.value("status", "error");
-        reply["message"] = v.result.value("message", "");
-        reply["identity"] = v.result.value("identity", Json()).dump();
-        return reply;
+        std::string rejected;
+        const Json doc = VariantDocument(plan, index, &rejected);
+        if (!rejected.empty())
+          return VariantRunReply(
+              RejectedVariant(doc, rejected, o.out_dir, folders));
+        return VariantRunReply(ResolveAndRun(doc, plan.spec_file, o.out_dir,
+                                             &models, o.trace, folders));
       },
       o.isolation.run_memory_MB);
   if (store.writer_lock_fd() >= 0) pool.CloseInWorkers(store.writer_lock_fd());
@@ -405,7 +429,9 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   // at most those (they run again on resume).
   auto last_commit = std::chrono::steady_clock::now();
   auto put = [&](StoredRun row, const Json* parsed) {
-    row.params = Json(VariantValues(plan.sweep, row.index, plan.base)).dump();
+    std::string rejected;  // its draws null (the row is its error result)
+    row.params =
+        Json(VariantValues(plan.sweep, row.index, plan.base, &rejected)).dump();
     store.Put(row, parsed);
     const auto now = std::chrono::steady_clock::now();
     if (store.pending() >= o.commit_rows ||
@@ -417,15 +443,8 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   };
   auto put_result = [&](int64_t index, const VariantCheck& c, RunTexts texts,
                         const Json& result, bool folder) {
-    StoredRun row;
+    StoredRun row = StoredRunOf(c.id, result, std::move(texts), folder);
     row.index = index;
-    row.id = c.id;
-    row.status = result.value("status", "error");
-    row.message = result.value("message", "");
-    row.identity = result.value("identity", Json()).dump();
-    row.result = std::move(texts.result);
-    row.timing = std::move(texts.timing);
-    row.folder = folder;
     put(std::move(row), &result);
     count(result.value("status", "error"), false);
   };
@@ -437,10 +456,13 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
       std::find(paths.begin(), paths.end(), std::string("duration"));
   auto timeout_s = [&](int64_t index) {
     Json d = {{"duration", plan.base.value("duration", Json())}};
-    if (duration_at != paths.end())
-      d["duration"] = VariantValues(
-          plan.sweep, index,
-          plan.base)[static_cast<size_t>(duration_at - paths.begin())];
+    std::string rejected;  // a rejected variant ends before it runs
+    if (duration_at != paths.end()) {
+      Json v = VariantValues(
+          plan.sweep, index, plan.base,
+          &rejected)[static_cast<size_t>(duration_at - paths.begin())];
+      if (!v.is_null()) d["duration"] = std::move(v);
+    }
     return RunTimeout_s(o.isolation.run_timeout_s, d);
   };
   std::optional<int64_t> next;  // checked already, waiting for a worker
@@ -455,7 +477,14 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
         next = index;  // nothing to reuse: the worker resolves it
         break;
       }
-      const Json doc = VariantDocument(plan, index);
+      std::string rejected;
+      const Json doc = VariantDocument(plan, index, &rejected);
+      if (!rejected.empty()) {
+        // No document to look up: its `error` result again (cheap).
+        VariantRun v = RejectedVariant(doc, rejected, o.out_dir, folders);
+        put_result(index, v.check, std::move(v.texts), v.result, v.folder);
+        continue;
+      }
       // With --layout folders the folder is what resumes, as before the
       // store, which then mirrors it.
       VariantCheck c =
@@ -501,24 +530,16 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   auto store_reply = [&](const WorkerReply& reply) {
     if (!reply.failed()) {
       const Json& r = reply.result;
-      StoredRun row;
-      row.index = reply.tag;
-      row.id = r["id"].get<std::string>();
-      row.status = r["status"].get<std::string>();
-      row.message = r["message"].get<std::string>();
-      row.identity = r["identity"].get<std::string>();
-      row.result = r["result"].get<std::string>();
-      row.timing = r["timing"].get<std::string>();
-      row.folder = r["folder"].get<bool>();
-      put(std::move(row), &r);
+      put(StoredRunFromReply(reply.tag, r), &r);
       count(r["status"].get<std::string>(), false);
       return;
     }
     // The worker died (or threw): the variant is resolved here for its
     // failed result.
-    const VariantCheck c =
-        CheckVariant(VariantDocument(plan, reply.tag), plan.spec_file,
-                     o.out_dir, false, &models.identities(), nullptr);
+    std::string rejected;
+    const VariantCheck c = CheckVariant(
+        VariantDocument(plan, reply.tag, &rejected), plan.spec_file, o.out_dir,
+        false, &models.identities(), nullptr);
     RunTexts texts;
     const Json result = VariantResult(
         reply, folders ? c.dir : "", c.resolved, c.identity,

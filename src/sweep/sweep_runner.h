@@ -42,7 +42,13 @@ SweepPlan LoadSweepPlan(const std::string& file,
                         const std::vector<std::string>& sets);
 
 // The variant's spec document before parsing: base with its swept values.
-Json VariantDocument(const SweepPlan& plan, int64_t index);
+// A value the variant cannot have (an uncertainty draw at a grid point
+// lacking the field, a draw that is no finite number, a path its axis
+// value cannot take) throws its InputError; with `rejected`, sets it to the
+// error's text instead and returns the document with the values it could
+// set: the variant is then an `error` result.
+Json VariantDocument(const SweepPlan& plan, int64_t index,
+                     std::string* rejected = nullptr);
 
 struct SweepOptions {
   std::string out_dir;

@@ -478,7 +478,8 @@ std::vector<std::string> SweepSpec::paths() const {
 }
 
 std::vector<Json> VariantValues(const SweepSpec& spec, int64_t index,
-                                const Json& resolved_base) {
+                                const Json& resolved_base,
+                                std::string* draw_error) {
   ORTHOLAB_CHECK(index >= 0 && index < spec.size(),
                  "variant index " + std::to_string(index) + " of " +
                      std::to_string(spec.size()));
@@ -522,8 +523,15 @@ std::vector<Json> VariantValues(const SweepSpec& spec, int64_t index,
     const std::vector<std::string> axis_paths = spec.paths();
     for (size_t k = 0; k < out.size(); ++k)
       SetSpecAtPath(nominal, axis_paths[k], out[k], spec.uncertainty.file);
-    for (auto& [path, v] : UncertaintyDraw(spec.uncertainty, nominal, draw))
-      out.push_back(std::move(v));
+    std::vector<std::pair<std::string, Json>> drawn;
+    try {
+      drawn = UncertaintyDraw(spec.uncertainty, nominal, draw);
+    } catch (const InputError& e) {
+      if (draw_error == nullptr) throw;
+      *draw_error = e.what();
+      drawn.assign(spec.uncertainty.fields.size(), {"", Json()});
+    }
+    for (auto& [path, v] : drawn) out.push_back(std::move(v));
   }
   return out;
 }

@@ -60,9 +60,13 @@ struct SweepSpec {
 // uncertainty block `resolved_base` is required: the draws' nominal values
 // are those of the base with the variant's axis values set (a relative
 // draw scales the grid point's value; an axis may set a list whose entries
-// are drawn). Throws the block's InputError for a path that point lacks.
+// are drawn). Throws the block's InputError for a path that point lacks
+// (or a draw that is no finite number); with `draw_error`, sets it to the
+// error's text instead and gives null for every drawn value: that variant
+// is an `error` result, not the end of its sweep.
 std::vector<Json> VariantValues(const SweepSpec& spec, int64_t index,
-                                const Json& resolved_base = Json());
+                                const Json& resolved_base = Json(),
+                                std::string* draw_error = nullptr);
 
 // Parses the `sweep` object of an experiment (or of a sweep file):
 //   {"grid": {"controller.kd": [400, 800] | {"linspace": [a, b, n]} |

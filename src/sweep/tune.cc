@@ -25,6 +25,7 @@
 #include "report/result.h"
 #include "report/results_dir.h"
 #include "sweep/evaluate.h"
+#include "sweep/pool_setup.h"
 #include "sweep/sweep_spec.h"
 #include "sweep/worker_pool.h"
 
@@ -157,9 +158,10 @@ class Tuner {
   const Algorithm* algorithm_ = nullptr;
   std::vector<double> start_values_, start_internal_;
   ModelCache models_;
-  RerunReasons reruns_;
-  // The workers, forked after Validate loaded the plugins and specs.
-  std::unique_ptr<WorkerPool> pool_;
+  // The run cache and its workers, forked after Validate loaded the plugins
+  // and specs.
+  std::unique_ptr<RunCache> cache_;
+  std::vector<Json> start_results_;  // evaluation 0's, in case order
   std::vector<Evaluation> history_;
   size_t best_ = 0;
   TuneOutcome outcome_;
@@ -300,78 +302,28 @@ double Tuner::ToValue(size_t i, double x) const {
 }
 
 std::vector<CaseEval> Tuner::EvaluateCases(const std::vector<double>& values) {
-  // The parent checks the cases (id, reuse) in case order, while the
-  // workers run the ones checked before; each result lands in its case's
-  // slot, so the order in which workers finish changes nothing.
-  struct Pending {
-    VariantCheck check;
-    Json task;
-  };
-  const size_t n = cases_.size();
-  std::vector<CaseEval> evals(n);
-  std::vector<std::optional<Pending>> pending(n);
-  const std::string runs_dir = (fs::path(o_.out_dir) / "runs").string();
-  size_t checked = 0;
-  std::deque<size_t> ready;  // checked, waiting for a worker
-  auto check_next = [&]() {
-    const size_t k = checked++;
-    const Case& c = cases_[k];
+  std::vector<CacheCase> runs;
+  for (const Case& c : cases_) {
     const Scenario& sc = scenarios_[c.scenario];
-    Json doc = c.document;
+    CacheCase run{c.document, sc.file,
+                  "tune: eval " + std::to_string(history_.size()) +
+                      " scenario " + c.name};
     for (size_t i = 0; i < params_.size(); ++i) {
       Json v = sc.integer[i]
                    ? Json(static_cast<int64_t>(std::llround(values[i])))
                    : Json(values[i]);
-      SetSpecAtPath(doc, params_[i].path, v, "--param");
+      SetSpecAtPath(run.doc, params_[i].path, v, "--param");
+      run.what += ", " + params_[i].path + "=" +
+                  FormatNumber(values[i], kShortestDigits);
     }
-    VariantCheck check =
-        CheckVariant(doc, sc.file, runs_dir, o_.isolation.retry_failed,
-                     &models_.identities());
-    if (!check.rerun_why.empty()) reruns_.Add(check.rerun_why);
-    if (!check.reusable.is_null()) {
-      ++outcome_.runs_reused;
-      evals[k] = Score(check.id, check.reusable);
-    } else if (check.rejected) {
-      // A document whose values the spec rejects is a result, not an abort.
-      ++outcome_.runs_executed;
-      evals[k] =
-          Score(check.id, WriteRejectedRun(check.dir, check.resolved,
-                                           *check.rejected, check.identity));
-    } else {
-      Json task = VariantTaskJson(doc, sc.file, check.dir, false, true);
-      pending[k] = Pending{std::move(check), std::move(task)};
-      ready.push_back(k);
-    }
-  };
-  for (;;) {
-    while (pool_->HasIdle() && (!ready.empty() || checked < n)) {
-      if (ready.empty()) {
-        check_next();
-        continue;
-      }
-      const size_t k = ready.front();
-      ready.pop_front();
-      pool_->Submit(
-          pending[k]->task, static_cast<int64_t>(k),
-          RunTimeout_s(o_.isolation.run_timeout_s, pending[k]->check.resolved));
-    }
-    // Every worker busy: check the next case meanwhile.
-    if (ready.empty() && checked < n) {
-      check_next();
-      continue;
-    }
-    if (pool_->busy() == 0) break;
-    const WorkerReply reply = pool_->Wait();
-    const size_t k = static_cast<size_t>(reply.tag);
-    const VariantCheck& c = pending[k]->check;
-    std::string what = "tune: eval " + std::to_string(history_.size()) +
-                       " scenario " + cases_[k].name;
-    for (size_t i = 0; i < params_.size(); ++i)
-      what += ", " + params_[i].path + "=" +
-              FormatNumber(values[i], kShortestDigits);
-    ++outcome_.runs_executed;
-    evals[k] = Score(c.id, VariantResult(reply, c.dir, c.resolved, c.identity,
-                                         what + " (id " + c.id + ")", true));
+    runs.push_back(std::move(run));
+  }
+  std::vector<CaseEval> evals;
+  std::vector<CachedRun> results = cache_->Evaluate(runs);
+  for (const CachedRun& r : results) evals.push_back(Score(r.id, r.result));
+  if (history_.empty()) {
+    // The start's results, for CheckObjectiveKeys.
+    for (CachedRun& r : results) start_results_.push_back(std::move(r.result));
   }
   return evals;
 }
@@ -477,14 +429,9 @@ double Tuner::Evaluate(const std::vector<double>& values) {
 
 // A key that no ok start result holds is a typo, not a failed run.
 void Tuner::CheckObjectiveKeys(const Evaluation& start) {
-  for (const auto& sev : start.cases) {
-    if (sev.status != "null_metric") continue;
-    const fs::path dir = fs::path(o_.out_dir) / "runs" / sev.id;
-    Json r;
-    std::string why;
-    if (!VerifyResult(dir.string(), &r, &why))
-      throw std::runtime_error((dir / kResultFileName).string() +
-                               ": not a verified result: " + why);
+  for (size_t k = 0; k < start.cases.size(); ++k) {
+    if (start.cases[k].status != "null_metric") continue;
+    const Json& r = start_results_.at(k);  // verified by the cache
     auto check = [&](const std::vector<ObjectiveTerm>& terms,
                      const char* origin) {
       for (const auto& t : terms) {
@@ -717,17 +664,10 @@ void NloptConstraints(unsigned, double* result, unsigned, const double* x,
 
 TuneOutcome Tuner::Run() {
   Validate();
-  std::error_code ec;
-  fs::create_directories(fs::path(o_.out_dir) / "runs", ec);
-  if (ec)
-    throw std::runtime_error("cannot create " + o_.out_dir + ": " +
-                             ec.message());
-  RemoveOrphanTemporaries(o_.out_dir);  // history and best.json go here
+  const RunCacheOptions co{o_.out_dir, o_.jobs, o_.isolation,
+                           o_.layout_folders};
   // Never more workers than one evaluation's runs.
-  const int workers =
-      static_cast<int>(std::min<size_t>(o_.jobs, cases_.size()));
-  pool_ = std::make_unique<WorkerPool>(workers, VariantJob(&models_),
-                                       o_.isolation.run_memory_MB);
+  cache_ = std::make_unique<RunCache>(co, cases_.size(), &models_);
   // Evaluation 0 is always the start point, so the improvement is measured.
   Evaluate(start_values_);
   CheckObjectiveKeys(history_.front());
@@ -801,8 +741,10 @@ TuneOutcome Tuner::Run() {
     if (error) std::rethrow_exception(error);
   }
   outcome_.evaluations = static_cast<int>(history_.size());
-  outcome_.runs_rerun = static_cast<int>(reruns_.count());
-  outcome_.rerun_message = reruns_.Message();
+  outcome_.runs_executed = static_cast<int>(cache_->executed());
+  outcome_.runs_reused = static_cast<int>(cache_->reused());
+  outcome_.runs_rerun = static_cast<int>(cache_->reruns().count());
+  outcome_.rerun_message = cache_->reruns().Message();
   WriteOutputs(result);
   const Evaluation& best = history_[best_];
   for (size_t i = 0; i < params_.size(); ++i)

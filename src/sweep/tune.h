@@ -127,6 +127,9 @@ struct TuneOptions {
   std::string out_dir = "results/tune";
   bool progress = false;       // one line per evaluation on stderr
   IsolationOptions isolation;  // each run in one worker process
+  // --layout folders: also a folder per run, DIR/runs/<id>/ (result.json,
+  // timing.json); the runs are in DIR/runs/results.sqlite either way.
+  bool layout_folders = false;
   // Set by ReadTuneFile: the tune file, and the flags whose values came
   // from it (its errors then name the file and key).
   std::string tune_file;
