@@ -82,6 +82,7 @@ int CommandBenchLoop(const BenchOptions& o) {
 // simulation, filesystem entries and bytes of its output, peak memory of
 // the parent and of its workers); with --shard-start, one 10-variant shard
 // of a 10^6-variant plan (its start is writing and checking the plan).
+#include <signal.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -93,9 +94,11 @@ int CommandBenchLoop(const BenchOptions& o) {
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <sstream>
 
 #include "core/text.h"
+#include "report/results_store.h"
 
 namespace ortholab {
 namespace {
@@ -161,24 +164,20 @@ ChildRun Reap(pid_t pid, std::chrono::steady_clock::time_point t0,
   return r;
 }
 
-// Runs `program` (a path, or a name looked up on PATH) with `args` to its
-// end; wall time from fork to reaping, peak resident memory from wait4.
-// Throws std::runtime_error when it cannot start or does not exit 0.
-ChildRun RunChild(const std::string& program,
-                  const std::vector<std::string>& args, bool capture = false) {
+// Starts `program` (a path, or a name looked up on PATH) with `args`; its
+// stdout into `fds[1]` when `fds` is given (fds[0] closed in the child).
+pid_t StartChild(const std::string& program,
+                 const std::vector<std::string>& args, int* fds = nullptr) {
   std::vector<std::string> copy = args;
   copy.insert(copy.begin(), program);
   std::vector<char*> argv;
   for (auto& a : copy) argv.push_back(a.data());
   argv.push_back(nullptr);
-  int fds[2] = {-1, -1};
-  if (capture && pipe(fds) != 0) throw std::runtime_error("pipe failed");
   std::fflush(nullptr);
-  auto t0 = std::chrono::steady_clock::now();
   pid_t pid = fork();
   if (pid < 0) throw std::runtime_error("fork failed");
   if (pid == 0) {
-    if (capture) {
+    if (fds != nullptr) {
       dup2(fds[1], STDOUT_FILENO);
       close(fds[0]);
       close(fds[1]);
@@ -186,6 +185,18 @@ ChildRun RunChild(const std::string& program,
     execvp(argv[0], argv.data());
     _exit(127);
   }
+  return pid;
+}
+
+// Runs `program` with `args` to its end; wall time from fork to reaping,
+// peak resident memory from wait4. Throws std::runtime_error when it cannot
+// start or does not exit 0.
+ChildRun RunChild(const std::string& program,
+                  const std::vector<std::string>& args, bool capture = false) {
+  int fds[2] = {-1, -1};
+  if (capture && pipe(fds) != 0) throw std::runtime_error("pipe failed");
+  auto t0 = std::chrono::steady_clock::now();
+  const pid_t pid = StartChild(program, args, capture ? fds : nullptr);
   std::string out;
   if (capture) {
     close(fds[1]);
@@ -295,18 +306,23 @@ int CommandBenchSweep(const BenchSweepOptions& o) {
           : "";
   // A sweep of the experiment over `grids` into tmp/NAME, --jobs `jobs`,
   // with `extra` options.
-  auto sweep_over = [&](const std::string& binary,
-                        const std::vector<std::string>& grids, int jobs,
+  auto sweep_args = [&](const std::vector<std::string>& grids, int jobs,
                         const std::vector<std::string>& extra,
                         const std::string& name) {
-    fs::remove_all(tmp / name);  // each repetition runs every variant
     std::vector<std::string> args = {"sweep", o.experiment};
     for (const std::string& g : grids) args.insert(args.end(), {"--grid", g});
     args.insert(args.end(), {"--jobs", std::to_string(jobs), "--quiet", "--out",
                              (tmp / name).string()});
     args.insert(args.end(), extra.begin(), extra.end());
     if (!duration.empty()) args.insert(args.end(), {"--set", duration});
-    return RunChild(binary, args);
+    return args;
+  };
+  auto sweep_over = [&](const std::string& binary,
+                        const std::vector<std::string>& grids, int jobs,
+                        const std::vector<std::string>& extra,
+                        const std::string& name) {
+    fs::remove_all(tmp / name);  // each repetition runs every variant
+    return RunChild(binary, sweep_args(grids, jobs, extra, name));
   };
   auto sweep = [&](const std::string& binary, int jobs, int variants,
                    const std::string& name) {
@@ -368,6 +384,51 @@ int CommandBenchSweep(const BenchSweepOptions& o) {
       j["baseline_shard_parent_max_rss_kb"] = theirs.parent_hwm_kb;
       j["baseline_shard_max_rss_kb"] = theirs.max_rss_kb;
     }
+  }
+  if (o.kill_s > 0) {
+    // kill -9 of a --jobs 2 sweep's parent at a random moment, then its
+    // resume: its summaries must be those of the sweep never interrupted.
+    const std::vector<std::string> args = sweep_args(
+        {o.axis + ":" + std::to_string(o.variants)}, 2, {}, "killed");
+    fs::remove_all(tmp / "killed");
+    std::random_device seed;
+    const double at_s =
+        o.kill_s *
+        (1.0 + 0.5 * std::uniform_real_distribution<double>(0, 1)(seed));
+    const auto t0 = std::chrono::steady_clock::now();
+    const pid_t pid = StartChild("/proc/self/exe", args);
+    int status = 0;
+    bool ended = false;  // before the kill
+    while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+               .count() < at_s) {
+      if (waitpid(pid, &status, WNOHANG) == pid) {
+        ended = true;
+        break;
+      }
+      usleep(10'000);
+    }
+    if (!ended) {
+      ::kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+    }
+    j["kill_after_s"] = at_s;
+    j["kill_ended_before"] = ended;
+    j["kill_rows_committed"] =
+        ResultsStore::OpenReadOnly((tmp / "killed").string()).Count();
+    const ChildRun resumed = RunChild("/proc/self/exe", args);
+    j["kill_resume_wall_s"] = resumed.wall_s;
+    j["kill_resume_cpu_s"] = resumed.cpu_s;
+    auto bytes = [](const fs::path& p) {
+      std::ifstream in(p, std::ios::binary);
+      std::ostringstream all;
+      all << in.rdbuf();
+      return all.str();
+    };
+    bool same = true;
+    for (const char* f : {"summary.csv", "summary.json"})
+      same = same && bytes(tmp / "killed" / f) == bytes(tmp / "j2" / f) &&
+             !bytes(tmp / "j2" / f).empty();
+    j["kill_summaries_identical"] = same;
   }
   if (o.memory_factor > 1) {
     const int big = o.variants * o.memory_factor;

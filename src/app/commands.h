@@ -130,6 +130,10 @@ struct BenchSweepOptions {
   // values each, --shard 0/100000 (10 variants).
   bool shard_start = false;
   std::string shard_axis = "controller.bd=50:150";
+  // > 0: also kill -9 a --jobs 2 sweep at a random moment in [kill_s,
+  // 1.5 kill_s), resume it, and compare its summaries with the
+  // uninterrupted sweep's (--kill).
+  double kill_s = 0;
 };
 int CommandBenchSweep(const BenchSweepOptions& o);
 
