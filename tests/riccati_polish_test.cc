@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <string>
 #include <vector>
 
 #include "mpc_shaped_qp.h"
@@ -131,6 +132,57 @@ TEST(RiccatiPolishTest, UnconfirmedSetLeavesTheIpmAnswer) {
   const OcpQpSolution polished = Solve(qp, true, 1e-8);
   ASSERT_EQ(plain.status, QpStatus::kSolved);
   ExpectBitIdentical(polished, plain, "rejected polish");
+}
+
+// A closed loop of MPC-shaped QPs (m = 2 and 7, the plant following the
+// polished solver): the finish and polish rounds that factor only the
+// stages at and below the last changed one give the bits of full sweeps,
+// with as many rounds and fewer factored stages; the finishes that needed
+// more than one round land on the tight solve's answer.
+TEST(RiccatiPolishTest, PartialRefactorKeepsTheBitsAndFinishesExactly) {
+  int multi_round_finishes = 0;
+  for (int m : {2, 7}) {
+    MpcShapedQpGenerator gen(m, 50, 43);
+    QpSolverOptions o, t;
+    o.polish = true;
+    t.tolerance = 1e-13;
+    t.max_iterations = 200;
+    t.warm_start = false;
+    RiccatiIpmSolver partial(o), full(o), tight(t);
+    full.set_partial_refactor(false);
+    Eigen::VectorXd x = gen.initial_state();
+    long rounds_partial = 0, rounds_full = 0, stages_partial = 0,
+         stages_full = 0;
+    for (int s = 0; s < 40; ++s) {
+      const OcpQp qp = gen.Make(s, x);
+      const OcpQpSolution a = partial.Solve(qp);
+      const OcpQpSolution b = full.Solve(qp);
+      ASSERT_EQ(a.status, QpStatus::kSolved) << "step " << s;
+      ExpectBitIdentical(a, b, "partial refactor, step " + std::to_string(s));
+      const RiccatiIpmSolver::Structure& sa = partial.last_structure();
+      const RiccatiIpmSolver::Structure& sb = full.last_structure();
+      EXPECT_EQ(sa.polish_rounds, sb.polish_rounds) << "step " << s;
+      EXPECT_EQ(sb.polish_factored_stages, sb.polish_rounds * (qp.N + 1));
+      rounds_partial += sa.polish_rounds;
+      rounds_full += sb.polish_rounds;
+      stages_partial += sa.polish_factored_stages;
+      stages_full += sb.polish_factored_stages;
+      if (sa.active_set_finish && sa.polish_rounds > 1) {
+        ++multi_round_finishes;
+        const OcpQpSolution ref = tight.Solve(qp);
+        ASSERT_EQ(ref.status, QpStatus::kSolved);
+        EXPECT_LT((a.u[0].head(m) - ref.u[0].head(m)).cwiseAbs().maxCoeff(),
+                  1e-4)
+            << "m=" << m << " step " << s;
+      }
+      x = gen.Step(x, a.u[0]);
+    }
+    std::cout << "m=" << m << ": rounds " << rounds_partial
+              << ", stages factored " << stages_partial << " (full sweeps "
+              << stages_full << ")\n";
+    EXPECT_LT(stages_partial, stages_full) << "m=" << m;
+  }
+  EXPECT_GT(multi_round_finishes, 0);
 }
 
 }  // namespace

@@ -157,6 +157,8 @@ Json BenchProblem(const std::string& label, const std::string& file,
     std::vector<double> best_us;
     std::vector<OcpQpSolution> sol;
     std::vector<int> iterations;
+    // The polish's and finish's active-set rounds and factored stages.
+    std::vector<double> rounds, stages;
   };
   // in_place: each QP copied into one working OcpQp just before its
   // (timed) solve, so that its data is as warm as the controller's, which
@@ -166,14 +168,15 @@ Json BenchProblem(const std::string& label, const std::string& file,
                          KernelIsa isa = ActiveKernelIsa()) {
     Timed t{std::vector<double>(qps.size(), 1e300),
             std::vector<OcpQpSolution>(qps.size()),
-            std::vector<int>(qps.size(), 0)};
+            std::vector<int>(qps.size(), 0),
+            std::vector<double>(qps.size(), 0.0),
+            std::vector<double>(qps.size(), 0.0)};
     OcpQpSolution s;
     OcpQp work = qps.front();
     for (int r = 0; r < o.repeats; ++r) {
       std::unique_ptr<QpSolver> solver = MakeQpSolver("riccati", so);
-      if (auto* ric = dynamic_cast<RiccatiIpmSolver*>(solver.get())) {
-        ric->set_kernel_isa(isa);
-      }
+      auto* ric = dynamic_cast<RiccatiIpmSolver*>(solver.get());
+      if (ric != nullptr) ric->set_kernel_isa(isa);
       for (size_t i = 0; i < qps.size(); ++i) {
         if (in_place) work = qps[i];
         const OcpQp& qp = in_place ? work : qps[i];
@@ -185,6 +188,10 @@ Json BenchProblem(const std::string& label, const std::string& file,
         if (r == 0) {
           t.iterations[i] = s.iterations;
           t.sol[i] = s;
+          if (ric != nullptr) {
+            t.rounds[i] = ric->last_structure().polish_rounds;
+            t.stages[i] = ric->last_structure().polish_factored_stages;
+          }
         }
       }
     }
@@ -233,6 +240,25 @@ Json BenchProblem(const std::string& label, const std::string& file,
   const std::vector<double>& in_place_us = in_place.best_us;
   int finished = 0;
   for (const int it : in_place.iterations) finished += it == 0;
+  // The polish's and finish's rounds per QP, and the factorisations they
+  // cost (factored stages over the N + 1 of a full sweep).
+  auto mean = [](const std::vector<double>& v) {
+    double sum = 0.0;
+    for (double x : v) sum += x;
+    return sum / std::max<size_t>(1, v.size());
+  };
+  std::vector<double> polish_factorisations(qps.size());
+  for (size_t i = 0; i < qps.size(); ++i) {
+    polish_factorisations[i] = in_place.stages[i] / (shape.N + 1);
+  }
+  const Json polish_rounds = {
+      {"mean", mean(in_place.rounds)},
+      {"median", Median(in_place.rounds)},
+      {"p99", Quantile(in_place.rounds, 0.99)},
+      {"max",
+       *std::max_element(in_place.rounds.begin(), in_place.rounds.end())},
+      {"mean_factorisations", mean(polish_factorisations)},
+      {"p99_factorisations", Quantile(polish_factorisations, 0.99)}};
   // Solve time = setup + iterations x per-iteration cost, least squares
   // over the QPs (their best times). An active-set finish counts as one
   // factorisation (the iteration's main cost).
@@ -332,6 +358,7 @@ Json BenchProblem(const std::string& label, const std::string& file,
         {"in_place", TimeStats(in_place_us, period_s)},
         {"mean_iterations", iters_mean},
         {"active_set_finishes", finished},
+        {"polish_rounds", polish_rounds},
         {"max_iterations", iters_max},
         {"kernel_isa", KernelIsaName(ActiveKernelIsa())},
         {"time_fit", time_fit(timed)},

@@ -83,15 +83,18 @@ void RiccatiIpmSolver::Impl::AssembleStage(int k, double* hd) {
   }
 }
 
-bool RiccatiIpmSolver::Impl::FactorAll() {
+bool RiccatiIpmSolver::Impl::FactorAll(int top) {
   // Backward Riccati sweep, each stage's Hessian assembled just before its
   // step (only its factor columns are kept), by the kernel chosen for the
   // problem's dimensions (riccati_kernels.h).
-  AssembleStage(dim_.N, fac_.hk.data());
-  fac_.P[dim_.N] = fac_.hk.topLeftCorner(dim_.nx, dim_.nx);
-  return riccati::WithKernel(red_.kernel, [this](auto s) {
+  if (top >= dim_.N) {
+    AssembleStage(dim_.N, fac_.hk.data());
+    fac_.P[dim_.N] = fac_.hk.topLeftCorner(dim_.nx, dim_.nx);
+    top = dim_.N - 1;
+  }
+  return riccati::WithKernel(red_.kernel, [this, top](auto s) {
     using S = decltype(s);
-    return this->template Sweep<S::kNx, S::kNu, S::kNr, S::kNc>();
+    return this->template Sweep<S::kNx, S::kNu, S::kNr, S::kNc>(top);
   });
 }
 
@@ -101,7 +104,7 @@ bool RiccatiIpmSolver::Impl::FactorAll() {
 // S' = L^{-1} (S + B' P A) is kept transposed in the top-right block of Hr
 // (x rows, contiguous columns) for the vector passes.
 template <int NX, int NU, int NR, int NC>
-bool RiccatiIpmSolver::Impl::Sweep() {
+bool RiccatiIpmSolver::Impl::Sweep(int top) {
   constexpr bool kFixed = NX != Eigen::Dynamic;
   using MatXX = Eigen::Matrix<double, NX, NX>;
   using MatUX = Eigen::Matrix<double, NU, NX>;
@@ -122,7 +125,7 @@ bool RiccatiIpmSolver::Impl::Sweep() {
   // The AVX2 + FMA kernels for the fixed sizes (the dynamic kernel keeps
   // Eigen's on either path).
   const bool avx2 = kFixed && opt_.isa == KernelIsa::kAvx2Fma;
-  for (int k = dim_.N - 1; k >= 0; --k) {
+  for (int k = top; k >= 0; --k) {
     AssembleStage(k, hd);
     const Eigen::Map<const MatXX> p(fac_.P[k + 1].data(), nx, nx);
     const Eigen::Map<const MatXU> br(red_.Br[red_.ab[k]].data(), nx, nu);

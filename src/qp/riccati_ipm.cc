@@ -188,6 +188,7 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
   const double tol = opt_.qp.tolerance;
   structure_.warm_started = warm;
   structure_.active_set_finish = false;
+  structure_.polish_rounds = structure_.polish_factored_stages = 0;
   // The active-set finish: with the polish on and the last answer exact,
   // that answer's active sides shifted by a stage are held and the LQ
   // problem solved from the shifted point; when it passes the polish's
@@ -342,6 +343,10 @@ void RiccatiIpmSolver::set_fixed_kernels(bool enabled) {
 
 void RiccatiIpmSolver::set_exact_residuals(bool enabled) {
   impl_->set_exact_residuals(enabled);
+}
+
+void RiccatiIpmSolver::set_partial_refactor(bool enabled) {
+  impl_->set_partial_refactor(enabled);
 }
 
 void RiccatiIpmSolver::set_kernel_isa(KernelIsa isa) {

@@ -46,6 +46,11 @@ class RiccatiIpmSolver : public QpSolver {
     // active set (QpSolverOptions::polish), without interior-point
     // iterations.
     bool active_set_finish = false;
+    // The last solve's polish and finish: active-set rounds that solved the
+    // LQ problem, and the stages they factored (N + 1 for a full sweep;
+    // a round whose held set changed only at stages <= k factors k + 1).
+    int polish_rounds = 0;
+    int polish_factored_stages = 0;
     // nx of the fixed-size Newton kernel chosen for the problem's
     // dimensions (riccati_kernels.h), 0 for the dynamic-size one.
     int fixed_kernel_nx = 0;
@@ -73,6 +78,10 @@ class RiccatiIpmSolver : public QpSolver {
   // after a step they are scaled by (1 - alpha), recomputed only at the
   // start and to confirm convergence); tests compare the two.
   void set_exact_residuals(bool enabled);
+  // Polish rounds factor only the stages at and below the last one whose
+  // held set changed (default on; the same bits as a full sweep); off
+  // factors every stage every round (tests compare the two).
+  void set_partial_refactor(bool enabled);
   // The dense kernels' instruction-set path (kernel_isa.h; default
   // ActiveKernelIsa()). Throws std::invalid_argument for kAvx2Fma on a CPU
   // without AVX2 and FMA.

@@ -51,6 +51,7 @@ class RiccatiIpmSolver::Impl {
   const Structure& structure() const { return structure_; }
   void set_fixed_kernels(bool enabled) { opt_.fixed_kernels = enabled; }
   void set_exact_residuals(bool enabled) { opt_.exact_residuals = enabled; }
+  void set_partial_refactor(bool enabled) { opt_.partial_refactor = enabled; }
   void set_kernel_isa(KernelIsa isa) { opt_.isa = isa; }
   KernelIsa kernel_isa() const { return opt_.isa; }
 
@@ -168,9 +169,15 @@ class RiccatiIpmSolver::Impl {
   double NewtonStep(const std::vector<double>& rc_l,
                     const std::vector<double>& rc_u, bool with_pi);
   void AssembleStage(int k, double* hd);
-  bool FactorAll();
+  // The backward sweep from stage `top` (dim_.N: all of it) down to 0;
+  // with top < dim_.N the stages above it keep their factors (P, [S'; L],
+  // the eliminated Hessians), which must be those of the same weights and
+  // data: a stage's factor depends only on P_{k+1} and the stage's own
+  // data and weights, so the result has the bits of a full sweep.
+  bool FactorAll(int top);
+  bool FactorAll() { return FactorAll(dim_.N); }
   template <int NX, int NU, int NR, int NC>
-  bool Sweep();
+  bool Sweep(int top);
   void ComputeGradient(const std::vector<double>& rc_l,
                        const std::vector<double>& rc_u);
   void SolveVector();

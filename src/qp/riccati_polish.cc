@@ -101,17 +101,32 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   // along the cost's flat directions a stale set whose multipliers are
   // -tol .. 0 is an answer tenths of a N m from the optimum.
   const double dual_tol = seeded ? 0.0 : tol;
+  // Between rounds only the stages at and below the last one whose held set
+  // changed are factored again (FactorAll(top)); `factored` says the
+  // factors of the stages above are this polish's.
+  bool factored = false;
   auto solve = [&](bool factor, bool strict) {
+    int top = factored && opt_.partial_refactor ? -1 : dim_.N;
     for (size_t e = 0; e < n; ++e) {
       const Row& row = ineq_.rows[e];
       const signed char side = polish_.side[e];
       double rho = (row.has_lo ? it_.lam_lo[e] : 0.0) -
                    (row.has_up ? it_.lam_up[e] : 0.0);
       if (side != kNoSide) rho += hold * (RowValue(row) - polish_.target[e]);
-      fac_.w[e] = side == kNoSide ? 0.0 : hold;
+      const double w = side == kNoSide ? 0.0 : hold;
+      if (w != fac_.w[e]) top = std::max(top, row.stage);
+      fac_.w[e] = w;
       vec_.rho[e] = rho;
     }
-    if (factor && !FactorAll()) return false;
+    if (factor) {
+      ++structure_.polish_rounds;
+      if (top >= 0) {
+        structure_.polish_factored_stages +=
+            std::min(top, dim_.N - 1) + 1 + (top >= dim_.N ? 1 : 0);
+        factored = FactorAll(top);
+        if (!factored) return false;
+      }
+    }
     GradientFromRho();
     SolveVector();
     Forward();

@@ -216,6 +216,7 @@ struct Options {
   IpmOptions ipm;
   bool fixed_kernels = true;     // RiccatiIpmSolver::set_fixed_kernels
   bool exact_residuals = false;  // RiccatiIpmSolver::set_exact_residuals
+  bool partial_refactor = true;  // RiccatiIpmSolver::set_partial_refactor
   // The dense kernels' instruction-set path (RiccatiIpmSolver::
   // set_kernel_isa; ActiveKernelIsa() by default).
   KernelIsa isa = KernelIsa::kPortable;
