@@ -69,5 +69,41 @@ TEST(DenseKernelsTest, GemmMatchesPlainLoops) {
   }
 }
 
+// Each element is C's value with k fused multiply-adds in the order of l
+// (whatever the register blocking: blocks of 8 and of 4 rows), so the
+// AVX2 path's bits depend only on the inputs: the same as std::fma in
+// that order, at row counts around the blocks' edges.
+TEST(DenseKernelsTest, GemmIsFusedMultiplyAddsInOrder) {
+  if (!CpuHasAvx2Fma()) GTEST_SKIP() << "no AVX2 with FMA";
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int m : {1, 3, 4, 5, 7, 8, 9, 12, 13, 14, 21}) {
+    for (int variant = 0; variant < 8; ++variant) {
+      const bool bt = variant & 1, sub = variant & 2, lower = variant & 4;
+      const int n = lower ? m : 6, k = 9;
+      const int lda = m + 1, ldb = (bt ? n : k) + 2, ldc = m + 3;
+      std::vector<double> a(lda * k), b(ldb * (bt ? k : n)), c(ldc * n);
+      for (double& v : a) v = u(rng);
+      for (double& v : b) v = u(rng);
+      for (double& v : c) v = u(rng);
+      std::vector<double> out = c;
+      riccati::GemmAvx2({m, n, k, a.data(), lda, b.data(), ldb, bt, out.data(),
+                         ldc, sub, lower});
+      for (int j = 0; j < n; ++j) {
+        for (int i = lower ? j : 0; i < m; ++i) {
+          double acc = c[i + j * ldc];
+          for (int l = 0; l < k; ++l) {
+            const double bv = bt ? b[j + l * ldb] : b[l + j * ldb];
+            acc = std::fma(sub ? -a[i + l * lda] : a[i + l * lda], bv, acc);
+          }
+          EXPECT_EQ(out[i + j * ldc], acc)
+              << m << "x" << n << " variant " << variant << " at " << i << ","
+              << j;
+        }
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace ortholab

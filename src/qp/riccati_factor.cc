@@ -334,7 +334,6 @@ void RiccatiIpmSolver::Impl::Forward(bool with_pi) {
 
 template <int NX, int NU, int NR, int NC>
 void RiccatiIpmSolver::Impl::ForwardT(bool with_pi) {
-  using MatXX = Eigen::Matrix<double, NX, NX>;
   using MatXU = Eigen::Matrix<double, NX, NU>;
   using MatUU = Eigen::Matrix<double, NU, NU>;
   using VecX = Eigen::Matrix<double, NX, 1>;
@@ -368,12 +367,6 @@ void RiccatiIpmSolver::Impl::ForwardT(bool with_pi) {
                                                      nr, nc) *
           dxk.template segment<NC>(dim_.a_col0, nc);
     }
-    if (with_pi) {
-      Eigen::Map<VecX> pin(step_.pi[k].data(), nx);
-      pin = Eigen::Map<const VecX>(vec_.p[k + 1].data(), nx);
-      pin.noalias() +=
-          Eigen::Map<const MatXX>(fac_.P[k + 1].data(), nx, nx) * dn;
-    }
     // Back to the original inputs.
     Eigen::VectorXd& du = step_.u[k];
     for (int r = 0; r < dim_.nu_kept; ++r) du(red_.kept[r]) = a(r);
@@ -385,6 +378,25 @@ void RiccatiIpmSolver::Impl::ForwardT(bool with_pi) {
       du(red_.elim[s]) = -v / fac_.hv[k](s);
     }
     for (const auto& [i, j] : red_.subs) du(i) -= step_.x[k](j);
+  }
+  if (with_pi) PiStepsT<NX>();
+}
+
+void RiccatiIpmSolver::Impl::PiSteps() {
+  riccati::WithKernel(red_.kernel,
+                      [this](auto shape) { PiStepsT<decltype(shape)::kNx>(); });
+}
+
+template <int NX>
+void RiccatiIpmSolver::Impl::PiStepsT() {
+  using MatXX = Eigen::Matrix<double, NX, NX>;
+  using VecX = Eigen::Matrix<double, NX, 1>;
+  const int nx = dim_.nx;
+  for (int k = 0; k < dim_.N; ++k) {
+    Eigen::Map<VecX> pin(step_.pi[k].data(), nx);
+    pin = Eigen::Map<const VecX>(vec_.p[k + 1].data(), nx);
+    pin.noalias() += Eigen::Map<const MatXX>(fac_.P[k + 1].data(), nx, nx) *
+                     Eigen::Map<const VecX>(step_.x[k + 1].data(), nx);
   }
 }
 

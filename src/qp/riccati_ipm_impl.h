@@ -187,6 +187,10 @@ class RiccatiIpmSolver::Impl {
   void ForwardT(bool with_pi);
   // The forward pass: step_.x, step_.u and, with_pi, the step of pi.
   void Forward(bool with_pi = true);
+  // The step of pi from the forward pass's step_.x (as Forward(true)).
+  void PiSteps();
+  template <int NX>
+  void PiStepsT();
   // The forward pass, then the slack and multiplier steps of each row and,
   // in the same pass, the longest step to the boundary (uncapped).
   double ForwardAndRowSteps(const std::vector<double>& rc_l,

@@ -129,7 +129,7 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
     }
     GradientFromRho();
     SolveVector();
-    Forward();
+    Forward(false);  // pi only for the answer taken (PiSteps below)
     bool ok = true;
     miss = 0.0;
     for (size_t e = 0; e < n; ++e) {
@@ -171,8 +171,7 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
       }
     }
     for (int k = 0; k < dim_.N && ok; ++k) {
-      ok = step_.x[k + 1].allFinite() && step_.u[k].allFinite() &&
-           step_.pi[k].allFinite();
+      ok = step_.x[k + 1].allFinite() && step_.u[k].allFinite();
     }
     return ok;
   };
@@ -202,6 +201,10 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
     }
   }
   if (!ok) return false;
+  PiSteps();
+  for (int k = 0; k < dim_.N; ++k) {
+    if (!step_.pi[k].allFinite()) return false;
+  }
   for (int k = 0; k < dim_.N; ++k) {
     it_.x[k + 1] += step_.x[k + 1];
     it_.u[k] += step_.u[k];
