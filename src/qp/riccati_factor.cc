@@ -83,15 +83,18 @@ void RiccatiIpmSolver::Impl::AssembleStage(int k, double* hd) {
   }
 }
 
-bool RiccatiIpmSolver::Impl::FactorAll() {
+bool RiccatiIpmSolver::Impl::FactorAll(int top) {
   // Backward Riccati sweep, each stage's Hessian assembled just before its
   // step (only its factor columns are kept), by the kernel chosen for the
   // problem's dimensions (riccati_kernels.h).
-  AssembleStage(dim_.N, fac_.hk.data());
-  fac_.P[dim_.N] = fac_.hk.topLeftCorner(dim_.nx, dim_.nx);
-  return riccati::WithKernel(red_.kernel, [this](auto s) {
+  if (top >= dim_.N) {
+    AssembleStage(dim_.N, fac_.hk.data());
+    fac_.P[dim_.N] = fac_.hk.topLeftCorner(dim_.nx, dim_.nx);
+    top = dim_.N - 1;
+  }
+  return riccati::WithKernel(red_.kernel, [this, top](auto s) {
     using S = decltype(s);
-    return this->template Sweep<S::kNx, S::kNu, S::kNr, S::kNc>();
+    return this->template Sweep<S::kNx, S::kNu, S::kNr, S::kNc>(top);
   });
 }
 
@@ -101,7 +104,7 @@ bool RiccatiIpmSolver::Impl::FactorAll() {
 // S' = L^{-1} (S + B' P A) is kept transposed in the top-right block of Hr
 // (x rows, contiguous columns) for the vector passes.
 template <int NX, int NU, int NR, int NC>
-bool RiccatiIpmSolver::Impl::Sweep() {
+bool RiccatiIpmSolver::Impl::Sweep(int top) {
   constexpr bool kFixed = NX != Eigen::Dynamic;
   using MatXX = Eigen::Matrix<double, NX, NX>;
   using MatUX = Eigen::Matrix<double, NU, NX>;
@@ -122,7 +125,7 @@ bool RiccatiIpmSolver::Impl::Sweep() {
   // The AVX2 + FMA kernels for the fixed sizes (the dynamic kernel keeps
   // Eigen's on either path).
   const bool avx2 = kFixed && opt_.isa == KernelIsa::kAvx2Fma;
-  for (int k = dim_.N - 1; k >= 0; --k) {
+  for (int k = top; k >= 0; --k) {
     AssembleStage(k, hd);
     const Eigen::Map<const MatXX> p(fac_.P[k + 1].data(), nx, nx);
     const Eigen::Map<const MatXU> br(red_.Br[red_.ab[k]].data(), nx, nu);
@@ -331,7 +334,6 @@ void RiccatiIpmSolver::Impl::Forward(bool with_pi) {
 
 template <int NX, int NU, int NR, int NC>
 void RiccatiIpmSolver::Impl::ForwardT(bool with_pi) {
-  using MatXX = Eigen::Matrix<double, NX, NX>;
   using MatXU = Eigen::Matrix<double, NX, NU>;
   using MatUU = Eigen::Matrix<double, NU, NU>;
   using VecX = Eigen::Matrix<double, NX, 1>;
@@ -365,12 +367,6 @@ void RiccatiIpmSolver::Impl::ForwardT(bool with_pi) {
                                                      nr, nc) *
           dxk.template segment<NC>(dim_.a_col0, nc);
     }
-    if (with_pi) {
-      Eigen::Map<VecX> pin(step_.pi[k].data(), nx);
-      pin = Eigen::Map<const VecX>(vec_.p[k + 1].data(), nx);
-      pin.noalias() +=
-          Eigen::Map<const MatXX>(fac_.P[k + 1].data(), nx, nx) * dn;
-    }
     // Back to the original inputs.
     Eigen::VectorXd& du = step_.u[k];
     for (int r = 0; r < dim_.nu_kept; ++r) du(red_.kept[r]) = a(r);
@@ -382,6 +378,25 @@ void RiccatiIpmSolver::Impl::ForwardT(bool with_pi) {
       du(red_.elim[s]) = -v / fac_.hv[k](s);
     }
     for (const auto& [i, j] : red_.subs) du(i) -= step_.x[k](j);
+  }
+  if (with_pi) PiStepsT<NX>();
+}
+
+void RiccatiIpmSolver::Impl::PiSteps() {
+  riccati::WithKernel(red_.kernel,
+                      [this](auto shape) { PiStepsT<decltype(shape)::kNx>(); });
+}
+
+template <int NX>
+void RiccatiIpmSolver::Impl::PiStepsT() {
+  using MatXX = Eigen::Matrix<double, NX, NX>;
+  using VecX = Eigen::Matrix<double, NX, 1>;
+  const int nx = dim_.nx;
+  for (int k = 0; k < dim_.N; ++k) {
+    Eigen::Map<VecX> pin(step_.pi[k].data(), nx);
+    pin = Eigen::Map<const VecX>(vec_.p[k + 1].data(), nx);
+    pin.noalias() += Eigen::Map<const MatXX>(fac_.P[k + 1].data(), nx, nx) *
+                     Eigen::Map<const VecX>(step_.x[k + 1].data(), nx);
   }
 }
 
