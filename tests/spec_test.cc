@@ -8,6 +8,7 @@
 
 #include "controllers/impedance.h"
 #include "core/error.h"
+#include "experiment/spec_fields.h"
 #include "test_util.h"
 
 namespace ortholab {
@@ -155,6 +156,25 @@ TEST(SpecSchemaTest, ResolvedSpecWritesEveryDefaultAndTheSchemaVersion) {
   EXPECT_EQ(ExperimentToJson(
                 ParseExperiment(j, "experiments/paper_b/tracking_pid.json")),
             j);
+}
+
+// The hand estimate's compensation (docs/spec.md): every field for fit and
+// sweeps, in the resolved spec only when not the paper's 1 and 0.
+TEST(SpecSchemaTest, HandEstimateCompensationIsResolvedOnlyWhenSet) {
+  const std::string file = "experiments/paper_b/drag_pid.json";
+  const ExperimentSpec paper = LoadExperiment(file);
+  const Json est = ExperimentToJson(paper)["sensors"]["derived"][1];
+  EXPECT_EQ(est["type"], "hand_estimate");
+  EXPECT_FALSE(est.contains("friction_compensation"));
+  EXPECT_FALSE(est.contains("inertia_compensation"));
+  EXPECT_EQ(ExperimentFieldsJson(
+                paper)["sensors"]["derived"][1]["friction_compensation"],
+            1.0);
+  const Json set = ExperimentToJson(LoadExperiment(
+      file,
+      {"sensors.derived.1.inertia_compensation=0.5"}))["sensors"]["derived"][1];
+  EXPECT_EQ(set["inertia_compensation"], 0.5);
+  EXPECT_FALSE(set.contains("friction_compensation"));
 }
 
 TEST(SpecSchemaTest, MigrateAddsTheVersionToASchemaOneFile) {
