@@ -77,7 +77,7 @@ class ResultsStore {
   ResultsStore& operator=(const ResultsStore&) = delete;
   ~ResultsStore();  // commits nothing: an open transaction is rolled back
 
-  // Replaces the row of the same idx (and its metric_values) inside the
+  // Replaces the row of the same idx (and its metric deltas) inside the
   // open transaction (begun when none is). `parsed` (optional) is
   // run.result parsed already, to flatten its metrics without parsing again.
   void Put(const StoredRun& run, const Json* parsed = nullptr);
@@ -91,7 +91,7 @@ class ResultsStore {
   // Every row's idx in index order (reads nothing else).
   void ForEachIndex(const std::function<void(int64_t)>& each) const;
   int64_t Count() const;
-  // The distinct metric_values keys, sorted (byte order): the summary's
+  // The distinct metric keys of the rows, sorted (byte order): the summary's
   // metric columns.
   std::vector<std::string> MetricKeys() const;
   std::map<std::string, std::string> Meta() const;

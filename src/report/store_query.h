@@ -21,11 +21,17 @@ QueryFormat ParseQueryFormat(const std::string& name);
 // order). The stores are opened read-only and the connection refuses any
 // write, ATTACH or DETACH. Each store is attached as s0, s1, ... (in the
 // order given) and these TEMP views (never written to a file) union them:
-//   runs, metric_values  the stores' tables;
+//   runs  the stores' runs, identity, result and timing decompressed by the
+//     connection's ortholab_text(K, FIELD, BYTES);
+//   metric_values(idx, key, value)  every flattened metric, rebuilt from
+//     the stores' metric sets, names and deltas in (idx, key) order;
 //   variants(idx, id, status, message, <one column per swept path, named by
 //     the path>);
 //   metrics(idx, id, key, value)  the flattened metrics outside "windows.";
 //   windows(idx, id, window, key, value)  "windows.W.KEY" as W and KEY.
+// Before the query runs, every row of every store is verified against its
+// checksum (ResultsStore::VerifyRows): a tampered row is InputError naming
+// the store, the variant and the field.
 // Throws InputError naming the folder for a missing store, a file that is
 // not a store (or of another store_schema), stores of different plans, the
 // same store twice or more stores than SQLite attaches; and
