@@ -68,7 +68,7 @@ EXCLUSIVE = [
     ("nlopt", {"sweep"}),
     ("GL/", {"render"}),
     ("EGL/", {"render"}),
-    ("zlib.h", {"render"}),
+    ("zlib.h", {"render", "report"}),
     ("CLI/", {"app"}),
     ("dlfcn.h", {"controllers", "render", "qp", "pyplugin"}),
     ("pybind11/", {"pyplugin", "python"}),
