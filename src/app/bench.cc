@@ -234,8 +234,11 @@ double SimulationSecondsPerRun(const std::string& experiment,
   ExperimentSpec spec = LoadExperiment(experiment);
   if (duration_s > 0) spec.duration_s = duration_s;
   ModelPtr model = LoadExperimentModel(spec);
+  // On one kept plant, as a sweep's worker runs its variants.
+  PlantCache plants;
   RunLoopOptions options;
   options.keep_trace = false;
+  options.plants = &plants;
   RunExperiment(spec, model.get(), options);  // warm
   const double t0_s = ProcessCpuSeconds();
   double elapsed_s = 0.0;
