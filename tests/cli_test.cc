@@ -690,6 +690,14 @@ TEST(CliBenchTest, BenchMpcReportsTheSolvesBothWays) {
   EXPECT_GT(ric["mean_iterations"].get<double>(), 0.0);
   EXPECT_GT(ric["active_set_finishes"].get<int>(), 10);
   EXPECT_LT(ric["active_set_finishes"].get<int>(), 20);
+  // The polish's and finish's rounds per QP and the full sweeps they cost:
+  // a round factors at most one, the first round of a solve a full one.
+  const auto& rounds = ric["polish_rounds"];
+  EXPECT_GT(rounds["mean"].get<double>(), 1.0);
+  EXPECT_GE(rounds["max"].get<double>(), rounds["p99"].get<double>());
+  EXPECT_GE(rounds["mean_factorisations"].get<double>(), 1.0);
+  EXPECT_LE(rounds["mean_factorisations"].get<double>(),
+            rounds["mean"].get<double>());
   EXPECT_EQ(ric["first_dtau_vs_tight_solve"]["solved"], 20);
   EXPECT_EQ(p["alglib"]["solved"], 1);
   EXPECT_LT(p["alglib"]["max_objective_rel_diff"].get<double>(), 1e-6);

@@ -49,13 +49,18 @@ OcpQp FlatPushQp(double dt, double target, double du_max) {
   return qp;
 }
 
-OcpQpSolution Solve(const OcpQp& qp, bool polish, double tolerance) {
+// Cold solves (no warm start) with room for the tight tolerances.
+QpSolverOptions ColdOptions(bool polish, double tolerance) {
   QpSolverOptions o;
   o.polish = polish;
   o.tolerance = tolerance;
   o.max_iterations = 200;
   o.warm_start = false;
-  RiccatiIpmSolver solver(o);
+  return o;
+}
+
+OcpQpSolution Solve(const OcpQp& qp, bool polish, double tolerance) {
+  RiccatiIpmSolver solver(ColdOptions(polish, tolerance));
   return solver.Solve(qp);
 }
 
@@ -134,40 +139,48 @@ TEST(RiccatiPolishTest, UnconfirmedSetLeavesTheIpmAnswer) {
   ExpectBitIdentical(polished, plain, "rejected polish");
 }
 
-// A closed loop of MPC-shaped QPs (m = 2 and 7, the plant following the
-// polished solver): the finish and polish rounds that factor only the
-// stages at and below the last changed one give the bits of full sweeps,
-// with as many rounds and fewer factored stages; the finishes that needed
-// more than one round land on the tight solve's answer.
-TEST(RiccatiPolishTest, PartialRefactorKeepsTheBitsAndFinishesExactly) {
-  int multi_round_finishes = 0;
-  for (int m : {2, 7}) {
-    MpcShapedQpGenerator gen(m, 50, 43);
-    QpSolverOptions o, t;
+// Polish rounds that reuse the earlier rounds (factors of the unchanged
+// stages, a repeated held set ends the rounds) against rounds that factor
+// every stage and run to the limit, on closed loops: the MPC-shaped QPs (m
+// = 2 and 7, the plant following the polished solver; seed 48's 2-joint
+// loop has a finish whose rounds cycle at step 78) and the pushed mass.
+// Every answer has the same bits, no solve needs more rounds, fewer stages
+// are factored, and some solves stop early; the MPC-shaped finishes of
+// more than one round land on the 1e-13 solve's first input.
+TEST(RiccatiPolishTest, ReusedRoundsKeepTheBitsAndFinishExactly) {
+  int multi_round_finishes = 0, stopped_early = 0;
+  long stages_reused = 0, stages_full = 0;
+  struct Loop {
+    int m;  // 0: the pushed mass
+    uint64_t seed;
+    int steps;
+  };
+  for (const Loop& loop :
+       {Loop{0, 0, 40}, {2, 43, 40}, {7, 43, 40}, {2, 48, 80}}) {
+    const int m = loop.m;
+    MpcShapedQpGenerator gen(std::max(m, 1), 50, loop.seed);
+    OcpQp push = FlatPushQp(1e-3, 1.0, 0.3);
+    QpSolverOptions o;
     o.polish = true;
-    t.tolerance = 1e-13;
-    t.max_iterations = 200;
-    t.warm_start = false;
-    RiccatiIpmSolver partial(o), full(o), tight(t);
-    full.set_partial_refactor(false);
-    Eigen::VectorXd x = gen.initial_state();
-    long rounds_partial = 0, rounds_full = 0, stages_partial = 0,
-         stages_full = 0;
-    for (int s = 0; s < 40; ++s) {
-      const OcpQp qp = gen.Make(s, x);
-      const OcpQpSolution a = partial.Solve(qp);
+    RiccatiIpmSolver reused(o), full(o), tight(ColdOptions(false, 1e-13));
+    full.set_reuse_rounds(false);
+    Eigen::VectorXd x = m > 0 ? gen.initial_state() : push.x0;
+    for (int s = 0; s < loop.steps; ++s) {
+      if (m == 0) push.x0 = x;
+      const OcpQp qp = m > 0 ? gen.Make(s, x) : push;
+      const OcpQpSolution a = reused.Solve(qp);
       const OcpQpSolution b = full.Solve(qp);
-      ASSERT_EQ(a.status, QpStatus::kSolved) << "step " << s;
-      ExpectBitIdentical(a, b, "partial refactor, step " + std::to_string(s));
-      const RiccatiIpmSolver::Structure& sa = partial.last_structure();
+      ASSERT_EQ(a.status, QpStatus::kSolved) << "m=" << m << " step " << s;
+      ExpectBitIdentical(
+          a, b, "m=" + std::to_string(m) + " step " + std::to_string(s));
+      const RiccatiIpmSolver::Structure& sa = reused.last_structure();
       const RiccatiIpmSolver::Structure& sb = full.last_structure();
-      EXPECT_EQ(sa.polish_rounds, sb.polish_rounds) << "step " << s;
+      EXPECT_LE(sa.polish_rounds, sb.polish_rounds) << "step " << s;
       EXPECT_EQ(sb.polish_factored_stages, sb.polish_rounds * (qp.N + 1));
-      rounds_partial += sa.polish_rounds;
-      rounds_full += sb.polish_rounds;
-      stages_partial += sa.polish_factored_stages;
+      stopped_early += sa.polish_rounds < sb.polish_rounds;
+      stages_reused += sa.polish_factored_stages;
       stages_full += sb.polish_factored_stages;
-      if (sa.active_set_finish && sa.polish_rounds > 1) {
+      if (m > 0 && sa.active_set_finish && sa.polish_rounds > 1) {
         ++multi_round_finishes;
         const OcpQpSolution ref = tight.Solve(qp);
         ASSERT_EQ(ref.status, QpStatus::kSolved);
@@ -175,13 +188,16 @@ TEST(RiccatiPolishTest, PartialRefactorKeepsTheBitsAndFinishesExactly) {
                   1e-4)
             << "m=" << m << " step " << s;
       }
-      x = gen.Step(x, a.u[0]);
+      x = m > 0 ? gen.Step(x, a.u[0])
+                : Eigen::VectorXd(qp.A[0] * x + qp.B[0] * a.u[0]);
     }
-    std::cout << "m=" << m << ": rounds " << rounds_partial
-              << ", stages factored " << stages_partial << " (full sweeps "
-              << stages_full << ")\n";
-    EXPECT_LT(stages_partial, stages_full) << "m=" << m;
   }
+  std::cout << "stages factored " << stages_reused << " (full sweeps "
+            << stages_full << "), solves whose rounds stopped early "
+            << stopped_early << ", multi-round finishes "
+            << multi_round_finishes << "\n";
+  EXPECT_LT(stages_reused, stages_full);
+  EXPECT_GT(stopped_early, 0);
   EXPECT_GT(multi_round_finishes, 0);
 }
 

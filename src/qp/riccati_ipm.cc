@@ -345,8 +345,8 @@ void RiccatiIpmSolver::set_exact_residuals(bool enabled) {
   impl_->set_exact_residuals(enabled);
 }
 
-void RiccatiIpmSolver::set_partial_refactor(bool enabled) {
-  impl_->set_partial_refactor(enabled);
+void RiccatiIpmSolver::set_reuse_rounds(bool enabled) {
+  impl_->set_reuse_rounds(enabled);
 }
 
 void RiccatiIpmSolver::set_kernel_isa(KernelIsa isa) {

@@ -78,10 +78,13 @@ class RiccatiIpmSolver : public QpSolver {
   // after a step they are scaled by (1 - alpha), recomputed only at the
   // start and to confirm convergence); tests compare the two.
   void set_exact_residuals(bool enabled);
-  // Polish rounds factor only the stages at and below the last one whose
-  // held set changed (default on; the same bits as a full sweep); off
-  // factors every stage every round (tests compare the two).
-  void set_partial_refactor(bool enabled);
+  // Polish rounds reuse what the earlier rounds of the same polish found
+  // (default on, the same bits as without): a round factors only the
+  // stages at and below the last one whose held set changed, and a held
+  // set that an earlier round started from ends the rounds (a round is a
+  // function of its set, so they would repeat). Off: every round factors
+  // every stage, and all rounds run (tests compare the two).
+  void set_reuse_rounds(bool enabled);
   // The dense kernels' instruction-set path (kernel_isa.h; default
   // ActiveKernelIsa()). Throws std::invalid_argument for kAvx2Fma on a CPU
   // without AVX2 and FMA.

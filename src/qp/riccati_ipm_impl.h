@@ -51,7 +51,7 @@ class RiccatiIpmSolver::Impl {
   const Structure& structure() const { return structure_; }
   void set_fixed_kernels(bool enabled) { opt_.fixed_kernels = enabled; }
   void set_exact_residuals(bool enabled) { opt_.exact_residuals = enabled; }
-  void set_partial_refactor(bool enabled) { opt_.partial_refactor = enabled; }
+  void set_reuse_rounds(bool enabled) { opt_.reuse_rounds = enabled; }
   void set_kernel_isa(KernelIsa isa) { opt_.isa = isa; }
   KernelIsa kernel_isa() const { return opt_.isa; }
 

@@ -106,7 +106,7 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   // factors of the stages above are this polish's.
   bool factored = false;
   auto solve = [&](bool factor, bool strict) {
-    int top = factored && opt_.partial_refactor ? -1 : dim_.N;
+    int top = factored && opt_.reuse_rounds ? -1 : dim_.N;
     for (size_t e = 0; e < n; ++e) {
       const Row& row = ineq_.rows[e];
       const signed char side = polish_.side[e];
@@ -177,7 +177,18 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   };
   bool ok = false;
   const int rounds = seeded ? kFinishRounds : kPolishRounds;
+  polish_.history.resize(static_cast<size_t>(rounds) * n);
   for (int round = 0; round < rounds && !ok; ++round) {
+    // Everything a round computes follows from the held set it starts
+    // from (the iterate is the same): a set seen before would repeat that
+    // round's failure and its successors', so the rounds stop here.
+    signed char* set = polish_.history.data() + round * n;
+    std::copy(polish_.side.begin(), polish_.side.end(), set);
+    bool repeated = false;
+    for (int r = 0; r < round && opt_.reuse_rounds && !repeated; ++r) {
+      repeated = std::equal(set, set + n, polish_.history.data() + r * n);
+    }
+    if (repeated) break;
     for (size_t e = 0; e < n; ++e) {
       const signed char side = polish_.side[e];
       polish_.target[e] = side == kLower   ? ineq_.rows[e].lo

@@ -197,6 +197,9 @@ struct Scratch {
 struct PolishWork {
   std::vector<signed char> side;
   std::vector<double> target;
+  // The held sets the rounds of one polish started from, one after another
+  // (rounds x rows).
+  std::vector<signed char> history;
 };
 
 // What is kept from one solve to the next while qp.changed allows it
@@ -216,7 +219,7 @@ struct Options {
   IpmOptions ipm;
   bool fixed_kernels = true;     // RiccatiIpmSolver::set_fixed_kernels
   bool exact_residuals = false;  // RiccatiIpmSolver::set_exact_residuals
-  bool partial_refactor = true;  // RiccatiIpmSolver::set_partial_refactor
+  bool reuse_rounds = true;      // RiccatiIpmSolver::set_reuse_rounds
   // The dense kernels' instruction-set path (RiccatiIpmSolver::
   // set_kernel_isa; ActiveKernelIsa() by default).
   KernelIsa isa = KernelIsa::kPortable;
