@@ -590,7 +590,9 @@ TEST_F(SweepRunnerTest, AnEditedStoredResultIsRunAgain) {
 // a resume: the summary is the one of a sweep never interrupted.
 TEST_F(SweepRunnerTest, AKilledSweepResumesToTheSameSummary) {
   layout_folders_ = false;
-  const std::vector<std::string> grid = {"controller.md=0.5:2:10"};
+  // 300 variants: long enough (a few hundred ms on 2 workers) that the kill
+  // lands mid-way even when the machine is loaded.
+  const std::vector<std::string> grid = {"controller.md=0.5:2:50"};
   const std::string clean = Run("clean", 2, grid);
   const SweepPlan plan = LoadSweepPlan(spec_, grid, {}, {});
   SweepOptions often = Options("k", 2);
@@ -601,7 +603,7 @@ TEST_F(SweepRunnerTest, AKilledSweepResumesToTheSameSummary) {
     RunSweep(plan, often);
     _exit(0);
   }
-  // Killed once some rows are committed, well before the 60 are.
+  // Killed once some rows are committed, well before the 300 are.
   int64_t rows = 0;
   for (int i = 0; i < 4000 && rows < 10; ++i) {
     usleep(1000);
