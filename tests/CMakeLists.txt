@@ -29,7 +29,7 @@ set(ORTHOLAB_TESTS_experiment compose compute_timer environment fixator_model ha
                               xmate_model)
 set(ORTHOLAB_TESTS_report check identity pivot report_identify report_page report_robust result
                           results_dir results_store shipped_metrics store_query
-                          table)
+                          summary_folder table)
 set(ORTHOLAB_TESTS_sweep fit pareto slurm sweep_merge sweep_plan_io sweep_runner sweep_spec
                         sweep_summary tune
                         worker_pool)

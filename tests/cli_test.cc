@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
+#include <tuple>
 
 #include "cli_test_util.h"
 #include "controllers/impedance.h"
@@ -481,6 +482,92 @@ TEST(CliTest, OutputFilesAreMode0644UnderATightUmask) {
 
 namespace ortholab {
 namespace {
+
+// merge --summaries, as sweep's: auto writes the pair for a plan of at most
+// 20 000 variants, never writes none (and removes the one a merge in place
+// would leave stale), `ortholab summary` then writes the same bytes; an
+// unknown policy is exit 2 before anything is written.
+TEST(CliTest, MergeWritesItsSummariesAsSweepDoes) {
+  TempDir dir;
+  const std::string sweep = std::string("sweep ") + kExperiment +
+                            " --grid controller.kd=100:3000:4 --set "
+                            "duration=0.05 --jobs 1 --quiet --out ";
+  for (const char* k : {"0", "1"})
+    ASSERT_EQ(RunCli(dir, sweep + dir.File(std::string("s") + k) + " --shard " +
+                              k + "/2")
+                  .code,
+              0);
+  const std::string shards = dir.File("s0") + " " + dir.File("s1");
+  Cli r = RunCli(dir, "merge " + shards + " --out " + dir.File("auto"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(testing::Contains(r.out, "auto/summary.csv")) << r.out;
+  ASSERT_TRUE(fs::exists(dir.File("auto/summary.json")));
+  r = RunCli(dir, "merge " + shards + " --out " + dir.File("never") +
+                      " --summaries never");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(testing::Contains(r.out, "`ortholab summary ")) << r.out;
+  EXPECT_TRUE(fs::exists(dir.File("never/results.sqlite")));
+  EXPECT_FALSE(fs::exists(dir.File("never/summary.json")));
+  EXPECT_FALSE(fs::exists(dir.File("never/summary.csv")));
+  ASSERT_EQ(RunCli(dir, "summary " + dir.File("never")).code, 0);
+  for (const char* name : {"summary.csv", "summary.json"})
+    EXPECT_EQ(ReadAll(dir.File(std::string("never/") + name)),
+              ReadAll(dir.File(std::string("auto/") + name)))
+        << name;
+  // In place with never: the earlier pair would be stale, so it goes.
+  r = RunCli(dir, "merge " + dir.File("auto") + " --out " + dir.File("auto") +
+                      " --summaries never");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_FALSE(fs::exists(dir.File("auto/summary.json")));
+  EXPECT_FALSE(fs::exists(dir.File("auto/summary.csv")));
+  r = RunCli(dir, "merge " + shards + " --out " + dir.File("always") +
+                      " --summaries always");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(ReadAll(dir.File("always/summary.json")),
+            ReadAll(dir.File("never/summary.json")));
+  r = RunCli(dir, "merge " + shards + " --out " + dir.File("bad") +
+                      " --summaries sometimes");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_TRUE(testing::Contains(r.err, "--summaries")) << r.err;
+  EXPECT_FALSE(fs::exists(dir.File("bad")));
+}
+
+// `check` and `report` over a sweep written without its summaries read its
+// store: the same check table and the same page as with the summaries.
+TEST(CliTest, CheckAndReportReadAStoreOnlySweep) {
+  TempDir dir;
+  ASSERT_EQ(RunCli(dir, std::string("sweep ") + kExperiment +
+                            " --grid controller.kd=100:3000:3 --set "
+                            "duration=0.05 --jobs 1 --quiet --out " +
+                            dir.File("r/s"))
+                .code,
+            0);
+  const nlohmann::json summary =
+      nlohmann::json::parse(ReadAll(dir.File("r/s/summary.json")));
+  const std::string id = summary["variants"][1]["id"];
+  const std::string thresholds =
+      dir.Write("t.json", R"({"checks": [{"experiment": "s/)" + id +
+                              R"(", "metric": "steady_error", "max": 1000},
+                   {"experiment": "s/)" +
+                              id + R"(", "status": "ok"}]})");
+  auto both = [&] {
+    const Cli check = RunCli(dir, "check " + thresholds + " " + dir.File("r"));
+    const Cli report = RunCli(dir, "report " + dir.File("r") + " --out " +
+                                       dir.File("page.md") + " --no-plots");
+    EXPECT_EQ(report.code, 0) << report.err;
+    return std::make_tuple(check.code, check.out, ReadAll(dir.File("page.md")));
+  };
+  const auto with_summaries = both();
+  EXPECT_EQ(std::get<0>(with_summaries), 0) << std::get<1>(with_summaries);
+  EXPECT_TRUE(
+      testing::Contains(std::get<1>(with_summaries), "2 passed, 0 failed"))
+      << std::get<1>(with_summaries);
+  EXPECT_TRUE(testing::Contains(std::get<2>(with_summaries), "Sweep: s"))
+      << std::get<2>(with_summaries);
+  fs::remove(dir.File("r/s/summary.json"));
+  fs::remove(dir.File("r/s/summary.csv"));
+  EXPECT_EQ(both(), with_summaries);
+}
 
 TEST(CliCheckTest, ExitCodesPassFailMissingAndBadInput) {
   TempDir dir;

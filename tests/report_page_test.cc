@@ -1,6 +1,7 @@
 #include "report/report_page.h"
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <filesystem>
 #include <regex>
@@ -16,6 +17,7 @@
 #include "papers/paper_table.h"
 #include "report/report_figures.h"
 #include "report/result.h"
+#include "report/results_store.h"
 #include "sealed_result.h"
 #include "sleepy_controller.h"
 #include "sweep/sweep_runner.h"
@@ -54,6 +56,28 @@ class ReportPageTest : public ::testing::Test {
     o.out = dir_.File(out);
     o.format = format;
     return o;
+  }
+
+  // A 2 x 2 sweep with its own pivot (md = -1: two error variants) into
+  // results/NAME, with its summaries.
+  SweepOptions RunPivotSweep(const std::string& name, bool layout_folders) {
+    dir_.Write("base.json", R"({
+      "name": "spring_sweep", "model": "spring.xml", "duration": 0.3,
+      "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800},
+      "reference": {"type": "step", "final": 40},
+      "metrics": {"signal": "force", "reference": "ref"}})");
+    const std::string file = dir_.Write("s.json", R"({"base": "base.json",
+      "sweep": {"grid": {"controller.kd": [200, 800], "controller.md": [1, -1]}},
+      "pivot": {"rows": "controller.kd", "metrics": ["steady_error"],
+                "title": "stiffness"}})");
+    SweepOptions so;
+    so.out_dir = results_ + "/" + name;
+    so.jobs = 1;
+    so.progress = false;
+    so.layout_folders = layout_folders;
+    RunSweep(LoadSweepPlan(file, {}, {}, {}), so);
+    WriteSweepSummary(so.out_dir);
+    return so;
   }
 
   TempDir dir_;
@@ -373,24 +397,8 @@ TEST_F(ReportPageTest, MissingPlotterIsSaidInThePage) {
 }
 
 TEST_F(ReportPageTest, SweepsHaveTheirPivotAndStatusCounts) {
-  dir_.Write("base.json", R"({
-    "name": "spring_sweep", "model": "spring.xml", "duration": 0.3,
-    "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800},
-    "reference": {"type": "step", "final": 40},
-    "metrics": {"signal": "force", "reference": "ref"}})");
-  const std::string file = dir_.Write("s.json", R"({"base": "base.json",
-    "sweep": {"grid": {"controller.kd": [200, 800], "controller.md": [1, -1]}},
-    "pivot": {"rows": "controller.kd", "metrics": ["steady_error"],
-              "title": "stiffness"}})");
-  SweepOptions so;
-  so.out_dir = results_ + "/sweep_kd";
-  so.jobs = 1;
-  so.progress = false;
-  // The report reads each variant's folder (a store reader is issue 34's
-  // CollectResults).
-  so.layout_folders = true;
-  RunSweep(LoadSweepPlan(file, {}, {}, {}), so);
-  WriteSweepSummary(so.out_dir);
+  // Each variant with its folder (result.json, timing.json), linked.
+  const SweepOptions so = RunPivotSweep("sweep_kd", true);
   ReportOptions o = Options("report.md", ReportFormat::kMarkdown);
   o.plots = false;
   WriteReport(o);
@@ -429,6 +437,44 @@ TEST_F(ReportPageTest, SweepsHaveTheirPivotAndStatusCounts) {
     EXPECT_NE(page.find(text), std::string::npos) << text << "\n" << page;
   EXPECT_EQ(ReadAll(so.out_dir + "/summary.json").find("p99"),
             std::string::npos);
+}
+
+// A sweep written without its summaries (`--summaries never`, or auto above
+// 20 000 variants) is found by its store and shown from the store's export:
+// the same page as with the summaries; a tampered row is refused.
+TEST_F(ReportPageTest, AStoreOnlySweepIsShownAsWithItsSummaries) {
+  const SweepOptions so = RunPivotSweep("sweep_store", false);
+  ReportOptions o = Options("report.md", ReportFormat::kMarkdown);
+  o.plots = false;
+  o.write_summary = [](const std::string& dir, const std::string& dest) {
+    WriteSweepSummary(dir, dest);
+  };
+  const std::string with_summaries = BuildReportPage(o);
+  EXPECT_NE(with_summaries.find("Sweep: sweep_store (stiffness)"),
+            std::string::npos)
+      << with_summaries;
+  EXPECT_NE(with_summaries.find("4 variants: 2 error, 2 ok."),
+            std::string::npos)
+      << with_summaries;
+  // The variants have no folder: nothing to link to.
+  EXPECT_EQ(with_summaries.find("](results/sweep_store/"), std::string::npos)
+      << with_summaries;
+  RemoveSummaries(so.out_dir);
+  EXPECT_EQ(BuildReportPage(o), with_summaries);
+  EXPECT_FALSE(fs::exists(so.out_dir + "/summary.json"));
+  // A row's params edited in the store (its checksum not): refused, named.
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open((so.out_dir + "/" + kStoreFileName).c_str(), &db),
+            SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "UPDATE runs SET params = '[9, 9]' WHERE idx = 1",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(db);
+  const InputError e = testing::ErrorOf([&] { BuildReportPage(o); });
+  EXPECT_NE(e.file().find(kStoreFileName + std::string(" (variant ")),
+            std::string::npos)
+      << e.what();
+  EXPECT_EQ(e.path(), "timing, params, id or folder") << e.what();
 }
 
 // A run of another signal and unit gets its own comparison table: no "best"

@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <poll.h>
 #include <signal.h>
 #include <sqlite3.h>
 #include <sys/wait.h>
@@ -586,39 +587,53 @@ TEST_F(SweepRunnerTest, AnEditedStoredResultIsRunAgain) {
   ExpectResumeRestores(1, 5, clean);
 }
 
-// kill -9 of a sweep (its parent, and so its workers) at some moment, then
-// a resume: the summary is the one of a sweep never interrupted.
+// kill -9 of a sweep (its parent, and so its workers) in the middle of a
+// transaction, then a resume: the summary is the one of a sweep never
+// interrupted. Deterministic whatever the load: the sweep commits every 8
+// rows (never by time) and stops itself after its 20th variant (16 rows
+// committed, 4 in the open transaction), where it is killed.
 TEST_F(SweepRunnerTest, AKilledSweepResumesToTheSameSummary) {
   layout_folders_ = false;
-  // 300 variants: long enough (a few hundred ms on 2 workers) that the kill
-  // lands mid-way even when the machine is loaded.
-  const std::vector<std::string> grid = {"controller.md=0.5:2:50"};
+  const std::vector<std::string> grid = {"controller.md=0.5:2:10"};  // 60
   const std::string clean = Run("clean", 2, grid);
   const SweepPlan plan = LoadSweepPlan(spec_, grid, {}, {});
-  SweepOptions often = Options("k", 2);
-  often.commit_s = 0.01;  // rows on disk early, so the kill comes mid-way
+  constexpr int64_t kKillAfterVariants = 20, kKillCommitRows = 8;
+  SweepOptions stopping = Options("k", 2);
+  stopping.commit_rows = kKillCommitRows;
+  stopping.commit_s = 1e9;
+  int ready[2];
+  ASSERT_EQ(::pipe(ready), 0);
+  stopping.on_variant = [&](int64_t done, int64_t, bool) {
+    if (done != kKillAfterVariants) return;
+    const char byte = 1;
+    if (::write(ready[1], &byte, 1) != 1) _exit(3);
+    for (;;) ::pause();  // until the kill
+  };
   const pid_t child = fork();
   ASSERT_GE(child, 0);
   if (child == 0) {
-    RunSweep(plan, often);
+    ::close(ready[0]);
+    RunSweep(plan, stopping);
     _exit(0);
   }
-  // Killed once some rows are committed, well before the 300 are.
-  int64_t rows = 0;
-  for (int i = 0; i < 4000 && rows < 10; ++i) {
-    usleep(1000);
-    try {
-      rows = ResultsStore::OpenReadOnly(dir_.File("k")).Count();
-    } catch (const InputError&) {
-    }
-  }
+  ::close(ready[1]);
+  pollfd wait{ready[0], POLLIN, 0};
+  const int polled = ::poll(&wait, 1, 60000);
+  char byte = 0;
+  const bool stopped = polled == 1 && ::read(ready[0], &byte, 1) == 1;
+  ::close(ready[0]);
   ASSERT_EQ(::kill(child, SIGKILL), 0);
   int status = 0;
   ASSERT_EQ(waitpid(child, &status, 0), child);
-  ASSERT_TRUE(WIFSIGNALED(status)) << "the sweep ended before it was killed";
+  ASSERT_TRUE(stopped) << "the sweep ended before its 20th variant";
+  ASSERT_TRUE(WIFSIGNALED(status));
+  // The open transaction's 4 rows are lost, the committed 16 are whole.
+  const int64_t committed =
+      kKillAfterVariants / kKillCommitRows * kKillCommitRows;
+  EXPECT_EQ(ResultsStore::OpenReadOnly(dir_.File("k")).VerifyRows(), committed);
   const SweepOutcome resumed = RunSweep(plan, Options("k", 2));
-  EXPECT_GT(resumed.skipped, 0);
-  EXPECT_GT(resumed.ran, 0);
+  EXPECT_EQ(resumed.skipped, committed);
+  EXPECT_EQ(resumed.ran, 60 - committed);
   WriteSweepSummary(dir_.File("k"));
   EXPECT_EQ(ReadAll(dir_.File("k/summary.csv")), clean);
   EXPECT_EQ(ReadAll(dir_.File("k/summary.json")),

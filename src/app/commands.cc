@@ -23,9 +23,11 @@
 #include "report/result.h"
 #include "report/results_dir.h"
 #include "report/results_store.h"
+#include "report/summary_folder.h"
 #include "report/table.h"
 #include "sweep/evaluate.h"
 #include "sweep/slurm.h"
+#include "sweep/sweep_merge.h"
 #include "sweep/sweep_runner.h"
 #include "sweep/tune.h"
 #include "sweep/worker_pool.h"
@@ -201,41 +203,11 @@ int CommandMetrics(const MetricsOptions& o) {
 
 namespace {
 
-// A sweep folder whose summary files were not written (`--summaries`):
-// its store's export into a temporary folder, removed afterwards, for the
-// readers of summary.json (the pivot). Other folders: themselves.
-class SummaryFolder {
- public:
-  explicit SummaryFolder(const std::string& dir) : path_(dir) {
-    namespace fs = std::filesystem;
-    std::error_code ec;
-    if (fs::is_regular_file(fs::path(dir) / "summary.json", ec) ||
-        !ResultsStore::Exists(dir) ||
-        !fs::is_regular_file(fs::path(dir) / "sweep.json", ec))
-      return;
-    std::string tmp =
-        (fs::temp_directory_path() / "ortholab-summary-XXXXXX").string();
-    if (::mkdtemp(tmp.data()) == nullptr)
-      throw WriteError("cannot create a temporary folder for the summary");
-    temporary_ = tmp;
-    try {
-      WriteSweepSummary(dir, tmp);
-      path_ = tmp;
-    } catch (const InputError&) {
-      // A shard's store (variants missing): read as a folder of results.
-    }
-  }
-  ~SummaryFolder() {
-    std::error_code ec;
-    if (!temporary_.empty()) std::filesystem::remove_all(temporary_, ec);
-  }
-  SummaryFolder(const SummaryFolder&) = delete;
-  SummaryFolder& operator=(const SummaryFolder&) = delete;
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_, temporary_;
-};
+// The summary writer of the sweep layer, for the report layer's readers of
+// a sweep without its summary pair (report/summary_folder.h).
+void WriteSummaryInto(const std::string& dir, const std::string& dest) {
+  WriteSweepSummary(dir, dest);
+}
 
 }  // namespace
 
@@ -259,18 +231,16 @@ int CommandTable(const TableOptions& o) {
     p.aggregate = ParseAggregate(o.aggregate);
     p.ok_only = !o.all_variants;
     p.lower_is_better = !o.higher_is_better;
-    const SummaryFolder summary(o.dirs[0]);
+    const SummaryFolder summary(o.dirs[0], WriteSummaryInto);
     std::printf("%s", PivotTable(summary.path(), p, format).c_str());
     return kExitOk;
   }
   if (!o.cols.empty()) throw InputError("--cols", "", "needs --rows");
   // A sweep folder alone: its own pivot (the sweep file's `pivot`).
-  std::error_code ec;
   if (o.dirs.size() == 1 && o.results.empty() && !o.timing &&
       o.verdicts.empty()) {
-    const SummaryFolder summary(o.dirs[0]);
-    if (std::filesystem::is_regular_file(
-            std::filesystem::path(summary.path()) / "summary.json", ec)) {
+    const SummaryFolder summary(o.dirs[0], WriteSummaryInto);
+    if (summary.has_summary()) {
       PivotHint hint = ReadPivotHint(summary.path());
       if (hint.from_sweep_file) {
         if (!o.metrics.empty()) hint.options.metrics = o.metrics;
@@ -315,6 +285,7 @@ int CommandReport(const ReportCommandOptions& o) {
   SetPaperTables(&r);
   r.tune_dirs = o.tunes;
   r.plots = !o.no_plots;
+  r.write_summary = WriteSummaryInto;
   WriteReport(r);
   return kExitOk;
 }
@@ -410,9 +381,13 @@ int CommandTune(const TuneCommandOptions& o) {
 }
 
 int CommandMerge(const MergeOptions& o) {
-  MergeSweeps(o.inputs, o.out_dir);
-  std::printf("merged %zu folder(s) -> %s/summary.csv\n", o.inputs.size(),
-              o.out_dir.c_str());
+  const bool summarised =
+      MergeSweeps(o.inputs, o.out_dir, ParseSummaryPolicy(o.summaries));
+  std::printf("merged %zu folder(s) -> %s\n", o.inputs.size(),
+              (summarised ? o.out_dir + "/summary.csv"
+                          : o.out_dir + "/results.sqlite (`ortholab summary " +
+                                o.out_dir + "` writes summary.csv)")
+                  .c_str());
   return kExitOk;
 }
 

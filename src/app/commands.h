@@ -106,6 +106,7 @@ int CommandSummary(const SummaryOptions& o);
 struct MergeOptions {
   std::vector<std::string> inputs;
   std::string out_dir;
+  std::string summaries = "auto";  // auto, always, never (SummaryPolicy)
 };
 int CommandMerge(const MergeOptions& o);
 

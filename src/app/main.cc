@@ -439,6 +439,10 @@ void AddMerge(Cli& cli) {
                           [o] { return CommandMerge(*o); });
   cmd->add_option("inputs", o->inputs, "shard output folders")->required();
   cmd->add_option("--out", o->out_dir, "merged folder")->required();
+  cmd->add_option("--summaries", o->summaries,
+                  "when to write summary.csv/summary.json: auto (a plan of "
+                  "at most 20000 variants, the default), always, never "
+                  "(`ortholab summary DIR` writes them later)");
 }
 
 void AddSummary(Cli& cli) {

@@ -6,6 +6,7 @@
 #include <cctype>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <set>
 #include <utility>
 
@@ -267,10 +268,12 @@ void PaperSection(ReportPage* page, const std::string& md) {
 struct SweepInfo {
   fs::path dir;
   std::string rel;
+  // Where its summary pair is: DIR, or its store's temporary export.
+  std::shared_ptr<const SummaryFolder> summary;
 };
 
 void SweepSection(Context* cx, ReportPage* page, const SweepInfo& s) {
-  const fs::path summary = s.dir / "summary.json";
+  const fs::path summary = fs::path(s.summary->path()) / "summary.json";
   const Json doc = ReadJsonFile(summary.string());
   VerifySummaryPair(summary.string(), doc);
   const PivotHint hint = PivotHintOf(doc, summary.string());
@@ -288,7 +291,7 @@ void SweepSection(Context* cx, ReportPage* page, const SweepInfo& s) {
   if (cx->can_plot) {
     BeginFigures(page);
     for (const FigurePlan& plan :
-         SweepFigures(doc, hint, s.dir.string(), s.rel)) {
+         SweepFigures(doc, hint, s.summary->path(), s.rel)) {
       cx->Figure(page, plan);
     }
     std::string key = s.rel;
@@ -477,7 +480,8 @@ std::string BuildReportPage(const ReportOptions& o) {
     std::sort(cx.loose_figures.begin(), cx.loose_figures.end());
   }
 
-  // Sweeps (a summary.json beside a sweep.json), and the runs outside them.
+  // Sweeps (a sweep.json with its summary pair or store), and the runs
+  // outside them.
   std::vector<SweepInfo> sweeps;
   std::vector<TuningInfo> tunings, fronts, fit_dirs;
   for (auto it = fs::recursive_directory_iterator(o.results_dir);
@@ -487,11 +491,16 @@ std::string BuildReportPage(const ReportOptions& o) {
       it.disable_recursion_pending();
       continue;
     }
-    if (it->path().filename() == "summary.json" && it->is_regular_file() &&
-        fs::is_regular_file(it->path().parent_path() / "sweep.json")) {
+    // A sweep: its summary pair beside its plan, or its store (the
+    // summaries not written: read from the store's export).
+    if (it->path().filename() == "sweep.json" && it->is_regular_file()) {
       const fs::path dir = it->path().parent_path();
-      sweeps.push_back(
-          {dir, fs::relative(dir, o.results_dir).generic_string()});
+      auto summary =
+          std::make_shared<const SummaryFolder>(dir.string(), o.write_summary);
+      if (summary->has_summary())
+        sweeps.push_back({dir,
+                          fs::relative(dir, o.results_dir).generic_string(),
+                          std::move(summary)});
     }
     const std::string file = it->path().filename().string();
     // A fit (`ortholab fit`): fit.json beside its history.json.

@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "report/summary_folder.h"
+
 namespace ortholab {
 
 enum class ReportFormat { kHtml, kMarkdown };
@@ -43,6 +45,11 @@ struct ReportOptions {
   // Folders holding `ortholab tune` outputs (best.json, at any depth): one
   // table row per tuning, start and best objective and the best parameters.
   std::vector<std::string> tune_dirs;
+  // Writes a sweep's summary pair from its store (WriteSweepSummary, in the
+  // sweep layer above this one): a sweep folder without summary.json (its
+  // summaries not written) is shown from that export, as with them. Needed
+  // when the results hold such a sweep.
+  SummaryWriter write_summary;
   bool plots = true;
   // The plotting script and interpreter; empty: scripts/plot under
   // DataDir() (core/paths.h) and /usr/bin/python3.

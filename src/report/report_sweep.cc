@@ -65,6 +65,16 @@ std::optional<size_t> BestVariant(const Json& summary, const PivotHint& hint) {
   return best;
 }
 
+// The link to a variant's result.json from the page; "" when the variant
+// has no folder (a store's row: nothing on disk to link to).
+std::string VariantHref(const fs::path& dir, const std::string& id,
+                        const fs::path& page_dir) {
+  const fs::path file = dir / id / "result.json";
+  std::error_code ec;
+  if (id.empty() || !fs::is_regular_file(file, ec)) return "";
+  return UrlPath(file.lexically_relative(page_dir).generic_string());
+}
+
 // Whether every variant's value of `path` is a number.
 bool NumericAxis(const Json& summary, const std::string& path) {
   const Json& vs = Variants(summary);
@@ -96,13 +106,14 @@ void SweepOverview(ReportPage* page, const Json& summary, const PivotHint& hint,
   const Json& v = Variants(summary)[*best];
   const std::string key = FirstMetric(hint);
   const std::string id = v.value("id", "");
-  const std::string href = UrlPath(
-      (dir / id / "result.json").lexically_relative(page_dir).generic_string());
+  const std::string href = VariantHref(dir, id, page_dir);
   const std::string text =
       "Best variant (" +
       std::string(hint.options.lower_is_better ? "lowest " : "highest ") + key +
       " = " + CellText(*Metric(v, key)) + "): " + Params(v) + "; run ";
-  if (page->Html()) {
+  if (href.empty()) {
+    page->Paragraph(text + id + ".");
+  } else if (page->Html()) {
     page->Raw("<p>" + HtmlEscape(text) + "<a href=\"" + HtmlEscape(href) +
               "\">" + HtmlEscape(id) + "</a>.</p>\n");
   } else {
@@ -213,9 +224,7 @@ void SweepVariantsTable(ReportPage* page, const Json& summary,
     const std::string id = v.value("id", "");
     TableCell idc{id.substr(0, 8)};
     idc.title = id;
-    idc.href = UrlPath((dir / id / "result.json")
-                           .lexically_relative(page_dir)
-                           .generic_string());
+    idc.href = VariantHref(dir, id, page_dir);
     std::vector<TableCell> row = {idc};
     const Json params = v.value("params", Json::object());
     for (const std::string& p : paths) {

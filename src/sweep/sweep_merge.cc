@@ -1,4 +1,6 @@
 // The merge (MergeSweeps) of sweep/sweep_runner.h.
+#include "sweep/sweep_merge.h"
+
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -99,11 +101,24 @@ std::string WithoutTrailingSlashes(std::string path) {
   return path;
 }
 
+// The merged summary pair written when `summaries` says so for a plan of
+// `size` variants, else removed (stale once the merge adds rows).
+bool FinishSummary(const std::string& dest, SummaryPolicy summaries,
+                   int64_t size) {
+  if (!WritesSummaries(summaries, size)) {
+    RemoveSummaries(dest);
+    return false;
+  }
+  WriteSweepSummary(dest);
+  return true;
+}
+
 // Copies the variants `source` picks (input index per plan row, -1: none)
-// into `dest`, then the plan and the summary.
-void WriteMerged(const std::vector<std::string>& inputs,
+// into `dest`, then the plan and the summary (per `summaries`).
+bool WriteMerged(const std::vector<std::string>& inputs,
                  const std::vector<int>& source, const std::string& plan_text,
-                 bool plan_present, const std::string& dest) {
+                 bool plan_present, SummaryPolicy summaries,
+                 const std::string& dest) {
   RemoveOrphanTemporaries(dest);
   PlanReader plan(inputs[0]);
   size_t k = 0;
@@ -113,7 +128,7 @@ void WriteMerged(const std::vector<std::string>& inputs,
                   (fs::path(dest) / row.id).string());
   }
   if (!plan_present) WriteFileAtomic(PlanPath(dest), plan_text);
-  WriteSweepSummary(dest);
+  return FinishSummary(dest, summaries, static_cast<int64_t>(k));
 }
 
 }  // namespace
@@ -263,10 +278,11 @@ StoreSources CheckStores(const std::vector<std::string>& inputs,
 
 // The rows `in` picks into dest's store (with their variant folders: a
 // trace, or today's run folder with --layout folders), then the plan and
-// the summary.
-void WriteMergedStores(const std::vector<std::string>& inputs,
+// the summary (per `summaries`).
+bool WriteMergedStores(const std::vector<std::string>& inputs,
                        const StoreSources& in, const std::string& plan_text,
-                       bool plan_present, const std::string& dest) {
+                       bool plan_present, SummaryPolicy summaries,
+                       const std::string& dest) {
   RemoveOrphanTemporaries(dest);
   {
     Json meta = Json::object();
@@ -294,7 +310,7 @@ void WriteMergedStores(const std::vector<std::string>& inputs,
     out.Commit();
   }
   if (!plan_present) WriteFileAtomic(PlanPath(dest), plan_text);
-  WriteSweepSummary(dest);
+  return FinishSummary(dest, summaries, static_cast<int64_t>(in.source.size()));
 }
 
 // The staging folders (PREFIX + 6 characters of mkdtemp) of earlier merges
@@ -319,7 +335,12 @@ void RemoveStaleStaging(const fs::path& parent, const std::string& prefix) {
 }  // namespace
 
 void MergeSweeps(const std::vector<std::string>& inputs,
-                 const std::string& out_dir_arg) {
+                 const std::string& out_dir) {
+  MergeSweeps(inputs, out_dir, SummaryPolicy::kAuto);
+}
+
+bool MergeSweeps(const std::vector<std::string>& inputs,
+                 const std::string& out_dir_arg, SummaryPolicy summaries) {
   if (inputs.empty())
     throw InputError("", "merge", "expected at least one input folder");
   const std::string out_dir = WithoutTrailingSlashes(out_dir_arg);
@@ -340,27 +361,28 @@ void MergeSweeps(const std::vector<std::string>& inputs,
   if (dest_plan && *dest_plan != identity) PlanClash(out_dir, false);
   // Shard stores (a sweep with a results store) or run folders (a sweep
   // of --layout folders by an older ortholab, or one without a store).
-  std::function<void(const std::string&, bool)> write;
+  std::function<bool(const std::string&, bool)> write;
   if (std::any_of(inputs.begin(), inputs.end(), ResultsStore::Exists)) {
     auto stores = std::make_shared<StoreSources>(CheckStores(inputs, out_dir));
-    write = [&inputs, &plan_text, stores](const std::string& dest,
-                                          bool plan_present) {
-      WriteMergedStores(inputs, *stores, plan_text, plan_present, dest);
+    write = [&inputs, &plan_text, stores, summaries](const std::string& dest,
+                                                     bool plan_present) {
+      return WriteMergedStores(inputs, *stores, plan_text, plan_present,
+                               summaries, dest);
     };
   } else {
     auto source =
         std::make_shared<std::vector<int>>(CheckFolders(inputs, out_dir));
-    write = [&inputs, &plan_text, source](const std::string& dest,
-                                          bool plan_present) {
-      WriteMerged(inputs, *source, plan_text, plan_present, dest);
+    write = [&inputs, &plan_text, source, summaries](const std::string& dest,
+                                                     bool plan_present) {
+      return WriteMerged(inputs, *source, plan_text, plan_present, summaries,
+                         dest);
     };
   }
   std::error_code ec;
   if (fs::exists(fs::symlink_status(out_dir, ec))) {
     // Into an existing folder (or in place): only complete run folders are
     // added, each in the run-folder order, then the plan and the summary.
-    write(out_dir, dest_plan.has_value());
-    return;
+    return write(out_dir, dest_plan.has_value());
   }
   // Into a new folder: built beside it and renamed into place at the end,
   // so a failed merge leaves nothing.
@@ -382,10 +404,11 @@ void MergeSweeps(const std::vector<std::string>& inputs,
   ::umask(mask);
   ::chmod(staging.c_str(), 0777 & ~mask);
   try {
-    write(staging, false);
+    const bool summarised = write(staging, false);
     if (std::rename(staging.c_str(), out_dir.c_str()) != 0)
       throw std::runtime_error("cannot rename into " + out_dir + ": " +
                                std::strerror(errno));
+    return summarised;
   } catch (...) {
     fs::remove_all(staging, ec);
     throw;
