@@ -275,6 +275,44 @@ void RiccatiIpmSolver::Impl::GradientFromRho() {
   }
 }
 
+namespace {
+
+// Eigen sends a fixed-size matrix-vector product with both sizes >= 8
+// (EIGEN_CACHEFRIENDLY_PRODUCT_THRESHOLD) to its dynamic-size gemv kernel;
+// the two below do the same arithmetic inline at fixed sizes, so their bits
+// are those of `dst.noalias() += m * v` and `dst.noalias() += m' * v`.
+constexpr bool UsesGemv(int rows, int depth) { return rows >= 8 && depth >= 8; }
+
+// dst += m v, m column-major: per row, the products summed from zero in
+// column order, then added to dst (the column-major gemv's order).
+template <int R, int C, typename M, typename V, typename D>
+inline void AddGemv(const M& m, const V& v, D&& dst) {
+  Eigen::Matrix<double, R, 1> acc = Eigen::Matrix<double, R, 1>::Zero();
+  for (int j = 0; j < C; ++j) acc += m.col(j) * v(j);
+  dst += acc;
+}
+
+// dst += m' v, m column-major (m' row-major): per entry i, column i of m
+// times v summed in two lanes (even and odd j, each from zero, as a 2-double
+// packet), the lanes added, an odd last term added, then added to dst (the
+// row-major gemv's order with SSE2 packets).
+template <int R, int C, typename M, typename V, typename D>
+inline void AddGemvTransposed(const M& m, const V& v, D&& dst) {
+  for (int i = 0; i < C; ++i) {
+    double even = 0.0, odd = 0.0;
+    int j = 0;
+    for (; j + 2 <= R; j += 2) {
+      even += m(j, i) * v(j);
+      odd += m(j + 1, i) * v(j + 1);
+    }
+    double c = even + odd;
+    for (; j < R; ++j) c += m(j, i) * v(j);
+    dst(i) += c;
+  }
+}
+
+}  // namespace
+
 void RiccatiIpmSolver::Impl::SolveVector() {
   riccati::WithKernel(red_.kernel, [this](auto s) {
     using S = decltype(s);
@@ -314,11 +352,16 @@ void RiccatiIpmSolver::Impl::SolveVectorT() {
       Eigen::Map<VecX> pk(vec_.p[k].data(), nx);
       pk = Eigen::Map<const VecX>(g, nx);
       if (nr > 0) {
-        pk.template segment<NC>(dim_.a_col0, nc).noalias() +=
-            red_.At[red_.ab[k]]
-                .template block<NR, NC>(dim_.a_row0, dim_.a_col0, nr, nc)
-                .transpose() *
-            pb.template segment<NR>(dim_.a_row0, nr);
+        const auto at = red_.At[red_.ab[k]].template block<NR, NC>(
+            dim_.a_row0, dim_.a_col0, nr, nc);
+        if constexpr (NX != Eigen::Dynamic && UsesGemv(NC, NR)) {
+          AddGemvTransposed<NR, NC>(at,
+                                    pb.template segment<NR>(dim_.a_row0, nr),
+                                    pk.template segment<NC>(dim_.a_col0, nc));
+        } else {
+          pk.template segment<NC>(dim_.a_col0, nc).noalias() +=
+              at.transpose() * pb.template segment<NR>(dim_.a_row0, nr);
+        }
       }
       pk.noalias() -= st * rh;
     }
@@ -362,10 +405,15 @@ void RiccatiIpmSolver::Impl::ForwardT(bool with_pi) {
     dn = Eigen::Map<const VecX>(res_.rdyn[k].data(), nx);
     dn.noalias() += br * a;
     if (nr > 0) {
-      dn.template segment<NR>(dim_.a_row0, nr).noalias() +=
-          red_.At[red_.ab[k]].template block<NR, NC>(dim_.a_row0, dim_.a_col0,
-                                                     nr, nc) *
-          dxk.template segment<NC>(dim_.a_col0, nc);
+      const auto ak = red_.At[red_.ab[k]].template block<NR, NC>(
+          dim_.a_row0, dim_.a_col0, nr, nc);
+      if constexpr (NX != Eigen::Dynamic && UsesGemv(NR, NC)) {
+        AddGemv<NR, NC>(ak, dxk.template segment<NC>(dim_.a_col0, nc),
+                        dn.template segment<NR>(dim_.a_row0, nr));
+      } else {
+        dn.template segment<NR>(dim_.a_row0, nr).noalias() +=
+            ak * dxk.template segment<NC>(dim_.a_col0, nc);
+      }
     }
     // Back to the original inputs.
     Eigen::VectorXd& du = step_.u[k];
@@ -395,8 +443,13 @@ void RiccatiIpmSolver::Impl::PiStepsT() {
   for (int k = 0; k < dim_.N; ++k) {
     Eigen::Map<VecX> pin(step_.pi[k].data(), nx);
     pin = Eigen::Map<const VecX>(vec_.p[k + 1].data(), nx);
-    pin.noalias() += Eigen::Map<const MatXX>(fac_.P[k + 1].data(), nx, nx) *
-                     Eigen::Map<const VecX>(step_.x[k + 1].data(), nx);
+    const Eigen::Map<const MatXX> p(fac_.P[k + 1].data(), nx, nx);
+    const Eigen::Map<const VecX> dx(step_.x[k + 1].data(), nx);
+    if constexpr (NX != Eigen::Dynamic && UsesGemv(NX, NX)) {
+      AddGemv<NX, NX>(p, dx, pin);
+    } else {
+      pin.noalias() += p * dx;
+    }
   }
 }
 
