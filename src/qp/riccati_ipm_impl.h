@@ -46,6 +46,8 @@ class RiccatiIpmSolver::Impl {
   void Solve(const OcpQp& qp, OcpQpSolution* out);
   void Reset() {
     have_prev_ = have_exact_ = prev_is_exact_ = false;
+    polish_.last.clear();
+    polish_.prefer_last = false;
     cache_.hessian = cache_.rows = cache_.base = false;
   }
   const Structure& structure() const { return structure_; }

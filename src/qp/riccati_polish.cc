@@ -78,6 +78,14 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   const double hold = kHoldWeight;
   polish_.side.resize(n);
   polish_.target.resize(n);
+  polish_.value.resize(n);
+  polish_.net.resize(n);
+  for (size_t e = 0; e < n; ++e) {
+    const Row& row = ineq_.rows[e];
+    polish_.value[e] = RowValue(row);
+    polish_.net[e] =
+        (row.has_lo ? it_.lam_lo[e] : 0.0) - (row.has_up ? it_.lam_up[e] : 0.0);
+  }
   for (size_t e = 0; e < n && !seeded; ++e) {
     const Row& row = ineq_.rows[e];
     const bool lower = row.has_lo && it_.lam_lo[e] > tol * it_.t_lo[e];
@@ -110,9 +118,8 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
     for (size_t e = 0; e < n; ++e) {
       const Row& row = ineq_.rows[e];
       const signed char side = polish_.side[e];
-      double rho = (row.has_lo ? it_.lam_lo[e] : 0.0) -
-                   (row.has_up ? it_.lam_up[e] : 0.0);
-      if (side != kNoSide) rho += hold * (RowValue(row) - polish_.target[e]);
+      double rho = polish_.net[e];
+      if (side != kNoSide) rho += hold * (polish_.value[e] - polish_.target[e]);
       const double w = side == kNoSide ? 0.0 : hold;
       if (w != fac_.w[e]) top = std::max(top, row.stage);
       fac_.w[e] = w;
@@ -135,8 +142,9 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
     for (size_t e = 0; e < n; ++e) {
       const Row& row = ineq_.rows[e];
       const int k = row.stage;
-      const double y = RowValue(row) + RowDot(row, step_.x[k],
-                                              k < dim_.N ? step_.u[k] : tmp_.u);
+      const double y =
+          polish_.value[e] +
+          RowDot(row, step_.x[k], k < dim_.N ? step_.u[k] : tmp_.u);
       const signed char side = polish_.side[e];
       double lam_l = 0.0, lam_u = 0.0;
       if (side == kLower) {
@@ -175,7 +183,57 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
     }
     return ok;
   };
-  bool ok = false;
+  // One active-set round from the held set in polish_.side: the LQ
+  // problem solved, then refinement passes; on failure polish_.side is the
+  // next round's set.
+  auto round_from_side = [&] {
+    for (size_t e = 0; e < n; ++e) {
+      const signed char side = polish_.side[e];
+      polish_.target[e] = side == kLower   ? ineq_.rows[e].lo
+                          : side == kUpper ? ineq_.rows[e].up
+                                           : 0.0;
+    }
+    if (!solve(true, false)) return false;
+    bool passed = false;
+    for (int pass = 1; pass <= kRefinements; ++pass) {
+      for (size_t e = 0; e < n; ++e) {
+        // The target that puts the side on its bound with the multiplier
+        // the last pass implied.
+        if (polish_.side[e] == kLower) {
+          polish_.target[e] = ineq_.rows[e].lo + step_.lam_lo[e] / hold;
+        }
+        if (polish_.side[e] == kUpper) {
+          polish_.target[e] = ineq_.rows[e].up - step_.lam_up[e] / hold;
+        }
+      }
+      passed = solve(false, true);
+      if (!passed || miss <= kMissFraction * tol) break;
+    }
+    return passed;
+  };
+  // A finish also tries the last answer's held set as it was, unshifted
+  // (polish_.last): where the active set stays at the same stages of the
+  // horizon (a steady phase: sides at the horizon's first stages and its
+  // end), the shifted set is a few sides off at both ends and the rounds
+  // need 4-5 factorisations to find what the last set already is. It goes
+  // first when it was the answer last time, else after the shifted set's
+  // first round; either way the rounds from the shifted set are the same
+  // as without it (the same sets, budget and repeated-set stop), so an
+  // answer they find has the same bits.
+  const bool candidate = seeded && opt_.reuse_rounds &&
+                         polish_.last.size() == n &&
+                         !std::equal(polish_.last.begin(), polish_.last.end(),
+                                     polish_.side.begin());
+  bool ok = false, from_last = false;
+  auto try_last = [&] {
+    polish_.chain.assign(polish_.side.begin(), polish_.side.end());
+    std::copy(polish_.last.begin(), polish_.last.end(), polish_.side.begin());
+    ok = from_last = round_from_side();
+    if (!ok)
+      std::copy(polish_.chain.begin(), polish_.chain.end(),
+                polish_.side.begin());
+  };
+  if (candidate && polish_.prefer_last) try_last();
   const int rounds = seeded ? kFinishRounds : kPolishRounds;
   polish_.history.resize(static_cast<size_t>(rounds) * n);
   for (int round = 0; round < rounds && !ok; ++round) {
@@ -189,28 +247,10 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
       repeated = std::equal(set, set + n, polish_.history.data() + r * n);
     }
     if (repeated) break;
-    for (size_t e = 0; e < n; ++e) {
-      const signed char side = polish_.side[e];
-      polish_.target[e] = side == kLower   ? ineq_.rows[e].lo
-                          : side == kUpper ? ineq_.rows[e].up
-                                           : 0.0;
-    }
-    if (!solve(true, false)) continue;
-    for (int pass = 1; pass <= kRefinements; ++pass) {
-      for (size_t e = 0; e < n; ++e) {
-        // The target that puts the side on its bound with the multiplier
-        // the last pass implied.
-        if (polish_.side[e] == kLower) {
-          polish_.target[e] = ineq_.rows[e].lo + step_.lam_lo[e] / hold;
-        }
-        if (polish_.side[e] == kUpper) {
-          polish_.target[e] = ineq_.rows[e].up - step_.lam_up[e] / hold;
-        }
-      }
-      ok = solve(false, true);
-      if (!ok || miss <= kMissFraction * tol) break;
-    }
+    ok = round_from_side();
+    if (!ok && round == 0 && candidate && !polish_.prefer_last) try_last();
   }
+  if (seeded) polish_.prefer_last = ok && from_last;
   if (!ok) return false;
   PiSteps();
   for (int k = 0; k < dim_.N; ++k) {
@@ -225,6 +265,8 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
     step_.lam_lo[e] = std::max(step_.lam_lo[e], 0.0);
     step_.lam_up[e] = std::max(step_.lam_up[e], 0.0);
   }
+  // The held set of this answer, for the next finish.
+  polish_.last.assign(polish_.side.begin(), polish_.side.end());
   it_.t_lo.swap(step_.t_lo);
   it_.t_up.swap(step_.t_up);
   it_.lam_lo.swap(step_.lam_lo);

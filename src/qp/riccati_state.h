@@ -197,9 +197,17 @@ struct Scratch {
 struct PolishWork {
   std::vector<signed char> side;
   std::vector<double> target;
+  // Per row, fixed while the polish runs (the iterate does not move): the
+  // row value a'z at the iterate and lam_lo - lam_up (a missing side's 0).
+  std::vector<double> value, net;
   // The held sets the rounds of one polish started from, one after another
   // (rounds x rows).
   std::vector<signed char> history;
+  // The held set of the last polished answer (empty: none), the finish's
+  // second candidate set; prefer_last: it was the last finish's answer.
+  std::vector<signed char> last;
+  bool prefer_last = false;
+  std::vector<signed char> chain;  // the rounds' set while `last` is tried
 };
 
 // What is kept from one solve to the next while qp.changed allows it
