@@ -351,6 +351,10 @@ void RiccatiIpmSolver::set_reuse_rounds(bool enabled) {
   impl_->set_reuse_rounds(enabled);
 }
 
+void RiccatiIpmSolver::set_try_last_set(bool enabled) {
+  impl_->set_try_last_set(enabled);
+}
+
 void RiccatiIpmSolver::set_kernel_isa(KernelIsa isa) {
   if (isa == KernelIsa::kAvx2Fma && !CpuHasAvx2Fma()) {
     throw std::invalid_argument(

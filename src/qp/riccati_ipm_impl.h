@@ -54,6 +54,7 @@ class RiccatiIpmSolver::Impl {
   void set_fixed_kernels(bool enabled) { opt_.fixed_kernels = enabled; }
   void set_exact_residuals(bool enabled) { opt_.exact_residuals = enabled; }
   void set_reuse_rounds(bool enabled) { opt_.reuse_rounds = enabled; }
+  void set_try_last_set(bool enabled) { opt_.try_last_set = enabled; }
   void set_kernel_isa(KernelIsa isa) { opt_.isa = isa; }
   KernelIsa kernel_isa() const { return opt_.isa; }
 

@@ -220,7 +220,7 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   // first round; either way the rounds from the shifted set are the same
   // as without it (the same sets, budget and repeated-set stop), so an
   // answer they find has the same bits.
-  const bool candidate = seeded && opt_.reuse_rounds &&
+  const bool candidate = seeded && opt_.reuse_rounds && opt_.try_last_set &&
                          polish_.last.size() == n &&
                          !std::equal(polish_.last.begin(), polish_.last.end(),
                                      polish_.side.begin());
