@@ -164,6 +164,9 @@ TEST(RiccatiPolishTest, ReusedRoundsKeepTheBitsAndFinishExactly) {
     o.polish = true;
     RiccatiIpmSolver reused(o), full(o), tight(ColdOptions(false, 1e-13));
     full.set_reuse_rounds(false);
+    // The rounds alone (the last set's candidate:
+    // LastHeldSetFinishesASteadyPhaseInOneRound).
+    reused.set_try_last_set(false);
     Eigen::VectorXd x = m > 0 ? gen.initial_state() : push.x0;
     for (int s = 0; s < loop.steps; ++s) {
       if (m == 0) push.x0 = x;
@@ -201,5 +204,63 @@ TEST(RiccatiPolishTest, ReusedRoundsKeepTheBitsAndFinishExactly) {
   EXPECT_GT(multi_round_finishes, 0);
 }
 
+// A double integrator pushed to the origin by a force |u| <= 1 with a
+// clear input weight: the force saturates over runs of stages, every
+// multiplier of an active bound well positive (no flat direction).
+OcpQp SaturatedPushQp() {
+  const int N = 20;
+  const double dt = 0.05;
+  OcpQp qp;
+  qp.Resize(N, 2, 1, 0);
+  for (int k = 0; k < N; ++k) {
+    qp.A[k] << 1, dt, 0, 1;
+    qp.B[k] << 0.5 * dt * dt, dt;
+    qp.R[k](0, 0) = 1e-2;
+    qp.lbu[k](0) = -1.0;
+    qp.ubu[k](0) = 1.0;
+  }
+  for (int k = 1; k <= N; ++k) {
+    qp.Q[k](0, 0) = 1.0;
+    qp.Q[k](1, 1) = 0.1;
+  }
+  qp.x0 << -1.0, 0.0;
+  return qp;
+}
+
+// A steady phase: the same QP solved again and again (the plant held), so
+// the optimum's active set stays at the same stages of the horizon, where
+// the shifted set (the last answer's sides moved a stage earlier) is off at
+// the ends of the saturated runs. With the last held set tried (first once
+// it was the answer), the finishes take one round and give the shifted
+// rounds' answer (the same set) bit for bit; without it, more rounds.
+TEST(RiccatiPolishTest, LastHeldSetFinishesASteadyPhaseInOneRound) {
+  const OcpQp qp = SaturatedPushQp();
+  QpSolverOptions o;
+  o.polish = true;
+  RiccatiIpmSolver with_last(o), shifted_only(o);
+  shifted_only.set_try_last_set(false);
+  const OcpQpSolution ref =
+      RiccatiIpmSolver(ColdOptions(false, 1e-13)).Solve(qp);
+  ASSERT_EQ(ref.status, QpStatus::kSolved);
+  int rounds_with = 0, rounds_without = 0, one_round = 0;
+  for (int s = 0; s < 8; ++s) {
+    const OcpQpSolution a = with_last.Solve(qp);
+    const OcpQpSolution b = shifted_only.Solve(qp);
+    const std::string at = "solve " + std::to_string(s);
+    ASSERT_EQ(a.status, QpStatus::kSolved) << at;
+    ASSERT_EQ(b.status, QpStatus::kSolved) << at;
+    const RiccatiIpmSolver::Structure& sa = with_last.last_structure();
+    const RiccatiIpmSolver::Structure& sb = shifted_only.last_structure();
+    if (s == 0) continue;  // the cold solve
+    rounds_with += sa.polish_rounds;
+    rounds_without += sb.polish_rounds;
+    one_round += sa.active_set_finish && sa.polish_rounds == 1;
+    EXPECT_TRUE(sa.active_set_finish) << at;
+    EXPECT_LT((a.u[0] - ref.u[0]).cwiseAbs().maxCoeff(), 1e-6) << at;
+    if (sb.active_set_finish) ExpectBitIdentical(a, b, at);
+  }
+  EXPECT_GE(one_round, 6);
+  EXPECT_LT(rounds_with, rounds_without);
+}
 }  // namespace
 }  // namespace ortholab

@@ -166,8 +166,6 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
   if (!cache_.rows) {
     cache_.rows_feasible = BuildRows(qp);
     cache_.rows = true;
-    polish_.last.clear();  // its sides are the old rows'
-    polish_.prefer_last = false;
   }
   const bool rows_ok = cache_.rows_feasible;
   if (!cache_.base) {

@@ -220,6 +220,16 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   // first round; either way the rounds from the shifted set are the same
   // as without it (the same sets, budget and repeated-set stop), so an
   // answer they find has the same bits.
+  if (polish_.last.size() == n) {
+    // Rows rebuilt since (new bounds) may have lost a side.
+    for (size_t e = 0; e < n; ++e) {
+      const Row& row = ineq_.rows[e];
+      signed char& side = polish_.last[e];
+      if ((side == kLower && !row.has_lo) || (side == kUpper && !row.has_up)) {
+        side = kNoSide;
+      }
+    }
+  }
   const bool candidate = seeded && opt_.reuse_rounds && opt_.try_last_set &&
                          polish_.last.size() == n &&
                          !std::equal(polish_.last.begin(), polish_.last.end(),
