@@ -12,10 +12,10 @@
 // The set: first the sides whose barrier weight lam / t exceeds the
 // tolerance (the multipliers of the MPC's active sides are themselves only
 // 1e-10 .. 1e-6, so OSQP's lam > t misses most of them), then up to three
-// primal-dual active-set rounds (eleven from a seeded set, the finish): a
-// dropped row the answer violates is held, a held side with a negative
-// multiplier is dropped, and the LQ problem is solved again from the same
-// iterate.
+// primal-dual active-set rounds (up to twelve from a seeded set, the
+// finish, which also tries the last answer's set unshifted): a dropped row
+// the answer violates is held, a held side with a negative multiplier is
+// dropped, and the LQ problem is solved again from the same iterate.
 //
 // Held sides are not eliminated but weighted (hold weight W, the target
 // their bound), so the Riccati factorisation, its vector passes and the
