@@ -46,12 +46,15 @@ class RiccatiIpmSolver::Impl {
   void Solve(const OcpQp& qp, OcpQpSolution* out);
   void Reset() {
     have_prev_ = have_exact_ = prev_is_exact_ = false;
+    polish_.last.clear();
+    polish_.prefer_last = false;
     cache_.hessian = cache_.rows = cache_.base = false;
   }
   const Structure& structure() const { return structure_; }
   void set_fixed_kernels(bool enabled) { opt_.fixed_kernels = enabled; }
   void set_exact_residuals(bool enabled) { opt_.exact_residuals = enabled; }
   void set_reuse_rounds(bool enabled) { opt_.reuse_rounds = enabled; }
+  void set_try_last_set(bool enabled) { opt_.try_last_set = enabled; }
   void set_kernel_isa(KernelIsa isa) { opt_.isa = isa; }
   KernelIsa kernel_isa() const { return opt_.isa; }
 
