@@ -698,6 +698,19 @@ TEST(CliBenchTest, BenchMpcReportsTheSolvesBothWays) {
   EXPECT_GE(rounds["mean_factorisations"].get<double>(), 1.0);
   EXPECT_LE(rounds["mean_factorisations"].get<double>(),
             rounds["mean"].get<double>());
+  // The kernels' flops are those of the stages factored and the vector
+  // passes run: at least the polish's factorisations' (the interior
+  // point's and the passes come on top), and each path has a rate.
+  const auto& flops = ric["flops"];
+  EXPECT_GT(flops["full_sweep_kflop"].get<double>(), 0.0);
+  EXPECT_GT(flops["mean_kflop"].get<double>(),
+            rounds["mean_factorisations"].get<double>() *
+                flops["full_sweep_kflop"].get<double>());
+  EXPECT_GT(flops["gflops_per_s"].get<double>(), 0.0);
+  ASSERT_FALSE(ric["kernel_paths"].empty());
+  for (const auto& [isa, path] : ric["kernel_paths"].items()) {
+    EXPECT_GT(path["flops"]["gflops_per_s"].get<double>(), 0.0) << isa;
+  }
   EXPECT_EQ(ric["first_dtau_vs_tight_solve"]["solved"], 20);
   EXPECT_EQ(p["alglib"]["solved"], 1);
   EXPECT_LT(p["alglib"]["max_objective_rel_diff"].get<double>(), 1e-6);

@@ -105,5 +105,96 @@ TEST(DenseKernelsTest, GemmIsFusedMultiplyAddsInOrder) {
   }
 }
 
+// The fused Cholesky with triangular solve: each column is the input's
+// less the earlier output columns times L(j, l) by fused multiply-adds in
+// the order of l, scaled by 1 / L(j, j) (the diagonal its square root), so
+// std::fma in that order gives its bits; and the result is the Cholesky
+// factor of the SPD block and X with X L' = the other rows. Panels of the
+// sweep's shapes (rows 4 n, block last) and others (block first or in the
+// middle, rows not a multiple of 4), in place and not.
+TEST(DenseKernelsTest, CholeskyPanelIsTheFactorAndTheSolve) {
+  if (!CpuHasAvx2Fma()) GTEST_SKIP() << "no AVX2 with FMA";
+  std::mt19937_64 rng(13);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  struct Panel {
+    int m, n, off;
+  };
+  for (const Panel& s : {Panel{28, 7, 21},
+                         {8, 2, 6},
+                         {4, 1, 3},
+                         {12, 3, 9},
+                         {7, 3, 0},
+                         {13, 5, 4},
+                         {30, 8, 22}}) {
+    for (const bool in_place : {false, true}) {
+      const int lda = s.m + 2, ldo = in_place ? lda : s.m + 1;
+      std::vector<double> in(lda * s.n);
+      for (double& v : in) v = u(rng);
+      // The block: M M' + n I.
+      std::vector<double> mm(s.n * s.n);
+      for (double& v : mm) v = u(rng);
+      for (int j = 0; j < s.n; ++j) {
+        for (int i = 0; i < s.n; ++i) {
+          double v = i == j ? s.n : 0.0;
+          for (int l = 0; l < s.n; ++l) v += mm[i + l * s.n] * mm[j + l * s.n];
+          in[s.off + i + j * lda] = v;
+        }
+      }
+      // Reference: the documented operations with std::fma.
+      std::vector<double> ref(s.m * s.n);
+      for (int j = 0; j < s.n; ++j) {
+        for (int i = 0; i < s.m; ++i) {
+          double acc = in[i + j * lda];
+          for (int l = 0; l < j; ++l) {
+            acc = std::fma(-ref[i + l * s.m], ref[s.off + j + l * s.m], acc);
+          }
+          ref[i + j * s.m] = acc;
+        }
+        const double ljj = std::sqrt(ref[s.off + j + j * s.m]);
+        const double inv = 1.0 / ljj;
+        for (int i = 0; i < s.m; ++i) ref[i + j * s.m] *= inv;
+        ref[s.off + j + j * s.m] = ljj;
+      }
+      const std::vector<double> orig = in;
+      std::vector<double> out_buf(ldo * s.n, -7.0);
+      double* out = in_place ? in.data() : out_buf.data();
+      ASSERT_TRUE(riccati::CholeskyPanelAvx2(s.m, s.n, s.off, in.data(), lda,
+                                             out, ldo));
+      auto is_upper = [&](int i, int j) { return i >= s.off && i < s.off + j; };
+      for (int j = 0; j < s.n; ++j) {
+        for (int i = 0; i < s.m; ++i) {
+          if (is_upper(i, j)) continue;
+          EXPECT_EQ(out[i + j * ldo], ref[i + j * s.m])
+              << s.m << "x" << s.n << " at " << i << "," << j;
+        }
+        // Past the panel's rows: never written.
+        for (int i = s.m; i < ldo; ++i) {
+          EXPECT_EQ(out[i + j * ldo], in_place ? orig[i + j * lda] : -7.0);
+        }
+      }
+      // L L' is the block and X L' the other rows (plain arithmetic).
+      auto l_at = [&](int i, int j) {
+        return i < j ? 0.0 : out[s.off + i + j * ldo];
+      };
+      for (int i = 0; i < s.m; ++i) {
+        const bool block = i >= s.off && i < s.off + s.n;
+        for (int j = 0; j < s.n; ++j) {
+          if (block && i - s.off < j) continue;
+          double v = 0.0;
+          for (int l = 0; l <= j; ++l) {
+            v += (block ? l_at(i - s.off, l) : out[i + l * ldo]) * l_at(j, l);
+          }
+          EXPECT_NEAR(v, orig[i + j * lda], 1e-12 * s.n)
+              << s.m << "x" << s.n << " at " << i << "," << j;
+        }
+      }
+    }
+  }
+  // A block that is not positive definite: false.
+  std::vector<double> bad = {1.0, 2.0, 2.0, 1.0};
+  EXPECT_FALSE(
+      riccati::CholeskyPanelAvx2(2, 2, 0, bad.data(), 2, bad.data(), 2));
+}
+
 }  // namespace
 }  // namespace ortholab

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "mpc_shaped_qp.h"
+#include "qp/kernel_isa.h"
 #include "qp/riccati_ipm.h"
 #include "qp/riccati_kernels.h"
 #include "riccati_test_util.h"
@@ -52,15 +53,33 @@ TEST(RiccatiIpmTest, UnconstrainedMpcStructureMatchesDenseKkt) {
 }
 
 // The fixed-size kernels (2- and 7-joint MPC shapes) against the
-// dynamic-size ones on the same QPs: the same algorithm with products
-// summed in another order, so the answers agree to rounding, and each path
-// is deterministic (the same QP twice gives bit-identical output).
+// dynamic-size ones on the same QPs, on the portable path: the same
+// algorithm with products summed in another order, so the answers agree to
+// rounding, and each path is deterministic (the same QP twice gives
+// bit-identical output). The AVX2 path's fixed kernels (fused multiply-
+// adds throughout) take the same iterations to the same objective; their
+// inputs move along the cost's flat directions by more than 1e-9
+// (RiccatiIpmTest.KernelPathsAgreeAndEachRepeatsItsBits compares the two
+// paths).
 TEST(RiccatiIpmTest, FixedKernelsMatchDynamicKernels) {
   for (int m : {2, 7}) {
     for (uint64_t seed : {51u, 52u}) {
       const OcpQp qp = MakeMpcShapedQp(m, 50, seed);
       RiccatiIpmSolver fixed, dynamic;
+      fixed.set_kernel_isa(KernelIsa::kPortable);
+      dynamic.set_kernel_isa(KernelIsa::kPortable);
       dynamic.set_fixed_kernels(false);
+      if (CpuHasAvx2Fma()) {
+        RiccatiIpmSolver avx2;
+        avx2.set_kernel_isa(KernelIsa::kAvx2Fma);
+        const OcpQpSolution c = avx2.Solve(qp), d = dynamic.Solve(qp);
+        EXPECT_EQ(avx2.last_structure().fixed_kernel_nx, 3 * m);
+        EXPECT_EQ(c.iterations, d.iterations) << "m=" << m << " seed=" << seed;
+        EXPECT_LE(std::abs(c.objective - d.objective),
+                  1e-12 * std::max(1.0, std::abs(d.objective)))
+            << "m=" << m << " seed=" << seed;
+        dynamic.Reset();
+      }
       const OcpQpSolution a = fixed.Solve(qp);
       const OcpQpSolution b = dynamic.Solve(qp);
       EXPECT_EQ(fixed.last_structure().fixed_kernel_nx, 3 * m);
@@ -77,6 +96,7 @@ TEST(RiccatiIpmTest, FixedKernelsMatchDynamicKernels) {
       ExpectSameAnswer(a, b, 1e-9, 1e-9, "m=" + std::to_string(m));
       EXPECT_LE(MaxDiff(a.pi, b.pi), 1e-7 * ps) << "m=" << m;
       RiccatiIpmSolver again;
+      again.set_kernel_isa(KernelIsa::kPortable);
       const OcpQpSolution c = again.Solve(qp);
       for (int k = 0; k <= qp.N; ++k) {
         EXPECT_TRUE(c.x[k] == a.x[k]) << "not deterministic, k=" << k;

@@ -110,30 +110,49 @@ std::vector<OcpQp> CaptureQps(const ExperimentSpec& spec, const mjModel* base,
   return qps;
 }
 
-// Flops of one interior-point iteration of the Riccati solver (one
-// factorisation, two vector passes) for the reduced dimensions it found:
-// nx states, nu kept inputs, an nr x nc block of A, B's identity rows
-// skipped or not. Counted from the kernels of riccati_factor.cc, 2 per
-// multiply-add, triangles as such; row-wise work (barrier weights,
-// gradient, row steps) is O(rows) and left out.
-double RiccatiIterationFlops(int N, int nx, int nu, int nr, int nc,
-                             bool identity_rows) {
+// Flops of the Riccati solver's dense kernels for the reduced dimensions
+// it found (nx states, nu kept inputs, an nr x nc block of A, B's identity
+// rows skipped or not), per stage: of a factored stage, of a backward and
+// a forward vector pass, of the step of pi. Counted from the kernels of
+// riccati_factor.cc, 2 per multiply-add, triangles as such; row-wise work
+// (barrier weights, gradient, row steps) is O(rows) and left out.
+struct RiccatiFlops {
+  double stage, backward, forward, pi;
+};
+
+RiccatiFlops RiccatiStageFlops(int nx, int nu, int nr, int nc,
+                               bool identity_rows) {
   const double btp =
       identity_rows ? 2.0 * nu * nr * nx + nu * nx : 2.0 * nu * nx * nx;
   const double rb =
       identity_rows ? 2.0 * nu * nu * nr + nu * nu : 2.0 * nu * nu * nx;
-  const double sweep = 2.0 * nx * nx            // P rdyn
-                       + btp + rb               // B'P, B'PB
-                       + 2.0 * nc * nr * nu     // A'PB
-                       + 2.0 * nr * nr * nc     // P A
-                       + nc * (nc + 1.0) * nr   // A'PA, lower
-                       + nu * nu * nu / 3.0     // Cholesky
-                       + nx * nu * nu           // S' L^-T
-                       + nx * (nx + 1.0) * nu;  // P update, lower
-  const double backward = 4.0 * nx * nu + nu * nu + 2.0 * nr * nc;
-  const double forward =
-      4.0 * nx * nu + nu * nu + 2.0 * nr * nc + 2.0 * nx * nx;
-  return N * (sweep + 2.0 * (backward + forward));
+  RiccatiFlops f;
+  f.stage = 2.0 * nx * nx            // P rdyn
+            + btp + rb               // B'P, B'PB
+            + 2.0 * nc * nr * nu     // A'PB
+            + 2.0 * nr * nr * nc     // P A
+            + nc * (nc + 1.0) * nr   // A'PA, lower
+            + nu * nu * nu / 3.0     // Cholesky
+            + nx * nu * nu           // S' L^-T
+            + nx * (nx + 1.0) * nu;  // P update, lower
+  f.backward = 4.0 * nx * nu + nu * nu + 2.0 * nr * nc;
+  f.forward = 4.0 * nx * nu + nu * nu + 2.0 * nr * nc;
+  f.pi = 2.0 * nx * nx;
+  return f;
+}
+
+// The dense work one solve did, from the solver's counters before and
+// after it (RiccatiIpmSolver::Structure), in flops.
+double SolveFlops(const RiccatiFlops& f, int N,
+                  const RiccatiIpmSolver::Structure& before,
+                  const RiccatiIpmSolver::Structure& after) {
+  return f.stage *
+             (after.factored_stages_total - before.factored_stages_total) +
+         N * (f.backward *
+                  (after.backward_passes_total - before.backward_passes_total) +
+              f.forward *
+                  (after.forward_passes_total - before.forward_passes_total) +
+              f.pi * (after.pi_passes_total - before.pi_passes_total));
 }
 
 Json BenchProblem(const std::string& label, const std::string& file,
@@ -152,6 +171,21 @@ Json BenchProblem(const std::string& label, const std::string& file,
   opts.tolerance = spec.controller.ConfigJson().value("qp_tolerance", 1e-8);
   opts.polish =
       spec.controller.ConfigJson().value("qp_polish", MpcConfig{}.qp_polish);
+  // The dense kernels' flops per stage for the dimensions the solver
+  // reduces this problem to.
+  RiccatiFlops flop_model{};
+  {
+    std::unique_ptr<QpSolver> solver = MakeQpSolver("riccati", opts);
+    OcpQpSolution s;
+    solver->SolveInto(qps.front(), &s);
+    const auto* ric = dynamic_cast<const RiccatiIpmSolver*>(solver.get());
+    if (ric != nullptr) {
+      const RiccatiIpmSolver::Structure& st = ric->last_structure();
+      const int nu = shape.nu + shape.ns() - st.eliminated_inputs;
+      flop_model = RiccatiStageFlops(shape.nx, nu, st.a_rows, st.a_cols,
+                                     st.identity_b_rows > 0);
+    }
+  }
   // Best time per QP and the first repeat's answers and iterations.
   struct Timed {
     std::vector<double> best_us;
@@ -159,6 +193,8 @@ Json BenchProblem(const std::string& label, const std::string& file,
     std::vector<int> iterations;
     // The polish's and finish's active-set rounds and factored stages.
     std::vector<double> rounds, stages;
+    // The dense kernels' flops of each solve (SolveFlops).
+    std::vector<double> flops;
   };
   // in_place: each QP copied into one working OcpQp just before its
   // (timed) solve, so that its data is as warm as the controller's, which
@@ -170,6 +206,7 @@ Json BenchProblem(const std::string& label, const std::string& file,
             std::vector<OcpQpSolution>(qps.size()),
             std::vector<int>(qps.size(), 0),
             std::vector<double>(qps.size(), 0.0),
+            std::vector<double>(qps.size(), 0.0),
             std::vector<double>(qps.size(), 0.0)};
     OcpQpSolution s;
     OcpQp work = qps.front();
@@ -180,6 +217,8 @@ Json BenchProblem(const std::string& label, const std::string& file,
       for (size_t i = 0; i < qps.size(); ++i) {
         if (in_place) work = qps[i];
         const OcpQp& qp = in_place ? work : qps[i];
+        RiccatiIpmSolver::Structure before;
+        if (ric != nullptr) before = ric->last_structure();
         // Into one solution, as the controller solves.
         auto t0 = Clock::now();
         solver->SolveInto(qp, &s);
@@ -189,8 +228,10 @@ Json BenchProblem(const std::string& label, const std::string& file,
           t.iterations[i] = s.iterations;
           t.sol[i] = s;
           if (ric != nullptr) {
-            t.rounds[i] = ric->last_structure().polish_rounds;
-            t.stages[i] = ric->last_structure().polish_factored_stages;
+            const RiccatiIpmSolver::Structure& after = ric->last_structure();
+            t.rounds[i] = after.polish_rounds;
+            t.stages[i] = after.polish_factored_stages;
+            t.flops[i] = SolveFlops(flop_model, qp.N, before, after);
           }
         }
       }
@@ -212,19 +253,6 @@ Json BenchProblem(const std::string& label, const std::string& file,
     iters_max = std::max(iters_max, iterations[i]);
   }
   const double iters_mean = mean_iterations(iterations);
-  double flops = 0.0;
-  {
-    std::unique_ptr<QpSolver> solver = MakeQpSolver("riccati", opts);
-    OcpQpSolution s;
-    solver->SolveInto(qps.front(), &s);
-    const auto* ric = dynamic_cast<const RiccatiIpmSolver*>(solver.get());
-    if (ric != nullptr) {
-      const RiccatiIpmSolver::Structure& st = ric->last_structure();
-      const int nu = shape.nu + shape.ns() - st.eliminated_inputs;
-      flops = RiccatiIterationFlops(shape.N, shape.nx, nu, st.a_rows, st.a_cols,
-                                    st.identity_b_rows > 0);
-    }
-  }
   // With the polish on: the same QPs without it (the warm starts are the
   // same, so the difference is the polish's own cost).
   Json unpolished = nullptr;
@@ -259,26 +287,29 @@ Json BenchProblem(const std::string& label, const std::string& file,
        *std::max_element(in_place.rounds.begin(), in_place.rounds.end())},
       {"mean_factorisations", mean(polish_factorisations)},
       {"p99_factorisations", Quantile(polish_factorisations, 0.99)}};
-  // Solve time = setup + iterations x per-iteration cost, least squares
-  // over the QPs (their best times). An active-set finish counts as one
-  // factorisation (the iteration's main cost).
-  auto time_fit = [&](const Timed& t) {
-    double si = 0, st = 0, sii = 0, sit = 0;
+  // The kernels' rate on the QPs: their flops (SolveFlops) over the solve
+  // times (best of the repeats), in total and as the slope of the least
+  // squares fit time = setup + flops / rate over the QPs (the setup, row
+  // passes and checks are in the intercept as far as they do not grow
+  // with the factorisations).
+  auto flop_rate = [&](const Timed& t) {
+    double sf = 0, st = 0, sff = 0, sft = 0;
     const double n_qps = static_cast<double>(qps.size());
     for (size_t i = 0; i < qps.size(); ++i) {
-      const double it = std::max(1, t.iterations[i]);
-      si += it;
+      const double f = 1e-3 * t.flops[i];  // kflop
+      sf += f;
       st += t.best_us[i];
-      sii += it * it;
-      sit += it * t.best_us[i];
+      sff += f * f;
+      sft += f * t.best_us[i];
     }
-    const double var = sii - si * si / n_qps;
-    const double per_it_us = var > 0 ? (sit - si * st / n_qps) / var : 0.0;
+    const double var = sff - sf * sf / n_qps;
+    const double us_per_kflop = var > 0 ? (sft - sf * st / n_qps) / var : 0.0;
     return Json{
-        {"setup_us", (st - per_it_us * si) / n_qps},
-        {"per_iteration_us", per_it_us},
-        {"flops_per_iteration", flops},
-        {"gflops_per_s", per_it_us > 0 ? 1e-3 * flops / per_it_us : 0.0}};
+        {"mean_kflop", sf / n_qps},
+        {"full_sweep_kflop", 1e-3 * flop_model.stage * shape.N},
+        {"gflops_per_s", st > 0 ? sf / st : 0.0},  // kflop / us
+        {"fit_setup_us", (st - us_per_kflop * sf) / n_qps},
+        {"fit_gflops_per_s", us_per_kflop > 0 ? 1.0 / us_per_kflop : 0.0}};
   };
   // Each kernel path this CPU runs, in place (kernel_isa.h); the path the
   // closed loop took is the one the figures above use.
@@ -288,7 +319,7 @@ Json BenchProblem(const std::string& label, const std::string& file,
     const Timed t = time_solves(opts, true, isa);
     Json j = TimeStats(t.best_us, period_s);
     j["mean_iterations"] = mean_iterations(t.iterations);
-    j["time_fit"] = time_fit(t);
+    j["flops"] = flop_rate(t);
     paths[KernelIsaName(isa)] = j;
   }
   // Accuracy of what the MPC applies: the first torque increment against
@@ -361,7 +392,7 @@ Json BenchProblem(const std::string& label, const std::string& file,
         {"polish_rounds", polish_rounds},
         {"max_iterations", iters_max},
         {"kernel_isa", KernelIsaName(ActiveKernelIsa())},
-        {"time_fit", time_fit(timed)},
+        {"flops", flop_rate(timed)},
         {"kernel_paths", paths},
         {"first_dtau_vs_tight_solve", first_dtau_error(1e-3)},
         {"first_dtau_vs_tighter_solve", first_dtau_error(1e-5)},

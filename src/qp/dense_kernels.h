@@ -29,5 +29,18 @@ struct GemmArgs {
 
 void GemmAvx2(const GemmArgs& g);
 
+// The Riccati stage's fused Cholesky with triangular solve on its input
+// panel (HPIPM's potrf of [R~; S~']): `in` is m x n (lda), its rows
+// off .. off + n - 1 the SPD block whose lower triangle is read, the other
+// rows the block below it in the stage's order (here S~' above it). Into
+// `out` (m x n, ldo; may be `in`): the block's lower Cholesky factor L in
+// those rows and X L' = (the other rows) in the rest, column by column
+// (left-looking: column j less out(:, l) L(j, l) for l < j in order, by
+// fused multiply-adds, then scaled by 1 / L(j, j)). The block's strict
+// upper triangle in `out` is left undefined. False when a pivot is not
+// positive and finite (out partly written).
+bool CholeskyPanelAvx2(int m, int n, int off, const double* in, int lda,
+                       double* out, int ldo);
+
 }  // namespace riccati
 }  // namespace ortholab

@@ -92,6 +92,7 @@ bool RiccatiIpmSolver::Impl::FactorAll(int top) {
     fac_.P[dim_.N] = fac_.hk.topLeftCorner(dim_.nx, dim_.nx);
     top = dim_.N - 1;
   }
+  structure_.factored_stages_total += top + 1;
   return riccati::WithKernel(red_.kernel, [this, top](auto s) {
     using S = decltype(s);
     return this->template Sweep<S::kNx, S::kNu, S::kNr, S::kNc>(top);
@@ -124,7 +125,9 @@ bool RiccatiIpmSolver::Impl::Sweep(int top) {
   double* hd = fac_.hk.data();
   // The AVX2 + FMA kernels for the fixed sizes (the dynamic kernel keeps
   // Eigen's on either path).
-  const bool avx2 = kFixed && opt_.isa == KernelIsa::kAvx2Fma;
+  if (kFixed && nr > 0 && opt_.isa == KernelIsa::kAvx2Fma) {
+    return SweepAvx2(top, pb.data(), pa.data());
+  }
   for (int k = top; k >= 0; --k) {
     AssembleStage(k, hd);
     const Eigen::Map<const MatXX> p(fac_.P[k + 1].data(), nx, nx);
@@ -158,21 +161,7 @@ bool RiccatiIpmSolver::Impl::Sweep(int top) {
         pb = btp.transpose();
         rb.noalias() += br.transpose().lazyProduct(pb);
       }
-      if (nr > 0 && avx2) {
-        // The same products by the AVX2 + FMA kernels (dense_kernels.h).
-        riccati::GemmAvx2({nc, nu, nr, act.data(), nc, pb.data() + dim_.a_row0,
-                           nx, false, hd + nx * nw + dim_.a_col0, nw, false,
-                           false});
-        if (k > 0) {
-          pa.setZero();
-          riccati::GemmAvx2({nr, nc, nr, p.data() + dim_.a_row0 * (nx + 1), nx,
-                             ac.data(), nr, false, pa.data(), nr, false,
-                             false});
-          riccati::GemmAvx2({nc, nc, nr, act.data(), nc, pa.data(), nr, false,
-                             hd + dim_.a_col0 * nw + dim_.a_col0, nw, false,
-                             true});
-        }
-      } else if (nr > 0) {
+      if (nr > 0) {
         Eigen::Map<MatCC, 0, Stride> hc(hd + dim_.a_col0 * nw + dim_.a_col0, nc,
                                         nc, Stride(nw));
         st.template middleRows<NC>(dim_.a_col0, nc).noalias() +=
@@ -210,13 +199,8 @@ bool RiccatiIpmSolver::Impl::Sweep(int top) {
       pk = Eigen::Map<const MatXX, 0, Stride>(hd, nx, nx, Stride(nw));
       if constexpr (kFixed) {
         stc = st;  // contiguous: the product vectorises
-        if (avx2) {
-          riccati::GemmAvx2({nx, nx, nu, stc.data(), nx, stc.data(), nx, true,
-                             pk.data(), nx, true, true});
-        } else {
-          pk.template triangularView<Eigen::Lower>() -=
-              stc.lazyProduct(stc.transpose());
-        }
+        pk.template triangularView<Eigen::Lower>() -=
+            stc.lazyProduct(stc.transpose());
       } else {
         pk.template selfadjointView<Eigen::Lower>().rankUpdate(st, -1.0);
       }
@@ -225,6 +209,98 @@ bool RiccatiIpmSolver::Impl::Sweep(int top) {
     }
     // Keep [S'; L] (the last nur columns) for the vector passes.
     fac_.SL[k] = fac_.hk.rightCols(nu);
+  }
+  return true;
+}
+
+// The fixed-size sweep on the AVX2 + FMA path (dense_kernels.h): every
+// product by the register-blocked kernels, on stage matrices packed once
+// per sweep (A's block and B's used rows transposed, so that each product
+// streams columns), the Cholesky of R~ fused with S~' L^{-T} and written
+// straight into [S'; L], and P_k's update done in the stage buffer and
+// mirrored on the way out. pb (nx x nu) and pa (nr x nc) are scratch.
+bool RiccatiIpmSolver::Impl::SweepAvx2(int top, double* pb, double* pa) {
+  const int nx = dim_.nx, nu = dim_.nu_kept, nr = dim_.a_rows, nc = dim_.a_cols,
+            nw = dim_.nw, r0 = dim_.a_row0, c0 = dim_.a_col0,
+            id0 = dim_.id_row0;
+  if (top < 0) return true;
+  // B's rows in B'P B: those of A's row box when the others are the
+  // identity, else all.
+  const int nbr = id0 >= 0 ? nr : nx, b0 = id0 >= 0 ? r0 : 0;
+  const int pack = nc * nr + nu * nbr;
+  const int n_ab = red_.ab[top] + 1;  // ab grows with k
+  if (static_cast<int>(packed_.size()) < n_ab * pack) {
+    packed_.resize(n_ab * pack);
+  }
+  for (int a = 0; a < n_ab; ++a) {
+    double* act = packed_.data() + a * pack;
+    double* bt = act + nc * nr;
+    const Eigen::MatrixXd& at = red_.At[a];
+    const Eigen::MatrixXd& br = red_.Br[a];
+    for (int i = 0; i < nr; ++i) {
+      for (int j = 0; j < nc; ++j) act[j + i * nc] = at(r0 + i, c0 + j);
+    }
+    for (int i = 0; i < nbr; ++i) {
+      for (int j = 0; j < nu; ++j) bt[j + i * nu] = br(b0 + i, j);
+    }
+  }
+  double* hd = fac_.hk.data();
+  double* st = hd + nx * nw;  // [S~'; R~]: the stage's last nu columns
+  for (int k = top; k >= 0; --k) {
+    AssembleStage(k, hd);
+    const double* p = fac_.P[k + 1].data();
+    const double* br = red_.Br[red_.ab[k]].data();
+    const double* act = packed_.data() + red_.ab[k] * pack;
+    const double* bt = act + nc * nr;
+    // P_{k+1} rdyn_k: the same in the predictor and the corrector pass.
+    double* prd = vec_.prd[k].data();
+    std::memset(prd, 0, sizeof(double) * nx);
+    riccati::GemmAvx2({nx, 1, nx, p, nx, res_.rdyn[k].data(), nx, false, prd,
+                       nx, false, false});
+    // P B: with B = [B1; I], P[:, box] B1 + P[:, identity rows].
+    if (id0 >= 0) {
+      std::memcpy(pb, p + id0 * nx, sizeof(double) * nx * nu);
+      riccati::GemmAvx2({nx, nu, nr, p + r0 * nx, nx, br + r0, nx, false, pb,
+                         nx, false, false});
+      // R~ += (P B)[identity rows] (the lower triangle is read).
+      for (int j = 0; j < nu; ++j) {
+        for (int i = j; i < nu; ++i)
+          st[nx + i + j * nw] += pb[id0 + i + j * nx];
+      }
+    } else {
+      std::memset(pb, 0, sizeof(double) * nx * nu);
+      riccati::GemmAvx2(
+          {nx, nu, nx, p, nx, br, nx, false, pb, nx, false, false});
+    }
+    // R~ += B1' (P B)[box rows], S~'[A's columns] += A_c' (P B)[box rows].
+    riccati::GemmAvx2(
+        {nu, nu, nbr, bt, nu, pb + b0, nx, false, st + nx, nw, false, true});
+    riccati::GemmAvx2(
+        {nc, nu, nr, act, nc, pb + r0, nx, false, st + c0, nw, false, false});
+    if (k > 0) {
+      // The x block's lower triangle += A_c' P[box, box] A_c.
+      std::memset(pa, 0, sizeof(double) * nr * nc);
+      riccati::GemmAvx2({nr, nc, nr, p + r0 * (nx + 1), nx,
+                         red_.At[red_.ab[k]].data() + r0 + c0 * nx, nx, false,
+                         pa, nr, false, false});
+      riccati::GemmAvx2({nc, nc, nr, act, nc, pa, nr, false, hd + c0 * nw + c0,
+                         nw, false, true});
+    }
+    // [S'; L] = [S~' L^{-T}; chol(R~)], into the stage's factor.
+    double* sl = fac_.SL[k].data();
+    if (!riccati::CholeskyPanelAvx2(nw, nu, nx, st, nw, sl, nw)) return false;
+    if (k > 0) {
+      // P_k = H_x - S' S (lower, in the stage buffer), then mirrored.
+      riccati::GemmAvx2({nx, nx, nu, sl, nw, sl, nw, true, hd, nw, true, true});
+      double* pk = fac_.P[k].data();
+      for (int j = 0; j < nx; ++j) {
+        for (int i = j; i < nx; ++i) {
+          const double v = hd[i + j * nw];
+          pk[i + j * nx] = v;
+          pk[j + i * nx] = v;
+        }
+      }
+    }
   }
   return true;
 }
@@ -276,6 +352,7 @@ void RiccatiIpmSolver::Impl::GradientFromRho() {
 }
 
 void RiccatiIpmSolver::Impl::SolveVector() {
+  ++structure_.backward_passes_total;
   riccati::WithKernel(red_.kernel, [this](auto s) {
     using S = decltype(s);
     this->template SolveVectorT<S::kNx, S::kNu, S::kNr, S::kNc>();
@@ -326,6 +403,8 @@ void RiccatiIpmSolver::Impl::SolveVectorT() {
 }
 
 void RiccatiIpmSolver::Impl::Forward(bool with_pi) {
+  ++structure_.forward_passes_total;
+  structure_.pi_passes_total += with_pi;
   riccati::WithKernel(red_.kernel, [this, with_pi](auto shape) {
     ForwardT<decltype(shape)::kNx, decltype(shape)::kNu, decltype(shape)::kNr,
              decltype(shape)::kNc>(with_pi);
@@ -383,6 +462,7 @@ void RiccatiIpmSolver::Impl::ForwardT(bool with_pi) {
 }
 
 void RiccatiIpmSolver::Impl::PiSteps() {
+  ++structure_.pi_passes_total;
   riccati::WithKernel(red_.kernel,
                       [this](auto shape) { PiStepsT<decltype(shape)::kNx>(); });
 }

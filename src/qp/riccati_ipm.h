@@ -54,6 +54,14 @@ class RiccatiIpmSolver : public QpSolver {
     // nx of the fixed-size Newton kernel chosen for the problem's
     // dimensions (riccati_kernels.h), 0 for the dynamic-size one.
     int fixed_kernel_nx = 0;
+    // The dense work done, summed over the solver's life (never reset, so
+    // a benchmark takes differences around a solve): stages the backward
+    // sweeps factored, and the vector passes over the N stages (backward,
+    // forward, the step of pi).
+    long long factored_stages_total = 0;
+    long long backward_passes_total = 0;
+    long long forward_passes_total = 0;
+    long long pi_passes_total = 0;
   };
 
   // Throws std::invalid_argument for max_iterations < 1, a tolerance that

@@ -178,6 +178,8 @@ class RiccatiIpmSolver::Impl {
   bool FactorAll() { return FactorAll(dim_.N); }
   template <int NX, int NU, int NR, int NC>
   bool Sweep(int top);
+  // Sweep's fixed-size stages on the AVX2 + FMA path (riccati_factor.cc).
+  bool SweepAvx2(int top, double* pb, double* pa);
   void ComputeGradient(const std::vector<double>& rc_l,
                        const std::vector<double>& rc_u);
   void SolveVector();
@@ -234,6 +236,9 @@ class RiccatiIpmSolver::Impl {
   // active sides seed the next solve's active-set finish.
   bool have_exact_ = false;
   OcpQpSolution prev_exact_;
+  // SweepAvx2's stage matrices, packed per distinct (A, B) at each sweep:
+  // A's block transposed (nc x nr), then B's used rows transposed.
+  std::vector<double> packed_;
 };
 
 }  // namespace ortholab
