@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "mpc_shaped_qp.h"
+#include "qp/riccati_kernels.h"
 #include "riccati_test_util.h"
 
 namespace ortholab {
@@ -339,13 +340,17 @@ TEST(RiccatiIpmTest, KernelPathsAgreeAndEachRepeatsItsBits) {
       ExpectBitIdentical(p, p2, "portable path again");
       ExpectBitIdentical(a, a2, "avx2 path again");
       differ += MaxDiff(p.u, a.u) > 0.0;
+      // Below kAvx2SweepFromSize the AVX2 path runs the portable sweep.
+      if (m < riccati::kAvx2SweepFromSize) ExpectBitIdentical(p, a, "m < 4");
       EXPECT_NEAR(a.objective, p.objective,
                   1e-8 * std::max(1.0, std::abs(p.objective)))
           << "m=" << m << " step " << s;
       EXPECT_LE(MaxDiff(p.u, a.u), 1e-3) << "m=" << m << " step " << s;
       x = gen.Step(x, p.u[0]);
     }
-    EXPECT_GT(differ, 0) << "m=" << m << ": the AVX2 path was not taken";
+    if (m >= riccati::kAvx2SweepFromSize) {
+      EXPECT_GT(differ, 0) << "m=" << m << ": the AVX2 path was not taken";
+    }
   }
 }
 

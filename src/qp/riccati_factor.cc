@@ -123,10 +123,12 @@ bool RiccatiIpmSolver::Impl::Sweep(int top) {
   MatRC ac(nr, nc), pa(nr, nc);
   MatCR act(nc, nr);
   double* hd = fac_.hk.data();
-  // The AVX2 + FMA kernels for the fixed sizes (the dynamic kernel keeps
-  // Eigen's on either path).
-  if (kFixed && nr > 0 && opt_.isa == KernelIsa::kAvx2Fma) {
-    return SweepAvx2(top, pb.data(), pa.data());
+  // The AVX2 + FMA kernels for the fixed sizes from kAvx2SweepFromSize on
+  // (the dynamic kernel keeps Eigen's on either path).
+  if constexpr (kFixed && NU >= riccati::kAvx2SweepFromSize) {
+    if (nr > 0 && opt_.isa == KernelIsa::kAvx2Fma) {
+      return SweepAvx2(top, pb.data(), pa.data());
+    }
   }
   for (int k = top; k >= 0; --k) {
     AssembleStage(k, hd);

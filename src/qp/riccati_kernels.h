@@ -40,6 +40,12 @@ constexpr int kMaxFixedSize = 8;
 // cost more than the rows they save) and pays at 7; between, the
 // difference is within the noise of docs/PERFORMANCE.md "Solver structure".
 constexpr int kIdentityRowsFromSize = 4;
+// The AVX2 + FMA sweep (riccati_factor.cc, SweepAvx2) from this size on;
+// below it the AVX2 path runs the portable sweep (the same bits): at size
+// 2 its small products' calls cost more than Eigen's inlined fixed-size
+// code (2-joint QP median 82.6 against 77.4 us, docs/PERFORMANCE.md
+// "Performance III: kernels").
+constexpr int kAvx2SweepFromSize = 4;
 
 struct KernelDims {
   int nx, nu, nr, nc;
