@@ -1,6 +1,7 @@
 #include "qp/dense_kernels.h"
 
 #include <cmath>
+#include <cstddef>
 
 #if defined(__x86_64__)
 #include <immintrin.h>
@@ -47,22 +48,27 @@ __attribute__((target("avx2,fma"), always_inline)) inline void Block(
                              : Load4<false>(c + 4 * r + q * g.ldc, mask);
     }
   }
+  // The sizes and pointers in locals, stepped per l (kept in registers;
+  // read through g the loop reloads them every l).
+  const int k = g.k;
+  const std::ptrdiff_t lda = g.lda, ldb = g.ldb;
   const double* a = g.a + i;
-  for (int l = 0; l < g.k; ++l) {
+  const double* b = kBt ? g.b + j : g.b + j * ldb;
+  for (int l = 0; l < k; ++l) {
     __m256d av[R];
     for (int r = 0; r < R; ++r) {
-      av[r] = r + 1 == R ? Load4<kEdge>(a + 4 * r + l * g.lda, mask)
-                         : Load4<false>(a + 4 * r + l * g.lda, mask);
+      av[r] = r + 1 == R ? Load4<kEdge>(a + 4 * r, mask)
+                         : Load4<false>(a + 4 * r, mask);
     }
     for (int q = 0; q < NB; ++q) {
-      const double bv =
-          kBt ? g.b[(j + q) + l * g.ldb] : g.b[l + (j + q) * g.ldb];
-      const __m256d bb = _mm256_set1_pd(bv);
+      const __m256d bb = _mm256_set1_pd(kBt ? b[q] : b[q * ldb]);
       for (int r = 0; r < R; ++r) {
         acc[r][q] = kSub ? _mm256_fnmadd_pd(av[r], bb, acc[r][q])
                          : _mm256_fmadd_pd(av[r], bb, acc[r][q]);
       }
     }
+    a += lda;
+    b += kBt ? ldb : 1;
   }
   for (int r = 0; r < R; ++r) {
     for (int q = 0; q < NB; ++q) {
