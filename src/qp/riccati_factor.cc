@@ -37,23 +37,13 @@ bool CholeskyLower(Block&& m) {
 void RiccatiIpmSolver::Impl::AssembleStage(int k, double* hd) {
   // Stage Hessian in (x, a_kept): base + barrier + Schur complement of the
   // eliminated inputs, into the nw x nw column-major buffer hd.
-  const int nw = dim_.nw, nx = dim_.nx;
-  const double* h0 = red_.H0[red_.h0[k]].data();
-  if (k == dim_.N) {
-    Eigen::Map<Eigen::MatrixXd>(hd, nw, nw) = red_.H0[red_.h0[k]];
-  } else {
-    // Only what the sweep reads: the lower triangles of the x and the a
-    // blocks and the x rows of the a columns (the S~ rows below the x block
-    // and the upper triangles are never read, and the terms added to them
-    // below are harmless).
-    for (int j = 0; j < nx; ++j) {
-      std::memcpy(hd + j * nw + j, h0 + j * nw + j, sizeof(double) * (nx - j));
-    }
-    for (int j = nx; j < nw; ++j) {
-      std::memcpy(hd + j * nw, h0 + j * nw, sizeof(double) * nx);
-      std::memcpy(hd + j * nw + j, h0 + j * nw + j, sizeof(double) * (nw - j));
-    }
-  }
+  const int nw = dim_.nw;
+  // The whole base Hessian in one copy (it has hd's layout): the sweep
+  // reads only the lower triangles of the x and the a blocks and the x
+  // rows of the a columns; the S~ rows below the x block and the upper
+  // triangles are never read, and the terms added to them below are
+  // harmless. One copy beats a copy per column of the parts read.
+  std::memcpy(hd, red_.H0[red_.h0[k]].data(), sizeof(double) * nw * nw);
   if (k < dim_.N) fac_.hv[k] = red_.hv0[k];
   for (int e = ineq_.stage_begin[k]; e < ineq_.stage_begin[k + 1]; ++e) {
     const Row& row = ineq_.rows[e];
