@@ -710,6 +710,9 @@ TEST(CliBenchTest, BenchMpcReportsTheSolvesBothWays) {
   ASSERT_FALSE(ric["kernel_paths"].empty());
   for (const auto& [isa, path] : ric["kernel_paths"].items()) {
     EXPECT_GT(path["flops"]["gflops_per_s"].get<double>(), 0.0) << isa;
+    // The factorisation alone: a full sweep's flops at a positive rate.
+    EXPECT_EQ(path["sweep"]["kflop"], flops["full_sweep_kflop"]) << isa;
+    EXPECT_GT(path["sweep"]["gflops_per_s"].get<double>(), 0.0) << isa;
   }
   EXPECT_EQ(ric["first_dtau_vs_tight_solve"]["solved"], 20);
   EXPECT_EQ(p["alglib"]["solved"], 1);

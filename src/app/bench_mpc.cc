@@ -311,6 +311,29 @@ Json BenchProblem(const std::string& label, const std::string& file,
         {"fit_setup_us", (st - us_per_kflop * sf) / n_qps},
         {"fit_gflops_per_s", us_per_kflop > 0 ? 1.0 / us_per_kflop : 0.0}};
   };
+  // The factorisation alone on a path: full sweeps on the barrier weights
+  // of the last QP's solve (the best of batches), against a sweep's flops;
+  // the kernels' own rate, without the solve's other passes.
+  auto sweep_rate = [&](KernelIsa isa) {
+    std::unique_ptr<QpSolver> solver = MakeQpSolver("riccati", opts);
+    auto* ric = dynamic_cast<RiccatiIpmSolver*>(solver.get());
+    if (ric == nullptr) return Json(nullptr);
+    ric->set_kernel_isa(isa);
+    OcpQpSolution s;
+    solver->SolveInto(qps.back(), &s);
+    constexpr int kBatch = 20, kBatches = 10;
+    double best_us = 1e300;
+    for (int b = 0; b < kBatches; ++b) {
+      const auto t0 = Clock::now();
+      for (int i = 0; i < kBatch; ++i) {
+        if (!ric->FactorLastSolve()) return Json(nullptr);
+      }
+      best_us = std::min(best_us, 1e6 * Seconds(t0, Clock::now()) / kBatch);
+    }
+    const double kflop = 1e-3 * flop_model.stage * shape.N;
+    return Json{
+        {"us", best_us}, {"kflop", kflop}, {"gflops_per_s", kflop / best_us}};
+  };
   // Each kernel path this CPU runs, in place (kernel_isa.h); the path the
   // closed loop took is the one the figures above use.
   Json paths = Json::object();
@@ -320,6 +343,7 @@ Json BenchProblem(const std::string& label, const std::string& file,
     Json j = TimeStats(t.best_us, period_s);
     j["mean_iterations"] = mean_iterations(t.iterations);
     j["flops"] = flop_rate(t);
+    j["sweep"] = sweep_rate(isa);
     paths[KernelIsaName(isa)] = j;
   }
   // Accuracy of what the MPC applies: the first torque increment against

@@ -297,6 +297,8 @@ bool RiccatiIpmSolver::Impl::SweepAvx2(int top, double* pb, double* pa) {
   return true;
 }
 
+bool RiccatiIpmSolver::FactorLastSolve() { return impl_->FactorLastSolve(); }
+
 void RiccatiIpmSolver::Impl::ComputeGradient(const std::vector<double>& rc_l,
                                              const std::vector<double>& rc_u) {
   for (size_t e = 0; e < ineq_.rows.size(); ++e) {

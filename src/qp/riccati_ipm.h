@@ -98,6 +98,11 @@ class RiccatiIpmSolver : public QpSolver {
   // without AVX2 and FMA.
   void set_kernel_isa(KernelIsa isa);
   KernelIsa kernel_isa() const;
+  // For benchmarks of the factorisation alone: one full backward sweep on
+  // the last solve's data and barrier weights (riccati_factor.cc). Its
+  // factors are those the solve's last factorisation left (a sweep is a
+  // function of them). False before any solve or when a pivot fails.
+  bool FactorLastSolve();
 
  private:
   class Impl;

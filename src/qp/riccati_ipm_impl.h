@@ -54,6 +54,8 @@ class RiccatiIpmSolver::Impl {
   void set_reuse_rounds(bool enabled) { opt_.reuse_rounds = enabled; }
   void set_kernel_isa(KernelIsa isa) { opt_.isa = isa; }
   KernelIsa kernel_isa() const { return opt_.isa; }
+  // RiccatiIpmSolver::FactorLastSolve.
+  bool FactorLastSolve() { return alloc_.N > 0 && FactorAll(); }
 
  private:
   // With constraints false, only what is read every solve (x0, b, q, r,
