@@ -54,6 +54,14 @@ class RiccatiIpmSolver : public QpSolver {
     // nx of the fixed-size Newton kernel chosen for the problem's
     // dimensions (riccati_kernels.h), 0 for the dynamic-size one.
     int fixed_kernel_nx = 0;
+    // The dense work done, summed over the solver's life (never reset, so
+    // a benchmark takes differences around a solve): stages the backward
+    // sweeps factored, and the vector passes over the N stages (backward,
+    // forward, the step of pi).
+    long long factored_stages_total = 0;
+    long long backward_passes_total = 0;
+    long long forward_passes_total = 0;
+    long long pi_passes_total = 0;
   };
 
   // Throws std::invalid_argument for max_iterations < 1, a tolerance that
@@ -95,6 +103,11 @@ class RiccatiIpmSolver : public QpSolver {
   // without AVX2 and FMA.
   void set_kernel_isa(KernelIsa isa);
   KernelIsa kernel_isa() const;
+  // For benchmarks of the factorisation alone: one full backward sweep on
+  // the last solve's data and barrier weights (riccati_factor.cc). Its
+  // factors are those the solve's last factorisation left (a sweep is a
+  // function of them). False before any solve or when a pivot fails.
+  bool FactorLastSolve();
 
  private:
   class Impl;
