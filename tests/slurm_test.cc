@@ -134,6 +134,11 @@ TEST(SlurmScripts, MergeScript) {
                        "/shared/sweeps/kd/shards/* --out /shared/sweeps/kd\n"))
       << s;
   EXPECT_FALSE(Contains(s, "--array")) << s;
+  EXPECT_FALSE(Contains(s, "--summaries")) << s;  // auto: merge's default
+  o.summaries = "never";
+  EXPECT_TRUE(Contains(SlurmMergeScript(o),
+                       "--out /shared/sweeps/kd --summaries never\n"))
+      << SlurmMergeScript(o);
 }
 
 // The option (the error's source) of the one-line InputError o gives.

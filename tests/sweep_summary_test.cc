@@ -1,6 +1,7 @@
 // The summary and merge of a sweep (sweep/sweep_summary.cc): summaries of
 // shards merged, merges refused, copied and left behind.
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <filesystem>
 #include <set>
@@ -11,6 +12,7 @@
 #include "core/files.h"
 #include "report/pivot.h"
 #include "report/results_dir.h"
+#include "report/results_store.h"
 #include "sweep/sweep_runner.h"
 #include "sweep_test_fixture.h"
 #include "test_util.h"
@@ -244,6 +246,28 @@ TEST_F(SweepRunnerTest, TheStoresSummaryIsTheSameBytesWhereverItIsWritten) {
     EXPECT_EQ(ReadAll(dir_.File(std::string("copy/") + name)),
               ReadAll(dir_.File(std::string("s/") + name)))
         << name;
+}
+
+// A row edited in the store (its params, whose result still verifies) is
+// refused by name, never exported into the summaries.
+TEST_F(SweepRunnerTest, TheStoresSummaryRefusesAnEditedRow) {
+  layout_folders_ = false;
+  Run("s", 2);
+  sqlite3* db = nullptr;
+  ASSERT_EQ(
+      sqlite3_open((dir_.File("s") + "/" + kStoreFileName).c_str(), &db),
+      SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "UPDATE runs SET params = '[9]' WHERE idx = 1",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(db);
+  const InputError e = testing::ErrorOf(
+      [&] { WriteSweepSummary(dir_.File("s"), dir_.File("copy")); });
+  EXPECT_NE(e.file().find(kStoreFileName + std::string(" (variant ")),
+            std::string::npos)
+      << e.what();
+  EXPECT_EQ(e.path(), "timing, params, id or folder") << e.what();
+  EXPECT_FALSE(fs::exists(dir_.File("copy/summary.json")));
 }
 
 }  // namespace

@@ -89,6 +89,8 @@ int CommandSweepSlurm(const SweepCommandOptions& o) {
   so.trace = o.trace;
   so.force = o.force;
   so.isolation = o.isolation;
+  ParseSummaryPolicy(o.summaries);  // a bad value fails before any script
+  so.summaries = o.summaries;
   const std::string array = SlurmArrayScript(so);  // validates
   const std::string merge = SlurmMergeScript(so);
   if (o.submit && !ProgramOnPath("sbatch"))

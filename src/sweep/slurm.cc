@@ -145,7 +145,9 @@ std::string SlurmMergeScript(const SlurmScriptOptions& o) {
   CommonHeader(o, &s);
   s << "#SBATCH --output=" << o.out_dir << "/slurm/merge_%j.out\n\n"
     << "exec " << ShellQuote(o.binary) << " merge " << ShellQuote(o.out_dir)
-    << "/shards/* --out " << ShellQuote(o.out_dir) << "\n";
+    << "/shards/* --out " << ShellQuote(o.out_dir);
+  if (o.summaries != "auto") s << " --summaries " << o.summaries;
+  s << "\n";
   return s.str();
 }
 

@@ -33,6 +33,9 @@ struct SlurmScriptOptions {
   std::string time;                 // --time (empty: partition default)
   bool trace = false;
   bool force = false;  // --force: the tasks replace another plan in out_dir
+  // --summaries for the merge job ("auto", "always" or "never"; auto is the
+  // merge's default and is not written).
+  std::string summaries = "auto";
   // --run-timeout, --run-memory, --retry-failed: passed on to every task.
   IsolationOptions isolation;
 };

@@ -235,6 +235,9 @@ void WriteSweepSummary(const std::string& out_dir,
   const Json plan_head = PlanReader(out_dir).head();
   const int64_t size = plan_head.value("size", int64_t{0});
   const ResultsStore store = ResultsStore::OpenReadOnly(out_dir);
+  // Every row is checked against its checksum first: a row's params or
+  // status are exported as they are stored.
+  store.VerifyRows();
   // Every index of the plan has its row (a shard's store alone has not).
   std::vector<std::string> missing;
   int64_t gaps = 0, at = 0;
