@@ -113,6 +113,27 @@ TEST_F(ResultTest, EachFileRecordsTheRunItBelongsTo) {
   EXPECT_EQ(ReadAll(dir_.File("again/trace.csv")), trace);
 }
 
+// The sealed text is the sealed document dumped (two-space JSON, sorted
+// keys), its content checksum that of the text without the key, wherever
+// the key sorts among the document's keys (also after every one of them, or
+// beside an old checksum, which is replaced).
+TEST(ResultSealTest, TheSealedTextIsTheSealedDocumentDumped) {
+  const Json spec = {{"name", "s"}, {"nested", {{"a\nb", "x\n  \"y\""}}}};
+  for (const Json& doc :
+       {Json{{"spec", spec}, {"status", "ok"}, {"metrics", {{"ah", 1.5}}}},
+        Json{{"spec", spec}, {"aaa", 1}, {"content_fnv1a64", "stale"}},
+        Json{{"spec", spec}, {"b", {{"content_fnv1a64", 2}}}},
+        Json{{"spec", spec}, {"zzz", Json::array({1, 2})}}}) {
+    Json sealed;
+    const RunTexts texts = SealRunTexts(doc, nullptr, &sealed);
+    EXPECT_EQ(texts.result, DumpJson(sealed)) << doc.dump();
+    Json without = sealed;
+    without.erase("content_fnv1a64");
+    EXPECT_EQ(sealed["content_fnv1a64"], Fnv1a64Hex(DumpJson(without)));
+    EXPECT_EQ(sealed["content_fnv1a64"], ResultContentChecksum(sealed));
+  }
+}
+
 TEST_F(ResultTest, TimingJsonHasTheControllerComputeTimeAndResultJsonNot) {
   // 30 calls of a 10 ms period; calls 2, 5 and 9 sleep 20 ms.
   ExperimentSpec spec = Spec(Json{{"controller", {{"period_s", 0.01}}}});

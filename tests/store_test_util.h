@@ -4,7 +4,6 @@
 #pragma once
 
 #include <sqlite3.h>
-#include <zlib.h>
 
 #include <filesystem>
 #include <functional>
@@ -81,24 +80,6 @@ inline void StoreFromFolders(const std::string& dir) {
   WriteTestStore(dir, TestStoreMeta(dir), TestStoreRuns(dir));
 }
 
-// Raw deflate of `text` against `dict`, as the store compresses a field.
-inline std::string DeflateForStore(const std::string& dict,
-                                   const std::string& text) {
-  z_stream z{};
-  deflateInit2(&z, 9, Z_DEFLATED, -15, 8, Z_DEFAULT_STRATEGY);
-  deflateSetDictionary(&z, reinterpret_cast<const Bytef*>(dict.data()),
-                       static_cast<uInt>(dict.size()));
-  std::string out(deflateBound(&z, text.size()), '\0');
-  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(text.data()));
-  z.avail_in = static_cast<uInt>(text.size());
-  z.next_out = reinterpret_cast<Bytef*>(out.data());
-  z.avail_out = static_cast<uInt>(out.size());
-  deflate(&z, Z_FINISH);
-  out.resize(out.size() - z.avail_out);
-  deflateEnd(&z);
-  return out;
-}
-
 // Edits the compressed field (identity, result, timing) of the row of plan
 // index `index` in DIR/results.sqlite by hand: `edit` gets its text and
 // returns the new one, stored compressed as the writer would (the row's
@@ -126,7 +107,7 @@ inline void EditStoredField(
   dict.assign(static_cast<const char*>(sqlite3_column_blob(s, 0)),
               static_cast<size_t>(sqlite3_column_bytes(s, 0)));
   sqlite3_finalize(s);
-  const std::string bytes = DeflateForStore(dict, edit(text));
+  const std::string bytes = StoreDeflate(dict, edit(text));
   const std::string sql = "UPDATE runs SET " + field + " = ? WHERE idx = ?";
   ASSERT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &s, nullptr), SQLITE_OK);
   sqlite3_bind_blob(s, 1, bytes.data(), static_cast<int>(bytes.size()),

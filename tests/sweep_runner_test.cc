@@ -588,6 +588,37 @@ TEST_F(SweepRunnerTest, AnEditedStoredResultIsRunAgain) {
 
 // kill -9 of a sweep (its parent, and so its workers) at some moment, then
 // a resume: the summary is the one of a sweep never interrupted.
+// Variants handed to a worker several at a time: one that kills its worker
+// (here over its --run-timeout, counted from its own start) is that
+// variant's row alone; its batch-mates before it keep their results and
+// those after it run again on a new worker, so every row is the one a
+// variant-at-a-time sweep writes.
+TEST_F(SweepRunnerTest, AVariantKilledInItsBatchCostsOnlyItsOwnRow) {
+  layout_folders_ = false;
+  Json doc = Json::parse(kSweepSpec);
+  doc["sweep"] = {
+      {"grid", {{"duration", {0.25, 0.26, 100000, 0.27, 0.28, 0.29}}}}};
+  const std::string spec = dir_.Write("long.json", doc.dump());
+  auto run = [&](const std::string& out, int64_t batch) {
+    SweepPlan plan = LoadSweepPlan(spec, {}, {}, {});
+    SweepOptions o = Options(out, 1);
+    o.batch_variants = batch;
+    o.isolation.run_timeout_s = 0.5;
+    const SweepOutcome outcome = RunSweep(plan, o);
+    EXPECT_EQ(outcome.ran, 6);
+    EXPECT_EQ(outcome.not_ok, 1);
+    WriteSweepSummary(dir_.File(out));
+    return ReadAll(dir_.File(out + "/summary.json"));
+  };
+  const std::string batched = run("b", 6);
+  EXPECT_EQ(batched, run("one", 1));
+  const Json summary = Json::parse(batched);
+  ASSERT_EQ(summary["variants"].size(), 6u);
+  for (const auto& v : summary["variants"])
+    EXPECT_EQ(v["status"], std::string(v["index"] == 2 ? "timeout" : "ok"))
+        << v.dump();
+}
+
 TEST_F(SweepRunnerTest, AKilledSweepResumesToTheSameSummary) {
   layout_folders_ = false;
   // 300 variants: long enough (a few hundred ms on 2 workers) that the kill

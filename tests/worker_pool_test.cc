@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <map>
 #include <new>
 #include <set>
 #include <stdexcept>
@@ -220,6 +221,86 @@ TEST(WorkerPoolTest, MemoryTheParentHoldsIsNotChargedToTheJob) {
   const WorkerReply r = pool.Run(Task("sleep"), 0);
   EXPECT_FALSE(r.failed()) << r.status << ": " << r.message;
   EXPECT_EQ(held[held.size() / 2], 1);
+}
+
+// A batch is run in order by one worker, a reply per job; a job that
+// kills its worker costs that job alone: the ones before it keep their
+// replies, the ones after it run on a new worker.
+TEST(WorkerPoolTest, ACrashInABatchCostsOnlyItsJob) {
+  WorkerPool pool(1, Job, 0);
+  std::vector<WorkerTask> tasks;
+  const std::vector<std::string> what = {"echo", "echo", "segfault", "echo",
+                                         "echo"};
+  for (size_t i = 0; i < what.size(); ++i)
+    tasks.push_back(
+        {Task(what[i], static_cast<int>(i)), static_cast<int64_t>(i), 10.0});
+  pool.SubmitBatch(tasks);
+  EXPECT_EQ(pool.busy(), 5);
+  std::vector<WorkerReply> replies;
+  while (pool.busy() > 0) replies.push_back(pool.Wait());
+  ASSERT_EQ(replies.size(), 5u);
+  for (size_t i = 0; i < replies.size(); ++i) {
+    EXPECT_EQ(replies[i].tag, static_cast<int64_t>(i));  // in order
+    if (i == 2) {
+      EXPECT_EQ(replies[i].status, kWorkerCrashed);
+      continue;
+    }
+    ASSERT_FALSE(replies[i].failed()) << i << ": " << replies[i].message;
+    EXPECT_EQ(replies[i].result["n"], static_cast<int>(i));
+  }
+  // One worker before the crash, a new one after it, each job run once.
+  EXPECT_EQ(replies[0].result["pid"], replies[1].result["pid"]);
+  EXPECT_EQ(replies[1].result["count"], 2);
+  EXPECT_NE(replies[3].result["pid"], replies[0].result["pid"]);
+  EXPECT_EQ(replies[3].result["count"], 1);
+  EXPECT_EQ(replies[4].result["count"], 2);
+}
+
+// Each job of a batch has its own limit, counted from its own start: three
+// 0.3 s jobs with a 0.5 s limit each all finish, an endless one is killed
+// at its limit and the job after it still runs.
+TEST(WorkerPoolTest, EachJobOfABatchHasItsOwnTimeout) {
+  WorkerPool pool(1, Job, 0);
+  pool.SubmitBatch({{Task("sleep", 0), 0, 0.5},
+                    {Task("sleep", 1), 1, 0.5},
+                    {Task("sleep", 2), 2, 0.5},
+                    {Task("loop", 3), 3, 0.3},
+                    {Task("echo", 4), 4, 0.5}});
+  std::map<int64_t, WorkerReply> replies;
+  while (pool.busy() > 0) {
+    WorkerReply r = pool.Wait();
+    replies[r.tag] = r;
+  }
+  ASSERT_EQ(replies.size(), 5u);
+  for (int64_t t : {0, 1, 2, 4})
+    EXPECT_FALSE(replies[t].failed()) << t << ": " << replies[t].message;
+  EXPECT_EQ(replies[3].status, kWorkerTimeout);
+  EXPECT_GE(replies[0].elapsed_s, 0.29);
+}
+
+// Batches handed to a busy worker wait in its socket, and each reply names
+// its job, with several workers at once.
+TEST(WorkerPoolTest, BatchesQueueBehindABusyWorker) {
+  WorkerPool pool(2, Job, 0);
+  std::set<int64_t> tags;
+  for (int b = 0; b < 4; ++b) {
+    ASSERT_TRUE(pool.HasRoom(6)) << b;  // replies are taken by Wait only
+    std::vector<WorkerTask> batch;
+    for (int k = 0; k < 3; ++k) {
+      const int n = 3 * b + k;
+      batch.push_back({Task("echo", n), n, 10.0});
+    }
+    pool.SubmitBatch(batch);
+  }
+  EXPECT_FALSE(pool.HasRoom(6));  // two batches each
+  while (pool.busy() > 0) {
+    const WorkerReply r = pool.Wait();
+    ASSERT_FALSE(r.failed()) << r.message;
+    EXPECT_EQ(r.result["n"], r.tag);
+    EXPECT_TRUE(tags.insert(r.tag).second);
+  }
+  EXPECT_EQ(tags.size(), 12u);
+  EXPECT_EQ(pool.pids().size(), 2u);
 }
 
 TEST(WorkerPoolTest, DefaultTimeoutGrowsWithTheSimulatedDuration) {

@@ -160,6 +160,9 @@ Json DeepMerge(Json a, const Json& b) {
 
 Json ComposeSpec(const Json& doc, const std::string& file,
                  std::vector<std::string>* files) {
+  // A spec that extends nothing is itself: its file is not resolved (a
+  // sweep's worker parses one per variant; canonical paths cost syscalls).
+  if (!doc.is_object() || !doc.contains("extends")) return doc;
   std::error_code ec;
   std::vector<std::string> chain = {fs::weakly_canonical(file, ec).string()};
   std::vector<std::string> names = {file};

@@ -9,9 +9,12 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <string>
+#include <string_view>
 
 #include "core/error.h"
 #include "core/files.h"
@@ -388,11 +391,49 @@ std::string ResultContentChecksum(const Json& result) {
   return Fnv1a64Hex(DumpJson(copy));
 }
 
+namespace {
+
+// `text` (DumpJson of an object without `key`) with `"key": value` added
+// where DumpJson of the object with it puts it: the line before the first
+// top-level key that sorts after it (a top-level key is the only line that
+// starts with two spaces and a quote). nullopt when no key does.
+std::optional<std::string> WithTopLevelKey(const std::string& text,
+                                           const std::string& key,
+                                           const std::string& value) {
+  for (size_t p = text.find("\n  \""); p != std::string::npos;
+       p = text.find("\n  \"", p + 1)) {
+    const size_t start = p + 4, end = text.find('"', start);
+    if (end == std::string::npos) return std::nullopt;
+    const std::string_view k(text.data() + start, end - start);
+    if (k.find('\\') != std::string_view::npos) return std::nullopt;
+    if (k > key) {
+      std::string out;
+      out.reserve(text.size() + key.size() + value.size() + 8);
+      out.append(text, 0, p + 1);
+      out += "  \"" + key + "\": " + value + ",";
+      out.append(text, p, std::string::npos);
+      return out;
+    }
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
 RunTexts SealRunTexts(Json result, const Json* timing, Json* sealed) {
   result[kSpecKey] = SpecChecksum(result["spec"]);
-  result[kContentKey] = ResultContentChecksum(result);
+  // One dump: the content checksum is of the text without its key, which
+  // then goes in at its sorted place (the same bytes as dumping again).
+  result.erase(kContentKey);
   RunTexts texts;
   texts.result = DumpJson(result);
+  const std::string content = Fnv1a64Hex(texts.result);
+  result[kContentKey] = content;
+  if (auto with =
+          WithTopLevelKey(texts.result, kContentKey, Json(content).dump()))
+    texts.result = std::move(*with);
+  else
+    texts.result = DumpJson(result);
   if (timing != nullptr) {
     Json t = *timing;
     t[kTimingResultKey] = result[kContentKey];

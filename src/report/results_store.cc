@@ -180,6 +180,10 @@ class StoreCodec {
   z_stream inf_{};
 };
 
+std::string StoreDeflate(const std::string& dict, const std::string& text) {
+  return StoreCodec().Deflate(dict, text);
+}
+
 namespace {
 
 // Every scalar under `metrics` by dotted key, as the summary flattens them:

@@ -52,6 +52,11 @@ struct StoredRun {
   bool folder = false;   // DIR/<id>/ holds files of this run
 };
 
+// Raw deflate (RFC 1951, level 9) of `text` against the preset dictionary
+// `dict`: how the store compresses a field (docs/sweep.md, "Compressed
+// rows"); for tools and tests that write a row by hand.
+std::string StoreDeflate(const std::string& dict, const std::string& text);
+
 struct StoreRowBytes;  // a row's columns as stored (the .cc's)
 class StoreCodec;
 

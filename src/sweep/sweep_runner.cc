@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -177,6 +178,15 @@ VariantRun RejectedVariant(const Json& doc, const std::string& why,
   v.result = WriteRejectedRun(folder ? v.check.dir : "", doc, why,
                               v.check.identity, &v.texts);
   return v;
+}
+
+// Every number in `j` that is not finite made null, as JSON text has it.
+void NullNonFinite(Json* j) {
+  if (j->is_number_float()) {
+    if (!std::isfinite(j->get<double>())) *j = nullptr;
+  } else if (j->is_structured()) {
+    for (Json& v : *j) NullNonFinite(&v);
+  }
 }
 
 // Whether `dir` holds a folder (a variant's, of today's layout).
@@ -408,11 +418,17 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
         const int64_t index = task["index"].get<int64_t>();
         std::string rejected;
         const Json doc = VariantDocument(plan, index, &rejected);
-        if (!rejected.empty())
-          return VariantRunReply(
-              RejectedVariant(doc, rejected, o.out_dir, folders));
-        return VariantRunReply(ResolveAndRun(doc, plan.spec_file, o.out_dir,
-                                             &models, o.trace, folders));
+        Json reply =
+            rejected.empty()
+                ? VariantRunReply(ResolveAndRun(doc, plan.spec_file, o.out_dir,
+                                                &models, o.trace, folders))
+                : VariantRunReply(
+                      RejectedVariant(doc, rejected, o.out_dir, folders));
+        // The metrics as the result's text has them (a NaN is null there),
+        // which CBOR would carry as numbers.
+        if (auto m = reply.find("metrics"); m != reply.end())
+          NullNonFinite(&*m);
+        return reply;
       },
       o.isolation.run_memory_MB);
   if (store.writer_lock_fd() >= 0) pool.CloseInWorkers(store.writer_lock_fd());
@@ -465,17 +481,31 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
     }
     return RunTimeout_s(o.isolation.run_timeout_s, d);
   };
-  std::optional<int64_t> next;  // checked already, waiting for a worker
-  // Checks variants until one must run (`next`); the reused and rejected
-  // ones on the way are done here. While the workers run, so a worker that
-  // finishes gets its next variant at once.
+  // Variants per task: one until the replies tell how long a variant runs,
+  // then as many as make about kBatchWork_s of work (at most kMaxBatch), so
+  // a short variant costs no round trip of its own (docs/sweep.md,
+  // "Isolation"); a long one still goes alone.
+  int64_t batch = o.batch_variants > 0 ? o.batch_variants : 1;
+  double mean_run_s = -1;
+  auto learn = [&](const WorkerReply& reply) {
+    if (o.batch_variants > 0 || reply.failed()) return;
+    mean_run_s = mean_run_s < 0 ? reply.elapsed_s
+                                : 0.8 * mean_run_s + 0.2 * reply.elapsed_s;
+    batch = std::clamp<int64_t>(
+        static_cast<int64_t>(kBatchWork_s / std::max(mean_run_s, 1e-6)), 1,
+        kMaxBatch);
+  };
+  std::vector<int64_t> next;  // checked already, waiting for a worker
+  // Checks variants until a batch must run (`next`); the reused and
+  // rejected ones on the way are done here. While the workers run, so a
+  // worker that finishes gets its next variants at once.
   auto prepare = [&]() {
-    while (!next && next_index < size) {
+    while (static_cast<int64_t>(next.size()) < batch && next_index < size) {
       const int64_t index = next_index;
       next_index += o.shard_count;
       if (!folders && !stored[static_cast<size_t>(index)] && !legacy_folders) {
-        next = index;  // nothing to reuse: the worker resolves it
-        break;
+        next.push_back(index);  // nothing to reuse: the worker resolves it
+        continue;
       }
       std::string rejected;
       const Json doc = VariantDocument(plan, index, &rejected);
@@ -518,14 +548,20 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
                                              *c.rejected, c.identity, &texts);
         put_result(index, c, std::move(texts), result, folders);
       } else {
-        next = index;
+        next.push_back(index);
       }
     }
   };
   auto submit = [&]() {
-    pool.Submit({{"index", *next}}, *next, timeout_s(*next));
-    next.reset();
+    std::vector<WorkerTask> tasks;
+    for (int64_t index : next)
+      tasks.push_back({{{"index", index}}, index, timeout_s(index)});
+    pool.SubmitBatch(std::move(tasks));
+    next.clear();
   };
+  // A worker holding less than a batch gets the next one, which waits in
+  // its socket: it never waits for the parent between batches.
+  auto room = [&]() { return pool.HasRoom(static_cast<size_t>(batch)); };
   // The reply of a worker that ran its variant: its row.
   auto store_reply = [&](const WorkerReply& reply) {
     if (!reply.failed()) {
@@ -549,13 +585,14 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   try {
     for (;;) {
       prepare();
-      while (next && pool.HasIdle()) {
+      while (!next.empty() && room()) {
         submit();
         prepare();
       }
       if (pool.busy() == 0) break;
       const WorkerReply reply = pool.Wait();
-      if (next) submit();  // the freed worker first, then the bookkeeping
+      learn(reply);
+      if (!next.empty() && room()) submit();  // the worker first
       store_reply(reply);
     }
     store.Commit();

@@ -64,6 +64,9 @@ struct SweepOptions {
   // seconds, whichever comes first: a kill -9 loses at most those.
   int64_t commit_rows = 512;
   double commit_s = 0.5;
+  // Variants per message to a worker: 0 picks it from how long variants run
+  // (kBatchWork_s of work, at most kMaxBatch); N > 0 always N (tests).
+  int64_t batch_variants = 0;
   bool progress = true;
   bool progress_tty = false;   // redraw one line instead of printing lines
   IsolationOptions isolation;  // --run-timeout, --run-memory, --retry-failed
@@ -72,6 +75,11 @@ struct SweepOptions {
   // calling thread (the Python package's progress callback).
   std::function<void(int64_t done, int64_t total, bool ok)> on_variant;
 };
+
+// A batch of variants handed to a worker in one message is about this much
+// work, and at most this many variants.
+inline constexpr double kBatchWork_s = 0.005;
+inline constexpr int64_t kMaxBatch = 32;
 
 struct SweepOutcome {
   int64_t total = 0;    // variants in this shard

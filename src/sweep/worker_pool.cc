@@ -31,7 +31,9 @@ std::string OneLine(const std::string& s) {
 }
 
 // Messages on a worker's socket: 8 bytes of length (little-endian), then a
-// JSON document.
+// CBOR document (RFC 8949, nlohmann's: strings are length-prefixed bytes,
+// so a result's text crosses without being escaped and scanned again),
+// written with one send.
 bool WriteAll(int fd, const char* p, size_t n) {
   while (n > 0) {
     const ssize_t k = ::send(fd, p, n, MSG_NOSIGNAL);
@@ -43,43 +45,59 @@ bool WriteAll(int fd, const char* p, size_t n) {
   return true;
 }
 
-bool SendMessage(int fd, const std::string& text) {
-  char head[8];
-  uint64_t n = text.size();
+std::vector<uint8_t> Encode(const Json& doc) {
+  std::vector<uint8_t> out(8, 0);
+  Json::to_cbor(doc, out);
+  const uint64_t n = out.size() - 8;
   for (int i = 0; i < 8; ++i)
-    head[i] = static_cast<char>((n >> (8 * i)) & 0xff);
-  return WriteAll(fd, head, 8) && WriteAll(fd, text.data(), text.size());
+    out[i] = static_cast<uint8_t>((n >> (8 * i)) & 0xff);
+  return out;
 }
 
-// The length of the message at the start of `buf`, when its head is there.
-std::optional<uint64_t> MessageLength(const std::string& buf) {
-  if (buf.size() < 8) return std::nullopt;
+bool SendMessage(int fd, const std::vector<uint8_t>& message) {
+  return WriteAll(fd, reinterpret_cast<const char*>(message.data()),
+                  message.size());
+}
+
+// The message at `*pos` in `buf`, when it is whole (*pos moves past it);
+// a document that is no CBOR is discarded (is_discarded()).
+std::optional<Json> TakeMessage(const std::string& buf, size_t* pos) {
+  if (buf.size() - *pos < 8) return std::nullopt;
   uint64_t n = 0;
   for (int i = 0; i < 8; ++i)
-    n |= static_cast<uint64_t>(static_cast<unsigned char>(buf[i])) << (8 * i);
-  return n;
+    n |= static_cast<uint64_t>(static_cast<unsigned char>(buf[*pos + i]))
+         << (8 * i);
+  if (buf.size() - *pos - 8 < n) return std::nullopt;
+  const auto begin = buf.begin() + static_cast<std::ptrdiff_t>(*pos + 8);
+  Json doc = Json::from_cbor(begin, begin + static_cast<std::ptrdiff_t>(n),
+                             true, false);
+  *pos += 8 + n;
+  return doc;
 }
 
-// A whole message, blocking; false at end of file or on an error.
-bool ReceiveMessage(int fd, std::string* text) {
-  std::string buf;
+// The next whole message, blocking; false at end of file or on an error.
+// `buf` and `pos` carry what was read beyond it (the next batch, sent
+// while this one ran) to the next call.
+bool ReceiveMessage(int fd, std::string* buf, size_t* pos, Json* doc) {
   char chunk[1 << 16];
   for (;;) {
-    if (auto n = MessageLength(buf); n && buf.size() - 8 >= *n) {
-      *text = buf.substr(8, *n);
+    if (auto m = TakeMessage(*buf, pos)) {
+      *doc = std::move(*m);
+      buf->erase(0, *pos);
+      *pos = 0;
       return true;
     }
     const ssize_t k = ::read(fd, chunk, sizeof chunk);
     if (k < 0 && errno == EINTR) continue;
     if (k <= 0) return false;
-    buf.append(chunk, static_cast<size_t>(k));
+    buf->append(chunk, static_cast<size_t>(k));
   }
 }
 
 // One job in the worker: its reply, whatever it did short of dying.
-Json RunJob(const WorkerJob& job, const std::string& text) {
+Json RunJob(const WorkerJob& job, const Json& task) {
   try {
-    return {{"result", job(Json::parse(text))}};
+    return {{"result", job(task)}};
   } catch (const std::bad_alloc&) {
     // The heap may be in any state now: the worker retires after replying.
     return {{"status", kWorkerOutOfMemory},
@@ -108,13 +126,23 @@ Json RunJob(const WorkerJob& job, const std::string& text) {
   // A worker never outlives the process that hands it jobs.
   ::prctl(PR_SET_PDEATHSIG, SIGKILL);
   if (::getppid() != parent) ::_exit(0);
-  for (std::string text;;) {
-    if (!ReceiveMessage(fd, &text)) ::_exit(0);
-    const Json reply = RunJob(job, text);
-    if (!SendMessage(
-            fd, reply.dump(-1, ' ', false, Json::error_handler_t::replace)))
+  std::string buf;
+  size_t pos = 0;
+  for (Json batch;;) {
+    // A batch: the jobs in order, a reply to each as it finishes.
+    if (!ReceiveMessage(fd, &buf, &pos, &batch) || !batch.is_array())
       ::_exit(0);
-    if (reply.contains("retire")) ::_exit(0);
+    for (const Json& task : batch) {
+      Json reply = RunJob(job, task);
+      if (reply.contains("status")) {
+        // A failure's text may hold any bytes: made valid UTF-8 here, as
+        // every string the parent writes must be.
+        reply = Json::parse(
+            reply.dump(-1, ' ', false, Json::error_handler_t::replace));
+      }
+      if (!SendMessage(fd, Encode(reply))) ::_exit(0);
+      if (reply.contains("retire")) ::_exit(0);
+    }
   }
 }
 
@@ -144,7 +172,7 @@ WorkerPool::WorkerPool(int workers, WorkerJob job, double memory_MB)
 
 WorkerPool::~WorkerPool() {
   for (Worker& w : workers_) {
-    if (w.pid > 0) Reap(&w, w.busy);  // an idle one exits on end of file
+    if (w.pid > 0) Reap(&w, w.busy());  // an idle one exits on end of file
   }
 }
 
@@ -178,6 +206,8 @@ void WorkerPool::Spawn(Worker* w) {
   w->pid = pid;
   w->fd = fds[0];
   w->inbox.clear();
+  w->inbox_pos = 0;
+  w->eof = false;
   w->inherited_MB = std::max(0.0, inherited_MB);
 }
 
@@ -202,6 +232,13 @@ std::string WorkerPool::Reap(Worker* w, bool kill) {
   w->pid = -1;
   w->fd = -1;
   w->inbox.clear();
+  w->inbox_pos = 0;
+  w->eof = false;
+  // The jobs it held after the one it was on run again elsewhere, in order.
+  while (w->queue.size() > 1) {
+    retry_.push_back(std::move(w->queue[1]));
+    w->queue.erase(w->queue.begin() + 1);
+  }
   if (r < 0) return "the worker vanished";
   if (WIFSIGNALED(status)) return SignalText(WTERMSIG(status));
   if (WIFEXITED(status))
@@ -210,70 +247,93 @@ std::string WorkerPool::Reap(Worker* w, bool kill) {
   return "the worker ended";
 }
 
-void WorkerPool::Submit(const Json& task, int64_t tag, double timeout_s) {
-  // A live idle worker first: a new one is forked only when none is.
-  auto it = std::find_if(workers_.begin(), workers_.end(),
-                         [](const Worker& w) { return !w.busy && w.pid > 0; });
-  if (it == workers_.end())
-    it = std::find_if(workers_.begin(), workers_.end(),
-                      [](const Worker& w) { return !w.busy; });
-  if (it == workers_.end())
-    throw std::logic_error("WorkerPool::Submit: no idle worker");
-  const std::string text = task.dump();
-  // A worker that retired or died while idle is replaced.
-  for (int attempt = 0;; ++attempt) {
-    if (it->pid < 0) Spawn(&*it);
-    if (SendMessage(it->fd, text)) break;
-    Reap(&*it, true);
-    if (attempt > 0)
-      throw std::runtime_error("cannot hand a job to a new worker");
+bool WorkerPool::HasRoom(size_t depth) const {
+  if (!retry_.empty()) return false;
+  return std::any_of(workers_.begin(), workers_.end(),
+                     [&](const Worker& w) { return w.queue.size() < depth; });
+}
+
+void WorkerPool::StartFront(Worker* w, Clock::time_point now) {
+  w->started = now;
+  const double timeout_s = w->queue.empty() ? 0 : w->queue.front().timeout_s;
+  w->deadline = timeout_s > 0
+                    ? now + std::chrono::duration_cast<Clock::duration>(
+                                std::chrono::duration<double>(timeout_s))
+                    : Clock::time_point::max();
+}
+
+void WorkerPool::Send(Worker* w, std::vector<WorkerTask> tasks) {
+  Json batch = Json::array();
+  for (const WorkerTask& t : tasks) batch.push_back(t.task);
+  const std::vector<uint8_t> message = Encode(batch);
+  if (w->busy()) {
+    // It reads them when it is done with its jobs. One that died meanwhile
+    // is read to its end by Wait, and these run again elsewhere.
+    SendMessage(w->fd, message);
+  } else {
+    // A worker that retired or died while idle is replaced.
+    for (int attempt = 0;; ++attempt) {
+      if (w->pid < 0) Spawn(w);
+      if (SendMessage(w->fd, message)) break;
+      Reap(w, true);
+      if (attempt > 0)
+        throw std::runtime_error("cannot hand a job to a new worker");
+    }
   }
-  it->busy = true;
-  it->tag = tag;
-  it->timeout_s = timeout_s;
-  it->deadline =
-      timeout_s > 0
-          ? Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                               std::chrono::duration<double>(timeout_s))
-          : Clock::time_point::max();
-  ++busy_;
+  const bool was_idle = !w->busy();
+  busy_ += static_cast<int>(tasks.size());
+  for (WorkerTask& t : tasks) w->queue.push_back(std::move(t));
+  if (was_idle) StartFront(w, Clock::now());
+}
+
+void WorkerPool::Submit(const Json& task, int64_t tag, double timeout_s) {
+  SubmitBatch({WorkerTask{task, tag, timeout_s}});
+}
+
+void WorkerPool::SubmitBatch(std::vector<WorkerTask> tasks) {
+  if (tasks.empty()) return;
+  // The worker holding the fewest jobs; of those, a live one first: a new
+  // one is forked only when none is.
+  Worker* best = nullptr;
+  for (Worker& w : workers_) {
+    if (best == nullptr || w.queue.size() < best->queue.size() ||
+        (w.queue.size() == best->queue.size() && best->pid < 0 && w.pid > 0))
+      best = &w;
+  }
+  Send(best, std::move(tasks));
 }
 
 WorkerReply WorkerPool::Finish(Worker* w, WorkerReply reply) {
-  reply.tag = w->tag;
-  w->busy = false;
+  const Clock::time_point now = Clock::now();
+  reply.tag = w->queue.front().tag;
+  reply.elapsed_s = std::chrono::duration<double>(now - w->started).count();
+  w->queue.pop_front();
   --busy_;
+  StartFront(w, now);
   return reply;
 }
 
-// Reads what `w` sent; the reply when it is whole, a crash at end of file.
-std::optional<WorkerReply> WorkerPool::ReadReply(Worker* w) {
-  char chunk[1 << 16];
-  const ssize_t k = ::read(w->fd, chunk, sizeof chunk);
-  if (k < 0 && (errno == EINTR || errno == EAGAIN)) return std::nullopt;
+std::optional<WorkerReply> WorkerPool::TakeReply(Worker* w) {
+  std::optional<Json> doc = TakeMessage(w->inbox, &w->inbox_pos);
+  if (w->inbox_pos == w->inbox.size()) {
+    w->inbox.clear();
+    w->inbox_pos = 0;
+  }
+  if (!doc) return std::nullopt;
   WorkerReply reply;
   reply.pid = w->pid;
-  if (k <= 0) {
-    reply.status = kWorkerCrashed;
-    reply.message = Reap(w, false);
-    return Finish(w, std::move(reply));
-  }
-  w->inbox.append(chunk, static_cast<size_t>(k));
-  const std::optional<uint64_t> n = MessageLength(w->inbox);
-  if (!n || w->inbox.size() - 8 < *n) return std::nullopt;
-  Json doc = Json::parse(w->inbox.substr(8, *n), nullptr, false);
-  w->inbox.clear();
-  if (!doc.is_object()) {
+  if (!doc->is_object()) {
     reply.status = kWorkerCrashed;
     reply.message = "sent a malformed reply";
     Reap(w, true);
   } else {
-    reply.status = doc.value("status", "");
-    reply.message = doc.value("message", "");
-    if (doc.contains("result")) reply.result = std::move(doc["result"]);
-    if (doc.contains("input_error")) reply.input_error = doc["input_error"];
-    reply.write_error = doc.value("write_error", false);
-    if (doc.contains("retire")) Reap(w, false);
+    reply.status = doc->value("status", "");
+    reply.message = doc->value("message", "");
+    if (auto r = doc->find("result"); r != doc->end())
+      reply.result = std::move(*r);
+    if (doc->contains("input_error")) reply.input_error = (*doc)["input_error"];
+    reply.write_error = doc->value("write_error", false);
+    if (doc->contains("retire")) Reap(w, false);
   }
   return Finish(w, std::move(reply));
 }
@@ -283,11 +343,35 @@ WorkerReply WorkerPool::Wait() {
   std::vector<pollfd> fds;
   std::vector<Worker*> polled;
   for (;;) {
+    // The jobs of a worker that died go to the next worker free, first.
+    if (!retry_.empty()) {
+      auto idle = std::find_if(workers_.begin(), workers_.end(),
+                               [](const Worker& w) { return !w.busy(); });
+      if (idle != workers_.end()) {
+        std::vector<WorkerTask> again = std::move(retry_);
+        retry_.clear();
+        busy_ -= static_cast<int>(again.size());
+        Send(&*idle, std::move(again));
+      }
+    }
+    // Replies read already first (one read may bring several).
+    for (Worker& w : workers_) {
+      if (!w.busy()) continue;
+      if (auto reply = TakeReply(&w)) return *std::move(reply);
+      if (w.eof) {
+        WorkerReply reply;
+        reply.pid = w.pid;
+        reply.status = kWorkerCrashed;
+        reply.message = Reap(&w, false);
+        return Finish(&w, std::move(reply));
+      }
+    }
+    if (auto reply = CheckLimits()) return *std::move(reply);
     fds.clear();
     polled.clear();
     Clock::time_point next = Clock::time_point::max();
     for (Worker& w : workers_) {
-      if (!w.busy) continue;
+      if (!w.busy()) continue;
       fds.push_back({w.fd, POLLIN, 0});
       polled.push_back(&w);
       next = std::min(next, w.deadline);
@@ -307,34 +391,47 @@ WorkerReply WorkerPool::Wait() {
       throw std::runtime_error(std::string("poll: ") + std::strerror(errno));
     for (size_t i = 0; n > 0 && i < fds.size(); ++i) {
       if (fds[i].revents == 0) continue;
-      if (auto reply = ReadReply(polled[i])) return *std::move(reply);
-    }
-    const Clock::time_point now = Clock::now();
-    for (Worker* w : polled) {
-      if (!w->busy) continue;
-      WorkerReply reply;
-      reply.pid = w->pid;
-      if (now >= w->deadline) {
-        reply.status = kWorkerTimeout;
-        reply.message = "ran over its wall-clock limit of " +
-                        FormatNumber(w->timeout_s, kMessageDigits) +
-                        " s (--run-timeout)";
-      } else if (memory_MB_ > 0) {
-        // Only what the worker added since its fork counts.
-        const double mb = ResidentMB(w->pid) - w->inherited_MB;
-        if (mb <= memory_MB_) continue;
-        reply.status = kWorkerOutOfMemory;
-        reply.message = "resident memory " + FormatNumber(mb, 4) +
-                        " MB over the limit of " +
-                        FormatNumber(memory_MB_, kMessageDigits) +
-                        " MB (--run-memory)";
-      } else {
-        continue;
-      }
-      Reap(w, true);
-      return Finish(w, std::move(reply));
+      Worker* w = polled[i];
+      char chunk[1 << 16];
+      const ssize_t k = ::read(w->fd, chunk, sizeof chunk);
+      if (k < 0 && (errno == EINTR || errno == EAGAIN)) continue;
+      if (k <= 0)
+        w->eof = true;
+      else
+        w->inbox.append(chunk, static_cast<size_t>(k));
     }
   }
+}
+
+std::optional<WorkerReply> WorkerPool::CheckLimits() {
+  const Clock::time_point now = Clock::now();
+  const bool memory = memory_MB_ > 0 && now >= next_memory_check_;
+  if (memory)
+    next_memory_check_ = now + std::chrono::milliseconds(kMemoryPollMs);
+  for (Worker& w : workers_) {
+    if (!w.busy()) continue;
+    WorkerReply reply;
+    reply.pid = w.pid;
+    if (now >= w.deadline) {
+      reply.status = kWorkerTimeout;
+      reply.message = "ran over its wall-clock limit of " +
+                      FormatNumber(w.queue.front().timeout_s, kMessageDigits) +
+                      " s (--run-timeout)";
+    } else if (memory) {
+      // Only what the worker added since its fork counts.
+      const double mb = ResidentMB(w.pid) - w.inherited_MB;
+      if (mb <= memory_MB_) continue;
+      reply.status = kWorkerOutOfMemory;
+      reply.message =
+          "resident memory " + FormatNumber(mb, 4) + " MB over the limit of " +
+          FormatNumber(memory_MB_, kMessageDigits) + " MB (--run-memory)";
+    } else {
+      continue;
+    }
+    Reap(&w, true);
+    return Finish(&w, std::move(reply));
+  }
+  return std::nullopt;
 }
 
 WorkerReply WorkerPool::Run(const Json& task, double timeout_s) {
