@@ -443,25 +443,51 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   };
   // Rows are committed every commit_rows rows or commit_s: a kill -9 loses
   // at most those (they run again on resume).
+  // The open transaction's rows wait here and go into the store at its
+  // commit in plan order: two workers' batches would otherwise interleave
+  // two runs of indices, and the b-tree's pages split half full (4 % more
+  // bytes at 10^5 variants). Either way a kill -9 loses exactly the rows of
+  // the open transaction.
+  struct PendingRow {
+    StoredRun row;
+    Json metrics;  // {"metrics": ...} of its result, for Put
+  };
+  std::vector<PendingRow> pending;
+  auto flush = [&]() {
+    std::sort(pending.begin(), pending.end(),
+              [](const PendingRow& a, const PendingRow& b) {
+                return a.row.index < b.row.index;
+              });
+    for (const PendingRow& p : pending) store.Put(p.row, &p.metrics);
+    pending.clear();
+    store.Commit();
+  };
   auto last_commit = std::chrono::steady_clock::now();
-  auto put = [&](StoredRun row, const Json* parsed) {
+  auto put = [&](StoredRun row, Json metrics) {
     std::string rejected;  // its draws null (the row is its error result)
     row.params =
         Json(VariantValues(plan.sweep, row.index, plan.base, &rejected)).dump();
-    store.Put(row, parsed);
+    pending.push_back({std::move(row), std::move(metrics)});
     const auto now = std::chrono::steady_clock::now();
-    if (store.pending() >= o.commit_rows ||
+    if (static_cast<int64_t>(pending.size()) >= o.commit_rows ||
         std::chrono::duration<double>(now - last_commit).count() >=
             o.commit_s) {
-      store.Commit();
+      flush();
       last_commit = now;
     }
+  };
+  // What Put flattens of a result: its metrics.
+  auto metrics_of = [](const Json& result) {
+    Json m = Json::object();
+    if (auto it = result.find("metrics"); it != result.end())
+      m["metrics"] = *it;
+    return m;
   };
   auto put_result = [&](int64_t index, const VariantCheck& c, RunTexts texts,
                         const Json& result, bool folder) {
     StoredRun row = StoredRunOf(c.id, result, std::move(texts), folder);
     row.index = index;
-    put(std::move(row), &result);
+    put(std::move(row), metrics_of(result));
     count(result.value("status", "error"), false);
   };
   // A failed variant's line on stderr first clears a redrawn progress line.
@@ -538,7 +564,7 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
           row.status = c.reusable.value("status", "error");
           row.message = c.reusable.value("message", "");
           row.identity = c.reusable.value("identity", Json()).dump();
-          put(std::move(row), &c.reusable);
+          put(std::move(row), metrics_of(c.reusable));
         }
         count(c.reusable.value("status", "error"), true);
       } else if (c.rejected) {
@@ -563,11 +589,16 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   // its socket: it never waits for the parent between batches.
   auto room = [&]() { return pool.HasRoom(static_cast<size_t>(batch)); };
   // The reply of a worker that ran its variant: its row.
-  auto store_reply = [&](const WorkerReply& reply) {
+  auto store_reply = [&](WorkerReply reply) {
     if (!reply.failed()) {
-      const Json& r = reply.result;
-      put(StoredRunFromReply(reply.tag, r), &r);
-      count(r["status"].get<std::string>(), false);
+      Json& r = reply.result;
+      StoredRun row = StoredRunFromReply(reply.tag, r);
+      const std::string status = row.status;
+      Json metrics = Json::object();
+      if (auto m = r.find("metrics"); m != r.end())
+        metrics["metrics"] = std::move(*m);
+      put(std::move(row), std::move(metrics));
+      count(status, false);
       return;
     }
     // The worker died (or threw): the variant is resolved here for its
@@ -590,16 +621,16 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
         prepare();
       }
       if (pool.busy() == 0) break;
-      const WorkerReply reply = pool.Wait();
+      WorkerReply reply = pool.Wait();
       learn(reply);
       if (!next.empty() && room()) submit();  // the worker first
-      store_reply(reply);
+      store_reply(std::move(reply));
     }
-    store.Commit();
+    flush();
   } catch (...) {
     // What finished is kept: a resume reuses it.
     try {
-      store.Commit();
+      flush();
     } catch (...) {
     }
     throw;
