@@ -3,13 +3,16 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -177,6 +180,15 @@ VariantRun RejectedVariant(const Json& doc, const std::string& why,
   v.result = WriteRejectedRun(folder ? v.check.dir : "", doc, why,
                               v.check.identity, &v.texts);
   return v;
+}
+
+// Every number in `j` that is not finite made null, as JSON text has it.
+void NullNonFinite(Json* j) {
+  if (j->is_number_float()) {
+    if (!std::isfinite(j->get<double>())) *j = nullptr;
+  } else if (j->is_structured()) {
+    for (Json& v : *j) NullNonFinite(&v);
+  }
 }
 
 // Whether `dir` holds a folder (a variant's, of today's layout).
@@ -408,11 +420,17 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
         const int64_t index = task["index"].get<int64_t>();
         std::string rejected;
         const Json doc = VariantDocument(plan, index, &rejected);
-        if (!rejected.empty())
-          return VariantRunReply(
-              RejectedVariant(doc, rejected, o.out_dir, folders));
-        return VariantRunReply(ResolveAndRun(doc, plan.spec_file, o.out_dir,
-                                             &models, o.trace, folders));
+        Json reply =
+            rejected.empty()
+                ? VariantRunReply(ResolveAndRun(doc, plan.spec_file, o.out_dir,
+                                                &models, o.trace, folders))
+                : VariantRunReply(
+                      RejectedVariant(doc, rejected, o.out_dir, folders));
+        // The metrics as the result's text has them (a NaN is null there),
+        // which CBOR would carry as numbers.
+        if (auto m = reply.find("metrics"); m != reply.end())
+          NullNonFinite(&*m);
+        return reply;
       },
       o.isolation.run_memory_MB);
   if (store.writer_lock_fd() >= 0) pool.CloseInWorkers(store.writer_lock_fd());
@@ -427,25 +445,59 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   };
   // Rows are committed every commit_rows rows or commit_s: a kill -9 loses
   // at most those (they run again on resume).
+  // Rows go into the store in plan order: a row waits here until no
+  // variant of a lower index runs (in_flight), or until the commit. Two
+  // workers' batches would otherwise interleave two runs of indices, and the
+  // b-tree's pages split half full (7 % more bytes at 10^5 variants). Either
+  // way a kill -9 loses exactly the rows not committed.
+  struct PendingRow {
+    StoredRun row;
+    Json metrics;  // {"metrics": ...} of its result, for Put
+  };
+  std::multimap<int64_t, PendingRow> pending;
+  std::set<int64_t> in_flight;  // handed to a worker, not replied yet
+  auto drain = [&](bool all) {
+    const int64_t below = all || in_flight.empty()
+                              ? std::numeric_limits<int64_t>::max()
+                              : *in_flight.begin();
+    auto it = pending.begin();
+    for (; it != pending.end() && it->first < below; ++it)
+      store.Put(it->second.row, &it->second.metrics);
+    pending.erase(pending.begin(), it);
+  };
+  auto flush = [&]() {
+    drain(true);
+    store.Commit();
+  };
   auto last_commit = std::chrono::steady_clock::now();
-  auto put = [&](StoredRun row, const Json* parsed) {
+  auto put = [&](StoredRun row, Json metrics) {
     std::string rejected;  // its draws null (the row is its error result)
     row.params =
         Json(VariantValues(plan.sweep, row.index, plan.base, &rejected)).dump();
-    store.Put(row, parsed);
+    const int64_t index = row.index;
+    pending.emplace(index, PendingRow{std::move(row), std::move(metrics)});
+    drain(false);
     const auto now = std::chrono::steady_clock::now();
-    if (store.pending() >= o.commit_rows ||
+    if (store.pending() + static_cast<int64_t>(pending.size()) >=
+            o.commit_rows ||
         std::chrono::duration<double>(now - last_commit).count() >=
             o.commit_s) {
-      store.Commit();
+      flush();
       last_commit = now;
     }
+  };
+  // What Put flattens of a result: its metrics.
+  auto metrics_of = [](const Json& result) {
+    Json m = Json::object();
+    if (auto it = result.find("metrics"); it != result.end())
+      m["metrics"] = *it;
+    return m;
   };
   auto put_result = [&](int64_t index, const VariantCheck& c, RunTexts texts,
                         const Json& result, bool folder) {
     StoredRun row = StoredRunOf(c.id, result, std::move(texts), folder);
     row.index = index;
-    put(std::move(row), &result);
+    put(std::move(row), metrics_of(result));
     count(result.value("status", "error"), false);
   };
   // A failed variant's line on stderr first clears a redrawn progress line.
@@ -465,17 +517,31 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
     }
     return RunTimeout_s(o.isolation.run_timeout_s, d);
   };
-  std::optional<int64_t> next;  // checked already, waiting for a worker
-  // Checks variants until one must run (`next`); the reused and rejected
-  // ones on the way are done here. While the workers run, so a worker that
-  // finishes gets its next variant at once.
+  // Variants per task: one until the replies tell how long a variant runs,
+  // then as many as make about kBatchWork_s of work (at most kMaxBatch), so
+  // a short variant costs no round trip of its own (docs/sweep.md,
+  // "Isolation"); a long one still goes alone.
+  int64_t batch = o.batch_variants > 0 ? o.batch_variants : 1;
+  double mean_run_s = -1;
+  auto learn = [&](const WorkerReply& reply) {
+    if (o.batch_variants > 0 || reply.failed()) return;
+    mean_run_s = mean_run_s < 0 ? reply.elapsed_s
+                                : 0.8 * mean_run_s + 0.2 * reply.elapsed_s;
+    batch = std::clamp<int64_t>(
+        static_cast<int64_t>(kBatchWork_s / std::max(mean_run_s, 1e-6)), 1,
+        kMaxBatch);
+  };
+  std::vector<int64_t> next;  // checked already, waiting for a worker
+  // Checks variants until a batch must run (`next`); the reused and
+  // rejected ones on the way are done here. While the workers run, so a
+  // worker that finishes gets its next variants at once.
   auto prepare = [&]() {
-    while (!next && next_index < size) {
+    while (static_cast<int64_t>(next.size()) < batch && next_index < size) {
       const int64_t index = next_index;
       next_index += o.shard_count;
       if (!folders && !stored[static_cast<size_t>(index)] && !legacy_folders) {
-        next = index;  // nothing to reuse: the worker resolves it
-        break;
+        next.push_back(index);  // nothing to reuse: the worker resolves it
+        continue;
       }
       std::string rejected;
       const Json doc = VariantDocument(plan, index, &rejected);
@@ -508,7 +574,7 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
           row.status = c.reusable.value("status", "error");
           row.message = c.reusable.value("message", "");
           row.identity = c.reusable.value("identity", Json()).dump();
-          put(std::move(row), &c.reusable);
+          put(std::move(row), metrics_of(c.reusable));
         }
         count(c.reusable.value("status", "error"), true);
       } else if (c.rejected) {
@@ -518,20 +584,34 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
                                              *c.rejected, c.identity, &texts);
         put_result(index, c, std::move(texts), result, folders);
       } else {
-        next = index;
+        next.push_back(index);
       }
     }
   };
   auto submit = [&]() {
-    pool.Submit({{"index", *next}}, *next, timeout_s(*next));
-    next.reset();
+    std::vector<WorkerTask> tasks;
+    for (int64_t index : next) {
+      tasks.push_back({{{"index", index}}, index, timeout_s(index)});
+      in_flight.insert(index);
+    }
+    pool.SubmitBatch(std::move(tasks));
+    next.clear();
   };
+  // A worker holding less than a batch gets the next one, which waits in
+  // its socket: it never waits for the parent between batches.
+  auto room = [&]() { return pool.HasRoom(static_cast<size_t>(batch)); };
   // The reply of a worker that ran its variant: its row.
-  auto store_reply = [&](const WorkerReply& reply) {
+  auto store_reply = [&](WorkerReply reply) {
+    in_flight.erase(reply.tag);
     if (!reply.failed()) {
-      const Json& r = reply.result;
-      put(StoredRunFromReply(reply.tag, r), &r);
-      count(r["status"].get<std::string>(), false);
+      Json& r = reply.result;
+      StoredRun row = StoredRunFromReply(reply.tag, r);
+      const std::string status = row.status;
+      Json metrics = Json::object();
+      if (auto m = r.find("metrics"); m != r.end())
+        metrics["metrics"] = std::move(*m);
+      put(std::move(row), std::move(metrics));
+      count(status, false);
       return;
     }
     // The worker died (or threw): the variant is resolved here for its
@@ -549,20 +629,21 @@ SweepOutcome RunSweep(const SweepPlan& plan, const SweepOptions& o) {
   try {
     for (;;) {
       prepare();
-      while (next && pool.HasIdle()) {
+      while (!next.empty() && room()) {
         submit();
         prepare();
       }
       if (pool.busy() == 0) break;
-      const WorkerReply reply = pool.Wait();
-      if (next) submit();  // the freed worker first, then the bookkeeping
-      store_reply(reply);
+      WorkerReply reply = pool.Wait();
+      learn(reply);
+      if (!next.empty() && room()) submit();  // the worker first
+      store_reply(std::move(reply));
     }
-    store.Commit();
+    flush();
   } catch (...) {
     // What finished is kept: a resume reuses it.
     try {
-      store.Commit();
+      flush();
     } catch (...) {
     }
     throw;
