@@ -254,9 +254,8 @@ TEST_F(SweepRunnerTest, TheStoresSummaryRefusesAnEditedRow) {
   layout_folders_ = false;
   Run("s", 2);
   sqlite3* db = nullptr;
-  ASSERT_EQ(
-      sqlite3_open((dir_.File("s") + "/" + kStoreFileName).c_str(), &db),
-      SQLITE_OK);
+  ASSERT_EQ(sqlite3_open((dir_.File("s") + "/" + kStoreFileName).c_str(), &db),
+            SQLITE_OK);
   ASSERT_EQ(sqlite3_exec(db, "UPDATE runs SET params = '[9]' WHERE idx = 1",
                          nullptr, nullptr, nullptr),
             SQLITE_OK);
