@@ -1,7 +1,6 @@
 #include "report/report_page.h"
 
 #include <gtest/gtest.h>
-#include <sqlite3.h>
 
 #include <filesystem>
 #include <regex>
@@ -20,6 +19,7 @@
 #include "report/results_store.h"
 #include "sealed_result.h"
 #include "sleepy_controller.h"
+#include "store_edit_util.h"
 #include "sweep/sweep_runner.h"
 #include "test_util.h"
 
@@ -463,13 +463,8 @@ TEST_F(ReportPageTest, AStoreOnlySweepIsShownAsWithItsSummaries) {
   EXPECT_EQ(BuildReportPage(o), with_summaries);
   EXPECT_FALSE(fs::exists(so.out_dir + "/summary.json"));
   // A row's params edited in the store (its checksum not): refused, named.
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open((so.out_dir + "/" + kStoreFileName).c_str(), &db),
-            SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(db, "UPDATE runs SET params = '[9, 9]' WHERE idx = 1",
-                         nullptr, nullptr, nullptr),
-            SQLITE_OK);
-  sqlite3_close(db);
+  testing::ExecOnStore(so.out_dir,
+                       "UPDATE runs SET params = '[9, 9]' WHERE idx = 1");
   const InputError e = testing::ErrorOf([&] { BuildReportPage(o); });
   EXPECT_NE(e.file().find(kStoreFileName + std::string(" (variant ")),
             std::string::npos)

@@ -13,6 +13,7 @@
 #include "core/files.h"
 #include "report/result.h"
 #include "sealed_result.h"
+#include "store_edit_util.h"
 #include "store_test_util.h"
 #include "test_util.h"
 
@@ -231,14 +232,9 @@ TEST(ResultsStoreTest, ReadOnlyRefusesWhatIsNotAStoreOfThisSchema) {
   TempDir other;
   {
     ResultsStore::OpenForWriting(other.path(), Meta("p"));
-    sqlite3* db = nullptr;
-    ASSERT_EQ(sqlite3_open(other.File(kStoreFileName).c_str(), &db), SQLITE_OK);
-    ASSERT_EQ(sqlite3_exec(db,
-                           "UPDATE meta SET value = '99' WHERE key = "
-                           "'store_schema'",
-                           nullptr, nullptr, nullptr),
-              SQLITE_OK);
-    sqlite3_close(db);
+    testing::ExecOnStore(other.path(),
+                         "UPDATE meta SET value = '99' WHERE key = "
+                         "'store_schema'");
   }
   const InputError old =
       testing::ErrorOf([&] { ResultsStore::OpenReadOnly(other.path()); });
@@ -312,13 +308,7 @@ TEST(ResultsStoreTest, VerifyRowsNamesTheEditedVariantAndField) {
   };
   auto sql = [](const std::string& statement) {
     return [statement](const std::string& dir) {
-      sqlite3* db = nullptr;
-      ASSERT_EQ(sqlite3_open((dir + "/" + kStoreFileName).c_str(), &db),
-                SQLITE_OK);
-      ASSERT_EQ(sqlite3_exec(db, statement.c_str(), nullptr, nullptr, nullptr),
-                SQLITE_OK);
-      ASSERT_EQ(sqlite3_changes(db), 1);
-      sqlite3_close(db);
+      testing::ExecOnStore(dir, statement);
     };
   };
   const std::string id1 = " (variant " + Row(1, 2.0).id + ")";

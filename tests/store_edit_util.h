@@ -3,6 +3,7 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <string>
 
@@ -25,6 +26,18 @@ inline void EditStoredMetric(const std::string& dir, const std::string& id,
   row->result.insert(at + field.size(), "1");
   store.Put(*row);
   store.Commit();
+}
+
+// Runs one SQL statement on the store in `dir` behind the store's back (no
+// checksum updated) and expects it to change exactly one row.
+inline void ExecOnStore(const std::string& dir, const std::string& statement) {
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open((dir + "/" + kStoreFileName).c_str(), &db), SQLITE_OK);
+  const int rc = sqlite3_exec(db, statement.c_str(), nullptr, nullptr, nullptr);
+  const int changed = sqlite3_changes(db);
+  sqlite3_close(db);
+  ASSERT_EQ(rc, SQLITE_OK) << statement;
+  ASSERT_EQ(changed, 1) << statement;
 }
 
 }  // namespace ortholab::testing

@@ -7,6 +7,8 @@
 
 #include "controllers/impedance.h"
 #include "core/error.h"
+#include "report/results_store.h"
+#include "store_edit_util.h"
 #include "sweep/sweep_runner.h"
 #include "sweep_test_fixture.h"
 #include "test_util.h"
@@ -61,6 +63,28 @@ TEST(SummaryFolderTest, AStoreOnlySweepIsReadFromItsExport) {
   EXPECT_FALSE(shard.exported());
   EXPECT_FALSE(shard.has_summary());
   EXPECT_EQ(shard.path(), dir.File("shard"));
+}
+
+// Rows are checked once: an incomplete store's here (its rows are read as
+// runs), a complete store's by the writer before its export.
+TEST(SummaryFolderTest, AnEditedRowIsRefusedWhetherOrNotTheStoreIsComplete) {
+  TempDir dir;
+  dir.Write("spring.xml", kSpringExampleMjcf);
+  const std::string spec = dir.Write("sweep.json", testing::kSweepSpec);
+  const SweepPlan plan = LoadSweepPlan(spec, {}, {}, {});
+  SweepOptions o = testing::ShardOptions(dir.File("s"));
+  o.layout_folders = false;
+  RunSweep(plan, o);
+  RunSweep(plan, testing::ShardOptions(dir.File("shard"), 0, 2));
+  for (const char* name : {"s", "shard"}) {
+    testing::ExecOnStore(dir.File(name),
+                         "UPDATE runs SET params = '[9]' WHERE idx = 0");
+    const InputError e = testing::ErrorOf(
+        [&] { SummaryFolder(dir.File(name), WriteSummaryForFolderTest); });
+    EXPECT_NE(e.file().find(kStoreFileName + std::string(" (variant ")),
+              std::string::npos)
+        << name << ": " << e.what();
+  }
 }
 
 }  // namespace

@@ -1,7 +1,6 @@
 // The summary and merge of a sweep (sweep/sweep_summary.cc): summaries of
 // shards merged, merges refused, copied and left behind.
 #include <gtest/gtest.h>
-#include <sqlite3.h>
 
 #include <filesystem>
 #include <set>
@@ -13,6 +12,7 @@
 #include "report/pivot.h"
 #include "report/results_dir.h"
 #include "report/results_store.h"
+#include "store_edit_util.h"
 #include "sweep/sweep_runner.h"
 #include "sweep_test_fixture.h"
 #include "test_util.h"
@@ -253,13 +253,8 @@ TEST_F(SweepRunnerTest, TheStoresSummaryIsTheSameBytesWhereverItIsWritten) {
 TEST_F(SweepRunnerTest, TheStoresSummaryRefusesAnEditedRow) {
   layout_folders_ = false;
   Run("s", 2);
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open((dir_.File("s") + "/" + kStoreFileName).c_str(), &db),
-            SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(db, "UPDATE runs SET params = '[9]' WHERE idx = 1",
-                         nullptr, nullptr, nullptr),
-            SQLITE_OK);
-  sqlite3_close(db);
+  testing::ExecOnStore(dir_.File("s"),
+                       "UPDATE runs SET params = '[9]' WHERE idx = 1");
   const InputError e = testing::ErrorOf(
       [&] { WriteSweepSummary(dir_.File("s"), dir_.File("copy")); });
   EXPECT_NE(e.file().find(kStoreFileName + std::string(" (variant ")),

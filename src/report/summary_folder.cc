@@ -27,13 +27,16 @@ SummaryFolder::SummaryFolder(const std::string& dir, const SummaryWriter& write)
                  "a store-only sweep's summary needs its writer");
   {
     const ResultsStore store = ResultsStore::OpenReadOnly(dir);
-    // A tampered row (its params, status, metrics) is refused here, before
-    // the export copies it into a summary.
-    const int64_t rows = store.VerifyRows();
     const std::map<std::string, std::string> meta = store.Meta();
     auto size = meta.find("plan_size");
-    // A shard's store, or a sweep still running or killed: no summary yet.
-    if (size == meta.end() || rows < std::stoll(size->second)) return;
+    // A shard's store, or a sweep still running or killed: no summary yet,
+    // its rows are read as runs. A tampered row (its params, status,
+    // metrics) is refused here; a complete store's rows are verified by
+    // the writer before it exports them (SummaryWriter), once.
+    if (size == meta.end() || store.Count() < std::stoll(size->second)) {
+      store.VerifyRows();
+      return;
+    }
   }
   std::string tmp =
       (fs::temp_directory_path() / "ortholab-summary-XXXXXX").string();

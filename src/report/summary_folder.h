@@ -13,7 +13,9 @@ namespace ortholab {
 
 // Writes DIR's summary pair into DEST from DIR's store and sweep.json
 // (sweep/sweep_runner.h WriteSweepSummary; the sweep layer is above this
-// one, so the command hands it in).
+// one, so the command hands it in). It must verify every row against its
+// checksum before it exports any (ResultsStore::VerifyRows), as
+// WriteSweepSummary does: SummaryFolder leaves that check to it.
 using SummaryWriter =
     std::function<void(const std::string& dir, const std::string& dest)>;
 
@@ -24,14 +26,14 @@ bool IsStoreOnlySweep(const std::string& dir);
 class SummaryFolder {
  public:
   // For a store-only sweep (IsStoreOnlySweep) whose store holds a row of
-  // every plan index: verifies every row against its checksum
-  // (ResultsStore::VerifyRows: a tampered row is InputError naming the
-  // store, the variant and the field) and writes the export with `write`
-  // into a fresh temporary folder. A store that lacks variants (a shard, a
-  // sweep not finished) has no summary: path() stays DIR and exported() is
-  // false, and its rows are read as runs. Any other folder: itself.
-  // InputError from the store or the writer propagates (a tampered row is
-  // never shown); WriteError when no temporary folder can be made.
+  // every plan index: writes the export with `write` into a fresh
+  // temporary folder (the writer verifies every row against its checksum:
+  // a tampered row is InputError naming the store, the variant and the
+  // field). A store that lacks variants (a shard, a sweep not finished)
+  // has no summary: its rows are verified here, path() stays DIR and
+  // exported() is false, and its rows are read as runs. Any other folder:
+  // itself. InputError from the store or the writer propagates (a tampered row
+  // is never shown); WriteError when no temporary folder can be made.
   SummaryFolder(const std::string& dir, const SummaryWriter& write);
   ~SummaryFolder();
   SummaryFolder(const SummaryFolder&) = delete;
