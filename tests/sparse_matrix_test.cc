@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <cstring>
+#include <limits>
 
 namespace ortholab {
 namespace {
@@ -77,6 +78,62 @@ TEST(SparseMatrixTest, ProductsMatchThePlainLoopBitForBit) {
       0.4, 1.0, -0.6, 0.9, 0.0, 0.05, 1.0;
   general(4, 4) = general(5, 5) = 1.0;
   ExpectProductsBitwise(general, false, false);
+}
+
+// The MPC's A and B (a dense block over the states and the previous
+// torque, an identity below it) take the dense box; their products are
+// the compressed loops' bits, signed zeros included, at a box height with
+// every register block (8, 4, 2 and 1 rows: 15) and a box that does not
+// start at row or column 0.
+TEST(SparseMatrixTest, DenseBoxProductsMatchThePlainLoopBitForBit) {
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(15, 13);
+  for (int i = 0; i < 10; ++i) {
+    for (int j = 0; j < 13; ++j) {
+      a(i, j) = (i + j) % 4 == 0 ? 0.0 : 0.1 * (i + 1) - 0.07 * j;
+    }
+  }
+  for (int i = 10; i < 15; ++i) a(i, i - 2) = 1.0;
+  riccati::SparseMatrix sp;
+  ASSERT_TRUE(sp.Assign(a));
+  EXPECT_TRUE(sp.dense);
+  ExpectProductsBitwise(a, false, false);
+  // A box from row 1 and column 2 to the last row and column but one.
+  Eigen::MatrixXd b = Eigen::MatrixXd::Zero(7, 6);
+  b.block(1, 2, 5, 3) << 1.0, -2.0, 0.5, 0.0, 3.0, -0.25, 4.0, 0.0, 1.5, -1.0,
+      2.0, 0.75, 0.0, -3.5, 1.0;
+  ASSERT_TRUE(sp.Assign(b));
+  EXPECT_TRUE(sp.dense);
+  EXPECT_EQ(sp.box_r0, 1);
+  EXPECT_EQ(sp.box_c0, 2);
+  ExpectProductsBitwise(b, false, false);
+  // A matrix less than half full keeps the compressed loops.
+  Eigen::MatrixXd thin = Eigen::MatrixXd::Zero(8, 8);
+  thin(0, 0) = thin(0, 7) = thin(7, 0) = thin(7, 7) = thin(3, 3) = 1.0;
+  ASSERT_TRUE(sp.Assign(thin));
+  EXPECT_FALSE(sp.dense);
+}
+
+// An infinite x entry times a zero of the box is NaN where the compressed
+// loops skip the zero: the dense box falls back to them, so rows without
+// an entry in that column stay finite.
+TEST(SparseMatrixTest, DenseBoxFallsBackOnNonFiniteInput) {
+  Eigen::MatrixXd m(3, 3);
+  m << 1.0, 2.0, 0.0, 3.0, 4.0, 5.0, 0.0, 6.0, 7.0;
+  riccati::SparseMatrix sp;
+  ASSERT_TRUE(sp.Assign(m));
+  ASSERT_TRUE(sp.dense);
+  Eigen::VectorXd x(3);
+  x << 1.0, 1.0, std::numeric_limits<double>::infinity();
+  Eigen::VectorXd y = Eigen::VectorXd::Zero(3);
+  sp.MulAdd(x, &y);
+  EXPECT_EQ(y(0), 3.0);
+  EXPECT_EQ(y(1), std::numeric_limits<double>::infinity());
+  Eigen::VectorXd xt(3);
+  xt << std::numeric_limits<double>::infinity(), 1.0, 1.0;
+  Eigen::VectorXd yt = Eigen::VectorXd::Zero(3);
+  sp.MulTAdd(xt, &yt);
+  EXPECT_EQ(yt(2), 12.0);
+  EXPECT_EQ(yt(0), std::numeric_limits<double>::infinity());
 }
 
 }  // namespace

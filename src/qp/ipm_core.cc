@@ -33,7 +33,24 @@ void RiccatiIpmSolver::Impl::InitSlacks(double floor_t, double floor_lam,
   }
 }
 
+void RiccatiIpmSolver::Impl::InitMultipliers(double floor_lam) {
+  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
+    const Row& row = ineq_.rows[e];
+    it_.lam_lo[e] = row.has_lo ? std::max(it_.lam_lo[e], floor_lam) : 0.0;
+    it_.lam_up[e] = row.has_up ? std::max(it_.lam_up[e], floor_lam) : 0.0;
+  }
+}
+
 void RiccatiIpmSolver::Impl::ComputeResiduals(const OcpQp& qp) {
+  ResidualsT<true>(qp);
+}
+
+void RiccatiIpmSolver::Impl::ComputeFinishResiduals(const OcpQp& qp) {
+  ResidualsT<false>(qp);
+}
+
+template <bool kFull>
+void RiccatiIpmSolver::Impl::ResidualsT(const OcpQp& qp) {
   // The maxima and sums run in locals: as members, every row's update
   // would go through memory (the vectors' stores may alias them).
   double stat = 0.0, eq = 0.0, ineq = 0.0;
@@ -44,7 +61,7 @@ void RiccatiIpmSolver::Impl::ComputeResiduals(const OcpQp& qp) {
       d = qp.b[k] - it_.x[k + 1];
       mat_.A(k).MulAdd(x, &d);
       mat_.B(k).MulAdd(it_.u[k], &d);
-      eq = std::max(eq, d.cwiseAbs().maxCoeff());
+      if (kFull) eq = std::max(eq, d.cwiseAbs().maxCoeff());
       Eigen::VectorXd& ru = res_.ru[k];
       ru = R1(qp, k);
       mat_.R(k).MulAdd(it_.u[k], &ru);
@@ -60,7 +77,16 @@ void RiccatiIpmSolver::Impl::ComputeResiduals(const OcpQp& qp) {
     }
   }
   double comp = 0.0, comp_max = 0.0, lam_max = 0.0;
-  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
+  for (size_t e = 0; e < ineq_.rows.size() && !kFull; ++e) {
+    // The multipliers' terms only (the same sums as below).
+    const Row& row = ineq_.rows[e];
+    double net = 0.0;
+    if (row.has_lo) net -= it_.lam_lo[e];
+    if (row.has_up) net += it_.lam_up[e];
+    const int k = row.stage;
+    RowScatter(row, net, &res_.rx[k], k < dim_.N ? &res_.ru[k] : &tmp_.u);
+  }
+  for (size_t e = 0; e < ineq_.rows.size() && kFull; ++e) {
     const Row& row = ineq_.rows[e];
     const double y = RowValue(row);
     double net = 0.0;
@@ -87,14 +113,15 @@ void RiccatiIpmSolver::Impl::ComputeResiduals(const OcpQp& qp) {
   for (int k = 0; k <= dim_.N; ++k) {
     if (k < dim_.N && dim_.nu > 0) {
       mat_.B(k).MulTAdd(it_.pi[k], &res_.ru[k]);
-      stat = std::max(stat, res_.ru[k].cwiseAbs().maxCoeff());
+      if (kFull) stat = std::max(stat, res_.ru[k].cwiseAbs().maxCoeff());
     }
     if (k >= 1) {
       res_.rx[k] -= it_.pi[k - 1];
       if (k < dim_.N) mat_.A(k).MulTAdd(it_.pi[k], &res_.rx[k]);
-      stat = std::max(stat, res_.rx[k].cwiseAbs().maxCoeff());
+      if (kFull) stat = std::max(stat, res_.rx[k].cwiseAbs().maxCoeff());
     }
   }
+  if (!kFull) return;
   res_.stat = stat;
   res_.eq = eq;
   res_.ineq = ineq;
@@ -309,9 +336,11 @@ void RiccatiIpmSolver::Impl::FillSolution(const OcpQp& qp,
   zeros(&sol->lam_ubu, dim_.nu_in);
   zeros(&sol->lam_lg, dim_.ng);
   zeros(&sol->lam_ug, dim_.ng);
+  // Box rows are not normalised (scale 1): one division for all of them.
+  const double unit_f = 1.0 / mat_.sigma;
   for (size_t e = 0; e < ineq_.rows.size(); ++e) {
     const Row& row = ineq_.rows[e];
-    const double f = row.scale / mat_.sigma;
+    const double f = row.scale == 1.0 ? unit_f : row.scale / mat_.sigma;
     std::vector<Eigen::VectorXd>* lo = &sol->lam_lg;
     std::vector<Eigen::VectorXd>* up = &sol->lam_ug;
     if (row.kind == kBoxX) {

@@ -104,7 +104,8 @@ void RiccatiIpmSolver::Impl::WarmStart(const OcpQp& qp, bool close,
   mat_.B(dim_.N - 1).MulAdd(it_.u[dim_.N - 1], &tail);
   for (size_t e = 0; e < ineq_.rows.size(); ++e) {
     const Row& row = ineq_.rows[e];
-    const double f = mat_.sigma / row.scale;
+    // Box rows are not normalised: sigma / 1 is sigma, without the division.
+    const double f = row.scale == 1.0 ? mat_.sigma : mat_.sigma / row.scale;
     int ks = std::min(row.stage + 1, dim_.N);
     const std::vector<Eigen::VectorXd>* lo = &p.lam_lg;
     const std::vector<Eigen::VectorXd>* up = &p.lam_ug;
@@ -124,7 +125,12 @@ void RiccatiIpmSolver::Impl::WarmStart(const OcpQp& qp, bool close,
     it_.lam_lo[e] = f * (*lo)[ks](row.index);
     it_.lam_up[e] = f * (*up)[ks](row.index);
   }
-  if (seed_sides) SeedPolishSides();
+  if (seed_sides) {
+    // The active-set finish reads no slack (riccati_ipm_impl.h, resid).
+    SeedPolishSides();
+    InitMultipliers(opt_.ipm.multiplier_floor);
+    return;
+  }
   if (close) {
     InitSlacks(opt_.ipm.close_slack_floor, opt_.ipm.close_multiplier_floor,
                true, opt_.ipm.close_complementarity);
@@ -199,7 +205,7 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
   const OcpQpSolution& exact = prev_is_exact_ ? prev_ : prev_exact_;
   if (warm && rows_ok && opt_.qp.polish && have_exact_) {
     WarmStart(qp, false, exact, true);
-    ComputeResiduals(qp);
+    ComputeFinishResiduals(qp);
     if (Polish(tol, true)) {
       structure_.active_set_finish = true;
       FillSolution(qp, &sol);

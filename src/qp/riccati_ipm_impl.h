@@ -244,6 +244,18 @@ class RiccatiIpmSolver::Impl {
   // SweepAvx2's stage matrices, packed per distinct (A, B) at each sweep:
   // A's block transposed (nc x nr), then B's used rows transposed.
   std::vector<double> packed_;
+
+  // --- resid: the active-set finish's start and residuals ---
+  // The finish (WarmStart with seed_sides) reads no slack and no row
+  // residual: its start floors the multipliers only (as InitSlacks with
+  // keep_lam), and its residuals are res_.rdyn, res_.rx and res_.ru only,
+  // in the same operations as ComputeResiduals (same bits); res_'s maxima,
+  // r_lo and r_up are left as they were. A failed finish restarts from
+  // WarmStart and ComputeResiduals.
+  void InitMultipliers(double floor_lam);
+  void ComputeFinishResiduals(const OcpQp& qp);
+  template <bool kFull>
+  void ResidualsT(const OcpQp& qp);
 };
 
 }  // namespace ortholab

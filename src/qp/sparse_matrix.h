@@ -27,8 +27,16 @@ inline double SingleDot(const int* idx, const double* val, int i,
   return s;
 }
 
-// Compressed by columns and by rows, and by single entries where every row
-// (column) has at most one.
+// acc[i] = sum_j m[i + j nr] x[j] (i < nr, j < nc), each from 0.0 in j
+// order with a rounded product and a rounded sum per term (no fused
+// multiply-add), in vector registers over blocks of rows (sparse_matrix.cc).
+// False when an acc[i] is NaN.
+bool DenseProduct(const double* m, int nr, int nc, const double* x,
+                  double* acc);
+
+// Compressed by columns and by rows, by single entries where every row
+// (column) has at most one, and dense over the non-zeros' bounding box
+// where that box is at least half full.
 struct SparseMatrix {
   int rows = 0, cols = 0;
   // Compressed columns (for M' x) and compressed rows (for M x): both
@@ -48,6 +56,18 @@ struct SparseMatrix {
   bool one_per_row = false, one_per_col = false;
   std::vector<int> one_ridx, one_cidx;
   std::vector<double> one_rval, one_cval;
+  // The bounding box of the non-zeros (rows box_r0 .. box_r0 + box_nr - 1,
+  // columns box_c0 .. box_c0 + box_nc - 1), column-major in box_col and
+  // transposed in box_row, when it is at least half full and at most
+  // kMaxBox on a side (a general matrix only). Its products add the zero
+  // entries' terms too: with a finite x each is a signed zero added to a
+  // sum that is never -0.0 (the sum starts at +0.0, and an exact zero sum
+  // rounds to +0.0), so the bits are the compressed loops'. A NaN (from
+  // 0 * inf) makes the product fall back to the compressed loops.
+  static constexpr int kMaxBox = 64;
+  bool dense = false;
+  int box_r0 = 0, box_nr = 0, box_c0 = 0, box_nc = 0;
+  std::vector<double> box_col, box_row;
 
   // y += M x.
   void MulAdd(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
@@ -55,6 +75,10 @@ struct SparseMatrix {
       for (int i = 0; i < rows; ++i) {
         (*y)(i) += SingleDot(one_ridx.data(), one_rval.data(), i, x.data());
       }
+      return;
+    }
+    if (dense && BoxAdd(box_col.data(), box_nr, box_nc, x.data() + box_c0,
+                        box_r0, y->data(), rows)) {
       return;
     }
     for (int i = 0; i < rows; ++i) {
@@ -68,6 +92,10 @@ struct SparseMatrix {
       for (int j = 0; j < cols; ++j) {
         (*y)(j) += SingleDot(one_cidx.data(), one_cval.data(), j, x.data());
       }
+      return;
+    }
+    if (dense && BoxAdd(box_row.data(), box_nc, box_nr, x.data() + box_r0,
+                        box_c0, y->data(), cols)) {
       return;
     }
     for (int j = 0; j < cols; ++j) {
@@ -93,6 +121,18 @@ struct SparseMatrix {
   }
 
  private:
+  // y[i] += (the box product)[i - y0] for the box's n outputs from y0, and
+  // += 0.0 (the compressed loops' empty sums) for the other of the n_y;
+  // false (y untouched) when the box product has a NaN.
+  static bool BoxAdd(const double* m, int n, int depth, const double* x, int y0,
+                     double* y, int n_y) {
+    double acc[kMaxBox];
+    if (!DenseProduct(m, n, depth, x, acc)) return false;
+    for (int i = 0; i < y0; ++i) y[i] += 0.0;
+    for (int i = 0; i < n; ++i) y[y0 + i] += acc[i];
+    for (int i = y0 + n; i < n_y; ++i) y[i] += 0.0;
+    return true;
+  }
   std::vector<int> scratch;
 };
 
