@@ -334,6 +334,43 @@ TEST_F(MpcLoopTest, DefaultModelEqualsThePlantsOwn) {
             "");
 }
 
+// The controller's QP promises one A and B at every stage
+// (changed.same_dynamics, which lets the solver read stage 0's only), and
+// keeps the promise step after step, with and without output rows.
+TEST_F(MpcLoopTest, QpKeepsItsSameDynamicsPromise) {
+  ModelPtr model = LoadModelFromString(MpcController::Entry().example_mjcf);
+  for (bool outputs : {false, true}) {
+    Json c = Controller();
+    if (outputs) {
+      c["output_site"] = "ee";
+      c["output_axes"] = {"z"};
+      c["output_min_m"] = {-0.1};
+      c["output_max_m"] = {nullptr};
+    }
+    Plant plant(model.get());
+    mjData* d = plant.data();
+    mj_forward(model.get(), d);
+    JsonReader r(c, "spec.json", "controller");
+    MpcController mpc(ReadConfig<MpcConfig>(r));
+    mpc.Reset(plant);
+    std::vector<double> ctrl(model->nu, 0.0);
+    for (int step = 0; step < 5; ++step) {
+      mj_step1(model.get(), d);
+      Observation obs{step * model->opt.timestep, d->sensordata,
+                      model->nsensordata, model.get(), d};
+      mpc.Compute(obs, {0.3, 0.0, 0.9, 0.0},
+                  step == 0 ? 0.0 : model->opt.timestep, ctrl.data());
+      const OcpQp& qp = mpc.last_qp();
+      EXPECT_TRUE(qp.changed.same_dynamics);
+      EXPECT_NO_THROW(qp.Validate())
+          << "outputs " << outputs << " step " << step;
+      EXPECT_NE(qp.A[0], Eigen::MatrixXd::Zero(qp.nx, qp.nx));
+      for (int i = 0; i < model->nu; ++i) d->ctrl[i] = ctrl[i];
+      mj_step2(model.get(), d);
+    }
+  }
+}
+
 TEST_F(MpcLoopTest, MismatchedModelPredictsWithItsOwnDynamics) {
   dir_.Write("heavy.xml", HeavyArm(2.0));
   dir_.Write("heavier.xml", HeavyArm(1.2));

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <functional>
 #include <limits>
 #include <random>
@@ -105,6 +106,29 @@ TEST(OcpQpTest, ValidateRejectsCrossedBoundsAndBadValues) {
   qp.Q[2](0, 1) = 1.0;
   EXPECT_NE(ValidateError(qp).find("OcpQp.Q[2]: not symmetric"),
             std::string::npos);
+}
+
+// changed.same_dynamics is a promise Validate checks: every stage's A and
+// B bitwise stage 0's (a -0.0 for a 0.0 breaks it too).
+TEST(OcpQpTest, ValidateChecksTheSameDynamicsPromise) {
+  OcpQp qp;
+  qp.Resize(4, 3, 2, 1);
+  for (int k = 0; k < qp.N; ++k) {
+    qp.A[k] << 1.0, 0.1, 0.0, 0.0, 1.0, 0.1, 0.0, 0.0, 1.0;
+    qp.B[k] << 0.0, 0.0, 0.1, 0.0, 0.0, 0.1;
+  }
+  qp.changed.same_dynamics = true;
+  EXPECT_EQ(ValidateError(qp), "");
+  qp.B[3](0, 1) = -0.0;
+  EXPECT_EQ(ValidateError(qp),
+            "OcpQp.B[3]: differs from stage 0's, but changed.same_dynamics "
+            "says it does not");
+  qp.B[3](0, 1) = 0.0;
+  qp.A[2](1, 1) = std::nextafter(1.0, 2.0);
+  EXPECT_NE(ValidateError(qp).find("OcpQp.A[2]: differs"), std::string::npos);
+  // Without the promise, stages may differ.
+  qp.changed.same_dynamics = false;
+  EXPECT_EQ(ValidateError(qp), "");
 }
 
 TEST(OcpQpTest, ValidateIgnoresTheUnusedEntries) {

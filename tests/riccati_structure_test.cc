@@ -36,6 +36,36 @@ TEST(RiccatiIpmTest, StageThatDiffersIsNotShared) {
   }
 }
 
+// changed.same_dynamics: the solver shares stage 0's A and B without
+// reading the other stages, and answers bit for bit what comparing every
+// stage gives. Warm solves (a cold start propagates every stage's
+// dynamics) with a changed A and B behind the promise still answer the
+// declared QP.
+TEST(RiccatiIpmTest, DeclaredSameDynamicsReadsStageZeroBitForBit) {
+  for (int m : {2, 7}) {
+    MpcShapedQpGenerator gen(m, 50, 53);
+    RiccatiIpmSolver full, hinted;
+    Eigen::VectorXd x = gen.initial_state();
+    for (int s = 0; s < 20; ++s) {
+      const OcpQp qp = gen.Make(s, x);
+      OcpQp declared = qp;
+      declared.changed.same_dynamics = true;
+      ASSERT_NO_THROW(declared.Validate()) << "m=" << m;
+      if (s > 0) {
+        declared.changed.hessian = declared.changed.constraints = false;
+        declared.A[7].topLeftCorner(2 * m, 2 * m) *= 1.01;
+        declared.B[30].topRows(2 * m) *= 0.99;
+      }
+      const OcpQpSolution a = full.Solve(qp);
+      const OcpQpSolution b = hinted.Solve(declared);
+      ASSERT_EQ(a.status, QpStatus::kSolved) << "m=" << m << " step " << s;
+      ExpectBitIdentical(
+          a, b, "m=" + std::to_string(m) + " step " + std::to_string(s));
+      x = gen.Step(x, a.u[0]);
+    }
+  }
+}
+
 // The generator's QP with one soft constraint per end-effector row (rows
 // m, m + 1: upper bounds), the bounds moved by `shift_m` (negative: the
 // slack must open) and the MPC's slack weights; like the MPC's, the

@@ -202,6 +202,9 @@ void MpcController::Reset(const PlantView& plant) {
   qp_.Resize(N, nx, nu, ng);
   SetConstantQp();
   qp_.changed = OcpQpChanges();
+  // One linearisation over the horizon: every stage's A and B are written
+  // from the same values (SetConstantQp, UpdateQp).
+  qp_.changed.same_dynamics = true;
   solver_->Reset();
   tau_prev_ = Eigen::VectorXd::Zero(m_);
   v0_ = Eigen::VectorXd::Zero(2 * m_);

@@ -32,6 +32,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -119,6 +120,18 @@ void CheckBounds(const std::vector<Eigen::VectorXd>& lb,
       Fail(where, "lower bound " + FormatNumber(l, kMessageDigits) +
                       " > upper bound " + FormatNumber(u, kMessageDigits));
     }
+  }
+}
+
+// changed.same_dynamics' promise: v[k] bitwise v[0] (shapes are checked).
+void CheckSameAsFirst(const std::vector<Eigen::MatrixXd>& v, int k,
+                      const char* member) {
+  const Eigen::MatrixXd& a = v[k];
+  const Eigen::MatrixXd& b = v[0];
+  if (a.size() > 0 &&
+      std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) != 0) {
+    Fail(Name(member, k),
+         "differs from stage 0's, but changed.same_dynamics says it does not");
   }
 }
 
@@ -250,6 +263,10 @@ void OcpQp::Validate() const {
       CheckMatrix(D, k, ng, nu, "D");
       CheckBounds(lbu, ubu, k, nu, "lbu", "ubu");
     }
+  }
+  for (int k = 1; k < N && changed.same_dynamics; ++k) {
+    CheckSameAsFirst(A, k, "A");
+    CheckSameAsFirst(B, k, "B");
   }
   for (int j = 0; j < ns(); ++j) {
     const OcpQpSoftConstraint& c = soft[j];

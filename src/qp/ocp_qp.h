@@ -50,6 +50,11 @@ struct OcpQpSoftConstraint {
 struct OcpQpChanges {
   bool hessian = true;      // Q, R, S and the soft constraints' Z
   bool constraints = true;  // C, D, the bounds, the soft constraints' rows
+  // A promise about this QP alone: A[k] and B[k] are bitwise A[0] and B[0]
+  // at every stage (the MPC's one linearisation over its horizon), so a
+  // solver may read stage 0's and share it (the Riccati solver otherwise
+  // compares every stage with the one before). Validate checks it.
+  bool same_dynamics = false;
 };
 
 struct OcpQp {
@@ -87,9 +92,10 @@ struct OcpQp {
   // vectors, infinite bounds, no soft constraint.
   void Resize(int N, int nx, int nu, int ng);
   // Throws std::invalid_argument ("OcpQp.B[3]: expected 6x2, got 6x3") when a
-  // member has the wrong shape, a lower bound exceeds its upper bound, or a
+  // member has the wrong shape, a lower bound exceeds its upper bound, a
   // soft constraint names a row outside 0..ng-1 or has a weight out of
-  // range.
+  // range, or changed.same_dynamics is set and a stage's A or B is not
+  // bitwise stage 0's.
   void Validate() const;
 };
 

@@ -244,6 +244,11 @@ class RiccatiIpmSolver::Impl {
   // SweepAvx2's stage matrices, packed per distinct (A, B) at each sweep:
   // A's block transposed (nc x nr), then B's used rows transposed.
   std::vector<double> packed_;
+
+  // setup (riccati_structure.cc): what the per-solve setup derives from
+  // parts qp.changed declares unchanged. same_d_[k] (k < N): D[k] is
+  // bitwise D[k-1], valid while cache_.rows is.
+  std::vector<char> same_d_;
 };
 
 }  // namespace ortholab

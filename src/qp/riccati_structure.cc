@@ -177,9 +177,16 @@ bool RiccatiIpmSolver::Impl::BuildSparse(const OcpQp& qp) {
   mat_.used = mat_.hessian_count;
   mat_.a.assign(dim_.N, 0);
   mat_.b.assign(dim_.N, 0);
-  for (int k = 0; k < dim_.N; ++k) mat_.a[k] = AddSparse(qp.A, k, &finite);
-  for (int k = 0; k < dim_.N; ++k)
-    mat_.b[k] = AddSparse(qp.B, k, &finite, 0, ns);
+  // Declared equal at every stage: stage 0's copy is shared without
+  // reading the others (what the comparisons would find).
+  const bool same = qp.changed.same_dynamics;
+  for (int k = 0; k < dim_.N; ++k) {
+    mat_.a[k] = k > 0 && same ? mat_.a[k - 1] : AddSparse(qp.A, k, &finite);
+  }
+  for (int k = 0; k < dim_.N; ++k) {
+    mat_.b[k] =
+        k > 0 && same ? mat_.b[k - 1] : AddSparse(qp.B, k, &finite, 0, ns);
+  }
   return finite;
 }
 
@@ -193,9 +200,16 @@ void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
   red_.elim_slot.assign(nu, -1);
   // A stage whose B, R (and D) are bitwise those of the stage before (the
   // shared compressed copies say so for B and R) gives the same answer.
+  // D's comparisons are redone only when the constraints may have changed.
+  if (!cache_.rows || static_cast<int>(same_d_.size()) != N) {
+    same_d_.resize(N);
+    for (int k = 0; k < N; ++k) {
+      same_d_[k] = k > 0 && (qp.ng == 0 || SameMatrix(qp.D[k], qp.D[k - 1]));
+    }
+  }
   auto same_bd = [&](int k) {
-    return k > 0 && mat_.b[k] == mat_.b[k - 1] && mat_.r[k] == mat_.r[k - 1] &&
-           (qp.ng == 0 || SameMatrix(qp.D[k], qp.D[k - 1]));
+    return same_d_[k] && mat_.b[k] == mat_.b[k - 1] &&
+           mat_.r[k] == mat_.r[k - 1];
   };
   auto same_ab = [&](int k) {
     return k > 0 && mat_.a[k] == mat_.a[k - 1] && mat_.b[k] == mat_.b[k - 1];
