@@ -43,25 +43,25 @@ TEST(RiccatiIpmTest, StageThatDiffersIsNotShared) {
 // declared QP.
 TEST(RiccatiIpmTest, DeclaredSameDynamicsReadsStageZeroBitForBit) {
   for (int m : {2, 7}) {
-    MpcShapedQpGenerator gen(m, 50, 53);
-    RiccatiIpmSolver full, hinted;
-    Eigen::VectorXd x = gen.initial_state();
-    for (int s = 0; s < 20; ++s) {
-      const OcpQp qp = gen.Make(s, x);
-      OcpQp declared = qp;
-      declared.changed.same_dynamics = true;
-      ASSERT_NO_THROW(declared.Validate()) << "m=" << m;
-      if (s > 0) {
-        declared.changed.hessian = declared.changed.constraints = false;
-        declared.A[7].topLeftCorner(2 * m, 2 * m) *= 1.01;
-        declared.B[30].topRows(2 * m) *= 0.99;
+    const MpcShapedQpGenerator gen(m, 50, 53);
+    RiccatiIpmSolver compared, shared;
+    Eigen::VectorXd x0 = gen.initial_state();
+    for (int step = 0; step < 20; ++step) {
+      const std::string where =
+          "m=" + std::to_string(m) + " step " + std::to_string(step);
+      const OcpQp plain = gen.Make(step, x0);
+      const OcpQpSolution want = compared.Solve(plain);
+      ASSERT_EQ(want.status, QpStatus::kSolved) << where;
+      OcpQp promised = plain;
+      promised.changed.same_dynamics = true;
+      ASSERT_NO_THROW(promised.Validate()) << where;
+      if (step > 0) {
+        promised.changed.hessian = promised.changed.constraints = false;
+        promised.A[7].topLeftCorner(2 * m, 2 * m) *= 1.01;
+        promised.B[30].topRows(2 * m) *= 0.99;
       }
-      const OcpQpSolution a = full.Solve(qp);
-      const OcpQpSolution b = hinted.Solve(declared);
-      ASSERT_EQ(a.status, QpStatus::kSolved) << "m=" << m << " step " << s;
-      ExpectBitIdentical(
-          a, b, "m=" + std::to_string(m) + " step " + std::to_string(s));
-      x = gen.Step(x, a.u[0]);
+      ExpectBitIdentical(want, shared.Solve(promised), where);
+      x0 = gen.Step(x0, want.u[0]);
     }
   }
 }

@@ -29,6 +29,12 @@ bool IsZeroColumn(const Eigen::MatrixXd& a, int j) {
   return true;
 }
 
+// 0 when every entry of m is finite, NaN otherwise (inf * 0 is NaN).
+template <typename Derived>
+double ZeroUnlessNonFinite(const Eigen::MatrixBase<Derived>& m) {
+  return (m.array() * 0.0).sum();
+}
+
 bool FiniteOrInf(const Eigen::VectorXd& v) {
   for (int i = 0; i < v.size(); ++i) {
     if (std::isnan(v(i))) return false;
@@ -87,20 +93,24 @@ void VectorPass::Resize(const Dims& d) {
 
 bool RiccatiIpmSolver::Impl::InputFinite(const OcpQp& qp,
                                          bool constraints) const {
-  if (!qp.x0.allFinite()) return false;
-  for (int k = 0; k <= qp.N; ++k) {
-    if (!qp.q[k].allFinite()) return false;
-    if (k < qp.N && (!qp.b[k].allFinite() || !qp.r[k].allFinite())) {
-      return false;
-    }
-    if (!constraints) continue;
-    if (!qp.C[k].allFinite() || !FiniteOrInf(qp.lg[k]) ||
+  // The vectors read every solve: one vectorised sum of v * 0, which is 0
+  // unless an entry is infinite or NaN (Eigen's allFinite tests entry by
+  // entry).
+  double zero = ZeroUnlessNonFinite(qp.x0);
+  for (int k = 0; k < qp.N; ++k) {
+    zero += ZeroUnlessNonFinite(qp.q[k]) + ZeroUnlessNonFinite(qp.b[k]) +
+            ZeroUnlessNonFinite(qp.r[k]);
+  }
+  zero += ZeroUnlessNonFinite(qp.q[qp.N]);
+  if (zero != 0.0) return false;
+  for (int k = 0; k <= qp.N && constraints; ++k) {
+    if (ZeroUnlessNonFinite(qp.C[k]) != 0.0 || !FiniteOrInf(qp.lg[k]) ||
         !FiniteOrInf(qp.ug[k]) || !FiniteOrInf(qp.lbx[k]) ||
         !FiniteOrInf(qp.ubx[k])) {
       return false;
     }
-    if (k < qp.N && (!qp.D[k].allFinite() || !FiniteOrInf(qp.lbu[k]) ||
-                     !FiniteOrInf(qp.ubu[k]))) {
+    if (k < qp.N && (ZeroUnlessNonFinite(qp.D[k]) != 0.0 ||
+                     !FiniteOrInf(qp.lbu[k]) || !FiniteOrInf(qp.ubu[k]))) {
       return false;
     }
   }
