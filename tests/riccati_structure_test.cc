@@ -36,6 +36,36 @@ TEST(RiccatiIpmTest, StageThatDiffersIsNotShared) {
   }
 }
 
+// changed.same_dynamics: the solver shares stage 0's A and B without
+// reading the other stages, and answers bit for bit what comparing every
+// stage gives. Warm solves (a cold start propagates every stage's
+// dynamics) with a changed A and B behind the promise still answer the
+// declared QP.
+TEST(RiccatiIpmTest, DeclaredSameDynamicsReadsStageZeroBitForBit) {
+  for (int m : {2, 7}) {
+    const MpcShapedQpGenerator gen(m, 50, 53);
+    RiccatiIpmSolver compared, shared;
+    Eigen::VectorXd x0 = gen.initial_state();
+    for (int step = 0; step < 20; ++step) {
+      const std::string where =
+          "m=" + std::to_string(m) + " step " + std::to_string(step);
+      const OcpQp plain = gen.Make(step, x0);
+      const OcpQpSolution want = compared.Solve(plain);
+      ASSERT_EQ(want.status, QpStatus::kSolved) << where;
+      OcpQp promised = plain;
+      promised.changed.same_dynamics = true;
+      ASSERT_NO_THROW(promised.Validate()) << where;
+      if (step > 0) {
+        promised.changed.hessian = promised.changed.constraints = false;
+        promised.A[7].topLeftCorner(2 * m, 2 * m) *= 1.01;
+        promised.B[30].topRows(2 * m) *= 0.99;
+      }
+      ExpectBitIdentical(want, shared.Solve(promised), where);
+      x0 = gen.Step(x0, want.u[0]);
+    }
+  }
+}
+
 // The generator's QP with one soft constraint per end-effector row (rows
 // m, m + 1: upper bounds), the bounds moved by `shift_m` (negative: the
 // slack must open) and the MPC's slack weights; like the MPC's, the

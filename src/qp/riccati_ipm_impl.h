@@ -256,6 +256,11 @@ class RiccatiIpmSolver::Impl {
   void ComputeFinishResiduals(const OcpQp& qp);
   template <bool kFull>
   void ResidualsT(const OcpQp& qp);
+
+  // setup (riccati_structure.cc): what the per-solve setup derives from
+  // parts qp.changed declares unchanged. same_d_[k] (k < N): D[k] is
+  // bitwise D[k-1], valid while cache_.rows is.
+  std::vector<char> same_d_;
 };
 
 }  // namespace ortholab

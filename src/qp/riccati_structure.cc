@@ -29,6 +29,12 @@ bool IsZeroColumn(const Eigen::MatrixXd& a, int j) {
   return true;
 }
 
+// 0 when every entry of m is finite, NaN otherwise (inf * 0 is NaN).
+template <typename Derived>
+double ZeroUnlessNonFinite(const Eigen::MatrixBase<Derived>& m) {
+  return (m.array() * 0.0).sum();
+}
+
 bool FiniteOrInf(const Eigen::VectorXd& v) {
   for (int i = 0; i < v.size(); ++i) {
     if (std::isnan(v(i))) return false;
@@ -87,20 +93,24 @@ void VectorPass::Resize(const Dims& d) {
 
 bool RiccatiIpmSolver::Impl::InputFinite(const OcpQp& qp,
                                          bool constraints) const {
-  if (!qp.x0.allFinite()) return false;
-  for (int k = 0; k <= qp.N; ++k) {
-    if (!qp.q[k].allFinite()) return false;
-    if (k < qp.N && (!qp.b[k].allFinite() || !qp.r[k].allFinite())) {
-      return false;
-    }
-    if (!constraints) continue;
-    if (!qp.C[k].allFinite() || !FiniteOrInf(qp.lg[k]) ||
+  // The vectors read every solve: one vectorised sum of v * 0, which is 0
+  // unless an entry is infinite or NaN (Eigen's allFinite tests entry by
+  // entry).
+  double zero = ZeroUnlessNonFinite(qp.x0);
+  for (int k = 0; k < qp.N; ++k) {
+    zero += ZeroUnlessNonFinite(qp.q[k]) + ZeroUnlessNonFinite(qp.b[k]) +
+            ZeroUnlessNonFinite(qp.r[k]);
+  }
+  zero += ZeroUnlessNonFinite(qp.q[qp.N]);
+  if (zero != 0.0) return false;
+  for (int k = 0; k <= qp.N && constraints; ++k) {
+    if (ZeroUnlessNonFinite(qp.C[k]) != 0.0 || !FiniteOrInf(qp.lg[k]) ||
         !FiniteOrInf(qp.ug[k]) || !FiniteOrInf(qp.lbx[k]) ||
         !FiniteOrInf(qp.ubx[k])) {
       return false;
     }
-    if (k < qp.N && (!qp.D[k].allFinite() || !FiniteOrInf(qp.lbu[k]) ||
-                     !FiniteOrInf(qp.ubu[k]))) {
+    if (k < qp.N && (ZeroUnlessNonFinite(qp.D[k]) != 0.0 ||
+                     !FiniteOrInf(qp.lbu[k]) || !FiniteOrInf(qp.ubu[k]))) {
       return false;
     }
   }
@@ -177,9 +187,16 @@ bool RiccatiIpmSolver::Impl::BuildSparse(const OcpQp& qp) {
   mat_.used = mat_.hessian_count;
   mat_.a.assign(dim_.N, 0);
   mat_.b.assign(dim_.N, 0);
-  for (int k = 0; k < dim_.N; ++k) mat_.a[k] = AddSparse(qp.A, k, &finite);
-  for (int k = 0; k < dim_.N; ++k)
-    mat_.b[k] = AddSparse(qp.B, k, &finite, 0, ns);
+  // Declared equal at every stage: stage 0's copy is shared without
+  // reading the others (what the comparisons would find).
+  const bool same = qp.changed.same_dynamics;
+  for (int k = 0; k < dim_.N; ++k) {
+    mat_.a[k] = k > 0 && same ? mat_.a[k - 1] : AddSparse(qp.A, k, &finite);
+  }
+  for (int k = 0; k < dim_.N; ++k) {
+    mat_.b[k] =
+        k > 0 && same ? mat_.b[k - 1] : AddSparse(qp.B, k, &finite, 0, ns);
+  }
   return finite;
 }
 
@@ -193,9 +210,16 @@ void RiccatiIpmSolver::Impl::DetectStructure(const OcpQp& qp) {
   red_.elim_slot.assign(nu, -1);
   // A stage whose B, R (and D) are bitwise those of the stage before (the
   // shared compressed copies say so for B and R) gives the same answer.
+  // D's comparisons are redone only when the constraints may have changed.
+  if (!cache_.rows || static_cast<int>(same_d_.size()) != N) {
+    same_d_.resize(N);
+    for (int k = 0; k < N; ++k) {
+      same_d_[k] = k > 0 && (qp.ng == 0 || SameMatrix(qp.D[k], qp.D[k - 1]));
+    }
+  }
   auto same_bd = [&](int k) {
-    return k > 0 && mat_.b[k] == mat_.b[k - 1] && mat_.r[k] == mat_.r[k - 1] &&
-           (qp.ng == 0 || SameMatrix(qp.D[k], qp.D[k - 1]));
+    return same_d_[k] && mat_.b[k] == mat_.b[k - 1] &&
+           mat_.r[k] == mat_.r[k - 1];
   };
   auto same_ab = [&](int k) {
     return k > 0 && mat_.a[k] == mat_.a[k - 1] && mat_.b[k] == mat_.b[k - 1];
