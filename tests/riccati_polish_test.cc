@@ -262,5 +262,30 @@ TEST(RiccatiPolishTest, LastHeldSetFinishesASteadyPhaseInOneRound) {
   EXPECT_GE(one_round, 6);
   EXPECT_LT(rounds_with, rounds_without);
 }
+// After a converged interior point the held sides' targets are moved by
+// its multipliers, so the polish's first vector solve leaves every held
+// side within the refinement's stop and the round takes that answer: one
+// backward pass per round (the solve without the polish runs the same
+// iterations), on the tight optimum.
+TEST(RiccatiPolishTest, PolishWithinTheMissSkipsRefinement) {
+  for (const OcpQp& qp : {SaturatedPushQp(), FlatPushQp(1e-3, 1.0, 0.3)}) {
+    QpSolverOptions with = ColdOptions(true, 1e-8);
+    RiccatiIpmSolver polished(with), plain(ColdOptions(false, 1e-8)),
+        tight(ColdOptions(false, 1e-13));
+    const OcpQpSolution a = polished.Solve(qp);
+    const OcpQpSolution b = plain.Solve(qp);
+    const OcpQpSolution ref = tight.Solve(qp);
+    ASSERT_EQ(a.status, QpStatus::kSolved);
+    ASSERT_EQ(b.status, QpStatus::kSolved);
+    ASSERT_EQ(ref.status, QpStatus::kSolved);
+    const RiccatiIpmSolver::Structure& sa = polished.last_structure();
+    ASSERT_EQ(a.iterations, b.iterations);
+    ASSERT_GE(sa.polish_rounds, 1);
+    EXPECT_EQ(
+        sa.backward_passes_total - plain.last_structure().backward_passes_total,
+        sa.polish_rounds);
+    EXPECT_LT(MaxInputDiff(a, ref), 1e-6);
+  }
+}
 }  // namespace
 }  // namespace ortholab

@@ -244,6 +244,14 @@ class RiccatiIpmSolver::Impl {
   // SweepAvx2's stage matrices, packed per distinct (A, B) at each sweep:
   // A's block transposed (nc x nr), then B's used rows transposed.
   std::vector<double> packed_;
+
+  // passes (riccati_polish.cc, riccati_factor.cc): the last exact answer's
+  // multipliers shifted by a stage, before WarmStart's floors
+  // (SeedPolishSides), the seeded polish's estimates for its held sides'
+  // targets; and the reciprocals of L's pivots per stage (N x nu_kept),
+  // kept by the sweep for the vector passes' triangular solves.
+  std::vector<double> passes_seed_lam_lo_, passes_seed_lam_up_;
+  std::vector<double> passes_inv_l_;
 };
 
 }  // namespace ortholab
