@@ -83,8 +83,6 @@ bool RiccatiIpmSolver::Impl::FactorAll(int top) {
     top = dim_.N - 1;
   }
   structure_.factored_stages_total += top + 1;
-  const size_t n_inv = static_cast<size_t>(dim_.N) * dim_.nu_kept;
-  if (passes_inv_l_.size() < n_inv) passes_inv_l_.resize(n_inv);
   return riccati::WithKernel(red_.kernel, [this, top](auto s) {
     using S = decltype(s);
     return this->template Sweep<S::kNx, S::kNu, S::kNr, S::kNc>(top);
@@ -183,13 +181,10 @@ bool RiccatiIpmSolver::Impl::Sweep(int top) {
       }
     }
     if (!CholeskyLower(rb)) return false;
-    // st <- st L^{-T}, column by column (contiguous); L's pivots'
-    // reciprocals kept for the vector passes.
-    double* inv_l = passes_inv_l_.data() + static_cast<size_t>(k) * nu;
+    // st <- st L^{-T}, column by column (contiguous).
     for (int i = 0; i < nu; ++i) {
       for (int l = 0; l < i; ++l) st.col(i) -= rb(i, l) * st.col(l);
-      inv_l[i] = 1.0 / rb(i, i);
-      st.col(i) *= inv_l[i];
+      st.col(i) *= 1.0 / rb(i, i);
     }
     if (k > 0) {
       Eigen::Map<MatXX> pk(fac_.P[k].data(), nx, nx);
@@ -286,8 +281,6 @@ bool RiccatiIpmSolver::Impl::SweepAvx2(int top, double* pb, double* pa) {
     // [S'; L] = [S~' L^{-T}; chol(R~)], into the stage's factor.
     double* sl = fac_.SL[k].data();
     if (!riccati::CholeskyPanelAvx2(nw, nu, nx, st, nw, sl, nw)) return false;
-    double* inv_l = passes_inv_l_.data() + static_cast<size_t>(k) * nu;
-    for (int i = 0; i < nu; ++i) inv_l[i] = 1.0 / sl[nx + i + i * nw];
     if (k > 0) {
       // P_k = H_x - S' S (lower, in the stage buffer), then mirrored.
       riccati::GemmAvx2({nx, nx, nu, sl, nw, sl, nw, true, hd, nw, true, true});
@@ -420,13 +413,11 @@ void RiccatiIpmSolver::Impl::SolveVectorT() {
     Eigen::Map<VecU> rh(vec_.rht[k].data(), nu);
     rh = Eigen::Map<const VecU>(g + nx, nu);
     rh.noalias() += br.transpose() * pb;
-    // rh <- L^{-1} rh, by the pivots' reciprocals (a multiply, not a
-    // divide, on the pass's serial chain).
-    const double* inv_l = passes_inv_l_.data() + static_cast<size_t>(k) * nu;
+    // rh <- L^{-1} rh.
     for (int i = 0; i < nu; ++i) {
       double v = rh(i);
       for (int l = 0; l < i; ++l) v -= rb(i, l) * rh(l);
-      rh(i) = v * inv_l[i];
+      rh(i) = v / rb(i, i);
     }
     if (k > 0) {
       Eigen::Map<VecX> pk(vec_.p[k].data(), nx);
@@ -476,12 +467,11 @@ void RiccatiIpmSolver::Impl::ForwardT(bool with_pi) {
     Eigen::Map<VecU> a(vec_.da[k].data(), nu);
     a = Eigen::Map<const VecU>(vec_.rht[k].data(), nu);
     a.noalias() += st.transpose() * dxk;
-    // a <- -L^{-T} a (the pivots' reciprocals, as SolveVectorT).
-    const double* inv_l = passes_inv_l_.data() + static_cast<size_t>(k) * nu;
+    // a <- -L^{-T} a.
     for (int i = nu - 1; i >= 0; --i) {
       double v = a(i);
       for (int l = i + 1; l < nu; ++l) v -= rb(l, i) * a(l);
-      a(i) = v * inv_l[i];
+      a(i) = v / rb(i, i);
     }
     a = -a;
     Eigen::Map<VecX> dn(step_.x[k + 1].data(), nx);
