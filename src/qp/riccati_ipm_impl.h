@@ -245,13 +245,10 @@ class RiccatiIpmSolver::Impl {
   // A's block transposed (nc x nr), then B's used rows transposed.
   std::vector<double> packed_;
 
-  // passes (riccati_polish.cc, riccati_factor.cc): the last exact answer's
-  // multipliers shifted by a stage, before WarmStart's floors
-  // (SeedPolishSides), the seeded polish's estimates for its held sides'
-  // targets; and the reciprocals of L's pivots per stage (N x nu_kept),
-  // kept by the sweep for the vector passes' triangular solves.
+  // passes (riccati_polish.cc): the last exact answer's multipliers
+  // shifted by a stage, before WarmStart's floors (SeedPolishSides), the
+  // seeded polish's estimates for its held sides' targets.
   std::vector<double> passes_seed_lam_lo_, passes_seed_lam_up_;
-  std::vector<double> passes_inv_l_;
 };
 
 }  // namespace ortholab
