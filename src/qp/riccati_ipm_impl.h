@@ -244,11 +244,6 @@ class RiccatiIpmSolver::Impl {
   // SweepAvx2's stage matrices, packed per distinct (A, B) at each sweep:
   // A's block transposed (nc x nr), then B's used rows transposed.
   std::vector<double> packed_;
-
-  // passes (riccati_polish.cc): the last exact answer's multipliers
-  // shifted by a stage, before WarmStart's floors (SeedPolishSides), the
-  // seeded polish's estimates for its held sides' targets.
-  std::vector<double> passes_seed_lam_lo_, passes_seed_lam_up_;
 };
 
 }  // namespace ortholab

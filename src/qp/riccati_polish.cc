@@ -23,10 +23,10 @@
 // general row held exactly would need a constrained recursion). A held side
 // then misses its bound by lam / W; a vector pass on the same
 // factorisation with each target moved past its bound by that miss (a
-// refinement pass) shrinks it by about W over the row's curvature. The
-// first solve's targets are already moved by a multiplier estimate (the
-// last answer's shifted multipliers, or the IPM's), and a round whose held
-// sides all end within the refinement's stop takes that solve's answer.
+// refinement pass) shrinks it by about W over the row's curvature. A
+// round whose held sides all end within the refinement's stop after the
+// first solve (the MPC's multipliers are 1e-10 .. 1e-6, its misses under
+// 1e-11) takes that solve's answer.
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -56,8 +56,11 @@ constexpr int kFinishRounds = 12;
 constexpr double kHoldWeight = 1e4;
 // Refinement passes per factorisation, until every held side is within
 // kMissFraction * tol of its bound (none when the first solve is: on bench
-// mpc's closed-loop QPs every first solve's miss is under 1e-11 with the
-// estimated targets).
+// mpc's closed-loop QPs every first solve's miss is under 1e-11). Moving
+// the first targets by the last answer's shifted multipliers cut those
+// misses tenfold but raised the 7-joint p99 from 0.69 to 1.07 ms (
+// bench mpc under load; not studied further), so the targets are the
+// bounds.
 constexpr int kRefinements = 3;
 constexpr double kMissFraction = 1e-3;
 
@@ -76,9 +79,6 @@ void RiccatiIpmSolver::Impl::SeedPolishSides() {
       polish_.side[e] = kUpper;
     }
   }
-  // The shifted multipliers before WarmStart's floors: Polish's estimates.
-  passes_seed_lam_lo_.assign(it_.lam_lo.begin(), it_.lam_lo.end());
-  passes_seed_lam_up_.assign(it_.lam_up.begin(), it_.lam_up.end());
 }
 
 bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
@@ -121,20 +121,6 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   // changed are factored again (FactorAll(top)); `factored` says the
   // factors of the stages above are this polish's.
   bool factored = false;
-  // The held sides' multiplier estimates, the same for every round (so a
-  // round still follows from its held set alone): a seeded polish's are the
-  // last answer's shifted multipliers (SeedPolishSides), an IPM iterate's
-  // its own multipliers.
-  const double* est_lo =
-      seeded ? passes_seed_lam_lo_.data() : it_.lam_lo.data();
-  const double* est_up =
-      seeded ? passes_seed_lam_up_.data() : it_.lam_up.data();
-  if (seeded && passes_seed_lam_lo_.size() != n) {
-    passes_seed_lam_lo_.assign(n, 0.0);
-    passes_seed_lam_up_.assign(n, 0.0);
-    est_lo = passes_seed_lam_lo_.data();
-    est_up = passes_seed_lam_up_.data();
-  }
   auto solve = [&](bool factor, bool strict) {
     int top = factored && opt_.reuse_rounds ? -1 : dim_.N;
     for (size_t e = 0; e < n; ++e) {
@@ -211,9 +197,8 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   auto round_from_side = [&] {
     for (size_t e = 0; e < n; ++e) {
       const signed char side = polish_.side[e];
-      // The bound moved past by the multiplier estimate's miss (est / W).
-      polish_.target[e] = side == kLower   ? ineq_.rows[e].lo + est_lo[e] / hold
-                          : side == kUpper ? ineq_.rows[e].up - est_up[e] / hold
+      polish_.target[e] = side == kLower   ? ineq_.rows[e].lo
+                          : side == kUpper ? ineq_.rows[e].up
                                            : 0.0;
     }
     if (!solve(true, false)) return false;
