@@ -23,7 +23,10 @@
 // general row held exactly would need a constrained recursion). A held side
 // then misses its bound by lam / W; a vector pass on the same
 // factorisation with each target moved past its bound by that miss (a
-// refinement pass) shrinks it by about W over the row's curvature.
+// refinement pass) shrinks it by about W over the row's curvature. A
+// round whose held sides all end within the refinement's stop after the
+// first solve (the MPC's multipliers are 1e-10 .. 1e-6, its misses under
+// 1e-11) takes that solve's answer.
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -52,7 +55,12 @@ constexpr int kFinishRounds = 12;
 // generator, at 1e10 on the MPC's.
 constexpr double kHoldWeight = 1e4;
 // Refinement passes per factorisation, until every held side is within
-// kMissFraction * tol of its bound.
+// kMissFraction * tol of its bound (none when the first solve is: on bench
+// mpc's closed-loop QPs every first solve's miss is under 1e-11). Moving
+// the first targets by the last answer's shifted multipliers cut those
+// misses tenfold but raised the 7-joint p99 from 0.69 to 1.07 ms (
+// bench mpc under load; not studied further), so the targets are the
+// bounds.
 constexpr int kRefinements = 3;
 constexpr double kMissFraction = 1e-3;
 
@@ -194,6 +202,10 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
                                            : 0.0;
     }
     if (!solve(true, false)) return false;
+    // Held sides all within kMissFraction * tol of their bounds: the strict
+    // checks would pass as well (|y - bound| <= tol, lo <= up), so this is
+    // the answer a refinement pass would only move below that miss.
+    if (miss <= kMissFraction * tol) return true;
     bool passed = false;
     for (int pass = 1; pass <= kRefinements; ++pass) {
       for (size_t e = 0; e < n; ++e) {
