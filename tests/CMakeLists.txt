@@ -10,7 +10,7 @@ include(GoogleTest)
 # Every *_test.cc must belong to exactly one area: a new file is added here.
 set(ORTHOLAB_TEST_AREAS core qp metrics model controllers experiment report
                         sweep app papers alloc)
-set(ORTHOLAB_TESTS_core config files input json_path json_reader paths text
+set(ORTHOLAB_TESTS_core config files input json_path json_reader paths process text
                         plant)
 set(ORTHOLAB_TESTS_qp alglib_qp dense_kernels kernel_isa mpc_shaped_qp ocp_qp
                       qp_solver riccati_factor

@@ -97,6 +97,7 @@ int CommandBenchLoop(const BenchOptions& o) {
 #include <random>
 #include <sstream>
 
+#include "core/process.h"
 #include "core/text.h"
 #include "report/results_store.h"
 
@@ -123,6 +124,9 @@ long HighWaterKb(const std::string& pid) {
   return 0;
 }
 
+// How often a running child's peak memory is sampled.
+constexpr int kHighWaterSampleMs = 20;
+
 // Samples the peak memory of `pid` and of its children into *r.
 void SampleHighWater(pid_t pid, ChildRun* r) {
   const std::string me = std::to_string(pid);
@@ -133,19 +137,24 @@ void SampleHighWater(pid_t pid, ChildRun* r) {
 }
 
 // Waits for child `pid`, started at t0: its wall time, peak resident
-// memory and minor page faults (wait4), sampling the peak memory of it and
-// its children while it runs. Throws std::runtime_error naming `what`
-// unless it exited 0.
+// memory and minor page faults (wait4), with `sample_memory` sampling the
+// peak memory of it and its children while it runs. Throws
+// std::runtime_error naming `what` unless it exited 0.
 ChildRun Reap(pid_t pid, std::chrono::steady_clock::time_point t0,
-              const std::string& what) {
+              const std::string& what, bool sample_memory = true) {
   int status = 0;
   struct rusage usage {};
   pid_t got;
   ChildRun sampled;
-  while ((got = wait4(pid, &status, WNOHANG, &usage)) == 0 ||
+  // Woken by the child's end, not by the next sample: its wall time holds
+  // no sampling period. Without sampling, one blocking wait: the timed
+  // child has the CPU to itself.
+  ExitWatch watch(pid);
+  while ((got = wait4(pid, &status, sample_memory ? WNOHANG : 0, &usage)) ==
+             0 ||
          (got < 0 && errno == EINTR)) {
     SampleHighWater(pid, &sampled);
-    usleep(20'000);
+    watch.Wait(kHighWaterSampleMs);
   }
   if (got != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
     throw std::runtime_error(
@@ -189,10 +198,11 @@ pid_t StartChild(const std::string& program,
 }
 
 // Runs `program` with `args` to its end; wall time from fork to reaping,
-// peak resident memory from wait4. Throws std::runtime_error when it cannot
-// start or does not exit 0.
+// peak resident memory from wait4 (and sampled, with `sample_memory`).
+// Throws std::runtime_error when it cannot start or does not exit 0.
 ChildRun RunChild(const std::string& program,
-                  const std::vector<std::string>& args, bool capture = false) {
+                  const std::vector<std::string>& args, bool capture = false,
+                  bool sample_memory = true) {
   int fds[2] = {-1, -1};
   if (capture && pipe(fds) != 0) throw std::runtime_error("pipe failed");
   auto t0 = std::chrono::steady_clock::now();
@@ -207,7 +217,7 @@ ChildRun RunChild(const std::string& program,
     }
     close(fds[0]);
   }
-  ChildRun r = Reap(pid, t0, ShellQuote(program));
+  ChildRun r = Reap(pid, t0, ShellQuote(program), sample_memory);
   r.out = std::move(out);
   return r;
 }
@@ -497,7 +507,7 @@ ChildRun BareLoopChild(const std::string& mjcf, long steps,
   double rate = 0.0;
   const ssize_t n = read(fds[0], &rate, sizeof(rate));
   close(fds[0]);
-  ChildRun r = Reap(pid, t0, "the bare mj_step loop on " + mjcf);
+  ChildRun r = Reap(pid, t0, "the bare mj_step loop on " + mjcf, false);
   if (n != sizeof(rate)) throw std::runtime_error("no rate from " + mjcf);
   *steps_per_s = rate;
   return r;
@@ -537,7 +547,8 @@ int CommandBenchRun(const BenchRunOptions& o) {
         "run",   o.experiment,          "--set",  "duration=" + d.str(),
         "--out", (tmp / name).string(), "--quiet"};
     if (trace) args.push_back("--trace");
-    return RunChild("/proc/self/exe", args);
+    // Peak memory from wait4: no sampling beside the timed run.
+    return RunChild("/proc/self/exe", args, false, false);
   };
   // Best of the repeats for each, taken in turn so load hits them alike.
   ChildRun base, plain, traced;
@@ -548,7 +559,7 @@ int CommandBenchRun(const BenchRunOptions& o) {
     ChildRun b;
     if (testspeed) {
       b = RunChild("mujoco-testspeed",
-                   {spec.model_path, std::to_string(steps), "1"}, true);
+                   {spec.model_path, std::to_string(steps), "1"}, true, false);
       rate = TestspeedStepsPerS(b.out);
       if (!(rate > 0))
         throw std::runtime_error(

@@ -18,6 +18,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "core/process.h"
 #include "core/text.h"
 
 namespace ortholab {
@@ -217,17 +218,23 @@ std::string WorkerPool::Reap(Worker* w, bool kill) {
   int status = 0;
   pid_t r = 0;
   // One that is not killed gets a moment to end by itself (it closed its
-  // socket by exiting, or it retired), then it is killed.
-  for (int waited_ms = 0;; waited_ms += 5) {
+  // socket by exiting, or it retired), then it is killed. Reaped as soon as
+  // it ends: `run`'s wall time ends with its worker's.
+  ExitWatch watch(w->pid);
+  const auto give_up = Clock::now() + std::chrono::milliseconds(2000);
+  for (;;) {
     r = ::waitpid(w->pid, &status, kill ? 0 : WNOHANG);
     if (r < 0 && errno == EINTR) continue;
     if (r != 0) break;
-    if (waited_ms >= 2000) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+                          give_up - Clock::now())
+                          .count();
+    if (left <= 0) {
       ::kill(w->pid, SIGKILL);
       kill = true;
       continue;
     }
-    ::usleep(5000);
+    watch.Wait(static_cast<int>(left));
   }
   w->pid = -1;
   w->fd = -1;
