@@ -18,11 +18,16 @@ constexpr size_t kBuckets = (64 - kSubBits + 1) * kSub;
 
 double Us(uint64_t ns) { return static_cast<double>(ns) / 1000.0; }
 
+// The spin the counter's rate is measured over: each process pays it once,
+// on its first timed call (a whole `run` of a cheap controller lasts
+// 200 ms).
+constexpr auto kCalibrationSpan = std::chrono::microseconds(250);
+
 // Nanoseconds per time-stamp-counter tick: steady_clock's and the
-// counter's advance over a 1 ms spin. Each end is a clock reading between
-// two counter readings (their midpoint), the closest of 8 pairs so that a
-// preemption inside a pair does not move it: the rate is good to about
-// 1e-4.
+// counter's advance over kCalibrationSpan. Each end is a clock reading
+// between two counter readings (their midpoint), the closest of 8 pairs so
+// that a preemption inside a pair does not move it: each end is good to
+// about 10 ns, the rate to about 1e-4.
 double MeasureNsPerTick() {
 #if defined(__x86_64__)
   using Clock = std::chrono::steady_clock;
@@ -43,7 +48,7 @@ double MeasureNsPerTick() {
   };
   double tsc0 = 0.0, tsc1 = 0.0;
   const Clock::time_point t0 = pair(&tsc0);
-  while (Clock::now() - t0 < std::chrono::milliseconds(1)) {
+  while (Clock::now() - t0 < kCalibrationSpan) {
   }
   const Clock::time_point t1 = pair(&tsc1);
   const double ns = std::chrono::duration<double, std::nano>(t1 - t0).count();
