@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 #include "controllers/registry.h"
 #include "core/error.h"
@@ -172,6 +174,19 @@ TraceScorer MakeScorer(const ExperimentSpec& spec, const Trace& trace,
     }
   }
   return TraceScorer(std::move(windows), std::move(stats), memory_bytes);
+}
+
+// Whether x[0..n) are all finite: an exponent of all ones is an infinity
+// or a NaN. Or-ed over the numbers, so the loop has no branch per number.
+bool AllFinite(const double* x, size_t n) {
+  constexpr uint64_t kExponent = 0x7ff0000000000000ull;
+  uint64_t bad = 0;
+  for (size_t i = 0; i < n; ++i) {
+    uint64_t bits;
+    std::memcpy(&bits, x + i, sizeof(bits));
+    bad |= static_cast<uint64_t>((bits & kExponent) == kExponent);
+  }
+  return bad == 0;
 }
 
 std::string Where(double t_s) {
@@ -587,7 +602,12 @@ std::optional<StepFailure> HealthCheck::Check(
                              ")" + Where(t_s)};
     }
   }
-  for (size_t c = 0; c < columns.size(); ++c) {
+  // One pass without a branch per number; the failure's message (the first
+  // non-finite column, then qpos entry) only when there is one.
+  const size_t n_cols = columns.size();
+  if (AllFinite(row, n_cols) && AllFinite(d->qpos, static_cast<size_t>(m->nq)))
+    return std::nullopt;
+  for (size_t c = 0; c < n_cols; ++c) {
     if (!std::isfinite(row[c])) {
       return StepFailure{RunStatus::kDiverged,
                          "non-finite " + columns[c] + Where(t_s)};
