@@ -110,6 +110,27 @@ TEST_F(TraceCsvTest, WriteUsesShortestForm) {
   EXPECT_EQ(out.str(), "t,y\n0,1\n0.1,2.5e-07\n");
 }
 
+// A cell whose value has the bits of an earlier column in its row, or of
+// its column's previous row, is that value's own text; a value equal but of
+// other bits (-0 against 0) keeps its own.
+TEST_F(TraceCsvTest, WriteRepeatsOnlyTheSameBits) {
+  std::ostringstream out;
+  TraceCsvWriter writer(
+      out, {"a", "b", "c", "d", "e", "f", "g", "h", "i", "j", "k"});
+  const double x = 0.1 + 0.2;  // 0.30000000000000004
+  writer.Row(
+      std::vector<double>{x, 0.0, x, -0.0, 0.0, 1, 2, 3, 4, 5, x}.data());
+  writer.Row(std::vector<double>{-0.0, x, 1e300, x, -0.0, 1, 2, 3, 4, 5, 1e300}
+                 .data());
+  writer.Flush();
+  EXPECT_EQ(out.str(),
+            "a,b,c,d,e,f,g,h,i,j,k\n"
+            "0.30000000000000004,0,0.30000000000000004,-0,0,1,2,3,4,5,"
+            "0.30000000000000004\n"
+            "-0,0.30000000000000004,1e+300,0.30000000000000004,-0,1,2,3,4,5,"
+            "1e+300\n");
+}
+
 TEST_F(TraceCsvTest, WriteRejectsMismatchedShapesAndBadNames) {
   std::ostringstream out;
   EXPECT_THROW(WriteTraceCsv(out, {"t"}, {{0.0}, {1.0}}),

@@ -286,6 +286,11 @@ TraceCsvWriter::TraceCsvWriter(std::ostream& out,
 
 TraceCsvWriter::~TraceCsvWriter() { Flush(); }
 
+namespace {
+// How many columns before its own a cell's value is looked for in its row.
+constexpr std::size_t kLookBack = 8;
+}  // namespace
+
 void TraceCsvWriter::Row(const double* values) {
   char* out = buffer_.data() + used_;
   for (std::size_t c = 0; c < n_cols_; ++c) {
@@ -297,10 +302,24 @@ void TraceCsvWriter::Row(const double* values) {
     std::memcpy(&bits, &values[c], sizeof(bits));
     Cell& cell = last_[c];
     if (cell.size == 0 || bits != cell.bits) {
-      const auto res =
-          std::to_chars(cell.text, cell.text + sizeof(cell.text), values[c]);
-      cell.size = static_cast<unsigned char>(res.ptr - cell.text);
-      cell.bits = bits;
+      // Nor is one with the bits of a column just before it in this row
+      // (a controller's signal that is its command, as impedance's dx_m
+      // and x_c_m are u): a bounded look back, so a wide row stays linear.
+      const Cell* same = nullptr;
+      for (std::size_t p = c > kLookBack ? c - kLookBack : 0; p < c; ++p) {
+        if (last_[p].bits == bits) {
+          same = &last_[p];
+          break;
+        }
+      }
+      if (same != nullptr) {
+        cell = *same;
+      } else {
+        const auto res =
+            std::to_chars(cell.text, cell.text + sizeof(cell.text), values[c]);
+        cell.size = static_cast<unsigned char>(res.ptr - cell.text);
+        cell.bits = bits;
+      }
     }
     std::memcpy(out, cell.text, sizeof(cell.text));  // fixed size: inlined
     out += cell.size;
