@@ -112,7 +112,9 @@ size_t TraceScorer::SlotOf(const Slot& s) {
   return slots_.size() - 1;
 }
 
-double TraceScorer::ReferenceOf(const ScoredReference& r, const double* row) {
+// Inline: it runs per column and row, and the call cost more than the read.
+inline double TraceScorer::ReferenceOf(const ScoredReference& r,
+                                       const double* row) {
   if (r.column) return row[*r.column];
   return r.value.value_or(0.0);
 }
