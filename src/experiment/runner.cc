@@ -189,6 +189,16 @@ bool AllFinite(const double* x, size_t n) {
   return bad == 0;
 }
 
+// Copies n doubles (a handful: a row's parts) without a call to memmove,
+// which costs more than such a copy; GCC would turn the loop into one.
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("no-tree-loop-distribute-patterns")))
+#endif
+inline void
+CopyFew(const double* from, size_t n, double* to) {
+  for (size_t i = 0; i < n; ++i) to[i] = from[i];
+}
+
 std::string Where(double t_s) {
   return " at t = " + FormatNumber(t_s, kMessageDigits) + " s";
 }
@@ -553,7 +563,7 @@ std::optional<StepFailure> ComputeControl(Controller& controller,
                               Where(measured.time_s()) + ": " +
                               ShortForMessage(e.what(), kForeignMessageBytes)};
   }
-  std::copy(ctrl->begin(), ctrl->end(), d->ctrl);
+  CopyFew(ctrl->data(), ctrl->size(), d->ctrl);
   return failure;
 }
 
@@ -575,10 +585,9 @@ void RecordRow(const TraceLayout& layout, double t_s,
                const std::vector<double>& ctrl, const Controller& controller,
                double* row) {
   row[0] = t_s;
-  std::copy(ref.begin(), ref.end(), row + 1);
-  std::copy(obs, obs + (layout.ctrl_col - layout.sensor_col),
-            row + layout.sensor_col);
-  std::copy(ctrl.begin(), ctrl.end(), row + layout.ctrl_col);
+  CopyFew(ref.data(), ref.size(), row + 1);
+  CopyFew(obs, layout.ctrl_col - layout.sensor_col, row + layout.sensor_col);
+  CopyFew(ctrl.data(), ctrl.size(), row + layout.ctrl_col);
   if (layout.signal_col < layout.columns.size())
     controller.Signals(row + layout.signal_col);
 }
@@ -700,7 +709,7 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
     observer.SampleJoints(d);  // the state this row's sensors come from
     if (env.hand) env.hand->ApplyForce(m, d, t_s);
     for (size_t i = 0; i < all.size(); ++i) all[i] = refs[i].At(t_s);
-    std::copy(all.begin(), all.begin() + ref.size(), ref.begin());
+    CopyFew(all.data(), ref.size(), ref.data());
     if (k == next_control) {
       next_control += schedule.control_every;
       // The latest measurement: sampled after the previous step (one
