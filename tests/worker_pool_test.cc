@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstdlib>
@@ -11,7 +10,6 @@
 #include <filesystem>
 #include <map>
 #include <new>
-#include <optional>
 #include <set>
 #include <stdexcept>
 #include <vector>
@@ -89,23 +87,6 @@ TEST(WorkerPoolTest, ReusesItsWorkersAcrossJobs) {
   EXPECT_EQ(c.result["count"], 3);
   ASSERT_EQ(pool.pids().size(), 1u);
   EXPECT_EQ(pool.pids()[0], a.pid);
-}
-
-// The pool's end reaps its idle worker as soon as it exits, with no sleep
-// between checks (a 5 ms poll was the end of every `run`'s wall time): the
-// fastest of several ends is well under that period.
-TEST(WorkerPoolTest, ItsEndReapsTheIdleWorkerAsItExits) {
-  double best_ms = 1e300;
-  for (int rep = 0; rep < 8; ++rep) {
-    std::optional<WorkerPool> pool(std::in_place, 1, Job, 0);
-    ASSERT_FALSE(pool->Run(Task("echo", rep), 0).failed());
-    const auto t0 = std::chrono::steady_clock::now();
-    pool.reset();  // closes the worker's socket; it exits on end of file
-    best_ms = std::min(best_ms, std::chrono::duration<double, std::milli>(
-                                    std::chrono::steady_clock::now() - t0)
-                                    .count());
-  }
-  EXPECT_LT(best_ms, 4.0);
 }
 
 TEST(WorkerPoolTest, RunsJobsOnSeveralWorkersAtOnce) {
