@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 #include "controllers/registry.h"
 #include "core/error.h"
@@ -172,6 +174,29 @@ TraceScorer MakeScorer(const ExperimentSpec& spec, const Trace& trace,
     }
   }
   return TraceScorer(std::move(windows), std::move(stats), memory_bytes);
+}
+
+// Whether x[0..n) are all finite: an exponent of all ones is an infinity
+// or a NaN. Or-ed over the numbers, so the loop has no branch per number.
+bool AllFinite(const double* x, size_t n) {
+  constexpr uint64_t kExponent = 0x7ff0000000000000ull;
+  uint64_t bad = 0;
+  for (size_t i = 0; i < n; ++i) {
+    uint64_t bits;
+    std::memcpy(&bits, x + i, sizeof(bits));
+    bad |= static_cast<uint64_t>((bits & kExponent) == kExponent);
+  }
+  return bad == 0;
+}
+
+// Copies n doubles (a handful: a row's parts) without a call to memmove,
+// which costs more than such a copy; GCC would turn the loop into one.
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("no-tree-loop-distribute-patterns")))
+#endif
+inline void
+CopyFew(const double* from, size_t n, double* to) {
+  for (size_t i = 0; i < n; ++i) to[i] = from[i];
 }
 
 std::string Where(double t_s) {
@@ -538,7 +563,7 @@ std::optional<StepFailure> ComputeControl(Controller& controller,
                               Where(measured.time_s()) + ": " +
                               ShortForMessage(e.what(), kForeignMessageBytes)};
   }
-  std::copy(ctrl->begin(), ctrl->end(), d->ctrl);
+  CopyFew(ctrl->data(), ctrl->size(), d->ctrl);
   return failure;
 }
 
@@ -560,10 +585,9 @@ void RecordRow(const TraceLayout& layout, double t_s,
                const std::vector<double>& ctrl, const Controller& controller,
                double* row) {
   row[0] = t_s;
-  std::copy(ref.begin(), ref.end(), row + 1);
-  std::copy(obs, obs + (layout.ctrl_col - layout.sensor_col),
-            row + layout.sensor_col);
-  std::copy(ctrl.begin(), ctrl.end(), row + layout.ctrl_col);
+  CopyFew(ref.data(), ref.size(), row + 1);
+  CopyFew(obs, layout.ctrl_col - layout.sensor_col, row + layout.sensor_col);
+  CopyFew(ctrl.data(), ctrl.size(), row + layout.ctrl_col);
   if (layout.signal_col < layout.columns.size())
     controller.Signals(row + layout.signal_col);
 }
@@ -587,7 +611,12 @@ std::optional<StepFailure> HealthCheck::Check(
                              ")" + Where(t_s)};
     }
   }
-  for (size_t c = 0; c < columns.size(); ++c) {
+  // One pass without a branch per number; the failure's message (the first
+  // non-finite column, then qpos entry) only when there is one.
+  const size_t n_cols = columns.size();
+  if (AllFinite(row, n_cols) && AllFinite(d->qpos, static_cast<size_t>(m->nq)))
+    return std::nullopt;
+  for (size_t c = 0; c < n_cols; ++c) {
     if (!std::isfinite(row[c])) {
       return StepFailure{RunStatus::kDiverged,
                          "non-finite " + columns[c] + Where(t_s)};
@@ -680,7 +709,7 @@ RunOutput RunExperiment(const ExperimentSpec& spec, const mjModel* base,
     observer.SampleJoints(d);  // the state this row's sensors come from
     if (env.hand) env.hand->ApplyForce(m, d, t_s);
     for (size_t i = 0; i < all.size(); ++i) all[i] = refs[i].At(t_s);
-    std::copy(all.begin(), all.begin() + ref.size(), ref.begin());
+    CopyFew(all.data(), ref.size(), ref.data());
     if (k == next_control) {
       next_control += schedule.control_every;
       // The latest measurement: sampled after the previous step (one
