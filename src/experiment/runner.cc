@@ -4,10 +4,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 
 #include "controllers/registry.h"
 #include "core/error.h"
+#include "core/finite.h"
 #include "core/text.h"
 #include "experiment/observation.h"
 #include "metrics/trace_scorer.h"
@@ -174,19 +174,6 @@ TraceScorer MakeScorer(const ExperimentSpec& spec, const Trace& trace,
     }
   }
   return TraceScorer(std::move(windows), std::move(stats), memory_bytes);
-}
-
-// Whether x[0..n) are all finite: an exponent of all ones is an infinity
-// or a NaN. Or-ed over the numbers, so the loop has no branch per number.
-bool AllFinite(const double* x, size_t n) {
-  constexpr uint64_t kExponent = 0x7ff0000000000000ull;
-  uint64_t bad = 0;
-  for (size_t i = 0; i < n; ++i) {
-    uint64_t bits;
-    std::memcpy(&bits, x + i, sizeof(bits));
-    bad |= static_cast<uint64_t>((bits & kExponent) == kExponent);
-  }
-  return bad == 0;
 }
 
 // Copies n doubles (a handful: a row's parts) without a call to memmove,

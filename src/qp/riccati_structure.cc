@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/finite.h"
 #include "qp/riccati_ipm_impl.h"
 #include "qp/riccati_kernels.h"
 
@@ -29,10 +30,10 @@ bool IsZeroColumn(const Eigen::MatrixXd& a, int j) {
   return true;
 }
 
-// 0 when every entry of m is finite, NaN otherwise (inf * 0 is NaN).
+// Every entry of a dense vector or matrix finite (AllFinite on its bits).
 template <typename Derived>
-double ZeroUnlessNonFinite(const Eigen::MatrixBase<Derived>& m) {
-  return (m.array() * 0.0).sum();
+bool DenseFinite(const Eigen::PlainObjectBase<Derived>& m) {
+  return AllFinite(m.data(), static_cast<size_t>(m.size()));
 }
 
 bool FiniteOrInf(const Eigen::VectorXd& v) {
@@ -93,24 +94,20 @@ void VectorPass::Resize(const Dims& d) {
 
 bool RiccatiIpmSolver::Impl::InputFinite(const OcpQp& qp,
                                          bool constraints) const {
-  // The vectors read every solve: one vectorised sum of v * 0, which is 0
-  // unless an entry is infinite or NaN (Eigen's allFinite tests entry by
-  // entry).
-  double zero = ZeroUnlessNonFinite(qp.x0);
+  // The vectors read every solve (Eigen's allFinite tests entry by entry).
+  if (!DenseFinite(qp.x0) || !DenseFinite(qp.q[qp.N])) return false;
   for (int k = 0; k < qp.N; ++k) {
-    zero += ZeroUnlessNonFinite(qp.q[k]) + ZeroUnlessNonFinite(qp.b[k]) +
-            ZeroUnlessNonFinite(qp.r[k]);
+    if (!DenseFinite(qp.q[k]) || !DenseFinite(qp.b[k]) || !DenseFinite(qp.r[k]))
+      return false;
   }
-  zero += ZeroUnlessNonFinite(qp.q[qp.N]);
-  if (zero != 0.0) return false;
   for (int k = 0; k <= qp.N && constraints; ++k) {
-    if (ZeroUnlessNonFinite(qp.C[k]) != 0.0 || !FiniteOrInf(qp.lg[k]) ||
+    if (!DenseFinite(qp.C[k]) || !FiniteOrInf(qp.lg[k]) ||
         !FiniteOrInf(qp.ug[k]) || !FiniteOrInf(qp.lbx[k]) ||
         !FiniteOrInf(qp.ubx[k])) {
       return false;
     }
-    if (k < qp.N && (ZeroUnlessNonFinite(qp.D[k]) != 0.0 ||
-                     !FiniteOrInf(qp.lbu[k]) || !FiniteOrInf(qp.ubu[k]))) {
+    if (k < qp.N && (!DenseFinite(qp.D[k]) || !FiniteOrInf(qp.lbu[k]) ||
+                     !FiniteOrInf(qp.ubu[k]))) {
       return false;
     }
   }

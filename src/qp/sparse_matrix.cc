@@ -13,9 +13,19 @@ namespace ortholab {
 namespace riccati {
 namespace {
 
+// The scalar row (the last of an odd box; every row without SSE2).
+inline void RowOne(const double* m, int nr, int nc, const double* x, int i,
+                   double* acc) {
+  double s = 0.0;
+  for (int j = 0; j < nc; ++j) {
+    const double p = m[i + static_cast<size_t>(j) * nr] * x[j];
+    s += p;
+  }
+  acc[i] = s;
+}
+
 // R registers of two rows each (rows i .. i + 2 R - 1): every row's sum
-// from 0.0 over j in order, a product then a sum per term, as the scalar
-// loop below.
+// from 0.0 over j in order, a product then a sum per term, as RowOne.
 template <int R>
 inline void RowBlock(const double* m, int nr, int nc, const double* x, int i,
                      double* acc) {
@@ -31,26 +41,8 @@ inline void RowBlock(const double* m, int nr, int nc, const double* x, int i,
   }
   for (int r = 0; r < R; ++r) _mm_storeu_pd(acc + i + 2 * r, a[r]);
 #else
-  for (int r = 0; r < 2 * R; ++r) {
-    double s = 0.0;
-    for (int j = 0; j < nc; ++j) {
-      const double p = m[i + r + static_cast<size_t>(j) * nr] * x[j];
-      s += p;
-    }
-    acc[i + r] = s;
-  }
+  for (int r = 0; r < 2 * R; ++r) RowOne(m, nr, nc, x, i + r, acc);
 #endif
-}
-
-// The scalar row (the last of an odd box).
-inline void RowOne(const double* m, int nr, int nc, const double* x, int i,
-                   double* acc) {
-  double s = 0.0;
-  for (int j = 0; j < nc; ++j) {
-    const double p = m[i + static_cast<size_t>(j) * nr] * x[j];
-    s += p;
-  }
-  acc[i] = s;
 }
 
 #if defined(__x86_64__)
