@@ -305,12 +305,19 @@ bool RiccatiIpmSolver::Impl::CertifiedInfeasible(const OcpQp& problem) {
   return res / nu < 1e-6 && gap / nu < -1e-6;
 }
 
-void RiccatiIpmSolver::Impl::FillSolution(const OcpQp& qp,
+void RiccatiIpmSolver::Impl::FillSolution(const OcpQp& /*qp*/,
                                           OcpQpSolution* sol) const {
-  const int N = qp.N;
-  sol->x = it_.x;
-  if (dim_.ns == 0) {
-    sol->u = it_.u;
+  FillFrom(it_, mat_.sigma, dim_, sol);
+  sol->objective = Objective();
+}
+
+void RiccatiIpmSolver::Impl::FillFrom(const riccati::Iterate& it,
+                                      double sigma, const riccati::Dims& d,
+                                      OcpQpSolution* sol) const {
+  const int N = d.N;
+  sol->x = it.x;
+  if (d.ns == 0) {
+    sol->u = it.u;
     sol->s.clear();
     sol->lam_s.clear();
   } else {
@@ -318,46 +325,45 @@ void RiccatiIpmSolver::Impl::FillSolution(const OcpQp& qp,
     sol->s.resize(N);
     sol->lam_s.resize(N);
     for (int k = 0; k < N; ++k) {
-      sol->u[k] = it_.u[k].head(dim_.nu_in);
-      sol->s[k] = it_.u[k].tail(dim_.ns);
-      sol->lam_s[k].setZero(dim_.ns);
+      sol->u[k] = it.u[k].head(d.nu_in);
+      sol->s[k] = it.u[k].tail(d.ns);
+      sol->lam_s[k].setZero(d.ns);
     }
   }
   sol->pi.resize(N);
-  for (int k = 0; k < N; ++k) sol->pi[k] = it_.pi[k] / mat_.sigma;
+  for (int k = 0; k < N; ++k) sol->pi[k] = it.pi[k] / sigma;
   // Zeroed in place: no allocation when *sol already has these shapes.
   auto zeros = [N](std::vector<Eigen::VectorXd>* v, int n) {
     v->resize(N + 1);
     for (Eigen::VectorXd& e : *v) e.setZero(n);
   };
-  zeros(&sol->lam_lbx, dim_.nx);
-  zeros(&sol->lam_ubx, dim_.nx);
-  zeros(&sol->lam_lbu, dim_.nu_in);
-  zeros(&sol->lam_ubu, dim_.nu_in);
-  zeros(&sol->lam_lg, dim_.ng);
-  zeros(&sol->lam_ug, dim_.ng);
+  zeros(&sol->lam_lbx, d.nx);
+  zeros(&sol->lam_ubx, d.nx);
+  zeros(&sol->lam_lbu, d.nu_in);
+  zeros(&sol->lam_ubu, d.nu_in);
+  zeros(&sol->lam_lg, d.ng);
+  zeros(&sol->lam_ug, d.ng);
   // Box rows are not normalised (scale 1): one division for all of them.
-  const double unit_f = 1.0 / mat_.sigma;
+  const double unit_f = 1.0 / sigma;
   for (size_t e = 0; e < ineq_.rows.size(); ++e) {
     const Row& row = ineq_.rows[e];
-    const double f = row.scale == 1.0 ? unit_f : row.scale / mat_.sigma;
+    const double f = row.scale == 1.0 ? unit_f : row.scale / sigma;
     std::vector<Eigen::VectorXd>* lo = &sol->lam_lg;
     std::vector<Eigen::VectorXd>* up = &sol->lam_ug;
     if (row.kind == kBoxX) {
       lo = &sol->lam_lbx;
       up = &sol->lam_ubx;
-    } else if (row.kind == kBoxU && row.index >= dim_.nu_in) {
+    } else if (row.kind == kBoxU && row.index >= d.nu_in) {
       // A slack's s >= 0 (no upper side).
-      sol->lam_s[row.stage](row.index - dim_.nu_in) = f * it_.lam_lo[e];
+      sol->lam_s[row.stage](row.index - d.nu_in) = f * it.lam_lo[e];
       continue;
     } else if (row.kind == kBoxU) {
       lo = &sol->lam_lbu;
       up = &sol->lam_ubu;
     }
-    if (row.has_lo) (*lo)[row.stage](row.index) = f * it_.lam_lo[e];
-    if (row.has_up) (*up)[row.stage](row.index) = f * it_.lam_up[e];
+    if (row.has_lo) (*lo)[row.stage](row.index) = f * it.lam_lo[e];
+    if (row.has_up) (*up)[row.stage](row.index) = f * it.lam_up[e];
   }
-  sol->objective = Objective();
 }
 
 double RiccatiIpmSolver::Impl::Objective() const {

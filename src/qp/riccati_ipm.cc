@@ -125,6 +125,10 @@ void RiccatiIpmSolver::Impl::WarmStart(const OcpQp& qp, bool close,
     it_.lam_lo[e] = f * (*lo)[ks](row.index);
     it_.lam_up[e] = f * (*up)[ks](row.index);
   }
+  WarmStartFloors(close, seed_sides);
+}
+
+void RiccatiIpmSolver::Impl::WarmStartFloors(bool close, bool seed_sides) {
   if (seed_sides) {
     // The active-set finish reads no slack (riccati_ipm_impl.h, resid).
     SeedPolishSides();
@@ -137,6 +141,124 @@ void RiccatiIpmSolver::Impl::WarmStart(const OcpQp& qp, bool close,
   } else {
     InitSlacks(opt_.ipm.slack_floor, opt_.ipm.multiplier_floor, true);
   }
+}
+
+void RiccatiIpmSolver::Impl::StoreExact() {
+  riccati::Iterate& e = exact_.it;
+  const bool same_shape =
+      e.x.size() == it_.x.size() && e.u.size() == it_.u.size() &&
+      e.pi.size() == it_.pi.size() && e.lam_lo.size() == it_.lam_lo.size() &&
+      e.t_lo.size() == it_.t_lo.size() && !e.x.empty() && !e.u.empty() &&
+      e.x[0].size() == it_.x[0].size() && e.u[0].size() == it_.u[0].size();
+  if (same_shape) {
+    // it_ keeps vectors of its own shapes; every start writes them.
+    e.x.swap(it_.x);
+    e.u.swap(it_.u);
+    e.pi.swap(it_.pi);
+    e.t_lo.swap(it_.t_lo);
+    e.t_up.swap(it_.t_up);
+    e.lam_lo.swap(it_.lam_lo);
+    e.lam_up.swap(it_.lam_up);
+  } else {
+    e = it_;
+  }
+  exact_.sigma = mat_.sigma;
+  exact_.dim = dim_;
+  exact_.in_rows = true;
+  have_exact_ = true;
+}
+
+void RiccatiIpmSolver::Impl::KeepExactAcrossRows() {
+  exact_.next_valid = false;
+  if (!have_exact_ || !exact_.in_rows) return;
+  exact_.in_rows = false;
+  const riccati::Dims& d = exact_.dim;
+  if (d.N == dim_.N && d.nx == dim_.nx && d.nu_in == dim_.nu_in &&
+      d.ns == dim_.ns && d.ng == dim_.ng) {
+    FillFrom(exact_.it, exact_.sigma, d, &prev_exact_);
+    return;
+  }
+  // Of another shape: no warm start reads it.
+  have_exact_ = false;
+  if (prev_is_exact_) have_prev_ = prev_is_exact_ = false;
+}
+
+void RiccatiIpmSolver::Impl::BuildNextRows() {
+  // The rows of a stage are told apart by (kind, index): slot
+  // stage * width + offset(kind) + index.
+  const int N = dim_.N;
+  const int width = dim_.nx + dim_.nu + dim_.ng;
+  auto slot = [&](int stage, const Row& row) {
+    const int offset = row.kind == kBoxX   ? 0
+                       : row.kind == kBoxU ? dim_.nx
+                                           : dim_.nx + dim_.nu;
+    return stage * width + offset + row.index;
+  };
+  const size_t n = ineq_.rows.size();
+  exact_.slot.assign(static_cast<size_t>(N + 1) * width, -1);
+  for (size_t e = 0; e < n; ++e) {
+    exact_.slot[slot(ineq_.rows[e].stage, ineq_.rows[e])] =
+        static_cast<int>(e);
+  }
+  exact_.next_row.resize(n);
+  for (size_t e = 0; e < n; ++e) {
+    const Row& row = ineq_.rows[e];
+    // As WarmStart's shift: inputs exist up to N - 1, states up to N.
+    const int last = row.kind == kBoxU ? N - 1 : N;
+    exact_.next_row[e] = exact_.slot[slot(std::min(row.stage + 1, last), row)];
+  }
+  exact_.next_valid = true;
+}
+
+void RiccatiIpmSolver::Impl::WarmStartFromExact(const OcpQp& qp,
+                                                bool seed_sides) {
+  // WarmStart from the solution FillSolution would have written of
+  // exact_.it (the same operations: x and u copied, pi / sigma_then *
+  // sigma, each multiplier by its row's factor out and in), with the
+  // vectors swapped instead of copied where the shift moves them whole.
+  riccati::Iterate& p = exact_.it;
+  const int N = dim_.N;
+  const double sigma_then = exact_.sigma;
+  if (!exact_.next_valid) BuildNextRows();
+  it_.x[0] = qp.x0;
+  for (int k = 1; k < N; ++k) it_.x[k].swap(p.x[k + 1]);
+  for (int k = 0; k + 1 < N; ++k) {
+    it_.u[k].swap(p.u[k + 1]);
+    it_.pi[k].swap(p.pi[k + 1]);
+    it_.pi[k] = mat_.sigma * (it_.pi[k] / sigma_then);
+  }
+  // The last stage repeats the last input (and multiplier).
+  if (N >= 2) {
+    it_.u[N - 1] = it_.u[N - 2];
+    it_.pi[N - 1] = it_.pi[N - 2];
+  } else {
+    it_.u[0] = p.u[0];
+    it_.pi[0] = mat_.sigma * (p.pi[0] / sigma_then);
+  }
+  Eigen::VectorXd& tail = it_.x[N];
+  tail = qp.b[N - 1];
+  mat_.A(N - 1).MulAdd(it_.x[N - 1], &tail);
+  mat_.B(N - 1).MulAdd(it_.u[N - 1], &tail);
+  const double unit_out = 1.0 / sigma_then;
+  const std::vector<Row>& rows = ineq_.rows;
+  for (size_t e = 0; e < rows.size(); ++e) {
+    const Row& row = rows[e];
+    const double f = row.scale == 1.0 ? mat_.sigma : mat_.sigma / row.scale;
+    const bool slack = row.kind == kBoxU && row.index >= dim_.nu_in;
+    double lo = 0.0, up = 0.0;  // the written solution's values
+    const int s = exact_.next_row[e];
+    if (s >= 0) {
+      const Row& src = rows[s];
+      const double g = src.scale == 1.0 ? unit_out : src.scale / sigma_then;
+      if (src.has_lo || slack) lo = g * p.lam_lo[s];
+      if (src.has_up && !slack) up = g * p.lam_up[s];
+    }
+    it_.lam_lo[e] = f * lo;
+    it_.lam_up[e] = slack ? 0.0 : f * up;
+  }
+  exact_.in_rows = false;  // consumed
+  have_exact_ = false;
+  WarmStartFloors(false, seed_sides);
 }
 
 double RiccatiIpmSolver::Impl::NewtonStep(const std::vector<double>& rc_l,
@@ -170,6 +292,7 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
   DetectStructure(qp);
   if (Allocate()) cache_.base = false;
   if (!cache_.rows) {
+    KeepExactAcrossRows();
     cache_.rows_feasible = BuildRows(qp);
     cache_.rows = true;
   }
@@ -179,13 +302,24 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
     cache_.base = true;
   }
 
-  const bool warm =
-      opt_.qp.warm_start && have_prev_ &&
-      prev_.x.size() == static_cast<size_t>(dim_.N + 1) &&
-      prev_.x[0].size() == dim_.nx && prev_.u[0].size() == dim_.nu_in &&
-      prev_.lam_lg[0].size() == dim_.ng &&
-      (dim_.ns == 0 ? prev_.s.empty()
-                    : !prev_.s.empty() && prev_.s[0].size() == dim_.ns);
+  // The previous answer: the exact one (prev_is_exact_; in exact_ while
+  // the rows it was solved with stand, else written out in prev_exact_) or
+  // the IPM's iterate in prev_.
+  auto shape_ok = [&](const OcpQpSolution& p) {
+    return p.x.size() == static_cast<size_t>(dim_.N + 1) &&
+           p.x[0].size() == dim_.nx && p.u[0].size() == dim_.nu_in &&
+           p.lam_lg[0].size() == dim_.ng &&
+           (dim_.ns == 0 ? p.s.empty()
+                         : !p.s.empty() && p.s[0].size() == dim_.ns);
+  };
+  const riccati::Dims& ed = exact_.dim;
+  const bool stored_ok = ed.N == dim_.N && ed.nx == dim_.nx &&
+                         ed.nu_in == dim_.nu_in && ed.ns == dim_.ns &&
+                         ed.ng == dim_.ng;
+  const bool warm = opt_.qp.warm_start && have_prev_ &&
+                    (!prev_is_exact_   ? shape_ok(prev_)
+                     : exact_.in_rows ? stored_ok
+                                      : shape_ok(prev_exact_));
   // Warm starts begin close to the previous answer (its inactive rows keep
   // their small multipliers). A problem that moved further (a newly active
   // bound) can stall from there: after a step shorter than
@@ -202,16 +336,21 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
   // interior-point iteration runs. The active set of a closed loop changes
   // by a few sides from one step to the next, which the polish's
   // active-set rounds (up to 12 here) find.
-  const OcpQpSolution& exact = prev_is_exact_ ? prev_ : prev_exact_;
-  if (warm && rows_ok && opt_.qp.polish && have_exact_) {
-    WarmStart(qp, false, exact, true);
+  const bool finish = warm && rows_ok && opt_.qp.polish && have_exact_;
+  if (finish) {
+    if (exact_.in_rows) {
+      WarmStartFromExact(qp, true);
+    } else {
+      WarmStart(qp, false, prev_exact_, true);
+      have_exact_ = false;  // used
+    }
     ComputeFinishResiduals(qp);
     if (Polish(tol, true)) {
       structure_.active_set_finish = true;
       FillSolution(qp, &sol);
       sol.status = QpStatus::kSolved;
       sol.iterations = 0;
-      prev_ = sol;
+      StoreExact();
       prev_is_exact_ = true;
       return;
     }
@@ -222,7 +361,17 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
   bool close_warm = false, deep = false;
   if (warm) {
     close_warm = opt_.qp.close_warm_start && !prev_is_exact_;
-    WarmStart(qp, close_warm, prev_);
+    if (!prev_is_exact_) {
+      WarmStart(qp, close_warm, prev_);
+    } else if (finish) {
+      // The finish started from this shift of the same answer and a
+      // failed polish keeps the iterate: only the slacks and floors.
+      WarmStartFloors(false, false);
+    } else if (exact_.in_rows) {
+      WarmStartFromExact(qp, false);
+    } else {
+      WarmStart(qp, false, prev_exact_);
+    }
   } else {
     ColdStart(qp);
   }
@@ -296,15 +445,15 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
   const bool polish = status == QpStatus::kSolved && opt_.qp.polish;
   bool polished = false;
   if (polish) {
-    FillSolution(qp, &prev_);
+    FillFrom(it_, mat_.sigma, dim_, &prev_);  // no warm start reads objective
     polished = Polish(tol, false);
   }
   FillSolution(qp, &sol);
   sol.status = status;
   sol.iterations = iter;
   prev_is_exact_ = false;
-  have_exact_ = polished;
-  if (polished) prev_exact_ = sol;
+  have_exact_ = false;
+  if (polished) StoreExact();
   if (status == QpStatus::kSolved) {
     if (!polish) prev_ = sol;
     have_prev_ = true;

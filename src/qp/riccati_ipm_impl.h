@@ -261,6 +261,27 @@ class RiccatiIpmSolver::Impl {
   // parts qp.changed declares unchanged. same_d_[k] (k < N): D[k] is
   // bitwise D[k-1], valid while cache_.rows is.
   std::vector<char> same_d_;
+
+  // --- finish: the last exact answer kept in the solver's units ---
+  // An accepted polish's iterate is swapped into exact_ (no solution
+  // written for it, no copy) and the next warm start shifts it by
+  // exact_.next_row, in the operations the round trip through a solution
+  // (FillSolution, then WarmStart from it) would do, so the bits are the
+  // same. Rows about to be rebuilt first write it out (prev_exact_).
+  riccati::ExactAnswer exact_;
+  // it_ into exact_ (the vectors swapped while their shapes agree).
+  void StoreExact();
+  // Before BuildRows replaces the rows exact_ is stored in.
+  void KeepExactAcrossRows();
+  void BuildNextRows();
+  // WarmStart from exact_ (consumed: its vectors are swapped into it_).
+  void WarmStartFromExact(const OcpQp& qp, bool seed_sides);
+  // WarmStart's floors after the shift.
+  void WarmStartFloors(bool close, bool seed_sides);
+  // The solution of iterate `it` solved with sigma and sizes d over the
+  // current rows; FillSolution without the objective.
+  void FillFrom(const riccati::Iterate& it, double sigma,
+                const riccati::Dims& d, OcpQpSolution* sol) const;
 };
 
 }  // namespace ortholab

@@ -222,6 +222,25 @@ struct Caches {
   std::vector<std::pair<int, int>> subs;
 };
 
+// --- finish: the last exact answer, kept in the solver's own units ---
+// The iterate an accepted polish left (x, u, pi and per row lam_lo, lam_up,
+// scaled as everything here; the slacks ride along unread), with the sigma
+// and sizes it was solved for. in_rows: its rows are Inequalities::rows as
+// they stand (the warm start then shifts it by next_row); false when it was
+// written out as a solution because the rows were rebuilt, or used.
+struct ExactAnswer {
+  Iterate it;
+  double sigma = 1.0;
+  Dims dim = kNoDims;
+  bool in_rows = false;
+  // Per row: the row with the same kind and index one stage later (the
+  // last stage's rows, and the inputs' at N - 1, their own), or -1; valid
+  // while next_valid (the rows stand).
+  std::vector<int> next_row;
+  std::vector<int> slot;  // (stage, kind, index) -> row: building next_row
+  bool next_valid = false;
+};
+
 struct Options {
   QpSolverOptions qp;
   IpmOptions ipm;
