@@ -484,5 +484,49 @@ TEST(RiccatiIpmTest, DeclaredChangesReuseTheRestBitForBit) {
   }
 }
 
+// The active-set finish keeps the last exact answer in the solver's own
+// units and shifts it by a row map while the rows stand; rows rebuilt
+// (constraints declared changed) write it out as a solution first, the
+// round trip the warm start otherwise reads. A solver whose rows are
+// rebuilt every step must therefore give bit for bit the answers of one
+// that keeps them, and of one whose rows are rebuilt on some steps only,
+// through finishes and failed finishes (the interior point's fallback).
+TEST(RiccatiIpmTest, KeptExactAnswerMatchesTheRoundTripBitForBit) {
+  int finishes = 0, fallbacks = 0;
+  for (int m : {2, 7}) {
+    MpcShapedQpGenerator gen(m, 50, 53);
+    QpSolverOptions o;
+    o.polish = true;
+    RiccatiIpmSolver round_trip(o), kept(o), mixed(o);
+    Eigen::VectorXd x = gen.initial_state();
+    bool exact = false;
+    for (int s = 0; s < 40; ++s) {
+      const OcpQp qp = gen.Make(s, x);
+      OcpQp declared = qp, some = qp;
+      if (s > 0) declared.changed = {false, false};
+      if (s > 0 && s % 5 != 3) some.changed = {false, false};
+      const OcpQpSolution a = round_trip.Solve(qp);
+      const OcpQpSolution b = kept.Solve(declared);
+      const OcpQpSolution c = mixed.Solve(some);
+      ASSERT_EQ(a.status, QpStatus::kSolved) << "m=" << m << " step " << s;
+      const std::string at =
+          "m=" + std::to_string(m) + " step " + std::to_string(s);
+      ExpectBitIdentical(a, b, "kept " + at);
+      ExpectBitIdentical(a, c, "mixed " + at);
+      if (kept.last_structure().active_set_finish) {
+        ++finishes;
+        exact = true;
+      } else if (exact) {
+        ++fallbacks;  // a finish tried and failed, or no exact answer
+      }
+      x = gen.Step(x, a.u[0]);
+    }
+  }
+  std::cout << "finishes " << finishes << ", interior-point solves after "
+            << "the first exact answer " << fallbacks << " of 80\n";
+  EXPECT_GT(finishes, 0);
+  EXPECT_GT(fallbacks, 0);
+}
+
 }  // namespace
 }  // namespace ortholab

@@ -311,8 +311,8 @@ void RiccatiIpmSolver::Impl::FillSolution(const OcpQp& /*qp*/,
   sol->objective = Objective();
 }
 
-void RiccatiIpmSolver::Impl::FillFrom(const riccati::Iterate& it,
-                                      double sigma, const riccati::Dims& d,
+void RiccatiIpmSolver::Impl::FillFrom(const riccati::Iterate& it, double sigma,
+                                      const riccati::Dims& d,
                                       OcpQpSolution* sol) const {
   const int N = d.N;
   sol->x = it.x;
@@ -344,25 +344,35 @@ void RiccatiIpmSolver::Impl::FillFrom(const riccati::Iterate& it,
   zeros(&sol->lam_lg, d.ng);
   zeros(&sol->lam_ug, d.ng);
   // Box rows are not normalised (scale 1): one division for all of them.
+  // Stage by stage, so that each stage's vectors are looked up once.
   const double unit_f = 1.0 / sigma;
-  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
-    const Row& row = ineq_.rows[e];
-    const double f = row.scale == 1.0 ? unit_f : row.scale / sigma;
-    std::vector<Eigen::VectorXd>* lo = &sol->lam_lg;
-    std::vector<Eigen::VectorXd>* up = &sol->lam_ug;
-    if (row.kind == kBoxX) {
-      lo = &sol->lam_lbx;
-      up = &sol->lam_ubx;
-    } else if (row.kind == kBoxU && row.index >= d.nu_in) {
-      // A slack's s >= 0 (no upper side).
-      sol->lam_s[row.stage](row.index - d.nu_in) = f * it.lam_lo[e];
-      continue;
-    } else if (row.kind == kBoxU) {
-      lo = &sol->lam_lbu;
-      up = &sol->lam_ubu;
+  for (int k = 0; k <= N; ++k) {
+    double* const x_lo = sol->lam_lbx[k].data();
+    double* const x_up = sol->lam_ubx[k].data();
+    double* const u_lo = sol->lam_lbu[k].data();
+    double* const u_up = sol->lam_ubu[k].data();
+    double* const g_lo = sol->lam_lg[k].data();
+    double* const g_up = sol->lam_ug[k].data();
+    double* const s_lo = d.ns > 0 && k < N ? sol->lam_s[k].data() : nullptr;
+    for (int e = ineq_.stage_begin[k]; e < ineq_.stage_begin[k + 1]; ++e) {
+      const Row& row = ineq_.rows[e];
+      const double f = row.scale == 1.0 ? unit_f : row.scale / sigma;
+      double* lo = g_lo;
+      double* up = g_up;
+      if (row.kind == kBoxX) {
+        lo = x_lo;
+        up = x_up;
+      } else if (row.kind == kBoxU && row.index >= d.nu_in) {
+        // A slack's s >= 0 (no upper side).
+        s_lo[row.index - d.nu_in] = f * it.lam_lo[e];
+        continue;
+      } else if (row.kind == kBoxU) {
+        lo = u_lo;
+        up = u_up;
+      }
+      if (row.has_lo) lo[row.index] = f * it.lam_lo[e];
+      if (row.has_up) up[row.index] = f * it.lam_up[e];
     }
-    if (row.has_lo) (*lo)[row.stage](row.index) = f * it.lam_lo[e];
-    if (row.has_up) (*up)[row.stage](row.index) = f * it.lam_up[e];
   }
 }
 

@@ -197,17 +197,51 @@ void RiccatiIpmSolver::Impl::BuildNextRows() {
   const size_t n = ineq_.rows.size();
   exact_.slot.assign(static_cast<size_t>(N + 1) * width, -1);
   for (size_t e = 0; e < n; ++e) {
-    exact_.slot[slot(ineq_.rows[e].stage, ineq_.rows[e])] =
-        static_cast<int>(e);
+    exact_.slot[slot(ineq_.rows[e].stage, ineq_.rows[e])] = static_cast<int>(e);
   }
   exact_.next_row.resize(n);
+  exact_.flags.resize(n);
   for (size_t e = 0; e < n; ++e) {
     const Row& row = ineq_.rows[e];
     // As WarmStart's shift: inputs exist up to N - 1, states up to N.
     const int last = row.kind == kBoxU ? N - 1 : N;
-    exact_.next_row[e] = exact_.slot[slot(std::min(row.stage + 1, last), row)];
+    const int s = exact_.slot[slot(std::min(row.stage + 1, last), row)];
+    exact_.next_row[e] = s;
+    // As FillSolution writes the next row: a slack's lower side always.
+    const bool slack = row.kind == kBoxU && row.index >= dim_.nu_in;
+    unsigned char fl = (row.has_lo ? riccati::kShiftLo : 0) |
+                       (row.has_up ? riccati::kShiftUp : 0) |
+                       (slack ? riccati::kShiftSlack : 0);
+    if (s >= 0 && (ineq_.rows[s].has_lo || slack)) fl |= riccati::kShiftFromLo;
+    if (s >= 0 && ineq_.rows[s].has_up && !slack) fl |= riccati::kShiftFromUp;
+    exact_.flags[e] = fl;
   }
+  exact_.f_sigma = exact_.g_sigma = 0.0;
   exact_.next_valid = true;
+}
+
+void RiccatiIpmSolver::Impl::ShiftFactors(double sigma_then) {
+  // FillSolution's factor of the next row (out) and WarmStart's of the row
+  // (in), the same expressions.
+  const size_t n = ineq_.rows.size();
+  exact_.f.resize(n);
+  exact_.g.resize(n);
+  if (exact_.g_sigma != sigma_then) {
+    const double unit_out = 1.0 / sigma_then;
+    for (size_t e = 0; e < n; ++e) {
+      const int s = exact_.next_row[e];
+      const double scale = s >= 0 ? ineq_.rows[s].scale : 1.0;
+      exact_.g[e] = scale == 1.0 ? unit_out : scale / sigma_then;
+    }
+    exact_.g_sigma = sigma_then;
+  }
+  if (exact_.f_sigma != mat_.sigma) {
+    for (size_t e = 0; e < n; ++e) {
+      const double scale = ineq_.rows[e].scale;
+      exact_.f[e] = scale == 1.0 ? mat_.sigma : mat_.sigma / scale;
+    }
+    exact_.f_sigma = mat_.sigma;
+  }
 }
 
 void RiccatiIpmSolver::Impl::WarmStartFromExact(const OcpQp& qp,
@@ -239,26 +273,51 @@ void RiccatiIpmSolver::Impl::WarmStartFromExact(const OcpQp& qp,
   tail = qp.b[N - 1];
   mat_.A(N - 1).MulAdd(it_.x[N - 1], &tail);
   mat_.B(N - 1).MulAdd(it_.u[N - 1], &tail);
-  const double unit_out = 1.0 / sigma_then;
-  const std::vector<Row>& rows = ineq_.rows;
-  for (size_t e = 0; e < rows.size(); ++e) {
-    const Row& row = rows[e];
-    const double f = row.scale == 1.0 ? mat_.sigma : mat_.sigma / row.scale;
-    const bool slack = row.kind == kBoxU && row.index >= dim_.nu_in;
-    double lo = 0.0, up = 0.0;  // the written solution's values
-    const int s = exact_.next_row[e];
-    if (s >= 0) {
-      const Row& src = rows[s];
-      const double g = src.scale == 1.0 ? unit_out : src.scale / sigma_then;
-      if (src.has_lo || slack) lo = g * p.lam_lo[s];
-      if (src.has_up && !slack) up = g * p.lam_up[s];
-    }
-    it_.lam_lo[e] = f * lo;
-    it_.lam_up[e] = slack ? 0.0 : f * up;
-  }
+  ShiftFactors(sigma_then);
+  const size_t n = ineq_.rows.size();
+  const unsigned char* flags = exact_.flags.data();
+  const int* next = exact_.next_row.data();
+  const double* f = exact_.f.data();
+  const double* g = exact_.g.data();
+  const double* p_lo = p.lam_lo.data();
+  const double* p_up = p.lam_up.data();
+  double* lam_lo = it_.lam_lo.data();
+  double* lam_up = it_.lam_up.data();
   exact_.in_rows = false;  // consumed
   have_exact_ = false;
-  WarmStartFloors(false, seed_sides);
+  // The multipliers: 0 where the written solution has none.
+  auto shifted = [&](size_t e, double* lo, double* up) {
+    const unsigned char fl = flags[e];
+    const int s = next[e];
+    *lo = f[e] * ((fl & riccati::kShiftFromLo) ? g[e] * p_lo[s] : 0.0);
+    *up = (fl & riccati::kShiftSlack)
+              ? 0.0
+              : f[e] * ((fl & riccati::kShiftFromUp) ? g[e] * p_up[s] : 0.0);
+  };
+  if (!seed_sides) {
+    for (size_t e = 0; e < n; ++e) shifted(e, &lam_lo[e], &lam_up[e]);
+    WarmStartFloors(false, false);
+    return;
+  }
+  // The finish's start in the same pass: SeedPolishSides' held sides (a
+  // side with a positive multiplier, the lower one when both are), then
+  // InitMultipliers' floors.
+  const double floor_lam = opt_.ipm.multiplier_floor;
+  polish_.side.resize(n);
+  signed char* side = polish_.side.data();
+  for (size_t e = 0; e < n; ++e) {
+    double lo, up;
+    shifted(e, &lo, &up);
+    const unsigned char fl = flags[e];
+    const bool has_lo = fl & riccati::kShiftLo, has_up = fl & riccati::kShiftUp;
+    const bool lower = has_lo && lo > 0.0;
+    const bool upper = has_up && up > 0.0;
+    side[e] = lower && (!upper || lo >= up) ? riccati::kHeldLower
+              : upper                       ? riccati::kHeldUpper
+                                            : riccati::kHeldNone;
+    lam_lo[e] = has_lo ? std::max(lo, floor_lam) : 0.0;
+    lam_up[e] = has_up ? std::max(up, floor_lam) : 0.0;
+  }
 }
 
 double RiccatiIpmSolver::Impl::NewtonStep(const std::vector<double>& rc_l,
@@ -317,7 +376,7 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
                          ed.nu_in == dim_.nu_in && ed.ns == dim_.ns &&
                          ed.ng == dim_.ng;
   const bool warm = opt_.qp.warm_start && have_prev_ &&
-                    (!prev_is_exact_   ? shape_ok(prev_)
+                    (!prev_is_exact_  ? shape_ok(prev_)
                      : exact_.in_rows ? stored_ok
                                       : shape_ok(prev_exact_));
   // Warm starts begin close to the previous answer (its inactive rows keep

@@ -274,6 +274,8 @@ class RiccatiIpmSolver::Impl {
   // Before BuildRows replaces the rows exact_ is stored in.
   void KeepExactAcrossRows();
   void BuildNextRows();
+  // exact_.f, exact_.g for the current sigma and sigma_then.
+  void ShiftFactors(double sigma_then);
   // WarmStart from exact_ (consumed: its vectors are swapped into it_).
   void WarmStartFromExact(const OcpQp& qp, bool seed_sides);
   // WarmStart's floors after the shift.

@@ -238,8 +238,24 @@ struct ExactAnswer {
   // while next_valid (the rows stand).
   std::vector<int> next_row;
   std::vector<int> slot;  // (stage, kind, index) -> row: building next_row
+  // Per row, with next_row: which sides it and its next row have
+  // (kShift* bits), and the factors of the round trip: the next row's
+  // multipliers out (g, for sigma g_sigma) and in (f, for f_sigma).
+  std::vector<unsigned char> flags;
+  std::vector<double> f, g;
+  double f_sigma = 0.0, g_sigma = 0.0;  // 0: not computed
   bool next_valid = false;
 };
+enum ShiftFlag : unsigned char {
+  kShiftLo = 1,      // the row has a lower side
+  kShiftUp = 2,      // an upper side (a slack's s >= 0 has none)
+  kShiftFromLo = 4,  // the next row's lower multiplier is written out
+  kShiftFromUp = 8,  // its upper one
+  kShiftSlack = 16,  // a slack's s >= 0
+};
+// PolishWork::side's values (riccati_polish.cc's sides), which the
+// finish's start sets in its shift.
+enum HeldSide : signed char { kHeldNone = 0, kHeldLower = 1, kHeldUpper = 2 };
 
 struct Options {
   QpSolverOptions qp;
