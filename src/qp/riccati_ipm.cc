@@ -377,6 +377,7 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
                          ed.ng == dim_.ng;
   const bool warm = opt_.qp.warm_start && have_prev_ &&
                     (!prev_is_exact_  ? shape_ok(prev_)
+                     : !have_exact_   ? false
                      : exact_.in_rows ? stored_ok
                                       : shape_ok(prev_exact_));
   // Warm starts begin close to the previous answer (its inactive rows keep
