@@ -89,6 +89,18 @@ TEST(DenseKernelsTest, GemmIsFusedMultiplyAddsInOrder) {
       std::vector<double> out = c;
       riccati::GemmAvx2({m, n, k, a.data(), lda, b.data(), ldb, bt, out.data(),
                          ldc, sub, lower});
+      // With overwrite, the bits of C zeroed first (whatever C held).
+      std::vector<double> zeroed(c.size(), 0.0), over = c;
+      riccati::GemmAvx2({m, n, k, a.data(), lda, b.data(), ldb, bt,
+                         zeroed.data(), ldc, sub, lower});
+      riccati::GemmAvx2({m, n, k, a.data(), lda, b.data(), ldb, bt, over.data(),
+                         ldc, sub, lower, true});
+      for (int j = 0; j < n; ++j) {
+        for (int i = lower ? j : 0; i < m; ++i) {
+          EXPECT_EQ(over[i + j * ldc], zeroed[i + j * ldc])
+              << "overwrite " << m << "x" << n << " variant " << variant;
+        }
+      }
       for (int j = 0; j < n; ++j) {
         for (int i = lower ? j : 0; i < m; ++i) {
           double acc = c[i + j * ldc];
@@ -194,6 +206,33 @@ TEST(DenseKernelsTest, CholeskyPanelIsTheFactorAndTheSolve) {
   std::vector<double> bad = {1.0, 2.0, 2.0, 1.0};
   EXPECT_FALSE(
       riccati::CholeskyPanelAvx2(2, 2, 0, bad.data(), 2, bad.data(), 2));
+}
+
+// The mirror of a lower triangle (P_k's on the AVX2 path): exactly the
+// plain loops' copy, at sizes around the 4 x 4 blocks' edges, the strict
+// upper triangle of the input never read and nothing past n written.
+TEST(DenseKernelsTest, MirrorLowerCopiesTheLowerTriangle) {
+  if (!CpuHasAvx2Fma()) GTEST_SKIP() << "no AVX2 with FMA";
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int n : {1, 3, 4, 5, 8, 9, 12, 15, 21, 24}) {
+    const int ldi = n + 7, ldo = n + 2;
+    std::vector<double> in(ldi * n), out(ldo * n, -7.0);
+    for (double& v : in) v = u(rng);
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i < j; ++i) in[i + j * ldi] = std::nan("");
+    }
+    riccati::MirrorLowerAvx2(n, in.data(), ldi, out.data(), ldo);
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i < ldo; ++i) {
+        const double want = i >= n   ? -7.0
+                            : i >= j ? in[i + j * ldi]
+                                     : in[j + i * ldi];
+        EXPECT_EQ(out[i + j * ldo], want)
+            << "n=" << n << " at " << i << "," << j;
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -44,8 +44,12 @@ __attribute__((target("avx2,fma"), always_inline)) inline void Block(
   __m256d acc[R][NB];
   for (int r = 0; r < R; ++r) {
     for (int q = 0; q < NB; ++q) {
-      acc[r][q] = r + 1 == R ? Load4<kEdge>(c + 4 * r + q * g.ldc, mask)
-                             : Load4<false>(c + 4 * r + q * g.ldc, mask);
+      if (g.overwrite) {
+        acc[r][q] = _mm256_setzero_pd();
+      } else {
+        acc[r][q] = r + 1 == R ? Load4<kEdge>(c + 4 * r + q * g.ldc, mask)
+                               : Load4<false>(c + 4 * r + q * g.ldc, mask);
+      }
     }
   }
   // The sizes and pointers in locals, stepped per l (kept in registers;
@@ -180,6 +184,60 @@ __attribute__((target("avx2,fma"))) bool CholeskyPanelAvx2(
   return true;
 }
 
+__attribute__((target("avx2,fma"))) void MirrorLowerAvx2(int n,
+                                                         const double* in,
+                                                         int ldi, double* out,
+                                                         int ldo) {
+  const std::ptrdiff_t li = ldi, lo = ldo;
+  const int nb = n / 4 * 4;  // rows and columns in whole 4 x 4 blocks
+  for (int jb = 0; jb < nb; jb += 4) {
+    // The diagonal block, element by element.
+    for (int j = jb; j < jb + 4; ++j) {
+      for (int i = j; i < jb + 4; ++i) {
+        const double v = in[i + j * li];
+        out[i + j * lo] = v;
+        out[j + i * lo] = v;
+      }
+    }
+    // Whole blocks below it: 4 columns of 4 rows, and their transpose.
+    for (int ib = jb + 4; ib < nb; ib += 4) {
+      __m256d c[4];
+      for (int q = 0; q < 4; ++q) {
+        c[q] = _mm256_loadu_pd(in + ib + (jb + q) * li);
+        _mm256_storeu_pd(out + ib + (jb + q) * lo, c[q]);
+      }
+      const __m256d t0 = _mm256_unpacklo_pd(c[0], c[1]);
+      const __m256d t1 = _mm256_unpackhi_pd(c[0], c[1]);
+      const __m256d t2 = _mm256_unpacklo_pd(c[2], c[3]);
+      const __m256d t3 = _mm256_unpackhi_pd(c[2], c[3]);
+      _mm256_storeu_pd(out + jb + ib * lo,
+                       _mm256_permute2f128_pd(t0, t2, 0x20));
+      _mm256_storeu_pd(out + jb + (ib + 1) * lo,
+                       _mm256_permute2f128_pd(t1, t3, 0x20));
+      _mm256_storeu_pd(out + jb + (ib + 2) * lo,
+                       _mm256_permute2f128_pd(t0, t2, 0x31));
+      _mm256_storeu_pd(out + jb + (ib + 3) * lo,
+                       _mm256_permute2f128_pd(t1, t3, 0x31));
+    }
+    // The rows past the whole blocks.
+    for (int j = jb; j < jb + 4; ++j) {
+      for (int i = nb; i < n; ++i) {
+        const double v = in[i + j * li];
+        out[i + j * lo] = v;
+        out[j + i * lo] = v;
+      }
+    }
+  }
+  // The last columns' lower triangle.
+  for (int j = nb; j < n; ++j) {
+    for (int i = j; i < n; ++i) {
+      const double v = in[i + j * li];
+      out[i + j * lo] = v;
+      out[j + i * lo] = v;
+    }
+  }
+}
+
 __attribute__((target("avx2,fma"))) void GemmAvx2(const GemmArgs& g) {
   if (g.subtract) {
     g.b_transposed ? GemmAvx2T<true, true>(g) : GemmAvx2T<true, false>(g);
@@ -190,6 +248,7 @@ __attribute__((target("avx2,fma"))) void GemmAvx2(const GemmArgs& g) {
 #else
 // Never chosen off x86-64.
 void GemmAvx2(const GemmArgs&) {}
+void MirrorLowerAvx2(int, const double*, int, double*, int) {}
 bool CholeskyPanelAvx2(int, int, int, const double*, int, double*, int) {
   return false;
 }

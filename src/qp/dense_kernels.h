@@ -25,6 +25,9 @@ struct GemmArgs {
   int ldc;
   bool subtract;
   bool lower;
+  // C's old value read as zero (C = +-A B): the same bits as C zeroed
+  // first, without the zeroing pass.
+  bool overwrite = false;
 };
 
 void GemmAvx2(const GemmArgs& g);
@@ -41,6 +44,12 @@ void GemmAvx2(const GemmArgs& g);
 // positive and finite (out partly written).
 bool CholeskyPanelAvx2(int m, int n, int off, const double* in, int lda,
                        double* out, int ldo);
+
+// out (n x n, ldo) = the symmetric matrix whose lower triangle is in's
+// (n x n, ldi; its strict upper triangle is not read): a copy, so the
+// bits of the plain loops; 4 x 4 blocks below the diagonal are stored
+// and stored transposed from registers.
+void MirrorLowerAvx2(int n, const double* in, int ldi, double* out, int ldo);
 
 }  // namespace riccati
 }  // namespace ortholab

@@ -246,9 +246,8 @@ bool RiccatiIpmSolver::Impl::SweepAvx2(int top, double* pb, double* pa) {
     const double* bt = act + nc * nr;
     // P_{k+1} rdyn_k: the same in the predictor and the corrector pass.
     double* prd = vec_.prd[k].data();
-    std::memset(prd, 0, sizeof(double) * nx);
     riccati::GemmAvx2({nx, 1, nx, p, nx, res_.rdyn[k].data(), nx, false, prd,
-                       nx, false, false});
+                       nx, false, false, true});
     // P B: with B = [B1; I], P[:, box] B1 + P[:, identity rows].
     if (id0 >= 0) {
       std::memcpy(pb, p + id0 * nx, sizeof(double) * nx * nu);
@@ -260,9 +259,8 @@ bool RiccatiIpmSolver::Impl::SweepAvx2(int top, double* pb, double* pa) {
           st[nx + i + j * nw] += pb[id0 + i + j * nx];
       }
     } else {
-      std::memset(pb, 0, sizeof(double) * nx * nu);
       riccati::GemmAvx2(
-          {nx, nu, nx, p, nx, br, nx, false, pb, nx, false, false});
+          {nx, nu, nx, p, nx, br, nx, false, pb, nx, false, false, true});
     }
     // R~ += B1' (P B)[box rows], S~'[A's columns] += A_c' (P B)[box rows].
     riccati::GemmAvx2(
@@ -271,10 +269,9 @@ bool RiccatiIpmSolver::Impl::SweepAvx2(int top, double* pb, double* pa) {
         {nc, nu, nr, act, nc, pb + r0, nx, false, st + c0, nw, false, false});
     if (k > 0) {
       // The x block's lower triangle += A_c' P[box, box] A_c.
-      std::memset(pa, 0, sizeof(double) * nr * nc);
       riccati::GemmAvx2({nr, nc, nr, p + r0 * (nx + 1), nx,
                          red_.At[red_.ab[k]].data() + r0 + c0 * nx, nx, false,
-                         pa, nr, false, false});
+                         pa, nr, false, false, true});
       riccati::GemmAvx2({nc, nc, nr, act, nc, pa, nr, false, hd + c0 * nw + c0,
                          nw, false, true});
     }
@@ -284,14 +281,7 @@ bool RiccatiIpmSolver::Impl::SweepAvx2(int top, double* pb, double* pa) {
     if (k > 0) {
       // P_k = H_x - S' S (lower, in the stage buffer), then mirrored.
       riccati::GemmAvx2({nx, nx, nu, sl, nw, sl, nw, true, hd, nw, true, true});
-      double* pk = fac_.P[k].data();
-      for (int j = 0; j < nx; ++j) {
-        for (int i = j; i < nx; ++i) {
-          const double v = hd[i + j * nw];
-          pk[i + j * nx] = v;
-          pk[j + i * nx] = v;
-        }
-      }
+      riccati::MirrorLowerAvx2(nx, hd, nw, fac_.P[k].data(), nx);
     }
   }
   return true;
