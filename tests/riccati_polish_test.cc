@@ -227,6 +227,54 @@ OcpQp SaturatedPushQp() {
   return qp;
 }
 
+// The saturated push in closed loop (the plant moved by each answer's
+// first force) with a tighter force bound |u| <= 0.2 on the horizon's last
+// five stages, which the optimum holds (a terminal constraint that stays
+// with the horizon's end, as the MPC's end-of-horizon sides do): the
+// shifted set holds the stage before them and repeats the last stage's
+// side, and each round that fixes a side there factors the whole horizon.
+// The finish's first set takes the horizon's last stages from the last
+// answer's set unshifted: its finishes factor fewer stages than with the
+// shifted set alone (and the same QPs' tight optimum).
+TEST(RiccatiPolishTest, LastSetTailCutsTheFinishesFactorisations) {
+  OcpQp qp = SaturatedPushQp();
+  qp.x0 << -2.0, 0.0;
+  for (int k = qp.N - 5; k < qp.N; ++k) {
+    qp.lbu[k](0) = -0.2;
+    qp.ubu[k](0) = 0.2;
+  }
+  QpSolverOptions o;
+  o.polish = true;
+  RiccatiIpmSolver with_tail(o), shifted_only(o),
+      tight(ColdOptions(false, 1e-13));
+  shifted_only.set_try_last_set(false);
+  long stages_tail = 0, stages_shifted = 0;
+  int finishes = 0;
+  for (int s = 0; s < 20; ++s) {
+    const OcpQpSolution a = with_tail.Solve(qp);
+    const OcpQpSolution b = shifted_only.Solve(qp);
+    const OcpQpSolution ref = tight.Solve(qp);
+    const std::string at = "step " + std::to_string(s);
+    ASSERT_EQ(a.status, QpStatus::kSolved) << at;
+    ASSERT_EQ(b.status, QpStatus::kSolved) << at;
+    ASSERT_EQ(ref.status, QpStatus::kSolved) << at;
+    const RiccatiIpmSolver::Structure& sa = with_tail.last_structure();
+    const RiccatiIpmSolver::Structure& sb = shifted_only.last_structure();
+    if (s > 0) {
+      EXPECT_TRUE(sa.active_set_finish) << at;
+      finishes += sa.active_set_finish;
+      stages_tail += sa.polish_factored_stages;
+      stages_shifted += sb.polish_factored_stages;
+    }
+    EXPECT_LT((a.u[0] - ref.u[0]).cwiseAbs().maxCoeff(), 1e-6) << at;
+    qp.x0 = qp.A[0] * qp.x0 + qp.B[0] * a.u[0];
+  }
+  std::cout << "finishes " << finishes << ", stages factored with the last "
+            << "set's tail " << stages_tail << ", shifted set only "
+            << stages_shifted << "\n";
+  EXPECT_LT(stages_tail, stages_shifted);
+}
+
 // A steady phase: the same QP solved again and again (the plant held), so
 // the optimum's active set stays at the same stages of the horizon, where
 // the shifted set (the last answer's sides moved a stage earlier) is off at

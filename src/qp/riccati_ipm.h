@@ -94,9 +94,10 @@ class RiccatiIpmSolver : public QpSolver {
   // every stage, and all rounds run (tests compare the two).
   void set_reuse_rounds(bool enabled);
   // The active-set finish also tries the last polished answer's held set
-  // unshifted, first when it was the last finish's answer (default on;
-  // with reuse rounds only). Off: only the shifted set and its rounds
-  // (tests compare the two).
+  // unshifted, first when it was the last finish's answer, and takes the
+  // horizon's last stages of its first set from it (default on; with
+  // reuse rounds only). Off: only the shifted set and its rounds (tests
+  // compare the two).
   void set_try_last_set(bool enabled);
   // The dense kernels' instruction-set path (kernel_isa.h; default
   // ActiveKernelIsa()). Throws std::invalid_argument for kAvx2Fma on a CPU

@@ -62,6 +62,17 @@ constexpr double kHoldWeight = 1e4;
 // bench mpc under load; not studied further), so the targets are the
 // bounds.
 constexpr int kRefinements = 3;
+// Stages at the horizon's end whose held sides a finish takes from the
+// last answer's set unshifted. There the active set follows the terminal
+// stage, not the trajectory: in the MPC's starts and reversals the
+// shifted set's tail was a few sides off (the last stage's sides repeated
+// into the one before, stale sides of the last answer's end) and each
+// round that fixed a side there factored the whole horizon. On bench
+// mpc's closed-loop QPs the finishes and rounds stay the same (497 / 496
+// of 500, 627 / 594 rounds at 7 / 2 joints) and the factored stages drop
+// 5 % (29892 -> 28369 at 7 joints); 6, 8, 10, 15 and 20 stages do about
+// as well, 3 does not.
+constexpr int kLastTailStages = 10;
 constexpr double kMissFraction = 1e-3;
 
 }  // namespace
@@ -229,9 +240,10 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   // end), the shifted set is a few sides off at both ends and the rounds
   // need 4-5 factorisations to find what the last set already is. It goes
   // first when it was the answer last time, else after the shifted set's
-  // first round; either way the rounds from the shifted set are the same
-  // as without it (the same sets, budget and repeated-set stop), so an
-  // answer they find has the same bits.
+  // first round; either way the rounds from the first set are the same as
+  // without it (the same sets, budget and repeated-set stop), so an answer
+  // they find has the same bits. That first set is the shifted one with
+  // its last kLastTailStages stages from the last set.
   if (polish_.last.size() == n) {
     // Rows rebuilt since (new bounds) may have lost a side.
     for (size_t e = 0; e < n; ++e) {
@@ -240,6 +252,16 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
       if ((side == kLower && !row.has_lo) || (side == kUpper && !row.has_up)) {
         side = kNoSide;
       }
+    }
+  }
+  // The finish's first set takes its last kLastTailStages stages from the
+  // last answer's held set as it was (polish_.last), the stages before
+  // from the shifted set.
+  if (seeded && opt_.reuse_rounds && opt_.try_last_set &&
+      polish_.last.size() == n) {
+    const int first = dim_.N - kLastTailStages;
+    for (size_t e = 0; e < n; ++e) {
+      if (ineq_.rows[e].stage >= first) polish_.side[e] = polish_.last[e];
     }
   }
   const bool candidate = seeded && opt_.reuse_rounds && opt_.try_last_set &&
