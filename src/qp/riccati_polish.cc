@@ -259,10 +259,10 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   // from the shifted set.
   if (seeded && opt_.reuse_rounds && opt_.try_last_set &&
       polish_.last.size() == n) {
-    const int first = dim_.N - kLastTailStages;
-    for (size_t e = 0; e < n; ++e) {
-      if (ineq_.rows[e].stage >= first) polish_.side[e] = polish_.last[e];
-    }
+    const int first = std::max(dim_.N - kLastTailStages, 0);
+    std::copy(polish_.last.begin() + ineq_.stage_begin[first],
+              polish_.last.end(),
+              polish_.side.begin() + ineq_.stage_begin[first]);
   }
   const bool candidate = seeded && opt_.reuse_rounds && opt_.try_last_set &&
                          polish_.last.size() == n &&
