@@ -32,6 +32,8 @@ if(ORTHOLAB_SANITIZE)
   add_compile_options(-fsanitize=${ORTHOLAB_SANITIZE} -fno-omit-frame-pointer
                       -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${ORTHOLAB_SANITIZE})
+  # The executable then exits normally, so the leak check runs (main.cc).
+  add_compile_definitions(ORTHOLAB_SANITIZED)
 endif()
 if(ORTHOLAB_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "ORTHOLAB_FUZZ needs clang (CXX=clang++)")
@@ -59,6 +61,19 @@ find_package(ZLIB REQUIRED)
 # SQLite (libsqlite3-dev): a sweep's results store (src/report/results_store.cc)
 # and `query` (src/report/store_query.cc).
 find_package(SQLite3 REQUIRED)
+# Linked statically when libsqlite3-dev ships the archive: only sweeps use
+# it, and as a shared library every process (a 200 ms `run` too) paid its
+# 1596 symbol bindings at start (BIND_NOW) and its mapping's page faults
+# (docs/PERFORMANCE.md, "Issue 33, third session").
+find_library(ORTHOLAB_SQLITE3_STATIC NAMES libsqlite3.a)
+if(ORTHOLAB_SQLITE3_STATIC)
+  add_library(ortholab_sqlite3 INTERFACE)
+  target_include_directories(ortholab_sqlite3 INTERFACE ${SQLite3_INCLUDE_DIRS})
+  target_link_libraries(ortholab_sqlite3 INTERFACE ${ORTHOLAB_SQLITE3_STATIC} m)
+else()
+  add_library(ortholab_sqlite3 INTERFACE)
+  target_link_libraries(ortholab_sqlite3 INTERFACE SQLite::SQLite3)
+endif()
 # ALGLIB (libalglib-dev, reference QP backend, only in the module
 # libortholab_alglib.so): found by hand, its headers sit in libalglib/ and
 # are included without that prefix.
@@ -289,7 +304,7 @@ target_link_libraries(ortholab_experiment PUBLIC ortholab_core_internal
 ortholab_static_layer(ortholab_report src/report/*.cc)
 target_link_libraries(ortholab_report PUBLIC ortholab_experiment
                                       PRIVATE tinyxml2::tinyxml2
-                                              SQLite::SQLite3 ZLIB::ZLIB)
+                                              ortholab_sqlite3 ZLIB::ZLIB)
 target_include_directories(ortholab_report PRIVATE ${ORTHOLAB_GEN_DIR})
 # The build type and sanitizers are part of a run's identity (identity.cc).
 set(ORTHOLAB_BUILD_KIND "${CMAKE_BUILD_TYPE}")

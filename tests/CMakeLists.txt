@@ -212,6 +212,11 @@ ortholab_python_check(no_alglib_in_shipped check_needed.py libalglib
                       --absent $<TARGET_FILE:ortholab_core>
                       $<TARGET_FILE:ortholab>
                       --present $<TARGET_FILE:ortholab_alglib>)
+# SQLite is linked into the executable (a `run` does not load and bind it).
+if(ORTHOLAB_SQLITE3_STATIC)
+  ortholab_python_check(no_sqlite_needed check_needed.py libsqlite3
+                        --absent $<TARGET_FILE:ortholab>)
+endif()
 if(TARGET ortholab_python)
   # libpython is in libortholab_python.so alone, loaded for a .py plugin.
   ortholab_python_check(no_libpython_in_shipped check_needed.py libpython

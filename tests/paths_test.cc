@@ -81,5 +81,27 @@ TEST(ResolveSpecPathTest, MissingEverywhereIsEmpty) {
   EXPECT_EQ(ResolveSpecPath("paths_test_nowhere.xml", data.path()), "");
 }
 
+// The overload with the data folder given looks there, not in DataDir().
+TEST(ResolveSpecPathTest, GivenDataDirReplacesTheEnvironment) {
+  testing::TempDir given;
+  testing::TempDir env_data;
+  testing::TempDir spec_dir;
+  const std::string rel = "paths_test_given_only/model.xml";
+  given.Write(rel, "<mujoco/>");
+  env_data.Write("paths_test_env_only.xml", "<mujoco/>");
+  ScopedDataDir env(env_data.path());
+  EXPECT_EQ(ResolveSpecPath(rel, spec_dir.path(), given.path()),
+            (fs::path(given.path()) / rel).string());
+  EXPECT_EQ(
+      ResolveSpecPath("paths_test_env_only.xml", spec_dir.path(), given.path()),
+      "");
+  EXPECT_EQ(ResolveSpecPath("paths_test_env_only.xml", spec_dir.path(), ""),
+            "");
+  // The spec's folder still comes first.
+  spec_dir.Write("paths_test_given_only/model.xml", "<mujoco/>");
+  EXPECT_EQ(ResolveSpecPath(rel, spec_dir.path(), given.path()),
+            spec_dir.File(rel));
+}
+
 }  // namespace
 }  // namespace ortholab

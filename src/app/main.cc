@@ -5,6 +5,7 @@
 // without a shell.
 
 #include <sys/mman.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <cmath>
@@ -19,6 +20,7 @@
 
 #include "app/commands.h"
 #include "app/schemas.h"
+#include "controllers/plugins.h"
 #include "core/error.h"
 #include "core/paths.h"
 #include "ortholab_version.h"
@@ -70,6 +72,23 @@ void MujocoFree(void* p) {
   } else {
     std::free(base);
   }
+}
+
+// Ends the process after a command that returned `code`: stdio flushed,
+// then _exit, without the destructors of the command line, the registries
+// and the libraries. Those only free memory the exit frees anyway, and
+// after `run`'s fork every page they write is a copy-on-write fault (about
+// 100 of a 1-step run's 740; docs/PERFORMANCE.md, "Issue 33, third session").
+// A normal exit when a plugin is loaded (its library, or Python, may have
+// work at exit) and in a sanitizer build (the leak check runs at exit).
+[[noreturn]] void EndProcess(int code) {
+#ifndef ORTHOLAB_SANITIZED
+  if (LoadedPlugins().empty()) {
+    std::fflush(nullptr);
+    _exit(code);
+  }
+#endif
+  std::exit(code);
 }
 
 // The parsed command line: the subcommands and what runs each.
@@ -741,7 +760,7 @@ int main(int argc, char** argv) {
   try {
     cli.MakeOutputPathsAbsolute();
     LoadPlugins(cli.plugins());
-    return cli.Run();
+    EndProcess(cli.Run());
   } catch (const InputError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return kExitBadInput;

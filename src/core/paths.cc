@@ -13,8 +13,13 @@ std::string DirName(const std::string& path) {
   return p.empty() ? "." : p.string();
 }
 
-std::string ResolveSpecPath(const std::string& path,
-                            const std::string& spec_dir) {
+namespace {
+
+// ResolveSpecPath's lookup; `data_dir` is called only when the spec's
+// folders and the current folder do not hold `path`.
+template <typename DataDirFn>
+std::string Resolve(const std::string& path, const std::string& spec_dir,
+                    const DataDirFn& data_dir) {
   std::error_code ec;
   fs::path p(path);
   if (p.is_absolute()) return fs::exists(p, ec) ? path : "";
@@ -24,11 +29,24 @@ std::string ResolveSpecPath(const std::string& path,
     if (d == d.parent_path() || d.empty()) break;
   }
   if (fs::exists(p, ec)) return p.string();
-  const std::string data = DataDir();
+  const std::string data = data_dir();
   if (!data.empty() && fs::exists(fs::path(data) / p, ec)) {
     return (fs::path(data) / p).string();
   }
   return "";
+}
+
+}  // namespace
+
+std::string ResolveSpecPath(const std::string& path,
+                            const std::string& spec_dir) {
+  return Resolve(path, spec_dir, [] { return DataDir(); });
+}
+
+std::string ResolveSpecPath(const std::string& path,
+                            const std::string& spec_dir,
+                            const std::string& data_dir) {
+  return Resolve(path, spec_dir, [&] { return data_dir; });
 }
 
 std::string DataDir() {

@@ -10,6 +10,12 @@ namespace ortholab {
 // The first existing candidate, or "" when none exists.
 std::string ResolveSpecPath(const std::string& path,
                             const std::string& spec_dir);
+// The same with the data folder given (DataDir() read once by a caller that
+// resolves many strings; "" for none): `spec_dir` absolute saves the current
+// folder's lookup per call.
+std::string ResolveSpecPath(const std::string& path,
+                            const std::string& spec_dir,
+                            const std::string& data_dir);
 
 // Folder part of a file path ("." when there is none).
 std::string DirName(const std::string& path);

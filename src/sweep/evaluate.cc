@@ -145,25 +145,6 @@ VariantEvaluation EvaluateVariant(const Json& doc, const std::string& spec_file,
                   });
 }
 
-WorkerJob VariantJob(ModelCache* models) {
-  return [models](const Json& task) {
-    return RunVariant(task["doc"], task["spec_file"].get<std::string>(),
-                      task["dir"].get<std::string>(), models,
-                      task["trace"].get<bool>(),
-                      task["input_errors_are_results"].get<bool>());
-  };
-}
-
-Json VariantTaskJson(const Json& doc, const std::string& spec_file,
-                     const std::string& dir, bool trace,
-                     bool input_errors_are_results) {
-  return {{"doc", doc},
-          {"spec_file", spec_file},
-          {"dir", dir},
-          {"trace", trace},
-          {"input_errors_are_results", input_errors_are_results}};
-}
-
 Json VariantResult(const WorkerReply& reply, const std::string& dir,
                    const Json& resolved, const Json& identity,
                    const std::string& what, bool input_errors_are_results,
@@ -195,27 +176,25 @@ Json RunExperimentIsolated(const ExperimentSpec& spec,
   *dir = (std::filesystem::path(out_dir) / spec.name).string();
   const Json resolved = ExperimentToJson(spec);
   const Json identity = RunIdentity(spec, &models.identities());
-  WorkerPool pool(1, VariantJob(&models), isolation.run_memory_MB);
-  const WorkerReply reply =
-      pool.Run(VariantTaskJson(resolved, spec.file, *dir, trace, false),
-               RunTimeout_s(isolation.run_timeout_s, resolved));
+  // The worker is forked with the parsed spec and its identity and runs
+  // them as they are: the task only names the folder (no spec sent, dumped
+  // or parsed again).
+  RunFolderOptions fo;
+  fo.trace = trace;
+  fo.input_errors_are_results = false;
+  fo.identity = identity;
+  fo.plants = models.plants();
+  WorkerPool pool(
+      1,
+      [&](const Json& task) {
+        return RunIntoFolder(
+            task["dir"].get<std::string>(), spec,
+            [&]() { return models.Get(spec); }, fo);
+      },
+      isolation.run_memory_MB);
+  const WorkerReply reply = pool.Run(
+      Json{{"dir", *dir}}, RunTimeout_s(isolation.run_timeout_s, resolved));
   return VariantResult(reply, *dir, resolved, identity, "", false);
-}
-
-VariantEvaluation EvaluateIsolated(const Json& doc,
-                                   const std::string& spec_file,
-                                   const std::string& parent_dir, bool trace,
-                                   const IsolationOptions& isolation,
-                                   WorkerPool* pool, IdentityCache* identities,
-                                   const std::string& what) {
-  return Evaluate(doc, spec_file, parent_dir, isolation.retry_failed,
-                  identities, [&](const VariantCheck& c) {
-                    const WorkerReply reply = pool->Run(
-                        VariantTaskJson(doc, spec_file, c.dir, trace, true),
-                        RunTimeout_s(isolation.run_timeout_s, c.resolved));
-                    return VariantResult(reply, c.dir, c.resolved, c.identity,
-                                         what + " (id " + c.id + ")", true);
-                  });
 }
 
 }  // namespace ortholab

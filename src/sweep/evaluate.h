@@ -127,14 +127,6 @@ struct IsolationOptions {
   bool retry_failed = false;            // rerun every result that is not ok
 };
 
-// A worker's job that runs variants: the task is VariantTaskJson's, the
-// reply RunVariant's result.json. `models` is the worker's own copy after
-// the fork, so each worker keeps its models across variants.
-WorkerJob VariantJob(ModelCache* models);
-Json VariantTaskJson(const Json& doc, const std::string& spec_file,
-                     const std::string& dir, bool trace,
-                     bool input_errors_are_results);
-
 // The result of a variant a worker ran into `dir`: its result.json; or,
 // when the worker failed, the failed result written here (WriteFailedRun of
 // `resolved` with its `identity`) after a line on stderr "WHAT: STATUS:
@@ -156,16 +148,5 @@ Json VariantResult(const WorkerReply& reply, const std::string& dir,
 Json RunExperimentIsolated(const ExperimentSpec& spec,
                            const std::string& out_dir, bool trace,
                            const IsolationOptions& isolation, std::string* dir);
-
-// EvaluateVariant with the run in a worker of `pool` (nothing else in
-// flight there): a failed worker costs only this variant. `what` names the
-// variant on stderr when it fails; `identities` is the parent's cache of
-// file hashes.
-VariantEvaluation EvaluateIsolated(const Json& doc,
-                                   const std::string& spec_file,
-                                   const std::string& parent_dir, bool trace,
-                                   const IsolationOptions& isolation,
-                                   WorkerPool* pool, IdentityCache* identities,
-                                   const std::string& what);
 
 }  // namespace ortholab

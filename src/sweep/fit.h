@@ -3,7 +3,7 @@
 // spec fields of every experiment the claims name, minimising the sum of
 // squares of the fitted claims' residuals (our value's distance from the
 // paper's, in tolerance units). Every evaluation runs each experiment as tune
-// does (EvaluateIsolated into DIR/runs/<id>, reused while complete and of the
+// does (by a worker into DIR/runs/<id>, reused while complete and of the
 // same identity), so a rerun resumes without simulating. The residual rule is
 // the caller's (the verdicts' own: papers/verdict.h ClaimResidual): this
 // layer does not read claims.

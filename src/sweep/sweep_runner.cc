@@ -334,9 +334,14 @@ void RefuseInputsInOutput(const SweepPlan& plan, const std::string& out_dir) {
   for (const UncertainField& f : plan.sweep.uncertainty.fields) {
     for (const Json& v : f.choices) CollectStrings(v, &strings);
   }
+  // Looked up once, not per string (each string that names no file reaches
+  // the data folder).
+  const std::string spec_dir =
+      fs::absolute(DirName(plan.spec_file), ec).string();
+  const std::string data_dir = DataDir();
   for (const std::string& s : strings) {
     if (s.empty() || s.size() > 4096) continue;
-    const std::string found = ResolveSpecPath(s, DirName(plan.spec_file));
+    const std::string found = ResolveSpecPath(s, spec_dir, data_dir);
     if (!found.empty()) inputs.push_back({"a file the spec names", found});
   }
   for (const std::string& p : LoadedPlugins())
