@@ -37,28 +37,54 @@ constexpr int kMaxJobs = 1024;
 // mj_resetData clears and a 10 MB stack) are mappings of their own marked
 // for transparent huge pages: in 4 KiB pages, clearing them costs
 // thousands of page faults, a large part of a short run. Each block starts with
-// a header of kHeaderBytes recording how it was made.
+// a header of kHeaderBytes recording how it was made. A mapping's first
+// kSmallPage (the header and the block's first 4032 bytes) lies below its
+// first huge page and is not marked: a stack a small model barely uses
+// (spring_1dof's: 192 bytes of 10 MB) costs one 4 KiB fault instead of a
+// 2 MiB page cleared.
 constexpr size_t kHeaderBytes = 64;
 constexpr size_t kHugeBytes = size_t{2} << 20;
 constexpr size_t kHugePage = size_t{2} << 20;
+constexpr size_t kSmallPage = size_t{4} << 10;
 struct BlockHeader {
   size_t mapped_bytes;  // 0: from aligned_alloc
 };
+
+// `total` bytes (>= kHugeBytes) in a mapping that starts kSmallPage below a
+// huge-page boundary; *mapped its length.
+void* MapLarge(size_t total, size_t* mapped) {
+  const size_t length =
+      kSmallPage + ((total - kSmallPage + kHugePage - 1) & ~(kHugePage - 1));
+  // Room to place it, then the rest unmapped.
+  const size_t room = length + kHugePage;
+  void* raw = mmap(nullptr, room, PROT_READ | PROT_WRITE,
+                   MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (raw == MAP_FAILED) return nullptr;
+  const uintptr_t start = reinterpret_cast<uintptr_t>(raw);
+  const uintptr_t boundary =
+      (start + kSmallPage + kHugePage - 1) & ~uintptr_t{kHugePage - 1};
+  const uintptr_t base = boundary - kSmallPage;
+  if (base > start) munmap(raw, base - start);
+  if (start + room > base + length)
+    munmap(reinterpret_cast<void*>(base + length),
+           start + room - base - length);
+  // Advice: without THP, a no-op.
+  madvise(reinterpret_cast<void*>(boundary), length - kSmallPage,
+          MADV_HUGEPAGE);
+  *mapped = length;
+  return reinterpret_cast<void*>(base);
+}
 
 void* MujocoMalloc(size_t size) {
   const size_t total = kHeaderBytes + ((size + 63) & ~size_t{63});
   void* base = nullptr;
   size_t mapped = 0;
   if (total >= kHugeBytes) {
-    mapped = (total + kHugePage - 1) & ~(kHugePage - 1);
-    base = mmap(nullptr, mapped, PROT_READ | PROT_WRITE,
-                MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-    if (base == MAP_FAILED) return nullptr;
-    madvise(base, mapped, MADV_HUGEPAGE);  // advice: without THP, no-op
+    base = MapLarge(total, &mapped);
   } else {
     base = std::aligned_alloc(64, total);
-    if (base == nullptr) return nullptr;
   }
+  if (base == nullptr) return nullptr;
   static_cast<BlockHeader*>(base)->mapped_bytes = mapped;
   return static_cast<char*>(base) + kHeaderBytes;
 }
