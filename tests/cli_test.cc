@@ -60,6 +60,28 @@ TEST(CliTest, RunWritesResultAndTrace) {
   }
 }
 
+// `run` records the spec files "extends" merged in (docs/spec.md): the
+// worker runs the spec the command parsed, not its resolved document (which
+// has no `extends`) parsed again.
+TEST(CliTest, RunIdentityNamesTheExtendedFiles) {
+  TempDir dir;
+  dir.Write("robots/spring.xml", kSpringExampleMjcf);
+  dir.Write("robots/spring.json", R"({
+      "model": "spring.xml", "duration": 0.05,
+      "controller": {"type": "impedance", "md": 1, "bd": 100, "kd": 800},
+      "metrics": {"signal": "force", "reference": "ref"}})");
+  const std::string spec = dir.Write("runs/run.json", R"({
+    "extends": "../robots/spring.json", "name": "run",
+    "reference": {"type": "step", "final": 40}})");
+  Cli r = RunCli(dir, "run " + spec + " --out " + dir.File("out"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto result =
+      nlohmann::json::parse(ReadAll(dir.File("out/run/result.json")));
+  EXPECT_TRUE(result["identity"]["files"].contains("../robots/spring.json"))
+      << result["identity"]["files"].dump();
+  EXPECT_FALSE(result["spec"].contains("extends"));
+}
+
 // ORTHOLAB_ISA=portable forces the QP kernels' portable path and the run's
 // identity says so; an unknown value is bad input naming the variable.
 // `table --verdicts` is the paper mode's: summary or full, exit 2 elsewhere.
