@@ -61,17 +61,22 @@ find_package(ZLIB REQUIRED)
 # SQLite (libsqlite3-dev): a sweep's results store (src/report/results_store.cc)
 # and `query` (src/report/store_query.cc).
 find_package(SQLite3 REQUIRED)
-# Linked statically when libsqlite3-dev ships the archive: only sweeps use
-# it, and as a shared library every process (a 200 ms `run` too) paid its
-# 1596 symbol bindings at start (BIND_NOW) and its mapping's page faults
-# (docs/PERFORMANCE.md, "Issue 33, third session").
+# Executables link it statically when libsqlite3-dev ships the archive:
+# only sweeps use it, and as a shared library every process (a 200 ms `run`
+# too) paid its 1596 symbol bindings at start (BIND_NOW) and its mapping's
+# page faults (docs/PERFORMANCE.md, "Issue 33, third session"). Shared
+# objects (the Python package's module) link the shared library: Debian's
+# archive is not position independent.
 find_library(ORTHOLAB_SQLITE3_STATIC NAMES libsqlite3.a)
+add_library(ortholab_sqlite3 INTERFACE)
 if(ORTHOLAB_SQLITE3_STATIC)
-  add_library(ortholab_sqlite3 INTERFACE)
+  set(ORTHOLAB_IN_EXE "$<STREQUAL:$<TARGET_PROPERTY:TYPE>,EXECUTABLE>")
   target_include_directories(ortholab_sqlite3 INTERFACE ${SQLite3_INCLUDE_DIRS})
-  target_link_libraries(ortholab_sqlite3 INTERFACE ${ORTHOLAB_SQLITE3_STATIC} m)
+  target_link_libraries(ortholab_sqlite3 INTERFACE
+    "$<${ORTHOLAB_IN_EXE}:${ORTHOLAB_SQLITE3_STATIC}>"
+    "$<${ORTHOLAB_IN_EXE}:m>"
+    "$<$<NOT:${ORTHOLAB_IN_EXE}>:SQLite::SQLite3>")
 else()
-  add_library(ortholab_sqlite3 INTERFACE)
   target_link_libraries(ortholab_sqlite3 INTERFACE SQLite::SQLite3)
 endif()
 # ALGLIB (libalglib-dev, reference QP backend, only in the module
