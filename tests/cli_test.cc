@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -780,7 +781,8 @@ TEST(CliBenchTest, BenchMpcReportsTheSolvesBothWays) {
   TempDir dir;
   Cli r = RunCli(dir,
                  "bench mpc --steps 20 --repeats 1 --alglib-samples 1"
-                 " --closed-loop-duration 0.01 --experiment-all \"\"");
+                 " --closed-loop-duration 0.01 --experiment-all \"\""
+                 " --per-qp");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   ASSERT_EQ(j["problems"].size(), 1u);
@@ -807,6 +809,25 @@ TEST(CliBenchTest, BenchMpcReportsTheSolvesBothWays) {
   EXPECT_GE(rounds["mean_factorisations"].get<double>(), 1.0);
   EXPECT_LE(rounds["mean_factorisations"].get<double>(),
             rounds["mean"].get<double>());
+  // Local rounds are failed rounds: a polish's last round checks every row.
+  EXPECT_GE(rounds["mean_local"].get<double>(), 0.0);
+  EXPECT_LT(rounds["mean_local"].get<double>(), rounds["mean"].get<double>());
+  EXPECT_LT(rounds["max_local"].get<double>(), rounds["max"].get<double>());
+  // --per-qp: each QP's solve; the summaries above are of these.
+  const auto& per_qp = ric["per_qp"];
+  ASSERT_EQ(per_qp.size(), 20u);
+  double max_us = 0.0, rounds_sum = 0.0;
+  int finishes = 0;
+  for (const auto& q : per_qp) {
+    max_us = std::max(max_us, q["us"].get<double>());
+    rounds_sum += q["rounds"].get<double>();
+    finishes += q["iterations"].get<int>() == 0;
+    EXPECT_LE(q["local_rounds"].get<double>(), q["rounds"].get<double>());
+    EXPECT_GE(q["factored_stages"].get<double>(), 0.0);
+  }
+  EXPECT_EQ(max_us, ric["max_us"].get<double>());
+  EXPECT_DOUBLE_EQ(rounds_sum / 20.0, rounds["mean"].get<double>());
+  EXPECT_EQ(finishes, ric["active_set_finishes"].get<int>());
   // The kernels' flops are those of the stages factored and the vector
   // passes run: at least the polish's factorisations' (the interior
   // point's and the passes come on top), and each path has a rate.

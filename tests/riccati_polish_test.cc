@@ -204,6 +204,51 @@ TEST(RiccatiPolishTest, ReusedRoundsKeepTheBitsAndFinishExactly) {
   EXPECT_GT(multi_round_finishes, 0);
 }
 
+// Local rounds (set_local_rounds): a round whose set changed only at the
+// horizon's first stages checks the rows there first. On the MPC-shaped
+// closed loops their answers are those of the rounds that check every row,
+// bit for bit, some rounds are local, and they stop their forward passes
+// early (fewer forward stages over the loop).
+TEST(RiccatiPolishTest, LocalRoundsKeepTheBitsAndStopTheirPassEarly) {
+  long stages_local = 0, stages_every_row = 0;
+  int finishes = 0, local_rounds = 0;
+  for (const uint64_t seed : {43u, 48u}) {
+    for (const int m : {2, 7}) {
+      MpcShapedQpGenerator gen(m, 50, seed);
+      QpSolverOptions o;
+      o.polish = true;
+      RiccatiIpmSolver local(o), every_row(o);
+      every_row.set_local_rounds(false);
+      Eigen::VectorXd x = gen.initial_state();
+      for (int s = 0; s < 60; ++s) {
+        const OcpQp qp = gen.Make(s, x);
+        const long before_a = local.last_structure().forward_stages_total;
+        const long before_b = every_row.last_structure().forward_stages_total;
+        const OcpQpSolution a = local.Solve(qp);
+        const OcpQpSolution b = every_row.Solve(qp);
+        const std::string at = "m=" + std::to_string(m) + " seed " +
+                               std::to_string(seed) + " step " +
+                               std::to_string(s);
+        ASSERT_EQ(a.status, QpStatus::kSolved) << at;
+        ExpectBitIdentical(a, b, at);
+        finishes += local.last_structure().active_set_finish;
+        local_rounds += local.last_structure().polish_local_rounds;
+        EXPECT_EQ(every_row.last_structure().polish_local_rounds, 0) << at;
+        stages_local += local.last_structure().forward_stages_total - before_a;
+        stages_every_row +=
+            every_row.last_structure().forward_stages_total - before_b;
+        x = gen.Step(x, a.u[0]);
+      }
+    }
+  }
+  std::cout << "finishes " << finishes << ", local rounds " << local_rounds
+            << ", forward stages with local rounds " << stages_local
+            << ", every row checked " << stages_every_row << "\n";
+  EXPECT_GT(finishes, 0);
+  EXPECT_GT(local_rounds, 0);
+  EXPECT_LT(stages_local, stages_every_row);
+}
+
 // A double integrator pushed to the origin by a force |u| <= 1 with a
 // clear input weight: the force saturates over runs of stages, every
 // multiplier of an active bound well positive (no flat direction).

@@ -148,11 +148,11 @@ double SolveFlops(const RiccatiFlops& f, int N,
                   const RiccatiIpmSolver::Structure& after) {
   return f.stage *
              (after.factored_stages_total - before.factored_stages_total) +
-         N * (f.backward *
-                  (after.backward_passes_total - before.backward_passes_total) +
-              f.forward *
-                  (after.forward_passes_total - before.forward_passes_total) +
-              f.pi * (after.pi_passes_total - before.pi_passes_total));
+         f.backward *
+             (after.backward_stages_total - before.backward_stages_total) +
+         f.forward *
+             (after.forward_stages_total - before.forward_stages_total) +
+         N * f.pi * (after.pi_passes_total - before.pi_passes_total);
 }
 
 Json BenchProblem(const std::string& label, const std::string& file,
@@ -195,6 +195,8 @@ Json BenchProblem(const std::string& label, const std::string& file,
     std::vector<double> rounds, stages;
     // The dense kernels' flops of each solve (SolveFlops).
     std::vector<double> flops;
+    // Of the rounds, the local ones (RiccatiIpmSolver::set_local_rounds).
+    std::vector<double> local_rounds;
   };
   // in_place: each QP copied into one working OcpQp just before its
   // (timed) solve, so that its data is as warm as the controller's, which
@@ -205,6 +207,7 @@ Json BenchProblem(const std::string& label, const std::string& file,
     Timed t{std::vector<double>(qps.size(), 1e300),
             std::vector<OcpQpSolution>(qps.size()),
             std::vector<int>(qps.size(), 0),
+            std::vector<double>(qps.size(), 0.0),
             std::vector<double>(qps.size(), 0.0),
             std::vector<double>(qps.size(), 0.0),
             std::vector<double>(qps.size(), 0.0)};
@@ -231,6 +234,7 @@ Json BenchProblem(const std::string& label, const std::string& file,
             const RiccatiIpmSolver::Structure& after = ric->last_structure();
             t.rounds[i] = after.polish_rounds;
             t.stages[i] = after.polish_factored_stages;
+            t.local_rounds[i] = after.polish_local_rounds;
             t.flops[i] = SolveFlops(flop_model, qp.N, before, after);
           }
         }
@@ -285,6 +289,9 @@ Json BenchProblem(const std::string& label, const std::string& file,
       {"p99", Quantile(in_place.rounds, 0.99)},
       {"max",
        *std::max_element(in_place.rounds.begin(), in_place.rounds.end())},
+      {"mean_local", mean(in_place.local_rounds)},
+      {"max_local", *std::max_element(in_place.local_rounds.begin(),
+                                      in_place.local_rounds.end())},
       {"mean_factorisations", mean(polish_factorisations)},
       {"p99_factorisations", Quantile(polish_factorisations, 0.99)}};
   // The kernels' rate on the QPs: their flops (SolveFlops) over the solve
@@ -396,6 +403,20 @@ Json BenchProblem(const std::string& label, const std::string& file,
     max_du =
         std::max(max_du, (s.u[0] - ours[i].u[0]).lpNorm<Eigen::Infinity>());
   }
+  // Each QP in closed-loop order (what sets the tails): its best time
+  // (us, as median_us counts it), in place, and what its solve did.
+  Json per_qp = nullptr;
+  if (o.per_qp) {
+    per_qp = Json::array();
+    for (size_t i = 0; i < qps.size(); ++i) {
+      per_qp.push_back({{"us", best_us[i]},
+                        {"in_place_us", in_place_us[i]},
+                        {"iterations", in_place.iterations[i]},
+                        {"rounds", in_place.rounds[i]},
+                        {"local_rounds", in_place.local_rounds[i]},
+                        {"factored_stages", in_place.stages[i]}});
+    }
+  }
   return {
       {"problem", label},
       {"experiment", file},
@@ -420,7 +441,8 @@ Json BenchProblem(const std::string& label, const std::string& file,
         {"kernel_paths", paths},
         {"first_dtau_vs_tight_solve", first_dtau_error(1e-3)},
         {"first_dtau_vs_tighter_solve", first_dtau_error(1e-5)},
-        {"without_polish", unpolished}}},
+        {"without_polish", unpolished},
+        {"per_qp", per_qp}}},
       {"alglib",
        {{"samples", n_ref},
         {"solved", alglib_solved},

@@ -154,6 +154,7 @@ struct BenchMpcOptions {
   int repeats = 3;          // passes over the captured QPs (best time counts)
   int alglib_samples = 20;  // QPs also solved by ALGLIB (it is slow)
   double closed_loop_duration_s = 0;  // 0: the experiment's own duration
+  bool per_qp = false;  // each QP's time, iterations and rounds as well
 };
 int CommandBenchMpc(const BenchMpcOptions& o);
 

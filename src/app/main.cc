@@ -635,6 +635,9 @@ void AddBench(Cli& cli) {
   mpc_cmd->add_option("--closed-loop-duration", mpc->closed_loop_duration_s,
                       "simulated s of the closed-loop run (default: the "
                       "experiment's)");
+  mpc_cmd->add_flag("--per-qp", mpc->per_qp,
+                    "also each QP's time, iterations, rounds and factored "
+                    "stages (riccati_ipm.per_qp)");
 }
 
 void AddRender(Cli& cli) {

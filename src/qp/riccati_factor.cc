@@ -2,6 +2,7 @@
 // (riccati_ipm_impl.h): per stage, the Hessian in (x, a_kept) is assembled,
 // the backward sweep factors it into P_k and [S'; L], the backward vector
 // pass gives p_k, and the forward pass the step of (x, u, pi).
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -303,10 +304,11 @@ void RiccatiIpmSolver::Impl::ComputeGradient(const std::vector<double>& rc_l,
   GradientFromRho();
 }
 
-void RiccatiIpmSolver::Impl::GradientFromRho() {
+void RiccatiIpmSolver::Impl::GradientFromRho(int top) {
   // The x part is gathered in vec_.gw itself (the rows' x indices are
   // vec_.gw's); the rows of stage 0 touch only its inputs.
-  for (int k = 0; k <= dim_.N; ++k) {
+  const int last = std::min(top, dim_.N);
+  for (int k = 0; k <= last; ++k) {
     if (k >= 1) {
       vec_.gw[k].head(dim_.nx) = res_.rx[k];
     } else {
@@ -314,13 +316,14 @@ void RiccatiIpmSolver::Impl::GradientFromRho() {
     }
     if (k < dim_.N) vec_.gu[k] = res_.ru[k];
   }
-  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
+  const size_t rows_end = ineq_.stage_begin[last + 1];
+  for (size_t e = 0; e < rows_end; ++e) {
     const Row& row = ineq_.rows[e];
     const int k = row.stage;
     RowScatter(row, vec_.rho[e], &vec_.gw[k],
                k < dim_.N ? &vec_.gu[k] : &tmp_.u);
   }
-  for (int k = 0; k <= dim_.N; ++k) {
+  for (int k = 0; k <= last; ++k) {
     Eigen::VectorXd& g = vec_.gw[k];
     if (k == dim_.N) continue;
     for (const auto& [i, j] : red_.subs) g(j) -= vec_.gu[k](i);
@@ -373,16 +376,17 @@ inline void AddGemvTransposed(const M& m, const V& v, D&& dst) {
 
 }  // namespace
 
-void RiccatiIpmSolver::Impl::SolveVector() {
+void RiccatiIpmSolver::Impl::SolveVector(int top) {
   ++structure_.backward_passes_total;
-  riccati::WithKernel(red_.kernel, [this](auto s) {
+  structure_.backward_stages_total += std::min(top + 1, dim_.N);
+  riccati::WithKernel(red_.kernel, [this, top](auto s) {
     using S = decltype(s);
-    this->template SolveVectorT<S::kNx, S::kNu, S::kNr, S::kNc>();
+    this->template SolveVectorT<S::kNx, S::kNu, S::kNr, S::kNc>(top);
   });
 }
 
 template <int NX, int NU, int NR, int NC>
-void RiccatiIpmSolver::Impl::SolveVectorT() {
+void RiccatiIpmSolver::Impl::SolveVectorT(int top) {
   using MatXU = Eigen::Matrix<double, NX, NU>;
   using MatUU = Eigen::Matrix<double, NU, NU>;
   using VecX = Eigen::Matrix<double, NX, 1>;
@@ -390,9 +394,9 @@ void RiccatiIpmSolver::Impl::SolveVectorT() {
   using Stride = Eigen::OuterStride<>;
   const int nx = dim_.nx, nu = dim_.nu_kept, nr = dim_.a_rows, nc = dim_.a_cols,
             nw = dim_.nw;
-  vec_.p[dim_.N] = vec_.gw[dim_.N].head(dim_.nx);
+  if (top >= dim_.N) vec_.p[dim_.N] = vec_.gw[dim_.N].head(dim_.nx);
   VecX pb(nx);
-  for (int k = dim_.N - 1; k >= 0; --k) {
+  for (int k = std::min(top, dim_.N - 1); k >= 0; --k) {
     const double* hd = fac_.SL[k].data();
     const Eigen::Map<const MatUU, 0, Stride> rb(hd + nx, nu, nu, Stride(nw));
     const Eigen::Map<const MatXU, 0, Stride> st(hd, nx, nu, Stride(nw));
@@ -403,11 +407,14 @@ void RiccatiIpmSolver::Impl::SolveVectorT() {
     Eigen::Map<VecU> rh(vec_.rht[k].data(), nu);
     rh = Eigen::Map<const VecU>(g + nx, nu);
     rh.noalias() += br.transpose() * pb;
-    // rh <- L^{-1} rh.
-    for (int i = 0; i < nu; ++i) {
-      double v = rh(i);
-      for (int l = 0; l < i; ++l) v -= rb(i, l) * rh(l);
-      rh(i) = v / rb(i, i);
+    // rh <- L^{-1} rh, by columns: each entry takes its terms in the
+    // same order as the row-wise sum (the same bits), but the updates of
+    // the entries below are independent (and L's columns contiguous), so
+    // only the divisions chain.
+    for (int l = 0; l < nu; ++l) {
+      const double v = rh(l) / rb(l, l);
+      rh(l) = v;
+      for (int i = l + 1; i < nu; ++i) rh(i) -= rb(i, l) * v;
     }
     if (k > 0) {
       Eigen::Map<VecX> pk(vec_.p[k].data(), nx);
@@ -431,15 +438,25 @@ void RiccatiIpmSolver::Impl::SolveVectorT() {
 
 void RiccatiIpmSolver::Impl::Forward(bool with_pi) {
   ++structure_.forward_passes_total;
+  structure_.forward_stages_total += dim_.N;
   structure_.pi_passes_total += with_pi;
   riccati::WithKernel(red_.kernel, [this, with_pi](auto shape) {
     ForwardT<decltype(shape)::kNx, decltype(shape)::kNu, decltype(shape)::kNr,
-             decltype(shape)::kNc>(with_pi);
+             decltype(shape)::kNc>(0, dim_.N, with_pi);
+  });
+}
+
+void RiccatiIpmSolver::Impl::ForwardStages(int begin, int end) {
+  if (begin == 0) ++structure_.forward_passes_total;
+  structure_.forward_stages_total += end - begin;
+  riccati::WithKernel(red_.kernel, [this, begin, end](auto shape) {
+    ForwardT<decltype(shape)::kNx, decltype(shape)::kNu, decltype(shape)::kNr,
+             decltype(shape)::kNc>(begin, end, false);
   });
 }
 
 template <int NX, int NU, int NR, int NC>
-void RiccatiIpmSolver::Impl::ForwardT(bool with_pi) {
+void RiccatiIpmSolver::Impl::ForwardT(int begin, int end, bool with_pi) {
   using MatXU = Eigen::Matrix<double, NX, NU>;
   using MatUU = Eigen::Matrix<double, NU, NU>;
   using VecX = Eigen::Matrix<double, NX, 1>;
@@ -447,8 +464,8 @@ void RiccatiIpmSolver::Impl::ForwardT(bool with_pi) {
   using Stride = Eigen::OuterStride<>;
   const int nx = dim_.nx, nu = dim_.nu_kept, nr = dim_.a_rows, nc = dim_.a_cols,
             nw = dim_.nw;
-  step_.x[0].setZero();
-  for (int k = 0; k < dim_.N; ++k) {
+  if (begin == 0) step_.x[0].setZero();
+  for (int k = begin; k < end; ++k) {
     const double* hd = fac_.SL[k].data();
     const Eigen::Map<const MatUU, 0, Stride> rb(hd + nx, nu, nu, Stride(nw));
     const Eigen::Map<const MatXU, 0, Stride> st(hd, nx, nu, Stride(nw));

@@ -51,16 +51,25 @@ class RiccatiIpmSolver : public QpSolver {
     // a round whose held set changed only at stages <= k factors k + 1).
     int polish_rounds = 0;
     int polish_factored_stages = 0;
+    // Of those rounds, the local ones that stopped at their first stages'
+    // rows (set_local_rounds).
+    int polish_local_rounds = 0;
     // nx of the fixed-size Newton kernel chosen for the problem's
     // dimensions (riccati_kernels.h), 0 for the dynamic-size one.
     int fixed_kernel_nx = 0;
     // The dense work done, summed over the solver's life (never reset, so
     // a benchmark takes differences around a solve): stages the backward
-    // sweeps factored, and the vector passes over the N stages (backward,
-    // forward, the step of pi).
+    // sweeps factored, and the vector passes (backward, forward, the step
+    // of pi; the forward ones over all N stages).
     long long factored_stages_total = 0;
     long long backward_passes_total = 0;
+    // Stages of those backward passes (a polish round's pass starts at the
+    // highest stage whose factor or gradient changed).
+    long long backward_stages_total = 0;
     long long forward_passes_total = 0;
+    // Stages of those forward passes (a polish round may stop its pass
+    // early, riccati_polish.cc).
+    long long forward_stages_total = 0;
     long long pi_passes_total = 0;
   };
 
@@ -87,12 +96,20 @@ class RiccatiIpmSolver : public QpSolver {
   // start and to confirm convergence); tests compare the two.
   void set_exact_residuals(bool enabled);
   // Polish rounds reuse what the earlier rounds of the same polish found
-  // (default on, the same bits as without): a round factors only the
-  // stages at and below the last one whose held set changed, and a held
-  // set that an earlier round started from ends the rounds (a round is a
-  // function of its set, so they would repeat). Off: every round factors
-  // every stage, and all rounds run (tests compare the two).
+  // (default on, the same bits as without): a round factors, and runs its
+  // gradient and backward vector pass on, only the stages at and below the
+  // last one whose held set changed, and a held set that an earlier round
+  // started from ends the rounds (a round is a function of its set, so
+  // they would repeat). Off: every round factors every stage, and all
+  // rounds run (tests compare the two).
   void set_reuse_rounds(bool enabled);
+  // With reuse rounds, a round whose held set changed only at the
+  // horizon's first stages checks the rows there first and takes the next
+  // set from them when one fails (riccati_polish.cc, kLocalStages; default
+  // on). The answer is the same optimum, checked on every row; the rounds
+  // to it may differ (on the tests' closed loops the answers are the same
+  // bits). Off: every round checks every row.
+  void set_local_rounds(bool enabled);
   // The active-set finish also tries the last polished answer's held set
   // unshifted, first when it was the last finish's answer, and takes the
   // horizon's last stages of its first set from it (default on; with

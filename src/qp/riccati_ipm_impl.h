@@ -54,6 +54,7 @@ class RiccatiIpmSolver::Impl {
   void set_fixed_kernels(bool enabled) { opt_.fixed_kernels = enabled; }
   void set_exact_residuals(bool enabled) { opt_.exact_residuals = enabled; }
   void set_reuse_rounds(bool enabled) { opt_.reuse_rounds = enabled; }
+  void set_local_rounds(bool enabled) { opt_.local_rounds = enabled; }
   void set_try_last_set(bool enabled) { opt_.try_last_set = enabled; }
   void set_kernel_isa(KernelIsa isa) { opt_.isa = isa; }
   KernelIsa kernel_isa() const { return opt_.isa; }
@@ -187,13 +188,21 @@ class RiccatiIpmSolver::Impl {
   bool SweepAvx2(int top, double* pb, double* pa);
   void ComputeGradient(const std::vector<double>& rc_l,
                        const std::vector<double>& rc_u);
-  void SolveVector();
+  // The backward vector pass over stages top .. 0 (top >= N: all); the
+  // stages above keep their vectors (vec_.p, vec_.rht), which are those
+  // of the same factors and gradient.
+  void SolveVector(int top);
+  void SolveVector() { SolveVector(dim_.N); }
   template <int NX, int NU, int NR, int NC>
-  void SolveVectorT();
+  void SolveVectorT(int top);
   template <int NX, int NU, int NR, int NC>
-  void ForwardT(bool with_pi);
+  void ForwardT(int begin, int end, bool with_pi);
   // The forward pass: step_.x, step_.u and, with_pi, the step of pi.
   void Forward(bool with_pi = true);
+  // The forward pass's stages begin .. end - 1 (step_.u[k], step_.x[k + 1]),
+  // from step_.x[begin] (zero when begin is 0); no step of pi. Stages
+  // 0 .. k then N - k .. N in two calls are one Forward(false).
+  void ForwardStages(int begin, int end);
   // The step of pi from the forward pass's step_.x (as Forward(true)).
   void PiSteps();
   template <int NX>
@@ -209,8 +218,10 @@ class RiccatiIpmSolver::Impl {
   // True when the polished point was taken.
   bool Polish(double tol, bool seeded);
   // The gradient of the Newton system from vec_.rho (one value per row, as
-  // ComputeGradient computes it from complementarity targets).
-  void GradientFromRho();
+  // ComputeGradient computes it from complementarity targets), at stages
+  // top .. 0 (top >= N: all); a stage's gradient reads only its rows.
+  void GradientFromRho(int top);
+  void GradientFromRho() { GradientFromRho(dim_.N); }
   bool CertifiedInfeasible(const OcpQp& qp);
   void FillSolution(const OcpQp& qp, OcpQpSolution* sol) const;
 

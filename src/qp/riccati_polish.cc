@@ -27,6 +27,11 @@
 // round whose held sides all end within the refinement's stop after the
 // first solve (the MPC's multipliers are 1e-10 .. 1e-6, its misses under
 // 1e-11) takes that solve's answer.
+//
+// A round's cost beyond its factored stages: the gradient and backward
+// vector pass only at and below the highest stage whose rows changed (the
+// stages above keep theirs), and, when the set changed only at the
+// horizon's first stages, a local round (kLocalStages below).
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -65,15 +70,27 @@ constexpr int kRefinements = 3;
 // Stages at the horizon's end whose held sides a finish takes from the
 // last answer's set unshifted. There the active set follows the terminal
 // stage, not the trajectory: in the MPC's starts and reversals the
-// shifted set's tail was a few sides off (the last stage's sides repeated
+// shifted set's tail is a few sides off (the last stage's sides repeated
 // into the one before, stale sides of the last answer's end) and each
-// round that fixed a side there factored the whole horizon. On bench
-// mpc's closed-loop QPs the finishes and rounds stay the same (497 / 496
-// of 500, 627 / 594 rounds at 7 / 2 joints) and the factored stages drop
-// 5 % (29892 -> 28369 at 7 joints); 6, 8, 10, 15 and 20 stages do about
-// as well, 3 does not.
+// round that fixes a side there factors the whole horizon. On bench mpc's
+// 500 closed-loop QPs at 7 joints (finishes 497, rounds 630 for each):
+// stages factored 29804 with none, 28420 with 5, 28382 with 10 and 28312
+// with 20, 30 or 40 (from 10 to 20 only one start-up QP changes, 287 ->
+// 254 stages). On the test generator's loops
+// (LocalRoundsKeepTheBitsAndStopTheirPassEarly) 20 finishes 10 of their
+// 240 QPs, 10 finishes 22: a longer unshifted tail is a guess that holds
+// for the MPC's terminal stage, not in general.
 constexpr int kLastTailStages = 10;
 constexpr double kMissFraction = 1e-3;
+// A round whose set changed only at stages <= k (the closed loop's start:
+// torque increments saturated over the horizon's first stages) checks the
+// rows up to stage k + kLocalStages first and, when one fails, takes the
+// next set from them alone (the later rows' checks wait for a round that
+// passes there). The forward pass and the checks beyond are the rounds'
+// cost that does not shrink with the factored stages. On bench mpc's
+// 7-joint QPs (one run each, under machine noise of about 5 %) the p99 was
+// 502 / 502 / 501 / 532 / 516 us with 1 / 2 / 4 / 8 / 16 stages.
+constexpr int kLocalStages = 4;
 
 }  // namespace
 
@@ -132,33 +149,16 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   // changed are factored again (FactorAll(top)); `factored` says the
   // factors of the stages above are this polish's.
   bool factored = false;
-  auto solve = [&](bool factor, bool strict) {
-    int top = factored && opt_.reuse_rounds ? -1 : dim_.N;
-    for (size_t e = 0; e < n; ++e) {
-      const Row& row = ineq_.rows[e];
-      const signed char side = polish_.side[e];
-      double rho = polish_.net[e];
-      if (side != kNoSide) rho += hold * (polish_.value[e] - polish_.target[e]);
-      const double w = side == kNoSide ? 0.0 : hold;
-      if (w != fac_.w[e]) top = std::max(top, row.stage);
-      fac_.w[e] = w;
-      vec_.rho[e] = rho;
-    }
-    if (factor) {
-      ++structure_.polish_rounds;
-      if (top >= 0) {
-        structure_.polish_factored_stages +=
-            std::min(top, dim_.N - 1) + 1 + (top >= dim_.N ? 1 : 0);
-        factored = FactorAll(top);
-        if (!factored) return false;
-      }
-    }
-    GradientFromRho();
-    SolveVector();
-    Forward(false);  // pi only for the answer taken (PiSteps below)
+  // Likewise the gradient and backward vector pass: after this polish's
+  // first pass, only at and below the highest stage whose factor or row
+  // weight rho changed (a stage's vectors are a function of those and the
+  // stage above's).
+  bool passed_once = false;
+  // The rows' checks, of rows begin .. end - 1 (a stage's rows are
+  // contiguous); false when one fails (and polish_.side is the next set).
+  auto check_rows = [&](size_t begin, size_t end, bool strict) {
     bool ok = true;
-    miss = 0.0;
-    for (size_t e = 0; e < n; ++e) {
+    for (size_t e = begin; e < end; ++e) {
       const Row& row = ineq_.rows[e];
       const int k = row.stage;
       const double y =
@@ -197,6 +197,66 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
         step_.lam_up[e] = lam_u;
       }
     }
+    return ok;
+  };
+  auto solve = [&](bool factor, bool strict) {
+    int top = factored && opt_.reuse_rounds ? -1 : dim_.N;
+    int vector_top = passed_once && opt_.reuse_rounds ? -1 : dim_.N;
+    // The highest stage whose w or rho changed (tracked after the first
+    // pass only: before it every stage's vectors are computed anyway).
+    int change_top = -1;
+    const bool track = passed_once && opt_.reuse_rounds;
+    for (size_t e = 0; e < n; ++e) {
+      const Row& row = ineq_.rows[e];
+      const signed char side = polish_.side[e];
+      double rho = polish_.net[e];
+      if (side != kNoSide) rho += hold * (polish_.value[e] - polish_.target[e]);
+      const double w = side == kNoSide ? 0.0 : hold;
+      if (w != fac_.w[e]) top = std::max(top, row.stage);
+      // Not `==`: a NaN rho is a change.
+      if (track && (w != fac_.w[e] || !(rho == vec_.rho[e]))) {
+        change_top = std::max(change_top, row.stage);
+      }
+      fac_.w[e] = w;
+      vec_.rho[e] = rho;
+    }
+    vector_top = std::max(vector_top, change_top);
+    // A local round: the set changed only at stages <= change_top and the
+    // rows from window + 1 on are checked only when those up to it pass.
+    const int window = change_top + kLocalStages;
+    const bool local = factor && passed_once && opt_.reuse_rounds &&
+                       opt_.local_rounds && change_top >= 0 &&
+                       window < dim_.N - 1;
+    if (factor) {
+      ++structure_.polish_rounds;
+      if (top >= 0) {
+        structure_.polish_factored_stages +=
+            std::min(top, dim_.N - 1) + 1 + (top >= dim_.N ? 1 : 0);
+        factored = FactorAll(top);
+        if (!factored) return false;
+        vector_top = std::max(vector_top, top);
+      }
+    }
+    if (vector_top >= 0) {
+      GradientFromRho(vector_top);
+      SolveVector(vector_top);
+    }
+    passed_once = true;
+    // pi only for the answer taken (PiSteps below).
+    miss = 0.0;
+    size_t checked = 0;
+    if (local) {
+      ForwardStages(0, window + 1);
+      checked = ineq_.stage_begin[window + 1];
+      if (!check_rows(0, checked, strict)) {
+        ++structure_.polish_local_rounds;
+        return false;
+      }
+      ForwardStages(window + 1, dim_.N);
+    } else {
+      Forward(false);
+    }
+    bool ok = check_rows(checked, n, strict);
     for (int k = 0; k < dim_.N && ok; ++k) {
       ok = step_.x[k + 1].allFinite() && step_.u[k].allFinite();
     }

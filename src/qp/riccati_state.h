@@ -263,6 +263,7 @@ struct Options {
   bool fixed_kernels = true;     // RiccatiIpmSolver::set_fixed_kernels
   bool exact_residuals = false;  // RiccatiIpmSolver::set_exact_residuals
   bool reuse_rounds = true;      // RiccatiIpmSolver::set_reuse_rounds
+  bool local_rounds = true;      // RiccatiIpmSolver::set_local_rounds
   bool try_last_set = true;      // RiccatiIpmSolver::set_try_last_set
   // The dense kernels' instruction-set path (RiccatiIpmSolver::
   // set_kernel_isa; ActiveKernelIsa() by default).
