@@ -173,8 +173,7 @@ void RiccatiIpmSolver::Impl::KeepExactAcrossRows() {
   if (!have_exact_ || !exact_.in_rows) return;
   exact_.in_rows = false;
   const riccati::Dims& d = exact_.dim;
-  if (d.N == dim_.N && d.nx == dim_.nx && d.nu_in == dim_.nu_in &&
-      d.ns == dim_.ns && d.ng == dim_.ng) {
+  if (riccati::SameProblemShape(d, dim_)) {
     FillFrom(exact_.it, exact_.sigma, d, &prev_exact_);
     return;
   }
@@ -312,9 +311,7 @@ void RiccatiIpmSolver::Impl::WarmStartFromExact(const OcpQp& qp,
     const bool has_lo = fl & riccati::kShiftLo, has_up = fl & riccati::kShiftUp;
     const bool lower = has_lo && lo > 0.0;
     const bool upper = has_up && up > 0.0;
-    side[e] = lower && (!upper || lo >= up) ? riccati::kHeldLower
-              : upper                       ? riccati::kHeldUpper
-                                            : riccati::kHeldNone;
+    side[e] = riccati::HeldSideOf(lower, upper, lo, up);
     lam_lo[e] = has_lo ? std::max(lo, floor_lam) : 0.0;
     lam_up[e] = has_up ? std::max(up, floor_lam) : 0.0;
   }
@@ -371,10 +368,7 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
            (dim_.ns == 0 ? p.s.empty()
                          : !p.s.empty() && p.s[0].size() == dim_.ns);
   };
-  const riccati::Dims& ed = exact_.dim;
-  const bool stored_ok = ed.N == dim_.N && ed.nx == dim_.nx &&
-                         ed.nu_in == dim_.nu_in && ed.ns == dim_.ns &&
-                         ed.ng == dim_.ng;
+  const bool stored_ok = riccati::SameProblemShape(exact_.dim, dim_);
   const bool warm = opt_.qp.warm_start && have_prev_ &&
                     (!prev_is_exact_  ? shape_ok(prev_)
                      : !have_exact_   ? false

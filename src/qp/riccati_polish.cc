@@ -101,11 +101,8 @@ void RiccatiIpmSolver::Impl::SeedPolishSides() {
     const Row& row = ineq_.rows[e];
     const bool lower = row.has_lo && it_.lam_lo[e] > 0.0;
     const bool upper = row.has_up && it_.lam_up[e] > 0.0;
-    if (lower && (!upper || it_.lam_lo[e] >= it_.lam_up[e])) {
-      polish_.side[e] = kLower;
-    } else if (upper) {
-      polish_.side[e] = kUpper;
-    }
+    polish_.side[e] =
+        riccati::HeldSideOf(lower, upper, it_.lam_lo[e], it_.lam_up[e]);
   }
 }
 
@@ -126,13 +123,8 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
     const Row& row = ineq_.rows[e];
     const bool lower = row.has_lo && it_.lam_lo[e] > tol * it_.t_lo[e];
     const bool upper = row.has_up && it_.lam_up[e] > tol * it_.t_up[e];
-    signed char side = kNoSide;
-    if (lower && (!upper || it_.lam_lo[e] >= it_.lam_up[e])) {
-      side = kLower;
-    } else if (upper) {
-      side = kUpper;
-    }
-    polish_.side[e] = side;
+    polish_.side[e] =
+        riccati::HeldSideOf(lower, upper, it_.lam_lo[e], it_.lam_up[e]);
   }
   // One Newton step from the iterate solves the LQ problem: the gradient
   // without the multipliers' terms plus each held side's W (a'z - target),

@@ -65,6 +65,12 @@ struct Dims {
   // (A zero there); -1 when there are none or the kernel does not use them.
   int id_row0 = -1;
 };
+// The problem's own sizes agree (horizon, states, inputs, slacks, general
+// rows): an iterate of one shape is one of the other's.
+inline bool SameProblemShape(const Dims& a, const Dims& b) {
+  return a.N == b.N && a.nx == b.nx && a.nu_in == b.nu_in && a.ns == b.ns &&
+         a.ng == b.ng;
+}
 // Sizes not yet seen (what caches and allocations start from).
 inline constexpr Dims kNoDims{-1, -1, -1, -1, -1, -1, -1,
                               -1, -1, -1, -1, -1, -1, -1};
@@ -256,6 +262,14 @@ enum ShiftFlag : unsigned char {
 // PolishWork::side's values (riccati_polish.cc's sides), which the
 // finish's start sets in its shift.
 enum HeldSide : signed char { kHeldNone = 0, kHeldLower = 1, kHeldUpper = 2 };
+// The side a row holds when its lower and / or upper side qualifies (the
+// lower one when both do and its multiplier is the larger or equal).
+inline signed char HeldSideOf(bool lower, bool upper, double lam_lo,
+                              double lam_up) {
+  return lower && (!upper || lam_lo >= lam_up) ? kHeldLower
+         : upper                               ? kHeldUpper
+                                               : kHeldNone;
+}
 
 struct Options {
   QpSolverOptions qp;
