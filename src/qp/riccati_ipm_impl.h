@@ -201,7 +201,7 @@ class RiccatiIpmSolver::Impl {
   void Forward(bool with_pi = true);
   // The forward pass's stages begin .. end - 1 (step_.u[k], step_.x[k + 1]),
   // from step_.x[begin] (zero when begin is 0); no step of pi. Stages
-  // 0 .. k then N - k .. N in two calls are one Forward(false).
+  // 0 .. k - 1 and then k .. N - 1 are Forward(false)'s bits.
   void ForwardStages(int begin, int end);
   // The step of pi from the forward pass's step_.x (as Forward(true)).
   void PiSteps();

@@ -41,7 +41,10 @@
 namespace ortholab {
 namespace {
 
-enum PolishSide : signed char { kNoSide = 0, kLower = 1, kUpper = 2 };
+// The held sides (PolishWork::side), riccati::HeldSide's values.
+constexpr signed char kNoSide = riccati::kHeldNone;
+constexpr signed char kLower = riccati::kHeldLower;
+constexpr signed char kUpper = riccati::kHeldUpper;
 
 // Factorisations per polish: the first set and the active-set rounds.
 constexpr int kPolishRounds = 4;
