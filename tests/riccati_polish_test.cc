@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -62,6 +63,20 @@ QpSolverOptions ColdOptions(bool polish, double tolerance) {
 OcpQpSolution Solve(const OcpQp& qp, bool polish, double tolerance) {
   RiccatiIpmSolver solver(ColdOptions(polish, tolerance));
   return solver.Solve(qp);
+}
+
+// Each solver's answer to qp, in order; a failure names `at` when one is
+// not solved.
+std::vector<OcpQpSolution> SolveEach(
+    const OcpQp& qp, std::initializer_list<RiccatiIpmSolver*> solvers,
+    const std::string& at) {
+  std::vector<OcpQpSolution> out;
+  for (RiccatiIpmSolver* solver : solvers) {
+    out.push_back(solver->Solve(qp));
+    EXPECT_EQ(out.back().status, QpStatus::kSolved)
+        << at << ", solver " << out.size();
+  }
+  return out;
 }
 
 double MaxInputDiff(const OcpQpSolution& a, const OcpQpSolution& b) {
@@ -296,13 +311,11 @@ TEST(RiccatiPolishTest, LastSetTailCutsTheFinishesFactorisations) {
   long stages_tail = 0, stages_shifted = 0;
   int finishes = 0;
   for (int s = 0; s < 20; ++s) {
-    const OcpQpSolution a = with_tail.Solve(qp);
-    const OcpQpSolution b = shifted_only.Solve(qp);
-    const OcpQpSolution ref = tight.Solve(qp);
     const std::string at = "step " + std::to_string(s);
-    ASSERT_EQ(a.status, QpStatus::kSolved) << at;
-    ASSERT_EQ(b.status, QpStatus::kSolved) << at;
-    ASSERT_EQ(ref.status, QpStatus::kSolved) << at;
+    const std::vector<OcpQpSolution> ans =
+        SolveEach(qp, {&with_tail, &shifted_only, &tight}, at);
+    const OcpQpSolution& a = ans[0];
+    const OcpQpSolution& ref = ans[2];
     const RiccatiIpmSolver::Structure& sa = with_tail.last_structure();
     const RiccatiIpmSolver::Structure& sb = shifted_only.last_structure();
     if (s > 0) {
@@ -392,5 +405,103 @@ TEST(RiccatiPolishTest, PolishWithinTheMissSkipsRefinement) {
   // As close as FlatQpLandsOnTheTightOptimum's polished answers.
   EXPECT_LT(MaxInputDiff(a, ref), 1e-5);
 }
+// A torque ramped to a target at the horizon's end: tau' = tau + u, the
+// increment |u| <= du_max per stage, a weight q on tau at every stage
+// keeping it low until late and a terminal weight pulling tau_N to the
+// target, so the increments saturate over a run at the horizon's end (as
+// the MPC's torque increments do in its starts).
+OcpQp TorqueRampQp(double q, double r, double du_max, double target) {
+  const int N = 30;
+  OcpQp qp;
+  qp.Resize(N, 1, 1, 0);
+  for (int k = 0; k < N; ++k) {
+    qp.A[k] << 1;
+    qp.B[k] << 1;
+    qp.R[k](0, 0) = r;
+    qp.lbu[k](0) = -du_max;
+    qp.ubu[k](0) = du_max;
+  }
+  for (int k = 1; k < N; ++k) qp.Q[k](0, 0) = q;
+  qp.Q[N](0, 0) = 1e3;
+  qp.q[N](0) = -1e3 * target;
+  qp.x0.setZero();
+  return qp;
+}
+
+// The ramp's target raised from 1 to 1.5 and to 2 between two solves: the
+// finish from the first answer finds the longer run a stage per round,
+// each round factoring the horizon below it. Extending the growing run
+// (set_extend_runs) finishes in fewer rounds and factored stages, on the
+// same optimum (the 1e-13 solve's, to 1e-8).
+TEST(RiccatiPolishTest, GrowingRunIsExtendedAndFinishesInFewerRounds) {
+  for (const double target : {1.5, 2.0}) {
+    QpSolverOptions o;
+    o.polish = true;
+    RiccatiIpmSolver extended(o), plain(o), tight(ColdOptions(false, 1e-13));
+    plain.set_extend_runs(false);
+    const OcpQp first = TorqueRampQp(1.0, 1e-3, 0.1, 1.0);
+    ASSERT_EQ(extended.Solve(first).status, QpStatus::kSolved);
+    ASSERT_EQ(plain.Solve(first).status, QpStatus::kSolved);
+    const OcpQp qp = TorqueRampQp(1.0, 1e-3, 0.1, target);
+    const std::string at = "target " + std::to_string(target);
+    const std::vector<OcpQpSolution> ans =
+        SolveEach(qp, {&extended, &plain, &tight}, at);
+    const OcpQpSolution &a = ans[0], &b = ans[1], &ref = ans[2];
+    const RiccatiIpmSolver::Structure& sa = extended.last_structure();
+    const RiccatiIpmSolver::Structure& sb = plain.last_structure();
+    std::cout << at << ": rounds " << sa.polish_rounds << " / "
+              << sb.polish_rounds << ", stages " << sa.polish_factored_stages
+              << " / " << sb.polish_factored_stages << ", extended sides "
+              << sa.polish_extended_sides << "\n";
+    EXPECT_TRUE(sa.active_set_finish) << at;
+    EXPECT_TRUE(sb.active_set_finish) << at;
+    EXPECT_GT(sa.polish_extended_sides, 0) << at;
+    EXPECT_EQ(sb.polish_extended_sides, 0) << at;
+    EXPECT_LT(sa.polish_rounds, sb.polish_rounds) << at;
+    EXPECT_LT(sa.polish_factored_stages, sb.polish_factored_stages) << at;
+    EXPECT_LT(MaxInputDiff(a, ref), 1e-8) << at;
+    EXPECT_LT(MaxInputDiff(b, ref), 1e-8) << at;
+  }
+}
+
+// A flat ramp (q = 1e-6, r = 1e-12: the torque's path barely moves the
+// cost) in closed loop with its target moving: held sides sit on their
+// bounds with multipliers at their rounding, whose sign decides nothing.
+// Counting a seeded side's multiplier as non-negative down to its rounding
+// (set_sign_tolerance) finishes more of the loop's QPs than counting it
+// from 0, which drops such a side, finds it violated when free and stops
+// at the repeated set (then the interior point); every finish is a KKT
+// point to the tolerance.
+TEST(RiccatiPolishTest, SignToleranceFinishesTheFlatRamp) {
+  QpSolverOptions o;
+  o.polish = true;
+  RiccatiIpmSolver with_tolerance(o), from_zero(o);
+  from_zero.set_sign_tolerance(false);
+  OcpQp qp = TorqueRampQp(1e-6, 1e-12, 0.05, 1.0);
+  int finishes = 0, finishes_from_zero = 0;
+  for (int s = 0; s < 60; ++s) {
+    qp.q[qp.N](0) = -1e3 * (1.0 + 0.5 * std::sin(0.2 * s));
+    const OcpQpSolution a = with_tolerance.Solve(qp);
+    const OcpQpSolution b = from_zero.Solve(qp);
+    const std::string at = "step " + std::to_string(s);
+    ASSERT_EQ(a.status, QpStatus::kSolved) << at;
+    ASSERT_EQ(b.status, QpStatus::kSolved) << at;
+    finishes += with_tolerance.last_structure().active_set_finish;
+    finishes_from_zero += from_zero.last_structure().active_set_finish;
+    if (with_tolerance.last_structure().active_set_finish) {
+      const KktResiduals r = ComputeKktResiduals(qp, a);
+      EXPECT_LE(r.stationarity, 1e-8) << at;
+      EXPECT_LE(r.equality, 1e-12) << at;
+      EXPECT_LE(r.inequality, 1e-8) << at;
+      EXPECT_EQ(r.dual_sign, 0.0) << at;
+    }
+    qp.x0 = qp.A[0] * qp.x0 + qp.B[0] * a.u[0];
+  }
+  std::cout << "finishes " << finishes << " (from zero " << finishes_from_zero
+            << ") of 59 warm solves\n";
+  EXPECT_GE(finishes, 58);
+  EXPECT_GT(finishes, finishes_from_zero);
+}
+
 }  // namespace
 }  // namespace ortholab

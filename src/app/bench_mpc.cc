@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <numeric>
 
 #include "app/commands.h"
 #include "controllers/mpc.h"
@@ -197,6 +198,8 @@ Json BenchProblem(const std::string& label, const std::string& file,
     std::vector<double> flops;
     // Of the rounds, the local ones (RiccatiIpmSolver::set_local_rounds).
     std::vector<double> local_rounds;
+    // Sides held along growing runs (RiccatiIpmSolver::set_extend_runs).
+    std::vector<double> extended;
   };
   // in_place: each QP copied into one working OcpQp just before its
   // (timed) solve, so that its data is as warm as the controller's, which
@@ -207,6 +210,7 @@ Json BenchProblem(const std::string& label, const std::string& file,
     Timed t{std::vector<double>(qps.size(), 1e300),
             std::vector<OcpQpSolution>(qps.size()),
             std::vector<int>(qps.size(), 0),
+            std::vector<double>(qps.size(), 0.0),
             std::vector<double>(qps.size(), 0.0),
             std::vector<double>(qps.size(), 0.0),
             std::vector<double>(qps.size(), 0.0),
@@ -235,6 +239,7 @@ Json BenchProblem(const std::string& label, const std::string& file,
             t.rounds[i] = after.polish_rounds;
             t.stages[i] = after.polish_factored_stages;
             t.local_rounds[i] = after.polish_local_rounds;
+            t.extended[i] = after.polish_extended_sides;
             t.flops[i] = SolveFlops(flop_model, qp.N, before, after);
           }
         }
@@ -292,6 +297,8 @@ Json BenchProblem(const std::string& label, const std::string& file,
       {"mean_local", mean(in_place.local_rounds)},
       {"max_local", *std::max_element(in_place.local_rounds.begin(),
                                       in_place.local_rounds.end())},
+      {"extended_sides", std::accumulate(in_place.extended.begin(),
+                                         in_place.extended.end(), 0.0)},
       {"mean_factorisations", mean(polish_factorisations)},
       {"p99_factorisations", Quantile(polish_factorisations, 0.99)}};
   // The kernels' rate on the QPs: their flops (SolveFlops) over the solve
@@ -414,6 +421,7 @@ Json BenchProblem(const std::string& label, const std::string& file,
                         {"iterations", in_place.iterations[i]},
                         {"rounds", in_place.rounds[i]},
                         {"local_rounds", in_place.local_rounds[i]},
+                        {"extended_sides", in_place.extended[i]},
                         {"factored_stages", in_place.stages[i]}});
     }
   }

@@ -384,6 +384,7 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
   structure_.active_set_finish = false;
   structure_.polish_rounds = structure_.polish_factored_stages = 0;
   structure_.polish_local_rounds = 0;
+  structure_.polish_extended_sides = 0;
   // The active-set finish: with the polish on and the last answer exact,
   // that answer's active sides shifted by a stage are held and the LQ
   // problem solved from the shifted point; when it passes the polish's
@@ -561,6 +562,14 @@ void RiccatiIpmSolver::set_reuse_rounds(bool enabled) {
 
 void RiccatiIpmSolver::set_local_rounds(bool enabled) {
   impl_->set_local_rounds(enabled);
+}
+
+void RiccatiIpmSolver::set_extend_runs(bool enabled) {
+  impl_->set_extend_runs(enabled);
+}
+
+void RiccatiIpmSolver::set_sign_tolerance(bool enabled) {
+  impl_->set_sign_tolerance(enabled);
 }
 
 void RiccatiIpmSolver::set_try_last_set(bool enabled) {

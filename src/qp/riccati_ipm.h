@@ -54,6 +54,9 @@ class RiccatiIpmSolver : public QpSolver {
     // Of those rounds, the local ones that stopped at their first stages'
     // rows (set_local_rounds).
     int polish_local_rounds = 0;
+    // Sides the rounds held beyond those their answers violated, along
+    // growing runs (set_extend_runs).
+    int polish_extended_sides = 0;
     // nx of the fixed-size Newton kernel chosen for the problem's
     // dimensions (riccati_kernels.h), 0 for the dynamic-size one.
     int fixed_kernel_nx = 0;
@@ -116,6 +119,20 @@ class RiccatiIpmSolver : public QpSolver {
   // reuse rounds only). Off: only the shifted set and its rounds (tests
   // compare the two).
   void set_try_last_set(bool enabled);
+  // A round that newly holds a side next to one the round before newly
+  // held, the answer less far past it, holds the sides further along that
+  // run as well while the extrapolated distance stays above half its
+  // step (riccati_polish.cc, ExtendGrowingRuns; default on). A run of held
+  // input bounds that grows by a stage per round otherwise factors the
+  // horizon below it once per stage. Off: each round holds only the sides
+  // its answer violated (tests compare the two).
+  void set_extend_runs(bool enabled);
+  // A seeded set's (the finish's) held side counts as non-negative when
+  // its multiplier W (target - y) is above minus its rounding at y's last
+  // bits (riccati_polish.cc, kSignUlps; default on). Off: above 0, so a
+  // side on its bound can drop on the sign of its rounding (tests compare
+  // the two).
+  void set_sign_tolerance(bool enabled);
   // The dense kernels' instruction-set path (kernel_isa.h; default
   // ActiveKernelIsa()). Throws std::invalid_argument for kAvx2Fma on a CPU
   // without AVX2 and FMA.

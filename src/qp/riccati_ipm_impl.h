@@ -55,6 +55,8 @@ class RiccatiIpmSolver::Impl {
   void set_exact_residuals(bool enabled) { opt_.exact_residuals = enabled; }
   void set_reuse_rounds(bool enabled) { opt_.reuse_rounds = enabled; }
   void set_local_rounds(bool enabled) { opt_.local_rounds = enabled; }
+  void set_extend_runs(bool enabled) { opt_.extend_runs = enabled; }
+  void set_sign_tolerance(bool enabled) { opt_.sign_tolerance = enabled; }
   void set_try_last_set(bool enabled) { opt_.try_last_set = enabled; }
   void set_kernel_isa(KernelIsa isa) { opt_.isa = isa; }
   KernelIsa kernel_isa() const { return opt_.isa; }
@@ -217,6 +219,10 @@ class RiccatiIpmSolver::Impl {
   // iterate is kept when the polished point fails its checks at `tol`.
   // True when the polished point was taken.
   bool Polish(double tol, bool seeded);
+  // After a failed polish round: from polish_.grow and polish_.grown, the
+  // sides further along each growing run of held sides, held in
+  // polish_.side (RiccatiIpmSolver::set_extend_runs).
+  void ExtendGrowingRuns();
   // The gradient of the Newton system from vec_.rho (one value per row, as
   // ComputeGradient computes it from complementarity targets), at stages
   // top .. 0 (top >= N: all); a stage's gradient reads only its rows.

@@ -34,6 +34,7 @@
 // horizon's first stages, a local round (kLocalStages below).
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "qp/riccati_ipm_impl.h"
@@ -94,6 +95,29 @@ constexpr double kMissFraction = 1e-3;
 // 7-joint QPs (one run each, under machine noise of about 5 %) the p99 was
 // 502 / 502 / 501 / 532 / 516 us with 1 / 2 / 4 / 8 / 16 stages.
 constexpr int kLocalStages = 4;
+// A held side's multiplier W (target - y) carries y's rounding times W:
+// at y's last bit (W eps |y| = 1.1e-12 .. 4.4e-12 for the MPC's scaled
+// bounds of +-1) its sign is noise. A seeded set's held side counts as
+// non-negative down to -kSignUlps W eps max(1, |bound|) (8.9e-12 at
+// |bound| <= 1, three orders below the tolerance). With 0 instead, a side
+// held at its bound with -2.2e-12 was dropped, violated its bound when
+// free, held again and the finish stopped at the repeated set (bench mpc's
+// 7-joint QP 143: 11 rounds, then the interior point, 1.1 ms).
+constexpr double kSignUlps = 4.0;
+// A run of held sides (one input's bound over consecutive stages) that a
+// round extends by one stage, its answer less far past the bound than the
+// round before at the stage before, is extended along the line through the
+// two distances (ExtendGrowingRuns): the closed loop's start grows the run
+// of a saturated torque increment at the horizon's end downwards a stage
+// per round (bench mpc's 7-joint QP 3: distances 1.72, 1.38, 0.98, 0.52,
+// 0.03 at stages 43 .. 39), and each such round factors the horizon below
+// it again. On bench mpc's 7-joint QPs the margin kRunMargin (in steps of
+// the line) 0.5 left QP 2's next stage (line 0.40, answer 0.44 past), 0
+// held QP 3's stage 38 (line 0.05, not violated): the p99 was 434-454 /
+// 445-448 / 470-474 us with 0.5 / 0.25 / 0.
+constexpr double kRunMargin = 0.25;
+// The most stages ExtendGrowingRuns holds beyond a newly held side.
+constexpr int kMaxRunExtension = 4;
 
 }  // namespace
 
@@ -109,6 +133,50 @@ void RiccatiIpmSolver::Impl::SeedPolishSides() {
   }
 }
 
+void RiccatiIpmSolver::Impl::ExtendGrowingRuns() {
+  const std::vector<Row>& rows = ineq_.rows;
+  // The same row (kind and index) at another stage: -1 when that stage
+  // has none.
+  auto same_row_at = [&](size_t e, int stage) -> long {
+    if (stage < 0 || stage > dim_.N) return -1;
+    for (int f = ineq_.stage_begin[stage]; f < ineq_.stage_begin[stage + 1];
+         ++f) {
+      if (rows[f].kind == rows[e].kind && rows[f].index == rows[e].index) {
+        return f;
+      }
+    }
+    return -1;
+  };
+  const size_t n = rows.size();
+  for (size_t e = 0; e < n; ++e) {
+    const double v0 = polish_.grow[e];
+    if (!(v0 > 0.0)) continue;
+    const signed char side = polish_.side[e];
+    for (const int dir : {-1, 1}) {
+      // The run grows towards dir: its neighbour on the other side was
+      // newly held the round before, on the same side and further past it.
+      const long before = same_row_at(e, rows[e].stage - dir);
+      if (before < 0 || polish_.side[before] != side) continue;
+      const double v1 = polish_.grown[before];
+      if (!(v1 > v0)) continue;
+      const double step = v1 - v0;
+      // The line through the two distances: the stages j = 1, 2, .. on
+      // whose extrapolated distance v0 - j step is above kRunMargin step.
+      // A run the line does not end within kMaxRunExtension stages is left
+      // to the rounds (the line is a guess).
+      const double reach = v0 / step - kRunMargin;
+      if (!(reach <= kMaxRunExtension + 1)) continue;
+      for (int j = 1; j < reach; ++j) {
+        const long next = same_row_at(e, rows[e].stage + j * dir);
+        if (next < 0 || polish_.side[next] != kNoSide) break;
+        if (side == kLower ? !rows[next].has_lo : !rows[next].has_up) break;
+        polish_.side[next] = side;
+        ++structure_.polish_extended_sides;
+      }
+    }
+  }
+}
+
 bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   const size_t n = ineq_.rows.size();
   const double hold = kHoldWeight;
@@ -116,6 +184,8 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   polish_.target.resize(n);
   polish_.value.resize(n);
   polish_.net.resize(n);
+  polish_.grow.assign(n, 0.0);
+  polish_.grown.assign(n, 0.0);
   for (size_t e = 0; e < n; ++e) {
     const Row& row = ineq_.rows[e];
     polish_.value[e] = RowValue(row);
@@ -140,6 +210,10 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   // along the cost's flat directions a stale set whose multipliers are
   // -tol .. 0 is an answer tenths of a N m from the optimum.
   const double dual_tol = seeded ? 0.0 : tol;
+  const double sign_ulps =
+      seeded && opt_.sign_tolerance
+          ? kSignUlps * hold * std::numeric_limits<double>::epsilon()
+          : 0.0;
   // Between rounds only the stages at and below the last one whose held set
   // changed are factored again (FactorAll(top)); `factored` says the
   // factors of the stages above are this polish's.
@@ -160,16 +234,20 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
           polish_.value[e] +
           RowDot(row, step_.x[k], k < dim_.N ? step_.u[k] : tmp_.u);
       const signed char side = polish_.side[e];
-      double lam_l = 0.0, lam_u = 0.0;
+      double lam_l = 0.0, lam_u = 0.0, bound = 0.0;
       if (side == kLower) {
+        bound = row.lo;
         lam_l = hold * (polish_.target[e] - y);
         miss = std::max(miss, std::abs(y - row.lo));
       }
       if (side == kUpper) {
+        bound = row.up;
         lam_u = hold * (y - polish_.target[e]);
         miss = std::max(miss, std::abs(y - row.up));
       }
-      if (!(std::min(lam_l, lam_u) >= -dual_tol)) {
+      const double sign_tol =
+          dual_tol + sign_ulps * std::max(1.0, std::abs(bound));
+      if (!(std::min(lam_l, lam_u) >= -sign_tol)) {
         ok = false;
         polish_.side[e] = kNoSide;
       }
@@ -179,6 +257,7 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
         if (check && !(y >= row.lo - tol)) {
           ok = false;
           polish_.side[e] = kLower;
+          if (side == kNoSide) polish_.grow[e] = row.lo - y;
         }
         step_.t_lo[e] = std::max(y - row.lo, 0.0);
         step_.lam_lo[e] = lam_l;
@@ -187,6 +266,7 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
         if (check && !(y <= row.up + tol)) {
           ok = false;
           polish_.side[e] = kUpper;
+          if (side == kNoSide) polish_.grow[e] = y - row.up;
         }
         step_.t_up[e] = std::max(row.up - y, 0.0);
         step_.lam_up[e] = lam_u;
@@ -261,6 +341,8 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   // problem solved, then refinement passes; on failure polish_.side is the
   // next round's set.
   auto round_from_side = [&] {
+    polish_.grow.swap(polish_.grown);
+    std::fill(polish_.grow.begin(), polish_.grow.end(), 0.0);
     for (size_t e = 0; e < n; ++e) {
       const signed char side = polish_.side[e];
       polish_.target[e] = side == kLower   ? ineq_.rows[e].lo
@@ -324,13 +406,19 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
                          !std::equal(polish_.last.begin(), polish_.last.end(),
                                      polish_.side.begin());
   bool ok = false, from_last = false;
+  // The last set is another chain of rounds: the rounds' record of newly
+  // held sides (polish_.grow) is theirs alone.
+  std::vector<double>& grow_kept = tmp_.grow_kept;
   auto try_last = [&] {
     polish_.chain.assign(polish_.side.begin(), polish_.side.end());
+    grow_kept.assign(polish_.grow.begin(), polish_.grow.end());
     std::copy(polish_.last.begin(), polish_.last.end(), polish_.side.begin());
     ok = from_last = round_from_side();
-    if (!ok)
+    if (!ok) {
       std::copy(polish_.chain.begin(), polish_.chain.end(),
                 polish_.side.begin());
+      polish_.grow.swap(grow_kept);
+    }
   };
   if (candidate && polish_.prefer_last) try_last();
   const int rounds = seeded ? kFinishRounds : kPolishRounds;
@@ -347,6 +435,7 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
     }
     if (repeated) break;
     ok = round_from_side();
+    if (!ok && opt_.extend_runs) ExtendGrowingRuns();
     if (!ok && round == 0 && candidate && !polish_.prefer_last) try_last();
   }
   if (seeded) polish_.prefer_last = ok && from_last;

@@ -197,6 +197,8 @@ struct Scratch {
   Eigen::VectorXd u;       // nu; also the absent u of stage N in row passes
   Eigen::MatrixXd qt, st;  // BuildBaseHessians: nx x nx, nu_in x nx
   std::vector<char> skip_bd, skip_ab;  // DetectStructure: k < N
+  std::vector<double> grow_kept;       // Polish: polish_.grow while
+                                       // the last set is tried
 };
 
 // The polish (riccati_polish.cc): per row the side held and its target.
@@ -214,6 +216,10 @@ struct PolishWork {
   std::vector<signed char> last;
   bool prefer_last = false;
   std::vector<signed char> chain;  // the rounds' set while `last` is tried
+  // Per row, how far past its bound the answer was when a round newly held
+  // it (0: not newly held), for this round and the one before
+  // (riccati_polish.cc, ExtendGrowingRuns).
+  std::vector<double> grow, grown;
 };
 
 // What is kept from one solve to the next while qp.changed allows it
@@ -279,6 +285,8 @@ struct Options {
   bool reuse_rounds = true;      // RiccatiIpmSolver::set_reuse_rounds
   bool local_rounds = true;      // RiccatiIpmSolver::set_local_rounds
   bool try_last_set = true;      // RiccatiIpmSolver::set_try_last_set
+  bool extend_runs = true;       // RiccatiIpmSolver::set_extend_runs
+  bool sign_tolerance = true;    // RiccatiIpmSolver::set_sign_tolerance
   // The dense kernels' instruction-set path (RiccatiIpmSolver::
   // set_kernel_isa; ActiveKernelIsa() by default).
   KernelIsa isa = KernelIsa::kPortable;
