@@ -76,17 +76,12 @@ void RiccatiIpmSolver::Impl::ResidualsT(const OcpQp& qp) {
       rx *= mat_.sigma;
     }
   }
+  // The finish's residuals end here: the multipliers' and pi's terms
+  // would cancel in its Newton step (the polish's gradient puts the held
+  // sides' own terms in, and its pi step is then pi itself).
+  if (!kFull) return;
   double comp = 0.0, comp_max = 0.0, lam_max = 0.0;
-  for (size_t e = 0; e < ineq_.rows.size() && !kFull; ++e) {
-    // The multipliers' terms only (the same sums as below).
-    const Row& row = ineq_.rows[e];
-    double net = 0.0;
-    if (row.has_lo) net -= it_.lam_lo[e];
-    if (row.has_up) net += it_.lam_up[e];
-    const int k = row.stage;
-    RowScatter(row, net, &res_.rx[k], k < dim_.N ? &res_.ru[k] : &tmp_.u);
-  }
-  for (size_t e = 0; e < ineq_.rows.size() && kFull; ++e) {
+  for (size_t e = 0; e < ineq_.rows.size(); ++e) {
     const Row& row = ineq_.rows[e];
     const double y = RowValue(row);
     double net = 0.0;
@@ -113,15 +108,14 @@ void RiccatiIpmSolver::Impl::ResidualsT(const OcpQp& qp) {
   for (int k = 0; k <= dim_.N; ++k) {
     if (k < dim_.N && dim_.nu > 0) {
       mat_.B(k).MulTAdd(it_.pi[k], &res_.ru[k]);
-      if (kFull) stat = std::max(stat, res_.ru[k].cwiseAbs().maxCoeff());
+      stat = std::max(stat, res_.ru[k].cwiseAbs().maxCoeff());
     }
     if (k >= 1) {
       res_.rx[k] -= it_.pi[k - 1];
       if (k < dim_.N) mat_.A(k).MulTAdd(it_.pi[k], &res_.rx[k]);
-      if (kFull) stat = std::max(stat, res_.rx[k].cwiseAbs().maxCoeff());
+      stat = std::max(stat, res_.rx[k].cwiseAbs().maxCoeff());
     }
   }
-  if (!kFull) return;
   res_.stat = stat;
   res_.eq = eq;
   res_.ineq = ineq;

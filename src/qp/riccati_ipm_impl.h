@@ -266,7 +266,8 @@ class RiccatiIpmSolver::Impl {
   // The finish (WarmStart with seed_sides) reads no slack and no row
   // residual: its start floors the multipliers only (as InitSlacks with
   // keep_lam), and its residuals are res_.rdyn, res_.rx and res_.ru only,
-  // in the same operations as ComputeResiduals (same bits); res_'s maxima,
+  // without the multipliers' and pi's terms (its polish neither takes the
+  // multipliers' out again nor adds its pi step to pi); res_'s maxima,
   // r_lo and r_up are left as they were. A failed finish restarts from
   // WarmStart and ComputeResiduals.
   void InitMultipliers(double floor_lam);

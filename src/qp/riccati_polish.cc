@@ -186,11 +186,15 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   polish_.net.resize(n);
   polish_.grow.assign(n, 0.0);
   polish_.grown.assign(n, 0.0);
+  // net: the multipliers' terms the gradient takes out again, where the
+  // residuals have them (the interior point's, ComputeResiduals; the
+  // finish's have none, ComputeFinishResiduals).
   for (size_t e = 0; e < n; ++e) {
     const Row& row = ineq_.rows[e];
     polish_.value[e] = RowValue(row);
-    polish_.net[e] =
-        (row.has_lo ? it_.lam_lo[e] : 0.0) - (row.has_up ? it_.lam_up[e] : 0.0);
+    polish_.net[e] = seeded ? 0.0
+                            : (row.has_lo ? it_.lam_lo[e] : 0.0) -
+                                  (row.has_up ? it_.lam_up[e] : 0.0);
   }
   for (size_t e = 0; e < n && !seeded; ++e) {
     const Row& row = ineq_.rows[e];
@@ -444,10 +448,15 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
   for (int k = 0; k < dim_.N; ++k) {
     if (!step_.pi[k].allFinite()) return false;
   }
+  // The finish's pi step is pi itself (its residuals have no pi terms).
   for (int k = 0; k < dim_.N; ++k) {
     it_.x[k + 1] += step_.x[k + 1];
     it_.u[k] += step_.u[k];
-    it_.pi[k] += step_.pi[k];
+    if (seeded) {
+      it_.pi[k] = step_.pi[k];
+    } else {
+      it_.pi[k] += step_.pi[k];
+    }
   }
   for (size_t e = 0; e < n; ++e) {
     step_.lam_lo[e] = std::max(step_.lam_lo[e], 0.0);
