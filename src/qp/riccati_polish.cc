@@ -99,10 +99,10 @@ constexpr int kLocalStages = 4;
 // at y's last bit (W eps |y| = 1.1e-12 .. 4.4e-12 for the MPC's scaled
 // bounds of +-1) its sign is noise. A seeded set's held side counts as
 // non-negative down to -kSignUlps W eps max(1, |bound|) (8.9e-12 at
-// |bound| <= 1, three orders below the tolerance). With 0 instead, a side
-// held at its bound with -2.2e-12 was dropped, violated its bound when
-// free, held again and the finish stopped at the repeated set (bench mpc's
-// 7-joint QP 143: 11 rounds, then the interior point, 1.1 ms).
+// |bound| <= 1, three orders below the tolerance; at most the tolerance). With
+// 0 instead, a side held at its bound with -2.2e-12 was dropped, violated its
+// bound when free, held again and the finish stopped at the repeated set (bench
+// mpc's 7-joint QP 143: 11 rounds, then the interior point, 1.1 ms).
 constexpr double kSignUlps = 4.0;
 // A run of held sides (one input's bound over consecutive stages) that a
 // round extends by one stage, its answer less far past the bound than the
@@ -249,8 +249,9 @@ bool RiccatiIpmSolver::Impl::Polish(double tol, bool seeded) {
         lam_u = hold * (y - polish_.target[e]);
         miss = std::max(miss, std::abs(y - row.up));
       }
+      // (Never more than the unseeded polish's tol.)
       const double sign_tol =
-          dual_tol + sign_ulps * std::max(1.0, std::abs(bound));
+          dual_tol + std::min(tol, sign_ulps * std::max(1.0, std::abs(bound)));
       if (!(std::min(lam_l, lam_u) >= -sign_tol)) {
         ok = false;
         polish_.side[e] = kNoSide;
