@@ -405,6 +405,7 @@ TEST(RiccatiPolishTest, PolishWithinTheMissSkipsRefinement) {
   // As close as FlatQpLandsOnTheTightOptimum's polished answers.
   EXPECT_LT(MaxInputDiff(a, ref), 1e-5);
 }
+
 // A torque ramped to a target at the horizon's end: tau' = tau + u, the
 // increment |u| <= du_max per stage, a weight q on tau at every stage
 // keeping it low until late and a terminal weight pulling tau_N to the

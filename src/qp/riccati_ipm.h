@@ -121,8 +121,9 @@ class RiccatiIpmSolver : public QpSolver {
   void set_try_last_set(bool enabled);
   // A round that newly holds a side next to one the round before newly
   // held, the answer less far past it, holds the sides further along that
-  // run as well while the extrapolated distance stays above half its
-  // step (riccati_polish.cc, ExtendGrowingRuns; default on). A run of held
+  // run as well while the distance extrapolated along the line through
+  // the two stays above a quarter of its step, up to 4 stages
+  // (riccati_polish.cc, ExtendGrowingRuns; default on). A run of held
   // input bounds that grows by a stage per round otherwise factors the
   // horizon below it once per stage. Off: each round holds only the sides
   // its answer violated (tests compare the two).
