@@ -83,8 +83,6 @@ TEST(CliTest, RunIdentityNamesTheExtendedFiles) {
   EXPECT_FALSE(result["spec"].contains("extends"));
 }
 
-// ORTHOLAB_ISA=portable forces the QP kernels' portable path and the run's
-// identity says so; an unknown value is bad input naming the variable.
 // `table --verdicts` is the paper mode's: summary or full, exit 2 elsewhere.
 TEST(CliTest, TableVerdictsIsSummaryOrFullAndOnlyForAPaper) {
   TempDir dir;
@@ -100,6 +98,8 @@ TEST(CliTest, TableVerdictsIsSummaryOrFullAndOnlyForAPaper) {
   EXPECT_NE(c.err.find("--verdicts"), std::string::npos) << c.err;
 }
 
+// ORTHOLAB_ISA=portable forces the QP kernels' portable path and the run's
+// identity says so; an unknown value is bad input naming the variable.
 TEST(CliTest, IsaSwitchForcesThePortablePath) {
   TempDir dir;
   ASSERT_EQ(

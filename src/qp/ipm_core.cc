@@ -299,8 +299,7 @@ bool RiccatiIpmSolver::Impl::CertifiedInfeasible(const OcpQp& problem) {
   return res / nu < 1e-6 && gap / nu < -1e-6;
 }
 
-void RiccatiIpmSolver::Impl::FillSolution(const OcpQp& /*qp*/,
-                                          OcpQpSolution* sol) const {
+void RiccatiIpmSolver::Impl::FillSolution(OcpQpSolution* sol) const {
   FillFrom(it_, mat_.sigma, dim_, sol);
   sol->objective = Objective();
 }

@@ -403,7 +403,7 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
     ComputeFinishResiduals(qp);
     if (Polish(tol, true)) {
       structure_.active_set_finish = true;
-      FillSolution(qp, &sol);
+      FillSolution(&sol);
       sol.status = QpStatus::kSolved;
       sol.iterations = 0;
       StoreExact();
@@ -504,7 +504,7 @@ void RiccatiIpmSolver::Impl::Solve(const OcpQp& qp, OcpQpSolution* out) {
     FillFrom(it_, mat_.sigma, dim_, &prev_);  // no warm start reads objective
     polished = Polish(tol, false);
   }
-  FillSolution(qp, &sol);
+  FillSolution(&sol);
   sol.status = status;
   sol.iterations = iter;
   prev_is_exact_ = false;

@@ -229,7 +229,7 @@ class RiccatiIpmSolver::Impl {
   void GradientFromRho(int top);
   void GradientFromRho() { GradientFromRho(dim_.N); }
   bool CertifiedInfeasible(const OcpQp& qp);
-  void FillSolution(const OcpQp& qp, OcpQpSolution* sol) const;
+  void FillSolution(OcpQpSolution* sol) const;
 
   riccati::Options opt_;
   Structure structure_;  // what the last solve found (statistics)
